@@ -218,7 +218,10 @@ impl Pose {
     }
     /// True if every entry is finite.
     pub fn is_finite(&self) -> bool {
-        self.rot.iter().chain(self.trans.iter()).all(|x| x.is_finite())
+        self.rot
+            .iter()
+            .chain(self.trans.iter())
+            .all(|x| x.is_finite())
     }
 }
 

@@ -12,7 +12,13 @@ fn arb_pose() -> impl Strategy<Value = Pose> {
     (arb_vec3(2.0), arb_vec3(3.2)).prop_map(|(t, rpy)| Pose::from_xyz_rpy(t, rpy))
 }
 fn arb_inertia() -> impl Strategy<Value = Inertia> {
-    (0.01..10.0f64, arb_vec3(1.0), arb_vec3(1.0), 0.01..1.0f64, 0.01..1.0f64)
+    (
+        0.01..10.0f64,
+        arb_vec3(1.0),
+        arb_vec3(1.0),
+        0.01..1.0f64,
+        0.01..1.0f64,
+    )
         .prop_map(|(m, c, rpy, a, b)| {
             let d = Mat3::from_diagonal(&Vec3::new(a, b, a + b * 0.5));
             Inertia::from_inertial_frame(m, &Pose::from_xyz_rpy(c, rpy), &d)
@@ -118,7 +124,9 @@ fn rpy_matches_urdf_convention() {
     assert_relative_eq!(r * Vec3::y(), Vec3::z(), epsilon = 1e-15);
     // composite: Rz(y) Ry(p) Rx(r)
     let (a, b, c) = (0.3, -0.7, 1.1);
-    let expect = rot_about_axis(&Vec3::z(), c) * rot_about_axis(&Vec3::y(), b) * rot_about_axis(&Vec3::x(), a);
+    let expect = rot_about_axis(&Vec3::z(), c)
+        * rot_about_axis(&Vec3::y(), b)
+        * rot_about_axis(&Vec3::x(), a);
     assert_relative_eq!(rot_from_rpy(&Vec3::new(a, b, c)), expect, epsilon = 1e-14);
 }
 
@@ -126,5 +134,9 @@ fn rpy_matches_urdf_convention() {
 fn point_mass_inertia_about_origin() {
     // A 2 kg point at (1, 0, 0): I_origin = diag(0, 2, 2).
     let g = Inertia::new(2.0, Vec3::new(1.0, 0.0, 0.0), Mat3::zeros());
-    assert_relative_eq!(g.inertia_origin(), Mat3::from_diagonal(&Vec3::new(0.0, 2.0, 2.0)), epsilon = 1e-15);
+    assert_relative_eq!(
+        g.inertia_origin(),
+        Mat3::from_diagonal(&Vec3::new(0.0, 2.0, 2.0)),
+        epsilon = 1e-15
+    );
 }

@@ -1,0 +1,280 @@
+//! From a file-format-neutral description (links and joints as written) to a [`Robot`]:
+//! validation, root finding, Pinocchio's depth-first joint order, fixed-joint merging.
+
+use crate::{Body, FixedJoint, Joint, JointKind, Limits, LinkFrame, ModelError, Robot};
+use fgdyn_spatial::{screw_axis, Inertia, Mat3, Pose, Vec3};
+use std::collections::HashMap;
+
+/// A link as written in the file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RawLink {
+    /// Name.
+    pub name: String,
+    /// Line in the file (for messages).
+    pub line: u32,
+    /// Inertia in the link frame, if the link has an inertial.
+    pub inertia: Option<Inertia>,
+}
+
+/// Joint kinds as written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RawJointKind {
+    /// A movable joint.
+    Movable(JointKind),
+    /// A fixed joint.
+    Fixed,
+}
+
+/// A joint as written in the file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RawJoint {
+    /// Name.
+    pub name: String,
+    /// Line in the file.
+    pub line: u32,
+    /// Kind.
+    pub kind: RawJointKind,
+    /// Parent link name.
+    pub parent: String,
+    /// Child link name.
+    pub child: String,
+    /// Pose of the joint (child link) frame in the parent link frame at q = 0.
+    pub parent_T_joint: Pose,
+    /// Axis in the joint frame (not yet normalised).
+    pub axis: Vec3,
+    /// Limits.
+    pub limits: Option<Limits>,
+}
+
+/// A robot as written in a file, before it is checked and ordered.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct RawModel {
+    /// Robot name.
+    pub name: String,
+    /// The file (for messages).
+    pub file: String,
+    /// Links in file order.
+    pub links: Vec<RawLink>,
+    /// Joints in file order.
+    pub joints: Vec<RawJoint>,
+}
+
+impl RawModel {
+    fn err(&self, line: u32, element: String, problem: impl Into<String>) -> ModelError {
+        ModelError::invalid(&self.file, line, element, problem)
+    }
+
+    /// Checks the tree and builds the [`Robot`].
+    pub fn build(self) -> Result<Robot, ModelError> {
+        let mut link_index: HashMap<&str, usize> = HashMap::new();
+        for (k, l) in self.links.iter().enumerate() {
+            if link_index.insert(l.name.as_str(), k).is_some() {
+                return Err(self.err(
+                    l.line,
+                    format!("link \"{}\"", l.name),
+                    "a second link has this name",
+                ));
+            }
+        }
+        let mut seen_joint: HashMap<&str, usize> = HashMap::new();
+        // parent joint of every link
+        let mut parent_joint: Vec<Option<usize>> = vec![None; self.links.len()];
+        for (k, j) in self.joints.iter().enumerate() {
+            let element = format!("joint \"{}\"", j.name);
+            if seen_joint.insert(j.name.as_str(), k).is_some() {
+                return Err(self.err(j.line, element, "a second joint has this name"));
+            }
+            let Some(&p) = link_index.get(j.parent.as_str()) else {
+                return Err(self.err(
+                    j.line,
+                    element,
+                    format!("parent link \"{}\" does not exist", j.parent),
+                ));
+            };
+            let Some(&c) = link_index.get(j.child.as_str()) else {
+                return Err(self.err(
+                    j.line,
+                    element,
+                    format!("child link \"{}\" does not exist", j.child),
+                ));
+            };
+            if p == c {
+                return Err(self.err(j.line, element, "parent and child are the same link"));
+            }
+            if let Some(other) = parent_joint[c] {
+                return Err(self.err(
+                    j.line,
+                    element,
+                    format!(
+                        "link \"{}\" already has parent joint \"{}\": a link with two parents \
+                         closes a loop, which a URDF tree cannot express",
+                        j.child, self.joints[other].name
+                    ),
+                ));
+            }
+            parent_joint[c] = Some(k);
+            if let RawJointKind::Movable(_) = j.kind {
+                if j.axis.norm() < 1e-12 {
+                    return Err(self.err(j.line, element, "<axis> is zero"));
+                }
+            }
+        }
+        let roots: Vec<usize> = (0..self.links.len())
+            .filter(|&k| parent_joint[k].is_none())
+            .collect();
+        let root = match roots.as_slice() {
+            [r] => *r,
+            [] => {
+                let l = &self.links.first().ok_or_else(|| {
+                    self.err(0, format!("robot \"{}\"", self.name), "has no links")
+                })?;
+                return Err(self.err(
+                    l.line,
+                    format!("robot \"{}\"", self.name),
+                    "no root link: every link has a parent joint, so the joints form a cycle",
+                ));
+            }
+            [a, b, ..] => {
+                return Err(self.err(
+                    self.links[*b].line,
+                    format!("link \"{}\"", self.links[*b].name),
+                    format!(
+                        "two root links (links without a parent joint): \"{}\" and \"{}\"",
+                        self.links[*a].name, self.links[*b].name
+                    ),
+                ));
+            }
+        };
+        // child joints of every link, sorted by joint name (urdfdom's std::map order).
+        let mut child_joints: Vec<Vec<usize>> = vec![Vec::new(); self.links.len()];
+        for (k, j) in self.joints.iter().enumerate() {
+            child_joints[link_index[j.parent.as_str()]].push(k);
+        }
+        for c in &mut child_joints {
+            c.sort_by(|a, b| self.joints[*a].name.cmp(&self.joints[*b].name));
+        }
+
+        // Depth-first traversal. For each link: its body and pose in the body frame.
+        let mut frames: Vec<Option<(Option<usize>, Pose)>> = vec![None; self.links.len()];
+        let mut joints: Vec<Joint> = Vec::new();
+        let mut bodies: Vec<Body> = Vec::new();
+        let mut base_children = Vec::new();
+        let mut fixed_joints = Vec::new();
+        frames[root] = Some((None, Pose::identity()));
+        // explicit stack of joints to visit (reverse order so the first child pops first)
+        let mut stack: Vec<usize> = child_joints[root].iter().rev().copied().collect();
+        while let Some(k) = stack.pop() {
+            let j = &self.joints[k];
+            let p = link_index[j.parent.as_str()];
+            let c = link_index[j.child.as_str()];
+            let (parent_body, body_T_parent) = frames[p].expect("parent visited first");
+            let body_T_joint = body_T_parent.compose(&j.parent_T_joint);
+            match j.kind {
+                RawJointKind::Fixed => {
+                    frames[c] = Some((parent_body, body_T_joint));
+                    fixed_joints.push((
+                        k,
+                        FixedJoint {
+                            name: j.name.clone(),
+                            parent_link: j.parent.clone(),
+                            child_link: j.child.clone(),
+                        },
+                    ));
+                }
+                RawJointKind::Movable(kind) => {
+                    let i = joints.len();
+                    let axis = j.axis.normalize();
+                    joints.push(Joint {
+                        name: j.name.clone(),
+                        kind,
+                        axis,
+                        screw_axis: screw_axis(kind.is_revolute(), &axis),
+                        parent: parent_body,
+                        parent_T_joint: body_T_joint,
+                        parent_link: j.parent.clone(),
+                        child_link: j.child.clone(),
+                        limits: j.limits,
+                    });
+                    bodies.push(Body {
+                        name: j.child.clone(),
+                        inertia: Inertia::zero(),
+                        children: Vec::new(),
+                    });
+                    match parent_body {
+                        Some(pb) => bodies[pb].children.push(i),
+                        None => base_children.push(i),
+                    }
+                    frames[c] = Some((Some(i), Pose::identity()));
+                }
+            }
+            stack.extend(child_joints[c].iter().rev().copied());
+        }
+        if let Some(k) = frames.iter().position(|f| f.is_none()) {
+            let l = &self.links[k];
+            return Err(self.err(
+                l.line,
+                format!("link \"{}\"", l.name),
+                format!(
+                    "not connected to the root link \"{}\": its joints form a cycle",
+                    self.links[root].name
+                ),
+            ));
+        }
+        // Merge inertias into bodies.
+        let mut links = Vec::with_capacity(self.links.len());
+        for (k, l) in self.links.iter().enumerate() {
+            let (body, body_T_link) = frames[k].expect("all visited");
+            if let (Some(b), Some(inertia)) = (body, &l.inertia) {
+                let merged = bodies[b].inertia.add(&inertia.transformed(&body_T_link));
+                bodies[b].inertia = merged;
+            }
+            links.push(LinkFrame {
+                name: l.name.clone(),
+                body,
+                body_T_link,
+                mass: l.inertia.map_or(0.0, |i| i.mass),
+            });
+        }
+        fixed_joints.sort_by_key(|(k, _)| *k);
+        Ok(Robot {
+            name: self.name.clone(),
+            source: self.file.clone(),
+            root_link: self.links[root].name.clone(),
+            joints,
+            bodies,
+            base_children,
+            links,
+            fixed_joints: fixed_joints.into_iter().map(|(_, f)| f).collect(),
+        })
+    }
+}
+
+/// Checks a link's inertial values; `element` names it in messages.
+pub(crate) fn check_inertial(
+    file: &str,
+    line: u32,
+    element: &str,
+    mass: f64,
+    inertia: &Mat3,
+) -> Result<(), ModelError> {
+    if mass < 0.0 {
+        return Err(ModelError::invalid(
+            file,
+            line,
+            element,
+            format!("negative mass {mass}"),
+        ));
+    }
+    let sym = (inertia + inertia.transpose()) * 0.5;
+    let eig = sym.symmetric_eigenvalues();
+    let scale = eig.iter().fold(1e-12f64, |m, e| m.max(e.abs()));
+    if let Some(e) = eig.iter().find(|e| **e < -1e-9 * scale) {
+        return Err(ModelError::invalid(
+            file,
+            line,
+            element,
+            format!("inertia is not positive semi-definite (eigenvalue {e:.6e})"),
+        ));
+    }
+    Ok(())
+}

@@ -1,0 +1,330 @@
+//! Robot models: links, joints and frames of a fixed-base kinematic tree, read from URDF.
+//!
+//! A [`Robot`] is immutable once built. Its dynamics live on **bodies**: every movable joint `j`
+//! moves exactly one body, and body `i = j` (same index) is the child link of that joint with every
+//! link hanging from it through fixed joints merged into it (as Pinocchio does). Every URDF link
+//! stays queryable as a [`LinkFrame`]: the body it belongs to and its fixed pose on that body.
+//!
+//! Joints are numbered depth-first from the root, visiting a link's child joints in order of joint
+//! name — Pinocchio's (urdfdom's) order, so vectors `q, qd, qdd, tau` line up with Pinocchio's.
+//! A joint's parent index is always smaller than its own, so a loop over `0..n` is a forward
+//! (base-to-tip) pass and the reverse loop a backward pass.
+//!
+//! Joint `j` places its child body relative to its parent body by
+//! `parent_T_child(q) = parent_T_joint · exp([A_j] q_j)`, with the screw axis `A_j`
+//! ([`Joint::screw_axis`]) in the child frame: `[axis; 0]` for revolute joints, `[0; axis]` for
+//! prismatic joints (the axis passes through the child frame's origin, as in URDF).
+//!
+//! ```
+//! let robot = fgdyn_model::Robot::from_urdf_str(r#"
+//!   <robot name="pendulum">
+//!     <link name="base"/>
+//!     <link name="arm"><inertial><mass value="1"/><origin xyz="0 0 -1"/>
+//!       <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
+//!     <joint name="hinge" type="continuous"><parent link="base"/><child link="arm"/>
+//!       <axis xyz="0 1 0"/></joint>
+//!   </robot>"#, "pendulum.urdf").unwrap();
+//! assert_eq!(robot.dof(), 1);
+//! assert_eq!(robot.joints[0].name, "hinge");
+//! ```
+#![allow(non_snake_case)]
+
+mod build;
+mod error;
+mod urdf;
+
+pub use build::{RawJoint, RawJointKind, RawLink, RawModel};
+pub use error::{ModelError, QueryError};
+use fgdyn_spatial::{screw_exp, Inertia, Pose, Vec3, Vec6, Wrench};
+
+/// The kind of a movable joint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointKind {
+    /// Rotation about the axis, with limits.
+    Revolute,
+    /// Rotation about the axis, unlimited.
+    Continuous,
+    /// Translation along the axis.
+    Prismatic,
+}
+
+impl JointKind {
+    /// `true` for revolute and continuous joints.
+    pub fn is_revolute(self) -> bool {
+        !matches!(self, JointKind::Prismatic)
+    }
+    /// The URDF name.
+    pub fn name(self) -> &'static str {
+        match self {
+            JointKind::Revolute => "revolute",
+            JointKind::Continuous => "continuous",
+            JointKind::Prismatic => "prismatic",
+        }
+    }
+}
+
+/// URDF `<limit>`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    /// Lower position limit.
+    pub lower: f64,
+    /// Upper position limit.
+    pub upper: f64,
+    /// Maximum effort (0 means unactuated where the loop solvers care).
+    pub effort: f64,
+    /// Maximum velocity.
+    pub velocity: f64,
+}
+
+/// A movable joint; joint `j` moves body `j`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Joint {
+    /// URDF name.
+    pub name: String,
+    /// Revolute, continuous or prismatic.
+    pub kind: JointKind,
+    /// Unit axis in the child frame.
+    pub axis: Vec3,
+    /// Screw axis `A_j` in the child (body) frame, [angular; linear].
+    pub screw_axis: Vec6,
+    /// Parent body, `None` for the fixed base.
+    pub parent: Option<usize>,
+    /// Pose of the joint frame (= child body frame at q = 0) in the parent body frame
+    /// (for the base: in the root link frame, which is the world frame).
+    pub parent_T_joint: Pose,
+    /// URDF parent link name.
+    pub parent_link: String,
+    /// URDF child link name (the body's name).
+    pub child_link: String,
+    /// URDF limits, if given.
+    pub limits: Option<Limits>,
+}
+
+/// A rigid body of the dynamics: the child link of a movable joint plus every link merged into it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Body {
+    /// Name of the link that defines the body frame.
+    pub name: String,
+    /// Spatial inertia in the body frame (merged over fixed joints).
+    pub inertia: Inertia,
+    /// Child bodies (joint indices whose parent is this body), in joint order.
+    pub children: Vec<usize>,
+}
+
+/// Every URDF link, movable or merged: where its frame sits.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LinkFrame {
+    /// URDF name.
+    pub name: String,
+    /// The body it is part of, `None` if it is fixed to the world (the root and links fixed to it).
+    pub body: Option<usize>,
+    /// Pose of the link frame in the body frame (or in the world when `body` is `None`).
+    pub body_T_link: Pose,
+    /// Mass of this link alone (before merging).
+    pub mass: f64,
+}
+
+/// A fixed URDF joint, kept for `info`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FixedJoint {
+    /// URDF name.
+    pub name: String,
+    /// Parent link.
+    pub parent_link: String,
+    /// Child link.
+    pub child_link: String,
+}
+
+/// An immutable fixed-base robot.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Robot {
+    /// Robot name.
+    pub name: String,
+    /// The file it came from (for messages).
+    pub source: String,
+    /// Root link (fixed to the world).
+    pub root_link: String,
+    /// Movable joints in Pinocchio's depth-first order.
+    pub joints: Vec<Joint>,
+    /// Bodies, `bodies[i]` moved by `joints[i]`.
+    pub bodies: Vec<Body>,
+    /// Bodies attached directly to the base (joints with `parent == None`).
+    pub base_children: Vec<usize>,
+    /// Every URDF link frame, in file order.
+    pub links: Vec<LinkFrame>,
+    /// Fixed joints, in file order.
+    pub fixed_joints: Vec<FixedJoint>,
+}
+
+/// Where an external wrench is expressed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WrenchFrame {
+    /// About the link frame's origin, in the link's axes.
+    Link,
+    /// About the world origin, in world axes.
+    World,
+}
+
+impl Robot {
+    /// Reads a URDF file.
+    pub fn from_urdf_file(path: impl AsRef<std::path::Path>) -> Result<Robot, ModelError> {
+        let path = path.as_ref();
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+            file: file.clone(),
+            source,
+        })?;
+        Self::from_urdf_str(&text, &file)
+    }
+
+    /// Reads URDF text; `file` names it in error messages.
+    pub fn from_urdf_str(text: &str, file: &str) -> Result<Robot, ModelError> {
+        urdf::parse(text, file)?.build()
+    }
+
+    /// Number of degrees of freedom (movable joints).
+    pub fn dof(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// Total mass of the moving bodies (links fixed to the world excluded).
+    pub fn moving_mass(&self) -> f64 {
+        self.bodies.iter().map(|b| b.inertia.mass).sum()
+    }
+
+    /// Total mass of all links, including those fixed to the world.
+    pub fn total_mass(&self) -> f64 {
+        self.links.iter().map(|l| l.mass).sum()
+    }
+
+    /// Index of a movable joint by name.
+    pub fn joint_index(&self, name: &str) -> Result<usize, QueryError> {
+        self.joints
+            .iter()
+            .position(|j| j.name == name)
+            .ok_or_else(|| QueryError::UnknownJoint {
+                robot: self.name.clone(),
+                name: name.to_string(),
+            })
+    }
+
+    /// Index of a body by the name of its link.
+    pub fn body_index(&self, name: &str) -> Option<usize> {
+        self.bodies.iter().position(|b| b.name == name)
+    }
+
+    /// A link frame by name.
+    pub fn link(&self, name: &str) -> Result<&LinkFrame, QueryError> {
+        self.links
+            .iter()
+            .find(|l| l.name == name)
+            .ok_or_else(|| QueryError::UnknownLink {
+                robot: self.name.clone(),
+                name: name.to_string(),
+            })
+    }
+
+    /// Joint names in order.
+    pub fn joint_names(&self) -> Vec<&str> {
+        self.joints.iter().map(|j| j.name.as_str()).collect()
+    }
+
+    /// Checks that a vector has one finite entry per joint.
+    pub fn check_vector(&self, what: &str, v: &[f64]) -> Result<(), QueryError> {
+        if v.len() != self.dof() {
+            return Err(QueryError::Length {
+                what: what.to_string(),
+                got: v.len(),
+                expected: self.dof(),
+            });
+        }
+        for (j, x) in v.iter().enumerate() {
+            if !x.is_finite() {
+                return Err(QueryError::NotFinite {
+                    what: format!("{what}[{}] ({})", j, self.joints[j].name),
+                    value: *x,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// `parent_T_child(q_j) = parent_T_joint · exp([A_j] q_j)` of joint `j`.
+    #[inline]
+    pub fn joint_transform(&self, j: usize, q: f64) -> Pose {
+        let joint = &self.joints[j];
+        joint
+            .parent_T_joint
+            .compose(&screw_exp(&joint.screw_axis, q))
+    }
+
+    /// Forward kinematics: world pose of every body, `world_T_body[i]`.
+    pub fn forward_kinematics_into(&self, q: &[f64], world_T_body: &mut [Pose]) {
+        for j in 0..self.joints.len() {
+            let parent_T_child = self.joint_transform(j, q[j]);
+            world_T_body[j] = match self.joints[j].parent {
+                None => parent_T_child,
+                Some(p) => world_T_body[p].compose(&parent_T_child),
+            };
+        }
+    }
+
+    /// Forward kinematics: world pose of every body.
+    pub fn forward_kinematics(&self, q: &[f64]) -> Result<Vec<Pose>, QueryError> {
+        self.check_vector("q", q)?;
+        let mut out = vec![Pose::identity(); self.dof()];
+        self.forward_kinematics_into(q, &mut out);
+        Ok(out)
+    }
+
+    /// World pose of a link frame given the body poses.
+    pub fn link_pose(&self, link: &LinkFrame, world_T_body: &[Pose]) -> Pose {
+        match link.body {
+            None => link.body_T_link,
+            Some(b) => world_T_body[b].compose(&link.body_T_link),
+        }
+    }
+
+    /// World pose of every URDF link frame at `q`, in `links` order.
+    pub fn link_poses(&self, q: &[f64]) -> Result<Vec<(String, Pose)>, QueryError> {
+        let bodies = self.forward_kinematics(q)?;
+        Ok(self
+            .links
+            .iter()
+            .map(|l| (l.name.clone(), self.link_pose(l, &bodies)))
+            .collect())
+    }
+
+    /// Converts an external wrench applied by the environment to link `link` into the wrench on
+    /// its body, about the body frame origin in body axes. `None` when the link is fixed to the
+    /// world (the wrench then has no effect on the dynamics).
+    pub fn external_wrench_on_body(
+        &self,
+        link: &str,
+        frame: WrenchFrame,
+        wrench: &Wrench,
+        world_T_body: &[Pose],
+    ) -> Result<Option<(usize, Wrench)>, QueryError> {
+        let l = self.link(link)?;
+        let Some(b) = l.body else { return Ok(None) };
+        let in_body = match frame {
+            // F_body = Ad(link_T_body)ᵀ F_link, i.e. the link wrench moved to the body frame.
+            WrenchFrame::Link => l.body_T_link.act_wrench(wrench),
+            // F_body = Ad(world_T_body)ᵀ F_world.
+            WrenchFrame::World => world_T_body[b].transpose_act_wrench(wrench),
+        };
+        Ok(Some((b, in_body)))
+    }
+
+    /// The subtree of body `i` (itself and all descendants), in joint order.
+    pub fn subtree(&self, i: usize) -> Vec<usize> {
+        let mut out = vec![i];
+        let mut k = 0;
+        while k < out.len() {
+            out.extend(self.bodies[out[k]].children.iter().copied());
+            k += 1;
+        }
+        out.sort_unstable();
+        out
+    }
+}

@@ -1,0 +1,239 @@
+//! URDF reader (on roxmltree, so that every error can name the line and element).
+//!
+//! Read: `<link>` with `<inertial>` (`<origin xyz rpy>`, `<mass>`, `<inertia>`), `<joint>` of type
+//! revolute, continuous, prismatic or fixed with `<origin>`, `<axis>`, `<parent>`, `<child>`,
+//! `<limit>`. Ignored: `<visual>`, `<collision>`, meshes, `<transmission>`, `<gazebo>`,
+//! `<material>`, `<dynamics>`, `<mimic>`, `<safety_controller>`, `<calibration>`.
+
+use crate::build::{check_inertial, RawJoint, RawJointKind, RawLink, RawModel};
+use crate::{JointKind, Limits, ModelError};
+use fgdyn_spatial::{Inertia, Mat3, Pose, Vec3};
+use roxmltree::{Document, Node};
+
+pub(crate) struct Ctx<'a> {
+    pub file: &'a str,
+    pub doc: &'a Document<'a>,
+}
+
+impl Ctx<'_> {
+    pub fn line(&self, n: Node) -> u32 {
+        self.doc.text_pos_at(n.range().start).row
+    }
+    pub fn err(&self, n: Node, element: &str, problem: impl Into<String>) -> ModelError {
+        ModelError::invalid(self.file, self.line(n), element, problem)
+    }
+    /// A required attribute.
+    pub fn attr<'n>(
+        &self,
+        n: Node<'n, '_>,
+        element: &str,
+        name: &str,
+    ) -> Result<&'n str, ModelError> {
+        n.attribute(name).ok_or_else(|| {
+            self.err(
+                n,
+                element,
+                format!("<{}> has no \"{name}\" attribute", n.tag_name().name()),
+            )
+        })
+    }
+    /// A finite number.
+    pub fn number(
+        &self,
+        n: Node,
+        element: &str,
+        what: &str,
+        text: &str,
+    ) -> Result<f64, ModelError> {
+        let v: f64 = text
+            .trim()
+            .parse()
+            .map_err(|_| self.err(n, element, format!("{what}: \"{text}\" is not a number")))?;
+        if !v.is_finite() {
+            return Err(self.err(n, element, format!("{what}: {text} is not finite")));
+        }
+        Ok(v)
+    }
+    /// An optional numeric attribute.
+    pub fn num_attr(&self, n: Node, element: &str, name: &str) -> Result<Option<f64>, ModelError> {
+        match n.attribute(name) {
+            None => Ok(None),
+            Some(t) => {
+                let what = format!("<{} {name}>", n.tag_name().name());
+                self.number(n, element, &what, t).map(Some)
+            }
+        }
+    }
+    /// Three numbers separated by white space.
+    pub fn vec3(&self, n: Node, element: &str, what: &str, text: &str) -> Result<Vec3, ModelError> {
+        let parts: Vec<&str> = text.split_whitespace().collect();
+        if parts.len() != 3 {
+            return Err(self.err(
+                n,
+                element,
+                format!(
+                    "{what}: \"{text}\" must hold 3 numbers, it holds {}",
+                    parts.len()
+                ),
+            ));
+        }
+        let mut v = Vec3::zeros();
+        for (k, p) in parts.iter().enumerate() {
+            v[k] = self.number(n, element, what, p)?;
+        }
+        Ok(v)
+    }
+}
+
+fn child<'a, 'i>(n: Node<'a, 'i>, tag: &str) -> Option<Node<'a, 'i>> {
+    n.children()
+        .find(|c| c.is_element() && c.tag_name().name() == tag)
+}
+
+fn origin(ctx: &Ctx, n: Node, element: &str) -> Result<Pose, ModelError> {
+    let Some(o) = child(n, "origin") else {
+        return Ok(Pose::identity());
+    };
+    let xyz = match o.attribute("xyz") {
+        Some(t) => ctx.vec3(o, element, "<origin xyz>", t)?,
+        None => Vec3::zeros(),
+    };
+    let rpy = match o.attribute("rpy") {
+        Some(t) => ctx.vec3(o, element, "<origin rpy>", t)?,
+        None => Vec3::zeros(),
+    };
+    Ok(Pose::from_xyz_rpy(xyz, rpy))
+}
+
+fn inertial(ctx: &Ctx, link: Node, name: &str) -> Result<Option<Inertia>, ModelError> {
+    let Some(n) = child(link, "inertial") else {
+        return Ok(None);
+    };
+    let element = format!("link \"{name}\" <inertial>");
+    let link_T_com = origin(ctx, n, &element)?;
+    let mass_node = child(n, "mass").ok_or_else(|| ctx.err(n, &element, "has no <mass>"))?;
+    let mass = ctx.number(
+        mass_node,
+        &element,
+        "<mass value>",
+        ctx.attr(mass_node, &element, "value")?,
+    )?;
+    let inertia = match child(n, "inertia") {
+        None => Mat3::zeros(),
+        Some(i) => {
+            let get = |k: &str| -> Result<f64, ModelError> {
+                Ok(ctx.num_attr(i, &element, k)?.unwrap_or(0.0))
+            };
+            let (ixx, ixy, ixz) = (get("ixx")?, get("ixy")?, get("ixz")?);
+            let (iyy, iyz, izz) = (get("iyy")?, get("iyz")?, get("izz")?);
+            Mat3::new(ixx, ixy, ixz, ixy, iyy, iyz, ixz, iyz, izz)
+        }
+    };
+    check_inertial(ctx.file, ctx.line(n), &element, mass, &inertia)?;
+    Ok(Some(Inertia::from_inertial_frame(
+        mass,
+        &link_T_com,
+        &inertia,
+    )))
+}
+
+fn joint(ctx: &Ctx, n: Node) -> Result<RawJoint, ModelError> {
+    let name = ctx.attr(n, "<joint>", "name")?.to_string();
+    let element = format!("joint \"{name}\"");
+    let ty = ctx.attr(n, &element, "type")?;
+    let kind = match ty {
+        "revolute" => RawJointKind::Movable(JointKind::Revolute),
+        "continuous" => RawJointKind::Movable(JointKind::Continuous),
+        "prismatic" => RawJointKind::Movable(JointKind::Prismatic),
+        "fixed" => RawJointKind::Fixed,
+        "floating" | "planar" => {
+            return Err(ModelError::Unsupported {
+                file: ctx.file.to_string(),
+                line: ctx.line(n),
+                element,
+                problem: format!("joint type \"{ty}\" (fgdyn handles fixed-base trees of revolute, continuous, prismatic and fixed joints)"),
+            })
+        }
+        other => {
+            return Err(ctx.err(
+                n,
+                &element,
+                format!("unknown joint type \"{other}\" (expected revolute, continuous, prismatic, fixed, floating or planar)"),
+            ))
+        }
+    };
+    let link_of = |tag: &str| -> Result<String, ModelError> {
+        let c = child(n, tag).ok_or_else(|| ctx.err(n, &element, format!("has no <{tag}>")))?;
+        Ok(ctx.attr(c, &element, "link")?.to_string())
+    };
+    let parent = link_of("parent")?;
+    let child_link = link_of("child")?;
+    let parent_T_joint = origin(ctx, n, &element)?;
+    let axis = match child(n, "axis") {
+        Some(a) => ctx.vec3(a, &element, "<axis xyz>", ctx.attr(a, &element, "xyz")?)?,
+        None => Vec3::x(), // URDF's default axis
+    };
+    let limits = match child(n, "limit") {
+        None => None,
+        Some(l) => Some(Limits {
+            lower: ctx.num_attr(l, &element, "lower")?.unwrap_or(0.0),
+            upper: ctx.num_attr(l, &element, "upper")?.unwrap_or(0.0),
+            effort: ctx.num_attr(l, &element, "effort")?.unwrap_or(0.0),
+            velocity: ctx.num_attr(l, &element, "velocity")?.unwrap_or(0.0),
+        }),
+    };
+    if matches!(
+        kind,
+        RawJointKind::Movable(JointKind::Revolute | JointKind::Prismatic)
+    ) && limits.is_none()
+    {
+        return Err(ctx.err(n, &element, format!("a {ty} joint needs a <limit> element")));
+    }
+    Ok(RawJoint {
+        name,
+        line: ctx.line(n),
+        kind,
+        parent,
+        child: child_link,
+        parent_T_joint,
+        axis,
+        limits,
+    })
+}
+
+pub(crate) fn parse(text: &str, file: &str) -> Result<RawModel, ModelError> {
+    let doc = Document::parse(text).map_err(|e| ModelError::Xml {
+        file: file.to_string(),
+        message: e.to_string(),
+    })?;
+    let ctx = Ctx { file, doc: &doc };
+    let root = doc.root_element();
+    if root.tag_name().name() != "robot" {
+        return Err(ctx.err(
+            root,
+            &format!("<{}>", root.tag_name().name()),
+            "the root element of a URDF file must be <robot>",
+        ));
+    }
+    let mut model = RawModel {
+        name: root.attribute("name").unwrap_or("robot").to_string(),
+        file: file.to_string(),
+        ..Default::default()
+    };
+    for n in root.children().filter(|c| c.is_element()) {
+        match n.tag_name().name() {
+            "link" => {
+                let name = ctx.attr(n, "<link>", "name")?.to_string();
+                let inertia = inertial(&ctx, n, &name)?;
+                model.links.push(RawLink {
+                    line: ctx.line(n),
+                    name,
+                    inertia,
+                });
+            }
+            "joint" => model.joints.push(joint(&ctx, n)?),
+            _ => {}
+        }
+    }
+    Ok(model)
+}
