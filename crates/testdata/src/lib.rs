@@ -1,0 +1,126 @@
+//! Test-only loader for the external reference values in `../shared/reference` (computed by
+//! Pinocchio; see its README) and a tolerance check shared by every crate's tests.
+//! Never write our own outputs into these files.
+
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+/// The robots with reference cases.
+pub const ROBOTS: [&str; 5] = ["planar_rr", "puma560_std", "ur5", "panda", "talos_reduced"];
+
+/// `../shared/reference` seen from the workspace root.
+pub fn reference_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference")
+}
+
+/// The workspace's own `models/` folder.
+pub fn models_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../models")
+}
+
+/// Hybrid-dynamics reference values of one case.
+#[derive(Debug, Clone, Deserialize)]
+pub struct Hybrid {
+    /// Joints with known q̈.
+    pub acc_known_idx: Vec<usize>,
+    /// Joints with known τ.
+    pub torque_known_idx: Vec<usize>,
+    /// Complete q̈.
+    pub a_full: Vec<f64>,
+    /// Complete τ.
+    pub tau_full: Vec<f64>,
+}
+
+/// One reference case.
+#[derive(Debug, Clone, Deserialize)]
+pub struct Case {
+    /// Joint positions.
+    pub q: Vec<f64>,
+    /// Joint velocities.
+    pub v: Vec<f64>,
+    /// Joint accelerations (input of RNEA).
+    pub a: Vec<f64>,
+    /// Torques (input of ABA).
+    pub tau: Vec<f64>,
+    /// RNEA(q, v, a).
+    pub tau_rnea: Vec<f64>,
+    /// ABA(q, v, tau).
+    pub a_aba: Vec<f64>,
+    /// Joint-space inertia.
+    #[serde(rename = "M")]
+    pub mass_matrix: Vec<Vec<f64>>,
+    /// Bias forces.
+    pub h: Vec<f64>,
+    /// Gravity torques.
+    pub g: Vec<f64>,
+    /// Hybrid dynamics.
+    pub hybrid: Hybrid,
+    /// World pose (4x4) of every link frame.
+    pub link_poses_world: BTreeMap<String, Vec<Vec<f64>>>,
+}
+
+/// A reference file.
+#[derive(Debug, Clone, Deserialize)]
+pub struct Reference {
+    /// Model name.
+    pub model: String,
+    /// URDF path relative to the reference folder.
+    pub urdf: String,
+    /// Joint order of every vector.
+    pub joint_names: Vec<String>,
+    /// Gravity.
+    pub gravity: [f64; 3],
+    /// The cases.
+    pub cases: Vec<Case>,
+}
+
+impl Reference {
+    /// Loads `../shared/reference/{name}.json`.
+    pub fn load(name: &str) -> Reference {
+        let path = reference_dir().join(format!("{name}.json"));
+        let text = std::fs::read_to_string(&path)
+            .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+        serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    }
+    /// Absolute path of the URDF.
+    pub fn urdf_path(&self) -> PathBuf {
+        reference_dir().join(&self.urdf)
+    }
+}
+
+/// Largest error of `got` against `expected`, counting each entry's error as
+/// `min(abs, abs / |expected|)`-style: absolute for small values, relative for large ones
+/// (|expected| > 10). Returns the worst absolute-or-relative error.
+pub fn max_error(got: &[f64], expected: &[f64]) -> f64 {
+    assert_eq!(got.len(), expected.len(), "length mismatch");
+    got.iter()
+        .zip(expected)
+        .map(|(g, e)| {
+            let abs = (g - e).abs();
+            if e.abs() > 10.0 {
+                abs / e.abs()
+            } else {
+                abs
+            }
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Asserts `max_error(got, expected) <= 1e-9` (absolute; relative 1e-10 would be stricter for
+/// values above 10, so large values must agree to 1e-10 relative).
+pub fn assert_close(what: &str, got: &[f64], expected: &[f64]) -> f64 {
+    assert_eq!(got.len(), expected.len(), "{what}: length mismatch");
+    let mut worst = 0.0f64;
+    for (k, (g, e)) in got.iter().zip(expected).enumerate() {
+        let abs = (g - e).abs();
+        let ok = if e.abs() > 10.0 {
+            abs / e.abs() <= 1e-10
+        } else {
+            abs <= 1e-9
+        };
+        assert!(ok, "{what}[{k}]: got {g}, expected {e} (error {abs:.3e})");
+        worst = worst.max(if e.abs() > 10.0 { abs / e.abs() } else { abs });
+    }
+    worst
+}
