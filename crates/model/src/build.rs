@@ -226,6 +226,16 @@ impl RawModel {
             let (body, body_T_link) = frames[k].expect("all visited");
             if let (Some(b), Some(inertia)) = (body, &l.inertia) {
                 let merged = bodies[b].inertia.add(&inertia.transformed(&body_T_link));
+                if !merged.matrix().iter().all(|x| x.is_finite()) {
+                    return Err(self.err(
+                        l.line,
+                        format!("link \"{}\" <inertial>", l.name),
+                        format!(
+                            "merged into body \"{}\", the inertia is not finite (numbers too large)",
+                            bodies[b].name
+                        ),
+                    ));
+                }
                 bodies[b].inertia = merged;
             }
             links.push(LinkFrame {
@@ -265,15 +275,21 @@ pub(crate) fn check_inertial(
             format!("negative mass {mass}"),
         ));
     }
-    let sym = (inertia + inertia.transpose()) * 0.5;
+    // Normalised by the largest entry so that huge (finite) values cannot overflow to inf/NaN,
+    // which would make the eigenvalue test pass silently.
+    let norm = inertia.amax().max(f64::MIN_POSITIVE);
+    let sym = (inertia / norm + inertia.transpose() / norm) * 0.5;
     let eig = sym.symmetric_eigenvalues();
     let scale = eig.iter().fold(1e-12f64, |m, e| m.max(e.abs()));
-    if let Some(e) = eig.iter().find(|e| **e < -1e-9 * scale) {
+    if let Some(e) = eig.iter().find(|e| e.is_nan() || **e < -1e-9 * scale) {
         return Err(ModelError::invalid(
             file,
             line,
             element,
-            format!("inertia is not positive semi-definite (eigenvalue {e:.6e})"),
+            format!(
+                "inertia is not positive semi-definite (eigenvalue {:.6e})",
+                e * norm
+            ),
         ));
     }
     Ok(())

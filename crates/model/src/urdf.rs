@@ -235,5 +235,8 @@ pub(crate) fn parse(text: &str, file: &str) -> Result<RawModel, ModelError> {
             _ => {}
         }
     }
+    if model.links.is_empty() {
+        return Err(ctx.err(root, &format!("robot \"{}\"", model.name), "has no links"));
+    }
     Ok(model)
 }
