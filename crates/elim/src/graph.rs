@@ -1,0 +1,308 @@
+//! The factor graph: block variables, linear factors and the flat value arena.
+
+use crate::ElimError;
+use std::ops::Range;
+
+/// Index of a variable in its [`Graph`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct VarId(pub usize);
+
+/// Index of a factor in its [`Graph`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct FactorId(pub usize);
+
+/// Whether a factor's rows are exact constraints or least-squares residuals.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum FactorKind {
+    /// `Σ A_k x_k = b` holds exactly. Never turned into a large-weight penalty.
+    Hard,
+    /// `‖Σ A_k x_k − b‖²` is minimised (subject to all hard rows). Weights are folded into
+    /// the rows by the caller (rows multiplied by the square root of their weight).
+    Soft,
+}
+
+/// Structure of one block `A_k`, known when the graph is built.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum BlockKind {
+    /// General `rows × dim` block, values supplied by the caller.
+    Dense,
+    /// The identity (square blocks only). Prefilled by [`Graph::new_values`].
+    Identity,
+    /// Minus the identity (square blocks only). Prefilled by [`Graph::new_values`].
+    NegIdentity,
+}
+
+impl BlockKind {
+    /// `Some(±1.0)` for the identity kinds.
+    pub fn sign(self) -> Option<f64> {
+        match self {
+            BlockKind::Dense => None,
+            BlockKind::Identity => Some(1.0),
+            BlockKind::NegIdentity => Some(-1.0),
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+pub(crate) struct Variable {
+    pub(crate) name: String,
+    pub(crate) dim: usize,
+    pub(crate) offset: usize,
+}
+
+#[derive(Debug, Clone)]
+pub(crate) struct Block {
+    pub(crate) var: VarId,
+    pub(crate) kind: BlockKind,
+}
+
+#[derive(Debug, Clone)]
+pub(crate) struct Factor {
+    pub(crate) kind: FactorKind,
+    pub(crate) rows: usize,
+    pub(crate) blocks: Vec<Block>,
+    /// Offset of the factor's contiguous column-major `rows × (Σ dims + 1)` matrix
+    /// `[A_1 | A_2 | … | b]` in the value arena.
+    pub(crate) offset: usize,
+}
+
+impl Factor {
+    pub(crate) fn cols(&self, g: &Graph) -> usize {
+        self.blocks.iter().map(|b| g.vars[b.var.0].dim).sum()
+    }
+}
+
+/// A linear factor graph: block variables and factors `Σ_k A_k x_k = b`.
+///
+/// The graph holds structure only. Numeric values live in a flat `Vec<f64>` (from
+/// [`Graph::new_values`]) that the caller refills before every solve; factor `f` occupies a
+/// contiguous column-major `rows × (Σ dims + 1)` matrix `[A_1 | … | A_n | b]`, so block `k` is
+/// [`Graph::block_range`] (column-major `rows × dim`) and the right-hand side is
+/// [`Graph::rhs_range`].
+///
+/// ```
+/// use fgdyn_elim::{BlockKind, FactorKind, Graph};
+/// let mut g = Graph::new();
+/// let x = g.add_variable("x", 2);
+/// let y = g.add_variable("y", 2);
+/// // x = [1, 2]
+/// let fx = g.add_factor(FactorKind::Hard, 2, &[(x, BlockKind::Identity)]).unwrap();
+/// // y - A x = 0
+/// let fy = g
+///     .add_factor(FactorKind::Hard, 2, &[(y, BlockKind::Identity), (x, BlockKind::Dense)])
+///     .unwrap();
+/// let mut values = g.new_values();
+/// values[g.rhs_range(fx)].copy_from_slice(&[1.0, 2.0]);
+/// // A = [[2, 0], [0, 3]] stored column-major; the block holds -A.
+/// values[g.block_range(fy, 1)].copy_from_slice(&[-2.0, 0.0, 0.0, -3.0]);
+/// assert_eq!(g.values_len(), 6 + 10);
+/// # let _ = values;
+/// ```
+#[derive(Debug, Clone, Default)]
+pub struct Graph {
+    pub(crate) vars: Vec<Variable>,
+    pub(crate) factors: Vec<Factor>,
+    values_len: usize,
+    solution_len: usize,
+}
+
+impl Graph {
+    /// An empty graph.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds a variable of dimension `dim`. Names should be unique and `dim ≥ 1`; violations are
+    /// reported by [`Graph::validate`] (called by orderings and [`crate::Plan::new`]).
+    pub fn add_variable(&mut self, name: impl Into<String>, dim: usize) -> VarId {
+        let id = VarId(self.vars.len());
+        self.vars.push(Variable {
+            name: name.into(),
+            dim,
+            offset: self.solution_len,
+        });
+        self.solution_len += dim;
+        id
+    }
+
+    /// Adds a factor of `rows` equations `Σ_k A_k x_k = b` over the given variables.
+    ///
+    /// Errors on `rows == 0`, no blocks, unknown or repeated variables and identity blocks that
+    /// are not square (`rows != dim`).
+    pub fn add_factor(
+        &mut self,
+        kind: FactorKind,
+        rows: usize,
+        blocks: &[(VarId, BlockKind)],
+    ) -> Result<FactorId, ElimError> {
+        if rows == 0 {
+            return Err(ElimError::InvalidFactor("factor with zero rows".into()));
+        }
+        if blocks.is_empty() {
+            return Err(ElimError::InvalidFactor("factor without variables".into()));
+        }
+        let mut cols = 0;
+        for (i, &(v, bk)) in blocks.iter().enumerate() {
+            let var = self.vars.get(v.0).ok_or(ElimError::UnknownVariable(v.0))?;
+            if blocks[..i].iter().any(|&(w, _)| w == v) {
+                return Err(ElimError::InvalidFactor(format!(
+                    "variable {:?} appears twice in one factor",
+                    var.name
+                )));
+            }
+            if bk != BlockKind::Dense && var.dim != rows {
+                return Err(ElimError::InvalidFactor(format!(
+                    "identity block on {:?} (dim {}) in a factor with {} rows",
+                    var.name, var.dim, rows
+                )));
+            }
+            cols += var.dim;
+        }
+        let id = FactorId(self.factors.len());
+        self.factors.push(Factor {
+            kind,
+            rows,
+            blocks: blocks
+                .iter()
+                .map(|&(var, kind)| Block { var, kind })
+                .collect(),
+            offset: self.values_len,
+        });
+        self.values_len += rows * (cols + 1);
+        Ok(id)
+    }
+
+    /// Checks variable names are unique and dimensions positive.
+    pub fn validate(&self) -> Result<(), ElimError> {
+        let mut names: Vec<(&str, usize)> = self
+            .vars
+            .iter()
+            .enumerate()
+            .map(|(i, v)| (v.name.as_str(), i))
+            .collect();
+        names.sort_unstable();
+        for w in names.windows(2) {
+            if w[0].0 == w[1].0 {
+                return Err(ElimError::InvalidVariable {
+                    name: w[0].0.to_string(),
+                    reason: "duplicate name".into(),
+                });
+            }
+        }
+        if let Some(v) = self.vars.iter().find(|v| v.dim == 0) {
+            return Err(ElimError::InvalidVariable {
+                name: v.name.clone(),
+                reason: "dimension 0".into(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Number of variables.
+    pub fn num_variables(&self) -> usize {
+        self.vars.len()
+    }
+    /// Number of factors.
+    pub fn num_factors(&self) -> usize {
+        self.factors.len()
+    }
+    /// Length of the value arena.
+    pub fn values_len(&self) -> usize {
+        self.values_len
+    }
+    /// Length of the flat solution vector (sum of variable dimensions).
+    pub fn solution_len(&self) -> usize {
+        self.solution_len
+    }
+    /// A zeroed value arena with the identity blocks prefilled.
+    pub fn new_values(&self) -> Vec<f64> {
+        let mut v = vec![0.0; self.values_len];
+        self.prefill_identities(&mut v);
+        v
+    }
+    /// Writes the identity / negative identity blocks into `values` (no allocation).
+    pub fn prefill_identities(&self, values: &mut [f64]) {
+        for (fi, f) in self.factors.iter().enumerate() {
+            for (k, b) in f.blocks.iter().enumerate() {
+                if let Some(s) = b.kind.sign() {
+                    let r = self.block_range(FactorId(fi), k);
+                    let blk = &mut values[r];
+                    blk.fill(0.0);
+                    for i in 0..f.rows {
+                        blk[i * f.rows + i] = s;
+                    }
+                }
+            }
+        }
+    }
+    /// Range of block `k` (in the order given to [`Graph::add_factor`]) of factor `f` in the
+    /// value arena: a column-major `rows × dim` matrix. Panics on an invalid `f` or `k`.
+    pub fn block_range(&self, f: FactorId, k: usize) -> Range<usize> {
+        let fac = &self.factors[f.0];
+        let before: usize = fac.blocks[..k].iter().map(|b| self.vars[b.var.0].dim).sum();
+        let start = fac.offset + fac.rows * before;
+        start..start + fac.rows * self.vars[fac.blocks[k].var.0].dim
+    }
+    /// Range of the right-hand side `b` of factor `f` in the value arena.
+    pub fn rhs_range(&self, f: FactorId) -> Range<usize> {
+        let fac = &self.factors[f.0];
+        let start = fac.offset + fac.rows * fac.cols(self);
+        start..start + fac.rows
+    }
+    /// The variable called `name`.
+    pub fn var(&self, name: &str) -> Option<VarId> {
+        self.vars.iter().position(|v| v.name == name).map(VarId)
+    }
+    /// The name of `v`. Panics on an invalid id.
+    pub fn var_name(&self, v: VarId) -> &str {
+        &self.vars[v.0].name
+    }
+    /// The dimension of `v`. Panics on an invalid id.
+    pub fn var_dim(&self, v: VarId) -> usize {
+        self.vars[v.0].dim
+    }
+    /// Offset of `v` in the flat solution vector. Panics on an invalid id.
+    pub fn var_offset(&self, v: VarId) -> usize {
+        self.vars[v.0].offset
+    }
+    /// Kind of factor `f`.
+    pub fn factor_kind(&self, f: FactorId) -> FactorKind {
+        self.factors[f.0].kind
+    }
+    /// Number of rows of factor `f`.
+    pub fn factor_rows(&self, f: FactorId) -> usize {
+        self.factors[f.0].rows
+    }
+    /// Variables and block kinds of factor `f`, in the order given.
+    pub fn factor_blocks(&self, f: FactorId) -> impl Iterator<Item = (VarId, BlockKind)> + '_ {
+        self.factors[f.0].blocks.iter().map(|b| (b.var, b.kind))
+    }
+    /// For each variable, the factors touching it (sorted).
+    pub(crate) fn var_factors(&self) -> Vec<Vec<usize>> {
+        let mut vf = vec![Vec::new(); self.vars.len()];
+        for (fi, f) in self.factors.iter().enumerate() {
+            for b in &f.blocks {
+                vf[b.var.0].push(fi);
+            }
+        }
+        vf
+    }
+    /// Sorted neighbour lists of the variable adjacency graph (variables sharing a factor).
+    pub(crate) fn adjacency(&self) -> Vec<Vec<usize>> {
+        let mut adj = vec![Vec::new(); self.vars.len()];
+        for f in &self.factors {
+            for a in &f.blocks {
+                for b in &f.blocks {
+                    if a.var != b.var {
+                        adj[a.var.0].push(b.var.0);
+                    }
+                }
+            }
+        }
+        for l in &mut adj {
+            l.sort_unstable();
+            l.dedup();
+        }
+        adj
+    }
+}

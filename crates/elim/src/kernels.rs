@@ -1,0 +1,330 @@
+//! Small dense kernels on column-major matrices stored inside one flat arena.
+//!
+//! Every matrix is addressed by `(offset, leading dimension)` inside the same `&mut [f64]`, so
+//! the numeric phase can work on one preallocated buffer without borrowing gymnastics. All
+//! loops are column-oriented (the inner loop runs down a column).
+
+/// `a[off + i + j·ld]`.
+#[inline(always)]
+pub(crate) fn at(off: usize, ld: usize, i: usize, j: usize) -> usize {
+    off + i + j * ld
+}
+
+/// Frobenius norm of the `nr × nc` block at `(row0, col0)`.
+pub(crate) fn frob(
+    a: &[f64],
+    off: usize,
+    ld: usize,
+    row0: usize,
+    nr: usize,
+    col0: usize,
+    nc: usize,
+) -> f64 {
+    let mut s = 0.0;
+    for j in col0..col0 + nc {
+        let c = at(off, ld, row0, j);
+        for v in &a[c..c + nr] {
+            s += v * v;
+        }
+    }
+    s.sqrt()
+}
+
+/// Householder QR of the `nr × nfact` block at `(row0, col0)`, the reflections applied to
+/// columns `col0 .. col_end` of rows `row0 .. row0 + nr`. Leaves `R` in the top `nfact` rows
+/// and exact zeros below it. Requires `nr ≥ nfact`. Returns the smallest `|R_jj|`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn householder_qr(
+    a: &mut [f64],
+    off: usize,
+    ld: usize,
+    row0: usize,
+    nr: usize,
+    col0: usize,
+    nfact: usize,
+    col_end: usize,
+) -> f64 {
+    let mut min_diag = f64::INFINITY;
+    for j in 0..nfact {
+        let c = col0 + j;
+        let p = row0 + j;
+        let len = nr - j;
+        let cs = at(off, ld, p, c);
+        let norm_sq: f64 = a[cs..cs + len].iter().map(|v| v * v).sum();
+        let norm = norm_sq.sqrt();
+        if norm == 0.0 {
+            min_diag = 0.0;
+            continue;
+        }
+        let x0 = a[cs];
+        let alpha = if x0 >= 0.0 { -norm } else { norm };
+        let v0 = x0 - alpha;
+        let vnorm_sq = norm_sq - x0 * x0 + v0 * v0;
+        a[cs] = v0;
+        if vnorm_sq > 0.0 {
+            let beta = 2.0 / vnorm_sq;
+            for k in c + 1..col_end {
+                let ks = at(off, ld, p, k);
+                let mut s = 0.0;
+                for t in 0..len {
+                    s += a[cs + t] * a[ks + t];
+                }
+                let f = beta * s;
+                if f != 0.0 {
+                    for t in 0..len {
+                        a[ks + t] -= f * a[cs + t];
+                    }
+                }
+            }
+        }
+        a[cs] = alpha;
+        for v in &mut a[cs + 1..cs + len] {
+            *v = 0.0;
+        }
+        min_diag = min_diag.min(alpha.abs());
+    }
+    min_diag
+}
+
+/// Solves `R G = B` for `G` where `R` is the upper-triangular `d × d` block of the source
+/// matrix at `(row0, col0)` and `B` its `d × nb` block at `(row0, bcol0)`. `G` is written to
+/// the column-major `d × nb` matrix at `(goff, gld)` starting at row `grow0`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn upper_solve(
+    a: &mut [f64],
+    off: usize,
+    ld: usize,
+    row0: usize,
+    col0: usize,
+    d: usize,
+    bcol0: usize,
+    nb: usize,
+    goff: usize,
+    gld: usize,
+    grow0: usize,
+) {
+    for k in 0..nb {
+        let gs = at(goff, gld, grow0, k);
+        let bs = at(off, ld, row0, bcol0 + k);
+        for i in 0..d {
+            a[gs + i] = a[bs + i];
+        }
+        for i in (0..d).rev() {
+            let gi = a[gs + i] / a[at(off, ld, row0 + i, col0 + i)];
+            a[gs + i] = gi;
+            if gi != 0.0 {
+                let rc = at(off, ld, row0, col0 + i);
+                for t in 0..i {
+                    a[gs + t] -= a[rc + t] * gi;
+                }
+            }
+        }
+    }
+}
+
+/// Solves `L G = B` for `G` where `L` is the lower-triangular `n × n` block at `(row0, col0)`
+/// and `B` the `n × nb` block at `(row0, bcol0)`; `G` goes to `(goff, gld)` from row `grow0`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn lower_solve(
+    a: &mut [f64],
+    off: usize,
+    ld: usize,
+    row0: usize,
+    col0: usize,
+    n: usize,
+    bcol0: usize,
+    nb: usize,
+    goff: usize,
+    gld: usize,
+    grow0: usize,
+) {
+    for k in 0..nb {
+        let gs = at(goff, gld, grow0, k);
+        let bs = at(off, ld, row0, bcol0 + k);
+        for i in 0..n {
+            a[gs + i] = a[bs + i];
+        }
+        for i in 0..n {
+            let gi = a[gs + i] / a[at(off, ld, row0 + i, col0 + i)];
+            a[gs + i] = gi;
+            if gi != 0.0 {
+                let lc = at(off, ld, row0, col0 + i);
+                for t in i + 1..n {
+                    a[gs + t] -= a[lc + t] * gi;
+                }
+            }
+        }
+    }
+}
+
+/// `C[:, ccol0 + k] −= A[:, acol0 .. acol0 + kdim] · G[:, k]` for `k < nb`, on `nr` rows:
+/// `C` at `(coff, cld, crow0)`, `A` at `(aoff, ald, arow0)`, `G` the `kdim × nb` matrix at
+/// `(goff, gld)`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn gemm_sub(
+    a: &mut [f64],
+    nr: usize,
+    kdim: usize,
+    nb: usize,
+    (coff, cld, crow0, ccol0): (usize, usize, usize, usize),
+    (aoff, ald, arow0, acol0): (usize, usize, usize, usize),
+    (goff, gld): (usize, usize),
+) {
+    for k in 0..nb {
+        let cs = at(coff, cld, crow0, ccol0 + k);
+        for t in 0..kdim {
+            let g = a[at(goff, gld, t, k)];
+            if g != 0.0 {
+                let as_ = at(aoff, ald, arow0, acol0 + t);
+                for i in 0..nr {
+                    a[cs + i] -= a[as_ + i] * g;
+                }
+            }
+        }
+    }
+}
+
+/// LU with partial pivoting of the `d × d` block at `(0, 0)` of the matrix `(off, ld)`, the
+/// row operations applied to all `ncols` columns of the top `d` rows (so the columns after `d`
+/// become `L⁻¹ P B`). Returns `false` if a pivot is `≤ tol × max|block|`.
+pub(crate) fn lu_in_place(
+    a: &mut [f64],
+    off: usize,
+    ld: usize,
+    d: usize,
+    ncols: usize,
+    tol: f64,
+) -> bool {
+    let mut scale: f64 = 0.0;
+    for j in 0..d {
+        for i in 0..d {
+            scale = scale.max(a[at(off, ld, i, j)].abs());
+        }
+    }
+    let thresh = tol * scale;
+    if scale == 0.0 {
+        return false;
+    }
+    for k in 0..d {
+        let mut p = k;
+        let mut best = a[at(off, ld, k, k)].abs();
+        for i in k + 1..d {
+            let v = a[at(off, ld, i, k)].abs();
+            if v > best {
+                best = v;
+                p = i;
+            }
+        }
+        if best <= thresh {
+            return false;
+        }
+        if p != k {
+            for j in 0..ncols {
+                a.swap(at(off, ld, k, j), at(off, ld, p, j));
+            }
+        }
+        let piv = a[at(off, ld, k, k)];
+        for i in k + 1..d {
+            let l = a[at(off, ld, i, k)] / piv;
+            a[at(off, ld, i, k)] = 0.0;
+            if l != 0.0 {
+                for j in k + 1..ncols {
+                    a[at(off, ld, i, j)] -= l * a[at(off, ld, k, j)];
+                }
+            }
+        }
+    }
+    true
+}
+
+/// LQ step of the null-space method: Householder reflections from the right that make the
+/// first `nh` rows of the `x`-columns `0 .. d` lower triangular, applied to rows
+/// `0 .. nrows`. Reflector `k` is stored at `voff + k·d` (entries `k .. d`) and its `β` at
+/// `boff + k`. Returns the smallest `|L_kk|`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn lq_right(
+    a: &mut [f64],
+    off: usize,
+    ld: usize,
+    nh: usize,
+    nrows: usize,
+    d: usize,
+    voff: usize,
+    boff: usize,
+) -> f64 {
+    let mut min_diag = f64::INFINITY;
+    for k in 0..nh {
+        let len = d - k;
+        let vs = voff + k * d + k;
+        let mut norm_sq = 0.0;
+        for t in 0..len {
+            let h = a[at(off, ld, k, k + t)];
+            a[vs + t] = h;
+            norm_sq += h * h;
+        }
+        let norm: f64 = norm_sq.sqrt();
+        if norm == 0.0 {
+            a[boff + k] = 0.0;
+            min_diag = 0.0;
+            continue;
+        }
+        let x0 = a[vs];
+        let alpha = if x0 >= 0.0 { -norm } else { norm };
+        let v0 = x0 - alpha;
+        a[vs] = v0;
+        let vnorm_sq = norm_sq - x0 * x0 + v0 * v0;
+        let beta = if vnorm_sq > 0.0 { 2.0 / vnorm_sq } else { 0.0 };
+        a[boff + k] = beta;
+        for i in k + 1..nrows {
+            let mut s = 0.0;
+            for t in 0..len {
+                s += a[at(off, ld, i, k + t)] * a[vs + t];
+            }
+            let f = beta * s;
+            if f != 0.0 {
+                for t in 0..len {
+                    let v = a[vs + t];
+                    a[at(off, ld, i, k + t)] -= f * v;
+                }
+            }
+        }
+        a[at(off, ld, k, k)] = alpha;
+        for t in 1..len {
+            a[at(off, ld, k, k + t)] = 0.0;
+        }
+        min_diag = min_diag.min(alpha.abs());
+    }
+    min_diag
+}
+
+/// Applies `Q = H_0 ⋯ H_{nh−1}` (reflectors from [`lq_right`]) to the `d × nb` matrix at
+/// `(goff, d)`: `G ← Q G`.
+pub(crate) fn apply_q(
+    a: &mut [f64],
+    goff: usize,
+    d: usize,
+    nb: usize,
+    nh: usize,
+    voff: usize,
+    boff: usize,
+) {
+    for j in 0..nb {
+        let gs = goff + j * d;
+        for k in (0..nh).rev() {
+            let beta = a[boff + k];
+            if beta == 0.0 {
+                continue;
+            }
+            let vs = voff + k * d + k;
+            let mut s = 0.0;
+            for t in 0..d - k {
+                s += a[vs + t] * a[gs + k + t];
+            }
+            let f = beta * s;
+            for t in 0..d - k {
+                let v = a[vs + t];
+                a[gs + k + t] -= f * v;
+            }
+        }
+    }
+}

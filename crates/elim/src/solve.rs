@@ -1,0 +1,325 @@
+//! Numeric elimination: executes a [`Plan`] on a value arena.
+
+use crate::graph::FactorKind;
+use crate::kernels::{
+    apply_q, at, frob, gemm_sub, householder_qr, lower_solve, lq_right, lu_in_place, upper_solve,
+};
+use crate::plan::{DenseStep, NumStep, Plan};
+use crate::ElimError;
+
+/// Relative tolerance of the rank checks on `R`'s diagonal.
+pub const RANK_TOL: f64 = 1e-10;
+/// Relative pivot tolerance of the dense LU pivot (below it the step falls back to QR).
+pub const LU_PIVOT_TOL: f64 = 1e-12;
+
+/// Preallocated numeric storage of one [`Plan`]: a copy of the values, every intermediate
+/// factor, every conditional and the dense scratch, in one flat arena.
+#[derive(Debug, Clone)]
+pub struct Workspace {
+    arena: Vec<f64>,
+    lu_fallbacks: usize,
+    soft_residual_sq: f64,
+}
+
+impl Workspace {
+    /// How many dense LU pivots of the last solve were singular and fell back to QR.
+    pub fn lu_fallbacks(&self) -> usize {
+        self.lu_fallbacks
+    }
+    /// Squared norm of the soft leftover rows of the last solve (the least-squares residual
+    /// that no variable can reduce).
+    pub fn soft_residual_sq(&self) -> f64 {
+        self.soft_residual_sq
+    }
+}
+
+impl Plan {
+    /// A workspace for this plan; everything [`Plan::solve_into`] needs.
+    pub fn new_workspace(&self) -> Workspace {
+        Workspace {
+            arena: vec![0.0; self.arena_len],
+            lu_fallbacks: 0,
+            soft_residual_sq: 0.0,
+        }
+    }
+
+    fn names_of(&self, step: usize) -> Vec<String> {
+        let c = &self.conditionals[step];
+        std::iter::once(c.frontal)
+            .chain(c.parents.iter().copied())
+            .map(|v| self.var_names[v.0].clone())
+            .collect()
+    }
+
+    /// Solves the graph for the values in `values` (from [`crate::Graph::new_values`], refilled
+    /// by the caller), writing the flat solution (see [`crate::Graph::var_offset`]).
+    ///
+    /// Hard rows hold exactly; soft rows are minimised in the least-squares sense subject to
+    /// them. Allocates nothing.
+    pub fn solve_into(
+        &self,
+        values: &[f64],
+        ws: &mut Workspace,
+        solution: &mut [f64],
+    ) -> Result<(), ElimError> {
+        let check = |what, expected, got| {
+            if expected == got {
+                Ok(())
+            } else {
+                Err(ElimError::SizeMismatch {
+                    what,
+                    expected,
+                    got,
+                })
+            }
+        };
+        check("values", self.values_len, values.len())?;
+        check("solution", self.solution_len, solution.len())?;
+        check("workspace", self.arena_len, ws.arena.len())?;
+        ws.lu_fallbacks = 0;
+        ws.soft_residual_sq = 0.0;
+        let a = &mut ws.arena[..];
+        a[..values.len()].copy_from_slice(values);
+        for (k, step) in self.steps.iter().enumerate() {
+            let cond = &self.conditionals[k];
+            let d = cond.dim;
+            let goff = cond.offset;
+            match &step.num {
+                NumStep::Subst {
+                    sign,
+                    pivot,
+                    gcopy,
+                    targets,
+                } => {
+                    let pf = &self.factors[*pivot];
+                    for &(sc, gc) in gcopy {
+                        let s = at(pf.offset, pf.rows, 0, sc);
+                        let g = goff + gc * d;
+                        for i in 0..d {
+                            a[g + i] = sign * a[s + i];
+                        }
+                    }
+                    for t in targets {
+                        let sf = &self.factors[t.src];
+                        let df = &self.factors[t.dst];
+                        let r = sf.rows;
+                        a[df.offset..df.offset + r * (df.cols + 1)].fill(0.0);
+                        for &(sc, dc) in &t.copies {
+                            let s = at(sf.offset, r, 0, sc);
+                            let dd = at(df.offset, r, 0, dc);
+                            a.copy_within(s..s + r, dd);
+                        }
+                        match t.ax {
+                            Some(s) => {
+                                for &(gc, dc) in &t.updates {
+                                    let g = goff + gc * d;
+                                    let dd = at(df.offset, r, 0, dc);
+                                    for i in 0..r {
+                                        a[dd + i] -= s * a[g + i];
+                                    }
+                                }
+                            }
+                            None => {
+                                for &(gc, dc) in &t.updates {
+                                    gemm_sub(
+                                        a,
+                                        r,
+                                        d,
+                                        1,
+                                        (df.offset, r, 0, dc),
+                                        (sf.offset, r, 0, t.xcol),
+                                        (goff + gc * d, d),
+                                    );
+                                }
+                            }
+                        }
+                    }
+                }
+                NumStep::Dense(ds) => {
+                    self.dense_step(a, ds, d, goff, &mut ws.lu_fallbacks)
+                        .map_err(|()| ElimError::RankDeficient {
+                            variables: self.names_of(k),
+                        })?;
+                }
+            }
+        }
+        // Back-substitution in reverse elimination order: parents are eliminated later, hence
+        // already solved.
+        for c in self.conditionals.iter().rev() {
+            let d = c.dim;
+            let fo = c.frontal_offset;
+            let gc = c.offset + c.parent_cols.len() * d;
+            solution[fo..fo + d].copy_from_slice(&a[gc..gc + d]);
+            for (j, &pc) in c.parent_cols.iter().enumerate() {
+                let s = solution[pc];
+                if s != 0.0 {
+                    let g = c.offset + j * d;
+                    for i in 0..d {
+                        solution[fo + i] -= a[g + i] * s;
+                    }
+                }
+            }
+        }
+        // Leftover rows: soft ones are the residual, hard ones must vanish.
+        let mut tol = None;
+        for &f in &self.leftovers {
+            let fi = &self.factors[f];
+            let rhs = &a[fi.offset..fi.offset + fi.rows];
+            let norm_sq: f64 = rhs.iter().map(|v| v * v).sum();
+            match fi.kind {
+                FactorKind::Soft => ws.soft_residual_sq += norm_sq,
+                FactorKind::Hard => {
+                    let tol = *tol.get_or_insert_with(|| {
+                        let mv = values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                        let ms = solution.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                        self.consistency_tol * (1.0 + mv) * (1.0 + ms)
+                    });
+                    let residual = norm_sq.sqrt();
+                    if !(residual <= tol) {
+                        return Err(ElimError::Inconsistent {
+                            variables: fi
+                                .sources
+                                .iter()
+                                .map(|v| self.var_names[v.0].clone())
+                                .collect(),
+                            residual,
+                        });
+                    }
+                }
+            }
+        }
+        if solution.iter().any(|v| !v.is_finite()) {
+            let mut bad = Vec::new();
+            for c in &self.conditionals {
+                let x = &solution[c.frontal_offset..c.frontal_offset + c.dim];
+                if x.iter().any(|v| !v.is_finite()) {
+                    bad.push(self.var_names[c.frontal.0].clone());
+                }
+            }
+            return Err(ElimError::NonFinite { variables: bad });
+        }
+        Ok(())
+    }
+
+    /// Convenience: allocates a workspace and a solution and calls [`Plan::solve_into`].
+    ///
+    /// ```
+    /// use fgdyn_elim::{ordering, BlockKind, FactorKind, Graph, OrderingMethod, Plan};
+    /// // min ‖x‖² subject to x0 + x1 = 2: x = [1, 1].
+    /// let mut g = Graph::new();
+    /// let x = g.add_variable("x", 2);
+    /// let c = g.add_factor(FactorKind::Hard, 1, &[(x, BlockKind::Dense)]).unwrap();
+    /// let o = g.add_factor(FactorKind::Soft, 2, &[(x, BlockKind::Identity)]).unwrap();
+    /// let mut v = g.new_values();
+    /// v[g.block_range(c, 0)].copy_from_slice(&[1.0, 1.0]);
+    /// v[g.rhs_range(c)][0] = 2.0;
+    /// let _ = o; // objective rhs stays 0
+    /// let plan = Plan::new(&g, &ordering(&g, &OrderingMethod::Natural).unwrap()).unwrap();
+    /// let sol = plan.solve(&v).unwrap();
+    /// assert!((sol[0] - 1.0).abs() < 1e-12 && (sol[1] - 1.0).abs() < 1e-12);
+    /// ```
+    pub fn solve(&self, values: &[f64]) -> Result<Vec<f64>, ElimError> {
+        let mut ws = self.new_workspace();
+        let mut sol = vec![0.0; self.solution_len];
+        self.solve_into(values, &mut ws, &mut sol)?;
+        Ok(sol)
+    }
+
+    fn assemble(&self, a: &mut [f64], ds: &DenseStep) {
+        let r = ds.r_h + ds.r_s;
+        let so = self.scratch_off;
+        a[so..so + r * ds.ncols].fill(0.0);
+        for (f, row, pairs) in &ds.asm {
+            let fi = &self.factors[*f];
+            for &(sc, dc) in pairs {
+                let s = at(fi.offset, fi.rows, 0, sc);
+                a.copy_within(s..s + fi.rows, at(so, r, *row, dc));
+            }
+        }
+    }
+
+    fn copy_out(&self, a: &mut [f64], ds: &DenseStep, d: usize, out: Option<usize>, row0: usize) {
+        if let Some(f) = out {
+            let fi = &self.factors[f];
+            let r = ds.r_h + ds.r_s;
+            for j in 0..ds.ncols - d {
+                let s = at(self.scratch_off, r, row0, d + j);
+                a.copy_within(s..s + fi.rows, at(fi.offset, fi.rows, 0, j));
+            }
+        }
+    }
+
+    /// One stacked step. `Err(())` means rank deficient.
+    fn dense_step(
+        &self,
+        a: &mut [f64],
+        ds: &DenseStep,
+        d: usize,
+        goff: usize,
+        fallbacks: &mut usize,
+    ) -> Result<(), ()> {
+        let r = ds.r_h + ds.r_s;
+        let so = self.scratch_off;
+        let nb = ds.ncols - d;
+        self.assemble(a, ds);
+        if ds.r_h >= d {
+            let mut done = false;
+            if ds.lu {
+                if lu_in_place(a, so, r, d, ds.ncols, LU_PIVOT_TOL) {
+                    upper_solve(a, so, r, 0, 0, d, d, nb, goff, d, 0);
+                    // Substitute into every other row, hard and soft.
+                    gemm_sub(a, r - d, d, nb, (so, r, d, d), (so, r, d, 0), (goff, d));
+                    done = true;
+                } else {
+                    *fallbacks += 1;
+                    self.assemble(a, ds);
+                }
+            }
+            if !done {
+                let norm = frob(a, so, r, 0, ds.r_h, 0, d);
+                let min_diag = householder_qr(a, so, r, 0, ds.r_h, 0, d, ds.ncols);
+                if norm == 0.0 || !(min_diag > RANK_TOL * norm) {
+                    return Err(());
+                }
+                upper_solve(a, so, r, 0, 0, d, d, nb, goff, d, 0);
+                if ds.r_s > 0 {
+                    gemm_sub(
+                        a,
+                        ds.r_s,
+                        d,
+                        nb,
+                        (so, r, ds.r_h, d),
+                        (so, r, ds.r_h, 0),
+                        (goff, d),
+                    );
+                }
+            }
+            self.copy_out(a, ds, d, ds.out_hard, d);
+            self.copy_out(a, ds, d, ds.out_soft, ds.r_h);
+        } else {
+            // Null-space method.
+            let rh = ds.r_h;
+            if rh > 0 {
+                let norm = frob(a, so, r, 0, rh, 0, d);
+                let min_diag = lq_right(a, so, r, rh, r, d, self.v_off, self.beta_off);
+                if norm == 0.0 || !(min_diag > RANK_TOL * norm) {
+                    return Err(());
+                }
+                lower_solve(a, so, r, 0, 0, rh, d, nb, goff, d, 0);
+                gemm_sub(a, ds.r_s, rh, nb, (so, r, rh, d), (so, r, rh, 0), (goff, d));
+            }
+            let ny = d - rh;
+            let norm = frob(a, so, r, rh, ds.r_s, rh, ny);
+            let min_diag = householder_qr(a, so, r, rh, ds.r_s, rh, ny, ds.ncols);
+            if norm == 0.0 || !(min_diag > RANK_TOL * norm) {
+                return Err(());
+            }
+            upper_solve(a, so, r, rh, rh, ny, d, nb, goff, d, rh);
+            if rh > 0 {
+                apply_q(a, goff, d, nb, rh, self.v_off, self.beta_off);
+            }
+            self.copy_out(a, ds, d, ds.out_soft, d);
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,156 @@
+#![allow(dead_code)]
+//! Test helpers: dense assembly of a graph and random block graphs.
+
+use fgdyn_elim::{BlockKind, FactorId, FactorKind, Graph, VarId};
+use nalgebra::{DMatrix, DVector};
+
+/// Dense `(A_hard, b_hard, A_soft, b_soft)` of the graph with the given values.
+pub fn dense(
+    g: &Graph,
+    values: &[f64],
+) -> (DMatrix<f64>, DVector<f64>, DMatrix<f64>, DVector<f64>) {
+    let n = g.solution_len();
+    let mut rows = [0usize; 2];
+    for f in 0..g.num_factors() {
+        let k = (g.factor_kind(FactorId(f)) == FactorKind::Soft) as usize;
+        rows[k] += g.factor_rows(FactorId(f));
+    }
+    let mut a = [DMatrix::zeros(rows[0], n), DMatrix::zeros(rows[1], n)];
+    let mut b = [DVector::zeros(rows[0]), DVector::zeros(rows[1])];
+    let mut r0 = [0usize; 2];
+    for f in 0..g.num_factors() {
+        let fid = FactorId(f);
+        let k = (g.factor_kind(fid) == FactorKind::Soft) as usize;
+        let r = g.factor_rows(fid);
+        for (bi, (v, _)) in g.factor_blocks(fid).enumerate() {
+            let blk = &values[g.block_range(fid, bi)];
+            let off = g.var_offset(v);
+            for j in 0..g.var_dim(v) {
+                for i in 0..r {
+                    a[k][(r0[k] + i, off + j)] = blk[i + j * r];
+                }
+            }
+        }
+        let rhs = &values[g.rhs_range(fid)];
+        for i in 0..r {
+            b[k][r0[k] + i] = rhs[i];
+        }
+        r0[k] += r;
+    }
+    let [ah, as_] = a;
+    let [bh, bs] = b;
+    (ah, bh, as_, bs)
+}
+
+/// Relative error `‖x − y‖ / max(1, ‖y‖)`.
+pub fn rel_err(x: &[f64], y: &DVector<f64>) -> f64 {
+    let d = DVector::from_column_slice(x) - y;
+    d.norm() / y.norm().max(1.0)
+}
+
+/// Tiny deterministic generator (xorshift) for values.
+pub struct Rng(pub u64);
+impl Rng {
+    pub fn next_u64(&mut self) -> u64 {
+        let mut x = self.0;
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        self.0 = x;
+        x
+    }
+    /// Uniform in [-1, 1).
+    pub fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next_u64() % n as u64) as usize
+    }
+}
+
+/// Structure of a random square hard system.
+#[derive(Debug, Clone)]
+pub struct Spec {
+    pub dims: Vec<usize>,
+    /// For every variable: its other variables in its own factor.
+    pub links: Vec<Vec<usize>>,
+    /// Own-block kind selector: 0 identity, 1 negative identity, 2 dense.
+    pub own_kind: Vec<u8>,
+    /// Merge the own factor of variable i with that of i+1 (when both unmerged).
+    pub merge: Vec<bool>,
+}
+
+/// Builds the random square graph: every variable has an "own" hard factor with `dim` rows;
+/// some consecutive own factors are merged into one stacked factor (forcing QR steps).
+pub fn build(spec: &Spec) -> Graph {
+    let mut g = Graph::new();
+    let n = spec.dims.len();
+    let vars: Vec<VarId> = (0..n)
+        .map(|i| g.add_variable(format!("v{i}"), spec.dims[i]))
+        .collect();
+    let mut i = 0;
+    while i < n {
+        let merged = i + 1 < n && spec.merge[i];
+        let group: Vec<usize> = if merged { vec![i, i + 1] } else { vec![i] };
+        let rows: usize = group.iter().map(|&v| spec.dims[v]).sum();
+        let mut blocks: Vec<(VarId, BlockKind)> = Vec::new();
+        for &v in &group {
+            let kind = if merged {
+                BlockKind::Dense
+            } else {
+                match spec.own_kind[v] {
+                    0 => BlockKind::Identity,
+                    1 => BlockKind::NegIdentity,
+                    _ => BlockKind::Dense,
+                }
+            };
+            blocks.push((vars[v], kind));
+        }
+        for &v in &group {
+            for &l in &spec.links[v] {
+                if !blocks.iter().any(|(w, _)| w.0 == l) {
+                    blocks.push((vars[l], BlockKind::Dense));
+                }
+            }
+        }
+        g.add_factor(FactorKind::Hard, rows, &blocks).unwrap();
+        i += group.len();
+    }
+    g
+}
+
+/// Random values: own blocks well conditioned (dense ones = 2·I + noise), links small.
+pub fn fill(g: &Graph, rng: &mut Rng) -> Vec<f64> {
+    let mut v = g.new_values();
+    for f in 0..g.num_factors() {
+        let fid = FactorId(f);
+        let r = g.factor_rows(fid);
+        let blocks: Vec<_> = g.factor_blocks(fid).collect();
+        // Own variables are those at the start whose dims sum to rows.
+        let mut own_cols = 0;
+        let mut row_off = 0;
+        for (bi, (var, kind)) in blocks.iter().enumerate() {
+            let dim = g.var_dim(*var);
+            let own = own_cols < r;
+            let range = g.block_range(fid, bi);
+            if *kind == BlockKind::Dense {
+                for j in 0..dim {
+                    for i in 0..r {
+                        let diag = own && i == row_off + j;
+                        let s = if own { 0.3 } else { 0.4 };
+                        v[range.start + i + j * r] =
+                            s * rng.uniform() + if diag { 2.0 } else { 0.0 };
+                    }
+                }
+            }
+            if own {
+                own_cols += dim;
+                row_off += dim;
+            }
+        }
+        for x in &mut v[g.rhs_range(fid)] {
+            *x = rng.uniform() * 3.0;
+        }
+    }
+    v
+}

@@ -1,0 +1,117 @@
+//! A counting global allocator proves that repeated solves with one plan allocate nothing.
+
+use fgdyn_elim::{ordering, BlockKind, FactorId, FactorKind, Graph, OrderingMethod, Plan};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering::SeqCst};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, SeqCst);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn ten_thousand_solves_allocate_nothing() {
+    // Mixed graph exercising every pivot method: substitution chain, dense LU, QR, and
+    // soft rows through the null-space method.
+    let mut g = Graph::new();
+    let v: Vec<_> = (0..4).map(|i| g.add_variable(format!("V{i}"), 6)).collect();
+    let q: Vec<_> = (0..4).map(|i| g.add_variable(format!("q{i}"), 1)).collect();
+    let t = g.add_variable("tau", 2);
+    g.add_factor(FactorKind::Hard, 6, &[(v[0], BlockKind::Identity)])
+        .unwrap();
+    for i in 1..4 {
+        g.add_factor(
+            FactorKind::Hard,
+            6,
+            &[
+                (v[i], BlockKind::Identity),
+                (v[i - 1], BlockKind::Dense),
+                (q[i], BlockKind::Dense),
+            ],
+        )
+        .unwrap();
+    }
+    g.add_factor(FactorKind::Hard, 1, &[(q[0], BlockKind::Dense)])
+        .unwrap();
+    g.add_factor(
+        FactorKind::Hard,
+        2,
+        &[(q[1], BlockKind::Dense), (q[2], BlockKind::Dense)],
+    )
+    .unwrap();
+    g.add_factor(
+        FactorKind::Hard,
+        1,
+        &[(t, BlockKind::Dense), (q[3], BlockKind::Dense)],
+    )
+    .unwrap();
+    g.add_factor(FactorKind::Soft, 2, &[(t, BlockKind::Identity)])
+        .unwrap();
+    g.add_factor(
+        FactorKind::Soft,
+        1,
+        &[(q[3], BlockKind::Dense), (v[3], BlockKind::Dense)],
+    )
+    .unwrap();
+    let mut values = g.new_values();
+    let mut seed = 1u64;
+    let mut refill = |values: &mut Vec<f64>, k: u64| {
+        for f in 0..g.num_factors() {
+            let fid = FactorId(f);
+            for (b, (_, kind)) in g.factor_blocks(fid).enumerate() {
+                if kind == BlockKind::Dense {
+                    for e in &mut values[g.block_range(fid, b)] {
+                        seed = seed
+                            .wrapping_mul(6364136223846793005)
+                            .wrapping_add(1442695040888963407 + k);
+                        *e = ((seed >> 11) as f64 / (1u64 << 53) as f64) + 0.5;
+                    }
+                }
+            }
+            for e in &mut values[g.rhs_range(fid)] {
+                *e = 1.0;
+            }
+        }
+    };
+    refill(&mut values, 0);
+    for m in ["natural", "colamd", "amd", "nd", "md"] {
+        let plan = Plan::new(
+            &g,
+            &ordering(&g, &m.parse::<OrderingMethod>().unwrap()).unwrap(),
+        )
+        .unwrap();
+        let mut ws = plan.new_workspace();
+        let mut sol = vec![0.0; g.solution_len()];
+        plan.solve_into(&values, &mut ws, &mut sol).unwrap();
+        let before = ALLOCS.load(SeqCst);
+        let mut acc = 0.0;
+        for k in 0..10_000 {
+            values[0] = 1.0 + (k % 7) as f64 * 1e-3;
+            plan.solve_into(&values, &mut ws, &mut sol).unwrap();
+            acc += sol[0];
+        }
+        let after = ALLOCS.load(SeqCst);
+        assert_eq!(after - before, 0, "{m}: allocations during solves");
+        assert!(acc.is_finite());
+        let methods: Vec<&str> = plan.steps().iter().map(|s| s.method.name()).collect();
+        if m == "natural" {
+            assert!(methods.contains(&"substitution"), "{methods:?}");
+        }
+    }
+    refill(&mut values, 1);
+}

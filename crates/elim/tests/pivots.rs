@@ -1,0 +1,147 @@
+//! Pivot methods: substitution is used when an identity block exists and agrees with QR;
+//! the dense LU pivot falls back to QR when singular.
+
+mod common;
+
+use common::{dense, rel_err, Rng};
+use fgdyn_elim::{
+    ordering, BlockKind, FactorKind, Graph, OrderingMethod, PivotMethod, Plan, PlanOptions, VarId,
+};
+
+/// A small "dynamics-like" chain: twist-like recursions V_i = Ad_i V_{i-1} + s_i q_i.
+fn chain(n: usize) -> (Graph, Vec<VarId>) {
+    let mut g = Graph::new();
+    let v: Vec<VarId> = (0..n).map(|i| g.add_variable(format!("V{i}"), 6)).collect();
+    let q: Vec<VarId> = (0..n).map(|i| g.add_variable(format!("q{i}"), 1)).collect();
+    g.add_factor(FactorKind::Hard, 6, &[(v[0], BlockKind::Identity)])
+        .unwrap();
+    for i in 1..n {
+        g.add_factor(
+            FactorKind::Hard,
+            6,
+            &[
+                (v[i], BlockKind::Identity),
+                (v[i - 1], BlockKind::Dense),
+                (q[i], BlockKind::Dense),
+            ],
+        )
+        .unwrap();
+    }
+    for &qi in &q {
+        g.add_factor(FactorKind::Hard, 1, &[(qi, BlockKind::NegIdentity)])
+            .unwrap();
+    }
+    (g, v)
+}
+
+fn random_values(g: &Graph, rng: &mut Rng) -> Vec<f64> {
+    let mut vals = g.new_values();
+    for f in 0..g.num_factors() {
+        let fid = fgdyn_elim::FactorId(f);
+        for (k, (_, kind)) in g.factor_blocks(fid).enumerate() {
+            if kind == BlockKind::Dense {
+                for x in &mut vals[g.block_range(fid, k)] {
+                    *x = rng.uniform();
+                }
+            }
+        }
+        for x in &mut vals[g.rhs_range(fid)] {
+            *x = rng.uniform();
+        }
+    }
+    vals
+}
+
+#[test]
+fn substitution_is_used_and_matches_qr() {
+    let (g, _) = chain(5);
+    let mut rng = Rng(42);
+    let vals = random_values(&g, &mut rng);
+    for m in ["natural", "colamd", "amd", "nd", "md"] {
+        let ord = ordering(&g, &m.parse().unwrap()).unwrap();
+        let plan = Plan::new(&g, &ord).unwrap();
+        let n_subst = plan
+            .steps()
+            .iter()
+            .filter(|s| matches!(s.method, PivotMethod::Substitution { .. }))
+            .count();
+        assert!(n_subst > 0, "{m}");
+        let qr = Plan::with_options(
+            &g,
+            &ord,
+            PlanOptions {
+                substitution: false,
+                dense_lu: false,
+            },
+        )
+        .unwrap();
+        assert!(qr.steps().iter().all(|s| s.method == PivotMethod::Qr));
+        let a = plan.solve(&vals).unwrap();
+        let b = qr.solve(&vals).unwrap();
+        let (ah, bh, _, _) = dense(&g, &vals);
+        let expected = ah.lu().solve(&bh).unwrap();
+        assert!(rel_err(&a, &expected) < 1e-12, "{m}");
+        assert!(rel_err(&b, &expected) < 1e-12, "{m}");
+        let diff: f64 = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        assert!(diff < 1e-12, "{m}: {diff}");
+        // The substitution plan does fewer multiply-adds.
+        assert!(plan.flops() < qr.flops(), "{m}");
+    }
+    // Natural order on this chain: every step is a substitution.
+    let plan = Plan::new(&g, &ordering(&g, &OrderingMethod::Natural).unwrap()).unwrap();
+    assert!(plan
+        .steps()
+        .iter()
+        .all(|s| matches!(s.method, PivotMethod::Substitution { .. })));
+    assert!(plan.describe().contains("substitution"));
+}
+
+#[test]
+fn dense_lu_pivot_and_singular_fallback() {
+    // x (2-dim), y (1-dim). f1: B x + [1; 1] y = b1 (2 rows), f2: [0 1] x = b2, f3: y = b3.
+    let mut g = Graph::new();
+    let x = g.add_variable("x", 2);
+    let y = g.add_variable("y", 1);
+    let f1 = g
+        .add_factor(
+            FactorKind::Hard,
+            2,
+            &[(x, BlockKind::Dense), (y, BlockKind::Dense)],
+        )
+        .unwrap();
+    let f2 = g
+        .add_factor(FactorKind::Hard, 1, &[(x, BlockKind::Dense)])
+        .unwrap();
+    let f3 = g
+        .add_factor(FactorKind::Hard, 1, &[(y, BlockKind::Dense)])
+        .unwrap();
+    let plan = Plan::new(&g, &ordering(&g, &OrderingMethod::Natural).unwrap()).unwrap();
+    assert_eq!(plan.steps()[0].method, PivotMethod::DenseLu { factor: 0 });
+    let mut ws = plan.new_workspace();
+    let mut sol = vec![0.0; g.solution_len()];
+    let mut v = g.new_values();
+    v[g.block_range(f1, 1)].copy_from_slice(&[1.0, 1.0]);
+    v[g.rhs_range(f1)].copy_from_slice(&[3.0, 1.0]);
+    v[g.block_range(f2, 0)].copy_from_slice(&[0.0, 1.0]);
+    v[g.rhs_range(f2)][0] = 0.0;
+    v[g.block_range(f3, 0)][0] = 2.0;
+    v[g.rhs_range(f3)][0] = 2.0;
+    // Nonsingular B = [[2, 1], [0, 3]] (column-major [2, 0, 1, 3]): LU, no fallback.
+    v[g.block_range(f1, 0)].copy_from_slice(&[2.0, 0.0, 1.0, 3.0]);
+    plan.solve_into(&v, &mut ws, &mut sol).unwrap();
+    assert_eq!(ws.lu_fallbacks(), 0);
+    // Rows: 2x0 + x1 + y = 3, 3x1 + y = 1, x1 = 0, 2y = 2 (overdetermined, consistent).
+    assert!((sol[0] - 1.0).abs() < 1e-12 && sol[1].abs() < 1e-12 && (sol[2] - 1.0).abs() < 1e-12);
+    // Singular B = [[1, 0], [0, 0]]: falls back to QR with f2 completing the rank.
+    v[g.block_range(f1, 0)].copy_from_slice(&[1.0, 0.0, 0.0, 0.0]);
+    // 1·x0 + y = 3, y = 1, x1 = 4, 2y = 2  → x = (2, 4), y = 1.
+    v[g.rhs_range(f2)][0] = 4.0;
+    plan.solve_into(&v, &mut ws, &mut sol).unwrap();
+    assert_eq!(ws.lu_fallbacks(), 1);
+    assert!((sol[0] - 2.0).abs() < 1e-12, "{sol:?}");
+    assert!((sol[1] - 4.0).abs() < 1e-12 && (sol[2] - 1.0).abs() < 1e-12);
+}

@@ -1,0 +1,100 @@
+//! Random sparse square hard systems: every ordering method agrees with a dense LU solve, and a
+//! plan reused on new values still agrees.
+
+mod common;
+
+use common::{build, dense, fill, rel_err, Rng, Spec};
+use fgdyn_elim::{ordering, OrderingMethod, Plan, PlanOptions};
+use proptest::prelude::*;
+
+fn spec_strategy() -> impl Strategy<Value = (Spec, Vec<usize>, u64)> {
+    (2usize..9)
+        .prop_flat_map(|n| {
+            (
+                prop::collection::vec(prop::sample::select(vec![1usize, 1, 2, 3, 6]), n),
+                // topology: 0 chain, 1 tree, 2 random sparse
+                0u8..3,
+                prop::collection::vec(any::<u64>(), n),
+                prop::collection::vec(0u8..3, n),
+                prop::collection::vec(prop::bool::weighted(0.25), n),
+                Just((0..n).collect::<Vec<usize>>()).prop_shuffle(),
+                any::<u64>(),
+            )
+        })
+        .prop_map(|(dims, topo, seeds, own_kind, merge, perm, seed)| {
+            let n = dims.len();
+            let links = (0..n)
+                .map(|i| {
+                    let s = seeds[i];
+                    match topo {
+                        0 => (i > 0).then(|| i - 1).into_iter().collect(),
+                        1 => (i > 0).then(|| (s as usize) % i).into_iter().collect(),
+                        _ => {
+                            let mut l: Vec<usize> = (0..2)
+                                .map(|k| ((s >> (8 * k)) as usize) % n)
+                                .filter(|&j| j != i)
+                                .collect();
+                            l.sort_unstable();
+                            l.dedup();
+                            l
+                        }
+                    }
+                })
+                .collect();
+            (
+                Spec {
+                    dims,
+                    links,
+                    own_kind,
+                    merge,
+                },
+                perm,
+                seed,
+            )
+        })
+}
+
+fn check(plan: &Plan, g: &fgdyn_elim::Graph, values: &[f64]) -> Result<(), TestCaseError> {
+    let (a, b, _, _) = dense(g, values);
+    let sv = a.clone().singular_values();
+    let cond = sv.max() / sv.min();
+    prop_assume!(cond < 1e8);
+    let expected = a.lu().solve(&b).expect("nonsingular");
+    let sol = plan
+        .solve(values)
+        .map_err(|e| TestCaseError::fail(format!("{e}")))?;
+    let err = rel_err(&sol, &expected);
+    prop_assert!(err < 1e-9, "rel err {err}\n{}", plan.describe());
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+    #[test]
+    fn every_ordering_matches_dense_lu((spec, perm, seed) in spec_strategy()) {
+        let g = build(&spec);
+        let mut rng = Rng(seed | 1);
+        let values = fill(&g, &mut rng);
+        let values2 = fill(&g, &mut rng);
+        let custom: Vec<String> = perm.iter().map(|&i| format!("v{i}")).collect();
+        let methods = [
+            OrderingMethod::Natural,
+            OrderingMethod::Colamd,
+            OrderingMethod::Amd,
+            OrderingMethod::NestedDissection,
+            OrderingMethod::MinDegree,
+            OrderingMethod::Custom(custom),
+        ];
+        for m in &methods {
+            let ord = ordering(&g, m).map_err(|e| TestCaseError::fail(format!("{m:?}: {e}")))?;
+            let plan = Plan::new(&g, &ord).map_err(|e| TestCaseError::fail(format!("{m:?}: {e}")))?;
+            check(&plan, &g, &values)?;
+            // Same plan, new values.
+            check(&plan, &g, &values2)?;
+            // Pure QR (no substitution, no LU) agrees too.
+            let qr = Plan::with_options(&g, &ord, PlanOptions { substitution: false, dense_lu: false })
+                .map_err(|e| TestCaseError::fail(format!("{e}")))?;
+            check(&qr, &g, &values)?;
+        }
+    }
+}
