@@ -1,0 +1,637 @@
+//! Building the dynamics factor graph, planning it, and filling its values on every solve.
+
+use crate::{DynamicsError, Known, Ordering};
+use fgdyn_elim::{self as elim, BlockKind, ElimError, FactorId, FactorKind, Graph, Plan, VarId};
+use fgdyn_model::Robot;
+use fgdyn_spatial::{ad_mul, ad_transpose_mul, Mat3, Mat6, Pose, Twist, Vec3, Wrench};
+
+/// The kind of a graph variable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum VarKind {
+    /// Twist acceleration `V̇_i` of body `i` (6).
+    TwistAccel,
+    /// Wrench `F_i` through joint `i` (6).
+    Wrench,
+    /// Joint acceleration `q̈_j` (1).
+    Qdd,
+    /// Joint torque `τ_j` (1).
+    Tau,
+}
+
+impl VarKind {
+    /// The prefix of the variable names: `Vdot`, `F`, `qdd`, `tau`.
+    pub fn prefix(self) -> &'static str {
+        match self {
+            VarKind::TwistAccel => "Vdot",
+            VarKind::Wrench => "F",
+            VarKind::Qdd => "qdd",
+            VarKind::Tau => "tau",
+        }
+    }
+}
+
+/// The factor graph of eqs. (5)–(7) for one robot and one choice of known variables.
+///
+/// Variables are named after the paper with 1-based indices: `Vdot[i]`, `F[i]`, and for each
+/// joint the unknown one of `qdd[j]`, `tau[j]` (body `i` is moved by joint `j = i`).
+#[derive(Clone, Debug)]
+pub struct DynamicsGraph {
+    pub(crate) robot: Robot,
+    pub(crate) known: Vec<Known>,
+    pub(crate) graph: Graph,
+    pub(crate) twist_accel: Vec<VarId>,
+    pub(crate) wrench: Vec<VarId>,
+    /// The unknown joint variable of each joint (`qdd[j]` or `tau[j]`).
+    pub(crate) joint_var: Vec<VarId>,
+    pub(crate) accel_factor: Vec<FactorId>,
+    pub(crate) wrench_factor: Vec<FactorId>,
+    pub(crate) torque_factor: Vec<FactorId>,
+}
+
+/// Offsets into the value arena, computed once per graph.
+#[derive(Clone, Debug)]
+struct Layout {
+    /// accel factor i: block on V̇_p (if any), rhs.
+    accel_parent_block: Vec<Option<usize>>,
+    accel_rhs: Vec<usize>,
+    /// wrench factor i: rhs; for each body i, the block of its own F_i in its parent's wrench
+    /// factor (if it has a parent).
+    wrench_rhs: Vec<usize>,
+    wrench_child_block: Vec<Option<usize>>,
+    torque_rhs: Vec<usize>,
+}
+
+/// One symbolic elimination of a [`DynamicsGraph`]: reuse it for any number of solves.
+#[derive(Clone, Debug)]
+pub struct DynamicsPlan {
+    graph: DynamicsGraph,
+    ordering_name: String,
+    plan: Plan,
+    layout: Layout,
+}
+
+/// Per-call buffers of a [`DynamicsPlan`]: make one with [`DynamicsPlan::new_workspace`] and
+/// reuse it; [`DynamicsPlan::solve_into`] then allocates nothing.
+#[derive(Clone, Debug)]
+pub struct Workspace {
+    values: Vec<f64>,
+    elim: elim::Workspace,
+    solution: Vec<f64>,
+    parent_T_body: Vec<Pose>,
+    world_R_body: Vec<Mat3>,
+}
+
+/// The known quantities of one solve.
+#[derive(Clone, Copy, Debug)]
+pub struct Input<'a> {
+    /// Joint positions.
+    pub q: &'a [f64],
+    /// Joint velocities.
+    pub qd: &'a [f64],
+    /// Joint accelerations; read where q̈ is known.
+    pub qdd: &'a [f64],
+    /// Joint torques; read where τ is known.
+    pub tau: &'a [f64],
+    /// Gravity in the world frame.
+    pub gravity: Vec3,
+    /// Twist acceleration of the base `V̇_0` in the world (root) frame.
+    pub base_accel: Twist,
+    /// External wrench on every body, in its frame (see `Robot::external_wrench_on_body`).
+    pub ext: Option<&'a [Wrench]>,
+}
+
+impl<'a> Input<'a> {
+    /// Gravity (0, 0, −9.81), a fixed base, no external wrenches.
+    pub fn new(q: &'a [f64], qd: &'a [f64], qdd: &'a [f64], tau: &'a [f64]) -> Self {
+        Input {
+            q,
+            qd,
+            qdd,
+            tau,
+            gravity: Vec3::new(0.0, 0.0, -9.81),
+            base_accel: Twist::zeros(),
+            ext: None,
+        }
+    }
+}
+
+/// Every variable of a solve.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Output {
+    /// Joint accelerations (known and solved).
+    pub qdd: Vec<f64>,
+    /// Joint torques (known and solved).
+    pub tau: Vec<f64>,
+    /// Body twists `V_i` (from eq. 4).
+    pub twist: Vec<Twist>,
+    /// Body twist accelerations `V̇_i`.
+    pub twist_accel: Vec<Twist>,
+    /// Joint wrenches `F_i`.
+    pub wrench: Vec<Wrench>,
+}
+
+impl Output {
+    /// Buffers for a robot with `n` joints.
+    pub fn new(n: usize) -> Output {
+        Output {
+            qdd: vec![0.0; n],
+            tau: vec![0.0; n],
+            twist: vec![Twist::zeros(); n],
+            twist_accel: vec![Twist::zeros(); n],
+            wrench: vec![Wrench::zeros(); n],
+        }
+    }
+}
+
+fn elim_err(graph: &DynamicsGraph, what: &str, e: ElimError) -> DynamicsError {
+    let vars: Vec<String> = match &e {
+        ElimError::RankDeficient { variables }
+        | ElimError::Inconsistent { variables, .. }
+        | ElimError::Underdetermined { variables, .. }
+        | ElimError::NonFinite { variables } => variables.clone(),
+        _ => Vec::new(),
+    };
+    let mut context = format!("{what} of robot \"{}\"", graph.robot.name);
+    if !vars.is_empty() {
+        let described: Vec<String> = vars.iter().map(|v| graph.describe_var(v)).collect();
+        context.push_str(&format!(" (involving {})", described.join(", ")));
+    }
+    DynamicsError::Elim { context, source: e }
+}
+
+/// Writes `m` column-major into `dst` (a 6×6 block), scaled by `s`.
+#[inline]
+fn put6(dst: &mut [f64], m: &Mat6, s: f64) {
+    for (d, x) in dst[..36].iter_mut().zip(m.as_slice()) {
+        *d = s * x;
+    }
+}
+
+impl DynamicsGraph {
+    /// Builds the graph of eqs. (5)–(7) for `robot` with `known[j]` saying which of q̈_j, τ_j
+    /// is given at each joint.
+    pub fn new(robot: &Robot, known: &[Known]) -> Result<DynamicsGraph, DynamicsError> {
+        let n = robot.dof();
+        if known.len() != n {
+            return Err(DynamicsError::Length {
+                what: "known",
+                got: known.len(),
+                expected: n,
+            });
+        }
+        let mut graph = Graph::new();
+        let mut twist_accel = Vec::with_capacity(n);
+        let mut wrench = Vec::with_capacity(n);
+        let mut joint_var = Vec::with_capacity(n);
+        for i in 0..n {
+            twist_accel.push(graph.add_variable(format!("Vdot[{}]", i + 1), 6));
+            wrench.push(graph.add_variable(format!("F[{}]", i + 1), 6));
+            let kind = match known[i] {
+                Known::Qdd => VarKind::Tau,
+                Known::Tau => VarKind::Qdd,
+            };
+            joint_var.push(graph.add_variable(format!("{}[{}]", kind.prefix(), i + 1), 1));
+        }
+        let err = |e| DynamicsError::Elim {
+            context: format!("building the graph of robot \"{}\"", robot.name),
+            source: e,
+        };
+        let mut accel_factor = Vec::with_capacity(n);
+        let mut wrench_factor = Vec::with_capacity(n);
+        let mut torque_factor = Vec::with_capacity(n);
+        for i in 0..n {
+            // (5): V̇_i − Ad(T_{i,p}) V̇_p − A_i q̈_i = ad(V_i) A_i q̇_i
+            let mut blocks = vec![(twist_accel[i], BlockKind::Identity)];
+            if let Some(p) = robot.joints[i].parent {
+                blocks.push((twist_accel[p], BlockKind::Dense));
+            }
+            if known[i] == Known::Tau {
+                blocks.push((joint_var[i], BlockKind::Dense));
+            }
+            accel_factor.push(
+                graph
+                    .add_factor(FactorKind::Hard, 6, &blocks)
+                    .map_err(err)?,
+            );
+            // (6): Σ_c Ad(T_{c,i})ᵀ F_c − F_i + G_i V̇_i = rhs
+            let mut blocks = vec![(wrench[i], BlockKind::NegIdentity)];
+            for &c in &robot.bodies[i].children {
+                blocks.push((wrench[c], BlockKind::Dense));
+            }
+            blocks.push((twist_accel[i], BlockKind::Dense));
+            wrench_factor.push(
+                graph
+                    .add_factor(FactorKind::Hard, 6, &blocks)
+                    .map_err(err)?,
+            );
+            // (7): A_iᵀ F_i − τ_i = 0
+            let mut blocks = vec![(wrench[i], BlockKind::Dense)];
+            if known[i] == Known::Qdd {
+                blocks.push((joint_var[i], BlockKind::NegIdentity));
+            }
+            torque_factor.push(
+                graph
+                    .add_factor(FactorKind::Hard, 1, &blocks)
+                    .map_err(err)?,
+            );
+        }
+        Ok(DynamicsGraph {
+            robot: robot.clone(),
+            known: known.to_vec(),
+            graph,
+            twist_accel,
+            wrench,
+            joint_var,
+            accel_factor,
+            wrench_factor,
+            torque_factor,
+        })
+    }
+
+    /// The robot.
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+    /// Which quantity is known at each joint.
+    pub fn known(&self) -> &[Known] {
+        &self.known
+    }
+    /// The underlying generic factor graph.
+    pub fn graph(&self) -> &Graph {
+        &self.graph
+    }
+    /// `V̇_i` of every body.
+    pub fn twist_accel_vars(&self) -> &[VarId] {
+        &self.twist_accel
+    }
+    /// `F_i` of every body.
+    pub fn wrench_vars(&self) -> &[VarId] {
+        &self.wrench
+    }
+    /// The unknown joint variable (`qdd[j]` or `tau[j]`) of every joint.
+    pub fn joint_vars(&self) -> &[VarId] {
+        &self.joint_var
+    }
+    /// Factors (5), (6), (7) of body/joint `i`.
+    pub fn factors_of(&self, i: usize) -> [FactorId; 3] {
+        [
+            self.accel_factor[i],
+            self.wrench_factor[i],
+            self.torque_factor[i],
+        ]
+    }
+
+    /// The kind and body/joint index (0-based) of a variable.
+    pub fn var_info(&self, v: VarId) -> (VarKind, usize) {
+        // Variables are added as (Vdot, F, joint var) per body.
+        let i = v.0 / 3;
+        let kind = match v.0 % 3 {
+            0 => VarKind::TwistAccel,
+            1 => VarKind::Wrench,
+            _ => match self.known[i] {
+                Known::Qdd => VarKind::Tau,
+                Known::Tau => VarKind::Qdd,
+            },
+        };
+        (kind, i)
+    }
+
+    /// A variable's name with the link or joint it belongs to, for messages.
+    pub fn describe_var(&self, name: &str) -> String {
+        match self.graph.var(name) {
+            None => name.to_string(),
+            Some(v) => {
+                let (kind, i) = self.var_info(v);
+                match kind {
+                    VarKind::TwistAccel => {
+                        format!("{name} (link \"{}\")", self.robot.bodies[i].name)
+                    }
+                    _ => format!("{name} (joint \"{}\")", self.robot.joints[i].name),
+                }
+            }
+        }
+    }
+
+    /// Resolves a user's variable name: the canonical `Vdot[3]`, `F[3]`, `qdd[3]`, `tau[3]`, or
+    /// the same with a link name (`Vdot[link3]`, `F[link3]`) or joint name (`F[joint3]`,
+    /// `qdd[joint3]`) in the brackets.
+    pub fn resolve_var(&self, name: &str) -> Result<VarId, DynamicsError> {
+        let name = name.trim();
+        if let Some(v) = self.graph.var(name) {
+            return Ok(v);
+        }
+        let bad = |why: &str| DynamicsError::Ordering(format!("variable \"{name}\": {why}"));
+        let (prefix, rest) = name
+            .split_once('[')
+            .ok_or_else(|| bad("expected Vdot[..], F[..], qdd[..] or tau[..]"))?;
+        let inner = rest
+            .strip_suffix(']')
+            .ok_or_else(|| bad("missing closing bracket"))?;
+        let i = if let Ok(k) = inner.parse::<usize>() {
+            if k == 0 || k > self.robot.dof() {
+                return Err(bad(&format!("index out of 1..={}", self.robot.dof())));
+            }
+            k - 1
+        } else if let Some(b) = self.robot.body_index(inner) {
+            b
+        } else if let Ok(j) = self.robot.joint_index(inner) {
+            j
+        } else {
+            return Err(bad(&format!(
+                "\"{inner}\" is neither a link moved by a joint nor a movable joint"
+            )));
+        };
+        let kind = match prefix {
+            "Vdot" => VarKind::TwistAccel,
+            "F" => VarKind::Wrench,
+            "qdd" => VarKind::Qdd,
+            "tau" => VarKind::Tau,
+            _ => return Err(bad("expected Vdot[..], F[..], qdd[..] or tau[..]")),
+        };
+        match kind {
+            VarKind::TwistAccel => Ok(self.twist_accel[i]),
+            VarKind::Wrench => Ok(self.wrench[i]),
+            _ => {
+                let v = self.joint_var[i];
+                if self.var_info(v).0 == kind {
+                    Ok(v)
+                } else {
+                    Err(bad(&format!(
+                        "{prefix} of joint \"{}\" is known in this problem, not a variable",
+                        self.robot.joints[i].name
+                    )))
+                }
+            }
+        }
+    }
+
+    /// The elimination order `ordering` gives on this graph.
+    pub fn ordering(&self, ordering: &Ordering) -> Result<elim::Ordering, DynamicsError> {
+        crate::orderings::order(self, ordering)
+    }
+
+    /// Symbolic elimination under `ordering`: the plan for any number of numeric solves.
+    pub fn plan(&self, ordering: &Ordering) -> Result<DynamicsPlan, DynamicsError> {
+        let order = self.ordering(ordering)?;
+        let plan = Plan::new(&self.graph, &order)
+            .map_err(|e| elim_err(self, &format!("planning ordering {}", ordering.name()), e))?;
+        Ok(DynamicsPlan {
+            layout: self.layout(),
+            graph: self.clone(),
+            ordering_name: ordering.name().to_string(),
+            plan,
+        })
+    }
+
+    fn layout(&self) -> Layout {
+        let g = &self.graph;
+        let n = self.robot.dof();
+        let mut wrench_child_block = vec![None; n];
+        for i in 0..n {
+            for (k, &c) in self.robot.bodies[i].children.iter().enumerate() {
+                wrench_child_block[c] = Some(g.block_range(self.wrench_factor[i], 1 + k).start);
+            }
+        }
+        Layout {
+            accel_parent_block: (0..n)
+                .map(|i| {
+                    self.robot.joints[i]
+                        .parent
+                        .map(|_| g.block_range(self.accel_factor[i], 1).start)
+                })
+                .collect(),
+            accel_rhs: self
+                .accel_factor
+                .iter()
+                .map(|&f| g.rhs_range(f).start)
+                .collect(),
+            wrench_rhs: self
+                .wrench_factor
+                .iter()
+                .map(|&f| g.rhs_range(f).start)
+                .collect(),
+            wrench_child_block,
+            torque_rhs: self
+                .torque_factor
+                .iter()
+                .map(|&f| g.rhs_range(f).start)
+                .collect(),
+        }
+    }
+
+    /// The problem's name: inverse, forward or hybrid dynamics.
+    pub fn problem_name(&self) -> &'static str {
+        if self.known.iter().all(|k| *k == Known::Qdd) {
+            "inverse dynamics"
+        } else if self.known.iter().all(|k| *k == Known::Tau) {
+            "forward dynamics"
+        } else {
+            "hybrid dynamics"
+        }
+    }
+}
+
+impl DynamicsPlan {
+    /// The graph this plan eliminates.
+    pub fn dynamics_graph(&self) -> &DynamicsGraph {
+        &self.graph
+    }
+    /// The generic elimination plan (Bayes net, Bayes tree, fill-in, flops, steps).
+    pub fn plan(&self) -> &Plan {
+        &self.plan
+    }
+    /// The name of the ordering.
+    pub fn ordering_name(&self) -> &str {
+        &self.ordering_name
+    }
+
+    /// Buffers for [`DynamicsPlan::solve_into`], with the constant blocks (screw axes,
+    /// inertias, identities) written once.
+    pub fn new_workspace(&self) -> Workspace {
+        let g = &self.graph;
+        let robot = &g.robot;
+        let n = robot.dof();
+        let mut values = g.graph.new_values();
+        for i in 0..n {
+            let axis = robot.joints[i].screw_axis;
+            if g.known[i] == Known::Tau {
+                // −A_i on q̈_i in (5); the block is the last one of the accel factor.
+                let k = if robot.joints[i].parent.is_some() {
+                    2
+                } else {
+                    1
+                };
+                let r = g.graph.block_range(g.accel_factor[i], k);
+                for (d, a) in values[r].iter_mut().zip(axis.iter()) {
+                    *d = -a;
+                }
+            }
+            // G_i on V̇_i in (6): the last block of the wrench factor.
+            let k = 1 + robot.bodies[i].children.len();
+            let r = g.graph.block_range(g.wrench_factor[i], k);
+            put6(&mut values[r], &robot.bodies[i].inertia.matrix(), 1.0);
+            // A_iᵀ on F_i in (7): a 1×6 row, column-major = the 6 entries.
+            let r = g.graph.block_range(g.torque_factor[i], 0);
+            values[r].copy_from_slice(axis.as_slice());
+        }
+        Workspace {
+            values,
+            elim: self.plan.new_workspace(),
+            solution: vec![0.0; g.graph.solution_len()],
+            parent_T_body: vec![Pose::identity(); n],
+            world_R_body: vec![Mat3::identity(); n],
+        }
+    }
+
+    /// Solves one state: fills the factor values from (q, q̇, known q̈/τ, gravity, V̇_0,
+    /// external wrenches), eliminates by the plan and back-substitutes. Allocates nothing.
+    pub fn solve_into(
+        &self,
+        ws: &mut Workspace,
+        input: &Input,
+        out: &mut Output,
+    ) -> Result<(), DynamicsError> {
+        let g = &self.graph;
+        let robot = &g.robot;
+        let n = robot.dof();
+        robot.check_vector("q", input.q)?;
+        robot.check_vector("qd", input.qd)?;
+        for (what, v, k) in [
+            ("qdd", input.qdd, Known::Qdd),
+            ("tau", input.tau, Known::Tau),
+        ] {
+            if v.len() != n {
+                return Err(DynamicsError::Length {
+                    what,
+                    got: v.len(),
+                    expected: n,
+                });
+            }
+            for j in 0..n {
+                if g.known[j] == k && !v[j].is_finite() {
+                    return Err(fgdyn_model::QueryError::NotFinite {
+                        what: format!("{what}[{j}] ({})", robot.joints[j].name),
+                        value: v[j],
+                    }
+                    .into());
+                }
+            }
+        }
+        if let Some(e) = input.ext {
+            if e.len() != n {
+                return Err(DynamicsError::Length {
+                    what: "external wrenches",
+                    got: e.len(),
+                    expected: n,
+                });
+            }
+        }
+        if out.qdd.len() != n {
+            *out = Output::new(n);
+        }
+        let lay = &self.layout;
+        let values = &mut ws.values;
+        // Kinematics (eq. 4) and the numeric values of (5)–(7).
+        for i in 0..n {
+            let joint = &robot.joints[i];
+            let parent_T_body = robot.joint_transform(i, input.q[i]);
+            let body_T_parent = parent_T_body.inverse();
+            let joint_twist = joint.screw_axis * input.qd[i];
+            let (twist, world_R) = match joint.parent {
+                None => (joint_twist, parent_T_body.rot),
+                Some(p) => (
+                    body_T_parent.act_twist(&out.twist[p]) + joint_twist,
+                    ws.world_R_body[p] * parent_T_body.rot,
+                ),
+            };
+            out.twist[i] = twist;
+            ws.parent_T_body[i] = parent_T_body;
+            ws.world_R_body[i] = world_R;
+            // (5): block −Ad(T_{i,p}) on V̇_p, rhs ad(V_i) A_i q̇_i (+ Ad V̇_0, + A_i q̈_i if known).
+            let mut rhs = ad_mul(&twist, &joint_twist);
+            match lay.accel_parent_block[i] {
+                Some(off) => {
+                    let ad = body_T_parent.adjoint();
+                    put6(&mut values[off..], &ad, -1.0);
+                }
+                None => rhs += body_T_parent.act_twist(&input.base_accel),
+            }
+            if g.known[i] == Known::Qdd {
+                rhs += joint.screw_axis * input.qdd[i];
+            }
+            values[lay.accel_rhs[i]..lay.accel_rhs[i] + 6].copy_from_slice(rhs.as_slice());
+            // Block Ad(T_{i,p})ᵀ on F_i in the parent's wrench factor (6).
+            if let Some(off) = lay.wrench_child_block[i] {
+                let ad = body_T_parent.adjoint();
+                let dst = &mut values[off..off + 36];
+                for c in 0..6 {
+                    for r in 0..6 {
+                        dst[r + 6 * c] = ad[(c, r)];
+                    }
+                }
+            }
+            // (6) rhs: ad(V_i)ᵀ G_i V_i + G_i [0; g_i] + F^ext_i.
+            let inertia = &robot.bodies[i].inertia;
+            let gravity_body = world_R.transpose() * input.gravity;
+            let gravity_twist = Twist::new(
+                0.0,
+                0.0,
+                0.0,
+                gravity_body.x,
+                gravity_body.y,
+                gravity_body.z,
+            );
+            let mut rhs = ad_transpose_mul(&twist, &inertia.mul_twist(&twist))
+                + inertia.mul_twist(&gravity_twist);
+            if let Some(e) = input.ext {
+                rhs += e[i];
+            }
+            values[lay.wrench_rhs[i]..lay.wrench_rhs[i] + 6].copy_from_slice(rhs.as_slice());
+            // (7) rhs: τ_j if known, else 0.
+            values[lay.torque_rhs[i]] = match g.known[i] {
+                Known::Tau => input.tau[i],
+                Known::Qdd => 0.0,
+            };
+        }
+        self.plan
+            .solve_into(values, &mut ws.elim, &mut ws.solution)
+            .map_err(|e| elim_err(g, g.problem_name(), e))?;
+        // Read the solution back.
+        let gg = &g.graph;
+        for i in 0..n {
+            let o = gg.var_offset(g.twist_accel[i]);
+            out.twist_accel[i] = Twist::from_column_slice(&ws.solution[o..o + 6]);
+            let o = gg.var_offset(g.wrench[i]);
+            out.wrench[i] = Wrench::from_column_slice(&ws.solution[o..o + 6]);
+            let x = ws.solution[gg.var_offset(g.joint_var[i])];
+            match g.known[i] {
+                Known::Qdd => {
+                    out.qdd[i] = input.qdd[i];
+                    out.tau[i] = x;
+                }
+                Known::Tau => {
+                    out.qdd[i] = x;
+                    out.tau[i] = input.tau[i];
+                }
+            }
+        }
+        for (what, v) in [("qdd", &out.qdd), ("tau", &out.tau)] {
+            if let Some(j) = v.iter().position(|x| !x.is_finite()) {
+                return Err(DynamicsError::Overflow {
+                    what,
+                    joint: robot.joints[j].name.clone(),
+                    value: v[j],
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Solves one state (allocating the buffers). See [`DynamicsPlan::solve_into`].
+    pub fn solve(&self, input: &Input) -> Result<Output, DynamicsError> {
+        let mut ws = self.new_workspace();
+        let mut out = Output::new(self.graph.robot.dof());
+        self.solve_into(&mut ws, input, &mut out)?;
+        Ok(out)
+    }
+}

@@ -1,0 +1,133 @@
+//! Elimination orderings of the dynamics graph: the paper's named ones (generalised from chains
+//! to trees) and every generic one of `fgdyn-elim`.
+
+use crate::{DynamicsError, DynamicsGraph, Known};
+use fgdyn_elim::{self as elim, OrderingMethod, VarId};
+
+/// An elimination ordering for a dynamics graph.
+///
+/// Named orderings follow the paper; "n…1" means reverse joint order (tips before their
+/// parents, so in a tree every child comes before its parent) and "1…n" joint order (parents
+/// first, Pinocchio's depth-first order). Variables that are known in a problem are skipped.
+///
+/// * [`Ordering::Rnea`] (Fig. 5, inverse dynamics): `τ_n…τ_1`, then `F_1…F_n`, then `V̇_n…V̇_1`
+///   (then any unknown `q̈_n…q̈_1`). Back-substitution runs `V̇_1…V̇_n` (RNEA's forward pass),
+///   `F_n…F_1` (its backward pass), then `τ`.
+/// * [`Ordering::Crba`] (Fig. 7a, forward dynamics): unknown `τ_n…τ_1`, all wrenches `F_n…F_1`,
+///   all twist accelerations `V̇_n…V̇_1`, then all `q̈_n…q̈_1`: eliminating the wrenches and
+///   accelerations leaves the dense system `M q̈ = τ − h` on the accelerations, as CRBA does.
+/// * [`Ordering::Aba`] (Fig. 7b, forward dynamics): for `i = n…1` the group `τ_i` (if unknown),
+///   `F_i`, `V̇_i`, `q̈_i` (if unknown): each step forms body `i`'s articulated inertia.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Ordering {
+    /// The RNEA ordering (paper Fig. 5).
+    Rnea,
+    /// The CRBA ordering (paper Fig. 7a).
+    Crba,
+    /// The ABA ordering (paper Fig. 7b).
+    Aba,
+    /// A generic ordering of `fgdyn-elim` (natural, colamd, amd, nd, md).
+    Generic(OrderingMethod),
+    /// A user-given list of variable names (`Vdot[2]`, `F[link2]`, `qdd[joint1]`, ...).
+    Custom(Vec<String>),
+}
+
+impl Ordering {
+    /// Every named and generic ordering (not custom).
+    pub fn all() -> Vec<Ordering> {
+        vec![
+            Ordering::Rnea,
+            Ordering::Crba,
+            Ordering::Aba,
+            Ordering::Generic(OrderingMethod::Natural),
+            Ordering::Generic(OrderingMethod::Colamd),
+            Ordering::Generic(OrderingMethod::Amd),
+            Ordering::Generic(OrderingMethod::NestedDissection),
+            Ordering::Generic(OrderingMethod::MinDegree),
+        ]
+    }
+
+    /// Its name: `rnea`, `crba`, `aba`, `natural`, `colamd`, `amd`, `nd`, `md` or `custom`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Ordering::Rnea => "rnea",
+            Ordering::Crba => "crba",
+            Ordering::Aba => "aba",
+            Ordering::Generic(m) => m.name(),
+            Ordering::Custom(_) => "custom",
+        }
+    }
+}
+
+impl std::str::FromStr for Ordering {
+    type Err = DynamicsError;
+    /// Parses a name; `custom` needs the list, so build [`Ordering::Custom`] directly.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "rnea" => Ok(Ordering::Rnea),
+            "crba" => Ok(Ordering::Crba),
+            "aba" => Ok(Ordering::Aba),
+            "custom" => Err(DynamicsError::Ordering(
+                "the custom ordering needs a list of variable names (--ordering-file)".into(),
+            )),
+            other => match other.parse::<OrderingMethod>() {
+                Ok(OrderingMethod::Custom(_)) | Err(_) => Err(DynamicsError::Ordering(format!(
+                    "unknown ordering \"{s}\" (expected rnea, crba, aba, natural, colamd, amd, nd, md or custom)"
+                ))),
+                Ok(m) => Ok(Ordering::Generic(m)),
+            },
+        }
+    }
+}
+
+pub(crate) fn order(
+    g: &DynamicsGraph,
+    ordering: &Ordering,
+) -> Result<elim::Ordering, DynamicsError> {
+    let n = g.robot.dof();
+    let tau = |i: usize| (g.known[i] == Known::Qdd).then_some(g.joint_var[i]);
+    let qdd = |i: usize| (g.known[i] == Known::Tau).then_some(g.joint_var[i]);
+    let rev = (0..n).rev();
+    let vars: Vec<VarId> = match ordering {
+        Ordering::Rnea => rev
+            .clone()
+            .filter_map(tau)
+            .chain((0..n).map(|i| g.wrench[i]))
+            .chain(rev.clone().map(|i| g.twist_accel[i]))
+            .chain(rev.filter_map(qdd))
+            .collect(),
+        Ordering::Crba => rev
+            .clone()
+            .filter_map(tau)
+            .chain(rev.clone().map(|i| g.wrench[i]))
+            .chain(rev.clone().map(|i| g.twist_accel[i]))
+            .chain(rev.filter_map(qdd))
+            .collect(),
+        Ordering::Aba => rev
+            .flat_map(|i| {
+                [tau(i), Some(g.wrench[i]), Some(g.twist_accel[i]), qdd(i)]
+                    .into_iter()
+                    .flatten()
+            })
+            .collect(),
+        Ordering::Generic(m) => {
+            return elim::ordering(&g.graph, m).map_err(|e| DynamicsError::Elim {
+                context: format!("ordering {}", m.name()),
+                source: e,
+            })
+        }
+        Ordering::Custom(names) => {
+            let mut vars = Vec::with_capacity(names.len());
+            for name in names {
+                vars.push(g.resolve_var(name)?);
+            }
+            let order = elim::Ordering(vars);
+            order.check(&g.graph).map_err(|e| DynamicsError::Elim {
+                context: "custom ordering".into(),
+                source: e,
+            })?;
+            return Ok(order);
+        }
+    };
+    Ok(elim::Ordering(vars))
+}
