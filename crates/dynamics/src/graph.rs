@@ -100,6 +100,18 @@ pub struct Input<'a> {
     pub ext: Option<&'a [Wrench]>,
 }
 
+impl Workspace {
+    /// The factor values of the last solve (the arena of [`fgdyn_elim::Graph::new_values`]),
+    /// e.g. to export the linear system to another solver.
+    pub fn values(&self) -> &[f64] {
+        &self.values
+    }
+    /// The flat solution of the last solve (see [`fgdyn_elim::Graph::var_offset`]).
+    pub fn solution(&self) -> &[f64] {
+        &self.solution
+    }
+}
+
 impl<'a> Input<'a> {
     /// Gravity (0, 0, −9.81), a fixed base, no external wrenches.
     pub fn new(q: &'a [f64], qd: &'a [f64], qdd: &'a [f64], tau: &'a [f64]) -> Self {
