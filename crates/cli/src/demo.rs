@@ -1,0 +1,99 @@
+//! `fgdyn demo`: inverse, forward and hybrid dynamics of the bundled PUMA 560 at a fixed state,
+//! and the round-trip checks forward(inverse(q̈)) = q̈ and hybrid = inverse.
+
+use crate::case::Case;
+use crate::output::solution_table;
+use crate::solve::{Method, Solver};
+use crate::{shown, CliError};
+use fgdyn_classic::{Gravity, Known};
+use fgdyn_model::Robot;
+use std::path::Path;
+
+/// Largest round-trip error accepted.
+const TOLERANCE: f64 = 1e-9;
+
+const Q: [f64; 6] = [0.0, 0.5, -1.0, 0.0, 0.5, 0.0];
+const QD: [f64; 6] = [0.2, -0.1, 0.3, 0.0, 0.1, -0.2];
+const QDD: [f64; 6] = [0.5, -0.5, 1.0, 0.0, -1.0, 0.5];
+
+fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).fold(0.0, |m, (x, y)| m.max((x - y).abs()))
+}
+
+/// Runs the demo on `<dir>/puma560.urdf` and returns the text to print.
+pub fn run(dir: &Path) -> Result<String, CliError> {
+    let path = dir.join("puma560.urdf");
+    let robot = Robot::from_urdf_file(&path)?;
+    if robot.dof() != 6 {
+        return Err(CliError::Other(format!(
+            "{}: expected the 6-joint PUMA 560, found {} joints",
+            shown(&path),
+            robot.dof()
+        )));
+    }
+    let method = Method::Classic;
+    let gravity = Gravity::default();
+    let mut solver = Solver::new(&robot, method.clone(), gravity);
+    let n = robot.dof();
+    let mut case = Case {
+        q: Q.to_vec(),
+        qd: QD.to_vec(),
+        known: vec![Known::Qdd; n],
+        qdd: QDD.to_vec(),
+        tau: vec![0.0; n],
+        gravity: None,
+        ext_wrenches: Vec::new(),
+    };
+    let mut text = format!(
+        "PUMA 560 ({}), {} joints, gravity (0, 0, -9.81), method {}\n\n",
+        shown(&path),
+        n,
+        method.name()
+    );
+
+    let inverse = solver.solve(&case)?;
+    text.push_str(&format!(
+        "inverse dynamics ({}): tau from q, qd, qdd\n",
+        method.algorithm(case.kind())
+    ));
+    text.push_str(&solution_table(&robot, &case, &inverse));
+
+    case.known = vec![Known::Tau; n];
+    case.qdd = vec![0.0; n];
+    case.tau = inverse.tau.clone();
+    let forward = solver.solve(&case)?;
+    text.push_str(&format!(
+        "\nforward dynamics ({}): qdd from q, qd and the tau above\n",
+        method.algorithm(case.kind())
+    ));
+    text.push_str(&solution_table(&robot, &case, &forward));
+
+    // Hybrid: the arm joints' accelerations and the wrist joints' torques are known.
+    case.known = (0..n)
+        .map(|j| if j < 3 { Known::Qdd } else { Known::Tau })
+        .collect();
+    case.qdd = (0..n).map(|j| if j < 3 { QDD[j] } else { 0.0 }).collect();
+    case.tau = (0..n)
+        .map(|j| if j < 3 { 0.0 } else { inverse.tau[j] })
+        .collect();
+    let hybrid = solver.solve(&case)?;
+    text.push_str(&format!(
+        "\nhybrid dynamics ({}): qdd known on joints 1-3, tau on joints 4-6\n",
+        method.algorithm(case.kind())
+    ));
+    text.push_str(&solution_table(&robot, &case, &hybrid));
+
+    let e_fwd = max_diff(&forward.qdd, &QDD);
+    let e_hyb = max_diff(&hybrid.qdd, &QDD).max(max_diff(&hybrid.tau, &inverse.tau));
+    text.push_str(&format!(
+        "\ncheck: max |forward(inverse(qdd)) - qdd| = {e_fwd:.3e}\n\
+         check: max |hybrid - inverse| (qdd and tau) = {e_hyb:.3e}\n"
+    ));
+    if !(e_fwd <= TOLERANCE && e_hyb <= TOLERANCE) {
+        return Err(CliError::Other(format!(
+            "{text}demo check failed: errors above the tolerance {TOLERANCE:e}"
+        )));
+    }
+    text.push_str(&format!("ok (tolerance {TOLERANCE:e})\n"));
+    Ok(text)
+}

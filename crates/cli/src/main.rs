@@ -1,0 +1,380 @@
+//! `fgdyn`: the command-line tool of the fgdyn workspace, and the only crate that prints or
+//! touches files. See `CONTRACT.md` for the JSON Lines interface of `fgdyn solve`.
+//!
+//! Exit status: 0 on success; 1 when the command could not run (model file, cases file, flags,
+//! an unsolvable human command); 2 when `solve` had at least one bad case (every other case is
+//! still solved) — and 2 for command-line usage errors (clap's convention).
+
+#![allow(non_snake_case)]
+
+mod case;
+mod demo;
+mod info;
+mod output;
+mod solve;
+
+use case::{parse_cli_gravity, parse_cli_vector, parse_json_case, Case, CaseError, Kind, Partial};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use fgdyn_classic::Gravity;
+use fgdyn_model::{ModelError, Robot};
+use solve::{Method, SolveError, Solver};
+use std::io::{BufRead, BufReader, Read, Write};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Robot dynamics on URDF models: inverse, forward and hybrid dynamics.
+#[derive(Parser, Debug)]
+#[command(name = "fgdyn", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Joints (in the order of every vector), bodies, links and masses of a model.
+    Info {
+        /// URDF file.
+        model: PathBuf,
+        /// Print JSON instead of tables.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Inverse dynamics: tau from q, qd, qdd.
+    Inverse(DynArgs),
+    /// Forward dynamics: qdd from q, qd, tau.
+    Forward(DynArgs),
+    /// Hybrid dynamics: for each joint exactly one of qdd and tau given (name=value pairs).
+    Hybrid(DynArgs),
+    /// Batch interface: JSON Lines cases in, JSON Lines results out (see CONTRACT.md).
+    Solve {
+        /// URDF file.
+        model: PathBuf,
+        /// JSON Lines file of cases, `-` for standard input (the default).
+        #[arg(long, value_name = "FILE|-")]
+        cases: Option<String>,
+        #[command(flatten)]
+        method: MethodOpts,
+        /// Gravity of cases that give none, in the world frame [default: 0,0,-9.81].
+        #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+        gravity: Option<String>,
+    },
+    /// Inverse, forward and hybrid dynamics of the bundled PUMA 560, with a consistency check.
+    Demo {
+        /// Folder with the bundled models [default: the workspace's models/].
+        #[arg(long, value_name = "DIR")]
+        models: Option<PathBuf>,
+    },
+}
+
+/// `--method` (and, later, the options of other methods).
+#[derive(Args, Debug, Clone)]
+struct MethodOpts {
+    /// Solution method.
+    #[arg(long, value_enum, default_value_t = MethodArg::Classic)]
+    method: MethodArg,
+    // The factor-graph method adds `--ordering NAME` and `--ordering-file FILE` here.
+}
+
+/// Names of the methods on the command line.
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+enum MethodArg {
+    /// RNEA, ABA and articulated-body hybrid dynamics (fgdyn-classic).
+    Classic,
+}
+
+impl MethodOpts {
+    fn to_method(&self) -> Result<Method, CliError> {
+        Ok(match self.method {
+            MethodArg::Classic => Method::Classic,
+        })
+    }
+}
+
+#[derive(Args, Debug)]
+struct DynArgs {
+    /// URDF file.
+    model: PathBuf,
+    /// Joint positions: `v1,v2,..` in `info` order, or `name=value,..` for every joint.
+    #[arg(long, value_name = "VALUES", allow_hyphen_values = true)]
+    q: String,
+    /// Joint velocities, like --q.
+    #[arg(long, value_name = "VALUES", allow_hyphen_values = true)]
+    qd: String,
+    /// Joint accelerations, like --q (hybrid: name=value pairs of the joints with known qdd).
+    #[arg(long, value_name = "VALUES", allow_hyphen_values = true)]
+    qdd: Option<String>,
+    /// Joint torques, like --q (hybrid: name=value pairs of the joints with known tau).
+    #[arg(long, value_name = "VALUES", allow_hyphen_values = true)]
+    tau: Option<String>,
+    /// Gravity in the world frame [default: 0,0,-9.81].
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    gravity: Option<String>,
+    #[command(flatten)]
+    method: MethodOpts,
+    /// Print the JSON object of the solve contract instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Why a command failed.
+#[derive(Debug, thiserror::Error)]
+enum CliError {
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    #[error("{0}")]
+    Input(#[from] CaseError),
+    #[error(transparent)]
+    Solve(#[from] SolveError),
+    #[error("{what}: {source}")]
+    Io {
+        what: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{0}")]
+    Other(String),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(code) => code,
+        Err(CliError::Io { source, .. }) if source.kind() == std::io::ErrorKind::BrokenPipe => {
+            ExitCode::from(1)
+        }
+        Err(e) => {
+            eprintln!("fgdyn: error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<ExitCode, CliError> {
+    let mut stdout = std::io::stdout().lock();
+    match cli.command {
+        Command::Info { model, json } => {
+            let robot = Robot::from_urdf_file(&model)?;
+            let text = if json {
+                format!("{:#}\n", info::info_json(&robot))
+            } else {
+                info::info_text(&robot)
+            };
+            write_out(&mut stdout, &text)?;
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Inverse(args) => human(Kind::Inverse, &args, &mut stdout),
+        Command::Forward(args) => human(Kind::Forward, &args, &mut stdout),
+        Command::Hybrid(args) => human(Kind::Hybrid, &args, &mut stdout),
+        Command::Solve {
+            model,
+            cases,
+            method,
+            gravity,
+        } => {
+            let robot = Robot::from_urdf_file(&model)?;
+            let gravity = default_gravity(gravity.as_deref())?;
+            let method = method.to_method()?;
+            let input: Box<dyn Read> = match cases.as_deref() {
+                None | Some("-") => Box::new(std::io::stdin().lock()),
+                Some(path) => {
+                    Box::new(std::fs::File::open(path).map_err(|source| CliError::Io {
+                        what: format!("{path}: cannot open the cases file"),
+                        source,
+                    })?)
+                }
+            };
+            let name = cases.unwrap_or_else(|| "-".into());
+            let mut solver = Solver::new(&robot, method, gravity);
+            let stats = solve_stream(&robot, &mut solver, input, &name, &mut stdout)?;
+            if stats.failed > 0 {
+                eprintln!(
+                    "fgdyn: {} of {} cases failed (first at line {})",
+                    stats.failed, stats.cases, stats.first_failed_line
+                );
+                return Ok(ExitCode::from(2));
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Demo { models } => {
+            let dir = models.unwrap_or_else(|| {
+                PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../models"))
+            });
+            let text = demo::run(&dir)?;
+            write_out(&mut stdout, &text)?;
+            Ok(ExitCode::SUCCESS)
+        }
+    }
+}
+
+fn write_out(out: &mut impl Write, text: &str) -> Result<(), CliError> {
+    out.write_all(text.as_bytes())
+        .and_then(|_| out.flush())
+        .map_err(|source| CliError::Io {
+            what: "cannot write the output".into(),
+            source,
+        })
+}
+
+fn default_gravity(text: Option<&str>) -> Result<Gravity, CliError> {
+    match text {
+        None => Ok(Gravity::default()),
+        Some(t) => Ok(parse_cli_gravity(t)?),
+    }
+}
+
+/// `inverse`, `forward`, `hybrid`.
+fn human(kind: Kind, args: &DynArgs, out: &mut impl Write) -> Result<ExitCode, CliError> {
+    let robot = Robot::from_urdf_file(&args.model)?;
+    let gravity = default_gravity(args.gravity.as_deref())?;
+    let method = args.method.to_method()?;
+    let n = robot.dof();
+    let vector = |flag: &str, text: &Option<String>| -> Result<Partial, CliError> {
+        match text {
+            None => Ok(vec![None; n]),
+            Some(t) => Ok(parse_cli_vector(&robot, flag, t)?),
+        }
+    };
+    let q = parse_cli_vector(&robot, "--q", &args.q)?;
+    let qd = parse_cli_vector(&robot, "--qd", &args.qd)?;
+    let (qdd, tau) = match kind {
+        Kind::Inverse => {
+            if args.tau.is_some() {
+                return Err(CliError::Other(
+                    "inverse takes --qdd, not --tau (use hybrid to mix them)".into(),
+                ));
+            }
+            let Some(_) = args.qdd else {
+                return Err(CliError::Other("inverse needs --qdd".into()));
+            };
+            (vector("--qdd", &args.qdd)?, vec![None; n])
+        }
+        Kind::Forward => {
+            if args.qdd.is_some() {
+                return Err(CliError::Other(
+                    "forward takes --tau, not --qdd (use hybrid to mix them)".into(),
+                ));
+            }
+            let Some(_) = args.tau else {
+                return Err(CliError::Other("forward needs --tau".into()));
+            };
+            (vec![None; n], vector("--tau", &args.tau)?)
+        }
+        Kind::Hybrid => (vector("--qdd", &args.qdd)?, vector("--tau", &args.tau)?),
+    };
+    // In inverse and forward the one given vector must be complete: say so in its own terms.
+    let flag = match kind {
+        Kind::Inverse => Some(("--qdd", &qdd)),
+        Kind::Forward => Some(("--tau", &tau)),
+        Kind::Hybrid => None,
+    };
+    if let Some((flag, v)) = flag {
+        if let Some(j) = v.iter().position(Option::is_none) {
+            return Err(CliError::Other(format!(
+                "{flag}: no value for joint {j} (\"{}\"); give every joint",
+                robot.joints[j].name
+            )));
+        }
+    }
+    let case = Case::from_parts(&robot, q, qd, qdd, tau, None, Vec::new())?;
+    let mut solver = Solver::new(&robot, method, gravity);
+    let sol = solver.solve(&case)?;
+    let text = if args.json {
+        format!("{}\n", output::solution_json(&robot, &case, &sol))
+    } else {
+        let g = gravity.0;
+        format!(
+            "{} dynamics of \"{}\" ({}: {}), gravity ({}, {}, {})\n{}",
+            case.kind().name(),
+            robot.name,
+            solver.method().name(),
+            solver.method().algorithm(case.kind()),
+            g.x,
+            g.y,
+            g.z,
+            output::solution_table(&robot, &case, &sol)
+        )
+    };
+    write_out(out, &text)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+struct Stats {
+    cases: usize,
+    failed: usize,
+    first_failed_line: usize,
+}
+
+/// The `solve` loop: one output line per non-empty input line. Output is flushed whenever the
+/// input has no more buffered data, so a program talking to `fgdyn solve` through pipes gets each
+/// answer before it sends the next case, while batch files are written in large blocks.
+fn solve_stream(
+    robot: &Robot,
+    solver: &mut Solver,
+    input: Box<dyn Read>,
+    input_name: &str,
+    out: &mut impl Write,
+) -> Result<Stats, CliError> {
+    let mut reader = BufReader::with_capacity(1 << 16, input);
+    let mut out = std::io::BufWriter::with_capacity(1 << 16, out);
+    let write_err = |source| CliError::Io {
+        what: "cannot write the output".into(),
+        source,
+    };
+    let mut stats = Stats {
+        cases: 0,
+        failed: 0,
+        first_failed_line: 0,
+    };
+    let mut buf = Vec::new();
+    let mut line_no = 0usize;
+    loop {
+        if reader.buffer().is_empty() {
+            out.flush().map_err(write_err)?;
+        }
+        buf.clear();
+        let n = reader
+            .read_until(b'\n', &mut buf)
+            .map_err(|source| CliError::Io {
+                what: format!("{input_name}: cannot read the cases"),
+                source,
+            })?;
+        if n == 0 {
+            break;
+        }
+        line_no += 1;
+        let result = match std::str::from_utf8(&buf) {
+            Err(e) => Err(format!("not valid UTF-8 text: {e}")),
+            Ok(text) => {
+                let text = text.trim();
+                if text.is_empty() {
+                    continue;
+                }
+                parse_json_case(robot, text)
+                    .map_err(|e| e.to_string())
+                    .and_then(|case| {
+                        solver
+                            .solve(&case)
+                            .map(|sol| output::solution_json(robot, &case, &sol))
+                            .map_err(|e| e.to_string())
+                    })
+            }
+        };
+        stats.cases += 1;
+        let value = result.unwrap_or_else(|msg| {
+            stats.failed += 1;
+            if stats.first_failed_line == 0 {
+                stats.first_failed_line = line_no;
+            }
+            output::error_json(&format!("line {line_no}: {msg}"))
+        });
+        writeln!(out, "{value}").map_err(write_err)?;
+    }
+    out.flush().map_err(write_err)?;
+    Ok(stats)
+}
+
+/// A path for messages.
+fn shown(p: &Path) -> String {
+    p.display().to_string()
+}
