@@ -186,7 +186,9 @@ pub(crate) fn gemm_sub(
 
 /// LU with partial pivoting of the `d × d` block at `(0, 0)` of the matrix `(off, ld)`, the
 /// row operations applied to all `ncols` columns of the top `d` rows (so the columns after `d`
-/// become `L⁻¹ P B`). Returns `false` if a pivot is `≤ tol × max|block|`.
+/// become `L⁻¹ P B`). Returns `false` if a pivot is `≤ tol × scale`, where `scale` is the
+/// largest coefficient of those rows (all columns but the last, the right-hand side): a pivot
+/// block that is tiny compared with the rest of its rows is numerically zero.
 pub(crate) fn lu_in_place(
     a: &mut [f64],
     off: usize,
@@ -196,7 +198,7 @@ pub(crate) fn lu_in_place(
     tol: f64,
 ) -> bool {
     let mut scale: f64 = 0.0;
-    for j in 0..d {
+    for j in 0..ncols - 1 {
         for i in 0..d {
             scale = scale.max(a[at(off, ld, i, j)].abs());
         }

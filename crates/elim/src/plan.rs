@@ -126,7 +126,9 @@ impl PivotMethod {
 pub struct Conditional {
     /// The eliminated variable.
     pub frontal: VarId,
-    /// Its separator, sorted by elimination position.
+    /// Its separator (parents), in the conditional's column order: sorted by elimination
+    /// position, except that for stacked steps with soft rows the variables of the hard
+    /// factors come first.
     pub parents: Vec<VarId>,
     pub(crate) offset: usize,
     pub(crate) dim: usize,
@@ -166,14 +168,26 @@ pub(crate) struct Target {
     pub(crate) updates: Vec<(usize, usize)>,
 }
 
+/// One gathered factor copied into the stacked matrix of a dense step.
+#[derive(Debug, Clone)]
+pub(crate) struct AsmEntry {
+    /// Plan factor.
+    pub(crate) factor: usize,
+    /// Its first row in the stacked matrix.
+    pub(crate) row: usize,
+    /// Scalar column pairs (source column, stacked column).
+    pub(crate) pairs: Vec<(usize, usize)>,
+}
+
 #[derive(Debug, Clone)]
 pub(crate) struct DenseStep {
     pub(crate) lu: bool,
     pub(crate) r_h: usize,
     pub(crate) r_s: usize,
     pub(crate) ncols: usize,
-    /// (plan factor, first row in the stacked matrix, scalar column pairs (src, dst)).
-    pub(crate) asm: Vec<(usize, usize, Vec<(usize, usize)>)>,
+    /// Scalar width of the hard separator (stacked columns `d .. d + m_h`).
+    pub(crate) m_h: usize,
+    pub(crate) asm: Vec<AsmEntry>,
     pub(crate) out_hard: Option<usize>,
     pub(crate) out_soft: Option<usize>,
 }
@@ -246,7 +260,10 @@ impl BayesTree {
 /// }
 /// let order = ordering(&g, &OrderingMethod::Natural).unwrap();
 /// let plan = Plan::new(&g, &order).unwrap();
-/// assert_eq!(plan.conditionals()[0].parents, vec![x[1]]);
+/// // x1 is read from its identity factor f0 (substitution pivot), so it has no parents; it is
+/// // substituted into f1, which then gives x2 the same way.
+/// assert!(plan.conditionals()[0].parents.is_empty());
+/// assert!(plan.steps().iter().all(|s| s.method.name() == "substitution"));
 /// let sol = plan.solve(&values).unwrap();
 /// assert_eq!(sol, vec![1.0, 2.0, 3.0]);
 /// ```
@@ -588,14 +605,26 @@ impl Plan {
                     )
                 }
                 _ => {
-                    let mut sep: Vec<VarId> = gathered
-                        .iter()
-                        .flat_map(|&f| b.factors[f].vars.iter().copied())
-                        .filter(|&v| v != x)
-                        .collect::<BTreeSet<_>>()
+                    // Hard output rows only involve the hard factors' variables; the soft
+                    // ones also involve everything x depends on. Columns of the stacked
+                    // matrix: [x | hard separator | soft-only separator | b].
+                    let collect = |fs: &[usize]| -> BTreeSet<VarId> {
+                        fs.iter()
+                            .flat_map(|&f| b.factors[f].vars.iter().copied())
+                            .filter(|&v| v != x)
+                            .collect()
+                    };
+                    let hard_set = collect(&hard);
+                    let mut hard_sep: Vec<VarId> = hard_set.iter().copied().collect();
+                    b.sort_by_pos(&mut hard_sep);
+                    let mut soft_only: Vec<VarId> = collect(&soft)
                         .into_iter()
+                        .filter(|v| !hard_set.contains(v))
                         .collect();
-                    b.sort_by_pos(&mut sep);
+                    b.sort_by_pos(&mut soft_only);
+                    let m_h: usize = hard_sep.iter().map(|&v| b.dim(v)).sum();
+                    let sep: Vec<VarId> =
+                        hard_sep.iter().chain(soft_only.iter()).copied().collect();
                     let mut mcol = Vec::with_capacity(sep.len());
                     let mut m = 0;
                     for &v in &sep {
@@ -628,7 +657,11 @@ impl Plan {
                             }
                         }
                         pairs.push((ff.cols, ncols - 1));
-                        asm.push((f, row, pairs));
+                        asm.push(AsmEntry {
+                            factor: f,
+                            row,
+                            pairs,
+                        });
                         row += ff.rows;
                     }
                     let sources: Vec<VarId> = gathered
@@ -642,13 +675,13 @@ impl Plan {
                     } else {
                         (0, r_s - (d - r_h))
                     };
-                    let mut mk = |b: &mut Builder, kind, rows| {
+                    let mut mk = |b: &mut Builder, kind, rows, vars: &[VarId]| {
                         (rows > 0).then(|| {
                             let f = b.push_factor(
                                 kind,
                                 rows,
-                                sep.clone(),
-                                vec![BlockKind::Dense; sep.len()],
+                                vars.to_vec(),
+                                vec![BlockKind::Dense; vars.len()],
                                 FactorOrigin::Step(k),
                                 sources.clone(),
                                 None,
@@ -657,8 +690,8 @@ impl Plan {
                             f
                         })
                     };
-                    let out_hard = mk(&mut b, FactorKind::Hard, hard_out);
-                    let out_soft = mk(&mut b, FactorKind::Soft, soft_out);
+                    let out_hard = mk(&mut b, FactorKind::Hard, hard_out, &hard_sep);
+                    let out_soft = mk(&mut b, FactorKind::Soft, soft_out, &sep);
                     scratch = scratch.max(r * ncols);
                     let nb = (m + 1) as u64;
                     let (du, rhu, rsu) = (d as u64, r_h as u64, r_s as u64);
@@ -684,13 +717,16 @@ impl Plan {
                                 + 2 * rhu * du * nb
                         }
                     };
+                    // With enough hard rows x depends on the hard separator only.
+                    let parents = if r_h >= d { hard_sep } else { sep };
                     (
-                        sep,
+                        parents,
                         NumStep::Dense(Box::new(DenseStep {
                             lu: lu_pivot.is_some(),
                             r_h,
                             r_s,
                             ncols,
+                            m_h,
                             asm,
                             out_hard,
                             out_soft,

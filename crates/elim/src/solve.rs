@@ -12,6 +12,14 @@ pub const RANK_TOL: f64 = 1e-10;
 /// Relative pivot tolerance of the dense LU pivot (below it the step falls back to QR).
 pub const LU_PIVOT_TOL: f64 = 1e-12;
 
+/// Rank check on a triangular factor: its smallest diagonal against the Frobenius norm of the
+/// coefficients (frontal and separator columns) of the rows it came from, so that frontal
+/// columns that are numerically zero compared with the rest of their rows count as rank
+/// deficient (false for NaN).
+fn rank_ok(min_diag: f64, norm: f64) -> bool {
+    norm > 0.0 && min_diag > RANK_TOL * norm
+}
+
 /// Preallocated numeric storage of one [`Plan`]: a copy of the values, every intermediate
 /// factor, every conditional and the dense scratch, in one flat arena.
 #[derive(Debug, Clone)]
@@ -41,6 +49,14 @@ impl Plan {
             lu_fallbacks: 0,
             soft_residual_sq: 0.0,
         }
+    }
+
+    /// The numeric conditional `k` of the last solve with `ws`: the column-major
+    /// `d × (m + 1)` matrix `[K | c]` of `frontal = c − K · parents` (parents stacked in the
+    /// order of [`crate::Conditional::parents`]).
+    pub fn conditional_gain<'w>(&self, ws: &'w Workspace, k: usize) -> &'w [f64] {
+        let c = &self.conditionals[k];
+        &ws.arena[c.offset..c.offset + c.dim * (c.parent_cols.len() + 1)]
     }
 
     fn names_of(&self, step: usize) -> Vec<String> {
@@ -175,7 +191,7 @@ impl Plan {
                         self.consistency_tol * (1.0 + mv) * (1.0 + ms)
                     });
                     let residual = norm_sq.sqrt();
-                    if !(residual <= tol) {
+                    if residual.is_nan() || residual > tol {
                         return Err(ElimError::Inconsistent {
                             variables: fi
                                 .sources
@@ -229,8 +245,9 @@ impl Plan {
         let r = ds.r_h + ds.r_s;
         let so = self.scratch_off;
         a[so..so + r * ds.ncols].fill(0.0);
-        for (f, row, pairs) in &ds.asm {
-            let fi = &self.factors[*f];
+        for e in &ds.asm {
+            let (row, pairs) = (&e.row, &e.pairs);
+            let fi = &self.factors[e.factor];
             for &(sc, dc) in pairs {
                 let s = at(fi.offset, fi.rows, 0, sc);
                 a.copy_within(s..s + fi.rows, at(so, r, *row, dc));
@@ -238,12 +255,23 @@ impl Plan {
         }
     }
 
-    fn copy_out(&self, a: &mut [f64], ds: &DenseStep, d: usize, out: Option<usize>, row0: usize) {
+    /// Copies rows `row0 ..` of the stacked columns `d .. d + ncols_sep` and the rhs column
+    /// into the output factor `out` (whose columns are those separator columns then `b`).
+    fn copy_out(
+        &self,
+        a: &mut [f64],
+        ds: &DenseStep,
+        d: usize,
+        out: Option<usize>,
+        row0: usize,
+        ncols_sep: usize,
+    ) {
         if let Some(f) = out {
             let fi = &self.factors[f];
             let r = ds.r_h + ds.r_s;
-            for j in 0..ds.ncols - d {
-                let s = at(self.scratch_off, r, row0, d + j);
+            for j in 0..=ncols_sep {
+                let src_col = if j == ncols_sep { ds.ncols - 1 } else { d + j };
+                let s = at(self.scratch_off, r, row0, src_col);
                 a.copy_within(s..s + fi.rows, at(fi.offset, fi.rows, 0, j));
             }
         }
@@ -263,12 +291,24 @@ impl Plan {
         let nb = ds.ncols - d;
         self.assemble(a, ds);
         if ds.r_h >= d {
+            // x depends on the hard separator only: G = [K_h | c] (d × (m_h + 1)).
+            let mh = ds.m_h;
+            let rhs = ds.ncols - 1;
+            let gc = goff + mh * d;
+            let solve_g = |a: &mut [f64]| {
+                upper_solve(a, so, r, 0, 0, d, d, mh, goff, d, 0);
+                upper_solve(a, so, r, 0, 0, d, rhs, 1, gc, d, 0);
+            };
+            let substitute = |a: &mut [f64], row0: usize, nr: usize| {
+                gemm_sub(a, nr, d, mh, (so, r, row0, d), (so, r, row0, 0), (goff, d));
+                gemm_sub(a, nr, d, 1, (so, r, row0, rhs), (so, r, row0, 0), (gc, d));
+            };
             let mut done = false;
             if ds.lu {
                 if lu_in_place(a, so, r, d, ds.ncols, LU_PIVOT_TOL) {
-                    upper_solve(a, so, r, 0, 0, d, d, nb, goff, d, 0);
+                    solve_g(a);
                     // Substitute into every other row, hard and soft.
-                    gemm_sub(a, r - d, d, nb, (so, r, d, d), (so, r, d, 0), (goff, d));
+                    substitute(a, d, r - d);
                     done = true;
                 } else {
                     *fallbacks += 1;
@@ -276,49 +316,41 @@ impl Plan {
                 }
             }
             if !done {
-                let norm = frob(a, so, r, 0, ds.r_h, 0, d);
+                let norm = frob(a, so, r, 0, ds.r_h, 0, ds.ncols - 1);
                 let min_diag = householder_qr(a, so, r, 0, ds.r_h, 0, d, ds.ncols);
-                if norm == 0.0 || !(min_diag > RANK_TOL * norm) {
+                if !rank_ok(min_diag, norm) {
                     return Err(());
                 }
-                upper_solve(a, so, r, 0, 0, d, d, nb, goff, d, 0);
+                solve_g(a);
                 if ds.r_s > 0 {
-                    gemm_sub(
-                        a,
-                        ds.r_s,
-                        d,
-                        nb,
-                        (so, r, ds.r_h, d),
-                        (so, r, ds.r_h, 0),
-                        (goff, d),
-                    );
+                    substitute(a, ds.r_h, ds.r_s);
                 }
             }
-            self.copy_out(a, ds, d, ds.out_hard, d);
-            self.copy_out(a, ds, d, ds.out_soft, ds.r_h);
+            self.copy_out(a, ds, d, ds.out_hard, d, mh);
+            self.copy_out(a, ds, d, ds.out_soft, ds.r_h, nb - 1);
         } else {
             // Null-space method.
             let rh = ds.r_h;
             if rh > 0 {
-                let norm = frob(a, so, r, 0, rh, 0, d);
+                let norm = frob(a, so, r, 0, rh, 0, ds.ncols - 1);
                 let min_diag = lq_right(a, so, r, rh, r, d, self.v_off, self.beta_off);
-                if norm == 0.0 || !(min_diag > RANK_TOL * norm) {
+                if !rank_ok(min_diag, norm) {
                     return Err(());
                 }
                 lower_solve(a, so, r, 0, 0, rh, d, nb, goff, d, 0);
                 gemm_sub(a, ds.r_s, rh, nb, (so, r, rh, d), (so, r, rh, 0), (goff, d));
             }
             let ny = d - rh;
-            let norm = frob(a, so, r, rh, ds.r_s, rh, ny);
+            let norm = frob(a, so, r, rh, ds.r_s, rh, ds.ncols - 1 - rh);
             let min_diag = householder_qr(a, so, r, rh, ds.r_s, rh, ny, ds.ncols);
-            if norm == 0.0 || !(min_diag > RANK_TOL * norm) {
+            if !rank_ok(min_diag, norm) {
                 return Err(());
             }
             upper_solve(a, so, r, rh, rh, ny, d, nb, goff, d, rh);
             if rh > 0 {
                 apply_q(a, goff, d, nb, rh, self.v_off, self.beta_off);
             }
-            self.copy_out(a, ds, d, ds.out_soft, d);
+            self.copy_out(a, ds, d, ds.out_soft, d, nb - 1);
         }
         Ok(())
     }

@@ -83,6 +83,14 @@ pub struct Spec {
 /// Builds the random square graph: every variable has an "own" hard factor with `dim` rows;
 /// some consecutive own factors are merged into one stacked factor (forcing QR steps).
 pub fn build(spec: &Spec) -> Graph {
+    build_mixed(spec, &[])
+}
+
+/// Like [`build`], but the own factor of the group starting at variable `i` is soft when
+/// `soft[i]`, and every variable gets a soft identity regulariser: a well-posed equality
+/// constrained least-squares problem.
+pub fn build_mixed(spec: &Spec, soft: &[bool]) -> Graph {
+    let mixed = !soft.is_empty();
     let mut g = Graph::new();
     let n = spec.dims.len();
     let vars: Vec<VarId> = (0..n)
@@ -113,8 +121,23 @@ pub fn build(spec: &Spec) -> Graph {
                 }
             }
         }
-        g.add_factor(FactorKind::Hard, rows, &blocks).unwrap();
+        let kind = if mixed && soft[i] {
+            FactorKind::Soft
+        } else {
+            FactorKind::Hard
+        };
+        g.add_factor(kind, rows, &blocks).unwrap();
         i += group.len();
+    }
+    if mixed {
+        for &v in &vars {
+            g.add_factor(
+                FactorKind::Soft,
+                spec.dims[v.0],
+                &[(v, BlockKind::Identity)],
+            )
+            .unwrap();
+        }
     }
     g
 }
