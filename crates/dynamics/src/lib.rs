@@ -40,6 +40,7 @@
 mod graph;
 mod orderings;
 
+pub use fgdyn_elim::OrderingMethod;
 pub use graph::{DynamicsGraph, DynamicsPlan, Input, Output, VarKind, Workspace};
 pub use orderings::Ordering;
 

@@ -13,9 +13,10 @@ use fgdyn_elim::{self as elim, OrderingMethod, VarId};
 /// * [`Ordering::Rnea`] (Fig. 5, inverse dynamics): `τ_n…τ_1`, then `F_1…F_n`, then `V̇_n…V̇_1`
 ///   (then any unknown `q̈_n…q̈_1`). Back-substitution runs `V̇_1…V̇_n` (RNEA's forward pass),
 ///   `F_n…F_1` (its backward pass), then `τ`.
-/// * [`Ordering::Crba`] (Fig. 7a, forward dynamics): unknown `τ_n…τ_1`, all wrenches `F_n…F_1`,
-///   all twist accelerations `V̇_n…V̇_1`, then all `q̈_n…q̈_1`: eliminating the wrenches and
-///   accelerations leaves the dense system `M q̈ = τ − h` on the accelerations, as CRBA does.
+/// * [`Ordering::Crba`] (Fig. 7a, forward dynamics): unknown `τ_n…τ_1`, all wrenches `F_n…F_1`
+///   (each `F_i` becomes a sum over its subtree: the composite rigid body), all twist
+///   accelerations `V̇_1…V̇_n` (each `V̇_i` becomes `Σ_{j ≤ i} J_ij q̈_j` + bias: the Jacobian),
+///   then all `q̈_n…q̈_1`: what is left is the dense system `M q̈ = τ − h`, as in CRBA.
 /// * [`Ordering::Aba`] (Fig. 7b, forward dynamics): for `i = n…1` the group `τ_i` (if unknown),
 ///   `F_i`, `V̇_i`, `q̈_i` (if unknown): each step forms body `i`'s articulated inertia.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -100,7 +101,7 @@ pub(crate) fn order(
             .clone()
             .filter_map(tau)
             .chain(rev.clone().map(|i| g.wrench[i]))
-            .chain(rev.clone().map(|i| g.twist_accel[i]))
+            .chain((0..n).map(|i| g.twist_accel[i]))
             .chain(rev.filter_map(qdd))
             .collect(),
         Ordering::Aba => rev

@@ -1,0 +1,68 @@
+//! 10⁴ solves with one plan allocate nothing after the first (block filling included).
+
+use fgdyn_dynamics::{DynamicsGraph, Input, Known, Ordering, Output};
+use fgdyn_model::Robot;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering as AtomicOrdering};
+
+struct Counting;
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, AtomicOrdering::SeqCst);
+        System.alloc(layout)
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        System.dealloc(ptr, layout)
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, AtomicOrdering::SeqCst);
+        System.realloc(ptr, layout, new_size)
+    }
+}
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn ten_thousand_solves_allocate_nothing() {
+    let robot =
+        Robot::from_urdf_file(fgdyn_testdata::reference_dir().join("models/puma560_std.urdf"))
+            .unwrap();
+    let n = robot.dof();
+    for (known, ordering) in [
+        (Known::Qdd, Ordering::Rnea),
+        (Known::Tau, Ordering::Aba),
+        (Known::Tau, Ordering::Crba),
+        (
+            Known::Tau,
+            Ordering::Generic(fgdyn_dynamics::OrderingMethod::Colamd),
+        ),
+    ] {
+        let plan = DynamicsGraph::new(&robot, &vec![known; n])
+            .unwrap()
+            .plan(&ordering)
+            .unwrap();
+        let mut ws = plan.new_workspace();
+        let mut out = Output::new(n);
+        let mut q = vec![0.1; n];
+        let qd = vec![0.2; n];
+        let qdd = vec![0.3; n];
+        let tau = vec![0.4; n];
+        plan.solve_into(&mut ws, &Input::new(&q, &qd, &qdd, &tau), &mut out)
+            .unwrap();
+        let before = ALLOCATIONS.load(AtomicOrdering::SeqCst);
+        for k in 0..10_000 {
+            q[k % n] += 1e-4;
+            plan.solve_into(&mut ws, &Input::new(&q, &qd, &qdd, &tau), &mut out)
+                .unwrap();
+        }
+        let after = ALLOCATIONS.load(AtomicOrdering::SeqCst);
+        assert_eq!(
+            after - before,
+            0,
+            "{}: allocations during solves",
+            ordering.name()
+        );
+        assert!(out.qdd.iter().chain(&out.tau).all(|x| x.is_finite()));
+    }
+}
