@@ -23,7 +23,20 @@
 //!    `x` in their row space, the soft rows determine the rest by QR (constrained least
 //!    squares); the remaining `r_s − (d − r_h)` soft rows go on as a soft factor.
 //!
-//! Unlike GTSAM, a separator factor with zero rows is not created.
+//! Unlike GTSAM, a separator factor with zero rows is not created, and produced factors keep
+//! precise structure: a substituted factor only gains the pivot's separator, and the hard
+//! rows left by a stacked step only involve the hard factors' variables. Consequently the
+//! Bayes net need not be chordal (a conditional's parents may share no later factor), and a
+//! clique's separator need not be contained in its parent clique; back-substitution follows
+//! the Bayes net in reverse elimination order and is unaffected.
+//!
+//! Known limitation: the split between hard and soft directions is structural
+//! (`min(r_h, d)` directions from the hard rows). If gathered hard rows are structurally
+//! sufficient but numerically rank deficient on the frontal (e.g. rank-one blocks created by
+//! substitution through a lower-dimensional variable) the step reports
+//! [`ElimError::RankDeficient`] even when soft rows could determine the rest; another
+//! ordering usually avoids it. Hard-only square systems are not affected: the gathered rows
+//! are all rows touching the frontal, so their rank is full whenever the system is regular.
 
 use crate::graph::{BlockKind, FactorId, FactorKind, Graph, VarId};
 use crate::ordering::Ordering;
