@@ -1,1 +1,178 @@
-fn main() {}
+//! Criterion benchmarks of the classical algorithms, set up like Pinocchio's timing harness
+//! (`../shared/peers/pinocchio/bench_pin.cpp`) so the numbers compare side by side:
+//! 1024 seeded random states cycled, one reused [`Data`] (no allocation per call), gravity
+//! (0, 0, −9.81), q uniform within the joint limits clipped to ±3.14, q̇ ∈ ±2, q̈ ∈ ±5, τ ∈ ±20.
+//!
+//! ```text
+//! taskset -c 1 cargo bench -p fgdyn-classic --bench classic            # all
+//! taskset -c 1 cargo bench -p fgdyn-classic --bench classic -- 'aba/'  # a filter
+//! ```
+//!
+//! Instruction counts (repeatable, unlike wall clock on a shared machine): with
+//! `FGDYN_CALLGRIND=ALGO:ROBOT[:CALLS]` the binary skips criterion and runs CALLS (default 1024)
+//! calls inside `cg_loop`, for
+//! `valgrind --tool=callgrind --toggle-collect='*cg_loop*' target/release/deps/classic-HASH`.
+//! ALGO is one of rnea, nle, aba, crba, fd_crba; ROBOT one of puma560_std, ur5, panda,
+//! talos_reduced.
+
+use criterion::{black_box, Criterion};
+use fgdyn_classic::{aba_into, crba_into, forward_dynamics_crba_into, rnea_into, Data, Gravity};
+use fgdyn_model::Robot;
+use std::path::PathBuf;
+
+const ROBOTS: [&str; 4] = ["puma560_std", "ur5", "panda", "talos_reduced"];
+const ALGOS: [(&str, Algo); 5] = [
+    ("rnea", Algo::Rnea),
+    ("nle", Algo::Nle),
+    ("aba", Algo::Aba),
+    ("crba", Algo::Crba),
+    ("fd_crba", Algo::FdCrba),
+];
+
+#[derive(Clone, Copy)]
+enum Algo {
+    Rnea,
+    Nle,
+    Aba,
+    Crba,
+    FdCrba,
+}
+const STATES: usize = 1024;
+/// bench_pin clips the sampled joint range to ±3.14 (not π).
+#[allow(clippy::approx_constant)]
+const CLIP: f64 = 3.14;
+
+fn model_path(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/reference/models")
+        .join(format!("{name}.urdf"))
+}
+
+/// Seeded 64-bit LCG (Knuth's MMIX constants); `uniform` gives [-1, 1).
+struct Lcg(u64);
+impl Lcg {
+    fn uniform(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+}
+
+/// One robot's states, flattened: state `k` of a vector is `[k * n..(k + 1) * n]`.
+struct Bench {
+    robot: Robot,
+    data: Data,
+    n: usize,
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    qdd: Vec<f64>,
+    tau: Vec<f64>,
+    zeros: Vec<f64>,
+    out: Vec<f64>,
+    gravity: Gravity,
+}
+
+impl Bench {
+    fn new(name: &str) -> Bench {
+        let robot = Robot::from_urdf_file(model_path(name)).expect("reference model");
+        let n = robot.dof();
+        let mut rng = Lcg(42);
+        let (mut q, mut qd, mut qdd, mut tau) = (vec![], vec![], vec![], vec![]);
+        for _ in 0..STATES {
+            for joint in &robot.joints {
+                let (mut lo, mut hi) = joint
+                    .limits
+                    .map_or((-CLIP, CLIP), |l| (l.lower.max(-CLIP), l.upper.min(CLIP)));
+                if hi <= lo {
+                    (lo, hi) = (-1.0, 1.0);
+                }
+                q.push(lo + (hi - lo) * 0.5 * (rng.uniform() + 1.0));
+                qd.push(2.0 * rng.uniform());
+                qdd.push(5.0 * rng.uniform());
+                tau.push(20.0 * rng.uniform());
+            }
+        }
+        Bench {
+            data: Data::new(&robot),
+            robot,
+            n,
+            q,
+            qd,
+            qdd,
+            tau,
+            zeros: vec![0.0; n],
+            out: vec![0.0; n],
+            gravity: Gravity::default(),
+        }
+    }
+
+    /// One call of `algo` on state `k` (mod 1024); returns a value to keep the work alive.
+    #[inline(always)]
+    fn call(&mut self, algo: Algo, k: usize) -> f64 {
+        let n = self.n;
+        let s = (k % STATES) * n..(k % STATES + 1) * n;
+        let (r, d, g) = (&self.robot, &mut self.data, &self.gravity);
+        let (q, qd) = (&self.q[s.clone()], &self.qd[s.clone()]);
+        let res = match algo {
+            Algo::Rnea => rnea_into(r, d, q, qd, &self.qdd[s], g, None, &mut self.out),
+            Algo::Nle => rnea_into(r, d, q, qd, &self.zeros, g, None, &mut self.out),
+            Algo::Aba => aba_into(r, d, q, qd, &self.tau[s], g, None, &mut self.out),
+            Algo::Crba => {
+                let res = crba_into(r, d, q);
+                self.out[0] = d.mass_matrix[(0, 0)];
+                res
+            }
+            Algo::FdCrba => {
+                forward_dynamics_crba_into(r, d, q, qd, &self.tau[s], g, None, &mut self.out)
+            }
+        };
+        res.expect("benchmark state");
+        self.out[0]
+    }
+}
+
+#[inline(never)]
+fn cg_loop(bench: &mut Bench, algo: Algo, calls: usize) -> f64 {
+    let mut sink = 0.0;
+    for k in 0..calls {
+        sink += bench.call(algo, k);
+    }
+    sink
+}
+
+fn main() {
+    if let Ok(spec) = std::env::var("FGDYN_CALLGRIND") {
+        let parts: Vec<&str> = spec.split(':').collect();
+        let calls = parts.get(2).map_or(STATES, |c| c.parse().expect("CALLS"));
+        let mut bench = Bench::new(parts[1]);
+        let algo = ALGOS
+            .iter()
+            .find(|(name, _)| *name == parts[0])
+            .expect("ALGO")
+            .1;
+        let sink = cg_loop(&mut bench, algo, calls);
+        println!("{spec}: {calls} calls, sink {sink:e}");
+        return;
+    }
+    let mut c = Criterion::default()
+        .warm_up_time(std::time::Duration::from_millis(500))
+        .measurement_time(std::time::Duration::from_secs(2))
+        .configure_from_args();
+    for (algo_name, algo) in ALGOS {
+        let mut group = c.benchmark_group(algo_name);
+        for name in ROBOTS {
+            let mut bench = Bench::new(name);
+            let mut k = 0usize;
+            group.bench_function(name, |b| {
+                b.iter(|| {
+                    k = k.wrapping_add(1);
+                    black_box(bench.call(algo, black_box(k)))
+                })
+            });
+        }
+        group.finish();
+    }
+    c.final_summary();
+}

@@ -30,7 +30,10 @@
 #![allow(non_snake_case)]
 
 use fgdyn_model::{QueryError, Robot};
-use fgdyn_spatial::{ad_mul, ad_transpose_mul, Inertia, Mat6, Pose, Twist, Vec3, Vec6, Wrench};
+use fgdyn_spatial::{
+    ad_mul, ad_transpose_mul, rot_about_axis, ArticulatedInertia, OriginInertia, Pose, Twist, Vec3,
+    Vec6, Wrench,
+};
 use nalgebra::DMatrix;
 
 /// Gravity acceleration in the world frame (default (0, 0, −9.81) m/s²).
@@ -99,7 +102,11 @@ pub struct Data {
     /// Velocity-product accelerations `c_i = ad(V_i) A_i q̇_i`.
     pub(crate) bias_accel: Vec<Twist>,
     /// Articulated inertias `I^A_i`.
-    pub(crate) art_inertia: Vec<Mat6>,
+    pub(crate) art_inertia: Vec<ArticulatedInertia>,
+    /// The rigid-body inertias `G_i` as 6×6 blocks (fixed per robot).
+    pub(crate) rigid_inertia: Vec<ArticulatedInertia>,
+    /// How each joint moves, for specialised joint transforms (fixed per robot).
+    pub(crate) motion: Vec<Motion>,
     /// Articulated bias wrenches `p^A_i`.
     pub(crate) art_bias: Vec<Wrench>,
     /// `U_i = I^A_i A_i`.
@@ -109,7 +116,9 @@ pub struct Data {
     /// `u_i = τ_i − A_iᵀ p^A_i`.
     pub(crate) u_scalar: Vec<f64>,
     /// Composite rigid-body inertias.
-    pub(crate) composite: Vec<Inertia>,
+    pub(crate) composite: Vec<OriginInertia>,
+    /// The rigid-body inertias in composable form (fixed per robot).
+    pub(crate) origin_inertia: Vec<OriginInertia>,
     /// The joint-space inertia matrix from the last [`crba_into`].
     pub mass_matrix: DMatrix<f64>,
     /// Scratch vector of length n.
@@ -130,17 +139,84 @@ impl Data {
             twist_accel: vec![Twist::zeros(); n],
             wrench: vec![Wrench::zeros(); n],
             bias_accel: vec![Twist::zeros(); n],
-            art_inertia: vec![Mat6::zeros(); n],
+            art_inertia: vec![ArticulatedInertia::zero(); n],
+            rigid_inertia: robot
+                .bodies
+                .iter()
+                .map(|b| ArticulatedInertia::from_inertia(&b.inertia))
+                .collect(),
+            motion: robot
+                .joints
+                .iter()
+                .map(|j| Motion::of(&j.screw_axis))
+                .collect(),
             art_bias: vec![Wrench::zeros(); n],
             u_vec: vec![Vec6::zeros(); n],
             d_inv: vec![0.0; n],
             u_scalar: vec![0.0; n],
-            composite: vec![Inertia::zero(); n],
+            composite: vec![OriginInertia::zero(); n],
+            origin_inertia: robot
+                .bodies
+                .iter()
+                .map(|b| OriginInertia::from_inertia(&b.inertia))
+                .collect(),
             mass_matrix: DMatrix::zeros(n, n),
             scratch: vec![0.0; n],
             zeros: vec![0.0; n],
             all_tau: vec![Known::Tau; n],
         }
+    }
+}
+
+/// The motion subspace of a joint, classified once per robot so that `parent_T_child(q)` is
+/// computed without the general screw exponential (Pinocchio's RX/RY/RZ/prismatic joints).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Motion {
+    /// Revolute about `sign · e_k` through the origin: a plane rotation by `sign · q`.
+    RevoluteAxis { k: usize, sign: f64 },
+    /// Revolute about a unit axis through the origin.
+    Revolute(Vec3),
+    /// Prismatic along a unit axis.
+    Prismatic(Vec3),
+    /// Anything else: the general screw exponential.
+    Screw,
+}
+
+impl Motion {
+    fn of(s: &Vec6) -> Motion {
+        let w = Vec3::new(s[0], s[1], s[2]);
+        let v = Vec3::new(s[3], s[4], s[5]);
+        if w.norm_squared() < 1e-24 {
+            return Motion::Prismatic(v);
+        }
+        if v != Vec3::zeros() {
+            return Motion::Screw;
+        }
+        let nonzero: Vec<usize> = (0..3).filter(|&k| w[k] != 0.0).collect();
+        match nonzero[..] {
+            [k] if w[k].abs() == 1.0 => Motion::RevoluteAxis { k, sign: w[k] },
+            _ => Motion::Revolute(w),
+        }
+    }
+}
+
+/// `parent_T_child(q) = parent_T_joint · exp([A] q)` of joint `j`, specialised by its motion.
+#[inline(always)]
+fn joint_transform(robot: &Robot, motion: Motion, j: usize, q: f64) -> Pose {
+    let pj = &robot.joints[j].parent_T_joint;
+    match motion {
+        Motion::RevoluteAxis { k, sign } => {
+            let (s, c) = (sign * q).sin_cos();
+            let (k1, k2) = ((k + 1) % 3, (k + 2) % 3);
+            let (a, b) = (pj.rot.column(k1), pj.rot.column(k2));
+            let mut rot = pj.rot;
+            rot.set_column(k1, &(a * c + b * s));
+            rot.set_column(k2, &(b * c - a * s));
+            Pose::new(rot, pj.trans)
+        }
+        Motion::Revolute(axis) => Pose::new(pj.rot * rot_about_axis(&axis, q), pj.trans),
+        Motion::Prismatic(axis) => Pose::new(pj.rot, pj.rot * (axis * q) + pj.trans),
+        Motion::Screw => robot.joint_transform(j, q),
     }
 }
 
@@ -184,7 +260,7 @@ fn base_accel(gravity: &Gravity) -> Twist {
 /// `V_i = Ad(T_{i,p}) V_p + A_i q̇_i`, and `c_i = ad(V_i) A_i q̇_i`.
 fn kinematics_pass(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64]) {
     for (i, joint) in robot.joints.iter().enumerate() {
-        let parent_T_body = robot.joint_transform(i, q[i]);
+        let parent_T_body = joint_transform(robot, data.motion[i], i, q[i]);
         let joint_twist = joint.screw_axis * qd[i];
         let twist = match joint.parent {
             None => joint_twist,
@@ -205,6 +281,7 @@ fn kinematics_pass(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64]) {
 ///
 /// `ext[i]` is the wrench the environment applies to body `i`, in its frame (see
 /// [`Robot::external_wrench_on_body`]).
+#[allow(clippy::too_many_arguments)]
 pub fn rnea_into(
     robot: &Robot,
     data: &mut Data,
@@ -306,18 +383,21 @@ pub fn gravity_torques(
 pub fn crba_into(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), ClassicError> {
     robot.check_vector("q", q)?;
     let n = robot.dof();
-    for i in 0..n {
-        data.parent_T_body[i] = robot.joint_transform(i, q[i]);
-        data.composite[i] = robot.bodies[i].inertia;
+    for (i, &qi) in q.iter().enumerate() {
+        data.parent_T_body[i] = joint_transform(robot, data.motion[i], i, qi);
     }
+    data.composite.copy_from_slice(&data.origin_inertia);
     // Backward pass: composite inertias, each in its own body frame.
     for i in (0..n).rev() {
         if let Some(p) = robot.joints[i].parent {
             let in_parent = data.composite[i].transformed(&data.parent_T_body[i]);
-            data.composite[p] = data.composite[p].add(&in_parent);
+            data.composite[p] += &in_parent;
         }
     }
     let m = &mut data.mass_matrix;
+    // Entries of joints on different branches are zero; clear what an earlier call (or the
+    // in-place Cholesky of forward_dynamics_crba_into) left there.
+    m.fill(0.0);
     for i in 0..n {
         let mut force = data.composite[i].mul_twist(&robot.joints[i].screw_axis);
         m[(i, i)] = robot.joints[i].screw_axis.dot(&force);
@@ -369,48 +449,54 @@ pub fn forward_dynamics_crba_into(
     check_output(robot, "qdd", qdd)
 }
 
-/// In-place dense Cholesky `M = L Lᵀ` (lower triangle overwritten) and solve of `M x = b`.
+/// In-place tree-sparse factorisation `M = Lᵀ D L` (Featherstone, RBDA §6.5: `L` unit lower
+/// triangular with the sparsity of the kinematic tree, no fill-in) and solve of `M x = b`.
+/// Only the lower triangle of `m` is overwritten (by `L` below and `D` on the diagonal).
 fn cholesky_solve_in_place(
     robot: &Robot,
     m: &mut DMatrix<f64>,
     b: &mut [f64],
 ) -> Result<(), ClassicError> {
     let n = b.len();
+    let parent = |j: usize| robot.joints[j].parent;
     let scale = (0..n).fold(0.0f64, |s, i| s.max(m[(i, i)].abs()));
-    for j in 0..n {
-        let mut d = m[(j, j)];
-        for k in 0..j {
-            d -= m[(j, k)] * m[(j, k)];
-        }
+    let h = m.as_mut_slice(); // column-major: (i, j) at i + j n
+    for k in (0..n).rev() {
+        let d = h[k + k * n];
         if d <= 1e-14 * scale.max(f64::MIN_POSITIVE) || !d.is_finite() {
             return Err(ClassicError::SingularInertia {
-                joint: robot.joints[j].name.clone(),
+                joint: robot.joints[k].name.clone(),
                 pivot: d,
             });
         }
-        let l = d.sqrt();
-        m[(j, j)] = l;
-        for i in j + 1..n {
-            let mut s = m[(i, j)];
-            for k in 0..j {
-                s -= m[(i, k)] * m[(j, k)];
+        let mut i = parent(k);
+        while let Some(ii) = i {
+            let a = h[k + ii * n] / d;
+            let mut j = Some(ii);
+            while let Some(jj) = j {
+                h[ii + jj * n] -= a * h[k + jj * n];
+                j = parent(jj);
             }
-            m[(i, j)] = s / l;
+            h[k + ii * n] = a;
+            i = parent(ii);
+        }
+    }
+    // Lᵀ y = b, then D z = y, then L x = z.
+    for i in (0..n).rev() {
+        let bi = b[i];
+        let mut j = parent(i);
+        while let Some(jj) = j {
+            b[jj] -= h[i + jj * n] * bi;
+            j = parent(jj);
         }
     }
     for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= m[(i, k)] * b[k];
+        b[i] /= h[i + i * n];
+        let mut j = parent(i);
+        while let Some(jj) = j {
+            b[i] -= h[i + jj * n] * b[jj];
+            j = parent(jj);
         }
-        b[i] = s / m[(i, i)];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= m[(k, i)] * b[k];
-        }
-        b[i] = s / m[(i, i)];
     }
     Ok(())
 }
@@ -492,7 +578,7 @@ pub fn hybrid_into(
     for i in 0..n {
         let inertia = &robot.bodies[i].inertia;
         let twist = &data.twist[i];
-        data.art_inertia[i] = inertia.matrix();
+        data.art_inertia[i] = data.rigid_inertia[i];
         let mut bias = -ad_transpose_mul(twist, &inertia.mul_twist(twist));
         if let Some(e) = ext {
             bias -= e[i];
@@ -505,9 +591,9 @@ pub fn hybrid_into(
         let art = data.art_inertia[i];
         let (reduced, reduced_bias) = match known[i] {
             Known::Tau => {
-                let u_vec = art * axis;
+                let u_vec = art.mul_twist(axis);
                 let d = axis.dot(&u_vec);
-                let scale = art.abs().max();
+                let scale = art.max_abs();
                 if d <= 1e-12 * scale.max(1e-300) || !d.is_finite() {
                     return Err(ClassicError::MasslessSubtree {
                         joint: robot.joints[i].name.clone(),
@@ -519,20 +605,21 @@ pub fn hybrid_into(
                 data.u_vec[i] = u_vec;
                 data.d_inv[i] = d_inv;
                 data.u_scalar[i] = u;
-                let reduced = art - u_vec * (u_vec.transpose() * d_inv);
+                let mut reduced = art;
+                reduced.sub_outer(&u_vec, d_inv);
                 let reduced_bias =
-                    data.art_bias[i] + reduced * data.bias_accel[i] + u_vec * (u * d_inv);
+                    data.art_bias[i] + reduced.mul_twist(&data.bias_accel[i]) + u_vec * (u * d_inv);
                 (reduced, reduced_bias)
             }
             Known::Qdd => {
                 let prescribed = data.bias_accel[i] + axis * qdd[i];
-                (art, data.art_bias[i] + art * prescribed)
+                (art, data.art_bias[i] + art.mul_twist(&prescribed))
             }
         };
         if let Some(p) = robot.joints[i].parent {
-            // Ad(T_{i,p}) with T_{i,p} = parent_T_body⁻¹.
-            let x = data.parent_T_body[i].inverse().adjoint();
-            data.art_inertia[p] += x.transpose() * reduced * x;
+            // Ad(T_{i,p})ᵀ I^a Ad(T_{i,p}) with T_{i,p} = parent_T_body⁻¹, by 3×3 blocks.
+            let in_parent = reduced.transformed(&data.parent_T_body[i]);
+            data.art_inertia[p] += &in_parent;
             data.art_bias[p] += data.parent_T_body[i].act_wrench(&reduced_bias);
         }
     }
@@ -555,7 +642,7 @@ pub fn hybrid_into(
                 data.twist_accel[i] = accel;
                 tau[i] = joint
                     .screw_axis
-                    .dot(&(data.art_inertia[i] * accel + data.art_bias[i]));
+                    .dot(&(data.art_inertia[i].mul_twist(&accel) + data.art_bias[i]));
             }
         }
     }
@@ -565,6 +652,7 @@ pub fn hybrid_into(
 
 /// Hybrid dynamics. `qdd` holds the known accelerations, `tau` the known torques (other entries
 /// ignored); returns the complete `(qdd, tau)`. See [`hybrid_into`].
+#[allow(clippy::too_many_arguments)]
 pub fn hybrid(
     robot: &Robot,
     q: &[f64],
@@ -582,6 +670,7 @@ pub fn hybrid(
 }
 
 /// Forward dynamics by the articulated-body algorithm (hybrid dynamics with every τ known).
+#[allow(clippy::too_many_arguments)]
 pub fn aba_into(
     robot: &Robot,
     data: &mut Data,
@@ -616,4 +705,92 @@ pub fn aba(
     let mut qdd = vec![0.0; robot.dof()];
     aba_into(robot, &mut data, q, qd, tau, gravity, ext, &mut qdd)?;
     Ok(qdd)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn robot(name: &str) -> Robot {
+        Robot::from_urdf_file(format!(
+            "{}/../../../shared/reference/models/{name}.urdf",
+            env!("CARGO_MANIFEST_DIR")
+        ))
+        .unwrap()
+    }
+
+    fn state(n: usize, seed: u64, scale: f64) -> Vec<f64> {
+        let mut x = seed;
+        (0..n)
+            .map(|_| {
+                x = x
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((x >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * scale
+            })
+            .collect()
+    }
+
+    #[test]
+    fn specialised_joint_transforms_match_the_screw_exponential() {
+        for name in ["puma560_std", "ur5", "panda", "talos_reduced"] {
+            let r = robot(name);
+            let data = Data::new(&r);
+            for (j, joint) in r.joints.iter().enumerate() {
+                for q in [-2.7, -0.3, 0.0, 0.9, 3.1] {
+                    let fast = joint_transform(&r, data.motion[j], j, q);
+                    let slow = r.joint_transform(j, q);
+                    assert!(
+                        (fast.rot - slow.rot).amax() < 1e-15
+                            && (fast.trans - slow.trans).amax() < 1e-15,
+                        "{name} {} {:?}",
+                        joint.name,
+                        data.motion[j]
+                    );
+                }
+            }
+        }
+        let kinds = |v: [f64; 6]| Motion::of(&Vec6::from(v));
+        assert_eq!(
+            kinds([0.0, 0.0, -1.0, 0.0, 0.0, 0.0]),
+            Motion::RevoluteAxis { k: 2, sign: -1.0 }
+        );
+        assert!(matches!(
+            kinds([0.6, 0.8, 0.0, 0.0, 0.0, 0.0]),
+            Motion::Revolute(_)
+        ));
+        assert!(matches!(
+            kinds([0.0, 0.0, 0.0, 0.0, 1.0, 0.0]),
+            Motion::Prismatic(_)
+        ));
+        assert_eq!(kinds([0.0, 0.0, 1.0, 0.1, 0.0, 0.0]), Motion::Screw);
+    }
+
+    /// A reused `Data` gives the same answers as a fresh one, in any order of calls
+    /// (the in-place Cholesky of the CRBA forward dynamics must not leak into later calls).
+    #[test]
+    fn reused_data_matches_fresh_data() {
+        let g = Gravity::default();
+        for name in ["panda", "talos_reduced"] {
+            let r = robot(name);
+            let n = r.dof();
+            let mut data = Data::new(&r);
+            for seed in 0..4 {
+                let (q, qd, tau) = (
+                    state(n, 3 * seed + 1, 1.0),
+                    state(n, 3 * seed + 2, 2.0),
+                    state(n, 3 * seed + 3, 20.0),
+                );
+                let mut out = vec![0.0; n];
+                forward_dynamics_crba_into(&r, &mut data, &q, &qd, &tau, &g, None, &mut out)
+                    .unwrap();
+                let fresh = forward_dynamics_crba(&r, &q, &qd, &tau, &g, None).unwrap();
+                assert_eq!(out, fresh);
+                aba_into(&r, &mut data, &q, &qd, &tau, &g, None, &mut out).unwrap();
+                assert_eq!(out, aba(&r, &q, &qd, &tau, &g, None).unwrap());
+                crba_into(&r, &mut data, &q).unwrap();
+                assert_eq!(data.mass_matrix, crba(&r, &q).unwrap());
+            }
+        }
+    }
 }

@@ -371,6 +371,231 @@ impl Inertia {
     }
 }
 
+/// `[p] X`: the cross product of `p` with every column of `X`.
+#[inline(always)]
+fn cross_columns(p: &Vec3, x: &Mat3) -> Mat3 {
+    let c0 = p.cross(&x.column(0).into_owned());
+    let c1 = p.cross(&x.column(1).into_owned());
+    let c2 = p.cross(&x.column(2).into_owned());
+    Mat3::from_columns(&[c0, c1, c2])
+}
+
+/// A symmetric 6×6 spatial matrix `[aa al; alᵀ ll]` ([angular; linear]) kept as its 3×3 blocks,
+/// such as the articulated-body inertia of ABA: every operation works on the blocks and never
+/// forms a 6×6 product.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ArticulatedInertia {
+    /// Angular–angular block.
+    pub aa: Mat3,
+    /// Angular–linear block (upper right).
+    pub al: Mat3,
+    /// Linear–linear block.
+    pub ll: Mat3,
+}
+
+impl Default for ArticulatedInertia {
+    fn default() -> Self {
+        Self::zero()
+    }
+}
+
+impl ArticulatedInertia {
+    /// The zero matrix.
+    pub fn zero() -> Self {
+        Self {
+            aa: Mat3::zeros(),
+            al: Mat3::zeros(),
+            ll: Mat3::zeros(),
+        }
+    }
+    /// The spatial inertia `G` of a rigid body ([`Inertia::matrix`]).
+    pub fn from_inertia(g: &Inertia) -> Self {
+        Self {
+            aa: g.inertia_origin(),
+            al: skew(&g.com) * g.mass,
+            ll: Mat3::identity() * g.mass,
+        }
+    }
+    /// The full 6×6 matrix.
+    pub fn matrix(&self) -> Mat6 {
+        let mut m = Mat6::zeros();
+        m.fixed_view_mut::<3, 3>(0, 0).copy_from(&self.aa);
+        m.fixed_view_mut::<3, 3>(0, 3).copy_from(&self.al);
+        m.fixed_view_mut::<3, 3>(3, 0)
+            .copy_from(&self.al.transpose());
+        m.fixed_view_mut::<3, 3>(3, 3).copy_from(&self.ll);
+        m
+    }
+    /// `I V`.
+    #[inline]
+    pub fn mul_twist(&self, v: &Twist) -> Wrench {
+        let (w, l) = (ang(v), lin(v));
+        join(
+            &(self.aa * w + self.al * l),
+            &(self.al.tr_mul(&w) + self.ll * l),
+        )
+    }
+    /// `self −= s u uᵀ`.
+    #[inline]
+    pub fn sub_outer(&mut self, u: &Vec6, s: f64) {
+        let (ua, ul) = (ang(u), lin(u));
+        let (sa, sl) = (ua * s, ul * s);
+        self.aa -= sa * ua.transpose();
+        self.al -= sa * ul.transpose();
+        self.ll -= sl * ul.transpose();
+    }
+    /// Largest absolute entry.
+    #[inline]
+    pub fn max_abs(&self) -> f64 {
+        self.aa
+            .abs()
+            .max()
+            .max(self.al.abs().max())
+            .max(self.ll.abs().max())
+    }
+    /// The matrix expressed in frame `a`, given `a_T_b` (self is in `b`):
+    /// `I_a = Ad(b_T_a)ᵀ I_b Ad(b_T_a)`, by the 3×3 block formula (rotate each block, then
+    /// shift by the translation `p`: `al' = al + [p] ll`, `aa' = aa + [p] alᵀ − al' [p]`).
+    #[inline]
+    pub fn transformed(&self, a_T_b: &Pose) -> ArticulatedInertia {
+        let r = &a_T_b.rot;
+        let p = &a_T_b.trans;
+        let aa = r * self.aa * r.transpose();
+        let al = r * self.al * r.transpose();
+        let ll = r * self.ll * r.transpose();
+        let al2 = al + cross_columns(p, &ll);
+        let aa2 =
+            aa + cross_columns(p, &al.transpose()) + cross_columns(p, &al2.transpose()).transpose();
+        ArticulatedInertia {
+            aa: aa2,
+            al: al2,
+            ll,
+        }
+    }
+}
+
+impl std::ops::AddAssign<&ArticulatedInertia> for ArticulatedInertia {
+    #[inline]
+    fn add_assign(&mut self, o: &ArticulatedInertia) {
+        self.aa += o.aa;
+        self.al += o.al;
+        self.ll += o.ll;
+    }
+}
+
+/// A rigid body's spatial inertia about the frame origin in the form that composes cheaply:
+/// mass `m`, first moment `h = m c` and rotational inertia about the origin `I_o = I_c − m [c][c]`,
+/// so that `G = [I_o [h]; −[h] m·1]`. Sums of bodies are sums of the fields (CRBA's composite
+/// inertias); moving to another frame needs two 3×3 products and rank-2 updates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OriginInertia {
+    /// Mass.
+    pub mass: f64,
+    /// First moment of mass `m c`.
+    pub h: Vec3,
+    /// Rotational inertia about the frame origin.
+    pub io: Mat3,
+}
+
+impl Default for OriginInertia {
+    fn default() -> Self {
+        Self::zero()
+    }
+}
+
+impl OriginInertia {
+    /// No mass, no inertia.
+    pub fn zero() -> Self {
+        Self {
+            mass: 0.0,
+            h: Vec3::zeros(),
+            io: Mat3::zeros(),
+        }
+    }
+    /// From an [`Inertia`].
+    pub fn from_inertia(g: &Inertia) -> Self {
+        Self {
+            mass: g.mass,
+            h: g.com * g.mass,
+            io: g.inertia_origin(),
+        }
+    }
+    /// `G V = [I_o ω + h × v; m v − h × ω]`.
+    #[inline]
+    pub fn mul_twist(&self, v: &Twist) -> Wrench {
+        let (w, l) = (ang(v), lin(v));
+        join(
+            &(self.io * w + self.h.cross(&l)),
+            &(l * self.mass - self.h.cross(&w)),
+        )
+    }
+    /// The same body expressed in frame `a`, given `a_T_b` (self is in `b`):
+    /// with `h_r = R h` and `s = h_r + m p / 2`,
+    /// `h' = h_r + m p`, `I_o' = R I_o Rᵀ − (p sᵀ + s pᵀ) + 2 (s·p) 1`.
+    #[inline]
+    pub fn transformed(&self, a_T_b: &Pose) -> OriginInertia {
+        let r = &a_T_b.rot;
+        let p = &a_T_b.trans;
+        let hr = r * self.h;
+        let s = hr + p * (0.5 * self.mass);
+        let mut io = r * self.io * r.transpose() - (p * s.transpose() + s * p.transpose());
+        let d = 2.0 * s.dot(p);
+        io[(0, 0)] += d;
+        io[(1, 1)] += d;
+        io[(2, 2)] += d;
+        OriginInertia {
+            mass: self.mass,
+            h: hr + p * self.mass,
+            io,
+        }
+    }
+}
+
+impl std::ops::AddAssign<&OriginInertia> for OriginInertia {
+    #[inline]
+    fn add_assign(&mut self, o: &OriginInertia) {
+        self.mass += o.mass;
+        self.h += o.h;
+        self.io += o.io;
+    }
+}
+
+#[cfg(test)]
+mod articulated_tests {
+    use super::*;
+
+    #[test]
+    fn block_forms_match_the_6x6_matrix() {
+        let g = Inertia::new(
+            2.5,
+            Vec3::new(0.1, -0.2, 0.3),
+            Mat3::new(0.3, 0.01, -0.02, 0.01, 0.2, 0.03, -0.02, 0.03, 0.25),
+        );
+        let mut a = ArticulatedInertia::from_inertia(&g);
+        assert!((a.matrix() - g.matrix()).norm() < 1e-15);
+        let u = Vec6::new(0.3, -0.1, 0.2, 0.5, 0.4, -0.6);
+        let v = Vec6::new(-0.7, 0.2, 0.9, 0.1, -0.3, 0.8);
+        assert!((a.mul_twist(&v) - g.matrix() * v).norm() < 1e-14);
+        let full = a.matrix() - u * u.transpose() * 0.7;
+        a.sub_outer(&u, 0.7);
+        assert!((a.matrix() - full).norm() < 1e-14);
+        let t = Pose::from_xyz_rpy(Vec3::new(0.4, -1.2, 0.7), Vec3::new(0.3, -0.8, 1.9));
+        let x = t.inverse().adjoint();
+        let want = x.transpose() * a.matrix() * x;
+        assert!((a.transformed(&t).matrix() - want).norm() < 1e-13);
+        let rigid = ArticulatedInertia::from_inertia(&g.transformed(&t));
+        let moved = ArticulatedInertia::from_inertia(&g).transformed(&t);
+        assert!((rigid.matrix() - moved.matrix()).norm() < 1e-13);
+        let o = OriginInertia::from_inertia(&g);
+        assert!((o.mul_twist(&v) - g.matrix() * v).norm() < 1e-14);
+        let mut sum = o.transformed(&t);
+        assert!((sum.mul_twist(&v) - g.transformed(&t).matrix() * v).norm() < 1e-13);
+        sum += &o;
+        let want = g.transformed(&t).add(&g).matrix() * v;
+        assert!((sum.mul_twist(&v) - want).norm() < 1e-13);
+    }
+}
+
 /// The screw axis of a joint, in the child frame: `[axis; 0]` for a revolute joint whose axis
 /// passes through the child frame's origin, `[0; axis]` for a prismatic joint.
 pub fn screw_axis(revolute: bool, axis: &Vec3) -> Vec6 {
