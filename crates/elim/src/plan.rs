@@ -194,7 +194,6 @@ pub(crate) struct AsmEntry {
 
 #[derive(Debug, Clone)]
 pub(crate) struct DenseStep {
-    pub(crate) lu: bool,
     pub(crate) r_h: usize,
     pub(crate) r_s: usize,
     pub(crate) ncols: usize,
@@ -210,6 +209,8 @@ pub(crate) enum NumStep {
     Subst {
         sign: f64,
         pivot: usize,
+        /// Dense LU pivot: the column of the frontal's block in the pivot factor.
+        lu: Option<usize>,
         gcopy: Vec<(usize, usize)>,
         targets: Vec<Target>,
     },
@@ -299,6 +300,9 @@ pub struct Plan {
     flops: u64,
     bayes_tree: BayesTree,
     pub(crate) consistency_tol: f64,
+    /// The same elimination without dense LU pivots (QR instead), run when an LU pivot turns
+    /// out numerically singular: the system may still be regular.
+    pub(crate) fallback: Option<Box<Plan>>,
 }
 
 fn underdetermined(names: Vec<String>, reason: String) -> ElimError {
@@ -524,7 +528,16 @@ impl Plan {
             let mut produced = Vec::new();
             let mut flops: u64 = 0;
             let (parents, num) = match method {
-                PivotMethod::Substitution { factor: p, sign } => {
+                PivotMethod::Substitution { factor: p, .. }
+                | PivotMethod::DenseLu { factor: p } => {
+                    // Both read the conditional from the pivot factor alone (its parents are
+                    // exactly the pivot's other variables) and substitute it into every other
+                    // gathered factor, which keeps its own identity and structure. Substitution
+                    // copies ±(pivot's blocks); dense LU solves them by the pivot's x-block.
+                    let (sign, lu) = match method {
+                        PivotMethod::Substitution { sign, .. } => (sign, None),
+                        _ => (1.0, Some(b.factors[p].col(x).expect("pivot has x").0)),
+                    };
                     let pf = b.factors[p].clone();
                     let mut parents: Vec<VarId> =
                         pf.vars.iter().copied().filter(|&v| v != x).collect();
@@ -607,11 +620,18 @@ impl Plan {
                             updates,
                         });
                     }
+                    if lu.is_some() {
+                        let du = d as u64;
+                        let nb = (m + 1) as u64;
+                        flops += du * du * du / 3 + du * du * nb;
+                        scratch = scratch.max(d * (d + m + 1));
+                    }
                     (
                         parents,
                         NumStep::Subst {
                             sign,
                             pivot: p,
+                            lu,
                             gcopy,
                             targets,
                         },
@@ -646,13 +666,8 @@ impl Plan {
                     }
                     let ncols = d + m + 1;
                     let r = r_h + r_s;
-                    let lu_pivot = match method {
-                        PivotMethod::DenseLu { factor } => Some(factor),
-                        _ => None,
-                    };
                     let mut order: Vec<usize> = Vec::with_capacity(gathered.len());
-                    order.extend(lu_pivot);
-                    order.extend(hard.iter().copied().filter(|&f| Some(f) != lu_pivot));
+                    order.extend(hard.iter().copied());
                     order.extend(soft.iter().copied());
                     let mut asm = Vec::with_capacity(order.len());
                     let mut row = 0;
@@ -712,9 +727,6 @@ impl Plan {
                         (0..fact).map(|j| 2 * (rows - j) * (cols - j)).sum::<u64>()
                     };
                     flops += match method {
-                        PivotMethod::DenseLu { .. } => {
-                            du * du * du / 3 + du * du * nb + (rhu - du + rsu) * du * nb
-                        }
                         PivotMethod::Qr => {
                             qr_flops(rhu, du, ncols as u64) + du * du * nb / 2 + rsu * du * nb
                         }
@@ -735,7 +747,6 @@ impl Plan {
                     (
                         parents,
                         NumStep::Dense(Box::new(DenseStep {
-                            lu: lu_pivot.is_some(),
                             r_h,
                             r_s,
                             ncols,
@@ -790,7 +801,7 @@ impl Plan {
             .sum();
         let flops = steps.iter().map(|s| s.flops).sum();
         let bayes_tree = build_bayes_tree(graph, &conditionals, &b.pos);
-        Ok(Plan {
+        let mut plan = Plan {
             ordering: ordering.clone(),
             var_names: graph.vars.iter().map(|v| v.name.clone()).collect(),
             var_dims: graph.vars.iter().map(|v| v.dim).collect(),
@@ -808,7 +819,21 @@ impl Plan {
             flops,
             bayes_tree,
             consistency_tol: 1e-9,
-        })
+            fallback: None,
+        };
+        if options.dense_lu
+            && plan
+                .steps
+                .iter()
+                .any(|s| matches!(s.method, PivotMethod::DenseLu { .. }))
+        {
+            let qr = PlanOptions {
+                dense_lu: false,
+                ..options
+            };
+            plan.fallback = Some(Box::new(Plan::with_options(graph, ordering, qr)?));
+        }
+        Ok(plan)
     }
 
     /// The elimination ordering.
@@ -852,6 +877,9 @@ impl Plan {
     /// scaled by `(1 + max|values|)(1 + max|solution|)`).
     pub fn set_consistency_tol(&mut self, tol: f64) {
         self.consistency_tol = tol;
+        if let Some(f) = &mut self.fallback {
+            f.set_consistency_tol(tol);
+        }
     }
     /// Dimension of variable `v`.
     pub fn var_dim(&self, v: VarId) -> usize {

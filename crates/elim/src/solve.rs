@@ -9,8 +9,10 @@ use crate::ElimError;
 
 /// Relative tolerance of the rank checks on `R`'s diagonal.
 pub const RANK_TOL: f64 = 1e-10;
-/// Relative pivot tolerance of the dense LU pivot (below it the step falls back to QR).
-pub const LU_PIVOT_TOL: f64 = 1e-12;
+/// Relative pivot tolerance of a dense LU pivot: a pivot below `LU_PIVOT_TOL` times the largest
+/// coefficient of the pivot rows is too ill-conditioned, and the solve is redone by the plan's
+/// QR fallback (stacked elimination, which pivots across all gathered rows).
+pub const LU_PIVOT_TOL: f64 = 1e-6;
 
 /// Rank check on a triangular factor: its smallest diagonal against the Frobenius norm of the
 /// coefficients (frontal and separator columns) of the rows it came from, so that frontal
@@ -25,6 +27,7 @@ fn rank_ok(min_diag: f64, norm: f64) -> bool {
 #[derive(Debug, Clone)]
 pub struct Workspace {
     arena: Vec<f64>,
+    fallback: Option<Box<Workspace>>,
     lu_fallbacks: usize,
     soft_residual_sq: f64,
 }
@@ -46,6 +49,7 @@ impl Plan {
     pub fn new_workspace(&self) -> Workspace {
         Workspace {
             arena: vec![0.0; self.arena_len],
+            fallback: self.fallback.as_ref().map(|f| Box::new(f.new_workspace())),
             lu_fallbacks: 0,
             soft_residual_sq: 0.0,
         }
@@ -104,6 +108,7 @@ impl Plan {
                 NumStep::Subst {
                     sign,
                     pivot,
+                    lu,
                     gcopy,
                     targets,
                 } => {
@@ -114,6 +119,26 @@ impl Plan {
                         for i in 0..d {
                             a[g + i] = sign * a[s + i];
                         }
+                    }
+                    if let Some(xcol) = lu {
+                        // Gains G = A_x⁻¹ [A_sep | b] by LU with partial pivoting of the
+                        // pivot's x-block, assembled as [A_x | G] in the scratch.
+                        let so = self.scratch_off;
+                        let nb = gcopy.len();
+                        for j in 0..d {
+                            let s = at(pf.offset, pf.rows, 0, xcol + j);
+                            a.copy_within(s..s + d, so + j * d);
+                        }
+                        a.copy_within(goff..goff + d * nb, so + d * d);
+                        if !lu_in_place(a, so, d, d, d + nb, LU_PIVOT_TOL) {
+                            let fallback = self.fallback.as_deref().expect("LU plans have one");
+                            let fws = ws.fallback.as_deref_mut().expect("LU plans have one");
+                            fallback.solve_into(values, fws, solution)?;
+                            ws.lu_fallbacks = 1 + fws.lu_fallbacks;
+                            ws.soft_residual_sq = fws.soft_residual_sq;
+                            return Ok(());
+                        }
+                        upper_solve(a, so, d, 0, 0, d, d, nb, goff, d, 0);
                     }
                     for t in targets {
                         let sf = &self.factors[t.src];
@@ -152,7 +177,7 @@ impl Plan {
                     }
                 }
                 NumStep::Dense(ds) => {
-                    self.dense_step(a, ds, d, goff, &mut ws.lu_fallbacks)
+                    self.dense_step(a, ds, d, goff)
                         .map_err(|()| ElimError::RankDeficient {
                             variables: self.names_of(k),
                         })?;
@@ -278,14 +303,7 @@ impl Plan {
     }
 
     /// One stacked step. `Err(())` means rank deficient.
-    fn dense_step(
-        &self,
-        a: &mut [f64],
-        ds: &DenseStep,
-        d: usize,
-        goff: usize,
-        fallbacks: &mut usize,
-    ) -> Result<(), ()> {
+    fn dense_step(&self, a: &mut [f64], ds: &DenseStep, d: usize, goff: usize) -> Result<(), ()> {
         let r = ds.r_h + ds.r_s;
         let so = self.scratch_off;
         let nb = ds.ncols - d;
@@ -303,28 +321,14 @@ impl Plan {
                 gemm_sub(a, nr, d, mh, (so, r, row0, d), (so, r, row0, 0), (goff, d));
                 gemm_sub(a, nr, d, 1, (so, r, row0, rhs), (so, r, row0, 0), (gc, d));
             };
-            let mut done = false;
-            if ds.lu {
-                if lu_in_place(a, so, r, d, ds.ncols, LU_PIVOT_TOL) {
-                    solve_g(a);
-                    // Substitute into every other row, hard and soft.
-                    substitute(a, d, r - d);
-                    done = true;
-                } else {
-                    *fallbacks += 1;
-                    self.assemble(a, ds);
-                }
+            let norm = frob(a, so, r, 0, ds.r_h, 0, ds.ncols - 1);
+            let min_diag = householder_qr(a, so, r, 0, ds.r_h, 0, d, ds.ncols);
+            if !rank_ok(min_diag, norm) {
+                return Err(());
             }
-            if !done {
-                let norm = frob(a, so, r, 0, ds.r_h, 0, ds.ncols - 1);
-                let min_diag = householder_qr(a, so, r, 0, ds.r_h, 0, d, ds.ncols);
-                if !rank_ok(min_diag, norm) {
-                    return Err(());
-                }
-                solve_g(a);
-                if ds.r_s > 0 {
-                    substitute(a, ds.r_h, ds.r_s);
-                }
+            solve_g(a);
+            if ds.r_s > 0 {
+                substitute(a, ds.r_h, ds.r_s);
             }
             self.copy_out(a, ds, d, ds.out_hard, d, mh);
             self.copy_out(a, ds, d, ds.out_soft, ds.r_h, nb - 1);

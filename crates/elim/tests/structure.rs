@@ -1,7 +1,14 @@
 //! Bayes net, Bayes tree, fill-in and ordering structure on small examples checked by hand.
 
 use fgdyn_elim::{
-    ordering, BlockKind, FactorKind, Graph, Ordering, OrderingMethod, PivotMethod, Plan, VarId,
+    ordering, BlockKind, FactorKind, Graph, Ordering, OrderingMethod, PivotMethod, Plan,
+    PlanOptions, VarId,
+};
+
+/// Stacked (QR) elimination only, as GTSAM does: every gathered factor is merged.
+const QR_ONLY: PlanOptions = PlanOptions {
+    substitution: false,
+    dense_lu: false,
 };
 
 /// Chain x1 – x2 – x3 with dense blocks: f0(x1), f1(x1, x2), f2(x2, x3), all 2-dim.
@@ -31,7 +38,7 @@ fn chain() -> (Graph, Vec<VarId>) {
 fn chain_bayes_net_and_tree() {
     let (g, x) = chain();
     let ord = ordering(&g, &OrderingMethod::Natural).unwrap();
-    let plan = Plan::new(&g, &ord).unwrap();
+    let plan = Plan::with_options(&g, &ord, QR_ONLY).unwrap();
     let c = plan.conditionals();
     assert_eq!(c.len(), 3);
     assert_eq!((c[0].frontal, c[0].parents.clone()), (x[0], vec![x[1]]));
@@ -70,13 +77,60 @@ fn chain_reverse_order_and_fill_in() {
     // Eliminating the middle of a chain first creates fill between its neighbours.
     let (g, x) = chain();
     let ord = Ordering(vec![x[1], x[0], x[2]]);
-    let plan = Plan::new(&g, &ord).unwrap();
+    let plan = Plan::with_options(&g, &ord, QR_ONLY).unwrap();
     let c = plan.conditionals();
     assert_eq!(c[0].parents, vec![x[0], x[2]]);
     assert_eq!(c[1].parents, vec![x[2]]);
     // (x1, x3) never shared a factor.
     assert_eq!(plan.fill_in(), 1);
     assert_eq!(plan.bayes_tree().width(), 3);
+}
+
+#[test]
+fn dense_lu_conditionals_depend_on_the_pivot_factor_only() {
+    // With dense LU pivots x1 is read from f0 alone (no parents) and substituted into f1,
+    // which then determines x2 alone, and so on: no structurally zero parents.
+    let (g, x) = chain();
+    let ord = ordering(&g, &OrderingMethod::Natural).unwrap();
+    let plan = Plan::new(&g, &ord).unwrap();
+    for (k, c) in plan.conditionals().iter().enumerate() {
+        assert_eq!((c.frontal, c.parents.clone()), (x[k], vec![]));
+        assert!(matches!(
+            plan.steps()[k].method,
+            PivotMethod::DenseLu { .. }
+        ));
+    }
+    assert_eq!(plan.fill_in(), 0);
+    // Middle first: x2 | x1 from f1 (the lower-numbered square factor), f2 gains x1 (fill).
+    let plan = Plan::new(&g, &Ordering(vec![x[1], x[0], x[2]])).unwrap();
+    assert_eq!(plan.conditionals()[0].parents, vec![x[0]]);
+    let f2 = &plan.factors()[plan.steps()[0].produced[0]];
+    assert_eq!(f2.vars.len(), 2);
+    // Both plans solve the same system.
+    let mut v = g.new_values();
+    for f in 0..g.num_factors() {
+        let fid = fgdyn_elim::FactorId(f);
+        for k in 0..g.factor_blocks(fid).count() {
+            for (i, e) in v[g.block_range(fid, k)].iter_mut().enumerate() {
+                *e = 1.0 + ((f * 7 + k * 3 + i) % 5) as f64 * if i % 3 == 0 { 1.0 } else { 0.3 };
+            }
+        }
+        for (i, e) in v[g.rhs_range(fid)].iter_mut().enumerate() {
+            *e = i as f64 - 0.5;
+        }
+    }
+    let a = Plan::new(&g, &ord).unwrap().solve(&v).unwrap();
+    let b = Plan::with_options(&g, &ord, QR_ONLY)
+        .unwrap()
+        .solve(&v)
+        .unwrap();
+    let c = plan.solve(&v).unwrap();
+    for i in 0..a.len() {
+        assert!(
+            (a[i] - b[i]).abs() < 1e-9 && (c[i] - b[i]).abs() < 1e-9,
+            "{a:?} {b:?} {c:?}"
+        );
+    }
 }
 
 #[test]
