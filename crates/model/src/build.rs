@@ -1,9 +1,10 @@
 //! From a file-format-neutral description (links and joints as written) to a [`Robot`]:
-//! validation, root finding, Pinocchio's depth-first joint order, fixed-joint merging.
+//! validation, root finding, spanning tree and loop-closing joints (when loops are allowed),
+//! Pinocchio's depth-first joint order, fixed-joint merging.
 
-use crate::{Body, FixedJoint, Joint, JointKind, Limits, LinkFrame, ModelError, Robot};
-use fgdyn_spatial::{screw_axis, Inertia, Mat3, Pose, Vec3};
-use std::collections::HashMap;
+use crate::{Body, FixedJoint, Joint, JointKind, Limits, LinkFrame, LoopJoint, ModelError, Robot};
+use fgdyn_spatial::{screw_axis, Inertia, Mat3, Pose, Vec3, Vec6};
+use std::collections::{HashMap, VecDeque};
 
 /// A link as written in the file.
 #[derive(Clone, Debug, PartialEq)]
@@ -38,7 +39,8 @@ pub struct RawJoint {
     pub parent: String,
     /// Child link name.
     pub child: String,
-    /// Pose of the joint (child link) frame in the parent link frame at q = 0.
+    /// Pose of the joint frame in the parent link frame at q = 0. The child link frame is the
+    /// joint frame (URDF) unless [`RawModel::joint_T_child`] lists this joint (SDF).
     pub parent_T_joint: Pose,
     /// Axis in the joint frame (not yet normalised).
     pub axis: Vec3,
@@ -57,6 +59,19 @@ pub struct RawModel {
     pub links: Vec<RawLink>,
     /// Joints in file order.
     pub joints: Vec<RawJoint>,
+    /// The root link (fixed to the world). `None`: the one link without a parent joint (URDF).
+    pub root: Option<String>,
+    /// Pose of the root link frame in the world frame (identity for URDF, whose root link frame
+    /// is the world frame).
+    pub world_T_root: Pose,
+    /// Pose of the child link frame in the joint frame at q = 0, by joint name, for joints whose
+    /// child link frame is not the joint frame (SDF: a joint's frame is offset inside its child
+    /// link). Joints not listed have `joint_T_child = identity` (URDF).
+    pub joint_T_child: HashMap<String, Pose>,
+    /// Closed loops allowed (SDF): instead of rejecting a link with two parent joints, `build`
+    /// picks a breadth-first spanning tree from the root and returns the other joints as
+    /// [`Robot::loop_joints`]. `false` (URDF): the joints must form a tree.
+    pub allow_loops: bool,
 }
 
 impl RawModel {
@@ -101,7 +116,7 @@ impl RawModel {
             if p == c {
                 return Err(self.err(j.line, element, "parent and child are the same link"));
             }
-            if let Some(other) = parent_joint[c] {
+            if let Some(other) = parent_joint[c].filter(|_| !self.allow_loops) {
                 return Err(self.err(
                     j.line,
                     element,
@@ -112,7 +127,7 @@ impl RawModel {
                     ),
                 ));
             }
-            parent_joint[c] = Some(k);
+            parent_joint[c].get_or_insert(k);
             if let RawJointKind::Movable(_) = j.kind {
                 if j.axis.norm() < 1e-12 {
                     return Err(self.err(j.line, element, "<axis> is zero"));
@@ -122,9 +137,20 @@ impl RawModel {
         let roots: Vec<usize> = (0..self.links.len())
             .filter(|&k| parent_joint[k].is_none())
             .collect();
-        let root = match roots.as_slice() {
-            [r] => *r,
-            [] => {
+        let given_root = match &self.root {
+            None => None,
+            Some(r) => Some(*link_index.get(r.as_str()).ok_or_else(|| {
+                self.err(
+                    0,
+                    format!("robot \"{}\"", self.name),
+                    format!("root link \"{r}\" does not exist"),
+                )
+            })?),
+        };
+        let root = match (given_root, roots.as_slice()) {
+            (Some(r), _) => r,
+            (None, [r]) => *r,
+            (None, []) => {
                 let l = &self.links.first().ok_or_else(|| {
                     self.err(0, format!("robot \"{}\"", self.name), "has no links")
                 })?;
@@ -134,7 +160,7 @@ impl RawModel {
                     "no root link: every link has a parent joint, so the joints form a cycle",
                 ));
             }
-            [a, b, ..] => {
+            (None, [a, b, ..]) => {
                 return Err(self.err(
                     self.links[*b].line,
                     format!("link \"{}\"", self.links[*b].name),
@@ -153,6 +179,47 @@ impl RawModel {
         for c in &mut child_joints {
             c.sort_by(|a, b| self.joints[*a].name.cmp(&self.joints[*b].name));
         }
+        // With loops: a breadth-first spanning tree from the root (child joints by name, the
+        // first joint to reach a link wins); every other joint closes a loop.
+        let mut loop_joint_ids: Vec<usize> = Vec::new();
+        if self.allow_loops {
+            let mut reached = vec![false; self.links.len()];
+            let mut tree = vec![false; self.joints.len()];
+            reached[root] = true;
+            let mut queue = VecDeque::from([root]);
+            while let Some(l) = queue.pop_front() {
+                for &k in &child_joints[l] {
+                    let c = link_index[self.joints[k].child.as_str()];
+                    if !reached[c] {
+                        reached[c] = true;
+                        tree[k] = true;
+                        queue.push_back(c);
+                    }
+                }
+            }
+            if let Some(k) = reached.iter().position(|r| !r) {
+                let l = &self.links[k];
+                return Err(self.err(
+                    l.line,
+                    format!("link \"{}\"", l.name),
+                    format!(
+                        "not connected to the root link \"{}\" (no chain of parent-to-child \
+                         joints leads to it; a second floating part is not supported)",
+                        self.links[root].name
+                    ),
+                ));
+            }
+            for c in &mut child_joints {
+                c.retain(|k| tree[*k]);
+            }
+            loop_joint_ids = (0..self.joints.len()).filter(|k| !tree[*k]).collect();
+        }
+        let child_offset = |k: usize| -> Pose {
+            self.joint_T_child
+                .get(self.joints[k].name.as_str())
+                .copied()
+                .unwrap_or_else(Pose::identity)
+        };
 
         // Depth-first traversal. For each link: its body and pose in the body frame.
         let mut frames: Vec<Option<(Option<usize>, Pose)>> = vec![None; self.links.len()];
@@ -160,7 +227,7 @@ impl RawModel {
         let mut bodies: Vec<Body> = Vec::new();
         let mut base_children = Vec::new();
         let mut fixed_joints = Vec::new();
-        frames[root] = Some((None, Pose::identity()));
+        frames[root] = Some((None, self.world_T_root));
         // explicit stack of joints to visit (reverse order so the first child pops first)
         let mut stack: Vec<usize> = child_joints[root].iter().rev().copied().collect();
         while let Some(k) = stack.pop() {
@@ -171,7 +238,7 @@ impl RawModel {
             let body_T_joint = body_T_parent.compose(&j.parent_T_joint);
             match j.kind {
                 RawJointKind::Fixed => {
-                    frames[c] = Some((parent_body, body_T_joint));
+                    frames[c] = Some((parent_body, body_T_joint.compose(&child_offset(k))));
                     fixed_joints.push((
                         k,
                         FixedJoint {
@@ -204,7 +271,7 @@ impl RawModel {
                         Some(pb) => bodies[pb].children.push(i),
                         None => base_children.push(i),
                     }
-                    frames[c] = Some((Some(i), Pose::identity()));
+                    frames[c] = Some((Some(i), child_offset(k)));
                 }
             }
             stack.extend(child_joints[c].iter().rev().copied());
@@ -246,6 +313,39 @@ impl RawModel {
             });
         }
         fixed_joints.sort_by_key(|(k, _)| *k);
+        let loop_joints = loop_joint_ids
+            .into_iter()
+            .map(|k| {
+                let j = &self.joints[k];
+                let p = link_index[j.parent.as_str()];
+                let c = link_index[j.child.as_str()];
+                let (parent, body_T_p) = frames[p].expect("all visited");
+                let (child, body_T_c) = frames[c].expect("all visited");
+                let child_link_T_joint = child_offset(k).inverse();
+                let (axis, screw) = match j.kind {
+                    RawJointKind::Movable(kind) => {
+                        let a = j.axis.normalize();
+                        (a, screw_axis(kind.is_revolute(), &a))
+                    }
+                    RawJointKind::Fixed => (Vec3::zeros(), Vec6::zeros()),
+                };
+                LoopJoint {
+                    name: j.name.clone(),
+                    kind: j.kind,
+                    axis,
+                    screw_axis: screw,
+                    parent_link: j.parent.clone(),
+                    child_link: j.child.clone(),
+                    parent_link_T_joint: j.parent_T_joint,
+                    child_link_T_joint,
+                    parent,
+                    parent_body_T_joint: body_T_p.compose(&j.parent_T_joint),
+                    child,
+                    child_body_T_joint: body_T_c.compose(&child_link_T_joint),
+                    limits: j.limits,
+                }
+            })
+            .collect();
         Ok(Robot {
             name: self.name.clone(),
             source: self.file.clone(),
@@ -255,6 +355,7 @@ impl RawModel {
             base_children,
             links,
             fixed_joints: fixed_joints.into_iter().map(|(_, f)| f).collect(),
+            loop_joints,
         })
     }
 }

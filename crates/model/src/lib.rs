@@ -1,4 +1,5 @@
-//! Robot models: links, joints and frames of a fixed-base kinematic tree, read from URDF.
+//! Robot models: links, joints and frames of a fixed-base kinematic tree, read from URDF or
+//! SDFormat ([`Robot::from_file`] picks the reader by extension or root element).
 //!
 //! A [`Robot`] is immutable once built. Its dynamics live on **bodies**: every movable joint `j`
 //! moves exactly one body, and body `i = j` (same index) is the child link of that joint with every
@@ -14,6 +15,17 @@
 //! `parent_T_child(q) = parent_T_joint · exp([A_j] q_j)`, with the screw axis `A_j`
 //! ([`Joint::screw_axis`]) in the child frame: `[axis; 0]` for revolute joints, `[0; axis]` for
 //! prismatic joints (the axis passes through the child frame's origin, as in URDF).
+//!
+//! **Body frame = joint frame.** The body frame of body `j` is joint `j`'s frame (at q = 0). In
+//! URDF that is the child link's frame. In SDFormat a joint's frame sits at the joint's `<pose>`
+//! inside its child link, so there the child link frame is offset from its body frame: the
+//! link's [`LinkFrame::body_T_link`] holds that offset, and link poses, inertias and external
+//! wrenches go through it. Use [`Robot::link`] / [`Robot::link_poses`] for link frames, not the
+//! body frames.
+//!
+//! **Closed loops (SDFormat).** A model whose joints close loops is split into a spanning tree
+//! (breadth-first from the root, see [`RawModel::allow_loops`]) and the remaining
+//! [`Robot::loop_joints`]; the dynamics of the tree ignore the loop joints.
 //!
 //! ```
 //! let robot = fgdyn_model::Robot::from_urdf_str(r#"
@@ -31,6 +43,7 @@
 
 mod build;
 mod error;
+mod sdf;
 mod urdf;
 
 pub use build::{RawJoint, RawJointKind, RawLink, RawModel};
@@ -94,7 +107,7 @@ pub struct Joint {
     pub parent_T_joint: Pose,
     /// URDF parent link name.
     pub parent_link: String,
-    /// URDF child link name (the body's name).
+    /// Child link name (the body's name).
     pub child_link: String,
     /// URDF limits, if given.
     pub limits: Option<Limits>,
@@ -103,7 +116,8 @@ pub struct Joint {
 /// A rigid body of the dynamics: the child link of a movable joint plus every link merged into it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Body {
-    /// Name of the link that defines the body frame.
+    /// Name of the joint's child link. For URDF its frame is the body frame; for SDFormat the
+    /// body frame is the joint frame and the link sits at its [`LinkFrame::body_T_link`].
     pub name: String,
     /// Spatial inertia in the body frame (merged over fixed joints).
     pub inertia: Inertia,
@@ -135,6 +149,43 @@ pub struct FixedJoint {
     pub child_link: String,
 }
 
+/// A joint that closes a kinematic loop (SDFormat): not part of the spanning tree, so it does
+/// not move a body and has no entry in `q`. It constrains its two links: with `θ` its own joint
+/// coordinate, the loop is closed when
+/// `world_T_parent_body · parent_body_T_joint · exp([A] θ) = world_T_child_body · child_body_T_joint`
+/// (for a fixed loop joint, with θ = 0), `A` = [`LoopJoint::screw_axis`]. At the configuration
+/// the file was written in (q = 0 for the tree joints) the loop is closed with θ = 0.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoopJoint {
+    /// Name in the file.
+    pub name: String,
+    /// Movable kind, or fixed.
+    pub kind: RawJointKind,
+    /// Unit axis in the joint frame (zero for a fixed joint).
+    pub axis: Vec3,
+    /// Screw axis in the joint frame: `[axis; 0]` (revolute) or `[0; axis]` (prismatic); zero for
+    /// a fixed joint.
+    pub screw_axis: Vec6,
+    /// Parent link name.
+    pub parent_link: String,
+    /// Child link name.
+    pub child_link: String,
+    /// Pose of the joint frame in the parent link frame.
+    pub parent_link_T_joint: Pose,
+    /// Pose of the joint frame in the child link frame (at θ = 0).
+    pub child_link_T_joint: Pose,
+    /// The body the parent link belongs to, `None` if it is fixed to the world.
+    pub parent: Option<usize>,
+    /// Pose of the joint frame in the parent body frame (or in the world when `parent` is `None`).
+    pub parent_body_T_joint: Pose,
+    /// The body the child link belongs to, `None` if it is fixed to the world.
+    pub child: Option<usize>,
+    /// Pose of the joint frame in the child body frame (or in the world when `child` is `None`).
+    pub child_body_T_joint: Pose,
+    /// Limits, if given.
+    pub limits: Option<Limits>,
+}
+
 /// An immutable fixed-base robot.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Robot {
@@ -142,7 +193,11 @@ pub struct Robot {
     pub name: String,
     /// The file it came from (for messages).
     pub source: String,
-    /// Root link (fixed to the world).
+    /// Root link (fixed to the world). For URDF its frame is the world frame. For SDFormat the
+    /// world frame is the model's world (or the model frame for a model without `<pose>`); the
+    /// root is the virtual link `"world"` when joints attach the model to the world, else the
+    /// model's one link without a parent joint (or its canonical link), fixed where the file puts
+    /// it.
     pub root_link: String,
     /// Movable joints in Pinocchio's depth-first order.
     pub joints: Vec<Joint>,
@@ -154,6 +209,18 @@ pub struct Robot {
     pub links: Vec<LinkFrame>,
     /// Fixed joints, in file order.
     pub fixed_joints: Vec<FixedJoint>,
+    /// Joints that close kinematic loops, in file order (always empty for URDF).
+    pub loop_joints: Vec<LoopJoint>,
+}
+
+/// The text of a file and its name for messages.
+fn read(path: &std::path::Path) -> Result<(String, String), ModelError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+        file: file.clone(),
+        source,
+    })?;
+    Ok((text, file))
 }
 
 /// Where an external wrench is expressed.
@@ -168,18 +235,76 @@ pub enum WrenchFrame {
 impl Robot {
     /// Reads a URDF file.
     pub fn from_urdf_file(path: impl AsRef<std::path::Path>) -> Result<Robot, ModelError> {
-        let path = path.as_ref();
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
-            file: file.clone(),
-            source,
-        })?;
+        let (text, file) = read(path.as_ref())?;
         Self::from_urdf_str(&text, &file)
     }
 
     /// Reads URDF text; `file` names it in error messages.
     pub fn from_urdf_str(text: &str, file: &str) -> Result<Robot, ModelError> {
         urdf::parse(text, file)?.build()
+    }
+
+    /// Reads an SDFormat file (`.sdf` or `.world`): its first model (see [`Robot::from_sdf_str`]).
+    pub fn from_sdf_file(path: impl AsRef<std::path::Path>) -> Result<Robot, ModelError> {
+        let (text, file) = read(path.as_ref())?;
+        Self::from_sdf_str(&text, &file)
+    }
+
+    /// Reads SDFormat text (versions 1.4 to 1.9; later versions are read with 1.9 semantics);
+    /// `file` names it in error messages. The model is the first `<model>` directly under `<sdf>`
+    /// or inside the first `<world>` that has one; other models are ignored (use
+    /// [`Robot::from_sdf_str_model`] to pick one by name).
+    pub fn from_sdf_str(text: &str, file: &str) -> Result<Robot, ModelError> {
+        sdf::parse(text, file, None)?.build()
+    }
+
+    /// Reads the model named `model` from SDFormat text.
+    pub fn from_sdf_str_model(text: &str, file: &str, model: &str) -> Result<Robot, ModelError> {
+        sdf::parse(text, file, Some(model))?.build()
+    }
+
+    /// Reads the model named `model` from an SDFormat file.
+    pub fn from_sdf_file_model(
+        path: impl AsRef<std::path::Path>,
+        model: &str,
+    ) -> Result<Robot, ModelError> {
+        let (text, file) = read(path.as_ref())?;
+        Self::from_sdf_str_model(&text, &file, model)
+    }
+
+    /// Reads a URDF or SDFormat file: by extension (`.urdf`; `.sdf`, `.world`), otherwise by the
+    /// root element (`<robot>` or `<sdf>`).
+    pub fn from_file(path: impl AsRef<std::path::Path>) -> Result<Robot, ModelError> {
+        let path = path.as_ref();
+        let (text, file) = read(path)?;
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(|e| e.to_ascii_lowercase());
+        match ext.as_deref() {
+            Some("urdf") => Self::from_urdf_str(&text, &file),
+            Some("sdf" | "world") => Self::from_sdf_str(&text, &file),
+            _ => Self::from_str_any(&text, &file),
+        }
+    }
+
+    /// Reads URDF or SDFormat text, chosen by the root element (`<robot>` or `<sdf>`).
+    pub fn from_str_any(text: &str, file: &str) -> Result<Robot, ModelError> {
+        let doc = roxmltree::Document::parse(text).map_err(|e| ModelError::Xml {
+            file: file.to_string(),
+            message: e.to_string(),
+        })?;
+        let root = doc.root_element();
+        match root.tag_name().name() {
+            "robot" => Self::from_urdf_str(text, file),
+            "sdf" => Self::from_sdf_str(text, file),
+            other => Err(ModelError::invalid(
+                file,
+                doc.text_pos_at(root.range().start).row,
+                format!("<{other}>"),
+                "the root element must be <robot> (URDF) or <sdf> (SDFormat)",
+            )),
+        }
     }
 
     /// Number of degrees of freedom (movable joints).
