@@ -34,7 +34,9 @@ Timings (process pinned to one core with taskset / sched_setaffinity when availa
 Both GTSAM timings: timeit, number from autorange (>= --min-time s), median of --repeat.
 
 Exit status: 0 if every case agrees to --tol (default 1e-9, max abs difference over all
-variables), 1 otherwise, 2 on usage/build/export errors.
+variables), 1 otherwise, 2 on usage/build/export errors. The table also shows the relative
+difference, max diff / max |x| (forward dynamics of e.g. the Puma has |qdd| ~ 1e4 for torques in
+[-1, 1], where a 1e-9 absolute difference is ~1e-13 relative).
 """
 
 import argparse
@@ -169,6 +171,7 @@ def compare(data, noise, repeat, min_time):
     g = gg.build()
     x = gg.solve(g)
     diff = 0.0
+    scale = 0.0
     for name, k in gg.key.items():
         ours = np.array(data["solution"][name])
         theirs = np.asarray(x.at(k)).reshape(-1)
@@ -176,9 +179,10 @@ def compare(data, noise, repeat, min_time):
             die(f"{name}: GTSAM dim {theirs.shape} vs ours {ours.shape}")
         d = float(np.max(np.abs(ours - theirs)))
         diff = max(diff, d if np.isfinite(d) else float("inf"))
+        scale = max(scale, float(np.max(np.abs(ours))))
     t_solve = time_per_call(lambda: gg.solve(g), repeat, min_time)
     t_build = time_per_call(lambda: gg.solve(gg.build()), repeat, min_time)
-    return diff, t_solve, t_build, gg.wide
+    return diff, scale, t_solve, t_build, gg.wide
 
 
 def main():
@@ -227,7 +231,7 @@ def main():
             )
             for o in ords:
                 data = export(model, pr, o, a.reps, pin)
-                diff, ts, tb, wide = compare(data, a.noise, a.repeat, a.min_time)
+                diff, scale, ts, tb, wide = compare(data, a.noise, a.repeat, a.min_time)
                 ok = diff <= a.tol
                 failed |= not ok
                 rec = {
@@ -236,6 +240,8 @@ def main():
                     "problem": pr,
                     "ordering": o,
                     "max_diff": diff,
+                    "max_abs_x": scale,
+                    "rel_diff": diff / scale if scale > 0 else diff,
                     "ok": ok,
                     "ours_ns_per_solve": data["ours_ns_per_solve"],
                     "flops": data["flops"],
@@ -257,7 +263,7 @@ def main():
         print(json.dumps(records, indent=1))
     else:
         hdr = (
-            f"{'model':<20} {'dof':>3} {'problem':<8} {'ordering':<8} {'max diff':>9} "
+            f"{'model':<20} {'dof':>3} {'problem':<8} {'ordering':<8} {'max diff':>9} {'rel diff':>8} "
             f"{'ours ns/solve':>13} {'GTSAM us e+s':>12} {'GTSAM us b+e+s':>14} "
             f"{'GTSAM/ours':>10}"
         )
@@ -267,7 +273,7 @@ def main():
             flag = "" if r["ok"] else "  FAIL"
             print(
                 f"{r['model']:<20} {r['dof']:>3} {r['problem']:<8} {r['ordering']:<8} "
-                f"{r['max_diff']:>9.1e} {r['ours_ns_per_solve']:>13.0f} "
+                f"{r['max_diff']:>9.1e} {r['rel_diff']:>8.0e} {r['ours_ns_per_solve']:>13.0f} "
                 f"{r['gtsam_us_elim_solve']:>12.1f} {r['gtsam_us_build_elim_solve']:>14.1f} "
                 f"{r['ratio_gtsam_over_ours']:>9.1f}x{flag}"
             )
