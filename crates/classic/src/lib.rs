@@ -200,24 +200,47 @@ impl Motion {
     }
 }
 
+/// `parent_T_joint · Rot(e_k, θ)` for the axis `k` with `(k + 1, k + 2) = (K1, K2)` (mod 3):
+/// column K1 of the rotation becomes `c a + s b`, column K2 `c b − s a`.
+#[inline(always)]
+fn rotate_about<const K1: usize, const K2: usize>(pj: &Pose, theta: f64) -> Pose {
+    let (s, c) = theta.sin_cos();
+    let mut rot = pj.rot;
+    for r in 0..3 {
+        let (a, b) = (pj.rot[(r, K1)], pj.rot[(r, K2)]);
+        rot[(r, K1)] = c * a + s * b;
+        rot[(r, K2)] = c * b - s * a;
+    }
+    Pose::new(rot, pj.trans)
+}
+
 /// `parent_T_child(q) = parent_T_joint · exp([A] q)` of joint `j`, specialised by its motion.
 #[inline(always)]
 fn joint_transform(robot: &Robot, motion: Motion, j: usize, q: f64) -> Pose {
     let pj = &robot.joints[j].parent_T_joint;
     match motion {
-        Motion::RevoluteAxis { k, sign } => {
-            let (s, c) = (sign * q).sin_cos();
-            let (k1, k2) = ((k + 1) % 3, (k + 2) % 3);
-            let (a, b) = (pj.rot.column(k1), pj.rot.column(k2));
-            let mut rot = pj.rot;
-            rot.set_column(k1, &(a * c + b * s));
-            rot.set_column(k2, &(b * c - a * s));
-            Pose::new(rot, pj.trans)
-        }
+        Motion::RevoluteAxis { k: 0, sign } => rotate_about::<1, 2>(pj, sign * q),
+        Motion::RevoluteAxis { k: 1, sign } => rotate_about::<2, 0>(pj, sign * q),
+        Motion::RevoluteAxis { sign, .. } => rotate_about::<0, 1>(pj, sign * q),
         Motion::Revolute(axis) => Pose::new(pj.rot * rot_about_axis(&axis, q), pj.trans),
         Motion::Prismatic(axis) => Pose::new(pj.rot, pj.rot * (axis * q) + pj.trans),
         Motion::Screw => robot.joint_transform(j, q),
     }
+}
+
+/// Every entry finite; no early exit, so the loop vectorises.
+#[inline]
+fn all_finite(v: &[f64]) -> bool {
+    v.iter().fold(true, |ok, x| ok & x.is_finite())
+}
+
+/// [`Robot::check_vector`] with a fast path for the valid case.
+#[inline]
+fn check_vector(robot: &Robot, what: &str, v: &[f64]) -> Result<(), QueryError> {
+    if v.len() == robot.dof() && all_finite(v) {
+        return Ok(());
+    }
+    robot.check_vector(what, v)
 }
 
 fn check_inputs(
@@ -226,7 +249,7 @@ fn check_inputs(
     ext: Option<&[Wrench]>,
 ) -> Result<(), ClassicError> {
     for (what, v) in vectors {
-        robot.check_vector(what, v)?;
+        check_vector(robot, what, v)?;
     }
     if let Some(e) = ext {
         if e.len() != robot.dof() {
@@ -240,6 +263,9 @@ fn check_inputs(
 }
 
 fn check_output(robot: &Robot, what: &'static str, v: &[f64]) -> Result<(), ClassicError> {
+    if all_finite(v) {
+        return Ok(());
+    }
     match v.iter().position(|x| !x.is_finite()) {
         None => Ok(()),
         Some(j) => Err(ClassicError::Overflow {
@@ -381,7 +407,7 @@ pub fn gravity_torques(
 /// * for each joint i: `F = G^c_i A_i`, `M_ii = A_iᵀ F`, and walking to the root
 ///   `F ← Ad(T_{j,p})ᵀ F`, `M_ip = M_pi = A_pᵀ F`.
 pub fn crba_into(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), ClassicError> {
-    robot.check_vector("q", q)?;
+    check_vector(robot, "q", q)?;
     let n = robot.dof();
     for (i, &qi) in q.iter().enumerate() {
         data.parent_T_body[i] = joint_transform(robot, data.motion[i], i, qi);
@@ -397,7 +423,7 @@ pub fn crba_into(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Classi
     let m = &mut data.mass_matrix;
     // Entries of joints on different branches are zero; clear what an earlier call (or the
     // in-place Cholesky of forward_dynamics_crba_into) left there.
-    m.fill(0.0);
+    m.as_mut_slice().fill(0.0);
     for i in 0..n {
         let mut force = data.composite[i].mul_twist(&robot.joints[i].screw_axis);
         m[(i, i)] = robot.joints[i].screw_axis.dot(&force);
@@ -681,7 +707,7 @@ pub fn aba_into(
     ext: Option<&[Wrench]>,
     qdd: &mut [f64],
 ) -> Result<(), ClassicError> {
-    robot.check_vector("tau", tau)?;
+    check_vector(robot, "tau", tau)?;
     // ABA never reads q̈ on input and leaves τ unchanged: use the scratch for τ.
     let mut tau_buf = std::mem::take(&mut data.scratch);
     tau_buf.copy_from_slice(tau);

@@ -447,11 +447,20 @@ impl ArticulatedInertia {
     /// Largest absolute entry.
     #[inline]
     pub fn max_abs(&self) -> f64 {
-        self.aa
-            .abs()
-            .max()
-            .max(self.al.abs().max())
-            .max(self.ll.abs().max())
+        let blocks: [&[f64; 9]; 3] = [
+            self.aa.as_slice().try_into().unwrap(),
+            self.al.as_slice().try_into().unwrap(),
+            self.ll.as_slice().try_into().unwrap(),
+        ];
+        let mut m = [0.0f64; 9];
+        for b in blocks {
+            for k in 0..9 {
+                let a = b[k].abs();
+                // (NaN entries are not reported: callers test the pivot for finiteness.)
+                m[k] = if a > m[k] { a } else { m[k] };
+            }
+        }
+        m.iter().fold(0.0, |acc, &a| if a > acc { a } else { acc })
     }
     /// The matrix expressed in frame `a`, given `a_T_b` (self is in `b`):
     /// `I_a = Ad(b_T_a)ᵀ I_b Ad(b_T_a)`, by the 3×3 block formula (rotate each block, then
