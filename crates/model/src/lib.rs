@@ -254,6 +254,15 @@ impl Robot {
     /// `file` names it in error messages. The model is the first `<model>` directly under `<sdf>`
     /// or inside the first `<world>` that has one; other models are ignored (use
     /// [`Robot::from_sdf_str_model`] to pick one by name).
+    ///
+    /// Read: links (`<pose>` in the model frame or `relative_to`/`frame`, `<inertial>`), joints
+    /// of type revolute, continuous, prismatic and fixed (`<pose>` in the child link frame unless
+    /// `relative_to` says otherwise; `<axis><xyz>` in the joint frame, or the model frame with
+    /// `<use_parent_model_frame>` or in SDF 1.4, or `expressed_in`; `<axis><limit>`), model-level
+    /// `<frame>`s and the model `<pose>`. Other joint types, nested models and `<include>` are
+    /// "not supported yet" errors. SDFormat defaults apply: a link without `<inertial>` has mass
+    /// 1 and unit moments; the default axis is z. Each movable joint's body frame is its joint
+    /// frame (see the crate docs); loops give [`Robot::loop_joints`].
     pub fn from_sdf_str(text: &str, file: &str) -> Result<Robot, ModelError> {
         sdf::parse(text, file, None)?.build()
     }

@@ -719,10 +719,12 @@ pub(crate) fn parse(
         let child_T_joint = match &j.pose.relative_to {
             None => j.pose.pose,
             Some(r) if *r == j.child => j.pose.pose,
-            Some(_) => {
+            Some(r) => {
+                // resolve the frame it is relative to (not the joint's own name, which a link
+                // of the same name would shadow)
                 let line = child(j.node, "pose").map_or(ctx.line(j.node), |c| ctx.line(c));
-                let x = frames.resolve(&j.name, &format!("{} <pose>", j.element), line)?;
-                world_T_child.inv_compose(&x)
+                let world_T_rel = frames.resolve(r, &format!("{} <pose>", j.element), line)?;
+                world_T_child.inv_compose(&world_T_rel.compose(&j.pose.pose))
             }
         };
         let world_T_joint = world_T_child.compose(&child_T_joint);

@@ -170,11 +170,13 @@ fn every_reference_sdf_loads() {
         for lj in &robot.loop_joints {
             let p = side(lj.parent, &lj.parent_body_T_joint);
             let c = side(lj.child, &lj.child_body_T_joint);
-            assert!(
-                pose_diff(&p, &c) < 1e-4,
-                "{file}: loop {} open at q=0",
+            let gap = pose_diff(&p, &c);
+            eprintln!(
+                "  loop joint {}: closure residual at q = 0: {gap:.3e}",
                 lj.name
             );
+            // closed by construction: the parent side follows from the file's assembled link poses
+            assert!(gap < 1e-4, "{file}: loop {} open at q=0", lj.name);
         }
     }
 }
@@ -617,7 +619,7 @@ fn bad_inputs() {
         eprintln!("{msg}");
         assert_mentions(&msg, parts);
     }
-    // every pose text of every reference model, truncated, still gives an error not a panic
+    // a reference model cut anywhere gives an error, never a panic
     let text = std::fs::read_to_string(models().join("gtdynamics/jumping_robot.sdf")).unwrap();
     for cut in (0..text.len()).step_by(97) {
         let _ = Robot::from_sdf_str(&text[..cut], "cut.sdf");
@@ -636,4 +638,18 @@ fn urdf_still_rejects_loops() {
     assert_mentions(&m, &["joint \"j3\"", "two parents", "closes a loop"]);
     let r = Robot::from_urdf_file(models().join("fourbar_tree.urdf")).unwrap();
     assert!(r.loop_joints.is_empty());
+}
+
+#[test]
+fn joint_named_like_a_link_and_relative_to() {
+    // joint "b" (same name as link "b") posed relative to the parent link: its own pose is used
+    let text = r#"<sdf version="1.8"><model name="m">
+      <link name="a"/>
+      <link name="b"><pose>0 0 5 0 0 0</pose></link>
+      <joint name="b" type="revolute"><parent>a</parent><child>b</child>
+        <pose relative_to="a">0 0 1 0 0 0</pose><axis><xyz>1 0 0</xyz></axis></joint>
+    </model></sdf>"#;
+    let r = load(text);
+    assert!((r.joints[0].parent_T_joint.trans - Vec3::new(0.0, 0.0, 1.0)).amax() < 1e-15);
+    assert!((r.link("b").unwrap().body_T_link.trans - Vec3::new(0.0, 0.0, 4.0)).amax() < 1e-15);
 }
