@@ -1,0 +1,138 @@
+//! The back-substitution program an ordering implies (paper Algorithm 1 for RNEA).
+
+use crate::style::{self, sub, sub2};
+use crate::{AlgorithmLine, Pass};
+use fgdyn_dynamics::{DynamicsPlan, VarKind};
+use fgdyn_elim::{FactorOrigin, PivotMethod};
+use std::fmt::Write;
+
+/// Display width of `s` in a monospace terminal (combining marks take no column).
+fn cols(s: &str) -> usize {
+    s.chars()
+        .filter(|&c| !(0x300..0x370).contains(&(c as u32)))
+        .count()
+}
+
+pub(crate) fn lines(p: &DynamicsPlan) -> Vec<AlgorithmLine> {
+    let g = p.dynamics_graph();
+    let gr = g.graph();
+    let plan = p.plan();
+    let robot = g.robot();
+    let norig = gr.num_factors();
+    let mut out = Vec::with_capacity(plan.conditionals().len());
+    for k in (0..plan.conditionals().len()).rev() {
+        let c = &plan.conditionals()[k];
+        let st = &plan.steps()[k];
+        let (kind, i) = g.var_info(c.frontal);
+        let lhs = style::label(kind, i);
+        let pass = if style::is_motion(kind)
+            && c.parents.iter().all(|&v| style::is_motion(g.var_info(v).0))
+        {
+            Pass::Forward
+        } else {
+            Pass::Backward
+        };
+        // An original equation read off by substitution: write it out solved for the frontal.
+        let exact = match st.method {
+            PivotMethod::Substitution { factor, .. }
+                if factor < norig
+                    && matches!(plan.factors()[factor].origin, FactorOrigin::Original(_)) =>
+            {
+                let s = sub(i + 1);
+                match kind {
+                    VarKind::TwistAccel => {
+                        let p = robot.joints[i].parent.map_or(0, |p| p + 1);
+                        Some(format!(
+                            "Ad(T{})V\u{307}{} + A{s}q\u{308}{s} + ad(V{s})A{s}q\u{307}{s}",
+                            sub2(i + 1, p),
+                            sub(p)
+                        ))
+                    }
+                    VarKind::Wrench => {
+                        let mut t = String::new();
+                        for &ch in &robot.bodies[i].children {
+                            let _ = write!(t, "Ad(T{})ᵀF{} + ", sub2(ch + 1, i + 1), sub(ch + 1));
+                        }
+                        let _ = write!(t, "G{s}V\u{307}{s} − ad(V{s})ᵀG{s}V{s} − G{s}[0; g{s}]");
+                        Some(t)
+                    }
+                    VarKind::Tau => Some(format!("A{s}ᵀF{s}")),
+                    VarKind::Qdd => None,
+                }
+            }
+            _ => None,
+        };
+        let rhs = exact.unwrap_or_else(|| {
+            let ps: Vec<String> = c.parents.iter().map(|&v| style::var_label(g, v)).collect();
+            if ps.is_empty() {
+                "f(known inputs)".to_string()
+            } else {
+                format!("f({})", ps.join(", "))
+            }
+        });
+        let d = gr.var_dim(c.frontal) as u64;
+        let m: u64 = c.parents.iter().map(|&v| gr.var_dim(v) as u64).sum();
+        out.push(AlgorithmLine {
+            variable: c.frontal,
+            name: gr.var_name(c.frontal).to_string(),
+            pass,
+            text: format!("{lhs} ← {rhs}"),
+            method: st.method.name(),
+            flops: st.flops,
+            back_substitution_flops: d * m,
+        });
+    }
+    out
+}
+
+pub(crate) fn listing(p: &DynamicsPlan) -> String {
+    let g = p.dynamics_graph();
+    let plan = p.plan();
+    let ls = lines(p);
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "Algorithm: {} of \"{}\" by back-substitution, ordering {}",
+        g.problem_name(),
+        g.robot().name,
+        p.ordering_name()
+    );
+    let _ = writeln!(
+        s,
+        "(one line per conditional, in reverse elimination order; flops = multiply-adds of the"
+    );
+    let _ = writeln!(
+        s,
+        " elimination step including its back-substitution; backsub = the line itself)"
+    );
+    let width = ls.iter().map(|l| cols(&l.text)).max().unwrap_or(0);
+    let mwidth = ls.iter().map(|l| l.method.len()).max().unwrap_or(0);
+    let mut current: Option<Pass> = None;
+    for (n, l) in ls.iter().enumerate() {
+        if current != Some(l.pass) {
+            let _ = writeln!(s, "\n{}", l.pass.name());
+            current = Some(l.pass);
+        }
+        let pad = width - cols(&l.text);
+        let _ = writeln!(
+            s,
+            "{:>4}  {}{}   [{:<mwidth$}]  {:>7} flops  (backsub {})",
+            n + 1,
+            l.text,
+            " ".repeat(pad),
+            l.method,
+            l.flops,
+            l.back_substitution_flops
+        );
+    }
+    let back: u64 = ls.iter().map(|l| l.back_substitution_flops).sum();
+    let _ = writeln!(
+        s,
+        "\ntotal: {} lines, {} flops ({} of them back-substitution), fill-in {}",
+        ls.len(),
+        plan.flops(),
+        back,
+        plan.fill_in()
+    );
+    s
+}

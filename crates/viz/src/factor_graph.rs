@@ -1,0 +1,370 @@
+//! The factor graph picture (paper Fig. 3) and the intermediate graphs of the elimination game
+//! (Fig. 5a–c).
+
+use crate::scene::{LegendKind, Node, Scene, Shape, R_CIRCLE};
+use crate::style::{self, Layout, CW, RH};
+use crate::FactorGraphOptions;
+use fgdyn_dynamics::{DynamicsGraph, DynamicsPlan, VarKind};
+use fgdyn_elim::{FactorOrigin, VarId};
+
+pub(crate) const EDGE: &str = "#333333";
+
+/// Adds one circle per graph variable; returns the node index of every variable.
+/// Variables in `eliminated` are drawn hollow.
+pub(crate) fn add_variables(
+    scene: &mut Scene,
+    g: &DynamicsGraph,
+    lay: &Layout,
+    eliminated: &[bool],
+) -> Vec<usize> {
+    let gr = g.graph();
+    (0..gr.num_variables())
+        .map(|v| {
+            let (kind, i) = g.var_info(VarId(v));
+            let (x, y) = lay.pos(kind, i);
+            let c = style::colour(kind);
+            let gone = eliminated.get(v).copied().unwrap_or(false);
+            scene.add_node(Node {
+                id: style::var_id(kind, i),
+                x,
+                y,
+                shape: Shape::Circle,
+                label: style::label(kind, i),
+                fill: if gone { "#ffffff" } else { style::tint(c) },
+                stroke: c,
+                class: if gone { "var eliminated" } else { "var" },
+                title: format!(
+                    "{} ({} \"{}\", dim {})",
+                    gr.var_name(VarId(v)),
+                    if kind == VarKind::TwistAccel {
+                        "link"
+                    } else {
+                        "joint"
+                    },
+                    if kind == VarKind::TwistAccel {
+                        &g.robot().bodies[i].name
+                    } else {
+                        &g.robot().joints[i].name
+                    },
+                    gr.var_dim(VarId(v))
+                ),
+            })
+        })
+        .collect()
+}
+
+fn legend_kinds(scene: &mut Scene, g: &DynamicsGraph, show_known: bool) {
+    let n = g.robot().dof();
+    for kind in [
+        VarKind::Tau,
+        VarKind::Wrench,
+        VarKind::TwistAccel,
+        VarKind::Qdd,
+    ] {
+        let present = (0..g.graph().num_variables()).any(|v| g.var_info(VarId(v)).0 == kind);
+        if present {
+            scene.legend.push((
+                format!("{} {}", style::symbol(kind), kind_name(kind)),
+                style::colour(kind),
+                LegendKind::Circle,
+            ));
+        }
+    }
+    if show_known && n > 0 {
+        scene
+            .legend
+            .push(("known".into(), style::KNOWN, LegendKind::Square));
+    }
+    scene
+        .legend
+        .push(("factor".into(), "#000000", LegendKind::Dot));
+}
+
+pub(crate) fn kind_name(kind: VarKind) -> &'static str {
+    match kind {
+        VarKind::Tau => "torque",
+        VarKind::Wrench => "wrench",
+        VarKind::TwistAccel => "twist acceleration",
+        VarKind::Qdd => "joint acceleration",
+    }
+}
+
+/// The scene of the factor graph.
+pub(crate) fn scene(g: &DynamicsGraph, opts: FactorGraphOptions) -> Scene {
+    let robot = g.robot();
+    let gr = g.graph();
+    let lay = Layout::new(g);
+    let mut sc = Scene {
+        title: format!("Factor graph of \"{}\": {}", robot.name, g.problem_name()),
+        subtitle: format!(
+            "{} variables, {} factors (eqs. 5–7, q and q̇ given{})",
+            gr.num_variables(),
+            gr.num_factors(),
+            if opts.show_known {
+                "; known quantities as squares"
+            } else {
+                ""
+            }
+        ),
+        ..Scene::default()
+    };
+    let vars = add_variables(&mut sc, g, &lay, &[]);
+    let n = robot.dof();
+    // Known quantities: the given q̈ or τ of every joint, and the base acceleration V̇₀.
+    let mut known_joint = vec![usize::MAX; n];
+    let mut base = usize::MAX;
+    if opts.show_known {
+        for (i, slot) in known_joint.iter_mut().enumerate() {
+            let kind = style::known_of(g, i);
+            let (x, y) = lay.pos(kind, i);
+            *slot = sc.add_node(Node {
+                id: format!("known_{}", style::var_id(kind, i)),
+                x,
+                y,
+                shape: Shape::Square,
+                label: style::label(kind, i),
+                fill: "#f4f4f4",
+                stroke: style::colour(kind),
+                class: "known",
+                title: format!(
+                    "{} of joint \"{}\" (known)",
+                    kind.prefix(),
+                    robot.joints[i].name
+                ),
+            });
+        }
+        if !robot.base_children.is_empty() {
+            let (x, y) = lay.base_pos();
+            base = sc.add_node(Node {
+                id: "known_Vdot0".into(),
+                x,
+                y,
+                shape: Shape::Square,
+                label: format!("{}{}", style::symbol(VarKind::TwistAccel), style::sub(0)),
+                fill: "#f4f4f4",
+                stroke: style::KNOWN,
+                class: "known",
+                title: "Vdot[0]: base acceleration (known)".into(),
+            });
+        }
+    }
+    #[allow(clippy::needless_range_loop)]
+    for i in 0..n {
+        let fids = g.factors_of(i);
+        let pos = lay.factor_pos(i);
+        let what = [
+            format!("(5) twist acceleration of \"{}\"", robot.bodies[i].name),
+            format!("(6) wrench balance of \"{}\"", robot.bodies[i].name),
+            format!("(7) torque of joint \"{}\"", robot.joints[i].name),
+        ];
+        for k in 0..3 {
+            let f = sc.add_node(Node {
+                id: format!("f{}", fids[k].0),
+                x: pos[k].0,
+                y: pos[k].1,
+                shape: Shape::Dot,
+                label: String::new(),
+                fill: "#000000",
+                stroke: "#000000",
+                class: "factor",
+                title: what[k].clone(),
+            });
+            for (v, _) in gr.factor_blocks(fids[k]) {
+                sc.edges.push(crate::scene::Edge {
+                    from: f,
+                    to: vars[v.0],
+                    directed: false,
+                    color: EDGE,
+                    class: "factor-edge",
+                    dashed: false,
+                });
+            }
+            if opts.show_known {
+                let known_kind = style::known_of(g, i);
+                let touches_known = match k {
+                    0 => known_kind == VarKind::Qdd,
+                    2 => known_kind == VarKind::Tau,
+                    _ => false,
+                };
+                let mut extra = Vec::new();
+                if touches_known {
+                    extra.push(known_joint[i]);
+                }
+                if k == 0 && robot.joints[i].parent.is_none() && base != usize::MAX {
+                    extra.push(base);
+                }
+                for t in extra {
+                    sc.edges.push(crate::scene::Edge {
+                        from: f,
+                        to: t,
+                        directed: false,
+                        color: "#888888",
+                        class: "known-edge",
+                        dashed: true,
+                    });
+                }
+            }
+        }
+    }
+    legend_kinds(&mut sc, g, opts.show_known);
+    sc
+}
+
+/// The intermediate graphs of the elimination game: after step `k`, the factors still live
+/// (original ones not yet gathered and those produced so far), the variables (eliminated ones
+/// hollow) and the conditionals produced so far as arrows parent → frontal.
+pub(crate) fn step_scenes(p: &DynamicsPlan) -> Vec<(String, Scene)> {
+    let g = p.dynamics_graph();
+    let plan = p.plan();
+    let gr = g.graph();
+    let lay = Layout::new(g);
+    let nf = plan.factors().len();
+    let norig = gr.num_factors();
+    // Step at which each plan factor appears and is consumed.
+    let mut born = vec![0usize; nf];
+    let mut died = vec![usize::MAX; nf];
+    for (f, info) in plan.factors().iter().enumerate() {
+        born[f] = match info.origin {
+            FactorOrigin::Original(_) => 0,
+            FactorOrigin::Step(s) => s + 1,
+        };
+    }
+    for (k, st) in plan.steps().iter().enumerate() {
+        for &f in &st.gathered {
+            died[f] = died[f].min(k + 1);
+        }
+    }
+    // Designed positions of the original factors.
+    let mut orig_pos = vec![(0.0, 0.0); norig];
+    for i in 0..g.robot().dof() {
+        let fids = g.factors_of(i);
+        let pos = lay.factor_pos(i);
+        for k in 0..3 {
+            orig_pos[fids[k].0] = pos[k];
+        }
+    }
+    let order = plan.ordering().as_slice();
+    let mut out = Vec::with_capacity(order.len());
+    let mut eliminated = vec![false; gr.num_variables()];
+    for (k, &x) in order.iter().enumerate() {
+        eliminated[x.0] = true;
+        let after = k + 1;
+        let (kind, i) = g.var_info(x);
+        let mut sc = Scene {
+            title: format!(
+                "Elimination of \"{}\" ({}, ordering {}): step {} of {}",
+                g.robot().name,
+                g.problem_name(),
+                p.ordering_name(),
+                after,
+                order.len()
+            ),
+            subtitle: format!(
+                "after eliminating {} by {}: remaining factors and the Bayes net so far",
+                style::label(kind, i),
+                plan.steps()[k].method.name()
+            ),
+            ..Scene::default()
+        };
+        let vars = add_variables(&mut sc, g, &lay, &eliminated);
+        // Conditionals so far.
+        for c in &plan.conditionals()[..after] {
+            for &par in &c.parents {
+                sc.edges.push(crate::dag::edge(g, &vars, par, c.frontal));
+            }
+        }
+        // Live factors.
+        let mut dots: Vec<(f64, f64)> = Vec::new();
+        for f in 0..nf {
+            if born[f] > after || died[f] <= after {
+                continue;
+            }
+            let info = &plan.factors()[f];
+            if info.vars.is_empty() {
+                continue;
+            }
+            let pos = if f < norig {
+                orig_pos[f]
+            } else {
+                free_spot(&sc, &dots, &info.vars, &vars)
+            };
+            dots.push(pos);
+            let names: Vec<String> = info.vars.iter().map(|&v| style::var_label(g, v)).collect();
+            let node = sc.add_node(Node {
+                id: format!("f{f}"),
+                x: pos.0,
+                y: pos.1,
+                shape: Shape::Dot,
+                label: String::new(),
+                fill: if f < norig { "#000000" } else { "#6b6b6b" },
+                stroke: "#000000",
+                class: "factor",
+                title: format!(
+                    "{} factor on {} ({} rows{})",
+                    if f < norig { "original" } else { "new" },
+                    names.join(", "),
+                    info.rows,
+                    match info.origin {
+                        FactorOrigin::Step(s) => format!(", from step {}", s + 1),
+                        FactorOrigin::Original(_) => String::new(),
+                    }
+                ),
+            });
+            for &v in &info.vars {
+                sc.edges.push(crate::scene::Edge {
+                    from: node,
+                    to: vars[v.0],
+                    directed: false,
+                    color: EDGE,
+                    class: "factor-edge",
+                    dashed: false,
+                });
+            }
+        }
+        legend_kinds(&mut sc, g, false);
+        sc.legend
+            .push(("forward pass".into(), style::FORWARD, LegendKind::Arrow));
+        sc.legend
+            .push(("backward pass".into(), style::BACKWARD, LegendKind::Arrow));
+        let name = format!("step{:02}_{}", after, style::var_id(kind, i));
+        out.push((name, sc));
+    }
+    out
+}
+
+/// A place for a produced factor: between its variables (a single-variable factor sits up and
+/// to the right of it), moved until it is clear of nodes and other factors.
+fn free_spot(sc: &Scene, dots: &[(f64, f64)], fvars: &[VarId], vars: &[usize]) -> (f64, f64) {
+    let pts: Vec<(f64, f64)> = fvars
+        .iter()
+        .map(|v| (sc.nodes[vars[v.0]].x, sc.nodes[vars[v.0]].y))
+        .collect();
+    let m = pts.len() as f64;
+    let mut c = (
+        pts.iter().map(|p| p.0).sum::<f64>() / m,
+        pts.iter().map(|p| p.1).sum::<f64>() / m,
+    );
+    if pts.len() == 1 {
+        c = (c.0 + 0.32 * CW, c.1 - 0.32 * RH);
+    }
+    let clear = |p: (f64, f64)| {
+        sc.nodes
+            .iter()
+            .all(|n| (n.x - p.0).hypot(n.y - p.1) > R_CIRCLE + 12.0)
+            && dots.iter().all(|d| (d.0 - p.0).hypot(d.1 - p.1) > 16.0)
+    };
+    if clear(c) {
+        return c;
+    }
+    for r in 1..40 {
+        let rad = r as f64 * 7.0;
+        for a in 0..12 {
+            let t = a as f64 * std::f64::consts::PI / 6.0 + r as f64 * 0.3;
+            let p = (c.0 + rad * t.cos(), c.1 + rad * t.sin() * 0.7);
+            if clear(p) {
+                return p;
+            }
+        }
+    }
+    c
+}

@@ -1,0 +1,161 @@
+//! Colours, labels and the paper-like layout (one column per link, one row per kind).
+
+use fgdyn_dynamics::{DynamicsGraph, Known, VarKind};
+use fgdyn_elim::VarId;
+
+/// Stroke colour of each kind of variable.
+pub(crate) fn colour(kind: VarKind) -> &'static str {
+    match kind {
+        VarKind::Tau => "#d95f02",
+        VarKind::Wrench => "#1b9e77",
+        VarKind::TwistAccel => "#2b6cb0",
+        VarKind::Qdd => "#7570b3",
+    }
+}
+
+/// Fill tint of a stroke colour.
+pub(crate) fn tint(colour: &str) -> &'static str {
+    match colour {
+        "#d95f02" => "#fde0c5",
+        "#1b9e77" => "#c8eedf",
+        "#2b6cb0" => "#cfe0f5",
+        "#7570b3" => "#e0def3",
+        "#555555" => "#e6e6e6",
+        _ => "#eeeeee",
+    }
+}
+
+/// Forward-pass and backward-pass edge colours.
+pub(crate) const FORWARD: &str = "#2b6cb0";
+pub(crate) const BACKWARD: &str = "#c0392b";
+/// Fill-in blocks of the matrix picture and fill-in edges.
+pub(crate) const FILL: &str = "#e31a1c";
+/// Known quantities that are no variable of the graph (V̇₀).
+pub(crate) const KNOWN: &str = "#555555";
+
+/// The digits of `n` as Unicode subscripts.
+pub(crate) fn sub(n: usize) -> String {
+    n.to_string()
+        .chars()
+        .map(|c| char::from_u32(0x2080 + c.to_digit(10).unwrap()).unwrap())
+        .collect()
+}
+
+/// Two indices as a subscript pair: `₂₁`, or `₁₂,₁₁` when either has several digits.
+pub(crate) fn sub2(a: usize, b: usize) -> String {
+    if a < 10 && b < 10 {
+        format!("{}{}", sub(a), sub(b))
+    } else {
+        format!("{},{}", sub(a), sub(b))
+    }
+}
+
+/// The symbol of a kind: `τ`, `F`, `V̇`, `q̈`.
+pub(crate) fn symbol(kind: VarKind) -> &'static str {
+    match kind {
+        VarKind::Tau => "τ",
+        VarKind::Wrench => "F",
+        VarKind::TwistAccel => "V\u{307}",
+        VarKind::Qdd => "q\u{308}",
+    }
+}
+
+/// The label of variable (kind, 0-based index): `τ₁`, `F₁`, `V̇₁`, `q̈₁`.
+pub(crate) fn label(kind: VarKind, i: usize) -> String {
+    format!("{}{}", symbol(kind), sub(i + 1))
+}
+
+/// The label of a graph variable.
+pub(crate) fn var_label(g: &DynamicsGraph, v: VarId) -> String {
+    let (k, i) = g.var_info(v);
+    label(k, i)
+}
+
+/// An ASCII DOT id of a variable: `tau1`, `F1`, `Vdot1`, `qdd1`.
+pub(crate) fn var_id(kind: VarKind, i: usize) -> String {
+    format!("{}{}", kind.prefix(), i + 1)
+}
+
+/// Whether a variable kind is a motion quantity (V̇, q̈) as opposed to a force (F, τ).
+pub(crate) fn is_motion(kind: VarKind) -> bool {
+    matches!(kind, VarKind::TwistAccel | VarKind::Qdd)
+}
+
+/// Column spacing and row spacing in pixels.
+pub(crate) const CW: f64 = 110.0;
+pub(crate) const RH: f64 = 92.0;
+
+/// The paper-like layout: one column per body/joint from a depth-first walk of the tree (a
+/// branch gets the next free columns; column 0 is the base), one row per kind of variable, top
+/// to bottom τ, F, V̇, q̈.
+pub(crate) struct Layout {
+    /// Column of every body/joint (1-based; 0 is the base).
+    pub col: Vec<usize>,
+}
+
+impl Layout {
+    pub(crate) fn new(g: &DynamicsGraph) -> Layout {
+        let robot = g.robot();
+        let n = robot.dof();
+        let mut col = vec![0; n];
+        let mut next = 1;
+        let mut stack: Vec<usize> = robot.base_children.iter().rev().copied().collect();
+        // Bodies unreachable from the base list (should not happen) still get a column.
+        let mut seen = vec![false; n];
+        while let Some(i) = stack.pop() {
+            if seen[i] {
+                continue;
+            }
+            seen[i] = true;
+            col[i] = next;
+            next += 1;
+            stack.extend(robot.bodies[i].children.iter().rev().copied());
+        }
+        for i in 0..n {
+            if !seen[i] {
+                col[i] = next;
+                next += 1;
+            }
+        }
+        Layout { col }
+    }
+
+    pub(crate) fn row(kind: VarKind) -> f64 {
+        match kind {
+            VarKind::Tau => 0.0,
+            VarKind::Wrench => 1.0,
+            VarKind::TwistAccel => 2.0,
+            VarKind::Qdd => 3.0,
+        }
+    }
+
+    /// Position of variable (kind, i).
+    pub(crate) fn pos(&self, kind: VarKind, i: usize) -> (f64, f64) {
+        (self.col[i] as f64 * CW, Self::row(kind) * RH)
+    }
+
+    /// Position of the base acceleration V̇₀ (known).
+    pub(crate) fn base_pos(&self) -> (f64, f64) {
+        (0.0, Self::row(VarKind::TwistAccel) * RH)
+    }
+
+    /// Positions of the three factors (5), (6), (7) of body/joint `i`: the acceleration
+    /// factor on the V̇ row half a column towards the parent, the wrench factor on the F row
+    /// half a column towards the children, the torque factor between τ and F.
+    pub(crate) fn factor_pos(&self, i: usize) -> [(f64, f64); 3] {
+        let x = self.col[i] as f64 * CW;
+        [
+            (x - CW / 2.0, Self::row(VarKind::TwistAccel) * RH),
+            (x + CW / 2.0, Self::row(VarKind::Wrench) * RH),
+            (x, (Self::row(VarKind::Tau) + 0.5) * RH),
+        ]
+    }
+}
+
+/// The known joint quantity of joint `i` as (kind, label).
+pub(crate) fn known_of(g: &DynamicsGraph, i: usize) -> VarKind {
+    match g.known()[i] {
+        Known::Qdd => VarKind::Qdd,
+        Known::Tau => VarKind::Tau,
+    }
+}
