@@ -183,6 +183,29 @@ pub(crate) enum Motion {
 }
 
 impl Motion {
+    /// `Sᵀ f` for the joint's screw axis `S`.
+    #[inline(always)]
+    fn dot(self, s: &Vec6, f: &Vec6) -> f64 {
+        match self {
+            Motion::RevoluteAxis { k, sign } => sign * f[k],
+            _ => s.dot(f),
+        }
+    }
+    /// `I S` for the joint's screw axis `S`: a signed column of `I` for an axis-aligned joint.
+    #[inline(always)]
+    fn inertia_column(self, i: &ArticulatedInertia, s: &Vec6) -> Vec6 {
+        match self {
+            Motion::RevoluteAxis { k, sign } => Vec6::new(
+                sign * i.aa[(0, k)],
+                sign * i.aa[(1, k)],
+                sign * i.aa[(2, k)],
+                sign * i.al[(k, 0)],
+                sign * i.al[(k, 1)],
+                sign * i.al[(k, 2)],
+            ),
+            _ => i.mul_twist(s),
+        }
+    }
     fn of(s: &Vec6) -> Motion {
         let w = Vec3::new(s[0], s[1], s[2]);
         let v = Vec3::new(s[3], s[4], s[5]);
@@ -344,7 +367,7 @@ pub fn rnea_into(
     // Backward pass: accumulate child wrenches into parents, project on the axes.
     for i in (0..robot.dof()).rev() {
         let joint = &robot.joints[i];
-        tau[i] = joint.screw_axis.dot(&data.wrench[i]);
+        tau[i] = data.motion[i].dot(&joint.screw_axis, &data.wrench[i]);
         if let Some(p) = joint.parent {
             let to_parent = data.parent_T_body[i].act_wrench(&data.wrench[i]);
             data.wrench[p] += to_parent;
@@ -420,20 +443,21 @@ pub fn crba_into(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Classi
             data.composite[p] += &in_parent;
         }
     }
-    let m = &mut data.mass_matrix;
     // Entries of joints on different branches are zero; clear what an earlier call (or the
-    // in-place Cholesky of forward_dynamics_crba_into) left there.
-    m.as_mut_slice().fill(0.0);
+    // in-place factorisation of forward_dynamics_crba_into) left there.
+    let m = data.mass_matrix.as_mut_slice(); // column-major: (i, j) at i + j n
+    m.fill(0.0);
     for i in 0..n {
-        let mut force = data.composite[i].mul_twist(&robot.joints[i].screw_axis);
-        m[(i, i)] = robot.joints[i].screw_axis.dot(&force);
+        let axis = &robot.joints[i].screw_axis;
+        let mut force = data.composite[i].mul_twist(axis);
+        m[i + i * n] = data.motion[i].dot(axis, &force);
         let mut j = i;
         while let Some(p) = robot.joints[j].parent {
             force = data.parent_T_body[j].act_wrench(&force);
             j = p;
             let mij = robot.joints[j].screw_axis.dot(&force);
-            m[(i, j)] = mij;
-            m[(j, i)] = mij;
+            m[i + j * n] = mij;
+            m[j + i * n] = mij;
         }
     }
     Ok(())
@@ -614,11 +638,12 @@ pub fn hybrid_into(
     // Pass 2: articulated inertias and bias wrenches, tip to base.
     for i in (0..n).rev() {
         let axis = &robot.joints[i].screw_axis;
+        let motion = data.motion[i];
         let art = data.art_inertia[i];
         let (reduced, reduced_bias) = match known[i] {
             Known::Tau => {
-                let u_vec = art.mul_twist(axis);
-                let d = axis.dot(&u_vec);
+                let u_vec = motion.inertia_column(&art, axis);
+                let d = motion.dot(axis, &u_vec);
                 let scale = art.max_abs();
                 if d <= 1e-12 * scale.max(1e-300) || !d.is_finite() {
                     return Err(ClassicError::MasslessSubtree {
@@ -627,7 +652,7 @@ pub fn hybrid_into(
                     });
                 }
                 let d_inv = 1.0 / d;
-                let u = tau[i] - axis.dot(&data.art_bias[i]);
+                let u = tau[i] - motion.dot(axis, &data.art_bias[i]);
                 data.u_vec[i] = u_vec;
                 data.d_inv[i] = d_inv;
                 data.u_scalar[i] = u;

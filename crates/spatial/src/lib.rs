@@ -380,6 +380,16 @@ fn cross_columns(p: &Vec3, x: &Mat3) -> Mat3 {
     Mat3::from_columns(&[c0, c1, c2])
 }
 
+/// `R A Rᵀ` for a symmetric `A`: the upper triangle of `R (A Rᵀ)`, mirrored (exactly symmetric).
+#[inline(always)]
+fn rotate_symmetric(r: &Mat3, a: &Mat3) -> Mat3 {
+    let t = a * r.transpose();
+    let e =
+        |i: usize, j: usize| r[(i, 0)] * t[(0, j)] + r[(i, 1)] * t[(1, j)] + r[(i, 2)] * t[(2, j)];
+    let (e00, e01, e02, e11, e12, e22) = (e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2));
+    Mat3::new(e00, e01, e02, e01, e11, e12, e02, e12, e22)
+}
+
 /// A symmetric 6×6 spatial matrix `[aa al; alᵀ ll]` ([angular; linear]) kept as its 3×3 blocks,
 /// such as the articulated-body inertia of ABA: every operation works on the blocks and never
 /// forms a 6×6 product.
@@ -469,9 +479,9 @@ impl ArticulatedInertia {
     pub fn transformed(&self, a_T_b: &Pose) -> ArticulatedInertia {
         let r = &a_T_b.rot;
         let p = &a_T_b.trans;
-        let aa = r * self.aa * r.transpose();
+        let aa = rotate_symmetric(r, &self.aa);
         let al = r * self.al * r.transpose();
-        let ll = r * self.ll * r.transpose();
+        let ll = rotate_symmetric(r, &self.ll);
         let al2 = al + cross_columns(p, &ll);
         let aa2 =
             aa + cross_columns(p, &al.transpose()) + cross_columns(p, &al2.transpose()).transpose();
@@ -547,7 +557,7 @@ impl OriginInertia {
         let p = &a_T_b.trans;
         let hr = r * self.h;
         let s = hr + p * (0.5 * self.mass);
-        let mut io = r * self.io * r.transpose() - (p * s.transpose() + s * p.transpose());
+        let mut io = rotate_symmetric(r, &self.io) - (p * s.transpose() + s * p.transpose());
         let d = 2.0 * s.dot(p);
         io[(0, 0)] += d;
         io[(1, 1)] += d;
