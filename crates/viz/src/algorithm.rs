@@ -106,7 +106,7 @@ pub(crate) fn listing(p: &DynamicsPlan) -> String {
         " elimination step including its back-substitution; backsub = the line itself)"
     );
     let width = ls.iter().map(|l| cols(&l.text)).max().unwrap_or(0);
-    let mwidth = ls.iter().map(|l| l.method.len()).max().unwrap_or(0);
+    let mw = ls.iter().map(|l| l.method.len() + 2).max().unwrap_or(0);
     let mut current: Option<Pass> = None;
     for (n, l) in ls.iter().enumerate() {
         if current != Some(l.pass) {
@@ -116,11 +116,11 @@ pub(crate) fn listing(p: &DynamicsPlan) -> String {
         let pad = width - cols(&l.text);
         let _ = writeln!(
             s,
-            "{:>4}  {}{}   [{:<mwidth$}]  {:>7} flops  (backsub {})",
+            "{:>4}  {}{}   {:<mw$}  {:>7} flops  (backsub {})",
             n + 1,
             l.text,
             " ".repeat(pad),
-            l.method,
+            format!("[{}]", l.method),
             l.flops,
             l.back_substitution_flops
         );
