@@ -11,13 +11,16 @@ mod case;
 mod demo;
 mod info;
 mod output;
+mod plan;
+mod problem;
 mod solve;
 
 use case::{parse_cli_gravity, parse_cli_vector, parse_json_case, Case, CaseError, Kind, Partial};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use fgdyn_classic::Gravity;
 use fgdyn_model::{ModelError, Robot};
-use solve::{Method, SolveError, Solver};
+use problem::{OrderingOpts, ProblemArgs};
+use solve::{GraphOptions, Method, SolveError, Solver};
 use std::io::{BufRead, BufReader, Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -59,6 +62,17 @@ enum Command {
         #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
         gravity: Option<String>,
     },
+    /// The symbolic elimination of a dynamics factor graph: ordering, Bayes net, Bayes tree,
+    /// width, fill-in and flops.
+    Plan {
+        /// URDF file.
+        model: PathBuf,
+        #[command(flatten)]
+        problem: ProblemArgs,
+        /// Print one JSON object instead of a summary.
+        #[arg(long)]
+        json: bool,
+    },
     /// Inverse, forward and hybrid dynamics of the bundled PUMA 560, with a consistency check.
     Demo {
         /// Folder with the bundled models [default: the workspace's models/].
@@ -67,26 +81,50 @@ enum Command {
     },
 }
 
-/// `--method` (and, later, the options of other methods).
+/// `--method`, and the `--ordering` / `--ordering-file` of the graph method.
 #[derive(Args, Debug, Clone)]
 struct MethodOpts {
     /// Solution method.
-    #[arg(long, value_enum, default_value_t = MethodArg::Classic)]
+    #[arg(long, value_enum, default_value_t = MethodArg::Graph)]
     method: MethodArg,
-    // The factor-graph method adds `--ordering NAME` and `--ordering-file FILE` here.
+    #[command(flatten)]
+    ordering: OrderingOpts,
 }
 
 /// Names of the methods on the command line.
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 enum MethodArg {
+    /// Elimination of the dynamics factor graph (fgdyn-dynamics) under --ordering.
+    Graph,
     /// RNEA, ABA and articulated-body hybrid dynamics (fgdyn-classic).
     Classic,
 }
 
 impl MethodOpts {
-    fn to_method(&self) -> Result<Method, CliError> {
+    /// The method; a bad ordering name or file is an error naming it.
+    fn to_method(&self, robot: &Robot) -> Result<Method, CliError> {
         Ok(match self.method {
-            MethodArg::Classic => Method::Classic,
+            MethodArg::Classic => {
+                if self.ordering.is_given() {
+                    return Err(CliError::Other(
+                        "--ordering and --ordering-file are options of --method graph".into(),
+                    ));
+                }
+                Method::Classic
+            }
+            MethodArg::Graph => {
+                let ordering = self.ordering.resolve()?;
+                if let Some(fgdyn_dynamics::Ordering::Custom(names)) = &ordering {
+                    problem::check_custom_names(robot, names).map_err(|e| {
+                        let file = self.ordering.ordering_file.as_deref().map(shown);
+                        CliError::Other(format!(
+                            "--ordering-file {}: {e}",
+                            file.unwrap_or_default()
+                        ))
+                    })?;
+                }
+                Method::Graph(GraphOptions { ordering })
+            }
         })
     }
 }
@@ -174,7 +212,7 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
         } => {
             let robot = Robot::from_urdf_file(&model)?;
             let gravity = default_gravity(gravity.as_deref())?;
-            let method = method.to_method()?;
+            let method = method.to_method(&robot)?;
             let input: Box<dyn Read> = match cases.as_deref() {
                 None | Some("-") => Box::new(std::io::stdin().lock()),
                 Some(path) => {
@@ -194,6 +232,15 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
                 );
                 return Ok(ExitCode::from(2));
             }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Plan {
+            model,
+            problem,
+            json,
+        } => {
+            let text = plan::run(&model, &problem, json)?;
+            write_out(&mut stdout, &text)?;
             Ok(ExitCode::SUCCESS)
         }
         Command::Demo { models } => {
@@ -227,7 +274,7 @@ fn default_gravity(text: Option<&str>) -> Result<Gravity, CliError> {
 fn human(kind: Kind, args: &DynArgs, out: &mut impl Write) -> Result<ExitCode, CliError> {
     let robot = Robot::from_urdf_file(&args.model)?;
     let gravity = default_gravity(args.gravity.as_deref())?;
-    let method = args.method.to_method()?;
+    let method = args.method.to_method(&robot)?;
     let n = robot.dof();
     let vector = |flag: &str, text: &Option<String>| -> Result<Partial, CliError> {
         match text {

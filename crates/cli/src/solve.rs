@@ -3,44 +3,86 @@
 //! Every method sees the same [`Case`] (parsed in [`crate::case`]) and the same per-body external
 //! wrenches ([`body_wrenches`]); it only has to fill in the unknown half of q̈ and τ.
 //!
-//! **Adding a method** (the factor-graph solver of `fgdyn-dynamics` is next): add a variant to
-//! [`Method`] (carrying its options, e.g. the elimination ordering from `--ordering NAME` /
-//! `--ordering-file`), a matching [`Backend`] variant holding its per-robot state, built in
-//! [`Solver::new`], a `solve_*` function below, an error variant in [`SolveError`], and the
-//! command-line name in `MethodArg` / `MethodOpts` in `main.rs`. Nothing else changes: parsing,
-//! output and the `solve` loop are method-independent.
+//! Two methods: the factor graphs of `fgdyn-dynamics` eliminated under an ordering
+//! ([`Method::Graph`], the default) and the recursive algorithms of `fgdyn-classic`
+//! ([`Method::Classic`]). The graph backend plans once per known/unknown pattern: a batch of
+//! any size of one kind of case plans once, a mixed batch once per pattern.
+//!
+//! **Adding a method**: add a variant to [`Method`] (carrying its options), a matching
+//! [`Backend`] variant holding its per-robot state, built in [`Solver::new`], a `solve_*`
+//! function below, an error variant in [`SolveError`], and the command-line name in
+//! `MethodArg` / `MethodOpts` in `main.rs`. Nothing else changes: parsing, output and the
+//! `solve` loop are method-independent.
 
 use crate::case::{Case, Kind};
+use crate::problem::default_ordering;
 use fgdyn_classic::{self as classic, ClassicError, Gravity};
+use fgdyn_dynamics::{self as dynamics, DynamicsError, DynamicsGraph, DynamicsPlan, Ordering};
+use fgdyn_elim::ElimError;
 use fgdyn_model::{QueryError, Robot};
-use fgdyn_spatial::{Pose, Wrench};
+use fgdyn_spatial::{Pose, Twist, Wrench};
+use std::collections::HashMap;
 
 /// How to solve a case.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Method {
+    /// The dynamics factor graph of `fgdyn-dynamics`, eliminated under an ordering.
+    Graph(GraphOptions),
     /// The classical recursive algorithms of `fgdyn-classic`: RNEA (inverse), ABA (forward),
     /// Featherstone's single-pass hybrid dynamics (mixed).
-    #[default]
     Classic,
-    // Graph(GraphOptions) — factor-graph elimination (fgdyn-dynamics), to be added.
+}
+
+impl Default for Method {
+    fn default() -> Method {
+        Method::Graph(GraphOptions::default())
+    }
+}
+
+/// Options of [`Method::Graph`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct GraphOptions {
+    /// The elimination ordering of every case; `None`: `rnea` for inverse cases, `aba` for
+    /// forward and hybrid ones ([`default_ordering`]).
+    pub ordering: Option<Ordering>,
 }
 
 impl Method {
     /// The `--method` name.
     pub fn name(&self) -> &'static str {
         match self {
+            Method::Graph(_) => "graph",
             Method::Classic => "classic",
         }
     }
 
     /// The algorithm used for a kind of case, for human output.
-    pub fn algorithm(&self, kind: Kind) -> &'static str {
+    pub fn algorithm(&self, kind: Kind) -> String {
         match (self, kind) {
-            (Method::Classic, Kind::Inverse) => "RNEA",
-            (Method::Classic, Kind::Forward) => "ABA",
-            (Method::Classic, Kind::Hybrid) => "articulated-body hybrid dynamics",
+            (Method::Graph(o), _) => {
+                let name = match (&o.ordering, kind) {
+                    (Some(o), _) => o.name(),
+                    (None, Kind::Inverse) => Ordering::Rnea.name(),
+                    (None, _) => Ordering::Aba.name(),
+                };
+                format!("factor-graph elimination, ordering {name}")
+            }
+            (Method::Classic, Kind::Inverse) => "RNEA".into(),
+            (Method::Classic, Kind::Forward) => "ABA".into(),
+            (Method::Classic, Kind::Hybrid) => "articulated-body hybrid dynamics".into(),
         }
     }
+}
+
+/// The known/unknown pattern in `fgdyn-dynamics`' terms.
+pub fn graph_known(known: &[classic::Known]) -> Vec<dynamics::Known> {
+    known
+        .iter()
+        .map(|k| match k {
+            classic::Known::Qdd => dynamics::Known::Qdd,
+            classic::Known::Tau => dynamics::Known::Tau,
+        })
+        .collect()
 }
 
 /// A case could not be solved.
@@ -52,6 +94,39 @@ pub enum SolveError {
     /// From the model (unknown link, bad vector).
     #[error(transparent)]
     Query(#[from] QueryError),
+    /// From the factor graph (planning under the ordering, overflow).
+    #[error(transparent)]
+    Graph(#[from] DynamicsError),
+    /// From the factor graph, with what it means for the dynamics.
+    #[error("{source}: {meaning}")]
+    GraphExplained {
+        /// The graph's error (naming the variables with their joints and links).
+        source: DynamicsError,
+        /// What it means.
+        meaning: &'static str,
+    },
+}
+
+/// Adds what a numeric elimination failure means for the dynamics (the inputs are finite and
+/// inverse dynamics is always solvable, so rank deficiency is a singular inertia of the joints
+/// with known τ, and non-finite values are an overflow).
+fn graph_error(e: DynamicsError) -> SolveError {
+    let meaning = match &e {
+        DynamicsError::Elim { source, .. } => match source {
+            ElimError::RankDeficient { .. } => Some(
+                "the accelerations are undetermined: a joint with known tau moves a subtree \
+                 with no inertia along its axis (or the joint-space inertia of the joints with \
+                 known tau is otherwise singular)",
+            ),
+            ElimError::NonFinite { .. } => Some("a result is not finite: the input overflows"),
+            _ => None,
+        },
+        _ => None,
+    };
+    match meaning {
+        Some(meaning) => SolveError::GraphExplained { source: e, meaning },
+        None => SolveError::Graph(e),
+    }
 }
 
 /// The complete solution of a case.
@@ -66,7 +141,24 @@ pub struct Solution {
 /// Per-robot state of a method, reused across cases.
 enum Backend {
     Classic(Box<classic::Data>),
+    Graph(GraphBackend),
 }
+
+/// Plans with their buffers, one per known/unknown pattern seen so far (a failed plan is kept
+/// too, so a batch does not re-plan it for every case).
+struct GraphBackend {
+    ordering: Option<Ordering>,
+    plans: HashMap<Vec<dynamics::Known>, Result<Box<GraphEntry>, DynamicsError>>,
+}
+
+struct GraphEntry {
+    plan: DynamicsPlan,
+    ws: dynamics::Workspace,
+    out: dynamics::Output,
+}
+
+/// At most this many patterns are kept (a hybrid batch may have up to 2ⁿ of them).
+const MAX_PLANS: usize = 4096;
 
 /// Solves cases on one robot with one method; make one and reuse it for a batch.
 pub struct Solver<'r> {
@@ -81,8 +173,12 @@ pub struct Solver<'r> {
 impl<'r> Solver<'r> {
     /// A solver; `default_gravity` applies to cases without their own.
     pub fn new(robot: &'r Robot, method: Method, default_gravity: Gravity) -> Solver<'r> {
-        let backend = match method {
+        let backend = match &method {
             Method::Classic => Backend::Classic(Box::new(classic::Data::new(robot))),
+            Method::Graph(o) => Backend::Graph(GraphBackend {
+                ordering: o.ordering.clone(),
+                plans: HashMap::new(),
+            }),
         };
         Solver {
             robot,
@@ -107,6 +203,7 @@ impl<'r> Solver<'r> {
         let ext = has_ext.then_some(self.ext.as_slice());
         match &mut self.backend {
             Backend::Classic(data) => solve_classic(robot, data, case, &gravity, ext),
+            Backend::Graph(g) => solve_graph(robot, g, case, &gravity, ext),
         }
     }
 }
@@ -162,4 +259,133 @@ fn solve_classic(
         )?,
     }
     Ok(Solution { qdd, tau })
+}
+
+fn plan_graph(
+    robot: &Robot,
+    known: &[dynamics::Known],
+    ordering: &Option<Ordering>,
+) -> Result<Box<GraphEntry>, DynamicsError> {
+    let ordering = ordering.clone().unwrap_or_else(|| default_ordering(known));
+    let plan = DynamicsGraph::new(robot, known)?.plan(&ordering)?;
+    Ok(Box::new(GraphEntry {
+        ws: plan.new_workspace(),
+        out: dynamics::Output::new(robot.dof()),
+        plan,
+    }))
+}
+
+fn solve_graph(
+    robot: &Robot,
+    backend: &mut GraphBackend,
+    case: &Case,
+    gravity: &Gravity,
+    ext: Option<&[Wrench]>,
+) -> Result<Solution, SolveError> {
+    let known = graph_known(&case.known);
+    if !backend.plans.contains_key(&known) && backend.plans.len() >= MAX_PLANS {
+        backend.plans.clear();
+    }
+    let ordering = &backend.ordering;
+    let entry = backend
+        .plans
+        .entry(known)
+        .or_insert_with_key(|known| plan_graph(robot, known, ordering));
+    let entry = match entry {
+        Ok(e) => e,
+        Err(e) => return Err(graph_error(e.clone())),
+    };
+    let input = dynamics::Input {
+        q: &case.q,
+        qd: &case.qd,
+        qdd: &case.qdd,
+        tau: &case.tau,
+        gravity: gravity.0,
+        base_accel: Twist::zeros(),
+        ext,
+    };
+    entry
+        .plan
+        .solve_into(&mut entry.ws, &input, &mut entry.out)
+        .map_err(graph_error)?;
+    Ok(Solution {
+        qdd: entry.out.qdd.clone(),
+        tau: entry.out.tau.clone(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fgdyn_classic::Known;
+
+    fn robot() -> Robot {
+        Robot::from_urdf_file(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../models/rrr.urdf"
+        ))
+        .unwrap()
+    }
+
+    fn case(known: [Known; 3]) -> Case {
+        Case {
+            q: vec![0.1, -0.2, 0.3],
+            qd: vec![0.5, -0.4, 0.3],
+            known: known.to_vec(),
+            qdd: vec![1.0, -2.0, 0.5],
+            tau: vec![0.3, 0.2, 0.1],
+            gravity: None,
+            ext_wrenches: Vec::new(),
+        }
+    }
+
+    fn num_plans(s: &Solver) -> usize {
+        match &s.backend {
+            Backend::Graph(g) => g.plans.len(),
+            Backend::Classic(_) => 0,
+        }
+    }
+
+    #[test]
+    fn graph_plans_once_per_pattern() {
+        use Known::{Qdd, Tau};
+        let robot = robot();
+        let mut graph = Solver::new(&robot, Method::default(), Gravity::default());
+        let mut classic = Solver::new(&robot, Method::Classic, Gravity::default());
+        let patterns = [[Qdd; 3], [Tau; 3], [Qdd, Tau, Tau], [Tau, Qdd, Tau]];
+        for round in 0..50 {
+            for p in patterns {
+                let c = case(p);
+                let (a, b) = (graph.solve(&c).unwrap(), classic.solve(&c).unwrap());
+                for (x, y) in a.qdd.iter().chain(&a.tau).zip(b.qdd.iter().chain(&b.tau)) {
+                    assert!((x - y).abs() < 1e-10, "{p:?} round {round}: {x} vs {y}");
+                }
+            }
+            assert_eq!(num_plans(&graph), patterns.len());
+        }
+    }
+
+    #[test]
+    fn failed_plans_are_kept_and_explained() {
+        let robot = robot();
+        let names = ["tau[3]", "tau[2]", "tau[1]", "F[1]", "F[2]", "F[3]"]
+            .iter()
+            .chain(&["Vdot[3]", "Vdot[2]", "Vdot[1]"])
+            .map(|s| s.to_string())
+            .collect();
+        let method = Method::Graph(GraphOptions {
+            ordering: Some(Ordering::Custom(names)),
+        });
+        let mut s = Solver::new(&robot, method, Gravity::default());
+        assert!(s.solve(&case([Known::Qdd; 3])).is_ok());
+        for _ in 0..3 {
+            let e = s.solve(&case([Known::Tau; 3])).unwrap_err().to_string();
+            assert!(e.contains("tau") && e.contains("known"), "{e}");
+        }
+        assert_eq!(num_plans(&s), 2);
+        assert_eq!(
+            Method::default().algorithm(Kind::Hybrid),
+            "factor-graph elimination, ordering aba"
+        );
+    }
 }

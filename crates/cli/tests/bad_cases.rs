@@ -6,9 +6,23 @@ use common::*;
 
 const GOOD: &str = r#"{"q": [0.1, 0.2], "qd": [0.3, -0.1], "qdd": [1.0, 2.0]}"#;
 
-/// Runs GOOD, `bad`, GOOD on planar_rr and checks the error of line 2 contains every needle.
+/// The methods every bad case is checked with (the default is the graph method).
+const METHODS: [&str; 2] = ["graph", "classic"];
+
+/// Runs GOOD, `bad`, GOOD on planar_rr with every method and checks the error of line 2
+/// contains every needle.
 fn bad_on(urdf: &str, good: &str, bad: &str, needles: &[&str]) {
-    let run = fgdyn(&["solve", urdf], &format!("{good}\n{bad}\n{good}\n"));
+    for method in METHODS {
+        bad_with(urdf, method, good, bad, needles);
+    }
+}
+
+/// [`bad_on`] with one method.
+fn bad_with(urdf: &str, method: &str, good: &str, bad: &str, needles: &[&str]) {
+    let run = fgdyn(
+        &["solve", urdf, "--method", method],
+        &format!("{good}\n{bad}\n{good}\n"),
+    );
     assert_eq!(run.code, 2, "exit status; stderr: {}", run.stderr);
     assert!(run.stderr.contains("1 of 3 cases failed"), "{}", run.stderr);
     let lines = run.lines();
@@ -27,7 +41,10 @@ fn bad_on(urdf: &str, good: &str, bad: &str, needles: &[&str]) {
     let msg = lines[1]["error"].as_str().unwrap();
     assert!(msg.starts_with("line 2: "), "{msg}");
     for n in needles {
-        assert!(msg.contains(n), "error {msg:?} does not contain {n:?}");
+        assert!(
+            msg.contains(n),
+            "{method}: error {msg:?} does not contain {n:?}"
+        );
     }
 }
 
@@ -168,10 +185,20 @@ fn unknown_field() {
 
 #[test]
 fn result_overflows() {
-    bad(
+    let urdf = model("planar_rr.urdf");
+    for bad in [
         r#"{"q": [0, 0], "qd": [1e200, 1e200], "qdd": [0, 0]}"#,
-        &["tau of joint", "is not finite", "overflows"],
-    );
+        r#"{"q": [0, 0], "qd": [1e200, 1e200], "tau": [0, 0]}"#,
+    ] {
+        bad_with(
+            &urdf,
+            "classic",
+            GOOD,
+            bad,
+            &["of joint", "is not finite", "overflows"],
+        );
+        bad_with(&urdf, "graph", GOOD, bad, &["is not finite", "overflows"]);
+    }
 }
 
 /// A 2-joint arm whose second link has no mass: inverse dynamics is fine, forward is not.
@@ -193,6 +220,13 @@ fn massless_subtree() {
         &urdf,
         r#"{"q": [0.1, 0.2], "qd": [0, 0], "qdd": [1, 1]}"#,
         r#"{"q": [0.1, 0.2], "qd": [0, 0], "tau": [1, 0]}"#,
+        &["joint \"wrist\"", "no inertia", "undetermined"],
+    );
+    // Hybrid with the wrist's torque known: the same.
+    bad_on(
+        &urdf,
+        r#"{"q": [0.1, 0.2], "qd": [0, 0], "qdd": [1, 1]}"#,
+        r#"{"q": [0.1, 0.2], "qd": [0, 0], "qdd": [1, null], "tau": [null, 0]}"#,
         &["joint \"wrist\"", "no inertia", "undetermined"],
     );
 }

@@ -1,5 +1,6 @@
 //! `fgdyn solve` against Pinocchio's reference values (/work/shared/reference): inverse, forward
-//! and hybrid cases, array and object-keyed forms, in one batch per robot.
+//! and hybrid cases, array and object-keyed forms, in one batch per robot — for the classic
+//! method and the factor-graph method under several orderings.
 
 mod common;
 use common::*;
@@ -20,7 +21,27 @@ fn our_joints(urdf: &str) -> Vec<String> {
         .collect()
 }
 
+/// The method flags every reference batch is solved with (the default is the graph method
+/// with rnea for inverse cases and aba for forward and hybrid ones).
+const METHODS: [&[&str]; 9] = [
+    &[],
+    &["--method", "classic"],
+    &["--method", "graph", "--ordering", "rnea"],
+    &["--ordering", "aba"],
+    &["--ordering", "crba"],
+    &["--ordering", "colamd"],
+    &["--ordering", "md"],
+    &["--ordering", "nd"],
+    &["--ordering", "natural"],
+];
+
 fn check_robot(robot: &str) {
+    for method in METHODS {
+        check_robot_with(robot, method);
+    }
+}
+
+fn check_robot_with(robot: &str, method: &[&str]) {
     let reference = reference(robot);
     let urdf = reference_dir()
         .join(reference["urdf"].as_str().unwrap())
@@ -93,12 +114,17 @@ fn check_robot(robot: &str) {
         );
         expected.push(("hybrid", ordered(&h["a_full"]), ordered(&h["tau_full"])));
     }
-    let run = fgdyn(&["solve", &urdf], &input);
-    assert_eq!(run.code, 0, "{robot}: {}", run.stderr);
+    let mut args = vec!["solve", urdf.as_str()];
+    args.extend(method);
+    let run = fgdyn(&args, &input);
+    assert_eq!(run.code, 0, "{robot} {method:?}: {}", run.stderr);
     let lines = run.lines();
     assert_eq!(lines.len(), expected.len());
     for (k, (line, (kind, qdd, tau))) in lines.iter().zip(&expected).enumerate() {
-        assert!(line.get("error").is_none(), "{robot} case {k}: {line}");
+        assert!(
+            line.get("error").is_none(),
+            "{robot} {method:?} case {k}: {line}"
+        );
         let joints: Vec<&str> = line["joints"]
             .as_array()
             .unwrap()
@@ -117,7 +143,7 @@ fn check_robot(robot: &str) {
             ordered(&c["v"]),
             "{robot} {k} qd echoed exactly"
         );
-        let what = format!("{robot} case {} {kind}", k / 4);
+        let what = format!("{robot} {method:?} case {} {kind}", k / 4);
         assert_close(&format!("{what} qdd"), &floats(&line["qdd"]), qdd, TOL);
         assert_close(&format!("{what} tau"), &floats(&line["tau"]), tau, TOL);
     }
@@ -178,7 +204,11 @@ fn cases_file_and_gravity_flags() {
     assert_eq!(run.code, 0, "{}", run.stderr);
     let lines = run.lines();
     assert_eq!(floats(&lines[0]["tau"]), vec![0.0, 0.0]);
-    let default = fgdyn(&["solve", &urdf], &format!("{still}\n")).lines();
+    let default = fgdyn(
+        &["solve", &urdf, "--method", "classic"],
+        &format!("{still}\n"),
+    )
+    .lines();
     assert_eq!(lines[1]["tau"], default[0]["tau"]);
     // Negative gravity value given with a leading minus.
     let run = fgdyn(

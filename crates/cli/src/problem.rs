@@ -1,0 +1,247 @@
+//! The factor-graph problem options shared by `plan` and the visualisation commands
+//! (`--problem`, `--known-qdd`, `--known-tau`, `--ordering`, `--ordering-file`), and the
+//! ordering options of `--method graph` ([`OrderingOpts`]).
+//!
+//! A command flattens [`ProblemArgs`] into its clap arguments and calls
+//! [`ProblemArgs::load`] (model file in, [`Problem`] with the robot, the known/unknown choice,
+//! the ordering and the symbolic [`DynamicsPlan`] out), or the pieces [`ProblemArgs::known`],
+//! [`ProblemArgs::ordering`] and [`plan_problem`].
+
+use crate::CliError;
+use clap::{Args, ValueEnum};
+use fgdyn_dynamics::{DynamicsGraph, DynamicsPlan, Known, Ordering};
+use fgdyn_model::Robot;
+use std::path::{Path, PathBuf};
+
+/// A bad problem or ordering option; the message names the option and the value.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct ProblemError(pub String);
+
+impl From<ProblemError> for CliError {
+    fn from(e: ProblemError) -> CliError {
+        CliError::Other(e.0)
+    }
+}
+
+/// `--ordering NAME` / `--ordering-file FILE`.
+#[derive(Args, Debug, Clone, Default, PartialEq)]
+pub struct OrderingOpts {
+    /// Elimination ordering of the factor graph: rnea, crba, aba, natural, colamd, amd, nd, md
+    /// [default: rnea for inverse dynamics, aba for forward and hybrid dynamics].
+    #[arg(long, value_name = "NAME")]
+    pub ordering: Option<String>,
+    /// A custom elimination ordering: one variable name per line (`Vdot[2]`, `F[link2]`,
+    /// `tau[joint1]`, `qdd[3]`, ...); blank lines and `#` comments are ignored.
+    #[arg(long, value_name = "FILE")]
+    pub ordering_file: Option<PathBuf>,
+}
+
+impl OrderingOpts {
+    /// Whether an ordering was given at all.
+    pub fn is_given(&self) -> bool {
+        self.ordering.is_some() || self.ordering_file.is_some()
+    }
+
+    /// The chosen ordering, or `None` for the default of each problem ([`default_ordering`]).
+    /// Reads the ordering file; a bad name or file is an error naming it.
+    pub fn resolve(&self) -> Result<Option<Ordering>, ProblemError> {
+        match (&self.ordering, &self.ordering_file) {
+            (None, None) => Ok(None),
+            (Some(name), None) => name
+                .parse::<Ordering>()
+                .map(Some)
+                .map_err(|e| ProblemError(format!("--ordering: {e}"))),
+            (name, Some(path)) => {
+                if let Some(name) = name {
+                    if !name.trim().eq_ignore_ascii_case("custom") {
+                        return Err(ProblemError(format!(
+                            "--ordering {name} and --ordering-file: give one (the file is a custom ordering)"
+                        )));
+                    }
+                }
+                Ok(Some(Ordering::Custom(read_ordering_file(path)?)))
+            }
+        }
+    }
+}
+
+/// The default ordering of a problem: `rnea` for inverse dynamics (every q̈ known), `aba` for
+/// forward and hybrid dynamics.
+pub fn default_ordering(known: &[Known]) -> Ordering {
+    if known.iter().all(|k| *k == Known::Qdd) {
+        Ordering::Rnea
+    } else {
+        Ordering::Aba
+    }
+}
+
+/// The variable names of an ordering file: one per line, blank lines and `#` comments ignored.
+pub fn parse_ordering_list(text: &str) -> Vec<String> {
+    text.lines()
+        .map(|l| l.split('#').next().unwrap_or("").trim())
+        .filter(|l| !l.is_empty())
+        .map(str::to_string)
+        .collect()
+}
+
+/// Reads an ordering file ([`parse_ordering_list`]); it must name at least one variable.
+pub fn read_ordering_file(path: &Path) -> Result<Vec<String>, ProblemError> {
+    let shown = path.display();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| ProblemError(format!("--ordering-file {shown}: cannot read it: {e}")))?;
+    let names = parse_ordering_list(&text);
+    if names.is_empty() {
+        return Err(ProblemError(format!(
+            "--ordering-file {shown}: no variable names (one per line)"
+        )));
+    }
+    Ok(names)
+}
+
+/// Checks every name of a custom ordering against the robot: each must be a variable of its
+/// inverse or of its forward dynamics graph (`Vdot[..]`, `F[..]`, `qdd[..]`, `tau[..]` with an
+/// index, link or joint name). Whether the list fits a particular problem is only known when
+/// it is planned.
+pub fn check_custom_names(robot: &Robot, names: &[String]) -> Result<(), ProblemError> {
+    let n = robot.dof();
+    let graph = |k| DynamicsGraph::new(robot, &vec![k; n]).map_err(|e| ProblemError(e.to_string()));
+    let (inverse, forward) = (graph(Known::Qdd)?, graph(Known::Tau)?);
+    for name in names {
+        if let Err(e) = inverse.resolve_var(name) {
+            if forward.resolve_var(name).is_err() {
+                return Err(ProblemError(format!("custom ordering: {e}")));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `--problem`.
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ProblemKind {
+    /// Every q̈ known, τ solved.
+    Inverse,
+    /// Every τ known, q̈ solved.
+    Forward,
+    /// Some q̈ and some τ known (see --known-qdd / --known-tau).
+    Hybrid,
+}
+
+/// The dynamics problem of a factor-graph command (flatten it into the command's arguments).
+#[derive(Args, Debug, Clone, PartialEq)]
+pub struct ProblemArgs {
+    /// Which problem [default: hybrid when --known-qdd or --known-tau is given].
+    #[arg(long, value_enum)]
+    pub problem: Option<ProblemKind>,
+    /// Hybrid: the joints with known q̈, comma-separated (the others have known τ)
+    /// [default: q̈ known for the first joint, τ for the others, as in the paper's Fig. 8].
+    #[arg(long, value_name = "J1,J2,..", conflicts_with = "known_tau")]
+    pub known_qdd: Option<String>,
+    /// Hybrid: the joints with known τ, comma-separated (the others have known q̈).
+    #[arg(long, value_name = "J1,J2,..")]
+    pub known_tau: Option<String>,
+    #[command(flatten)]
+    pub ordering: OrderingOpts,
+}
+
+/// A resolved [`ProblemArgs`]: what the factor-graph commands draw or print.
+#[derive(Clone, Debug)]
+pub struct Problem {
+    /// The robot.
+    pub robot: Robot,
+    /// Which of q̈, τ is known at each joint.
+    pub known: Vec<Known>,
+    /// The elimination ordering (the default one filled in).
+    pub ordering: Ordering,
+    /// The symbolic elimination of the graph under the ordering.
+    pub plan: DynamicsPlan,
+}
+
+impl ProblemArgs {
+    /// Which of q̈, τ is known at each joint of `robot`.
+    pub fn known(&self, robot: &Robot) -> Result<Vec<Known>, ProblemError> {
+        let n = robot.dof();
+        let list = match (&self.known_qdd, &self.known_tau) {
+            (Some(_), Some(_)) => {
+                return Err(ProblemError(
+                    "--known-qdd and --known-tau: give one of them".into(),
+                ))
+            }
+            (Some(l), None) => Some(("--known-qdd", l, Known::Qdd, Known::Tau)),
+            (None, Some(l)) => Some(("--known-tau", l, Known::Tau, Known::Qdd)),
+            (None, None) => None,
+        };
+        let problem = match (self.problem, &list) {
+            (Some(p), _) => p,
+            (None, Some(_)) => ProblemKind::Hybrid,
+            (None, None) => {
+                return Err(ProblemError(
+                    "--problem inverse|forward|hybrid is required".into(),
+                ))
+            }
+        };
+        match (problem, list) {
+            (ProblemKind::Inverse, None) => Ok(vec![Known::Qdd; n]),
+            (ProblemKind::Forward, None) => Ok(vec![Known::Tau; n]),
+            (ProblemKind::Hybrid, None) => Ok((0..n)
+                .map(|j| if j == 0 { Known::Qdd } else { Known::Tau })
+                .collect()),
+            (ProblemKind::Hybrid, Some((flag, text, listed, others))) => {
+                let mut known = vec![others; n];
+                for name in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+                    let j = robot.joint_index(name).map_err(|_| {
+                        ProblemError(format!(
+                            "{flag}: robot \"{}\" has no joint named \"{name}\" (joints: {})",
+                            robot.name,
+                            robot.joint_names().join(", ")
+                        ))
+                    })?;
+                    known[j] = listed;
+                }
+                Ok(known)
+            }
+            (p, Some((flag, ..))) => Err(ProblemError(format!(
+                "{flag} is for --problem hybrid, not {}",
+                match p {
+                    ProblemKind::Inverse => "inverse",
+                    _ => "forward",
+                }
+            ))),
+        }
+    }
+
+    /// The ordering: the given one, or the default of the problem ([`default_ordering`]).
+    pub fn ordering(&self, known: &[Known]) -> Result<Ordering, ProblemError> {
+        Ok(self
+            .ordering
+            .resolve()?
+            .unwrap_or_else(|| default_ordering(known)))
+    }
+
+    /// Robot, known/unknown choice, ordering and plan of a model file.
+    pub fn load(&self, model: &Path) -> Result<Problem, CliError> {
+        let robot = Robot::from_urdf_file(model)?;
+        let known = self.known(&robot)?;
+        let ordering = self.ordering(&known)?;
+        let plan = plan_problem(&robot, &known, &ordering)?;
+        Ok(Problem {
+            robot,
+            known,
+            ordering,
+            plan,
+        })
+    }
+}
+
+/// Builds the dynamics graph of `robot` with `known` and eliminates it symbolically under
+/// `ordering`.
+pub fn plan_problem(
+    robot: &Robot,
+    known: &[Known],
+    ordering: &Ordering,
+) -> Result<DynamicsPlan, ProblemError> {
+    DynamicsGraph::new(robot, known)
+        .and_then(|g| g.plan(ordering))
+        .map_err(|e| ProblemError(e.to_string()))
+}
