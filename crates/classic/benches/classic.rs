@@ -8,6 +8,9 @@
 //! taskset -c 1 cargo bench -p fgdyn-classic --bench classic -- 'aba/'  # a filter
 //! ```
 //!
+//! `FGDYN_BENCH_PIN_STYLE=1` instead times with bench_pin's own loop (batches of ~40 ms, 15
+//! reps, median and min ns per call) and prints its table layout.
+//!
 //! Instruction counts (repeatable, unlike wall clock on a shared machine): with
 //! `FGDYN_CALLGRIND=ALGO:ROBOT[:CALLS]` the binary skips criterion and runs CALLS (default 1024)
 //! calls inside `cg_loop`, for
@@ -142,7 +145,51 @@ fn cg_loop(bench: &mut Bench, algo: Algo, calls: usize) -> f64 {
     sink
 }
 
+/// bench_pin's own timing loop: calibrate a batch to ~`target_ms`, time `reps` batches, and
+/// return the (median, min) ns per call.
+fn time_like_bench_pin(bench: &mut Bench, algo: Algo, reps: usize, target_ms: f64) -> (f64, f64) {
+    use std::time::Instant;
+    let mut n = 64usize;
+    loop {
+        let t0 = Instant::now();
+        black_box(cg_loop(bench, algo, n));
+        let ms = t0.elapsed().as_secs_f64() * 1e3;
+        if ms > target_ms / 4.0 || n > 1 << 26 {
+            n = 64.max((n as f64 * target_ms / ms.max(1e-3)) as usize);
+            break;
+        }
+        n *= 4;
+    }
+    let mut per: Vec<f64> = (0..reps)
+        .map(|_| {
+            let t0 = Instant::now();
+            black_box(cg_loop(bench, algo, n));
+            t0.elapsed().as_secs_f64() * 1e9 / n as f64
+        })
+        .collect();
+    per.sort_by(f64::total_cmp);
+    (per[per.len() / 2], per[0])
+}
+
 fn main() {
+    if std::env::var("FGDYN_BENCH_PIN_STYLE").is_ok() {
+        // Same table layout as bench_pin (median ns/call over 15 reps of ~40 ms; min in []).
+        println!(
+            "model                 |      rnea       aba      crba       nle   fd_crba   [mins]"
+        );
+        for name in ROBOTS {
+            let mut bench = Bench::new(name);
+            let order = [Algo::Rnea, Algo::Aba, Algo::Crba, Algo::Nle, Algo::FdCrba];
+            let t: Vec<(f64, f64)> = order
+                .iter()
+                .map(|&a| time_like_bench_pin(&mut bench, a, 15, 40.0))
+                .collect();
+            let med: Vec<String> = t.iter().map(|x| format!("{:9.1}", x.0)).collect();
+            let min: Vec<String> = t.iter().map(|x| format!("{:.0}", x.1)).collect();
+            println!("{:<21} | {}   [{}]", name, med.join(" "), min.join(" "));
+        }
+        return;
+    }
     if let Ok(spec) = std::env::var("FGDYN_CALLGRIND") {
         let parts: Vec<&str> = spec.split(':').collect();
         let calls = parts.get(2).map_or(STATES, |c| c.parse().expect("CALLS"));

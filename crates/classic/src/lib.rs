@@ -127,6 +127,10 @@ pub struct Data {
     pub(crate) zeros: Vec<f64>,
     /// `Known::Tau` n times (ABA as hybrid dynamics).
     pub(crate) all_tau: Vec<Known>,
+    /// End (exclusive) of each joint's subtree `i..subtree_end[i]` (depth-first numbering).
+    pub(crate) subtree_end: Vec<usize>,
+    /// CRBA: column `j` of `M` as a wrench, in the frame of the joint it has been carried to.
+    pub(crate) col_force: Vec<Wrench>,
 }
 
 impl Data {
@@ -164,8 +168,33 @@ impl Data {
             scratch: vec![0.0; n],
             zeros: vec![0.0; n],
             all_tau: vec![Known::Tau; n],
+            subtree_end: subtree_ends(robot),
+            col_force: vec![Wrench::zeros(); n],
         }
     }
+}
+
+/// `subtree_end[i]`: joints are numbered depth-first, so body `i`'s subtree is `i..subtree_end[i]`.
+fn subtree_ends(robot: &Robot) -> Vec<usize> {
+    let n = robot.dof();
+    let mut size = vec![1usize; n];
+    for i in (0..n).rev() {
+        if let Some(p) = robot.joints[i].parent {
+            size[p] += size[i];
+        }
+    }
+    let end: Vec<usize> = (0..n).map(|i| i + size[i]).collect();
+    for (j, joint) in robot.joints.iter().enumerate() {
+        if let Some(p) = joint.parent {
+            assert!(
+                p < j && j < end[p],
+                "joints are not numbered depth-first ({} under {})",
+                joint.name,
+                robot.joints[p].name
+            );
+        }
+    }
+    end
 }
 
 /// The motion subspace of a joint, classified once per robot so that `parent_T_child(q)` is
@@ -426,9 +455,10 @@ pub fn gravity_torques(
 /// The joint-space inertia matrix by the composite rigid-body algorithm (Featherstone §6.2),
 /// into `data.mass_matrix` (full symmetric).
 ///
-/// * backward pass: composite inertias `G^c_p += Ad(T_{i,p})ᵀ G^c_i Ad(T_{i,p})`;
-/// * for each joint i: `F = G^c_i A_i`, `M_ii = A_iᵀ F`, and walking to the root
-///   `F ← Ad(T_{j,p})ᵀ F`, `M_ip = M_pi = A_pᵀ F`.
+/// One backward pass, tip to base; at joint i (its composite inertia `G^c_i` complete):
+/// * `F_i = G^c_i A_i`, and `M_ij = M_ji = A_iᵀ F_j` for every `j` in i's subtree (each `F_j`
+///   already carried to frame i);
+/// * the subtree's `F_j ← Ad(T_{i,p})ᵀ F_j` and `G^c_p += Ad(T_{i,p})ᵀ G^c_i Ad(T_{i,p})`.
 pub fn crba_into(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), ClassicError> {
     check_vector(robot, "q", q)?;
     let n = robot.dof();
@@ -436,28 +466,33 @@ pub fn crba_into(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Classi
         data.parent_T_body[i] = joint_transform(robot, data.motion[i], i, qi);
     }
     data.composite.copy_from_slice(&data.origin_inertia);
-    // Backward pass: composite inertias, each in its own body frame.
-    for i in (0..n).rev() {
-        if let Some(p) = robot.joints[i].parent {
-            let in_parent = data.composite[i].transformed(&data.parent_T_body[i]);
-            data.composite[p] += &in_parent;
-        }
-    }
     // Entries of joints on different branches are zero; clear what an earlier call (or the
     // in-place factorisation of forward_dynamics_crba_into) left there.
     let m = data.mass_matrix.as_mut_slice(); // column-major: (i, j) at i + j n
     m.fill(0.0);
-    for i in 0..n {
+    // One backward pass (Pinocchio's local-convention CRBA). At joint i the composite inertia
+    // is complete and the columns F_j = Ad(T_{j,i})ᵀ G^c_j A_j of its whole subtree are in
+    // frame i: M_ij = A_iᵀ F_j. Then the subtree's columns and the composite move to the
+    // parent together (independent work, unlike one column walked to the root at a time).
+    for i in (0..n).rev() {
         let axis = &robot.joints[i].screw_axis;
-        let mut force = data.composite[i].mul_twist(axis);
-        m[i + i * n] = data.motion[i].dot(axis, &force);
-        let mut j = i;
-        while let Some(p) = robot.joints[j].parent {
-            force = data.parent_T_body[j].act_wrench(&force);
-            j = p;
-            let mij = robot.joints[j].screw_axis.dot(&force);
+        let motion = data.motion[i];
+        let force = data.composite[i].mul_twist(axis);
+        m[i + i * n] = motion.dot(axis, &force);
+        data.col_force[i] = force;
+        let end = data.subtree_end[i];
+        for j in i + 1..end {
+            let mij = motion.dot(axis, &data.col_force[j]);
             m[i + j * n] = mij;
             m[j + i * n] = mij;
+        }
+        if let Some(p) = robot.joints[i].parent {
+            let x = &data.parent_T_body[i];
+            for f in &mut data.col_force[i..end] {
+                *f = x.act_wrench(f);
+            }
+            let in_parent = data.composite[i].transformed(x);
+            data.composite[p] += &in_parent;
         }
     }
     Ok(())
