@@ -14,6 +14,7 @@ mod output;
 mod plan;
 mod problem;
 mod solve;
+mod viz_cmd;
 
 use case::{parse_cli_gravity, parse_cli_vector, parse_json_case, Case, CaseError, Kind, Partial};
 use clap::{Args, Parser, Subcommand, ValueEnum};
@@ -73,6 +74,8 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    #[command(flatten)]
+    Viz(viz_cmd::VizCommand),
     /// Inverse, forward and hybrid dynamics of the bundled PUMA 560, with a consistency check.
     Demo {
         /// Folder with the bundled models [default: the workspace's models/].
@@ -243,6 +246,7 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
             write_out(&mut stdout, &text)?;
             Ok(ExitCode::SUCCESS)
         }
+        Command::Viz(cmd) => viz_cmd::run(cmd, &mut stdout),
         Command::Demo { models } => {
             let dir = models.unwrap_or_else(|| {
                 PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../models"))
