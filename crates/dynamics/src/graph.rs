@@ -195,10 +195,10 @@ impl DynamicsGraph {
         let mut twist_accel = Vec::with_capacity(n);
         let mut wrench = Vec::with_capacity(n);
         let mut joint_var = Vec::with_capacity(n);
-        for i in 0..n {
+        for (i, known_i) in known.iter().enumerate() {
             twist_accel.push(graph.add_variable(format!("Vdot[{}]", i + 1), 6));
             wrench.push(graph.add_variable(format!("F[{}]", i + 1), 6));
-            let kind = match known[i] {
+            let kind = match known_i {
                 Known::Qdd => VarKind::Tau,
                 Known::Tau => VarKind::Qdd,
             };
@@ -519,11 +519,11 @@ impl DynamicsPlan {
                     expected: n,
                 });
             }
-            for j in 0..n {
-                if g.known[j] == k && !v[j].is_finite() {
+            for (j, (x, known)) in v.iter().zip(&g.known).enumerate() {
+                if *known == k && !x.is_finite() {
                     return Err(fgdyn_model::QueryError::NotFinite {
                         what: format!("{what}[{j}] ({})", robot.joints[j].name),
-                        value: v[j],
+                        value: *x,
                     }
                     .into());
                 }

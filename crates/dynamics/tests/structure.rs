@@ -70,6 +70,15 @@ fn rnea_back_substitution_is_rneas_forward_then_backward_pass() {
     );
     // No separator factor is left over: every step used up exactly its rows.
     assert_eq!(plan.plan().fill_in(), 0);
+    // The paper's orderings run on the compiled executor.
+    assert!(plan.plan().is_compiled());
+    for (known, ordering) in [(Known::Tau, Ordering::Aba), (Known::Tau, Ordering::Crba)] {
+        let p = DynamicsGraph::new(&robot, &[known; 3])
+            .unwrap()
+            .plan(&ordering)
+            .unwrap();
+        assert!(p.plan().is_compiled(), "{}", ordering.name());
+    }
 }
 
 #[test]

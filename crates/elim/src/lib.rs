@@ -35,6 +35,7 @@
 
 mod error;
 mod faer_orderings;
+mod fast;
 mod graph;
 mod kernels;
 mod ordering;

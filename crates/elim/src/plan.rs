@@ -50,6 +50,10 @@ pub struct PlanOptions {
     pub substitution: bool,
     /// Use square hard factors as dense LU pivots (default true).
     pub dense_lu: bool,
+    /// Run plans made only of substitution and dense-LU steps with the compiled executor
+    /// (fixed-size block kernels, copy-on-write blocks; default true). Off, every solve uses
+    /// the general executor — for tests that compare the two.
+    pub compiled: bool,
 }
 
 impl Default for PlanOptions {
@@ -57,6 +61,7 @@ impl Default for PlanOptions {
         Self {
             substitution: true,
             dense_lu: true,
+            compiled: true,
         }
     }
 }
@@ -303,6 +308,8 @@ pub struct Plan {
     /// The same elimination without dense LU pivots (QR instead), run when an LU pivot turns
     /// out numerically singular: the system may still be regular.
     pub(crate) fallback: Option<Box<Plan>>,
+    /// The compiled executor, when every step is a substitution or dense-LU pivot.
+    pub(crate) fast: Option<crate::fast::FastProgram>,
 }
 
 fn underdetermined(names: Vec<String>, reason: String) -> ElimError {
@@ -820,7 +827,11 @@ impl Plan {
             bayes_tree,
             consistency_tol: 1e-9,
             fallback: None,
+            fast: None,
         };
+        if options.compiled {
+            plan.fast = crate::fast::FastProgram::lower(&plan);
+        }
         if options.dense_lu
             && plan
                 .steps
@@ -834,6 +845,12 @@ impl Plan {
             plan.fallback = Some(Box::new(Plan::with_options(graph, ordering, qr)?));
         }
         Ok(plan)
+    }
+
+    /// Whether solves run the compiled executor (every step a substitution or dense-LU
+    /// pivot); otherwise the general one.
+    pub fn is_compiled(&self) -> bool {
+        self.fast.is_some()
     }
 
     /// The elimination ordering.

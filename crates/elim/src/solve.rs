@@ -27,6 +27,7 @@ fn rank_ok(min_diag: f64, norm: f64) -> bool {
 #[derive(Debug, Clone)]
 pub struct Workspace {
     arena: Vec<f64>,
+    fast_arena: Vec<f64>,
     fallback: Option<Box<Workspace>>,
     lu_fallbacks: usize,
     soft_residual_sq: f64,
@@ -49,6 +50,7 @@ impl Plan {
     pub fn new_workspace(&self) -> Workspace {
         Workspace {
             arena: vec![0.0; self.arena_len],
+            fast_arena: vec![0.0; self.fast.as_ref().map_or(0, |f| f.arena_len)],
             fallback: self.fallback.as_ref().map(|f| Box::new(f.new_workspace())),
             lu_fallbacks: 0,
             soft_residual_sq: 0.0,
@@ -98,6 +100,18 @@ impl Plan {
         check("workspace", self.arena_len, ws.arena.len())?;
         ws.lu_fallbacks = 0;
         ws.soft_residual_sq = 0.0;
+        if let Some(fast) = &self.fast {
+            if fast.run(
+                values,
+                &mut ws.fast_arena,
+                solution,
+                self.consistency_tol,
+                &mut ws.soft_residual_sq,
+            ) {
+                return Ok(());
+            }
+            ws.soft_residual_sq = 0.0;
+        }
         let a = &mut ws.arena[..];
         a[..values.len()].copy_from_slice(values);
         for (k, step) in self.steps.iter().enumerate() {

@@ -40,6 +40,7 @@ fn rank_deficient_names_variable_and_separator() {
         fgdyn_elim::PlanOptions {
             substitution: false,
             dense_lu: false,
+            compiled: false,
         },
     )
     .unwrap();

@@ -66,12 +66,14 @@ fn substitution_is_used_and_matches_qr() {
             .filter(|s| matches!(s.method, PivotMethod::Substitution { .. }))
             .count();
         assert!(n_subst > 0, "{m}");
+        assert!(plan.is_compiled(), "{m}: substitution plans run compiled");
         let qr = Plan::with_options(
             &g,
             &ord,
             PlanOptions {
                 substitution: false,
                 dense_lu: false,
+                compiled: false,
             },
         )
         .unwrap();

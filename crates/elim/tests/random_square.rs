@@ -98,9 +98,14 @@ proptest! {
             // Same plan, new values.
             check(&plan, &g, &values2)?;
             // Pure QR (no substitution, no LU) agrees too.
-            let qr = Plan::with_options(&g, &ord, PlanOptions { substitution: false, dense_lu: false })
+            let qr = Plan::with_options(&g, &ord, PlanOptions { substitution: false, dense_lu: false, compiled: false })
                 .map_err(|e| TestCaseError::fail(format!("{e}")))?;
             check(&qr, &g, &values)?;
+            // The general executor on the same plan as the compiled one.
+            let general = Plan::with_options(&g, &ord, PlanOptions { compiled: false, ..PlanOptions::default() })
+                .map_err(|e| TestCaseError::fail(format!("{e}")))?;
+            prop_assert!(!general.is_compiled());
+            check(&general, &g, &values)?;
         }
     }
 }

@@ -9,6 +9,7 @@ use fgdyn_elim::{
 const QR_ONLY: PlanOptions = PlanOptions {
     substitution: false,
     dense_lu: false,
+    compiled: false,
 };
 
 /// Chain x1 – x2 – x3 with dense blocks: f0(x1), f1(x1, x2), f2(x2, x3), all 2-dim.

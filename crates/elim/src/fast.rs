@@ -1,0 +1,550 @@
+//! The compiled executor of a [`Plan`] whose every step is a substitution or a dense-LU pivot
+//! (the common case for dynamics graphs): the plan's steps lowered once to a flat list of
+//! fixed-size block operations.
+//!
+//! Differences from the general executor in `solve.rs`, all decided at plan time:
+//! * **block storage, copy on write**: every block keeps its location (in the caller's value
+//!   arena, or in our arena once it has been updated); a substituted factor shares the blocks it
+//!   does not change with its source — nothing is copied, and a conditional read from a
+//!   substitution pivot is just a reference to the pivot's blocks with a sign;
+//! * **typed kernels**: `C = C_old + α A B` monomorphised for the block shapes of the graph
+//!   (1 and 6 in dynamics), identity blocks as scaled additions;
+//! * the first value of a new block is written, not accumulated onto zeros.
+//!
+//! Numerical trouble (an ill-conditioned LU pivot, a non-finite result) hands the solve to
+//! the general executor, which falls back to QR and names the variables.
+
+use crate::graph::{BlockKind, FactorKind};
+use crate::kernels::{lu_in_place, upper_solve};
+use crate::plan::{NumStep, Plan};
+use crate::solve::LU_PIVOT_TOL;
+
+/// A block location: in the caller's values (`off`) or in our arena (`off | ARENA`).
+type Loc = u32;
+const ARENA: u32 = 1 << 31;
+const NONE: u32 = u32::MAX;
+
+#[derive(Debug, Clone)]
+enum Op {
+    /// `c_new = c_old + α A B` (A: m×k, B: k×n, column-major).
+    Gemm {
+        m: u8,
+        k: u8,
+        n: u8,
+        alpha: f64,
+        a: Loc,
+        b: Loc,
+        c_old: Loc,
+        c_new: Loc,
+    },
+    /// `c_new = c_old + α B` (A is ±identity).
+    Axpy {
+        len: u16,
+        alpha: f64,
+        b: Loc,
+        c_old: Loc,
+        c_new: Loc,
+    },
+    /// Gains `G = A_x⁻¹ [blocks…]` of a dense-LU pivot into the arena at `g`.
+    Lu {
+        d: u16,
+        a: Loc,
+        cols: std::ops::Range<usize>,
+        ncols: u16,
+        g: Loc,
+    },
+}
+
+/// `x = σ (c − Σ K_v s_v)` for one conditional.
+#[derive(Debug, Clone)]
+struct Back {
+    d: u16,
+    x: u32,
+    sign: f64,
+    c: Loc,
+    terms: std::ops::Range<usize>,
+}
+
+/// The lowered plan.
+#[derive(Debug, Clone)]
+pub(crate) struct FastProgram {
+    ops: Vec<Op>,
+    /// (block location, number of columns) of every column group gathered by LU ops.
+    lu_cols: Vec<(Loc, u16)>,
+    back: Vec<Back>,
+    /// (K location, parent solution offset, parent dim).
+    terms: Vec<(Loc, u32, u16)>,
+    /// Right-hand sides of leftover factors (hard, rows).
+    leftovers: Vec<(Loc, u16, bool)>,
+    scratch: u32,
+    pub(crate) arena_len: usize,
+}
+
+struct Lower {
+    arena: usize,
+}
+
+impl Lower {
+    fn alloc(&mut self, n: usize) -> Loc {
+        let o = self.arena;
+        self.arena += n;
+        o as u32 | ARENA
+    }
+}
+
+impl FastProgram {
+    /// Lowers `plan`, or `None` if it has stacked (QR) steps or blocks too large for the
+    /// compiled kernels.
+    pub(crate) fn lower(plan: &Plan) -> Option<FastProgram> {
+        if plan.values_len >= ARENA as usize
+            || plan.arena_len >= ARENA as usize
+            || plan.var_dims.iter().any(|&d| d > 6)
+        {
+            return None;
+        }
+        let mut var_offset = vec![0usize; plan.var_dims.len()];
+        for c in &plan.conditionals {
+            var_offset[c.frontal.0] = c.frontal_offset;
+        }
+        let nf = plan.factors.len();
+        // Per plan factor: location of each block (in `vars` order) and of the rhs.
+        let mut blocks: Vec<Vec<Loc>> = vec![Vec::new(); nf];
+        let mut rhs: Vec<Loc> = vec![NONE; nf];
+        for (f, fi) in plan.factors.iter().enumerate() {
+            if matches!(fi.origin, crate::plan::FactorOrigin::Original(_)) {
+                blocks[f] = fi
+                    .col_of
+                    .iter()
+                    .map(|&c| (fi.offset + c * fi.rows) as Loc)
+                    .collect();
+                rhs[f] = (fi.offset + fi.cols * fi.rows) as Loc;
+            }
+        }
+        let mut low = Lower { arena: 0 };
+        let mut ops = Vec::new();
+        let mut lu_cols = Vec::new();
+        let mut back = Vec::with_capacity(plan.steps.len());
+        let mut terms = Vec::new();
+        let mut scratch = 0usize;
+        for (k, step) in plan.steps.iter().enumerate() {
+            let NumStep::Subst {
+                sign,
+                pivot,
+                lu,
+                targets,
+                ..
+            } = &step.num
+            else {
+                return None;
+            };
+            let cond = &plan.conditionals[k];
+            let d = cond.dim;
+            let block_of = |f: usize, v: crate::VarId, blocks: &Vec<Vec<Loc>>| -> Option<Loc> {
+                plan.factors[f]
+                    .vars
+                    .iter()
+                    .position(|&w| w == v)
+                    .map(|i| blocks[f][i])
+            };
+            // The conditional x = σ (c − Σ K_v v).
+            let (csign, c_loc, k_locs): (f64, Loc, Vec<Loc>) = match lu {
+                None => (
+                    *sign,
+                    rhs[*pivot],
+                    cond.parents
+                        .iter()
+                        .map(|&v| block_of(*pivot, v, &blocks).expect("parent in pivot"))
+                        .collect(),
+                ),
+                Some(_) => {
+                    if d > 6 {
+                        return None;
+                    }
+                    let m: usize = cond.parents.iter().map(|&v| plan.var_dims[v.0]).sum();
+                    let g = low.alloc(d * (m + 1));
+                    let first = lu_cols.len();
+                    let mut kl = Vec::new();
+                    let mut col = 0;
+                    for &v in &cond.parents {
+                        let dv = plan.var_dims[v.0];
+                        lu_cols.push((block_of(*pivot, v, &blocks)?, dv as u16));
+                        kl.push(g + (col * d) as u32);
+                        col += dv;
+                    }
+                    lu_cols.push((rhs[*pivot], 1));
+                    scratch = scratch.max(d * (d + m + 1));
+                    ops.push(Op::Lu {
+                        d: d as u16,
+                        a: block_of(*pivot, cond.frontal, &blocks)?,
+                        cols: first..lu_cols.len(),
+                        ncols: (m + 1) as u16,
+                        g,
+                    });
+                    (1.0, g + (m * d) as u32, kl)
+                }
+            };
+            // Substitute into every target: dst_v = src_v − A_Tx (σ K_v), dst_b = src_b − A_Tx (σ c).
+            for t in targets {
+                let src = &plan.factors[t.src];
+                let dst = &plan.factors[t.dst];
+                let r = src.rows;
+                let x_loc = block_of(t.src, cond.frontal, &blocks)?;
+                let x_kind = src.block_kinds[src.vars.iter().position(|&w| w == cond.frontal)?];
+                let mut update = |low: &mut Lower, c_old: Loc, b: Loc, n: usize| -> Loc {
+                    let c_new = if c_old != NONE && c_old & ARENA != 0 {
+                        c_old
+                    } else {
+                        low.alloc(r * n)
+                    };
+                    match x_kind {
+                        BlockKind::Dense => ops.push(Op::Gemm {
+                            m: r as u8,
+                            k: d as u8,
+                            n: n as u8,
+                            alpha: -csign,
+                            a: x_loc,
+                            b,
+                            c_old,
+                            c_new,
+                        }),
+                        _ => ops.push(Op::Axpy {
+                            len: (r * n) as u16,
+                            alpha: -csign * x_kind.sign().unwrap_or(1.0),
+                            b,
+                            c_old,
+                            c_new,
+                        }),
+                    }
+                    c_new
+                };
+                if r > 255 || d > 255 {
+                    return None;
+                }
+                let mut new_blocks = Vec::with_capacity(dst.vars.len());
+                for &v in &dst.vars {
+                    let old = block_of(t.src, v, &blocks).unwrap_or(NONE);
+                    let loc = match cond.parents.iter().position(|&p| p == v) {
+                        Some(pi) => update(&mut low, old, k_locs[pi], plan.var_dims[v.0]),
+                        None => old,
+                    };
+                    new_blocks.push(loc);
+                }
+                let old_rhs = rhs[t.src];
+                rhs[t.dst] = update(&mut low, old_rhs, c_loc, 1);
+                blocks[t.dst] = new_blocks;
+            }
+            let first = terms.len();
+            for (pi, &v) in cond.parents.iter().enumerate() {
+                terms.push((
+                    k_locs[pi],
+                    var_offset[v.0] as u32,
+                    plan.var_dims[v.0] as u16,
+                ));
+            }
+            back.push(Back {
+                d: d as u16,
+                x: cond.frontal_offset as u32,
+                sign: csign,
+                c: c_loc,
+                terms: first..terms.len(),
+            });
+        }
+        let leftovers = plan
+            .leftovers
+            .iter()
+            .map(|&f| {
+                (
+                    rhs[f],
+                    plan.factors[f].rows as u16,
+                    plan.factors[f].kind == FactorKind::Hard,
+                )
+            })
+            .collect();
+        let scratch_loc = low.alloc(scratch);
+        Some(FastProgram {
+            ops,
+            lu_cols,
+            back,
+            terms,
+            leftovers,
+            scratch: scratch_loc,
+            arena_len: low.arena,
+        })
+    }
+
+    /// Runs the program. `Ok(false)` asks the caller to redo the solve with the general
+    /// executor (ill-conditioned pivot, inconsistency or non-finite values to report).
+    pub(crate) fn run(
+        &self,
+        values: &[f64],
+        arena: &mut [f64],
+        solution: &mut [f64],
+        consistency_tol: f64,
+        soft_residual_sq: &mut f64,
+    ) -> bool {
+        debug_assert!(arena.len() >= self.arena_len);
+        let val = values.as_ptr();
+        let ar = arena.as_mut_ptr();
+        // SAFETY: every location was computed at plan time inside `values` (len checked by the
+        // caller) or inside the arena (len `arena_len`); outputs are arena blocks that never
+        // overlap the inputs of the same op (fresh slots, or the op's own accumulator).
+        let p = |l: Loc| -> *const f64 {
+            unsafe {
+                if l & ARENA != 0 {
+                    ar.add((l & !ARENA) as usize) as *const f64
+                } else {
+                    val.add(l as usize)
+                }
+            }
+        };
+        let pm = |l: Loc| -> *mut f64 { unsafe { ar.add((l & !ARENA) as usize) } };
+        for op in &self.ops {
+            match *op {
+                Op::Gemm {
+                    m,
+                    k,
+                    n,
+                    alpha,
+                    a,
+                    b,
+                    c_old,
+                    c_new,
+                } => {
+                    let c_old = if c_old == NONE {
+                        std::ptr::null()
+                    } else {
+                        p(c_old)
+                    };
+                    unsafe { gemm(m, k, n, alpha, p(a), p(b), c_old, pm(c_new)) }
+                }
+                Op::Axpy {
+                    len,
+                    alpha,
+                    b,
+                    c_old,
+                    c_new,
+                } => unsafe {
+                    let (b, c) = (p(b), pm(c_new));
+                    if c_old == NONE {
+                        for i in 0..len as usize {
+                            *c.add(i) = alpha * *b.add(i);
+                        }
+                    } else {
+                        let o = p(c_old);
+                        for i in 0..len as usize {
+                            *c.add(i) = *o.add(i) + alpha * *b.add(i);
+                        }
+                    }
+                },
+                Op::Lu {
+                    d,
+                    a,
+                    ref cols,
+                    ncols,
+                    g,
+                } => {
+                    let (d, nb) = (d as usize, ncols as usize);
+                    if d == 1 {
+                        // Scalar pivot: G = [blocks…] / a, with the same relative pivot test
+                        // as `lu_in_place` (against every coefficient but the rhs).
+                        unsafe {
+                            let piv = *p(a);
+                            let cols = &self.lu_cols[cols.clone()];
+                            let mut scale = piv.abs();
+                            for &(loc, nc) in &cols[..cols.len() - 1] {
+                                let s = p(loc);
+                                for i in 0..nc as usize {
+                                    scale = scale.max((*s.add(i)).abs());
+                                }
+                            }
+                            if scale == 0.0 || piv.abs() <= LU_PIVOT_TOL * scale {
+                                return false;
+                            }
+                            let inv = 1.0 / piv;
+                            let gp = pm(g);
+                            let mut o = 0;
+                            for &(loc, nc) in cols {
+                                let s = p(loc);
+                                for i in 0..nc as usize {
+                                    *gp.add(o + i) = *s.add(i) * inv;
+                                }
+                                o += nc as usize;
+                            }
+                        }
+                        continue;
+                    }
+                    let so = (self.scratch & !ARENA) as usize;
+                    // Assemble [A_x | blocks…] (d rows) in the scratch.
+                    unsafe {
+                        let ax = p(a);
+                        for i in 0..d * d {
+                            *ar.add(so + i) = *ax.add(i);
+                        }
+                        let mut o = so + d * d;
+                        for &(loc, nc) in &self.lu_cols[cols.clone()] {
+                            let s = p(loc);
+                            for i in 0..d * nc as usize {
+                                *ar.add(o + i) = *s.add(i);
+                            }
+                            o += d * nc as usize;
+                        }
+                    }
+                    // SAFETY: the slice is derived from `ar`, which stays valid.
+                    let a = unsafe { std::slice::from_raw_parts_mut(ar, self.arena_len) };
+                    if !lu_in_place(a, so, d, d, d + nb, LU_PIVOT_TOL) {
+                        return false;
+                    }
+                    upper_solve(a, so, d, 0, 0, d, d, nb, (g & !ARENA) as usize, d, 0);
+                }
+            }
+        }
+        // Back-substitution in reverse elimination order.
+        let sol = solution.as_mut_ptr();
+        for b in self.back.iter().rev() {
+            let d = b.d as usize;
+            let mut x = [0.0f64; 6];
+            let xs = &mut x[..d];
+            unsafe {
+                let c = p(b.c);
+                for (i, xi) in xs.iter_mut().enumerate() {
+                    *xi = *c.add(i);
+                }
+                for &(kl, po, pd) in &self.terms[b.terms.clone()] {
+                    gemv_sub(d, pd as usize, p(kl), sol.add(po as usize), xs.as_mut_ptr());
+                }
+                for (i, xi) in xs.iter().enumerate() {
+                    *sol.add(b.x as usize + i) = b.sign * xi;
+                }
+            }
+        }
+        // Leftover rows.
+        if !self.leftovers.is_empty() {
+            let mv = values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let ms = solution.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let tol = consistency_tol * (1.0 + mv) * (1.0 + ms);
+            for &(loc, rows, hard) in &self.leftovers {
+                let r = p(loc);
+                let norm_sq: f64 = (0..rows as usize)
+                    .map(|i| unsafe { *r.add(i) }.powi(2))
+                    .sum();
+                if hard {
+                    if norm_sq.is_nan() || norm_sq.sqrt() > tol {
+                        return false;
+                    }
+                } else {
+                    *soft_residual_sq += norm_sq;
+                }
+            }
+        }
+        solution.iter().all(|v| v.is_finite())
+    }
+}
+
+/// `C = C_old + α A B`, column-major, `C_old` may be null (zero).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn gemm(
+    m: u8,
+    k: u8,
+    n: u8,
+    alpha: f64,
+    a: *const f64,
+    b: *const f64,
+    c_old: *const f64,
+    c: *mut f64,
+) {
+    match (m, k, n) {
+        (6, 6, 6) => gemm_fixed::<6, 6, 6>(alpha, a, b, c_old, c),
+        (6, 6, 1) => gemm_fixed::<6, 6, 1>(alpha, a, b, c_old, c),
+        (1, 6, 6) => gemm_fixed::<1, 6, 6>(alpha, a, b, c_old, c),
+        (1, 6, 1) => gemm_fixed::<1, 6, 1>(alpha, a, b, c_old, c),
+        (6, 1, 6) => gemm_fixed::<6, 1, 6>(alpha, a, b, c_old, c),
+        (6, 1, 1) => gemm_fixed::<6, 1, 1>(alpha, a, b, c_old, c),
+        (1, 1, 6) => gemm_fixed::<1, 1, 6>(alpha, a, b, c_old, c),
+        (1, 1, 1) => gemm_fixed::<1, 1, 1>(alpha, a, b, c_old, c),
+        _ => {
+            let (m, k, n) = (m as usize, k as usize, n as usize);
+            for j in 0..n {
+                for i in 0..m {
+                    let mut s = 0.0;
+                    for t in 0..k {
+                        s += *a.add(i + t * m) * *b.add(t + j * k);
+                    }
+                    let o = if c_old.is_null() {
+                        0.0
+                    } else {
+                        *c_old.add(i + j * m)
+                    };
+                    *c.add(i + j * m) = o + alpha * s;
+                }
+            }
+        }
+    }
+}
+
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // index loops read like the math and unroll fully
+unsafe fn gemm_fixed<const M: usize, const K: usize, const N: usize>(
+    alpha: f64,
+    a: *const f64,
+    b: *const f64,
+    c_old: *const f64,
+    c: *mut f64,
+) {
+    // Column by column of C: acc = Σ_t A[:, t] B[t, j], streaming A's columns.
+    let a = &*(a as *const [[f64; M]; K]);
+    let b = &*(b as *const [[f64; K]; N]);
+    for j in 0..N {
+        let mut acc = [0.0f64; M];
+        for t in 0..K {
+            let bv = b[j][t];
+            for i in 0..M {
+                acc[i] += a[t][i] * bv;
+            }
+        }
+        let cj = c.add(j * M);
+        if c_old.is_null() {
+            for (i, v) in acc.iter().enumerate() {
+                *cj.add(i) = alpha * v;
+            }
+        } else {
+            let oj = c_old.add(j * M);
+            for (i, v) in acc.iter().enumerate() {
+                *cj.add(i) = *oj.add(i) + alpha * v;
+            }
+        }
+    }
+}
+
+/// `x −= K s` with K: d × n column-major.
+#[inline(always)]
+unsafe fn gemv_sub(d: usize, n: usize, kmat: *const f64, s: *const f64, x: *mut f64) {
+    match (d, n) {
+        (6, 6) => gemv_fixed::<6, 6>(kmat, s, x),
+        (6, 1) => gemv_fixed::<6, 1>(kmat, s, x),
+        (1, 6) => gemv_fixed::<1, 6>(kmat, s, x),
+        (1, 1) => gemv_fixed::<1, 1>(kmat, s, x),
+        _ => {
+            for j in 0..n {
+                let sj = *s.add(j);
+                for i in 0..d {
+                    *x.add(i) -= *kmat.add(i + j * d) * sj;
+                }
+            }
+        }
+    }
+}
+
+#[inline(always)]
+unsafe fn gemv_fixed<const D: usize, const N: usize>(kmat: *const f64, s: *const f64, x: *mut f64) {
+    let mut acc = [0.0f64; D];
+    for j in 0..N {
+        let sj = *s.add(j);
+        for (i, a) in acc.iter_mut().enumerate() {
+            *a += *kmat.add(i + j * D) * sj;
+        }
+    }
+    for (i, a) in acc.iter().enumerate() {
+        *x.add(i) -= a;
+    }
+}
