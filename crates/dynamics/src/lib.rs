@@ -37,9 +37,11 @@
 //! ```
 #![allow(non_snake_case)]
 
+mod batch;
 mod graph;
 mod orderings;
 
+pub use batch::solve_batch;
 pub use fgdyn_elim::OrderingMethod;
 pub use graph::{DynamicsGraph, DynamicsPlan, Input, Output, VarKind, Workspace};
 pub use orderings::Ordering;

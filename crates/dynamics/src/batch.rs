@@ -1,0 +1,186 @@
+//! Many states through one plan: [`solve_batch`] splits them across scoped threads, one
+//! [`Workspace`](crate::Workspace) per thread (no thread pool, no allocation per state).
+
+use crate::{DynamicsError, DynamicsPlan, Input, Output};
+
+/// Solves `inputs[k]` into `outputs[k]` for every `k` with `plan`, on up to `threads` threads
+/// (`std::thread::scope`; each thread takes one contiguous chunk of the states and its own
+/// workspace). `threads <= 1`, or a single state, solves on the calling thread.
+///
+/// Every state is attempted; on failure the error of the lowest failing index is returned with
+/// that index (the outputs of the other states are still written). `inputs` and `outputs` must
+/// have the same length (else `Err((0, DynamicsError::Length { .. }))`). Outputs that are not
+/// sized for the robot are resized (see [`DynamicsPlan::solve_into`]).
+///
+/// ```
+/// use fgdyn_dynamics::{solve_batch, DynamicsGraph, Input, Known, Ordering, Output};
+/// let robot = fgdyn_model::Robot::from_urdf_file(
+///     concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/rrr.urdf")).unwrap();
+/// let plan = DynamicsGraph::new(&robot, &[Known::Qdd; 3]).unwrap().plan(&Ordering::Rnea).unwrap();
+/// let q: Vec<[f64; 3]> = (0..10).map(|k| [0.1 * k as f64, 0.2, 0.3]).collect();
+/// let z = [0.0; 3];
+/// let inputs: Vec<Input> = q.iter().map(|q| Input::new(q, &z, &z, &z)).collect();
+/// let mut outputs = vec![Output::new(3); inputs.len()];
+/// solve_batch(&plan, &inputs, &mut outputs, 2).unwrap();
+/// assert_eq!(outputs[7], plan.solve(&inputs[7]).unwrap());
+/// ```
+pub fn solve_batch(
+    plan: &DynamicsPlan,
+    inputs: &[Input],
+    outputs: &mut [Output],
+    threads: usize,
+) -> Result<(), (usize, DynamicsError)> {
+    if inputs.len() != outputs.len() {
+        return Err((
+            0,
+            DynamicsError::Length {
+                what: "batch outputs",
+                got: outputs.len(),
+                expected: inputs.len(),
+            },
+        ));
+    }
+    let threads = threads.clamp(1, inputs.len().max(1));
+    if threads == 1 {
+        return solve_chunk(plan, inputs, outputs, 0);
+    }
+    let chunk = inputs.len().div_ceil(threads);
+    let mut first: Option<(usize, DynamicsError)> = None;
+    std::thread::scope(|s| {
+        let handles: Vec<_> = inputs
+            .chunks(chunk)
+            .zip(outputs.chunks_mut(chunk))
+            .enumerate()
+            .map(|(t, (ins, outs))| s.spawn(move || solve_chunk(plan, ins, outs, t * chunk)))
+            .collect();
+        // Chunks are in index order: the first error found is the lowest index.
+        for h in handles {
+            let result = match h.join() {
+                Ok(r) => r,
+                Err(panic) => std::panic::resume_unwind(panic),
+            };
+            if let Err(e) = result {
+                first.get_or_insert(e);
+            }
+        }
+    });
+    first.map_or(Ok(()), Err)
+}
+
+/// One thread's share: every state attempted, the first error (with its global index) kept.
+fn solve_chunk(
+    plan: &DynamicsPlan,
+    inputs: &[Input],
+    outputs: &mut [Output],
+    offset: usize,
+) -> Result<(), (usize, DynamicsError)> {
+    let mut ws = plan.new_workspace();
+    let mut first = None;
+    for (k, (input, out)) in inputs.iter().zip(outputs.iter_mut()).enumerate() {
+        if let Err(e) = plan.solve_into(&mut ws, input, out) {
+            first.get_or_insert((offset + k, e));
+        }
+    }
+    first.map_or(Ok(()), Err)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{DynamicsGraph, Known, Ordering};
+    use fgdyn_model::Robot;
+
+    fn robot() -> Robot {
+        Robot::from_urdf_file(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../models/puma560.urdf"
+        ))
+        .unwrap()
+    }
+
+    /// Deterministic states: (q, qd, qdd, tau) flattened per state.
+    fn states(n: usize, count: usize) -> Vec<[Vec<f64>; 4]> {
+        let mut x = 0x9e3779b97f4a7c15u64;
+        let mut next = move || {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((x >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        (0..count)
+            .map(|_| {
+                let mut v = |s: f64| (0..n).map(|_| s * next()).collect::<Vec<f64>>();
+                [v(3.0), v(2.0), v(5.0), v(20.0)]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn batch_matches_single_calls() {
+        let robot = robot();
+        let n = robot.dof();
+        let data = states(n, 37);
+        for (known, ordering) in [
+            (vec![Known::Qdd; n], Ordering::Rnea),
+            (vec![Known::Tau; n], Ordering::Aba),
+            (vec![Known::Tau; n], Ordering::Crba),
+        ] {
+            let plan = DynamicsGraph::new(&robot, &known)
+                .unwrap()
+                .plan(&ordering)
+                .unwrap();
+            let inputs: Vec<Input> = data
+                .iter()
+                .map(|[q, qd, qdd, tau]| Input::new(q, qd, qdd, tau))
+                .collect();
+            let expected: Vec<Output> = inputs.iter().map(|i| plan.solve(i).unwrap()).collect();
+            for threads in [0, 1, 2, 3, 8, 100] {
+                let mut outputs = vec![Output::default(); inputs.len()];
+                solve_batch(&plan, &inputs, &mut outputs, threads).unwrap();
+                // Same plan, same arithmetic: bit-identical.
+                assert_eq!(outputs, expected, "{ordering:?}, {threads} threads");
+            }
+        }
+    }
+
+    #[test]
+    fn empty_batch_and_length_mismatch() {
+        let robot = robot();
+        let n = robot.dof();
+        let plan = DynamicsGraph::new(&robot, &vec![Known::Qdd; n])
+            .unwrap()
+            .plan(&Ordering::Rnea)
+            .unwrap();
+        solve_batch(&plan, &[], &mut [], 4).unwrap();
+        let z = vec![0.0; n];
+        let inputs = [Input::new(&z, &z, &z, &z)];
+        let err = solve_batch(&plan, &inputs, &mut [], 2).unwrap_err();
+        assert_eq!(err.0, 0);
+        assert!(matches!(err.1, DynamicsError::Length { .. }), "{:?}", err.1);
+    }
+
+    #[test]
+    fn reports_the_lowest_failing_index() {
+        let robot = robot();
+        let n = robot.dof();
+        let plan = DynamicsGraph::new(&robot, &vec![Known::Qdd; n])
+            .unwrap()
+            .plan(&Ordering::Rnea)
+            .unwrap();
+        let good = vec![0.1; n];
+        let bad = vec![f64::NAN; n];
+        let inputs: Vec<Input> = (0..20)
+            .map(|k| {
+                let qdd = if k == 13 || k == 17 { &bad } else { &good };
+                Input::new(&good, &good, qdd, &good)
+            })
+            .collect();
+        for threads in [1, 2, 4] {
+            let mut outputs = vec![Output::default(); inputs.len()];
+            let (k, _) = solve_batch(&plan, &inputs, &mut outputs, threads).unwrap_err();
+            assert_eq!(k, 13, "{threads} threads");
+            // The states after the failure were still solved.
+            assert_eq!(outputs[19], plan.solve(&inputs[19]).unwrap());
+        }
+    }
+}
