@@ -29,10 +29,9 @@
 //! ```
 #![allow(non_snake_case)]
 
-use fgdyn_model::{QueryError, Robot};
+use fgdyn_model::{JointMotion, QueryError, Robot};
 use fgdyn_spatial::{
-    ad_mul, ad_transpose_mul, rot_about_axis, ArticulatedInertia, OriginInertia, Pose, Twist, Vec3,
-    Vec6, Wrench,
+    ad_mul, ad_transpose_mul, ArticulatedInertia, OriginInertia, Pose, Twist, Vec3, Vec6, Wrench,
 };
 use nalgebra::DMatrix;
 
@@ -149,11 +148,7 @@ impl Data {
                 .iter()
                 .map(|b| ArticulatedInertia::from_inertia(&b.inertia))
                 .collect(),
-            motion: robot
-                .joints
-                .iter()
-                .map(|j| Motion::of(&j.screw_axis))
-                .collect(),
+            motion: robot.joints.iter().map(|j| j.motion()).collect(),
             art_bias: vec![Wrench::zeros(); n],
             u_vec: vec![Vec6::zeros(); n],
             d_inv: vec![0.0; n],
@@ -197,26 +192,20 @@ fn subtree_ends(robot: &Robot) -> Vec<usize> {
     end
 }
 
-/// The motion subspace of a joint, classified once per robot so that `parent_T_child(q)` is
-/// computed without the general screw exponential (Pinocchio's RX/RY/RZ/prismatic joints).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) enum Motion {
-    /// Revolute about `sign · e_k` through the origin: a plane rotation by `sign · q`.
-    RevoluteAxis { k: usize, sign: f64 },
-    /// Revolute about a unit axis through the origin.
-    Revolute(Vec3),
-    /// Prismatic along a unit axis.
-    Prismatic(Vec3),
-    /// Anything else: the general screw exponential.
-    Screw,
+type Motion = JointMotion;
+
+/// Joint-kind shortcuts of the algorithms (`Sᵀ f`, `I S` for axis-aligned joints).
+trait MotionOps {
+    fn dot(self, s: &Vec6, f: &Vec6) -> f64;
+    fn inertia_column(self, i: &ArticulatedInertia, s: &Vec6) -> Vec6;
 }
 
-impl Motion {
+impl MotionOps for Motion {
     /// `Sᵀ f` for the joint's screw axis `S`.
     #[inline(always)]
     fn dot(self, s: &Vec6, f: &Vec6) -> f64 {
         match self {
-            Motion::RevoluteAxis { k, sign } => sign * f[k],
+            JointMotion::RevoluteAxis { k, sign } => sign * f[k],
             _ => s.dot(f),
         }
     }
@@ -224,7 +213,7 @@ impl Motion {
     #[inline(always)]
     fn inertia_column(self, i: &ArticulatedInertia, s: &Vec6) -> Vec6 {
         match self {
-            Motion::RevoluteAxis { k, sign } => Vec6::new(
+            JointMotion::RevoluteAxis { k, sign } => Vec6::new(
                 sign * i.aa[(0, k)],
                 sign * i.aa[(1, k)],
                 sign * i.aa[(2, k)],
@@ -234,49 +223,6 @@ impl Motion {
             ),
             _ => i.mul_twist(s),
         }
-    }
-    fn of(s: &Vec6) -> Motion {
-        let w = Vec3::new(s[0], s[1], s[2]);
-        let v = Vec3::new(s[3], s[4], s[5]);
-        if w.norm_squared() < 1e-24 {
-            return Motion::Prismatic(v);
-        }
-        if v != Vec3::zeros() {
-            return Motion::Screw;
-        }
-        let nonzero: Vec<usize> = (0..3).filter(|&k| w[k] != 0.0).collect();
-        match nonzero[..] {
-            [k] if w[k].abs() == 1.0 => Motion::RevoluteAxis { k, sign: w[k] },
-            _ => Motion::Revolute(w),
-        }
-    }
-}
-
-/// `parent_T_joint · Rot(e_k, θ)` for the axis `k` with `(k + 1, k + 2) = (K1, K2)` (mod 3):
-/// column K1 of the rotation becomes `c a + s b`, column K2 `c b − s a`.
-#[inline(always)]
-fn rotate_about<const K1: usize, const K2: usize>(pj: &Pose, theta: f64) -> Pose {
-    let (s, c) = theta.sin_cos();
-    let mut rot = pj.rot;
-    for r in 0..3 {
-        let (a, b) = (pj.rot[(r, K1)], pj.rot[(r, K2)]);
-        rot[(r, K1)] = c * a + s * b;
-        rot[(r, K2)] = c * b - s * a;
-    }
-    Pose::new(rot, pj.trans)
-}
-
-/// `parent_T_child(q) = parent_T_joint · exp([A] q)` of joint `j`, specialised by its motion.
-#[inline(always)]
-fn joint_transform(robot: &Robot, motion: Motion, j: usize, q: f64) -> Pose {
-    let pj = &robot.joints[j].parent_T_joint;
-    match motion {
-        Motion::RevoluteAxis { k: 0, sign } => rotate_about::<1, 2>(pj, sign * q),
-        Motion::RevoluteAxis { k: 1, sign } => rotate_about::<2, 0>(pj, sign * q),
-        Motion::RevoluteAxis { sign, .. } => rotate_about::<0, 1>(pj, sign * q),
-        Motion::Revolute(axis) => Pose::new(pj.rot * rot_about_axis(&axis, q), pj.trans),
-        Motion::Prismatic(axis) => Pose::new(pj.rot, pj.rot * (axis * q) + pj.trans),
-        Motion::Screw => robot.joint_transform(j, q),
     }
 }
 
@@ -338,7 +284,7 @@ fn base_accel(gravity: &Gravity) -> Twist {
 /// `V_i = Ad(T_{i,p}) V_p + A_i q̇_i`, and `c_i = ad(V_i) A_i q̇_i`.
 fn kinematics_pass(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64]) {
     for (i, joint) in robot.joints.iter().enumerate() {
-        let parent_T_body = joint_transform(robot, data.motion[i], i, q[i]);
+        let parent_T_body = robot.joint_transform(i, q[i]);
         let joint_twist = joint.screw_axis * qd[i];
         let twist = match joint.parent {
             None => joint_twist,
@@ -463,7 +409,7 @@ pub fn crba_into(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Classi
     check_vector(robot, "q", q)?;
     let n = robot.dof();
     for (i, &qi) in q.iter().enumerate() {
-        data.parent_T_body[i] = joint_transform(robot, data.motion[i], i, qi);
+        data.parent_T_body[i] = robot.joint_transform(i, qi);
     }
     data.composite.copy_from_slice(&data.origin_inertia);
     // Entries of joints on different branches are zero; clear what an earlier call (or the
@@ -824,8 +770,8 @@ mod tests {
             let data = Data::new(&r);
             for (j, joint) in r.joints.iter().enumerate() {
                 for q in [-2.7, -0.3, 0.0, 0.9, 3.1] {
-                    let fast = joint_transform(&r, data.motion[j], j, q);
-                    let slow = r.joint_transform(j, q);
+                    let fast = r.joint_transform(j, q);
+                    let slow = r.joint_transform_general(j, q);
                     assert!(
                         (fast.rot - slow.rot).amax() < 1e-15
                             && (fast.trans - slow.trans).amax() < 1e-15,
@@ -836,7 +782,7 @@ mod tests {
                 }
             }
         }
-        let kinds = |v: [f64; 6]| Motion::of(&Vec6::from(v));
+        let kinds = |v: [f64; 6]| JointMotion::of(&Vec6::from(v));
         assert_eq!(
             kinds([0.0, 0.0, -1.0, 0.0, 0.0, 0.0]),
             Motion::RevoluteAxis { k: 2, sign: -1.0 }

@@ -561,27 +561,24 @@ impl DynamicsPlan {
             ws.world_R_body[i] = world_R;
             // (5): block −Ad(T_{i,p}) on V̇_p, rhs ad(V_i) A_i q̇_i (+ Ad V̇_0, + A_i q̈_i if known).
             let mut rhs = ad_mul(&twist, &joint_twist);
-            match lay.accel_parent_block[i] {
-                Some(off) => {
+            match (lay.accel_parent_block[i], lay.wrench_child_block[i]) {
+                (Some(off), Some(child_off)) => {
+                    // Ad(T_{i,p}) once: −Ad on V̇_p in (5), Adᵀ on F_i in the parent's (6).
                     let ad = body_T_parent.adjoint();
                     put6(&mut values[off..], &ad, -1.0);
+                    let dst = &mut values[child_off..child_off + 36];
+                    for c in 0..6 {
+                        for r in 0..6 {
+                            dst[r + 6 * c] = ad[(c, r)];
+                        }
+                    }
                 }
-                None => rhs += body_T_parent.act_twist(&input.base_accel),
+                _ => rhs += body_T_parent.act_twist(&input.base_accel),
             }
             if g.known[i] == Known::Qdd {
                 rhs += joint.screw_axis * input.qdd[i];
             }
             values[lay.accel_rhs[i]..lay.accel_rhs[i] + 6].copy_from_slice(rhs.as_slice());
-            // Block Ad(T_{i,p})ᵀ on F_i in the parent's wrench factor (6).
-            if let Some(off) = lay.wrench_child_block[i] {
-                let ad = body_T_parent.adjoint();
-                let dst = &mut values[off..off + 36];
-                for c in 0..6 {
-                    for r in 0..6 {
-                        dst[r + 6 * c] = ad[(c, r)];
-                    }
-                }
-            }
             // (6) rhs: ad(V_i)ᵀ G_i V_i + G_i [0; g_i] + F^ext_i.
             let inertia = &robot.bodies[i].inertia;
             let gravity_body = world_R.transpose() * input.gravity;

@@ -537,14 +537,16 @@ unsafe fn gemv_sub(d: usize, n: usize, kmat: *const f64, s: *const f64, x: *mut 
 
 #[inline(always)]
 unsafe fn gemv_fixed<const D: usize, const N: usize>(kmat: *const f64, s: *const f64, x: *mut f64) {
+    let k = &*(kmat as *const [[f64; D]; N]);
+    let s = &*(s as *const [f64; N]);
+    let x = &mut *(x as *mut [f64; D]);
     let mut acc = [0.0f64; D];
-    for j in 0..N {
-        let sj = *s.add(j);
-        for (i, a) in acc.iter_mut().enumerate() {
-            *a += *kmat.add(i + j * D) * sj;
+    for (col, sj) in k.iter().zip(s) {
+        for (a, kij) in acc.iter_mut().zip(col) {
+            *a += kij * sj;
         }
     }
-    for (i, a) in acc.iter().enumerate() {
-        *x.add(i) -= a;
+    for (xi, a) in x.iter_mut().zip(&acc) {
+        *xi -= a;
     }
 }

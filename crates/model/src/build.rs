@@ -2,7 +2,10 @@
 //! validation, root finding, spanning tree and loop-closing joints (when loops are allowed),
 //! Pinocchio's depth-first joint order, fixed-joint merging.
 
-use crate::{Body, FixedJoint, Joint, JointKind, Limits, LinkFrame, LoopJoint, ModelError, Robot};
+use crate::{
+    Body, FixedJoint, Joint, JointKind, JointMotion, Limits, LinkFrame, LoopJoint, ModelError,
+    Robot,
+};
 use fgdyn_spatial::{screw_axis, Inertia, Mat3, Pose, Vec3, Vec6};
 use std::collections::{HashMap, VecDeque};
 
@@ -256,6 +259,7 @@ impl RawModel {
                         kind,
                         axis,
                         screw_axis: screw_axis(kind.is_revolute(), &axis),
+                        motion: JointMotion::of(&screw_axis(kind.is_revolute(), &axis)),
                         parent: parent_body,
                         parent_T_joint: body_T_joint,
                         parent_link: j.parent.clone(),

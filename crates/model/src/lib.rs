@@ -61,6 +61,14 @@ pub enum JointKind {
     Prismatic,
 }
 
+impl Joint {
+    /// The joint's motion subspace, classified from its screw axis.
+    #[inline]
+    pub fn motion(&self) -> JointMotion {
+        self.motion
+    }
+}
+
 impl JointKind {
     /// `true` for revolute and continuous joints.
     pub fn is_revolute(self) -> bool {
@@ -89,6 +97,60 @@ pub struct Limits {
     pub velocity: f64,
 }
 
+/// The motion subspace of a joint, classified from its screw axis so that `parent_T_child(q)`
+/// is computed without the general screw exponential (Pinocchio's RX/RY/RZ/prismatic joints).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum JointMotion {
+    /// Revolute about `sign · e_k` through the origin: a plane rotation by `sign · q`.
+    RevoluteAxis {
+        /// The axis index (0 = x, 1 = y, 2 = z).
+        k: usize,
+        /// ±1.
+        sign: f64,
+    },
+    /// Revolute about a unit axis through the origin.
+    Revolute(Vec3),
+    /// Prismatic along a unit axis.
+    Prismatic(Vec3),
+    /// Anything else: the general screw exponential.
+    Screw,
+}
+
+impl JointMotion {
+    /// Classifies a screw axis `[ω; v]`.
+    pub fn of(s: &Vec6) -> JointMotion {
+        let w = Vec3::new(s[0], s[1], s[2]);
+        let v = Vec3::new(s[3], s[4], s[5]);
+        if w.norm_squared() < 1e-24 {
+            return JointMotion::Prismatic(v);
+        }
+        if v != Vec3::zeros() {
+            return JointMotion::Screw;
+        }
+        let nonzero = (0..3).filter(|&k| w[k] != 0.0).count();
+        match (0..3).find(|&k| w[k] != 0.0) {
+            Some(k) if nonzero == 1 && w[k].abs() == 1.0 => {
+                JointMotion::RevoluteAxis { k, sign: w[k] }
+            }
+            _ => JointMotion::Revolute(w),
+        }
+    }
+}
+
+/// `parent_T_joint · Rot(e_k, θ)` for the axis `k` with `(k + 1, k + 2) = (K1, K2)` (mod 3):
+/// column K1 of the rotation becomes `c a + s b`, column K2 `c b − s a`.
+#[inline(always)]
+fn rotate_about<const K1: usize, const K2: usize>(pj: &Pose, theta: f64) -> Pose {
+    let (s, c) = theta.sin_cos();
+    let mut rot = pj.rot;
+    for r in 0..3 {
+        let (a, b) = (pj.rot[(r, K1)], pj.rot[(r, K2)]);
+        rot[(r, K1)] = c * a + s * b;
+        rot[(r, K2)] = c * b - s * a;
+    }
+    Pose::new(rot, pj.trans)
+}
+
 /// A movable joint; joint `j` moves body `j`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Joint {
@@ -111,6 +173,8 @@ pub struct Joint {
     pub child_link: String,
     /// URDF limits, if given.
     pub limits: Option<Limits>,
+    /// The motion subspace, classified once ([`Joint::motion`]).
+    pub(crate) motion: JointMotion,
 }
 
 /// A rigid body of the dynamics: the child link of a movable joint plus every link merged into it.
@@ -386,6 +450,23 @@ impl Robot {
     /// `parent_T_child(q_j) = parent_T_joint · exp([A_j] q_j)` of joint `j`.
     #[inline]
     pub fn joint_transform(&self, j: usize, q: f64) -> Pose {
+        let joint = &self.joints[j];
+        let pj = &joint.parent_T_joint;
+        match joint.motion() {
+            JointMotion::RevoluteAxis { k: 0, sign } => rotate_about::<1, 2>(pj, sign * q),
+            JointMotion::RevoluteAxis { k: 1, sign } => rotate_about::<2, 0>(pj, sign * q),
+            JointMotion::RevoluteAxis { sign, .. } => rotate_about::<0, 1>(pj, sign * q),
+            JointMotion::Revolute(axis) => {
+                Pose::new(pj.rot * fgdyn_spatial::rot_about_axis(&axis, q), pj.trans)
+            }
+            JointMotion::Prismatic(axis) => Pose::new(pj.rot, pj.rot * (axis * q) + pj.trans),
+            JointMotion::Screw => self.joint_transform_general(j, q),
+        }
+    }
+
+    /// [`Robot::joint_transform`] by the general screw exponential (the reference for the
+    /// specialised forms).
+    pub fn joint_transform_general(&self, j: usize, q: f64) -> Pose {
         let joint = &self.joints[j];
         joint
             .parent_T_joint
