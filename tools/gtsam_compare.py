@@ -34,7 +34,8 @@ Timings (process pinned to one core with taskset / sched_setaffinity when availa
 Both GTSAM timings: timeit, number from autorange (>= --min-time s), median of --repeat.
 
 Exit status: 0 if every case agrees to --tol (default 1e-9, max abs difference over all
-variables), 1 otherwise, 2 on usage/build/export errors. The table also shows the relative
+variables) or to --tol/10 relative to the largest |x| (the tolerance of our Rust tests for large
+values), 1 otherwise, 2 on usage/build/export errors. The table also shows the relative
 difference, max diff / max |x| (forward dynamics of e.g. the Puma has |qdd| ~ 1e4 for torques in
 [-1, 1], where a 1e-9 absolute difference is ~1e-13 relative).
 """
@@ -232,7 +233,9 @@ def main():
             for o in ords:
                 data = export(model, pr, o, a.reps, pin)
                 diff, scale, ts, tb, wide = compare(data, a.noise, a.repeat, a.min_time)
-                ok = diff <= a.tol
+                # The project's tolerance: 1e-9 absolute, or 1e-10 relative to the largest
+                # value for large solutions (as in the Rust reference tests).
+                ok = diff <= a.tol or diff <= 0.1 * a.tol * scale
                 failed |= not ok
                 rec = {
                     "model": os.path.basename(model),
