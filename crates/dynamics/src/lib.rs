@@ -39,11 +39,16 @@
 
 mod batch;
 mod graph;
+pub mod loops;
 mod orderings;
 
 pub use batch::solve_batch;
 pub use fgdyn_elim::OrderingMethod;
 pub use graph::{DynamicsGraph, DynamicsPlan, Input, Output, VarKind, Workspace};
+pub use loops::{
+    LoopDynamicsGraph, LoopDynamicsPlan, LoopError, LoopOutput, LoopProblem, LoopSpec, PlaneMode,
+    TreeJoint,
+};
 pub use orderings::Ordering;
 
 /// Which quantity is known at a joint.

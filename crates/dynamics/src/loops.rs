@@ -1,0 +1,1053 @@
+//! Closed-loop dynamics through the same factor graph: a spanning tree (eqs. 4–7 of the paper,
+//! as in [`crate::DynamicsGraph`]) plus, for every loop-closing joint `k`, the loop's own
+//! variables and factors.
+//!
+//! # Loop joints
+//!
+//! Loop joint `k` connects body `a` (its **parent** side) and body `b` (its **child** side);
+//! either may be the world. Two frames are attached to the bodies: `P` on `a`
+//! (`a_T_P` = [`LoopSpec::parent_T_joint`]) and `C` on `b` (`b_T_C` =
+//! [`LoopSpec::child_T_joint`]); the loop is closed when `P_T_C = exp([A] θ_k)` with the loop
+//! joint's screw axis `A` (in `C`) and its coordinate `θ_k`. `θ_k` and `θ̇_k` are not inputs:
+//! they follow from the tree state (`C_T_P` from forward kinematics,
+//! `θ̇_k = Aᵀ (V_C − Ad(C_T_a) V_a) / AᵀA`).
+//!
+//! Every loop joint adds the variables
+//! * `Floop[k]` (6): the wrench the loop joint transmits **from body `a` onto body `b`**,
+//!   about the origin of the loop joint frame `C`, in `C`'s axes (exactly like a tree joint's
+//!   `F[i]` with `C` as the child frame);
+//! * `qdd_loop[k]` (1, movable loop joints only): `θ̈_k`;
+//! * `tau_loop[k]` (1) when the loop joint is actuated (otherwise `τ_loop = 0` is given);
+//!
+//! and the factors
+//! * closure (5): `S [Ad(C_T_b) V̇_b − Ad(C_T_a) V̇_a − A θ̈_k] = S ad(V_C) A θ̇_k` — the
+//!   tree joint's accel factor with the child's twist acceleration also a variable
+//!   (a world side contributes its known `V̇_0` to the right-hand side);
+//! * wrench balances (6): `−Ad(C_T_b)ᵀ Floop[k]` in body `b`'s, `+Ad(C_T_a)ᵀ Floop[k]` in body
+//!   `a`'s (as if `C` were a child of `a`);
+//! * torque (7): `Aᵀ Floop[k] − τ_loop[k] = 0` (right-hand side 0 for a passive loop joint);
+//! * for planar loops, the planar wrench factor of the paper's Fig. 12: `S⊥ Floop[k] = 0`.
+//!
+//! # Planar loops
+//!
+//! A loop whose revolute joints all have parallel axes (normal `n`) and whose prismatic joints
+//! all move perpendicular to `n` is planar: in 3-D its 6 closure rows contain 3 that hold
+//! identically (angular about in-plane axes, linear along `n`), and the 3 matching wrench
+//! components of `Floop` are not determined by the dynamics. Then `S` (3×6, in `C`) keeps the
+//! rows "angular about `n`" and "linear along the two in-plane directions", and `S⊥` the other
+//! three, which the planar wrench factor sets to zero (the tree joints carry those components).
+//! [`PlaneMode`] chooses: detection ([`PlaneMode::Auto`], the default), an explicit normal in
+//! the world ([`PlaneMode::Normal`]) or the full 6-row closure ([`PlaneMode::Spatial`]).
+//!
+//! # Problems
+//!
+//! [`LoopProblem`] says per tree joint which of `q̈`, `τ` is given (both may be: a passive
+//! joint of inverse dynamics has `τ = 0` given and its `q̈` given too) and which loop joints are
+//! actuated. With the Grübler mobility `m = n_tree + Σ dof_k − Σ rows(S_k)` (rows: 6 spatial,
+//! 3 planar), `g` given tree accelerations and `u` unknown torques (tree and loop):
+//! * `u = min(g, m)`: a determined system (given accelerations beyond `m` must be consistent
+//!   with the closure, which the solve checks);
+//! * `u > min(g, m)` (redundant actuation): the minimum-norm torques, from soft factors
+//!   `τ_j = 0` (weight 1) on every unknown torque and hard dynamics rows (null-space method);
+//! * `u < min(g, m)`: [`LoopError::UnderActuated`].
+//!
+//! ```
+//! # use fgdyn_dynamics::{Input, LoopDynamicsGraph, LoopProblem, OrderingMethod};
+//! let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/reference/models/fourbar.sdf");
+//! # if !std::path::Path::new(path).exists() { return; }
+//! let robot = fgdyn_model::Robot::from_file(path).unwrap();
+//! let graph = LoopDynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
+//! let plan = graph.plan(&OrderingMethod::Colamd).unwrap();
+//! let (q, qd) = ([0.0; 3], [0.0; 3]);
+//! let out = plan.solve(&Input::new(&q, &qd, &[0.0; 3], &[0.0; 3])).unwrap();
+//! assert_eq!(out.loop_qdd.len(), 1);
+//! ```
+
+use crate::{DynamicsError, Input, Output};
+use fgdyn_elim::{self as elim, BlockKind, ElimError, FactorId, FactorKind, Graph, Plan, VarId};
+use fgdyn_model::{JointKind, LoopJoint, RawJointKind, Robot};
+use fgdyn_spatial::{ad_mul, ad_transpose_mul, screw_axis, Mat3, Mat6, Pose, Twist, Vec3, Vec6};
+
+/// How a loop's closure rows are chosen.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub enum PlaneMode {
+    /// Planar if the loop's joints say so (see the module docs), else spatial.
+    #[default]
+    Auto,
+    /// Planar with this plane normal, in world axes (overrides detection).
+    Normal(Vec3),
+    /// All 6 closure rows (a planar loop is then rank deficient).
+    Spatial,
+}
+
+/// One loop-closing joint.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoopSpec {
+    /// Name (for messages).
+    pub name: String,
+    /// Parent-side body, `None` for the world.
+    pub parent: Option<usize>,
+    /// `a_T_P`: the parent-side joint frame in the parent body frame (or the world).
+    pub parent_T_joint: Pose,
+    /// Child-side body, `None` for the world.
+    pub child: Option<usize>,
+    /// `b_T_C`: the joint frame in the child body frame (or the world) at `θ = 0`.
+    pub child_T_joint: Pose,
+    /// Screw axis `A` in the joint frame; zero for a fixed (welded) loop joint.
+    pub screw_axis: Vec6,
+    /// Whether its torque is unknown (actuated) rather than 0.
+    pub actuated: bool,
+    /// Which closure rows to use.
+    pub plane: PlaneMode,
+}
+
+impl LoopSpec {
+    /// From a loop joint of an SDFormat model (passive, plane detected). Limits with effort 0
+    /// or none mean passive; use [`LoopSpec::actuated`] to change it.
+    pub fn from_loop_joint(j: &LoopJoint) -> LoopSpec {
+        LoopSpec {
+            name: j.name.clone(),
+            parent: j.parent,
+            parent_T_joint: j.parent_body_T_joint,
+            child: j.child,
+            child_T_joint: j.child_body_T_joint,
+            screw_axis: match j.kind {
+                RawJointKind::Fixed => Vec6::zeros(),
+                RawJointKind::Movable(_) => j.screw_axis,
+            },
+            actuated: false,
+            plane: PlaneMode::Auto,
+        }
+    }
+
+    /// A point closure: `point1` on the link `body1` coincides with `point2` on `body2` (points
+    /// in the link frames), with a joint of `kind` about/along `axis` (in `body1`'s link frame).
+    /// The joint frame has `body1`'s orientation on the parent side; the child side's
+    /// orientation is chosen so that `θ = 0` at `q_assembled` (where the points must coincide;
+    /// checked to 1e-6). Fixed links (the world) are allowed on either side.
+    pub fn point_closure(
+        robot: &Robot,
+        name: &str,
+        (body1, point1): (&str, Vec3),
+        (body2, point2): (&str, Vec3),
+        kind: Option<JointKind>,
+        axis: Vec3,
+        q_assembled: &[f64],
+    ) -> Result<LoopSpec, LoopError> {
+        let bad = |why: String| LoopError::Spec {
+            name: name.to_string(),
+            why,
+        };
+        let l1 = robot.link(body1).map_err(|e| bad(e.to_string()))?;
+        let l2 = robot.link(body2).map_err(|e| bad(e.to_string()))?;
+        let world_T_body = robot
+            .forward_kinematics(q_assembled)
+            .map_err(|e| bad(e.to_string()))?;
+        let pose_of = |b: Option<usize>| b.map_or(Pose::identity(), |b| world_T_body[b]);
+        let a_T_P = l1.body_T_link.compose(&Pose::from_translation(point1));
+        let b_p2 = l2.body_T_link.transform_point(&point2);
+        let w_T_P = pose_of(l1.body).compose(&a_T_P);
+        let w_T_b = pose_of(l2.body);
+        let gap = (w_T_b.transform_point(&b_p2) - w_T_P.trans).norm();
+        if gap > 1e-6 {
+            return Err(bad(format!(
+                "the points are {gap:.3e} apart at the assembled configuration"
+            )));
+        }
+        // b_T_C with C's axes = P's axes at assembly.
+        let rot = w_T_b.rot.transpose() * w_T_P.rot;
+        let screw = match kind {
+            None => Vec6::zeros(),
+            Some(k) => {
+                if axis.norm() < 1e-12 {
+                    return Err(bad("zero axis".into()));
+                }
+                // axis in P (= body1's link axes rotated into the body): P's axes are the link's.
+                screw_axis(k.is_revolute(), &(axis / axis.norm()))
+            }
+        };
+        Ok(LoopSpec {
+            name: name.to_string(),
+            parent: l1.body,
+            parent_T_joint: a_T_P,
+            child: l2.body,
+            child_T_joint: Pose::new(rot, b_p2),
+            screw_axis: screw,
+            actuated: false,
+            plane: PlaneMode::Auto,
+        })
+    }
+
+    /// The same joint, actuated (its torque a variable).
+    pub fn actuated(mut self, actuated: bool) -> LoopSpec {
+        self.actuated = actuated;
+        self
+    }
+
+    /// The same joint with another [`PlaneMode`].
+    pub fn with_plane(mut self, plane: PlaneMode) -> LoopSpec {
+        self.plane = plane;
+        self
+    }
+
+    fn movable(&self) -> bool {
+        self.screw_axis.norm_squared() > 0.0
+    }
+}
+
+/// What is given at one tree joint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum TreeJoint {
+    /// `q̈` given, `τ` unknown (actuated joint of inverse dynamics).
+    Actuated,
+    /// `q̈` and `τ` given (a passive joint of inverse dynamics: `τ` usually 0).
+    Passive,
+    /// `τ` given, `q̈` unknown (forward dynamics).
+    Free,
+}
+
+impl TreeJoint {
+    fn qdd_known(self) -> bool {
+        !matches!(self, TreeJoint::Free)
+    }
+    fn tau_known(self) -> bool {
+        !matches!(self, TreeJoint::Actuated)
+    }
+}
+
+/// Which quantities are given (see the module docs).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoopProblem {
+    /// Per tree joint.
+    pub joints: Vec<TreeJoint>,
+}
+
+impl LoopProblem {
+    /// Forward dynamics: `τ` given on every tree joint, `q̈` unknown.
+    pub fn forward(robot: &Robot) -> LoopProblem {
+        LoopProblem {
+            joints: vec![TreeJoint::Free; robot.dof()],
+        }
+    }
+    /// Inverse dynamics: `q̈` given on every tree joint; `actuated[j]` says whether `τ_j` is
+    /// unknown, otherwise it is given (read from [`Input::tau`], normally 0).
+    pub fn inverse(actuated: &[bool]) -> LoopProblem {
+        LoopProblem {
+            joints: actuated
+                .iter()
+                .map(|&a| {
+                    if a {
+                        TreeJoint::Actuated
+                    } else {
+                        TreeJoint::Passive
+                    }
+                })
+                .collect(),
+        }
+    }
+    /// Inverse dynamics with the joints named in `actuated` actuated, the others passive.
+    pub fn inverse_named(robot: &Robot, actuated: &[&str]) -> Result<LoopProblem, LoopError> {
+        let mut a = vec![false; robot.dof()];
+        for name in actuated {
+            a[robot.joint_index(name).map_err(DynamicsError::from)?] = true;
+        }
+        Ok(Self::inverse(&a))
+    }
+    /// Inverse dynamics with the joints whose effort limit is positive (or absent) actuated and
+    /// those with effort limit 0 passive.
+    pub fn inverse_from_limits(robot: &Robot) -> LoopProblem {
+        let a: Vec<bool> = robot
+            .joints
+            .iter()
+            .map(|j| j.limits.is_none_or(|l| l.effort > 0.0))
+            .collect();
+        Self::inverse(&a)
+    }
+}
+
+/// Errors of the closed-loop graphs.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LoopError {
+    /// An error of the tree dynamics (lengths, inputs, elimination).
+    #[error(transparent)]
+    Dynamics(#[from] DynamicsError),
+    /// A loop joint that cannot be built.
+    #[error("loop joint \"{name}\": {why}")]
+    Spec {
+        /// Its name.
+        name: String,
+        /// What is wrong.
+        why: String,
+    },
+    /// Fewer unknown torques than the given accelerations need.
+    #[error(
+        "under-actuated: {unknown} unknown torque(s) but the {given} given joint \
+         accelerations fix {needed} independent motion(s) (mobility {mobility}); actuate more \
+         joints or leave some accelerations unknown"
+    )]
+    UnderActuated {
+        /// Unknown torques.
+        unknown: usize,
+        /// Given tree accelerations.
+        given: usize,
+        /// min(given, mobility).
+        needed: usize,
+        /// Grübler mobility of the closed mechanism.
+        mobility: i64,
+    },
+}
+
+/// Per-loop structure.
+#[derive(Clone, Debug)]
+struct LoopVars {
+    spec: LoopSpec,
+    /// Closure row selection S (rows × 6) in C, and its complement (planar wrench factor).
+    sel: Vec<Vec6>,
+    perp: Vec<Vec6>,
+    /// Plane normal in world axes, if planar.
+    normal: Option<Vec3>,
+    wrench: VarId,
+    qdd: Option<VarId>,
+    tau: Option<VarId>,
+    closure: FactorId,
+    torque: Option<FactorId>,
+    planar: Option<FactorId>,
+}
+
+/// The closed-loop dynamics graph for one robot, its loop joints and one [`LoopProblem`].
+///
+/// Variables (1-based like [`crate::DynamicsGraph`]): `Vdot[i]`, `F[i]`, `qdd[i]` (unknown
+/// `q̈`), `tau[i]` (unknown `τ`) per tree joint; `Floop[k]`, `qdd_loop[k]`, `tau_loop[k]` per
+/// loop joint.
+#[derive(Clone, Debug)]
+pub struct LoopDynamicsGraph {
+    robot: Robot,
+    problem: LoopProblem,
+    graph: Graph,
+    twist_accel: Vec<VarId>,
+    wrench: Vec<VarId>,
+    qdd: Vec<Option<VarId>>,
+    tau: Vec<Option<VarId>>,
+    accel_factor: Vec<FactorId>,
+    wrench_factor: Vec<FactorId>,
+    torque_factor: Vec<FactorId>,
+    /// Soft `τ = 0` factors of redundant actuation.
+    soft_tau: Vec<FactorId>,
+    /// Per body: the loops whose Floop enters its wrench balance, with the block index and sign
+    /// (+1 parent side, −1 child side).
+    body_loops: Vec<Vec<(usize, usize, f64)>>,
+    loops: Vec<LoopVars>,
+    mobility: i64,
+}
+
+/// Joint axes (world, at q = 0) of the loop through loop joint `spec`: the tree joints on the
+/// two paths to the common ancestor, plus the loop joint itself. (revolute?, axis)
+fn loop_axes(robot: &Robot, spec: &LoopSpec, world_T_body: &[Pose]) -> Vec<(bool, Vec3)> {
+    let path = |mut b: Option<usize>| {
+        let mut v = Vec::new();
+        while let Some(i) = b {
+            v.push(i);
+            b = robot.joints[i].parent;
+        }
+        v
+    };
+    let (pa, pb) = (path(spec.parent), path(spec.child));
+    let mut out = Vec::new();
+    for &i in pa
+        .iter()
+        .filter(|i| !pb.contains(i))
+        .chain(pb.iter().filter(|i| !pa.contains(i)))
+    {
+        let j = &robot.joints[i];
+        out.push((j.kind.is_revolute(), world_T_body[i].rot * j.axis));
+    }
+    if spec.movable() {
+        let w_R_a = spec
+            .parent
+            .map_or(Mat3::identity(), |a| world_T_body[a].rot);
+        let s = spec.screw_axis;
+        let (w, v) = (Vec3::new(s[0], s[1], s[2]), Vec3::new(s[3], s[4], s[5]));
+        let rot = w_R_a * spec.parent_T_joint.rot;
+        if w.norm() > 1e-12 {
+            out.push((true, rot * w));
+        } else {
+            out.push((false, rot * v));
+        }
+    }
+    out
+}
+
+/// The plane normal (world) of a planar loop, if all revolute axes are parallel and all
+/// prismatic axes perpendicular to them.
+fn detect_plane(axes: &[(bool, Vec3)]) -> Option<Vec3> {
+    let n = axes.iter().find(|(r, _)| *r)?.1.normalize();
+    let ok = axes.iter().all(|(r, a)| {
+        let a = a.normalize();
+        if *r {
+            a.cross(&n).norm() < 1e-9
+        } else {
+            a.dot(&n).abs() < 1e-9
+        }
+    });
+    ok.then_some(n)
+}
+
+fn unit_perp(n: &Vec3) -> (Vec3, Vec3) {
+    let t = if n.x.abs() < 0.9 {
+        Vec3::x()
+    } else {
+        Vec3::y()
+    };
+    let e1 = n.cross(&t).normalize();
+    let e2 = n.cross(&e1);
+    (e1, e2)
+}
+
+fn row(ang: Vec3, lin: Vec3) -> Vec6 {
+    Vec6::new(ang.x, ang.y, ang.z, lin.x, lin.y, lin.z)
+}
+
+impl LoopDynamicsGraph {
+    /// The graph for `robot` with its own [`Robot::loop_joints`] (passive, planes detected).
+    pub fn from_robot(robot: &Robot, problem: LoopProblem) -> Result<Self, LoopError> {
+        let loops: Vec<LoopSpec> = robot
+            .loop_joints
+            .iter()
+            .map(LoopSpec::from_loop_joint)
+            .collect();
+        Self::new(robot, &loops, problem)
+    }
+
+    /// The graph for `robot` (its spanning tree) closed by `loops`.
+    pub fn new(robot: &Robot, loops: &[LoopSpec], problem: LoopProblem) -> Result<Self, LoopError> {
+        let n = robot.dof();
+        if problem.joints.len() != n {
+            return Err(DynamicsError::Length {
+                what: "problem joints",
+                got: problem.joints.len(),
+                expected: n,
+            }
+            .into());
+        }
+        for l in loops {
+            for b in [l.parent, l.child].into_iter().flatten() {
+                if b >= n {
+                    return Err(LoopError::Spec {
+                        name: l.name.clone(),
+                        why: format!("body index {b} out of range"),
+                    });
+                }
+            }
+            if l.parent == l.child {
+                return Err(LoopError::Spec {
+                    name: l.name.clone(),
+                    why: "both sides on the same body".into(),
+                });
+            }
+        }
+        let zeros = vec![0.0; n];
+        let world_T_body0 = robot
+            .forward_kinematics(&zeros)
+            .map_err(DynamicsError::from)?;
+        // Closure rows.
+        let mut rows_info = Vec::new();
+        for l in loops {
+            let normal = match l.plane {
+                PlaneMode::Spatial => None,
+                PlaneMode::Normal(nw) => {
+                    if nw.norm() < 1e-12 {
+                        return Err(LoopError::Spec {
+                            name: l.name.clone(),
+                            why: "zero plane normal".into(),
+                        });
+                    }
+                    Some(nw.normalize())
+                }
+                PlaneMode::Auto => detect_plane(&loop_axes(robot, l, &world_T_body0)),
+            };
+            let (sel, perp) = match normal {
+                None => {
+                    let sel: Vec<Vec6> = (0..6).map(|k| Vec6::ith(k, 1.0)).collect();
+                    (sel, Vec::new())
+                }
+                Some(nw) => {
+                    // Normal in C (constant for a planar mechanism; taken at q = 0).
+                    let w_R_b = l.child.map_or(Mat3::identity(), |b| world_T_body0[b].rot);
+                    let nc = (w_R_b * l.child_T_joint.rot).transpose() * nw;
+                    let (e1, e2) = unit_perp(&nc);
+                    let z = Vec3::zeros();
+                    (
+                        vec![row(nc, z), row(z, e1), row(z, e2)],
+                        vec![row(e1, z), row(e2, z), row(z, nc)],
+                    )
+                }
+            };
+            rows_info.push((normal, sel, perp));
+        }
+        let loop_dof: usize = loops.iter().filter(|l| l.movable()).count();
+        let closure_rows: usize = rows_info.iter().map(|r| r.1.len()).sum();
+        let mobility = (n + loop_dof) as i64 - closure_rows as i64;
+        let given = problem.joints.iter().filter(|j| j.qdd_known()).count();
+        let unknown_tau = problem.joints.iter().filter(|j| !j.tau_known()).count()
+            + loops.iter().filter(|l| l.actuated && l.movable()).count();
+        let needed = (given as i64).min(mobility.max(0)) as usize;
+        if unknown_tau < needed {
+            return Err(LoopError::UnderActuated {
+                unknown: unknown_tau,
+                given,
+                needed,
+                mobility,
+            });
+        }
+        let redundant = unknown_tau > needed;
+
+        // Variables.
+        let mut graph = Graph::new();
+        let mut twist_accel = Vec::with_capacity(n);
+        let mut wrench = Vec::with_capacity(n);
+        let mut qdd = Vec::with_capacity(n);
+        let mut tau = Vec::with_capacity(n);
+        for (i, j) in problem.joints.iter().enumerate() {
+            twist_accel.push(graph.add_variable(format!("Vdot[{}]", i + 1), 6));
+            wrench.push(graph.add_variable(format!("F[{}]", i + 1), 6));
+            qdd.push((!j.qdd_known()).then(|| graph.add_variable(format!("qdd[{}]", i + 1), 1)));
+            tau.push((!j.tau_known()).then(|| graph.add_variable(format!("tau[{}]", i + 1), 1)));
+        }
+        let mut loop_vars_pre = Vec::new();
+        for (k, l) in loops.iter().enumerate() {
+            let w = graph.add_variable(format!("Floop[{}]", k + 1), 6);
+            let q = l
+                .movable()
+                .then(|| graph.add_variable(format!("qdd_loop[{}]", k + 1), 1));
+            let t = (l.movable() && l.actuated)
+                .then(|| graph.add_variable(format!("tau_loop[{}]", k + 1), 1));
+            loop_vars_pre.push((w, q, t));
+        }
+        let err = |e: ElimError| {
+            LoopError::from(DynamicsError::Elim {
+                context: format!("building the loop graph of robot \"{}\"", robot.name),
+                source: e,
+            })
+        };
+        // Tree factors.
+        let mut body_loops: Vec<Vec<(usize, usize, f64)>> = vec![Vec::new(); n];
+        let mut accel_factor = Vec::with_capacity(n);
+        let mut wrench_factor = Vec::with_capacity(n);
+        let mut torque_factor = Vec::with_capacity(n);
+        let mut soft_tau = Vec::new();
+        for i in 0..n {
+            let mut blocks = vec![(twist_accel[i], BlockKind::Identity)];
+            if let Some(p) = robot.joints[i].parent {
+                blocks.push((twist_accel[p], BlockKind::Dense));
+            }
+            if let Some(v) = qdd[i] {
+                blocks.push((v, BlockKind::Dense));
+            }
+            accel_factor.push(
+                graph
+                    .add_factor(FactorKind::Hard, 6, &blocks)
+                    .map_err(err)?,
+            );
+            let mut blocks = vec![(wrench[i], BlockKind::NegIdentity)];
+            for &c in &robot.bodies[i].children {
+                blocks.push((wrench[c], BlockKind::Dense));
+            }
+            for (k, l) in loops.iter().enumerate() {
+                for (side, sign) in [(l.parent, 1.0), (l.child, -1.0)] {
+                    if side == Some(i) {
+                        body_loops[i].push((k, blocks.len(), sign));
+                        blocks.push((loop_vars_pre[k].0, BlockKind::Dense));
+                    }
+                }
+            }
+            blocks.push((twist_accel[i], BlockKind::Dense));
+            wrench_factor.push(
+                graph
+                    .add_factor(FactorKind::Hard, 6, &blocks)
+                    .map_err(err)?,
+            );
+            let mut blocks = vec![(wrench[i], BlockKind::Dense)];
+            if let Some(t) = tau[i] {
+                blocks.push((t, BlockKind::NegIdentity));
+            }
+            torque_factor.push(
+                graph
+                    .add_factor(FactorKind::Hard, 1, &blocks)
+                    .map_err(err)?,
+            );
+            if redundant {
+                if let Some(t) = tau[i] {
+                    soft_tau.push(
+                        graph
+                            .add_factor(FactorKind::Soft, 1, &[(t, BlockKind::Identity)])
+                            .map_err(err)?,
+                    );
+                }
+            }
+        }
+        // Loop factors.
+        let mut loop_vars = Vec::new();
+        for (k, (l, (normal, sel, perp))) in loops.iter().zip(rows_info).enumerate() {
+            let (w, q, t) = loop_vars_pre[k];
+            let mut blocks = Vec::new();
+            if let Some(b) = l.child {
+                blocks.push((twist_accel[b], BlockKind::Dense));
+            }
+            if let Some(a) = l.parent {
+                blocks.push((twist_accel[a], BlockKind::Dense));
+            }
+            if let Some(q) = q {
+                blocks.push((q, BlockKind::Dense));
+            }
+            if blocks.is_empty() {
+                return Err(LoopError::Spec {
+                    name: l.name.clone(),
+                    why: "a fixed joint between two world-fixed links".into(),
+                });
+            }
+            let closure = graph
+                .add_factor(FactorKind::Hard, sel.len(), &blocks)
+                .map_err(err)?;
+            let torque = if l.movable() {
+                let mut blocks = vec![(w, BlockKind::Dense)];
+                if let Some(t) = t {
+                    blocks.push((t, BlockKind::NegIdentity));
+                }
+                Some(
+                    graph
+                        .add_factor(FactorKind::Hard, 1, &blocks)
+                        .map_err(err)?,
+                )
+            } else {
+                None
+            };
+            if redundant {
+                if let Some(t) = t {
+                    soft_tau.push(
+                        graph
+                            .add_factor(FactorKind::Soft, 1, &[(t, BlockKind::Identity)])
+                            .map_err(err)?,
+                    );
+                }
+            }
+            let planar = if perp.is_empty() {
+                None
+            } else {
+                Some(
+                    graph
+                        .add_factor(FactorKind::Hard, perp.len(), &[(w, BlockKind::Dense)])
+                        .map_err(err)?,
+                )
+            };
+            loop_vars.push(LoopVars {
+                spec: l.clone(),
+                sel,
+                perp,
+                normal,
+                wrench: w,
+                qdd: q,
+                tau: t,
+                closure,
+                torque,
+                planar,
+            });
+        }
+        Ok(LoopDynamicsGraph {
+            robot: robot.clone(),
+            problem,
+            graph,
+            twist_accel,
+            wrench,
+            qdd,
+            tau,
+            accel_factor,
+            wrench_factor,
+            torque_factor,
+            soft_tau,
+            body_loops,
+            loops: loop_vars,
+            mobility,
+        })
+    }
+
+    /// The robot (spanning tree).
+    pub fn robot(&self) -> &Robot {
+        &self.robot
+    }
+    /// The problem.
+    pub fn problem(&self) -> &LoopProblem {
+        &self.problem
+    }
+    /// The generic factor graph.
+    pub fn graph(&self) -> &Graph {
+        &self.graph
+    }
+    /// Grübler mobility `n_tree + Σ dof_k − Σ closure rows`.
+    pub fn mobility(&self) -> i64 {
+        self.mobility
+    }
+    /// Whether the torques are the minimum-norm ones (redundant actuation, soft factors).
+    pub fn is_min_norm(&self) -> bool {
+        !self.soft_tau.is_empty()
+    }
+    /// The plane normal (world axes) of loop `k` if it is treated as planar.
+    pub fn loop_plane(&self, k: usize) -> Option<Vec3> {
+        self.loops[k].normal
+    }
+    /// Number of closure rows of loop `k` (3 planar, 6 spatial).
+    pub fn closure_rows(&self, k: usize) -> usize {
+        self.loops[k].sel.len()
+    }
+    /// The loop specs.
+    pub fn loop_specs(&self) -> impl Iterator<Item = &LoopSpec> {
+        self.loops.iter().map(|l| &l.spec)
+    }
+    /// `Floop[k]`, `qdd_loop[k]` and `tau_loop[k]` of loop `k`.
+    pub fn loop_vars(&self, k: usize) -> (VarId, Option<VarId>, Option<VarId>) {
+        let l = &self.loops[k];
+        (l.wrench, l.qdd, l.tau)
+    }
+    /// `V̇_i`, `F_i` of every tree body.
+    pub fn tree_vars(&self) -> (&[VarId], &[VarId]) {
+        (&self.twist_accel, &self.wrench)
+    }
+
+    /// Symbolic elimination under a generic ordering method (natural, colamd, amd, nd, md or a
+    /// custom list of this graph's variables).
+    pub fn plan(&self, method: &elim::OrderingMethod) -> Result<LoopDynamicsPlan, LoopError> {
+        let order = elim::ordering(&self.graph, method).map_err(|e| DynamicsError::Elim {
+            context: format!("ordering {}", method.name()),
+            source: e,
+        })?;
+        self.plan_with(&order, method.name())
+    }
+
+    /// Symbolic elimination under an explicit variable order.
+    pub fn plan_with(
+        &self,
+        order: &elim::Ordering,
+        name: &str,
+    ) -> Result<LoopDynamicsPlan, LoopError> {
+        let plan = Plan::new(&self.graph, order).map_err(|e| DynamicsError::Elim {
+            context: format!(
+                "planning the loop graph of \"{}\" with ordering {name}",
+                self.robot.name
+            ),
+            source: e,
+        })?;
+        Ok(LoopDynamicsPlan {
+            graph: self.clone(),
+            plan,
+            ordering_name: name.to_string(),
+        })
+    }
+}
+
+/// One symbolic elimination of a [`LoopDynamicsGraph`].
+#[derive(Clone, Debug)]
+pub struct LoopDynamicsPlan {
+    graph: LoopDynamicsGraph,
+    plan: Plan,
+    ordering_name: String,
+}
+
+/// Every quantity of a closed-loop solve.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LoopOutput {
+    /// The tree's joints, twists, twist accelerations and wrenches (as [`Output`]).
+    pub tree: Output,
+    /// Loop joint coordinates `θ_k` (from the tree state; 0 for fixed loop joints).
+    pub loop_q: Vec<f64>,
+    /// `θ̇_k`.
+    pub loop_qd: Vec<f64>,
+    /// `θ̈_k`.
+    pub loop_qdd: Vec<f64>,
+    /// Loop joint torques (0 when passive).
+    pub loop_tau: Vec<f64>,
+    /// `Floop[k]`: the wrench from the parent side onto the child side, about the loop joint
+    /// frame `C`'s origin in `C`'s axes.
+    pub loop_wrench: Vec<Twist>,
+    /// `world_T_C` of every loop joint frame.
+    pub world_T_loop: Vec<Pose>,
+}
+
+impl LoopOutput {
+    /// `Floop[k]` about `C`'s origin in **world** axes: [moment; force] on the child side
+    /// (the parent side receives the opposite).
+    pub fn loop_wrench_world(&self, k: usize) -> Twist {
+        let r = self.world_T_loop[k].rot;
+        let f = &self.loop_wrench[k];
+        let m = r * Vec3::new(f[0], f[1], f[2]);
+        let fl = r * Vec3::new(f[3], f[4], f[5]);
+        row(m, fl)
+    }
+}
+
+fn put_rows(dst: &mut [f64], sel: &[Vec6], m: &Mat6, s: f64) {
+    // dst: column-major r×6 block of s·S·M.
+    let r = sel.len();
+    for (i, srow) in sel.iter().enumerate() {
+        let v = m.transpose() * srow; // (S M)ᵢ = Mᵀ sᵢ
+        for c in 0..6 {
+            dst[i + r * c] = s * v[c];
+        }
+    }
+}
+
+fn put6(dst: &mut [f64], m: &Mat6, s: f64) {
+    for (d, x) in dst[..36].iter_mut().zip(m.as_slice()) {
+        *d = s * x;
+    }
+}
+
+impl LoopDynamicsPlan {
+    /// The graph.
+    pub fn loop_graph(&self) -> &LoopDynamicsGraph {
+        &self.graph
+    }
+    /// The elimination plan.
+    pub fn plan(&self) -> &Plan {
+        &self.plan
+    }
+    /// The ordering's name.
+    pub fn ordering_name(&self) -> &str {
+        &self.ordering_name
+    }
+
+    /// Solves one state. `input.qdd` is read where `q̈` is given, `input.tau` where `τ` is
+    /// given (passive and forward joints).
+    pub fn solve(&self, input: &Input) -> Result<LoopOutput, LoopError> {
+        let g = &self.graph;
+        let robot = &g.robot;
+        let gg = &g.graph;
+        let n = robot.dof();
+        robot
+            .check_vector("q", input.q)
+            .map_err(DynamicsError::from)?;
+        robot
+            .check_vector("qd", input.qd)
+            .map_err(DynamicsError::from)?;
+        for (what, v) in [("qdd", input.qdd), ("tau", input.tau)] {
+            if v.len() != n {
+                return Err(DynamicsError::Length {
+                    what,
+                    got: v.len(),
+                    expected: n,
+                }
+                .into());
+            }
+        }
+        let mut values = gg.new_values();
+        let mut out = LoopOutput {
+            tree: Output::new(n),
+            ..Default::default()
+        };
+        let mut world_T_body = vec![Pose::identity(); n];
+        // Tree: kinematics (4) and the values of (5)–(7), as in `DynamicsGraph`.
+        for i in 0..n {
+            let joint = &robot.joints[i];
+            let mode = g.problem.joints[i];
+            let parent_T_body = robot.joint_transform(i, input.q[i]);
+            let body_T_parent = parent_T_body.inverse();
+            let joint_twist = joint.screw_axis * input.qd[i];
+            let twist = match joint.parent {
+                None => joint_twist,
+                Some(p) => body_T_parent.act_twist(&out.tree.twist[p]) + joint_twist,
+            };
+            world_T_body[i] = match joint.parent {
+                None => parent_T_body,
+                Some(p) => world_T_body[p].compose(&parent_T_body),
+            };
+            out.tree.twist[i] = twist;
+            let f = g.accel_factor[i];
+            let mut rhs = ad_mul(&twist, &joint_twist);
+            let mut k = 1;
+            match joint.parent {
+                Some(_) => {
+                    put6(
+                        &mut values[gg.block_range(f, 1)],
+                        &body_T_parent.adjoint(),
+                        -1.0,
+                    );
+                    k += 1;
+                }
+                None => rhs += body_T_parent.act_twist(&input.base_accel),
+            }
+            if mode.qdd_known() {
+                rhs += joint.screw_axis * input.qdd[i];
+            } else {
+                for (d, a) in values[gg.block_range(f, k)]
+                    .iter_mut()
+                    .zip(joint.screw_axis.iter())
+                {
+                    *d = -a;
+                }
+            }
+            values[gg.rhs_range(f)].copy_from_slice(rhs.as_slice());
+            // Ad(T_{i,p})ᵀ on F_i in the parent's wrench factor.
+            if let Some(p) = joint.parent {
+                let pos = robot.bodies[p]
+                    .children
+                    .iter()
+                    .position(|&c| c == i)
+                    .unwrap();
+                let ad = body_T_parent.adjoint();
+                put6(
+                    &mut values[gg.block_range(g.wrench_factor[p], 1 + pos)],
+                    &ad.transpose(),
+                    1.0,
+                );
+            }
+            let inertia = &robot.bodies[i].inertia;
+            let f = g.wrench_factor[i];
+            let last = gg.factor_blocks(f).count() - 1;
+            put6(&mut values[gg.block_range(f, last)], &inertia.matrix(), 1.0);
+            let gb = world_T_body[i].rot.transpose() * input.gravity;
+            let gravity_twist = row(Vec3::zeros(), gb);
+            let mut rhs = ad_transpose_mul(&twist, &inertia.mul_twist(&twist))
+                + inertia.mul_twist(&gravity_twist);
+            if let Some(e) = input.ext {
+                rhs += e[i];
+            }
+            values[gg.rhs_range(f)].copy_from_slice(rhs.as_slice());
+            let f = g.torque_factor[i];
+            values[gg.block_range(f, 0)].copy_from_slice(joint.screw_axis.as_slice());
+            values[gg.rhs_range(f).start] = if mode.tau_known() { input.tau[i] } else { 0.0 };
+        }
+        // Loops.
+        let pose_of = |b: Option<usize>| b.map_or(Pose::identity(), |b| world_T_body[b]);
+        let twist_of = |b: Option<usize>| b.map_or(Twist::zeros(), |b| out.tree.twist[b]);
+        for (k, l) in g.loops.iter().enumerate() {
+            let s = &l.spec;
+            let a_T_P = s.parent_T_joint;
+            let b_T_C = s.child_T_joint;
+            let w_T_P = pose_of(s.parent).compose(&a_T_P);
+            let w_T_C = pose_of(s.child).compose(&b_T_C);
+            let C_T_P = w_T_C.inv_compose(&w_T_P);
+            let C_T_a = C_T_P.compose(&a_T_P.inverse());
+            let C_T_b = b_T_C.inverse();
+            let C_T_w = w_T_C.inverse();
+            let v_c = C_T_b.act_twist(&twist_of(s.child));
+            let v_pc = C_T_a.act_twist(&twist_of(s.parent));
+            let aa = s.screw_axis;
+            let (theta, theta_d) = if s.movable() {
+                let rel = v_c - v_pc;
+                let qd = aa.dot(&rel) / aa.norm_squared();
+                let P_T_C = C_T_P.inverse();
+                let w = Vec3::new(aa[0], aa[1], aa[2]);
+                let theta = if w.norm() > 1e-12 {
+                    let r = &P_T_C.rot;
+                    let vee = Vec3::new(
+                        r[(2, 1)] - r[(1, 2)],
+                        r[(0, 2)] - r[(2, 0)],
+                        r[(1, 0)] - r[(0, 1)],
+                    ) * 0.5;
+                    (vee.dot(&w) / w.norm()).atan2((r.trace() - 1.0) * 0.5)
+                } else {
+                    P_T_C.trans.dot(&Vec3::new(aa[3], aa[4], aa[5])) / aa.norm_squared()
+                };
+                (theta, qd)
+            } else {
+                (0.0, 0.0)
+            };
+            out.loop_q.push(theta);
+            out.loop_qd.push(theta_d);
+            out.world_T_loop.push(w_T_C);
+            // Closure: S[Ad(C_T_b) V̇_b − Ad(C_T_a) V̇_a − A θ̈] = S ad(V_C) A θ̇.
+            let f = l.closure;
+            let mut rhs6 = ad_mul(&v_c, &(aa * theta_d));
+            let base_c = C_T_w.act_twist(&input.base_accel);
+            let mut blk = 0;
+            match s.child {
+                Some(_) => {
+                    put_rows(
+                        &mut values[gg.block_range(f, blk)],
+                        &l.sel,
+                        &C_T_b.adjoint(),
+                        1.0,
+                    );
+                    blk += 1;
+                }
+                None => rhs6 -= base_c,
+            }
+            match s.parent {
+                Some(_) => {
+                    put_rows(
+                        &mut values[gg.block_range(f, blk)],
+                        &l.sel,
+                        &C_T_a.adjoint(),
+                        -1.0,
+                    );
+                    blk += 1;
+                }
+                None => rhs6 += base_c,
+            }
+            if l.qdd.is_some() {
+                let r = gg.block_range(f, blk);
+                for (i, srow) in l.sel.iter().enumerate() {
+                    values[r.start + i] = -srow.dot(&aa);
+                }
+            }
+            let r = gg.rhs_range(f);
+            for (i, srow) in l.sel.iter().enumerate() {
+                values[r.start + i] = srow.dot(&rhs6);
+            }
+            // Floop in the wrench balances: +Ad(C_T_a)ᵀ (parent), −Ad(C_T_b)ᵀ (child).
+            for (side, m, want) in [
+                (s.parent, C_T_a.adjoint(), 1.0),
+                (s.child, C_T_b.adjoint(), -1.0),
+            ] {
+                if let Some(b) = side {
+                    let &(_, bi, sign) = g.body_loops[b]
+                        .iter()
+                        .find(|(kk, _, sg)| *kk == k && *sg == want)
+                        .expect("loop block");
+                    put6(
+                        &mut values[gg.block_range(g.wrench_factor[b], bi)],
+                        &m.transpose(),
+                        sign,
+                    );
+                }
+            }
+            if let Some(f) = l.torque {
+                values[gg.block_range(f, 0)].copy_from_slice(aa.as_slice());
+                values[gg.rhs_range(f).start] = 0.0;
+            }
+            if let Some(f) = l.planar {
+                let r = gg.block_range(f, 0);
+                let rows = l.perp.len();
+                for (i, p) in l.perp.iter().enumerate() {
+                    for c in 0..6 {
+                        values[r.start + i + rows * c] = p[c];
+                    }
+                }
+            }
+        }
+        // Soft τ = 0 factors: identity blocks and zero rhs are prefilled.
+        let solution = self.plan.solve(&values).map_err(|e| DynamicsError::Elim {
+            context: format!(
+                "closed-loop dynamics of robot \"{}\" (ordering {})",
+                robot.name, self.ordering_name
+            ),
+            source: e,
+        })?;
+        for i in 0..n {
+            let o = gg.var_offset(g.twist_accel[i]);
+            out.tree.twist_accel[i] = Twist::from_column_slice(&solution[o..o + 6]);
+            let o = gg.var_offset(g.wrench[i]);
+            out.tree.wrench[i] = Twist::from_column_slice(&solution[o..o + 6]);
+            out.tree.qdd[i] = g.qdd[i].map_or(input.qdd[i], |v| solution[gg.var_offset(v)]);
+            out.tree.tau[i] = g.tau[i].map_or(input.tau[i], |v| solution[gg.var_offset(v)]);
+        }
+        for l in &g.loops {
+            let o = gg.var_offset(l.wrench);
+            out.loop_wrench
+                .push(Twist::from_column_slice(&solution[o..o + 6]));
+            out.loop_qdd
+                .push(l.qdd.map_or(0.0, |v| solution[gg.var_offset(v)]));
+            out.loop_tau
+                .push(l.tau.map_or(0.0, |v| solution[gg.var_offset(v)]));
+        }
+        Ok(out)
+    }
+}
