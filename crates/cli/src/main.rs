@@ -7,6 +7,7 @@
 
 #![allow(non_snake_case)]
 
+mod bench;
 mod case;
 mod demo;
 mod info;
@@ -76,6 +77,9 @@ enum Command {
     },
     #[command(flatten)]
     Viz(viz_cmd::VizCommand),
+    /// Timing of the factor-graph solve under each ordering next to the classical algorithms
+    /// (the paper's Tables I/II), optionally against Pinocchio, over threads, or as a scaling plot.
+    Bench(bench::BenchArgs),
     /// Inverse, forward and hybrid dynamics of the bundled PUMA 560, with a consistency check.
     Demo {
         /// Folder with the bundled models [default: the workspace's models/].
@@ -247,6 +251,7 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Viz(cmd) => viz_cmd::run(cmd, &mut stdout),
+        Command::Bench(args) => bench::run(args, &mut stdout),
         Command::Demo { models } => {
             let dir = models.unwrap_or_else(|| {
                 PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../models"))

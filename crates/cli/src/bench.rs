@@ -1,0 +1,1356 @@
+//! `fgdyn bench`: the paper's Tables I/II for any robot — the time of one numeric solve of the
+//! dynamics factor graph under each elimination ordering (plan made once; block filling,
+//! elimination and back-substitution timed), next to the classical algorithms on the same
+//! states, optionally next to Pinocchio's timing harness (`--vs-pinocchio`), batch throughput
+//! over threads (`--threads`), and a scaling plot over generated chains (`--plot`).
+//!
+//! Timing follows Pinocchio's harness (`/work/shared/peers/pinocchio/bench_pin.cpp`) and
+//! `crates/classic/benches/classic.rs`: 1024 seeded random states cycled (q uniform within the
+//! joint limits clipped to ±3.14, q̇ ∈ ±2, q̈ ∈ ±5, τ ∈ ±20; gravity (0, 0, −9.81)), one reused
+//! workspace, a warm-up that also calibrates the batch length, then `--reps` timed batches of the
+//! same number of calls (whole cycles over the states, at least ~2 ms); median, min and max of
+//! the per-call time over the batches.
+
+use crate::problem::{ProblemArgs, ProblemKind};
+use crate::CliError;
+use clap::Args;
+use fgdyn_classic::{self as classic, Data, Gravity};
+use fgdyn_dynamics::{solve_batch, DynamicsGraph, DynamicsPlan, Input, Known, Ordering, Output};
+use fgdyn_model::{JointKind, Limits, RawJoint, RawJointKind, RawLink, RawModel, Robot};
+use fgdyn_spatial::{Inertia, Mat3, Pose, Vec3};
+use serde_json::{json, Value};
+use std::fmt::Write as _;
+use std::hint::black_box;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
+use std::time::{Duration, Instant};
+
+/// Number of random states cycled through.
+const STATES: usize = 1024;
+/// bench_pin clips the sampled joint range to ±3.14 (not π).
+#[allow(clippy::approx_constant)]
+const CLIP: f64 = 3.14;
+/// The shortest timed batch.
+const MIN_BATCH: Duration = Duration::from_millis(2);
+/// The orderings timed by default.
+const DEFAULT_ORDERINGS: &str = "rnea,crba,aba,colamd,nd,md";
+
+/// `fgdyn bench` options.
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// URDF model (may be left out with --plot).
+    #[arg(required_unless_present = "plot")]
+    pub model: Option<PathBuf>,
+    /// Which problem [default: inverse, or hybrid when --known-qdd or --known-tau is given].
+    #[arg(long, value_enum)]
+    pub problem: Option<ProblemKind>,
+    /// Hybrid: the joints with known q̈, comma-separated (the others have known τ).
+    #[arg(long, value_name = "J1,J2,..", conflicts_with = "known_tau")]
+    pub known_qdd: Option<String>,
+    /// Hybrid: the joints with known τ, comma-separated (the others have known q̈).
+    #[arg(long, value_name = "J1,J2,..")]
+    pub known_tau: Option<String>,
+    /// Elimination orderings to time, comma-separated (rnea, crba, aba, natural, colamd, amd,
+    /// nd, md).
+    #[arg(long, value_name = "LIST", default_value = DEFAULT_ORDERINGS)]
+    pub orderings: String,
+    /// Timed batches per method (each at least one cycle over the 1024 states and ~2 ms);
+    /// also passed to the Pinocchio harness.
+    #[arg(long, value_name = "N", default_value_t = 30)]
+    pub reps: usize,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Also run Pinocchio's timing harness (bench_pin, built by
+    /// /work/shared/peers/pinocchio/build.sh) on the same model and add its rows.
+    #[arg(long, value_name = "PATH")]
+    pub vs_pinocchio: Option<PathBuf>,
+    /// Also time batches of the states through the fastest ordering's plan with 1 and N threads
+    /// (rows "graph-batch", throughput in states/s).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Write an SVG of time per link against the number of links for generated chains
+    /// (graph inverse/rnea and forward/aba, classic RNEA and ABA).
+    #[arg(long, value_name = "FILE")]
+    pub plot: Option<PathBuf>,
+    /// The longest chain of --plot.
+    #[arg(long, value_name = "N", default_value_t = 200)]
+    pub plot_links: usize,
+}
+
+/// Median, min and max ns per call.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Timing {
+    pub median: f64,
+    pub min: f64,
+    pub max: f64,
+}
+
+/// One line of the report.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    /// "graph", "classic", "pinocchio" or "graph-batch".
+    pub method: &'static str,
+    /// The ordering (graph) or the algorithm (classic, pinocchio).
+    pub ordering: String,
+    pub flops: Option<u64>,
+    pub median: f64,
+    pub min: Option<f64>,
+    pub max: Option<f64>,
+    /// graph-batch rows: the number of threads.
+    pub threads: Option<usize>,
+    /// Whether the row solves the benchmarked problem (Pinocchio's crba and nle do not).
+    pub solves: bool,
+}
+
+impl Row {
+    fn timed(method: &'static str, ordering: &str, flops: Option<u64>, t: Timing) -> Row {
+        Row {
+            method,
+            ordering: ordering.to_string(),
+            flops,
+            median: t.median,
+            min: Some(t.min),
+            max: Some(t.max),
+            threads: None,
+            solves: true,
+        }
+    }
+
+    fn json(&self) -> Value {
+        let mut v = json!({
+            "method": self.method,
+            "ordering": self.ordering,
+            "flops": self.flops,
+            "median_ns": round1(self.median),
+            "min_ns": self.min.map(round1),
+            "max_ns": self.max.map(round1),
+        });
+        if let Some(t) = self.threads {
+            v["threads"] = json!(t);
+            v["states_per_s"] = json!(1e9 / self.median);
+        }
+        v
+    }
+}
+
+/// `x` to 0.1 (ns are not more precise than that).
+fn round1(x: f64) -> f64 {
+    (x * 10.0).round() / 10.0
+}
+
+/// Times `f(k)` for call indices `k = 0, 1, ..`: warm-up and calibration to batches of a whole
+/// number of `cycle`-call cycles lasting at least `min_batch`, then `reps` timed batches; ns per
+/// call.
+pub fn time_calls<F: FnMut(usize) -> f64>(
+    reps: usize,
+    cycle: usize,
+    min_batch: Duration,
+    mut f: F,
+) -> Timing {
+    fn batch<F: FnMut(usize) -> f64>(f: &mut F, calls: usize) -> f64 {
+        let t0 = Instant::now();
+        let mut sink = 0.0;
+        for k in 0..calls {
+            sink += f(black_box(k));
+        }
+        black_box(sink);
+        t0.elapsed().as_nanos() as f64
+    }
+    let cycle = cycle.max(1);
+    let target = min_batch.as_nanos() as f64;
+    let mut calls = cycle;
+    let mut ns = batch(&mut f, calls); // warm-up
+    while ns < target && calls < 1 << 30 {
+        let scaled = (calls as f64 * 1.2 * target / ns.max(1.0)).ceil() as usize;
+        calls = scaled.div_ceil(cycle).max(1) * cycle;
+        ns = batch(&mut f, calls);
+    }
+    let mut per: Vec<f64> = (0..reps.max(1))
+        .map(|_| batch(&mut f, calls) / calls as f64)
+        .collect();
+    per.sort_by(f64::total_cmp);
+    Timing {
+        median: per[per.len() / 2],
+        min: per[0],
+        max: per[per.len() - 1],
+    }
+}
+
+/// Seeded 64-bit LCG (Knuth's MMIX constants), as in the classic benchmark; `uniform` gives
+/// [-1, 1).
+struct Lcg(u64);
+impl Lcg {
+    fn uniform(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+}
+
+/// Random states, flattened: state `k` of a vector is `[k * n..(k + 1) * n]`.
+pub struct States {
+    pub n: usize,
+    pub count: usize,
+    pub q: Vec<f64>,
+    pub qd: Vec<f64>,
+    pub qdd: Vec<f64>,
+    pub tau: Vec<f64>,
+}
+
+impl States {
+    /// `count` states drawn like the classic benchmark (and Pinocchio's harness).
+    pub fn new(robot: &Robot, count: usize) -> States {
+        let n = robot.dof();
+        let mut rng = Lcg(42);
+        let mut s = States {
+            n,
+            count,
+            q: Vec::with_capacity(n * count),
+            qd: Vec::with_capacity(n * count),
+            qdd: Vec::with_capacity(n * count),
+            tau: Vec::with_capacity(n * count),
+        };
+        for _ in 0..count {
+            for joint in &robot.joints {
+                let (mut lo, mut hi) = joint
+                    .limits
+                    .map_or((-CLIP, CLIP), |l| (l.lower.max(-CLIP), l.upper.min(CLIP)));
+                if hi <= lo {
+                    (lo, hi) = (-1.0, 1.0);
+                }
+                s.q.push(lo + (hi - lo) * 0.5 * (rng.uniform() + 1.0));
+                s.qd.push(2.0 * rng.uniform());
+                s.qdd.push(5.0 * rng.uniform());
+                s.tau.push(20.0 * rng.uniform());
+            }
+        }
+        s
+    }
+
+    fn range(&self, k: usize) -> std::ops::Range<usize> {
+        let k = k % self.count;
+        k * self.n..(k + 1) * self.n
+    }
+
+    /// The graph inputs of every state.
+    pub fn inputs(&self) -> Vec<Input<'_>> {
+        (0..self.count)
+            .map(|k| {
+                let r = self.range(k);
+                Input::new(
+                    &self.q[r.clone()],
+                    &self.qd[r.clone()],
+                    &self.qdd[r.clone()],
+                    &self.tau[r],
+                )
+            })
+            .collect()
+    }
+}
+
+/// Times one plan's `solve_into` over the states, cycled.
+fn time_plan(plan: &DynamicsPlan, inputs: &[Input], reps: usize) -> Timing {
+    let n = plan.dynamics_graph().robot().dof();
+    let mut ws = plan.new_workspace();
+    let mut out = Output::new(n);
+    time_calls(reps, inputs.len(), MIN_BATCH, |k| {
+        // Every state was solved once before timing, so this cannot fail.
+        let _ = plan.solve_into(&mut ws, &inputs[k % inputs.len()], &mut out);
+        out.tau[0] + out.qdd[n - 1]
+    })
+}
+
+/// A classical algorithm on the states.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ClassicAlgo {
+    Rnea,
+    Aba,
+    FdCrba,
+    Hybrid,
+}
+
+impl ClassicAlgo {
+    pub fn name(self) -> &'static str {
+        match self {
+            ClassicAlgo::Rnea => "rnea",
+            ClassicAlgo::Aba => "aba",
+            ClassicAlgo::FdCrba => "fd_crba",
+            ClassicAlgo::Hybrid => "hybrid",
+        }
+    }
+}
+
+/// The classical algorithms of a problem: inverse → RNEA; forward → ABA and CRBA + Cholesky;
+/// hybrid → the articulated-body hybrid algorithm.
+fn classic_algos(known: &[Known]) -> Vec<ClassicAlgo> {
+    if known.iter().all(|k| *k == Known::Qdd) {
+        vec![ClassicAlgo::Rnea]
+    } else if known.iter().all(|k| *k == Known::Tau) {
+        vec![ClassicAlgo::Aba, ClassicAlgo::FdCrba]
+    } else {
+        vec![ClassicAlgo::Hybrid]
+    }
+}
+
+/// Runs `algo` on every state once (checking it) and returns a closure-free timing of it.
+fn time_classic(
+    robot: &Robot,
+    states: &States,
+    known: &[Known],
+    algo: ClassicAlgo,
+    reps: usize,
+) -> Result<Timing, CliError> {
+    let n = robot.dof();
+    let mut data = Data::new(robot);
+    let gravity = Gravity::default();
+    let ck: Vec<classic::Known> = known
+        .iter()
+        .map(|k| match k {
+            Known::Qdd => classic::Known::Qdd,
+            Known::Tau => classic::Known::Tau,
+        })
+        .collect();
+    let (mut out, mut qdd_buf, mut tau_buf) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let mut call = |k: usize| -> Result<f64, classic::ClassicError> {
+        let r = states.range(k);
+        let (q, qd) = (&states.q[r.clone()], &states.qd[r.clone()]);
+        match algo {
+            ClassicAlgo::Rnea => classic::rnea_into(
+                robot,
+                &mut data,
+                q,
+                qd,
+                &states.qdd[r],
+                &gravity,
+                None,
+                &mut out,
+            )?,
+            ClassicAlgo::Aba => classic::aba_into(
+                robot,
+                &mut data,
+                q,
+                qd,
+                &states.tau[r],
+                &gravity,
+                None,
+                &mut out,
+            )?,
+            ClassicAlgo::FdCrba => classic::forward_dynamics_crba_into(
+                robot,
+                &mut data,
+                q,
+                qd,
+                &states.tau[r],
+                &gravity,
+                None,
+                &mut out,
+            )?,
+            ClassicAlgo::Hybrid => {
+                qdd_buf.copy_from_slice(&states.qdd[r.clone()]);
+                tau_buf.copy_from_slice(&states.tau[r]);
+                classic::hybrid_into(
+                    robot,
+                    &mut data,
+                    q,
+                    qd,
+                    &ck,
+                    &gravity,
+                    None,
+                    &mut qdd_buf,
+                    &mut tau_buf,
+                )?;
+                out[0] = qdd_buf[n - 1] + tau_buf[0];
+            }
+        }
+        Ok(out[0])
+    };
+    for k in 0..states.count {
+        call(k)
+            .map_err(|e| CliError::Other(format!("classic {} on state {k}: {e}", algo.name())))?;
+    }
+    Ok(time_calls(reps, states.count, MIN_BATCH, |k| {
+        call(k).unwrap_or(0.0)
+    }))
+}
+
+/// A progress line on stderr, only when stderr is a terminal (stdout stays clean either way).
+struct Progress {
+    tty: bool,
+    total: usize,
+    done: usize,
+}
+
+impl Progress {
+    fn new(total: usize) -> Progress {
+        Progress {
+            tty: std::io::stderr().is_terminal(),
+            total,
+            done: 0,
+        }
+    }
+    fn step(&mut self, what: &str) {
+        self.done += 1;
+        if self.tty {
+            eprint!(
+                "\r\x1b[Kfgdyn bench: [{}/{}] {what} ...",
+                self.done,
+                self.total.max(self.done)
+            );
+            let _ = std::io::stderr().flush();
+        }
+    }
+    fn finish(&self) {
+        if self.tty {
+            eprint!("\r\x1b[K");
+            let _ = std::io::stderr().flush();
+        }
+    }
+}
+
+/// Parses `--orderings`: named or generic orderings, no duplicates.
+pub fn parse_orderings(text: &str) -> Result<Vec<Ordering>, CliError> {
+    let mut list: Vec<Ordering> = Vec::new();
+    for name in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let o = name
+            .parse::<Ordering>()
+            .map_err(|e| CliError::Other(format!("--orderings: {e}")))?;
+        if !list.contains(&o) {
+            list.push(o);
+        }
+    }
+    if list.is_empty() {
+        return Err(CliError::Other(
+            "--orderings: no ordering given (e.g. rnea,crba,aba,colamd,nd,md)".into(),
+        ));
+    }
+    Ok(list)
+}
+
+/// The problem's name as in the JSON output.
+fn problem_name(known: &[Known]) -> &'static str {
+    if known.iter().all(|k| *k == Known::Qdd) {
+        "inverse"
+    } else if known.iter().all(|k| *k == Known::Tau) {
+        "forward"
+    } else {
+        "hybrid"
+    }
+}
+
+/// `fgdyn bench`.
+pub fn run(args: BenchArgs, stdout: &mut impl Write) -> Result<ExitCode, CliError> {
+    if args.reps == 0 {
+        return Err(CliError::Other("--reps: give at least 1".into()));
+    }
+    if args.threads == Some(0) {
+        return Err(CliError::Other("--threads: give at least 1".into()));
+    }
+    // Check the cheap things before any timing.
+    let orderings = parse_orderings(&args.orderings)?;
+    if let Some(path) = &args.vs_pinocchio {
+        check_harness(path)?;
+    }
+    let mut text = String::new();
+    if let Some(model) = &args.model {
+        let report = bench_model(model, &args, &orderings)?;
+        text = if args.json {
+            format!("{}\n", report.json())
+        } else {
+            report.table()
+        };
+    }
+    if let Some(path) = &args.plot {
+        let series = scaling_series(args.plot_links, args.reps.min(15))?;
+        let svg = scaling_svg(&series);
+        std::fs::write(path, svg).map_err(|source| CliError::Io {
+            what: format!("{}: cannot write the plot", path.display()),
+            source,
+        })?;
+        if args.model.is_none() {
+            text = if args.json {
+                format!("{}\n", series_json(&series))
+            } else {
+                series_table(&series)
+            };
+        }
+        eprintln!("fgdyn bench: wrote {}", path.display());
+    }
+    crate::write_out(stdout, &text)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Everything timed for one model.
+pub struct Report {
+    pub model: String,
+    pub robot: String,
+    pub dof: usize,
+    pub problem: &'static str,
+    pub rows: Vec<Row>,
+    /// Largest |graph − classic| over the states and unknowns, per ordering.
+    pub check: Vec<(String, f64)>,
+    pub pinocchio: Option<String>,
+}
+
+fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result<Report, CliError> {
+    let robot = Robot::from_urdf_file(model)?;
+    let n = robot.dof();
+    let problem = ProblemArgs {
+        problem: match (args.problem, &args.known_qdd, &args.known_tau) {
+            (None, None, None) => Some(ProblemKind::Inverse),
+            (p, ..) => p,
+        },
+        known_qdd: args.known_qdd.clone(),
+        known_tau: args.known_tau.clone(),
+        ordering: Default::default(),
+    };
+    let known = problem.known(&robot)?;
+    let graph = DynamicsGraph::new(&robot, &known).map_err(|e| CliError::Other(e.to_string()))?;
+    let mut plans = Vec::new();
+    for o in orderings {
+        let plan = graph
+            .plan(o)
+            .map_err(|e| CliError::Other(format!("ordering {}: {e}", o.name())))?;
+        plans.push(plan);
+    }
+    let states = States::new(&robot, STATES);
+    let inputs = states.inputs();
+    let algos = classic_algos(&known);
+    let mut progress = Progress::new(
+        plans.len()
+            + algos.len()
+            + usize::from(args.vs_pinocchio.is_some())
+            + 2 * usize::from(args.threads.is_some()),
+    );
+
+    // Reference values (classic) for the consistency check of every ordering.
+    let reference = classic_reference(&robot, &states, &known)?;
+    let mut rows = Vec::new();
+    let mut check = Vec::new();
+    for plan in &plans {
+        let name = plan.ordering_name().to_string();
+        progress.step(&format!("graph {name}"));
+        let mut ws = plan.new_workspace();
+        let mut out = Output::new(n);
+        let mut worst = 0.0f64;
+        for (k, input) in inputs.iter().enumerate() {
+            plan.solve_into(&mut ws, input, &mut out)
+                .map_err(|e| CliError::Other(format!("ordering {name}, state {k}: {e}")))?;
+            let r = states.range(k);
+            for (j, kn) in known.iter().enumerate() {
+                let (ours, theirs) = match kn {
+                    Known::Qdd => (out.tau[j], reference.1[r.start + j]),
+                    Known::Tau => (out.qdd[j], reference.0[r.start + j]),
+                };
+                worst = worst.max((ours - theirs).abs() / theirs.abs().max(1.0));
+            }
+        }
+        check.push((name.clone(), worst));
+        let t = time_plan(plan, &inputs, args.reps);
+        rows.push(Row::timed("graph", &name, Some(plan.plan().flops()), t));
+    }
+    for &algo in &algos {
+        progress.step(&format!("classic {}", algo.name()));
+        let t = time_classic(&robot, &states, &known, algo, args.reps)?;
+        rows.push(Row::timed("classic", algo.name(), None, t));
+    }
+    if let Some(threads) = args.threads {
+        let best = best_index(&rows, "graph").expect("at least one ordering");
+        let plan = &plans[best];
+        let mut outputs = vec![Output::new(n); inputs.len()];
+        for t in [1, threads] {
+            progress.step(&format!("graph-batch {} x{t}", plan.ordering_name()));
+            let timing = time_calls(args.reps, 1, MIN_BATCH, |_| {
+                let _ = solve_batch(plan, &inputs, &mut outputs, t);
+                outputs[0].tau[0]
+            });
+            let per_state = |x: f64| x / inputs.len() as f64;
+            rows.push(Row {
+                method: "graph-batch",
+                ordering: plan.ordering_name().to_string(),
+                flops: Some(plan.plan().flops()),
+                median: per_state(timing.median),
+                min: Some(per_state(timing.min)),
+                max: Some(per_state(timing.max)),
+                threads: Some(t),
+                solves: true,
+            });
+            if threads == 1 {
+                break;
+            }
+        }
+    }
+    let mut pinocchio = None;
+    if let Some(path) = &args.vs_pinocchio {
+        progress.step("pinocchio (bench_pin)");
+        let (command, pin_rows) = run_pinocchio(path, args.reps, model, &known)?;
+        rows.extend(pin_rows);
+        pinocchio = Some(command);
+    }
+    progress.finish();
+    Ok(Report {
+        model: model.display().to_string(),
+        robot: robot.name.clone(),
+        dof: n,
+        problem: problem_name(&known),
+        rows,
+        check,
+        pinocchio,
+    })
+}
+
+/// (q̈, τ) of every state by the classical algorithm of the problem (for the check).
+fn classic_reference(
+    robot: &Robot,
+    states: &States,
+    known: &[Known],
+) -> Result<(Vec<f64>, Vec<f64>), CliError> {
+    let n = robot.dof();
+    let mut data = Data::new(robot);
+    let ck: Vec<classic::Known> = known
+        .iter()
+        .map(|k| match k {
+            Known::Qdd => classic::Known::Qdd,
+            Known::Tau => classic::Known::Tau,
+        })
+        .collect();
+    let (mut qdd, mut tau) = (states.qdd.clone(), states.tau.clone());
+    for k in 0..states.count {
+        let r = states.range(k);
+        classic::hybrid_into(
+            robot,
+            &mut data,
+            &states.q[r.clone()],
+            &states.qd[r.clone()],
+            &ck,
+            &Gravity::default(),
+            None,
+            &mut qdd[r.clone()],
+            &mut tau[r],
+        )
+        .map_err(|e| CliError::Other(format!("classic reference, state {k}: {e}")))?;
+    }
+    debug_assert_eq!(qdd.len(), n * states.count);
+    Ok((qdd, tau))
+}
+
+/// The row of `method` with the smallest median.
+fn best_index(rows: &[Row], method: &str) -> Option<usize> {
+    rows.iter()
+        .enumerate()
+        .filter(|(_, r)| r.method == method)
+        .min_by(|a, b| a.1.median.total_cmp(&b.1.median))
+        .map(|(i, _)| i)
+}
+
+impl Report {
+    /// `{"model":..,"problem":..,"rows":[..]}`.
+    pub fn json(&self) -> Value {
+        json!({
+            "model": self.model,
+            "problem": self.problem,
+            "rows": self.rows.iter().map(Row::json).collect::<Vec<_>>(),
+        })
+    }
+
+    /// The Pinocchio algorithm that solves this problem, to compare against.
+    fn pinocchio_anchor(&self) -> Option<&'static str> {
+        match self.problem {
+            "inverse" => Some("rnea"),
+            "forward" => Some("aba"),
+            _ => None,
+        }
+    }
+
+    /// Ratios ours / Pinocchio: (label, ratio).
+    pub fn ratios(&self) -> Vec<(String, f64)> {
+        let mut out = Vec::new();
+        let Some(anchor) = self.pinocchio_anchor() else {
+            return out;
+        };
+        let find = |m: &str, o: &str| {
+            self.rows
+                .iter()
+                .find(|r| r.method == m && r.ordering == o && r.threads.is_none())
+        };
+        let Some(pin) = find("pinocchio", anchor) else {
+            return out;
+        };
+        if let Some(best) = best_index(&self.rows, "graph").map(|i| &self.rows[i]) {
+            out.push((
+                format!(
+                    "graph {} (fastest ordering) / pinocchio {anchor}",
+                    best.ordering
+                ),
+                best.median / pin.median,
+            ));
+        }
+        for r in self.rows.iter().filter(|r| r.method == "classic") {
+            let other = match r.ordering.as_str() {
+                "fd_crba" => "fd_crba_llt",
+                o => o,
+            };
+            if let Some(p) = find("pinocchio", other) {
+                out.push((
+                    format!("classic {} / pinocchio {other}", r.ordering),
+                    r.median / p.median,
+                ));
+            }
+        }
+        out
+    }
+
+    /// The human table.
+    pub fn table(&self) -> String {
+        let fastest = self
+            .rows
+            .iter()
+            .filter(|r| r.solves && r.threads.is_none())
+            .map(|r| r.median)
+            .fold(f64::INFINITY, f64::min);
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "{} dynamics of \"{}\" ({} joints, {}): {STATES} random states cycled, ns per solve",
+            self.problem, self.robot, self.dof, self.model
+        );
+        let _ = writeln!(
+            s,
+            "{:<12} {:<10} {:>8} {:>11} {:>10} {:>10} {:>7}",
+            "method", "ordering", "flops", "median µs", "min µs", "max µs", "ratio"
+        );
+        let us = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{:.3}", x / 1e3));
+        let mut batch = Vec::new();
+        for r in &self.rows {
+            if r.threads.is_some() {
+                batch.push(r);
+                continue;
+            }
+            let ratio = format!("{:.2}", r.median / fastest);
+            let _ = writeln!(
+                s,
+                "{:<12} {:<10} {:>8} {:>11} {:>10} {:>10} {:>7}",
+                r.method,
+                r.ordering,
+                r.flops.map_or("-".into(), |f| f.to_string()),
+                us(Some(r.median)),
+                us(r.min),
+                us(r.max),
+                if r.solves {
+                    ratio
+                } else {
+                    format!("({ratio})")
+                }
+            );
+        }
+        let _ = writeln!(
+            s,
+            "ratio: median / the fastest row that solves the problem{}",
+            if self.rows.iter().any(|r| !r.solves) {
+                "; (in parentheses) Pinocchio rows of other algorithms"
+            } else {
+                ""
+            }
+        );
+        for r in batch {
+            let _ = writeln!(
+                s,
+                "graph-batch {} with {} thread{}: {:.0} states/s ({} µs per state, min {}, max {})",
+                r.ordering,
+                r.threads.unwrap_or(1),
+                if r.threads == Some(1) { "" } else { "s" },
+                1e9 / r.median,
+                us(Some(r.median)),
+                us(r.min),
+                us(r.max)
+            );
+        }
+        for (label, ratio) in self.ratios() {
+            let _ = writeln!(s, "ours/pinocchio: {label} = {ratio:.2}");
+        }
+        let worst = self.check.iter().map(|c| c.1).fold(0.0, f64::max);
+        let _ = writeln!(
+            s,
+            "check: graph vs classic, largest relative difference over all states {worst:.1e}"
+        );
+        if let Some(cmd) = &self.pinocchio {
+            let _ = writeln!(s, "pinocchio: {cmd}");
+        }
+        s
+    }
+}
+
+// ---------------------------------------------------------------- Pinocchio's harness
+
+/// The six algorithms of bench_pin, in its column order.
+pub const PIN_ALGOS: [&str; 6] = ["rnea", "aba", "crba", "nle", "fd_crba_sp", "fd_crba_llt"];
+
+fn check_harness(path: &Path) -> Result<(), CliError> {
+    if !path.is_file() {
+        return Err(CliError::Other(format!(
+            "--vs-pinocchio {}: no such file (build the harness with /work/shared/peers/pinocchio/build.sh)",
+            path.display()
+        )));
+    }
+    Ok(())
+}
+
+/// One model's result line of bench_pin: the name, six medians and (if given) six mins.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PinLine {
+    pub name: String,
+    pub median: [f64; 6],
+    pub min: Option<[f64; 6]>,
+}
+
+/// Parses bench_pin's table: a header, then per model
+/// `name nq nv | rnea aba crba nle fd_crba_sp fd_crba_llt [mins..] check ..`. Lines that do not
+/// fit (the header, `dumped ..`) are skipped.
+pub fn parse_bench_pin(text: &str) -> Vec<PinLine> {
+    let mut out = Vec::new();
+    for line in text.lines() {
+        let Some((left, right)) = line.split_once('|') else {
+            continue;
+        };
+        let nums: Vec<f64> = right
+            .split_whitespace()
+            .map_while(|t| t.parse::<f64>().ok())
+            .collect();
+        if nums.len() < 6 || nums.iter().take(6).any(|x| !x.is_finite()) {
+            continue;
+        }
+        let median: [f64; 6] = nums[..6].try_into().unwrap();
+        let min = right
+            .split_once('[')
+            .and_then(|(_, r)| r.split_once(']'))
+            .and_then(|(inside, _)| {
+                let v: Vec<f64> = inside
+                    .split_whitespace()
+                    .filter_map(|t| t.parse().ok())
+                    .collect();
+                (v.len() == 6).then(|| v.try_into().unwrap())
+            });
+        // The name is the first token(s) before nq, nv: drop trailing integers.
+        let mut words: Vec<&str> = left.split_whitespace().collect();
+        while words.len() > 1 && words.last().is_some_and(|w| w.parse::<u64>().is_ok()) {
+            words.pop();
+        }
+        out.push(PinLine {
+            name: words.join(" "),
+            median,
+            min,
+        });
+    }
+    out
+}
+
+fn on_path(program: &str) -> bool {
+    std::env::var_os("PATH")
+        .is_some_and(|paths| std::env::split_paths(&paths).any(|dir| dir.join(program).is_file()))
+}
+
+/// Runs bench_pin on `model` (as `taskset -c 1 PATH --reps R MODEL` when taskset exists) and
+/// returns the command line and its rows.
+fn run_pinocchio(
+    path: &Path,
+    reps: usize,
+    model: &Path,
+    known: &[Known],
+) -> Result<(String, Vec<Row>), CliError> {
+    check_harness(path)?;
+    let reps_s = reps.to_string();
+    let harness_args = [
+        path.as_os_str(),
+        "--reps".as_ref(),
+        reps_s.as_ref(),
+        model.as_os_str(),
+    ];
+    let mut attempts: Vec<Vec<&std::ffi::OsStr>> = Vec::new();
+    if on_path("taskset") {
+        let mut v: Vec<&std::ffi::OsStr> = vec!["-c".as_ref(), "1".as_ref()];
+        v.extend(harness_args);
+        attempts.push(v);
+    }
+    attempts.push(harness_args.to_vec());
+    let shown = |a: &[&std::ffi::OsStr], pinned: bool| {
+        let mut s = if pinned {
+            "taskset ".to_string()
+        } else {
+            String::new()
+        };
+        s.push_str(
+            &a.iter()
+                .map(|x| x.to_string_lossy())
+                .collect::<Vec<_>>()
+                .join(" "),
+        );
+        s
+    };
+    let mut last_err = String::new();
+    for (i, a) in attempts.iter().enumerate() {
+        let pinned = i == 0 && attempts.len() == 2;
+        let (program, rest) = if pinned {
+            ("taskset".as_ref(), &a[..])
+        } else {
+            (a[0], &a[1..])
+        };
+        let cmd = shown(a, pinned);
+        let output = match Command::new(program).args(rest).output() {
+            Ok(o) => o,
+            Err(e) => {
+                last_err = format!("{cmd}: cannot run it: {e}");
+                continue;
+            }
+        };
+        let stdout = String::from_utf8_lossy(&output.stdout);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        if !output.status.success() {
+            last_err = format!(
+                "{cmd}: failed ({}){}",
+                output.status,
+                tail(&stderr).map_or(String::new(), |t| format!(": {t}"))
+            );
+            // taskset itself refusing (no CPU 1): try unpinned.
+            if pinned && stderr.contains("taskset") {
+                continue;
+            }
+            return Err(CliError::Other(format!("--vs-pinocchio: {last_err}")));
+        }
+        let lines = parse_bench_pin(&stdout);
+        let Some(line) = lines.first() else {
+            return Err(CliError::Other(format!(
+                "--vs-pinocchio: {cmd}: no result line in its output{}",
+                tail(&stdout).map_or(String::new(), |t| format!(" (it printed: {t})"))
+            )));
+        };
+        let solves = |name: &str| match problem_name(known) {
+            "inverse" => name == "rnea",
+            "forward" => matches!(name, "aba" | "fd_crba_sp" | "fd_crba_llt"),
+            _ => false,
+        };
+        let rows = PIN_ALGOS
+            .iter()
+            .enumerate()
+            .map(|(k, name)| Row {
+                method: "pinocchio",
+                ordering: name.to_string(),
+                flops: None,
+                median: line.median[k],
+                min: line.min.map(|m| m[k]),
+                max: None,
+                threads: None,
+                solves: solves(name),
+            })
+            .collect();
+        return Ok((cmd, rows));
+    }
+    Err(CliError::Other(format!("--vs-pinocchio: {last_err}")))
+}
+
+/// The last few lines of a program's output, on one line.
+fn tail(text: &str) -> Option<String> {
+    let lines: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
+    if lines.is_empty() {
+        return None;
+    }
+    Some(lines[lines.len().saturating_sub(3)..].join(" / "))
+}
+
+// ---------------------------------------------------------------- scaling plot
+
+/// A generated serial chain of `n` links: revolute joints about alternating x and y axes, each
+/// link a unit rod (1 kg, 1 m along z, radius 5 cm) whose joint sits at the tip of the previous.
+pub fn chain_robot(n: usize) -> Robot {
+    let mut model = RawModel {
+        name: format!("chain{n}"),
+        file: format!("generated chain of {n} links"),
+        ..Default::default()
+    };
+    model.links.push(RawLink {
+        name: "base".into(),
+        line: 0,
+        inertia: None,
+    });
+    let (m, len, r) = (1.0, 1.0, 0.05);
+    let side = m * (3.0 * r * r + len * len) / 12.0;
+    let rod = Inertia::new(
+        m,
+        Vec3::new(0.0, 0.0, len / 2.0),
+        Mat3::from_diagonal(&Vec3::new(side, side, m * r * r / 2.0)),
+    );
+    for k in 0..n {
+        let name = format!("link{}", k + 1);
+        model.links.push(RawLink {
+            name: name.clone(),
+            line: 0,
+            inertia: Some(rod),
+        });
+        model.joints.push(RawJoint {
+            name: format!("joint{}", k + 1),
+            line: 0,
+            kind: RawJointKind::Movable(JointKind::Revolute),
+            parent: if k == 0 {
+                "base".into()
+            } else {
+                format!("link{k}")
+            },
+            child: name,
+            parent_T_joint: Pose::from_translation(Vec3::new(
+                0.0,
+                0.0,
+                if k == 0 { 0.0 } else { len },
+            )),
+            axis: if k % 2 == 0 {
+                Vec3::new(1.0, 0.0, 0.0)
+            } else {
+                Vec3::new(0.0, 1.0, 0.0)
+            },
+            limits: Some(Limits {
+                lower: -CLIP,
+                upper: CLIP,
+                effort: 100.0,
+                velocity: 10.0,
+            }),
+        });
+    }
+    model.build().expect("a generated chain is a valid robot")
+}
+
+/// One curve of the plot: (links, ns per link) points.
+pub struct Series {
+    pub label: &'static str,
+    pub points: Vec<(usize, f64)>,
+}
+
+/// The chain lengths of the plot, up to `max`.
+fn plot_sizes(max: usize) -> Vec<usize> {
+    let mut v: Vec<usize> = [1, 2, 3, 5, 7, 10, 15, 20, 30, 50, 70, 100, 150, 200]
+        .into_iter()
+        .filter(|&n| n <= max)
+        .collect();
+    if v.last() != Some(&max) && max >= 1 {
+        v.push(max);
+    }
+    v
+}
+
+/// Times graph inverse (rnea) and forward (aba), classic RNEA and ABA on chains of 1..=max
+/// links (64 states cycled per size).
+fn scaling_series(max: usize, reps: usize) -> Result<Vec<Series>, CliError> {
+    if max == 0 {
+        return Err(CliError::Other("--plot-links: give at least 1".into()));
+    }
+    let labels = [
+        "graph inverse (rnea ordering)",
+        "graph forward (aba ordering)",
+        "classic RNEA",
+        "classic ABA",
+    ];
+    let mut series: Vec<Series> = labels
+        .iter()
+        .map(|&label| Series {
+            label,
+            points: Vec::new(),
+        })
+        .collect();
+    let sizes = plot_sizes(max);
+    let mut progress = Progress::new(sizes.len());
+    for &n in &sizes {
+        progress.step(&format!("scaling plot, chain of {n} links"));
+        let robot = chain_robot(n);
+        let states = States::new(&robot, 64);
+        let inputs = states.inputs();
+        let err =
+            |e: fgdyn_dynamics::DynamicsError| CliError::Other(format!("chain of {n} links: {e}"));
+        for (s, (known, ordering)) in [(Known::Qdd, Ordering::Rnea), (Known::Tau, Ordering::Aba)]
+            .into_iter()
+            .enumerate()
+        {
+            let plan = DynamicsGraph::new(&robot, &vec![known; n])
+                .and_then(|g| g.plan(&ordering))
+                .map_err(err)?;
+            let mut ws = plan.new_workspace();
+            let mut out = Output::new(n);
+            for input in &inputs {
+                plan.solve_into(&mut ws, input, &mut out).map_err(err)?;
+            }
+            let t = time_plan(&plan, &inputs, reps);
+            series[s].points.push((n, t.median / n as f64));
+        }
+        let known = vec![Known::Qdd; n];
+        let t = time_classic(&robot, &states, &known, ClassicAlgo::Rnea, reps)?;
+        series[2].points.push((n, t.median / n as f64));
+        let known = vec![Known::Tau; n];
+        let t = time_classic(&robot, &states, &known, ClassicAlgo::Aba, reps)?;
+        series[3].points.push((n, t.median / n as f64));
+    }
+    progress.finish();
+    Ok(series)
+}
+
+fn series_json(series: &[Series]) -> Value {
+    json!({
+        "plot": series.iter().map(|s| json!({
+            "label": s.label,
+            "points": s.points.iter().map(|(n, ns)| json!({"links": n, "ns_per_link": ns})).collect::<Vec<_>>(),
+        })).collect::<Vec<_>>(),
+    })
+}
+
+fn series_table(series: &[Series]) -> String {
+    let mut s =
+        String::from("ns per link (median solve time / number of links), generated chains\n");
+    let _ = write!(s, "{:>6}", "links");
+    for c in series {
+        let _ = write!(s, "  {:>30}", c.label);
+    }
+    s.push('\n');
+    for (k, (n, _)) in series[0].points.iter().enumerate() {
+        let _ = write!(s, "{n:>6}");
+        for c in series {
+            let _ = write!(s, "  {:>30.1}", c.points[k].1);
+        }
+        s.push('\n');
+    }
+    s
+}
+
+fn xml_escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// A "nice" tick step (1, 2 or 5 × 10^k) for about `count` ticks over `0..max`.
+fn nice_step(max: f64, count: f64) -> f64 {
+    let raw = (max / count).max(1e-12);
+    let mag = 10f64.powf(raw.log10().floor());
+    let f = raw / mag;
+    mag * if f <= 1.0 {
+        1.0
+    } else if f <= 2.0 {
+        2.0
+    } else if f <= 5.0 {
+        5.0
+    } else {
+        10.0
+    }
+}
+
+/// The scaling plot: log-scaled x (links), linear y (ns per link), one polyline with markers
+/// per series, axes with ticks, a legend.
+pub fn scaling_svg(series: &[Series]) -> String {
+    const W: f64 = 760.0;
+    const H: f64 = 480.0;
+    let (left, right, top, bottom) = (80.0, 20.0, 40.0, 60.0);
+    let (pw, ph) = (W - left - right, H - top - bottom);
+    let colors = [
+        "#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b",
+    ];
+    let xmax = series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.0))
+        .max()
+        .unwrap_or(1)
+        .max(2) as f64;
+    let ymax_data = series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.1))
+        .filter(|y| y.is_finite())
+        .fold(0.0, f64::max)
+        .max(1e-9);
+    let step = nice_step(ymax_data, 6.0);
+    let ymax = (ymax_data / step).ceil() * step;
+    let x = |n: f64| left + pw * (n.max(1.0).ln() / xmax.ln());
+    let y = |v: f64| top + ph * (1.0 - v / ymax);
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" viewBox="0 0 {W} {H}" font-family="sans-serif" font-size="12">"#
+    );
+    let _ = writeln!(s, r#"<rect width="{W}" height="{H}" fill="white"/>"#);
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="22" text-anchor="middle" font-size="15">Time per link vs number of links (generated chains)</text>"#,
+        W / 2.0
+    );
+    // Grid and ticks.
+    let mut v = 0.0;
+    while v <= ymax + step * 1e-6 {
+        let yy = y(v);
+        let _ = writeln!(
+            s,
+            r##"<line x1="{left}" y1="{yy:.1}" x2="{:.1}" y2="{yy:.1}" stroke="#e0e0e0"/>"##,
+            left + pw
+        );
+        let _ = writeln!(
+            s,
+            r#"<text x="{:.1}" y="{:.1}" text-anchor="end">{}</text>"#,
+            left - 6.0,
+            yy + 4.0,
+            trim_num(v)
+        );
+        v += step;
+    }
+    let mut ticks: Vec<f64> = Vec::new();
+    let mut decade = 1.0;
+    while decade <= xmax {
+        for m in [1.0, 2.0, 5.0] {
+            if m * decade <= xmax {
+                ticks.push(m * decade);
+            }
+        }
+        decade *= 10.0;
+    }
+    for t in ticks {
+        let xx = x(t);
+        let _ = writeln!(
+            s,
+            r##"<line x1="{xx:.1}" y1="{top}" x2="{xx:.1}" y2="{:.1}" stroke="#e0e0e0"/>"##,
+            top + ph
+        );
+        let _ = writeln!(
+            s,
+            r#"<text x="{xx:.1}" y="{:.1}" text-anchor="middle">{}</text>"#,
+            top + ph + 18.0,
+            trim_num(t)
+        );
+    }
+    // Axes.
+    let _ = writeln!(
+        s,
+        r#"<path d="M{left},{top} V{:.1} H{:.1}" fill="none" stroke="black"/>"#,
+        top + ph,
+        left + pw
+    );
+    let _ = writeln!(
+        s,
+        r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">number of links (log scale)</text>"#,
+        left + pw / 2.0,
+        H - 15.0
+    );
+    let _ = writeln!(
+        s,
+        r#"<text x="18" y="{:.1}" text-anchor="middle" transform="rotate(-90 18 {:.1})">ns per link (median solve / links)</text>"#,
+        top + ph / 2.0,
+        top + ph / 2.0
+    );
+    // Curves.
+    for (k, c) in series.iter().enumerate() {
+        let color = colors[k % colors.len()];
+        let pts: Vec<String> = c
+            .points
+            .iter()
+            .filter(|p| p.1.is_finite())
+            .map(|&(n, v)| format!("{:.1},{:.1}", x(n as f64), y(v)))
+            .collect();
+        let _ = writeln!(
+            s,
+            r#"<polyline points="{}" fill="none" stroke="{color}" stroke-width="2"/>"#,
+            pts.join(" ")
+        );
+        for p in &pts {
+            let (px, py) = p.split_once(',').unwrap();
+            let _ = writeln!(s, r#"<circle cx="{px}" cy="{py}" r="3" fill="{color}"/>"#);
+        }
+    }
+    // Legend.
+    let (lx, ly) = (left + pw - 250.0, top + 10.0);
+    let _ = writeln!(
+        s,
+        r##"<rect x="{lx}" y="{ly}" width="240" height="{}" fill="white" stroke="#999"/>"##,
+        10.0 + 18.0 * series.len() as f64
+    );
+    for (k, c) in series.iter().enumerate() {
+        let color = colors[k % colors.len()];
+        let yy = ly + 16.0 + 18.0 * k as f64;
+        let _ = writeln!(
+            s,
+            r#"<line x1="{}" y1="{yy}" x2="{}" y2="{yy}" stroke="{color}" stroke-width="2"/>"#,
+            lx + 8.0,
+            lx + 32.0
+        );
+        let _ = writeln!(
+            s,
+            r#"<text x="{}" y="{}">{}</text>"#,
+            lx + 40.0,
+            yy + 4.0,
+            xml_escape(c.label)
+        );
+    }
+    s.push_str("</svg>\n");
+    s
+}
+
+/// A tick label: no trailing zeros.
+fn trim_num(v: f64) -> String {
+    let t = format!("{v:.3}");
+    let t = t.trim_end_matches('0').trim_end_matches('.');
+    if t.is_empty() || t == "-0" {
+        "0".into()
+    } else {
+        t.into()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_bench_pin_output() {
+        let text = "model                          nq   nv |      rnea       aba      crba       nle  fd_crba_sp fd_crba_llt  (median ns/call over 3 reps; min in [])\n\
+ur5.urdf                        6    6 |    1162.6    2424.9     502.3     988.8      1599.5      1813.2   [1140 2139 485 944 1595 1791]  check 5.7e-14\n\
+my robot (ff)                  13   12 |    1.0 2.0 3.0 4.0 5.0 6.0\n";
+        let lines = parse_bench_pin(text);
+        assert_eq!(lines.len(), 2);
+        assert_eq!(lines[0].name, "ur5.urdf");
+        assert_eq!(
+            lines[0].median,
+            [1162.6, 2424.9, 502.3, 988.8, 1599.5, 1813.2]
+        );
+        assert_eq!(
+            lines[0].min,
+            Some([1140.0, 2139.0, 485.0, 944.0, 1595.0, 1791.0])
+        );
+        assert_eq!(lines[1].name, "my robot (ff)");
+        assert_eq!(lines[1].min, None);
+        assert!(parse_bench_pin("dumped x.txt\nnothing | here\n").is_empty());
+    }
+
+    #[test]
+    fn chain_has_n_joints_and_classic_agrees_with_graph() {
+        let robot = chain_robot(7);
+        assert_eq!(robot.dof(), 7);
+        let states = States::new(&robot, 4);
+        let plan = DynamicsGraph::new(&robot, &[Known::Qdd; 7])
+            .unwrap()
+            .plan(&Ordering::Rnea)
+            .unwrap();
+        let (_, tau) = classic_reference(&robot, &states, &[Known::Qdd; 7]).unwrap();
+        for (k, input) in states.inputs().iter().enumerate() {
+            let out = plan.solve(input).unwrap();
+            for j in 0..7 {
+                assert!((out.tau[j] - tau[k * 7 + j]).abs() < 1e-8 * tau[k * 7 + j].abs().max(1.0));
+            }
+        }
+    }
+
+    #[test]
+    fn timing_is_ordered() {
+        let t = time_calls(5, 8, Duration::from_micros(50), |k| k as f64);
+        assert!(t.min <= t.median && t.median <= t.max);
+    }
+
+    #[test]
+    fn nice_steps() {
+        assert_eq!(nice_step(100.0, 5.0), 20.0);
+        assert_eq!(nice_step(7.0, 6.0), 2.0);
+        assert_eq!(trim_num(2.50), "2.5");
+        assert_eq!(trim_num(0.0), "0");
+    }
+}
