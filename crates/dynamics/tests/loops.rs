@@ -4,6 +4,7 @@
 
 use fgdyn_dynamics::{
     Input, LoopDynamicsGraph, LoopDynamicsPlan, LoopOutput, LoopProblem, LoopSpec, OrderingMethod,
+    PlaneMode, TreeJoint,
 };
 use fgdyn_model::{JointKind, Robot};
 use fgdyn_spatial::Vec3;
@@ -241,4 +242,181 @@ fn fourbar_urdf_inverse() {
 #[test]
 fn fourbar_sdf_inverse() {
     inverse_case("sdf");
+}
+
+/// Redundant actuation: the minimum-norm torques. Reference: with `b = M a + h`,
+/// `τ = B τ_S` and `b = B τ_S + Jᵀ λ`; minimise `‖τ_S‖`.
+#[test]
+fn fourbar_redundant_min_norm() {
+    let r = reference();
+    for form in ["urdf", "sdf"] {
+        let (robot, loops) = fourbar(form);
+        // All three actuated (the URDF's effort limits are all 1000).
+        let all = LoopProblem::inverse_from_limits(&fourbar("urdf").0);
+        let two = LoopProblem::inverse_named(&robot, &["jA", "jD"]).unwrap();
+        let (mut e3, mut e2) = (0.0f64, 0.0f64);
+        for (problem, err) in [(all, &mut e3), (two, &mut e2)] {
+            let g = LoopDynamicsGraph::new(&robot, &loops, problem.clone()).unwrap();
+            assert!(g.is_min_norm());
+            let plans: Vec<_> = METHODS.iter().map(|m| g.plan(m)).collect();
+            for case in r["cases"].as_array().unwrap() {
+                let (q, v) = (vecf(&case["q"]), vecf(&case["v"]));
+                let a = vecf(&case["inverse"]["a"]);
+                let (m, h, j) = (matf(&case["M"]), vecf(&case["h"]), matf(&case["J"]));
+                let b: Vec<f64> = (0..3)
+                    .map(|i| (0..3).map(|k| m[i][k] * a[k]).sum::<f64>() + h[i])
+                    .collect();
+                let jt = |l: [f64; 2]| -> Vec<f64> {
+                    (0..3).map(|i| j[0][i] * l[0] + j[1][i] * l[1]).collect()
+                };
+                let want: Vec<f64> = if problem.joints.iter().all(|j| *j == TreeJoint::Actuated) {
+                    // τ = b − Jᵀλ, λ = (J Jᵀ)⁻¹ J b.
+                    let jj = |p: usize, s: usize| (0..3).map(|i| j[p][i] * j[s][i]).sum::<f64>();
+                    let jb = [jj_b(&j[0], &b), jj_b(&j[1], &b)];
+                    let (a11, a12, a22) = (jj(0, 0), jj(0, 1), jj(1, 1));
+                    let det = a11 * a22 - a12 * a12;
+                    let l = [
+                        (a22 * jb[0] - a12 * jb[1]) / det,
+                        (a11 * jb[1] - a12 * jb[0]) / det,
+                    ];
+                    b.iter().zip(jt(l)).map(|(x, y)| x - y).collect()
+                } else {
+                    // jB passive: c·λ = b_1 with c = J[:,1]; λ = λ0 + t d.
+                    let c = [j[0][1], j[1][1]];
+                    let cc = c[0] * c[0] + c[1] * c[1];
+                    let l0 = [c[0] * b[1] / cc, c[1] * b[1] / cc];
+                    let d = [-c[1], c[0]];
+                    let r0 = b.iter().zip(jt(l0)).map(|(x, y)| x - y).collect::<Vec<_>>();
+                    let u = jt(d);
+                    let t = (r0[0] * u[0] + r0[2] * u[2]) / (u[0] * u[0] + u[2] * u[2]);
+                    vec![r0[0] - t * u[0], 0.0, r0[2] - t * u[2]]
+                };
+                for p in &plans {
+                    let p = p.as_ref().unwrap();
+                    let out = p.solve(&Input::new(&q, &v, &a, &[0.0; 3])).unwrap();
+                    *err = err.max(max_abs_diff(&out.tree.tau, &want));
+                }
+            }
+        }
+        eprintln!("fourbar {form} min-norm: 3 actuators {e3:.1e}, jA+jD {e2:.1e}");
+        assert!(e3 <= 1e-9 && e2 <= 1e-9, "{e3} {e2}");
+    }
+}
+
+fn jj_b(row: &[f64], b: &[f64]) -> f64 {
+    row.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+#[test]
+fn fourbar_under_actuated_is_an_error() {
+    let (robot, loops) = fourbar("sdf");
+    let e = LoopDynamicsGraph::new(&robot, &loops, LoopProblem::inverse(&[false; 3])).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            fgdyn_dynamics::LoopError::UnderActuated {
+                unknown: 0,
+                needed: 1,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    eprintln!("{e}");
+}
+
+#[test]
+fn fourbar_plane_override_and_spatial() {
+    let r = reference();
+    let case = &r["cases"][0];
+    let (q, v, tau) = (
+        vecf(&case["q"]),
+        vecf(&case["v"]),
+        vecf(&case["forward"]["tau"]),
+    );
+    let (robot, loops) = fourbar("urdf");
+    let input = Input::new(&q, &v, &[0.0; 3], &tau);
+    let given: Vec<LoopSpec> = loops
+        .iter()
+        .map(|l| {
+            l.clone()
+                .with_plane(PlaneMode::Normal(Vec3::new(0.0, -2.0, 0.0)))
+        })
+        .collect();
+    let g = LoopDynamicsGraph::new(&robot, &given, LoopProblem::forward(&robot)).unwrap();
+    assert_eq!(g.closure_rows(0), 3);
+    let out = g
+        .plan(&OrderingMethod::Colamd)
+        .unwrap()
+        .solve(&input)
+        .unwrap();
+    assert!(max_abs_diff(&out.tree.qdd, &vecf(&case["forward"]["a"])) < 1e-9);
+    // The full 6-row closure of a planar loop is rank deficient: an error, never NaNs.
+    let spatial: Vec<LoopSpec> = loops
+        .iter()
+        .map(|l| l.clone().with_plane(PlaneMode::Spatial))
+        .collect();
+    let g = LoopDynamicsGraph::new(&robot, &spatial, LoopProblem::forward(&robot)).unwrap();
+    assert_eq!(g.closure_rows(0), 6);
+    assert_eq!(g.loop_plane(0), None);
+    for m in METHODS {
+        let res = g.plan(&m).and_then(|p| p.solve(&input));
+        let e = res.expect_err("spatial closure of a planar loop must fail");
+        eprintln!("spatial {}: {e}", m.name());
+    }
+}
+
+/// GTDynamics' four_bar_linkage_pure.sdf: a square (side 2) in the y-z plane, joints about +x,
+/// link l1 (vertical, z from 0 to 2) is the ground (the model's root), l2 the top crank from
+/// A = (0,0,2) to B = (0,−2,2), l3 the coupler down to C = (0,−2,0), l4 the bottom crank back
+/// to D = (0,0,0); jA..: tree j1 (A), j2 (B), j3 (C), loop joint j4 (D, l4 → l1 = world).
+/// Masses 1 at the link midpoints, I_xx = 1 about the centre of mass.
+///
+/// A parallelogram: both cranks turn by φ = q1 about +x, the coupler translates.
+/// Heights: z_com(l2) = 2 − sin φ, z_com(l3) = 1 − 2 sin φ, z_com(l4) = −sin φ, so
+/// V = g (3 − 4 sin φ) and at φ = 0: ∂V/∂q1 = −4 g = −39.24. With only j1 actuated, the
+/// static torque is τ1 = ∂V/∂q1 = −39.24 N·m. Kinetic energy: each crank ½ (1 + 1²) φ̇², the
+/// coupler ½ · 1 · (2 φ̇)² → M_eff = 2 + 2 + 4 = 8, so released from rest (τ = 0) at q = 0:
+/// q̈1 = 4 g / 8 = 4.905, q̈2 = −q̈1 (l3 does not rotate), q̈3 = q̈1.
+#[test]
+fn gtdynamics_four_bar_static_and_release() {
+    let path = reference_dir().join("models/gtdynamics/four_bar_linkage_pure.sdf");
+    let robot = Robot::from_file(path).unwrap();
+    assert_eq!(robot.joint_names(), ["j1", "j2", "j3"]);
+    assert_eq!(robot.loop_joints.len(), 1);
+    assert_eq!(robot.loop_joints[0].name, "j4");
+    let z = [0.0; 3];
+    let g = 9.81;
+    let inv =
+        LoopDynamicsGraph::from_robot(&robot, LoopProblem::inverse_named(&robot, &["j1"]).unwrap())
+            .unwrap();
+    let n = inv.loop_plane(0).unwrap();
+    assert!(n.cross(&Vec3::x()).norm() < 1e-9, "{n}");
+    let fwd = LoopDynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
+    let (mut es, mut er) = (0.0f64, 0.0f64);
+    for m in METHODS {
+        let out = inv
+            .plan(&m)
+            .unwrap()
+            .solve(&Input::new(&z, &z, &z, &z))
+            .unwrap();
+        es = es.max(max_abs_diff(&out.tree.tau, &[-4.0 * g, 0.0, 0.0]));
+        let out = fwd
+            .plan(&m)
+            .unwrap()
+            .solve(&Input::new(&z, &z, &z, &z))
+            .unwrap();
+        let a = 4.0 * g / 8.0;
+        er = er.max(max_abs_diff(&out.tree.qdd, &[a, -a, a]));
+        er = er.max((out.loop_qdd[0].abs() - a).abs());
+        // holding torque → no motion
+        let out = fwd
+            .plan(&m)
+            .unwrap()
+            .solve(&Input::new(&z, &z, &z, &[-4.0 * g, 0.0, 0.0]))
+            .unwrap();
+        er = er.max(max_abs_diff(&out.tree.qdd, &z));
+    }
+    eprintln!("gtdynamics four bar: static torque {es:.1e}, release {er:.1e}");
+    assert!(es < 1e-9 && er < 1e-9, "{es} {er}");
 }
