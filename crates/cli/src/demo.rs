@@ -1,5 +1,6 @@
 //! `fgdyn demo`: inverse, forward and hybrid dynamics of the bundled PUMA 560 at a fixed state,
-//! and the round-trip checks forward(inverse(q̈)) = q̈ and hybrid = inverse.
+//! and the round-trip checks forward(inverse(q̈)) = q̈ and hybrid = inverse; then the paper's
+//! figures of the bundled 3R arm and PUMA 560 (fgdyn-viz) into a folder.
 
 use crate::case::Case;
 use crate::output::solution_table;
@@ -20,8 +21,57 @@ fn max_diff(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).fold(0.0, |m, (x, y)| m.max((x - y).abs()))
 }
 
-/// Runs the demo on `<dir>/puma560.urdf` and returns the text to print.
-pub fn run(dir: &Path) -> Result<String, CliError> {
+/// The bundled robots whose figures the demo draws: (model file, folder name).
+const FIGURE_ROBOTS: [(&str, &str); 2] = [("rrr.urdf", "rrr"), ("puma560.urdf", "puma560")];
+
+/// Writes [`fgdyn_viz::paper_figures`] of the bundled robots of `models` into
+/// `<out>/<robot>/`, with an `index.html` showing them all; returns what it wrote, to print.
+pub fn write_figures(models: &Path, out: &Path) -> Result<String, CliError> {
+    let io = |what: String| move |source| CliError::Io { what, source };
+    let mut index = String::from(
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>fgdyn demo figures</title></head>\n<body style=\"font-family:sans-serif\">\n<h1>Figures of Xie &amp; Dellaert, drawn by fgdyn demo</h1>\n",
+    );
+    let mut count = 0;
+    for (file, name) in FIGURE_ROBOTS {
+        let robot = Robot::from_urdf_file(models.join(file))?;
+        let figures =
+            fgdyn_viz::paper_figures(&robot).map_err(|e| CliError::Other(e.to_string()))?;
+        let dir = out.join(name);
+        std::fs::create_dir_all(&dir).map_err(io(format!("{}: cannot create it", shown(&dir))))?;
+        index.push_str(&format!("<h2>{name}</h2>\n"));
+        for f in &figures {
+            let path = dir.join(&f.file);
+            std::fs::write(&path, &f.content)
+                .map_err(io(format!("{}: cannot write it", shown(&path))))?;
+            let link = format!("{name}/{}", f.file);
+            if f.file.ends_with(".svg") {
+                index.push_str(&format!(
+                    "<figure><img src=\"{link}\" alt=\"{link}\" style=\"max-width:100%\"><figcaption>{}</figcaption></figure>\n",
+                    f.caption
+                ));
+            } else {
+                index.push_str(&format!(
+                    "<p><a href=\"{link}\">{link}</a>: {}</p>\n",
+                    f.caption
+                ));
+            }
+            count += 1;
+        }
+    }
+    index.push_str("</body></html>\n");
+    let path = out.join("index.html");
+    std::fs::write(&path, index).map_err(io(format!("{}: cannot write it", shown(&path))))?;
+    Ok(format!(
+        "\nfigures: {count} files of the paper's figures for {} written to {} (open {})\n",
+        FIGURE_ROBOTS.map(|r| r.1).join(" and "),
+        shown(out),
+        shown(&path)
+    ))
+}
+
+/// Runs the demo on `<dir>/puma560.urdf`, writes the figures into `figures`
+/// ([`write_figures`]) and returns the text to print.
+pub fn run(dir: &Path, figures: &Path) -> Result<String, CliError> {
     let path = dir.join("puma560.urdf");
     let robot = Robot::from_urdf_file(&path)?;
     if robot.dof() != 6 {
@@ -95,5 +145,6 @@ pub fn run(dir: &Path) -> Result<String, CliError> {
         )));
     }
     text.push_str(&format!("ok (tolerance {TOLERANCE:e})\n"));
+    text.push_str(&write_figures(dir, figures)?);
     Ok(text)
 }

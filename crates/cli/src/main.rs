@@ -10,6 +10,7 @@
 mod bench;
 mod case;
 mod demo;
+mod explain;
 mod info;
 mod output;
 mod plan;
@@ -77,6 +78,10 @@ enum Command {
     },
     #[command(flatten)]
     Viz(viz_cmd::VizCommand),
+    /// One self-contained HTML page explaining the elimination: factor graph, a step slider
+    /// (factor graph shrinking, Bayes net growing), matrix with fill-in, Bayes tree, algorithm,
+    /// and a table of flops, fill-in and width for every ordering.
+    Explain(explain::ExplainArgs),
     /// Timing of the factor-graph solve under each ordering next to the classical algorithms
     /// (the paper's Tables I/II), optionally against Pinocchio, over threads, or as a scaling plot.
     Bench(bench::BenchArgs),
@@ -85,6 +90,9 @@ enum Command {
         /// Folder with the bundled models [default: the workspace's models/].
         #[arg(long, value_name = "DIR")]
         models: Option<PathBuf>,
+        /// Folder for the paper's figures of the bundled 3R arm and PUMA 560.
+        #[arg(long, value_name = "DIR", default_value = "out/figures")]
+        figures: PathBuf,
     },
 }
 
@@ -251,12 +259,13 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Viz(cmd) => viz_cmd::run(cmd, &mut stdout),
+        Command::Explain(args) => explain::run(args, &mut stdout),
         Command::Bench(args) => bench::run(args, &mut stdout),
-        Command::Demo { models } => {
+        Command::Demo { models, figures } => {
             let dir = models.unwrap_or_else(|| {
                 PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../models"))
             });
-            let text = demo::run(&dir)?;
+            let text = demo::run(&dir, &figures)?;
             write_out(&mut stdout, &text)?;
             Ok(ExitCode::SUCCESS)
         }

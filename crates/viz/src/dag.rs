@@ -37,7 +37,6 @@ pub(crate) fn edge(g: &DynamicsGraph, vars: &[usize], parent: VarId, frontal: Va
 pub(crate) fn scene(p: &DynamicsPlan) -> Scene {
     let g = p.dynamics_graph();
     let plan = p.plan();
-    let lay = Layout::new(g);
     let n_edges: usize = plan.conditionals().iter().map(|c| c.parents.len()).sum();
     let mut sc = Scene {
         title: format!(
@@ -55,8 +54,50 @@ pub(crate) fn scene(p: &DynamicsPlan) -> Scene {
         ),
         ..Scene::default()
     };
-    let vars = add_variables(&mut sc, g, &lay, &[]);
-    for c in plan.conditionals() {
+    add_conditionals(&mut sc, p, plan.conditionals().len(), false);
+    sc
+}
+
+/// The Bayes net of the first `k` conditionals (the elimination after `k` steps); variables not
+/// eliminated yet are drawn hollow.
+pub(crate) fn partial_scene(p: &DynamicsPlan, k: usize) -> Scene {
+    let g = p.dynamics_graph();
+    let plan = p.plan();
+    let total = plan.conditionals().len();
+    let k = k.min(total);
+    let n_edges: usize = plan.conditionals()[..k]
+        .iter()
+        .map(|c| c.parents.len())
+        .sum();
+    let mut sc = Scene {
+        title: format!(
+            "Bayes net of \"{}\" so far: {}, ordering {}",
+            g.robot().name,
+            g.problem_name(),
+            p.ordering_name()
+        ),
+        subtitle: format!("{k} of {total} conditionals, {n_edges} edges parent → frontal"),
+        ..Scene::default()
+    };
+    add_conditionals(&mut sc, p, k, true);
+    sc
+}
+
+/// Variables and the edges of the first `k` conditionals, and the pass legend. With
+/// `hollow_pending`, the variables that are no frontal of those conditionals are hollow.
+fn add_conditionals(sc: &mut Scene, p: &DynamicsPlan, k: usize, hollow_pending: bool) {
+    let g = p.dynamics_graph();
+    let plan = p.plan();
+    let lay = Layout::new(g);
+    let mut pending = Vec::new();
+    if hollow_pending {
+        pending = vec![true; g.graph().num_variables()];
+        for c in &plan.conditionals()[..k] {
+            pending[c.frontal.0] = false;
+        }
+    }
+    let vars = add_variables(sc, g, &lay, &pending);
+    for c in &plan.conditionals()[..k] {
         for &par in &c.parents {
             sc.edges.push(edge(g, &vars, par, c.frontal));
         }
@@ -71,5 +112,4 @@ pub(crate) fn scene(p: &DynamicsPlan) -> Scene {
         style::BACKWARD,
         LegendKind::Arrow,
     ));
-    sc
 }

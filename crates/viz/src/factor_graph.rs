@@ -214,6 +214,19 @@ pub(crate) fn scene(g: &DynamicsGraph, opts: FactorGraphOptions) -> Scene {
 /// (original ones not yet gathered and those produced so far), the variables (eliminated ones
 /// hollow) and the conditionals produced so far as arrows parent → frontal.
 pub(crate) fn step_scenes(p: &DynamicsPlan) -> Vec<(String, Scene)> {
+    let order = p.plan().ordering().as_slice();
+    (1..=order.len())
+        .map(|after| {
+            let (kind, i) = p.dynamics_graph().var_info(order[after - 1]);
+            let name = format!("step{:02}_{}", after, style::var_id(kind, i));
+            (name, step_scene(p, after, true))
+        })
+        .collect()
+}
+
+/// The graph after `after` elimination steps (0: before any): live factors, variables
+/// (eliminated ones hollow) and, with `conditionals`, the first `after` conditionals as arrows.
+pub(crate) fn step_scene(p: &DynamicsPlan, after: usize, conditionals: bool) -> Scene {
     let g = p.dynamics_graph();
     let plan = p.plan();
     let gr = g.graph();
@@ -244,92 +257,102 @@ pub(crate) fn step_scenes(p: &DynamicsPlan) -> Vec<(String, Scene)> {
         }
     }
     let order = plan.ordering().as_slice();
-    let mut out = Vec::with_capacity(order.len());
+    let after = after.min(order.len());
     let mut eliminated = vec![false; gr.num_variables()];
-    for (k, &x) in order.iter().enumerate() {
+    for &x in &order[..after] {
         eliminated[x.0] = true;
-        let after = k + 1;
-        let (kind, i) = g.var_info(x);
-        let mut sc = Scene {
-            title: format!(
-                "Elimination of \"{}\" ({}, ordering {}): step {} of {}",
-                g.robot().name,
-                g.problem_name(),
-                p.ordering_name(),
-                after,
-                order.len()
-            ),
-            subtitle: format!(
-                "after eliminating {} by {}: remaining factors and the Bayes net so far",
-                style::label(kind, i),
-                plan.steps()[k].method.name()
-            ),
-            ..Scene::default()
-        };
-        let vars = add_variables(&mut sc, g, &lay, &eliminated);
-        // Conditionals so far.
+    }
+    let what = if conditionals {
+        "remaining factors and the Bayes net so far"
+    } else {
+        "the factor graph still to eliminate"
+    };
+    let subtitle = if after == 0 {
+        format!("before elimination: {what}")
+    } else {
+        let (kind, i) = g.var_info(order[after - 1]);
+        format!(
+            "after eliminating {} by {}: {what}",
+            style::label(kind, i),
+            plan.steps()[after - 1].method.name()
+        )
+    };
+    let mut sc = Scene {
+        title: format!(
+            "Elimination of \"{}\" ({}, ordering {}): step {} of {}",
+            g.robot().name,
+            g.problem_name(),
+            p.ordering_name(),
+            after,
+            order.len()
+        ),
+        subtitle,
+        ..Scene::default()
+    };
+    let vars = add_variables(&mut sc, g, &lay, &eliminated);
+    if conditionals {
         for c in &plan.conditionals()[..after] {
             for &par in &c.parents {
                 sc.edges.push(crate::dag::edge(g, &vars, par, c.frontal));
             }
         }
-        // Live factors.
-        let mut dots: Vec<(f64, f64)> = Vec::new();
-        for f in 0..nf {
-            if born[f] > after || died[f] <= after {
-                continue;
-            }
-            let info = &plan.factors()[f];
-            if info.vars.is_empty() {
-                continue;
-            }
-            let pos = if f < norig {
-                orig_pos[f]
-            } else {
-                free_spot(&sc, &dots, &info.vars, &vars)
-            };
-            dots.push(pos);
-            let names: Vec<String> = info.vars.iter().map(|&v| style::var_label(g, v)).collect();
-            let node = sc.add_node(Node {
-                id: format!("f{f}"),
-                x: pos.0,
-                y: pos.1,
-                shape: Shape::Dot,
-                label: String::new(),
-                fill: if f < norig { "#000000" } else { "#6b6b6b" },
-                stroke: "#000000",
-                class: "factor",
-                title: format!(
-                    "{} factor on {} ({} rows{})",
-                    if f < norig { "original" } else { "new" },
-                    names.join(", "),
-                    info.rows,
-                    match info.origin {
-                        FactorOrigin::Step(s) => format!(", from step {}", s + 1),
-                        FactorOrigin::Original(_) => String::new(),
-                    }
-                ),
-            });
-            for &v in &info.vars {
-                sc.edges.push(crate::scene::Edge {
-                    from: node,
-                    to: vars[v.0],
-                    directed: false,
-                    color: EDGE,
-                    class: "factor-edge",
-                    dashed: false,
-                });
-            }
+    }
+    // Live factors.
+    let mut dots: Vec<(f64, f64)> = Vec::new();
+    for f in 0..nf {
+        if born[f] > after || died[f] <= after {
+            continue;
         }
-        legend_kinds(&mut sc, g, false);
+        let info = &plan.factors()[f];
+        if info.vars.is_empty() {
+            continue;
+        }
+        let pos = if f < norig {
+            orig_pos[f]
+        } else {
+            free_spot(&sc, &dots, &info.vars, &vars)
+        };
+        dots.push(pos);
+        let names: Vec<String> = info.vars.iter().map(|&v| style::var_label(g, v)).collect();
+        let node = sc.add_node(Node {
+            id: format!("f{f}"),
+            x: pos.0,
+            y: pos.1,
+            shape: Shape::Dot,
+            label: String::new(),
+            fill: if f < norig { "#000000" } else { "#6b6b6b" },
+            stroke: "#000000",
+            class: "factor",
+            title: format!(
+                "{} factor on {} ({} rows{})",
+                if f < norig { "original" } else { "new" },
+                names.join(", "),
+                info.rows,
+                match info.origin {
+                    FactorOrigin::Step(s) => format!(", from step {}", s + 1),
+                    FactorOrigin::Original(_) => String::new(),
+                }
+            ),
+        });
+        for &v in &info.vars {
+            sc.edges.push(crate::scene::Edge {
+                from: node,
+                to: vars[v.0],
+                directed: false,
+                color: EDGE,
+                class: "factor-edge",
+                dashed: false,
+            });
+        }
+    }
+    legend_kinds(&mut sc, g, false);
+    if conditionals {
         sc.legend
             .push(("forward pass".into(), style::FORWARD, LegendKind::Arrow));
         sc.legend
             .push(("backward pass".into(), style::BACKWARD, LegendKind::Arrow));
-        let name = format!("step{:02}_{}", after, style::var_id(kind, i));
-        out.push((name, sc));
     }
-    out
+    sc
 }
 
 /// A place for a produced factor: between its variables (a single-variable factor sits up and

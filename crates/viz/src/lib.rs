@@ -10,7 +10,11 @@
 //!   (Fig. 5d), and [`elimination_steps_svg`]: the elimination game step by step (Fig. 5a–c);
 //! * [`bayes_tree_svg`] / [`bayes_tree_dot`]: the Bayes tree;
 //! * [`algorithm_listing`]: the back-substitution program the ordering implies (Algorithm 1
-//!   for the RNEA ordering).
+//!   for the RNEA ordering);
+//! * [`explain_html`]: all of the above in one self-contained HTML page, with a slider through
+//!   the elimination ([`elimination_graph_svgs`], [`partial_dag_svg`]) and a selector and
+//!   table of orderings ([`explain_orderings`]);
+//! * [`paper_figures`]: the paper's figure set for one robot, as named files.
 //!
 //! Everything returns `String`s; this crate neither prints nor touches files.
 //!
@@ -44,13 +48,18 @@
 mod algorithm;
 mod dag;
 mod factor_graph;
+mod figures;
 mod matrix;
+mod report;
 mod scene;
 mod style;
 mod tree;
 
 use fgdyn_dynamics::{DynamicsGraph, DynamicsPlan};
 use fgdyn_elim::VarId;
+
+pub use figures::{paper_figures, Figure};
+pub use report::{explain_html, explain_orderings};
 
 /// Options of the factor-graph picture.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -135,6 +144,21 @@ pub fn elimination_steps_svg(plan: &DynamicsPlan) -> Vec<(String, String)> {
         .into_iter()
         .map(|(n, s)| (n, s.to_svg()))
         .collect()
+}
+
+/// The factor graph still to eliminate after `k` = 0, 1, …, n elimination steps (n + 1
+/// pictures; 0 is the whole graph): live factors (original ones black, produced ones grey) and
+/// the variables, eliminated ones hollow — no conditionals (see [`partial_dag_svg`]).
+pub fn elimination_graph_svgs(plan: &DynamicsPlan) -> Vec<String> {
+    (0..=plan.plan().ordering().as_slice().len())
+        .map(|k| factor_graph::step_scene(plan, k, false).to_svg())
+        .collect()
+}
+
+/// The Bayes net after `k` elimination steps: the first `k` conditionals, edges coloured by
+/// [`Pass`], variables not yet eliminated hollow.
+pub fn partial_dag_svg(plan: &DynamicsPlan, k: usize) -> String {
+    dag::partial_scene(plan, k).to_svg()
 }
 
 /// The same steps as DOT (`digraph`: conditionals as arrows, factor edges without arrows).

@@ -1,0 +1,65 @@
+//! `fgdyn explain MODEL [problem options] -o report.html`: one self-contained HTML page (inline
+//! SVG, CSS and JavaScript) that explains the elimination of the factor graph under every
+//! ordering that applies (fgdyn-viz builds the page, this module writes it).
+
+use crate::problem::{default_ordering, plan_problem, ProblemArgs};
+use crate::CliError;
+use clap::Args;
+use fgdyn_dynamics::DynamicsPlan;
+use fgdyn_model::Robot;
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// The arguments of `fgdyn explain`.
+#[derive(Args, Debug)]
+pub struct ExplainArgs {
+    /// URDF file.
+    model: PathBuf,
+    /// The problem; --ordering / --ordering-file choose the ordering shown first (and add a
+    /// custom one to the comparison).
+    #[command(flatten)]
+    problem: ProblemArgs,
+    /// Output file, e.g. report.html [default: standard output].
+    #[arg(short = 'o', long, value_name = "FILE")]
+    output: Option<PathBuf>,
+}
+
+/// The plans an explain report compares, and the index of the one shown first: the orderings
+/// of [`fgdyn_viz::explain_orderings`], plus the given ordering when it is not one of them.
+pub fn explain_plans(
+    robot: &Robot,
+    problem: &ProblemArgs,
+) -> Result<(Vec<DynamicsPlan>, usize), CliError> {
+    let known = problem.known(robot)?;
+    let given = problem.ordering.resolve()?;
+    let first = given.clone().unwrap_or_else(|| default_ordering(&known));
+    let mut orderings = fgdyn_viz::explain_orderings(&known);
+    let selected = match orderings.iter().position(|o| *o == first) {
+        Some(k) => k,
+        None => {
+            orderings.insert(0, first);
+            0
+        }
+    };
+    let plans = orderings
+        .iter()
+        .map(|o| plan_problem(robot, &known, o).map_err(CliError::from))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok((plans, selected))
+}
+
+/// Runs `fgdyn explain`.
+pub fn run(args: ExplainArgs, stdout: &mut impl Write) -> Result<ExitCode, CliError> {
+    let robot = Robot::from_urdf_file(&args.model)?;
+    let (plans, selected) = explain_plans(&robot, &args.problem)?;
+    let html = fgdyn_viz::explain_html(&plans, selected);
+    match &args.output {
+        Some(path) => std::fs::write(path, html).map_err(|source| CliError::Io {
+            what: format!("{}: cannot write it", path.display()),
+            source,
+        })?,
+        None => crate::write_out(stdout, &html)?,
+    }
+    Ok(ExitCode::SUCCESS)
+}
