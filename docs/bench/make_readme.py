@@ -1,0 +1,80 @@
+#!/usr/bin/env python3
+"""Writes docs/bench/README.md from docs/bench/*.json (see run.sh)."""
+import datetime, json, pathlib, subprocess
+
+here = pathlib.Path(__file__).parent
+models = ["puma560_std", "ur5", "panda", "talos_reduced"]
+anchor = {"inverse": "rnea", "forward": "aba"}
+classic_peer = {"rnea": "rnea", "aba": "aba", "fd_crba": "fd_crba_llt"}
+
+def rows(d, method):
+    return [r for r in d["rows"] if r["method"] == method]
+
+def find(d, method, ordering):
+    return next(r for r in d["rows"] if r["method"] == method and r["ordering"] == ordering)
+
+lscpu = subprocess.run("lscpu | head", shell=True, capture_output=True, text=True).stdout
+out = []
+w = out.append
+w("# fgdyn bench: factor-graph dynamics vs classical algorithms vs Pinocchio\n")
+w(f"Generated {datetime.date.today().isoformat()} by `docs/bench/make_readme.py` from the JSON files here "
+  "(each written by `docs/bench/run.sh`).\n")
+w("Machine (`lscpu | head`):\n\n```\n" + lscpu.rstrip() + "\n```\n")
+w("""Commands (workspace root; `fgdyn` = `target/release/fgdyn`, i.e. `cargo run --release -p fgdyn-cli --`):
+
+```
+taskset -c 1 fgdyn bench /work/shared/reference/models/MODEL.urdf --problem inverse --vs-pinocchio target/peers/bench_pin --json
+taskset -c 1 fgdyn bench /work/shared/reference/models/MODEL.urdf --problem forward --vs-pinocchio target/peers/bench_pin --json
+taskset -c 1 fgdyn bench --plot docs/bench/scaling.svg
+```
+
+Defaults: orderings rnea,crba,aba,colamd,nd,md; 30 timed batches per method (each a whole number of
+cycles over 1024 seeded random states, >= 2 ms), after a warm-up; bench_pin with `--reps 30`
+(its batches are ~40 ms). Times are ns per call; our graph times include filling the factor values
+from (q, qd, known qdd/tau) - the kinematics and all blocks - plus elimination and back-substitution,
+with the plan made once and the workspace reused.
+
+**Caveat: noise.** The two cores are shared with other builds running at the same time (load
+average ~3 during these runs); medians can be inflated 2-3x against the minima in some rows. Ratios of
+**minima** (the least-disturbed batch of each) are the steadier comparison and are given next to the
+median ratios. Compare ratios, not absolute times.
+""")
+
+def table_ratios(kind):
+    w(f"\n## Ratios ours / Pinocchio: {kind} dynamics (Pinocchio `{anchor[kind]}`)\n")
+    w("| model | fastest graph ordering (median) | graph / pin (median) | graph / pin (min) | classic / pin (median) | classic / pin (min) |")
+    w("|---|---|---|---|---|---|")
+    for m in models:
+        d = json.load(open(here / f"{m}_{kind}.json"))
+        pin = find(d, "pinocchio", anchor[kind])
+        g = min(rows(d, "graph"), key=lambda r: r["median_ns"])
+        gmin = min(rows(d, "graph"), key=lambda r: r["min_ns"])
+        cl = [r for r in rows(d, "classic")]
+        cmed = "; ".join(f"{r['ordering']} {r['median_ns'] / find(d, 'pinocchio', classic_peer[r['ordering']])['median_ns']:.2f}" for r in cl)
+        cmin = "; ".join(f"{r['ordering']} {r['min_ns'] / find(d, 'pinocchio', classic_peer[r['ordering']])['min_ns']:.2f}" for r in cl)
+        w(f"| {m} | {g['ordering']} | {g['median_ns'] / pin['median_ns']:.2f} | "
+          f"{gmin['min_ns'] / pin['min_ns']:.2f} ({gmin['ordering']}) | {cmed} | {cmin} |")
+    w("\nclassic fd_crba (CRBA + dense Cholesky) is compared with Pinocchio's fd_crba_llt (CRBA + dense LLT).")
+
+table_ratios("inverse")
+table_ratios("forward")
+
+w("\n## Full tables (µs per call: median [min, max]; flops of the elimination plan)\n")
+for m in models:
+    for kind in ["inverse", "forward"]:
+        d = json.load(open(here / f"{m}_{kind}.json"))
+        w(f"\n### {m}, {kind} dynamics (`{m}_{kind}.json`)\n")
+        w("| method | ordering / algorithm | flops | median µs | min µs | max µs |")
+        w("|---|---|---|---|---|---|")
+        f = lambda x: "-" if x is None else f"{x / 1e3:.3f}"
+        for r in d["rows"]:
+            w(f"| {r['method']} | {r['ordering']} | {r['flops'] if r['flops'] is not None else '-'} | "
+              f"{f(r['median_ns'])} | {f(r['min_ns'])} | {f(r['max_ns'])} |")
+
+extra = here / "threads.txt"
+if extra.exists():
+    w("\n## Batch throughput (`--threads 2`)\n\n```\n" + extra.read_text().rstrip() + "\n```")
+w("\n## Scaling\n\n![time per link vs number of links](scaling.svg)\n")
+w("Generated chains of 1-200 links (revolute joints about alternating x/y axes, unit rods); "
+  "ns per link = median solve time / number of links. Points: `scaling.txt`.\n")
+(here / "README.md").write_text("\n".join(out) + "\n")
