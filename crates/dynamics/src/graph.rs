@@ -171,6 +171,22 @@ fn elim_err(graph: &DynamicsGraph, what: &str, e: ElimError) -> DynamicsError {
     DynamicsError::Elim { context, source: e }
 }
 
+/// Writes a 6-vector into `dst[..6]` (element-wise: small copies stay inline).
+#[inline(always)]
+fn put_vec6(dst: &mut [f64], v: &Twist) {
+    let dst: &mut [f64; 6] = (&mut dst[..6]).try_into().expect("6 entries");
+    for (d, x) in dst.iter_mut().zip(v.iter()) {
+        *d = *x;
+    }
+}
+
+/// Reads a 6-vector from `src[..6]`.
+#[inline(always)]
+fn get_vec6(src: &[f64]) -> Twist {
+    let s: &[f64; 6] = (&src[..6]).try_into().expect("6 entries");
+    Twist::new(s[0], s[1], s[2], s[3], s[4], s[5])
+}
+
 /// Writes `m` column-major into `dst` (a 6×6 block), scaled by `s`.
 #[inline]
 fn put6(dst: &mut [f64], m: &Mat6, s: f64) {
@@ -578,7 +594,7 @@ impl DynamicsPlan {
             if g.known[i] == Known::Qdd {
                 rhs += joint.screw_axis * input.qdd[i];
             }
-            values[lay.accel_rhs[i]..lay.accel_rhs[i] + 6].copy_from_slice(rhs.as_slice());
+            put_vec6(&mut values[lay.accel_rhs[i]..], &rhs);
             // (6) rhs: ad(V_i)ᵀ G_i V_i + G_i [0; g_i] + F^ext_i.
             let inertia = &robot.bodies[i].inertia;
             let gravity_body = world_R.transpose() * input.gravity;
@@ -595,7 +611,7 @@ impl DynamicsPlan {
             if let Some(e) = input.ext {
                 rhs += e[i];
             }
-            values[lay.wrench_rhs[i]..lay.wrench_rhs[i] + 6].copy_from_slice(rhs.as_slice());
+            put_vec6(&mut values[lay.wrench_rhs[i]..], &rhs);
             // (7) rhs: τ_j if known, else 0.
             values[lay.torque_rhs[i]] = match g.known[i] {
                 Known::Tau => input.tau[i],
@@ -609,9 +625,9 @@ impl DynamicsPlan {
         let gg = &g.graph;
         for i in 0..n {
             let o = gg.var_offset(g.twist_accel[i]);
-            out.twist_accel[i] = Twist::from_column_slice(&ws.solution[o..o + 6]);
+            out.twist_accel[i] = get_vec6(&ws.solution[o..]);
             let o = gg.var_offset(g.wrench[i]);
-            out.wrench[i] = Wrench::from_column_slice(&ws.solution[o..o + 6]);
+            out.wrench[i] = get_vec6(&ws.solution[o..]);
             let x = ws.solution[gg.var_offset(g.joint_var[i])];
             match g.known[i] {
                 Known::Qdd => {
