@@ -37,7 +37,14 @@ with the plan made once and the workspace reused.
 **Caveat: noise.** The two cores are shared with other builds running at the same time (load
 average ~3 during these runs); medians can be inflated 2-3x against the minima in some rows. Ratios of
 **minima** (the least-disturbed batch of each) are the steadier comparison and are given next to the
-median ratios. Compare ratios, not absolute times.
+median ratios. Compare ratios, not absolute times. Run to run, a ratio moves by up to ~30%: e.g. the
+separate human run of puma560_std inverse below gives graph/pin rnea 0.72 (median), the JSON run 0.94.
+
+**Generic orderings** (colamd, nd, md) are far slower in forward dynamics than their flop counts
+suggest (puma560_std: colamd 3.2x the flops of aba, ~12x the time): their plans contain QR steps
+(`fgdyn algorithm ... --ordering colamd` shows `[qr]`), which the compiled executor of fgdyn-elim does
+not cover, so the whole solve runs on the general executor. The paper's orderings (rnea, crba, aba)
+are substitution + dense-LU only.
 """)
 
 def table_ratios(kind):
@@ -71,6 +78,9 @@ for m in models:
             w(f"| {r['method']} | {r['ordering']} | {r['flops'] if r['flops'] is not None else '-'} | "
               f"{f(r['median_ns'])} | {f(r['min_ns'])} | {f(r['max_ns'])} |")
 
+human = here / "puma560_std_inverse.txt"
+if human.exists():
+    w("\n## Human output (a separate run of the same command without --json)\n\n```\n" + human.read_text().rstrip() + "\n```")
 extra = here / "threads.txt"
 if extra.exists():
     w("\n## Batch throughput (`--threads 2`)\n\n```\n" + extra.read_text().rstrip() + "\n```")

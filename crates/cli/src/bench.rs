@@ -719,7 +719,7 @@ impl Report {
         );
         let _ = writeln!(
             s,
-            "{:<12} {:<10} {:>8} {:>11} {:>10} {:>10} {:>7}",
+            "{:<12} {:<11} {:>8} {:>11} {:>10} {:>10} {:>7}",
             "method", "ordering", "flops", "median µs", "min µs", "max µs", "ratio"
         );
         let us = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{:.3}", x / 1e3));
@@ -732,7 +732,7 @@ impl Report {
             let ratio = format!("{:.2}", r.median / fastest);
             let _ = writeln!(
                 s,
-                "{:<12} {:<10} {:>8} {:>11} {:>10} {:>10} {:>7}",
+                "{:<12} {:<11} {:>8} {:>11} {:>10} {:>10} {:>7}",
                 r.method,
                 r.ordering,
                 r.flops.map_or("-".into(), |f| f.to_string()),
