@@ -104,8 +104,6 @@ pub struct Data {
     pub(crate) art_inertia: Vec<ArticulatedInertia>,
     /// The rigid-body inertias `G_i` as 6×6 blocks (fixed per robot).
     pub(crate) rigid_inertia: Vec<ArticulatedInertia>,
-    /// How each joint moves, for specialised joint transforms (fixed per robot).
-    pub(crate) motion: Vec<Motion>,
     /// Articulated bias wrenches `p^A_i`.
     pub(crate) art_bias: Vec<Wrench>,
     /// `U_i = I^A_i A_i`.
@@ -148,7 +146,6 @@ impl Data {
                 .iter()
                 .map(|b| ArticulatedInertia::from_inertia(&b.inertia))
                 .collect(),
-            motion: robot.joints.iter().map(|j| j.motion()).collect(),
             art_bias: vec![Wrench::zeros(); n],
             u_vec: vec![Vec6::zeros(); n],
             d_inv: vec![0.0; n],
@@ -342,7 +339,7 @@ pub fn rnea_into(
     // Backward pass: accumulate child wrenches into parents, project on the axes.
     for i in (0..robot.dof()).rev() {
         let joint = &robot.joints[i];
-        tau[i] = data.motion[i].dot(&joint.screw_axis, &data.wrench[i]);
+        tau[i] = joint.motion().dot(&joint.screw_axis, &data.wrench[i]);
         if let Some(p) = joint.parent {
             let to_parent = data.parent_T_body[i].act_wrench(&data.wrench[i]);
             data.wrench[p] += to_parent;
@@ -422,7 +419,7 @@ pub fn crba_into(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Classi
     // parent together (independent work, unlike one column walked to the root at a time).
     for i in (0..n).rev() {
         let axis = &robot.joints[i].screw_axis;
-        let motion = data.motion[i];
+        let motion = robot.joints[i].motion();
         let force = data.composite[i].mul_twist(axis);
         m[i + i * n] = motion.dot(axis, &force);
         data.col_force[i] = force;
@@ -619,7 +616,7 @@ pub fn hybrid_into(
     // Pass 2: articulated inertias and bias wrenches, tip to base.
     for i in (0..n).rev() {
         let axis = &robot.joints[i].screw_axis;
-        let motion = data.motion[i];
+        let motion = robot.joints[i].motion();
         let art = data.art_inertia[i];
         let (reduced, reduced_bias) = match known[i] {
             Known::Tau => {
@@ -767,7 +764,7 @@ mod tests {
     fn specialised_joint_transforms_match_the_screw_exponential() {
         for name in ["puma560_std", "ur5", "panda", "talos_reduced"] {
             let r = robot(name);
-            let data = Data::new(&r);
+
             for (j, joint) in r.joints.iter().enumerate() {
                 for q in [-2.7, -0.3, 0.0, 0.9, 3.1] {
                     let fast = r.joint_transform(j, q);
@@ -777,7 +774,7 @@ mod tests {
                             && (fast.trans - slow.trans).amax() < 1e-15,
                         "{name} {} {:?}",
                         joint.name,
-                        data.motion[j]
+                        joint.motion()
                     );
                 }
             }
