@@ -12,6 +12,7 @@ mod case;
 mod demo;
 mod explain;
 mod info;
+mod loops_cmd;
 mod output;
 mod plan;
 mod problem;
@@ -207,11 +208,13 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
     let mut stdout = std::io::stdout().lock();
     match cli.command {
         Command::Info { model, json } => {
-            let robot = Robot::from_urdf_file(&model)?;
+            let robot = loops_cmd::load(&model)?;
             let text = if json {
-                format!("{:#}\n", info::info_json(&robot))
+                let mut v = info::info_json(&robot);
+                loops_cmd::add_info_json(&robot, &mut v);
+                format!("{v:#}\n")
             } else {
-                info::info_text(&robot)
+                info::info_text(&robot) + &loops_cmd::info_text(&robot)
             };
             write_out(&mut stdout, &text)?;
             Ok(ExitCode::SUCCESS)
@@ -225,9 +228,16 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
             method,
             gravity,
         } => {
-            let robot = Robot::from_urdf_file(&model)?;
+            let robot = loops_cmd::load(&model)?;
             let gravity = default_gravity(gravity.as_deref())?;
             let method = method.to_method(&robot)?;
+            let mut loops = match robot.loop_joints.is_empty() {
+                true => None,
+                false => Some(
+                    loops_cmd::LoopSolver::new(&robot, &method, gravity)
+                        .map_err(CliError::Other)?,
+                ),
+            };
             let input: Box<dyn Read> = match cases.as_deref() {
                 None | Some("-") => Box::new(std::io::stdin().lock()),
                 Some(path) => {
@@ -239,7 +249,14 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
             };
             let name = cases.unwrap_or_else(|| "-".into());
             let mut solver = Solver::new(&robot, method, gravity);
-            let stats = solve_stream(&robot, &mut solver, input, &name, &mut stdout)?;
+            let stats = solve_stream(
+                &robot,
+                &mut solver,
+                loops.as_mut(),
+                input,
+                &name,
+                &mut stdout,
+            )?;
             if stats.failed > 0 {
                 eprintln!(
                     "fgdyn: {} of {} cases failed (first at line {})",
@@ -376,6 +393,7 @@ struct Stats {
 fn solve_stream(
     robot: &Robot,
     solver: &mut Solver,
+    mut loops: Option<&mut loops_cmd::LoopSolver>,
     input: Box<dyn Read>,
     input_name: &str,
     out: &mut impl Write,
@@ -415,14 +433,18 @@ fn solve_stream(
                 if text.is_empty() {
                     continue;
                 }
-                parse_json_case(robot, text)
-                    .map_err(|e| e.to_string())
-                    .and_then(|case| {
-                        solver
-                            .solve(&case)
-                            .map(|sol| output::solution_json(robot, &case, &sol))
-                            .map_err(|e| e.to_string())
-                    })
+                if let Some(ls) = loops.as_deref_mut() {
+                    ls.solve_line(text)
+                } else {
+                    parse_json_case(robot, text)
+                        .map_err(|e| e.to_string())
+                        .and_then(|case| {
+                            solver
+                                .solve(&case)
+                                .map(|sol| output::solution_json(robot, &case, &sol))
+                                .map_err(|e| e.to_string())
+                        })
+                }
             }
         };
         stats.cases += 1;

@@ -1,0 +1,374 @@
+//! Models with loop-closing joints (SDFormat files in which a link has two parents): the loop
+//! part of `fgdyn info` and the closed-loop `fgdyn solve` (see CONTRACT.md, "Models with
+//! loops"), through [`fgdyn_dynamics::LoopDynamicsGraph`].
+
+use crate::case::CASE_FIELDS;
+use crate::output::table;
+use crate::solve::Method;
+use fgdyn_classic::Gravity;
+use fgdyn_dynamics::{
+    Input, LoopDynamicsGraph, LoopDynamicsPlan, LoopProblem, Ordering, OrderingMethod, TreeJoint,
+};
+use fgdyn_model::{ModelError, RawJointKind, Robot};
+use fgdyn_spatial::{Twist, Vec3};
+use serde_json::{json, Map, Value};
+use std::collections::HashMap;
+use std::path::Path;
+
+/// Loads a model: SDFormat by extension (`.sdf`, `.world`), otherwise URDF (as before).
+pub fn load(path: &Path) -> Result<Robot, ModelError> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase());
+    match ext.as_deref() {
+        Some("sdf" | "world") => Robot::from_file(path),
+        _ => Robot::from_urdf_file(path),
+    }
+}
+
+fn loop_type(kind: RawJointKind) -> &'static str {
+    match kind {
+        RawJointKind::Movable(k) => k.name(),
+        RawJointKind::Fixed => "fixed",
+    }
+}
+
+/// Grübler mobility of the closed mechanism (`None` if the loop graph cannot be built).
+pub fn mobility(robot: &Robot) -> Result<i64, String> {
+    LoopDynamicsGraph::from_robot(robot, LoopProblem::forward(robot))
+        .map(|g| g.mobility())
+        .map_err(|e| e.to_string())
+}
+
+/// Adds `loop_joints` and `mobility` to the `info --json` object (only for models with loops).
+pub fn add_info_json(robot: &Robot, info: &mut Value) {
+    if robot.loop_joints.is_empty() {
+        return;
+    }
+    let loops: Vec<Value> = robot
+        .loop_joints
+        .iter()
+        .enumerate()
+        .map(|(k, l)| {
+            json!({
+                "index": robot.dof() + k,
+                "name": l.name,
+                "type": loop_type(l.kind),
+                "axis": [l.axis.x, l.axis.y, l.axis.z],
+                "parent_link": l.parent_link,
+                "child_link": l.child_link,
+            })
+        })
+        .collect();
+    if let Value::Object(m) = info {
+        m.insert("loop_joints".into(), Value::Array(loops));
+        m.insert(
+            "mobility".into(),
+            mobility(robot).map_or(Value::Null, |m| json!(m)),
+        );
+    }
+}
+
+/// The loop section of `info` (empty for models without loops).
+pub fn info_text(robot: &Robot) -> String {
+    if robot.loop_joints.is_empty() {
+        return String::new();
+    }
+    use crate::output::Align::*;
+    let rows: Vec<Vec<String>> = robot
+        .loop_joints
+        .iter()
+        .enumerate()
+        .map(|(k, l)| {
+            vec![
+                (robot.dof() + k).to_string(),
+                l.name.clone(),
+                loop_type(l.kind).to_string(),
+                format!("{} {} {}", l.axis.x, l.axis.y, l.axis.z),
+                l.parent_link.clone(),
+                l.child_link.clone(),
+            ]
+        })
+        .collect();
+    let mut s = String::from(
+        "\nloop-closing joints (after the tree joints in solve's vectors; q, qd follow from the \
+         tree state):\n",
+    );
+    s.push_str(&table(
+        &["#", "joint", "type", "axis", "parent link", "child link"],
+        &[Right, Left, Left, Left, Left, Left],
+        &rows,
+    ));
+    match mobility(robot) {
+        Ok(m) => s.push_str(&format!("mechanism degrees of freedom (mobility): {m}\n")),
+        Err(e) => s.push_str(&format!("mechanism degrees of freedom: unknown ({e})\n")),
+    }
+    s
+}
+
+/// Solves the JSON Lines cases of a model with loops.
+pub struct LoopSolver {
+    robot: Robot,
+    /// Tree joints, then loop joints.
+    names: Vec<String>,
+    ordering: OrderingMethod,
+    gravity: Vec3,
+    assembler: LoopDynamicsGraph,
+    plans: HashMap<Vec<TreeJoint>, Result<LoopDynamicsPlan, String>>,
+}
+
+type Partial = Vec<Option<f64>>;
+
+fn number(what: &dyn Fn() -> String, v: &Value) -> Result<f64, String> {
+    match v {
+        Value::Number(n) => match n.as_f64() {
+            Some(x) if x.is_finite() => Ok(x),
+            _ => Err(format!("{} is not a finite number: {n}", what())),
+        },
+        other => Err(format!("{} must be a number, got {other}", what())),
+    }
+}
+
+impl LoopSolver {
+    /// A solver for `robot` (which has loop joints); the method's ordering must be generic.
+    pub fn new(robot: &Robot, method: &Method, gravity: Gravity) -> Result<LoopSolver, String> {
+        let ordering = match method {
+            Method::Classic => {
+                return Err(format!(
+                    "robot \"{}\" has loop-closing joints: --method classic solves trees only; \
+                     use --method graph",
+                    robot.name
+                ))
+            }
+            Method::Graph(o) => match &o.ordering {
+                None => OrderingMethod::Colamd,
+                Some(Ordering::Generic(m)) => m.clone(),
+                Some(other) => {
+                    return Err(format!(
+                        "robot \"{}\" has loop-closing joints: ordering {} is for trees; use a \
+                         generic one (natural, colamd, amd, nd, md)",
+                        robot.name,
+                        other.name()
+                    ))
+                }
+            },
+        };
+        let assembler = LoopDynamicsGraph::from_robot(robot, LoopProblem::forward(robot))
+            .map_err(|e| e.to_string())?;
+        let mut names: Vec<String> = robot.joints.iter().map(|j| j.name.clone()).collect();
+        names.extend(robot.loop_joints.iter().map(|l| l.name.clone()));
+        Ok(LoopSolver {
+            robot: robot.clone(),
+            names,
+            ordering,
+            gravity: gravity.0,
+            assembler,
+            plans: HashMap::new(),
+        })
+    }
+
+    fn vector(&self, obj: &Map<String, Value>, what: &str) -> Result<Partial, String> {
+        let all = self.names.len();
+        let n = self.robot.dof();
+        let mut out = vec![None; all];
+        match obj.get(what) {
+            None | Some(Value::Null) => {}
+            Some(Value::Array(items)) => {
+                if items.len() != all && items.len() != n {
+                    return Err(format!(
+                        "{what}: expected {all} values (the {n} tree joints, then the loop \
+                         joints: {}) or {n}, got {}",
+                        self.names.join(", "),
+                        items.len()
+                    ));
+                }
+                for (j, v) in items.iter().enumerate() {
+                    if !v.is_null() {
+                        out[j] = Some(number(
+                            &|| format!("{what}[{j}] (joint \"{}\")", self.names[j]),
+                            v,
+                        )?);
+                    }
+                }
+            }
+            Some(Value::Object(m)) => {
+                for (key, v) in m {
+                    let Some(j) = self.names.iter().position(|x| x == key) else {
+                        return Err(format!(
+                            "{what}: robot \"{}\" has no joint named \"{key}\" (joints: {})",
+                            self.robot.name,
+                            self.names.join(", ")
+                        ));
+                    };
+                    if !v.is_null() {
+                        out[j] = Some(number(&|| format!("{what}.{key}"), v)?);
+                    }
+                }
+            }
+            Some(other) => {
+                return Err(format!(
+                    "{what} must be an array or an object keyed by joint name, got {other}"
+                ))
+            }
+        }
+        Ok(out)
+    }
+
+    /// Solves one case line (already trimmed, not empty): the output object or the message.
+    pub fn solve_line(&mut self, text: &str) -> Result<Value, String> {
+        let value: Value =
+            serde_json::from_str(text).map_err(|e| format!("not valid JSON: {e}"))?;
+        let Value::Object(obj) = value else {
+            return Err("a case must be a JSON object".into());
+        };
+        for key in obj.keys() {
+            if !CASE_FIELDS.contains(&key.as_str()) {
+                return Err(format!(
+                    "unknown field \"{key}\" (expected {})",
+                    CASE_FIELDS.join(", ")
+                ));
+            }
+        }
+        for what in ["q", "qd"] {
+            if obj.get(what).is_none_or(Value::is_null) {
+                return Err(format!("missing field \"{what}\""));
+            }
+        }
+        match obj.get("external_wrenches") {
+            None | Some(Value::Null) => {}
+            Some(Value::Array(a)) if a.is_empty() => {}
+            Some(_) => {
+                return Err(format!(
+                    "external_wrenches: not supported yet for robot \"{}\" (it has loop-closing \
+                     joints)",
+                    self.robot.name
+                ))
+            }
+        }
+        let gravity = match obj.get("gravity") {
+            None | Some(Value::Null) => self.gravity,
+            Some(Value::Array(g)) if g.len() == 3 => {
+                let mut v = [0.0; 3];
+                for (i, x) in g.iter().enumerate() {
+                    v[i] = number(&|| format!("gravity[{i}]"), x)?;
+                }
+                Vec3::new(v[0], v[1], v[2])
+            }
+            Some(other) => return Err(format!("gravity must be 3 numbers, got {other}")),
+        };
+        let q = self.vector(&obj, "q")?;
+        let qd = self.vector(&obj, "qd")?;
+        let qdd = self.vector(&obj, "qdd")?;
+        let tau = self.vector(&obj, "tau")?;
+        let n = self.robot.dof();
+        let mut joints = Vec::with_capacity(n);
+        for j in 0..self.names.len() {
+            let name = &self.names[j];
+            match (qdd[j], tau[j]) {
+                (Some(_), Some(_)) => {
+                    return Err(format!(
+                        "joint {j} (\"{name}\"): both qdd and tau are given; give exactly one"
+                    ))
+                }
+                (None, None) => {
+                    return Err(format!(
+                        "joint {j} (\"{name}\"): neither qdd nor tau is given; give exactly one"
+                    ))
+                }
+                (Some(_), None) if j >= n => {
+                    return Err(format!(
+                        "joint {j} (\"{name}\") is a loop-closing joint: its qdd follows from \
+                         the tree; give tau = 0 (loop joints are passive)"
+                    ))
+                }
+                (None, Some(t)) if j >= n && t != 0.0 => {
+                    return Err(format!(
+                        "joint {j} (\"{name}\") is a loop-closing joint: only tau = 0 (passive) \
+                         is supported, got {t}"
+                    ))
+                }
+                (Some(_), None) => joints.push(TreeJoint::Actuated),
+                (None, Some(_)) if j < n => joints.push(TreeJoint::Free),
+                (None, Some(_)) => {}
+            }
+        }
+        let (qv, qdv) = self
+            .assembler
+            .assemble(&q[..n], &qd[..n])
+            .map_err(|e| e.to_string())?;
+        let robot = &self.robot;
+        let ordering = &self.ordering;
+        let plan = self
+            .plans
+            .entry(joints.clone())
+            .or_insert_with(|| {
+                LoopDynamicsGraph::from_robot(robot, LoopProblem { joints })
+                    .and_then(|g| g.plan(ordering))
+                    .map_err(|e| e.to_string())
+            })
+            .as_ref()
+            .map_err(Clone::clone)?;
+        let qdd_t: Vec<f64> = qdd[..n].iter().map(|x| x.unwrap_or(0.0)).collect();
+        let tau_t: Vec<f64> = tau[..n].iter().map(|x| x.unwrap_or(0.0)).collect();
+        let mut input = Input::new(&qv, &qdv, &qdd_t, &tau_t);
+        input.gravity = gravity;
+        input.base_accel = Twist::zeros();
+        input.ext = None;
+        let out = plan.solve(&input).map_err(|e| e.to_string())?;
+        // Given loop joint q/qd must agree with the tree state.
+        for (k, l) in robot.loop_joints.iter().enumerate() {
+            let j = n + k;
+            for (what, given, got) in [("q", q[j], out.loop_q[k]), ("qd", qd[j], out.loop_qd[k])] {
+                if let Some(g) = given {
+                    let mut d = g - got;
+                    if what == "q" && matches!(l.kind, RawJointKind::Movable(m) if m.is_revolute())
+                    {
+                        d = d.sin().atan2(d.cos());
+                    }
+                    if d.abs() > fgdyn_dynamics::loops::ASSEMBLY_TOL {
+                        return Err(format!(
+                            "loop joint \"{}\": the given {what} = {g} violates the loop \
+                             closure: the tree state gives {got} (difference {:.3e} > 1e-9)",
+                            l.name,
+                            d.abs()
+                        ));
+                    }
+                }
+            }
+        }
+        let mut all_q = qv.clone();
+        all_q.extend(&out.loop_q);
+        let mut all_qd = qdv.clone();
+        all_qd.extend(&out.loop_qd);
+        let mut all_qdd = out.tree.qdd.clone();
+        all_qdd.extend(&out.loop_qdd);
+        let mut all_tau = out.tree.tau.clone();
+        all_tau.extend(&out.loop_tau);
+        for (what, v) in [("qdd", &all_qdd), ("tau", &all_tau)] {
+            if let Some(j) = v.iter().position(|x| !x.is_finite()) {
+                return Err(format!(
+                    "{what} of joint \"{}\" is not finite: the input overflows",
+                    self.names[j]
+                ));
+            }
+        }
+        let mut wrenches = Map::new();
+        for (k, l) in robot.loop_joints.iter().enumerate() {
+            // About C's origin in world axes -> about the world origin.
+            let w = out.loop_wrench_world(k);
+            let p = out.world_T_loop[k].trans;
+            let f = Vec3::new(w[3], w[4], w[5]);
+            let m = Vec3::new(w[0], w[1], w[2]) + p.cross(&f);
+            wrenches.insert(l.name.clone(), json!([m.x, m.y, m.z, f.x, f.y, f.z]));
+        }
+        let mut o = Map::new();
+        o.insert("joints".into(), json!(self.names));
+        o.insert("q".into(), json!(all_q));
+        o.insert("qd".into(), json!(all_qd));
+        o.insert("qdd".into(), json!(all_qdd));
+        o.insert("tau".into(), json!(all_tau));
+        o.insert("loop_wrenches".into(), Value::Object(wrenches));
+        Ok(Value::Object(o))
+    }
+}

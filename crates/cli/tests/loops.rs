@@ -1,0 +1,264 @@
+//! `fgdyn info` and `fgdyn solve` on a model with a loop-closing joint (fourbar.sdf) against
+//! Pinocchio's constrained dynamics (/work/shared/reference/fourbar.json, convention
+//! `M a + h = τ + Jᵀλ`, `J = J_p1 − J_p2`: `λ` acts on the coupler at p1, `−λ` on the rocker).
+
+mod common;
+use common::*;
+use serde_json::{json, Value};
+
+const TOL: f64 = 1e-9;
+
+fn sdf() -> String {
+    reference_dir()
+        .join("models/fourbar.sdf")
+        .display()
+        .to_string()
+}
+
+fn obj(names: &[&str], v: &[f64]) -> Value {
+    let mut m = serde_json::Map::new();
+    for (n, x) in names.iter().zip(v) {
+        m.insert(n.to_string(), json!(x));
+    }
+    Value::Object(m)
+}
+
+fn cases() -> (Vec<String>, Vec<Value>) {
+    let r = reference("fourbar");
+    let names: Vec<String> = r["joint_names"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_str().unwrap().to_string())
+        .collect();
+    (names, r["cases"].as_array().unwrap().clone())
+}
+
+fn solve(lines: &[Value], extra: &[&str]) -> Run {
+    let text: String = lines.iter().map(|l| format!("{l}\n")).collect();
+    let model = sdf();
+    let mut args = vec!["solve", model.as_str()];
+    args.extend(extra);
+    fgdyn(&args, &text)
+}
+
+#[test]
+fn info_shows_the_loop_joint_and_the_mobility() {
+    let run = fgdyn(&["info", &sdf()], "");
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert!(run.stdout.contains("loop-closing joints"), "{}", run.stdout);
+    let line = run.stdout.lines().find(|l| l.contains(" jC ")).unwrap();
+    for w in ["revolute", "coupler", "rocker"] {
+        assert!(line.contains(w), "{line}");
+    }
+    assert!(
+        run.stdout
+            .contains("mechanism degrees of freedom (mobility): 1"),
+        "{}",
+        run.stdout
+    );
+    let run = fgdyn(&["info", &sdf(), "--json"], "");
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let info: Value = serde_json::from_str(&run.stdout).unwrap();
+    assert_eq!(info["dof"], 3);
+    assert_eq!(info["mobility"], 1);
+    assert_eq!(
+        info["loop_joints"],
+        json!([{"index": 3, "name": "jC", "type": "revolute", "axis": [0.0, 1.0, 0.0],
+                "parent_link": "coupler", "child_link": "rocker"}])
+    );
+    // A tree model gets no new keys.
+    let urdf = reference_dir().join("models/fourbar_tree.urdf");
+    let run = fgdyn(&["info", urdf.to_str().unwrap(), "--json"], "");
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let info: Value = serde_json::from_str(&run.stdout).unwrap();
+    assert!(info.get("loop_joints").is_none() && info.get("mobility").is_none());
+}
+
+#[test]
+fn forward_matches_pinocchio() {
+    let (names, cases) = cases();
+    let n: Vec<&str> = names.iter().map(String::as_str).collect();
+    let lines: Vec<Value> = cases
+        .iter()
+        .map(|c| {
+            let mut tau = obj(&n, &floats(&c["forward"]["tau"]));
+            tau["jC"] = json!(0.0);
+            json!({"q": obj(&n, &floats(&c["q"])), "qd": obj(&n, &floats(&c["v"])), "tau": tau})
+        })
+        .collect();
+    let run = solve(&lines, &[]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    for (k, (out, c)) in run.lines().iter().zip(&cases).enumerate() {
+        assert_eq!(out["joints"], json!(["jA", "jB", "jD", "jC"]));
+        let order: Vec<usize> = n
+            .iter()
+            .map(|name| ["jA", "jB", "jD"].iter().position(|x| x == name).unwrap())
+            .collect();
+        let qdd = floats(&out["qdd"]);
+        let a = floats(&c["forward"]["a"]);
+        for (i, &o) in order.iter().enumerate() {
+            assert!(
+                (qdd[o] - a[i]).abs() <= TOL,
+                "case {k} qdd {}: {} vs {}",
+                n[i],
+                qdd[o],
+                a[i]
+            );
+        }
+        assert_eq!(floats(&out["tau"])[3], 0.0);
+        // The wrench on the rocker (child side): force = −λ in world x, z; no y force; the
+        // passive revolute jC transmits no moment about y at its own point.
+        let w = floats(&out["loop_wrenches"]["jC"]);
+        let lam = floats(&c["forward"]["lam"]);
+        assert!(
+            (w[3] + lam[0]).abs() <= TOL,
+            "case {k}: fx {} vs {}",
+            w[3],
+            -lam[0]
+        );
+        assert!(
+            (w[5] + lam[1]).abs() <= TOL,
+            "case {k}: fz {} vs {}",
+            w[5],
+            -lam[1]
+        );
+        assert!(
+            w[4].abs() <= TOL && w[0].abs() <= TOL && w[2].abs() <= TOL,
+            "{w:?}"
+        );
+    }
+}
+
+fn inverse_line(n: &[&str], c: &Value, full_state: bool) -> Value {
+    let q = floats(&c["q"]);
+    let v = floats(&c["v"]);
+    let a = floats(&c["inverse"]["a"]);
+    let ja = n.iter().position(|x| *x == "jA").unwrap();
+    let (q, qd) = if full_state {
+        (obj(n, &q), obj(n, &v))
+    } else {
+        (json!({"jA": q[ja]}), json!({"jA": v[ja]}))
+    };
+    json!({"q": q, "qd": qd, "qdd": {"jA": a[ja]}, "tau": {"jB": 0, "jD": 0, "jC": 0}})
+}
+
+fn check_inverse(run: &Run, n: &[&str], cases: &[Value], check_state: bool) {
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    let ours = ["jA", "jB", "jD"];
+    for (k, (out, c)) in run.lines().iter().zip(cases).enumerate() {
+        assert_eq!(c["inverse"]["actuated_idx"], json!([0]));
+        assert_eq!(n[0], "jA");
+        let tau = floats(&out["tau"]);
+        let t = floats(&c["inverse"]["tau_actuated"])[0];
+        assert!(
+            (tau[0] - t).abs() <= TOL,
+            "case {k}: tau jA {} vs {t}",
+            tau[0]
+        );
+        assert_eq!(&tau[1..], &[0.0, 0.0, 0.0]);
+        let (qdd, a) = (floats(&out["qdd"]), floats(&c["inverse"]["a"]));
+        for (i, name) in n.iter().enumerate() {
+            let o = ours.iter().position(|x| x == name).unwrap();
+            assert!((qdd[o] - a[i]).abs() <= TOL, "case {k} qdd {name}");
+            if check_state {
+                let (q, qd) = (floats(&out["q"]), floats(&out["qd"]));
+                let (rq, rv) = (floats(&c["q"]), floats(&c["v"]));
+                assert!(
+                    (q[o] - rq[i]).abs() <= TOL,
+                    "case {k} q {name}: {} vs {}",
+                    q[o],
+                    rq[i]
+                );
+                assert!((qd[o] - rv[i]).abs() <= TOL, "case {k} qd {name}");
+            }
+        }
+    }
+}
+
+#[test]
+fn inverse_matches_pinocchio() {
+    let (names, cases) = cases();
+    let n: Vec<&str> = names.iter().map(String::as_str).collect();
+    let lines: Vec<Value> = cases.iter().map(|c| inverse_line(&n, c, true)).collect();
+    for extra in [&[][..], &["--ordering", "natural"], &["--ordering", "amd"]] {
+        check_inverse(&solve(&lines, extra), &n, &cases, true);
+    }
+}
+
+#[test]
+fn omitted_dependent_state_is_assembled() {
+    let (names, cases) = cases();
+    let n: Vec<&str> = names.iter().map(String::as_str).collect();
+    let lines: Vec<Value> = cases.iter().map(|c| inverse_line(&n, c, false)).collect();
+    check_inverse(&solve(&lines, &[]), &n, &cases, true);
+    // Array form with nulls for the omitted joints, loop joint last.
+    let c = &cases[0];
+    let (q, v, a) = (floats(&c["q"]), floats(&c["v"]), floats(&c["inverse"]["a"]));
+    let line = json!({"q": [q[0], null, null, null], "qd": [v[0], null, null],
+                      "qdd": [a[0], null, null, null], "tau": [null, 0, 0, 0]});
+    check_inverse(&solve(&[line], &[]), &n, &cases[..1], true);
+}
+
+#[test]
+fn inconsistent_states_are_errors_naming_the_loop() {
+    let (names, cases) = cases();
+    let n: Vec<&str> = names.iter().map(String::as_str).collect();
+    let c = &cases[0];
+    let good = inverse_line(&n, c, true);
+    let mut bad_q = good.clone();
+    bad_q["q"]["jB"] = json!(floats(&c["q"])[1] + 0.01);
+    let mut bad_qd = good.clone();
+    bad_qd["qd"]["jD"] = json!(floats(&c["v"])[2] + 0.01);
+    let mut bad_loop_q = good.clone();
+    bad_loop_q["q"]["jC"] = json!(1.0);
+    // No assembly: the crank angle alone with a ground link too long for the rest is fine, but
+    // fixing jA and jD far apart leaves jB without a solution.
+    let no_assembly = json!({"q": {"jA": 0.0, "jD": 3.0}, "qd": {"jA": 0.0},
+                             "qdd": {"jA": 0.0}, "tau": {"jB": 0, "jD": 0, "jC": 0}});
+    let mut loop_qdd = good.clone();
+    loop_qdd["tau"] = json!({"jB": 0, "jD": 0});
+    loop_qdd["qdd"]["jC"] = json!(0.0);
+    let run = solve(
+        &[good, bad_q, bad_qd, bad_loop_q, no_assembly, loop_qdd],
+        &[],
+    );
+    assert_eq!(run.code, 2, "{}", run.stdout);
+    let lines = run.lines();
+    assert!(lines[0].get("error").is_none(), "{}", lines[0]);
+    let msg = |i: usize| lines[i]["error"].as_str().unwrap().to_string();
+    assert!(
+        msg(1).starts_with("line 2: loop joint \"jC\": the given q violate the loop closure"),
+        "{}",
+        msg(1)
+    );
+    assert!(
+        msg(2).starts_with("line 3: loop joint \"jC\": the given qd violate the loop closure"),
+        "{}",
+        msg(2)
+    );
+    assert!(
+        msg(3).starts_with("line 4: loop joint \"jC\": the given q = 1"),
+        "{}",
+        msg(3)
+    );
+    assert!(
+        msg(4).starts_with("line 5: loop joint \"jC\": cannot assemble the state"),
+        "{}",
+        msg(4)
+    );
+    assert!(
+        msg(5).contains("joint 3 (\"jC\") is a loop-closing joint"),
+        "{}",
+        msg(5)
+    );
+    assert!(
+        run.stderr.contains("5 of 6 cases failed (first at line 2)"),
+        "{}",
+        run.stderr
+    );
+    // The classic method solves trees only.
+    let run = solve(&[], &["--method", "classic"]);
+    assert_eq!(run.code, 1);
+    assert!(run.stderr.contains("loop-closing joints"), "{}", run.stderr);
+}
