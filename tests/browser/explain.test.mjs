@@ -18,18 +18,22 @@ import { fileURLToPath, pathToFileURL } from "node:url";
 import { chromium } from "playwright-core";
 
 const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "../..");
-const outDir = path.join(root, "target", "browser");
+// Cargo's target folder (CARGO_TARGET_DIR when set, as cargo itself does).
+const targetDir = process.env.CARGO_TARGET_DIR
+  ? path.resolve(root, process.env.CARGO_TARGET_DIR)
+  : path.join(root, "target");
+const outDir = path.join(targetDir, "browser");
 fs.mkdirSync(outDir, { recursive: true });
 
 function cli() {
   if (process.env.FGDYN_BIN) return process.env.FGDYN_BIN;
   const found = ["release", "debug"]
-    .map((p) => path.join(root, "target", p, "fgdyn"))
+    .map((p) => path.join(targetDir, p, "fgdyn"))
     .filter((p) => fs.existsSync(p))
     .sort((a, b) => fs.statSync(b).mtimeMs - fs.statSync(a).mtimeMs);
   if (found.length === 0) {
     execFileSync("cargo", ["build", "-p", "fgdyn-cli"], { cwd: root, stdio: "inherit" });
-    return path.join(root, "target", "debug", "fgdyn");
+    return path.join(targetDir, "debug", "fgdyn");
   }
   return found[0];
 }
