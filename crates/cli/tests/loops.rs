@@ -262,3 +262,38 @@ fn inconsistent_states_are_errors_naming_the_loop() {
     assert_eq!(run.code, 1);
     assert!(run.stderr.contains("loop-closing joints"), "{}", run.stderr);
 }
+
+#[test]
+fn assembly_follows_the_branch_of_the_model_configuration() {
+    // Far from q = 0 the crank is reached by continuation: the rocker angle jD moves
+    // continuously (no jump to the crossed branch), and the solved state is closed: given
+    // back in full, it is accepted and gives the same torques.
+    let angles = [0.5, 1.0, 1.5, 2.0, 2.5, 3.0];
+    let lines: Vec<Value> = angles
+        .iter()
+        .map(|a| {
+            json!({"q": {"jA": a}, "qd": {"jA": 1.0}, "qdd": {"jA": 0.5},
+                   "tau": {"jB": 0, "jD": 0, "jC": 0}})
+        })
+        .collect();
+    let run = solve(&lines, &[]);
+    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    let outs = run.lines();
+    let jd: Vec<f64> = outs.iter().map(|o| floats(&o["q"])[2]).collect();
+    for w in jd.windows(2) {
+        assert!((w[1] - w[0]).abs() < 0.6, "jD jumps: {jd:?}");
+    }
+    let full: Vec<Value> = outs
+        .iter()
+        .map(|o| {
+            let (q, qd) = (floats(&o["q"]), floats(&o["qd"]));
+            json!({"q": q, "qd": qd, "qdd": [0.5, null, null, null], "tau": [null, 0, 0, 0]})
+        })
+        .collect();
+    let again = solve(&full, &[]);
+    assert_eq!(again.code, 0, "{}\n{}", again.stdout, again.stderr);
+    for (a, b) in outs.iter().zip(again.lines()) {
+        assert_close("tau", &floats(&b["tau"]), &floats(&a["tau"]), 1e-9);
+        assert_close("q", &floats(&b["q"]), &floats(&a["q"]), 0.0);
+    }
+}

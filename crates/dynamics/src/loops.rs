@@ -1225,9 +1225,12 @@ impl LoopDynamicsGraph {
     }
 
     /// A consistent state from a partial one: `q[j]`/`qd[j]` = `None` are unknown (dependent)
-    /// tree coordinates, solved from the closures with the given ones fixed: Newton (Gauss-Newton
-    /// with a step limit, from 0 for the unknown `q` and from the tree state for the loop joint
-    /// coordinates) on the position closure, then a linear solve of the velocity closure.
+    /// tree coordinates, solved from the closures with the given ones fixed: Gauss-Newton (step
+    /// limited to 0.5) on the position closure, with the unknown `q` and the loop joint
+    /// coordinates as unknowns, then a linear solve of the velocity closure. The position solve
+    /// follows the branch of the model's configuration at `q = 0` (assembled, as in SDFormat):
+    /// the given `q` are moved from 0 to their values in steps of at most 0.1 with a Newton
+    /// solve at each (continuation); if that fails, Newton starts from 0 for the unknown `q`.
     /// The closure rows are those of the dynamics (3 of a planar loop, 6 of a spatial one).
     ///
     /// Errors ([`LoopError::Spec`] naming the loop joint with the largest violation): the given
@@ -1301,9 +1304,16 @@ impl LoopDynamicsGraph {
                 |(bk, bm), (k, &m)| if m > bm { (k, m) } else { (bk, bm) },
             )
         };
-        let mut r = residual(&qv, &theta)?;
-        if cols > 0 && nl > 0 {
+        #[derive(PartialEq)]
+        enum Newton {
+            Converged,
+            Failed,
+            Singular,
+        }
+        // Gauss-Newton on the unknown q and θ, from (qv, theta); step limited to 0.5.
+        let newton = |qv: &mut [f64], theta: &mut [f64]| -> Result<(Newton, Vec<f64>), LoopError> {
             let h = 1e-7;
+            let mut r = residual(qv, theta)?;
             let mut converged = false;
             for _ in 0..100 {
                 let norm = r.iter().fold(0.0f64, |m, x| m.max(x.abs()));
@@ -1314,8 +1324,8 @@ impl LoopDynamicsGraph {
                 // Central-difference Jacobian, row-major rows × cols.
                 let mut jac = vec![0.0; rows * cols];
                 for c in 0..cols {
-                    let (mut qp, mut tp) = (qv.clone(), theta.clone());
-                    let (mut qm, mut tm) = (qv.clone(), theta.clone());
+                    let (mut qp, mut tp) = (qv.to_vec(), theta.to_vec());
+                    let (mut qm, mut tm) = (qv.to_vec(), theta.to_vec());
                     if c < unknown_q.len() {
                         qp[unknown_q[c]] += h;
                         qm[unknown_q[c]] -= h;
@@ -1330,16 +1340,7 @@ impl LoopDynamicsGraph {
                 }
                 let neg: Vec<f64> = r.iter().map(|x| -x).collect();
                 let Some(mut dx) = dense_solve(&jac, &neg, rows, cols) else {
-                    let (k, _) = worst(&per_loop(&r));
-                    return Err(loop_err(
-                        k,
-                        format!(
-                            "cannot assemble the state: the omitted q ({}) are not determined \
-                             by the loop closures ({rows} closure rows, {cols} unknowns with the \
-                             loop joint coordinates; singular closure Jacobian)",
-                            names(&unknown_q)
-                        ),
-                    ));
+                    return Ok((Newton::Singular, r));
                 };
                 let step = dx.iter().fold(0.0f64, |m, x| m.max(x.abs()));
                 if step > 0.5 {
@@ -1352,14 +1353,74 @@ impl LoopDynamicsGraph {
                         theta[movable[c - unknown_q.len()]] += d;
                     }
                 }
-                let r_new = residual(&qv, &theta)?;
+                let r_new = residual(qv, theta)?;
                 if step < 1e-15 {
+                    converged = r_new.iter().all(|x| x.abs() <= ASSEMBLY_TOL);
                     r = r_new;
-                    converged = true;
                     break;
                 }
                 r = r_new;
             }
+            converged = converged || r.iter().all(|x| x.abs() <= 1e-12);
+            Ok((
+                if converged {
+                    Newton::Converged
+                } else {
+                    Newton::Failed
+                },
+                r,
+            ))
+        };
+        let r;
+        if cols > 0 && nl > 0 {
+            // Continuation: move the given q from 0 (the model's assembled configuration) to
+            // their values in steps of at most 0.1, Newton at each step, so that the assembly
+            // stays on the branch of q = 0; if that fails, Newton straight from the start.
+            let target = qv.clone();
+            let theta0 = theta.clone();
+            let reach = target.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            let steps = ((reach / 0.1).ceil() as usize).clamp(1, 1000);
+            let mut status = Newton::Failed;
+            let mut rr = Vec::new();
+            if steps > 1 && !unknown_q.is_empty() {
+                qv.iter_mut().for_each(|x| *x = 0.0);
+                let w = self
+                    .robot
+                    .forward_kinematics(&qv)
+                    .map_err(DynamicsError::from)?;
+                theta = (0..nl).map(|k| self.loop_theta(k, &w)).collect();
+                for step in 1..=steps {
+                    let s = step as f64 / steps as f64;
+                    for j in 0..n {
+                        if q[j].is_some() {
+                            qv[j] = target[j] * s;
+                        }
+                    }
+                    (status, rr) = newton(&mut qv, &mut theta)?;
+                    if status != Newton::Converged {
+                        break;
+                    }
+                }
+            }
+            if status != Newton::Converged {
+                qv.copy_from_slice(&target);
+                theta.copy_from_slice(&theta0);
+                (status, rr) = newton(&mut qv, &mut theta)?;
+            }
+            r = rr;
+            if status == Newton::Singular && !unknown_q.is_empty() {
+                let (k, _) = worst(&per_loop(&r));
+                return Err(loop_err(
+                    k,
+                    format!(
+                        "cannot assemble the state: the omitted q ({}) are not determined by \
+                         the loop closures ({rows} closure rows, {cols} unknowns with the loop \
+                         joint coordinates; singular closure Jacobian)",
+                        names(&unknown_q)
+                    ),
+                ));
+            }
+            let converged = status == Newton::Converged;
             let (k, m) = worst(&per_loop(&r));
             if (!converged || m > ASSEMBLY_TOL) && unknown_q.is_empty() {
                 return Err(loop_err(
