@@ -1281,8 +1281,8 @@ impl LoopDynamicsGraph {
                 .forward_kinematics(qv)
                 .map_err(DynamicsError::from)?;
             let mut r = Vec::with_capacity(rows);
-            for k in 0..nl {
-                r.extend(self.position_residual(k, &w, theta[k]));
+            for (k, &th) in theta.iter().enumerate() {
+                r.extend(self.position_residual(k, &w, th));
             }
             Ok(r)
         };
@@ -1470,8 +1470,8 @@ impl LoopDynamicsGraph {
         let vres = |qdv: &[f64], thd: &[f64]| -> Vec<f64> {
             let tw = self.body_twists(&qv, qdv);
             let mut r = Vec::with_capacity(rows);
-            for k in 0..nl {
-                r.extend(self.velocity_residual(k, &w, &tw, thd[k]));
+            for (k, &th) in thd.iter().enumerate() {
+                r.extend(self.velocity_residual(k, &w, &tw, th));
             }
             r
         };
