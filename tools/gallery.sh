@@ -60,6 +60,9 @@ done
   printf '%-7s %s\n' md-file "$("$F" plan "$RRR" "${HYB[@]}" --ordering-file "$G/hybrid_md.txt" | tail -1)"
   printf '%-7s %s\n' custom "$("$F" plan "$RRR" "${HYB[@]}" "${CUSTOM[@]}" | tail -1)"
 } > "$G/table3.txt"
+# Fig. 12: a closed loop — the planar five-bar linkage's factor graph with its loop joint's
+# wrench, closure, loop torque and planar wrench factors (library example, no CLI needed).
+cargo run --release -q -p fgdyn-viz --example fig12 > "$G/fig12_fivebar_factor_graph.svg"
 # The interactive reports: inverse dynamics (RNEA), and hybrid dynamics with CUSTOM next to
 # MD and the other orderings.
 "$F" explain "$RRR" "${INV[@]}" -o "$G/explain_rrr_inverse.html"

@@ -49,13 +49,14 @@ mod algorithm;
 mod dag;
 mod factor_graph;
 mod figures;
+mod loops;
 mod matrix;
 mod report;
 mod scene;
 mod style;
 mod tree;
 
-use fgdyn_dynamics::{DynamicsGraph, DynamicsPlan};
+use fgdyn_dynamics::{DynamicsGraph, DynamicsPlan, LoopDynamicsGraph};
 use fgdyn_elim::VarId;
 
 pub use figures::{paper_figures, Figure};
@@ -116,6 +117,30 @@ pub fn factor_graph_svg(graph: &DynamicsGraph, opts: FactorGraphOptions) -> Stri
 /// The factor graph as DOT (undirected; nodes pinned at the SVG's positions for `neato`).
 pub fn factor_graph_dot(graph: &DynamicsGraph, opts: FactorGraphOptions) -> String {
     factor_graph::scene(graph, opts).to_dot("factor_graph", false)
+}
+
+/// The factor graph of a closed-loop mechanism as SVG (paper Fig. 12): the spanning tree as in
+/// [`factor_graph_svg`], and for every loop-closing joint a column with its loop wrench
+/// `Floop` (and its `q̈`/`τ` when unknown), the closure factor linking the V̇ of both sides,
+/// the loop torque factor and, for a planar loop, the planar wrench factor (hollow, labelled
+/// "planar"); loop factors and their edges are coloured. With one loop the tree is drawn as a
+/// ring with the loop joint between the two bodies it joins.
+///
+/// ```
+/// use fgdyn_dynamics::{LoopDynamicsGraph, LoopProblem};
+/// let robot = fgdyn_model::Robot::from_file(
+///     concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/fivebar.sdf")).unwrap();
+/// let g = LoopDynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
+/// let svg = fgdyn_viz::loop_factor_graph_svg(&g);
+/// assert!(svg.contains(">planar</text>"));
+/// ```
+pub fn loop_factor_graph_svg(graph: &LoopDynamicsGraph) -> String {
+    loops::scene(graph).to_svg()
+}
+
+/// [`loop_factor_graph_svg`] as DOT (nodes pinned at the SVG's positions for `neato`).
+pub fn loop_factor_graph_dot(graph: &LoopDynamicsGraph) -> String {
+    loops::scene(graph).to_dot("loop_factor_graph", false)
 }
 
 /// The block-sparse matrix as SVG: rows = factors, columns = variables in elimination order,

@@ -368,6 +368,18 @@ impl Scene {
                         n.stroke
                     );
                 }
+                Shape::Dot if n.fill == "#ffffff" => {
+                    // A hollow factor (the planar wrench factor of a loop).
+                    let _ = write!(
+                        s,
+                        r#"<circle cx="{}" cy="{}" r="{}" fill="{}" stroke="{}" stroke-width="2"/>"#,
+                        fmt(x),
+                        fmt(y),
+                        fmt(R_DOT + 1.0),
+                        n.fill,
+                        n.stroke
+                    );
+                }
                 Shape::Dot => {
                     let _ = write!(
                         s,
@@ -391,7 +403,17 @@ impl Scene {
                     );
                 }
             }
-            if !n.label.is_empty() {
+            if !n.label.is_empty() && n.shape == Shape::Dot {
+                // A labelled factor: small text beside the dot.
+                let _ = write!(
+                    s,
+                    r#"<text x="{}" y="{}" font-size="11" fill="{}" text-anchor="start">{}</text>"#,
+                    fmt(x + 7.0),
+                    fmt(y - 7.0),
+                    n.stroke,
+                    esc(&n.label)
+                );
+            } else if !n.label.is_empty() {
                 let size = if matches!(n.shape, Shape::Box(_)) {
                     13
                 } else {
@@ -508,6 +530,10 @@ impl Scene {
                 Shape::Square => format!(
                     "shape=square, width=0.47, style=filled, fillcolor=\"{}\", color=\"{}\", penwidth=2",
                     n.fill, n.stroke
+                ),
+                Shape::Dot if n.fill == "#ffffff" => format!(
+                    "shape=circle, width=0.12, fixedsize=true, color=\"{}\"",
+                    n.stroke
                 ),
                 Shape::Dot => format!("shape=point, width=0.12, color=\"{}\"", n.fill),
                 Shape::Box(w) => format!(

@@ -95,7 +95,11 @@ pub(crate) struct Layout {
 
 impl Layout {
     pub(crate) fn new(g: &DynamicsGraph) -> Layout {
-        let robot = g.robot();
+        Self::from_robot(g.robot())
+    }
+
+    /// The layout of a robot's (spanning) tree.
+    pub(crate) fn from_robot(robot: &fgdyn_model::Robot) -> Layout {
         let n = robot.dof();
         let mut col = vec![0; n];
         let mut next = 1;
@@ -143,10 +147,15 @@ impl Layout {
     /// factor on the V̇ row half a column towards the parent, the wrench factor on the F row
     /// half a column towards the children, the torque factor between τ and F.
     pub(crate) fn factor_pos(&self, i: usize) -> [(f64, f64); 3] {
-        let x = self.col[i] as f64 * CW;
+        Self::factor_pos_at(self.col[i] as f64 * CW, -1.0)
+    }
+
+    /// [`Layout::factor_pos`] for a body/joint at `x` whose parent lies in direction `dir`
+    /// (−1 left, +1 right): (5) half a column towards the parent, (6) half a column away.
+    pub(crate) fn factor_pos_at(x: f64, dir: f64) -> [(f64, f64); 3] {
         [
-            (x - CW / 2.0, Self::row(VarKind::TwistAccel) * RH),
-            (x + CW / 2.0, Self::row(VarKind::Wrench) * RH),
+            (x + dir * CW / 2.0, Self::row(VarKind::TwistAccel) * RH),
+            (x - dir * CW / 2.0, Self::row(VarKind::Wrench) * RH),
             (x, (Self::row(VarKind::Tau) + 0.5) * RH),
         ]
     }

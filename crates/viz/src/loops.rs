@@ -1,0 +1,461 @@
+//! The factor graph of a closed-loop mechanism (paper Fig. 12): the spanning tree drawn as for
+//! trees (one column per link, rows τ, F, V̇, q̈, factors (5)–(7) as black dots) plus, per
+//! loop-closing joint, a column with its loop wrench `Floop`, its `q̈`/`τ` if unknown, the
+//! closure (acceleration) factor on the V̇ row linking the V̇ of both sides, the loop torque
+//! factor between τ and F, and for a planar loop the planar wrench factor (hollow, labelled
+//! "planar") under `Floop`.
+//!
+//! **Layout.** With one loop, the tree is laid out as a ring: the common ancestors, then the
+//! path down to the parent-side body, the loop column, and the path from the child-side body
+//! back up to the base (right to left, its factors mirrored), so that the loop joint sits
+//! between the two bodies it joins. Bodies off the loop follow. With several loops, the tree
+//! keeps its depth-first layout and the loop columns come after it.
+//!
+//! Factors are recognised from the generic graph's structure (their first block and variable
+//! kinds), so nothing beyond the public [`LoopDynamicsGraph`] API is needed.
+
+use crate::factor_graph::{kind_name, EDGE};
+use crate::scene::{Edge, LegendKind, Node, Scene, Shape};
+use crate::style::{self, Layout, CW, RH};
+use fgdyn_dynamics::{LoopDynamicsGraph, TreeJoint, VarKind};
+use fgdyn_elim::{BlockKind, FactorId, FactorKind, VarId};
+
+/// Colour of the loop factors and their edges.
+pub(crate) const LOOP: &str = "#c2185b";
+
+/// What a graph variable is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum V {
+    /// Tree variable (kind, 0-based joint/body index).
+    Tree(VarKind, usize),
+    /// Loop variable (kind: Wrench = Floop, Qdd, Tau) of loop k.
+    Loop(VarKind, usize),
+}
+
+/// What a graph factor is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum F {
+    Accel(usize),
+    Wrench(usize),
+    Torque(usize),
+    Closure(usize),
+    LoopTorque(usize),
+    Planar(usize),
+    /// Soft `τ = 0` of redundant actuation, on variable v.
+    Soft(VarId),
+    Other,
+}
+
+fn classify_vars(g: &LoopDynamicsGraph) -> Vec<V> {
+    let gr = g.graph();
+    let n = g.robot().dof();
+    let mut out = vec![V::Tree(VarKind::Qdd, usize::MAX); gr.num_variables()];
+    let (vd, w) = g.tree_vars();
+    for i in 0..n {
+        out[vd[i].0] = V::Tree(VarKind::TwistAccel, i);
+        out[w[i].0] = V::Tree(VarKind::Wrench, i);
+        if let Some(v) = gr.var(&format!("qdd[{}]", i + 1)) {
+            out[v.0] = V::Tree(VarKind::Qdd, i);
+        }
+        if let Some(v) = gr.var(&format!("tau[{}]", i + 1)) {
+            out[v.0] = V::Tree(VarKind::Tau, i);
+        }
+    }
+    for k in 0..g.loop_specs().count() {
+        let (fl, q, t) = g.loop_vars(k);
+        out[fl.0] = V::Loop(VarKind::Wrench, k);
+        if let Some(q) = q {
+            out[q.0] = V::Loop(VarKind::Qdd, k);
+        }
+        if let Some(t) = t {
+            out[t.0] = V::Loop(VarKind::Tau, k);
+        }
+    }
+    out
+}
+
+fn classify_factor(g: &LoopDynamicsGraph, vars: &[V], f: FactorId) -> F {
+    let gr = g.graph();
+    let blocks: Vec<(VarId, BlockKind)> = gr.factor_blocks(f).collect();
+    let Some(&(v0, b0)) = blocks.first() else {
+        return F::Other;
+    };
+    if gr.factor_kind(f) == FactorKind::Soft {
+        return F::Soft(v0);
+    }
+    let loop_of = |want: VarKind| {
+        blocks.iter().find_map(|(v, _)| match vars[v.0] {
+            V::Loop(k, l) if k == want => Some(l),
+            _ => None,
+        })
+    };
+    match vars[v0.0] {
+        V::Tree(VarKind::TwistAccel, i) if b0 == BlockKind::Identity => F::Accel(i),
+        V::Tree(VarKind::Wrench, i) if b0 == BlockKind::NegIdentity => F::Wrench(i),
+        V::Tree(VarKind::Wrench, i) => F::Torque(i),
+        V::Loop(VarKind::Wrench, k) => {
+            if gr.factor_rows(f) == 1 {
+                F::LoopTorque(k)
+            } else {
+                F::Planar(k)
+            }
+        }
+        V::Tree(VarKind::TwistAccel, _) | V::Loop(VarKind::Qdd, _) => {
+            if let Some(k) = loop_of(VarKind::Qdd) {
+                return F::Closure(k);
+            }
+            // A welded loop joint: find the loop whose sides are these bodies.
+            let bodies: Vec<usize> = blocks
+                .iter()
+                .filter_map(|(v, _)| match vars[v.0] {
+                    V::Tree(VarKind::TwistAccel, i) => Some(i),
+                    _ => None,
+                })
+                .collect();
+            g.loop_specs()
+                .position(|s| {
+                    [s.parent, s.child]
+                        .iter()
+                        .flatten()
+                        .all(|b| bodies.contains(b))
+                })
+                .map_or(F::Other, F::Closure)
+        }
+        _ => F::Other,
+    }
+}
+
+/// Columns (x positions) of the tree bodies and the loops, and the direction (−1/+1) of every
+/// body's parent.
+struct LoopLayout {
+    x: Vec<f64>,
+    dir: Vec<f64>,
+    loop_x: Vec<f64>,
+}
+
+fn path_from_root(g: &LoopDynamicsGraph, b: Option<usize>) -> Vec<usize> {
+    let mut v = Vec::new();
+    let mut cur = b;
+    while let Some(i) = cur {
+        v.push(i);
+        cur = g.robot().joints[i].parent;
+    }
+    v.reverse();
+    v
+}
+
+fn layout(g: &LoopDynamicsGraph) -> LoopLayout {
+    let robot = g.robot();
+    let n = robot.dof();
+    let specs: Vec<_> = g.loop_specs().collect();
+    let tree = Layout::from_robot(robot);
+    if specs.len() != 1 {
+        let last = tree.col.iter().copied().max().unwrap_or(0);
+        return LoopLayout {
+            x: tree.col.iter().map(|&c| c as f64 * CW).collect(),
+            dir: vec![-1.0; n],
+            loop_x: (0..specs.len())
+                .map(|k| (last + 1 + k) as f64 * CW)
+                .collect(),
+        };
+    }
+    let (pa, pb) = (
+        path_from_root(g, specs[0].parent),
+        path_from_root(g, specs[0].child),
+    );
+    let common = pa.iter().zip(&pb).take_while(|(a, b)| a == b).count();
+    let mut order: Vec<usize> = pa.clone();
+    let loop_col = order.len() + 1;
+    let right: Vec<usize> = pb[common..].iter().rev().copied().collect();
+    order.extend(&right);
+    // Bodies off the loop, in the tree's depth-first order.
+    let mut rest: Vec<usize> = (0..n).filter(|i| !order.contains(i)).collect();
+    rest.sort_by_key(|&i| tree.col[i]);
+    order.extend(rest);
+    let mut col = vec![0usize; n];
+    for (k, &i) in order.iter().enumerate() {
+        col[i] = if k + 1 >= loop_col { k + 2 } else { k + 1 };
+    }
+    let dir = (0..n)
+        .map(|i| match robot.joints[i].parent {
+            Some(p) if col[p] > col[i] => 1.0,
+            Some(_) => -1.0,
+            None if right.contains(&i) => 1.0,
+            None => -1.0,
+        })
+        .collect();
+    LoopLayout {
+        x: col.iter().map(|&c| c as f64 * CW).collect(),
+        dir,
+        loop_x: vec![loop_col as f64 * CW],
+    }
+}
+
+fn problem_name(g: &LoopDynamicsGraph) -> &'static str {
+    let j = &g.problem().joints;
+    if j.iter().all(|&t| t == TreeJoint::Free) {
+        "forward dynamics"
+    } else if j.iter().all(|&t| t != TreeJoint::Free) {
+        "inverse dynamics"
+    } else {
+        "hybrid dynamics"
+    }
+}
+
+fn loop_label(kind: VarKind, k: usize) -> String {
+    format!("{}\u{2097}{}", style::symbol(kind), style::sub(k + 1))
+}
+
+/// The scene of a closed-loop factor graph.
+pub(crate) fn scene(g: &LoopDynamicsGraph) -> Scene {
+    let robot = g.robot();
+    let gr = g.graph();
+    let specs: Vec<_> = g.loop_specs().cloned().collect();
+    let lay = layout(g);
+    let vars = classify_vars(g);
+    let planar = (0..specs.len())
+        .filter(|&k| g.loop_plane(k).is_some())
+        .count();
+    let names: Vec<&str> = specs.iter().map(|s| s.name.as_str()).collect();
+    let mut sc = Scene {
+        title: format!(
+            "Factor graph of \"{}\" ({}) with {} closed loop{} ({})",
+            robot.name,
+            problem_name(g),
+            specs.len(),
+            if specs.len() == 1 { "" } else { "s" },
+            names.join(", ")
+        ),
+        subtitle: format!(
+            "{} variables, {} factors: tree eqs. 5–7, and per loop joint a closure, a loop \
+             torque{} factor (q and q̇ given)",
+            gr.num_variables(),
+            gr.num_factors(),
+            if planar > 0 {
+                " and a planar wrench"
+            } else {
+                ""
+            }
+        ),
+        ..Scene::default()
+    };
+    // Variables.
+    let mut node_of = vec![usize::MAX; gr.num_variables()];
+    for v in 0..gr.num_variables() {
+        let (x, kind, label, class, title) = match vars[v] {
+            V::Tree(kind, i) if i != usize::MAX => (
+                lay.x[i],
+                kind,
+                style::label(kind, i),
+                "var",
+                format!(
+                    "{} ({} \"{}\", dim {})",
+                    gr.var_name(VarId(v)),
+                    if kind == VarKind::TwistAccel {
+                        "link"
+                    } else {
+                        "joint"
+                    },
+                    if kind == VarKind::TwistAccel {
+                        &robot.bodies[i].name
+                    } else {
+                        &robot.joints[i].name
+                    },
+                    gr.var_dim(VarId(v))
+                ),
+            ),
+            V::Loop(kind, k) => (
+                lay.loop_x[k],
+                kind,
+                loop_label(kind, k),
+                "var loop",
+                format!(
+                    "{} (loop joint \"{}\", dim {})",
+                    gr.var_name(VarId(v)),
+                    specs[k].name,
+                    gr.var_dim(VarId(v))
+                ),
+            ),
+            V::Tree(..) => continue,
+        };
+        let c = style::colour(kind);
+        node_of[v] = sc.add_node(Node {
+            id: gr.var_name(VarId(v)).replace(['[', ']', '_'], ""),
+            x,
+            y: Layout::row(kind) * RH,
+            shape: Shape::Circle,
+            label,
+            fill: style::tint(c),
+            stroke: c,
+            class,
+            title,
+        });
+    }
+    // Factors.
+    for f in 0..gr.num_factors() {
+        let fid = FactorId(f);
+        let kind = classify_factor(g, &vars, fid);
+        let fv: Vec<VarId> = gr.factor_blocks(fid).map(|(v, _)| v).collect();
+        let mean = || {
+            let pts: Vec<&Node> = fv
+                .iter()
+                .filter(|v| node_of[v.0] != usize::MAX)
+                .map(|v| &sc.nodes[node_of[v.0]])
+                .collect();
+            let m = pts.len().max(1) as f64;
+            (
+                pts.iter().map(|n| n.x).sum::<f64>() / m,
+                pts.iter().map(|n| n.y).sum::<f64>() / m - 0.3 * RH,
+            )
+        };
+        let at = |i: usize, k: usize| Layout::factor_pos_at(lay.x[i], lay.dir[i])[k];
+        let tree_what = |k: usize, i: usize| match k {
+            0 => format!("(5) twist acceleration of \"{}\"", robot.bodies[i].name),
+            1 => format!("(6) wrench balance of \"{}\"", robot.bodies[i].name),
+            _ => format!("(7) torque of joint \"{}\"", robot.joints[i].name),
+        };
+        let loop_y = |r: f64| r * RH;
+        let (pos, fill, stroke, class, label, title) = match kind {
+            F::Accel(i) => (
+                at(i, 0),
+                "#000000",
+                "#000000",
+                "factor",
+                "",
+                tree_what(0, i),
+            ),
+            F::Wrench(i) => (
+                at(i, 1),
+                "#000000",
+                "#000000",
+                "factor",
+                "",
+                tree_what(1, i),
+            ),
+            F::Torque(i) => (
+                at(i, 2),
+                "#000000",
+                "#000000",
+                "factor",
+                "",
+                tree_what(2, i),
+            ),
+            F::Closure(k) => (
+                (lay.loop_x[k], loop_y(Layout::row(VarKind::TwistAccel))),
+                LOOP,
+                LOOP,
+                "factor loop",
+                "closure",
+                format!(
+                    "closure (acceleration) factor of loop joint \"{}\" ({} rows)",
+                    specs[k].name,
+                    gr.factor_rows(fid)
+                ),
+            ),
+            F::LoopTorque(k) => (
+                (lay.loop_x[k], loop_y(Layout::row(VarKind::Tau) + 0.5)),
+                LOOP,
+                LOOP,
+                "factor loop",
+                "",
+                format!("torque factor of loop joint \"{}\"", specs[k].name),
+            ),
+            F::Planar(k) => (
+                (lay.loop_x[k], loop_y(Layout::row(VarKind::Wrench) + 0.5)),
+                "#ffffff",
+                LOOP,
+                "factor planar",
+                "planar",
+                format!(
+                    "planar wrench factor of loop joint \"{}\": the {} out-of-plane components \
+                     of its wrench are zero (paper Fig. 12)",
+                    specs[k].name,
+                    gr.factor_rows(fid)
+                ),
+            ),
+            F::Soft(v) => {
+                let n = &sc.nodes[node_of[v.0]];
+                (
+                    (n.x + 0.3 * CW, n.y + 0.25 * RH),
+                    "#6b6b6b",
+                    "#6b6b6b",
+                    "factor soft",
+                    "",
+                    format!("soft factor {} = 0 (minimum norm)", gr.var_name(v)),
+                )
+            }
+            F::Other => (
+                mean(),
+                "#6b6b6b",
+                "#6b6b6b",
+                "factor",
+                "",
+                "factor".to_string(),
+            ),
+        };
+        let is_loop = matches!(kind, F::Closure(_) | F::LoopTorque(_) | F::Planar(_));
+        let node = sc.add_node(Node {
+            id: format!("f{f}"),
+            x: pos.0,
+            y: pos.1,
+            shape: Shape::Dot,
+            label: label.into(),
+            fill,
+            stroke,
+            class,
+            title,
+        });
+        for v in fv {
+            if node_of[v.0] == usize::MAX {
+                continue;
+            }
+            // Tree wrench factors meeting a loop wrench: that edge is a loop edge too.
+            let loop_edge = is_loop || matches!(vars[v.0], V::Loop(..));
+            sc.edges.push(Edge {
+                from: node,
+                to: node_of[v.0],
+                directed: false,
+                color: if loop_edge { LOOP } else { EDGE },
+                class: if loop_edge {
+                    "factor-edge loop"
+                } else {
+                    "factor-edge"
+                },
+                dashed: false,
+            });
+        }
+    }
+    // Legend.
+    for kind in [
+        VarKind::Tau,
+        VarKind::Wrench,
+        VarKind::TwistAccel,
+        VarKind::Qdd,
+    ] {
+        if vars
+            .iter()
+            .any(|v| matches!(v, V::Tree(k, i) | V::Loop(k, i) if *k == kind && *i != usize::MAX))
+        {
+            sc.legend.push((
+                format!("{} {}", style::symbol(kind), kind_name(kind)),
+                style::colour(kind),
+                LegendKind::Circle,
+            ));
+        }
+    }
+    sc.legend
+        .push(("factor".into(), "#000000", LegendKind::Dot));
+    sc.legend.push((
+        format!(
+            "loop factor{}",
+            if planar > 0 {
+                " (hollow: planar wrench)"
+            } else {
+                ""
+            }
+        ),
+        LOOP,
+        LegendKind::Dot,
+    ));
+    sc
+}
