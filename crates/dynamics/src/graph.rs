@@ -189,7 +189,7 @@ fn get_vec6(src: &[f64]) -> Twist {
 
 /// Writes `m` column-major into `dst` (a 6×6 block), scaled by `s`.
 #[inline]
-fn put6(dst: &mut [f64], m: &Mat6, s: f64) {
+pub(crate) fn put6(dst: &mut [f64], m: &Mat6, s: f64) {
     for (d, x) in dst[..36].iter_mut().zip(m.as_slice()) {
         *d = s * x;
     }

@@ -63,6 +63,7 @@
 //! assert_eq!(out.loop_qdd.len(), 1);
 //! ```
 
+use crate::graph::put6;
 use crate::{DynamicsError, Input, Output};
 use fgdyn_elim::{self as elim, BlockKind, ElimError, FactorId, FactorKind, Graph, Plan, VarId};
 use fgdyn_model::{JointKind, LoopJoint, RawJointKind, Robot};
@@ -791,12 +792,6 @@ fn put_rows(dst: &mut [f64], sel: &[Vec6], m: &Mat6, s: f64) {
         for c in 0..6 {
             dst[i + r * c] = s * v[c];
         }
-    }
-}
-
-fn put6(dst: &mut [f64], m: &Mat6, s: f64) {
-    for (d, x) in dst[..36].iter_mut().zip(m.as_slice()) {
-        *d = s * x;
     }
 }
 
