@@ -23,7 +23,7 @@ pub enum VizCommand {
         known: bool,
     },
     /// Draw the block-sparse matrix: rows = factors, columns = variables in elimination order
-    /// (SVG only).
+    /// (SVG, or DOT as one table).
     Matrix {
         #[command(flatten)]
         out: VizArgs,
@@ -111,17 +111,12 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
             emit(out.output.as_deref(), &text, stdout)
         }
         VizCommand::Matrix { out, filled } => {
-            if out.format == Format::Dot {
-                return Err(CliError::Other(
-                    "matrix: the matrix picture is SVG only (--format svg)".into(),
-                ));
-            }
             let p = out.problem.load(&out.model)?;
-            emit(
-                out.output.as_deref(),
-                &fgdyn_viz::matrix_svg(&p.plan, filled),
-                stdout,
-            )
+            let text = match out.format {
+                Format::Svg => fgdyn_viz::matrix_svg(&p.plan, filled),
+                Format::Dot => fgdyn_viz::matrix_dot(&p.plan, filled),
+            };
+            emit(out.output.as_deref(), &text, stdout)
         }
         VizCommand::Dag { out, steps } => {
             let p = out.problem.load(&out.model)?;

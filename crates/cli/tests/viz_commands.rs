@@ -115,12 +115,6 @@ fn matrix_tree_and_algorithm() {
 fn bad_picture_options_are_errors() {
     let rrr = model("rrr.urdf");
     let run = fgdyn(
-        &["matrix", &rrr, "--problem", "inverse", "--format", "dot"],
-        "",
-    );
-    assert_eq!(run.code, 1);
-    assert!(run.stderr.contains("SVG only"), "{}", run.stderr);
-    let run = fgdyn(
         &["graph", &rrr, "--problem", "inverse", "--ordering", "aba"],
         "",
     );

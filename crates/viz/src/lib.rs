@@ -151,6 +151,12 @@ pub fn matrix_svg(plan: &DynamicsPlan, filled: bool) -> String {
     matrix::svg(plan, filled)
 }
 
+/// The same matrix in DOT: one HTML-like table (rows = factors or conditionals, columns =
+/// variables in elimination order; `I`, `−I`, `■` blocks, fill-in in red).
+pub fn matrix_dot(plan: &DynamicsPlan, filled: bool) -> String {
+    matrix::dot(plan, filled)
+}
+
 /// The Bayes net as SVG, edges parent → frontal coloured by [`Pass`] (paper Fig. 5d).
 pub fn dag_svg(plan: &DynamicsPlan) -> String {
     dag::scene(plan).to_svg()

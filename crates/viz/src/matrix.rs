@@ -31,7 +31,16 @@ fn factor_label(p: &DynamicsPlan, f: FactorId) -> String {
     format!("f{}", f.0)
 }
 
-pub(crate) fn svg(p: &DynamicsPlan, filled: bool) -> String {
+/// The picture's content, shared by the SVG and DOT forms: row labels and heights, blocks,
+/// fill-in count.
+struct Content {
+    row_labels: Vec<String>,
+    row_h: Vec<usize>,
+    blocks: Vec<Block>,
+    n_fill: usize,
+}
+
+fn content(p: &DynamicsPlan, filled: bool) -> Content {
     let g = p.dynamics_graph();
     let gr = g.graph();
     let plan = p.plan();
@@ -41,12 +50,6 @@ pub(crate) fn svg(p: &DynamicsPlan, filled: bool) -> String {
     for (k, v) in order.iter().enumerate() {
         pos[v.0] = k;
     }
-    // Column offsets (scalars) in elimination order.
-    let mut col_off = vec![0usize; order.len() + 1];
-    for (k, &v) in order.iter().enumerate() {
-        col_off[k + 1] = col_off[k] + gr.var_dim(v);
-    }
-    let total_cols = col_off[order.len()];
     // Rows: factors (sorted by their first-eliminated variable) or conditionals.
     let mut row_labels: Vec<String> = Vec::new();
     let mut row_h: Vec<usize> = Vec::new();
@@ -106,6 +109,90 @@ pub(crate) fn svg(p: &DynamicsPlan, filled: bool) -> String {
             }
         }
     }
+    Content {
+        row_labels,
+        row_h,
+        blocks,
+        n_fill,
+    }
+}
+
+/// The matrix in DOT: one node, an HTML-like table with a cell per (block row, variable) —
+/// the factor's or conditional's label, then `I`/`−I`/`■` for identity, negative identity and
+/// dense blocks (fill-in in red) with their size.
+pub(crate) fn dot(p: &DynamicsPlan, filled: bool) -> String {
+    let g = p.dynamics_graph();
+    let gr = g.graph();
+    let order = p.plan().ordering().as_slice();
+    let c = content(p, filled);
+    let mut out = String::new();
+    let what = if filled { "R" } else { "A" };
+    let _ = writeln!(out, "digraph matrix {{");
+    let _ = writeln!(
+        out,
+        "  label=\"{} of \\\"{}\\\" ({}, ordering {}), fill-in {}\";",
+        what,
+        esc(&g.robot().name),
+        g.problem_name(),
+        p.ordering_name(),
+        c.n_fill
+    );
+    let _ = writeln!(out, "  node [shape=plaintext fontname=\"Helvetica\"];");
+    let _ = write!(
+        out,
+        "  m [label=<<table border=\"0\" cellborder=\"1\" cellspacing=\"0\"><tr><td></td>"
+    );
+    for &v in order {
+        let _ = write!(out, "<td><b>{}</b></td>", esc(&style::var_label(g, v)));
+    }
+    let _ = write!(out, "</tr>");
+    for (r, label) in c.row_labels.iter().enumerate() {
+        let _ = write!(out, "<tr><td align=\"left\">{}</td>", esc(label));
+        for &v in order {
+            let cell = c.blocks.iter().find(|b| b.row == r && b.var == v);
+            match cell {
+                None => {
+                    let _ = write!(out, "<td></td>");
+                }
+                Some(b) => {
+                    let sym = match b.kind {
+                        BlockKind::Identity => "I",
+                        BlockKind::NegIdentity => "−I",
+                        BlockKind::Dense => "■",
+                    };
+                    let size = format!("{}×{}", c.row_h[r], gr.var_dim(v));
+                    let color = if b.fill { " bgcolor=\"#f4a6a6\"" } else { "" };
+                    let _ = write!(out, "<td{color} title=\"{size}\">{sym}</td>");
+                }
+            }
+        }
+        let _ = write!(out, "</tr>");
+    }
+    let _ = writeln!(out, "</table>>];");
+    let _ = writeln!(out, "}}");
+    out
+}
+
+pub(crate) fn svg(p: &DynamicsPlan, filled: bool) -> String {
+    let g = p.dynamics_graph();
+    let gr = g.graph();
+    let order = p.plan().ordering().as_slice();
+    let mut pos = vec![usize::MAX; gr.num_variables()];
+    for (k, v) in order.iter().enumerate() {
+        pos[v.0] = k;
+    }
+    // Column offsets (scalars) in elimination order.
+    let mut col_off = vec![0usize; order.len() + 1];
+    for (k, &v) in order.iter().enumerate() {
+        col_off[k + 1] = col_off[k] + gr.var_dim(v);
+    }
+    let total_cols = col_off[order.len()];
+    let Content {
+        row_labels,
+        row_h,
+        blocks,
+        n_fill,
+    } = content(p, filled);
     let mut row_off = vec![0usize; row_h.len() + 1];
     for (r, h) in row_h.iter().enumerate() {
         row_off[r + 1] = row_off[r] + h;

@@ -392,3 +392,44 @@ fn every_picture_of_the_puma_is_well_formed() {
         }
     }
 }
+
+#[test]
+fn matrix_dot_is_one_table_with_a_cell_per_block() {
+    let r = model("rrr.urdf");
+    let plan = DynamicsGraph::new(&r, &[Known::Tau; 3])
+        .unwrap()
+        .plan(&Ordering::Crba)
+        .unwrap();
+    for filled in [false, true] {
+        let text = fgdyn_viz::matrix_dot(&plan, filled);
+        check_dot(&text);
+        // one header row plus one row per factor (A) or conditional (R)
+        let rows = text.matches("<tr>").count();
+        let expected = if filled {
+            plan.plan().conditionals().len()
+        } else {
+            plan.dynamics_graph().graph().num_factors()
+        };
+        assert_eq!(rows, expected + 1, "filled {filled}");
+        // blocks: one marked cell per factor block (A) or per frontal + parent (R)
+        let cells = text.matches("title=\"").count();
+        let expected: usize = if filled {
+            plan.plan()
+                .conditionals()
+                .iter()
+                .map(|c| 1 + c.parents.len())
+                .sum()
+        } else {
+            let g = plan.dynamics_graph().graph();
+            (0..g.num_factors())
+                .map(|f| g.factor_blocks(fgdyn_elim::FactorId(f)).count())
+                .sum()
+        };
+        assert_eq!(cells, expected, "filled {filled}");
+        // CRBA's fill-in shows in R
+        assert_eq!(
+            text.matches("bgcolor").count(),
+            if filled { plan.plan().fill_in() } else { 0 }
+        );
+    }
+}

@@ -57,6 +57,27 @@ fn lex(s: &str) -> Result<Vec<Tok>, String> {
                 }
             }
             out.push(Tok::Str(t));
+        } else if c == '<' {
+            // An HTML string: balanced angle brackets; its markup must be well-formed XML.
+            let mut depth = 0usize;
+            let mut t = String::new();
+            loop {
+                match cs.get(i) {
+                    None => return Err("unterminated HTML string".into()),
+                    Some('<') => depth += 1,
+                    Some('>') => depth -= 1,
+                    _ => {}
+                }
+                t.push(cs[i]);
+                i += 1;
+                if depth == 0 {
+                    break;
+                }
+            }
+            let inner = &t[1..t.len() - 1];
+            roxmltree::Document::parse(&format!("<html>{inner}</html>"))
+                .map_err(|e| format!("HTML label is not well-formed: {e}"))?;
+            out.push(Tok::Str(inner.to_string()));
         } else if c == '-' && cs.get(i + 1) == Some(&'-') {
             out.push(Tok::EdgeOp("--"));
             i += 2;
