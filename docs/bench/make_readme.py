@@ -34,8 +34,9 @@ cycles over 1024 seeded random states, >= 2 ms), after a warm-up; bench_pin with
 from (q, qd, known qdd/tau) - the kinematics and all blocks - plus elimination and back-substitution,
 with the plan made once and the workspace reused.
 
-**Caveat: noise.** The two cores are shared with other builds running at the same time (load
-average ~3 during these runs); medians can be inflated 2-3x against the minima in some rows. Ratios of
+**Caveat: noise.** The tables below come from a run on an otherwise idle machine (load average
+below 1, 2026-12-14 21:35 UTC); on the shared machine, with builds running beside it, medians can
+be inflated 2-3x against the minima in some rows. Ratios of
 **minima** (the least-disturbed batch of each) are the steadier comparison and are given next to the
 median ratios. Compare ratios, not absolute times. Run to run, a ratio moves by up to ~30%: e.g. the
 separate human run of puma560_std inverse below gives graph/pin rnea 0.72 (median), the JSON run 0.94.
