@@ -81,9 +81,13 @@ pub fn run(dir: &Path, figures: &Path) -> Result<String, CliError> {
             robot.dof()
         )));
     }
-    let method = Method::Classic;
+    // The factor-graph method (default orderings: rnea for inverse, aba for forward and
+    // hybrid), cross-checked against the classical algorithms below.
+    let method = Method::default();
     let gravity = Gravity::default();
     let mut solver = Solver::new(&robot, method.clone(), gravity);
+    let mut classic = Solver::new(&robot, Method::Classic, gravity);
+    let mut e_classic = 0.0f64;
     let n = robot.dof();
     let mut case = Case {
         q: Q.to_vec(),
@@ -102,6 +106,7 @@ pub fn run(dir: &Path, figures: &Path) -> Result<String, CliError> {
     );
 
     let inverse = solver.solve(&case)?;
+    e_classic = e_classic.max(max_diff(&classic.solve(&case)?.tau, &inverse.tau));
     text.push_str(&format!(
         "inverse dynamics ({}): tau from q, qd, qdd\n",
         method.algorithm(case.kind())
@@ -112,6 +117,7 @@ pub fn run(dir: &Path, figures: &Path) -> Result<String, CliError> {
     case.qdd = vec![0.0; n];
     case.tau = inverse.tau.clone();
     let forward = solver.solve(&case)?;
+    e_classic = e_classic.max(max_diff(&classic.solve(&case)?.qdd, &forward.qdd));
     text.push_str(&format!(
         "\nforward dynamics ({}): qdd from q, qd and the tau above\n",
         method.algorithm(case.kind())
@@ -127,6 +133,10 @@ pub fn run(dir: &Path, figures: &Path) -> Result<String, CliError> {
         .map(|j| if j < 3 { 0.0 } else { inverse.tau[j] })
         .collect();
     let hybrid = solver.solve(&case)?;
+    let hybrid_classic = classic.solve(&case)?;
+    e_classic = e_classic
+        .max(max_diff(&hybrid_classic.qdd, &hybrid.qdd))
+        .max(max_diff(&hybrid_classic.tau, &hybrid.tau));
     text.push_str(&format!(
         "\nhybrid dynamics ({}): qdd known on joints 1-3, tau on joints 4-6\n",
         method.algorithm(case.kind())
@@ -137,9 +147,10 @@ pub fn run(dir: &Path, figures: &Path) -> Result<String, CliError> {
     let e_hyb = max_diff(&hybrid.qdd, &QDD).max(max_diff(&hybrid.tau, &inverse.tau));
     text.push_str(&format!(
         "\ncheck: max |forward(inverse(qdd)) - qdd| = {e_fwd:.3e}\n\
-         check: max |hybrid - inverse| (qdd and tau) = {e_hyb:.3e}\n"
+         check: max |hybrid - inverse| (qdd and tau) = {e_hyb:.3e}\n\
+         check: max |graph - classic (RNEA, ABA, hybrid ABA)| = {e_classic:.3e}\n"
     ));
-    if !(e_fwd <= TOLERANCE && e_hyb <= TOLERANCE) {
+    if !(e_fwd <= TOLERANCE && e_hyb <= TOLERANCE && e_classic <= TOLERANCE) {
         return Err(CliError::Other(format!(
             "{text}demo check failed: errors above the tolerance {TOLERANCE:e}"
         )));
