@@ -496,7 +496,7 @@ pub struct Report {
 }
 
 fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result<Report, CliError> {
-    let robot = Robot::from_urdf_file(model)?;
+    let robot = crate::loops_cmd::load_tree(model)?;
     let n = robot.dof();
     let problem = ProblemArgs {
         problem: match (args.problem, &args.known_qdd, &args.known_tau) {

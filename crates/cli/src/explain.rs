@@ -51,7 +51,7 @@ pub fn explain_plans(
 
 /// Runs `fgdyn explain`.
 pub fn run(args: ExplainArgs, stdout: &mut impl Write) -> Result<ExitCode, CliError> {
-    let robot = Robot::from_urdf_file(&args.model)?;
+    let robot = crate::loops_cmd::load_tree(&args.model)?;
     let (plans, selected) = explain_plans(&robot, &args.problem)?;
     let html = fgdyn_viz::explain_html(&plans, selected);
     match &args.output {

@@ -27,6 +27,23 @@ pub fn load(path: &Path) -> Result<Robot, ModelError> {
     }
 }
 
+/// Loads a model for the commands that handle kinematic trees only (everything but `info` and
+/// `solve`): a model with loop-closing joints is an error naming them, never a silently opened
+/// loop.
+pub fn load_tree(path: &Path) -> Result<Robot, crate::CliError> {
+    let robot = load(path)?;
+    if !robot.loop_joints.is_empty() {
+        let names: Vec<&str> = robot.loop_joints.iter().map(|j| j.name.as_str()).collect();
+        return Err(crate::CliError::Other(format!(
+            "{}: the model has loop-closing joints ({}); this command handles kinematic trees \
+             only: use `fgdyn info` or `fgdyn solve` for closed loops",
+            path.display(),
+            names.join(", ")
+        )));
+    }
+    Ok(robot)
+}
+
 fn loop_type(kind: RawJointKind) -> &'static str {
     match kind {
         RawJointKind::Movable(k) => k.name(),

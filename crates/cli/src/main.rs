@@ -307,7 +307,7 @@ fn default_gravity(text: Option<&str>) -> Result<Gravity, CliError> {
 
 /// `inverse`, `forward`, `hybrid`.
 fn human(kind: Kind, args: &DynArgs, out: &mut impl Write) -> Result<ExitCode, CliError> {
-    let robot = Robot::from_urdf_file(&args.model)?;
+    let robot = crate::loops_cmd::load_tree(&args.model)?;
     let gravity = default_gravity(args.gravity.as_deref())?;
     let method = args.method.to_method(&robot)?;
     let n = robot.dof();

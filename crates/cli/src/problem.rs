@@ -221,7 +221,7 @@ impl ProblemArgs {
 
     /// Robot, known/unknown choice, ordering and plan of a model file.
     pub fn load(&self, model: &Path) -> Result<Problem, CliError> {
-        let robot = Robot::from_urdf_file(model)?;
+        let robot = crate::loops_cmd::load_tree(model)?;
         let known = self.known(&robot)?;
         let ordering = self.ordering(&known)?;
         let plan = plan_problem(&robot, &known, &ordering)?;

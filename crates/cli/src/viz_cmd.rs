@@ -5,7 +5,6 @@ use crate::problem::ProblemArgs;
 use crate::CliError;
 use clap::{Args, Subcommand, ValueEnum};
 use fgdyn_dynamics::DynamicsGraph;
-use fgdyn_model::Robot;
 use fgdyn_viz::FactorGraphOptions;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -99,7 +98,7 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
                     "graph: the factor graph has no ordering; --ordering and --ordering-file are for matrix, dag, tree and algorithm".into(),
                 ));
             }
-            let robot = Robot::from_urdf_file(&out.model)?;
+            let robot = crate::loops_cmd::load_tree(&out.model)?;
             let k = out.problem.known(&robot)?;
             let graph =
                 DynamicsGraph::new(&robot, &k).map_err(|e| CliError::Other(e.to_string()))?;

@@ -297,3 +297,59 @@ fn assembly_follows_the_branch_of_the_model_configuration() {
         assert_close("q", &floats(&b["q"]), &floats(&a["q"]), 0.0);
     }
 }
+
+#[test]
+fn tree_only_commands_refuse_loops_and_read_sdf_trees() {
+    let model = sdf();
+    for args in [
+        vec!["plan", model.as_str(), "--problem", "forward"],
+        vec!["graph", model.as_str(), "--problem", "forward"],
+        vec![
+            "inverse",
+            model.as_str(),
+            "--q",
+            "0,0,0",
+            "--qd",
+            "0,0,0",
+            "--qdd",
+            "0,0,0",
+        ],
+    ] {
+        let run = fgdyn(&args, "");
+        assert_eq!(run.code, 1, "{args:?}");
+        assert!(
+            run.stderr.contains("loop-closing joints (jC)") && run.stderr.contains("fourbar.sdf"),
+            "{args:?}: {}",
+            run.stderr
+        );
+    }
+    // An SDF tree works with every command; it agrees with the classical method.
+    let rr = reference_dir()
+        .join("models/gtdynamics/simple_rr.sdf")
+        .display()
+        .to_string();
+    let line = json!({"q": [0.3, -0.2], "qd": [0.1, 0.5], "qdd": [1.0, -1.0]}).to_string();
+    let graph = fgdyn(&["solve", &rr], &line);
+    let classic = fgdyn(&["solve", &rr, "--method", "classic"], &line);
+    assert_eq!(
+        (graph.code, classic.code),
+        (0, 0),
+        "{} {}",
+        graph.stderr,
+        classic.stderr
+    );
+    let tau = |r: &Run| -> Vec<f64> {
+        let v: Value = serde_json::from_str(r.stdout.trim()).unwrap();
+        v["tau"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    for (a, b) in tau(&graph).iter().zip(tau(&classic)) {
+        assert!((a - b).abs() <= TOL, "{a} vs {b}");
+    }
+    let run = fgdyn(&["plan", &rr, "--problem", "inverse", "--json"], "");
+    assert_eq!(run.code, 0, "{}", run.stderr);
+}
