@@ -6,16 +6,7 @@ use common::*;
 use std::path::PathBuf;
 
 fn out_dir(name: &str) -> PathBuf {
-    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("explain_{name}"));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn ok(args: &[&str]) -> Run {
-    let run = fgdyn(args, "");
-    assert_eq!(run.code, 0, "{args:?}: {}", run.stderr);
-    run
+    fresh_dir(&format!("explain_{name}"))
 }
 
 /// The JSON of `<script id="report-data">`.

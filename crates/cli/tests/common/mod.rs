@@ -92,3 +92,18 @@ pub fn temp_file(name: &str, contents: &str) -> String {
     std::fs::write(&path, contents).unwrap();
     path.display().to_string()
 }
+
+/// Runs `fgdyn` with no input and asserts it succeeded.
+pub fn ok(args: &[&str]) -> Run {
+    let run = fgdyn(args, "");
+    assert_eq!(run.code, 0, "{args:?}: {}", run.stderr);
+    run
+}
+
+/// An empty folder under Cargo's per-target temp dir (emptied if it exists).
+pub fn fresh_dir(name: &str) -> PathBuf {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
