@@ -46,8 +46,8 @@ pub use batch::solve_batch;
 pub use fgdyn_elim::OrderingMethod;
 pub use graph::{DynamicsGraph, DynamicsPlan, Input, Output, VarKind, Workspace};
 pub use loops::{
-    LoopDynamicsGraph, LoopDynamicsPlan, LoopError, LoopOutput, LoopProblem, LoopSpec, PlaneMode,
-    TreeJoint,
+    LoopDynamicsGraph, LoopDynamicsPlan, LoopError, LoopOutput, LoopProblem, LoopSpec,
+    LoopWorkspace, PlaneMode, TreeJoint,
 };
 pub use orderings::Ordering;
 

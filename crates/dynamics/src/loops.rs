@@ -773,6 +773,29 @@ pub struct LoopOutput {
 }
 
 impl LoopOutput {
+    /// Buffers for `n` tree joints and `loops` loop joints.
+    pub fn new(n: usize, loops: usize) -> LoopOutput {
+        let mut out = LoopOutput::default();
+        out.reshape(n, loops);
+        out
+    }
+
+    /// Resizes every vector (allocating only if the shape changes).
+    fn reshape(&mut self, n: usize, loops: usize) {
+        let t = &mut self.tree;
+        t.qdd.resize(n, 0.0);
+        t.tau.resize(n, 0.0);
+        t.twist.resize(n, Twist::zeros());
+        t.twist_accel.resize(n, Twist::zeros());
+        t.wrench.resize(n, Twist::zeros());
+        self.loop_q.resize(loops, 0.0);
+        self.loop_qd.resize(loops, 0.0);
+        self.loop_qdd.resize(loops, 0.0);
+        self.loop_tau.resize(loops, 0.0);
+        self.loop_wrench.resize(loops, Twist::zeros());
+        self.world_T_loop.resize(loops, Pose::identity());
+    }
+
     /// `Floop[k]` about `C`'s origin in **world** axes: [moment; force] on the child side
     /// (the parent side receives the opposite).
     pub fn loop_wrench_world(&self, k: usize) -> Twist {
@@ -809,10 +832,118 @@ impl LoopDynamicsPlan {
         &self.ordering_name
     }
 
-    /// Solves one state. `input.qdd` is read where `q̈` is given, `input.tau` where `τ` is
-    /// given (passive and forward joints).
+    /// Buffers for [`LoopDynamicsPlan::solve_into`].
+    pub fn new_workspace(&self) -> LoopWorkspace {
+        let gg = &self.graph.graph;
+        LoopWorkspace {
+            values: gg.new_values(),
+            elim: self.plan.new_workspace(),
+            solution: vec![0.0; gg.solution_len()],
+            world_T_body: vec![Pose::identity(); self.graph.robot.dof()],
+        }
+    }
+
+    /// An output of the right shape for [`LoopDynamicsPlan::solve_into`].
+    pub fn new_output(&self) -> LoopOutput {
+        LoopOutput::new(self.graph.robot.dof(), self.graph.loops.len())
+    }
+
+    /// Solves one state (see [`LoopDynamicsPlan::solve_into`]).
     pub fn solve(&self, input: &Input) -> Result<LoopOutput, LoopError> {
+        let mut ws = self.new_workspace();
+        let mut out = self.new_output();
+        self.solve_into(&mut ws, input, &mut out)?;
+        Ok(out)
+    }
+
+    /// Solves one state: fills the factor values from (q, q̇, given q̈/τ, gravity, V̇_0), with
+    /// the loop joints' `θ_k`, `θ̇_k` from the tree state, eliminates by the plan and
+    /// back-substitutes. `input.qdd` is read where `q̈` is given, `input.tau` where `τ` is
+    /// given (passive and forward joints). Allocates nothing when `ws` and `out` come from
+    /// [`LoopDynamicsPlan::new_workspace`] and [`LoopDynamicsPlan::new_output`] (a wrongly
+    /// shaped `out` is resized).
+    pub fn solve_into(
+        &self,
+        ws: &mut LoopWorkspace,
+        input: &Input,
+        out: &mut LoopOutput,
+    ) -> Result<(), LoopError> {
         let g = &self.graph;
+        let gg = &g.graph;
+        out.reshape(g.robot.dof(), g.loops.len());
+        g.fill(input, &mut ws.values, &mut ws.world_T_body, out)?;
+        self.plan
+            .solve_into(&ws.values, &mut ws.elim, &mut ws.solution)
+            .map_err(|e| DynamicsError::Elim {
+                context: format!(
+                    "closed-loop dynamics of robot \"{}\" (ordering {})",
+                    g.robot.name, self.ordering_name
+                ),
+                source: e,
+            })?;
+        let solution = &ws.solution;
+        for i in 0..g.robot.dof() {
+            let o = gg.var_offset(g.twist_accel[i]);
+            out.tree.twist_accel[i] = Twist::from_column_slice(&solution[o..o + 6]);
+            let o = gg.var_offset(g.wrench[i]);
+            out.tree.wrench[i] = Twist::from_column_slice(&solution[o..o + 6]);
+            out.tree.qdd[i] = g.qdd[i].map_or(input.qdd[i], |v| solution[gg.var_offset(v)]);
+            out.tree.tau[i] = g.tau[i].map_or(input.tau[i], |v| solution[gg.var_offset(v)]);
+        }
+        for (k, l) in g.loops.iter().enumerate() {
+            let o = gg.var_offset(l.wrench);
+            out.loop_wrench[k] = Twist::from_column_slice(&solution[o..o + 6]);
+            out.loop_qdd[k] = l.qdd.map_or(0.0, |v| solution[gg.var_offset(v)]);
+            out.loop_tau[k] = l.tau.map_or(0.0, |v| solution[gg.var_offset(v)]);
+        }
+        Ok(())
+    }
+}
+
+/// Buffers of [`LoopDynamicsPlan::solve_into`]: the factor values, the elimination arena, the
+/// flat solution and the bodies' world poses.
+#[derive(Clone, Debug)]
+pub struct LoopWorkspace {
+    values: Vec<f64>,
+    elim: elim::Workspace,
+    solution: Vec<f64>,
+    world_T_body: Vec<Pose>,
+}
+
+impl LoopWorkspace {
+    /// The factor values of the last solve (layout of [`LoopDynamicsGraph::graph`]).
+    pub fn values(&self) -> &[f64] {
+        &self.values
+    }
+    /// The flat solution of the last solve (see [`elim::Graph::var_offset`]).
+    pub fn solution(&self) -> &[f64] {
+        &self.solution
+    }
+}
+
+impl LoopDynamicsGraph {
+    /// The numeric factor values of one state (layout of [`LoopDynamicsGraph::graph`]), with
+    /// the kinematic part of the output (twists, `θ_k`, `θ̇_k`, loop frames) — the linear
+    /// system [`LoopDynamicsPlan::solve`] eliminates, for inspection or for solving it by
+    /// other means (e.g. `Graph::dense`).
+    pub fn values(&self, input: &Input) -> Result<(Vec<f64>, LoopOutput), LoopError> {
+        let mut values = self.graph.new_values();
+        let mut world_T_body = vec![Pose::identity(); self.robot.dof()];
+        let mut out = LoopOutput::new(self.robot.dof(), self.loops.len());
+        self.fill(input, &mut values, &mut world_T_body, &mut out)?;
+        Ok((values, out))
+    }
+
+    /// Writes every non-constant factor value (eqs. 4–7 on the tree, the loop factors) for
+    /// one state, and the twists and loop joint coordinates into `out`.
+    fn fill(
+        &self,
+        input: &Input,
+        values: &mut [f64],
+        world_T_body: &mut [Pose],
+        out: &mut LoopOutput,
+    ) -> Result<(), LoopError> {
+        let g = self;
         let robot = &g.robot;
         let gg = &g.graph;
         let n = robot.dof();
@@ -832,12 +963,16 @@ impl LoopDynamicsPlan {
                 .into());
             }
         }
-        let mut values = gg.new_values();
-        let mut out = LoopOutput {
-            tree: Output::new(n),
-            ..Default::default()
-        };
-        let mut world_T_body = vec![Pose::identity(); n];
+        if let Some(e) = input.ext {
+            if e.len() != n {
+                return Err(DynamicsError::Length {
+                    what: "external wrenches",
+                    got: e.len(),
+                    expected: n,
+                }
+                .into());
+            }
+        }
         // Tree: kinematics (4) and the values of (5)–(7), as in `DynamicsGraph`.
         for i in 0..n {
             let joint = &robot.joints[i];
@@ -945,9 +1080,9 @@ impl LoopDynamicsPlan {
             } else {
                 (0.0, 0.0)
             };
-            out.loop_q.push(theta);
-            out.loop_qd.push(theta_d);
-            out.world_T_loop.push(w_T_C);
+            out.loop_q[k] = theta;
+            out.loop_qd[k] = theta_d;
+            out.world_T_loop[k] = w_T_C;
             // Closure: S[Ad(C_T_b) V̇_b − Ad(C_T_a) V̇_a − A θ̈] = S ad(V_C) A θ̇.
             let f = l.closure;
             let mut rhs6 = ad_mul(&v_c, &(aa * theta_d));
@@ -1018,32 +1153,7 @@ impl LoopDynamicsPlan {
                 }
             }
         }
-        // Soft τ = 0 factors: identity blocks and zero rhs are prefilled.
-        let solution = self.plan.solve(&values).map_err(|e| DynamicsError::Elim {
-            context: format!(
-                "closed-loop dynamics of robot \"{}\" (ordering {})",
-                robot.name, self.ordering_name
-            ),
-            source: e,
-        })?;
-        for i in 0..n {
-            let o = gg.var_offset(g.twist_accel[i]);
-            out.tree.twist_accel[i] = Twist::from_column_slice(&solution[o..o + 6]);
-            let o = gg.var_offset(g.wrench[i]);
-            out.tree.wrench[i] = Twist::from_column_slice(&solution[o..o + 6]);
-            out.tree.qdd[i] = g.qdd[i].map_or(input.qdd[i], |v| solution[gg.var_offset(v)]);
-            out.tree.tau[i] = g.tau[i].map_or(input.tau[i], |v| solution[gg.var_offset(v)]);
-        }
-        for l in &g.loops {
-            let o = gg.var_offset(l.wrench);
-            out.loop_wrench
-                .push(Twist::from_column_slice(&solution[o..o + 6]));
-            out.loop_qdd
-                .push(l.qdd.map_or(0.0, |v| solution[gg.var_offset(v)]));
-            out.loop_tau
-                .push(l.tau.map_or(0.0, |v| solution[gg.var_offset(v)]));
-        }
-        Ok(out)
+        Ok(())
     }
 }
 

@@ -1,6 +1,9 @@
-//! 10⁴ solves with one plan allocate nothing after the first (block filling included).
+//! 10⁴ solves with one plan allocate nothing after the first (block filling included), for
+//! trees and for closed loops. One test function: the allocation counter is global.
 
-use fgdyn_dynamics::{DynamicsGraph, Input, Known, Ordering, Output};
+use fgdyn_dynamics::{
+    DynamicsGraph, Input, Known, LoopDynamicsGraph, LoopProblem, Ordering, OrderingMethod, Output,
+};
 use fgdyn_model::Robot;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering as AtomicOrdering};
@@ -64,5 +67,57 @@ fn ten_thousand_solves_allocate_nothing() {
             ordering.name()
         );
         assert!(out.qdd.iter().chain(&out.tau).all(|x| x.is_finite()));
+    }
+    closed_loops_allocate_nothing();
+}
+
+/// The same for the closed-loop graphs of fourbar.sdf: forward, inverse and redundantly
+/// actuated inverse dynamics (soft rows), under colamd and natural orderings.
+fn closed_loops_allocate_nothing() {
+    let robot =
+        Robot::from_file(fgdyn_testdata::reference_dir().join("models/fourbar.sdf")).unwrap();
+    let redundant = LoopProblem::inverse(&[true, true, true]);
+    for problem in [
+        LoopProblem::forward(&robot),
+        LoopProblem::inverse_named(&robot, &["jA"]).unwrap(),
+        redundant,
+    ] {
+        let graph = LoopDynamicsGraph::from_robot(&robot, problem).unwrap();
+        for method in [OrderingMethod::Colamd, OrderingMethod::Natural] {
+            let plan = graph.plan(&method).unwrap();
+            let mut ws = plan.new_workspace();
+            let mut out = plan.new_output();
+            let (q, qd) = ([0.0; 3], [0.0; 3]);
+            // q = 0 is assembled; q̈ consistent with the closure: the crank alone at rest.
+            let mut tau = [0.5, 0.0, 0.0];
+            let fwd = LoopDynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot))
+                .unwrap()
+                .plan(&method)
+                .unwrap()
+                .solve(&Input::new(&q, &qd, &[0.0; 3], &tau))
+                .unwrap();
+            let qdd = fwd.tree.qdd.clone();
+            plan.solve_into(&mut ws, &Input::new(&q, &qd, &qdd, &tau), &mut out)
+                .unwrap();
+            let before = ALLOCATIONS.load(AtomicOrdering::SeqCst);
+            for k in 0..10_000 {
+                tau[0] += 1e-4 * (k % 7) as f64;
+                plan.solve_into(&mut ws, &Input::new(&q, &qd, &qdd, &tau), &mut out)
+                    .unwrap();
+            }
+            let after = ALLOCATIONS.load(AtomicOrdering::SeqCst);
+            assert_eq!(
+                after - before,
+                0,
+                "fourbar {}: allocations during closed-loop solves",
+                method.name()
+            );
+            assert!(out
+                .tree
+                .qdd
+                .iter()
+                .chain(&out.tree.tau)
+                .all(|x| x.is_finite()));
+        }
     }
 }

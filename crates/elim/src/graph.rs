@@ -43,6 +43,22 @@ impl BlockKind {
     }
 }
 
+/// A graph's linear system `A x = b` as a dense row-major matrix (see [`Graph::dense`]):
+/// rows `..hard_rows` hold exactly, the rest are least-squares rows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DenseSystem {
+    /// Number of rows (hard and soft).
+    pub rows: usize,
+    /// Number of columns (the flat solution's length).
+    pub cols: usize,
+    /// The first `hard_rows` rows are hard.
+    pub hard_rows: usize,
+    /// `rows × cols`, row-major.
+    pub a: Vec<f64>,
+    /// `rows`.
+    pub b: Vec<f64>,
+}
+
 #[derive(Debug, Clone)]
 pub(crate) struct Variable {
     pub(crate) name: String,
@@ -276,6 +292,49 @@ impl Graph {
     /// Variables and block kinds of factor `f`, in the order given.
     pub fn factor_blocks(&self, f: FactorId) -> impl Iterator<Item = (VarId, BlockKind)> + '_ {
         self.factors[f.0].blocks.iter().map(|b| (b.var, b.kind))
+    }
+    /// The whole linear system for `values`, written out densely: hard rows first, then soft
+    /// rows, each group in factor order; columns in the order of the flat solution (see
+    /// [`Graph::var_offset`]). For inspection, small graphs and checks by other solvers —
+    /// never used by [`crate::Plan`].
+    pub fn dense(&self, values: &[f64]) -> Result<DenseSystem, ElimError> {
+        if values.len() != self.values_len {
+            return Err(ElimError::SizeMismatch {
+                what: "values",
+                expected: self.values_len,
+                got: values.len(),
+            });
+        }
+        let cols = self.solution_len;
+        let hard_rows: usize = (self.factors.iter())
+            .filter(|f| f.kind == FactorKind::Hard)
+            .map(|f| f.rows)
+            .sum();
+        let rows: usize = self.factors.iter().map(|f| f.rows).sum();
+        let mut sys = DenseSystem {
+            rows,
+            cols,
+            hard_rows,
+            a: vec![0.0; rows * cols],
+            b: vec![0.0; rows],
+        };
+        let mut next = [0, hard_rows];
+        for (fi, f) in self.factors.iter().enumerate() {
+            let group = (f.kind == FactorKind::Soft) as usize;
+            let r0 = next[group];
+            next[group] += f.rows;
+            for (k, blk) in f.blocks.iter().enumerate() {
+                let vals = &values[self.block_range(FactorId(fi), k)];
+                let off = self.vars[blk.var.0].offset;
+                for j in 0..self.vars[blk.var.0].dim {
+                    for i in 0..f.rows {
+                        sys.a[(r0 + i) * cols + off + j] += vals[i + j * f.rows];
+                    }
+                }
+            }
+            sys.b[r0..r0 + f.rows].copy_from_slice(&values[self.rhs_range(FactorId(fi))]);
+        }
+        Ok(sys)
     }
     /// For each variable, the factors touching it (sorted).
     pub(crate) fn var_factors(&self) -> Vec<Vec<usize>> {

@@ -43,7 +43,7 @@ mod plan;
 mod solve;
 
 pub use error::ElimError;
-pub use graph::{BlockKind, FactorId, FactorKind, Graph, VarId};
+pub use graph::{BlockKind, DenseSystem, FactorId, FactorKind, Graph, VarId};
 pub use ordering::{ordering, Ordering, OrderingMethod};
 pub use plan::{
     BayesTree, Clique, Conditional, FactorInfo, FactorOrigin, PivotMethod, Plan, PlanOptions, Step,

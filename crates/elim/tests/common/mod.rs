@@ -9,37 +9,16 @@ pub fn dense(
     g: &Graph,
     values: &[f64],
 ) -> (DMatrix<f64>, DVector<f64>, DMatrix<f64>, DVector<f64>) {
-    let n = g.solution_len();
-    let mut rows = [0usize; 2];
-    for f in 0..g.num_factors() {
-        let k = (g.factor_kind(FactorId(f)) == FactorKind::Soft) as usize;
-        rows[k] += g.factor_rows(FactorId(f));
-    }
-    let mut a = [DMatrix::zeros(rows[0], n), DMatrix::zeros(rows[1], n)];
-    let mut b = [DVector::zeros(rows[0]), DVector::zeros(rows[1])];
-    let mut r0 = [0usize; 2];
-    for f in 0..g.num_factors() {
-        let fid = FactorId(f);
-        let k = (g.factor_kind(fid) == FactorKind::Soft) as usize;
-        let r = g.factor_rows(fid);
-        for (bi, (v, _)) in g.factor_blocks(fid).enumerate() {
-            let blk = &values[g.block_range(fid, bi)];
-            let off = g.var_offset(v);
-            for j in 0..g.var_dim(v) {
-                for i in 0..r {
-                    a[k][(r0[k] + i, off + j)] = blk[i + j * r];
-                }
-            }
-        }
-        let rhs = &values[g.rhs_range(fid)];
-        for i in 0..r {
-            b[k][r0[k] + i] = rhs[i];
-        }
-        r0[k] += r;
-    }
-    let [ah, as_] = a;
-    let [bh, bs] = b;
-    (ah, bh, as_, bs)
+    let sys = g.dense(values).unwrap();
+    let (h, n) = (sys.hard_rows, sys.cols);
+    let a = DMatrix::from_row_slice(sys.rows, n, &sys.a);
+    let b = DVector::from_column_slice(&sys.b);
+    (
+        a.rows(0, h).into_owned(),
+        b.rows(0, h).into_owned(),
+        a.rows(h, sys.rows - h).into_owned(),
+        b.rows(h, sys.rows - h).into_owned(),
+    )
 }
 
 /// Relative error `‖x − y‖ / max(1, ‖y‖)`.
