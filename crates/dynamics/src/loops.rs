@@ -307,6 +307,9 @@ struct LoopVars {
     perp: Vec<Vec6>,
     /// Plane normal in world axes, if planar.
     normal: Option<Vec3>,
+    /// For a loop given the full 6-row closure although its axes make it planar: the normal
+    /// (for the error message of the rank-deficient solve).
+    planar_but_spatial: Option<Vec3>,
     wrench: VarId,
     qdd: Option<VarId>,
     tau: Option<VarId>,
@@ -453,6 +456,7 @@ impl LoopDynamicsGraph {
         // Closure rows.
         let mut rows_info = Vec::new();
         for l in loops {
+            let detected = detect_plane(&loop_axes(robot, l, &world_T_body0));
             let normal = match l.plane {
                 PlaneMode::Spatial => None,
                 PlaneMode::Normal(nw) => {
@@ -464,7 +468,7 @@ impl LoopDynamicsGraph {
                     }
                     Some(nw.normalize())
                 }
-                PlaneMode::Auto => detect_plane(&loop_axes(robot, l, &world_T_body0)),
+                PlaneMode::Auto => detected,
             };
             let (sel, perp) = match normal {
                 None => {
@@ -483,7 +487,12 @@ impl LoopDynamicsGraph {
                     )
                 }
             };
-            rows_info.push((normal, sel, perp));
+            let hint = if l.plane == PlaneMode::Spatial {
+                detected
+            } else {
+                None
+            };
+            rows_info.push((normal, sel, perp, hint));
         }
         let loop_dof: usize = loops.iter().filter(|l| l.movable()).count();
         let closure_rows: usize = rows_info.iter().map(|r| r.1.len()).sum();
@@ -588,7 +597,9 @@ impl LoopDynamicsGraph {
         }
         // Loop factors.
         let mut loop_vars = Vec::new();
-        for (k, (l, (normal, sel, perp))) in loops.iter().zip(rows_info).enumerate() {
+        for (k, (l, (normal, sel, perp, planar_but_spatial))) in
+            loops.iter().zip(rows_info).enumerate()
+        {
             let (w, q, t) = loop_vars_pre[k];
             let mut blocks = Vec::new();
             if let Some(b) = l.child {
@@ -645,6 +656,7 @@ impl LoopDynamicsGraph {
                 sel,
                 perp,
                 normal,
+                planar_but_spatial,
                 wrench: w,
                 qdd: q,
                 tau: t,
@@ -874,12 +886,25 @@ impl LoopDynamicsPlan {
         g.fill(input, &mut ws.values, &mut ws.world_T_body, out)?;
         self.plan
             .solve_into(&ws.values, &mut ws.elim, &mut ws.solution)
-            .map_err(|e| DynamicsError::Elim {
-                context: format!(
+            .map_err(|e| {
+                let mut context = format!(
                     "closed-loop dynamics of robot \"{}\" (ordering {})",
                     g.robot.name, self.ordering_name
-                ),
-                source: e,
+                );
+                if matches!(e, ElimError::RankDeficient { .. }) {
+                    for l in &g.loops {
+                        if let Some(n) = l.planar_but_spatial {
+                            context.push_str(&format!(
+                                "; loop joint \"{}\" has the full 6-row (spatial) closure but its \
+                                 loop is planar (normal [{:.3}, {:.3}, {:.3}]): 3 closure rows are \
+                                 redundant and 3 components of its wrench undetermined; use the \
+                                 planar closure (plane auto or a normal)",
+                                l.spec.name, n.x, n.y, n.z
+                            ));
+                        }
+                    }
+                }
+                DynamicsError::Elim { context, source: e }
             })?;
         let solution = &ws.solution;
         for i in 0..g.robot.dof() {

@@ -361,8 +361,14 @@ fn fourbar_plane_override_and_spatial() {
     assert_eq!(g.loop_plane(0), None);
     for m in METHODS {
         let res = g.plan(&m).and_then(|p| p.solve(&input));
-        let e = res.expect_err("spatial closure of a planar loop must fail");
+        let e = res
+            .expect_err("spatial closure of a planar loop must fail")
+            .to_string();
         eprintln!("spatial {}: {e}", m.name());
+        if !e.contains("planning") {
+            assert!(e.contains("\"jC\" has the full 6-row"), "{e}");
+            assert!(e.contains("loop is planar"), "{e}");
+        }
     }
 }
 
