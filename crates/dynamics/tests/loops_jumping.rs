@@ -5,6 +5,13 @@ use fgdyn_dynamics::{Input, LoopDynamicsGraph, LoopProblem, OrderingMethod};
 use fgdyn_model::Robot;
 use fgdyn_testdata::reference_dir;
 
+const METHODS: [OrderingMethod; 4] = [
+    OrderingMethod::Colamd,
+    OrderingMethod::MinDegree,
+    OrderingMethod::NestedDissection,
+    OrderingMethod::Natural,
+];
+
 fn diff(a: &[f64], b: &[f64]) -> f64 {
     a.iter()
         .zip(b)
@@ -33,12 +40,7 @@ fn jumping_robot_identities() {
     let z = [0.0; 5];
     let tau = [3.0, -2.0, 1.5, 0.5, -1.0];
     let mut worst = 0.0f64;
-    for m in [
-        OrderingMethod::Colamd,
-        OrderingMethod::MinDegree,
-        OrderingMethod::NestedDissection,
-        OrderingMethod::Natural,
-    ] {
+    for m in METHODS {
         let f = fwd.plan(&m).unwrap();
         let a = f.solve(&Input::new(&z, &z, &z, &tau)).unwrap().tree.qdd;
         // exactly actuated: τ of the passive joints is 0, so feed forward(τ with those zeroed)
@@ -125,12 +127,7 @@ fn jumping_robot_squat_statics() {
         let (f1y, f1z) = (fly, flz + m2 * g);
         let tau0 = tau1 + l * (s * f1z - c * f1y) + 0.5 * l * s * m1 * g;
         let expected = [tau0, tau1, tau2, 0.0, 0.0];
-        for m in [
-            OrderingMethod::Colamd,
-            OrderingMethod::MinDegree,
-            OrderingMethod::NestedDissection,
-            OrderingMethod::Natural,
-        ] {
+        for m in METHODS {
             let out = inv
                 .plan(&m)
                 .unwrap()
