@@ -1,4 +1,5 @@
-//! Errors of the model readers: every one names the file, the element and the problem.
+//! Errors of the model readers (URDF, SDFormat, loop descriptions): every one names the file,
+//! the element and the problem.
 
 /// A robot file could not be turned into a [`crate::Robot`].
 #[derive(Debug, thiserror::Error)]
@@ -28,6 +29,24 @@ pub enum ModelError {
         /// 1-based line of the element (0 when not known).
         line: u32,
         /// The element, e.g. `joint "elbow"` or `link "l1" <inertial>`.
+        element: String,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// A loop description (JSON, [`crate::Robot::with_loops_str`]) is not valid JSON.
+    #[error("{file}: malformed JSON: {message}")]
+    Json {
+        /// The file.
+        file: String,
+        /// What the JSON parser said (with line and column).
+        message: String,
+    },
+    /// A loop description is valid JSON but wrong, or does not fit the model.
+    #[error("{file}: {element}: {problem}")]
+    LoopDescription {
+        /// The file.
+        file: String,
+        /// The closure or field, e.g. `closure "jC"` or `"actuated"`.
         element: String,
         /// What is wrong with it.
         problem: String,

@@ -23,9 +23,11 @@
 //! wrenches go through it. Use [`Robot::link`] / [`Robot::link_poses`] for link frames, not the
 //! body frames.
 //!
-//! **Closed loops (SDFormat).** A model whose joints close loops is split into a spanning tree
+//! **Closed loops.** An SDFormat model whose joints close loops is split into a spanning tree
 //! (breadth-first from the root, see [`RawModel::allow_loops`]) and the remaining
-//! [`Robot::loop_joints`]; the dynamics of the tree ignore the loop joints.
+//! [`Robot::loop_joints`]; the dynamics of the tree ignore the loop joints. URDF cannot express
+//! loops: a URDF spanning tree plus a small JSON loop description
+//! ([`Robot::with_loops_file`], the form is in [`loop_json`]) gives the same loop joints.
 //!
 //! ```
 //! let robot = fgdyn_model::Robot::from_urdf_str(r#"
@@ -43,12 +45,14 @@
 
 mod build;
 mod error;
+pub mod loop_json;
 mod sdf;
 mod urdf;
 
 pub use build::{RawJoint, RawJointKind, RawLink, RawModel};
 pub use error::{ModelError, QueryError};
 use fgdyn_spatial::{screw_exp, Inertia, Pose, Vec3, Vec6, Wrench};
+pub use loop_json::ASSEMBLY_GAP_TOL;
 
 /// The kind of a movable joint.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -213,7 +217,8 @@ pub struct FixedJoint {
     pub child_link: String,
 }
 
-/// A joint that closes a kinematic loop (SDFormat): not part of the spanning tree, so it does
+/// A joint that closes a kinematic loop (SDFormat, or a loop description added to a URDF with
+/// [`Robot::with_loops_file`]): not part of the spanning tree, so it does
 /// not move a body and has no entry in `q`. It constrains its two links: with `θ` its own joint
 /// coordinate, the loop is closed when
 /// `world_T_parent_body · parent_body_T_joint · exp([A] θ) = world_T_child_body · child_body_T_joint`
@@ -273,7 +278,8 @@ pub struct Robot {
     pub links: Vec<LinkFrame>,
     /// Fixed joints, in file order.
     pub fixed_joints: Vec<FixedJoint>,
-    /// Joints that close kinematic loops, in file order (always empty for URDF).
+    /// Joints that close kinematic loops, in file order (for URDF: empty, unless added from a
+    /// loop description by [`Robot::with_loops_file`] / [`Robot::with_loops_str`]).
     pub loop_joints: Vec<LoopJoint>,
 }
 
@@ -378,6 +384,60 @@ impl Robot {
                 "the root element must be <robot> (URDF) or <sdf> (SDFormat)",
             )),
         }
+    }
+
+    /// Adds the loop-closing joints of a loop description file (JSON, e.g. a URDF spanning
+    /// tree's `fourbar_loop.json`) to the robot; see [`Robot::with_loops_str`].
+    pub fn with_loops_file(self, path: impl AsRef<std::path::Path>) -> Result<Robot, ModelError> {
+        let (text, file) = read(path.as_ref())?;
+        self.with_loops_str(&text, &file)
+    }
+
+    /// Adds the loop-closing joints of a loop description (JSON text; `file` names it in error
+    /// messages) to the robot, after any it already has, as [`LoopJoint`]s built like the
+    /// SDFormat reader's. The model's configuration q = 0 must be assembled (each closure's two
+    /// points coincide there, to [`ASSEMBLY_GAP_TOL`]). With `actuated`, every movable joint not
+    /// listed becomes passive (effort limit 0). Errors name the file, the closure or field and
+    /// the problem.
+    ///
+    /// The form: `closure` (one object) or `closures` (an array), each with `name`, `type`
+    /// (`revolute_x|y|z`, `prismatic_x|y|z`, `fixed`, or `revolute`/`prismatic` with `axis`;
+    /// axes in `body1`'s link frame), `body1` + `point1` (the parent side, a point in its link
+    /// frame) and `body2` + `point2`; optional `tree_joints` (checked against the model) and
+    /// `actuated`. As in SDFormat, the loop joint frame is at `point2` with `body2`'s link
+    /// orientation on the child side; on the parent side (at `point1`) it is oriented so that the
+    /// joint coordinate is 0 at q = 0.
+    ///
+    /// ```
+    /// // A planar 2R arm (joints about y, links 1 m along x) whose tip is pinned to the world
+    /// // at x = 2: a closed loop with mobility 0.
+    /// let arm = fgdyn_model::Robot::from_urdf_str(r#"
+    ///   <robot name="pinned">
+    ///     <link name="base"/>
+    ///     <link name="l1"><inertial><mass value="1"/>
+    ///       <inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+    ///     <link name="l2"><inertial><mass value="1"/>
+    ///       <inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+    ///     <joint name="j1" type="continuous"><parent link="base"/><child link="l1"/>
+    ///       <axis xyz="0 1 0"/></joint>
+    ///     <joint name="j2" type="continuous"><parent link="l1"/><child link="l2"/>
+    ///       <origin xyz="1 0 0"/><axis xyz="0 1 0"/></joint>
+    ///   </robot>"#, "pinned.urdf").unwrap();
+    /// let robot = arm.with_loops_str(r#"
+    ///   {"closure": {"name": "pin", "type": "revolute_y",
+    ///                "body1": "base", "point1": [2, 0, 0], "body2": "l2", "point2": [1, 0, 0]},
+    ///    "tree_joints": ["j1", "j2"], "actuated": ["j1"]}"#, "pinned_loop.json").unwrap();
+    /// let pin = &robot.loop_joints[0];
+    /// assert_eq!((pin.parent, pin.child), (None, Some(1)));
+    /// assert_eq!(robot.joints[1].limits.unwrap().effort, 0.0); // j2 is passive
+    ///
+    /// // The points must coincide at q = 0.
+    /// let err = robot.clone().with_loops_str(r#"{"closure": {"name": "bad", "type": "fixed",
+    ///   "body1": "base", "point1": [3, 0, 0], "body2": "l2", "point2": [1, 0, 0]}}"#, "bad.json");
+    /// assert!(err.unwrap_err().to_string().starts_with("bad.json: closure \"bad\": "));
+    /// ```
+    pub fn with_loops_str(self, text: &str, file: &str) -> Result<Robot, ModelError> {
+        loop_json::apply(self, text, file)
     }
 
     /// Number of degrees of freedom (movable joints).

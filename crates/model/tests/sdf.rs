@@ -3,13 +3,10 @@
 //! in child frames, axis frames (`use_parent_model_frame`, `expressed_in`, SDF 1.4), and bad input.
 #![allow(non_snake_case)]
 
+mod common;
+use common::*;
 use fgdyn_model::{JointKind, RawJointKind, Robot};
-use fgdyn_spatial::{Inertia, Pose, Vec3, Vec6};
-use std::path::PathBuf;
-
-fn models() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference/models")
-}
+use fgdyn_spatial::{Pose, Vec3, Vec6};
 
 fn load(text: &str) -> Robot {
     Robot::from_sdf_str(text, "t.sdf").unwrap_or_else(|e| panic!("rejected good input: {e}"))
@@ -20,95 +17,6 @@ fn error_of(text: &str) -> String {
         Ok(_) => panic!("bad input was accepted:\n{text}"),
         Err(e) => e.to_string(),
     }
-}
-
-fn assert_mentions(message: &str, parts: &[&str]) {
-    for p in parts {
-        assert!(
-            message.contains(p),
-            "error message\n  {message}\nshould mention\n  {p}"
-        );
-    }
-}
-
-/// Deterministic pseudo-random numbers in [-a, a].
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self, a: f64) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0) * a
-    }
-}
-
-fn pose_diff(a: &Pose, b: &Pose) -> f64 {
-    (a.to_matrix4() - b.to_matrix4()).amax()
-}
-
-fn inertia_diff(a: &Inertia, b: &Inertia) -> f64 {
-    (a.matrix() - b.matrix()).amax()
-}
-
-/// Per joint (by name): world screw axis, and world spatial inertia of its body, at `q`
-/// given in `names` order. Frame-independent, so two robots with the same dynamics agree even
-/// if their body frames differ.
-fn world_dynamics(robot: &Robot, names: &[&str], q_by_name: &[f64]) -> Vec<(Vec6, Inertia)> {
-    let mut q = vec![0.0; robot.dof()];
-    for (k, n) in names.iter().enumerate() {
-        q[robot.joint_index(n).unwrap()] = q_by_name[k];
-    }
-    let world_T_body = robot.forward_kinematics(&q).unwrap();
-    names
-        .iter()
-        .map(|n| {
-            let j = robot.joint_index(n).unwrap();
-            (
-                world_T_body[j].act_twist(&robot.joints[j].screw_axis),
-                robot.bodies[j].inertia.transformed(&world_T_body[j]),
-            )
-        })
-        .collect()
-}
-
-/// Compares two robots at random q: world screw axes, world body inertias, and the world pose
-/// of every link they share by name. Returns the worst difference.
-fn compare(a: &Robot, b: &Robot, links: &[&str], seed: u64) -> f64 {
-    let names = a.joint_names();
-    let mut sorted_a = names.clone();
-    sorted_a.sort();
-    let mut sorted_b = b.joint_names();
-    sorted_b.sort();
-    assert_eq!(sorted_a, sorted_b, "same joints");
-    let mut rng = Lcg(seed);
-    let mut worst = 0.0f64;
-    for _ in 0..20 {
-        let q: Vec<f64> = names.iter().map(|_| rng.next(3.0)).collect();
-        let da = world_dynamics(a, &names, &q);
-        let db = world_dynamics(b, &names, &q);
-        for ((sa, ia), (sb, ib)) in da.iter().zip(&db) {
-            worst = worst.max((sa - sb).amax()).max(inertia_diff(ia, ib));
-        }
-        let qa: Vec<f64> = a
-            .joint_names()
-            .iter()
-            .map(|n| q[names.iter().position(|m| m == n).unwrap()])
-            .collect();
-        let qb: Vec<f64> = b
-            .joint_names()
-            .iter()
-            .map(|n| q[names.iter().position(|m| m == n).unwrap()])
-            .collect();
-        let pa = a.link_poses(&qa).unwrap();
-        let pb = b.link_poses(&qb).unwrap();
-        for l in links {
-            let x = &pa.iter().find(|(n, _)| n == l).unwrap().1;
-            let y = &pb.iter().find(|(n, _)| n == l).unwrap().1;
-            worst = worst.max(pose_diff(x, y));
-        }
-    }
-    worst
 }
 
 fn describe(robot: &Robot) {
