@@ -1,6 +1,7 @@
-//! Models with loop-closing joints (SDFormat files in which a link has two parents): the loop
-//! part of `fgdyn info` and the closed-loop `fgdyn solve` (see CONTRACT.md, "Models with
-//! loops"), through [`fgdyn_dynamics::LoopDynamicsGraph`].
+//! Models with loop-closing joints (SDFormat files in which a link has two parents, or any model
+//! plus a `--loops` description): loading, the loop part of `fgdyn info` and the closed-loop
+//! `fgdyn solve` (see CONTRACT.md, "Models with loops"), through
+//! [`fgdyn_dynamics::LoopDynamicsGraph`].
 
 use crate::case::CASE_FIELDS;
 use crate::output::table;
@@ -13,17 +14,37 @@ use fgdyn_model::{ModelError, RawJointKind, Robot};
 use fgdyn_spatial::{Twist, Vec3};
 use serde_json::{json, Map, Value};
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
-/// Loads a model: SDFormat by extension (`.sdf`, `.world`), otherwise URDF (as before).
+/// The global `--loops FILE`, set once by `main` before any command runs.
+static LOOPS_FILE: OnceLock<Option<PathBuf>> = OnceLock::new();
+
+/// Records the global `--loops FILE` (`None`: not given) for [`load`]; only the first call counts.
+pub fn set_loops_file(file: Option<PathBuf>) {
+    let _ = LOOPS_FILE.set(file);
+}
+
+/// The global `--loops FILE`, if given.
+pub fn loops_file() -> Option<&'static Path> {
+    LOOPS_FILE.get().and_then(|f| f.as_deref())
+}
+
+/// Loads a model: SDFormat by extension (`.sdf`, `.world`), otherwise URDF (as before); then,
+/// with `--loops FILE`, adds that loop description's loop-closing joints
+/// ([`Robot::with_loops_file`]).
 pub fn load(path: &Path) -> Result<Robot, ModelError> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .map(|e| e.to_ascii_lowercase());
-    match ext.as_deref() {
-        Some("sdf" | "world") => Robot::from_file(path),
-        _ => Robot::from_urdf_file(path),
+    let robot = match ext.as_deref() {
+        Some("sdf" | "world") => Robot::from_file(path)?,
+        _ => Robot::from_urdf_file(path)?,
+    };
+    match loops_file() {
+        None => Ok(robot),
+        Some(file) => robot.with_loops_file(file),
     }
 }
 
@@ -34,9 +55,12 @@ pub fn load_tree(path: &Path) -> Result<Robot, crate::CliError> {
     let robot = load(path)?;
     if !robot.loop_joints.is_empty() {
         let names: Vec<&str> = robot.loop_joints.iter().map(|j| j.name.as_str()).collect();
+        let with = loops_file().map_or(String::new(), |f| {
+            format!(" (with --loops {})", f.display())
+        });
         return Err(crate::CliError::Other(format!(
-            "{}: the model has loop-closing joints ({}); this command handles kinematic trees \
-             only: use `fgdyn info` or `fgdyn solve` for closed loops",
+            "{}{with}: the model has loop-closing joints ({}); this command handles kinematic \
+             trees only: use `fgdyn info` or `fgdyn solve` for closed loops",
             path.display(),
             names.join(", ")
         )));

@@ -35,6 +35,10 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Loop description (JSON) adding loop-closing joints to MODEL, e.g. a URDF spanning tree
+    /// (see CONTRACT.md, "Models with loops"); any command that takes a MODEL.
+    #[arg(long, global = true, value_name = "FILE")]
+    loops: Option<PathBuf>,
 }
 
 #[derive(Subcommand, Debug)]
@@ -191,7 +195,8 @@ enum CliError {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let mut cli = Cli::parse();
+    loops_cmd::set_loops_file(cli.loops.take());
     match run(cli) {
         Ok(code) => code,
         Err(CliError::Io { source, .. }) if source.kind() == std::io::ErrorKind::BrokenPipe => {
@@ -279,6 +284,13 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
         Command::Explain(args) => explain::run(args, &mut stdout),
         Command::Bench(args) => bench::run(args, &mut stdout),
         Command::Demo { models, figures } => {
+            if let Some(file) = loops_cmd::loops_file() {
+                return Err(CliError::Other(format!(
+                    "--loops {}: demo runs the bundled tree models; --loops applies to commands \
+                     that take a MODEL",
+                    shown(file)
+                )));
+            }
             let dir = models.unwrap_or_else(|| {
                 PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../models"))
             });

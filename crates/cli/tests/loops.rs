@@ -1,6 +1,7 @@
-//! `fgdyn info` and `fgdyn solve` on a model with a loop-closing joint (fourbar.sdf) against
-//! Pinocchio's constrained dynamics (/work/shared/reference/fourbar.json, convention
-//! `M a + h = τ + Jᵀλ`, `J = J_p1 − J_p2`: `λ` acts on the coupler at p1, `−λ` on the rocker).
+//! `fgdyn info` and `fgdyn solve` on a model with a loop-closing joint — fourbar.sdf, and the
+//! same mechanism as fourbar_tree.urdf with `--loops fourbar_loop.json` — against Pinocchio's
+//! constrained dynamics (/work/shared/reference/fourbar.json, convention `M a + h = τ + Jᵀλ`,
+//! `J = J_p1 − J_p2`: `λ` acts on the coupler at p1, `−λ` on the rocker), and against each other.
 
 mod common;
 use common::*;
@@ -13,6 +14,45 @@ fn sdf() -> String {
         .join("models/fourbar.sdf")
         .display()
         .to_string()
+}
+
+/// The two forms of the fourbar.
+#[derive(Clone, Copy, Debug)]
+enum Form {
+    /// fourbar.sdf (jC closes the loop in the file).
+    Sdf,
+    /// fourbar_tree.urdf --loops fourbar_loop.json.
+    UrdfLoops,
+}
+const FORMS: [Form; 2] = [Form::Sdf, Form::UrdfLoops];
+
+fn models_dir(file: &str) -> String {
+    reference_dir()
+        .join("models")
+        .join(file)
+        .display()
+        .to_string()
+}
+
+/// The model argument, then `--loops FILE` for the URDF form.
+fn model_args(form: Form) -> Vec<String> {
+    match form {
+        Form::Sdf => vec![sdf()],
+        Form::UrdfLoops => vec![
+            models_dir("fourbar_tree.urdf"),
+            "--loops".into(),
+            models_dir("fourbar_loop.json"),
+        ],
+    }
+}
+
+/// `fgdyn CMD MODEL [--loops FILE] extra..`.
+fn run_on(form: Form, cmd: &str, extra: &[&str], stdin: &str) -> Run {
+    let model = model_args(form);
+    let mut args = vec![cmd];
+    args.extend(model.iter().map(String::as_str));
+    args.extend(extra);
+    fgdyn(&args, stdin)
 }
 
 fn obj(names: &[&str], v: &[f64]) -> Value {
@@ -35,16 +75,29 @@ fn cases() -> (Vec<String>, Vec<Value>) {
 }
 
 fn solve(lines: &[Value], extra: &[&str]) -> Run {
+    solve_on(Form::Sdf, lines, extra)
+}
+
+fn solve_on(form: Form, lines: &[Value], extra: &[&str]) -> Run {
     let text: String = lines.iter().map(|l| format!("{l}\n")).collect();
-    let model = sdf();
-    let mut args = vec!["solve", model.as_str()];
-    args.extend(extra);
-    fgdyn(&args, &text)
+    run_on(form, "solve", extra, &text)
 }
 
 #[test]
 fn info_shows_the_loop_joint_and_the_mobility() {
-    let run = fgdyn(&["info", &sdf()], "");
+    for form in FORMS {
+        info_case(form);
+    }
+    // A tree model gets no new keys.
+    let urdf = reference_dir().join("models/fourbar_tree.urdf");
+    let run = fgdyn(&["info", urdf.to_str().unwrap(), "--json"], "");
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let info: Value = serde_json::from_str(&run.stdout).unwrap();
+    assert!(info.get("loop_joints").is_none() && info.get("mobility").is_none());
+}
+
+fn info_case(form: Form) {
+    let run = run_on(form, "info", &[], "");
     assert_eq!(run.code, 0, "{}", run.stderr);
     assert!(run.stdout.contains("loop-closing joints"), "{}", run.stdout);
     let line = run.stdout.lines().find(|l| l.contains(" jC ")).unwrap();
@@ -57,8 +110,8 @@ fn info_shows_the_loop_joint_and_the_mobility() {
         "{}",
         run.stdout
     );
-    let run = fgdyn(&["info", &sdf(), "--json"], "");
-    assert_eq!(run.code, 0, "{}", run.stderr);
+    let run = run_on(form, "info", &["--json"], "");
+    assert_eq!(run.code, 0, "{form:?}: {}", run.stderr);
     let info: Value = serde_json::from_str(&run.stdout).unwrap();
     assert_eq!(info["dof"], 3);
     assert_eq!(info["mobility"], 1);
@@ -67,16 +120,23 @@ fn info_shows_the_loop_joint_and_the_mobility() {
         json!([{"index": 3, "name": "jC", "type": "revolute", "axis": [0.0, 1.0, 0.0],
                 "parent_link": "coupler", "child_link": "rocker"}])
     );
-    // A tree model gets no new keys.
-    let urdf = reference_dir().join("models/fourbar_tree.urdf");
-    let run = fgdyn(&["info", urdf.to_str().unwrap(), "--json"], "");
-    assert_eq!(run.code, 0, "{}", run.stderr);
-    let info: Value = serde_json::from_str(&run.stdout).unwrap();
-    assert!(info.get("loop_joints").is_none() && info.get("mobility").is_none());
+    let names: Vec<&Value> = info["joints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|j| &j["name"])
+        .collect();
+    assert_eq!(names, [&json!("jA"), &json!("jB"), &json!("jD")]);
 }
 
 #[test]
 fn forward_matches_pinocchio() {
+    for form in FORMS {
+        forward_case(form);
+    }
+}
+
+fn forward_case(form: Form) {
     let (names, cases) = cases();
     let n: Vec<&str> = names.iter().map(String::as_str).collect();
     let lines: Vec<Value> = cases
@@ -87,8 +147,9 @@ fn forward_matches_pinocchio() {
             json!({"q": obj(&n, &floats(&c["q"])), "qd": obj(&n, &floats(&c["v"])), "tau": tau})
         })
         .collect();
-    let run = solve(&lines, &[]);
-    assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    let run = solve_on(form, &lines, &[]);
+    assert_eq!(run.code, 0, "{form:?}: {}\n{}", run.stdout, run.stderr);
+    assert_eq!(run.lines().len(), cases.len());
     for (k, (out, c)) in run.lines().iter().zip(&cases).enumerate() {
         assert_eq!(out["joints"], json!(["jA", "jB", "jD", "jC"]));
         let order: Vec<usize> = n
@@ -145,6 +206,7 @@ fn inverse_line(n: &[&str], c: &Value, full_state: bool) -> Value {
 
 fn check_inverse(run: &Run, n: &[&str], cases: &[Value], check_state: bool) {
     assert_eq!(run.code, 0, "{}\n{}", run.stdout, run.stderr);
+    assert_eq!(run.lines().len(), cases.len());
     let ours = ["jA", "jB", "jD"];
     for (k, (out, c)) in run.lines().iter().zip(cases).enumerate() {
         assert_eq!(c["inverse"]["actuated_idx"], json!([0]));
@@ -181,8 +243,10 @@ fn inverse_matches_pinocchio() {
     let (names, cases) = cases();
     let n: Vec<&str> = names.iter().map(String::as_str).collect();
     let lines: Vec<Value> = cases.iter().map(|c| inverse_line(&n, c, true)).collect();
-    for extra in [&[][..], &["--ordering", "natural"], &["--ordering", "amd"]] {
-        check_inverse(&solve(&lines, extra), &n, &cases, true);
+    for form in FORMS {
+        for extra in [&[][..], &["--ordering", "natural"], &["--ordering", "amd"]] {
+            check_inverse(&solve_on(form, &lines, extra), &n, &cases, true);
+        }
     }
 }
 
@@ -352,4 +416,188 @@ fn tree_only_commands_refuse_loops_and_read_sdf_trees() {
     }
     let run = fgdyn(&["plan", &rr, "--problem", "inverse", "--json"], "");
     assert_eq!(run.code, 0, "{}", run.stderr);
+}
+
+/// Largest difference between two output lines (same keys, same strings, numbers compared),
+/// relative above 1.
+fn line_diff(a: &Value, b: &Value) -> f64 {
+    match (a, b) {
+        (Value::Number(x), Value::Number(y)) => {
+            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            (x - y).abs() / y.abs().max(1.0)
+        }
+        (Value::Array(x), Value::Array(y)) => {
+            assert_eq!(x.len(), y.len(), "{a} vs {b}");
+            x.iter()
+                .zip(y)
+                .map(|(x, y)| line_diff(x, y))
+                .fold(0.0, f64::max)
+        }
+        (Value::Object(x), Value::Object(y)) => {
+            let keys = |m: &serde_json::Map<String, Value>| m.keys().cloned().collect::<Vec<_>>();
+            assert_eq!(keys(x), keys(y), "{a} vs {b}");
+            x.iter()
+                .map(|(k, v)| line_diff(v, &y[k]))
+                .fold(0.0, f64::max)
+        }
+        _ => {
+            assert_eq!(a, b);
+            0.0
+        }
+    }
+}
+
+#[test]
+fn urdf_with_loops_gives_the_sdf_outputs() {
+    let (names, cases) = cases();
+    let n: Vec<&str> = names.iter().map(String::as_str).collect();
+    let mut lines: Vec<Value> = Vec::new();
+    for c in &cases {
+        let mut tau = obj(&n, &floats(&c["forward"]["tau"]));
+        tau["jC"] = json!(0.0);
+        lines.push(
+            json!({"q": obj(&n, &floats(&c["q"])), "qd": obj(&n, &floats(&c["v"])),
+                          "tau": tau}),
+        );
+        lines.push(inverse_line(&n, c, true));
+        lines.push(inverse_line(&n, c, false));
+    }
+    for a in [0.5, 1.5, 3.0] {
+        lines.push(
+            json!({"q": {"jA": a}, "qd": {"jA": 1.0}, "qdd": {"jA": 0.5},
+                          "tau": {"jB": 0, "jD": 0, "jC": 0}, "gravity": [0, 0, -1]}),
+        );
+    }
+    // Bad cases give the same messages.
+    let mut bad_q = inverse_line(&n, &cases[0], true);
+    bad_q["q"]["jB"] = json!(floats(&cases[0]["q"])[1] + 0.01);
+    lines.push(bad_q);
+    lines.push(json!({"q": {"jA": 0.0, "jD": 3.0}, "qd": {"jA": 0.0},
+                      "qdd": {"jA": 0.0}, "tau": {"jB": 0, "jD": 0, "jC": 0}}));
+    for extra in [&[][..], &["--ordering", "nd"]] {
+        let sdf = solve_on(Form::Sdf, &lines, extra);
+        let urdf = solve_on(Form::UrdfLoops, &lines, extra);
+        assert_eq!(
+            (sdf.code, urdf.code),
+            (2, 2),
+            "{}\n{}",
+            sdf.stderr,
+            urdf.stderr
+        );
+        assert_eq!(sdf.stderr, urdf.stderr);
+        let (a, b) = (sdf.lines(), urdf.lines());
+        assert_eq!(a.len(), lines.len());
+        assert_eq!(b.len(), lines.len());
+        let mut worst = 0.0f64;
+        for (x, y) in a.iter().zip(&b) {
+            worst = worst.max(line_diff(y, x));
+        }
+        eprintln!("solve {extra:?}: urdf --loops vs sdf: worst difference {worst:.3e}");
+        assert!(worst <= TOL, "{worst}");
+    }
+    // Against Pinocchio: q̈ of forward dynamics, τ of jA of inverse dynamics, λ.
+    let out = solve_on(Form::UrdfLoops, &lines[..3 * cases.len()], &[]).lines();
+    let mut worst = 0.0f64;
+    for (k, c) in cases.iter().enumerate() {
+        let (fwd, inv) = (&out[3 * k], &out[3 * k + 1]);
+        let qdd = floats(&fwd["qdd"]);
+        for (i, a) in floats(&c["forward"]["a"]).iter().enumerate() {
+            let o = ["jA", "jB", "jD"].iter().position(|x| *x == n[i]).unwrap();
+            worst = worst.max((qdd[o] - a).abs());
+        }
+        let w = floats(&fwd["loop_wrenches"]["jC"]);
+        let lam = floats(&c["forward"]["lam"]);
+        worst = worst.max((w[3] + lam[0]).abs()).max((w[5] + lam[1]).abs());
+        let t = floats(&c["inverse"]["tau_actuated"])[0];
+        worst = worst.max((floats(&inv["tau"])[0] - t).abs());
+    }
+    eprintln!("solve: urdf --loops vs Pinocchio: worst difference {worst:.3e}");
+    assert!(worst <= TOL, "{worst}");
+}
+
+#[test]
+fn bad_loops_files_are_errors() {
+    let dir = fresh_dir("bad-loops");
+    let write = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p.display().to_string()
+    };
+    let urdf = models_dir("fourbar_tree.urdf");
+    let good: Value =
+        serde_json::from_str(&std::fs::read_to_string(models_dir("fourbar_loop.json")).unwrap())
+            .unwrap();
+    let mut unknown_link = good.clone();
+    unknown_link["closure"]["body2"] = json!("rockr");
+    let mut open = good.clone();
+    open["closure"]["point2"] = json!([1.0, 0, 0]);
+    let files = [
+        (
+            write("malformed.json", "{\"closure\": "),
+            vec!["malformed.json: malformed JSON"],
+        ),
+        (
+            write("link.json", &unknown_link.to_string()),
+            vec![
+                "link.json: closure \"jC\": body2",
+                "no link named \"rockr\"",
+            ],
+        ),
+        (
+            write("open.json", &open.to_string()),
+            vec!["open.json: closure \"jC\"", "apart at q = 0"],
+        ),
+        (
+            dir.join("missing.json").display().to_string(),
+            vec!["missing.json: cannot read the file"],
+        ),
+    ];
+    let case = json!({"q": {"jA": 0.1}, "qd": {"jA": 0.0}, "qdd": {"jA": 0.0},
+                      "tau": {"jB": 0, "jD": 0, "jC": 0}})
+    .to_string();
+    for (file, parts) in &files {
+        for (args, stdin) in [
+            (vec!["info", urdf.as_str(), "--loops", file.as_str()], ""),
+            (
+                vec!["solve", urdf.as_str(), "--loops", file.as_str()],
+                case.as_str(),
+            ),
+            (
+                vec![
+                    "--loops",
+                    file.as_str(),
+                    "plan",
+                    urdf.as_str(),
+                    "--problem",
+                    "forward",
+                ],
+                "",
+            ),
+        ] {
+            let run = fgdyn(&args, stdin);
+            assert_eq!(run.code, 1, "{args:?}: {}", run.stdout);
+            assert!(run.stdout.is_empty(), "{args:?}: {}", run.stdout);
+            assert!(run.stderr.starts_with("fgdyn: error: "), "{}", run.stderr);
+            for p in parts {
+                assert!(run.stderr.contains(p), "{args:?}: {} lacks {p}", run.stderr);
+            }
+        }
+    }
+    // A good description makes a tree-only command refuse the model, naming the loop joints.
+    let loops = models_dir("fourbar_loop.json");
+    let run = fgdyn(
+        &["plan", &urdf, "--problem", "forward", "--loops", &loops],
+        "",
+    );
+    assert_eq!(run.code, 1);
+    assert!(
+        run.stderr.contains("loop-closing joints (jC)") && run.stderr.contains("--loops"),
+        "{}",
+        run.stderr
+    );
+    // demo takes no MODEL.
+    let run = fgdyn(&["demo", "--loops", &loops], "");
+    assert_eq!(run.code, 1);
+    assert!(run.stderr.contains("--loops"), "{}", run.stderr);
+    std::fs::remove_dir_all(&dir).ok();
 }
