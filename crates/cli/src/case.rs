@@ -284,7 +284,7 @@ fn json_gravity(v: &Value) -> Result<Option<Gravity>, CaseError> {
     }
 }
 
-fn json_wrench(robot: &Robot, k: usize, v: &Value) -> Result<ExtWrench, CaseError> {
+pub(crate) fn json_wrench(robot: &Robot, k: usize, v: &Value) -> Result<ExtWrench, CaseError> {
     let what = format!("external_wrenches[{k}]");
     let Value::Object(map) = v else {
         return err(format!(

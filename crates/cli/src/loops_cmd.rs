@@ -276,17 +276,15 @@ impl LoopSolver {
                 return Err(format!("missing field \"{what}\""));
             }
         }
-        match obj.get("external_wrenches") {
-            None | Some(Value::Null) => {}
-            Some(Value::Array(a)) if a.is_empty() => {}
-            Some(_) => {
-                return Err(format!(
-                    "external_wrenches: not supported yet for robot \"{}\" (it has loop-closing \
-                     joints)",
-                    self.robot.name
-                ))
-            }
-        }
+        let ext_wrenches: Vec<crate::case::ExtWrench> = match obj.get("external_wrenches") {
+            None | Some(Value::Null) => Vec::new(),
+            Some(Value::Array(items)) => items
+                .iter()
+                .enumerate()
+                .map(|(k, w)| crate::case::json_wrench(&self.robot, k, w).map_err(|e| e.0))
+                .collect::<Result<_, _>>()?,
+            Some(other) => return Err(format!("external_wrenches must be an array, got {other}")),
+        };
         let gravity = match obj.get("gravity") {
             None | Some(Value::Null) => self.gravity,
             Some(Value::Array(g)) if g.len() == 3 => {
@@ -355,7 +353,20 @@ impl LoopSolver {
         let mut input = Input::new(&qv, &qdv, &qdd_t, &tau_t);
         input.gravity = gravity;
         input.base_accel = Twist::zeros();
-        input.ext = None;
+        // External wrenches, summed per body in its frame (at the assembled q).
+        let mut ext = vec![Twist::zeros(); n];
+        if !ext_wrenches.is_empty() {
+            let world_T_body = robot.forward_kinematics(&qv).map_err(|e| e.to_string())?;
+            for w in &ext_wrenches {
+                if let Some((b, on_body)) = robot
+                    .external_wrench_on_body(&w.link, w.frame, &w.wrench, &world_T_body)
+                    .map_err(|e| e.to_string())?
+                {
+                    ext[b] += on_body;
+                }
+            }
+            input.ext = Some(&ext);
+        }
         let out = plan.solve(&input).map_err(|e| e.to_string())?;
         // Given loop joint q/qd must agree with the tree state.
         for (k, l) in robot.loop_joints.iter().enumerate() {

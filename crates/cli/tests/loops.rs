@@ -601,3 +601,76 @@ fn bad_loops_files_are_errors() {
     assert!(run.stderr.contains("--loops"), "{}", run.stderr);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// External wrenches on a model with loops: a pure moment `m` about the world y axis (the
+/// joints' axis) on the crank acts exactly like `m` more torque at jA, and on the rocker like
+/// `m` more torque at jD (a pure moment's generalised force is `m · ω/q̇` of its link's own
+/// joint; the moment is the same about every point). Same q̈ and loop wrenches, both forms.
+#[test]
+fn external_wrenches_act_like_joint_torques() {
+    let (names, cases) = cases();
+    let n: Vec<&str> = names.iter().map(String::as_str).collect();
+    let m = 1.75;
+    for form in FORMS {
+        for (link, joint) in [("crank", "jA"), ("rocker", "jD")] {
+            let mut lines = Vec::new();
+            for c in cases.iter().take(3) {
+                let state =
+                    json!({"q": obj(&n, &floats(&c["q"])), "qd": obj(&n, &floats(&c["v"]))});
+                let mut tau = obj(&n, &floats(&c["forward"]["tau"]));
+                tau["jC"] = json!(0.0);
+                let mut with_ext = state.clone();
+                with_ext["tau"] = tau.clone();
+                with_ext["external_wrenches"] = json!([{"link": link, "frame": "world", "wrench": [0.0, m, 0.0, 0.0, 0.0, 0.0]}]);
+                let mut shifted = state.clone();
+                tau[joint] = json!(tau[joint].as_f64().unwrap() + m);
+                shifted["tau"] = tau;
+                lines.push(with_ext);
+                lines.push(shifted);
+            }
+            let run = solve_on(form, &lines, &[]);
+            assert_eq!(run.code, 0, "{form:?}: {}\n{}", run.stdout, run.stderr);
+            let out = run.lines();
+            let mut worst = 0.0f64;
+            for pair in out.chunks(2) {
+                for key in ["qdd", "tau"] {
+                    let (a, b) = (floats(&pair[0][key]), floats(&pair[1][key]));
+                    // τ differs by m at the joint; q̈ must agree.
+                    if key == "qdd" {
+                        worst = worst.max(
+                            a.iter()
+                                .zip(&b)
+                                .map(|(x, y)| (x - y).abs())
+                                .fold(0.0, f64::max),
+                        );
+                    }
+                }
+                let (a, b) = (
+                    floats(&pair[0]["loop_wrenches"]["jC"]),
+                    floats(&pair[1]["loop_wrenches"]["jC"]),
+                );
+                worst = worst.max(
+                    a.iter()
+                        .zip(&b)
+                        .map(|(x, y)| (x - y).abs())
+                        .fold(0.0, f64::max),
+                );
+                assert!(floats(&pair[0]["qdd"]).iter().any(|x| x.abs() > 1e-3));
+            }
+            eprintln!("{form:?} moment on {link} vs torque at {joint}: {worst:.1e}");
+            assert!(worst <= TOL, "{form:?} {link}: {worst}");
+        }
+    }
+    // A bad wrench is an error naming the field.
+    let (q, v) = (floats(&cases[0]["q"]), floats(&cases[0]["v"]));
+    let line = json!({"q": obj(&n, &q), "qd": obj(&n, &v), "tau": obj(&["jA", "jB", "jD", "jC"], &[0.0; 4]),
+        "external_wrenches": [{"link": "nope", "wrench": [0, 0, 0, 0, 0, 0]}]});
+    let run = solve(&[line], &[]);
+    assert_ne!(run.code, 0);
+    assert!(
+        run.stdout.contains("external_wrenches[0]") || run.stderr.contains("nope"),
+        "{}\n{}",
+        run.stdout,
+        run.stderr
+    );
+}
