@@ -8,7 +8,8 @@ use crate::output::table;
 use crate::solve::Method;
 use fgdyn_classic::Gravity;
 use fgdyn_dynamics::{
-    Input, LoopDynamicsGraph, LoopDynamicsPlan, LoopProblem, Ordering, OrderingMethod, TreeJoint,
+    Input, LoopDynamicsGraph, LoopDynamicsPlan, LoopProblem, LoopSpec, Ordering, OrderingMethod,
+    PlaneMode, TreeJoint,
 };
 use fgdyn_model::{ModelError, RawJointKind, Robot};
 use fgdyn_spatial::{Twist, Vec3};
@@ -156,7 +157,35 @@ pub struct LoopSolver {
     ordering: OrderingMethod,
     gravity: Vec3,
     assembler: LoopDynamicsGraph,
+    /// The model's loop joints with the chosen closure rows.
+    specs: Vec<LoopSpec>,
     plans: HashMap<Vec<TreeJoint>, Result<LoopDynamicsPlan, String>>,
+}
+
+/// `--plane`: `auto` (or absent), `spatial`, or a normal `X,Y,Z`.
+pub fn parse_plane(text: Option<&str>) -> Result<PlaneMode, String> {
+    match text.map(str::trim) {
+        None | Some("auto") => Ok(PlaneMode::Auto),
+        Some("spatial") => Ok(PlaneMode::Spatial),
+        Some(t) => {
+            let parts: Vec<&str> = t.split(',').collect();
+            let v: Vec<f64> = parts
+                .iter()
+                .filter_map(|p| p.trim().parse::<f64>().ok())
+                .filter(|x| x.is_finite())
+                .collect();
+            if parts.len() != 3 || v.len() != 3 {
+                return Err(format!(
+                    "--plane: expected auto, spatial or a normal X,Y,Z of 3 finite numbers, got \"{t}\""
+                ));
+            }
+            let n = Vec3::new(v[0], v[1], v[2]);
+            if n.norm() < 1e-12 {
+                return Err(format!("--plane: the normal \"{t}\" is zero"));
+            }
+            Ok(PlaneMode::Normal(n))
+        }
+    }
 }
 
 type Partial = Vec<Option<f64>>;
@@ -173,7 +202,12 @@ fn number(what: &dyn Fn() -> String, v: &Value) -> Result<f64, String> {
 
 impl LoopSolver {
     /// A solver for `robot` (which has loop joints); the method's ordering must be generic.
-    pub fn new(robot: &Robot, method: &Method, gravity: Gravity) -> Result<LoopSolver, String> {
+    pub fn new(
+        robot: &Robot,
+        method: &Method,
+        gravity: Gravity,
+        plane: PlaneMode,
+    ) -> Result<LoopSolver, String> {
         let ordering = match method {
             Method::Classic => {
                 return Err(format!(
@@ -195,7 +229,10 @@ impl LoopSolver {
                 }
             },
         };
-        let assembler = LoopDynamicsGraph::from_robot(robot, LoopProblem::forward(robot))
+        let specs: Vec<LoopSpec> = (robot.loop_joints.iter())
+            .map(|l| LoopSpec::from_loop_joint(l).with_plane(plane))
+            .collect();
+        let assembler = LoopDynamicsGraph::new(robot, &specs, LoopProblem::forward(robot))
             .map_err(|e| e.to_string())?;
         let mut names: Vec<String> = robot.joints.iter().map(|j| j.name.clone()).collect();
         names.extend(robot.loop_joints.iter().map(|l| l.name.clone()));
@@ -205,6 +242,7 @@ impl LoopSolver {
             ordering,
             gravity: gravity.0,
             assembler,
+            specs,
             plans: HashMap::new(),
         })
     }
@@ -338,11 +376,12 @@ impl LoopSolver {
             .map_err(|e| e.to_string())?;
         let robot = &self.robot;
         let ordering = &self.ordering;
+        let specs = &self.specs;
         let plan = self
             .plans
             .entry(joints.clone())
             .or_insert_with(|| {
-                LoopDynamicsGraph::from_robot(robot, LoopProblem { joints })
+                LoopDynamicsGraph::new(robot, specs, LoopProblem { joints })
                     .and_then(|g| g.plan(ordering))
                     .map_err(|e| e.to_string())
             })

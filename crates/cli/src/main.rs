@@ -69,6 +69,11 @@ enum Command {
         /// Gravity of cases that give none, in the world frame [default: 0,0,-9.81].
         #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
         gravity: Option<String>,
+        /// Models with loops: the closure rows of every loop — `auto` (planar loops detected
+        /// from their joint axes get the planar closure and wrench factor), `spatial` (all 6
+        /// rows), or a plane normal `X,Y,Z` in the world (planar with that normal).
+        #[arg(long, value_name = "auto|spatial|X,Y,Z", allow_hyphen_values = true)]
+        plane: Option<String>,
     },
     /// The symbolic elimination of a dynamics factor graph: ordering, Bayes net, Bayes tree,
     /// width, fill-in and flops.
@@ -232,14 +237,16 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
             cases,
             method,
             gravity,
+            plane,
         } => {
             let robot = loops_cmd::load(&model)?;
             let gravity = default_gravity(gravity.as_deref())?;
             let method = method.to_method(&robot)?;
+            let plane = loops_cmd::parse_plane(plane.as_deref()).map_err(CliError::Other)?;
             let mut loops = match robot.loop_joints.is_empty() {
                 true => None,
                 false => Some(
-                    loops_cmd::LoopSolver::new(&robot, &method, gravity)
+                    loops_cmd::LoopSolver::new(&robot, &method, gravity, plane)
                         .map_err(CliError::Other)?,
                 ),
             };

@@ -674,3 +674,39 @@ fn external_wrenches_act_like_joint_torques() {
         run.stderr
     );
 }
+
+/// `solve --plane`: a given normal (either sign, any length) gives the detected plane's
+/// results; `spatial` is a per-case error explaining the redundant rows; a normal that is not
+/// the loop's plane, or not a normal at all, is an error before any case.
+#[test]
+fn plane_option() {
+    let (names, cases) = cases();
+    let n: Vec<&str> = names.iter().map(String::as_str).collect();
+    let c = &cases[0];
+    let mut tau = obj(&n, &floats(&c["forward"]["tau"]));
+    tau["jC"] = json!(0.0);
+    let line = json!({"q": obj(&n, &floats(&c["q"])), "qd": obj(&n, &floats(&c["v"])), "tau": tau});
+    let auto = solve(&[line.clone()], &[]);
+    assert_eq!(auto.code, 0, "{}", auto.stderr);
+    let given = solve(&[line.clone()], &["--plane=0,-3,0"]);
+    assert_eq!(given.code, 0, "{}", given.stderr);
+    assert!(line_diff(&auto.lines()[0], &given.lines()[0]) <= TOL);
+    let spatial = solve(&[line.clone()], &["--plane", "spatial"]);
+    assert_ne!(spatial.code, 0);
+    let err = spatial.lines()[0]["error"].as_str().unwrap().to_string();
+    assert!(
+        err.contains("\"jC\" has the full 6-row") && err.contains("planar"),
+        "{err}"
+    );
+    for (bad, says) in [
+        ("0,0,1", "is not the plane of the loop"),
+        ("1,2", "expected auto, spatial or a normal"),
+        ("0,0,0", "is zero"),
+        ("up", "expected auto, spatial or a normal"),
+    ] {
+        let run = solve(&[line.clone()], &[&format!("--plane={bad}")]);
+        assert_ne!(run.code, 0, "{bad}");
+        assert!(run.stdout.is_empty(), "{bad}: {}", run.stdout);
+        assert!(run.stderr.contains(says), "{bad}: {}", run.stderr);
+    }
+}

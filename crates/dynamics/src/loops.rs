@@ -75,7 +75,8 @@ pub enum PlaneMode {
     /// Planar if the loop's joints say so (see the module docs), else spatial.
     #[default]
     Auto,
-    /// Planar with this plane normal, in world axes (overrides detection).
+    /// Planar with this plane normal, in world axes (overrides detection, e.g. for axes parallel
+    /// only to within [`PLANE_OVERRIDE_TOL`]; farther off is an error).
     Normal(Vec3),
     /// All 6 closure rows (a planar loop is then rank deficient).
     Spatial,
@@ -383,6 +384,10 @@ fn loop_axes(robot: &Robot, spec: &LoopSpec, world_T_body: &[Pose]) -> Vec<(bool
 
 /// The plane normal (world) of a planar loop, if all revolute axes are parallel and all
 /// prismatic axes perpendicular to them.
+/// How far (sine of the angle) a loop's joint axes may be from a user-given plane normal
+/// ([`PlaneMode::Normal`]); detection ([`PlaneMode::Auto`]) asks for 1e-9.
+pub const PLANE_OVERRIDE_TOL: f64 = 1e-6;
+
 fn detect_plane(axes: &[(bool, Vec3)]) -> Option<Vec3> {
     let n = axes.iter().find(|(r, _)| *r)?.1.normalize();
     let ok = axes.iter().all(|(r, a)| {
@@ -466,7 +471,33 @@ impl LoopDynamicsGraph {
                             why: "zero plane normal".into(),
                         });
                     }
-                    Some(nw.normalize())
+                    let nw = nw.normalize();
+                    // The normal must be the loop's plane: revolute axes along it, prismatic
+                    // ones across it, to PLANE_OVERRIDE_TOL (looser than detection's 1e-9, for
+                    // files rounded to a few digits) — otherwise the planar rows are wrong.
+                    let off = (loop_axes(robot, l, &world_T_body0).iter())
+                        .map(|(rev, a)| {
+                            let a = a.normalize();
+                            if *rev {
+                                a.cross(&nw).norm()
+                            } else {
+                                a.dot(&nw).abs()
+                            }
+                        })
+                        .fold(0.0f64, f64::max);
+                    if off > PLANE_OVERRIDE_TOL {
+                        return Err(LoopError::Spec {
+                            name: l.name.clone(),
+                            why: format!(
+                                "the given plane normal [{:.6}, {:.6}, {:.6}] is not the plane of \
+                                 the loop: a joint axis is {off:.3e} (sine of the angle) off \
+                                 (> {PLANE_OVERRIDE_TOL:.0e}); revolute axes must be along the \
+                                 normal, prismatic ones across it",
+                                nw.x, nw.y, nw.z
+                            ),
+                        });
+                    }
+                    Some(nw)
                 }
                 PlaneMode::Auto => detected,
             };
