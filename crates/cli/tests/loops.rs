@@ -686,12 +686,12 @@ fn plane_option() {
     let mut tau = obj(&n, &floats(&c["forward"]["tau"]));
     tau["jC"] = json!(0.0);
     let line = json!({"q": obj(&n, &floats(&c["q"])), "qd": obj(&n, &floats(&c["v"])), "tau": tau});
-    let auto = solve(&[line.clone()], &[]);
+    let auto = solve(std::slice::from_ref(&line), &[]);
     assert_eq!(auto.code, 0, "{}", auto.stderr);
-    let given = solve(&[line.clone()], &["--plane=0,-3,0"]);
+    let given = solve(std::slice::from_ref(&line), &["--plane=0,-3,0"]);
     assert_eq!(given.code, 0, "{}", given.stderr);
     assert!(line_diff(&auto.lines()[0], &given.lines()[0]) <= TOL);
-    let spatial = solve(&[line.clone()], &["--plane", "spatial"]);
+    let spatial = solve(std::slice::from_ref(&line), &["--plane", "spatial"]);
     assert_ne!(spatial.code, 0);
     let err = spatial.lines()[0]["error"].as_str().unwrap().to_string();
     assert!(
@@ -704,7 +704,7 @@ fn plane_option() {
         ("0,0,0", "is zero"),
         ("up", "expected auto, spatial or a normal"),
     ] {
-        let run = solve(&[line.clone()], &[&format!("--plane={bad}")]);
+        let run = solve(std::slice::from_ref(&line), &[&format!("--plane={bad}")]);
         assert_ne!(run.code, 0, "{bad}");
         assert!(run.stdout.is_empty(), "{bad}: {}", run.stdout);
         assert!(run.stderr.contains(says), "{bad}: {}", run.stderr);
