@@ -61,7 +61,7 @@ pub fn load_tree(path: &Path) -> Result<Robot, crate::CliError> {
         });
         return Err(crate::CliError::Other(format!(
             "{}{with}: the model has loop-closing joints ({}); this command handles kinematic \
-             trees only: use `fgdyn info` or `fgdyn solve` for closed loops",
+             trees only: use `fgdyn info`, `fgdyn graph` or `fgdyn solve` for closed loops",
             path.display(),
             names.join(", ")
         )));

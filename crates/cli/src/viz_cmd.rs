@@ -4,7 +4,7 @@
 use crate::problem::ProblemArgs;
 use crate::CliError;
 use clap::{Args, Subcommand, ValueEnum};
-use fgdyn_dynamics::DynamicsGraph;
+use fgdyn_dynamics::{DynamicsGraph, Known, LoopDynamicsGraph, LoopProblem, TreeJoint};
 use fgdyn_viz::FactorGraphOptions;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -98,8 +98,30 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
                     "graph: the factor graph has no ordering; --ordering and --ordering-file are for matrix, dag, tree and algorithm".into(),
                 ));
             }
-            let robot = crate::loops_cmd::load_tree(&out.model)?;
+            let robot = crate::loops_cmd::load(&out.model)?;
             let k = out.problem.known(&robot)?;
+            if !robot.loop_joints.is_empty() {
+                // Closed loops: the loop graph (inverse: actuation from the effort limits).
+                let problem = if k.iter().all(|&k| k == Known::Qdd) {
+                    LoopProblem::inverse_from_limits(&robot)
+                } else {
+                    LoopProblem {
+                        joints: (k.iter())
+                            .map(|&k| match k {
+                                Known::Qdd => TreeJoint::Actuated,
+                                Known::Tau => TreeJoint::Free,
+                            })
+                            .collect(),
+                    }
+                };
+                let graph = LoopDynamicsGraph::from_robot(&robot, problem)
+                    .map_err(|e| CliError::Other(format!("{}: {e}", out.model.display())))?;
+                let text = match out.format {
+                    Format::Svg => fgdyn_viz::loop_factor_graph_svg(&graph),
+                    Format::Dot => fgdyn_viz::loop_factor_graph_dot(&graph),
+                };
+                return emit(out.output.as_deref(), &text, stdout);
+            }
             let graph =
                 DynamicsGraph::new(&robot, &k).map_err(|e| CliError::Other(e.to_string()))?;
             let opts = FactorGraphOptions { show_known: known };

@@ -367,7 +367,7 @@ fn tree_only_commands_refuse_loops_and_read_sdf_trees() {
     let model = sdf();
     for args in [
         vec!["plan", model.as_str(), "--problem", "forward"],
-        vec!["graph", model.as_str(), "--problem", "forward"],
+        vec!["matrix", model.as_str(), "--problem", "forward"],
         vec![
             "inverse",
             model.as_str(),
@@ -386,6 +386,23 @@ fn tree_only_commands_refuse_loops_and_read_sdf_trees() {
             "{args:?}: {}",
             run.stderr
         );
+    }
+    // `graph` draws the loop graph: the loop wrench, the closure and the planar wrench factor.
+    for (problem, soft) in [("forward", false), ("inverse", true)] {
+        let run = fgdyn(
+            &["graph", &model, "--problem", problem, "--format", "dot"],
+            "",
+        );
+        assert_eq!(run.code, 0, "{}", run.stderr);
+        assert!(
+            run.stdout.contains("with 1 closed loop (jC)"),
+            "{}",
+            run.stdout
+        );
+        assert!(run.stdout.contains("Floop[1] (loop joint"));
+        assert!(run.stdout.contains("planar wrench factor"));
+        // fourbar.sdf has no effort limits: inverse dynamics actuates all (minimum norm).
+        assert_eq!(run.stdout.contains("minimum norm"), soft, "{problem}");
     }
     // An SDF tree works with every command; it agrees with the classical method.
     let rr = reference_dir()
