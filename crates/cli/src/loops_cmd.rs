@@ -5,11 +5,12 @@
 
 use crate::case::CASE_FIELDS;
 use crate::output::table;
+use crate::problem::ProblemArgs;
 use crate::solve::Method;
 use fgdyn_classic::Gravity;
 use fgdyn_dynamics::{
-    Input, LoopDynamicsGraph, LoopDynamicsPlan, LoopProblem, LoopSpec, Ordering, OrderingMethod,
-    PlaneMode, TreeJoint,
+    Input, Known, LoopDynamicsGraph, LoopDynamicsPlan, LoopProblem, LoopSpec, Ordering,
+    OrderingMethod, PlaneMode, TreeJoint,
 };
 use fgdyn_model::{ModelError, RawJointKind, Robot};
 use fgdyn_spatial::{Twist, Vec3};
@@ -61,7 +62,7 @@ pub fn load_tree(path: &Path) -> Result<Robot, crate::CliError> {
         });
         return Err(crate::CliError::Other(format!(
             "{}{with}: the model has loop-closing joints ({}); this command handles kinematic \
-             trees only: use `fgdyn info`, `fgdyn graph` or `fgdyn solve` for closed loops",
+             trees only: use `fgdyn info`, `graph`, `plan` or `solve` for closed loops",
             path.display(),
             names.join(", ")
         )));
@@ -147,6 +148,45 @@ pub fn info_text(robot: &Robot) -> String {
         Err(e) => s.push_str(&format!("mechanism degrees of freedom: unknown ({e})\n")),
     }
     s
+}
+
+/// The loop problem of the picture and plan commands from their `--problem`/`--known-*`
+/// choice: inverse dynamics actuates the joints whose effort limit is not 0 (the others are
+/// passive); otherwise a joint with q̈ known is actuated and one with τ known is free.
+pub fn loop_problem(robot: &Robot, known: &[Known]) -> LoopProblem {
+    if known.iter().all(|&k| k == Known::Qdd) {
+        return LoopProblem::inverse_from_limits(robot);
+    }
+    LoopProblem {
+        joints: (known.iter())
+            .map(|&k| match k {
+                Known::Qdd => TreeJoint::Actuated,
+                Known::Tau => TreeJoint::Free,
+            })
+            .collect(),
+    }
+}
+
+/// The symbolic elimination of a model with loops for `fgdyn plan`: its loop problem and a
+/// generic ordering (default colamd; the tree orderings do not apply).
+pub fn loop_plan(robot: &Robot, args: &ProblemArgs) -> Result<LoopDynamicsPlan, String> {
+    let known = args.known(robot).map_err(|e| e.0)?;
+    let method = match args.ordering.resolve().map_err(|e| e.0)? {
+        None => OrderingMethod::Colamd,
+        Some(Ordering::Generic(m)) => m,
+        Some(Ordering::Custom(names)) => OrderingMethod::Custom(names),
+        Some(other) => {
+            return Err(format!(
+                "robot \"{}\" has loop-closing joints: ordering {} is for trees; use a generic \
+                 one (natural, colamd, amd, nd, md) or a custom list",
+                robot.name,
+                other.name()
+            ))
+        }
+    };
+    LoopDynamicsGraph::from_robot(robot, loop_problem(robot, &known))
+        .and_then(|g| g.plan(&method))
+        .map_err(|e| e.to_string())
 }
 
 /// Solves the JSON Lines cases of a model with loops.

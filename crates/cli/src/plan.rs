@@ -8,6 +8,29 @@ use std::path::Path;
 
 /// The output of `fgdyn plan MODEL ...`.
 pub fn run(model: &Path, args: &ProblemArgs, as_json: bool) -> Result<String, CliError> {
+    let robot = crate::loops_cmd::load(model)?;
+    if !robot.loop_joints.is_empty() {
+        let lp = crate::loops_cmd::loop_plan(&robot, args)
+            .map_err(|e| CliError::Other(format!("{}: {e}", model.display())))?;
+        let names: Vec<&str> = robot.loop_joints.iter().map(|l| l.name.as_str()).collect();
+        let header = format!(
+            "closed-loop dynamics of \"{}\" ({} tree joints, loop joints {}; mobility {}{})",
+            robot.name,
+            robot.dof(),
+            names.join(", "),
+            lp.loop_graph().mobility(),
+            if lp.loop_graph().is_min_norm() {
+                "; redundant actuation: minimum-norm torques"
+            } else {
+                ""
+            }
+        );
+        return Ok(if as_json {
+            format!("{}\n", json_of(lp.plan()))
+        } else {
+            text_of(&header, lp.ordering_name(), lp.plan())
+        });
+    }
     let problem = args.load(model)?;
     Ok(if as_json {
         format!("{}\n", plan_json(&problem))
@@ -20,7 +43,10 @@ pub fn run(model: &Path, args: &ProblemArgs, as_json: bool) -> Result<String, Cl
 /// "separator"}], "width", "fill_in", "flops"}` on one line, keys in this order, variables by
 /// name.
 pub fn plan_json(problem: &Problem) -> String {
-    let plan = problem.plan.plan();
+    json_of(problem.plan.plan())
+}
+
+fn json_of(plan: &fgdyn_elim::Plan) -> String {
     let names =
         |vs: &[fgdyn_elim::VarId]| -> Vec<&str> { vs.iter().map(|&v| plan.var_name(v)).collect() };
     let conditionals: Vec<Value> = plan
@@ -52,16 +78,8 @@ pub fn plan_json(problem: &Problem) -> String {
 
 /// A readable summary: problem, ordering, Bayes net, Bayes tree, statistics.
 pub fn plan_text(problem: &Problem) -> String {
-    let plan = problem.plan.plan();
     let graph = problem.plan.dynamics_graph();
-    let names = |vs: &[fgdyn_elim::VarId]| -> String {
-        vs.iter()
-            .map(|&v| plan.var_name(v))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
     let robot = &problem.robot;
-    let mut s = String::new();
     let known: Vec<String> = robot
         .joints
         .iter()
@@ -74,18 +92,30 @@ pub fn plan_text(problem: &Problem) -> String {
             format!("{}={what}", j.name)
         })
         .collect();
-    let _ = writeln!(
-        s,
+    let header = format!(
         "{} of \"{}\" ({} joints; known: {})",
         graph.problem_name(),
         robot.name,
         robot.dof(),
         known.join(", ")
     );
+    text_of(&header, problem.ordering.name(), problem.plan.plan())
+}
+
+/// The summary of `plan` under `header`.
+fn text_of(header: &str, ordering: &str, plan: &fgdyn_elim::Plan) -> String {
+    let names = |vs: &[fgdyn_elim::VarId]| -> String {
+        vs.iter()
+            .map(|&v| plan.var_name(v))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let mut s = String::new();
+    let _ = writeln!(s, "{header}");
     let _ = writeln!(
         s,
         "ordering {}: {}",
-        problem.ordering.name(),
+        ordering,
         names(plan.ordering().as_slice())
     );
     let _ = writeln!(

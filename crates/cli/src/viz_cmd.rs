@@ -4,7 +4,7 @@
 use crate::problem::ProblemArgs;
 use crate::CliError;
 use clap::{Args, Subcommand, ValueEnum};
-use fgdyn_dynamics::{DynamicsGraph, Known, LoopDynamicsGraph, LoopProblem, TreeJoint};
+use fgdyn_dynamics::{DynamicsGraph, LoopDynamicsGraph};
 use fgdyn_viz::FactorGraphOptions;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -102,18 +102,7 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
             let k = out.problem.known(&robot)?;
             if !robot.loop_joints.is_empty() {
                 // Closed loops: the loop graph (inverse: actuation from the effort limits).
-                let problem = if k.iter().all(|&k| k == Known::Qdd) {
-                    LoopProblem::inverse_from_limits(&robot)
-                } else {
-                    LoopProblem {
-                        joints: (k.iter())
-                            .map(|&k| match k {
-                                Known::Qdd => TreeJoint::Actuated,
-                                Known::Tau => TreeJoint::Free,
-                            })
-                            .collect(),
-                    }
-                };
+                let problem = crate::loops_cmd::loop_problem(&robot, &k);
                 let graph = LoopDynamicsGraph::from_robot(&robot, problem)
                     .map_err(|e| CliError::Other(format!("{}: {e}", out.model.display())))?;
                 let text = match out.format {

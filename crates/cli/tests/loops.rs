@@ -366,7 +366,7 @@ fn assembly_follows_the_branch_of_the_model_configuration() {
 fn tree_only_commands_refuse_loops_and_read_sdf_trees() {
     let model = sdf();
     for args in [
-        vec!["plan", model.as_str(), "--problem", "forward"],
+        vec!["dag", model.as_str(), "--problem", "forward"],
         vec!["matrix", model.as_str(), "--problem", "forward"],
         vec![
             "inverse",
@@ -404,6 +404,48 @@ fn tree_only_commands_refuse_loops_and_read_sdf_trees() {
         // fourbar.sdf has no effort limits: inverse dynamics actuates all (minimum norm).
         assert_eq!(run.stdout.contains("minimum norm"), soft, "{problem}");
     }
+    // `plan` eliminates the loop graph under generic orderings; tree orderings are refused.
+    for ordering in ["colamd", "md", "nd", "natural"] {
+        let run = fgdyn(
+            &[
+                "plan",
+                &model,
+                "--problem",
+                "forward",
+                "--ordering",
+                ordering,
+                "--json",
+            ],
+            "",
+        );
+        assert_eq!(run.code, 0, "{}", run.stderr);
+        let v: Value = serde_json::from_str(run.stdout.trim()).unwrap();
+        let order: Vec<&str> = (v["ordering"].as_array().unwrap().iter())
+            .map(|x| x.as_str().unwrap())
+            .collect();
+        // 3 × (V̇, F, q̈) + Floop + qdd_loop, each once.
+        assert_eq!(order.len(), 11, "{order:?}");
+        assert!(order.contains(&"Floop[1]") && order.contains(&"qdd_loop[1]"));
+        assert_eq!(v["conditionals"].as_array().unwrap().len(), 11);
+    }
+    let run = fgdyn(&["plan", &model, "--problem", "inverse"], "");
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert!(
+        run.stdout
+            .contains("loop joints jC; mobility 1; redundant actuation"),
+        "{}",
+        run.stdout
+    );
+    let run = fgdyn(
+        &["plan", &model, "--problem", "forward", "--ordering", "aba"],
+        "",
+    );
+    assert_eq!(run.code, 1);
+    assert!(
+        run.stderr.contains("ordering aba is for trees"),
+        "{}",
+        run.stderr
+    );
     // An SDF tree works with every command; it agrees with the classical method.
     let rr = reference_dir()
         .join("models/gtdynamics/simple_rr.sdf")
@@ -603,7 +645,7 @@ fn bad_loops_files_are_errors() {
     // A good description makes a tree-only command refuse the model, naming the loop joints.
     let loops = models_dir("fourbar_loop.json");
     let run = fgdyn(
-        &["plan", &urdf, "--problem", "forward", "--loops", &loops],
+        &["dag", &urdf, "--problem", "forward", "--loops", &loops],
         "",
     );
     assert_eq!(run.code, 1);
@@ -611,6 +653,18 @@ fn bad_loops_files_are_errors() {
         run.stderr.contains("loop-closing joints (jC)") && run.stderr.contains("--loops"),
         "{}",
         run.stderr
+    );
+    // ... and `plan` eliminates the loop graph: inverse dynamics actuates jA only (the
+    // description's `actuated`), so no minimum norm.
+    let run = fgdyn(
+        &["plan", &urdf, "--problem", "inverse", "--loops", &loops],
+        "",
+    );
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert!(
+        run.stdout.contains("loop joints jC; mobility 1)"),
+        "{}",
+        run.stdout
     );
     // demo takes no MODEL.
     let run = fgdyn(&["demo", "--loops", &loops], "");
