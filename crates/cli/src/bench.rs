@@ -688,6 +688,16 @@ impl Report {
                 best.median / pin.median,
             ));
         }
+        for r in self.rows.iter().filter(|r| r.method == "graph-batch") {
+            out.push((
+                format!(
+                    "graph-batch {} x{} per state / pinocchio {anchor} per call",
+                    r.ordering,
+                    r.threads.unwrap_or(1)
+                ),
+                r.median / pin.median,
+            ));
+        }
         for r in self.rows.iter().filter(|r| r.method == "classic") {
             let other = match r.ordering.as_str() {
                 "fd_crba" => "fd_crba_llt",

@@ -4,7 +4,7 @@
 use crate::problem::ProblemArgs;
 use crate::CliError;
 use clap::{Args, Subcommand, ValueEnum};
-use fgdyn_dynamics::{DynamicsGraph, LoopDynamicsGraph};
+use fgdyn_dynamics::{DynamicsGraph, LoopDynamicsGraph, LoopDynamicsPlan};
 use fgdyn_viz::FactorGraphOptions;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -129,6 +129,19 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
             emit(out.output.as_deref(), &text, stdout)
         }
         VizCommand::Dag { out, steps } => {
+            if let Some(lp) = loop_plan(&out)? {
+                if steps.is_some() {
+                    return Err(CliError::Other(format!(
+                        "{}: --steps draws the elimination game of kinematic trees only",
+                        out.model.display()
+                    )));
+                }
+                let text = match out.format {
+                    Format::Svg => fgdyn_viz::loop_dag_svg(&lp),
+                    Format::Dot => fgdyn_viz::loop_dag_dot(&lp),
+                };
+                return emit(out.output.as_deref(), &text, stdout);
+            }
             let p = out.problem.load(&out.model)?;
             if let Some(dir) = &steps {
                 std::fs::create_dir_all(dir).map_err(|source| CliError::Io {
@@ -151,6 +164,13 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
             emit(out.output.as_deref(), &text, stdout)
         }
         VizCommand::Tree { out } => {
+            if let Some(lp) = loop_plan(&out)? {
+                let text = match out.format {
+                    Format::Svg => fgdyn_viz::loop_bayes_tree_svg(&lp),
+                    Format::Dot => fgdyn_viz::loop_bayes_tree_dot(&lp),
+                };
+                return emit(out.output.as_deref(), &text, stdout);
+            }
             let p = out.problem.load(&out.model)?;
             let text = match out.format {
                 Format::Svg => fgdyn_viz::bayes_tree_svg(&p.plan),
@@ -171,6 +191,17 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
             )
         }
     }
+}
+
+/// The closed-loop plan when the model has loop-closing joints (`None` for a tree).
+fn loop_plan(out: &VizArgs) -> Result<Option<LoopDynamicsPlan>, CliError> {
+    let robot = crate::loops_cmd::load(&out.model)?;
+    if robot.loop_joints.is_empty() {
+        return Ok(None);
+    }
+    crate::loops_cmd::loop_plan(&robot, &out.problem)
+        .map(Some)
+        .map_err(|e| CliError::Other(format!("{}: {e}", out.model.display())))
 }
 
 fn write_file(path: &Path, text: &str) -> Result<(), CliError> {

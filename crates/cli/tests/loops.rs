@@ -366,7 +366,7 @@ fn assembly_follows_the_branch_of_the_model_configuration() {
 fn tree_only_commands_refuse_loops_and_read_sdf_trees() {
     let model = sdf();
     for args in [
-        vec!["dag", model.as_str(), "--problem", "forward"],
+        vec!["algorithm", model.as_str(), "--problem", "forward"],
         vec!["matrix", model.as_str(), "--problem", "forward"],
         vec![
             "inverse",
@@ -404,6 +404,35 @@ fn tree_only_commands_refuse_loops_and_read_sdf_trees() {
         // fourbar.sdf has no effort limits: inverse dynamics actuates all (minimum norm).
         assert_eq!(run.stdout.contains("minimum norm"), soft, "{problem}");
     }
+    // `dag` and `tree` draw the elimination of the loop graph: every conditional an edge group,
+    // every clique a box.
+    let plan = fgdyn(&["plan", &model, "--problem", "forward", "--json"], "");
+    let pv: Value = serde_json::from_str(plan.stdout.trim()).unwrap();
+    let edges: usize = (pv["conditionals"].as_array().unwrap().iter())
+        .map(|c| c["parents"].as_array().unwrap().len())
+        .sum();
+    let dag = fgdyn(
+        &["dag", &model, "--problem", "forward", "--format", "dot"],
+        "",
+    );
+    assert_eq!(dag.code, 0, "{}", dag.stderr);
+    assert!(dag
+        .stdout
+        .contains("with 1 closed loop (jC), ordering colamd"));
+    assert_eq!(dag.stdout.matches(" -> ").count(), edges, "{}", dag.stdout);
+    let tree = fgdyn(
+        &["tree", &model, "--problem", "forward", "--format", "dot"],
+        "",
+    );
+    assert_eq!(tree.code, 0, "{}", tree.stderr);
+    let cliques = pv["cliques"].as_array().unwrap().len();
+    assert_eq!(tree.stdout.matches("class=\"clique\"").count(), cliques);
+    let run = fgdyn(
+        &["dag", &model, "--problem", "forward", "--steps", "/tmp"],
+        "",
+    );
+    assert_eq!(run.code, 1);
+    assert!(run.stderr.contains("--steps"), "{}", run.stderr);
     // `plan` eliminates the loop graph under generic orderings; tree orderings are refused.
     for ordering in ["colamd", "md", "nd", "natural"] {
         let run = fgdyn(
@@ -645,7 +674,7 @@ fn bad_loops_files_are_errors() {
     // A good description makes a tree-only command refuse the model, naming the loop joints.
     let loops = models_dir("fourbar_loop.json");
     let run = fgdyn(
-        &["dag", &urdf, "--problem", "forward", "--loops", &loops],
+        &["matrix", &urdf, "--problem", "forward", "--loops", &loops],
         "",
     );
     assert_eq!(run.code, 1);

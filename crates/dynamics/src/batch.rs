@@ -1,11 +1,22 @@
-//! Many states through one plan: [`solve_batch`] splits them across scoped threads, one
-//! [`Workspace`](crate::Workspace) per thread (no thread pool, no allocation per state).
+//! Many states through one plan: [`solve_batch`] splits them across scoped threads, one set of
+//! buffers per thread (no thread pool, no allocation per state), and on each thread solves
+//! [`fgdyn_elim::LANES`] states at a time through the compiled program when the plan has one
+//! (SIMD across states, `fgdyn_elim::Plan::solve_lanes`).
 
 use crate::{DynamicsError, DynamicsPlan, Input, Output};
 
 /// Solves `inputs[k]` into `outputs[k]` for every `k` with `plan`, on up to `threads` threads
 /// (`std::thread::scope`; each thread takes one contiguous chunk of the states and its own
-/// workspace). `threads <= 1`, or a single state, solves on the calling thread.
+/// buffers). `threads <= 1`, or a single state, solves on the calling thread.
+///
+/// When the plan runs on the compiled executor ([`fgdyn_elim::Plan::is_compiled`], e.g. the
+/// `rnea`, `crba` and `aba` orderings) each thread solves [`fgdyn_elim::LANES`] states at once:
+/// the factor values of each state are filled into interleaved lanes and the block program runs
+/// on short vectors (AVX2 when the CPU has it). Results are those of
+/// [`DynamicsPlan::solve_into`] on each state (the same arithmetic); a state whose lane meets an
+/// ill-conditioned pivot or a non-finite value, or whose input is invalid, is solved again on its
+/// own, so it gets the single solve's result or error. Plans with QR steps solve one state at a
+/// time.
 ///
 /// Every state is attempted; on failure the error of the lowest failing index is returned with
 /// that index (the outputs of the other states are still written). `inputs` and `outputs` must
@@ -44,7 +55,11 @@ pub fn solve_batch(
     if threads == 1 {
         return solve_chunk(plan, inputs, outputs, 0);
     }
-    let chunk = inputs.len().div_ceil(threads);
+    // Chunks of whole lane groups.
+    let chunk = inputs
+        .len()
+        .div_ceil(threads)
+        .next_multiple_of(fgdyn_elim::LANES);
     let mut first: Option<(usize, DynamicsError)> = None;
     std::thread::scope(|s| {
         let handles: Vec<_> = inputs
@@ -74,6 +89,9 @@ fn solve_chunk(
     outputs: &mut [Output],
     offset: usize,
 ) -> Result<(), (usize, DynamicsError)> {
+    if let Some(mut lanes) = plan.new_lane_solver() {
+        return plan.solve_lanes_chunk(&mut lanes, inputs, outputs, offset);
+    }
     let mut ws = plan.new_workspace();
     let mut first = None;
     for (k, (input, out)) in inputs.iter().zip(outputs.iter_mut()).enumerate() {

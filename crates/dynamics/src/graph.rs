@@ -660,3 +660,5 @@ impl DynamicsPlan {
         Ok(out)
     }
 }
+
+mod lanes;

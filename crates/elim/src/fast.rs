@@ -550,3 +550,5 @@ unsafe fn gemv_fixed<const D: usize, const N: usize>(kmat: *const f64, s: *const
         *xi -= a;
     }
 }
+
+pub(crate) mod lanes;

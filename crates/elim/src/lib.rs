@@ -43,6 +43,7 @@ mod plan;
 mod solve;
 
 pub use error::ElimError;
+pub use fast::lanes::{Lane, LaneWorkspace, LANES};
 pub use graph::{BlockKind, DenseSystem, FactorId, FactorKind, Graph, VarId};
 pub use ordering::{ordering, Ordering, OrderingMethod};
 pub use plan::{

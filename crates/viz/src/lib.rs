@@ -56,7 +56,7 @@ mod scene;
 mod style;
 mod tree;
 
-use fgdyn_dynamics::{DynamicsGraph, DynamicsPlan, LoopDynamicsGraph};
+use fgdyn_dynamics::{DynamicsGraph, DynamicsPlan, LoopDynamicsGraph, LoopDynamicsPlan};
 use fgdyn_elim::VarId;
 
 pub use figures::{paper_figures, Figure};
@@ -141,6 +141,27 @@ pub fn loop_factor_graph_svg(graph: &LoopDynamicsGraph) -> String {
 /// [`loop_factor_graph_svg`] as DOT (nodes pinned at the SVG's positions for `neato`).
 pub fn loop_factor_graph_dot(graph: &LoopDynamicsGraph) -> String {
     loops::scene(graph).to_dot("loop_factor_graph", false)
+}
+
+/// The Bayes net of a closed-loop elimination as SVG, on the loop factor graph's layout, edges
+/// parent → frontal coloured by [`Pass`].
+pub fn loop_dag_svg(plan: &LoopDynamicsPlan) -> String {
+    loops::dag_scene(plan).to_svg()
+}
+
+/// [`loop_dag_svg`] as DOT.
+pub fn loop_dag_dot(plan: &LoopDynamicsPlan) -> String {
+    loops::dag_scene(plan).to_dot("bayes_net", true)
+}
+
+/// The Bayes tree of a closed-loop elimination as SVG.
+pub fn loop_bayes_tree_svg(plan: &LoopDynamicsPlan) -> String {
+    loops::tree_scene(plan).to_svg()
+}
+
+/// [`loop_bayes_tree_svg`] as DOT.
+pub fn loop_bayes_tree_dot(plan: &LoopDynamicsPlan) -> String {
+    loops::tree_scene(plan).to_dot("bayes_tree", true)
 }
 
 /// The block-sparse matrix as SVG: rows = factors, columns = variables in elimination order,

@@ -17,7 +17,7 @@
 use crate::factor_graph::{kind_name, EDGE};
 use crate::scene::{Edge, LegendKind, Node, Scene, Shape};
 use crate::style::{self, Layout, CW, RH};
-use fgdyn_dynamics::{LoopDynamicsGraph, TreeJoint, VarKind};
+use fgdyn_dynamics::{LoopDynamicsGraph, LoopDynamicsPlan, TreeJoint, VarKind};
 use fgdyn_elim::{BlockKind, FactorId, FactorKind, VarId};
 
 /// Colour of the loop factors and their edges.
@@ -239,58 +239,7 @@ pub(crate) fn scene(g: &LoopDynamicsGraph) -> Scene {
         ),
         ..Scene::default()
     };
-    // Variables.
-    let mut node_of = vec![usize::MAX; gr.num_variables()];
-    for v in 0..gr.num_variables() {
-        let (x, kind, label, class, title) = match vars[v] {
-            V::Tree(kind, i) if i != usize::MAX => (
-                lay.x[i],
-                kind,
-                style::label(kind, i),
-                "var",
-                format!(
-                    "{} ({} \"{}\", dim {})",
-                    gr.var_name(VarId(v)),
-                    if kind == VarKind::TwistAccel {
-                        "link"
-                    } else {
-                        "joint"
-                    },
-                    if kind == VarKind::TwistAccel {
-                        &robot.bodies[i].name
-                    } else {
-                        &robot.joints[i].name
-                    },
-                    gr.var_dim(VarId(v))
-                ),
-            ),
-            V::Loop(kind, k) => (
-                lay.loop_x[k],
-                kind,
-                loop_label(kind, k),
-                "var loop",
-                format!(
-                    "{} (loop joint \"{}\", dim {})",
-                    gr.var_name(VarId(v)),
-                    specs[k].name,
-                    gr.var_dim(VarId(v))
-                ),
-            ),
-            V::Tree(..) => continue,
-        };
-        let c = style::colour(kind);
-        node_of[v] = sc.add_node(Node {
-            id: gr.var_name(VarId(v)).replace(['[', ']', '_'], ""),
-            x,
-            y: Layout::row(kind) * RH,
-            shape: Shape::Circle,
-            label,
-            fill: style::tint(c),
-            stroke: c,
-            class,
-            title,
-        });
-    }
+    let node_of = add_loop_variables(&mut sc, g, &lay, &vars, &[]);
     // Factors.
     for f in 0..gr.num_factors() {
         let fid = FactorId(f);
@@ -458,4 +407,167 @@ pub(crate) fn scene(g: &LoopDynamicsGraph) -> Scene {
         LegendKind::Dot,
     ));
     sc
+}
+
+/// The variable nodes of a loop graph (tree columns as for trees, one column per loop); the
+/// node index of every variable. Variables with `pending[v]` are drawn hollow.
+fn add_loop_variables(
+    sc: &mut Scene,
+    g: &LoopDynamicsGraph,
+    lay: &LoopLayout,
+    vars: &[V],
+    pending: &[bool],
+) -> Vec<usize> {
+    let robot = g.robot();
+    let gr = g.graph();
+    let specs: Vec<_> = g.loop_specs().collect();
+    let mut node_of = vec![usize::MAX; gr.num_variables()];
+    for v in 0..gr.num_variables() {
+        let (x, kind, label, class, title) = match vars[v] {
+            V::Tree(kind, i) if i != usize::MAX => (
+                lay.x[i],
+                kind,
+                style::label(kind, i),
+                "var",
+                format!(
+                    "{} ({} \"{}\", dim {})",
+                    gr.var_name(VarId(v)),
+                    if kind == VarKind::TwistAccel {
+                        "link"
+                    } else {
+                        "joint"
+                    },
+                    if kind == VarKind::TwistAccel {
+                        &robot.bodies[i].name
+                    } else {
+                        &robot.joints[i].name
+                    },
+                    gr.var_dim(VarId(v))
+                ),
+            ),
+            V::Loop(kind, k) => (
+                lay.loop_x[k],
+                kind,
+                loop_label(kind, k),
+                "var loop",
+                format!(
+                    "{} (loop joint \"{}\", dim {})",
+                    gr.var_name(VarId(v)),
+                    specs[k].name,
+                    gr.var_dim(VarId(v))
+                ),
+            ),
+            V::Tree(..) => continue,
+        };
+        let c = style::colour(kind);
+        node_of[v] = sc.add_node(Node {
+            id: gr.var_name(VarId(v)).replace(['[', ']', '_'], ""),
+            x,
+            y: Layout::row(kind) * RH,
+            shape: Shape::Circle,
+            label,
+            fill: if pending.get(v).copied().unwrap_or(false) {
+                "#ffffff"
+            } else {
+                style::tint(c)
+            },
+            stroke: c,
+            class,
+            title,
+        });
+    }
+    node_of
+}
+
+/// The short label of a loop-graph variable (`V̇₂`, `Fₗ₁`, ...).
+fn var_label(vars: &[V], v: VarId) -> String {
+    match vars[v.0] {
+        V::Tree(kind, i) => style::label(kind, i),
+        V::Loop(kind, k) => loop_label(kind, k),
+    }
+}
+
+fn var_kind(vars: &[V], v: VarId) -> VarKind {
+    match vars[v.0] {
+        V::Tree(kind, _) | V::Loop(kind, _) => kind,
+    }
+}
+
+fn loops_title(g: &LoopDynamicsGraph) -> String {
+    let names: Vec<String> = g.loop_specs().map(|s| s.name.clone()).collect();
+    format!(
+        "\"{}\": {} with {} closed loop{} ({})",
+        g.robot().name,
+        problem_name(g),
+        names.len(),
+        if names.len() == 1 { "" } else { "s" },
+        names.join(", ")
+    )
+}
+
+/// The Bayes net of a closed-loop elimination on the loop graph's layout, edges parent →
+/// frontal: forward pass (between V̇/q̈ variables, loop q̈ included) and backward pass.
+pub(crate) fn dag_scene(p: &LoopDynamicsPlan) -> Scene {
+    let g = p.loop_graph();
+    let plan = p.plan();
+    let n_edges: usize = plan.conditionals().iter().map(|c| c.parents.len()).sum();
+    let mut sc = Scene {
+        title: format!(
+            "Bayes net of {}, ordering {}",
+            loops_title(g),
+            p.ordering_name()
+        ),
+        subtitle: format!(
+            "{} conditionals, {} edges parent → frontal, fill-in {}, {} flops",
+            plan.conditionals().len(),
+            n_edges,
+            plan.fill_in(),
+            plan.flops()
+        ),
+        ..Scene::default()
+    };
+    let lay = layout(g);
+    let vars = classify_vars(g);
+    let node_of = add_loop_variables(&mut sc, g, &lay, &vars, &[]);
+    for c in plan.conditionals() {
+        for &par in &c.parents {
+            let forward = style::is_motion(var_kind(&vars, par))
+                && style::is_motion(var_kind(&vars, c.frontal));
+            sc.edges.push(Edge {
+                from: node_of[par.0],
+                to: node_of[c.frontal.0],
+                directed: true,
+                color: if forward {
+                    style::FORWARD
+                } else {
+                    style::BACKWARD
+                },
+                class: if forward { "forward" } else { "backward" },
+                dashed: false,
+            });
+        }
+    }
+    sc.legend.push((
+        "forward pass (V̇/q̈ → V̇/q̈)".into(),
+        style::FORWARD,
+        LegendKind::Arrow,
+    ));
+    sc.legend.push((
+        "backward pass (all others)".into(),
+        style::BACKWARD,
+        LegendKind::Arrow,
+    ));
+    sc
+}
+
+/// The Bayes tree of a closed-loop elimination.
+pub(crate) fn tree_scene(p: &LoopDynamicsPlan) -> Scene {
+    let g = p.loop_graph();
+    let vars = classify_vars(g);
+    let title = format!(
+        "Bayes tree of {}, ordering {}",
+        loops_title(g),
+        p.ordering_name()
+    );
+    crate::tree::scene_of(title, p.plan().bayes_tree(), &|v| var_label(&vars, v))
 }

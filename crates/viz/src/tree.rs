@@ -3,24 +3,16 @@
 use crate::scene::{text_width, Edge, Node, Scene, Shape};
 use crate::style;
 use fgdyn_dynamics::DynamicsPlan;
+use fgdyn_elim::{BayesTree, VarId};
 
 const GAP: f64 = 18.0;
 const LEVEL: f64 = 64.0;
 
 /// The text of clique `c`: `frontals : separator` (just the frontals for a root).
-pub(crate) fn clique_label(p: &DynamicsPlan, c: usize) -> String {
-    let g = p.dynamics_graph();
-    let cl = &p.plan().bayes_tree().cliques[c];
-    let f: Vec<String> = cl
-        .frontals
-        .iter()
-        .map(|&v| style::var_label(g, v))
-        .collect();
-    let s: Vec<String> = cl
-        .separator
-        .iter()
-        .map(|&v| style::var_label(g, v))
-        .collect();
+fn clique_label(bt: &BayesTree, c: usize, label: &dyn Fn(VarId) -> String) -> String {
+    let cl = &bt.cliques[c];
+    let f: Vec<String> = cl.frontals.iter().map(|&v| label(v)).collect();
+    let s: Vec<String> = cl.separator.iter().map(|&v| label(v)).collect();
     if s.is_empty() {
         f.join(", ")
     } else {
@@ -30,9 +22,19 @@ pub(crate) fn clique_label(p: &DynamicsPlan, c: usize) -> String {
 
 pub(crate) fn scene(p: &DynamicsPlan) -> Scene {
     let g = p.dynamics_graph();
-    let bt = p.plan().bayes_tree();
+    let title = format!(
+        "Bayes tree of \"{}\": {}, ordering {}",
+        g.robot().name,
+        g.problem_name(),
+        p.ordering_name()
+    );
+    scene_of(title, p.plan().bayes_tree(), &|v| style::var_label(g, v))
+}
+
+/// The Bayes tree `bt` with variables labelled by `label`.
+pub(crate) fn scene_of(title: String, bt: &BayesTree, label: &dyn Fn(VarId) -> String) -> Scene {
     let nc = bt.cliques.len();
-    let labels: Vec<String> = (0..nc).map(|c| clique_label(p, c)).collect();
+    let labels: Vec<String> = (0..nc).map(|c| clique_label(bt, c, label)).collect();
     let widths: Vec<f64> = labels.iter().map(|l| text_width(l, 13.0) + 22.0).collect();
     // Subtree widths (children are created after their parents, so a reverse sweep is a
     // post-order).
@@ -79,12 +81,7 @@ pub(crate) fn scene(p: &DynamicsPlan) -> Scene {
         };
     }
     let mut sc = Scene {
-        title: format!(
-            "Bayes tree of \"{}\": {}, ordering {}",
-            g.robot().name,
-            g.problem_name(),
-            p.ordering_name()
-        ),
+        title,
         subtitle: format!(
             "{} cliques (frontals : separator), width {} variables ({} scalars)",
             nc,

@@ -1,0 +1,138 @@
+//! Batch throughput, ns per state: one state at a time (`solve_into` in a loop, "scalar"), and
+//! [`solve_batch`] on 1 and 2 threads (lanes when the plan is compiled), over 1024 seeded states
+//! per reference robot. `cargo bench -p fgdyn-dynamics --bench batch`; pin it
+//! (`taskset -c 1`) for the 1-thread numbers. Prints one line per robot, problem and mode.
+//!
+//! Instruction counts: with `FGDYN_CALLGRIND=PROBLEM:ORDERING:ROBOT:MODE` (MODE `scalar` or
+//! `lanes`) the binary runs one pass over the 1024 states inside `cg_loop` only, for
+//! `valgrind --tool=callgrind --toggle-collect='*cg_loop*' target/release/deps/batch-HASH`.
+
+use fgdyn_dynamics::{solve_batch, DynamicsGraph, DynamicsPlan, Input, Known, Ordering, Output};
+use fgdyn_model::Robot;
+use std::hint::black_box;
+use std::time::Instant;
+
+const ROBOTS: [&str; 4] = ["puma560_std", "ur5", "panda", "talos_reduced"];
+const STATES: usize = 1024;
+
+fn model_path(name: &str) -> String {
+    format!(
+        "{}/../../../shared/reference/models/{name}.urdf",
+        env!("CARGO_MANIFEST_DIR")
+    )
+}
+
+/// Seeded states: q inside the joint limits (clipped to ±3), q̇ ∈ ±2, q̈ ∈ ±5, τ ∈ ±20.
+fn states(robot: &Robot) -> Vec<[Vec<f64>; 4]> {
+    let mut x = 42u64;
+    let mut uniform = move || {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((x >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    };
+    (0..STATES)
+        .map(|_| {
+            let mut s: [Vec<f64>; 4] = Default::default();
+            for joint in &robot.joints {
+                let (mut lo, mut hi) = joint
+                    .limits
+                    .map_or((-3.0, 3.0), |l| (l.lower.max(-3.0), l.upper.min(3.0)));
+                if hi <= lo {
+                    (lo, hi) = (-1.0, 1.0);
+                }
+                s[0].push(lo + (hi - lo) * 0.5 * (uniform() + 1.0));
+                s[1].push(2.0 * uniform());
+                s[2].push(5.0 * uniform());
+                s[3].push(20.0 * uniform());
+            }
+            s
+        })
+        .collect()
+}
+
+fn ordering(name: &str) -> Ordering {
+    match name {
+        "rnea" => Ordering::Rnea,
+        "crba" => Ordering::Crba,
+        "aba" => Ordering::Aba,
+        _ => panic!("ordering {name}"),
+    }
+}
+
+/// One pass over the states: `threads == 0` is one state at a time through `solve_into`.
+#[inline(never)]
+fn cg_loop(plan: &DynamicsPlan, inputs: &[Input], outputs: &mut [Output], threads: usize) -> f64 {
+    if threads == 0 {
+        let mut ws = plan.new_workspace();
+        for (i, o) in inputs.iter().zip(outputs.iter_mut()) {
+            plan.solve_into(&mut ws, i, o).expect("benchmark state");
+        }
+    } else {
+        solve_batch(plan, inputs, outputs, threads).expect("benchmark states");
+    }
+    outputs.iter().map(|o| o.tau[0] + o.qdd[0]).sum()
+}
+
+fn main() {
+    let spec = std::env::var("FGDYN_CALLGRIND").ok();
+    let parts: Vec<String> = spec
+        .iter()
+        .flat_map(|s| s.split(':').map(String::from))
+        .collect();
+    let problems: [(&str, Known, &[&str]); 2] = [
+        ("inverse", Known::Qdd, &["rnea"]),
+        ("forward", Known::Tau, &["aba", "crba"]),
+    ];
+    for name in ROBOTS {
+        if spec.is_some() && parts[2] != name {
+            continue;
+        }
+        let robot = Robot::from_urdf_file(model_path(name)).expect("reference model");
+        let n = robot.dof();
+        let data = states(&robot);
+        let inputs: Vec<Input> = data
+            .iter()
+            .map(|[q, qd, qdd, tau]| Input::new(q, qd, qdd, tau))
+            .collect();
+        let mut outputs = vec![Output::new(n); STATES];
+        for (problem, known, orderings) in problems {
+            if spec.is_some() && parts[0] != problem {
+                continue;
+            }
+            let graph = DynamicsGraph::new(&robot, &vec![known; n]).unwrap();
+            for &ord in orderings {
+                if spec.is_some() && parts[1] != ord {
+                    continue;
+                }
+                let plan = graph.plan(&ordering(ord)).unwrap();
+                if spec.is_some() {
+                    let threads = usize::from(parts[3] == "lanes");
+                    let sink = cg_loop(&plan, &inputs, &mut outputs, threads);
+                    println!(
+                        "{}: {STATES} states, sink {sink:e}",
+                        spec.as_deref().unwrap()
+                    );
+                    return;
+                }
+                let mut line = format!("{name:12} {problem:8} {ord:5}");
+                for (mode, threads) in [("scalar", 0), ("lanes x1", 1), ("lanes x2", 2)] {
+                    // Warm-up, then the best of 15 passes of 4 × 1024 states.
+                    let mut best = f64::INFINITY;
+                    for rep in 0..16 {
+                        let t = Instant::now();
+                        for _ in 0..4 {
+                            black_box(cg_loop(&plan, black_box(&inputs), &mut outputs, threads));
+                        }
+                        let ns = t.elapsed().as_nanos() as f64 / (4 * STATES) as f64;
+                        if rep > 0 {
+                            best = best.min(ns);
+                        }
+                    }
+                    line.push_str(&format!("  {mode} {best:7.1} ns"));
+                }
+                println!("{line}");
+            }
+        }
+    }
+}

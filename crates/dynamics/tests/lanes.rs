@@ -1,0 +1,286 @@
+//! `solve_batch` on compiled plans runs LANES states at a time through the lane executor: it
+//! must give the single solve's results (to 1e-12 relative) and errors, on every reference
+//! robot, for inverse, forward and hybrid dynamics, for any batch size, and Pinocchio's values.
+
+use fgdyn_dynamics::{solve_batch, DynamicsGraph, DynamicsPlan, Input, Known, Ordering, Output};
+use fgdyn_model::Robot;
+use fgdyn_spatial::{Twist, Vec3, Wrench};
+use fgdyn_testdata::{assert_close, Reference};
+
+const ROBOTS: [&str; 4] = ["puma560_std", "ur5", "panda", "talos_reduced"];
+
+fn robot(name: &str) -> (Reference, Robot) {
+    let r = Reference::load(name);
+    let robot = Robot::from_urdf_file(r.urdf_path()).unwrap();
+    (r, robot)
+}
+
+/// Deterministic values in [-1, 1).
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+    fn vec(&mut self, n: usize, s: f64) -> Vec<f64> {
+        (0..n).map(|_| s * self.next()).collect()
+    }
+}
+
+/// Owned inputs: (q, q̇, q̈, τ, gravity, base acceleration, external wrenches).
+type State = (
+    Vec<f64>,
+    Vec<f64>,
+    Vec<f64>,
+    Vec<f64>,
+    Vec3,
+    Twist,
+    Option<Vec<Wrench>>,
+);
+
+fn states(n: usize, count: usize, seed: u64) -> Vec<State> {
+    let mut r = Lcg(seed);
+    (0..count)
+        .map(|k| {
+            let gravity = Vec3::new(r.next(), r.next(), -9.81 + r.next());
+            // Some states with a moving base and external wrenches (the other lanes of their
+            // group have none).
+            let base = if k % 3 == 1 {
+                Twist::from_column_slice(&r.vec(6, 2.0))
+            } else {
+                Twist::zeros()
+            };
+            let ext = (k % 4 == 2).then(|| {
+                (0..n)
+                    .map(|_| Wrench::from_column_slice(&r.vec(6, 5.0)))
+                    .collect()
+            });
+            (
+                r.vec(n, 3.0),
+                r.vec(n, 2.0),
+                r.vec(n, 5.0),
+                r.vec(n, 20.0),
+                gravity,
+                base,
+                ext,
+            )
+        })
+        .collect()
+}
+
+fn inputs(states: &[State]) -> Vec<Input<'_>> {
+    states
+        .iter()
+        .map(|(q, qd, qdd, tau, g, base, ext)| {
+            let mut i = Input::new(q, qd, qdd, tau);
+            i.gravity = *g;
+            i.base_accel = *base;
+            i.ext = ext.as_deref();
+            i
+        })
+        .collect()
+}
+
+fn close(what: &str, got: &[f64], expected: &[f64]) {
+    assert_eq!(got.len(), expected.len(), "{what}");
+    for (k, (g, e)) in got.iter().zip(expected).enumerate() {
+        assert!(
+            (g - e).abs() <= 1e-12 * e.abs().max(1.0),
+            "{what}[{k}]: lanes {g}, scalar {e}"
+        );
+    }
+}
+
+fn same_output(what: &str, got: &Output, expected: &Output) {
+    close(&format!("{what} qdd"), &got.qdd, &expected.qdd);
+    close(&format!("{what} tau"), &got.tau, &expected.tau);
+    for (name, g, e) in [
+        ("twist", &got.twist, &expected.twist),
+        ("twist_accel", &got.twist_accel, &expected.twist_accel),
+        ("wrench", &got.wrench, &expected.wrench),
+    ] {
+        let flat = |v: &Vec<Twist>| v.iter().flat_map(|t| t.iter().copied()).collect::<Vec<_>>();
+        close(&format!("{what} {name}"), &flat(g), &flat(e));
+    }
+}
+
+/// Batch (1 and 2 threads) against one `solve_into` per state.
+fn check_batch(what: &str, plan: &DynamicsPlan, inputs: &[Input]) {
+    let mut ws = plan.new_workspace();
+    let expected: Vec<Result<Output, String>> = inputs
+        .iter()
+        .map(|i| {
+            let mut o = Output::default();
+            plan.solve_into(&mut ws, i, &mut o)
+                .map(|()| o)
+                .map_err(|e| e.to_string())
+        })
+        .collect();
+    let first_err = expected
+        .iter()
+        .enumerate()
+        .find_map(|(k, r)| r.as_ref().err().map(|e| (k, e.clone())));
+    for threads in [1, 2] {
+        let mut outputs = vec![Output::default(); inputs.len()];
+        let result = solve_batch(plan, inputs, &mut outputs, threads);
+        assert_eq!(
+            result.map_err(|(k, e)| (k, e.to_string())),
+            first_err.clone().map_or(Ok(()), Err),
+            "{what}, {threads} threads"
+        );
+        for (k, (got, exp)) in outputs.iter().zip(&expected).enumerate() {
+            if let Ok(exp) = exp {
+                same_output(&format!("{what}, {threads} threads, state {k}"), got, exp);
+            }
+        }
+    }
+}
+
+fn problems(robot: &Robot, hybrid_seed: u64) -> Vec<(String, Vec<Known>, Vec<Ordering>)> {
+    let n = robot.dof();
+    let mut r = Lcg(hybrid_seed);
+    let mixed: Vec<Known> = (0..n)
+        .map(|j| {
+            if j == 0 || r.next() < 0.0 {
+                Known::Qdd
+            } else {
+                Known::Tau
+            }
+        })
+        .collect();
+    vec![
+        ("inverse".into(), vec![Known::Qdd; n], vec![Ordering::Rnea]),
+        (
+            "forward".into(),
+            vec![Known::Tau; n],
+            vec![Ordering::Aba, Ordering::Crba],
+        ),
+        (
+            "hybrid".into(),
+            mixed,
+            vec![Ordering::Rnea, Ordering::Aba, Ordering::Crba],
+        ),
+    ]
+}
+
+#[test]
+fn lanes_equal_single_solves_on_every_robot() {
+    for name in ROBOTS {
+        let (_, robot) = robot(name);
+        let n = robot.dof();
+        let data = states(n, 17, 7);
+        let ins = inputs(&data);
+        for (problem, known, orderings) in problems(&robot, 3) {
+            let graph = DynamicsGraph::new(&robot, &known).unwrap();
+            for ordering in orderings {
+                let plan = graph.plan(&ordering).unwrap();
+                let what = format!("{name} {problem} {}", ordering.name());
+                if problem != "hybrid" {
+                    assert!(plan.plan().is_compiled(), "{what}: lanes not exercised");
+                }
+                for count in [1, 3, 5, 17] {
+                    check_batch(&format!("{what}, {count} states"), &plan, &ins[..count]);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn failing_states_get_the_single_solve_error() {
+    for name in ROBOTS {
+        let (_, robot) = robot(name);
+        let n = robot.dof();
+        let mut data = states(n, 17, 11);
+        data[5].0[n - 1] = f64::NAN; // invalid input
+        data[6].3[0] = f64::INFINITY; // non-finite known τ (read only in forward dynamics)
+        data[9].1 = vec![1e200; n]; // overflows inside the lane program
+        data[13].2 = vec![1.0; n + 1]; // wrong length
+        let ins = inputs(&data);
+        for (problem, known, orderings) in problems(&robot, 5) {
+            let graph = DynamicsGraph::new(&robot, &known).unwrap();
+            for ordering in orderings {
+                let plan = graph.plan(&ordering).unwrap();
+                let what = format!("{name} {problem} {}", ordering.name());
+                check_batch(&what, &plan, &ins);
+                let mut outputs = vec![Output::default(); ins.len()];
+                let (k, _) = solve_batch(&plan, &ins, &mut outputs, 1).unwrap_err();
+                assert_eq!(k, 5, "{what}");
+            }
+        }
+    }
+}
+
+fn with_gravity(mut i: Input<'_>, gravity: Vec3) -> Input<'_> {
+    i.gravity = gravity;
+    i
+}
+
+#[test]
+fn lanes_match_pinocchio() {
+    for name in ROBOTS {
+        let (r, robot) = robot(name);
+        let n = robot.dof();
+        let gravity = Vec3::from(r.gravity);
+        let zeros = vec![0.0; n];
+        for (ordering, known) in [
+            (Ordering::Rnea, Known::Qdd),
+            (Ordering::Aba, Known::Tau),
+            (Ordering::Crba, Known::Tau),
+        ] {
+            let plan = DynamicsGraph::new(&robot, &vec![known; n])
+                .unwrap()
+                .plan(&ordering)
+                .unwrap();
+            let ins: Vec<Input> = r
+                .cases
+                .iter()
+                .map(|c| match known {
+                    Known::Qdd => with_gravity(Input::new(&c.q, &c.v, &c.a, &zeros), gravity),
+                    Known::Tau => with_gravity(Input::new(&c.q, &c.v, &zeros, &c.tau), gravity),
+                })
+                .collect();
+            let mut outputs = vec![Output::default(); ins.len()];
+            solve_batch(&plan, &ins, &mut outputs, 1).unwrap();
+            for (c, out) in r.cases.iter().zip(&outputs) {
+                let what = format!("{name} {}", ordering.name());
+                match known {
+                    Known::Qdd => assert_close(&format!("{what} tau"), &out.tau, &c.tau_rnea),
+                    Known::Tau => assert_close(&format!("{what} qdd"), &out.qdd, &c.a_aba),
+                };
+            }
+        }
+        // Hybrid: the reference's split (the same in every case).
+        let hy = &r.cases[0].hybrid;
+        let mut known = vec![Known::Tau; n];
+        for &j in &hy.acc_known_idx {
+            known[j] = Known::Qdd;
+        }
+        for ordering in [Ordering::Rnea, Ordering::Aba, Ordering::Crba] {
+            let plan = DynamicsGraph::new(&robot, &known)
+                .unwrap()
+                .plan(&ordering)
+                .unwrap();
+            let ins: Vec<Input> = r
+                .cases
+                .iter()
+                .map(|c| {
+                    with_gravity(
+                        Input::new(&c.q, &c.v, &c.hybrid.a_full, &c.hybrid.tau_full),
+                        gravity,
+                    )
+                })
+                .collect();
+            let mut outputs = vec![Output::default(); ins.len()];
+            solve_batch(&plan, &ins, &mut outputs, 2).unwrap();
+            for (c, out) in r.cases.iter().zip(&outputs) {
+                let what = format!("{name} hybrid {}", ordering.name());
+                assert_close(&format!("{what} qdd"), &out.qdd, &c.hybrid.a_full);
+                assert_close(&format!("{what} tau"), &out.tau, &c.hybrid.tau_full);
+            }
+        }
+    }
+}

@@ -1,0 +1,537 @@
+//! The compiled program of [`super::FastProgram`] run on [`LANES`] independent value sets at
+//! once ("lanes", e.g. several states of one robot): every scalar of the value arena, the
+//! program's arena and the solution becomes a `[f64; LANES]`, stored interleaved (scalar
+//! location `l` of lane `j` is element `j` of entry `l`), so that every block operation works on
+//! short vectors with the same control flow for all lanes.
+//!
+//! Lane arithmetic is the scalar executor's, operation for operation and in the same order (no
+//! fused multiply-add contraction: Rust never contracts `a * b + c`), so a lane that succeeds
+//! holds bit for bit what [`Plan::solve_into`] would compute for its values. Per-lane numerical
+//! trouble (an LU pivot failing the relative test, a non-finite result) clears that lane's bit
+//! in the returned mask; the caller then solves that value set with [`Plan::solve_into`], which
+//! falls back to QR and names the variables.
+//!
+//! The kernels are written on fixed-size `[f64; LANES]` arrays without per-lane branches so
+//! that LLVM vectorises them; on x86-64 a copy compiled for AVX2 + FMA is chosen at run time
+//! when the CPU has them (the default target is SSE2 only).
+
+use super::{FastProgram, Op, ARENA, NONE};
+use crate::kernels::{lu_in_place, upper_solve};
+use crate::plan::Plan;
+use crate::solve::LU_PIVOT_TOL;
+
+/// Number of value sets solved together by [`Plan::solve_lanes`].
+pub const LANES: usize = 4;
+
+/// One scalar location of every lane.
+pub type Lane = [f64; LANES];
+
+/// Buffers of [`Plan::solve_lanes`]: the interleaved values (filled by the caller), the
+/// program's arena, the interleaved solution and the scalar scratch of multi-dimensional LU
+/// pivots. Made by [`Plan::new_lane_workspace`].
+#[derive(Debug, Clone)]
+pub struct LaneWorkspace {
+    values: Vec<Lane>,
+    arena: Vec<Lane>,
+    solution: Vec<Lane>,
+    scratch: Vec<f64>,
+}
+
+impl LaneWorkspace {
+    /// The interleaved values: entry `l` holds scalar value `l` (see
+    /// [`crate::Graph::new_values`]) of every lane. Refill before each [`Plan::solve_lanes`].
+    pub fn values_mut(&mut self) -> &mut [Lane] {
+        &mut self.values
+    }
+    /// The interleaved values.
+    pub fn values(&self) -> &[Lane] {
+        &self.values
+    }
+    /// The interleaved solution of the last [`Plan::solve_lanes`] (entry `l`: scalar solution
+    /// entry `l`, see [`crate::Graph::var_offset`], of every lane). Only lanes whose bit was set
+    /// in the returned mask are meaningful.
+    pub fn solution(&self) -> &[Lane] {
+        &self.solution
+    }
+}
+
+impl Plan {
+    /// Buffers for [`Plan::solve_lanes`], with every value zero; `None` if this plan does not
+    /// run on the compiled executor (see [`Plan::is_compiled`]) or has leftover rows (the lane
+    /// executor handles square systems only).
+    pub fn new_lane_workspace(&self) -> Option<LaneWorkspace> {
+        let fast = self.fast.as_ref()?;
+        if !fast.leftovers.is_empty() {
+            return None;
+        }
+        let max_lu = fast
+            .ops
+            .iter()
+            .map(|op| match *op {
+                Op::Lu { d, ncols, .. } if d > 1 => {
+                    let (d, nb) = (d as usize, ncols as usize);
+                    d * (d + nb) + d * nb
+                }
+                _ => 0,
+            })
+            .max()
+            .unwrap_or(0);
+        Some(LaneWorkspace {
+            values: vec![[0.0; LANES]; self.values_len],
+            arena: vec![[0.0; LANES]; fast.arena_len],
+            solution: vec![[0.0; LANES]; self.solution_len],
+            scratch: vec![0.0; max_lu],
+        })
+    }
+
+    /// Solves [`LANES`] value sets at once: the lanes of `ws.values_mut()` in, the lanes of
+    /// `ws.solution()` out. Returns the mask of lanes solved (bit `j` for lane `j`); a lane
+    /// whose bit is clear (ill-conditioned LU pivot, non-finite values) must be solved with
+    /// [`Plan::solve_into`], which falls back to QR or reports the error. Allocates nothing.
+    ///
+    /// `ws` must come from this plan's [`Plan::new_lane_workspace`] (else nothing is solved
+    /// and the mask is 0).
+    pub fn solve_lanes(&self, ws: &mut LaneWorkspace) -> u32 {
+        let Some(fast) = self.fast.as_ref() else {
+            return 0;
+        };
+        if ws.values.len() != self.values_len
+            || ws.arena.len() != fast.arena_len
+            || ws.solution.len() != self.solution_len
+            || !fast.leftovers.is_empty()
+        {
+            return 0;
+        }
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+                // SAFETY: the CPU supports the features `run_avx2` is compiled for.
+                return unsafe { run_avx2(fast, ws) };
+            }
+        }
+        run_portable(fast, ws)
+    }
+}
+
+/// The lane program compiled for AVX2 + FMA (FMA only enables the instructions: Rust does not
+/// contract multiply-adds, so results equal the portable copy's).
+///
+/// # Safety
+/// The CPU must support AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn run_avx2(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
+    run(fast, ws)
+}
+
+fn run_portable(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
+    run(fast, ws)
+}
+
+const ALL: u32 = (1 << LANES) - 1;
+
+/// Lane-wise `mask` of `ok`.
+#[inline(always)]
+fn mask_of(ok: &[bool; LANES]) -> u32 {
+    ok.iter()
+        .enumerate()
+        .fold(0, |m, (j, &b)| m | (u32::from(b) << j))
+}
+
+#[inline(always)]
+fn run(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
+    let mut good = ALL;
+    let val = ws.values.as_ptr();
+    let ar = ws.arena.as_mut_ptr();
+    // SAFETY: as in `FastProgram::run`: every location was computed at plan time inside the
+    // values (`values_len` entries, checked by the caller) or inside the arena (`arena_len`
+    // entries, checked by the caller); outputs are arena blocks that never overlap the inputs
+    // of the same op (fresh slots, or the op's own accumulator read element by element before
+    // it is written).
+    let p = |l: u32| -> *const Lane {
+        unsafe {
+            if l & ARENA != 0 {
+                ar.add((l & !ARENA) as usize) as *const Lane
+            } else {
+                val.add(l as usize)
+            }
+        }
+    };
+    let pm = |l: u32| -> *mut Lane { unsafe { ar.add((l & !ARENA) as usize) } };
+    for op in &fast.ops {
+        match *op {
+            Op::Gemm {
+                m,
+                k,
+                n,
+                alpha,
+                a,
+                b,
+                c_old,
+                c_new,
+            } => {
+                let c_old = if c_old == NONE {
+                    std::ptr::null()
+                } else {
+                    p(c_old)
+                };
+                unsafe { gemm(m, k, n, alpha, p(a), p(b), c_old, pm(c_new)) }
+            }
+            Op::Axpy {
+                len,
+                alpha,
+                b,
+                c_old,
+                c_new,
+            } => unsafe {
+                let (b, c) = (p(b), pm(c_new));
+                if c_old == NONE {
+                    for i in 0..len as usize {
+                        let bi = *b.add(i);
+                        *c.add(i) = std::array::from_fn(|j| alpha * bi[j]);
+                    }
+                } else {
+                    let o = p(c_old);
+                    for i in 0..len as usize {
+                        let (oi, bi) = (*o.add(i), *b.add(i));
+                        *c.add(i) = std::array::from_fn(|j| oi[j] + alpha * bi[j]);
+                    }
+                }
+            },
+            Op::Lu {
+                d,
+                a,
+                ref cols,
+                ncols,
+                g,
+            } => {
+                let cols = &fast.lu_cols[cols.clone()];
+                if d == 1 {
+                    // Scalar pivots, the test of `FastProgram::run` per lane.
+                    unsafe {
+                        let piv = *p(a);
+                        let mut scale: Lane = std::array::from_fn(|j| piv[j].abs());
+                        for &(loc, nc) in &cols[..cols.len() - 1] {
+                            let s = p(loc);
+                            for i in 0..nc as usize {
+                                let si = *s.add(i);
+                                for j in 0..LANES {
+                                    scale[j] = scale[j].max(si[j].abs());
+                                }
+                            }
+                        }
+                        let ok: [bool; LANES] = std::array::from_fn(|j| {
+                            !(scale[j] == 0.0 || piv[j].abs() <= LU_PIVOT_TOL * scale[j])
+                        });
+                        good &= mask_of(&ok);
+                        let inv: Lane = std::array::from_fn(|j| 1.0 / piv[j]);
+                        let gp = pm(g);
+                        let mut o = 0;
+                        for &(loc, nc) in cols {
+                            let s = p(loc);
+                            for i in 0..nc as usize {
+                                let si = *s.add(i);
+                                *gp.add(o + i) = std::array::from_fn(|j| si[j] * inv[j]);
+                            }
+                            o += nc as usize;
+                        }
+                    }
+                    continue;
+                }
+                // d > 1: partial pivoting differs per lane; each lane through the scalar
+                // kernels in the scalar scratch ([A_x | blocks…], then G behind it).
+                let (d, nb) = (d as usize, ncols as usize);
+                let gs = d * (d + nb);
+                let s = &mut ws.scratch[..gs + d * nb];
+                for j in 0..LANES {
+                    if good & (1 << j) == 0 {
+                        continue;
+                    }
+                    unsafe {
+                        let ax = p(a);
+                        for (i, si) in s[..d * d].iter_mut().enumerate() {
+                            *si = (*ax.add(i))[j];
+                        }
+                        let mut o = d * d;
+                        for &(loc, nc) in cols {
+                            let src = p(loc);
+                            for i in 0..d * nc as usize {
+                                s[o + i] = (*src.add(i))[j];
+                            }
+                            o += d * nc as usize;
+                        }
+                    }
+                    if !lu_in_place(s, 0, d, d, d + nb, LU_PIVOT_TOL) {
+                        good &= !(1 << j);
+                        continue;
+                    }
+                    upper_solve(s, 0, d, 0, 0, d, d, nb, gs, d, 0);
+                    let gp = pm(g);
+                    for (i, gi) in s[gs..].iter().enumerate() {
+                        unsafe { (*gp.add(i))[j] = *gi };
+                    }
+                }
+            }
+        }
+    }
+    // Back-substitution in reverse elimination order.
+    let sol = ws.solution.as_mut_ptr();
+    for b in fast.back.iter().rev() {
+        let d = b.d as usize;
+        let mut x = [[0.0f64; LANES]; 6];
+        let xs = &mut x[..d];
+        unsafe {
+            let c = p(b.c);
+            for (i, xi) in xs.iter_mut().enumerate() {
+                *xi = *c.add(i);
+            }
+            for &(kl, po, pd) in &fast.terms[b.terms.clone()] {
+                gemv_sub(d, pd as usize, p(kl), sol.add(po as usize), xs.as_mut_ptr());
+            }
+            for (i, xi) in xs.iter().enumerate() {
+                *sol.add(b.x as usize + i) = std::array::from_fn(|j| b.sign * xi[j]);
+            }
+        }
+    }
+    let mut finite = [true; LANES];
+    for s in ws.solution.iter() {
+        for j in 0..LANES {
+            finite[j] &= s[j].is_finite();
+        }
+    }
+    good & mask_of(&finite)
+}
+
+/// `C = C_old + α A B` on lanes, column-major, `C_old` may be null (zero).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+unsafe fn gemm(
+    m: u8,
+    k: u8,
+    n: u8,
+    alpha: f64,
+    a: *const Lane,
+    b: *const Lane,
+    c_old: *const Lane,
+    c: *mut Lane,
+) {
+    match (m, k, n) {
+        (6, 6, 6) => gemm_fixed::<6, 6, 6>(alpha, a, b, c_old, c),
+        (6, 6, 1) => gemm_fixed::<6, 6, 1>(alpha, a, b, c_old, c),
+        (1, 6, 6) => gemm_fixed::<1, 6, 6>(alpha, a, b, c_old, c),
+        (1, 6, 1) => gemm_fixed::<1, 6, 1>(alpha, a, b, c_old, c),
+        (6, 1, 6) => gemm_fixed::<6, 1, 6>(alpha, a, b, c_old, c),
+        (6, 1, 1) => gemm_fixed::<6, 1, 1>(alpha, a, b, c_old, c),
+        (1, 1, 6) => gemm_fixed::<1, 1, 6>(alpha, a, b, c_old, c),
+        (1, 1, 1) => gemm_fixed::<1, 1, 1>(alpha, a, b, c_old, c),
+        _ => {
+            let (m, k, n) = (m as usize, k as usize, n as usize);
+            for jc in 0..n {
+                for i in 0..m {
+                    let mut s = [0.0f64; LANES];
+                    for t in 0..k {
+                        let (ai, bi) = (*a.add(i + t * m), *b.add(t + jc * k));
+                        for j in 0..LANES {
+                            s[j] += ai[j] * bi[j];
+                        }
+                    }
+                    let o = if c_old.is_null() {
+                        [0.0; LANES]
+                    } else {
+                        *c_old.add(i + jc * m)
+                    };
+                    *c.add(i + jc * m) = std::array::from_fn(|j| o[j] + alpha * s[j]);
+                }
+            }
+        }
+    }
+}
+
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // index loops read like the math and unroll fully
+unsafe fn gemm_fixed<const M: usize, const K: usize, const N: usize>(
+    alpha: f64,
+    a: *const Lane,
+    b: *const Lane,
+    c_old: *const Lane,
+    c: *mut Lane,
+) {
+    let a = &*(a as *const [[Lane; M]; K]);
+    let b = &*(b as *const [[Lane; K]; N]);
+    for jc in 0..N {
+        let mut acc = [[0.0f64; LANES]; M];
+        for t in 0..K {
+            let bv = b[jc][t];
+            for i in 0..M {
+                for j in 0..LANES {
+                    acc[i][j] += a[t][i][j] * bv[j];
+                }
+            }
+        }
+        let cj = c.add(jc * M);
+        if c_old.is_null() {
+            for (i, v) in acc.iter().enumerate() {
+                *cj.add(i) = std::array::from_fn(|j| alpha * v[j]);
+            }
+        } else {
+            let oj = c_old.add(jc * M);
+            for (i, v) in acc.iter().enumerate() {
+                let o = *oj.add(i);
+                *cj.add(i) = std::array::from_fn(|j| o[j] + alpha * v[j]);
+            }
+        }
+    }
+}
+
+/// `x −= K s` on lanes with K: d × n column-major.
+#[inline(always)]
+unsafe fn gemv_sub(d: usize, n: usize, kmat: *const Lane, s: *const Lane, x: *mut Lane) {
+    match (d, n) {
+        (6, 6) => gemv_fixed::<6, 6>(kmat, s, x),
+        (6, 1) => gemv_fixed::<6, 1>(kmat, s, x),
+        (1, 6) => gemv_fixed::<1, 6>(kmat, s, x),
+        (1, 1) => gemv_fixed::<1, 1>(kmat, s, x),
+        _ => {
+            for jc in 0..n {
+                let sj = *s.add(jc);
+                for i in 0..d {
+                    let (xi, ki) = (&mut *x.add(i), *kmat.add(i + jc * d));
+                    for j in 0..LANES {
+                        xi[j] -= ki[j] * sj[j];
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[inline(always)]
+#[allow(clippy::needless_range_loop)]
+unsafe fn gemv_fixed<const D: usize, const N: usize>(
+    kmat: *const Lane,
+    s: *const Lane,
+    x: *mut Lane,
+) {
+    let k = &*(kmat as *const [[Lane; D]; N]);
+    let s = &*(s as *const [Lane; N]);
+    let x = &mut *(x as *mut [Lane; D]);
+    let mut acc = [[0.0f64; LANES]; D];
+    for (col, sj) in k.iter().zip(s) {
+        for (a, kij) in acc.iter_mut().zip(col) {
+            for j in 0..LANES {
+                a[j] += kij[j] * sj[j];
+            }
+        }
+    }
+    for (xi, a) in x.iter_mut().zip(&acc) {
+        for j in 0..LANES {
+            xi[j] -= a[j];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{ordering, BlockKind, FactorKind, Graph, OrderingMethod};
+
+    /// A chain x_0 – x_1 – … of dims 6 and 1: factor k has dim(x_k) rows, a block on x_k (dense:
+    /// an LU pivot, scalar or 6×6) and one on x_{k−1}; factors 2 and 3 have identity blocks on
+    /// x_2 (a substitution and, in the other, an Axpy).
+    fn chain() -> (Graph, Vec<crate::FactorId>) {
+        let mut g = Graph::new();
+        let dims = [6, 1, 6, 6, 1, 1, 6, 1];
+        let vars: Vec<_> = dims
+            .iter()
+            .enumerate()
+            .map(|(k, &d)| g.add_variable(format!("x{k}"), d))
+            .collect();
+        let mut factors = Vec::new();
+        for (k, &d) in dims.iter().enumerate() {
+            let own = if k == 2 {
+                BlockKind::Identity
+            } else {
+                BlockKind::Dense
+            };
+            let mut blocks = vec![(vars[k], own)];
+            if k > 0 {
+                let prev = if k == 3 {
+                    BlockKind::Identity
+                } else {
+                    BlockKind::Dense
+                };
+                blocks.push((vars[k - 1], prev));
+            }
+            factors.push(g.add_factor(FactorKind::Hard, d, &blocks).unwrap());
+        }
+        (g, factors)
+    }
+
+    fn fill(g: &Graph, factors: &[crate::FactorId], seed: u64) -> Vec<f64> {
+        let mut x = seed;
+        let mut v = g.new_values();
+        let mut next = || {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((x >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        for (k, &f) in factors.iter().enumerate() {
+            let rows = g.rhs_range(f).len();
+            if k != 2 {
+                for (i, e) in v[g.block_range(f, 0)].iter_mut().enumerate() {
+                    // Diagonally dominant pivots.
+                    *e = next() + if i % (rows + 1) == 0 { 4.0 } else { 0.0 };
+                }
+            }
+            if k > 0 && k != 3 {
+                for e in &mut v[g.block_range(f, 1)] {
+                    *e = next();
+                }
+            }
+            for e in &mut v[g.rhs_range(f)] {
+                *e = next();
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn lanes_equal_scalar_solves_and_flag_singular_lanes() {
+        let (g, factors) = chain();
+        let plan = crate::Plan::new(&g, &ordering(&g, &OrderingMethod::Natural).unwrap()).unwrap();
+        assert!(plan.is_compiled());
+        let fast = plan.fast.as_ref().unwrap();
+        assert!(fast.ops.iter().any(|op| matches!(op, Op::Lu { d: 6, .. })));
+        assert!(fast.ops.iter().any(|op| matches!(op, Op::Lu { d: 1, .. })));
+        assert!(fast.ops.iter().any(|op| matches!(op, Op::Axpy { .. })));
+        let mut sets: Vec<Vec<f64>> = (0..LANES as u64).map(|s| fill(&g, &factors, s)).collect();
+        let singular = |v: &mut Vec<f64>, f: crate::FactorId| {
+            for e in &mut v[g.block_range(f, 0)] {
+                *e = 0.0;
+            }
+        };
+        // Lane 1: singular 6×6 pivot; lane 2: zero scalar pivot.
+        singular(&mut sets[1], factors[3]);
+        singular(&mut sets[2], factors[1]);
+        let mut ws = plan.new_lane_workspace().unwrap();
+        for (l, v) in ws.values_mut().iter_mut().enumerate() {
+            *v = std::array::from_fn(|j| sets[j][l]);
+        }
+        let mut portable = ws.clone();
+        let mask = plan.solve_lanes(&mut ws);
+        assert_eq!(mask, 0b1001);
+        assert_eq!(run_portable(fast, &mut portable), mask);
+        for j in [0, 3] {
+            let expected = plan.solve(&sets[j]).unwrap();
+            for (l, e) in expected.iter().enumerate() {
+                assert_eq!(ws.solution()[l][j], *e, "lane {j}, entry {l}");
+                assert_eq!(
+                    portable.solution()[l][j],
+                    *e,
+                    "portable lane {j}, entry {l}"
+                );
+            }
+        }
+    }
+}
