@@ -3,7 +3,7 @@
 use crate::{DynamicsError, Known, Ordering};
 use fgdyn_elim::{self as elim, BlockKind, ElimError, FactorId, FactorKind, Graph, Plan, VarId};
 use fgdyn_model::Robot;
-use fgdyn_spatial::{ad_mul, ad_transpose_mul, Mat3, Mat6, Pose, Twist, Vec3, Wrench};
+use fgdyn_spatial::{ad_mul, ad_transpose_mul, Mat6, Pose, Twist, Vec3, Wrench};
 
 /// The kind of a graph variable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -77,8 +77,8 @@ pub struct Workspace {
     values: Vec<f64>,
     elim: elim::Workspace,
     solution: Vec<f64>,
-    parent_T_body: Vec<Pose>,
-    world_R_body: Vec<Mat3>,
+    /// Gravity in each body's frame.
+    gravity_body: Vec<Vec3>,
 }
 
 /// The known quantities of one solve.
@@ -185,6 +185,42 @@ fn put_vec6(dst: &mut [f64], v: &Twist) {
 fn get_vec6(src: &[f64]) -> Twist {
     let s: &[f64; 6] = (&src[..6]).try_into().expect("6 entries");
     Twist::new(s[0], s[1], s[2], s[3], s[4], s[5])
+}
+
+/// Writes the blocks of `Ad = Ad(T_{i,p})`, `T_{i,p} = parent_T_body⁻¹ = (Rᵀ, −Rᵀ p)`:
+/// `−Ad` at `neg_off` and `Adᵀ` at `tr_off` (6×6, column-major), from `R` and `p` without
+/// forming the inverse or the 6×6 matrix. `Ad = [Rᵀ 0; L Rᵀ]` with `L = ([p] R)ᵀ`, i.e. row `r`
+/// of `L` is `u_r = p × R e_r`. The zero blocks (upper right of `Ad`, lower left of `Adᵀ`) are
+/// not written: they hold the zeros of [`Graph::new_values`] and nothing else writes there.
+#[inline(always)]
+fn put_adjoint_pair(values: &mut [f64], neg_off: usize, tr_off: usize, parent_T_body: &Pose) {
+    let r = &parent_T_body.rot;
+    let p = &parent_T_body.trans;
+    let col = |c: usize| Vec3::new(r[(0, c)], r[(1, c)], r[(2, c)]);
+    let u = [p.cross(&col(0)), p.cross(&col(1)), p.cross(&col(2))];
+    let neg: &mut [f64; 36] = (&mut values[neg_off..neg_off + 36])
+        .try_into()
+        .expect("6×6 block");
+    for c in 0..3 {
+        for k in 0..3 {
+            // column c: rows 0..3 = −(Rᵀ) e_c = −(row c of R), rows 3..6 = −L e_c.
+            neg[k + 6 * c] = -r[(c, k)];
+            neg[3 + k + 6 * c] = -u[k][c];
+            // column 3 + c: rows 3..6 = −(row c of R).
+            neg[3 + k + 6 * (3 + c)] = -r[(c, k)];
+        }
+    }
+    let tr: &mut [f64; 36] = (&mut values[tr_off..tr_off + 36])
+        .try_into()
+        .expect("6×6 block");
+    for c in 0..3 {
+        for k in 0..3 {
+            // Adᵀ column c: rows 0..3 = R e_c; column 3 + c: rows 0..3 = u_c, rows 3..6 = R e_c.
+            tr[k + 6 * c] = r[(k, c)];
+            tr[k + 6 * (3 + c)] = u[c][k];
+            tr[3 + k + 6 * (3 + c)] = r[(k, c)];
+        }
+    }
 }
 
 /// Writes `m` column-major into `dst` (a 6×6 block), scaled by `s`.
@@ -506,8 +542,7 @@ impl DynamicsPlan {
             values,
             elim: self.plan.new_workspace(),
             solution: vec![0.0; g.graph.solution_len()],
-            parent_T_body: vec![Pose::identity(); n],
-            world_R_body: vec![Mat3::identity(); n],
+            gravity_body: vec![Vec3::zeros(); n],
         }
     }
 
@@ -522,8 +557,13 @@ impl DynamicsPlan {
         let g = &self.graph;
         let robot = &g.robot;
         let n = robot.dof();
-        robot.check_vector("q", input.q)?;
-        robot.check_vector("qd", input.qd)?;
+        // Fast path for the valid case (no early exit, so the test vectorises).
+        let finite = |v: &[f64]| v.iter().fold(true, |ok, x| ok & x.is_finite());
+        for (what, v) in [("q", input.q), ("qd", input.qd)] {
+            if v.len() != n || !finite(v) {
+                robot.check_vector(what, v)?;
+            }
+        }
         for (what, v, k) in [
             ("qdd", input.qdd, Known::Qdd),
             ("tau", input.tau, Known::Tau),
@@ -562,34 +602,26 @@ impl DynamicsPlan {
         // Kinematics (eq. 4) and the numeric values of (5)–(7).
         for i in 0..n {
             let joint = &robot.joints[i];
+            // parent_T_body = (R, p); body_T_parent = (Rᵀ, −Rᵀ p) is never formed.
             let parent_T_body = robot.joint_transform(i, input.q[i]);
-            let body_T_parent = parent_T_body.inverse();
             let joint_twist = joint.screw_axis * input.qd[i];
-            let (twist, world_R) = match joint.parent {
-                None => (joint_twist, parent_T_body.rot),
+            let (twist, gravity_body) = match joint.parent {
+                None => (joint_twist, parent_T_body.rot.tr_mul(&input.gravity)),
                 Some(p) => (
-                    body_T_parent.act_twist(&out.twist[p]) + joint_twist,
-                    ws.world_R_body[p] * parent_T_body.rot,
+                    parent_T_body.inv_act_twist(&out.twist[p]) + joint_twist,
+                    parent_T_body.rot.tr_mul(&ws.gravity_body[p]),
                 ),
             };
             out.twist[i] = twist;
-            ws.parent_T_body[i] = parent_T_body;
-            ws.world_R_body[i] = world_R;
+            ws.gravity_body[i] = gravity_body;
             // (5): block −Ad(T_{i,p}) on V̇_p, rhs ad(V_i) A_i q̇_i (+ Ad V̇_0, + A_i q̈_i if known).
             let mut rhs = ad_mul(&twist, &joint_twist);
             match (lay.accel_parent_block[i], lay.wrench_child_block[i]) {
                 (Some(off), Some(child_off)) => {
-                    // Ad(T_{i,p}) once: −Ad on V̇_p in (5), Adᵀ on F_i in the parent's (6).
-                    let ad = body_T_parent.adjoint();
-                    put6(&mut values[off..], &ad, -1.0);
-                    let dst = &mut values[child_off..child_off + 36];
-                    for c in 0..6 {
-                        for r in 0..6 {
-                            dst[r + 6 * c] = ad[(c, r)];
-                        }
-                    }
+                    // −Ad(T_{i,p}) on V̇_p in (5), Ad(T_{i,p})ᵀ on F_i in the parent's (6).
+                    put_adjoint_pair(values, off, child_off, &parent_T_body);
                 }
-                _ => rhs += body_T_parent.act_twist(&input.base_accel),
+                _ => rhs += parent_T_body.inv_act_twist(&input.base_accel),
             }
             if g.known[i] == Known::Qdd {
                 rhs += joint.screw_axis * input.qdd[i];
@@ -597,7 +629,6 @@ impl DynamicsPlan {
             put_vec6(&mut values[lay.accel_rhs[i]..], &rhs);
             // (6) rhs: ad(V_i)ᵀ G_i V_i + G_i [0; g_i] + F^ext_i.
             let inertia = &robot.bodies[i].inertia;
-            let gravity_body = world_R.transpose() * input.gravity;
             let gravity_twist = Twist::new(
                 0.0,
                 0.0,
@@ -660,5 +691,3 @@ impl DynamicsPlan {
         Ok(out)
     }
 }
-
-mod lanes;
