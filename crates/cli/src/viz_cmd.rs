@@ -121,6 +121,13 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
             emit(out.output.as_deref(), &text, stdout)
         }
         VizCommand::Matrix { out, filled } => {
+            if let Some(lp) = loop_plan(&out)? {
+                let text = match out.format {
+                    Format::Svg => fgdyn_viz::loop_matrix_svg(&lp, filled),
+                    Format::Dot => fgdyn_viz::loop_matrix_dot(&lp, filled),
+                };
+                return emit(out.output.as_deref(), &text, stdout);
+            }
             let p = out.problem.load(&out.model)?;
             let text = match out.format {
                 Format::Svg => fgdyn_viz::matrix_svg(&p.plan, filled),

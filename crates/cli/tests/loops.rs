@@ -367,7 +367,7 @@ fn tree_only_commands_refuse_loops_and_read_sdf_trees() {
     let model = sdf();
     for args in [
         vec!["algorithm", model.as_str(), "--problem", "forward"],
-        vec!["matrix", model.as_str(), "--problem", "forward"],
+        vec!["explain", model.as_str()],
         vec![
             "inverse",
             model.as_str(),
@@ -427,6 +427,26 @@ fn tree_only_commands_refuse_loops_and_read_sdf_trees() {
     assert_eq!(tree.code, 0, "{}", tree.stderr);
     let cliques = pv["cliques"].as_array().unwrap().len();
     assert_eq!(tree.stdout.matches("class=\"clique\"").count(), cliques);
+    // `matrix`: A with the loop factors named, R with one block row per conditional.
+    let a = fgdyn(&["matrix", &model, "--problem", "forward"], "");
+    assert_eq!(a.code, 0, "{}", a.stderr);
+    for label in ["closure", "planar", "torque\u{2097}", "(6) wrench"] {
+        assert!(a.stdout.contains(label), "matrix lacks {label}");
+    }
+    let r = fgdyn(
+        &[
+            "matrix",
+            &model,
+            "--problem",
+            "forward",
+            "--filled",
+            "--format",
+            "dot",
+        ],
+        "",
+    );
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert_eq!(r.stdout.matches(" |</").count(), 11, "{}", r.stdout);
     let run = fgdyn(
         &["dag", &model, "--problem", "forward", "--steps", "/tmp"],
         "",
@@ -674,7 +694,14 @@ fn bad_loops_files_are_errors() {
     // A good description makes a tree-only command refuse the model, naming the loop joints.
     let loops = models_dir("fourbar_loop.json");
     let run = fgdyn(
-        &["matrix", &urdf, "--problem", "forward", "--loops", &loops],
+        &[
+            "algorithm",
+            &urdf,
+            "--problem",
+            "forward",
+            "--loops",
+            &loops,
+        ],
         "",
     );
     assert_eq!(run.code, 1);

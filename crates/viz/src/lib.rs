@@ -154,6 +154,17 @@ pub fn loop_dag_dot(plan: &LoopDynamicsPlan) -> String {
     loops::dag_scene(plan).to_dot("bayes_net", true)
 }
 
+/// The block matrix A (or, with `filled`, R) of a closed-loop elimination as SVG, like
+/// [`matrix_svg`]; loop factors labelled closure, torque, planar, soft.
+pub fn loop_matrix_svg(plan: &LoopDynamicsPlan, filled: bool) -> String {
+    matrix::svg(&loops::matrix_view(plan), filled)
+}
+
+/// [`loop_matrix_svg`] as DOT.
+pub fn loop_matrix_dot(plan: &LoopDynamicsPlan, filled: bool) -> String {
+    matrix::dot(&loops::matrix_view(plan), filled)
+}
+
 /// The Bayes tree of a closed-loop elimination as SVG.
 pub fn loop_bayes_tree_svg(plan: &LoopDynamicsPlan) -> String {
     loops::tree_scene(plan).to_svg()
@@ -169,13 +180,13 @@ pub fn loop_bayes_tree_dot(plan: &LoopDynamicsPlan) -> String {
 /// the eliminated system R instead: one block row per conditional, block (frontal, parent) for
 /// every parent, fill-in blocks (variables that share no factor of the graph) in red.
 pub fn matrix_svg(plan: &DynamicsPlan, filled: bool) -> String {
-    matrix::svg(plan, filled)
+    matrix::svg(&matrix::view(plan), filled)
 }
 
 /// The same matrix in DOT: one HTML-like table (rows = factors or conditionals, columns =
 /// variables in elimination order; `I`, `−I`, `■` blocks, fill-in in red).
 pub fn matrix_dot(plan: &DynamicsPlan, filled: bool) -> String {
-    matrix::dot(plan, filled)
+    matrix::dot(&matrix::view(plan), filled)
 }
 
 /// The Bayes net as SVG, edges parent → frontal coloured by [`Pass`] (paper Fig. 5d).

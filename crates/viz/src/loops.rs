@@ -571,3 +571,40 @@ pub(crate) fn tree_scene(p: &LoopDynamicsPlan) -> Scene {
     );
     crate::tree::scene_of(title, p.plan().bayes_tree(), &|v| var_label(&vars, v))
 }
+
+/// The matrix view of a closed-loop plan: tree factors by equation, loop factors by name.
+pub(crate) fn matrix_view(p: &LoopDynamicsPlan) -> crate::matrix::View<'_> {
+    let g = p.loop_graph();
+    let vars = classify_vars(g);
+    let factors: Vec<String> = (0..g.graph().num_factors())
+        .map(|f| {
+            let s = |i: usize| style::sub(i + 1);
+            match classify_factor(g, &vars, FactorId(f)) {
+                F::Accel(i) => format!("(5) accel{}", s(i)),
+                F::Wrench(i) => format!("(6) wrench{}", s(i)),
+                F::Torque(i) => format!("(7) torque{}", s(i)),
+                F::Closure(k) => format!("closure\u{2097}{}", s(k)),
+                F::LoopTorque(k) => format!("torque\u{2097}{}", s(k)),
+                F::Planar(k) => format!("planar\u{2097}{}", s(k)),
+                F::Soft(v) => format!("soft {} = 0", var_label(&vars, v)),
+                F::Other => format!("f{f}"),
+            }
+        })
+        .collect();
+    let title = loops_title(g);
+    let (robot, problem) = match title.split_once(": ") {
+        Some((r, rest)) => (r.trim_matches('"').to_string(), rest.to_string()),
+        None => (g.robot().name.clone(), title.clone()),
+    };
+    let labels = vars.clone();
+    crate::matrix::View {
+        graph: g.graph(),
+        plan: p.plan(),
+        robot,
+        problem,
+        ordering: p.ordering_name().to_string(),
+        var_label: Box::new(move |v| var_label(&labels, v)),
+        var_kind: Box::new(move |v| var_kind(&vars, v)),
+        factor_label: Box::new(move |f| factors[f.0].clone()),
+    }
+}

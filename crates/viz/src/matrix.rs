@@ -2,8 +2,8 @@
 
 use crate::scene::{esc, fmt, text_width, FONT};
 use crate::style;
-use fgdyn_dynamics::DynamicsPlan;
-use fgdyn_elim::{BlockKind, FactorId, VarId};
+use fgdyn_dynamics::{DynamicsPlan, VarKind};
+use fgdyn_elim::{BlockKind, FactorId, Graph, Plan, VarId};
 use std::fmt::Write;
 
 /// One block of the picture: block row, variable, kind, whether it is fill-in.
@@ -14,21 +14,45 @@ struct Block {
     fill: bool,
 }
 
-/// Short names of the factors of body/joint `i`: (5), (6), (7).
-fn factor_label(p: &DynamicsPlan, f: FactorId) -> String {
+/// What the matrix pictures need of a plan: the graph, the elimination, names and labels (for a
+/// tree's [`DynamicsPlan`] or a closed-loop plan, see `loops.rs`).
+pub(crate) struct View<'a> {
+    pub graph: &'a Graph,
+    pub plan: &'a Plan,
+    pub robot: String,
+    pub problem: String,
+    pub ordering: String,
+    pub var_label: Box<dyn Fn(VarId) -> String + 'a>,
+    pub var_kind: Box<dyn Fn(VarId) -> VarKind + 'a>,
+    pub factor_label: Box<dyn Fn(FactorId) -> String + 'a>,
+}
+
+/// The view of a tree's plan; factors named by equation: (5), (6), (7).
+pub(crate) fn view(p: &DynamicsPlan) -> View<'_> {
     let g = p.dynamics_graph();
-    for i in 0..g.robot().dof() {
-        let fs = g.factors_of(i);
-        if let Some(k) = fs.iter().position(|&x| x == f) {
-            let s = style::sub(i + 1);
-            return match k {
-                0 => format!("(5) accel{s}"),
-                1 => format!("(6) wrench{s}"),
-                _ => format!("(7) torque{s}"),
-            };
-        }
+    View {
+        graph: g.graph(),
+        plan: p.plan(),
+        robot: g.robot().name.clone(),
+        problem: g.problem_name().to_string(),
+        ordering: p.ordering_name().to_string(),
+        var_label: Box::new(move |v| style::var_label(g, v)),
+        var_kind: Box::new(move |v| g.var_info(v).0),
+        factor_label: Box::new(move |f| {
+            for i in 0..g.robot().dof() {
+                let fs = g.factors_of(i);
+                if let Some(k) = fs.iter().position(|&x| x == f) {
+                    let s = style::sub(i + 1);
+                    return match k {
+                        0 => format!("(5) accel{s}"),
+                        1 => format!("(6) wrench{s}"),
+                        _ => format!("(7) torque{s}"),
+                    };
+                }
+            }
+            format!("f{}", f.0)
+        }),
     }
-    format!("f{}", f.0)
 }
 
 /// The picture's content, shared by the SVG and DOT forms: row labels and heights, blocks,
@@ -40,10 +64,9 @@ struct Content {
     n_fill: usize,
 }
 
-fn content(p: &DynamicsPlan, filled: bool) -> Content {
-    let g = p.dynamics_graph();
-    let gr = g.graph();
-    let plan = p.plan();
+fn content(p: &View, filled: bool) -> Content {
+    let gr = p.graph;
+    let plan = p.plan;
     let order = plan.ordering().as_slice();
     let nv = gr.num_variables();
     let mut pos = vec![usize::MAX; nv];
@@ -76,7 +99,7 @@ fn content(p: &DynamicsPlan, filled: bool) -> Content {
             (first, f)
         });
         for (r, &f) in fs.iter().enumerate() {
-            row_labels.push(factor_label(p, FactorId(f)));
+            row_labels.push((p.factor_label)(FactorId(f)));
             row_h.push(gr.factor_rows(FactorId(f)));
             for (v, kind) in gr.factor_blocks(FactorId(f)) {
                 blocks.push(Block {
@@ -89,7 +112,7 @@ fn content(p: &DynamicsPlan, filled: bool) -> Content {
         }
     } else {
         for (r, c) in plan.conditionals().iter().enumerate() {
-            row_labels.push(format!("{} |", style::var_label(g, c.frontal)));
+            row_labels.push(format!("{} |", (p.var_label)(c.frontal)));
             row_h.push(gr.var_dim(c.frontal));
             blocks.push(Block {
                 row: r,
@@ -120,10 +143,9 @@ fn content(p: &DynamicsPlan, filled: bool) -> Content {
 /// The matrix in DOT: one node, an HTML-like table with a cell per (block row, variable) —
 /// the factor's or conditional's label, then `I`/`−I`/`■` for identity, negative identity and
 /// dense blocks (fill-in in red) with their size.
-pub(crate) fn dot(p: &DynamicsPlan, filled: bool) -> String {
-    let g = p.dynamics_graph();
-    let gr = g.graph();
-    let order = p.plan().ordering().as_slice();
+pub(crate) fn dot(p: &View, filled: bool) -> String {
+    let gr = p.graph;
+    let order = p.plan.ordering().as_slice();
     let c = content(p, filled);
     let mut out = String::new();
     let what = if filled { "R" } else { "A" };
@@ -132,9 +154,9 @@ pub(crate) fn dot(p: &DynamicsPlan, filled: bool) -> String {
         out,
         "  label=\"{} of \\\"{}\\\" ({}, ordering {}), fill-in {}\";",
         what,
-        esc(&g.robot().name),
-        g.problem_name(),
-        p.ordering_name(),
+        esc(&p.robot),
+        p.problem,
+        p.ordering,
         c.n_fill
     );
     let _ = writeln!(out, "  node [shape=plaintext fontname=\"Helvetica\"];");
@@ -143,7 +165,7 @@ pub(crate) fn dot(p: &DynamicsPlan, filled: bool) -> String {
         "  m [label=<<table border=\"0\" cellborder=\"1\" cellspacing=\"0\"><tr><td></td>"
     );
     for &v in order {
-        let _ = write!(out, "<td><b>{}</b></td>", esc(&style::var_label(g, v)));
+        let _ = write!(out, "<td><b>{}</b></td>", esc(&(p.var_label)(v)));
     }
     let _ = write!(out, "</tr>");
     for (r, label) in c.row_labels.iter().enumerate() {
@@ -173,10 +195,9 @@ pub(crate) fn dot(p: &DynamicsPlan, filled: bool) -> String {
     out
 }
 
-pub(crate) fn svg(p: &DynamicsPlan, filled: bool) -> String {
-    let g = p.dynamics_graph();
-    let gr = g.graph();
-    let order = p.plan().ordering().as_slice();
+pub(crate) fn svg(p: &View, filled: bool) -> String {
+    let gr = p.graph;
+    let order = p.plan.ordering().as_slice();
     let mut pos = vec![usize::MAX; gr.num_variables()];
     for (k, v) in order.iter().enumerate() {
         pos[v.0] = k;
@@ -209,7 +230,7 @@ pub(crate) fn svg(p: &DynamicsPlan, filled: bool) -> String {
         .map(|l| text_width(l, font))
         .fold(0.0, f64::max)
         + 10.0;
-    let col_labels: Vec<String> = order.iter().map(|&v| style::var_label(g, v)).collect();
+    let col_labels: Vec<String> = order.iter().map(|&v| (p.var_label)(v)).collect();
     let label_h = col_labels
         .iter()
         .map(|l| text_width(l, font))
@@ -224,16 +245,12 @@ pub(crate) fn svg(p: &DynamicsPlan, filled: bool) -> String {
     let title = if filled {
         format!(
             "Eliminated system R of \"{}\" ({}, ordering {})",
-            g.robot().name,
-            g.problem_name(),
-            p.ordering_name()
+            p.robot, p.problem, p.ordering
         )
     } else {
         format!(
             "Block-sparse matrix A of \"{}\" ({}, columns in {} order)",
-            g.robot().name,
-            g.problem_name(),
-            p.ordering_name()
+            p.robot, p.problem, p.ordering
         )
     };
     let subtitle = if filled {
@@ -308,7 +325,7 @@ pub(crate) fn svg(p: &DynamicsPlan, filled: bool) -> String {
     s.push_str("</g>\n<g class=\"blocks\">\n");
     for b in &blocks {
         let k = pos[b.var.0];
-        let (kind, _) = g.var_info(b.var);
+        let kind = (p.var_kind)(b.var);
         let colour = if b.fill {
             style::FILL
         } else {
@@ -358,7 +375,7 @@ pub(crate) fn svg(p: &DynamicsPlan, filled: bool) -> String {
             fmt(y),
             fmt(cx),
             fmt(y),
-            style::colour(g.var_info(order[k]).0),
+            style::colour((p.var_kind)(order[k])),
             esc(l)
         );
     }
@@ -384,7 +401,7 @@ pub(crate) fn svg(p: &DynamicsPlan, filled: bool) -> String {
         fgdyn_dynamics::VarKind::TwistAccel,
         fgdyn_dynamics::VarKind::Qdd,
     ] {
-        if order.iter().any(|&v| g.var_info(v).0 == kind) {
+        if order.iter().any(|&v| (p.var_kind)(v) == kind) {
             let c = style::colour(kind);
             items.push((format!("{} column", style::symbol(kind)), c, style::tint(c)));
         }
