@@ -29,10 +29,13 @@
 //! ```
 #![allow(non_snake_case)]
 
+mod frames;
+
 use fgdyn_model::{JointMotion, QueryError, Robot};
 use fgdyn_spatial::{
     ad_mul, ad_transpose_mul, ArticulatedInertia, OriginInertia, Pose, Twist, Vec3, Vec6, Wrench,
 };
+use frames::{JointFrame, Xform};
 use nalgebra::DMatrix;
 
 /// Gravity acceleration in the world frame (default (0, 0, −9.81) m/s²).
@@ -128,6 +131,10 @@ pub struct Data {
     pub(crate) subtree_end: Vec<usize>,
     /// CRBA: column `j` of `M` as a wrench, in the frame of the joint it has been carried to.
     pub(crate) col_force: Vec<Wrench>,
+    /// The constant factors of every joint's transform (fixed per robot).
+    pub(crate) joint_frame: Vec<JointFrame>,
+    /// CRBA: `parent_T_body(q_i)` in factored form.
+    pub(crate) xform: Vec<Xform>,
 }
 
 impl Data {
@@ -162,6 +169,8 @@ impl Data {
             all_tau: vec![Known::Tau; n],
             subtree_end: subtree_ends(robot),
             col_force: vec![Wrench::zeros(); n],
+            joint_frame: (0..n).map(|j| JointFrame::of(robot, j)).collect(),
+            xform: vec![Xform::default(); n],
         }
     }
 }
@@ -406,7 +415,7 @@ pub fn crba_into(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Classi
     check_vector(robot, "q", q)?;
     let n = robot.dof();
     for (i, &qi) in q.iter().enumerate() {
-        data.parent_T_body[i] = robot.joint_transform(i, qi);
+        data.xform[i] = Xform::new(robot, &data.joint_frame[i], i, qi);
     }
     data.composite.copy_from_slice(&data.origin_inertia);
     // Entries of joints on different branches are zero; clear what an earlier call (or the
@@ -430,11 +439,10 @@ pub fn crba_into(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Classi
             m[j + i * n] = mij;
         }
         if let Some(p) = robot.joints[i].parent {
-            let x = &data.parent_T_body[i];
-            for f in &mut data.col_force[i..end] {
-                *f = x.act_wrench(f);
-            }
-            let in_parent = data.composite[i].transformed(x);
+            // By the factored transform (frames.rs): plane rotations and a translation.
+            let x = &data.xform[i];
+            x.act_wrenches(&mut data.col_force[i..end]);
+            let in_parent = x.transform_inertia(&data.composite[i]);
             data.composite[p] += &in_parent;
         }
     }
