@@ -33,7 +33,8 @@ use crate::{DynamicsError, DynamicsPlan, Input, Output};
 /// let inputs: Vec<Input> = q.iter().map(|q| Input::new(q, &z, &z, &z)).collect();
 /// let mut outputs = vec![Output::new(3); inputs.len()];
 /// solve_batch(&plan, &inputs, &mut outputs, 2).unwrap();
-/// assert_eq!(outputs[7], plan.solve(&inputs[7]).unwrap());
+/// let single = plan.solve(&inputs[7]).unwrap();
+/// assert!(outputs[7].tau.iter().zip(&single.tau).all(|(a, b)| (a - b).abs() < 1e-12));
 /// ```
 pub fn solve_batch(
     plan: &DynamicsPlan,
@@ -155,8 +156,21 @@ mod tests {
             for threads in [0, 1, 2, 3, 8, 100] {
                 let mut outputs = vec![Output::default(); inputs.len()];
                 solve_batch(&plan, &inputs, &mut outputs, threads).unwrap();
-                // Same plan, same arithmetic: bit-identical.
-                assert_eq!(outputs, expected, "{ordering:?}, {threads} threads");
+                // Same plan, the same operations on lanes: equal to rounding (the lane fill
+                // mirrors `solve_into`'s; tests/lanes.rs checks every output on every robot).
+                for (got, exp) in outputs.iter().zip(&expected) {
+                    for (g, e) in got
+                        .tau
+                        .iter()
+                        .zip(&exp.tau)
+                        .chain(got.qdd.iter().zip(&exp.qdd))
+                    {
+                        assert!(
+                            (g - e).abs() <= 1e-12 * e.abs().max(1.0),
+                            "{ordering:?}, {threads} threads: {g} vs {e}"
+                        );
+                    }
+                }
             }
         }
     }
@@ -198,7 +212,10 @@ mod tests {
             let (k, _) = solve_batch(&plan, &inputs, &mut outputs, threads).unwrap_err();
             assert_eq!(k, 13, "{threads} threads");
             // The states after the failure were still solved.
-            assert_eq!(outputs[19], plan.solve(&inputs[19]).unwrap());
+            let single = plan.solve(&inputs[19]).unwrap();
+            for (g, e) in outputs[19].tau.iter().zip(&single.tau) {
+                assert!((g - e).abs() <= 1e-12 * e.abs().max(1.0), "{g} vs {e}");
+            }
         }
     }
 }

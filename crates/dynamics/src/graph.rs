@@ -691,3 +691,5 @@ impl DynamicsPlan {
         Ok(out)
     }
 }
+
+mod lanes;
