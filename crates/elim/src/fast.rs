@@ -401,19 +401,27 @@ impl FastProgram {
         // Back-substitution in reverse elimination order.
         let sol = solution.as_mut_ptr();
         for b in self.back.iter().rev() {
-            let d = b.d as usize;
-            let mut x = [0.0f64; 6];
-            let xs = &mut x[..d];
+            let terms = &self.terms[b.terms.clone()];
+            // SAFETY: `c`, the gains and the parents' solution entries are in bounds by
+            // construction of the program (as for the forward ops).
             unsafe {
-                let c = p(b.c);
-                for (i, xi) in xs.iter_mut().enumerate() {
-                    *xi = *c.add(i);
-                }
-                for &(kl, po, pd) in &self.terms[b.terms.clone()] {
-                    gemv_sub(d, pd as usize, p(kl), sol.add(po as usize), xs.as_mut_ptr());
-                }
-                for (i, xi) in xs.iter().enumerate() {
-                    *sol.add(b.x as usize + i) = b.sign * xi;
+                let (c, x) = (p(b.c), sol.add(b.x as usize));
+                match b.d {
+                    6 => back_fixed::<6>(c, terms, &p, sol, b.sign, x),
+                    1 => back_fixed::<1>(c, terms, &p, sol, b.sign, x),
+                    d => {
+                        let d = d as usize;
+                        let mut xs = [0.0f64; 6];
+                        for (i, xi) in xs[..d].iter_mut().enumerate() {
+                            *xi = *c.add(i);
+                        }
+                        for &(kl, po, pd) in terms {
+                            gemv_sub(d, pd as usize, p(kl), sol.add(po as usize), xs.as_mut_ptr());
+                        }
+                        for (i, xi) in xs[..d].iter().enumerate() {
+                            *x.add(i) = b.sign * xi;
+                        }
+                    }
                 }
             }
         }
@@ -495,8 +503,13 @@ unsafe fn gemm_fixed<const M: usize, const K: usize, const N: usize>(
     let a = &*(a as *const [[f64; M]; K]);
     let b = &*(b as *const [[f64; K]; N]);
     for j in 0..N {
+        // Start from the first product (not 0.0 + …, which strict IEEE keeps).
         let mut acc = [0.0f64; M];
-        for t in 0..K {
+        let b0 = b[j][0];
+        for i in 0..M {
+            acc[i] = a[0][i] * b0;
+        }
+        for t in 1..K {
             let bv = b[j][t];
             for i in 0..M {
                 acc[i] += a[t][i] * bv;
@@ -513,6 +526,27 @@ unsafe fn gemm_fixed<const M: usize, const K: usize, const N: usize>(
                 *cj.add(i) = *oj.add(i) + alpha * v;
             }
         }
+    }
+}
+
+/// One conditional of dimension `D`: `x = σ (c − Σ K_v s_v)`, on a fixed-size accumulator (no
+/// variable-length copies).
+#[inline(always)]
+unsafe fn back_fixed<const D: usize>(
+    c: *const f64,
+    terms: &[(Loc, u32, u16)],
+    p: &impl Fn(Loc) -> *const f64,
+    sol: *mut f64,
+    sign: f64,
+    x: *mut f64,
+) {
+    let mut acc: [f64; D] = *(c as *const [f64; D]);
+    for &(kl, po, pd) in terms {
+        gemv_sub(D, pd as usize, p(kl), sol.add(po as usize), acc.as_mut_ptr());
+    }
+    let x = &mut *(x as *mut [f64; D]);
+    for (xi, a) in x.iter_mut().zip(&acc) {
+        *xi = sign * a;
     }
 }
 
@@ -540,8 +574,12 @@ unsafe fn gemv_fixed<const D: usize, const N: usize>(kmat: *const f64, s: *const
     let k = &*(kmat as *const [[f64; D]; N]);
     let s = &*(s as *const [f64; N]);
     let x = &mut *(x as *mut [f64; D]);
+    // Start from the first column (not 0.0 + …, which strict IEEE keeps).
     let mut acc = [0.0f64; D];
-    for (col, sj) in k.iter().zip(s) {
+    for (a, kij) in acc.iter_mut().zip(&k[0]) {
+        *a = kij * s[0];
+    }
+    for (col, sj) in k.iter().zip(s).skip(1) {
         for (a, kij) in acc.iter_mut().zip(col) {
             *a += kij * sj;
         }
