@@ -34,12 +34,11 @@ cycles over 1024 seeded random states, >= 2 ms), after a warm-up; bench_pin with
 from (q, qd, known qdd/tau) - the kinematics and all blocks - plus elimination and back-substitution,
 with the plan made once and the workspace reused.
 
-**Caveat: noise.** The tables below come from a run on an otherwise idle machine (load average
-below 1, 2026-12-14 21:35 UTC); on the shared machine, with builds running beside it, medians can
+**Caveat: noise.** The tables below come from the run described in `run_info.txt` (date, load);
+on the shared machine, with builds running beside it, medians can
 be inflated 2-3x against the minima in some rows. Ratios of
 **minima** (the least-disturbed batch of each) are the steadier comparison and are given next to the
-median ratios. Compare ratios, not absolute times. Run to run, a ratio moves by up to ~30%: e.g. the
-separate human run of puma560_std inverse below gives graph/pin rnea 0.72 (median), the JSON run 0.94.
+median ratios. Compare ratios, not absolute times. Run to run, a ratio moves by up to ~30%.
 
 **Generic orderings** (colamd, nd, md) are far slower in forward dynamics than their flop counts
 suggest (puma560_std: colamd 3.2x the flops of aba, ~12x the time): their plans contain QR steps
@@ -48,7 +47,10 @@ not cover, so the whole solve runs on the general executor. The paper's ordering
 are substitution + dense-LU only.
 """)
 
+summary = []
+
 def table_ratios(kind):
+    start = len(out)
     w(f"\n## Ratios ours / Pinocchio: {kind} dynamics (Pinocchio `{anchor[kind]}`)\n")
     w("| model | fastest graph ordering (median) | graph / pin (median) | graph / pin (min) | classic / pin (median) | classic / pin (min) |")
     w("|---|---|---|---|---|---|")
@@ -63,6 +65,7 @@ def table_ratios(kind):
         w(f"| {m} | {g['ordering']} | {g['median_ns'] / pin['median_ns']:.2f} | "
           f"{gmin['min_ns'] / pin['min_ns']:.2f} ({gmin['ordering']}) | {cmed} | {cmin} |")
     w("\nclassic fd_crba (CRBA + dense Cholesky) is compared with Pinocchio's fd_crba_llt (CRBA + dense LLT).")
+    summary.extend(out[start:])
 
 table_ratios("inverse")
 table_ratios("forward")
@@ -89,3 +92,20 @@ w("\n## Scaling\n\n![time per link vs number of links](scaling.svg)\n")
 w("Generated chains of 1-200 links (revolute joints about alternating x/y axes, unit rods); "
   "ns per link = median solve time / number of links. Points: `scaling.txt`.\n")
 (here / "README.md").write_text("\n".join(out) + "\n")
+
+# README.md's performance section, between the markers.
+info = (here / "run_info.txt").read_text().strip().splitlines() if (here / "run_info.txt").exists() else ["?"]
+readme = here.parent.parent / "README.md"
+text = readme.read_text()
+begin, end = "<!-- bench:begin -->", "<!-- bench:end -->"
+if begin in text and end in text:
+    section = [begin, "", f"Run of {info[0]} (`{info[-1].strip()}`), `lscpu`: " + 
+               next((l.split(':', 1)[1].strip() for l in lscpu.splitlines() if l.startswith('Model name')), '?') +
+               ", 2 cores."]
+    section += [l.replace("\n## ", "\n### ") for l in summary]
+    batch = [l for l in (here / "threads.txt").read_text().splitlines() if l.startswith(("$", "graph-batch"))] if (here / "threads.txt").exists() else []
+    if batch:
+        section += ["", "### Batches (`solve_batch`: SIMD across 4 states, threads across groups)", "", "```"] + batch + ["```"]
+    section += ["", end]
+    a, b = text.index(begin), text.index(end) + len(end)
+    readme.write_text(text[:a] + "\n".join(section) + text[b:])

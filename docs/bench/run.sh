@@ -3,6 +3,7 @@
 # `cargo build --release -p fgdyn-cli` and /work/shared/peers/pinocchio/build.sh).
 set -euo pipefail
 M=/work/shared/reference/models
+{ date -u '+%Y-%m-%d %H:%M UTC'; uptime; } > docs/bench/run_info.txt
 for model in puma560_std ur5 panda talos_reduced; do
   for problem in inverse forward; do
     echo "== $model $problem" >&2
@@ -11,3 +12,13 @@ for model in puma560_std ur5 panda talos_reduced; do
   done
 done
 taskset -c 1 target/release/fgdyn bench --plot docs/bench/scaling.svg > docs/bench/scaling.txt
+# Batch throughput (lanes, 1 and 2 threads, both cores) against Pinocchio's single call.
+for spec in "puma560_std inverse rnea" "puma560_std forward aba" "talos_reduced inverse rnea" "talos_reduced forward aba"; do
+  set -- $spec
+  echo "\$ taskset -c 0,1 fgdyn bench $M/$1.urdf --problem $2 --orderings $3 --threads 2 --vs-pinocchio target/peers/bench_pin"
+  taskset -c 0,1 target/release/fgdyn bench "$M/$1.urdf" --problem "$2" --orderings "$3" --threads 2 \
+    --vs-pinocchio target/peers/bench_pin
+  echo
+done > docs/bench/threads.txt
+# The tables: docs/bench/README.md and README.md's performance section.
+python3 docs/bench/make_readme.py
