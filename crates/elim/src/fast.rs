@@ -542,7 +542,13 @@ unsafe fn back_fixed<const D: usize>(
 ) {
     let mut acc: [f64; D] = *(c as *const [f64; D]);
     for &(kl, po, pd) in terms {
-        gemv_sub(D, pd as usize, p(kl), sol.add(po as usize), acc.as_mut_ptr());
+        gemv_sub(
+            D,
+            pd as usize,
+            p(kl),
+            sol.add(po as usize),
+            acc.as_mut_ptr(),
+        );
     }
     let x = &mut *(x as *mut [f64; D]);
     for (xi, a) in x.iter_mut().zip(&acc) {
