@@ -103,7 +103,7 @@ if begin in text and end in text:
                next((l.split(':', 1)[1].strip() for l in lscpu.splitlines() if l.startswith('Model name')), '?') +
                ", 2 cores."]
     section += [l.replace("\n## ", "\n### ") for l in summary]
-    batch = [l for l in (here / "threads.txt").read_text().splitlines() if l.startswith(("$", "graph-batch"))] if (here / "threads.txt").exists() else []
+    batch = [l for l in (here / "threads.txt").read_text().splitlines() if l.startswith(("$", "graph-batch", "ours/pinocchio: graph-batch"))] if (here / "threads.txt").exists() else []
     if batch:
         section += ["", "### Batches (`solve_batch`: SIMD across 4 states, threads across groups)", "", "```"] + batch + ["```"]
     section += ["", end]
