@@ -17,10 +17,18 @@ pub(crate) fn edge_pass(g: &DynamicsGraph, parent: VarId, frontal: VarId) -> Pas
 }
 
 pub(crate) fn edge(g: &DynamicsGraph, vars: &[usize], parent: VarId, frontal: VarId) -> Edge {
-    let pass = edge_pass(g, parent, frontal);
+    pass_edge(
+        vars[parent.0],
+        vars[frontal.0],
+        edge_pass(g, parent, frontal),
+    )
+}
+
+/// A Bayes-net edge between scene nodes, coloured by its pass.
+pub(crate) fn pass_edge(from: usize, to: usize, pass: Pass) -> Edge {
     Edge {
-        from: vars[parent.0],
-        to: vars[frontal.0],
+        from,
+        to,
         directed: true,
         color: match pass {
             Pass::Forward => style::FORWARD,
@@ -32,6 +40,20 @@ pub(crate) fn edge(g: &DynamicsGraph, vars: &[usize], parent: VarId, frontal: Va
         },
         dashed: false,
     }
+}
+
+/// The legend of the two passes.
+pub(crate) fn pass_legend(sc: &mut Scene) {
+    sc.legend.push((
+        "forward pass (V̇/q̈ → V̇/q̈)".into(),
+        style::FORWARD,
+        LegendKind::Arrow,
+    ));
+    sc.legend.push((
+        "backward pass (all others)".into(),
+        style::BACKWARD,
+        LegendKind::Arrow,
+    ));
 }
 
 pub(crate) fn scene(p: &DynamicsPlan) -> Scene {
@@ -102,14 +124,5 @@ fn add_conditionals(sc: &mut Scene, p: &DynamicsPlan, k: usize, hollow_pending: 
             sc.edges.push(edge(g, &vars, par, c.frontal));
         }
     }
-    sc.legend.push((
-        "forward pass (V̇/q̈ → V̇/q̈)".into(),
-        style::FORWARD,
-        LegendKind::Arrow,
-    ));
-    sc.legend.push((
-        "backward pass (all others)".into(),
-        style::BACKWARD,
-        LegendKind::Arrow,
-    ));
+    pass_legend(sc);
 }

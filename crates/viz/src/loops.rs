@@ -533,30 +533,19 @@ pub(crate) fn dag_scene(p: &LoopDynamicsPlan) -> Scene {
         for &par in &c.parents {
             let forward = style::is_motion(var_kind(&vars, par))
                 && style::is_motion(var_kind(&vars, c.frontal));
-            sc.edges.push(Edge {
-                from: node_of[par.0],
-                to: node_of[c.frontal.0],
-                directed: true,
-                color: if forward {
-                    style::FORWARD
-                } else {
-                    style::BACKWARD
-                },
-                class: if forward { "forward" } else { "backward" },
-                dashed: false,
-            });
+            let pass = if forward {
+                crate::Pass::Forward
+            } else {
+                crate::Pass::Backward
+            };
+            sc.edges.push(crate::dag::pass_edge(
+                node_of[par.0],
+                node_of[c.frontal.0],
+                pass,
+            ));
         }
     }
-    sc.legend.push((
-        "forward pass (V̇/q̈ → V̇/q̈)".into(),
-        style::FORWARD,
-        LegendKind::Arrow,
-    ));
-    sc.legend.push((
-        "backward pass (all others)".into(),
-        style::BACKWARD,
-        LegendKind::Arrow,
-    ));
+    crate::dag::pass_legend(&mut sc);
     sc
 }
 
