@@ -913,6 +913,21 @@ impl LoopDynamicsPlan {
     ) -> Result<(), LoopError> {
         let g = &self.graph;
         let gg = &g.graph;
+        // A workspace of another plan is an error, not an out-of-bounds write.
+        for (what, got, expected) in [
+            ("workspace values", ws.values.len(), gg.values_len()),
+            ("workspace solution", ws.solution.len(), gg.solution_len()),
+            ("workspace poses", ws.world_T_body.len(), g.robot.dof()),
+        ] {
+            if got != expected {
+                return Err(DynamicsError::Length {
+                    what,
+                    got,
+                    expected,
+                }
+                .into());
+            }
+        }
         out.reshape(g.robot.dof(), g.loops.len());
         g.fill(input, &mut ws.values, &mut ws.world_T_body, out)?;
         self.plan

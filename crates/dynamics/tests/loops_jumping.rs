@@ -149,3 +149,35 @@ fn jumping_robot_squat_statics() {
     eprintln!("jumping robot squat statics: max error {worst:.1e}");
     assert!(worst < 1e-9, "{worst}");
 }
+
+/// A workspace made by the plan of another robot is an error, not an out-of-bounds write.
+#[test]
+fn foreign_workspace_is_an_error() {
+    let jump =
+        Robot::from_file(reference_dir().join("models/gtdynamics/jumping_robot.sdf")).unwrap();
+    let four =
+        Robot::from_file(reference_dir().join("models/gtdynamics/four_bar_linkage_pure.sdf"))
+            .unwrap();
+    let pj = LoopDynamicsGraph::from_robot(&jump, LoopProblem::forward(&jump))
+        .unwrap()
+        .plan(&OrderingMethod::Colamd)
+        .unwrap();
+    let pf = LoopDynamicsGraph::from_robot(&four, LoopProblem::forward(&four))
+        .unwrap()
+        .plan(&OrderingMethod::Colamd)
+        .unwrap();
+    let mut ws = pf.new_workspace();
+    let mut out = pj.new_output();
+    let z = [0.0; 5];
+    let e = pj
+        .solve_into(&mut ws, &Input::new(&z, &z, &z, &z), &mut out)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("workspace"), "{e}");
+    // Its own workspace works, and a wrongly shaped output is resized.
+    let mut ws = pj.new_workspace();
+    let mut out = pf.new_output();
+    pj.solve_into(&mut ws, &Input::new(&z, &z, &z, &z), &mut out)
+        .unwrap();
+    assert_eq!(out.tree.qdd.len(), 5);
+}
