@@ -6,20 +6,24 @@ use fgdyn_dynamics::{
 };
 use fgdyn_model::Robot;
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering as AtomicOrdering};
+use std::cell::Cell;
 
 struct Counting;
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    /// Allocations made by this thread (the test's own; the harness's threads do not count).
+    /// Const-initialised and without destructor, so the allocator may touch it.
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, AtomicOrdering::SeqCst);
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
         System.alloc(layout)
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         System.dealloc(ptr, layout)
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, AtomicOrdering::SeqCst);
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
         System.realloc(ptr, layout, new_size)
     }
 }
@@ -28,6 +32,12 @@ static GLOBAL: Counting = Counting;
 
 #[test]
 fn ten_thousand_solves_allocate_nothing() {
+    let probe = ALLOCATIONS.with(Cell::get);
+    drop(std::hint::black_box(vec![1u8; 32]));
+    assert!(
+        ALLOCATIONS.with(Cell::get) > probe,
+        "the counting allocator counts"
+    );
     let robot =
         Robot::from_urdf_file(fgdyn_testdata::reference_dir().join("models/puma560_std.urdf"))
             .unwrap();
@@ -53,13 +63,13 @@ fn ten_thousand_solves_allocate_nothing() {
         let tau = vec![0.4; n];
         plan.solve_into(&mut ws, &Input::new(&q, &qd, &qdd, &tau), &mut out)
             .unwrap();
-        let before = ALLOCATIONS.load(AtomicOrdering::SeqCst);
+        let before = ALLOCATIONS.with(Cell::get);
         for k in 0..10_000 {
             q[k % n] += 1e-4;
             plan.solve_into(&mut ws, &Input::new(&q, &qd, &qdd, &tau), &mut out)
                 .unwrap();
         }
-        let after = ALLOCATIONS.load(AtomicOrdering::SeqCst);
+        let after = ALLOCATIONS.with(Cell::get);
         assert_eq!(
             after - before,
             0,
@@ -99,13 +109,13 @@ fn closed_loops_allocate_nothing() {
             let qdd = fwd.tree.qdd.clone();
             plan.solve_into(&mut ws, &Input::new(&q, &qd, &qdd, &tau), &mut out)
                 .unwrap();
-            let before = ALLOCATIONS.load(AtomicOrdering::SeqCst);
+            let before = ALLOCATIONS.with(Cell::get);
             for k in 0..10_000 {
                 tau[0] += 1e-4 * (k % 7) as f64;
                 plan.solve_into(&mut ws, &Input::new(&q, &qd, &qdd, &tau), &mut out)
                     .unwrap();
             }
-            let after = ALLOCATIONS.load(AtomicOrdering::SeqCst);
+            let after = ALLOCATIONS.with(Cell::get);
             assert_eq!(
                 after - before,
                 0,
