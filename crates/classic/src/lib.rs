@@ -93,7 +93,8 @@ pub enum ClassicError {
 /// Per-robot buffers for every algorithm here. Make one per robot and thread, reuse it.
 #[derive(Clone, Debug)]
 pub struct Data {
-    /// `parent_T_child(q_i)` of every joint.
+    /// `parent_T_child(q_i)` of every joint, as of the last RNEA/ABA-type pass (`crba_into`
+    /// moves its quantities by factored joint transforms and leaves this as it was).
     pub parent_T_body: Vec<Pose>,
     /// Body twists `V_i`.
     pub twist: Vec<Twist>,
