@@ -62,8 +62,8 @@ pub fn load_tree(path: &Path) -> Result<Robot, crate::CliError> {
         });
         return Err(crate::CliError::Other(format!(
             "{}{with}: the model has loop-closing joints ({}); this command handles kinematic \
-             trees only: use `fgdyn info`, `graph`, `matrix`, `plan`, `dag`, `tree` or `solve` for \
-             closed loops",
+             trees only: use `fgdyn info`, `graph`, `matrix`, `plan`, `dag`, `tree`, `algorithm` \
+             or `solve` for closed loops",
             path.display(),
             names.join(", ")
         )));

@@ -190,6 +190,13 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
             problem,
             output,
         } => {
+            let robot = crate::loops_cmd::load(&model)?;
+            if !robot.loop_joints.is_empty() {
+                let lp = crate::loops_cmd::loop_plan(&robot, &problem)
+                    .map_err(|e| CliError::Other(format!("{}: {e}", model.display())))?;
+                let text = fgdyn_viz::loop_algorithm_listing(&lp);
+                return emit(output.as_deref(), &text, stdout);
+            }
             let p = problem.load(&model)?;
             emit(
                 output.as_deref(),

@@ -366,7 +366,6 @@ fn assembly_follows_the_branch_of_the_model_configuration() {
 fn tree_only_commands_refuse_loops_and_read_sdf_trees() {
     let model = sdf();
     for args in [
-        vec!["algorithm", model.as_str(), "--problem", "forward"],
         vec!["explain", model.as_str()],
         vec![
             "inverse",
@@ -453,6 +452,16 @@ fn tree_only_commands_refuse_loops_and_read_sdf_trees() {
     );
     assert_eq!(run.code, 1);
     assert!(run.stderr.contains("--steps"), "{}", run.stderr);
+    // `algorithm`: one line per conditional, the plan's flops in the total.
+    let alg = fgdyn(&["algorithm", &model, "--problem", "forward"], "");
+    assert_eq!(alg.code, 0, "{}", alg.stderr);
+    assert!(alg
+        .stdout
+        .contains("with 1 closed loop (jC) by back-substitution, ordering colamd"));
+    let n_lines = alg.stdout.lines().filter(|l| l.contains(" ← ")).count();
+    assert_eq!(n_lines, pv["conditionals"].as_array().unwrap().len());
+    let total = format!("{} lines, {} flops", n_lines, pv["flops"]);
+    assert!(alg.stdout.contains(&total), "{total}: {}", alg.stdout);
     // `plan` eliminates the loop graph under generic orderings; tree orderings are refused.
     for ordering in ["colamd", "md", "nd", "natural"] {
         let run = fgdyn(
@@ -693,17 +702,7 @@ fn bad_loops_files_are_errors() {
     }
     // A good description makes a tree-only command refuse the model, naming the loop joints.
     let loops = models_dir("fourbar_loop.json");
-    let run = fgdyn(
-        &[
-            "algorithm",
-            &urdf,
-            "--problem",
-            "forward",
-            "--loops",
-            &loops,
-        ],
-        "",
-    );
+    let run = fgdyn(&["explain", &urdf, "--loops", &loops], "");
     assert_eq!(run.code, 1);
     assert!(
         run.stderr.contains("loop-closing joints (jC)") && run.stderr.contains("--loops"),

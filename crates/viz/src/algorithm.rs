@@ -3,7 +3,7 @@
 use crate::style::{self, sub, sub2};
 use crate::{AlgorithmLine, Pass};
 use fgdyn_dynamics::{DynamicsPlan, VarKind};
-use fgdyn_elim::{FactorOrigin, PivotMethod};
+use fgdyn_elim::{Conditional, FactorOrigin, Graph, PivotMethod, Plan, Step, VarId};
 use std::fmt::Write;
 
 /// Display width of `s` in a monospace terminal (combining marks take no column).
@@ -62,40 +62,62 @@ pub(crate) fn lines(p: &DynamicsPlan) -> Vec<AlgorithmLine> {
             }
             _ => None,
         };
-        let rhs = exact.unwrap_or_else(|| {
-            let ps: Vec<String> = c.parents.iter().map(|&v| style::var_label(g, v)).collect();
-            if ps.is_empty() {
-                "f(known inputs)".to_string()
-            } else {
-                format!("f({})", ps.join(", "))
-            }
-        });
-        let d = gr.var_dim(c.frontal) as u64;
-        let m: u64 = c.parents.iter().map(|&v| gr.var_dim(v) as u64).sum();
-        out.push(AlgorithmLine {
-            variable: c.frontal,
-            name: gr.var_name(c.frontal).to_string(),
-            pass,
-            text: format!("{lhs} ← {rhs}"),
-            method: st.method.name(),
-            flops: st.flops,
-            back_substitution_flops: d * m,
-        });
+        let text = match exact {
+            Some(rhs) => format!("{lhs} ← {rhs}"),
+            None => generic_text(&lhs, &c.parents, &|v| style::var_label(g, v)),
+        };
+        out.push(line(gr, c, st, pass, text));
     }
     out
 }
 
+/// One listing line of conditional `c` (eliminated by `st`).
+pub(crate) fn line(
+    gr: &Graph,
+    c: &Conditional,
+    st: &Step,
+    pass: Pass,
+    text: String,
+) -> AlgorithmLine {
+    let d = gr.var_dim(c.frontal) as u64;
+    let m: u64 = c.parents.iter().map(|&v| gr.var_dim(v) as u64).sum();
+    AlgorithmLine {
+        variable: c.frontal,
+        name: gr.var_name(c.frontal).to_string(),
+        pass,
+        text,
+        method: st.method.name(),
+        flops: st.flops,
+        back_substitution_flops: d * m,
+    }
+}
+
+/// `x ← f(parents)` with the given labels.
+pub(crate) fn generic_text(
+    lhs: &str,
+    parents: &[VarId],
+    label: &dyn Fn(VarId) -> String,
+) -> String {
+    let ps: Vec<String> = parents.iter().map(|&v| label(v)).collect();
+    if ps.is_empty() {
+        format!("{lhs} ← f(known inputs)")
+    } else {
+        format!("{lhs} ← f({})", ps.join(", "))
+    }
+}
+
 pub(crate) fn listing(p: &DynamicsPlan) -> String {
     let g = p.dynamics_graph();
-    let plan = p.plan();
-    let ls = lines(p);
+    let what = format!("{} of \"{}\"", g.problem_name(), g.robot().name);
+    listing_of(&what, p.ordering_name(), p.plan(), &lines(p))
+}
+
+/// The listing of `ls` (from [`lines`] or a closed-loop plan) under a title.
+pub(crate) fn listing_of(what: &str, ordering: &str, plan: &Plan, ls: &[AlgorithmLine]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "Algorithm: {} of \"{}\" by back-substitution, ordering {}",
-        g.problem_name(),
-        g.robot().name,
-        p.ordering_name()
+        "Algorithm: {what} by back-substitution, ordering {ordering}"
     );
     let _ = writeln!(
         s,

@@ -165,6 +165,12 @@ pub fn loop_matrix_dot(plan: &LoopDynamicsPlan, filled: bool) -> String {
     matrix::dot(&loops::matrix_view(plan), filled)
 }
 
+/// The back-substitution listing of a closed-loop elimination (`x ← f(parents)` per
+/// conditional, passes, flops), like [`algorithm_listing`].
+pub fn loop_algorithm_listing(plan: &LoopDynamicsPlan) -> String {
+    loops::algorithm_listing(plan)
+}
+
 /// The Bayes tree of a closed-loop elimination as SVG.
 pub fn loop_bayes_tree_svg(plan: &LoopDynamicsPlan) -> String {
     loops::tree_scene(plan).to_svg()

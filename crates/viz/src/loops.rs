@@ -597,3 +597,31 @@ pub(crate) fn matrix_view(p: &LoopDynamicsPlan) -> crate::matrix::View<'_> {
         factor_label: Box::new(move |f| factors[f.0].clone()),
     }
 }
+
+/// The back-substitution listing of a closed-loop plan: `x ← f(parents)` per conditional, in
+/// reverse elimination order, forward pass (V̇/q̈ from V̇/q̈) and backward pass.
+pub(crate) fn algorithm_listing(p: &LoopDynamicsPlan) -> String {
+    let g = p.loop_graph();
+    let gr = g.graph();
+    let plan = p.plan();
+    let vars = classify_vars(g);
+    let label = |v: VarId| var_label(&vars, v);
+    let lines: Vec<crate::AlgorithmLine> = (0..plan.conditionals().len())
+        .rev()
+        .map(|k| {
+            let c = &plan.conditionals()[k];
+            let forward = style::is_motion(var_kind(&vars, c.frontal))
+                && c.parents
+                    .iter()
+                    .all(|&v| style::is_motion(var_kind(&vars, v)));
+            let pass = if forward {
+                crate::Pass::Forward
+            } else {
+                crate::Pass::Backward
+            };
+            let text = crate::algorithm::generic_text(&label(c.frontal), &c.parents, &label);
+            crate::algorithm::line(gr, c, &plan.steps()[k], pass, text)
+        })
+        .collect();
+    crate::algorithm::listing_of(&loops_title(g), p.ordering_name(), plan, &lines)
+}
