@@ -143,6 +143,20 @@ pub struct Output {
 }
 
 impl Output {
+    /// Makes every vector `n` long (allocating only if one is not).
+    pub(crate) fn reshape(&mut self, n: usize) {
+        let lens = [
+            self.qdd.len(),
+            self.tau.len(),
+            self.twist.len(),
+            self.twist_accel.len(),
+            self.wrench.len(),
+        ];
+        if lens.iter().any(|&l| l != n) {
+            *self = Output::new(n);
+        }
+    }
+
     /// Buffers for a robot with `n` joints.
     pub fn new(n: usize) -> Output {
         Output {
@@ -594,9 +608,7 @@ impl DynamicsPlan {
                 });
             }
         }
-        if out.qdd.len() != n {
-            *out = Output::new(n);
-        }
+        out.reshape(n);
         let lay = &self.layout;
         let values = &mut ws.values;
         // Kinematics (eq. 4) and the numeric values of (5)–(7).

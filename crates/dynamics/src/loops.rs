@@ -825,12 +825,7 @@ impl LoopOutput {
 
     /// Resizes every vector (allocating only if the shape changes).
     fn reshape(&mut self, n: usize, loops: usize) {
-        let t = &mut self.tree;
-        t.qdd.resize(n, 0.0);
-        t.tau.resize(n, 0.0);
-        t.twist.resize(n, Twist::zeros());
-        t.twist_accel.resize(n, Twist::zeros());
-        t.wrench.resize(n, Twist::zeros());
+        self.tree.reshape(n);
         self.loop_q.resize(loops, 0.0);
         self.loop_qd.resize(loops, 0.0);
         self.loop_qdd.resize(loops, 0.0);

@@ -224,9 +224,7 @@ impl DynamicsPlan {
         {
             return false;
         }
-        if out.qdd.len() != n {
-            *out = Output::new(n);
-        }
+        out.reshape(n);
         true
     }
 
