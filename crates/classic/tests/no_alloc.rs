@@ -2,37 +2,17 @@
 
 use fgdyn_classic::*;
 use fgdyn_model::Robot;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+use fgdyn_testdata::{thread_allocations, CountingAllocator};
 
-struct Counting;
-thread_local! {
-    /// Allocations made by this thread (the test's own; the harness's threads do not count).
-    /// Const-initialised and without destructor, so the allocator may touch it.
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        System.alloc(layout)
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        System.dealloc(ptr, layout)
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        System.realloc(ptr, layout, new_size)
-    }
-}
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn classical_algorithms_allocate_nothing_per_call() {
-    let probe = ALLOCATIONS.with(Cell::get);
+    let probe = thread_allocations();
     drop(std::hint::black_box(vec![1u8; 32]));
     assert!(
-        ALLOCATIONS.with(Cell::get) > probe,
+        thread_allocations() > probe,
         "the counting allocator counts"
     );
     let robot =
@@ -50,7 +30,7 @@ fn classical_algorithms_allocate_nothing_per_call() {
     let (mut hq, mut ht) = (qdd.clone(), vec![1.0; n]);
     // warm up once
     rnea_into(&robot, &mut data, &q, &qd, &qdd, &g, None, &mut tau).unwrap();
-    let before = ALLOCATIONS.with(Cell::get);
+    let before = thread_allocations();
     for k in 0..1000 {
         q[k % n] += 1e-3;
         rnea_into(&robot, &mut data, &q, &qd, &qdd, &g, None, &mut tau).unwrap();
@@ -62,5 +42,5 @@ fn classical_algorithms_allocate_nothing_per_call() {
         )
         .unwrap();
     }
-    assert_eq!(ALLOCATIONS.with(Cell::get) - before, 0);
+    assert_eq!(thread_allocations() - before, 0);
 }

@@ -5,37 +5,17 @@ use fgdyn_dynamics::{
     DynamicsGraph, Input, Known, LoopDynamicsGraph, LoopProblem, Ordering, OrderingMethod, Output,
 };
 use fgdyn_model::Robot;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+use fgdyn_testdata::{thread_allocations, CountingAllocator};
 
-struct Counting;
-thread_local! {
-    /// Allocations made by this thread (the test's own; the harness's threads do not count).
-    /// Const-initialised and without destructor, so the allocator may touch it.
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        System.alloc(layout)
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        System.dealloc(ptr, layout)
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        System.realloc(ptr, layout, new_size)
-    }
-}
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn ten_thousand_solves_allocate_nothing() {
-    let probe = ALLOCATIONS.with(Cell::get);
+    let probe = thread_allocations();
     drop(std::hint::black_box(vec![1u8; 32]));
     assert!(
-        ALLOCATIONS.with(Cell::get) > probe,
+        thread_allocations() > probe,
         "the counting allocator counts"
     );
     let robot =
@@ -63,13 +43,13 @@ fn ten_thousand_solves_allocate_nothing() {
         let tau = vec![0.4; n];
         plan.solve_into(&mut ws, &Input::new(&q, &qd, &qdd, &tau), &mut out)
             .unwrap();
-        let before = ALLOCATIONS.with(Cell::get);
+        let before = thread_allocations();
         for k in 0..10_000 {
             q[k % n] += 1e-4;
             plan.solve_into(&mut ws, &Input::new(&q, &qd, &qdd, &tau), &mut out)
                 .unwrap();
         }
-        let after = ALLOCATIONS.with(Cell::get);
+        let after = thread_allocations();
         assert_eq!(
             after - before,
             0,
@@ -109,13 +89,13 @@ fn closed_loops_allocate_nothing() {
             let qdd = fwd.tree.qdd.clone();
             plan.solve_into(&mut ws, &Input::new(&q, &qd, &qdd, &tau), &mut out)
                 .unwrap();
-            let before = ALLOCATIONS.with(Cell::get);
+            let before = thread_allocations();
             for k in 0..10_000 {
                 tau[0] += 1e-4 * (k % 7) as f64;
                 plan.solve_into(&mut ws, &Input::new(&q, &qd, &qdd, &tau), &mut out)
                     .unwrap();
             }
-            let after = ALLOCATIONS.with(Cell::get);
+            let after = thread_allocations();
             assert_eq!(
                 after - before,
                 0,

@@ -1,39 +1,17 @@
 //! A counting global allocator proves that repeated solves with one plan allocate nothing.
 
 use fgdyn_elim::{ordering, BlockKind, FactorId, FactorKind, Graph, OrderingMethod, Plan};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
-struct Counting;
-thread_local! {
-    /// Allocations made by this thread (the test's own; the harness's threads do not count).
-    /// Const-initialised and without destructor, so the allocator may touch it.
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+use fgdyn_testdata::{thread_allocations, CountingAllocator};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn ten_thousand_solves_allocate_nothing() {
-    let probe = ALLOCS.with(Cell::get);
+    let probe = thread_allocations();
     drop(std::hint::black_box(vec![1u8; 32]));
     assert!(
-        ALLOCS.with(Cell::get) > probe,
+        thread_allocations() > probe,
         "the counting allocator counts"
     );
     // Mixed graph exercising every pivot method: substitution chain, dense LU, QR, and
@@ -108,14 +86,14 @@ fn ten_thousand_solves_allocate_nothing() {
         let mut ws = plan.new_workspace();
         let mut sol = vec![0.0; g.solution_len()];
         plan.solve_into(&values, &mut ws, &mut sol).unwrap();
-        let before = ALLOCS.with(Cell::get);
+        let before = thread_allocations();
         let mut acc = 0.0;
         for k in 0..10_000 {
             values[0] = 1.0 + (k % 7) as f64 * 1e-3;
             plan.solve_into(&values, &mut ws, &mut sol).unwrap();
             acc += sol[0];
         }
-        let after = ALLOCS.with(Cell::get);
+        let after = thread_allocations();
         assert_eq!(after - before, 0, "{m}: allocations during solves");
         assert!(acc.is_finite());
         let methods: Vec<&str> = plan.steps().iter().map(|s| s.method.name()).collect();

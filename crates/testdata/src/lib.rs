@@ -124,3 +124,35 @@ pub fn assert_close(what: &str, got: &[f64], expected: &[f64]) -> f64 {
     }
     worst
 }
+
+/// A global allocator that counts, per thread, the allocations (and reallocations) it makes,
+/// for the no-allocation tests: declare it in the test binary with
+/// `#[global_allocator] static GLOBAL: CountingAllocator = CountingAllocator;` and compare
+/// [`thread_allocations`] before and after. Only the calling thread's allocations count, so the
+/// test harness's own threads cannot disturb the test.
+pub struct CountingAllocator;
+
+thread_local! {
+    /// Const-initialised and without destructor, so the allocator may touch it.
+    static ALLOCATIONS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+/// Allocations made so far by the calling thread through [`CountingAllocator`].
+pub fn thread_allocations() -> usize {
+    ALLOCATIONS.with(std::cell::Cell::get)
+}
+
+// SAFETY: forwards to the system allocator; counting touches only a const thread-local.
+unsafe impl std::alloc::GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        unsafe { std::alloc::System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
+        unsafe { std::alloc::System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: std::alloc::Layout, new_size: usize) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        unsafe { std::alloc::System.realloc(ptr, layout, new_size) }
+    }
+}
