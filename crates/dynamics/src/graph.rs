@@ -3,7 +3,7 @@
 use crate::{DynamicsError, Known, Ordering};
 use fgdyn_elim::{self as elim, BlockKind, ElimError, FactorId, FactorKind, Graph, Plan, VarId};
 use fgdyn_model::Robot;
-use fgdyn_spatial::{ad_mul, ad_transpose_mul, Mat6, Pose, Twist, Vec3, Wrench};
+use fgdyn_spatial::{Mat6, OriginInertia, Pose, Twist, Vec3, Wrench};
 
 /// The kind of a graph variable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -59,6 +59,24 @@ struct Layout {
     wrench_rhs: Vec<usize>,
     wrench_child_block: Vec<Option<usize>>,
     torque_rhs: Vec<usize>,
+    /// Everything the fill of one joint reads, in one place.
+    fill: Vec<FillJoint>,
+}
+
+/// What the fill of joint/body `i` needs besides the state: offsets and constants.
+#[derive(Clone, Debug)]
+struct FillJoint {
+    parent: Option<usize>,
+    /// (−Ad block on V̇_p in (5), Adᵀ block on F_i in the parent's (6)), if there is a parent.
+    adjoint: Option<(usize, usize)>,
+    accel_rhs: usize,
+    wrench_rhs: usize,
+    torque_rhs: usize,
+    qdd_known: bool,
+    /// The screw axis A_i = [A_ω; A_v].
+    axis_ang: Vec3,
+    axis_lin: Vec3,
+    inertia: OriginInertia,
 }
 
 /// One symbolic elimination of a [`DynamicsGraph`]: reuse it for any number of solves.
@@ -185,13 +203,11 @@ fn elim_err(graph: &DynamicsGraph, what: &str, e: ElimError) -> DynamicsError {
     DynamicsError::Elim { context, source: e }
 }
 
-/// Writes a 6-vector into `dst[..6]` (element-wise: small copies stay inline).
+/// Writes `[a; b]` into `dst[off..off + 6]`.
 #[inline(always)]
-fn put_vec6(dst: &mut [f64], v: &Twist) {
-    let dst: &mut [f64; 6] = (&mut dst[..6]).try_into().expect("6 entries");
-    for (d, x) in dst.iter_mut().zip(v.iter()) {
-        *d = *x;
-    }
+fn put_pair(dst: &mut [f64], off: usize, a: &Vec3, b: &Vec3) {
+    let dst: &mut [f64; 6] = (&mut dst[off..off + 6]).try_into().expect("6 entries");
+    *dst = [a.x, a.y, a.z, b.x, b.y, b.z];
 }
 
 /// Reads a 6-vector from `src[..6]`.
@@ -470,7 +486,45 @@ impl DynamicsGraph {
                 wrench_child_block[c] = Some(g.block_range(self.wrench_factor[i], 1 + k).start);
             }
         }
+        let accel_rhs: Vec<usize> = self
+            .accel_factor
+            .iter()
+            .map(|&f| g.rhs_range(f).start)
+            .collect();
+        let wrench_rhs: Vec<usize> = self
+            .wrench_factor
+            .iter()
+            .map(|&f| g.rhs_range(f).start)
+            .collect();
+        let torque_rhs: Vec<usize> = self
+            .torque_factor
+            .iter()
+            .map(|&f| g.rhs_range(f).start)
+            .collect();
+        let fill = (0..n)
+            .map(|i| {
+                let joint = &self.robot.joints[i];
+                let a = &joint.screw_axis;
+                FillJoint {
+                    parent: joint.parent,
+                    adjoint: joint.parent.map(|_| {
+                        (
+                            g.block_range(self.accel_factor[i], 1).start,
+                            wrench_child_block[i].expect("a child block in the parent"),
+                        )
+                    }),
+                    accel_rhs: accel_rhs[i],
+                    wrench_rhs: wrench_rhs[i],
+                    torque_rhs: torque_rhs[i],
+                    qdd_known: self.known[i] == Known::Qdd,
+                    axis_ang: Vec3::new(a[0], a[1], a[2]),
+                    axis_lin: Vec3::new(a[3], a[4], a[5]),
+                    inertia: OriginInertia::from_inertia(&self.robot.bodies[i].inertia),
+                }
+            })
+            .collect();
         Layout {
+            fill,
             accel_parent_block: (0..n)
                 .map(|i| {
                     self.robot.joints[i]
@@ -478,22 +532,10 @@ impl DynamicsGraph {
                         .map(|_| g.block_range(self.accel_factor[i], 1).start)
                 })
                 .collect(),
-            accel_rhs: self
-                .accel_factor
-                .iter()
-                .map(|&f| g.rhs_range(f).start)
-                .collect(),
-            wrench_rhs: self
-                .wrench_factor
-                .iter()
-                .map(|&f| g.rhs_range(f).start)
-                .collect(),
+            accel_rhs,
+            wrench_rhs,
             wrench_child_block,
-            torque_rhs: self
-                .torque_factor
-                .iter()
-                .map(|&f| g.rhs_range(f).start)
-                .collect(),
+            torque_rhs,
         }
     }
 
@@ -609,58 +651,8 @@ impl DynamicsPlan {
             }
         }
         out.reshape(n);
-        let lay = &self.layout;
+        self.fill(ws, input, out);
         let values = &mut ws.values;
-        // Kinematics (eq. 4) and the numeric values of (5)–(7).
-        for i in 0..n {
-            let joint = &robot.joints[i];
-            // parent_T_body = (R, p); body_T_parent = (Rᵀ, −Rᵀ p) is never formed.
-            let parent_T_body = robot.joint_transform(i, input.q[i]);
-            let joint_twist = joint.screw_axis * input.qd[i];
-            let (twist, gravity_body) = match joint.parent {
-                None => (joint_twist, parent_T_body.rot.tr_mul(&input.gravity)),
-                Some(p) => (
-                    parent_T_body.inv_act_twist(&out.twist[p]) + joint_twist,
-                    parent_T_body.rot.tr_mul(&ws.gravity_body[p]),
-                ),
-            };
-            out.twist[i] = twist;
-            ws.gravity_body[i] = gravity_body;
-            // (5): block −Ad(T_{i,p}) on V̇_p, rhs ad(V_i) A_i q̇_i (+ Ad V̇_0, + A_i q̈_i if known).
-            let mut rhs = ad_mul(&twist, &joint_twist);
-            match (lay.accel_parent_block[i], lay.wrench_child_block[i]) {
-                (Some(off), Some(child_off)) => {
-                    // −Ad(T_{i,p}) on V̇_p in (5), Ad(T_{i,p})ᵀ on F_i in the parent's (6).
-                    put_adjoint_pair(values, off, child_off, &parent_T_body);
-                }
-                _ => rhs += parent_T_body.inv_act_twist(&input.base_accel),
-            }
-            if g.known[i] == Known::Qdd {
-                rhs += joint.screw_axis * input.qdd[i];
-            }
-            put_vec6(&mut values[lay.accel_rhs[i]..], &rhs);
-            // (6) rhs: ad(V_i)ᵀ G_i V_i + G_i [0; g_i] + F^ext_i.
-            let inertia = &robot.bodies[i].inertia;
-            let gravity_twist = Twist::new(
-                0.0,
-                0.0,
-                0.0,
-                gravity_body.x,
-                gravity_body.y,
-                gravity_body.z,
-            );
-            let mut rhs = ad_transpose_mul(&twist, &inertia.mul_twist(&twist))
-                + inertia.mul_twist(&gravity_twist);
-            if let Some(e) = input.ext {
-                rhs += e[i];
-            }
-            put_vec6(&mut values[lay.wrench_rhs[i]..], &rhs);
-            // (7) rhs: τ_j if known, else 0.
-            values[lay.torque_rhs[i]] = match g.known[i] {
-                Known::Tau => input.tau[i],
-                Known::Qdd => 0.0,
-            };
-        }
         self.plan
             .solve_into(values, &mut ws.elim, &mut ws.solution)
             .map_err(|e| elim_err(g, g.problem_name(), e))?;
@@ -693,6 +685,74 @@ impl DynamicsPlan {
             }
         }
         Ok(())
+    }
+
+    /// Kinematics (eq. 4) and the numeric values of (5)–(7) for one state (inputs checked).
+    #[inline(always)]
+    fn fill(&self, ws: &mut Workspace, input: &Input, out: &mut Output) {
+        let g = &self.graph;
+        let robot = &g.robot;
+        let lay = &self.layout;
+        let values = &mut ws.values;
+        let ext = input.ext;
+        for (i, f) in lay.fill.iter().enumerate() {
+            // parent_T_body = (R, p); body_T_parent = (Rᵀ, −Rᵀ p) is never formed.
+            let parent_T_body = robot.joint_transform(i, input.q[i]);
+            let (r, p) = (&parent_T_body.rot, &parent_T_body.trans);
+            // (4): V_i = Ad(T_{i,p}) V_p + A_i q̇_i, i.e. ω = Rᵀ ω_p + A_ω q̇,
+            // v = Rᵀ (v_p − p × ω_p) + A_v q̇; gravity in the body frame g_i = Rᵀ g_p.
+            let (qd, (aw, av)) = (input.qd[i], (&f.axis_ang, &f.axis_lin));
+            let (jw, jv) = (aw * qd, av * qd);
+            let (w, v, gravity_body) = match f.parent {
+                None => (jw, jv, r.tr_mul(&input.gravity)),
+                Some(pi) => {
+                    let tp = &out.twist[pi];
+                    let wp = Vec3::new(tp[0], tp[1], tp[2]);
+                    let vp = Vec3::new(tp[3], tp[4], tp[5]);
+                    (
+                        r.tr_mul(&wp) + jw,
+                        r.tr_mul(&(vp - p.cross(&wp))) + jv,
+                        r.tr_mul(&ws.gravity_body[pi]),
+                    )
+                }
+            };
+            out.twist[i] = Twist::new(w.x, w.y, w.z, v.x, v.y, v.z);
+            ws.gravity_body[i] = gravity_body;
+            // (5) rhs: ad(V_i) A_i q̇_i = [ω × jω; v × jω + ω × jv] (+ A_i q̈_i if known,
+            // + Ad V̇_0 at the root).
+            let mut rhs_w = w.cross(&jw);
+            let mut rhs_v = v.cross(&jw) + w.cross(&jv);
+            if f.qdd_known {
+                let qdd = input.qdd[i];
+                rhs_w += aw * qdd;
+                rhs_v += av * qdd;
+            }
+            match f.adjoint {
+                // −Ad(T_{i,p}) on V̇_p in (5), Ad(T_{i,p})ᵀ on F_i in the parent's (6).
+                Some((off, child_off)) => put_adjoint_pair(values, off, child_off, &parent_T_body),
+                None => {
+                    let a = parent_T_body.inv_act_twist(&input.base_accel);
+                    rhs_w += Vec3::new(a[0], a[1], a[2]);
+                    rhs_v += Vec3::new(a[3], a[4], a[5]);
+                }
+            }
+            put_pair(values, f.accel_rhs, &rhs_w, &rhs_v);
+            // (6) rhs: ad(V_i)ᵀ G_i V_i + G_i [0; g_i] + F^ext_i, with G V = (m_o, f) =
+            // [I_o ω + h × v; m v − h × ω], ad(V)ᵀ (m_o, f) = [−ω × m_o − v × f; −ω × f] and
+            // G [0; g] = [h × g; m g].
+            let gi = &f.inertia;
+            let mo = gi.io * w + gi.h.cross(&v);
+            let fl = v * gi.mass - gi.h.cross(&w);
+            let mut rhs_w = gi.h.cross(&gravity_body) - w.cross(&mo) - v.cross(&fl);
+            let mut rhs_v = gravity_body * gi.mass - w.cross(&fl);
+            if let Some(e) = ext {
+                rhs_w += Vec3::new(e[i][0], e[i][1], e[i][2]);
+                rhs_v += Vec3::new(e[i][3], e[i][4], e[i][5]);
+            }
+            put_pair(values, f.wrench_rhs, &rhs_w, &rhs_v);
+            // (7) rhs: τ_j if known, else 0.
+            values[f.torque_rhs] = if f.qdd_known { 0.0 } else { input.tau[i] };
+        }
     }
 
     /// Solves one state (allocating the buffers). See [`DynamicsPlan::solve_into`].

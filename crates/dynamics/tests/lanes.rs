@@ -1,5 +1,7 @@
 //! `solve_batch` on compiled plans runs LANES states at a time through the lane executor: it
-//! must give the single solve's results (to 1e-12 relative) and errors, on every reference
+//! must give the single solve's results (to 1e-10 relative: the single solve may use fused
+//! multiply-adds, the lanes do not; Talos' CRBA ordering amplifies the rounding to ~3e-11) and
+//! errors, on every reference
 //! robot, for inverse, forward and hybrid dynamics, for any batch size, and Pinocchio's values.
 
 use fgdyn_dynamics::{solve_batch, DynamicsGraph, DynamicsPlan, Input, Known, Ordering, Output};
@@ -88,7 +90,7 @@ fn close(what: &str, got: &[f64], expected: &[f64]) {
     assert_eq!(got.len(), expected.len(), "{what}");
     for (k, (g, e)) in got.iter().zip(expected).enumerate() {
         assert!(
-            (g - e).abs() <= 1e-12 * e.abs().max(1.0),
+            (g - e).abs() <= 1e-10 * e.abs().max(1.0),
             "{what}[{k}]: lanes {g}, scalar {e}"
         );
     }

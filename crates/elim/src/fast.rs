@@ -274,7 +274,48 @@ impl FastProgram {
 
     /// Runs the program. `Ok(false)` asks the caller to redo the solve with the general
     /// executor (ill-conditioned pivot, inconsistency or non-finite values to report).
+    ///
+    /// On x86-64 CPUs with AVX2 and FMA (checked at run time) a copy compiled for them runs:
+    /// the 6-row columns of the kernels then take one 4-wide and one 2-wide operation.
     pub(crate) fn run(
+        &self,
+        values: &[f64],
+        arena: &mut [f64],
+        solution: &mut [f64],
+        consistency_tol: f64,
+        soft_residual_sq: &mut f64,
+    ) -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+                // SAFETY: the CPU supports the features `run_avx2` is compiled for.
+                return unsafe {
+                    self.run_avx2(values, arena, solution, consistency_tol, soft_residual_sq)
+                };
+            }
+        }
+        self.run_impl::<Portable>(values, arena, solution, consistency_tol, soft_residual_sq)
+    }
+
+    /// [`Self::run`] compiled for AVX2 + FMA.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn run_avx2(
+        &self,
+        values: &[f64],
+        arena: &mut [f64],
+        solution: &mut [f64],
+        consistency_tol: f64,
+        soft_residual_sq: &mut f64,
+    ) -> bool {
+        self.run_impl::<Avx2>(values, arena, solution, consistency_tol, soft_residual_sq)
+    }
+
+    #[inline(always)]
+    fn run_impl<Kn: Kernels>(
         &self,
         values: &[f64],
         arena: &mut [f64],
@@ -315,7 +356,7 @@ impl FastProgram {
                     } else {
                         p(c_old)
                     };
-                    unsafe { gemm(m, k, n, alpha, p(a), p(b), c_old, pm(c_new)) }
+                    unsafe { Kn::gemm(m, k, n, alpha, p(a), p(b), c_old, pm(c_new)) }
                 }
                 Op::Axpy {
                     len,
@@ -407,8 +448,8 @@ impl FastProgram {
             unsafe {
                 let (c, x) = (p(b.c), sol.add(b.x as usize));
                 match b.d {
-                    6 => back_fixed::<6>(c, terms, &p, sol, b.sign, x),
-                    1 => back_fixed::<1>(c, terms, &p, sol, b.sign, x),
+                    6 => back_fixed::<6, Kn>(c, terms, &p, sol, b.sign, x),
+                    1 => back_fixed::<1, Kn>(c, terms, &p, sol, b.sign, x),
                     d => {
                         let d = d as usize;
                         let mut xs = [0.0f64; 6];
@@ -416,7 +457,13 @@ impl FastProgram {
                             *xi = *c.add(i);
                         }
                         for &(kl, po, pd) in terms {
-                            gemv_sub(d, pd as usize, p(kl), sol.add(po as usize), xs.as_mut_ptr());
+                            Kn::gemv_sub(
+                                d,
+                                pd as usize,
+                                p(kl),
+                                sol.add(po as usize),
+                                xs.as_mut_ptr(),
+                            );
                         }
                         for (i, xi) in xs[..d].iter().enumerate() {
                             *x.add(i) = b.sign * xi;
@@ -445,6 +492,78 @@ impl FastProgram {
             }
         }
         solution.iter().all(|v| v.is_finite())
+    }
+}
+
+/// The block kernels the executor is instantiated with.
+trait Kernels {
+    /// `C = C_old + α A B`, column-major, `C_old` may be null (zero).
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn gemm(
+        m: u8,
+        k: u8,
+        n: u8,
+        alpha: f64,
+        a: *const f64,
+        b: *const f64,
+        c_old: *const f64,
+        c: *mut f64,
+    );
+    /// `x −= K s` with K: d × n column-major.
+    unsafe fn gemv_sub(d: usize, n: usize, kmat: *const f64, s: *const f64, x: *mut f64);
+}
+
+/// Plain Rust kernels (any CPU).
+struct Portable;
+
+impl Kernels for Portable {
+    #[inline(always)]
+    unsafe fn gemm(
+        m: u8,
+        k: u8,
+        n: u8,
+        alpha: f64,
+        a: *const f64,
+        b: *const f64,
+        c_old: *const f64,
+        c: *mut f64,
+    ) {
+        gemm(m, k, n, alpha, a, b, c_old, c)
+    }
+    #[inline(always)]
+    unsafe fn gemv_sub(d: usize, n: usize, kmat: *const f64, s: *const f64, x: *mut f64) {
+        gemv_sub(d, n, kmat, s, x)
+    }
+}
+
+/// AVX2 + FMA kernels for the shapes of dynamics graphs, the portable ones for the rest.
+struct Avx2;
+
+impl Kernels for Avx2 {
+    #[inline(always)]
+    unsafe fn gemm(
+        m: u8,
+        k: u8,
+        n: u8,
+        alpha: f64,
+        a: *const f64,
+        b: *const f64,
+        c_old: *const f64,
+        c: *mut f64,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if avx2::gemm(m, k, n, alpha, a, b, c_old, c) {
+            return;
+        }
+        gemm(m, k, n, alpha, a, b, c_old, c)
+    }
+    #[inline(always)]
+    unsafe fn gemv_sub(d: usize, n: usize, kmat: *const f64, s: *const f64, x: *mut f64) {
+        #[cfg(target_arch = "x86_64")]
+        if avx2::gemv_sub(d, n, kmat, s, x) {
+            return;
+        }
+        gemv_sub(d, n, kmat, s, x)
     }
 }
 
@@ -532,7 +651,7 @@ unsafe fn gemm_fixed<const M: usize, const K: usize, const N: usize>(
 /// One conditional of dimension `D`: `x = σ (c − Σ K_v s_v)`, on a fixed-size accumulator (no
 /// variable-length copies).
 #[inline(always)]
-unsafe fn back_fixed<const D: usize>(
+unsafe fn back_fixed<const D: usize, Kn: Kernels>(
     c: *const f64,
     terms: &[(Loc, u32, u16)],
     p: &impl Fn(Loc) -> *const f64,
@@ -542,7 +661,7 @@ unsafe fn back_fixed<const D: usize>(
 ) {
     let mut acc: [f64; D] = *(c as *const [f64; D]);
     for &(kl, po, pd) in terms {
-        gemv_sub(
+        Kn::gemv_sub(
             D,
             pd as usize,
             p(kl),
@@ -595,4 +714,6 @@ unsafe fn gemv_fixed<const D: usize, const N: usize>(kmat: *const f64, s: *const
     }
 }
 
+#[cfg(target_arch = "x86_64")]
+mod avx2;
 pub(crate) mod lanes;

@@ -525,11 +525,46 @@ mod tests {
         for j in [0, 3] {
             let expected = plan.solve(&sets[j]).unwrap();
             for (l, e) in expected.iter().enumerate() {
-                assert_eq!(ws.solution()[l][j], *e, "lane {j}, entry {l}");
+                // The single solve may fuse multiply-adds (AVX2 + FMA kernels), the lanes
+                // do not: equal to rounding; the two lane programs are bit-identical.
+                let got = ws.solution()[l][j];
+                assert!(
+                    (got - e).abs() <= 1e-13 * e.abs().max(1.0),
+                    "lane {j}, entry {l}: {got} vs {e}"
+                );
                 assert_eq!(
                     portable.solution()[l][j],
-                    *e,
+                    got,
                     "portable lane {j}, entry {l}"
+                );
+            }
+        }
+    }
+
+    /// The scalar executor's portable and AVX2 + FMA copies agree to rounding (the AVX2 one
+    /// runs in every other test on machines that have it).
+    #[test]
+    fn portable_scalar_executor_equals_the_dispatched_one() {
+        let (g, factors) = chain();
+        let plan = crate::Plan::new(&g, &ordering(&g, &OrderingMethod::Natural).unwrap()).unwrap();
+        let fast = plan.fast.as_ref().unwrap();
+        for seed in 0..4 {
+            let values = fill(&g, &factors, seed);
+            let expected = plan.solve(&values).unwrap();
+            let mut arena = vec![0.0; fast.arena_len];
+            let mut solution = vec![0.0; expected.len()];
+            let mut soft = 0.0;
+            assert!(fast.run_impl::<super::super::Portable>(
+                &values,
+                &mut arena,
+                &mut solution,
+                1e-9,
+                &mut soft
+            ));
+            for (l, (got, e)) in solution.iter().zip(&expected).enumerate() {
+                assert!(
+                    (got - e).abs() <= 1e-13 * e.abs().max(1.0),
+                    "seed {seed}, entry {l}: portable {got}, dispatched {e}"
                 );
             }
         }

@@ -1,0 +1,166 @@
+//! The block kernels of the compiled executor written with AVX2 + FMA intrinsics, for the
+//! shapes of dynamics graphs (blocks of 6 and 1 rows): a 6-row column is one 4-wide and one
+//! 2-wide register, a product step one fused multiply-add on each. Only called from code
+//! compiled with `#[target_feature(enable = "avx2,fma")]` after a run-time check.
+//!
+//! Results differ from the portable kernels in the last bits (fused multiply-adds round once).
+
+use std::arch::x86_64::*;
+
+/// A 6-vector in registers: rows 0..4 and 4..6.
+#[derive(Clone, Copy)]
+struct V6(__m256d, __m128d);
+
+#[inline(always)]
+unsafe fn load6(p: *const f64) -> V6 {
+    V6(_mm256_loadu_pd(p), _mm_loadu_pd(p.add(4)))
+}
+
+#[inline(always)]
+unsafe fn store6(p: *mut f64, v: V6) {
+    _mm256_storeu_pd(p, v.0);
+    _mm_storeu_pd(p.add(4), v.1);
+}
+
+/// `a * s`.
+#[inline(always)]
+unsafe fn scale6(a: V6, s: f64) -> V6 {
+    V6(
+        _mm256_mul_pd(a.0, _mm256_set1_pd(s)),
+        _mm_mul_pd(a.1, _mm_set1_pd(s)),
+    )
+}
+
+/// `a * s + c`.
+#[inline(always)]
+unsafe fn fma6(a: V6, s: f64, c: V6) -> V6 {
+    V6(
+        _mm256_fmadd_pd(a.0, _mm256_set1_pd(s), c.0),
+        _mm_fmadd_pd(a.1, _mm_set1_pd(s), c.1),
+    )
+}
+
+/// `c − a`.
+#[inline(always)]
+unsafe fn sub6(c: V6, a: V6) -> V6 {
+    V6(_mm256_sub_pd(c.0, a.0), _mm_sub_pd(c.1, a.1))
+}
+
+/// `A b` for A: 6×K column-major, b: K.
+#[inline(always)]
+unsafe fn mat6_vec<const K: usize>(a: *const f64, b: *const f64) -> V6 {
+    let mut acc = scale6(load6(a), *b);
+    for t in 1..K {
+        acc = fma6(load6(a.add(6 * t)), *b.add(t), acc);
+    }
+    acc
+}
+
+/// `Σ a_t b_t` for two 6-vectors.
+#[inline(always)]
+unsafe fn dot6(a: *const f64, b: *const f64) -> f64 {
+    let lo = _mm256_mul_pd(_mm256_loadu_pd(a), _mm256_loadu_pd(b));
+    let hi = _mm_mul_pd(_mm_loadu_pd(a.add(4)), _mm_loadu_pd(b.add(4)));
+    let s = _mm_add_pd(
+        _mm_add_pd(_mm256_castpd256_pd128(lo), _mm256_extractf128_pd::<1>(lo)),
+        hi,
+    );
+    _mm_cvtsd_f64(_mm_add_sd(s, _mm_unpackhi_pd(s, s)))
+}
+
+/// `C = C_old + α A B` (A: 6×K, B: K×N, column-major; `c_old` may be null).
+#[inline(always)]
+unsafe fn gemm6<const K: usize, const N: usize>(
+    alpha: f64,
+    a: *const f64,
+    b: *const f64,
+    c_old: *const f64,
+    c: *mut f64,
+) {
+    for j in 0..N {
+        let acc = mat6_vec::<K>(a, b.add(j * K));
+        let out = if c_old.is_null() {
+            scale6(acc, alpha)
+        } else {
+            fma6(acc, alpha, load6(c_old.add(6 * j)))
+        };
+        store6(c.add(6 * j), out);
+    }
+}
+
+/// `C = C_old + α a B` (a: 1×6, B: 6×N; `c_old` may be null).
+#[inline(always)]
+unsafe fn gemm1x6<const N: usize>(
+    alpha: f64,
+    a: *const f64,
+    b: *const f64,
+    c_old: *const f64,
+    c: *mut f64,
+) {
+    for j in 0..N {
+        let s = alpha * dot6(a, b.add(6 * j));
+        *c.add(j) = if c_old.is_null() {
+            s
+        } else {
+            *c_old.add(j) + s
+        };
+    }
+}
+
+/// `C = C_old + α A B` for the shapes of dynamics graphs; `false` for any other shape (the
+/// caller then runs the portable kernel).
+///
+/// # Safety
+/// AVX2 and FMA available; pointers valid for the shapes, `c` not overlapping the inputs
+/// (it may equal `c_old`).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(super) unsafe fn gemm(
+    m: u8,
+    k: u8,
+    n: u8,
+    alpha: f64,
+    a: *const f64,
+    b: *const f64,
+    c_old: *const f64,
+    c: *mut f64,
+) -> bool {
+    match (m, k, n) {
+        (6, 6, 6) => gemm6::<6, 6>(alpha, a, b, c_old, c),
+        (6, 6, 1) => gemm6::<6, 1>(alpha, a, b, c_old, c),
+        (6, 1, 6) => gemm6::<1, 6>(alpha, a, b, c_old, c),
+        (6, 1, 1) => gemm6::<1, 1>(alpha, a, b, c_old, c),
+        (1, 6, 6) => gemm1x6::<6>(alpha, a, b, c_old, c),
+        (1, 6, 1) => gemm1x6::<1>(alpha, a, b, c_old, c),
+        _ => return false,
+    }
+    true
+}
+
+/// `x −= K s` (K: d × n column-major) for d = 6, n ∈ {6, 1} and d = 1, n = 6; `false` for
+/// other shapes.
+///
+/// # Safety
+/// As [`gemm`]; `x` does not overlap `K` or `s`.
+#[inline(always)]
+pub(super) unsafe fn gemv_sub(
+    d: usize,
+    n: usize,
+    kmat: *const f64,
+    s: *const f64,
+    x: *mut f64,
+) -> bool {
+    match (d, n) {
+        (6, 6) => {
+            let acc = mat6_vec::<6>(kmat, s);
+            store6(x, sub6(load6(x), acc));
+        }
+        (6, 1) => {
+            let acc = mat6_vec::<1>(kmat, s);
+            store6(x, sub6(load6(x), acc));
+        }
+        (1, 6) => *x -= dot6(kmat, s),
+        _ => return false,
+    }
+    true
+}
