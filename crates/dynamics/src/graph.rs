@@ -51,16 +51,10 @@ pub struct DynamicsGraph {
 /// Offsets into the value arena, computed once per graph.
 #[derive(Clone, Debug)]
 struct Layout {
-    /// accel factor i: block on V̇_p (if any), rhs.
-    accel_parent_block: Vec<Option<usize>>,
-    accel_rhs: Vec<usize>,
-    /// wrench factor i: rhs; for each body i, the block of its own F_i in its parent's wrench
-    /// factor (if it has a parent).
-    wrench_rhs: Vec<usize>,
-    wrench_child_block: Vec<Option<usize>>,
-    torque_rhs: Vec<usize>,
     /// Everything the fill of one joint reads, in one place.
     fill: Vec<FillJoint>,
+    /// Solution offsets of V̇_i, F_i and the unknown joint variable of joint i.
+    solution: Vec<[usize; 3]>,
 }
 
 /// What the fill of joint/body `i` needs besides the state: offsets and constants.
@@ -486,21 +480,6 @@ impl DynamicsGraph {
                 wrench_child_block[c] = Some(g.block_range(self.wrench_factor[i], 1 + k).start);
             }
         }
-        let accel_rhs: Vec<usize> = self
-            .accel_factor
-            .iter()
-            .map(|&f| g.rhs_range(f).start)
-            .collect();
-        let wrench_rhs: Vec<usize> = self
-            .wrench_factor
-            .iter()
-            .map(|&f| g.rhs_range(f).start)
-            .collect();
-        let torque_rhs: Vec<usize> = self
-            .torque_factor
-            .iter()
-            .map(|&f| g.rhs_range(f).start)
-            .collect();
         let fill = (0..n)
             .map(|i| {
                 let joint = &self.robot.joints[i];
@@ -513,9 +492,9 @@ impl DynamicsGraph {
                             wrench_child_block[i].expect("a child block in the parent"),
                         )
                     }),
-                    accel_rhs: accel_rhs[i],
-                    wrench_rhs: wrench_rhs[i],
-                    torque_rhs: torque_rhs[i],
+                    accel_rhs: g.rhs_range(self.accel_factor[i]).start,
+                    wrench_rhs: g.rhs_range(self.wrench_factor[i]).start,
+                    torque_rhs: g.rhs_range(self.torque_factor[i]).start,
                     qdd_known: self.known[i] == Known::Qdd,
                     axis_ang: Vec3::new(a[0], a[1], a[2]),
                     axis_lin: Vec3::new(a[3], a[4], a[5]),
@@ -525,17 +504,15 @@ impl DynamicsGraph {
             .collect();
         Layout {
             fill,
-            accel_parent_block: (0..n)
+            solution: (0..n)
                 .map(|i| {
-                    self.robot.joints[i]
-                        .parent
-                        .map(|_| g.block_range(self.accel_factor[i], 1).start)
+                    [
+                        g.var_offset(self.twist_accel[i]),
+                        g.var_offset(self.wrench[i]),
+                        g.var_offset(self.joint_var[i]),
+                    ]
                 })
                 .collect(),
-            accel_rhs,
-            wrench_rhs,
-            wrench_child_block,
-            torque_rhs,
         }
     }
 
@@ -657,13 +634,10 @@ impl DynamicsPlan {
             .solve_into(values, &mut ws.elim, &mut ws.solution)
             .map_err(|e| elim_err(g, g.problem_name(), e))?;
         // Read the solution back.
-        let gg = &g.graph;
-        for i in 0..n {
-            let o = gg.var_offset(g.twist_accel[i]);
-            out.twist_accel[i] = get_vec6(&ws.solution[o..]);
-            let o = gg.var_offset(g.wrench[i]);
-            out.wrench[i] = get_vec6(&ws.solution[o..]);
-            let x = ws.solution[gg.var_offset(g.joint_var[i])];
+        for (i, &[va, f, x]) in self.layout.solution.iter().enumerate() {
+            out.twist_accel[i] = get_vec6(&ws.solution[va..]);
+            out.wrench[i] = get_vec6(&ws.solution[f..]);
+            let x = ws.solution[x];
             match g.known[i] {
                 Known::Qdd => {
                     out.qdd[i] = input.qdd[i];
@@ -765,3 +739,5 @@ impl DynamicsPlan {
 }
 
 mod lanes;
+mod simd;
+mod sincos;

@@ -5,9 +5,10 @@
 //! non-finite values), is solved again by [`DynamicsPlan::solve_into`], so results and errors
 //! are those of the scalar solve.
 //!
-//! The fill below is [`DynamicsPlan::solve_into`]'s, operation for operation (so that lanes
-//! agree with scalar solves to the last bit); the lane tests compare the two on every
-//! reference robot.
+//! The fill below computes [`DynamicsPlan::solve_into`]'s formulas on lane values
+//! ([`super::simd::Simd`]: AVX2 registers where the CPU has them, with fused multiply-adds
+//! and a branch-free sin/cos), so lanes agree with scalar solves to rounding; the lane tests
+//! compare the two on every reference robot.
 
 use super::{DynamicsPlan, Input, Output, Workspace};
 use crate::{DynamicsError, Known};
@@ -15,14 +16,18 @@ use fgdyn_elim::{Lane, LaneWorkspace, LANES};
 use fgdyn_model::JointMotion;
 use fgdyn_spatial::{Pose, Twist, Vec3};
 
+#[cfg(target_arch = "x86_64")]
+use super::simd::Avx2;
+use super::simd::{Portable, Simd};
+
 /// Per-thread buffers of the lane path.
 #[derive(Clone, Debug)]
 pub(crate) struct LaneSolver {
     elim: LaneWorkspace,
     /// Twist (angular, linear) of each body, lanes.
-    twist: Vec<(V3, V3)>,
+    twist: Vec<(L3, L3)>,
     /// Gravity in each body's frame, lanes.
-    gravity: Vec<V3>,
+    gravity: Vec<L3>,
     /// q, q̇ and the known one of q̈, τ of each joint, lanes.
     q: Vec<Lane>,
     qd: Vec<Lane>,
@@ -38,100 +43,104 @@ fn get_lane6(values: &[Lane], off: usize, j: usize) -> Twist {
     Twist::new(s[0][j], s[1][j], s[2][j], s[3][j], s[4][j], s[5][j])
 }
 
-// Lane arithmetic: element-wise on `[f64; LANES]`, no branches, so that it vectorises.
-type V3 = [Lane; 3];
+/// Three lane values (a 3-vector per state).
+type V3<S> = [S; 3];
+/// A 3-vector per state in memory.
+type L3 = [Lane; 3];
 
 #[inline(always)]
-fn add(a: Lane, b: Lane) -> Lane {
-    std::array::from_fn(|j| a[j] + b[j])
+fn load3<S: Simd>(v: &L3) -> V3<S> {
+    [S::load(&v[0]), S::load(&v[1]), S::load(&v[2])]
 }
 #[inline(always)]
-fn sub(a: Lane, b: Lane) -> Lane {
-    std::array::from_fn(|j| a[j] - b[j])
+fn store3<S: Simd>(v: &V3<S>, dst: &mut L3) {
+    for k in 0..3 {
+        v[k].store(&mut dst[k]);
+    }
 }
 #[inline(always)]
-fn mul(a: Lane, b: Lane) -> Lane {
-    std::array::from_fn(|j| a[j] * b[j])
+fn splat3<S: Simd>(c: &Vec3) -> V3<S> {
+    [S::splat(c.x), S::splat(c.y), S::splat(c.z)]
 }
 #[inline(always)]
-fn scale(a: Lane, s: f64) -> Lane {
-    std::array::from_fn(|j| a[j] * s)
+fn add3<S: Simd>(a: &V3<S>, b: &V3<S>) -> V3<S> {
+    [a[0].add(b[0]), a[1].add(b[1]), a[2].add(b[2])]
 }
 #[inline(always)]
-fn neg(a: Lane) -> Lane {
-    std::array::from_fn(|j| -a[j])
+fn sub3<S: Simd>(a: &V3<S>, b: &V3<S>) -> V3<S> {
+    [a[0].sub(b[0]), a[1].sub(b[1]), a[2].sub(b[2])]
 }
 #[inline(always)]
-fn add3(a: &V3, b: &V3) -> V3 {
-    std::array::from_fn(|k| add(a[k], b[k]))
+fn scale3<S: Simd>(a: &V3<S>, s: f64) -> V3<S> {
+    [a[0].scale(s), a[1].scale(s), a[2].scale(s)]
 }
+/// `a s` for a lane value `s` and a constant vector `a`.
 #[inline(always)]
-fn sub3(a: &V3, b: &V3) -> V3 {
-    std::array::from_fn(|k| sub(a[k], b[k]))
+fn cvec_times<S: Simd>(a: &Vec3, s: S) -> V3<S> {
+    [s.scale(a.x), s.scale(a.y), s.scale(a.z)]
 }
-/// `a × b` (nalgebra's order of operations).
+/// `a × b`.
 #[inline(always)]
-fn cross(a: &V3, b: &V3) -> V3 {
+fn cross<S: Simd>(a: &V3<S>, b: &V3<S>) -> V3<S> {
     [
-        sub(mul(a[1], b[2]), mul(a[2], b[1])),
-        sub(mul(a[2], b[0]), mul(a[0], b[2])),
-        sub(mul(a[0], b[1]), mul(a[1], b[0])),
-    ]
-}
-/// `a × c` with a constant `c`.
-#[inline(always)]
-fn cross_c(a: &V3, c: &Vec3) -> V3 {
-    [
-        sub(scale(a[1], c.z), scale(a[2], c.y)),
-        sub(scale(a[2], c.x), scale(a[0], c.z)),
-        sub(scale(a[0], c.y), scale(a[1], c.x)),
+        a[1].mul(b[2]).sub(a[2].mul(b[1])),
+        a[2].mul(b[0]).sub(a[0].mul(b[2])),
+        a[0].mul(b[1]).sub(a[1].mul(b[0])),
     ]
 }
 /// `c × b` with a constant `c`.
 #[inline(always)]
-fn c_cross(c: &Vec3, b: &V3) -> V3 {
+fn c_cross<S: Simd>(c: &Vec3, b: &V3<S>) -> V3<S> {
     [
-        sub(scale(b[2], c.y), scale(b[1], c.z)),
-        sub(scale(b[0], c.z), scale(b[2], c.x)),
-        sub(scale(b[1], c.x), scale(b[0], c.y)),
+        b[2].scale(c.y).sub(b[1].scale(c.z)),
+        b[0].scale(c.z).sub(b[2].scale(c.x)),
+        b[1].scale(c.x).sub(b[0].scale(c.y)),
     ]
 }
 /// `Rᵀ v` with `r[row][col]`.
 #[inline(always)]
-fn tr_mul(r: &[V3; 3], v: &V3) -> V3 {
-    std::array::from_fn(|k| {
-        add(
-            add(mul(r[0][k], v[0]), mul(r[1][k], v[1])),
-            mul(r[2][k], v[2]),
-        )
-    })
+fn tr_mul<S: Simd>(r: &[V3<S>; 3], v: &V3<S>) -> V3<S> {
+    std::array::from_fn(|k| r[2][k].madd(v[2], r[1][k].madd(v[1], r[0][k].mul(v[0]))))
 }
 /// `M v` with a constant `M`.
 #[inline(always)]
-fn cmat_mul(m: &fgdyn_spatial::Mat3, v: &V3) -> V3 {
+fn cmat_mul<S: Simd>(m: &fgdyn_spatial::Mat3, v: &V3<S>) -> V3<S> {
     std::array::from_fn(|k| {
-        add(
-            add(scale(v[0], m[(k, 0)]), scale(v[1], m[(k, 1)])),
-            scale(v[2], m[(k, 2)]),
+        v[2].madd(
+            S::splat(m[(k, 2)]),
+            v[1].madd(S::splat(m[(k, 1)]), v[0].scale(m[(k, 0)])),
         )
     })
 }
 /// `Ad(T)⁻¹ V` for `T = (R, p)`: `(Rᵀ ω, Rᵀ (v − p × ω))`.
 #[inline(always)]
-fn inv_act(r: &[V3; 3], p: &V3, w: &V3, l: &V3) -> (V3, V3) {
+fn inv_act<S: Simd>(r: &[V3<S>; 3], p: &V3<S>, w: &V3<S>, l: &V3<S>) -> (V3<S>, V3<S>) {
     let la = sub3(l, &cross(p, w));
     (tr_mul(r, w), tr_mul(r, &la))
 }
-fn lanes3(f: impl Fn(usize) -> Vec3) -> V3 {
+/// A 3-vector of every lane's state, in memory.
+#[inline(always)]
+fn lanes3(f: impl Fn(usize) -> Vec3) -> L3 {
     let v: [Vec3; LANES] = std::array::from_fn(f);
     std::array::from_fn(|k| std::array::from_fn(|j| v[j][k]))
 }
-fn lanes6(f: impl Fn(usize) -> Twist) -> (V3, V3) {
+/// The angular and linear halves of every lane's 6-vector, in memory.
+#[inline(always)]
+fn lanes6(f: impl Fn(usize) -> Twist) -> (L3, L3) {
     let v: [Twist; LANES] = std::array::from_fn(f);
     (
         std::array::from_fn(|k| std::array::from_fn(|j| v[j][k])),
         std::array::from_fn(|k| std::array::from_fn(|j| v[j][3 + k])),
     )
+}
+/// Writes `[a; b]` into `values[off..off + 6]`.
+#[inline(always)]
+fn put_lanes<S: Simd>(values: &mut [Lane], off: usize, a: &V3<S>, b: &V3<S>) {
+    let dst: &mut [Lane; 6] = (&mut values[off..off + 6]).try_into().expect("6 entries");
+    for k in 0..3 {
+        a[k].store(&mut dst[k]);
+        b[k].store(&mut dst[3 + k]);
+    }
 }
 
 impl DynamicsPlan {
@@ -239,10 +248,10 @@ impl DynamicsPlan {
                 return unsafe { self.fill_group_avx2(s, ins, outs, filled) };
             }
         }
-        self.fill_group_impl(s, ins, outs, filled)
+        self.fill_group_impl::<Portable>(s, ins, outs, filled)
     }
 
-    /// [`Self::fill_group`] compiled for AVX2 + FMA.
+    /// [`Self::fill_group`] compiled for AVX2 + FMA, on AVX2 registers.
     ///
     /// # Safety
     /// The CPU must support AVX2 and FMA.
@@ -255,11 +264,17 @@ impl DynamicsPlan {
         outs: &mut [Output],
         filled: u32,
     ) {
-        self.fill_group_impl(s, ins, outs, filled)
+        self.fill_group_impl::<Avx2>(s, ins, outs, filled)
     }
 
     #[inline(always)]
-    fn fill_group_impl(&self, s: &mut LaneSolver, ins: &[Input], outs: &mut [Output], filled: u32) {
+    fn fill_group_impl<S: Simd>(
+        &self,
+        s: &mut LaneSolver,
+        ins: &[Input],
+        outs: &mut [Output],
+        filled: u32,
+    ) {
         let g = &self.graph;
         let robot = &g.robot;
         let n = robot.dof();
@@ -283,11 +298,10 @@ impl DynamicsPlan {
             }
         }
         let values = s.elim.values_mut();
-        for i in 0..n {
+        for (i, f) in lay.fill.iter().enumerate() {
             let joint = &robot.joints[i];
-            let a = &joint.screw_axis;
             let pj = &joint.parent_T_joint;
-            let (r, p): ([V3; 3], V3) = match joint.motion() {
+            let (r, p): ([V3<S>; 3], V3<S>) = match joint.motion() {
                 // `Robot::joint_transform`'s plane rotation, on lanes.
                 JointMotion::RevoluteAxis { k, sign } => {
                     let (k1, k2) = match k {
@@ -295,120 +309,124 @@ impl DynamicsPlan {
                         1 => (2, 0),
                         _ => (0, 1),
                     };
-                    let sc: [(f64, f64); LANES] =
-                        std::array::from_fn(|j| (sign * s.q[i][j]).sin_cos());
-                    let (sn, cs): (Lane, Lane) = (
-                        std::array::from_fn(|j| sc[j].0),
-                        std::array::from_fn(|j| sc[j].1),
-                    );
-                    let mut r: [V3; 3] = std::array::from_fn(|row| {
-                        std::array::from_fn(|col| [pj.rot[(row, col)]; LANES])
-                    });
-                    for (row, rr) in r.iter_mut().enumerate() {
+                    let (sn, cs) = S::load(&s.q[i]).scale(sign).sin_cos();
+                    let r: [V3<S>; 3] = std::array::from_fn(|row| {
                         let (a, b) = (pj.rot[(row, k1)], pj.rot[(row, k2)]);
-                        rr[k1] = add(scale(cs, a), scale(sn, b));
-                        rr[k2] = sub(scale(cs, b), scale(sn, a));
-                    }
-                    (r, std::array::from_fn(|k| [pj.trans[k]; LANES]))
+                        std::array::from_fn(|col| {
+                            if col == k1 {
+                                sn.madd(S::splat(b), cs.scale(a))
+                            } else if col == k2 {
+                                cs.scale(b).sub(sn.scale(a))
+                            } else {
+                                S::splat(pj.rot[(row, col)])
+                            }
+                        })
+                    });
+                    (r, splat3(&pj.trans))
                 }
                 _ => {
                     let poses: [Pose; LANES] =
                         std::array::from_fn(|j| robot.joint_transform(i, s.q[i][j]));
                     (
                         std::array::from_fn(|row| {
-                            std::array::from_fn(|c| std::array::from_fn(|j| poses[j].rot[(row, c)]))
+                            std::array::from_fn(|c| {
+                                S::load(&std::array::from_fn(|j| poses[j].rot[(row, c)]))
+                            })
                         }),
-                        std::array::from_fn(|k| std::array::from_fn(|j| poses[j].trans[k])),
+                        std::array::from_fn(|k| {
+                            S::load(&std::array::from_fn(|j| poses[j].trans[k]))
+                        }),
                     )
                 }
             };
-            let qd = s.qd[i];
-            let jw: V3 = std::array::from_fn(|k| scale(qd, a[k]));
-            let jl: V3 = std::array::from_fn(|k| scale(qd, a[3 + k]));
-            let (w, l, gravity) = match joint.parent {
-                None => (jw, jl, tr_mul(&r, &lanes3(|j| input(j).gravity))),
+            // (4), as in the scalar fill.
+            let qd = S::load(&s.qd[i]);
+            let jw = cvec_times(&f.axis_ang, qd);
+            let jl = cvec_times(&f.axis_lin, qd);
+            let (w, l, gravity) = match f.parent {
+                None => (jw, jl, tr_mul(&r, &load3(&lanes3(|j| input(j).gravity)))),
                 Some(pa) => {
-                    let (pw, pl) = &s.twist[pa];
-                    let (w, l) = inv_act(&r, &p, pw, pl);
-                    (add3(&w, &jw), add3(&l, &jl), tr_mul(&r, &s.gravity[pa]))
+                    let (pw, pl) = (load3(&s.twist[pa].0), load3(&s.twist[pa].1));
+                    let (w, l) = inv_act(&r, &p, &pw, &pl);
+                    (
+                        add3(&w, &jw),
+                        add3(&l, &jl),
+                        tr_mul(&r, &load3(&s.gravity[pa])),
+                    )
                 }
             };
+            store3(&w, &mut s.twist[i].0);
+            store3(&l, &mut s.twist[i].1);
+            store3(&gravity, &mut s.gravity[i]);
+            let (tw, tl) = &s.twist[i];
             for (j, out) in outs.iter_mut().enumerate() {
                 if filled & (1 << j) != 0 {
-                    out.twist[i] = Twist::new(w[0][j], w[1][j], w[2][j], l[0][j], l[1][j], l[2][j]);
+                    out.twist[i] =
+                        Twist::new(tw[0][j], tw[1][j], tw[2][j], tl[0][j], tl[1][j], tl[2][j]);
                 }
             }
-            // (5): −Ad(T_{i,p}) on V̇_p, rhs ad(V_i) A_i q̇_i (+ Ad V̇_0, + A_i q̈_i if known).
+            // (5) rhs: ad(V_i) A_i q̇_i (+ A_i q̈_i if known, + Ad V̇_0 at the root).
             let mut rw = cross(&w, &jw);
             let mut rl = add3(&cross(&l, &jw), &cross(&w, &jl));
-            match (lay.accel_parent_block[i], lay.wrench_child_block[i]) {
-                (Some(neg_off), Some(tr_off)) => {
+            if f.qdd_known {
+                let qdd = S::load(&s.qkn[i]);
+                rw = add3(&rw, &cvec_times(&f.axis_ang, qdd));
+                rl = add3(&rl, &cvec_times(&f.axis_lin, qdd));
+            }
+            match f.adjoint {
+                Some((neg_off, tr_off)) => {
+                    // −Ad(T_{i,p}) on V̇_p in (5), Ad(T_{i,p})ᵀ on F_i in the parent's (6):
                     // Ad = [Rᵀ 0; L Rᵀ], row `r` of L is u_r = p × R e_r.
-                    let u: [V3; 3] =
+                    let u: [V3<S>; 3] =
                         std::array::from_fn(|c| cross(&p, &[r[0][c], r[1][c], r[2][c]]));
-                    let neg = &mut values[neg_off..neg_off + 36];
+                    let neg: &mut [Lane; 36] = (&mut values[neg_off..neg_off + 36])
+                        .try_into()
+                        .expect("6×6 block");
                     for c in 0..3 {
                         for k in 0..3 {
-                            neg[k + 6 * c] = self::neg(r[c][k]);
-                            neg[3 + k + 6 * c] = self::neg(u[k][c]);
-                            neg[3 + k + 6 * (3 + c)] = self::neg(r[c][k]);
+                            let (rck, ukc) = (r[c][k].neg(), u[k][c].neg());
+                            rck.store(&mut neg[k + 6 * c]);
+                            ukc.store(&mut neg[3 + k + 6 * c]);
+                            rck.store(&mut neg[3 + k + 6 * (3 + c)]);
                         }
                     }
-                    let tr = &mut values[tr_off..tr_off + 36];
+                    let tr: &mut [Lane; 36] = (&mut values[tr_off..tr_off + 36])
+                        .try_into()
+                        .expect("6×6 block");
                     for c in 0..3 {
                         for k in 0..3 {
-                            tr[k + 6 * c] = r[k][c];
-                            tr[k + 6 * (3 + c)] = u[c][k];
-                            tr[3 + k + 6 * (3 + c)] = r[k][c];
+                            r[k][c].store(&mut tr[k + 6 * c]);
+                            u[c][k].store(&mut tr[k + 6 * (3 + c)]);
+                            r[k][c].store(&mut tr[3 + k + 6 * (3 + c)]);
                         }
                     }
                 }
-                _ => {
+                None => {
                     let (bw, bl) = lanes6(|j| input(j).base_accel);
-                    let (bw, bl) = inv_act(&r, &p, &bw, &bl);
+                    let (bw, bl) = inv_act(&r, &p, &load3(&bw), &load3(&bl));
                     rw = add3(&rw, &bw);
                     rl = add3(&rl, &bl);
                 }
             }
-            if g.known[i] == Known::Qdd {
-                let qdd = s.qkn[i];
-                rw = std::array::from_fn(|k| add(rw[k], scale(qdd, a[k])));
-                rl = std::array::from_fn(|k| add(rl[k], scale(qdd, a[3 + k])));
-            }
-            let o = lay.accel_rhs[i];
-            values[o..o + 3].copy_from_slice(&rw);
-            values[o + 3..o + 6].copy_from_slice(&rl);
-            // (6) rhs: ad(V_i)ᵀ G_i V_i + G_i [0; g_i] + F^ext_i.
-            let inertia = &robot.bodies[i].inertia;
-            let (c, m) = (&inertia.com, inertia.mass);
-            // G V: p = m (v + ω × c), angular momentum I_c ω + c × p.
-            let mp: V3 = std::array::from_fn(|k| scale(add(l[k], cross_c(&w, c)[k]), m));
-            let mm = add3(&cmat_mul(&inertia.inertia_com, &w), &c_cross(c, &mp));
-            // ad(V)ᵀ F = [−(ω × m) − v × f; −(ω × f)].
-            let wm = cross(&w, &mm);
-            let lf = cross(&l, &mp);
-            let wf = cross(&w, &mp);
-            // G [0; g]: p = m g, angular c × p.
-            let gp: V3 = std::array::from_fn(|k| scale(gravity[k], m));
-            let gm = c_cross(c, &gp);
-            let mut fw: V3 = std::array::from_fn(|k| add(sub(neg(wm[k]), lf[k]), gm[k]));
-            let mut fl: V3 = std::array::from_fn(|k| add(neg(wf[k]), gp[k]));
+            put_lanes(values, f.accel_rhs, &rw, &rl);
+            // (6) rhs, as in the scalar fill: G V = (m_o, f) = [I_o ω + h × v; m v − h × ω],
+            // rhs = [h × g − ω × m_o − v × f; m g − ω × f] (+ F^ext).
+            let gi = &f.inertia;
+            let mo = add3(&cmat_mul(&gi.io, &w), &c_cross(&gi.h, &l));
+            let fl = sub3(&scale3(&l, gi.mass), &c_cross(&gi.h, &w));
+            let hg = c_cross(&gi.h, &gravity);
+            let (wm, lf, wf) = (cross(&w, &mo), cross(&l, &fl), cross(&w, &fl));
+            let mut fw = sub3(&sub3(&hg, &wm), &lf);
+            let mut ff = sub3(&scale3(&gravity, gi.mass), &wf);
             if any_ext {
                 // A lane without external wrenches adds zeros (exact).
                 let (ew, el) = lanes6(|j| input(j).ext.map_or(Twist::zeros(), |e| e[i]));
-                fw = add3(&fw, &ew);
-                fl = add3(&fl, &el);
+                fw = add3(&fw, &load3(&ew));
+                ff = add3(&ff, &load3(&el));
             }
-            let o = lay.wrench_rhs[i];
-            values[o..o + 3].copy_from_slice(&fw);
-            values[o + 3..o + 6].copy_from_slice(&fl);
+            put_lanes(values, f.wrench_rhs, &fw, &ff);
             // (7) rhs: τ_j if known, else 0.
-            values[lay.torque_rhs[i]] = match g.known[i] {
-                Known::Tau => s.qkn[i],
-                Known::Qdd => [0.0; LANES],
-            };
-            s.twist[i] = (w, l);
-            s.gravity[i] = gravity;
+            values[f.torque_rhs] = if f.qdd_known { [0.0; LANES] } else { s.qkn[i] };
         }
     }
 
@@ -416,13 +434,12 @@ impl DynamicsPlan {
     /// finite (the scalar solve then reports it).
     fn read_lane(&self, s: &LaneSolver, j: usize, input: &Input, out: &mut Output) -> bool {
         let g = &self.graph;
-        let gg = &g.graph;
         let sol = s.elim.solution();
         let mut finite = true;
-        for i in 0..g.robot.dof() {
-            out.twist_accel[i] = get_lane6(sol, gg.var_offset(g.twist_accel[i]), j);
-            out.wrench[i] = get_lane6(sol, gg.var_offset(g.wrench[i]), j);
-            let x = sol[gg.var_offset(g.joint_var[i])][j];
+        for (i, &[va, f, x]) in self.layout.solution.iter().enumerate() {
+            out.twist_accel[i] = get_lane6(sol, va, j);
+            out.wrench[i] = get_lane6(sol, f, j);
+            let x = sol[x][j];
             let (qdd, tau) = match g.known[i] {
                 Known::Qdd => (input.qdd[i], x),
                 Known::Tau => (x, input.tau[i]),

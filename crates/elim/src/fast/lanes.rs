@@ -113,19 +113,42 @@ impl Plan {
     }
 }
 
-/// The lane program compiled for AVX2 + FMA (FMA only enables the instructions: Rust does not
-/// contract multiply-adds, so results equal the portable copy's).
+/// The lane program compiled for AVX2 + FMA, its kernels with fused multiply-adds (results
+/// differ from the portable copy's in the last bits).
 ///
 /// # Safety
 /// The CPU must support AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn run_avx2(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
-    run(fast, ws)
+    run::<Fused>(fast, ws)
 }
 
 fn run_portable(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
-    run(fast, ws)
+    run::<Separate>(fast, ws)
+}
+
+/// How the kernels compute `a b + c`.
+trait Madd {
+    fn madd(a: f64, b: f64, c: f64) -> f64;
+}
+
+/// `a * b + c`, two roundings (any CPU).
+struct Separate;
+impl Madd for Separate {
+    #[inline(always)]
+    fn madd(a: f64, b: f64, c: f64) -> f64 {
+        a * b + c
+    }
+}
+
+/// One fused multiply-add (only in code compiled with FMA: elsewhere `mul_add` is a libm call).
+struct Fused;
+impl Madd for Fused {
+    #[inline(always)]
+    fn madd(a: f64, b: f64, c: f64) -> f64 {
+        a.mul_add(b, c)
+    }
 }
 
 const ALL: u32 = (1 << LANES) - 1;
@@ -139,7 +162,7 @@ fn mask_of(ok: &[bool; LANES]) -> u32 {
 }
 
 #[inline(always)]
-fn run(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
+fn run<M: Madd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
     let mut good = ALL;
     let val = ws.values.as_ptr();
     let ar = ws.arena.as_mut_ptr();
@@ -175,7 +198,7 @@ fn run(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
                 } else {
                     p(c_old)
                 };
-                unsafe { gemm(m, k, n, alpha, p(a), p(b), c_old, pm(c_new)) }
+                unsafe { gemm::<M>(m, k, n, alpha, p(a), p(b), c_old, pm(c_new)) }
             }
             Op::Axpy {
                 len,
@@ -194,7 +217,7 @@ fn run(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
                     let o = p(c_old);
                     for i in 0..len as usize {
                         let (oi, bi) = (*o.add(i), *b.add(i));
-                        *c.add(i) = std::array::from_fn(|j| oi[j] + alpha * bi[j]);
+                        *c.add(i) = std::array::from_fn(|j| M::madd(alpha, bi[j], oi[j]));
                     }
                 }
             },
@@ -286,7 +309,7 @@ fn run(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
                 *xi = *c.add(i);
             }
             for &(kl, po, pd) in &fast.terms[b.terms.clone()] {
-                gemv_sub(d, pd as usize, p(kl), sol.add(po as usize), xs.as_mut_ptr());
+                gemv_sub::<M>(d, pd as usize, p(kl), sol.add(po as usize), xs.as_mut_ptr());
             }
             for (i, xi) in xs.iter().enumerate() {
                 *sol.add(b.x as usize + i) = std::array::from_fn(|j| b.sign * xi[j]);
@@ -305,7 +328,7 @@ fn run(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
 /// `C = C_old + α A B` on lanes, column-major, `C_old` may be null (zero).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-unsafe fn gemm(
+unsafe fn gemm<M: Madd>(
     m: u8,
     k: u8,
     n: u8,
@@ -316,14 +339,14 @@ unsafe fn gemm(
     c: *mut Lane,
 ) {
     match (m, k, n) {
-        (6, 6, 6) => gemm_fixed::<6, 6, 6>(alpha, a, b, c_old, c),
-        (6, 6, 1) => gemm_fixed::<6, 6, 1>(alpha, a, b, c_old, c),
-        (1, 6, 6) => gemm_fixed::<1, 6, 6>(alpha, a, b, c_old, c),
-        (1, 6, 1) => gemm_fixed::<1, 6, 1>(alpha, a, b, c_old, c),
-        (6, 1, 6) => gemm_fixed::<6, 1, 6>(alpha, a, b, c_old, c),
-        (6, 1, 1) => gemm_fixed::<6, 1, 1>(alpha, a, b, c_old, c),
-        (1, 1, 6) => gemm_fixed::<1, 1, 6>(alpha, a, b, c_old, c),
-        (1, 1, 1) => gemm_fixed::<1, 1, 1>(alpha, a, b, c_old, c),
+        (6, 6, 6) => gemm_fixed::<6, 6, 6, M>(alpha, a, b, c_old, c),
+        (6, 6, 1) => gemm_fixed::<6, 6, 1, M>(alpha, a, b, c_old, c),
+        (1, 6, 6) => gemm_fixed::<1, 6, 6, M>(alpha, a, b, c_old, c),
+        (1, 6, 1) => gemm_fixed::<1, 6, 1, M>(alpha, a, b, c_old, c),
+        (6, 1, 6) => gemm_fixed::<6, 1, 6, M>(alpha, a, b, c_old, c),
+        (6, 1, 1) => gemm_fixed::<6, 1, 1, M>(alpha, a, b, c_old, c),
+        (1, 1, 6) => gemm_fixed::<1, 1, 6, M>(alpha, a, b, c_old, c),
+        (1, 1, 1) => gemm_fixed::<1, 1, 1, M>(alpha, a, b, c_old, c),
         _ => {
             let (m, k, n) = (m as usize, k as usize, n as usize);
             for jc in 0..n {
@@ -332,7 +355,7 @@ unsafe fn gemm(
                     for t in 0..k {
                         let (ai, bi) = (*a.add(i + t * m), *b.add(t + jc * k));
                         for j in 0..LANES {
-                            s[j] += ai[j] * bi[j];
+                            s[j] = M::madd(ai[j], bi[j], s[j]);
                         }
                     }
                     let o = if c_old.is_null() {
@@ -340,7 +363,7 @@ unsafe fn gemm(
                     } else {
                         *c_old.add(i + jc * m)
                     };
-                    *c.add(i + jc * m) = std::array::from_fn(|j| o[j] + alpha * s[j]);
+                    *c.add(i + jc * m) = std::array::from_fn(|j| M::madd(alpha, s[j], o[j]));
                 }
             }
         }
@@ -349,7 +372,7 @@ unsafe fn gemm(
 
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // index loops read like the math and unroll fully
-unsafe fn gemm_fixed<const M: usize, const K: usize, const N: usize>(
+unsafe fn gemm_fixed<const M: usize, const K: usize, const N: usize, Ma: Madd>(
     alpha: f64,
     a: *const Lane,
     b: *const Lane,
@@ -359,12 +382,19 @@ unsafe fn gemm_fixed<const M: usize, const K: usize, const N: usize>(
     let a = &*(a as *const [[Lane; M]; K]);
     let b = &*(b as *const [[Lane; K]; N]);
     for jc in 0..N {
+        // Start from the first product (not 0.0 + …).
         let mut acc = [[0.0f64; LANES]; M];
-        for t in 0..K {
+        let bv = b[jc][0];
+        for i in 0..M {
+            for j in 0..LANES {
+                acc[i][j] = a[0][i][j] * bv[j];
+            }
+        }
+        for t in 1..K {
             let bv = b[jc][t];
             for i in 0..M {
                 for j in 0..LANES {
-                    acc[i][j] += a[t][i][j] * bv[j];
+                    acc[i][j] = Ma::madd(a[t][i][j], bv[j], acc[i][j]);
                 }
             }
         }
@@ -377,7 +407,7 @@ unsafe fn gemm_fixed<const M: usize, const K: usize, const N: usize>(
             let oj = c_old.add(jc * M);
             for (i, v) in acc.iter().enumerate() {
                 let o = *oj.add(i);
-                *cj.add(i) = std::array::from_fn(|j| o[j] + alpha * v[j]);
+                *cj.add(i) = std::array::from_fn(|j| Ma::madd(alpha, v[j], o[j]));
             }
         }
     }
@@ -385,19 +415,19 @@ unsafe fn gemm_fixed<const M: usize, const K: usize, const N: usize>(
 
 /// `x −= K s` on lanes with K: d × n column-major.
 #[inline(always)]
-unsafe fn gemv_sub(d: usize, n: usize, kmat: *const Lane, s: *const Lane, x: *mut Lane) {
+unsafe fn gemv_sub<M: Madd>(d: usize, n: usize, kmat: *const Lane, s: *const Lane, x: *mut Lane) {
     match (d, n) {
-        (6, 6) => gemv_fixed::<6, 6>(kmat, s, x),
-        (6, 1) => gemv_fixed::<6, 1>(kmat, s, x),
-        (1, 6) => gemv_fixed::<1, 6>(kmat, s, x),
-        (1, 1) => gemv_fixed::<1, 1>(kmat, s, x),
+        (6, 6) => gemv_fixed::<6, 6, M>(kmat, s, x),
+        (6, 1) => gemv_fixed::<6, 1, M>(kmat, s, x),
+        (1, 6) => gemv_fixed::<1, 6, M>(kmat, s, x),
+        (1, 1) => gemv_fixed::<1, 1, M>(kmat, s, x),
         _ => {
             for jc in 0..n {
                 let sj = *s.add(jc);
                 for i in 0..d {
                     let (xi, ki) = (&mut *x.add(i), *kmat.add(i + jc * d));
                     for j in 0..LANES {
-                        xi[j] -= ki[j] * sj[j];
+                        xi[j] = M::madd(-ki[j], sj[j], xi[j]);
                     }
                 }
             }
@@ -407,7 +437,7 @@ unsafe fn gemv_sub(d: usize, n: usize, kmat: *const Lane, s: *const Lane, x: *mu
 
 #[inline(always)]
 #[allow(clippy::needless_range_loop)]
-unsafe fn gemv_fixed<const D: usize, const N: usize>(
+unsafe fn gemv_fixed<const D: usize, const N: usize, M: Madd>(
     kmat: *const Lane,
     s: *const Lane,
     x: *mut Lane,
@@ -416,10 +446,15 @@ unsafe fn gemv_fixed<const D: usize, const N: usize>(
     let s = &*(s as *const [Lane; N]);
     let x = &mut *(x as *mut [Lane; D]);
     let mut acc = [[0.0f64; LANES]; D];
-    for (col, sj) in k.iter().zip(s) {
+    for (a, kij) in acc.iter_mut().zip(&k[0]) {
+        for j in 0..LANES {
+            a[j] = kij[j] * s[0][j];
+        }
+    }
+    for (col, sj) in k.iter().zip(s).skip(1) {
         for (a, kij) in acc.iter_mut().zip(col) {
             for j in 0..LANES {
-                a[j] += kij[j] * sj[j];
+                a[j] = M::madd(kij[j], sj[j], a[j]);
             }
         }
     }
