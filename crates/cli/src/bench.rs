@@ -59,6 +59,11 @@ pub struct BenchArgs {
     /// also passed to the Pinocchio harness.
     #[arg(long, value_name = "N", default_value_t = 30)]
     pub reps: usize,
+    /// Timing rounds, interleaved (ours, then Pinocchio's, then ours again, …); each row keeps
+    /// its round with the lowest median, so a slow spell of a shared machine does not bias
+    /// the ratios.
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    pub rounds: u32,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -520,19 +525,18 @@ fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result
     let inputs = states.inputs();
     let algos = classic_algos(&known);
     let mut progress = Progress::new(
-        plans.len()
-            + algos.len()
-            + usize::from(args.vs_pinocchio.is_some())
-            + 2 * usize::from(args.threads.is_some()),
+        args.rounds as usize
+            * (plans.len()
+                + algos.len()
+                + usize::from(args.vs_pinocchio.is_some())
+                + 2 * usize::from(args.threads.is_some())),
     );
 
     // Reference values (classic) for the consistency check of every ordering.
     let reference = classic_reference(&robot, &states, &known)?;
-    let mut rows = Vec::new();
     let mut check = Vec::new();
     for plan in &plans {
         let name = plan.ordering_name().to_string();
-        progress.step(&format!("graph {name}"));
         let mut ws = plan.new_workspace();
         let mut out = Output::new(n);
         let mut worst = 0.0f64;
@@ -548,13 +552,70 @@ fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result
                 worst = worst.max((ours - theirs).abs() / theirs.abs().max(1.0));
             }
         }
-        check.push((name.clone(), worst));
+        check.push((name, worst));
+    }
+    let mut rows: Vec<Row> = Vec::new();
+    let mut pinocchio = None;
+    for _ in 0..args.rounds {
+        let (round, command) = time_round(
+            args,
+            model,
+            &known,
+            &plans,
+            &algos,
+            &robot,
+            &states,
+            &mut progress,
+        )?;
+        pinocchio = pinocchio.or(command);
+        if rows.is_empty() {
+            rows = round;
+        } else {
+            // Keep each row's round with the lowest median (rows come in the same order).
+            for (kept, new) in rows.iter_mut().zip(round) {
+                if new.median < kept.median {
+                    *kept = new;
+                }
+            }
+        }
+    }
+    progress.finish();
+    Ok(Report {
+        model: model.display().to_string(),
+        robot: robot.name.clone(),
+        dof: n,
+        problem: problem_name(&known),
+        rows,
+        check,
+        pinocchio,
+    })
+}
+
+/// One timing round of [`bench_model`]: every plan, the classical algorithms, the batches and
+/// Pinocchio's harness, in that order.
+#[allow(clippy::too_many_arguments)]
+fn time_round(
+    args: &BenchArgs,
+    model: &Path,
+    known: &[Known],
+    plans: &[DynamicsPlan],
+    algos: &[ClassicAlgo],
+    robot: &Robot,
+    states: &States,
+    progress: &mut Progress,
+) -> Result<(Vec<Row>, Option<String>), CliError> {
+    let n = robot.dof();
+    let inputs = states.inputs();
+    let mut rows = Vec::new();
+    for plan in plans {
+        let name = plan.ordering_name().to_string();
+        progress.step(&format!("graph {name}"));
         let t = time_plan(plan, &inputs, args.reps);
         rows.push(Row::timed("graph", &name, Some(plan.plan().flops()), t));
     }
-    for &algo in &algos {
+    for &algo in algos {
         progress.step(&format!("classic {}", algo.name()));
-        let t = time_classic(&robot, &states, &known, algo, args.reps)?;
+        let t = time_classic(robot, states, known, algo, args.reps)?;
         rows.push(Row::timed("classic", algo.name(), None, t));
     }
     if let Some(threads) = args.threads {
@@ -586,20 +647,11 @@ fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result
     let mut pinocchio = None;
     if let Some(path) = &args.vs_pinocchio {
         progress.step("pinocchio (bench_pin)");
-        let (command, pin_rows) = run_pinocchio(path, args.reps, model, &known)?;
+        let (command, pin_rows) = run_pinocchio(path, args.reps, model, known)?;
         rows.extend(pin_rows);
         pinocchio = Some(command);
     }
-    progress.finish();
-    Ok(Report {
-        model: model.display().to_string(),
-        robot: robot.name.clone(),
-        dof: n,
-        problem: problem_name(&known),
-        rows,
-        check,
-        pinocchio,
-    })
+    Ok((rows, pinocchio))
 }
 
 /// (q̈, τ) of every state by the classical algorithm of the problem (for the check).
