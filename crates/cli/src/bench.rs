@@ -15,7 +15,9 @@ use crate::problem::{ProblemArgs, ProblemKind};
 use crate::CliError;
 use clap::Args;
 use fgdyn_classic::{self as classic, Data, Gravity};
-use fgdyn_dynamics::{solve_batch, DynamicsGraph, DynamicsPlan, Input, Known, Ordering, Output};
+use fgdyn_dynamics::{
+    solve_batch_into, DynamicsGraph, DynamicsPlan, Input, Known, Ordering, Output,
+};
 use fgdyn_model::{JointKind, Limits, RawJoint, RawJointKind, RawLink, RawModel, Robot};
 use fgdyn_spatial::{Inertia, Mat3, Pose, Vec3};
 use serde_json::{json, Value};
@@ -624,8 +626,9 @@ fn time_round(
         let mut outputs = vec![Output::new(n); inputs.len()];
         for t in [1, threads] {
             progress.step(&format!("graph-batch {} x{t}", plan.ordering_name()));
+            let mut bws = plan.new_batch_workspace(t);
             let timing = time_calls(args.reps, 1, MIN_BATCH, |_| {
-                let _ = solve_batch(plan, &inputs, &mut outputs, t);
+                let _ = solve_batch_into(plan, &mut bws, &inputs, &mut outputs);
                 outputs[0].tau[0]
             });
             let per_state = |x: f64| x / inputs.len() as f64;

@@ -1,5 +1,5 @@
 //! Batch throughput, ns per state: one state at a time (`solve_into` in a loop, "scalar"), and
-//! [`solve_batch`] on 1 and 2 threads (lanes when the plan is compiled), over 1024 seeded states
+//! [`solve_batch_into`] on 1 and 2 threads (lanes when the plan is compiled), over 1024 seeded states
 //! per reference robot. `cargo bench -p fgdyn-dynamics --bench batch`; pin it
 //! (`taskset -c 1`) for the 1-thread numbers. Prints one line per robot, problem and mode.
 //!
@@ -7,7 +7,9 @@
 //! `lanes`) the binary runs one pass over the 1024 states inside `cg_loop` only, for
 //! `valgrind --tool=callgrind --toggle-collect='*cg_loop*' target/release/deps/batch-HASH`.
 
-use fgdyn_dynamics::{solve_batch, DynamicsGraph, DynamicsPlan, Input, Known, Ordering, Output};
+use fgdyn_dynamics::{
+    solve_batch_into, DynamicsGraph, DynamicsPlan, Input, Known, Ordering, Output,
+};
 use fgdyn_model::Robot;
 use std::hint::black_box;
 use std::time::Instant;
@@ -69,7 +71,8 @@ fn cg_loop(plan: &DynamicsPlan, inputs: &[Input], outputs: &mut [Output], thread
             plan.solve_into(&mut ws, i, o).expect("benchmark state");
         }
     } else {
-        solve_batch(plan, inputs, outputs, threads).expect("benchmark states");
+        let mut ws = plan.new_batch_workspace(threads);
+        solve_batch_into(plan, &mut ws, inputs, outputs).expect("benchmark states");
     }
     outputs.iter().map(|o| o.tau[0] + o.qdd[0]).sum()
 }

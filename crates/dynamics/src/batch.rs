@@ -1,9 +1,11 @@
-//! Many states through one plan: [`solve_batch`] splits them across scoped threads, one set of
-//! buffers per thread (no thread pool, no allocation per state), and on each thread solves
+//! Many states through one plan: [`solve_batch`] (or [`solve_batch_into`] with reused
+//! buffers) splits them across scoped threads, one set of buffers per thread (no thread pool,
+//! no allocation per state), and on each thread solves
 //! [`fgdyn_elim::LANES`] states at a time through the compiled program when the plan has one
 //! (SIMD across states, `fgdyn_elim::Plan::solve_lanes`).
 
-use crate::{DynamicsError, DynamicsPlan, Input, Output};
+use crate::graph::LaneSolver;
+use crate::{DynamicsError, DynamicsPlan, Input, Output, Workspace};
 
 /// Solves `inputs[k]` into `outputs[k]` for every `k` with `plan`, on up to `threads` threads
 /// (`std::thread::scope`; each thread takes one contiguous chunk of the states and its own
@@ -42,6 +44,73 @@ pub fn solve_batch(
     outputs: &mut [Output],
     threads: usize,
 ) -> Result<(), (usize, DynamicsError)> {
+    let mut ws = plan.new_batch_workspace(threads.clamp(1, inputs.len().max(1)));
+    solve_batch_into(plan, &mut ws, inputs, outputs)
+}
+
+/// Per-thread buffers of [`solve_batch_into`]: make one with
+/// [`DynamicsPlan::new_batch_workspace`] and reuse it; batches then allocate nothing but the
+/// threads' stacks.
+#[derive(Clone, Debug)]
+pub struct BatchWorkspace {
+    threads: Vec<ChunkSolver>,
+    /// The [`DynamicsPlan`] it was made for.
+    plan_id: u64,
+}
+
+#[derive(Clone, Debug)]
+enum ChunkSolver {
+    Lanes(Box<LaneSolver>),
+    Scalar(Workspace),
+}
+
+impl BatchWorkspace {
+    /// The number of threads a batch runs on.
+    pub fn threads(&self) -> usize {
+        self.threads.len()
+    }
+}
+
+impl DynamicsPlan {
+    /// Buffers for [`solve_batch_into`] on `threads` threads (at least 1).
+    pub fn new_batch_workspace(&self, threads: usize) -> BatchWorkspace {
+        let one = || match self.new_lane_solver() {
+            Some(l) => ChunkSolver::Lanes(Box::new(l)),
+            None => ChunkSolver::Scalar(self.new_workspace()),
+        };
+        BatchWorkspace {
+            threads: (0..threads.max(1)).map(|_| one()).collect(),
+            plan_id: self.id,
+        }
+    }
+}
+
+/// [`solve_batch`] with reused buffers: `ws.threads()` threads (the calling thread solves the
+/// first chunk, the others are spawned with `std::thread::scope`). A workspace made for
+/// another plan is a [`DynamicsError::ForeignWorkspace`] error.
+///
+/// ```
+/// use fgdyn_dynamics::{solve_batch_into, DynamicsGraph, Input, Known, Ordering, Output};
+/// let robot = fgdyn_model::Robot::from_urdf_file(
+///     concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/rrr.urdf")).unwrap();
+/// let plan = DynamicsGraph::new(&robot, &[Known::Tau; 3]).unwrap().plan(&Ordering::Aba).unwrap();
+/// let mut ws = plan.new_batch_workspace(2);
+/// let q: Vec<[f64; 3]> = (0..16).map(|k| [0.1 * k as f64, 0.2, 0.3]).collect();
+/// let z = [0.0; 3];
+/// let inputs: Vec<Input> = q.iter().map(|q| Input::new(q, &z, &z, &z)).collect();
+/// let mut outputs = vec![Output::new(3); inputs.len()];
+/// for _ in 0..3 {
+///     solve_batch_into(&plan, &mut ws, &inputs, &mut outputs).unwrap();
+/// }
+/// let single = plan.solve(&inputs[5]).unwrap();
+/// assert!(outputs[5].qdd.iter().zip(&single.qdd).all(|(a, b)| (a - b).abs() < 1e-12));
+/// ```
+pub fn solve_batch_into(
+    plan: &DynamicsPlan,
+    ws: &mut BatchWorkspace,
+    inputs: &[Input],
+    outputs: &mut [Output],
+) -> Result<(), (usize, DynamicsError)> {
     if inputs.len() != outputs.len() {
         return Err((
             0,
@@ -52,29 +121,46 @@ pub fn solve_batch(
             },
         ));
     }
-    let threads = threads.clamp(1, inputs.len().max(1));
-    if threads == 1 {
-        return solve_chunk(plan, inputs, outputs, 0);
+    if ws.plan_id != plan.id {
+        return Err((
+            0,
+            DynamicsError::ForeignWorkspace {
+                what: "batch_workspace",
+            },
+        ));
     }
-    // Chunks of whole lane groups.
+    if inputs.is_empty() {
+        return Ok(());
+    }
+    // Chunks of whole lane groups, at most one per thread.
     let chunk = inputs
         .len()
-        .div_ceil(threads)
+        .div_ceil(ws.threads.len())
         .next_multiple_of(fgdyn_elim::LANES);
     let mut first: Option<(usize, DynamicsError)> = None;
+    let mut work = inputs
+        .chunks(chunk)
+        .zip(outputs.chunks_mut(chunk))
+        .zip(ws.threads.iter_mut());
+    let ((ins0, outs0), solver0) = work.next().expect("at least one state and one thread");
+    if ins0.len() == inputs.len() {
+        return solve_chunk(plan, solver0, ins0, outs0, 0);
+    }
     std::thread::scope(|s| {
-        let handles: Vec<_> = inputs
-            .chunks(chunk)
-            .zip(outputs.chunks_mut(chunk))
+        // The calling thread solves the first chunk itself, the others are spawned.
+        let handles: Vec<_> = work
             .enumerate()
-            .map(|(t, (ins, outs))| s.spawn(move || solve_chunk(plan, ins, outs, t * chunk)))
+            .map(|(t, ((ins, outs), solver))| {
+                s.spawn(move || solve_chunk(plan, solver, ins, outs, (t + 1) * chunk))
+            })
             .collect();
+        let own = solve_chunk(plan, solver0, ins0, outs0, 0);
         // Chunks are in index order: the first error found is the lowest index.
-        for h in handles {
-            let result = match h.join() {
-                Ok(r) => r,
-                Err(panic) => std::panic::resume_unwind(panic),
-            };
+        let joined = handles.into_iter().map(|h| match h.join() {
+            Ok(r) => r,
+            Err(panic) => std::panic::resume_unwind(panic),
+        });
+        for result in std::iter::once(own).chain(joined) {
             if let Err(e) = result {
                 first.get_or_insert(e);
             }
@@ -86,21 +172,23 @@ pub fn solve_batch(
 /// One thread's share: every state attempted, the first error (with its global index) kept.
 fn solve_chunk(
     plan: &DynamicsPlan,
+    solver: &mut ChunkSolver,
     inputs: &[Input],
     outputs: &mut [Output],
     offset: usize,
 ) -> Result<(), (usize, DynamicsError)> {
-    if let Some(mut lanes) = plan.new_lane_solver() {
-        return plan.solve_lanes_chunk(&mut lanes, inputs, outputs, offset);
-    }
-    let mut ws = plan.new_workspace();
-    let mut first = None;
-    for (k, (input, out)) in inputs.iter().zip(outputs.iter_mut()).enumerate() {
-        if let Err(e) = plan.solve_into(&mut ws, input, out) {
-            first.get_or_insert((offset + k, e));
+    match solver {
+        ChunkSolver::Lanes(lanes) => plan.solve_lanes_chunk(lanes, inputs, outputs, offset),
+        ChunkSolver::Scalar(ws) => {
+            let mut first = None;
+            for (k, (input, out)) in inputs.iter().zip(outputs.iter_mut()).enumerate() {
+                if let Err(e) = plan.solve_into(ws, input, out) {
+                    first.get_or_insert((offset + k, e));
+                }
+            }
+            first.map_or(Ok(()), Err)
         }
     }
-    first.map_or(Ok(()), Err)
 }
 
 #[cfg(test)]
@@ -189,6 +277,43 @@ mod tests {
         let err = solve_batch(&plan, &inputs, &mut [], 2).unwrap_err();
         assert_eq!(err.0, 0);
         assert!(matches!(err.1, DynamicsError::Length { .. }), "{:?}", err.1);
+    }
+
+    #[test]
+    fn workspaces_of_another_plan_are_errors() {
+        let robot = robot();
+        let n = robot.dof();
+        let graph = DynamicsGraph::new(&robot, &vec![Known::Qdd; n]).unwrap();
+        // Same graph, same sizes, different plans: still refused (the constant blocks of a
+        // workspace belong to its plan).
+        let (a, b) = (
+            graph.plan(&Ordering::Rnea).unwrap(),
+            graph.plan(&Ordering::Rnea).unwrap(),
+        );
+        let z = vec![0.1; n];
+        let inputs = vec![Input::new(&z, &z, &z, &z); 9];
+        let mut outputs = vec![Output::new(n); inputs.len()];
+        let mut ws = a.new_workspace();
+        let err = b
+            .solve_into(&mut ws, &inputs[0], &mut outputs[0])
+            .unwrap_err();
+        assert!(
+            matches!(err, DynamicsError::ForeignWorkspace { .. }),
+            "{err}"
+        );
+        assert!(err.to_string().contains("another plan"), "{err}");
+        let mut bws = a.new_batch_workspace(2);
+        let (k, err) = solve_batch_into(&b, &mut bws, &inputs, &mut outputs).unwrap_err();
+        assert_eq!(k, 0);
+        assert!(
+            matches!(err, DynamicsError::ForeignWorkspace { .. }),
+            "{err}"
+        );
+        // A clone is the same plan.
+        let a2 = a.clone();
+        solve_batch_into(&a2, &mut bws, &inputs, &mut outputs).unwrap();
+        assert_eq!(bws.threads(), 2);
+        a2.solve_into(&mut ws, &inputs[0], &mut outputs[0]).unwrap();
     }
 
     #[test]

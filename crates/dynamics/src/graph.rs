@@ -76,6 +76,8 @@ struct FillJoint {
 /// One symbolic elimination of a [`DynamicsGraph`]: reuse it for any number of solves.
 #[derive(Clone, Debug)]
 pub struct DynamicsPlan {
+    /// Unique per [`DynamicsGraph::plan`] call (clones share it): workspaces carry it.
+    pub(crate) id: u64,
     graph: DynamicsGraph,
     ordering_name: String,
     plan: Plan,
@@ -86,6 +88,8 @@ pub struct DynamicsPlan {
 /// reuse it; [`DynamicsPlan::solve_into`] then allocates nothing.
 #[derive(Clone, Debug)]
 pub struct Workspace {
+    /// The [`DynamicsPlan::id`] it was made for.
+    plan_id: u64,
     values: Vec<f64>,
     elim: elim::Workspace,
     solution: Vec<f64>,
@@ -463,7 +467,9 @@ impl DynamicsGraph {
         let order = self.ordering(ordering)?;
         let plan = Plan::new(&self.graph, &order)
             .map_err(|e| elim_err(self, &format!("planning ordering {}", ordering.name()), e))?;
+        static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
         Ok(DynamicsPlan {
+            id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             layout: self.layout(),
             graph: self.clone(),
             ordering_name: ordering.name().to_string(),
@@ -572,6 +578,7 @@ impl DynamicsPlan {
             values[r].copy_from_slice(axis.as_slice());
         }
         Workspace {
+            plan_id: self.id,
             values,
             elim: self.plan.new_workspace(),
             solution: vec![0.0; g.graph.solution_len()],
@@ -587,6 +594,10 @@ impl DynamicsPlan {
         input: &Input,
         out: &mut Output,
     ) -> Result<(), DynamicsError> {
+        if ws.plan_id != self.id {
+            // Its constant blocks belong to another robot or problem.
+            return Err(DynamicsError::ForeignWorkspace { what: "workspace" });
+        }
         let g = &self.graph;
         let robot = &g.robot;
         let n = robot.dof();
@@ -739,5 +750,6 @@ impl DynamicsPlan {
 }
 
 mod lanes;
+pub(crate) use lanes::LaneSolver;
 mod simd;
 mod sincos;

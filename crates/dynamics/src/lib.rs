@@ -42,7 +42,7 @@ mod graph;
 pub mod loops;
 mod orderings;
 
-pub use batch::solve_batch;
+pub use batch::{solve_batch, solve_batch_into, BatchWorkspace};
 pub use fgdyn_elim::OrderingMethod;
 pub use graph::{DynamicsGraph, DynamicsPlan, Input, Output, VarKind, Workspace};
 pub use loops::{
@@ -87,6 +87,12 @@ pub enum DynamicsError {
         /// The engine's error.
         #[source]
         source: fgdyn_elim::ElimError,
+    },
+    /// A workspace (or batch workspace) made by another plan.
+    #[error("the {what} was made by another plan: make it with this plan's new_{what}")]
+    ForeignWorkspace {
+        /// `workspace` or `batch_workspace`.
+        what: &'static str,
     },
     /// A result is not finite.
     #[error("{what} of joint \"{joint}\" is not finite ({value}): the input overflows")]

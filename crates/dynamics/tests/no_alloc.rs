@@ -1,5 +1,5 @@
 //! 10⁴ solves with one plan allocate nothing after the first (block filling included), for
-//! trees and for closed loops. One test function: the allocation counter is global.
+//! trees and for closed loops; nor do single-thread batches with a reused batch workspace. One test function: the allocation counter is global.
 
 use fgdyn_dynamics::{
     DynamicsGraph, Input, Known, LoopDynamicsGraph, LoopProblem, Ordering, OrderingMethod, Output,
@@ -57,6 +57,25 @@ fn ten_thousand_solves_allocate_nothing() {
             ordering.name()
         );
         assert!(out.qdd.iter().chain(&out.tau).all(|x| x.is_finite()));
+        // Batches on the calling thread with a reused batch workspace (lanes where compiled).
+        let states: Vec<Vec<f64>> = (0..37).map(|k| vec![0.01 * k as f64; n]).collect();
+        let inputs: Vec<Input> = states
+            .iter()
+            .map(|q| Input::new(q, &qd, &qdd, &tau))
+            .collect();
+        let mut outputs = vec![Output::new(n); inputs.len()];
+        let mut bws = plan.new_batch_workspace(1);
+        fgdyn_dynamics::solve_batch_into(&plan, &mut bws, &inputs, &mut outputs).unwrap();
+        let before = thread_allocations();
+        for _ in 0..100 {
+            fgdyn_dynamics::solve_batch_into(&plan, &mut bws, &inputs, &mut outputs).unwrap();
+        }
+        assert_eq!(
+            thread_allocations() - before,
+            0,
+            "{}: allocations during batches",
+            ordering.name()
+        );
     }
     closed_loops_allocate_nothing();
 }
