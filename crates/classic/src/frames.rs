@@ -191,7 +191,7 @@ impl Xform {
                 rot,
                 trans,
             } => {
-                let (s, c) = (sign * q).sin_cos();
+                let (s, c) = fgdyn_spatial::sincos::sin_cos(sign * q);
                 let r1 = Rot::Axis { k, c, s };
                 // R0 R1: columns K1, K2 of R0 become c a + s b and c b − s a.
                 let r0 = &robot.joints[j].parent_T_joint.rot;

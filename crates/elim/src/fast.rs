@@ -24,10 +24,43 @@ type Loc = u32;
 const ARENA: u32 = 1 << 31;
 const NONE: u32 = u32::MAX;
 
+/// The block shape (m, k, n) of a product, decided at plan time so that the executor
+/// dispatches on one byte (a jump table), not on three comparisons.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Shape {
+    S666,
+    S661,
+    S616,
+    S611,
+    S166,
+    S161,
+    S116,
+    S111,
+    /// Any other (m, k, n): the generic loop.
+    Other,
+}
+
+impl Shape {
+    fn of(m: usize, k: usize, n: usize) -> Shape {
+        match (m, k, n) {
+            (6, 6, 6) => Shape::S666,
+            (6, 6, 1) => Shape::S661,
+            (6, 1, 6) => Shape::S616,
+            (6, 1, 1) => Shape::S611,
+            (1, 6, 6) => Shape::S166,
+            (1, 6, 1) => Shape::S161,
+            (1, 1, 6) => Shape::S116,
+            (1, 1, 1) => Shape::S111,
+            _ => Shape::Other,
+        }
+    }
+}
+
 #[derive(Debug, Clone)]
 enum Op {
     /// `c_new = c_old + α A B` (A: m×k, B: k×n, column-major).
     Gemm {
+        shape: Shape,
         m: u8,
         k: u8,
         n: u8,
@@ -198,6 +231,7 @@ impl FastProgram {
                     };
                     match x_kind {
                         BlockKind::Dense => ops.push(Op::Gemm {
+                            shape: Shape::of(r, d, n),
                             m: r as u8,
                             k: d as u8,
                             n: n as u8,
@@ -342,6 +376,7 @@ impl FastProgram {
         for op in &self.ops {
             match *op {
                 Op::Gemm {
+                    shape,
                     m,
                     k,
                     n,
@@ -356,7 +391,7 @@ impl FastProgram {
                     } else {
                         p(c_old)
                     };
-                    unsafe { Kn::gemm(m, k, n, alpha, p(a), p(b), c_old, pm(c_new)) }
+                    unsafe { Kn::gemm(shape, (m, k, n), alpha, p(a), p(b), c_old, pm(c_new)) }
                 }
                 Op::Axpy {
                     len,
@@ -395,7 +430,13 @@ impl FastProgram {
                             for &(loc, nc) in &cols[..cols.len() - 1] {
                                 let s = p(loc);
                                 for i in 0..nc as usize {
-                                    scale = scale.max((*s.add(i)).abs());
+                                    // A plain select (maxsd): `f64::max`'s NaN handling made
+                                    // this loop a long dependency chain. NaNs are skipped
+                                    // either way (and caught by the final finiteness test).
+                                    let v = (*s.add(i)).abs();
+                                    if v > scale {
+                                        scale = v;
+                                    }
                                 }
                             }
                             if scale == 0.0 || piv.abs() <= LU_PIVOT_TOL * scale {
@@ -500,9 +541,8 @@ trait Kernels {
     /// `C = C_old + α A B`, column-major, `C_old` may be null (zero).
     #[allow(clippy::too_many_arguments)]
     unsafe fn gemm(
-        m: u8,
-        k: u8,
-        n: u8,
+        shape: Shape,
+        mkn: (u8, u8, u8),
         alpha: f64,
         a: *const f64,
         b: *const f64,
@@ -519,16 +559,15 @@ struct Portable;
 impl Kernels for Portable {
     #[inline(always)]
     unsafe fn gemm(
-        m: u8,
-        k: u8,
-        n: u8,
+        shape: Shape,
+        mkn: (u8, u8, u8),
         alpha: f64,
         a: *const f64,
         b: *const f64,
         c_old: *const f64,
         c: *mut f64,
     ) {
-        gemm(m, k, n, alpha, a, b, c_old, c)
+        gemm(shape, mkn, alpha, a, b, c_old, c)
     }
     #[inline(always)]
     unsafe fn gemv_sub(d: usize, n: usize, kmat: *const f64, s: *const f64, x: *mut f64) {
@@ -542,9 +581,8 @@ struct Avx2;
 impl Kernels for Avx2 {
     #[inline(always)]
     unsafe fn gemm(
-        m: u8,
-        k: u8,
-        n: u8,
+        shape: Shape,
+        mkn: (u8, u8, u8),
         alpha: f64,
         a: *const f64,
         b: *const f64,
@@ -552,10 +590,10 @@ impl Kernels for Avx2 {
         c: *mut f64,
     ) {
         #[cfg(target_arch = "x86_64")]
-        if avx2::gemm(m, k, n, alpha, a, b, c_old, c) {
+        if avx2::gemm(shape, alpha, a, b, c_old, c) {
             return;
         }
-        gemm(m, k, n, alpha, a, b, c_old, c)
+        gemm(shape, mkn, alpha, a, b, c_old, c)
     }
     #[inline(always)]
     unsafe fn gemv_sub(d: usize, n: usize, kmat: *const f64, s: *const f64, x: *mut f64) {
@@ -571,25 +609,24 @@ impl Kernels for Avx2 {
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 unsafe fn gemm(
-    m: u8,
-    k: u8,
-    n: u8,
+    shape: Shape,
+    (m, k, n): (u8, u8, u8),
     alpha: f64,
     a: *const f64,
     b: *const f64,
     c_old: *const f64,
     c: *mut f64,
 ) {
-    match (m, k, n) {
-        (6, 6, 6) => gemm_fixed::<6, 6, 6>(alpha, a, b, c_old, c),
-        (6, 6, 1) => gemm_fixed::<6, 6, 1>(alpha, a, b, c_old, c),
-        (1, 6, 6) => gemm_fixed::<1, 6, 6>(alpha, a, b, c_old, c),
-        (1, 6, 1) => gemm_fixed::<1, 6, 1>(alpha, a, b, c_old, c),
-        (6, 1, 6) => gemm_fixed::<6, 1, 6>(alpha, a, b, c_old, c),
-        (6, 1, 1) => gemm_fixed::<6, 1, 1>(alpha, a, b, c_old, c),
-        (1, 1, 6) => gemm_fixed::<1, 1, 6>(alpha, a, b, c_old, c),
-        (1, 1, 1) => gemm_fixed::<1, 1, 1>(alpha, a, b, c_old, c),
-        _ => {
+    match shape {
+        Shape::S666 => gemm_fixed::<6, 6, 6>(alpha, a, b, c_old, c),
+        Shape::S661 => gemm_fixed::<6, 6, 1>(alpha, a, b, c_old, c),
+        Shape::S166 => gemm_fixed::<1, 6, 6>(alpha, a, b, c_old, c),
+        Shape::S161 => gemm_fixed::<1, 6, 1>(alpha, a, b, c_old, c),
+        Shape::S616 => gemm_fixed::<6, 1, 6>(alpha, a, b, c_old, c),
+        Shape::S611 => gemm_fixed::<6, 1, 1>(alpha, a, b, c_old, c),
+        Shape::S116 => gemm_fixed::<1, 1, 6>(alpha, a, b, c_old, c),
+        Shape::S111 => gemm_fixed::<1, 1, 1>(alpha, a, b, c_old, c),
+        Shape::Other => {
             let (m, k, n) = (m as usize, k as usize, n as usize);
             for j in 0..n {
                 for i in 0..m {

@@ -145,7 +145,7 @@ impl JointMotion {
 /// column K1 of the rotation becomes `c a + s b`, column K2 `c b − s a`.
 #[inline(always)]
 fn rotate_about<const K1: usize, const K2: usize>(pj: &Pose, theta: f64) -> Pose {
-    let (s, c) = theta.sin_cos();
+    let (s, c) = fgdyn_spatial::sincos::sin_cos(theta);
     let mut rot = pj.rot;
     for r in 0..3 {
         let (a, b) = (pj.rot[(r, K1)], pj.rot[(r, K2)]);

@@ -26,6 +26,8 @@ use nalgebra::{Matrix3, Matrix4, Matrix6, Vector3, Vector6};
 
 /// 3-vector.
 pub type Vec3 = Vector3<f64>;
+pub mod sincos;
+
 /// 3×3 matrix.
 pub type Mat3 = Matrix3<f64>;
 /// 6-vector: a twist `[ω; v]` or a wrench `[m; f]`.

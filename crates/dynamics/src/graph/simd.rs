@@ -76,7 +76,8 @@ pub(crate) use avx2::Avx2;
 
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
-    use super::{sincos::*, Lane, Simd};
+    use super::{Lane, Simd};
+    use fgdyn_spatial::sincos::*;
     use std::arch::x86_64::*;
 
     /// One AVX2 register. Only used inside functions compiled with

@@ -1,57 +1,9 @@
-//! `sin` and `cos` of [`LANES`] angles at once, without branches (so the lane fill vectorises
-//! them instead of calling libm once per lane): Cody–Waite reduction to `|r| ≤ π/4` with a
-//! three-part π/2 (exact products for `|x| < 2^20 π/2`), then fdlibm's minimax polynomials
-//! (`__kernel_sin`, `__kernel_cos`, error below 1 ulp on the reduced interval). Angles beyond
-//! [`REDUCE_MAX`] (never a joint angle in practice) take libm's `sin_cos`, lane by lane.
-//! Accuracy against libm is tested below: ≤ 2 ulp-sized (2.3e-16) absolute difference.
-
-// The constants are written as fdlibm publishes them (more digits than an f64 holds).
-#![allow(clippy::excessive_precision)]
+//! `sin` and `cos` of [`LANES`] angles at once with [`fgdyn_spatial::sincos`]'s branch-free
+//! kernel (so the portable lane fill vectorises them instead of calling libm once per lane);
+//! angles beyond its range take libm, lane by lane.
 
 use fgdyn_elim::{Lane, LANES};
-
-/// Largest |x| reduced here (`|x · 2/π| < 2^20`).
-pub(super) const REDUCE_MAX: f64 = 1.0e6;
-/// π/2 in three parts: the first two have 33 significant bits, so `j · part` is exact for
-/// `|j| < 2^20` (fdlibm's `pio2_1`, `pio2_2`, `pio2_2t`).
-pub(super) const PIO2_1: f64 = 1.570_796_326_734_125_614_17e0;
-pub(super) const PIO2_2: f64 = 6.077_100_506_303_965_976_6e-11;
-pub(super) const PIO2_2T: f64 = 2.022_266_248_795_950_631_54e-21;
-pub(super) const TWO_OVER_PI: f64 = std::f64::consts::FRAC_2_PI;
-/// Adding and subtracting 1.5 · 2^52 rounds to the nearest integer (|v| < 2^51), and leaves
-/// that integer in the low mantissa bits of the sum.
-pub(super) const ROUNDER: f64 = 6_755_399_441_055_744.0;
-
-pub(super) const S1: f64 = -1.666_666_666_666_663_243_48e-1;
-pub(super) const S2: f64 = 8.333_333_333_322_489_461_24e-3;
-pub(super) const S3: f64 = -1.984_126_982_985_794_931_34e-4;
-pub(super) const S4: f64 = 2.755_731_370_707_006_767_89e-6;
-pub(super) const S5: f64 = -2.505_076_025_340_686_341_95e-8;
-pub(super) const S6: f64 = 1.589_690_995_211_550_102_21e-10;
-pub(super) const C1: f64 = 4.166_666_666_666_660_190_37e-2;
-pub(super) const C2: f64 = -1.388_888_888_887_410_957_49e-3;
-pub(super) const C3: f64 = 2.480_158_728_947_672_941_78e-5;
-pub(super) const C4: f64 = -2.755_731_435_139_066_330_35e-7;
-pub(super) const C5: f64 = 2.087_572_321_298_174_827_90e-9;
-pub(super) const C6: f64 = -1.135_964_755_778_819_482_65e-11;
-
-/// `(sin x, cos x)` of one value on the reduced path (`|x| ≤ REDUCE_MAX`).
-#[inline(always)]
-fn reduced(x: f64) -> (f64, f64) {
-    let shifted = x * TWO_OVER_PI + ROUNDER;
-    let quadrant = shifted.to_bits() & 3;
-    let j = shifted - ROUNDER;
-    let r = ((x - j * PIO2_1) - j * PIO2_2) - j * PIO2_2T;
-    let z = r * r;
-    let s = r + z * r * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
-    let cr = z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
-    let c = 1.0 - (0.5 * z - z * cr);
-    // Quadrant q: (sin, cos) = (s, c), (c, −s), (−s, −c), (−c, s).
-    let (sv, cv) = if quadrant & 1 == 0 { (s, c) } else { (c, s) };
-    let sin = if quadrant & 2 == 0 { sv } else { -sv };
-    let cos = if (quadrant + 1) & 2 == 0 { cv } else { -cv };
-    (sin, cos)
-}
+use fgdyn_spatial::sincos::{sin_cos_reduced, REDUCE_MAX};
 
 /// `(sin x_j, cos x_j)` for every lane.
 #[inline(always)]
@@ -59,7 +11,7 @@ pub(crate) fn sin_cos(x: Lane) -> (Lane, Lane) {
     let mut sin = [0.0; LANES];
     let mut cos = [0.0; LANES];
     for j in 0..LANES {
-        (sin[j], cos[j]) = reduced(x[j]);
+        (sin[j], cos[j]) = sin_cos_reduced(x[j]);
     }
     // Not finite or too large to reduce: libm (NaN and ±∞ give NaN either way).
     let reducible = |v: f64| v.abs() <= REDUCE_MAX; // false for NaN
@@ -77,49 +29,21 @@ pub(crate) fn sin_cos(x: Lane) -> (Lane, Lane) {
 mod tests {
     use super::*;
 
-    fn check(x: f64) {
-        let (s, c) = sin_cos([x; LANES]);
-        let (es, ec) = x.sin_cos();
-        assert!(
-            (s[0] - es).abs() <= 2.3e-16 && (c[0] - ec).abs() <= 2.3e-16,
-            "x = {x:e}: sin {} vs {es}, cos {} vs {ec}",
-            s[0],
-            c[0]
-        );
-        assert!(s.iter().all(|v| v.to_bits() == s[0].to_bits()));
-    }
-
     #[test]
-    fn matches_libm() {
-        // Dense sweep over the joint range, the quadrant boundaries, tiny, large and reduced-
-        // path edge values.
-        for k in -200_000..=200_000 {
-            check(k as f64 * 1.0e-4 * std::f64::consts::PI);
-        }
-        for k in -64..=64 {
-            let b = k as f64 * std::f64::consts::FRAC_PI_4;
-            for d in [-1e-12, -1e-15, 0.0, 1e-15, 1e-12] {
-                check(b + d);
+    fn lanes_equal_the_scalar_kernel() {
+        for k in -2000..2000 {
+            let x = k as f64 * 1.7e-3;
+            let (s, c) = sin_cos([x, -x, 2.0 * x, x + 0.5]);
+            for (j, v) in [x, -x, 2.0 * x, x + 0.5].into_iter().enumerate() {
+                assert_eq!((s[j], c[j]), fgdyn_spatial::sincos::sin_cos(v), "x = {v}");
             }
-        }
-        for x in [
-            0.0, -0.0, 1e-300, 1e-10, 3.0e5, -7.7e5, REDUCE_MAX, 1.0e7, -3.3e12,
-        ] {
-            check(x);
-        }
-        let mut u = 0x2545_f491_4f6c_dd1du64;
-        for _ in 0..100_000 {
-            u ^= u << 13;
-            u ^= u >> 7;
-            u ^= u << 17;
-            check((u >> 11) as f64 / (1u64 << 53) as f64 * 2000.0 - 1000.0);
         }
     }
 
     #[test]
     fn mixed_lanes_and_non_finite() {
         let (s, c) = sin_cos([0.5, f64::NAN, 2.0e7, f64::INFINITY]);
-        assert_eq!((s[0], c[0]), reduced(0.5));
+        assert_eq!((s[0], c[0]), sin_cos_reduced(0.5));
         assert!(s[1].is_nan() && c[1].is_nan() && s[3].is_nan() && c[3].is_nan());
         assert_eq!((s[2], c[2]), 2.0e7f64.sin_cos());
     }

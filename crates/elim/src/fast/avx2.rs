@@ -5,6 +5,7 @@
 //!
 //! Results differ from the portable kernels in the last bits (fused multiply-adds round once).
 
+use super::Shape;
 use std::arch::x86_64::*;
 
 /// A 6-vector in registers: rows 0..4 and 4..6.
@@ -114,24 +115,21 @@ unsafe fn gemm1x6<const N: usize>(
 /// AVX2 and FMA available; pointers valid for the shapes, `c` not overlapping the inputs
 /// (it may equal `c_old`).
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
 pub(super) unsafe fn gemm(
-    m: u8,
-    k: u8,
-    n: u8,
+    shape: Shape,
     alpha: f64,
     a: *const f64,
     b: *const f64,
     c_old: *const f64,
     c: *mut f64,
 ) -> bool {
-    match (m, k, n) {
-        (6, 6, 6) => gemm6::<6, 6>(alpha, a, b, c_old, c),
-        (6, 6, 1) => gemm6::<6, 1>(alpha, a, b, c_old, c),
-        (6, 1, 6) => gemm6::<1, 6>(alpha, a, b, c_old, c),
-        (6, 1, 1) => gemm6::<1, 1>(alpha, a, b, c_old, c),
-        (1, 6, 6) => gemm1x6::<6>(alpha, a, b, c_old, c),
-        (1, 6, 1) => gemm1x6::<1>(alpha, a, b, c_old, c),
+    match shape {
+        Shape::S666 => gemm6::<6, 6>(alpha, a, b, c_old, c),
+        Shape::S661 => gemm6::<6, 1>(alpha, a, b, c_old, c),
+        Shape::S616 => gemm6::<1, 6>(alpha, a, b, c_old, c),
+        Shape::S611 => gemm6::<1, 1>(alpha, a, b, c_old, c),
+        Shape::S166 => gemm1x6::<6>(alpha, a, b, c_old, c),
+        Shape::S161 => gemm1x6::<1>(alpha, a, b, c_old, c),
         _ => return false,
     }
     true

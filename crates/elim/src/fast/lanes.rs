@@ -15,7 +15,7 @@
 //! that LLVM vectorises them; on x86-64 a copy compiled for AVX2 + FMA is chosen at run time
 //! when the CPU has them (the default target is SSE2 only).
 
-use super::{FastProgram, Op, ARENA, NONE};
+use super::{FastProgram, Op, Shape, ARENA, NONE};
 use crate::kernels::{lu_in_place, upper_solve};
 use crate::plan::Plan;
 use crate::solve::LU_PIVOT_TOL;
@@ -184,6 +184,7 @@ fn run<M: Madd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
     for op in &fast.ops {
         match *op {
             Op::Gemm {
+                shape,
                 m,
                 k,
                 n,
@@ -198,7 +199,7 @@ fn run<M: Madd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
                 } else {
                     p(c_old)
                 };
-                unsafe { gemm::<M>(m, k, n, alpha, p(a), p(b), c_old, pm(c_new)) }
+                unsafe { gemm::<M>(shape, (m, k, n), alpha, p(a), p(b), c_old, pm(c_new)) }
             }
             Op::Axpy {
                 len,
@@ -239,7 +240,10 @@ fn run<M: Madd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
                             for i in 0..nc as usize {
                                 let si = *s.add(i);
                                 for j in 0..LANES {
-                                    scale[j] = scale[j].max(si[j].abs());
+                                    let v = si[j].abs();
+                                    if v > scale[j] {
+                                        scale[j] = v;
+                                    }
                                 }
                             }
                         }
@@ -329,25 +333,24 @@ fn run<M: Madd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 unsafe fn gemm<M: Madd>(
-    m: u8,
-    k: u8,
-    n: u8,
+    shape: Shape,
+    (m, k, n): (u8, u8, u8),
     alpha: f64,
     a: *const Lane,
     b: *const Lane,
     c_old: *const Lane,
     c: *mut Lane,
 ) {
-    match (m, k, n) {
-        (6, 6, 6) => gemm_fixed::<6, 6, 6, M>(alpha, a, b, c_old, c),
-        (6, 6, 1) => gemm_fixed::<6, 6, 1, M>(alpha, a, b, c_old, c),
-        (1, 6, 6) => gemm_fixed::<1, 6, 6, M>(alpha, a, b, c_old, c),
-        (1, 6, 1) => gemm_fixed::<1, 6, 1, M>(alpha, a, b, c_old, c),
-        (6, 1, 6) => gemm_fixed::<6, 1, 6, M>(alpha, a, b, c_old, c),
-        (6, 1, 1) => gemm_fixed::<6, 1, 1, M>(alpha, a, b, c_old, c),
-        (1, 1, 6) => gemm_fixed::<1, 1, 6, M>(alpha, a, b, c_old, c),
-        (1, 1, 1) => gemm_fixed::<1, 1, 1, M>(alpha, a, b, c_old, c),
-        _ => {
+    match shape {
+        Shape::S666 => gemm_fixed::<6, 6, 6, M>(alpha, a, b, c_old, c),
+        Shape::S661 => gemm_fixed::<6, 6, 1, M>(alpha, a, b, c_old, c),
+        Shape::S166 => gemm_fixed::<1, 6, 6, M>(alpha, a, b, c_old, c),
+        Shape::S161 => gemm_fixed::<1, 6, 1, M>(alpha, a, b, c_old, c),
+        Shape::S616 => gemm_fixed::<6, 1, 6, M>(alpha, a, b, c_old, c),
+        Shape::S611 => gemm_fixed::<6, 1, 1, M>(alpha, a, b, c_old, c),
+        Shape::S116 => gemm_fixed::<1, 1, 6, M>(alpha, a, b, c_old, c),
+        Shape::S111 => gemm_fixed::<1, 1, 1, M>(alpha, a, b, c_old, c),
+        Shape::Other => {
             let (m, k, n) = (m as usize, k as usize, n as usize);
             for jc in 0..n {
                 for i in 0..m {
