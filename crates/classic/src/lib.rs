@@ -414,6 +414,31 @@ pub fn gravity_torques(
 /// * the subtree's `F_j ← Ad(T_{i,p})ᵀ F_j` and `G^c_p += Ad(T_{i,p})ᵀ G^c_i Ad(T_{i,p})`.
 pub fn crba_into(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), ClassicError> {
     check_vector(robot, "q", q)?;
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU supports the features `crba_avx2` is compiled for.
+            unsafe { crba_avx2(robot, data, q) };
+            return Ok(());
+        }
+    }
+    crba_pass(robot, data, q);
+    Ok(())
+}
+
+/// [`crba_pass`] compiled for AVX2 + FMA.
+///
+/// # Safety
+/// The CPU must support AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn crba_avx2(robot: &Robot, data: &mut Data, q: &[f64]) {
+    crba_pass(robot, data, q)
+}
+
+/// The passes of [`crba_into`] (inputs checked).
+#[inline(always)]
+fn crba_pass(robot: &Robot, data: &mut Data, q: &[f64]) {
     let n = robot.dof();
     for (i, &qi) in q.iter().enumerate() {
         data.xform[i] = Xform::new(robot, &data.joint_frame[i], i, qi);
@@ -447,7 +472,6 @@ pub fn crba_into(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Classi
             data.composite[p] += &in_parent;
         }
     }
-    Ok(())
 }
 
 /// The joint-space inertia matrix M(q). See [`crba_into`].
