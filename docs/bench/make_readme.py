@@ -5,7 +5,7 @@ import datetime, json, pathlib, subprocess
 here = pathlib.Path(__file__).parent
 models = ["puma560_std", "ur5", "panda", "talos_reduced"]
 anchor = {"inverse": "rnea", "forward": "aba"}
-classic_peer = {"rnea": "rnea", "aba": "aba", "fd_crba": "fd_crba_llt"}
+classic_peer = {"rnea": "rnea", "aba": "aba", "fd_crba": "fd_crba_llt", "crba": "crba"}
 
 def rows(d, method):
     return [r for r in d["rows"] if r["method"] == method]
@@ -23,14 +23,15 @@ w("Machine (`lscpu | head`):\n\n```\n" + lscpu.rstrip() + "\n```\n")
 w("""Commands (workspace root; `fgdyn` = `target/release/fgdyn`, i.e. `cargo run --release -p fgdyn-cli --`):
 
 ```
-taskset -c 1 fgdyn bench /work/shared/reference/models/MODEL.urdf --problem inverse --vs-pinocchio target/peers/bench_pin --json
-taskset -c 1 fgdyn bench /work/shared/reference/models/MODEL.urdf --problem forward --vs-pinocchio target/peers/bench_pin --json
+taskset -c 1 fgdyn bench /work/shared/reference/models/MODEL.urdf --problem inverse --rounds 3 --vs-pinocchio target/peers/bench_pin --json
+taskset -c 1 fgdyn bench /work/shared/reference/models/MODEL.urdf --problem forward --rounds 3 --vs-pinocchio target/peers/bench_pin --json
 taskset -c 1 fgdyn bench --plot docs/bench/scaling.svg
 ```
 
 Defaults: orderings rnea,crba,aba,colamd,nd,md; 30 timed batches per method (each a whole number of
 cycles over 1024 seeded random states, >= 2 ms), after a warm-up; bench_pin with `--reps 30`
-(its batches are ~40 ms). Times are ns per call; our graph times include filling the factor values
+(its batches are ~40 ms). `--rounds 3`: our timing and Pinocchio's alternate three times and every
+row keeps its round with the lowest median, so a slow spell of the shared machine hits both sides. Times are ns per call; our graph times include filling the factor values
 from (q, qd, known qdd/tau) - the kinematics and all blocks - plus elimination and back-substitution,
 with the plan made once and the workspace reused.
 
@@ -64,7 +65,8 @@ def table_ratios(kind):
         cmin = "; ".join(f"{r['ordering']} {r['min_ns'] / find(d, 'pinocchio', classic_peer[r['ordering']])['min_ns']:.2f}" for r in cl)
         w(f"| {m} | {g['ordering']} | {g['median_ns'] / pin['median_ns']:.2f} | "
           f"{gmin['min_ns'] / pin['min_ns']:.2f} ({gmin['ordering']}) | {cmed} | {cmin} |")
-    w("\nclassic fd_crba (CRBA + dense Cholesky) is compared with Pinocchio's fd_crba_llt (CRBA + dense LLT).")
+    w("\nclassic fd_crba (CRBA + dense Cholesky) is compared with Pinocchio's fd_crba_llt (CRBA + dense LLT); "
+      "classic crba (M(q) only) with Pinocchio's crba.")
     summary.extend(out[start:])
 
 table_ratios("inverse")

@@ -7,7 +7,7 @@ M=/work/shared/reference/models
 for model in puma560_std ur5 panda talos_reduced; do
   for problem in inverse forward; do
     echo "== $model $problem" >&2
-    taskset -c 1 target/release/fgdyn bench "$M/$model.urdf" --problem "$problem" \
+    taskset -c 1 target/release/fgdyn bench "$M/$model.urdf" --problem "$problem" --rounds 3 \
       --vs-pinocchio target/peers/bench_pin --json > "docs/bench/${model}_${problem}.json"
   done
 done
@@ -15,9 +15,9 @@ taskset -c 1 target/release/fgdyn bench --plot docs/bench/scaling.svg > docs/ben
 # Batch throughput (lanes, 1 and 2 threads, both cores) against Pinocchio's single call.
 for spec in "puma560_std inverse rnea" "puma560_std forward aba" "talos_reduced inverse rnea" "talos_reduced forward aba"; do
   set -- $spec
-  echo "\$ taskset -c 0,1 fgdyn bench $M/$1.urdf --problem $2 --orderings $3 --threads 2 --vs-pinocchio target/peers/bench_pin"
+  echo "\$ taskset -c 0,1 fgdyn bench $M/$1.urdf --problem $2 --orderings $3 --threads 2 --rounds 3 --vs-pinocchio target/peers/bench_pin"
   taskset -c 0,1 target/release/fgdyn bench "$M/$1.urdf" --problem "$2" --orderings "$3" --threads 2 \
-    --vs-pinocchio target/peers/bench_pin
+    --rounds 3 --vs-pinocchio target/peers/bench_pin
   echo
 done > docs/bench/threads.txt
 # The tables: docs/bench/README.md and README.md's performance section.

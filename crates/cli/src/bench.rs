@@ -277,6 +277,9 @@ pub enum ClassicAlgo {
     Rnea,
     Aba,
     FdCrba,
+    /// The joint-space inertia matrix only (a row that does not solve the problem, for the
+    /// comparison with Pinocchio's crba).
+    Crba,
     Hybrid,
 }
 
@@ -286,18 +289,19 @@ impl ClassicAlgo {
             ClassicAlgo::Rnea => "rnea",
             ClassicAlgo::Aba => "aba",
             ClassicAlgo::FdCrba => "fd_crba",
+            ClassicAlgo::Crba => "crba",
             ClassicAlgo::Hybrid => "hybrid",
         }
     }
 }
 
-/// The classical algorithms of a problem: inverse → RNEA; forward → ABA and CRBA + Cholesky;
-/// hybrid → the articulated-body hybrid algorithm.
+/// The classical algorithms of a problem: inverse → RNEA; forward → ABA, CRBA + Cholesky and
+/// CRBA alone (M(q), not a solve); hybrid → the articulated-body hybrid algorithm.
 fn classic_algos(known: &[Known]) -> Vec<ClassicAlgo> {
     if known.iter().all(|k| *k == Known::Qdd) {
         vec![ClassicAlgo::Rnea]
     } else if known.iter().all(|k| *k == Known::Tau) {
-        vec![ClassicAlgo::Aba, ClassicAlgo::FdCrba]
+        vec![ClassicAlgo::Aba, ClassicAlgo::FdCrba, ClassicAlgo::Crba]
     } else {
         vec![ClassicAlgo::Hybrid]
     }
@@ -356,6 +360,10 @@ fn time_classic(
                 None,
                 &mut out,
             )?,
+            ClassicAlgo::Crba => {
+                classic::crba_into(robot, &mut data, q)?;
+                out[0] = data.mass_matrix[(0, n - 1)];
+            }
             ClassicAlgo::Hybrid => {
                 qdd_buf.copy_from_slice(&states.qdd[r.clone()]);
                 tau_buf.copy_from_slice(&states.tau[r]);
@@ -618,7 +626,9 @@ fn time_round(
     for &algo in algos {
         progress.step(&format!("classic {}", algo.name()));
         let t = time_classic(robot, states, known, algo, args.reps)?;
-        rows.push(Row::timed("classic", algo.name(), None, t));
+        let mut row = Row::timed("classic", algo.name(), None, t);
+        row.solves = algo != ClassicAlgo::Crba;
+        rows.push(row);
     }
     if let Some(threads) = args.threads {
         let best = best_index(&rows, "graph").expect("at least one ordering");
@@ -815,7 +825,7 @@ impl Report {
             s,
             "ratio: median / the fastest row that solves the problem{}",
             if self.rows.iter().any(|r| !r.solves) {
-                "; (in parentheses) Pinocchio rows of other algorithms"
+                "; (in parentheses) rows that do not solve it (other algorithms, e.g. crba: M(q) only)"
             } else {
                 ""
             }

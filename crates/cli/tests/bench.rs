@@ -96,6 +96,7 @@ fn forward_and_hybrid_rows() {
             ("graph", "crba"),
             ("classic", "aba"),
             ("classic", "fd_crba"),
+            ("classic", "crba"),
         ])
     );
     let v = bench_json(&["--known-tau", "j2", "--orderings", "natural,aba"]);
@@ -367,4 +368,19 @@ fn plot_with_a_model_keeps_the_report_on_stdout() {
     let v = bench_json(&["--orderings", "rnea", "--plot", &shown, "--plot-links", "3"]);
     assert_eq!(check_rows(&v).len(), 2);
     assert_well_formed_svg(&std::fs::read_to_string(&path).unwrap());
+}
+
+/// `--rounds N` repeats the timing and keeps each row's best round: the same rows; 0 rounds is
+/// a usage error.
+#[test]
+fn rounds_keep_the_rows() {
+    let v = bench_json(&["--orderings", "rnea,aba", "--rounds", "3"]);
+    assert_eq!(
+        check_rows(&v),
+        pairs(&[("graph", "rnea"), ("graph", "aba"), ("classic", "rnea")])
+    );
+    let urdf = model("rrr.urdf");
+    let run = fgdyn(&["bench", urdf.as_str(), "--rounds", "0"], "");
+    assert_eq!(run.code, 2, "{}", run.stderr);
+    assert!(run.stderr.contains("--rounds"), "{}", run.stderr);
 }
