@@ -40,6 +40,7 @@ mod graph;
 mod kernels;
 mod ordering;
 mod plan;
+pub mod simd;
 mod solve;
 
 pub use error::ElimError;

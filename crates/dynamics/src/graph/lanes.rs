@@ -18,7 +18,7 @@ use fgdyn_spatial::{Pose, Twist, Vec3};
 
 #[cfg(target_arch = "x86_64")]
 use super::simd::Avx2;
-use super::simd::{Portable, Simd};
+use super::simd::{Portable, Simd, SinCos};
 
 /// Per-thread buffers of the lane path.
 #[derive(Clone, Debug)]
@@ -268,7 +268,7 @@ impl DynamicsPlan {
     }
 
     #[inline(always)]
-    fn fill_group_impl<S: Simd>(
+    fn fill_group_impl<S: SinCos>(
         &self,
         s: &mut LaneSolver,
         ins: &[Input],

@@ -1,180 +1,84 @@
-//! The arithmetic of the lane fill: one value per lane ([`LANES`] states), either a plain
-//! `[f64; LANES]` ([`Portable`], any CPU) or one AVX2 register ([`Avx2`], x86-64 with AVX2 and
-//! FMA, chosen at run time). Writing the fill against explicit register values keeps every
-//! intermediate in registers (the array form made the compiler assemble vectors from scalar
-//! stores, stalling on store forwarding).
+//! The lane values of the fill: [`fgdyn_elim::simd`]'s [`Simd`] types, plus `sin`/`cos` on
+//! them ([`SinCos`]): the portable one lane by lane with [`fgdyn_spatial::sincos`], the AVX2
+//! one on the register (the same reduction and polynomials, with fused multiply-adds and the
+//! quadrant logic as blends and sign flips).
 
-use super::sincos;
+#[cfg(target_arch = "x86_64")]
+pub(crate) use fgdyn_elim::simd::Avx2;
+pub(crate) use fgdyn_elim::simd::{Portable, Simd};
+#[cfg(test)]
 use fgdyn_elim::{Lane, LANES};
 
-/// One f64 per lane.
-pub(crate) trait Simd: Copy {
-    fn splat(x: f64) -> Self;
-    fn load(l: &Lane) -> Self;
-    fn store(self, l: &mut Lane);
-    fn add(self, o: Self) -> Self;
-    fn sub(self, o: Self) -> Self;
-    fn mul(self, o: Self) -> Self;
-    fn neg(self) -> Self;
-    /// `self · b + c` (fused where the CPU has FMA).
-    fn madd(self, b: Self, c: Self) -> Self;
-    /// `(sin, cos)` per lane (see [`sincos`]).
+/// [`Simd`] with `(sin, cos)` per lane.
+pub(crate) trait SinCos: Simd {
     fn sin_cos(self) -> (Self, Self);
-    /// `self · s` for a constant `s`.
-    #[inline(always)]
-    fn scale(self, s: f64) -> Self {
-        self.mul(Self::splat(s))
-    }
 }
 
-/// `[f64; LANES]`, element-wise.
-#[derive(Clone, Copy)]
-pub(crate) struct Portable(Lane);
-
-impl Simd for Portable {
-    #[inline(always)]
-    fn splat(x: f64) -> Self {
-        Portable([x; LANES])
-    }
-    #[inline(always)]
-    fn load(l: &Lane) -> Self {
-        Portable(*l)
-    }
-    #[inline(always)]
-    fn store(self, l: &mut Lane) {
-        *l = self.0;
-    }
-    #[inline(always)]
-    fn add(self, o: Self) -> Self {
-        Portable(std::array::from_fn(|j| self.0[j] + o.0[j]))
-    }
-    #[inline(always)]
-    fn sub(self, o: Self) -> Self {
-        Portable(std::array::from_fn(|j| self.0[j] - o.0[j]))
-    }
-    #[inline(always)]
-    fn mul(self, o: Self) -> Self {
-        Portable(std::array::from_fn(|j| self.0[j] * o.0[j]))
-    }
-    #[inline(always)]
-    fn neg(self) -> Self {
-        Portable(std::array::from_fn(|j| -self.0[j]))
-    }
-    #[inline(always)]
-    fn madd(self, b: Self, c: Self) -> Self {
-        Portable(std::array::from_fn(|j| self.0[j] * b.0[j] + c.0[j]))
-    }
+impl SinCos for Portable {
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
-        let (s, c) = sincos::sin_cos(self.0);
+        let (s, c) = super::sincos::sin_cos(self.0);
         (Portable(s), Portable(c))
     }
 }
 
 #[cfg(target_arch = "x86_64")]
-pub(crate) use avx2::Avx2;
-
-#[cfg(target_arch = "x86_64")]
-mod avx2 {
-    use super::{Lane, Simd};
-    use fgdyn_spatial::sincos::*;
-    use std::arch::x86_64::*;
-
-    /// One AVX2 register. Only used inside functions compiled with
-    /// `#[target_feature(enable = "avx2,fma")]` after a run-time check (the methods inline
-    /// into them).
-    #[derive(Clone, Copy)]
-    pub(crate) struct Avx2(__m256d);
-
-    impl Simd for Avx2 {
-        #[inline(always)]
-        fn splat(x: f64) -> Self {
-            unsafe { Avx2(_mm256_set1_pd(x)) }
-        }
-        #[inline(always)]
-        fn load(l: &Lane) -> Self {
-            unsafe { Avx2(_mm256_loadu_pd(l.as_ptr())) }
-        }
-        #[inline(always)]
-        fn store(self, l: &mut Lane) {
-            unsafe { _mm256_storeu_pd(l.as_mut_ptr(), self.0) }
-        }
-        #[inline(always)]
-        fn add(self, o: Self) -> Self {
-            unsafe { Avx2(_mm256_add_pd(self.0, o.0)) }
-        }
-        #[inline(always)]
-        fn sub(self, o: Self) -> Self {
-            unsafe { Avx2(_mm256_sub_pd(self.0, o.0)) }
-        }
-        #[inline(always)]
-        fn mul(self, o: Self) -> Self {
-            unsafe { Avx2(_mm256_mul_pd(self.0, o.0)) }
-        }
-        #[inline(always)]
-        fn neg(self) -> Self {
-            unsafe { Avx2(_mm256_xor_pd(self.0, _mm256_set1_pd(-0.0))) }
-        }
-        #[inline(always)]
-        fn madd(self, b: Self, c: Self) -> Self {
-            unsafe { Avx2(_mm256_fmadd_pd(self.0, b.0, c.0)) }
-        }
-        /// [`sincos::sin_cos`] on the register: the same reduction and polynomials, with
-        /// fused multiply-adds and the quadrant logic as blends and sign flips.
-        #[inline(always)]
-        fn sin_cos(self) -> (Self, Self) {
-            unsafe {
-                let x = self.0;
-                let set = _mm256_set1_pd;
-                let shifted = _mm256_add_pd(_mm256_mul_pd(x, set(TWO_OVER_PI)), set(ROUNDER));
-                let bits = _mm256_castpd_si256(shifted);
-                let j = _mm256_sub_pd(shifted, set(ROUNDER));
-                let r = _mm256_fnmadd_pd(j, set(PIO2_1), x);
-                let r = _mm256_fnmadd_pd(j, set(PIO2_2), r);
-                let r = _mm256_fnmadd_pd(j, set(PIO2_2T), r);
-                let z = _mm256_mul_pd(r, r);
-                let horner = |cs: [f64; 6]| {
-                    let mut acc = set(cs[5]);
-                    for &c in cs[..5].iter().rev() {
-                        acc = _mm256_fmadd_pd(z, acc, set(c));
-                    }
-                    acc
-                };
-                let sp = horner([S1, S2, S3, S4, S5, S6]);
-                let s = _mm256_fmadd_pd(_mm256_mul_pd(z, r), sp, r);
-                let cr = _mm256_mul_pd(z, horner([C1, C2, C3, C4, C5, C6]));
-                let c = _mm256_sub_pd(set(1.0), _mm256_fmsub_pd(set(0.5), z, _mm256_mul_pd(z, cr)));
-                // Quadrant q = bits & 3: odd q swaps sin and cos; bit 1 of q (of q + 1)
-                // flips the sign of sin (of cos).
-                let one = _mm256_set1_epi64x(1);
-                let two = _mm256_set1_epi64x(2);
-                let odd = _mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_and_si256(bits, one), one));
-                let sv = _mm256_blendv_pd(s, c, odd);
-                let cv = _mm256_blendv_pd(c, s, odd);
-                let sin_sign = _mm256_slli_epi64::<62>(_mm256_and_si256(bits, two));
-                let cos_sign =
-                    _mm256_slli_epi64::<62>(_mm256_and_si256(_mm256_add_epi64(bits, one), two));
-                let mut sin = _mm256_xor_pd(sv, _mm256_castsi256_pd(sin_sign));
-                let mut cos = _mm256_xor_pd(cv, _mm256_castsi256_pd(cos_sign));
-                // Not finite or too large to reduce: libm, lane by lane.
-                let abs = _mm256_andnot_pd(set(-0.0), x);
-                let ok = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LE_OQ>(abs, set(REDUCE_MAX)));
-                if ok != 0b1111 {
-                    let mut xs = [0.0; 4];
-                    let (mut ss, mut cc) = ([0.0; 4], [0.0; 4]);
-                    _mm256_storeu_pd(xs.as_mut_ptr(), x);
-                    _mm256_storeu_pd(ss.as_mut_ptr(), sin);
-                    _mm256_storeu_pd(cc.as_mut_ptr(), cos);
-                    for l in 0..4 {
-                        if ok & (1 << l) == 0 {
-                            (ss[l], cc[l]) = xs[l].sin_cos();
-                        }
-                    }
-                    sin = _mm256_loadu_pd(ss.as_ptr());
-                    cos = _mm256_loadu_pd(cc.as_ptr());
+impl SinCos for Avx2 {
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        use fgdyn_spatial::sincos::*;
+        use std::arch::x86_64::*;
+        unsafe {
+            let x = self.0;
+            let set = _mm256_set1_pd;
+            let shifted = _mm256_add_pd(_mm256_mul_pd(x, set(TWO_OVER_PI)), set(ROUNDER));
+            let bits = _mm256_castpd_si256(shifted);
+            let j = _mm256_sub_pd(shifted, set(ROUNDER));
+            let r = _mm256_fnmadd_pd(j, set(PIO2_1), x);
+            let r = _mm256_fnmadd_pd(j, set(PIO2_2), r);
+            let r = _mm256_fnmadd_pd(j, set(PIO2_2T), r);
+            let z = _mm256_mul_pd(r, r);
+            let horner = |cs: [f64; 6]| {
+                let mut acc = set(cs[5]);
+                for &c in cs[..5].iter().rev() {
+                    acc = _mm256_fmadd_pd(z, acc, set(c));
                 }
-                (Avx2(sin), Avx2(cos))
+                acc
+            };
+            let sp = horner([S1, S2, S3, S4, S5, S6]);
+            let s = _mm256_fmadd_pd(_mm256_mul_pd(z, r), sp, r);
+            let cr = _mm256_mul_pd(z, horner([C1, C2, C3, C4, C5, C6]));
+            let c = _mm256_sub_pd(set(1.0), _mm256_fmsub_pd(set(0.5), z, _mm256_mul_pd(z, cr)));
+            // Quadrant q = bits & 3: odd q swaps sin and cos; bit 1 of q (of q + 1)
+            // flips the sign of sin (of cos).
+            let one = _mm256_set1_epi64x(1);
+            let two = _mm256_set1_epi64x(2);
+            let odd = _mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_and_si256(bits, one), one));
+            let sv = _mm256_blendv_pd(s, c, odd);
+            let cv = _mm256_blendv_pd(c, s, odd);
+            let sin_sign = _mm256_slli_epi64::<62>(_mm256_and_si256(bits, two));
+            let cos_sign =
+                _mm256_slli_epi64::<62>(_mm256_and_si256(_mm256_add_epi64(bits, one), two));
+            let mut sin = _mm256_xor_pd(sv, _mm256_castsi256_pd(sin_sign));
+            let mut cos = _mm256_xor_pd(cv, _mm256_castsi256_pd(cos_sign));
+            // Not finite or too large to reduce: libm, lane by lane.
+            let abs = _mm256_andnot_pd(set(-0.0), x);
+            let ok = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LE_OQ>(abs, set(REDUCE_MAX)));
+            if ok != 0b1111 {
+                let mut xs = [0.0; 4];
+                let (mut ss, mut cc) = ([0.0; 4], [0.0; 4]);
+                _mm256_storeu_pd(xs.as_mut_ptr(), x);
+                _mm256_storeu_pd(ss.as_mut_ptr(), sin);
+                _mm256_storeu_pd(cc.as_mut_ptr(), cos);
+                for l in 0..4 {
+                    if ok & (1 << l) == 0 {
+                        (ss[l], cc[l]) = xs[l].sin_cos();
+                    }
+                }
+                sin = _mm256_loadu_pd(ss.as_ptr());
+                cos = _mm256_loadu_pd(cc.as_ptr());
             }
+            (Avx2(sin), Avx2(cos))
         }
     }
 }

@@ -18,6 +18,9 @@
 use super::{FastProgram, Op, Shape, ARENA, NONE};
 use crate::kernels::{lu_in_place, upper_solve};
 use crate::plan::Plan;
+#[cfg(target_arch = "x86_64")]
+use crate::simd::Avx2;
+use crate::simd::{Portable, Simd};
 use crate::solve::LU_PIVOT_TOL;
 
 /// Number of value sets solved together by [`Plan::solve_lanes`].
@@ -113,42 +116,19 @@ impl Plan {
     }
 }
 
-/// The lane program compiled for AVX2 + FMA, its kernels with fused multiply-adds (results
-/// differ from the portable copy's in the last bits).
+/// The lane program compiled for AVX2 + FMA, its kernels on AVX2 registers with fused
+/// multiply-adds (results differ from the portable copy's in the last bits).
 ///
 /// # Safety
 /// The CPU must support AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn run_avx2(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
-    run::<Fused>(fast, ws)
+    run::<Avx2>(fast, ws)
 }
 
 fn run_portable(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
-    run::<Separate>(fast, ws)
-}
-
-/// How the kernels compute `a b + c`.
-trait Madd {
-    fn madd(a: f64, b: f64, c: f64) -> f64;
-}
-
-/// `a * b + c`, two roundings (any CPU).
-struct Separate;
-impl Madd for Separate {
-    #[inline(always)]
-    fn madd(a: f64, b: f64, c: f64) -> f64 {
-        a * b + c
-    }
-}
-
-/// One fused multiply-add (only in code compiled with FMA: elsewhere `mul_add` is a libm call).
-struct Fused;
-impl Madd for Fused {
-    #[inline(always)]
-    fn madd(a: f64, b: f64, c: f64) -> f64 {
-        a.mul_add(b, c)
-    }
+    run::<Portable>(fast, ws)
 }
 
 const ALL: u32 = (1 << LANES) - 1;
@@ -162,7 +142,7 @@ fn mask_of(ok: &[bool; LANES]) -> u32 {
 }
 
 #[inline(always)]
-fn run<M: Madd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
+fn run<M: Simd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
     let mut good = ALL;
     let val = ws.values.as_ptr();
     let ar = ws.arena.as_mut_ptr();
@@ -209,16 +189,17 @@ fn run<M: Madd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
                 c_new,
             } => unsafe {
                 let (b, c) = (p(b), pm(c_new));
+                let al = M::splat(alpha);
                 if c_old == NONE {
                     for i in 0..len as usize {
-                        let bi = *b.add(i);
-                        *c.add(i) = std::array::from_fn(|j| alpha * bi[j]);
+                        M::load(&*b.add(i)).mul(al).store(&mut *c.add(i));
                     }
                 } else {
                     let o = p(c_old);
                     for i in 0..len as usize {
-                        let (oi, bi) = (*o.add(i), *b.add(i));
-                        *c.add(i) = std::array::from_fn(|j| M::madd(alpha, bi[j], oi[j]));
+                        M::load(&*b.add(i))
+                            .madd(al, M::load(&*o.add(i)))
+                            .store(&mut *c.add(i));
                     }
                 }
             },
@@ -315,8 +296,9 @@ fn run<M: Madd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
             for &(kl, po, pd) in &fast.terms[b.terms.clone()] {
                 gemv_sub::<M>(d, pd as usize, p(kl), sol.add(po as usize), xs.as_mut_ptr());
             }
+            let sign = M::splat(b.sign);
             for (i, xi) in xs.iter().enumerate() {
-                *sol.add(b.x as usize + i) = std::array::from_fn(|j| b.sign * xi[j]);
+                M::load(xi).mul(sign).store(&mut *sol.add(b.x as usize + i));
             }
         }
     }
@@ -332,7 +314,7 @@ fn run<M: Madd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
 /// `C = C_old + α A B` on lanes, column-major, `C_old` may be null (zero).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-unsafe fn gemm<M: Madd>(
+unsafe fn gemm<M: Simd>(
     shape: Shape,
     (m, k, n): (u8, u8, u8),
     alpha: f64,
@@ -357,16 +339,18 @@ unsafe fn gemm<M: Madd>(
                     let mut s = [0.0f64; LANES];
                     for t in 0..k {
                         let (ai, bi) = (*a.add(i + t * m), *b.add(t + jc * k));
-                        for j in 0..LANES {
-                            s[j] = M::madd(ai[j], bi[j], s[j]);
-                        }
+                        let mut acc = M::load(&s);
+                        acc = M::load(&ai).madd(M::load(&bi), acc);
+                        acc.store(&mut s);
                     }
                     let o = if c_old.is_null() {
                         [0.0; LANES]
                     } else {
                         *c_old.add(i + jc * m)
                     };
-                    *c.add(i + jc * m) = std::array::from_fn(|j| M::madd(alpha, s[j], o[j]));
+                    M::load(&s)
+                        .madd(M::splat(alpha), M::load(&o))
+                        .store(&mut *c.add(i + jc * m));
                 }
             }
         }
@@ -375,7 +359,7 @@ unsafe fn gemm<M: Madd>(
 
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // index loops read like the math and unroll fully
-unsafe fn gemm_fixed<const M: usize, const K: usize, const N: usize, Ma: Madd>(
+unsafe fn gemm_fixed<const M: usize, const K: usize, const N: usize, V: Simd>(
     alpha: f64,
     a: *const Lane,
     b: *const Lane,
@@ -384,33 +368,26 @@ unsafe fn gemm_fixed<const M: usize, const K: usize, const N: usize, Ma: Madd>(
 ) {
     let a = &*(a as *const [[Lane; M]; K]);
     let b = &*(b as *const [[Lane; K]; N]);
+    let al = V::splat(alpha);
     for jc in 0..N {
-        // Start from the first product (not 0.0 + …).
-        let mut acc = [[0.0f64; LANES]; M];
-        let bv = b[jc][0];
-        for i in 0..M {
-            for j in 0..LANES {
-                acc[i][j] = a[0][i][j] * bv[j];
-            }
-        }
+        // Start from the first product (not 0.0 + …), accumulate in registers.
+        let b0 = V::load(&b[jc][0]);
+        let mut acc: [V; M] = std::array::from_fn(|i| V::load(&a[0][i]).mul(b0));
         for t in 1..K {
-            let bv = b[jc][t];
+            let bv = V::load(&b[jc][t]);
             for i in 0..M {
-                for j in 0..LANES {
-                    acc[i][j] = Ma::madd(a[t][i][j], bv[j], acc[i][j]);
-                }
+                acc[i] = V::load(&a[t][i]).madd(bv, acc[i]);
             }
         }
         let cj = c.add(jc * M);
         if c_old.is_null() {
             for (i, v) in acc.iter().enumerate() {
-                *cj.add(i) = std::array::from_fn(|j| alpha * v[j]);
+                v.mul(al).store(&mut *cj.add(i));
             }
         } else {
             let oj = c_old.add(jc * M);
             for (i, v) in acc.iter().enumerate() {
-                let o = *oj.add(i);
-                *cj.add(i) = std::array::from_fn(|j| Ma::madd(alpha, v[j], o[j]));
+                v.madd(al, V::load(&*oj.add(i))).store(&mut *cj.add(i));
             }
         }
     }
@@ -418,7 +395,7 @@ unsafe fn gemm_fixed<const M: usize, const K: usize, const N: usize, Ma: Madd>(
 
 /// `x −= K s` on lanes with K: d × n column-major.
 #[inline(always)]
-unsafe fn gemv_sub<M: Madd>(d: usize, n: usize, kmat: *const Lane, s: *const Lane, x: *mut Lane) {
+unsafe fn gemv_sub<M: Simd>(d: usize, n: usize, kmat: *const Lane, s: *const Lane, x: *mut Lane) {
     match (d, n) {
         (6, 6) => gemv_fixed::<6, 6, M>(kmat, s, x),
         (6, 1) => gemv_fixed::<6, 1, M>(kmat, s, x),
@@ -429,9 +406,7 @@ unsafe fn gemv_sub<M: Madd>(d: usize, n: usize, kmat: *const Lane, s: *const Lan
                 let sj = *s.add(jc);
                 for i in 0..d {
                     let (xi, ki) = (&mut *x.add(i), *kmat.add(i + jc * d));
-                    for j in 0..LANES {
-                        xi[j] = M::madd(-ki[j], sj[j], xi[j]);
-                    }
+                    M::load(&ki).neg().madd(M::load(&sj), M::load(xi)).store(xi);
                 }
             }
         }
@@ -440,7 +415,7 @@ unsafe fn gemv_sub<M: Madd>(d: usize, n: usize, kmat: *const Lane, s: *const Lan
 
 #[inline(always)]
 #[allow(clippy::needless_range_loop)]
-unsafe fn gemv_fixed<const D: usize, const N: usize, M: Madd>(
+unsafe fn gemv_fixed<const D: usize, const N: usize, V: Simd>(
     kmat: *const Lane,
     s: *const Lane,
     x: *mut Lane,
@@ -448,23 +423,16 @@ unsafe fn gemv_fixed<const D: usize, const N: usize, M: Madd>(
     let k = &*(kmat as *const [[Lane; D]; N]);
     let s = &*(s as *const [Lane; N]);
     let x = &mut *(x as *mut [Lane; D]);
-    let mut acc = [[0.0f64; LANES]; D];
-    for (a, kij) in acc.iter_mut().zip(&k[0]) {
-        for j in 0..LANES {
-            a[j] = kij[j] * s[0][j];
-        }
-    }
+    let s0 = V::load(&s[0]);
+    let mut acc: [V; D] = std::array::from_fn(|i| V::load(&k[0][i]).mul(s0));
     for (col, sj) in k.iter().zip(s).skip(1) {
+        let sv = V::load(sj);
         for (a, kij) in acc.iter_mut().zip(col) {
-            for j in 0..LANES {
-                a[j] = M::madd(kij[j], sj[j], a[j]);
-            }
+            *a = V::load(kij).madd(sv, *a);
         }
     }
     for (xi, a) in x.iter_mut().zip(&acc) {
-        for j in 0..LANES {
-            xi[j] -= a[j];
-        }
+        V::load(xi).sub(*a).store(xi);
     }
 }
 

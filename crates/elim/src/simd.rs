@@ -1,0 +1,123 @@
+//! One f64 per lane ([`LANES`] independent problems side by side): a plain `[f64; LANES]`
+//! ([`Portable`], any CPU) or one AVX2 register ([`Avx2`], x86-64, for code compiled with
+//! `#[target_feature(enable = "avx2,fma")]` after a run-time check). Kernels written against
+//! [`Simd`] keep every intermediate in a register; written on arrays, the compiler split them
+//! into 2-wide and scalar pieces.
+//!
+//! Used by the lane executor ([`crate::Plan::solve_lanes`]) and by `fgdyn-dynamics`' lane fill.
+
+use crate::{Lane, LANES};
+
+/// One f64 per lane.
+pub trait Simd: Copy {
+    /// Every lane `x`.
+    fn splat(x: f64) -> Self;
+    /// From memory.
+    fn load(l: &Lane) -> Self;
+    /// To memory.
+    fn store(self, l: &mut Lane);
+    /// `self + o`.
+    fn add(self, o: Self) -> Self;
+    /// `self − o`.
+    fn sub(self, o: Self) -> Self;
+    /// `self · o`.
+    fn mul(self, o: Self) -> Self;
+    /// `−self`.
+    fn neg(self) -> Self;
+    /// `self · b + c` (one rounding where the CPU has FMA: [`Avx2`]).
+    fn madd(self, b: Self, c: Self) -> Self;
+    /// `self · s` for a constant `s`.
+    #[inline(always)]
+    fn scale(self, s: f64) -> Self {
+        self.mul(Self::splat(s))
+    }
+}
+
+/// `[f64; LANES]`, element-wise (two roundings in [`Simd::madd`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Portable(pub Lane);
+
+impl Simd for Portable {
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        Portable([x; LANES])
+    }
+    #[inline(always)]
+    fn load(l: &Lane) -> Self {
+        Portable(*l)
+    }
+    #[inline(always)]
+    fn store(self, l: &mut Lane) {
+        *l = self.0;
+    }
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        Portable(std::array::from_fn(|j| self.0[j] + o.0[j]))
+    }
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        Portable(std::array::from_fn(|j| self.0[j] - o.0[j]))
+    }
+    #[inline(always)]
+    fn mul(self, o: Self) -> Self {
+        Portable(std::array::from_fn(|j| self.0[j] * o.0[j]))
+    }
+    #[inline(always)]
+    fn neg(self) -> Self {
+        Portable(std::array::from_fn(|j| -self.0[j]))
+    }
+    #[inline(always)]
+    fn madd(self, b: Self, c: Self) -> Self {
+        Portable(std::array::from_fn(|j| self.0[j] * b.0[j] + c.0[j]))
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+pub use avx2::Avx2;
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::{Lane, Simd};
+    use std::arch::x86_64::*;
+
+    /// One AVX2 register. Its methods must only run inside functions compiled with
+    /// `#[target_feature(enable = "avx2,fma")]`, called after checking the CPU (they inline
+    /// into them); elsewhere they would be undefined behaviour on CPUs without AVX2.
+    #[derive(Clone, Copy, Debug)]
+    pub struct Avx2(pub __m256d);
+
+    impl Simd for Avx2 {
+        #[inline(always)]
+        fn splat(x: f64) -> Self {
+            unsafe { Avx2(_mm256_set1_pd(x)) }
+        }
+        #[inline(always)]
+        fn load(l: &Lane) -> Self {
+            unsafe { Avx2(_mm256_loadu_pd(l.as_ptr())) }
+        }
+        #[inline(always)]
+        fn store(self, l: &mut Lane) {
+            unsafe { _mm256_storeu_pd(l.as_mut_ptr(), self.0) }
+        }
+        #[inline(always)]
+        fn add(self, o: Self) -> Self {
+            unsafe { Avx2(_mm256_add_pd(self.0, o.0)) }
+        }
+        #[inline(always)]
+        fn sub(self, o: Self) -> Self {
+            unsafe { Avx2(_mm256_sub_pd(self.0, o.0)) }
+        }
+        #[inline(always)]
+        fn mul(self, o: Self) -> Self {
+            unsafe { Avx2(_mm256_mul_pd(self.0, o.0)) }
+        }
+        #[inline(always)]
+        fn neg(self) -> Self {
+            unsafe { Avx2(_mm256_xor_pd(self.0, _mm256_set1_pd(-0.0))) }
+        }
+        #[inline(always)]
+        fn madd(self, b: Self, c: Self) -> Self {
+            unsafe { Avx2(_mm256_fmadd_pd(self.0, b.0, c.0)) }
+        }
+    }
+}
