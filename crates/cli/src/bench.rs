@@ -16,7 +16,8 @@ use crate::CliError;
 use clap::Args;
 use fgdyn_classic::{self as classic, Data, Gravity};
 use fgdyn_dynamics::{
-    solve_batch_into, DynamicsGraph, DynamicsPlan, Input, Known, Ordering, Output,
+    solve_batch_into, solve_batch_joints_into, DynamicsGraph, DynamicsPlan, Input, Known, Ordering,
+    Output,
 };
 use fgdyn_model::{JointKind, Limits, RawJoint, RawJointKind, RawLink, RawModel, Robot};
 use fgdyn_spatial::{Inertia, Mat3, Pose, Vec3};
@@ -74,7 +75,8 @@ pub struct BenchArgs {
     #[arg(long, value_name = "PATH")]
     pub vs_pinocchio: Option<PathBuf>,
     /// Also time batches of the states through the fastest ordering's plan with 1 and N threads
-    /// (rows "graph-batch", throughput in states/s).
+    /// (rows "graph-batch": whole outputs, and "graph-batch-joints": q̈ and τ only; throughput
+    /// in states/s).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
     /// Write an SVG of time per link against the number of links for generated chains
@@ -97,7 +99,7 @@ pub struct Timing {
 /// One line of the report.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Row {
-    /// "graph", "classic", "pinocchio" or "graph-batch".
+    /// "graph", "classic", "pinocchio", "graph-batch" or "graph-batch-joints".
     pub method: &'static str,
     /// The ordering (graph) or the algorithm (classic, pinocchio).
     pub ordering: String,
@@ -634,24 +636,34 @@ fn time_round(
         let best = best_index(&rows, "graph").expect("at least one ordering");
         let plan = &plans[best];
         let mut outputs = vec![Output::new(n); inputs.len()];
+        let (mut qdd, mut tau) = (vec![0.0; inputs.len() * n], vec![0.0; inputs.len() * n]);
         for t in [1, threads] {
             progress.step(&format!("graph-batch {} x{t}", plan.ordering_name()));
             let mut bws = plan.new_batch_workspace(t);
-            let timing = time_calls(args.reps, 1, MIN_BATCH, |_| {
-                let _ = solve_batch_into(plan, &mut bws, &inputs, &mut outputs);
-                outputs[0].tau[0]
-            });
             let per_state = |x: f64| x / inputs.len() as f64;
-            rows.push(Row {
-                method: "graph-batch",
-                ordering: plan.ordering_name().to_string(),
-                flops: Some(plan.plan().flops()),
-                median: per_state(timing.median),
-                min: Some(per_state(timing.min)),
-                max: Some(per_state(timing.max)),
-                threads: Some(t),
-                solves: true,
-            });
+            // Whole outputs (every V̇, F, V), then q̈ and τ only.
+            for method in ["graph-batch", "graph-batch-joints"] {
+                let timing = time_calls(args.reps, 1, MIN_BATCH, |_| {
+                    if method == "graph-batch" {
+                        let _ = solve_batch_into(plan, &mut bws, &inputs, &mut outputs);
+                        outputs[0].tau[0]
+                    } else {
+                        let _ =
+                            solve_batch_joints_into(plan, &mut bws, &inputs, &mut qdd, &mut tau);
+                        tau[0] + qdd[0]
+                    }
+                });
+                rows.push(Row {
+                    method,
+                    ordering: plan.ordering_name().to_string(),
+                    flops: Some(plan.plan().flops()),
+                    median: per_state(timing.median),
+                    min: Some(per_state(timing.min)),
+                    max: Some(per_state(timing.max)),
+                    threads: Some(t),
+                    solves: true,
+                });
+            }
             if threads == 1 {
                 break;
             }
@@ -753,10 +765,11 @@ impl Report {
                 best.median / pin.median,
             ));
         }
-        for r in self.rows.iter().filter(|r| r.method == "graph-batch") {
+        for r in self.rows.iter().filter(|r| r.threads.is_some()) {
             out.push((
                 format!(
-                    "graph-batch {} x{} per state / pinocchio {anchor} per call",
+                    "{} {} x{} per state / pinocchio {anchor} per call",
+                    r.method,
                     r.ordering,
                     r.threads.unwrap_or(1)
                 ),
@@ -833,7 +846,8 @@ impl Report {
         for r in batch {
             let _ = writeln!(
                 s,
-                "graph-batch {} with {} thread{}: {:.0} states/s ({} µs per state, min {}, max {})",
+                "{} {} with {} thread{}: {:.0} states/s ({} µs per state, min {}, max {})",
+                r.method,
                 r.ordering,
                 r.threads.unwrap_or(1),
                 if r.threads == Some(1) { "" } else { "s" },

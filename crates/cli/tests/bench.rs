@@ -38,7 +38,7 @@ fn check_rows(v: &Value) -> Vec<(String, String)> {
             "min_ns",
             "ordering",
         ];
-        if method == "graph-batch" {
+        if method.starts_with("graph-batch") {
             expected.extend(["states_per_s", "threads"]);
             expected.sort();
         }
@@ -49,7 +49,9 @@ fn check_rows(v: &Value) -> Vec<(String, String)> {
         assert!(median > 0.0, "{r}");
         assert!(min <= median && median <= max, "{r}");
         match method.as_str() {
-            "graph" | "graph-batch" => assert!(r["flops"].as_u64().unwrap() > 0, "{r}"),
+            "graph" | "graph-batch" | "graph-batch-joints" => {
+                assert!(r["flops"].as_u64().unwrap() > 0, "{r}")
+            }
             "classic" => assert!(r["flops"].is_null(), "{r}"),
             m => panic!("unexpected method {m}"),
         }
@@ -115,17 +117,19 @@ fn forward_and_hybrid_rows() {
 fn threads_add_batch_rows() {
     let v = bench_json(&["--orderings", "rnea", "--threads", "2"]);
     let rows = check_rows(&v);
-    assert_eq!(rows.len(), 4, "{v}");
-    let batch: Vec<&Value> = v["rows"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|r| r["method"] == "graph-batch")
-        .collect();
-    assert_eq!(batch.len(), 2);
-    assert_eq!(batch[0]["threads"], 1);
-    assert_eq!(batch[1]["threads"], 2);
-    assert!(batch[1]["states_per_s"].as_f64().unwrap() > 0.0);
+    assert_eq!(rows.len(), 6, "{v}");
+    for method in ["graph-batch", "graph-batch-joints"] {
+        let batch: Vec<&Value> = v["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|r| r["method"] == method)
+            .collect();
+        assert_eq!(batch.len(), 2, "{method}");
+        assert_eq!(batch[0]["threads"], 1);
+        assert_eq!(batch[1]["threads"], 2);
+        assert!(batch[1]["states_per_s"].as_f64().unwrap() > 0.0);
+    }
 }
 
 #[test]

@@ -1,14 +1,16 @@
 //! Batch throughput, ns per state: one state at a time (`solve_into` in a loop, "scalar"), and
-//! [`solve_batch_into`] on 1 and 2 threads (lanes when the plan is compiled), over 1024 seeded states
-//! per reference robot. `cargo bench -p fgdyn-dynamics --bench batch`; pin it
+//! [`solve_batch_into`] / [`solve_batch_joints_into`] on 1 and 2 threads (lanes when the plan is
+//! compiled), over 1024 seeded states per reference robot. `cargo bench -p fgdyn-dynamics --bench batch`; pin it
 //! (`taskset -c 1`) for the 1-thread numbers. Prints one line per robot, problem and mode.
 //!
-//! Instruction counts: with `FGDYN_CALLGRIND=PROBLEM:ORDERING:ROBOT:MODE` (MODE `scalar` or
-//! `lanes`) the binary runs one pass over the 1024 states inside `cg_loop` only, for
+//! Instruction counts: with `FGDYN_CALLGRIND=PROBLEM:ORDERING:ROBOT:MODE` (MODE `scalar`,
+//! `lanes`, or `joints`: lanes keeping q̈ and τ only) the binary runs one pass over the 1024
+//! states inside `cg_loop` only, for
 //! `valgrind --tool=callgrind --toggle-collect='*cg_loop*' target/release/deps/batch-HASH`.
 
 use fgdyn_dynamics::{
-    solve_batch_into, DynamicsGraph, DynamicsPlan, Input, Known, Ordering, Output,
+    solve_batch_into, solve_batch_joints_into, DynamicsGraph, DynamicsPlan, Input, Known, Ordering,
+    Output,
 };
 use fgdyn_model::Robot;
 use std::hint::black_box;
@@ -77,6 +79,20 @@ fn cg_loop(plan: &DynamicsPlan, inputs: &[Input], outputs: &mut [Output], thread
     outputs.iter().map(|o| o.tau[0] + o.qdd[0]).sum()
 }
 
+/// [`solve_batch_joints_into`]: q̈ and τ only.
+#[inline(never)]
+fn cg_loop_joints(
+    plan: &DynamicsPlan,
+    inputs: &[Input],
+    qdd: &mut [f64],
+    tau: &mut [f64],
+    threads: usize,
+) -> f64 {
+    let mut ws = plan.new_batch_workspace(threads);
+    solve_batch_joints_into(plan, &mut ws, inputs, qdd, tau).expect("benchmark states");
+    qdd.iter().chain(tau.iter()).sum()
+}
+
 fn main() {
     let spec = std::env::var("FGDYN_CALLGRIND").ok();
     let parts: Vec<String> = spec
@@ -109,9 +125,14 @@ fn main() {
                     continue;
                 }
                 let plan = graph.plan(&ordering(ord)).unwrap();
+                let (mut qdd, mut tau) = (vec![0.0; STATES * n], vec![0.0; STATES * n]);
                 if spec.is_some() {
-                    let threads = usize::from(parts[3] == "lanes");
-                    let sink = cg_loop(&plan, &inputs, &mut outputs, threads);
+                    let sink = if parts[3] == "joints" {
+                        cg_loop_joints(&plan, &inputs, &mut qdd, &mut tau, 1)
+                    } else {
+                        let threads = usize::from(parts[3] == "lanes");
+                        cg_loop(&plan, &inputs, &mut outputs, threads)
+                    };
                     println!(
                         "{}: {STATES} states, sink {sink:e}",
                         spec.as_deref().unwrap()
@@ -119,13 +140,29 @@ fn main() {
                     return;
                 }
                 let mut line = format!("{name:12} {problem:8} {ord:5}");
-                for (mode, threads) in [("scalar", 0), ("lanes x1", 1), ("lanes x2", 2)] {
+                for (mode, threads, joints) in [
+                    ("scalar", 0, false),
+                    ("lanes x1", 1, false),
+                    ("lanes x2", 2, false),
+                    ("joints x1", 1, true),
+                    ("joints x2", 2, true),
+                ] {
                     // Warm-up, then the best of 15 passes of 4 × 1024 states.
                     let mut best = f64::INFINITY;
                     for rep in 0..16 {
                         let t = Instant::now();
                         for _ in 0..4 {
-                            black_box(cg_loop(&plan, black_box(&inputs), &mut outputs, threads));
+                            black_box(if joints {
+                                cg_loop_joints(
+                                    &plan,
+                                    black_box(&inputs),
+                                    &mut qdd,
+                                    &mut tau,
+                                    threads,
+                                )
+                            } else {
+                                cg_loop(&plan, black_box(&inputs), &mut outputs, threads)
+                            });
                         }
                         let ns = t.elapsed().as_nanos() as f64 / (4 * STATES) as f64;
                         if rep > 0 {

@@ -4,7 +4,7 @@
 //! [`fgdyn_elim::LANES`] states at a time through the compiled program when the plan has one
 //! (SIMD across states, `fgdyn_elim::Plan::solve_lanes`).
 
-use crate::graph::LaneSolver;
+use crate::graph::{Dest, LaneSolver};
 use crate::{DynamicsError, DynamicsPlan, Input, Output, Workspace};
 
 /// Solves `inputs[k]` into `outputs[k]` for every `k` with `plan`, on up to `threads` threads
@@ -61,7 +61,8 @@ pub struct BatchWorkspace {
 #[derive(Clone, Debug)]
 enum ChunkSolver {
     Lanes(Box<LaneSolver>),
-    Scalar(Workspace),
+    /// The workspace and an output for joint-only batches.
+    Scalar(Box<(Workspace, Output)>),
 }
 
 impl BatchWorkspace {
@@ -76,7 +77,10 @@ impl DynamicsPlan {
     pub fn new_batch_workspace(&self, threads: usize) -> BatchWorkspace {
         let one = || match self.new_lane_solver() {
             Some(l) => ChunkSolver::Lanes(Box::new(l)),
-            None => ChunkSolver::Scalar(self.new_workspace()),
+            None => ChunkSolver::Scalar(Box::new((
+                self.new_workspace(),
+                Output::new(self.dynamics_graph().robot().dof()),
+            ))),
         };
         BatchWorkspace {
             threads: (0..threads.max(1)).map(|_| one()).collect(),
@@ -121,6 +125,59 @@ pub fn solve_batch_into(
             },
         ));
     }
+    run_batch(plan, ws, inputs, Dest::Full(outputs))
+}
+
+/// [`solve_batch_into`] keeping only the joint results: `qdd` and `tau` hold `n` entries per
+/// state (state `k` at `k n..(k + 1) n`, known and solved values, as in [`Output`]). For
+/// throughput: 16 n bytes per state are written instead of [`Output`]'s five vectors (for
+/// Talos, 0.5 KB instead of 5 KB), so large batches stay in cache.
+///
+/// ```
+/// use fgdyn_dynamics::{solve_batch_joints_into, DynamicsGraph, Input, Known, Ordering};
+/// let robot = fgdyn_model::Robot::from_urdf_file(
+///     concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/rrr.urdf")).unwrap();
+/// let plan = DynamicsGraph::new(&robot, &[Known::Qdd; 3]).unwrap().plan(&Ordering::Rnea).unwrap();
+/// let mut ws = plan.new_batch_workspace(2);
+/// let q: Vec<[f64; 3]> = (0..16).map(|k| [0.1 * k as f64, 0.2, 0.3]).collect();
+/// let z = [0.0; 3];
+/// let inputs: Vec<Input> = q.iter().map(|q| Input::new(q, &z, &z, &z)).collect();
+/// let (mut qdd, mut tau) = (vec![0.0; 16 * 3], vec![0.0; 16 * 3]);
+/// solve_batch_joints_into(&plan, &mut ws, &inputs, &mut qdd, &mut tau).unwrap();
+/// let single = plan.solve(&inputs[5]).unwrap();
+/// assert!(tau[15..18].iter().zip(&single.tau).all(|(a, b)| (a - b).abs() < 1e-12));
+/// ```
+pub fn solve_batch_joints_into(
+    plan: &DynamicsPlan,
+    ws: &mut BatchWorkspace,
+    inputs: &[Input],
+    qdd: &mut [f64],
+    tau: &mut [f64],
+) -> Result<(), (usize, DynamicsError)> {
+    let expected = inputs.len() * plan.dynamics_graph().robot().dof();
+    for (what, got) in [("batch qdd", qdd.len()), ("batch tau", tau.len())] {
+        if got != expected {
+            return Err((
+                0,
+                DynamicsError::Length {
+                    what,
+                    got,
+                    expected,
+                },
+            ));
+        }
+    }
+    run_batch(plan, ws, inputs, Dest::Joints { qdd, tau })
+}
+
+/// The chunking of the batch entry points: at most one chunk (whole lane groups) per thread,
+/// the first on the calling thread.
+fn run_batch(
+    plan: &DynamicsPlan,
+    ws: &mut BatchWorkspace,
+    inputs: &[Input],
+    dest: Dest,
+) -> Result<(), (usize, DynamicsError)> {
     if ws.plan_id != plan.id {
         return Err((
             0,
@@ -132,29 +189,32 @@ pub fn solve_batch_into(
     if inputs.is_empty() {
         return Ok(());
     }
-    // Chunks of whole lane groups, at most one per thread.
+    let n = plan.dynamics_graph().robot().dof();
     let chunk = inputs
         .len()
         .div_ceil(ws.threads.len())
         .next_multiple_of(fgdyn_elim::LANES);
-    let mut first: Option<(usize, DynamicsError)> = None;
-    let mut work = inputs
-        .chunks(chunk)
-        .zip(outputs.chunks_mut(chunk))
-        .zip(ws.threads.iter_mut());
-    let ((ins0, outs0), solver0) = work.next().expect("at least one state and one thread");
-    if ins0.len() == inputs.len() {
-        return solve_chunk(plan, solver0, ins0, outs0, 0);
+    let (solver0, others) = ws.threads.split_first_mut().expect("at least one thread");
+    if chunk >= inputs.len() {
+        return solve_chunk(plan, solver0, inputs, dest, 0);
     }
+    let mut first: Option<(usize, DynamicsError)> = None;
     std::thread::scope(|s| {
-        // The calling thread solves the first chunk itself, the others are spawned.
-        let handles: Vec<_> = work
-            .enumerate()
-            .map(|(t, ((ins, outs), solver))| {
-                s.spawn(move || solve_chunk(plan, solver, ins, outs, (t + 1) * chunk))
-            })
-            .collect();
-        let own = solve_chunk(plan, solver0, ins0, outs0, 0);
+        let (ins0, mut ins_rest) = inputs.split_at(chunk);
+        let (dest0, mut dest_rest) = dest.split_at(chunk, n);
+        let mut handles = Vec::with_capacity(others.len());
+        for (t, solver) in others.iter_mut().enumerate() {
+            if ins_rest.is_empty() {
+                break;
+            }
+            let take = chunk.min(ins_rest.len());
+            let (ins, rest) = ins_rest.split_at(take);
+            let (d, drest) = dest_rest.split_at(take, n);
+            (ins_rest, dest_rest) = (rest, drest);
+            handles.push(s.spawn(move || solve_chunk(plan, solver, ins, d, (t + 1) * chunk)));
+        }
+        // The calling thread solves the first chunk itself.
+        let own = solve_chunk(plan, solver0, ins0, dest0, 0);
         // Chunks are in index order: the first error found is the lowest index.
         let joined = handles.into_iter().map(|h| match h.join() {
             Ok(r) => r,
@@ -174,15 +234,29 @@ fn solve_chunk(
     plan: &DynamicsPlan,
     solver: &mut ChunkSolver,
     inputs: &[Input],
-    outputs: &mut [Output],
+    dest: Dest,
     offset: usize,
 ) -> Result<(), (usize, DynamicsError)> {
     match solver {
-        ChunkSolver::Lanes(lanes) => plan.solve_lanes_chunk(lanes, inputs, outputs, offset),
-        ChunkSolver::Scalar(ws) => {
+        ChunkSolver::Lanes(lanes) => plan.solve_lanes_chunk(lanes, inputs, dest, offset),
+        ChunkSolver::Scalar(solver) => {
+            let (ws, scratch) = &mut **solver;
+            let n = plan.dynamics_graph().robot().dof();
             let mut first = None;
-            for (k, (input, out)) in inputs.iter().zip(outputs.iter_mut()).enumerate() {
-                if let Err(e) = plan.solve_into(ws, input, out) {
+            let mut dest = dest;
+            for (k, input) in inputs.iter().enumerate() {
+                let (one, rest) = dest.split_at(1, n);
+                dest = rest;
+                let result = match one {
+                    Dest::Full(out) => plan.solve_into(ws, input, &mut out[0]),
+                    Dest::Joints { qdd, tau } => {
+                        let r = plan.solve_into(ws, input, scratch);
+                        qdd.copy_from_slice(&scratch.qdd);
+                        tau.copy_from_slice(&scratch.tau);
+                        r
+                    }
+                };
+                if let Err(e) = result {
                     first.get_or_insert((offset + k, e));
                 }
             }
@@ -314,6 +388,55 @@ mod tests {
         solve_batch_into(&a2, &mut bws, &inputs, &mut outputs).unwrap();
         assert_eq!(bws.threads(), 2);
         a2.solve_into(&mut ws, &inputs[0], &mut outputs[0]).unwrap();
+    }
+
+    #[test]
+    fn joint_batches_match_single_calls_and_check_lengths() {
+        let robot = robot();
+        let n = robot.dof();
+        let data = states(n, 23);
+        let inputs: Vec<Input> = data
+            .iter()
+            .map(|[q, qd, qdd, tau]| Input::new(q, qd, qdd, tau))
+            .collect();
+        // A compiled plan (lanes) and a QR plan (one state at a time).
+        for ordering in [
+            Ordering::Aba,
+            Ordering::Generic(crate::OrderingMethod::Colamd),
+        ] {
+            let plan = DynamicsGraph::new(&robot, &vec![Known::Tau; n])
+                .unwrap()
+                .plan(&ordering)
+                .unwrap();
+            for threads in [1, 2, 5] {
+                let mut ws = plan.new_batch_workspace(threads);
+                let (mut qdd, mut tau) = (vec![0.0; 23 * n], vec![0.0; 23 * n]);
+                solve_batch_joints_into(&plan, &mut ws, &inputs, &mut qdd, &mut tau).unwrap();
+                for (k, input) in inputs.iter().enumerate() {
+                    let single = plan.solve(input).unwrap();
+                    for j in 0..n {
+                        for (got, exp) in [
+                            (qdd[k * n + j], single.qdd[j]),
+                            (tau[k * n + j], single.tau[j]),
+                        ] {
+                            assert!(
+                                (got - exp).abs() <= 1e-10 * exp.abs().max(1.0),
+                                "{ordering:?}, {threads} threads, state {k}: {got} vs {exp}"
+                            );
+                        }
+                    }
+                }
+                let err = solve_batch_joints_into(&plan, &mut ws, &inputs, &mut qdd[1..], &mut tau)
+                    .unwrap_err();
+                assert!(matches!(
+                    err.1,
+                    DynamicsError::Length {
+                        what: "batch qdd",
+                        ..
+                    }
+                ));
+            }
+        }
     }
 
     #[test]

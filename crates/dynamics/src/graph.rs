@@ -750,6 +750,6 @@ impl DynamicsPlan {
 }
 
 mod lanes;
-pub(crate) use lanes::LaneSolver;
+pub(crate) use lanes::{Dest, LaneSolver};
 mod simd;
 mod sincos;

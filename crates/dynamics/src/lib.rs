@@ -42,7 +42,7 @@ mod graph;
 pub mod loops;
 mod orderings;
 
-pub use batch::{solve_batch, solve_batch_into, BatchWorkspace};
+pub use batch::{solve_batch, solve_batch_into, solve_batch_joints_into, BatchWorkspace};
 pub use fgdyn_elim::OrderingMethod;
 pub use graph::{DynamicsGraph, DynamicsPlan, Input, Output, VarKind, Workspace};
 pub use loops::{

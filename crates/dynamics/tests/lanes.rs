@@ -4,7 +4,10 @@
 //! errors, on every reference
 //! robot, for inverse, forward and hybrid dynamics, for any batch size, and Pinocchio's values.
 
-use fgdyn_dynamics::{solve_batch, DynamicsGraph, DynamicsPlan, Input, Known, Ordering, Output};
+use fgdyn_dynamics::{
+    solve_batch, solve_batch_joints_into, DynamicsGraph, DynamicsPlan, Input, Known, Ordering,
+    Output,
+};
 use fgdyn_model::Robot;
 use fgdyn_spatial::{Twist, Vec3, Wrench};
 use fgdyn_testdata::{assert_close, Reference};
@@ -136,6 +139,24 @@ fn check_batch(what: &str, plan: &DynamicsPlan, inputs: &[Input]) {
         for (k, (got, exp)) in outputs.iter().zip(&expected).enumerate() {
             if let Ok(exp) = exp {
                 same_output(&format!("{what}, {threads} threads, state {k}"), got, exp);
+            }
+        }
+        // The joint-only batch: the same q̈ and τ and the same first error.
+        let n = plan.dynamics_graph().robot().dof();
+        let mut bws = plan.new_batch_workspace(threads);
+        let (mut qdd, mut tau) = (vec![0.0; inputs.len() * n], vec![0.0; inputs.len() * n]);
+        let result = solve_batch_joints_into(plan, &mut bws, inputs, &mut qdd, &mut tau);
+        assert_eq!(
+            result.map_err(|(k, e)| (k, e.to_string())),
+            first_err.clone().map_or(Ok(()), Err),
+            "{what}, {threads} threads, joints only"
+        );
+        for (k, exp) in expected.iter().enumerate() {
+            if let Ok(exp) = exp {
+                let at = k * n..(k + 1) * n;
+                let what = format!("{what}, {threads} threads, joints only, state {k}");
+                close(&format!("{what} qdd"), &qdd[at.clone()], &exp.qdd);
+                close(&format!("{what} tau"), &tau[at], &exp.tau);
             }
         }
     }

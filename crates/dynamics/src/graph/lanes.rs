@@ -20,6 +20,36 @@ use fgdyn_spatial::{Pose, Twist, Vec3};
 use super::simd::Avx2;
 use super::simd::{Portable, Simd, SinCos};
 
+/// Where a batch's results go: whole [`Output`]s, or q̈ and τ only (`n` per state,
+/// state-major).
+pub(crate) enum Dest<'a> {
+    Full(&'a mut [Output]),
+    Joints {
+        qdd: &'a mut [f64],
+        tau: &'a mut [f64],
+    },
+}
+
+impl<'a> Dest<'a> {
+    /// The first `k` states and the rest (`n` joints per state).
+    pub(crate) fn split_at(self, k: usize, n: usize) -> (Dest<'a>, Dest<'a>) {
+        match self {
+            Dest::Full(o) => {
+                let (a, b) = o.split_at_mut(k);
+                (Dest::Full(a), Dest::Full(b))
+            }
+            Dest::Joints { qdd, tau } => {
+                let (qa, qb) = qdd.split_at_mut(k * n);
+                let (ta, tb) = tau.split_at_mut(k * n);
+                (
+                    Dest::Joints { qdd: qa, tau: ta },
+                    Dest::Joints { qdd: qb, tau: tb },
+                )
+            }
+        }
+    }
+}
+
 /// Per-thread buffers of the lane path.
 #[derive(Clone, Debug)]
 pub(crate) struct LaneSolver {
@@ -34,6 +64,8 @@ pub(crate) struct LaneSolver {
     qkn: Vec<Lane>,
     /// For the states solved one at a time.
     scalar: Workspace,
+    /// Their output when the batch keeps only q̈ and τ.
+    scratch: Output,
 }
 
 /// Reads lane `j` of `values[off..off + 6]`.
@@ -160,34 +192,46 @@ impl DynamicsPlan {
             qd: vec![[0.0; LANES]; self.graph.robot.dof()],
             qkn: vec![[0.0; LANES]; self.graph.robot.dof()],
             scalar,
+            scratch: Output::new(self.graph.robot.dof()),
         })
     }
 
-    /// Solves `inputs[k]` into `outputs[k]`, [`LANES`] states at a time; every state is
+    /// Solves `inputs[k]` into `dest`'s state `k`, [`LANES`] states at a time; every state is
     /// attempted and the first error is returned with index `offset + k`.
     pub(crate) fn solve_lanes_chunk(
         &self,
         s: &mut LaneSolver,
         inputs: &[Input],
-        outputs: &mut [Output],
+        dest: Dest,
         offset: usize,
     ) -> Result<(), (usize, DynamicsError)> {
+        let n = self.graph.robot.dof();
         let mut first = None;
-        for (c, (ins, outs)) in inputs
-            .chunks(LANES)
-            .zip(outputs.chunks_mut(LANES))
-            .enumerate()
-        {
+        let mut dest = dest;
+        for (c, ins) in inputs.chunks(LANES).enumerate() {
+            let (mut group, rest) = dest.split_at(ins.len(), n);
+            dest = rest;
             let mut filled = 0u32;
             if ins.len() > 1 {
-                for (j, (input, out)) in ins.iter().zip(outs.iter_mut()).enumerate() {
-                    if self.lane_input_ok(input, out) {
+                for (j, input) in ins.iter().enumerate() {
+                    if self.lane_input_ok(input) {
                         filled |= 1 << j;
                     }
                 }
             }
             if filled != 0 {
-                self.fill_group(s, ins, outs, filled);
+                if let Dest::Full(outs) = &mut group {
+                    for (j, out) in outs.iter_mut().enumerate() {
+                        if filled & (1 << j) != 0 {
+                            out.reshape(n);
+                        }
+                    }
+                }
+                let twists = match &mut group {
+                    Dest::Full(outs) => Some(&mut **outs),
+                    Dest::Joints { .. } => None,
+                };
+                self.fill_group(s, ins, twists, filled);
             }
             // Unused lanes (a short last group) keep the values of earlier states.
             let solved = if filled != 0 {
@@ -195,11 +239,28 @@ impl DynamicsPlan {
             } else {
                 0
             };
-            for (j, (input, out)) in ins.iter().zip(outs.iter_mut()).enumerate() {
-                if solved & (1 << j) != 0 && self.read_lane(s, j, input, out) {
-                    continue;
-                }
-                if let Err(e) = self.solve_into(&mut s.scalar, input, out) {
+            for (j, input) in ins.iter().enumerate() {
+                let ok = solved & (1 << j) != 0;
+                let result = match &mut group {
+                    Dest::Full(outs) => {
+                        if ok && self.read_lane(s, j, input, &mut outs[j]) {
+                            continue;
+                        }
+                        self.solve_into(&mut s.scalar, input, &mut outs[j])
+                    }
+                    Dest::Joints { qdd, tau } => {
+                        let (qdd, tau) =
+                            (&mut qdd[j * n..(j + 1) * n], &mut tau[j * n..(j + 1) * n]);
+                        if ok && self.read_lane_joints(s, j, input, qdd, tau) {
+                            continue;
+                        }
+                        let r = self.solve_into(&mut s.scalar, input, &mut s.scratch);
+                        qdd.copy_from_slice(&s.scratch.qdd);
+                        tau.copy_from_slice(&s.scratch.tau);
+                        r
+                    }
+                };
+                if let Err(e) = result {
                     first.get_or_insert((offset + c * LANES + j, e));
                 }
             }
@@ -208,8 +269,8 @@ impl DynamicsPlan {
     }
 
     /// Whether `input` passes the checks of [`DynamicsPlan::solve_into`] (else the scalar
-    /// solve must judge it); sizes `out`.
-    fn lane_input_ok(&self, input: &Input, out: &mut Output) -> bool {
+    /// solve must judge it).
+    fn lane_input_ok(&self, input: &Input) -> bool {
         let g = &self.graph;
         let n = g.robot.dof();
         if input.q.len() != n
@@ -233,14 +294,19 @@ impl DynamicsPlan {
         {
             return false;
         }
-        out.reshape(n);
         true
     }
 
     /// The fill of [`DynamicsPlan::solve_into`] for the lanes in `filled` (their inputs in
     /// `ins`; the other lanes compute on a copy of a filled lane's input and are ignored):
     /// kinematics (eq. 4) and the values of (5)–(7), on all lanes at once.
-    fn fill_group(&self, s: &mut LaneSolver, ins: &[Input], outs: &mut [Output], filled: u32) {
+    fn fill_group(
+        &self,
+        s: &mut LaneSolver,
+        ins: &[Input],
+        outs: Option<&mut [Output]>,
+        filled: u32,
+    ) {
         #[cfg(target_arch = "x86_64")]
         {
             if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
@@ -261,7 +327,7 @@ impl DynamicsPlan {
         &self,
         s: &mut LaneSolver,
         ins: &[Input],
-        outs: &mut [Output],
+        outs: Option<&mut [Output]>,
         filled: u32,
     ) {
         self.fill_group_impl::<Avx2>(s, ins, outs, filled)
@@ -272,7 +338,7 @@ impl DynamicsPlan {
         &self,
         s: &mut LaneSolver,
         ins: &[Input],
-        outs: &mut [Output],
+        mut outs: Option<&mut [Output]>,
         filled: u32,
     ) {
         let g = &self.graph;
@@ -358,11 +424,13 @@ impl DynamicsPlan {
             store3(&w, &mut s.twist[i].0);
             store3(&l, &mut s.twist[i].1);
             store3(&gravity, &mut s.gravity[i]);
-            let (tw, tl) = &s.twist[i];
-            for (j, out) in outs.iter_mut().enumerate() {
-                if filled & (1 << j) != 0 {
-                    out.twist[i] =
-                        Twist::new(tw[0][j], tw[1][j], tw[2][j], tl[0][j], tl[1][j], tl[2][j]);
+            if let Some(outs) = outs.as_deref_mut() {
+                let (tw, tl) = &s.twist[i];
+                for (j, out) in outs.iter_mut().enumerate() {
+                    if filled & (1 << j) != 0 {
+                        out.twist[i] =
+                            Twist::new(tw[0][j], tw[1][j], tw[2][j], tl[0][j], tl[1][j], tl[2][j]);
+                    }
                 }
             }
             // (5) rhs: ad(V_i) A_i q̇_i (+ A_i q̈_i if known, + Ad V̇_0 at the root).
@@ -428,6 +496,31 @@ impl DynamicsPlan {
             // (7) rhs: τ_j if known, else 0.
             values[f.torque_rhs] = if f.qdd_known { [0.0; LANES] } else { s.qkn[i] };
         }
+    }
+
+    /// [`Self::read_lane`] of q̈ and τ only.
+    fn read_lane_joints(
+        &self,
+        s: &LaneSolver,
+        j: usize,
+        input: &Input,
+        qdd: &mut [f64],
+        tau: &mut [f64],
+    ) -> bool {
+        let g = &self.graph;
+        let sol = s.elim.solution();
+        let mut finite = true;
+        for (i, &[_, _, x]) in self.layout.solution.iter().enumerate() {
+            let x = sol[x][j];
+            let (a, t) = match g.known[i] {
+                Known::Qdd => (input.qdd[i], x),
+                Known::Tau => (x, input.tau[i]),
+            };
+            qdd[i] = a;
+            tau[i] = t;
+            finite &= a.is_finite() & t.is_finite();
+        }
+        finite
     }
 
     /// The read-back of [`DynamicsPlan::solve_into`] from lane `j`; `false` if a value is not
