@@ -363,14 +363,10 @@ impl FastProgram {
         // SAFETY: every location was computed at plan time inside `values` (len checked by the
         // caller) or inside the arena (len `arena_len`); outputs are arena blocks that never
         // overlap the inputs of the same op (fresh slots, or the op's own accumulator).
+        // Branch-free: the top bit of a location picks the base.
+        let bases = [val, ar as *const f64];
         let p = |l: Loc| -> *const f64 {
-            unsafe {
-                if l & ARENA != 0 {
-                    ar.add((l & !ARENA) as usize) as *const f64
-                } else {
-                    val.add(l as usize)
-                }
-            }
+            unsafe { bases[(l >> 31) as usize].add((l & !ARENA) as usize) }
         };
         let pm = |l: Loc| -> *mut f64 { unsafe { ar.add((l & !ARENA) as usize) } };
         for op in &self.ops {

@@ -367,7 +367,12 @@ impl DynamicsPlan {
         for (i, f) in lay.fill.iter().enumerate() {
             let joint = &robot.joints[i];
             let pj = &joint.parent_T_joint;
-            let (r, p): ([V3<S>; 3], V3<S>) = match joint.motion() {
+            // parent_T_body = (R, p), built in place (returning the 12 registers from a
+            // `match` made the compiler copy them through memory).
+            let mut r: [V3<S>; 3] =
+                std::array::from_fn(|row| std::array::from_fn(|col| S::splat(pj.rot[(row, col)])));
+            let mut p: V3<S> = splat3(&pj.trans);
+            match joint.motion() {
                 // `Robot::joint_transform`'s plane rotation, on lanes.
                 JointMotion::RevoluteAxis { k, sign } => {
                     let (k1, k2) = match k {
@@ -376,35 +381,25 @@ impl DynamicsPlan {
                         _ => (0, 1),
                     };
                     let (sn, cs) = S::load(&s.q[i]).scale(sign).sin_cos();
-                    let r: [V3<S>; 3] = std::array::from_fn(|row| {
+                    for (row, rr) in r.iter_mut().enumerate() {
                         let (a, b) = (pj.rot[(row, k1)], pj.rot[(row, k2)]);
-                        std::array::from_fn(|col| {
-                            if col == k1 {
-                                sn.madd(S::splat(b), cs.scale(a))
-                            } else if col == k2 {
-                                cs.scale(b).sub(sn.scale(a))
-                            } else {
-                                S::splat(pj.rot[(row, col)])
-                            }
-                        })
-                    });
-                    (r, splat3(&pj.trans))
+                        rr[k1] = sn.madd(S::splat(b), cs.scale(a));
+                        rr[k2] = cs.scale(b).sub(sn.scale(a));
+                    }
                 }
                 _ => {
                     let poses: [Pose; LANES] =
                         std::array::from_fn(|j| robot.joint_transform(i, s.q[i][j]));
-                    (
-                        std::array::from_fn(|row| {
-                            std::array::from_fn(|c| {
-                                S::load(&std::array::from_fn(|j| poses[j].rot[(row, c)]))
-                            })
-                        }),
-                        std::array::from_fn(|k| {
-                            S::load(&std::array::from_fn(|j| poses[j].trans[k]))
-                        }),
-                    )
+                    for (row, rr) in r.iter_mut().enumerate() {
+                        for (c, v) in rr.iter_mut().enumerate() {
+                            *v = S::load(&std::array::from_fn(|j| poses[j].rot[(row, c)]));
+                        }
+                    }
+                    for (k, v) in p.iter_mut().enumerate() {
+                        *v = S::load(&std::array::from_fn(|j| poses[j].trans[k]));
+                    }
                 }
-            };
+            }
             // (4), as in the scalar fill.
             let qd = S::load(&s.qd[i]);
             let jw = cvec_times(&f.axis_ang, qd);

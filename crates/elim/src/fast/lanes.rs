@@ -151,15 +151,10 @@ fn run<M: Simd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
     // entries, checked by the caller); outputs are arena blocks that never overlap the inputs
     // of the same op (fresh slots, or the op's own accumulator read element by element before
     // it is written).
-    let p = |l: u32| -> *const Lane {
-        unsafe {
-            if l & ARENA != 0 {
-                ar.add((l & !ARENA) as usize) as *const Lane
-            } else {
-                val.add(l as usize)
-            }
-        }
-    };
+    // Branch-free: the top bit of a location picks the base.
+    let bases = [val, ar as *const Lane];
+    let p =
+        |l: u32| -> *const Lane { unsafe { bases[(l >> 31) as usize].add((l & !ARENA) as usize) } };
     let pm = |l: u32| -> *mut Lane { unsafe { ar.add((l & !ARENA) as usize) } };
     for op in &fast.ops {
         match *op {
@@ -285,20 +280,28 @@ fn run<M: Simd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
     // Back-substitution in reverse elimination order.
     let sol = ws.solution.as_mut_ptr();
     for b in fast.back.iter().rev() {
-        let d = b.d as usize;
-        let mut x = [[0.0f64; LANES]; 6];
-        let xs = &mut x[..d];
+        let terms = &fast.terms[b.terms.clone()];
+        // SAFETY: as for the forward ops.
         unsafe {
-            let c = p(b.c);
-            for (i, xi) in xs.iter_mut().enumerate() {
-                *xi = *c.add(i);
-            }
-            for &(kl, po, pd) in &fast.terms[b.terms.clone()] {
-                gemv_sub::<M>(d, pd as usize, p(kl), sol.add(po as usize), xs.as_mut_ptr());
-            }
-            let sign = M::splat(b.sign);
-            for (i, xi) in xs.iter().enumerate() {
-                M::load(xi).mul(sign).store(&mut *sol.add(b.x as usize + i));
+            let (c, x) = (p(b.c), sol.add(b.x as usize));
+            match b.d {
+                6 => back_fixed::<6, M>(c, terms, &p, sol, b.sign, x),
+                1 => back_fixed::<1, M>(c, terms, &p, sol, b.sign, x),
+                d => {
+                    let d = d as usize;
+                    let mut xbuf = [[0.0f64; LANES]; 6];
+                    let xs = &mut xbuf[..d];
+                    for (i, xi) in xs.iter_mut().enumerate() {
+                        *xi = *c.add(i);
+                    }
+                    for &(kl, po, pd) in terms {
+                        gemv_sub::<M>(d, pd as usize, p(kl), sol.add(po as usize), xs.as_mut_ptr());
+                    }
+                    let sign = M::splat(b.sign);
+                    for (i, xi) in xs.iter().enumerate() {
+                        M::load(xi).mul(sign).store(&mut *x.add(i));
+                    }
+                }
             }
         }
     }
@@ -390,6 +393,35 @@ unsafe fn gemm_fixed<const M: usize, const K: usize, const N: usize, V: Simd>(
                 v.madd(al, V::load(&*oj.add(i))).store(&mut *cj.add(i));
             }
         }
+    }
+}
+
+/// One conditional of dimension `D` on lanes: `x = σ (c − Σ K_v s_v)`, accumulated in
+/// registers (a variable-length copy became a `memcpy` call per conditional).
+#[inline(always)]
+unsafe fn back_fixed<const D: usize, V: Simd>(
+    c: *const Lane,
+    terms: &[(u32, u32, u16)],
+    p: &impl Fn(u32) -> *const Lane,
+    sol: *mut Lane,
+    sign: f64,
+    x: *mut Lane,
+) {
+    let c = &*(c as *const [Lane; D]);
+    let mut acc: [V; D] = std::array::from_fn(|i| V::load(&c[i]));
+    for &(kl, po, pd) in terms {
+        let k = p(kl);
+        let s = sol.add(po as usize);
+        for t in 0..pd as usize {
+            let st = V::load(&*s.add(t));
+            for (i, a) in acc.iter_mut().enumerate() {
+                *a = V::load(&*k.add(i + t * D)).neg().madd(st, *a);
+            }
+        }
+    }
+    let sg = V::splat(sign);
+    for (i, a) in acc.iter().enumerate() {
+        a.mul(sg).store(&mut *x.add(i));
     }
 }
 
