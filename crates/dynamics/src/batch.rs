@@ -15,9 +15,9 @@ use crate::{DynamicsError, DynamicsPlan, Input, Output, Workspace};
 /// `rnea`, `crba` and `aba` orderings) each thread solves [`fgdyn_elim::LANES`] states at once:
 /// the factor values of each state are filled into interleaved lanes and the block program runs
 /// on short vectors (AVX2 when the CPU has it). Results are those of
-/// [`DynamicsPlan::solve_into`] on each state (the same arithmetic); a state whose lane meets an
-/// ill-conditioned pivot or a non-finite value, or whose input is invalid, is solved again on its
-/// own, so it gets the single solve's result or error. Plans with QR steps solve one state at a
+/// [`DynamicsPlan::solve_into`] on each state (the same operations, equal to rounding); a
+/// state whose lane meets an ill-conditioned pivot or a non-finite value, or whose input is
+/// invalid, is solved again on its own, so it gets the single solve's result or error. Plans with QR steps solve one state at a
 /// time.
 ///
 /// Every state is attempted; on failure the error of the lowest failing index is returned with

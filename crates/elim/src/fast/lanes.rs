@@ -4,16 +4,16 @@
 //! location `l` of lane `j` is element `j` of entry `l`), so that every block operation works on
 //! short vectors with the same control flow for all lanes.
 //!
-//! Lane arithmetic is the scalar executor's, operation for operation and in the same order (no
-//! fused multiply-add contraction: Rust never contracts `a * b + c`), so a lane that succeeds
-//! holds bit for bit what [`Plan::solve_into`] would compute for its values. Per-lane numerical
-//! trouble (an LU pivot failing the relative test, a non-finite result) clears that lane's bit
-//! in the returned mask; the caller then solves that value set with [`Plan::solve_into`], which
-//! falls back to QR and names the variables.
+//! Lane arithmetic is the scalar executor's, operation for operation and in the same order, so
+//! a lane that succeeds holds what [`Plan::solve_into`] would compute for its values, to
+//! rounding (the AVX2 copies fuse multiply-adds). Per-lane numerical trouble (an LU pivot
+//! failing the relative test, a non-finite result) clears that lane's bit in the returned mask;
+//! the caller then solves that value set with [`Plan::solve_into`], which falls back to QR and
+//! names the variables.
 //!
-//! The kernels are written on fixed-size `[f64; LANES]` arrays without per-lane branches so
-//! that LLVM vectorises them; on x86-64 a copy compiled for AVX2 + FMA is chosen at run time
-//! when the CPU has them (the default target is SSE2 only).
+//! The kernels are written against [`crate::simd::Simd`] without per-lane branches: `[f64; 4]`
+//! arrays in the portable copy, AVX2 registers with fused multiply-adds in the copy chosen at
+//! run time on x86-64 CPUs that have AVX2 and FMA (the default target is SSE2 only).
 
 use super::{FastProgram, Op, Shape, ARENA, NONE};
 use crate::kernels::{lu_in_place, upper_solve};
@@ -563,18 +563,17 @@ mod tests {
         for j in [0, 3] {
             let expected = plan.solve(&sets[j]).unwrap();
             for (l, e) in expected.iter().enumerate() {
-                // The single solve may fuse multiply-adds (AVX2 + FMA kernels), the lanes
-                // do not: equal to rounding; the two lane programs are bit-identical.
-                let got = ws.solution()[l][j];
-                assert!(
-                    (got - e).abs() <= 1e-13 * e.abs().max(1.0),
-                    "lane {j}, entry {l}: {got} vs {e}"
-                );
-                assert_eq!(
-                    portable.solution()[l][j],
-                    got,
-                    "portable lane {j}, entry {l}"
-                );
+                // Fused multiply-adds or not (AVX2 + FMA or portable kernels): equal to
+                // rounding.
+                for (what, got) in [
+                    ("dispatched", ws.solution()[l][j]),
+                    ("portable", portable.solution()[l][j]),
+                ] {
+                    assert!(
+                        (got - e).abs() <= 1e-13 * e.abs().max(1.0),
+                        "{what} lane {j}, entry {l}: {got} vs {e}"
+                    );
+                }
             }
         }
     }
