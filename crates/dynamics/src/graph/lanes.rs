@@ -472,6 +472,15 @@ impl DynamicsPlan {
                 }
             }
             put_lanes(values, f.accel_rhs, &rw, &rl);
+        }
+        // Second pass (fewer live registers than one fused pass): the rhs of (6) and (7) from
+        // the stored twists and gravities.
+        for (i, f) in lay.fill.iter().enumerate() {
+            let (w, l, gravity) = (
+                load3::<S>(&s.twist[i].0),
+                load3::<S>(&s.twist[i].1),
+                load3::<S>(&s.gravity[i]),
+            );
             // (6) rhs, as in the scalar fill: G V = (m_o, f) = [I_o ω + h × v; m v − h × ω],
             // rhs = [h × g − ω × m_o − v × f; m g − ω × f] (+ F^ext).
             let gi = &f.inertia;
