@@ -387,7 +387,12 @@ impl FastProgram {
                     } else {
                         p(c_old)
                     };
-                    unsafe { Kn::gemm(shape, (m, k, n), alpha, p(a), p(b), c_old, pm(c_new)) }
+                    unsafe {
+                        let (a, b, c) = (p(a), p(b), pm(c_new));
+                        if !Kn::gemm(shape, alpha, a, b, c_old, c) {
+                            gemm(shape, (m, k, n), alpha, a, b, c_old, c)
+                        }
+                    }
                 }
                 Op::Axpy {
                     len,
@@ -494,7 +499,7 @@ impl FastProgram {
                             *xi = *c.add(i);
                         }
                         for &(kl, po, pd) in terms {
-                            Kn::gemv_sub(
+                            gemv_sub_with::<Kn>(
                                 d,
                                 pd as usize,
                                 p(kl),
@@ -532,72 +537,69 @@ impl FastProgram {
     }
 }
 
-/// The block kernels the executor is instantiated with.
+/// Specialised block kernels the executor is instantiated with: each returns `false` for a
+/// shape it does not cover, which then runs on the portable kernels ([`gemm`], [`gemv_sub`]).
 trait Kernels {
     /// `C = C_old + α A B`, column-major, `C_old` may be null (zero).
-    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     unsafe fn gemm(
-        shape: Shape,
-        mkn: (u8, u8, u8),
-        alpha: f64,
-        a: *const f64,
-        b: *const f64,
-        c_old: *const f64,
-        c: *mut f64,
-    );
+        _shape: Shape,
+        _alpha: f64,
+        _a: *const f64,
+        _b: *const f64,
+        _c_old: *const f64,
+        _c: *mut f64,
+    ) -> bool {
+        false
+    }
     /// `x −= K s` with K: d × n column-major.
-    unsafe fn gemv_sub(d: usize, n: usize, kmat: *const f64, s: *const f64, x: *mut f64);
+    #[inline(always)]
+    unsafe fn gemv_sub(_d: usize, _n: usize, _k: *const f64, _s: *const f64, _x: *mut f64) -> bool {
+        false
+    }
 }
 
-/// Plain Rust kernels (any CPU).
+/// Plain Rust kernels only (any CPU).
 struct Portable;
 
-impl Kernels for Portable {
-    #[inline(always)]
-    unsafe fn gemm(
-        shape: Shape,
-        mkn: (u8, u8, u8),
-        alpha: f64,
-        a: *const f64,
-        b: *const f64,
-        c_old: *const f64,
-        c: *mut f64,
-    ) {
-        gemm(shape, mkn, alpha, a, b, c_old, c)
-    }
-    #[inline(always)]
-    unsafe fn gemv_sub(d: usize, n: usize, kmat: *const f64, s: *const f64, x: *mut f64) {
-        gemv_sub(d, n, kmat, s, x)
-    }
-}
+impl Kernels for Portable {}
 
-/// AVX2 + FMA kernels for the shapes of dynamics graphs, the portable ones for the rest.
+/// AVX2 + FMA kernels for the shapes of dynamics graphs.
 struct Avx2;
 
+#[cfg(target_arch = "x86_64")]
 impl Kernels for Avx2 {
     #[inline(always)]
     unsafe fn gemm(
         shape: Shape,
-        mkn: (u8, u8, u8),
         alpha: f64,
         a: *const f64,
         b: *const f64,
         c_old: *const f64,
         c: *mut f64,
-    ) {
-        #[cfg(target_arch = "x86_64")]
-        if avx2::gemm(shape, alpha, a, b, c_old, c) {
-            return;
-        }
-        gemm(shape, mkn, alpha, a, b, c_old, c)
+    ) -> bool {
+        avx2::gemm(shape, alpha, a, b, c_old, c)
     }
     #[inline(always)]
-    unsafe fn gemv_sub(d: usize, n: usize, kmat: *const f64, s: *const f64, x: *mut f64) {
-        #[cfg(target_arch = "x86_64")]
-        if avx2::gemv_sub(d, n, kmat, s, x) {
-            return;
-        }
-        gemv_sub(d, n, kmat, s, x)
+    unsafe fn gemv_sub(d: usize, n: usize, k: *const f64, s: *const f64, x: *mut f64) -> bool {
+        avx2::gemv_sub(d, n, k, s, x)
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+impl Kernels for Avx2 {}
+
+/// `x −= K s` by the specialised kernel of `Kn` or the portable one.
+#[inline(always)]
+unsafe fn gemv_sub_with<Kn: Kernels>(
+    d: usize,
+    n: usize,
+    k: *const f64,
+    s: *const f64,
+    x: *mut f64,
+) {
+    if !Kn::gemv_sub(d, n, k, s, x) {
+        gemv_sub(d, n, k, s, x)
     }
 }
 
@@ -694,7 +696,7 @@ unsafe fn back_fixed<const D: usize, Kn: Kernels>(
 ) {
     let mut acc: [f64; D] = *(c as *const [f64; D]);
     for &(kl, po, pd) in terms {
-        Kn::gemv_sub(
+        gemv_sub_with::<Kn>(
             D,
             pd as usize,
             p(kl),
