@@ -107,7 +107,7 @@ if begin in text and end in text:
     section += [l.replace("\n## ", "\n### ") for l in summary]
     batch = [l for l in (here / "threads.txt").read_text().splitlines() if l.startswith(("$", "graph-batch", "ours/pinocchio: graph-batch"))] if (here / "threads.txt").exists() else []
     if batch:
-        section += ["", "### Batches (`solve_batch`: SIMD across 4 states, threads across groups)", "", "```"] + batch + ["```"]
+        section += ["", "### Batches (`solve_batch_into`: whole outputs; `solve_batch_joints_into`: q̈ and τ only; 4 states per AVX2 register, threads across chunks)", "", "```"] + batch + ["```"]
     section += ["", end]
     a, b = text.index(begin), text.index(end) + len(end)
     readme.write_text(text[:a] + "\n".join(section) + text[b:])

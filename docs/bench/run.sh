@@ -13,7 +13,8 @@ for model in puma560_std ur5 panda talos_reduced; do
 done
 taskset -c 1 target/release/fgdyn bench --plot docs/bench/scaling.svg > docs/bench/scaling.txt
 # Batch throughput (lanes, 1 and 2 threads, both cores) against Pinocchio's single call.
-for spec in "puma560_std inverse rnea" "puma560_std forward aba" "talos_reduced inverse rnea" "talos_reduced forward aba"; do
+for spec in "puma560_std inverse rnea" "puma560_std forward aba" "ur5 inverse rnea" "ur5 forward aba" \
+  "panda inverse rnea" "panda forward aba" "talos_reduced inverse rnea" "talos_reduced forward aba"; do
   set -- $spec
   echo "\$ taskset -c 0,1 fgdyn bench $M/$1.urdf --problem $2 --orderings $3 --threads 2 --rounds 3 --vs-pinocchio target/peers/bench_pin"
   taskset -c 0,1 target/release/fgdyn bench "$M/$1.urdf" --problem "$2" --orderings "$3" --threads 2 \
