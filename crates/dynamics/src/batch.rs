@@ -17,8 +17,8 @@ use crate::{DynamicsError, DynamicsPlan, Input, Output, Workspace};
 /// on short vectors (AVX2 when the CPU has it). Results are those of
 /// [`DynamicsPlan::solve_into`] on each state (the same operations, equal to rounding); a
 /// state whose lane meets an ill-conditioned pivot or a non-finite value, or whose input is
-/// invalid, is solved again on its own, so it gets the single solve's result or error. Plans with QR steps solve one state at a
-/// time.
+/// invalid, is solved again on its own, so it gets the single solve's result or error. Plans
+/// with QR steps solve one state at a time.
 ///
 /// Every state is attempted; on failure the error of the lowest failing index is returned with
 /// that index (the outputs of the other states are still written). `inputs` and `outputs` must
