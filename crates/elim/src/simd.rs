@@ -5,15 +5,26 @@
 //! into 2-wide and scalar pieces.
 //!
 //! Used by the lane executor ([`crate::Plan::solve_lanes`]) and by `fgdyn-dynamics`' lane fill.
+//!
+//! Soundness: values are made only by the `unsafe` constructors [`Simd::splat`] and
+//! [`Simd::load`], whose contract is that the CPU supports the type (always for [`Portable`];
+//! AVX2 and FMA for [`Avx2`]). Once a value exists, the CPU is known to support it, so every
+//! other operation is safe.
 
 use crate::{Lane, LANES};
 
 /// One f64 per lane.
 pub trait Simd: Copy {
     /// Every lane `x`.
-    fn splat(x: f64) -> Self;
+    ///
+    /// # Safety
+    /// The CPU must support the type (AVX2 and FMA for [`Avx2`]).
+    unsafe fn splat(x: f64) -> Self;
     /// From memory.
-    fn load(l: &Lane) -> Self;
+    ///
+    /// # Safety
+    /// As for [`Simd::splat`].
+    unsafe fn load(l: &Lane) -> Self;
     /// To memory.
     fn store(self, l: &mut Lane);
     /// `self + o`.
@@ -26,10 +37,17 @@ pub trait Simd: Copy {
     fn neg(self) -> Self;
     /// `self · b + c` (one rounding where the CPU has FMA: [`Avx2`]).
     fn madd(self, b: Self, c: Self) -> Self;
+    /// `self · c + acc` for a constant `c`.
+    #[inline(always)]
+    fn madd_c(self, c: f64, acc: Self) -> Self {
+        // SAFETY: `self` exists, so the CPU supports the type.
+        self.madd(unsafe { Self::splat(c) }, acc)
+    }
     /// `self · s` for a constant `s`.
     #[inline(always)]
     fn scale(self, s: f64) -> Self {
-        self.mul(Self::splat(s))
+        // SAFETY: `self` exists, so the CPU supports the type.
+        self.mul(unsafe { Self::splat(s) })
     }
 }
 
@@ -37,13 +55,21 @@ pub trait Simd: Copy {
 #[derive(Clone, Copy, Debug)]
 pub struct Portable(pub Lane);
 
+impl Portable {
+    /// The lanes.
+    #[inline(always)]
+    pub fn lanes(self) -> Lane {
+        self.0
+    }
+}
+
 impl Simd for Portable {
     #[inline(always)]
-    fn splat(x: f64) -> Self {
+    unsafe fn splat(x: f64) -> Self {
         Portable([x; LANES])
     }
     #[inline(always)]
-    fn load(l: &Lane) -> Self {
+    unsafe fn load(l: &Lane) -> Self {
         Portable(*l)
     }
     #[inline(always)]
@@ -80,20 +106,35 @@ mod avx2 {
     use super::{Lane, Simd};
     use std::arch::x86_64::*;
 
-    /// One AVX2 register. Its methods must only run inside functions compiled with
-    /// `#[target_feature(enable = "avx2,fma")]`, called after checking the CPU (they inline
-    /// into them); elsewhere they would be undefined behaviour on CPUs without AVX2.
+    /// One AVX2 register. For speed its methods must inline into functions compiled with
+    /// `#[target_feature(enable = "avx2,fma")]` (called after checking the CPU).
     #[derive(Clone, Copy, Debug)]
-    pub struct Avx2(pub __m256d);
+    pub struct Avx2(__m256d);
+
+    impl Avx2 {
+        /// From a register.
+        ///
+        /// # Safety
+        /// The CPU must support AVX2 and FMA.
+        #[inline(always)]
+        pub unsafe fn from_raw(v: __m256d) -> Self {
+            Avx2(v)
+        }
+        /// The register.
+        #[inline(always)]
+        pub fn raw(self) -> __m256d {
+            self.0
+        }
+    }
 
     impl Simd for Avx2 {
         #[inline(always)]
-        fn splat(x: f64) -> Self {
-            unsafe { Avx2(_mm256_set1_pd(x)) }
+        unsafe fn splat(x: f64) -> Self {
+            Avx2(_mm256_set1_pd(x))
         }
         #[inline(always)]
-        fn load(l: &Lane) -> Self {
-            unsafe { Avx2(_mm256_loadu_pd(l.as_ptr())) }
+        unsafe fn load(l: &Lane) -> Self {
+            Avx2(_mm256_loadu_pd(l.as_ptr()))
         }
         #[inline(always)]
         fn store(self, l: &mut Lane) {

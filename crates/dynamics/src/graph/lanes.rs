@@ -80,8 +80,10 @@ type V3<S> = [S; 3];
 /// A 3-vector per state in memory.
 type L3 = [Lane; 3];
 
+/// # Safety
+/// The CPU must support `S`.
 #[inline(always)]
-fn load3<S: Simd>(v: &L3) -> V3<S> {
+unsafe fn load3<S: Simd>(v: &L3) -> V3<S> {
     [S::load(&v[0]), S::load(&v[1]), S::load(&v[2])]
 }
 #[inline(always)]
@@ -90,8 +92,10 @@ fn store3<S: Simd>(v: &V3<S>, dst: &mut L3) {
         v[k].store(&mut dst[k]);
     }
 }
+/// # Safety
+/// The CPU must support `S`.
 #[inline(always)]
-fn splat3<S: Simd>(c: &Vec3) -> V3<S> {
+unsafe fn splat3<S: Simd>(c: &Vec3) -> V3<S> {
     [S::splat(c.x), S::splat(c.y), S::splat(c.z)]
 }
 #[inline(always)]
@@ -137,12 +141,7 @@ fn tr_mul<S: Simd>(r: &[V3<S>; 3], v: &V3<S>) -> V3<S> {
 /// `M v` with a constant `M`.
 #[inline(always)]
 fn cmat_mul<S: Simd>(m: &fgdyn_spatial::Mat3, v: &V3<S>) -> V3<S> {
-    std::array::from_fn(|k| {
-        v[2].madd(
-            S::splat(m[(k, 2)]),
-            v[1].madd(S::splat(m[(k, 1)]), v[0].scale(m[(k, 0)])),
-        )
-    })
+    std::array::from_fn(|k| v[2].madd_c(m[(k, 2)], v[1].madd_c(m[(k, 1)], v[0].scale(m[(k, 0)]))))
 }
 /// `Ad(T)⁻¹ V` for `T = (R, p)`: `(Rᵀ ω, Rᵀ (v − p × ω))`.
 #[inline(always)]
@@ -314,7 +313,8 @@ impl DynamicsPlan {
                 return unsafe { self.fill_group_avx2(s, ins, outs, filled) };
             }
         }
-        self.fill_group_impl::<Portable>(s, ins, outs, filled)
+        // SAFETY: `Portable` runs on any CPU.
+        unsafe { self.fill_group_impl::<Portable>(s, ins, outs, filled) }
     }
 
     /// [`Self::fill_group`] compiled for AVX2 + FMA, on AVX2 registers.
@@ -333,8 +333,10 @@ impl DynamicsPlan {
         self.fill_group_impl::<Avx2>(s, ins, outs, filled)
     }
 
+    /// # Safety
+    /// The CPU must support `S` (AVX2 and FMA for [`Avx2`]).
     #[inline(always)]
-    fn fill_group_impl<S: SinCos>(
+    unsafe fn fill_group_impl<S: SinCos>(
         &self,
         s: &mut LaneSolver,
         ins: &[Input],
@@ -383,7 +385,7 @@ impl DynamicsPlan {
                     let (sn, cs) = S::load(&s.q[i]).scale(sign).sin_cos();
                     for (row, rr) in r.iter_mut().enumerate() {
                         let (a, b) = (pj.rot[(row, k1)], pj.rot[(row, k2)]);
-                        rr[k1] = sn.madd(S::splat(b), cs.scale(a));
+                        rr[k1] = sn.madd_c(b, cs.scale(a));
                         rr[k2] = cs.scale(b).sub(sn.scale(a));
                     }
                 }

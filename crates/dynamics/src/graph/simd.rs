@@ -29,7 +29,7 @@ impl SinCos for Avx2 {
         use fgdyn_spatial::sincos::*;
         use std::arch::x86_64::*;
         unsafe {
-            let x = self.0;
+            let x = self.raw();
             let set = _mm256_set1_pd;
             let shifted = _mm256_add_pd(_mm256_mul_pd(x, set(TWO_OVER_PI)), set(ROUNDER));
             let bits = _mm256_castpd_si256(shifted);
@@ -78,7 +78,7 @@ impl SinCos for Avx2 {
                 sin = _mm256_loadu_pd(ss.as_ptr());
                 cos = _mm256_loadu_pd(cc.as_ptr());
             }
-            (Avx2(sin), Avx2(cos))
+            (Avx2::from_raw(sin), Avx2::from_raw(cos))
         }
     }
 }

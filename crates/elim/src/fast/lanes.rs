@@ -128,7 +128,8 @@ unsafe fn run_avx2(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
 }
 
 fn run_portable(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
-    run::<Portable>(fast, ws)
+    // SAFETY: `Portable` runs on any CPU.
+    unsafe { run::<Portable>(fast, ws) }
 }
 
 const ALL: u32 = (1 << LANES) - 1;
@@ -141,8 +142,12 @@ fn mask_of(ok: &[bool; LANES]) -> u32 {
         .fold(0, |m, (j, &b)| m | (u32::from(b) << j))
 }
 
+/// The lane program on lane values `M`.
+///
+/// # Safety
+/// The CPU must support `M` (AVX2 and FMA for [`Avx2`]).
 #[inline(always)]
-fn run<M: Simd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
+unsafe fn run<M: Simd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
     let mut good = ALL;
     let val = ws.values.as_ptr();
     let ar = ws.arena.as_mut_ptr();
