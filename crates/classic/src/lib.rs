@@ -793,6 +793,26 @@ mod tests {
             .collect()
     }
 
+    /// CRBA's portable pass equals the dispatched one (AVX2 + FMA on machines that have it,
+    /// which every other test runs) to rounding.
+    #[test]
+    fn portable_crba_equals_the_dispatched_one() {
+        for name in ["puma560_std", "panda", "talos_reduced"] {
+            let r = robot(name);
+            let n = r.dof();
+            let mut a = Data::new(&r);
+            let mut b = Data::new(&r);
+            for seed in 0..5 {
+                let q = state(n, seed, 3.0);
+                crba_into(&r, &mut a, &q).unwrap();
+                crba_pass(&r, &mut b, &q);
+                let scale = a.mass_matrix.amax().max(1.0);
+                let diff = (&a.mass_matrix - &b.mass_matrix).amax();
+                assert!(diff <= 1e-13 * scale, "{name} seed {seed}: {diff:e}");
+            }
+        }
+    }
+
     #[test]
     fn specialised_joint_transforms_match_the_screw_exponential() {
         for name in ["puma560_std", "ur5", "panda", "talos_reduced"] {

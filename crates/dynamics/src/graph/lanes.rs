@@ -550,3 +550,76 @@ impl DynamicsPlan {
         finite
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{DynamicsGraph, Ordering};
+    use fgdyn_model::Robot;
+
+    /// The portable lane fill equals the dispatched one (AVX2 + FMA on machines that have it,
+    /// which every other test runs) to rounding: factor values and twists.
+    #[test]
+    fn portable_fill_equals_the_dispatched_one() {
+        for name in ["puma560_std", "panda", "talos_reduced"] {
+            let robot = Robot::from_urdf_file(format!(
+                "{}/../../../shared/reference/models/{name}.urdf",
+                env!("CARGO_MANIFEST_DIR")
+            ))
+            .unwrap();
+            let n = robot.dof();
+            let mut x = 0x2545_f491_4f6c_dd1du64;
+            let mut next = move |s: f64| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                ((x >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * s
+            };
+            let data: Vec<[Vec<f64>; 4]> = (0..LANES)
+                .map(|_| {
+                    std::array::from_fn(|k| {
+                        (0..n).map(|_| next([3.0, 2.0, 5.0, 20.0][k])).collect()
+                    })
+                })
+                .collect();
+            let inputs: Vec<Input> = data
+                .iter()
+                .map(|[q, qd, qdd, tau]| Input::new(q, qd, qdd, tau))
+                .collect();
+            for (known, ordering) in [(Known::Qdd, Ordering::Rnea), (Known::Tau, Ordering::Aba)] {
+                let plan = DynamicsGraph::new(&robot, &vec![known; n])
+                    .unwrap()
+                    .plan(&ordering)
+                    .unwrap();
+                let mut a = plan.new_lane_solver().unwrap();
+                let mut b = plan.new_lane_solver().unwrap();
+                let mut outs_a = vec![Output::new(n); LANES];
+                let mut outs_b = vec![Output::new(n); LANES];
+                let all = (1 << LANES) - 1;
+                plan.fill_group(&mut a, &inputs, Some(&mut outs_a), all);
+                // SAFETY: `Portable` runs on any CPU.
+                unsafe {
+                    plan.fill_group_impl::<Portable>(&mut b, &inputs, Some(&mut outs_b), all)
+                };
+                for (k, (va, vb)) in a.elim.values().iter().zip(b.elim.values()).enumerate() {
+                    for j in 0..LANES {
+                        assert!(
+                            (va[j] - vb[j]).abs() <= 1e-12 * va[j].abs().max(1.0),
+                            "{name} {ordering:?} value {k} lane {j}: {} vs {}",
+                            va[j],
+                            vb[j]
+                        );
+                    }
+                }
+                for (oa, ob) in outs_a.iter().zip(&outs_b) {
+                    for (ta, tb) in oa.twist.iter().zip(&ob.twist) {
+                        assert!(
+                            (ta - tb).amax() <= 1e-12 * ta.amax().max(1.0),
+                            "{name} twists"
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
