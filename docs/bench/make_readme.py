@@ -87,6 +87,9 @@ for m in models:
 human = here / "puma560_std_inverse.txt"
 if human.exists():
     w("\n## Human output (a separate run of the same command without --json)\n\n```\n" + human.read_text().rstrip() + "\n```")
+cb = here / "cargo_bench.txt"
+if cb.exists():
+    w("\n## `cargo bench` (criterion: ns per call; batch bench: ns per state)\n\n```\n" + cb.read_text().rstrip() + "\n```")
 extra = here / "threads.txt"
 if extra.exists():
     w("\n## Batch throughput (`--threads 2`)\n\n```\n" + extra.read_text().rstrip() + "\n```")
@@ -108,6 +111,8 @@ if begin in text and end in text:
     batch = [l for l in (here / "threads.txt").read_text().splitlines() if l.startswith(("$", "graph-batch", "ours/pinocchio: graph-batch"))] if (here / "threads.txt").exists() else []
     if batch:
         section += ["", "### Batches (`solve_batch_into`: whole outputs; `solve_batch_joints_into`: q̈ and τ only; 4 states per AVX2 register, threads across chunks)", "", "```"] + batch + ["```"]
+    if cb.exists():
+        section += ["", "### `cargo bench` (criterion, bencher format: ns per call; batch bench: ns per state; \"lanes\" = `solve_batch_into`, \"joints\" = `solve_batch_joints_into`)", "", "```"] + cb.read_text().rstrip().splitlines() + ["```"]
     section += ["", end]
     a, b = text.index(begin), text.index(end) + len(end)
     readme.write_text(text[:a] + "\n".join(section) + text[b:])

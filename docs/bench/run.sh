@@ -21,5 +21,16 @@ for spec in "puma560_std inverse rnea" "puma560_std forward aba" "ur5 inverse rn
     --rounds 3 --vs-pinocchio target/peers/bench_pin
   echo
 done > docs/bench/threads.txt
+# cargo bench: criterion benches of the classical algorithms and of the graph solves per
+# ordering (bencher format: median ns per call), and the batch bench (ns per state).
+cargo bench -q -p fgdyn-classic -p fgdyn-dynamics --no-run 2>/dev/null
+{
+  echo "\$ taskset -c 1 cargo bench -p fgdyn-classic --bench classic -- --output-format bencher"
+  taskset -c 1 cargo bench -q -p fgdyn-classic --bench classic -- --output-format bencher 2>/dev/null | grep '^test '
+  echo "\$ taskset -c 1 cargo bench -p fgdyn-dynamics --bench graph -- --output-format bencher"
+  taskset -c 1 cargo bench -q -p fgdyn-dynamics --bench graph -- --output-format bencher 2>/dev/null | grep '^test '
+  echo "\$ taskset -c 0,1 cargo bench -p fgdyn-dynamics --bench batch"
+  taskset -c 0,1 cargo bench -q -p fgdyn-dynamics --bench batch 2>/dev/null
+} > docs/bench/cargo_bench.txt
 # The tables: docs/bench/README.md and README.md's performance section.
 python3 docs/bench/make_readme.py
