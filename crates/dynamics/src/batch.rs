@@ -49,8 +49,8 @@ pub fn solve_batch(
 }
 
 /// Per-thread buffers of [`solve_batch_into`]: make one with
-/// [`DynamicsPlan::new_batch_workspace`] and reuse it; batches then allocate nothing but the
-/// threads' stacks.
+/// [`DynamicsPlan::new_batch_workspace`] and reuse it; batches on one thread then allocate
+/// nothing (on more, only the spawned threads and their join handles).
 #[derive(Clone, Debug)]
 pub struct BatchWorkspace {
     threads: Vec<ChunkSolver>,

@@ -13,6 +13,14 @@
 
 use crate::{Lane, LANES};
 
+/// Whether the CPU has AVX2 and FMA, i.e. whether [`Avx2`] may be used (and code compiled
+/// with `#[target_feature(enable = "avx2,fma")]` may run). Cached by the standard library.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+pub fn has_avx2_fma() -> bool {
+    std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+}
+
 /// One f64 per lane.
 pub trait Simd: Copy {
     /// Every lane `x`.

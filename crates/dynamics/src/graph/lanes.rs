@@ -308,7 +308,7 @@ impl DynamicsPlan {
     ) {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            if fgdyn_elim::simd::has_avx2_fma() {
                 // SAFETY: the CPU supports the features `fill_group_avx2` is compiled for.
                 return unsafe { self.fill_group_avx2(s, ins, outs, filled) };
             }

@@ -91,7 +91,7 @@ mod tests {
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn avx2_sin_cos_matches_libm() {
-        if !(std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")) {
+        if !fgdyn_elim::simd::has_avx2_fma() {
             return;
         }
         #[target_feature(enable = "avx2,fma")]

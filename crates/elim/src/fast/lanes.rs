@@ -107,7 +107,7 @@ impl Plan {
         }
         #[cfg(target_arch = "x86_64")]
         {
-            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            if crate::simd::has_avx2_fma() {
                 // SAFETY: the CPU supports the features `run_avx2` is compiled for.
                 return unsafe { run_avx2(fast, ws) };
             }
