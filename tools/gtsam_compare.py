@@ -57,7 +57,7 @@ except ImportError:  # pragma: no cover
     sys.exit("gtsam_compare: the gtsam Python package is missing (pip install gtsam)")
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-MODELS_DIR = "/work/shared/reference/models"
+MODELS_DIR = "tests/reference/models"
 DEFAULT_MODELS = [
     os.path.join(MODELS_DIR, m)
     for m in ("puma560_std.urdf", "ur5.urdf", "panda.urdf", "talos_reduced.urdf")

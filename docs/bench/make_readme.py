@@ -23,8 +23,8 @@ w("Machine (`lscpu | head`):\n\n```\n" + lscpu.rstrip() + "\n```\n")
 w("""Commands (workspace root; `fgdyn` = `target/release/fgdyn`, i.e. `cargo run --release -p fgdyn-cli --`):
 
 ```
-taskset -c 1 fgdyn bench /work/shared/reference/models/MODEL.urdf --problem inverse --rounds 3 --vs-pinocchio target/peers/bench_pin --json
-taskset -c 1 fgdyn bench /work/shared/reference/models/MODEL.urdf --problem forward --rounds 3 --vs-pinocchio target/peers/bench_pin --json
+taskset -c 1 fgdyn bench tests/reference/models/MODEL.urdf --problem inverse --rounds 3 --vs-pinocchio target/peers/bench_pin --json
+taskset -c 1 fgdyn bench tests/reference/models/MODEL.urdf --problem forward --rounds 3 --vs-pinocchio target/peers/bench_pin --json
 taskset -c 1 fgdyn bench --plot docs/bench/scaling.svg
 ```
 

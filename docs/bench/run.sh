@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Regenerates docs/bench/*.json and scaling.svg (run from the workspace root, after
-# `cargo build --release -p fgdyn-cli` and /work/shared/peers/pinocchio/build.sh).
+# `cargo build --release -p fgdyn-cli` and tools/pinocchio/build.sh).
 set -euo pipefail
-M=/work/shared/reference/models
+M=tests/reference/models
 { date -u '+%Y-%m-%d %H:%M UTC'; uptime; } > docs/bench/run_info.txt
 for model in puma560_std ur5 panda talos_reduced; do
   for problem in inverse forward; do

@@ -1,5 +1,5 @@
 //! Criterion benchmarks of the classical algorithms, set up like Pinocchio's timing harness
-//! (`../shared/peers/pinocchio/bench_pin.cpp`) so the numbers compare side by side:
+//! (`tools/pinocchio/bench_pin.cpp`) so the numbers compare side by side:
 //! 1024 seeded random states cycled, one reused [`Data`] (no allocation per call), gravity
 //! (0, 0, −9.81), q uniform within the joint limits clipped to ±3.14, q̇ ∈ ±2, q̈ ∈ ±5, τ ∈ ±20.
 //!
@@ -47,7 +47,7 @@ const CLIP: f64 = 3.14;
 
 fn model_path(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/reference/models")
+        .join("../../tests/reference/models")
         .join(format!("{name}.urdf"))
 }
 

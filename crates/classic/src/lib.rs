@@ -775,7 +775,7 @@ mod tests {
 
     fn robot(name: &str) -> Robot {
         Robot::from_urdf_file(format!(
-            "{}/../../../shared/reference/models/{name}.urdf",
+            "{}/../../tests/reference/models/{name}.urdf",
             env!("CARGO_MANIFEST_DIR")
         ))
         .unwrap()

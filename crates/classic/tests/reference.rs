@@ -1,4 +1,4 @@
-//! Classical algorithms against Pinocchio's values in ../shared/reference: RNEA τ, ABA q̈,
+//! Classical algorithms against Pinocchio's values in tests/reference: RNEA τ, ABA q̈,
 //! CRBA M, h, g, CRBA forward dynamics and hybrid dynamics, every case of every robot.
 
 use fgdyn_classic::*;

@@ -4,7 +4,7 @@
 //! states, optionally next to Pinocchio's timing harness (`--vs-pinocchio`), batch throughput
 //! over threads (`--threads`), and a scaling plot over generated chains (`--plot`).
 //!
-//! Timing follows Pinocchio's harness (`/work/shared/peers/pinocchio/bench_pin.cpp`) and
+//! Timing follows Pinocchio's harness (`tools/pinocchio/bench_pin.cpp`) and
 //! `crates/classic/benches/classic.rs`: 1024 seeded random states cycled (q uniform within the
 //! joint limits clipped to ±3.14, q̇ ∈ ±2, q̈ ∈ ±5, τ ∈ ±20; gravity (0, 0, −9.81)), one reused
 //! workspace, a warm-up that also calibrates the batch length, then `--reps` timed batches of the
@@ -71,7 +71,7 @@ pub struct BenchArgs {
     #[arg(long)]
     pub json: bool,
     /// Also run Pinocchio's timing harness (bench_pin, built by
-    /// /work/shared/peers/pinocchio/build.sh) on the same model and add its rows.
+    /// tools/pinocchio/build.sh) on the same model and add its rows.
     #[arg(long, value_name = "PATH")]
     pub vs_pinocchio: Option<PathBuf>,
     /// Also time batches of the states through the fastest ordering's plan with 1 and N threads
@@ -887,7 +887,7 @@ pub const PIN_ALGOS: [&str; 6] = ["rnea", "aba", "crba", "nle", "fd_crba_sp", "f
 fn check_harness(path: &Path) -> Result<(), CliError> {
     if !path.is_file() {
         return Err(CliError::Other(format!(
-            "--vs-pinocchio {}: no such file (build the harness with /work/shared/peers/pinocchio/build.sh)",
+            "--vs-pinocchio {}: no such file (build the harness with tools/pinocchio/build.sh)",
             path.display()
         )));
     }

@@ -1,6 +1,6 @@
 //! `fgdyn info` and `fgdyn solve` on a model with a loop-closing joint — fourbar.sdf, and the
 //! same mechanism as fourbar_tree.urdf with `--loops fourbar_loop.json` — against Pinocchio's
-//! constrained dynamics (/work/shared/reference/fourbar.json, convention `M a + h = τ + Jᵀλ`,
+//! constrained dynamics (tests/reference/fourbar.json, convention `M a + h = τ + Jᵀλ`,
 //! `J = J_p1 − J_p2`: `λ` acts on the coupler at p1, `−λ` on the rocker), and against each other.
 
 mod common;

@@ -1,4 +1,4 @@
-//! `fgdyn solve` against Pinocchio's reference values (/work/shared/reference): inverse, forward
+//! `fgdyn solve` against Pinocchio's reference values (tests/reference): inverse, forward
 //! and hybrid cases, array and object-keyed forms, in one batch per robot — for the classic
 //! method and the factor-graph method under several orderings.
 

@@ -21,7 +21,7 @@ const STATES: usize = 1024;
 
 fn model_path(name: &str) -> String {
     format!(
-        "{}/../../../shared/reference/models/{name}.urdf",
+        "{}/../../tests/reference/models/{name}.urdf",
         env!("CARGO_MANIFEST_DIR")
     )
 }

@@ -25,7 +25,7 @@ const CLIP: f64 = 3.14;
 
 fn model_path(name: &str) -> String {
     format!(
-        "{}/../../../shared/reference/models/{name}.urdf",
+        "{}/../../tests/reference/models/{name}.urdf",
         env!("CARGO_MANIFEST_DIR")
     )
 }

@@ -53,7 +53,7 @@
 //!
 //! ```
 //! # use fgdyn_dynamics::{Input, LoopDynamicsGraph, LoopProblem, OrderingMethod};
-//! let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/reference/models/fourbar.sdf");
+//! let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/reference/models/fourbar.sdf");
 //! # if !std::path::Path::new(path).exists() { return; }
 //! let robot = fgdyn_model::Robot::from_file(path).unwrap();
 //! let graph = LoopDynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();

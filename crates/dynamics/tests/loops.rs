@@ -1,5 +1,5 @@
 //! Closed-loop dynamics (loops.rs) against Pinocchio's constrained dynamics in
-//! ../shared/reference/fourbar.json, for the URDF spanning tree + loop JSON and for the SDF
+//! tests/reference/fourbar.json, for the URDF spanning tree + loop JSON and for the SDF
 //! file whose loop joint jC closes the loop; identities; orderings; actuation errors.
 
 use fgdyn_dynamics::{

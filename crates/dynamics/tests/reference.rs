@@ -1,4 +1,4 @@
-//! Graph dynamics against Pinocchio's values in ../shared/reference, for every robot and every
+//! Graph dynamics against Pinocchio's values in tests/reference, for every robot and every
 //! ordering that applies: inverse = RNEA τ, forward = ABA q̈, hybrid = reference hybrid.
 
 use fgdyn_dynamics::{DynamicsGraph, Input, Known, Ordering};

@@ -5,7 +5,7 @@
 //!
 //! # The JSON form
 //!
-//! One object (the form of `shared/reference/models/fourbar_loop.json`):
+//! One object (the form of `tests/reference/models/fourbar_loop.json`):
 //!
 //! ```json
 //! {"closure": {"name": "jC", "type": "revolute_y",

@@ -45,7 +45,7 @@ fn load(text: &str) -> Robot {
 }
 
 fn reference_models() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference/models")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/reference/models")
 }
 
 // ---------------------------------------------------------------- files and XML

@@ -1,11 +1,11 @@
-//! World pose of every URDF link frame against Pinocchio (../shared/reference), all cases.
+//! World pose of every URDF link frame against Pinocchio (tests/reference), all cases.
 
 use fgdyn_model::Robot;
 use serde_json::Value;
 use std::path::PathBuf;
 
 fn reference_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/reference")
 }
 
 fn check(name: &str) {

@@ -1,4 +1,4 @@
-//! Test-only loader for the external reference values in `../shared/reference` (computed by
+//! Test-only loader for the external reference values in `tests/reference` (computed by
 //! Pinocchio; see its README) and a tolerance check shared by every crate's tests.
 //! Never write our own outputs into these files.
 
@@ -9,9 +9,9 @@ use std::path::PathBuf;
 /// The robots with reference cases.
 pub const ROBOTS: [&str; 5] = ["planar_rr", "puma560_std", "ur5", "panda", "talos_reduced"];
 
-/// `../shared/reference` seen from the workspace root.
+/// `tests/reference` seen from the workspace root.
 pub fn reference_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/reference")
 }
 
 /// The workspace's own `models/` folder.
@@ -76,7 +76,7 @@ pub struct Reference {
 }
 
 impl Reference {
-    /// Loads `../shared/reference/{name}.json`.
+    /// Loads `tests/reference/{name}.json`.
     pub fn load(name: &str) -> Reference {
         let path = reference_dir().join(format!("{name}.json"));
         let text = std::fs::read_to_string(&path)

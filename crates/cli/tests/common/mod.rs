@@ -53,9 +53,9 @@ pub fn model(name: &str) -> String {
     format!("{}/../../models/{name}", env!("CARGO_MANIFEST_DIR"))
 }
 
-/// `/work/shared/reference`, relative to this crate.
+/// `tests/reference`, relative to this crate.
 pub fn reference_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/reference")
 }
 
 /// A reference file (Pinocchio's values) parsed.

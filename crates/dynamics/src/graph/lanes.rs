@@ -648,7 +648,7 @@ mod tests {
     fn every_fill_copy_equals_the_dispatched_one() {
         for name in ["puma560_std", "panda", "talos_reduced"] {
             let robot = Robot::from_urdf_file(format!(
-                "{}/../../../shared/reference/models/{name}.urdf",
+                "{}/../../tests/reference/models/{name}.urdf",
                 env!("CARGO_MANIFEST_DIR")
             ))
             .unwrap();

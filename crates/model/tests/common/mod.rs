@@ -6,9 +6,9 @@ use fgdyn_model::Robot;
 use fgdyn_spatial::{Inertia, Pose, Vec6};
 use std::path::PathBuf;
 
-/// `/work/shared/reference/models`, relative to this crate.
+/// `tests/reference/models`, relative to this crate.
 pub fn models() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference/models")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/reference/models")
 }
 
 /// Asserts that `message` contains every one of `parts`.

@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Every test of the repository, on a fresh clone with nothing beside it (README's test command;
+# .ci/run calls it). Installs what the tests need when it is missing: Debian's chromium and the
+# browser test's npm packages (playwright-core). Reference values: tests/reference (Pinocchio's).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+# The Rust tests (unit, integration, doc tests) of every crate.
+cargo test --workspace
+# The copies of the lane executor and fill that the dispatcher does not pick on this CPU
+# (simd::level, capped by FGDYN_SIMD): the batch and lane tests again on each.
+for level in avx2 portable; do
+  FGDYN_SIMD=$level cargo test -q -p fgdyn-elim --lib
+  FGDYN_SIMD=$level cargo test -q -p fgdyn-dynamics --lib --test lanes --test reference
+done
+# End-to-end: report.html from the fgdyn that cargo test built, in headless chromium.
+if ! command -v chromium >/dev/null; then
+  sudo_=""; [ "$(id -u)" = 0 ] || sudo_="sudo"
+  $sudo_ apt-get update -q && DEBIAN_FRONTEND=noninteractive $sudo_ apt-get install -y -q chromium
+fi
+[ -d tests/browser/node_modules/playwright-core ] || (cd tests/browser && npm ci --no-audit --no-fund)
+node tests/browser/explain.test.mjs
