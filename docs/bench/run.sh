@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Regenerates docs/bench/*.json and scaling.svg (run from the workspace root, after
-# `cargo build --release -p fgdyn-cli` and tools/pinocchio/build.sh).
+# `cargo build --release -p fgdyn-cli` and `bash tools/pinocchio/build.sh`).
 set -euo pipefail
 M=tests/reference/models
 { date -u '+%Y-%m-%d %H:%M UTC'; uptime; } > docs/bench/run_info.txt

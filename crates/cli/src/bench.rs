@@ -70,8 +70,8 @@ pub struct BenchArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// Also run Pinocchio's timing harness (bench_pin, built by
-    /// tools/pinocchio/build.sh) on the same model and add its rows.
+    /// Also run Pinocchio's timing harness bench_pin (build it from a checkout of fgdyn with
+    /// `bash tools/pinocchio/build.sh`: target/peers/bench_pin) on the same model and add its rows.
     #[arg(long, value_name = "PATH")]
     pub vs_pinocchio: Option<PathBuf>,
     /// Also time batches of the states through the fastest ordering's plan with 1 and N threads
@@ -881,54 +881,81 @@ impl Report {
 
 // ---------------------------------------------------------------- Pinocchio's harness
 
-/// The six algorithms of bench_pin, in its column order.
+/// bench_pin's first six columns, the names assumed when its output has no header line.
 pub const PIN_ALGOS: [&str; 6] = ["rnea", "aba", "crba", "nle", "fd_crba_sp", "fd_crba_llt"];
 
 fn check_harness(path: &Path) -> Result<(), CliError> {
     if !path.is_file() {
         return Err(CliError::Other(format!(
-            "--vs-pinocchio {}: no such file (build the harness with tools/pinocchio/build.sh)",
+            "--vs-pinocchio {}: no such file (build the harness with `bash tools/pinocchio/build.sh`)",
             path.display()
         )));
     }
     Ok(())
 }
 
-/// One model's result line of bench_pin: the name, six medians and (if given) six mins.
+/// One timed algorithm of a bench_pin line: its column name, median and (if given) fastest batch.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PinColumn {
+    pub algo: String,
+    pub median: f64,
+    pub min: Option<f64>,
+}
+
+/// One model's result line of bench_pin: the name and one entry per column.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PinLine {
     pub name: String,
-    pub median: [f64; 6],
-    pub min: Option<[f64; 6]>,
+    pub columns: Vec<PinColumn>,
 }
 
-/// Parses bench_pin's table: a header, then per model
-/// `name nq nv | rnea aba crba nle fd_crba_sp fd_crba_llt [mins..] check ..`. Lines that do not
-/// fit (the header, `dumped ..`) are skipped.
+/// Parses bench_pin's table: a header `model nq nv | name name ..` naming the columns, then per
+/// model `name nq nv | median.. [min..] check ..` (tools/pinocchio/bench_pin.cpp). Without a
+/// header the columns are [`PIN_ALGOS`]. Lines that do not fit (`constraintDynamics ..`, text) are
+/// skipped.
 pub fn parse_bench_pin(text: &str) -> Vec<PinLine> {
+    let mut names: Vec<String> = PIN_ALGOS.iter().map(|s| s.to_string()).collect();
     let mut out = Vec::new();
     for line in text.lines() {
         let Some((left, right)) = line.split_once('|') else {
             continue;
         };
-        let nums: Vec<f64> = right
-            .split_whitespace()
-            .map_while(|t| t.parse::<f64>().ok())
-            .collect();
-        if nums.len() < 6 || nums.iter().take(6).any(|x| !x.is_finite()) {
+        let tokens: Vec<&str> = right.split_whitespace().collect();
+        let nums: Vec<f64> = tokens.iter().map_while(|t| t.parse::<f64>().ok()).collect();
+        if nums.is_empty() {
+            // A header: the column names up to the first parenthesised remark.
+            let header: Vec<String> = tokens
+                .iter()
+                .take_while(|t| !t.starts_with('('))
+                .map(|t| t.to_string())
+                .collect();
+            if !header.is_empty() {
+                names = header;
+            }
             continue;
         }
-        let median: [f64; 6] = nums[..6].try_into().unwrap();
-        let min = right
+        if nums.len() < names.len() || nums.iter().any(|x| !x.is_finite()) {
+            continue;
+        }
+        let mins: Option<Vec<f64>> = right
             .split_once('[')
             .and_then(|(_, r)| r.split_once(']'))
-            .and_then(|(inside, _)| {
-                let v: Vec<f64> = inside
+            .map(|(inside, _)| {
+                inside
                     .split_whitespace()
                     .filter_map(|t| t.parse().ok())
-                    .collect();
-                (v.len() == 6).then(|| v.try_into().unwrap())
-            });
+                    .collect::<Vec<f64>>()
+            })
+            .filter(|v| v.len() == names.len());
+        let columns = names
+            .iter()
+            .enumerate()
+            .map(|(k, algo)| PinColumn {
+                algo: algo.clone(),
+                median: nums[k],
+                min: mins.as_ref().map(|m| m[k]),
+            })
+            .collect();
         // The name is the first token(s) before nq, nv: drop trailing integers.
         let mut words: Vec<&str> = left.split_whitespace().collect();
         while words.len() > 1 && words.last().is_some_and(|w| w.parse::<u64>().is_ok()) {
@@ -936,8 +963,7 @@ pub fn parse_bench_pin(text: &str) -> Vec<PinLine> {
         }
         out.push(PinLine {
             name: words.join(" "),
-            median,
-            min,
+            columns,
         });
     }
     out
@@ -1027,18 +1053,18 @@ fn run_pinocchio(
             "forward" => matches!(name, "aba" | "fd_crba_sp" | "fd_crba_llt"),
             _ => false,
         };
-        let rows = PIN_ALGOS
+        let rows = line
+            .columns
             .iter()
-            .enumerate()
-            .map(|(k, name)| Row {
+            .map(|c| Row {
                 method: "pinocchio",
-                ordering: name.to_string(),
+                ordering: c.algo.clone(),
                 flops: None,
-                median: line.median[k],
-                min: line.min.map(|m| m[k]),
+                median: c.median,
+                min: c.min,
                 max: None,
                 threads: None,
-                solves: solves(name),
+                solves: solves(&c.algo),
             })
             .collect();
         return Ok((cmd, rows));
@@ -1399,23 +1425,37 @@ mod tests {
 
     #[test]
     fn parses_bench_pin_output() {
-        let text = "model                          nq   nv |      rnea       aba      crba       nle  fd_crba_sp fd_crba_llt  (median ns/call over 3 reps; min in [])\n\
-ur5.urdf                        6    6 |    1162.6    2424.9     502.3     988.8      1599.5      1813.2   [1140 2139 485 944 1595 1791]  check 5.7e-14\n\
+        let medians = |l: &PinLine| l.columns.iter().map(|c| c.median).collect::<Vec<_>>();
+        let mins = |l: &PinLine| l.columns.iter().map(|c| c.min).collect::<Vec<_>>();
+        // Without a header: the six default columns.
+        let text = "ur5.urdf                        6    6 |    1162.6    2424.9     502.3     988.8      1599.5      1813.2   [1140 2139 485 944 1595 1791]  check 5.7e-14\n\
 my robot (ff)                  13   12 |    1.0 2.0 3.0 4.0 5.0 6.0\n";
         let lines = parse_bench_pin(text);
         assert_eq!(lines.len(), 2);
         assert_eq!(lines[0].name, "ur5.urdf");
         assert_eq!(
-            lines[0].median,
+            medians(&lines[0]),
             [1162.6, 2424.9, 502.3, 988.8, 1599.5, 1813.2]
         );
         assert_eq!(
-            lines[0].min,
-            Some([1140.0, 2139.0, 485.0, 944.0, 1595.0, 1791.0])
+            mins(&lines[0]),
+            [1140.0, 2139.0, 485.0, 944.0, 1595.0, 1791.0].map(Some)
         );
+        assert_eq!(lines[0].columns[4].algo, "fd_crba_sp");
         assert_eq!(lines[1].name, "my robot (ff)");
-        assert_eq!(lines[1].min, None);
+        assert_eq!(mins(&lines[1]), [None; 6]);
         assert!(parse_bench_pin("dumped x.txt\nnothing | here\n").is_empty());
+        // tools/pinocchio/bench_pin.cpp's header names the columns (eight of them).
+        let text = "model                          nq   nv |        rnea         aba        crba         nle  fd_crba_sp fd_crba_llt rnea_derivs  aba_derivs   (median ns per call over 3 batches; fastest batch in [])\n\
+solo12.urdf (ff)               19   18 |  1.0 2.0 3.0 4.0 5.0 6.0 7.0 8.0   [1 2 3 4 5 6 7 8]  check 1.0e-14\n\
+solo12.urdf (ff)             constraintDynamics (FL_FOOT:point): 900.0 ns median, 890.0 min\n";
+        let lines = parse_bench_pin(text);
+        assert_eq!(lines.len(), 1);
+        assert_eq!(lines[0].name, "solo12.urdf (ff)");
+        assert_eq!(lines[0].columns.len(), 8);
+        assert_eq!(lines[0].columns[7].algo, "aba_derivs");
+        assert_eq!(lines[0].columns[6].median, 7.0);
+        assert_eq!(lines[0].columns[6].min, Some(7.0));
     }
 
     #[test]
