@@ -69,6 +69,23 @@ pub fn write_figures(models: &Path, out: &Path) -> Result<String, CliError> {
     ))
 }
 
+/// `path` relative to the repository fgdyn was built from when it lies inside it (the bundled
+/// `models/`), else relative to the working directory when inside that, else as given: never an
+/// absolute path of the build machine for a bundled file.
+fn shown_in_repository(path: &Path) -> String {
+    let repository = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let Ok(full) = path.canonicalize() else {
+        return shown(path);
+    };
+    let bases = [repository.canonicalize(), std::env::current_dir()];
+    for base in bases.into_iter().flatten() {
+        if let Ok(rel) = full.strip_prefix(&base) {
+            return rel.display().to_string();
+        }
+    }
+    shown(path)
+}
+
 /// Runs the demo on `<dir>/puma560.urdf`, writes the figures into `figures`
 /// ([`write_figures`]) and returns the text to print.
 pub fn run(dir: &Path, figures: &Path) -> Result<String, CliError> {
@@ -100,7 +117,7 @@ pub fn run(dir: &Path, figures: &Path) -> Result<String, CliError> {
     };
     let mut text = format!(
         "PUMA 560 ({}), {} joints, gravity (0, 0, -9.81), method {}\n\n",
-        shown(&path),
+        shown_in_repository(&path),
         n,
         method.name()
     );

@@ -236,6 +236,8 @@ fn demo_runs() {
         "hybrid dynamics",
         "max |forward(inverse(qdd)) - qdd|",
         "ok",
+        // The bundled model, relative to the repository (no path of the build machine).
+        "PUMA 560 (models/puma560.urdf)",
     ] {
         assert!(run.stdout.contains(needle), "{needle}:\n{}", run.stdout);
     }
