@@ -165,6 +165,7 @@ pub fn loop_problem(robot: &Robot, known: &[Known]) -> LoopProblem {
                 Known::Tau => TreeJoint::Free,
             })
             .collect(),
+        loops: Vec::new(),
     }
 }
 
@@ -200,7 +201,8 @@ pub struct LoopSolver {
     assembler: LoopDynamicsGraph,
     /// The model's loop joints with the chosen closure rows.
     specs: Vec<LoopSpec>,
-    plans: HashMap<Vec<TreeJoint>, Result<LoopDynamicsPlan, String>>,
+    /// Plans per choice of given quantities (tree joints, then loop joints).
+    plans: HashMap<(Vec<TreeJoint>, Vec<TreeJoint>), Result<LoopDynamicsPlan, String>>,
 }
 
 /// `--plane`: `auto` (or absent), `spatial`, or a normal `X,Y,Z`.
@@ -381,8 +383,19 @@ impl LoopSolver {
         let tau = self.vector(&obj, "tau")?;
         let n = self.robot.dof();
         let mut joints = Vec::with_capacity(n);
+        let mut loops = Vec::with_capacity(self.names.len() - n);
         for j in 0..self.names.len() {
             let name = &self.names[j];
+            // Loop joints take a known τ or a known q̈ exactly like tree joints; a fixed (welded)
+            // loop joint has neither, so its entry can only say 0.
+            if j >= n && !self.specs[j - n].movable() {
+                if let Some(x) = qdd[j].or(tau[j]).filter(|x| *x != 0.0) {
+                    return Err(format!(
+                        "joint {j} (\"{name}\") is a fixed loop-closing joint: it has no q̈ or \
+                         τ; give tau = 0 (or qdd = 0), got {x}"
+                    ));
+                }
+            }
             match (qdd[j], tau[j]) {
                 (Some(_), Some(_)) => {
                     return Err(format!(
@@ -394,21 +407,10 @@ impl LoopSolver {
                         "joint {j} (\"{name}\"): neither qdd nor tau is given; give exactly one"
                     ))
                 }
-                (Some(_), None) if j >= n => {
-                    return Err(format!(
-                        "joint {j} (\"{name}\") is a loop-closing joint: its qdd follows from \
-                         the tree; give tau = 0 (loop joints are passive)"
-                    ))
-                }
-                (None, Some(t)) if j >= n && t != 0.0 => {
-                    return Err(format!(
-                        "joint {j} (\"{name}\") is a loop-closing joint: only tau = 0 (passive) \
-                         is supported, got {t}"
-                    ))
-                }
+                (Some(_), None) if j >= n => loops.push(TreeJoint::Actuated),
+                (None, Some(_)) if j >= n => loops.push(TreeJoint::Free),
                 (Some(_), None) => joints.push(TreeJoint::Actuated),
-                (None, Some(_)) if j < n => joints.push(TreeJoint::Free),
-                (None, Some(_)) => {}
+                (None, Some(_)) => joints.push(TreeJoint::Free),
             }
         }
         let (qv, qdv) = self
@@ -420,16 +422,17 @@ impl LoopSolver {
         let specs = &self.specs;
         let plan = self
             .plans
-            .entry(joints.clone())
+            .entry((joints.clone(), loops.clone()))
             .or_insert_with(|| {
-                LoopDynamicsGraph::new(robot, specs, LoopProblem { joints })
+                LoopDynamicsGraph::new(robot, specs, LoopProblem { joints, loops })
                     .and_then(|g| g.plan(ordering))
                     .map_err(|e| e.to_string())
             })
             .as_ref()
             .map_err(Clone::clone)?;
-        let qdd_t: Vec<f64> = qdd[..n].iter().map(|x| x.unwrap_or(0.0)).collect();
-        let tau_t: Vec<f64> = tau[..n].iter().map(|x| x.unwrap_or(0.0)).collect();
+        // Tree joints, then loop joints (the plan reads the given ones).
+        let qdd_t: Vec<f64> = qdd.iter().map(|x| x.unwrap_or(0.0)).collect();
+        let tau_t: Vec<f64> = tau.iter().map(|x| x.unwrap_or(0.0)).collect();
         let mut input = Input::new(&qv, &qdv, &qdd_t, &tau_t);
         input.gravity = gravity;
         input.base_accel = Twist::zeros();
@@ -503,4 +506,166 @@ impl LoopSolver {
         o.insert("loop_wrenches".into(), Value::Object(wrenches));
         Ok(Value::Object(o))
     }
+}
+
+/// A `--q`/`--qd`/`--qdd`/`--tau` value of `inverse`, `forward`, `hybrid` on a model with loops:
+/// `v1,v2,..` (the tree joints, or every joint: tree then loop) or `name=value,..` pairs naming
+/// tree or loop joints. `None` per joint not given.
+fn cli_vector(names: &[String], n: usize, flag: &str, text: &str) -> Result<Partial, String> {
+    let items: Vec<&str> = text.split(',').map(str::trim).collect();
+    if text.trim().is_empty() {
+        return Err(format!("{flag}: no values given"));
+    }
+    let parse = |what: String, s: &str| -> Result<f64, String> {
+        match s.parse::<f64>() {
+            Ok(x) if x.is_finite() => Ok(x),
+            _ => Err(format!("{what}: \"{s}\" is not a finite number")),
+        }
+    };
+    let named = items.iter().filter(|s| s.contains('=')).count();
+    let mut out = vec![None; names.len()];
+    if named == 0 {
+        if items.len() != n && items.len() != names.len() {
+            return Err(format!(
+                "{flag} has {} values: give {n} (the tree joints) or {} (then the loop joints), \
+                 in this order: {}; or name=value pairs",
+                items.len(),
+                names.len(),
+                names.join(", ")
+            ));
+        }
+        for (j, s) in items.iter().enumerate() {
+            out[j] = Some(parse(format!("{flag}[{j}] (\"{}\")", names[j]), s)?);
+        }
+        return Ok(out);
+    }
+    if named != items.len() {
+        return Err(format!(
+            "{flag}: mixes plain values and name=value pairs in \"{text}\"; use one form"
+        ));
+    }
+    for item in items {
+        let (name, value) = item.split_once('=').unwrap_or((item, ""));
+        let name = name.trim();
+        let Some(j) = names.iter().position(|x| x == name) else {
+            return Err(format!(
+                "{flag}: no joint named \"{name}\" (joints: {})",
+                names.join(", ")
+            ));
+        };
+        if out[j].is_some() {
+            return Err(format!("{flag}: joint \"{name}\" is given twice"));
+        }
+        out[j] = Some(parse(format!("{flag} {name}"), value)?);
+    }
+    Ok(out)
+}
+
+/// The raw values of `fgdyn inverse|forward|hybrid` on a model with loops.
+pub struct HumanArgs<'a> {
+    /// `inverse`, `forward` or `hybrid`.
+    pub kind: crate::case::Kind,
+    /// `--q`, `--qd`, `--qdd`, `--tau` as given.
+    pub q: &'a str,
+    /// `--qd`.
+    pub qd: &'a str,
+    /// `--qdd`.
+    pub qdd: Option<&'a str>,
+    /// `--tau`.
+    pub tau: Option<&'a str>,
+    /// `--json`.
+    pub json: bool,
+}
+
+/// `fgdyn inverse|forward|hybrid` on a model with loops: the case goes through the closed-loop
+/// `solve` ([`LoopSolver::solve_line`]), so the rules are those of CONTRACT.md's "Models with
+/// loops". A loop joint for which neither `--qdd` nor `--tau` gives a value is passive
+/// (`tau = 0`); `inverse` with only the tree joints' q̈ thus actuates the tree joints and
+/// leaves the loop joints passive (redundant actuation: the minimum-norm torques).
+pub fn human(
+    robot: &Robot,
+    method: &Method,
+    gravity: Gravity,
+    args: &HumanArgs,
+) -> Result<String, String> {
+    use crate::case::Kind;
+    let mut solver = LoopSolver::new(robot, method, gravity, PlaneMode::Auto)?;
+    let names = solver.names.clone();
+    let n = robot.dof();
+    let vector = |flag: &str, text: Option<&str>| match text {
+        None => Ok(vec![None; names.len()]),
+        Some(t) => cli_vector(&names, n, flag, t),
+    };
+    let q = vector("--q", Some(args.q))?;
+    let qd = vector("--qd", Some(args.qd))?;
+    let qdd = vector("--qdd", args.qdd)?;
+    let mut tau = vector("--tau", args.tau)?;
+    let complete = match args.kind {
+        Kind::Inverse => Some(("--qdd", &qdd)),
+        Kind::Forward => Some(("--tau", &tau)),
+        Kind::Hybrid => None,
+    };
+    if let Some((flag, v)) = complete {
+        if let Some(j) = v[..n].iter().position(Option::is_none) {
+            return Err(format!(
+                "{flag}: no value for joint {j} (\"{}\"); give every tree joint",
+                names[j]
+            ));
+        }
+    }
+    for j in n..names.len() {
+        if qdd[j].is_none() && tau[j].is_none() {
+            tau[j] = Some(0.0);
+        }
+    }
+    let case = json!({"q": q, "qd": qd, "qdd": qdd, "tau": tau});
+    let out = solver.solve_line(&case.to_string())?;
+    if args.json {
+        return Ok(format!("{out}\n"));
+    }
+    let col = |key: &str| -> Vec<f64> {
+        (out[key].as_array().into_iter().flatten())
+            .map(|v| v.as_f64().unwrap_or(f64::NAN))
+            .collect()
+    };
+    let (qv, qdv, qddv, tauv) = (col("q"), col("qd"), col("qdd"), col("tau"));
+    use crate::output::Align::*;
+    let rows: Vec<Vec<String>> = (0..names.len())
+        .map(|j| {
+            let given = |v: &Partial| if v[j].is_some() { " (given)" } else { "" };
+            vec![
+                names[j].clone(),
+                if j < n { "tree" } else { "loop" }.to_string(),
+                format!("{:.6}", qv[j]),
+                format!("{:.6}", qdv[j]),
+                format!("{:.6}{}", qddv[j], given(&qdd)),
+                format!("{:.6}{}", tauv[j], given(&tau)),
+            ]
+        })
+        .collect();
+    let g = gravity.0;
+    let mut s = format!(
+        "{} dynamics of \"{}\" (closed loops; graph, ordering {}), gravity ({}, {}, {})\n",
+        args.kind.name(),
+        robot.name,
+        solver.ordering.name(),
+        g.x,
+        g.y,
+        g.z
+    );
+    s.push_str(&table(
+        &["joint", "", "q", "qd", "qdd", "tau"],
+        &[Left, Left, Right, Right, Right, Right],
+        &rows,
+    ));
+    s.push_str("loop wrenches (parent side onto child side, about the world origin, world axes):\n");
+    if let Some(Value::Object(w)) = out.get("loop_wrenches") {
+        for (name, v) in w {
+            let x: Vec<String> = (v.as_array().into_iter().flatten())
+                .map(|x| format!("{:.6}", x.as_f64().unwrap_or(f64::NAN)))
+                .collect();
+            s.push_str(&format!("  {name}: m = [{}], f = [{}]\n", x[..3].join(", "), x[3..].join(", ")));
+        }
+    }
+    Ok(s)
 }

@@ -326,9 +326,34 @@ fn default_gravity(text: Option<&str>) -> Result<Gravity, CliError> {
 
 /// `inverse`, `forward`, `hybrid`.
 fn human(kind: Kind, args: &DynArgs, out: &mut impl Write) -> Result<ExitCode, CliError> {
-    let robot = crate::loops_cmd::load_tree(&args.model)?;
+    let robot = crate::loops_cmd::load(&args.model)?;
     let gravity = default_gravity(args.gravity.as_deref())?;
     let method = args.method.to_method(&robot)?;
+    if !robot.loop_joints.is_empty() {
+        // Closed loops: the same case through the closed-loop solve.
+        let one_vector = match kind {
+            Kind::Inverse if args.tau.is_some() => Some("inverse takes --qdd, not --tau"),
+            Kind::Inverse if args.qdd.is_none() => Some("inverse needs --qdd"),
+            Kind::Forward if args.qdd.is_some() => Some("forward takes --tau, not --qdd"),
+            Kind::Forward if args.tau.is_none() => Some("forward needs --tau"),
+            _ => None,
+        };
+        if let Some(e) = one_vector {
+            return Err(CliError::Other(e.into()));
+        }
+        let loop_args = loops_cmd::HumanArgs {
+            kind,
+            q: &args.q,
+            qd: &args.qd,
+            qdd: args.qdd.as_deref(),
+            tau: args.tau.as_deref(),
+            json: args.json,
+        };
+        let text = loops_cmd::human(&robot, &method, gravity, &loop_args)
+            .map_err(|e| CliError::Other(format!("{}: {e}", args.model.display())))?;
+        write_out(out, &text)?;
+        return Ok(ExitCode::SUCCESS);
+    }
     let n = robot.dof();
     let vector = |flag: &str, text: &Option<String>| -> Result<Partial, CliError> {
         match text {

@@ -280,8 +280,8 @@ fn inconsistent_states_are_errors_naming_the_loop() {
     // fixing jA and jD far apart leaves jB without a solution.
     let no_assembly = json!({"q": {"jA": 0.0, "jD": 3.0}, "qd": {"jA": 0.0},
                              "qdd": {"jA": 0.0}, "tau": {"jB": 0, "jD": 0, "jC": 0}});
+    // A loop joint takes a known τ or a known q̈ like a tree joint, but not both.
     let mut loop_qdd = good.clone();
-    loop_qdd["tau"] = json!({"jB": 0, "jD": 0});
     loop_qdd["qdd"]["jC"] = json!(0.0);
     let run = solve(
         &[good, bad_q, bad_qd, bad_loop_q, no_assembly, loop_qdd],
@@ -312,7 +312,7 @@ fn inconsistent_states_are_errors_naming_the_loop() {
         msg(4)
     );
     assert!(
-        msg(5).contains("joint 3 (\"jC\") is a loop-closing joint"),
+        msg(5).contains("joint 3 (\"jC\"): both qdd and tau are given"),
         "{}",
         msg(5)
     );
@@ -365,19 +365,7 @@ fn assembly_follows_the_branch_of_the_model_configuration() {
 #[test]
 fn tree_only_commands_refuse_loops_and_read_sdf_trees() {
     let model = sdf();
-    for args in [
-        vec!["explain", model.as_str()],
-        vec![
-            "inverse",
-            model.as_str(),
-            "--q",
-            "0,0,0",
-            "--qd",
-            "0,0,0",
-            "--qdd",
-            "0,0,0",
-        ],
-    ] {
+    for args in [vec!["explain", model.as_str()]] {
         let run = fgdyn(&args, "");
         assert_eq!(run.code, 1, "{args:?}");
         assert!(

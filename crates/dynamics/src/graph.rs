@@ -259,6 +259,12 @@ pub(crate) fn put6(dst: &mut [f64], m: &Mat6, s: f64) {
     }
 }
 
+/// A new plan id (unique per process): workspaces carry their plan's id.
+pub(crate) fn next_plan_id() -> u64 {
+    static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+}
+
 impl DynamicsGraph {
     /// Builds the graph of eqs. (5)–(7) for `robot` with `known[j]` saying which of q̈_j, τ_j
     /// is given at each joint.
@@ -467,9 +473,8 @@ impl DynamicsGraph {
         let order = self.ordering(ordering)?;
         let plan = Plan::new(&self.graph, &order)
             .map_err(|e| elim_err(self, &format!("planning ordering {}", ordering.name()), e))?;
-        static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
         Ok(DynamicsPlan {
-            id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
+            id: next_plan_id(),
             layout: self.layout(),
             graph: self.clone(),
             ordering_name: ordering.name().to_string(),

@@ -47,7 +47,7 @@ pub use batch::{solve_batch, solve_batch_into, solve_batch_joints_into, BatchWor
 pub use fgdyn_elim::OrderingMethod;
 pub use graph::{DynamicsGraph, DynamicsPlan, Input, Output, VarKind, Workspace};
 pub use loops::{
-    LoopDynamicsGraph, LoopDynamicsPlan, LoopError, LoopOutput, LoopProblem, LoopSpec,
+    FactorRole, LoopDynamicsGraph, LoopDynamicsPlan, LoopError, LoopOutput, LoopProblem, LoopSpec,
     LoopWorkspace, PlaneMode, TreeJoint,
 };
 pub use orderings::Ordering;

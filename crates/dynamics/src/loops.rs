@@ -16,16 +16,23 @@
 //! * `Floop[k]` (6): the wrench the loop joint transmits **from body `a` onto body `b`**,
 //!   about the origin of the loop joint frame `C`, in `C`'s axes (exactly like a tree joint's
 //!   `F[i]` with `C` as the child frame);
-//! * `qdd_loop[k]` (1, movable loop joints only): `θ̈_k`;
-//! * `tau_loop[k]` (1) when the loop joint is actuated (otherwise `τ_loop = 0` is given);
+//! * `qdd_loop[k]` (1, movable loop joints whose `θ̈_k` is not given): `θ̈_k`;
+//! * `tau_loop[k]` (1, movable loop joints whose `τ_k` is not given);
+//!
+//! (which of `θ̈_k`, `τ_k` is given is the loop joint's [`TreeJoint`] in
+//! [`LoopProblem::loops`], exactly as for a tree joint: the choice of spanning tree is ours, not
+//! the user's, so a loop-closing joint takes a known torque — passive `τ = 0` or actuated — or
+//! a known acceleration like any other joint);
 //!
 //! and the factors
 //! * closure (5): `S [Ad(C_T_b) V̇_b − Ad(C_T_a) V̇_a − A θ̈_k] = S ad(V_C) A θ̇_k` — the
 //!   tree joint's accel factor with the child's twist acceleration also a variable
-//!   (a world side contributes its known `V̇_0` to the right-hand side);
+//!   (a world side contributes its known `V̇_0` to the right-hand side, a given `θ̈_k` its
+//!   `S A θ̈_k`);
 //! * wrench balances (6): `−Ad(C_T_b)ᵀ Floop[k]` in body `b`'s, `+Ad(C_T_a)ᵀ Floop[k]` in body
 //!   `a`'s (as if `C` were a child of `a`);
-//! * torque (7): `Aᵀ Floop[k] − τ_loop[k] = 0` (right-hand side 0 for a passive loop joint);
+//! * torque (7): `Aᵀ Floop[k] − τ_loop[k] = 0` (right-hand side the given `τ_k` when it is
+//!   known: 0 for a passive loop joint);
 //! * for planar loops, the planar wrench factor of the paper's Fig. 12: `S⊥ Floop[k] = 0`.
 //!
 //! # Planar loops
@@ -41,15 +48,18 @@
 //!
 //! # Problems
 //!
-//! [`LoopProblem`] says per tree joint which of `q̈`, `τ` is given (both may be: a passive
-//! joint of inverse dynamics has `τ = 0` given and its `q̈` given too) and which loop joints are
-//! actuated. With the Grübler mobility `m = n_tree + Σ dof_k − Σ rows(S_k)` (rows: 6 spatial,
-//! 3 planar), `g` given tree accelerations and `u` unknown torques (tree and loop):
+//! [`LoopProblem`] says per joint, tree and loop, which of `q̈`, `τ` is given (both may be: a
+//! passive joint of inverse dynamics has `τ = 0` given and its `q̈` given too; neither: an
+//! actuator whose motion the closure decides, [`TreeJoint::Driving`]). The given values are
+//! read from [`Input::qdd`] and [`Input::tau`], tree joints first, then the loop joints (the
+//! vectors may stop after the tree joints: the loop joints' values are then 0). With the
+//! Grübler mobility `m = n_tree + Σ dof_k − Σ rows(S_k)` (rows: 6 spatial, 3 planar), `g`
+//! given accelerations and `u` unknown torques (tree and loop):
 //! * `u = min(g, m)`: a determined system (given accelerations beyond `m` must be consistent
 //!   with the closure, which the solve checks);
 //! * `u > min(g, m)` (redundant actuation): the minimum-norm torques, from soft factors
 //!   `τ_j = 0` (weight 1) on every unknown torque and hard dynamics rows (null-space method);
-//! * `u < min(g, m)`: [`LoopError::UnderActuated`].
+//! * `u < min(g, m)`: [`LoopError::UnderActuated`], naming the loop joints.
 //!
 //! ```
 //! # use fgdyn_dynamics::{Input, LoopDynamicsGraph, LoopProblem, OrderingMethod};
@@ -97,15 +107,13 @@ pub struct LoopSpec {
     pub child_T_joint: Pose,
     /// Screw axis `A` in the joint frame; zero for a fixed (welded) loop joint.
     pub screw_axis: Vec6,
-    /// Whether its torque is unknown (actuated) rather than 0.
-    pub actuated: bool,
     /// Which closure rows to use.
     pub plane: PlaneMode,
 }
 
 impl LoopSpec {
-    /// From a loop joint of an SDFormat model (passive, plane detected). Limits with effort 0
-    /// or none mean passive; use [`LoopSpec::actuated`] to change it.
+    /// From a loop joint of an SDFormat model (plane detected). What is given at it is the
+    /// [`LoopProblem`]'s choice.
     pub fn from_loop_joint(j: &LoopJoint) -> LoopSpec {
         LoopSpec {
             name: j.name.clone(),
@@ -117,7 +125,6 @@ impl LoopSpec {
                 RawJointKind::Fixed => Vec6::zeros(),
                 RawJointKind::Movable(_) => j.screw_axis,
             },
-            actuated: false,
             plane: PlaneMode::Auto,
         }
     }
@@ -175,15 +182,8 @@ impl LoopSpec {
             child: l2.body,
             child_T_joint: Pose::new(rot, b_p2),
             screw_axis: screw,
-            actuated: false,
             plane: PlaneMode::Auto,
         })
-    }
-
-    /// The same joint, actuated (its torque a variable).
-    pub fn actuated(mut self, actuated: bool) -> LoopSpec {
-        self.actuated = actuated;
-        self
     }
 
     /// The same joint with another [`PlaneMode`].
@@ -192,28 +192,35 @@ impl LoopSpec {
         self
     }
 
-    fn movable(&self) -> bool {
+    /// Whether it moves (revolute, prismatic, screw), i.e. has a `θ_k`, `θ̈_k` and `τ_k`.
+    pub fn movable(&self) -> bool {
         self.screw_axis.norm_squared() > 0.0
     }
 }
 
-/// What is given at one tree joint.
+/// What is given at one joint, tree or loop-closing (the name is historical: loop joints take
+/// the same choice, see [`LoopProblem::loops`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum TreeJoint {
     /// `q̈` given, `τ` unknown (actuated joint of inverse dynamics).
     Actuated,
     /// `q̈` and `τ` given (a passive joint of inverse dynamics: `τ` usually 0).
     Passive,
-    /// `τ` given, `q̈` unknown (forward dynamics).
+    /// `τ` given, `q̈` unknown (forward dynamics; a passive loop joint has `τ = 0`).
     Free,
+    /// Neither given: an actuator whose motion the closure and the other joints decide (e.g.
+    /// redundant actuation of a loop, the torques then the minimum-norm ones).
+    Driving,
 }
 
 impl TreeJoint {
-    fn qdd_known(self) -> bool {
-        !matches!(self, TreeJoint::Free)
+    /// Whether `q̈` is given.
+    pub fn qdd_known(self) -> bool {
+        matches!(self, TreeJoint::Actuated | TreeJoint::Passive)
     }
-    fn tau_known(self) -> bool {
-        !matches!(self, TreeJoint::Actuated)
+    /// Whether `τ` is given.
+    pub fn tau_known(self) -> bool {
+        matches!(self, TreeJoint::Passive | TreeJoint::Free)
     }
 }
 
@@ -222,17 +229,23 @@ impl TreeJoint {
 pub struct LoopProblem {
     /// Per tree joint.
     pub joints: Vec<TreeJoint>,
+    /// Per loop joint (in the order of the graph's loops); empty: every loop joint
+    /// [`TreeJoint::Free`] (torque given, 0 unless [`Input::tau`] has the loop joints' entries).
+    /// Fixed loop joints have neither `θ̈` nor `τ`: their entry is ignored.
+    pub loops: Vec<TreeJoint>,
 }
 
 impl LoopProblem {
-    /// Forward dynamics: `τ` given on every tree joint, `q̈` unknown.
+    /// Forward dynamics: `τ` given on every tree joint, `q̈` unknown; loop joints free.
     pub fn forward(robot: &Robot) -> LoopProblem {
         LoopProblem {
             joints: vec![TreeJoint::Free; robot.dof()],
+            loops: Vec::new(),
         }
     }
     /// Inverse dynamics: `q̈` given on every tree joint; `actuated[j]` says whether `τ_j` is
-    /// unknown, otherwise it is given (read from [`Input::tau`], normally 0).
+    /// unknown, otherwise it is given (read from [`Input::tau`], normally 0). Loop joints
+    /// passive (`τ = 0` given, [`TreeJoint::Free`]); see [`LoopProblem::with_loops`].
     pub fn inverse(actuated: &[bool]) -> LoopProblem {
         LoopProblem {
             joints: actuated
@@ -245,25 +258,47 @@ impl LoopProblem {
                     }
                 })
                 .collect(),
+            loops: Vec::new(),
         }
     }
-    /// Inverse dynamics with the joints named in `actuated` actuated, the others passive.
+    /// The same problem with these loop joint choices (one per loop joint).
+    pub fn with_loops(mut self, loops: Vec<TreeJoint>) -> LoopProblem {
+        self.loops = loops;
+        self
+    }
+    /// Inverse dynamics with the joints named in `actuated` actuated, the others passive. Names
+    /// may be tree joints or the robot's own loop-closing joints ([`Robot::loop_joints`]): an
+    /// actuated loop joint has its `θ̈` given and its `τ` unknown ([`TreeJoint::Actuated`]), a
+    /// passive one `τ = 0` given.
     pub fn inverse_named(robot: &Robot, actuated: &[&str]) -> Result<LoopProblem, LoopError> {
         let mut a = vec![false; robot.dof()];
+        let mut loops = vec![TreeJoint::Free; robot.loop_joints.len()];
         for name in actuated {
+            if let Some(k) = robot.loop_joints.iter().position(|l| l.name == *name) {
+                loops[k] = TreeJoint::Actuated;
+                continue;
+            }
             a[robot.joint_index(name).map_err(DynamicsError::from)?] = true;
         }
-        Ok(Self::inverse(&a))
+        Ok(Self::inverse(&a).with_loops(loops))
     }
-    /// Inverse dynamics with the joints whose effort limit is positive (or absent) actuated and
-    /// those with effort limit 0 passive.
+    /// Inverse dynamics with the tree joints whose effort limit is positive (or absent) actuated
+    /// and those with effort limit 0 passive. A loop-closing joint of the robot with a positive
+    /// effort limit is an actuator too, [`TreeJoint::Driving`] (its `θ̈` follows from the tree's
+    /// given `q̈`, its `τ` is solved); without a limit or with effort 0 it is passive (`τ = 0`).
     pub fn inverse_from_limits(robot: &Robot) -> LoopProblem {
         let a: Vec<bool> = robot
             .joints
             .iter()
             .map(|j| j.limits.is_none_or(|l| l.effort > 0.0))
             .collect();
-        Self::inverse(&a)
+        let loops = (robot.loop_joints.iter())
+            .map(|l| match l.limits {
+                Some(lim) if lim.effort > 0.0 => TreeJoint::Driving,
+                _ => TreeJoint::Free,
+            })
+            .collect();
+        Self::inverse(&a).with_loops(loops)
     }
 }
 
@@ -283,11 +318,13 @@ pub enum LoopError {
     },
     /// Fewer unknown torques than the given accelerations need.
     #[error(
-        "under-actuated: {unknown} unknown torque(s) but the {given} given joint \
-         accelerations fix {needed} independent motion(s) (mobility {mobility}); actuate more \
-         joints or leave some accelerations unknown"
+        "under-actuated: the mechanism closed by loop joint(s) {loops} has {unknown} unknown \
+         torque(s) but the {given} given joint accelerations fix {needed} independent motion(s) \
+         (mobility {mobility}); actuate more joints or leave some accelerations unknown"
     )]
     UnderActuated {
+        /// The loop-closing joints, quoted and comma-separated.
+        loops: String,
         /// Unknown torques.
         unknown: usize,
         /// Given tree accelerations.
@@ -299,10 +336,32 @@ pub enum LoopError {
     },
 }
 
+/// Which equation a factor of a [`LoopDynamicsGraph`] is (each factor knows its equation:
+/// pictures and messages read it from here, never from the graph's structure).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum FactorRole {
+    /// Eq. (5), twist acceleration of tree body `i`.
+    Accel(usize),
+    /// Eq. (6), wrench balance of tree body `i` (the loop wrenches on it included).
+    Wrench(usize),
+    /// Eq. (7), torque of tree joint `i`.
+    Torque(usize),
+    /// Eq. (5) around loop `k`: the closure (twist-acceleration constraint).
+    Closure(usize),
+    /// Eq. (7) of loop joint `k`.
+    LoopTorque(usize),
+    /// The planar wrench factor of loop `k` (paper Fig. 12): `S⊥ Floop[k] = 0`.
+    Planar(usize),
+    /// Soft `τ = 0` on this unknown torque (redundant actuation: minimum-norm torques).
+    MinNorm(VarId),
+}
+
 /// Per-loop structure.
 #[derive(Clone, Debug)]
 struct LoopVars {
     spec: LoopSpec,
+    /// What is given at it (meaningful for a movable loop joint).
+    mode: TreeJoint,
     /// Closure row selection S (rows × 6) in C, and its complement (planar wrench factor).
     sel: Vec<Vec6>,
     perp: Vec<Vec6>,
@@ -338,6 +397,8 @@ pub struct LoopDynamicsGraph {
     torque_factor: Vec<FactorId>,
     /// Soft `τ = 0` factors of redundant actuation.
     soft_tau: Vec<FactorId>,
+    /// The equation of every factor, by factor id.
+    roles: Vec<FactorRole>,
     /// Per body: the loops whose Floop enters its wrench balance, with the block index and sign
     /// (+1 parent side, −1 child side).
     body_loops: Vec<Vec<(usize, usize, f64)>>,
@@ -438,6 +499,20 @@ impl LoopDynamicsGraph {
             }
             .into());
         }
+        if !problem.loops.is_empty() && problem.loops.len() != loops.len() {
+            return Err(DynamicsError::Length {
+                what: "problem loop joints",
+                got: problem.loops.len(),
+                expected: loops.len(),
+            }
+            .into());
+        }
+        // Each loop joint's choice; a fixed loop joint has neither θ̈ nor τ.
+        let modes: Vec<TreeJoint> = (0..loops.len())
+            .map(|k| problem.loops.get(k).copied().unwrap_or(TreeJoint::Free))
+            .collect();
+        let loop_qdd_var = |k: usize| loops[k].movable() && !modes[k].qdd_known();
+        let loop_tau_var = |k: usize| loops[k].movable() && !modes[k].tau_known();
         for l in loops {
             for b in [l.parent, l.child].into_iter().flatten() {
                 if b >= n {
@@ -528,12 +603,17 @@ impl LoopDynamicsGraph {
         let loop_dof: usize = loops.iter().filter(|l| l.movable()).count();
         let closure_rows: usize = rows_info.iter().map(|r| r.1.len()).sum();
         let mobility = (n + loop_dof) as i64 - closure_rows as i64;
-        let given = problem.joints.iter().filter(|j| j.qdd_known()).count();
+        let given = problem.joints.iter().filter(|j| j.qdd_known()).count()
+            + (0..loops.len())
+                .filter(|&k| loops[k].movable() && modes[k].qdd_known())
+                .count();
         let unknown_tau = problem.joints.iter().filter(|j| !j.tau_known()).count()
-            + loops.iter().filter(|l| l.actuated && l.movable()).count();
+            + (0..loops.len()).filter(|&k| loop_tau_var(k)).count();
         let needed = (given as i64).min(mobility.max(0)) as usize;
         if unknown_tau < needed {
+            let names: Vec<String> = loops.iter().map(|l| format!("\"{}\"", l.name)).collect();
             return Err(LoopError::UnderActuated {
+                loops: names.join(", "),
                 unknown: unknown_tau,
                 given,
                 needed,
@@ -555,13 +635,10 @@ impl LoopDynamicsGraph {
             tau.push((!j.tau_known()).then(|| graph.add_variable(format!("tau[{}]", i + 1), 1)));
         }
         let mut loop_vars_pre = Vec::new();
-        for (k, l) in loops.iter().enumerate() {
+        for k in 0..loops.len() {
             let w = graph.add_variable(format!("Floop[{}]", k + 1), 6);
-            let q = l
-                .movable()
-                .then(|| graph.add_variable(format!("qdd_loop[{}]", k + 1), 1));
-            let t = (l.movable() && l.actuated)
-                .then(|| graph.add_variable(format!("tau_loop[{}]", k + 1), 1));
+            let q = loop_qdd_var(k).then(|| graph.add_variable(format!("qdd_loop[{}]", k + 1), 1));
+            let t = loop_tau_var(k).then(|| graph.add_variable(format!("tau_loop[{}]", k + 1), 1));
             loop_vars_pre.push((w, q, t));
         }
         let err = |e: ElimError| {
@@ -684,6 +761,7 @@ impl LoopDynamicsGraph {
             };
             loop_vars.push(LoopVars {
                 spec: l.clone(),
+                mode: modes[k],
                 sel,
                 perp,
                 normal,
@@ -696,9 +774,32 @@ impl LoopDynamicsGraph {
                 planar,
             });
         }
+        let mut roles = vec![FactorRole::MinNorm(VarId(0)); graph.num_factors()];
+        for i in 0..n {
+            roles[accel_factor[i].0] = FactorRole::Accel(i);
+            roles[wrench_factor[i].0] = FactorRole::Wrench(i);
+            roles[torque_factor[i].0] = FactorRole::Torque(i);
+        }
+        for (k, l) in loop_vars.iter().enumerate() {
+            roles[l.closure.0] = FactorRole::Closure(k);
+            if let Some(f) = l.torque {
+                roles[f.0] = FactorRole::LoopTorque(k);
+            }
+            if let Some(f) = l.planar {
+                roles[f.0] = FactorRole::Planar(k);
+            }
+        }
+        for &f in &soft_tau {
+            let (v, _) = graph.factor_blocks(f).next().expect("a soft τ factor has a block");
+            roles[f.0] = FactorRole::MinNorm(v);
+        }
         Ok(LoopDynamicsGraph {
+            roles,
             robot: robot.clone(),
-            problem,
+            problem: LoopProblem {
+                loops: modes,
+                ..problem
+            },
             graph,
             twist_accel,
             wrench,
@@ -737,6 +838,14 @@ impl LoopDynamicsGraph {
     /// The plane normal (world axes) of loop `k` if it is treated as planar.
     pub fn loop_plane(&self, k: usize) -> Option<Vec3> {
         self.loops[k].normal
+    }
+    /// The equation factor `f` stands for.
+    pub fn factor_role(&self, f: FactorId) -> FactorRole {
+        self.roles[f.0]
+    }
+    /// What is given at loop joint `k` (see [`LoopProblem::loops`]).
+    pub fn loop_mode(&self, k: usize) -> TreeJoint {
+        self.loops[k].mode
     }
     /// Number of closure rows of loop `k` (3 planar, 6 spatial).
     pub fn closure_rows(&self, k: usize) -> usize {
@@ -780,6 +889,7 @@ impl LoopDynamicsGraph {
             source: e,
         })?;
         Ok(LoopDynamicsPlan {
+            id: crate::graph::next_plan_id(),
             graph: self.clone(),
             plan,
             ordering_name: name.to_string(),
@@ -790,6 +900,8 @@ impl LoopDynamicsGraph {
 /// One symbolic elimination of a [`LoopDynamicsGraph`].
 #[derive(Clone, Debug)]
 pub struct LoopDynamicsPlan {
+    /// Unique per plan (clones share it): workspaces carry it.
+    id: u64,
     graph: LoopDynamicsGraph,
     plan: Plan,
     ordering_name: String,
@@ -845,6 +957,12 @@ impl LoopOutput {
     }
 }
 
+/// Entry `j` of a q̈/τ vector that may stop after the tree joints (the loop joints then 0).
+#[inline]
+fn loop_value(v: &[f64], j: usize) -> f64 {
+    v.get(j).copied().unwrap_or(0.0)
+}
+
 fn put_rows(dst: &mut [f64], sel: &[Vec6], m: &Mat6, s: f64) {
     // dst: column-major r×6 block of s·S·M.
     let r = sel.len();
@@ -874,6 +992,7 @@ impl LoopDynamicsPlan {
     pub fn new_workspace(&self) -> LoopWorkspace {
         let gg = &self.graph.graph;
         LoopWorkspace {
+            plan_id: self.id,
             values: gg.new_values(),
             elim: self.plan.new_workspace(),
             solution: vec![0.0; gg.solution_len()],
@@ -908,7 +1027,11 @@ impl LoopDynamicsPlan {
     ) -> Result<(), LoopError> {
         let g = &self.graph;
         let gg = &g.graph;
-        // A workspace of another plan is an error, not an out-of-bounds write.
+        // A workspace of another plan is an error, not an out-of-bounds write (its elimination
+        // arena is laid out for that plan's ordering even when the sizes below agree).
+        if ws.plan_id != self.id {
+            return Err(DynamicsError::ForeignWorkspace { what: "workspace" }.into());
+        }
         for (what, got, expected) in [
             ("workspace values", ws.values.len(), gg.values_len()),
             ("workspace solution", ws.solution.len(), gg.solution_len()),
@@ -959,8 +1082,18 @@ impl LoopDynamicsPlan {
         for (k, l) in g.loops.iter().enumerate() {
             let o = gg.var_offset(l.wrench);
             out.loop_wrench[k] = Twist::from_column_slice(&solution[o..o + 6]);
-            out.loop_qdd[k] = l.qdd.map_or(0.0, |v| solution[gg.var_offset(v)]);
-            out.loop_tau[k] = l.tau.map_or(0.0, |v| solution[gg.var_offset(v)]);
+            let n = g.robot.dof();
+            let movable = l.spec.movable();
+            out.loop_qdd[k] = match l.qdd {
+                Some(v) => solution[gg.var_offset(v)],
+                None if movable => loop_value(input.qdd, n + k),
+                None => 0.0,
+            };
+            out.loop_tau[k] = match l.tau {
+                Some(v) => solution[gg.var_offset(v)],
+                None if movable => loop_value(input.tau, n + k),
+                None => 0.0,
+            };
         }
         Ok(())
     }
@@ -970,6 +1103,8 @@ impl LoopDynamicsPlan {
 /// flat solution and the bodies' world poses.
 #[derive(Clone, Debug)]
 pub struct LoopWorkspace {
+    /// The plan it was made for.
+    plan_id: u64,
     values: Vec<f64>,
     elim: elim::Workspace,
     solution: Vec<f64>,
@@ -1019,12 +1154,14 @@ impl LoopDynamicsGraph {
         robot
             .check_vector("qd", input.qd)
             .map_err(DynamicsError::from)?;
+        let nl = g.loops.len();
         for (what, v) in [("qdd", input.qdd), ("tau", input.tau)] {
-            if v.len() != n {
+            // The tree joints, optionally followed by the loop joints.
+            if v.len() != n && v.len() != n + nl {
                 return Err(DynamicsError::Length {
                     what,
                     got: v.len(),
-                    expected: n,
+                    expected: n + nl,
                 }
                 .into());
             }
@@ -1183,6 +1320,9 @@ impl LoopDynamicsGraph {
                 for (i, srow) in l.sel.iter().enumerate() {
                     values[r.start + i] = -srow.dot(&aa);
                 }
+            } else if s.movable() {
+                // θ̈_k given: −A θ̈_k moves to the right-hand side.
+                rhs6 += aa * loop_value(input.qdd, n + k);
             }
             let r = gg.rhs_range(f);
             for (i, srow) in l.sel.iter().enumerate() {
@@ -1207,7 +1347,12 @@ impl LoopDynamicsGraph {
             }
             if let Some(f) = l.torque {
                 values[gg.block_range(f, 0)].copy_from_slice(aa.as_slice());
-                values[gg.rhs_range(f).start] = 0.0;
+                // (7): τ_k when given (0 for a passive loop joint), else τ_k is a variable.
+                values[gg.rhs_range(f).start] = if l.tau.is_some() {
+                    0.0
+                } else {
+                    loop_value(input.tau, n + k)
+                };
             }
             if let Some(f) = l.planar {
                 let r = gg.block_range(f, 0);

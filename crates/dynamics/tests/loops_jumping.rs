@@ -180,4 +180,24 @@ fn foreign_workspace_is_an_error() {
     pj.solve_into(&mut ws, &Input::new(&z, &z, &z, &z), &mut out)
         .unwrap();
     assert_eq!(out.tree.qdd.len(), 5);
+    // Same graph, another ordering: every buffer has the same length, but the elimination
+    // arena is laid out for the other plan, so it is refused by plan id (not by size).
+    let natural = LoopDynamicsGraph::from_robot(&jump, LoopProblem::forward(&jump))
+        .unwrap()
+        .plan(&OrderingMethod::Natural)
+        .unwrap();
+    let e = natural
+        .solve_into(&mut ws, &Input::new(&z, &z, &z, &z), &mut out)
+        .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            fgdyn_dynamics::LoopError::Dynamics(fgdyn_dynamics::DynamicsError::ForeignWorkspace { .. })
+        ),
+        "{e}"
+    );
+    // A clone of the plan shares its id: the workspace stays valid.
+    pj.clone()
+        .solve_into(&mut ws, &Input::new(&z, &z, &z, &z), &mut out)
+        .unwrap();
 }

@@ -78,6 +78,53 @@ fn ten_thousand_solves_allocate_nothing() {
         );
     }
     closed_loops_allocate_nothing();
+    loop_joint_actuated_allocates_nothing();
+}
+
+/// GTDynamics' five-bar (models/fivebar_gtdynamics.sdf) with the loop-closing joint j5
+/// actuated: forward with τ on j1 and j5, inverse with q̈ given on every joint (j5's too) and
+/// τ of j1 and j5 solved, and j5 driving (q̈ of the tree only).
+fn loop_joint_actuated_allocates_nothing() {
+    use fgdyn_dynamics::TreeJoint::*;
+    let robot = Robot::from_file(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../models/fivebar_gtdynamics.sdf"
+    ))
+    .unwrap();
+    let inverse = LoopProblem {
+        joints: vec![Actuated, Passive, Passive, Passive],
+        loops: vec![Actuated],
+    };
+    for problem in [
+        LoopProblem::forward(&robot),
+        inverse,
+        LoopProblem::inverse_from_limits(&robot),
+    ] {
+        let graph = LoopDynamicsGraph::from_robot(&robot, problem).unwrap();
+        for method in [OrderingMethod::Colamd, OrderingMethod::Natural] {
+            let plan = graph.plan(&method).unwrap();
+            let mut ws = plan.new_workspace();
+            let mut out = plan.new_output();
+            let (q, qd) = ([0.0; 4], [0.15, -0.15, 0.15, 0.0]);
+            let (qdd, mut tau) = ([0.0; 5], [-15.0, 0.0, 0.0, 0.0, -20.0]);
+            plan.solve_into(&mut ws, &Input::new(&q, &qd, &qdd, &tau), &mut out)
+                .unwrap();
+            let before = thread_allocations();
+            for k in 0..10_000 {
+                tau[4] += 1e-4 * (k % 7) as f64;
+                plan.solve_into(&mut ws, &Input::new(&q, &qd, &qdd, &tau), &mut out)
+                    .unwrap();
+            }
+            let after = thread_allocations();
+            assert_eq!(
+                after - before,
+                0,
+                "five-bar {}: allocations during closed-loop solves",
+                method.name()
+            );
+            assert!(out.loop_tau.iter().chain(&out.tree.tau).all(|x| x.is_finite()));
+        }
+    }
 }
 
 /// The same for the closed-loop graphs of fourbar.sdf: forward, inverse and redundantly

@@ -11,14 +11,14 @@
 //! between the two bodies it joins. Bodies off the loop follow. With several loops, the tree
 //! keeps its depth-first layout and the loop columns come after it.
 //!
-//! Factors are recognised from the generic graph's structure (their first block and variable
-//! kinds), so nothing beyond the public [`LoopDynamicsGraph`] API is needed.
+//! Every factor's equation is the graph's own record ([`LoopDynamicsGraph::factor_role`]),
+//! not a guess from its structure.
 
 use crate::factor_graph::{kind_name, EDGE};
 use crate::scene::{Edge, LegendKind, Node, Scene, Shape};
 use crate::style::{self, Layout, CW, RH};
-use fgdyn_dynamics::{LoopDynamicsGraph, LoopDynamicsPlan, TreeJoint, VarKind};
-use fgdyn_elim::{BlockKind, FactorId, FactorKind, VarId};
+use fgdyn_dynamics::{FactorRole, LoopDynamicsGraph, LoopDynamicsPlan, TreeJoint, VarKind};
+use fgdyn_elim::{FactorId, VarId};
 
 /// Colour of the loop factors and their edges.
 pub(crate) const LOOP: &str = "#c2185b";
@@ -43,7 +43,6 @@ enum F {
     Planar(usize),
     /// Soft `τ = 0` of redundant actuation, on variable v.
     Soft(VarId),
-    Other,
 }
 
 fn classify_vars(g: &LoopDynamicsGraph) -> Vec<V> {
@@ -74,54 +73,16 @@ fn classify_vars(g: &LoopDynamicsGraph) -> Vec<V> {
     out
 }
 
-fn classify_factor(g: &LoopDynamicsGraph, vars: &[V], f: FactorId) -> F {
-    let gr = g.graph();
-    let blocks: Vec<(VarId, BlockKind)> = gr.factor_blocks(f).collect();
-    let Some(&(v0, b0)) = blocks.first() else {
-        return F::Other;
-    };
-    if gr.factor_kind(f) == FactorKind::Soft {
-        return F::Soft(v0);
-    }
-    let loop_of = |want: VarKind| {
-        blocks.iter().find_map(|(v, _)| match vars[v.0] {
-            V::Loop(k, l) if k == want => Some(l),
-            _ => None,
-        })
-    };
-    match vars[v0.0] {
-        V::Tree(VarKind::TwistAccel, i) if b0 == BlockKind::Identity => F::Accel(i),
-        V::Tree(VarKind::Wrench, i) if b0 == BlockKind::NegIdentity => F::Wrench(i),
-        V::Tree(VarKind::Wrench, i) => F::Torque(i),
-        V::Loop(VarKind::Wrench, k) => {
-            if gr.factor_rows(f) == 1 {
-                F::LoopTorque(k)
-            } else {
-                F::Planar(k)
-            }
-        }
-        V::Tree(VarKind::TwistAccel, _) | V::Loop(VarKind::Qdd, _) => {
-            if let Some(k) = loop_of(VarKind::Qdd) {
-                return F::Closure(k);
-            }
-            // A welded loop joint: find the loop whose sides are these bodies.
-            let bodies: Vec<usize> = blocks
-                .iter()
-                .filter_map(|(v, _)| match vars[v.0] {
-                    V::Tree(VarKind::TwistAccel, i) => Some(i),
-                    _ => None,
-                })
-                .collect();
-            g.loop_specs()
-                .position(|s| {
-                    [s.parent, s.child]
-                        .iter()
-                        .flatten()
-                        .all(|b| bodies.contains(b))
-                })
-                .map_or(F::Other, F::Closure)
-        }
-        _ => F::Other,
+/// The factor's equation, as the graph records it ([`LoopDynamicsGraph::factor_role`]).
+fn classify_factor(g: &LoopDynamicsGraph, _vars: &[V], f: FactorId) -> F {
+    match g.factor_role(f) {
+        FactorRole::Accel(i) => F::Accel(i),
+        FactorRole::Wrench(i) => F::Wrench(i),
+        FactorRole::Torque(i) => F::Torque(i),
+        FactorRole::Closure(k) => F::Closure(k),
+        FactorRole::LoopTorque(k) => F::LoopTorque(k),
+        FactorRole::Planar(k) => F::Planar(k),
+        FactorRole::MinNorm(v) => F::Soft(v),
     }
 }
 
@@ -245,18 +206,6 @@ pub(crate) fn scene(g: &LoopDynamicsGraph) -> Scene {
         let fid = FactorId(f);
         let kind = classify_factor(g, &vars, fid);
         let fv: Vec<VarId> = gr.factor_blocks(fid).map(|(v, _)| v).collect();
-        let mean = || {
-            let pts: Vec<&Node> = fv
-                .iter()
-                .filter(|v| node_of[v.0] != usize::MAX)
-                .map(|v| &sc.nodes[node_of[v.0]])
-                .collect();
-            let m = pts.len().max(1) as f64;
-            (
-                pts.iter().map(|n| n.x).sum::<f64>() / m,
-                pts.iter().map(|n| n.y).sum::<f64>() / m - 0.3 * RH,
-            )
-        };
         let at = |i: usize, k: usize| Layout::factor_pos_at(lay.x[i], lay.dir[i])[k];
         let tree_what = |k: usize, i: usize| match k {
             0 => format!("(5) twist acceleration of \"{}\"", robot.bodies[i].name),
@@ -333,14 +282,6 @@ pub(crate) fn scene(g: &LoopDynamicsGraph) -> Scene {
                     format!("soft factor {} = 0 (minimum norm)", gr.var_name(v)),
                 )
             }
-            F::Other => (
-                mean(),
-                "#6b6b6b",
-                "#6b6b6b",
-                "factor",
-                "",
-                "factor".to_string(),
-            ),
         };
         let is_loop = matches!(kind, F::Closure(_) | F::LoopTorque(_) | F::Planar(_));
         let node = sc.add_node(Node {
@@ -576,7 +517,6 @@ pub(crate) fn matrix_view(p: &LoopDynamicsPlan) -> crate::matrix::View<'_> {
                 F::LoopTorque(k) => format!("torque\u{2097}{}", s(k)),
                 F::Planar(k) => format!("planar\u{2097}{}", s(k)),
                 F::Soft(v) => format!("soft {} = 0", var_label(&vars, v)),
-                F::Other => format!("f{f}"),
             }
         })
         .collect();
