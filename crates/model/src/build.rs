@@ -132,7 +132,7 @@ impl RawModel {
             }
             parent_joint[c].get_or_insert(k);
             if let RawJointKind::Movable(_) = j.kind {
-                if j.axis.norm() < 1e-12 {
+                if unit_axis(&j.axis).is_none() {
                     return Err(self.err(j.line, element, "<axis> is zero"));
                 }
             }
@@ -253,7 +253,7 @@ impl RawModel {
                 }
                 RawJointKind::Movable(kind) => {
                     let i = joints.len();
-                    let axis = j.axis.normalize();
+                    let axis = unit_axis(&j.axis).unwrap_or_else(Vec3::z); // checked above
                     joints.push(Joint {
                         name: j.name.clone(),
                         kind,
@@ -291,11 +291,21 @@ impl RawModel {
                 ),
             ));
         }
-        // Merge inertias into bodies.
+        // Merge inertias into bodies. The inertia of a link that is part of a moving body must
+        // be physical (`check_inertia`); that of a link fixed to the world enters no equation
+        // of the dynamics and is not judged (TIAGo's antennas and Romeo's root "body" in
+        // example-robot-data are not positive semi-definite; Pinocchio loads them too).
         let mut links = Vec::with_capacity(self.links.len());
         for (k, l) in self.links.iter().enumerate() {
             let (body, body_T_link) = frames[k].expect("all visited");
             if let (Some(b), Some(inertia)) = (body, &l.inertia) {
+                check_inertia(
+                    &self.file,
+                    l.line,
+                    &format!("link \"{}\" <inertial>", l.name),
+                    inertia.mass,
+                    &inertia.inertia_com,
+                )?;
                 let merged = bodies[b].inertia.add(&inertia.transformed(&body_T_link));
                 if !merged.matrix().iter().all(|x| x.is_finite()) {
                     return Err(self.err(
@@ -316,6 +326,13 @@ impl RawModel {
                 mass: l.inertia.map_or(0.0, |i| i.mass),
             });
         }
+        if !links.iter().map(|l| l.mass).sum::<f64>().is_finite() {
+            return Err(self.err(
+                0,
+                format!("robot \"{}\"", self.name),
+                "the total mass of the links is not finite (masses too large)",
+            ));
+        }
         fixed_joints.sort_by_key(|(k, _)| *k);
         let loop_joints = loop_joint_ids
             .into_iter()
@@ -328,7 +345,7 @@ impl RawModel {
                 let child_link_T_joint = child_offset(k).inverse();
                 let (axis, screw) = match j.kind {
                     RawJointKind::Movable(kind) => {
-                        let a = j.axis.normalize();
+                        let a = unit_axis(&j.axis).unwrap_or_else(Vec3::z); // checked above
                         (a, screw_axis(kind.is_revolute(), &a))
                     }
                     RawJointKind::Fixed => (Vec3::zeros(), Vec6::zeros()),
@@ -364,13 +381,16 @@ impl RawModel {
     }
 }
 
-/// Checks a link's inertial values; `element` names it in messages.
-pub(crate) fn check_inertial(
+/// Relative tolerance of the inertia test of [`check_inertia`]: about the rounding of numbers
+/// written with 6 significant digits, as URDF exporters write them.
+pub const INERTIA_TOL: f64 = 1e-6;
+
+/// Checks a link's mass (the readers, for every `<inertial>`; finiteness is their number test).
+pub(crate) fn check_mass(
     file: &str,
     line: u32,
     element: &str,
     mass: f64,
-    inertia: &Mat3,
 ) -> Result<(), ModelError> {
     if mass < 0.0 {
         return Err(ModelError::invalid(
@@ -380,22 +400,64 @@ pub(crate) fn check_inertial(
             format!("negative mass {mass}"),
         ));
     }
+    Ok(())
+}
+
+/// Checks the rotational inertia of a link that is part of a moving body (see
+/// [`RawModel::build`]); `element` names it in messages.
+///
+/// The rotational inertia `I` about the centre of mass (its symmetric part) must be positive
+/// semi-definite up to a tolerance relative to its scale and to the mass `m`: an eigenvalue
+/// below `−INERTIA_TOL · s`, `s = max(|λ|max, m · 1 m²)`, is refused. So an inertia that is
+/// zero but for rounding noise (all zeros but an `ixz` of 2.4e-35) passes, and one that is
+/// wrong beyond the precision of its numbers does not. Not checked (as in Pinocchio): the
+/// triangle inequalities of the principal moments, and a nonzero inertia of a massless link;
+/// both give well-defined dynamics.
+pub(crate) fn check_inertia(
+    file: &str,
+    line: u32,
+    element: &str,
+    mass: f64,
+    inertia: &Mat3,
+) -> Result<(), ModelError> {
     // Normalised by the largest entry so that huge (finite) values cannot overflow to inf/NaN,
     // which would make the eigenvalue test pass silently.
     let norm = inertia.amax().max(f64::MIN_POSITIVE);
     let sym = (inertia / norm + inertia.transpose() / norm) * 0.5;
     let eig = sym.symmetric_eigenvalues();
-    let scale = eig.iter().fold(1e-12f64, |m, e| m.max(e.abs()));
-    if let Some(e) = eig.iter().find(|e| e.is_nan() || **e < -1e-9 * scale) {
+    // In units of `norm`; `mass / norm` may be +inf (an inertia negligible next to the mass).
+    let scale = eig.iter().fold(mass / norm, |m, e| m.max(e.abs()));
+    if let Some(e) = eig
+        .iter()
+        .find(|e| e.is_nan() || **e < -INERTIA_TOL * scale)
+    {
         return Err(ModelError::invalid(
             file,
             line,
             element,
             format!(
-                "inertia is not positive semi-definite (eigenvalue {:.6e})",
-                e * norm
+                "inertia is not positive semi-definite: eigenvalue {:.6e} kg m^2, beyond the \
+                 tolerance {:.1e} kg m^2 (the largest eigenvalue {:.6e}, the mass {mass} kg)",
+                e * norm,
+                INERTIA_TOL * scale * norm,
+                eig.max() * norm,
             ),
         ));
     }
     Ok(())
+}
+
+/// `v / |v|` computed without overflow or underflow (scaled by its largest entry first);
+/// `None` when `v` is zero (norm below 1e-12) or not finite.
+pub(crate) fn unit_axis(v: &Vec3) -> Option<Vec3> {
+    let amax = v.amax();
+    if !amax.is_finite() || amax == 0.0 {
+        return None;
+    }
+    let scaled = v / amax;
+    let n = scaled.norm();
+    if amax * n < 1e-12 {
+        return None;
+    }
+    Some(scaled / n)
 }

@@ -1,5 +1,38 @@
 //! Errors of the model readers (URDF, SDFormat, loop descriptions): every one names the file,
 //! the element and the problem.
+//!
+//! Messages never echo a whole input: a quoted value is cut to [`excerpt`]'s bounded prefix,
+//! and every element and problem text is cut when displayed (a 1 MB attribute or name gives a
+//! message of a few hundred bytes, not of 1 MB).
+
+use std::borrow::Cow;
+
+/// The most characters of an input value [`excerpt`] quotes.
+pub const EXCERPT_CHARS: usize = 60;
+/// The most characters of an element name shown in a message.
+const ELEMENT_CHARS: usize = 200;
+/// The most characters of a problem text shown in a message.
+const PROBLEM_CHARS: usize = 2000;
+
+/// An input value for a message: whole when it has at most [`EXCERPT_CHARS`] characters, else
+/// its first [`EXCERPT_CHARS`] characters and `... (N bytes)`.
+///
+/// ```
+/// assert_eq!(fgdyn_model::excerpt("1.5"), "1.5");
+/// let long = "9".repeat(1 << 20);
+/// assert_eq!(fgdyn_model::excerpt(&long), format!("{}... (1048576 bytes)", &long[..60]));
+/// ```
+pub fn excerpt(text: &str) -> Cow<'_, str> {
+    cut(text, EXCERPT_CHARS)
+}
+
+/// `text`, or its first `max` characters and `... (N bytes)`.
+fn cut(text: &str, max: usize) -> Cow<'_, str> {
+    match text.char_indices().nth(max) {
+        None => Cow::Borrowed(text),
+        Some((end, _)) => Cow::Owned(format!("{}... ({} bytes)", &text[..end], text.len())),
+    }
+}
 
 /// A robot file could not be turned into a [`crate::Robot`].
 #[derive(Debug, thiserror::Error)]
@@ -14,7 +47,7 @@ pub enum ModelError {
         source: std::io::Error,
     },
     /// The file is not well-formed XML.
-    #[error("{file}: malformed XML: {message}")]
+    #[error("{file}: malformed XML: {}", cut(.message, PROBLEM_CHARS))]
     Xml {
         /// The file.
         file: String,
@@ -22,7 +55,7 @@ pub enum ModelError {
         message: String,
     },
     /// An element is present but wrong.
-    #[error("{file}:{line}: {element}: {problem}")]
+    #[error("{file}:{line}: {}: {}", cut(.element, ELEMENT_CHARS), cut(.problem, PROBLEM_CHARS))]
     Invalid {
         /// The file.
         file: String,
@@ -34,7 +67,7 @@ pub enum ModelError {
         problem: String,
     },
     /// A loop description (JSON, [`crate::Robot::with_loops_str`]) is not valid JSON.
-    #[error("{file}: malformed JSON: {message}")]
+    #[error("{file}: malformed JSON: {}", cut(.message, PROBLEM_CHARS))]
     Json {
         /// The file.
         file: String,
@@ -42,7 +75,7 @@ pub enum ModelError {
         message: String,
     },
     /// A loop description is valid JSON but wrong, or does not fit the model.
-    #[error("{file}: {element}: {problem}")]
+    #[error("{file}: {}: {}", cut(.element, ELEMENT_CHARS), cut(.problem, PROBLEM_CHARS))]
     LoopDescription {
         /// The file.
         file: String,
@@ -52,7 +85,11 @@ pub enum ModelError {
         problem: String,
     },
     /// A valid construct we do not support yet (floating and planar joints).
-    #[error("{file}:{line}: {element}: not supported yet: {problem}")]
+    #[error(
+        "{file}:{line}: {}: not supported yet: {}",
+        cut(.element, ELEMENT_CHARS),
+        cut(.problem, PROBLEM_CHARS)
+    )]
     Unsupported {
         /// The file.
         file: String,
@@ -85,7 +122,7 @@ impl ModelError {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum QueryError {
     /// No link of that name.
-    #[error("robot \"{robot}\" has no link named \"{name}\"")]
+    #[error("robot \"{}\" has no link named \"{}\"", excerpt(.robot), excerpt(.name))]
     UnknownLink {
         /// The robot.
         robot: String,
@@ -93,7 +130,7 @@ pub enum QueryError {
         name: String,
     },
     /// No joint of that name.
-    #[error("robot \"{robot}\" has no joint named \"{name}\"")]
+    #[error("robot \"{}\" has no joint named \"{}\"", excerpt(.robot), excerpt(.name))]
     UnknownJoint {
         /// The robot.
         robot: String,

@@ -45,14 +45,17 @@
 
 mod build;
 mod error;
+pub mod json;
 pub mod loop_json;
 mod sdf;
 mod urdf;
+mod xml;
 
 pub use build::{RawJoint, RawJointKind, RawLink, RawModel};
-pub use error::{ModelError, QueryError};
+pub use error::{excerpt, ModelError, QueryError, EXCERPT_CHARS};
 use fgdyn_spatial::{screw_exp, Inertia, Pose, Vec3, Vec6, Wrench};
 pub use loop_json::ASSEMBLY_GAP_TOL;
+pub use xml::MAX_XML_DEPTH;
 
 /// The kind of a movable joint.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -369,17 +372,14 @@ impl Robot {
 
     /// Reads URDF or SDFormat text, chosen by the root element (`<robot>` or `<sdf>`).
     pub fn from_str_any(text: &str, file: &str) -> Result<Robot, ModelError> {
-        let doc = roxmltree::Document::parse(text).map_err(|e| ModelError::Xml {
-            file: file.to_string(),
-            message: e.to_string(),
-        })?;
+        let doc = xml::parse(text, file)?;
         let root = doc.root_element();
         match root.tag_name().name() {
             "robot" => Self::from_urdf_str(text, file),
             "sdf" => Self::from_sdf_str(text, file),
             other => Err(ModelError::invalid(
                 file,
-                doc.text_pos_at(root.range().start).row,
+                xml::Lines::new(text).line(root),
                 format!("<{other}>"),
                 "the root element must be <robot> (URDF) or <sdf> (SDFormat)",
             )),

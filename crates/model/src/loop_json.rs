@@ -58,7 +58,8 @@
 //! Every error ([`ModelError::Json`] for text that is not JSON, [`ModelError::LoopDescription`]
 //! otherwise) names the file, the closure or field, and the problem.
 
-use crate::{JointKind, Limits, LinkFrame, LoopJoint, ModelError, RawJointKind, Robot};
+use crate::build::unit_axis;
+use crate::{excerpt, JointKind, Limits, LinkFrame, LoopJoint, ModelError, RawJointKind, Robot};
 use fgdyn_spatial::{screw_axis, Pose, Vec3, Vec6};
 use serde_json::{Map, Value};
 use std::collections::HashSet;
@@ -230,7 +231,10 @@ fn kind_and_axis(
                 "y" => Vec3::y(),
                 "z" => Vec3::z(),
                 _ => {
-                    return Err(ctx.err(element, format!("unknown type \"{t}\" (expected {TYPES})")))
+                    return Err(ctx.err(
+                        element,
+                        format!("unknown type \"{}\" (expected {TYPES})", excerpt(t)),
+                    ))
                 }
             };
             (RawJointKind::Movable(kind), Some(unit))
@@ -255,14 +259,13 @@ fn kind_and_axis(
         )),
         (_, None, true) => {
             let a = ctx.vec3(obj, element, "axis")?;
-            let n = a.norm();
-            if n.is_nan() || n <= 1e-12 || n.is_infinite() {
-                return Err(ctx.err(
+            let unit = unit_axis(&a).ok_or_else(|| {
+                ctx.err(
                     element,
                     format!("\"axis\" [{}, {}, {}] is zero", a.x, a.y, a.z),
-                ));
-            }
-            Ok((kind, a / n))
+                )
+            })?;
+            Ok((kind, unit))
         }
     }
 }
@@ -389,9 +392,17 @@ fn closure(
 /// `robot` (after any it already has), applying `actuated`.
 pub(crate) fn apply(mut robot: Robot, text: &str, file: &str) -> Result<Robot, ModelError> {
     let ctx = Ctx { file };
-    let value: Value = serde_json::from_str(text).map_err(|e| ModelError::Json {
-        file: file.to_string(),
-        message: e.to_string(),
+    // A UTF-8 byte-order mark is not JSON; editors write one.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let value: Value = crate::json::parse_strict(text).map_err(|e| {
+        if e.is_data() {
+            ctx.err("the loop description", e.to_string()) // a key given twice
+        } else {
+            ModelError::Json {
+                file: file.to_string(),
+                message: e.to_string(),
+            }
+        }
     })?;
     let Value::Object(top) = value else {
         return Err(ctx.err(

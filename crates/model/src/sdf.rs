@@ -43,11 +43,12 @@
 //! Ignored: `<visual>`, `<collision>`, `<sensor>`, `<plugin>`, `<dynamics>`, `<static>`,
 //! `<self_collide>`, `<frame>` elements inside links and joints, and everything outside the model.
 
-use crate::build::{check_inertial, RawJoint, RawJointKind, RawLink, RawModel};
+use crate::build::{check_mass, RawJoint, RawJointKind, RawLink, RawModel};
 use crate::urdf::Ctx;
-use crate::{JointKind, Limits, ModelError};
+use crate::xml::{self, Lines};
+use crate::{excerpt, JointKind, Limits, ModelError};
 use fgdyn_spatial::{Inertia, Mat3, Pose, Vec3};
-use roxmltree::{Document, Node};
+use roxmltree::Node;
 use std::collections::HashMap;
 
 /// The virtual root link of a model attached to the world.
@@ -111,7 +112,10 @@ fn flag(ctx: &Ctx, n: Node, element: &str, what: &str, t: &str) -> Result<bool, 
         other => Err(ctx.err(
             n,
             element,
-            format!("{what}: \"{other}\" is not a boolean (true, false, 1 or 0)"),
+            format!(
+                "{what}: \"{}\" is not a boolean (true, false, 1 or 0)",
+                excerpt(other)
+            ),
         )),
     }
 }
@@ -142,7 +146,10 @@ fn pose(ctx: &Ctx, n: Node, element: &str) -> Result<RawPose, ModelError> {
             return Err(ctx.err(
                 p,
                 &element,
-                format!("unknown rotation_format \"{other}\" (expected euler_rpy or quat_xyzw)"),
+                format!(
+                    "unknown rotation_format \"{}\" (expected euler_rpy or quat_xyzw)",
+                    excerpt(other)
+                ),
             ))
         }
     };
@@ -160,7 +167,8 @@ fn pose(ctx: &Ctx, n: Node, element: &str) -> Result<RawPose, ModelError> {
             p,
             &element,
             format!(
-                "\"{t}\" must hold {expected} numbers ({}), it holds {}",
+                "\"{}\" must hold {expected} numbers ({}), it holds {}",
+                excerpt(t),
                 if quat {
                     "x y z qx qy qz qw"
                 } else {
@@ -176,8 +184,13 @@ fn pose(ctx: &Ctx, n: Node, element: &str) -> Result<RawPose, ModelError> {
     }
     let xyz = Vec3::new(v[0], v[1], v[2]);
     let pose = if quat {
-        let rot = rot_from_quat_xyzw(v[3], v[4], v[5], v[6])
-            .ok_or_else(|| ctx.err(p, &element, format!("\"{t}\": the quaternion is zero")))?;
+        let rot = rot_from_quat_xyzw(v[3], v[4], v[5], v[6]).ok_or_else(|| {
+            ctx.err(
+                p,
+                &element,
+                format!("\"{}\": the quaternion is zero", excerpt(t)),
+            )
+        })?;
         Pose::new(rot, xyz)
     } else {
         let s = if degrees {
@@ -318,8 +331,9 @@ fn joint_kind(ctx: &Ctx, n: Node, element: &str) -> Result<RawJointKind, ModelEr
                 n,
                 element,
                 format!(
-                    "unknown joint type \"{other}\" (expected revolute, continuous, prismatic, \
-                     fixed, ball, universal, screw, gearbox or revolute2)"
+                    "unknown joint type \"{}\" (expected revolute, continuous, prismatic, \
+                     fixed, ball, universal, screw, gearbox or revolute2)",
+                    excerpt(other)
                 ),
             ))
         }
@@ -365,7 +379,7 @@ fn inertial(
             Mat3::new(ixx, ixy, ixz, ixy, iyy, iyz, ixz, iyz, izz)
         }
     };
-    check_inertial(ctx.file, ctx.line(n), &element, mass, &inertia)?;
+    check_mass(ctx.file, ctx.line(n), &element, mass)?;
     Ok(Inertia::from_inertial_frame(mass, &link_T_com, &inertia))
 }
 
@@ -445,11 +459,11 @@ pub(crate) fn parse(
     file: &str,
     model_name: Option<&str>,
 ) -> Result<RawModel, ModelError> {
-    let doc = Document::parse(text_in).map_err(|e| ModelError::Xml {
-        file: file.to_string(),
-        message: e.to_string(),
-    })?;
-    let ctx = Ctx { file, doc: &doc };
+    let doc = xml::parse(text_in, file)?;
+    let ctx = Ctx {
+        file,
+        lines: Lines::new(text_in),
+    };
     let root = doc.root_element();
     if root.tag_name().name() != "sdf" {
         return Err(ctx.err(

@@ -5,19 +5,20 @@
 //! `<limit>`. Ignored: `<visual>`, `<collision>`, meshes, `<transmission>`, `<gazebo>`,
 //! `<material>`, `<dynamics>`, `<mimic>`, `<safety_controller>`, `<calibration>`.
 
-use crate::build::{check_inertial, RawJoint, RawJointKind, RawLink, RawModel};
-use crate::{JointKind, Limits, ModelError};
+use crate::build::{check_mass, RawJoint, RawJointKind, RawLink, RawModel};
+use crate::xml::{self, Lines};
+use crate::{excerpt, JointKind, Limits, ModelError};
 use fgdyn_spatial::{Inertia, Mat3, Pose, Vec3};
-use roxmltree::{Document, Node};
+use roxmltree::Node;
 
 pub(crate) struct Ctx<'a> {
     pub file: &'a str,
-    pub doc: &'a Document<'a>,
+    pub lines: Lines,
 }
 
 impl Ctx<'_> {
     pub fn line(&self, n: Node) -> u32 {
-        self.doc.text_pos_at(n.range().start).row
+        self.lines.line(n)
     }
     pub fn err(&self, n: Node, element: &str, problem: impl Into<String>) -> ModelError {
         ModelError::invalid(self.file, self.line(n), element, problem)
@@ -45,11 +46,12 @@ impl Ctx<'_> {
         what: &str,
         text: &str,
     ) -> Result<f64, ModelError> {
-        let v: f64 = text
-            .trim()
-            .parse()
-            .map_err(|_| self.err(n, element, format!("{what}: \"{text}\" is not a number")))?;
+        let v: f64 = text.trim().parse().map_err(|_| {
+            let text = excerpt(text);
+            self.err(n, element, format!("{what}: \"{text}\" is not a number"))
+        })?;
         if !v.is_finite() {
+            let text = excerpt(text);
             return Err(self.err(n, element, format!("{what}: {text} is not finite")));
         }
         Ok(v)
@@ -72,7 +74,8 @@ impl Ctx<'_> {
                 n,
                 element,
                 format!(
-                    "{what}: \"{text}\" must hold 3 numbers, it holds {}",
+                    "{what}: \"{}\" must hold 3 numbers, it holds {}",
+                    excerpt(text),
                     parts.len()
                 ),
             ));
@@ -129,7 +132,7 @@ fn inertial(ctx: &Ctx, link: Node, name: &str) -> Result<Option<Inertia>, ModelE
             Mat3::new(ixx, ixy, ixz, ixy, iyy, iyz, ixz, iyz, izz)
         }
     };
-    check_inertial(ctx.file, ctx.line(n), &element, mass, &inertia)?;
+    check_mass(ctx.file, ctx.line(n), &element, mass)?;
     Ok(Some(Inertia::from_inertial_frame(
         mass,
         &link_T_com,
@@ -158,7 +161,7 @@ fn joint(ctx: &Ctx, n: Node) -> Result<RawJoint, ModelError> {
             return Err(ctx.err(
                 n,
                 &element,
-                format!("unknown joint type \"{other}\" (expected revolute, continuous, prismatic, fixed, floating or planar)"),
+                format!("unknown joint type \"{}\" (expected revolute, continuous, prismatic, fixed, floating or planar)", excerpt(other)),
             ))
         }
     };
@@ -202,11 +205,11 @@ fn joint(ctx: &Ctx, n: Node) -> Result<RawJoint, ModelError> {
 }
 
 pub(crate) fn parse(text: &str, file: &str) -> Result<RawModel, ModelError> {
-    let doc = Document::parse(text).map_err(|e| ModelError::Xml {
-        file: file.to_string(),
-        message: e.to_string(),
-    })?;
-    let ctx = Ctx { file, doc: &doc };
+    let doc = xml::parse(text, file)?;
+    let ctx = Ctx {
+        file,
+        lines: Lines::new(text),
+    };
     let root = doc.root_element();
     if root.tag_name().name() != "robot" {
         return Err(ctx.err(

@@ -104,10 +104,18 @@ fn negative_mass() {
     );
 }
 
+/// `link` (a link named "l1") moved by a revolute joint from a root link "base".
+fn moving(link: &str) -> String {
+    urdf(&format!(
+        "<link name=\"base\"/>\n{link}\n{}",
+        revolute("j1", "base", "l1")
+    ))
+}
+
 #[test]
 fn inertia_not_positive_semi_definite() {
     // Off-diagonal too large: eigenvalues 1 ± 5.
-    let m = error_of(&urdf(
+    let m = error_of(&moving(
         r#"<link name="l1"><inertial><mass value="1"/>
              <inertia ixx="1" ixy="5" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>"#,
     ));
@@ -117,12 +125,22 @@ fn inertia_not_positive_semi_definite() {
             "bad.urdf:",
             "link \"l1\" <inertial>",
             "not positive semi-definite",
+            "eigenvalue -4.000000e0",
         ],
     );
     // A negative diagonal entry.
-    let m = error_of(&urdf(
+    let m = error_of(&moving(
         r#"<link name="l1"><inertial><mass value="1"/>
              <inertia ixx="-0.1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>"#,
+    ));
+    assert_mentions(
+        &m,
+        &["link \"l1\" <inertial>", "not positive semi-definite"],
+    );
+    // Massless, with a wrong inertia well above the noise: refused as well.
+    let m = error_of(&moving(
+        r#"<link name="l1"><inertial><mass value="0"/>
+             <inertia ixx="0" ixy="0" ixz="1e-3" iyy="0" iyz="0" izz="0"/></inertial></link>"#,
     ));
     assert_mentions(
         &m,
@@ -131,9 +149,63 @@ fn inertia_not_positive_semi_definite() {
 }
 
 #[test]
+fn inertia_tolerance_relative_to_scale_and_mass() {
+    let link = |mass: &str, ixx: &str, ixz: &str| {
+        format!(
+            r#"<link name="l1"><inertial><mass value="{mass}"/>
+             <inertia ixx="{ixx}" ixy="0" ixz="{ixz}" iyy="{ixx}" iyz="0" izz="0"/></inertial></link>"#
+        )
+    };
+    // Rounding noise on a zero inertia (iCub, Romeo in example-robot-data: all zeros but
+    // an ixz of 2.4e-35): eigenvalues ±2.4e-35, far inside 1e-6 · (mass · 1 m²).
+    let robot = load(&moving(&link("0.5", "0", "2.4e-35")));
+    assert_eq!(robot.bodies[0].inertia.inertia_com[(0, 2)], 2.4e-35);
+    // A thin rod (izz = 0, ixx = iyy = 1e-2) with a rounding ixz of 1e-9: eigenvalue −1e-16,
+    // within the tolerance: loads. With 1 g and ixz = 1e-3 (eigenvalue −1e-4, the scale 1e-2,
+    // the tolerance 1e-8): refused.
+    load(&moving(&link("1", "1e-2", "1e-9")));
+    let m = error_of(&moving(&link("1e-3", "1e-2", "1e-3")));
+    assert_mentions(&m, &["not positive semi-definite", "tolerance 1.0e-8"]);
+}
+
+#[test]
+fn inertia_of_links_fixed_to_the_world_is_not_judged() {
+    // The root link and links fixed to it enter no equation of the dynamics (TIAGo's
+    // antennas, Romeo's root in example-robot-data; Pinocchio loads them).
+    let robot = load(&urdf(&format!(
+        r#"<link name="base"><inertial><mass value="1"/>
+             <inertia ixx="1" ixy="5" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+           <link name="antenna"><inertial><mass value="1e-6"/>
+             <inertia ixx="2.4e-8" ixy="6.1e-8" ixz="0" iyy="2.8e-8" iyz="0" izz="3.8e-8"/></inertial></link>
+           <joint name="fix" type="fixed"><parent link="base"/><child link="antenna"/></joint>
+           <link name="l1"><inertial><mass value="1"/>
+             <inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+           {}"#,
+        revolute("j1", "base", "l1")
+    )));
+    assert_eq!(robot.dof(), 1);
+    assert_relative_eq!(robot.total_mass(), 2.000001);
+    // The same antenna on a moving body is refused.
+    let m = error_of(&urdf(&format!(
+        r#"<link name="base"/>
+           <link name="l1"><inertial><mass value="1"/>
+             <inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+           <link name="antenna"><inertial><mass value="1e-6"/>
+             <inertia ixx="2.4e-8" ixy="6.1e-8" ixz="0" iyy="2.8e-8" iyz="0" izz="3.8e-8"/></inertial></link>
+           <joint name="fix" type="fixed"><parent link="l1"/><child link="antenna"/></joint>
+           {}"#,
+        revolute("j1", "base", "l1")
+    )));
+    assert_mentions(
+        &m,
+        &["link \"antenna\" <inertial>", "not positive semi-definite"],
+    );
+}
+
+#[test]
 fn huge_inertia_is_still_checked() {
     // Finite numbers whose sums overflow must not slip through the positive semi-definite test.
-    let m = error_of(&urdf(
+    let m = error_of(&moving(
         r#"<link name="l1"><inertial><mass value="1"/>
              <inertia ixx="1e308" ixy="1.7e308" ixz="0" iyy="1e308" iyz="0" izz="1e308"/></inertial></link>"#,
     ));
@@ -142,12 +214,10 @@ fn huge_inertia_is_still_checked() {
         &["link \"l1\" <inertial>", "not positive semi-definite"],
     );
     // Huge but positive definite: accepted with its values.
-    let robot = load(&urdf(&format!(
-        r#"<link name="base"/><link name="l1"><inertial><mass value="1"/>
-             <inertia ixx="1e308" ixy="0" ixz="0" iyy="1e308" iyz="0" izz="1e308"/></inertial></link>
-           {}"#,
-        revolute("j1", "base", "l1")
-    )));
+    let robot = load(&moving(
+        r#"<link name="l1"><inertial><mass value="1"/>
+             <inertia ixx="1e308" ixy="0" ixz="0" iyy="1e308" iyz="0" izz="1e308"/></inertial></link>"#,
+    ));
     assert_eq!(robot.bodies[0].inertia.inertia_com[(0, 0)], 1e308);
 }
 
@@ -798,4 +868,94 @@ fn joint_order_is_depth_first_by_joint_name() {
     // links and fixed joints stay in file order
     assert_eq!(robot.links[0].name, "t");
     assert_eq!(robot.fixed_joints[0].name, "c_fix");
+}
+
+// ---------------------------------------------------------------- fuzz findings (issue 13)
+
+#[test]
+fn deeply_nested_xml_is_an_error_not_a_stack_overflow() {
+    // 12.4k levels aborted the process (recursive XML parser); any depth is now an error.
+    for depth in [fgdyn_model::MAX_XML_DEPTH + 1, 12_400, 200_000] {
+        let text = format!(
+            "<robot name=\"t\"><link name=\"a\"/>{}{}</robot>",
+            "<x>".repeat(depth),
+            "</x>".repeat(depth)
+        );
+        let m = error_of(&text);
+        assert_mentions(
+            &m,
+            &["bad.urdf", "malformed XML", "nested more than 1000 levels"],
+        );
+        let e = Robot::from_str_any(&text, FILE).unwrap_err().to_string();
+        assert_mentions(&e, &["nested more than 1000 levels"]);
+        let e = Robot::from_sdf_str(&text, FILE).unwrap_err().to_string();
+        assert_mentions(&e, &["nested more than 1000 levels"]);
+    }
+}
+
+#[test]
+fn huge_axis_is_normalised_without_overflow() {
+    // |(0, 1e200, 0)| overflows: the axis became 0 0 0 (and tau 0). Now it is the y axis.
+    let robot = load(&urdf(
+        r#"<link name="base"/><link name="l1"><inertial><mass value="1"/><origin xyz="0.5 0 0"/>
+             <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
+           <joint name="j1" type="continuous"><parent link="base"/><child link="l1"/>
+             <axis xyz="0 1e200 0"/></joint>"#,
+    ));
+    assert_eq!(robot.joints[0].axis, nalgebra_y());
+    // Entries near the overflow limit: scaled first, so no inf/NaN.
+    let robot = load(&urdf(
+        r#"<link name="base"/><link name="l1"/>
+           <joint name="j1" type="continuous"><parent link="base"/><child link="l1"/>
+             <axis xyz="1.5e308 0 -1.5e308"/></joint>"#,
+    ));
+    assert_relative_eq!(robot.joints[0].axis.x, std::f64::consts::FRAC_1_SQRT_2);
+    assert_relative_eq!(robot.joints[0].axis.z, -std::f64::consts::FRAC_1_SQRT_2);
+    // Below 1e-12 in norm the axis counts as zero, as before.
+    for axis in ["0 0 0", "3e-300 0 4e-300"] {
+        let m = error_of(&urdf(&format!(
+            r#"<link name="base"/><link name="l1"/>
+               <joint name="j1" type="continuous"><parent link="base"/><child link="l1"/>
+                 <axis xyz="{axis}"/></joint>"#
+        )));
+        assert_mentions(&m, &["joint \"j1\"", "<axis> is zero"]);
+    }
+}
+
+fn nalgebra_y() -> fgdyn_spatial::Vec3 {
+    fgdyn_spatial::Vec3::y()
+}
+
+#[test]
+fn total_mass_overflow_is_an_error() {
+    // Each mass finite, their sum not: `info --json` printed "total_mass": null.
+    let m = error_of(&urdf(&format!(
+        r#"<link name="base"><inertial><mass value="1.5e308"/></inertial></link>
+           <link name="l1"><inertial><mass value="1.5e308"/></inertial></link>
+           {}"#,
+        revolute("j1", "base", "l1")
+    )));
+    assert_mentions(&m, &["robot \"t\"", "total mass", "not finite"]);
+}
+
+#[test]
+fn messages_quote_a_bounded_prefix_of_the_input() {
+    let huge = "7".repeat(1 << 20);
+    let name = "n".repeat(1 << 20);
+    for text in [
+        urdf(&format!(
+            r#"<link name="a"><inertial><mass value="x{huge}"/></inertial></link>"#
+        )),
+        urdf(&format!(
+            r#"<link name="a"/><link name="b"/><joint name="j" type="fixed"><parent link="a"/><child link="b"/><origin xyz="{huge}"/></joint>"#
+        )),
+        urdf(&format!(
+            r#"<link name="a"/><joint name="{name}" type="{name}"/>"#
+        )),
+        urdf(&format!(r#"<link name="{name}"/><link name="{name}"/>"#)),
+    ] {
+        let m = error_of(&text);
+        assert!(m.len() < 1000, "{} bytes: {:.300}", m.len(), m);
+        assert_mentions(&m, &["bad.urdf:", "bytes)"]);
+    }
 }
