@@ -4,8 +4,17 @@
 # browser test's npm packages (playwright-core). Reference values: tests/reference (Pinocchio's).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# The URDFs of example-robot-data (pip, into a venv under target/; about 40 s the first time),
+# which crates/model/tests/example_robot_data.rs compares with Pinocchio's values.
+if robots=$(bash tools/example_robot_data.sh); then
+  export FGDYN_EXAMPLE_ROBOT_DATA="$robots"
+else
+  echo "!!! tools/example_robot_data.sh failed: the example-robot-data test will be skipped (it fails under CI)" >&2
+fi
 # The Rust tests (unit, integration, doc tests) of every crate.
 cargo test --workspace
+# A short fuzz run (seconds; the long runs are `cargo run --release -p fgdyn-fuzz -- --iterations N`).
+cargo run -q -p fgdyn-fuzz -- --iterations 3000 --seed 13 --fgdyn target/debug/fgdyn
 # The copies of the lane executor and fill that the dispatcher does not pick on this CPU
 # (simd::level, capped by FGDYN_SIMD): the batch and lane tests again on each.
 for level in avx2 portable; do

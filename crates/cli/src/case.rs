@@ -5,7 +5,7 @@
 //! caller adds the `line N: ` prefix.
 
 use fgdyn_classic::{Gravity, Known};
-use fgdyn_model::{Robot, WrenchFrame};
+use fgdyn_model::{excerpt, Robot, WrenchFrame};
 use fgdyn_spatial::{Vec3, Wrench};
 use serde_json::{Map, Value};
 
@@ -295,7 +295,8 @@ pub(crate) fn json_wrench(robot: &Robot, k: usize, v: &Value) -> Result<ExtWrenc
     for key in map.keys() {
         if !WRENCH_FIELDS.contains(&key.as_str()) {
             return err(format!(
-                "{what}: unknown field \"{key}\" (expected link, wrench, frame)"
+                "{what}: unknown field \"{}\" (expected link, wrench, frame)",
+                excerpt(key)
             ));
         }
     }
@@ -355,7 +356,10 @@ pub(crate) fn json_wrench(robot: &Robot, k: usize, v: &Value) -> Result<ExtWrenc
 
 /// Parses one JSON Lines case (the line without its newline).
 pub fn parse_json_case(robot: &Robot, line: &str) -> Result<Case, CaseError> {
-    let value: Value = serde_json::from_str(line).map_err(|e| {
+    let value: Value = fgdyn_model::json::parse_strict(line).map_err(|e| {
+        if e.is_data() {
+            return CaseError(e.to_string()); // a field given twice
+        }
         let hint = if ["NaN", "Infinity", "inf"].iter().any(|t| line.contains(t)) {
             " (NaN and infinities are not JSON numbers; every value must be finite)"
         } else {
@@ -376,7 +380,8 @@ fn parse_case_object(robot: &Robot, obj: &Map<String, Value>) -> Result<Case, Ca
     for key in obj.keys() {
         if !CASE_FIELDS.contains(&key.as_str()) {
             return err(format!(
-                "unknown field \"{key}\" (expected {})",
+                "unknown field \"{}\" (expected {})",
+                excerpt(key),
                 CASE_FIELDS.join(", ")
             ));
         }
@@ -524,6 +529,49 @@ mod tests {
         .unwrap();
         assert_eq!(c.kind(), Kind::Hybrid);
         assert_eq!(c.known, vec![Known::Qdd, Known::Tau]);
+    }
+
+    #[test]
+    fn fields_given_twice_are_refused() {
+        // serde_json keeps the last value: a second "qdd" turned a case into another one.
+        let r = robot();
+        for (text, field) in [
+            (r#"{"q":[0,0],"q":[1,1],"qd":[0,0],"qdd":[1,2]}"#, "q"),
+            (
+                r#"{"q":[0,0],"qd":[0,0],"qdd":[1,2],"qdd":[1,null],"tau":[null,3]}"#,
+                "qdd",
+            ),
+            (
+                r#"{"q":[0,0],"qd":[0,0],"tau":{"joint1":1,"joint1":2,"joint2":0}}"#,
+                "joint1",
+            ),
+        ] {
+            let e = parse_json_case(&r, text).unwrap_err().0;
+            assert!(
+                e.starts_with(&format!(
+                    "field \"{field}\" is given twice at line 1 column"
+                )),
+                "{e}"
+            );
+        }
+    }
+
+    #[test]
+    fn messages_quote_a_bounded_prefix() {
+        let r = robot();
+        let key = "k".repeat(10 << 20);
+        for text in [
+            format!(r#"{{"q":[0,0],"qd":[0,0],"qdd":[1,2],"{key}":1}}"#),
+            format!(r#"{{"q":[0,0],"qd":[0,0],"qdd":{{"{key}":1}}}}"#),
+            format!(r#"{{"q":[0,0],"qd":[0,0],"qdd":[1,2],"{key}":1,"{key}":2}}"#),
+            format!(
+                r#"{{"q":[0,0],"qd":[0,0],"qdd":[1,2],"external_wrenches":[{{"link":"{key}","wrench":[0,0,0,0,0,0]}}]}}"#
+            ),
+            format!(r#"{{"q":[0,0],"qd":[0,0],"qdd":[1,2],"external_wrenches":[{{"{key}":1}}]}}"#),
+        ] {
+            let e = parse_json_case(&r, &text).unwrap_err().0;
+            assert!(e.len() < 500 && e.contains("bytes)"), "{:.300}", e);
+        }
     }
 
     #[test]

@@ -338,14 +338,18 @@ impl LoopSolver {
     /// Solves one case line (already trimmed, not empty): the output object or the message.
     pub fn solve_line(&mut self, text: &str) -> Result<Value, String> {
         let value: Value =
-            serde_json::from_str(text).map_err(|e| format!("not valid JSON: {e}"))?;
+            fgdyn_model::json::parse_strict(text).map_err(|e| match e.is_data() {
+                true => e.to_string(), // a field given twice
+                false => format!("not valid JSON: {e}"),
+            })?;
         let Value::Object(obj) = value else {
             return Err("a case must be a JSON object".into());
         };
         for key in obj.keys() {
             if !CASE_FIELDS.contains(&key.as_str()) {
                 return Err(format!(
-                    "unknown field \"{key}\" (expected {})",
+                    "unknown field \"{}\" (expected {})",
+                    fgdyn_model::excerpt(key),
                     CASE_FIELDS.join(", ")
                 ));
             }

@@ -448,6 +448,11 @@ fn solve_stream(
         let result = match std::str::from_utf8(&buf) {
             Err(e) => Err(format!("not valid UTF-8 text: {e}")),
             Ok(text) => {
+                // A UTF-8 byte-order mark before the first case (editors write one) is not JSON.
+                let text = match line_no {
+                    1 => text.strip_prefix('\u{feff}').unwrap_or(text),
+                    _ => text,
+                };
                 let text = text.trim();
                 if text.is_empty() {
                     continue;
