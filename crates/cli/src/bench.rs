@@ -16,8 +16,8 @@ use crate::CliError;
 use clap::Args;
 use fgdyn_classic::{self as classic, Data, Gravity};
 use fgdyn_dynamics::{
-    solve_batch_into, solve_batch_joints_into, DynamicsGraph, DynamicsPlan, Input, Known, Ordering,
-    Output,
+    solve_batch_into, solve_batch_joints_into, Derivatives, DynamicsGraph, DynamicsPlan, Input,
+    Known, Ordering, Output,
 };
 use fgdyn_model::{JointKind, Limits, RawJoint, RawJointKind, RawLink, RawModel, Robot};
 use fgdyn_spatial::{Inertia, Mat3, Pose, Vec3};
@@ -83,6 +83,11 @@ pub struct BenchArgs {
     /// (graph inverse/rnea and forward/aba, classic RNEA and ABA).
     #[arg(long, value_name = "FILE")]
     pub plot: Option<PathBuf>,
+    /// Time each solve together with its derivatives (`derivatives_into`: the Jacobians of the
+    /// solved values w.r.t. q, q̇ and the known values); Pinocchio's rows that solve the problem
+    /// are then rnea_derivs (inverse) and aba_derivs (forward). Classical rows are left out.
+    #[arg(long, conflicts_with_all = ["threads", "plot"])]
+    pub derivatives: bool,
     /// The longest chain of --plot.
     #[arg(long, value_name = "N", default_value_t = 200)]
     pub plot_links: usize,
@@ -259,6 +264,17 @@ impl States {
             })
             .collect()
     }
+}
+
+/// Times one plan's `derivatives_into` (one solve and its Jacobians) over the states, cycled.
+fn time_derivatives(plan: &DynamicsPlan, inputs: &[Input], reps: usize) -> Timing {
+    let n = plan.dynamics_graph().robot().dof();
+    let mut dws = plan.new_derivative_workspace();
+    let (mut out, mut d) = (Output::new(n), Derivatives::new(n));
+    time_calls(reps, inputs.len(), MIN_BATCH, |k| {
+        let _ = plan.derivatives_into(&mut dws, &inputs[k % inputs.len()], &mut out, &mut d);
+        d.d_solved_d_q[(0, 0)] + d.d_solved_d_qd[(n - 1, 0)]
+    })
 }
 
 /// Times one plan's `solve_into` over the states, cycled.
@@ -506,6 +522,8 @@ pub struct Report {
     pub robot: String,
     pub dof: usize,
     pub problem: &'static str,
+    /// Whether every graph row times a solve with its derivatives.
+    pub derivatives: bool,
     pub rows: Vec<Row>,
     /// Largest |graph − classic| over the states and unknowns, per ordering.
     pub check: Vec<(String, f64)>,
@@ -535,7 +553,11 @@ fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result
     }
     let states = States::new(&robot, STATES);
     let inputs = states.inputs();
-    let algos = classic_algos(&known);
+    let algos = if args.derivatives {
+        Vec::new()
+    } else {
+        classic_algos(&known)
+    };
     let mut progress = Progress::new(
         args.rounds as usize
             * (plans.len()
@@ -565,6 +587,20 @@ fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result
             }
         }
         check.push((name, worst));
+        if args.derivatives {
+            // Every state's derivatives must exist before timing.
+            let mut dws = plan.new_derivative_workspace();
+            let mut d = Derivatives::new(n);
+            for (k, input) in inputs.iter().enumerate() {
+                plan.derivatives_into(&mut dws, input, &mut out, &mut d)
+                    .map_err(|e| {
+                        CliError::Other(format!(
+                            "ordering {}, state {k}: {e}",
+                            plan.ordering_name()
+                        ))
+                    })?;
+            }
+        }
     }
     let mut rows: Vec<Row> = Vec::new();
     let mut pinocchio = None;
@@ -597,6 +633,7 @@ fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result
         robot: robot.name.clone(),
         dof: n,
         problem: problem_name(&known),
+        derivatives: args.derivatives,
         rows,
         check,
         pinocchio,
@@ -622,8 +659,15 @@ fn time_round(
     for plan in plans {
         let name = plan.ordering_name().to_string();
         progress.step(&format!("graph {name}"));
-        let t = time_plan(plan, &inputs, args.reps);
-        rows.push(Row::timed("graph", &name, Some(plan.plan().flops()), t));
+        if args.derivatives {
+            let t = time_derivatives(plan, &inputs, args.reps);
+            // Flops of the derivative plan: the solve's elimination plus the 3n right-hand sides.
+            let flops = plan.plan().flops() + plan.new_derivative_workspace().rhs_flops();
+            rows.push(Row::timed("graph", &name, Some(flops), t));
+        } else {
+            let t = time_plan(plan, &inputs, args.reps);
+            rows.push(Row::timed("graph", &name, Some(plan.plan().flops()), t));
+        }
     }
     for &algo in algos {
         progress.step(&format!("classic {}", algo.name()));
@@ -672,7 +716,7 @@ fn time_round(
     let mut pinocchio = None;
     if let Some(path) = &args.vs_pinocchio {
         progress.step("pinocchio (bench_pin)");
-        let (command, pin_rows) = run_pinocchio(path, args.reps, model, known)?;
+        let (command, pin_rows) = run_pinocchio(path, args.reps, model, known, args.derivatives)?;
         rows.extend(pin_rows);
         pinocchio = Some(command);
     }
@@ -727,19 +771,25 @@ impl Report {
     /// `{"model":..,"problem":..,"simd":..,"rows":[..]}` (`simd`: the instruction set of the
     /// dispatched lane and block kernels, `fgdyn_elim::simd::level`).
     pub fn json(&self) -> Value {
-        json!({
+        let mut v = json!({
             "model": self.model,
             "problem": self.problem,
             "simd": fgdyn_elim::simd::level().name(),
             "rows": self.rows.iter().map(Row::json).collect::<Vec<_>>(),
-        })
+        });
+        if self.derivatives {
+            v["derivatives"] = json!(true);
+        }
+        v
     }
 
     /// The Pinocchio algorithm that solves this problem, to compare against.
     fn pinocchio_anchor(&self) -> Option<&'static str> {
-        match self.problem {
-            "inverse" => Some("rnea"),
-            "forward" => Some("aba"),
+        match (self.problem, self.derivatives) {
+            ("inverse", false) => Some("rnea"),
+            ("forward", false) => Some("aba"),
+            ("inverse", true) => Some("rnea_derivs"),
+            ("forward", true) => Some("aba_derivs"),
             _ => None,
         }
     }
@@ -804,9 +854,14 @@ impl Report {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "{} dynamics of \"{}\" ({} joints, {}): {STATES} random states cycled, ns per solve \
+            "{} dynamics{} of \"{}\" ({} joints, {}): {STATES} random states cycled, ns per solve \
              (kernels: {})",
             self.problem,
+            if self.derivatives {
+                " with derivatives"
+            } else {
+                ""
+            },
             self.robot,
             self.dof,
             self.model,
@@ -981,6 +1036,7 @@ fn run_pinocchio(
     reps: usize,
     model: &Path,
     known: &[Known],
+    derivatives: bool,
 ) -> Result<(String, Vec<Row>), CliError> {
     check_harness(path)?;
     let reps_s = reps.to_string();
@@ -1048,11 +1104,20 @@ fn run_pinocchio(
                 tail(&stdout).map_or(String::new(), |t| format!(" (it printed: {t})"))
             )));
         };
-        let solves = |name: &str| match problem_name(known) {
-            "inverse" => name == "rnea",
-            "forward" => matches!(name, "aba" | "fd_crba_sp" | "fd_crba_llt"),
+        let solves = |name: &str| match (problem_name(known), derivatives) {
+            ("inverse", false) => name == "rnea",
+            ("forward", false) => matches!(name, "aba" | "fd_crba_sp" | "fd_crba_llt"),
+            ("inverse", true) => name == "rnea_derivs",
+            ("forward", true) => name == "aba_derivs",
             _ => false,
         };
+        let wanted = ["rnea_derivs", "aba_derivs"];
+        if derivatives && !line.columns.iter().any(|c| wanted.contains(&c.algo.as_str())) {
+            return Err(CliError::Other(format!(
+                "--vs-pinocchio: {cmd}: this harness prints no rnea_derivs/aba_derivs columns \
+                 (rebuild it with `bash tools/pinocchio/build.sh`)"
+            )));
+        }
         let rows = line
             .columns
             .iter()

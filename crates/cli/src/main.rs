@@ -74,6 +74,10 @@ enum Command {
         /// rows), or a plane normal `X,Y,Z` in the world (planar with that normal).
         #[arg(long, value_name = "auto|spatial|X,Y,Z", allow_hyphen_values = true)]
         plane: Option<String>,
+        /// Add the Jacobians of the solved values w.r.t. q, qd and the known values to every
+        /// line (`"derivatives"`, see CONTRACT.md); --method graph, tree models.
+        #[arg(long)]
+        derivatives: bool,
     },
     /// The symbolic elimination of a dynamics factor graph: ordering, Bayes net, Bayes tree,
     /// width, fill-in and flops.
@@ -148,7 +152,10 @@ impl MethodOpts {
                         ))
                     })?;
                 }
-                Method::Graph(GraphOptions { ordering })
+                Method::Graph(GraphOptions {
+                    ordering,
+                    derivatives: false,
+                })
             }
         })
     }
@@ -238,10 +245,28 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
             method,
             gravity,
             plane,
+            derivatives,
         } => {
             let robot = loops_cmd::load(&model)?;
             let gravity = default_gravity(gravity.as_deref())?;
-            let method = method.to_method(&robot)?;
+            let mut method = method.to_method(&robot)?;
+            if derivatives {
+                match &mut method {
+                    Method::Graph(o) if robot.loop_joints.is_empty() => o.derivatives = true,
+                    Method::Graph(_) => {
+                        return Err(CliError::Other(
+                            "--derivatives: models with loops are not supported yet (tree \
+                             models only)"
+                                .into(),
+                        ))
+                    }
+                    Method::Classic => {
+                        return Err(CliError::Other(
+                            "--derivatives is an option of --method graph".into(),
+                        ))
+                    }
+                }
+            }
             let plane = loops_cmd::parse_plane(plane.as_deref()).map_err(CliError::Other)?;
             let mut loops = match robot.loop_joints.is_empty() {
                 true => None,

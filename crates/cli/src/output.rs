@@ -6,15 +6,30 @@ use fgdyn_classic::Known;
 use fgdyn_model::Robot;
 use serde_json::{json, Value};
 
-/// The output object of one solved case (keys: joints, q, qd, qdd, tau).
+/// The output object of one solved case (keys: joints, q, qd, qdd, tau; with `--derivatives`
+/// also derivatives).
 pub fn solution_json(robot: &Robot, case: &Case, sol: &Solution) -> Value {
-    json!({
+    let mut v = json!({
         "joints": robot.joint_names(),
         "q": case.q,
         "qd": case.qd,
         "qdd": sol.qdd,
         "tau": sol.tau,
-    })
+    });
+    if let Some(d) = &sol.derivatives {
+        let n = robot.dof();
+        let rows = |m: &dyn std::ops::Index<(usize, usize), Output = f64>| -> Vec<Vec<f64>> {
+            (0..n)
+                .map(|i| (0..n).map(|j| m[(i, j)]).collect())
+                .collect()
+        };
+        v["derivatives"] = json!({
+            "d_solved_d_q": rows(&d.d_solved_d_q),
+            "d_solved_d_qd": rows(&d.d_solved_d_qd),
+            "d_solved_d_known": rows(&d.d_solved_d_known),
+        });
+    }
+    v
 }
 
 /// The output object of a failed case.

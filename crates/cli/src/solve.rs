@@ -45,6 +45,8 @@ pub struct GraphOptions {
     /// The elimination ordering of every case; `None`: `rnea` for inverse cases, `aba` for
     /// forward and hybrid ones ([`default_ordering`]).
     pub ordering: Option<Ordering>,
+    /// Also compute the Jacobians of the solved values (`--derivatives`).
+    pub derivatives: bool,
 }
 
 impl Method {
@@ -136,6 +138,8 @@ pub struct Solution {
     pub qdd: Vec<f64>,
     /// Every joint's torque.
     pub tau: Vec<f64>,
+    /// The Jacobians of the solved values w.r.t. q, q̇ and the known values (`--derivatives`).
+    pub derivatives: Option<dynamics::Derivatives>,
 }
 
 /// Per-robot state of a method, reused across cases.
@@ -148,6 +152,7 @@ enum Backend {
 /// too, so a batch does not re-plan it for every case).
 struct GraphBackend {
     ordering: Option<Ordering>,
+    derivatives: bool,
     plans: HashMap<Vec<dynamics::Known>, Result<Box<GraphEntry>, DynamicsError>>,
 }
 
@@ -155,6 +160,8 @@ struct GraphEntry {
     plan: DynamicsPlan,
     ws: dynamics::Workspace,
     out: dynamics::Output,
+    /// With `--derivatives`: its buffers and result.
+    derivatives: Option<(dynamics::DerivativeWorkspace, dynamics::Derivatives)>,
 }
 
 /// At most this many patterns are kept (a hybrid batch may have up to 2ⁿ of them).
@@ -177,6 +184,7 @@ impl<'r> Solver<'r> {
             Method::Classic => Backend::Classic(Box::new(classic::Data::new(robot))),
             Method::Graph(o) => Backend::Graph(GraphBackend {
                 ordering: o.ordering.clone(),
+                derivatives: o.derivatives,
                 plans: HashMap::new(),
             }),
         };
@@ -258,19 +266,30 @@ fn solve_classic(
             &mut tau,
         )?,
     }
-    Ok(Solution { qdd, tau })
+    Ok(Solution {
+        qdd,
+        tau,
+        derivatives: None,
+    })
 }
 
 fn plan_graph(
     robot: &Robot,
     known: &[dynamics::Known],
     ordering: &Option<Ordering>,
+    derivatives: bool,
 ) -> Result<Box<GraphEntry>, DynamicsError> {
     let ordering = ordering.clone().unwrap_or_else(|| default_ordering(known));
     let plan = DynamicsGraph::new(robot, known)?.plan(&ordering)?;
     Ok(Box::new(GraphEntry {
         ws: plan.new_workspace(),
         out: dynamics::Output::new(robot.dof()),
+        derivatives: derivatives.then(|| {
+            (
+                plan.new_derivative_workspace(),
+                dynamics::Derivatives::new(robot.dof()),
+            )
+        }),
         plan,
     }))
 }
@@ -286,11 +305,11 @@ fn solve_graph(
     if !backend.plans.contains_key(&known) && backend.plans.len() >= MAX_PLANS {
         backend.plans.clear();
     }
-    let ordering = &backend.ordering;
+    let (ordering, derivatives) = (&backend.ordering, backend.derivatives);
     let entry = backend
         .plans
         .entry(known)
-        .or_insert_with_key(|known| plan_graph(robot, known, ordering));
+        .or_insert_with_key(|known| plan_graph(robot, known, ordering, derivatives));
     let entry = match entry {
         Ok(e) => e,
         Err(e) => return Err(graph_error(e.clone())),
@@ -304,13 +323,26 @@ fn solve_graph(
         base_accel: Twist::zeros(),
         ext,
     };
-    entry
-        .plan
-        .solve_into(&mut entry.ws, &input, &mut entry.out)
-        .map_err(graph_error)?;
+    let derivatives = match &mut entry.derivatives {
+        None => {
+            entry
+                .plan
+                .solve_into(&mut entry.ws, &input, &mut entry.out)
+                .map_err(graph_error)?;
+            None
+        }
+        Some((dws, d)) => {
+            entry
+                .plan
+                .derivatives_into(dws, &input, &mut entry.out, d)
+                .map_err(graph_error)?;
+            Some(d.clone())
+        }
+    };
     Ok(Solution {
         qdd: entry.out.qdd.clone(),
         tau: entry.out.tau.clone(),
+        derivatives,
     })
 }
 
@@ -375,6 +407,7 @@ mod tests {
             .collect();
         let method = Method::Graph(GraphOptions {
             ordering: Some(Ordering::Custom(names)),
+            derivatives: false,
         });
         let mut s = Solver::new(&robot, method, Gravity::default());
         assert!(s.solve(&case([Known::Qdd; 3])).is_ok());

@@ -754,6 +754,8 @@ impl DynamicsPlan {
     }
 }
 
+mod derivatives;
+pub use derivatives::{DerivativeWorkspace, Derivatives};
 mod lanes;
 pub(crate) use lanes::{Dest, LaneSolver};
 mod simd;

@@ -45,12 +45,21 @@ mod pool;
 
 pub use batch::{solve_batch, solve_batch_into, solve_batch_joints_into, BatchWorkspace};
 pub use fgdyn_elim::OrderingMethod;
-pub use graph::{DynamicsGraph, DynamicsPlan, Input, Output, VarKind, Workspace};
+pub use graph::{
+    DerivativeWorkspace, Derivatives, DynamicsGraph, DynamicsPlan, Input, Output, VarKind,
+    Workspace,
+};
 pub use loops::{
     FactorRole, LoopDynamicsGraph, LoopDynamicsPlan, LoopError, LoopOutput, LoopProblem, LoopSpec,
     LoopWorkspace, PlaneMode, TreeJoint,
 };
 pub use orderings::Ordering;
+
+/// The worked example of `docs/derivatives.md` (an LQR for the PUMA 560 from the derivatives),
+/// run as a doc test.
+#[cfg(doctest)]
+#[doc = include_str!("../../../docs/derivatives.md")]
+pub struct DerivativesGuide;
 
 /// Which quantity is known at a joint.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

@@ -80,4 +80,7 @@ pub enum ElimError {
         /// Variables whose values are not finite.
         variables: Vec<String>,
     },
+    /// An operation this plan or workspace does not support (named in the message).
+    #[error("unsupported: {0}")]
+    Unsupported(String),
 }

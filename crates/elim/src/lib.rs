@@ -38,6 +38,7 @@ mod faer_orderings;
 mod fast;
 mod graph;
 mod kernels;
+mod multi_rhs;
 mod ordering;
 mod plan;
 pub mod simd;
@@ -46,6 +47,7 @@ mod solve;
 pub use error::ElimError;
 pub use fast::lanes::{Lane, LaneWorkspace, LANES};
 pub use graph::{BlockKind, DenseSystem, FactorId, FactorKind, Graph, VarId};
+pub use multi_rhs::RhsWorkspace;
 pub use ordering::{ordering, Ordering, OrderingMethod};
 pub use plan::{
     BayesTree, Clique, Conditional, FactorInfo, FactorOrigin, PivotMethod, Plan, PlanOptions, Step,

@@ -26,11 +26,16 @@ fn rank_ok(min_diag: f64, norm: f64) -> bool {
 /// factor, every conditional and the dense scratch, in one flat arena.
 #[derive(Debug, Clone)]
 pub struct Workspace {
-    arena: Vec<f64>,
+    pub(crate) arena: Vec<f64>,
     fast_arena: Vec<f64>,
-    fallback: Option<Box<Workspace>>,
-    lu_fallbacks: usize,
+    pub(crate) fallback: Option<Box<Workspace>>,
+    pub(crate) lu_fallbacks: usize,
     soft_residual_sq: f64,
+    /// Run the general executor even for compiled plans, so that the eliminated factors stay in
+    /// the arena for [`Plan::solve_rhs_into`] (see `multi_rhs.rs`).
+    pub(crate) keep_factors: bool,
+    /// Whether the last solve left its factors in the arena (general executor, no fallback).
+    pub(crate) factored: bool,
 }
 
 impl Workspace {
@@ -54,6 +59,8 @@ impl Plan {
             fallback: self.fallback.as_ref().map(|f| Box::new(f.new_workspace())),
             lu_fallbacks: 0,
             soft_residual_sq: 0.0,
+            keep_factors: false,
+            factored: false,
         }
     }
 
@@ -100,7 +107,8 @@ impl Plan {
         check("workspace", self.arena_len, ws.arena.len())?;
         ws.lu_fallbacks = 0;
         ws.soft_residual_sq = 0.0;
-        if let Some(fast) = &self.fast {
+        ws.factored = false;
+        if let (Some(fast), false) = (&self.fast, ws.keep_factors) {
             if fast.run(
                 values,
                 &mut ws.fast_arena,
@@ -253,6 +261,7 @@ impl Plan {
             }
             return Err(ElimError::NonFinite { variables: bad });
         }
+        ws.factored = true;
         Ok(())
     }
 

@@ -1,0 +1,168 @@
+//! `fgdyn solve --derivatives` against Pinocchio's analytical derivatives
+//! (tests/reference/ur5_derivatives.json, panda_derivatives.json), its contract (the added key,
+//! the errors), and `fgdyn bench --derivatives`.
+
+mod common;
+use common::*;
+use serde_json::{json, Value};
+
+fn matrix(v: &Value) -> Vec<Vec<f64>> {
+    v.as_array().unwrap().iter().map(floats).collect()
+}
+
+/// Largest entry error relative to the largest entry of `expected`.
+fn rel_err(got: &[Vec<f64>], expected: &[Vec<f64>]) -> f64 {
+    let scale = expected
+        .iter()
+        .flatten()
+        .fold(0.0f64, |m, x| m.max(x.abs()));
+    got.iter()
+        .flatten()
+        .zip(expected.iter().flatten())
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()))
+        / scale
+}
+
+fn check(name: &str, ordering: &[&str]) {
+    let r = reference(name);
+    let urdf = reference_dir()
+        .join(r["urdf"].as_str().unwrap())
+        .display()
+        .to_string();
+    let cases = r["cases"].as_array().unwrap();
+    // Inverse then forward case per reference case, one batch.
+    let mut input = String::new();
+    for c in cases {
+        input.push_str(&format!(
+            "{}\n{}\n",
+            json!({"q": c["q"], "qd": c["v"], "qdd": c["a"]}),
+            json!({"q": c["q"], "qd": c["v"], "tau": c["tau"]})
+        ));
+    }
+    let mut args = vec!["solve", urdf.as_str(), "--derivatives"];
+    args.extend(ordering);
+    let run = fgdyn(&args, &input);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let lines = run.lines();
+    assert_eq!(lines.len(), 2 * cases.len());
+    let names: Vec<&str> = r["joint_names"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s.as_str().unwrap())
+        .collect();
+    for (k, c) in cases.iter().enumerate() {
+        for (line, keys) in [
+            (&lines[2 * k], ["dtau_dq", "dtau_dv", "dtau_da"]),
+            (&lines[2 * k + 1], ["ddq_dq", "ddq_dv", "ddq_dtau"]),
+        ] {
+            let joints: Vec<&str> = line["joints"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|s| s.as_str().unwrap())
+                .collect();
+            assert_eq!(joints, names, "joint order");
+            let d = &line["derivatives"];
+            assert_eq!(d.as_object().unwrap().len(), 3, "{d}");
+            for (ours, theirs) in ["d_solved_d_q", "d_solved_d_qd", "d_solved_d_known"]
+                .iter()
+                .zip(keys)
+            {
+                let got = matrix(&d[*ours]);
+                assert_eq!(got.len(), names.len());
+                assert!(got.iter().all(|row| row.len() == names.len()));
+                let e = rel_err(&got, &matrix(&c[theirs]));
+                assert!(
+                    e <= 1e-9,
+                    "{name} {ordering:?} case {k} {ours} vs {theirs}: {e:.2e}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn ur5_against_pinocchio_every_default_ordering() {
+    check("ur5_derivatives", &[]);
+}
+
+#[test]
+fn panda_against_pinocchio_crba_and_colamd() {
+    check("panda_derivatives", &["--ordering", "crba"]);
+    check("panda_derivatives", &["--ordering", "colamd"]);
+}
+
+#[test]
+fn hybrid_line_and_no_key_without_the_flag() {
+    let urdf = model("rrr.urdf");
+    let case = r#"{"q": [0.1, 0.2, 0.3], "qd": [0.3, -0.1, 0.2], "qdd": [0.5, null, null], "tau": [null, 1.0, -0.5]}"#;
+    let plain = fgdyn(&["solve", &urdf], case);
+    assert_eq!(plain.code, 0, "{}", plain.stderr);
+    assert!(plain.lines()[0].get("derivatives").is_none());
+    let with = fgdyn(&["solve", &urdf, "--derivatives"], case);
+    assert_eq!(with.code, 0, "{}", with.stderr);
+    let line = &with.lines()[0];
+    // Same values, one more key.
+    for key in ["joints", "q", "qd", "qdd", "tau"] {
+        assert_eq!(line[key], plain.lines()[0][key], "{key}");
+    }
+    let d = &line["derivatives"];
+    // Row 0 is τ_0 (q̈ known), its derivative w.r.t. the known q̈_0 is positive (inertia);
+    // rows 1, 2 are q̈ w.r.t. the known τ: the block M_UU⁻¹ is symmetric positive definite.
+    let known = matrix(&d["d_solved_d_known"]);
+    assert!(known[0][0] > 0.0);
+    assert!((known[1][2] - known[2][1]).abs() < 1e-9 * known[1][1].abs());
+    assert!(known[1][1] > 0.0 && known[2][2] > 0.0);
+}
+
+#[test]
+fn errors_before_any_case() {
+    let urdf = model("rrr.urdf");
+    let run = fgdyn(
+        &["solve", &urdf, "--derivatives", "--method", "classic"],
+        "",
+    );
+    assert_eq!(run.code, 1);
+    assert!(run.stderr.contains("--derivatives"), "{}", run.stderr);
+}
+
+#[test]
+fn bench_with_derivatives() {
+    let urdf = model("rrr.urdf");
+    let run = fgdyn(
+        &[
+            "bench",
+            &urdf,
+            "--problem",
+            "forward",
+            "--derivatives",
+            "--orderings",
+            "aba,crba",
+            "--reps",
+            "50",
+            "--json",
+        ],
+        "",
+    );
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let v: Value = serde_json::from_str(run.stdout.trim()).unwrap();
+    assert_eq!(v["derivatives"], json!(true));
+    assert_eq!(v["problem"], json!("forward"));
+    let rows = v["rows"].as_array().unwrap();
+    let orderings: Vec<&str> = rows
+        .iter()
+        .map(|r| r["ordering"].as_str().unwrap())
+        .collect();
+    assert_eq!(orderings, ["aba", "crba"]);
+    for r in rows {
+        assert_eq!(r["method"], json!("graph"));
+        let (min, med, max) = (
+            r["min_ns"].as_f64().unwrap(),
+            r["median_ns"].as_f64().unwrap(),
+            r["max_ns"].as_f64().unwrap(),
+        );
+        assert!(min <= med && med <= max && min > 0.0);
+        assert!(r["flops"].as_u64().unwrap() > 0);
+    }
+}

@@ -1,0 +1,364 @@
+//! Derivatives of the dynamics (`DynamicsPlan::derivatives_into`):
+//! * against Pinocchio's analytical derivatives in tests/reference (`*_derivatives.json`:
+//!   computeRNEADerivatives, computeABADerivatives), every ordering, every matrix to 1e-9 of its
+//!   largest entry;
+//! * hybrid dynamics (no reference exists) against central differences of our own solves and
+//!   against the block formula from the inverse-dynamics Jacobians;
+//! * no allocation per call.
+
+use fgdyn_dynamics::{Derivatives, DynamicsGraph, DynamicsPlan, Input, Known, Ordering, Output};
+use fgdyn_model::Robot;
+use fgdyn_spatial::Vec3;
+use fgdyn_testdata::{reference_dir, thread_allocations, CountingAllocator};
+use nalgebra::DMatrix;
+use serde_json::Value;
+
+#[global_allocator]
+static GLOBAL: CountingAllocator = CountingAllocator;
+
+fn vecf(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
+fn matf(v: &Value) -> DMatrix<f64> {
+    let rows: Vec<Vec<f64>> = v.as_array().unwrap().iter().map(vecf).collect();
+    DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j])
+}
+
+/// Largest entry error relative to the largest entry of `expected`.
+fn rel_err(got: &DMatrix<f64>, expected: &DMatrix<f64>) -> f64 {
+    (got - expected).amax() / expected.amax().max(1e-300)
+}
+
+fn load(name: &str) -> (Value, Robot, Vec3) {
+    let dir = reference_dir();
+    let text = std::fs::read_to_string(dir.join(format!("{name}.json"))).unwrap();
+    let r: Value = serde_json::from_str(&text).unwrap();
+    let robot = Robot::from_urdf_file(dir.join(r["urdf"].as_str().unwrap())).unwrap();
+    let names: Vec<String> = r["joint_names"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s.as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(robot.joint_names(), names);
+    let g = vecf(&r["gravity"]);
+    (r, robot, Vec3::new(g[0], g[1], g[2]))
+}
+
+fn check_reference(name: &str) {
+    let (r, robot, gravity) = load(name);
+    let n = robot.dof();
+    let zeros = vec![0.0; n];
+    let inverse = DynamicsGraph::new(&robot, &vec![Known::Qdd; n]).unwrap();
+    let forward = DynamicsGraph::new(&robot, &vec![Known::Tau; n]).unwrap();
+    for ordering in Ordering::all() {
+        let (inv, fwd) = (
+            inverse.plan(&ordering).unwrap(),
+            forward.plan(&ordering).unwrap(),
+        );
+        let (mut wi, mut wf) = (
+            inv.new_derivative_workspace(),
+            fwd.new_derivative_workspace(),
+        );
+        let (mut out, mut d) = (Output::new(n), Derivatives::new(n));
+        let mut worst = [0.0f64; 6];
+        for case in r["cases"].as_array().unwrap() {
+            let (q, v, a, tau) = (
+                vecf(&case["q"]),
+                vecf(&case["v"]),
+                vecf(&case["a"]),
+                vecf(&case["tau"]),
+            );
+            let mut input = Input::new(&q, &v, &a, &zeros);
+            input.gravity = gravity;
+            inv.derivatives_into(&mut wi, &input, &mut out, &mut d)
+                .unwrap();
+            for (k, (got, key)) in [
+                (&d.d_solved_d_q, "dtau_dq"),
+                (&d.d_solved_d_qd, "dtau_dv"),
+                (&d.d_solved_d_known, "dtau_da"),
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                let e = rel_err(got, &matf(&case[key]));
+                assert!(e <= 1e-9, "{name} {} {key}: {e:.2e}", ordering.name());
+                worst[k] = worst[k].max(e);
+            }
+            let mut input = Input::new(&q, &v, &zeros, &tau);
+            input.gravity = gravity;
+            fwd.derivatives_into(&mut wf, &input, &mut out, &mut d)
+                .unwrap();
+            for (k, (got, key)) in [
+                (&d.d_solved_d_q, "ddq_dq"),
+                (&d.d_solved_d_qd, "ddq_dv"),
+                (&d.d_solved_d_known, "ddq_dtau"),
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                let e = rel_err(got, &matf(&case[key]));
+                assert!(e <= 1e-9, "{name} {} {key}: {e:.2e}", ordering.name());
+                worst[3 + k] = worst[3 + k].max(e);
+            }
+        }
+        eprintln!(
+            "{name} {:8} dtau/dq {:.1e} dtau/dv {:.1e} M {:.1e} | ddq/dq {:.1e} ddq/dv {:.1e} Minv {:.1e}",
+            ordering.name(),
+            worst[0],
+            worst[1],
+            worst[2],
+            worst[3],
+            worst[4],
+            worst[5]
+        );
+    }
+}
+
+#[test]
+fn ur5_against_pinocchio() {
+    check_reference("ur5_derivatives");
+}
+
+#[test]
+fn panda_against_pinocchio() {
+    check_reference("panda_derivatives");
+}
+
+/// The solved values (rows in joint order) of one solve.
+fn solved(plan: &DynamicsPlan, q: &[f64], qd: &[f64], qdd: &[f64], tau: &[f64]) -> Vec<f64> {
+    let out = plan.solve(&Input::new(q, qd, qdd, tau)).unwrap();
+    let known = plan.dynamics_graph().known();
+    (0..q.len())
+        .map(|i| match known[i] {
+            Known::Qdd => out.tau[i],
+            Known::Tau => out.qdd[i],
+        })
+        .collect()
+}
+
+/// Central differences of our own solves: ∂solved/∂(q, q̇, known), step 1e-5 (truncation
+/// ~1e-10; the rounding of a solve, ~1e-12 relative under orderings with QR steps, divided by
+/// the step dominates: hence the 1e-5 tolerance of the comparisons).
+fn central(
+    plan: &DynamicsPlan,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    tau: &[f64],
+) -> [DMatrix<f64>; 3] {
+    let n = q.len();
+    let known = plan.dynamics_graph().known().to_vec();
+    let h = 1e-5;
+    let mut m = [
+        DMatrix::zeros(n, n),
+        DMatrix::zeros(n, n),
+        DMatrix::zeros(n, n),
+    ];
+    for j in 0..n {
+        for (which, mat) in m.iter_mut().enumerate() {
+            let mut s = [q.to_vec(), qd.to_vec(), qdd.to_vec(), tau.to_vec()];
+            let slot = match which {
+                0 => 0,
+                1 => 1,
+                _ if known[j] == Known::Qdd => 2,
+                _ => 3,
+            };
+            s[slot][j] += h;
+            let plus = solved(plan, &s[0], &s[1], &s[2], &s[3]);
+            s[slot][j] -= 2.0 * h;
+            let minus = solved(plan, &s[0], &s[1], &s[2], &s[3]);
+            for i in 0..n {
+                mat[(i, j)] = (plus[i] - minus[i]) / (2.0 * h);
+            }
+        }
+    }
+    m
+}
+
+/// Hybrid derivatives from the inverse-dynamics Jacobians (D_q, D_v, M) by the block formula:
+/// with K the joints of known q̈ and U those of known τ,
+/// `dq̈_U = M_UU⁻¹ (dτ_U − D_q,U dq − D_v,U dq̇ − M_UK dq̈_K)`,
+/// `dτ_K = D_q,K dq + D_v,K dq̇ + M_KK dq̈_K + M_KU dq̈_U`.
+fn block_formula(known: &[Known], inv: &Derivatives) -> [DMatrix<f64>; 3] {
+    let n = known.len();
+    let kk: Vec<usize> = (0..n).filter(|&j| known[j] == Known::Qdd).collect();
+    let uu: Vec<usize> = (0..n).filter(|&j| known[j] == Known::Tau).collect();
+    let sub = |m: &DMatrix<f64>, r: &[usize], c: &[usize]| {
+        DMatrix::from_fn(r.len(), c.len(), |i, j| m[(r[i], c[j])])
+    };
+    let (dq, dv, mm) = (&inv.d_solved_d_q, &inv.d_solved_d_qd, &inv.d_solved_d_known);
+    let all: Vec<usize> = (0..n).collect();
+    let muu_inv = sub(mm, &uu, &uu).try_inverse().unwrap();
+    // Columns over (q, q̇, known) of q̈_U, then τ_K.
+    let mut out = [
+        DMatrix::zeros(n, n),
+        DMatrix::zeros(n, n),
+        DMatrix::zeros(n, n),
+    ];
+    // d(known) columns: τ_U (identity on U) or q̈_K.
+    let mut e_tau_u = DMatrix::zeros(uu.len(), n);
+    let mut e_qdd_k = DMatrix::zeros(kk.len(), n);
+    for (a, &j) in uu.iter().enumerate() {
+        e_tau_u[(a, j)] = 1.0;
+    }
+    for (a, &j) in kk.iter().enumerate() {
+        e_qdd_k[(a, j)] = 1.0;
+    }
+    let cols = [
+        (
+            sub(dq, &uu, &all),
+            sub(dq, &kk, &all),
+            DMatrix::zeros(kk.len(), n),
+            DMatrix::zeros(uu.len(), n),
+        ),
+        (
+            sub(dv, &uu, &all),
+            sub(dv, &kk, &all),
+            DMatrix::zeros(kk.len(), n),
+            DMatrix::zeros(uu.len(), n),
+        ),
+        (
+            DMatrix::zeros(uu.len(), n),
+            DMatrix::zeros(kk.len(), n),
+            e_qdd_k,
+            e_tau_u,
+        ),
+    ];
+    for (w, (du, dk, dqdd_k, dtau_u)) in cols.into_iter().enumerate() {
+        let dqdd_u = &muu_inv * (dtau_u - du - sub(mm, &uu, &kk) * &dqdd_k);
+        let dtau_k = dk + sub(mm, &kk, &kk) * &dqdd_k + sub(mm, &kk, &uu) * &dqdd_u;
+        for (a, &i) in uu.iter().enumerate() {
+            out[w].set_row(i, &dqdd_u.row(a));
+        }
+        for (a, &i) in kk.iter().enumerate() {
+            out[w].set_row(i, &dtau_k.row(a));
+        }
+    }
+    out
+}
+
+fn check_hybrid(model: &str, known_qdd: &[usize]) {
+    let robot = Robot::from_urdf_file(reference_dir().join("models").join(model)).unwrap();
+    let n = robot.dof();
+    let mut known = vec![Known::Tau; n];
+    for &j in known_qdd {
+        known[j] = Known::Qdd;
+    }
+    let hybrid = DynamicsGraph::new(&robot, &known).unwrap();
+    let inverse = DynamicsGraph::new(&robot, &vec![Known::Qdd; n])
+        .unwrap()
+        .plan(&Ordering::Rnea)
+        .unwrap();
+    // A deterministic, non-special state.
+    let f = |k: usize, s: f64| {
+        (0..n)
+            .map(|i| s * ((i * 7 + k) as f64 * 0.37).sin())
+            .collect::<Vec<f64>>()
+    };
+    let (q, qd, qdd, tau) = (f(1, 1.2), f(2, 0.9), f(3, 1.5), f(4, 3.0));
+    for ordering in Ordering::all() {
+        let plan = hybrid.plan(&ordering).unwrap();
+        let (out, d) = plan.derivatives(&Input::new(&q, &qd, &qdd, &tau)).unwrap();
+        let fd = central(&plan, &q, &qd, &qdd, &tau);
+        // The inverse Jacobians at the full state of the hybrid solve.
+        let (_, di) = inverse
+            .derivatives(&Input::new(&q, &qd, &out.qdd, &out.tau))
+            .unwrap();
+        let block = block_formula(&known, &di);
+        for (w, got) in [&d.d_solved_d_q, &d.d_solved_d_qd, &d.d_solved_d_known]
+            .into_iter()
+            .enumerate()
+        {
+            let e_fd = rel_err(got, &fd[w]);
+            let e_block = rel_err(got, &block[w]);
+            assert!(
+                e_fd <= 1e-5,
+                "{model} {} matrix {w}: central differences {e_fd:.2e}",
+                ordering.name()
+            );
+            assert!(
+                e_block <= 1e-9,
+                "{model} {} matrix {w}: block formula {e_block:.2e}",
+                ordering.name()
+            );
+            eprintln!("{model} {:8} hybrid matrix {w}: central diff {e_fd:.1e}, block formula {e_block:.1e}", ordering.name());
+        }
+    }
+}
+
+#[test]
+fn hybrid_ur5_against_central_differences_and_block_formula() {
+    check_hybrid("ur5.urdf", &[0, 2, 3]);
+}
+
+#[test]
+fn hybrid_panda_against_central_differences_and_block_formula() {
+    check_hybrid("panda.urdf", &[1, 4, 5, 7]);
+}
+
+#[test]
+fn hybrid_talos_against_central_differences_and_block_formula() {
+    // A branching tree: the known-q̈ joints spread over both legs, the torso and both arms.
+    check_hybrid("talos_reduced.urdf", &[0, 3, 7, 12, 13, 15, 18, 22, 27, 31]);
+}
+
+#[test]
+fn forward_and_inverse_against_central_differences_on_talos() {
+    let robot = Robot::from_urdf_file(reference_dir().join("models/talos_reduced.urdf")).unwrap();
+    let n = robot.dof();
+    let f = |k: usize, s: f64| {
+        (0..n)
+            .map(|i| s * ((i * 5 + k) as f64 * 0.61).cos())
+            .collect::<Vec<f64>>()
+    };
+    let (q, qd, qdd, tau) = (f(1, 1.0), f(2, 0.8), f(3, 1.1), f(4, 2.0));
+    for (known, ordering) in [
+        (Known::Qdd, Ordering::Rnea),
+        (Known::Tau, Ordering::Aba),
+        (Known::Tau, Ordering::Crba),
+    ] {
+        let plan = DynamicsGraph::new(&robot, &vec![known; n])
+            .unwrap()
+            .plan(&ordering)
+            .unwrap();
+        let (_, d) = plan.derivatives(&Input::new(&q, &qd, &qdd, &tau)).unwrap();
+        let fd = central(&plan, &q, &qd, &qdd, &tau);
+        for (w, got) in [&d.d_solved_d_q, &d.d_solved_d_qd, &d.d_solved_d_known]
+            .into_iter()
+            .enumerate()
+        {
+            let e = rel_err(got, &fd[w]);
+            assert!(e <= 1e-5, "talos {} matrix {w}: {e:.2e}", ordering.name());
+        }
+    }
+}
+
+#[test]
+fn derivatives_into_allocates_nothing() {
+    let robot = Robot::from_urdf_file(reference_dir().join("models/panda.urdf")).unwrap();
+    let n = robot.dof();
+    let q: Vec<f64> = (0..n).map(|i| 0.1 * i as f64).collect();
+    for known in [Known::Qdd, Known::Tau] {
+        let plan = DynamicsGraph::new(&robot, &vec![known; n])
+            .unwrap()
+            .plan(&Ordering::Aba)
+            .unwrap();
+        let mut dws = plan.new_derivative_workspace();
+        let (mut out, mut d) = (Output::new(n), Derivatives::new(n));
+        let input = Input::new(&q, &q, &q, &q);
+        plan.derivatives_into(&mut dws, &input, &mut out, &mut d)
+            .unwrap();
+        let before = thread_allocations();
+        for _ in 0..100 {
+            plan.derivatives_into(&mut dws, &input, &mut out, &mut d)
+                .unwrap();
+        }
+        assert_eq!(thread_allocations(), before, "derivatives_into allocated");
+    }
+}

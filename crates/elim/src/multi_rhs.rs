@@ -1,0 +1,413 @@
+//! Many right-hand sides on one factorisation: `A X = R` for a matrix `R` of `k` columns, after
+//! [`Plan::solve_into`] has eliminated `A x = b` (for derivatives: `A ∂x = ∂b − (∂A) x`).
+//!
+//! Elimination is linear in the right-hand side: every step transforms the rhs column of the
+//! gathered factors with the blocks of `A` it has already computed. [`Plan::solve_rhs_into`]
+//! replays exactly those column operations for `k` columns at once, reading the eliminated
+//! factors and the Bayes net gains `K` that the last solve left in its [`Workspace`], and then
+//! back-substitutes the `k` columns through the Bayes net in one pass (each row operation is an
+//! axpy over the `k` columns):
+//!
+//! * substitution pivot `σ I x + A_s s = b`: `C = σ R_pivot`;
+//! * dense-LU pivot `A_x x + A_s s = b`: `C = A_x⁻¹ R_pivot` (LU of the small `A_x` again);
+//! * every other gathered factor: `R_dst = R_src − A_src,x C`;
+//! * back-substitution: `X_x = C − Σ K_p X_p`, parents first (reverse elimination order).
+//!
+//! Stacked (QR) steps are not replayed: their Householder vectors are not kept (every paper
+//! ordering of the dynamics graphs, and every generic ordering of the fixed-base trees, uses only
+//! substitution and LU pivots). The workspace must have [`Workspace::set_keep_factors`] on, so
+//! that compiled plans run the general executor, which keeps every eliminated factor.
+//!
+//! Layout: every right-hand-side block is **row-major** `rows × k` (entry `(i, c)` at `i·k + c`),
+//! so that one row of all `k` columns is contiguous.
+
+use crate::graph::FactorId;
+use crate::plan::{NumStep, Plan};
+use crate::solve::Workspace;
+use crate::ElimError;
+
+/// Buffers of [`Plan::solve_rhs_into`] for `k` right-hand sides: make one with
+/// [`Plan::new_rhs_workspace`], write the right-hand sides of the graph's factors with
+/// [`RhsWorkspace::rhs_mut`], solve, read [`RhsWorkspace::solution`]. Allocates nothing per solve.
+#[derive(Debug, Clone)]
+pub struct RhsWorkspace {
+    k: usize,
+    /// Per plan factor: offset of its `rows × k` block in `r`.
+    factor_off: Vec<usize>,
+    /// Per conditional: offset of its `d × k` block `C` in `r`.
+    gain_off: Vec<usize>,
+    /// Offset of the LU scratch `d × (d + k)` (row-major) in `r`.
+    scratch_off: usize,
+    /// Where the graph's own factors end (their blocks come first).
+    original_len: usize,
+    r: Vec<f64>,
+    /// `solution_len × k`, row-major.
+    x: Vec<f64>,
+    flops: u64,
+    /// The arena size of the plan it was made for (a cheap identity check).
+    plan_arena: usize,
+    /// For the plan's QR fallback (used when the last solve fell back to it).
+    fallback: Option<Box<RhsWorkspace>>,
+}
+
+impl RhsWorkspace {
+    /// The number of right-hand sides.
+    pub fn cols(&self) -> usize {
+        self.k
+    }
+    /// The right-hand sides of graph factor `f`, row-major `rows × k`, to be written by the
+    /// caller before [`Plan::solve_rhs_into`] (they keep their values until overwritten).
+    pub fn rhs_mut(&mut self, f: FactorId) -> &mut [f64] {
+        let s = self.factor_off[f.0];
+        let e = self.factor_off[f.0 + 1];
+        &mut self.r[s..e]
+    }
+    /// Sets the right-hand sides of every graph factor to zero.
+    pub fn clear_rhs(&mut self) {
+        self.r[..self.original_len].fill(0.0);
+    }
+    /// The solution `X`, row-major `solution_len × k`: row `s` (a scalar of the flat solution,
+    /// see [`crate::Graph::var_offset`]) holds its `k` columns at `s·k ..`.
+    pub fn solution(&self) -> &[f64] {
+        &self.x
+    }
+    /// Multiply-adds of one [`Plan::solve_rhs_into`] (replayed rhs operations, LU of the pivot
+    /// blocks and back-substitution, all `k` columns).
+    pub fn flops(&self) -> u64 {
+        self.flops
+    }
+}
+
+impl Plan {
+    /// Buffers for `k` right-hand sides (see [`Plan::solve_rhs_into`]).
+    pub fn new_rhs_workspace(&self, k: usize) -> RhsWorkspace {
+        let nf = self.factors.len();
+        let mut factor_off = Vec::with_capacity(nf + 1);
+        let mut len = 0;
+        for fi in &self.factors {
+            factor_off.push(len);
+            len += fi.rows * k;
+        }
+        let originals = self
+            .factors
+            .iter()
+            .take_while(|f| matches!(f.origin, crate::plan::FactorOrigin::Original(_)))
+            .count();
+        factor_off.push(len);
+        let original_len = factor_off[originals];
+        let mut gain_off = Vec::with_capacity(self.conditionals.len());
+        let mut dmax = 0;
+        let mut dense_scratch = 0;
+        let mut flops = 0u64;
+        let ku = k as u64;
+        for (c, step) in self.conditionals.iter().zip(&self.steps) {
+            gain_off.push(len);
+            len += c.dim * k;
+            dmax = dmax.max(c.dim);
+            let d = c.dim as u64;
+            match &step.num {
+                NumStep::Subst { lu, targets, .. } => {
+                    if lu.is_some() {
+                        flops += d * d * d / 3 + d * d * ku;
+                    }
+                    for t in targets {
+                        let r = self.factors[t.src].rows as u64;
+                        flops += if t.ax.is_some() { r * ku } else { r * d * ku };
+                    }
+                }
+                NumStep::Dense(ds) => {
+                    // QR of the frontal columns again, applied to the k columns, then R⁻¹.
+                    let r = ds.r_h as u64;
+                    flops += 2 * r * d * d + 2 * r * d * ku + d * d * ku / 2;
+                    dense_scratch = dense_scratch.max(ds.r_h * (c.dim + k));
+                }
+            }
+            flops += d * c.parent_cols.len() as u64 * ku;
+        }
+        let scratch_off = len;
+        len += (dmax * (dmax + k)).max(dense_scratch);
+        RhsWorkspace {
+            k,
+            factor_off,
+            gain_off,
+            scratch_off,
+            original_len,
+            r: vec![0.0; len],
+            x: vec![0.0; self.solution_len * k],
+            flops,
+            plan_arena: self.arena_len,
+            fallback: self
+                .fallback
+                .as_ref()
+                .map(|f| Box::new(f.new_rhs_workspace(k))),
+        }
+    }
+
+    /// Solves `A X = R` for the `k` right-hand sides written into `rws`, with the `A` that the
+    /// last [`Plan::solve_into`] with `ws` eliminated (it must have succeeded, with
+    /// [`Workspace::set_keep_factors`] on). Allocates nothing.
+    ///
+    /// Errors: [`ElimError::SizeMismatch`] for a workspace of another plan,
+    /// [`ElimError::Unsupported`] when the last solve left no factors (not kept, failed, or
+    /// redone by the QR fallback) or the plan has stacked (QR) steps.
+    ///
+    /// ```
+    /// use fgdyn_elim::{ordering, BlockKind, FactorId, FactorKind, Graph, OrderingMethod, Plan};
+    /// // x = b0 and 2 y − x = b1: solve for b = [1, 3] (x = 1, y = 2), then for the two
+    /// // columns of the identity at once (X = A⁻¹ = [1 0; 1/2 1/2]).
+    /// let mut g = Graph::new();
+    /// let x = g.add_variable("x", 1);
+    /// let y = g.add_variable("y", 1);
+    /// let f0 = g.add_factor(FactorKind::Hard, 1, &[(x, BlockKind::Identity)]).unwrap();
+    /// let f1 = g.add_factor(FactorKind::Hard, 1, &[(y, BlockKind::Dense), (x, BlockKind::Dense)]).unwrap();
+    /// let mut v = g.new_values();
+    /// v[g.rhs_range(f0)][0] = 1.0;
+    /// v[g.block_range(f1, 0)][0] = 2.0;
+    /// v[g.block_range(f1, 1)][0] = -1.0;
+    /// v[g.rhs_range(f1)][0] = 3.0;
+    /// let plan = Plan::new(&g, &ordering(&g, &OrderingMethod::Natural).unwrap()).unwrap();
+    /// let mut ws = plan.new_workspace();
+    /// ws.set_keep_factors(true);
+    /// let mut sol = vec![0.0; 2];
+    /// plan.solve_into(&v, &mut ws, &mut sol).unwrap();
+    /// assert_eq!(sol, vec![1.0, 2.0]);
+    /// let mut rws = plan.new_rhs_workspace(2);
+    /// rws.rhs_mut(f0).copy_from_slice(&[1.0, 0.0]); // row-major: 1 row × 2 columns
+    /// rws.rhs_mut(f1).copy_from_slice(&[0.0, 1.0]);
+    /// plan.solve_rhs_into(&ws, &mut rws).unwrap();
+    /// assert_eq!(rws.solution(), &[1.0, 0.0, 0.5, 0.5]); // rows x, y
+    /// ```
+    pub fn solve_rhs_into(&self, ws: &Workspace, rws: &mut RhsWorkspace) -> Result<(), ElimError> {
+        if rws.plan_arena != self.arena_len
+            || rws.factor_off.len() != self.factors.len() + 1
+            || rws.x.len() != self.solution_len * rws.k
+        {
+            return Err(ElimError::SizeMismatch {
+                what: "rhs workspace",
+                expected: self.solution_len * rws.k,
+                got: rws.x.len(),
+            });
+        }
+        if ws.lu_fallbacks > 0 {
+            // The solve was redone by the QR fallback plan: replay that one (same graph, so the
+            // same layout of the graph's own factors).
+            let (Some(plan), Some(fws), Some(frws)) = (
+                self.fallback.as_deref(),
+                ws.fallback.as_deref(),
+                rws.fallback.as_deref_mut(),
+            ) else {
+                return Err(ElimError::Unsupported("no fallback workspace".into()));
+            };
+            frws.r[..rws.original_len].copy_from_slice(&rws.r[..rws.original_len]);
+            plan.solve_rhs_into(fws, frws)?;
+            rws.x.copy_from_slice(&frws.x);
+            return Ok(());
+        }
+        if !ws.factored {
+            return Err(ElimError::Unsupported(
+                "many right-hand sides need the factors of a successful solve with \
+                 keep_factors on (and no QR fallback)"
+                    .into(),
+            ));
+        }
+        let a = &ws.arena[..];
+        let k = rws.k;
+        let r = &mut rws.r[..];
+        for (s, step) in self.steps.iter().enumerate() {
+            let cond = &self.conditionals[s];
+            let d = cond.dim;
+            let goff = rws.gain_off[s];
+            let (sign, pivot, lu, targets) = match &step.num {
+                NumStep::Subst {
+                    sign,
+                    pivot,
+                    lu,
+                    targets,
+                    ..
+                } => (sign, pivot, lu, targets),
+                NumStep::Dense(ds) => {
+                    if ds.r_s > 0 || ds.r_h < d {
+                        return Err(ElimError::Unsupported(format!(
+                            "many right-hand sides through a step with soft rows (eliminating {})",
+                            self.var_names[cond.frontal.0]
+                        )));
+                    }
+                    self.dense_rhs(a, ds, d, goff, rws.scratch_off, &rws.factor_off, k, r);
+                    continue;
+                }
+            };
+            let pf = &self.factors[*pivot];
+            let poff = rws.factor_off[*pivot];
+            match lu {
+                None => {
+                    for i in 0..d * k {
+                        r[goff + i] = sign * r[poff + i];
+                    }
+                }
+                Some(xcol) => {
+                    // [A_x | R_pivot] row-major in the scratch, LU with partial pivoting,
+                    // then C = U⁻¹ (L⁻¹ P R).
+                    let so = rws.scratch_off;
+                    let w = d + k;
+                    for i in 0..d {
+                        for j in 0..d {
+                            r[so + i * w + j] = a[pf.offset + (xcol + j) * pf.rows + i];
+                        }
+                        r.copy_within(poff + i * k..poff + (i + 1) * k, so + i * w + d);
+                    }
+                    for c in 0..d {
+                        let p = (c..d)
+                            .max_by(|&i, &j| {
+                                r[so + i * w + c].abs().total_cmp(&r[so + j * w + c].abs())
+                            })
+                            .expect("non-empty");
+                        if r[so + p * w + c] == 0.0 {
+                            return Err(ElimError::RankDeficient {
+                                variables: vec![self.var_names[cond.frontal.0].clone()],
+                            });
+                        }
+                        if p != c {
+                            for j in 0..w {
+                                r.swap(so + c * w + j, so + p * w + j);
+                            }
+                        }
+                        let piv = r[so + c * w + c];
+                        for i in c + 1..d {
+                            let l = r[so + i * w + c] / piv;
+                            if l != 0.0 {
+                                for j in c + 1..w {
+                                    r[so + i * w + j] -= l * r[so + c * w + j];
+                                }
+                            }
+                        }
+                    }
+                    for i in (0..d).rev() {
+                        let inv = 1.0 / r[so + i * w + i];
+                        for c in 0..k {
+                            let mut v = r[so + i * w + d + c];
+                            for j in i + 1..d {
+                                v -= r[so + i * w + j] * r[goff + j * k + c];
+                            }
+                            r[goff + i * k + c] = v * inv;
+                        }
+                    }
+                }
+            }
+            for t in targets {
+                let rows = self.factors[t.src].rows;
+                let (so, dof) = (rws.factor_off[t.src], rws.factor_off[t.dst]);
+                r.copy_within(so..so + rows * k, dof);
+                match t.ax {
+                    Some(sg) => {
+                        for i in 0..rows * k {
+                            r[dof + i] -= sg * r[goff + i];
+                        }
+                    }
+                    None => {
+                        let sf = &self.factors[t.src];
+                        for l in 0..d {
+                            let col = sf.offset + (t.xcol + l) * rows;
+                            for i in 0..rows {
+                                let aij = a[col + i];
+                                if aij != 0.0 {
+                                    let (dst, src) = (dof + i * k, goff + l * k);
+                                    for c in 0..k {
+                                        r[dst + c] -= aij * r[src + c];
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // Back-substitution, parents before children: X_x = C − Σ K_p X_p.
+        let x = &mut rws.x[..];
+        for (s, cond) in self.conditionals.iter().enumerate().rev() {
+            let d = cond.dim;
+            let fo = cond.frontal_offset;
+            let goff = rws.gain_off[s];
+            x[fo * k..(fo + d) * k].copy_from_slice(&r[goff..goff + d * k]);
+            for (j, &pc) in cond.parent_cols.iter().enumerate() {
+                let g = cond.offset + j * d;
+                for i in 0..d {
+                    let kij = a[g + i];
+                    if kij != 0.0 {
+                        let (dst, src) = ((fo + i) * k, pc * k);
+                        for c in 0..k {
+                            x[dst + c] -= kij * x[src + c];
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Plan {
+    /// The rhs part of a stacked step with hard rows only: `[A_x | R]` of the gathered factors
+    /// (the frontal columns from the arena, the `k` right-hand sides from `r`) in the scratch
+    /// (column-major `r_h × (d + k)`), the same Householder QR as the solve (so the same `Q`),
+    /// then `C = R_x⁻¹ (Qᵀ R)[..d]` and the produced hard factor's rhs `(Qᵀ R)[d..]`.
+    #[allow(clippy::too_many_arguments)]
+    fn dense_rhs(
+        &self,
+        a: &[f64],
+        ds: &crate::plan::DenseStep,
+        d: usize,
+        goff: usize,
+        so: usize,
+        factor_off: &[usize],
+        k: usize,
+        r: &mut [f64],
+    ) {
+        let rh = ds.r_h;
+        let rhs_col = ds.ncols - 1;
+        r[so..so + rh * (d + k)].fill(0.0);
+        for e in &ds.asm {
+            let fi = &self.factors[e.factor];
+            for &(sc, dc) in &e.pairs {
+                if dc < d {
+                    let s = fi.offset + sc * fi.rows;
+                    for i in 0..fi.rows {
+                        r[so + e.row + i + dc * rh] = a[s + i];
+                    }
+                } else if dc == rhs_col {
+                    let fo = factor_off[e.factor];
+                    for i in 0..fi.rows {
+                        for c in 0..k {
+                            r[so + e.row + i + (d + c) * rh] = r[fo + i * k + c];
+                        }
+                    }
+                }
+            }
+        }
+        crate::kernels::householder_qr(r, so, rh, 0, rh, 0, d, d + k);
+        for c in 0..k {
+            for i in (0..d).rev() {
+                let mut v = r[so + i + (d + c) * rh];
+                for j in i + 1..d {
+                    v -= r[so + i + j * rh] * r[goff + j * k + c];
+                }
+                r[goff + i * k + c] = v / r[so + i + i * rh];
+            }
+        }
+        if let Some(f) = ds.out_hard {
+            let fo = factor_off[f];
+            for i in 0..rh - d {
+                for c in 0..k {
+                    r[fo + i * k + c] = r[so + d + i + (d + c) * rh];
+                }
+            }
+        }
+    }
+}
+
+impl Workspace {
+    /// Keep the eliminated factors of every solve in this workspace (compiled plans then run
+    /// the general executor), as [`Plan::solve_rhs_into`] needs. Off by default.
+    pub fn set_keep_factors(&mut self, on: bool) {
+        self.keep_factors = on;
+    }
+}
