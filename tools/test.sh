@@ -21,6 +21,17 @@ for level in avx2 portable; do
   FGDYN_SIMD=$level cargo test -q -p fgdyn-elim --lib
   FGDYN_SIMD=$level cargo test -q -p fgdyn-dynamics --lib --test lanes --test reference
 done
+# The Python package (crates/python): `pip install .` into a virtual environment kept in
+# target/pyvenv (made on the first run, with maturin, pytest, numpy, pin = Pinocchio and mypy;
+# later runs rebuild incrementally), then its tests against tests/reference and Pinocchio, and
+# mypy --strict on a script that uses the type stubs.
+venv=target/pyvenv
+[ -x "$venv/bin/python" ] || python3 -m venv "$venv"
+"$venv/bin/python" -c "import maturin, pytest, numpy, pinocchio, mypy" 2>/dev/null ||
+  "$venv/bin/pip" install -q "maturin>=1.9,<2" pytest numpy pin mypy
+PATH="$PWD/$venv/bin:$PATH" "$venv/bin/pip" install -q --no-build-isolation --force-reinstall --no-deps .
+"$venv/bin/python" -m pytest -q tests/python
+"$venv/bin/python" -m mypy --strict tests/python/typed_usage.py
 # End-to-end: report.html from the fgdyn that cargo test built, in headless chromium.
 if ! command -v chromium >/dev/null; then
   sudo_=""; [ "$(id -u)" = 0 ] || sudo_="sudo"

@@ -71,13 +71,6 @@ pub fn load_tree(path: &Path) -> Result<Robot, crate::CliError> {
     Ok(robot)
 }
 
-fn loop_type(kind: RawJointKind) -> &'static str {
-    match kind {
-        RawJointKind::Movable(k) => k.name(),
-        RawJointKind::Fixed => "fixed",
-    }
-}
-
 /// Grübler mobility of the closed mechanism (`None` if the loop graph cannot be built).
 pub fn mobility(robot: &Robot) -> Result<i64, String> {
     LoopDynamicsGraph::from_robot(robot, LoopProblem::forward(robot))
@@ -90,23 +83,9 @@ pub fn add_info_json(robot: &Robot, info: &mut Value) {
     if robot.loop_joints.is_empty() {
         return;
     }
-    let loops: Vec<Value> = robot
-        .loop_joints
-        .iter()
-        .enumerate()
-        .map(|(k, l)| {
-            json!({
-                "index": robot.dof() + k,
-                "name": l.name,
-                "type": loop_type(l.kind),
-                "axis": [l.axis.x, l.axis.y, l.axis.z],
-                "parent_link": l.parent_link,
-                "child_link": l.child_link,
-            })
-        })
-        .collect();
+    let loops = fgdyn_model::info::loop_joints_json(robot);
     if let Value::Object(m) = info {
-        m.insert("loop_joints".into(), Value::Array(loops));
+        m.insert("loop_joints".into(), loops);
         m.insert(
             "mobility".into(),
             mobility(robot).map_or(Value::Null, |m| json!(m)),
@@ -128,7 +107,7 @@ pub fn info_text(robot: &Robot) -> String {
             vec![
                 (robot.dof() + k).to_string(),
                 l.name.clone(),
-                loop_type(l.kind).to_string(),
+                fgdyn_model::info::loop_type(l.kind).to_string(),
                 format!("{} {} {}", l.axis.x, l.axis.y, l.axis.z),
                 l.parent_link.clone(),
                 l.child_link.clone(),

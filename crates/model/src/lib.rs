@@ -45,6 +45,7 @@
 
 mod build;
 mod error;
+pub mod info;
 pub mod json;
 pub mod loop_json;
 mod sdf;

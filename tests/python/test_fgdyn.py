@@ -1,0 +1,324 @@
+"""The Python package against the shared references (tests/reference: Pinocchio's values) and
+against Pinocchio itself (the `pin` pip package) on the same states.
+
+Run by tools/test.sh (README's test command) in a virtual environment with the package
+installed by `pip install .`.
+"""
+
+import json
+import pickle
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import fgdyn
+
+REF = Path(__file__).resolve().parents[1] / "reference"
+MODELS = REF / "models"
+TREES = ["planar_rr", "puma560_std", "ur5", "panda", "talos_reduced"]
+TOL = 1e-9
+
+
+def load_ref(name):
+    return json.loads((REF / f"{name}.json").read_text())
+
+
+def robot_of(name):
+    return fgdyn.Robot.from_file(MODELS / f"{name}.urdf")
+
+
+def reorder(robot, ref):
+    """Indices into the reference vectors for the robot's joint order (matched by name)."""
+    assert sorted(robot.joint_names) == sorted(ref["joint_names"])
+    return np.array([ref["joint_names"].index(j) for j in robot.joint_names])
+
+
+def close(a, b, tol=TOL):
+    a, b = np.asarray(a), np.asarray(b)
+    scale = max(1.0, float(np.max(np.abs(b))))
+    err = float(np.max(np.abs(a - b))) / scale
+    assert err <= tol, f"max relative error {err:.3e} > {tol}"
+
+
+def cases(name):
+    ref = load_ref(name)
+    robot = robot_of(name)
+    p = reorder(robot, ref)
+    return robot, p, ref["cases"]
+
+
+@pytest.mark.parametrize("name", TREES)
+@pytest.mark.parametrize("method", ["graph", "classic"])
+def test_reference_single(name, method):
+    robot, p, cs = cases(name)
+    for c in cs:
+        q, v, a = (np.array(c[k])[p] for k in ("q", "v", "a"))
+        close(robot.inverse(q, v, a, method=method), np.array(c["tau_rnea"])[p])
+        tau = np.array(c["tau"])[p]
+        close(robot.forward(q, v, tau, method=method), np.array(c["a_aba"])[p])
+        h = c["hybrid"]
+        known = np.isin(p, h["acc_known_idx"])
+        qdd = np.array(h["a_full"])[p]
+        tau_in = np.array(h["tau_full"])[p]
+        # Unknown slots are not read: fill them with NaN to prove it.
+        qdd_in = np.where(known, qdd, np.nan)
+        tau_in = np.where(known, np.nan, tau_in)
+        a_out, t_out = robot.hybrid(q, v, qdd_in, tau_in, known, method=method)
+        close(a_out, qdd)
+        close(t_out, np.array(h["tau_full"])[p])
+
+
+@pytest.mark.parametrize("name", TREES)
+def test_reference_batch_equals_single(name):
+    robot, p, cs = cases(name)
+    q = np.array([np.array(c["q"])[p] for c in cs])
+    v = np.array([np.array(c["v"])[p] for c in cs])
+    a = np.array([np.array(c["a"])[p] for c in cs])
+    tau_ref = np.array([np.array(c["tau_rnea"])[p] for c in cs])
+    # 10 reference states, repeated to 37 (several lane groups and a partial one).
+    idx = np.arange(37) % len(cs)
+    tau = robot.inverse(q[idx], v[idx], a[idx])
+    assert tau.shape == (37, robot.nv)
+    close(tau, tau_ref[idx])
+    single = np.array([robot.inverse(q[k], v[k], a[k]) for k in idx])
+    assert np.max(np.abs(tau - single)) <= 1e-10 * max(1.0, np.max(np.abs(single)))
+    qdd = robot.forward(q[idx], v[idx], tau)
+    close(qdd, a[idx], 1e-8)
+    # out= buffers are written and returned.
+    buf = np.empty_like(tau)
+    res = robot.inverse(q[idx], v[idx], a[idx], out=buf)
+    assert res is buf and np.array_equal(buf, tau)
+    # 1-D arguments broadcast over the batch.
+    zeros = np.zeros(robot.nv)
+    close(robot.inverse(q, zeros, zeros), [robot.inverse(x, zeros, zeros) for x in q], 1e-12)
+
+
+def test_every_ordering_agrees():
+    robot, p, cs = cases("ur5")
+    c = cs[3]
+    q, v, a = (np.array(c[k])[p] for k in ("q", "v", "a"))
+    for o in ["rnea", "crba", "aba", "natural", "colamd", "amd", "nd", "md"]:
+        close(robot.inverse(q, v, a, ordering=o), np.array(c["tau_rnea"])[p])
+        close(robot.forward(q, v, np.array(c["tau"])[p], ordering=o), np.array(c["a_aba"])[p], 1e-8)
+
+
+def test_gravity_and_external_wrenches():
+    """tau = g(q) - J^T f identities: a wrench on the tip equals gravity of an added mass."""
+    robot = robot_of("planar_rr")
+    info = robot.info()
+    tip = info["bodies"][-1]["name"]
+    q = np.array([0.3, -0.7])
+    z = np.zeros(2)
+    no_g = robot.inverse(q, z, z, gravity=[0, 0, 0])
+    assert np.allclose(no_g, 0, atol=1e-14)
+    # A pure moment about the joint axis (y) on the last link is felt by both joints.
+    m = 2.5
+    t = robot.inverse(q, z, z, gravity=[0, 0, 0], external_wrenches={tip: [0, 0, 0, 0, m, 0]})
+    close(t, [-m, -m], 1e-12)
+    # The same wrench given in world axes about the world origin (a moment is frame-free
+    # in direction for rotations about y here).
+    t_world = robot.inverse(
+        q, z, z, gravity=[0, 0, 0], external_wrenches={tip: ([0, 0, 0, 0, m, 0], "world")}
+    )
+    close(t_world, t, 1e-12)
+    # Batched wrenches: one per state.
+    w = np.array([[0, 0, 0, 0, m, 0], [0, 0, 0, 0, -m, 0]], float)
+    tb = robot.inverse(np.stack([q, q]), z, z, gravity=[0, 0, 0], external_wrenches={tip: w})
+    close(tb, [[-m, -m], [m, m]], 1e-12)
+
+
+def test_against_pinocchio():
+    pin = pytest.importorskip("pinocchio")
+    rng = np.random.default_rng(7)
+    for name in ["puma560_std", "ur5", "panda", "talos_reduced"]:
+        path = str(MODELS / f"{name}.urdf")
+        model = pin.buildModelFromUrdf(path)
+        data = model.createData()
+        robot = fgdyn.Robot.from_file(path)
+        names = [model.names[i] for i in range(1, model.njoints)]
+        assert names == robot.joint_names
+        n = robot.nv
+        q = rng.uniform(-np.pi, np.pi, (16, n))
+        v = rng.normal(size=(16, n))
+        a = rng.normal(size=(16, n))
+        ref = np.array([pin.rnea(model, data, q[k], v[k], a[k]) for k in range(16)])
+        close(robot.inverse(q, v, a), ref)
+        tau = rng.normal(size=(16, n))
+        ref_a = np.array([pin.aba(model, data, q[k], v[k], tau[k]) for k in range(16)])
+        close(robot.forward(q, v, tau), ref_a, 1e-8 if name == "talos_reduced" else TOL)
+
+
+def test_closed_loop_fourbar():
+    ref = load_ref("fourbar")
+    urdf = fgdyn.Robot.from_file(MODELS / "fourbar_tree.urdf", loops=MODELS / "fourbar_loop.json")
+    sdf = fgdyn.Robot.from_file(MODELS / "fourbar.sdf")
+    for robot in (urdf, sdf):
+        assert robot.joint_names == ref["joint_names"]
+        assert robot.loop_joint_names == ["jC"]
+        info = robot.info()
+        assert info["mobility"] == 1 and info["loop_joints"][0]["name"] == "jC"
+        for c in ref["cases"]:
+            q, v = np.array(c["q"]), np.array(c["v"])
+            f = c["forward"]
+            close(robot.forward(q, v, f["tau"]), f["a"])
+            inv = c["inverse"]
+            tau = robot.inverse(q, v, inv["a"])
+            expected = np.zeros(3)
+            expected[inv["actuated_idx"]] = inv["tau_actuated"]
+            close(tau, expected)
+        # A batch of consistent states.
+        q = np.array([c["q"] for c in ref["cases"]])
+        v = np.array([c["v"] for c in ref["cases"]])
+        t = np.array([c["forward"]["tau"] for c in ref["cases"]])
+        close(robot.forward(q, v, t), [c["forward"]["a"] for c in ref["cases"]])
+        plan = robot.plan("forward")
+        assert plan.ordering_name == "colamd" and plan.flops > 0
+        assert plan.svg("graph").startswith("<svg") or "<svg" in plan.svg("graph")
+        with pytest.raises(ValueError, match="for trees"):
+            robot.plan("forward", ordering="aba")
+
+
+def test_plan_object(tmp_path):
+    robot = robot_of("puma560_std")
+    plan = robot.plan("inverse", ordering="rnea")
+    assert plan.compiled and plan.problem == "inverse" and plan.ordering_name == "rnea"
+    assert plan.flops > 0 and plan.width >= 1
+    assert len(plan.conditionals) == len(plan.ordering) == 3 * robot.nv
+    assert plan.conditionals[0]["frontal"] == plan.ordering[0]
+    for kind in ["graph", "matrix", "filled", "dag", "tree"]:
+        assert "<svg" in plan.svg(kind)
+        assert "graph" in plan.dot(kind) or "digraph" in plan.dot(kind)
+    assert plan._repr_svg_() == plan.svg("dag")
+    assert "tau" in plan.algorithm()
+    with pytest.raises(ValueError, match="kind"):
+        plan.svg("nope")
+    ref = load_ref("puma560_std")
+    c = ref["cases"][0]
+    close(plan.solve(c["q"], c["v"], c["a"]), c["tau_rnea"])
+    h = plan_h = robot.plan("hybrid", known_qdd=[True, False, True, False, True, False])
+    assert list(h.known_qdd) == [True, False, True, False, True, False]
+    a, t = plan_h.solve(c["q"], c["v"], c["a"], c["tau"])
+    close(robot.inverse(c["q"], c["v"], a), t)
+    # A custom ordering by variable names (the rnea one, spelled out).
+    custom = robot.plan("inverse", ordering=plan.ordering)
+    assert custom.ordering == plan.ordering and custom.ordering_name == "custom"
+    out = tmp_path / "report.html"
+    robot.explain(out, "forward")
+    text = out.read_text()
+    assert text.startswith("<!DOCTYPE html>") or "<html" in text[:200]
+
+
+def test_pickle_round_trip():
+    robot = robot_of("ur5")
+    plan = robot.plan("hybrid", ordering="crba", known_qdd=[True] * 3 + [False] * 3)
+    r2, p2 = pickle.loads(pickle.dumps((robot, plan)))
+    assert r2.joint_names == robot.joint_names and r2.info() == robot.info()
+    assert p2.ordering == plan.ordering and p2.ordering_name == "crba"
+    assert list(p2.known_qdd) == list(plan.known_qdd)
+    q = np.linspace(-1, 1, 6)
+    assert np.array_equal(r2.inverse(q, q, q), robot.inverse(q, q, q))
+    loop = fgdyn.Robot.from_file(MODELS / "fourbar_tree.urdf", loops=MODELS / "fourbar_loop.json")
+    assert pickle.loads(pickle.dumps(loop)).loop_joint_names == ["jC"]
+
+
+def test_threads_share_a_robot():
+    robot = robot_of("panda")
+    rng = np.random.default_rng(1)
+    q, v, a = (rng.normal(size=(500, robot.nv)) for _ in range(3))
+    expected = robot.inverse(q, v, a)
+    results = {}
+
+    def work(k):
+        out = []
+        for _ in range(5):
+            out.append(robot.inverse(q, v, a))
+            out.append(robot.inverse(q[k], v[k], a[k])[None, :])
+        results[k] = out
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for k, out in results.items():
+        for r in out:
+            ref = expected if r.shape[0] == 500 else expected[k][None, :]
+            assert np.array_equal(r, ref)
+
+
+def test_errors():
+    robot = robot_of("puma560_std")
+    z = np.zeros(6)
+    with pytest.raises(ValueError, match=r"qd: expected shape \(6,\) or \(B, 6\)"):
+        robot.inverse(z, np.zeros(5), z)
+    with pytest.raises(ValueError, match=r'qdd\[2\] \(joint "[^"]+"\) is not finite: nan'):
+        robot.inverse(z, z, [0, 0, np.nan, 0, 0, 0])
+    with pytest.raises(ValueError, match=r"q\[1, 4\]"):
+        robot.inverse(np.array([z, [0, 0, 0, 0, np.inf, 0]]), z, z)
+    with pytest.raises(ValueError, match="batches must have the same length"):
+        robot.inverse(np.zeros((3, 6)), np.zeros((4, 6)), z)
+    with pytest.raises(TypeError, match="q: expected an array"):
+        robot.inverse("abc", z, z)
+    with pytest.raises(ValueError, match="gravity"):
+        robot.inverse(z, z, z, gravity=[0, 0])
+    with pytest.raises(ValueError, match='has no link named "nope"'):
+        robot.inverse(z, z, z, external_wrenches={"nope": np.zeros(6)})
+    with pytest.raises(ValueError, match="ordering"):
+        robot.inverse(z, z, z, ordering="fastest")
+    with pytest.raises(ValueError, match="method"):
+        robot.inverse(z, z, z, method="magic")
+    with pytest.raises(ValueError, match=r"out: expected shape \[6\]"):
+        robot.inverse(z, z, z, out=np.zeros(5))
+    with pytest.raises(ValueError, match="qdd_known"):
+        robot.hybrid(z, z, z, z, [True, False])
+    assert issubclass(fgdyn.SolveError, ValueError)
+    with pytest.raises(fgdyn.ModelError) as e:
+        fgdyn.Robot.from_file(MODELS / "nope.urdf")
+    assert "nope.urdf" in str(e.value) and isinstance(e.value, ValueError)
+    with pytest.raises(NotImplementedError, match="floating_base"):
+        fgdyn.Robot.from_file(MODELS / "solo12.urdf", floating_base=True)
+
+
+def test_model_error_names_file_and_element(tmp_path):
+    bad = tmp_path / "bad.urdf"
+    bad.write_text(
+        '<robot name="r"><link name="a"/><link name="b"/>'
+        '<joint name="j" type="revolute"><parent link="a"/><child link="c"/>'
+        '<axis xyz="0 0 1"/></joint></robot>'
+    )
+    with pytest.raises(fgdyn.ModelError) as e:
+        fgdyn.Robot.from_file(bad)
+    msg = str(e.value)
+    assert "bad.urdf" in msg and 'joint "j"' in msg, msg
+    broken = tmp_path / "broken.urdf"
+    broken.write_text("<robot name='r'><link name='a'>")
+    with pytest.raises(fgdyn.ModelError, match="broken.urdf: malformed XML"):
+        fgdyn.Robot.from_file(broken)
+
+
+def test_solve_error(tmp_path):
+    """Forward dynamics of a joint moving nothing with mass is singular: a SolveError."""
+    urdf = tmp_path / "massless.urdf"
+    urdf.write_text(
+        '<robot name="m"><link name="base"/><link name="l1"/>'
+        '<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>'
+        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+        "</robot>"
+    )
+    robot = fgdyn.Robot.from_file(urdf)
+    with pytest.raises(fgdyn.SolveError, match="j1|qdd"):
+        robot.forward([0.0], [0.0], [1.0])
+    with pytest.raises(fgdyn.SolveError, match="state 0"):
+        robot.forward(np.zeros((9, 1)), np.zeros((9, 1)), np.ones((9, 1)))
+    assert np.allclose(robot.inverse([0.0], [0.0], [1.0]), 0.0)
+
+
+def test_info_matches_cli_fields():
+    robot = robot_of("panda")
+    info = robot.info()
+    assert info["dof"] == robot.nv == robot.nq == 9
+    assert [j["name"] for j in info["joints"]] == robot.joint_names
+    assert info["robot"] == robot.name
+    assert abs(info["total_mass"] - sum(l["mass"] for l in info["links"])) < 1e-9

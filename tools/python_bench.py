@@ -1,0 +1,57 @@
+"""Call overhead of fgdyn from Python against Pinocchio's Python bindings (pin), PUMA 560.
+
+    taskset -c 1 target/pyvenv/bin/python tools/python_bench.py          # one pinned core
+    target/pyvenv/bin/python tools/python_bench.py                       # batches on all cores
+
+Times (best of several repeats): one robot.inverse(q, qd, qdd) call vs one pin.rnea call; a
+batch of 10^4 states in one robot.inverse call vs a Python loop over pin.rnea (Pinocchio's
+Python API has no batched rnea). Prints the ratios. A benchmark, not a test.
+"""
+
+import os
+import timeit
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+import fgdyn
+
+URDF = str(Path(__file__).resolve().parents[1] / "tests" / "reference" / "models" / "puma560_std.urdf")
+B = 10_000
+
+
+def best(stmt, number, repeat=7):
+    return min(timeit.repeat(stmt, number=number, repeat=repeat)) / number
+
+
+def main():
+    robot = fgdyn.Robot.from_file(URDF)
+    model = pin.buildModelFromUrdf(URDF)
+    data = model.createData()
+    rng = np.random.default_rng(0)
+    n = robot.nv
+    q, qd, qdd = (rng.uniform(-1, 1, (B, n)) for _ in range(3))
+    # Same answers first.
+    ref = np.array([pin.rnea(model, data, q[k], qd[k], qdd[k]) for k in range(B)])
+    ours = robot.inverse(q, qd, qdd)
+    assert np.max(np.abs(ours - ref)) < 1e-9 * max(1.0, np.max(np.abs(ref)))
+    q0, qd0, qdd0 = q[0].copy(), qd[0].copy(), qdd[0].copy()
+    out = np.empty(n)
+    single_ours = best(lambda: robot.inverse(q0, qd0, qdd0), 20000)
+    single_out = best(lambda: robot.inverse(q0, qd0, qdd0, out=out), 20000)
+    single_pin = best(lambda: pin.rnea(model, data, q0, qd0, qdd0), 20000)
+    batch_ours = best(lambda: robot.inverse(q, qd, qdd), 20)
+    batch_pin = best(lambda: [pin.rnea(model, data, q[k], qd[k], qdd[k]) for k in range(B)], 2, 5)
+    cpu = "AVX-512" if "avx512f" in open("/proc/cpuinfo").read() else "AVX2"
+    cores = len(os.sched_getaffinity(0))
+    print(f"PUMA 560 ({n} joints), {cpu}, {cores} core(s) available, pin {pin.__version__}")
+    print(f"single call:  fgdyn {single_ours * 1e6:.3f} us (out= {single_out * 1e6:.3f} us), "
+          f"pin.rnea {single_pin * 1e6:.3f} us, ratio fgdyn/pin {single_ours / single_pin:.2f}")
+    print(f"batch of {B}: fgdyn {batch_ours * 1e3:.3f} ms ({batch_ours / B * 1e9:.0f} ns/state), "
+          f"Python loop over pin.rnea {batch_pin * 1e3:.1f} ms ({batch_pin / B * 1e9:.0f} ns/state), "
+          f"speed-up {batch_pin / batch_ours:.1f}x")
+
+
+if __name__ == "__main__":
+    main()
