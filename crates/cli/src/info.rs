@@ -1,8 +1,8 @@
 //! `fgdyn info`: joints, bodies, links and masses of a model.
 
 use crate::output::{short, table, Align};
-pub use fgdyn_model::info::info_json;
 use fgdyn_model::info::body_links;
+pub use fgdyn_model::info::info_json;
 use fgdyn_model::Robot;
 
 /// The human `info` text.

@@ -109,7 +109,6 @@ pub fn info_json(robot: &Robot) -> Value {
     })
 }
 
-
 /// The type name of a loop-closing joint (`revolute`, `prismatic`, ..., `fixed`).
 pub fn loop_type(kind: crate::RawJointKind) -> &'static str {
     match kind {

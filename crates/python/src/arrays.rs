@@ -3,9 +3,7 @@
 //! run with the GIL released while Python threads touch the arrays); errors are `ValueError`s
 //! naming the argument (and the entry and joint of a non-finite value).
 
-use numpy::{
-    AllowTypeChange, PyArrayDyn, PyArrayLikeDyn, PyArrayMethods, PyUntypedArrayMethods,
-};
+use numpy::{AllowTypeChange, PyArrayDyn, PyArrayLikeDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString, PyTuple};
@@ -113,9 +111,7 @@ pub fn gravity(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Vec3> {
             ))
         })?;
     if let Some(x) = v.iter().find(|x| !x.is_finite()) {
-        return Err(PyValueError::new_err(format!(
-            "gravity is not finite: {x}"
-        )));
+        return Err(PyValueError::new_err(format!("gravity is not finite: {x}")));
     }
     Ok(Vec3::new(v[0], v[1], v[2]))
 }
@@ -235,9 +231,9 @@ pub fn output<'py>(
             arr.shape()
         )));
     }
-    let mut w = arr.try_readwrite().map_err(|e| {
-        PyValueError::new_err(format!("{name}: the array is not writeable ({e})"))
-    })?;
+    let mut w = arr
+        .try_readwrite()
+        .map_err(|e| PyValueError::new_err(format!("{name}: the array is not writeable ({e})")))?;
     let mut view = w.as_array_mut();
     for (d, s) in view.iter_mut().zip(values) {
         *d = s;

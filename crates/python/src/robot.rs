@@ -42,7 +42,9 @@ impl OrderingSpec {
             return Ok(OrderingSpec::Default);
         };
         if let Ok(s) = obj.cast::<PyString>() {
-            return Ok(OrderingSpec::Named(s.extract::<String>()?.trim().to_string()));
+            return Ok(OrderingSpec::Named(
+                s.extract::<String>()?.trim().to_string(),
+            ));
         }
         let names: Vec<String> = obj.extract().map_err(|_| {
             PyTypeError::new_err(
@@ -80,10 +82,14 @@ pub enum Solver {
 /// At most this many plans are cached per robot (hybrid masks may be up to 2ⁿ).
 const MAX_PLANS: usize = 256;
 
+/// The plans of a robot, by known/unknown choice and ordering.
+type Plans = HashMap<(Vec<Known>, OrderingSpec), Arc<Solver>>;
+
+/// What a `Robot` holds: the model, its source, cached plans and classic buffers.
 pub struct Shared {
     pub robot: fgdyn_model::Robot,
     pub source: Source,
-    plans: Mutex<HashMap<(Vec<Known>, OrderingSpec), Arc<Solver>>>,
+    plans: Mutex<Plans>,
     classic: Mutex<Vec<classic::Data>>,
 }
 
@@ -131,7 +137,12 @@ impl Shared {
     /// The cached plan of `known` under `ordering` (planned on first use).
     pub fn solver(&self, known: &[Known], ordering: &OrderingSpec) -> PyResult<Arc<Solver>> {
         let key = (known.to_vec(), ordering.clone());
-        if let Some(s) = self.plans.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
+        if let Some(s) = self
+            .plans
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .get(&key)
+        {
             return Ok(s.clone());
         }
         let solver = Arc::new(self.make_solver(known, ordering)?);
@@ -355,7 +366,8 @@ pub fn run(
                     |data| {
                         for k in 0..b {
                             let i = input(k);
-                            let (a, t) = (&mut qdd[k * n..(k + 1) * n], &mut tau[k * n..(k + 1) * n]);
+                            let (a, t) =
+                                (&mut qdd[k * n..(k + 1) * n], &mut tau[k * n..(k + 1) * n]);
                             a.copy_from_slice(i.qdd);
                             t.copy_from_slice(i.tau);
                             classic::hybrid_into(robot, data, i.q, i.qd, &ck, &g, i.ext, a, t)
@@ -557,7 +569,12 @@ impl Robot {
     /// The joint names: the order of every vector.
     #[getter]
     fn joint_names(&self) -> Vec<String> {
-        self.shared.robot.joints.iter().map(|j| j.name.clone()).collect()
+        self.shared
+            .robot
+            .joints
+            .iter()
+            .map(|j| j.name.clone())
+            .collect()
     }
 
     /// Loop-closing joints (models with closed loops; their q, q̇ follow from the tree).
@@ -625,7 +642,16 @@ impl Robot {
     ) -> PyResult<Bound<'py, PyAny>> {
         let robot = &self.shared.robot;
         let known = vec![Known::Qdd; robot.dof()];
-        let job = Job::read(robot, known, q, qd, Some(qdd), None, gravity, external_wrenches)?;
+        let job = Job::read(
+            robot,
+            known,
+            q,
+            qd,
+            Some(qdd),
+            None,
+            gravity,
+            external_wrenches,
+        )?;
         let none = py.None().into_bound(py);
         let (_, tau, rows) = self.solve(py, job, method, ordering.unwrap_or(&none))?;
         arrays::output(py, tau, rows, robot.dof(), out, "out")
@@ -649,7 +675,16 @@ impl Robot {
     ) -> PyResult<Bound<'py, PyAny>> {
         let robot = &self.shared.robot;
         let known = vec![Known::Tau; robot.dof()];
-        let job = Job::read(robot, known, q, qd, None, Some(tau), gravity, external_wrenches)?;
+        let job = Job::read(
+            robot,
+            known,
+            q,
+            qd,
+            None,
+            Some(tau),
+            gravity,
+            external_wrenches,
+        )?;
         let none = py.None().into_bound(py);
         let (qdd, _, rows) = self.solve(py, job, method, ordering.unwrap_or(&none))?;
         arrays::output(py, qdd, rows, robot.dof(), out, "out")
@@ -807,7 +842,11 @@ impl Robot {
 /// Unpickles a `Robot` (the model text travels with it, so workers need no files).
 #[pyfunction]
 #[pyo3(signature = (text, file, loops = None))]
-pub fn _robot_from_state(text: String, file: String, loops: Option<(String, String)>) -> PyResult<Robot> {
+pub fn _robot_from_state(
+    text: String,
+    file: String,
+    loops: Option<(String, String)>,
+) -> PyResult<Robot> {
     Ok(Robot {
         shared: Arc::new(Shared::load(Source { text, file, loops })?),
     })
