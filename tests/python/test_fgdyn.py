@@ -165,9 +165,15 @@ def test_closed_loop_fourbar():
             close(robot.forward(q, v, f["tau"]), f["a"])
             inv = c["inverse"]
             tau = robot.inverse(q, v, inv["a"])
-            expected = np.zeros(3)
-            expected[inv["actuated_idx"]] = inv["tau_actuated"]
-            close(tau, expected)
+            if robot is urdf:
+                # The loop description actuates jA only (jB, jD passive: effort limit 0).
+                expected = np.zeros(3)
+                expected[inv["actuated_idx"]] = inv["tau_actuated"]
+                close(tau, expected)
+            else:
+                # The SDF names no actuation: every tree joint is actuated, the torques are the
+                # minimum-norm ones; forward dynamics under them gives the accelerations back.
+                close(robot.forward(q, v, tau), inv["a"], 1e-8)
         # A batch of consistent states.
         q = np.array([c["q"] for c in ref["cases"]])
         v = np.array([c["v"] for c in ref["cases"]])
@@ -191,7 +197,8 @@ def test_plan_object(tmp_path):
         assert "<svg" in plan.svg(kind)
         assert "graph" in plan.dot(kind) or "digraph" in plan.dot(kind)
     assert plan._repr_svg_() == plan.svg("dag")
-    assert "tau" in plan.algorithm()
+    assert plan.algorithm().startswith("Algorithm: inverse dynamics")
+    assert f"{plan.flops} flops" in plan.algorithm()
     with pytest.raises(ValueError, match="kind"):
         plan.svg("nope")
     ref = load_ref("puma560_std")
@@ -244,8 +251,10 @@ def test_threads_share_a_robot():
         t.join()
     for k, out in results.items():
         for r in out:
-            ref = expected if r.shape[0] == 500 else expected[k][None, :]
-            assert np.array_equal(r, ref)
+            if r.shape[0] == 500:
+                assert np.array_equal(r, expected)  # every batch gives the same bits
+            else:  # a single solve: equal to the lanes' result up to rounding
+                assert np.allclose(r[0], expected[k], rtol=1e-12, atol=1e-12)
 
 
 def test_errors():
@@ -253,7 +262,7 @@ def test_errors():
     z = np.zeros(6)
     with pytest.raises(ValueError, match=r"qd: expected shape \(6,\) or \(B, 6\)"):
         robot.inverse(z, np.zeros(5), z)
-    with pytest.raises(ValueError, match=r'qdd\[2\] \(joint "[^"]+"\) is not finite: nan'):
+    with pytest.raises(ValueError, match=r'qdd\[2\] \(joint "[^"]+"\) is not finite: (?i:nan)'):
         robot.inverse(z, z, [0, 0, np.nan, 0, 0, 0])
     with pytest.raises(ValueError, match=r"q\[1, 4\]"):
         robot.inverse(np.array([z, [0, 0, 0, 0, np.inf, 0]]), z, z)
