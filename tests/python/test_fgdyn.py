@@ -90,6 +90,11 @@ def test_reference_batch_equals_single(name):
     buf = np.empty_like(tau)
     res = robot.inverse(q[idx], v[idx], a[idx], out=buf)
     assert res is buf and np.array_equal(buf, tau)
+    # Fortran-ordered and strided inputs are read in logical order.
+    close(robot.inverse(np.asfortranarray(q[idx]), v[idx], a[idx]), tau, 1e-15)
+    qq = np.zeros((37, 2 * robot.nv))
+    qq[:, ::2] = q[idx]
+    close(robot.inverse(qq[:, ::2], v[idx], a[idx]), tau, 1e-15)
     # 1-D arguments broadcast over the batch.
     zeros = np.zeros(robot.nv)
     close(robot.inverse(q, zeros, zeros), [robot.inverse(x, zeros, zeros) for x in q], 1e-12)
@@ -331,3 +336,32 @@ def test_info_matches_cli_fields():
     assert [j["name"] for j in info["joints"]] == robot.joint_names
     assert info["robot"] == robot.name
     assert abs(info["total_mass"] - sum(l["mass"] for l in info["links"])) < 1e-9
+
+
+# A robot made (and used for a batch, starting its worker threads) before a fork.
+_FORKED = {}
+
+
+def _forked_batch(seed):
+    robot = _FORKED["robot"]
+    q = np.random.default_rng(seed).normal(size=(64, robot.nv))
+    return robot.inverse(q, q, q)
+
+
+def test_fork_and_process_pools():
+    import multiprocessing as mp
+
+    robot = robot_of("ur5")
+    _FORKED["robot"] = robot
+    q = np.random.default_rng(3).normal(size=(64, robot.nv))
+    expected = robot.inverse(q, q, q)
+    if "fork" in mp.get_all_start_methods():
+        with mp.get_context("fork").Pool(2) as pool:
+            for r in pool.map(_forked_batch, [3, 3]):
+                assert np.array_equal(r, expected)
+    # Pickled robots (spawn, Dask, Ray) rebuild themselves from the model text.
+    with mp.get_context("spawn").Pool(1) as pool:
+        r = pool.apply(fgdyn.Robot.inverse, (robot, q, q, q))
+        assert np.array_equal(r, expected)
+        clone = pool.apply(pickle.loads, (pickle.dumps(robot),))
+        assert clone.joint_names == robot.joint_names

@@ -50,7 +50,12 @@ pub fn read(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Arg> {
             )))
         }
     };
-    let data: Vec<f64> = view.iter().copied().collect();
+    // One copy: a memcpy for C-contiguous arrays (the usual case), else element by element.
+    // (as_slice also accepts Fortran order, whose memory order is not the logical one.)
+    let data: Vec<f64> = match arr.as_slice() {
+        Ok(s) if arr.is_c_contiguous() => s.to_vec(),
+        _ => view.iter().copied().collect(),
+    };
     Ok(Arg { data, rows, n })
 }
 
@@ -58,6 +63,10 @@ pub fn read(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Arg> {
 /// entry and its joint.
 pub fn check_finite(arg: &Arg, name: &str, robot: &Robot, cols: Option<&[bool]>) -> PyResult<()> {
     let n = arg.n;
+    // Fast path: one pass summing 0·x (NaN for a non-finite x).
+    if arg.data.iter().fold(0.0, |s, x| s + 0.0 * x) == 0.0 {
+        return Ok(());
+    }
     for (i, x) in arg.data.iter().enumerate() {
         let j = i % n;
         if !x.is_finite() && cols.is_none_or(|c| c[j]) {

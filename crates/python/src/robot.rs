@@ -71,7 +71,9 @@ pub enum Solver {
     Tree {
         plan: DynamicsPlan,
         single: Mutex<Vec<(Workspace, Output)>>,
-        batch: Mutex<Vec<BatchWorkspace>>,
+        /// Batch workspaces with the id of the process that made them (their worker threads
+        /// live in that process only).
+        batch: Mutex<Vec<(u32, BatchWorkspace)>>,
     },
     Loop {
         plan: LoopDynamicsPlan,
@@ -413,10 +415,23 @@ pub fn run(
             let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
             py.detach(|| {
                 let inputs: Vec<Input> = (0..b).map(input).collect();
+                let pid = std::process::id();
                 pooled(
                     batch,
-                    || plan.new_batch_workspace(threads),
-                    |ws| solve_batch_joints_into(plan, ws, &inputs, &mut qdd, &mut tau),
+                    || (pid, plan.new_batch_workspace(threads)),
+                    |(made_by, ws)| {
+                        if *made_by != pid {
+                            // A fork (multiprocessing's default on Linux) copied the workspace
+                            // but not its worker threads: waiting for them would hang, joining
+                            // them on drop too. Leak the copy, make a new one.
+                            std::mem::forget(std::mem::replace(
+                                ws,
+                                plan.new_batch_workspace(threads),
+                            ));
+                            *made_by = pid;
+                        }
+                        solve_batch_joints_into(plan, ws, &inputs, &mut qdd, &mut tau)
+                    },
                 )
             })
             .map_err(|(k, e)| at(k, e.to_string()))?;
