@@ -218,6 +218,8 @@ pub fn loop_problem(robot: &fgdyn_model::Robot, known: &[Known]) -> LoopProblem 
                 Known::Tau => TreeJoint::Free,
             })
             .collect(),
+        // Loop joints free, τ = 0 (passive).
+        loops: Vec::new(),
     }
 }
 
