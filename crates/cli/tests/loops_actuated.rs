@@ -97,7 +97,8 @@ fn inverse_forward_hybrid_commands_on_loops() {
         "0,-9.8,0",
     ]);
     assert!(
-        run.stdout.contains("forward dynamics of \"fivebar_gtdynamics\" (closed loops")
+        run.stdout
+            .contains("forward dynamics of \"fivebar_gtdynamics\" (closed loops")
             && run.stdout.contains("j5")
             && run.stdout.contains("loop wrenches"),
         "{}",
@@ -113,13 +114,23 @@ fn inverse_forward_hybrid_commands_on_loops() {
     assert_eq!(tau[4], 0.0);
     let t: Vec<String> = tau.iter().map(|x| format!("{x:.17e}")).collect();
     let run = ok(&[
-        "forward", &m, "--q", "0,0,0,0", "--qd", "0,0,0,0", "--tau", &t.join(","), "--json",
+        "forward",
+        &m,
+        "--q",
+        "0,0,0,0",
+        "--qd",
+        "0,0,0,0",
+        "--tau",
+        &t.join(","),
+        "--json",
     ]);
     let out: Value = serde_json::from_str(run.stdout.trim()).unwrap();
     assert_close("qdd", &floats(&out["qdd"]), &[0.0; 5], 1e-9);
     // A bad vector names the joints.
     let run = fgdyn(
-        &["forward", &m, "--q", "0,0,0,0", "--qd", "0,0,0,0", "--tau", "1,2"],
+        &[
+            "forward", &m, "--q", "0,0,0,0", "--qd", "0,0,0,0", "--tau", "1,2",
+        ],
         "",
     );
     assert_eq!(run.code, 1);

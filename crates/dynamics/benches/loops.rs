@@ -30,7 +30,11 @@ fn main() {
             &["j0", "j1", "j3"],
         ),
         ("fivebar", "models/fivebar.sdf", &["jA", "jE"]),
-        ("fivebar_gtdynamics", "models/fivebar_gtdynamics.sdf", &["j1", "j5"]),
+        (
+            "fivebar_gtdynamics",
+            "models/fivebar_gtdynamics.sdf",
+            &["j1", "j5"],
+        ),
     ];
     for (name, file, actuated) in models {
         let robot = Robot::from_file(path(file)).unwrap();

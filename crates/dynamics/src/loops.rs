@@ -790,7 +790,10 @@ impl LoopDynamicsGraph {
             }
         }
         for &f in &soft_tau {
-            let (v, _) = graph.factor_blocks(f).next().expect("a soft τ factor has a block");
+            let (v, _) = graph
+                .factor_blocks(f)
+                .next()
+                .expect("a soft τ factor has a block");
             roles[f.0] = FactorRole::MinNorm(v);
         }
         Ok(LoopDynamicsGraph {

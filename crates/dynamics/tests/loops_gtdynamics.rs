@@ -165,8 +165,8 @@ fn fivebar_loop_joint_actuated_identities() {
     let fwd = LoopDynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
     let inv = LoopDynamicsGraph::from_robot(&robot, inverse_j1_j5()).unwrap();
     // Driving: τ of j5 solved, its θ̈ from the tree's q̈ (what `inverse_from_limits` gives).
-    let drv = LoopDynamicsGraph::from_robot(&robot, LoopProblem::inverse_from_limits(&robot))
-        .unwrap();
+    let drv =
+        LoopDynamicsGraph::from_robot(&robot, LoopProblem::inverse_from_limits(&robot)).unwrap();
     assert_eq!(drv.loop_mode(0), TreeJoint::Driving);
     assert!(!drv.is_min_norm());
     // A consistent state: j1 and j2 given, j3 and j4 from the closure.
@@ -210,7 +210,12 @@ fn fivebar_loop_joint_actuated_identities() {
         let hyb = LoopDynamicsGraph::from_robot(
             &robot,
             LoopProblem {
-                joints: vec![TreeJoint::Actuated, TreeJoint::Free, TreeJoint::Free, TreeJoint::Free],
+                joints: vec![
+                    TreeJoint::Actuated,
+                    TreeJoint::Free,
+                    TreeJoint::Free,
+                    TreeJoint::Free,
+                ],
                 loops: vec![TreeJoint::Free],
             },
         )
@@ -229,7 +234,9 @@ fn fivebar_loop_joint_actuated_identities() {
     // copy of the five-bar lifted out of its plane is in loops_spatial.rs; here: the explicit
     // normal gives the same answer as detection.
     let specs: Vec<_> = (robot.loop_joints.iter())
-        .map(|l| fgdyn_dynamics::LoopSpec::from_loop_joint(l).with_plane(PlaneMode::Normal(Vec3::z())))
+        .map(|l| {
+            fgdyn_dynamics::LoopSpec::from_loop_joint(l).with_plane(PlaneMode::Normal(Vec3::z()))
+        })
         .collect();
     let normal = LoopDynamicsGraph::new(&robot, &specs, LoopProblem::forward(&robot))
         .unwrap()
@@ -252,9 +259,10 @@ fn fivebar_loop_joint_actuated_identities() {
 #[test]
 fn fivebar_under_actuated_names_the_loop() {
     let robot = fivebar();
-    let e = LoopDynamicsGraph::from_robot(&robot, LoopProblem::inverse_named(&robot, &["j1"]).unwrap())
-        .unwrap_err()
-        .to_string();
+    let e =
+        LoopDynamicsGraph::from_robot(&robot, LoopProblem::inverse_named(&robot, &["j1"]).unwrap())
+            .unwrap_err()
+            .to_string();
     assert!(e.contains("under-actuated") && e.contains("\"j5\""), "{e}");
     // Actuating j5 by name (a loop-closing joint) is enough.
     let g = LoopDynamicsGraph::from_robot(

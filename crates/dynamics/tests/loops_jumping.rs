@@ -192,7 +192,9 @@ fn foreign_workspace_is_an_error() {
     assert!(
         matches!(
             e,
-            fgdyn_dynamics::LoopError::Dynamics(fgdyn_dynamics::DynamicsError::ForeignWorkspace { .. })
+            fgdyn_dynamics::LoopError::Dynamics(
+                fgdyn_dynamics::DynamicsError::ForeignWorkspace { .. }
+            )
         ),
         "{e}"
     );

@@ -122,7 +122,11 @@ fn loop_joint_actuated_allocates_nothing() {
                 "five-bar {}: allocations during closed-loop solves",
                 method.name()
             );
-            assert!(out.loop_tau.iter().chain(&out.tree.tau).all(|x| x.is_finite()));
+            assert!(out
+                .loop_tau
+                .iter()
+                .chain(&out.tree.tau)
+                .all(|x| x.is_finite()));
         }
     }
 }
