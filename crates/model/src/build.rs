@@ -71,6 +71,9 @@ pub struct RawModel {
     /// child link frame is not the joint frame (SDF: a joint's frame is offset inside its child
     /// link). Joints not listed have `joint_T_child = identity` (URDF).
     pub joint_T_child: HashMap<String, Pose>,
+    /// The name of a URDF `floating` joint from a `world` link: the built robot has a floating
+    /// base ([`Robot::with_floating_base_named`]) whose root joint has this name.
+    pub floating_base: Option<String>,
     /// Closed loops allowed (SDF): instead of rejecting a link with two parent joints, `build`
     /// picks a breadth-first spanning tree from the root and returns the other joints as
     /// [`Robot::loop_joints`]. `false` (URDF): the joints must form a tree.
@@ -291,13 +294,19 @@ impl RawModel {
                 ),
             ));
         }
-        // Merge inertias into bodies. The inertia of a link that is part of a moving body must
-        // be physical (`check_inertia`); that of a link fixed to the world enters no equation
-        // of the dynamics and is not judged (TIAGo's antennas and Romeo's root "body" in
-        // example-robot-data are not positive semi-definite; Pinocchio loads them too).
+        // Merge inertias into bodies (and the root's, in the root link frame). The inertia of a
+        // link that is part of a moving body must be physical (`check_inertia`); that of a link
+        // fixed to the world enters no equation of the fixed-base dynamics and is not judged
+        // (TIAGo's antennas and Romeo's root "body" in example-robot-data are not positive
+        // semi-definite; Pinocchio loads them too).
         let mut links = Vec::with_capacity(self.links.len());
+        let mut root_inertia = Inertia::zero();
         for (k, l) in self.links.iter().enumerate() {
             let (body, body_T_link) = frames[k].expect("all visited");
+            if let (None, Some(inertia)) = (body, &l.inertia) {
+                let root_T_link = self.world_T_root.inv_compose(&body_T_link);
+                root_inertia = root_inertia.add(&inertia.transformed(&root_T_link));
+            }
             if let (Some(b), Some(inertia)) = (body, &l.inertia) {
                 check_inertia(
                     &self.file,
@@ -367,7 +376,7 @@ impl RawModel {
                 }
             })
             .collect();
-        Ok(Robot {
+        let robot = Robot {
             name: self.name.clone(),
             source: self.file.clone(),
             root_link: self.links[root].name.clone(),
@@ -377,6 +386,12 @@ impl RawModel {
             links,
             fixed_joints: fixed_joints.into_iter().map(|(_, f)| f).collect(),
             loop_joints,
+            root_inertia,
+            floating_base: None,
+        };
+        Ok(match &self.floating_base {
+            Some(name) => robot.with_floating_base_named(name),
+            None => robot,
         })
     }
 }

@@ -147,6 +147,24 @@ pub enum QueryError {
         /// The number of joints.
         expected: usize,
     },
+    /// A generalized vector (q with nq entries, or q̇, q̈, τ with nv) has the wrong length.
+    #[error("{what} has {got} entries, expected {expected}")]
+    Entries {
+        /// Which vector.
+        what: String,
+        /// Its length.
+        got: usize,
+        /// The expected length.
+        expected: usize,
+    },
+    /// The root joint's quaternion is not unit (see [`crate::floating`]).
+    #[error("{what} is not a unit quaternion (norm {norm:.12}, allowed 1 ± 1e-9)")]
+    NotUnitQuaternion {
+        /// Which value.
+        what: String,
+        /// Its norm.
+        norm: f64,
+    },
     /// A value is NaN or infinite.
     #[error("{what} is not finite: {value}")]
     NotFinite {

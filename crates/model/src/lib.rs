@@ -45,6 +45,7 @@
 
 mod build;
 mod error;
+pub mod floating;
 pub mod json;
 pub mod loop_json;
 mod sdf;
@@ -54,6 +55,7 @@ mod xml;
 pub use build::{RawJoint, RawJointKind, RawLink, RawModel};
 pub use error::{excerpt, ModelError, QueryError, EXCERPT_CHARS};
 use fgdyn_spatial::{screw_exp, Inertia, Pose, Vec3, Vec6, Wrench};
+pub use floating::{FloatingBase, JointSlot, ROOT_JOINT};
 pub use loop_json::ASSEMBLY_GAP_TOL;
 pub use xml::MAX_XML_DEPTH;
 
@@ -258,7 +260,8 @@ pub struct LoopJoint {
     pub limits: Option<Limits>,
 }
 
-/// An immutable fixed-base robot.
+/// An immutable robot: a fixed base, or a floating base ([`Robot::with_floating_base`], see
+/// [`floating`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Robot {
     /// Robot name.
@@ -284,6 +287,12 @@ pub struct Robot {
     /// Joints that close kinematic loops, in file order (for URDF: empty, unless added from a
     /// loop description by [`Robot::with_loops_file`] / [`Robot::with_loops_str`]).
     pub loop_joints: Vec<LoopJoint>,
+    /// Inertia of the root link and every link fixed to it, in the root link frame. It moves
+    /// only with a floating base.
+    pub root_inertia: Inertia,
+    /// The free-flyer root joint and the base body it moves; `None` for a fixed base. See
+    /// [`floating`] for the representation and the conventions.
+    pub floating_base: Option<FloatingBase>,
 }
 
 /// The text of a file and its name for messages.
@@ -440,14 +449,138 @@ impl Robot {
         loop_json::apply(self, text, file)
     }
 
-    /// Number of degrees of freedom (movable joints).
+    /// Number of 1-DoF movable joints (the root joint of a floating base not included: see
+    /// [`Robot::nq`], [`Robot::nv`]).
     pub fn dof(&self) -> usize {
         self.joints.len()
     }
 
-    /// Total mass of the moving bodies (links fixed to the world excluded).
+    /// Gives the root link a free-flyer joint named [`ROOT_JOINT`]: the root link and every link
+    /// fixed to it become the moving base body ([`floating`] documents the representation and
+    /// the conventions). The base frame is the root link frame: poses that were relative to the
+    /// world (base children's `parent_T_joint`, links fixed to the root, loop-joint frames on
+    /// the root side) are re-expressed in it. A robot that has a floating base already is
+    /// returned as it is.
+    ///
+    /// ```
+    /// let robot = fgdyn_model::Robot::from_urdf_file(concat!(env!("CARGO_MANIFEST_DIR"),
+    ///     "/../../tests/reference/models/solo12.urdf")).unwrap().with_floating_base();
+    /// assert_eq!((robot.nq(), robot.nv()), (19, 18));
+    /// let root = &robot.joint_layout()[0];
+    /// assert_eq!((root.name.as_str(), root.nq, root.nv), ("root_joint", 7, 6));
+    /// ```
+    pub fn with_floating_base(self) -> Robot {
+        self.with_floating_base_named(ROOT_JOINT)
+    }
+
+    /// [`Robot::with_floating_base`] with the root joint named `name` (a URDF `floating` joint
+    /// keeps its name).
+    pub fn with_floating_base_named(mut self, name: &str) -> Robot {
+        if self.floating_base.is_some() {
+            return self;
+        }
+        let root_T_world = self
+            .links
+            .iter()
+            .find(|l| l.name == self.root_link)
+            .map_or_else(Pose::identity, |l| l.body_T_link.inverse());
+        for l in self.links.iter_mut().filter(|l| l.body.is_none()) {
+            l.body_T_link = root_T_world.compose(&l.body_T_link);
+        }
+        for j in self.joints.iter_mut().filter(|j| j.parent.is_none()) {
+            j.parent_T_joint = root_T_world.compose(&j.parent_T_joint);
+        }
+        for lj in &mut self.loop_joints {
+            if lj.parent.is_none() {
+                lj.parent_body_T_joint = root_T_world.compose(&lj.parent_body_T_joint);
+            }
+            if lj.child.is_none() {
+                lj.child_body_T_joint = root_T_world.compose(&lj.child_body_T_joint);
+            }
+        }
+        self.floating_base = Some(FloatingBase {
+            joint_name: name.to_string(),
+            body: Body {
+                name: self.root_link.clone(),
+                inertia: self.root_inertia,
+                children: self.base_children.clone(),
+            },
+        });
+        self
+    }
+
+    /// Entries of `q`: `7 + dof()` with a floating base, else `dof()`.
+    pub fn nq(&self) -> usize {
+        self.joints.len()
+            + if self.floating_base.is_some() {
+                floating::ROOT_NQ
+            } else {
+                0
+            }
+    }
+
+    /// Entries of `q̇`, `q̈`, `τ`: `6 + dof()` with a floating base, else `dof()`.
+    pub fn nv(&self) -> usize {
+        self.joints.len()
+            + if self.floating_base.is_some() {
+                floating::ROOT_NV
+            } else {
+                0
+            }
+    }
+
+    /// Every joint's entries in the generalized vectors, in order (the root joint first).
+    pub fn joint_layout(&self) -> Vec<JointSlot> {
+        let (oq, ov) = match self.floating_base {
+            Some(_) => (floating::ROOT_NQ, floating::ROOT_NV),
+            None => (0, 0),
+        };
+        let root = self.floating_base.iter().map(|f| JointSlot {
+            name: f.joint_name.clone(),
+            nq: oq,
+            nv: ov,
+            idx_q: 0,
+            idx_v: 0,
+        });
+        root.chain(self.joints.iter().enumerate().map(|(j, joint)| JointSlot {
+            name: joint.name.clone(),
+            nq: 1,
+            nv: 1,
+            idx_q: oq + j,
+            idx_v: ov + j,
+        }))
+        .collect()
+    }
+
+    /// Splits a configuration of [`Robot::nq`] entries into `world_T_base` (the identity for a
+    /// fixed base) and the joint positions, checking lengths, finiteness and the quaternion.
+    pub fn split_q<'a>(&self, q: &'a [f64]) -> Result<(Pose, &'a [f64]), QueryError> {
+        if q.len() != self.nq() {
+            return Err(QueryError::Entries {
+                what: "q".into(),
+                got: q.len(),
+                expected: self.nq(),
+            });
+        }
+        let (base, joints) = match self.floating_base {
+            Some(_) => {
+                let (root, joints) = q.split_at(floating::ROOT_NQ);
+                (floating::pose_from_q("q", root)?, joints)
+            }
+            None => (Pose::identity(), q),
+        };
+        self.check_vector("q", joints)?;
+        Ok((base, joints))
+    }
+
+    /// Total mass of the moving bodies (links fixed to the world excluded; with a floating base
+    /// every link moves).
     pub fn moving_mass(&self) -> f64 {
-        self.bodies.iter().map(|b| b.inertia.mass).sum()
+        let base = self
+            .floating_base
+            .as_ref()
+            .map_or(0.0, |f| f.body.inertia.mass);
+        base + self.bodies.iter().map(|b| b.inertia.mass).sum::<f64>()
     }
 
     /// Total mass of all links, including those fixed to the world.
@@ -560,13 +693,18 @@ impl Robot {
         }
     }
 
-    /// World pose of every URDF link frame at `q`, in `links` order.
+    /// World pose of every URDF link frame at `q` ([`Robot::nq`] entries: with a floating
+    /// base the root's 7 first), in `links` order.
     pub fn link_poses(&self, q: &[f64]) -> Result<Vec<(String, Pose)>, QueryError> {
+        let (world_T_base, q) = self.split_q(q)?;
         let bodies = self.forward_kinematics(q)?;
         Ok(self
             .links
             .iter()
-            .map(|l| (l.name.clone(), self.link_pose(l, &bodies)))
+            .map(|l| {
+                let pose = world_T_base.compose(&self.link_pose(l, &bodies));
+                (l.name.clone(), pose)
+            })
             .collect())
     }
 

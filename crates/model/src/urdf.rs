@@ -149,7 +149,7 @@ fn joint(ctx: &Ctx, n: Node) -> Result<RawJoint, ModelError> {
         "continuous" => RawJointKind::Movable(JointKind::Continuous),
         "prismatic" => RawJointKind::Movable(JointKind::Prismatic),
         "fixed" => RawJointKind::Fixed,
-        "floating" | "planar" => {
+        "planar" => {
             return Err(ModelError::Unsupported {
                 file: ctx.file.to_string(),
                 line: ctx.line(n),
@@ -223,6 +223,7 @@ pub(crate) fn parse(text: &str, file: &str) -> Result<RawModel, ModelError> {
         file: file.to_string(),
         ..Default::default()
     };
+    let mut floating = Vec::new();
     for n in root.children().filter(|c| c.is_element()) {
         match n.tag_name().name() {
             "link" => {
@@ -234,6 +235,9 @@ pub(crate) fn parse(text: &str, file: &str) -> Result<RawModel, ModelError> {
                     inertia,
                 });
             }
+            "joint" if n.attribute("type") == Some("floating") => {
+                floating.push(n);
+            }
             "joint" => model.joints.push(joint(&ctx, n)?),
             _ => {}
         }
@@ -241,5 +245,62 @@ pub(crate) fn parse(text: &str, file: &str) -> Result<RawModel, ModelError> {
     if model.links.is_empty() {
         return Err(ctx.err(root, &format!("robot \"{}\"", model.name), "has no links"));
     }
+    for n in floating {
+        floating_joint(&ctx, n, &mut model)?;
+    }
     Ok(model)
+}
+
+/// A `floating` joint from a `world` link means a floating base (see [`crate::floating`]): the
+/// `world` link (which must have no inertia and no other joint) and the joint are dropped, the
+/// child link becomes the root and the robot gets a free-flyer root joint of this name.
+fn floating_joint(ctx: &Ctx, n: Node, model: &mut RawModel) -> Result<(), ModelError> {
+    let name = ctx.attr(n, "<joint>", "name")?.to_string();
+    let element = format!("joint \"{name}\"");
+    let unsupported = |problem: String| ModelError::Unsupported {
+        file: ctx.file.to_string(),
+        line: ctx.line(n),
+        element: element.clone(),
+        problem,
+    };
+    let link_of = |tag: &str| -> Result<String, ModelError> {
+        let c = child(n, tag).ok_or_else(|| ctx.err(n, &element, format!("has no <{tag}>")))?;
+        Ok(ctx.attr(c, &element, "link")?.to_string())
+    };
+    let (parent, child_link) = (link_of("parent")?, link_of("child")?);
+    if model.floating_base.is_some() {
+        return Err(unsupported(
+            "a second floating joint (fgdyn handles one floating base)".into(),
+        ));
+    }
+    let world = model.links.iter().position(|l| l.name == parent);
+    let alone = !model
+        .joints
+        .iter()
+        .any(|j| j.parent == parent || j.child == parent);
+    match world {
+        Some(w) if parent == "world" && alone && model.links[w].inertia.is_none() => {
+            if origin(ctx, n, &element)? != Pose::identity() {
+                return Err(unsupported(
+                    "a floating joint with an <origin> (the base frame is the child link frame)"
+                        .into(),
+                ));
+            }
+            if !model.links.iter().any(|l| l.name == child_link) {
+                return Err(ctx.err(
+                    n,
+                    &element,
+                    format!("child link \"{child_link}\" does not exist"),
+                ));
+            }
+            model.links.remove(w);
+            model.root = Some(child_link);
+            model.floating_base = Some(name);
+            Ok(())
+        }
+        _ => Err(unsupported(format!(
+            "joint type \"floating\" from link \"{parent}\": a floating joint is read only \
+             from a link named \"world\" without inertia or other joints (the floating base)"
+        ))),
+    }
 }

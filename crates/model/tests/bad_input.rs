@@ -314,10 +314,11 @@ fn joint_without_type() {
 }
 
 #[test]
-fn floating_joint_not_supported() {
+fn floating_joint_not_from_the_world_not_supported() {
+    // From a "world" link it is the floating base (tests/floating.rs); elsewhere not supported.
     let m = error_of(&urdf(
-        r#"<link name="world"/><link name="base"/>
-           <joint name="free" type="floating"><parent link="world"/><child link="base"/></joint>"#,
+        r#"<link name="ground"/><link name="base"/>
+           <joint name="free" type="floating"><parent link="ground"/><child link="base"/></joint>"#,
     ));
     assert_mentions(
         &m,
