@@ -16,6 +16,7 @@
 //! | [`forward_dynamics_crba`] | q̈ = M⁻¹(τ − h) by CRBA and Cholesky |
 //! | [`aba`] | q̈ by the articulated-body algorithm |
 //! | [`hybrid`] | Featherstone's hybrid dynamics: q̈ known on some joints, τ on the others, one articulated-body pass |
+//! | [`rnea_ff`], [`aba_ff`], [`hybrid_ff`], [`mass_matrix_ff`], [`bias_forces_ff`], [`gravity_torques_ff`] | the same for a floating base (free-flyer root joint; vectors of `nq`/`nv` entries in Pinocchio's conventions, see `fgdyn_model::floating`) |
 //!
 //! ```
 //! use fgdyn_classic::{aba, rnea, Gravity};
@@ -29,6 +30,7 @@
 //! ```
 #![allow(non_snake_case)]
 
+mod floating;
 mod frames;
 
 use fgdyn_model::{JointMotion, QueryError, Robot};
@@ -77,6 +79,18 @@ pub enum ClassicError {
         joint: String,
         /// The pivot.
         pivot: f64,
+    },
+    /// A free-flyer algorithm (`*_ff`) was called for a fixed-base robot.
+    #[error("robot \"{robot}\" has no floating base (use Robot::with_floating_base) for the free-flyer algorithms")]
+    NoFloatingBase {
+        /// The robot.
+        robot: String,
+    },
+    /// A fixed-base algorithm was called for a floating-base robot.
+    #[error("robot \"{robot}\" has a floating base: use the free-flyer algorithms (rnea_ff, aba_ff, hybrid_ff, ...)")]
+    FloatingBase {
+        /// The robot.
+        robot: String,
     },
     /// A result is not finite (overflow).
     #[error("{what} of joint \"{joint}\" is not finite ({value}): the input overflows")]
@@ -136,6 +150,8 @@ pub struct Data {
     pub(crate) joint_frame: Vec<JointFrame>,
     /// CRBA: `parent_T_body(q_i)` in factored form.
     pub(crate) xform: Vec<Xform>,
+    /// The floating base's quantities (unused for a fixed base).
+    pub base: BaseData,
 }
 
 impl Data {
@@ -172,9 +188,15 @@ impl Data {
             col_force: vec![Wrench::zeros(); n],
             joint_frame: (0..n).map(|j| JointFrame::of(robot, j)).collect(),
             xform: vec![Xform::default(); n],
+            base: BaseData::new(robot),
         }
     }
 }
+
+pub use floating::{
+    aba_ff, aba_ff_into, bias_forces_ff, gravity_torques_ff, hybrid_ff, hybrid_ff_into,
+    mass_matrix_ff, rnea_ff, rnea_ff_into, BaseData,
+};
 
 /// `subtree_end[i]`: joints are numbered depth-first, so body `i`'s subtree is `i..subtree_end[i]`.
 fn subtree_ends(robot: &Robot) -> Vec<usize> {
@@ -253,6 +275,7 @@ fn check_inputs(
     vectors: &[(&str, &[f64])],
     ext: Option<&[Wrench]>,
 ) -> Result<(), ClassicError> {
+    check_fixed(robot)?;
     for (what, v) in vectors {
         check_vector(robot, what, v)?;
     }
@@ -265,6 +288,17 @@ fn check_inputs(
         }
     }
     Ok(())
+}
+
+/// The fixed-base algorithms refuse a floating-base robot.
+#[inline]
+fn check_fixed(robot: &Robot) -> Result<(), ClassicError> {
+    match robot.floating_base {
+        None => Ok(()),
+        Some(_) => Err(ClassicError::FloatingBase {
+            robot: robot.name.clone(),
+        }),
+    }
 }
 
 fn check_output(robot: &Robot, what: &'static str, v: &[f64]) -> Result<(), ClassicError> {
@@ -288,13 +322,23 @@ fn base_accel(gravity: &Gravity) -> Twist {
 }
 
 /// Pass shared by every algorithm: `parent_T_body(q)` and the twists by eq. (4),
-/// `V_i = Ad(T_{i,p}) V_p + A_i q̇_i`, and `c_i = ad(V_i) A_i q̇_i`.
-fn kinematics_pass(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64]) {
+/// `V_i = Ad(T_{i,p}) V_p + A_i q̇_i`, and `c_i = ad(V_i) A_i q̇_i`. `base_twist`: the twist of a
+/// floating base (`None`: the base is fixed, its twist zero).
+fn kinematics_pass(
+    robot: &Robot,
+    data: &mut Data,
+    q: &[f64],
+    qd: &[f64],
+    base_twist: Option<&Twist>,
+) {
     for (i, joint) in robot.joints.iter().enumerate() {
         let parent_T_body = robot.joint_transform(i, q[i]);
         let joint_twist = joint.screw_axis * qd[i];
         let twist = match joint.parent {
-            None => joint_twist,
+            None => match base_twist {
+                None => joint_twist,
+                Some(b) => parent_T_body.inv_act_twist(b) + joint_twist,
+            },
             Some(p) => parent_T_body.inv_act_twist(&data.twist[p]) + joint_twist,
         };
         data.bias_accel[i] = ad_mul(&twist, &joint_twist);
@@ -325,8 +369,23 @@ pub fn rnea_into(
 ) -> Result<(), ClassicError> {
     check_inputs(robot, &[("q", q), ("qd", qd), ("qdd", qdd)], ext)?;
     check_output_len(robot, "tau", tau.len())?;
-    kinematics_pass(robot, data, q, qd);
-    let accel0 = base_accel(gravity);
+    kinematics_pass(robot, data, q, qd, None);
+    rnea_passes(robot, data, qdd, &base_accel(gravity), ext, tau);
+    check_output(robot, "tau", tau)
+}
+
+/// The two passes of [`rnea_into`] after the kinematics, with `accel0` the base's twist
+/// acceleration (gravity included). Leaves `data.wrench[i]` = `F_i`.
+#[inline(always)]
+fn rnea_passes(
+    robot: &Robot,
+    data: &mut Data,
+    qdd: &[f64],
+    accel0: &Twist,
+    ext: Option<&[Wrench]>,
+    tau: &mut [f64],
+) {
+    let accel0 = *accel0;
     // Forward pass: twist accelerations and the body wrenches they need.
     for (i, joint) in robot.joints.iter().enumerate() {
         let parent_accel = match joint.parent {
@@ -355,7 +414,6 @@ pub fn rnea_into(
             data.wrench[p] += to_parent;
         }
     }
-    check_output(robot, "tau", tau)
 }
 
 fn check_output_len(robot: &Robot, what: &str, len: usize) -> Result<(), ClassicError> {
@@ -413,6 +471,7 @@ pub fn gravity_torques(
 ///   already carried to frame i);
 /// * the subtree's `F_j ← Ad(T_{i,p})ᵀ F_j` and `G^c_p += Ad(T_{i,p})ᵀ G^c_i Ad(T_{i,p})`.
 pub fn crba_into(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), ClassicError> {
+    check_fixed(robot)?;
     check_vector(robot, "q", q)?;
     #[cfg(target_arch = "x86_64")]
     {
@@ -634,8 +693,27 @@ pub fn hybrid_into(
             }));
         }
     }
-    // Pass 1: kinematics, rigid-body inertias and velocity-product bias wrenches.
-    kinematics_pass(robot, data, q, qd);
+    kinematics_pass(robot, data, q, qd, None);
+    articulated_passes(robot, data, known, ext, qdd, tau, false)?;
+    accel_pass(robot, data, known, &base_accel(gravity), qdd, tau);
+    check_output(robot, "qdd", qdd)?;
+    check_output(robot, "tau", tau)
+}
+
+/// Passes 1 and 2 of [`hybrid_into`] (after the kinematics). With `floating`, the base children's
+/// articulated inertias and bias wrenches are added to `data.base` (in the base frame).
+#[inline(always)]
+fn articulated_passes(
+    robot: &Robot,
+    data: &mut Data,
+    known: &[Known],
+    ext: Option<&[Wrench]>,
+    qdd: &[f64],
+    tau: &[f64],
+    floating: bool,
+) -> Result<(), ClassicError> {
+    let n = robot.dof();
+    // Pass 1: rigid-body inertias and velocity-product bias wrenches.
     for i in 0..n {
         let inertia = &robot.bodies[i].inertia;
         let twist = &data.twist[i];
@@ -678,16 +756,37 @@ pub fn hybrid_into(
                 (art, data.art_bias[i] + art.mul_twist(&prescribed))
             }
         };
-        if let Some(p) = robot.joints[i].parent {
-            // Ad(T_{i,p})ᵀ I^a Ad(T_{i,p}) with T_{i,p} = parent_T_body⁻¹, by 3×3 blocks.
-            let in_parent = reduced.transformed(&data.parent_T_body[i]);
-            data.art_inertia[p] += &in_parent;
-            data.art_bias[p] += data.parent_T_body[i].act_wrench(&reduced_bias);
+        match robot.joints[i].parent {
+            Some(p) => {
+                // Ad(T_{i,p})ᵀ I^a Ad(T_{i,p}) with T_{i,p} = parent_T_body⁻¹, by 3×3 blocks.
+                let in_parent = reduced.transformed(&data.parent_T_body[i]);
+                data.art_inertia[p] += &in_parent;
+                data.art_bias[p] += data.parent_T_body[i].act_wrench(&reduced_bias);
+            }
+            None if floating => {
+                let in_base = reduced.transformed(&data.parent_T_body[i]);
+                data.base.art_inertia += &in_base;
+                data.base.art_bias += data.parent_T_body[i].act_wrench(&reduced_bias);
+            }
+            None => {}
         }
     }
-    // Pass 3: accelerations base to tip, and the torques of prescribed joints.
-    let accel0 = base_accel(gravity);
-    for i in 0..n {
+    Ok(())
+}
+
+/// Pass 3 of [`hybrid_into`]: accelerations base to tip (from the base's twist acceleration
+/// `accel0`, gravity included), and the torques of prescribed joints.
+#[inline(always)]
+fn accel_pass(
+    robot: &Robot,
+    data: &mut Data,
+    known: &[Known],
+    accel0: &Twist,
+    qdd: &mut [f64],
+    tau: &mut [f64],
+) {
+    let accel0 = *accel0;
+    for i in 0..robot.dof() {
         let joint = &robot.joints[i];
         let parent_accel = match joint.parent {
             None => accel0,
@@ -708,8 +807,6 @@ pub fn hybrid_into(
             }
         }
     }
-    check_output(robot, "qdd", qdd)?;
-    check_output(robot, "tau", tau)
 }
 
 /// Hybrid dynamics. `qdd` holds the known accelerations, `tau` the known torques (other entries
