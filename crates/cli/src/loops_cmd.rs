@@ -44,6 +44,7 @@ pub fn load(path: &Path) -> Result<Robot, ModelError> {
         Some("sdf" | "world") => Robot::from_file(path)?,
         _ => Robot::from_urdf_file(path)?,
     };
+    let robot = crate::floating_cmd::apply(robot);
     match loops_file() {
         None => Ok(robot),
         Some(file) => robot.with_loops_file(file),
@@ -55,6 +56,7 @@ pub fn load(path: &Path) -> Result<Robot, ModelError> {
 /// loop.
 pub fn load_tree(path: &Path) -> Result<Robot, crate::CliError> {
     let robot = load(path)?;
+    crate::floating_cmd::reject(&robot, "with this command")?;
     if !robot.loop_joints.is_empty() {
         let names: Vec<&str> = robot.loop_joints.iter().map(|j| j.name.as_str()).collect();
         let with = loops_file().map_or(String::new(), |f| {

@@ -11,6 +11,7 @@ mod bench;
 mod case;
 mod demo;
 mod explain;
+mod floating_cmd;
 mod info;
 mod loops_cmd;
 mod output;
@@ -39,6 +40,10 @@ struct Cli {
     /// (see CONTRACT.md, "Models with loops"); any command that takes a MODEL.
     #[arg(long, global = true, value_name = "FILE")]
     loops: Option<PathBuf>,
+    /// Give the model's root link a free-flyer joint `root_joint`, first in every vector
+    /// (Pinocchio's conventions, see CONTRACT.md, "Floating base"); any command that takes a MODEL.
+    #[arg(long, global = true)]
+    floating_base: bool,
 }
 
 #[derive(Subcommand, Debug)]
@@ -202,6 +207,7 @@ enum CliError {
 fn main() -> ExitCode {
     let mut cli = Cli::parse();
     loops_cmd::set_loops_file(cli.loops.take());
+    floating_cmd::set_floating_base(cli.floating_base);
     match run(cli) {
         Ok(code) => code,
         Err(CliError::Io { source, .. }) if source.kind() == std::io::ErrorKind::BrokenPipe => {
@@ -222,9 +228,12 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
             let text = if json {
                 let mut v = info::info_json(&robot);
                 loops_cmd::add_info_json(&robot, &mut v);
+                floating_cmd::add_info_json(&robot, &mut v);
                 format!("{v:#}\n")
             } else {
-                info::info_text(&robot) + &loops_cmd::info_text(&robot)
+                info::info_text(&robot)
+                    + &floating_cmd::info_text(&robot)
+                    + &loops_cmd::info_text(&robot)
             };
             write_out(&mut stdout, &text)?;
             Ok(ExitCode::SUCCESS)
@@ -250,6 +259,23 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
                         .map_err(CliError::Other)?,
                 ),
             };
+            if robot.floating_base.is_some() && loops.is_some() {
+                return Err(CliError::Other(
+                    "a floating base with loop-closing joints is not supported yet".into(),
+                ));
+            }
+            let mut floating = match robot.floating_base {
+                None => None,
+                Some(_) => Some(
+                    floating_cmd::FloatingSolver::new(&robot, &method, gravity)
+                        .map_err(CliError::Other)?,
+                ),
+            };
+            let line_solver: Option<&mut dyn LineSolver> = match (&mut loops, &mut floating) {
+                (Some(l), _) => Some(l),
+                (None, Some(f)) => Some(f),
+                (None, None) => None,
+            };
             let input: Box<dyn Read> = match cases.as_deref() {
                 None | Some("-") => Box::new(std::io::stdin().lock()),
                 Some(path) => {
@@ -264,7 +290,7 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
             let stats = solve_stream(
                 &robot,
                 &mut solver,
-                loops.as_mut(),
+                line_solver,
                 input,
                 &name,
                 &mut stdout,
@@ -434,10 +460,28 @@ struct Stats {
 /// The `solve` loop: one output line per non-empty input line. Output is flushed whenever the
 /// input has no more buffered data, so a program talking to `fgdyn solve` through pipes gets each
 /// answer before it sends the next case, while batch files are written in large blocks.
+/// A `solve` backend that takes a case line as a whole (closed loops, floating base).
+trait LineSolver {
+    /// The output object of one case line, or the error message.
+    fn solve_line(&mut self, text: &str) -> Result<serde_json::Value, String>;
+}
+
+impl LineSolver for loops_cmd::LoopSolver {
+    fn solve_line(&mut self, text: &str) -> Result<serde_json::Value, String> {
+        loops_cmd::LoopSolver::solve_line(self, text)
+    }
+}
+
+impl LineSolver for floating_cmd::FloatingSolver<'_> {
+    fn solve_line(&mut self, text: &str) -> Result<serde_json::Value, String> {
+        floating_cmd::FloatingSolver::solve_line(self, text)
+    }
+}
+
 fn solve_stream(
     robot: &Robot,
     solver: &mut Solver,
-    mut loops: Option<&mut loops_cmd::LoopSolver>,
+    mut loops: Option<&mut dyn LineSolver>,
     input: Box<dyn Read>,
     input_name: &str,
     out: &mut impl Write,

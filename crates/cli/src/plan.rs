@@ -9,6 +9,7 @@ use std::path::Path;
 /// The output of `fgdyn plan MODEL ...`.
 pub fn run(model: &Path, args: &ProblemArgs, as_json: bool) -> Result<String, CliError> {
     let robot = crate::loops_cmd::load(model)?;
+    crate::floating_cmd::reject(&robot, "plan")?;
     if !robot.loop_joints.is_empty() {
         let lp = crate::loops_cmd::loop_plan(&robot, args)
             .map_err(|e| CliError::Other(format!("{}: {e}", model.display())))?;

@@ -99,6 +99,7 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
                 ));
             }
             let robot = crate::loops_cmd::load(&out.model)?;
+            crate::floating_cmd::reject(&robot, "graph")?;
             let k = out.problem.known(&robot)?;
             if !robot.loop_joints.is_empty() {
                 // Closed loops: the loop graph (inverse: actuation from the effort limits).
@@ -191,6 +192,7 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
             output,
         } => {
             let robot = crate::loops_cmd::load(&model)?;
+            crate::floating_cmd::reject(&robot, "algorithm")?;
             if !robot.loop_joints.is_empty() {
                 let lp = crate::loops_cmd::loop_plan(&robot, &problem)
                     .map_err(|e| CliError::Other(format!("{}: {e}", model.display())))?;
@@ -210,6 +212,7 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
 /// The closed-loop plan when the model has loop-closing joints (`None` for a tree).
 fn loop_plan(out: &VizArgs) -> Result<Option<LoopDynamicsPlan>, CliError> {
     let robot = crate::loops_cmd::load(&out.model)?;
+    crate::floating_cmd::reject(&robot, "matrix/dag/tree")?;
     if robot.loop_joints.is_empty() {
         return Ok(None);
     }

@@ -1,0 +1,403 @@
+//! Floating-base models (the global `--floating-base`, or a URDF `floating` joint from a `world`
+//! link): the `info` part and `fgdyn solve --method classic` with free-flyer vectors (see
+//! CONTRACT.md, "Floating base"; the conventions are `fgdyn_model::floating`'s). The graph
+//! method does not support a floating base yet: commands that need it refuse such a model.
+
+use crate::case::{json_wrench, CASE_FIELDS};
+use fgdyn_classic::{self as classic, Gravity, Known};
+use fgdyn_model::floating::{ROOT_NQ, ROOT_NV};
+use fgdyn_model::{Robot, WrenchFrame};
+use fgdyn_spatial::{Pose, Vec3, Wrench};
+use serde_json::{json, Map, Value};
+use std::sync::OnceLock;
+
+static FLOATING_BASE: OnceLock<bool> = OnceLock::new();
+
+/// Records the global `--floating-base` for [`apply`]; only the first call counts.
+pub fn set_floating_base(on: bool) {
+    let _ = FLOATING_BASE.set(on);
+}
+
+/// With `--floating-base`, gives the robot its free-flyer root joint.
+pub fn apply(robot: Robot) -> Robot {
+    match FLOATING_BASE.get() {
+        Some(true) => robot.with_floating_base(),
+        _ => robot,
+    }
+}
+
+/// The message for commands that need the factor graph.
+pub const GRAPH_UNSUPPORTED: &str =
+    "floating base: the graph does not support it yet, use --method classic";
+
+/// An error for a floating-base robot in a command that needs the factor graph.
+pub fn reject(robot: &Robot, command: &str) -> Result<(), crate::CliError> {
+    match &robot.floating_base {
+        None => Ok(()),
+        Some(_) => Err(crate::CliError::Other(format!(
+            "{GRAPH_UNSUPPORTED} (`fgdyn {command}` needs the graph; `fgdyn solve --method \
+             classic` and `fgdyn info` handle a floating base)"
+        ))),
+    }
+}
+
+/// Adds `nq`, `nv`, `floating_base` to `info --json`, and each joint's `nq`, `nv`, `idx_q`,
+/// `idx_v`, with the root joint first (`joints` in info order; `index` = position in it).
+pub fn add_info_json(robot: &Robot, info: &mut Value) {
+    let layout = robot.joint_layout();
+    let Some(m) = info.as_object_mut() else {
+        return;
+    };
+    m.insert("nq".into(), json!(robot.nq()));
+    m.insert("nv".into(), json!(robot.nv()));
+    let base = robot.floating_base.as_ref().map(|f| {
+        let i = &f.body.inertia;
+        json!({
+            "joint": f.joint_name,
+            "body": f.body.name,
+            "mass": i.mass,
+            "com": [i.com.x, i.com.y, i.com.z],
+            "children": f.body.children.iter().map(|&c| robot.joints[c].name.clone())
+                .collect::<Vec<_>>(),
+        })
+    });
+    m.insert("floating_base".into(), base.unwrap_or(Value::Null));
+    let Some(Value::Array(joints)) = m.get_mut("joints") else {
+        return;
+    };
+    let offset = layout.len() - joints.len();
+    for (k, j) in joints.iter_mut().enumerate() {
+        let slot = &layout[k + offset];
+        if let Some(o) = j.as_object_mut() {
+            o.insert("index".into(), json!(k + offset));
+            o.insert("nq".into(), json!(slot.nq));
+            o.insert("nv".into(), json!(slot.nv));
+            o.insert("idx_q".into(), json!(slot.idx_q));
+            o.insert("idx_v".into(), json!(slot.idx_v));
+        }
+    }
+    if let Some(f) = &robot.floating_base {
+        joints.insert(
+            0,
+            json!({
+                "index": 0,
+                "name": f.joint_name,
+                "type": "floating",
+                "axis": null,
+                "parent_link": null,
+                "child_link": f.body.name,
+                "parent_joint": null,
+                "limits": null,
+                "nq": ROOT_NQ, "nv": ROOT_NV, "idx_q": 0, "idx_v": 0,
+            }),
+        );
+    }
+}
+
+/// The floating-base part of the human `info` text (empty for a fixed base).
+pub fn info_text(robot: &Robot) -> String {
+    let Some(f) = &robot.floating_base else {
+        return String::new();
+    };
+    format!(
+        "\nfloating base: joint \"{}\" (free-flyer, first in every vector) moves body \"{}\" \
+         ({} kg); nq = {}, nv = {}\n  q = [x, y, z, qx, qy, qz, qw, joints...] (base position in \
+         the world, unit quaternion); qd, qdd = [vx, vy, vz, wx, wy, wz, joints...] (base twist in \
+         the base frame, linear first); tau = [fx, fy, fz, mx, my, mz, joints...] (wrench on the \
+         base, base frame)\n",
+        f.joint_name,
+        f.body.name,
+        crate::output::short(f.body.inertia.mass),
+        robot.nq(),
+        robot.nv()
+    )
+}
+
+/// One value per entry of a generalized vector (`None` = not given).
+type Partial = Vec<Option<f64>>;
+
+fn type_name(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "a boolean",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Array(_) => "an array",
+        Value::Object(_) => "an object",
+    }
+}
+
+fn number(what: &str, v: &Value) -> Result<f64, String> {
+    match v.as_f64() {
+        Some(x) if x.is_finite() => Ok(x),
+        Some(x) => Err(format!("{what} is not a finite number: {x}")),
+        None => Err(format!("{what} must be a number, got {}", type_name(v))),
+    }
+}
+
+/// Solves the JSON Lines cases of a floating-base model with the classical algorithms.
+pub struct FloatingSolver<'r> {
+    robot: &'r Robot,
+    gravity: Gravity,
+    data: Box<classic::Data>,
+    names: Vec<String>,
+}
+
+impl<'r> FloatingSolver<'r> {
+    /// A solver for `robot` (which has a floating base); `method` must be classic.
+    pub fn new(
+        robot: &'r Robot,
+        method: &crate::solve::Method,
+        gravity: Gravity,
+    ) -> Result<FloatingSolver<'r>, String> {
+        if !matches!(method, crate::solve::Method::Classic) {
+            return Err(GRAPH_UNSUPPORTED.to_string());
+        }
+        Ok(FloatingSolver {
+            robot,
+            gravity,
+            data: Box::new(classic::Data::new(robot)),
+            names: robot.joint_layout().into_iter().map(|s| s.name).collect(),
+        })
+    }
+
+    /// A generalized vector: a flat array in info order (`q`: nq entries, else nv) or an object
+    /// by joint name (the root's value an array of 7 or 6).
+    fn vector(&self, what: &str, v: &Value, nullable: bool, is_q: bool) -> Result<Partial, String> {
+        let layout = self.robot.joint_layout();
+        let len = if is_q { self.robot.nq() } else { self.robot.nv() };
+        let entry = |k: usize, x: &Value, joint: &str| -> Result<Option<f64>, String> {
+            if x.is_null() && nullable {
+                return Ok(None);
+            }
+            if x.is_null() {
+                return Err(format!(
+                    "{what}[{k}] (\"{joint}\") is null; {what} is required for every joint"
+                ));
+            }
+            number(&format!("{what}[{k}] (\"{joint}\")"), x).map(Some)
+        };
+        let slot_of = |k: usize| {
+            layout
+                .iter()
+                .rfind(|s| (if is_q { s.idx_q } else { s.idx_v }) <= k)
+                .expect("slot")
+        };
+        match v {
+            Value::Array(items) => {
+                if items.len() != len {
+                    return Err(format!(
+                        "{what} has {} entries, expected {len} ({}: {} for the root joint \"{}\" \
+                         then one per joint: {})",
+                        items.len(),
+                        if is_q { "nq" } else { "nv" },
+                        if is_q { ROOT_NQ } else { ROOT_NV },
+                        self.names[0],
+                        self.names[1..].join(", ")
+                    ));
+                }
+                items
+                    .iter()
+                    .enumerate()
+                    .map(|(k, x)| entry(k, x, &slot_of(k).name))
+                    .collect()
+            }
+            Value::Object(map) => {
+                let mut out = vec![None; len];
+                for (name, x) in map {
+                    let Some(slot) = layout.iter().find(|s| &s.name == name) else {
+                        return Err(format!(
+                            "{what}: robot \"{}\" has no joint named \"{name}\" (joints: {})",
+                            self.robot.name,
+                            self.names.join(", ")
+                        ));
+                    };
+                    let (at, n) = if is_q {
+                        (slot.idx_q, slot.nq)
+                    } else {
+                        (slot.idx_v, slot.nv)
+                    };
+                    match (n, x) {
+                        (1, x) => out[at] = entry(at, x, name)?,
+                        (_, Value::Null) if nullable => {}
+                        (_, Value::Array(items)) if items.len() == n => {
+                            for (k, x) in items.iter().enumerate() {
+                                out[at + k] = entry(at + k, x, name)?;
+                            }
+                        }
+                        (_, other) => {
+                            return Err(format!(
+                                "{what}.{name} must be an array of {n} numbers, got {}",
+                                match other {
+                                    Value::Array(a) => format!("{} entries", a.len()),
+                                    o => type_name(o).to_string(),
+                                }
+                            ))
+                        }
+                    }
+                }
+                Ok(out)
+            }
+            other => Err(format!(
+                "{what} must be an array of {len} numbers or an object keyed by joint name, got {}",
+                type_name(other)
+            )),
+        }
+    }
+
+    /// Solves one case line; the output object or the error message.
+    pub fn solve_line(&mut self, text: &str) -> Result<Value, String> {
+        let value: Value =
+            serde_json::from_str(text).map_err(|e| format!("not valid JSON: {e}"))?;
+        let Value::Object(obj) = value else {
+            return Err(format!(
+                "a case must be a JSON object {{\"q\": .., \"qd\": .., \"qdd\"|\"tau\": ..}}, got {}",
+                type_name(&value)
+            ));
+        };
+        self.solve_object(&obj)
+    }
+
+    fn solve_object(&mut self, obj: &Map<String, Value>) -> Result<Value, String> {
+        let robot = self.robot;
+        for key in obj.keys() {
+            if !CASE_FIELDS.contains(&key.as_str()) {
+                return Err(format!(
+                    "unknown field \"{key}\" (expected {})",
+                    CASE_FIELDS.join(", ")
+                ));
+            }
+        }
+        let get = |what: &str, nullable: bool, is_q: bool| -> Result<Partial, String> {
+            match obj.get(what) {
+                None | Some(Value::Null) if nullable => {
+                    Ok(vec![None; if is_q { robot.nq() } else { robot.nv() }])
+                }
+                None | Some(Value::Null) => Err(format!(
+                    "missing field \"{what}\" ({what} is required for every joint)"
+                )),
+                Some(v) => self.vector(what, v, nullable, is_q),
+            }
+        };
+        let full = |p: Partial| -> Vec<f64> { p.into_iter().map(|x| x.unwrap_or(0.0)).collect() };
+        let q = full(get("q", false, true)?);
+        let qd = full(get("qd", false, false)?);
+        let (qdd_in, tau_in) = (get("qdd", true, false)?, get("tau", true, false)?);
+        let (mut known, mut qdd, mut tau) = (Vec::new(), vec![0.0; robot.nv()], vec![0.0; robot.nv()]);
+        for slot in robot.joint_layout() {
+            let r = slot.idx_v..slot.idx_v + slot.nv;
+            let given = |p: &Partial| -> Result<bool, String> {
+                let n = p[r.clone()].iter().filter(|x| x.is_some()).count();
+                match n {
+                    0 => Ok(false),
+                    n if n == slot.nv => Ok(true),
+                    n => Err(format!(
+                        "joint \"{}\": {n} of its {} entries given; give all or none",
+                        slot.name, slot.nv
+                    )),
+                }
+            };
+            let k = match (given(&qdd_in)?, given(&tau_in)?) {
+                (true, false) => Known::Qdd,
+                (false, true) => Known::Tau,
+                (true, true) => {
+                    return Err(format!(
+                        "joint \"{}\": both qdd and tau are given; give exactly one",
+                        slot.name
+                    ))
+                }
+                (false, false) => {
+                    return Err(format!(
+                        "joint \"{}\": neither qdd nor tau is given; give exactly one",
+                        slot.name
+                    ))
+                }
+            };
+            for i in r {
+                qdd[i] = qdd_in[i].unwrap_or(0.0);
+                tau[i] = tau_in[i].unwrap_or(0.0);
+            }
+            known.push(k);
+        }
+        let gravity = match obj.get("gravity") {
+            None | Some(Value::Null) => self.gravity,
+            Some(Value::Array(g)) if g.len() == 3 => {
+                let mut v = [0.0; 3];
+                for (k, x) in g.iter().enumerate() {
+                    v[k] = number(&format!("gravity[{k}]"), x)?;
+                }
+                Gravity(Vec3::from(v))
+            }
+            Some(other) => {
+                return Err(format!(
+                    "gravity must be an array [gx, gy, gz], got {}",
+                    match other {
+                        Value::Array(a) => format!("{} entries", a.len()),
+                        o => type_name(o).to_string(),
+                    }
+                ))
+            }
+        };
+        let (world_T_base, qj) = robot.split_q(&q).map_err(|e| e.to_string())?;
+        let ext = match obj.get("external_wrenches") {
+            None | Some(Value::Null) => None,
+            Some(Value::Array(items)) => {
+                let bodies = robot.forward_kinematics(qj).map_err(|e| e.to_string())?;
+                let mut ext = vec![Wrench::zeros(); robot.dof() + 1];
+                for (k, w) in items.iter().enumerate() {
+                    let w = json_wrench(robot, k, w).map_err(|e| e.to_string())?;
+                    let (b, f) = body_wrench(robot, &world_T_base, &bodies, &w.link, w.frame, &w.wrench)?;
+                    ext[b] += f;
+                }
+                Some(ext)
+            }
+            Some(other) => {
+                return Err(format!(
+                    "external_wrenches must be an array, got {}",
+                    type_name(other)
+                ))
+            }
+        };
+        classic::hybrid_ff_into(
+            robot,
+            &mut self.data,
+            &q,
+            &qd,
+            &known,
+            &gravity,
+            ext.as_deref(),
+            &mut qdd,
+            &mut tau,
+        )
+        .map_err(|e| e.to_string())?;
+        Ok(json!({
+            "joints": self.names,
+            "q": q,
+            "qd": qd,
+            "qdd": qdd,
+            "tau": tau,
+        }))
+    }
+}
+
+/// The wrench the environment applies to a link, on its body (index `dof()` = the base), about
+/// the body origin in body axes. `bodies`: the body poses in the base frame.
+fn body_wrench(
+    robot: &Robot,
+    world_T_base: &Pose,
+    bodies: &[Pose],
+    link: &str,
+    frame: WrenchFrame,
+    wrench: &Wrench,
+) -> Result<(usize, Wrench), String> {
+    let l = robot.link(link).map_err(|e| e.to_string())?;
+    let (b, world_T_body) = match l.body {
+        Some(b) => (b, world_T_base.compose(&bodies[b])),
+        None => (robot.dof(), *world_T_base),
+    };
+    let f = match frame {
+        WrenchFrame::Link => l.body_T_link.act_wrench(wrench),
+        WrenchFrame::World => world_T_body.transpose_act_wrench(wrench),
+    };
+    Ok((b, f))
+}
