@@ -67,6 +67,7 @@ fn classic_answer(
     Ok((a, t))
 }
 
+#[allow(clippy::too_many_arguments)]
 fn graph_answer(
     robot: &Robot,
     ordering: &Ordering,

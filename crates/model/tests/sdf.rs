@@ -498,7 +498,7 @@ fn bad_inputs() {
         (m("<link name='a'><pose relative_to='nowhere'/></link>"), vec!["link \"a\" <pose>", "\"nowhere\"", "not a link, joint or frame"]),
         (m("<link name='a'><pose relative_to='b'/></link>\n<link name='b'><pose relative_to='a'/></link>"), vec!["cycle"]),
         (m("<link name='a'><inertial><mass>-1</mass></inertial></link>"), vec!["bad.sdf:3:", "link \"a\" <inertial>", "negative mass"]),
-        (m("<link name='a'><inertial><mass>1</mass><inertia><ixx>1</ixx><iyy>1</iyy><izz>-5</izz></inertia></inertial></link>"), vec!["positive semi-definite"]),
+        (m("<link name='a'/><link name='b'><inertial><mass>1</mass><inertia><ixx>1</ixx><iyy>1</iyy><izz>-5</izz></inertia></inertial></link><joint name='j' type='continuous'><parent>a</parent><child>b</child></joint>"), vec!["link \"b\" <inertial>", "positive semi-definite"]),
         (m("<link name='a'><inertial><mass>NaN</mass></inertial></link>"), vec!["<mass>", "not finite"]),
         (m("<link name='a'/>\n<link name='a'/>"), vec!["bad.sdf:4:", "link \"a\"", "second link"]),
         (m("<link name='world'/>"), vec!["reserved"]),
