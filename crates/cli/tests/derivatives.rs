@@ -103,9 +103,15 @@ fn hybrid_line_and_no_key_without_the_flag() {
     let with = fgdyn(&["solve", &urdf, "--derivatives"], case);
     assert_eq!(with.code, 0, "{}", with.stderr);
     let line = &with.lines()[0];
-    // Same values, one more key.
-    for key in ["joints", "q", "qd", "qdd", "tau"] {
-        assert_eq!(line[key], plain.lines()[0][key], "{key}");
+    // Same values (to rounding: the derivative solve runs the general executor), one more key.
+    assert_eq!(line["joints"], plain.lines()[0]["joints"]);
+    for key in ["q", "qd", "qdd", "tau"] {
+        assert_close(
+            key,
+            &floats(&line[key]),
+            &floats(&plain.lines()[0][key]),
+            1e-12,
+        );
     }
     let d = &line["derivatives"];
     // Row 0 is τ_0 (q̈ known), its derivative w.r.t. the known q̈_0 is positive (inertia);
