@@ -59,6 +59,13 @@ pub enum ElimError {
         /// Actual length.
         got: usize,
     },
+    /// A workspace made by another plan (or by a plan of other buffer sizes): its buffers do not
+    /// fit, so nothing is solved. Make the workspace with this plan's `new_*workspace`.
+    #[error("the {what} was made by another plan: make it with this plan's new_{what}")]
+    ForeignWorkspace {
+        /// `workspace` or `lane_workspace`.
+        what: &'static str,
+    },
     /// The numeric system is rank deficient when eliminating the first variable named; the
     /// rest are its separator.
     #[error("rank deficient when eliminating {variables:?}")]

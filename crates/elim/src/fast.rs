@@ -17,7 +17,7 @@
 use crate::graph::{BlockKind, FactorKind};
 use crate::kernels::{lu_in_place, upper_solve};
 use crate::plan::{NumStep, Plan};
-use crate::solve::LU_PIVOT_TOL;
+use crate::solve::{rank_ok, LU_PIVOT_TOL};
 
 /// A block location: in the caller's values (`off`) or in our arena (`off | ARENA`).
 type Loc = u32;
@@ -85,6 +85,20 @@ enum Op {
         cols: std::ops::Range<usize>,
         ncols: u16,
         g: Loc,
+        /// Magnitude slot of `A_x` (the rank test).
+        a_mag: Loc,
+    },
+    /// Magnitude of an updated block (see [`crate::RANK_TOL`]): on magnitude slots,
+    /// `c_new = max(c_old, scale · max|A| · max|B|)` for the blocks `A` (`a_len` entries; NONE:
+    /// ±I, 1) and `B` (`b_len` entries) of the update (`c_old` NONE: 0).
+    Mag {
+        scale: f64,
+        a: Loc,
+        a_len: u16,
+        b: Loc,
+        b_len: u16,
+        c_old: Loc,
+        c_new: Loc,
     },
 }
 
@@ -109,8 +123,14 @@ pub(crate) struct FastProgram {
     terms: Vec<(Loc, u32, u16)>,
     /// Right-hand sides of leftover factors (hard, rows).
     leftovers: Vec<(Loc, u16, bool)>,
+    /// Magnitudes of the original blocks: (value offset, length — 0 for `±I`, magnitude 1 —,
+    /// slot).
+    orig_mags: Vec<(u32, u32, Loc)>,
     scratch: u32,
     pub(crate) arena_len: usize,
+    /// Lengths of the value arena and the solution the locations were computed for.
+    values_len: usize,
+    solution_len: usize,
 }
 
 struct Lower {
@@ -142,7 +162,11 @@ impl FastProgram {
         let nf = plan.factors.len();
         // Per plan factor: location of each block (in `vars` order) and of the rhs.
         let mut blocks: Vec<Vec<Loc>> = vec![Vec::new(); nf];
+        // Magnitude slot of every block (as `blocks`).
+        let mut mags: Vec<Vec<Loc>> = vec![Vec::new(); nf];
         let mut rhs: Vec<Loc> = vec![NONE; nf];
+        let mut low = Lower { arena: 0 };
+        let mut orig_mags = Vec::new();
         for (f, fi) in plan.factors.iter().enumerate() {
             if matches!(fi.origin, crate::plan::FactorOrigin::Original(_)) {
                 blocks[f] = fi
@@ -151,9 +175,18 @@ impl FastProgram {
                     .map(|&c| (fi.offset + c * fi.rows) as Loc)
                     .collect();
                 rhs[f] = (fi.offset + fi.cols * fi.rows) as Loc;
+                for (i, &c) in fi.col_of.iter().enumerate() {
+                    let slot = low.alloc(1);
+                    let len = match fi.block_kinds[i].sign() {
+                        Some(_) => 0,
+                        None => fi.rows * plan.var_dims[fi.vars[i].0],
+                    };
+                    orig_mags.push(((fi.offset + c * fi.rows) as u32, len as u32, slot));
+                    mags[f].push(slot);
+                }
             }
         }
-        let mut low = Lower { arena: 0 };
+
         let mut ops = Vec::new();
         let mut lu_cols = Vec::new();
         let mut back = Vec::with_capacity(plan.steps.len());
@@ -212,6 +245,7 @@ impl FastProgram {
                         cols: first..lu_cols.len(),
                         ncols: (m + 1) as u16,
                         g,
+                        a_mag: block_of(*pivot, cond.frontal, &mags)?,
                     });
                     (1.0, g + (m * d) as u32, kl)
                 }
@@ -222,6 +256,11 @@ impl FastProgram {
                 let dst = &plan.factors[t.dst];
                 let r = src.rows;
                 let x_loc = block_of(t.src, cond.frontal, &blocks)?;
+                let (x_blk, x_len) =
+                    match src.block_kinds[src.vars.iter().position(|&w| w == cond.frontal)?] {
+                        BlockKind::Dense => (x_loc, (r * d) as u16),
+                        _ => (NONE, 0),
+                    };
                 let x_kind = src.block_kinds[src.vars.iter().position(|&w| w == cond.frontal)?];
                 let mut update = |low: &mut Lower, c_old: Loc, b: Loc, n: usize| -> Loc {
                     let c_new = if c_old != NONE && c_old & ARENA != 0 {
@@ -254,18 +293,38 @@ impl FastProgram {
                 if r > 255 || d > 255 {
                     return None;
                 }
+                let mut mag_ops = Vec::new();
                 let mut new_blocks = Vec::with_capacity(dst.vars.len());
+                let mut new_mags = Vec::with_capacity(dst.vars.len());
                 for &v in &dst.vars {
                     let old = block_of(t.src, v, &blocks).unwrap_or(NONE);
-                    let loc = match cond.parents.iter().position(|&p| p == v) {
-                        Some(pi) => update(&mut low, old, k_locs[pi], plan.var_dims[v.0]),
-                        None => old,
+                    let old_mag = block_of(t.src, v, &mags).unwrap_or(NONE);
+                    let (loc, mag) = match cond.parents.iter().position(|&p| p == v) {
+                        Some(pi) => {
+                            let loc = update(&mut low, old, k_locs[pi], plan.var_dims[v.0]);
+                            // In place when the block is (its source is consumed).
+                            let mag = if loc == old { old_mag } else { low.alloc(1) };
+                            mag_ops.push(Op::Mag {
+                                scale: csign.abs(),
+                                a: x_blk,
+                                a_len: x_len,
+                                b: k_locs[pi],
+                                b_len: (d * plan.var_dims[v.0]) as u16,
+                                c_old: old_mag,
+                                c_new: mag,
+                            });
+                            (loc, mag)
+                        }
+                        None => (old, old_mag),
                     };
                     new_blocks.push(loc);
+                    new_mags.push(mag);
                 }
                 let old_rhs = rhs[t.src];
                 rhs[t.dst] = update(&mut low, old_rhs, c_loc, 1);
                 blocks[t.dst] = new_blocks;
+                mags[t.dst] = new_mags;
+                ops.append(&mut mag_ops);
             }
             let first = terms.len();
             for (pi, &v) in cond.parents.iter().enumerate() {
@@ -301,8 +360,11 @@ impl FastProgram {
             back,
             terms,
             leftovers,
+            orig_mags,
             scratch: scratch_loc,
             arena_len: low.arena,
+            values_len: plan.values_len,
+            solution_len: plan.solution_len,
         })
     }
 
@@ -357,7 +419,15 @@ impl FastProgram {
         consistency_tol: f64,
         soft_residual_sq: &mut f64,
     ) -> bool {
-        debug_assert!(arena.len() >= self.arena_len);
+        // The bounds every location below was computed against (plan time): checked in every
+        // build, so that no buffer of other sizes is ever addressed (the caller checks the
+        // workspace's plan id and sizes too; this keeps `run` sound on its own).
+        if arena.len() < self.arena_len
+            || values.len() < self.values_len
+            || solution.len() < self.solution_len
+        {
+            return false;
+        }
         let val = values.as_ptr();
         let ar = arena.as_mut_ptr();
         // SAFETY: every location was computed at plan time inside `values` (len checked by the
@@ -368,7 +438,23 @@ impl FastProgram {
         let p = |l: Loc| -> *const f64 {
             unsafe { bases[(l >> 31) as usize].add((l & !ARENA) as usize) }
         };
+        // SAFETY: plan-time locations in bounds (lengths checked on entry, see above).
         let pm = |l: Loc| -> *mut f64 { unsafe { ar.add((l & !ARENA) as usize) } };
+        for &(off, len, slot) in &self.orig_mags {
+            // SAFETY: an original block inside `values`, a slot inside the arena (plan time).
+            unsafe {
+                let v = val.add(off as usize);
+                let mut m = if len == 0 { 1.0 } else { 0.0f64 };
+                for i in 0..len as usize {
+                    let x = (*v.add(i)).abs();
+                    // A plain select, as in the LU pivot test (NaNs are caught at the end).
+                    if x > m {
+                        m = x;
+                    }
+                }
+                *pm(slot) = m;
+            }
+        }
         for op in &self.ops {
             match *op {
                 Op::Gemm {
@@ -388,6 +474,7 @@ impl FastProgram {
                         p(c_old)
                     };
                     unsafe {
+                        // SAFETY: plan-time locations in bounds (lengths checked on entry, see above).
                         let (a, b, c) = (p(a), p(b), pm(c_new));
                         if !Kn::gemm(shape, alpha, a, b, c_old, c) {
                             gemm(shape, (m, k, n), alpha, a, b, c_old, c)
@@ -401,6 +488,7 @@ impl FastProgram {
                     c_old,
                     c_new,
                 } => unsafe {
+                    // SAFETY: plan-time locations in bounds (lengths checked on entry, see above).
                     let (b, c) = (p(b), pm(c_new));
                     if c_old == NONE {
                         for i in 0..len as usize {
@@ -413,18 +501,39 @@ impl FastProgram {
                         }
                     }
                 },
+                Op::Mag {
+                    scale,
+                    a,
+                    a_len,
+                    b,
+                    b_len,
+                    c_old,
+                    c_new,
+                } => unsafe {
+                    // SAFETY: blocks and magnitude slots in bounds (plan time, lengths checked).
+                    let am = if a == NONE {
+                        1.0
+                    } else {
+                        amax(p(a), a_len as usize)
+                    };
+                    let old = if c_old == NONE { 0.0 } else { *p(c_old) };
+                    let m = scale * am * amax(p(b), b_len as usize);
+                    *pm(c_new) = if m > old { m } else { old };
+                },
                 Op::Lu {
                     d,
                     a,
                     ref cols,
                     ncols,
                     g,
+                    a_mag,
                 } => {
                     let (d, nb) = (d as usize, ncols as usize);
                     if d == 1 {
                         // Scalar pivot: G = [blocks…] / a, with the same relative pivot test
                         // as `lu_in_place` (against every coefficient but the rhs).
                         unsafe {
+                            // SAFETY: plan-time locations in bounds (lengths checked on entry, see above).
                             let piv = *p(a);
                             let cols = &self.lu_cols[cols.clone()];
                             let mut scale = piv.abs();
@@ -440,7 +549,12 @@ impl FastProgram {
                                     }
                                 }
                             }
-                            if scale == 0.0 || piv.abs() <= LU_PIVOT_TOL * scale {
+                            // The rank test against the pivot's magnitude, then the pivot's
+                            // quality against its row (else the general executor's QR).
+                            if !rank_ok(piv.abs(), *p(a_mag))
+                                || scale == 0.0
+                                || piv.abs() <= LU_PIVOT_TOL * scale
+                            {
                                 return false;
                             }
                             let inv = 1.0 / piv;
@@ -459,6 +573,7 @@ impl FastProgram {
                     let so = (self.scratch & !ARENA) as usize;
                     // Assemble [A_x | blocks…] (d rows) in the scratch.
                     unsafe {
+                        // SAFETY: plan-time locations in bounds (lengths checked on entry, see above).
                         let ax = p(a);
                         for i in 0..d * d {
                             *ar.add(so + i) = *ax.add(i);
@@ -475,6 +590,13 @@ impl FastProgram {
                     // SAFETY: the slice is derived from `ar`, which stays valid.
                     let a = unsafe { std::slice::from_raw_parts_mut(ar, self.arena_len) };
                     if !lu_in_place(a, so, d, d, d + nb, LU_PIVOT_TOL) {
+                        return false;
+                    }
+                    let min_pivot =
+                        (0..d).fold(f64::INFINITY, |m, i| m.min(a[so + i + i * d].abs()));
+                    // Magnitude slots are arena locations (through `a`, which is live).
+                    let slot = |l: Loc| (l & !ARENA) as usize;
+                    if !rank_ok(min_pivot, a[slot(a_mag)]) {
                         return false;
                     }
                     upper_solve(a, so, d, 0, 0, d, d, nb, (g & !ARENA) as usize, d, 0);
@@ -522,6 +644,7 @@ impl FastProgram {
             for &(loc, rows, hard) in &self.leftovers {
                 let r = p(loc);
                 let norm_sq: f64 = (0..rows as usize)
+                    // SAFETY: plan-time locations in bounds (lengths checked on entry, see above).
                     .map(|i| unsafe { *r.add(i) }.powi(2))
                     .sum();
                 if hard {
@@ -535,6 +658,23 @@ impl FastProgram {
         }
         solution.iter().all(|v| v.is_finite())
     }
+}
+
+/// The largest absolute value of `len` entries from `x` (a plain select; NaNs are skipped and
+/// caught by the final finiteness test).
+///
+/// # Safety
+/// `x` valid for `len` reads.
+#[inline(always)]
+unsafe fn amax(x: *const f64, len: usize) -> f64 {
+    let mut m = 0.0f64;
+    for i in 0..len {
+        let v = (*x.add(i)).abs();
+        if v > m {
+            m = v;
+        }
+    }
+    m
 }
 
 /// Specialised block kernels the executor is instantiated with: each returns `false` for a

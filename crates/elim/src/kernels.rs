@@ -10,26 +10,6 @@ pub(crate) fn at(off: usize, ld: usize, i: usize, j: usize) -> usize {
     off + i + j * ld
 }
 
-/// Frobenius norm of the `nr × nc` block at `(row0, col0)`.
-pub(crate) fn frob(
-    a: &[f64],
-    off: usize,
-    ld: usize,
-    row0: usize,
-    nr: usize,
-    col0: usize,
-    nc: usize,
-) -> f64 {
-    let mut s = 0.0;
-    for j in col0..col0 + nc {
-        let c = at(off, ld, row0, j);
-        for v in &a[c..c + nr] {
-            s += v * v;
-        }
-    }
-    s.sqrt()
-}
-
 /// Householder QR of the `nr × nfact` block at `(row0, col0)`, the reflections applied to
 /// columns `col0 .. col_end` of rows `row0 .. row0 + nr`. Leaves `R` in the top `nfact` rows
 /// and exact zeros below it. Requires `nr ≥ nfact`. Returns the smallest `|R_jj|`.

@@ -89,11 +89,18 @@ pub struct FactorInfo {
     pub block_kinds: Vec<BlockKind>,
     /// Where it comes from.
     pub origin: FactorOrigin,
-    /// Variables of all original factors this one was derived from (sorted).
-    pub sources: Vec<VarId>,
+    /// The plan factors this one was computed from (empty for an original factor): the source
+    /// and the pivot of a substitution, every gathered factor of a stacked step. Kept instead
+    /// of the variables of all original ancestors, which grow with the depth of the
+    /// elimination (quadratic memory on long chains); [`Plan::factor_sources`] walks them.
+    pub derived_from: Vec<usize>,
     pub(crate) offset: usize,
     pub(crate) col_of: Vec<usize>,
     pub(crate) cols: usize,
+    /// Arena slots of the magnitude of each block (in `vars` order): an upper bound on the
+    /// absolute values of the original coefficients and products its entries were summed
+    /// from, the scale against which pivots are judged (see [`crate::PIVOT_TOL`]).
+    pub(crate) mag_off: usize,
 }
 
 impl FactorInfo {
@@ -184,6 +191,9 @@ pub(crate) struct Target {
     pub(crate) xcol: usize,
     pub(crate) copies: Vec<(usize, usize)>,
     pub(crate) updates: Vec<(usize, usize)>,
+    /// Per block of the destination: (its magnitude slot, the source's slot of the same
+    /// variable, the index of the variable among the conditional's parents).
+    pub(crate) mags: Vec<(usize, Option<usize>, Option<usize>)>,
 }
 
 /// One gathered factor copied into the stacked matrix of a dense step.
@@ -207,6 +217,12 @@ pub(crate) struct DenseStep {
     pub(crate) asm: Vec<AsmEntry>,
     pub(crate) out_hard: Option<usize>,
     pub(crate) out_soft: Option<usize>,
+    /// Magnitude slots of the frontal's blocks in the hard and in the soft gathered factors.
+    pub(crate) x_mags_hard: Vec<usize>,
+    pub(crate) x_mags_soft: Vec<usize>,
+    /// Per block of the produced factors: its magnitude slot and the slots of the gathered
+    /// blocks on the same variable (the rows are orthogonal combinations of those).
+    pub(crate) out_mags: Vec<(usize, Vec<usize>)>,
 }
 
 #[derive(Debug, Clone)]
@@ -218,6 +234,10 @@ pub(crate) enum NumStep {
         lu: Option<usize>,
         gcopy: Vec<(usize, usize)>,
         targets: Vec<Target>,
+        /// Magnitude slot of the pivot's block on the frontal (the rank test of an LU pivot).
+        x_mag: usize,
+        /// (first column, columns) of each parent's gain block in the conditional.
+        gain_blocks: Vec<(usize, usize)>,
     },
     Dense(Box<DenseStep>),
 }
@@ -288,6 +308,10 @@ impl BayesTree {
 /// ```
 #[derive(Debug, Clone)]
 pub struct Plan {
+    /// Unique per symbolic elimination ([`Plan::new`], [`Plan::with_options`]; clones share
+    /// it): workspaces carry the id of the plan that made them, and [`Plan::solve_into`]
+    /// refuses any other.
+    pub(crate) id: u64,
     pub(crate) ordering: Ordering,
     pub(crate) var_names: Vec<String>,
     pub(crate) var_dims: Vec<usize>,
@@ -348,7 +372,7 @@ impl Builder<'_> {
         vars: Vec<VarId>,
         block_kinds: Vec<BlockKind>,
         origin: FactorOrigin,
-        sources: Vec<VarId>,
+        derived_from: Vec<usize>,
         offset: Option<usize>,
     ) -> usize {
         let mut col_of = Vec::with_capacity(vars.len());
@@ -358,6 +382,7 @@ impl Builder<'_> {
             cols += self.dim(v);
         }
         let offset = offset.unwrap_or_else(|| self.alloc(rows * (cols + 1)));
+        let mag_off = self.alloc(vars.len());
         let idx = self.factors.len();
         for &v in &vars {
             self.live[v.0].push(idx);
@@ -371,10 +396,11 @@ impl Builder<'_> {
             vars,
             block_kinds,
             origin,
-            sources,
+            derived_from,
             offset,
             col_of,
             cols,
+            mag_off,
         });
         self.consumed.push(false);
         idx
@@ -392,11 +418,6 @@ impl Builder<'_> {
             .map(|&v| self.dim(v))
             .sum()
     }
-}
-
-fn union_sorted(a: &[VarId], b: &[VarId]) -> Vec<VarId> {
-    let s: BTreeSet<VarId> = a.iter().chain(b.iter()).copied().collect();
-    s.into_iter().collect()
 }
 
 impl Plan {
@@ -450,15 +471,13 @@ impl Plan {
         };
         for (fi, f) in graph.factors.iter().enumerate() {
             let vars: Vec<VarId> = f.blocks.iter().map(|bl| bl.var).collect();
-            let mut sources = vars.clone();
-            sources.sort();
             b.push_factor(
                 f.kind,
                 f.rows,
                 vars,
                 f.blocks.iter().map(|bl| bl.kind).collect(),
                 FactorOrigin::Original(FactorId(fi)),
-                sources,
+                Vec::new(),
                 Some(f.offset),
             );
         }
@@ -563,6 +582,15 @@ impl Plan {
                         }
                     }
                     gcopy.push((pf.cols, m));
+                    let mag_of = |f: &FactorInfo, v: VarId| {
+                        f.vars.iter().position(|&w| w == v).map(|i| f.mag_off + i)
+                    };
+                    let x_mag = mag_of(&pf, x).expect("pivot has x");
+                    let gain_blocks: Vec<(usize, usize)> = parents
+                        .iter()
+                        .zip(&gcol)
+                        .map(|(&v, &c)| (c, b.dim(v)))
+                        .collect();
                     let mut targets = Vec::new();
                     for &t in gathered.iter().filter(|&&f| f != p) {
                         let tf = b.factors[t].clone();
@@ -587,14 +615,13 @@ impl Plan {
                                 }
                             })
                             .collect();
-                        let sources = union_sorted(&tf.sources, &pf.sources);
                         let dst = b.push_factor(
                             tf.kind,
                             tf.rows,
                             vars,
                             kinds,
                             FactorOrigin::Step(k),
-                            sources,
+                            vec![t, p],
                             None,
                         );
                         produced.push(dst);
@@ -618,6 +645,18 @@ impl Plan {
                         updates.push((m, df.cols));
                         let ax = xkind.sign();
                         flops += (tf.rows * (m + 1) * if ax.is_some() { 1 } else { d }) as u64;
+                        let mags = df
+                            .vars
+                            .iter()
+                            .enumerate()
+                            .map(|(i, &v)| {
+                                (
+                                    df.mag_off + i,
+                                    mag_of(&tf, v),
+                                    parents.iter().position(|&p| p == v),
+                                )
+                            })
+                            .collect();
                         targets.push(Target {
                             src: t,
                             dst,
@@ -625,6 +664,7 @@ impl Plan {
                             xcol,
                             copies,
                             updates,
+                            mags,
                         });
                     }
                     if lu.is_some() {
@@ -641,6 +681,8 @@ impl Plan {
                             lu,
                             gcopy,
                             targets,
+                            x_mag,
+                            gain_blocks,
                         },
                     )
                 }
@@ -699,12 +741,6 @@ impl Plan {
                         });
                         row += ff.rows;
                     }
-                    let sources: Vec<VarId> = gathered
-                        .iter()
-                        .flat_map(|&f| b.factors[f].sources.iter().copied())
-                        .collect::<BTreeSet<_>>()
-                        .into_iter()
-                        .collect();
                     let (hard_out, soft_out) = if r_h >= d {
                         (r_h - d, r_s)
                     } else {
@@ -718,7 +754,7 @@ impl Plan {
                                 vars.to_vec(),
                                 vec![BlockKind::Dense; vars.len()],
                                 FactorOrigin::Step(k),
-                                sources.clone(),
+                                gathered.clone(),
                                 None,
                             );
                             produced.push(f);
@@ -727,6 +763,21 @@ impl Plan {
                     };
                     let out_hard = mk(&mut b, FactorKind::Hard, hard_out, &hard_sep);
                     let out_soft = mk(&mut b, FactorKind::Soft, soft_out, &sep);
+                    let slot = |b: &Builder, f: usize, v: VarId| {
+                        let fi = &b.factors[f];
+                        fi.vars.iter().position(|&w| w == v).map(|i| fi.mag_off + i)
+                    };
+                    let x_mags_hard: Vec<usize> =
+                        hard.iter().filter_map(|&f| slot(&b, f, x)).collect();
+                    let x_mags_soft: Vec<usize> =
+                        soft.iter().filter_map(|&f| slot(&b, f, x)).collect();
+                    let mut out_mags = Vec::new();
+                    for out in [out_hard, out_soft].into_iter().flatten() {
+                        for (i, &v) in b.factors[out].vars.iter().enumerate() {
+                            let srcs = gathered.iter().filter_map(|&f| slot(&b, f, v)).collect();
+                            out_mags.push((b.factors[out].mag_off + i, srcs));
+                        }
+                    }
                     scratch = scratch.max(r * ncols);
                     let nb = (m + 1) as u64;
                     let (du, rhu, rsu) = (d as u64, r_h as u64, r_s as u64);
@@ -761,6 +812,9 @@ impl Plan {
                             asm,
                             out_hard,
                             out_soft,
+                            x_mags_hard,
+                            x_mags_soft,
+                            out_mags,
                         })),
                     )
                 }
@@ -808,7 +862,9 @@ impl Plan {
             .sum();
         let flops = steps.iter().map(|s| s.flops).sum();
         let bayes_tree = build_bayes_tree(graph, &conditionals, &b.pos);
+        static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
         let mut plan = Plan {
+            id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             ordering: ordering.clone(),
             var_names: graph.vars.iter().map(|v| v.name.clone()).collect(),
             var_dims: graph.vars.iter().map(|v| v.dim).collect(),
@@ -868,6 +924,25 @@ impl Plan {
     /// All factors: the graph's (same indices as [`FactorId`]) then the produced ones.
     pub fn factors(&self) -> &[FactorInfo] {
         &self.factors
+    }
+    /// Variables of all original factors plan factor `f` was derived from (sorted), e.g. to
+    /// name the equations a leftover row comes from. Walks [`FactorInfo::derived_from`]: time
+    /// linear in the factor's ancestry (meant for error reports, not for hot loops).
+    pub fn factor_sources(&self, f: usize) -> Vec<VarId> {
+        let mut seen = vec![false; self.factors.len()];
+        let mut stack = vec![f];
+        let mut vars = BTreeSet::new();
+        while let Some(g) = stack.pop() {
+            if std::mem::replace(&mut seen[g], true) {
+                continue;
+            }
+            let fi = &self.factors[g];
+            if matches!(fi.origin, FactorOrigin::Original(_)) {
+                vars.extend(fi.vars.iter().copied());
+            }
+            stack.extend(fi.derived_from.iter().copied().filter(|&h| !seen[h]));
+        }
+        vars.into_iter().collect()
     }
     /// Produced factors with no variable left (their rows are residuals).
     pub fn leftovers(&self) -> &[usize] {

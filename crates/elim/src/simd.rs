@@ -308,6 +308,7 @@ mod x86 {
     /// `Avx2(op(a.0, b.0), op(a.1, b.1))`.
     macro_rules! both {
         ($op:ident, $a:expr, $b:expr) => {
+            // SAFETY: a value exists, so the CPU supports the type (module note).
             unsafe { Avx2($op($a.0, $b.0), $op($a.1, $b.1)) }
         };
     }
@@ -328,6 +329,7 @@ mod x86 {
         #[inline(always)]
         fn store(self, l: &mut Lane) {
             unsafe {
+                // SAFETY: a value exists, so the CPU supports the type (module note).
                 _mm256_storeu_pd(l.as_mut_ptr(), self.0);
                 _mm256_storeu_pd(l.as_mut_ptr().add(4), self.1);
             }
@@ -346,12 +348,14 @@ mod x86 {
         }
         #[inline(always)]
         fn neg(self) -> Self {
+            // SAFETY: a value exists, so the CPU supports the type (module note).
             let m = unsafe { Avx2::splat(-0.0) };
             both!(_mm256_xor_pd, self, m)
         }
         #[inline(always)]
         fn madd(self, b: Self, c: Self) -> Self {
             unsafe {
+                // SAFETY: a value exists, so the CPU supports the type (module note).
                 Avx2(
                     _mm256_fmadd_pd(self.0, b.0, c.0),
                     _mm256_fmadd_pd(self.1, b.1, c.1),
@@ -361,6 +365,7 @@ mod x86 {
         #[inline(always)]
         fn nmadd(self, b: Self, c: Self) -> Self {
             unsafe {
+                // SAFETY: a value exists, so the CPU supports the type (module note).
                 Avx2(
                     _mm256_fnmadd_pd(self.0, b.0, c.0),
                     _mm256_fnmadd_pd(self.1, b.1, c.1),
@@ -401,24 +406,29 @@ mod x86 {
         }
         #[inline(always)]
         fn store(self, l: &mut Lane) {
+            // SAFETY: a value exists, so the CPU supports the type (module note).
             unsafe { _mm512_storeu_pd(l.as_mut_ptr(), self.0) }
         }
         #[inline(always)]
         fn add(self, o: Self) -> Self {
+            // SAFETY: a value exists, so the CPU supports the type (module note).
             unsafe { Avx512(_mm512_add_pd(self.0, o.0)) }
         }
         #[inline(always)]
         fn sub(self, o: Self) -> Self {
+            // SAFETY: a value exists, so the CPU supports the type (module note).
             unsafe { Avx512(_mm512_sub_pd(self.0, o.0)) }
         }
         #[inline(always)]
         fn mul(self, o: Self) -> Self {
+            // SAFETY: a value exists, so the CPU supports the type (module note).
             unsafe { Avx512(_mm512_mul_pd(self.0, o.0)) }
         }
         #[inline(always)]
         fn neg(self) -> Self {
             // xor of the sign bits (AVX-512F has the integer xor; `_mm512_xor_pd` needs DQ).
             unsafe {
+                // SAFETY: a value exists, so the CPU supports the type (module note).
                 let sign = _mm512_set1_epi64(i64::MIN);
                 Avx512(_mm512_castsi512_pd(_mm512_xor_si512(
                     _mm512_castpd_si512(self.0),
@@ -428,10 +438,12 @@ mod x86 {
         }
         #[inline(always)]
         fn madd(self, b: Self, c: Self) -> Self {
+            // SAFETY: a value exists, so the CPU supports the type (module note).
             unsafe { Avx512(_mm512_fmadd_pd(self.0, b.0, c.0)) }
         }
         #[inline(always)]
         fn nmadd(self, b: Self, c: Self) -> Self {
+            // SAFETY: a value exists, so the CPU supports the type (module note).
             unsafe { Avx512(_mm512_fnmadd_pd(self.0, b.0, c.0)) }
         }
     }

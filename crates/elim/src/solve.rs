@@ -2,30 +2,51 @@
 
 use crate::graph::FactorKind;
 use crate::kernels::{
-    apply_q, at, frob, gemm_sub, householder_qr, lower_solve, lq_right, lu_in_place, upper_solve,
+    apply_q, at, gemm_sub, householder_qr, lower_solve, lq_right, lu_in_place, upper_solve,
 };
 use crate::plan::{DenseStep, NumStep, Plan};
 use crate::ElimError;
 
-/// Relative tolerance of the rank checks on `R`'s diagonal.
-pub const RANK_TOL: f64 = 1e-10;
+/// Relative tolerance of the rank test of every pivot (an LU pivot's smallest diagonal, the
+/// smallest diagonal of `R` in a stacked step): a pivot of at most `RANK_TOL` times the
+/// *magnitude* of its frontal block is numerically zero, and the system rank deficient.
+///
+/// The magnitude of a block is an upper bound on the absolute values of the original
+/// coefficients and products its entries were summed from (original blocks: their largest
+/// entry; an update `C − A G`: `max(|C|, |A| |G|)`, a gain `G = A_x⁻¹ B`: `|B| / min pivot`),
+/// tracked through the elimination. It is the scale of the rounding errors of the pivot, the
+/// same whatever the ordering: a pivot that is zero in exact arithmetic (a joint moving a
+/// subtree with no inertia) is rounding noise, ~1e-16 of it, under every ordering, while a
+/// small but genuine pivot (a very light link) is a fixed fraction of it. Scales relative to
+/// rows already reduced were not rank-revealing: they shrink with the cancellation.
+pub const RANK_TOL: f64 = 1e-11;
 /// Relative pivot tolerance of a dense LU pivot: a pivot below `LU_PIVOT_TOL` times the largest
 /// coefficient of the pivot rows is too ill-conditioned, and the solve is redone by the plan's
 /// QR fallback (stacked elimination, which pivots across all gathered rows).
 pub const LU_PIVOT_TOL: f64 = 1e-6;
 
-/// Rank check on a triangular factor: its smallest diagonal against the Frobenius norm of the
-/// coefficients (frontal and separator columns) of the rows it came from, so that frontal
-/// columns that are numerically zero compared with the rest of their rows count as rank
-/// deficient (false for NaN).
-fn rank_ok(min_diag: f64, norm: f64) -> bool {
-    norm > 0.0 && min_diag > RANK_TOL * norm
+/// The rank test ([`RANK_TOL`]): the smallest pivot `min_diag` of a frontal block of
+/// magnitude `mag` (false for NaN, and for a block of magnitude zero).
+pub(crate) fn rank_ok(min_diag: f64, mag: f64) -> bool {
+    mag > 0.0 && min_diag > RANK_TOL * mag
+}
+
+/// The largest absolute value of `x`.
+fn amax(x: &[f64]) -> f64 {
+    x.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+}
+
+/// The largest value of the magnitude slots `slots`.
+fn max_mag(a: &[f64], slots: &[usize]) -> f64 {
+    slots.iter().fold(0.0f64, |m, &s| m.max(a[s]))
 }
 
 /// Preallocated numeric storage of one [`Plan`]: a copy of the values, every intermediate
 /// factor, every conditional and the dense scratch, in one flat arena.
 #[derive(Debug, Clone)]
 pub struct Workspace {
+    /// The id of the [`Plan`] it was made for.
+    plan_id: u64,
     arena: Vec<f64>,
     fast_arena: Vec<f64>,
     fallback: Option<Box<Workspace>>,
@@ -49,6 +70,7 @@ impl Plan {
     /// A workspace for this plan; everything [`Plan::solve_into`] needs.
     pub fn new_workspace(&self) -> Workspace {
         Workspace {
+            plan_id: self.id,
             arena: vec![0.0; self.arena_len],
             fast_arena: vec![0.0; self.fast.as_ref().map_or(0, |f| f.arena_len)],
             fallback: self.fallback.as_ref().map(|f| Box::new(f.new_workspace())),
@@ -57,12 +79,34 @@ impl Plan {
         }
     }
 
+    /// Whether `ws` was made by this plan ([`Plan::new_workspace`] of this plan or of a clone)
+    /// and its buffers, the fallback's included, have this plan's sizes: the precondition of
+    /// every read and write of [`Plan::solve_into`] (the compiled executor addresses its arena
+    /// with unchecked offsets computed at plan time).
+    fn check_workspace(&self, ws: &Workspace) -> Result<(), ElimError> {
+        let fast_len = self.fast.as_ref().map_or(0, |f| f.arena_len);
+        let fits = ws.plan_id == self.id
+            && ws.arena.len() == self.arena_len
+            && ws.fast_arena.len() == fast_len;
+        if !fits {
+            return Err(ElimError::ForeignWorkspace { what: "workspace" });
+        }
+        match (&self.fallback, &ws.fallback) {
+            (None, None) => Ok(()),
+            (Some(p), Some(w)) => p.check_workspace(w),
+            _ => Err(ElimError::ForeignWorkspace { what: "workspace" }),
+        }
+    }
+
     /// The numeric conditional `k` of the last solve with `ws`: the column-major
     /// `d × (m + 1)` matrix `[K | c]` of `frontal = c − K · parents` (parents stacked in the
-    /// order of [`crate::Conditional::parents`]).
-    pub fn conditional_gain<'w>(&self, ws: &'w Workspace, k: usize) -> &'w [f64] {
-        let c = &self.conditionals[k];
-        &ws.arena[c.offset..c.offset + c.dim * (c.parent_cols.len() + 1)]
+    /// order of [`crate::Conditional::parents`]), as the general executor computes it (`None`
+    /// if `k` is not a step of the plan or `ws` is not this plan's workspace).
+    pub fn conditional_gain<'w>(&self, ws: &'w Workspace, k: usize) -> Option<&'w [f64]> {
+        let c = self.conditionals.get(k)?;
+        self.check_workspace(ws).ok()?;
+        ws.arena
+            .get(c.offset..c.offset + c.dim * (c.parent_cols.len() + 1))
     }
 
     fn names_of(&self, step: usize) -> Vec<String> {
@@ -78,6 +122,11 @@ impl Plan {
     ///
     /// Hard rows hold exactly; soft rows are minimised in the least-squares sense subject to
     /// them. Allocates nothing.
+    ///
+    /// `ws` must come from this plan's [`Plan::new_workspace`] (or a clone's): a workspace of
+    /// another plan is an [`ElimError::ForeignWorkspace`] error, checked in every build,
+    /// before anything is read or written; `values` and `solution` of other lengths are
+    /// [`ElimError::SizeMismatch`] errors.
     pub fn solve_into(
         &self,
         values: &[f64],
@@ -97,7 +146,7 @@ impl Plan {
         };
         check("values", self.values_len, values.len())?;
         check("solution", self.solution_len, solution.len())?;
-        check("workspace", self.arena_len, ws.arena.len())?;
+        self.check_workspace(ws)?;
         ws.lu_fallbacks = 0;
         ws.soft_residual_sq = 0.0;
         if let Some(fast) = &self.fast {
@@ -114,6 +163,21 @@ impl Plan {
         }
         let a = &mut ws.arena[..];
         a[..values.len()].copy_from_slice(values);
+        // Magnitudes of the original blocks: their largest entry (±I: 1).
+        for fi in self.factors.iter() {
+            if !matches!(fi.origin, crate::plan::FactorOrigin::Original(_)) {
+                break;
+            }
+            for (i, (&c, kind)) in fi.col_of.iter().zip(&fi.block_kinds).enumerate() {
+                a[fi.mag_off + i] = if kind.sign().is_some() {
+                    1.0
+                } else {
+                    let dim = self.var_dims[fi.vars[i].0];
+                    let s = at(fi.offset, fi.rows, 0, c);
+                    amax(&a[s..s + fi.rows * dim])
+                };
+            }
+        }
         for (k, step) in self.steps.iter().enumerate() {
             let cond = &self.conditionals[k];
             let d = cond.dim;
@@ -125,6 +189,8 @@ impl Plan {
                     lu,
                     gcopy,
                     targets,
+                    x_mag,
+                    gain_blocks,
                 } => {
                     let pf = &self.factors[*pivot];
                     for &(sc, gc) in gcopy {
@@ -145,12 +211,23 @@ impl Plan {
                         }
                         a.copy_within(goff..goff + d * nb, so + d * d);
                         if !lu_in_place(a, so, d, d, d + nb, LU_PIVOT_TOL) {
-                            let fallback = self.fallback.as_deref().expect("LU plans have one");
-                            let fws = ws.fallback.as_deref_mut().expect("LU plans have one");
+                            // Present in both (LU plans have one; `check_workspace`).
+                            let (Some(fallback), Some(fws)) =
+                                (self.fallback.as_deref(), ws.fallback.as_deref_mut())
+                            else {
+                                return Err(ElimError::ForeignWorkspace { what: "workspace" });
+                            };
                             fallback.solve_into(values, fws, solution)?;
                             ws.lu_fallbacks = 1 + fws.lu_fallbacks;
                             ws.soft_residual_sq = fws.soft_residual_sq;
                             return Ok(());
+                        }
+                        let min_pivot =
+                            (0..d).fold(f64::INFINITY, |m, i| m.min(a[so + i + i * d].abs()));
+                        if !rank_ok(min_pivot, a[*x_mag]) {
+                            return Err(ElimError::RankDeficient {
+                                variables: self.names_of(k),
+                            });
                         }
                         upper_solve(a, so, d, 0, 0, d, d, nb, goff, d, 0);
                     }
@@ -158,6 +235,22 @@ impl Plan {
                         let sf = &self.factors[t.src];
                         let df = &self.factors[t.dst];
                         let r = sf.rows;
+                        // Magnitudes: max(kept block, |A_x| |gain|) per updated block.
+                        let xm = match t.ax {
+                            Some(_) => 1.0,
+                            None => {
+                                let s = at(sf.offset, r, 0, t.xcol);
+                                amax(&a[s..s + r * d])
+                            }
+                        };
+                        for &(dm, sm, pi) in &t.mags {
+                            let kept = sm.map_or(0.0, |s| a[s]);
+                            let added = pi.map_or(0.0, |i| {
+                                let (c, n) = gain_blocks[i];
+                                xm * amax(&a[goff + c * d..goff + (c + n) * d])
+                            });
+                            a[dm] = kept.max(added);
+                        }
                         a[df.offset..df.offset + r * (df.cols + 1)].fill(0.0);
                         for &(sc, dc) in &t.copies {
                             let s = at(sf.offset, r, 0, sc);
@@ -232,8 +325,8 @@ impl Plan {
                     let residual = norm_sq.sqrt();
                     if residual.is_nan() || residual > tol {
                         return Err(ElimError::Inconsistent {
-                            variables: fi
-                                .sources
+                            variables: self
+                                .factor_sources(f)
                                 .iter()
                                 .map(|v| self.var_names[v.0].clone())
                                 .collect(),
@@ -321,6 +414,10 @@ impl Plan {
         let r = ds.r_h + ds.r_s;
         let so = self.scratch_off;
         let nb = ds.ncols - d;
+        let (mag_hard, mag_soft) = (max_mag(a, &ds.x_mags_hard), max_mag(a, &ds.x_mags_soft));
+        for (slot, srcs) in &ds.out_mags {
+            a[*slot] = max_mag(a, srcs);
+        }
         self.assemble(a, ds);
         if ds.r_h >= d {
             // x depends on the hard separator only: G = [K_h | c] (d × (m_h + 1)).
@@ -335,9 +432,8 @@ impl Plan {
                 gemm_sub(a, nr, d, mh, (so, r, row0, d), (so, r, row0, 0), (goff, d));
                 gemm_sub(a, nr, d, 1, (so, r, row0, rhs), (so, r, row0, 0), (gc, d));
             };
-            let norm = frob(a, so, r, 0, ds.r_h, 0, ds.ncols - 1);
             let min_diag = householder_qr(a, so, r, 0, ds.r_h, 0, d, ds.ncols);
-            if !rank_ok(min_diag, norm) {
+            if !rank_ok(min_diag, mag_hard) {
                 return Err(());
             }
             solve_g(a);
@@ -350,18 +446,16 @@ impl Plan {
             // Null-space method.
             let rh = ds.r_h;
             if rh > 0 {
-                let norm = frob(a, so, r, 0, rh, 0, ds.ncols - 1);
                 let min_diag = lq_right(a, so, r, rh, r, d, self.v_off, self.beta_off);
-                if !rank_ok(min_diag, norm) {
+                if !rank_ok(min_diag, mag_hard) {
                     return Err(());
                 }
                 lower_solve(a, so, r, 0, 0, rh, d, nb, goff, d, 0);
                 gemm_sub(a, ds.r_s, rh, nb, (so, r, rh, d), (so, r, rh, 0), (goff, d));
             }
             let ny = d - rh;
-            let norm = frob(a, so, r, rh, ds.r_s, rh, ds.ncols - 1 - rh);
             let min_diag = householder_qr(a, so, r, rh, ds.r_s, rh, ny, ds.ncols);
-            if !rank_ok(min_diag, norm) {
+            if !rank_ok(min_diag, mag_soft.max(mag_hard)) {
                 return Err(());
             }
             upper_solve(a, so, r, rh, rh, ny, d, nb, goff, d, rh);

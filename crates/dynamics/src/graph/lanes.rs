@@ -296,7 +296,9 @@ impl DynamicsPlan {
             }
             // Unused lanes (a short last group) compute on a copy of a filled lane's input.
             let solved = if filled != 0 {
-                self.plan.solve_lanes(&mut s.elim) & filled
+                // A lane workspace of another plan solves nothing: every state is solved
+                // again below through the scalar workspace, which reports it.
+                self.plan.solve_lanes(&mut s.elim).unwrap_or(0) & filled
             } else {
                 0
             };

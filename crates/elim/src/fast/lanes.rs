@@ -23,7 +23,8 @@ use crate::plan::Plan;
 #[cfg(target_arch = "x86_64")]
 use crate::simd::{Avx2, Avx512};
 use crate::simd::{LaneBuf, Level, Portable, Simd};
-use crate::solve::LU_PIVOT_TOL;
+use crate::solve::{rank_ok, LU_PIVOT_TOL};
+use crate::ElimError;
 
 /// Number of value sets solved together by [`Plan::solve_lanes`].
 pub const LANES: usize = 8;
@@ -36,6 +37,8 @@ pub type Lane = [f64; LANES];
 /// pivots. Made by [`Plan::new_lane_workspace`].
 #[derive(Debug, Clone)]
 pub struct LaneWorkspace {
+    /// The id of the [`Plan`] it was made for.
+    plan_id: u64,
     values: LaneBuf,
     arena: LaneBuf,
     solution: LaneBuf,
@@ -69,19 +72,9 @@ impl Plan {
         if !fast.leftovers.is_empty() {
             return None;
         }
-        let max_lu = fast
-            .ops
-            .iter()
-            .map(|op| match *op {
-                Op::Lu { d, ncols, .. } if d > 1 => {
-                    let (d, nb) = (d as usize, ncols as usize);
-                    d * (d + nb) + d * nb
-                }
-                _ => 0,
-            })
-            .max()
-            .unwrap_or(0);
+        let max_lu = lu_scratch_len(fast);
         Some(LaneWorkspace {
+            plan_id: self.id,
             values: LaneBuf::zeros(self.values_len),
             arena: LaneBuf::zeros(fast.arena_len),
             solution: LaneBuf::zeros(self.solution_len),
@@ -94,20 +87,26 @@ impl Plan {
     /// whose bit is clear (ill-conditioned LU pivot, non-finite values) must be solved with
     /// [`Plan::solve_into`], which falls back to QR or reports the error. Allocates nothing.
     ///
-    /// `ws` must come from this plan's [`Plan::new_lane_workspace`] (else nothing is solved
-    /// and the mask is 0).
-    pub fn solve_lanes(&self, ws: &mut LaneWorkspace) -> u32 {
+    /// `ws` must come from this plan's [`Plan::new_lane_workspace`] (or a clone's): any other
+    /// is an [`ElimError::ForeignWorkspace`] error (checked in every build, before anything is
+    /// read or written: the lane program addresses the buffers with unchecked offsets).
+    pub fn solve_lanes(&self, ws: &mut LaneWorkspace) -> Result<u32, ElimError> {
+        let foreign = Err(ElimError::ForeignWorkspace {
+            what: "lane_workspace",
+        });
         let Some(fast) = self.fast.as_ref() else {
-            return 0;
+            return foreign;
         };
-        if ws.values.len() != self.values_len
+        if ws.plan_id != self.id
+            || ws.values.len() != self.values_len
             || ws.arena.len() != fast.arena_len
             || ws.solution.len() != self.solution_len
+            || ws.scratch.len() != lu_scratch_len(fast)
             || !fast.leftovers.is_empty()
         {
-            return 0;
+            return foreign;
         }
-        match crate::simd::level() {
+        Ok(match crate::simd::level() {
             // SAFETY (both): `level` checked that the CPU supports the features the copy is
             // compiled for.
             #[cfg(target_arch = "x86_64")]
@@ -115,8 +114,24 @@ impl Plan {
             #[cfg(target_arch = "x86_64")]
             Level::Avx2 => unsafe { run_avx2(fast, ws) },
             _ => run_portable(fast, ws),
-        }
+        })
     }
+}
+
+/// Scalar scratch of the multi-dimensional LU pivots of the lane program: `[A_x | blocks…]`
+/// then the gains, for the largest such pivot.
+fn lu_scratch_len(fast: &FastProgram) -> usize {
+    fast.ops
+        .iter()
+        .map(|op| match *op {
+            Op::Lu { d, ncols, .. } if d > 1 => {
+                let (d, nb) = (d as usize, ncols as usize);
+                d * (d + nb) + d * nb
+            }
+            _ => 0,
+        })
+        .max()
+        .unwrap_or(0)
 }
 
 /// The lane program compiled for AVX-512F, its kernels on one AVX-512 register per lane value.
@@ -172,8 +187,28 @@ unsafe fn run<M: Simd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
     // Branch-free: the top bit of a location picks the base.
     let bases = [val, ar as *const Lane];
     let p =
+        // SAFETY: plan-time lane locations in bounds (checked by `solve_lanes`); CPU has `M`.
         |l: u32| -> *const Lane { unsafe { bases[(l >> 31) as usize].add((l & !ARENA) as usize) } };
+    // SAFETY: plan-time lane locations in bounds (checked by `solve_lanes`); CPU has `M`.
     let pm = |l: u32| -> *mut Lane { unsafe { ar.add((l & !ARENA) as usize) } };
+    // Magnitudes of the original blocks, per lane (see `FastProgram::run`).
+    for &(off, len, slot) in &fast.orig_mags {
+        unsafe {
+            // SAFETY: plan-time lane locations in bounds (checked by `solve_lanes`); CPU has `M`.
+            let v = val.add(off as usize);
+            let mut m = [if len == 0 { 1.0 } else { 0.0f64 }; LANES];
+            for i in 0..len as usize {
+                let x = *v.add(i);
+                for j in 0..LANES {
+                    let a = x[j].abs();
+                    if a > m[j] {
+                        m[j] = a;
+                    }
+                }
+            }
+            *pm(slot) = m;
+        }
+    }
     for op in &fast.ops {
         match *op {
             Op::Gemm {
@@ -192,6 +227,7 @@ unsafe fn run<M: Simd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
                 } else {
                     p(c_old)
                 };
+                // SAFETY: plan-time lane locations in bounds (checked by `solve_lanes`); CPU has `M`.
                 unsafe { gemm::<M>(shape, (m, k, n), alpha, p(a), p(b), c_old, pm(c_new)) }
             }
             Op::Axpy {
@@ -201,6 +237,7 @@ unsafe fn run<M: Simd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
                 c_old,
                 c_new,
             } => unsafe {
+                // SAFETY: plan-time lane locations in bounds (checked by `solve_lanes`); CPU has `M`.
                 let (b, c) = (p(b), pm(c_new));
                 let al = M::splat(alpha);
                 if c_old == NONE {
@@ -216,17 +253,46 @@ unsafe fn run<M: Simd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
                     }
                 }
             },
+            Op::Mag {
+                scale,
+                a,
+                a_len,
+                b,
+                b_len,
+                c_old,
+                c_new,
+            } => unsafe {
+                // SAFETY: plan-time lane locations in bounds (checked by `solve_lanes`).
+                let am = if a == NONE {
+                    [1.0; LANES]
+                } else {
+                    lane_amax(p(a), a_len as usize)
+                };
+                let old = if c_old == NONE {
+                    [0.0; LANES]
+                } else {
+                    *p(c_old)
+                };
+                let bm = lane_amax(p(b), b_len as usize);
+                let c = &mut *pm(c_new);
+                for j in 0..LANES {
+                    let m = scale * am[j] * bm[j];
+                    c[j] = if m > old[j] { m } else { old[j] };
+                }
+            },
             Op::Lu {
                 d,
                 a,
                 ref cols,
                 ncols,
                 g,
+                a_mag,
             } => {
                 let cols = &fast.lu_cols[cols.clone()];
                 if d == 1 {
                     // Scalar pivots, the test of `FastProgram::run` per lane.
                     unsafe {
+                        // SAFETY: plan-time lane locations in bounds (checked by `solve_lanes`); CPU has `M`.
                         let piv = *p(a);
                         let mut scale: Lane = std::array::from_fn(|j| piv[j].abs());
                         for &(loc, nc) in &cols[..cols.len() - 1] {
@@ -241,8 +307,10 @@ unsafe fn run<M: Simd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
                                 }
                             }
                         }
+                        let am = *p(a_mag);
                         let ok: [bool; LANES] = std::array::from_fn(|j| {
-                            !(scale[j] == 0.0 || piv[j].abs() <= LU_PIVOT_TOL * scale[j])
+                            rank_ok(piv[j].abs(), am[j])
+                                && !(scale[j] == 0.0 || piv[j].abs() <= LU_PIVOT_TOL * scale[j])
                         });
                         good &= mask_of(&ok);
                         let inv: Lane = std::array::from_fn(|j| 1.0 / piv[j]);
@@ -269,6 +337,7 @@ unsafe fn run<M: Simd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
                         continue;
                     }
                     unsafe {
+                        // SAFETY: plan-time lane locations in bounds (checked by `solve_lanes`); CPU has `M`.
                         let ax = p(a);
                         for (i, si) in s[..d * d].iter_mut().enumerate() {
                             *si = (*ax.add(i))[j];
@@ -286,9 +355,18 @@ unsafe fn run<M: Simd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
                         good &= !(1 << j);
                         continue;
                     }
+                    let min_pivot = (0..d).fold(f64::INFINITY, |m, i| m.min(s[i + i * d].abs()));
+                    // SAFETY: magnitude slots inside the arena (plan time).
+                    unsafe {
+                        if !rank_ok(min_pivot, (*p(a_mag))[j]) {
+                            good &= !(1 << j);
+                            continue;
+                        }
+                    }
                     upper_solve(s, 0, d, 0, 0, d, d, nb, gs, d, 0);
                     let gp = pm(g);
                     for (i, gi) in s[gs..].iter().enumerate() {
+                        // SAFETY: plan-time lane locations in bounds (checked by `solve_lanes`); CPU has `M`.
                         unsafe { (*gp.add(i))[j] = *gi };
                     }
                 }
@@ -324,6 +402,26 @@ unsafe fn run<M: Simd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
         }
     }
     good & crate::simd::finite_mask::<M>(ws.solution.iter())
+}
+
+/// Per lane, the largest absolute value of `len` entries from `x` (NaNs skipped: caught by
+/// the final finiteness test).
+///
+/// # Safety
+/// `x` valid for `len` reads.
+#[inline(always)]
+unsafe fn lane_amax(x: *const Lane, len: usize) -> Lane {
+    let mut m = [0.0f64; LANES];
+    for i in 0..len {
+        let v = *x.add(i);
+        for j in 0..LANES {
+            let a = v[j].abs();
+            if a > m[j] {
+                m[j] = a;
+            }
+        }
+    }
+    m
 }
 
 /// `C = C_old + α A B` on lanes, column-major, `C_old` may be null (zero).
@@ -581,7 +679,7 @@ mod tests {
         // the AVX2 and AVX-512 ones (the dispatcher picks only one of them).
         let mut copies: Vec<(&str, LaneWorkspace, u32)> = Vec::new();
         let mut dispatched = ws.clone();
-        let mask = plan.solve_lanes(&mut dispatched);
+        let mask = plan.solve_lanes(&mut dispatched).unwrap();
         copies.push(("dispatched", dispatched, mask));
         let mut portable = ws.clone();
         let mask = run_portable(fast, &mut portable);

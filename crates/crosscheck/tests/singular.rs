@@ -1,0 +1,166 @@
+//! Singular and stiff forward dynamics (cases of a fuzz campaign): every ordering of the graph
+//! gives the verdict of the classical algorithms — "undetermined" when a joint moves a
+//! subtree with no inertia along its axis, a solution (equal to classic's) when the problem is
+//! regular, however light a link. Before, some orderings answered singular problems with
+//! finite garbage (q̈₆ ≈ 2.6e17 for a PUMA without link6's inertia under `md`; q̈ = [0, 14.06]
+//! for two coaxial joints around a massless link under `aba` and `crba`) and refused a
+//! well-posed PUMA with a 1e-12 kg link6 under `amd` and `nd`.
+
+use fgdyn_classic as classic;
+use fgdyn_dynamics::{DynamicsGraph, Input, Known, Ordering};
+use fgdyn_model::Robot;
+
+fn puma() -> String {
+    std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../models/puma560.urdf"
+    ))
+    .unwrap()
+}
+
+/// The PUMA with link6's `<link>` element rewritten by `edit`.
+fn puma_with_link6(edit: impl Fn(&str) -> String) -> Robot {
+    let s = puma();
+    let i = s.find("<link name=\"link6\"").unwrap();
+    let j = i + s[i..].find("</link>").unwrap();
+    let text = format!("{}{}{}", &s[..i], edit(&s[i..j]), &s[j..]);
+    Robot::from_urdf_str(&text, "puma560_edited.urdf").unwrap()
+}
+
+fn without_inertial(link: &str) -> String {
+    let a = link.find("<inertial>").unwrap();
+    let b = link.find("</inertial>").unwrap() + "</inertial>".len();
+    format!("{}{}", &link[..a], &link[b..])
+}
+
+const LINK: &str = r#"<inertial><origin xyz="0.1 0.02 0.03"/><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.015"/></inertial>"#;
+
+fn urdf(joints: &[(&str, &str, &str, bool)]) -> Robot {
+    // (type, axis, origin xyz, child has inertia)
+    let mut s =
+        String::from("<?xml version=\"1.0\"?>\n<robot name=\"case\">\n<link name=\"l0\"/>\n");
+    for (k, (kind, axis, xyz, massive)) in joints.iter().enumerate() {
+        s += &format!(
+            "<joint name=\"j{c}\" type=\"{kind}\"><parent link=\"l{k}\"/><child link=\"l{c}\"/><origin xyz=\"{xyz}\"/><axis xyz=\"{axis}\"/><limit lower=\"-3\" upper=\"3\" effort=\"1\" velocity=\"1\"/></joint>\n<link name=\"l{c}\">{}</link>\n",
+            if *massive { LINK } else { "" },
+            c = k + 1
+        );
+    }
+    s += "</robot>\n";
+    Robot::from_urdf_str(&s, "case.urdf").unwrap()
+}
+
+/// The classical verdict (ABA and CRBA + LᵀDL agree, else the case is ill-chosen) and
+/// classic's q̈ when regular.
+fn classic_forward(robot: &Robot, q: &[f64], qd: &[f64], tau: &[f64]) -> Option<Vec<f64>> {
+    let g = classic::Gravity::default();
+    let aba = classic::aba(robot, q, qd, tau, &g, None);
+    let crba = classic::forward_dynamics_crba(robot, q, qd, tau, &g, None);
+    assert_eq!(
+        aba.is_ok(),
+        crba.is_ok(),
+        "classic ABA {aba:?} and CRBA {crba:?} disagree"
+    );
+    aba.ok()
+}
+
+fn states(n: usize) -> Vec<[Vec<f64>; 3]> {
+    (0..4)
+        .map(|s| {
+            let f = |k: usize, a: f64| ((k * 7 + s * 13) as f64 * a).sin();
+            [
+                (0..n).map(|k| f(k, 0.37)).collect(),
+                (0..n).map(|k| 0.5 * f(k, 0.91)).collect(),
+                (0..n).map(|k| 0.2 * f(k, 1.3)).collect(),
+            ]
+        })
+        .collect()
+}
+
+/// Every ordering's verdict is classic's; solutions agree with classic's and satisfy
+/// τ = inverse(q̈).
+fn same_verdict_everywhere(name: &str, robot: &Robot, expect_regular: bool) {
+    let n = robot.dof();
+    let inverse = DynamicsGraph::new(robot, &vec![Known::Qdd; n])
+        .unwrap()
+        .plan(&Ordering::Rnea)
+        .unwrap();
+    let forward = DynamicsGraph::new(robot, &vec![Known::Tau; n]).unwrap();
+    for [q, qd, tau] in states(n) {
+        let reference = classic_forward(robot, &q, &qd, &tau);
+        assert_eq!(
+            reference.is_some(),
+            expect_regular,
+            "{name}: classic verdict"
+        );
+        for ordering in Ordering::all()
+            .into_iter()
+            .filter(|o| !matches!(o, Ordering::Rnea))
+        {
+            let plan = forward.plan(&ordering).unwrap();
+            let got = plan.solve(&Input::new(&q, &qd, &vec![0.0; n], &tau));
+            let o = ordering.name();
+            match (&reference, got) {
+                (None, Err(_)) => {}
+                (None, Ok(out)) => {
+                    panic!("{name} {o}: classic says undetermined, got {:?}", out.qdd)
+                }
+                (Some(_), Err(e)) => panic!("{name} {o}: classic solves, got {e}"),
+                (Some(r), Ok(out)) => {
+                    let scale = r.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+                    for (j, (a, b)) in out.qdd.iter().zip(r).enumerate() {
+                        assert!(
+                            (a - b).abs() <= 1e-6 * scale,
+                            "{name} {o}: qdd[{j}] = {a}, classic {b}"
+                        );
+                    }
+                    // The equations hold: inverse dynamics of the answer gives τ back.
+                    let back = inverse.solve(&Input::new(&q, &qd, &out.qdd, &tau)).unwrap();
+                    let tscale = tau.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+                    for (a, b) in back.tau.iter().zip(&tau) {
+                        assert!((a - b).abs() <= 1e-8 * tscale, "{name} {o}: τ {a} vs {b}");
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn puma_without_link6_inertia_is_undetermined_under_every_ordering() {
+    let robot = puma_with_link6(without_inertial);
+    same_verdict_everywhere("puma, link6 massless", &robot, false);
+}
+
+#[test]
+fn puma_with_a_1e_12_kg_link6_is_solved_under_every_ordering() {
+    let robot = puma_with_link6(|l| l.replace("<mass value=\"0.09\"/>", "<mass value=\"1e-12\"/>"));
+    same_verdict_everywhere("puma, link6 1e-12 kg", &robot, true);
+}
+
+#[test]
+fn coaxial_joints_around_a_massless_link_are_undetermined_under_every_ordering() {
+    let robot = urdf(&[
+        ("revolute", "0 0 1", "0 0 0.1", true),
+        ("revolute", "0 0 1", "0 0 0.2", false),
+        ("revolute", "0 0 1", "0 0 0.3", true),
+    ]);
+    same_verdict_everywhere("coaxial", &robot, false);
+    // The same chain with an inertia on the middle link is regular.
+    let robot = urdf(&[
+        ("revolute", "0 0 1", "0 0 0.1", true),
+        ("revolute", "0 0 1", "0 0 0.2", true),
+        ("revolute", "0 0 1", "0 0 0.3", true),
+    ]);
+    same_verdict_everywhere("coaxial, all massive", &robot, true);
+}
+
+#[test]
+fn a_massless_prismatic_leaf_is_undetermined_under_every_ordering() {
+    let robot = urdf(&[
+        ("revolute", "0 1 0", "0 0 0.1", true),
+        ("revolute", "1 0 0", "0.2 0 0", true),
+        ("prismatic", "1 0 0", "0.2 0 0", false),
+    ]);
+    same_verdict_everywhere("prismatic leaf", &robot, false);
+}
