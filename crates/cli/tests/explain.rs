@@ -70,15 +70,23 @@ fn explain_writes_one_self_contained_page() {
         names.len()
     );
     for o in orderings {
-        // Steps 0..=n: the remaining graph and the Bayes net so far, inline SVG.
+        // Steps 0..=n (labels), drawn from one inline SVG of each view: the elimination
+        // (every factor with the steps it lives, every variable with its step) and the
+        // whole Bayes net (every edge with its step).
         let steps = o["steps"].as_array().unwrap();
         assert_eq!(steps.len(), 10, "9 variables");
-        for s in steps {
-            for k in ["graph", "dag"] {
-                let svg = s[k].as_str().unwrap();
-                assert!(svg.starts_with("<svg") && !svg.contains("<?xml"));
-            }
+        assert!(steps.iter().all(|s| s["label"].is_string()));
+        for k in ["graph", "dag"] {
+            let svg = o[k].as_str().unwrap();
+            assert!(svg.starts_with("<svg") && !svg.contains("<?xml"));
+            assert_eq!(svg.matches(" data-elim=").count(), 9, "{k}");
         }
+        let graph = o["graph"].as_str().unwrap();
+        // 9 original factors (3 per joint), each drawn once with its lifetime.
+        assert!(graph.matches("<g class=\"factor\" data-born=\"0\"").count() == 9);
+        let dag = o["dag"].as_str().unwrap();
+        // A connected net of 9 conditionals: at least 8 edges, each with its step.
+        assert!(dag.matches(" data-step=").count() >= 8);
         // Flops, fill-in and width as `fgdyn plan` prints them.
         let name = o["name"].as_str().unwrap();
         let plan = ok(&[
@@ -99,7 +107,7 @@ fn explain_writes_one_self_contained_page() {
     // Marker ids are prefixed per view, so no two inline pictures share one.
     assert!(!html.contains("id=\"arrow-") && !html.contains("id=\\\"arrow-"));
     let steps = orderings[0]["steps"].as_array().unwrap();
-    assert!(steps[3]["dag"]
+    assert!(orderings[0]["dag"]
         .as_str()
         .unwrap()
         .contains("id=\"dag-arrow-"));

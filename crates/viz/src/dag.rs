@@ -105,6 +105,41 @@ pub(crate) fn partial_scene(p: &DynamicsPlan, k: usize) -> Scene {
     sc
 }
 
+/// The whole Bayes net for the explain report's step slider: every variable with
+/// `data-elim="s"` (the step that makes its conditional, 1-based) and every edge with
+/// `data-step="s"` (its conditional's step). The net after `k` steps ([`partial_scene`]) is
+/// this one without the edges of `s > k`, the variables of `s > k` hollow.
+pub(crate) fn net_scene(p: &DynamicsPlan) -> Scene {
+    let g = p.dynamics_graph();
+    let plan = p.plan();
+    let mut sc = Scene {
+        title: format!(
+            "Bayes net of \"{}\" so far: {}, ordering {}",
+            g.robot().name,
+            g.problem_name(),
+            p.ordering_name()
+        ),
+        subtitle: format!(
+            "{} conditionals in all, edges parent → frontal",
+            plan.conditionals().len()
+        ),
+        ..Scene::default()
+    };
+    let lay = Layout::new(g);
+    let vars = add_variables(&mut sc, g, &lay, &[]);
+    for (k, c) in plan.conditionals().iter().enumerate() {
+        sc.node_data
+            .push((vars[c.frontal.0], format!(" data-elim=\"{}\"", k + 1)));
+        for &par in &c.parents {
+            sc.edge_data
+                .push((sc.edges.len(), format!(" data-step=\"{}\"", k + 1)));
+            sc.edges.push(edge(g, &vars, par, c.frontal));
+        }
+    }
+    pass_legend(&mut sc);
+    sc
+}
+
 /// Variables and the edges of the first `k` conditionals, and the pass legend. With
 /// `hollow_pending`, the variables that are no frontal of those conditionals are hollow.
 fn add_conditionals(sc: &mut Scene, p: &DynamicsPlan, k: usize, hollow_pending: bool) {

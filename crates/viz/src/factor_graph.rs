@@ -355,6 +355,120 @@ pub(crate) fn step_scene(p: &DynamicsPlan, after: usize, conditionals: bool) -> 
     sc
 }
 
+/// Every step of the elimination game in one picture, for the explain report's step slider:
+/// all variables (each with `data-elim="s"`, the step that eliminates it, 1-based) and every
+/// factor of the plan, original or produced, with its edges (each with `data-born="b"
+/// data-died="d"`: live after steps `b ≤ k < d`). The picture after step `k`
+/// ([`step_scene`] without conditionals) is this one with the factors not live at `k` removed
+/// and the variables with `s ≤ k` hollow; a produced factor keeps the place it gets when it
+/// appears. One picture instead of one per step: linear, not quadratic, in the graph's size.
+pub(crate) fn elimination_scene(p: &DynamicsPlan) -> Scene {
+    let g = p.dynamics_graph();
+    let plan = p.plan();
+    let gr = g.graph();
+    let lay = Layout::new(g);
+    let nf = plan.factors().len();
+    let norig = gr.num_factors();
+    let order = plan.ordering().as_slice();
+    let n = order.len();
+    let mut born = vec![0usize; nf];
+    let mut died = vec![n + 1; nf];
+    for (f, info) in plan.factors().iter().enumerate() {
+        if let FactorOrigin::Step(s) = info.origin {
+            born[f] = s + 1;
+        }
+    }
+    for (k, st) in plan.steps().iter().enumerate() {
+        for &f in &st.gathered {
+            died[f] = died[f].min(k + 1);
+        }
+    }
+    let mut orig_pos = vec![(0.0, 0.0); norig];
+    for i in 0..g.robot().dof() {
+        let fids = g.factors_of(i);
+        let pos = lay.factor_pos(i);
+        for k in 0..3 {
+            orig_pos[fids[k].0] = pos[k];
+        }
+    }
+    let mut sc = Scene {
+        title: format!(
+            "Elimination of \"{}\" ({}, ordering {})",
+            g.robot().name,
+            g.problem_name(),
+            p.ordering_name()
+        ),
+        subtitle: "the factor graph still to eliminate".into(),
+        ..Scene::default()
+    };
+    let vars = add_variables(&mut sc, g, &lay, &[]);
+    for (k, &x) in order.iter().enumerate() {
+        sc.node_data
+            .push((vars[x.0], format!(" data-elim=\"{}\"", k + 1)));
+    }
+    // Places: original factors where designed; a produced factor clear of the factors live
+    // when it appears (those of lower index, as `step_scene` places them at that step).
+    let mut pos = vec![None; nf];
+    let mut live: Vec<usize> = (0..norig).collect();
+    for f in 0..norig {
+        pos[f] = Some(orig_pos[f]);
+    }
+    let mut f = norig;
+    for step in 1..=n {
+        live.retain(|&h| died[h] > step);
+        while f < nf && born[f] == step {
+            if !plan.factors()[f].vars.is_empty() {
+                let dots: Vec<(f64, f64)> = live.iter().filter_map(|&h| pos[h]).collect();
+                pos[f] = Some(free_spot(&sc, &dots, &plan.factors()[f].vars, &vars));
+                live.push(f);
+            }
+            f += 1;
+        }
+    }
+    for (f, info) in plan.factors().iter().enumerate() {
+        let Some(at) = pos[f] else { continue };
+        if info.vars.is_empty() || born[f] >= died[f] {
+            continue;
+        }
+        let span = format!(" data-born=\"{}\" data-died=\"{}\"", born[f], died[f]);
+        let names: Vec<String> = info.vars.iter().map(|&v| style::var_label(g, v)).collect();
+        let node = sc.add_node(Node {
+            id: format!("f{f}"),
+            x: at.0,
+            y: at.1,
+            shape: Shape::Dot,
+            label: String::new(),
+            fill: if f < norig { "#000000" } else { "#6b6b6b" },
+            stroke: "#000000",
+            class: "factor",
+            title: format!(
+                "{} factor on {} ({} rows{})",
+                if f < norig { "original" } else { "new" },
+                names.join(", "),
+                info.rows,
+                match info.origin {
+                    FactorOrigin::Step(s) => format!(", from step {}", s + 1),
+                    FactorOrigin::Original(_) => String::new(),
+                }
+            ),
+        });
+        sc.node_data.push((node, span.clone()));
+        for &v in &info.vars {
+            sc.edge_data.push((sc.edges.len(), span.clone()));
+            sc.edges.push(crate::scene::Edge {
+                from: node,
+                to: vars[v.0],
+                directed: false,
+                color: EDGE,
+                class: "factor-edge",
+                dashed: false,
+            });
+        }
+    }
+    legend_kinds(&mut sc, g, false);
+    sc
+}
+
 /// A place for a produced factor: between its variables (a single-variable factor sits up and
 /// to the right of it), moved until it is clear of nodes and other factors.
 fn free_spot(sc: &Scene, dots: &[(f64, f64)], fvars: &[VarId], vars: &[usize]) -> (f64, f64) {

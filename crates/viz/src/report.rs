@@ -9,6 +9,13 @@
 //! `#step-next`, `#step-label`, `#graph-view`, `#dag-view`, `#order-list`, `#matrix-view`,
 //! `#filled-view`, `#tree-view`, `#algorithm-view`, and the data in `#report-data`
 //! (`application/json`).
+//!
+//! Steps are encoded as differences: per ordering one picture of the whole elimination
+//! (`graph`: every factor of the plan with `data-born`/`data-died`, every variable with
+//! `data-elim`) and of the whole Bayes net (`dag`: edges with `data-step`), from which the
+//! page draws step `k` by removing what is not there yet (or any more) and hollowing
+//! variables; `steps` holds the labels only. Whole pictures per step made the report
+//! quadratic in the graph (66 MB for a 32-DoF robot).
 
 use crate::scene::esc;
 use crate::FactorGraphOptions;
@@ -124,24 +131,22 @@ pub fn explain_html(plans: &[DynamicsPlan], selected: usize) -> String {
             }
             data.push_str(&js(&crate::style::var_label(g, v)));
         }
-        data.push_str("],\"steps\":[");
+        // Every step from one picture of each view (the page removes what is not live at the
+        // step and hollows variables): size linear in the graph, not quadratic.
+        let _ = write!(
+            data,
+            "],\"graph\":{},\"dag\":{},\"steps\":[",
+            js(&inline_svg(
+                &crate::factor_graph::elimination_scene(p).to_svg(),
+                "graph"
+            )),
+            js(&inline_svg(&crate::dag::net_scene(p).to_svg(), "dag"))
+        );
         for k in 0..=order.len() {
             if k > 0 {
                 data.push(',');
             }
-            let label = step_label(p, k);
-            let graph = inline_svg(
-                &crate::factor_graph::step_scene(p, k, false).to_svg(),
-                "graph",
-            );
-            let dag = inline_svg(&crate::dag::partial_scene(p, k).to_svg(), "dag");
-            let _ = write!(
-                data,
-                "{{\"label\":{},\"graph\":{},\"dag\":{}}}",
-                js(&label),
-                js(&graph),
-                js(&dag)
-            );
+            let _ = write!(data, "{{\"label\":{}}}", js(&step_label(p, k)));
         }
         let _ = write!(
             data,
@@ -345,11 +350,31 @@ function showStep(k){
   slider.value=String(k);
   var s=o.steps[k];
   label.textContent=s.label;
-  $("graph-view").innerHTML=s.graph;
-  $("dag-view").innerHTML=s.dag;
+  // Graph: factors live after step k (born <= k < died), eliminated variables hollow.
+  draw("graph-view",o.graph,k,function(e){return e<=k;});
+  // Bayes net: conditionals of steps <= k, variables not eliminated yet hollow.
+  draw("dag-view",o.dag,k,function(e){return e>k;});
   var items=list.children;
   for(var i=0;i<items.length;i++){
     items[i].className=i<k-1?"done":(i===k-1?"current":"");
+  }
+}
+function draw(id,svg,k,hollow){
+  var v=$(id);v.innerHTML=svg;
+  var els=v.querySelectorAll("[data-born],[data-step]"),i,e;
+  for(i=0;i<els.length;i++){
+    e=els[i];
+    var gone=e.hasAttribute("data-step")?Number(e.getAttribute("data-step"))>k:
+      !(Number(e.getAttribute("data-born"))<=k&&k<Number(e.getAttribute("data-died")));
+    if(gone){e.parentNode.removeChild(e);}
+  }
+  els=v.querySelectorAll("g[data-elim]");
+  for(i=0;i<els.length;i++){
+    e=els[i];
+    if(hollow(Number(e.getAttribute("data-elim")))){
+      e.setAttribute("class","var eliminated");
+      var c=e.querySelector("circle");if(c){c.setAttribute("fill","#ffffff");}
+    }
   }
 }
 function showOrdering(i){

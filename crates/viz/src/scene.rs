@@ -56,6 +56,11 @@ pub(crate) struct Scene {
     pub edges: Vec<Edge>,
     /// (label, colour, shape) entries of the legend.
     pub legend: Vec<(String, &'static str, LegendKind)>,
+    /// Extra SVG attributes of some nodes (node index, e.g. ` data-elim="3"`): the step
+    /// bookkeeping of the explain report, which draws every step from one picture.
+    pub node_data: Vec<(usize, String)>,
+    /// Extra SVG attributes of some edges (edge index, attributes), as `node_data`.
+    pub edge_data: Vec<(usize, String)>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -313,13 +318,23 @@ impl Scene {
                 esc(&self.subtitle)
             );
         }
+        fn data_of(n: usize, data: &[(usize, String)]) -> Vec<&str> {
+            let mut v: Vec<&str> = vec![""; n];
+            for (i, d) in data {
+                v[*i] = d;
+            }
+            v
+        }
+        let edge_data = data_of(self.edges.len(), &self.edge_data);
+        let node_data = data_of(self.nodes.len(), &self.node_data);
         s.push_str(r#"<g class="edges" fill="none">"#);
         s.push('\n');
-        for (e, &(a, c, b)) in self.edges.iter().zip(&routes) {
+        for (ei, (e, &(a, c, b))) in self.edges.iter().zip(&routes).enumerate() {
             let _ = write!(
                 s,
-                r#"<path class="{}" d="M{},{} Q{},{} {},{}" stroke="{}" stroke-width="{}""#,
+                r#"<path class="{}"{} d="M{},{} Q{},{} {},{}" stroke="{}" stroke-width="{}""#,
                 e.class,
+                edge_data[ei],
                 fmt(a.0 + dx),
                 fmt(a.1 + dy),
                 fmt(c.0 + dx),
@@ -338,9 +353,9 @@ impl Scene {
             s.push_str("/>\n");
         }
         s.push_str("</g>\n<g class=\"nodes\">\n");
-        for n in &self.nodes {
+        for (ni, n) in self.nodes.iter().enumerate() {
             let (x, y) = (n.x + dx, n.y + dy);
-            let _ = write!(s, r#"<g class="{}">"#, n.class);
+            let _ = write!(s, r#"<g class="{}"{}>"#, n.class, node_data[ni]);
             if !n.title.is_empty() {
                 let _ = write!(s, "<title>{}</title>", esc(&n.title));
             }
