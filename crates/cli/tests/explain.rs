@@ -85,8 +85,15 @@ fn explain_writes_one_self_contained_page() {
         // 9 original factors (3 per joint), each drawn once with its lifetime.
         assert!(graph.matches("<g class=\"factor\" data-born=\"0\"").count() == 9);
         let dag = o["dag"].as_str().unwrap();
-        // A connected net of 9 conditionals: at least 8 edges, each with its step.
-        assert!(dag.matches(" data-step=").count() >= 8);
+        // Every edge of the net (a forward or backward pass arrow) carries its step.
+        let arrows = |tagged: &str| {
+            ["forward", "backward"]
+                .iter()
+                .map(|c| dag.matches(&format!("<path class=\"{c}\"{tagged}")).count())
+                .sum::<usize>()
+        };
+        assert!(arrows("") > 0);
+        assert_eq!(arrows(" data-step="), arrows(""));
         // Flops, fill-in and width as `fgdyn plan` prints them.
         let name = o["name"].as_str().unwrap();
         let plan = ok(&[
