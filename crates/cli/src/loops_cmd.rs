@@ -664,13 +664,19 @@ pub fn human(
         &[Left, Left, Right, Right, Right, Right],
         &rows,
     ));
-    s.push_str("loop wrenches (parent side onto child side, about the world origin, world axes):\n");
+    s.push_str(
+        "loop wrenches (parent side onto child side, about the world origin, world axes):\n",
+    );
     if let Some(Value::Object(w)) = out.get("loop_wrenches") {
         for (name, v) in w {
             let x: Vec<String> = (v.as_array().into_iter().flatten())
                 .map(|x| format!("{:.6}", x.as_f64().unwrap_or(f64::NAN)))
                 .collect();
-            s.push_str(&format!("  {name}: m = [{}], f = [{}]\n", x[..3].join(", "), x[3..].join(", ")));
+            s.push_str(&format!(
+                "  {name}: m = [{}], f = [{}]\n",
+                x[..3].join(", "),
+                x[3..].join(", ")
+            ));
         }
     }
     Ok(s)
