@@ -94,7 +94,7 @@ pub fn pose_from_q(what: &str, q_root: &[f64]) -> Result<Pose, QueryError> {
     }
     let [x, y, z, w] = [q_root[3], q_root[4], q_root[5], q_root[6]];
     let norm = (x * x + y * y + z * z + w * w).sqrt();
-    if !((norm - 1.0).abs() <= UNIT_QUATERNION_TOL) {
+    if (norm - 1.0).abs() > UNIT_QUATERNION_TOL || norm.is_nan() {
         return Err(QueryError::NotUnitQuaternion {
             what: format!("{what}[3..7] (root quaternion qx, qy, qz, qw)"),
             norm,
