@@ -9,6 +9,7 @@
 
 mod bench;
 mod case;
+mod codegen_cmd;
 mod demo;
 mod explain;
 mod info;
@@ -95,6 +96,12 @@ enum Command {
     /// Timing of the factor-graph solve under each ordering next to the classical algorithms
     /// (the paper's Tables I/II), optionally against Pinocchio, over threads, or as a scaling plot.
     Bench(bench::BenchArgs),
+    /// One self-contained C or Rust source file solving one robot, problem and ordering:
+    /// the fill of eqs. (4)-(7) and the elimination, unrolled, with the robot's constants folded.
+    Codegen(codegen_cmd::CodegenArgs),
+    /// Search the elimination orderings for the fewest flops (or the fastest solve): prints the
+    /// best against every named ordering and writes it as an --ordering-file.
+    Search(codegen_cmd::SearchArgs),
     /// Inverse, forward and hybrid dynamics of the bundled PUMA 560, with a consistency check.
     Demo {
         /// Folder with the bundled models [default: the workspace's models/].
@@ -290,6 +297,14 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
         Command::Viz(cmd) => viz_cmd::run(cmd, &mut stdout),
         Command::Explain(args) => explain::run(args, &mut stdout),
         Command::Bench(args) => bench::run(args, &mut stdout),
+        Command::Codegen(args) => {
+            codegen_cmd::run_codegen(args, &mut stdout)?;
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Search(args) => {
+            codegen_cmd::run_search(args, &mut stdout)?;
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Demo { models, figures } => {
             if let Some(file) = loops_cmd::loops_file() {
                 return Err(CliError::Other(format!(

@@ -1,0 +1,285 @@
+//! Code generation from the symbolic elimination — the first of the paper's future directions
+//! (Xie & Dellaert, section IV.D) — and a search over elimination orderings, the second.
+//!
+//! [`generate`] turns a [`DynamicsPlan`] (one robot, one known/unknown choice, one ordering)
+//! into one self-contained C99 or Rust source file: the fill of eqs. (4)–(7) and the
+//! elimination program, unrolled into straight-line code, with the robot's constants folded in
+//! (structural zeros of screw axes, inertias and fixed transforms never reach the code,
+//! identical operations are computed once), `sin`/`cos` once per joint, no allocation and no
+//! dependency beyond the language's standard maths library.
+//!
+//! * C: `#define FGDYN_NV n` and `int fgdyn_solve(const double *q, const double *qd, const
+//!   double *known, double *solved)`, 0 on success, 1 for a non-finite input or result, 2 for
+//!   a singular pivot.
+//! * Rust: `pub const NV: usize`, `pub enum SolveError` and `pub fn solve(q: &[f64; NV], qd:
+//!   &[f64; NV], known: &[f64; NV], solved: &mut [f64; NV]) -> Result<(), SolveError>`, for
+//!   `include!` into a module.
+//!
+//! `known[j]` is q̈_j or τ_j as the problem says, `solved[j]` the other, in the robot's joint
+//! order (`fgdyn info`). Gravity is a constant of the generated code.
+//!
+//! ```
+//! use fgdyn_codegen::{generate, Lang, Options};
+//! use fgdyn_dynamics::{DynamicsGraph, Known, Ordering};
+//! let robot = fgdyn_model::Robot::from_urdf_file(
+//!     concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/rrr.urdf")).unwrap();
+//! let plan = DynamicsGraph::new(&robot, &[Known::Qdd; 3]).unwrap().plan(&Ordering::Rnea).unwrap();
+//! let code = generate(&plan, &Options::new(Lang::C)).unwrap();
+//! assert!(code.source.contains("#define FGDYN_NV 3"));
+//! assert!(code.ops > 0 && code.ops < code.plan_flops as usize * 2);
+//! ```
+
+mod eliminate;
+mod emit;
+mod expr;
+mod fill;
+pub mod search;
+
+use fgdyn_dynamics::{DynamicsPlan, Input, Known};
+use fgdyn_spatial::Vec3;
+
+/// The generator's version, written into every header.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// Errors of the generator.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CodegenError {
+    /// Something the generator does not handle (yet), named.
+    #[error("code generation: {0}")]
+    Unsupported(String),
+    /// A pivot that is singular for every state (a constant zero pivot).
+    #[error("code generation: the pivot of {0} is singular for every state (choose another ordering)")]
+    Singular(String),
+    /// A model file that cannot be read or planned.
+    #[error("{0}")]
+    Model(String),
+    /// The generator disagrees with the plan executor at its sample state (a bug).
+    #[error("code generation (internal): {0}")]
+    Internal(String),
+}
+
+/// The output language.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Lang {
+    /// C99 (`<math.h>` only).
+    C,
+    /// Rust (std only), to `include!` in a module.
+    Rust,
+}
+
+impl Lang {
+    /// `c` or `rust`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Lang::C => "c",
+            Lang::Rust => "rust",
+        }
+    }
+}
+
+/// Generation options.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Options {
+    /// Output language.
+    pub lang: Lang,
+    /// Gravity in the world frame (folded into the code) [default (0, 0, −9.81)].
+    pub gravity: Vec3,
+    /// The model file's name and contents' hash, for the header (`None`: the robot's name).
+    pub source: Option<(String, String)>,
+}
+
+impl Options {
+    /// Default gravity, no source file.
+    pub fn new(lang: Lang) -> Options {
+        Options {
+            lang,
+            gravity: Vec3::new(0.0, 0.0, -9.81),
+            source: None,
+        }
+    }
+}
+
+/// A generated source file and its statistics.
+#[derive(Clone, Debug)]
+pub struct Generated {
+    /// The source text.
+    pub source: String,
+    /// Number of joints.
+    pub nv: usize,
+    /// Multiply-adds of the plan's numeric elimination ([`fgdyn_elim::Plan::flops`]).
+    pub plan_flops: u64,
+    /// Arithmetic operations of the generated code (fill and elimination; sin/cos not
+    /// counted).
+    pub ops: usize,
+    /// Pivot tests left to run time.
+    pub runtime_pivots: usize,
+}
+
+/// FNV-1a (64 bit) of a file's bytes, as 16 hex digits: the header's model hash.
+pub fn hash_hex(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// A deterministic pseudo-random state in [−1, 1] (the sample of the generation-time checks).
+fn sample(n: usize, seed: u64) -> Vec<f64> {
+    let mut s = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    (0..n)
+        .map(|_| {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        })
+        .collect()
+}
+
+/// Generates the solver of `plan` (see the crate docs).
+///
+/// Errors: closed loops (not yet), general screw joints, plans with QR or null-space steps,
+/// a pivot that is zero for every state.
+pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, CodegenError> {
+    let g = plan.dynamics_graph();
+    let robot = g.robot();
+    if !robot.loop_joints.is_empty() {
+        return Err(CodegenError::Unsupported(format!(
+            "robot \"{}\" has {} loop-closing joint(s): code is generated for kinematic trees \
+             only (closed loops are not supported yet)",
+            robot.name,
+            robot.loop_joints.len()
+        )));
+    }
+    let n = robot.dof();
+    let (q, qd, known) = (sample(n, 1), sample(n, 2), sample(n, 3));
+    let mut tape = expr::Tape::new(q.clone(), qd.clone(), known.clone());
+    let values = fill::fill(&mut tape, g, opts.gravity)?;
+    let elim = eliminate::eliminate(&mut tape, g.graph(), plan.plan(), &values)?;
+    let outputs: Vec<expr::E> = g
+        .joint_vars()
+        .iter()
+        .map(|v| elim.solution[v.0][0])
+        .collect();
+    // Check the symbolic program against the plan executor at the sample state.
+    let (mut qdd, mut tau) = (vec![0.0; n], vec![0.0; n]);
+    for j in 0..n {
+        match g.known()[j] {
+            Known::Qdd => qdd[j] = known[j],
+            Known::Tau => tau[j] = known[j],
+        }
+    }
+    let mut input = Input::new(&q, &qd, &qdd, &tau);
+    input.gravity = opts.gravity;
+    if let Ok(out) = plan.solve(&input) {
+        for j in 0..n {
+            let want = match g.known()[j] {
+                Known::Qdd => out.tau[j],
+                Known::Tau => out.qdd[j],
+            };
+            let got = tape.value(outputs[j]);
+            if (got - want).abs() > 1e-8 * (1.0 + want.abs()) {
+                return Err(CodegenError::Internal(format!(
+                    "joint {j}: generated program gives {got}, the plan {want}"
+                )));
+            }
+        }
+    }
+    let mut roots = outputs.clone();
+    for c in &elim.checks {
+        roots.push(c.pivot);
+        roots.extend(c.scale.iter().copied());
+    }
+    let ops = tape.count_ops(&tape.live(&roots));
+    let (file, hash) = opts
+        .source
+        .clone()
+        .unwrap_or_else(|| (format!("robot \"{}\"", robot.name), "-".into()));
+    let joint_names: Vec<&str> = robot.joints.iter().map(|j| j.name.as_str()).collect();
+    let knowns: Vec<&str> = g
+        .known()
+        .iter()
+        .map(|k| match k {
+            Known::Qdd => "qdd",
+            Known::Tau => "tau",
+        })
+        .collect();
+    let header = emit::Header {
+        lines: vec![
+            format!("fgdyn-codegen {VERSION}"),
+            format!("model: {file} (FNV-1a 64 {hash}), robot \"{}\", {n} joints", robot.name),
+            format!(
+                "problem: {} (known per joint: {})",
+                g.problem_name(),
+                knowns.join(", ")
+            ),
+            format!("joints: {}", joint_names.join(", ")),
+            format!(
+                "ordering: {} ({})",
+                plan.ordering_name(),
+                plan.plan()
+                    .ordering()
+                    .0
+                    .iter()
+                    .map(|v| plan.plan().var_name(*v))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            ),
+            format!(
+                "flops: {} multiply-adds in the plan; {} arithmetic operations generated, {} sin/cos pairs",
+                plan.plan().flops(),
+                ops,
+                robot.joints.iter().filter(|j| j.kind.is_revolute()).count()
+            ),
+            format!(
+                "gravity: ({}, {}, {}) in the world frame",
+                opts.gravity.x, opts.gravity.y, opts.gravity.z
+            ),
+            format!(
+                "known[j]: {}; solved[j]: the other",
+                match g.problem_name() {
+                    "inverse dynamics" => "qdd_j",
+                    "forward dynamics" => "tau_j",
+                    _ => "qdd_j or tau_j as listed above",
+                }
+            ),
+        ],
+    };
+    let source = emit::emit(opts.lang, &header, &tape, n, &outputs, &elim.checks);
+    Ok(Generated {
+        source,
+        nv: n,
+        plan_flops: plan.plan().flops(),
+        ops,
+        runtime_pivots: elim.checks.len(),
+    })
+}
+
+/// Loads a model file, plans `known` under `ordering` and generates its solver — the one call
+/// of a `build.rs` (the header names the file and its hash).
+pub fn generate_file(
+    model: &std::path::Path,
+    known: &[Known],
+    ordering: &fgdyn_dynamics::Ordering,
+    opts: &Options,
+) -> Result<Generated, CodegenError> {
+    let shown = model.display().to_string();
+    let bytes =
+        std::fs::read(model).map_err(|e| CodegenError::Model(format!("{shown}: {e}")))?;
+    let robot = fgdyn_model::Robot::from_file(model)
+        .map_err(|e| CodegenError::Model(e.to_string()))?;
+    let plan = fgdyn_dynamics::DynamicsGraph::new(&robot, known)
+        .and_then(|g| g.plan(ordering))
+        .map_err(|e| CodegenError::Model(format!("{shown}: {e}")))?;
+    let name = model
+        .file_name()
+        .map(|f| f.to_string_lossy().into_owned())
+        .unwrap_or(shown);
+    let opts = Options {
+        source: Some((name, hash_hex(&bytes))),
+        ..opts.clone()
+    };
+    generate(&plan, &opts)
+}

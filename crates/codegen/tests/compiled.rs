@@ -1,0 +1,316 @@
+//! Generated C and Rust, compiled with the system C compiler (`-O3 -march=native`) and rustc
+//! (`-C opt-level=3 -C target-cpu=native`), against `DynamicsPlan::solve_into` on every bundled
+//! robot (`models/`) and every reference robot (`tests/reference/models`), every problem and
+//! several orderings. All modules go into one program per language (one compiler call each):
+//! the test writes the states, runs the programs and compares their output.
+//!
+//! Tolerance: `|generated − solve_into| ≤ 1e-12 · (1 + max|solve_into|)` per state.
+
+use fgdyn_codegen::{generate, CodegenError, Lang, Options};
+use fgdyn_dynamics::{DynamicsGraph, Input, Known, Ordering, OrderingMethod};
+use fgdyn_model::Robot;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const STATES: usize = 4;
+
+struct Module {
+    generic: bool,
+    label: String,
+    nv: usize,
+    c: String,
+    rust: String,
+    /// (q, qd, known, expected solved)
+    states: Vec<[Vec<f64>; 4]>,
+}
+
+fn model_files() -> Vec<PathBuf> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let mut out = Vec::new();
+    let mut dirs = vec![root.join("models"), fgdyn_testdata::reference_dir().join("models")];
+    while let Some(d) = dirs.pop() {
+        let mut entries: Vec<PathBuf> = std::fs::read_dir(&d)
+            .unwrap_or_else(|e| panic!("{}: {e}", d.display()))
+            .map(|e| e.unwrap().path())
+            .collect();
+        entries.sort();
+        for p in entries {
+            if p.is_dir() {
+                dirs.push(p);
+            } else if matches!(
+                p.extension().and_then(|e| e.to_str()),
+                Some("urdf") | Some("sdf")
+            ) {
+                out.push(p);
+            }
+        }
+    }
+    out
+}
+
+/// Every problem; small robots (≤ 12 joints) under several orderings, large ones under the
+/// default ordering of each problem (their straight-line code is long to compile at -O3).
+fn problems(n: usize) -> Vec<(&'static str, Vec<Known>, Vec<Ordering>)> {
+    if n > 12 {
+        let hybrid: Vec<Known> = (0..n)
+            .map(|j| if j % 2 == 0 { Known::Qdd } else { Known::Tau })
+            .collect();
+        return vec![
+            ("inverse", vec![Known::Qdd; n], vec![Ordering::Rnea]),
+            ("forward", vec![Known::Tau; n], vec![Ordering::Aba]),
+            ("hybrid", hybrid, vec![Ordering::Aba]),
+        ];
+    }
+    let hybrid: Vec<Known> = (0..n)
+        .map(|j| if j % 2 == 0 { Known::Qdd } else { Known::Tau })
+        .collect();
+    vec![
+        (
+            "inverse",
+            vec![Known::Qdd; n],
+            vec![
+                Ordering::Rnea,
+                Ordering::Aba,
+                Ordering::Generic(OrderingMethod::MinDegree),
+            ],
+        ),
+        (
+            "forward",
+            vec![Known::Tau; n],
+            vec![
+                Ordering::Aba,
+                Ordering::Crba,
+                Ordering::Generic(OrderingMethod::Amd),
+            ],
+        ),
+        (
+            "hybrid",
+            hybrid,
+            vec![Ordering::Aba, Ordering::Generic(OrderingMethod::MinDegree)],
+        ),
+    ]
+}
+
+/// Deterministic states in [−1, 1].
+fn state(n: usize, seed: &mut u64) -> Vec<f64> {
+    (0..n)
+        .map(|_| {
+            *seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        })
+        .collect()
+}
+
+fn modules() -> Vec<Module> {
+    let mut mods = Vec::new();
+    let mut seed = 7u64;
+    let mut loops_seen = 0;
+    let mut qr_skipped = 0;
+    for path in model_files() {
+        let robot = match Robot::from_file(&path) {
+            Ok(r) => r,
+            Err(e) => panic!("{}: {e}", path.display()),
+        };
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        let n = robot.dof();
+        for (problem, known, orderings) in problems(n) {
+            let graph = DynamicsGraph::new(&robot, &known).unwrap();
+            for ordering in orderings {
+                let plan = graph.plan(&ordering).unwrap();
+                let label = format!("{name} {problem} {}", ordering.name());
+                let gen = |lang| generate(&plan, &Options::new(lang));
+                let (c, rust) = match (gen(Lang::C), gen(Lang::Rust)) {
+                    (Ok(c), Ok(r)) => (c, r),
+                    (Err(CodegenError::Unsupported(msg)), _) if !robot.loop_joints.is_empty() => {
+                        assert!(msg.contains("loop"), "{label}: {msg}");
+                        loops_seen += 1;
+                        continue;
+                    }
+                    // Generic orderings may need QR steps, which are not generated (a clear
+                    // error); the paper's orderings never do.
+                    (Err(CodegenError::Unsupported(msg)), _)
+                        if matches!(ordering, Ordering::Generic(_)) && msg.contains("qr step") =>
+                    {
+                        qr_skipped += 1;
+                        continue;
+                    }
+                    (Err(e), _) | (_, Err(e)) => panic!("{label}: {e}"),
+                };
+                let mut ws = plan.new_workspace();
+                let mut out = fgdyn_dynamics::Output::new(n);
+                let mut states = Vec::new();
+                for _ in 0..STATES {
+                    let (q, qd, kn) = (state(n, &mut seed), state(n, &mut seed), state(n, &mut seed));
+                    let kn: Vec<f64> = kn.iter().map(|x| 5.0 * x).collect();
+                    let (mut qdd, mut tau) = (vec![0.0; n], vec![0.0; n]);
+                    for j in 0..n {
+                        match known[j] {
+                            Known::Qdd => qdd[j] = kn[j],
+                            Known::Tau => tau[j] = kn[j],
+                        }
+                    }
+                    plan.solve_into(&mut ws, &Input::new(&q, &qd, &qdd, &tau), &mut out)
+                        .unwrap_or_else(|e| panic!("{label}: {e}"));
+                    let want: Vec<f64> = (0..n)
+                        .map(|j| match known[j] {
+                            Known::Qdd => out.tau[j],
+                            Known::Tau => out.qdd[j],
+                        })
+                        .collect();
+                    states.push([q, qd, kn, want]);
+                }
+                mods.push(Module {
+                    generic: matches!(ordering, Ordering::Generic(_)),
+                    label,
+                    nv: n,
+                    c: c.source,
+                    rust: rust.source,
+                    states,
+                });
+            }
+        }
+    }
+    assert!(loops_seen > 0, "the models with loops give the clear error");
+    let generic = mods.iter().filter(|m| m.generic).count();
+    eprintln!("{} modules ({generic} of generic orderings); {qr_skipped} generic plans with QR steps skipped", mods.len());
+    assert!(generic > 10, "generic orderings are generated too");
+    mods
+}
+
+fn run(bin: &Path, input: &str) -> String {
+    use std::io::Write;
+    let mut child = Command::new(bin)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    child.stdin.take().unwrap().write_all(input.as_bytes()).unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "{} failed", bin.display());
+    String::from_utf8(out.stdout).unwrap()
+}
+
+fn compile(cmd: &mut Command, what: &str) {
+    let out = cmd.output().unwrap_or_else(|e| panic!("{what}: cannot run: {e}"));
+    assert!(
+        out.status.success(),
+        "{what} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn generated_c_and_rust_agree_with_solve_into() {
+    let mods = modules();
+    let dir = std::env::temp_dir().join(format!("fgdyn-codegen-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // C: every module in one translation unit, renamed by the preprocessor.
+    let mut main_c = String::from("#include <stdio.h>\n#include <stdlib.h>\n#include <math.h>\n");
+    let mut main_rs = String::new();
+    for (k, m) in mods.iter().enumerate() {
+        std::fs::write(dir.join(format!("m{k}.c")), &m.c).unwrap();
+        std::fs::write(dir.join(format!("m{k}.rs")), &m.rust).unwrap();
+        let _ = writeln!(
+            main_c,
+            "#define fgdyn_solve solve_m{k}\n#include \"m{k}.c\"\n#undef fgdyn_solve\n#undef FGDYN_NV"
+        );
+        let _ = writeln!(main_rs, "mod m{k} {{ include!(\"m{k}.rs\"); }}");
+    }
+    main_c.push_str("typedef int (*solve_fn)(const double *, const double *, const double *, double *);\n");
+    let fns: Vec<String> = (0..mods.len()).map(|k| format!("solve_m{k}")).collect();
+    let _ = writeln!(main_c, "static const solve_fn fns[] = {{{}}};", fns.join(", "));
+    main_c.push_str(
+        "int main(void) {\n  int k, n;\n  while (scanf(\"%d %d\", &k, &n) == 2) {\n    \
+         double *v = malloc(sizeof(double) * 4 * n);\n    \
+         for (int i = 0; i < 3 * n; ++i) if (scanf(\"%lf\", &v[i]) != 1) return 3;\n    \
+         int rc = fns[k](v, v + n, v + 2 * n, v + 3 * n);\n    printf(\"%d\", rc);\n    \
+         for (int i = 0; i < n; ++i) printf(\" %.17g\", rc == 0 ? v[3 * n + i] : 0.0);\n    \
+         printf(\"\\n\");\n    free(v);\n  }\n  return 0;\n}\n",
+    );
+    main_rs.push_str(
+        "fn call<const N: usize, E>(f: fn(&[f64; N], &[f64; N], &[f64; N], &mut [f64; N]) -> Result<(), E>, v: &[f64], nonfinite: impl Fn(&E) -> bool) -> String {\n    \
+         let a = |k: usize| -> [f64; N] { v[k * N..(k + 1) * N].try_into().unwrap() };\n    \
+         let mut s = [0.0; N];\n    \
+         let rc = match f(&a(0), &a(1), &a(2), &mut s) { Ok(()) => 0, Err(e) if nonfinite(&e) => 1, Err(_) => 2 };\n    \
+         let mut out = rc.to_string();\n    \
+         for x in s { out.push_str(&format!(\" {:?}\", if rc == 0 { x } else { 0.0 })); }\n    out\n}\n\
+         fn main() {\n    use std::io::BufRead;\n    for line in std::io::stdin().lock().lines() {\n        \
+         let line = line.unwrap();\n        let mut it = line.split_whitespace();\n        \
+         let k: usize = it.next().unwrap().parse().unwrap();\n        let _n: usize = it.next().unwrap().parse().unwrap();\n        \
+         let v: Vec<f64> = it.map(|x| x.parse().unwrap()).collect();\n        let out = match k {\n",
+    );
+    for k in 0..mods.len() {
+        let _ = writeln!(
+            main_rs,
+            "            {k} => call(m{k}::solve, &v, |e| *e == m{k}::SolveError::NonFinite),"
+        );
+    }
+    main_rs.push_str("            _ => panic!(\"module\"),\n        };\n        println!(\"{out}\");\n    }\n}\n");
+    std::fs::write(dir.join("main.c"), &main_c).unwrap();
+    std::fs::write(dir.join("main.rs"), &main_rs).unwrap();
+    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
+    let c_bin = dir.join("gen_c");
+    compile(
+        Command::new(&cc)
+            .args(["-std=c99", "-O3", "-march=native", "-o"])
+            .arg(&c_bin)
+            .arg(dir.join("main.c"))
+            .arg("-lm"),
+        "the C compiler",
+    );
+    let rs_bin = dir.join("gen_rs");
+    compile(
+        Command::new("rustc")
+            .args(["--edition", "2021", "-C", "opt-level=3", "-C", "target-cpu=native", "-o"])
+            .arg(&rs_bin)
+            .arg(dir.join("main.rs")),
+        "rustc",
+    );
+    // States: every module's, plus one non-finite input per module.
+    let mut input = String::new();
+    let fmt = |v: &[f64]| v.iter().map(|x| format!("{x:?}")).collect::<Vec<_>>().join(" ");
+    for (k, m) in mods.iter().enumerate() {
+        for [q, qd, kn, _] in &m.states {
+            let _ = writeln!(input, "{k} {} {} {} {}", m.nv, fmt(q), fmt(qd), fmt(kn));
+        }
+        let [q, qd, kn, _] = &m.states[0];
+        let mut bad = qd.clone();
+        bad[m.nv - 1] = f64::NAN;
+        let _ = writeln!(input, "{k} {} {} {} {}", m.nv, fmt(q), fmt(&bad), fmt(kn));
+    }
+    for (lang, bin) in [("C", &c_bin), ("Rust", &rs_bin)] {
+        let text = run(bin, &input.replace("NaN", "nan"));
+        let mut lines = text.lines();
+        let mut worst = (0.0f64, String::new());
+        for m in &mods {
+            for (s, [.., want]) in m.states.iter().enumerate() {
+                let line = lines.next().expect("an output line");
+                let mut it = line.split_whitespace();
+                assert_eq!(it.next(), Some("0"), "{lang} {}: state {s} failed", m.label);
+                let got: Vec<f64> = it.map(|x| x.parse().unwrap()).collect();
+                let scale = 1.0 + want.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+                let err = got
+                    .iter()
+                    .zip(want)
+                    .fold(0.0f64, |a, (g, w)| a.max((g - w).abs()))
+                    / scale;
+                assert!(err <= 1e-12, "{lang} {}: state {s}: error {err:e}\n got {got:?}\nwant {want:?}", m.label);
+                if err > worst.0 {
+                    worst = (err, m.label.clone());
+                }
+            }
+            let line = lines.next().expect("an output line");
+            assert!(line.starts_with("1 "), "{lang} {}: NaN input gives {line}", m.label);
+        }
+        eprintln!(
+            "{lang}: {} modules agree; largest relative error {:e} ({})",
+            mods.len(),
+            worst.0,
+            worst.1
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
