@@ -105,7 +105,7 @@ pub fn run_codegen(args: CodegenArgs, out: &mut impl Write) -> Result<(), CliErr
     write_file(&args.output, &code.source, out)?;
     if args.output.as_os_str() != "-" {
         eprintln!(
-            "{}: {} dynamics of \"{}\" ({} joints), ordering {}: {} plan flops, {} operations generated",
+            "{}: {} of \"{}\" ({} joints), ordering {}: {} plan flops, {} operations generated",
             shown(&args.output),
             problem.plan.dynamics_graph().problem_name(),
             problem.robot.name,

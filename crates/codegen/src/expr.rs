@@ -196,7 +196,19 @@ impl Tape {
     pub fn mul(&mut self, a: E, b: E) -> E {
         match (a, b) {
             (E::C(c), e) | (e, E::C(c)) => self.mul_c(e, c),
-            (E::N(i), E::N(k)) => self.push(Node::Mul(i.min(k), i.max(k))),
+            (E::N(i), E::N(k)) => {
+                // (−a) b = −(a b): the product is shared with the one of `a b`, and the sign
+                // folds into the enclosing sum.
+                if let Node::Neg(m) = self.nodes[i as usize] {
+                    let p = self.mul(E::N(m), E::N(k));
+                    return self.neg(p);
+                }
+                if let Node::Neg(m) = self.nodes[k as usize] {
+                    let p = self.mul(E::N(i), E::N(m));
+                    return self.neg(p);
+                }
+                self.push(Node::Mul(i.min(k), i.max(k)))
+            }
         }
     }
 
