@@ -219,7 +219,10 @@ pub fn eliminate(
         for (tgt, &dst) in targets.zip(&step.produced) {
             let tf = factors[tgt].take().expect("gathered factor is live");
             let r = tf.rows;
-            let bx = tf.block(x).expect("gathered factor has the frontal").to_vec();
+            let bx = tf
+                .block(x)
+                .expect("gathered factor has the frontal")
+                .to_vec();
             let mut blocks: Vec<(VarId, Vec<E>)> =
                 tf.blocks.iter().filter(|(v, _)| *v != x).cloned().collect();
             for (v, k) in &parents {
@@ -241,7 +244,11 @@ pub fn eliminate(
                     "step eliminating {name}: produced factor on other variables than the plan's"
                 )));
             }
-            factors[dst] = Some(SymFactor { rows: r, blocks, rhs });
+            factors[dst] = Some(SymFactor {
+                rows: r,
+                blocks,
+                rhs,
+            });
         }
         conditionals.push((x, parents, c));
     }

@@ -1,8 +1,8 @@
 //! Writing the tape out as C99 or Rust: one `const double` / `let` per live node, in tape
 //! (topological) order.
 
-use crate::expr::{Input, Node, Tape, E};
 use crate::eliminate::PivotCheck;
+use crate::expr::{Input, Node, Tape, E};
 use crate::Lang;
 use fgdyn_elim::LU_PIVOT_TOL;
 use std::fmt::Write;

@@ -117,7 +117,10 @@ impl Tape {
     }
     /// `(sin q_j, cos q_j)`.
     pub fn sin_cos(&mut self, j: usize) -> (E, E) {
-        (self.push(Node::Sin(j as u32)), self.push(Node::Cos(j as u32)))
+        (
+            self.push(Node::Sin(j as u32)),
+            self.push(Node::Cos(j as u32)),
+        )
     }
 
     /// `a + b`.

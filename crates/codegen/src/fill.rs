@@ -50,7 +50,11 @@ fn sub3(t: &mut Tape, a: &V3, b: &V3) -> V3 {
 }
 
 fn scale3(t: &mut Tape, a: &Vec3, s: E) -> V3 {
-    [t.mul(E::C(a.x), s), t.mul(E::C(a.y), s), t.mul(E::C(a.z), s)]
+    [
+        t.mul(E::C(a.x), s),
+        t.mul(E::C(a.y), s),
+        t.mul(E::C(a.z), s),
+    ]
 }
 
 /// `m v` for a symbolic matrix.

@@ -48,7 +48,9 @@ pub enum CodegenError {
     #[error("code generation: {0}")]
     Unsupported(String),
     /// A pivot that is singular for every state (a constant zero pivot).
-    #[error("code generation: the pivot of {0} is singular for every state (choose another ordering)")]
+    #[error(
+        "code generation: the pivot of {0} is singular for every state (choose another ordering)"
+    )]
     Singular(String),
     /// A model file that cannot be read or planned.
     #[error("{0}")]
@@ -127,7 +129,9 @@ pub fn hash_hex(bytes: &[u8]) -> String {
 
 /// A deterministic pseudo-random state in [−1, 1] (the sample of the generation-time checks).
 fn sample(n: usize, seed: u64) -> Vec<f64> {
-    let mut s = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    let mut s = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
     (0..n)
         .map(|_| {
             s = s
@@ -266,10 +270,9 @@ pub fn generate_file(
     opts: &Options,
 ) -> Result<Generated, CodegenError> {
     let shown = model.display().to_string();
-    let bytes =
-        std::fs::read(model).map_err(|e| CodegenError::Model(format!("{shown}: {e}")))?;
-    let robot = fgdyn_model::Robot::from_file(model)
-        .map_err(|e| CodegenError::Model(e.to_string()))?;
+    let bytes = std::fs::read(model).map_err(|e| CodegenError::Model(format!("{shown}: {e}")))?;
+    let robot =
+        fgdyn_model::Robot::from_file(model).map_err(|e| CodegenError::Model(e.to_string()))?;
     let plan = fgdyn_dynamics::DynamicsGraph::new(&robot, known)
         .and_then(|g| g.plan(ordering))
         .map_err(|e| CodegenError::Model(format!("{shown}: {e}")))?;

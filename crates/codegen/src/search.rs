@@ -225,7 +225,9 @@ pub fn candidate(g: &DynamicsGraph, order: &[usize]) -> Result<Candidate, String
         .iter()
         .map(|&v| g.graph().var_name(VarId(v)).to_string())
         .collect();
-    let plan = g.plan(&Ordering::Custom(names.clone())).map_err(|e| e.to_string())?;
+    let plan = g
+        .plan(&Ordering::Custom(names.clone()))
+        .map_err(|e| e.to_string())?;
     Ok(Candidate {
         ordering: names,
         flops: plan.plan().flops(),
@@ -262,7 +264,14 @@ struct Bnb<'a> {
 }
 
 impl Bnb<'_> {
-    fn dfs(&mut self, s: &Structure, order: &mut Vec<usize>, left: &mut Vec<usize>, cost: u64, weight: f64) {
+    fn dfs(
+        &mut self,
+        s: &Structure,
+        order: &mut Vec<usize>,
+        left: &mut Vec<usize>,
+        cost: u64,
+        weight: f64,
+    ) {
         self.nodes += 1;
         if self.nodes % 4096 == 0 {
             if self.start.elapsed() > self.budget {
@@ -336,17 +345,14 @@ pub fn search(
     let mut named = Vec::new();
     let mut seeds: Vec<Vec<usize>> = Vec::new();
     for o in named_orderings() {
-        let r = g
-            .ordering(&o)
-            .map_err(|e| e.to_string())
-            .and_then(|ord| {
-                let order: Vec<usize> = ord.0.iter().map(|v| v.0).collect();
-                let c = candidate(g, &order)?;
-                if ordering_flops(&s, &order).is_some() {
-                    seeds.push(order);
-                }
-                Ok(c)
-            });
+        let r = g.ordering(&o).map_err(|e| e.to_string()).and_then(|ord| {
+            let order: Vec<usize> = ord.0.iter().map(|v| v.0).collect();
+            let c = candidate(g, &order)?;
+            if ordering_flops(&s, &order).is_some() {
+                seeds.push(order);
+            }
+            Ok(c)
+        });
         named.push((o.name().to_string(), r));
     }
     let mut best: Option<(u64, Vec<usize>)> = seeds

@@ -28,7 +28,10 @@ struct Module {
 fn model_files() -> Vec<PathBuf> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let mut out = Vec::new();
-    let mut dirs = vec![root.join("models"), fgdyn_testdata::reference_dir().join("models")];
+    let mut dirs = vec![
+        root.join("models"),
+        fgdyn_testdata::reference_dir().join("models"),
+    ];
     while let Some(d) = dirs.pop() {
         let mut entries: Vec<PathBuf> = std::fs::read_dir(&d)
             .unwrap_or_else(|e| panic!("{}: {e}", d.display()))
@@ -65,8 +68,16 @@ fn problems(n: usize) -> Vec<(&'static str, Vec<Known>, Vec<Ordering>)> {
         ];
     }
     vec![
-        ("inverse", vec![Known::Qdd; n], vec![Ordering::Rnea, md.clone()]),
-        ("forward", vec![Known::Tau; n], vec![Ordering::Aba, Ordering::Crba]),
+        (
+            "inverse",
+            vec![Known::Qdd; n],
+            vec![Ordering::Rnea, md.clone()],
+        ),
+        (
+            "forward",
+            vec![Known::Tau; n],
+            vec![Ordering::Aba, Ordering::Crba],
+        ),
         ("hybrid", hybrid, vec![Ordering::Aba, md]),
     ]
 }
@@ -122,7 +133,11 @@ fn modules() -> Vec<Module> {
                 let mut out = fgdyn_dynamics::Output::new(n);
                 let mut states = Vec::new();
                 for _ in 0..STATES {
-                    let (q, qd, kn) = (state(n, &mut seed), state(n, &mut seed), state(n, &mut seed));
+                    let (q, qd, kn) = (
+                        state(n, &mut seed),
+                        state(n, &mut seed),
+                        state(n, &mut seed),
+                    );
                     let kn: Vec<f64> = kn.iter().map(|x| 5.0 * x).collect();
                     let (mut qdd, mut tau) = (vec![0.0; n], vec![0.0; n]);
                     for j in 0..n {
@@ -166,14 +181,21 @@ fn run(bin: &Path, input: &str) -> String {
         .stdout(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    child.stdin.take().unwrap().write_all(input.as_bytes()).unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(input.as_bytes())
+        .unwrap();
     let out = child.wait_with_output().unwrap();
     assert!(out.status.success(), "{} failed", bin.display());
     String::from_utf8(out.stdout).unwrap()
 }
 
 fn compile(cmd: &mut Command, what: &str) {
-    let out = cmd.output().unwrap_or_else(|e| panic!("{what}: cannot run: {e}"));
+    let out = cmd
+        .output()
+        .unwrap_or_else(|e| panic!("{what}: cannot run: {e}"));
     assert!(
         out.status.success(),
         "{what} failed:\n{}",
@@ -198,9 +220,15 @@ fn generated_c_and_rust_agree_with_solve_into() {
         );
         let _ = writeln!(main_rs, "mod m{k} {{ include!(\"m{k}.rs\"); }}");
     }
-    main_c.push_str("typedef int (*solve_fn)(const double *, const double *, const double *, double *);\n");
+    main_c.push_str(
+        "typedef int (*solve_fn)(const double *, const double *, const double *, double *);\n",
+    );
     let fns: Vec<String> = (0..mods.len()).map(|k| format!("solve_m{k}")).collect();
-    let _ = writeln!(main_c, "static const solve_fn fns[] = {{{}}};", fns.join(", "));
+    let _ = writeln!(
+        main_c,
+        "static const solve_fn fns[] = {{{}}};",
+        fns.join(", ")
+    );
     main_c.push_str(
         "int main(void) {\n  int k, n;\n  while (scanf(\"%d %d\", &k, &n) == 2) {\n    \
          double *v = malloc(sizeof(double) * 4 * n);\n    \
@@ -243,14 +271,27 @@ fn generated_c_and_rust_agree_with_solve_into() {
     let rs_bin = dir.join("gen_rs");
     compile(
         Command::new("rustc")
-            .args(["--edition", "2021", "-C", "opt-level=3", "-C", "target-cpu=native", "-o"])
+            .args([
+                "--edition",
+                "2021",
+                "-C",
+                "opt-level=3",
+                "-C",
+                "target-cpu=native",
+                "-o",
+            ])
             .arg(&rs_bin)
             .arg(dir.join("main.rs")),
         "rustc",
     );
     // States: every module's, plus one non-finite input per module.
     let mut input = String::new();
-    let fmt = |v: &[f64]| v.iter().map(|x| format!("{x:?}")).collect::<Vec<_>>().join(" ");
+    let fmt = |v: &[f64]| {
+        v.iter()
+            .map(|x| format!("{x:?}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
     for (k, m) in mods.iter().enumerate() {
         for [q, qd, kn, _] in &m.states {
             let _ = writeln!(input, "{k} {} {} {} {}", m.nv, fmt(q), fmt(qd), fmt(kn));
@@ -276,13 +317,21 @@ fn generated_c_and_rust_agree_with_solve_into() {
                     .zip(want)
                     .fold(0.0f64, |a, (g, w)| a.max((g - w).abs()))
                     / scale;
-                assert!(err <= 1e-12, "{lang} {}: state {s}: error {err:e}\n got {got:?}\nwant {want:?}", m.label);
+                assert!(
+                    err <= 1e-12,
+                    "{lang} {}: state {s}: error {err:e}\n got {got:?}\nwant {want:?}",
+                    m.label
+                );
                 if err > worst.0 {
                     worst = (err, m.label.clone());
                 }
             }
             let line = lines.next().expect("an output line");
-            assert!(line.starts_with("1 "), "{lang} {}: NaN input gives {line}", m.label);
+            assert!(
+                line.starts_with("1 "),
+                "{lang} {}: NaN input gives {line}",
+                m.label
+            );
         }
         eprintln!(
             "{lang}: {} modules agree; largest relative error {:e} ({})",

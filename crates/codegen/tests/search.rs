@@ -45,7 +45,11 @@ fn the_cost_model_is_plan_flops() {
                         assert_eq!(f, plan.plan().flops(), "{name} {:?} {}", known, o.name());
                         checked += 1;
                     }
-                    None => assert!(!lu_subst_only, "{name} {}: the model rejects a valid plan", o.name()),
+                    None => assert!(
+                        !lu_subst_only,
+                        "{name} {}: the model rejects a valid plan",
+                        o.name()
+                    ),
                 }
             }
         }
@@ -89,8 +93,20 @@ fn puma_forward_no_worse_than_aba_and_time_objective_runs() {
         ..SearchOptions::default()
     };
     let res = search(&g, &opts, &mut |_| {}).unwrap();
-    let aba = res.named.iter().find(|(n, _)| n == "aba").unwrap().1.clone().unwrap();
-    assert!(res.best.flops <= aba.flops, "{} > aba {}", res.best.flops, aba.flops);
+    let aba = res
+        .named
+        .iter()
+        .find(|(n, _)| n == "aba")
+        .unwrap()
+        .1
+        .clone()
+        .unwrap();
+    assert!(
+        res.best.flops <= aba.flops,
+        "{} > aba {}",
+        res.best.flops,
+        aba.flops
+    );
     let timed = search(
         &g,
         &SearchOptions {
