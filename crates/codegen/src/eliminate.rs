@@ -24,6 +24,9 @@ impl SymFactor {
     }
 }
 
+/// A conditional `x = c − Σ_v K_v s_v`: frontal, gains per parent, `c`.
+type Conditional = (VarId, Vec<(VarId, Vec<E>)>, Vec<E>);
+
 /// A run-time pivot test: `|pivot| > LU_PIVOT_TOL · max(scale_const, |scale_k|)`.
 #[derive(Clone, Debug)]
 pub struct PivotCheck {
@@ -85,7 +88,9 @@ fn lu_solve(
         let piv = a[k][k];
         match piv {
             E::C(c) if scale.is_empty() || c == 0.0 => {
-                if !(c.abs() > LU_PIVOT_TOL * scale_const) {
+                if c.abs().partial_cmp(&(LU_PIVOT_TOL * scale_const))
+                    != Some(std::cmp::Ordering::Greater)
+                {
                     return Err(CodegenError::Singular(name.to_string()));
                 }
             }
@@ -97,12 +102,14 @@ fn lu_solve(
             }),
         }
         let inv = t.recip(piv);
-        for i in k + 1..d {
-            let l = t.mul(a[i][k], inv);
-            a[i][k] = l;
-            for c in k + 1..d {
-                let x = t.mul(l, a[k][c]);
-                a[i][c] = t.sub(a[i][c], x);
+        let (upper, lower) = a.split_at_mut(k + 1);
+        let row_k = &upper[k];
+        for row_i in lower.iter_mut() {
+            let l = t.mul(row_i[k], inv);
+            row_i[k] = l;
+            for (aic, &akc) in row_i[k + 1..].iter_mut().zip(&row_k[k + 1..]) {
+                let x = t.mul(l, akc);
+                *aic = t.sub(*aic, x);
             }
         }
         a[k][k] = inv;
@@ -175,7 +182,7 @@ pub fn eliminate(
     }
     let mut checks = Vec::new();
     // Conditionals x = c − Σ K_v s_v, in elimination order.
-    let mut conditionals: Vec<(VarId, Vec<(VarId, Vec<E>)>, Vec<E>)> = Vec::new();
+    let mut conditionals: Vec<Conditional> = Vec::new();
     for step in plan.steps() {
         let x = step.variable;
         let d = plan.var_dim(x);

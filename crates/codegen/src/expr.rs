@@ -145,8 +145,8 @@ impl Tape {
     pub fn sub(&mut self, a: E, b: E) -> E {
         match (a, b) {
             (E::C(x), E::C(y)) => E::C(x - y),
-            (e, E::C(c)) if c == 0.0 => e,
-            (E::C(c), e) if c == 0.0 => self.neg(e),
+            (e, E::C(0.0)) => e,
+            (E::C(0.0), e) => self.neg(e),
             (E::N(i), E::C(c)) => self.push(Node::AddC(i, (-c).to_bits())),
             (E::C(_), E::N(_)) => {
                 let nb = self.neg(b);

@@ -178,12 +178,12 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
     let mut input = Input::new(&q, &qd, &qdd, &tau);
     input.gravity = opts.gravity;
     if let Ok(out) = plan.solve(&input) {
-        for j in 0..n {
+        for (j, &output) in outputs.iter().enumerate() {
             let want = match g.known()[j] {
                 Known::Qdd => out.tau[j],
                 Known::Tau => out.qdd[j],
             };
-            let got = tape.value(outputs[j]);
+            let got = tape.value(output);
             if (got - want).abs() > 1e-8 * (1.0 + want.abs()) {
                 return Err(CodegenError::Internal(format!(
                     "joint {j}: generated program gives {got}, the plan {want}"

@@ -273,7 +273,7 @@ impl Bnb<'_> {
         weight: f64,
     ) {
         self.nodes += 1;
-        if self.nodes % 4096 == 0 {
+        if self.nodes.is_multiple_of(4096) {
             if self.start.elapsed() > self.budget {
                 self.timed_out = true;
             }
@@ -417,7 +417,7 @@ pub fn search(
                     }
                     _ => stale += 1,
                 }
-                if evaluated % 256 == 0 {
+                if evaluated.is_multiple_of(256) {
                     progress(Progress {
                         fraction: (start.elapsed().as_secs_f64() / opts.budget.as_secs_f64())
                             .min(1.0),

@@ -106,6 +106,15 @@ fn modules() -> Vec<Module> {
         };
         let name = path.file_name().unwrap().to_string_lossy().into_owned();
         let n = robot.dof();
+        // FGDYN_CODEGEN_TEST_MAX_DOF limits a local run to smaller robots (CI runs all).
+        if let Some(max) = std::env::var("FGDYN_CODEGEN_TEST_MAX_DOF")
+            .ok()
+            .and_then(|v| v.parse::<usize>().ok())
+        {
+            if n > max {
+                continue;
+            }
+        }
         for (problem, known, orderings) in problems(n) {
             let graph = DynamicsGraph::new(&robot, &known).unwrap();
             for ordering in orderings {
@@ -262,6 +271,7 @@ fn generated_c_and_rust_agree_with_solve_into() {
     let c_bin = dir.join("gen_c");
     compile(
         Command::new(&cc)
+            .current_dir(&dir)
             .args(["-std=c99", "-O3", "-march=native", "-o"])
             .arg(&c_bin)
             .arg(dir.join("main.c"))
@@ -271,6 +281,7 @@ fn generated_c_and_rust_agree_with_solve_into() {
     let rs_bin = dir.join("gen_rs");
     compile(
         Command::new("rustc")
+            .current_dir(&dir)
             .args([
                 "--edition",
                 "2021",
