@@ -1,0 +1,102 @@
+//! `fgdyn codegen` and `fgdyn search` through the binary.
+
+mod common;
+use common::*;
+use serde_json::Value;
+
+#[test]
+fn search_finds_table_iii_and_writes_an_ordering_file_codegen_reads() {
+    let urdf = model("rrr.urdf");
+    let dir = std::env::temp_dir().join(format!("fgdyn-cli-codegen-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let order = dir.join("order.txt");
+    let order_s = order.to_str().unwrap();
+    let run = fgdyn(
+        &[
+            "search",
+            &urdf,
+            "--problem",
+            "hybrid",
+            "--known-qdd",
+            "j1",
+            "--json",
+            "-o",
+            order_s,
+        ],
+        "",
+    );
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let v: Value = serde_json::from_str(run.stdout.trim()).unwrap();
+    // The paper's Table III: minimum degree 1629 flops, a custom order 561.
+    assert_eq!(v["named"]["md"], 1629, "{v}");
+    assert!(v["flops"].as_u64().unwrap() <= 561, "{v}");
+    assert_eq!(v["ordering"].as_array().unwrap().len(), 9);
+    for key in ["width", "fill_in"] {
+        assert!(v[key].is_u64(), "{key}: {v}");
+    }
+    let src = dir.join("rrr_hybrid.rs");
+    let run = fgdyn(
+        &[
+            "codegen",
+            &urdf,
+            "--problem",
+            "hybrid",
+            "--known-qdd",
+            "j1",
+            "--ordering-file",
+            order_s,
+            "--lang",
+            "rust",
+            "-o",
+            src.to_str().unwrap(),
+        ],
+        "",
+    );
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let text = std::fs::read_to_string(&src).unwrap();
+    assert!(text.contains("pub const NV: usize = 3;"), "{text}");
+    assert!(text.contains("ordering: custom"), "{text}");
+    assert!(
+        text.contains(&format!("flops: {} multiply-adds", v["flops"])),
+        "{text}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn codegen_writes_c_to_stdout_and_refuses_loops() {
+    let run = fgdyn(
+        &[
+            "codegen",
+            &model("puma560.urdf"),
+            "--problem",
+            "forward",
+            "--lang",
+            "c",
+            "-o",
+            "-",
+        ],
+        "",
+    );
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert!(run.stdout.contains("#define FGDYN_NV 6"));
+    assert!(run.stdout.contains(
+        "int fgdyn_solve(const double *q, const double *qd, const double *known, double *solved)"
+    ));
+    assert!(run.stdout.contains("ordering: aba"));
+    let run = fgdyn(
+        &[
+            "codegen",
+            &model("fivebar.sdf"),
+            "--problem",
+            "forward",
+            "--lang",
+            "c",
+            "-o",
+            "-",
+        ],
+        "",
+    );
+    assert_ne!(run.code, 0);
+    assert!(run.stderr.contains("loop"), "{}", run.stderr);
+}
