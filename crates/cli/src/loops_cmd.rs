@@ -51,8 +51,7 @@ pub fn load(path: &Path) -> Result<Robot, ModelError> {
     }
 }
 
-/// Loads a model for the commands that handle kinematic trees only (everything but `info` and
-/// `solve`): a model with loop-closing joints is an error naming them, never a silently opened
+/// Loads a model for the commands that handle kinematic trees only (`explain`, `bench`): a model with loop-closing joints is an error naming them, never a silently opened
 /// loop.
 pub fn load_tree(path: &Path) -> Result<Robot, crate::CliError> {
     let robot = load(path)?;
@@ -64,8 +63,8 @@ pub fn load_tree(path: &Path) -> Result<Robot, crate::CliError> {
         });
         return Err(crate::CliError::Other(format!(
             "{}{with}: the model has loop-closing joints ({}); this command handles kinematic \
-             trees only: use `fgdyn info`, `graph`, `matrix`, `plan`, `dag`, `tree`, `algorithm` \
-             or `solve` for closed loops",
+             trees only: use `fgdyn info`, `solve`, `inverse`, `forward`, `hybrid`, `graph`, \
+             `matrix`, `plan`, `dag`, `tree` or `algorithm` for closed loops",
             path.display(),
             names.join(", ")
         )));

@@ -365,8 +365,10 @@ fn assembly_follows_the_branch_of_the_model_configuration() {
 #[test]
 fn tree_only_commands_refuse_loops_and_read_sdf_trees() {
     let model = sdf();
-    {
-        let args = ["explain", model.as_str()];
+    for args in [
+        vec!["explain", model.as_str()],
+        vec!["bench", model.as_str()],
+    ] {
         let run = fgdyn(&args, "");
         assert_eq!(run.code, 1, "{args:?}");
         assert!(
