@@ -1112,7 +1112,12 @@ fn run_pinocchio(
             _ => false,
         };
         let wanted = ["rnea_derivs", "aba_derivs"];
-        if derivatives && !line.columns.iter().any(|c| wanted.contains(&c.algo.as_str())) {
+        if derivatives
+            && !line
+                .columns
+                .iter()
+                .any(|c| wanted.contains(&c.algo.as_str()))
+        {
             return Err(CliError::Other(format!(
                 "--vs-pinocchio: {cmd}: this harness prints no rnea_derivs/aba_derivs columns \
                  (rebuild it with `bash tools/pinocchio/build.sh`)"

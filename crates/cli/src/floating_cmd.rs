@@ -165,7 +165,11 @@ impl<'r> FloatingSolver<'r> {
     /// by joint name (the root's value an array of 7 or 6).
     fn vector(&self, what: &str, v: &Value, nullable: bool, is_q: bool) -> Result<Partial, String> {
         let layout = self.robot.joint_layout();
-        let len = if is_q { self.robot.nq() } else { self.robot.nv() };
+        let len = if is_q {
+            self.robot.nq()
+        } else {
+            self.robot.nv()
+        };
         let entry = |k: usize, x: &Value, joint: &str| -> Result<Option<f64>, String> {
             if x.is_null() && nullable {
                 return Ok(None);
@@ -283,7 +287,8 @@ impl<'r> FloatingSolver<'r> {
         let q = full(get("q", false, true)?);
         let qd = full(get("qd", false, false)?);
         let (qdd_in, tau_in) = (get("qdd", true, false)?, get("tau", true, false)?);
-        let (mut known, mut qdd, mut tau) = (Vec::new(), vec![0.0; robot.nv()], vec![0.0; robot.nv()]);
+        let (mut known, mut qdd, mut tau) =
+            (Vec::new(), vec![0.0; robot.nv()], vec![0.0; robot.nv()]);
         for slot in robot.joint_layout() {
             let r = slot.idx_v..slot.idx_v + slot.nv;
             let given = |p: &Partial| -> Result<bool, String> {
@@ -346,7 +351,8 @@ impl<'r> FloatingSolver<'r> {
                 let mut ext = vec![Wrench::zeros(); robot.dof() + 1];
                 for (k, w) in items.iter().enumerate() {
                     let w = json_wrench(robot, k, w).map_err(|e| e.to_string())?;
-                    let (b, f) = body_wrench(robot, &world_T_base, &bodies, &w.link, w.frame, &w.wrench)?;
+                    let (b, f) =
+                        body_wrench(robot, &world_T_base, &bodies, &w.link, w.frame, &w.wrench)?;
                     ext[b] += f;
                 }
                 Some(ext)

@@ -312,14 +312,7 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
             };
             let name = cases.unwrap_or_else(|| "-".into());
             let mut solver = Solver::new(&robot, method, gravity);
-            let stats = solve_stream(
-                &robot,
-                &mut solver,
-                line_solver,
-                input,
-                &name,
-                &mut stdout,
-            )?;
+            let stats = solve_stream(&robot, &mut solver, line_solver, input, &name, &mut stdout)?;
             if stats.failed > 0 {
                 eprintln!(
                     "fgdyn: {} of {} cases failed (first at line {})",

@@ -30,7 +30,10 @@ fn close(what: &str, got: &Value, expected: &Value) {
     let (g, e) = (floats(got), floats(expected));
     assert_eq!(g.len(), e.len(), "{what}");
     for (k, (a, b)) in g.iter().zip(&e).enumerate() {
-        assert!((a - b).abs() <= 1e-9 * b.abs().max(1.0), "{what}[{k}]: {a} vs {b}");
+        assert!(
+            (a - b).abs() <= 1e-9 * b.abs().max(1.0),
+            "{what}[{k}]: {a} vs {b}"
+        );
     }
 }
 
@@ -52,8 +55,14 @@ fn info_json_gives_the_layout() {
         .collect();
     assert_eq!(names, expected);
     assert_eq!(joints[0]["type"], "floating");
-    assert_eq!((joints[0]["nq"].clone(), joints[0]["nv"].clone()), (json!(7), json!(6)));
-    assert_eq!((joints[1]["idx_q"].clone(), joints[1]["idx_v"].clone()), (json!(7), json!(6)));
+    assert_eq!(
+        (joints[0]["nq"].clone(), joints[0]["nv"].clone()),
+        (json!(7), json!(6))
+    );
+    assert_eq!(
+        (joints[1]["idx_q"].clone(), joints[1]["idx_v"].clone()),
+        (json!(7), json!(6))
+    );
     assert_eq!(joints[12]["idx_v"], json!(17));
     assert_eq!(v["floating_base"]["body"], "base_link");
     // Fixed base: the offsets are the joint indices.
@@ -63,7 +72,11 @@ fn info_json_gives_the_layout() {
     assert_eq!(v["joints"][3]["idx_q"], json!(3));
     assert_eq!(v["floating_base"], Value::Null);
     let r = fgdyn(&["info", &solo(), "--floating-base"], "");
-    assert!(r.stdout.contains("root_joint") && r.stdout.contains("nq = 19"), "{}", r.stdout);
+    assert!(
+        r.stdout.contains("root_joint") && r.stdout.contains("nq = 19"),
+        "{}",
+        r.stdout
+    );
 }
 
 #[test]
@@ -144,10 +157,22 @@ fn objects_by_joint_name_and_per_case_errors() {
     let lines = r.lines();
     close("by name", &lines[0]["tau"], &case["tau_rnea"]);
     let msg = |k: usize| lines[k]["error"].as_str().unwrap().to_string();
-    assert!(msg(1).contains("q has 18 entries, expected 19"), "{}", msg(1));
+    assert!(
+        msg(1).contains("q has 18 entries, expected 19"),
+        "{}",
+        msg(1)
+    );
     assert!(msg(2).contains("not a unit quaternion"), "{}", msg(2));
-    assert!(msg(3).contains("q.root_joint must be an array of 7 numbers"), "{}", msg(3));
-    assert!(msg(4).contains("root_joint") && msg(4).contains("5 of its 6"), "{}", msg(4));
+    assert!(
+        msg(3).contains("q.root_joint must be an array of 7 numbers"),
+        "{}",
+        msg(3)
+    );
+    assert!(
+        msg(4).contains("root_joint") && msg(4).contains("5 of its 6"),
+        "{}",
+        msg(4)
+    );
     assert!(msg(5).starts_with("line 6: "), "{}", msg(5));
 }
 
@@ -164,10 +189,24 @@ fn the_graph_method_refuses_a_floating_base() {
     let model = solo();
     for args in [
         vec!["plan", model.as_str(), "--floating-base"],
-        vec!["inverse", model.as_str(), "--floating-base", "--q", "0", "--qd", "0", "--qdd", "0"],
+        vec![
+            "inverse",
+            model.as_str(),
+            "--floating-base",
+            "--q",
+            "0",
+            "--qd",
+            "0",
+            "--qdd",
+            "0",
+        ],
     ] {
         let r = fgdyn(&args, "");
         assert_eq!(r.code, 1, "{args:?}");
-        assert!(r.stderr.contains("the graph does not support it yet"), "{}", r.stderr);
+        assert!(
+            r.stderr.contains("the graph does not support it yet"),
+            "{}",
+            r.stderr
+        );
     }
 }
