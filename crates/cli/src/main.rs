@@ -371,6 +371,7 @@ fn default_gravity(text: Option<&str>) -> Result<Gravity, CliError> {
 /// `inverse`, `forward`, `hybrid`.
 fn human(kind: Kind, args: &DynArgs, out: &mut impl Write) -> Result<ExitCode, CliError> {
     let robot = crate::loops_cmd::load(&args.model)?;
+    crate::floating_cmd::reject(&robot, "with this command")?;
     let gravity = default_gravity(args.gravity.as_deref())?;
     let method = args.method.to_method(&robot)?;
     if !robot.loop_joints.is_empty() {
