@@ -16,7 +16,7 @@
 //!   moves take one variable to another position, improvements (and equal-cost moves, to
 //!   drift across plateaus) are kept, until the budget runs out.
 
-use fgdyn_dynamics::{DynamicsGraph, Ordering, OrderingMethod};
+use fgdyn_dynamics::{DynamicsGraph, Ordering};
 use fgdyn_elim::{BlockKind, FactorId, VarId};
 use std::time::{Duration, Instant};
 
@@ -239,16 +239,7 @@ pub fn candidate(g: &DynamicsGraph, order: &[usize]) -> Result<Candidate, String
 
 /// The named orderings, in the order of [`SearchResult::named`].
 pub fn named_orderings() -> Vec<Ordering> {
-    vec![
-        Ordering::Rnea,
-        Ordering::Crba,
-        Ordering::Aba,
-        Ordering::Generic(OrderingMethod::Natural),
-        Ordering::Generic(OrderingMethod::Colamd),
-        Ordering::Generic(OrderingMethod::Amd),
-        Ordering::Generic(OrderingMethod::NestedDissection),
-        Ordering::Generic(OrderingMethod::MinDegree),
-    ]
+    Ordering::all()
 }
 
 struct Bnb<'a> {
