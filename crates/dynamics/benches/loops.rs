@@ -1,4 +1,4 @@
-//! Closed-loop solves (`LoopDynamicsPlan::solve_into`, reused plan and workspace, the fill of
+//! Closed-loop solves (`DynamicsPlan::solve_into`, reused plan and workspace, the fill of
 //! every factor included) per ordering: `cargo bench -p fgdyn-dynamics --bench loops`.
 //!
 //! Models: fourbar.sdf (tests/reference; forward, inverse with jA actuated), GTDynamics'
@@ -8,7 +8,7 @@
 //! actuated, models/fivebar_gtdynamics.sdf with j1 and j5 actuated (drop that row to run the
 //! bench on code from before loop joints were actuable).
 use criterion::{BenchmarkId, Criterion};
-use fgdyn_dynamics::{Input, LoopDynamicsGraph, LoopProblem, OrderingMethod};
+use fgdyn_dynamics::{Input, DynamicsGraph, LoopProblem, OrderingMethod};
 use fgdyn_model::Robot;
 use std::hint::black_box;
 
@@ -47,7 +47,7 @@ fn main() {
                 LoopProblem::inverse_named(&robot, actuated).unwrap(),
             ),
         ] {
-            let graph = LoopDynamicsGraph::from_robot(&robot, lp).unwrap();
+            let graph = DynamicsGraph::from_robot(&robot, lp).unwrap();
             for method in [OrderingMethod::Colamd, OrderingMethod::Natural] {
                 let plan = graph.plan(&method).unwrap();
                 let mut ws = plan.new_workspace();
@@ -64,7 +64,7 @@ fn main() {
                         let input = Input::new(&q, &qd, &qdd, &tau);
                         plan.solve_into(&mut ws, black_box(&input), &mut out)
                             .unwrap();
-                        black_box(out.tree.tau[0] + out.tree.qdd[0])
+                        black_box(out.tau[0] + out.qdd[0])
                     })
                 });
             }

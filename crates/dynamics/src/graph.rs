@@ -1,7 +1,8 @@
 //! Building the dynamics factor graph, planning it, and filling its values on every solve.
 
-use crate::{DynamicsError, Known, Ordering};
-use fgdyn_elim::{self as elim, BlockKind, ElimError, FactorId, FactorKind, Graph, Plan, VarId};
+use crate::loops::{loop_value, LoopVars};
+use crate::{DynamicsError, FactorRole, Known, LoopProblem, Ordering};
+use fgdyn_elim::{self as elim, ElimError, FactorId, Graph, Plan, VarId};
 use fgdyn_model::Robot;
 use fgdyn_spatial::{Mat6, OriginInertia, Pose, Twist, Vec3, Wrench};
 
@@ -16,36 +17,73 @@ pub enum VarKind {
     Qdd,
     /// Joint torque `τ_j` (1).
     Tau,
+    /// Wrench `Floop[k]` transmitted by loop-closing joint `k` (6).
+    LoopWrench,
+    /// Acceleration `θ̈_k` of loop-closing joint `k` (1).
+    LoopQdd,
+    /// Torque `τ_k` of loop-closing joint `k` (1).
+    LoopTau,
 }
 
 impl VarKind {
-    /// The prefix of the variable names: `Vdot`, `F`, `qdd`, `tau`.
+    /// The prefix of the variable names: `Vdot`, `F`, `qdd`, `tau`, `Floop`, `qdd_loop`,
+    /// `tau_loop`.
     pub fn prefix(self) -> &'static str {
         match self {
             VarKind::TwistAccel => "Vdot",
             VarKind::Wrench => "F",
             VarKind::Qdd => "qdd",
             VarKind::Tau => "tau",
+            VarKind::LoopWrench => "Floop",
+            VarKind::LoopQdd => "qdd_loop",
+            VarKind::LoopTau => "tau_loop",
         }
+    }
+    /// Whether it belongs to a loop-closing joint.
+    pub fn is_loop(self) -> bool {
+        matches!(
+            self,
+            VarKind::LoopWrench | VarKind::LoopQdd | VarKind::LoopTau
+        )
     }
 }
 
-/// The factor graph of eqs. (5)–(7) for one robot and one choice of known variables.
+/// The dynamics factor graph of eqs. (5)–(7) for one robot — a tree, or a mechanism with any
+/// number of loop-closing joints ([`crate::loops`]) — and one choice of what is given at every
+/// joint.
 ///
 /// Variables are named after the paper with 1-based indices: `Vdot[i]`, `F[i]`, and for each
-/// joint the unknown one of `qdd[j]`, `tau[j]` (body `i` is moved by joint `j = i`).
+/// joint the unknown ones of `qdd[j]`, `tau[j]` (body `i` is moved by joint `j = i`); per loop
+/// joint `Floop[k]` and the unknown ones of `qdd_loop[k]`, `tau_loop[k]`. Every factor knows
+/// its equation ([`DynamicsGraph::factor_role`]).
 #[derive(Clone, Debug)]
 pub struct DynamicsGraph {
     pub(crate) robot: Robot,
+    /// q̈ given ([`Known::Qdd`]) or not ([`Known::Tau`]) per tree joint: the vocabulary of tree
+    /// problems, exact when [`DynamicsGraph::is_tree_problem`].
     pub(crate) known: Vec<Known>,
+    /// What is given at every joint, tree and loop.
+    pub(crate) problem: LoopProblem,
     pub(crate) graph: Graph,
+    /// The kind and body/joint/loop index of every variable.
+    pub(crate) var_kind: Vec<(VarKind, usize)>,
     pub(crate) twist_accel: Vec<VarId>,
     pub(crate) wrench: Vec<VarId>,
-    /// The unknown joint variable of each joint (`qdd[j]` or `tau[j]`).
-    pub(crate) joint_var: Vec<VarId>,
+    /// `qdd[j]` where q̈_j is not given, `tau[j]` where τ_j is not given.
+    pub(crate) qdd: Vec<Option<VarId>>,
+    pub(crate) tau: Vec<Option<VarId>>,
     pub(crate) accel_factor: Vec<FactorId>,
     pub(crate) wrench_factor: Vec<FactorId>,
     pub(crate) torque_factor: Vec<FactorId>,
+    /// Soft `τ = 0` factors of redundant actuation (minimum-norm torques).
+    pub(crate) soft_tau: Vec<FactorId>,
+    /// The equation of every factor, by factor id.
+    pub(crate) roles: Vec<FactorRole>,
+    /// Per body: the loops whose Floop enters its wrench balance, with the block index and sign
+    /// (+1 parent side, −1 child side).
+    pub(crate) body_loops: Vec<Vec<(usize, usize, f64)>>,
+    pub(crate) loops: Vec<LoopVars>,
+    pub(crate) mobility: i64,
 }
 
 /// Offsets into the value arena, computed once per graph.
@@ -53,8 +91,11 @@ pub struct DynamicsGraph {
 struct Layout {
     /// Everything the fill of one joint reads, in one place.
     fill: Vec<FillJoint>,
-    /// Solution offsets of V̇_i, F_i and the unknown joint variable of joint i.
+    /// Solution offsets of V̇_i, F_i and the unknown joint variable of joint i (tree problems;
+    /// the lane executor and the derivatives read it).
     solution: Vec<[usize; 3]>,
+    /// Solution offsets of q̈_i and τ_i where they are variables (every problem).
+    joint_solution: Vec<[Option<usize>; 2]>,
 }
 
 /// What the fill of joint/body `i` needs besides the state: offsets and constants.
@@ -67,6 +108,7 @@ struct FillJoint {
     wrench_rhs: usize,
     torque_rhs: usize,
     qdd_known: bool,
+    tau_known: bool,
     /// The screw axis A_i = [A_ω; A_v].
     axis_ang: Vec3,
     axis_lin: Vec3,
@@ -95,6 +137,8 @@ pub struct Workspace {
     solution: Vec<f64>,
     /// Gravity in each body's frame.
     gravity_body: Vec<Vec3>,
+    /// World poses of the bodies (graphs with loops only; empty otherwise).
+    world_T_body: Vec<Pose>,
 }
 
 /// The known quantities of one solve.
@@ -156,32 +200,64 @@ pub struct Output {
     pub twist_accel: Vec<Twist>,
     /// Joint wrenches `F_i`.
     pub wrench: Vec<Wrench>,
+    /// Loop joint coordinates `θ_k` (from the tree state; 0 for fixed loop joints); empty for
+    /// a tree, as every `loop_*` vector.
+    pub loop_q: Vec<f64>,
+    /// `θ̇_k`.
+    pub loop_qd: Vec<f64>,
+    /// `θ̈_k`.
+    pub loop_qdd: Vec<f64>,
+    /// Loop joint torques (0 when passive).
+    pub loop_tau: Vec<f64>,
+    /// `Floop[k]`: the wrench from the parent side onto the child side, about the loop joint
+    /// frame `C`'s origin in `C`'s axes.
+    pub loop_wrench: Vec<Wrench>,
+    /// `world_T_C` of every loop joint frame.
+    pub world_T_loop: Vec<Pose>,
 }
 
 impl Output {
-    /// Makes every vector `n` long (allocating only if one is not).
+    /// Makes every vector `n` long and the loop vectors empty (allocating only if one is not).
     pub(crate) fn reshape(&mut self, n: usize) {
-        let lens = [
-            self.qdd.len(),
-            self.tau.len(),
-            self.twist.len(),
-            self.twist_accel.len(),
-            self.wrench.len(),
-        ];
-        if lens.iter().any(|&l| l != n) {
-            *self = Output::new(n);
-        }
+        self.reshape_loops(n, 0);
     }
 
-    /// Buffers for a robot with `n` joints.
+    /// Makes the joint vectors `n` long and the loop vectors `loops` long (allocating only if
+    /// the shape changes).
+    pub(crate) fn reshape_loops(&mut self, n: usize, loops: usize) {
+        self.qdd.resize(n, 0.0);
+        self.tau.resize(n, 0.0);
+        self.twist.resize(n, Twist::zeros());
+        self.twist_accel.resize(n, Twist::zeros());
+        self.wrench.resize(n, Wrench::zeros());
+        self.loop_q.resize(loops, 0.0);
+        self.loop_qd.resize(loops, 0.0);
+        self.loop_qdd.resize(loops, 0.0);
+        self.loop_tau.resize(loops, 0.0);
+        self.loop_wrench.resize(loops, Wrench::zeros());
+        self.world_T_loop.resize(loops, Pose::identity());
+    }
+
+    /// Buffers for a tree with `n` joints.
     pub fn new(n: usize) -> Output {
-        Output {
-            qdd: vec![0.0; n],
-            tau: vec![0.0; n],
-            twist: vec![Twist::zeros(); n],
-            twist_accel: vec![Twist::zeros(); n],
-            wrench: vec![Wrench::zeros(); n],
-        }
+        Output::with_loops(n, 0)
+    }
+
+    /// Buffers for `n` tree joints and `loops` loop-closing joints.
+    pub fn with_loops(n: usize, loops: usize) -> Output {
+        let mut out = Output::default();
+        out.reshape_loops(n, loops);
+        out
+    }
+
+    /// `Floop[k]` about `C`'s origin in **world** axes: [moment; force] on the child side
+    /// (the parent side receives the opposite).
+    pub fn loop_wrench_world(&self, k: usize) -> Wrench {
+        let r = self.world_T_loop[k].rot;
+        let f = &self.loop_wrench[k];
+        let m = r * Vec3::new(f[0], f[1], f[2]);
+        let fl = r * Vec3::new(f[3], f[4], f[5]);
+        Wrench::new(m.x, m.y, m.z, fl.x, fl.y, fl.z)
     }
 }
 
@@ -197,6 +273,9 @@ fn elim_err(graph: &DynamicsGraph, what: &str, e: ElimError) -> DynamicsError {
     if !vars.is_empty() {
         let described: Vec<String> = vars.iter().map(|v| graph.describe_var(v)).collect();
         context.push_str(&format!(" (involving {})", described.join(", ")));
+    }
+    if matches!(e, ElimError::RankDeficient { .. }) {
+        context.push_str(&graph.loop_hint());
     }
     DynamicsError::Elim { context, source: e }
 }
@@ -266,93 +345,19 @@ pub(crate) fn next_plan_id() -> u64 {
 }
 
 impl DynamicsGraph {
-    /// Builds the graph of eqs. (5)–(7) for `robot` with `known[j]` saying which of q̈_j, τ_j
-    /// is given at each joint.
-    pub fn new(robot: &Robot, known: &[Known]) -> Result<DynamicsGraph, DynamicsError> {
-        let n = robot.dof();
-        if known.len() != n {
-            return Err(DynamicsError::Length {
-                what: "known",
-                got: known.len(),
-                expected: n,
-            });
-        }
-        let mut graph = Graph::new();
-        let mut twist_accel = Vec::with_capacity(n);
-        let mut wrench = Vec::with_capacity(n);
-        let mut joint_var = Vec::with_capacity(n);
-        for (i, known_i) in known.iter().enumerate() {
-            twist_accel.push(graph.add_variable(format!("Vdot[{}]", i + 1), 6));
-            wrench.push(graph.add_variable(format!("F[{}]", i + 1), 6));
-            let kind = match known_i {
-                Known::Qdd => VarKind::Tau,
-                Known::Tau => VarKind::Qdd,
-            };
-            joint_var.push(graph.add_variable(format!("{}[{}]", kind.prefix(), i + 1), 1));
-        }
-        let err = |e| DynamicsError::Elim {
-            context: format!("building the graph of robot \"{}\"", robot.name),
-            source: e,
-        };
-        let mut accel_factor = Vec::with_capacity(n);
-        let mut wrench_factor = Vec::with_capacity(n);
-        let mut torque_factor = Vec::with_capacity(n);
-        for i in 0..n {
-            // (5): V̇_i − Ad(T_{i,p}) V̇_p − A_i q̈_i = ad(V_i) A_i q̇_i
-            let mut blocks = vec![(twist_accel[i], BlockKind::Identity)];
-            if let Some(p) = robot.joints[i].parent {
-                blocks.push((twist_accel[p], BlockKind::Dense));
-            }
-            if known[i] == Known::Tau {
-                blocks.push((joint_var[i], BlockKind::Dense));
-            }
-            accel_factor.push(
-                graph
-                    .add_factor(FactorKind::Hard, 6, &blocks)
-                    .map_err(err)?,
-            );
-            // (6): Σ_c Ad(T_{c,i})ᵀ F_c − F_i + G_i V̇_i = rhs
-            let mut blocks = vec![(wrench[i], BlockKind::NegIdentity)];
-            for &c in &robot.bodies[i].children {
-                blocks.push((wrench[c], BlockKind::Dense));
-            }
-            blocks.push((twist_accel[i], BlockKind::Dense));
-            wrench_factor.push(
-                graph
-                    .add_factor(FactorKind::Hard, 6, &blocks)
-                    .map_err(err)?,
-            );
-            // (7): A_iᵀ F_i − τ_i = 0
-            let mut blocks = vec![(wrench[i], BlockKind::Dense)];
-            if known[i] == Known::Qdd {
-                blocks.push((joint_var[i], BlockKind::NegIdentity));
-            }
-            torque_factor.push(
-                graph
-                    .add_factor(FactorKind::Hard, 1, &blocks)
-                    .map_err(err)?,
-            );
-        }
-        Ok(DynamicsGraph {
-            robot: robot.clone(),
-            known: known.to_vec(),
-            graph,
-            twist_accel,
-            wrench,
-            joint_var,
-            accel_factor,
-            wrench_factor,
-            torque_factor,
-        })
-    }
-
-    /// The robot.
+    /// The robot (for a mechanism with loops: its spanning tree and loop joints).
     pub fn robot(&self) -> &Robot {
         &self.robot
     }
-    /// Which quantity is known at each joint.
+    /// Which quantity is known at each tree joint, in the vocabulary of tree problems (q̈ given:
+    /// [`Known::Qdd`]); exact when [`DynamicsGraph::is_tree_problem`], see
+    /// [`DynamicsGraph::problem`] for every joint's choice.
     pub fn known(&self) -> &[Known] {
         &self.known
+    }
+    /// What is given at every joint, tree and loop.
+    pub fn problem(&self) -> &LoopProblem {
+        &self.problem
     }
     /// The underlying generic factor graph.
     pub fn graph(&self) -> &Graph {
@@ -366,9 +371,9 @@ impl DynamicsGraph {
     pub fn wrench_vars(&self) -> &[VarId] {
         &self.wrench
     }
-    /// The unknown joint variable (`qdd[j]` or `tau[j]`) of every joint.
-    pub fn joint_vars(&self) -> &[VarId] {
-        &self.joint_var
+    /// The unknown `qdd[j]` and `tau[j]` of joint `j` (`None` where the value is given).
+    pub fn joint_unknowns(&self, j: usize) -> (Option<VarId>, Option<VarId>) {
+        (self.qdd[j], self.tau[j])
     }
     /// Factors (5), (6), (7) of body/joint `i`.
     pub fn factors_of(&self, i: usize) -> [FactorId; 3] {
@@ -378,89 +383,9 @@ impl DynamicsGraph {
             self.torque_factor[i],
         ]
     }
-
-    /// The kind and body/joint index (0-based) of a variable.
-    pub fn var_info(&self, v: VarId) -> (VarKind, usize) {
-        // Variables are added as (Vdot, F, joint var) per body.
-        let i = v.0 / 3;
-        let kind = match v.0 % 3 {
-            0 => VarKind::TwistAccel,
-            1 => VarKind::Wrench,
-            _ => match self.known[i] {
-                Known::Qdd => VarKind::Tau,
-                Known::Tau => VarKind::Qdd,
-            },
-        };
-        (kind, i)
-    }
-
-    /// A variable's name with the link or joint it belongs to, for messages.
-    pub fn describe_var(&self, name: &str) -> String {
-        match self.graph.var(name) {
-            None => name.to_string(),
-            Some(v) => {
-                let (kind, i) = self.var_info(v);
-                match kind {
-                    VarKind::TwistAccel => {
-                        format!("{name} (link \"{}\")", self.robot.bodies[i].name)
-                    }
-                    _ => format!("{name} (joint \"{}\")", self.robot.joints[i].name),
-                }
-            }
-        }
-    }
-
-    /// Resolves a user's variable name: the canonical `Vdot[3]`, `F[3]`, `qdd[3]`, `tau[3]`, or
-    /// the same with a link name (`Vdot[link3]`, `F[link3]`) or joint name (`F[joint3]`,
-    /// `qdd[joint3]`) in the brackets.
-    pub fn resolve_var(&self, name: &str) -> Result<VarId, DynamicsError> {
-        let name = name.trim();
-        if let Some(v) = self.graph.var(name) {
-            return Ok(v);
-        }
-        let bad = |why: &str| DynamicsError::Ordering(format!("variable \"{name}\": {why}"));
-        let (prefix, rest) = name
-            .split_once('[')
-            .ok_or_else(|| bad("expected Vdot[..], F[..], qdd[..] or tau[..]"))?;
-        let inner = rest
-            .strip_suffix(']')
-            .ok_or_else(|| bad("missing closing bracket"))?;
-        let i = if let Ok(k) = inner.parse::<usize>() {
-            if k == 0 || k > self.robot.dof() {
-                return Err(bad(&format!("index out of 1..={}", self.robot.dof())));
-            }
-            k - 1
-        } else if let Some(b) = self.robot.body_index(inner) {
-            b
-        } else if let Ok(j) = self.robot.joint_index(inner) {
-            j
-        } else {
-            return Err(bad(&format!(
-                "\"{inner}\" is neither a link moved by a joint nor a movable joint"
-            )));
-        };
-        let kind = match prefix {
-            "Vdot" => VarKind::TwistAccel,
-            "F" => VarKind::Wrench,
-            "qdd" => VarKind::Qdd,
-            "tau" => VarKind::Tau,
-            _ => return Err(bad("expected Vdot[..], F[..], qdd[..] or tau[..]")),
-        };
-        match kind {
-            VarKind::TwistAccel => Ok(self.twist_accel[i]),
-            VarKind::Wrench => Ok(self.wrench[i]),
-            _ => {
-                let v = self.joint_var[i];
-                if self.var_info(v).0 == kind {
-                    Ok(v)
-                } else {
-                    Err(bad(&format!(
-                        "{prefix} of joint \"{}\" is known in this problem, not a variable",
-                        self.robot.joints[i].name
-                    )))
-                }
-            }
-        }
+    /// The equation factor `f` stands for.
+    pub fn factor_role(&self, f: FactorId) -> FactorRole {
+        self.roles[f.0]
     }
 
     /// The elimination order `ordering` gives on this graph.
@@ -469,15 +394,29 @@ impl DynamicsGraph {
     }
 
     /// Symbolic elimination under `ordering`: the plan for any number of numeric solves.
-    pub fn plan(&self, ordering: &Ordering) -> Result<DynamicsPlan, DynamicsError> {
-        let order = self.ordering(ordering)?;
-        let plan = Plan::new(&self.graph, &order)
-            .map_err(|e| elim_err(self, &format!("planning ordering {}", ordering.name()), e))?;
+    /// `ordering` is an [`Ordering`] or a generic [`fgdyn_elim::OrderingMethod`].
+    pub fn plan<O: crate::orderings::ToOrdering + ?Sized>(
+        &self,
+        ordering: &O,
+    ) -> Result<DynamicsPlan, DynamicsError> {
+        let ordering = ordering.to_ordering();
+        let order = self.ordering(&ordering)?;
+        self.plan_order(&order, ordering.name())
+    }
+
+    /// Symbolic elimination under an explicit variable order, named `name` in reports.
+    pub fn plan_order(
+        &self,
+        order: &elim::Ordering,
+        name: &str,
+    ) -> Result<DynamicsPlan, DynamicsError> {
+        let plan = Plan::new(&self.graph, order)
+            .map_err(|e| elim_err(self, &format!("planning ordering {name}"), e))?;
         Ok(DynamicsPlan {
             id: next_plan_id(),
             layout: self.layout(),
             graph: self.clone(),
-            ordering_name: ordering.name().to_string(),
+            ordering_name: name.to_string(),
             plan,
         })
     }
@@ -506,106 +445,92 @@ impl DynamicsGraph {
                     accel_rhs: g.rhs_range(self.accel_factor[i]).start,
                     wrench_rhs: g.rhs_range(self.wrench_factor[i]).start,
                     torque_rhs: g.rhs_range(self.torque_factor[i]).start,
-                    qdd_known: self.known[i] == Known::Qdd,
+                    qdd_known: self.problem.joints[i].qdd_known(),
+                    tau_known: self.problem.joints[i].tau_known(),
                     axis_ang: Vec3::new(a[0], a[1], a[2]),
                     axis_lin: Vec3::new(a[3], a[4], a[5]),
                     inertia: OriginInertia::from_inertia(&self.robot.bodies[i].inertia),
                 }
             })
             .collect();
+        let offset = |v: Option<VarId>| v.map(|v| g.var_offset(v));
         Layout {
             fill,
             solution: (0..n)
                 .map(|i| {
+                    let x = self.qdd[i].or(self.tau[i]);
                     [
                         g.var_offset(self.twist_accel[i]),
                         g.var_offset(self.wrench[i]),
-                        g.var_offset(self.joint_var[i]),
+                        x.map_or(0, |x| g.var_offset(x)),
                     ]
                 })
+                .collect(),
+            joint_solution: (0..n)
+                .map(|i| [offset(self.qdd[i]), offset(self.tau[i])])
                 .collect(),
         }
     }
 
-    /// The problem's name: inverse, forward or hybrid dynamics.
-    pub fn problem_name(&self) -> &'static str {
-        if self.known.iter().all(|k| *k == Known::Qdd) {
-            "inverse dynamics"
-        } else if self.known.iter().all(|k| *k == Known::Tau) {
-            "forward dynamics"
-        } else {
-            "hybrid dynamics"
-        }
-    }
-}
-
-impl DynamicsPlan {
-    /// The graph this plan eliminates.
-    pub fn dynamics_graph(&self) -> &DynamicsGraph {
-        &self.graph
-    }
-    /// The generic elimination plan (Bayes net, Bayes tree, fill-in, flops, steps).
-    pub fn plan(&self) -> &Plan {
-        &self.plan
-    }
-    /// The name of the ordering.
-    pub fn ordering_name(&self) -> &str {
-        &self.ordering_name
-    }
-
-    /// Buffers for [`DynamicsPlan::solve_into`], with the constant blocks (screw axes,
-    /// inertias, identities) written once.
-    pub fn new_workspace(&self) -> Workspace {
-        let g = &self.graph;
-        let robot = &g.robot;
-        let n = robot.dof();
-        let mut values = g.graph.new_values();
-        for i in 0..n {
+    /// Writes the constant blocks (screw axes, inertias) into `values` (identities are
+    /// implicit in the block kinds).
+    fn write_constants(&self, values: &mut [f64]) {
+        let robot = &self.robot;
+        for i in 0..robot.dof() {
             let axis = robot.joints[i].screw_axis;
-            if g.known[i] == Known::Tau {
+            if self.qdd[i].is_some() {
                 // −A_i on q̈_i in (5); the block is the last one of the accel factor.
                 let k = if robot.joints[i].parent.is_some() {
                     2
                 } else {
                     1
                 };
-                let r = g.graph.block_range(g.accel_factor[i], k);
+                let r = self.graph.block_range(self.accel_factor[i], k);
                 for (d, a) in values[r].iter_mut().zip(axis.iter()) {
                     *d = -a;
                 }
             }
             // G_i on V̇_i in (6): the last block of the wrench factor.
-            let k = 1 + robot.bodies[i].children.len();
-            let r = g.graph.block_range(g.wrench_factor[i], k);
+            let k = 1 + robot.bodies[i].children.len() + self.body_loops[i].len();
+            let r = self.graph.block_range(self.wrench_factor[i], k);
             put6(&mut values[r], &robot.bodies[i].inertia.matrix(), 1.0);
             // A_iᵀ on F_i in (7): a 1×6 row, column-major = the 6 entries.
-            let r = g.graph.block_range(g.torque_factor[i], 0);
+            let r = self.graph.block_range(self.torque_factor[i], 0);
             values[r].copy_from_slice(axis.as_slice());
-        }
-        Workspace {
-            plan_id: self.id,
-            values,
-            elim: self.plan.new_workspace(),
-            solution: vec![0.0; g.graph.solution_len()],
-            gravity_body: vec![Vec3::zeros(); n],
         }
     }
 
-    /// Solves one state: fills the factor values from (q, q̇, known q̈/τ, gravity, V̇_0,
-    /// external wrenches), eliminates by the plan and back-substitutes. Allocates nothing.
-    pub fn solve_into(
-        &self,
-        ws: &mut Workspace,
-        input: &Input,
-        out: &mut Output,
-    ) -> Result<(), DynamicsError> {
-        if ws.plan_id != self.id {
-            // Its constant blocks belong to another robot or problem.
-            return Err(DynamicsError::ForeignWorkspace { what: "workspace" });
+    /// The problem's name: inverse, forward or hybrid dynamics (of a closed-loop mechanism if
+    /// there are loops).
+    pub fn problem_name(&self) -> &'static str {
+        let joints = &self.problem.joints;
+        let loops = !self.loops.is_empty();
+        if joints.iter().all(|j| j.qdd_known()) {
+            if loops {
+                "closed-loop inverse dynamics"
+            } else {
+                "inverse dynamics"
+            }
+        } else if joints.iter().all(|j| j.tau_known()) {
+            if loops {
+                "closed-loop forward dynamics"
+            } else {
+                "forward dynamics"
+            }
+        } else if loops {
+            "closed-loop hybrid dynamics"
+        } else {
+            "hybrid dynamics"
         }
-        let g = &self.graph;
+    }
+}
+
+impl DynamicsGraph {
+    /// Checks the lengths and finiteness of one state's inputs.
+    pub(crate) fn check_input(&self, input: &Input) -> Result<(), DynamicsError> {
+        let g = self;
         let robot = &g.robot;
-        let n = robot.dof();
+        let (n, nl) = (robot.dof(), g.loops.len());
         // Fast path for the valid case (no early exit, so the test vectorises).
         let finite = |v: &[f64]| v.iter().fold(true, |ok, x| ok & x.is_finite());
         for (what, v) in [("q", input.q), ("qd", input.qd)] {
@@ -613,21 +538,28 @@ impl DynamicsPlan {
                 robot.check_vector(what, v)?;
             }
         }
-        for (what, v, k) in [
-            ("qdd", input.qdd, Known::Qdd),
-            ("tau", input.tau, Known::Tau),
+        let joints = &g.problem.joints;
+        for (what, v, given) in [
+            ("qdd", input.qdd, crate::TreeJoint::qdd_known as fn(_) -> bool),
+            ("tau", input.tau, crate::TreeJoint::tau_known),
         ] {
-            if v.len() != n {
+            // The tree joints, optionally followed by the loop joints.
+            if v.len() != n && (nl == 0 || v.len() != n + nl) {
                 return Err(DynamicsError::Length {
                     what,
                     got: v.len(),
-                    expected: n,
+                    expected: n + nl,
                 });
             }
-            for (j, (x, known)) in v.iter().zip(&g.known).enumerate() {
-                if *known == k && !x.is_finite() {
+            let modes = joints.iter().chain(&g.problem.loops);
+            for (j, (x, mode)) in v.iter().zip(modes).enumerate() {
+                if given(*mode) && !x.is_finite() {
+                    let name = match j < n {
+                        true => &robot.joints[j].name,
+                        false => &g.loops[j - n].spec.name,
+                    };
                     return Err(fgdyn_model::QueryError::NotFinite {
-                        what: format!("{what}[{j}] ({})", robot.joints[j].name),
+                        what: format!("{what}[{j}] ({name})"),
                         value: *x,
                     }
                     .into());
@@ -643,48 +575,23 @@ impl DynamicsPlan {
                 });
             }
         }
-        out.reshape(n);
-        self.fill(ws, input, out);
-        let values = &mut ws.values;
-        self.plan
-            .solve_into(values, &mut ws.elim, &mut ws.solution)
-            .map_err(|e| elim_err(g, g.problem_name(), e))?;
-        // Read the solution back.
-        for (i, &[va, f, x]) in self.layout.solution.iter().enumerate() {
-            out.twist_accel[i] = get_vec6(&ws.solution[va..]);
-            out.wrench[i] = get_vec6(&ws.solution[f..]);
-            let x = ws.solution[x];
-            match g.known[i] {
-                Known::Qdd => {
-                    out.qdd[i] = input.qdd[i];
-                    out.tau[i] = x;
-                }
-                Known::Tau => {
-                    out.qdd[i] = x;
-                    out.tau[i] = input.tau[i];
-                }
-            }
-        }
-        for (what, v) in [("qdd", &out.qdd), ("tau", &out.tau)] {
-            if let Some(j) = v.iter().position(|x| !x.is_finite()) {
-                return Err(DynamicsError::Overflow {
-                    what,
-                    joint: robot.joints[j].name.clone(),
-                    value: v[j],
-                });
-            }
-        }
         Ok(())
     }
 
-    /// Kinematics (eq. 4) and the numeric values of (5)–(7) for one state (inputs checked).
+    /// Kinematics (eq. 4) and the numeric values of (5)–(7) for one state (inputs checked),
+    /// then the loop factors if there are loops.
     #[inline(always)]
-    fn fill(&self, ws: &mut Workspace, input: &Input, out: &mut Output) {
-        let g = &self.graph;
+    fn fill(
+        &self,
+        lay: &Layout,
+        (values, body_gravity, world_T_body): (&mut [f64], &mut [Vec3], &mut [Pose]),
+        input: &Input,
+        out: &mut Output,
+    ) {
+        let g = self;
         let robot = &g.robot;
-        let lay = &self.layout;
-        let values = &mut ws.values;
         let ext = input.ext;
+        let loops = !g.loops.is_empty();
         for (i, f) in lay.fill.iter().enumerate() {
             // parent_T_body = (R, p); body_T_parent = (Rᵀ, −Rᵀ p) is never formed.
             let parent_T_body = robot.joint_transform(i, input.q[i]);
@@ -702,12 +609,18 @@ impl DynamicsPlan {
                     (
                         r.tr_mul(&wp) + jw,
                         r.tr_mul(&(vp - p.cross(&wp))) + jv,
-                        r.tr_mul(&ws.gravity_body[pi]),
+                        r.tr_mul(&body_gravity[pi]),
                     )
                 }
             };
             out.twist[i] = Twist::new(w.x, w.y, w.z, v.x, v.y, v.z);
-            ws.gravity_body[i] = gravity_body;
+            body_gravity[i] = gravity_body;
+            if loops {
+                world_T_body[i] = match f.parent {
+                    None => parent_T_body,
+                    Some(pi) => world_T_body[pi].compose(&parent_T_body),
+                };
+            }
             // (5) rhs: ad(V_i) A_i q̇_i = [ω × jω; v × jω + ω × jv] (+ A_i q̈_i if known,
             // + Ad V̇_0 at the root).
             let mut rhs_w = w.cross(&jw);
@@ -741,19 +654,162 @@ impl DynamicsPlan {
             }
             put_pair(values, f.wrench_rhs, &rhs_w, &rhs_v);
             // (7) rhs: τ_j if known, else 0.
-            values[f.torque_rhs] = if f.qdd_known { 0.0 } else { input.tau[i] };
+            values[f.torque_rhs] = if f.tau_known { input.tau[i] } else { 0.0 };
+        }
+        if loops {
+            g.fill_loops(input, values, world_T_body, out);
         }
     }
 
+
+    /// The numeric factor values of one state (layout of [`DynamicsGraph::graph`]), with the
+    /// kinematic part of the output (twists; for loops `θ_k`, `θ̇_k`, loop frames) — the linear
+    /// system [`DynamicsPlan::solve`] eliminates, for inspection or for solving it by other
+    /// means (e.g. `Graph::dense`).
+    pub fn values(&self, input: &Input) -> Result<(Vec<f64>, Output), DynamicsError> {
+        self.check_input(input)?;
+        let n = self.robot.dof();
+        let mut values = self.graph.new_values();
+        self.write_constants(&mut values);
+        let (mut gravity_body, mut world_T_body) = (vec![Vec3::zeros(); n], vec![Pose::identity(); n]);
+        let mut out = Output::with_loops(n, self.loops.len());
+        let bufs = (&mut values[..], &mut gravity_body[..], &mut world_T_body[..]);
+        self.fill(&self.layout(), bufs, input, &mut out);
+        Ok((values, out))
+    }
+}
+
+impl DynamicsPlan {
+    /// The graph this plan eliminates.
+    pub fn dynamics_graph(&self) -> &DynamicsGraph {
+        &self.graph
+    }
+    /// The generic elimination plan (Bayes net, Bayes tree, fill-in, flops, steps).
+    pub fn plan(&self) -> &Plan {
+        &self.plan
+    }
+    /// The name of the ordering.
+    pub fn ordering_name(&self) -> &str {
+        &self.ordering_name
+    }
+
+    /// Buffers for [`DynamicsPlan::solve_into`], with the constant blocks (screw axes,
+    /// inertias, identities) written once.
+    pub fn new_workspace(&self) -> Workspace {
+        let g = &self.graph;
+        let n = g.robot.dof();
+        let mut values = g.graph.new_values();
+        g.write_constants(&mut values);
+        let poses = if g.loops.is_empty() { 0 } else { n };
+        Workspace {
+            plan_id: self.id,
+            values,
+            elim: self.plan.new_workspace(),
+            solution: vec![0.0; g.graph.solution_len()],
+            gravity_body: vec![Vec3::zeros(); n],
+            world_T_body: vec![Pose::identity(); poses],
+        }
+    }
+
+    /// An output of the right shape for [`DynamicsPlan::solve_into`] (joints and loops).
+    pub fn new_output(&self) -> Output {
+        Output::with_loops(self.graph.robot.dof(), self.graph.loops.len())
+    }
+
+    /// Solves one state: fills the factor values from (q, q̇, known q̈/τ, gravity, V̇_0,
+    /// external wrenches; for loops `θ_k`, `θ̇_k` from the tree state), eliminates by the plan
+    /// and back-substitutes. `input.qdd` is read where q̈ is given, `input.tau` where τ is given;
+    /// with loops both may also hold the loop joints' values after the tree joints' (else 0).
+    /// Allocates nothing when `ws` and `out` come from [`DynamicsPlan::new_workspace`] and
+    /// [`DynamicsPlan::new_output`] (a wrongly shaped `out` is resized).
+    pub fn solve_into(
+        &self,
+        ws: &mut Workspace,
+        input: &Input,
+        out: &mut Output,
+    ) -> Result<(), DynamicsError> {
+        self.check_and_fill(ws, input, out)?;
+        let g = &self.graph;
+        let robot = &g.robot;
+        self.plan
+            .solve_into(&ws.values, &mut ws.elim, &mut ws.solution)
+            .map_err(|e| {
+                let what = format!("{} (ordering {})", g.problem_name(), self.ordering_name);
+                elim_err(g, &what, e)
+            })?;
+        // Read the solution back.
+        let sol = &ws.solution;
+        let joints = self.layout.solution.iter().zip(&self.layout.joint_solution);
+        for (i, (&[va, f, _], &[qdd, tau])) in joints.enumerate() {
+            out.twist_accel[i] = get_vec6(&sol[va..]);
+            out.wrench[i] = get_vec6(&sol[f..]);
+            out.qdd[i] = qdd.map_or(input.qdd[i], |o| sol[o]);
+            out.tau[i] = tau.map_or(input.tau[i], |o| sol[o]);
+        }
+        let n = robot.dof();
+        for (k, l) in g.loops.iter().enumerate() {
+            let gg = &g.graph;
+            let o = gg.var_offset(l.wrench);
+            out.loop_wrench[k] = get_vec6(&sol[o..]);
+            let movable = l.spec.movable();
+            let given = |v: &[f64]| if movable { loop_value(v, n + k) } else { 0.0 };
+            out.loop_qdd[k] = l.qdd.map_or(given(input.qdd), |v| sol[gg.var_offset(v)]);
+            out.loop_tau[k] = l.tau.map_or(given(input.tau), |v| sol[gg.var_offset(v)]);
+        }
+        for (what, v) in [("qdd", &out.qdd), ("tau", &out.tau)] {
+            if let Some(j) = v.iter().position(|x| !x.is_finite()) {
+                return Err(DynamicsError::Overflow {
+                    what,
+                    joint: robot.joints[j].name.clone(),
+                    value: v[j],
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks the workspace and the input, shapes `out` and fills the factor values.
+    pub(crate) fn check_and_fill(
+        &self,
+        ws: &mut Workspace,
+        input: &Input,
+        out: &mut Output,
+    ) -> Result<(), DynamicsError> {
+        if ws.plan_id != self.id {
+            // Its constant blocks belong to another robot or problem.
+            return Err(DynamicsError::ForeignWorkspace { what: "workspace" });
+        }
+        let g = &self.graph;
+        g.check_input(input)?;
+        let (n, nl) = (g.robot.dof(), g.loops.len());
+        for (what, got, expected) in [
+            ("workspace values", ws.values.len(), g.graph.values_len()),
+            ("workspace solution", ws.solution.len(), g.graph.solution_len()),
+            ("workspace poses", ws.world_T_body.len(), if nl == 0 { 0 } else { n }),
+        ] {
+            if got != expected {
+                return Err(DynamicsError::Length {
+                    what,
+                    got,
+                    expected,
+                });
+            }
+        }
+        out.reshape_loops(n, nl);
+        let bufs = (&mut ws.values[..], &mut ws.gravity_body[..], &mut ws.world_T_body[..]);
+        g.fill(&self.layout, bufs, input, out);
+        Ok(())
+    }
     /// Solves one state (allocating the buffers). See [`DynamicsPlan::solve_into`].
     pub fn solve(&self, input: &Input) -> Result<Output, DynamicsError> {
         let mut ws = self.new_workspace();
-        let mut out = Output::new(self.graph.robot.dof());
+        let mut out = self.new_output();
         self.solve_into(&mut ws, input, &mut out)?;
         Ok(out)
     }
 }
 
+mod build;
 mod derivatives;
 pub use derivatives::{DerivativeWorkspace, Derivatives};
 mod lanes;

@@ -49,11 +49,8 @@ pub use graph::{
     DerivativeWorkspace, Derivatives, DynamicsGraph, DynamicsPlan, Input, Output, VarKind,
     Workspace,
 };
-pub use loops::{
-    FactorRole, LoopDynamicsGraph, LoopDynamicsPlan, LoopError, LoopOutput, LoopProblem, LoopSpec,
-    LoopWorkspace, PlaneMode, TreeJoint,
-};
-pub use orderings::Ordering;
+pub use loops::{FactorRole, LoopProblem, LoopSpec, PlaneMode, TreeJoint};
+pub use orderings::{Ordering, ToOrdering};
 
 /// The worked example of `docs/derivatives.md` (an LQR for the PUMA 560 from the derivatives),
 /// run as a doc test.
@@ -104,6 +101,36 @@ pub enum DynamicsError {
         /// `workspace` or `batch_workspace`.
         what: &'static str,
     },
+    /// A loop joint that cannot be built or a state that cannot be assembled.
+    #[error("loop joint \"{name}\": {why}")]
+    Loop {
+        /// Its name.
+        name: String,
+        /// What is wrong.
+        why: String,
+    },
+    /// Fewer unknown torques than the given accelerations need.
+    #[error(
+        "under-actuated: the mechanism closed by loop joint(s) {loops} has {unknown} unknown \
+         torque(s) but the {given} given joint accelerations fix {needed} independent motion(s) \
+         (mobility {mobility}); actuate more joints or leave some accelerations unknown"
+    )]
+    UnderActuated {
+        /// The loop-closing joints, quoted and comma-separated.
+        loops: String,
+        /// Unknown torques.
+        unknown: usize,
+        /// Given tree accelerations.
+        given: usize,
+        /// min(given, mobility).
+        needed: usize,
+        /// Grübler mobility of the closed mechanism.
+        mobility: i64,
+    },
+    /// A computation this graph does not support (e.g. the lane executor, derivatives or code
+    /// generation on a graph with loops).
+    #[error("{0}")]
+    Unsupported(String),
     /// A result is not finite.
     #[error("{what} of joint \"{joint}\" is not finite ({value}): the input overflows")]
     Overflow {

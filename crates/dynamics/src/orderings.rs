@@ -1,7 +1,7 @@
 //! Elimination orderings of the dynamics graph: the paper's named ones (generalised from chains
 //! to trees) and every generic one of `fgdyn-elim`.
 
-use crate::{DynamicsError, DynamicsGraph, Known};
+use crate::{DynamicsError, DynamicsGraph};
 use fgdyn_elim::{self as elim, OrderingMethod, VarId};
 
 /// An elimination ordering for a dynamics graph.
@@ -60,6 +60,28 @@ impl Ordering {
     }
 }
 
+/// What [`crate::DynamicsGraph::plan`] takes: an [`Ordering`], or a generic
+/// [`OrderingMethod`] of `fgdyn-elim` (the same as [`Ordering::Generic`]).
+pub trait ToOrdering {
+    /// The ordering.
+    fn to_ordering(&self) -> std::borrow::Cow<'_, Ordering>;
+}
+
+impl ToOrdering for Ordering {
+    fn to_ordering(&self) -> std::borrow::Cow<'_, Ordering> {
+        std::borrow::Cow::Borrowed(self)
+    }
+}
+
+impl ToOrdering for OrderingMethod {
+    fn to_ordering(&self) -> std::borrow::Cow<'_, Ordering> {
+        std::borrow::Cow::Owned(match self {
+            OrderingMethod::Custom(names) => Ordering::Custom(names.clone()),
+            m => Ordering::Generic(m.clone()),
+        })
+    }
+}
+
 impl std::str::FromStr for Ordering {
     type Err = DynamicsError;
     /// Parses a name; `custom` needs the list, so build [`Ordering::Custom`] directly.
@@ -86,10 +108,15 @@ pub(crate) fn order(
     ordering: &Ordering,
 ) -> Result<elim::Ordering, DynamicsError> {
     let n = g.robot.dof();
-    let tau = |i: usize| (g.known[i] == Known::Qdd).then_some(g.joint_var[i]);
-    let qdd = |i: usize| (g.known[i] == Known::Tau).then_some(g.joint_var[i]);
+    let tau = |i: usize| g.tau[i];
+    let qdd = |i: usize| g.qdd[i];
     let rev = (0..n).rev();
-    let vars: Vec<VarId> = match ordering {
+    // Loop variables (none for a tree) come last in the named orderings.
+    let loop_vars = (0..g.loops.len()).flat_map(|k| {
+        let (w, q, t) = g.loop_vars(k);
+        [t, Some(w), q].into_iter().flatten()
+    });
+    let mut vars: Vec<VarId> = match ordering {
         Ordering::Rnea => rev
             .clone()
             .filter_map(tau)
@@ -130,5 +157,6 @@ pub(crate) fn order(
             return Ok(order);
         }
     };
+    vars.extend(loop_vars);
     Ok(elim::Ordering(vars))
 }

@@ -3,7 +3,7 @@
 //! file whose loop joint jC closes the loop; identities; orderings; actuation errors.
 
 use fgdyn_dynamics::{
-    Input, LoopDynamicsGraph, LoopDynamicsPlan, LoopOutput, LoopProblem, LoopSpec, OrderingMethod,
+    Input, DynamicsGraph, DynamicsPlan, Output, LoopProblem, LoopSpec, OrderingMethod,
     PlaneMode, TreeJoint,
 };
 use fgdyn_model::{JointKind, Robot};
@@ -87,8 +87,8 @@ const METHODS: [OrderingMethod; 5] = [
     OrderingMethod::Amd,
 ];
 
-fn plans(robot: &Robot, loops: &[LoopSpec], problem: LoopProblem) -> Vec<LoopDynamicsPlan> {
-    let g = LoopDynamicsGraph::new(robot, loops, problem).unwrap();
+fn plans(robot: &Robot, loops: &[LoopSpec], problem: LoopProblem) -> Vec<DynamicsPlan> {
+    let g = DynamicsGraph::with_loops(robot, loops, problem).unwrap();
     assert_eq!(g.mobility(), 1);
     assert_eq!(g.closure_rows(0), 3);
     let n = g.loop_plane(0).unwrap();
@@ -106,7 +106,7 @@ fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
 
 /// Pinocchio's λ from our loop wrench: λ is the force on body1 (coupler, our parent side) at
 /// point1 in world x and z; `Floop` is the wrench on the child side (rocker), so λ = −f_world.
-fn lambda(out: &LoopOutput) -> [f64; 2] {
+fn lambda(out: &Output) -> [f64; 2] {
     let w = out.loop_wrench_world(0);
     [-w[3], -w[5]]
 }
@@ -141,18 +141,18 @@ fn forward_case(form: &str) {
         let (q, v) = (vecf(&case["q"]), vecf(&case["v"]));
         let f = &case["forward"];
         let tau = vecf(&f["tau"]);
-        let mut first: Option<LoopOutput> = None;
+        let mut first: Option<Output> = None;
         for p in &plans {
             let out = p.solve(&Input::new(&q, &v, &[0.0; 3], &tau)).unwrap();
-            ea = ea.max(max_abs_diff(&out.tree.qdd, &vecf(&f["a"])));
+            ea = ea.max(max_abs_diff(&out.qdd, &vecf(&f["a"])));
             el = el.max(max_abs_diff(&lambda(&out), &vecf(&f["lam"])));
-            ec = ec.max(closure_residual(case, &out.tree.qdd));
+            ec = ec.max(closure_residual(case, &out.qdd));
             assert!(out.loop_tau[0] == 0.0);
             // the out-of-plane loop wrench components are zero
             let w = out.loop_wrench_world(0);
             assert!(w[0].abs() < 1e-12 && w[2].abs() < 1e-12 && w[4].abs() < 1e-12);
             if let Some(o) = &first {
-                eo = eo.max(max_abs_diff(&o.tree.qdd, &out.tree.qdd));
+                eo = eo.max(max_abs_diff(&o.qdd, &out.qdd));
                 eo = eo.max(max_abs_diff(
                     o.loop_wrench[0].as_slice(),
                     out.loop_wrench[0].as_slice(),
@@ -179,7 +179,7 @@ fn inverse_case(form: &str) {
         LoopProblem::inverse_named(&robot, &["jA"]).unwrap(),
     );
     let (mut et, mut el, mut ec, mut eo, mut eid) = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
-    let fwd = LoopDynamicsGraph::new(&robot, &loops, LoopProblem::forward(&robot))
+    let fwd = DynamicsGraph::with_loops(&robot, &loops, LoopProblem::forward(&robot))
         .unwrap()
         .plan(&OrderingMethod::Colamd)
         .unwrap();
@@ -192,28 +192,28 @@ fn inverse_case(form: &str) {
         let mut first: Option<f64> = None;
         for p in &plans {
             let out = p.solve(&Input::new(&q, &v, &a, &[0.0; 3])).unwrap();
-            et = et.max((out.tree.tau[0] - vecf(&inv["tau_actuated"])[0]).abs());
-            assert_eq!(&out.tree.tau[1..], &[0.0, 0.0]);
+            et = et.max((out.tau[0] - vecf(&inv["tau_actuated"])[0]).abs());
+            assert_eq!(&out.tau[1..], &[0.0, 0.0]);
             el = el.max(max_abs_diff(&lambda(&out), &vecf(&inv["lam"])));
             if let Some(t) = first {
-                eo = eo.max((t - out.tree.tau[0]).abs());
+                eo = eo.max((t - out.tau[0]).abs());
             } else {
-                first = Some(out.tree.tau[0]);
+                first = Some(out.tau[0]);
             }
         }
         // inverse(forward(τ)) = τ with τ on jA only, and forward(inverse(a)) = a.
         let tau = [vecf(&case["forward"]["tau"])[0], 0.0, 0.0];
         let fo = fwd.solve(&Input::new(&q, &v, &[0.0; 3], &tau)).unwrap();
-        ec = ec.max(closure_residual(case, &fo.tree.qdd));
+        ec = ec.max(closure_residual(case, &fo.qdd));
         let back = plans[0]
-            .solve(&Input::new(&q, &v, &fo.tree.qdd, &[0.0; 3]))
+            .solve(&Input::new(&q, &v, &fo.qdd, &[0.0; 3]))
             .unwrap();
-        eid = eid.max((back.tree.tau[0] - tau[0]).abs());
+        eid = eid.max((back.tau[0] - tau[0]).abs());
         let io = plans[0].solve(&Input::new(&q, &v, &a, &[0.0; 3])).unwrap();
         let fa = fwd
-            .solve(&Input::new(&q, &v, &[0.0; 3], &io.tree.tau))
+            .solve(&Input::new(&q, &v, &[0.0; 3], &io.tau))
             .unwrap();
-        eid = eid.max(max_abs_diff(&fa.tree.qdd, &a));
+        eid = eid.max(max_abs_diff(&fa.qdd, &a));
         eid = eid.max(max_abs_diff(
             fa.loop_wrench[0].as_slice(),
             io.loop_wrench[0].as_slice(),
@@ -256,7 +256,7 @@ fn fourbar_redundant_min_norm() {
         let two = LoopProblem::inverse_named(&robot, &["jA", "jD"]).unwrap();
         let (mut e3, mut e2) = (0.0f64, 0.0f64);
         for (problem, err) in [(all, &mut e3), (two, &mut e2)] {
-            let g = LoopDynamicsGraph::new(&robot, &loops, problem.clone()).unwrap();
+            let g = DynamicsGraph::with_loops(&robot, &loops, problem.clone()).unwrap();
             assert!(g.is_min_norm());
             let plans: Vec<_> = METHODS.iter().map(|m| g.plan(m)).collect();
             for case in r["cases"].as_array().unwrap() {
@@ -294,7 +294,7 @@ fn fourbar_redundant_min_norm() {
                 for p in &plans {
                     let p = p.as_ref().unwrap();
                     let out = p.solve(&Input::new(&q, &v, &a, &[0.0; 3])).unwrap();
-                    *err = err.max(max_abs_diff(&out.tree.tau, &want));
+                    *err = err.max(max_abs_diff(&out.tau, &want));
                 }
             }
         }
@@ -310,11 +310,11 @@ fn jj_b(row: &[f64], b: &[f64]) -> f64 {
 #[test]
 fn fourbar_under_actuated_is_an_error() {
     let (robot, loops) = fourbar("sdf");
-    let e = LoopDynamicsGraph::new(&robot, &loops, LoopProblem::inverse(&[false; 3])).unwrap_err();
+    let e = DynamicsGraph::with_loops(&robot, &loops, LoopProblem::inverse(&[false; 3])).unwrap_err();
     assert!(
         matches!(
             e,
-            fgdyn_dynamics::LoopError::UnderActuated {
+            fgdyn_dynamics::DynamicsError::UnderActuated {
                 unknown: 0,
                 needed: 1,
                 ..
@@ -343,20 +343,20 @@ fn fourbar_plane_override_and_spatial() {
                 .with_plane(PlaneMode::Normal(Vec3::new(0.0, -2.0, 0.0)))
         })
         .collect();
-    let g = LoopDynamicsGraph::new(&robot, &given, LoopProblem::forward(&robot)).unwrap();
+    let g = DynamicsGraph::with_loops(&robot, &given, LoopProblem::forward(&robot)).unwrap();
     assert_eq!(g.closure_rows(0), 3);
     let out = g
         .plan(&OrderingMethod::Colamd)
         .unwrap()
         .solve(&input)
         .unwrap();
-    assert!(max_abs_diff(&out.tree.qdd, &vecf(&case["forward"]["a"])) < 1e-9);
+    assert!(max_abs_diff(&out.qdd, &vecf(&case["forward"]["a"])) < 1e-9);
     // The full 6-row closure of a planar loop is rank deficient: an error, never NaNs.
     let spatial: Vec<LoopSpec> = loops
         .iter()
         .map(|l| l.clone().with_plane(PlaneMode::Spatial))
         .collect();
-    let g = LoopDynamicsGraph::new(&robot, &spatial, LoopProblem::forward(&robot)).unwrap();
+    let g = DynamicsGraph::with_loops(&robot, &spatial, LoopProblem::forward(&robot)).unwrap();
     assert_eq!(g.closure_rows(0), 6);
     assert_eq!(g.loop_plane(0), None);
     for m in METHODS {
@@ -394,11 +394,11 @@ fn gtdynamics_four_bar_static_and_release() {
     let z = [0.0; 3];
     let g = 9.81;
     let inv =
-        LoopDynamicsGraph::from_robot(&robot, LoopProblem::inverse_named(&robot, &["j1"]).unwrap())
+        DynamicsGraph::from_robot(&robot, LoopProblem::inverse_named(&robot, &["j1"]).unwrap())
             .unwrap();
     let n = inv.loop_plane(0).unwrap();
     assert!(n.cross(&Vec3::x()).norm() < 1e-9, "{n}");
-    let fwd = LoopDynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
+    let fwd = DynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
     let (mut es, mut er) = (0.0f64, 0.0f64);
     for m in METHODS {
         let out = inv
@@ -406,14 +406,14 @@ fn gtdynamics_four_bar_static_and_release() {
             .unwrap()
             .solve(&Input::new(&z, &z, &z, &z))
             .unwrap();
-        es = es.max(max_abs_diff(&out.tree.tau, &[-4.0 * g, 0.0, 0.0]));
+        es = es.max(max_abs_diff(&out.tau, &[-4.0 * g, 0.0, 0.0]));
         let out = fwd
             .plan(&m)
             .unwrap()
             .solve(&Input::new(&z, &z, &z, &z))
             .unwrap();
         let a = 4.0 * g / 8.0;
-        er = er.max(max_abs_diff(&out.tree.qdd, &[a, -a, a]));
+        er = er.max(max_abs_diff(&out.qdd, &[a, -a, a]));
         er = er.max((out.loop_qdd[0].abs() - a).abs());
         // holding torque → no motion
         let out = fwd
@@ -421,7 +421,7 @@ fn gtdynamics_four_bar_static_and_release() {
             .unwrap()
             .solve(&Input::new(&z, &z, &z, &[-4.0 * g, 0.0, 0.0]))
             .unwrap();
-        er = er.max(max_abs_diff(&out.tree.qdd, &z));
+        er = er.max(max_abs_diff(&out.qdd, &z));
     }
     eprintln!("gtdynamics four bar: static torque {es:.1e}, release {er:.1e}");
     assert!(es < 1e-9 && er < 1e-9, "{es} {er}");

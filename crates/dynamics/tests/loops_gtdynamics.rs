@@ -14,7 +14,7 @@
 #![allow(non_snake_case)]
 
 use fgdyn_dynamics::{
-    Input, LoopDynamicsGraph, LoopOutput, LoopProblem, OrderingMethod, PlaneMode, TreeJoint,
+    Input, DynamicsGraph, Output, LoopProblem, OrderingMethod, PlaneMode, TreeJoint,
 };
 use fgdyn_model::Robot;
 use fgdyn_spatial::{ad_mul, Twist, Vec3};
@@ -49,10 +49,10 @@ fn fivebar() -> Robot {
 }
 
 /// Tree joints then loop joints.
-fn all(out: &LoopOutput, what: &str) -> Vec<f64> {
+fn all(out: &Output, what: &str) -> Vec<f64> {
     let (t, l) = match what {
-        "qdd" => (&out.tree.qdd, &out.loop_qdd),
-        _ => (&out.tree.tau, &out.loop_tau),
+        "qdd" => (&out.qdd, &out.loop_qdd),
+        _ => (&out.tau, &out.loop_tau),
     };
     t.iter().chain(l).copied().collect()
 }
@@ -60,7 +60,7 @@ fn all(out: &LoopOutput, what: &str) -> Vec<f64> {
 /// The largest residual of eq. (5) around every loop, all 6 rows, from a solve's outputs:
 /// `Ad(C_T_b) V̇_b − Ad(C_T_a) V̇_a − A θ̈ − ad(V_C) A θ̇` (a world side: V = V̇ = 0, a fixed
 /// base at rest).
-fn closure_accel_residual(graph: &LoopDynamicsGraph, q: &[f64], out: &LoopOutput) -> f64 {
+fn closure_accel_residual(graph: &DynamicsGraph, q: &[f64], out: &Output) -> f64 {
     let robot = graph.robot();
     let world_T_body = robot.forward_kinematics(q).unwrap();
     let mut worst = 0.0f64;
@@ -72,9 +72,9 @@ fn closure_accel_residual(graph: &LoopDynamicsGraph, q: &[f64], out: &LoopOutput
         };
         let tw = |b: Option<usize>, v: &[Twist]| b.map_or(Twist::zeros(), |b| v[b]);
         let (a, b) = (s.parent, s.child);
-        let v_c = c_T(b).act_twist(&tw(b, &out.tree.twist));
-        let r = c_T(b).act_twist(&tw(b, &out.tree.twist_accel))
-            - c_T(a).act_twist(&tw(a, &out.tree.twist_accel))
+        let v_c = c_T(b).act_twist(&tw(b, &out.twist));
+        let r = c_T(b).act_twist(&tw(b, &out.twist_accel))
+            - c_T(a).act_twist(&tw(a, &out.twist_accel))
             - s.screw_axis * out.loop_qdd[k]
             - ad_mul(&v_c, &(s.screw_axis * out.loop_qd[k]));
         worst = worst.max(r.amax());
@@ -101,12 +101,12 @@ fn inverse_j1_j5() -> LoopProblem {
 #[test]
 fn gtdynamics_fivebar_j1_j5_actuated() {
     let robot = fivebar();
-    let inv = LoopDynamicsGraph::from_robot(&robot, inverse_j1_j5()).unwrap();
+    let inv = DynamicsGraph::from_robot(&robot, inverse_j1_j5()).unwrap();
     assert_eq!(inv.mobility(), 2);
     assert!(!inv.is_min_norm());
     let n = inv.loop_plane(0).unwrap();
     assert!(n.cross(&Vec3::z()).norm() < 1e-12, "{n}");
-    let fwd = LoopDynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
+    let fwd = DynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
     let q = [0.0; 4];
     let cases: [(Vec3, [f64; 4], [f64; 5]); 2] = [
         (
@@ -162,11 +162,11 @@ fn gtdynamics_fivebar_j1_j5_actuated() {
 #[test]
 fn fivebar_loop_joint_actuated_identities() {
     let robot = fivebar();
-    let fwd = LoopDynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
-    let inv = LoopDynamicsGraph::from_robot(&robot, inverse_j1_j5()).unwrap();
+    let fwd = DynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
+    let inv = DynamicsGraph::from_robot(&robot, inverse_j1_j5()).unwrap();
     // Driving: τ of j5 solved, its θ̈ from the tree's q̈ (what `inverse_from_limits` gives).
     let drv =
-        LoopDynamicsGraph::from_robot(&robot, LoopProblem::inverse_from_limits(&robot)).unwrap();
+        DynamicsGraph::from_robot(&robot, LoopProblem::inverse_from_limits(&robot)).unwrap();
     assert_eq!(drv.loop_mode(0), TreeJoint::Driving);
     assert!(!drv.is_min_norm());
     // A consistent state: j1 and j2 given, j3 and j4 from the closure.
@@ -207,7 +207,7 @@ fn fivebar_loop_joint_actuated_identities() {
         worst = worst.max(diff(&all(&back, "tau"), &tau));
         worst = worst.max((back.loop_qdd[0] - qdd[4]).abs());
         // Hybrid: q̈ of j1 given, τ of j5 given, the rest passive/free.
-        let hyb = LoopDynamicsGraph::from_robot(
+        let hyb = DynamicsGraph::from_robot(
             &robot,
             LoopProblem {
                 joints: vec![
@@ -238,7 +238,7 @@ fn fivebar_loop_joint_actuated_identities() {
             fgdyn_dynamics::LoopSpec::from_loop_joint(l).with_plane(PlaneMode::Normal(Vec3::z()))
         })
         .collect();
-    let normal = LoopDynamicsGraph::new(&robot, &specs, LoopProblem::forward(&robot))
+    let normal = DynamicsGraph::with_loops(&robot, &specs, LoopProblem::forward(&robot))
         .unwrap()
         .plan(&OrderingMethod::Colamd)
         .unwrap()
@@ -260,12 +260,12 @@ fn fivebar_loop_joint_actuated_identities() {
 fn fivebar_under_actuated_names_the_loop() {
     let robot = fivebar();
     let e =
-        LoopDynamicsGraph::from_robot(&robot, LoopProblem::inverse_named(&robot, &["j1"]).unwrap())
+        DynamicsGraph::from_robot(&robot, LoopProblem::inverse_named(&robot, &["j1"]).unwrap())
             .unwrap_err()
             .to_string();
     assert!(e.contains("under-actuated") && e.contains("\"j5\""), "{e}");
     // Actuating j5 by name (a loop-closing joint) is enough.
-    let g = LoopDynamicsGraph::from_robot(
+    let g = DynamicsGraph::from_robot(
         &robot,
         LoopProblem::inverse_named(&robot, &["j1", "j5"]).unwrap(),
     )
@@ -301,8 +301,8 @@ fn gtdynamics_four_bar_loop_joint_actuated() {
     let robot = Robot::from_file(path).unwrap();
     assert_eq!(robot.loop_joints[0].name, "j4");
     let z = [0.0; 3];
-    let fwd = LoopDynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
-    let inv = LoopDynamicsGraph::from_robot(
+    let fwd = DynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
+    let inv = DynamicsGraph::from_robot(
         &robot,
         LoopProblem::inverse(&[false; 3]).with_loops(vec![TreeJoint::Actuated]),
     )

@@ -1,7 +1,7 @@
 //! GTDynamics' jumping_robot.sdf (tree j0 j1 j2 j3 j5, loop joint j4; planar about x,
 //! mobility 3): identities between forward, exactly actuated and redundantly actuated inverse
 //! closed-loop dynamics, with every ordering method.
-use fgdyn_dynamics::{Input, LoopDynamicsGraph, LoopProblem, OrderingMethod};
+use fgdyn_dynamics::{Input, DynamicsGraph, LoopProblem, OrderingMethod};
 use fgdyn_model::Robot;
 use fgdyn_testdata::reference_dir;
 
@@ -25,33 +25,33 @@ fn jumping_robot_identities() {
         Robot::from_file(reference_dir().join("models/gtdynamics/jumping_robot.sdf")).unwrap();
     assert_eq!(robot.joint_names(), ["j0", "j1", "j2", "j3", "j5"]);
     assert_eq!(robot.loop_joints.len(), 1);
-    let fwd = LoopDynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
+    let fwd = DynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
     assert_eq!(fwd.mobility(), 3);
     assert_eq!(fwd.closure_rows(0), 3);
-    let exact = LoopDynamicsGraph::from_robot(
+    let exact = DynamicsGraph::from_robot(
         &robot,
         LoopProblem::inverse(&[true, true, false, true, false]),
     )
     .unwrap();
     assert!(!exact.is_min_norm());
     let redundant =
-        LoopDynamicsGraph::from_robot(&robot, LoopProblem::inverse(&[true; 5])).unwrap();
+        DynamicsGraph::from_robot(&robot, LoopProblem::inverse(&[true; 5])).unwrap();
     assert!(redundant.is_min_norm());
     let z = [0.0; 5];
     let tau = [3.0, -2.0, 1.5, 0.5, -1.0];
     let mut worst = 0.0f64;
     for m in METHODS {
         let f = fwd.plan(&m).unwrap();
-        let a = f.solve(&Input::new(&z, &z, &z, &tau)).unwrap().tree.qdd;
+        let a = f.solve(&Input::new(&z, &z, &z, &tau)).unwrap().qdd;
         // exactly actuated: τ of the passive joints is 0, so feed forward(τ with those zeroed)
         let tau_e = [tau[0], tau[1], 0.0, tau[3], 0.0];
-        let a_e = f.solve(&Input::new(&z, &z, &z, &tau_e)).unwrap().tree.qdd;
+        let a_e = f.solve(&Input::new(&z, &z, &z, &tau_e)).unwrap().qdd;
         let back = exact
             .plan(&m)
             .unwrap()
             .solve(&Input::new(&z, &z, &a_e, &z))
             .unwrap();
-        worst = worst.max(diff(&back.tree.tau, &tau_e));
+        worst = worst.max(diff(&back.tau, &tau_e));
         // redundant: the minimum-norm τ* reproduces a and is no larger than τ
         let star = redundant
             .plan(&m)
@@ -59,10 +59,10 @@ fn jumping_robot_identities() {
             .solve(&Input::new(&z, &z, &a, &z))
             .unwrap();
         let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
-        assert!(norm(&star.tree.tau) <= norm(&tau) + 1e-12);
-        let again = f.solve(&Input::new(&z, &z, &z, &star.tree.tau)).unwrap();
-        worst = worst.max(diff(&again.tree.qdd, &a));
-        eprintln!("{}: a {:?}\n  tau* {:?}", m.name(), a, star.tree.tau);
+        assert!(norm(&star.tau) <= norm(&tau) + 1e-12);
+        let again = f.solve(&Input::new(&z, &z, &z, &star.tau)).unwrap();
+        worst = worst.max(diff(&again.qdd, &a));
+        eprintln!("{}: a {:?}\n  tau* {:?}", m.name(), a, star.tau);
     }
     eprintln!("jumping robot identities: {worst:.1e}");
     assert!(worst < 1e-9);
@@ -103,13 +103,13 @@ fn jumping_robot_squat_statics() {
     let (m1, m2, m3, m4, m5) = (0.31, 0.28, 0.54, 0.28, 0.31);
     let (g, l) = (9.81, 0.55);
     let z = [0.0; 5];
-    let inv = LoopDynamicsGraph::from_robot(
+    let inv = DynamicsGraph::from_robot(
         &robot,
         LoopProblem::inverse(&[true, true, true, false, false]),
     )
     .unwrap();
     assert!(!inv.is_min_norm());
-    let fwd = LoopDynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
+    let fwd = DynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
     let mut worst = 0.0f64;
     for theta in [0.3f64, -0.5, 0.9] {
         let (s, c) = theta.sin_cos();
@@ -133,7 +133,7 @@ fn jumping_robot_squat_statics() {
                 .unwrap()
                 .solve(&Input::new(&q, &z, &z, &z))
                 .unwrap();
-            worst = worst.max(diff(&out.tree.tau, &expected));
+            worst = worst.max(diff(&out.tau, &expected));
             worst = worst.max((out.loop_q[0] + 2.0 * theta).abs());
             let w = out.loop_wrench_world(0);
             worst = worst.max(diff(w.as_slice(), &[0.0, 0.0, 0.0, 0.0, fky, fkz]));
@@ -142,7 +142,7 @@ fn jumping_robot_squat_statics() {
                 .unwrap()
                 .solve(&Input::new(&q, &z, &z, &expected))
                 .unwrap();
-            worst = worst.max(diff(&held.tree.qdd, &z));
+            worst = worst.max(diff(&held.qdd, &z));
         }
         eprintln!("squat θ = {theta}: τ = {expected:?}, knee force ({fky:.4}, {fkz:.4})");
     }
@@ -158,11 +158,11 @@ fn foreign_workspace_is_an_error() {
     let four =
         Robot::from_file(reference_dir().join("models/gtdynamics/four_bar_linkage_pure.sdf"))
             .unwrap();
-    let pj = LoopDynamicsGraph::from_robot(&jump, LoopProblem::forward(&jump))
+    let pj = DynamicsGraph::from_robot(&jump, LoopProblem::forward(&jump))
         .unwrap()
         .plan(&OrderingMethod::Colamd)
         .unwrap();
-    let pf = LoopDynamicsGraph::from_robot(&four, LoopProblem::forward(&four))
+    let pf = DynamicsGraph::from_robot(&four, LoopProblem::forward(&four))
         .unwrap()
         .plan(&OrderingMethod::Colamd)
         .unwrap();
@@ -179,10 +179,10 @@ fn foreign_workspace_is_an_error() {
     let mut out = pf.new_output();
     pj.solve_into(&mut ws, &Input::new(&z, &z, &z, &z), &mut out)
         .unwrap();
-    assert_eq!(out.tree.qdd.len(), 5);
+    assert_eq!(out.qdd.len(), 5);
     // Same graph, another ordering: every buffer has the same length, but the elimination
     // arena is laid out for the other plan, so it is refused by plan id (not by size).
-    let natural = LoopDynamicsGraph::from_robot(&jump, LoopProblem::forward(&jump))
+    let natural = DynamicsGraph::from_robot(&jump, LoopProblem::forward(&jump))
         .unwrap()
         .plan(&OrderingMethod::Natural)
         .unwrap();
@@ -192,9 +192,7 @@ fn foreign_workspace_is_an_error() {
     assert!(
         matches!(
             e,
-            fgdyn_dynamics::LoopError::Dynamics(
-                fgdyn_dynamics::DynamicsError::ForeignWorkspace { .. }
-            )
+            fgdyn_dynamics::DynamicsError::ForeignWorkspace { .. }
         ),
         "{e}"
     );

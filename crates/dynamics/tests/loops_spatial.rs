@@ -13,7 +13,7 @@
 //! 3. every null vector of the spatial matrix is zero on all q̈, θ̈, τ and V̇ and on the
 //!    in-plane components of the loop wrench, so these are unique in the spatial
 //!    formulation, and its minimum-norm solution equals the planar one on them.
-use fgdyn_dynamics::{Input, LoopDynamicsGraph, LoopProblem, LoopSpec, OrderingMethod, PlaneMode};
+use fgdyn_dynamics::{Input, DynamicsGraph, LoopProblem, LoopSpec, OrderingMethod, PlaneMode};
 use fgdyn_elim::Graph;
 use fgdyn_model::Robot;
 use fgdyn_spatial::Vec3;
@@ -47,12 +47,12 @@ fn check(robot: &Robot, problem: LoopProblem, input: &Input) -> f64 {
         .iter()
         .map(LoopSpec::from_loop_joint)
         .collect();
-    let planar = LoopDynamicsGraph::new(robot, &loops, problem.clone()).unwrap();
+    let planar = DynamicsGraph::with_loops(robot, &loops, problem.clone()).unwrap();
     let spatial_loops: Vec<LoopSpec> = loops
         .iter()
         .map(|l| l.clone().with_plane(PlaneMode::Spatial))
         .collect();
-    let spatial = LoopDynamicsGraph::new(robot, &spatial_loops, problem).unwrap();
+    let spatial = DynamicsGraph::with_loops(robot, &spatial_loops, problem).unwrap();
     assert!(
         !planar.is_min_norm(),
         "no soft rows: a square planar system"
@@ -231,11 +231,10 @@ fn planar_and_spatial_formulations_agree() {
     // Exactly actuated inverse dynamics, with accelerations consistent with the closure
     // (forward dynamics of torques that vanish at the passive joints).
     let tau_e = [3.0, -2.0, 0.0, 0.5, 0.0];
-    let f = LoopDynamicsGraph::from_robot(&jump, LoopProblem::forward(&jump)).unwrap();
+    let f = DynamicsGraph::from_robot(&jump, LoopProblem::forward(&jump)).unwrap();
     let a_e = (f.plan(&OrderingMethod::Colamd).unwrap())
         .solve(&Input::new(&z5, &z5, &z5, &tau_e))
         .unwrap()
-        .tree
         .qdd;
     let exact = LoopProblem::inverse(&[true, true, false, true, false]);
     worst = worst.max(check(&jump, exact, &Input::new(&z5, &z5, &a_e, &z5)));

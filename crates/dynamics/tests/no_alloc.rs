@@ -2,7 +2,7 @@
 //! trees and for closed loops; nor do single-thread batches with a reused batch workspace. One test function: the allocation counter is global.
 
 use fgdyn_dynamics::{
-    DynamicsGraph, Input, Known, LoopDynamicsGraph, LoopProblem, Ordering, OrderingMethod, Output,
+    DynamicsGraph, Input, Known, LoopProblem, Ordering, OrderingMethod, Output,
 };
 use fgdyn_model::Robot;
 use fgdyn_testdata::{thread_allocations, CountingAllocator};
@@ -100,7 +100,7 @@ fn loop_joint_actuated_allocates_nothing() {
         inverse,
         LoopProblem::inverse_from_limits(&robot),
     ] {
-        let graph = LoopDynamicsGraph::from_robot(&robot, problem).unwrap();
+        let graph = DynamicsGraph::from_robot(&robot, problem).unwrap();
         for method in [OrderingMethod::Colamd, OrderingMethod::Natural] {
             let plan = graph.plan(&method).unwrap();
             let mut ws = plan.new_workspace();
@@ -125,7 +125,7 @@ fn loop_joint_actuated_allocates_nothing() {
             assert!(out
                 .loop_tau
                 .iter()
-                .chain(&out.tree.tau)
+                .chain(&out.tau)
                 .all(|x| x.is_finite()));
         }
     }
@@ -142,7 +142,7 @@ fn closed_loops_allocate_nothing() {
         LoopProblem::inverse_named(&robot, &["jA"]).unwrap(),
         redundant,
     ] {
-        let graph = LoopDynamicsGraph::from_robot(&robot, problem).unwrap();
+        let graph = DynamicsGraph::from_robot(&robot, problem).unwrap();
         for method in [OrderingMethod::Colamd, OrderingMethod::Natural] {
             let plan = graph.plan(&method).unwrap();
             let mut ws = plan.new_workspace();
@@ -150,13 +150,13 @@ fn closed_loops_allocate_nothing() {
             let (q, qd) = ([0.0; 3], [0.0; 3]);
             // q = 0 is assembled; q̈ consistent with the closure: the crank alone at rest.
             let mut tau = [0.5, 0.0, 0.0];
-            let fwd = LoopDynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot))
+            let fwd = DynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot))
                 .unwrap()
                 .plan(&method)
                 .unwrap()
                 .solve(&Input::new(&q, &qd, &[0.0; 3], &tau))
                 .unwrap();
-            let qdd = fwd.tree.qdd.clone();
+            let qdd = fwd.qdd.clone();
             plan.solve_into(&mut ws, &Input::new(&q, &qd, &qdd, &tau), &mut out)
                 .unwrap();
             let before = thread_allocations();
@@ -173,10 +173,9 @@ fn closed_loops_allocate_nothing() {
                 method.name()
             );
             assert!(out
-                .tree
                 .qdd
                 .iter()
-                .chain(&out.tree.tau)
+                .chain(&out.tau)
                 .all(|x| x.is_finite()));
         }
     }

@@ -129,6 +129,14 @@ impl DynamicsPlan {
         out: &mut Output,
         d: &mut Derivatives,
     ) -> Result<(), DynamicsError> {
+        if !self.graph.is_tree_problem() {
+            return Err(DynamicsError::Unsupported(format!(
+                "derivatives of {} on robot \"{}\": only tree problems (no loops, one of q̈, τ \
+                 given per joint) have analytical derivatives yet",
+                self.graph.problem_name(),
+                self.graph.robot.name
+            )));
+        }
         self.solve_into(&mut dws.ws, input, out)?;
         let g = &self.graph;
         let robot = &g.robot;

@@ -245,6 +245,10 @@ fn wrench_torque_rhs<'a, S: Simd, F: Fn(usize) -> &'a Input<'a>>(
 impl DynamicsPlan {
     /// Lane buffers, or `None` when the plan does not run on the compiled executor.
     pub(crate) fn new_lane_solver(&self) -> Option<LaneSolver> {
+        if !self.graph.is_tree_problem() {
+            // Loops, and joints with both or neither of q̈, τ given, take the scalar fill.
+            return None;
+        }
         let mut elim = self.plan.new_lane_workspace()?;
         let scalar = self.new_workspace();
         let n = self.graph.robot.dof();

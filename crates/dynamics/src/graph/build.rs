@@ -1,0 +1,339 @@
+//! Building the one dynamics factor graph: eqs. (5)–(7) for every tree joint, and for every
+//! loop-closing joint its loop wrench, closure, torque and (planar loops) planar wrench factors
+//! (see [`crate::loops`]). A tree is the case of no loops.
+
+use super::DynamicsGraph;
+use crate::loops::{closure_rows, LoopVars};
+use crate::{DynamicsError, FactorRole, Known, LoopProblem, LoopSpec, TreeJoint, VarKind};
+use fgdyn_elim::{BlockKind, ElimError, FactorKind, Graph, VarId};
+use fgdyn_model::Robot;
+
+impl DynamicsGraph {
+    /// Builds the graph of eqs. (5)–(7) for `robot` with `known[j]` saying which of q̈_j, τ_j
+    /// is given at each joint. A robot with loop-closing joints ([`Robot::loop_joints`]) gets
+    /// them too, passive (`τ = 0` given); see [`DynamicsGraph::with_loops`] for other choices.
+    pub fn new(robot: &Robot, known: &[Known]) -> Result<DynamicsGraph, DynamicsError> {
+        let n = robot.dof();
+        if known.len() != n {
+            return Err(DynamicsError::Length {
+                what: "known",
+                got: known.len(),
+                expected: n,
+            });
+        }
+        Self::from_robot(robot, LoopProblem::from_known(known))
+    }
+
+    /// The graph for `robot` with its own loop-closing joints ([`Robot::loop_joints`], planes
+    /// detected) and `problem` saying what is given at every joint, tree and loop.
+    pub fn from_robot(robot: &Robot, problem: LoopProblem) -> Result<DynamicsGraph, DynamicsError> {
+        let loops: Vec<LoopSpec> = (robot.loop_joints.iter())
+            .map(LoopSpec::from_loop_joint)
+            .collect();
+        Self::with_loops(robot, &loops, problem)
+    }
+
+    /// The graph for `robot` (its spanning tree) closed by `loops`, with `problem` saying what
+    /// is given at every joint: per tree joint, then per loop joint (see [`LoopProblem`]).
+    pub fn with_loops(
+        robot: &Robot,
+        loops: &[LoopSpec],
+        problem: LoopProblem,
+    ) -> Result<DynamicsGraph, DynamicsError> {
+        let n = robot.dof();
+        if problem.joints.len() != n {
+            return Err(DynamicsError::Length {
+                what: "problem joints",
+                got: problem.joints.len(),
+                expected: n,
+            });
+        }
+        if !problem.loops.is_empty() && problem.loops.len() != loops.len() {
+            return Err(DynamicsError::Length {
+                what: "problem loop joints",
+                got: problem.loops.len(),
+                expected: loops.len(),
+            });
+        }
+        // Each loop joint's choice; a fixed loop joint has neither θ̈ nor τ.
+        let modes: Vec<TreeJoint> = (0..loops.len())
+            .map(|k| problem.loops.get(k).copied().unwrap_or(TreeJoint::Free))
+            .collect();
+        let rows = closure_rows(robot, loops)?;
+        let loop_dof = loops.iter().filter(|l| l.movable()).count();
+        let closure: usize = rows.iter().map(|r| r.sel.len()).sum();
+        let mobility = (n + loop_dof) as i64 - closure as i64;
+        let loop_given = |k: usize, f: fn(TreeJoint) -> bool| loops[k].movable() && f(modes[k]);
+        let given = problem.joints.iter().filter(|j| j.qdd_known()).count()
+            + (0..loops.len())
+                .filter(|&k| loop_given(k, TreeJoint::qdd_known))
+                .count();
+        let unknown_tau = problem.joints.iter().filter(|j| !j.tau_known()).count()
+            + (0..loops.len())
+                .filter(|&k| loop_given(k, |m| !m.tau_known()))
+                .count();
+        let needed = (given as i64).min(mobility.max(0)) as usize;
+        if unknown_tau < needed {
+            let names: Vec<String> = loops.iter().map(|l| format!("\"{}\"", l.name)).collect();
+            return Err(DynamicsError::UnderActuated {
+                loops: if names.is_empty() {
+                    "none (a tree)".into()
+                } else {
+                    names.join(", ")
+                },
+                unknown: unknown_tau,
+                given,
+                needed,
+                mobility,
+            });
+        }
+        let redundant = unknown_tau > needed;
+
+        // Variables, named after the paper with 1-based indices; the kind and index of each.
+        let mut graph = Graph::new();
+        let mut var_kind = Vec::new();
+        let mut add = |g: &mut Graph, kind: VarKind, i: usize, dim: usize| {
+            var_kind.push((kind, i));
+            g.add_variable(format!("{}[{}]", kind.prefix(), i + 1), dim)
+        };
+        let (mut twist_accel, mut wrench) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        let (mut qdd, mut tau) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        for (i, j) in problem.joints.iter().enumerate() {
+            twist_accel.push(add(&mut graph, VarKind::TwistAccel, i, 6));
+            wrench.push(add(&mut graph, VarKind::Wrench, i, 6));
+            qdd.push((!j.qdd_known()).then(|| add(&mut graph, VarKind::Qdd, i, 1)));
+            tau.push((!j.tau_known()).then(|| add(&mut graph, VarKind::Tau, i, 1)));
+        }
+        let mut loop_vars = Vec::with_capacity(loops.len());
+        for k in 0..loops.len() {
+            let w = add(&mut graph, VarKind::LoopWrench, k, 6);
+            let q = loop_given(k, |m| !m.qdd_known())
+                .then(|| add(&mut graph, VarKind::LoopQdd, k, 1));
+            let t = loop_given(k, |m| !m.tau_known())
+                .then(|| add(&mut graph, VarKind::LoopTau, k, 1));
+            loop_vars.push((w, q, t));
+        }
+        let err = |e: ElimError| DynamicsError::Elim {
+            context: format!("building the graph of robot \"{}\"", robot.name),
+            source: e,
+        };
+        let mut roles = Vec::new();
+        let mut factor = |g: &mut Graph, role, kind, rows, blocks: &[(VarId, BlockKind)]| {
+            roles.push(role);
+            g.add_factor(kind, rows, blocks).map_err(err)
+        };
+        let soft = |t: VarId| [(t, BlockKind::Identity)];
+        // Tree factors.
+        let mut body_loops: Vec<Vec<(usize, usize, f64)>> = vec![Vec::new(); n];
+        let (mut accel_factor, mut wrench_factor) = (Vec::new(), Vec::new());
+        let (mut torque_factor, mut soft_tau) = (Vec::new(), Vec::new());
+        use FactorKind::{Hard, Soft};
+        for i in 0..n {
+            // (5): V̇_i − Ad(T_{i,p}) V̇_p − A_i q̈_i = ad(V_i) A_i q̇_i
+            let mut blocks = vec![(twist_accel[i], BlockKind::Identity)];
+            if let Some(p) = robot.joints[i].parent {
+                blocks.push((twist_accel[p], BlockKind::Dense));
+            }
+            blocks.extend(qdd[i].map(|v| (v, BlockKind::Dense)));
+            accel_factor.push(factor(&mut graph, FactorRole::Accel(i), Hard, 6, &blocks)?);
+            // (6): Σ_c Ad(T_{c,i})ᵀ F_c ± Σ_k Ad(T_{C_k,i})ᵀ Floop_k − F_i + G_i V̇_i = rhs
+            let mut blocks = vec![(wrench[i], BlockKind::NegIdentity)];
+            for &c in &robot.bodies[i].children {
+                blocks.push((wrench[c], BlockKind::Dense));
+            }
+            for (k, l) in loops.iter().enumerate() {
+                for (side, sign) in [(l.parent, 1.0), (l.child, -1.0)] {
+                    if side == Some(i) {
+                        body_loops[i].push((k, blocks.len(), sign));
+                        blocks.push((loop_vars[k].0, BlockKind::Dense));
+                    }
+                }
+            }
+            blocks.push((twist_accel[i], BlockKind::Dense));
+            wrench_factor.push(factor(&mut graph, FactorRole::Wrench(i), Hard, 6, &blocks)?);
+            // (7): A_iᵀ F_i − τ_i = 0
+            let mut blocks = vec![(wrench[i], BlockKind::Dense)];
+            blocks.extend(tau[i].map(|t| (t, BlockKind::NegIdentity)));
+            torque_factor.push(factor(&mut graph, FactorRole::Torque(i), Hard, 1, &blocks)?);
+            if let (true, Some(t)) = (redundant, tau[i]) {
+                soft_tau.push(factor(&mut graph, FactorRole::MinNorm(t), Soft, 1, &soft(t))?);
+            }
+        }
+        // Loop factors.
+        let mut loop_data = Vec::with_capacity(loops.len());
+        for (k, (l, r)) in loops.iter().zip(rows).enumerate() {
+            let (w, q, t) = loop_vars[k];
+            let mut blocks = Vec::new();
+            blocks.extend(l.child.map(|b| (twist_accel[b], BlockKind::Dense)));
+            blocks.extend(l.parent.map(|a| (twist_accel[a], BlockKind::Dense)));
+            blocks.extend(q.map(|q| (q, BlockKind::Dense)));
+            if blocks.is_empty() {
+                return Err(DynamicsError::Loop {
+                    name: l.name.clone(),
+                    why: "a fixed joint between two world-fixed links".into(),
+                });
+            }
+            let role = FactorRole::Closure(k);
+            let closure = factor(&mut graph, role, Hard, r.sel.len(), &blocks)?;
+            let torque = if l.movable() {
+                let mut blocks = vec![(w, BlockKind::Dense)];
+                blocks.extend(t.map(|t| (t, BlockKind::NegIdentity)));
+                Some(factor(&mut graph, FactorRole::LoopTorque(k), Hard, 1, &blocks)?)
+            } else {
+                None
+            };
+            if let (true, Some(t)) = (redundant, t) {
+                soft_tau.push(factor(&mut graph, FactorRole::MinNorm(t), Soft, 1, &soft(t))?);
+            }
+            let planar = if r.perp.is_empty() {
+                None
+            } else {
+                let blocks = [(w, BlockKind::Dense)];
+                Some(factor(&mut graph, FactorRole::Planar(k), Hard, r.perp.len(), &blocks)?)
+            };
+            loop_data.push(LoopVars {
+                spec: l.clone(),
+                mode: modes[k],
+                rows: r,
+                wrench: w,
+                qdd: q,
+                tau: t,
+                closure,
+                torque,
+                planar,
+            });
+        }
+        // The tree problems' vocabulary: q̈ given or not (exact when no loops and every joint
+        // has exactly one of q̈, τ given, see `is_tree_problem`).
+        let known = (problem.joints.iter())
+            .map(|j| if j.qdd_known() { Known::Qdd } else { Known::Tau })
+            .collect();
+        Ok(DynamicsGraph {
+            robot: robot.clone(),
+            known,
+            problem: LoopProblem {
+                loops: modes,
+                ..problem
+            },
+            graph,
+            var_kind,
+            twist_accel,
+            wrench,
+            qdd,
+            tau,
+            accel_factor,
+            wrench_factor,
+            torque_factor,
+            soft_tau,
+            roles,
+            body_loops,
+            loops: loop_data,
+            mobility,
+        })
+    }
+
+    /// Whether this is a tree problem: no loops and exactly one of q̈, τ given at every joint
+    /// (the problems the lane executor, the derivatives and code generation take).
+    pub fn is_tree_problem(&self) -> bool {
+        self.loops.is_empty()
+            && (self.problem.joints.iter()).all(|j| j.qdd_known() != j.tau_known())
+    }
+
+    /// The kind and body/joint (or loop) index (0-based) of a variable.
+    pub fn var_info(&self, v: VarId) -> (VarKind, usize) {
+        self.var_kind[v.0]
+    }
+
+    /// A variable's name with the link or joint it belongs to, for messages.
+    pub fn describe_var(&self, name: &str) -> String {
+        match self.graph.var(name) {
+            None => name.to_string(),
+            Some(v) => {
+                let (kind, i) = self.var_info(v);
+                match kind {
+                    VarKind::TwistAccel => {
+                        format!("{name} (link \"{}\")", self.robot.bodies[i].name)
+                    }
+                    VarKind::LoopWrench | VarKind::LoopQdd | VarKind::LoopTau => {
+                        format!("{name} (loop joint \"{}\")", self.loops[i].spec.name)
+                    }
+                    _ => format!("{name} (joint \"{}\")", self.robot.joints[i].name),
+                }
+            }
+        }
+    }
+
+    /// Resolves a user's variable name: the canonical `Vdot[3]`, `F[3]`, `qdd[3]`, `tau[3]`,
+    /// `Floop[1]`, `qdd_loop[1]`, `tau_loop[1]`, or the same with a link name (`Vdot[link3]`,
+    /// `F[link3]`) or joint name (`F[joint3]`, `qdd[joint3]`, `Floop[j5]`) in the brackets.
+    pub fn resolve_var(&self, name: &str) -> Result<VarId, DynamicsError> {
+        let name = name.trim();
+        if let Some(v) = self.graph.var(name) {
+            return Ok(v);
+        }
+        let bad = |why: &str| DynamicsError::Ordering(format!("variable \"{name}\": {why}"));
+        let expected = "expected Vdot[..], F[..], qdd[..], tau[..], Floop[..], qdd_loop[..] or \
+                        tau_loop[..]";
+        let (prefix, rest) = name.split_once('[').ok_or_else(|| bad(expected))?;
+        let inner = rest
+            .strip_suffix(']')
+            .ok_or_else(|| bad("missing closing bracket"))?;
+        let kind = [
+            VarKind::TwistAccel,
+            VarKind::Wrench,
+            VarKind::Qdd,
+            VarKind::Tau,
+            VarKind::LoopWrench,
+            VarKind::LoopQdd,
+            VarKind::LoopTau,
+        ]
+        .into_iter()
+        .find(|k| k.prefix() == prefix)
+        .ok_or_else(|| bad(expected))?;
+        let is_loop = matches!(
+            kind,
+            VarKind::LoopWrench | VarKind::LoopQdd | VarKind::LoopTau
+        );
+        let count = if is_loop {
+            self.loops.len()
+        } else {
+            self.robot.dof()
+        };
+        let i = if let Ok(k) = inner.parse::<usize>() {
+            if k == 0 || k > count {
+                return Err(bad(&format!("index out of 1..={count}")));
+            }
+            k - 1
+        } else if is_loop {
+            (self.loops.iter().position(|l| l.spec.name == inner))
+                .ok_or_else(|| bad(&format!("\"{inner}\" is not a loop-closing joint")))?
+        } else if let Some(b) = self.robot.body_index(inner) {
+            b
+        } else if let Ok(j) = self.robot.joint_index(inner) {
+            j
+        } else {
+            return Err(bad(&format!(
+                "\"{inner}\" is neither a link moved by a joint nor a movable joint"
+            )));
+        };
+        let var = match kind {
+            VarKind::TwistAccel => Some(self.twist_accel[i]),
+            VarKind::Wrench => Some(self.wrench[i]),
+            VarKind::Qdd => self.qdd[i],
+            VarKind::Tau => self.tau[i],
+            VarKind::LoopWrench => Some(self.loops[i].wrench),
+            VarKind::LoopQdd => self.loops[i].qdd,
+            VarKind::LoopTau => self.loops[i].tau,
+        };
+        var.ok_or_else(|| {
+            let joint = if is_loop {
+                &self.loops[i].spec.name
+            } else {
+                &self.robot.joints[i].name
+            };
+            bad(&format!(
+                "{prefix} of joint \"{joint}\" is known in this problem, not a variable"
+            ))
+        })
+    }
+}
