@@ -245,6 +245,48 @@ impl States {
         s
     }
 
+    /// Makes every state consistent with the loops of `graph`: the first `mobility` tree
+    /// joints keep their q and q̇ (scaled towards 0 until the mechanism assembles), the others
+    /// follow from the closures ([`DynamicsGraph::assemble`]); q̈ is then the forward dynamics
+    /// of the state's τ (loop joints passive), so that it satisfies the closures too.
+    pub fn assemble(&mut self, graph: &DynamicsGraph) -> Result<(), CliError> {
+        let n = self.n;
+        let robot = graph.robot();
+        let forward = DynamicsGraph::from_robot(robot, fgdyn_dynamics::LoopProblem::forward(robot))
+            .and_then(|g| g.plan(&Ordering::Generic(fgdyn_dynamics::OrderingMethod::Colamd)))
+            .map_err(|e| CliError::Other(e.to_string()))?;
+        let m = (graph.mobility().max(0) as usize).min(n);
+        for k in 0..self.count {
+            let r = self.range(k);
+            let mut last = None;
+            for scale in [1.0, 0.5, 0.25, 0.1, 0.0] {
+                let partial = |v: &[f64]| -> Vec<Option<f64>> {
+                    (0..n).map(|j| (j < m).then_some(scale * v[j])).collect()
+                };
+                match graph.assemble(&partial(&self.q[r.clone()]), &partial(&self.qd[r.clone()])) {
+                    Ok((q, qd)) => {
+                        self.q[r.clone()].copy_from_slice(&q);
+                        self.qd[r.clone()].copy_from_slice(&qd);
+                        last = None;
+                        break;
+                    }
+                    Err(e) => last = Some(e),
+                }
+            }
+            if let Some(e) = last {
+                return Err(CliError::Other(format!("state {k}: {e}")));
+            }
+            let input = Input::new(&self.q[r.clone()], &self.qd[r.clone()], &[], &self.tau[r.clone()]);
+            let zeros = vec![0.0; n];
+            let input = Input { qdd: &zeros, ..input };
+            let out = forward
+                .solve(&input)
+                .map_err(|e| CliError::Other(format!("state {k}: {e}")))?;
+            self.qdd[r].copy_from_slice(&out.qdd);
+        }
+        Ok(())
+    }
+
     fn range(&self, k: usize) -> std::ops::Range<usize> {
         let k = k % self.count;
         k * self.n..(k + 1) * self.n
@@ -522,6 +564,9 @@ pub struct Report {
     pub robot: String,
     pub dof: usize,
     pub problem: &'static str,
+    /// The loop-closing joints (empty for a tree): the graph rows solve the closed mechanism,
+    /// Pinocchio's rows (URDF models with `--loops`) its spanning tree, so no ratio is given.
+    pub loops: Vec<String>,
     /// Whether every graph row times a solve with its derivatives.
     pub derivatives: bool,
     pub rows: Vec<Row>,
@@ -531,8 +576,16 @@ pub struct Report {
 }
 
 fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result<Report, CliError> {
-    let robot = crate::loops_cmd::load_tree(model)?;
+    let robot = crate::loops_cmd::load(model)?;
+    crate::floating_cmd::reject(&robot, "bench")?;
     let n = robot.dof();
+    let loops = !robot.loop_joints.is_empty();
+    if loops && args.derivatives {
+        return Err(CliError::Other(format!(
+            "{}: --derivatives: models with loops are not supported yet (tree models only)",
+            model.display()
+        )));
+    }
     let problem = ProblemArgs {
         problem: match (args.problem, &args.known_qdd, &args.known_tau) {
             (None, None, None) => Some(ProblemKind::Inverse),
@@ -543,7 +596,8 @@ fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result
         ordering: Default::default(),
     };
     let known = problem.known(&robot)?;
-    let graph = DynamicsGraph::new(&robot, &known).map_err(|e| CliError::Other(e.to_string()))?;
+    let graph = crate::problem::graph_of(&robot, &known)
+        .map_err(|e| CliError::Other(format!("{}: {e}", model.display())))?;
     let mut plans = Vec::new();
     for o in orderings {
         let plan = graph
@@ -551,9 +605,12 @@ fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result
             .map_err(|e| CliError::Other(format!("ordering {}: {e}", o.name())))?;
         plans.push(plan);
     }
-    let states = States::new(&robot, STATES);
+    let mut states = States::new(&robot, STATES);
+    if loops {
+        states.assemble(&graph)?;
+    }
     let inputs = states.inputs();
-    let algos = if args.derivatives {
+    let algos = if args.derivatives || loops {
         Vec::new()
     } else {
         classic_algos(&known)
@@ -566,8 +623,12 @@ fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result
                 + 2 * usize::from(args.threads.is_some())),
     );
 
-    // Reference values (classic) for the consistency check of every ordering.
-    let reference = classic_reference(&robot, &states, &known)?;
+    // Reference values for the consistency check of every ordering: classic for a tree, the
+    // first ordering for a mechanism with loops (classic solves trees only).
+    let reference = match loops {
+        false => classic_reference(&robot, &states, &known)?,
+        true => plan_reference(&plans[0], &inputs)?,
+    };
     let mut check = Vec::new();
     for plan in &plans {
         let name = plan.ordering_name().to_string();
@@ -633,6 +694,7 @@ fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result
         robot: robot.name.clone(),
         dof: n,
         problem: problem_name(&known),
+        loops: robot.loop_joints.iter().map(|l| l.name.clone()).collect(),
         derivatives: args.derivatives,
         rows,
         check,
@@ -723,6 +785,21 @@ fn time_round(
     Ok((rows, pinocchio))
 }
 
+/// (q̈, τ) of every state by one plan (the check of a mechanism with loops).
+fn plan_reference(plan: &DynamicsPlan, inputs: &[Input]) -> Result<(Vec<f64>, Vec<f64>), CliError> {
+    let (mut qdd, mut tau) = (Vec::new(), Vec::new());
+    let mut ws = plan.new_workspace();
+    let mut out = plan.new_output();
+    for (k, input) in inputs.iter().enumerate() {
+        plan.solve_into(&mut ws, input, &mut out).map_err(|e| {
+            CliError::Other(format!("ordering {}, state {k}: {e}", plan.ordering_name()))
+        })?;
+        qdd.extend(&out.qdd);
+        tau.extend(&out.tau);
+    }
+    Ok((qdd, tau))
+}
+
 /// (q̈, τ) of every state by the classical algorithm of the problem (for the check).
 fn classic_reference(
     robot: &Robot,
@@ -780,11 +857,19 @@ impl Report {
         if self.derivatives {
             v["derivatives"] = json!(true);
         }
+        if !self.loops.is_empty() {
+            v["loop_joints"] = json!(self.loops);
+            v["pinocchio_rows"] = json!("spanning tree");
+        }
         v
     }
 
     /// The Pinocchio algorithm that solves this problem, to compare against.
     fn pinocchio_anchor(&self) -> Option<&'static str> {
+        if !self.loops.is_empty() {
+            // Pinocchio times the spanning tree: not the same problem.
+            return None;
+        }
         match (self.problem, self.derivatives) {
             ("inverse", false) => Some("rnea"),
             ("forward", false) => Some("aba"),
@@ -854,8 +939,9 @@ impl Report {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "{} dynamics{} of \"{}\" ({} joints, {}): {STATES} random states cycled, ns per solve \
+            "{}{} dynamics{} of \"{}\" ({} joints, {}): {STATES} random states cycled, ns per solve \
              (kernels: {})",
+            if self.loops.is_empty() { "" } else { "closed-loop " },
             self.problem,
             if self.derivatives {
                 " with derivatives"
@@ -923,10 +1009,22 @@ impl Report {
             let _ = writeln!(s, "ours/pinocchio: {label} = {ratio:.2}");
         }
         let worst = self.check.iter().map(|c| c.1).fold(0.0, f64::max);
+        let against = match (self.loops.is_empty(), self.check.first()) {
+            (false, Some((first, _))) => format!("ordering {first} (classic solves trees only)"),
+            _ => "classic".to_string(),
+        };
         let _ = writeln!(
             s,
-            "check: graph vs classic, largest relative difference over all states {worst:.1e}"
+            "check: graph vs {against}, largest relative difference over all states {worst:.1e}"
         );
+        if !self.loops.is_empty() {
+            let _ = writeln!(
+                s,
+                "closed loops ({}): graph rows solve the closed mechanism; pinocchio rows, if \
+                 any, time its spanning tree (no ratio)",
+                self.loops.join(", ")
+            );
+        }
         if let Some(cmd) = &self.pinocchio {
             let _ = writeln!(s, "pinocchio: {cmd}");
         }

@@ -51,7 +51,8 @@ pub fn explain_plans(
 
 /// Runs `fgdyn explain`.
 pub fn run(args: ExplainArgs, stdout: &mut impl Write) -> Result<ExitCode, CliError> {
-    let robot = crate::loops_cmd::load_tree(&args.model)?;
+    let robot = crate::loops_cmd::load(&args.model)?;
+    crate::floating_cmd::reject(&robot, "explain")?;
     let (plans, selected) = explain_plans(&robot, &args.problem)?;
     let html = fgdyn_viz::explain_html(&plans, selected);
     match &args.output {

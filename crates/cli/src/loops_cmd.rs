@@ -1,15 +1,14 @@
 //! Models with loop-closing joints (SDFormat files in which a link has two parents, or any model
 //! plus a `--loops` description): loading, the loop part of `fgdyn info` and the closed-loop
 //! `fgdyn solve` (see CONTRACT.md, "Models with loops"), through
-//! [`fgdyn_dynamics::LoopDynamicsGraph`].
+//! [`fgdyn_dynamics::DynamicsGraph`].
 
 use crate::case::CASE_FIELDS;
 use crate::output::table;
-use crate::problem::ProblemArgs;
 use crate::solve::Method;
 use fgdyn_classic::Gravity;
 use fgdyn_dynamics::{
-    Input, Known, LoopDynamicsGraph, LoopDynamicsPlan, LoopProblem, LoopSpec, Ordering,
+    Input, Known, DynamicsGraph, DynamicsPlan, LoopProblem, LoopSpec, Ordering,
     OrderingMethod, PlaneMode, TreeJoint,
 };
 use fgdyn_model::{ModelError, RawJointKind, Robot};
@@ -74,7 +73,7 @@ pub fn load_tree(path: &Path) -> Result<Robot, crate::CliError> {
 
 /// Grübler mobility of the closed mechanism (`None` if the loop graph cannot be built).
 pub fn mobility(robot: &Robot) -> Result<i64, String> {
-    LoopDynamicsGraph::from_robot(robot, LoopProblem::forward(robot))
+    DynamicsGraph::from_robot(robot, LoopProblem::forward(robot))
         .map(|g| g.mobility())
         .map_err(|e| e.to_string())
 }
@@ -149,40 +148,18 @@ pub fn loop_problem(robot: &Robot, known: &[Known]) -> LoopProblem {
     }
 }
 
-/// The symbolic elimination of a model with loops for `fgdyn plan`: its loop problem and a
-/// generic ordering (default colamd; the tree orderings do not apply).
-pub fn loop_plan(robot: &Robot, args: &ProblemArgs) -> Result<LoopDynamicsPlan, String> {
-    let known = args.known(robot).map_err(|e| e.0)?;
-    let method = match args.ordering.resolve().map_err(|e| e.0)? {
-        None => OrderingMethod::Colamd,
-        Some(Ordering::Generic(m)) => m,
-        Some(Ordering::Custom(names)) => OrderingMethod::Custom(names),
-        Some(other) => {
-            return Err(format!(
-                "robot \"{}\" has loop-closing joints: ordering {} is for trees; use a generic \
-                 one (natural, colamd, amd, nd, md) or a custom list",
-                robot.name,
-                other.name()
-            ))
-        }
-    };
-    LoopDynamicsGraph::from_robot(robot, loop_problem(robot, &known))
-        .and_then(|g| g.plan(&method))
-        .map_err(|e| e.to_string())
-}
-
 /// Solves the JSON Lines cases of a model with loops.
 pub struct LoopSolver {
     robot: Robot,
     /// Tree joints, then loop joints.
     names: Vec<String>,
-    ordering: OrderingMethod,
+    ordering: Ordering,
     gravity: Vec3,
-    assembler: LoopDynamicsGraph,
+    assembler: DynamicsGraph,
     /// The model's loop joints with the chosen closure rows.
     specs: Vec<LoopSpec>,
     /// Plans per choice of given quantities (tree joints, then loop joints).
-    plans: HashMap<(Vec<TreeJoint>, Vec<TreeJoint>), Result<LoopDynamicsPlan, String>>,
+    plans: HashMap<(Vec<TreeJoint>, Vec<TreeJoint>), Result<DynamicsPlan, String>>,
 }
 
 /// `--plane`: `auto` (or absent), `spatial`, or a normal `X,Y,Z`.
@@ -239,23 +216,15 @@ impl LoopSolver {
                     robot.name
                 ))
             }
-            Method::Graph(o) => match &o.ordering {
-                None => OrderingMethod::Colamd,
-                Some(Ordering::Generic(m)) => m.clone(),
-                Some(other) => {
-                    return Err(format!(
-                        "robot \"{}\" has loop-closing joints: ordering {} is for trees; use a \
-                         generic one (natural, colamd, amd, nd, md)",
-                        robot.name,
-                        other.name()
-                    ))
-                }
-            },
+            // Default colamd; the named orderings take the tree variables as for a tree, then
+            // the loop variables.
+            Method::Graph(o) => (o.ordering.clone())
+                .unwrap_or(Ordering::Generic(OrderingMethod::Colamd)),
         };
         let specs: Vec<LoopSpec> = (robot.loop_joints.iter())
             .map(|l| LoopSpec::from_loop_joint(l).with_plane(plane))
             .collect();
-        let assembler = LoopDynamicsGraph::new(robot, &specs, LoopProblem::forward(robot))
+        let assembler = DynamicsGraph::with_loops(robot, &specs, LoopProblem::forward(robot))
             .map_err(|e| e.to_string())?;
         let mut names: Vec<String> = robot.joints.iter().map(|j| j.name.clone()).collect();
         names.extend(robot.loop_joints.iter().map(|l| l.name.clone()));
@@ -408,7 +377,7 @@ impl LoopSolver {
             .plans
             .entry((joints.clone(), loops.clone()))
             .or_insert_with(|| {
-                LoopDynamicsGraph::new(robot, specs, LoopProblem { joints, loops })
+                DynamicsGraph::with_loops(robot, specs, LoopProblem { joints, loops })
                     .and_then(|g| g.plan(ordering))
                     .map_err(|e| e.to_string())
             })
@@ -460,9 +429,9 @@ impl LoopSolver {
         all_q.extend(&out.loop_q);
         let mut all_qd = qdv.clone();
         all_qd.extend(&out.loop_qd);
-        let mut all_qdd = out.tree.qdd.clone();
+        let mut all_qdd = out.qdd.clone();
         all_qdd.extend(&out.loop_qdd);
-        let mut all_tau = out.tree.tau.clone();
+        let mut all_tau = out.tau.clone();
         all_tau.extend(&out.loop_tau);
         for (what, v) in [("qdd", &all_qdd), ("tau", &all_tau)] {
             if let Some(j) = v.iter().position(|x| !x.is_finite()) {

@@ -8,19 +8,18 @@ use std::path::Path;
 
 /// The output of `fgdyn plan MODEL ...`.
 pub fn run(model: &Path, args: &ProblemArgs, as_json: bool) -> Result<String, CliError> {
-    let robot = crate::loops_cmd::load(model)?;
-    crate::floating_cmd::reject(&robot, "plan")?;
+    let problem = args.load(model)?;
+    let robot = &problem.robot;
     if !robot.loop_joints.is_empty() {
-        let lp = crate::loops_cmd::loop_plan(&robot, args)
-            .map_err(|e| CliError::Other(format!("{}: {e}", model.display())))?;
+        let lp = &problem.plan;
         let names: Vec<&str> = robot.loop_joints.iter().map(|l| l.name.as_str()).collect();
         let header = format!(
             "closed-loop dynamics of \"{}\" ({} tree joints, loop joints {}; mobility {}{})",
             robot.name,
             robot.dof(),
             names.join(", "),
-            lp.loop_graph().mobility(),
-            if lp.loop_graph().is_min_norm() {
+            lp.dynamics_graph().mobility(),
+            if lp.dynamics_graph().is_min_norm() {
                 "; redundant actuation: minimum-norm torques"
             } else {
                 ""
@@ -32,7 +31,6 @@ pub fn run(model: &Path, args: &ProblemArgs, as_json: bool) -> Result<String, Cl
             text_of(&header, lp.ordering_name(), lp.plan())
         });
     }
-    let problem = args.load(model)?;
     Ok(if as_json {
         format!("{}\n", plan_json(&problem))
     } else {

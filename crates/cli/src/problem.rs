@@ -221,7 +221,8 @@ impl ProblemArgs {
 
     /// Robot, known/unknown choice, ordering and plan of a model file.
     pub fn load(&self, model: &Path) -> Result<Problem, CliError> {
-        let robot = crate::loops_cmd::load_tree(model)?;
+        let robot = crate::loops_cmd::load(model)?;
+        crate::floating_cmd::reject(&robot, "with this command")?;
         let known = self.known(&robot)?;
         let ordering = self.ordering(&known)?;
         let plan = plan_problem(&robot, &known, &ordering)?;
@@ -234,14 +235,25 @@ impl ProblemArgs {
     }
 }
 
-/// Builds the dynamics graph of `robot` with `known` and eliminates it symbolically under
+/// Builds the dynamics graph of `robot` with `known` (with its loop-closing joints, if any:
+/// the problem of [`crate::loops_cmd::loop_problem`]) and eliminates it symbolically under
 /// `ordering`.
 pub fn plan_problem(
     robot: &Robot,
     known: &[Known],
     ordering: &Ordering,
 ) -> Result<DynamicsPlan, ProblemError> {
-    DynamicsGraph::new(robot, known)
+    graph_of(robot, known)
         .and_then(|g| g.plan(ordering))
         .map_err(|e| ProblemError(e.to_string()))
+}
+
+/// The one dynamics graph of `robot` for `known`: a tree's, or with the robot's loop-closing
+/// joints the problem of [`crate::loops_cmd::loop_problem`] (inverse dynamics actuates the
+/// joints whose effort limit is not 0).
+pub fn graph_of(robot: &Robot, known: &[Known]) -> Result<DynamicsGraph, fgdyn_dynamics::DynamicsError> {
+    match robot.loop_joints.is_empty() {
+        true => DynamicsGraph::new(robot, known),
+        false => DynamicsGraph::from_robot(robot, crate::loops_cmd::loop_problem(robot, known)),
+    }
 }

@@ -4,7 +4,6 @@
 use crate::problem::ProblemArgs;
 use crate::CliError;
 use clap::{Args, Subcommand, ValueEnum};
-use fgdyn_dynamics::{DynamicsGraph, LoopDynamicsGraph, LoopDynamicsPlan};
 use fgdyn_viz::FactorGraphOptions;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -101,19 +100,9 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
             let robot = crate::loops_cmd::load(&out.model)?;
             crate::floating_cmd::reject(&robot, "graph")?;
             let k = out.problem.known(&robot)?;
-            if !robot.loop_joints.is_empty() {
-                // Closed loops: the loop graph (inverse: actuation from the effort limits).
-                let problem = crate::loops_cmd::loop_problem(&robot, &k);
-                let graph = LoopDynamicsGraph::from_robot(&robot, problem)
-                    .map_err(|e| CliError::Other(format!("{}: {e}", out.model.display())))?;
-                let text = match out.format {
-                    Format::Svg => fgdyn_viz::loop_factor_graph_svg(&graph),
-                    Format::Dot => fgdyn_viz::loop_factor_graph_dot(&graph),
-                };
-                return emit(out.output.as_deref(), &text, stdout);
-            }
-            let graph =
-                DynamicsGraph::new(&robot, &k).map_err(|e| CliError::Other(e.to_string()))?;
+            // With loops: the loop graph (inverse: actuation from the effort limits).
+            let graph = crate::problem::graph_of(&robot, &k)
+                .map_err(|e| CliError::Other(format!("{}: {e}", out.model.display())))?;
             let opts = FactorGraphOptions { show_known: known };
             let text = match out.format {
                 Format::Svg => fgdyn_viz::factor_graph_svg(&graph, opts),
@@ -122,13 +111,6 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
             emit(out.output.as_deref(), &text, stdout)
         }
         VizCommand::Matrix { out, filled } => {
-            if let Some(lp) = loop_plan(&out)? {
-                let text = match out.format {
-                    Format::Svg => fgdyn_viz::loop_matrix_svg(&lp, filled),
-                    Format::Dot => fgdyn_viz::loop_matrix_dot(&lp, filled),
-                };
-                return emit(out.output.as_deref(), &text, stdout);
-            }
             let p = out.problem.load(&out.model)?;
             let text = match out.format {
                 Format::Svg => fgdyn_viz::matrix_svg(&p.plan, filled),
@@ -137,20 +119,14 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
             emit(out.output.as_deref(), &text, stdout)
         }
         VizCommand::Dag { out, steps } => {
-            if let Some(lp) = loop_plan(&out)? {
-                if steps.is_some() {
-                    return Err(CliError::Other(format!(
-                        "{}: --steps draws the elimination game of kinematic trees only",
-                        out.model.display()
-                    )));
-                }
-                let text = match out.format {
-                    Format::Svg => fgdyn_viz::loop_dag_svg(&lp),
-                    Format::Dot => fgdyn_viz::loop_dag_dot(&lp),
-                };
-                return emit(out.output.as_deref(), &text, stdout);
-            }
             let p = out.problem.load(&out.model)?;
+            if steps.is_some() && !p.robot.loop_joints.is_empty() {
+                return Err(CliError::Other(format!(
+                    "{}: --steps draws the elimination game of kinematic trees only (the \
+                     explain report steps through closed loops)",
+                    out.model.display()
+                )));
+            }
             if let Some(dir) = &steps {
                 std::fs::create_dir_all(dir).map_err(|source| CliError::Io {
                     what: format!("--steps {}: cannot create the folder", dir.display()),
@@ -172,13 +148,6 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
             emit(out.output.as_deref(), &text, stdout)
         }
         VizCommand::Tree { out } => {
-            if let Some(lp) = loop_plan(&out)? {
-                let text = match out.format {
-                    Format::Svg => fgdyn_viz::loop_bayes_tree_svg(&lp),
-                    Format::Dot => fgdyn_viz::loop_bayes_tree_dot(&lp),
-                };
-                return emit(out.output.as_deref(), &text, stdout);
-            }
             let p = out.problem.load(&out.model)?;
             let text = match out.format {
                 Format::Svg => fgdyn_viz::bayes_tree_svg(&p.plan),
@@ -191,14 +160,6 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
             problem,
             output,
         } => {
-            let robot = crate::loops_cmd::load(&model)?;
-            crate::floating_cmd::reject(&robot, "algorithm")?;
-            if !robot.loop_joints.is_empty() {
-                let lp = crate::loops_cmd::loop_plan(&robot, &problem)
-                    .map_err(|e| CliError::Other(format!("{}: {e}", model.display())))?;
-                let text = fgdyn_viz::loop_algorithm_listing(&lp);
-                return emit(output.as_deref(), &text, stdout);
-            }
             let p = problem.load(&model)?;
             emit(
                 output.as_deref(),
@@ -207,18 +168,6 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
             )
         }
     }
-}
-
-/// The closed-loop plan when the model has loop-closing joints (`None` for a tree).
-fn loop_plan(out: &VizArgs) -> Result<Option<LoopDynamicsPlan>, CliError> {
-    let robot = crate::loops_cmd::load(&out.model)?;
-    crate::floating_cmd::reject(&robot, "matrix/dag/tree")?;
-    if robot.loop_joints.is_empty() {
-        return Ok(None);
-    }
-    crate::loops_cmd::loop_plan(&robot, &out.problem)
-        .map(Some)
-        .map_err(|e| CliError::Other(format!("{}: {e}", out.model.display())))
 }
 
 fn write_file(path: &Path, text: &str) -> Result<(), CliError> {

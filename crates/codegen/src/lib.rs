@@ -157,14 +157,25 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
             robot.loop_joints.len()
         )));
     }
+    if !g.is_tree_problem() {
+        return Err(CodegenError::Unsupported(format!(
+            "{} on robot \"{}\" gives some joint both or neither of q̈ and τ: code is generated \
+             for one of them given per joint",
+            g.problem_name(),
+            robot.name
+        )));
+    }
     let n = robot.dof();
     let (q, qd, known) = (sample(n, 1), sample(n, 2), sample(n, 3));
     let mut tape = expr::Tape::new(q.clone(), qd.clone(), known.clone());
     let values = fill::fill(&mut tape, g, opts.gravity)?;
     let elim = eliminate::eliminate(&mut tape, g.graph(), plan.plan(), &values)?;
-    let outputs: Vec<expr::E> = g
-        .joint_vars()
-        .iter()
+    // A tree problem has exactly one unknown per joint: q̈ or τ.
+    let outputs: Vec<expr::E> = (0..n)
+        .filter_map(|j| {
+            let (qdd, tau) = g.joint_unknowns(j);
+            qdd.or(tau)
+        })
         .map(|v| elim.solution[v.0][0])
         .collect();
     // Check the symbolic program against the plan executor at the sample state.

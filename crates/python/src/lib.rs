@@ -5,7 +5,7 @@
 //! A thin layer, no physics: arrays in ([`arrays`]: shapes, dtypes, finiteness, batches), the
 //! core crates' calls ([`robot`]: `fgdyn-model` to load, `fgdyn-dynamics` plans, batches
 //! through `solve_batch_joints_into` with the GIL released, `fgdyn-classic`), arrays out.
-//! Symbolic plans ([`plan`]) wrap `DynamicsPlan` / `LoopDynamicsPlan` and draw with `fgdyn-viz`.
+//! Symbolic plans ([`plan`]) wrap `DynamicsPlan` / `DynamicsPlan` and draw with `fgdyn-viz`.
 //!
 //! Conventions at this interface: every vector in the robot's joint order (`joint_names`);
 //! external wrenches `[f; m]` (Pinocchio's order, force first), permuted to the core's `[m; f]`

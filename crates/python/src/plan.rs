@@ -75,14 +75,14 @@ impl Plan {
                 }
             }
             Solver::Loop { plan, .. } => match (kind, dot) {
-                ("graph", false) => viz::loop_factor_graph_svg(plan.loop_graph()),
-                ("graph", true) => viz::loop_factor_graph_dot(plan.loop_graph()),
-                ("matrix" | "filled", false) => viz::loop_matrix_svg(plan, kind == "filled"),
-                ("matrix" | "filled", true) => viz::loop_matrix_dot(plan, kind == "filled"),
-                ("dag", false) => viz::loop_dag_svg(plan),
-                ("dag", true) => viz::loop_dag_dot(plan),
-                ("tree", false) => viz::loop_bayes_tree_svg(plan),
-                ("tree", true) => viz::loop_bayes_tree_dot(plan),
+                ("graph", false) => viz::factor_graph_svg(plan.dynamics_graph(), Default::default()),
+                ("graph", true) => viz::factor_graph_dot(plan.dynamics_graph(), Default::default()),
+                ("matrix" | "filled", false) => viz::matrix_svg(plan, kind == "filled"),
+                ("matrix" | "filled", true) => viz::matrix_dot(plan, kind == "filled"),
+                ("dag", false) => viz::dag_svg(plan),
+                ("dag", true) => viz::dag_dot(plan),
+                ("tree", false) => viz::bayes_tree_svg(plan),
+                ("tree", true) => viz::bayes_tree_dot(plan),
                 _ => return Err(bad()),
             },
         })
@@ -248,7 +248,7 @@ impl Plan {
     fn algorithm(&self) -> String {
         match &*self.solver {
             Solver::Tree { plan, .. } => fgdyn_viz::algorithm_listing(plan),
-            Solver::Loop { plan, .. } => fgdyn_viz::loop_algorithm_listing(plan),
+            Solver::Loop { plan, .. } => fgdyn_viz::algorithm_listing(plan),
         }
     }
 

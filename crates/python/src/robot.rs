@@ -7,8 +7,7 @@ use crate::{ModelError, SolveError};
 use fgdyn_classic as classic;
 use fgdyn_dynamics::{
     solve_batch_joints_into, BatchWorkspace, DynamicsGraph, DynamicsPlan, Input, Known,
-    LoopDynamicsGraph, LoopDynamicsPlan, LoopOutput, LoopProblem, LoopWorkspace, Ordering,
-    OrderingMethod, Output, TreeJoint, Workspace,
+    LoopProblem, Ordering, OrderingMethod, Output, TreeJoint, Workspace,
 };
 use fgdyn_spatial::{Vec3, Wrench};
 use numpy::{AllowTypeChange, PyArrayLikeDyn, PyUntypedArrayMethods};
@@ -76,8 +75,8 @@ pub enum Solver {
         batch: Mutex<Vec<(u32, BatchWorkspace)>>,
     },
     Loop {
-        plan: LoopDynamicsPlan,
-        pool: Mutex<Vec<(LoopWorkspace, LoopOutput)>>,
+        plan: DynamicsPlan,
+        pool: Mutex<Vec<(Workspace, Output)>>,
     },
 }
 
@@ -176,7 +175,7 @@ impl Shared {
                 },
             };
             let problem = loop_problem(robot, known);
-            let plan = LoopDynamicsGraph::from_robot(robot, problem)
+            let plan = DynamicsGraph::from_robot(robot, problem)
                 .and_then(|g| g.plan(&method))
                 .map_err(value_err)?;
             return Ok(Solver::Loop {
@@ -447,8 +446,8 @@ pub fn run(
                         for k in 0..b {
                             plan.solve_into(ws, &input(k), out)
                                 .map_err(|e| at(k, e.to_string()))?;
-                            qdd[k * n..(k + 1) * n].copy_from_slice(&out.tree.qdd);
-                            tau[k * n..(k + 1) * n].copy_from_slice(&out.tree.tau);
+                            qdd[k * n..(k + 1) * n].copy_from_slice(&out.qdd);
+                            tau[k * n..(k + 1) * n].copy_from_slice(&out.tau);
                         }
                         Ok::<(), PyErr>(())
                     },
@@ -620,7 +619,7 @@ impl Robot {
         let robot = &self.shared.robot;
         let mut v = fgdyn_model::info::info_json(robot);
         if !robot.loop_joints.is_empty() {
-            let mobility = LoopDynamicsGraph::from_robot(robot, LoopProblem::forward(robot))
+            let mobility = DynamicsGraph::from_robot(robot, LoopProblem::forward(robot))
                 .map(|g| serde_json::json!(g.mobility()))
                 .unwrap_or(serde_json::Value::Null);
             if let serde_json::Value::Object(m) = &mut v {

@@ -2,7 +2,7 @@
 //! (forward dynamics, planar loop) as SVG. `cargo run --release -p fgdyn-viz --example fig12`
 //! (an optional argument names another SDF model with loop joints).
 
-use fgdyn_dynamics::{LoopDynamicsGraph, LoopProblem};
+use fgdyn_dynamics::{DynamicsGraph, LoopProblem};
 use fgdyn_model::Robot;
 
 fn main() {
@@ -10,7 +10,7 @@ fn main() {
         concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/fivebar.sdf").to_string()
     });
     let robot = Robot::from_file(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
-    let graph = LoopDynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot))
+    let graph = DynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot))
         .unwrap_or_else(|e| panic!("{path}: {e}"));
-    print!("{}", fgdyn_viz::loop_factor_graph_svg(&graph));
+    print!("{}", fgdyn_viz::factor_graph_svg(&graph, Default::default()));
 }

@@ -86,6 +86,9 @@ pub(crate) fn kind_name(kind: VarKind) -> &'static str {
         VarKind::Wrench => "wrench",
         VarKind::TwistAccel => "twist acceleration",
         VarKind::Qdd => "joint acceleration",
+        VarKind::LoopWrench => "loop wrench",
+        VarKind::LoopQdd => "loop joint acceleration",
+        VarKind::LoopTau => "loop joint torque",
     }
 }
 

@@ -56,7 +56,7 @@ mod scene;
 mod style;
 mod tree;
 
-use fgdyn_dynamics::{DynamicsGraph, DynamicsPlan, LoopDynamicsGraph, LoopDynamicsPlan};
+use fgdyn_dynamics::{DynamicsGraph, DynamicsPlan};
 use fgdyn_elim::VarId;
 
 pub use figures::{paper_figures, Figure};
@@ -110,75 +110,40 @@ pub struct AlgorithmLine {
 }
 
 /// The factor graph as SVG (paper Fig. 3, or Fig. 1 with known quantities).
+///
+/// A graph with loops (paper Fig. 12) is drawn as the spanning tree plus, for every
+/// loop-closing joint, a column with its loop wrench `Floop` (and its `q̈`/`τ` when unknown),
+/// the closure factor linking the V̇ of both sides, the loop torque factor and, for a planar
+/// loop, the planar wrench factor (hollow, labelled "planar"); loop factors and their edges are
+/// coloured, and every factor is drawn as the equation it records
+/// ([`DynamicsGraph::factor_role`]). With one loop the tree is drawn as a ring with the loop
+/// joint between the two bodies it joins.
+///
+/// ```
+/// use fgdyn_dynamics::{DynamicsGraph, LoopProblem};
+/// let robot = fgdyn_model::Robot::from_file(
+///     concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/fivebar.sdf")).unwrap();
+/// let g = DynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
+/// let svg = fgdyn_viz::factor_graph_svg(&g, Default::default());
+/// assert!(svg.contains(">planar</text>"));
+/// ```
 pub fn factor_graph_svg(graph: &DynamicsGraph, opts: FactorGraphOptions) -> String {
+    if graph.num_loops() > 0 {
+        return loops::scene(graph).to_svg();
+    }
     factor_graph::scene(graph, opts).to_svg()
 }
 
 /// The factor graph as DOT (undirected; nodes pinned at the SVG's positions for `neato`).
 pub fn factor_graph_dot(graph: &DynamicsGraph, opts: FactorGraphOptions) -> String {
+    if graph.num_loops() > 0 {
+        return loops::scene(graph).to_dot("loop_factor_graph", false);
+    }
     factor_graph::scene(graph, opts).to_dot("factor_graph", false)
 }
 
-/// The factor graph of a closed-loop mechanism as SVG (paper Fig. 12): the spanning tree as in
-/// [`factor_graph_svg`], and for every loop-closing joint a column with its loop wrench
-/// `Floop` (and its `q̈`/`τ` when unknown), the closure factor linking the V̇ of both sides,
-/// the loop torque factor and, for a planar loop, the planar wrench factor (hollow, labelled
-/// "planar"); loop factors and their edges are coloured. With one loop the tree is drawn as a
-/// ring with the loop joint between the two bodies it joins.
-///
-/// ```
-/// use fgdyn_dynamics::{LoopDynamicsGraph, LoopProblem};
-/// let robot = fgdyn_model::Robot::from_file(
-///     concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/fivebar.sdf")).unwrap();
-/// let g = LoopDynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
-/// let svg = fgdyn_viz::loop_factor_graph_svg(&g);
-/// assert!(svg.contains(">planar</text>"));
-/// ```
-pub fn loop_factor_graph_svg(graph: &LoopDynamicsGraph) -> String {
-    loops::scene(graph).to_svg()
-}
-
-/// [`loop_factor_graph_svg`] as DOT (nodes pinned at the SVG's positions for `neato`).
-pub fn loop_factor_graph_dot(graph: &LoopDynamicsGraph) -> String {
-    loops::scene(graph).to_dot("loop_factor_graph", false)
-}
-
-/// The Bayes net of a closed-loop elimination as SVG, on the loop factor graph's layout, edges
-/// parent → frontal coloured by [`Pass`].
-pub fn loop_dag_svg(plan: &LoopDynamicsPlan) -> String {
-    loops::dag_scene(plan).to_svg()
-}
-
-/// [`loop_dag_svg`] as DOT.
-pub fn loop_dag_dot(plan: &LoopDynamicsPlan) -> String {
-    loops::dag_scene(plan).to_dot("bayes_net", true)
-}
-
-/// The block matrix A (or, with `filled`, R) of a closed-loop elimination as SVG, like
-/// [`matrix_svg`]; loop factors labelled closure, torque, planar, soft.
-pub fn loop_matrix_svg(plan: &LoopDynamicsPlan, filled: bool) -> String {
-    matrix::svg(&loops::matrix_view(plan), filled)
-}
-
-/// [`loop_matrix_svg`] as DOT.
-pub fn loop_matrix_dot(plan: &LoopDynamicsPlan, filled: bool) -> String {
-    matrix::dot(&loops::matrix_view(plan), filled)
-}
-
-/// The back-substitution listing of a closed-loop elimination (`x ← f(parents)` per
-/// conditional, passes, flops), like [`algorithm_listing`].
-pub fn loop_algorithm_listing(plan: &LoopDynamicsPlan) -> String {
-    loops::algorithm_listing(plan)
-}
-
-/// The Bayes tree of a closed-loop elimination as SVG.
-pub fn loop_bayes_tree_svg(plan: &LoopDynamicsPlan) -> String {
-    loops::tree_scene(plan).to_svg()
-}
-
-/// [`loop_bayes_tree_svg`] as DOT.
-pub fn loop_bayes_tree_dot(plan: &LoopDynamicsPlan) -> String {
-    loops::tree_scene(plan).to_dot("bayes_tree", true)
+fn has_loops(plan: &DynamicsPlan) -> bool {
+    plan.dynamics_graph().num_loops() > 0
 }
 
 /// The block-sparse matrix as SVG: rows = factors, columns = variables in elimination order,
@@ -186,22 +151,34 @@ pub fn loop_bayes_tree_dot(plan: &LoopDynamicsPlan) -> String {
 /// the eliminated system R instead: one block row per conditional, block (frontal, parent) for
 /// every parent, fill-in blocks (variables that share no factor of the graph) in red.
 pub fn matrix_svg(plan: &DynamicsPlan, filled: bool) -> String {
+    if has_loops(plan) {
+        return matrix::svg(&loops::matrix_view(plan), filled);
+    }
     matrix::svg(&matrix::view(plan), filled)
 }
 
 /// The same matrix in DOT: one HTML-like table (rows = factors or conditionals, columns =
 /// variables in elimination order; `I`, `−I`, `■` blocks, fill-in in red).
 pub fn matrix_dot(plan: &DynamicsPlan, filled: bool) -> String {
+    if has_loops(plan) {
+        return matrix::dot(&loops::matrix_view(plan), filled);
+    }
     matrix::dot(&matrix::view(plan), filled)
 }
 
 /// The Bayes net as SVG, edges parent → frontal coloured by [`Pass`] (paper Fig. 5d).
 pub fn dag_svg(plan: &DynamicsPlan) -> String {
+    if has_loops(plan) {
+        return loops::dag_scene(plan).to_svg();
+    }
     dag::scene(plan).to_svg()
 }
 
 /// The Bayes net as DOT (`digraph`, edges parent → frontal with `class=forward|backward`).
 pub fn dag_dot(plan: &DynamicsPlan) -> String {
+    if has_loops(plan) {
+        return loops::dag_scene(plan).to_dot("bayes_net", true);
+    }
     dag::scene(plan).to_dot("bayes_net", true)
 }
 
@@ -244,11 +221,17 @@ pub fn elimination_steps_dot(plan: &DynamicsPlan) -> Vec<(String, String)> {
 /// The Bayes tree as SVG: cliques as boxes `frontals : separator`, roots on top, the width in
 /// the title.
 pub fn bayes_tree_svg(plan: &DynamicsPlan) -> String {
+    if has_loops(plan) {
+        return loops::tree_scene(plan).to_svg();
+    }
     tree::scene(plan).to_svg()
 }
 
 /// The Bayes tree as DOT.
 pub fn bayes_tree_dot(plan: &DynamicsPlan) -> String {
+    if has_loops(plan) {
+        return loops::tree_scene(plan).to_dot("bayes_tree", true);
+    }
     tree::scene(plan).to_dot("bayes_tree", true)
 }
 
@@ -263,5 +246,8 @@ pub fn algorithm_lines(plan: &DynamicsPlan) -> Vec<AlgorithmLine> {
 /// is written out (`F₂ ← Ad(T₃₂)ᵀF₃ + G₂V̇₂ − ad(V₂)ᵀG₂V₂ − G₂[0; g₂]`), any other as
 /// `x ← f(parents)`.
 pub fn algorithm_listing(plan: &DynamicsPlan) -> String {
+    if has_loops(plan) {
+        return loops::algorithm_listing(plan);
+    }
     algorithm::listing(plan)
 }

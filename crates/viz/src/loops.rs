@@ -11,13 +11,13 @@
 //! between the two bodies it joins. Bodies off the loop follow. With several loops, the tree
 //! keeps its depth-first layout and the loop columns come after it.
 //!
-//! Every factor's equation is the graph's own record ([`LoopDynamicsGraph::factor_role`]),
+//! Every factor's equation is the graph's own record ([`DynamicsGraph::factor_role`]),
 //! not a guess from its structure.
 
 use crate::factor_graph::{kind_name, EDGE};
 use crate::scene::{Edge, LegendKind, Node, Scene, Shape};
 use crate::style::{self, Layout, CW, RH};
-use fgdyn_dynamics::{FactorRole, LoopDynamicsGraph, LoopDynamicsPlan, TreeJoint, VarKind};
+use fgdyn_dynamics::{DynamicsGraph, DynamicsPlan, FactorRole, TreeJoint, VarKind};
 use fgdyn_elim::{FactorId, VarId};
 
 /// Colour of the loop factors and their edges.
@@ -45,11 +45,11 @@ enum F {
     Soft(VarId),
 }
 
-fn classify_vars(g: &LoopDynamicsGraph) -> Vec<V> {
+fn classify_vars(g: &DynamicsGraph) -> Vec<V> {
     let gr = g.graph();
     let n = g.robot().dof();
     let mut out = vec![V::Tree(VarKind::Qdd, usize::MAX); gr.num_variables()];
-    let (vd, w) = g.tree_vars();
+    let (vd, w) = (g.twist_accel_vars(), g.wrench_vars());
     for i in 0..n {
         out[vd[i].0] = V::Tree(VarKind::TwistAccel, i);
         out[w[i].0] = V::Tree(VarKind::Wrench, i);
@@ -73,8 +73,8 @@ fn classify_vars(g: &LoopDynamicsGraph) -> Vec<V> {
     out
 }
 
-/// The factor's equation, as the graph records it ([`LoopDynamicsGraph::factor_role`]).
-fn classify_factor(g: &LoopDynamicsGraph, _vars: &[V], f: FactorId) -> F {
+/// The factor's equation, as the graph records it ([`DynamicsGraph::factor_role`]).
+fn classify_factor(g: &DynamicsGraph, _vars: &[V], f: FactorId) -> F {
     match g.factor_role(f) {
         FactorRole::Accel(i) => F::Accel(i),
         FactorRole::Wrench(i) => F::Wrench(i),
@@ -94,7 +94,7 @@ struct LoopLayout {
     loop_x: Vec<f64>,
 }
 
-fn path_from_root(g: &LoopDynamicsGraph, b: Option<usize>) -> Vec<usize> {
+fn path_from_root(g: &DynamicsGraph, b: Option<usize>) -> Vec<usize> {
     let mut v = Vec::new();
     let mut cur = b;
     while let Some(i) = cur {
@@ -105,7 +105,7 @@ fn path_from_root(g: &LoopDynamicsGraph, b: Option<usize>) -> Vec<usize> {
     v
 }
 
-fn layout(g: &LoopDynamicsGraph) -> LoopLayout {
+fn layout(g: &DynamicsGraph) -> LoopLayout {
     let robot = g.robot();
     let n = robot.dof();
     let specs: Vec<_> = g.loop_specs().collect();
@@ -152,7 +152,7 @@ fn layout(g: &LoopDynamicsGraph) -> LoopLayout {
     }
 }
 
-fn problem_name(g: &LoopDynamicsGraph) -> &'static str {
+fn problem_name(g: &DynamicsGraph) -> &'static str {
     let j = &g.problem().joints;
     if j.iter().all(|&t| t == TreeJoint::Free) {
         "forward dynamics"
@@ -168,7 +168,13 @@ fn loop_label(kind: VarKind, k: usize) -> String {
 }
 
 /// The scene of a closed-loop factor graph.
-pub(crate) fn scene(g: &LoopDynamicsGraph) -> Scene {
+pub(crate) fn scene(g: &DynamicsGraph) -> Scene {
+    scene_parts(g).0
+}
+
+/// The loop factor graph scene, the node of every variable, and per original factor its node
+/// and the range of its edges.
+fn scene_parts(g: &DynamicsGraph) -> (Scene, Vec<usize>, Vec<(usize, std::ops::Range<usize>)>) {
     let robot = g.robot();
     let gr = g.graph();
     let specs: Vec<_> = g.loop_specs().cloned().collect();
@@ -201,6 +207,7 @@ pub(crate) fn scene(g: &LoopDynamicsGraph) -> Scene {
         ..Scene::default()
     };
     let node_of = add_loop_variables(&mut sc, g, &lay, &vars, &[]);
+    let mut factor_nodes = Vec::with_capacity(gr.num_factors());
     // Factors.
     for f in 0..gr.num_factors() {
         let fid = FactorId(f);
@@ -295,6 +302,7 @@ pub(crate) fn scene(g: &LoopDynamicsGraph) -> Scene {
             class,
             title,
         });
+        let first_edge = sc.edges.len();
         for v in fv {
             if node_of[v.0] == usize::MAX {
                 continue;
@@ -314,6 +322,7 @@ pub(crate) fn scene(g: &LoopDynamicsGraph) -> Scene {
                 dashed: false,
             });
         }
+        factor_nodes.push((node, first_edge..sc.edges.len()));
     }
     // Legend.
     for kind in [
@@ -347,6 +356,72 @@ pub(crate) fn scene(g: &LoopDynamicsGraph) -> Scene {
         LOOP,
         LegendKind::Dot,
     ));
+    (sc, node_of, factor_nodes)
+}
+
+/// The loop factor graph with the steps of `p`'s elimination it lives (for the explain
+/// report): every variable with `data-elim` (its step), every original factor and its edges with
+/// `data-born="0"` and `data-died` (the step that gathers it). Factors produced by the
+/// elimination are not drawn: the Bayes net beside it shows what they become.
+pub(crate) fn elimination_scene(p: &DynamicsPlan) -> Scene {
+    let g = p.dynamics_graph();
+    let plan = p.plan();
+    let (mut sc, node_of, factors) = scene_parts(g);
+    let order = plan.ordering().as_slice();
+    for (k, &x) in order.iter().enumerate() {
+        if node_of[x.0] != usize::MAX {
+            sc.node_data.push((node_of[x.0], format!(" data-elim=\"{}\"", k + 1)));
+        }
+    }
+    let mut died = vec![order.len() + 1; factors.len()];
+    for (k, st) in plan.steps().iter().enumerate() {
+        for &f in &st.gathered {
+            if f < died.len() {
+                died[f] = died[f].min(k + 1);
+            }
+        }
+    }
+    for (f, (node, edges)) in factors.into_iter().enumerate() {
+        let span = format!(" data-born=\"0\" data-died=\"{}\"", died[f]);
+        sc.node_data.push((node, span.clone()));
+        for e in edges {
+            sc.edge_data.push((e, span.clone()));
+        }
+    }
+    sc.title = format!(
+        "Elimination of {}, ordering {}",
+        loops_title(g),
+        p.ordering_name()
+    );
+    sc.subtitle = "the factor graph still to eliminate (original factors)".into();
+    sc
+}
+
+/// [`dag_scene`] with every frontal tagged `data-elim` and every edge `data-step` (its
+/// conditional's step), for the explain report.
+pub(crate) fn net_scene(p: &DynamicsPlan) -> Scene {
+    let mut sc = dag_scene(p);
+    let g = p.dynamics_graph();
+    let vars = classify_vars(g);
+    // dag_scene adds the variable nodes first, in variable order, then one edge per parent.
+    let mut node = vec![usize::MAX; vars.len()];
+    let mut next = 0;
+    for (v, kind) in vars.iter().enumerate() {
+        if !matches!(kind, V::Tree(_, i) if *i == usize::MAX) {
+            node[v] = next;
+            next += 1;
+        }
+    }
+    let mut e = 0;
+    for (k, c) in p.plan().conditionals().iter().enumerate() {
+        if node[c.frontal.0] != usize::MAX {
+            sc.node_data.push((node[c.frontal.0], format!(" data-elim=\"{}\"", k + 1)));
+        }
+        for _ in &c.parents {
+            sc.edge_data.push((e, format!(" data-step=\"{}\"", k + 1)));
+            e += 1;
+        }
+    }
     sc
 }
 
@@ -354,7 +429,7 @@ pub(crate) fn scene(g: &LoopDynamicsGraph) -> Scene {
 /// node index of every variable. Variables with `pending[v]` are drawn hollow.
 fn add_loop_variables(
     sc: &mut Scene,
-    g: &LoopDynamicsGraph,
+    g: &DynamicsGraph,
     lay: &LoopLayout,
     vars: &[V],
     pending: &[bool],
@@ -434,7 +509,7 @@ fn var_kind(vars: &[V], v: VarId) -> VarKind {
     }
 }
 
-fn loops_title(g: &LoopDynamicsGraph) -> String {
+fn loops_title(g: &DynamicsGraph) -> String {
     let names: Vec<String> = g.loop_specs().map(|s| s.name.clone()).collect();
     format!(
         "\"{}\": {} with {} closed loop{} ({})",
@@ -448,8 +523,8 @@ fn loops_title(g: &LoopDynamicsGraph) -> String {
 
 /// The Bayes net of a closed-loop elimination on the loop graph's layout, edges parent →
 /// frontal: forward pass (between V̇/q̈ variables, loop q̈ included) and backward pass.
-pub(crate) fn dag_scene(p: &LoopDynamicsPlan) -> Scene {
-    let g = p.loop_graph();
+pub(crate) fn dag_scene(p: &DynamicsPlan) -> Scene {
+    let g = p.dynamics_graph();
     let plan = p.plan();
     let n_edges: usize = plan.conditionals().iter().map(|c| c.parents.len()).sum();
     let mut sc = Scene {
@@ -491,8 +566,8 @@ pub(crate) fn dag_scene(p: &LoopDynamicsPlan) -> Scene {
 }
 
 /// The Bayes tree of a closed-loop elimination.
-pub(crate) fn tree_scene(p: &LoopDynamicsPlan) -> Scene {
-    let g = p.loop_graph();
+pub(crate) fn tree_scene(p: &DynamicsPlan) -> Scene {
+    let g = p.dynamics_graph();
     let vars = classify_vars(g);
     let title = format!(
         "Bayes tree of {}, ordering {}",
@@ -503,8 +578,8 @@ pub(crate) fn tree_scene(p: &LoopDynamicsPlan) -> Scene {
 }
 
 /// The matrix view of a closed-loop plan: tree factors by equation, loop factors by name.
-pub(crate) fn matrix_view(p: &LoopDynamicsPlan) -> crate::matrix::View<'_> {
-    let g = p.loop_graph();
+pub(crate) fn matrix_view(p: &DynamicsPlan) -> crate::matrix::View<'_> {
+    let g = p.dynamics_graph();
     let vars = classify_vars(g);
     let factors: Vec<String> = (0..g.graph().num_factors())
         .map(|f| {
@@ -540,8 +615,8 @@ pub(crate) fn matrix_view(p: &LoopDynamicsPlan) -> crate::matrix::View<'_> {
 
 /// The back-substitution listing of a closed-loop plan: `x ← f(parents)` per conditional, in
 /// reverse elimination order, forward pass (V̇/q̈ from V̇/q̈) and backward pass.
-pub(crate) fn algorithm_listing(p: &LoopDynamicsPlan) -> String {
-    let g = p.loop_graph();
+pub(crate) fn algorithm_listing(p: &DynamicsPlan) -> String {
+    let g = p.dynamics_graph();
     let gr = g.graph();
     let plan = p.plan();
     let vars = classify_vars(g);

@@ -19,7 +19,7 @@
 
 use crate::scene::esc;
 use crate::FactorGraphOptions;
-use fgdyn_dynamics::{DynamicsPlan, Known, Ordering, OrderingMethod};
+use fgdyn_dynamics::{DynamicsPlan, Known, Ordering, OrderingMethod, TreeJoint};
 use std::fmt::Write;
 
 /// The orderings an explain report compares for a problem with `known`: the classic one(s)
@@ -92,20 +92,17 @@ pub fn explain_html(plans: &[DynamicsPlan], selected: usize) -> String {
         robot.name,
         g.problem_name()
     );
-    let known: Vec<String> = robot
-        .joints
-        .iter()
-        .zip(g.known())
-        .map(|(j, k)| {
-            format!(
-                "{}: {} known",
-                j.name,
-                match k {
-                    Known::Qdd => "q\u{308}",
-                    Known::Tau => "τ",
-                }
-            )
-        })
+    let given = |t: TreeJoint| match (t.qdd_known(), t.tau_known()) {
+        (true, false) => "q\u{308}",
+        (false, true) => "τ",
+        (true, true) => "q\u{308} and τ",
+        (false, false) => "neither q\u{308} nor τ",
+    };
+    let problem = g.problem();
+    let known: Vec<String> = (robot.joints.iter().map(|j| &j.name))
+        .zip(problem.joints.iter().copied())
+        .chain(g.loop_specs().map(|l| &l.name).zip(problem.loops.iter().copied()))
+        .map(|(name, t)| format!("{name}: {} known", given(t)))
         .collect();
 
     // ---- data: per ordering, per step ------------------------------------------------------
@@ -133,14 +130,21 @@ pub fn explain_html(plans: &[DynamicsPlan], selected: usize) -> String {
         }
         // Every step from one picture of each view (the page removes what is not live at the
         // step and hollows variables): size linear in the graph, not quadratic.
+        let (graph_view, dag_view) = match g.num_loops() {
+            0 => (
+                crate::factor_graph::elimination_scene(p),
+                crate::dag::net_scene(p),
+            ),
+            _ => (
+                crate::loops::elimination_scene(p),
+                crate::loops::net_scene(p),
+            ),
+        };
         let _ = write!(
             data,
             "],\"graph\":{},\"dag\":{},\"steps\":[",
-            js(&inline_svg(
-                &crate::factor_graph::elimination_scene(p).to_svg(),
-                "graph"
-            )),
-            js(&inline_svg(&crate::dag::net_scene(p).to_svg(), "dag"))
+            js(&inline_svg(&graph_view.to_svg(), "graph")),
+            js(&inline_svg(&dag_view.to_svg(), "dag"))
         );
         for k in 0..=order.len() {
             if k > 0 {

@@ -6,10 +6,10 @@ use fgdyn_elim::VarId;
 /// Stroke colour of each kind of variable.
 pub(crate) fn colour(kind: VarKind) -> &'static str {
     match kind {
-        VarKind::Tau => "#d95f02",
-        VarKind::Wrench => "#1b9e77",
+        VarKind::Tau | VarKind::LoopTau => "#d95f02",
+        VarKind::Wrench | VarKind::LoopWrench => "#1b9e77",
         VarKind::TwistAccel => "#2b6cb0",
-        VarKind::Qdd => "#7570b3",
+        VarKind::Qdd | VarKind::LoopQdd => "#7570b3",
     }
 }
 
@@ -53,10 +53,10 @@ pub(crate) fn sub2(a: usize, b: usize) -> String {
 /// The symbol of a kind: `τ`, `F`, `V̇`, `q̈`.
 pub(crate) fn symbol(kind: VarKind) -> &'static str {
     match kind {
-        VarKind::Tau => "τ",
-        VarKind::Wrench => "F",
+        VarKind::Tau | VarKind::LoopTau => "τ",
+        VarKind::Wrench | VarKind::LoopWrench => "F",
         VarKind::TwistAccel => "V\u{307}",
-        VarKind::Qdd => "q\u{308}",
+        VarKind::Qdd | VarKind::LoopQdd => "q\u{308}",
     }
 }
 
@@ -126,10 +126,10 @@ impl Layout {
 
     pub(crate) fn row(kind: VarKind) -> f64 {
         match kind {
-            VarKind::Tau => 0.0,
-            VarKind::Wrench => 1.0,
+            VarKind::Tau | VarKind::LoopTau => 0.0,
+            VarKind::Wrench | VarKind::LoopWrench => 1.0,
             VarKind::TwistAccel => 2.0,
-            VarKind::Qdd => 3.0,
+            VarKind::Qdd | VarKind::LoopQdd => 3.0,
         }
     }
 

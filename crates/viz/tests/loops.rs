@@ -3,7 +3,7 @@
 //! closed), and its factor graph (paper Fig. 12 style) is well-formed SVG with one circle per
 //! variable and one dot per factor, the loop factors drawn distinctly.
 
-use fgdyn_dynamics::{Input, LoopDynamicsGraph, LoopProblem, OrderingMethod};
+use fgdyn_dynamics::{Input, DynamicsGraph, LoopProblem, OrderingMethod};
 use fgdyn_model::Robot;
 
 fn fivebar() -> Robot {
@@ -24,12 +24,12 @@ fn fivebar_loads_and_its_loop_dynamics_close() {
         robot.joint_index("jA").unwrap(),
         robot.joint_index("jE").unwrap(),
     );
-    let fwd = LoopDynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
+    let fwd = DynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
     assert_eq!(fwd.mobility(), 2);
     assert_eq!(fwd.closure_rows(0), 3);
     let n = fwd.loop_plane(0).expect("planar loop");
     assert!(n.x.abs() < 1e-12 && n.z.abs() < 1e-12, "plane normal {n}");
-    let inv = LoopDynamicsGraph::from_robot(
+    let inv = DynamicsGraph::from_robot(
         &robot,
         LoopProblem::inverse_named(&robot, &["jA", "jE"]).unwrap(),
     )
@@ -48,7 +48,7 @@ fn fivebar_loads_and_its_loop_dynamics_close() {
             .unwrap()
             .solve(&Input::new(&q, &qd, &[0.0; 4], &tau))
             .unwrap();
-        assert!(f.tree.qdd.iter().all(|x| x.is_finite()));
+        assert!(f.qdd.iter().all(|x| x.is_finite()));
         assert_eq!(f.loop_tau[0], 0.0);
         // The loop closes at the acceleration level: the out-of-plane loop wrench is zero and
         // inverse dynamics at the forward accelerations gives back τ (cranks) and 0 (passive).
@@ -60,13 +60,13 @@ fn fivebar_loads_and_its_loop_dynamics_close() {
         let back = inv
             .plan(&m)
             .unwrap()
-            .solve(&Input::new(&q, &qd, &f.tree.qdd, &[0.0; 4]))
+            .solve(&Input::new(&q, &qd, &f.qdd, &[0.0; 4]))
             .unwrap();
         for (j, t) in tau.iter().enumerate() {
             assert!(
-                (back.tree.tau[j] - t).abs() < 1e-8,
+                (back.tau[j] - t).abs() < 1e-8,
                 "τ{j}: {:?}",
-                back.tree.tau
+                back.tau
             );
         }
         let dw = (back.loop_wrench[0] - f.loop_wrench[0]).norm();
@@ -87,8 +87,8 @@ fn groups<'a>(doc: &'a roxmltree::Document, prefix: &str) -> Vec<roxmltree::Node
 #[test]
 fn fivebar_factor_graph_svg_has_one_node_per_variable_and_factor() {
     let robot = fivebar();
-    let g = LoopDynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
-    let svg = fgdyn_viz::loop_factor_graph_svg(&g);
+    let g = DynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
+    let svg = fgdyn_viz::factor_graph_svg(&g, Default::default());
     let doc = roxmltree::Document::parse(&svg).expect("well-formed SVG");
     assert_eq!(doc.root_element().tag_name().name(), "svg");
     let gr = g.graph();
@@ -134,6 +134,6 @@ fn fivebar_factor_graph_svg_has_one_node_per_variable_and_factor() {
         .count();
     assert_eq!(loop_edges, 3 + 1 + 1 + 2);
     // The DOT form too.
-    let dot = fgdyn_viz::loop_factor_graph_dot(&g);
+    let dot = fgdyn_viz::factor_graph_dot(&g, Default::default());
     assert!(dot.contains("Floop1") && dot.contains("qddloop1"));
 }
