@@ -276,9 +276,17 @@ impl States {
             if let Some(e) = last {
                 return Err(CliError::Other(format!("state {k}: {e}")));
             }
-            let input = Input::new(&self.q[r.clone()], &self.qd[r.clone()], &[], &self.tau[r.clone()]);
+            let input = Input::new(
+                &self.q[r.clone()],
+                &self.qd[r.clone()],
+                &[],
+                &self.tau[r.clone()],
+            );
             let zeros = vec![0.0; n];
-            let input = Input { qdd: &zeros, ..input };
+            let input = Input {
+                qdd: &zeros,
+                ..input
+            };
             let out = forward
                 .solve(&input)
                 .map_err(|e| CliError::Other(format!("state {k}: {e}")))?;

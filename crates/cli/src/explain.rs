@@ -2,7 +2,7 @@
 //! SVG, CSS and JavaScript) that explains the elimination of the factor graph under every
 //! ordering that applies (fgdyn-viz builds the page, this module writes it).
 
-use crate::problem::{default_ordering, plan_problem, ProblemArgs};
+use crate::problem::{default_ordering_of, plan_problem, ProblemArgs};
 use crate::CliError;
 use clap::Args;
 use fgdyn_dynamics::DynamicsPlan;
@@ -33,7 +33,9 @@ pub fn explain_plans(
 ) -> Result<(Vec<DynamicsPlan>, usize), CliError> {
     let known = problem.known(robot)?;
     let given = problem.ordering.resolve()?;
-    let first = given.clone().unwrap_or_else(|| default_ordering(&known));
+    let first = given
+        .clone()
+        .unwrap_or_else(|| default_ordering_of(robot, &known));
     let mut orderings = fgdyn_viz::explain_orderings(&known);
     let selected = match orderings.iter().position(|o| *o == first) {
         Some(k) => k,

@@ -8,8 +8,8 @@ use crate::output::table;
 use crate::solve::Method;
 use fgdyn_classic::Gravity;
 use fgdyn_dynamics::{
-    Input, Known, DynamicsGraph, DynamicsPlan, LoopProblem, LoopSpec, Ordering,
-    OrderingMethod, PlaneMode, TreeJoint,
+    DynamicsGraph, DynamicsPlan, Input, Known, LoopProblem, LoopSpec, Ordering, OrderingMethod,
+    PlaneMode, TreeJoint,
 };
 use fgdyn_model::{ModelError, RawJointKind, Robot};
 use fgdyn_spatial::{Twist, Vec3};
@@ -218,8 +218,9 @@ impl LoopSolver {
             }
             // Default colamd; the named orderings take the tree variables as for a tree, then
             // the loop variables.
-            Method::Graph(o) => (o.ordering.clone())
-                .unwrap_or(Ordering::Generic(OrderingMethod::Colamd)),
+            Method::Graph(o) => {
+                (o.ordering.clone()).unwrap_or(Ordering::Generic(OrderingMethod::Colamd))
+            }
         };
         let specs: Vec<LoopSpec> = (robot.loop_joints.iter())
             .map(|l| LoopSpec::from_loop_joint(l).with_plane(plane))

@@ -68,6 +68,16 @@ impl OrderingOpts {
 
 /// The default ordering of a problem: `rnea` for inverse dynamics (every q̈ known), `aba` for
 /// forward and hybrid dynamics.
+/// The default ordering of a robot: [`default_ordering`] for a tree, colamd for a mechanism
+/// with loops (where the named orderings take the tree variables as for a tree, then the loop
+/// variables).
+pub fn default_ordering_of(robot: &Robot, known: &[Known]) -> Ordering {
+    match robot.loop_joints.is_empty() {
+        true => default_ordering(known),
+        false => Ordering::Generic(fgdyn_dynamics::OrderingMethod::Colamd),
+    }
+}
+
 pub fn default_ordering(known: &[Known]) -> Ordering {
     if known.iter().all(|k| *k == Known::Qdd) {
         Ordering::Rnea
@@ -211,12 +221,12 @@ impl ProblemArgs {
         }
     }
 
-    /// The ordering: the given one, or the default of the problem ([`default_ordering`]).
-    pub fn ordering(&self, known: &[Known]) -> Result<Ordering, ProblemError> {
+    /// The ordering: the given one, or the default of the problem ([`default_ordering_of`]).
+    pub fn ordering(&self, robot: &Robot, known: &[Known]) -> Result<Ordering, ProblemError> {
         Ok(self
             .ordering
             .resolve()?
-            .unwrap_or_else(|| default_ordering(known)))
+            .unwrap_or_else(|| default_ordering_of(robot, known)))
     }
 
     /// Robot, known/unknown choice, ordering and plan of a model file.
@@ -224,7 +234,7 @@ impl ProblemArgs {
         let robot = crate::loops_cmd::load(model)?;
         crate::floating_cmd::reject(&robot, "with this command")?;
         let known = self.known(&robot)?;
-        let ordering = self.ordering(&known)?;
+        let ordering = self.ordering(&robot, &known)?;
         let plan = plan_problem(&robot, &known, &ordering)?;
         Ok(Problem {
             robot,
@@ -251,7 +261,10 @@ pub fn plan_problem(
 /// The one dynamics graph of `robot` for `known`: a tree's, or with the robot's loop-closing
 /// joints the problem of [`crate::loops_cmd::loop_problem`] (inverse dynamics actuates the
 /// joints whose effort limit is not 0).
-pub fn graph_of(robot: &Robot, known: &[Known]) -> Result<DynamicsGraph, fgdyn_dynamics::DynamicsError> {
+pub fn graph_of(
+    robot: &Robot,
+    known: &[Known],
+) -> Result<DynamicsGraph, fgdyn_dynamics::DynamicsError> {
     match robot.loop_joints.is_empty() {
         true => DynamicsGraph::new(robot, known),
         false => DynamicsGraph::from_robot(robot, crate::loops_cmd::loop_problem(robot, known)),

@@ -363,20 +363,41 @@ fn assembly_follows_the_branch_of_the_model_configuration() {
 }
 
 #[test]
-fn tree_only_commands_refuse_loops_and_read_sdf_trees() {
+fn every_command_takes_loops_and_reads_sdf_trees() {
     let model = sdf();
-    for args in [
-        vec!["explain", model.as_str()],
-        vec!["bench", model.as_str()],
+    // `explain` reports the loop graph: its factor graph with the loop factors, every ordering.
+    let run = fgdyn(&["explain", &model, "--problem", "forward"], "");
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    for part in [
+        "closed-loop forward dynamics",
+        "closure",
+        "jC: τ known",
+        "ordering-select",
     ] {
-        let run = fgdyn(&args, "");
-        assert_eq!(run.code, 1, "{args:?}");
-        assert!(
-            run.stderr.contains("loop-closing joints (jC)") && run.stderr.contains("fourbar.sdf"),
-            "{args:?}: {}",
-            run.stderr
-        );
+        assert!(run.stdout.contains(part), "explain lacks {part}");
     }
+    // `bench` times the closed mechanism under every ordering, checked against the first.
+    let run = fgdyn(
+        &[
+            "bench",
+            &model,
+            "--problem",
+            "forward",
+            "--reps",
+            "3",
+            "--orderings",
+            "aba,colamd",
+        ],
+        "",
+    );
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert!(
+        run.stdout.contains("closed-loop forward dynamics")
+            && run.stdout.contains("closed loops (jC)")
+            && run.stdout.contains("check: graph vs ordering aba"),
+        "{}",
+        run.stdout
+    );
     // `graph` draws the loop graph: the loop wrench, the closure and the planar wrench factor.
     for (problem, soft) in [("forward", false), ("inverse", true)] {
         let run = fgdyn(
@@ -485,16 +506,30 @@ fn tree_only_commands_refuse_loops_and_read_sdf_trees() {
         "{}",
         run.stdout
     );
+    // The named orderings apply to loops: the tree variables as for a tree, the loop ones last.
     let run = fgdyn(
-        &["plan", &model, "--problem", "forward", "--ordering", "aba"],
+        &[
+            "plan",
+            &model,
+            "--problem",
+            "forward",
+            "--ordering",
+            "aba",
+            "--json",
+        ],
         "",
     );
-    assert_eq!(run.code, 1);
-    assert!(
-        run.stderr.contains("ordering aba is for trees"),
-        "{}",
-        run.stderr
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let v: Value = serde_json::from_str(run.stdout.trim()).unwrap();
+    let order: Vec<&str> = (v["ordering"].as_array().unwrap().iter())
+        .map(|x| x.as_str().unwrap())
+        .collect();
+    assert_eq!(
+        order[..4],
+        ["F[3]", "Vdot[3]", "qdd[3]", "F[2]"],
+        "{order:?}"
     );
+    assert_eq!(order[9..], ["Floop[1]", "qdd_loop[1]"], "{order:?}");
     // An SDF tree works with every command; it agrees with the classical method.
     let rr = reference_dir()
         .join("models/gtdynamics/simple_rr.sdf")
@@ -691,14 +726,16 @@ fn bad_loops_files_are_errors() {
             }
         }
     }
-    // A good description makes a tree-only command refuse the model, naming the loop joints.
+    // A good description gives every command the loop graph, `explain` included.
     let loops = models_dir("fourbar_loop.json");
-    let run = fgdyn(&["explain", &urdf, "--loops", &loops], "");
-    assert_eq!(run.code, 1);
+    let run = fgdyn(
+        &["explain", &urdf, "--loops", &loops, "--problem", "forward"],
+        "",
+    );
+    assert_eq!(run.code, 0, "{}", run.stderr);
     assert!(
-        run.stderr.contains("loop-closing joints (jC)") && run.stderr.contains("--loops"),
-        "{}",
-        run.stderr
+        run.stdout.contains("closed loop"),
+        "explain of the URDF with --loops"
     );
     // ... and `plan` eliminates the loop graph: inverse dynamics actuates jA only (the
     // description's `actuated`), so no minimum norm.

@@ -8,7 +8,7 @@
 //! actuated, models/fivebar_gtdynamics.sdf with j1 and j5 actuated (drop that row to run the
 //! bench on code from before loop joints were actuable).
 use criterion::{BenchmarkId, Criterion};
-use fgdyn_dynamics::{Input, DynamicsGraph, LoopProblem, OrderingMethod};
+use fgdyn_dynamics::{DynamicsGraph, Input, LoopProblem, OrderingMethod};
 use fgdyn_model::Robot;
 use std::hint::black_box;
 

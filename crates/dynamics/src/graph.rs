@@ -540,7 +540,11 @@ impl DynamicsGraph {
         }
         let joints = &g.problem.joints;
         for (what, v, given) in [
-            ("qdd", input.qdd, crate::TreeJoint::qdd_known as fn(_) -> bool),
+            (
+                "qdd",
+                input.qdd,
+                crate::TreeJoint::qdd_known as fn(_) -> bool,
+            ),
             ("tau", input.tau, crate::TreeJoint::tau_known),
         ] {
             // The tree joints, optionally followed by the loop joints.
@@ -661,7 +665,6 @@ impl DynamicsGraph {
         }
     }
 
-
     /// The numeric factor values of one state (layout of [`DynamicsGraph::graph`]), with the
     /// kinematic part of the output (twists; for loops `θ_k`, `θ̇_k`, loop frames) — the linear
     /// system [`DynamicsPlan::solve`] eliminates, for inspection or for solving it by other
@@ -671,9 +674,14 @@ impl DynamicsGraph {
         let n = self.robot.dof();
         let mut values = self.graph.new_values();
         self.write_constants(&mut values);
-        let (mut gravity_body, mut world_T_body) = (vec![Vec3::zeros(); n], vec![Pose::identity(); n]);
+        let (mut gravity_body, mut world_T_body) =
+            (vec![Vec3::zeros(); n], vec![Pose::identity(); n]);
         let mut out = Output::with_loops(n, self.loops.len());
-        let bufs = (&mut values[..], &mut gravity_body[..], &mut world_T_body[..]);
+        let bufs = (
+            &mut values[..],
+            &mut gravity_body[..],
+            &mut world_T_body[..],
+        );
         self.fill(&self.layout(), bufs, input, &mut out);
         Ok((values, out))
     }
@@ -784,8 +792,16 @@ impl DynamicsPlan {
         let (n, nl) = (g.robot.dof(), g.loops.len());
         for (what, got, expected) in [
             ("workspace values", ws.values.len(), g.graph.values_len()),
-            ("workspace solution", ws.solution.len(), g.graph.solution_len()),
-            ("workspace poses", ws.world_T_body.len(), if nl == 0 { 0 } else { n }),
+            (
+                "workspace solution",
+                ws.solution.len(),
+                g.graph.solution_len(),
+            ),
+            (
+                "workspace poses",
+                ws.world_T_body.len(),
+                if nl == 0 { 0 } else { n },
+            ),
         ] {
             if got != expected {
                 return Err(DynamicsError::Length {
@@ -796,7 +812,11 @@ impl DynamicsPlan {
             }
         }
         out.reshape_loops(n, nl);
-        let bufs = (&mut ws.values[..], &mut ws.gravity_body[..], &mut ws.world_T_body[..]);
+        let bufs = (
+            &mut ws.values[..],
+            &mut ws.gravity_body[..],
+            &mut ws.world_T_body[..],
+        );
         g.fill(&self.layout, bufs, input, out);
         Ok(())
     }

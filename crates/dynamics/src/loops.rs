@@ -322,7 +322,6 @@ impl LoopProblem {
     }
 }
 
-
 /// Which equation a factor of a [`DynamicsGraph`] is (each factor knows its equation:
 /// pictures and messages read it from here, never from the graph's structure).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -342,7 +341,6 @@ pub enum FactorRole {
     /// Soft `τ = 0` on this unknown torque (redundant actuation: minimum-norm torques).
     MinNorm(VarId),
 }
-
 
 /// The closure rows of one loop: `S` (rows × 6, in `C`) and its complement `S⊥` (the planar
 /// wrench factor), from the loop's [`PlaneMode`].
@@ -442,7 +440,6 @@ fn unit_perp(n: &Vec3) -> (Vec3, Vec3) {
 pub(crate) fn row(ang: Vec3, lin: Vec3) -> Vec6 {
     Vec6::new(ang.x, ang.y, ang.z, lin.x, lin.y, lin.z)
 }
-
 
 /// Checks the loop specs against the robot and chooses every loop's closure rows.
 pub(crate) fn closure_rows(

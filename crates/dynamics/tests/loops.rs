@@ -3,8 +3,8 @@
 //! file whose loop joint jC closes the loop; identities; orderings; actuation errors.
 
 use fgdyn_dynamics::{
-    Input, DynamicsGraph, DynamicsPlan, Output, LoopProblem, LoopSpec, OrderingMethod,
-    PlaneMode, TreeJoint,
+    DynamicsGraph, DynamicsPlan, Input, LoopProblem, LoopSpec, OrderingMethod, Output, PlaneMode,
+    TreeJoint,
 };
 use fgdyn_model::{JointKind, Robot};
 use fgdyn_spatial::Vec3;
@@ -210,9 +210,7 @@ fn inverse_case(form: &str) {
             .unwrap();
         eid = eid.max((back.tau[0] - tau[0]).abs());
         let io = plans[0].solve(&Input::new(&q, &v, &a, &[0.0; 3])).unwrap();
-        let fa = fwd
-            .solve(&Input::new(&q, &v, &[0.0; 3], &io.tau))
-            .unwrap();
+        let fa = fwd.solve(&Input::new(&q, &v, &[0.0; 3], &io.tau)).unwrap();
         eid = eid.max(max_abs_diff(&fa.qdd, &a));
         eid = eid.max(max_abs_diff(
             fa.loop_wrench[0].as_slice(),
@@ -310,7 +308,8 @@ fn jj_b(row: &[f64], b: &[f64]) -> f64 {
 #[test]
 fn fourbar_under_actuated_is_an_error() {
     let (robot, loops) = fourbar("sdf");
-    let e = DynamicsGraph::with_loops(&robot, &loops, LoopProblem::inverse(&[false; 3])).unwrap_err();
+    let e =
+        DynamicsGraph::with_loops(&robot, &loops, LoopProblem::inverse(&[false; 3])).unwrap_err();
     assert!(
         matches!(
             e,

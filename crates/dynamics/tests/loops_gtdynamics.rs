@@ -14,7 +14,7 @@
 #![allow(non_snake_case)]
 
 use fgdyn_dynamics::{
-    Input, DynamicsGraph, Output, LoopProblem, OrderingMethod, PlaneMode, TreeJoint,
+    DynamicsGraph, Input, LoopProblem, OrderingMethod, Output, PlaneMode, TreeJoint,
 };
 use fgdyn_model::Robot;
 use fgdyn_spatial::{ad_mul, Twist, Vec3};
@@ -165,8 +165,7 @@ fn fivebar_loop_joint_actuated_identities() {
     let fwd = DynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
     let inv = DynamicsGraph::from_robot(&robot, inverse_j1_j5()).unwrap();
     // Driving: τ of j5 solved, its θ̈ from the tree's q̈ (what `inverse_from_limits` gives).
-    let drv =
-        DynamicsGraph::from_robot(&robot, LoopProblem::inverse_from_limits(&robot)).unwrap();
+    let drv = DynamicsGraph::from_robot(&robot, LoopProblem::inverse_from_limits(&robot)).unwrap();
     assert_eq!(drv.loop_mode(0), TreeJoint::Driving);
     assert!(!drv.is_min_norm());
     // A consistent state: j1 and j2 given, j3 and j4 from the closure.
@@ -259,10 +258,9 @@ fn fivebar_loop_joint_actuated_identities() {
 #[test]
 fn fivebar_under_actuated_names_the_loop() {
     let robot = fivebar();
-    let e =
-        DynamicsGraph::from_robot(&robot, LoopProblem::inverse_named(&robot, &["j1"]).unwrap())
-            .unwrap_err()
-            .to_string();
+    let e = DynamicsGraph::from_robot(&robot, LoopProblem::inverse_named(&robot, &["j1"]).unwrap())
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("under-actuated") && e.contains("\"j5\""), "{e}");
     // Actuating j5 by name (a loop-closing joint) is enough.
     let g = DynamicsGraph::from_robot(

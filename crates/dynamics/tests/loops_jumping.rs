@@ -1,7 +1,7 @@
 //! GTDynamics' jumping_robot.sdf (tree j0 j1 j2 j3 j5, loop joint j4; planar about x,
 //! mobility 3): identities between forward, exactly actuated and redundantly actuated inverse
 //! closed-loop dynamics, with every ordering method.
-use fgdyn_dynamics::{Input, DynamicsGraph, LoopProblem, OrderingMethod};
+use fgdyn_dynamics::{DynamicsGraph, Input, LoopProblem, OrderingMethod};
 use fgdyn_model::Robot;
 use fgdyn_testdata::reference_dir;
 
@@ -34,8 +34,7 @@ fn jumping_robot_identities() {
     )
     .unwrap();
     assert!(!exact.is_min_norm());
-    let redundant =
-        DynamicsGraph::from_robot(&robot, LoopProblem::inverse(&[true; 5])).unwrap();
+    let redundant = DynamicsGraph::from_robot(&robot, LoopProblem::inverse(&[true; 5])).unwrap();
     assert!(redundant.is_min_norm());
     let z = [0.0; 5];
     let tau = [3.0, -2.0, 1.5, 0.5, -1.0];
@@ -190,10 +189,7 @@ fn foreign_workspace_is_an_error() {
         .solve_into(&mut ws, &Input::new(&z, &z, &z, &z), &mut out)
         .unwrap_err();
     assert!(
-        matches!(
-            e,
-            fgdyn_dynamics::DynamicsError::ForeignWorkspace { .. }
-        ),
+        matches!(e, fgdyn_dynamics::DynamicsError::ForeignWorkspace { .. }),
         "{e}"
     );
     // A clone of the plan shares its id: the workspace stays valid.

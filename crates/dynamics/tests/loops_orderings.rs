@@ -20,7 +20,10 @@ fn models() -> Vec<Robot> {
 }
 
 fn max_diff(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }
 
 #[test]
@@ -51,7 +54,12 @@ fn every_ordering_agrees_on_loops_with_an_actuated_loop_joint() {
                 None => reference = Some(qdd),
                 Some(r) => {
                     let d = max_diff(r, &qdd);
-                    assert!(d < 1e-9, "{}: forward {}: {d:e}", robot.name, ordering.name());
+                    assert!(
+                        d < 1e-9,
+                        "{}: forward {}: {d:e}",
+                        robot.name,
+                        ordering.name()
+                    );
                 }
             }
         }
@@ -79,7 +87,12 @@ fn every_ordering_agrees_on_loops_with_an_actuated_loop_joint() {
             let out = plan.solve(&Input::new(&q, &qd, &qdd, &tau_in)).unwrap();
             let back: Vec<f64> = out.tau.iter().chain(&out.loop_tau).copied().collect();
             let d = max_diff(&back, &tau);
-            assert!(d < 1e-9, "{}: inverse {}: {d:e}", robot.name, ordering.name());
+            assert!(
+                d < 1e-9,
+                "{}: inverse {}: {d:e}",
+                robot.name,
+                ordering.name()
+            );
         }
     }
 }

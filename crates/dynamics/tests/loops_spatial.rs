@@ -13,7 +13,7 @@
 //! 3. every null vector of the spatial matrix is zero on all q̈, θ̈, τ and V̇ and on the
 //!    in-plane components of the loop wrench, so these are unique in the spatial
 //!    formulation, and its minimum-norm solution equals the planar one on them.
-use fgdyn_dynamics::{Input, DynamicsGraph, LoopProblem, LoopSpec, OrderingMethod, PlaneMode};
+use fgdyn_dynamics::{DynamicsGraph, Input, LoopProblem, LoopSpec, OrderingMethod, PlaneMode};
 use fgdyn_elim::Graph;
 use fgdyn_model::Robot;
 use fgdyn_spatial::Vec3;

@@ -1,9 +1,7 @@
 //! 10⁴ solves with one plan allocate nothing after the first (block filling included), for
 //! trees and for closed loops; nor do single-thread batches with a reused batch workspace. One test function: the allocation counter is global.
 
-use fgdyn_dynamics::{
-    DynamicsGraph, Input, Known, LoopProblem, Ordering, OrderingMethod, Output,
-};
+use fgdyn_dynamics::{DynamicsGraph, Input, Known, LoopProblem, Ordering, OrderingMethod, Output};
 use fgdyn_model::Robot;
 use fgdyn_testdata::{thread_allocations, CountingAllocator};
 
@@ -122,11 +120,7 @@ fn loop_joint_actuated_allocates_nothing() {
                 "five-bar {}: allocations during closed-loop solves",
                 method.name()
             );
-            assert!(out
-                .loop_tau
-                .iter()
-                .chain(&out.tau)
-                .all(|x| x.is_finite()));
+            assert!(out.loop_tau.iter().chain(&out.tau).all(|x| x.is_finite()));
         }
     }
 }
@@ -172,11 +166,7 @@ fn closed_loops_allocate_nothing() {
                 "fourbar {}: allocations during closed-loop solves",
                 method.name()
             );
-            assert!(out
-                .qdd
-                .iter()
-                .chain(&out.tau)
-                .all(|x| x.is_finite()));
+            assert!(out.qdd.iter().chain(&out.tau).all(|x| x.is_finite()));
         }
     }
 }

@@ -75,7 +75,9 @@ impl Plan {
                 }
             }
             Solver::Loop { plan, .. } => match (kind, dot) {
-                ("graph", false) => viz::factor_graph_svg(plan.dynamics_graph(), Default::default()),
+                ("graph", false) => {
+                    viz::factor_graph_svg(plan.dynamics_graph(), Default::default())
+                }
                 ("graph", true) => viz::factor_graph_dot(plan.dynamics_graph(), Default::default()),
                 ("matrix" | "filled", false) => viz::matrix_svg(plan, kind == "filled"),
                 ("matrix" | "filled", true) => viz::matrix_dot(plan, kind == "filled"),

@@ -12,5 +12,8 @@ fn main() {
     let robot = Robot::from_file(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
     let graph = DynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot))
         .unwrap_or_else(|e| panic!("{path}: {e}"));
-    print!("{}", fgdyn_viz::factor_graph_svg(&graph, Default::default()));
+    print!(
+        "{}",
+        fgdyn_viz::factor_graph_svg(&graph, Default::default())
+    );
 }

@@ -370,7 +370,8 @@ pub(crate) fn elimination_scene(p: &DynamicsPlan) -> Scene {
     let order = plan.ordering().as_slice();
     for (k, &x) in order.iter().enumerate() {
         if node_of[x.0] != usize::MAX {
-            sc.node_data.push((node_of[x.0], format!(" data-elim=\"{}\"", k + 1)));
+            sc.node_data
+                .push((node_of[x.0], format!(" data-elim=\"{}\"", k + 1)));
         }
     }
     let mut died = vec![order.len() + 1; factors.len()];
@@ -415,7 +416,8 @@ pub(crate) fn net_scene(p: &DynamicsPlan) -> Scene {
     let mut e = 0;
     for (k, c) in p.plan().conditionals().iter().enumerate() {
         if node[c.frontal.0] != usize::MAX {
-            sc.node_data.push((node[c.frontal.0], format!(" data-elim=\"{}\"", k + 1)));
+            sc.node_data
+                .push((node[c.frontal.0], format!(" data-elim=\"{}\"", k + 1)));
         }
         for _ in &c.parents {
             sc.edge_data.push((e, format!(" data-step=\"{}\"", k + 1)));

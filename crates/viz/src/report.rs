@@ -101,7 +101,11 @@ pub fn explain_html(plans: &[DynamicsPlan], selected: usize) -> String {
     let problem = g.problem();
     let known: Vec<String> = (robot.joints.iter().map(|j| &j.name))
         .zip(problem.joints.iter().copied())
-        .chain(g.loop_specs().map(|l| &l.name).zip(problem.loops.iter().copied()))
+        .chain(
+            g.loop_specs()
+                .map(|l| &l.name)
+                .zip(problem.loops.iter().copied()),
+        )
         .map(|(name, t)| format!("{name}: {} known", given(t)))
         .collect();
 

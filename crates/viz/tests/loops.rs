@@ -3,7 +3,7 @@
 //! closed), and its factor graph (paper Fig. 12 style) is well-formed SVG with one circle per
 //! variable and one dot per factor, the loop factors drawn distinctly.
 
-use fgdyn_dynamics::{Input, DynamicsGraph, LoopProblem, OrderingMethod};
+use fgdyn_dynamics::{DynamicsGraph, Input, LoopProblem, OrderingMethod};
 use fgdyn_model::Robot;
 
 fn fivebar() -> Robot {
@@ -63,11 +63,7 @@ fn fivebar_loads_and_its_loop_dynamics_close() {
             .solve(&Input::new(&q, &qd, &f.qdd, &[0.0; 4]))
             .unwrap();
         for (j, t) in tau.iter().enumerate() {
-            assert!(
-                (back.tau[j] - t).abs() < 1e-8,
-                "τ{j}: {:?}",
-                back.tau
-            );
+            assert!((back.tau[j] - t).abs() < 1e-8, "τ{j}: {:?}", back.tau);
         }
         let dw = (back.loop_wrench[0] - f.loop_wrench[0]).norm();
         assert!(dw < 1e-8, "loop wrench differs by {dw}");

@@ -107,10 +107,10 @@ impl DynamicsGraph {
         let mut loop_vars = Vec::with_capacity(loops.len());
         for k in 0..loops.len() {
             let w = add(&mut graph, VarKind::LoopWrench, k, 6);
-            let q = loop_given(k, |m| !m.qdd_known())
-                .then(|| add(&mut graph, VarKind::LoopQdd, k, 1));
-            let t = loop_given(k, |m| !m.tau_known())
-                .then(|| add(&mut graph, VarKind::LoopTau, k, 1));
+            let q =
+                loop_given(k, |m| !m.qdd_known()).then(|| add(&mut graph, VarKind::LoopQdd, k, 1));
+            let t =
+                loop_given(k, |m| !m.tau_known()).then(|| add(&mut graph, VarKind::LoopTau, k, 1));
             loop_vars.push((w, q, t));
         }
         let err = |e: ElimError| DynamicsError::Elim {
@@ -156,7 +156,13 @@ impl DynamicsGraph {
             blocks.extend(tau[i].map(|t| (t, BlockKind::NegIdentity)));
             torque_factor.push(factor(&mut graph, FactorRole::Torque(i), Hard, 1, &blocks)?);
             if let (true, Some(t)) = (redundant, tau[i]) {
-                soft_tau.push(factor(&mut graph, FactorRole::MinNorm(t), Soft, 1, &soft(t))?);
+                soft_tau.push(factor(
+                    &mut graph,
+                    FactorRole::MinNorm(t),
+                    Soft,
+                    1,
+                    &soft(t),
+                )?);
             }
         }
         // Loop factors.
@@ -178,18 +184,36 @@ impl DynamicsGraph {
             let torque = if l.movable() {
                 let mut blocks = vec![(w, BlockKind::Dense)];
                 blocks.extend(t.map(|t| (t, BlockKind::NegIdentity)));
-                Some(factor(&mut graph, FactorRole::LoopTorque(k), Hard, 1, &blocks)?)
+                Some(factor(
+                    &mut graph,
+                    FactorRole::LoopTorque(k),
+                    Hard,
+                    1,
+                    &blocks,
+                )?)
             } else {
                 None
             };
             if let (true, Some(t)) = (redundant, t) {
-                soft_tau.push(factor(&mut graph, FactorRole::MinNorm(t), Soft, 1, &soft(t))?);
+                soft_tau.push(factor(
+                    &mut graph,
+                    FactorRole::MinNorm(t),
+                    Soft,
+                    1,
+                    &soft(t),
+                )?);
             }
             let planar = if r.perp.is_empty() {
                 None
             } else {
                 let blocks = [(w, BlockKind::Dense)];
-                Some(factor(&mut graph, FactorRole::Planar(k), Hard, r.perp.len(), &blocks)?)
+                Some(factor(
+                    &mut graph,
+                    FactorRole::Planar(k),
+                    Hard,
+                    r.perp.len(),
+                    &blocks,
+                )?)
             };
             loop_data.push(LoopVars {
                 spec: l.clone(),
@@ -206,7 +230,13 @@ impl DynamicsGraph {
         // The tree problems' vocabulary: q̈ given or not (exact when no loops and every joint
         // has exactly one of q̈, τ given, see `is_tree_problem`).
         let known = (problem.joints.iter())
-            .map(|j| if j.qdd_known() { Known::Qdd } else { Known::Tau })
+            .map(|j| {
+                if j.qdd_known() {
+                    Known::Qdd
+                } else {
+                    Known::Tau
+                }
+            })
             .collect();
         Ok(DynamicsGraph {
             robot: robot.clone(),

@@ -202,8 +202,7 @@ impl DynamicsGraph {
                     what,
                     got: v.len(),
                     expected: n,
-                }
-                );
+                });
             }
         }
         let nl = self.loops.len();
@@ -264,66 +263,67 @@ impl DynamicsGraph {
             Singular,
         }
         // Gauss-Newton on the unknown q and θ, from (qv, theta); step limited to 0.5.
-        let newton = |qv: &mut [f64], theta: &mut [f64]| -> Result<(Newton, Vec<f64>), DynamicsError> {
-            let h = 1e-7;
-            let mut r = residual(qv, theta)?;
-            let mut converged = false;
-            for _ in 0..100 {
-                let norm = r.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-                if norm < 1e-14 {
-                    converged = true;
-                    break;
-                }
-                // Central-difference Jacobian, row-major rows × cols.
-                let mut jac = vec![0.0; rows * cols];
-                for c in 0..cols {
-                    let (mut qp, mut tp) = (qv.to_vec(), theta.to_vec());
-                    let (mut qm, mut tm) = (qv.to_vec(), theta.to_vec());
-                    if c < unknown_q.len() {
-                        qp[unknown_q[c]] += h;
-                        qm[unknown_q[c]] -= h;
-                    } else {
-                        tp[movable[c - unknown_q.len()]] += h;
-                        tm[movable[c - unknown_q.len()]] -= h;
+        let newton =
+            |qv: &mut [f64], theta: &mut [f64]| -> Result<(Newton, Vec<f64>), DynamicsError> {
+                let h = 1e-7;
+                let mut r = residual(qv, theta)?;
+                let mut converged = false;
+                for _ in 0..100 {
+                    let norm = r.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+                    if norm < 1e-14 {
+                        converged = true;
+                        break;
                     }
-                    let (rp, rm) = (residual(&qp, &tp)?, residual(&qm, &tm)?);
-                    for i in 0..rows {
-                        jac[i * cols + c] = (rp[i] - rm[i]) / (2.0 * h);
+                    // Central-difference Jacobian, row-major rows × cols.
+                    let mut jac = vec![0.0; rows * cols];
+                    for c in 0..cols {
+                        let (mut qp, mut tp) = (qv.to_vec(), theta.to_vec());
+                        let (mut qm, mut tm) = (qv.to_vec(), theta.to_vec());
+                        if c < unknown_q.len() {
+                            qp[unknown_q[c]] += h;
+                            qm[unknown_q[c]] -= h;
+                        } else {
+                            tp[movable[c - unknown_q.len()]] += h;
+                            tm[movable[c - unknown_q.len()]] -= h;
+                        }
+                        let (rp, rm) = (residual(&qp, &tp)?, residual(&qm, &tm)?);
+                        for i in 0..rows {
+                            jac[i * cols + c] = (rp[i] - rm[i]) / (2.0 * h);
+                        }
                     }
-                }
-                let neg: Vec<f64> = r.iter().map(|x| -x).collect();
-                let Some(mut dx) = dense_solve(&jac, &neg, rows, cols) else {
-                    return Ok((Newton::Singular, r));
-                };
-                let step = dx.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-                if step > 0.5 {
-                    dx.iter_mut().for_each(|x| *x *= 0.5 / step);
-                }
-                for (c, d) in dx.iter().enumerate() {
-                    if c < unknown_q.len() {
-                        qv[unknown_q[c]] += d;
-                    } else {
-                        theta[movable[c - unknown_q.len()]] += d;
+                    let neg: Vec<f64> = r.iter().map(|x| -x).collect();
+                    let Some(mut dx) = dense_solve(&jac, &neg, rows, cols) else {
+                        return Ok((Newton::Singular, r));
+                    };
+                    let step = dx.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+                    if step > 0.5 {
+                        dx.iter_mut().for_each(|x| *x *= 0.5 / step);
                     }
-                }
-                let r_new = residual(qv, theta)?;
-                if step < 1e-15 {
-                    converged = r_new.iter().all(|x| x.abs() <= ASSEMBLY_TOL);
+                    for (c, d) in dx.iter().enumerate() {
+                        if c < unknown_q.len() {
+                            qv[unknown_q[c]] += d;
+                        } else {
+                            theta[movable[c - unknown_q.len()]] += d;
+                        }
+                    }
+                    let r_new = residual(qv, theta)?;
+                    if step < 1e-15 {
+                        converged = r_new.iter().all(|x| x.abs() <= ASSEMBLY_TOL);
+                        r = r_new;
+                        break;
+                    }
                     r = r_new;
-                    break;
                 }
-                r = r_new;
-            }
-            converged = converged || r.iter().all(|x| x.abs() <= 1e-12);
-            Ok((
-                if converged {
-                    Newton::Converged
-                } else {
-                    Newton::Failed
-                },
-                r,
-            ))
-        };
+                converged = converged || r.iter().all(|x| x.abs() <= 1e-12);
+                Ok((
+                    if converged {
+                        Newton::Converged
+                    } else {
+                        Newton::Failed
+                    },
+                    r,
+                ))
+            };
         let r;
         if cols > 0 && nl > 0 {
             // Continuation: move the given q from 0 (the model's assembled configuration) to
@@ -475,4 +475,3 @@ impl DynamicsGraph {
         Ok((qv, qdv))
     }
 }
-
