@@ -98,7 +98,7 @@ fn check_ff(
 }
 
 /// An `nv`-vector: length and finiteness, naming the root's components.
-fn check_nv(robot: &Robot, what: &str, v: &[f64]) -> Result<(), QueryError> {
+pub(crate) fn check_nv(robot: &Robot, what: &str, v: &[f64]) -> Result<(), QueryError> {
     if v.len() != robot.nv() {
         return Err(QueryError::Entries {
             what: what.to_string(),

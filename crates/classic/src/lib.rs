@@ -30,6 +30,7 @@
 //! ```
 #![allow(non_snake_case)]
 
+mod contact;
 mod floating;
 mod frames;
 
@@ -91,6 +92,54 @@ pub enum ClassicError {
     FloatingBase {
         /// The robot.
         robot: String,
+    },
+    /// Contacts whose rows of the contact Jacobian are linearly dependent (they constrain the
+    /// same motion), so the contact wrenches are not determined.
+    #[error("rank-deficient contacts: {contacts} constrain dependent motions (contact Jacobian of rank {rank} for {rows} rows): the contact wrenches are undetermined; remove a redundant contact or use point contacts")]
+    RankDeficientContacts {
+        /// The contacts, up to the first dependent one, with their kinds.
+        contacts: String,
+        /// The rank of the stacked contact Jacobian.
+        rank: usize,
+        /// Its rows.
+        rows: usize,
+    },
+    /// The given q̈ of inverse dynamics with contacts moves a contact (`J q̈ + γ ≠ 0`).
+    #[error("qdd is not consistent with contact \"{link}\": its acceleration J qdd + J̇ qd is {violation:.3e}, not 0 (the contacts hold the links: give a qdd with zero contact acceleration)")]
+    ContactAccel {
+        /// The contact link with the largest violation.
+        link: String,
+        /// Its largest component of `J q̈ + γ`.
+        violation: f64,
+    },
+    /// Inverse dynamics with contacts: the contact wrenches cannot supply the wrench the
+    /// unactuated base needs for the given q̈.
+    #[error("the unactuated base needs a wrench the contacts ({contacts}) cannot apply for this qdd (residual {residual:.3e} of the 6 base rows): too few or degenerate contacts for this motion")]
+    UnsupportedBase {
+        /// The contacts.
+        contacts: String,
+        /// The largest residual of the base rows.
+        residual: f64,
+    },
+    /// A contact resolved on another robot (its body index does not exist here).
+    #[error("contact on link \"{link}\" was not resolved on robot \"{robot}\" (Robot::contact)")]
+    ForeignContact {
+        /// The link.
+        link: String,
+        /// The robot.
+        robot: String,
+    },
+    /// The joint-space inertia matrix is not positive definite (a joint moves a subtree with no
+    /// inertia), in the dense solves with contacts.
+    #[error("the joint-space inertia matrix is not positive definite: a joint moves a subtree with no inertia along its axis, so the accelerations are undetermined")]
+    NotPositiveDefinite,
+    /// A contact wrench is not finite (overflow).
+    #[error("the wrench of contact \"{link}\" is not finite ({value}): the input overflows")]
+    ContactOverflow {
+        /// The contact link.
+        link: String,
+        /// The value.
+        value: f64,
     },
     /// A result is not finite (overflow).
     #[error("{what} of joint \"{joint}\" is not finite ({value}): the input overflows")]
@@ -193,6 +242,10 @@ impl Data {
     }
 }
 
+pub use contact::{
+    contact_jacobian, contact_wrenches, forward_contacts, inverse_contacts, ContactJacobian,
+    ContactSolution, CONTACT_ACCEL_TOL, CONTACT_RANK_TOL,
+};
 pub use floating::{
     aba_ff, aba_ff_into, bias_forces_ff, gravity_torques_ff, hybrid_ff, hybrid_ff_into,
     mass_matrix_ff, rnea_ff, rnea_ff_into, BaseData,

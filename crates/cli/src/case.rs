@@ -46,6 +46,8 @@ pub struct Case {
     pub gravity: Option<Gravity>,
     /// External wrenches, in input order.
     pub ext_wrenches: Vec<ExtWrench>,
+    /// Rigid contacts (the case's `"contacts"`, else `--contacts`); `None`: no contacts.
+    pub contacts: Option<Vec<fgdyn_model::Contact>>,
 }
 
 /// Which problem a case is.
@@ -129,6 +131,7 @@ impl Case {
             tau: t,
             gravity,
             ext_wrenches,
+            contacts: None,
         })
     }
 }
@@ -378,11 +381,12 @@ pub fn parse_json_case(robot: &Robot, line: &str) -> Result<Case, CaseError> {
 
 fn parse_case_object(robot: &Robot, obj: &Map<String, Value>) -> Result<Case, CaseError> {
     for key in obj.keys() {
-        if !CASE_FIELDS.contains(&key.as_str()) {
+        if !CASE_FIELDS.contains(&key.as_str()) && key != crate::contacts_cmd::FIELD {
             return err(format!(
-                "unknown field \"{}\" (expected {})",
+                "unknown field \"{}\" (expected {}, {})",
                 excerpt(key),
-                CASE_FIELDS.join(", ")
+                CASE_FIELDS.join(", "),
+                crate::contacts_cmd::FIELD
             ));
         }
     }
@@ -423,7 +427,10 @@ fn parse_case_object(robot: &Robot, obj: &Map<String, Value>) -> Result<Case, Ca
             ))
         }
     };
-    Case::from_parts(robot, q, qd, qdd, tau, gravity, ext)
+    let contacts = crate::contacts_cmd::case_contacts(robot, obj).map_err(CaseError)?;
+    let mut case = Case::from_parts(robot, q, qd, qdd, tau, gravity, ext)?;
+    case.contacts = contacts;
+    Ok(case)
 }
 
 // ---------------------------------------------------------------------------------------------

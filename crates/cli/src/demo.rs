@@ -114,6 +114,7 @@ pub fn run(dir: &Path, figures: &Path) -> Result<String, CliError> {
         tau: vec![0.0; n],
         gravity: None,
         ext_wrenches: Vec::new(),
+        contacts: None,
     };
     let mut text = format!(
         "PUMA 560 ({}), {} joints, gravity (0, 0, -9.81), method {}\n\n",

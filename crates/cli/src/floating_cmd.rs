@@ -265,10 +265,11 @@ impl<'r> FloatingSolver<'r> {
     fn solve_object(&mut self, obj: &Map<String, Value>) -> Result<Value, String> {
         let robot = self.robot;
         for key in obj.keys() {
-            if !CASE_FIELDS.contains(&key.as_str()) {
+            if !CASE_FIELDS.contains(&key.as_str()) && key != crate::contacts_cmd::FIELD {
                 return Err(format!(
-                    "unknown field \"{key}\" (expected {})",
-                    CASE_FIELDS.join(", ")
+                    "unknown field \"{key}\" (expected {}, {})",
+                    CASE_FIELDS.join(", "),
+                    crate::contacts_cmd::FIELD
                 ));
             }
         }
@@ -364,6 +365,28 @@ impl<'r> FloatingSolver<'r> {
                 ))
             }
         };
+        if let Some(contacts) = crate::contacts_cmd::case_contacts(robot, obj)? {
+            let (qdd, tau, wrenches) = crate::contacts_cmd::solve_classic(
+                robot,
+                &mut self.data,
+                &q,
+                &qd,
+                &known,
+                &qdd,
+                &tau,
+                &contacts,
+                &gravity,
+                ext.as_deref(),
+            )?;
+            return Ok(json!({
+                "contact_wrenches": wrenches,
+                "joints": self.names,
+                "q": q,
+                "qd": qd,
+                "qdd": qdd,
+                "tau": tau,
+            }));
+        }
         classic::hybrid_ff_into(
             robot,
             &mut self.data,

@@ -10,6 +10,7 @@
 mod bench;
 mod case;
 mod codegen_cmd;
+mod contacts_cmd;
 mod demo;
 mod explain;
 mod floating_cmd;
@@ -84,6 +85,11 @@ enum Command {
         /// line (`"derivatives"`, see CONTRACT.md); --method graph, tree models.
         #[arg(long)]
         derivatives: bool,
+        /// Rigid contacts of every case without its own `"contacts"`: a JSON array
+        /// `[{"link": L, "type": "point"|"6d", "frame": "link"|"world"}]` (CONTRACT.md,
+        /// "Contacts"); --method classic.
+        #[arg(long, value_name = "FILE")]
+        contacts: Option<PathBuf>,
     },
     /// The symbolic elimination of a dynamics factor graph: ordering, Bayes net, Bayes tree,
     /// width, fill-in and flops.
@@ -262,8 +268,10 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
             gravity,
             plane,
             derivatives,
+            contacts,
         } => {
             let robot = loops_cmd::load(&model)?;
+            contacts_cmd::load_global(&robot, contacts.as_deref()).map_err(CliError::Other)?;
             let gravity = default_gravity(gravity.as_deref())?;
             let mut method = method.to_method(&robot)?;
             if derivatives {

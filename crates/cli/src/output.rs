@@ -7,7 +7,7 @@ use fgdyn_model::Robot;
 use serde_json::{json, Value};
 
 /// The output object of one solved case (keys: joints, q, qd, qdd, tau; with `--derivatives`
-/// also derivatives).
+/// also derivatives; with contacts also contact_wrenches).
 pub fn solution_json(robot: &Robot, case: &Case, sol: &Solution) -> Value {
     let mut v = json!({
         "joints": robot.joint_names(),
@@ -16,6 +16,9 @@ pub fn solution_json(robot: &Robot, case: &Case, sol: &Solution) -> Value {
         "qdd": sol.qdd,
         "tau": sol.tau,
     });
+    if let Some(w) = &sol.contact_wrenches {
+        v["contact_wrenches"] = json!(w);
+    }
     if let Some(d) = &sol.derivatives {
         let n = robot.dof();
         let rows = |m: &dyn std::ops::Index<(usize, usize), Output = f64>| -> Vec<Vec<f64>> {

@@ -99,6 +99,9 @@ pub enum SolveError {
     /// From the factor graph (planning under the ordering, overflow).
     #[error(transparent)]
     Graph(#[from] DynamicsError),
+    /// Contacts: the classical solve's message, or the graph method's refusal.
+    #[error("{0}")]
+    Contacts(String),
     /// From the factor graph, with what it means for the dynamics.
     #[error("{source}: {meaning}")]
     GraphExplained {
@@ -140,6 +143,9 @@ pub struct Solution {
     pub tau: Vec<f64>,
     /// The Jacobians of the solved values w.r.t. q, q̇ and the known values (`--derivatives`).
     pub derivatives: Option<dynamics::Derivatives>,
+    /// With contacts: the contact wrenches, one per contact in the case's order (point: the
+    /// force, 6d: `[moment; force]`, in each contact's frame).
+    pub contact_wrenches: Option<Vec<Vec<f64>>>,
 }
 
 /// Per-robot state of a method, reused across cases.
@@ -209,6 +215,32 @@ impl<'r> Solver<'r> {
         let gravity = case.gravity.unwrap_or(self.default_gravity);
         let has_ext = body_wrenches(robot, case, &mut self.world_T_body, &mut self.ext)?;
         let ext = has_ext.then_some(self.ext.as_slice());
+        if let Some(contacts) = &case.contacts {
+            let Backend::Classic(data) = &mut self.backend else {
+                return Err(SolveError::Contacts(
+                    crate::contacts_cmd::GRAPH_UNSUPPORTED.into(),
+                ));
+            };
+            let (qdd, tau, wrenches) = crate::contacts_cmd::solve_classic(
+                robot,
+                data,
+                &case.q,
+                &case.qd,
+                &case.known,
+                &case.qdd,
+                &case.tau,
+                contacts,
+                &gravity,
+                ext,
+            )
+            .map_err(SolveError::Contacts)?;
+            return Ok(Solution {
+                qdd,
+                tau,
+                derivatives: None,
+                contact_wrenches: Some(wrenches),
+            });
+        }
         match &mut self.backend {
             Backend::Classic(data) => solve_classic(robot, data, case, &gravity, ext),
             Backend::Graph(g) => solve_graph(robot, g, case, &gravity, ext),
@@ -270,6 +302,7 @@ fn solve_classic(
         qdd,
         tau,
         derivatives: None,
+        contact_wrenches: None,
     })
 }
 
@@ -343,6 +376,7 @@ fn solve_graph(
         qdd: entry.out.qdd.clone(),
         tau: entry.out.tau.clone(),
         derivatives,
+        contact_wrenches: None,
     })
 }
 
@@ -368,6 +402,7 @@ mod tests {
             tau: vec![0.3, 0.2, 0.1],
             gravity: None,
             ext_wrenches: Vec::new(),
+            contacts: None,
         }
     }
 

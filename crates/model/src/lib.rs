@@ -29,6 +29,11 @@
 //! loops: a URDF spanning tree plus a small JSON loop description
 //! ([`Robot::with_loops_file`], the form is in [`loop_json`]) gives the same loop joints.
 //!
+//! **Rigid contacts.** [`Robot::contact`] resolves a [`Contact`] (a point or 6d contact on a
+//! link, reported in the link's or the world's frame); [`contact`] documents it and its JSON form
+//! (`[{"link": .., "type": "point"|"6d", "frame": "link"|"world"}]`), read by
+//! [`Robot::contacts_from_json`].
+//!
 //! ```
 //! let robot = fgdyn_model::Robot::from_urdf_str(r#"
 //!   <robot name="pendulum">
@@ -44,6 +49,7 @@
 #![allow(non_snake_case)]
 
 mod build;
+pub mod contact;
 mod error;
 pub mod floating;
 pub mod info;
@@ -54,6 +60,7 @@ mod urdf;
 mod xml;
 
 pub use build::{RawJoint, RawJointKind, RawLink, RawModel};
+pub use contact::{Contact, ContactError, ContactFrame, ContactKind};
 pub use error::{excerpt, ModelError, QueryError, EXCERPT_CHARS};
 use fgdyn_spatial::{screw_exp, Inertia, Pose, Vec3, Vec6, Wrench};
 pub use floating::{FloatingBase, JointSlot, ROOT_JOINT};
