@@ -4,6 +4,8 @@
 //! identities: forward(inverse) = id, contact accelerations vanish, a robot standing still
 //! carries its weight, a fixed-base arm pushing on a wall; and the errors.
 
+#![allow(non_snake_case)]
+
 use fgdyn_classic::*;
 use fgdyn_model::{Contact, ContactFrame, ContactKind, Robot};
 use fgdyn_spatial::Vec3;
@@ -407,4 +409,81 @@ fn errors() {
     )
     .unwrap_err();
     assert!(e.to_string().contains("not resolved on robot"), "{e}");
+}
+
+/// 6d wrenches in world axes about the world origin: `[R m + p × R f; R f]` of the link-frame
+/// wrench, with `R`, `p` the link's world pose from the model's forward kinematics.
+#[test]
+fn six_d_wrenches_in_the_world_frame() {
+    let r = load("g1_contacts");
+    let (robot, contacts) = setup(&r);
+    let world: Vec<Contact> = contacts
+        .iter()
+        .map(|c| Contact {
+            frame: ContactFrame::World,
+            ..c.clone()
+        })
+        .collect();
+    let g = Gravity::default();
+    let mut data = Data::new(&robot);
+    for case in r["cases"].as_array().unwrap().iter().take(3) {
+        let (q, v, a) = (vec(&case["q"]), vec(&case["v"]), vec(&case["inverse"]["a"]));
+        let local = inverse_contacts(&robot, &mut data, &q, &v, &a, &contacts, &g, None).unwrap();
+        let global = inverse_contacts(&robot, &mut data, &q, &v, &a, &world, &g, None).unwrap();
+        assert_eq!(local.lambda, global.lambda);
+        let poses = robot.link_poses(&q).unwrap();
+        for (k, c) in contacts.iter().enumerate() {
+            let pose = &poses.iter().find(|(n, _)| *n == c.link).unwrap().1;
+            let w = &local.wrenches[k];
+            let (m, f) = (Vec3::new(w[0], w[1], w[2]), Vec3::new(w[3], w[4], w[5]));
+            let fw = pose.rot * f;
+            let mw = pose.rot * m + pose.trans.cross(&fw);
+            let want: Vec<f64> = mw.iter().chain(fw.iter()).copied().collect();
+            let scale = want.iter().fold(1.0f64, |s, x| s.max(x.abs()));
+            for (x, y) in global.wrenches[k].iter().zip(&want) {
+                assert!((x - y).abs() <= 1e-12 * scale, "{}: {x} vs {y}", c.link);
+            }
+        }
+    }
+}
+
+/// A 6d contact on the floating base itself holds the base: `J = [I 0]`, `γ = 0`, and forward
+/// dynamics leaves the base still (the legs move as on a fixed base: their q̈ equal ABA's of
+/// the fixed-base robot at the same state).
+#[test]
+fn a_six_d_contact_on_the_base_bolts_it_down() {
+    let r = load("solo12_contacts");
+    let (robot, _) = setup(&r);
+    let base = vec![robot
+        .contact(&robot.root_link, ContactKind::SixD, ContactFrame::Link)
+        .unwrap()];
+    let fixed = Robot::from_urdf_file(reference_dir().join("models/solo12.urdf")).unwrap();
+    let mut data = Data::new(&robot);
+    let nv = robot.nv();
+    for case in r["cases"].as_array().unwrap().iter().take(3) {
+        let q = vec(&case["q"]);
+        let mut v = vec(&case["v"]);
+        v[..6].fill(0.0);
+        let cj = contact_jacobian(&robot, &mut data, &q, &v, &base).unwrap();
+        for i in 0..6 {
+            for k in 0..nv {
+                assert_eq!(cj.j[(i, k)], if i == k { 1.0 } else { 0.0 });
+            }
+            assert_eq!(cj.gamma[i], 0.0);
+        }
+        let mut tau = vec![0.0; 6];
+        tau.extend(vec(&case["forward"]["tau"]));
+        // Gravity in the base frame, for the fixed-base robot whose world is the base frame.
+        let world_T_base = robot.split_q(&q).unwrap().0;
+        let g_base = Gravity(world_T_base.rot.transpose() * Vec3::new(0.0, 0.0, -9.81));
+        let g = Gravity::default();
+        let s = forward_contacts(&robot, &mut data, &q, &v, &tau, &base, &g, None).unwrap();
+        assert!(
+            s.qdd[..6].iter().all(|x| x.abs() < 1e-12),
+            "{:?}",
+            &s.qdd[..6]
+        );
+        let a_fixed = aba(&fixed, &q[7..], &v[6..], &tau[6..], &g_base, None).unwrap();
+        assert_close("legs as on a fixed base", &s.qdd[6..], &a_fixed);
+    }
 }
