@@ -355,3 +355,23 @@ fn contacts_file_errors_stop_before_any_case() {
         run.stderr
     );
 }
+
+/// Models with loop-closing joints do not take contacts yet: `--contacts` stops the command.
+#[test]
+fn loops_refuse_contacts() {
+    let file = TempFile::new(
+        "loop-contacts.json",
+        r#"[{"link": "coupler", "type": "point"}]"#,
+    );
+    let run = fgdyn(
+        &["solve", &urdf("fourbar.sdf"), "--contacts", &file.path()],
+        "",
+    );
+    assert_eq!(run.code, 1);
+    assert!(
+        run.stderr
+            .contains("contacts on models with loop-closing joints are not supported yet"),
+        "{}",
+        run.stderr
+    );
+}
