@@ -281,42 +281,62 @@ fn mass_and_bias(
     Ok((m, DVector::from_vec(h)))
 }
 
-/// The names of the contacts that make `J` rank deficient: the first contact whose rows add
-/// less than their number to the rank of the rows before it, and those before it.
+/// The rank of the rows of `J` of the contacts `set` (singular values above
+/// [`CONTACT_RANK_TOL`] times the largest).
+fn rank_of(contacts: &[Contact], cj: &ContactJacobian, set: &[usize]) -> (usize, usize) {
+    let rows: usize = set.iter().map(|&k| contacts[k].rows()).sum();
+    if rows == 0 {
+        return (0, 0);
+    }
+    let mut m = DMatrix::zeros(rows, cj.j.ncols());
+    let mut at = 0;
+    for &k in set {
+        let n = contacts[k].rows();
+        m.rows_mut(at, n).copy_from(&cj.j.rows(cj.row[k], n));
+        at += n;
+    }
+    let sv = m.svd(false, false).singular_values;
+    let max = sv.max();
+    (
+        sv.iter().filter(|&&s| s > CONTACT_RANK_TOL * max).count(),
+        rows,
+    )
+}
+
+/// `None` when `J` has full row rank; else the error naming the contacts involved: the first
+/// contact `k` whose rows add less than their number to the rank of the contacts before it,
+/// and those before it without which the rest is independent (all before it when no single
+/// one is).
 fn rank_error(contacts: &[Contact], cj: &ContactJacobian) -> Option<ClassicError> {
-    let rank = |rows: usize| -> usize {
-        if rows == 0 {
-            return 0;
-        }
-        let sv =
-            cj.j.rows(0, rows)
-                .into_owned()
-                .svd(false, false)
-                .singular_values;
-        let max = sv.max();
-        sv.iter().filter(|&&s| s > CONTACT_RANK_TOL * max).count()
-    };
-    let total = cj.j.nrows();
-    let full = rank(total);
+    let all: Vec<usize> = (0..contacts.len()).collect();
+    let (full, total) = rank_of(contacts, cj, &all);
     if full == total {
         return None;
     }
-    let mut end = 0;
-    for (k, c) in contacts.iter().enumerate() {
-        end += c.rows();
-        if rank(end) < end {
-            let names: Vec<String> = contacts[..=k]
-                .iter()
-                .map(|c| format!("\"{}\" ({})", c.link, c.kind.name()))
-                .collect();
-            return Some(ClassicError::RankDeficientContacts {
-                contacts: names.join(", "),
-                rank: full,
-                rows: total,
-            });
-        }
+    let k = (0..contacts.len()).find(|&k| {
+        let (r, rows) = rank_of(contacts, cj, &all[..=k]);
+        r < rows
+    })?;
+    let mut involved: Vec<usize> = (0..k)
+        .filter(|&j| {
+            let rest: Vec<usize> = (0..=k).filter(|&i| i != j).collect();
+            let (r, rows) = rank_of(contacts, cj, &rest);
+            r == rows
+        })
+        .collect();
+    if involved.is_empty() {
+        involved = (0..k).collect();
     }
-    None
+    involved.push(k);
+    let names: Vec<String> = involved
+        .iter()
+        .map(|&i| format!("\"{}\" ({})", contacts[i].link, contacts[i].kind.name()))
+        .collect();
+    Some(ClassicError::RankDeficientContacts {
+        contacts: names.join(", "),
+        rank: full,
+        rows: total,
+    })
 }
 
 /// Forward dynamics with contacts: `τ` (nv) → `q̈`, `λ` by the KKT system (C1)–(C3). See the

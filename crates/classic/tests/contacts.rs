@@ -365,7 +365,9 @@ fn errors() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("rank-deficient contacts") && e.contains("\"FL_FOOT\" (6d)"),
+        e.starts_with(
+            "rank-deficient contacts: \"FL_FOOT\" (point), \"FL_FOOT\" (6d) constrain dependent motions (contact Jacobian of rank 15 for 18 rows)"
+        ),
         "{e}"
     );
     // An acceleration that moves the feet.
