@@ -44,16 +44,19 @@
 //!   `τ` = RNEA (the environment is not asked to push; forward dynamics of that `τ` returns
 //!   the same `q̈` and `λ = 0`).
 //!
+//! * [`hybrid_contacts`]: q̈ known on some joints, τ on the others (C6)–(C7): the KKT system
+//!   on the τ-known joints.
+//!
 //! The wrenches are also returned in fgdyn's output convention ([`ContactSolution::wrenches`]):
 //! point = the force (3), 6d = `[moment; force]` (6), in each contact's `frame`.
 
 use crate::floating::check_nv;
 use crate::{
     crba_into, kinematics_pass, mass_matrix_ff, rnea_ff_into, rnea_into, ClassicError, Data,
-    Gravity,
+    Gravity, Known,
 };
 use fgdyn_model::floating::{twist_from_v, ROOT_NQ, ROOT_NV};
-use fgdyn_model::{Contact, ContactFrame, ContactKind, Robot};
+use fgdyn_model::{Contact, ContactFrame, ContactKind, QueryError, Robot};
 use fgdyn_spatial::{angular, linear, Pose, Twist, Vec3, Vec6, Wrench};
 use nalgebra::{DMatrix, DVector};
 
@@ -355,33 +358,172 @@ pub fn forward_contacts(
     let world_T_base = check_state(robot, q, &[("qd", qd), ("tau", tau)], contacts)?;
     let (m, h) = mass_and_bias(robot, data, q, qd, gravity, ext)?;
     let cj = contact_rows(robot, data, &world_T_base, q, qd, contacts);
-    if let Some(e) = rank_error(contacts, &cj) {
+    let force = DVector::from_column_slice(tau) - &h;
+    let (qdd, lambda) = kkt_solve(contacts, &cj, &m, &cj.j, &force, &(-&cj.gamma))?;
+    finish(robot, contacts, &cj, qdd.as_slice(), tau.to_vec(), lambda)
+}
+
+/// The KKT system `[M −Jᵀ; J 0] [q̈; λ] = [f; g]` by (C3) (Cholesky of `M` and of the Schur
+/// complement `J M⁻¹ Jᵀ`) and one step of iterative refinement. `J` may be the columns of `cj.j`
+/// of the joints whose q̈ is solved; a rank-deficient `J` is the error naming the contacts.
+fn kkt_solve(
+    contacts: &[Contact],
+    cj: &ContactJacobian,
+    m: &DMatrix<f64>,
+    j: &DMatrix<f64>,
+    f: &DVector<f64>,
+    g: &DVector<f64>,
+) -> Result<(DVector<f64>, DVector<f64>), ClassicError> {
+    let restricted = ContactJacobian {
+        j: j.clone(),
+        ..cj.clone()
+    };
+    if let Some(e) = rank_error(contacts, &restricted) {
         return Err(e);
     }
     let chol = m
         .clone()
         .cholesky()
         .ok_or(ClassicError::NotPositiveDefinite)?;
-    // (C3): q̈₀ = M⁻¹ (τ − h); S = J M⁻¹ Jᵀ; S λ = −γ − J q̈₀; q̈ = q̈₀ + M⁻¹ Jᵀ λ.
-    let minv_jt = chol.solve(&cj.j.transpose());
-    let schur = &cj.j * &minv_jt;
-    let schur = schur
-        .cholesky()
-        .ok_or_else(|| rank_error(contacts, &cj).unwrap_or(ClassicError::NotPositiveDefinite))?;
+    // (C3): q̈₀ = M⁻¹ f; S = J M⁻¹ Jᵀ; S λ = g − J q̈₀; q̈ = q̈₀ + M⁻¹ Jᵀ λ.
+    let minv_jt = chol.solve(&j.transpose());
+    let schur = (j * &minv_jt).cholesky().ok_or_else(|| {
+        rank_error(contacts, &restricted).unwrap_or(ClassicError::NotPositiveDefinite)
+    })?;
     let solve = |r1: &DVector<f64>, r2: &DVector<f64>| {
         let a0 = chol.solve(r1);
-        let lambda = schur.solve(&(r2 - &cj.j * &a0));
+        let lambda = schur.solve(&(r2 - j * &a0));
         (a0 + &minv_jt * &lambda, lambda)
     };
-    let force = DVector::from_column_slice(tau) - &h;
-    let (mut qdd, mut lambda) = solve(&force, &(-&cj.gamma));
+    let (mut qdd, mut lambda) = solve(f, g);
     // One step of iterative refinement on the residuals of (C2) and (C1).
-    let r1 = &force + cj.j.transpose() * &lambda - &m * &qdd;
-    let r2 = -&cj.gamma - &cj.j * &qdd;
+    let r1 = f + j.transpose() * &lambda - m * &qdd;
+    let r2 = g - j * &qdd;
     let (dq, dl) = solve(&r1, &r2);
     qdd += dq;
     lambda += dl;
-    finish(robot, contacts, &cj, qdd.as_slice(), tau.to_vec(), lambda)
+    Ok((qdd, lambda))
+}
+
+/// Hybrid dynamics with contacts: per joint of [`Robot::joint_layout`] (`known`, the root
+/// first) q̈ or τ known, the given values in `qdd` / `tau` (nv; other entries ignored). With
+/// `T` the entries whose τ is known and `Q` those whose q̈ is, the unknowns are `q̈_T`, `λ`
+/// and `τ_Q`:
+///
+/// ```text
+/// [M_TT  −J_Tᵀ] [q̈_T]   [τ_T − (M_TQ q̈_Q + h_T)]
+/// [J_T     0  ] [ λ ] = [−γ − J_Q q̈_Q         ]       (C6)
+/// τ_Q = (M q̈ + h − Jᵀ λ)_Q                             (C7)
+/// ```
+///
+/// (`M_TQ q̈_Q + h` by one RNEA pass with `q̈_T = 0`), solved as (C3) on the τ-known joints;
+/// `J_T` must have full row rank (the joints with known τ can move every contact), else an
+/// error naming the contacts. Every joint τ-known is [`forward_contacts`]; every joint q̈-known
+/// is [`inverse_contacts`]. A floating base must be τ-known here (`τ_root`, 0 for the
+/// unactuated base) unless every joint is q̈-known: a q̈-known root with some τ-known joints
+/// is an error (not supported yet).
+#[allow(clippy::too_many_arguments)]
+pub fn hybrid_contacts(
+    robot: &Robot,
+    data: &mut Data,
+    q: &[f64],
+    qd: &[f64],
+    known: &[Known],
+    qdd: &[f64],
+    tau: &[f64],
+    contacts: &[Contact],
+    gravity: &Gravity,
+    ext: Option<&[Wrench]>,
+) -> Result<ContactSolution, ClassicError> {
+    let layout = robot.joint_layout();
+    if known.len() != layout.len() {
+        return Err(QueryError::Entries {
+            what: "known (one per joint, the root first)".into(),
+            got: known.len(),
+            expected: layout.len(),
+        }
+        .into());
+    }
+    for (what, v) in [("qdd", qdd), ("tau", tau)] {
+        if v.len() != robot.nv() {
+            return Err(QueryError::Entries {
+                what: what.into(),
+                got: v.len(),
+                expected: robot.nv(),
+            }
+            .into());
+        }
+    }
+    if known.iter().all(|k| *k == Known::Qdd) {
+        return inverse_contacts(robot, data, q, qd, qdd, contacts, gravity, ext);
+    }
+    if robot.floating_base.is_some() && known[0] == Known::Qdd {
+        return Err(ClassicError::HybridRootAccel);
+    }
+    // Per entry of the nv-vectors: is τ known? Inputs as for a full vector, the unknown
+    // entries zeroed (so non-finite placeholders do not matter).
+    let mut tau_known = vec![false; robot.nv()];
+    for (slot, k) in layout.iter().zip(known) {
+        tau_known[slot.idx_v..slot.idx_v + slot.nv].fill(*k == Known::Tau);
+    }
+    let pick = |v: &[f64], want: bool| -> Vec<f64> {
+        v.iter()
+            .zip(&tau_known)
+            .map(|(x, &t)| if t == want { *x } else { 0.0 })
+            .collect()
+    };
+    let (a_q, tau_t) = (pick(qdd, false), pick(tau, true));
+    let world_T_base = check_state(
+        robot,
+        q,
+        &[("qd", qd), ("qdd", &a_q), ("tau", &tau_t)],
+        contacts,
+    )?;
+    let (m, _) = mass_and_bias(robot, data, q, qd, gravity, ext)?;
+    let mut bias = vec![0.0; robot.nv()]; // M q̈_Q + h (q̈_T = 0)
+    rnea_nv(robot, data, q, qd, &a_q, gravity, ext, &mut bias)?;
+    let cj = contact_rows(robot, data, &world_T_base, q, qd, contacts);
+    let t: Vec<usize> = (0..robot.nv()).filter(|&k| tau_known[k]).collect();
+    let m_tt = m.select_rows(&t).select_columns(&t);
+    let j_t = cj.j.select_columns(&t);
+    let f = DVector::from_iterator(t.len(), t.iter().map(|&k| tau_t[k] - bias[k]));
+    let g = -&cj.gamma - &cj.j * DVector::from_column_slice(&a_q);
+    let (a_t, lambda) = kkt_solve(contacts, &cj, &m_tt, &j_t, &f, &g)?;
+    let mut a = a_q;
+    for (i, &k) in t.iter().enumerate() {
+        a[k] = a_t[i];
+    }
+    // (C7) by RNEA at the complete q̈; the τ-known entries echoed.
+    let mut out = vec![0.0; robot.nv()];
+    rnea_nv(robot, data, q, qd, &a, gravity, ext, &mut out)?;
+    let jt_lambda = cj.j.transpose() * &lambda;
+    for k in 0..robot.nv() {
+        out[k] = if tau_known[k] {
+            tau_t[k]
+        } else {
+            out[k] - jt_lambda[k]
+        };
+    }
+    finish(robot, contacts, &cj, &a, out, lambda)
+}
+
+/// `M q̈ + h` (nv) by RNEA, either base.
+#[allow(clippy::too_many_arguments)]
+fn rnea_nv(
+    robot: &Robot,
+    data: &mut Data,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    gravity: &Gravity,
+    ext: Option<&[Wrench]>,
+    out: &mut [f64],
+) -> Result<(), ClassicError> {
+    if robot.floating_base.is_some() {
+        rnea_ff_into(robot, data, q, qd, qdd, gravity, ext, out)
+    } else {
+        rnea_into(robot, data, q, qd, qdd, gravity, ext, out)
+    }
 }
 
 /// Inverse dynamics with contacts: `q̈` (nv, satisfying (C1)) → `τ`, `λ` by (C4)–(C5) (minimum-
@@ -400,11 +542,7 @@ pub fn inverse_contacts(
     let world_T_base = check_state(robot, q, &[("qd", qd), ("qdd", qdd)], contacts)?;
     // M q̈ + h by one RNEA pass.
     let mut rhs = vec![0.0; robot.nv()];
-    if robot.floating_base.is_some() {
-        rnea_ff_into(robot, data, q, qd, qdd, gravity, ext, &mut rhs)?;
-    } else {
-        rnea_into(robot, data, q, qd, qdd, gravity, ext, &mut rhs)?;
-    }
+    rnea_nv(robot, data, q, qd, qdd, gravity, ext, &mut rhs)?;
     let rhs = DVector::from_vec(rhs);
     let cj = contact_rows(robot, data, &world_T_base, q, qd, contacts);
     check_contact_accel(contacts, &cj, &DVector::from_column_slice(qdd))?;

@@ -17,6 +17,7 @@
 //! | [`aba`] | q̈ by the articulated-body algorithm |
 //! | [`hybrid`] | Featherstone's hybrid dynamics: q̈ known on some joints, τ on the others, one articulated-body pass |
 //! | [`rnea_ff`], [`aba_ff`], [`hybrid_ff`], [`mass_matrix_ff`], [`bias_forces_ff`], [`gravity_torques_ff`] | the same for a floating base (free-flyer root joint; vectors of `nq`/`nv` entries in Pinocchio's conventions, see `fgdyn_model::floating`) |
+//! | [`forward_contacts`], [`inverse_contacts`], [`hybrid_contacts`], [`contact_jacobian`] | rigid contacts (point, 6d), fixed base or free-flyer: the KKT solution (q̈ and contact wrenches from τ), minimum-norm contact wrenches and τ from q̈, the mix; `J` and `J̇ q̇` (see `contact.rs`) |
 //!
 //! ```
 //! use fgdyn_classic::{aba, rnea, Gravity};
@@ -95,7 +96,7 @@ pub enum ClassicError {
     },
     /// Contacts whose rows of the contact Jacobian are linearly dependent (they constrain the
     /// same motion), so the contact wrenches are not determined.
-    #[error("rank-deficient contacts: {contacts} constrain dependent motions (contact Jacobian of rank {rank} for {rows} rows): the contact wrenches are undetermined; remove a redundant contact or use point contacts")]
+    #[error("rank-deficient contacts: {contacts} constrain dependent motions (contact Jacobian of rank {rank} for {rows} rows, over the joints whose qdd is solved): the contact wrenches are undetermined; remove a redundant contact, use point contacts, or solve more joints' qdd")]
     RankDeficientContacts {
         /// The contacts, up to the first dependent one, with their kinds.
         contacts: String,
@@ -121,6 +122,10 @@ pub enum ClassicError {
         /// The largest residual of the base rows.
         residual: f64,
     },
+    /// Hybrid dynamics with contacts whose floating base is q̈-known while some joints are
+    /// τ-known.
+    #[error("hybrid dynamics with contacts and a base whose qdd is given is not supported yet: give the root's tau (0 for the unactuated base), or qdd for every joint (inverse dynamics)")]
+    HybridRootAccel,
     /// A contact resolved on another robot (its body index does not exist here).
     #[error("contact on link \"{link}\" was not resolved on robot \"{robot}\" (Robot::contact)")]
     ForeignContact {
@@ -243,8 +248,8 @@ impl Data {
 }
 
 pub use contact::{
-    contact_jacobian, contact_wrenches, forward_contacts, inverse_contacts, ContactJacobian,
-    ContactSolution, CONTACT_ACCEL_TOL, CONTACT_RANK_TOL,
+    contact_jacobian, contact_wrenches, forward_contacts, hybrid_contacts, inverse_contacts,
+    ContactJacobian, ContactSolution, CONTACT_ACCEL_TOL, CONTACT_RANK_TOL,
 };
 pub use floating::{
     aba_ff, aba_ff_into, bias_forces_ff, gravity_torques_ff, hybrid_ff, hybrid_ff_into,

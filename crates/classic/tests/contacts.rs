@@ -366,7 +366,7 @@ fn errors() {
         .to_string();
     assert!(
         e.starts_with(
-            "rank-deficient contacts: \"FL_FOOT\" (point), \"FL_FOOT\" (6d) constrain dependent motions (contact Jacobian of rank 15 for 18 rows)"
+            "rank-deficient contacts: \"FL_FOOT\" (point), \"FL_FOOT\" (6d) constrain dependent motions (contact Jacobian of rank 15 for 18 rows, over the joints whose qdd is solved)"
         ),
         "{e}"
     );
@@ -488,4 +488,141 @@ fn a_six_d_contact_on_the_base_bolts_it_down() {
         let a_fixed = aba(&fixed, &q[7..], &v[6..], &tau[6..], &g_base, None).unwrap();
         assert_close("legs as on a fixed base", &s.qdd[6..], &a_fixed);
     }
+}
+
+/// Hybrid dynamics with contacts against Pinocchio's forward solution: some joints q̈-known
+/// (Pinocchio's `a`; Solo: the front-left leg; G1: waist and arms), the others and the root
+/// τ-known (its `tau`, 0) give back Pinocchio's `a`, `λ` and `tau`.
+#[test]
+fn hybrid_matches_pinocchio_forward() {
+    for (name, qdd_known) in [("solo12_contacts", 0..3), ("g1_contacts", 12..29)] {
+        let r = load(name);
+        let (robot, contacts) = setup(&r);
+        let g = Gravity::default();
+        let n = robot.dof();
+        let mut known = vec![Known::Tau; n + 1];
+        for j in qdd_known.clone() {
+            known[1 + j] = Known::Qdd;
+        }
+        let mut data = Data::new(&robot);
+        let mut worst = [0.0f64; 3];
+        for case in r["cases"].as_array().unwrap() {
+            let (q, v) = (vec(&case["q"]), vec(&case["v"]));
+            let fw = &case["forward"];
+            let (a, lam) = (vec(&fw["a"]), vec(&fw["lam"]));
+            let mut tau = vec![0.0; 6];
+            tau.extend(vec(&fw["tau"]));
+            let mut qdd_in = a.clone();
+            qdd_in[..6].fill(f64::NAN); // unknown entries are ignored
+            let mut tau_in = tau.clone();
+            for j in qdd_known.clone() {
+                tau_in[6 + j] = f64::NAN;
+            }
+            let s = hybrid_contacts(
+                &robot, &mut data, &q, &v, &known, &qdd_in, &tau_in, &contacts, &g, None,
+            )
+            .unwrap();
+            worst[0] = worst[0].max(assert_close("hybrid a", &s.qdd, &a));
+            worst[1] = worst[1].max(assert_close("hybrid lam", &s.lambda, &lam));
+            worst[2] = worst[2].max(assert_close("hybrid tau", &s.tau, &tau));
+        }
+        eprintln!(
+            "{name}: hybrid max error a {:.1e} lam {:.1e} tau {:.1e}",
+            worst[0], worst[1], worst[2]
+        );
+        // A q̈-known root with τ-known joints is refused; all q̈-known is inverse dynamics.
+        let case = &r["cases"][0];
+        let (q, v) = (vec(&case["q"]), vec(&case["v"]));
+        let mut k = known.clone();
+        k[0] = Known::Qdd;
+        let nv = robot.nv();
+        let e = hybrid_contacts(
+            &robot,
+            &mut data,
+            &q,
+            &v,
+            &k,
+            &vec![0.0; nv],
+            &vec![0.0; nv],
+            &contacts,
+            &g,
+            None,
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("not supported yet"), "{e}");
+        let a = vec(&case["inverse"]["a"]);
+        let all = vec![Known::Qdd; n + 1];
+        let s = hybrid_contacts(
+            &robot,
+            &mut data,
+            &q,
+            &v,
+            &all,
+            &a,
+            &vec![0.0; nv],
+            &contacts,
+            &g,
+            None,
+        )
+        .unwrap();
+        assert_close(
+            "hybrid as inverse",
+            &s.tau[6..],
+            &vec(&case["inverse"]["tau"]),
+        );
+    }
+}
+
+/// On a fixed base: a hybrid split of a forward solution returns it; with too few τ-known
+/// joints to move the contact, the error names it.
+#[test]
+fn hybrid_on_a_fixed_base() {
+    let robot = ur5();
+    let g = Gravity::default();
+    let mut data = Data::new(&robot);
+    let c = vec![robot
+        .contact("tool0", ContactKind::Point, ContactFrame::Link)
+        .unwrap()];
+    let q = [0.3, -1.2, 1.5, -0.8, 1.4, 0.2];
+    let qd = [0.0; 6];
+    let tau = [1.0, -2.0, 0.5, 0.3, -0.2, 0.1];
+    let fw = forward_contacts(&robot, &mut data, &q, &qd, &tau, &c, &g, None).unwrap();
+    let known = [
+        Known::Qdd,
+        Known::Tau,
+        Known::Tau,
+        Known::Qdd,
+        Known::Tau,
+        Known::Tau,
+    ];
+    let s = hybrid_contacts(
+        &robot, &mut data, &q, &qd, &known, &fw.qdd, &tau, &c, &g, None,
+    )
+    .unwrap();
+    for (x, y) in s
+        .qdd
+        .iter()
+        .chain(&s.tau)
+        .chain(&s.lambda)
+        .zip(fw.qdd.iter().chain(&tau).chain(&fw.lambda))
+    {
+        assert!((x - y).abs() < 1e-9, "{x} vs {y}");
+    }
+    let two = [
+        Known::Qdd,
+        Known::Qdd,
+        Known::Qdd,
+        Known::Qdd,
+        Known::Tau,
+        Known::Tau,
+    ];
+    let e = hybrid_contacts(
+        &robot, &mut data, &q, &qd, &two, &fw.qdd, &tau, &c, &g, None,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("rank-deficient contacts: \"tool0\" (point)"),
+        "{e}"
+    );
 }

@@ -57,10 +57,12 @@ pub fn case_contacts(
 /// The solved `(q̈, τ, contact wrenches)` of a case with contacts.
 pub type Solved = (Vec<f64>, Vec<f64>, Vec<Vec<f64>>);
 
-/// Solves a case with contacts by the classical KKT solves: every joint q̈-known (the root's
-/// too): inverse dynamics (minimum-norm wrenches, the root unactuated, its τ 0); every joint
-/// τ-known: forward dynamics (the root's τ is the wrench applied to the base, 0 for a free
-/// base). `known`: one per joint of the layout (root first); `qdd`, `tau`: nv entries.
+/// Solves a case with contacts by the classical KKT solves (`fgdyn_classic::hybrid_contacts`):
+/// every joint q̈-known (the root's too): inverse dynamics (minimum-norm wrenches, the root
+/// unactuated, its τ 0); every joint τ-known: forward dynamics (the root's τ is the wrench
+/// applied to the base, 0 for a free base); a mix: hybrid dynamics on the τ-known joints (a
+/// floating root τ-known). `known`: one per joint of the layout (root first); `qdd`, `tau`: nv
+/// entries.
 #[allow(clippy::too_many_arguments)]
 pub fn solve_classic(
     robot: &Robot,
@@ -74,18 +76,7 @@ pub fn solve_classic(
     gravity: &Gravity,
     ext: Option<&[Wrench]>,
 ) -> Result<Solved, String> {
-    let s = if known.iter().all(|k| *k == Known::Qdd) {
-        classic::inverse_contacts(robot, data, q, qd, qdd, contacts, gravity, ext)
-    } else if known.iter().all(|k| *k == Known::Tau) {
-        classic::forward_contacts(robot, data, q, qd, tau, contacts, gravity, ext)
-    } else {
-        return Err(
-            "contacts: hybrid dynamics with contacts is not supported yet; give qdd for every \
-             joint (inverse dynamics: tau and the contact wrenches) or tau for every joint \
-             (forward dynamics: qdd and the contact wrenches)"
-                .into(),
-        );
-    };
-    let s = s.map_err(|e| e.to_string())?;
+    let s = classic::hybrid_contacts(robot, data, q, qd, known, qdd, tau, contacts, gravity, ext)
+        .map_err(|e| e.to_string())?;
     Ok((s.qdd, s.tau, s.wrenches))
 }

@@ -251,10 +251,56 @@ fn bad_contacts_are_per_case_errors() {
         "{}",
         run.stderr
     );
+    // Hybrid with a q̈-known root and τ-known joints: refused; the root τ-known: solved.
+    let mut tau = vec![Value::Null; 6];
+    tau.extend(c["forward"]["tau"].as_array().unwrap().iter().cloned());
+    let mut qdd: Vec<Value> = c["forward"]["a"].as_array().unwrap()[..6].to_vec();
+    qdd.extend(vec![Value::Null; 12]);
+    let refused =
+        json!({"q": c["q"], "qd": c["v"], "qdd": qdd, "tau": tau, "contacts": contacts_json(&r)});
+    // The front-left leg q̈-known, the root (0) and the other legs τ-known.
+    let a_ref = c["forward"]["a"].as_array().unwrap();
+    let mut qdd = vec![Value::Null; 18];
+    qdd[6..9].clone_from_slice(&a_ref[6..9]);
+    let mut tau: Vec<Value> = vec![json!(0.0); 6];
+    tau.extend(vec![Value::Null; 3]);
+    tau.extend(c["forward"]["tau"].as_array().unwrap()[3..].iter().cloned());
+    let hybrid =
+        json!({"q": c["q"], "qd": c["v"], "qdd": qdd, "tau": tau, "contacts": contacts_json(&r)});
+    let run = fgdyn(
+        &[
+            "solve",
+            &urdf("solo12.urdf"),
+            "--floating-base",
+            "--method",
+            "classic",
+        ],
+        &format!("{refused}\n{hybrid}\n"),
+    );
+    let out = run.lines();
+    let e = out[0]["error"].as_str().unwrap_or("");
+    assert!(
+        e.contains("a base whose qdd is given is not supported yet"),
+        "{e}"
+    );
+    close(
+        "hybrid qdd",
+        &floats(&out[1]["qdd"]),
+        &floats(&c["forward"]["a"]),
+    );
+    let mut want_tau = vec![0.0; 6];
+    want_tau.extend(floats(&c["forward"]["tau"]));
+    close("hybrid tau", &floats(&out[1]["tau"]), &want_tau);
+    let lam = floats(&c["forward"]["lam"]);
+    close(
+        "hybrid wrenches",
+        &flat(&out[1]["contact_wrenches"]),
+        &wrenches(&r, &lam),
+    );
 }
 
-/// A UR5 (fixed base) holding its tool on a wall: forward dynamics gives the wall's force; a
-/// contact on the world link is an error; hybrid cases and the graph method are refused.
+/// A UR5 (fixed base) holding its tool on a wall: forward and hybrid dynamics give the wall's
+/// force; a contact on the world link is an error; the graph method refuses contacts.
 #[test]
 fn fixed_base_arm_on_a_wall_and_refusals() {
     let ur5 = urdf("ur5.urdf");
@@ -264,8 +310,8 @@ fn fixed_base_arm_on_a_wall_and_refusals() {
     let lines = [
         json!({"q": q, "qd": zeros, "tau": [1, -2, 0.5, 0.3, -0.2, 0.1], "contacts": tool}),
         json!({"q": q, "qd": zeros, "qdd": zeros, "contacts": [{"link": "world", "type": "6d"}]}),
-        json!({"q": q, "qd": zeros, "qdd": [0, 0, 0, null, null, null],
-               "tau": [null, null, null, 0, 0, 0], "contacts": tool}),
+        json!({"q": q, "qd": zeros, "qdd": [0, null, null, 0, null, null],
+               "tau": [null, 1, -2, null, 0.3, 0.1], "contacts": tool}),
         json!({"q": q, "qd": zeros, "qdd": zeros, "contacts": []}),
     ];
     let text: Vec<String> = lines.iter().map(Value::to_string).collect();
@@ -280,10 +326,12 @@ fn fixed_base_arm_on_a_wall_and_refusals() {
         e.contains("contacts[0].link: link \"world\" is fixed to the world"),
         "{e}"
     );
-    let e = out[2]["error"].as_str().unwrap();
-    assert!(
-        e.contains("hybrid dynamics with contacts is not supported yet"),
-        "{e}"
+    // Hybrid: q̈ of joints 1 and 4 given, the wrench follows; the given values are echoed.
+    assert_eq!(out[2]["contact_wrenches"].as_array().unwrap().len(), 1);
+    let (a, t) = (floats(&out[2]["qdd"]), floats(&out[2]["tau"]));
+    assert_eq!(
+        (a[0], a[3], t[1], t[2], t[4], t[5]),
+        (0.0, 0.0, 1.0, -2.0, 0.3, 0.1)
     );
     assert!(out[3].get("contact_wrenches").is_none() && out[3]["tau"].is_array());
     // Inverse on a fixed base: zero wrenches, tau = RNEA (the same line without contacts).
