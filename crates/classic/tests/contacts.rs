@@ -165,9 +165,17 @@ fn identities() {
             let inv = inverse_contacts(&robot, &mut data, &q, &v, &a, &contacts, &g, None).unwrap();
             let fw =
                 forward_contacts(&robot, &mut data, &q, &v, &inv.tau, &contacts, &g, None).unwrap();
-            // To 1e-9 (1e-10 relative above 10): the light legs amplify the rounding of τ
-            // (1e-12) by their inverse inertia.
-            worst[0] = worst[0].max(assert_close("forward(inverse) a", &fw.qdd, &a));
+            // q̈ back to rounding in the force metric, ‖M (q̈' − q̈)‖ ≤ 1e-10 max(1, |τ|): Solo's
+            // light lower legs (about 1e-5 kg m²) turn τ's rounding (1e-13) into 1e-9 of q̈,
+            // so q̈ itself is held to 1e-8.
+            let nv = robot.nv();
+            let m = DMatrix::from_row_slice(nv, nv, &mat(&case["M"]));
+            let da = DVector::from_column_slice(&fw.qdd) - DVector::from_column_slice(&a);
+            let tscale = inv.tau.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+            let mda = (&m * &da).amax();
+            assert!(mda <= 1e-10 * tscale, "{name}: |M (a' - a)| = {mda:e}");
+            assert!(da.amax() <= 1e-8, "{name}: |a' - a| = {:e}", da.amax());
+            worst[0] = worst[0].max(mda);
             worst[1] = worst[1].max(assert_close(
                 "forward(inverse) lam",
                 &fw.lambda,
@@ -198,7 +206,7 @@ fn identities() {
             worst[3] = worst[3].max(res.amax());
         }
         eprintln!(
-            "{name}: forward(inverse) a {:.1e} lam {:.1e}; |J a + gamma| {:.1e}; dynamics residual {:.1e}",
+            "{name}: forward(inverse) |M (a' - a)| {:.1e} lam {:.1e}; |J a + gamma| {:.1e}; dynamics residual {:.1e}",
             worst[0], worst[1], worst[2], worst[3]
         );
     }
@@ -225,7 +233,11 @@ fn standing_still_carries_the_weight() {
                 .unwrap();
             let fw = forward_contacts(&robot, &mut data, &q, &zeros, &inv.tau, &contacts, &g, None)
                 .unwrap();
-            assert!(fw.qdd.iter().all(|x| x.abs() < 1e-9), "{:?}", fw.qdd);
+            // q̈ = 0 to rounding in the force metric (see `identities`).
+            let m = mass_matrix_ff(&robot, &q).unwrap();
+            let ma = (&m * DVector::from_column_slice(&fw.qdd)).amax();
+            assert!(ma <= 1e-10 * weight, "|M a| = {ma:e}");
+            assert!(fw.qdd.iter().all(|x| x.abs() < 1e-8), "{:?}", fw.qdd);
             let cj = contact_jacobian(&robot, &mut data, &q, &zeros, &contacts).unwrap();
             let mut sum = Vec3::zeros();
             for (k, w) in fw.wrenches.iter().enumerate() {
