@@ -31,19 +31,17 @@
 //! * [`forward_contacts`]: `τ` given (nv; a floating base's 6 root entries are the wrench applied
 //!   to it, 0 for an unactuated base) → `q̈`, `λ`: the exact solution of the KKT system
 //!   (C1)–(C2), by the Schur complement: `q̈₀ = M⁻¹ (τ − h)`, `(J M⁻¹ Jᵀ) λ = −γ − J q̈₀`,
-//!   `q̈ = q̈₀ + M⁻¹ Jᵀ λ` (C3), plus one step of iterative refinement on the residuals of
-//!   (C1)–(C2) (dense Cholesky factorisations of `M` and `J M⁻¹ Jᵀ`). A rank-deficient `J` (contacts constraining the same motion)
-//!   is an error naming the contacts.
-//! * [`inverse_contacts`]: `q̈` given (it must satisfy (C1), to 1e-8 relative) → `τ`, `λ` (`M q̈ + h`
-//!   by RNEA). The
-//!   root is unactuated (`τ_root = 0`): `λ` is the **minimum-norm** solution (Σ|f|² + |m|², moments
-//!   about the link origins) of the 6 base rows `J_bᵀ λ = (M q̈ + h)_b` (C4), then
-//!   `τ = M q̈ + h − Jᵀ λ` (C5) on the joints. An error when the base rows have no solution (the
-//!   contacts cannot supply the wrench the base needs). **Fixed base**: there are no unactuated
-//!   rows, so `λ` is not determined by the dynamics; the minimum-norm rule gives `λ = 0` and
-//!   `τ` = RNEA (the environment is not asked to push; forward dynamics of that `τ` returns
-//!   the same `q̈` and `λ = 0`).
-//!
+//!   `q̈ = q̈₀ + M⁻¹ Jᵀ λ` (C3) (dense Cholesky factorisations of `M` and `J M⁻¹ Jᵀ`), plus
+//!   one step of iterative refinement on the residuals of (C1)–(C2). A rank-deficient `J`
+//!   (contacts constraining dependent motions) is an error naming the contacts.
+//! * [`inverse_contacts`]: `q̈` given (it must satisfy (C1), to [`CONTACT_ACCEL_TOL`]) → `τ`,
+//!   `λ`, with `M q̈ + h` by RNEA. The root is unactuated (`τ_root = 0`): `λ` is the
+//!   **minimum-norm** solution (Σ|f|² + |m|², moments about the link origins) of the 6 base rows
+//!   `J_bᵀ λ = (M q̈ + h)_b` (C4), then `τ = M q̈ + h − Jᵀ λ` (C5) on the joints. An error when
+//!   the base rows have no solution (the contacts cannot supply the wrench the base needs).
+//!   **Fixed base**: there are no unactuated rows, so `λ` is not determined by the dynamics;
+//!   the minimum-norm rule gives `λ = 0` and `τ` = RNEA (the environment is not asked to push;
+//!   forward dynamics of that `τ` returns the same `q̈` and `λ = 0`).
 //! * [`hybrid_contacts`]: q̈ known on some joints, τ on the others (C6)–(C7): the KKT system
 //!   on the τ-known joints.
 //!
