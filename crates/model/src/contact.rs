@@ -189,6 +189,22 @@ fn show(v: &Value) -> String {
     }
 }
 
+/// The link names for a message, comma-separated, cut after about 1000 characters.
+fn link_list(links: &[&str]) -> String {
+    let mut out = String::new();
+    for (k, l) in links.iter().enumerate() {
+        if out.len() > 1000 {
+            out += &format!(", ... ({} more)", links.len() - k);
+            break;
+        }
+        if k > 0 {
+            out += ", ";
+        }
+        out += &excerpt(l);
+    }
+    out
+}
+
 impl Robot {
     /// Resolves a contact on link `link`: its body and its pose there. Errors: an unknown link
     /// (named, with the robot's links), a link fixed to the world (a fixed-base robot's root
@@ -205,7 +221,7 @@ impl Robot {
             return Err(ContactError::UnknownLink {
                 robot: self.name.clone(),
                 name: link.to_string(),
-                links: excerpt(&links.join(", ")).into_owned(),
+                links: link_list(&links),
             });
         };
         let body = match (l.body, &self.floating_base) {
@@ -358,6 +374,12 @@ mod tests {
             .contact(&fixed.root_link, ContactKind::Point, ContactFrame::Link)
             .unwrap_err();
         assert!(e.to_string().contains("fixed to the world"), "{e}");
+        // Messages quote bounded prefixes.
+        let long = "x".repeat(1 << 20);
+        let e = r
+            .contact(&long, ContactKind::Point, ContactFrame::Link)
+            .unwrap_err();
+        assert!(e.to_string().len() < 2000, "{}", e.to_string().len());
         let e = r
             .contact("FL_FOT", ContactKind::Point, ContactFrame::Link)
             .unwrap_err();
