@@ -122,10 +122,13 @@ pub enum ClassicError {
         /// The largest residual of the base rows.
         residual: f64,
     },
-    /// Hybrid dynamics with contacts whose floating base is q̈-known while some joints are
-    /// τ-known.
-    #[error("hybrid dynamics with contacts and a base whose qdd is given is not supported yet: give the root's tau (0 for the unactuated base), or qdd for every joint (inverse dynamics)")]
-    HybridRootAccel,
+    /// Hybrid dynamics with contacts and a q̈-known floating base: the accelerations of the
+    /// joints with known τ are not determined.
+    #[error("hybrid dynamics with contacts ({contacts}) and a base whose qdd is given: the qdd of the joints with known tau are not determined; give tau of the root (0) instead, or more qdd")]
+    UndeterminedHybrid {
+        /// The contacts.
+        contacts: String,
+    },
     /// A contact resolved on another robot (its body index does not exist here).
     #[error("contact on link \"{link}\" was not resolved on robot \"{robot}\" (Robot::contact)")]
     ForeignContact {

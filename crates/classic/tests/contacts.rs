@@ -542,26 +542,29 @@ fn hybrid_matches_pinocchio_forward() {
             "{name}: hybrid max error a {:.1e} lam {:.1e} tau {:.1e}",
             worst[0], worst[1], worst[2]
         );
-        // A q̈-known root with τ-known joints is refused; all q̈-known is inverse dynamics.
-        let case = &r["cases"][0];
-        let (q, v) = (vec(&case["q"]), vec(&case["v"]));
+        // The root q̈-known (unactuated), the same joints τ-known, against Pinocchio's inverse
+        // solution: the minimum-norm λ of the larger system is the inverse one's.
         let mut k = known.clone();
         k[0] = Known::Qdd;
+        for case in r["cases"].as_array().unwrap() {
+            let (q, v) = (vec(&case["q"]), vec(&case["v"]));
+            let inv = &case["inverse"];
+            let (a, lam) = (vec(&inv["a"]), vec(&inv["lam"]));
+            let mut tau = vec![0.0; 6];
+            tau.extend(vec(&inv["tau"]));
+            let s = hybrid_contacts(&robot, &mut data, &q, &v, &k, &a, &tau, &contacts, &g, None)
+                .unwrap();
+            worst[0] = worst[0].max(assert_close("hybrid (root qdd) a", &s.qdd, &a));
+            worst[1] = worst[1].max(assert_close("hybrid (root qdd) lam", &s.lambda, &lam));
+            worst[2] = worst[2].max(assert_close("hybrid (root qdd) tau", &s.tau, &tau));
+        }
+        eprintln!(
+            "{name}: hybrid (both kinds) max error a {:.1e} lam {:.1e} tau {:.1e}",
+            worst[0], worst[1], worst[2]
+        );
+        let case = &r["cases"][0];
+        let (q, v) = (vec(&case["q"]), vec(&case["v"]));
         let nv = robot.nv();
-        let e = hybrid_contacts(
-            &robot,
-            &mut data,
-            &q,
-            &v,
-            &k,
-            &vec![0.0; nv],
-            &vec![0.0; nv],
-            &contacts,
-            &g,
-            None,
-        )
-        .unwrap_err();
-        assert!(e.to_string().contains("not supported yet"), "{e}");
         let a = vec(&case["inverse"]["a"]);
         let all = vec![Known::Qdd; n + 1];
         let s = hybrid_contacts(

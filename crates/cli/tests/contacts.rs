@@ -251,12 +251,13 @@ fn bad_contacts_are_per_case_errors() {
         "{}",
         run.stderr
     );
-    // Hybrid with a q̈-known root and τ-known joints: refused; the root τ-known: solved.
+    // Hybrid with a q̈-known root (Pinocchio's forward a) and τ-known joints, and with the
+    // root τ-known: both give Pinocchio's forward solution.
     let mut tau = vec![Value::Null; 6];
     tau.extend(c["forward"]["tau"].as_array().unwrap().iter().cloned());
     let mut qdd: Vec<Value> = c["forward"]["a"].as_array().unwrap()[..6].to_vec();
     qdd.extend(vec![Value::Null; 12]);
-    let refused =
+    let root_qdd =
         json!({"q": c["q"], "qd": c["v"], "qdd": qdd, "tau": tau, "contacts": contacts_json(&r)});
     // The front-left leg q̈-known, the root (0) and the other legs τ-known.
     let a_ref = c["forward"]["a"].as_array().unwrap();
@@ -275,28 +276,25 @@ fn bad_contacts_are_per_case_errors() {
             "--method",
             "classic",
         ],
-        &format!("{refused}\n{hybrid}\n"),
+        &format!("{root_qdd}\n{hybrid}\n"),
     );
-    let out = run.lines();
-    let e = out[0]["error"].as_str().unwrap_or("");
-    assert!(
-        e.contains("a base whose qdd is given is not supported yet"),
-        "{e}"
-    );
-    close(
-        "hybrid qdd",
-        &floats(&out[1]["qdd"]),
-        &floats(&c["forward"]["a"]),
-    );
+    assert_eq!(run.code, 0, "{}", run.stderr);
     let mut want_tau = vec![0.0; 6];
     want_tau.extend(floats(&c["forward"]["tau"]));
-    close("hybrid tau", &floats(&out[1]["tau"]), &want_tau);
     let lam = floats(&c["forward"]["lam"]);
-    close(
-        "hybrid wrenches",
-        &flat(&out[1]["contact_wrenches"]),
-        &wrenches(&r, &lam),
-    );
+    for line in run.lines() {
+        close(
+            "hybrid qdd",
+            &floats(&line["qdd"]),
+            &floats(&c["forward"]["a"]),
+        );
+        close("hybrid tau", &floats(&line["tau"]), &want_tau);
+        close(
+            "hybrid wrenches",
+            &flat(&line["contact_wrenches"]),
+            &wrenches(&r, &lam),
+        );
+    }
 }
 
 /// A UR5 (fixed base) holding its tool on a wall: forward and hybrid dynamics give the wall's
