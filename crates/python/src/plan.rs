@@ -59,34 +59,21 @@ impl Plan {
                  tree), got {kind:?}"
             ))
         };
-        Ok(match &*self.solver {
-            Solver::Tree { plan, .. } => {
-                let opts = viz::FactorGraphOptions { show_known: false };
-                match (kind, dot) {
-                    ("graph", false) => viz::factor_graph_svg(plan.dynamics_graph(), opts),
-                    ("graph", true) => viz::factor_graph_dot(plan.dynamics_graph(), opts),
-                    ("matrix" | "filled", false) => viz::matrix_svg(plan, kind == "filled"),
-                    ("matrix" | "filled", true) => viz::matrix_dot(plan, kind == "filled"),
-                    ("dag", false) => viz::dag_svg(plan),
-                    ("dag", true) => viz::dag_dot(plan),
-                    ("tree", false) => viz::bayes_tree_svg(plan),
-                    ("tree", true) => viz::bayes_tree_dot(plan),
-                    _ => return Err(bad()),
-                }
-            }
-            Solver::Loop { plan, .. } => match (kind, dot) {
-                ("graph", false) => {
-                    viz::factor_graph_svg(plan.dynamics_graph(), Default::default())
-                }
-                ("graph", true) => viz::factor_graph_dot(plan.dynamics_graph(), Default::default()),
-                ("matrix" | "filled", false) => viz::matrix_svg(plan, kind == "filled"),
-                ("matrix" | "filled", true) => viz::matrix_dot(plan, kind == "filled"),
-                ("dag", false) => viz::dag_svg(plan),
-                ("dag", true) => viz::dag_dot(plan),
-                ("tree", false) => viz::bayes_tree_svg(plan),
-                ("tree", true) => viz::bayes_tree_dot(plan),
-                _ => return Err(bad()),
-            },
+        // Trees and loops are one graph: the pictures draw either.
+        let plan = match &*self.solver {
+            Solver::Tree { plan, .. } | Solver::Loop { plan, .. } => plan,
+        };
+        let opts = viz::FactorGraphOptions { show_known: false };
+        Ok(match (kind, dot) {
+            ("graph", false) => viz::factor_graph_svg(plan.dynamics_graph(), opts),
+            ("graph", true) => viz::factor_graph_dot(plan.dynamics_graph(), opts),
+            ("matrix" | "filled", false) => viz::matrix_svg(plan, kind == "filled"),
+            ("matrix" | "filled", true) => viz::matrix_dot(plan, kind == "filled"),
+            ("dag", false) => viz::dag_svg(plan),
+            ("dag", true) => viz::dag_dot(plan),
+            ("tree", false) => viz::bayes_tree_svg(plan),
+            ("tree", true) => viz::bayes_tree_dot(plan),
+            _ => return Err(bad()),
         })
     }
 }

@@ -172,9 +172,12 @@ pub(crate) fn scene(g: &DynamicsGraph) -> Scene {
     scene_parts(g).0
 }
 
+/// An original factor's node in a scene and the range of its edges.
+type FactorNode = (usize, std::ops::Range<usize>);
+
 /// The loop factor graph scene, the node of every variable, and per original factor its node
 /// and the range of its edges.
-fn scene_parts(g: &DynamicsGraph) -> (Scene, Vec<usize>, Vec<(usize, std::ops::Range<usize>)>) {
+fn scene_parts(g: &DynamicsGraph) -> (Scene, Vec<usize>, Vec<FactorNode>) {
     let robot = g.robot();
     let gr = g.graph();
     let specs: Vec<_> = g.loop_specs().cloned().collect();
