@@ -1,21 +1,28 @@
 #!/usr/bin/env python3
 """Scale of load, plan and solve in the number of links: generated chains and binary trees of
-1 to 10,000 links, each command in its own process (wall time and peak resident memory from
-wait4), written as a table (docs/bench/scale.md) and a plot (docs/bench/scale.svg).
+1 to 10,000 links, written as a table (docs/bench/scale.md), the raw numbers
+(docs/bench/scale.json) and a plot (docs/bench/scale.svg, by tools/scale_plot.py).
 
     cargo build --release -p fgdyn-cli
-    python3 tools/scale.py [--fgdyn target/release/fgdyn] [--max 10000] [--out docs/bench]
+    cargo build --release -p fgdyn-dynamics --example scale_phases
+    python3 tools/scale.py [--max 10000] [--out docs/bench]
 
-Per model and size:
-  load   `fgdyn info MODEL` (read and check the URDF);
-  plan   `fgdyn plan MODEL --problem forward --ordering ORD` (load + graph + symbolic
-         elimination, for aba, md and colamd);
-  solve  `fgdyn forward MODEL --q .. --tau .. --ordering ORD` (load + plan + one solve).
+Two kinds of numbers per model and size:
+  processes  each command in its own process, wall time and peak resident memory (/usr/bin/time):
+             `fgdyn info`, `fgdyn plan --problem P --ordering O` (load + graph + plan) and
+             `fgdyn forward|inverse --ordering O` (load + graph + plan + one solve + print),
+             for forward/aba, forward/md and inverse/rnea;
+  phases     the same work split in one process (target/release/examples/scale_phases):
+             model loading, graph, plan and one solve (median of 5), each with the peak RSS it
+             adds.
+And the streaming check: `fgdyn solve` on 10^3, 10^4 and 10^5 PUMA 560 case lines, peak RSS.
 Linear scale shows as a flat line of time and memory per link. Not a test (minutes to run).
 """
 
 import argparse
+import json
 import os
+import random
 import subprocess
 import sys
 import tempfile
@@ -25,6 +32,7 @@ INERTIAL = (
     '<inertial><origin xyz="0.05 0.01 0.02"/><mass value="1"/>'
     '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.015"/></inertial>'
 )
+SPECS = [("forward", "aba"), ("forward", "md"), ("inverse", "rnea")]
 
 
 def urdf(n, tree):
@@ -44,79 +52,36 @@ def urdf(n, tree):
     return "\n".join(out) + "\n"
 
 
-def run(cmd):
-    """(seconds, peak RSS in MB, exit code) of one process."""
-    t0 = time.perf_counter()
-    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(p.pid, 0)
-    dt = time.perf_counter() - t0
-    err = p.stderr.read().decode(errors="replace").strip()
-    code = os.waitstatus_to_exitcode(status)
-    if code != 0:
-        print(f"  exit {code}: {' '.join(cmd[:3])}: {err[:200]}", file=sys.stderr)
-    return dt, usage.ru_maxrss / 1024.0, code
-
-
-def svg_plot(rows, sizes):
-    """Log-log plot of time per link (left) and memory per link (right)."""
-    W, H, M = 980, 420, 60
-    panels = [("seconds per link", 3), ("MB per link", 4)]
-    series = sorted({(r[0], r[1]) for r in rows})
-    colours = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf", "#7f7f7f"]
-    import math
-
-    s = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" font-family="DejaVu Sans,Arial" font-size="11">']
-    s.append(f'<rect width="{W}" height="{H}" fill="white"/>')
-    s.append(f'<text x="{W/2}" y="20" text-anchor="middle" font-size="14">Load + plan + solve per link, generated chains and binary trees (fgdyn forward)</text>')
-    pw = (W - 3 * M) / 2
-    for pi, (title, col) in enumerate(panels):
-        x0 = M + pi * (pw + M)
-        y0, y1 = 40, H - 50
-        vals = [r[col] / r[2] for r in rows if r[col] > 0]
-        lo, hi = math.log10(min(vals)), math.log10(max(vals))
-        lo, hi = math.floor(lo), math.ceil(hi) if hi > lo else lo + 1
-        xs = [math.log10(n) for n in sizes]
-        xl, xh = min(xs), max(xs) if max(xs) > min(xs) else min(xs) + 1
-
-        def X(n):
-            return x0 + (math.log10(n) - xl) / (xh - xl) * pw
-
-        def Y(v):
-            return y1 - (math.log10(v) - lo) / (hi - lo) * (y1 - y0)
-
-        s.append(f'<rect x="{x0}" y="{y0}" width="{pw}" height="{y1-y0}" fill="none" stroke="#999"/>')
-        for e in range(lo, hi + 1):
-            y = Y(10.0**e)
-            s.append(f'<line x1="{x0}" x2="{x0+pw}" y1="{y:.1f}" y2="{y:.1f}" stroke="#eee"/>')
-            s.append(f'<text x="{x0-4}" y="{y+4:.1f}" text-anchor="end">1e{e}</text>')
-        for n in sizes:
-            s.append(f'<text x="{X(n):.1f}" y="{y1+14}" text-anchor="middle">{n}</text>')
-        s.append(f'<text x="{x0+pw/2}" y="{y1+32}" text-anchor="middle">links (log)</text>')
-        s.append(f'<text x="{x0+pw/2}" y="{y0-6}" text-anchor="middle">{title} (log)</text>')
-        for si, key in enumerate(series):
-            pts = [(r[2], r[col] / r[2]) for r in rows if (r[0], r[1]) == key and r[col] > 0]
-            c = colours[si % len(colours)]
-            path = " ".join(f"{X(n):.1f},{Y(v):.1f}" for n, v in pts)
-            s.append(f'<polyline points="{path}" fill="none" stroke="{c}" stroke-width="1.8"/>')
-            for n, v in pts:
-                s.append(f'<circle cx="{X(n):.1f}" cy="{Y(v):.1f}" r="2.5" fill="{c}"/>')
-            if pi == 1:
-                s.append(f'<text x="{x0+pw-150}" y="{y0+16+14*si}" fill="{c}">{key[0]} {key[1]}</text>')
-    s.append("</svg>")
-    return "\n".join(s) + "\n"
+def run_measured(cmd, stdin=None, discard=True):
+    """(seconds, peak RSS MB, exit code, stdout) of one process; the peak RSS is the command's
+    own, from `/usr/bin/time -f %M` (wait4 on a child forked from Python counts the Python
+    process's pages from before the exec)."""
+    with tempfile.NamedTemporaryFile(mode="r", suffix=".rss") as rss:
+        t0 = time.perf_counter()
+        p = subprocess.run(
+            ["/usr/bin/time", "-f", "%M", "-o", rss.name, *cmd],
+            stdin=subprocess.DEVNULL if stdin is None else open(stdin, "rb"),
+            stdout=subprocess.DEVNULL if discard else subprocess.PIPE,
+            stderr=subprocess.PIPE,
+        )
+        dt = time.perf_counter() - t0
+        text = rss.read().strip().splitlines()
+        kb = float(text[-1]) if text and text[-1].strip().isdigit() else float("nan")
+    if p.returncode != 0:
+        print(f"  exit {p.returncode}: {' '.join(cmd[:3])}: {p.stderr.decode(errors='replace')[:200]}", file=sys.stderr)
+    return dt, kb / 1024.0, p.returncode, (p.stdout or b"")
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--fgdyn", default="target/release/fgdyn")
+    ap.add_argument("--phases", default="target/release/examples/scale_phases")
     ap.add_argument("--max", type=int, default=10000)
     ap.add_argument("--out", default="docs/bench")
-    ap.add_argument("--orderings", default="aba,md,colamd")
+    ap.add_argument("--stream", type=int, default=100000, help="most solve lines of the streaming check")
     a = ap.parse_args()
     sizes = [n for n in [1, 10, 100, 300, 1000, 3000, 10000] if n <= a.max]
-    orderings = a.orderings.split(",")
-    rows = []  # (model, ordering, links, seconds, MB)
-    loads = []
+    rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for tree in (False, True):
             kind = "tree" if tree else "chain"
@@ -124,28 +89,112 @@ def main():
                 f = os.path.join(tmp, f"{kind}{n}.urdf")
                 with open(f, "w") as fh:
                     fh.write(urdf(n, tree))
-                t, m, _ = run([a.fgdyn, "info", f])
-                loads.append((kind, n, t, m))
+                row = {"model": kind, "links": n, "file_bytes": os.path.getsize(f)}
+                t, m, code, _ = run_measured([a.fgdyn, "info", f])
+                row["info"] = [t, m] if code == 0 else None
+                t, m, code, _ = run_measured([a.fgdyn, "info", "--json", f])
+                row["info_json"] = [t, m] if code == 0 else None
                 q = ",".join("0.1" for _ in range(n))
-                for o in orderings:
-                    t, m, code = run([a.fgdyn, "forward", f, "--q", q, "--qd", q, "--tau", q, "--ordering", o])
-                    rows.append((kind, o, n, t if code == 0 else -1, m))
-                    print(f"{kind} {n:6} {o:7} {t:8.3f} s {m:9.1f} MB", flush=True)
+                for problem, o in SPECS:
+                    t, m, code, _ = run_measured([a.fgdyn, "plan", f, "--problem", problem, "--ordering", o])
+                    row[f"plan {problem}/{o}"] = [t, m] if code == 0 else None
+                    given = ["--tau", q] if problem == "forward" else ["--qdd", q]
+                    t, m, code, _ = run_measured([a.fgdyn, problem, f, "--q", q, "--qd", q, *given, "--ordering", o])
+                    row[f"solve {problem}/{o}"] = [t, m] if code == 0 else None
+                specs = [f"{p}:{o}" for p, o in SPECS]
+                t, m, code, out = run_measured([a.phases, f, *specs], discard=False)
+                row["phases"] = json.loads(out) if code == 0 else None
+                row["phases_process"] = [t, m]
+                rows.append(row)
+                cells = ", ".join(
+                    f"{k} {row[k][0]:.3f} s {row[k][1]:.0f} MB"
+                    for k in row
+                    if isinstance(row[k], list) and k != "phases_process"
+                )
+                print(f"{kind} {n:6} {cells}", flush=True)
+        # Streaming: 10^3 .. 10^5 case lines through one `fgdyn solve` process.
+        stream = []
+        puma = "models/puma560.urdf"
+        rng = random.Random(5)
+        k = 1000
+        while k <= a.stream:
+            path = os.path.join(tmp, f"cases{k}.jsonl")
+            with open(path, "w") as fh:
+                for _ in range(k):
+                    v = lambda: [round(rng.uniform(-2, 2), 6) for _ in range(6)]
+                    fh.write(json.dumps({"q": v(), "qd": v(), "tau": v()}) + "\n")
+            t, m, code, _ = run_measured([a.fgdyn, "solve", puma, "--cases", path])
+            stream.append({"lines": k, "seconds": t, "peak_mb": m, "exit": code})
+            print(f"solve {k:7} lines {t:.2f} s {m:.1f} MB", flush=True)
+            k *= 10
     os.makedirs(a.out, exist_ok=True)
-    with open(os.path.join(a.out, "scale.md"), "w") as fh:
+    meta = {
+        "cpu": cpu_name(),
+        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+        "load_average": os.getloadavg(),
+    }
+    with open(os.path.join(a.out, "scale.json"), "w") as fh:
+        json.dump({"meta": meta, "rows": rows, "stream": stream}, fh, indent=1)
+    write_table(os.path.join(a.out, "scale.md"), rows, stream, meta)
+    subprocess.run([sys.executable, os.path.join(os.path.dirname(__file__), "scale_plot.py"), a.out], check=True)
+
+
+def cpu_name():
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return "unknown"
+
+
+def cell(v, digits=3):
+    return "failed" if v is None else f"{v[0]:.{digits}f} / {v[1]:.0f}"
+
+
+def write_table(path, rows, stream, meta):
+    with open(path, "w") as fh:
         fh.write("# Scale in the number of links\n\n")
-        fh.write("Generated by `python3 tools/scale.py` (each command its own process; wall time and peak RSS).\n")
-        fh.write("`forward`: load + graph + plan + one solve (`fgdyn forward --ordering O`); `info`: load only.\n\n")
-        fh.write("| model | links | info s | info MB | " + " | ".join(f"{o} s | {o} MB" for o in orderings) + " |\n")
-        fh.write("|---|---:|---:|---:|" + "---:|---:|" * len(orderings) + "\n")
-        for kind, n, t, m in loads:
-            cells = []
-            for o in orderings:
-                r = [x for x in rows if x[0] == kind and x[1] == o and x[2] == n][0]
-                cells.append(f"{r[3]:.3f} | {r[4]:.1f}" if r[3] >= 0 else f"failed | {r[4]:.1f}")
-            fh.write(f"| {kind} | {n} | {t:.3f} | {m:.1f} | " + " | ".join(cells) + " |\n")
-    with open(os.path.join(a.out, "scale.svg"), "w") as fh:
-        fh.write(svg_plot([r for r in rows if r[3] >= 0], sizes))
+        fh.write(
+            "Generated by `python3 tools/scale.py` (release build; plot: `docs/bench/scale.svg`, raw numbers: "
+            "`scale.json`). Generated chains (joint k's parent is k−1) and binary trees (parent (k−1)/2) of "
+            "revolute joints, 1 kg links.\n\n"
+        )
+        fh.write(
+            f"Machine: {meta['cpu']} (AVX2, no AVX-512), 2 cores shared with two other engineers' builds "
+            f"(load average {meta['load_average'][0]:.1f} at the end of the run), so wall times are noisy; "
+            "memory is not.\n\n"
+        )
+        fh.write("## Processes: seconds / peak RSS MB of one command\n\n")
+        fh.write(
+            "`info`: load + tables; `plan P/O`: load + graph + symbolic plan; `solve P/O`: "
+            "`fgdyn forward|inverse --ordering O` (load + graph + plan + one solve + print).\n\n"
+        )
+        keys = ["info", "info_json"] + [f"plan {p}/{o}" for p, o in SPECS] + [f"solve {p}/{o}" for p, o in SPECS]
+        fh.write("| model | links | " + " | ".join(k.replace("_", " --") for k in keys) + " |\n")
+        fh.write("|---|---:|" + "---:|" * len(keys) + "\n")
+        for r in rows:
+            fh.write(f"| {r['model']} | {r['links']} | " + " | ".join(cell(r[k]) for k in keys) + " |\n")
+        fh.write("\n## Phases in one process (scale_phases): milliseconds / MB of peak RSS added\n\n")
+        specs = [f"{p}:{o}" for p, o in SPECS]
+        fh.write("| model | links | load | " + " | ".join(f"{s} graph | {s} plan | {s} solve" for s in specs) + " |\n")
+        fh.write("|---|---:|---:|" + "---:|---:|---:|" * len(specs) + "\n")
+        ms = lambda v: f"{1e3 * v[0]:.3f} / {v[1]:.1f}"
+        for r in rows:
+            p = r["phases"]
+            if p is None:
+                fh.write(f"| {r['model']} | {r['links']} | failed |\n")
+                continue
+            cells = [ms(p["load"])]
+            for s in specs:
+                cells += [ms(p[s]["graph"]), ms(p[s]["plan"]), ms(p[s]["solve"])]
+            fh.write(f"| {r['model']} | {r['links']} | " + " | ".join(cells) + " |\n")
+        fh.write("\n## Streaming: `fgdyn solve models/puma560.urdf CASES` (forward cases)\n\n")
+        fh.write("| lines | seconds | peak RSS MB |\n|---:|---:|---:|\n")
+        for s in stream:
+            fh.write(f"| {s['lines']} | {s['seconds']:.2f} | {s['peak_mb']:.1f} |\n")
 
 
 if __name__ == "__main__":

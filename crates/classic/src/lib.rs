@@ -132,6 +132,8 @@ pub struct Data {
     pub(crate) u_scalar: Vec<f64>,
     /// Composite rigid-body inertias.
     pub(crate) composite: Vec<OriginInertia>,
+    /// Scratch of the articulated pass's second pivot test ([`subtree_axis_inertia`]).
+    pub(crate) subtree_inertia: Vec<ArticulatedInertia>,
     /// The rigid-body inertias in composable form (fixed per robot).
     pub(crate) origin_inertia: Vec<OriginInertia>,
     /// The joint-space inertia matrix from the last [`crba_into`].
@@ -175,6 +177,7 @@ impl Data {
             d_inv: vec![0.0; n],
             u_scalar: vec![0.0; n],
             composite: vec![OriginInertia::zero(); n],
+            subtree_inertia: vec![ArticulatedInertia::zero(); n],
             origin_inertia: robot
                 .bodies
                 .iter()
@@ -734,7 +737,15 @@ fn articulated_passes(
                 let u_vec = motion.inertia_column(&art, axis);
                 let d = motion.dot(axis, &u_vec);
                 let scale = art.max_abs();
-                if d <= 1e-12 * scale.max(1e-300) || !d.is_finite() {
+                // D_i against the largest entry of I^A_i, then (when that fails) against the
+                // subtree's rigid inertia about the axis, M_ii: the largest entry may lie off
+                // the axis (a link of 1e300 kg m² about an axis no joint turns), and
+                // D_i ≤ M_ii, D_i / M_ii ≥ 1 / κ(M) of the subtree: refused only when the
+                // subtree's mass matrix is singular to 1e-12.
+                if (d <= 1e-12 * scale.max(1e-300) || !d.is_finite())
+                    && (!d.is_finite()
+                        || d <= 1e-12 * subtree_axis_inertia(robot, data, i).max(1e-300))
+                {
                     return Err(ClassicError::MasslessSubtree {
                         joint: robot.joints[i].name.clone(),
                         inertia: d,
@@ -772,6 +783,27 @@ fn articulated_passes(
         }
     }
     Ok(())
+}
+
+/// `M_ii` of the subtree of joint `i`: the subtree's rigid composite inertia in body `i`'s
+/// frame about joint `i`'s axis, `A_iᵀ (Σ_b Ad(i_T_b)ᵀ G_b Ad(i_T_b)) A_i` (the diagonal entry of
+/// CRBA's `M`), from the poses of the last kinematics pass. Only on the refusal path of the
+/// articulated pass (O(subtree); `data.subtree_inertia` as scratch, no allocation).
+fn subtree_axis_inertia(robot: &Robot, data: &mut Data, i: usize) -> f64 {
+    let end = data.subtree_end[i];
+    for b in i..end {
+        data.subtree_inertia[b] = data.rigid_inertia[b];
+    }
+    for b in (i + 1..end).rev() {
+        if let Some(p) = robot.joints[b].parent {
+            let in_parent = data.subtree_inertia[b].transformed(&data.parent_T_body[b]);
+            data.subtree_inertia[p] += &in_parent;
+        }
+    }
+    let axis = &robot.joints[i].screw_axis;
+    let motion = robot.joints[i].motion();
+    let column = motion.inertia_column(&data.subtree_inertia[i], axis);
+    motion.dot(axis, &column)
 }
 
 /// Pass 3 of [`hybrid_into`]: accelerations base to tip (from the base's twist acceleration

@@ -1,8 +1,8 @@
 //! `fgdyn info`: joints, bodies, links and masses of a model.
 
 use crate::output::{short, table, Align};
-use fgdyn_model::info::body_links;
 pub use fgdyn_model::info::info_json;
+use fgdyn_model::info::{fixed_joint_bodies, links_by_body};
 use fgdyn_model::Robot;
 
 /// The human `info` text.
@@ -69,12 +69,14 @@ pub fn info_text(robot: &Robot) -> String {
         &rows,
     ));
     s.push_str("\nbodies (body i is moved by joint i; links merged through fixed joints):\n");
+    let grouped = links_by_body(robot);
     let rows: Vec<Vec<String>> = robot
         .bodies
         .iter()
+        .zip(&grouped)
         .enumerate()
-        .map(|(b, body)| {
-            let merged: Vec<String> = body_links(robot, b)
+        .map(|(b, (body, links))| {
+            let merged: Vec<String> = links
                 .iter()
                 .filter(|l| l.name != body.name)
                 .map(|l| format!("{} ({} kg)", l.name, short(l.mass)))
@@ -112,14 +114,11 @@ pub fn info_text(robot: &Robot) -> String {
         let rows: Vec<Vec<String>> = robot
             .fixed_joints
             .iter()
-            .map(|f| {
-                let into = robot
-                    .link(&f.child_link)
-                    .ok()
-                    .and_then(|l| l.body)
-                    .map_or("world".to_string(), |b| {
-                        format!("body {b} ({})", robot.bodies[b].name)
-                    });
+            .zip(fixed_joint_bodies(robot))
+            .map(|(f, into)| {
+                let into = into.map_or("world".to_string(), |b| {
+                    format!("body {b} ({})", robot.bodies[b].name)
+                });
                 vec![
                     f.name.clone(),
                     f.parent_link.clone(),

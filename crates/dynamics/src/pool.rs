@@ -300,4 +300,39 @@ mod tests {
         pool.run(&mut refs, || ());
         assert_eq!(x, 5);
     }
+
+    /// The edge of the lifetime erasure in `run` (the `transmute` and the job pointer): the
+    /// caller's own share panics while a worker still runs a job that borrows the caller's
+    /// stack. `run` must not unwind before that job has finished writing (else the borrow
+    /// would dangle); it resumes the caller's panic afterwards.
+    #[test]
+    fn the_callers_panic_waits_for_the_running_jobs() {
+        let mut pool = Pool::new(2);
+        let mut written = [0u64; 2];
+        let r = catch_unwind(AssertUnwindSafe(|| {
+            let [a, b] = &mut written;
+            let mut ja = || {
+                std::thread::sleep(Duration::from_millis(30));
+                *a = 1;
+            };
+            let mut jb = || {
+                // Past the spin phase: the worker sleeps and is woken by the next post.
+                std::thread::sleep(Duration::from_millis(60));
+                *b = 2;
+            };
+            let mut refs: [&mut (dyn FnMut() + Send); 2] = [&mut ja, &mut jb];
+            pool.run::<()>(&mut refs, || panic!("own share"))
+        }));
+        let payload = r.expect_err("the caller's panic is resumed");
+        assert_eq!(payload.downcast_ref::<&str>(), Some(&"own share"));
+        assert_eq!(written, [1, 2], "both jobs finished before run returned");
+        // No job at all, and fewer jobs than workers, after workers went to sleep.
+        std::thread::sleep(Duration::from_millis(2));
+        assert_eq!(pool.run(&mut [], || 3), 3);
+        let mut x = 0;
+        let mut j = || x = 9;
+        let mut refs: [&mut (dyn FnMut() + Send); 1] = [&mut j];
+        assert_eq!(pool.run(&mut refs, || 4), 4);
+        assert_eq!(x, 9);
+    }
 }

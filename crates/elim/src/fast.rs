@@ -681,6 +681,12 @@ unsafe fn amax(x: *const f64, len: usize) -> f64 {
 /// shape it does not cover, which then runs on the portable kernels ([`gemm`], [`gemv_sub`]).
 trait Kernels {
     /// `C = C_old + α A B`, column-major, `C_old` may be null (zero).
+    ///
+    /// # Safety
+    /// Every pointer is valid for the block it names, column-major, of the sizes its shape or
+    /// arguments give (A m×k, B k×n, C and C_old m×n, K d×n, s n, x d), as the plan laid them out
+    /// (lengths checked on entry to the executor); outputs overlap no input (C_old may be C: each
+    /// entry is read before it is written).
     #[inline(always)]
     unsafe fn gemm(
         _shape: Shape,
@@ -693,6 +699,12 @@ trait Kernels {
         false
     }
     /// `x −= K s` with K: d × n column-major.
+    ///
+    /// # Safety
+    /// Every pointer is valid for the block it names, column-major, of the sizes its shape or
+    /// arguments give (A m×k, B k×n, C and C_old m×n, K d×n, s n, x d), as the plan laid them out
+    /// (lengths checked on entry to the executor); outputs overlap no input (C_old may be C: each
+    /// entry is read before it is written).
     #[inline(always)]
     unsafe fn gemv_sub(_d: usize, _n: usize, _k: *const f64, _s: *const f64, _x: *mut f64) -> bool {
         false
@@ -709,6 +721,11 @@ struct Avx2;
 
 #[cfg(target_arch = "x86_64")]
 impl Kernels for Avx2 {
+    /// # Safety
+    /// Every pointer is valid for the block it names, column-major, of the sizes its shape or
+    /// arguments give (A m×k, B k×n, C and C_old m×n, K d×n, s n, x d), as the plan laid them out
+    /// (lengths checked on entry to the executor); outputs overlap no input (C_old may be C: each
+    /// entry is read before it is written).
     #[inline(always)]
     unsafe fn gemm(
         shape: Shape,
@@ -720,6 +737,11 @@ impl Kernels for Avx2 {
     ) -> bool {
         avx2::gemm(shape, alpha, a, b, c_old, c)
     }
+    /// # Safety
+    /// Every pointer is valid for the block it names, column-major, of the sizes its shape or
+    /// arguments give (A m×k, B k×n, C and C_old m×n, K d×n, s n, x d), as the plan laid them out
+    /// (lengths checked on entry to the executor); outputs overlap no input (C_old may be C: each
+    /// entry is read before it is written).
     #[inline(always)]
     unsafe fn gemv_sub(d: usize, n: usize, k: *const f64, s: *const f64, x: *mut f64) -> bool {
         avx2::gemv_sub(d, n, k, s, x)
@@ -730,6 +752,12 @@ impl Kernels for Avx2 {
 impl Kernels for Avx2 {}
 
 /// `x −= K s` by the specialised kernel of `Kn` or the portable one.
+///
+/// # Safety
+/// Every pointer is valid for the block it names, column-major, of the sizes its shape or
+/// arguments give (A m×k, B k×n, C and C_old m×n, K d×n, s n, x d), as the plan laid them out
+/// (lengths checked on entry to the executor); outputs overlap no input (C_old may be C: each
+/// entry is read before it is written).
 #[inline(always)]
 unsafe fn gemv_sub_with<Kn: Kernels>(
     d: usize,
@@ -744,6 +772,12 @@ unsafe fn gemv_sub_with<Kn: Kernels>(
 }
 
 /// `C = C_old + α A B`, column-major, `C_old` may be null (zero).
+///
+/// # Safety
+/// Every pointer is valid for the block it names, column-major, of the sizes its shape or
+/// arguments give (A m×k, B k×n, C and C_old m×n, K d×n, s n, x d), as the plan laid them out
+/// (lengths checked on entry to the executor); outputs overlap no input (C_old may be C: each
+/// entry is read before it is written).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 unsafe fn gemm(
@@ -784,6 +818,11 @@ unsafe fn gemm(
     }
 }
 
+/// # Safety
+/// Every pointer is valid for the block it names, column-major, of the sizes its shape or
+/// arguments give (A m×k, B k×n, C and C_old m×n, K d×n, s n, x d), as the plan laid them out
+/// (lengths checked on entry to the executor); outputs overlap no input (C_old may be C: each
+/// entry is read before it is written).
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // index loops read like the math and unroll fully
 unsafe fn gemm_fixed<const M: usize, const K: usize, const N: usize>(
@@ -825,6 +864,13 @@ unsafe fn gemm_fixed<const M: usize, const K: usize, const N: usize>(
 
 /// One conditional of dimension `D`: `x = σ (c − Σ K_v s_v)`, on a fixed-size accumulator (no
 /// variable-length copies).
+///
+/// # Safety
+/// Every pointer of the solution and terms (`p(loc)`, `sol`, `c`, `x`) is valid for its block:
+/// every pointer is valid for the block it names, column-major, of the sizes its shape or
+/// arguments give (A m×k, B k×n, C and C_old m×n, K d×n, s n, x d), as the plan laid them out
+/// (lengths checked on entry to the executor); outputs overlap no input (C_old may be C: each
+/// entry is read before it is written).
 #[inline(always)]
 unsafe fn back_fixed<const D: usize, Kn: Kernels>(
     c: *const f64,
@@ -851,6 +897,12 @@ unsafe fn back_fixed<const D: usize, Kn: Kernels>(
 }
 
 /// `x −= K s` with K: d × n column-major.
+///
+/// # Safety
+/// Every pointer is valid for the block it names, column-major, of the sizes its shape or
+/// arguments give (A m×k, B k×n, C and C_old m×n, K d×n, s n, x d), as the plan laid them out
+/// (lengths checked on entry to the executor); outputs overlap no input (C_old may be C: each
+/// entry is read before it is written).
 #[inline(always)]
 unsafe fn gemv_sub(d: usize, n: usize, kmat: *const f64, s: *const f64, x: *mut f64) {
     match (d, n) {
@@ -869,6 +921,11 @@ unsafe fn gemv_sub(d: usize, n: usize, kmat: *const f64, s: *const f64, x: *mut 
     }
 }
 
+/// # Safety
+/// Every pointer is valid for the block it names, column-major, of the sizes its shape or
+/// arguments give (A m×k, B k×n, C and C_old m×n, K d×n, s n, x d), as the plan laid them out
+/// (lengths checked on entry to the executor); outputs overlap no input (C_old may be C: each
+/// entry is read before it is written).
 #[inline(always)]
 unsafe fn gemv_fixed<const D: usize, const N: usize>(kmat: *const f64, s: *const f64, x: *mut f64) {
     let k = &*(kmat as *const [[f64; D]; N]);

@@ -197,25 +197,30 @@ pub fn ordering(graph: &Graph, method: &OrderingMethod) -> Result<Ordering, Elim
 
 /// Exact minimum degree with degrees weighted by variable dimension.
 fn min_degree(graph: &Graph) -> Vec<usize> {
-    let n = graph.num_variables();
-    let mut adj: Vec<Vec<usize>> = graph.adjacency();
-    let dims: Vec<usize> = (0..n).map(|i| graph.var_dim(VarId(i))).collect();
-    let mut eliminated = vec![false; n];
+    let adj = graph.adjacency();
+    let dims: Vec<usize> = (0..adj.len()).map(|i| graph.var_dim(VarId(i))).collect();
+    min_degree_of(adj, &dims).0
+}
+
+/// Exact minimum degree on adjacency lists `adj` with vertex weights `dims`: repeatedly
+/// eliminates the live vertex of least weighted degree (the smallest index among equals),
+/// joining its neighbours into a clique. The degrees live in an ordered set and only the
+/// eliminated vertex's neighbours are updated, so a step costs the size of the clique it
+/// touches, not a scan of every vertex (that scan was quadratic in the variables: 3.5 s to
+/// plan a 10,000-link chain). Also returns the number of degree evaluations (the test of
+/// linear work on chains).
+fn min_degree_of(mut adj: Vec<Vec<usize>>, dims: &[usize]) -> (Vec<usize>, usize) {
+    let n = adj.len();
+    let mut evaluations = 0usize;
+    let mut degree = |l: &[usize]| -> usize {
+        evaluations += 1;
+        l.iter().map(|&u| dims[u]).sum()
+    };
+    let mut deg: Vec<usize> = adj.iter().map(|l| degree(l)).collect();
+    let mut queue: std::collections::BTreeSet<(usize, usize)> =
+        deg.iter().enumerate().map(|(v, &d)| (d, v)).collect();
     let mut order = Vec::with_capacity(n);
-    for _ in 0..n {
-        let mut best = usize::MAX;
-        let mut best_deg = usize::MAX;
-        for v in 0..n {
-            if eliminated[v] {
-                continue;
-            }
-            let deg: usize = adj[v].iter().map(|&u| dims[u]).sum();
-            if deg < best_deg {
-                best_deg = deg;
-                best = v;
-            }
-        }
-        eliminated[best] = true;
+    while let Some((_, best)) = queue.pop_first() {
         order.push(best);
         let nb = std::mem::take(&mut adj[best]);
         for &u in &nb {
@@ -228,9 +233,15 @@ fn min_degree(graph: &Graph) -> Vec<usize> {
             }
             l.sort_unstable();
             l.dedup();
+            let d = degree(l);
+            if d != deg[u] {
+                queue.remove(&(deg[u], u));
+                queue.insert((d, u));
+                deg[u] = d;
+            }
         }
     }
-    order
+    (order, evaluations)
 }
 
 /// Nested dissection by METIS.
@@ -288,4 +299,95 @@ fn nested_dissection(graph: &Graph) -> Result<Vec<usize>, ElimError> {
     perm.into_iter()
         .map(|p| usize::try_from(p).map_err(|_| fail("negative index from METIS".into())))
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The former exact minimum degree (a scan of every live vertex per step): the reference
+    /// of the ordered-set version, and its count of degree evaluations.
+    fn min_degree_scan(mut adj: Vec<Vec<usize>>, dims: &[usize]) -> (Vec<usize>, usize) {
+        let n = adj.len();
+        let mut eliminated = vec![false; n];
+        let (mut order, mut evaluations) = (Vec::with_capacity(n), 0);
+        for _ in 0..n {
+            let (mut best, mut best_deg) = (usize::MAX, usize::MAX);
+            for v in 0..n {
+                if eliminated[v] {
+                    continue;
+                }
+                evaluations += 1;
+                let deg: usize = adj[v].iter().map(|&u| dims[u]).sum();
+                if deg < best_deg {
+                    (best_deg, best) = (deg, v);
+                }
+            }
+            eliminated[best] = true;
+            order.push(best);
+            let nb = std::mem::take(&mut adj[best]);
+            for &u in &nb {
+                let l = &mut adj[u];
+                l.retain(|&w| w != best);
+                for &w in &nb {
+                    if w != u {
+                        l.push(w);
+                    }
+                }
+                l.sort_unstable();
+                l.dedup();
+            }
+        }
+        (order, evaluations)
+    }
+
+    /// Adjacency of a dynamics-like chain: per link a 6-dim and two 1-dim variables, linked
+    /// to the previous link's 6-dim variable; and of a binary tree of the same shape.
+    fn adjacency(links: usize, tree: bool) -> (Vec<Vec<usize>>, Vec<usize>) {
+        let n = 3 * links;
+        let mut adj = vec![Vec::new(); n];
+        let mut edge = |a: usize, b: usize| {
+            adj[a].push(b);
+            adj[b].push(a);
+        };
+        for k in 0..links {
+            edge(3 * k, 3 * k + 1);
+            edge(3 * k, 3 * k + 2);
+            edge(3 * k + 1, 3 * k + 2);
+            if k > 0 {
+                let parent = if tree { (k - 1) / 2 } else { k - 1 };
+                edge(3 * parent, 3 * k);
+                edge(3 * parent, 3 * k + 1);
+            }
+        }
+        for l in &mut adj {
+            l.sort_unstable();
+            l.dedup();
+        }
+        let dims = (0..n).map(|v| if v % 3 == 0 { 6 } else { 1 }).collect();
+        (adj, dims)
+    }
+
+    #[test]
+    fn min_degree_equals_the_scan_and_is_linear_on_chains_and_trees() {
+        for tree in [false, true] {
+            for links in [1, 2, 7, 50, 300] {
+                let (adj, dims) = adjacency(links, tree);
+                let (fast, _) = min_degree_of(adj.clone(), &dims);
+                let (scan, _) = min_degree_scan(adj, &dims);
+                assert_eq!(fast, scan, "tree {tree} links {links}");
+            }
+            // Work: the scan evaluates n(n+1)/2 degrees; the ordered set a bounded number per
+            // variable (its initial degree and one per neighbour update).
+            let links = 3000;
+            let (adj, dims) = adjacency(links, tree);
+            let n = adj.len();
+            let (order, evaluations) = min_degree_of(adj, &dims);
+            assert_eq!(order.len(), n);
+            assert!(
+                evaluations <= 8 * n,
+                "tree {tree}: {evaluations} evaluations for {n}"
+            );
+        }
+    }
 }

@@ -12,7 +12,8 @@ use fgdyn_spatial::{Twist, Vec3};
 #[derive(Clone, Debug)]
 pub struct Finding {
     /// `nonfinite`, `wrong` (an answer that misses the equations), `verdict` (solved by one
-    /// method, refused by another: the pivot test of elim, another engineer's), `plan`.
+    /// method, refused by another), `illcond` and `overflow` (the same on a problem double
+    /// precision cannot decide: [`verdict_class`]; not failures), `plan`.
     pub class: &'static str,
     /// What happened.
     pub detail: String,
@@ -51,6 +52,138 @@ fn residual(
     Some(r / scale)
 }
 
+/// The harness's bound on conditioning (see [`condition`]): a verdict disagreement on a
+/// problem with `condition ≥ ILL_CONDITIONED` is classified `illcond`, not `verdict`. At this
+/// bound `κ ε` (ε = 2.2e-16) reaches 1e-6, the harness's own tolerance on values: a
+/// backward-stable solve may then differ from the exact answer, and two solves from each
+/// other, by more than the harness accepts, so double precision cannot decide the problem to
+/// the harness's standard (and a rank-revealing refusal, `RANK_TOL` 1e-11 against magnitudes
+/// that bound the entries from above, is as right as a solve). Below it every disagreement is
+/// a finding.
+pub const ILL_CONDITIONED: f64 = 1e-6 / f64::EPSILON;
+
+/// The condition of the linear system a hybrid problem solves: the joint-space inertia
+/// matrix restricted to the joints of unknown q̈, `M_uu` (classic CRBA at `q`), after Jacobi
+/// scaling (`S = D^-1/2 M_uu D^-1/2`, `D = diag M_uu`; within a factor `n` of the best diagonal
+/// scaling, van der Sluis, so units of prismatic vs revolute joints do not count), as
+/// `κ₂(S) = λmax / λmin` of its symmetric eigenvalues. 1 when no q̈ is unknown (no system to
+/// solve); infinite when `M_uu` has a non-positive or non-finite diagonal entry or eigenvalue
+/// (numerically singular or not a mass matrix).
+pub fn condition(robot: &Robot, q: &[f64], known: &[Known]) -> f64 {
+    let unknown: Vec<usize> = (0..known.len())
+        .filter(|&j| known[j] == Known::Tau)
+        .collect();
+    if unknown.is_empty() {
+        return 1.0;
+    }
+    let Ok(m) = classic::crba(robot, q) else {
+        return f64::INFINITY;
+    };
+    let k = unknown.len();
+    let d: Vec<f64> = unknown.iter().map(|&j| m[(j, j)]).collect();
+    if d.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
+        return f64::INFINITY;
+    }
+    let s = nalgebra::DMatrix::from_fn(k, k, |a, b| {
+        m[(unknown[a], unknown[b])] / (d[a].sqrt() * d[b].sqrt())
+    });
+    if s.iter().any(|x| !x.is_finite()) {
+        return f64::INFINITY;
+    }
+    let eig = s.symmetric_eigenvalues();
+    let (lo, hi) = eig.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &x| {
+        (lo.min(x), hi.max(x))
+    });
+    if lo > 0.0 && lo.is_finite() {
+        hi / lo
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// `|q̇|` from which the velocity products of the equations overflow: `√f64::MAX` ≈ 1.34e154.
+pub const OVERFLOW_VELOCITY: f64 = 1.3407807929942596e154;
+
+/// The class of a verdict disagreement and the two conditions: `overflow` when some
+/// `|q̇_j| ≥ OVERFLOW_VELOCITY` (both verdicts acceptable: a finite answer or "non-finite
+/// values"); `illcond` when the
+/// mass-matrix block's [`condition`] or the graph system's [`graph_condition`] (the same for
+/// every ordering: an ordering only permutes the elimination) is at least
+/// [`ILL_CONDITIONED`], else `verdict`.
+pub fn verdict_class(
+    robot: &Robot,
+    q: &[f64],
+    qd: &[f64],
+    known: &[Known],
+    qdd: &[f64],
+    tau: &[f64],
+) -> (&'static str, f64, f64) {
+    // Products of two velocities (ad(V)ᵀ G V, ad(V) A q̇) are not representable past
+    // √f64::MAX: which formulation overflows then depends on the exact zeros it multiplies.
+    if qd.iter().any(|x| x.abs() >= OVERFLOW_VELOCITY) {
+        return ("overflow", f64::NAN, f64::NAN);
+    }
+    let k_m = condition(robot, q, known);
+    let gknown: Vec<dynamics::Known> = known
+        .iter()
+        .map(|k| match k {
+            Known::Qdd => dynamics::Known::Qdd,
+            Known::Tau => dynamics::Known::Tau,
+        })
+        .collect();
+    let natural = Ordering::Generic(dynamics::OrderingMethod::Natural);
+    let g = Gravity::default();
+    let k_g = graph_answer(robot, &natural, q, qd, &gknown, qdd, tau, &g, true)
+        .map_or(f64::INFINITY, |(_, k)| k);
+    let class = if k_m.max(k_g) >= ILL_CONDITIONED {
+        "illcond"
+    } else {
+        "verdict"
+    };
+    (class, k_m, k_g)
+}
+
+/// The condition of the factor graph's own linear system for this case, `κ₂` of the dense
+/// `A` (`Graph::dense` of the filled values) after one row and one column equilibration
+/// (rows, then columns, scaled to a largest entry of 1, as LAPACK's `dgeequ`): the graph
+/// eliminates this system, wrenches and twist accelerations included, whose conditioning can
+/// exceed `M_uu`'s (an inertia of 1e300 kg m² about an axis no joint turns, a prismatic link
+/// 1e150 m out). Infinite for a non-square system or non-finite values.
+fn graph_condition(plan: &dynamics::DynamicsPlan, values: &[f64]) -> f64 {
+    let Ok(sys) = plan.dynamics_graph().graph().dense(values) else {
+        return f64::INFINITY;
+    };
+    let (r, c) = (sys.rows, sys.cols);
+    if r != c || sys.hard_rows != r || r == 0 {
+        return f64::INFINITY;
+    }
+    let mut a = nalgebra::DMatrix::from_row_slice(r, c, &sys.a);
+    if a.iter().any(|x| !x.is_finite()) {
+        return f64::INFINITY;
+    }
+    for i in 0..r {
+        let m = a.row(i).amax();
+        if m > 0.0 {
+            a.row_mut(i).scale_mut(1.0 / m);
+        }
+    }
+    for j in 0..c {
+        let m = a.column(j).amax();
+        if m > 0.0 {
+            a.column_mut(j).scale_mut(1.0 / m);
+        }
+    }
+    let sv = a.singular_values();
+    let (lo, hi) = sv.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &x| {
+        (lo.min(x), hi.max(x))
+    });
+    if lo > 0.0 {
+        hi / lo
+    } else {
+        f64::INFINITY
+    }
+}
+
 fn classic_answer(
     robot: &Robot,
     q: &[f64],
@@ -67,6 +200,8 @@ fn classic_answer(
     Ok((a, t))
 }
 
+/// The graph's answer under `ordering`, and the condition of its system ([`graph_condition`],
+/// computed only when `condition` is asked for).
 #[allow(clippy::too_many_arguments)]
 fn graph_answer(
     robot: &Robot,
@@ -77,7 +212,8 @@ fn graph_answer(
     qdd: &[f64],
     tau: &[f64],
     g: &Gravity,
-) -> Result<Answer, String> {
+    condition: bool,
+) -> Result<(Answer, f64), String> {
     let plan = DynamicsGraph::new(robot, known)
         .and_then(|graph| graph.plan(ordering))
         .map_err(|e| e.to_string())?;
@@ -92,10 +228,16 @@ fn graph_answer(
         base_accel: Twist::zeros(),
         ext: None,
     };
-    Ok(plan
+    let answer = plan
         .solve_into(&mut ws, &input, &mut out)
         .map(|_| (out.qdd.clone(), out.tau.clone()))
-        .map_err(|e| e.to_string()))
+        .map_err(|e| e.to_string());
+    let kappa = if condition {
+        graph_condition(&plan, ws.values())
+    } else {
+        1.0
+    };
+    Ok((answer, kappa))
 }
 
 fn value(rng: &mut Rng) -> f64 {
@@ -146,21 +288,26 @@ pub fn check(robot: &Robot, rng: &mut Rng) -> Vec<Finding> {
         let picks = [rng.below(orderings.len()), rng.below(orderings.len())];
         for &k in &picks {
             let ordering = &orderings[k];
-            let answer = match graph_answer(robot, ordering, &q, &qd, &gknown, &qdd, &tau, &g) {
-                Ok(a) => a,
-                // The named orderings do not fit every pattern; the generic ones always plan.
-                Err(e) if matches!(ordering, Ordering::Rnea | Ordering::Crba | Ordering::Aba) => {
-                    let _ = e;
-                    continue;
-                }
-                Err(e) => {
-                    findings.push(Finding {
-                        class: "plan",
-                        detail: format!("{}: {e}", ordering.name()),
-                    });
-                    continue;
-                }
-            };
+            let answer =
+                match graph_answer(robot, ordering, &q, &qd, &gknown, &qdd, &tau, &g, false)
+                    .map(|(a, _)| a)
+                {
+                    Ok(a) => a,
+                    // The named orderings do not fit every pattern; the generic ones always plan.
+                    Err(e)
+                        if matches!(ordering, Ordering::Rnea | Ordering::Crba | Ordering::Aba) =>
+                    {
+                        let _ = e;
+                        continue;
+                    }
+                    Err(e) => {
+                        findings.push(Finding {
+                            class: "plan",
+                            detail: format!("{}: {e}", ordering.name()),
+                        });
+                        continue;
+                    }
+                };
             if !finite(&answer) {
                 findings.push(Finding {
                     class: "nonfinite",
@@ -193,10 +340,14 @@ pub fn check(robot: &Robot, rng: &mut Rng) -> Vec<Finding> {
                 (Err(e1), Err(_)) => {
                     let _ = e1;
                 }
-                (r, a) => findings.push(Finding {
-                    class: "verdict",
-                    detail: format!(
-                        "classic {} but {} {} for {}",
+                (r, a) => {
+                    // The conditions of both formulations: the mass-matrix block and the
+                    // graph's own system.
+                    let (class, k_m, k_g) = verdict_class(robot, &q, &qd, &known, &qdd, &tau);
+                    findings.push(Finding {
+                        class,
+                        detail: format!(
+                        "classic {} but {} {} (condition: M_uu {k_m:.3e}, graph {k_g:.3e}) for {}",
                         r.as_ref()
                             .map_or_else(|e| format!("refuses ({e})"), |_| "solves".into()),
                         ordering.name(),
@@ -206,7 +357,8 @@ pub fn check(robot: &Robot, rng: &mut Rng) -> Vec<Finding> {
                         ),
                         case()
                     ),
-                }),
+                    })
+                }
             }
         }
     }

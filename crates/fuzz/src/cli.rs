@@ -2,7 +2,9 @@
 //! aborts the process) and for the `fgdyn solve` JSON Lines path: exit status, no panic, one
 //! answer per case, graph == classic verdicts and values per line.
 
-use crate::check::Finding;
+use crate::check::{verdict_class, Finding};
+use fgdyn_classic::Known;
+use fgdyn_model::Robot;
 use serde_json::Value;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -113,11 +115,50 @@ pub fn check_model(
     f
 }
 
+/// `q` and the known/unknown pattern of a case line (arrays in joint order, or objects by
+/// joint name), or `None` when the line does not say (then both verdicts are errors anyway).
+type CaseProblem = (Vec<f64>, Vec<f64>, Vec<Known>, Vec<f64>, Vec<f64>);
+
+fn case_problem(robot: &Robot, line: &str) -> Option<CaseProblem> {
+    let v: Value = serde_json::from_str(line.trim_start_matches('\u{feff}')).ok()?;
+    let n = robot.dof();
+    let get = |key: &str, j: usize| -> Option<&Value> {
+        match &v[key] {
+            Value::Array(a) => a.get(j).filter(|x| !x.is_null()),
+            Value::Object(o) => o.get(&robot.joints[j].name).filter(|x| !x.is_null()),
+            _ => None,
+        }
+    };
+    let vector = |key: &str| {
+        (0..n)
+            .map(|j| get(key, j).and_then(Value::as_f64))
+            .collect::<Option<Vec<f64>>>()
+    };
+    let (q, qd) = (vector("q")?, vector("qd")?);
+    let given = |key: &str| -> Vec<f64> {
+        (0..n)
+            .map(|j| get(key, j).and_then(Value::as_f64).unwrap_or(0.0))
+            .collect()
+    };
+    let known = (0..n)
+        .map(
+            |j| match (get("qdd", j).is_some(), get("tau", j).is_some()) {
+                (true, false) => Some(Known::Qdd),
+                (false, true) => Some(Known::Tau),
+                _ => None,
+            },
+        )
+        .collect::<Option<Vec<Known>>>()?;
+    Some((q, qd, known, given("qdd"), given("tau")))
+}
+
 /// `fgdyn solve MODEL` on case lines, with the graph and the classic method: one answer per
-/// line, finite numbers, the same verdicts, close values.
+/// line, finite numbers, the same verdicts, close values (verdicts of problems past
+/// [`crate::check::ILL_CONDITIONED`] are `illcond`).
 pub fn check_cases(
     fgdyn: &Path,
     model: &Path,
+    robot: &Robot,
     cases: &[String],
     timeout: Duration,
 ) -> Vec<Finding> {
@@ -183,13 +224,21 @@ pub fn check_cases(
                 }
             }
             (Some(_), Some(_)) => {}
-            _ => findings.push(Finding {
-                class: "verdict",
-                detail: format!(
-                    "case {k}: graph {g:.300}, classic {c:.300}, input {:.300}",
-                    cases[k]
-                ),
-            }),
+            _ => {
+                let (class, k_m, k_g) = match case_problem(robot, &cases[k]) {
+                    Some((q, qd, known, qdd, tau)) => {
+                        verdict_class(robot, &q, &qd, &known, &qdd, &tau)
+                    }
+                    None => ("verdict", f64::NAN, f64::NAN),
+                };
+                findings.push(Finding {
+                    class,
+                    detail: format!(
+                        "case {k}: graph {g:.300}, classic {c:.300} (condition: M_uu {k_m:.3e}, graph {k_g:.3e}), input {:.300}",
+                        cases[k]
+                    ),
+                })
+            }
         }
     }
     findings

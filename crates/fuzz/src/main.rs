@@ -20,8 +20,11 @@
 //!
 //! Findings are counted by class, the inputs written to `--out` (default `target/fuzz`). The
 //! exit status is 1 when a panic, crash, hang, non-finite or wrong answer, or lost case was
-//! found. Verdict and value disagreements between orderings of singular or stiff problems (the
-//! pivot test of `fgdyn-elim`) are reported but fatal only with `--strict`.
+//! found. Verdict and value disagreements are reported but fatal only with `--strict`. A
+//! verdict disagreement on a problem double precision cannot decide is classified apart and
+//! never fatal (`check::verdict_class`): `illcond` when the Jacobi-scaled mass-matrix block of
+//! the unknown q̈ or the equilibrated factor-graph system has `κ₂ ≥ 1e-6/ε ≈ 4.5e9` (then `κ ε`
+//! reaches the harness's value tolerance 1e-6), `overflow` when some `|q̇| ≥ √f64::MAX`.
 
 mod check;
 mod cli;
@@ -41,6 +44,9 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 const FATAL: [&str; 6] = ["panic", "crash", "hang", "nonfinite", "wrong", "lost"];
+/// Disagreements on problems double precision cannot decide (`check::verdict_class`): counted,
+/// never failures.
+const ACCEPTED: [&str; 2] = ["illcond", "overflow"];
 
 struct Args {
     iterations: u64,
@@ -245,7 +251,10 @@ fn main() {
         std::thread::spawn(move || loop {
             std::thread::sleep(Duration::from_millis(500));
             let s = started.load(AtomicOrdering::Relaxed);
-            if s != 0 && clock.elapsed().as_millis() as u64 - s > timeout.as_millis() as u64 {
+            // Saturating: `started` may be stored after the load above within the same
+            // millisecond (s = now + 1), which wrapped around to a false "hang".
+            let now = clock.elapsed().as_millis() as u64;
+            if s != 0 && now.saturating_sub(s) > timeout.as_millis() as u64 {
                 let file = out.join("hang.txt");
                 let input = current.lock().map(|c| c.clone()).unwrap_or_default();
                 let _ = std::fs::write(&file, input);
@@ -386,6 +395,7 @@ fn main() {
                 findings = cli::check_cases(
                     &args.fgdyn,
                     &case_models[batch_model].0,
+                    &case_models[batch_model].1,
                     &batch,
                     args.timeout * 10,
                 );
@@ -411,6 +421,7 @@ fn main() {
         let f = cli::check_cases(
             &args.fgdyn,
             &case_models[batch_model].0,
+            &case_models[batch_model].1,
             &batch,
             args.timeout * 10,
         );
@@ -425,7 +436,7 @@ fn main() {
     let fatal: u64 = report
         .counts
         .iter()
-        .filter(|(c, _)| args.strict || FATAL.contains(c))
+        .filter(|(c, _)| FATAL.contains(c) || (args.strict && !ACCEPTED.contains(c)))
         .map(|(_, n)| n)
         .sum();
     if fatal > 0 {

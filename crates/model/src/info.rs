@@ -25,12 +25,46 @@ fn finite_or_null(x: f64) -> Value {
     }
 }
 
-/// Links of body `b` in `links` order (the body's own link first).
+/// Links of body `b` in `links` order (the body's own link first). One body: O(links); for
+/// every body use [`links_by_body`] (one pass).
 pub fn body_links(robot: &Robot, b: usize) -> Vec<&crate::LinkFrame> {
     let name = &robot.bodies[b].name;
     let mut v: Vec<_> = robot.links.iter().filter(|l| l.body == Some(b)).collect();
     v.sort_by_key(|l| &l.name != name);
     v
+}
+
+/// The links of every body (`[b]` = [`body_links`]`(robot, b)`), in one pass over the links:
+/// O(links + bodies), where calling `body_links` per body was O(links × bodies) (20,000 links:
+/// 21.8 s).
+pub fn links_by_body(robot: &Robot) -> Vec<Vec<&crate::LinkFrame>> {
+    let mut out: Vec<Vec<&crate::LinkFrame>> = vec![Vec::new(); robot.bodies.len()];
+    for l in &robot.links {
+        if let Some(v) = l.body.and_then(|b| out.get_mut(b)) {
+            v.push(l);
+        }
+    }
+    for (b, v) in out.iter_mut().enumerate() {
+        let name = &robot.bodies[b].name;
+        // Stable: the body's own link first, the others in `links` order.
+        v.sort_by_key(|l| &l.name != name);
+    }
+    out
+}
+
+/// The body each fixed joint's child link was merged into (`None`: the world), by one name
+/// index of the links (O(links + fixed joints), not a search per fixed joint).
+pub fn fixed_joint_bodies(robot: &Robot) -> Vec<Option<usize>> {
+    let mut by_name = std::collections::HashMap::with_capacity(robot.links.len());
+    for l in &robot.links {
+        // The first link of a name, as `Robot::link` finds it.
+        by_name.entry(l.name.as_str()).or_insert(l.body);
+    }
+    robot
+        .fixed_joints
+        .iter()
+        .map(|f| by_name.get(f.child_link.as_str()).copied().flatten())
+        .collect()
 }
 
 /// The `info --json` object.
@@ -52,12 +86,13 @@ pub fn info_json(robot: &Robot) -> Value {
             })
         })
         .collect();
+    let grouped = links_by_body(robot);
     let bodies: Vec<Value> = robot
         .bodies
         .iter()
+        .zip(&grouped)
         .enumerate()
-        .map(|(b, body)| {
-            let links = body_links(robot, b);
+        .map(|(b, (body, links))| {
             json!({
                 "index": b,
                 "name": body.name,
@@ -85,13 +120,13 @@ pub fn info_json(robot: &Robot) -> Value {
     let fixed: Vec<Value> = robot
         .fixed_joints
         .iter()
-        .map(|f| {
+        .zip(fixed_joint_bodies(robot))
+        .map(|(f, into)| {
             json!({
                 "name": f.name,
                 "parent_link": f.parent_link,
                 "child_link": f.child_link,
-                "merged_into": robot.link(&f.child_link).ok()
-                    .and_then(|l| l.body).map(|b| robot.bodies[b].name.clone()),
+                "merged_into": into.map(|b| robot.bodies[b].name.clone()),
             })
         })
         .collect();
@@ -136,4 +171,44 @@ pub fn loop_joints_json(robot: &Robot) -> Value {
         })
         .collect();
     Value::Array(loops)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The one-pass grouping equals the per-body search, on a robot with merged links
+    /// (Talos: fixed joints into moving bodies and into the world).
+    #[test]
+    fn grouping_in_one_pass_equals_per_body_search() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../tests/reference/models/talos_reduced.urdf"
+        );
+        let robot = Robot::from_urdf_file(path).unwrap();
+        assert!(!robot.fixed_joints.is_empty());
+        let grouped = links_by_body(&robot);
+        assert_eq!(grouped.len(), robot.bodies.len());
+        let mut merged = 0;
+        for (b, links) in grouped.iter().enumerate() {
+            let want: Vec<&str> = body_links(&robot, b)
+                .iter()
+                .map(|l| l.name.as_str())
+                .collect();
+            let got: Vec<&str> = links.iter().map(|l| l.name.as_str()).collect();
+            assert_eq!(got, want, "body {b}");
+            assert_eq!(got[0], robot.bodies[b].name);
+            merged += got.len() - 1;
+        }
+        assert!(merged > 0, "some link is merged into a moving body");
+        // Every link is in at most one group, so the grouping is linear in links.
+        let total: usize = grouped.iter().map(Vec::len).sum();
+        assert_eq!(
+            total,
+            robot.links.iter().filter(|l| l.body.is_some()).count()
+        );
+        for (f, into) in robot.fixed_joints.iter().zip(fixed_joint_bodies(&robot)) {
+            assert_eq!(into, robot.link(&f.child_link).unwrap().body, "{}", f.name);
+        }
+    }
 }

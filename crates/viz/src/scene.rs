@@ -134,12 +134,23 @@ fn quad(p0: P, c: P, p1: P, t: f64) -> P {
 }
 
 impl Node {
+    /// Half width and half height of the node's outline.
+    fn half_size(&self) -> (f64, f64) {
+        match self.shape {
+            Shape::Circle => (R_CIRCLE, R_CIRCLE),
+            Shape::Square => (H_SQUARE, H_SQUARE),
+            Shape::Dot => (R_DOT, R_DOT),
+            Shape::Box(w) => (w / 2.0, H_BOX),
+        }
+    }
+
     /// Whether point `p` is within the node's outline grown by `margin`.
     fn contains(&self, p: P, margin: f64) -> bool {
         let (dx, dy) = ((p.0 - self.x).abs(), (p.1 - self.y).abs());
         match self.shape {
-            Shape::Circle => dx.hypot(dy) < R_CIRCLE + margin,
-            Shape::Dot => dx.hypot(dy) < R_DOT + margin,
+            // Squared distances (`hypot` was two thirds of `fgdyn explain`'s time).
+            Shape::Circle => dx * dx + dy * dy < (R_CIRCLE + margin) * (R_CIRCLE + margin),
+            Shape::Dot => dx * dx + dy * dy < (R_DOT + margin) * (R_DOT + margin),
             Shape::Square => dx.max(dy) < H_SQUARE + margin,
             Shape::Box(w) => dx < w / 2.0 + margin && dy < H_BOX + margin,
         }
@@ -167,15 +178,33 @@ impl Scene {
         let len = dx.hypot(dy).max(1e-9);
         let normal = (-dy / len, dx / len);
         let mid = ((p0.0 + p1.0) / 2.0, (p0.1 + p1.1) / 2.0);
-        let hits = |c: P| -> usize {
+        // The number of nodes the curve through `c` crosses, counted up to `limit` (a
+        // candidate with `limit` crossings loses to the best so far anyway).
+        let hits = |c: P, limit: usize| -> usize {
+            let samples: [P; 39] = std::array::from_fn(|s| quad(p0, c, p1, (s + 1) as f64 / 40.0));
+            // The curve lies in the triangle (p0, c, p1): a node whose grown outline misses
+            // the triangle's bounding box cannot contain a sample (an exact, cheap reject;
+            // testing every sample against every node made routing O(edges × nodes × 39)
+            // and `fgdyn explain` of Talos took 20 s).
+            let (bx0, bx1) = (p0.0.min(c.0).min(p1.0), p0.0.max(c.0).max(p1.0));
+            let (by0, by1) = (p0.1.min(c.1).min(p1.1), p0.1.max(c.1).max(p1.1));
             let mut n = 0;
             for (k, node) in self.nodes.iter().enumerate() {
                 if k == e.from || k == e.to {
                     continue;
                 }
                 let margin = if node.shape == Shape::Dot { 4.0 } else { 8.0 };
-                if (1..40).any(|s| node.contains(quad(p0, c, p1, s as f64 / 40.0), margin)) {
+                let (hw, hh) = node.half_size();
+                let (hw, hh) = (hw + margin, hh + margin);
+                if node.x + hw < bx0 || node.x - hw > bx1 || node.y + hh < by0 || node.y - hh > by1
+                {
+                    continue;
+                }
+                if samples.iter().any(|&p| node.contains(p, margin)) {
                     n += 1;
+                    if n >= limit {
+                        break;
+                    }
                 }
             }
             n
@@ -184,7 +213,7 @@ impl Scene {
         for k in [0i32, 1, -1, 2, -2, 3, -3, 4, -4, 6, -6, 8, -8] {
             let off = k as f64 * 0.22 * len.min(260.0) + k.signum() as f64 * 8.0;
             let c = (mid.0 + normal.0 * off, mid.1 + normal.1 * off);
-            let h = hits(c);
+            let h = hits(c, best.0);
             if h < best.0 {
                 best = (h, c);
             }
@@ -224,12 +253,7 @@ impl Scene {
         let mut x1 = f64::NEG_INFINITY;
         let mut y1 = f64::NEG_INFINITY;
         for n in &self.nodes {
-            let (hw, hh) = match n.shape {
-                Shape::Circle => (R_CIRCLE, R_CIRCLE),
-                Shape::Square => (H_SQUARE, H_SQUARE),
-                Shape::Dot => (R_DOT, R_DOT),
-                Shape::Box(w) => (w / 2.0, H_BOX),
-            };
+            let (hw, hh) = n.half_size();
             x0 = x0.min(n.x - hw);
             x1 = x1.max(n.x + hw);
             y0 = y0.min(n.y - hh);

@@ -735,4 +735,83 @@ mod tests {
             }
         }
     }
+
+    /// The edge of the unsafe fill copies' indexing: a partial group. Fewer inputs than
+    /// lanes, a gap in the `filled` mask (an input of the wrong size, which the copies must
+    /// not read), and a first filled lane other than 0: every copy fills the filled lanes as
+    /// a full group does and the others with the first filled lane's values.
+    #[test]
+    fn every_fill_copy_handles_a_partial_group() {
+        let robot = Robot::from_urdf_file(format!(
+            "{}/../../tests/reference/models/puma560_std.urdf",
+            env!("CARGO_MANIFEST_DIR")
+        ))
+        .unwrap();
+        let n = robot.dof();
+        let data: Vec<[Vec<f64>; 4]> = (0..LANES)
+            .map(|l| {
+                std::array::from_fn(|k| {
+                    (0..n)
+                        .map(|j| ((l * 31 + k * 7 + j) as f64 * 0.37).sin() * (k + 1) as f64)
+                        .collect()
+                })
+            })
+            .collect();
+        let full: Vec<Input> = data
+            .iter()
+            .map(|[q, qd, qdd, tau]| Input::new(q, qd, qdd, tau))
+            .collect();
+        let short = vec![0.0; n - 1];
+        let [_, qd1, qdd1, tau1] = &data[1];
+        // Lane 0: the wrong size (not filled); lanes 1 and 3 filled; 4 inputs only.
+        let partial = [
+            Input::new(&short, qd1, qdd1, tau1),
+            full[1],
+            full[2],
+            full[3],
+        ];
+        let filled = 1 << 1 | 1 << 3;
+        for (known, ordering) in [(Known::Qdd, Ordering::Rnea), (Known::Tau, Ordering::Aba)] {
+            let plan = DynamicsGraph::new(&robot, &vec![known; n])
+                .unwrap()
+                .plan(&ordering)
+                .unwrap();
+            let all = (1 << LANES) - 1;
+            let mut a = plan.new_lane_solver().unwrap();
+            assert_eq!(plan.fill_group(&mut a, &full, all), all);
+            type FillCopy = unsafe fn(&DynamicsPlan, &mut LaneSolver, &[Input], u32) -> u32;
+            // SAFETY: `Portable` runs on any CPU.
+            let mut copies: Vec<(&str, FillCopy)> = vec![("portable", |p, s, i, f| unsafe {
+                p.fill_group_impl::<Portable>(s, i, f)
+            })];
+            #[cfg(target_arch = "x86_64")]
+            {
+                use fgdyn_elim::simd::{cpu_level, Level};
+                if cpu_level() >= Level::Avx2 {
+                    copies.push(("avx2", DynamicsPlan::fill_group_avx2));
+                }
+                if cpu_level() >= Level::Avx512 {
+                    copies.push(("avx512", DynamicsPlan::fill_group_avx512));
+                }
+            }
+            copies.push(("dispatched", |p, s, i, f| p.fill_group(s, i, f)));
+            for (what, copy) in copies {
+                let mut b = plan.new_lane_solver().unwrap();
+                // SAFETY: only the copies the CPU supports are listed.
+                let mask = unsafe { copy(&plan, &mut b, &partial, filled) };
+                assert_eq!(mask & filled, filled, "{what}");
+                for (k, (va, vb)) in a.elim.values().iter().zip(b.elim.values()).enumerate() {
+                    for j in 0..LANES {
+                        // Filled lanes: their own input; the others: lane 1's.
+                        let want = if filled & (1 << j) != 0 { va[j] } else { va[1] };
+                        assert!(
+                            (want - vb[j]).abs() <= 1e-12 * want.abs().max(1.0),
+                            "{ordering:?} {what} value {k} lane {j}: {want} vs {}",
+                            vb[j]
+                        );
+                    }
+                }
+            }
+        }
+    }
 }

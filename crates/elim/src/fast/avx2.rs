@@ -12,11 +12,17 @@ use std::arch::x86_64::*;
 #[derive(Clone, Copy)]
 struct V6(__m256d, __m128d);
 
+/// # Safety
+/// The CPU supports AVX2 and FMA (the caller is compiled for them after `simd::level`), and `p`
+/// is valid for 6 values.
 #[inline(always)]
 unsafe fn load6(p: *const f64) -> V6 {
     V6(_mm256_loadu_pd(p), _mm_loadu_pd(p.add(4)))
 }
 
+/// # Safety
+/// The CPU supports AVX2 and FMA (the caller is compiled for them after `simd::level`), and `p`
+/// is valid for 6 values.
 #[inline(always)]
 unsafe fn store6(p: *mut f64, v: V6) {
     _mm256_storeu_pd(p, v.0);
@@ -24,6 +30,10 @@ unsafe fn store6(p: *mut f64, v: V6) {
 }
 
 /// `a * s`.
+///
+/// # Safety
+/// The CPU supports AVX2 and FMA (the caller is compiled for them after `simd::level`); values
+/// only in registers.
 #[inline(always)]
 unsafe fn scale6(a: V6, s: f64) -> V6 {
     V6(
@@ -33,6 +43,10 @@ unsafe fn scale6(a: V6, s: f64) -> V6 {
 }
 
 /// `a * s + c`.
+///
+/// # Safety
+/// The CPU supports AVX2 and FMA (the caller is compiled for them after `simd::level`); values
+/// only in registers.
 #[inline(always)]
 unsafe fn fma6(a: V6, s: f64, c: V6) -> V6 {
     V6(
@@ -42,12 +56,23 @@ unsafe fn fma6(a: V6, s: f64, c: V6) -> V6 {
 }
 
 /// `c − a`.
+///
+/// # Safety
+/// The CPU supports AVX2 and FMA (the caller is compiled for them after `simd::level`); values
+/// only in registers.
 #[inline(always)]
 unsafe fn sub6(c: V6, a: V6) -> V6 {
     V6(_mm256_sub_pd(c.0, a.0), _mm_sub_pd(c.1, a.1))
 }
 
 /// `A b` for A: 6×K column-major, b: K.
+///
+/// # Safety
+/// The CPU supports AVX2 and FMA (the caller is compiled for them after `simd::level`), and every
+/// pointer is valid for the block it names, column-major, of the sizes its shape or arguments
+/// give (A m×k, B k×n, C and C_old m×n, K d×n, s n, x d), as the plan laid them out (lengths
+/// checked on entry to the executor); outputs overlap no input (C_old may be C: each entry is
+/// read before it is written).
 #[inline(always)]
 unsafe fn mat6_vec<const K: usize>(a: *const f64, b: *const f64) -> V6 {
     let mut acc = scale6(load6(a), *b);
@@ -58,6 +83,13 @@ unsafe fn mat6_vec<const K: usize>(a: *const f64, b: *const f64) -> V6 {
 }
 
 /// `Σ a_t b_t` for two 6-vectors.
+///
+/// # Safety
+/// The CPU supports AVX2 and FMA (the caller is compiled for them after `simd::level`), and every
+/// pointer is valid for the block it names, column-major, of the sizes its shape or arguments
+/// give (A m×k, B k×n, C and C_old m×n, K d×n, s n, x d), as the plan laid them out (lengths
+/// checked on entry to the executor); outputs overlap no input (C_old may be C: each entry is
+/// read before it is written).
 #[inline(always)]
 unsafe fn dot6(a: *const f64, b: *const f64) -> f64 {
     let lo = _mm256_mul_pd(_mm256_loadu_pd(a), _mm256_loadu_pd(b));
@@ -70,6 +102,13 @@ unsafe fn dot6(a: *const f64, b: *const f64) -> f64 {
 }
 
 /// `C = C_old + α A B` (A: 6×K, B: K×N, column-major; `c_old` may be null).
+///
+/// # Safety
+/// The CPU supports AVX2 and FMA (the caller is compiled for them after `simd::level`), and every
+/// pointer is valid for the block it names, column-major, of the sizes its shape or arguments
+/// give (A m×k, B k×n, C and C_old m×n, K d×n, s n, x d), as the plan laid them out (lengths
+/// checked on entry to the executor); outputs overlap no input (C_old may be C: each entry is
+/// read before it is written).
 #[inline(always)]
 unsafe fn gemm6<const K: usize, const N: usize>(
     alpha: f64,
@@ -90,6 +129,13 @@ unsafe fn gemm6<const K: usize, const N: usize>(
 }
 
 /// `C = C_old + α a B` (a: 1×6, B: 6×N; `c_old` may be null).
+///
+/// # Safety
+/// The CPU supports AVX2 and FMA (the caller is compiled for them after `simd::level`), and every
+/// pointer is valid for the block it names, column-major, of the sizes its shape or arguments
+/// give (A m×k, B k×n, C and C_old m×n, K d×n, s n, x d), as the plan laid them out (lengths
+/// checked on entry to the executor); outputs overlap no input (C_old may be C: each entry is
+/// read before it is written).
 #[inline(always)]
 unsafe fn gemm1x6<const N: usize>(
     alpha: f64,

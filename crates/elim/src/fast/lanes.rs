@@ -425,6 +425,12 @@ unsafe fn lane_amax(x: *const Lane, len: usize) -> Lane {
 }
 
 /// `C = C_old + α A B` on lanes, column-major, `C_old` may be null (zero).
+///
+/// # Safety
+/// The CPU supports `M` (a value of it exists only then), and every pointer is valid for the
+/// block it names, column-major, of the sizes its shape or arguments give (A m×k, B k×n, C and
+/// C_old m×n, K d×n, s n, x d), as the plan laid them out (lengths checked on entry to the
+/// executor); outputs overlap no input (C_old may be C: each entry is read before it is written).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 unsafe fn gemm<M: Simd>(
@@ -470,6 +476,11 @@ unsafe fn gemm<M: Simd>(
     }
 }
 
+/// # Safety
+/// The CPU supports `V` (a value of it exists only then), and every pointer is valid for the
+/// block it names, column-major, of the sizes its shape or arguments give (A m×k, B k×n, C and
+/// C_old m×n, K d×n, s n, x d), as the plan laid them out (lengths checked on entry to the
+/// executor); outputs overlap no input (C_old may be C: each entry is read before it is written).
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // index loops read like the math and unroll fully
 unsafe fn gemm_fixed<const M: usize, const K: usize, const N: usize, V: Simd>(
@@ -511,6 +522,12 @@ unsafe fn gemm_fixed<const M: usize, const K: usize, const N: usize, V: Simd>(
 
 /// One conditional of dimension `D` on lanes: `x = σ (c − Σ K_v s_v)`, accumulated in
 /// registers (a variable-length copy became a `memcpy` call per conditional).
+///
+/// # Safety
+/// The CPU supports `V` (a value of it exists only then), and every pointer is valid for the
+/// block it names, column-major, of the sizes its shape or arguments give (A m×k, B k×n, C and
+/// C_old m×n, K d×n, s n, x d), as the plan laid them out (lengths checked on entry to the
+/// executor); outputs overlap no input (C_old may be C: each entry is read before it is written).
 #[inline(always)]
 unsafe fn back_fixed<const D: usize, V: Simd>(
     c: *const Lane,
@@ -542,6 +559,12 @@ unsafe fn back_fixed<const D: usize, V: Simd>(
 }
 
 /// `x −= K s` on lanes with K: d × n column-major.
+///
+/// # Safety
+/// The CPU supports `M` (a value of it exists only then), and every pointer is valid for the
+/// block it names, column-major, of the sizes its shape or arguments give (A m×k, B k×n, C and
+/// C_old m×n, K d×n, s n, x d), as the plan laid them out (lengths checked on entry to the
+/// executor); outputs overlap no input (C_old may be C: each entry is read before it is written).
 #[inline(always)]
 unsafe fn gemv_sub<M: Simd>(d: usize, n: usize, kmat: *const Lane, s: *const Lane, x: *mut Lane) {
     match (d, n) {
@@ -561,6 +584,11 @@ unsafe fn gemv_sub<M: Simd>(d: usize, n: usize, kmat: *const Lane, s: *const Lan
     }
 }
 
+/// # Safety
+/// The CPU supports `V` (a value of it exists only then), and every pointer is valid for the
+/// block it names, column-major, of the sizes its shape or arguments give (A m×k, B k×n, C and
+/// C_old m×n, K d×n, s n, x d), as the plan laid them out (lengths checked on entry to the
+/// executor); outputs overlap no input (C_old may be C: each entry is read before it is written).
 #[inline(always)]
 #[allow(clippy::needless_range_loop)]
 unsafe fn gemv_fixed<const D: usize, const N: usize, V: Simd>(
