@@ -8,13 +8,14 @@
     python3 tools/scale.py [--max 10000] [--out docs/bench]
 
 Two kinds of numbers per model and size:
-  processes  each command in its own process, wall time and peak resident memory (/usr/bin/time):
+  processes  each command in its own process, CPU time (user + system) and peak resident memory (/usr/bin/time):
              `fgdyn info`, `fgdyn plan --problem P --ordering O` (load + graph + plan) and
              `fgdyn forward|inverse --ordering O` (load + graph + plan + one solve + print),
              for forward/aba, forward/md and inverse/rnea;
   phases     the same work split in one process (target/release/examples/scale_phases):
-             model loading, graph, plan and one solve (median of 5), each with the peak RSS it
-             adds.
+             model loading, graph, plan and one solve (median of 5), wall time (noisy on a
+             loaded machine: the process table's CPU times are the steady ones), each with
+             the peak RSS it adds.
 And the streaming check: `fgdyn solve` on 10^3, 10^4 and 10^5 PUMA 560 case lines, peak RSS.
 Linear scale shows as a flat line of time and memory per link. Not a test (minutes to run).
 """
@@ -53,20 +54,25 @@ def urdf(n, tree):
 
 
 def run_measured(cmd, stdin=None, discard=True):
-    """(seconds, peak RSS MB, exit code, stdout) of one process; the peak RSS is the command's
-    own, from `/usr/bin/time -f %M` (wait4 on a child forked from Python counts the Python
-    process's pages from before the exec)."""
+    """(CPU seconds, peak RSS MB, exit code, stdout) of one process, from `/usr/bin/time`: user +
+    system time (the machine is shared: wall time measures the other jobs) and the command's
+    own peak RSS (wait4 on a child forked from Python counts Python's pages from before the
+    exec)."""
     with tempfile.NamedTemporaryFile(mode="r", suffix=".rss") as rss:
         t0 = time.perf_counter()
         p = subprocess.run(
-            ["/usr/bin/time", "-f", "%M", "-o", rss.name, *cmd],
+            ["/usr/bin/time", "-f", "%U %S %M", "-o", rss.name, *cmd],
             stdin=subprocess.DEVNULL if stdin is None else open(stdin, "rb"),
             stdout=subprocess.DEVNULL if discard else subprocess.PIPE,
             stderr=subprocess.PIPE,
         )
-        dt = time.perf_counter() - t0
+        wall = time.perf_counter() - t0
         text = rss.read().strip().splitlines()
-        kb = float(text[-1]) if text and text[-1].strip().isdigit() else float("nan")
+        try:
+            user, system, kb = (float(x) for x in text[-1].split())
+            dt = user + system
+        except (IndexError, ValueError):
+            dt, kb = wall, float("nan")
     if p.returncode != 0:
         print(f"  exit {p.returncode}: {' '.join(cmd[:3])}: {p.stderr.decode(errors='replace')[:200]}", file=sys.stderr)
     return dt, kb / 1024.0, p.returncode, (p.stdout or b"")
@@ -124,7 +130,7 @@ def main():
                     v = lambda: [round(rng.uniform(-2, 2), 6) for _ in range(6)]
                     fh.write(json.dumps({"q": v(), "qd": v(), "tau": v()}) + "\n")
             t, m, code, _ = run_measured([a.fgdyn, "solve", puma, "--cases", path])
-            stream.append({"lines": k, "seconds": t, "peak_mb": m, "exit": code})
+            stream.append({"lines": k, "cpu_seconds": t, "peak_mb": m, "exit": code})
             print(f"solve {k:7} lines {t:.2f} s {m:.1f} MB", flush=True)
             k *= 10
     os.makedirs(a.out, exist_ok=True)
@@ -164,10 +170,10 @@ def write_table(path, rows, stream, meta):
         )
         fh.write(
             f"Machine: {meta['cpu']} (AVX2, no AVX-512), 2 cores shared with two other engineers' builds "
-            f"(load average {meta['load_average'][0]:.1f} at the end of the run), so wall times are noisy; "
-            "memory is not.\n\n"
+            f"(load average {meta['load_average'][0]:.1f} at the end of the run): times are CPU times, not wall "
+            "times; memory is exact.\n\n"
         )
-        fh.write("## Processes: seconds / peak RSS MB of one command\n\n")
+        fh.write("## Processes: CPU seconds (user + system) / peak RSS MB of one command\n\n")
         fh.write(
             "`info`: load + tables; `plan P/O`: load + graph + symbolic plan; `solve P/O`: "
             "`fgdyn forward|inverse --ordering O` (load + graph + plan + one solve + print).\n\n"
@@ -177,7 +183,7 @@ def write_table(path, rows, stream, meta):
         fh.write("|---|---:|" + "---:|" * len(keys) + "\n")
         for r in rows:
             fh.write(f"| {r['model']} | {r['links']} | " + " | ".join(cell(r[k]) for k in keys) + " |\n")
-        fh.write("\n## Phases in one process (scale_phases): milliseconds / MB of peak RSS added\n\n")
+        fh.write("\n## Phases in one process (scale_phases): wall milliseconds / MB of peak RSS added\n\n")
         specs = [f"{p}:{o}" for p, o in SPECS]
         fh.write("| model | links | load | " + " | ".join(f"{s} graph | {s} plan | {s} solve" for s in specs) + " |\n")
         fh.write("|---|---:|---:|" + "---:|---:|---:|" * len(specs) + "\n")
@@ -192,9 +198,9 @@ def write_table(path, rows, stream, meta):
                 cells += [ms(p[s]["graph"]), ms(p[s]["plan"]), ms(p[s]["solve"])]
             fh.write(f"| {r['model']} | {r['links']} | " + " | ".join(cells) + " |\n")
         fh.write("\n## Streaming: `fgdyn solve models/puma560.urdf CASES` (forward cases)\n\n")
-        fh.write("| lines | seconds | peak RSS MB |\n|---:|---:|---:|\n")
+        fh.write("| lines | CPU seconds | peak RSS MB |\n|---:|---:|---:|\n")
         for s in stream:
-            fh.write(f"| {s['lines']} | {s['seconds']:.2f} | {s['peak_mb']:.1f} |\n")
+            fh.write(f"| {s['lines']} | {s['cpu_seconds']:.2f} | {s['peak_mb']:.1f} |\n")
 
 
 if __name__ == "__main__":

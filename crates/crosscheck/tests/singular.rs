@@ -164,3 +164,45 @@ fn a_massless_prismatic_leaf_is_undetermined_under_every_ordering() {
     ]);
     same_verdict_everywhere("prismatic leaf", &robot, false);
 }
+
+/// A link with an inertia of 1e300 kg m² about an axis no joint turns (the fuzz case: the
+/// 3R arm's link2 with ixx = 1e300, joints about y): the mass matrix is regular (its
+/// Jacobi-scaled condition is about 1), so classic ABA must solve it. It refused ("moves a
+/// subtree with no inertia") because its pivot test compared D_i with the largest entry of
+/// the articulated inertia, 1e300, off the axis; it now falls back to the subtree's M_ii.
+/// Checked against CRBA + LᵀDL (which never saw the problem) and the identity
+/// rnea(aba(τ)) = τ.
+#[test]
+fn an_off_axis_huge_inertia_does_not_make_aba_refuse() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../models/rrr.urdf"
+    ))
+    .unwrap();
+    let i = text.find("<link name=\"link2\"").unwrap();
+    let j = i + text[i..].find("ixx=\"1e-4\"").unwrap();
+    let text = format!(
+        "{}ixx=\"1e300\"{}",
+        &text[..j],
+        &text[j + "ixx=\"1e-4\"".len()..]
+    );
+    let robot = Robot::from_urdf_str(&text, "rrr_ixx1e300.urdf").unwrap();
+    let g = classic::Gravity::default();
+    for [q, qd, tau] in states(robot.dof()) {
+        let aba = classic::aba(&robot, &q, &qd, &tau, &g, None).expect("ABA solves");
+        let crba = classic::forward_dynamics_crba(&robot, &q, &qd, &tau, &g, None).unwrap();
+        for (a, b) in aba.iter().zip(&crba) {
+            assert!(
+                (a - b).abs() <= 1e-9 * (1.0 + a.abs()),
+                "aba {aba:?} crba {crba:?}"
+            );
+        }
+        let back = classic::rnea(&robot, &q, &qd, &aba, &g, None).unwrap();
+        for (a, b) in back.iter().zip(&tau) {
+            assert!(
+                (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
+                "rnea(aba) {back:?} vs {tau:?}"
+            );
+        }
+    }
+}
