@@ -13,11 +13,14 @@
 //!   virtual work in the same way (see the test's comment).
 #![allow(non_snake_case)]
 
+mod common;
+use common::closure_accel_residual;
+
 use fgdyn_dynamics::{
     DynamicsGraph, Input, LoopProblem, OrderingMethod, Output, PlaneMode, TreeJoint,
 };
 use fgdyn_model::Robot;
-use fgdyn_spatial::{ad_mul, Twist, Vec3};
+use fgdyn_spatial::Vec3;
 use fgdyn_testdata::reference_dir;
 
 const METHODS: [OrderingMethod; 5] = [
@@ -55,31 +58,6 @@ fn all(out: &Output, what: &str) -> Vec<f64> {
         _ => (&out.tau, &out.loop_tau),
     };
     t.iter().chain(l).copied().collect()
-}
-
-/// The largest residual of eq. (5) around every loop, all 6 rows, from a solve's outputs:
-/// `Ad(C_T_b) V̇_b − Ad(C_T_a) V̇_a − A θ̈ − ad(V_C) A θ̇` (a world side: V = V̇ = 0, a fixed
-/// base at rest).
-fn closure_accel_residual(graph: &DynamicsGraph, q: &[f64], out: &Output) -> f64 {
-    let robot = graph.robot();
-    let world_T_body = robot.forward_kinematics(q).unwrap();
-    let mut worst = 0.0f64;
-    for (k, s) in graph.loop_specs().enumerate() {
-        let w_T_C = out.world_T_loop[k];
-        let c_T = |b: Option<usize>| match b {
-            Some(b) => w_T_C.inv_compose(&world_T_body[b]),
-            None => w_T_C.inverse(),
-        };
-        let tw = |b: Option<usize>, v: &[Twist]| b.map_or(Twist::zeros(), |b| v[b]);
-        let (a, b) = (s.parent, s.child);
-        let v_c = c_T(b).act_twist(&tw(b, &out.twist));
-        let r = c_T(b).act_twist(&tw(b, &out.twist_accel))
-            - c_T(a).act_twist(&tw(a, &out.twist_accel))
-            - s.screw_axis * out.loop_qdd[k]
-            - ad_mul(&v_c, &(s.screw_axis * out.loop_qd[k]));
-        worst = worst.max(r.amax());
-    }
-    worst
 }
 
 /// j1 and j5 actuated, j2–j4 passive: q̈ given on every joint (loop joint j5 included), τ of

@@ -1,10 +1,14 @@
 //! Every ordering — the paper's named ones (their tree part, loop variables last) and every
-//! generic one — solves the one graph of a closed-loop mechanism, and they agree: forward
+//! generic one — solves the one graph of a closed-loop mechanism, and they agree (1e-9): forward
 //! dynamics with a torque on the loop-closing joint, and inverse dynamics with that joint
-//! actuated, on the bundled and GTDynamics' loop models.
+//! actuated (inverse(forward(τ)) = τ), on the bundled and GTDynamics' loop models; the closure
+//! accelerations hold to 1e-10 in every solve.
 
 use fgdyn_dynamics::{DynamicsGraph, Input, LoopProblem, Ordering, TreeJoint};
 use fgdyn_model::Robot;
+
+mod common;
+use common::closure_accel_residual;
 
 fn models() -> Vec<Robot> {
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
@@ -50,6 +54,14 @@ fn every_ordering_agrees_on_loops_with_an_actuated_loop_joint() {
             let plan = fwd.plan(&ordering).unwrap();
             let out = plan.solve(&Input::new(&q, &qd, &zeros, &tau)).unwrap();
             let qdd: Vec<f64> = out.qdd.iter().chain(&out.loop_qdd).copied().collect();
+            // The closure accelerations hold (eq. 5 around every loop, all 6 rows).
+            let r = closure_accel_residual(&fwd, &q, &out);
+            assert!(
+                r < 1e-10,
+                "{}: forward {}: closure {r:e}",
+                robot.name,
+                ordering.name()
+            );
             match &reference {
                 None => reference = Some(qdd),
                 Some(r) => {
@@ -86,6 +98,13 @@ fn every_ordering_agrees_on_loops_with_an_actuated_loop_joint() {
             let plan = inv.plan(&ordering).unwrap();
             let out = plan.solve(&Input::new(&q, &qd, &qdd, &tau_in)).unwrap();
             let back: Vec<f64> = out.tau.iter().chain(&out.loop_tau).copied().collect();
+            let r = closure_accel_residual(&inv, &q, &out);
+            assert!(
+                r < 1e-10,
+                "{}: inverse {}: closure {r:e}",
+                robot.name,
+                ordering.name()
+            );
             let d = max_diff(&back, &tau);
             assert!(
                 d < 1e-9,
