@@ -624,20 +624,7 @@ impl DynamicsGraph {
             let (theta, theta_d) = if s.movable() {
                 let rel = v_c - v_pc;
                 let qd = aa.dot(&rel) / aa.norm_squared();
-                let P_T_C = C_T_P.inverse();
-                let w = Vec3::new(aa[0], aa[1], aa[2]);
-                let theta = if w.norm() > 1e-12 {
-                    let r = &P_T_C.rot;
-                    let vee = Vec3::new(
-                        r[(2, 1)] - r[(1, 2)],
-                        r[(0, 2)] - r[(2, 0)],
-                        r[(1, 0)] - r[(0, 1)],
-                    ) * 0.5;
-                    (vee.dot(&w) / w.norm()).atan2((r.trace() - 1.0) * 0.5)
-                } else {
-                    P_T_C.trans.dot(&Vec3::new(aa[3], aa[4], aa[5])) / aa.norm_squared()
-                };
-                (theta, qd)
+                (joint_coordinate(&aa, &C_T_P.inverse()), qd)
             } else {
                 (0.0, 0.0)
             };
@@ -722,6 +709,25 @@ impl DynamicsGraph {
                 }
             }
         }
+    }
+}
+
+/// The coordinate `θ` of a movable joint with screw axis `A` whose frames are at `P_T_C`
+/// (`P_T_C = exp([A] θ)` when the loop is closed): the rotation angle about `A_ω` (from the
+/// skew part and the trace of the rotation) or, for a prismatic joint, the translation along
+/// `A_v`.
+pub(crate) fn joint_coordinate(aa: &Vec6, P_T_C: &Pose) -> f64 {
+    let w = Vec3::new(aa[0], aa[1], aa[2]);
+    if w.norm() > 1e-12 {
+        let r = &P_T_C.rot;
+        let vee = Vec3::new(
+            r[(2, 1)] - r[(1, 2)],
+            r[(0, 2)] - r[(2, 0)],
+            r[(1, 0)] - r[(0, 1)],
+        ) * 0.5;
+        (vee.dot(&w) / w.norm()).atan2((r.trace() - 1.0) * 0.5)
+    } else {
+        P_T_C.trans.dot(&Vec3::new(aa[3], aa[4], aa[5])) / aa.norm_squared()
     }
 }
 

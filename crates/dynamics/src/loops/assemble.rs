@@ -77,20 +77,7 @@ impl DynamicsGraph {
             return 0.0;
         }
         let (w_T_P, w_T_C) = self.loop_frames(k, world_T_body);
-        let p_T_c = w_T_P.inv_compose(&w_T_C);
-        let aa = s.screw_axis;
-        let w = Vec3::new(aa[0], aa[1], aa[2]);
-        if w.norm() > 1e-12 {
-            let r = &p_T_c.rot;
-            let vee = Vec3::new(
-                r[(2, 1)] - r[(1, 2)],
-                r[(0, 2)] - r[(2, 0)],
-                r[(1, 0)] - r[(0, 1)],
-            ) * 0.5;
-            (vee.dot(&w) / w.norm()).atan2((r.trace() - 1.0) * 0.5)
-        } else {
-            p_T_c.trans.dot(&Vec3::new(aa[3], aa[4], aa[5])) / aa.norm_squared()
-        }
+        super::joint_coordinate(&s.screw_axis, &w_T_P.inv_compose(&w_T_C))
     }
 
     /// Position closure residual of loop `k` (its closure rows `S`) at `world_T_body` and loop
