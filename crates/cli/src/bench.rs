@@ -685,6 +685,13 @@ fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result
             &mut progress,
         )?;
         pinocchio = pinocchio.or(command);
+        let mut round = round;
+        if loops {
+            // Pinocchio times the spanning tree: its rows do not solve the closed mechanism.
+            for r in round.iter_mut().filter(|r| r.method == "pinocchio") {
+                r.solves = false;
+            }
+        }
         if rows.is_empty() {
             rows = round;
         } else {
