@@ -214,7 +214,10 @@ fn graph_answer(
     g: &Gravity,
     condition: bool,
 ) -> Result<(Answer, f64), String> {
-    let plan = DynamicsGraph::new(robot, known)
+    // Classic solves the spanning tree: so does the graph here (no loops; `new` would close
+    // the robot's own loop-closing joints).
+    let tree = dynamics::LoopProblem::from_known(known);
+    let plan = DynamicsGraph::with_loops(robot, &[], tree)
         .and_then(|graph| graph.plan(ordering))
         .map_err(|e| e.to_string())?;
     let mut ws = plan.new_workspace();
