@@ -137,15 +137,8 @@ pub fn loop_problem(robot: &Robot, known: &[Known]) -> LoopProblem {
     if known.iter().all(|&k| k == Known::Qdd) {
         return LoopProblem::inverse_from_limits(robot);
     }
-    LoopProblem {
-        joints: (known.iter())
-            .map(|&k| match k {
-                Known::Qdd => TreeJoint::Actuated,
-                Known::Tau => TreeJoint::Free,
-            })
-            .collect(),
-        loops: Vec::new(),
-    }
+    // Loop joints free, τ = 0 (passive).
+    LoopProblem::from_known(known)
 }
 
 /// Solves the JSON Lines cases of a model with loops.
@@ -378,9 +371,17 @@ impl LoopSolver {
             .plans
             .entry((joints.clone(), loops.clone()))
             .or_insert_with(|| {
-                DynamicsGraph::with_loops(robot, specs, LoopProblem { joints, loops })
-                    .and_then(|g| g.plan(ordering))
-                    .map_err(|e| e.to_string())
+                DynamicsGraph::with_loops(
+                    robot,
+                    specs,
+                    LoopProblem {
+                        joints,
+                        loops,
+                        root: TreeJoint::Free,
+                    },
+                )
+                .and_then(|g| g.plan(ordering))
+                .map_err(|e| e.to_string())
             })
             .as_ref()
             .map_err(Clone::clone)?;

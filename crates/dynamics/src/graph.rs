@@ -3,6 +3,7 @@
 use crate::loops::{loop_value, LoopVars};
 use crate::{DynamicsError, FactorRole, Known, LoopProblem, Ordering};
 use fgdyn_elim::{self as elim, ElimError, FactorId, Graph, Plan, VarId};
+use fgdyn_model::floating::{self, ROOT_NQ, ROOT_NV};
 use fgdyn_model::Robot;
 use fgdyn_spatial::{Mat6, OriginInertia, Pose, Twist, Vec3, Wrench};
 
@@ -83,7 +84,37 @@ pub struct DynamicsGraph {
     /// (+1 parent side, −1 child side).
     pub(crate) body_loops: Vec<Vec<(usize, usize, f64)>>,
     pub(crate) loops: Vec<LoopVars>,
+    /// The floating base's variables and factor (`None` for a fixed base).
+    pub(crate) base: Option<BaseVars>,
     pub(crate) mobility: i64,
+}
+
+/// A floating base in the graph: "link 0", a body with no parent joint. Its twist `V_0` is
+/// given (`q̇_root`); `V̇_0` is unknown unless the root's q̈ is given, `F_0` (the wrench through
+/// the root joint, `τ_root`) unknown unless the root's τ is given. Eq. (6) of the base:
+/// `−F_0 + Σ_c Ad(T_{c,0})ᵀ F_c + G_0 V̇_0 = ad(V_0)ᵀ G_0 V_0 + G_0 [0; g_0] + F^ext_0`, known
+/// terms moved to the right; its children's eq. (5) hold `−Ad(T_{c,0}) V̇_0` (on the right when
+/// known). The permutation to Pinocchio's `[v; ω]`, `[f; m]` happens in
+/// `fgdyn_model::floating`, when reading the input and writing the output.
+#[derive(Clone, Debug)]
+pub(crate) struct BaseVars {
+    /// `Vdot[0]`, where the root's q̈ is not given.
+    pub(crate) twist_accel: Option<VarId>,
+    /// `F[0]`, where the root's τ is not given.
+    pub(crate) wrench: Option<VarId>,
+    /// Eq. (6) of the base.
+    pub(crate) factor: FactorId,
+}
+
+/// What the fill of the base's factor needs.
+#[derive(Clone, Debug)]
+struct BaseFill {
+    wrench_rhs: usize,
+    qdd_known: bool,
+    tau_known: bool,
+    inertia: OriginInertia,
+    /// Solution offsets of `V̇_0`, `F_0` where they are variables.
+    solution: [Option<usize>; 2],
 }
 
 /// Offsets into the value arena, computed once per graph.
@@ -96,14 +127,19 @@ struct Layout {
     solution: Vec<[usize; 3]>,
     /// Solution offsets of q̈_i and τ_i where they are variables (every problem).
     joint_solution: Vec<[Option<usize>; 2]>,
+    /// The floating base, if any.
+    base: Option<BaseFill>,
 }
 
 /// What the fill of joint/body `i` needs besides the state: offsets and constants.
 #[derive(Clone, Debug)]
 struct FillJoint {
     parent: Option<usize>,
-    /// (−Ad block on V̇_p in (5), Adᵀ block on F_i in the parent's (6)), if there is a parent.
+    /// (−Ad block on V̇_p in (5), Adᵀ block on F_i in the parent's (6)), if there is a parent
+    /// (the floating base with `V̇_0` unknown included).
     adjoint: Option<(usize, usize)>,
+    /// The Adᵀ block on F_i in the floating base's (6) where `V̇_0` is given (no −Ad block).
+    base_tr: Option<usize>,
     accel_rhs: usize,
     wrench_rhs: usize,
     torque_rhs: usize,
@@ -227,10 +263,8 @@ fn get_vec6(src: &[f64]) -> Twist {
 /// not written: they hold the zeros of [`Graph::new_values`] and nothing else writes there.
 #[inline(always)]
 fn put_adjoint_pair(values: &mut [f64], neg_off: usize, tr_off: usize, parent_T_body: &Pose) {
+    let u = adjoint_u(parent_T_body);
     let r = &parent_T_body.rot;
-    let p = &parent_T_body.trans;
-    let col = |c: usize| Vec3::new(r[(0, c)], r[(1, c)], r[(2, c)]);
-    let u = [p.cross(&col(0)), p.cross(&col(1)), p.cross(&col(2))];
     let neg: &mut [f64; 36] = (&mut values[neg_off..neg_off + 36])
         .try_into()
         .expect("6×6 block");
@@ -243,6 +277,20 @@ fn put_adjoint_pair(values: &mut [f64], neg_off: usize, tr_off: usize, parent_T_
             neg[3 + k + 6 * (3 + c)] = -r[(c, k)];
         }
     }
+    put_adjoint_tr(values, tr_off, r, &u);
+}
+
+/// Rows `u_r = p × R e_r` of `L` (see [`put_adjoint_pair`]).
+#[inline(always)]
+fn adjoint_u(parent_T_body: &Pose) -> [Vec3; 3] {
+    let (r, p) = (&parent_T_body.rot, &parent_T_body.trans);
+    let col = |c: usize| Vec3::new(r[(0, c)], r[(1, c)], r[(2, c)]);
+    [p.cross(&col(0)), p.cross(&col(1)), p.cross(&col(2))]
+}
+
+/// The `Adᵀ` block of [`put_adjoint_pair`] alone.
+#[inline(always)]
+fn put_adjoint_tr(values: &mut [f64], tr_off: usize, r: &fgdyn_spatial::Mat3, u: &[Vec3; 3]) {
     let tr: &mut [f64; 36] = (&mut values[tr_off..tr_off + 36])
         .try_into()
         .expect("6×6 block");
@@ -254,6 +302,19 @@ fn put_adjoint_pair(values: &mut [f64], neg_off: usize, tr_off: usize, parent_T_
             tr[3 + k + 6 * (3 + c)] = r[(k, c)];
         }
     }
+}
+
+/// The bias of eq. (6): `ad(V)ᵀ G V + G [0; g]` as (moment, force), with `G V = (m_o, f) =
+/// [I_o ω + h × v; m v − h × ω]`, `ad(V)ᵀ (m_o, f) = [−ω × m_o − v × f; −ω × f]` and
+/// `G [0; g] = [h × g; m g]`.
+#[inline(always)]
+fn wrench_bias(gi: &OriginInertia, w: &Vec3, v: &Vec3, gravity: &Vec3) -> (Vec3, Vec3) {
+    let mo = gi.io * w + gi.h.cross(v);
+    let fl = v * gi.mass - gi.h.cross(w);
+    (
+        gi.h.cross(gravity) - w.cross(&mo) - v.cross(&fl),
+        gravity * gi.mass - w.cross(&fl),
+    )
 }
 
 /// Writes `m` column-major into `dst` (a 6×6 block), scaled by `s`.
@@ -336,7 +397,7 @@ impl DynamicsGraph {
         order: &elim::Ordering,
         name: &str,
     ) -> Result<DynamicsPlan, DynamicsError> {
-        let plan = Plan::new(&self.graph, order)
+        let plan = Plan::with_options(&self.graph, order, self.plan_options(name))
             .map_err(|e| elim_err(self, &format!("planning ordering {name}"), e))?;
         Ok(DynamicsPlan {
             id: next_plan_id(),
@@ -345,6 +406,20 @@ impl DynamicsGraph {
             ordering_name: name.to_string(),
             plan,
         })
+    }
+
+    /// Dense-LU pivots everywhere, except for a floating base under a generic or custom
+    /// ordering: there a gathered square factor is often the wrench balance of a light link
+    /// (its `G_i` block ill-conditioned against the other rows), and the structural LU pivot
+    /// lost up to 1e-8 relative against Pinocchio on Solo-12 (`nd`); Householder QR of the
+    /// stacked rows keeps 2e-10. The named orderings pivot on identities and articulated
+    /// inertias and keep LU (and the compiled executor).
+    fn plan_options(&self, ordering_name: &str) -> elim::PlanOptions {
+        let named = ["rnea", "crba", "aba"].contains(&ordering_name);
+        elim::PlanOptions {
+            dense_lu: self.base.is_none() || named,
+            ..Default::default()
+        }
     }
 
     fn layout(&self) -> Layout {
@@ -356,18 +431,28 @@ impl DynamicsGraph {
                 wrench_child_block[c] = Some(g.block_range(self.wrench_factor[i], 1 + k).start);
             }
         }
+        // The floating base's children: their F_c blocks follow F_0's (if unknown).
+        if let Some(b) = &self.base {
+            let first = usize::from(b.wrench.is_some());
+            for (k, &c) in self.robot.base_children.iter().enumerate() {
+                wrench_child_block[c] = Some(g.block_range(b.factor, first + k).start);
+            }
+        }
+        let base_accel_unknown = self.base.as_ref().is_some_and(|b| b.twist_accel.is_some());
         let fill = (0..n)
             .map(|i| {
                 let joint = &self.robot.joints[i];
                 let a = &joint.screw_axis;
+                let has_parent_block = joint.parent.is_some() || base_accel_unknown;
                 FillJoint {
                     parent: joint.parent,
-                    adjoint: joint.parent.map(|_| {
+                    adjoint: has_parent_block.then(|| {
                         (
                             g.block_range(self.accel_factor[i], 1).start,
                             wrench_child_block[i].expect("a child block in the parent"),
                         )
                     }),
+                    base_tr: wrench_child_block[i].filter(|_| !has_parent_block),
                     accel_rhs: g.rhs_range(self.accel_factor[i]).start,
                     wrench_rhs: g.rhs_range(self.wrench_factor[i]).start,
                     torque_rhs: g.rhs_range(self.torque_factor[i]).start,
@@ -395,7 +480,20 @@ impl DynamicsGraph {
             joint_solution: (0..n)
                 .map(|i| [offset(self.qdd[i]), offset(self.tau[i])])
                 .collect(),
+            base: self.base.as_ref().map(|b| BaseFill {
+                wrench_rhs: g.rhs_range(b.factor).start,
+                qdd_known: b.twist_accel.is_none(),
+                tau_known: b.wrench.is_none(),
+                inertia: OriginInertia::from_inertia(&self.base_inertia()),
+                solution: [offset(b.twist_accel), offset(b.wrench)],
+            }),
         }
+    }
+
+    /// The floating base's inertia `G_0` in the base frame (zero for a fixed base).
+    fn base_inertia(&self) -> fgdyn_spatial::Inertia {
+        (self.robot.floating_base.as_ref())
+            .map_or_else(fgdyn_spatial::Inertia::zero, |f| f.body.inertia)
     }
 
     /// Writes the constant blocks (screw axes, inertias) into `values` (identities are
@@ -406,11 +504,7 @@ impl DynamicsGraph {
             let axis = robot.joints[i].screw_axis;
             if self.qdd[i].is_some() {
                 // −A_i on q̈_i in (5); the block is the last one of the accel factor.
-                let k = if robot.joints[i].parent.is_some() {
-                    2
-                } else {
-                    1
-                };
+                let k = self.graph.factor_blocks(self.accel_factor[i]).count() - 1;
                 let r = self.graph.block_range(self.accel_factor[i], k);
                 for (d, a) in values[r].iter_mut().zip(axis.iter()) {
                     *d = -a;
@@ -424,12 +518,24 @@ impl DynamicsGraph {
             let r = self.graph.block_range(self.torque_factor[i], 0);
             values[r].copy_from_slice(axis.as_slice());
         }
+        // G_0 on V̇_0 in the base's (6): its last block.
+        if let Some(BaseVars {
+            twist_accel: Some(_),
+            factor,
+            ..
+        }) = self.base
+        {
+            let k = self.graph.factor_blocks(factor).count() - 1;
+            let r = self.graph.block_range(factor, k);
+            put6(&mut values[r], &self.base_inertia().matrix(), 1.0);
+        }
     }
 
     /// The problem's name: inverse, forward or hybrid dynamics (of a closed-loop mechanism if
     /// there are loops).
     pub fn problem_name(&self) -> &'static str {
-        let joints = &self.problem.joints;
+        let root = self.base.as_ref().map(|_| &self.problem.root);
+        let joints: Vec<_> = root.into_iter().chain(&self.problem.joints).collect();
         let loops = !self.loops.is_empty();
         if joints.iter().all(|j| j.qdd_known()) {
             if loops {
@@ -452,18 +558,49 @@ impl DynamicsGraph {
 }
 
 impl DynamicsGraph {
-    /// Checks the lengths and finiteness of one state's inputs.
-    pub(crate) fn check_input(&self, input: &Input) -> Result<(), DynamicsError> {
+    /// Checks the lengths and finiteness of one state's inputs; gives `world_T_base` (the
+    /// identity for a fixed base).
+    pub(crate) fn check_input(&self, input: &Input) -> Result<Pose, DynamicsError> {
         let g = self;
         let robot = &g.robot;
         let (n, nl) = (robot.dof(), g.loops.len());
         // Fast path for the valid case (no early exit, so the test vectorises).
         let finite = |v: &[f64]| v.iter().fold(true, |ok, x| ok & x.is_finite());
-        for (what, v) in [("q", input.q), ("qd", input.qd)] {
-            if v.len() != n || !finite(v) {
-                robot.check_vector(what, v)?;
+        // Entries of the root joint in q̇, q̈, τ (6 with a floating base).
+        let ov = if g.base.is_some() { ROOT_NV } else { 0 };
+        let world_T_base = if ov == 0 {
+            for (what, v) in [("q", input.q), ("qd", input.qd)] {
+                if v.len() != n || !finite(v) {
+                    robot.check_vector(what, v)?;
+                }
             }
-        }
+            Pose::identity()
+        } else {
+            let (world_T_base, _) = robot.split_q(input.q)?;
+            if input.qd.len() != n + ov {
+                return Err(DynamicsError::Length {
+                    what: "qd",
+                    got: input.qd.len(),
+                    expected: n + ov,
+                });
+            }
+            if !finite(input.qd) {
+                let j = input.qd.iter().position(|x| !x.is_finite()).unwrap_or(0);
+                return Err(fgdyn_model::QueryError::NotFinite {
+                    what: format!("qd[{j}] ({})", g.layout_name(j)),
+                    value: input.qd[j],
+                }
+                .into());
+            }
+            if input.base_accel != Twist::zeros() {
+                return Err(DynamicsError::Unsupported(format!(
+                    "robot \"{}\": a base acceleration V̇_0 with a floating base (give the \
+                     root joint's q̈ instead)",
+                    robot.name
+                )));
+            }
+            world_T_base
+        };
         let joints = &g.problem.joints;
         for (what, v, given) in [
             (
@@ -473,23 +610,20 @@ impl DynamicsGraph {
             ),
             ("tau", input.tau, crate::TreeJoint::tau_known),
         ] {
-            // The tree joints, optionally followed by the loop joints.
-            if v.len() != n && (nl == 0 || v.len() != n + nl) {
+            // The root joint's entries, the tree joints, optionally followed by the loop joints.
+            if v.len() != n + ov && (nl == 0 || v.len() != n + nl) {
                 return Err(DynamicsError::Length {
                     what,
                     got: v.len(),
-                    expected: n + nl,
+                    expected: n + ov + nl,
                 });
             }
-            let modes = joints.iter().chain(&g.problem.loops);
+            let root = std::iter::repeat_n(&g.problem.root, ov);
+            let modes = root.chain(joints).chain(&g.problem.loops);
             for (j, (x, mode)) in v.iter().zip(modes).enumerate() {
                 if given(*mode) && !x.is_finite() {
-                    let name = match j < n {
-                        true => &robot.joints[j].name,
-                        false => &g.loops[j - n].spec.name,
-                    };
                     return Err(fgdyn_model::QueryError::NotFinite {
-                        what: format!("{what}[{j}] ({name})"),
+                        what: format!("{what}[{j}] ({})", g.layout_name(j)),
                         value: *x,
                     }
                     .into());
@@ -497,15 +631,29 @@ impl DynamicsGraph {
             }
         }
         if let Some(e) = input.ext {
-            if e.len() != n {
+            let expected = n + usize::from(ov > 0);
+            if e.len() != expected {
                 return Err(DynamicsError::Length {
                     what: "external wrenches",
                     got: e.len(),
-                    expected: n,
+                    expected,
                 });
             }
         }
-        Ok(())
+        Ok(world_T_base)
+    }
+
+    /// The joint of entry `j` of `q̇`, `q̈`, `τ` (the root joint's 6 with a floating base,
+    /// then the tree joints, then the loop joints).
+    pub(crate) fn layout_name(&self, j: usize) -> &str {
+        let ov = if self.base.is_some() { ROOT_NV } else { 0 };
+        let n = self.robot.dof();
+        match (j.checked_sub(ov), &self.robot.floating_base) {
+            (None, Some(f)) => &f.joint_name,
+            (Some(k), _) if k < n => &self.robot.joints[k].name,
+            (Some(k), _) => self.loops.get(k - n).map_or("?", |l| &l.spec.name),
+            (None, None) => "?",
+        }
     }
 
     /// Kinematics (eq. 4) and the numeric values of (5)–(7) for one state (inputs checked),
@@ -516,22 +664,49 @@ impl DynamicsGraph {
         lay: &Layout,
         (values, body_gravity, world_T_body): (&mut [f64], &mut [Vec3], &mut [Pose]),
         input: &Input,
+        world_T_base: &Pose,
         out: &mut Output,
     ) {
         let g = self;
         let robot = &g.robot;
         let ext = input.ext;
         let loops = !g.loops.is_empty();
+        // The root: a fixed base (V_0 = 0, V̇_0 = input.base_accel, gravity in the world frame),
+        // or the floating base (V_0 = q̇_root, g_0 = R_0ᵀ g, V̇_0 = q̈_root where it is given).
+        let (oq, ov) = if lay.base.is_some() {
+            (ROOT_NQ, ROOT_NV)
+        } else {
+            (0, 0)
+        };
+        let (base_twist, base_gravity, base_accel) = match &lay.base {
+            None => (Twist::zeros(), input.gravity, input.base_accel),
+            Some(b) => (
+                floating::twist_from_v(&input.qd[..ROOT_NV]),
+                world_T_base.rot.tr_mul(&input.gravity),
+                match b.qdd_known {
+                    true => floating::twist_from_v(&input.qdd[..ROOT_NV]),
+                    false => Twist::zeros(),
+                },
+            ),
+        };
+        let base_w = Vec3::new(base_twist[0], base_twist[1], base_twist[2]);
+        let base_v = Vec3::new(base_twist[3], base_twist[4], base_twist[5]);
+        let (q_in, qd_in) = (&input.q[oq..], &input.qd[ov..]);
+        let (qdd_in, tau_in) = (&input.qdd[ov..], &input.tau[ov..]);
         for (i, f) in lay.fill.iter().enumerate() {
             // parent_T_body = (R, p); body_T_parent = (Rᵀ, −Rᵀ p) is never formed.
-            let parent_T_body = robot.joint_transform(i, input.q[i]);
+            let parent_T_body = robot.joint_transform(i, q_in[i]);
             let (r, p) = (&parent_T_body.rot, &parent_T_body.trans);
             // (4): V_i = Ad(T_{i,p}) V_p + A_i q̇_i, i.e. ω = Rᵀ ω_p + A_ω q̇,
             // v = Rᵀ (v_p − p × ω_p) + A_v q̇; gravity in the body frame g_i = Rᵀ g_p.
-            let (qd, (aw, av)) = (input.qd[i], (&f.axis_ang, &f.axis_lin));
+            let (qd, (aw, av)) = (qd_in[i], (&f.axis_ang, &f.axis_lin));
             let (jw, jv) = (aw * qd, av * qd);
             let (w, v, gravity_body) = match f.parent {
-                None => (jw, jv, r.tr_mul(&input.gravity)),
+                None => (
+                    r.tr_mul(&base_w) + jw,
+                    r.tr_mul(&(base_v - p.cross(&base_w))) + jv,
+                    r.tr_mul(&base_gravity),
+                ),
                 Some(pi) => {
                     let tp = &out.twist[pi];
                     let wp = Vec3::new(tp[0], tp[1], tp[2]);
@@ -556,7 +731,7 @@ impl DynamicsGraph {
             let mut rhs_w = w.cross(&jw);
             let mut rhs_v = v.cross(&jw) + w.cross(&jv);
             if f.qdd_known {
-                let qdd = input.qdd[i];
+                let qdd = qdd_in[i];
                 rhs_w += aw * qdd;
                 rhs_v += av * qdd;
             }
@@ -564,27 +739,47 @@ impl DynamicsGraph {
                 // −Ad(T_{i,p}) on V̇_p in (5), Ad(T_{i,p})ᵀ on F_i in the parent's (6).
                 Some((off, child_off)) => put_adjoint_pair(values, off, child_off, &parent_T_body),
                 None => {
-                    let a = parent_T_body.inv_act_twist(&input.base_accel);
+                    if let Some(tr) = f.base_tr {
+                        put_adjoint_tr(values, tr, r, &adjoint_u(&parent_T_body));
+                    }
+                    let a = parent_T_body.inv_act_twist(&base_accel);
                     rhs_w += Vec3::new(a[0], a[1], a[2]);
                     rhs_v += Vec3::new(a[3], a[4], a[5]);
                 }
             }
             put_pair(values, f.accel_rhs, &rhs_w, &rhs_v);
-            // (6) rhs: ad(V_i)ᵀ G_i V_i + G_i [0; g_i] + F^ext_i, with G V = (m_o, f) =
-            // [I_o ω + h × v; m v − h × ω], ad(V)ᵀ (m_o, f) = [−ω × m_o − v × f; −ω × f] and
-            // G [0; g] = [h × g; m g].
-            let gi = &f.inertia;
-            let mo = gi.io * w + gi.h.cross(&v);
-            let fl = v * gi.mass - gi.h.cross(&w);
-            let mut rhs_w = gi.h.cross(&gravity_body) - w.cross(&mo) - v.cross(&fl);
-            let mut rhs_v = gravity_body * gi.mass - w.cross(&fl);
+            // (6) rhs: ad(V_i)ᵀ G_i V_i + G_i [0; g_i] + F^ext_i (see `wrench_bias`).
+            let (mut rhs_w, mut rhs_v) = wrench_bias(&f.inertia, &w, &v, &gravity_body);
             if let Some(e) = ext {
                 rhs_w += Vec3::new(e[i][0], e[i][1], e[i][2]);
                 rhs_v += Vec3::new(e[i][3], e[i][4], e[i][5]);
             }
             put_pair(values, f.wrench_rhs, &rhs_w, &rhs_v);
             // (7) rhs: τ_j if known, else 0.
-            values[f.torque_rhs] = if f.tau_known { input.tau[i] } else { 0.0 };
+            values[f.torque_rhs] = if f.tau_known { tau_in[i] } else { 0.0 };
+        }
+        if let Some(b) = &lay.base {
+            // (6) of the floating base: ad(V_0)ᵀ G_0 V_0 + G_0 [0; g_0] + F^ext_0, + F_0 where
+            // τ_root is given, − G_0 V̇_0 where q̈_root is given.
+            let gi = &b.inertia;
+            let (mut rhs_w, mut rhs_v) = wrench_bias(gi, &base_w, &base_v, &base_gravity);
+            if let Some(e) = ext {
+                let e = &e[robot.dof()];
+                rhs_w += Vec3::new(e[0], e[1], e[2]);
+                rhs_v += Vec3::new(e[3], e[4], e[5]);
+            }
+            if b.tau_known {
+                let f = floating::wrench_from_tau(&input.tau[..ROOT_NV]);
+                rhs_w += Vec3::new(f[0], f[1], f[2]);
+                rhs_v += Vec3::new(f[3], f[4], f[5]);
+            }
+            if b.qdd_known {
+                let a = &base_accel;
+                let (aw, av) = (Vec3::new(a[0], a[1], a[2]), Vec3::new(a[3], a[4], a[5]));
+                rhs_w -= gi.io * aw + gi.h.cross(&av);
+                rhs_v -= av * gi.mass - gi.h.cross(&aw);
+            }
+            put_pair(values, b.wrench_rhs, &rhs_w, &rhs_v);
         }
         if loops {
             g.fill_loops(input, values, world_T_body, out);
@@ -596,20 +791,37 @@ impl DynamicsGraph {
     /// system [`DynamicsPlan::solve`] eliminates, for inspection or for solving it by other
     /// means (e.g. `Graph::dense`).
     pub fn values(&self, input: &Input) -> Result<(Vec<f64>, Output), DynamicsError> {
-        self.check_input(input)?;
+        let world_T_base = self.check_input(input)?;
         let n = self.robot.dof();
         let mut values = self.graph.new_values();
         self.write_constants(&mut values);
         let (mut gravity_body, mut world_T_body) =
             (vec![Vec3::zeros(); n], vec![Pose::identity(); n]);
-        let mut out = Output::with_loops(n, self.loops.len());
+        let mut out = self.new_output();
         let bufs = (
             &mut values[..],
             &mut gravity_body[..],
             &mut world_T_body[..],
         );
-        self.fill(&self.layout(), bufs, input, &mut out);
+        self.fill(&self.layout(), bufs, input, &world_T_base, &mut out);
         Ok((values, out))
+    }
+
+    /// An output of the right shape: `q̈`, `τ` of [`Robot::nv`] entries (the root joint's
+    /// first with a floating base), the body vectors one per tree body, the loop vectors one
+    /// per loop joint.
+    pub(crate) fn new_output(&self) -> Output {
+        let mut out = Output::default();
+        self.shape_output(&mut out);
+        out
+    }
+
+    /// Shapes `out` as [`DynamicsGraph::new_output`] (allocating only if the shape changes).
+    pub(crate) fn shape_output(&self, out: &mut Output) {
+        out.reshape_loops(self.robot.dof(), self.loops.len());
+        let nv = self.robot.nv();
+        out.qdd.resize(nv, 0.0);
+        out.tau.resize(nv, 0.0);
     }
 }
 
@@ -647,7 +859,7 @@ impl DynamicsPlan {
 
     /// An output of the right shape for [`DynamicsPlan::solve_into`] (joints and loops).
     pub fn new_output(&self) -> Output {
-        Output::with_loops(self.graph.robot.dof(), self.graph.loops.len())
+        self.graph.new_output()
     }
 
     /// Solves one state: fills the factor values from (q, q̇, known q̈/τ, gravity, V̇_0,
@@ -673,12 +885,26 @@ impl DynamicsPlan {
             })?;
         // Read the solution back.
         let sol = &ws.solution;
+        let ov = if g.base.is_some() { ROOT_NV } else { 0 };
         let joints = self.layout.solution.iter().zip(&self.layout.joint_solution);
         for (i, (&[va, f, _], &[qdd, tau])) in joints.enumerate() {
             out.twist_accel[i] = get_vec6(&sol[va..]);
             out.wrench[i] = get_vec6(&sol[f..]);
-            out.qdd[i] = qdd.map_or(input.qdd[i], |o| sol[o]);
-            out.tau[i] = tau.map_or(input.tau[i], |o| sol[o]);
+            out.qdd[ov + i] = qdd.map_or(input.qdd[ov + i], |o| sol[o]);
+            out.tau[ov + i] = tau.map_or(input.tau[ov + i], |o| sol[o]);
+        }
+        // The floating base: q̈_root = [v̇; ω̇] of V̇_0, τ_root = [f; m] of F_0 (Pinocchio's order).
+        if let Some(b) = &self.layout.base {
+            let [accel, wrench] = b.solution;
+            let (qdd, tau) = (&mut out.qdd[..ROOT_NV], &mut out.tau[..ROOT_NV]);
+            match accel {
+                Some(o) => qdd.copy_from_slice(&floating::v_from_twist(&get_vec6(&sol[o..]))),
+                None => qdd.copy_from_slice(&input.qdd[..ROOT_NV]),
+            }
+            match wrench {
+                Some(o) => tau.copy_from_slice(&floating::tau_from_wrench(&get_vec6(&sol[o..]))),
+                None => tau.copy_from_slice(&input.tau[..ROOT_NV]),
+            }
         }
         let n = robot.dof();
         for (k, l) in g.loops.iter().enumerate() {
@@ -694,7 +920,7 @@ impl DynamicsPlan {
             if let Some(j) = v.iter().position(|x| !x.is_finite()) {
                 return Err(DynamicsError::Overflow {
                     what,
-                    joint: robot.joints[j].name.clone(),
+                    joint: g.layout_name(j).to_string(),
                     value: v[j],
                 });
             }
@@ -714,7 +940,7 @@ impl DynamicsPlan {
             return Err(DynamicsError::ForeignWorkspace { what: "workspace" });
         }
         let g = &self.graph;
-        g.check_input(input)?;
+        let world_T_base = g.check_input(input)?;
         let (n, nl) = (g.robot.dof(), g.loops.len());
         for (what, got, expected) in [
             ("workspace values", ws.values.len(), g.graph.values_len()),
@@ -737,13 +963,13 @@ impl DynamicsPlan {
                 });
             }
         }
-        out.reshape_loops(n, nl);
+        g.shape_output(out);
         let bufs = (
             &mut ws.values[..],
             &mut ws.gravity_body[..],
             &mut ws.world_T_body[..],
         );
-        g.fill(&self.layout, bufs, input, out);
+        g.fill(&self.layout, bufs, input, &world_T_base, out);
         Ok(())
     }
     /// Solves one state (allocating the buffers). See [`DynamicsPlan::solve_into`].

@@ -237,11 +237,17 @@ pub struct LoopProblem {
     /// [`TreeJoint::Free`] (torque given, 0 unless [`Input::tau`] has the loop joints' entries).
     /// Fixed loop joints have neither `θ̈` nor `τ`: their entry is ignored.
     pub loops: Vec<TreeJoint>,
+    /// The floating base's root joint (ignored for a fixed base): [`TreeJoint::Actuated`] = its
+    /// `q̈` (the base acceleration) given and the wrench on the base solved, as Pinocchio's
+    /// RNEA; [`TreeJoint::Free`] = its wrench `τ_root` given (0 for a free body) and the base
+    /// acceleration solved, as its ABA. See `fgdyn_model::floating` for the conventions.
+    pub root: TreeJoint,
 }
 
 impl LoopProblem {
     /// The tree problems' vocabulary: q̈ given ([`Known::Qdd`]: τ unknown) or τ given
-    /// ([`Known::Tau`]: q̈ unknown) per tree joint; loop joints passive.
+    /// ([`Known::Tau`]: q̈ unknown) per tree joint; loop joints passive; a floating base's root
+    /// τ-given ([`TreeJoint::Free`], see [`LoopProblem::with_root`]).
     ///
     /// [`Known::Qdd`]: crate::Known::Qdd
     /// [`Known::Tau`]: crate::Known::Tau
@@ -254,18 +260,22 @@ impl LoopProblem {
                 })
                 .collect(),
             loops: Vec::new(),
+            root: TreeJoint::Free,
         }
     }
-    /// Forward dynamics: `τ` given on every tree joint, `q̈` unknown; loop joints free.
+    /// Forward dynamics: `τ` given on every tree joint (and a floating base's root), `q̈`
+    /// unknown; loop joints free.
     pub fn forward(robot: &Robot) -> LoopProblem {
         LoopProblem {
             joints: vec![TreeJoint::Free; robot.dof()],
             loops: Vec::new(),
+            root: TreeJoint::Free,
         }
     }
     /// Inverse dynamics: `q̈` given on every tree joint; `actuated[j]` says whether `τ_j` is
     /// unknown, otherwise it is given (read from [`Input::tau`], normally 0). Loop joints
-    /// passive (`τ = 0` given, [`TreeJoint::Free`]); see [`LoopProblem::with_loops`].
+    /// passive (`τ = 0` given, [`TreeJoint::Free`]); see [`LoopProblem::with_loops`]. A
+    /// floating base's root has its `q̈` given and its wrench solved.
     pub fn inverse(actuated: &[bool]) -> LoopProblem {
         LoopProblem {
             joints: actuated
@@ -279,7 +289,13 @@ impl LoopProblem {
                 })
                 .collect(),
             loops: Vec::new(),
+            root: TreeJoint::Actuated,
         }
+    }
+    /// The same problem with this choice at the floating base's root joint.
+    pub fn with_root(mut self, root: TreeJoint) -> LoopProblem {
+        self.root = root;
+        self
     }
     /// The same problem with these loop joint choices (one per loop joint).
     pub fn with_loops(mut self, loops: Vec<TreeJoint>) -> LoopProblem {

@@ -19,6 +19,9 @@ use fgdyn_elim::{self as elim, OrderingMethod, VarId};
 ///   then all `q̈_n…q̈_1`: what is left is the dense system `M q̈ = τ − h`, as in CRBA.
 /// * [`Ordering::Aba`] (Fig. 7b, forward dynamics): for `i = n…1` the group `τ_i` (if unknown),
 ///   `F_i`, `V̇_i`, `q̈_i` (if unknown): each step forms body `i`'s articulated inertia.
+///
+/// A floating base's unknowns are the root joint's: its wrench `F_0` comes where `τ_0` would
+/// and its acceleration `V̇_0` where `q̈_0` would (last).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Ordering {
     /// The RNEA ordering (paper Fig. 5).
@@ -116,20 +119,28 @@ pub(crate) fn order(
         let (w, q, t) = g.loop_vars(k);
         [t, Some(w), q].into_iter().flatten()
     });
+    // A floating base's unknowns play the root joint's: F_0 (its wrench) comes where τ_0
+    // would, right after τ_1; V̇_0 (its acceleration) where q̈_0 would, after q̈_1.
+    let base_wrench = g.base.as_ref().and_then(|b| b.wrench);
+    let base_accel = g.base.as_ref().and_then(|b| b.twist_accel);
     let mut vars: Vec<VarId> = match ordering {
         Ordering::Rnea => rev
             .clone()
             .filter_map(tau)
+            .chain(base_wrench)
             .chain((0..n).map(|i| g.wrench[i]))
             .chain(rev.clone().map(|i| g.twist_accel[i]))
             .chain(rev.filter_map(qdd))
+            .chain(base_accel)
             .collect(),
         Ordering::Crba => rev
             .clone()
             .filter_map(tau)
+            .chain(base_wrench)
             .chain(rev.clone().map(|i| g.wrench[i]))
             .chain((0..n).map(|i| g.twist_accel[i]))
             .chain(rev.filter_map(qdd))
+            .chain(base_accel)
             .collect(),
         Ordering::Aba => rev
             .flat_map(|i| {
@@ -137,6 +148,8 @@ pub(crate) fn order(
                     .into_iter()
                     .flatten()
             })
+            .chain(base_wrench)
+            .chain(base_accel)
             .collect(),
         Ordering::Generic(m) => {
             return elim::ordering(&g.graph, m).map_err(|e| DynamicsError::Elim {

@@ -67,6 +67,7 @@ fn inverse_j1_j5() -> LoopProblem {
     LoopProblem {
         joints: vec![Actuated, Passive, Passive, Passive],
         loops: vec![Actuated],
+        root: TreeJoint::Free,
     }
 }
 
@@ -194,6 +195,7 @@ fn fivebar_loop_joint_actuated_identities() {
                     TreeJoint::Free,
                 ],
                 loops: vec![TreeJoint::Free],
+                root: TreeJoint::Free,
             },
         )
         .unwrap();

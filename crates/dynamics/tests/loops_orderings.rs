@@ -85,6 +85,7 @@ fn every_ordering_agrees_on_loops_with_an_actuated_loop_joint() {
         let inverse = LoopProblem {
             joints,
             loops: vec![TreeJoint::Actuated; nl],
+            root: TreeJoint::Free,
         };
         let inv = DynamicsGraph::from_robot(&robot, inverse).unwrap();
         let mut tau_in = tau.clone();

@@ -92,6 +92,7 @@ fn loop_joint_actuated_allocates_nothing() {
     let inverse = LoopProblem {
         joints: vec![Actuated, Passive, Passive, Passive],
         loops: vec![Actuated],
+        root: fgdyn_dynamics::TreeJoint::Free,
     };
     for problem in [
         LoopProblem::forward(&robot),

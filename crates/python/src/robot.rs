@@ -7,7 +7,7 @@ use crate::{ModelError, SolveError};
 use fgdyn_classic as classic;
 use fgdyn_dynamics::{
     solve_batch_joints_into, BatchWorkspace, DynamicsGraph, DynamicsPlan, Input, Known,
-    LoopProblem, Ordering, OrderingMethod, Output, TreeJoint, Workspace,
+    LoopProblem, Ordering, OrderingMethod, Output, Workspace,
 };
 use fgdyn_spatial::{Vec3, Wrench};
 use numpy::{AllowTypeChange, PyArrayLikeDyn, PyUntypedArrayMethods};
@@ -209,17 +209,8 @@ pub fn loop_problem(robot: &fgdyn_model::Robot, known: &[Known]) -> LoopProblem 
     if known.iter().all(|&k| k == Known::Qdd) {
         return LoopProblem::inverse_from_limits(robot);
     }
-    LoopProblem {
-        joints: known
-            .iter()
-            .map(|&k| match k {
-                Known::Qdd => TreeJoint::Actuated,
-                Known::Tau => TreeJoint::Free,
-            })
-            .collect(),
-        // Loop joints free, τ = 0 (passive).
-        loops: Vec::new(),
-    }
+    // Loop joints free, τ = 0 (passive).
+    LoopProblem::from_known(known)
 }
 
 /// One call's inputs, read and checked.

@@ -2,7 +2,7 @@
 //! loop-closing joint its loop wrench, closure, torque and (planar loops) planar wrench factors
 //! (see [`crate::loops`]). A tree is the case of no loops.
 
-use super::DynamicsGraph;
+use super::{BaseVars, DynamicsGraph};
 use crate::loops::{closure_rows, LoopVars};
 use crate::{DynamicsError, FactorRole, Known, LoopProblem, LoopSpec, TreeJoint, VarKind};
 use fgdyn_elim::{BlockKind, ElimError, FactorKind, Graph, VarId};
@@ -12,8 +12,12 @@ impl DynamicsGraph {
     /// Builds the graph of eqs. (5)–(7) for `robot` with `known[j]` saying which of q̈_j, τ_j
     /// is given at each joint. A robot with loop-closing joints ([`Robot::loop_joints`]) gets
     /// them too, passive (`τ = 0` given); see [`DynamicsGraph::with_loops`] for other choices.
+    /// With a floating base `known` has one entry per joint in `info` order, the root joint's
+    /// first (its q̈ = the base acceleration, its τ = the wrench on the base), as
+    /// `fgdyn_classic::hybrid_ff`.
     pub fn new(robot: &Robot, known: &[Known]) -> Result<DynamicsGraph, DynamicsError> {
-        let n = robot.dof();
+        let root = usize::from(robot.floating_base.is_some());
+        let n = robot.dof() + root;
         if known.len() != n {
             return Err(DynamicsError::Length {
                 what: "known",
@@ -21,7 +25,11 @@ impl DynamicsGraph {
                 expected: n,
             });
         }
-        Self::from_robot(robot, LoopProblem::from_known(known))
+        let mut problem = LoopProblem::from_known(&known[root..]);
+        if root == 1 {
+            problem.root = LoopProblem::from_known(&known[..1]).joints[0];
+        }
+        Self::from_robot(robot, problem)
     }
 
     /// The graph for `robot` with its own loop-closing joints ([`Robot::loop_joints`], planes
@@ -59,16 +67,27 @@ impl DynamicsGraph {
         let modes: Vec<TreeJoint> = (0..loops.len())
             .map(|k| problem.loops.get(k).copied().unwrap_or(TreeJoint::Free))
             .collect();
+        let floating = robot.floating_base.is_some();
+        if floating && !loops.is_empty() {
+            return Err(DynamicsError::Unsupported(format!(
+                "robot \"{}\": closed loops with a floating base (loop joint \"{}\")",
+                robot.name, loops[0].name
+            )));
+        }
+        // The root joint of a floating base counts as 6 DoF of its choice.
+        let root = |f: fn(TreeJoint) -> bool| if floating && f(problem.root) { 6 } else { 0 };
         let rows = closure_rows(robot, loops)?;
         let loop_dof = loops.iter().filter(|l| l.movable()).count();
         let closure: usize = rows.iter().map(|r| r.sel.len()).sum();
-        let mobility = (n + loop_dof) as i64 - closure as i64;
+        let mobility = (n + loop_dof + root(|_| true)) as i64 - closure as i64;
         let loop_given = |k: usize, f: fn(TreeJoint) -> bool| loops[k].movable() && f(modes[k]);
         let given = problem.joints.iter().filter(|j| j.qdd_known()).count()
+            + root(TreeJoint::qdd_known)
             + (0..loops.len())
                 .filter(|&k| loop_given(k, TreeJoint::qdd_known))
                 .count();
         let unknown_tau = problem.joints.iter().filter(|j| !j.tau_known()).count()
+            + root(|m| !m.tau_known())
             + (0..loops.len())
                 .filter(|&k| loop_given(k, |m| !m.tau_known()))
                 .count();
@@ -92,6 +111,16 @@ impl DynamicsGraph {
         // Variables, named after the paper with 1-based indices; the kind and index of each.
         let mut graph = Graph::new();
         let mut var_kind = Vec::new();
+        // The floating base ("link 0", index n in `var_kind`): V̇_0 where the root's q̈ is not
+        // given, F_0 (the wrench on the base through the root joint) where its τ is not given.
+        let mut base_var = |g: &mut Graph, kind: VarKind, unknown: bool| {
+            (floating && unknown).then(|| {
+                var_kind.push((kind, n));
+                g.add_variable(format!("{}[0]", kind.prefix()), 6)
+            })
+        };
+        let base_twist_accel = base_var(&mut graph, VarKind::TwistAccel, !problem.root.qdd_known());
+        let base_wrench = base_var(&mut graph, VarKind::Wrench, !problem.root.tau_known());
         let mut add = |g: &mut Graph, kind: VarKind, i: usize, dim: usize| {
             var_kind.push((kind, i));
             g.add_variable(format!("{}[{}]", kind.prefix(), i + 1), dim)
@@ -131,8 +160,9 @@ impl DynamicsGraph {
         for i in 0..n {
             // (5): V̇_i − Ad(T_{i,p}) V̇_p − A_i q̈_i = ad(V_i) A_i q̇_i
             let mut blocks = vec![(twist_accel[i], BlockKind::Identity)];
-            if let Some(p) = robot.joints[i].parent {
-                blocks.push((twist_accel[p], BlockKind::Dense));
+            match robot.joints[i].parent {
+                Some(p) => blocks.push((twist_accel[p], BlockKind::Dense)),
+                None => blocks.extend(base_twist_accel.map(|v| (v, BlockKind::Dense))),
             }
             blocks.extend(qdd[i].map(|v| (v, BlockKind::Dense)));
             accel_factor.push(factor(&mut graph, FactorRole::Accel(i), Hard, 6, &blocks)?);
@@ -165,6 +195,34 @@ impl DynamicsGraph {
                 )?);
             }
         }
+        // (6) of the floating base: −F_0 + Σ_c Ad(T_{c,0})ᵀ F_c + G_0 V̇_0 = rhs (no parent).
+        let base = match floating {
+            false => None,
+            true => {
+                let mut blocks: Vec<_> = (base_wrench.iter())
+                    .map(|&f| (f, BlockKind::NegIdentity))
+                    .collect();
+                blocks.extend(
+                    robot
+                        .base_children
+                        .iter()
+                        .map(|&c| (wrench[c], BlockKind::Dense)),
+                );
+                blocks.extend(base_twist_accel.map(|v| (v, BlockKind::Dense)));
+                if blocks.is_empty() {
+                    return Err(DynamicsError::Unsupported(format!(
+                        "robot \"{}\": a floating base with no joint and both its q̈ and τ given",
+                        robot.name
+                    )));
+                }
+                let role = FactorRole::Wrench(n);
+                Some(BaseVars {
+                    twist_accel: base_twist_accel,
+                    wrench: base_wrench,
+                    factor: factor(&mut graph, role, Hard, 6, &blocks)?,
+                })
+            }
+        };
         // Loop factors.
         let mut loop_data = Vec::with_capacity(loops.len());
         for (k, (l, r)) in loops.iter().zip(rows).enumerate() {
@@ -258,6 +316,7 @@ impl DynamicsGraph {
             roles,
             body_loops,
             loops: loop_data,
+            base,
             mobility,
         })
     }
@@ -266,6 +325,7 @@ impl DynamicsGraph {
     /// (the problems the lane executor, the derivatives and code generation take).
     pub fn is_tree_problem(&self) -> bool {
         self.loops.is_empty()
+            && self.base.is_none()
             && (self.problem.joints.iter()).all(|j| j.qdd_known() != j.tau_known())
     }
 
@@ -280,7 +340,16 @@ impl DynamicsGraph {
             None => name.to_string(),
             Some(v) => {
                 let (kind, i) = self.var_info(v);
+                let base = self
+                    .robot
+                    .floating_base
+                    .as_ref()
+                    .filter(|_| i == self.robot.dof());
                 match kind {
+                    VarKind::TwistAccel | VarKind::Wrench if base.is_some() => {
+                        let b = base.map_or("", |b| &b.body.name);
+                        format!("{name} (floating base \"{b}\")")
+                    }
                     VarKind::TwistAccel => {
                         format!("{name} (link \"{}\")", self.robot.bodies[i].name)
                     }
@@ -329,6 +398,21 @@ impl DynamicsGraph {
         } else {
             self.robot.dof()
         };
+        // The floating base: `Vdot[0]`, `F[0]`, or its link's or root joint's name.
+        if let (Some(b), VarKind::TwistAccel | VarKind::Wrench) = (&self.base, kind) {
+            let fb = self.robot.floating_base.as_ref();
+            if inner == "0" || fb.is_some_and(|f| f.body.name == inner || f.joint_name == inner) {
+                let v = match kind {
+                    VarKind::TwistAccel => b.twist_accel,
+                    _ => b.wrench,
+                };
+                return v.ok_or_else(|| {
+                    bad(&format!(
+                        "{prefix} of the floating base is known in this problem"
+                    ))
+                });
+            }
+        }
         let i = if let Ok(k) = inner.parse::<usize>() {
             if k == 0 || k > count {
                 return Err(bad(&format!("index out of 1..={count}")));
