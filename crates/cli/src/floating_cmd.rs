@@ -1,7 +1,8 @@
 //! Floating-base models (the global `--floating-base`, or a URDF `floating` joint from a `world`
-//! link): the `info` part and `fgdyn solve --method classic` with free-flyer vectors (see
-//! CONTRACT.md, "Floating base"; the conventions are `fgdyn_model::floating`'s). The graph
-//! method does not support a floating base yet: commands that need it refuse such a model.
+//! link): the `info` part and `fgdyn solve` with free-flyer vectors (see CONTRACT.md,
+//! "Floating base"; the conventions are `fgdyn_model::floating`'s), by the factor graph (the
+//! default; one plan per known/unknown pattern) or `--method classic`. The picture commands do
+//! not draw a floating base yet: they refuse such a model.
 
 use crate::case::{json_wrench, CASE_FIELDS};
 use fgdyn_classic::{self as classic, Gravity, Known};
@@ -26,17 +27,13 @@ pub fn apply(robot: Robot) -> Robot {
     }
 }
 
-/// The message for commands that need the factor graph.
-pub const GRAPH_UNSUPPORTED: &str =
-    "floating base: the graph does not support it yet, use --method classic";
-
-/// An error for a floating-base robot in a command that needs the factor graph.
+/// An error for a floating-base robot in a command that does not handle one yet.
 pub fn reject(robot: &Robot, command: &str) -> Result<(), crate::CliError> {
     match &robot.floating_base {
         None => Ok(()),
         Some(_) => Err(crate::CliError::Other(format!(
-            "{GRAPH_UNSUPPORTED} (`fgdyn {command}` needs the graph; `fgdyn solve --method \
-             classic` and `fgdyn info` handle a floating base)"
+            "floating base: `fgdyn {command}` does not handle one yet (`fgdyn solve`, \
+             `fgdyn bench` and `fgdyn info` do)"
         ))),
     }
 }
@@ -135,30 +132,88 @@ fn number(what: &str, v: &Value) -> Result<f64, String> {
     }
 }
 
-/// Solves the JSON Lines cases of a floating-base model with the classical algorithms.
+/// One plan per known/unknown pattern (root first), with its buffers.
+type GraphPlans = Vec<(Vec<fgdyn_dynamics::Known>, Box<GraphSlot>)>;
+
+/// A plan of the floating-base graph and its per-call buffers.
+struct GraphSlot {
+    plan: fgdyn_dynamics::DynamicsPlan,
+    ws: fgdyn_dynamics::Workspace,
+    out: fgdyn_dynamics::Output,
+}
+
+/// Solves the JSON Lines cases of a floating-base model: by the factor graph (`ordering`:
+/// `None` = `rnea` when every q̈ is given, the root's included, else `aba`) or by the
+/// classical free-flyer algorithms.
 pub struct FloatingSolver<'r> {
     robot: &'r Robot,
     gravity: Gravity,
     data: Box<classic::Data>,
     names: Vec<String>,
+    /// `Some(ordering)` for the graph method.
+    graph: Option<Option<fgdyn_dynamics::Ordering>>,
+    plans: GraphPlans,
 }
 
 impl<'r> FloatingSolver<'r> {
-    /// A solver for `robot` (which has a floating base); `method` must be classic.
+    /// A solver for `robot` (which has a floating base).
     pub fn new(
         robot: &'r Robot,
         method: &crate::solve::Method,
         gravity: Gravity,
     ) -> Result<FloatingSolver<'r>, String> {
-        if !matches!(method, crate::solve::Method::Classic) {
-            return Err(GRAPH_UNSUPPORTED.to_string());
-        }
+        let graph = match method {
+            crate::solve::Method::Classic => None,
+            crate::solve::Method::Graph(o) if o.derivatives => {
+                return Err("--derivatives: not yet for a floating base".into())
+            }
+            crate::solve::Method::Graph(o) => Some(o.ordering.clone()),
+        };
         Ok(FloatingSolver {
             robot,
             gravity,
             data: Box::new(classic::Data::new(robot)),
             names: robot.joint_layout().into_iter().map(|s| s.name).collect(),
+            graph,
+            plans: Vec::new(),
         })
+    }
+
+    /// Solves one state by the graph: the plan of this known pattern (made on first use).
+    #[allow(clippy::too_many_arguments)]
+    fn solve_graph(
+        &mut self,
+        ordering: Option<fgdyn_dynamics::Ordering>,
+        known: &[Known],
+        (q, qd): (&[f64], &[f64]),
+        (qdd, tau): (&mut [f64], &mut [f64]),
+        gravity: &Gravity,
+        ext: Option<&[Wrench]>,
+    ) -> Result<(), String> {
+        let known = &crate::solve::graph_known(known)[..];
+        let k = match self.plans.iter().position(|(k, _)| k == known) {
+            Some(k) => k,
+            None => {
+                let ordering = ordering.unwrap_or_else(|| crate::problem::default_ordering(known));
+                let plan = fgdyn_dynamics::DynamicsGraph::new(self.robot, known)
+                    .and_then(|g| g.plan(&ordering))
+                    .map_err(|e| e.to_string())?;
+                let (ws, out) = (plan.new_workspace(), plan.new_output());
+                self.plans
+                    .push((known.to_vec(), Box::new(GraphSlot { plan, ws, out })));
+                self.plans.len() - 1
+            }
+        };
+        let slot = &mut self.plans[k].1;
+        let mut input = fgdyn_dynamics::Input::new(q, qd, qdd, tau);
+        input.gravity = gravity.0;
+        input.ext = ext;
+        (slot.plan)
+            .solve_into(&mut slot.ws, &input, &mut slot.out)
+            .map_err(|e| e.to_string())?;
+        qdd.copy_from_slice(&slot.out.qdd);
+        tau.copy_from_slice(&slot.out.tau);
+        Ok(())
     }
 
     /// A generalized vector: a flat array in info order (`q`: nq entries, else nv) or an object
@@ -366,6 +421,9 @@ impl<'r> FloatingSolver<'r> {
             }
         };
         if let Some(contacts) = crate::contacts_cmd::case_contacts(robot, obj)? {
+            if self.graph.is_some() {
+                return Err(crate::contacts_cmd::GRAPH_UNSUPPORTED.into());
+            }
             let (qdd, tau, wrenches) = crate::contacts_cmd::solve_classic(
                 robot,
                 &mut self.data,
@@ -387,18 +445,28 @@ impl<'r> FloatingSolver<'r> {
                 "tau": tau,
             }));
         }
-        classic::hybrid_ff_into(
-            robot,
-            &mut self.data,
-            &q,
-            &qd,
-            &known,
-            &gravity,
-            ext.as_deref(),
-            &mut qdd,
-            &mut tau,
-        )
-        .map_err(|e| e.to_string())?;
+        match self.graph.clone() {
+            Some(ordering) => self.solve_graph(
+                ordering,
+                &known,
+                (&q, &qd),
+                (&mut qdd, &mut tau),
+                &gravity,
+                ext.as_deref(),
+            )?,
+            None => classic::hybrid_ff_into(
+                robot,
+                &mut self.data,
+                &q,
+                &qd,
+                &known,
+                &gravity,
+                ext.as_deref(),
+                &mut qdd,
+                &mut tau,
+            )
+            .map_err(|e| e.to_string())?,
+        }
         Ok(json!({
             "joints": self.names,
             "q": q,

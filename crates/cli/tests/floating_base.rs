@@ -79,8 +79,10 @@ fn info_json_gives_the_layout() {
     );
 }
 
+/// Every method (classic, the graph under its default and other orderings) against
+/// Pinocchio: inverse, forward and the reference's hybrid split.
 #[test]
-fn solve_classic_matches_pinocchio() {
+fn solve_matches_pinocchio_by_every_method() {
     let reference = reference();
     let mut input = String::new();
     for case in reference["cases"].as_array().unwrap() {
@@ -99,12 +101,23 @@ fn solve_classic_matches_pinocchio() {
         }
         input += &format!("{}\n", json!({"q": q, "qd": v, "qdd": qdd, "tau": t}));
     }
-    let r = fgdyn(
-        &["solve", &solo(), "--floating-base", "--method", "classic"],
-        &input,
-    );
-    assert_eq!(r.code, 0, "{}", r.stderr);
-    let lines = r.lines();
+    let model = solo();
+    let base = ["solve", model.as_str(), "--floating-base"];
+    for extra in [
+        &["--method", "classic"][..],
+        &[],
+        &["--ordering", "crba"],
+        &["--ordering", "nd"],
+        &["--ordering", "md"],
+    ] {
+        let args: Vec<&str> = base.iter().chain(extra).copied().collect();
+        let r = fgdyn(&args, &input);
+        assert_eq!(r.code, 0, "{args:?}: {}", r.stderr);
+        check_lines(&reference, &r.lines());
+    }
+}
+
+fn check_lines(reference: &Value, lines: &[Value]) {
     for (k, case) in reference["cases"].as_array().unwrap().iter().enumerate() {
         let (inv, fwd, hyb) = (&lines[3 * k], &lines[3 * k + 1], &lines[3 * k + 2]);
         assert_eq!(inv["joints"], reference["joint_names"]);
@@ -177,15 +190,7 @@ fn objects_by_joint_name_and_per_case_errors() {
 }
 
 #[test]
-fn the_graph_method_refuses_a_floating_base() {
-    let r = fgdyn(&["solve", &solo(), "--floating-base"], "");
-    assert_eq!(r.code, 1);
-    assert!(
-        r.stderr
-            .contains("floating base: the graph does not support it yet, use --method classic"),
-        "{}",
-        r.stderr
-    );
+fn commands_without_a_floating_base_refuse_it() {
     let model = solo();
     for args in [
         vec!["plan", model.as_str(), "--floating-base"],
@@ -203,10 +208,6 @@ fn the_graph_method_refuses_a_floating_base() {
     ] {
         let r = fgdyn(&args, "");
         assert_eq!(r.code, 1, "{args:?}");
-        assert!(
-            r.stderr.contains("the graph does not support it yet"),
-            "{}",
-            r.stderr
-        );
+        assert!(r.stderr.contains("does not handle one yet"), "{}", r.stderr);
     }
 }
