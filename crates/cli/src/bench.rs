@@ -208,6 +208,11 @@ impl Lcg {
 /// Random states, flattened: state `k` of a vector is `[k * n..(k + 1) * n]`.
 pub struct States {
     pub n: usize,
+    /// Entries of q and of q̇, q̈, τ per state (`n`, or `7 + n` and `6 + n` with a floating
+    /// base, the root's first: a random position in [−1, 1]³ and unit quaternion, a random
+    /// twist and acceleration, τ_root = 0: a free body).
+    pub nq: usize,
+    pub nv: usize,
     pub count: usize,
     pub q: Vec<f64>,
     pub qd: Vec<f64>,
@@ -219,16 +224,28 @@ impl States {
     /// `count` states drawn like the classic benchmark (and Pinocchio's harness).
     pub fn new(robot: &Robot, count: usize) -> States {
         let n = robot.dof();
+        let (nq, nv) = (robot.nq(), robot.nv());
         let mut rng = Lcg(42);
         let mut s = States {
             n,
+            nq,
+            nv,
             count,
-            q: Vec::with_capacity(n * count),
-            qd: Vec::with_capacity(n * count),
-            qdd: Vec::with_capacity(n * count),
-            tau: Vec::with_capacity(n * count),
+            q: Vec::with_capacity(nq * count),
+            qd: Vec::with_capacity(nv * count),
+            qdd: Vec::with_capacity(nv * count),
+            tau: Vec::with_capacity(nv * count),
         };
         for _ in 0..count {
+            if robot.floating_base.is_some() {
+                let quat: Vec<f64> = (0..4).map(|_| rng.uniform() + 0.01).collect();
+                let norm = quat.iter().map(|x| x * x).sum::<f64>().sqrt();
+                s.q.extend((0..3).map(|_| rng.uniform()));
+                s.q.extend(quat.iter().map(|x| x / norm));
+                s.qd.extend((0..6).map(|_| rng.uniform()));
+                s.qdd.extend((0..6).map(|_| 5.0 * rng.uniform()));
+                s.tau.extend([0.0; 6]);
+            }
             for joint in &robot.joints {
                 let (mut lo, mut hi) = joint
                     .limits
@@ -295,9 +312,16 @@ impl States {
         Ok(())
     }
 
+    /// State `k`'s entries of q̇, q̈, τ.
     fn range(&self, k: usize) -> std::ops::Range<usize> {
         let k = k % self.count;
-        k * self.n..(k + 1) * self.n
+        k * self.nv..(k + 1) * self.nv
+    }
+
+    /// State `k`'s entries of q.
+    fn range_q(&self, k: usize) -> std::ops::Range<usize> {
+        let k = k % self.count;
+        k * self.nq..(k + 1) * self.nq
     }
 
     /// The graph inputs of every state.
@@ -306,7 +330,7 @@ impl States {
             .map(|k| {
                 let r = self.range(k);
                 Input::new(
-                    &self.q[r.clone()],
+                    &self.q[self.range_q(k)],
                     &self.qd[r.clone()],
                     &self.qdd[r.clone()],
                     &self.tau[r],
@@ -329,9 +353,9 @@ fn time_derivatives(plan: &DynamicsPlan, inputs: &[Input], reps: usize) -> Timin
 
 /// Times one plan's `solve_into` over the states, cycled.
 fn time_plan(plan: &DynamicsPlan, inputs: &[Input], reps: usize) -> Timing {
-    let n = plan.dynamics_graph().robot().dof();
+    let n = plan.dynamics_graph().robot().nv();
     let mut ws = plan.new_workspace();
-    let mut out = Output::new(n);
+    let mut out = plan.new_output();
     time_calls(reps, inputs.len(), MIN_BATCH, |k| {
         // Every state was solved once before timing, so this cannot fail.
         let _ = plan.solve_into(&mut ws, &inputs[k % inputs.len()], &mut out);
@@ -365,9 +389,12 @@ impl ClassicAlgo {
 
 /// The classical algorithms of a problem: inverse → RNEA; forward → ABA, CRBA + Cholesky and
 /// CRBA alone (M(q), not a solve); hybrid → the articulated-body hybrid algorithm.
-fn classic_algos(known: &[Known]) -> Vec<ClassicAlgo> {
+fn classic_algos(robot: &Robot, known: &[Known]) -> Vec<ClassicAlgo> {
+    let floating = robot.floating_base.is_some();
     if known.iter().all(|k| *k == Known::Qdd) {
         vec![ClassicAlgo::Rnea]
+    } else if known.iter().all(|k| *k == Known::Tau) && floating {
+        vec![ClassicAlgo::Aba]
     } else if known.iter().all(|k| *k == Known::Tau) {
         vec![ClassicAlgo::Aba, ClassicAlgo::FdCrba, ClassicAlgo::Crba]
     } else {
@@ -383,7 +410,7 @@ fn time_classic(
     algo: ClassicAlgo,
     reps: usize,
 ) -> Result<Timing, CliError> {
-    let n = robot.dof();
+    let n = robot.nv();
     let mut data = Data::new(robot);
     let gravity = Gravity::default();
     let ck: Vec<classic::Known> = known
@@ -394,10 +421,47 @@ fn time_classic(
         })
         .collect();
     let (mut out, mut qdd_buf, mut tau_buf) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let floating = robot.floating_base.is_some();
     let mut call = |k: usize| -> Result<f64, classic::ClassicError> {
         let r = states.range(k);
-        let (q, qd) = (&states.q[r.clone()], &states.qd[r.clone()]);
+        let (q, qd) = (&states.q[states.range_q(k)], &states.qd[r.clone()]);
         match algo {
+            ClassicAlgo::Rnea if floating => classic::rnea_ff_into(
+                robot,
+                &mut data,
+                q,
+                qd,
+                &states.qdd[r],
+                &gravity,
+                None,
+                &mut out,
+            )?,
+            ClassicAlgo::Aba if floating => classic::aba_ff_into(
+                robot,
+                &mut data,
+                q,
+                qd,
+                &states.tau[r],
+                &gravity,
+                None,
+                &mut out,
+            )?,
+            ClassicAlgo::Hybrid if floating => {
+                qdd_buf.copy_from_slice(&states.qdd[r.clone()]);
+                tau_buf.copy_from_slice(&states.tau[r]);
+                classic::hybrid_ff_into(
+                    robot,
+                    &mut data,
+                    q,
+                    qd,
+                    &ck,
+                    &gravity,
+                    None,
+                    &mut qdd_buf,
+                    &mut tau_buf,
+                )?;
+                out[0] = qdd_buf[n - 1] + tau_buf[0];
+            }
             ClassicAlgo::Rnea => classic::rnea_into(
                 robot,
                 &mut data,
@@ -577,6 +641,8 @@ pub struct Report {
     pub loops: Vec<String>,
     /// Whether every graph row times a solve with its derivatives.
     pub derivatives: bool,
+    /// Whether the model has a floating base (Pinocchio's rows then time its free-flyer model).
+    pub floating_base: bool,
     pub rows: Vec<Row>,
     /// Largest |graph − classic| over the states and unknowns, per ordering.
     pub check: Vec<(String, f64)>,
@@ -585,9 +651,14 @@ pub struct Report {
 
 fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result<Report, CliError> {
     let robot = crate::loops_cmd::load(model)?;
-    crate::floating_cmd::reject(&robot, "bench")?;
     let n = robot.dof();
     let loops = !robot.loop_joints.is_empty();
+    if robot.floating_base.is_some() && args.derivatives {
+        return Err(CliError::Other(format!(
+            "{}: --derivatives: not yet for a floating base",
+            model.display()
+        )));
+    }
     if loops && args.derivatives {
         return Err(CliError::Other(format!(
             "{}: --derivatives: models with loops are not supported yet (tree models only)",
@@ -621,7 +692,7 @@ fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result
     let algos = if args.derivatives || loops {
         Vec::new()
     } else {
-        classic_algos(&known)
+        classic_algos(&robot, &known)
     };
     let mut progress = Progress::new(
         args.rounds as usize
@@ -641,13 +712,14 @@ fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result
     for plan in &plans {
         let name = plan.ordering_name().to_string();
         let mut ws = plan.new_workspace();
-        let mut out = Output::new(n);
+        let mut out = plan.new_output();
         let mut worst = 0.0f64;
+        let entry_known = crate::floating_cmd::known_per_entry(&robot, &known);
         for (k, input) in inputs.iter().enumerate() {
             plan.solve_into(&mut ws, input, &mut out)
                 .map_err(|e| CliError::Other(format!("ordering {name}, state {k}: {e}")))?;
             let r = states.range(k);
-            for (j, kn) in known.iter().enumerate() {
+            for (j, kn) in entry_known.iter().enumerate() {
                 let (ours, theirs) = match kn {
                     Known::Qdd => (out.tau[j], reference.1[r.start + j]),
                     Known::Tau => (out.qdd[j], reference.0[r.start + j]),
@@ -711,6 +783,7 @@ fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result
         problem: problem_name(&known),
         loops: robot.loop_joints.iter().map(|l| l.name.clone()).collect(),
         derivatives: args.derivatives,
+        floating_base: robot.floating_base.is_some(),
         rows,
         check,
         pinocchio,
@@ -730,7 +803,6 @@ fn time_round(
     states: &States,
     progress: &mut Progress,
 ) -> Result<(Vec<Row>, Option<String>), CliError> {
-    let n = robot.dof();
     let inputs = states.inputs();
     let mut rows = Vec::new();
     for plan in plans {
@@ -756,8 +828,9 @@ fn time_round(
     if let Some(threads) = args.threads {
         let best = best_index(&rows, "graph").expect("at least one ordering");
         let plan = &plans[best];
-        let mut outputs = vec![Output::new(n); inputs.len()];
-        let (mut qdd, mut tau) = (vec![0.0; inputs.len() * n], vec![0.0; inputs.len() * n]);
+        let mut outputs = vec![plan.new_output(); inputs.len()];
+        let nv = robot.nv();
+        let (mut qdd, mut tau) = (vec![0.0; inputs.len() * nv], vec![0.0; inputs.len() * nv]);
         for t in [1, threads] {
             progress.step(&format!("graph-batch {} x{t}", plan.ordering_name()));
             let mut bws = plan.new_batch_workspace(t);
@@ -793,7 +866,9 @@ fn time_round(
     let mut pinocchio = None;
     if let Some(path) = &args.vs_pinocchio {
         progress.step("pinocchio (bench_pin)");
-        let (command, pin_rows) = run_pinocchio(path, args.reps, model, known, args.derivatives)?;
+        let floating = robot.floating_base.is_some();
+        let (command, pin_rows) =
+            run_pinocchio(path, args.reps, model, known, args.derivatives, floating)?;
         rows.extend(pin_rows);
         pinocchio = Some(command);
     }
@@ -821,7 +896,6 @@ fn classic_reference(
     states: &States,
     known: &[Known],
 ) -> Result<(Vec<f64>, Vec<f64>), CliError> {
-    let n = robot.dof();
     let mut data = Data::new(robot);
     let ck: Vec<classic::Known> = known
         .iter()
@@ -831,12 +905,16 @@ fn classic_reference(
         })
         .collect();
     let (mut qdd, mut tau) = (states.qdd.clone(), states.tau.clone());
+    let hybrid = match robot.floating_base {
+        None => classic::hybrid_into,
+        Some(_) => classic::hybrid_ff_into,
+    };
     for k in 0..states.count {
         let r = states.range(k);
-        classic::hybrid_into(
+        hybrid(
             robot,
             &mut data,
-            &states.q[r.clone()],
+            &states.q[states.range_q(k)],
             &states.qd[r.clone()],
             &ck,
             &Gravity::default(),
@@ -846,7 +924,7 @@ fn classic_reference(
         )
         .map_err(|e| CliError::Other(format!("classic reference, state {k}: {e}")))?;
     }
-    debug_assert_eq!(qdd.len(), n * states.count);
+    debug_assert_eq!(qdd.len(), robot.nv() * states.count);
     Ok((qdd, tau))
 }
 
@@ -860,15 +938,24 @@ fn best_index(rows: &[Row], method: &str) -> Option<usize> {
 }
 
 impl Report {
-    /// `{"model":..,"problem":..,"simd":..,"rows":[..]}` (`simd`: the instruction set of the
-    /// dispatched lane and block kernels, `fgdyn_elim::simd::level`).
+    /// `{"model":..,"problem":..,"dof":..,"simd":..,"rows":[..],"check":[..]}` (`simd`: the
+    /// instruction set of the dispatched lane and block kernels, `fgdyn_elim::simd::level`;
+    /// `check`: per ordering the largest relative difference from the reference solve;
+    /// `"floating_base": true` for a free-flyer model).
     pub fn json(&self) -> Value {
         let mut v = json!({
             "model": self.model,
             "problem": self.problem,
+            "dof": self.dof,
             "simd": fgdyn_elim::simd::level().name(),
             "rows": self.rows.iter().map(Row::json).collect::<Vec<_>>(),
+            "check": self.check.iter()
+                .map(|(o, d)| json!({"ordering": o, "max_rel_diff": d}))
+                .collect::<Vec<_>>(),
         });
+        if self.floating_base {
+            v["floating_base"] = json!(true);
+        }
         if self.derivatives {
             v["derivatives"] = json!(true);
         }
@@ -1150,22 +1237,22 @@ fn run_pinocchio(
     model: &Path,
     known: &[Known],
     derivatives: bool,
+    floating: bool,
 ) -> Result<(String, Vec<Row>), CliError> {
     check_harness(path)?;
     let reps_s = reps.to_string();
-    let harness_args = [
-        path.as_os_str(),
-        "--reps".as_ref(),
-        reps_s.as_ref(),
-        model.as_os_str(),
-    ];
+    let mut harness_args: Vec<&std::ffi::OsStr> = vec![path.as_os_str()];
+    if floating {
+        harness_args.push("--ff".as_ref());
+    }
+    harness_args.extend(["--reps".as_ref(), reps_s.as_ref(), model.as_os_str()]);
     let mut attempts: Vec<Vec<&std::ffi::OsStr>> = Vec::new();
     if on_path("taskset") {
         let mut v: Vec<&std::ffi::OsStr> = vec!["-c".as_ref(), "1".as_ref()];
-        v.extend(harness_args);
+        v.extend(&harness_args);
         attempts.push(v);
     }
-    attempts.push(harness_args.to_vec());
+    attempts.push(harness_args.clone());
     let shown = |a: &[&std::ffi::OsStr], pinned: bool| {
         let mut s = if pinned {
             "taskset ".to_string()

@@ -169,9 +169,11 @@ pub struct Problem {
 }
 
 impl ProblemArgs {
-    /// Which of q̈, τ is known at each joint of `robot`.
+    /// Which of q̈, τ is known at each joint of `robot` (in info order: a floating base's root
+    /// joint first, τ-known in a hybrid problem unless listed).
     pub fn known(&self, robot: &Robot) -> Result<Vec<Known>, ProblemError> {
-        let n = robot.dof();
+        let root = usize::from(robot.floating_base.is_some());
+        let n = robot.dof() + root;
         let list = match (&self.known_qdd, &self.known_tau) {
             (Some(_), Some(_)) => {
                 return Err(ProblemError(
@@ -195,18 +197,27 @@ impl ProblemArgs {
             (ProblemKind::Inverse, None) => Ok(vec![Known::Qdd; n]),
             (ProblemKind::Forward, None) => Ok(vec![Known::Tau; n]),
             (ProblemKind::Hybrid, None) => Ok((0..n)
-                .map(|j| if j == 0 { Known::Qdd } else { Known::Tau })
+                .map(|j| if j == root { Known::Qdd } else { Known::Tau })
                 .collect()),
             (ProblemKind::Hybrid, Some((flag, text, listed, others))) => {
                 let mut known = vec![others; n];
                 for name in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-                    let j = robot.joint_index(name).map_err(|_| {
-                        ProblemError(format!(
-                            "{flag}: robot \"{}\" has no joint named \"{name}\" (joints: {})",
-                            robot.name,
-                            robot.joint_names().join(", ")
-                        ))
-                    })?;
+                    if robot
+                        .floating_base
+                        .as_ref()
+                        .is_some_and(|f| f.joint_name == name)
+                    {
+                        known[0] = listed;
+                        continue;
+                    }
+                    let j = root
+                        + robot.joint_index(name).map_err(|_| {
+                            ProblemError(format!(
+                                "{flag}: robot \"{}\" has no joint named \"{name}\" (joints: {})",
+                                robot.name,
+                                robot.joint_names().join(", ")
+                            ))
+                        })?;
                     known[j] = listed;
                 }
                 Ok(known)

@@ -71,9 +71,17 @@ fn inverse_json_has_every_ordering_and_rnea() {
     let v = bench_json(&[]);
     assert_eq!(v["problem"], "inverse");
     assert!(v["model"].as_str().unwrap().ends_with("rrr.urdf"));
-    // The three keys, plus "simd" (the dispatched kernels' instruction set).
+    // The three keys, plus "simd" (the dispatched kernels' instruction set), "dof"
+    // and "check" (per ordering, the largest difference from the classical solve).
     let keys: Vec<&String> = v.as_object().unwrap().keys().collect();
-    assert_eq!(keys, ["model", "problem", "rows", "simd"], "{v}");
+    assert_eq!(
+        keys,
+        ["check", "dof", "model", "problem", "rows", "simd"],
+        "{v}"
+    );
+    for c in v["check"].as_array().unwrap() {
+        assert!(c["max_rel_diff"].as_f64().unwrap() < 1e-10, "{c}");
+    }
     assert!(
         ["portable", "avx2", "avx512"].contains(&v["simd"].as_str().unwrap()),
         "{v}"
@@ -392,4 +400,52 @@ fn rounds_keep_the_rows() {
     let run = fgdyn(&["bench", urdf.as_str(), "--rounds", "0"], "");
     assert_eq!(run.code, 2, "{}", run.stderr);
     assert!(run.stderr.contains("--rounds"), "{}", run.stderr);
+}
+
+/// `--floating-base`: the graph rows of every ordering asked for, the free-flyer RNEA / ABA
+/// rows, and the check against them (on Solo-12, a real quadruped).
+#[test]
+fn floating_base_rows() {
+    let urdf = reference_dir()
+        .join("models/solo12.urdf")
+        .display()
+        .to_string();
+    for (problem, classic) in [
+        ("inverse", "rnea"),
+        ("forward", "aba"),
+        ("hybrid", "hybrid"),
+    ] {
+        let run = fgdyn(
+            &[
+                "bench",
+                &urdf,
+                "--floating-base",
+                "--problem",
+                problem,
+                "--orderings",
+                "rnea,aba,nd",
+                "--reps",
+                "3",
+                "--json",
+            ],
+            "",
+        );
+        assert_eq!(run.code, 0, "{problem}: {}", run.stderr);
+        let v: Value = serde_json::from_str(run.stdout.trim()).unwrap();
+        assert_eq!(v["dof"], 12);
+        assert_eq!(
+            check_rows(&v),
+            pairs(&[
+                ("graph", "rnea"),
+                ("graph", "aba"),
+                ("graph", "nd"),
+                ("classic", classic)
+            ]),
+            "{problem}"
+        );
+        for c in v["check"].as_array().unwrap() {
+            let worst = c["max_rel_diff"].as_f64().unwrap();
+            assert!(worst < 1e-8, "{problem}: {c}");
+        }
+    }
 }

@@ -46,6 +46,14 @@ fn check(name: &str) {
         let o = ordering.name();
         let mut worst = [0.0f64; 4];
         let plans = [&inverse, &forward, &hybrid, &root_accel].map(|g| g.plan(&ordering).unwrap());
+        if ["rnea", "crba", "aba"].contains(&o) {
+            for (p, what) in plans
+                .iter()
+                .zip(["inverse", "forward", "hybrid", "root-accel"])
+            {
+                assert!(p.plan().is_compiled(), "{name} {o} {what}: compiled");
+            }
+        }
         let mut ws: Vec<_> = plans.iter().map(|p| p.new_workspace()).collect();
         let mut out = plans[0].new_output();
         for case in &r.cases {
