@@ -24,6 +24,9 @@ pub enum VarKind {
     LoopQdd,
     /// Torque `τ_k` of loop-closing joint `k` (1).
     LoopTau,
+    /// `μ` (6): the multiplier of the floating base's equations in the minimum-norm contact
+    /// wrenches of inverse dynamics with contacts (`λ_k = S_k Ad(T_{C_k,0}) μ`).
+    ContactMultiplier,
 }
 
 impl VarKind {
@@ -38,6 +41,7 @@ impl VarKind {
             VarKind::LoopWrench => "Floop",
             VarKind::LoopQdd => "qdd_loop",
             VarKind::LoopTau => "tau_loop",
+            VarKind::ContactMultiplier => "mu",
         }
     }
     /// Whether it belongs to a loop-closing joint.
@@ -78,6 +82,9 @@ pub struct DynamicsGraph {
     pub(crate) torque_factor: Vec<FactorId>,
     /// Soft `τ = 0` factors of redundant actuation (minimum-norm torques).
     pub(crate) soft_tau: Vec<FactorId>,
+    /// Minimum-norm contact wrenches (inverse dynamics with contacts): `μ` (with a floating
+    /// base) and per world-fixed loop its factor `λ_k − S_k Ad(T_{C_k,0}) μ = 0` (or `λ_k = 0`).
+    pub(crate) contact_min_norm: Option<ContactMinNorm>,
     /// The equation of every factor, by factor id.
     pub(crate) roles: Vec<FactorRole>,
     /// Per body: the loops whose Floop enters its wrench balance, with the block index and sign
@@ -88,6 +95,10 @@ pub struct DynamicsGraph {
     pub(crate) base: Option<BaseVars>,
     pub(crate) mobility: i64,
 }
+
+/// `μ` (with a floating base) and the minimum-norm factor of every world-fixed loop (by loop
+/// index) of inverse dynamics with contacts.
+pub(crate) type ContactMinNorm = (Option<VarId>, Vec<(usize, FactorId)>);
 
 /// A floating base in the graph: "link 0", a body with no parent joint. Its twist `V_0` is
 /// given (`q̇_root`); `V̇_0` is unknown unless the root's q̈ is given, `F_0` (the wrench through
@@ -414,10 +425,13 @@ impl DynamicsGraph {
     /// lost up to 1e-8 relative against Pinocchio on Solo-12 (`nd`); Householder QR of the
     /// stacked rows keeps 2e-10. The named orderings pivot on identities and articulated
     /// inertias and keep LU (and the compiled executor).
+    /// Rigid contacts (world-fixed loops) always take QR: with LU the named orderings lost up
+    /// to 5e-9 relative on Solo-12's four feet.
     fn plan_options(&self, ordering_name: &str) -> elim::PlanOptions {
         let named = ["rnea", "crba", "aba"].contains(&ordering_name);
+        let contacts = self.loops.iter().any(|l| l.spec.is_world_fixed());
         elim::PlanOptions {
-            dense_lu: self.base.is_none() || named,
+            dense_lu: (self.base.is_none() || named) && !contacts,
             ..Default::default()
         }
     }
@@ -722,7 +736,7 @@ impl DynamicsGraph {
             body_gravity[i] = gravity_body;
             if loops {
                 world_T_body[i] = match f.parent {
-                    None => parent_T_body,
+                    None => world_T_base.compose(&parent_T_body),
                     Some(pi) => world_T_body[pi].compose(&parent_T_body),
                 };
             }
@@ -782,7 +796,7 @@ impl DynamicsGraph {
             put_pair(values, b.wrench_rhs, &rhs_w, &rhs_v);
         }
         if loops {
-            g.fill_loops(input, values, world_T_body, out);
+            g.fill_loops(input, values, (world_T_base, world_T_body), out);
         }
     }
 
@@ -910,9 +924,19 @@ impl DynamicsPlan {
         for (k, l) in g.loops.iter().enumerate() {
             let gg = &g.graph;
             let o = gg.var_offset(l.wrench);
-            out.loop_wrench[k] = get_vec6(&sol[o..]);
+            out.loop_wrench[k] = match gg.var_dim(l.wrench) {
+                // A point closure's force (its moment about C is 0).
+                3 => Wrench::new(0.0, 0.0, 0.0, sol[o], sol[o + 1], sol[o + 2]),
+                _ => get_vec6(&sol[o..]),
+            };
             let movable = l.spec.movable();
-            let given = |v: &[f64]| if movable { loop_value(v, n + k) } else { 0.0 };
+            let given = |v: &[f64]| {
+                if movable {
+                    loop_value(v, ov + n + k)
+                } else {
+                    0.0
+                }
+            };
             out.loop_qdd[k] = l.qdd.map_or(given(input.qdd), |v| sol[gg.var_offset(v)]);
             out.loop_tau[k] = l.tau.map_or(given(input.tau), |v| sol[gg.var_offset(v)]);
         }

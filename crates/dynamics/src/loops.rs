@@ -94,6 +94,10 @@ pub enum PlaneMode {
     Normal(Vec3),
     /// All 6 closure rows (a planar loop is then rank deficient).
     Spatial,
+    /// The 3 translational rows at `C`'s origin, with its **classical** acceleration
+    /// (`v̇ + ω × v`, i.e. `J q̈ + J̇ q̇ = 0` of the point): a ball joint, or a rigid point contact
+    /// with the world ([`LoopSpec::contact`]); the moment of `Floop` about `C`'s origin is 0.
+    Point,
 }
 
 /// One loop-closing joint.
@@ -188,6 +192,45 @@ impl LoopSpec {
             screw_axis: screw,
             plane: PlaneMode::Auto,
         })
+    }
+
+    /// A rigid contact of `robot` as a fixed loop joint from the world (parent side) onto the
+    /// contact link's body (child side, `C` = the link frame): 6d = the link frame's spatial
+    /// acceleration held (6 rows, `Floop` the wrench [moment; force] the world applies about the
+    /// link origin in link axes), point = its origin's classical acceleration held
+    /// ([`PlaneMode::Point`], `Floop` a force). A contact on the floating base body itself is
+    /// not supported yet.
+    pub fn contact(
+        robot: &Robot,
+        contact: &fgdyn_model::Contact,
+    ) -> Result<LoopSpec, DynamicsError> {
+        if contact.body >= robot.dof() {
+            let why = match robot.floating_base {
+                Some(_) => "a contact on the floating base body itself is not supported yet",
+                None => "the link is fixed to the world",
+            };
+            return Err(DynamicsError::Unsupported(format!(
+                "contact at link \"{}\": {why}",
+                contact.link
+            )));
+        }
+        Ok(LoopSpec {
+            name: format!("contact {}", contact.link),
+            parent: None,
+            parent_T_joint: Pose::identity(),
+            child: Some(contact.body),
+            child_T_joint: contact.body_T_link,
+            screw_axis: Vec6::zeros(),
+            plane: match contact.kind {
+                fgdyn_model::ContactKind::Point => PlaneMode::Point,
+                fgdyn_model::ContactKind::SixD => PlaneMode::Spatial,
+            },
+        })
+    }
+
+    /// Whether it holds a body to the world without a joint coordinate (a rigid contact).
+    pub fn is_world_fixed(&self) -> bool {
+        !self.movable() && (self.parent.is_none() || self.child.is_none())
     }
 
     /// The same joint with another [`PlaneMode`].
@@ -356,6 +399,10 @@ pub enum FactorRole {
     Planar(usize),
     /// Soft `τ = 0` on this unknown torque (redundant actuation: minimum-norm torques).
     MinNorm(VarId),
+    /// The minimum-norm contact wrench of world-fixed loop `k` (inverse dynamics with
+    /// contacts): `Floop[k] − S_k Ad(T_{C_k,0}) μ = 0`, the stationarity of `½ Σ |λ|²` under
+    /// the floating base's 6 equations (`Floop[k] = 0` on a fixed base).
+    ContactMinNorm(usize),
 }
 
 /// The closure rows of one loop: `S` (rows × 6, in `C`) and its complement `S⊥` (the planar
@@ -381,7 +428,9 @@ pub(crate) struct LoopVars {
     pub(crate) wrench: VarId,
     pub(crate) qdd: Option<VarId>,
     pub(crate) tau: Option<VarId>,
-    pub(crate) closure: FactorId,
+    /// `None` for a world-fixed loop (contact) when every acceleration is given: its rows
+    /// would only restate the given motion.
+    pub(crate) closure: Option<FactorId>,
     pub(crate) torque: Option<FactorId>,
     pub(crate) planar: Option<FactorId>,
 }
@@ -486,9 +535,26 @@ pub(crate) fn closure_rows(
     // Closure rows.
     let mut rows_info = Vec::new();
     for l in loops {
-        let detected = detect_plane(&loop_axes(robot, l, &world_T_body0));
+        if l.plane == PlaneMode::Point {
+            let z = Vec3::zeros();
+            let e = |k: usize| Vec3::ith(k, 1.0);
+            // Its wrench variable is the force alone (3): no planar wrench factor.
+            rows_info.push(ClosureRows {
+                sel: (0..3).map(|k| row(z, e(k))).collect(),
+                perp: Vec::new(),
+                normal: None,
+                planar_but_spatial: None,
+            });
+            continue;
+        }
+        // With a floating base a loop to the world runs through its 6 DoF: never planar.
+        let to_world = l.parent.is_none() || l.child.is_none();
+        let detected = match robot.floating_base.is_some() && to_world {
+            true => None,
+            false => detect_plane(&loop_axes(robot, l, &world_T_body0)),
+        };
         let normal = match l.plane {
-            PlaneMode::Spatial => None,
+            PlaneMode::Spatial | PlaneMode::Point => None,
             PlaneMode::Normal(nw) => {
                 if nw.norm() < 1e-12 {
                     return Err(DynamicsError::Loop {
@@ -565,7 +631,7 @@ impl DynamicsGraph {
     }
     /// Whether the torques are the minimum-norm ones (redundant actuation, soft factors).
     pub fn is_min_norm(&self) -> bool {
-        !self.soft_tau.is_empty()
+        !self.soft_tau.is_empty() || self.contact_min_norm.is_some()
     }
     /// The number of loop-closing joints (0 for a tree).
     pub fn num_loops(&self) -> usize {
@@ -617,11 +683,17 @@ impl DynamicsGraph {
         &self,
         input: &Input,
         values: &mut [f64],
-        world_T_body: &[Pose],
+        (world_T_base, world_T_body): (&Pose, &[Pose]),
         out: &mut Output,
     ) {
         let gg = &self.graph;
         let n = self.robot.dof();
+        // Entries of a floating base's root joint before the joints' in q̈, τ.
+        let ov = if self.base.is_some() {
+            fgdyn_model::floating::ROOT_NV
+        } else {
+            0
+        };
         let pose_of = |b: Option<usize>| b.map_or(Pose::identity(), |b| world_T_body[b]);
         let twist_of = |b: Option<usize>| b.map_or(Twist::zeros(), |b| out.twist[b]);
         for (k, l) in self.loops.iter().enumerate() {
@@ -647,13 +719,24 @@ impl DynamicsGraph {
             out.loop_q[k] = theta;
             out.loop_qd[k] = theta_d;
             out.world_T_loop[k] = w_T_C;
-            // Closure: S[Ad(C_T_b) V̇_b − Ad(C_T_a) V̇_a − A θ̈] = S ad(V_C) A θ̇.
-            let f = l.closure;
+            // Closure: S[Ad(C_T_b) V̇_b − Ad(C_T_a) V̇_a − A θ̈] = S ad(V_C) A θ̇ (a point: the
+            // classical acceleration, − ω_C × v_C of the relative twist on the right).
             let mut rhs6 = ad_mul(&v_c, &(aa * theta_d));
+            if s.plane == PlaneMode::Point {
+                let rel = v_c - v_pc;
+                let (w, v) = (
+                    Vec3::new(rel[0], rel[1], rel[2]),
+                    Vec3::new(rel[3], rel[4], rel[5]),
+                );
+                let c = w.cross(&v);
+                rhs6 -= Vec6::new(0.0, 0.0, 0.0, c.x, c.y, c.z);
+            }
             let base_c = C_T_w.act_twist(&input.base_accel);
             let mut blk = 0;
-            match s.child {
-                Some(_) => {
+            let closure = l.closure;
+            match (s.child, closure) {
+                (_, None) => {}
+                (Some(_), Some(f)) => {
                     put_rows(
                         &mut values[gg.block_range(f, blk)],
                         &l.rows.sel,
@@ -662,10 +745,11 @@ impl DynamicsGraph {
                     );
                     blk += 1;
                 }
-                None => rhs6 -= base_c,
+                (None, _) => rhs6 -= base_c,
             }
-            match s.parent {
-                Some(_) => {
+            match (s.parent, closure) {
+                (_, None) => {}
+                (Some(_), Some(f)) => {
                     put_rows(
                         &mut values[gg.block_range(f, blk)],
                         &l.rows.sel,
@@ -674,20 +758,22 @@ impl DynamicsGraph {
                     );
                     blk += 1;
                 }
-                None => rhs6 += base_c,
+                (None, _) => rhs6 += base_c,
             }
-            if l.qdd.is_some() {
-                let r = gg.block_range(f, blk);
-                for (i, srow) in l.rows.sel.iter().enumerate() {
-                    values[r.start + i] = -srow.dot(&aa);
+            if let Some(f) = closure {
+                if l.qdd.is_some() {
+                    let r = gg.block_range(f, blk);
+                    for (i, srow) in l.rows.sel.iter().enumerate() {
+                        values[r.start + i] = -srow.dot(&aa);
+                    }
+                } else if s.movable() {
+                    // θ̈_k given: −A θ̈_k moves to the right-hand side.
+                    rhs6 += aa * loop_value(input.qdd, ov + n + k);
                 }
-            } else if s.movable() {
-                // θ̈_k given: −A θ̈_k moves to the right-hand side.
-                rhs6 += aa * loop_value(input.qdd, n + k);
-            }
-            let r = gg.rhs_range(f);
-            for (i, srow) in l.rows.sel.iter().enumerate() {
-                values[r.start + i] = srow.dot(&rhs6);
+                let r = gg.rhs_range(f);
+                for (i, srow) in l.rows.sel.iter().enumerate() {
+                    values[r.start + i] = srow.dot(&rhs6);
+                }
             }
             // Floop in the wrench balances: +Ad(C_T_a)ᵀ (parent), −Ad(C_T_b)ᵀ (child).
             for (side, m, want) in [
@@ -699,11 +785,17 @@ impl DynamicsGraph {
                         .iter()
                         .find(|(kk, _, sg)| *kk == k && *sg == want)
                         .expect("loop block");
-                    put6(
-                        &mut values[gg.block_range(self.wrench_factor[b], bi)],
-                        &m.transpose(),
-                        sign,
-                    );
+                    let dst = &mut values[gg.block_range(self.wrench_factor[b], bi)];
+                    match s.plane {
+                        // A point's force f: Floop = [0; f], the block Adᵀ's last 3 columns.
+                        PlaneMode::Point => {
+                            let mt = m.transpose();
+                            for (d, x) in dst[..18].iter_mut().zip(&mt.as_slice()[18..]) {
+                                *d = sign * x;
+                            }
+                        }
+                        _ => put6(dst, &m.transpose(), sign),
+                    }
                 }
             }
             if let Some(f) = l.torque {
@@ -712,8 +804,22 @@ impl DynamicsGraph {
                 values[gg.rhs_range(f).start] = if l.tau.is_some() {
                     0.0
                 } else {
-                    loop_value(input.tau, n + k)
+                    loop_value(input.tau, ov + n + k)
                 };
+            }
+            if let Some((_, fs)) = &self.contact_min_norm {
+                // λ_k − S_k Ad(T_{C_k,0}) μ = 0: the block on μ (none on a fixed base).
+                if let (Some(&(_, f)), true) =
+                    (fs.iter().find(|(kk, _)| *kk == k), self.base.is_some())
+                {
+                    let C_T_0 = w_T_C.inv_compose(world_T_base);
+                    put_rows(
+                        &mut values[gg.block_range(f, 1)],
+                        &l.rows.sel,
+                        &C_T_0.adjoint(),
+                        -1.0,
+                    );
+                }
             }
             if let Some(f) = l.planar {
                 let r = gg.block_range(f, 0);

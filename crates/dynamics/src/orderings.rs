@@ -171,5 +171,7 @@ pub(crate) fn order(
         }
     };
     vars.extend(loop_vars);
+    // The contacts' multiplier μ (minimum-norm contact wrenches) last.
+    vars.extend(g.contact_min_norm.as_ref().and_then(|m| m.0));
     Ok(elim::Ordering(vars))
 }

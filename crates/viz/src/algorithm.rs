@@ -59,6 +59,7 @@ pub(crate) fn lines(p: &DynamicsPlan) -> Vec<AlgorithmLine> {
                     VarKind::Tau => Some(format!("A{s}ᵀF{s}")),
                     VarKind::Qdd => None,
                     VarKind::LoopWrench | VarKind::LoopQdd | VarKind::LoopTau => None,
+                    VarKind::ContactMultiplier => None,
                 }
             }
             _ => None,

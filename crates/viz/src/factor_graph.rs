@@ -89,6 +89,7 @@ pub(crate) fn kind_name(kind: VarKind) -> &'static str {
         VarKind::LoopWrench => "loop wrench",
         VarKind::LoopQdd => "loop joint acceleration",
         VarKind::LoopTau => "loop joint torque",
+        VarKind::ContactMultiplier => "contact multiplier",
     }
 }
 

@@ -83,6 +83,8 @@ fn classify_factor(g: &DynamicsGraph, _vars: &[V], f: FactorId) -> F {
         FactorRole::LoopTorque(k) => F::LoopTorque(k),
         FactorRole::Planar(k) => F::Planar(k),
         FactorRole::MinNorm(v) => F::Soft(v),
+        // Drawn as the minimum-norm factor on the contact's wrench.
+        FactorRole::ContactMinNorm(k) => F::Soft(g.loop_vars(k).0),
     }
 }
 

@@ -7,7 +7,7 @@ use fgdyn_elim::VarId;
 pub(crate) fn colour(kind: VarKind) -> &'static str {
     match kind {
         VarKind::Tau | VarKind::LoopTau => "#d95f02",
-        VarKind::Wrench | VarKind::LoopWrench => "#1b9e77",
+        VarKind::Wrench | VarKind::LoopWrench | VarKind::ContactMultiplier => "#1b9e77",
         VarKind::TwistAccel => "#2b6cb0",
         VarKind::Qdd | VarKind::LoopQdd => "#7570b3",
     }
@@ -55,6 +55,7 @@ pub(crate) fn symbol(kind: VarKind) -> &'static str {
     match kind {
         VarKind::Tau | VarKind::LoopTau => "τ",
         VarKind::Wrench | VarKind::LoopWrench => "F",
+        VarKind::ContactMultiplier => "μ",
         VarKind::TwistAccel => "V\u{307}",
         VarKind::Qdd | VarKind::LoopQdd => "q\u{308}",
     }
@@ -127,7 +128,7 @@ impl Layout {
     pub(crate) fn row(kind: VarKind) -> f64 {
         match kind {
             VarKind::Tau | VarKind::LoopTau => 0.0,
-            VarKind::Wrench | VarKind::LoopWrench => 1.0,
+            VarKind::Wrench | VarKind::LoopWrench | VarKind::ContactMultiplier => 1.0,
             VarKind::TwistAccel => 2.0,
             VarKind::Qdd | VarKind::LoopQdd => 3.0,
         }

@@ -4,7 +4,9 @@
 
 use super::{BaseVars, DynamicsGraph};
 use crate::loops::{closure_rows, LoopVars};
-use crate::{DynamicsError, FactorRole, Known, LoopProblem, LoopSpec, TreeJoint, VarKind};
+use crate::{
+    DynamicsError, FactorRole, Known, LoopProblem, LoopSpec, PlaneMode, TreeJoint, VarKind,
+};
 use fgdyn_elim::{BlockKind, ElimError, FactorKind, Graph, VarId};
 use fgdyn_model::Robot;
 
@@ -41,6 +43,34 @@ impl DynamicsGraph {
         Self::with_loops(robot, &loops, problem)
     }
 
+    /// The graph for `robot` (its own loop-closing joints included) held by rigid `contacts`:
+    /// each a closure to the world ([`LoopSpec::contact`]) after the robot's loop joints, its
+    /// `Floop` the wrench the world applies (output `loop_wrench`). With a floating base:
+    /// the root τ-given (`τ_root = 0`, [`TreeJoint::Free`]) for forward dynamics with contacts
+    /// (the exact solution of the KKT system), or both its q̈ and τ given
+    /// ([`TreeJoint::Passive`]) for inverse dynamics with contacts (the minimum-norm contact
+    /// wrenches `Σ |f|² + |m|²`, moments about the link origins, and the torques that follow).
+    /// `problem.loops`, if not empty, gives the robot's loop joints only.
+    pub fn with_contacts(
+        robot: &Robot,
+        contacts: &[fgdyn_model::Contact],
+        mut problem: LoopProblem,
+    ) -> Result<DynamicsGraph, DynamicsError> {
+        let mut loops: Vec<LoopSpec> = (robot.loop_joints.iter())
+            .map(LoopSpec::from_loop_joint)
+            .collect();
+        if !problem.loops.is_empty() {
+            problem.loops.resize(loops.len(), TreeJoint::Free);
+            problem
+                .loops
+                .extend(contacts.iter().map(|_| TreeJoint::Free));
+        }
+        for c in contacts {
+            loops.push(LoopSpec::contact(robot, c)?);
+        }
+        Self::with_loops(robot, &loops, problem)
+    }
+
     /// The graph for `robot` (its spanning tree) closed by `loops`, with `problem` saying what
     /// is given at every joint: per tree joint, then per loop joint (see [`LoopProblem`]).
     pub fn with_loops(
@@ -68,12 +98,6 @@ impl DynamicsGraph {
             .map(|k| problem.loops.get(k).copied().unwrap_or(TreeJoint::Free))
             .collect();
         let floating = robot.floating_base.is_some();
-        if floating && !loops.is_empty() {
-            return Err(DynamicsError::Unsupported(format!(
-                "robot \"{}\": closed loops with a floating base (loop joint \"{}\")",
-                robot.name, loops[0].name
-            )));
-        }
         // The root joint of a floating base counts as 6 DoF of its choice.
         let root = |f: fn(TreeJoint) -> bool| if floating && f(problem.root) { 6 } else { 0 };
         let rows = closure_rows(robot, loops)?;
@@ -107,6 +131,13 @@ impl DynamicsGraph {
             });
         }
         let redundant = unknown_tau > needed;
+        // Rigid contacts (loops fixed to the world): with redundancy the minimum-norm contact
+        // wrenches (soft factors on them), not torques; with every acceleration given their
+        // closure rows only restate the given motion, so they are left out.
+        let contacts = loops.iter().any(LoopSpec::is_world_fixed);
+        let every_qdd_given = problem.joints.iter().all(|j| j.qdd_known())
+            && (!floating || problem.root.qdd_known())
+            && (0..loops.len()).all(|k| !loops[k].movable() || modes[k].qdd_known());
 
         // Variables, named after the paper with 1-based indices; the kind and index of each.
         let mut graph = Graph::new();
@@ -134,8 +165,10 @@ impl DynamicsGraph {
             tau.push((!j.tau_known()).then(|| add(&mut graph, VarKind::Tau, i, 1)));
         }
         let mut loop_vars = Vec::with_capacity(loops.len());
-        for k in 0..loops.len() {
-            let w = add(&mut graph, VarKind::LoopWrench, k, 6);
+        for (k, l) in loops.iter().enumerate() {
+            // A point closure's wrench is a force (3, in C's axes; its moment about C is 0).
+            let dim = if l.plane == PlaneMode::Point { 3 } else { 6 };
+            let w = add(&mut graph, VarKind::LoopWrench, k, dim);
             let q =
                 loop_given(k, |m| !m.qdd_known()).then(|| add(&mut graph, VarKind::LoopQdd, k, 1));
             let t =
@@ -185,7 +218,7 @@ impl DynamicsGraph {
             let mut blocks = vec![(wrench[i], BlockKind::Dense)];
             blocks.extend(tau[i].map(|t| (t, BlockKind::NegIdentity)));
             torque_factor.push(factor(&mut graph, FactorRole::Torque(i), Hard, 1, &blocks)?);
-            if let (true, Some(t)) = (redundant, tau[i]) {
+            if let (true, false, Some(t)) = (redundant, contacts, tau[i]) {
                 soft_tau.push(factor(
                     &mut graph,
                     FactorRole::MinNorm(t),
@@ -223,6 +256,15 @@ impl DynamicsGraph {
                 })
             }
         };
+        // Minimum-norm contact wrenches: λ_k = S_k Ad(T_{C_k,0}) μ, μ the multiplier of the
+        // floating base's 6 equations (λ_k = 0 on a fixed base).
+        let mut min_norm = (redundant && contacts).then(|| {
+            let mu = floating.then(|| {
+                var_kind.push((VarKind::ContactMultiplier, 0));
+                graph.add_variable("mu[0]", 6)
+            });
+            (mu, Vec::new())
+        });
         // Loop factors.
         let mut loop_data = Vec::with_capacity(loops.len());
         for (k, (l, r)) in loops.iter().zip(rows).enumerate() {
@@ -238,7 +280,10 @@ impl DynamicsGraph {
                 });
             }
             let role = FactorRole::Closure(k);
-            let closure = factor(&mut graph, role, Hard, r.sel.len(), &blocks)?;
+            let closure = match l.is_world_fixed() && every_qdd_given {
+                true => None,
+                false => Some(factor(&mut graph, role, Hard, r.sel.len(), &blocks)?),
+            };
             let torque = if l.movable() {
                 let mut blocks = vec![(w, BlockKind::Dense)];
                 blocks.extend(t.map(|t| (t, BlockKind::NegIdentity)));
@@ -252,7 +297,7 @@ impl DynamicsGraph {
             } else {
                 None
             };
-            if let (true, Some(t)) = (redundant, t) {
+            if let (true, false, Some(t)) = (redundant, contacts, t) {
                 soft_tau.push(factor(
                     &mut graph,
                     FactorRole::MinNorm(t),
@@ -260,6 +305,13 @@ impl DynamicsGraph {
                     1,
                     &soft(t),
                 )?);
+            }
+            if let (true, true, Some((mu, fs))) = (redundant, l.is_world_fixed(), &mut min_norm) {
+                let role = FactorRole::ContactMinNorm(k);
+                let mut blocks = vec![(w, BlockKind::Identity)];
+                blocks.extend(mu.map(|m| (m, BlockKind::Dense)));
+                let rows = graph.var_dim(w);
+                fs.push((k, factor(&mut graph, role, Hard, rows, &blocks)?));
             }
             let planar = if r.perp.is_empty() {
                 None
@@ -313,6 +365,7 @@ impl DynamicsGraph {
             wrench_factor,
             torque_factor,
             soft_tau,
+            contact_min_norm: min_norm,
             roles,
             body_loops,
             loops: loop_data,
@@ -352,6 +405,9 @@ impl DynamicsGraph {
                     }
                     VarKind::TwistAccel => {
                         format!("{name} (link \"{}\")", self.robot.bodies[i].name)
+                    }
+                    VarKind::ContactMultiplier => {
+                        format!("{name} (multiplier of the floating base's equations)")
                     }
                     VarKind::LoopWrench | VarKind::LoopQdd | VarKind::LoopTau => {
                         format!("{name} (loop joint \"{}\")", self.loops[i].spec.name)
@@ -438,6 +494,8 @@ impl DynamicsGraph {
             VarKind::LoopWrench => Some(self.loops[i].wrench),
             VarKind::LoopQdd => self.loops[i].qdd,
             VarKind::LoopTau => self.loops[i].tau,
+            // `mu[0]` resolves by its name above.
+            VarKind::ContactMultiplier => None,
         };
         var.ok_or_else(|| {
             let joint = if is_loop {

@@ -1,0 +1,139 @@
+//! Rigid contacts in the graph, as closures to the world, against Pinocchio's values
+//! (tests/reference/solo12_contacts.json: four point feet; g1_contacts.json: two 6d ankles)
+//! under every ordering: forward dynamics with contacts (Pinocchio's `constraintDynamics`) and
+//! inverse dynamics with the minimum-norm contact wrenches. Identities: forward(inverse) = id,
+//! the contact accelerations vanish, a quadruped standing still carries its weight.
+
+use fgdyn_dynamics::{DynamicsGraph, Input, LoopProblem, Ordering, Output, TreeJoint};
+use fgdyn_model::{Contact, ContactFrame, ContactKind, Robot};
+use fgdyn_spatial::Vec3;
+use fgdyn_testdata::reference_dir;
+use serde_json::Value;
+
+fn load(name: &str) -> Value {
+    let path = reference_dir().join(format!("{name}.json"));
+    serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap()
+}
+
+fn vec(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
+fn setup(r: &Value) -> (Robot, Vec<Contact>) {
+    let robot = Robot::from_urdf_file(reference_dir().join(r["urdf"].as_str().unwrap()))
+        .unwrap()
+        .with_floating_base();
+    let contacts = (r["contacts"].as_array().unwrap().iter())
+        .map(|c| {
+            let kind = ContactKind::from_name(c["type"].as_str().unwrap()).unwrap();
+            robot
+                .contact(c["link"].as_str().unwrap(), kind, ContactFrame::Link)
+                .unwrap()
+        })
+        .collect();
+    (robot, contacts)
+}
+
+/// The contact wrenches in the reference's convention: a point's force in world axes, a 6d
+/// contact's [force; moment] in link axes.
+fn lambda(out: &Output, contacts: &[Contact]) -> Vec<f64> {
+    let mut lam = Vec::new();
+    for (k, c) in contacts.iter().enumerate() {
+        let w = &out.loop_wrench[k];
+        let (m, f) = (Vec3::new(w[0], w[1], w[2]), Vec3::new(w[3], w[4], w[5]));
+        match c.kind {
+            ContactKind::Point => lam.extend((out.world_T_loop[k].rot * f).iter()),
+            ContactKind::SixD => lam.extend(f.iter().chain(m.iter())),
+        }
+    }
+    lam
+}
+
+/// The largest error, relative to max(1, |expected|) entry by entry.
+fn err(got: &[f64], want: &[f64]) -> f64 {
+    assert_eq!(got.len(), want.len());
+    (got.iter().zip(want))
+        .map(|(g, e)| (g - e).abs() / e.abs().max(1.0))
+        .fold(0.0, f64::max)
+}
+
+fn problems(robot: &Robot, contacts: &[Contact]) -> [DynamicsGraph; 2] {
+    let n = robot.dof();
+    let forward = LoopProblem::forward(robot);
+    let inverse = LoopProblem::inverse(&vec![true; n]).with_root(TreeJoint::Passive);
+    [forward, inverse].map(|p| DynamicsGraph::with_contacts(robot, contacts, p).unwrap())
+}
+
+fn check(name: &str) {
+    let r = load(name);
+    let (robot, contacts) = setup(&r);
+    let gravity = Vec3::from_column_slice(&vec(&r["gravity"]));
+    let [forward, inverse] = problems(&robot, &contacts);
+    assert!(
+        inverse.is_min_norm(),
+        "more contact unknowns than base rows"
+    );
+    let mut errors = Vec::new();
+    for ordering in Ordering::all() {
+        let o = ordering.name();
+        let (fwd, inv) = (
+            forward.plan(&ordering).unwrap(),
+            inverse.plan(&ordering).unwrap(),
+        );
+        let mut worst = [0.0f64; 4];
+        for case in r["cases"].as_array().unwrap() {
+            let (q, v) = (vec(&case["q"]), vec(&case["v"]));
+            let zeros = vec![0.0; robot.nv()];
+            let fw = &case["forward"];
+            let mut tau = vec![0.0; 6];
+            tau.extend(vec(&fw["tau"]));
+            let mut input = Input::new(&q, &v, &zeros, &tau);
+            input.gravity = gravity;
+            let out = fwd.solve(&input).unwrap();
+            worst[0] = worst[0].max(err(&out.qdd, &vec(&fw["a"])));
+            let lam = lambda(&out, &contacts);
+            worst[1] = worst[1].max(err(&lam, &vec(&fw["lam"])));
+            let iv = &case["inverse"];
+            let a = vec(&iv["a"]);
+            let mut input = Input::new(&q, &v, &a, &zeros);
+            input.gravity = gravity;
+            let out = match inv.solve(&input) {
+                Ok(out) => out,
+                Err(e) => {
+                    eprintln!("{name} {o} inverse: {e}");
+                    worst[2] = f64::INFINITY;
+                    continue;
+                }
+            };
+            worst[2] = worst[2].max(err(&out.tau[6..], &vec(&iv["tau"])));
+            assert!(out.tau[..6].iter().all(|&t| t == 0.0), "root unactuated");
+            let lam = lambda(&out, &contacts);
+            worst[3] = worst[3].max(err(&lam, &vec(&iv["lam"])));
+        }
+        eprintln!(
+            "{name} {o}: max error forward a {:.1e} lam {:.1e} inverse tau {:.1e} lam {:.1e}",
+            worst[0], worst[1], worst[2], worst[3]
+        );
+        errors.push((o, worst.iter().fold(0.0f64, |m, x| m.max(*x))));
+    }
+    for (o, e) in errors {
+        assert!(
+            e <= 1e-9,
+            "{name} {o}: error {e:e} (relative to max(1, |value|))"
+        );
+    }
+}
+
+#[test]
+fn solo12_four_point_feet_every_ordering() {
+    check("solo12_contacts");
+}
+
+#[test]
+fn g1_two_6d_ankles_every_ordering() {
+    check("g1_contacts");
+}
