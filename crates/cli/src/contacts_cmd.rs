@@ -1,7 +1,8 @@
 //! Rigid contacts in `fgdyn solve` (CONTRACT.md, "Contacts"): a case's `"contacts"` array, or
-//! `--contacts FILE` for every case without its own, solved by `--method classic`
-//! (`fgdyn_classic::forward_contacts` / `inverse_contacts`), fixed base or free-flyer. The JSON
-//! form and its checks are `fgdyn_model::contact`'s. The graph method refuses contacts for now.
+//! `--contacts FILE` for every case without its own, fixed base or free-flyer, solved by the
+//! graph (contacts as closures to the world, `DynamicsGraph::with_contacts`; one plan per known
+//! pattern and contact list) or by `--method classic` (`fgdyn_classic::hybrid_contacts`). The
+//! JSON form, its checks and the reported frames are `fgdyn_model::contact`'s.
 
 use fgdyn_classic::{self as classic, Gravity, Known};
 use fgdyn_model::{Contact, Robot};
@@ -15,10 +16,6 @@ static GLOBAL: OnceLock<Vec<Contact>> = OnceLock::new();
 
 /// The case field.
 pub const FIELD: &str = "contacts";
-
-/// The refusal of the graph method.
-pub const GRAPH_UNSUPPORTED: &str =
-    "contacts: the graph method does not support contacts yet, use --method classic";
 
 /// Reads `--contacts FILE` and resolves it on `robot` for every later case; an error names the
 /// file, the entry and the field. Models with loop-closing joints are refused.
@@ -79,4 +76,85 @@ pub fn solve_classic(
     let s = classic::hybrid_contacts(robot, data, q, qd, known, qdd, tau, contacts, gravity, ext)
         .map_err(|e| e.to_string())?;
     Ok((s.qdd, s.tau, s.wrenches))
+}
+
+/// One plan of the graph with contacts and its buffers.
+struct Slot {
+    known: Vec<Known>,
+    contacts: Vec<Contact>,
+    plan: fgdyn_dynamics::DynamicsPlan,
+    ws: fgdyn_dynamics::Workspace,
+    out: fgdyn_dynamics::Output,
+}
+
+/// The graph method's plans for cases with contacts (made on first use of a known pattern and
+/// contact list, then reused).
+#[derive(Default)]
+pub struct GraphContacts {
+    slots: Vec<Slot>,
+}
+
+impl GraphContacts {
+    /// Solves a case with contacts by the graph, with the same meaning as [`solve_classic`]:
+    /// a q̈-known floating root is unactuated (its τ 0 given too: inverse dynamics with the
+    /// minimum-norm wrenches), a τ-known one takes its given τ; joints q̈-known are actuated
+    /// (τ solved), τ-known ones free. `ordering`: `None` = `rnea` when every q̈ is given, else
+    /// `aba`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn solve(
+        &mut self,
+        robot: &Robot,
+        ordering: Option<&fgdyn_dynamics::Ordering>,
+        known: &[Known],
+        (q, qd): (&[f64], &[f64]),
+        (qdd, tau): (&[f64], &[f64]),
+        contacts: &[Contact],
+        gravity: &Gravity,
+        ext: Option<&[Wrench]>,
+    ) -> Result<Solved, String> {
+        use fgdyn_dynamics::{LoopProblem, TreeJoint};
+        let k = match (self.slots.iter()).position(|s| s.known == known && s.contacts == contacts) {
+            Some(k) => k,
+            None => {
+                let dk = crate::solve::graph_known(known);
+                let root = usize::from(robot.floating_base.is_some());
+                let problem = LoopProblem::from_known(&dk[root..]).with_root(match dk[0] {
+                    fgdyn_dynamics::Known::Qdd => TreeJoint::Passive,
+                    fgdyn_dynamics::Known::Tau => TreeJoint::Free,
+                });
+                let ordering =
+                    (ordering.cloned()).unwrap_or_else(|| crate::problem::default_ordering(&dk));
+                let plan = fgdyn_dynamics::DynamicsGraph::with_contacts(robot, contacts, problem)
+                    .and_then(|g| g.plan(&ordering))
+                    .map_err(|e| e.to_string())?;
+                let (ws, out) = (plan.new_workspace(), plan.new_output());
+                self.slots.push(Slot {
+                    known: known.to_vec(),
+                    contacts: contacts.to_vec(),
+                    plan,
+                    ws,
+                    out,
+                });
+                self.slots.len() - 1
+            }
+        };
+        let s = &mut self.slots[k];
+        let mut input = fgdyn_dynamics::Input::new(q, qd, qdd, tau);
+        input.gravity = gravity.0;
+        input.ext = ext;
+        (s.plan)
+            .solve_into(&mut s.ws, &input, &mut s.out)
+            .map_err(|e| e.to_string())?;
+        // The contacts come after the robot's own loop joints.
+        let first = s.out.loop_wrench.len() - contacts.len();
+        let wrenches = (contacts.iter().enumerate())
+            .map(|(i, c)| {
+                c.report(
+                    &s.out.world_T_loop[first + i],
+                    &s.out.loop_wrench[first + i],
+                )
+            })
+            .collect();
+        Ok((s.out.qdd.clone(), s.out.tau.clone(), wrenches))
+    }
 }

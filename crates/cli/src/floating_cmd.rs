@@ -162,6 +162,8 @@ pub struct FloatingSolver<'r> {
     /// `Some(ordering)` for the graph method.
     graph: Option<Option<fgdyn_dynamics::Ordering>>,
     plans: GraphPlans,
+    /// The graph's plans of cases with contacts.
+    contacts: crate::contacts_cmd::GraphContacts,
 }
 
 impl<'r> FloatingSolver<'r> {
@@ -185,6 +187,7 @@ impl<'r> FloatingSolver<'r> {
             names: robot.joint_layout().into_iter().map(|s| s.name).collect(),
             graph,
             plans: Vec::new(),
+            contacts: Default::default(),
         })
     }
 
@@ -430,21 +433,30 @@ impl<'r> FloatingSolver<'r> {
             }
         };
         if let Some(contacts) = crate::contacts_cmd::case_contacts(robot, obj)? {
-            if self.graph.is_some() {
-                return Err(crate::contacts_cmd::GRAPH_UNSUPPORTED.into());
-            }
-            let (qdd, tau, wrenches) = crate::contacts_cmd::solve_classic(
-                robot,
-                &mut self.data,
-                &q,
-                &qd,
-                &known,
-                &qdd,
-                &tau,
-                &contacts,
-                &gravity,
-                ext.as_deref(),
-            )?;
+            let (qdd, tau, wrenches) = match &self.graph {
+                Some(ordering) => self.contacts.solve(
+                    robot,
+                    ordering.as_ref(),
+                    &known,
+                    (&q, &qd),
+                    (&qdd, &tau),
+                    &contacts,
+                    &gravity,
+                    ext.as_deref(),
+                )?,
+                None => crate::contacts_cmd::solve_classic(
+                    robot,
+                    &mut self.data,
+                    &q,
+                    &qd,
+                    &known,
+                    &qdd,
+                    &tau,
+                    &contacts,
+                    &gravity,
+                    ext.as_deref(),
+                )?,
+            };
             return Ok(json!({
                 "contact_wrenches": wrenches,
                 "joints": self.names,

@@ -160,6 +160,8 @@ struct GraphBackend {
     ordering: Option<Ordering>,
     derivatives: bool,
     plans: HashMap<Vec<dynamics::Known>, Result<Box<GraphEntry>, DynamicsError>>,
+    /// The plans of cases with contacts.
+    contacts: crate::contacts_cmd::GraphContacts,
 }
 
 struct GraphEntry {
@@ -192,6 +194,7 @@ impl<'r> Solver<'r> {
                 ordering: o.ordering.clone(),
                 derivatives: o.derivatives,
                 plans: HashMap::new(),
+                contacts: Default::default(),
             }),
         };
         Solver {
@@ -216,23 +219,33 @@ impl<'r> Solver<'r> {
         let has_ext = body_wrenches(robot, case, &mut self.world_T_body, &mut self.ext)?;
         let ext = has_ext.then_some(self.ext.as_slice());
         if let Some(contacts) = &case.contacts {
-            let Backend::Classic(data) = &mut self.backend else {
-                return Err(SolveError::Contacts(
-                    crate::contacts_cmd::GRAPH_UNSUPPORTED.into(),
-                ));
-            };
-            let (qdd, tau, wrenches) = crate::contacts_cmd::solve_classic(
-                robot,
-                data,
-                &case.q,
-                &case.qd,
-                &case.known,
-                &case.qdd,
-                &case.tau,
-                contacts,
-                &gravity,
-                ext,
-            )
+            let (qdd, tau, wrenches) = match &mut self.backend {
+                Backend::Classic(data) => crate::contacts_cmd::solve_classic(
+                    robot,
+                    data,
+                    &case.q,
+                    &case.qd,
+                    &case.known,
+                    &case.qdd,
+                    &case.tau,
+                    contacts,
+                    &gravity,
+                    ext,
+                ),
+                Backend::Graph(g) if g.derivatives => {
+                    Err("--derivatives: not yet with contacts".into())
+                }
+                Backend::Graph(g) => g.contacts.solve(
+                    robot,
+                    g.ordering.as_ref(),
+                    &case.known,
+                    (&case.q, &case.qd),
+                    (&case.qdd, &case.tau),
+                    contacts,
+                    &gravity,
+                    ext,
+                ),
+            }
             .map_err(SolveError::Contacts)?;
             return Ok(Solution {
                 qdd,

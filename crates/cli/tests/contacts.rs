@@ -2,7 +2,7 @@
 //! point feet) and G1 (two 6d ankles) against Pinocchio's values (tests/reference/
 //! solo12_contacts.json, g1_contacts.json), per-case `"contacts"` and `--contacts FILE`, a
 //! fixed-base arm on a wall, per-case errors with the other cases solved, and the graph
-//! method's refusal.
+//! method (the default) against the same references.
 
 mod common;
 use common::{fgdyn, reference_dir};
@@ -104,8 +104,15 @@ fn flat(v: &Value) -> Vec<f64> {
     v.as_array().unwrap().iter().flat_map(floats).collect()
 }
 
-/// Forward cases with the per-case `"contacts"`, inverse cases through `--contacts FILE`.
+/// Forward cases with the per-case `"contacts"`, inverse cases through `--contacts FILE`, by
+/// the classical method, the graph (default) and the graph under `nd`.
 fn check(name: &str, model: &str) {
+    for method in [&["--method", "classic"][..], &[], &["--ordering", "nd"]] {
+        check_method(name, model, method);
+    }
+}
+
+fn check_method(name: &str, model: &str, method: &[&str]) {
     let r = reference(name);
     let contacts = contacts_json(&r);
     let cases = r["cases"].as_array().unwrap();
@@ -123,7 +130,10 @@ fn check(name: &str, model: &str) {
             json!({"q": c["q"], "qd": c["v"], "qdd": c["inverse"]["a"]})
         );
     }
-    let base = ["solve", model, "--floating-base", "--method", "classic"];
+    let base: Vec<&str> = ["solve", model, "--floating-base"]
+        .into_iter()
+        .chain(method.iter().copied())
+        .collect();
     let run = fgdyn(&base, &forward);
     assert_eq!(run.code, 0, "{}", run.stderr);
     let mut worst = [0.0f64; 4];
@@ -169,7 +179,7 @@ fn check(name: &str, model: &str) {
         );
     }
     eprintln!(
-        "{name} via the CLI: max error forward qdd {:.1e} wrenches {:.1e}, inverse tau {:.1e} wrenches {:.1e}",
+        "{name} via the CLI {method:?}: max error forward qdd {:.1e} wrenches {:.1e}, inverse tau {:.1e} wrenches {:.1e}",
         worst[0], worst[1], worst[2], worst[3]
     );
 }
@@ -298,7 +308,7 @@ fn bad_contacts_are_per_case_errors() {
 }
 
 /// A UR5 (fixed base) holding its tool on a wall: forward and hybrid dynamics give the wall's
-/// force; a contact on the world link is an error; the graph method refuses contacts.
+/// force; a contact on the world link is an error; the graph method agrees with classic.
 #[test]
 fn fixed_base_arm_on_a_wall_and_refusals() {
     let ur5 = urdf("ur5.urdf");
@@ -344,15 +354,38 @@ fn fixed_base_arm_on_a_wall_and_refusals() {
     let e = out[1]["error"].as_str().unwrap_or("");
     // That qdd moves the tool: refused, naming the contact.
     assert!(e.contains("not consistent with contact \"tool0\""), "{e}");
-    // The graph method refuses contacts, per case.
-    let run = fgdyn(&["solve", &ur5], &format!("{}\n{with}\n", text[0]));
-    assert_eq!(run.code, 2);
+    // The graph method (the default) gives the classical answers, line by line, and refuses
+    // the same impossible motion.
+    let classic = fgdyn(&["solve", &ur5, "--method", "classic"], &text.join("\n")).lines();
+    let graph = fgdyn(&["solve", &ur5], &text.join("\n")).lines();
+    for (k, (c, g)) in classic.iter().zip(&graph).enumerate() {
+        match c.get("error") {
+            Some(e) => assert_eq!(Some(e), g.get("error"), "line {k}"),
+            None => {
+                for key in ["qdd", "tau"] {
+                    close(
+                        &format!("line {k} {key}"),
+                        &floats(&g[key]),
+                        &floats(&c[key]),
+                    );
+                }
+                if let Some(w) = c.get("contact_wrenches") {
+                    close(
+                        &format!("line {k} wrenches"),
+                        &flat(&g["contact_wrenches"]),
+                        &flat(w),
+                    );
+                }
+            }
+        }
+    }
+    let run = fgdyn(&["solve", &ur5], &format!("{with}\n{contacted}\n"));
     let out = run.lines();
-    assert_eq!(
-        out[0]["error"],
-        "line 1: contacts: the graph method does not support contacts yet, use --method classic"
+    let e = out[1]["error"].as_str().unwrap_or("");
+    assert!(
+        e.contains("contact tool0") && e.contains("not consistent"),
+        "{e}"
     );
-    assert!(out[1]["tau"].is_array());
 }
 
 #[test]

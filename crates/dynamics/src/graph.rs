@@ -940,6 +940,9 @@ impl DynamicsPlan {
             out.loop_qdd[k] = l.qdd.map_or(given(input.qdd), |v| sol[gg.var_offset(v)]);
             out.loop_tau[k] = l.tau.map_or(given(input.tau), |v| sol[gg.var_offset(v)]);
         }
+        if !g.loops.is_empty() {
+            g.check_dropped_closures(out)?;
+        }
         for (what, v) in [("qdd", &out.qdd), ("tau", &out.tau)] {
             if let Some(j) = v.iter().position(|x| !x.is_finite()) {
                 return Err(DynamicsError::Overflow {

@@ -474,6 +474,10 @@ fn loop_axes(robot: &Robot, spec: &LoopSpec, world_T_body: &[Pose]) -> Vec<(bool
 
 /// The plane normal (world) of a planar loop, if all revolute axes are parallel and all
 /// prismatic axes perpendicular to them.
+/// How far a contact's acceleration may be from 0 when every q̈ is given (relative, see
+/// `DynamicsGraph::with_contacts`; the value of `fgdyn_classic::CONTACT_ACCEL_TOL`).
+pub const CONTACT_ACCEL_TOL: f64 = 1e-8;
+
 /// How far (sine of the angle) a loop's joint axes may be from a user-given plane normal
 /// ([`PlaneMode::Normal`]); detection ([`PlaneMode::Auto`]) asks for 1e-9.
 pub const PLANE_OVERRIDE_TOL: f64 = 1e-6;
@@ -658,6 +662,45 @@ impl DynamicsGraph {
         let l = &self.loops[k];
         (l.wrench, l.qdd, l.tau)
     }
+    /// With every acceleration given, a world-fixed loop's (a contact's) closure rows are left
+    /// out of the graph; this checks after the solve that the given motion holds it: its
+    /// acceleration at `C` (classical for a point) vanishes to [`CONTACT_ACCEL_TOL`] relative
+    /// to `max(1, |Ad(C_T_b) V̇_b|∞, |ω × v|∞)`, else an error naming it (never a silent
+    /// answer for an impossible motion).
+    pub(crate) fn check_dropped_closures(&self, out: &Output) -> Result<(), DynamicsError> {
+        for l in self.loops.iter().filter(|l| l.closure.is_none()) {
+            let s = &l.spec;
+            let (b, sign, b_T_C) = match (s.child, s.parent) {
+                (Some(b), _) => (b, 1.0, s.child_T_joint),
+                (None, Some(a)) => (a, -1.0, s.parent_T_joint),
+                (None, None) => continue,
+            };
+            let C_T_b = b_T_C.inverse();
+            let a = C_T_b.act_twist(&out.twist_accel[b]) * sign;
+            let v = C_T_b.act_twist(&out.twist[b]);
+            let mut r = a;
+            let mut scale = 1f64.max(a.amax());
+            if s.plane == PlaneMode::Point {
+                let c = Vec3::new(v[0], v[1], v[2]).cross(&Vec3::new(v[3], v[4], v[5])) * sign;
+                r += Vec6::new(0.0, 0.0, 0.0, c.x, c.y, c.z);
+                scale = scale.max(c.amax());
+            }
+            let residual = (l.rows.sel.iter())
+                .map(|row| row.dot(&r).abs())
+                .fold(0.0f64, f64::max);
+            if residual > CONTACT_ACCEL_TOL * scale || !residual.is_finite() {
+                return Err(DynamicsError::Loop {
+                    name: s.name.clone(),
+                    why: format!(
+                        "the given qdd is not consistent with it: its acceleration is \
+                         {residual:.3e}, not 0 (give a qdd that holds it)"
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// The loop-related context of a failed solve: loops given the full 6-row closure
     /// although they are planar (3 rows redundant).
     pub(crate) fn loop_hint(&self) -> String {

@@ -123,6 +123,21 @@ impl Contact {
     pub fn on_base(&self, robot: &Robot) -> bool {
         self.body == robot.dof()
     }
+
+    /// The contact wrench as reported (`"contact_wrenches"`), from the wrench `[m; f]` the
+    /// environment applies about the link origin in link axes: point = the force (3), 6d =
+    /// `[moment; force]` (6); in link axes about the link origin ([`ContactFrame::Link`]) or in
+    /// world axes about the world origin ([`ContactFrame::World`], `m_w = R m + p × R f`).
+    pub fn report(&self, world_T_link: &Pose, link_wrench: &fgdyn_spatial::Wrench) -> Vec<f64> {
+        let w = match self.frame {
+            ContactFrame::Link => *link_wrench,
+            ContactFrame::World => world_T_link.act_wrench(link_wrench),
+        };
+        match self.kind {
+            ContactKind::Point => w.as_slice()[3..].to_vec(),
+            ContactKind::SixD => w.as_slice().to_vec(),
+        }
+    }
 }
 
 /// A contact could not be resolved or read.
