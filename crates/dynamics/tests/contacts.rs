@@ -4,6 +4,8 @@
 //! inverse dynamics with the minimum-norm contact wrenches. Identities: forward(inverse) = id,
 //! the contact accelerations vanish, a quadruped standing still carries its weight.
 
+#![allow(non_snake_case)]
+
 use fgdyn_dynamics::{DynamicsGraph, Input, LoopProblem, Ordering, Output, TreeJoint};
 use fgdyn_model::{Contact, ContactFrame, ContactKind, Robot};
 use fgdyn_spatial::Vec3;
@@ -136,4 +138,106 @@ fn solo12_four_point_feet_every_ordering() {
 #[test]
 fn g1_two_6d_ankles_every_ordering() {
     check("g1_contacts");
+}
+
+#[global_allocator]
+static GLOBAL: fgdyn_testdata::CountingAllocator = fgdyn_testdata::CountingAllocator;
+
+/// The acceleration of each contact (classical for a point) from a solve's output, in `C`.
+fn contact_accels(out: &Output, contacts: &[Contact]) -> f64 {
+    let mut worst = 0.0f64;
+    for c in contacts {
+        let C_T_b = c.body_T_link.inverse();
+        let a = C_T_b.act_twist(&out.twist_accel[c.body]);
+        let v = C_T_b.act_twist(&out.twist[c.body]);
+        let (w, lin) = (Vec3::new(v[0], v[1], v[2]), Vec3::new(v[3], v[4], v[5]));
+        let classical = Vec3::new(a[3], a[4], a[5]) + w.cross(&lin);
+        worst = worst.max(classical.amax());
+        if c.kind == ContactKind::SixD {
+            worst = worst.max(Vec3::new(a[0], a[1], a[2]).amax());
+        }
+    }
+    worst
+}
+
+/// forward(inverse) returns q̈ and the contact wrenches; the contact accelerations of forward
+/// dynamics vanish; under every ordering; and solves allocate nothing.
+#[test]
+#[allow(non_snake_case)]
+fn identities_and_no_allocation() {
+    for name in ["solo12_contacts", "g1_contacts"] {
+        let r = load(name);
+        let (robot, contacts) = setup(&r);
+        let [forward, inverse] = problems(&robot, &contacts);
+        let mut worst = [0.0f64; 3];
+        for ordering in Ordering::all() {
+            let (fwd, inv) = (
+                forward.plan(&ordering).unwrap(),
+                inverse.plan(&ordering).unwrap(),
+            );
+            let (mut wf, mut wi) = (fwd.new_workspace(), inv.new_workspace());
+            let (mut of, mut oi) = (fwd.new_output(), inv.new_output());
+            for case in r["cases"].as_array().unwrap() {
+                let (q, v, a) = (vec(&case["q"]), vec(&case["v"]), vec(&case["inverse"]["a"]));
+                let zeros = vec![0.0; robot.nv()];
+                let before = fgdyn_testdata::thread_allocations();
+                inv.solve_into(&mut wi, &Input::new(&q, &v, &a, &zeros), &mut oi)
+                    .unwrap();
+                fwd.solve_into(&mut wf, &Input::new(&q, &v, &zeros, &oi.tau), &mut of)
+                    .unwrap();
+                assert_eq!(
+                    fgdyn_testdata::thread_allocations(),
+                    before,
+                    "{name}: allocations"
+                );
+                worst[0] = worst[0].max(err(&of.qdd, &a));
+                worst[1] = worst[1].max(err(&lambda(&of, &contacts), &lambda(&oi, &contacts)));
+                worst[2] = worst[2].max(contact_accels(&of, &contacts));
+            }
+        }
+        eprintln!(
+            "{name}: forward(inverse) q̈ {:.1e} λ {:.1e}; contact accelerations {:.1e}",
+            worst[0], worst[1], worst[2]
+        );
+        assert!(
+            worst[0] < 1e-9 && worst[1] < 1e-9,
+            "{name}: forward(inverse) {worst:?}"
+        );
+        assert!(
+            worst[2] < 1e-10,
+            "{name}: contact accelerations {:e}",
+            worst[2]
+        );
+    }
+}
+
+/// Standing still (q̇ = q̈ = 0) on four feet: the contact forces carry the robot's weight, and a
+/// motion that moves a foot is refused, naming it.
+#[test]
+fn standing_still_carries_the_weight() {
+    let r = load("solo12_contacts");
+    let (robot, contacts) = setup(&r);
+    let [_, inverse] = problems(&robot, &contacts);
+    let plan = inverse.plan(&Ordering::Rnea).unwrap();
+    let q = vec(&r["cases"][0]["q"]);
+    let zeros = vec![0.0; robot.nv()];
+    let out = plan.solve(&Input::new(&q, &zeros, &zeros, &zeros)).unwrap();
+    let lam = lambda(&out, &contacts);
+    let mut sum = Vec3::zeros();
+    for k in 0..contacts.len() {
+        sum += Vec3::new(lam[3 * k], lam[3 * k + 1], lam[3 * k + 2]);
+    }
+    let weight = robot.moving_mass() * 9.81;
+    eprintln!("forces sum {sum:?}, weight {weight}");
+    assert!(
+        (sum - Vec3::new(0.0, 0.0, weight)).amax() < 1e-9 * weight,
+        "{sum:?}"
+    );
+    let mut a = zeros.clone();
+    a[8] = 1.0;
+    let e = plan
+        .solve(&Input::new(&q, &zeros, &a, &zeros))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("contact") && e.contains("not consistent"), "{e}");
 }
