@@ -19,7 +19,7 @@ use fgdyn_dynamics::{
     solve_batch_into, solve_batch_joints_into, Derivatives, DynamicsGraph, DynamicsPlan, Input,
     Known, Ordering, Output,
 };
-use fgdyn_model::{JointKind, Limits, RawJoint, RawJointKind, RawLink, RawModel, Robot};
+use fgdyn_model::{Contact, JointKind, Limits, RawJoint, RawJointKind, RawLink, RawModel, Robot};
 use fgdyn_spatial::{Inertia, Mat3, Pose, Vec3};
 use serde_json::{json, Value};
 use std::fmt::Write as _;
@@ -91,6 +91,13 @@ pub struct BenchArgs {
     /// The longest chain of --plot.
     #[arg(long, value_name = "N", default_value_t = 200)]
     pub plot_links: usize,
+    /// Rigid contacts for every state: a JSON file holding the array a case's `"contacts"`
+    /// holds (`[{"link": "FL_FOOT", "type": "point"}, ..]`). The graph then solves with the
+    /// contacts as closures to the world (forward: the KKT system, the root unactuated; inverse:
+    /// the minimum-norm contact wrenches), checked against `fgdyn-classic`'s contact solves;
+    /// Pinocchio's row is `constraintDynamics` (forward).
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["threads", "plot", "derivatives"])]
+    pub contacts: Option<PathBuf>,
 }
 
 /// Median, min and max ns per call.
@@ -307,6 +314,30 @@ impl States {
             let out = forward
                 .solve(&input)
                 .map_err(|e| CliError::Other(format!("state {k}: {e}")))?;
+            self.qdd[r].copy_from_slice(&out.qdd);
+        }
+        Ok(())
+    }
+
+    /// Makes every state's q̈ hold `contacts` (the forward dynamics with contacts of its τ,
+    /// the floating root's τ 0), so that inverse dynamics with contacts gets consistent q̈.
+    pub fn hold_contacts(&mut self, robot: &Robot, contacts: &[Contact]) -> Result<(), CliError> {
+        let root = usize::from(robot.floating_base.is_some());
+        let known = vec![Known::Tau; robot.dof() + root];
+        let plan = crate::contacts_cmd::contact_graph(robot, &known, contacts)
+            .and_then(|g| g.plan(&Ordering::Aba))
+            .map_err(|e| CliError::Other(e.to_string()))?;
+        let (mut ws, mut out) = (plan.new_workspace(), plan.new_output());
+        for k in 0..self.count {
+            let (r, rq) = (self.range(k), self.range_q(k));
+            let input = Input::new(
+                &self.q[rq],
+                &self.qd[r.clone()],
+                &self.qdd[r.clone()],
+                &self.tau[r.clone()],
+            );
+            plan.solve_into(&mut ws, &input, &mut out)
+                .map_err(|e| CliError::Other(format!("state {k} with contacts: {e}")))?;
             self.qdd[r].copy_from_slice(&out.qdd);
         }
         Ok(())
@@ -643,6 +674,8 @@ pub struct Report {
     pub derivatives: bool,
     /// Whether the model has a floating base (Pinocchio's rows then time its free-flyer model).
     pub floating_base: bool,
+    /// Whether the states are held by rigid contacts (`--contacts`).
+    pub contacts: bool,
     pub rows: Vec<Row>,
     /// Largest |graph − classic| over the states and unknowns, per ordering.
     pub check: Vec<(String, f64)>,
@@ -675,8 +708,23 @@ fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result
         ordering: Default::default(),
     };
     let known = problem.known(&robot)?;
-    let graph = crate::problem::graph_of(&robot, &known)
-        .map_err(|e| CliError::Other(format!("{}: {e}", model.display())))?;
+    let contacts = match &args.contacts {
+        None => Vec::new(),
+        Some(file) => {
+            let name = file.display().to_string();
+            let text = std::fs::read_to_string(file).map_err(|e| {
+                CliError::Other(format!("{name}: cannot read the contacts file: {e}"))
+            })?;
+            robot
+                .contacts_from_str(&text, &name)
+                .map_err(|e| CliError::Other(e.to_string()))?
+        }
+    };
+    let graph = match contacts.is_empty() {
+        true => crate::problem::graph_of(&robot, &known),
+        false => crate::contacts_cmd::contact_graph(&robot, &known, &contacts),
+    }
+    .map_err(|e| CliError::Other(format!("{}: {e}", model.display())))?;
     let mut plans = Vec::new();
     for o in orderings {
         let plan = graph
@@ -688,8 +736,11 @@ fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result
     if loops {
         states.assemble(&graph)?;
     }
+    if !contacts.is_empty() {
+        states.hold_contacts(&robot, &contacts)?;
+    }
     let inputs = states.inputs();
-    let algos = if args.derivatives || loops {
+    let algos = if args.derivatives || loops || !contacts.is_empty() {
         Vec::new()
     } else {
         classic_algos(&robot, &known)
@@ -704,9 +755,10 @@ fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result
 
     // Reference values for the consistency check of every ordering: classic for a tree, the
     // first ordering for a mechanism with loops (classic solves trees only).
-    let reference = match loops {
-        false => classic_reference(&robot, &states, &known)?,
-        true => plan_reference(&plans[0], &inputs)?,
+    let reference = match (loops, contacts.is_empty()) {
+        (false, true) => classic_reference(&robot, &states, &known)?,
+        (false, false) => contact_reference(&robot, &states, &known, &contacts)?,
+        (true, _) => plan_reference(&plans[0], &inputs)?,
     };
     let mut check = Vec::new();
     for plan in &plans {
@@ -752,7 +804,7 @@ fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result
             &known,
             &plans,
             &algos,
-            &robot,
+            (&robot, &contacts),
             &states,
             &mut progress,
         )?;
@@ -784,6 +836,7 @@ fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result
         loops: robot.loop_joints.iter().map(|l| l.name.clone()).collect(),
         derivatives: args.derivatives,
         floating_base: robot.floating_base.is_some(),
+        contacts: !contacts.is_empty(),
         rows,
         check,
         pinocchio,
@@ -799,7 +852,7 @@ fn time_round(
     known: &[Known],
     plans: &[DynamicsPlan],
     algos: &[ClassicAlgo],
-    robot: &Robot,
+    (robot, contacts): (&Robot, &[Contact]),
     states: &States,
     progress: &mut Progress,
 ) -> Result<(Vec<Row>, Option<String>), CliError> {
@@ -867,8 +920,17 @@ fn time_round(
     if let Some(path) = &args.vs_pinocchio {
         progress.step("pinocchio (bench_pin)");
         let floating = robot.floating_base.is_some();
-        let (command, pin_rows) =
-            run_pinocchio(path, args.reps, model, known, args.derivatives, floating)?;
+        let spec: Vec<String> = (contacts.iter())
+            .map(|c| format!("{}:{}", c.link, c.kind.name()))
+            .collect();
+        let (command, pin_rows) = run_pinocchio(
+            path,
+            args.reps,
+            model,
+            known,
+            args.derivatives,
+            (floating, &spec.join(",")),
+        )?;
         rows.extend(pin_rows);
         pinocchio = Some(command);
     }
@@ -928,6 +990,42 @@ fn classic_reference(
     Ok((qdd, tau))
 }
 
+/// (q̈, τ) of every state by `fgdyn-classic`'s contact solves (the check with `--contacts`).
+fn contact_reference(
+    robot: &Robot,
+    states: &States,
+    known: &[Known],
+    contacts: &[Contact],
+) -> Result<(Vec<f64>, Vec<f64>), CliError> {
+    let mut data = Data::new(robot);
+    let ck: Vec<classic::Known> = (known.iter())
+        .map(|k| match k {
+            Known::Qdd => classic::Known::Qdd,
+            Known::Tau => classic::Known::Tau,
+        })
+        .collect();
+    let (mut qdd, mut tau) = (states.qdd.clone(), states.tau.clone());
+    for k in 0..states.count {
+        let r = states.range(k);
+        let s = classic::hybrid_contacts(
+            robot,
+            &mut data,
+            &states.q[states.range_q(k)],
+            &states.qd[r.clone()],
+            &ck,
+            &states.qdd[r.clone()],
+            &states.tau[r.clone()],
+            contacts,
+            &Gravity::default(),
+            None,
+        )
+        .map_err(|e| CliError::Other(format!("classic reference with contacts, state {k}: {e}")))?;
+        qdd[r.clone()].copy_from_slice(&s.qdd);
+        tau[r].copy_from_slice(&s.tau);
+    }
+    Ok((qdd, tau))
+}
+
 /// The row of `method` with the smallest median.
 fn best_index(rows: &[Row], method: &str) -> Option<usize> {
     rows.iter()
@@ -956,6 +1054,9 @@ impl Report {
         if self.floating_base {
             v["floating_base"] = json!(true);
         }
+        if self.contacts {
+            v["contacts"] = json!(true);
+        }
         if self.derivatives {
             v["derivatives"] = json!(true);
         }
@@ -973,6 +1074,8 @@ impl Report {
             return None;
         }
         match (self.problem, self.derivatives) {
+            ("forward", false) if self.contacts => Some("constraintDynamics"),
+            (_, false) if self.contacts => None,
             ("inverse", false) => Some("rnea"),
             ("forward", false) => Some("aba"),
             ("inverse", true) => Some("rnea_derivs"),
@@ -1237,13 +1340,19 @@ fn run_pinocchio(
     model: &Path,
     known: &[Known],
     derivatives: bool,
-    floating: bool,
+    (floating, contacts): (bool, &str),
 ) -> Result<(String, Vec<Row>), CliError> {
     check_harness(path)?;
     let reps_s = reps.to_string();
     let mut harness_args: Vec<&std::ffi::OsStr> = vec![path.as_os_str()];
     if floating {
         harness_args.push("--ff".as_ref());
+    }
+    if !contacts.is_empty() {
+        harness_args.extend([
+            std::ffi::OsStr::new("--contacts"),
+            std::ffi::OsStr::new(contacts),
+        ]);
     }
     harness_args.extend(["--reps".as_ref(), reps_s.as_ref(), model.as_os_str()]);
     let mut attempts: Vec<Vec<&std::ffi::OsStr>> = Vec::new();
@@ -1304,7 +1413,9 @@ fn run_pinocchio(
                 tail(&stdout).map_or(String::new(), |t| format!(" (it printed: {t})"))
             )));
         };
+        let with_contacts = !contacts.is_empty();
         let solves = |name: &str| match (problem_name(known), derivatives) {
+            _ if with_contacts => name == "constraintDynamics" && problem_name(known) == "forward",
             ("inverse", false) => name == "rnea",
             ("forward", false) => matches!(name, "aba" | "fd_crba_sp" | "fd_crba_llt"),
             ("inverse", true) => name == "rnea_derivs",
@@ -1323,8 +1434,9 @@ fn run_pinocchio(
                  (rebuild it with `bash tools/pinocchio/build.sh`)"
             )));
         }
-        let rows = line
-            .columns
+        let mut columns = line.columns.clone();
+        columns.extend(parse_constraint_dynamics(&stdout));
+        let rows = columns
             .iter()
             .map(|c| Row {
                 method: "pinocchio",
@@ -1340,6 +1452,23 @@ fn run_pinocchio(
         return Ok((cmd, rows));
     }
     Err(CliError::Other(format!("--vs-pinocchio: {last_err}")))
+}
+
+/// The `NAME constraintDynamics (SPEC): M ns median, m min` line of bench_pin `--contacts`.
+fn parse_constraint_dynamics(text: &str) -> Option<PinColumn> {
+    let line = text.lines().find(|l| l.contains(" constraintDynamics ("))?;
+    let (_, rest) = line.split_once("): ")?;
+    let nums: Vec<f64> = (rest.split(|c: char| c == ',' || c.is_whitespace()))
+        .filter_map(|t| t.parse().ok())
+        .collect();
+    match nums[..] {
+        [median, min, ..] => Some(PinColumn {
+            algo: "constraintDynamics".into(),
+            median,
+            min: Some(min),
+        }),
+        _ => None,
+    }
 }
 
 /// The last few lines of a program's output, on one line.

@@ -78,6 +78,27 @@ pub fn solve_classic(
     Ok((s.qdd, s.tau, s.wrenches))
 }
 
+/// The graph of a case with contacts, `known` per joint in info order (a floating root first):
+/// a q̈-known root is unactuated (its τ = 0 given too: inverse dynamics with the minimum-norm
+/// wrenches), a τ-known one takes its given τ; q̈-known joints are actuated (τ solved), τ-known
+/// ones free.
+pub fn contact_graph(
+    robot: &Robot,
+    known: &[fgdyn_dynamics::Known],
+    contacts: &[Contact],
+) -> Result<fgdyn_dynamics::DynamicsGraph, fgdyn_dynamics::DynamicsError> {
+    use fgdyn_dynamics::{Known as K, LoopProblem, TreeJoint};
+    let root = usize::from(robot.floating_base.is_some());
+    let mut problem = LoopProblem::from_known(&known[root..]);
+    if root == 1 {
+        problem.root = match known[0] {
+            K::Qdd => TreeJoint::Passive,
+            K::Tau => TreeJoint::Free,
+        };
+    }
+    fgdyn_dynamics::DynamicsGraph::with_contacts(robot, contacts, problem)
+}
+
 /// One plan of the graph with contacts and its buffers.
 struct Slot {
     known: Vec<Known>,
@@ -112,19 +133,13 @@ impl GraphContacts {
         gravity: &Gravity,
         ext: Option<&[Wrench]>,
     ) -> Result<Solved, String> {
-        use fgdyn_dynamics::{LoopProblem, TreeJoint};
         let k = match (self.slots.iter()).position(|s| s.known == known && s.contacts == contacts) {
             Some(k) => k,
             None => {
                 let dk = crate::solve::graph_known(known);
-                let root = usize::from(robot.floating_base.is_some());
-                let problem = LoopProblem::from_known(&dk[root..]).with_root(match dk[0] {
-                    fgdyn_dynamics::Known::Qdd => TreeJoint::Passive,
-                    fgdyn_dynamics::Known::Tau => TreeJoint::Free,
-                });
                 let ordering =
                     (ordering.cloned()).unwrap_or_else(|| crate::problem::default_ordering(&dk));
-                let plan = fgdyn_dynamics::DynamicsGraph::with_contacts(robot, contacts, problem)
+                let plan = contact_graph(robot, &dk, contacts)
                     .and_then(|g| g.plan(&ordering))
                     .map_err(|e| e.to_string())?;
                 let (ws, out) = (plan.new_workspace(), plan.new_output());

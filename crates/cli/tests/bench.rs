@@ -449,3 +449,57 @@ fn floating_base_rows() {
         }
     }
 }
+
+/// `--floating-base --contacts FILE`: Solo-12 on its four feet, forward (the KKT system) and
+/// inverse (minimum-norm wrenches), the graph rows checked against the classical contact solves.
+#[test]
+fn floating_base_with_contacts() {
+    let urdf = reference_dir()
+        .join("models/solo12.urdf")
+        .display()
+        .to_string();
+    let feet = std::env::temp_dir().join(format!("fgdyn-bench-feet-{}.json", std::process::id()));
+    let list: Vec<String> = ["FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"]
+        .iter()
+        .map(|f| format!(r#"{{"link": "{f}", "type": "point"}}"#))
+        .collect();
+    std::fs::write(&feet, format!("[{}]", list.join(","))).unwrap();
+    let file = feet.display().to_string();
+    for problem in ["forward", "inverse"] {
+        let args = [
+            "bench",
+            &urdf,
+            "--floating-base",
+            "--contacts",
+            &file,
+            "--problem",
+            problem,
+            "--orderings",
+            "aba,md",
+            "--reps",
+            "2",
+            "--json",
+        ];
+        let run = fgdyn(&args, "");
+        assert_eq!(run.code, 0, "{problem}: {}", run.stderr);
+        let v: Value = serde_json::from_str(run.stdout.trim()).unwrap();
+        assert_eq!(v["contacts"], true);
+        assert_eq!(check_rows(&v), pairs(&[("graph", "aba"), ("graph", "md")]));
+        for c in v["check"].as_array().unwrap() {
+            assert!(c["max_rel_diff"].as_f64().unwrap() < 1e-6, "{problem}: {c}");
+        }
+    }
+    let run = fgdyn(
+        &[
+            "bench",
+            &urdf,
+            "--floating-base",
+            "--contacts",
+            "/nonexistent.json",
+        ],
+        "",
+    );
+    assert_eq!(run.code, 1);
+    assert!(run.stderr.contains("/nonexistent.json"), "{}", run.stderr);
+    let _ = std::fs::remove_file(&feet);
+}
