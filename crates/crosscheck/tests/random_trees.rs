@@ -51,6 +51,11 @@ fn arb_link() -> impl Strategy<Value = LinkSpec> {
 }
 
 fn robot_from(specs: &[LinkSpec]) -> Robot {
+    robot_with_base(specs, None)
+}
+
+/// The random tree with this inertia on its root link `base` (a free base needs one).
+fn robot_with_base(specs: &[LinkSpec], base: Option<Inertia>) -> Robot {
     let mut model = RawModel {
         name: "random".into(),
         file: "random.urdf".into(),
@@ -59,7 +64,7 @@ fn robot_from(specs: &[LinkSpec]) -> Robot {
     model.links.push(RawLink {
         name: "base".into(),
         line: 0,
-        inertia: None,
+        inertia: base,
     });
     for (k, s) in specs.iter().enumerate() {
         let name = format!("l{k}");
@@ -150,6 +155,68 @@ proptest! {
             let out = forward.plan(&ordering).unwrap().solve(&Input::new(&q, &qd, &qdd, &tau_ref)).unwrap();
             close(&out.qdd, &qdd_ref, &format!("{name} forward qdd"))?;
             let out = hybrid.plan(&ordering).unwrap().solve(&Input::new(&q, &qd, &qdd, &tau_ref)).unwrap();
+            close(&out.qdd, &hy_qdd, &format!("{name} hybrid qdd"))?;
+            close(&out.tau, &hy_tau, &format!("{name} hybrid tau"))?;
+        }
+    }
+}
+
+/// A random unit quaternion and base position from the seed, then the joints' q.
+fn floating_q(n: usize, seed: &[f64]) -> Vec<f64> {
+    let quat: Vec<f64> = (0..4).map(|k| seed[k] + 0.05).collect();
+    let norm = quat.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let mut q = vec![seed[5], seed[6], seed[7]];
+    q.extend(quat.iter().map(|x| x / norm));
+    q.extend(state(n, seed, 1));
+    q
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 16, .. ProptestConfig::default() })]
+    /// The same random trees with a floating base (the root joint q̈-known, τ-known or random):
+    /// graph == free-flyer classical algorithms under every ordering, with external wrenches on
+    /// a body and on the base.
+    #[test]
+    fn floating_graph_equals_classic_under_every_ordering(
+        specs in prop::collection::vec(arb_link(), 1..=25),
+        seed in prop::collection::vec(-1.0..1.0f64, 16),
+        mask in prop::collection::vec(any::<bool>(), 41),
+    ) {
+        let base = Inertia::new(
+            2.0,
+            Vec3::new(0.05, -0.02, 0.03),
+            Mat3::from_diagonal(&Vec3::new(0.1, 0.15, 0.2)),
+        );
+        let robot = robot_with_base(&specs, Some(base)).with_floating_base();
+        let (n, nv) = (robot.dof(), robot.nv());
+        let g = classic::Gravity::default();
+        let q = floating_q(n, &seed);
+        let (qd, qdd) = (state(nv, &seed, 3), state(nv, &seed, 5));
+        let mut ext = vec![fgdyn_spatial::Wrench::zeros(); n + 1];
+        ext[n] = fgdyn_spatial::Wrench::new(0.1, -0.2, 0.3, 1.0, -2.0, 0.5);
+        ext[0] = fgdyn_spatial::Wrench::new(-0.3, 0.1, 0.2, 0.5, 0.4, -1.0);
+        let tau_ref = classic::rnea_ff(&robot, &q, &qd, &qdd, &g, Some(&ext)).unwrap();
+        let qdd_ref = classic::aba_ff(&robot, &q, &qd, &tau_ref, &g, Some(&ext)).unwrap();
+        close(&qdd_ref, &qdd, "aba_ff(rnea_ff)")?;
+        let known: Vec<classic::Known> = (0..=n)
+            .map(|j| if mask[j] { classic::Known::Qdd } else { classic::Known::Tau })
+            .collect();
+        let (hy_qdd, hy_tau) =
+            classic::hybrid_ff(&robot, &q, &qd, &known, &qdd, &tau_ref, &g, Some(&ext)).unwrap();
+        let dyn_known: Vec<Known> =
+            (0..=n).map(|j| if mask[j] { Known::Qdd } else { Known::Tau }).collect();
+        let inverse = DynamicsGraph::new(&robot, &vec![Known::Qdd; n + 1]).unwrap();
+        let forward = DynamicsGraph::new(&robot, &vec![Known::Tau; n + 1]).unwrap();
+        let hybrid = DynamicsGraph::new(&robot, &dyn_known).unwrap();
+        for ordering in Ordering::all() {
+            let name = ordering.name();
+            let mut input = Input::new(&q, &qd, &qdd, &tau_ref);
+            input.ext = Some(&ext);
+            let out = inverse.plan(&ordering).unwrap().solve(&input).unwrap();
+            close(&out.tau, &tau_ref, &format!("{name} inverse tau"))?;
+            let out = forward.plan(&ordering).unwrap().solve(&input).unwrap();
+            close(&out.qdd, &qdd_ref, &format!("{name} forward qdd"))?;
+            let out = hybrid.plan(&ordering).unwrap().solve(&input).unwrap();
             close(&out.qdd, &hy_qdd, &format!("{name} hybrid qdd"))?;
             close(&out.tau, &hy_tau, &format!("{name} hybrid tau"))?;
         }
