@@ -291,8 +291,6 @@ def test_errors():
     with pytest.raises(fgdyn.ModelError) as e:
         fgdyn.Robot.from_file(MODELS / "nope.urdf")
     assert "nope.urdf" in str(e.value) and isinstance(e.value, ValueError)
-    with pytest.raises(NotImplementedError, match="floating_base"):
-        fgdyn.Robot.from_file(MODELS / "solo12.urdf", floating_base=True)
 
 
 def test_model_error_names_file_and_element(tmp_path):
@@ -365,3 +363,55 @@ def test_fork_and_process_pools():
         assert np.array_equal(r, expected)
         clone = pool.apply(pickle.loads, (pickle.dumps(robot),))
         assert clone.joint_names == robot.joint_names
+
+
+@pytest.mark.parametrize("name,urdf", [("solo12_ff", "solo12"), ("g1_ff", "g1_29dof")])
+@pytest.mark.parametrize("method", ["graph", "classic"])
+def test_floating_base_against_pinocchio(name, urdf, method):
+    """floating_base=True: Pinocchio's free-flyer layout (root first, q = [x y z qx qy qz qw],
+    v = [v; w] in the base frame), inverse, forward and the reference's hybrid split."""
+    ref = load_ref(name)
+    robot = fgdyn.Robot.from_file(MODELS / f"{urdf}.urdf", floating_base=True)
+    assert robot.joint_names == ref["joint_names"]
+    assert (robot.nq, robot.nv) == (ref["nq"], ref["nv"])
+    for c in ref["cases"]:
+        q, v, a, tau = (np.array(c[k]) for k in ("q", "v", "a", "tau"))
+        close(robot.inverse(q, v, a, method=method), c["tau_rnea"])
+        close(robot.forward(q, v, tau, method=method), c["a_aba"])
+        hy = c["hybrid"]
+        mask = np.zeros(robot.nv, dtype=bool)
+        mask[hy["acc_known_idx"]] = True
+        qdd, t = robot.hybrid(q, v, hy["a_full"], hy["tau_full"], mask, method=method)
+        close(qdd, hy["a_full"])
+        close(t, hy["tau_full"])
+
+
+def test_floating_base_batches_pickling_and_errors():
+    ref = load_ref("solo12_ff")
+    robot = fgdyn.Robot.from_file(MODELS / "solo12.urdf", floating_base=True)
+    q = np.array([c["q"] for c in ref["cases"]])
+    v = np.array([c["v"] for c in ref["cases"]])
+    a = np.array([c["a"] for c in ref["cases"]])
+    tau = robot.inverse(q, v, a, ordering="nd")
+    assert tau.shape == (len(ref["cases"]), 18)
+    for k, c in enumerate(ref["cases"]):
+        close(tau[k], c["tau_rnea"])
+    back = pickle.loads(pickle.dumps(robot))
+    assert back.nq == 19
+    close(back.forward(q[0], v[0], tau[0]), a[0])
+    bad = q[0].copy()
+    bad[6] *= 1.01
+    with pytest.raises(ValueError, match="not a unit quaternion"):
+        robot.inverse(bad, v[0], a[0])
+    with pytest.raises(ValueError, match=r"shape \(19,\)"):
+        robot.inverse(q[0][:18], v[0], a[0])
+    mask = np.zeros(18, dtype=bool)
+    mask[2] = True
+    with pytest.raises(ValueError, match="root joint"):
+        robot.hybrid(q[0], v[0], a[0], tau[0], mask)
+    # A wrench on the base (a link fixed to the root link) moves the base.
+    w = {"base_link": [0.0, 0.0, 10.0, 0.0, 0.0, 0.0]}
+    free = robot.forward(q[0], v[0], np.zeros(18))
+    pushed = robot.forward(q[0], v[0], np.zeros(18), external_wrenches=w)
+    assert abs(pushed[2] - free[2]) > 1e-3
+    close(robot.forward(q[0], v[0], np.zeros(18), external_wrenches=w, method="classic"), pushed)

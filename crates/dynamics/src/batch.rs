@@ -98,7 +98,7 @@ impl DynamicsPlan {
             Some(l) => ChunkSolver::Lanes(Box::new(l)),
             None => ChunkSolver::Scalar(Box::new((
                 self.new_workspace(),
-                Output::new(self.dynamics_graph().robot().dof()),
+                Output::new(self.dynamics_graph().robot().nv()),
             ))),
         };
         BatchWorkspace {
@@ -174,7 +174,7 @@ pub fn solve_batch_joints_into(
     qdd: &mut [f64],
     tau: &mut [f64],
 ) -> Result<(), (usize, DynamicsError)> {
-    let expected = inputs.len() * plan.dynamics_graph().robot().dof();
+    let expected = inputs.len() * plan.dynamics_graph().robot().nv();
     for (what, got) in [("batch qdd", qdd.len()), ("batch tau", tau.len())] {
         if got != expected {
             return Err((
@@ -209,7 +209,7 @@ fn run_batch(
     if inputs.is_empty() {
         return Ok(());
     }
-    let n = plan.dynamics_graph().robot().dof();
+    let n = plan.dynamics_graph().robot().nv();
     let chunk = inputs
         .len()
         .div_ceil(ws.threads.len())
@@ -271,7 +271,7 @@ fn solve_chunk(
         ChunkSolver::Lanes(lanes) => plan.solve_lanes_chunk(lanes, inputs, dest, offset),
         ChunkSolver::Scalar(solver) => {
             let (ws, scratch) = &mut **solver;
-            let n = plan.dynamics_graph().robot().dof();
+            let n = plan.dynamics_graph().robot().nv();
             let mut first = None;
             let mut dest = dest;
             for (k, input) in inputs.iter().enumerate() {

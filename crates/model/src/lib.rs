@@ -718,7 +718,10 @@ impl Robot {
 
     /// Converts an external wrench applied by the environment to link `link` into the wrench on
     /// its body, about the body frame origin in body axes. `None` when the link is fixed to the
-    /// world (the wrench then has no effect on the dynamics).
+    /// world (the wrench then has no effect on the dynamics). With a floating base a link fixed
+    /// to the base gives body `dof()` (the base, as the free-flyer algorithms' `ext` slices),
+    /// and `world_T_body` (read for [`WrenchFrame::World`]) then holds `dof() + 1` world poses,
+    /// the base's last.
     pub fn external_wrench_on_body(
         &self,
         link: &str,
@@ -727,7 +730,11 @@ impl Robot {
         world_T_body: &[Pose],
     ) -> Result<Option<(usize, Wrench)>, QueryError> {
         let l = self.link(link)?;
-        let Some(b) = l.body else { return Ok(None) };
+        let b = match (l.body, &self.floating_base) {
+            (Some(b), _) => b,
+            (None, Some(_)) => self.dof(),
+            (None, None) => return Ok(None),
+        };
         let in_body = match frame {
             // F_body = Ad(link_T_body)ᵀ F_link, i.e. the link wrench moved to the body frame.
             WrenchFrame::Link => l.body_T_link.act_wrench(wrench),

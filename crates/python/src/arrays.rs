@@ -60,8 +60,13 @@ pub fn read(obj: &Bound<'_, PyAny>, name: &str, n: usize) -> PyResult<Arg> {
 }
 
 /// Checks that the entries of `arg` in the columns where `cols[j]` holds are finite, naming the
-/// entry and its joint.
-pub fn check_finite(arg: &Arg, name: &str, robot: &Robot, cols: Option<&[bool]>) -> PyResult<()> {
+/// entry and its joint (`names`: the joint of every column).
+pub fn check_finite(
+    arg: &Arg,
+    name: &str,
+    names: &[String],
+    cols: Option<&[bool]>,
+) -> PyResult<()> {
     let n = arg.n;
     // Fast path: one pass summing 0·x (NaN for a non-finite x).
     if arg.data.iter().fold(0.0, |s, x| s + 0.0 * x) == 0.0 {
@@ -76,7 +81,7 @@ pub fn check_finite(arg: &Arg, name: &str, robot: &Robot, cols: Option<&[bool]>)
             };
             return Err(PyValueError::new_err(format!(
                 "{at} (joint \"{}\") is not finite: {x}",
-                robot.joints[j].name
+                names[j]
             )));
         }
     }
@@ -190,15 +195,20 @@ impl Wrenches {
         self.items.iter().map(|(l, _, a)| (a, l.as_str())).collect()
     }
 
-    /// The per-body wrenches (in each body's frame) of state `k` at joint positions `q`.
+    /// The per-body wrenches (in each body's frame; with a floating base the base's last) of
+    /// state `k` at positions `q` (`nq` entries).
     pub fn on_bodies(&self, robot: &Robot, k: usize, q: &[f64], out: &mut [Wrench]) {
         out.iter_mut().for_each(|w| *w = Wrench::zeros());
         let world = self.items.iter().any(|(_, f, _)| *f == WrenchFrame::World);
-        // q was checked (length, finite): forward kinematics cannot fail.
-        let poses = if world {
-            robot.forward_kinematics(q).unwrap_or_default()
-        } else {
-            Vec::new()
+        // q was checked (length, finite, quaternion): these cannot fail.
+        let poses = match (world, robot.split_q(q)) {
+            (true, Ok((base, qj))) => {
+                let mut p = robot.forward_kinematics(qj).unwrap_or_default();
+                p.iter_mut().for_each(|x| *x = base.compose(x));
+                p.push(base);
+                p
+            }
+            _ => Vec::new(),
         };
         for (link, frame, arg) in &self.items {
             if let Ok(Some((b, w))) =

@@ -7,13 +7,16 @@
 //! through `solve_batch_joints_into` with the GIL released, `fgdyn-classic`), arrays out.
 //! Symbolic plans ([`plan`]) wrap `DynamicsPlan` / `DynamicsPlan` and draw with `fgdyn-viz`.
 //!
-//! Conventions at this interface: every vector in the robot's joint order (`joint_names`);
+//! Conventions at this interface: every vector in the robot's joint order (`joint_names`; a
+//! floating base's root joint first with Pinocchio's `[x y z qx qy qz qw]`, `[v; ω]`, `[f; m]`,
+//! see [`layout`]);
 //! external wrenches `[f; m]` (Pinocchio's order, force first), permuted to the core's `[m; f]`
 //! in [`arrays::wrench`].
 
 use pyo3::prelude::*;
 
 mod arrays;
+mod layout;
 mod plan;
 mod robot;
 

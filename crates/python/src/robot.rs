@@ -3,6 +3,7 @@
 //! `fgdyn_dynamics::solve_batch_joints_into`, on every core with the GIL released).
 
 use crate::arrays::{self, Arg, Wrenches};
+use crate::layout;
 use crate::{ModelError, SolveError};
 use fgdyn_classic as classic;
 use fgdyn_dynamics::{
@@ -11,7 +12,7 @@ use fgdyn_dynamics::{
 };
 use fgdyn_spatial::{Vec3, Wrench};
 use numpy::{AllowTypeChange, PyArrayLikeDyn, PyUntypedArrayMethods};
-use pyo3::exceptions::{PyNotImplementedError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyList, PyString, PyTuple};
 use std::collections::HashMap;
@@ -24,6 +25,8 @@ pub struct Source {
     pub file: String,
     /// The loop description (text, file name), if `loops=` was given.
     pub loops: Option<(String, String)>,
+    /// `floating_base=True`: a free-flyer root joint.
+    pub floating_base: bool,
 }
 
 /// How the elimination is ordered: the problem's default, a name, or a custom variable list.
@@ -122,6 +125,9 @@ impl Shared {
         let mut robot = robot.map_err(model_err)?;
         if let Some((text, file)) = &source.loops {
             robot = robot.with_loops_str(text, file).map_err(model_err)?;
+        }
+        if source.floating_base {
+            robot = robot.with_floating_base();
         }
         Ok(Shared {
             robot,
@@ -238,17 +244,29 @@ impl Job {
         gravity: Option<&Bound<'_, PyAny>>,
         external_wrenches: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Job> {
-        let n = robot.dof();
-        let q = arrays::read(q, "q", n)?;
-        let qd = arrays::read(qd, "qd", n)?;
-        arrays::check_finite(&q, "q", robot, None)?;
-        arrays::check_finite(&qd, "qd", robot, None)?;
-        let qdd_cols: Vec<bool> = known.iter().map(|k| *k == Known::Qdd).collect();
+        let (nq, nv) = (robot.nq(), robot.nv());
+        let (q_names, v_names) = (
+            layout::column_names(robot, true),
+            layout::column_names(robot, false),
+        );
+        let q = arrays::read(q, "q", nq)?;
+        let qd = arrays::read(qd, "qd", nv)?;
+        arrays::check_finite(&q, "q", &q_names, None)?;
+        arrays::check_finite(&qd, "qd", &v_names, None)?;
+        if robot.floating_base.is_some() {
+            for k in 0..q.rows.unwrap_or(1) {
+                robot.split_q(q.row(k)).map_err(|e| match q.rows {
+                    None => PyValueError::new_err(e.to_string()),
+                    Some(_) => PyValueError::new_err(format!("state {k}: {e}")),
+                })?;
+            }
+        }
+        let qdd_cols = layout::qdd_columns(robot, &known);
         let tau_cols: Vec<bool> = qdd_cols.iter().map(|x| !x).collect();
         let opt = |obj: Option<&Bound<'_, PyAny>>, name: &str, cols: &[bool]| {
             obj.map(|o| {
-                let a = arrays::read(o, name, n)?;
-                arrays::check_finite(&a, name, robot, Some(cols))?;
+                let a = arrays::read(o, name, nv)?;
+                arrays::check_finite(&a, name, &v_names, Some(cols))?;
                 Ok::<Arg, PyErr>(a)
             })
             .transpose()
@@ -284,9 +302,10 @@ impl Job {
         self.rows.unwrap_or(1)
     }
 
-    /// Per-body external wrenches of every state (empty without wrenches).
+    /// Per-body external wrenches of every state (empty without wrenches; with a floating base
+    /// `dof() + 1` per state, the base's last).
     fn body_wrenches(&self, robot: &fgdyn_model::Robot) -> Vec<Wrench> {
-        let n = robot.dof();
+        let n = robot.dof() + usize::from(robot.floating_base.is_some());
         let Some(ext) = &self.ext else {
             return Vec::new();
         };
@@ -307,7 +326,8 @@ pub fn run(
     ordering: &OrderingSpec,
 ) -> PyResult<(Vec<f64>, Vec<f64>)> {
     let robot = &shared.robot;
-    let n = robot.dof();
+    let n = robot.nv();
+    let nb = robot.dof() + usize::from(robot.floating_base.is_some());
     let b = job.states();
     let zeros = vec![0.0; n];
     let ext = job.body_wrenches(robot);
@@ -320,7 +340,7 @@ pub fn run(
         );
         i.gravity = job.gravity;
         if !ext.is_empty() {
-            i.ext = Some(&ext[k * n..(k + 1) * n]);
+            i.ext = Some(&ext[k * nb..(k + 1) * nb]);
         }
         i
     };
@@ -353,6 +373,10 @@ pub fn run(
                 })
                 .collect();
             let g = classic::Gravity(job.gravity);
+            let hybrid = match robot.floating_base {
+                None => classic::hybrid_into,
+                Some(_) => classic::hybrid_ff_into,
+            };
             let mut work = || {
                 pooled(
                     &shared.classic,
@@ -364,7 +388,7 @@ pub fn run(
                                 (&mut qdd[k * n..(k + 1) * n], &mut tau[k * n..(k + 1) * n]);
                             a.copy_from_slice(i.qdd);
                             t.copy_from_slice(i.tau);
-                            classic::hybrid_into(robot, data, i.q, i.qd, &ck, &g, i.ext, a, t)
+                            hybrid(robot, data, i.q, i.qd, &ck, &g, i.ext, a, t)
                                 .map_err(|e| at(k, e.to_string()))?;
                         }
                         Ok::<(), PyErr>(())
@@ -395,7 +419,7 @@ pub fn run(
             if job.rows.is_none() {
                 let (a, t) = pooled(
                     single,
-                    || (plan.new_workspace(), Output::new(n)),
+                    || (plan.new_workspace(), plan.new_output()),
                     |(ws, out)| {
                         plan.solve_into(ws, &input(0), out)
                             .map(|_| (out.qdd.clone(), out.tau.clone()))
@@ -472,7 +496,8 @@ impl Robot {
         let Some(obj) = obj.filter(|o| !o.is_none()) else {
             return Ok(None);
         };
-        let n = self.shared.robot.dof();
+        let robot = &self.shared.robot;
+        let n = robot.nv();
         let arr: PyArrayLikeDyn<'_, bool, AllowTypeChange> = obj.extract().map_err(|_| {
             PyTypeError::new_err(format!(
                 "{name}: expected a boolean mask of shape ({n},) (True: q̈ known), got {}",
@@ -485,12 +510,8 @@ impl Robot {
                 arr.shape()
             )));
         }
-        Ok(Some(
-            arr.as_array()
-                .iter()
-                .map(|&k| if k { Known::Qdd } else { Known::Tau })
-                .collect(),
-        ))
+        let mask: Vec<bool> = arr.as_array().iter().copied().collect();
+        layout::known_of_mask(robot, &mask, name).map(Some)
     }
 
     /// The known/unknown choice of a problem name and mask.
@@ -499,13 +520,15 @@ impl Robot {
         problem: &str,
         known_qdd: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Vec<Known>> {
-        let n = self.shared.robot.dof();
+        let robot = &self.shared.robot;
+        let (n, root) = (layout::joints(robot), layout::joints(robot) - robot.dof());
         let mask = self.mask(known_qdd, "known_qdd")?;
         match (problem, mask) {
             ("inverse", None) => Ok(vec![Known::Qdd; n]),
             ("forward", None) => Ok(vec![Known::Tau; n]),
+            // q̈ known at the first 1-DoF joint (a floating root τ-known).
             ("hybrid", None) => Ok((0..n)
-                .map(|j| if j == 0 { Known::Qdd } else { Known::Tau })
+                .map(|j| if j == root { Known::Qdd } else { Known::Tau })
                 .collect()),
             ("hybrid", Some(m)) => Ok(m),
             ("inverse" | "forward", Some(_)) => Err(PyValueError::new_err(format!(
@@ -537,7 +560,10 @@ impl Robot {
     ///
     /// `loops`: a loop description (JSON) adding loop-closing joints, e.g. to a URDF spanning
     /// tree. SDFormat files with a link of two parents have their loops already.
-    /// `floating_base=True` (a free-flyer root) is not supported yet: NotImplementedError.
+    /// `floating_base=True` gives the root link a free-flyer joint `root_joint`, first in every
+    /// vector, with Pinocchio's conventions: `q = [x, y, z, qx, qy, qz, qw, joints..]` (`nq`
+    /// entries), `qd`, `qdd` = the base twist `[v; ω]` in the base frame and its derivative,
+    /// `tau` = the wrench `[f; m]` on the base (0 for a free body), then the joints (`nv`).
     /// Bad files raise `fgdyn.ModelError` naming the file, the element and the problem.
     #[staticmethod]
     #[pyo3(signature = (path, floating_base = false, loops = None))]
@@ -546,13 +572,6 @@ impl Robot {
         floating_base: bool,
         loops: Option<std::path::PathBuf>,
     ) -> PyResult<Robot> {
-        if floating_base {
-            return Err(PyNotImplementedError::new_err(format!(
-                "{}: floating_base=True: free-flyer (floating-base) robots are not supported \
-                 yet by fgdyn; load the fixed-base model (floating_base=False)",
-                path.display()
-            )));
-        }
         let read = |p: &std::path::Path| {
             std::fs::read_to_string(p)
                 .map(|t| (t, p.display().to_string()))
@@ -563,7 +582,12 @@ impl Robot {
         let (text, file) = read(&path)?;
         let loops = loops.as_deref().map(read).transpose()?;
         Ok(Robot {
-            shared: Arc::new(Shared::load(Source { text, file, loops })?),
+            shared: Arc::new(Shared::load(Source {
+                text,
+                file,
+                loops,
+                floating_base,
+            })?),
         })
     }
 
@@ -573,15 +597,10 @@ impl Robot {
         self.shared.robot.name.clone()
     }
 
-    /// The joint names: the order of every vector.
+    /// The joint names: the order of every vector (a floating base's `root_joint` first).
     #[getter]
     fn joint_names(&self) -> Vec<String> {
-        self.shared
-            .robot
-            .joints
-            .iter()
-            .map(|j| j.name.clone())
-            .collect()
+        layout::names(&self.shared.robot)
     }
 
     /// Loop-closing joints (models with closed loops; their q, q̇ follow from the tree).
@@ -592,16 +611,16 @@ impl Robot {
             .collect()
     }
 
-    /// Size of q (the number of joints; fixed base).
+    /// Size of q (the number of joints; 7 more with a floating base).
     #[getter]
     fn nq(&self) -> usize {
-        self.shared.robot.dof()
+        self.shared.robot.nq()
     }
 
-    /// Size of q̇, q̈ and τ.
+    /// Size of q̇, q̈ and τ (6 more than the joints with a floating base).
     #[getter]
     fn nv(&self) -> usize {
-        self.shared.robot.dof()
+        self.shared.robot.nv()
     }
 
     /// The model as a dict, the same as `fgdyn info --json`: joints, bodies, links, masses,
@@ -648,7 +667,7 @@ impl Robot {
         out: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let robot = &self.shared.robot;
-        let known = vec![Known::Qdd; robot.dof()];
+        let known = vec![Known::Qdd; layout::joints(robot)];
         let job = Job::read(
             robot,
             known,
@@ -661,7 +680,7 @@ impl Robot {
         )?;
         let none = py.None().into_bound(py);
         let (_, tau, rows) = self.solve(py, job, method, ordering.unwrap_or(&none))?;
-        arrays::output(py, tau, rows, robot.dof(), out, "out")
+        arrays::output(py, tau, rows, robot.nv(), out, "out")
     }
 
     /// Forward dynamics: q̈ from q, q̇, τ (same shape as q). Options as `inverse` (default
@@ -681,7 +700,7 @@ impl Robot {
         out: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let robot = &self.shared.robot;
-        let known = vec![Known::Tau; robot.dof()];
+        let known = vec![Known::Tau; layout::joints(robot)];
         let job = Job::read(
             robot,
             known,
@@ -694,7 +713,7 @@ impl Robot {
         )?;
         let none = py.None().into_bound(py);
         let (qdd, _, rows) = self.solve(py, job, method, ordering.unwrap_or(&none))?;
-        arrays::output(py, qdd, rows, robot.dof(), out, "out")
+        arrays::output(py, qdd, rows, robot.nv(), out, "out")
     }
 
     /// Hybrid dynamics: where `qdd_known[j]` is True, q̈_j is given (from `qdd`) and τ_j
@@ -743,7 +762,7 @@ impl Robot {
         };
         let none = py.None().into_bound(py);
         let (a, t, rows) = self.solve(py, job, method, ordering.unwrap_or(&none))?;
-        let n = robot.dof();
+        let n = robot.nv();
         let a = arrays::output(py, a, rows, n, out_a.as_ref(), "out[0]")?;
         let t = arrays::output(py, t, rows, n, out_t.as_ref(), "out[1]")?;
         PyTuple::new(py, [a, t])
@@ -825,7 +844,7 @@ impl Robot {
         let s = &self.shared.source;
         let f = py.import("fgdyn._fgdyn")?.getattr("_robot_from_state")?;
         let loops = s.loops.clone();
-        let args = (s.text.clone(), s.file.clone(), loops).into_pyobject(py)?;
+        let args = (s.text.clone(), s.file.clone(), loops, s.floating_base).into_pyobject(py)?;
         PyTuple::new(py, [f, args.into_any()])
     }
 
@@ -848,14 +867,20 @@ impl Robot {
 
 /// Unpickles a `Robot` (the model text travels with it, so workers need no files).
 #[pyfunction]
-#[pyo3(signature = (text, file, loops = None))]
+#[pyo3(signature = (text, file, loops = None, floating_base = false))]
 pub fn _robot_from_state(
     text: String,
     file: String,
     loops: Option<(String, String)>,
+    floating_base: bool,
 ) -> PyResult<Robot> {
     Ok(Robot {
-        shared: Arc::new(Shared::load(Source { text, file, loops })?),
+        shared: Arc::new(Shared::load(Source {
+            text,
+            file,
+            loops,
+            floating_base,
+        })?),
     })
 }
 
