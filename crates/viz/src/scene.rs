@@ -157,6 +157,126 @@ impl Node {
     }
 }
 
+/// The margin by which an edge keeps clear of a node it is not attached to.
+fn route_margin(node: &Node) -> f64 {
+    if node.shape == Shape::Dot {
+        4.0
+    } else {
+        8.0
+    }
+}
+
+/// A uniform grid over the nodes' outlines grown by [`route_margin`]: every cell lists the
+/// nodes whose grown bounding box meets it, so the nodes that can contain a point are those of
+/// its cell (a point outside every grown box finds none, or only nodes that reject it).
+struct NodeGrid {
+    x0: f64,
+    y0: f64,
+    cell: f64,
+    nx: usize,
+    ny: usize,
+    /// Nodes of cell `(i, j)`: `nodes[start[j * nx + i]..start[j * nx + i + 1]]`.
+    start: Vec<u32>,
+    nodes: Vec<u32>,
+}
+
+impl NodeGrid {
+    fn new(nodes: &[Node]) -> NodeGrid {
+        let boxes: Vec<(f64, f64, f64, f64)> = nodes
+            .iter()
+            .map(|n| {
+                let (hw, hh) = n.half_size();
+                let m = route_margin(n);
+                (n.x - hw - m, n.y - hh - m, n.x + hw + m, n.y + hh + m)
+            })
+            .collect();
+        let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+        for b in &boxes {
+            (x0, y0, x1, y1) = (x0.min(b.0), y0.min(b.1), x1.max(b.2), y1.max(b.3));
+        }
+        if boxes.is_empty() || !(x1 - x0).is_finite() || !(y1 - y0).is_finite() {
+            (x0, y0, x1, y1) = (0.0, 0.0, 1.0, 1.0);
+        }
+        // Cells about the size of a variable's grown outline, but no more cells than four per
+        // node (a sparse picture of a few nodes far apart gets coarser cells).
+        let mut cell = 2.0 * (R_CIRCLE + 8.0);
+        let cap = 4 * nodes.len().max(1);
+        while ((x1 - x0) / cell + 1.0) * ((y1 - y0) / cell + 1.0) > cap as f64 {
+            cell *= 2.0;
+        }
+        let nx = ((x1 - x0) / cell) as usize + 1;
+        let ny = ((y1 - y0) / cell) as usize + 1;
+        let span = |lo: f64, hi: f64, o: f64, n: usize| {
+            let i0 = (((lo - o) / cell).floor().max(0.0) as usize).min(n - 1);
+            let i1 = (((hi - o) / cell).floor().max(0.0) as usize).min(n - 1);
+            i0..=i1
+        };
+        // Counting sort of (cell, node) pairs: one pass to count, one to place.
+        let mut start = vec![0u32; nx * ny + 1];
+        for b in &boxes {
+            for j in span(b.1, b.3, y0, ny) {
+                for i in span(b.0, b.2, x0, nx) {
+                    start[j * nx + i + 1] += 1;
+                }
+            }
+        }
+        for c in 0..nx * ny {
+            start[c + 1] += start[c];
+        }
+        let mut fill = start.clone();
+        let mut list = vec![0u32; start[nx * ny] as usize];
+        for (k, b) in boxes.iter().enumerate() {
+            for j in span(b.1, b.3, y0, ny) {
+                for i in span(b.0, b.2, x0, nx) {
+                    list[fill[j * nx + i] as usize] = k as u32;
+                    fill[j * nx + i] += 1;
+                }
+            }
+        }
+        NodeGrid {
+            x0,
+            y0,
+            cell,
+            nx,
+            ny,
+            start,
+            nodes: list,
+        }
+    }
+
+    /// The nodes whose grown bounding box may contain `p`.
+    fn at(&self, p: P) -> &[u32] {
+        let (fx, fy) = ((p.0 - self.x0) / self.cell, (p.1 - self.y0) / self.cell);
+        // Not `as usize` first: that saturates a negative (or NaN) coordinate to cell 0.
+        if !(fx >= 0.0 && fy >= 0.0) {
+            return &[];
+        }
+        let (i, j) = (fx as usize, fy as usize);
+        if i >= self.nx || j >= self.ny {
+            return &[];
+        }
+        let c = j * self.nx + i;
+        &self.nodes[self.start[c] as usize..self.start[c + 1] as usize]
+    }
+}
+
+/// Which nodes one candidate route has counted already (`marks[k] == stamp`).
+struct Seen {
+    marks: Vec<u32>,
+    stamp: u32,
+}
+
+impl Seen {
+    fn next(&mut self) -> u32 {
+        self.stamp = self.stamp.wrapping_add(1);
+        if self.stamp == 0 {
+            self.marks.iter_mut().for_each(|m| *m = 0);
+            self.stamp = 1;
+        }
+        self.stamp
+    }
+}
+
 impl Scene {
     pub(crate) fn add_node(&mut self, n: Node) -> usize {
         self.nodes.push(n);
@@ -165,7 +285,8 @@ impl Scene {
 
     /// The route of an edge: start, control point, end (a quadratic Bézier), bent away from
     /// every node it would otherwise cross, and clipped to the outlines of its end nodes.
-    fn route(&self, e: &Edge) -> (P, P, P) {
+    /// `grid` is [`NodeGrid::new`] of this scene, `seen` its scratch.
+    fn route(&self, e: &Edge, grid: &NodeGrid, seen: &mut Seen) -> (P, P, P) {
         let a = &self.nodes[e.from];
         let b = &self.nodes[e.to];
         let (p0, p1) = ((a.x, a.y), (b.x, b.y));
@@ -178,32 +299,28 @@ impl Scene {
         let len = dx.hypot(dy).max(1e-9);
         let normal = (-dy / len, dx / len);
         let mid = ((p0.0 + p1.0) / 2.0, (p0.1 + p1.1) / 2.0);
-        // The number of nodes the curve through `c` crosses, counted up to `limit` (a
-        // candidate with `limit` crossings loses to the best so far anyway).
-        let hits = |c: P, limit: usize| -> usize {
-            let samples: [P; 39] = std::array::from_fn(|s| quad(p0, c, p1, (s + 1) as f64 / 40.0));
-            // The curve lies in the triangle (p0, c, p1): a node whose grown outline misses
-            // the triangle's bounding box cannot contain a sample (an exact, cheap reject;
-            // testing every sample against every node made routing O(edges × nodes × 39)
-            // and `fgdyn explain` of Talos took 20 s).
-            let (bx0, bx1) = (p0.0.min(c.0).min(p1.0), p0.0.max(c.0).max(p1.0));
-            let (by0, by1) = (p0.1.min(c.1).min(p1.1), p0.1.max(c.1).max(p1.1));
+        // The number of nodes the curve through `c` crosses (a node contains one of 39
+        // samples within its outline grown by a margin), counted up to `limit` (a candidate
+        // with `limit` crossings loses to the best so far anyway). Only the nodes of the grid
+        // cell of each sample are tested: testing every node, even behind a bounding-box
+        // reject, made routing O(edges × nodes) (a 100-link chain took over 300 s).
+        let mut hits = |c: P, limit: usize| -> usize {
+            let stamp = seen.next();
             let mut n = 0;
-            for (k, node) in self.nodes.iter().enumerate() {
-                if k == e.from || k == e.to {
-                    continue;
-                }
-                let margin = if node.shape == Shape::Dot { 4.0 } else { 8.0 };
-                let (hw, hh) = node.half_size();
-                let (hw, hh) = (hw + margin, hh + margin);
-                if node.x + hw < bx0 || node.x - hw > bx1 || node.y + hh < by0 || node.y - hh > by1
-                {
-                    continue;
-                }
-                if samples.iter().any(|&p| node.contains(p, margin)) {
-                    n += 1;
-                    if n >= limit {
-                        break;
+            for s in 1..40 {
+                let p = quad(p0, c, p1, s as f64 / 40.0);
+                for &k in grid.at(p) {
+                    let k = k as usize;
+                    if k == e.from || k == e.to || seen.marks[k] == stamp {
+                        continue;
+                    }
+                    let node = &self.nodes[k];
+                    if node.contains(p, route_margin(node)) {
+                        seen.marks[k] = stamp;
+                        n += 1;
+                        if n >= limit {
+                            return n;
+                        }
                     }
                 }
             }
@@ -262,7 +379,14 @@ impl Scene {
         if self.nodes.is_empty() {
             (x0, y0, x1, y1) = (0.0, 0.0, 200.0, 40.0);
         }
-        let routes: Vec<(P, P, P)> = self.edges.iter().map(|e| self.route(e)).collect();
+        let grid = NodeGrid::new(&self.nodes);
+        let mut seen = Seen {
+            marks: vec![0; self.nodes.len()],
+            stamp: 0,
+        };
+        let routes: Vec<(P, P, P)> = (self.edges.iter())
+            .map(|e| self.route(e, &grid, &mut seen))
+            .collect();
         for &(a, c, b) in &routes {
             for k in 0..=24 {
                 let p = quad(a, c, b, k as f64 / 24.0);
