@@ -1,11 +1,11 @@
 //! The factor graph picture (paper Fig. 3) and the intermediate graphs of the elimination game
 //! (Fig. 5a–c).
 
-use crate::scene::{LegendKind, Node, Scene, Shape, R_CIRCLE};
+use crate::scene::{LegendKind, Node, Scene, Shape, P, R_CIRCLE};
 use crate::style::{self, Layout, CW, RH};
 use crate::FactorGraphOptions;
 use fgdyn_dynamics::{DynamicsGraph, DynamicsPlan, VarKind};
-use fgdyn_elim::{FactorOrigin, VarId};
+use fgdyn_elim::{FactorOrigin, PivotMethod, VarId};
 
 pub(crate) const EDGE: &str = "#333333";
 
@@ -234,31 +234,7 @@ pub(crate) fn step_scene(p: &DynamicsPlan, after: usize, conditionals: bool) -> 
     let plan = p.plan();
     let gr = g.graph();
     let lay = Layout::new(g);
-    let nf = plan.factors().len();
-    let norig = gr.num_factors();
-    // Step at which each plan factor appears and is consumed.
-    let mut born = vec![0usize; nf];
-    let mut died = vec![usize::MAX; nf];
-    for (f, info) in plan.factors().iter().enumerate() {
-        born[f] = match info.origin {
-            FactorOrigin::Original(_) => 0,
-            FactorOrigin::Step(s) => s + 1,
-        };
-    }
-    for (k, st) in plan.steps().iter().enumerate() {
-        for &f in &st.gathered {
-            died[f] = died[f].min(k + 1);
-        }
-    }
-    // Designed positions of the original factors.
-    let mut orig_pos = vec![(0.0, 0.0); norig];
-    for i in 0..g.robot().dof() {
-        let fids = g.factors_of(i);
-        let pos = lay.factor_pos(i);
-        for k in 0..3 {
-            orig_pos[fids[k].0] = pos[k];
-        }
-    }
+    let (born, died) = lifetimes(p);
     let order = plan.ordering().as_slice();
     let after = after.min(order.len());
     let mut eliminated = vec![false; gr.num_variables()];
@@ -300,43 +276,14 @@ pub(crate) fn step_scene(p: &DynamicsPlan, after: usize, conditionals: bool) -> 
             }
         }
     }
-    // Live factors.
-    let mut dots: Vec<(f64, f64)> = Vec::new();
-    for f in 0..nf {
+    // Live factors, where the explain report draws them.
+    let places = factor_places(p, &sc, &vars, &lay);
+    for (f, info) in plan.factors().iter().enumerate() {
         if born[f] > after || died[f] <= after {
             continue;
         }
-        let info = &plan.factors()[f];
-        if info.vars.is_empty() {
-            continue;
-        }
-        let pos = if f < norig {
-            orig_pos[f]
-        } else {
-            free_spot(&sc, &dots, &info.vars, &vars)
-        };
-        dots.push(pos);
-        let names: Vec<String> = info.vars.iter().map(|&v| style::var_label(g, v)).collect();
-        let node = sc.add_node(Node {
-            id: format!("f{f}"),
-            x: pos.0,
-            y: pos.1,
-            shape: Shape::Dot,
-            label: String::new(),
-            fill: if f < norig { "#000000" } else { "#6b6b6b" },
-            stroke: "#000000",
-            class: "factor",
-            title: format!(
-                "{} factor on {} ({} rows{})",
-                if f < norig { "original" } else { "new" },
-                names.join(", "),
-                info.rows,
-                match info.origin {
-                    FactorOrigin::Step(s) => format!(", from step {}", s + 1),
-                    FactorOrigin::Original(_) => String::new(),
-                }
-            ),
-        });
+        let Some(pos) = places[f] else { continue };
+        let node = sc.add_node(factor_node(p, f, pos));
         for &v in &info.vars {
             sc.edges.push(crate::scene::Edge {
                 from: node,
@@ -368,32 +315,9 @@ pub(crate) fn step_scene(p: &DynamicsPlan, after: usize, conditionals: bool) -> 
 pub(crate) fn elimination_scene(p: &DynamicsPlan) -> Scene {
     let g = p.dynamics_graph();
     let plan = p.plan();
-    let gr = g.graph();
     let lay = Layout::new(g);
-    let nf = plan.factors().len();
-    let norig = gr.num_factors();
     let order = plan.ordering().as_slice();
-    let n = order.len();
-    let mut born = vec![0usize; nf];
-    let mut died = vec![n + 1; nf];
-    for (f, info) in plan.factors().iter().enumerate() {
-        if let FactorOrigin::Step(s) = info.origin {
-            born[f] = s + 1;
-        }
-    }
-    for (k, st) in plan.steps().iter().enumerate() {
-        for &f in &st.gathered {
-            died[f] = died[f].min(k + 1);
-        }
-    }
-    let mut orig_pos = vec![(0.0, 0.0); norig];
-    for i in 0..g.robot().dof() {
-        let fids = g.factors_of(i);
-        let pos = lay.factor_pos(i);
-        for k in 0..3 {
-            orig_pos[fids[k].0] = pos[k];
-        }
-    }
+    let (born, died) = lifetimes(p);
     let mut sc = Scene {
         title: format!(
             "Elimination of \"{}\" ({}, ordering {})",
@@ -409,82 +333,234 @@ pub(crate) fn elimination_scene(p: &DynamicsPlan) -> Scene {
         sc.node_data
             .push((vars[x.0], format!(" data-elim=\"{}\"", k + 1)));
     }
-    // Places: original factors where designed; a produced factor clear of the factors live
-    // when it appears (those of lower index, as `step_scene` places them at that step).
-    let mut pos = vec![None; nf];
-    let mut live: Vec<usize> = (0..norig).collect();
-    for f in 0..norig {
-        pos[f] = Some(orig_pos[f]);
+    let pos = factor_places(p, &sc, &vars, &lay);
+    // A factor updated in place that keeps its place (see `factor_places`) keeps the edges
+    // to the variables it keeps, drawn once for the whole run: (root factor, variable) → edge,
+    // and each edge's (born, died). One edge per factor and step made the picture of CRBA's
+    // dense mass-matrix rows cubic in the links (849,394 edges, 125 MB for a 100-link chain).
+    let mut root: Vec<usize> = (0..plan.factors().len()).collect();
+    let mut runs: std::collections::HashMap<(usize, usize), usize> = Default::default();
+    let mut spans: Vec<(usize, usize)> = Vec::new();
+    for (f, info) in plan.factors().iter().enumerate() {
+        let Some(at) = pos[f] else { continue };
+        if let Some(src) = continues(p, f).filter(|&src| pos[src] == pos[f]) {
+            root[f] = root[src];
+        }
+        if info.vars.is_empty() || born[f] >= died[f] {
+            continue;
+        }
+        let span = format!(" data-born=\"{}\" data-died=\"{}\"", born[f], died[f]);
+        let node = sc.add_node(factor_node(p, f, at));
+        sc.node_data.push((node, span));
+        for &v in &info.vars {
+            match runs.get(&(root[f], v.0)) {
+                Some(&e) if spans[e].1 == born[f] => spans[e].1 = died[f],
+                _ => {
+                    runs.insert((root[f], v.0), sc.edges.len());
+                    spans.push((born[f], died[f]));
+                    sc.edges.push(crate::scene::Edge {
+                        from: node,
+                        to: vars[v.0],
+                        directed: false,
+                        color: EDGE,
+                        class: "factor-edge",
+                        dashed: false,
+                    });
+                }
+            }
+        }
     }
+    sc.edge_data = (spans.iter().enumerate())
+        .map(|(e, (b, d))| (e, format!(" data-born=\"{b}\" data-died=\"{d}\"")))
+        .collect();
+    legend_kinds(&mut sc, g, false);
+    sc
+}
+
+/// The dot of plan factor `f` at `at`: black if original, grey if produced.
+fn factor_node(p: &DynamicsPlan, f: usize, at: P) -> Node {
+    let g = p.dynamics_graph();
+    let info = &p.plan().factors()[f];
+    let original = f < g.graph().num_factors();
+    Node {
+        id: format!("f{f}"),
+        x: at.0,
+        y: at.1,
+        shape: Shape::Dot,
+        label: String::new(),
+        fill: if original { "#000000" } else { "#6b6b6b" },
+        stroke: "#000000",
+        class: "factor",
+        title: format!(
+            "{} factor on {} ({} rows{})",
+            if original { "original" } else { "new" },
+            var_list(g, &info.vars),
+            info.rows,
+            match info.origin {
+                FactorOrigin::Step(s) => format!(", from step {}", s + 1),
+                FactorOrigin::Original(_) => String::new(),
+            }
+        ),
+    }
+}
+
+/// Variable labels joined by commas, a run of three or more of one kind with consecutive
+/// indices (rising or falling) written as its first and last (`q̈₂–q̈₉₉`, `q̈₉₄–q̈₁`): the rows of a dense mass matrix listed
+/// in full made the explain report's titles cubic in the links.
+fn var_list(g: &DynamicsGraph, fvars: &[VarId]) -> String {
+    let info: Vec<(VarKind, usize)> = fvars.iter().map(|&v| g.var_info(v)).collect();
+    let mut out = String::new();
+    let mut a = 0;
+    while a < info.len() {
+        let next = |b: usize, up: bool| {
+            b < info.len()
+                && info[b].0 == info[a].0
+                && Some(info[b].1)
+                    == if up {
+                        info[b - 1].1.checked_add(1)
+                    } else {
+                        info[b - 1].1.checked_sub(1)
+                    }
+        };
+        let up = next(a + 1, true);
+        let mut b = a + 1;
+        while next(b, up) {
+            b += 1;
+        }
+        let part = match b - a {
+            1 => style::label(info[a].0, info[a].1),
+            2 => format!(
+                "{}, {}",
+                style::label(info[a].0, info[a].1),
+                style::label(info[a].0, info[a + 1].1)
+            ),
+            _ => format!(
+                "{}–{}",
+                style::label(info[a].0, info[a].1),
+                style::label(info[a].0, info[b - 1].1)
+            ),
+        };
+        if a > 0 {
+            out.push_str(", ");
+        }
+        out.push_str(&part);
+        a = b;
+    }
+    out
+}
+
+/// The steps after which each plan factor is live: `born[f] ≤ k < died[f]` (an original
+/// factor is born at 0, one produced by step `s` (0-based) at `s + 1`; one never gathered dies
+/// at `n + 1`).
+fn lifetimes(p: &DynamicsPlan) -> (Vec<usize>, Vec<usize>) {
+    let plan = p.plan();
+    let nf = plan.factors().len();
+    let mut born = vec![0usize; nf];
+    let mut died = vec![plan.ordering().as_slice().len() + 1; nf];
+    for (f, info) in plan.factors().iter().enumerate() {
+        if let FactorOrigin::Step(s) = info.origin {
+            born[f] = s + 1;
+        }
+    }
+    for (k, st) in plan.steps().iter().enumerate() {
+        for &f in &st.gathered {
+            died[f] = died[f].min(k + 1);
+        }
+    }
+    (born, died)
+}
+
+/// The factor that plan factor `f` updates in place: `f` is produced by a substitution or LU
+/// step from one other gathered factor and the step's pivot (`derived_from == [src, pivot]`).
+fn continues(p: &DynamicsPlan, f: usize) -> Option<usize> {
+    let plan = p.plan();
+    let info = &plan.factors()[f];
+    let FactorOrigin::Step(k) = info.origin else {
+        return None;
+    };
+    let (PivotMethod::Substitution { factor: pivot, .. } | PivotMethod::DenseLu { factor: pivot }) =
+        plan.steps()[k].method
+    else {
+        return None;
+    };
+    match info.derived_from[..] {
+        [src, q] if q == pivot && src != pivot => Some(src),
+        _ => None,
+    }
+}
+
+/// Where every plan factor is drawn (`None`: no variables): original factors where designed;
+/// a produced factor clear of the factors live when it appears (those of lower index), near
+/// the centre of its variables ([`centre`]). A factor updated in place ([`continues`]) stays
+/// where the factor it updates is while its centre has moved by at most a quarter of its
+/// reach (or half a column) since that place was chosen: its edges are then drawn once for
+/// the whole run. Moved at every step, CRBA's dense rows made the explain report cubic in
+/// the links; moved never, a row that loses variables one by one ends far from the rest.
+/// `sc` holds the variables (`vars`: their node indices).
+fn factor_places(p: &DynamicsPlan, sc: &Scene, vars: &[usize], lay: &Layout) -> Vec<Option<P>> {
+    let g = p.dynamics_graph();
+    let plan = p.plan();
+    let (born, died) = lifetimes(p);
+    let nf = plan.factors().len();
+    let norig = g.graph().num_factors();
+    let mut pos = vec![None; nf];
+    // The centre of its variables when a produced factor's place was chosen.
+    let mut anchor = vec![(0.0, 0.0); nf];
+    for i in 0..g.robot().dof() {
+        let fids = g.factors_of(i);
+        let at = lay.factor_pos(i);
+        for k in 0..3 {
+            pos[fids[k].0] = Some(at[k]);
+            anchor[fids[k].0] = centre(sc, &plan.factors()[fids[k].0].vars, vars).0;
+        }
+    }
+    let mut live: Vec<usize> = (0..norig).collect();
     let mut f = norig;
-    for step in 1..=n {
+    for step in 1..=plan.ordering().as_slice().len() {
         live.retain(|&h| died[h] > step);
         while f < nf && born[f] == step {
-            if !plan.factors()[f].vars.is_empty() {
-                let dots: Vec<(f64, f64)> = live.iter().filter_map(|&h| pos[h]).collect();
-                pos[f] = Some(free_spot(&sc, &dots, &plan.factors()[f].vars, &vars));
+            let fvars = &plan.factors()[f].vars;
+            if !fvars.is_empty() {
+                let (c, reach) = centre(sc, fvars, vars);
+                let kept = continues(p, f).and_then(|src| {
+                    let moved = (c.0 - anchor[src].0).hypot(c.1 - anchor[src].1);
+                    let at = pos[src]?;
+                    (moved <= (0.25 * reach).max(0.5 * CW)).then_some((at, anchor[src]))
+                });
+                (pos[f], anchor[f]) = match kept {
+                    Some((at, a)) => (Some(at), a),
+                    None => {
+                        let dots: Vec<P> = live.iter().filter_map(|&h| pos[h]).collect();
+                        (Some(free_spot(sc, &dots, fvars, vars)), c)
+                    }
+                };
                 live.push(f);
             }
             f += 1;
         }
     }
-    for (f, info) in plan.factors().iter().enumerate() {
-        let Some(at) = pos[f] else { continue };
-        if info.vars.is_empty() || born[f] >= died[f] {
-            continue;
-        }
-        let span = format!(" data-born=\"{}\" data-died=\"{}\"", born[f], died[f]);
-        let names: Vec<String> = info.vars.iter().map(|&v| style::var_label(g, v)).collect();
-        let node = sc.add_node(Node {
-            id: format!("f{f}"),
-            x: at.0,
-            y: at.1,
-            shape: Shape::Dot,
-            label: String::new(),
-            fill: if f < norig { "#000000" } else { "#6b6b6b" },
-            stroke: "#000000",
-            class: "factor",
-            title: format!(
-                "{} factor on {} ({} rows{})",
-                if f < norig { "original" } else { "new" },
-                names.join(", "),
-                info.rows,
-                match info.origin {
-                    FactorOrigin::Step(s) => format!(", from step {}", s + 1),
-                    FactorOrigin::Original(_) => String::new(),
-                }
-            ),
-        });
-        sc.node_data.push((node, span.clone()));
-        for &v in &info.vars {
-            sc.edge_data.push((sc.edges.len(), span.clone()));
-            sc.edges.push(crate::scene::Edge {
-                from: node,
-                to: vars[v.0],
-                directed: false,
-                color: EDGE,
-                class: "factor-edge",
-                dashed: false,
-            });
-        }
-    }
-    legend_kinds(&mut sc, g, false);
-    sc
+    pos
+}
+
+/// The mean position of variables `fvars` and the largest distance of one from it.
+fn centre(sc: &Scene, fvars: &[VarId], vars: &[usize]) -> (P, f64) {
+    let pts: Vec<P> = (fvars.iter())
+        .map(|v| (sc.nodes[vars[v.0]].x, sc.nodes[vars[v.0]].y))
+        .collect();
+    let m = pts.len().max(1) as f64;
+    let c = (
+        pts.iter().map(|p| p.0).sum::<f64>() / m,
+        pts.iter().map(|p| p.1).sum::<f64>() / m,
+    );
+    let reach = (pts.iter()).fold(0.0f64, |r, p| r.max((p.0 - c.0).hypot(p.1 - c.1)));
+    (c, reach)
 }
 
 /// A place for a produced factor: between its variables (a single-variable factor sits up and
 /// to the right of it), moved until it is clear of nodes and other factors.
 fn free_spot(sc: &Scene, dots: &[(f64, f64)], fvars: &[VarId], vars: &[usize]) -> (f64, f64) {
-    let pts: Vec<(f64, f64)> = fvars
-        .iter()
-        .map(|v| (sc.nodes[vars[v.0]].x, sc.nodes[vars[v.0]].y))
-        .collect();
-    let m = pts.len() as f64;
-    let mut c = (
-        pts.iter().map(|p| p.0).sum::<f64>() / m,
-        pts.iter().map(|p| p.1).sum::<f64>() / m,
-    );
-    if pts.len() == 1 {
+    let mut c = centre(sc, fvars, vars).0;
+    if fvars.len() == 1 {
         c = (c.0 + 0.32 * CW, c.1 - 0.32 * RH);
     }
     let clear = |p: (f64, f64)| {

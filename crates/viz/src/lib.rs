@@ -52,6 +52,8 @@ mod figures;
 mod loops;
 mod matrix;
 mod report;
+#[cfg(test)]
+mod scale_tests;
 mod scene;
 mod style;
 mod tree;

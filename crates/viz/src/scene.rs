@@ -123,7 +123,7 @@ pub(crate) fn fmt(x: f64) -> String {
     }
 }
 
-type P = (f64, f64);
+pub(crate) type P = (f64, f64);
 
 fn quad(p0: P, c: P, p1: P, t: f64) -> P {
     let u = 1.0 - t;
@@ -177,21 +177,76 @@ struct NodeGrid {
     ny: usize,
     /// Nodes of cell `(i, j)`: `nodes[start[j * nx + i]..start[j * nx + i + 1]]`.
     start: Vec<u32>,
-    nodes: Vec<u32>,
+    nodes: Vec<Obstacle>,
+}
+
+/// A node as the router sees it, its outline grown by [`route_margin`], stored in the grid
+/// cells so that testing a sample touches no `Node`.
+#[derive(Clone, Copy, Default)]
+struct Obstacle {
+    /// Index in `Scene::nodes`.
+    k: u32,
+    x: f64,
+    y: f64,
+    /// Round outlines: the squared grown radius; boxes: the grown half width and height.
+    round: bool,
+    r2: f64,
+    hw: f64,
+    hh: f64,
+}
+
+impl Obstacle {
+    fn of(k: usize, n: &Node) -> Obstacle {
+        let m = route_margin(n);
+        let mut o = Obstacle {
+            k: k as u32,
+            x: n.x,
+            y: n.y,
+            ..Obstacle::default()
+        };
+        // The same arithmetic as `Node::contains(p, m)`.
+        match n.shape {
+            Shape::Circle => (o.round, o.r2) = (true, (R_CIRCLE + m) * (R_CIRCLE + m)),
+            Shape::Dot => (o.round, o.r2) = (true, (R_DOT + m) * (R_DOT + m)),
+            Shape::Square => (o.hw, o.hh) = (H_SQUARE + m, H_SQUARE + m),
+            Shape::Box(w) => (o.hw, o.hh) = (w / 2.0 + m, H_BOX + m),
+        }
+        o
+    }
+
+    fn contains(&self, p: P) -> bool {
+        let (dx, dy) = ((p.0 - self.x).abs(), (p.1 - self.y).abs());
+        if self.round {
+            dx * dx + dy * dy < self.r2
+        } else {
+            dx < self.hw && dy < self.hh
+        }
+    }
 }
 
 impl NodeGrid {
     fn new(nodes: &[Node]) -> NodeGrid {
-        let boxes: Vec<(f64, f64, f64, f64)> = nodes
-            .iter()
-            .map(|n| {
+        // Nodes drawn on top of an earlier one of the same shape (one factor at several steps
+        // of the explain report's picture of all steps) are one obstacle.
+        let mut drawn = std::collections::HashSet::new();
+        let boxes: Vec<(usize, (f64, f64, f64, f64))> = (nodes.iter().enumerate())
+            .filter(|(_, n)| {
+                let shape = match n.shape {
+                    Shape::Circle => 0,
+                    Shape::Square => 1,
+                    Shape::Dot => 2,
+                    Shape::Box(w) => w.to_bits(),
+                };
+                drawn.insert((n.x.to_bits(), n.y.to_bits(), shape))
+            })
+            .map(|(k, n)| {
                 let (hw, hh) = n.half_size();
                 let m = route_margin(n);
-                (n.x - hw - m, n.y - hh - m, n.x + hw + m, n.y + hh + m)
+                (k, (n.x - hw - m, n.y - hh - m, n.x + hw + m, n.y + hh + m))
             })
             .collect();
         let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
-        for b in &boxes {
+        for (_, b) in &boxes {
             (x0, y0, x1, y1) = (x0.min(b.0), y0.min(b.1), x1.max(b.2), y1.max(b.3));
         }
         if boxes.is_empty() || !(x1 - x0).is_finite() || !(y1 - y0).is_finite() {
@@ -200,7 +255,7 @@ impl NodeGrid {
         // Cells about the size of a variable's grown outline, but no more cells than four per
         // node (a sparse picture of a few nodes far apart gets coarser cells).
         let mut cell = 2.0 * (R_CIRCLE + 8.0);
-        let cap = 4 * nodes.len().max(1);
+        let cap = 4 * boxes.len().max(1);
         while ((x1 - x0) / cell + 1.0) * ((y1 - y0) / cell + 1.0) > cap as f64 {
             cell *= 2.0;
         }
@@ -213,7 +268,7 @@ impl NodeGrid {
         };
         // Counting sort of (cell, node) pairs: one pass to count, one to place.
         let mut start = vec![0u32; nx * ny + 1];
-        for b in &boxes {
+        for (_, b) in &boxes {
             for j in span(b.1, b.3, y0, ny) {
                 for i in span(b.0, b.2, x0, nx) {
                     start[j * nx + i + 1] += 1;
@@ -224,11 +279,11 @@ impl NodeGrid {
             start[c + 1] += start[c];
         }
         let mut fill = start.clone();
-        let mut list = vec![0u32; start[nx * ny] as usize];
-        for (k, b) in boxes.iter().enumerate() {
+        let mut list = vec![Obstacle::default(); start[nx * ny] as usize];
+        for &(k, b) in &boxes {
             for j in span(b.1, b.3, y0, ny) {
                 for i in span(b.0, b.2, x0, nx) {
-                    list[fill[j * nx + i] as usize] = k as u32;
+                    list[fill[j * nx + i] as usize] = Obstacle::of(k, &nodes[k]);
                     fill[j * nx + i] += 1;
                 }
             }
@@ -245,7 +300,7 @@ impl NodeGrid {
     }
 
     /// The nodes whose grown bounding box may contain `p`.
-    fn at(&self, p: P) -> &[u32] {
+    fn at(&self, p: P) -> &[Obstacle] {
         let (fx, fy) = ((p.0 - self.x0) / self.cell, (p.1 - self.y0) / self.cell);
         // Not `as usize` first: that saturates a negative (or NaN) coordinate to cell 0.
         if !(fx >= 0.0 && fy >= 0.0) {
@@ -264,6 +319,8 @@ impl NodeGrid {
 struct Seen {
     marks: Vec<u32>,
     stamp: u32,
+    /// Outline tests so far.
+    tests: u64,
 }
 
 impl Seen {
@@ -309,13 +366,18 @@ impl Scene {
             let mut n = 0;
             for s in 1..40 {
                 let p = quad(p0, c, p1, s as f64 / 40.0);
-                for &k in grid.at(p) {
-                    let k = k as usize;
+                for o in grid.at(p) {
+                    let k = o.k as usize;
                     if k == e.from || k == e.to || seen.marks[k] == stamp {
                         continue;
                     }
-                    let node = &self.nodes[k];
-                    if node.contains(p, route_margin(node)) {
+                    // A node drawn where an end node is (the same factor at another step of
+                    // the explain report's one picture of all steps) is no obstacle.
+                    if (o.x, o.y) == p0 || (o.x, o.y) == p1 {
+                        continue;
+                    }
+                    seen.tests += 1;
+                    if o.contains(p) {
                         seen.marks[k] = stamp;
                         n += 1;
                         if n >= limit {
@@ -362,6 +424,22 @@ impl Scene {
         (blossom(t0, t0), blossom(t0, t1), blossom(t1, t1))
     }
 
+    /// The route of every edge ([`Scene::route`]) and the work it took: the number of node
+    /// outlines tested against a sample (linear in the edges: each sample meets the few nodes
+    /// of its grid cell).
+    pub(crate) fn routes(&self) -> (Vec<(P, P, P)>, u64) {
+        let grid = NodeGrid::new(&self.nodes);
+        let mut seen = Seen {
+            marks: vec![0; self.nodes.len()],
+            stamp: 0,
+            tests: 0,
+        };
+        let routes = (self.edges.iter())
+            .map(|e| self.route(e, &grid, &mut seen))
+            .collect();
+        (routes, seen.tests)
+    }
+
     /// The SVG picture.
     pub(crate) fn to_svg(&self) -> String {
         let margin = 24.0;
@@ -379,14 +457,7 @@ impl Scene {
         if self.nodes.is_empty() {
             (x0, y0, x1, y1) = (0.0, 0.0, 200.0, 40.0);
         }
-        let grid = NodeGrid::new(&self.nodes);
-        let mut seen = Seen {
-            marks: vec![0; self.nodes.len()],
-            stamp: 0,
-        };
-        let routes: Vec<(P, P, P)> = (self.edges.iter())
-            .map(|e| self.route(e, &grid, &mut seen))
-            .collect();
+        let (routes, _) = self.routes();
         for &(a, c, b) in &routes {
             for k in 0..=24 {
                 let p = quad(a, c, b, k as f64 / 24.0);
