@@ -173,14 +173,7 @@ pub(crate) fn scene(g: &DynamicsGraph, opts: FactorGraphOptions) -> Scene {
                 title: what[k].clone(),
             });
             for (v, _) in gr.factor_blocks(fids[k]) {
-                sc.edges.push(crate::scene::Edge {
-                    from: f,
-                    to: vars[v.0],
-                    directed: false,
-                    color: EDGE,
-                    class: "factor-edge",
-                    dashed: false,
-                });
+                sc.edges.push(factor_edge(f, vars[v.0]));
             }
             if opts.show_known {
                 let known_kind = style::known_of(g, i);
@@ -285,14 +278,7 @@ pub(crate) fn step_scene(p: &DynamicsPlan, after: usize, conditionals: bool) -> 
         let Some(pos) = places[f] else { continue };
         let node = sc.add_node(factor_node(p, f, pos));
         for &v in &info.vars {
-            sc.edges.push(crate::scene::Edge {
-                from: node,
-                to: vars[v.0],
-                directed: false,
-                color: EDGE,
-                class: "factor-edge",
-                dashed: false,
-            });
+            sc.edges.push(factor_edge(node, vars[v.0]));
         }
     }
     legend_kinds(&mut sc, g, false);
@@ -358,14 +344,7 @@ pub(crate) fn elimination_scene(p: &DynamicsPlan) -> Scene {
                 _ => {
                     runs.insert((root[f], v.0), sc.edges.len());
                     spans.push((born[f], died[f]));
-                    sc.edges.push(crate::scene::Edge {
-                        from: node,
-                        to: vars[v.0],
-                        directed: false,
-                        color: EDGE,
-                        class: "factor-edge",
-                        dashed: false,
-                    });
+                    sc.edges.push(factor_edge(node, vars[v.0]));
                 }
             }
         }
@@ -375,6 +354,18 @@ pub(crate) fn elimination_scene(p: &DynamicsPlan) -> Scene {
         .collect();
     legend_kinds(&mut sc, g, false);
     sc
+}
+
+/// The edge between factor node `from` and variable node `to`.
+fn factor_edge(from: usize, to: usize) -> crate::scene::Edge {
+    crate::scene::Edge {
+        from,
+        to,
+        directed: false,
+        color: EDGE,
+        class: "factor-edge",
+        dashed: false,
+    }
 }
 
 /// The dot of plan factor `f` at `at`: black if original, grey if produced.
