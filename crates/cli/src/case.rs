@@ -5,6 +5,7 @@
 //! caller adds the `line N: ` prefix.
 
 use fgdyn_classic::{Gravity, Known};
+use fgdyn_model::json::type_name;
 use fgdyn_model::{excerpt, Robot, WrenchFrame};
 use fgdyn_spatial::{Vec3, Wrench};
 use serde_json::{Map, Value};
@@ -172,17 +173,6 @@ fn finite(what: impl FnOnce() -> String, x: f64) -> Result<f64, CaseError> {
 /// The fields a case may have.
 pub const CASE_FIELDS: [&str; 6] = ["q", "qd", "qdd", "tau", "gravity", "external_wrenches"];
 const WRENCH_FIELDS: [&str; 3] = ["link", "wrench", "frame"];
-
-fn type_name(v: &Value) -> &'static str {
-    match v {
-        Value::Null => "null",
-        Value::Bool(_) => "a boolean",
-        Value::Number(_) => "a number",
-        Value::String(_) => "a string",
-        Value::Array(_) => "an array",
-        Value::Object(_) => "an object",
-    }
-}
 
 /// A short rendering of a JSON value for messages.
 fn show(v: &Value) -> String {

@@ -6,6 +6,7 @@
 use crate::case::{json_wrench, CASE_FIELDS};
 use fgdyn_classic::{self as classic, Gravity, Known};
 use fgdyn_model::floating::{ROOT_NQ, ROOT_NV};
+use fgdyn_model::json::type_name;
 use fgdyn_model::{Robot, WrenchFrame};
 use fgdyn_spatial::{Pose, Vec3, Wrench};
 use serde_json::{json, Map, Value};
@@ -115,17 +116,6 @@ pub fn info_text(robot: &Robot) -> String {
 
 /// One value per entry of a generalized vector (`None` = not given).
 type Partial = Vec<Option<f64>>;
-
-fn type_name(v: &Value) -> &'static str {
-    match v {
-        Value::Null => "null",
-        Value::Bool(_) => "a boolean",
-        Value::Number(_) => "a number",
-        Value::String(_) => "a string",
-        Value::Array(_) => "an array",
-        Value::Object(_) => "an object",
-    }
-}
 
 fn number(what: &str, v: &Value) -> Result<f64, String> {
     match v.as_f64() {
@@ -366,7 +356,7 @@ impl<'r> FloatingSolver<'r> {
             }
         };
         if let Some(contacts) = crate::contacts_cmd::case_contacts(robot, obj)? {
-            let (qdd, tau, wrenches) = crate::contacts_cmd::solve_classic(
+            let s = classic::hybrid_contacts(
                 robot,
                 &mut self.data,
                 &q,
@@ -377,14 +367,15 @@ impl<'r> FloatingSolver<'r> {
                 &contacts,
                 &gravity,
                 ext.as_deref(),
-            )?;
+            )
+            .map_err(|e| e.to_string())?;
             return Ok(json!({
-                "contact_wrenches": wrenches,
+                "contact_wrenches": s.wrenches,
                 "joints": self.names,
                 "q": q,
                 "qd": qd,
-                "qdd": qdd,
-                "tau": tau,
+                "qdd": s.qdd,
+                "tau": s.tau,
             }));
         }
         classic::hybrid_ff_into(

@@ -28,6 +28,7 @@
 //!     r#"feet.json: contacts[0].type must be "point" or "6d", got "line""#);
 //! ```
 
+use crate::json::type_name;
 use crate::{excerpt, Robot};
 use fgdyn_spatial::Pose;
 use serde_json::Value;
@@ -169,17 +170,6 @@ pub enum ContactError {
 
 /// The fields of a contact entry.
 pub const CONTACT_FIELDS: [&str; 3] = ["link", "type", "frame"];
-
-fn type_name(v: &Value) -> &'static str {
-    match v {
-        Value::Null => "null",
-        Value::Bool(_) => "a boolean",
-        Value::Number(_) => "a number",
-        Value::String(_) => "a string",
-        Value::Array(_) => "an array",
-        Value::Object(_) => "an object",
-    }
-}
 
 /// A short rendering of a JSON value for messages.
 fn show(v: &Value) -> String {

@@ -25,6 +25,25 @@ pub fn parse_strict(text: &str) -> Result<Value, serde_json::Error> {
     Ok(v.0)
 }
 
+/// The kind of a JSON value with its article, for messages (`"must be an array, got a
+/// string"`): shared by the contacts form and the CLI's cases.
+///
+/// ```
+/// use serde_json::json;
+/// assert_eq!(fgdyn_model::json::type_name(&json!([1])), "an array");
+/// assert_eq!(fgdyn_model::json::type_name(&json!(null)), "null");
+/// ```
+pub fn type_name(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "a boolean",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Array(_) => "an array",
+        Value::Object(_) => "an object",
+    }
+}
+
 /// A [`Value`] deserialised with the duplicate-key check.
 struct Strict(Value);
 
