@@ -1,11 +1,11 @@
 //! Rigid contacts in `fgdyn solve` (CONTRACT.md, "Contacts"): a case's `"contacts"` array, or
 //! `--contacts FILE` for every case without its own, solved by `--method classic`
-//! (`fgdyn_classic::forward_contacts` / `inverse_contacts`), fixed base or free-flyer. The JSON
-//! form and its checks are `fgdyn_model::contact`'s. The graph method refuses contacts for now.
+//! (`fgdyn_classic::hybrid_contacts`: every joint q̈-known: inverse dynamics, minimum-norm
+//! wrenches, the root unactuated; every joint τ-known: forward dynamics; a mix: hybrid
+//! dynamics), fixed base or free-flyer. The JSON form and its checks are
+//! `fgdyn_model::contact`'s. The graph method refuses contacts for now.
 
-use fgdyn_classic::{self as classic, Gravity, Known};
 use fgdyn_model::{Contact, Robot};
-use fgdyn_spatial::Wrench;
 use serde_json::{Map, Value};
 use std::path::Path;
 use std::sync::OnceLock;
@@ -52,31 +52,4 @@ pub fn case_contacts(
         Some(v) => robot.contacts_from_json(v).map_err(|e| e.to_string())?,
     };
     Ok((!contacts.is_empty()).then_some(contacts))
-}
-
-/// The solved `(q̈, τ, contact wrenches)` of a case with contacts.
-pub type Solved = (Vec<f64>, Vec<f64>, Vec<Vec<f64>>);
-
-/// Solves a case with contacts by the classical KKT solves (`fgdyn_classic::hybrid_contacts`):
-/// every joint q̈-known (the root's too): inverse dynamics (minimum-norm wrenches, the root
-/// unactuated, its τ 0); every joint τ-known: forward dynamics (the root's τ is the wrench
-/// applied to the base, 0 for a free base); a mix: hybrid dynamics on the τ-known joints (a
-/// floating root τ-known). `known`: one per joint of the layout (root first); `qdd`, `tau`: nv
-/// entries.
-#[allow(clippy::too_many_arguments)]
-pub fn solve_classic(
-    robot: &Robot,
-    data: &mut classic::Data,
-    q: &[f64],
-    qd: &[f64],
-    known: &[Known],
-    qdd: &[f64],
-    tau: &[f64],
-    contacts: &[Contact],
-    gravity: &Gravity,
-    ext: Option<&[Wrench]>,
-) -> Result<Solved, String> {
-    let s = classic::hybrid_contacts(robot, data, q, qd, known, qdd, tau, contacts, gravity, ext)
-        .map_err(|e| e.to_string())?;
-    Ok((s.qdd, s.tau, s.wrenches))
 }

@@ -221,7 +221,7 @@ impl<'r> Solver<'r> {
                     crate::contacts_cmd::GRAPH_UNSUPPORTED.into(),
                 ));
             };
-            let (qdd, tau, wrenches) = crate::contacts_cmd::solve_classic(
+            let s = fgdyn_classic::hybrid_contacts(
                 robot,
                 data,
                 &case.q,
@@ -233,12 +233,12 @@ impl<'r> Solver<'r> {
                 &gravity,
                 ext,
             )
-            .map_err(SolveError::Contacts)?;
+            .map_err(|e| SolveError::Contacts(e.to_string()))?;
             return Ok(Solution {
-                qdd,
-                tau,
+                qdd: s.qdd,
+                tau: s.tau,
                 derivatives: None,
-                contact_wrenches: Some(wrenches),
+                contact_wrenches: Some(s.wrenches),
             });
         }
         match &mut self.backend {
