@@ -406,22 +406,24 @@ fn kkt_solve(
     Ok((qdd, lambda))
 }
 
-/// `M q̈ + h` (nv) by RNEA, either base.
-#[allow(clippy::too_many_arguments)]
-fn rnea_nv(
-    robot: &Robot,
-    data: &mut Data,
-    q: &[f64],
-    qd: &[f64],
-    qdd: &[f64],
-    gravity: &Gravity,
-    ext: Option<&[Wrench]>,
-    out: &mut [f64],
-) -> Result<(), ClassicError> {
+/// An RNEA into an nv-vector: `(robot, data, q, qd, qdd, gravity, ext, out)`.
+type Rnea = fn(
+    &Robot,
+    &mut Data,
+    &[f64],
+    &[f64],
+    &[f64],
+    &Gravity,
+    Option<&[Wrench]>,
+    &mut [f64],
+) -> Result<(), ClassicError>;
+
+/// The RNEA of `robot`'s base (`M q̈ + h`, nv): [`rnea_ff_into`] or [`rnea_into`].
+fn rnea_nv(robot: &Robot) -> Rnea {
     if robot.floating_base.is_some() {
-        rnea_ff_into(robot, data, q, qd, qdd, gravity, ext, out)
+        rnea_ff_into
     } else {
-        rnea_into(robot, data, q, qd, qdd, gravity, ext, out)
+        rnea_into
     }
 }
 
@@ -441,7 +443,7 @@ pub fn inverse_contacts(
     let world_T_base = check_state(robot, q, &[("qd", qd), ("qdd", qdd)], contacts)?;
     // M q̈ + h by one RNEA pass.
     let mut rhs = vec![0.0; robot.nv()];
-    rnea_nv(robot, data, q, qd, qdd, gravity, ext, &mut rhs)?;
+    rnea_nv(robot)(robot, data, q, qd, qdd, gravity, ext, &mut rhs)?;
     let rhs = DVector::from_vec(rhs);
     let cj = contact_rows(robot, data, &world_T_base, q, qd, contacts);
     check_contact_accel(contacts, &cj, &DVector::from_column_slice(qdd))?;

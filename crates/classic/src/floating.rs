@@ -97,15 +97,21 @@ fn check_ff(
     Ok(world_T_base)
 }
 
-/// An `nv`-vector: length and finiteness, naming the root's components.
-pub(crate) fn check_nv(robot: &Robot, what: &str, v: &[f64]) -> Result<(), QueryError> {
-    if v.len() != robot.nv() {
+/// `got == expected` entries of `what`, else [`QueryError::Entries`].
+pub(crate) fn check_len(what: &str, got: usize, expected: usize) -> Result<(), QueryError> {
+    if got != expected {
         return Err(QueryError::Entries {
             what: what.to_string(),
-            got: v.len(),
-            expected: robot.nv(),
+            got,
+            expected,
         });
     }
+    Ok(())
+}
+
+/// An `nv`-vector: length and finiteness, naming the root's components.
+pub(crate) fn check_nv(robot: &Robot, what: &str, v: &[f64]) -> Result<(), QueryError> {
+    check_len(what, v.len(), robot.nv())?;
     if let Some(k) = v[..ROOT_NV].iter().position(|x| !x.is_finite()) {
         return Err(QueryError::NotFinite {
             what: format!("{what}[{k}] (root_joint)"),
@@ -151,14 +157,7 @@ pub fn rnea_ff_into(
     tau: &mut [f64],
 ) -> Result<(), ClassicError> {
     let world_T_base = check_ff(robot, q, &[("qd", qd), ("qdd", qdd)], ext)?;
-    if tau.len() != robot.nv() {
-        return Err(QueryError::Entries {
-            what: "tau (output)".into(),
-            got: tau.len(),
-            expected: robot.nv(),
-        }
-        .into());
-    }
+    check_len("tau (output)", tau.len(), robot.nv())?;
     let (ext, ext_base) = split_ext(robot, ext);
     let base_twist = twist_from_v(&qd[..ROOT_NV]);
     let base_accel = twist_from_v(&qdd[..ROOT_NV]);
@@ -398,14 +397,7 @@ pub fn aba_ff_into(
     qdd: &mut [f64],
 ) -> Result<(), ClassicError> {
     let world_T_base = check_ff(robot, q, &[("qd", qd), ("tau", tau)], ext)?;
-    if qdd.len() != robot.nv() {
-        return Err(QueryError::Entries {
-            what: "qdd (output)".into(),
-            got: qdd.len(),
-            expected: robot.nv(),
-        }
-        .into());
-    }
+    check_len("qdd (output)", qdd.len(), robot.nv())?;
     let mut tau_root = [0.0; ROOT_NV];
     tau_root.copy_from_slice(&tau[..ROOT_NV]);
     let mut tau_joints = std::mem::take(&mut data.scratch);

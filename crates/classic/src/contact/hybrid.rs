@@ -5,9 +5,10 @@ use super::{
     check_state, contact_rows, finish, inverse_contacts, kkt_solve, mass_and_bias, rnea_nv,
     ContactSolution, CONTACT_ACCEL_TOL, CONTACT_RANK_TOL,
 };
+use crate::floating::check_len;
 use crate::{ClassicError, Data, Gravity, Known};
 use fgdyn_model::floating::ROOT_NV;
-use fgdyn_model::{Contact, QueryError, Robot};
+use fgdyn_model::{Contact, Robot};
 use fgdyn_spatial::Wrench;
 use nalgebra::{DMatrix, DVector};
 
@@ -48,23 +49,13 @@ pub fn hybrid_contacts(
     ext: Option<&[Wrench]>,
 ) -> Result<ContactSolution, ClassicError> {
     let layout = robot.joint_layout();
-    if known.len() != layout.len() {
-        return Err(QueryError::Entries {
-            what: "known (one per joint, the root first)".into(),
-            got: known.len(),
-            expected: layout.len(),
-        }
-        .into());
-    }
+    check_len(
+        "known (one per joint, the root first)",
+        known.len(),
+        layout.len(),
+    )?;
     for (what, v) in [("qdd", qdd), ("tau", tau)] {
-        if v.len() != robot.nv() {
-            return Err(QueryError::Entries {
-                what: what.into(),
-                got: v.len(),
-                expected: robot.nv(),
-            }
-            .into());
-        }
+        check_len(what, v.len(), robot.nv())?;
     }
     if known.iter().all(|k| *k == Known::Qdd) {
         return inverse_contacts(robot, data, q, qd, qdd, contacts, gravity, ext);
@@ -91,7 +82,7 @@ pub fn hybrid_contacts(
     )?;
     let (m, _) = mass_and_bias(robot, data, q, qd, gravity, ext)?;
     let mut bias = vec![0.0; robot.nv()]; // M q̈_Q + h (q̈_T = 0)
-    rnea_nv(robot, data, q, qd, &a_q, gravity, ext, &mut bias)?;
+    rnea_nv(robot)(robot, data, q, qd, &a_q, gravity, ext, &mut bias)?;
     let cj = contact_rows(robot, data, &world_T_base, q, qd, contacts);
     let t: Vec<usize> = (0..robot.nv()).filter(|&k| tau_known[k]).collect();
     let m_tt = m.select_rows(&t).select_columns(&t);
@@ -125,7 +116,7 @@ pub fn hybrid_contacts(
     }
     // (C7) by RNEA at the complete q̈; the τ-known entries echoed.
     let mut out = vec![0.0; robot.nv()];
-    rnea_nv(robot, data, q, qd, &a, gravity, ext, &mut out)?;
+    rnea_nv(robot)(robot, data, q, qd, &a, gravity, ext, &mut out)?;
     let jt_lambda = cj.j.transpose() * &lambda;
     for k in 0..robot.nv() {
         out[k] = if tau_known[k] {
