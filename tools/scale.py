@@ -16,7 +16,10 @@ Two kinds of numbers per model and size:
              model loading, graph, plan and one solve (median of 5), wall time (noisy on a
              loaded machine: the process table's CPU times are the steady ones), each with
              the peak RSS it adds.
-And the streaming check: `fgdyn solve` on 10^3, 10^4 and 10^5 PUMA 560 case lines, peak RSS.
+And the streaming check: `fgdyn solve` on 10^3, 10^4 and 10^5 PUMA 560 case lines, peak RSS;
+and `fgdyn explain` (the HTML report of every ordering) of chains of 10 to 300 links and of Talos
+(tests/reference/models/talos_reduced.urdf), forward and inverse dynamics: CPU seconds, peak RSS
+and the report's bytes.
 Linear scale shows as a flat line of time and memory per link. Not a test (minutes to run).
 """
 
@@ -85,6 +88,7 @@ def main():
     ap.add_argument("--max", type=int, default=10000)
     ap.add_argument("--out", default="docs/bench")
     ap.add_argument("--stream", type=int, default=100000, help="most solve lines of the streaming check")
+    ap.add_argument("--explain-max", type=int, default=300, help="most links of the explain check")
     a = ap.parse_args()
     sizes = [n for n in [1, 10, 100, 300, 1000, 3000, 10000] if n <= a.max]
     rows = []
@@ -133,16 +137,55 @@ def main():
             stream.append({"lines": k, "cpu_seconds": t, "peak_mb": m, "exit": code})
             print(f"solve {k:7} lines {t:.2f} s {m:.1f} MB", flush=True)
             k *= 10
-    os.makedirs(a.out, exist_ok=True)
+        explain = measure_explain(a.fgdyn, tmp, [n for n in EXPLAIN_SIZES if n <= a.explain_max])
     meta = {
         "cpu": cpu_name(),
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         "load_average": os.getloadavg(),
     }
     with open(os.path.join(a.out, "scale.json"), "w") as fh:
-        json.dump({"meta": meta, "rows": rows, "stream": stream}, fh, indent=1)
-    write_table(os.path.join(a.out, "scale.md"), rows, stream, meta)
+        json.dump({"meta": meta, "rows": rows, "stream": stream, "explain": explain}, fh, indent=1)
+    write_table(os.path.join(a.out, "scale.md"), rows, stream, meta, explain)
     subprocess.run([sys.executable, os.path.join(os.path.dirname(__file__), "scale_plot.py"), a.out], check=True)
+
+
+EXPLAIN_SIZES = [10, 30, 100, 300]
+TALOS = "tests/reference/models/talos_reduced.urdf"
+
+
+def measure_explain(fgdyn, tmp, sizes):
+    """`fgdyn explain MODEL --problem P -o FILE` of chains of `sizes` links and of Talos:
+    (CPU seconds, peak RSS MB, bytes) per problem."""
+    out = []
+    models = [("chain", n, None) for n in sizes] + [("talos_reduced", 32, TALOS)]
+    for kind, n, path in models:
+        if path is None:
+            path = os.path.join(tmp, f"explain_chain{n}.urdf")
+            with open(path, "w") as fh:
+                fh.write(urdf(n, False))
+        row = {"model": kind, "links": n}
+        for problem in ("forward", "inverse"):
+            html = os.path.join(tmp, "explain.html")
+            t, m, code, _ = run_measured([fgdyn, "explain", path, "--problem", problem, "-o", html])
+            row[problem] = [t, m, os.path.getsize(html)] if code == 0 else None
+        out.append(row)
+        print(f"explain {kind} {n:4} " + ", ".join(
+            f"{p} {row[p][0]:.2f} s {row[p][1]:.0f} MB {row[p][2] / 1e6:.1f} MB out" for p in ("forward", "inverse") if row[p]
+        ), flush=True)
+    return out
+
+
+def write_explain(fh, explain):
+    fh.write("\n## `fgdyn explain MODEL --problem P -o report.html`: CPU seconds / peak RSS MB / report MB\n\n")
+    fh.write(
+        "Every ordering that applies (forward: crba, aba, colamd, amd, nd, md, natural; inverse: rnea and the "
+        "five generic ones). CRBA's dense mass matrix makes its plan, Bayes net and filled matrix quadratic "
+        "in the links (its symbolic plan is most of the forward time at 300 links); the rest is linear.\n\n"
+    )
+    fh.write("| model | links | forward | inverse |\n|---|---:|---:|---:|\n")
+    c = lambda v: "failed" if v is None else f"{v[0]:.2f} / {v[1]:.0f} / {v[2] / 1e6:.1f}"
+    for r in explain:
+        fh.write(f"| {r['model']} | {r['links']} | {c(r['forward'])} | {c(r['inverse'])} |\n")
 
 
 def cpu_name():
@@ -160,7 +203,7 @@ def cell(v, digits=3):
     return "failed" if v is None else f"{v[0]:.{digits}f} / {v[1]:.0f}"
 
 
-def write_table(path, rows, stream, meta):
+def write_table(path, rows, stream, meta, explain):
     with open(path, "w") as fh:
         fh.write("# Scale in the number of links\n\n")
         fh.write(
@@ -201,6 +244,7 @@ def write_table(path, rows, stream, meta):
         fh.write("| lines | CPU seconds | peak RSS MB |\n|---:|---:|---:|\n")
         for s in stream:
             fh.write(f"| {s['lines']} | {s['cpu_seconds']:.2f} | {s['peak_mb']:.1f} |\n")
+        write_explain(fh, explain)
 
 
 if __name__ == "__main__":
