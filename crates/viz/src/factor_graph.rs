@@ -296,8 +296,11 @@ pub(crate) fn step_scene(p: &DynamicsPlan, after: usize, conditionals: bool) -> 
 /// factor of the plan, original or produced, with its edges (each with `data-born="b"
 /// data-died="d"`: live after steps `b ≤ k < d`). The picture after step `k`
 /// ([`step_scene`] without conditionals) is this one with the factors not live at `k` removed
-/// and the variables with `s ≤ k` hollow; a produced factor keeps the place it gets when it
-/// appears. One picture instead of one per step: linear, not quadratic, in the graph's size.
+/// and the variables with `s ≤ k` hollow (the places are [`factor_places`], shared by both).
+/// A factor updated in place at its old place shares the edges of the factor it updates: one
+/// edge per (run of updates, variable), with the run's span. One picture instead of one per
+/// step, and edges per run instead of per factor: linear in the graph's size, quadratic for a
+/// dense mass matrix (CRBA), whose n²/2 entries are live at once.
 pub(crate) fn elimination_scene(p: &DynamicsPlan) -> Scene {
     let g = p.dynamics_graph();
     let plan = p.plan();
