@@ -4,7 +4,7 @@
 //! pattern and contact list) or by `--method classic` (`fgdyn_classic::hybrid_contacts`). The
 //! JSON form, its checks and the reported frames are `fgdyn_model::contact`'s.
 
-use fgdyn_classic::{self as classic, Gravity, Known};
+use fgdyn_classic::{Gravity, Known};
 use fgdyn_model::{Contact, Robot};
 use fgdyn_spatial::Wrench;
 use serde_json::{Map, Value};
@@ -54,30 +54,6 @@ pub fn case_contacts(
 /// The solved `(q̈, τ, contact wrenches)` of a case with contacts.
 pub type Solved = (Vec<f64>, Vec<f64>, Vec<Vec<f64>>);
 
-/// Solves a case with contacts by the classical KKT solves (`fgdyn_classic::hybrid_contacts`):
-/// every joint q̈-known (the root's too): inverse dynamics (minimum-norm wrenches, the root
-/// unactuated, its τ 0); every joint τ-known: forward dynamics (the root's τ is the wrench
-/// applied to the base, 0 for a free base); a mix: hybrid dynamics on the τ-known joints (a
-/// floating root τ-known). `known`: one per joint of the layout (root first); `qdd`, `tau`: nv
-/// entries.
-#[allow(clippy::too_many_arguments)]
-pub fn solve_classic(
-    robot: &Robot,
-    data: &mut classic::Data,
-    q: &[f64],
-    qd: &[f64],
-    known: &[Known],
-    qdd: &[f64],
-    tau: &[f64],
-    contacts: &[Contact],
-    gravity: &Gravity,
-    ext: Option<&[Wrench]>,
-) -> Result<Solved, String> {
-    let s = classic::hybrid_contacts(robot, data, q, qd, known, qdd, tau, contacts, gravity, ext)
-        .map_err(|e| e.to_string())?;
-    Ok((s.qdd, s.tau, s.wrenches))
-}
-
 /// The graph of a case with contacts, `known` per joint in info order (a floating root first):
 /// a q̈-known root is unactuated (its τ = 0 given too: inverse dynamics with the minimum-norm
 /// wrenches), a τ-known one takes its given τ; q̈-known joints are actuated (τ solved), τ-known
@@ -116,7 +92,8 @@ pub struct GraphContacts {
 }
 
 impl GraphContacts {
-    /// Solves a case with contacts by the graph, with the same meaning as [`solve_classic`]:
+    /// Solves a case with contacts by the graph, with the same meaning as
+    /// `fgdyn_classic::hybrid_contacts`:
     /// a q̈-known floating root is unactuated (its τ 0 given too: inverse dynamics with the
     /// minimum-norm wrenches), a τ-known one takes its given τ; joints q̈-known are actuated
     /// (τ solved), τ-known ones free. `ordering`: `None` = `rnea` when every q̈ is given, else

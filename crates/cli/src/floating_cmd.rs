@@ -7,6 +7,7 @@
 use crate::case::{json_wrench, CASE_FIELDS};
 use fgdyn_classic::{self as classic, Gravity, Known};
 use fgdyn_model::floating::{ROOT_NQ, ROOT_NV};
+use fgdyn_model::json::type_name;
 use fgdyn_model::{Robot, WrenchFrame};
 use fgdyn_spatial::{Pose, Vec3, Wrench};
 use serde_json::{json, Map, Value};
@@ -121,17 +122,6 @@ pub fn info_text(robot: &Robot) -> String {
 
 /// One value per entry of a generalized vector (`None` = not given).
 type Partial = Vec<Option<f64>>;
-
-fn type_name(v: &Value) -> &'static str {
-    match v {
-        Value::Null => "null",
-        Value::Bool(_) => "a boolean",
-        Value::Number(_) => "a number",
-        Value::String(_) => "a string",
-        Value::Array(_) => "an array",
-        Value::Object(_) => "an object",
-    }
-}
 
 fn number(what: &str, v: &Value) -> Result<f64, String> {
     match v.as_f64() {
@@ -444,7 +434,7 @@ impl<'r> FloatingSolver<'r> {
                     &gravity,
                     ext.as_deref(),
                 )?,
-                None => crate::contacts_cmd::solve_classic(
+                None => classic::hybrid_contacts(
                     robot,
                     &mut self.data,
                     &q,
@@ -455,7 +445,9 @@ impl<'r> FloatingSolver<'r> {
                     &contacts,
                     &gravity,
                     ext.as_deref(),
-                )?,
+                )
+                .map(|s| (s.qdd, s.tau, s.wrenches))
+                .map_err(|e| e.to_string())?,
             };
             return Ok(json!({
                 "contact_wrenches": wrenches,

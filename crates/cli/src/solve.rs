@@ -220,7 +220,7 @@ impl<'r> Solver<'r> {
         let ext = has_ext.then_some(self.ext.as_slice());
         if let Some(contacts) = &case.contacts {
             let (qdd, tau, wrenches) = match &mut self.backend {
-                Backend::Classic(data) => crate::contacts_cmd::solve_classic(
+                Backend::Classic(data) => fgdyn_classic::hybrid_contacts(
                     robot,
                     data,
                     &case.q,
@@ -231,7 +231,9 @@ impl<'r> Solver<'r> {
                     contacts,
                     &gravity,
                     ext,
-                ),
+                )
+                .map(|s| (s.qdd, s.tau, s.wrenches))
+                .map_err(|e| e.to_string()),
                 Backend::Graph(g) if g.derivatives => {
                     Err("--derivatives: not yet with contacts".into())
                 }
