@@ -78,10 +78,15 @@ use crate::graph::put6;
 use crate::{DynamicsError, DynamicsGraph, Input, Output};
 use fgdyn_elim::{FactorId, VarId};
 use fgdyn_model::{JointKind, LoopJoint, RawJointKind, Robot};
-use fgdyn_spatial::{ad_mul, screw_axis, Mat3, Mat6, Pose, Twist, Vec3, Vec6};
+use fgdyn_spatial::{ad_mul, screw_axis, Mat6, Pose, Twist, Vec3, Vec6};
 
 mod assemble;
+mod contact;
+mod rows;
 pub use assemble::ASSEMBLY_TOL;
+pub use contact::CONTACT_ACCEL_TOL;
+pub use rows::PLANE_OVERRIDE_TOL;
+pub(crate) use rows::{closure_rows, ClosureRows};
 
 /// How a loop's closure rows are chosen.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
@@ -192,45 +197,6 @@ impl LoopSpec {
             screw_axis: screw,
             plane: PlaneMode::Auto,
         })
-    }
-
-    /// A rigid contact of `robot` as a fixed loop joint from the world (parent side) onto the
-    /// contact link's body (child side, `C` = the link frame): 6d = the link frame's spatial
-    /// acceleration held (6 rows, `Floop` the wrench [moment; force] the world applies about the
-    /// link origin in link axes), point = its origin's classical acceleration held
-    /// ([`PlaneMode::Point`], `Floop` a force). A contact on the floating base body itself is
-    /// not supported yet.
-    pub fn contact(
-        robot: &Robot,
-        contact: &fgdyn_model::Contact,
-    ) -> Result<LoopSpec, DynamicsError> {
-        if contact.body >= robot.dof() {
-            let why = match robot.floating_base {
-                Some(_) => "a contact on the floating base body itself is not supported yet",
-                None => "the link is fixed to the world",
-            };
-            return Err(DynamicsError::Unsupported(format!(
-                "contact at link \"{}\": {why}",
-                contact.link
-            )));
-        }
-        Ok(LoopSpec {
-            name: format!("contact {}", contact.link),
-            parent: None,
-            parent_T_joint: Pose::identity(),
-            child: Some(contact.body),
-            child_T_joint: contact.body_T_link,
-            screw_axis: Vec6::zeros(),
-            plane: match contact.kind {
-                fgdyn_model::ContactKind::Point => PlaneMode::Point,
-                fgdyn_model::ContactKind::SixD => PlaneMode::Spatial,
-            },
-        })
-    }
-
-    /// Whether it holds a body to the world without a joint coordinate (a rigid contact).
-    pub fn is_world_fixed(&self) -> bool {
-        !self.movable() && (self.parent.is_none() || self.child.is_none())
     }
 
     /// The same joint with another [`PlaneMode`].
@@ -405,19 +371,6 @@ pub enum FactorRole {
     ContactMinNorm(usize),
 }
 
-/// The closure rows of one loop: `S` (rows × 6, in `C`) and its complement `S⊥` (the planar
-/// wrench factor), from the loop's [`PlaneMode`].
-#[derive(Clone, Debug)]
-pub(crate) struct ClosureRows {
-    pub(crate) sel: Vec<Vec6>,
-    pub(crate) perp: Vec<Vec6>,
-    /// Plane normal in world axes, if planar.
-    pub(crate) normal: Option<Vec3>,
-    /// For a loop given the full 6-row closure although its axes make it planar: the normal
-    /// (for the error message of the rank-deficient solve).
-    pub(crate) planar_but_spatial: Option<Vec3>,
-}
-
 /// Per-loop structure of a [`DynamicsGraph`].
 #[derive(Clone, Debug)]
 pub(crate) struct LoopVars {
@@ -433,199 +386,6 @@ pub(crate) struct LoopVars {
     pub(crate) closure: Option<FactorId>,
     pub(crate) torque: Option<FactorId>,
     pub(crate) planar: Option<FactorId>,
-}
-
-/// Joint axes (world, at q = 0) of the loop through loop joint `spec`: the tree joints on the
-/// two paths to the common ancestor, plus the loop joint itself. (revolute?, axis)
-fn loop_axes(robot: &Robot, spec: &LoopSpec, world_T_body: &[Pose]) -> Vec<(bool, Vec3)> {
-    let path = |mut b: Option<usize>| {
-        let mut v = Vec::new();
-        while let Some(i) = b {
-            v.push(i);
-            b = robot.joints[i].parent;
-        }
-        v
-    };
-    let (pa, pb) = (path(spec.parent), path(spec.child));
-    let mut out = Vec::new();
-    for &i in pa
-        .iter()
-        .filter(|i| !pb.contains(i))
-        .chain(pb.iter().filter(|i| !pa.contains(i)))
-    {
-        let j = &robot.joints[i];
-        out.push((j.kind.is_revolute(), world_T_body[i].rot * j.axis));
-    }
-    if spec.movable() {
-        let w_R_a = spec
-            .parent
-            .map_or(Mat3::identity(), |a| world_T_body[a].rot);
-        let s = spec.screw_axis;
-        let (w, v) = (Vec3::new(s[0], s[1], s[2]), Vec3::new(s[3], s[4], s[5]));
-        let rot = w_R_a * spec.parent_T_joint.rot;
-        if w.norm() > 1e-12 {
-            out.push((true, rot * w));
-        } else {
-            out.push((false, rot * v));
-        }
-    }
-    out
-}
-
-/// The plane normal (world) of a planar loop, if all revolute axes are parallel and all
-/// prismatic axes perpendicular to them.
-/// How far a contact's acceleration may be from 0 when every q̈ is given (relative, see
-/// `DynamicsGraph::with_contacts`; the value of `fgdyn_classic::CONTACT_ACCEL_TOL`).
-pub const CONTACT_ACCEL_TOL: f64 = 1e-8;
-
-/// How far (sine of the angle) a loop's joint axes may be from a user-given plane normal
-/// ([`PlaneMode::Normal`]); detection ([`PlaneMode::Auto`]) asks for 1e-9.
-pub const PLANE_OVERRIDE_TOL: f64 = 1e-6;
-
-fn detect_plane(axes: &[(bool, Vec3)]) -> Option<Vec3> {
-    let n = axes.iter().find(|(r, _)| *r)?.1.normalize();
-    let ok = axes.iter().all(|(r, a)| {
-        let a = a.normalize();
-        if *r {
-            a.cross(&n).norm() < 1e-9
-        } else {
-            a.dot(&n).abs() < 1e-9
-        }
-    });
-    ok.then_some(n)
-}
-
-fn unit_perp(n: &Vec3) -> (Vec3, Vec3) {
-    let t = if n.x.abs() < 0.9 {
-        Vec3::x()
-    } else {
-        Vec3::y()
-    };
-    let e1 = n.cross(&t).normalize();
-    let e2 = n.cross(&e1);
-    (e1, e2)
-}
-
-pub(crate) fn row(ang: Vec3, lin: Vec3) -> Vec6 {
-    Vec6::new(ang.x, ang.y, ang.z, lin.x, lin.y, lin.z)
-}
-
-/// Checks the loop specs against the robot and chooses every loop's closure rows.
-pub(crate) fn closure_rows(
-    robot: &Robot,
-    loops: &[LoopSpec],
-) -> Result<Vec<ClosureRows>, DynamicsError> {
-    let n = robot.dof();
-    for l in loops {
-        for b in [l.parent, l.child].into_iter().flatten() {
-            if b >= n {
-                return Err(DynamicsError::Loop {
-                    name: l.name.clone(),
-                    why: format!("body index {b} out of range"),
-                });
-            }
-        }
-        if l.parent == l.child {
-            return Err(DynamicsError::Loop {
-                name: l.name.clone(),
-                why: "both sides on the same body".into(),
-            });
-        }
-    }
-    let zeros = vec![0.0; n];
-    let world_T_body0 = robot
-        .forward_kinematics(&zeros)
-        .map_err(DynamicsError::from)?;
-    // Closure rows.
-    let mut rows_info = Vec::new();
-    for l in loops {
-        if l.plane == PlaneMode::Point {
-            let z = Vec3::zeros();
-            let e = |k: usize| Vec3::ith(k, 1.0);
-            // Its wrench variable is the force alone (3): no planar wrench factor.
-            rows_info.push(ClosureRows {
-                sel: (0..3).map(|k| row(z, e(k))).collect(),
-                perp: Vec::new(),
-                normal: None,
-                planar_but_spatial: None,
-            });
-            continue;
-        }
-        // With a floating base a loop to the world runs through its 6 DoF: never planar.
-        let to_world = l.parent.is_none() || l.child.is_none();
-        let detected = match robot.floating_base.is_some() && to_world {
-            true => None,
-            false => detect_plane(&loop_axes(robot, l, &world_T_body0)),
-        };
-        let normal = match l.plane {
-            PlaneMode::Spatial | PlaneMode::Point => None,
-            PlaneMode::Normal(nw) => {
-                if nw.norm() < 1e-12 {
-                    return Err(DynamicsError::Loop {
-                        name: l.name.clone(),
-                        why: "zero plane normal".into(),
-                    });
-                }
-                let nw = nw.normalize();
-                // The normal must be the loop's plane: revolute axes along it, prismatic
-                // ones across it, to PLANE_OVERRIDE_TOL (looser than detection's 1e-9, for
-                // files rounded to a few digits) — otherwise the planar rows are wrong.
-                let off = (loop_axes(robot, l, &world_T_body0).iter())
-                    .map(|(rev, a)| {
-                        let a = a.normalize();
-                        if *rev {
-                            a.cross(&nw).norm()
-                        } else {
-                            a.dot(&nw).abs()
-                        }
-                    })
-                    .fold(0.0f64, f64::max);
-                if off > PLANE_OVERRIDE_TOL {
-                    return Err(DynamicsError::Loop {
-                        name: l.name.clone(),
-                        why: format!(
-                            "the given plane normal [{:.6}, {:.6}, {:.6}] is not the plane of \
-                             the loop: a joint axis is {off:.3e} (sine of the angle) off \
-                             (> {PLANE_OVERRIDE_TOL:.0e}); revolute axes must be along the \
-                             normal, prismatic ones across it",
-                            nw.x, nw.y, nw.z
-                        ),
-                    });
-                }
-                Some(nw)
-            }
-            PlaneMode::Auto => detected,
-        };
-        let (sel, perp) = match normal {
-            None => {
-                let sel: Vec<Vec6> = (0..6).map(|k| Vec6::ith(k, 1.0)).collect();
-                (sel, Vec::new())
-            }
-            Some(nw) => {
-                // Normal in C (constant for a planar mechanism; taken at q = 0).
-                let w_R_b = l.child.map_or(Mat3::identity(), |b| world_T_body0[b].rot);
-                let nc = (w_R_b * l.child_T_joint.rot).transpose() * nw;
-                let (e1, e2) = unit_perp(&nc);
-                let z = Vec3::zeros();
-                (
-                    vec![row(nc, z), row(z, e1), row(z, e2)],
-                    vec![row(e1, z), row(e2, z), row(z, nc)],
-                )
-            }
-        };
-        let hint = if l.plane == PlaneMode::Spatial {
-            detected
-        } else {
-            None
-        };
-        rows_info.push(ClosureRows {
-            sel,
-            perp,
-            normal,
-            planar_but_spatial: hint,
-        });
-    }
-    Ok(rows_info)
 }
 
 impl DynamicsGraph {
@@ -662,45 +422,6 @@ impl DynamicsGraph {
         let l = &self.loops[k];
         (l.wrench, l.qdd, l.tau)
     }
-    /// With every acceleration given, a world-fixed loop's (a contact's) closure rows are left
-    /// out of the graph; this checks after the solve that the given motion holds it: its
-    /// acceleration at `C` (classical for a point) vanishes to [`CONTACT_ACCEL_TOL`] relative
-    /// to `max(1, |Ad(C_T_b) V̇_b|∞, |ω × v|∞)`, else an error naming it (never a silent
-    /// answer for an impossible motion).
-    pub(crate) fn check_dropped_closures(&self, out: &Output) -> Result<(), DynamicsError> {
-        for l in self.loops.iter().filter(|l| l.closure.is_none()) {
-            let s = &l.spec;
-            let (b, sign, b_T_C) = match (s.child, s.parent) {
-                (Some(b), _) => (b, 1.0, s.child_T_joint),
-                (None, Some(a)) => (a, -1.0, s.parent_T_joint),
-                (None, None) => continue,
-            };
-            let C_T_b = b_T_C.inverse();
-            let a = C_T_b.act_twist(&out.twist_accel[b]) * sign;
-            let v = C_T_b.act_twist(&out.twist[b]);
-            let mut r = a;
-            let mut scale = 1f64.max(a.amax());
-            if s.plane == PlaneMode::Point {
-                let c = Vec3::new(v[0], v[1], v[2]).cross(&Vec3::new(v[3], v[4], v[5])) * sign;
-                r += Vec6::new(0.0, 0.0, 0.0, c.x, c.y, c.z);
-                scale = scale.max(c.amax());
-            }
-            let residual = (l.rows.sel.iter())
-                .map(|row| row.dot(&r).abs())
-                .fold(0.0f64, f64::max);
-            if residual > CONTACT_ACCEL_TOL * scale || !residual.is_finite() {
-                return Err(DynamicsError::Loop {
-                    name: s.name.clone(),
-                    why: format!(
-                        "the given qdd is not consistent with it: its acceleration is \
-                         {residual:.3e}, not 0 (give a qdd that holds it)"
-                    ),
-                });
-            }
-        }
-        Ok(())
-    }
-
     /// The loop-related context of a failed solve: loops given the full 6-row closure
     /// although they are planar (3 rows redundant).
     pub(crate) fn loop_hint(&self) -> String {

@@ -1,7 +1,7 @@
 //! Consistent states of closed loops (assembly): tree positions and velocities that close every
 //! loop, from a partial state, and the closure residuals.
 
-use super::row;
+use super::rows::row;
 use crate::{DynamicsError, DynamicsGraph};
 use fgdyn_spatial::{Pose, Twist, Vec3};
 
