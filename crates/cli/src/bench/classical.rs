@@ -1,0 +1,239 @@
+//! The classical algorithms of `fgdyn-classic` next to the graph rows, and the reference values
+//! every ordering is checked against.
+
+use super::*;
+
+/// A classical algorithm on the states.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ClassicAlgo {
+    Rnea,
+    Aba,
+    FdCrba,
+    /// The joint-space inertia matrix only (a row that does not solve the problem, for the
+    /// comparison with Pinocchio's crba).
+    Crba,
+    Hybrid,
+}
+
+impl ClassicAlgo {
+    pub fn name(self) -> &'static str {
+        match self {
+            ClassicAlgo::Rnea => "rnea",
+            ClassicAlgo::Aba => "aba",
+            ClassicAlgo::FdCrba => "fd_crba",
+            ClassicAlgo::Crba => "crba",
+            ClassicAlgo::Hybrid => "hybrid",
+        }
+    }
+}
+
+/// The classical algorithms of a problem: inverse → RNEA; forward → ABA, CRBA + Cholesky and
+/// CRBA alone (M(q), not a solve); hybrid → the articulated-body hybrid algorithm.
+pub(super) fn classic_algos(robot: &Robot, known: &[Known]) -> Vec<ClassicAlgo> {
+    let floating = robot.floating_base.is_some();
+    if known.iter().all(|k| *k == Known::Qdd) {
+        vec![ClassicAlgo::Rnea]
+    } else if known.iter().all(|k| *k == Known::Tau) && floating {
+        vec![ClassicAlgo::Aba]
+    } else if known.iter().all(|k| *k == Known::Tau) {
+        vec![ClassicAlgo::Aba, ClassicAlgo::FdCrba, ClassicAlgo::Crba]
+    } else {
+        vec![ClassicAlgo::Hybrid]
+    }
+}
+
+/// Runs `algo` on every state once (checking it) and returns a closure-free timing of it.
+pub(super) fn time_classic(
+    robot: &Robot,
+    states: &States,
+    known: &[Known],
+    algo: ClassicAlgo,
+    reps: usize,
+) -> Result<Timing, CliError> {
+    let n = robot.nv();
+    let mut data = Data::new(robot);
+    let gravity = Gravity::default();
+    let ck: Vec<classic::Known> = known
+        .iter()
+        .map(|k| match k {
+            Known::Qdd => classic::Known::Qdd,
+            Known::Tau => classic::Known::Tau,
+        })
+        .collect();
+    let (mut out, mut qdd_buf, mut tau_buf) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let floating = robot.floating_base.is_some();
+    let mut call = |k: usize| -> Result<f64, classic::ClassicError> {
+        let r = states.range(k);
+        let (q, qd) = (&states.q[states.range_q(k)], &states.qd[r.clone()]);
+        match algo {
+            ClassicAlgo::Rnea if floating => classic::rnea_ff_into(
+                robot,
+                &mut data,
+                q,
+                qd,
+                &states.qdd[r],
+                &gravity,
+                None,
+                &mut out,
+            )?,
+            ClassicAlgo::Aba if floating => classic::aba_ff_into(
+                robot,
+                &mut data,
+                q,
+                qd,
+                &states.tau[r],
+                &gravity,
+                None,
+                &mut out,
+            )?,
+            ClassicAlgo::Hybrid if floating => {
+                qdd_buf.copy_from_slice(&states.qdd[r.clone()]);
+                tau_buf.copy_from_slice(&states.tau[r]);
+                classic::hybrid_ff_into(
+                    robot,
+                    &mut data,
+                    q,
+                    qd,
+                    &ck,
+                    &gravity,
+                    None,
+                    &mut qdd_buf,
+                    &mut tau_buf,
+                )?;
+                out[0] = qdd_buf[n - 1] + tau_buf[0];
+            }
+            ClassicAlgo::Rnea => classic::rnea_into(
+                robot,
+                &mut data,
+                q,
+                qd,
+                &states.qdd[r],
+                &gravity,
+                None,
+                &mut out,
+            )?,
+            ClassicAlgo::Aba => classic::aba_into(
+                robot,
+                &mut data,
+                q,
+                qd,
+                &states.tau[r],
+                &gravity,
+                None,
+                &mut out,
+            )?,
+            ClassicAlgo::FdCrba => classic::forward_dynamics_crba_into(
+                robot,
+                &mut data,
+                q,
+                qd,
+                &states.tau[r],
+                &gravity,
+                None,
+                &mut out,
+            )?,
+            ClassicAlgo::Crba => {
+                classic::crba_into(robot, &mut data, q)?;
+                out[0] = data.mass_matrix[(0, n - 1)];
+            }
+            ClassicAlgo::Hybrid => {
+                qdd_buf.copy_from_slice(&states.qdd[r.clone()]);
+                tau_buf.copy_from_slice(&states.tau[r]);
+                classic::hybrid_into(
+                    robot,
+                    &mut data,
+                    q,
+                    qd,
+                    &ck,
+                    &gravity,
+                    None,
+                    &mut qdd_buf,
+                    &mut tau_buf,
+                )?;
+                out[0] = qdd_buf[n - 1] + tau_buf[0];
+            }
+        }
+        Ok(out[0])
+    };
+    for k in 0..states.count {
+        call(k)
+            .map_err(|e| CliError::Other(format!("classic {} on state {k}: {e}", algo.name())))?;
+    }
+    Ok(time_calls(reps, states.count, MIN_BATCH, |k| {
+        call(k).unwrap_or(0.0)
+    }))
+}
+
+/// (q̈, τ) of every state by the classical algorithm of the problem (for the check).
+pub(super) fn classic_reference(
+    robot: &Robot,
+    states: &States,
+    known: &[Known],
+) -> Result<(Vec<f64>, Vec<f64>), CliError> {
+    let mut data = Data::new(robot);
+    let ck: Vec<classic::Known> = known
+        .iter()
+        .map(|k| match k {
+            Known::Qdd => classic::Known::Qdd,
+            Known::Tau => classic::Known::Tau,
+        })
+        .collect();
+    let (mut qdd, mut tau) = (states.qdd.clone(), states.tau.clone());
+    let hybrid = match robot.floating_base {
+        None => classic::hybrid_into,
+        Some(_) => classic::hybrid_ff_into,
+    };
+    for k in 0..states.count {
+        let r = states.range(k);
+        hybrid(
+            robot,
+            &mut data,
+            &states.q[states.range_q(k)],
+            &states.qd[r.clone()],
+            &ck,
+            &Gravity::default(),
+            None,
+            &mut qdd[r.clone()],
+            &mut tau[r],
+        )
+        .map_err(|e| CliError::Other(format!("classic reference, state {k}: {e}")))?;
+    }
+    debug_assert_eq!(qdd.len(), robot.nv() * states.count);
+    Ok((qdd, tau))
+}
+
+/// (q̈, τ) of every state by `fgdyn-classic`'s contact solves (the check with `--contacts`).
+pub(super) fn contact_reference(
+    robot: &Robot,
+    states: &States,
+    known: &[Known],
+    contacts: &[Contact],
+) -> Result<(Vec<f64>, Vec<f64>), CliError> {
+    let mut data = Data::new(robot);
+    let ck: Vec<classic::Known> = (known.iter())
+        .map(|k| match k {
+            Known::Qdd => classic::Known::Qdd,
+            Known::Tau => classic::Known::Tau,
+        })
+        .collect();
+    let (mut qdd, mut tau) = (states.qdd.clone(), states.tau.clone());
+    for k in 0..states.count {
+        let r = states.range(k);
+        let s = classic::hybrid_contacts(
+            robot,
+            &mut data,
+            &states.q[states.range_q(k)],
+            &states.qd[r.clone()],
+            &ck,
+            &states.qdd[r.clone()],
+            &states.tau[r.clone()],
+            contacts,
+            &Gravity::default(),
+            None,
+        )
+        .map_err(|e| CliError::Other(format!("classic reference with contacts, state {k}: {e}")))?;
+        qdd[r.clone()].copy_from_slice(&s.qdd);
+        tau[r].copy_from_slice(&s.tau);
+    }
+    Ok((qdd, tau))
+}
