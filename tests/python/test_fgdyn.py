@@ -415,3 +415,35 @@ def test_floating_base_batches_pickling_and_errors():
     pushed = robot.forward(q[0], v[0], np.zeros(18), external_wrenches=w)
     assert abs(pushed[2] - free[2]) > 1e-3
     close(robot.forward(q[0], v[0], np.zeros(18), external_wrenches=w, method="classic"), pushed)
+
+
+@pytest.mark.parametrize("name,urdf", [("solo12_contacts", "solo12"), ("g1_contacts", "g1_29dof")])
+@pytest.mark.parametrize("method", ["graph", "classic"])
+def test_contacts_against_pinocchio(name, urdf, method):
+    """forward_contacts = Pinocchio's constraintDynamics, inverse_contacts = minimum-norm
+    wrenches (point forces in world axes, 6d wrenches [m; f] in link axes = Pinocchio's [f; m])."""
+    ref = load_ref(name)
+    robot = fgdyn.Robot.from_file(MODELS / f"{urdf}.urdf", floating_base=True)
+    contacts = [
+        {"link": c["link"], "type": c["type"], "frame": "world" if c["type"] == "point" else "link"}
+        for c in ref["contacts"]
+    ]
+
+    def ours(wrenches):
+        out = []
+        for c, w in zip(ref["contacts"], wrenches):
+            out.extend(w if c["type"] == "point" else np.concatenate([w[3:], w[:3]]))
+        return np.array(out)
+
+    for c in ref["cases"]:
+        fw, iv = c["forward"], c["inverse"]
+        tau = np.concatenate([np.zeros(6), fw["tau"]])
+        qdd, w = robot.forward_contacts(c["q"], c["v"], tau, contacts, method=method)
+        close(qdd, fw["a"])
+        close(ours(w), fw["lam"])
+        t, w = robot.inverse_contacts(c["q"], c["v"], iv["a"], contacts, method=method)
+        close(t[6:], iv["tau"])
+        assert np.all(t[:6] == 0.0)
+        close(ours(w), iv["lam"])
+    with pytest.raises(ValueError, match="no link named"):
+        robot.forward_contacts(c["q"], c["v"], tau, [{"link": "nope", "type": "point"}])

@@ -16,6 +16,7 @@
 use pyo3::prelude::*;
 
 mod arrays;
+mod contacts;
 mod layout;
 mod plan;
 mod robot;

@@ -95,6 +95,8 @@ pub struct Shared {
     pub source: Source,
     plans: Mutex<Plans>,
     classic: Mutex<Vec<classic::Data>>,
+    /// Plans of the calls with contacts.
+    contact_plans: crate::contacts::ContactPlans,
 }
 
 /// Takes a buffer from a pool (or makes one), runs `f`, puts it back.
@@ -134,6 +136,7 @@ impl Shared {
             source,
             plans: Mutex::new(HashMap::new()),
             classic: Mutex::new(Vec::new()),
+            contact_plans: Mutex::new(Vec::new()),
         })
     }
 
@@ -540,6 +543,34 @@ impl Robot {
         }
     }
 
+    #[allow(clippy::too_many_arguments)]
+    fn with_contacts<'py>(
+        &self,
+        py: Python<'py>,
+        inverse: bool,
+        (q, qd, given): (Vec<f64>, Vec<f64>, Vec<f64>),
+        contacts: &Bound<'py, PyAny>,
+        gravity: Option<&Bound<'py, PyAny>>,
+        method: &str,
+        ordering: Option<String>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let shared = &self.shared;
+        let contacts = crate::contacts::read(shared, py, contacts)?;
+        let gravity = arrays::gravity(gravity)?;
+        let plans = &shared.contact_plans;
+        let result = crate::contacts::solve(
+            shared,
+            plans,
+            inverse,
+            (&q, &qd, &given),
+            &contacts,
+            gravity,
+            method,
+            ordering.as_deref(),
+        )?;
+        crate::contacts::to_py(py, result)
+    }
+
     fn solve<'py>(
         &self,
         py: Python<'py>,
@@ -766,6 +797,51 @@ impl Robot {
         let a = arrays::output(py, a, rows, n, out_a.as_ref(), "out[0]")?;
         let t = arrays::output(py, t, rows, n, out_t.as_ref(), "out[1]")?;
         PyTuple::new(py, [a, t])
+    }
+
+    /// Forward dynamics with rigid contacts (the KKT system; Pinocchio's `constraintDynamics`):
+    /// `(qdd, wrenches)` from q, q̇, τ (one state; a floating root's τ is the wrench on the
+    /// base, normally 0). `contacts`: a list `[{"link": "FL_FOOT", "type": "point"}, ..]` (or its
+    /// JSON text), as a `fgdyn solve` case's `"contacts"` (`"type"`: `"point"` holds the link
+    /// origin, `"6d"` the link frame; `"frame"`: `"link"` (default) or `"world"`). `wrenches`:
+    /// one array per contact, what the ground applies: a point's force (3), a 6d contact's
+    /// `[mx, my, mz, fx, fy, fz]` (6), in its frame. `method`: "graph" (contacts as closures of
+    /// the factor graph, `ordering` default "aba") or "classic" (dense KKT).
+    #[pyo3(signature = (q, qd, tau, contacts, *, gravity = None, method = "graph", ordering = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn forward_contacts<'py>(
+        &self,
+        py: Python<'py>,
+        q: Vec<f64>,
+        qd: Vec<f64>,
+        tau: Vec<f64>,
+        contacts: &Bound<'py, PyAny>,
+        gravity: Option<&Bound<'py, PyAny>>,
+        method: &str,
+        ordering: Option<String>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        self.with_contacts(py, false, (q, qd, tau), contacts, gravity, method, ordering)
+    }
+
+    /// Inverse dynamics with rigid contacts: `(tau, wrenches)` from q, q̇, q̈ (one state; q̈ must
+    /// hold the contacts). With a floating base the root is unactuated (its τ 0) and the
+    /// wrenches are the minimum-norm ones (Σ |f|² + |m|², moments about the link origins);
+    /// on a fixed base they are zero. Arguments as `forward_contacts` (`ordering` default
+    /// "rnea").
+    #[pyo3(signature = (q, qd, qdd, contacts, *, gravity = None, method = "graph", ordering = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn inverse_contacts<'py>(
+        &self,
+        py: Python<'py>,
+        q: Vec<f64>,
+        qd: Vec<f64>,
+        qdd: Vec<f64>,
+        contacts: &Bound<'py, PyAny>,
+        gravity: Option<&Bound<'py, PyAny>>,
+        method: &str,
+        ordering: Option<String>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        self.with_contacts(py, true, (q, qd, qdd), contacts, gravity, method, ordering)
     }
 
     /// The symbolic elimination of a problem ("inverse", "forward" or "hybrid"; `known_qdd`: a

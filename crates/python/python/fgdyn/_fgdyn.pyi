@@ -18,6 +18,8 @@ Method = Literal["graph", "classic"]
 PictureKind = Literal["graph", "matrix", "filled", "dag", "tree"]
 #: ``{link: [fx, fy, fz, mx, my, mz]}`` (force first, about the link origin in link axes), or
 #: ``{link: (wrench, "world")}`` about the world origin in world axes; (6,) or (B, 6) each.
+#: ``{"link": "FL_FOOT", "type": "point" | "6d", "frame": "link" | "world"}`` (frame optional).
+Contact = Mapping[str, str]
 ExternalWrenches = Mapping[str, Union[ArrayLike, Tuple[ArrayLike, Literal["link", "world"]]]]
 
 class ModelError(ValueError):
@@ -91,6 +93,30 @@ class Robot:
         out: Optional[Tuple[FloatArray, FloatArray]] = None,
     ) -> Tuple[FloatArray, FloatArray]:
         """Hybrid dynamics: qdd given where qdd_known, tau elsewhere; returns (qdd, tau)."""
+    def forward_contacts(
+        self,
+        q: Sequence[float],
+        qd: Sequence[float],
+        tau: Sequence[float],
+        contacts: Union[str, Sequence[Contact]],
+        *,
+        gravity: Optional[ArrayLike] = None,
+        method: Method = "graph",
+        ordering: Optional[str] = None,
+    ) -> Tuple[FloatArray, List[FloatArray]]:
+        """Forward dynamics with rigid contacts (the KKT system): (qdd, contact wrenches)."""
+    def inverse_contacts(
+        self,
+        q: Sequence[float],
+        qd: Sequence[float],
+        qdd: Sequence[float],
+        contacts: Union[str, Sequence[Contact]],
+        *,
+        gravity: Optional[ArrayLike] = None,
+        method: Method = "graph",
+        ordering: Optional[str] = None,
+    ) -> Tuple[FloatArray, List[FloatArray]]:
+        """Inverse dynamics with rigid contacts (minimum-norm wrenches): (tau, wrenches)."""
     def plan(
         self,
         problem: Problem = "inverse",
