@@ -3,6 +3,19 @@
 
 use super::*;
 
+/// `rnea_into`, `aba_into` and their free-flyer versions: (robot, data, q, qd, qdd or τ, gravity,
+/// ext, out).
+type RneaFn = fn(
+    &Robot,
+    &mut Data,
+    &[f64],
+    &[f64],
+    &[f64],
+    &Gravity,
+    Option<&[fgdyn_spatial::Wrench]>,
+    &mut [f64],
+) -> Result<(), classic::ClassicError>;
+
 /// A classical algorithm on the states.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ClassicAlgo {
@@ -61,12 +74,24 @@ pub(super) fn time_classic(
         })
         .collect();
     let (mut out, mut qdd_buf, mut tau_buf) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    // The free-flyer versions on a floating base (same arguments, nv-vectors).
     let floating = robot.floating_base.is_some();
+    let (rnea, aba) = match floating {
+        false => (classic::rnea_into as RneaFn, classic::aba_into as RneaFn),
+        true => (
+            classic::rnea_ff_into as RneaFn,
+            classic::aba_ff_into as RneaFn,
+        ),
+    };
+    let hybrid = match floating {
+        false => classic::hybrid_into,
+        true => classic::hybrid_ff_into,
+    };
     let mut call = |k: usize| -> Result<f64, classic::ClassicError> {
         let r = states.range(k);
         let (q, qd) = (&states.q[states.range_q(k)], &states.qd[r.clone()]);
         match algo {
-            ClassicAlgo::Rnea if floating => classic::rnea_ff_into(
+            ClassicAlgo::Rnea => rnea(
                 robot,
                 &mut data,
                 q,
@@ -76,43 +101,7 @@ pub(super) fn time_classic(
                 None,
                 &mut out,
             )?,
-            ClassicAlgo::Aba if floating => classic::aba_ff_into(
-                robot,
-                &mut data,
-                q,
-                qd,
-                &states.tau[r],
-                &gravity,
-                None,
-                &mut out,
-            )?,
-            ClassicAlgo::Hybrid if floating => {
-                qdd_buf.copy_from_slice(&states.qdd[r.clone()]);
-                tau_buf.copy_from_slice(&states.tau[r]);
-                classic::hybrid_ff_into(
-                    robot,
-                    &mut data,
-                    q,
-                    qd,
-                    &ck,
-                    &gravity,
-                    None,
-                    &mut qdd_buf,
-                    &mut tau_buf,
-                )?;
-                out[0] = qdd_buf[n - 1] + tau_buf[0];
-            }
-            ClassicAlgo::Rnea => classic::rnea_into(
-                robot,
-                &mut data,
-                q,
-                qd,
-                &states.qdd[r],
-                &gravity,
-                None,
-                &mut out,
-            )?,
-            ClassicAlgo::Aba => classic::aba_into(
+            ClassicAlgo::Aba => aba(
                 robot,
                 &mut data,
                 q,
@@ -139,7 +128,7 @@ pub(super) fn time_classic(
             ClassicAlgo::Hybrid => {
                 qdd_buf.copy_from_slice(&states.qdd[r.clone()]);
                 tau_buf.copy_from_slice(&states.tau[r]);
-                classic::hybrid_into(
+                hybrid(
                     robot,
                     &mut data,
                     q,
