@@ -217,16 +217,22 @@ fn bad_contacts_are_per_case_errors() {
         nonfinite,
         good.to_string(),
     ];
-    let run = fgdyn(
-        &[
-            "solve",
-            &urdf("solo12.urdf"),
-            "--floating-base",
-            "--method",
-            "classic",
-        ],
-        &lines.join("\n"),
-    );
+    for method in ["classic", "graph"] {
+        bad_lines_by(method, &lines);
+    }
+}
+
+/// The per-case errors of [`bad_contacts_are_per_case_errors`] by one method.
+fn bad_lines_by(method: &str, lines: &[String]) {
+    let solo = urdf("solo12.urdf");
+    let args = [
+        "solve",
+        solo.as_str(),
+        "--floating-base",
+        "--method",
+        method,
+    ];
+    let run = fgdyn(&args, &lines.join("\n"));
     assert_eq!(run.code, 2, "{}", run.stderr);
     let out = run.lines();
     assert_eq!(out.len(), lines.len());
@@ -261,8 +267,15 @@ fn bad_contacts_are_per_case_errors() {
         "{}",
         run.stderr
     );
-    // Hybrid with a q̈-known root (Pinocchio's forward a) and τ-known joints, and with the
-    // root τ-known: both give Pinocchio's forward solution.
+}
+
+/// Hybrid with a q̈-known root (Pinocchio's forward a) and τ-known joints, and with the root
+/// τ-known: both give Pinocchio's forward solution (`--method classic`: the first needs the
+/// minimum-norm rule, which the graph's hybrid dynamics with contacts refuses).
+#[test]
+fn hybrid_with_contacts_matches_pinocchio_forward() {
+    let r = reference("solo12_contacts");
+    let c = &r["cases"][0];
     let mut tau = vec![Value::Null; 6];
     tau.extend(c["forward"]["tau"].as_array().unwrap().iter().cloned());
     let mut qdd: Vec<Value> = c["forward"]["a"].as_array().unwrap()[..6].to_vec();
