@@ -16,6 +16,7 @@ fn ten_thousand_solves_allocate_nothing() {
         thread_allocations() > probe,
         "the counting allocator counts"
     );
+    floating_base_solves_allocate_nothing();
     let robot =
         Robot::from_urdf_file(fgdyn_testdata::reference_dir().join("models/puma560_std.urdf"))
             .unwrap();
@@ -169,5 +170,42 @@ fn closed_loops_allocate_nothing() {
             );
             assert!(out.qdd.iter().chain(&out.tau).all(|x| x.is_finite()));
         }
+    }
+}
+
+/// A floating base (Solo-12, Pinocchio's free-flyer layout) under the named orderings and a
+/// generic one: inverse and forward solves allocate nothing after the first.
+fn floating_base_solves_allocate_nothing() {
+    let robot = Robot::from_urdf_file(fgdyn_testdata::reference_dir().join("models/solo12.urdf"))
+        .unwrap()
+        .with_floating_base();
+    let (n, nv) = (robot.dof(), robot.nv());
+    let mut q = vec![0.1; robot.nq()];
+    q[3..7].copy_from_slice(&[0.0, 0.0, 0.0, 1.0]);
+    let (qd, qdd, tau) = (vec![0.2; nv], vec![0.3; nv], vec![0.0; nv]);
+    for (known, ordering) in [
+        (Known::Qdd, Ordering::Rnea),
+        (Known::Tau, Ordering::Aba),
+        (Known::Tau, Ordering::Generic(OrderingMethod::MinDegree)),
+    ] {
+        let plan = DynamicsGraph::new(&robot, &vec![known; n + 1])
+            .unwrap()
+            .plan(&ordering)
+            .unwrap();
+        let (mut ws, mut out) = (plan.new_workspace(), plan.new_output());
+        plan.solve_into(&mut ws, &Input::new(&q, &qd, &qdd, &tau), &mut out)
+            .unwrap();
+        let before = thread_allocations();
+        for k in 0..2_000 {
+            q[7 + k % n] += 1e-4;
+            plan.solve_into(&mut ws, &Input::new(&q, &qd, &qdd, &tau), &mut out)
+                .unwrap();
+        }
+        assert_eq!(
+            thread_allocations() - before,
+            0,
+            "floating base {}: allocations during solves",
+            ordering.name()
+        );
     }
 }
