@@ -2,11 +2,11 @@
 //! SVG, CSS and JavaScript) that explains the elimination of the factor graph under every
 //! ordering that applies (fgdyn-viz builds the page, this module writes it).
 
-use crate::problem::{default_ordering_of, plan_problem, ProblemArgs};
+use crate::problem::{default_ordering_of, plan_problem_with, ContactsArg, ProblemArgs};
 use crate::CliError;
 use clap::Args;
 use fgdyn_dynamics::DynamicsPlan;
-use fgdyn_model::Robot;
+use fgdyn_model::{Contact, Robot};
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -20,6 +20,8 @@ pub struct ExplainArgs {
     /// custom one to the comparison).
     #[command(flatten)]
     problem: ProblemArgs,
+    #[command(flatten)]
+    contacts: ContactsArg,
     /// Output file, e.g. report.html [default: standard output].
     #[arg(short = 'o', long, value_name = "FILE")]
     output: Option<PathBuf>,
@@ -30,6 +32,7 @@ pub struct ExplainArgs {
 pub fn explain_plans(
     robot: &Robot,
     problem: &ProblemArgs,
+    contacts: &[Contact],
 ) -> Result<(Vec<DynamicsPlan>, usize), CliError> {
     let known = problem.known(robot)?;
     let given = problem.ordering.resolve()?;
@@ -46,7 +49,7 @@ pub fn explain_plans(
     };
     let plans = orderings
         .iter()
-        .map(|o| plan_problem(robot, &known, o).map_err(CliError::from))
+        .map(|o| plan_problem_with(robot, &known, contacts, o).map_err(CliError::from))
         .collect::<Result<Vec<_>, _>>()?;
     Ok((plans, selected))
 }
@@ -54,8 +57,8 @@ pub fn explain_plans(
 /// Runs `fgdyn explain`.
 pub fn run(args: ExplainArgs, stdout: &mut impl Write) -> Result<ExitCode, CliError> {
     let robot = crate::loops_cmd::load(&args.model)?;
-    crate::floating_cmd::reject(&robot, "explain")?;
-    let (plans, selected) = explain_plans(&robot, &args.problem)?;
+    let contacts = args.contacts.load(&robot)?;
+    let (plans, selected) = explain_plans(&robot, &args.problem, &contacts)?;
     let html = fgdyn_viz::explain_html(&plans, selected);
     match &args.output {
         Some(path) => std::fs::write(path, html).map_err(|source| CliError::Io {

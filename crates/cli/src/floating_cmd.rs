@@ -1,8 +1,9 @@
 //! Floating-base models (the global `--floating-base`, or a URDF `floating` joint from a `world`
 //! link): the `info` part and `fgdyn solve` with free-flyer vectors (see CONTRACT.md,
 //! "Floating base"; the conventions are `fgdyn_model::floating`'s), by the factor graph (the
-//! default; one plan per known/unknown pattern) or `--method classic`. The picture commands do
-//! not draw a floating base yet: they refuse such a model.
+//! default; one plan per known/unknown pattern) or `--method classic`. The picture commands,
+//! `plan` and `explain` draw the base as link 0 (`fgdyn-viz`); `inverse`, `forward` and
+//! `hybrid` refuse such a model.
 
 use crate::case::{json_wrench, CASE_FIELDS};
 use fgdyn_classic::{self as classic, Gravity, Known};
@@ -34,7 +35,7 @@ pub fn reject(robot: &Robot, command: &str) -> Result<(), crate::CliError> {
         None => Ok(()),
         Some(_) => Err(crate::CliError::Other(format!(
             "floating base: `fgdyn {command}` does not handle one yet (`fgdyn solve`, \
-             `fgdyn bench` and `fgdyn info` do)"
+             `bench`, `info`, `plan`, `explain` and the picture commands do)"
         ))),
     }
 }

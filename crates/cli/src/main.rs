@@ -98,6 +98,8 @@ enum Command {
         model: PathBuf,
         #[command(flatten)]
         problem: ProblemArgs,
+        #[command(flatten)]
+        contacts: problem::ContactsArg,
         /// Print one JSON object instead of a summary.
         #[arg(long)]
         json: bool,
@@ -340,9 +342,10 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
         Command::Plan {
             model,
             problem,
+            contacts,
             json,
         } => {
-            let text = plan::run(&model, &problem, json)?;
+            let text = plan::run(&model, &problem, &contacts, json)?;
             write_out(&mut stdout, &text)?;
             Ok(ExitCode::SUCCESS)
         }

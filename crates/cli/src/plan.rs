@@ -1,22 +1,36 @@
 //! `fgdyn plan`: the symbolic elimination of a dynamics factor graph, as JSON or a summary.
 
-use crate::problem::{Problem, ProblemArgs};
+use crate::problem::{ContactsArg, Problem, ProblemArgs};
 use crate::CliError;
 use serde_json::{json, Value};
 use std::fmt::Write;
 use std::path::Path;
 
 /// The output of `fgdyn plan MODEL ...`.
-pub fn run(model: &Path, args: &ProblemArgs, as_json: bool) -> Result<String, CliError> {
-    let problem = args.load(model)?;
+pub fn run(
+    model: &Path,
+    args: &ProblemArgs,
+    contacts: &ContactsArg,
+    as_json: bool,
+) -> Result<String, CliError> {
+    let problem = args.load_with(model, contacts)?;
     let robot = &problem.robot;
-    if !robot.loop_joints.is_empty() {
-        let lp = &problem.plan;
-        let names: Vec<&str> = robot.loop_joints.iter().map(|l| l.name.as_str()).collect();
+    let lp = &problem.plan;
+    if lp.dynamics_graph().num_loops() > 0 {
+        let names: Vec<&str> = lp
+            .dynamics_graph()
+            .loop_specs()
+            .map(|l| l.name.as_str())
+            .collect();
         let header = format!(
-            "closed-loop dynamics of \"{}\" ({} tree joints, loop joints {}; mobility {}{})",
+            "closed-loop dynamics of \"{}\" ({} tree joints{}, loop joints {}; mobility {}{})",
             robot.name,
             robot.dof(),
+            if robot.floating_base.is_some() {
+                " and a floating base"
+            } else {
+                ""
+            },
             names.join(", "),
             lp.dynamics_graph().mobility(),
             if lp.dynamics_graph().is_min_norm() {
@@ -79,16 +93,16 @@ fn json_of(plan: &fgdyn_elim::Plan) -> String {
 pub fn plan_text(problem: &Problem) -> String {
     let graph = problem.plan.dynamics_graph();
     let robot = &problem.robot;
-    let known: Vec<String> = robot
-        .joints
-        .iter()
+    // In info order: a floating base's root joint first.
+    let known: Vec<String> = (robot.floating_base.iter().map(|f| &f.joint_name))
+        .chain(robot.joints.iter().map(|j| &j.name))
         .zip(&problem.known)
         .map(|(j, k)| {
             let what = match k {
                 fgdyn_dynamics::Known::Qdd => "qdd",
                 fgdyn_dynamics::Known::Tau => "tau",
             };
-            format!("{}={what}", j.name)
+            format!("{j}={what}")
         })
         .collect();
     let header = format!(

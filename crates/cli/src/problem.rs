@@ -10,7 +10,7 @@
 use crate::CliError;
 use clap::{Args, ValueEnum};
 use fgdyn_dynamics::{DynamicsGraph, DynamicsPlan, Known, Ordering};
-use fgdyn_model::Robot;
+use fgdyn_model::{Contact, Robot};
 use std::path::{Path, PathBuf};
 
 /// A bad problem or ordering option; the message names the option and the value.
@@ -155,6 +155,37 @@ pub struct ProblemArgs {
     pub ordering: OrderingOpts,
 }
 
+/// `--contacts FILE` of the picture commands, `plan` and `explain`.
+#[derive(Args, Debug, Clone, Default, PartialEq)]
+pub struct ContactsArg {
+    /// Rigid contacts: a JSON array `[{"link": L, "type": "point"|"6d", "frame":
+    /// "link"|"world"}]` (a `solve` case's "contacts", CONTRACT.md); the graph holds them as
+    /// closures to the world.
+    #[arg(long, value_name = "FILE")]
+    pub contacts: Option<PathBuf>,
+}
+
+impl ContactsArg {
+    /// The contacts of the file on `robot` (none without `--contacts`); an error names the
+    /// file and the entry.
+    pub fn load(&self, robot: &Robot) -> Result<Vec<Contact>, CliError> {
+        let Some(file) = &self.contacts else {
+            return Ok(Vec::new());
+        };
+        let name = file.display().to_string();
+        if !robot.loop_joints.is_empty() {
+            return Err(CliError::Other(format!(
+                "--contacts {name}: contacts on models with loop-closing joints are not supported yet"
+            )));
+        }
+        let text = std::fs::read_to_string(file)
+            .map_err(|e| CliError::Other(format!("{name}: cannot read the contacts file: {e}")))?;
+        robot
+            .contacts_from_str(&text, &name)
+            .map_err(|e| CliError::Other(e.to_string()))
+    }
+}
+
 /// A resolved [`ProblemArgs`]: what the factor-graph commands draw or print.
 #[derive(Clone, Debug)]
 pub struct Problem {
@@ -164,7 +195,8 @@ pub struct Problem {
     pub known: Vec<Known>,
     /// The elimination ordering (the default one filled in).
     pub ordering: Ordering,
-    /// The symbolic elimination of the graph under the ordering.
+    /// The symbolic elimination of the graph under the ordering (with the `--contacts` held as
+    /// closures to the world).
     pub plan: DynamicsPlan,
 }
 
@@ -241,12 +273,18 @@ impl ProblemArgs {
     }
 
     /// Robot, known/unknown choice, ordering and plan of a model file.
+    /// A floating base (`--floating-base`) is link 0 of the graph.
     pub fn load(&self, model: &Path) -> Result<Problem, CliError> {
+        self.load_with(model, &ContactsArg::default())
+    }
+
+    /// [`ProblemArgs::load`] with the rigid contacts of `contacts`.
+    pub fn load_with(&self, model: &Path, contacts: &ContactsArg) -> Result<Problem, CliError> {
         let robot = crate::loops_cmd::load(model)?;
-        crate::floating_cmd::reject(&robot, "with this command")?;
+        let contacts = contacts.load(&robot)?;
         let known = self.known(&robot)?;
         let ordering = self.ordering(&robot, &known)?;
-        let plan = plan_problem(&robot, &known, &ordering)?;
+        let plan = plan_problem_with(&robot, &known, &contacts, &ordering)?;
         Ok(Problem {
             robot,
             known,
@@ -257,16 +295,31 @@ impl ProblemArgs {
 }
 
 /// Builds the dynamics graph of `robot` with `known` (with its loop-closing joints, if any:
-/// the problem of [`crate::loops_cmd::loop_problem`]) and eliminates it symbolically under
-/// `ordering`.
-pub fn plan_problem(
+/// the problem of [`crate::loops_cmd::loop_problem`]) held by rigid `contacts` ([`graph_with`])
+/// and eliminates it symbolically under `ordering`.
+pub fn plan_problem_with(
     robot: &Robot,
     known: &[Known],
+    contacts: &[Contact],
     ordering: &Ordering,
 ) -> Result<DynamicsPlan, ProblemError> {
-    graph_of(robot, known)
+    graph_with(robot, known, contacts)
         .and_then(|g| g.plan(ordering))
         .map_err(|e| ProblemError(e.to_string()))
+}
+
+/// [`graph_of`], or with rigid `contacts` the graph of
+/// [`crate::contacts_cmd::contact_graph`] (a q̈-known floating root: inverse dynamics with
+/// the minimum-norm contact wrenches).
+pub fn graph_with(
+    robot: &Robot,
+    known: &[Known],
+    contacts: &[Contact],
+) -> Result<DynamicsGraph, fgdyn_dynamics::DynamicsError> {
+    match contacts.is_empty() {
+        true => graph_of(robot, known),
+        false => crate::contacts_cmd::contact_graph(robot, known, contacts),
+    }
 }
 
 /// The one dynamics graph of `robot` for `known`: a tree's, or with the robot's loop-closing

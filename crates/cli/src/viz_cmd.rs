@@ -1,7 +1,7 @@
 //! The picture commands: `graph`, `matrix`, `dag`, `tree`, `algorithm` (fgdyn-viz draws, this
 //! module writes the files).
 
-use crate::problem::ProblemArgs;
+use crate::problem::{ContactsArg, ProblemArgs};
 use crate::CliError;
 use clap::{Args, Subcommand, ValueEnum};
 use fgdyn_viz::FactorGraphOptions;
@@ -49,6 +49,8 @@ pub enum VizCommand {
         model: PathBuf,
         #[command(flatten)]
         problem: ProblemArgs,
+        #[command(flatten)]
+        contacts: ContactsArg,
         /// Write the listing to FILE instead of standard output.
         #[arg(short = 'o', long, value_name = "FILE")]
         output: Option<PathBuf>,
@@ -62,6 +64,8 @@ pub struct VizArgs {
     model: PathBuf,
     #[command(flatten)]
     problem: ProblemArgs,
+    #[command(flatten)]
+    contacts: ContactsArg,
     /// Picture format.
     #[arg(long, value_enum, default_value_t = Format::Svg)]
     format: Format,
@@ -98,10 +102,10 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
                 ));
             }
             let robot = crate::loops_cmd::load(&out.model)?;
-            crate::floating_cmd::reject(&robot, "graph")?;
+            let contacts = out.contacts.load(&robot)?;
             let k = out.problem.known(&robot)?;
             // With loops: the loop graph (inverse: actuation from the effort limits).
-            let graph = crate::problem::graph_of(&robot, &k)
+            let graph = crate::problem::graph_with(&robot, &k, &contacts)
                 .map_err(|e| CliError::Other(format!("{}: {e}", out.model.display())))?;
             let opts = FactorGraphOptions { show_known: known };
             let text = match out.format {
@@ -111,7 +115,7 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
             emit(out.output.as_deref(), &text, stdout)
         }
         VizCommand::Matrix { out, filled } => {
-            let p = out.problem.load(&out.model)?;
+            let p = out.problem.load_with(&out.model, &out.contacts)?;
             let text = match out.format {
                 Format::Svg => fgdyn_viz::matrix_svg(&p.plan, filled),
                 Format::Dot => fgdyn_viz::matrix_dot(&p.plan, filled),
@@ -119,8 +123,8 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
             emit(out.output.as_deref(), &text, stdout)
         }
         VizCommand::Dag { out, steps } => {
-            let p = out.problem.load(&out.model)?;
-            if steps.is_some() && !p.robot.loop_joints.is_empty() {
+            let p = out.problem.load_with(&out.model, &out.contacts)?;
+            if steps.is_some() && p.plan.dynamics_graph().num_loops() > 0 {
                 return Err(CliError::Other(format!(
                     "{}: --steps draws the elimination game of kinematic trees only (the \
                      explain report steps through closed loops)",
@@ -148,7 +152,7 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
             emit(out.output.as_deref(), &text, stdout)
         }
         VizCommand::Tree { out } => {
-            let p = out.problem.load(&out.model)?;
+            let p = out.problem.load_with(&out.model, &out.contacts)?;
             let text = match out.format {
                 Format::Svg => fgdyn_viz::bayes_tree_svg(&p.plan),
                 Format::Dot => fgdyn_viz::bayes_tree_dot(&p.plan),
@@ -158,9 +162,10 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
         VizCommand::Algorithm {
             model,
             problem,
+            contacts,
             output,
         } => {
-            let p = problem.load(&model)?;
+            let p = problem.load_with(&model, &contacts)?;
             emit(
                 output.as_deref(),
                 &fgdyn_viz::algorithm_listing(&p.plan),

@@ -198,3 +198,87 @@ fn demo_writes_the_figures_where_it_says() {
     let index = std::fs::read_to_string(figures.join("index.html")).unwrap();
     assert!(index.contains("puma560/fig01_factor_graph_known.svg"));
 }
+
+/// `--floating-base --contacts FILE`: Solo-12 on its four feet, forward dynamics: the report
+/// draws the base as link 0 (`V̇₀`; `F₀` is given), the contact forces, their closures to the
+/// world, and every ordering eliminates all 41 variables.
+#[test]
+fn explain_a_floating_base_on_contacts() {
+    let dir = out_dir("floating");
+    let solo = reference_dir()
+        .join("models/solo12.urdf")
+        .display()
+        .to_string();
+    let list: Vec<String> = ["FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"]
+        .iter()
+        .map(|f| format!(r#"{{"link": "{f}", "type": "point"}}"#))
+        .collect();
+    let feet = temp_file("explain_solo_feet.json", &format!("[{}]", list.join(",")));
+    let file = dir.join("x.html");
+    for problem in ["forward", "inverse"] {
+        ok(&[
+            "explain",
+            &solo,
+            "--floating-base",
+            "--contacts",
+            &feet,
+            "--problem",
+            problem,
+            "-o",
+            file.to_str().unwrap(),
+        ]);
+        let html = std::fs::read_to_string(&file).unwrap();
+        assert!(
+            html.contains("root_joint: "),
+            "the root joint's choice is listed"
+        );
+        let data = report_data(&html);
+        let orderings = data["orderings"].as_array().unwrap();
+        let names: Vec<&str> = orderings
+            .iter()
+            .map(|o| o["name"].as_str().unwrap())
+            .collect();
+        let classic: &[&str] = match problem {
+            "forward" => &["crba", "aba"],
+            _ => &["rnea"],
+        };
+        assert_eq!(&names[..classic.len()], classic);
+        assert_eq!(names.len(), classic.len() + 5);
+        for o in orderings {
+            let graph = o["graph"].as_str().unwrap();
+            let nvars = graph.matches(" data-elim=").count();
+            assert_eq!(o["steps"].as_array().unwrap().len(), nvars + 1);
+            assert!(graph.contains("(6) wrench balance of the floating base"));
+            assert_eq!(graph.matches("<g class=\"ground\">").count(), 4);
+            match problem {
+                "forward" => {
+                    assert_eq!(nvars, 41, "V̇₀, 12 × (V̇, F, q̈), 4 contact forces");
+                    assert!(graph.contains(">V\u{307}₀</text>"));
+                    assert!(graph.contains(">F\u{2097}₄</text>"));
+                    assert_eq!(graph.matches("closure (acceleration) factor of").count(), 4);
+                }
+                _ => {
+                    assert_eq!(nvars, 41, "μ₀, 12 × (V̇, F, τ), 4 contact forces");
+                    assert!(graph.contains(">μ₀</text>"));
+                    let min_norm = "minimum-norm contact wrench factor of";
+                    assert_eq!(graph.matches(min_norm).count(), 4);
+                }
+            }
+            assert!(o["algorithm"].as_str().unwrap().contains("total:"));
+        }
+    }
+    // Without contacts, the tree of a floating base: F₀ is a variable of inverse dynamics.
+    ok(&[
+        "explain",
+        &solo,
+        "--floating-base",
+        "--problem",
+        "inverse",
+        "-o",
+        file.to_str().unwrap(),
+    ]);
+    let html = std::fs::read_to_string(&file).unwrap();
+    let data = report_data(&html);
+    let graph = data["orderings"][0]["graph"].as_str().unwrap();
+    assert!(graph.contains(">F₀</text>") && !graph.contains("Vdot[0]"));
+}

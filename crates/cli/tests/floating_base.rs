@@ -193,7 +193,17 @@ fn objects_by_joint_name_and_per_case_errors() {
 fn commands_without_a_floating_base_refuse_it() {
     let model = solo();
     for args in [
-        vec!["plan", model.as_str(), "--floating-base"],
+        vec![
+            "forward",
+            model.as_str(),
+            "--floating-base",
+            "--q",
+            "0",
+            "--qd",
+            "0",
+            "--tau",
+            "0",
+        ],
         vec![
             "inverse",
             model.as_str(),

@@ -120,3 +120,147 @@ fn bad_picture_options_are_errors() {
     assert_eq!(run.code, 1);
     assert!(run.stderr.contains("nope"), "{}", run.stderr);
 }
+
+/// Solo-12 (`tests/reference/models`) on its four feet: the contacts of its reference file.
+fn solo_feet() -> (String, String) {
+    let solo = reference_dir()
+        .join("models/solo12.urdf")
+        .display()
+        .to_string();
+    let list: Vec<String> = ["FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"]
+        .iter()
+        .map(|f| format!(r#"{{"link": "{f}", "type": "point"}}"#))
+        .collect();
+    let feet = temp_file("viz_solo_feet.json", &format!("[{}]", list.join(",")));
+    (solo, feet)
+}
+
+/// Whether `text` is well-formed XML as far as tags go: every element closed in order.
+fn tags_balance(text: &str) -> bool {
+    let mut stack: Vec<String> = Vec::new();
+    let mut rest = text;
+    while let Some(k) = rest.find('<') {
+        rest = &rest[k + 1..];
+        let Some(end) = rest.find('>') else {
+            return false;
+        };
+        let tag = &rest[..end];
+        rest = &rest[end + 1..];
+        if tag.starts_with('?') || tag.starts_with('!') || tag.ends_with('/') {
+            continue;
+        }
+        let name = |t: &str| t.split_whitespace().next().unwrap_or("").to_string();
+        match tag.strip_prefix('/') {
+            Some(close) => {
+                if stack.pop() != Some(name(close)) {
+                    return false;
+                }
+            }
+            None => stack.push(name(tag)),
+        }
+    }
+    stack.is_empty()
+}
+
+/// `--floating-base`: the base is link 0 (`V̇₀`, `F₀`, its wrench balance) in the factor graph,
+/// with `--contacts` the contacts' forces, closures, world boxes and (inverse) `μ₀` with the
+/// minimum-norm factors; every picture command and every ordering works.
+#[test]
+fn floating_base_pictures_with_and_without_contacts() {
+    let (solo, feet) = solo_feet();
+    let dir = out_dir("floating");
+    let svg = |name: &str, args: &[&str]| {
+        let file = dir.join(name);
+        let mut all = args.to_vec();
+        all.extend(["-o", file.to_str().unwrap()]);
+        ok(&all);
+        let text = std::fs::read_to_string(&file).unwrap();
+        assert!(text.starts_with("<?xml") && tags_balance(&text), "{name}");
+        text
+    };
+    let tree = svg(
+        "tree_forward.svg",
+        &[
+            "graph",
+            &solo,
+            "--floating-base",
+            "--problem",
+            "forward",
+            "--known",
+        ],
+    );
+    assert!(tree.contains(">V\u{307}₀</text>") && tree.contains("floating base as link 0"));
+    assert!(tree.contains("(6) wrench balance of the floating base"));
+    // τ of the root given: F₀ is a known square, not a variable.
+    assert!(tree.contains("<title>F[0]: wrench on the floating base"));
+    let inverse = svg(
+        "tree_inverse.svg",
+        &["graph", &solo, "--floating-base", "--problem", "inverse"],
+    );
+    assert!(inverse.contains(">F₀</text>") && !inverse.contains(">V\u{307}₀</text>"));
+    let forward = svg(
+        "contacts_forward.svg",
+        &[
+            "graph",
+            &solo,
+            "--floating-base",
+            "--contacts",
+            &feet,
+            "--problem",
+            "forward",
+        ],
+    );
+    assert!(forward.contains("4 rigid contacts"));
+    assert_eq!(forward.matches("<g class=\"ground\">").count(), 4);
+    assert_eq!(
+        forward.matches("closure (acceleration) factor of").count(),
+        4
+    );
+    assert!(forward.contains(">V\u{307}₀</text>") && forward.contains(">F\u{2097}₄</text>"));
+    let inverse = svg(
+        "contacts_inverse.svg",
+        &[
+            "graph",
+            &solo,
+            "--floating-base",
+            "--contacts",
+            &feet,
+            "--problem",
+            "inverse",
+        ],
+    );
+    assert!(inverse.contains(">μ₀</text>"));
+    assert_eq!(
+        inverse
+            .matches("minimum-norm contact wrench factor of")
+            .count(),
+        4
+    );
+    for problem in ["inverse", "forward", "hybrid"] {
+        for contacts in [&[][..], &["--contacts", feet.as_str()][..]] {
+            let mut base = vec![solo.as_str(), "--floating-base", "--problem", problem];
+            base.extend(contacts);
+            for ordering in [
+                "rnea", "crba", "aba", "colamd", "amd", "nd", "md", "natural",
+            ] {
+                let named = ordering == "rnea" || ordering == "crba" || ordering == "aba";
+                if named && (problem == "inverse") != (ordering == "rnea") {
+                    continue;
+                }
+                let mut args = vec!["plan"];
+                args.extend(&base);
+                args.extend(["--ordering", ordering]);
+                ok(&args);
+            }
+            for cmd in ["matrix", "dag", "tree", "algorithm"] {
+                let mut args = vec![cmd];
+                args.extend(&base);
+                let run = ok(&args);
+                assert!(!run.stdout.is_empty(), "{args:?}");
+                if cmd != "algorithm" {
+                    assert!(tags_balance(&run.stdout), "{args:?}");
+                }
+            }
+        }
+    }
+}

@@ -24,7 +24,7 @@ pub(crate) fn lines(p: &DynamicsPlan) -> Vec<AlgorithmLine> {
         let c = &plan.conditionals()[k];
         let st = &plan.steps()[k];
         let (kind, i) = g.var_info(c.frontal);
-        let lhs = style::label(kind, i);
+        let lhs = style::label_of(g, kind, i);
         let pass = if style::is_motion(kind)
             && c.parents.iter().all(|&v| style::is_motion(g.var_info(v).0))
         {
@@ -38,8 +38,10 @@ pub(crate) fn lines(p: &DynamicsPlan) -> Vec<AlgorithmLine> {
                 if factor < norig
                     && matches!(plan.factors()[factor].origin, FactorOrigin::Original(_)) =>
             {
-                let s = sub(i + 1);
+                let num = style::number(g, kind, i);
+                let s = sub(num);
                 match kind {
+                    VarKind::TwistAccel if style::is_base(g, kind, i) => None,
                     VarKind::TwistAccel => {
                         let p = robot.joints[i].parent.map_or(0, |p| p + 1);
                         Some(format!(
@@ -49,14 +51,20 @@ pub(crate) fn lines(p: &DynamicsPlan) -> Vec<AlgorithmLine> {
                         ))
                     }
                     VarKind::Wrench => {
+                        // The floating base (link 0) has the root joints as children.
+                        let children = match robot.bodies.get(i) {
+                            Some(b) => &b.children,
+                            None => &robot.base_children,
+                        };
                         let mut t = String::new();
-                        for &ch in &robot.bodies[i].children {
-                            let _ = write!(t, "Ad(T{})ᵀF{} + ", sub2(ch + 1, i + 1), sub(ch + 1));
+                        for &ch in children {
+                            let _ = write!(t, "Ad(T{})ᵀF{} + ", sub2(ch + 1, num), sub(ch + 1));
                         }
                         let _ = write!(t, "G{s}V\u{307}{s} − ad(V{s})ᵀG{s}V{s} − G{s}[0; g{s}]");
                         Some(t)
                     }
-                    VarKind::Tau => Some(format!("A{s}ᵀF{s}")),
+                    VarKind::Tau if i < robot.joints.len() => Some(format!("A{s}ᵀF{s}")),
+                    VarKind::Tau => None,
                     VarKind::Qdd => None,
                     VarKind::LoopWrench | VarKind::LoopQdd | VarKind::LoopTau => None,
                     VarKind::ContactMultiplier => None,

@@ -25,27 +25,18 @@ pub(crate) fn add_variables(
             let c = style::colour(kind);
             let gone = eliminated.get(v).copied().unwrap_or(false);
             scene.add_node(Node {
-                id: style::var_id(kind, i),
+                id: style::var_id_of(g, kind, i),
                 x,
                 y,
                 shape: Shape::Circle,
-                label: style::label(kind, i),
+                label: style::label_of(g, kind, i),
                 fill: if gone { "#ffffff" } else { style::tint(c) },
                 stroke: c,
                 class: if gone { "var eliminated" } else { "var" },
                 title: format!(
-                    "{} ({} \"{}\", dim {})",
+                    "{} ({}, dim {})",
                     gr.var_name(VarId(v)),
-                    if kind == VarKind::TwistAccel {
-                        "link"
-                    } else {
-                        "joint"
-                    },
-                    if kind == VarKind::TwistAccel {
-                        &g.robot().bodies[i].name
-                    } else {
-                        &g.robot().joints[i].name
-                    },
+                    style::owner(g, kind, i),
                     gr.var_dim(VarId(v))
                 ),
             })
@@ -99,7 +90,16 @@ pub(crate) fn scene(g: &DynamicsGraph, opts: FactorGraphOptions) -> Scene {
     let gr = g.graph();
     let lay = Layout::new(g);
     let mut sc = Scene {
-        title: format!("Factor graph of \"{}\": {}", robot.name, g.problem_name()),
+        title: format!(
+            "Factor graph of \"{}\": {}{}",
+            robot.name,
+            g.problem_name(),
+            if robot.floating_base.is_some() {
+                ", floating base as link 0"
+            } else {
+                ""
+            }
+        ),
         subtitle: format!(
             "{} variables, {} factors (eqs. 5–7, q and q̇ given{})",
             gr.num_variables(),
@@ -117,6 +117,7 @@ pub(crate) fn scene(g: &DynamicsGraph, opts: FactorGraphOptions) -> Scene {
     // Known quantities: the given q̈ or τ of every joint, and the base acceleration V̇₀.
     let mut known_joint = vec![usize::MAX; n];
     let mut base = usize::MAX;
+    let mut base_wrench = usize::MAX;
     if opts.show_known {
         for (i, slot) in known_joint.iter_mut().enumerate() {
             let kind = style::known_of(g, i);
@@ -137,7 +138,28 @@ pub(crate) fn scene(g: &DynamicsGraph, opts: FactorGraphOptions) -> Scene {
                 ),
             });
         }
-        if !robot.base_children.is_empty() {
+        // V̇₀ / F₀ of a floating base are variables unless the root's q̈ / τ is given.
+        let base_var = |kind| {
+            (0..gr.num_variables()).any(|v| {
+                let (k, i) = g.var_info(VarId(v));
+                k == kind && style::is_base(g, k, i)
+            })
+        };
+        if robot.floating_base.is_some() && !base_var(VarKind::Wrench) {
+            let (x, _) = lay.base_pos();
+            base_wrench = sc.add_node(Node {
+                id: "known_F0".into(),
+                x,
+                y: Layout::row(VarKind::Wrench) * RH,
+                shape: Shape::Square,
+                label: format!("F{}", style::sub(0)),
+                fill: "#f4f4f4",
+                stroke: style::colour(VarKind::Wrench),
+                class: "known",
+                title: "F[0]: wrench on the floating base through its root joint (known)".into(),
+            });
+        }
+        if !robot.base_children.is_empty() && !base_var(VarKind::TwistAccel) {
             let (x, y) = lay.base_pos();
             base = sc.add_node(Node {
                 id: "known_Vdot0".into(),
@@ -203,6 +225,40 @@ pub(crate) fn scene(g: &DynamicsGraph, opts: FactorGraphOptions) -> Scene {
             }
         }
     }
+    // The floating base, link 0: its wrench balance (6) in column 0.
+    if let Some(fb) = style::base_factor(g) {
+        let name = robot
+            .floating_base
+            .as_ref()
+            .map_or("", |f| f.body.name.as_str());
+        let at = lay.factor_pos(n)[1];
+        let f = sc.add_node(Node {
+            id: format!("f{}", fb.0),
+            x: at.0,
+            y: at.1,
+            shape: Shape::Dot,
+            label: String::new(),
+            fill: "#000000",
+            stroke: "#000000",
+            class: "factor",
+            title: format!("(6) wrench balance of the floating base \"{name}\" (link 0)"),
+        });
+        for (v, _) in gr.factor_blocks(fb) {
+            sc.edges.push(factor_edge(f, vars[v.0]));
+        }
+        for t in [base, base_wrench] {
+            if t != usize::MAX {
+                sc.edges.push(crate::scene::Edge {
+                    from: f,
+                    to: t,
+                    directed: false,
+                    color: "#888888",
+                    class: "known-edge",
+                    dashed: true,
+                });
+            }
+        }
+    }
     legend_kinds(&mut sc, g, opts.show_known);
     sc
 }
@@ -215,7 +271,11 @@ pub(crate) fn step_scenes(p: &DynamicsPlan) -> Vec<(String, Scene)> {
     (1..=order.len())
         .map(|after| {
             let (kind, i) = p.dynamics_graph().var_info(order[after - 1]);
-            let name = format!("step{:02}_{}", after, style::var_id(kind, i));
+            let name = format!(
+                "step{:02}_{}",
+                after,
+                style::var_id_of(p.dynamics_graph(), kind, i)
+            );
             (name, step_scene(p, after, true))
         })
         .collect()
@@ -246,7 +306,7 @@ pub(crate) fn step_scene(p: &DynamicsPlan, after: usize, conditionals: bool) -> 
         let (kind, i) = g.var_info(order[after - 1]);
         format!(
             "after eliminating {} by {}: {what}",
-            style::label(kind, i),
+            style::label_of(g, kind, i),
             plan.steps()[after - 1].method.name()
         )
     };
@@ -403,7 +463,14 @@ fn factor_node(p: &DynamicsPlan, f: usize, at: P) -> Node {
 /// indices (rising or falling) written as its first and last (`q̈₂–q̈₉₉`, `q̈₉₄–q̈₁`): the rows of a dense mass matrix listed
 /// in full made the explain report's titles cubic in the links.
 fn var_list(g: &DynamicsGraph, fvars: &[VarId]) -> String {
-    let info: Vec<(VarKind, usize)> = fvars.iter().map(|&v| g.var_info(v)).collect();
+    // (kind, shown number): the floating base is 0, never part of a run of its kind.
+    let info: Vec<(VarKind, usize)> = (fvars.iter())
+        .map(|&v| {
+            let (k, i) = g.var_info(v);
+            (k, style::number(g, k, i))
+        })
+        .collect();
+    let lab = |k: VarKind, num: usize| format!("{}{}", style::symbol(k), style::sub(num));
     let mut out = String::new();
     let mut a = 0;
     while a < info.len() {
@@ -423,16 +490,16 @@ fn var_list(g: &DynamicsGraph, fvars: &[VarId]) -> String {
             b += 1;
         }
         let part = match b - a {
-            1 => style::label(info[a].0, info[a].1),
+            1 => lab(info[a].0, info[a].1),
             2 => format!(
                 "{}, {}",
-                style::label(info[a].0, info[a].1),
-                style::label(info[a].0, info[a + 1].1)
+                lab(info[a].0, info[a].1),
+                lab(info[a].0, info[a + 1].1)
             ),
             _ => format!(
                 "{}–{}",
-                style::label(info[a].0, info[a].1),
-                style::label(info[a].0, info[b - 1].1)
+                lab(info[a].0, info[a].1),
+                lab(info[a].0, info[b - 1].1)
             ),
         };
         if a > 0 {
@@ -508,6 +575,10 @@ fn factor_places(p: &DynamicsPlan, sc: &Scene, vars: &[usize], lay: &Layout) -> 
             pos[fids[k].0] = Some(at[k]);
             anchor[fids[k].0] = centre(sc, &plan.factors()[fids[k].0].vars, vars).0;
         }
+    }
+    if let Some(fb) = style::base_factor(g) {
+        pos[fb.0] = Some(lay.factor_pos(g.robot().dof())[1]);
+        anchor[fb.0] = centre(sc, &plan.factors()[fb.0].vars, vars).0;
     }
     let mut live: Vec<usize> = (0..norig).collect();
     let mut f = norig;

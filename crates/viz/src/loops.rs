@@ -30,6 +30,10 @@ enum V {
     Tree(VarKind, usize),
     /// Loop variable (kind: Wrench = Floop, Qdd, Tau) of loop k.
     Loop(VarKind, usize),
+    /// The floating base, link 0: `V̇₀` (TwistAccel) or `F₀` (Wrench).
+    Base(VarKind),
+    /// `μ₀`, the multiplier of the floating base's equations (minimum-norm contact wrenches).
+    Mu,
 }
 
 /// What a graph factor is.
@@ -43,6 +47,10 @@ enum F {
     Planar(usize),
     /// Soft `τ = 0` of redundant actuation, on variable v.
     Soft(VarId),
+    /// Eq. (6) of the floating base (link 0).
+    BaseWrench,
+    /// The minimum-norm contact wrench factor of world-fixed loop k.
+    ContactMinNorm(usize),
 }
 
 fn classify_vars(g: &DynamicsGraph) -> Vec<V> {
@@ -58,6 +66,13 @@ fn classify_vars(g: &DynamicsGraph) -> Vec<V> {
         }
         if let Some(v) = gr.var(&format!("tau[{}]", i + 1)) {
             out[v.0] = V::Tree(VarKind::Tau, i);
+        }
+    }
+    for (v, slot) in out.iter_mut().enumerate() {
+        match g.var_info(VarId(v)) {
+            (kind @ (VarKind::TwistAccel | VarKind::Wrench), i) if i >= n => *slot = V::Base(kind),
+            (VarKind::ContactMultiplier, _) => *slot = V::Mu,
+            _ => {}
         }
     }
     for k in 0..g.loop_specs().count() {
@@ -76,6 +91,7 @@ fn classify_vars(g: &DynamicsGraph) -> Vec<V> {
 /// The factor's equation, as the graph records it ([`DynamicsGraph::factor_role`]).
 fn classify_factor(g: &DynamicsGraph, _vars: &[V], f: FactorId) -> F {
     match g.factor_role(f) {
+        FactorRole::Wrench(i) if i >= g.robot().dof() => F::BaseWrench,
         FactorRole::Accel(i) => F::Accel(i),
         FactorRole::Wrench(i) => F::Wrench(i),
         FactorRole::Torque(i) => F::Torque(i),
@@ -83,8 +99,7 @@ fn classify_factor(g: &DynamicsGraph, _vars: &[V], f: FactorId) -> F {
         FactorRole::LoopTorque(k) => F::LoopTorque(k),
         FactorRole::Planar(k) => F::Planar(k),
         FactorRole::MinNorm(v) => F::Soft(v),
-        // Drawn as the minimum-norm factor on the contact's wrench.
-        FactorRole::ContactMinNorm(k) => F::Soft(g.loop_vars(k).0),
+        FactorRole::ContactMinNorm(k) => F::ContactMinNorm(k),
     }
 }
 
@@ -112,6 +127,9 @@ fn layout(g: &DynamicsGraph) -> LoopLayout {
     let n = robot.dof();
     let specs: Vec<_> = g.loop_specs().collect();
     let tree = Layout::from_robot(robot);
+    if !specs.is_empty() && specs.iter().all(|s| s.is_world_fixed()) {
+        return contact_layout(&tree, &specs, n);
+    }
     if specs.len() != 1 {
         let last = tree.col.iter().copied().max().unwrap_or(0);
         return LoopLayout {
@@ -154,6 +172,41 @@ fn layout(g: &DynamicsGraph) -> LoopLayout {
     }
 }
 
+/// Rigid contacts (loops to the world): the tree's depth-first columns, each contact's column
+/// right after the body it holds (its closure beside the body's V̇, its force beside the body's
+/// wrench factor), the world below it.
+fn contact_layout(tree: &Layout, specs: &[&fgdyn_dynamics::LoopSpec], n: usize) -> LoopLayout {
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by_key(|&i| tree.col[i]);
+    let (mut col, mut loop_col) = (vec![0usize; n], vec![usize::MAX; specs.len()]);
+    let mut next = 1;
+    for i in order {
+        col[i] = next;
+        next += 1;
+        for (k, s) in specs.iter().enumerate() {
+            if s.child.or(s.parent) == Some(i) {
+                loop_col[k] = next;
+                next += 1;
+            }
+        }
+    }
+    for c in loop_col.iter_mut().filter(|c| **c == usize::MAX) {
+        *c = next;
+        next += 1;
+    }
+    LoopLayout {
+        x: col.iter().map(|&c| c as f64 * CW).collect(),
+        dir: vec![-1.0; n],
+        loop_x: loop_col.iter().map(|&c| c as f64 * CW).collect(),
+    }
+}
+
+/// Where `μ₀` is drawn: above the base column (its factors' row is [`MU_FACTOR_ROW`]).
+const MU_ROW: f64 = -0.9;
+const MU_FACTOR_ROW: f64 = -0.45;
+/// The row of the world (ground) box of a contact.
+const GROUND_ROW: f64 = 3.0;
+
 fn problem_name(g: &DynamicsGraph) -> &'static str {
     let j = &g.problem().joints;
     if j.iter().all(|&t| t == TreeJoint::Free) {
@@ -188,27 +241,43 @@ fn scene_parts(g: &DynamicsGraph) -> (Scene, Vec<usize>, Vec<FactorNode>) {
     let planar = (0..specs.len())
         .filter(|&k| g.loop_plane(k).is_some())
         .count();
-    let names: Vec<&str> = specs.iter().map(|s| s.name.as_str()).collect();
+    let all_contacts = specs.iter().all(|s| s.is_world_fixed());
     let mut sc = Scene {
         title: format!(
-            "Factor graph of \"{}\" ({}) with {} closed loop{} ({})",
+            "Factor graph of \"{}\" ({}) {}",
             robot.name,
             problem_name(g),
-            specs.len(),
-            if specs.len() == 1 { "" } else { "s" },
-            names.join(", ")
+            loops_phrase(g)
         ),
-        subtitle: format!(
-            "{} variables, {} factors: tree eqs. 5–7, and per loop joint a closure, a loop \
-             torque{} factor (q and q̇ given)",
-            gr.num_variables(),
-            gr.num_factors(),
-            if planar > 0 {
-                " and a planar wrench"
-            } else {
-                ""
-            }
-        ),
+        subtitle: match all_contacts {
+            true => format!(
+                "{} variables, {} factors: tree eqs. 5–7{}, and per contact its force and a \
+                 closure to the world{} (q and q̇ given)",
+                gr.num_variables(),
+                gr.num_factors(),
+                if robot.floating_base.is_some() {
+                    " with the floating base as link 0"
+                } else {
+                    ""
+                },
+                if vars.contains(&V::Mu) {
+                    " or a minimum-norm factor on μ₀"
+                } else {
+                    ""
+                }
+            ),
+            false => format!(
+                "{} variables, {} factors: tree eqs. 5–7, and per loop joint a closure, a loop \
+                 torque{} factor (q and q̇ given)",
+                gr.num_variables(),
+                gr.num_factors(),
+                if planar > 0 {
+                    " and a planar wrench"
+                } else {
+                    ""
+                }
+            ),
+        },
         ..Scene::default()
     };
     let node_of = add_loop_variables(&mut sc, g, &lay, &vars, &[]);
@@ -225,7 +294,33 @@ fn scene_parts(g: &DynamicsGraph) -> (Scene, Vec<usize>, Vec<FactorNode>) {
             _ => format!("(7) torque of joint \"{}\"", robot.joints[i].name),
         };
         let loop_y = |r: f64| r * RH;
+        let base_name = robot
+            .floating_base
+            .as_ref()
+            .map_or("", |b| b.body.name.as_str());
         let (pos, fill, stroke, class, label, title) = match kind {
+            F::BaseWrench => (
+                Layout::factor_pos_at(0.0, -1.0)[1],
+                "#000000",
+                "#000000",
+                "factor",
+                "",
+                format!("(6) wrench balance of the floating base \"{base_name}\" (link 0)"),
+            ),
+            F::ContactMinNorm(k) => (
+                (lay.loop_x[k], MU_FACTOR_ROW * RH),
+                "#6b6b6b",
+                "#6b6b6b",
+                "factor soft contact-min-norm",
+                "",
+                format!(
+                    "minimum-norm contact wrench factor of \"{}\": {} = S Ad(T)\u{1d40} \u{3bc}\u{2080} \
+                     (soft, {} rows)",
+                    specs[k].name,
+                    loop_label(VarKind::LoopWrench, k),
+                    gr.factor_rows(fid)
+                ),
+            ),
             F::Accel(i) => (
                 at(i, 0),
                 "#000000",
@@ -295,7 +390,10 @@ fn scene_parts(g: &DynamicsGraph) -> (Scene, Vec<usize>, Vec<FactorNode>) {
                 )
             }
         };
-        let is_loop = matches!(kind, F::Closure(_) | F::LoopTorque(_) | F::Planar(_));
+        let is_loop = matches!(
+            kind,
+            F::Closure(_) | F::LoopTorque(_) | F::Planar(_) | F::ContactMinNorm(_)
+        );
         let node = sc.add_node(Node {
             id: format!("f{f}"),
             x: pos.0,
@@ -329,6 +427,45 @@ fn scene_parts(g: &DynamicsGraph) -> (Scene, Vec<usize>, Vec<FactorNode>) {
         }
         factor_nodes.push((node, first_edge..sc.edges.len()));
     }
+    // The world side of every contact (world-fixed loop): a ground box under its column, a
+    // dashed edge to its closure factor (or to its force when every q̈ is given and the closure
+    // is left out).
+    let closure_node: Vec<Option<usize>> = (0..specs.len())
+        .map(|k| {
+            (0..gr.num_factors())
+                .find(
+                    |&f| matches!(classify_factor(g, &vars, FactorId(f)), F::Closure(j) if j == k),
+                )
+                .map(|f| factor_nodes[f].0)
+        })
+        .collect();
+    let mut grounds = 0;
+    for (k, spec) in specs.iter().enumerate() {
+        if !spec.is_world_fixed() {
+            continue;
+        }
+        grounds += 1;
+        let ground = sc.add_node(Node {
+            id: format!("ground{}", k + 1),
+            x: lay.loop_x[k],
+            y: GROUND_ROW * RH,
+            shape: Shape::Box(58.0),
+            label: "world".into(),
+            fill: "#eeeeee",
+            stroke: "#555555",
+            class: "ground",
+            title: format!("the world (ground) side of \"{}\"", spec.name),
+        });
+        let to = closure_node[k].unwrap_or(node_of[g.loop_vars(k).0 .0]);
+        sc.edges.push(Edge {
+            from: ground,
+            to,
+            directed: false,
+            color: "#888888",
+            class: "ground-edge",
+            dashed: true,
+        });
+    }
     // Legend.
     for kind in [
         VarKind::Tau,
@@ -347,8 +484,19 @@ fn scene_parts(g: &DynamicsGraph) -> (Scene, Vec<usize>, Vec<FactorNode>) {
             ));
         }
     }
+    if vars.contains(&V::Mu) {
+        sc.legend.push((
+            "μ contact multiplier".into(),
+            style::colour(VarKind::ContactMultiplier),
+            LegendKind::Circle,
+        ));
+    }
     sc.legend
         .push(("factor".into(), "#000000", LegendKind::Dot));
+    if grounds > 0 {
+        sc.legend
+            .push(("world (contact)".into(), "#555555", LegendKind::Square));
+    }
     sc.legend.push((
         format!(
             "loop factor{}",
@@ -468,6 +616,37 @@ fn add_loop_variables(
                     gr.var_dim(VarId(v))
                 ),
             ),
+            V::Base(kind) => (
+                0.0,
+                kind,
+                format!("{}{}", style::symbol(kind), style::sub(0)),
+                "var base",
+                format!(
+                    "{} (floating base \"{}\", link 0, dim {})",
+                    gr.var_name(VarId(v)),
+                    robot
+                        .floating_base
+                        .as_ref()
+                        .map_or("", |b| b.body.name.as_str()),
+                    gr.var_dim(VarId(v))
+                ),
+            ),
+            V::Mu => (
+                0.0,
+                VarKind::ContactMultiplier,
+                format!(
+                    "{}{}",
+                    style::symbol(VarKind::ContactMultiplier),
+                    style::sub(0)
+                ),
+                "var mu",
+                format!(
+                    "{} (multiplier of the floating base's equations: minimum-norm contact \
+                     wrenches, dim {})",
+                    gr.var_name(VarId(v)),
+                    gr.var_dim(VarId(v))
+                ),
+            ),
             V::Loop(kind, k) => (
                 lay.loop_x[k],
                 kind,
@@ -483,10 +662,14 @@ fn add_loop_variables(
             V::Tree(..) => continue,
         };
         let c = style::colour(kind);
+        let y = match vars[v] {
+            V::Mu => MU_ROW,
+            _ => Layout::row(kind),
+        } * RH;
         node_of[v] = sc.add_node(Node {
             id: gr.var_name(VarId(v)).replace(['[', ']', '_'], ""),
             x,
-            y: Layout::row(kind) * RH,
+            y,
             shape: Shape::Circle,
             label,
             fill: if pending.get(v).copied().unwrap_or(false) {
@@ -507,21 +690,47 @@ fn var_label(vars: &[V], v: VarId) -> String {
     match vars[v.0] {
         V::Tree(kind, i) => style::label(kind, i),
         V::Loop(kind, k) => loop_label(kind, k),
+        V::Base(kind) => format!("{}{}", style::symbol(kind), style::sub(0)),
+        V::Mu => format!(
+            "{}{}",
+            style::symbol(VarKind::ContactMultiplier),
+            style::sub(0)
+        ),
     }
 }
 
 fn var_kind(vars: &[V], v: VarId) -> VarKind {
     match vars[v.0] {
-        V::Tree(kind, _) | V::Loop(kind, _) => kind,
+        V::Tree(kind, _) | V::Loop(kind, _) | V::Base(kind) => kind,
+        V::Mu => VarKind::ContactMultiplier,
     }
 }
 
 fn loops_title(g: &DynamicsGraph) -> String {
-    let names: Vec<String> = g.loop_specs().map(|s| s.name.clone()).collect();
     format!(
-        "\"{}\": {} with {} closed loop{} ({})",
+        "\"{}\": {} {}",
         g.robot().name,
         problem_name(g),
+        loops_phrase(g)
+    )
+}
+
+/// `with 2 closed loops (a, b)`, `with 4 rigid contacts (..)`, a floating base named first.
+fn loops_phrase(g: &DynamicsGraph) -> String {
+    let specs: Vec<_> = g.loop_specs().collect();
+    let contacts = specs.iter().filter(|s| s.is_world_fixed()).count();
+    let what = match contacts == specs.len() {
+        true => "rigid contact",
+        false => "closed loop",
+    };
+    let names: Vec<&str> = specs.iter().map(|s| s.name.as_str()).collect();
+    format!(
+        "{}with {} {what}{} ({})",
+        if g.robot().floating_base.is_some() {
+            "of a floating base "
+        } else {
+            ""
+        },
         names.len(),
         if names.len() == 1 { "" } else { "s" },
         names.join(", ")
@@ -599,6 +808,8 @@ pub(crate) fn matrix_view(p: &DynamicsPlan) -> crate::matrix::View<'_> {
                 F::LoopTorque(k) => format!("torque\u{2097}{}", s(k)),
                 F::Planar(k) => format!("planar\u{2097}{}", s(k)),
                 F::Soft(v) => format!("soft {} = 0", var_label(&vars, v)),
+                F::BaseWrench => format!("(6) wrench{}", style::sub(0)),
+                F::ContactMinNorm(k) => format!("min-norm\u{2097}{}", s(k)),
             }
         })
         .collect();

@@ -50,6 +50,9 @@ pub(crate) fn view(p: &DynamicsPlan) -> View<'_> {
                     };
                 }
             }
+            if style::base_factor(g) == Some(f) {
+                return format!("(6) wrench{}", style::sub(0));
+            }
             format!("f{}", f.0)
         }),
     }

@@ -99,8 +99,13 @@ pub fn explain_html(plans: &[DynamicsPlan], selected: usize) -> String {
         (false, false) => "neither q\u{308} nor τ",
     };
     let problem = g.problem();
-    let known: Vec<String> = (robot.joints.iter().map(|j| &j.name))
-        .zip(problem.joints.iter().copied())
+    // A floating base's root joint first (info order).
+    let root = robot
+        .floating_base
+        .as_ref()
+        .map(|f| (&f.joint_name, problem.root));
+    let known: Vec<String> = (root.into_iter())
+        .chain((robot.joints.iter().map(|j| &j.name)).zip(problem.joints.iter().copied()))
         .chain(
             g.loop_specs()
                 .map(|l| &l.name)

@@ -1,7 +1,7 @@
 //! Colours, labels and the paper-like layout (one column per link, one row per kind).
 
-use fgdyn_dynamics::{DynamicsGraph, Known, VarKind};
-use fgdyn_elim::VarId;
+use fgdyn_dynamics::{DynamicsGraph, FactorRole, Known, VarKind};
+use fgdyn_elim::{FactorId, VarId};
 
 /// Stroke colour of each kind of variable.
 pub(crate) fn colour(kind: VarKind) -> &'static str {
@@ -66,15 +66,63 @@ pub(crate) fn label(kind: VarKind, i: usize) -> String {
     format!("{}{}", symbol(kind), sub(i + 1))
 }
 
+/// Whether (kind, index) of [`DynamicsGraph::var_info`] is the floating base, "link 0"
+/// (`Vdot[0]`, `F[0]`: index `robot.dof()`).
+pub(crate) fn is_base(g: &DynamicsGraph, kind: VarKind, i: usize) -> bool {
+    matches!(kind, VarKind::TwistAccel | VarKind::Wrench) && i >= g.robot().dof()
+}
+
+/// The number a variable is shown with: the paper's 1-based link/joint/loop index, 0 for the
+/// floating base (link 0) and for `μ₀`.
+pub(crate) fn number(g: &DynamicsGraph, kind: VarKind, i: usize) -> usize {
+    if is_base(g, kind, i) || kind == VarKind::ContactMultiplier {
+        0
+    } else {
+        i + 1
+    }
+}
+
+/// The label of variable (kind, index of [`DynamicsGraph::var_info`]) of `g`: `V̇₀`, `F₀` for
+/// the floating base, `μ₀`, loop variables `Fₗ₁`, the others as [`label`].
+pub(crate) fn label_of(g: &DynamicsGraph, kind: VarKind, i: usize) -> String {
+    let loop_mark = if kind.is_loop() { "\u{2097}" } else { "" };
+    format!("{}{loop_mark}{}", symbol(kind), sub(number(g, kind, i)))
+}
+
 /// The label of a graph variable.
 pub(crate) fn var_label(g: &DynamicsGraph, v: VarId) -> String {
     let (k, i) = g.var_info(v);
-    label(k, i)
+    label_of(g, k, i)
 }
 
 /// An ASCII DOT id of a variable: `tau1`, `F1`, `Vdot1`, `qdd1`.
 pub(crate) fn var_id(kind: VarKind, i: usize) -> String {
     format!("{}{}", kind.prefix(), i + 1)
+}
+
+/// [`var_id`] of a variable of `g`: `Vdot0`, `F0` for the floating base, `mu0`.
+pub(crate) fn var_id_of(g: &DynamicsGraph, kind: VarKind, i: usize) -> String {
+    format!("{}{}", kind.prefix(), number(g, kind, i))
+}
+
+/// What a variable belongs to, for titles: `link "name"`, `joint "name"`, `floating base
+/// "name"`.
+pub(crate) fn owner(g: &DynamicsGraph, kind: VarKind, i: usize) -> String {
+    let robot = g.robot();
+    if is_base(g, kind, i) {
+        let name = robot
+            .floating_base
+            .as_ref()
+            .map_or("", |f| f.body.name.as_str());
+        return format!("floating base \"{name}\"");
+    }
+    match kind {
+        VarKind::TwistAccel if i < robot.bodies.len() => {
+            format!("link \"{}\"", robot.bodies[i].name)
+        }
+        _ if i < robot.joints.len() => format!("joint \"{}\"", robot.joints[i].name),
+        _ => String::new(),
+    }
 }
 
 /// Whether a variable kind is a motion quantity (V̇, q̈) as opposed to a force (F, τ).
@@ -135,8 +183,14 @@ impl Layout {
     }
 
     /// Position of variable (kind, i).
+    /// The floating base (index `robot.dof()`) is link 0, in column 0.
     pub(crate) fn pos(&self, kind: VarKind, i: usize) -> (f64, f64) {
-        (self.col[i] as f64 * CW, Self::row(kind) * RH)
+        (self.column(i) as f64 * CW, Self::row(kind) * RH)
+    }
+
+    /// Column of body/joint `i`; 0 for the floating base (`i == robot.dof()`).
+    pub(crate) fn column(&self, i: usize) -> usize {
+        self.col.get(i).copied().unwrap_or(0)
     }
 
     /// Position of the base acceleration V̇₀ (known).
@@ -148,7 +202,7 @@ impl Layout {
     /// factor on the V̇ row half a column towards the parent, the wrench factor on the F row
     /// half a column towards the children, the torque factor between τ and F.
     pub(crate) fn factor_pos(&self, i: usize) -> [(f64, f64); 3] {
-        Self::factor_pos_at(self.col[i] as f64 * CW, -1.0)
+        Self::factor_pos_at(self.column(i) as f64 * CW, -1.0)
     }
 
     /// [`Layout::factor_pos`] for a body/joint at `x` whose parent lies in direction `dir`
@@ -160,6 +214,15 @@ impl Layout {
             (x, (Self::row(VarKind::Tau) + 0.5) * RH),
         ]
     }
+}
+
+/// The floating base's wrench balance, eq. (6) of link 0 ([`FactorRole::Wrench`]`(dof)`).
+pub(crate) fn base_factor(g: &DynamicsGraph) -> Option<FactorId> {
+    let n = g.robot().dof();
+    g.robot().floating_base.as_ref()?;
+    (0..g.graph().num_factors())
+        .map(FactorId)
+        .find(|&f| g.factor_role(f) == FactorRole::Wrench(n))
 }
 
 /// The known joint quantity of joint `i` as (kind, label).
