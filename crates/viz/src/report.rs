@@ -106,12 +106,15 @@ pub fn explain_html(plans: &[DynamicsPlan], selected: usize) -> String {
         .map(|f| (&f.joint_name, problem.root));
     let known: Vec<String> = (root.into_iter())
         .chain((robot.joints.iter().map(|j| &j.name)).zip(problem.joints.iter().copied()))
-        .chain(
-            g.loop_specs()
-                .map(|l| &l.name)
-                .zip(problem.loops.iter().copied()),
-        )
         .map(|(name, t)| format!("{name}: {} known", given(t)))
+        // Loop joints; rigid contacts are closures to the world, nothing given.
+        .chain(g.loop_specs().enumerate().filter_map(|(k, l)| {
+            match (l.is_world_fixed(), problem.loops.get(k)) {
+                (true, _) => Some(format!("{}: rigid, to the world", l.name)),
+                (false, Some(&t)) => Some(format!("{}: {} known", l.name, given(t))),
+                (false, None) => None,
+            }
+        }))
         .collect();
 
     // ---- data: per ordering, per step ------------------------------------------------------
@@ -191,7 +194,7 @@ pub fn explain_html(plans: &[DynamicsPlan], selected: usize) -> String {
 <body>
 <header>
 <h1 id="report-title">{title}</h1>
-<p class="meta">{n} joints ({known}); {vars} variables, {factors} factors. Everything below is drawn from the real factor graph and its symbolic elimination (Xie &amp; Dellaert, <i>A Unified Method for Solving Inverse, Forward, and Hybrid Manipulator Dynamics using Factor Graphs</i>).</p>
+<p class="meta">{n} joints{base} ({known}); {vars} variables, {factors} factors. Everything below is drawn from the real factor graph and its symbolic elimination (Xie &amp; Dellaert, <i>A Unified Method for Solving Inverse, Forward, and Hybrid Manipulator Dynamics using Factor Graphs</i>).</p>
 </header>
 <section id="factor-graph">
 <h2>1. The factor graph</h2>
@@ -204,6 +207,10 @@ pub fn explain_html(plans: &[DynamicsPlan], selected: usize) -> String {
 <select id="ordering-select">"##,
         title = esc(&title),
         n = robot.dof(),
+        base = match &robot.floating_base {
+            Some(_) => " and a floating base (link 0)",
+            None => "",
+        },
         known = esc(&known.join(", ")),
         vars = g.graph().num_variables(),
         factors = g.graph().num_factors(),
