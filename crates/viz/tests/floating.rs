@@ -3,6 +3,8 @@
 //! ordering is made without a panic, the factor graphs are well-formed SVG with one circle per
 //! variable and one dot per factor, the base's `V̇₀` / `F₀` / `μ₀` labelled with index 0.
 
+mod common;
+
 use fgdyn_dynamics::{DynamicsGraph, Known, LoopProblem, Ordering, OrderingMethod, TreeJoint};
 use fgdyn_model::Robot;
 
@@ -43,7 +45,8 @@ fn draw_everything(g: &DynamicsGraph, named: &[Ordering]) -> String {
     let doc = roxmltree::Document::parse(&svg).expect("well-formed SVG");
     assert_eq!(count(&doc, "var"), g.graph().num_variables());
     assert_eq!(count(&doc, "factor"), g.graph().num_factors());
-    let _ = fgdyn_viz::factor_graph_dot(g, Default::default());
+    let dot = fgdyn_viz::factor_graph_dot(g, Default::default());
+    common::parse_dot(&dot).unwrap_or_else(|e| panic!("factor graph DOT: {e}"));
     let mut orderings = named.to_vec();
     orderings.extend(
         [
@@ -65,6 +68,9 @@ fn draw_everything(g: &DynamicsGraph, named: &[Ordering]) -> String {
             fgdyn_viz::bayes_tree_svg(&p),
         ] {
             roxmltree::Document::parse(&text).expect("well-formed SVG");
+        }
+        for dot in [fgdyn_viz::dag_dot(&p), fgdyn_viz::bayes_tree_dot(&p)] {
+            common::parse_dot(&dot).unwrap_or_else(|e| panic!("{}: {e}", o.name()));
         }
         let listing = fgdyn_viz::algorithm_listing(&p);
         assert_eq!(
