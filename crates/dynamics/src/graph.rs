@@ -483,6 +483,16 @@ impl DynamicsGraph {
         let root = self.base.as_ref().map(|_| &self.problem.root);
         let joints: Vec<_> = root.into_iter().chain(&self.problem.joints).collect();
         let loops = !self.loops.is_empty();
+        // Only rigid contacts (world-fixed loops): "... with contacts".
+        if loops && self.loops.iter().all(|l| l.spec.is_world_fixed()) {
+            return if joints.iter().all(|j| j.qdd_known()) {
+                "inverse dynamics with contacts"
+            } else if joints.iter().all(|j| j.tau_known()) {
+                "forward dynamics with contacts"
+            } else {
+                "hybrid dynamics with contacts"
+            };
+        }
         if joints.iter().all(|j| j.qdd_known()) {
             if loops {
                 "closed-loop inverse dynamics"
