@@ -206,3 +206,76 @@ fn an_off_axis_huge_inertia_does_not_make_aba_refuse() {
         }
     }
 }
+
+/// The bundled 3R arm with `from` in link `link`'s element replaced by `to`.
+fn rrr_with(link: &str, from: &str, to: &str) -> Robot {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../models/rrr.urdf"
+    ))
+    .unwrap();
+    let i = text.find(&format!("<link name=\"{link}\"")).unwrap();
+    let j = i + text[i..].find(from).unwrap();
+    let text = format!("{}{to}{}", &text[..j], &text[j + from.len()..]);
+    Robot::from_urdf_str(&text, "rrr_edited.urdf").unwrap()
+}
+
+/// `max |rnea(q, q̇, q̈) − τ|` relative to the sizes of the terms (τ, `M q̈`, the bias), the
+/// fuzz harness's test of an answer (an answer may differ from classic's on a problem double
+/// precision cannot decide, but it must satisfy the equations of motion).
+fn relative_residual(robot: &Robot, q: &[f64], qd: &[f64], qdd: &[f64], tau: &[f64]) -> f64 {
+    let g = classic::Gravity::default();
+    let zero = vec![0.0; robot.dof()];
+    let full = classic::rnea(robot, q, qd, qdd, &g, None).unwrap();
+    let no_gravity = classic::Gravity(fgdyn_spatial::Vec3::zeros());
+    let inertial = classic::rnea(robot, q, &zero, qdd, &no_gravity, None).unwrap();
+    let bias = classic::rnea(robot, q, qd, &zero, &g, None).unwrap();
+    let amax = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let scale = 1e-300 + amax(tau) + amax(&inertial) + amax(&bias);
+    let r = full
+        .iter()
+        .zip(tau)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    r / scale
+}
+
+/// The fuzz case of the 3R arm (joints about y) with iyy = 1e300 kg m² about the joints' axis,
+/// forward dynamics: the mass matrix is 1e300 in every entry the link reaches and its O(1) part
+/// is lost to rounding (a problem double precision cannot decide: its Jacobi-scaled condition
+/// is infinite). Under `rnea` and `crba` the graph answered q̈ = 0, which misses the equations
+/// of motion: their plans' dense-LU pivots on the joint-space rows fail, and in the QR fallback
+/// the Householder norm overflowed (√(3·1e600) = ∞), so `R = ∞` and every gain 0. Now they
+/// refuse, or answer what classic answers, or an answer that satisfies the equations (the fuzz
+/// harness's rule for a `wrong` answer: values within 1e-6 of classic's, else a residual of
+/// the equations of motion ≤ 1e-6 of their terms).
+#[test]
+fn a_huge_inertia_about_the_joint_axes_is_not_answered_with_zero_accelerations() {
+    let g = classic::Gravity::default();
+    for link in ["link1", "link2", "link3"] {
+        let robot = rrr_with(link, "iyy=\"", "iyy=\"1e300\" unused=\"");
+        let n = robot.dof();
+        let graph = DynamicsGraph::new(&robot, &vec![Known::Tau; n]).unwrap();
+        for [q, qd, x] in states(n) {
+            let tau: Vec<f64> = x.iter().map(|v| 10.0 * v).collect();
+            let reference = classic::aba(&robot, &q, &qd, &tau, &g, None).ok();
+            for ordering in [Ordering::Rnea, Ordering::Crba] {
+                let plan = graph.plan(&ordering).unwrap();
+                let Ok(out) = plan.solve(&Input::new(&q, &qd, &vec![0.0; n], &tau)) else {
+                    continue;
+                };
+                let close = reference.as_ref().is_some_and(|a| {
+                    a.iter()
+                        .zip(&out.qdd)
+                        .all(|(x, y)| (x - y).abs() <= 1e-6 * (1.0 + x.abs().max(y.abs())))
+                });
+                let r = relative_residual(&robot, &q, &qd, &out.qdd, &out.tau);
+                assert!(
+                    close || r <= 1e-6,
+                    "{link} {}: residual {r:e}, qdd {:?}, classic {reference:?}",
+                    ordering.name(),
+                    out.qdd
+                );
+            }
+        }
+    }
+}

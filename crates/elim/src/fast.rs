@@ -354,6 +354,7 @@ impl FastProgram {
             })
             .collect();
         let scratch_loc = low.alloc(scratch);
+        let (ops, orig_mags) = prune_magnitudes(ops, orig_mags);
         Some(FastProgram {
             ops,
             lu_cols,
@@ -658,6 +659,42 @@ impl FastProgram {
         }
         solution.iter().all(|v| v.is_finite())
     }
+}
+
+/// Drops the magnitude work no rank test reads: a magnitude is read only by the rank test of
+/// a dense-LU pivot (`Op::Lu::a_mag`) and by the next magnitude of the same block (`Op::Mag`'s
+/// `c_old`), so a backward pass from the LU pivots keeps the `Op::Mag` chains and original
+/// blocks that reach one and drops every other (in dynamics graphs most blocks are eliminated
+/// by substitution, whose pivots `±I` need no test). The kept values are bit for bit those of
+/// the full bookkeeping.
+fn prune_magnitudes(
+    mut ops: Vec<Op>,
+    orig_mags: Vec<(u32, u32, Loc)>,
+) -> (Vec<Op>, Vec<(u32, u32, Loc)>) {
+    let mut live = std::collections::HashSet::new();
+    let mut keep = vec![true; ops.len()];
+    for (i, op) in ops.iter().enumerate().rev() {
+        match *op {
+            Op::Lu { a_mag, .. } => {
+                live.insert(a_mag);
+            }
+            Op::Mag { c_old, c_new, .. } => {
+                if !live.remove(&c_new) {
+                    keep[i] = false;
+                } else if c_old != NONE {
+                    live.insert(c_old);
+                }
+            }
+            _ => {}
+        }
+    }
+    let mut k = keep.iter();
+    ops.retain(|_| *k.next().unwrap_or(&true));
+    let orig_mags = orig_mags
+        .into_iter()
+        .filter(|&(_, _, slot)| live.contains(&slot))
+        .collect();
+    (ops, orig_mags)
 }
 
 /// The largest absolute value of `len` entries from `x` (a plain select; NaNs are skipped and

@@ -10,9 +10,43 @@ pub(crate) fn at(off: usize, ld: usize, i: usize, j: usize) -> usize {
     off + i + j * ld
 }
 
+/// `‖x‖₂` without overflow or underflow of the squares (entries up to `f64::MAX`): the sum of
+/// squares of `x / max|x|`, scaled back (as LAPACK's `dnrm2`). 0 for a zero vector, NaN if
+/// an entry is NaN.
+pub(crate) fn norm2(x: impl Iterator<Item = f64> + Clone) -> f64 {
+    let scale = x
+        .clone()
+        .fold(0.0f64, |m, v| if v.abs() > m { v.abs() } else { m });
+    if scale == 0.0 || scale.is_infinite() {
+        // Zero, or an infinite entry (the norm is infinite); a NaN entry makes it NaN.
+        return x.fold(scale, |m, v| if v.is_nan() { v } else { m });
+    }
+    let inv = 1.0 / scale;
+    let sum: f64 = x.map(|v| (v * inv) * (v * inv)).sum();
+    scale * sum.sqrt()
+}
+
+/// The Householder reflector `H = I − τ u uᵀ` with `u = [1; x₁ / (x₀ − α); …]` that maps `x`
+/// to `α e₀`, `α = −sign(x₀) ‖x‖` (LAPACK's `dlarfg`): `τ = (‖x‖ + |x₀|) / ‖x‖ ∈ [1, 2]`
+/// and `|u_t| ≤ 1`, so that applying it overflows only where the result does (the textbook
+/// `β = 2 / vᵀv` overflowed to ∞ and then to a reflector of 0 for entries past 1e154: a
+/// column of 1e300 entries gave `R = ∞` and gains 0). Returns `(α, τ, 1 / (x₀ − α))`, `None`
+/// for a zero column (a NaN column gives NaNs, which the caller's finiteness test reports).
+fn reflector(x0: f64, norm: f64) -> Option<(f64, f64, f64)> {
+    if norm == 0.0 {
+        return None;
+    }
+    let alpha = if x0 >= 0.0 { -norm } else { norm };
+    // |x₀ − α| = |x₀| + ‖x‖ ≥ ‖x‖ > 0.
+    let inv_v0 = 1.0 / (x0 - alpha);
+    let tau = (norm + x0.abs()) / norm;
+    Some((alpha, tau, inv_v0))
+}
+
 /// Householder QR of the `nr × nfact` block at `(row0, col0)`, the reflections applied to
 /// columns `col0 .. col_end` of rows `row0 .. row0 + nr`. Leaves `R` in the top `nfact` rows
-/// and exact zeros below it. Requires `nr ≥ nfact`. Returns the smallest `|R_jj|`.
+/// and exact zeros below it. Requires `nr ≥ nfact`. Returns the smallest `|R_jj|`. Reflectors
+/// of [`reflector`]: no overflow for entries up to `f64::MAX / nr`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn householder_qr(
     a: &mut [f64],
@@ -30,30 +64,26 @@ pub(crate) fn householder_qr(
         let p = row0 + j;
         let len = nr - j;
         let cs = at(off, ld, p, c);
-        let norm_sq: f64 = a[cs..cs + len].iter().map(|v| v * v).sum();
-        let norm = norm_sq.sqrt();
-        if norm == 0.0 {
+        let norm = norm2(a[cs..cs + len].iter().copied());
+        let Some((alpha, tau, inv_v0)) = reflector(a[cs], norm) else {
             min_diag = 0.0;
             continue;
+        };
+        // u = [1; x_t / (x₀ − α)] in the column below the diagonal.
+        for v in &mut a[cs + 1..cs + len] {
+            *v *= inv_v0;
         }
-        let x0 = a[cs];
-        let alpha = if x0 >= 0.0 { -norm } else { norm };
-        let v0 = x0 - alpha;
-        let vnorm_sq = norm_sq - x0 * x0 + v0 * v0;
-        a[cs] = v0;
-        if vnorm_sq > 0.0 {
-            let beta = 2.0 / vnorm_sq;
-            for k in c + 1..col_end {
-                let ks = at(off, ld, p, k);
-                let mut s = 0.0;
-                for t in 0..len {
-                    s += a[cs + t] * a[ks + t];
-                }
-                let f = beta * s;
-                if f != 0.0 {
-                    for t in 0..len {
-                        a[ks + t] -= f * a[cs + t];
-                    }
+        for k in c + 1..col_end {
+            let ks = at(off, ld, p, k);
+            let mut s = a[ks];
+            for t in 1..len {
+                s += a[cs + t] * a[ks + t];
+            }
+            let f = tau * s;
+            if f != 0.0 {
+                a[ks] -= f;
+                for t in 1..len {
+                    a[ks + t] -= f * a[cs + t];
                 }
             }
         }
@@ -238,31 +268,27 @@ pub(crate) fn lq_right(
     for k in 0..nh {
         let len = d - k;
         let vs = voff + k * d + k;
-        let mut norm_sq = 0.0;
         for t in 0..len {
-            let h = a[at(off, ld, k, k + t)];
-            a[vs + t] = h;
-            norm_sq += h * h;
+            a[vs + t] = a[at(off, ld, k, k + t)];
         }
-        let norm: f64 = norm_sq.sqrt();
-        if norm == 0.0 {
+        let norm = norm2(a[vs..vs + len].iter().copied());
+        let Some((alpha, tau, inv_v0)) = reflector(a[vs], norm) else {
             a[boff + k] = 0.0;
             min_diag = 0.0;
             continue;
+        };
+        // u = [1; h_t / (h₀ − α)] and β = τ (see [`reflector`]).
+        a[vs] = 1.0;
+        for t in 1..len {
+            a[vs + t] *= inv_v0;
         }
-        let x0 = a[vs];
-        let alpha = if x0 >= 0.0 { -norm } else { norm };
-        let v0 = x0 - alpha;
-        a[vs] = v0;
-        let vnorm_sq = norm_sq - x0 * x0 + v0 * v0;
-        let beta = if vnorm_sq > 0.0 { 2.0 / vnorm_sq } else { 0.0 };
-        a[boff + k] = beta;
+        a[boff + k] = tau;
         for i in k + 1..nrows {
             let mut s = 0.0;
             for t in 0..len {
                 s += a[at(off, ld, i, k + t)] * a[vs + t];
             }
-            let f = beta * s;
+            let f = tau * s;
             if f != 0.0 {
                 for t in 0..len {
                     let v = a[vs + t];

@@ -147,3 +147,34 @@ fn dense_lu_pivot_and_singular_fallback() {
     assert!((sol[0] - 2.0).abs() < 1e-12, "{sol:?}");
     assert!((sol[1] - 4.0).abs() < 1e-12 && (sol[2] - 1.0).abs() < 1e-12);
 }
+
+/// Householder QR on entries past √f64::MAX ≈ 1.3e154: the squares overflow, and the textbook
+/// norm (√Σ x² = ∞) gave `R = ∞` and gains of 0, i.e. a "solution" x = 0 (a fuzz case: a
+/// 1e300 kg m² inertia). The scaled norm and LAPACK-style reflectors solve it exactly as at
+/// scale 1, and a rank-deficient system of such entries is still refused.
+#[test]
+fn stacked_qr_on_entries_near_the_top_of_the_double_range() {
+    // One 3-row hard factor on x (2-dim): a stacked (QR) step. s·[[1, 0], [0, 1], [1, 1]] x = s·b.
+    let mut g = Graph::new();
+    let x = g.add_variable("x", 2);
+    let f = g
+        .add_factor(FactorKind::Hard, 3, &[(x, BlockKind::Dense)])
+        .unwrap();
+    let plan = Plan::new(&g, &ordering(&g, &OrderingMethod::Natural).unwrap()).unwrap();
+    assert!(matches!(plan.steps()[0].method, PivotMethod::Qr));
+    for s in [1.0, 1e150, 1e300] {
+        let mut v = g.new_values();
+        // Column-major 3×2.
+        v[g.block_range(f, 0)].copy_from_slice(&[s, 0.0, s, 0.0, s, s]);
+        v[g.rhs_range(f)].copy_from_slice(&[s, 2.0 * s, 3.0 * s]);
+        let sol = plan.solve(&v).unwrap();
+        assert!(
+            (sol[0] - 1.0).abs() < 1e-14 && (sol[1] - 2.0).abs() < 1e-14,
+            "scale {s:e}: {sol:?}"
+        );
+        // Rank one: both columns equal.
+        v[g.block_range(f, 0)].copy_from_slice(&[s, s, s, s, s, s]);
+        v[g.rhs_range(f)].copy_from_slice(&[s, s, s]);
+        assert!(plan.solve(&v).is_err(), "scale {s:e}: rank one solved");
+    }
+}
