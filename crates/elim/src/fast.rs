@@ -78,28 +78,46 @@ enum Op {
         c_old: Loc,
         c_new: Loc,
     },
-    /// Gains `G = A_x⁻¹ [blocks…]` of a dense-LU pivot into the arena at `g`.
+    /// Gains `G = A_x⁻¹ [blocks…]` of a dense-LU pivot into the arena at `g`, after the rank
+    /// test of `A_x` against its magnitude, the largest of the terms
+    /// `mag_terms[mags.0 .. mags.0 + mags.1]` ([`MagTerm`]).
     Lu {
         d: u16,
-        a: Loc,
-        cols: std::ops::Range<usize>,
         ncols: u16,
-        g: Loc,
-        /// Magnitude slot of `A_x` (the rank test).
-        a_mag: Loc,
-    },
-    /// Magnitude of an updated block (see [`crate::RANK_TOL`]): on magnitude slots,
-    /// `c_new = max(c_old, scale · max|A| · max|B|)` for the blocks `A` (`a_len` entries; NONE:
-    /// ±I, 1) and `B` (`b_len` entries) of the update (`c_old` NONE: 0).
-    Mag {
-        scale: f64,
         a: Loc,
-        a_len: u16,
-        b: Loc,
-        b_len: u16,
-        c_old: Loc,
-        c_new: Loc,
+        /// `lu_cols[cols.0 .. cols.1]`.
+        cols: (u32, u32),
+        g: Loc,
+        mags: (u32, u16),
     },
+}
+
+/// One term of the magnitude of a pivot block (see [`crate::RANK_TOL`]):
+/// `scale · max|A| · max|B|` over the `a_len` entries at `a` and the `b_len` at `b` (a length
+/// 0 counts as 1: a `±I` block, or no factor). The magnitude of a block is the largest term of
+/// its history: its largest original entry (`B` absent), and one `|σ| max|A_Tx| max|G|` per
+/// update `C − σ A_Tx G` it received. They are evaluated when the rank test reads them (the
+/// dense-LU pivot of the block): every `A_Tx` and gain `G` is final once written (the factor
+/// `A_Tx` belonged to and the pivot are consumed by their step; no later op writes their
+/// locations), so the values are those of eager bookkeeping, bit for bit, and blocks no rank
+/// test reads cost nothing.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct MagTerm {
+    pub(crate) scale: f64,
+    pub(crate) a: Loc,
+    pub(crate) b: Loc,
+    pub(crate) a_len: u16,
+    pub(crate) b_len: u16,
+}
+
+/// A block's magnitude history at plan time: a persistent list of terms (shared tails).
+#[derive(Clone, Default)]
+struct History(Option<std::rc::Rc<(MagTerm, History)>>);
+
+impl History {
+    fn with(&self, term: MagTerm) -> History {
+        History(Some(std::rc::Rc::new((term, self.clone()))))
+    }
 }
 
 /// `x = σ (c − Σ K_v s_v)` for one conditional.
@@ -123,9 +141,8 @@ pub(crate) struct FastProgram {
     terms: Vec<(Loc, u32, u16)>,
     /// Right-hand sides of leftover factors (hard, rows).
     leftovers: Vec<(Loc, u16, bool)>,
-    /// Magnitudes of the original blocks: (value offset, length — 0 for `±I`, magnitude 1 —,
-    /// slot).
-    orig_mags: Vec<(u32, u32, Loc)>,
+    /// The magnitude terms of every LU pivot block (`Op::Lu::mags`).
+    pub(crate) mag_terms: Vec<MagTerm>,
     scratch: u32,
     pub(crate) arena_len: usize,
     /// Lengths of the value arena and the solution the locations were computed for.
@@ -162,11 +179,11 @@ impl FastProgram {
         let nf = plan.factors.len();
         // Per plan factor: location of each block (in `vars` order) and of the rhs.
         let mut blocks: Vec<Vec<Loc>> = vec![Vec::new(); nf];
-        // Magnitude slot of every block (as `blocks`).
-        let mut mags: Vec<Vec<Loc>> = vec![Vec::new(); nf];
+        // Magnitude history of every block (as `blocks`).
+        let mut mags: Vec<Vec<History>> = vec![Vec::new(); nf];
         let mut rhs: Vec<Loc> = vec![NONE; nf];
         let mut low = Lower { arena: 0 };
-        let mut orig_mags = Vec::new();
+        let mut mag_terms = Vec::new();
         for (f, fi) in plan.factors.iter().enumerate() {
             if matches!(fi.origin, crate::plan::FactorOrigin::Original(_)) {
                 blocks[f] = fi
@@ -176,13 +193,22 @@ impl FastProgram {
                     .collect();
                 rhs[f] = (fi.offset + fi.cols * fi.rows) as Loc;
                 for (i, &c) in fi.col_of.iter().enumerate() {
-                    let slot = low.alloc(1);
+                    // Its largest entry (±I: 1).
                     let len = match fi.block_kinds[i].sign() {
                         Some(_) => 0,
                         None => fi.rows * plan.var_dims[fi.vars[i].0],
                     };
-                    orig_mags.push(((fi.offset + c * fi.rows) as u32, len as u32, slot));
-                    mags[f].push(slot);
+                    if len > u16::MAX as usize {
+                        return None;
+                    }
+                    let term = MagTerm {
+                        scale: 1.0,
+                        a: (fi.offset + c * fi.rows) as Loc,
+                        b: NONE,
+                        a_len: len as u16,
+                        b_len: 0,
+                    };
+                    mags[f].push(History::default().with(term));
                 }
             }
         }
@@ -239,13 +265,23 @@ impl FastProgram {
                     }
                     lu_cols.push((rhs[*pivot], 1));
                     scratch = scratch.max(d * (d + m + 1));
+                    let xi = plan.factors[*pivot]
+                        .vars
+                        .iter()
+                        .position(|&w| w == cond.frontal)?;
+                    let m0 = mag_terms.len();
+                    let mut h = &mags[*pivot][xi];
+                    while let Some(node) = &h.0 {
+                        mag_terms.push(node.0);
+                        h = &node.1;
+                    }
                     ops.push(Op::Lu {
                         d: d as u16,
-                        a: block_of(*pivot, cond.frontal, &blocks)?,
-                        cols: first..lu_cols.len(),
                         ncols: (m + 1) as u16,
+                        a: block_of(*pivot, cond.frontal, &blocks)?,
+                        cols: (first as u32, lu_cols.len() as u32),
                         g,
-                        a_mag: block_of(*pivot, cond.frontal, &mags)?,
+                        mags: (m0 as u32, u16::try_from(mag_terms.len() - m0).ok()?),
                     });
                     (1.0, g + (m * d) as u32, kl)
                 }
@@ -293,27 +329,23 @@ impl FastProgram {
                 if r > 255 || d > 255 {
                     return None;
                 }
-                let mut mag_ops = Vec::new();
                 let mut new_blocks = Vec::with_capacity(dst.vars.len());
                 let mut new_mags = Vec::with_capacity(dst.vars.len());
                 for &v in &dst.vars {
-                    let old = block_of(t.src, v, &blocks).unwrap_or(NONE);
-                    let old_mag = block_of(t.src, v, &mags).unwrap_or(NONE);
+                    let i = src.vars.iter().position(|&w| w == v);
+                    let old = i.map_or(NONE, |i| blocks[t.src][i]);
+                    let old_mag = i.map(|i| mags[t.src][i].clone()).unwrap_or_default();
                     let (loc, mag) = match cond.parents.iter().position(|&p| p == v) {
                         Some(pi) => {
                             let loc = update(&mut low, old, k_locs[pi], plan.var_dims[v.0]);
-                            // In place when the block is (its source is consumed).
-                            let mag = if loc == old { old_mag } else { low.alloc(1) };
-                            mag_ops.push(Op::Mag {
+                            let term = MagTerm {
                                 scale: csign.abs(),
                                 a: x_blk,
-                                a_len: x_len,
                                 b: k_locs[pi],
+                                a_len: x_len,
                                 b_len: (d * plan.var_dims[v.0]) as u16,
-                                c_old: old_mag,
-                                c_new: mag,
-                            });
-                            (loc, mag)
+                            };
+                            (loc, old_mag.with(term))
                         }
                         None => (old, old_mag),
                     };
@@ -324,7 +356,6 @@ impl FastProgram {
                 rhs[t.dst] = update(&mut low, old_rhs, c_loc, 1);
                 blocks[t.dst] = new_blocks;
                 mags[t.dst] = new_mags;
-                ops.append(&mut mag_ops);
             }
             let first = terms.len();
             for (pi, &v) in cond.parents.iter().enumerate() {
@@ -354,14 +385,13 @@ impl FastProgram {
             })
             .collect();
         let scratch_loc = low.alloc(scratch);
-        let (ops, orig_mags) = prune_magnitudes(ops, orig_mags);
         Some(FastProgram {
             ops,
             lu_cols,
             back,
             terms,
             leftovers,
-            orig_mags,
+            mag_terms,
             scratch: scratch_loc,
             arena_len: low.arena,
             values_len: plan.values_len,
@@ -441,21 +471,6 @@ impl FastProgram {
         };
         // SAFETY: plan-time locations in bounds (lengths checked on entry, see above).
         let pm = |l: Loc| -> *mut f64 { unsafe { ar.add((l & !ARENA) as usize) } };
-        for &(off, len, slot) in &self.orig_mags {
-            // SAFETY: an original block inside `values`, a slot inside the arena (plan time).
-            unsafe {
-                let v = val.add(off as usize);
-                let mut m = if len == 0 { 1.0 } else { 0.0f64 };
-                for i in 0..len as usize {
-                    let x = (*v.add(i)).abs();
-                    // A plain select, as in the LU pivot test (NaNs are caught at the end).
-                    if x > m {
-                        m = x;
-                    }
-                }
-                *pm(slot) = m;
-            }
-        }
         for op in &self.ops {
             match *op {
                 Op::Gemm {
@@ -502,41 +517,27 @@ impl FastProgram {
                         }
                     }
                 },
-                Op::Mag {
-                    scale,
-                    a,
-                    a_len,
-                    b,
-                    b_len,
-                    c_old,
-                    c_new,
-                } => unsafe {
-                    // SAFETY: blocks and magnitude slots in bounds (plan time, lengths checked).
-                    let am = if a == NONE {
-                        1.0
-                    } else {
-                        amax(p(a), a_len as usize)
-                    };
-                    let old = if c_old == NONE { 0.0 } else { *p(c_old) };
-                    let m = scale * am * amax(p(b), b_len as usize);
-                    *pm(c_new) = if m > old { m } else { old };
-                },
                 Op::Lu {
                     d,
-                    a,
-                    ref cols,
                     ncols,
+                    a,
+                    cols,
                     g,
-                    a_mag,
+                    mags,
                 } => {
                     let (d, nb) = (d as usize, ncols as usize);
+                    let cols = cols.0 as usize..cols.1 as usize;
+                    let terms = &self.mag_terms[mags.0 as usize..mags.0 as usize + mags.1 as usize];
+                    // The pivot block's magnitude, read before the scratch is borrowed below.
+                    // SAFETY: plan-time locations in bounds (lengths checked on entry, see above).
+                    let mag = unsafe { magnitude(terms, &p) };
                     if d == 1 {
                         // Scalar pivot: G = [blocks…] / a, with the same relative pivot test
                         // as `lu_in_place` (against every coefficient but the rhs).
                         unsafe {
                             // SAFETY: plan-time locations in bounds (lengths checked on entry, see above).
                             let piv = *p(a);
-                            let cols = &self.lu_cols[cols.clone()];
+                            let cols = &self.lu_cols[cols];
                             let mut scale = piv.abs();
                             for &(loc, nc) in &cols[..cols.len() - 1] {
                                 let s = p(loc);
@@ -552,7 +553,7 @@ impl FastProgram {
                             }
                             // The rank test against the pivot's magnitude, then the pivot's
                             // quality against its row (else the general executor's QR).
-                            if !rank_ok(piv.abs(), *p(a_mag))
+                            if !rank_ok(piv.abs(), mag)
                                 || scale == 0.0
                                 || piv.abs() <= LU_PIVOT_TOL * scale
                             {
@@ -595,9 +596,7 @@ impl FastProgram {
                     }
                     let min_pivot =
                         (0..d).fold(f64::INFINITY, |m, i| m.min(a[so + i + i * d].abs()));
-                    // Magnitude slots are arena locations (through `a`, which is live).
-                    let slot = |l: Loc| (l & !ARENA) as usize;
-                    if !rank_ok(min_pivot, a[slot(a_mag)]) {
+                    if !rank_ok(min_pivot, mag) {
                         return false;
                     }
                     upper_solve(a, so, d, 0, 0, d, d, nb, (g & !ARENA) as usize, d, 0);
@@ -661,57 +660,70 @@ impl FastProgram {
     }
 }
 
-/// Drops the magnitude work no rank test reads: a magnitude is read only by the rank test of
-/// a dense-LU pivot (`Op::Lu::a_mag`) and by the next magnitude of the same block (`Op::Mag`'s
-/// `c_old`), so a backward pass from the LU pivots keeps the `Op::Mag` chains and original
-/// blocks that reach one and drops every other (in dynamics graphs most blocks are eliminated
-/// by substitution, whose pivots `±I` need no test). The kept values are bit for bit those of
-/// the full bookkeeping.
-fn prune_magnitudes(
-    mut ops: Vec<Op>,
-    orig_mags: Vec<(u32, u32, Loc)>,
-) -> (Vec<Op>, Vec<(u32, u32, Loc)>) {
-    let mut live = std::collections::HashSet::new();
-    let mut keep = vec![true; ops.len()];
-    for (i, op) in ops.iter().enumerate().rev() {
-        match *op {
-            Op::Lu { a_mag, .. } => {
-                live.insert(a_mag);
-            }
-            Op::Mag { c_old, c_new, .. } => {
-                if !live.remove(&c_new) {
-                    keep[i] = false;
-                } else if c_old != NONE {
-                    live.insert(c_old);
-                }
-            }
-            _ => {}
-        }
-    }
-    let mut k = keep.iter();
-    ops.retain(|_| *k.next().unwrap_or(&true));
-    let orig_mags = orig_mags
-        .into_iter()
-        .filter(|&(_, _, slot)| live.contains(&slot))
-        .collect();
-    (ops, orig_mags)
-}
-
-/// The largest absolute value of `len` entries from `x` (a plain select; NaNs are skipped and
+/// The largest absolute value of `len` entries from `x` (a plain select: NaNs are skipped and
 /// caught by the final finiteness test).
 ///
 /// # Safety
 /// `x` valid for `len` reads.
 #[inline(always)]
 unsafe fn amax(x: *const f64, len: usize) -> f64 {
+    // The block sizes of dynamics graphs unrolled (a 6-vector, a 6×6 block).
+    match len {
+        1 => amax_n::<1>(x),
+        6 => amax_n::<6>(x),
+        36 => amax_n::<36>(x),
+        _ => {
+            let mut m = 0.0f64;
+            for i in 0..len {
+                let v = (*x.add(i)).abs();
+                if v > m {
+                    m = v;
+                }
+            }
+            m
+        }
+    }
+}
+
+/// [`amax`] of `N` entries.
+///
+/// # Safety
+/// `x` valid for `N` reads.
+#[inline(always)]
+unsafe fn amax_n<const N: usize>(x: *const f64) -> f64 {
+    let x = &*(x as *const [f64; N]);
     let mut m = 0.0f64;
-    for i in 0..len {
-        let v = (*x.add(i)).abs();
+    for v in x {
+        let v = v.abs();
         if v > m {
             m = v;
         }
     }
     m
+}
+
+/// The magnitude of a pivot block: its largest term (0 for none).
+///
+/// # Safety
+/// The terms' locations are valid under `p` (plan time, lengths checked on entry).
+#[inline(always)]
+unsafe fn magnitude(terms: &[MagTerm], p: &impl Fn(Loc) -> *const f64) -> f64 {
+    // A length 0 counts as 1 (its location is not addressed).
+    let f = |l: Loc, len: u16| {
+        if len == 0 {
+            1.0
+        } else {
+            amax(p(l), len as usize)
+        }
+    };
+    let mut mag = 0.0f64;
+    for t in terms {
+        let m = t.scale * f(t.a, t.a_len) * f(t.b, t.b_len);
+        if m > mag {
+            mag = m;
+        }
+    }
+    mag
 }
 
 /// Specialised block kernels the executor is instantiated with: each returns `false` for a

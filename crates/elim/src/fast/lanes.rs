@@ -17,7 +17,7 @@
 //! have them (the default target is SSE2 only). The buffers are [`LaneBuf`]s, aligned to a
 //! cache line.
 
-use super::{FastProgram, Op, Shape, ARENA, NONE};
+use super::{FastProgram, MagTerm, Op, Shape, ARENA, NONE};
 use crate::kernels::{lu_in_place, upper_solve};
 use crate::plan::Plan;
 #[cfg(target_arch = "x86_64")]
@@ -191,24 +191,6 @@ unsafe fn run<M: Simd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
         |l: u32| -> *const Lane { unsafe { bases[(l >> 31) as usize].add((l & !ARENA) as usize) } };
     // SAFETY: plan-time lane locations in bounds (checked by `solve_lanes`); CPU has `M`.
     let pm = |l: u32| -> *mut Lane { unsafe { ar.add((l & !ARENA) as usize) } };
-    // Magnitudes of the original blocks, per lane (see `FastProgram::run`).
-    for &(off, len, slot) in &fast.orig_mags {
-        unsafe {
-            // SAFETY: plan-time lane locations in bounds (checked by `solve_lanes`); CPU has `M`.
-            let v = val.add(off as usize);
-            let mut m = [if len == 0 { 1.0 } else { 0.0f64 }; LANES];
-            for i in 0..len as usize {
-                let x = *v.add(i);
-                for j in 0..LANES {
-                    let a = x[j].abs();
-                    if a > m[j] {
-                        m[j] = a;
-                    }
-                }
-            }
-            *pm(slot) = m;
-        }
-    }
     for op in &fast.ops {
         match *op {
             Op::Gemm {
@@ -253,42 +235,18 @@ unsafe fn run<M: Simd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
                     }
                 }
             },
-            Op::Mag {
-                scale,
-                a,
-                a_len,
-                b,
-                b_len,
-                c_old,
-                c_new,
-            } => unsafe {
-                // SAFETY: plan-time lane locations in bounds (checked by `solve_lanes`).
-                let am = if a == NONE {
-                    [1.0; LANES]
-                } else {
-                    lane_amax(p(a), a_len as usize)
-                };
-                let old = if c_old == NONE {
-                    [0.0; LANES]
-                } else {
-                    *p(c_old)
-                };
-                let bm = lane_amax(p(b), b_len as usize);
-                let c = &mut *pm(c_new);
-                for j in 0..LANES {
-                    let m = scale * am[j] * bm[j];
-                    c[j] = if m > old[j] { m } else { old[j] };
-                }
-            },
             Op::Lu {
                 d,
-                a,
-                ref cols,
                 ncols,
+                a,
+                cols,
                 g,
-                a_mag,
+                mags,
             } => {
-                let cols = &fast.lu_cols[cols.clone()];
+                let cols = &fast.lu_cols[cols.0 as usize..cols.1 as usize];
+                let terms = &fast.mag_terms[mags.0 as usize..mags.0 as usize + mags.1 as usize];
+                // SAFETY: plan-time lane locations in bounds (checked by `solve_lanes`).
+                let mag = unsafe { lane_magnitude(terms, &p) };
                 if d == 1 {
                     // Scalar pivots, the test of `FastProgram::run` per lane.
                     unsafe {
@@ -307,9 +265,8 @@ unsafe fn run<M: Simd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
                                 }
                             }
                         }
-                        let am = *p(a_mag);
                         let ok: [bool; LANES] = std::array::from_fn(|j| {
-                            rank_ok(piv[j].abs(), am[j])
+                            rank_ok(piv[j].abs(), mag[j])
                                 && !(scale[j] == 0.0 || piv[j].abs() <= LU_PIVOT_TOL * scale[j])
                         });
                         good &= mask_of(&ok);
@@ -332,7 +289,7 @@ unsafe fn run<M: Simd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
                 let (d, nb) = (d as usize, ncols as usize);
                 let gs = d * (d + nb);
                 let s = &mut ws.scratch[..gs + d * nb];
-                for j in 0..LANES {
+                for (j, &mag_j) in mag.iter().enumerate() {
                     if good & (1 << j) == 0 {
                         continue;
                     }
@@ -356,12 +313,9 @@ unsafe fn run<M: Simd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
                         continue;
                     }
                     let min_pivot = (0..d).fold(f64::INFINITY, |m, i| m.min(s[i + i * d].abs()));
-                    // SAFETY: magnitude slots inside the arena (plan time).
-                    unsafe {
-                        if !rank_ok(min_pivot, (*p(a_mag))[j]) {
-                            good &= !(1 << j);
-                            continue;
-                        }
+                    if !rank_ok(min_pivot, mag_j) {
+                        good &= !(1 << j);
+                        continue;
                     }
                     upper_solve(s, 0, d, 0, 0, d, d, nb, gs, d, 0);
                     let gp = pm(g);
@@ -422,6 +376,33 @@ unsafe fn lane_amax(x: *const Lane, len: usize) -> Lane {
         }
     }
     m
+}
+
+/// [`super::magnitude`] per lane: the largest term of a pivot block's magnitude.
+///
+/// # Safety
+/// The terms' locations are valid under `p` (plan time, checked by `solve_lanes`).
+#[inline(always)]
+unsafe fn lane_magnitude(terms: &[MagTerm], p: &impl Fn(u32) -> *const Lane) -> Lane {
+    // A length 0 counts as 1 (its location is not addressed).
+    let f = |l: u32, len: u16| {
+        if len == 0 {
+            [1.0; LANES]
+        } else {
+            lane_amax(p(l), len as usize)
+        }
+    };
+    let mut mag = [0.0f64; LANES];
+    for t in terms {
+        let (am, bm) = (f(t.a, t.a_len), f(t.b, t.b_len));
+        for ((mj, a), b) in mag.iter_mut().zip(am).zip(bm) {
+            let m = t.scale * a * b;
+            if m > *mj {
+                *mj = m;
+            }
+        }
+    }
+    mag
 }
 
 /// `C = C_old + α A B` on lanes, column-major, `C_old` may be null (zero).
