@@ -279,3 +279,57 @@ fn a_huge_inertia_about_the_joint_axes_is_not_answered_with_zero_accelerations()
         }
     }
 }
+
+/// The bundled planar 2R arm with link `link`'s COM moved to `xyz`.
+fn planar_rr_with_com(link: &str, xyz: &str) -> Robot {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../models/planar_rr.urdf"
+    ))
+    .unwrap();
+    let i = text.find(&format!("<link name=\"{link}\"")).unwrap();
+    let from = "<origin xyz=\"0.5 0 0\"";
+    let j = i + text[i..].find(from).unwrap();
+    let text = format!(
+        "{}<origin xyz=\"{xyz}\"{}",
+        &text[..j],
+        &text[j + from.len()..]
+    );
+    Robot::from_urdf_str(&text, "planar_rr_com.urdf").unwrap()
+}
+
+/// The fuzz case of the planar 2R arm with link1's COM 5e8 m out: `m c²` = 2.5e17 swamps the
+/// link's rotational inertia about its COM (1/12 kg m²), but the forward problem is regular
+/// (Jacobi-scaled κ(M) ≈ 19) and classic solves it. Under `md` the graph refused it: the stacked
+/// (QR) step eliminating `Vdot[2]` judged its `R` against one magnitude for all gathered rows,
+/// 2.5e17 from the inertia rows, so the genuine O(1) pivot of the kinematic rows looked like
+/// rounding noise. The hard rows of a stacked step are now equilibrated per factor (a power of
+/// two from each factor's largest block magnitude; `elim::solve::row_scale`). Solved as classic
+/// solves it under every ordering but `amd` (still refused there: open).
+#[test]
+fn a_far_com_does_not_make_a_stacked_step_refuse() {
+    let g = classic::Gravity::default();
+    for xyz in ["5e8 0 0", "0 0 5e8", "5e8 0 5e8"] {
+        let robot = planar_rr_with_com("link1", xyz);
+        let n = robot.dof();
+        let forward = DynamicsGraph::new(&robot, &vec![Known::Tau; n]).unwrap();
+        for [q, qd, tau] in states(n) {
+            let reference = classic::aba(&robot, &q, &qd, &tau, &g, None).expect("classic solves");
+            for ordering in Ordering::all().into_iter().filter(|o| o.name() != "amd") {
+                let o = ordering.name();
+                let Ok(plan) = forward.plan(&ordering) else {
+                    continue;
+                };
+                let out = plan
+                    .solve(&Input::new(&q, &qd, &vec![0.0; n], &tau))
+                    .unwrap_or_else(|e| panic!("COM {xyz} {o}: classic solves, got {e}"));
+                for (j, (a, b)) in out.qdd.iter().zip(&reference).enumerate() {
+                    assert!(
+                        (a - b).abs() <= 1e-6 * (1.0 + b.abs()),
+                        "COM {xyz} {o}: qdd[{j}] = {a}, classic {b}"
+                    );
+                }
+            }
+        }
+    }
+}

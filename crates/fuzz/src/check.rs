@@ -331,11 +331,16 @@ pub fn check(robot: &Robot, rng: &mut Rng) -> Vec<Finding> {
                     // Disagreeing values: an answer that misses the equations is wrong.
                     let r1 = residual(robot, &q, &qd, a1, t1, &g);
                     let r2 = residual(robot, &q, &qd, a2, t2, &g);
+                    // The conditions of both formulations, for triage (as for verdicts).
+                    let mut conditions = None;
                     for (who, r) in [("classic", r1), (ordering.name(), r2)] {
                         if r.is_some_and(|r| r > 1e-6) {
+                            let (c, k_m, k_g) = *conditions.get_or_insert_with(|| {
+                                verdict_class(robot, &q, &qd, &known, &qdd, &tau)
+                            });
                             findings.push(Finding {
                                 class: "wrong",
-                                detail: format!("{who}: residual {r:?} (classic {a1:?} {t1:?}, graph {a2:?} {t2:?}) for {}", case()),
+                                detail: format!("{who}: residual {r:?} (conditions: {c}, M_uu {k_m:.3e}, graph {k_g:.3e}) (classic {a1:?} {t1:?}, graph {a2:?} {t2:?}) for {}", case()),
                             });
                         }
                     }

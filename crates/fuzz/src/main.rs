@@ -55,6 +55,8 @@ struct Args {
     out: PathBuf,
     timeout: Duration,
     strict: bool,
+    /// Inputs written per class (`--keep`).
+    keep: u64,
 }
 
 fn repo() -> PathBuf {
@@ -73,6 +75,7 @@ fn parse_args() -> Result<Args, String> {
         out: repo().join("target/fuzz"),
         timeout: Duration::from_secs(20),
         strict: false,
+        keep: 20,
     };
     let mut it = std::env::args().skip(1);
     while let Some(flag) = it.next() {
@@ -90,8 +93,9 @@ fn parse_args() -> Result<Args, String> {
                 )
             }
             "--strict" => a.strict = true,
+            "--keep" => a.keep = value()?.parse().map_err(|e| format!("--keep: {e}"))?,
             "-h" | "--help" => {
-                println!("fgdyn-fuzz --iterations N [--seed S] [--fgdyn PATH] [--out DIR] [--timeout SECONDS] [--strict]");
+                println!("fgdyn-fuzz --iterations N [--seed S] [--fgdyn PATH] [--out DIR] [--timeout SECONDS] [--strict] [--keep INPUTS_PER_CLASS (20)]");
                 std::process::exit(0);
             }
             other => return Err(format!("unknown argument {other}")),
@@ -197,6 +201,7 @@ fn panic_text(e: Box<dyn std::any::Any + Send>) -> String {
 struct Report {
     counts: BTreeMap<&'static str, u64>,
     out: PathBuf,
+    keep: u64,
 }
 
 impl Report {
@@ -204,7 +209,7 @@ impl Report {
         for f in findings {
             let n = self.counts.entry(f.class).or_default();
             *n += 1;
-            if *n <= 20 {
+            if *n <= self.keep {
                 let file = self.out.join(format!("{}-{n}.txt", f.class));
                 let _ = std::fs::write(&file, format!("{}\n---- input ----\n{input}", f.detail));
                 if *n <= 3 {
@@ -272,6 +277,7 @@ fn main() {
     let mut report = Report {
         counts: BTreeMap::new(),
         out: args.out.clone(),
+        keep: args.keep,
     };
     let (mut n_models, mut n_loaded, mut n_loops, mut n_cases, mut n_cli) =
         (0u64, 0u64, 0u64, 0u64, 0u64);
