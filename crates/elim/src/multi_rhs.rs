@@ -365,26 +365,19 @@ impl Plan {
         let rh = ds.r_h;
         let rhs_col = ds.ncols - 1;
         r[so..so + rh * (d + k)].fill(0.0);
-        for (fidx, e) in ds.asm.iter().enumerate() {
+        for e in &ds.asm {
             let fi = &self.factors[e.factor];
-            // The solve's row scale of this hard factor (`solve::row_scale`), so that the
-            // produced factor's rows and rhs stay consistent.
-            let scale = if fidx < ds.x_mags_hard.len() {
-                self.hard_row_scale(a, ds, fidx)
-            } else {
-                1.0
-            };
             for &(sc, dc) in &e.pairs {
                 if dc < d {
                     let s = fi.offset + sc * fi.rows;
                     for i in 0..fi.rows {
-                        r[so + e.row + i + dc * rh] = scale * a[s + i];
+                        r[so + e.row + i + dc * rh] = a[s + i];
                     }
                 } else if dc == rhs_col {
                     let fo = factor_off[e.factor];
                     for i in 0..fi.rows {
                         for c in 0..k {
-                            r[so + e.row + i + (d + c) * rh] = scale * r[fo + i * k + c];
+                            r[so + e.row + i + (d + c) * rh] = r[fo + i * k + c];
                         }
                     }
                 }

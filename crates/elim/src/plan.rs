@@ -207,9 +207,6 @@ pub(crate) struct AsmEntry {
     pub(crate) pairs: Vec<(usize, usize)>,
 }
 
-/// A produced block's magnitude slot and its sources: (slot, index among the hard factors).
-pub(crate) type OutMag = (usize, Vec<(usize, Option<usize>)>);
-
 #[derive(Debug, Clone)]
 pub(crate) struct DenseStep {
     pub(crate) r_h: usize,
@@ -224,9 +221,8 @@ pub(crate) struct DenseStep {
     pub(crate) x_mags_hard: Vec<usize>,
     pub(crate) x_mags_soft: Vec<usize>,
     /// Per block of the produced factors: its magnitude slot and the slots of the gathered
-    /// blocks on the same variable (the rows are orthogonal combinations of those), each with
-    /// the index of its factor among the hard ones (whose rows are scaled: `row_scale`).
-    pub(crate) out_mags: Vec<OutMag>,
+    /// blocks on the same variable (the rows are orthogonal combinations of those).
+    pub(crate) out_mags: Vec<(usize, Vec<usize>)>,
 }
 
 #[derive(Debug, Clone)]
@@ -778,13 +774,7 @@ impl Plan {
                     let mut out_mags = Vec::new();
                     for out in [out_hard, out_soft].into_iter().flatten() {
                         for (i, &v) in b.factors[out].vars.iter().enumerate() {
-                            let srcs = gathered
-                                .iter()
-                                .filter_map(|&f| {
-                                    let h = hard.iter().position(|&g| g == f);
-                                    slot(&b, f, v).map(|s| (s, h))
-                                })
-                                .collect();
+                            let srcs = gathered.iter().filter_map(|&f| slot(&b, f, v)).collect();
                             out_mags.push((b.factors[out].mag_off + i, srcs));
                         }
                     }

@@ -41,23 +41,6 @@ fn max_mag(a: &[f64], slots: &[usize]) -> f64 {
     slots.iter().fold(0.0f64, |m, &s| m.max(a[s]))
 }
 
-/// The power of two that scales a magnitude `mag` into [1, 2) (1 for 0, non-finite or
-/// extreme values): the row scale of a hard factor in a stacked step, exact in floating point.
-///
-/// A stacked step's hard rows are equations: scaling a factor's rows (coefficients and rhs)
-/// leaves the solution unchanged, and scaling each by its largest block magnitude (row
-/// equilibration) makes the rank test of `R` relative to each factor's own scale. With one scale for all rows, rows of
-/// very different scales (a link whose `m c²` is 1e17 times its rotational inertia next to
-/// kinematic rows of order 1) made a genuine pivot from the small rows look like rounding noise
-/// of the large ones (fuzz: planar_rr with a COM 5e8 m out, refused under `md`).
-pub(crate) fn row_scale(mag: f64) -> f64 {
-    if !(mag > 0.0 && mag.is_finite()) {
-        return 1.0;
-    }
-    let e = mag.log2().floor().clamp(-1000.0, 1000.0) as i32;
-    2f64.powi(-e)
-}
-
 /// Preallocated numeric storage of one [`Plan`]: a copy of the values, every intermediate
 /// factor, every conditional and the dense scratch, in one flat arena.
 #[derive(Debug, Clone)]
@@ -435,53 +418,16 @@ impl Plan {
         }
     }
 
-    /// The row scale of the `i`-th hard factor of a stacked step ([`row_scale`] of its largest
-    /// block magnitude: the rows equilibrated, as a row scaling of the whole system would).
-    pub(crate) fn hard_row_scale(&self, a: &[f64], ds: &DenseStep, i: usize) -> f64 {
-        let fi = &self.factors[ds.asm[i].factor];
-        let slots = fi.mag_off..fi.mag_off + fi.vars.len();
-        row_scale(a[slots].iter().fold(0.0f64, |m, &v| m.max(v)))
-    }
-
     /// One stacked step. `Err(())` means rank deficient.
     fn dense_step(&self, a: &mut [f64], ds: &DenseStep, d: usize, goff: usize) -> Result<(), ()> {
         let r = ds.r_h + ds.r_s;
         let so = self.scratch_off;
         let nb = ds.ncols - d;
-        // Hard rows scaled per factor when they decide x (see `row_scale`).
-        let scaled = ds.r_h >= d;
-        let scale = |a: &[f64], i: Option<usize>| match i {
-            Some(i) if scaled => self.hard_row_scale(a, ds, i),
-            _ => 1.0,
-        };
-        let mag_hard = if scaled {
-            (0..ds.x_mags_hard.len()).fold(0.0f64, |m, i| {
-                m.max(a[ds.x_mags_hard[i]] * scale(a, Some(i)))
-            })
-        } else {
-            max_mag(a, &ds.x_mags_hard)
-        };
-        let mag_soft = max_mag(a, &ds.x_mags_soft);
+        let (mag_hard, mag_soft) = (max_mag(a, &ds.x_mags_hard), max_mag(a, &ds.x_mags_soft));
         for (slot, srcs) in &ds.out_mags {
-            a[*slot] = srcs
-                .iter()
-                .fold(0.0f64, |m, &(s, h)| m.max(a[s] * scale(a, h)));
+            a[*slot] = max_mag(a, srcs);
         }
         self.assemble(a, ds);
-        if scaled {
-            for (i, e) in ds.asm.iter().take(ds.x_mags_hard.len()).enumerate() {
-                let s = self.hard_row_scale(a, ds, i);
-                if s != 1.0 {
-                    let rows = self.factors[e.factor].rows;
-                    for c in 0..ds.ncols {
-                        let o = at(so, r, e.row, c);
-                        for v in &mut a[o..o + rows] {
-                            *v *= s;
-                        }
-                    }
-                }
-            }
-        }
         if ds.r_h >= d {
             // x depends on the hard separator only: G = [K_h | c] (d × (m_h + 1)).
             let mh = ds.m_h;
