@@ -206,3 +206,134 @@ fn an_off_axis_huge_inertia_does_not_make_aba_refuse() {
         }
     }
 }
+
+/// The bundled 3R arm with `from` in link `link`'s element replaced by `to`.
+fn rrr_with(link: &str, from: &str, to: &str) -> Robot {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../models/rrr.urdf"
+    ))
+    .unwrap();
+    let i = text.find(&format!("<link name=\"{link}\"")).unwrap();
+    let j = i + text[i..].find(from).unwrap();
+    let text = format!("{}{to}{}", &text[..j], &text[j + from.len()..]);
+    Robot::from_urdf_str(&text, "rrr_edited.urdf").unwrap()
+}
+
+/// `max |rnea(q, q̇, q̈) − τ|` relative to the sizes of the terms (τ, `M q̈`, the bias), the
+/// fuzz harness's test of an answer (an answer may differ from classic's on a problem double
+/// precision cannot decide, but it must satisfy the equations of motion).
+fn relative_residual(robot: &Robot, q: &[f64], qd: &[f64], qdd: &[f64], tau: &[f64]) -> f64 {
+    let g = classic::Gravity::default();
+    let zero = vec![0.0; robot.dof()];
+    let full = classic::rnea(robot, q, qd, qdd, &g, None).unwrap();
+    let no_gravity = classic::Gravity(fgdyn_spatial::Vec3::zeros());
+    let inertial = classic::rnea(robot, q, &zero, qdd, &no_gravity, None).unwrap();
+    let bias = classic::rnea(robot, q, qd, &zero, &g, None).unwrap();
+    let amax = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let scale = 1e-300 + amax(tau) + amax(&inertial) + amax(&bias);
+    let r = full
+        .iter()
+        .zip(tau)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    r / scale
+}
+
+/// The fuzz case of the 3R arm (joints about y) with iyy = 1e300 kg m² about the joints' axis,
+/// forward dynamics: the mass matrix is 1e300 in every entry the link reaches and its O(1) part
+/// is lost to rounding (a problem double precision cannot decide: its Jacobi-scaled condition
+/// is infinite). Under `rnea` and `crba` the graph answered q̈ = 0, which misses the equations
+/// of motion: their plans' dense-LU pivots on the joint-space rows fail, and in the QR fallback
+/// the Householder norm overflowed (√(3·1e600) = ∞), so `R = ∞` and every gain 0. Now they
+/// refuse, or answer what classic answers, or an answer that satisfies the equations (the fuzz
+/// harness's rule for a `wrong` answer: values within 1e-6 of classic's, else a residual of
+/// the equations of motion ≤ 1e-6 of their terms).
+#[test]
+fn a_huge_inertia_about_the_joint_axes_is_not_answered_with_zero_accelerations() {
+    let g = classic::Gravity::default();
+    for link in ["link1", "link2", "link3"] {
+        let robot = rrr_with(link, "iyy=\"", "iyy=\"1e300\" unused=\"");
+        let n = robot.dof();
+        let graph = DynamicsGraph::new(&robot, &vec![Known::Tau; n]).unwrap();
+        for [q, qd, x] in states(n) {
+            let tau: Vec<f64> = x.iter().map(|v| 10.0 * v).collect();
+            let reference = classic::aba(&robot, &q, &qd, &tau, &g, None).ok();
+            for ordering in [Ordering::Rnea, Ordering::Crba] {
+                let plan = graph.plan(&ordering).unwrap();
+                let Ok(out) = plan.solve(&Input::new(&q, &qd, &vec![0.0; n], &tau)) else {
+                    continue;
+                };
+                let close = reference.as_ref().is_some_and(|a| {
+                    a.iter()
+                        .zip(&out.qdd)
+                        .all(|(x, y)| (x - y).abs() <= 1e-6 * (1.0 + x.abs().max(y.abs())))
+                });
+                let r = relative_residual(&robot, &q, &qd, &out.qdd, &out.tau);
+                assert!(
+                    close || r <= 1e-6,
+                    "{link} {}: residual {r:e}, qdd {:?}, classic {reference:?}",
+                    ordering.name(),
+                    out.qdd
+                );
+            }
+        }
+    }
+}
+
+/// The bundled planar 2R arm with link `link`'s COM moved to `xyz`.
+fn planar_rr_with_com(link: &str, xyz: &str) -> Robot {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../models/planar_rr.urdf"
+    ))
+    .unwrap();
+    let i = text.find(&format!("<link name=\"{link}\"")).unwrap();
+    let from = "<origin xyz=\"0.5 0 0\"";
+    let j = i + text[i..].find(from).unwrap();
+    let text = format!(
+        "{}<origin xyz=\"{xyz}\"{}",
+        &text[..j],
+        &text[j + from.len()..]
+    );
+    Robot::from_urdf_str(&text, "planar_rr_com.urdf").unwrap()
+}
+
+/// The fuzz case of the planar 2R arm with link1's COM 5e8 m out: `m c²` = 2.5e17 swamps the
+/// link's rotational inertia about its COM (1/12 kg m²), but the forward problem is regular
+/// (Jacobi-scaled κ(M) ≈ 19) and classic solves it. The generic orderings (`colamd`, `md`, …)
+/// refuse it: they eliminate `Vdot[1]` against the link's spatial inertia block, which the fill
+/// forms as `I_c + m c̃c̃ᵀ` (and `m c̃`, `m`), so `I_c` is below the block's rounding and the block
+/// is singular in double; the rank test is right about that elimination, the problem is not
+/// singular. OPEN (ignored): equilibrating the stacked step's hard rows per factor made this
+/// case pass under every ordering but `amd`, but on the fuzz campaign (seed 2027, 1e5 inputs)
+/// it turned 42 refusals into 15 more wrong answers (well-conditioned cases whose lost inertia
+/// then leaked into q̈), so it was not kept. The fix belongs to the fill (the inertia about
+/// the COM kept apart), not to the rank test.
+#[test]
+#[ignore = "open: a far COM's inertia is lost in the fill; generic orderings refuse"]
+fn a_far_com_does_not_make_a_stacked_step_refuse() {
+    let g = classic::Gravity::default();
+    for xyz in ["5e8 0 0", "0 0 5e8", "5e8 0 5e8"] {
+        let robot = planar_rr_with_com("link1", xyz);
+        let n = robot.dof();
+        let forward = DynamicsGraph::new(&robot, &vec![Known::Tau; n]).unwrap();
+        for [q, qd, tau] in states(n) {
+            let reference = classic::aba(&robot, &q, &qd, &tau, &g, None).expect("classic solves");
+            for ordering in Ordering::all().into_iter().filter(|o| o.name() != "amd") {
+                let o = ordering.name();
+                let Ok(plan) = forward.plan(&ordering) else {
+                    continue;
+                };
+                let out = plan
+                    .solve(&Input::new(&q, &qd, &vec![0.0; n], &tau))
+                    .unwrap_or_else(|e| panic!("COM {xyz} {o}: classic solves, got {e}"));
+                for (j, (a, b)) in out.qdd.iter().zip(&reference).enumerate() {
+                    assert!(
+                        (a - b).abs() <= 1e-6 * (1.0 + b.abs()),
+                        "COM {xyz} {o}: qdd[{j}] = {a}, classic {b}"
+                    );
+                }
+            }
+        }
+    }
+}
