@@ -449,7 +449,7 @@ fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result
         let mut ws = plan.new_workspace();
         let mut out = plan.new_output();
         let mut worst = 0.0f64;
-        let entry_known = crate::floating_cmd::known_per_entry(&robot, &known);
+        let entry_known = robot.per_velocity_entry(&known);
         for (k, input) in inputs.iter().enumerate() {
             plan.solve_into(&mut ws, input, &mut out)
                 .map_err(|e| CliError::Other(format!("ordering {name}, state {k}: {e}")))?;

@@ -40,15 +40,6 @@ pub fn reject(robot: &Robot, command: &str) -> Result<(), crate::CliError> {
     }
 }
 
-/// Which quantity is known at each entry of q̇, q̈, τ, from one `known` per joint in info order
-/// (a floating base's root first: its 6 entries share its choice).
-pub fn known_per_entry<K: Copy>(robot: &Robot, known: &[K]) -> Vec<K> {
-    let root = robot.floating_base.as_ref().map_or(0, |_| ROOT_NV);
-    let mut out = vec![known[0]; root];
-    out.extend_from_slice(&known[usize::from(root > 0)..]);
-    out
-}
-
 /// Adds `nq`, `nv`, `floating_base` to `info --json`, and each joint's `nq`, `nv`, `idx_q`,
 /// `idx_v`, with the root joint first (`joints` in info order; `index` = position in it).
 pub fn add_info_json(robot: &Robot, info: &mut Value) {

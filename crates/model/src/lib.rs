@@ -537,6 +537,19 @@ impl Robot {
             }
     }
 
+    /// One value per entry of `q̇`, `q̈`, `τ` from one per joint in `info` order (with a floating
+    /// base the root joint's first, its value for its 6 entries).
+    pub fn per_velocity_entry<T: Clone>(&self, per_joint: &[T]) -> Vec<T> {
+        match (&self.floating_base, per_joint.split_first()) {
+            (Some(_), Some((root, joints))) => {
+                let mut out = vec![root.clone(); floating::ROOT_NV];
+                out.extend_from_slice(joints);
+                out
+            }
+            _ => per_joint.to_vec(),
+        }
+    }
+
     /// Every joint's entries in the generalized vectors, in order (the root joint first).
     pub fn joint_layout(&self) -> Vec<JointSlot> {
         let (oq, ov) = match self.floating_base {

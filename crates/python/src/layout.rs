@@ -31,14 +31,9 @@ pub fn column_names(robot: &Robot, is_q: bool) -> Vec<String> {
 
 /// Whether q̈ is given at every entry of the `nv`-vectors, from one `Known` per joint.
 pub fn qdd_columns(robot: &Robot, known: &[Known]) -> Vec<bool> {
-    let root = robot.floating_base.as_ref().map_or(0, |_| ROOT_NV);
-    let mut out = vec![known[0] == Known::Qdd; root];
-    out.extend(
-        known[usize::from(root > 0)..]
-            .iter()
-            .map(|k| *k == Known::Qdd),
-    );
-    out
+    (robot.per_velocity_entry(known).iter())
+        .map(|k| *k == Known::Qdd)
+        .collect()
 }
 
 /// One `Known` per joint from a mask over the `nv` entries (True: q̈ given); a floating
