@@ -357,13 +357,17 @@ impl DynamicsGraph {
     /// lost up to 1e-8 relative against Pinocchio on Solo-12 (`nd`); Householder QR of the
     /// stacked rows keeps 2e-10. The named orderings pivot on identities and articulated
     /// inertias and keep LU (and the compiled executor).
-    /// Rigid contacts (world-fixed loops) always take QR: with LU the named orderings lost up
-    /// to 5e-9 relative on Solo-12's four feet.
+    /// With rigid contacts (world-fixed loops) the named orderings keep LU (and the compiled
+    /// executor) too: closure factors are marked constraints of their loop wrench
+    /// ([`elim::Graph::mark_constraint`]), so a body's acceleration is pivoted on its wrench
+    /// balance and each contact force on its own closure rows (a diagonal block of the
+    /// Delassus matrix; pivoting a force on another contact's rows, an off-diagonal block, had
+    /// lost up to 5e-9 relative on Solo-12's four feet). Generic orderings take QR there.
     fn plan_options(&self, ordering_name: &str) -> elim::PlanOptions {
         let named = ["rnea", "crba", "aba"].contains(&ordering_name);
         let contacts = self.loops.iter().any(|l| l.spec.is_world_fixed());
         elim::PlanOptions {
-            dense_lu: (self.base.is_none() || named) && !contacts,
+            dense_lu: (self.base.is_none() || named) && (!contacts || named),
             ..Default::default()
         }
     }

@@ -86,6 +86,10 @@ fn check(name: &str) {
             forward.plan(&ordering).unwrap(),
             inverse.plan(&ordering).unwrap(),
         );
+        // The named orderings run forward dynamics with contacts on the compiled executor
+        // (substitution and LU pivots only; closures pivot their own contact force).
+        let named = matches!(ordering, Ordering::Rnea | Ordering::Crba | Ordering::Aba);
+        assert_eq!(fwd.plan().is_compiled(), named, "{name} {o}: compiled");
         let mut worst = [0.0f64; 4];
         for case in r["cases"].as_array().unwrap() {
             let (q, v) = (vec(&case["q"]), vec(&case["v"]));

@@ -80,6 +80,9 @@ pub(crate) struct Factor {
     /// Offset of the factor's contiguous column-major `rows × (Σ dims + 1)` matrix
     /// `[A_1 | A_2 | … | b]` in the value arena.
     pub(crate) offset: usize,
+    /// Rows that constrain the motion, and the multiplier they determine
+    /// ([`Graph::mark_constraint`]).
+    pub(crate) constraint: Option<VarId>,
 }
 
 impl Factor {
@@ -183,6 +186,7 @@ impl Graph {
                 .map(|&(var, kind)| Block { var, kind })
                 .collect(),
             offset: self.values_len,
+            constraint: None,
         });
         self.values_len += rows * (cols + 1);
         Ok(id)
@@ -280,6 +284,21 @@ impl Graph {
     /// Offset of `v` in the flat solution vector. Panics on an invalid id.
     pub fn var_offset(&self, v: VarId) -> usize {
         self.vars[v.0].offset
+    }
+    /// Marks factor `f` as a constraint on the motion (a loop closure, a rigid contact) whose
+    /// multiplier is `multiplier` (the loop or contact wrench). This only steers the choice of
+    /// dense-LU pivots; the solution does not change. For `multiplier` such a factor (or one it
+    /// was substituted into) is the preferred pivot: once the motion it constrains is
+    /// eliminated, its block on the multiplier is a Delassus block `J M⁻¹ Jᵀ`. For any other
+    /// variable it is a pivot only when no other square hard factor touches the frontal: a
+    /// body's acceleration is pivoted on its wrench balance (an articulated inertia), not on
+    /// the constraint rows, whose block on it can be arbitrarily ill-conditioned.
+    pub fn mark_constraint(&mut self, f: FactorId, multiplier: VarId) {
+        self.factors[f.0].constraint = Some(multiplier);
+    }
+    /// The multiplier of factor `f` if it is marked a constraint ([`Graph::mark_constraint`]).
+    pub fn constraint_multiplier(&self, f: FactorId) -> Option<VarId> {
+        self.factors[f.0].constraint
     }
     /// Kind of factor `f`.
     pub fn factor_kind(&self, f: FactorId) -> FactorKind {

@@ -94,6 +94,9 @@ pub struct FactorInfo {
     /// of the variables of all original ancestors, which grow with the depth of the
     /// elimination (quadratic memory on long chains); [`Plan::factor_sources`] walks them.
     pub derived_from: Vec<usize>,
+    /// The multiplier of a constraint ([`Graph::mark_constraint`]) or of a factor one was
+    /// substituted into: its preferred dense-LU pivot, and a last resort for other variables.
+    pub constraint: Option<VarId>,
     pub(crate) offset: usize,
     pub(crate) col_of: Vec<usize>,
     pub(crate) cols: usize,
@@ -397,6 +400,7 @@ impl Builder<'_> {
             block_kinds,
             origin,
             derived_from,
+            constraint: None,
             offset,
             col_of,
             cols,
@@ -480,6 +484,7 @@ impl Plan {
                 Vec::new(),
                 Some(f.offset),
             );
+            b.factors[fi].constraint = f.constraint;
         }
         let mut steps = Vec::with_capacity(n);
         let mut conditionals = Vec::with_capacity(n);
@@ -538,8 +543,18 @@ impl Plan {
                 } else if let Some((_, f)) = hard
                     .iter()
                     .filter(|&&f| options.dense_lu && b.factors[f].rows == d)
-                    .map(|&f| (b.sep_dim(f, x), f))
+                    .map(|&f| {
+                        // The constraint for its multiplier first, then the others by
+                        // separator, constraints for other variables last.
+                        let rank = match b.factors[f].constraint {
+                            Some(m) if m == x => 0,
+                            None => 1,
+                            Some(_) => 2,
+                        };
+                        (rank, b.sep_dim(f, x), f)
+                    })
                     .min()
+                    .map(|(_, s, f)| (s, f))
                 {
                     PivotMethod::DenseLu { factor: f }
                 } else {
@@ -624,6 +639,7 @@ impl Plan {
                             vec![t, p],
                             None,
                         );
+                        b.factors[dst].constraint = tf.constraint;
                         produced.push(dst);
                         let df = &b.factors[dst];
                         let mut copies = Vec::new();

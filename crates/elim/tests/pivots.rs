@@ -178,3 +178,56 @@ fn stacked_qr_on_entries_near_the_top_of_the_double_range() {
         assert!(plan.solve(&v).is_err(), "scale {s:e}: rank one solved");
     }
 }
+
+#[test]
+fn constraint_factors_pivot_their_multiplier_only() {
+    // A body-like x (2-dim) with its balance fb: G x + Jᵀ l = b (2 rows, on x and l), and a
+    // constraint fc: J x = 0 (2 rows, on x only: the smaller separator) whose multiplier is
+    // l (2-dim). Unmarked, dense LU pivots x on fc (fewest separator columns); marked, x is
+    // pivoted on its balance and l on the constraint. Both solve the same system.
+    let build = |marked: bool| {
+        let mut g = Graph::new();
+        let x = g.add_variable("x", 2);
+        let l = g.add_variable("l", 2);
+        let fb = g
+            .add_factor(
+                FactorKind::Hard,
+                2,
+                &[(x, BlockKind::Dense), (l, BlockKind::Dense)],
+            )
+            .unwrap();
+        let fc = g
+            .add_factor(FactorKind::Hard, 2, &[(x, BlockKind::Dense)])
+            .unwrap();
+        if marked {
+            g.mark_constraint(fc, l);
+        }
+        assert_eq!(g.constraint_multiplier(fc), marked.then_some(l));
+        let mut v = g.new_values();
+        // G = [[2, 0], [0, 1]], Jᵀ = [[1, 0], [1, 1]], b = [1, 2]; J = [[1, 1], [0, 1]].
+        v[g.block_range(fb, 0)].copy_from_slice(&[2.0, 0.0, 0.0, 1.0]);
+        v[g.block_range(fb, 1)].copy_from_slice(&[1.0, 1.0, 0.0, 1.0]);
+        v[g.rhs_range(fb)].copy_from_slice(&[1.0, 2.0]);
+        v[g.block_range(fc, 0)].copy_from_slice(&[1.0, 0.0, 1.0, 1.0]);
+        (g, v, fb, fc)
+    };
+    let mut solutions = Vec::new();
+    for marked in [false, true] {
+        let (g, v, fb, fc) = build(marked);
+        let plan = Plan::new(&g, &ordering(&g, &OrderingMethod::Natural).unwrap()).unwrap();
+        let x_pivot = if marked { fb.0 } else { fc.0 };
+        assert_eq!(
+            plan.steps()[0].method,
+            PivotMethod::DenseLu { factor: x_pivot },
+            "marked {marked}"
+        );
+        assert!(plan.is_compiled());
+        let sol = plan.solve(&v).unwrap();
+        let (a, b, _, _) = dense(&g, &v);
+        let residual = (&a * nalgebra::DVector::from_column_slice(&sol) - b).amax();
+        assert!(residual < 1e-12, "marked {marked}: residual {residual:e}");
+        solutions.push(sol);
+    }
+    let first = nalgebra::DVector::from_column_slice(&solutions[0]);
+    assert!(rel_err(&solutions[1], &first) < 1e-12);
+}

@@ -282,7 +282,13 @@ impl DynamicsGraph {
             let role = FactorRole::Closure(k);
             let closure = match l.is_world_fixed() && every_qdd_given {
                 true => None,
-                false => Some(factor(&mut graph, role, Hard, r.sel.len(), &blocks)?),
+                false => {
+                    let f = factor(&mut graph, role, Hard, r.sel.len(), &blocks)?;
+                    // Closure rows constrain the bodies' accelerations, which the wrench
+                    // balances define: the LU pivot of the loop wrench, not of a body.
+                    graph.mark_constraint(f, w);
+                    Some(f)
+                }
             };
             let torque = if l.movable() {
                 let mut blocks = vec![(w, BlockKind::Dense)];
