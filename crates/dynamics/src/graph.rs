@@ -367,7 +367,7 @@ impl DynamicsGraph {
         let named = ["rnea", "crba", "aba"].contains(&ordering_name);
         let contacts = self.loops.iter().any(|l| l.spec.is_world_fixed());
         elim::PlanOptions {
-            dense_lu: (self.base.is_none() || named) && (!contacts || named),
+            dense_lu: named || (self.base.is_none() && !contacts),
             ..Default::default()
         }
     }
