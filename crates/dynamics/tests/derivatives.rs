@@ -341,24 +341,264 @@ fn forward_and_inverse_against_central_differences_on_talos() {
 
 #[test]
 fn derivatives_into_allocates_nothing() {
-    let robot = Robot::from_urdf_file(reference_dir().join("models/panda.urdf")).unwrap();
-    let n = robot.dof();
-    let q: Vec<f64> = (0..n).map(|i| 0.1 * i as f64).collect();
-    for known in [Known::Qdd, Known::Tau] {
-        let plan = DynamicsGraph::new(&robot, &vec![known; n])
-            .unwrap()
-            .plan(&Ordering::Aba)
-            .unwrap();
-        let mut dws = plan.new_derivative_workspace();
-        let (mut out, mut d) = (Output::new(n), Derivatives::new(n));
-        let input = Input::new(&q, &q, &q, &q);
-        plan.derivatives_into(&mut dws, &input, &mut out, &mut d)
-            .unwrap();
-        let before = thread_allocations();
-        for _ in 0..100 {
+    let panda = Robot::from_urdf_file(reference_dir().join("models/panda.urdf")).unwrap();
+    let solo = Robot::from_urdf_file(reference_dir().join("models/solo12.urdf"))
+        .unwrap()
+        .with_floating_base();
+    // Panda (fixed base) and Solo-12 with a free-flyer, inverse and forward, a named ordering
+    // (LU pivots) and a generic one (QR steps on a floating base).
+    for (robot, ordering) in [
+        (&panda, Ordering::Aba),
+        (&solo, Ordering::Aba),
+        (&solo, Ordering::Generic(fgdyn_elim::OrderingMethod::Colamd)),
+    ] {
+        let (n, nv) = (robot.dof(), robot.nv());
+        let root = nv - n;
+        let mut q: Vec<f64> = (0..robot.nq()).map(|i| 0.1 * i as f64).collect();
+        if root > 0 {
+            q[3..7].copy_from_slice(&[0.0, 0.0, 0.0, 1.0]);
+        }
+        let v: Vec<f64> = (0..nv).map(|i| 0.1 * i as f64).collect();
+        for known in [Known::Qdd, Known::Tau] {
+            let plan = DynamicsGraph::new(robot, &vec![known; n + usize::from(root > 0)])
+                .unwrap()
+                .plan(&ordering)
+                .unwrap();
+            let mut dws = plan.new_derivative_workspace();
+            let (mut out, mut d) = (plan.new_output(), Derivatives::new(nv));
+            let input = Input::new(&q, &v, &v, &v);
             plan.derivatives_into(&mut dws, &input, &mut out, &mut d)
                 .unwrap();
+            let before = thread_allocations();
+            for _ in 0..100 {
+                plan.derivatives_into(&mut dws, &input, &mut out, &mut d)
+                    .unwrap();
+            }
+            assert_eq!(
+                thread_allocations(),
+                before,
+                "derivatives_into allocated ({} {})",
+                robot.name,
+                ordering.name()
+            );
         }
-        assert_eq!(thread_allocations(), before, "derivatives_into allocated");
+    }
+}
+
+/// Per entry of q̇ (the root joint's 6 first) what is known, from the per-joint `known`.
+fn known_per_dof(robot: &Robot, known: &[Known]) -> Vec<Known> {
+    let root = usize::from(robot.floating_base.is_some());
+    let mut out = vec![known[0]; 6 * root];
+    out.extend_from_slice(&known[root..]);
+    out
+}
+
+/// The floating base (Solo-12 with a free-flyer) against Pinocchio's computeRNEADerivatives /
+/// computeABADerivatives (tests/reference/solo12_ff_derivatives.json): 18 × 18 matrices, the
+/// root's q columns in the tangent space (`q ⊕ dq`, the base moved by `[dv; dω]` in its own
+/// frame), every ordering the graph offers (the named ones with LU pivots, the generic ones
+/// with QR steps, replayed by `solve_rhs_into`), every matrix to 1e-9 of its largest entry.
+#[test]
+fn solo12_free_flyer_against_pinocchio() {
+    let dir = reference_dir();
+    let text = std::fs::read_to_string(dir.join("solo12_ff_derivatives.json")).unwrap();
+    let r: Value = serde_json::from_str(&text).unwrap();
+    let robot = Robot::from_urdf_file(dir.join(r["urdf"].as_str().unwrap()))
+        .unwrap()
+        .with_floating_base();
+    let names: Vec<String> = (r["joint_names"].as_array().unwrap().iter())
+        .map(|s| s.as_str().unwrap().to_string())
+        .collect();
+    let layout: Vec<String> = robot.joint_layout().into_iter().map(|s| s.name).collect();
+    assert_eq!(layout, names);
+    let g = vecf(&r["gravity"]);
+    let gravity = Vec3::new(g[0], g[1], g[2]);
+    let (n, nv) = (robot.dof(), robot.nv());
+    let zeros = vec![0.0; nv];
+    let inverse = DynamicsGraph::new(&robot, &vec![Known::Qdd; n + 1]).unwrap();
+    let forward = DynamicsGraph::new(&robot, &vec![Known::Tau; n + 1]).unwrap();
+    for ordering in Ordering::all() {
+        let (inv, fwd) = (
+            inverse.plan(&ordering).unwrap(),
+            forward.plan(&ordering).unwrap(),
+        );
+        let (mut wi, mut wf) = (
+            inv.new_derivative_workspace(),
+            fwd.new_derivative_workspace(),
+        );
+        let (mut out, mut d) = (inv.new_output(), Derivatives::new(nv));
+        let mut worst = [0.0f64; 6];
+        for case in r["cases"].as_array().unwrap() {
+            let (q, v, a, tau) = (
+                vecf(&case["q"]),
+                vecf(&case["v"]),
+                vecf(&case["a"]),
+                vecf(&case["tau"]),
+            );
+            let mut input = Input::new(&q, &v, &a, &zeros);
+            input.gravity = gravity;
+            inv.derivatives_into(&mut wi, &input, &mut out, &mut d)
+                .unwrap();
+            let e = rel_err(
+                &DMatrix::from_row_slice(1, nv, &out.tau),
+                &DMatrix::from_row_slice(1, nv, &vecf(&case["tau_rnea"])),
+            );
+            assert!(e <= 1e-9, "solo12_ff {} tau: {e:.2e}", ordering.name());
+            let mut input = Input::new(&q, &v, &zeros, &tau);
+            input.gravity = gravity;
+            let mut dfwd = Derivatives::new(nv);
+            fwd.derivatives_into(&mut wf, &input, &mut out, &mut dfwd)
+                .unwrap();
+            for (k, (got, key)) in [
+                (&d.d_solved_d_q, "dtau_dq"),
+                (&d.d_solved_d_qd, "dtau_dv"),
+                (&d.d_solved_d_known, "dtau_da"),
+                (&dfwd.d_solved_d_q, "ddq_dq"),
+                (&dfwd.d_solved_d_qd, "ddq_dv"),
+                (&dfwd.d_solved_d_known, "ddq_dtau"),
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                let e = rel_err(got, &matf(&case[key]));
+                assert!(e <= 1e-9, "solo12_ff {} {key}: {e:.2e}", ordering.name());
+                worst[k] = worst[k].max(e);
+            }
+        }
+        eprintln!(
+            "solo12_ff {:8} dtau/dq {:.1e} dtau/dv {:.1e} M {:.1e} | ddq/dq {:.1e} ddq/dv {:.1e} Minv {:.1e}",
+            ordering.name(),
+            worst[0],
+            worst[1],
+            worst[2],
+            worst[3],
+            worst[4],
+            worst[5]
+        );
+    }
+}
+
+/// The solved values (rows in `info` order, the root's 6 first) of one floating-base solve.
+fn solved_ff(plan: &DynamicsPlan, known: &[Known], s: &[Vec<f64>; 4]) -> Vec<f64> {
+    let out = plan.solve(&Input::new(&s[0], &s[1], &s[2], &s[3])).unwrap();
+    (0..known.len())
+        .map(|i| match known[i] {
+            Known::Qdd => out.tau[i],
+            Known::Tau => out.qdd[i],
+        })
+        .collect()
+}
+
+/// Central differences of our own floating-base solves (step 1e-5): the q columns along
+/// `q ⊕ h e_j` (`Robot::integrate`, Pinocchio's convention), the q̇ and known columns entry by
+/// entry.
+fn central_ff(
+    robot: &Robot,
+    plan: &DynamicsPlan,
+    known: &[Known],
+    s: &[Vec<f64>; 4],
+) -> [DMatrix<f64>; 3] {
+    let nv = robot.nv();
+    let h = 1e-5;
+    let mut m = [
+        DMatrix::zeros(nv, nv),
+        DMatrix::zeros(nv, nv),
+        DMatrix::zeros(nv, nv),
+    ];
+    for j in 0..nv {
+        for (which, mat) in m.iter_mut().enumerate() {
+            let at = |step: f64| {
+                let mut t = s.clone();
+                match which {
+                    0 => {
+                        let mut dq = vec![0.0; nv];
+                        dq[j] = step;
+                        t[0] = robot.integrate(&s[0], &dq).unwrap();
+                    }
+                    1 => t[1][j] += step,
+                    _ if known[j] == Known::Qdd => t[2][j] += step,
+                    _ => t[3][j] += step,
+                }
+                solved_ff(plan, known, &t)
+            };
+            let (plus, minus) = (at(h), at(-h));
+            for i in 0..nv {
+                mat[(i, j)] = (plus[i] - minus[i]) / (2.0 * h);
+            }
+        }
+    }
+    m
+}
+
+/// Hybrid dynamics of a floating base (no reference exists), under every ordering, against
+/// (a) central differences of our own solves along `q ⊕ dq` (1e-5 of the largest entry: the
+/// rounding of a solve divided by the step) and (b) the block formula from the inverse-dynamics
+/// Jacobians at the solved state (1e-9; those are checked against Pinocchio above). Two
+/// splits: the root τ-given (free base) with some joints q̈-given, and the root q̈-given with
+/// the rest τ-given but two joints.
+#[test]
+fn hybrid_free_flyer_against_central_differences_and_block_formula() {
+    let robot = Robot::from_urdf_file(reference_dir().join("models/solo12.urdf"))
+        .unwrap()
+        .with_floating_base();
+    let (n, nv) = (robot.dof(), robot.nv());
+    let f = |k: usize, s: f64| {
+        (0..nv)
+            .map(|i| s * ((i * 7 + k) as f64 * 0.37).sin())
+            .collect::<Vec<f64>>()
+    };
+    // A base pose off every axis: position, quaternion normalised.
+    let mut q = vec![0.3, -0.2, 0.5, 0.2, -0.4, 0.1, 0.85];
+    let norm = q[3..7].iter().map(|x| x * x).sum::<f64>().sqrt();
+    q[3..7].iter_mut().for_each(|x| *x /= norm);
+    q.extend(f(1, 1.2).into_iter().take(n));
+    let state = [q, f(2, 0.9), f(3, 1.5), f(4, 3.0)];
+    let inverse = DynamicsGraph::new(&robot, &vec![Known::Qdd; n + 1])
+        .unwrap()
+        .plan(&Ordering::Rnea)
+        .unwrap();
+    let mut splits = Vec::new();
+    let mut free = vec![Known::Tau; n + 1];
+    for j in [1, 4, 5, 9, 12] {
+        free[j] = Known::Qdd;
+    }
+    splits.push(free);
+    let mut root_accel = vec![Known::Tau; n + 1];
+    root_accel[0] = Known::Qdd;
+    root_accel[3] = Known::Qdd;
+    root_accel[8] = Known::Qdd;
+    splits.push(root_accel);
+    for known in &splits {
+        let graph = DynamicsGraph::new(&robot, known).unwrap();
+        let per_dof = known_per_dof(&robot, known);
+        for ordering in Ordering::all() {
+            let plan = graph.plan(&ordering).unwrap();
+            let s = &state;
+            let (out, d) = plan
+                .derivatives(&Input::new(&s[0], &s[1], &s[2], &s[3]))
+                .unwrap();
+            let fd = central_ff(&robot, &plan, &per_dof, s);
+            let zeros = vec![0.0; nv];
+            let (_, di) = inverse
+                .derivatives(&Input::new(&s[0], &s[1], &out.qdd, &zeros))
+                .unwrap();
+            let block = block_formula(&per_dof, &di);
+            for (w, got) in [&d.d_solved_d_q, &d.d_solved_d_qd, &d.d_solved_d_known]
+                .into_iter()
+                .enumerate()
+            {
+                let (e_fd, e_block) = (rel_err(got, &fd[w]), rel_err(got, &block[w]));
+                let o = ordering.name();
+                assert!(
+                    e_fd <= 1e-5,
+                    "solo12_ff {o} {known:?} matrix {w}: central differences {e_fd:.2e}"
+                );
+                assert!(
+                    e_block <= 1e-9,
+                    "solo12_ff {o} {known:?} matrix {w}: block formula {e_block:.2e}"
+                );
+                eprintln!("solo12_ff {o:8} root {:?} matrix {w}: central diff {e_fd:.1e}, block formula {e_block:.1e}", known[0]);
+            }
+        }
     }
 }

@@ -13,9 +13,10 @@
 //! * every other gathered factor: `R_dst = R_src − A_src,x C`;
 //! * back-substitution: `X_x = C − Σ K_p X_p`, parents first (reverse elimination order).
 //!
-//! Stacked (QR) steps are not replayed: their Householder vectors are not kept (every paper
-//! ordering of the dynamics graphs, and every generic ordering of the fixed-base trees, uses only
-//! substitution and LU pivots). The workspace must have [`Workspace::set_keep_factors`] on, so
+//! * stacked (QR) step with hard rows only: the same Householder QR of `[A_x | R]` again (the
+//!   generic orderings of a floating base take these), `C = R_x⁻¹ (Qᵀ R)[..d]`.
+//!
+//! Stacked steps with soft rows are not replayed ([`ElimError::Unsupported`]). The workspace must have [`Workspace::set_keep_factors`] on, so
 //! that compiled plans run the general executor, which keeps every eliminated factor.
 //!
 //! Layout: every right-hand-side block is **row-major** `rows × k` (entry `(i, c)` at `i·k + c`),
@@ -149,7 +150,7 @@ impl Plan {
     ///
     /// Errors: [`ElimError::SizeMismatch`] for a workspace of another plan,
     /// [`ElimError::Unsupported`] when the last solve left no factors (not kept, failed, or
-    /// redone by the QR fallback) or the plan has stacked (QR) steps.
+    /// redone by the QR fallback) or the plan has stacked steps with soft rows.
     ///
     /// ```
     /// use fgdyn_elim::{ordering, BlockKind, FactorId, FactorKind, Graph, OrderingMethod, Plan};

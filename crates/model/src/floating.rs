@@ -139,6 +139,70 @@ pub fn tau_from_wrench(w: &Wrench) -> [f64; 6] {
     [w[3], w[4], w[5], w[0], w[1], w[2]]
 }
 
+/// `q_root ⊕ dq_root`, Pinocchio's `integrate` for the free-flyer: the base moves by the body
+/// twist `dq_root = [dv; dω]` (base frame, linear first) for unit time, `world_T_base ←
+/// world_T_base · exp([dω; dv])` (the SE(3) exponential: `R = exp([dω]×)`,
+/// `p = (I + (1 − cos θ)/θ² [dω]× + (θ − sin θ)/θ³ [dω]×²) dv`, `θ = |dω|`); the quaternion is
+/// `quat(q_root) · quat(exp([dω]×))`, renormalised. `dq_root` needs 6 finite entries.
+pub fn integrate_root(q_root: &[f64], dq_root: &[f64]) -> Result<[f64; ROOT_NQ], QueryError> {
+    let pose = pose_from_q("q", q_root)?;
+    if dq_root.len() != ROOT_NV {
+        return Err(QueryError::Entries {
+            what: "dq of the root joint (dv, dω)".into(),
+            got: dq_root.len(),
+            expected: ROOT_NV,
+        });
+    }
+    if let Some(k) = dq_root.iter().position(|x| !x.is_finite()) {
+        return Err(QueryError::NotFinite {
+            what: format!("dq[{k}] (root joint)"),
+            value: dq_root[k],
+        });
+    }
+    let dv = Vec3::new(dq_root[0], dq_root[1], dq_root[2]);
+    let dw = Vec3::new(dq_root[3], dq_root[4], dq_root[5]);
+    let theta = dw.norm();
+    // (1 − cos θ)/θ², (θ − sin θ)/θ³, sin(θ/2)/θ by their series near 0.
+    let (c1, c2, s_half) = if theta < 1e-4 {
+        let t2 = theta * theta;
+        (0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0, 0.5 - t2 / 48.0)
+    } else {
+        (
+            (1.0 - theta.cos()) / (theta * theta),
+            (theta - theta.sin()) / (theta * theta * theta),
+            (0.5 * theta).sin() / theta,
+        )
+    };
+    let p = dv + dw.cross(&dv) * c1 + dw.cross(&dw.cross(&dv)) * c2;
+    let trans = pose.trans + pose.rot * p;
+    // Hamilton product quat(q_root) · (s_half dω, cos(θ/2)).
+    let (x0, y0, z0, w0) = (q_root[3], q_root[4], q_root[5], q_root[6]);
+    let n0 = (x0 * x0 + y0 * y0 + z0 * z0 + w0 * w0).sqrt();
+    let (x0, y0, z0, w0) = (x0 / n0, y0 / n0, z0 / n0, w0 / n0);
+    let (x1, y1, z1, w1) = (
+        dw.x * s_half,
+        dw.y * s_half,
+        dw.z * s_half,
+        (0.5 * theta).cos(),
+    );
+    let quat = [
+        w0 * x1 + x0 * w1 + y0 * z1 - z0 * y1,
+        w0 * y1 - x0 * z1 + y0 * w1 + z0 * x1,
+        w0 * z1 + x0 * y1 - y0 * x1 + z0 * w1,
+        w0 * w1 - x0 * x1 - y0 * y1 - z0 * z1,
+    ];
+    let n = quat.iter().map(|c| c * c).sum::<f64>().sqrt();
+    Ok([
+        trans.x,
+        trans.y,
+        trans.z,
+        quat[0] / n,
+        quat[1] / n,
+        quat[2] / n,
+        quat[3] / n,
+    ])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -160,6 +224,40 @@ mod tests {
         assert!(e.to_string().contains("6 entries"), "{e}");
         let e = pose_from_q("q", &[0.0, f64::NAN, 0.0, 0.0, 0.0, 0.0, 1.0]).unwrap_err();
         assert!(e.to_string().contains("q[1] (root y)"), "{e}");
+    }
+
+    #[test]
+    fn integrate_moves_the_base_in_its_own_frame() {
+        // Base turned 90° about z: a body-frame dv along x moves it along world y; dω about the
+        // body x turns it about world y.
+        let s = 0.5f64.sqrt();
+        let q = [1.0, 2.0, 3.0, 0.0, 0.0, s, s];
+        let q1 = integrate_root(&q, &[0.5, 0.0, 0.0, 0.0, 0.0, 0.0]).unwrap();
+        assert!(
+            (q1[0] - 1.0).abs() < 1e-15 && (q1[1] - 2.5).abs() < 1e-15,
+            "{q1:?}"
+        );
+        assert_eq!(&q1[3..], &q[3..]);
+        let a = 0.3;
+        let q2 = integrate_root(&q, &[0.0, 0.0, 0.0, a, 0.0, 0.0]).unwrap();
+        let r = pose_from_q("q", &q2).unwrap().rot;
+        let expected = pose_from_q("q", &q).unwrap().rot
+            * Mat3::new(1.0, 0.0, 0.0, 0.0, a.cos(), -a.sin(), 0.0, a.sin(), a.cos());
+        assert!((r - expected).amax() < 1e-15, "{r} vs {expected}");
+        // Translation and rotation together: exp of the twist, whose translation is V(ω) dv;
+        // a full turn (θ = 2π) about the body z of a dv along x gives p = 0.
+        let q3 = integrate_root(
+            &[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+            &[1.0, 0.0, 0.0, 0.0, 0.0, std::f64::consts::TAU],
+        )
+        .unwrap();
+        assert!(q3[..3].iter().all(|x| x.abs() < 1e-14), "{q3:?}");
+        // Near θ = 0 the series agree with the closed form.
+        let small = integrate_root(&q, &[0.1, 0.2, 0.3, 0.9e-4, 0.0, 0.0]).unwrap();
+        let above = integrate_root(&q, &[0.1, 0.2, 0.3, 1.1e-4, 0.0, 0.0]).unwrap();
+        assert!((small[0] - above[0]).abs() < 1e-4);
+        assert!(integrate_root(&q, &[0.0; 5]).is_err());
+        assert!(integrate_root(&q, &[0.0, 0.0, f64::NAN, 0.0, 0.0, 0.0]).is_err());
     }
 
     #[test]

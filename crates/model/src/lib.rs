@@ -573,6 +573,34 @@ impl Robot {
         .collect()
     }
 
+    /// `q ⊕ dq` (Pinocchio's `integrate`): `dq` has [`Robot::nv`] entries; the joints add,
+    /// the root joint of a floating base moves by [`floating::integrate_root`] (the base's body
+    /// twist `[dv; dω]`). Derivatives with respect to q of a floating base are taken along it.
+    pub fn integrate(&self, q: &[f64], dq: &[f64]) -> Result<Vec<f64>, QueryError> {
+        self.split_q(q)?;
+        if dq.len() != self.nv() {
+            return Err(QueryError::Entries {
+                what: "dq".into(),
+                got: dq.len(),
+                expected: self.nv(),
+            });
+        }
+        let mut out = q.to_vec();
+        let (oq, ov) = match self.floating_base {
+            Some(_) => {
+                let root =
+                    floating::integrate_root(&q[..floating::ROOT_NQ], &dq[..floating::ROOT_NV])?;
+                out[..floating::ROOT_NQ].copy_from_slice(&root);
+                (floating::ROOT_NQ, floating::ROOT_NV)
+            }
+            None => (0, 0),
+        };
+        for (x, d) in out[oq..].iter_mut().zip(&dq[ov..]) {
+            *x += d;
+        }
+        Ok(out)
+    }
+
     /// Splits a configuration of [`Robot::nq`] entries into `world_T_base` (the identity for a
     /// fixed base) and the joint positions, checking lengths, finiteness and the quaternion.
     pub fn split_q<'a>(&self, q: &'a [f64]) -> Result<(Pose, &'a [f64]), QueryError> {

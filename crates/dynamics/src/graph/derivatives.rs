@@ -2,8 +2,8 @@
 //! the plan's own elimination.
 //!
 //! The unknowns `x = (V̇, F, q̈ or τ)` of one solve satisfy `A(q) x = b(q, q̇, known)` (eqs. 5–7),
-//! so for any input `θ`, `A ∂x/∂θ = ∂b/∂θ − (∂A/∂θ) x`. The right-hand sides of all `3n` inputs
-//! (`q_j`, `q̇_j`, the known `q̈_j` or `τ_j`) are written as one matrix `R` (`13n × 3n`) and solved
+//! so for any input `θ`, `A ∂x/∂θ = ∂b/∂θ − (∂A/∂θ) x`. The right-hand sides of all `3 nv` inputs
+//! (`q_j`, `q̇_j`, the known `q̈_j` or `τ_j`) are written as one matrix `R` (`rows × 3 nv`) and solved
 //! in one pass through the factorisation the solve just computed
 //! ([`fgdyn_elim::Plan::solve_rhs_into`]): no new elimination, no per-column solve.
 //!
@@ -22,32 +22,65 @@
 //!
 //! Columns of `q_j` and `q̇_j` are non-zero only on the subtree of joint `j`.
 //!
-//! Scope: fixed-base trees, every known/unknown choice and every ordering whose steps are
-//! substitutions or LU pivots (all named and generic orderings of these graphs). Closed loops
-//! (derivatives along the independent coordinates) and free-flyer bases (q ⊕ dq in the tangent
-//! space) add their own factors' linearisations to the same right-hand-side matrix.
+//! **Floating base** ("link 0", [`fgdyn_model::floating`]). With `nv = 6 + n` every matrix is
+//! `nv × nv`, the root joint's 6 entries first in Pinocchio's order (rows `τ_root = [f; m]` where
+//! q̈_root is given, `q̈_root = [v̇; ω̇]` where τ_root is given). Its q columns are the tangent
+//! `dq_root = [dv; dω]` of `q ⊕ dq` ([`fgdyn_model::Robot::integrate`], Pinocchio's
+//! `integrate`): `T_{w,0} → T_{w,0} exp(ξ)`, `ξ = [dω; dv]` in the base frame, so the root is a
+//! 6-DoF joint from the world with `T_{0,w} → exp(−ξ) T_{0,w}`. The base twist `V_0 = q̇_root`
+//! and `V̇_0` are body quantities and do not move with the pose; the joint transforms below the
+//! base are relative to it and do not either; only gravity in the base frame,
+//! `γ_0 = [0; R_0ᵀ g]`, does:
+//!
+//! * root q columns (`dω_a`, a = 0..3, columns 3..6): `∂γ_0 = ad(γ_0) [e_a; 0] = [0; g_0 × e_a]`,
+//!   `∂γ_i = Ad(T_{i,p}) ∂γ_p` for every body; the base's (6) gets `G_0 ∂γ_0`, every body's (6)
+//!   `G_i ∂γ_i`. The `dv` columns 0..3 are zero (uniform gravity: translation changes nothing);
+//! * root q̇ columns (`e` = the unit twist of entry c of `[v; ω]`): `∂V_0 = e`, `∂V_i = Ad(T_{i,p})
+//!   ∂V_p`; (5) of every body `ad(∂V_i) S_i`, (6) of every body and of the base `ad(∂V_i)ᵀ G_i V_i +
+//!   ad(V_i)ᵀ G_i ∂V_i`;
+//! * root known columns: q̈_root given, `∂V̇_0 = e`: `+Ad(T_{c,0}) e` in the (5) of each child `c`
+//!   of the base (on the right there), `−G_0 e` in the base's (6); τ_root given: `+e` (as the
+//!   wrench `[m; f]` of `[f; m]`) in the base's (6);
+//! * joint columns as for a fixed base, with `a_j = Ad(T_{j,0}) V̇_0` (given or solved) for a
+//!   child of the base and the `Ad(T_{j,0})ᵀ ad(A_j)ᵀ F_j` term in the base's (6).
+//!
+//! External wrenches are held fixed in the body frames (a world-frame wrench converted at `q` is
+//! not differentiated with respect to the pose).
+//!
+//! Scope: trees with a fixed or floating base, every known/unknown choice with exactly one of q̈,
+//! τ given per joint (the root's 6 entries one choice), every ordering: substitution and LU
+//! pivots (the named orderings, and every ordering of a fixed base) and the hard-row QR steps
+//! of the generic orderings on a floating base are all replayed by `solve_rhs_into` (checked
+//! against Pinocchio under all 8 orderings in `tests/derivatives.rs`). Closed loops and rigid
+//! contacts return [`DynamicsError::Unsupported`] (derivatives along the independent
+//! coordinates would add the closure factors' linearisations and the dependent coordinates'
+//! sensitivity to the same right-hand-side matrix).
 
-use super::{elim_err, DynamicsPlan, Input, Output, Workspace};
+use super::{elim_err, get_vec6, DynamicsPlan, FillJoint, Input, Output, Workspace};
 use crate::{DynamicsError, Known};
 use fgdyn_elim::RhsWorkspace;
+use fgdyn_model::floating::{self, ROOT_NQ, ROOT_NV};
 use fgdyn_spatial::{ad_mul, ad_transpose_mul, Pose, Twist, Vec3};
 use nalgebra::DMatrix;
 
-/// The Jacobians of one solve: row `i` is the solved value of joint `i` (τ_i where q̈_i is
-/// known, q̈_i where τ_i is known), column `j` the input of joint `j`.
+/// The Jacobians of one solve: row `i` is the solved value of entry `i` of `q̇` in `info` order
+/// (τ_i where q̈_i is known, q̈_i where τ_i is known), column `j` the input of entry `j`; `nv × nv`
+/// (`nv = n`, or `6 + n` with a floating base: the root joint's 6 entries first, in Pinocchio's
+/// order — rows `[f; m]` or `[v̇; ω̇]`, q columns the tangent `[dv; dω]` of `q ⊕ dq`, q̇ columns
+/// `[v; ω]`, known columns `[v̇; ω̇]` or `[f; m]`; see the module docs).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Derivatives {
-    /// ∂solved/∂q (`n × n`).
+    /// ∂solved/∂q (`nv × nv`, in the tangent space for a floating base).
     pub d_solved_d_q: DMatrix<f64>,
-    /// ∂solved/∂q̇ (`n × n`).
+    /// ∂solved/∂q̇ (`nv × nv`).
     pub d_solved_d_qd: DMatrix<f64>,
-    /// ∂solved/∂known (`n × n`; column `j` is q̈_j or τ_j, whichever is known): the joint-space
+    /// ∂solved/∂known (`nv × nv`; column `j` is q̈_j or τ_j, whichever is known): the joint-space
     /// inertia `M` for inverse dynamics, `M⁻¹` for forward dynamics.
     pub d_solved_d_known: DMatrix<f64>,
 }
 
 impl Derivatives {
-    /// Zero matrices for `n` joints.
+    /// Zero matrices for `n` entries of q̇ ([`fgdyn_model::Robot::nv`]).
     pub fn new(n: usize) -> Derivatives {
         Derivatives {
             d_solved_d_q: DMatrix::zeros(n, n),
@@ -59,7 +92,7 @@ impl Derivatives {
 
 /// Buffers of [`DynamicsPlan::derivatives_into`] (made by
 /// [`DynamicsPlan::new_derivative_workspace`]): the solve's workspace, which keeps its
-/// eliminated factors, and the `3n` right-hand sides.
+/// eliminated factors, and the `3 nv` right-hand sides.
 #[derive(Clone, Debug)]
 pub struct DerivativeWorkspace {
     ws: Workspace,
@@ -73,7 +106,7 @@ pub struct DerivativeWorkspace {
 }
 
 impl DerivativeWorkspace {
-    /// Multiply-adds of the multi-right-hand-side pass of one call (`3n` columns).
+    /// Multiply-adds of the multi-right-hand-side pass of one call (`3 nv` columns).
     pub fn rhs_flops(&self) -> u64 {
         self.rhs.flops()
     }
@@ -90,12 +123,12 @@ fn add_col(block: &mut [f64], k: usize, c: usize, v: &Twist) {
 impl DynamicsPlan {
     /// Buffers for [`DynamicsPlan::derivatives_into`].
     pub fn new_derivative_workspace(&self) -> DerivativeWorkspace {
-        let n = self.graph.robot.dof();
+        let (n, nv) = (self.graph.robot.dof(), self.graph.robot.nv());
         let mut ws = self.new_workspace();
         ws.elim.set_keep_factors(true);
         DerivativeWorkspace {
             ws,
-            rhs: self.plan.new_rhs_workspace(3 * n),
+            rhs: self.plan.new_rhs_workspace(3 * nv),
             parent_T_body: vec![Pose::identity(); n],
             g_twist: vec![Twist::zeros(); n],
             accel_in: vec![Twist::zeros(); n],
@@ -129,52 +162,71 @@ impl DynamicsPlan {
         out: &mut Output,
         d: &mut Derivatives,
     ) -> Result<(), DynamicsError> {
-        if !self.graph.is_tree_problem() {
+        let g = &self.graph;
+        let exactly_one = |j: &crate::TreeJoint| j.qdd_known() != j.tau_known();
+        let tree = g.loops.is_empty()
+            && g.problem.joints.iter().all(exactly_one)
+            && (g.base.is_none() || exactly_one(&g.problem.root));
+        if !tree {
             return Err(DynamicsError::Unsupported(format!(
-                "derivatives of {} on robot \"{}\": only tree problems (no loops, one of q̈, τ \
-                 given per joint) have analytical derivatives yet",
-                self.graph.problem_name(),
-                self.graph.robot.name
+                "derivatives of {} on robot \"{}\": only tree problems (no loops or contacts, \
+                 one of q̈, τ given per joint, the root joint's 6 entries included) have \
+                 analytical derivatives yet",
+                g.problem_name(),
+                g.robot.name
             )));
         }
         self.solve_into(&mut dws.ws, input, out)?;
-        let g = &self.graph;
         let robot = &g.robot;
-        let n = robot.dof();
-        let k = 3 * n;
-        if d.d_solved_d_q.shape() != (n, n)
-            || d.d_solved_d_qd.shape() != (n, n)
-            || d.d_solved_d_known.shape() != (n, n)
+        let (n, nv) = (robot.dof(), robot.nv());
+        let (oq, ov) = match g.base {
+            Some(_) => (ROOT_NQ, ROOT_NV),
+            None => (0, 0),
+        };
+        let k = 3 * nv;
+        if d.d_solved_d_q.shape() != (nv, nv)
+            || d.d_solved_d_qd.shape() != (nv, nv)
+            || d.d_solved_d_known.shape() != (nv, nv)
         {
-            *d = Derivatives::new(n);
+            *d = Derivatives::new(nv);
         }
+        let (q, qd) = (&input.q[oq..], &input.qd[ov..]);
+        // The floating base: V_0 = q̇_root, V̇_0 (given or solved), γ_0 = [0; R_0ᵀ g].
+        let base = match &self.layout.base {
+            None => None,
+            Some(b) => {
+                let (world_T_base, _) = robot.split_q(input.q)?;
+                let vdot = match b.solution[0] {
+                    Some(o) => get_vec6(&dws.ws.solution[o..]),
+                    None => floating::twist_from_v(&input.qdd[..ROOT_NV]),
+                };
+                let v = floating::twist_from_v(&input.qd[..ROOT_NV]);
+                let gamma = gravity_twist(&world_T_base.rot.tr_mul(&input.gravity));
+                Some((b, v, vdot, gamma))
+            }
+        };
+        let vdot_root = base.as_ref().map_or(input.base_accel, |b| b.2);
         // Per body: the joint transform, G V, a = Ad V̇_p and γ = [0; g_i].
         for (i, f) in self.layout.fill.iter().enumerate() {
-            let t = robot.joint_transform(i, input.q[i]);
+            let t = robot.joint_transform(i, q[i]);
             let vdot_parent = match f.parent {
                 Some(p) => out.twist_accel[p],
-                None => input.base_accel,
+                None => vdot_root,
             };
             dws.accel_in[i] = t.inv_act_twist(&vdot_parent);
             dws.g_twist[i] = f.inertia.mul_twist(&out.twist[i]);
             dws.parent_T_body[i] = t;
         }
+        let base_factor = g.base.as_ref().map(|b| b.factor);
         let rws = &mut dws.rhs;
         rws.clear_rhs();
         for j in 0..n {
             let fj = &self.layout.fill[j];
-            let axis = Twist::new(
-                fj.axis_ang.x,
-                fj.axis_ang.y,
-                fj.axis_ang.z,
-                fj.axis_lin.x,
-                fj.axis_lin.y,
-                fj.axis_lin.z,
-            );
+            let axis = screw_axis(fj);
             let gamma_j = gravity_twist(&dws.ws.gravity_body[j]);
-            // Columns j (q_j) and n + j (q̇_j), body by body over the subtree of j.
+            // Columns ov + j (q_j) and nv + ov + j (q̇_j), body by body over the subtree of j.
             for pass in 0..2 {
-                let col = pass * n + j;
+                let col = pass * nv + ov + j;
                 for i in j..n {
                     let f = &self.layout.fill[i];
                     let inside = i == j || f.parent.is_some_and(|p| p >= j && dws.in_subtree[p]);
@@ -191,7 +243,7 @@ impl DynamicsPlan {
                         }
                     } else {
                         let t = &dws.parent_T_body[i];
-                        let p = f.parent.expect("below j");
+                        let p = f.parent.unwrap_or(j);
                         (
                             t.inv_act_twist(&dws.dtwist[p]),
                             t.inv_act_twist(&dws.dgravity[p]),
@@ -199,14 +251,7 @@ impl DynamicsPlan {
                     };
                     dws.dtwist[i] = dv;
                     dws.dgravity[i] = dgamma;
-                    let s = Twist::new(
-                        f.axis_ang.x,
-                        f.axis_ang.y,
-                        f.axis_ang.z,
-                        f.axis_lin.x,
-                        f.axis_lin.y,
-                        f.axis_lin.z,
-                    ) * input.qd[i];
+                    let s = screw_axis(f) * input.qd[ov + i];
                     // (5)
                     let mut r5 = ad_mul(&dv, &s);
                     if i == j {
@@ -226,39 +271,114 @@ impl DynamicsPlan {
                     add_col(rws.rhs_mut(g.wrench_factor[i]), k, col, &r6);
                 }
                 if pass == 0 {
-                    if let Some(p) = fj.parent {
+                    // ∂Ad(T_{j,p})ᵀ/∂q_j F_j in the (6) of the parent (or of the floating base).
+                    let parent_factor = match fj.parent {
+                        Some(p) => Some(g.wrench_factor[p]),
+                        None => base_factor,
+                    };
+                    if let Some(pf) = parent_factor {
                         let w = dws.parent_T_body[j]
                             .act_wrench(&ad_transpose_mul(&axis, &out.wrench[j]));
-                        add_col(rws.rhs_mut(g.wrench_factor[p]), k, col, &w);
+                        add_col(rws.rhs_mut(pf), k, col, &w);
                     }
                 }
             }
-            // Column 2n + j: the known value of joint j.
-            let col = 2 * n + j;
+            // Column 2nv + ov + j: the known value of joint j.
+            let col = 2 * nv + ov + j;
             match g.known[j] {
                 Known::Qdd => add_col(rws.rhs_mut(g.accel_factor[j]), k, col, &axis),
                 Known::Tau => rws.rhs_mut(g.torque_factor[j])[col] = 1.0,
+            }
+        }
+        if let (Some((b, v0, _, gamma0)), Some(bf)) = (&base, base_factor) {
+            let gv0 = b.inertia.mul_twist(v0);
+            // The root's q columns 3..6 (dω): dγ_0 = ad(γ_0) [dω; 0], dγ_i = Ad(T_{i,p}) dγ_p,
+            // (6) of every body += G_i dγ_i. The columns 0..3 (dv) are zero.
+            for a in 0..3 {
+                let col = ROOT_NV / 2 + a;
+                let mut xi = Twist::zeros();
+                xi[a] = 1.0;
+                let dgamma0 = ad_mul(gamma0, &xi);
+                add_col(rws.rhs_mut(bf), k, col, &b.inertia.mul_twist(&dgamma0));
+                for (i, f) in self.layout.fill.iter().enumerate() {
+                    let dgamma_p = f.parent.map_or(dgamma0, |p| dws.dgravity[p]);
+                    let dgamma = dws.parent_T_body[i].inv_act_twist(&dgamma_p);
+                    dws.dgravity[i] = dgamma;
+                    add_col(
+                        rws.rhs_mut(g.wrench_factor[i]),
+                        k,
+                        col,
+                        &f.inertia.mul_twist(&dgamma),
+                    );
+                }
+            }
+            for c in 0..ROOT_NV {
+                let mut unit = [0.0; ROOT_NV];
+                unit[c] = 1.0;
+                let e = floating::twist_from_v(&unit);
+                // The root's q̇ column c: dV_0 = e, dV_i = Ad(T_{i,p}) dV_p; (5) of every body
+                // += ad(dV_i) S_i, (6) of every body (the base's included) += ad(dV_i)ᵀ G_i V_i
+                // + ad(V_i)ᵀ G_i dV_i.
+                let col = nv + c;
+                let r6 =
+                    ad_transpose_mul(&e, &gv0) + ad_transpose_mul(v0, &b.inertia.mul_twist(&e));
+                add_col(rws.rhs_mut(bf), k, col, &r6);
+                for (i, f) in self.layout.fill.iter().enumerate() {
+                    let dv_p = f.parent.map_or(e, |p| dws.dtwist[p]);
+                    let dv = dws.parent_T_body[i].inv_act_twist(&dv_p);
+                    dws.dtwist[i] = dv;
+                    let v = &out.twist[i];
+                    let r5 = ad_mul(&dv, &(screw_axis(f) * qd[i]));
+                    add_col(rws.rhs_mut(g.accel_factor[i]), k, col, &r5);
+                    let r6 = ad_transpose_mul(&dv, &dws.g_twist[i])
+                        + ad_transpose_mul(v, &f.inertia.mul_twist(&dv));
+                    add_col(rws.rhs_mut(g.wrench_factor[i]), k, col, &r6);
+                }
+                // The root's known column c: q̈_root (V̇_0 = e: + Ad(T_{c,0}) e in the (5) of
+                // the base's children, − G_0 e in the base's (6)) or τ_root (F_0 = e).
+                let col = 2 * nv + c;
+                if b.qdd_known {
+                    for &ch in &robot.base_children {
+                        let a = dws.parent_T_body[ch].inv_act_twist(&e);
+                        add_col(rws.rhs_mut(g.accel_factor[ch]), k, col, &a);
+                    }
+                    add_col(rws.rhs_mut(bf), k, col, &(-b.inertia.mul_twist(&e)));
+                } else {
+                    add_col(rws.rhs_mut(bf), k, col, &floating::wrench_from_tau(&unit));
+                }
             }
         }
         self.plan
             .solve_rhs_into(&dws.ws.elim, rws)
             .map_err(|e| elim_err(g, "derivatives", e))?;
         let x = rws.solution();
+        let mut put_row = |row: usize, s: usize| {
+            let src = &x[s * k..(s + 1) * k];
+            for c in 0..nv {
+                d.d_solved_d_q[(row, c)] = src[c];
+                d.d_solved_d_qd[(row, c)] = src[nv + c];
+                d.d_solved_d_known[(row, c)] = src[2 * nv + c];
+            }
+        };
         for (i, &[_, _, s]) in self.layout.solution.iter().enumerate() {
-            let row = &x[s * k..(s + 1) * k];
-            for j in 0..n {
-                d.d_solved_d_q[(i, j)] = row[j];
-                d.d_solved_d_qd[(i, j)] = row[n + j];
-                d.d_solved_d_known[(i, j)] = row[2 * n + j];
+            put_row(ov + i, s);
+        }
+        if let Some((b, ..)) = &base {
+            // q̈_root = [v̇; ω̇] of V̇_0 (root τ given) or τ_root = [f; m] of F_0 (root q̈ given).
+            let [accel, wrench] = b.solution;
+            if let Some(s) = accel.or(wrench) {
+                for r in 0..ROOT_NV {
+                    put_row(r, s + (r + ROOT_NV / 2) % ROOT_NV);
+                }
             }
         }
         for m in [&d.d_solved_d_q, &d.d_solved_d_qd, &d.d_solved_d_known] {
-            if let Some(k) = m.iter().position(|v| !v.is_finite()) {
-                // Column-major: entry k is row k % n.
+            if let Some(e) = m.iter().position(|v| !v.is_finite()) {
+                // Column-major: entry e is row e % nv.
                 return Err(DynamicsError::Overflow {
                     what: "a derivative",
-                    joint: robot.joints[k % n].name.clone(),
-                    value: m[k],
+                    joint: g.layout_name(e % nv).to_string(),
+                    value: m[e],
                 });
             }
         }
@@ -268,12 +388,24 @@ impl DynamicsPlan {
     /// Solves one state and returns it with its derivatives (allocating the buffers). See
     /// [`DynamicsPlan::derivatives_into`].
     pub fn derivatives(&self, input: &Input) -> Result<(Output, Derivatives), DynamicsError> {
-        let n = self.graph.robot.dof();
         let mut dws = self.new_derivative_workspace();
-        let (mut out, mut d) = (Output::new(n), Derivatives::new(n));
+        let (mut out, mut d) = (self.new_output(), Derivatives::new(self.graph.robot.nv()));
         self.derivatives_into(&mut dws, input, &mut out, &mut d)?;
         Ok((out, d))
     }
+}
+
+/// The screw axis `A_i = [A_ω; A_v]` of joint `i`.
+#[inline(always)]
+fn screw_axis(f: &FillJoint) -> Twist {
+    Twist::new(
+        f.axis_ang.x,
+        f.axis_ang.y,
+        f.axis_ang.z,
+        f.axis_lin.x,
+        f.axis_lin.y,
+        f.axis_lin.z,
+    )
 }
 
 /// `γ = [0; g]`: gravity as a twist acceleration.
