@@ -217,9 +217,9 @@ pub fn time_calls<F: FnMut(usize) -> f64>(
 
 /// Times one plan's `derivatives_into` (one solve and its Jacobians) over the states, cycled.
 fn time_derivatives(plan: &DynamicsPlan, inputs: &[Input], reps: usize) -> Timing {
-    let n = plan.dynamics_graph().robot().dof();
+    let n = plan.dynamics_graph().robot().nv();
     let mut dws = plan.new_derivative_workspace();
-    let (mut out, mut d) = (Output::new(n), Derivatives::new(n));
+    let (mut out, mut d) = (plan.new_output(), Derivatives::new(n));
     time_calls(reps, inputs.len(), MIN_BATCH, |k| {
         let _ = plan.derivatives_into(&mut dws, &inputs[k % inputs.len()], &mut out, &mut d);
         d.d_solved_d_q[(0, 0)] + d.d_solved_d_qd[(n - 1, 0)]
@@ -369,9 +369,9 @@ fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result
     let robot = crate::loops_cmd::load(model)?;
     let n = robot.dof();
     let loops = !robot.loop_joints.is_empty();
-    if robot.floating_base.is_some() && args.derivatives {
+    if args.contacts.is_some() && args.derivatives {
         return Err(CliError::Other(format!(
-            "{}: --derivatives: not yet for a floating base",
+            "{}: --derivatives: not yet with contacts",
             model.display()
         )));
     }
@@ -466,7 +466,7 @@ fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result
         if args.derivatives {
             // Every state's derivatives must exist before timing.
             let mut dws = plan.new_derivative_workspace();
-            let mut d = Derivatives::new(n);
+            let mut d = Derivatives::new(robot.nv());
             for (k, input) in inputs.iter().enumerate() {
                 plan.derivatives_into(&mut dws, input, &mut out, &mut d)
                     .map_err(|e| {
@@ -546,7 +546,7 @@ fn time_round(
         progress.step(&format!("graph {name}"));
         if args.derivatives {
             let t = time_derivatives(plan, &inputs, args.reps);
-            // Flops of the derivative plan: the solve's elimination plus the 3n right-hand sides.
+            // Flops of the derivative plan: the solve's elimination plus the 3 nv right-hand sides.
             let flops = plan.plan().flops() + plan.new_derivative_workspace().rhs_flops();
             rows.push(Row::timed("graph", &name, Some(flops), t));
         } else {

@@ -131,6 +131,11 @@ struct GraphSlot {
     plan: fgdyn_dynamics::DynamicsPlan,
     ws: fgdyn_dynamics::Workspace,
     out: fgdyn_dynamics::Output,
+    /// With `--derivatives`: their buffers and result (`nv × nv`).
+    derivatives: Option<(
+        fgdyn_dynamics::DerivativeWorkspace,
+        fgdyn_dynamics::Derivatives,
+    )>,
 }
 
 /// Solves the JSON Lines cases of a floating-base model: by the factor graph (`ordering`:
@@ -144,6 +149,8 @@ pub struct FloatingSolver<'r> {
     /// `Some(ordering)` for the graph method.
     graph: Option<Option<fgdyn_dynamics::Ordering>>,
     plans: GraphPlans,
+    /// `--derivatives`: each graph solve also writes its Jacobians (`"derivatives"`).
+    derivatives: bool,
     /// The graph's plans of cases with contacts.
     contacts: crate::contacts_cmd::GraphContacts,
 }
@@ -155,12 +162,9 @@ impl<'r> FloatingSolver<'r> {
         method: &crate::solve::Method,
         gravity: Gravity,
     ) -> Result<FloatingSolver<'r>, String> {
-        let graph = match method {
-            crate::solve::Method::Classic => None,
-            crate::solve::Method::Graph(o) if o.derivatives => {
-                return Err("--derivatives: not yet for a floating base".into())
-            }
-            crate::solve::Method::Graph(o) => Some(o.ordering.clone()),
+        let (graph, derivatives) = match method {
+            crate::solve::Method::Classic => (None, false),
+            crate::solve::Method::Graph(o) => (Some(o.ordering.clone()), o.derivatives),
         };
         Ok(FloatingSolver {
             robot,
@@ -169,11 +173,13 @@ impl<'r> FloatingSolver<'r> {
             names: robot.joint_layout().into_iter().map(|s| s.name).collect(),
             graph,
             plans: Vec::new(),
+            derivatives,
             contacts: Default::default(),
         })
     }
 
-    /// Solves one state by the graph: the plan of this known pattern (made on first use).
+    /// Solves one state by the graph: the plan of this known pattern (made on first use); with
+    /// `--derivatives` also the Jacobians, as the output's `"derivatives"` object.
     #[allow(clippy::too_many_arguments)]
     fn solve_graph(
         &mut self,
@@ -183,7 +189,7 @@ impl<'r> FloatingSolver<'r> {
         (qdd, tau): (&mut [f64], &mut [f64]),
         gravity: &Gravity,
         ext: Option<&[Wrench]>,
-    ) -> Result<(), String> {
+    ) -> Result<Option<Value>, String> {
         let known = &crate::solve::graph_known(known)[..];
         let k = match self.plans.iter().position(|(k, _)| k == known) {
             Some(k) => k,
@@ -193,8 +199,20 @@ impl<'r> FloatingSolver<'r> {
                     .and_then(|g| g.plan(&ordering))
                     .map_err(|e| e.to_string())?;
                 let (ws, out) = (plan.new_workspace(), plan.new_output());
-                self.plans
-                    .push((known.to_vec(), Box::new(GraphSlot { plan, ws, out })));
+                let derivatives = self.derivatives.then(|| {
+                    let nv = self.robot.nv();
+                    (
+                        plan.new_derivative_workspace(),
+                        fgdyn_dynamics::Derivatives::new(nv),
+                    )
+                });
+                let slot = GraphSlot {
+                    plan,
+                    ws,
+                    out,
+                    derivatives,
+                };
+                self.plans.push((known.to_vec(), Box::new(slot)));
                 self.plans.len() - 1
             }
         };
@@ -202,12 +220,23 @@ impl<'r> FloatingSolver<'r> {
         let mut input = fgdyn_dynamics::Input::new(q, qd, qdd, tau);
         input.gravity = gravity.0;
         input.ext = ext;
-        (slot.plan)
-            .solve_into(&mut slot.ws, &input, &mut slot.out)
-            .map_err(|e| e.to_string())?;
+        let derivatives = match &mut slot.derivatives {
+            None => {
+                (slot.plan)
+                    .solve_into(&mut slot.ws, &input, &mut slot.out)
+                    .map_err(|e| e.to_string())?;
+                None
+            }
+            Some((dws, d)) => {
+                (slot.plan)
+                    .derivatives_into(dws, &input, &mut slot.out, d)
+                    .map_err(|e| e.to_string())?;
+                Some(crate::output::derivatives_json(d))
+            }
+        };
         qdd.copy_from_slice(&slot.out.qdd);
         tau.copy_from_slice(&slot.out.tau);
-        Ok(())
+        Ok(derivatives)
     }
 
     /// A generalized vector: a flat array in info order (`q`: nq entries, else nv) or an object
@@ -415,6 +444,9 @@ impl<'r> FloatingSolver<'r> {
             }
         };
         if let Some(contacts) = crate::contacts_cmd::case_contacts(robot, obj)? {
+            if self.derivatives {
+                return Err("--derivatives: not yet with contacts".into());
+            }
             let (qdd, tau, wrenches) = match &self.graph {
                 Some(ordering) => self.contacts.solve(
                     robot,
@@ -450,7 +482,7 @@ impl<'r> FloatingSolver<'r> {
                 "tau": tau,
             }));
         }
-        match self.graph.clone() {
+        let derivatives = match self.graph.clone() {
             Some(ordering) => self.solve_graph(
                 ordering,
                 &known,
@@ -470,15 +502,20 @@ impl<'r> FloatingSolver<'r> {
                 &mut qdd,
                 &mut tau,
             )
+            .map(|()| None)
             .map_err(|e| e.to_string())?,
-        }
-        Ok(json!({
+        };
+        let mut v = json!({
             "joints": self.names,
             "q": q,
             "qd": qd,
             "qdd": qdd,
             "tau": tau,
-        }))
+        });
+        if let Some(d) = derivatives {
+            v["derivatives"] = d;
+        }
+        Ok(v)
     }
 }
 

@@ -82,7 +82,8 @@ enum Command {
         #[arg(long, value_name = "auto|spatial|X,Y,Z", allow_hyphen_values = true)]
         plane: Option<String>,
         /// Add the Jacobians of the solved values w.r.t. q, qd and the known values to every
-        /// line (`"derivatives"`, see CONTRACT.md); --method graph, tree models.
+        /// line (`"derivatives"`, see CONTRACT.md); --method graph, tree models (fixed or
+        /// floating base, no contacts).
         #[arg(long)]
         derivatives: bool,
         /// Rigid contacts of every case without its own `"contacts"`: a JSON array

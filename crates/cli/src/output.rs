@@ -20,19 +20,24 @@ pub fn solution_json(robot: &Robot, case: &Case, sol: &Solution) -> Value {
         v["contact_wrenches"] = json!(w);
     }
     if let Some(d) = &sol.derivatives {
-        let n = robot.dof();
-        let rows = |m: &dyn std::ops::Index<(usize, usize), Output = f64>| -> Vec<Vec<f64>> {
-            (0..n)
-                .map(|i| (0..n).map(|j| m[(i, j)]).collect())
-                .collect()
-        };
-        v["derivatives"] = json!({
-            "d_solved_d_q": rows(&d.d_solved_d_q),
-            "d_solved_d_qd": rows(&d.d_solved_d_qd),
-            "d_solved_d_known": rows(&d.d_solved_d_known),
-        });
+        v["derivatives"] = derivatives_json(d);
     }
     v
+}
+
+/// The `"derivatives"` object: each matrix as its rows (`nv` rows of `nv` columns).
+pub fn derivatives_json(d: &fgdyn_dynamics::Derivatives) -> Value {
+    let n = d.d_solved_d_q.nrows();
+    let rows = |m: &dyn std::ops::Index<(usize, usize), Output = f64>| -> Vec<Vec<f64>> {
+        (0..n)
+            .map(|i| (0..n).map(|j| m[(i, j)]).collect())
+            .collect()
+    };
+    json!({
+        "d_solved_d_q": rows(&d.d_solved_d_q),
+        "d_solved_d_qd": rows(&d.d_solved_d_qd),
+        "d_solved_d_known": rows(&d.d_solved_d_known),
+    })
 }
 
 /// The output object of a failed case.

@@ -1,6 +1,7 @@
 //! `fgdyn solve --derivatives` against Pinocchio's analytical derivatives
-//! (tests/reference/ur5_derivatives.json, panda_derivatives.json), its contract (the added key,
-//! the errors), and `fgdyn bench --derivatives`.
+//! (tests/reference/ur5_derivatives.json, panda_derivatives.json, solo12_ff_derivatives.json with
+//! `--floating-base`: nv × nv, the root's q columns in the tangent space), its contract (the
+//! added key, the errors), and `fgdyn bench --derivatives` (also `--floating-base`).
 
 mod common;
 use common::*;
@@ -23,7 +24,7 @@ fn rel_err(got: &[Vec<f64>], expected: &[Vec<f64>]) -> f64 {
         / scale
 }
 
-fn check(name: &str, ordering: &[&str]) {
+fn check(name: &str, extra: &[&str]) {
     let r = reference(name);
     let urdf = reference_dir()
         .join(r["urdf"].as_str().unwrap())
@@ -40,7 +41,7 @@ fn check(name: &str, ordering: &[&str]) {
         ));
     }
     let mut args = vec!["solve", urdf.as_str(), "--derivatives"];
-    args.extend(ordering);
+    args.extend(extra);
     let run = fgdyn(&args, &input);
     assert_eq!(run.code, 0, "{}", run.stderr);
     let lines = run.lines();
@@ -69,13 +70,17 @@ fn check(name: &str, ordering: &[&str]) {
                 .iter()
                 .zip(keys)
             {
-                let got = matrix(&d[*ours]);
-                assert_eq!(got.len(), names.len());
-                assert!(got.iter().all(|row| row.len() == names.len()));
-                let e = rel_err(&got, &matrix(&c[theirs]));
+                let (got, expected) = (matrix(&d[*ours]), matrix(&c[theirs]));
+                // nv × nv: one row and column per entry of q̇ (the root joint's 6 first).
+                let nv = r
+                    .get("nv")
+                    .map_or(names.len(), |v| v.as_u64().unwrap() as usize);
+                assert_eq!((got.len(), expected.len()), (nv, nv));
+                assert!(got.iter().all(|row| row.len() == nv));
+                let e = rel_err(&got, &expected);
                 assert!(
                     e <= 1e-9,
-                    "{name} {ordering:?} case {k} {ours} vs {theirs}: {e:.2e}"
+                    "{name} {extra:?} case {k} {ours} vs {theirs}: {e:.2e}"
                 );
             }
         }
@@ -91,6 +96,46 @@ fn ur5_against_pinocchio_every_default_ordering() {
 fn panda_against_pinocchio_crba_and_colamd() {
     check("panda_derivatives", &["--ordering", "crba"]);
     check("panda_derivatives", &["--ordering", "colamd"]);
+}
+
+#[test]
+fn solo12_free_flyer_against_pinocchio_default_and_nd() {
+    check("solo12_ff_derivatives", &["--floating-base"]);
+    check(
+        "solo12_ff_derivatives",
+        &["--floating-base", "--ordering", "nd"],
+    );
+}
+
+/// Contacts have no derivatives yet: the case line says so (the others are solved).
+#[test]
+fn floating_base_with_contacts_is_a_case_error() {
+    let r = reference("solo12_ff_derivatives");
+    let urdf = reference_dir()
+        .join(r["urdf"].as_str().unwrap())
+        .display()
+        .to_string();
+    let c = &r["cases"][0];
+    let input = format!(
+        "{}\n{}\n",
+        json!({"q": c["q"], "qd": c["v"], "qdd": c["a"], "contacts": [{"link": "FL_FOOT", "type": "point"}]}),
+        json!({"q": c["q"], "qd": c["v"], "qdd": c["a"]})
+    );
+    let run = fgdyn(
+        &["solve", &urdf, "--floating-base", "--derivatives"],
+        &input,
+    );
+    assert_eq!(run.code, 2, "{}", run.stderr);
+    let lines = run.lines();
+    let e = lines[0]["error"].as_str().unwrap();
+    assert!(e.contains("--derivatives: not yet with contacts"), "{e}");
+    assert_eq!(
+        lines[1]["derivatives"]["d_solved_d_q"]
+            .as_array()
+            .unwrap()
+            .len(),
+        18
+    );
 }
 
 #[test]
@@ -170,5 +215,46 @@ fn bench_with_derivatives() {
         );
         assert!(min <= med && med <= max && min > 0.0);
         assert!(r["flops"].as_u64().unwrap() > 0);
+    }
+}
+
+#[test]
+fn bench_floating_base_with_derivatives() {
+    let urdf = reference_dir()
+        .join("models/solo12.urdf")
+        .display()
+        .to_string();
+    for problem in ["inverse", "forward"] {
+        let run = fgdyn(
+            &[
+                "bench",
+                &urdf,
+                "--floating-base",
+                "--problem",
+                problem,
+                "--derivatives",
+                "--orderings",
+                "rnea,aba,nd",
+                "--reps",
+                "3",
+                "--json",
+            ],
+            "",
+        );
+        assert_eq!(run.code, 0, "{problem}: {}", run.stderr);
+        let v: Value = serde_json::from_str(run.stdout.trim()).unwrap();
+        assert_eq!(v["derivatives"], json!(true));
+        assert_eq!(v["floating_base"], json!(true));
+        let rows = v["rows"].as_array().unwrap();
+        let orderings: Vec<&str> = rows
+            .iter()
+            .map(|r| r["ordering"].as_str().unwrap())
+            .collect();
+        assert_eq!(orderings, ["rnea", "aba", "nd"], "{problem}");
+        for r in rows {
+            assert_eq!(r["method"], json!("graph"));
+            assert!(r["median_ns"].as_f64().unwrap() > 0.0);
+            assert!(r["flops"].as_u64().unwrap() > 0);
+        }
     }
 }
