@@ -602,3 +602,94 @@ fn hybrid_free_flyer_against_central_differences_and_block_formula() {
         }
     }
 }
+
+/// G1 (29 joints, a free-flyer; no derivative reference exists): inverse and forward dynamics
+/// against central differences of our own solves along `q ⊕ dq`, under a named ordering (LU)
+/// and a generic one (QR steps), 1e-5 of the largest entry (the rounding of a solve over the
+/// step 1e-5).
+#[test]
+fn g1_free_flyer_against_central_differences() {
+    let robot = Robot::from_urdf_file(reference_dir().join("models/g1_29dof.urdf"))
+        .unwrap()
+        .with_floating_base();
+    let (n, nv) = (robot.dof(), robot.nv());
+    let f = |k: usize, s: f64| {
+        (0..nv)
+            .map(|i| s * ((i * 5 + k) as f64 * 0.61).cos())
+            .collect::<Vec<f64>>()
+    };
+    let mut q = vec![-0.1, 0.4, 0.8, -0.3, 0.1, 0.5, 0.8];
+    let norm = q[3..7].iter().map(|x| x * x).sum::<f64>().sqrt();
+    q[3..7].iter_mut().for_each(|x| *x /= norm);
+    q.extend(f(1, 0.5).into_iter().take(n));
+    let state = [q, f(2, 0.8), f(3, 1.1), f(4, 2.0)];
+    for (known, ordering) in [
+        (Known::Qdd, Ordering::Rnea),
+        (Known::Tau, Ordering::Aba),
+        (
+            Known::Tau,
+            Ordering::Generic(fgdyn_elim::OrderingMethod::NestedDissection),
+        ),
+    ] {
+        let known = vec![known; n + 1];
+        let plan = DynamicsGraph::new(&robot, &known)
+            .unwrap()
+            .plan(&ordering)
+            .unwrap();
+        let s = &state;
+        let (_, d) = plan
+            .derivatives(&Input::new(&s[0], &s[1], &s[2], &s[3]))
+            .unwrap();
+        let fd = central_ff(&robot, &plan, &known_per_dof(&robot, &known), s);
+        for (w, got) in [&d.d_solved_d_q, &d.d_solved_d_qd, &d.d_solved_d_known]
+            .into_iter()
+            .enumerate()
+        {
+            assert_eq!(got.shape(), (nv, nv));
+            let e = rel_err(got, &fd[w]);
+            assert!(e <= 1e-5, "g1 {} matrix {w}: {e:.2e}", ordering.name());
+            eprintln!(
+                "g1 {:8} {:?} matrix {w}: central diff {e:.1e}",
+                ordering.name(),
+                known[0]
+            );
+        }
+    }
+}
+
+/// Closed loops and rigid contacts have no derivatives yet: a clear error, not wrong numbers.
+#[test]
+fn loops_and_contacts_are_refused() {
+    let robot = Robot::from_urdf_file(reference_dir().join("models/solo12.urdf"))
+        .unwrap()
+        .with_floating_base();
+    let foot = robot
+        .contact(
+            "FL_FOOT",
+            fgdyn_model::ContactKind::Point,
+            fgdyn_model::ContactFrame::World,
+        )
+        .unwrap();
+    let graph = DynamicsGraph::with_contacts(
+        &robot,
+        &[foot],
+        fgdyn_dynamics::LoopProblem::forward(&robot),
+    )
+    .unwrap();
+    let plan = graph.plan(&Ordering::Aba).unwrap();
+    let (nq, nv) = (robot.nq(), robot.nv());
+    let mut q = vec![0.0; nq];
+    q[6] = 1.0;
+    let v = vec![0.0; nv];
+    let e = plan.derivatives(&Input::new(&q, &v, &v, &v)).unwrap_err();
+    assert!(e.to_string().contains("only tree problems"), "{e}");
+    let fourbar = Robot::from_file(reference_dir().join("models/fourbar.sdf")).unwrap();
+    let n = fourbar.dof();
+    let plan = DynamicsGraph::new(&fourbar, &vec![Known::Tau; n])
+        .unwrap()
+        .plan(&Ordering::Aba)
+        .unwrap();
+    let z = vec![0.0; n];
+    let e = plan.derivatives(&Input::new(&z, &z, &z, &z)).unwrap_err();
+    assert!(e.to_string().contains("closed-loop"), "{e}");
+}
