@@ -25,16 +25,36 @@ const ARENA: u32 = 1 << 31;
 const NONE: u32 = u32::MAX;
 
 /// The block shape (m, k, n) of a product, decided at plan time so that the executor
-/// dispatches on one byte (a jump table), not on three comparisons.
+/// dispatches on one byte (a jump table), not on three comparisons: every m, k, n in {6, 3, 1}
+/// (bodies' 6-vectors, point contacts' 3-vectors, joints' scalars) has a fixed-size kernel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Shape {
     S666,
+    S663,
     S661,
+    S636,
+    S633,
+    S631,
     S616,
+    S613,
     S611,
+    S366,
+    S363,
+    S361,
+    S336,
+    S333,
+    S331,
+    S316,
+    S313,
+    S311,
     S166,
+    S163,
     S161,
+    S136,
+    S133,
+    S131,
     S116,
+    S113,
     S111,
     /// Any other (m, k, n): the generic loop.
     Other,
@@ -44,16 +64,36 @@ impl Shape {
     fn of(m: usize, k: usize, n: usize) -> Shape {
         match (m, k, n) {
             (6, 6, 6) => Shape::S666,
+            (6, 6, 3) => Shape::S663,
             (6, 6, 1) => Shape::S661,
+            (6, 3, 6) => Shape::S636,
+            (6, 3, 3) => Shape::S633,
+            (6, 3, 1) => Shape::S631,
             (6, 1, 6) => Shape::S616,
+            (6, 1, 3) => Shape::S613,
             (6, 1, 1) => Shape::S611,
+            (3, 6, 6) => Shape::S366,
+            (3, 6, 3) => Shape::S363,
+            (3, 6, 1) => Shape::S361,
+            (3, 3, 6) => Shape::S336,
+            (3, 3, 3) => Shape::S333,
+            (3, 3, 1) => Shape::S331,
+            (3, 1, 6) => Shape::S316,
+            (3, 1, 3) => Shape::S313,
+            (3, 1, 1) => Shape::S311,
             (1, 6, 6) => Shape::S166,
+            (1, 6, 3) => Shape::S163,
             (1, 6, 1) => Shape::S161,
+            (1, 3, 6) => Shape::S136,
+            (1, 3, 3) => Shape::S133,
+            (1, 3, 1) => Shape::S131,
             (1, 1, 6) => Shape::S116,
+            (1, 1, 3) => Shape::S113,
             (1, 1, 1) => Shape::S111,
             _ => Shape::Other,
         }
     }
+
 }
 
 #[derive(Debug, Clone)]
@@ -613,6 +653,7 @@ impl FastProgram {
                 let (c, x) = (p(b.c), sol.add(b.x as usize));
                 match b.d {
                     6 => back_fixed::<6, Kn>(c, terms, &p, sol, b.sign, x),
+                    3 => back_fixed::<3, Kn>(c, terms, &p, sol, b.sign, x),
                     1 => back_fixed::<1, Kn>(c, terms, &p, sol, b.sign, x),
                     d => {
                         let d = d as usize;
@@ -840,12 +881,31 @@ unsafe fn gemm(
 ) {
     match shape {
         Shape::S666 => gemm_fixed::<6, 6, 6>(alpha, a, b, c_old, c),
+        Shape::S663 => gemm_fixed::<6, 6, 3>(alpha, a, b, c_old, c),
         Shape::S661 => gemm_fixed::<6, 6, 1>(alpha, a, b, c_old, c),
-        Shape::S166 => gemm_fixed::<1, 6, 6>(alpha, a, b, c_old, c),
-        Shape::S161 => gemm_fixed::<1, 6, 1>(alpha, a, b, c_old, c),
+        Shape::S636 => gemm_fixed::<6, 3, 6>(alpha, a, b, c_old, c),
+        Shape::S633 => gemm_fixed::<6, 3, 3>(alpha, a, b, c_old, c),
+        Shape::S631 => gemm_fixed::<6, 3, 1>(alpha, a, b, c_old, c),
         Shape::S616 => gemm_fixed::<6, 1, 6>(alpha, a, b, c_old, c),
+        Shape::S613 => gemm_fixed::<6, 1, 3>(alpha, a, b, c_old, c),
         Shape::S611 => gemm_fixed::<6, 1, 1>(alpha, a, b, c_old, c),
+        Shape::S366 => gemm_fixed::<3, 6, 6>(alpha, a, b, c_old, c),
+        Shape::S363 => gemm_fixed::<3, 6, 3>(alpha, a, b, c_old, c),
+        Shape::S361 => gemm_fixed::<3, 6, 1>(alpha, a, b, c_old, c),
+        Shape::S336 => gemm_fixed::<3, 3, 6>(alpha, a, b, c_old, c),
+        Shape::S333 => gemm_fixed::<3, 3, 3>(alpha, a, b, c_old, c),
+        Shape::S331 => gemm_fixed::<3, 3, 1>(alpha, a, b, c_old, c),
+        Shape::S316 => gemm_fixed::<3, 1, 6>(alpha, a, b, c_old, c),
+        Shape::S313 => gemm_fixed::<3, 1, 3>(alpha, a, b, c_old, c),
+        Shape::S311 => gemm_fixed::<3, 1, 1>(alpha, a, b, c_old, c),
+        Shape::S166 => gemm_fixed::<1, 6, 6>(alpha, a, b, c_old, c),
+        Shape::S163 => gemm_fixed::<1, 6, 3>(alpha, a, b, c_old, c),
+        Shape::S161 => gemm_fixed::<1, 6, 1>(alpha, a, b, c_old, c),
+        Shape::S136 => gemm_fixed::<1, 3, 6>(alpha, a, b, c_old, c),
+        Shape::S133 => gemm_fixed::<1, 3, 3>(alpha, a, b, c_old, c),
+        Shape::S131 => gemm_fixed::<1, 3, 1>(alpha, a, b, c_old, c),
         Shape::S116 => gemm_fixed::<1, 1, 6>(alpha, a, b, c_old, c),
+        Shape::S113 => gemm_fixed::<1, 1, 3>(alpha, a, b, c_old, c),
         Shape::S111 => gemm_fixed::<1, 1, 1>(alpha, a, b, c_old, c),
         Shape::Other => {
             let (m, k, n) = (m as usize, k as usize, n as usize);
@@ -956,8 +1016,13 @@ unsafe fn back_fixed<const D: usize, Kn: Kernels>(
 unsafe fn gemv_sub(d: usize, n: usize, kmat: *const f64, s: *const f64, x: *mut f64) {
     match (d, n) {
         (6, 6) => gemv_fixed::<6, 6>(kmat, s, x),
+        (6, 3) => gemv_fixed::<6, 3>(kmat, s, x),
         (6, 1) => gemv_fixed::<6, 1>(kmat, s, x),
+        (3, 6) => gemv_fixed::<3, 6>(kmat, s, x),
+        (3, 3) => gemv_fixed::<3, 3>(kmat, s, x),
+        (3, 1) => gemv_fixed::<3, 1>(kmat, s, x),
         (1, 6) => gemv_fixed::<1, 6>(kmat, s, x),
+        (1, 3) => gemv_fixed::<1, 3>(kmat, s, x),
         (1, 1) => gemv_fixed::<1, 1>(kmat, s, x),
         _ => {
             for j in 0..n {

@@ -171,17 +171,23 @@ pub(super) unsafe fn gemm(
 ) -> bool {
     match shape {
         Shape::S666 => gemm6::<6, 6>(alpha, a, b, c_old, c),
+        Shape::S663 => gemm6::<6, 3>(alpha, a, b, c_old, c),
         Shape::S661 => gemm6::<6, 1>(alpha, a, b, c_old, c),
+        Shape::S636 => gemm6::<3, 6>(alpha, a, b, c_old, c),
+        Shape::S633 => gemm6::<3, 3>(alpha, a, b, c_old, c),
+        Shape::S631 => gemm6::<3, 1>(alpha, a, b, c_old, c),
         Shape::S616 => gemm6::<1, 6>(alpha, a, b, c_old, c),
+        Shape::S613 => gemm6::<1, 3>(alpha, a, b, c_old, c),
         Shape::S611 => gemm6::<1, 1>(alpha, a, b, c_old, c),
         Shape::S166 => gemm1x6::<6>(alpha, a, b, c_old, c),
+        Shape::S163 => gemm1x6::<3>(alpha, a, b, c_old, c),
         Shape::S161 => gemm1x6::<1>(alpha, a, b, c_old, c),
         _ => return false,
     }
     true
 }
 
-/// `x −= K s` (K: d × n column-major) for d = 6, n ∈ {6, 1} and d = 1, n = 6; `false` for
+/// `x −= K s` (K: d × n column-major) for d = 6, n ∈ {6, 3, 1} and d = 1, n = 6; `false` for
 /// other shapes.
 ///
 /// # Safety
@@ -197,6 +203,10 @@ pub(super) unsafe fn gemv_sub(
     match (d, n) {
         (6, 6) => {
             let acc = mat6_vec::<6>(kmat, s);
+            store6(x, sub6(load6(x), acc));
+        }
+        (6, 3) => {
+            let acc = mat6_vec::<3>(kmat, s);
             store6(x, sub6(load6(x), acc));
         }
         (6, 1) => {

@@ -432,7 +432,8 @@ unsafe fn gemm<M: Simd>(
         Shape::S611 => gemm_fixed::<6, 1, 1, M>(alpha, a, b, c_old, c),
         Shape::S116 => gemm_fixed::<1, 1, 6, M>(alpha, a, b, c_old, c),
         Shape::S111 => gemm_fixed::<1, 1, 1, M>(alpha, a, b, c_old, c),
-        Shape::Other => {
+        // The lanes run tree problems (blocks of 6 and 1): other shapes take the generic loop.
+        _ => {
             let (m, k, n) = (m as usize, k as usize, n as usize);
             for jc in 0..n {
                 for i in 0..m {
