@@ -93,7 +93,6 @@ impl Shape {
             _ => Shape::Other,
         }
     }
-
 }
 
 #[derive(Debug, Clone)]
@@ -612,6 +611,22 @@ impl FastProgram {
                         }
                         continue;
                     }
+                    if d == 6 || d == 3 {
+                        let cols = &self.lu_cols[cols.clone()];
+                        // SAFETY: plan-time locations in bounds (lengths checked on entry, see
+                        // above); `g` is an arena block of d × nb that no input overlaps.
+                        let min_pivot = unsafe {
+                            let g = pm(g);
+                            match d {
+                                6 => lu_fixed::<6>(p(a), cols, &p, LU_PIVOT_TOL, g),
+                                _ => lu_fixed::<3>(p(a), cols, &p, LU_PIVOT_TOL, g),
+                            }
+                        };
+                        match min_pivot {
+                            Some(m) if rank_ok(m, mag) => continue,
+                            _ => return false,
+                        }
+                    }
                     let so = (self.scratch & !ARENA) as usize;
                     // Assemble [A_x | blocks…] (d rows) in the scratch.
                     unsafe {
@@ -969,6 +984,102 @@ unsafe fn gemm_fixed<const M: usize, const K: usize, const N: usize>(
             }
         }
     }
+}
+
+/// A dense-LU step of a `D`-dimensional frontal on fixed-size arrays: LU with partial pivoting
+/// of the pivot block `A_x` (`ax`, column-major `D × D`), then `G = A_x⁻¹ [B_1 | … | b]` for
+/// the blocks `cols` (`D` rows, `nc` columns each, the rhs last) written to `g` (`D × nb`).
+/// The arithmetic and the pivot test of `lu_in_place` + `upper_solve` (the row swaps of the
+/// pivot block kept as a permutation and applied to each column of `B`): `None` if a pivot is
+/// at most `tol` times the largest coefficient but the rhs, else the smallest |pivot|.
+///
+/// # Safety
+/// `ax` is valid for `D × D` values, `p(loc)` for `D · nc` values of every block of `cols`,
+/// and `g` for `D · Σ nc` values overlapping none of them.
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // index loops read like the math and unroll fully
+unsafe fn lu_fixed<const D: usize>(
+    ax: *const f64,
+    cols: &[(Loc, u16)],
+    p: &impl Fn(Loc) -> *const f64,
+    tol: f64,
+    g: *mut f64,
+) -> Option<f64> {
+    // lu[j][i]: row i of column j; below the diagonal, the multipliers of L.
+    let mut lu = *(ax as *const [[f64; D]; D]);
+    let mut scale = 0.0f64;
+    for col in &lu {
+        for v in col {
+            scale = scale.max(v.abs());
+        }
+    }
+    for &(loc, nc) in &cols[..cols.len().saturating_sub(1)] {
+        let s = p(loc);
+        for i in 0..D * nc as usize {
+            scale = scale.max((*s.add(i)).abs());
+        }
+    }
+    if scale == 0.0 {
+        return None;
+    }
+    let thresh = tol * scale;
+    let mut perm = [0usize; D];
+    for (i, v) in perm.iter_mut().enumerate() {
+        *v = i;
+    }
+    for k in 0..D {
+        let (mut r, mut best) = (k, lu[k][k].abs());
+        for i in k + 1..D {
+            if lu[k][i].abs() > best {
+                (r, best) = (i, lu[k][i].abs());
+            }
+        }
+        if best <= thresh {
+            return None;
+        }
+        if r != k {
+            for col in lu.iter_mut() {
+                col.swap(k, r);
+            }
+            perm.swap(k, r);
+        }
+        let piv = lu[k][k];
+        for i in k + 1..D {
+            let l = lu[k][i] / piv;
+            lu[k][i] = l;
+            for j in k + 1..D {
+                lu[j][i] -= l * lu[j][k];
+            }
+        }
+    }
+    let mut min_pivot = f64::INFINITY;
+    for i in 0..D {
+        min_pivot = min_pivot.min(lu[i][i].abs());
+    }
+    let mut out = g;
+    for &(loc, nc) in cols {
+        let s = p(loc);
+        for c in 0..nc as usize {
+            let mut x = [0.0f64; D];
+            for i in 0..D {
+                x[i] = *s.add(perm[i] + c * D);
+            }
+            for k in 0..D {
+                for i in k + 1..D {
+                    x[i] -= lu[k][i] * x[k];
+                }
+            }
+            for i in (0..D).rev() {
+                x[i] /= lu[i][i];
+                for t in 0..i {
+                    x[t] -= lu[i][t] * x[i];
+                }
+            }
+            *(out as *mut [f64; D]) = x;
+            out = out.add(D);
+        }
+    }
+    Some(min_pivot)
 }
 
 /// One conditional of dimension `D`: `x = σ (c − Σ K_v s_v)`, on a fixed-size accumulator (no

@@ -231,3 +231,55 @@ fn constraint_factors_pivot_their_multiplier_only() {
     let first = nalgebra::DVector::from_column_slice(&solutions[0]);
     assert!(rel_err(&solutions[1], &first) < 1e-12);
 }
+
+#[test]
+fn fixed_size_lu_pivots_and_their_fallback() {
+    // x, y of dimension d ∈ {3, 6} (the compiled executor's fixed-size LU): f1: A x + B y = b1,
+    // f2: C x + D y = b2 (d rows each). Eliminating x first pivots on f1 (dense
+    // LU, the first of two square candidates): with A regular the compiled LU solves it; with
+    // A singular (its last column a copy of the first) the pivot test fails and the QR
+    // fallback, pivoting across f1 and f2, still solves the system exactly.
+    for d in [3usize, 6] {
+        for singular in [false, true] {
+            let mut g = Graph::new();
+            let x = g.add_variable("x", d);
+            let y = g.add_variable("y", d);
+            let both = [(x, BlockKind::Dense), (y, BlockKind::Dense)];
+            let f1 = g.add_factor(FactorKind::Hard, d, &both).unwrap();
+            let f2 = g.add_factor(FactorKind::Hard, d, &both).unwrap();
+            let plan = Plan::new(&g, &ordering(&g, &OrderingMethod::Natural).unwrap()).unwrap();
+            assert_eq!(plan.steps()[0].method, PivotMethod::DenseLu { factor: 0 });
+            assert!(plan.is_compiled());
+            let mut rng = Rng(7 + d as u64);
+            let mut v = g.new_values();
+            for f in [f1, f2] {
+                for k in 0..g.factor_blocks(f).count() {
+                    for e in &mut v[g.block_range(f, k)] {
+                        *e = rng.uniform();
+                    }
+                }
+                for e in &mut v[g.rhs_range(f)] {
+                    *e = rng.uniform();
+                }
+            }
+            for i in 0..d {
+                // Diagonally dominant C and B: the system is regular either way.
+                v[g.block_range(f2, 0)][i + i * d] += 4.0;
+                v[g.block_range(f1, 1)][i + i * d] += 4.0;
+            }
+            if singular {
+                let a = g.block_range(f1, 0);
+                let first: Vec<f64> = v[a.start..a.start + d].to_vec();
+                v[a.start + (d - 1) * d..a.start + d * d].copy_from_slice(&first);
+            }
+            let mut ws = plan.new_workspace();
+            let mut sol = vec![0.0; g.solution_len()];
+            plan.solve_into(&v, &mut ws, &mut sol).unwrap();
+            assert_eq!(ws.lu_fallbacks(), usize::from(singular), "d {d}");
+            let (a, b, _, _) = dense(&g, &v);
+            let want = a.clone().lu().solve(&b).unwrap();
+            let e = rel_err(&sol, &want);
+            assert!(e < 1e-12, "d {d} singular {singular}: error {e:e}");
+        }
+    }
+}
