@@ -49,10 +49,8 @@
 //! point = the force (3), 6d = `[moment; force]` (6), in each contact's `frame`.
 
 use crate::floating::check_nv;
-use crate::{
-    crba_into, kinematics_pass, mass_matrix_ff, rnea_ff_into, rnea_into, ClassicError, Data,
-    Gravity,
-};
+use crate::passes::kinematics_pass;
+use crate::{crba_into, mass_matrix_ff, rnea_ff_into, rnea_into, ClassicError, Data, Gravity};
 use fgdyn_model::floating::{twist_from_v, ROOT_NQ, ROOT_NV};
 use fgdyn_model::{Contact, ContactFrame, ContactKind, Robot};
 use fgdyn_spatial::{angular, linear, Pose, Twist, Vec3, Vec6, Wrench};

@@ -12,10 +12,10 @@
 //! External wrenches (`ext`): `dof() + 1` entries, `ext[i]` on body `i` and `ext[dof()]` on the
 //! base, each in its body frame (see `Robot::external_wrench_on_body`).
 
-use crate::{
-    accel_pass, articulated_passes, check_output, kinematics_pass, rnea_passes, ClassicError, Data,
-    Gravity, Known,
-};
+use crate::hybrid::{accel_pass, articulated_passes};
+use crate::passes::{check_output, kinematics_pass};
+use crate::rnea::rnea_passes;
+use crate::{ClassicError, Data, Gravity, Known};
 use fgdyn_model::floating::{
     tau_from_wrench, twist_from_v, v_from_twist, wrench_from_tau, ROOT_NV,
 };
@@ -191,10 +191,9 @@ pub fn rnea_ff(
     gravity: &Gravity,
     ext: Option<&[Wrench]>,
 ) -> Result<Vec<f64>, ClassicError> {
-    let mut data = Data::new(robot);
-    let mut tau = vec![0.0; robot.nv()];
-    rnea_ff_into(robot, &mut data, q, qd, qdd, gravity, ext, &mut tau)?;
-    Ok(tau)
+    Data::fresh_output(robot, robot.nv(), |data, tau| {
+        rnea_ff_into(robot, data, q, qd, qdd, gravity, ext, tau)
+    })
 }
 
 /// Free-flyer bias forces `h(q, q̇)` (nv): RNEA with `q̈ = 0`.
@@ -377,10 +376,9 @@ pub fn hybrid_ff(
     gravity: &Gravity,
     ext: Option<&[Wrench]>,
 ) -> Result<(Vec<f64>, Vec<f64>), ClassicError> {
-    let mut data = Data::new(robot);
-    let (mut a, mut t) = (qdd.to_vec(), tau.to_vec());
-    hybrid_ff_into(robot, &mut data, q, qd, known, gravity, ext, &mut a, &mut t)?;
-    Ok((a, t))
+    Data::fresh_pair(robot, qdd, tau, |data, qdd, tau| {
+        hybrid_ff_into(robot, data, q, qd, known, gravity, ext, qdd, tau)
+    })
 }
 
 /// Free-flyer forward dynamics by ABA: `q̈` (nv, the base's included) from `τ` (nv, the wrench
@@ -431,8 +429,7 @@ pub fn aba_ff(
     gravity: &Gravity,
     ext: Option<&[Wrench]>,
 ) -> Result<Vec<f64>, ClassicError> {
-    let mut data = Data::new(robot);
-    let mut qdd = vec![0.0; robot.nv()];
-    aba_ff_into(robot, &mut data, q, qd, tau, gravity, ext, &mut qdd)?;
-    Ok(qdd)
+    Data::fresh_output(robot, robot.nv(), |data, qdd| {
+        aba_ff_into(robot, data, q, qd, tau, gravity, ext, qdd)
+    })
 }
