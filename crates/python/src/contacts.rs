@@ -8,17 +8,13 @@
 
 use crate::arrays;
 use crate::layout;
-use crate::robot::Shared;
+use crate::shared::Shared;
 use crate::SolveError;
 use fgdyn_classic as classic;
-use fgdyn_dynamics::{DynamicsGraph, DynamicsPlan, Input, Known, LoopProblem, Ordering, TreeJoint};
+use fgdyn_dynamics::{DynamicsGraph, Input, Known, LoopProblem, Ordering, TreeJoint};
 use fgdyn_model::Contact;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use std::sync::{Arc, Mutex};
-
-/// The cached plans with contacts of a robot: (inverse?, contacts, ordering) → plan.
-pub type ContactPlans = Mutex<Vec<(bool, Vec<Contact>, String, Arc<DynamicsPlan>)>>;
 
 /// Reads `contacts` (a list of dicts, or its JSON text) on the robot.
 pub fn read(shared: &Shared, py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<Vec<Contact>> {
@@ -46,7 +42,6 @@ pub fn read(shared: &Shared, py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult
 #[allow(clippy::too_many_arguments)]
 pub fn solve(
     shared: &Shared,
-    plans: &ContactPlans,
     inverse: bool,
     (q, qd, given): (&[f64], &[f64], &[f64]),
     contacts: &[Contact],
@@ -106,36 +101,21 @@ pub fn solve(
             let name = ordering
                 .unwrap_or(if inverse { "rnea" } else { "aba" })
                 .to_string();
-            let plan = {
-                let mut cache = plans.lock().unwrap_or_else(|e| e.into_inner());
-                let hit = cache
-                    .iter()
-                    .find(|(i, c, o, _)| *i == inverse && c == contacts && *o == name);
-                match hit {
-                    Some((.., p)) => p.clone(),
-                    None => {
-                        let ord: Ordering = name
-                            .parse()
-                            .map_err(|e| PyValueError::new_err(format!("ordering: {e}")))?;
-                        let n = robot.dof();
-                        let problem = match inverse {
-                            true => {
-                                LoopProblem::inverse(&vec![true; n]).with_root(TreeJoint::Passive)
-                            }
-                            false => LoopProblem::forward(robot),
-                        };
-                        let plan = DynamicsGraph::with_contacts(robot, contacts, problem)
-                            .and_then(|g| g.plan(&ord))
-                            .map_err(|e| err(e.to_string()))?;
-                        let plan = Arc::new(plan);
-                        if cache.len() >= 64 {
-                            cache.clear();
-                        }
-                        cache.push((inverse, contacts.to_vec(), name, plan.clone()));
-                        plan
+            let key = (inverse, contacts.to_vec(), name.clone());
+            let plan = shared.contact_plans.get_or_make(key, || {
+                let ord: Ordering = name
+                    .parse()
+                    .map_err(|e| PyValueError::new_err(format!("ordering: {e}")))?;
+                let problem = match inverse {
+                    true => {
+                        LoopProblem::inverse(&vec![true; robot.dof()]).with_root(TreeJoint::Passive)
                     }
-                }
-            };
+                    false => LoopProblem::forward(robot),
+                };
+                DynamicsGraph::with_contacts(robot, contacts, problem)
+                    .and_then(|g| g.plan(&ord))
+                    .map_err(|e| err(e.to_string()))
+            })?;
             let mut input = Input::new(q, qd, qdd_in, tau_in);
             input.gravity = gravity;
             let out = plan.solve(&input).map_err(|e| err(e.to_string()))?;

@@ -17,9 +17,11 @@ use pyo3::prelude::*;
 
 mod arrays;
 mod contacts;
+mod job;
 mod layout;
 mod plan;
 mod robot;
+mod shared;
 
 pyo3::create_exception!(
     fgdyn,

@@ -2,7 +2,9 @@
 //! Bayes net, Bayes tree, cost, pictures (`fgdyn-viz`) and numeric solves.
 
 use crate::arrays;
-use crate::robot::{run, Job, OrderingSpec, Robot, Solver};
+use crate::job::{run, CallArgs, Job};
+use crate::robot::Robot;
+use crate::shared::{OrderingSpec, Solver};
 use fgdyn_dynamics::Known;
 use numpy::PyArray1;
 use pyo3::exceptions::PyValueError;
@@ -198,16 +200,15 @@ impl Plan {
         }
         let qdd = qdd.filter(|_| needs_qdd);
         let tau = tau.filter(|_| needs_tau);
-        let job = Job::read(
-            model,
-            self.known.clone(),
+        let args = CallArgs {
             q,
             qd,
             qdd,
             tau,
             gravity,
             external_wrenches,
-        )?;
+        };
+        let job = Job::read(model, self.known.clone(), &args)?;
         let (a, t) = run(py, &robot.shared, &job, "graph", &self.ordering)?;
         let n = model.dof();
         let a = arrays::output(py, a, job.rows, n, None, "qdd")?;

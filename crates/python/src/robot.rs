@@ -2,484 +2,17 @@
 //! hybrid dynamics calls (one state on the calling thread; batches through the lane executor,
 //! `fgdyn_dynamics::solve_batch_joints_into`, on every core with the GIL released).
 
-use crate::arrays::{self, Arg, Wrenches};
+use crate::arrays;
+use crate::job::{run, CallArgs, Job};
 use crate::layout;
-use crate::{ModelError, SolveError};
-use fgdyn_classic as classic;
-use fgdyn_dynamics::{
-    solve_batch_joints_into, BatchWorkspace, DynamicsGraph, DynamicsPlan, Input, Known,
-    LoopProblem, Ordering, OrderingMethod, Output, Workspace,
-};
-use fgdyn_spatial::{Vec3, Wrench};
+use crate::shared::{value_err, OrderingSpec, Shared, Source};
+use crate::ModelError;
+use fgdyn_dynamics::{DynamicsGraph, Known, LoopProblem};
 use numpy::{AllowTypeChange, PyArrayLikeDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyList, PyString, PyTuple};
-use std::collections::HashMap;
-use std::sync::{Arc, Mutex};
-
-/// The text a robot was read from (what a pickle carries, so workers need no files).
-#[derive(Clone)]
-pub struct Source {
-    pub text: String,
-    pub file: String,
-    /// The loop description (text, file name), if `loops=` was given.
-    pub loops: Option<(String, String)>,
-    /// `floating_base=True`: a free-flyer root joint.
-    pub floating_base: bool,
-}
-
-/// How the elimination is ordered: the problem's default, a name, or a custom variable list.
-#[derive(Clone, Debug, PartialEq, Eq, Hash)]
-pub enum OrderingSpec {
-    Default,
-    Named(String),
-    Custom(Vec<String>),
-}
-
-impl OrderingSpec {
-    /// `None`, a name (`"rnea"`, `"aba"`, `"colamd"`, ...) or a list of variable names.
-    pub fn read(obj: Option<&Bound<'_, PyAny>>) -> PyResult<OrderingSpec> {
-        let Some(obj) = obj.filter(|o| !o.is_none()) else {
-            return Ok(OrderingSpec::Default);
-        };
-        if let Ok(s) = obj.cast::<PyString>() {
-            return Ok(OrderingSpec::Named(
-                s.extract::<String>()?.trim().to_string(),
-            ));
-        }
-        let names: Vec<String> = obj.extract().map_err(|_| {
-            PyTypeError::new_err(
-                "ordering: expected None, a name (rnea, crba, aba, natural, colamd, amd, nd, md) \
-                 or a list of variable names (\"Vdot[2]\", \"F[link2]\", \"tau[joint1]\", ...)",
-            )
-        })?;
-        Ok(OrderingSpec::Custom(names))
-    }
-
-    /// Back to Python (for pickling).
-    pub fn to_py<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        Ok(match self {
-            OrderingSpec::Default => py.None().into_bound(py),
-            OrderingSpec::Named(s) => PyString::new(py, s).into_any(),
-            OrderingSpec::Custom(v) => PyList::new(py, v)?.into_any(),
-        })
-    }
-}
-
-/// A symbolic plan with pools of its buffers (each call takes one and gives it back, so
-/// threads sharing a robot never share buffers).
-pub enum Solver {
-    Tree {
-        plan: DynamicsPlan,
-        single: Mutex<Vec<(Workspace, Output)>>,
-        /// Batch workspaces with the id of the process that made them (their worker threads
-        /// live in that process only).
-        batch: Mutex<Vec<(u32, BatchWorkspace)>>,
-    },
-    Loop {
-        plan: DynamicsPlan,
-        pool: Mutex<Vec<(Workspace, Output)>>,
-    },
-}
-
-/// At most this many plans are cached per robot (hybrid masks may be up to 2ⁿ).
-const MAX_PLANS: usize = 256;
-
-/// The plans of a robot, by known/unknown choice and ordering.
-type Plans = HashMap<(Vec<Known>, OrderingSpec), Arc<Solver>>;
-
-/// What a `Robot` holds: the model, its source, cached plans and classic buffers.
-pub struct Shared {
-    pub robot: fgdyn_model::Robot,
-    pub source: Source,
-    plans: Mutex<Plans>,
-    classic: Mutex<Vec<classic::Data>>,
-    /// Plans of the calls with contacts.
-    contact_plans: crate::contacts::ContactPlans,
-}
-
-/// Takes a buffer from a pool (or makes one), runs `f`, puts it back.
-fn pooled<B, R>(pool: &Mutex<Vec<B>>, make: impl FnOnce() -> B, f: impl FnOnce(&mut B) -> R) -> R {
-    let taken = pool.lock().unwrap_or_else(|e| e.into_inner()).pop();
-    let mut b = taken.unwrap_or_else(make);
-    let r = f(&mut b);
-    pool.lock().unwrap_or_else(|e| e.into_inner()).push(b);
-    r
-}
-
-fn value_err(e: impl std::fmt::Display) -> PyErr {
-    PyValueError::new_err(e.to_string())
-}
-
-impl Shared {
-    fn load(source: Source) -> PyResult<Shared> {
-        let model_err = |e: fgdyn_model::ModelError| ModelError::new_err(e.to_string());
-        // As `fgdyn_model::Robot::from_file`: by extension, otherwise by the root element.
-        let lower = source.file.to_ascii_lowercase();
-        let robot = if lower.ends_with(".urdf") {
-            fgdyn_model::Robot::from_urdf_str(&source.text, &source.file)
-        } else if lower.ends_with(".sdf") || lower.ends_with(".world") {
-            fgdyn_model::Robot::from_sdf_str(&source.text, &source.file)
-        } else {
-            fgdyn_model::Robot::from_str_any(&source.text, &source.file)
-        };
-        let mut robot = robot.map_err(model_err)?;
-        if let Some((text, file)) = &source.loops {
-            robot = robot.with_loops_str(text, file).map_err(model_err)?;
-        }
-        if source.floating_base {
-            robot = robot.with_floating_base();
-        }
-        Ok(Shared {
-            robot,
-            source,
-            plans: Mutex::new(HashMap::new()),
-            classic: Mutex::new(Vec::new()),
-            contact_plans: Mutex::new(Vec::new()),
-        })
-    }
-
-    fn has_loops(&self) -> bool {
-        !self.robot.loop_joints.is_empty()
-    }
-
-    /// The cached plan of `known` under `ordering` (planned on first use).
-    pub fn solver(&self, known: &[Known], ordering: &OrderingSpec) -> PyResult<Arc<Solver>> {
-        let key = (known.to_vec(), ordering.clone());
-        if let Some(s) = self
-            .plans
-            .lock()
-            .unwrap_or_else(|e| e.into_inner())
-            .get(&key)
-        {
-            return Ok(s.clone());
-        }
-        let solver = Arc::new(self.make_solver(known, ordering)?);
-        let mut plans = self.plans.lock().unwrap_or_else(|e| e.into_inner());
-        if plans.len() >= MAX_PLANS {
-            plans.clear();
-        }
-        plans.insert(key, solver.clone());
-        Ok(solver)
-    }
-
-    fn make_solver(&self, known: &[Known], ordering: &OrderingSpec) -> PyResult<Solver> {
-        let robot = &self.robot;
-        if self.has_loops() {
-            let method = match ordering {
-                OrderingSpec::Default => OrderingMethod::Colamd,
-                OrderingSpec::Custom(v) => OrderingMethod::Custom(v.clone()),
-                OrderingSpec::Named(name) => match name.parse::<Ordering>().map_err(value_err)? {
-                    Ordering::Generic(m) => m,
-                    other => {
-                        return Err(PyValueError::new_err(format!(
-                            "ordering: robot \"{}\" has loop-closing joints: ordering {} is \
-                             for trees; use a generic one (natural, colamd, amd, nd, md) or a \
-                             custom list",
-                            robot.name,
-                            other.name()
-                        )))
-                    }
-                },
-            };
-            let problem = loop_problem(robot, known);
-            let plan = DynamicsGraph::from_robot(robot, problem)
-                .and_then(|g| g.plan(&method))
-                .map_err(value_err)?;
-            return Ok(Solver::Loop {
-                plan,
-                pool: Mutex::new(Vec::new()),
-            });
-        }
-        let ordering = match ordering {
-            OrderingSpec::Default if known.iter().all(|k| *k == Known::Qdd) => Ordering::Rnea,
-            OrderingSpec::Default => Ordering::Aba,
-            OrderingSpec::Named(name) => name
-                .parse::<Ordering>()
-                .map_err(|e| PyValueError::new_err(format!("ordering: {e}")))?,
-            OrderingSpec::Custom(v) => Ordering::Custom(v.clone()),
-        };
-        let plan = DynamicsGraph::new(robot, known)
-            .and_then(|g| g.plan(&ordering))
-            .map_err(value_err)?;
-        Ok(Solver::Tree {
-            plan,
-            single: Mutex::new(Vec::new()),
-            batch: Mutex::new(Vec::new()),
-        })
-    }
-}
-
-/// The loop problem of a known/unknown choice: inverse dynamics actuates the joints whose
-/// effort limit is not 0 (the others are passive, τ = 0); otherwise q̈ known = actuated, τ
-/// known = free (as `fgdyn plan` and the picture commands).
-pub fn loop_problem(robot: &fgdyn_model::Robot, known: &[Known]) -> LoopProblem {
-    if known.iter().all(|&k| k == Known::Qdd) {
-        return LoopProblem::inverse_from_limits(robot);
-    }
-    // Loop joints free, τ = 0 (passive).
-    LoopProblem::from_known(known)
-}
-
-/// One call's inputs, read and checked.
-pub struct Job {
-    pub known: Vec<Known>,
-    pub q: Arg,
-    pub qd: Arg,
-    pub qdd: Option<Arg>,
-    pub tau: Option<Arg>,
-    pub gravity: Vec3,
-    pub ext: Option<Wrenches>,
-    /// `None`: one state of shape (n,).
-    pub rows: Option<usize>,
-}
-
-impl Job {
-    #[allow(clippy::too_many_arguments)]
-    pub fn read(
-        robot: &fgdyn_model::Robot,
-        known: Vec<Known>,
-        q: &Bound<'_, PyAny>,
-        qd: &Bound<'_, PyAny>,
-        qdd: Option<&Bound<'_, PyAny>>,
-        tau: Option<&Bound<'_, PyAny>>,
-        gravity: Option<&Bound<'_, PyAny>>,
-        external_wrenches: Option<&Bound<'_, PyAny>>,
-    ) -> PyResult<Job> {
-        let (nq, nv) = (robot.nq(), robot.nv());
-        let (q_names, v_names) = (
-            layout::column_names(robot, true),
-            layout::column_names(robot, false),
-        );
-        let q = arrays::read(q, "q", nq)?;
-        let qd = arrays::read(qd, "qd", nv)?;
-        arrays::check_finite(&q, "q", &q_names, None)?;
-        arrays::check_finite(&qd, "qd", &v_names, None)?;
-        if robot.floating_base.is_some() {
-            for k in 0..q.rows.unwrap_or(1) {
-                robot.split_q(q.row(k)).map_err(|e| match q.rows {
-                    None => PyValueError::new_err(e.to_string()),
-                    Some(_) => PyValueError::new_err(format!("state {k}: {e}")),
-                })?;
-            }
-        }
-        let qdd_cols = layout::qdd_columns(robot, &known);
-        let tau_cols: Vec<bool> = qdd_cols.iter().map(|x| !x).collect();
-        let opt = |obj: Option<&Bound<'_, PyAny>>, name: &str, cols: &[bool]| {
-            obj.map(|o| {
-                let a = arrays::read(o, name, nv)?;
-                arrays::check_finite(&a, name, &v_names, Some(cols))?;
-                Ok::<Arg, PyErr>(a)
-            })
-            .transpose()
-        };
-        let qdd = opt(qdd, "qdd", &qdd_cols)?;
-        let tau = opt(tau, "tau", &tau_cols)?;
-        let ext = Wrenches::read(external_wrenches, robot)?;
-        let mut args: Vec<(&Arg, &str)> = vec![(&q, "q"), (&qd, "qd")];
-        if let Some(a) = &qdd {
-            args.push((a, "qdd"));
-        }
-        if let Some(a) = &tau {
-            args.push((a, "tau"));
-        }
-        if let Some(w) = &ext {
-            args.extend(w.args());
-        }
-        let rows = arrays::batch_of(&args)?;
-        let gravity = arrays::gravity(gravity)?;
-        Ok(Job {
-            known,
-            q,
-            qd,
-            qdd,
-            tau,
-            gravity,
-            ext,
-            rows,
-        })
-    }
-
-    fn states(&self) -> usize {
-        self.rows.unwrap_or(1)
-    }
-
-    /// Per-body external wrenches of every state (empty without wrenches; with a floating base
-    /// `dof() + 1` per state, the base's last).
-    fn body_wrenches(&self, robot: &fgdyn_model::Robot) -> Vec<Wrench> {
-        let n = robot.dof() + usize::from(robot.floating_base.is_some());
-        let Some(ext) = &self.ext else {
-            return Vec::new();
-        };
-        let mut all = vec![Wrench::zeros(); n * self.states()];
-        for k in 0..self.states() {
-            ext.on_bodies(robot, k, self.q.row(k), &mut all[k * n..(k + 1) * n]);
-        }
-        all
-    }
-}
-
-/// Solves a job: `(qdd, tau)` of every state, `n` entries per state. Batches release the GIL.
-pub fn run(
-    py: Python<'_>,
-    shared: &Shared,
-    job: &Job,
-    method: &str,
-    ordering: &OrderingSpec,
-) -> PyResult<(Vec<f64>, Vec<f64>)> {
-    let robot = &shared.robot;
-    let n = robot.nv();
-    let nb = robot.dof() + usize::from(robot.floating_base.is_some());
-    let b = job.states();
-    let zeros = vec![0.0; n];
-    let ext = job.body_wrenches(robot);
-    let input = |k: usize| {
-        let mut i = Input::new(
-            job.q.row(k),
-            job.qd.row(k),
-            job.qdd.as_ref().map_or(&zeros[..], |a| a.row(k)),
-            job.tau.as_ref().map_or(&zeros[..], |a| a.row(k)),
-        );
-        i.gravity = job.gravity;
-        if !ext.is_empty() {
-            i.ext = Some(&ext[k * nb..(k + 1) * nb]);
-        }
-        i
-    };
-    let (mut qdd, mut tau) = (vec![0.0; n * b], vec![0.0; n * b]);
-    let at = |k: usize, e: String| match job.rows {
-        None => SolveError::new_err(e),
-        Some(_) => SolveError::new_err(format!("state {k}: {e}")),
-    };
-    match method {
-        "graph" => {}
-        "classic" => {
-            if shared.has_loops() {
-                return Err(PyValueError::new_err(format!(
-                    "method=\"classic\": robot \"{}\" has loop-closing joints; the recursive \
-                     algorithms solve trees only: use method=\"graph\"",
-                    robot.name
-                )));
-            }
-            if *ordering != OrderingSpec::Default {
-                return Err(PyValueError::new_err(
-                    "ordering: only for method=\"graph\" (the classic algorithms have none)",
-                ));
-            }
-            let ck: Vec<classic::Known> = job
-                .known
-                .iter()
-                .map(|k| match k {
-                    Known::Qdd => classic::Known::Qdd,
-                    Known::Tau => classic::Known::Tau,
-                })
-                .collect();
-            let g = classic::Gravity(job.gravity);
-            let hybrid = match robot.floating_base {
-                None => classic::hybrid_into,
-                Some(_) => classic::hybrid_ff_into,
-            };
-            let mut work = || {
-                pooled(
-                    &shared.classic,
-                    || classic::Data::new(robot),
-                    |data| {
-                        for k in 0..b {
-                            let i = input(k);
-                            let (a, t) =
-                                (&mut qdd[k * n..(k + 1) * n], &mut tau[k * n..(k + 1) * n]);
-                            a.copy_from_slice(i.qdd);
-                            t.copy_from_slice(i.tau);
-                            hybrid(robot, data, i.q, i.qd, &ck, &g, i.ext, a, t)
-                                .map_err(|e| at(k, e.to_string()))?;
-                        }
-                        Ok::<(), PyErr>(())
-                    },
-                )
-            };
-            if b > 1 {
-                py.detach(work)?
-            } else {
-                work()?
-            };
-            return Ok((qdd, tau));
-        }
-        other => {
-            return Err(PyValueError::new_err(format!(
-                "method: expected \"graph\" (factor-graph elimination) or \"classic\" (RNEA, \
-                 ABA, articulated-body hybrid dynamics), got {other:?}"
-            )))
-        }
-    }
-    let solver = shared.solver(&job.known, ordering)?;
-    match &*solver {
-        Solver::Tree {
-            plan,
-            single,
-            batch,
-        } => {
-            if job.rows.is_none() {
-                let (a, t) = pooled(
-                    single,
-                    || (plan.new_workspace(), plan.new_output()),
-                    |(ws, out)| {
-                        plan.solve_into(ws, &input(0), out)
-                            .map(|_| (out.qdd.clone(), out.tau.clone()))
-                    },
-                )
-                .map_err(|e| at(0, e.to_string()))?;
-                return Ok((a, t));
-            }
-            let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
-            py.detach(|| {
-                let inputs: Vec<Input> = (0..b).map(input).collect();
-                let pid = std::process::id();
-                pooled(
-                    batch,
-                    || (pid, plan.new_batch_workspace(threads)),
-                    |(made_by, ws)| {
-                        if *made_by != pid {
-                            // A fork (multiprocessing's default on Linux) copied the workspace
-                            // but not its worker threads: waiting for them would hang, joining
-                            // them on drop too. Leak the copy, make a new one.
-                            std::mem::forget(std::mem::replace(
-                                ws,
-                                plan.new_batch_workspace(threads),
-                            ));
-                            *made_by = pid;
-                        }
-                        solve_batch_joints_into(plan, ws, &inputs, &mut qdd, &mut tau)
-                    },
-                )
-            })
-            .map_err(|(k, e)| at(k, e.to_string()))?;
-        }
-        Solver::Loop { plan, pool } => {
-            let mut work = || {
-                pooled(
-                    pool,
-                    || (plan.new_workspace(), plan.new_output()),
-                    |(ws, out)| {
-                        for k in 0..b {
-                            plan.solve_into(ws, &input(k), out)
-                                .map_err(|e| at(k, e.to_string()))?;
-                            qdd[k * n..(k + 1) * n].copy_from_slice(&out.qdd);
-                            tau[k * n..(k + 1) * n].copy_from_slice(&out.tau);
-                        }
-                        Ok::<(), PyErr>(())
-                    },
-                )
-            };
-            if b > 1 {
-                py.detach(work)?
-            } else {
-                work()?
-            }
-        }
-    }
-    Ok((qdd, tau))
-}
+use pyo3::types::PyTuple;
+use std::sync::Arc;
 
 /// A robot model (URDF or SDFormat) and its dynamics.
 ///
@@ -557,10 +90,8 @@ impl Robot {
         let shared = &self.shared;
         let contacts = crate::contacts::read(shared, py, contacts)?;
         let gravity = arrays::gravity(gravity)?;
-        let plans = &shared.contact_plans;
         let result = crate::contacts::solve(
             shared,
-            plans,
             inverse,
             (&q, &qd, &given),
             &contacts,
@@ -571,14 +102,17 @@ impl Robot {
         crate::contacts::to_py(py, result)
     }
 
+    /// Reads a call's arrays and solves them under `known`: `(qdd, tau, rows)`.
     fn solve<'py>(
         &self,
         py: Python<'py>,
-        job: Job,
+        known: Vec<Known>,
+        args: &CallArgs<'_, 'py>,
         method: &str,
-        ordering: &Bound<'py, PyAny>,
+        ordering: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<(Vec<f64>, Vec<f64>, Option<usize>)> {
-        let ordering = OrderingSpec::read(Some(ordering))?;
+        let job = Job::read(&self.shared.robot, known, args)?;
+        let ordering = OrderingSpec::read(ordering)?;
         let (a, t) = run(py, &self.shared, &job, method, &ordering)?;
         Ok((a, t, job.rows))
     }
@@ -698,19 +232,16 @@ impl Robot {
         out: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let robot = &self.shared.robot;
-        let known = vec![Known::Qdd; layout::joints(robot)];
-        let job = Job::read(
-            robot,
-            known,
+        let args = CallArgs {
             q,
             qd,
-            Some(qdd),
-            None,
+            qdd: Some(qdd),
+            tau: None,
             gravity,
             external_wrenches,
-        )?;
-        let none = py.None().into_bound(py);
-        let (_, tau, rows) = self.solve(py, job, method, ordering.unwrap_or(&none))?;
+        };
+        let known = vec![Known::Qdd; layout::joints(robot)];
+        let (_, tau, rows) = self.solve(py, known, &args, method, ordering)?;
         arrays::output(py, tau, rows, robot.nv(), out, "out")
     }
 
@@ -731,19 +262,16 @@ impl Robot {
         out: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let robot = &self.shared.robot;
-        let known = vec![Known::Tau; layout::joints(robot)];
-        let job = Job::read(
-            robot,
-            known,
+        let args = CallArgs {
             q,
             qd,
-            None,
-            Some(tau),
+            qdd: None,
+            tau: Some(tau),
             gravity,
             external_wrenches,
-        )?;
-        let none = py.None().into_bound(py);
-        let (qdd, _, rows) = self.solve(py, job, method, ordering.unwrap_or(&none))?;
+        };
+        let known = vec![Known::Tau; layout::joints(robot)];
+        let (qdd, _, rows) = self.solve(py, known, &args, method, ordering)?;
         arrays::output(py, qdd, rows, robot.nv(), out, "out")
     }
 
@@ -772,16 +300,14 @@ impl Robot {
         let known = self
             .mask(Some(qdd_known), "qdd_known")?
             .ok_or_else(|| PyValueError::new_err("qdd_known: a boolean mask is required"))?;
-        let job = Job::read(
-            robot,
-            known,
+        let args = CallArgs {
             q,
             qd,
-            Some(qdd),
-            Some(tau),
+            qdd: Some(qdd),
+            tau: Some(tau),
             gravity,
             external_wrenches,
-        )?;
+        };
         let (out_a, out_t) = match out.filter(|o| !o.is_none()) {
             None => (None, None),
             Some(o) => {
@@ -791,8 +317,7 @@ impl Robot {
                 (Some(pair.0), Some(pair.1))
             }
         };
-        let none = py.None().into_bound(py);
-        let (a, t, rows) = self.solve(py, job, method, ordering.unwrap_or(&none))?;
+        let (a, t, rows) = self.solve(py, known, &args, method, ordering)?;
         let n = robot.nv();
         let a = arrays::output(py, a, rows, n, out_a.as_ref(), "out[0]")?;
         let t = arrays::output(py, t, rows, n, out_t.as_ref(), "out[1]")?;
@@ -887,14 +412,7 @@ impl Robot {
             )));
         }
         let known = self.known_of(problem, known_qdd)?;
-        let first = match OrderingSpec::read(ordering)? {
-            OrderingSpec::Default if known.iter().all(|k| *k == Known::Qdd) => Ordering::Rnea,
-            OrderingSpec::Default => Ordering::Aba,
-            OrderingSpec::Named(n) => n
-                .parse::<Ordering>()
-                .map_err(|e| PyValueError::new_err(format!("ordering: {e}")))?,
-            OrderingSpec::Custom(v) => Ordering::Custom(v),
-        };
+        let first = OrderingSpec::read(ordering)?.tree_ordering(&known)?;
         let mut orderings = fgdyn_viz::explain_orderings(&known);
         let selected = match orderings.iter().position(|o| *o == first) {
             Some(k) => k,
@@ -959,9 +477,3 @@ pub fn _robot_from_state(
         })?),
     })
 }
-
-/// `Robot` is shared between Python threads: its state must be `Send + Sync`.
-const _: () = {
-    const fn is<T: Send + Sync>() {}
-    is::<Shared>();
-};

@@ -1,0 +1,285 @@
+//! One call's inputs read and checked ([`Job`]) and [`run`], which solves them: by the graph
+//! (one state on the calling thread, batches on the lane executor with the GIL released, loops
+//! state by state) or by the classic algorithms.
+
+use crate::arrays::{self, Arg, Wrenches};
+use crate::layout;
+use crate::shared::{pooled, OrderingSpec, Shared, Solver};
+use crate::SolveError;
+use fgdyn_classic as classic;
+use fgdyn_dynamics::{solve_batch_joints_into, Input, Known};
+use fgdyn_spatial::{Vec3, Wrench};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+
+/// One call's inputs, read and checked.
+pub struct Job {
+    pub known: Vec<Known>,
+    pub q: Arg,
+    pub qd: Arg,
+    pub qdd: Option<Arg>,
+    pub tau: Option<Arg>,
+    pub gravity: Vec3,
+    pub ext: Option<Wrenches>,
+    /// `None`: one state of shape (n,).
+    pub rows: Option<usize>,
+}
+
+/// A call's arguments as Python gave them (`qdd`, `tau`: where the call takes them).
+pub struct CallArgs<'a, 'py> {
+    pub q: &'a Bound<'py, PyAny>,
+    pub qd: &'a Bound<'py, PyAny>,
+    pub qdd: Option<&'a Bound<'py, PyAny>>,
+    pub tau: Option<&'a Bound<'py, PyAny>>,
+    pub gravity: Option<&'a Bound<'py, PyAny>>,
+    pub external_wrenches: Option<&'a Bound<'py, PyAny>>,
+}
+
+impl Job {
+    /// Reads and checks the arrays of a call with the known/unknown choice `known`.
+    pub fn read(
+        robot: &fgdyn_model::Robot,
+        known: Vec<Known>,
+        args: &CallArgs<'_, '_>,
+    ) -> PyResult<Job> {
+        let CallArgs {
+            q,
+            qd,
+            qdd,
+            tau,
+            gravity,
+            external_wrenches,
+        } = *args;
+        let (nq, nv) = (robot.nq(), robot.nv());
+        let (q_names, v_names) = (
+            layout::column_names(robot, true),
+            layout::column_names(robot, false),
+        );
+        let q = arrays::read(q, "q", nq)?;
+        let qd = arrays::read(qd, "qd", nv)?;
+        arrays::check_finite(&q, "q", &q_names, None)?;
+        arrays::check_finite(&qd, "qd", &v_names, None)?;
+        if robot.floating_base.is_some() {
+            for k in 0..q.rows.unwrap_or(1) {
+                robot.split_q(q.row(k)).map_err(|e| match q.rows {
+                    None => PyValueError::new_err(e.to_string()),
+                    Some(_) => PyValueError::new_err(format!("state {k}: {e}")),
+                })?;
+            }
+        }
+        let qdd_cols = layout::qdd_columns(robot, &known);
+        let tau_cols: Vec<bool> = qdd_cols.iter().map(|x| !x).collect();
+        let opt = |obj: Option<&Bound<'_, PyAny>>, name: &str, cols: &[bool]| {
+            obj.map(|o| {
+                let a = arrays::read(o, name, nv)?;
+                arrays::check_finite(&a, name, &v_names, Some(cols))?;
+                Ok::<Arg, PyErr>(a)
+            })
+            .transpose()
+        };
+        let qdd = opt(qdd, "qdd", &qdd_cols)?;
+        let tau = opt(tau, "tau", &tau_cols)?;
+        let ext = Wrenches::read(external_wrenches, robot)?;
+        let mut args: Vec<(&Arg, &str)> = vec![(&q, "q"), (&qd, "qd")];
+        if let Some(a) = &qdd {
+            args.push((a, "qdd"));
+        }
+        if let Some(a) = &tau {
+            args.push((a, "tau"));
+        }
+        if let Some(w) = &ext {
+            args.extend(w.args());
+        }
+        let rows = arrays::batch_of(&args)?;
+        let gravity = arrays::gravity(gravity)?;
+        Ok(Job {
+            known,
+            q,
+            qd,
+            qdd,
+            tau,
+            gravity,
+            ext,
+            rows,
+        })
+    }
+
+    pub fn states(&self) -> usize {
+        self.rows.unwrap_or(1)
+    }
+
+    /// Per-body external wrenches of every state (empty without wrenches; with a floating base
+    /// `dof() + 1` per state, the base's last).
+    fn body_wrenches(&self, robot: &fgdyn_model::Robot) -> Vec<Wrench> {
+        let n = robot.dof() + usize::from(robot.floating_base.is_some());
+        let Some(ext) = &self.ext else {
+            return Vec::new();
+        };
+        let mut all = vec![Wrench::zeros(); n * self.states()];
+        for k in 0..self.states() {
+            ext.on_bodies(robot, k, self.q.row(k), &mut all[k * n..(k + 1) * n]);
+        }
+        all
+    }
+}
+
+/// Solves a job: `(qdd, tau)` of every state, `n` entries per state. Batches release the GIL.
+pub fn run(
+    py: Python<'_>,
+    shared: &Shared,
+    job: &Job,
+    method: &str,
+    ordering: &OrderingSpec,
+) -> PyResult<(Vec<f64>, Vec<f64>)> {
+    let robot = &shared.robot;
+    let n = robot.nv();
+    let nb = robot.dof() + usize::from(robot.floating_base.is_some());
+    let b = job.states();
+    let zeros = vec![0.0; n];
+    let ext = job.body_wrenches(robot);
+    let input = |k: usize| {
+        let mut i = Input::new(
+            job.q.row(k),
+            job.qd.row(k),
+            job.qdd.as_ref().map_or(&zeros[..], |a| a.row(k)),
+            job.tau.as_ref().map_or(&zeros[..], |a| a.row(k)),
+        );
+        i.gravity = job.gravity;
+        if !ext.is_empty() {
+            i.ext = Some(&ext[k * nb..(k + 1) * nb]);
+        }
+        i
+    };
+    let (mut qdd, mut tau) = (vec![0.0; n * b], vec![0.0; n * b]);
+    let at = |k: usize, e: String| match job.rows {
+        None => SolveError::new_err(e),
+        Some(_) => SolveError::new_err(format!("state {k}: {e}")),
+    };
+    match method {
+        "graph" => {}
+        "classic" => {
+            if shared.has_loops() {
+                return Err(PyValueError::new_err(format!(
+                    "method=\"classic\": robot \"{}\" has loop-closing joints; the recursive \
+                     algorithms solve trees only: use method=\"graph\"",
+                    robot.name
+                )));
+            }
+            if *ordering != OrderingSpec::Default {
+                return Err(PyValueError::new_err(
+                    "ordering: only for method=\"graph\" (the classic algorithms have none)",
+                ));
+            }
+            let ck: Vec<classic::Known> = job
+                .known
+                .iter()
+                .map(|k| match k {
+                    Known::Qdd => classic::Known::Qdd,
+                    Known::Tau => classic::Known::Tau,
+                })
+                .collect();
+            let g = classic::Gravity(job.gravity);
+            let hybrid = match robot.floating_base {
+                None => classic::hybrid_into,
+                Some(_) => classic::hybrid_ff_into,
+            };
+            let mut work = || {
+                pooled(
+                    &shared.classic,
+                    || classic::Data::new(robot),
+                    |data| {
+                        for k in 0..b {
+                            let i = input(k);
+                            let (a, t) =
+                                (&mut qdd[k * n..(k + 1) * n], &mut tau[k * n..(k + 1) * n]);
+                            a.copy_from_slice(i.qdd);
+                            t.copy_from_slice(i.tau);
+                            hybrid(robot, data, i.q, i.qd, &ck, &g, i.ext, a, t)
+                                .map_err(|e| at(k, e.to_string()))?;
+                        }
+                        Ok::<(), PyErr>(())
+                    },
+                )
+            };
+            if b > 1 {
+                py.detach(work)?
+            } else {
+                work()?
+            };
+            return Ok((qdd, tau));
+        }
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "method: expected \"graph\" (factor-graph elimination) or \"classic\" (RNEA, \
+                 ABA, articulated-body hybrid dynamics), got {other:?}"
+            )))
+        }
+    }
+    let solver = shared.solver(&job.known, ordering)?;
+    match &*solver {
+        Solver::Tree {
+            plan,
+            single,
+            batch,
+        } => {
+            if job.rows.is_none() {
+                let (a, t) = pooled(
+                    single,
+                    || (plan.new_workspace(), plan.new_output()),
+                    |(ws, out)| {
+                        plan.solve_into(ws, &input(0), out)
+                            .map(|_| (out.qdd.clone(), out.tau.clone()))
+                    },
+                )
+                .map_err(|e| at(0, e.to_string()))?;
+                return Ok((a, t));
+            }
+            let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
+            py.detach(|| {
+                let inputs: Vec<Input> = (0..b).map(input).collect();
+                let pid = std::process::id();
+                pooled(
+                    batch,
+                    || (pid, plan.new_batch_workspace(threads)),
+                    |(made_by, ws)| {
+                        if *made_by != pid {
+                            // A fork (multiprocessing's default on Linux) copied the workspace
+                            // but not its worker threads: waiting for them would hang, joining
+                            // them on drop too. Leak the copy, make a new one.
+                            std::mem::forget(std::mem::replace(
+                                ws,
+                                plan.new_batch_workspace(threads),
+                            ));
+                            *made_by = pid;
+                        }
+                        solve_batch_joints_into(plan, ws, &inputs, &mut qdd, &mut tau)
+                    },
+                )
+            })
+            .map_err(|(k, e)| at(k, e.to_string()))?;
+        }
+        Solver::Loop { plan, pool } => {
+            let mut work = || {
+                pooled(
+                    pool,
+                    || (plan.new_workspace(), plan.new_output()),
+                    |(ws, out)| {
+                        for k in 0..b {
+                            plan.solve_into(ws, &input(k), out)
+                                .map_err(|e| at(k, e.to_string()))?;
+                            qdd[k * n..(k + 1) * n].copy_from_slice(&out.qdd);
+                            tau[k * n..(k + 1) * n].copy_from_slice(&out.tau);
+                        }
+                        Ok::<(), PyErr>(())
+                    },
+                )
+            };
+            if b > 1 {
+                py.detach(work)?
+            } else {
+                work()?
+            }
+        }
+    }
+    Ok((qdd, tau))
+}
