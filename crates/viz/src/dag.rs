@@ -4,12 +4,18 @@ use crate::factor_graph::add_variables;
 use crate::scene::{Edge, LegendKind, Scene};
 use crate::style::{self, Layout};
 use crate::Pass;
-use fgdyn_dynamics::{DynamicsGraph, DynamicsPlan};
+use fgdyn_dynamics::{DynamicsGraph, DynamicsPlan, VarKind};
 use fgdyn_elim::VarId;
 
 /// The pass of one Bayes-net edge `parent → frontal` (see [`crate::Pass`]).
 pub(crate) fn edge_pass(g: &DynamicsGraph, parent: VarId, frontal: VarId) -> Pass {
-    if style::is_motion(g.var_info(parent).0) && style::is_motion(g.var_info(frontal).0) {
+    pass_of(g.var_info(parent).0, g.var_info(frontal).0)
+}
+
+/// The pass of an edge between variables of these kinds: forward between motion variables
+/// (V̇, q̈), backward otherwise.
+pub(crate) fn pass_of(parent: VarKind, frontal: VarKind) -> Pass {
+    if style::is_motion(parent) && style::is_motion(frontal) {
         Pass::Forward
     } else {
         Pass::Backward
@@ -56,17 +62,13 @@ pub(crate) fn pass_legend(sc: &mut Scene) {
     ));
 }
 
-pub(crate) fn scene(p: &DynamicsPlan) -> Scene {
-    let g = p.dynamics_graph();
+/// The scene of a whole Bayes net, still without nodes: the title `Bayes net of {subject},
+/// ordering ..` and the counts (conditionals, edges, fill-in, flops).
+pub(crate) fn net_header(p: &DynamicsPlan, subject: &str) -> Scene {
     let plan = p.plan();
     let n_edges: usize = plan.conditionals().iter().map(|c| c.parents.len()).sum();
-    let mut sc = Scene {
-        title: format!(
-            "Bayes net of \"{}\": {}, ordering {}",
-            g.robot().name,
-            g.problem_name(),
-            p.ordering_name()
-        ),
+    Scene {
+        title: format!("Bayes net of {subject}, ordering {}", p.ordering_name()),
         subtitle: format!(
             "{} conditionals, {} edges parent → frontal, fill-in {}, {} flops",
             plan.conditionals().len(),
@@ -75,15 +77,32 @@ pub(crate) fn scene(p: &DynamicsPlan) -> Scene {
             plan.flops()
         ),
         ..Scene::default()
-    };
-    add_conditionals(&mut sc, p, plan.conditionals().len(), false);
+    }
+}
+
+/// The Bayes net of a tree plan.
+pub(crate) fn scene(p: &DynamicsPlan) -> Scene {
+    let g = p.dynamics_graph();
+    let subject = format!("\"{}\": {}", g.robot().name, g.problem_name());
+    let mut sc = net_header(p, &subject);
+    add_conditionals(&mut sc, p, p.plan().conditionals().len(), false);
     sc
+}
+
+/// The title of the net after some steps: `Bayes net of "robot" so far: problem, ordering ..`.
+fn so_far_title(p: &DynamicsPlan) -> String {
+    let g = p.dynamics_graph();
+    format!(
+        "Bayes net of \"{}\" so far: {}, ordering {}",
+        g.robot().name,
+        g.problem_name(),
+        p.ordering_name()
+    )
 }
 
 /// The Bayes net of the first `k` conditionals (the elimination after `k` steps); variables not
 /// eliminated yet are drawn hollow.
 pub(crate) fn partial_scene(p: &DynamicsPlan, k: usize) -> Scene {
-    let g = p.dynamics_graph();
     let plan = p.plan();
     let total = plan.conditionals().len();
     let k = k.min(total);
@@ -92,12 +111,7 @@ pub(crate) fn partial_scene(p: &DynamicsPlan, k: usize) -> Scene {
         .map(|c| c.parents.len())
         .sum();
     let mut sc = Scene {
-        title: format!(
-            "Bayes net of \"{}\" so far: {}, ordering {}",
-            g.robot().name,
-            g.problem_name(),
-            p.ordering_name()
-        ),
+        title: so_far_title(p),
         subtitle: format!("{k} of {total} conditionals, {n_edges} edges parent → frontal"),
         ..Scene::default()
     };
@@ -113,12 +127,7 @@ pub(crate) fn net_scene(p: &DynamicsPlan) -> Scene {
     let g = p.dynamics_graph();
     let plan = p.plan();
     let mut sc = Scene {
-        title: format!(
-            "Bayes net of \"{}\" so far: {}, ordering {}",
-            g.robot().name,
-            g.problem_name(),
-            p.ordering_name()
-        ),
+        title: so_far_title(p),
         subtitle: format!(
             "{} conditionals in all, edges parent → frontal",
             plan.conditionals().len()
