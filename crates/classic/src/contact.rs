@@ -50,7 +50,9 @@
 
 use crate::floating::check_nv;
 use crate::passes::kinematics_pass;
-use crate::{crba_into, mass_matrix_ff, rnea_ff_into, rnea_into, ClassicError, Data, Gravity};
+use crate::{
+    crba_into, mass_matrix_ff, rnea_ff_into, rnea_into, ClassicError, Data, Gravity, SolveInto,
+};
 use fgdyn_model::floating::{twist_from_v, ROOT_NQ, ROOT_NV};
 use fgdyn_model::{Contact, ContactFrame, ContactKind, Robot};
 use fgdyn_spatial::{angular, linear, Pose, Twist, Vec3, Vec6, Wrench};
@@ -404,20 +406,8 @@ fn kkt_solve(
     Ok((qdd, lambda))
 }
 
-/// An RNEA into an nv-vector: `(robot, data, q, qd, qdd, gravity, ext, out)`.
-type Rnea = fn(
-    &Robot,
-    &mut Data,
-    &[f64],
-    &[f64],
-    &[f64],
-    &Gravity,
-    Option<&[Wrench]>,
-    &mut [f64],
-) -> Result<(), ClassicError>;
-
 /// The RNEA of `robot`'s base (`M q̈ + h`, nv): [`rnea_ff_into`] or [`rnea_into`].
-fn rnea_nv(robot: &Robot) -> Rnea {
+fn rnea_nv(robot: &Robot) -> SolveInto {
     if robot.floating_base.is_some() {
         rnea_ff_into
     } else {

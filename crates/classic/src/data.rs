@@ -3,10 +3,24 @@
 
 use crate::floating::BaseData;
 use crate::frames::{JointFrame, Xform};
-use crate::{ClassicError, Known};
+use crate::{ClassicError, Gravity, Known};
 use fgdyn_model::Robot;
 use fgdyn_spatial::{ArticulatedInertia, OriginInertia, Pose, Twist, Vec6, Wrench};
 use nalgebra::DMatrix;
+
+/// The signature the one-input `*_into` algorithms share (`rnea_into`, `aba_into`,
+/// `forward_dynamics_crba_into` and the free-flyer `rnea_ff_into`, `aba_ff_into`):
+/// `(robot, data, q, q̇, q̈ or τ, gravity, ext, out)`.
+pub type SolveInto = fn(
+    &Robot,
+    &mut Data,
+    &[f64],
+    &[f64],
+    &[f64],
+    &Gravity,
+    Option<&[Wrench]>,
+    &mut [f64],
+) -> Result<(), ClassicError>;
 
 /// Per-robot buffers for every algorithm here. Make one per robot and thread, reuse it.
 #[derive(Clone, Debug)]

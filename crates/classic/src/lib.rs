@@ -58,7 +58,7 @@ pub use contact::{
     ContactJacobian, ContactSolution, CONTACT_ACCEL_TOL, CONTACT_RANK_TOL,
 };
 pub use crba::{crba, crba_into, forward_dynamics_crba, forward_dynamics_crba_into};
-pub use data::Data;
+pub use data::{Data, SolveInto};
 pub use error::ClassicError;
 pub use floating::{
     aba_ff, aba_ff_into, bias_forces_ff, gravity_torques_ff, hybrid_ff, hybrid_ff_into,

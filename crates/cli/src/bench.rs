@@ -14,7 +14,7 @@
 use crate::problem::{ProblemArgs, ProblemKind};
 use crate::CliError;
 use clap::Args;
-use fgdyn_classic::{self as classic, Data, Gravity};
+use fgdyn_classic::{self as classic, Data, Gravity, SolveInto};
 use fgdyn_dynamics::{
     solve_batch_into, solve_batch_joints_into, Derivatives, DynamicsGraph, DynamicsPlan, Input,
     Known, Ordering, Output,

@@ -75,20 +75,11 @@ pub fn contact_graph(
     fgdyn_dynamics::DynamicsGraph::with_contacts(robot, contacts, problem)
 }
 
-/// One plan of the graph with contacts and its buffers.
-struct Slot {
-    known: Vec<Known>,
-    contacts: Vec<Contact>,
-    plan: fgdyn_dynamics::DynamicsPlan,
-    ws: fgdyn_dynamics::Workspace,
-    out: fgdyn_dynamics::Output,
-}
-
 /// The graph method's plans for cases with contacts (made on first use of a known pattern and
 /// contact list, then reused).
 #[derive(Default)]
 pub struct GraphContacts {
-    slots: Vec<Slot>,
+    plans: crate::plan_cache::PlanCache<(Vec<Known>, Vec<Contact>)>,
 }
 
 impl GraphContacts {
@@ -110,43 +101,26 @@ impl GraphContacts {
         gravity: &Gravity,
         ext: Option<&[Wrench]>,
     ) -> Result<Solved, String> {
-        let k = match (self.slots.iter()).position(|s| s.known == known && s.contacts == contacts) {
-            Some(k) => k,
-            None => {
-                let dk = crate::solve::graph_known(known);
-                let ordering =
-                    (ordering.cloned()).unwrap_or_else(|| crate::problem::default_ordering(&dk));
-                let plan = contact_graph(robot, &dk, contacts)
-                    .and_then(|g| g.plan(&ordering))
-                    .map_err(|e| e.to_string())?;
-                let (ws, out) = (plan.new_workspace(), plan.new_output());
-                self.slots.push(Slot {
-                    known: known.to_vec(),
-                    contacts: contacts.to_vec(),
-                    plan,
-                    ws,
-                    out,
-                });
-                self.slots.len() - 1
-            }
-        };
-        let s = &mut self.slots[k];
         let mut input = fgdyn_dynamics::Input::new(q, qd, qdd, tau);
         input.gravity = gravity.0;
         input.ext = ext;
-        (s.plan)
-            .solve_into(&mut s.ws, &input, &mut s.out)
-            .map_err(|e| e.to_string())?;
+        let make = || {
+            let dk = crate::solve::graph_known(known);
+            let ordering =
+                (ordering.cloned()).unwrap_or_else(|| crate::problem::default_ordering(&dk));
+            let plan = contact_graph(robot, &dk, contacts)
+                .and_then(|g| g.plan(&ordering))
+                .map_err(|e| e.to_string())?;
+            Ok(((known.to_vec(), contacts.to_vec()), plan))
+        };
+        let out = self
+            .plans
+            .solve(|(k, c)| k == known && c == contacts, make, &input)?;
         // The contacts come after the robot's own loop joints.
-        let first = s.out.loop_wrench.len() - contacts.len();
+        let first = out.loop_wrench.len() - contacts.len();
         let wrenches = (contacts.iter().enumerate())
-            .map(|(i, c)| {
-                c.report(
-                    &s.out.world_T_loop[first + i],
-                    &s.out.loop_wrench[first + i],
-                )
-            })
+            .map(|(i, c)| c.report(&out.world_T_loop[first + i], &out.loop_wrench[first + i]))
             .collect();
-        Ok((s.out.qdd.clone(), s.out.tau.clone(), wrenches))
+        Ok((out.qdd.clone(), out.tau.clone(), wrenches))
     }
 }

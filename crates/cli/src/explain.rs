@@ -2,7 +2,7 @@
 //! SVG, CSS and JavaScript) that explains the elimination of the factor graph under every
 //! ordering that applies (fgdyn-viz builds the page, this module writes it).
 
-use crate::problem::{default_ordering_of, plan_problem_with, ContactsArg, ProblemArgs};
+use crate::problem::{default_ordering_of, plan_problem_with, ModelProblem, ProblemArgs};
 use crate::CliError;
 use clap::Args;
 use fgdyn_dynamics::DynamicsPlan;
@@ -14,14 +14,10 @@ use std::process::ExitCode;
 /// The arguments of `fgdyn explain`.
 #[derive(Args, Debug)]
 pub struct ExplainArgs {
-    /// URDF file.
-    model: PathBuf,
-    /// The problem; --ordering / --ordering-file choose the ordering shown first (and add a
-    /// custom one to the comparison).
+    /// The model and the problem; --ordering / --ordering-file choose the ordering shown first
+    /// (and add a custom one to the comparison).
     #[command(flatten)]
-    problem: ProblemArgs,
-    #[command(flatten)]
-    contacts: ContactsArg,
+    target: ModelProblem,
     /// Output file, e.g. report.html [default: standard output].
     #[arg(short = 'o', long, value_name = "FILE")]
     output: Option<PathBuf>,
@@ -56,9 +52,10 @@ pub fn explain_plans(
 
 /// Runs `fgdyn explain`.
 pub fn run(args: ExplainArgs, stdout: &mut impl Write) -> Result<ExitCode, CliError> {
-    let robot = crate::loops_cmd::load(&args.model)?;
-    let contacts = args.contacts.load(&robot)?;
-    let (plans, selected) = explain_plans(&robot, &args.problem, &contacts)?;
+    let t = &args.target;
+    let robot = crate::loops_cmd::load(&t.model)?;
+    let contacts = t.contacts.load(&robot)?;
+    let (plans, selected) = explain_plans(&robot, &t.problem, &contacts)?;
     let html = fgdyn_viz::explain_html(&plans, selected);
     match &args.output {
         Some(path) => std::fs::write(path, html).map_err(|source| CliError::Io {

@@ -123,16 +123,6 @@ fn number(what: &str, v: &Value) -> Result<f64, String> {
     }
 }
 
-/// One plan per known/unknown pattern (root first), with its buffers.
-type GraphPlans = Vec<(Vec<fgdyn_dynamics::Known>, Box<GraphSlot>)>;
-
-/// A plan of the floating-base graph and its per-call buffers.
-struct GraphSlot {
-    plan: fgdyn_dynamics::DynamicsPlan,
-    ws: fgdyn_dynamics::Workspace,
-    out: fgdyn_dynamics::Output,
-}
-
 /// Solves the JSON Lines cases of a floating-base model: by the factor graph (`ordering`:
 /// `None` = `rnea` when every q̈ is given, the root's included, else `aba`) or by the
 /// classical free-flyer algorithms.
@@ -143,7 +133,8 @@ pub struct FloatingSolver<'r> {
     names: Vec<String>,
     /// `Some(ordering)` for the graph method.
     graph: Option<Option<fgdyn_dynamics::Ordering>>,
-    plans: GraphPlans,
+    /// One plan per known/unknown pattern (root first), with its buffers.
+    plans: crate::plan_cache::PlanCache<Vec<fgdyn_dynamics::Known>>,
     /// The graph's plans of cases with contacts.
     contacts: crate::contacts_cmd::GraphContacts,
 }
@@ -168,7 +159,7 @@ impl<'r> FloatingSolver<'r> {
             data: Box::new(classic::Data::new(robot)),
             names: robot.joint_layout().into_iter().map(|s| s.name).collect(),
             graph,
-            plans: Vec::new(),
+            plans: Default::default(),
             contacts: Default::default(),
         })
     }
@@ -185,28 +176,19 @@ impl<'r> FloatingSolver<'r> {
         ext: Option<&[Wrench]>,
     ) -> Result<(), String> {
         let known = &crate::solve::graph_known(known)[..];
-        let k = match self.plans.iter().position(|(k, _)| k == known) {
-            Some(k) => k,
-            None => {
-                let ordering = ordering.unwrap_or_else(|| crate::problem::default_ordering(known));
-                let plan = fgdyn_dynamics::DynamicsGraph::new(self.robot, known)
-                    .and_then(|g| g.plan(&ordering))
-                    .map_err(|e| e.to_string())?;
-                let (ws, out) = (plan.new_workspace(), plan.new_output());
-                self.plans
-                    .push((known.to_vec(), Box::new(GraphSlot { plan, ws, out })));
-                self.plans.len() - 1
-            }
-        };
-        let slot = &mut self.plans[k].1;
         let mut input = fgdyn_dynamics::Input::new(q, qd, qdd, tau);
         input.gravity = gravity.0;
         input.ext = ext;
-        (slot.plan)
-            .solve_into(&mut slot.ws, &input, &mut slot.out)
-            .map_err(|e| e.to_string())?;
-        qdd.copy_from_slice(&slot.out.qdd);
-        tau.copy_from_slice(&slot.out.tau);
+        let make = || {
+            let ordering = ordering.unwrap_or_else(|| crate::problem::default_ordering(known));
+            let plan = fgdyn_dynamics::DynamicsGraph::new(self.robot, known)
+                .and_then(|g| g.plan(&ordering))
+                .map_err(|e| e.to_string())?;
+            Ok((known.to_vec(), plan))
+        };
+        let out = self.plans.solve(|k| k == known, make, &input)?;
+        qdd.copy_from_slice(&out.qdd);
+        tau.copy_from_slice(&out.tau);
         Ok(())
     }
 

@@ -18,6 +18,7 @@ mod info;
 mod loops_cmd;
 mod output;
 mod plan;
+mod plan_cache;
 mod problem;
 mod solve;
 mod viz_cmd;
@@ -26,7 +27,7 @@ use case::{parse_cli_gravity, parse_cli_vector, parse_json_case, Case, CaseError
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use fgdyn_classic::Gravity;
 use fgdyn_model::{ModelError, Robot};
-use problem::{OrderingOpts, ProblemArgs};
+use problem::OrderingOpts;
 use solve::{GraphOptions, Method, SolveError, Solver};
 use std::io::{BufRead, BufReader, Read, Write};
 use std::path::{Path, PathBuf};
@@ -94,12 +95,8 @@ enum Command {
     /// The symbolic elimination of a dynamics factor graph: ordering, Bayes net, Bayes tree,
     /// width, fill-in and flops.
     Plan {
-        /// URDF file.
-        model: PathBuf,
         #[command(flatten)]
-        problem: ProblemArgs,
-        #[command(flatten)]
-        contacts: problem::ContactsArg,
+        target: problem::ModelProblem,
         /// Print one JSON object instead of a summary.
         #[arg(long)]
         json: bool,
@@ -339,13 +336,8 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        Command::Plan {
-            model,
-            problem,
-            contacts,
-            json,
-        } => {
-            let text = plan::run(&model, &problem, &contacts, json)?;
+        Command::Plan { target, json } => {
+            let text = plan::run(&target.model, &target.problem, &target.contacts, json)?;
             write_out(&mut stdout, &text)?;
             Ok(ExitCode::SUCCESS)
         }

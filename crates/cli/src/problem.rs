@@ -294,6 +294,25 @@ impl ProblemArgs {
     }
 }
 
+/// A model and a problem on it, with `--contacts FILE`: the arguments `plan`, the picture
+/// commands and `explain` share (flatten it into the command's arguments).
+#[derive(Args, Debug)]
+pub struct ModelProblem {
+    /// URDF or SDFormat file.
+    pub model: PathBuf,
+    #[command(flatten)]
+    pub problem: ProblemArgs,
+    #[command(flatten)]
+    pub contacts: ContactsArg,
+}
+
+impl ModelProblem {
+    /// Loads the model and plans the problem ([`ProblemArgs::load_with`]).
+    pub fn load(&self) -> Result<Problem, CliError> {
+        self.problem.load_with(&self.model, &self.contacts)
+    }
+}
+
 /// Builds the dynamics graph of `robot` with `known` (with its loop-closing joints, if any:
 /// the problem of [`crate::loops_cmd::loop_problem`]) held by rigid `contacts` ([`graph_with`])
 /// and eliminates it symbolically under `ordering`.

@@ -1,7 +1,7 @@
 //! The picture commands: `graph`, `matrix`, `dag`, `tree`, `algorithm` (fgdyn-viz draws, this
 //! module writes the files).
 
-use crate::problem::{ContactsArg, ProblemArgs};
+use crate::problem::ModelProblem;
 use crate::CliError;
 use clap::{Args, Subcommand, ValueEnum};
 use fgdyn_viz::FactorGraphOptions;
@@ -45,12 +45,8 @@ pub enum VizCommand {
     },
     /// Print the back-substitution program the ordering implies (paper Algorithm 1 for rnea).
     Algorithm {
-        /// URDF file.
-        model: PathBuf,
         #[command(flatten)]
-        problem: ProblemArgs,
-        #[command(flatten)]
-        contacts: ContactsArg,
+        target: ModelProblem,
         /// Write the listing to FILE instead of standard output.
         #[arg(short = 'o', long, value_name = "FILE")]
         output: Option<PathBuf>,
@@ -60,12 +56,8 @@ pub enum VizCommand {
 /// Model, problem, format and output file of a picture command.
 #[derive(Args, Debug)]
 pub struct VizArgs {
-    /// URDF file.
-    model: PathBuf,
     #[command(flatten)]
-    problem: ProblemArgs,
-    #[command(flatten)]
-    contacts: ContactsArg,
+    target: ModelProblem,
     /// Picture format.
     #[arg(long, value_enum, default_value_t = Format::Svg)]
     format: Format,
@@ -96,17 +88,17 @@ impl Format {
 pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliError> {
     match cmd {
         VizCommand::Graph { out, known } => {
-            if out.problem.ordering.is_given() {
+            if out.target.problem.ordering.is_given() {
                 return Err(CliError::Other(
                     "graph: the factor graph has no ordering; --ordering and --ordering-file are for matrix, dag, tree and algorithm".into(),
                 ));
             }
-            let robot = crate::loops_cmd::load(&out.model)?;
-            let contacts = out.contacts.load(&robot)?;
-            let k = out.problem.known(&robot)?;
+            let robot = crate::loops_cmd::load(&out.target.model)?;
+            let contacts = out.target.contacts.load(&robot)?;
+            let k = out.target.problem.known(&robot)?;
             // With loops: the loop graph (inverse: actuation from the effort limits).
             let graph = crate::problem::graph_with(&robot, &k, &contacts)
-                .map_err(|e| CliError::Other(format!("{}: {e}", out.model.display())))?;
+                .map_err(|e| CliError::Other(format!("{}: {e}", out.target.model.display())))?;
             let opts = FactorGraphOptions { show_known: known };
             let text = match out.format {
                 Format::Svg => fgdyn_viz::factor_graph_svg(&graph, opts),
@@ -115,7 +107,7 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
             emit(out.output.as_deref(), &text, stdout)
         }
         VizCommand::Matrix { out, filled } => {
-            let p = out.problem.load_with(&out.model, &out.contacts)?;
+            let p = out.target.load()?;
             let text = match out.format {
                 Format::Svg => fgdyn_viz::matrix_svg(&p.plan, filled),
                 Format::Dot => fgdyn_viz::matrix_dot(&p.plan, filled),
@@ -123,12 +115,12 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
             emit(out.output.as_deref(), &text, stdout)
         }
         VizCommand::Dag { out, steps } => {
-            let p = out.problem.load_with(&out.model, &out.contacts)?;
+            let p = out.target.load()?;
             if steps.is_some() && p.plan.dynamics_graph().num_loops() > 0 {
                 return Err(CliError::Other(format!(
                     "{}: --steps draws the elimination game of kinematic trees only (the \
                      explain report steps through closed loops)",
-                    out.model.display()
+                    out.target.model.display()
                 )));
             }
             if let Some(dir) = &steps {
@@ -152,20 +144,15 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
             emit(out.output.as_deref(), &text, stdout)
         }
         VizCommand::Tree { out } => {
-            let p = out.problem.load_with(&out.model, &out.contacts)?;
+            let p = out.target.load()?;
             let text = match out.format {
                 Format::Svg => fgdyn_viz::bayes_tree_svg(&p.plan),
                 Format::Dot => fgdyn_viz::bayes_tree_dot(&p.plan),
             };
             emit(out.output.as_deref(), &text, stdout)
         }
-        VizCommand::Algorithm {
-            model,
-            problem,
-            contacts,
-            output,
-        } => {
-            let p = problem.load_with(&model, &contacts)?;
+        VizCommand::Algorithm { target, output } => {
+            let p = target.load()?;
             emit(
                 output.as_deref(),
                 &fgdyn_viz::algorithm_listing(&p.plan),

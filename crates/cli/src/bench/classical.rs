@@ -3,19 +3,6 @@
 
 use super::*;
 
-/// `rnea_into`, `aba_into` and their free-flyer versions: (robot, data, q, qd, qdd or τ, gravity,
-/// ext, out).
-type RneaFn = fn(
-    &Robot,
-    &mut Data,
-    &[f64],
-    &[f64],
-    &[f64],
-    &Gravity,
-    Option<&[fgdyn_spatial::Wrench]>,
-    &mut [f64],
-) -> Result<(), classic::ClassicError>;
-
 /// A classical algorithm on the states.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ClassicAlgo {
@@ -76,12 +63,16 @@ pub(super) fn time_classic(
     let (mut out, mut qdd_buf, mut tau_buf) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     // The free-flyer versions on a floating base (same arguments, nv-vectors).
     let floating = robot.floating_base.is_some();
-    let (rnea, aba) = match floating {
-        false => (classic::rnea_into as RneaFn, classic::aba_into as RneaFn),
-        true => (
-            classic::rnea_ff_into as RneaFn,
-            classic::aba_ff_into as RneaFn,
-        ),
+    let (rnea, aba): (SolveInto, SolveInto) = match floating {
+        false => (classic::rnea_into, classic::aba_into),
+        true => (classic::rnea_ff_into, classic::aba_ff_into),
+    };
+    // The algorithms of one input vector: the function and whether that input is q̈ (else τ).
+    let one_input = match algo {
+        ClassicAlgo::Rnea => Some((rnea, true)),
+        ClassicAlgo::Aba => Some((aba, false)),
+        ClassicAlgo::FdCrba => Some((classic::forward_dynamics_crba_into as SolveInto, false)),
+        ClassicAlgo::Crba | ClassicAlgo::Hybrid => None,
     };
     let hybrid = match floating {
         false => classic::hybrid_into,
@@ -90,42 +81,20 @@ pub(super) fn time_classic(
     let mut call = |k: usize| -> Result<f64, classic::ClassicError> {
         let r = states.range(k);
         let (q, qd) = (&states.q[states.range_q(k)], &states.qd[r.clone()]);
-        match algo {
-            ClassicAlgo::Rnea => rnea(
-                robot,
-                &mut data,
-                q,
-                qd,
-                &states.qdd[r],
-                &gravity,
-                None,
-                &mut out,
-            )?,
-            ClassicAlgo::Aba => aba(
-                robot,
-                &mut data,
-                q,
-                qd,
-                &states.tau[r],
-                &gravity,
-                None,
-                &mut out,
-            )?,
-            ClassicAlgo::FdCrba => classic::forward_dynamics_crba_into(
-                robot,
-                &mut data,
-                q,
-                qd,
-                &states.tau[r],
-                &gravity,
-                None,
-                &mut out,
-            )?,
-            ClassicAlgo::Crba => {
+        match (algo, one_input) {
+            (_, Some((f, from_qdd))) => {
+                let given = if from_qdd {
+                    &states.qdd[r]
+                } else {
+                    &states.tau[r]
+                };
+                f(robot, &mut data, q, qd, given, &gravity, None, &mut out)?
+            }
+            (ClassicAlgo::Crba, None) => {
                 classic::crba_into(robot, &mut data, q)?;
                 out[0] = data.mass_matrix[(0, n - 1)];
             }
-            ClassicAlgo::Hybrid => {
+            (_, None) => {
                 qdd_buf.copy_from_slice(&states.qdd[r.clone()]);
                 tau_buf.copy_from_slice(&states.tau[r]);
                 hybrid(
