@@ -21,6 +21,7 @@
 use criterion::{black_box, Criterion};
 use fgdyn_classic::{aba_into, crba_into, forward_dynamics_crba_into, rnea_into, Data, Gravity};
 use fgdyn_model::Robot;
+use fgdyn_testdata::states::JointStates;
 use std::path::PathBuf;
 
 const ROBOTS: [&str; 4] = ["puma560_std", "ur5", "panda", "talos_reduced"];
@@ -41,26 +42,11 @@ enum Algo {
     FdCrba,
 }
 const STATES: usize = 1024;
-/// bench_pin clips the sampled joint range to ±3.14 (not π).
-#[allow(clippy::approx_constant)]
-const CLIP: f64 = 3.14;
 
 fn model_path(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../../tests/reference/models")
         .join(format!("{name}.urdf"))
-}
-
-/// Seeded 64-bit LCG (Knuth's MMIX constants); `uniform` gives [-1, 1).
-struct Lcg(u64);
-impl Lcg {
-    fn uniform(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
 }
 
 /// One robot's states, flattened: state `k` of a vector is `[k * n..(k + 1) * n]`.
@@ -81,22 +67,10 @@ impl Bench {
     fn new(name: &str) -> Bench {
         let robot = Robot::from_urdf_file(model_path(name)).expect("reference model");
         let n = robot.dof();
-        let mut rng = Lcg(42);
-        let (mut q, mut qd, mut qdd, mut tau) = (vec![], vec![], vec![], vec![]);
-        for _ in 0..STATES {
-            for joint in &robot.joints {
-                let (mut lo, mut hi) = joint
-                    .limits
-                    .map_or((-CLIP, CLIP), |l| (l.lower.max(-CLIP), l.upper.min(CLIP)));
-                if hi <= lo {
-                    (lo, hi) = (-1.0, 1.0);
-                }
-                q.push(lo + (hi - lo) * 0.5 * (rng.uniform() + 1.0));
-                qd.push(2.0 * rng.uniform());
-                qdd.push(5.0 * rng.uniform());
-                tau.push(20.0 * rng.uniform());
-            }
-        }
+        let limits: Vec<_> = (robot.joints.iter())
+            .map(|j| j.limits.map(|l| (l.lower, l.upper)))
+            .collect();
+        let JointStates { q, qd, qdd, tau } = JointStates::new(&limits, STATES);
         Bench {
             data: Data::new(&robot),
             robot,

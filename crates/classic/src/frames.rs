@@ -11,7 +11,7 @@
 //! is one entry for entry, so the result equals the product form up to rounding order.
 
 use fgdyn_model::{JointMotion, Robot};
-use fgdyn_spatial::{Mat3, OriginInertia, Pose, Vec3, Wrench};
+use fgdyn_spatial::{rotate_symmetric, Mat3, OriginInertia, Pose, Vec3, Wrench};
 
 /// A rotation.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -115,16 +115,6 @@ fn plane_sym<const K1: usize, const K2: usize, const K: usize>(c: f64, s: f64, a
     out[(K2, K)] = f2;
     out[(K, K2)] = f2;
     out
-}
-
-/// `R A Rᵀ` for a symmetric `A`: the upper triangle of `R (A Rᵀ)`, mirrored.
-#[inline(always)]
-fn rotate_symmetric(r: &Mat3, a: &Mat3) -> Mat3 {
-    let t = a * r.transpose();
-    let e =
-        |i: usize, j: usize| r[(i, 0)] * t[(0, j)] + r[(i, 1)] * t[(1, j)] + r[(i, 2)] * t[(2, j)];
-    let (e00, e01, e02, e11, e12, e22) = (e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2));
-    Mat3::new(e00, e01, e02, e01, e11, e12, e02, e12, e22)
 }
 
 /// The constant part of a joint's transform, classified once per robot.

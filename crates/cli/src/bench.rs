@@ -21,6 +21,7 @@ use fgdyn_dynamics::{
 };
 use fgdyn_model::{Contact, JointKind, Limits, RawJoint, RawJointKind, RawLink, RawModel, Robot};
 use fgdyn_spatial::{Inertia, Mat3, Pose, Vec3};
+use fgdyn_testdata::states::CLIP;
 use serde_json::{json, Value};
 use std::fmt::Write as _;
 use std::hint::black_box;
@@ -47,9 +48,6 @@ use plot::{scaling_series, series_json, series_table};
 pub use states::States;
 
 const STATES: usize = 1024;
-/// bench_pin clips the sampled joint range to ±3.14 (not π).
-#[allow(clippy::approx_constant)]
-const CLIP: f64 = 3.14;
 /// The shortest timed batch.
 const MIN_BATCH: Duration = Duration::from_millis(2);
 /// The orderings timed by default.

@@ -22,6 +22,16 @@ pub struct Finding {
 /// The answer of one method: complete (q̈, τ), or the error text.
 type Answer = Result<(Vec<f64>, Vec<f64>), String>;
 
+/// The graph's known/unknown choice of the classic one.
+fn graph_known(known: &[Known]) -> Vec<dynamics::Known> {
+    (known.iter())
+        .map(|k| match k {
+            Known::Qdd => dynamics::Known::Qdd,
+            Known::Tau => dynamics::Known::Tau,
+        })
+        .collect()
+}
+
 fn finite(a: &Answer) -> bool {
     match a {
         Ok((x, y)) => x.iter().chain(y).all(|v| v.is_finite()),
@@ -124,13 +134,7 @@ pub fn verdict_class(
         return ("overflow", f64::NAN, f64::NAN);
     }
     let k_m = condition(robot, q, known);
-    let gknown: Vec<dynamics::Known> = known
-        .iter()
-        .map(|k| match k {
-            Known::Qdd => dynamics::Known::Qdd,
-            Known::Tau => dynamics::Known::Tau,
-        })
-        .collect();
+    let gknown = graph_known(known);
     let natural = Ordering::Generic(dynamics::OrderingMethod::Natural);
     let g = Gravity::default();
     let k_g = graph_answer(robot, &natural, q, qd, &gknown, qdd, tau, &g, true)
@@ -272,13 +276,7 @@ pub fn check(robot: &Robot, rng: &mut Rng) -> Vec<Finding> {
                 _ => Known::Tau,
             })
             .collect();
-        let gknown: Vec<dynamics::Known> = known
-            .iter()
-            .map(|k| match k {
-                Known::Qdd => dynamics::Known::Qdd,
-                Known::Tau => dynamics::Known::Tau,
-            })
-            .collect();
+        let gknown = graph_known(&known);
         let g = Gravity::default();
         let reference = classic_answer(robot, &q, &qd, &known, &qdd, &tau, &g);
         let case = || format!("q {q:?} qd {qd:?} known {known:?} qdd {qdd:?} tau {tau:?}");

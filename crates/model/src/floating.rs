@@ -38,7 +38,7 @@
 //! `V̇_base`, so no other change of quantity is needed.
 
 use crate::{Body, QueryError};
-use fgdyn_spatial::{Mat3, Pose, Twist, Vec3, Wrench};
+use fgdyn_spatial::{Pose, Twist, Vec3, Wrench};
 
 /// The name of the free-flyer root joint added by [`Robot::with_floating_base`](crate::Robot::with_floating_base).
 pub const ROOT_JOINT: &str = "root_joint";
@@ -100,18 +100,7 @@ pub fn pose_from_q(what: &str, q_root: &[f64]) -> Result<Pose, QueryError> {
             norm,
         });
     }
-    let (x, y, z, w) = (x / norm, y / norm, z / norm, w / norm);
-    let rot = Mat3::new(
-        1.0 - 2.0 * (y * y + z * z),
-        2.0 * (x * y - z * w),
-        2.0 * (x * z + y * w),
-        2.0 * (x * y + z * w),
-        1.0 - 2.0 * (x * x + z * z),
-        2.0 * (y * z - x * w),
-        2.0 * (x * z - y * w),
-        2.0 * (y * z + x * w),
-        1.0 - 2.0 * (x * x + y * y),
-    );
+    let rot = fgdyn_spatial::rot_from_unit_quat(x / norm, y / norm, z / norm, w / norm);
     Ok(Pose::new(rot, Vec3::new(q_root[0], q_root[1], q_root[2])))
 }
 

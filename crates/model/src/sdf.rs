@@ -91,17 +91,11 @@ fn rot_from_quat_xyzw(x: f64, y: f64, z: f64, w: f64) -> Option<Mat3> {
     if n.is_nan() || n <= 1e-12 || !n.is_finite() {
         return None;
     }
-    let (x, y, z, w) = (x / n, y / n, z / n, w / n);
-    Some(Mat3::new(
-        1.0 - 2.0 * (y * y + z * z),
-        2.0 * (x * y - z * w),
-        2.0 * (x * z + y * w),
-        2.0 * (x * y + z * w),
-        1.0 - 2.0 * (x * x + z * z),
-        2.0 * (y * z - x * w),
-        2.0 * (x * z - y * w),
-        2.0 * (y * z + x * w),
-        1.0 - 2.0 * (x * x + y * y),
+    Some(fgdyn_spatial::rot_from_unit_quat(
+        x / n,
+        y / n,
+        z / n,
+        w / n,
     ))
 }
 

@@ -382,9 +382,24 @@ fn cross_columns(p: &Vec3, x: &Mat3) -> Mat3 {
     Mat3::from_columns(&[c0, c1, c2])
 }
 
+/// The rotation of a unit quaternion `x i + y j + z k + w` (the caller normalises it).
+pub fn rot_from_unit_quat(x: f64, y: f64, z: f64, w: f64) -> Mat3 {
+    Mat3::new(
+        1.0 - 2.0 * (y * y + z * z),
+        2.0 * (x * y - z * w),
+        2.0 * (x * z + y * w),
+        2.0 * (x * y + z * w),
+        1.0 - 2.0 * (x * x + z * z),
+        2.0 * (y * z - x * w),
+        2.0 * (x * z - y * w),
+        2.0 * (y * z + x * w),
+        1.0 - 2.0 * (x * x + y * y),
+    )
+}
+
 /// `R A Rᵀ` for a symmetric `A`: the upper triangle of `R (A Rᵀ)`, mirrored (exactly symmetric).
 #[inline(always)]
-fn rotate_symmetric(r: &Mat3, a: &Mat3) -> Mat3 {
+pub fn rotate_symmetric(r: &Mat3, a: &Mat3) -> Mat3 {
     let t = a * r.transpose();
     let e =
         |i: usize, j: usize| r[(i, 0)] * t[(0, j)] + r[(i, 1)] * t[(1, j)] + r[(i, 2)] * t[(2, j)];

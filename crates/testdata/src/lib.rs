@@ -1,6 +1,9 @@
 //! Test-only loader for the external reference values in `tests/reference` (computed by
 //! Pinocchio; see its README) and a tolerance check shared by every crate's tests.
-//! Never write our own outputs into these files.
+//! Never write our own outputs into these files. Also the benchmark states ([`states`]) the
+//! benches and `fgdyn bench` draw alike.
+
+pub mod states;
 
 use serde::Deserialize;
 use std::collections::BTreeMap;

@@ -1,19 +1,7 @@
 //! The benchmark's states: seeded like the classic benchmark and Pinocchio's harness, made
 //! consistent with loops and contacts when the problem needs it.
 use super::*;
-
-/// Seeded 64-bit LCG (Knuth's MMIX constants), as in the classic benchmark; `uniform` gives
-/// [-1, 1).
-pub(super) struct Lcg(u64);
-impl Lcg {
-    pub(super) fn uniform(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
-}
+use fgdyn_testdata::states::{JointStates, Lcg};
 
 /// Random states, flattened: state `k` of a vector is `[k * n..(k + 1) * n]`.
 pub struct States {
@@ -36,16 +24,7 @@ impl States {
         let n = robot.dof();
         let (nq, nv) = (robot.nq(), robot.nv());
         let mut rng = Lcg(42);
-        let mut s = States {
-            n,
-            nq,
-            nv,
-            count,
-            q: Vec::with_capacity(nq * count),
-            qd: Vec::with_capacity(nv * count),
-            qdd: Vec::with_capacity(nv * count),
-            tau: Vec::with_capacity(nv * count),
-        };
+        let mut s = JointStates::default();
         for _ in 0..count {
             if robot.floating_base.is_some() {
                 let quat: Vec<f64> = (0..4).map(|_| rng.uniform() + 0.01).collect();
@@ -57,19 +36,20 @@ impl States {
                 s.tau.extend([0.0; 6]);
             }
             for joint in &robot.joints {
-                let (mut lo, mut hi) = joint
-                    .limits
-                    .map_or((-CLIP, CLIP), |l| (l.lower.max(-CLIP), l.upper.min(CLIP)));
-                if hi <= lo {
-                    (lo, hi) = (-1.0, 1.0);
-                }
-                s.q.push(lo + (hi - lo) * 0.5 * (rng.uniform() + 1.0));
-                s.qd.push(2.0 * rng.uniform());
-                s.qdd.push(5.0 * rng.uniform());
-                s.tau.push(20.0 * rng.uniform());
+                s.push_joint(&mut rng, joint.limits.map(|l| (l.lower, l.upper)));
             }
         }
-        s
+        let JointStates { q, qd, qdd, tau } = s;
+        States {
+            n,
+            nq,
+            nv,
+            count,
+            q,
+            qd,
+            qdd,
+            tau,
+        }
     }
 
     /// Makes every state consistent with the loops of `graph`: the first `mobility` tree
