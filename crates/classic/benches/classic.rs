@@ -21,8 +21,8 @@
 use criterion::{black_box, Criterion};
 use fgdyn_classic::{aba_into, crba_into, forward_dynamics_crba_into, rnea_into, Data, Gravity};
 use fgdyn_model::Robot;
+use fgdyn_testdata::reference_urdf;
 use fgdyn_testdata::states::JointStates;
-use std::path::PathBuf;
 
 const ROBOTS: [&str; 4] = ["puma560_std", "ur5", "panda", "talos_reduced"];
 const ALGOS: [(&str, Algo); 5] = [
@@ -43,12 +43,6 @@ enum Algo {
 }
 const STATES: usize = 1024;
 
-fn model_path(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../tests/reference/models")
-        .join(format!("{name}.urdf"))
-}
-
 /// One robot's states, flattened: state `k` of a vector is `[k * n..(k + 1) * n]`.
 struct Bench {
     robot: Robot,
@@ -65,7 +59,7 @@ struct Bench {
 
 impl Bench {
     fn new(name: &str) -> Bench {
-        let robot = Robot::from_urdf_file(model_path(name)).expect("reference model");
+        let robot = Robot::from_urdf_file(reference_urdf(name)).expect("reference model");
         let n = robot.dof();
         let limits: Vec<_> = (robot.joints.iter())
             .map(|j| j.limits.map(|l| (l.lower, l.upper)))

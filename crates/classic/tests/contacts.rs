@@ -13,18 +13,7 @@ use fgdyn_testdata::{assert_close, reference_dir};
 use nalgebra::{DMatrix, DVector};
 use serde_json::Value;
 
-fn load(name: &str) -> Value {
-    let path = reference_dir().join(format!("{name}.json"));
-    serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap()
-}
-
-fn vec(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
-}
+use fgdyn_testdata::{floats as vec, reference_json as load};
 
 fn mat(v: &Value) -> Vec<f64> {
     v.as_array().unwrap().iter().flat_map(vec).collect()

@@ -15,18 +15,9 @@ fn urdf(name: &str) -> String {
         .to_string()
 }
 
-fn reference(name: &str) -> Value {
-    let text = std::fs::read_to_string(reference_dir().join(format!("{name}.json"))).unwrap();
-    serde_json::from_str(&text).unwrap()
-}
+use fgdyn_testdata::reference_json as reference;
 
-fn floats(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
-}
+use fgdyn_testdata::floats;
 
 /// ≤ 1e-9 absolute, or 1e-10 relative above 10 (the tolerance of `fgdyn_testdata`).
 fn close(what: &str, got: &[f64], expected: &[f64]) -> f64 {

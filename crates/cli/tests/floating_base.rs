@@ -14,17 +14,10 @@ fn solo() -> String {
 }
 
 fn reference() -> Value {
-    let text = std::fs::read_to_string(reference_dir().join("solo12_ff.json")).unwrap();
-    serde_json::from_str(&text).unwrap()
+    fgdyn_testdata::reference_json("solo12_ff")
 }
 
-fn floats(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
-}
+use fgdyn_testdata::floats;
 
 fn close(what: &str, got: &Value, expected: &Value) {
     let (g, e) = (floats(got), floats(expected));

@@ -13,45 +13,24 @@ use fgdyn_dynamics::{
     Known, Ordering, Output,
 };
 use fgdyn_model::Robot;
+use fgdyn_testdata::reference_urdf;
+use fgdyn_testdata::states::JointStates;
 use std::hint::black_box;
 use std::time::Instant;
 
 const ROBOTS: [&str; 4] = ["puma560_std", "ur5", "panda", "talos_reduced"];
 const STATES: usize = 1024;
 
-fn model_path(name: &str) -> String {
-    format!(
-        "{}/../../tests/reference/models/{name}.urdf",
-        env!("CARGO_MANIFEST_DIR")
-    )
-}
-
-/// Seeded states: q inside the joint limits (clipped to ±3), q̇ ∈ ±2, q̈ ∈ ±5, τ ∈ ±20.
+/// The seeded states of the other benches ([`JointStates`]: q inside the joint limits clipped
+/// to ±3.14, q̇ ∈ ±2, q̈ ∈ ±5, τ ∈ ±20), one `[q, q̇, q̈, τ]` per state.
 fn states(robot: &Robot) -> Vec<[Vec<f64>; 4]> {
-    let mut x = 42u64;
-    let mut uniform = move || {
-        x = x
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((x >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    };
+    let limits: Vec<_> = (robot.joints.iter())
+        .map(|j| j.limits.map(|l| (l.lower, l.upper)))
+        .collect();
+    let s = JointStates::new(&limits, STATES);
+    let n = robot.dof();
     (0..STATES)
-        .map(|_| {
-            let mut s: [Vec<f64>; 4] = Default::default();
-            for joint in &robot.joints {
-                let (mut lo, mut hi) = joint
-                    .limits
-                    .map_or((-3.0, 3.0), |l| (l.lower.max(-3.0), l.upper.min(3.0)));
-                if hi <= lo {
-                    (lo, hi) = (-1.0, 1.0);
-                }
-                s[0].push(lo + (hi - lo) * 0.5 * (uniform() + 1.0));
-                s[1].push(2.0 * uniform());
-                s[2].push(5.0 * uniform());
-                s[3].push(20.0 * uniform());
-            }
-            s
-        })
+        .map(|k| [&s.q, &s.qd, &s.qdd, &s.tau].map(|v| v[k * n..(k + 1) * n].to_vec()))
         .collect()
 }
 
@@ -112,7 +91,7 @@ fn main() {
         if spec.is_some() && parts[2] != name {
             continue;
         }
-        let robot = Robot::from_urdf_file(model_path(name)).expect("reference model");
+        let robot = Robot::from_urdf_file(reference_urdf(name)).expect("reference model");
         let n = robot.dof();
         let data = states(&robot);
         let inputs: Vec<Input> = data

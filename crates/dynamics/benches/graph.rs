@@ -15,18 +15,12 @@ use fgdyn_dynamics::{
     DynamicsGraph, DynamicsPlan, Input, Known, Ordering, OrderingMethod, Output, Workspace,
 };
 use fgdyn_model::Robot;
+use fgdyn_testdata::reference_urdf;
 use fgdyn_testdata::states::JointStates;
 use std::hint::black_box;
 
 const ROBOTS: [&str; 4] = ["puma560_std", "ur5", "panda", "talos_reduced"];
 const STATES: usize = 1024;
-
-fn model_path(name: &str) -> String {
-    format!(
-        "{}/../../tests/reference/models/{name}.urdf",
-        env!("CARGO_MANIFEST_DIR")
-    )
-}
 
 /// One robot's states, flattened: state `k` of a vector is `[k * n..(k + 1) * n]`.
 struct States {
@@ -100,7 +94,7 @@ fn main() {
             p => panic!("PROBLEM {p}"),
         };
         let calls = parts.get(3).map_or(STATES, |c| c.parse().expect("CALLS"));
-        let robot = Robot::from_urdf_file(model_path(parts[2])).expect("reference model");
+        let robot = Robot::from_urdf_file(reference_urdf(parts[2])).expect("reference model");
         let n = robot.dof();
         let states = States::new(&robot);
         let graph = DynamicsGraph::new(&robot, &vec![known; n]).unwrap();
@@ -117,7 +111,7 @@ fn main() {
         .sample_size(20)
         .configure_from_args();
     for name in ROBOTS {
-        let robot = Robot::from_urdf_file(model_path(name)).unwrap();
+        let robot = Robot::from_urdf_file(reference_urdf(name)).unwrap();
         let n = robot.dof();
         let states = States::new(&robot);
         let mut group = c.benchmark_group(format!("graph/{name}"));

@@ -9,21 +9,9 @@
 use fgdyn_dynamics::{DynamicsGraph, Input, LoopProblem, Ordering, Output, TreeJoint};
 use fgdyn_model::{Contact, ContactFrame, ContactKind, Robot};
 use fgdyn_spatial::Vec3;
-use fgdyn_testdata::reference_dir;
 use serde_json::Value;
 
-fn load(name: &str) -> Value {
-    let path = reference_dir().join(format!("{name}.json"));
-    serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap()
-}
-
-fn vec(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
-}
+use fgdyn_testdata::{floats as vec, reference_dir, reference_json as load};
 
 fn setup(r: &Value) -> (Robot, Vec<Contact>) {
     let robot = Robot::from_urdf_file(reference_dir().join(r["urdf"].as_str().unwrap()))

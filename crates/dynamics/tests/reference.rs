@@ -75,23 +75,4 @@ fn check(name: &str) {
     }
 }
 
-#[test]
-fn planar_rr() {
-    check("planar_rr");
-}
-#[test]
-fn puma560_std() {
-    check("puma560_std");
-}
-#[test]
-fn ur5() {
-    check("ur5");
-}
-#[test]
-fn panda() {
-    check("panda");
-}
-#[test]
-fn talos_reduced() {
-    check("talos_reduced");
-}
+fgdyn_testdata::per_robot_tests!(check: planar_rr, puma560_std, ur5, panda, talos_reduced);

@@ -2,6 +2,7 @@
 //! (tests/reference/solo12_ff.json, g1_ff.json), the layout of the generalized vectors, and a
 //! URDF `floating` joint from a `world` link.
 
+mod common;
 use fgdyn_model::{Robot, ROOT_JOINT};
 use serde_json::Value;
 use std::path::PathBuf;
@@ -10,31 +11,12 @@ fn reference_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/reference")
 }
 
-fn floats(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
-}
-
 fn check_poses(name: &str) {
-    let dir = reference_dir();
-    let data: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join(format!("{name}.json"))).unwrap())
-            .unwrap();
-    let robot = Robot::from_urdf_file(dir.join(data["urdf"].as_str().unwrap()))
-        .unwrap()
-        .with_floating_base();
+    let (data, robot) = common::reference(name);
+    let robot = robot.with_floating_base();
     let layout = robot.joint_layout();
     let names: Vec<&str> = layout.iter().map(|s| s.name.as_str()).collect();
-    let expected: Vec<&str> = data["joint_names"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_str().unwrap())
-        .collect();
-    assert_eq!(names, expected, "{name}: joint order");
+    assert_eq!(names, common::joint_names(&data), "{name}: joint order");
     let nq: Vec<usize> = layout.iter().map(|s| s.nq).collect();
     let nv: Vec<usize> = layout.iter().map(|s| s.nv).collect();
     assert_eq!(Value::from(nq), data["joint_nq"]);
@@ -45,24 +27,7 @@ fn check_poses(name: &str) {
         assert_eq!(w[1].idx_q, w[0].idx_q + w[0].nq);
         assert_eq!(w[1].idx_v, w[0].idx_v + w[0].nv);
     }
-    let mut worst = 0.0f64;
-    for case in data["cases"].as_array().unwrap() {
-        let poses = robot.link_poses(&floats(&case["q"])).unwrap();
-        let expected = case["link_poses_world"].as_object().unwrap();
-        assert_eq!(poses.len(), expected.len(), "{name}: number of link frames");
-        for (link, pose) in &poses {
-            let m = pose.to_matrix4();
-            let e = expected[link.as_str()].as_array().unwrap();
-            for r in 0..4 {
-                for c in 0..4 {
-                    let ev = e[r].as_array().unwrap()[c].as_f64().unwrap();
-                    worst = worst.max((m[(r, c)] - ev).abs());
-                }
-            }
-        }
-    }
-    eprintln!("{name}: max abs pose error {worst:.3e}");
-    assert!(worst <= 1e-9, "{name}: pose error {worst}");
+    common::check_link_poses(name, &robot, &data);
 }
 
 #[test]

@@ -17,6 +17,11 @@ pub fn reference_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/reference")
 }
 
+/// `tests/reference/models/{name}.urdf`.
+pub fn reference_urdf(name: &str) -> PathBuf {
+    reference_dir().join("models").join(format!("{name}.urdf"))
+}
+
 /// The workspace's own `models/` folder.
 pub fn models_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../models")
@@ -160,4 +165,33 @@ unsafe impl std::alloc::GlobalAlloc for CountingAllocator {
         // SAFETY: forwards the caller's GlobalAlloc contract unchanged to the system allocator.
         unsafe { std::alloc::System.realloc(ptr, layout, new_size) }
     }
+}
+
+/// `tests/reference/{name}.json`, parsed (tests only: panics naming the file).
+pub fn reference_json(name: &str) -> serde_json::Value {
+    let path = reference_dir().join(format!("{name}.json"));
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("{}: cannot read it: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// The numbers of a JSON array (tests only: panics on anything else).
+pub fn floats(v: &serde_json::Value) -> Vec<f64> {
+    (v.as_array().expect("a JSON array").iter())
+        .map(|x| x.as_f64().expect("a number"))
+        .collect()
+}
+
+/// One `#[test]` per reference robot, each calling `check("robot")`:
+/// `fgdyn_testdata::per_robot_tests!(check: planar_rr, ur5);`.
+#[macro_export]
+macro_rules! per_robot_tests {
+    ($check:ident: $($robot:ident),* $(,)?) => {
+        $(
+            #[test]
+            fn $robot() {
+                $check(stringify!($robot));
+            }
+        )*
+    };
 }

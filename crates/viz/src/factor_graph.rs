@@ -213,14 +213,7 @@ pub(crate) fn scene(g: &DynamicsGraph, opts: FactorGraphOptions) -> Scene {
                     extra.push(base);
                 }
                 for t in extra {
-                    sc.edges.push(crate::scene::Edge {
-                        from: f,
-                        to: t,
-                        directed: false,
-                        color: "#888888",
-                        class: "known-edge",
-                        dashed: true,
-                    });
+                    sc.edges.push(known_edge(f, t));
                 }
             }
         }
@@ -248,14 +241,7 @@ pub(crate) fn scene(g: &DynamicsGraph, opts: FactorGraphOptions) -> Scene {
         }
         for t in [base, base_wrench] {
             if t != usize::MAX {
-                sc.edges.push(crate::scene::Edge {
-                    from: f,
-                    to: t,
-                    directed: false,
-                    color: "#888888",
-                    class: "known-edge",
-                    dashed: true,
-                });
+                sc.edges.push(known_edge(f, t));
             }
         }
     }
@@ -421,6 +407,18 @@ pub(crate) fn elimination_scene(p: &DynamicsPlan) -> Scene {
 }
 
 /// The edge between factor node `from` and variable node `to`.
+/// The dashed edge from a factor to a known quantity's square.
+fn known_edge(from: usize, to: usize) -> crate::scene::Edge {
+    crate::scene::Edge {
+        from,
+        to,
+        directed: false,
+        color: "#888888",
+        class: "known-edge",
+        dashed: true,
+    }
+}
+
 fn factor_edge(from: usize, to: usize) -> crate::scene::Edge {
     crate::scene::Edge {
         from,

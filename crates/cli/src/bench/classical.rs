@@ -3,6 +3,16 @@
 
 use super::*;
 
+/// The classic algorithms' known/unknown choice of the graph's.
+fn classic_known(known: &[Known]) -> Vec<classic::Known> {
+    (known.iter())
+        .map(|k| match k {
+            Known::Qdd => classic::Known::Qdd,
+            Known::Tau => classic::Known::Tau,
+        })
+        .collect()
+}
+
 /// A classical algorithm on the states.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ClassicAlgo {
@@ -53,13 +63,7 @@ pub(super) fn time_classic(
     let n = robot.nv();
     let mut data = Data::new(robot);
     let gravity = Gravity::default();
-    let ck: Vec<classic::Known> = known
-        .iter()
-        .map(|k| match k {
-            Known::Qdd => classic::Known::Qdd,
-            Known::Tau => classic::Known::Tau,
-        })
-        .collect();
+    let ck = classic_known(known);
     let (mut out, mut qdd_buf, mut tau_buf) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     // The free-flyer versions on a floating base (same arguments, nv-vectors).
     let floating = robot.floating_base.is_some();
@@ -129,13 +133,7 @@ pub(super) fn classic_reference(
     known: &[Known],
 ) -> Result<(Vec<f64>, Vec<f64>), CliError> {
     let mut data = Data::new(robot);
-    let ck: Vec<classic::Known> = known
-        .iter()
-        .map(|k| match k {
-            Known::Qdd => classic::Known::Qdd,
-            Known::Tau => classic::Known::Tau,
-        })
-        .collect();
+    let ck = classic_known(known);
     let (mut qdd, mut tau) = (states.qdd.clone(), states.tau.clone());
     let hybrid = match robot.floating_base {
         None => classic::hybrid_into,

@@ -4,7 +4,47 @@
 
 use fgdyn_model::Robot;
 use fgdyn_spatial::{Inertia, Pose, Vec6};
+use serde_json::Value;
 use std::path::PathBuf;
+
+/// A reference file (tests/reference) and the robot of its `urdf`.
+pub fn reference(name: &str) -> (Value, Robot) {
+    let data = fgdyn_testdata::reference_json(name);
+    let urdf = fgdyn_testdata::reference_dir().join(data["urdf"].as_str().unwrap());
+    (data, Robot::from_urdf_file(urdf).unwrap())
+}
+
+/// Pinocchio's joint names of a reference file, in its order.
+pub fn joint_names(data: &Value) -> Vec<&str> {
+    (data["joint_names"].as_array().unwrap().iter())
+        .map(|v| v.as_str().unwrap())
+        .collect()
+}
+
+/// The world pose of every link frame against Pinocchio's, every case of `data` (its `q` and
+/// `link_poses_world`, 4×4 row-major), to 1e-9.
+pub fn check_link_poses(name: &str, robot: &Robot, data: &Value) {
+    let mut worst = 0.0f64;
+    for case in data["cases"].as_array().unwrap() {
+        let poses = robot
+            .link_poses(&fgdyn_testdata::floats(&case["q"]))
+            .unwrap();
+        let expected = case["link_poses_world"].as_object().unwrap();
+        assert_eq!(poses.len(), expected.len(), "{name}: number of link frames");
+        for (link, pose) in &poses {
+            let m = pose.to_matrix4();
+            let e = expected[link.as_str()].as_array().unwrap();
+            for r in 0..4 {
+                for c in 0..4 {
+                    let ev = e[r].as_array().unwrap()[c].as_f64().unwrap();
+                    worst = worst.max((m[(r, c)] - ev).abs());
+                }
+            }
+        }
+    }
+    eprintln!("{name}: max abs pose error {worst:.3e}");
+    assert!(worst <= 1e-9, "{name}: pose error {worst}");
+}
 
 /// `tests/reference/models`, relative to this crate.
 pub fn models() -> PathBuf {
