@@ -3,8 +3,10 @@
 //! the Python side, its stubs and `py.typed` are in `python/fgdyn`).
 //!
 //! A thin layer, no physics: arrays in ([`arrays`]: shapes, dtypes, finiteness, batches), the
-//! core crates' calls ([`robot`]: `fgdyn-model` to load, `fgdyn-dynamics` plans, batches
-//! through `solve_batch_joints_into` with the GIL released, `fgdyn-classic`), arrays out.
+//! core crates' calls (the `Robot` class in [`robot`]; what it holds in [`shared`]: the model
+//! loaded by `fgdyn-model`, cached `fgdyn-dynamics` plans; [`job`]: one call's inputs, solved
+//! by the plan — batches through `solve_batch_joints_into` with the GIL released — or by
+//! `fgdyn-classic`; [`contacts`]: the calls with contacts), arrays out.
 //! Symbolic plans ([`plan`]) wrap `DynamicsPlan` / `DynamicsPlan` and draw with `fgdyn-viz`.
 //!
 //! Conventions at this interface: every vector in the robot's joint order (`joint_names`; a
