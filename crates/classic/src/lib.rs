@@ -65,7 +65,7 @@ pub use floating::{
     mass_matrix_ff, rnea_ff, rnea_ff_into, BaseData,
 };
 pub use hybrid::{aba, aba_into, hybrid, hybrid_into, Known};
-pub use rnea::{bias_forces, gravity_torques, rnea, rnea_into};
+pub use rnea::{bias_forces, gravity_torques, rnea, rnea_into, rnea_residual};
 
 #[cfg(test)]
 mod tests {
@@ -83,15 +83,7 @@ mod tests {
 
     /// `n` pseudo-random values in `[-scale, scale]` (an LCG from `seed`).
     pub(crate) fn state(n: usize, seed: u64, scale: f64) -> Vec<f64> {
-        let mut x = seed;
-        (0..n)
-            .map(|_| {
-                x = x
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                ((x >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * scale
-            })
-            .collect()
+        fgdyn_testdata::states::Lcg(seed).values(n, scale)
     }
 
     #[test]

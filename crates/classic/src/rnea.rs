@@ -6,7 +6,7 @@ use crate::passes::{
 };
 use crate::{ClassicError, Data, Gravity};
 use fgdyn_model::Robot;
-use fgdyn_spatial::{ad_transpose_mul, Twist, Wrench};
+use fgdyn_spatial::{ad_transpose_mul, Twist, Vec3, Wrench};
 
 /// Inverse dynamics by the recursive Newton–Euler algorithm (Lynch & Park §8.3), into `tau`.
 ///
@@ -110,4 +110,24 @@ pub fn gravity_torques(
 ) -> Result<Vec<f64>, ClassicError> {
     let zeros = vec![0.0; robot.dof()];
     rnea(robot, q, &zeros, &zeros, gravity, None)
+}
+
+/// How well `(q̈, τ)` satisfy the equations of motion: `max |rnea(q, q̇, q̈) − τ|` relative to
+/// the sizes of the terms (`τ`, `M q̈`, the bias `h`), no external wrenches. A check of any
+/// solver's answer that needs no answer of our own to compare with (the fuzz harness and the
+/// singular-problem tests use it).
+pub fn rnea_residual(
+    robot: &Robot,
+    (q, qd): (&[f64], &[f64]),
+    (qdd, tau): (&[f64], &[f64]),
+    gravity: &Gravity,
+) -> Result<f64, ClassicError> {
+    let zero = vec![0.0; robot.dof()];
+    let full = rnea(robot, q, qd, qdd, gravity, None)?;
+    let inertial = rnea(robot, q, &zero, qdd, &Gravity(Vec3::zeros()), None)?;
+    let bias = rnea(robot, q, qd, &zero, gravity, None)?;
+    let amax = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let scale = 1e-300 + amax(tau) + amax(&inertial) + amax(&bias);
+    let r = (full.iter().zip(tau)).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    Ok(r / scale)
 }

@@ -224,19 +224,7 @@ fn rrr_with(link: &str, from: &str, to: &str) -> Robot {
 /// fuzz harness's test of an answer (an answer may differ from classic's on a problem double
 /// precision cannot decide, but it must satisfy the equations of motion).
 fn relative_residual(robot: &Robot, q: &[f64], qd: &[f64], qdd: &[f64], tau: &[f64]) -> f64 {
-    let g = classic::Gravity::default();
-    let zero = vec![0.0; robot.dof()];
-    let full = classic::rnea(robot, q, qd, qdd, &g, None).unwrap();
-    let no_gravity = classic::Gravity(fgdyn_spatial::Vec3::zeros());
-    let inertial = classic::rnea(robot, q, &zero, qdd, &no_gravity, None).unwrap();
-    let bias = classic::rnea(robot, q, qd, &zero, &g, None).unwrap();
-    let amax = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    let scale = 1e-300 + amax(tau) + amax(&inertial) + amax(&bias);
-    let r = full
-        .iter()
-        .zip(tau)
-        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-    r / scale
+    classic::rnea_residual(robot, (q, qd), (qdd, tau), &classic::Gravity::default()).unwrap()
 }
 
 /// The fuzz case of the 3R arm (joints about y) with iyy = 1e300 kg m² about the joints' axis,

@@ -100,20 +100,7 @@ fn parse_args() -> Result<Args, String> {
     })
 }
 
-/// Knuth's MMIX LCG; the top 53 bits give a uniform double in [-1, 1).
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    }
-    fn vec(&mut self, n: usize) -> Vec<f64> {
-        (0..n).map(|_| self.next()).collect()
-    }
-}
+use fgdyn_testdata::states::Lcg;
 
 /// Median time per solve (ns) over batches of `solve_into` on one reused workspace.
 fn time_solves(plan: &DynamicsPlan, input: &Input, reps: usize) -> Result<f64, String> {
@@ -157,9 +144,9 @@ fn run() -> Result<Value, String> {
     let plan = dg.plan(&args.ordering).map_err(|e| e.to_string())?;
 
     let mut rng = Lcg(args.seed);
-    let q = rng.vec(n);
-    let qd = rng.vec(n);
-    let given = rng.vec(n);
+    let q = rng.values(n, 1.0);
+    let qd = rng.values(n, 1.0);
+    let given = rng.values(n, 1.0);
     let zeros = vec![0.0; n];
     let input = match args.problem {
         Known::Qdd => Input::new(&q, &qd, &given, &zeros),

@@ -16,13 +16,7 @@ use serde_json::Value;
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
 
-fn vecf(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
-}
+use fgdyn_testdata::floats as vecf;
 
 fn matf(v: &Value) -> DMatrix<f64> {
     let rows: Vec<Vec<f64>> = v.as_array().unwrap().iter().map(vecf).collect();

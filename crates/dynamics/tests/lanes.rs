@@ -20,20 +20,7 @@ fn robot(name: &str) -> (Reference, Robot) {
     (r, robot)
 }
 
-/// Deterministic values in [-1, 1).
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
-    fn vec(&mut self, n: usize, s: f64) -> Vec<f64> {
-        (0..n).map(|_| s * self.next()).collect()
-    }
-}
+use fgdyn_testdata::states::Lcg;
 
 /// Owned inputs: (q, q̇, q̈, τ, gravity, base acceleration, external wrenches).
 type State = (
@@ -50,24 +37,24 @@ fn states(n: usize, count: usize, seed: u64) -> Vec<State> {
     let mut r = Lcg(seed);
     (0..count)
         .map(|k| {
-            let gravity = Vec3::new(r.next(), r.next(), -9.81 + r.next());
+            let gravity = Vec3::new(r.uniform(), r.uniform(), -9.81 + r.uniform());
             // Some states with a moving base and external wrenches (the other lanes of their
             // group have none).
             let base = if k % 3 == 1 {
-                Twist::from_column_slice(&r.vec(6, 2.0))
+                Twist::from_column_slice(&r.values(6, 2.0))
             } else {
                 Twist::zeros()
             };
             let ext = (k % 4 == 2).then(|| {
                 (0..n)
-                    .map(|_| Wrench::from_column_slice(&r.vec(6, 5.0)))
+                    .map(|_| Wrench::from_column_slice(&r.values(6, 5.0)))
                     .collect()
             });
             (
-                r.vec(n, 3.0),
-                r.vec(n, 2.0),
-                r.vec(n, 5.0),
-                r.vec(n, 20.0),
+                r.values(n, 3.0),
+                r.values(n, 2.0),
+                r.values(n, 5.0),
+                r.values(n, 20.0),
                 gravity,
                 base,
                 ext,
@@ -167,7 +154,7 @@ fn problems(robot: &Robot, hybrid_seed: u64) -> Vec<(String, Vec<Known>, Vec<Ord
     let mut r = Lcg(hybrid_seed);
     let mixed: Vec<Known> = (0..n)
         .map(|j| {
-            if j == 0 || r.next() < 0.0 {
+            if j == 0 || r.uniform() < 0.0 {
                 Known::Qdd
             } else {
                 Known::Tau

@@ -11,13 +11,7 @@ use fgdyn_spatial::Vec3;
 use fgdyn_testdata::reference_dir;
 use serde_json::Value;
 
-fn vecf(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
-}
+use fgdyn_testdata::floats as vecf;
 fn matf(v: &Value) -> Vec<Vec<f64>> {
     v.as_array().unwrap().iter().map(vecf).collect()
 }

@@ -6,7 +6,7 @@ use crate::rng::Rng;
 use fgdyn_classic::{self as classic, Gravity, Known};
 use fgdyn_dynamics::{self as dynamics, DynamicsGraph, Ordering};
 use fgdyn_model::Robot;
-use fgdyn_spatial::{Twist, Vec3};
+use fgdyn_spatial::Twist;
 
 /// What a check found wrong, by class.
 #[derive(Clone, Debug)]
@@ -48,18 +48,7 @@ fn residual(
     tau: &[f64],
     g: &Gravity,
 ) -> Option<f64> {
-    let n = robot.dof();
-    let zero = vec![0.0; n];
-    let full = classic::rnea(robot, q, qd, qdd, g, None).ok()?;
-    let inertial = classic::rnea(robot, q, &zero, qdd, &Gravity(Vec3::zeros()), None).ok()?;
-    let bias = classic::rnea(robot, q, qd, &zero, g, None).ok()?;
-    let amax = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    let scale = 1e-300 + amax(tau) + amax(&inertial) + amax(&bias);
-    let r = full
-        .iter()
-        .zip(tau)
-        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-    Some(r / scale)
+    classic::rnea_residual(robot, (q, qd), (qdd, tau), g).ok()
 }
 
 /// The harness's bound on conditioning (see [`condition`]): a verdict disagreement on a

@@ -123,7 +123,7 @@ fn fourbar_urdf_plus_json_equals_sdf() {
     let mut rng = Lcg(5);
     let mut worst = 0.0f64;
     for _ in 0..20 {
-        let q: Vec<f64> = (0..3).map(|_| rng.next(3.0)).collect();
+        let q: Vec<f64> = (0..3).map(|_| 3.0 * rng.uniform()).collect();
         let (pa, ca) = sides(&sdf, a, &q);
         let (pb, cb) = sides(&robot, b, &q);
         worst = worst

@@ -214,7 +214,7 @@ fn planar_rr_as_sdf_matches_urdf() {
     // link frames are where the SDF puts them, at every q
     let mut rng = Lcg(3);
     for _ in 0..10 {
-        let q = [rng.next(3.0), rng.next(3.0)];
+        let q = [3.0 * rng.uniform(), 3.0 * rng.uniform()];
         let lu = urdf.link_poses(&q).unwrap();
         let lb = b.link_poses(&q).unwrap();
         let rx = Pose::from_xyz_rpy(

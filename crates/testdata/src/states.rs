@@ -19,6 +19,11 @@ impl Lcg {
             .wrapping_add(1442695040888963407);
         ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
     }
+
+    /// `n` values uniform in [-scale, scale).
+    pub fn values(&mut self, n: usize, scale: f64) -> Vec<f64> {
+        (0..n).map(|_| scale * self.uniform()).collect()
+    }
 }
 
 /// Benchmark states, flattened: state `k` of a vector is `[k * n..(k + 1) * n]`.

@@ -58,21 +58,9 @@ pub fn reference_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/reference")
 }
 
-/// A reference file (Pinocchio's values) parsed.
-pub fn reference(robot: &str) -> Value {
-    let path = reference_dir().join(format!("{robot}.json"));
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    serde_json::from_str(&text).unwrap()
-}
-
-/// A JSON array of numbers.
-pub fn floats(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap_or_else(|| panic!("not an array: {v}"))
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
-}
+/// A reference file (Pinocchio's values) parsed, and a JSON array of numbers.
+#[allow(unused_imports)]
+pub use fgdyn_testdata::{floats, reference_json as reference};
 
 /// Asserts `|a − b| ≤ tol · max(1, |b|)` entry by entry.
 pub fn assert_close(what: &str, a: &[f64], b: &[f64], tol: f64) {

@@ -61,17 +61,7 @@ pub fn assert_mentions(message: &str, parts: &[&str]) {
     }
 }
 
-/// Deterministic pseudo-random numbers in [-a, a].
-pub struct Lcg(pub u64);
-impl Lcg {
-    pub fn next(&mut self, a: f64) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0) * a
-    }
-}
+pub use fgdyn_testdata::states::Lcg;
 
 /// Largest entry of the difference of the two 4×4 matrices.
 pub fn pose_diff(a: &Pose, b: &Pose) -> f64 {
@@ -116,7 +106,7 @@ pub fn compare(a: &Robot, b: &Robot, links: &[&str], seed: u64) -> f64 {
     let mut rng = Lcg(seed);
     let mut worst = 0.0f64;
     for _ in 0..20 {
-        let q: Vec<f64> = names.iter().map(|_| rng.next(3.0)).collect();
+        let q: Vec<f64> = names.iter().map(|_| 3.0 * rng.uniform()).collect();
         let da = world_dynamics(a, &names, &q);
         let db = world_dynamics(b, &names, &q);
         for ((sa, ia), (sb, ib)) in da.iter().zip(&db) {
