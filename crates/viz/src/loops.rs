@@ -16,7 +16,7 @@
 //!
 //! | module | holds |
 //! |---|---|
-//! | here | what every variable and factor of the loop graph is (`V`, `F`), their labels and the titles |
+//! | here | what every variable of the loop graph is (`V`; a factor's equation is the graph's `FactorRole`), their labels and the titles |
 //! | `layout` | the columns: ring layout of one loop, several loops, contacts |
 //! | `graph` | the loop factor graph scene, and it tagged by elimination step (explain report) |
 //! | `views` | the Bayes net, Bayes tree, matrix view and listing of a loop plan |
@@ -29,8 +29,8 @@ pub(crate) use graph::{elimination_scene, scene};
 pub(crate) use views::{algorithm_listing, dag_scene, matrix_view, net_scene, tree_scene};
 
 use crate::style;
-use fgdyn_dynamics::{DynamicsGraph, FactorRole, TreeJoint, VarKind};
-use fgdyn_elim::{FactorId, VarId};
+use fgdyn_dynamics::{DynamicsGraph, TreeJoint, VarKind};
+use fgdyn_elim::VarId;
 
 /// Colour of the loop factors and their edges.
 pub(crate) const LOOP: &str = "#c2185b";
@@ -46,23 +46,6 @@ pub(crate) enum V {
     Base(VarKind),
     /// `μ₀`, the multiplier of the floating base's equations (minimum-norm contact wrenches).
     Mu,
-}
-
-/// What a graph factor is.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) enum F {
-    Accel(usize),
-    Wrench(usize),
-    Torque(usize),
-    Closure(usize),
-    LoopTorque(usize),
-    Planar(usize),
-    /// Soft `τ = 0` of redundant actuation, on variable v.
-    Soft(VarId),
-    /// Eq. (6) of the floating base (link 0).
-    BaseWrench,
-    /// The minimum-norm contact wrench factor of world-fixed loop k.
-    ContactMinNorm(usize),
 }
 
 pub(crate) fn classify_vars(g: &DynamicsGraph) -> Vec<V> {
@@ -98,21 +81,6 @@ pub(crate) fn classify_vars(g: &DynamicsGraph) -> Vec<V> {
         }
     }
     out
-}
-
-/// The factor's equation, as the graph records it ([`DynamicsGraph::factor_role`]).
-pub(crate) fn classify_factor(g: &DynamicsGraph, _vars: &[V], f: FactorId) -> F {
-    match g.factor_role(f) {
-        FactorRole::Wrench(i) if i >= g.robot().dof() => F::BaseWrench,
-        FactorRole::Accel(i) => F::Accel(i),
-        FactorRole::Wrench(i) => F::Wrench(i),
-        FactorRole::Torque(i) => F::Torque(i),
-        FactorRole::Closure(k) => F::Closure(k),
-        FactorRole::LoopTorque(k) => F::LoopTorque(k),
-        FactorRole::Planar(k) => F::Planar(k),
-        FactorRole::MinNorm(v) => F::Soft(v),
-        FactorRole::ContactMinNorm(k) => F::ContactMinNorm(k),
-    }
 }
 
 pub(crate) fn problem_name(g: &DynamicsGraph) -> &'static str {

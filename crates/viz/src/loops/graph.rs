@@ -3,13 +3,11 @@
 //! and the same graph tagged with the steps of an elimination for the explain report.
 
 use super::layout::{layout, LoopLayout, GROUND_ROW, MU_FACTOR_ROW, MU_ROW};
-use super::{
-    classify_factor, classify_vars, loop_label, loops_phrase, loops_title, problem_name, F, LOOP, V,
-};
+use super::{classify_vars, loop_label, loops_phrase, loops_title, problem_name, LOOP, V};
 use crate::factor_graph::{kind_name, EDGE};
 use crate::scene::{Edge, LegendKind, Node, Scene, Shape};
 use crate::style::{self, Layout, CW, RH};
-use fgdyn_dynamics::{DynamicsGraph, DynamicsPlan, VarKind};
+use fgdyn_dynamics::{DynamicsGraph, DynamicsPlan, FactorRole as F, VarKind};
 use fgdyn_elim::{FactorId, VarId};
 
 /// The scene of a closed-loop factor graph.
@@ -75,7 +73,7 @@ fn scene_parts(g: &DynamicsGraph) -> (Scene, Vec<usize>, Vec<FactorNode>) {
     // Factors.
     for f in 0..gr.num_factors() {
         let fid = FactorId(f);
-        let kind = classify_factor(g, &vars, fid);
+        let kind = g.factor_role(fid);
         let fv: Vec<VarId> = gr.factor_blocks(fid).map(|(v, _)| v).collect();
         let at = |i: usize, k: usize| Layout::factor_pos_at(lay.x[i], lay.dir[i])[k];
         let tree_what = |k: usize, i: usize| match k {
@@ -89,7 +87,7 @@ fn scene_parts(g: &DynamicsGraph) -> (Scene, Vec<usize>, Vec<FactorNode>) {
             .as_ref()
             .map_or("", |b| b.body.name.as_str());
         let (pos, fill, stroke, class, label, title) = match kind {
-            F::BaseWrench => (
+            F::Wrench(i) if i >= robot.dof() => (
                 Layout::factor_pos_at(0.0, -1.0)[1],
                 "#000000",
                 "#000000",
@@ -168,7 +166,7 @@ fn scene_parts(g: &DynamicsGraph) -> (Scene, Vec<usize>, Vec<FactorNode>) {
                     gr.factor_rows(fid)
                 ),
             ),
-            F::Soft(v) => {
+            F::MinNorm(v) => {
                 let n = &sc.nodes[node_of[v.0]];
                 (
                     (n.x + 0.3 * CW, n.y + 0.25 * RH),
@@ -223,9 +221,7 @@ fn scene_parts(g: &DynamicsGraph) -> (Scene, Vec<usize>, Vec<FactorNode>) {
     let closure_node: Vec<Option<usize>> = (0..specs.len())
         .map(|k| {
             (0..gr.num_factors())
-                .find(
-                    |&f| matches!(classify_factor(g, &vars, FactorId(f)), F::Closure(j) if j == k),
-                )
+                .find(|&f| matches!(g.factor_role(FactorId(f)), F::Closure(j) if j == k))
                 .map(|f| factor_nodes[f].0)
         })
         .collect();

@@ -3,10 +3,10 @@
 
 use super::graph::add_loop_variables;
 use super::layout::layout;
-use super::{classify_factor, classify_vars, loops_title, var_kind, var_label, F, V};
+use super::{classify_vars, loops_title, var_kind, var_label, V};
 use crate::scene::Scene;
 use crate::style;
-use fgdyn_dynamics::DynamicsPlan;
+use fgdyn_dynamics::{DynamicsPlan, FactorRole as F};
 use fgdyn_elim::{FactorId, VarId};
 
 /// [`dag_scene`] with every frontal tagged `data-elim` and every edge `data-step` (its
@@ -80,15 +80,15 @@ pub(crate) fn matrix_view(p: &DynamicsPlan) -> crate::matrix::View<'_> {
     let factors: Vec<String> = (0..g.graph().num_factors())
         .map(|f| {
             let s = |i: usize| style::sub(i + 1);
-            match classify_factor(g, &vars, FactorId(f)) {
+            match g.factor_role(FactorId(f)) {
+                F::Wrench(i) if i >= g.robot().dof() => format!("(6) wrench{}", style::sub(0)),
                 F::Accel(i) => format!("(5) accel{}", s(i)),
                 F::Wrench(i) => format!("(6) wrench{}", s(i)),
                 F::Torque(i) => format!("(7) torque{}", s(i)),
                 F::Closure(k) => format!("closure\u{2097}{}", s(k)),
                 F::LoopTorque(k) => format!("torque\u{2097}{}", s(k)),
                 F::Planar(k) => format!("planar\u{2097}{}", s(k)),
-                F::Soft(v) => format!("soft {} = 0", var_label(&vars, v)),
-                F::BaseWrench => format!("(6) wrench{}", style::sub(0)),
+                F::MinNorm(v) => format!("soft {} = 0", var_label(&vars, v)),
                 F::ContactMinNorm(k) => format!("min-norm\u{2097}{}", s(k)),
             }
         })
