@@ -19,6 +19,13 @@ fn report_data(html: &str) -> serde_json::Value {
     serde_json::from_str(body).expect("report data is JSON")
 }
 
+/// The names of the report's orderings, in its order.
+fn ordering_names(orderings: &[serde_json::Value]) -> Vec<&str> {
+    (orderings.iter())
+        .map(|o| o["name"].as_str().unwrap())
+        .collect()
+}
+
 #[test]
 fn explain_writes_one_self_contained_page() {
     let dir = out_dir("inverse");
@@ -59,10 +66,7 @@ fn explain_writes_one_self_contained_page() {
     }
     let data = report_data(&html);
     let orderings = data["orderings"].as_array().unwrap();
-    let names: Vec<&str> = orderings
-        .iter()
-        .map(|o| o["name"].as_str().unwrap())
-        .collect();
+    let names = ordering_names(orderings);
     assert_eq!(names, ["rnea", "colamd", "amd", "nd", "md", "natural"]);
     assert_eq!(data["selected"], 0);
     assert_eq!(
@@ -234,10 +238,7 @@ fn explain_a_floating_base_on_contacts() {
         );
         let data = report_data(&html);
         let orderings = data["orderings"].as_array().unwrap();
-        let names: Vec<&str> = orderings
-            .iter()
-            .map(|o| o["name"].as_str().unwrap())
-            .collect();
+        let names = ordering_names(orderings);
         let classic: &[&str] = match problem {
             "forward" => &["crba", "aba"],
             _ => &["rnea"],

@@ -2,6 +2,8 @@
 //! tests/reference/fourbar.json, for the URDF spanning tree + loop JSON and for the SDF
 //! file whose loop joint jC closes the loop; identities; orderings; actuation errors.
 
+mod common;
+
 use fgdyn_dynamics::{
     DynamicsGraph, DynamicsPlan, Input, LoopProblem, LoopSpec, OrderingMethod, Output, PlaneMode,
     TreeJoint,
@@ -73,13 +75,7 @@ fn fourbar(form: &str) -> (Robot, Vec<LoopSpec>) {
     }
 }
 
-const METHODS: [OrderingMethod; 5] = [
-    OrderingMethod::Colamd,
-    OrderingMethod::MinDegree,
-    OrderingMethod::NestedDissection,
-    OrderingMethod::Natural,
-    OrderingMethod::Amd,
-];
+use common::METHODS;
 
 fn plans(robot: &Robot, loops: &[LoopSpec], problem: LoopProblem) -> Vec<DynamicsPlan> {
     let g = DynamicsGraph::with_loops(robot, loops, problem).unwrap();

@@ -23,13 +23,7 @@ use fgdyn_model::Robot;
 use fgdyn_spatial::Vec3;
 use fgdyn_testdata::reference_dir;
 
-const METHODS: [OrderingMethod; 5] = [
-    OrderingMethod::Colamd,
-    OrderingMethod::MinDegree,
-    OrderingMethod::NestedDissection,
-    OrderingMethod::Natural,
-    OrderingMethod::Amd,
-];
+use common::METHODS;
 
 fn diff(a: &[f64], b: &[f64]) -> f64 {
     assert_eq!(a.len(), b.len());

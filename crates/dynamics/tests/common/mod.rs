@@ -1,7 +1,16 @@
 //! Helpers shared by the closed-loop tests.
 #![allow(dead_code, non_snake_case)]
 
-use fgdyn_dynamics::{DynamicsGraph, Output};
+use fgdyn_dynamics::{DynamicsGraph, OrderingMethod, Output};
+
+/// The generic orderings every loop test runs under.
+pub const METHODS: [OrderingMethod; 5] = [
+    OrderingMethod::Colamd,
+    OrderingMethod::MinDegree,
+    OrderingMethod::NestedDissection,
+    OrderingMethod::Natural,
+    OrderingMethod::Amd,
+];
 use fgdyn_spatial::{ad_mul, Twist};
 
 /// The largest residual of eq. (5) around every loop, all 6 rows, from a solve's outputs:
