@@ -1,11 +1,11 @@
-//! [`Data`]: the per-robot buffers every algorithm works in (Pinocchio's Model/Data split), and
+//! [`Data`]: the per-robot buffers every algorithm works in (Pinocchio's Model/Data split; a
+//! floating base's in [`BaseData`]), and
 //! the allocating forms of the `*_into` functions built on fresh buffers.
 
-use crate::floating::BaseData;
 use crate::frames::{JointFrame, Xform};
 use crate::{ClassicError, Gravity, Known};
 use fgdyn_model::Robot;
-use fgdyn_spatial::{ArticulatedInertia, OriginInertia, Pose, Twist, Vec6, Wrench};
+use fgdyn_spatial::{ArticulatedInertia, Inertia, OriginInertia, Pose, Twist, Vec6, Wrench};
 use nalgebra::DMatrix;
 
 /// The signature the one-input `*_into` algorithms share (`rnea_into`, `aba_into`,
@@ -162,4 +162,44 @@ fn subtree_ends(robot: &Robot) -> Vec<usize> {
         }
     }
     end
+}
+
+/// The floating base's per-call quantities (in the base frame, `[ω; v]` / `[m; f]`).
+#[derive(Clone, Debug)]
+pub struct BaseData {
+    /// `world_T_base` of the last call.
+    pub world_T_base: Pose,
+    /// The base twist `V_B`.
+    pub twist: Twist,
+    /// The base twist acceleration `V̇_B` (without gravity).
+    pub twist_accel: Twist,
+    /// The wrench applied to the base through the root joint.
+    pub wrench: Wrench,
+    /// The base's rigid-body inertia (fixed per robot).
+    pub(crate) inertia: Inertia,
+    /// The same as a 6×6 block.
+    pub(crate) rigid: ArticulatedInertia,
+    /// The base's articulated inertia `I^A_B`.
+    pub(crate) art_inertia: ArticulatedInertia,
+    /// The base's articulated bias wrench `p^A_B`.
+    pub(crate) art_bias: Wrench,
+}
+
+impl BaseData {
+    pub(crate) fn new(robot: &Robot) -> BaseData {
+        let inertia = robot
+            .floating_base
+            .as_ref()
+            .map_or_else(Inertia::zero, |f| f.body.inertia);
+        BaseData {
+            world_T_base: Pose::identity(),
+            twist: Twist::zeros(),
+            twist_accel: Twist::zeros(),
+            wrench: Wrench::zeros(),
+            inertia,
+            rigid: ArticulatedInertia::from_inertia(&inertia),
+            art_inertia: ArticulatedInertia::zero(),
+            art_bias: Wrench::zeros(),
+        }
+    }
 }

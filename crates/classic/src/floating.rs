@@ -15,53 +15,13 @@
 use crate::hybrid::{accel_pass, articulated_passes};
 use crate::passes::{check_output, kinematics_pass};
 use crate::rnea::rnea_passes;
-use crate::{ClassicError, Data, Gravity, Known};
+use crate::{BaseData, ClassicError, Data, Gravity, Known};
 use fgdyn_model::floating::{
     tau_from_wrench, twist_from_v, v_from_twist, wrench_from_tau, ROOT_NV,
 };
 use fgdyn_model::{QueryError, Robot};
-use fgdyn_spatial::{ad_transpose_mul, ArticulatedInertia, Inertia, Pose, Twist, Vec3, Wrench};
+use fgdyn_spatial::{ad_transpose_mul, Pose, Twist, Vec3, Wrench};
 use nalgebra::DMatrix;
-
-/// The floating base's per-call quantities (in the base frame, `[ω; v]` / `[m; f]`).
-#[derive(Clone, Debug)]
-pub struct BaseData {
-    /// `world_T_base` of the last call.
-    pub world_T_base: Pose,
-    /// The base twist `V_B`.
-    pub twist: Twist,
-    /// The base twist acceleration `V̇_B` (without gravity).
-    pub twist_accel: Twist,
-    /// The wrench applied to the base through the root joint.
-    pub wrench: Wrench,
-    /// The base's rigid-body inertia (fixed per robot).
-    pub(crate) inertia: Inertia,
-    /// The same as a 6×6 block.
-    pub(crate) rigid: ArticulatedInertia,
-    /// The base's articulated inertia `I^A_B`.
-    pub(crate) art_inertia: ArticulatedInertia,
-    /// The base's articulated bias wrench `p^A_B`.
-    pub(crate) art_bias: Wrench,
-}
-
-impl BaseData {
-    pub(crate) fn new(robot: &Robot) -> BaseData {
-        let inertia = robot
-            .floating_base
-            .as_ref()
-            .map_or_else(Inertia::zero, |f| f.body.inertia);
-        BaseData {
-            world_T_base: Pose::identity(),
-            twist: Twist::zeros(),
-            twist_accel: Twist::zeros(),
-            wrench: Wrench::zeros(),
-            inertia,
-            rigid: ArticulatedInertia::from_inertia(&inertia),
-            art_inertia: ArticulatedInertia::zero(),
-            art_bias: Wrench::zeros(),
-        }
-    }
-}
 
 /// `[0; −R_Bᵀ g]`: gravity as the base's fictitious twist acceleration, in the base frame.
 fn gravity_accel(world_T_base: &Pose, gravity: &Gravity) -> Twist {

@@ -4,18 +4,9 @@
 use crate::passes::{
     base_accel, check_inputs, check_output, check_vector, kinematics_pass, MotionOps,
 };
-use crate::{ClassicError, Data, Gravity};
+use crate::{ClassicError, Data, Gravity, Known};
 use fgdyn_model::{QueryError, Robot};
 use fgdyn_spatial::{ad_transpose_mul, Twist, Wrench};
-
-/// Which quantity is known at a joint in hybrid dynamics.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Known {
-    /// q̈ is given, τ is solved.
-    Qdd,
-    /// τ is given, q̈ is solved.
-    Tau,
-}
 
 /// Hybrid dynamics by one articulated-body pass (Featherstone, RBDA §9.2): for joints with known
 /// q̈ the articulated inertia passes to the parent unreduced and the joint's motion is prescribed;

@@ -53,18 +53,27 @@ impl Default for Gravity {
     }
 }
 
+/// Which quantity is known at a joint in hybrid dynamics.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Known {
+    /// q̈ is given, τ is solved.
+    Qdd,
+    /// τ is given, q̈ is solved.
+    Tau,
+}
+
 pub use contact::{
     contact_jacobian, contact_wrenches, forward_contacts, hybrid_contacts, inverse_contacts,
     ContactJacobian, ContactSolution, CONTACT_ACCEL_TOL, CONTACT_RANK_TOL,
 };
 pub use crba::{crba, crba_into, forward_dynamics_crba, forward_dynamics_crba_into};
-pub use data::{Data, SolveInto};
+pub use data::{BaseData, Data, SolveInto};
 pub use error::ClassicError;
 pub use floating::{
     aba_ff, aba_ff_into, bias_forces_ff, gravity_torques_ff, hybrid_ff, hybrid_ff_into,
-    mass_matrix_ff, rnea_ff, rnea_ff_into, BaseData,
+    mass_matrix_ff, rnea_ff, rnea_ff_into,
 };
-pub use hybrid::{aba, aba_into, hybrid, hybrid_into, Known};
+pub use hybrid::{aba, aba_into, hybrid, hybrid_into};
 pub use rnea::{bias_forces, gravity_torques, rnea, rnea_into, rnea_residual};
 
 #[cfg(test)]
