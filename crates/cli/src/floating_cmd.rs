@@ -135,6 +135,8 @@ pub struct FloatingSolver<'r> {
     graph: Option<Option<fgdyn_dynamics::Ordering>>,
     /// One plan per known/unknown pattern (root first), with its buffers.
     plans: crate::plan_cache::PlanCache<Vec<fgdyn_dynamics::Known>>,
+    /// `--derivatives`: each graph solve also writes its Jacobians (`"derivatives"`).
+    derivatives: bool,
     /// The graph's plans of cases with contacts.
     contacts: crate::contacts_cmd::GraphContacts,
 }
@@ -146,12 +148,9 @@ impl<'r> FloatingSolver<'r> {
         method: &crate::solve::Method,
         gravity: Gravity,
     ) -> Result<FloatingSolver<'r>, String> {
-        let graph = match method {
-            crate::solve::Method::Classic => None,
-            crate::solve::Method::Graph(o) if o.derivatives => {
-                return Err("--derivatives: not yet for a floating base".into())
-            }
-            crate::solve::Method::Graph(o) => Some(o.ordering.clone()),
+        let (graph, derivatives) = match method {
+            crate::solve::Method::Classic => (None, false),
+            crate::solve::Method::Graph(o) => (Some(o.ordering.clone()), o.derivatives),
         };
         Ok(FloatingSolver {
             robot,
@@ -160,11 +159,13 @@ impl<'r> FloatingSolver<'r> {
             names: robot.joint_layout().into_iter().map(|s| s.name).collect(),
             graph,
             plans: Default::default(),
+            derivatives,
             contacts: Default::default(),
         })
     }
 
-    /// Solves one state by the graph: the plan of this known pattern (made on first use).
+    /// Solves one state by the graph: the plan of this known pattern (made on first use); with
+    /// `--derivatives` also the Jacobians, as the output's `"derivatives"` object.
     #[allow(clippy::too_many_arguments)]
     fn solve_graph(
         &mut self,
@@ -174,7 +175,7 @@ impl<'r> FloatingSolver<'r> {
         (qdd, tau): (&mut [f64], &mut [f64]),
         gravity: &Gravity,
         ext: Option<&[Wrench]>,
-    ) -> Result<(), String> {
+    ) -> Result<Option<Value>, String> {
         let known = &crate::solve::graph_known(known)[..];
         let mut input = fgdyn_dynamics::Input::new(q, qd, qdd, tau);
         input.gravity = gravity.0;
@@ -186,10 +187,25 @@ impl<'r> FloatingSolver<'r> {
                 .map_err(|e| e.to_string())?;
             Ok((known.to_vec(), plan))
         };
-        let out = self.plans.solve(|k| k == known, make, &input)?;
-        qdd.copy_from_slice(&out.qdd);
-        tau.copy_from_slice(&out.tau);
-        Ok(())
+        let nv = self.derivatives.then(|| self.robot.nv());
+        let slot = self.plans.slot(|k| k == known, make, nv)?;
+        let derivatives = match &mut slot.derivatives {
+            None => {
+                (slot.plan)
+                    .solve_into(&mut slot.ws, &input, &mut slot.out)
+                    .map_err(|e| e.to_string())?;
+                None
+            }
+            Some((dws, d)) => {
+                (slot.plan)
+                    .derivatives_into(dws, &input, &mut slot.out, d)
+                    .map_err(|e| e.to_string())?;
+                Some(crate::output::derivatives_json(d))
+            }
+        };
+        qdd.copy_from_slice(&slot.out.qdd);
+        tau.copy_from_slice(&slot.out.tau);
+        Ok(derivatives)
     }
 
     /// A generalized vector: a flat array in info order (`q`: nq entries, else nv) or an object
@@ -397,6 +413,9 @@ impl<'r> FloatingSolver<'r> {
             }
         };
         if let Some(contacts) = crate::contacts_cmd::case_contacts(robot, obj)? {
+            if self.derivatives {
+                return Err("--derivatives: not yet with contacts".into());
+            }
             let (qdd, tau, wrenches) = match &self.graph {
                 Some(ordering) => self.contacts.solve(
                     robot,
@@ -432,7 +451,7 @@ impl<'r> FloatingSolver<'r> {
                 "tau": tau,
             }));
         }
-        match self.graph.clone() {
+        let derivatives = match self.graph.clone() {
             Some(ordering) => self.solve_graph(
                 ordering,
                 &known,
@@ -452,15 +471,20 @@ impl<'r> FloatingSolver<'r> {
                 &mut qdd,
                 &mut tau,
             )
+            .map(|()| None)
             .map_err(|e| e.to_string())?,
-        }
-        Ok(json!({
+        };
+        let mut v = json!({
             "joints": self.names,
             "q": q,
             "qd": qd,
             "qdd": qdd,
             "tau": tau,
-        }))
+        });
+        if let Some(d) = derivatives {
+            v["derivatives"] = d;
+        }
+        Ok(v)
     }
 }
 
