@@ -12,56 +12,16 @@
 //! External wrenches (`ext`): `dof() + 1` entries, `ext[i]` on body `i` and `ext[dof()]` on the
 //! base, each in its body frame (see `Robot::external_wrench_on_body`).
 
-use crate::{
-    accel_pass, articulated_passes, check_output, kinematics_pass, rnea_passes, ClassicError, Data,
-    Gravity, Known,
-};
+use crate::hybrid::{accel_pass, articulated_passes};
+use crate::passes::{check_output, kinematics_pass};
+use crate::rnea::rnea_passes;
+use crate::{BaseData, ClassicError, Data, Gravity, Known};
 use fgdyn_model::floating::{
     tau_from_wrench, twist_from_v, v_from_twist, wrench_from_tau, ROOT_NV,
 };
 use fgdyn_model::{QueryError, Robot};
-use fgdyn_spatial::{ad_transpose_mul, ArticulatedInertia, Inertia, Pose, Twist, Vec3, Wrench};
+use fgdyn_spatial::{ad_transpose_mul, Pose, Twist, Vec3, Wrench};
 use nalgebra::DMatrix;
-
-/// The floating base's per-call quantities (in the base frame, `[ω; v]` / `[m; f]`).
-#[derive(Clone, Debug)]
-pub struct BaseData {
-    /// `world_T_base` of the last call.
-    pub world_T_base: Pose,
-    /// The base twist `V_B`.
-    pub twist: Twist,
-    /// The base twist acceleration `V̇_B` (without gravity).
-    pub twist_accel: Twist,
-    /// The wrench applied to the base through the root joint.
-    pub wrench: Wrench,
-    /// The base's rigid-body inertia (fixed per robot).
-    pub(crate) inertia: Inertia,
-    /// The same as a 6×6 block.
-    pub(crate) rigid: ArticulatedInertia,
-    /// The base's articulated inertia `I^A_B`.
-    pub(crate) art_inertia: ArticulatedInertia,
-    /// The base's articulated bias wrench `p^A_B`.
-    pub(crate) art_bias: Wrench,
-}
-
-impl BaseData {
-    pub(crate) fn new(robot: &Robot) -> BaseData {
-        let inertia = robot
-            .floating_base
-            .as_ref()
-            .map_or_else(Inertia::zero, |f| f.body.inertia);
-        BaseData {
-            world_T_base: Pose::identity(),
-            twist: Twist::zeros(),
-            twist_accel: Twist::zeros(),
-            wrench: Wrench::zeros(),
-            inertia,
-            rigid: ArticulatedInertia::from_inertia(&inertia),
-            art_inertia: ArticulatedInertia::zero(),
-            art_bias: Wrench::zeros(),
-        }
-    }
-}
 
 /// `[0; −R_Bᵀ g]`: gravity as the base's fictitious twist acceleration, in the base frame.
 fn gravity_accel(world_T_base: &Pose, gravity: &Gravity) -> Twist {
@@ -191,10 +151,9 @@ pub fn rnea_ff(
     gravity: &Gravity,
     ext: Option<&[Wrench]>,
 ) -> Result<Vec<f64>, ClassicError> {
-    let mut data = Data::new(robot);
-    let mut tau = vec![0.0; robot.nv()];
-    rnea_ff_into(robot, &mut data, q, qd, qdd, gravity, ext, &mut tau)?;
-    Ok(tau)
+    Data::fresh_output(robot, robot.nv(), |data, tau| {
+        rnea_ff_into(robot, data, q, qd, qdd, gravity, ext, tau)
+    })
 }
 
 /// Free-flyer bias forces `h(q, q̇)` (nv): RNEA with `q̈ = 0`.
@@ -377,10 +336,9 @@ pub fn hybrid_ff(
     gravity: &Gravity,
     ext: Option<&[Wrench]>,
 ) -> Result<(Vec<f64>, Vec<f64>), ClassicError> {
-    let mut data = Data::new(robot);
-    let (mut a, mut t) = (qdd.to_vec(), tau.to_vec());
-    hybrid_ff_into(robot, &mut data, q, qd, known, gravity, ext, &mut a, &mut t)?;
-    Ok((a, t))
+    Data::fresh_pair(robot, qdd, tau, |data, qdd, tau| {
+        hybrid_ff_into(robot, data, q, qd, known, gravity, ext, qdd, tau)
+    })
 }
 
 /// Free-flyer forward dynamics by ABA: `q̈` (nv, the base's included) from `τ` (nv, the wrench
@@ -431,8 +389,7 @@ pub fn aba_ff(
     gravity: &Gravity,
     ext: Option<&[Wrench]>,
 ) -> Result<Vec<f64>, ClassicError> {
-    let mut data = Data::new(robot);
-    let mut qdd = vec![0.0; robot.nv()];
-    aba_ff_into(robot, &mut data, q, qd, tau, gravity, ext, &mut qdd)?;
-    Ok(qdd)
+    Data::fresh_output(robot, robot.nv(), |data, qdd| {
+        aba_ff_into(robot, data, q, qd, tau, gravity, ext, qdd)
+    })
 }

@@ -123,21 +123,6 @@ fn number(what: &str, v: &Value) -> Result<f64, String> {
     }
 }
 
-/// One plan per known/unknown pattern (root first), with its buffers.
-type GraphPlans = Vec<(Vec<fgdyn_dynamics::Known>, Box<GraphSlot>)>;
-
-/// A plan of the floating-base graph and its per-call buffers.
-struct GraphSlot {
-    plan: fgdyn_dynamics::DynamicsPlan,
-    ws: fgdyn_dynamics::Workspace,
-    out: fgdyn_dynamics::Output,
-    /// With `--derivatives`: their buffers and result (`nv × nv`).
-    derivatives: Option<(
-        fgdyn_dynamics::DerivativeWorkspace,
-        fgdyn_dynamics::Derivatives,
-    )>,
-}
-
 /// Solves the JSON Lines cases of a floating-base model: by the factor graph (`ordering`:
 /// `None` = `rnea` when every q̈ is given, the root's included, else `aba`) or by the
 /// classical free-flyer algorithms.
@@ -148,7 +133,8 @@ pub struct FloatingSolver<'r> {
     names: Vec<String>,
     /// `Some(ordering)` for the graph method.
     graph: Option<Option<fgdyn_dynamics::Ordering>>,
-    plans: GraphPlans,
+    /// One plan per known/unknown pattern (root first), with its buffers.
+    plans: crate::plan_cache::PlanCache<Vec<fgdyn_dynamics::Known>>,
     /// `--derivatives`: each graph solve also writes its Jacobians (`"derivatives"`).
     derivatives: bool,
     /// The graph's plans of cases with contacts.
@@ -172,7 +158,7 @@ impl<'r> FloatingSolver<'r> {
             data: Box::new(classic::Data::new(robot)),
             names: robot.joint_layout().into_iter().map(|s| s.name).collect(),
             graph,
-            plans: Vec::new(),
+            plans: Default::default(),
             derivatives,
             contacts: Default::default(),
         })
@@ -191,35 +177,18 @@ impl<'r> FloatingSolver<'r> {
         ext: Option<&[Wrench]>,
     ) -> Result<Option<Value>, String> {
         let known = &crate::solve::graph_known(known)[..];
-        let k = match self.plans.iter().position(|(k, _)| k == known) {
-            Some(k) => k,
-            None => {
-                let ordering = ordering.unwrap_or_else(|| crate::problem::default_ordering(known));
-                let plan = fgdyn_dynamics::DynamicsGraph::new(self.robot, known)
-                    .and_then(|g| g.plan(&ordering))
-                    .map_err(|e| e.to_string())?;
-                let (ws, out) = (plan.new_workspace(), plan.new_output());
-                let derivatives = self.derivatives.then(|| {
-                    let nv = self.robot.nv();
-                    (
-                        plan.new_derivative_workspace(),
-                        fgdyn_dynamics::Derivatives::new(nv),
-                    )
-                });
-                let slot = GraphSlot {
-                    plan,
-                    ws,
-                    out,
-                    derivatives,
-                };
-                self.plans.push((known.to_vec(), Box::new(slot)));
-                self.plans.len() - 1
-            }
-        };
-        let slot = &mut self.plans[k].1;
         let mut input = fgdyn_dynamics::Input::new(q, qd, qdd, tau);
         input.gravity = gravity.0;
         input.ext = ext;
+        let make = || {
+            let ordering = ordering.unwrap_or_else(|| crate::problem::default_ordering(known));
+            let plan = fgdyn_dynamics::DynamicsGraph::new(self.robot, known)
+                .and_then(|g| g.plan(&ordering))
+                .map_err(|e| e.to_string())?;
+            Ok((known.to_vec(), plan))
+        };
+        let nv = self.derivatives.then(|| self.robot.nv());
+        let slot = self.plans.slot(|k| k == known, make, nv)?;
         let derivatives = match &mut slot.derivatives {
             None => {
                 (slot.plan)

@@ -2,6 +2,8 @@
 //! tests/reference/fourbar.json, for the URDF spanning tree + loop JSON and for the SDF
 //! file whose loop joint jC closes the loop; identities; orderings; actuation errors.
 
+mod common;
+
 use fgdyn_dynamics::{
     DynamicsGraph, DynamicsPlan, Input, LoopProblem, LoopSpec, OrderingMethod, Output, PlaneMode,
     TreeJoint,
@@ -11,13 +13,7 @@ use fgdyn_spatial::Vec3;
 use fgdyn_testdata::reference_dir;
 use serde_json::Value;
 
-fn vecf(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
-}
+use fgdyn_testdata::floats as vecf;
 fn matf(v: &Value) -> Vec<Vec<f64>> {
     v.as_array().unwrap().iter().map(vecf).collect()
 }
@@ -79,13 +75,7 @@ fn fourbar(form: &str) -> (Robot, Vec<LoopSpec>) {
     }
 }
 
-const METHODS: [OrderingMethod; 5] = [
-    OrderingMethod::Colamd,
-    OrderingMethod::MinDegree,
-    OrderingMethod::NestedDissection,
-    OrderingMethod::Natural,
-    OrderingMethod::Amd,
-];
+use common::METHODS;
 
 fn plans(robot: &Robot, loops: &[LoopSpec], problem: LoopProblem) -> Vec<DynamicsPlan> {
     let g = DynamicsGraph::with_loops(robot, loops, problem).unwrap();

@@ -6,7 +6,7 @@ use crate::rng::Rng;
 use fgdyn_classic::{self as classic, Gravity, Known};
 use fgdyn_dynamics::{self as dynamics, DynamicsGraph, Ordering};
 use fgdyn_model::Robot;
-use fgdyn_spatial::{Twist, Vec3};
+use fgdyn_spatial::Twist;
 
 /// What a check found wrong, by class.
 #[derive(Clone, Debug)]
@@ -21,6 +21,16 @@ pub struct Finding {
 
 /// The answer of one method: complete (q̈, τ), or the error text.
 type Answer = Result<(Vec<f64>, Vec<f64>), String>;
+
+/// The graph's known/unknown choice of the classic one.
+fn graph_known(known: &[Known]) -> Vec<dynamics::Known> {
+    (known.iter())
+        .map(|k| match k {
+            Known::Qdd => dynamics::Known::Qdd,
+            Known::Tau => dynamics::Known::Tau,
+        })
+        .collect()
+}
 
 fn finite(a: &Answer) -> bool {
     match a {
@@ -38,18 +48,7 @@ fn residual(
     tau: &[f64],
     g: &Gravity,
 ) -> Option<f64> {
-    let n = robot.dof();
-    let zero = vec![0.0; n];
-    let full = classic::rnea(robot, q, qd, qdd, g, None).ok()?;
-    let inertial = classic::rnea(robot, q, &zero, qdd, &Gravity(Vec3::zeros()), None).ok()?;
-    let bias = classic::rnea(robot, q, qd, &zero, g, None).ok()?;
-    let amax = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    let scale = 1e-300 + amax(tau) + amax(&inertial) + amax(&bias);
-    let r = full
-        .iter()
-        .zip(tau)
-        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-    Some(r / scale)
+    classic::rnea_residual(robot, (q, qd), (qdd, tau), g).ok()
 }
 
 /// The harness's bound on conditioning (see [`condition`]): a verdict disagreement on a
@@ -124,13 +123,7 @@ pub fn verdict_class(
         return ("overflow", f64::NAN, f64::NAN);
     }
     let k_m = condition(robot, q, known);
-    let gknown: Vec<dynamics::Known> = known
-        .iter()
-        .map(|k| match k {
-            Known::Qdd => dynamics::Known::Qdd,
-            Known::Tau => dynamics::Known::Tau,
-        })
-        .collect();
+    let gknown = graph_known(known);
     let natural = Ordering::Generic(dynamics::OrderingMethod::Natural);
     let g = Gravity::default();
     let k_g = graph_answer(robot, &natural, q, qd, &gknown, qdd, tau, &g, true)
@@ -272,13 +265,7 @@ pub fn check(robot: &Robot, rng: &mut Rng) -> Vec<Finding> {
                 _ => Known::Tau,
             })
             .collect();
-        let gknown: Vec<dynamics::Known> = known
-            .iter()
-            .map(|k| match k {
-                Known::Qdd => dynamics::Known::Qdd,
-                Known::Tau => dynamics::Known::Tau,
-            })
-            .collect();
+        let gknown = graph_known(&known);
         let g = Gravity::default();
         let reference = classic_answer(robot, &q, &qd, &known, &qdd, &tau, &g);
         let case = || format!("q {q:?} qd {qd:?} known {known:?} qdd {qdd:?} tau {tau:?}");

@@ -4,7 +4,47 @@
 
 use fgdyn_model::Robot;
 use fgdyn_spatial::{Inertia, Pose, Vec6};
+use serde_json::Value;
 use std::path::PathBuf;
+
+/// A reference file (tests/reference) and the robot of its `urdf`.
+pub fn reference(name: &str) -> (Value, Robot) {
+    let data = fgdyn_testdata::reference_json(name);
+    let urdf = fgdyn_testdata::reference_dir().join(data["urdf"].as_str().unwrap());
+    (data, Robot::from_urdf_file(urdf).unwrap())
+}
+
+/// Pinocchio's joint names of a reference file, in its order.
+pub fn joint_names(data: &Value) -> Vec<&str> {
+    (data["joint_names"].as_array().unwrap().iter())
+        .map(|v| v.as_str().unwrap())
+        .collect()
+}
+
+/// The world pose of every link frame against Pinocchio's, every case of `data` (its `q` and
+/// `link_poses_world`, 4×4 row-major), to 1e-9.
+pub fn check_link_poses(name: &str, robot: &Robot, data: &Value) {
+    let mut worst = 0.0f64;
+    for case in data["cases"].as_array().unwrap() {
+        let poses = robot
+            .link_poses(&fgdyn_testdata::floats(&case["q"]))
+            .unwrap();
+        let expected = case["link_poses_world"].as_object().unwrap();
+        assert_eq!(poses.len(), expected.len(), "{name}: number of link frames");
+        for (link, pose) in &poses {
+            let m = pose.to_matrix4();
+            let e = expected[link.as_str()].as_array().unwrap();
+            for r in 0..4 {
+                for c in 0..4 {
+                    let ev = e[r].as_array().unwrap()[c].as_f64().unwrap();
+                    worst = worst.max((m[(r, c)] - ev).abs());
+                }
+            }
+        }
+    }
+    eprintln!("{name}: max abs pose error {worst:.3e}");
+    assert!(worst <= 1e-9, "{name}: pose error {worst}");
+}
 
 /// `tests/reference/models`, relative to this crate.
 pub fn models() -> PathBuf {
@@ -21,17 +61,7 @@ pub fn assert_mentions(message: &str, parts: &[&str]) {
     }
 }
 
-/// Deterministic pseudo-random numbers in [-a, a].
-pub struct Lcg(pub u64);
-impl Lcg {
-    pub fn next(&mut self, a: f64) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0) * a
-    }
-}
+pub use fgdyn_testdata::states::Lcg;
 
 /// Largest entry of the difference of the two 4×4 matrices.
 pub fn pose_diff(a: &Pose, b: &Pose) -> f64 {
@@ -76,7 +106,7 @@ pub fn compare(a: &Robot, b: &Robot, links: &[&str], seed: u64) -> f64 {
     let mut rng = Lcg(seed);
     let mut worst = 0.0f64;
     for _ in 0..20 {
-        let q: Vec<f64> = names.iter().map(|_| rng.next(3.0)).collect();
+        let q: Vec<f64> = names.iter().map(|_| 3.0 * rng.uniform()).collect();
         let da = world_dynamics(a, &names, &q);
         let db = world_dynamics(b, &names, &q);
         for ((sa, ia), (sb, ib)) in da.iter().zip(&db) {
