@@ -399,6 +399,10 @@ def test_floating_base_batches_pickling_and_errors():
     back = pickle.loads(pickle.dumps(robot))
     assert back.nq == 19
     close(back.forward(q[0], v[0], tau[0]), a[0])
+    # A plan solves nv-long vectors too (the root's 6 entries first).
+    plan = robot.plan("forward", ordering="aba")
+    close(plan.solve(q[0], v[0], tau=tau[0]), a[0])
+    close(plan.solve(q, v, tau=tau)[1], a[1])
     bad = q[0].copy()
     bad[6] *= 1.01
     with pytest.raises(ValueError, match="not a unit quaternion"):

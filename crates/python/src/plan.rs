@@ -210,7 +210,7 @@ impl Plan {
         };
         let job = Job::read(model, self.known.clone(), &args)?;
         let (a, t) = run(py, &robot.shared, &job, "graph", &self.ordering)?;
-        let n = model.dof();
+        let n = model.nv();
         let a = arrays::output(py, a, job.rows, n, None, "qdd")?;
         let t = arrays::output(py, t, job.rows, n, None, "tau")?;
         Ok(match self.problem.as_str() {
