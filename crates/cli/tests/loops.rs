@@ -2,6 +2,9 @@
 //! same mechanism as fourbar_tree.urdf with `--loops fourbar_loop.json` — against Pinocchio's
 //! constrained dynamics (tests/reference/fourbar.json, convention `M a + h = τ + Jᵀλ`,
 //! `J = J_p1 − J_p2`: `λ` acts on the coupler at p1, `−λ` on the rocker), and against each other.
+//!
+//! Longer than our ~800-line rule on purpose: one end-to-end test per command and option on the
+//! same two models and their shared fixtures, read as a list.
 
 mod common;
 use common::*;

@@ -1,5 +1,8 @@
 //! Bad URDF input: every kind gets a clear error naming the file, the element and the problem
 //! (never a panic); and real-world oddities that must stay accepted.
+//!
+//! Longer than our ~800-line rule on purpose: a catalogue of one short test per bad input, read
+//! as a list (each independent; splitting it would only scatter the catalogue).
 #![allow(non_snake_case)]
 
 use approx::assert_relative_eq;
