@@ -451,3 +451,171 @@ def test_contacts_against_pinocchio(name, urdf, method):
         close(ours(w), iv["lam"])
     with pytest.raises(ValueError, match="no link named"):
         robot.forward_contacts(c["q"], c["v"], tau, [{"link": "nope", "type": "point"}])
+
+
+def close_matrix(a, b, tol=TOL):
+    """Max error relative to the reference matrix's largest entry."""
+    a, b = np.asarray(a), np.asarray(b)
+    assert a.shape == b.shape, f"shape {a.shape} != {b.shape}"
+    err = float(np.max(np.abs(a - b))) / float(np.max(np.abs(b)))
+    assert err <= tol, f"max error relative to the largest entry {err:.3e} > {tol}"
+
+
+@pytest.mark.parametrize(
+    "name,urdf,floating",
+    [("ur5", "ur5", False), ("panda", "panda", False), ("solo12_ff", "solo12", True)],
+)
+def test_derivatives_against_reference(name, urdf, floating):
+    """inverse_derivatives / forward_derivatives against Pinocchio's computeRNEADerivatives /
+    computeABADerivatives (tests/reference/*_derivatives.json; a free-flyer's q columns in the
+    tangent space), one state at a time and as one batch."""
+    ref = load_ref(f"{name}_derivatives")
+    robot = fgdyn.Robot.from_file(MODELS / f"{urdf}.urdf", floating_base=floating)
+    assert (robot.nq, robot.nv) == (ref["nq"], ref["nv"])
+    if floating:
+        assert robot.joint_names == ref["joint_names"]
+        p = pv = np.arange(robot.nv)
+        pq = np.arange(robot.nq)
+    else:
+        p = reorder(robot, ref)
+        pv = pq = p
+    keys = {
+        "inverse": ("dtau_dq", "dtau_dv", "dtau_da"),
+        "forward": ("ddq_dq", "ddq_dv", "ddq_dtau"),
+    }
+    cs = ref["cases"]
+    q = np.array([np.array(c["q"])[pq] for c in cs])
+    v = np.array([np.array(c["v"])[pv] for c in cs])
+    a = np.array([np.array(c["a"])[pv] for c in cs])
+    tau = np.array([np.array(c["tau"])[pv] for c in cs])
+    batch = {
+        "inverse": robot.inverse_derivatives(q, v, a),
+        "forward": robot.forward_derivatives(q, v, tau),
+    }
+    for k, c in enumerate(cs):
+        single = {
+            "inverse": robot.inverse_derivatives(q[k], v[k], a[k]),
+            "forward": robot.forward_derivatives(q[k], v[k], tau[k]),
+        }
+        for problem, names in keys.items():
+            for got, many, key in zip(single[problem], batch[problem], names):
+                expected = np.array(c[key])[np.ix_(pv, pv)]
+                assert got.shape == (robot.nv, robot.nv)
+                close_matrix(got, expected)
+                assert np.array_equal(many[k], got)
+
+
+def pin_derivatives(pin, model, q, v, a, tau):
+    data = model.createData()
+    rnea = [np.array(m, copy=True) for m in pin.computeRNEADerivatives(model, data, q, v, a)]
+    data = model.createData()
+    aba = [np.array(m, copy=True) for m in pin.computeABADerivatives(model, data, q, v, tau)]
+    # M and M⁻¹ may be stored upper-triangular only.
+    for m in (rnea, aba):
+        m[2] = np.triu(m[2]) + np.triu(m[2], 1).T
+    return rnea, aba
+
+
+@pytest.mark.parametrize("name", ["puma560_std", "ur5"])
+def test_derivatives_against_pinocchio(name):
+    pin = pytest.importorskip("pinocchio")
+    path = str(MODELS / f"{name}.urdf")
+    model = pin.buildModelFromUrdf(path)
+    robot = fgdyn.Robot.from_file(path)
+    assert [model.names[i] for i in range(1, model.njoints)] == robot.joint_names
+    rng = np.random.default_rng(16)
+    n, b = robot.nv, 8
+    q = rng.uniform(-np.pi, np.pi, (b, n))
+    v, a, tau = (rng.normal(size=(b, n)) for _ in range(3))
+    inv = robot.inverse_derivatives(q, v, a)
+    fwd = robot.forward_derivatives(q, v, tau, ordering="crba")
+    for k in range(b):
+        rnea, aba = pin_derivatives(pin, model, q[k], v[k], a[k], tau[k])
+        for got, expected in zip(inv, rnea):
+            close_matrix(got[k], expected)
+        for got, expected in zip(fwd, aba):
+            close_matrix(got[k], expected)
+    # Another gravity changes the derivatives as in Pinocchio.
+    g = np.array([0.3, -1.0, -9.0])
+    model.gravity.linear = g
+    rnea, _ = pin_derivatives(pin, model, q[0], v[0], a[0], tau[0])
+    for got, expected in zip(robot.inverse_derivatives(q[0], v[0], a[0], gravity=g), rnea):
+        close_matrix(got, expected)
+
+
+def test_hybrid_derivatives():
+    """hybrid_derivatives against the block formula on Pinocchio's inverse-dynamics derivatives
+    (M q̈ + h = τ with q̈ given on K, τ on U: ∂q̈_U = M_UU⁻¹ (∂τ_U − ∂RNEA_U), ∂τ_K = ∂RNEA_K +
+    M_KU ∂q̈_U), against central differences of `hybrid`, and the two pure cases."""
+    pin = pytest.importorskip("pinocchio")
+    path = str(MODELS / "ur5.urdf")
+    model = pin.buildModelFromUrdf(path)
+    robot = fgdyn.Robot.from_file(path)
+    n = robot.nv
+    rng = np.random.default_rng(3)
+    q = rng.uniform(-2, 2, n)
+    v, a, tau = (rng.normal(size=n) for _ in range(3))
+    known = np.array([True, False, True, False, False, True])
+    K, U = np.flatnonzero(known), np.flatnonzero(~known)
+    qdd, t = robot.hybrid(q, v, a, tau, known)
+    # The full state: q̈ given on K, solved on U.
+    rnea, _ = pin_derivatives(pin, model, q, v, qdd, tau)
+    dq, dv, M = rnea
+    Muu_inv = np.linalg.inv(M[np.ix_(U, U)])
+    expected = []
+    for d in (dq, dv):
+        e = np.zeros((n, n))
+        e[U] = -Muu_inv @ d[U]
+        e[K] = d[K] + M[np.ix_(K, U)] @ e[U]
+        expected.append(e)
+    e = np.zeros((n, n))
+    e[np.ix_(U, K)] = -Muu_inv @ M[np.ix_(U, K)]
+    e[np.ix_(K, K)] = M[np.ix_(K, K)] + M[np.ix_(K, U)] @ e[np.ix_(U, K)]
+    e[np.ix_(U, U)] = Muu_inv
+    e[np.ix_(K, U)] = M[np.ix_(K, U)] @ Muu_inv
+    expected.append(e)
+    got = robot.hybrid_derivatives(q, v, a, tau, known)
+    for g_, e_ in zip(got, expected):
+        close_matrix(g_, e_)
+
+    # Central differences of the solved values.
+    def solved(q_, v_, a_, t_):
+        x, y = robot.hybrid(q_, v_, a_, t_, known)
+        return np.where(known, y, x)
+
+    h = 1e-6
+    eye = np.eye(n)
+    fd = [np.zeros((n, n)) for _ in range(3)]
+    for j in range(n):
+        dx = h * eye[j]
+        fd[0][:, j] = (solved(q + dx, v, a, tau) - solved(q - dx, v, a, tau)) / (2 * h)
+        fd[1][:, j] = (solved(q, v + dx, a, tau) - solved(q, v - dx, a, tau)) / (2 * h)
+        da, dt = (h * eye[j], 0 * eye[j]) if known[j] else (0 * eye[j], h * eye[j])
+        fd[2][:, j] = (solved(q, v, a + da, tau + dt) - solved(q, v, a - da, tau - dt)) / (2 * h)
+    for g_, f_ in zip(got, fd):
+        close_matrix(g_, f_, 1e-6)
+
+    # All q̈ known: inverse dynamics; none: forward dynamics. A batch equals its states.
+    for mask, pure in ((np.ones(n, bool), robot.inverse_derivatives(q, v, a)),
+                       (np.zeros(n, bool), robot.forward_derivatives(q, v, tau))):
+        for g_, p_ in zip(robot.hybrid_derivatives(q, v, a, tau, mask), pure):
+            close_matrix(g_, p_, 1e-12)
+    many = robot.hybrid_derivatives(np.stack([q, -q]), v, a, tau, known)
+    for g_, m_ in zip(got, many):
+        assert m_.shape == (2, n, n) and np.array_equal(m_[0], g_)
+    assert not np.array_equal(many[0][0], many[0][1])
+
+
+def test_derivatives_errors():
+    loop = fgdyn.Robot.from_file(MODELS / "fourbar_tree.urdf", loops=MODELS / "fourbar_loop.json")
+    z = np.zeros(loop.nv)
+    with pytest.raises(ValueError, match="loop-closing joints.*trees only"):
+        loop.inverse_derivatives(z, z, z)
+    with pytest.raises(ValueError, match="forward_derivatives"):
+        loop.forward_derivatives(z, z, z)
+    robot = robot_of("ur5")
+    z = np.zeros(robot.nv)
+    with pytest.raises(ValueError, match="qd"):
+        robot.inverse_derivatives(z, z[:3], z)
+    with pytest.raises(ValueError, match="ordering"):
+        robot.forward_derivatives(z, z, z, ordering="nonsense")

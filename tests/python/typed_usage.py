@@ -30,6 +30,12 @@ def main() -> Tuple[float, int]:
     mask = np.zeros(robot.nv, dtype=bool)
     mask[0] = True
     a, t = robot.hybrid(q[0], q[0], q[0], q[0], mask, method="classic")
+    dtau_dq, dtau_dqd, m = robot.inverse_derivatives(q[0], q[0], q[0])
+    dqdd_dq, _, minv = robot.forward_derivatives(q, np.zeros(robot.nv), tau)
+    _, _, d_known = robot.hybrid_derivatives(q[0], q[0], q[0], q[0], mask, ordering="aba")
+    assert dtau_dq.shape == dtau_dqd.shape == m.shape == d_known.shape == (robot.nv, robot.nv)
+    assert dqdd_dq.shape == minv.shape == (len(q), robot.nv, robot.nv)
+    assert float(np.max(np.abs(m @ minv[0] - np.eye(robot.nv)))) < 1e-9  # M M⁻¹ at q[0]
     plan: fgdyn.Plan = robot.plan("inverse", ordering="rnea")
     svg: str = plan.svg("tree")
     flops: int = plan.flops

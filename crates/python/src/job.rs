@@ -7,7 +7,7 @@ use crate::layout;
 use crate::shared::{pooled, OrderingSpec, Shared, Solver};
 use crate::SolveError;
 use fgdyn_classic as classic;
-use fgdyn_dynamics::{solve_batch_joints_into, Input, Known};
+use fgdyn_dynamics::{solve_batch_joints_into, Derivatives, Input, Known};
 use fgdyn_spatial::{Vec3, Wrench};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -104,6 +104,22 @@ impl Job {
         })
     }
 
+    /// The solver's input of state `k` (`zeros`: `nv` zeros for an argument the call has not;
+    /// `ext`: [`Job::body_wrenches`], `nb` per state).
+    fn input<'a>(&'a self, k: usize, zeros: &'a [f64], ext: &'a [Wrench], nb: usize) -> Input<'a> {
+        let mut i = Input::new(
+            self.q.row(k),
+            self.qd.row(k),
+            self.qdd.as_ref().map_or(zeros, |a| a.row(k)),
+            self.tau.as_ref().map_or(zeros, |a| a.row(k)),
+        );
+        i.gravity = self.gravity;
+        if !ext.is_empty() {
+            i.ext = Some(&ext[k * nb..(k + 1) * nb]);
+        }
+        i
+    }
+
     pub fn states(&self) -> usize {
         self.rows.unwrap_or(1)
     }
@@ -137,19 +153,7 @@ pub fn run(
     let b = job.states();
     let zeros = vec![0.0; n];
     let ext = job.body_wrenches(robot);
-    let input = |k: usize| {
-        let mut i = Input::new(
-            job.q.row(k),
-            job.qd.row(k),
-            job.qdd.as_ref().map_or(&zeros[..], |a| a.row(k)),
-            job.tau.as_ref().map_or(&zeros[..], |a| a.row(k)),
-        );
-        i.gravity = job.gravity;
-        if !ext.is_empty() {
-            i.ext = Some(&ext[k * nb..(k + 1) * nb]);
-        }
-        i
-    };
+    let input = |k: usize| job.input(k, &zeros, &ext, nb);
     let (mut qdd, mut tau) = (vec![0.0; n * b], vec![0.0; n * b]);
     let at = |k: usize, e: String| match job.rows {
         None => SolveError::new_err(e),
@@ -221,6 +225,7 @@ pub fn run(
             plan,
             single,
             batch,
+            ..
         } => {
             if job.rows.is_none() {
                 let (a, t) = pooled(
@@ -258,7 +263,7 @@ pub fn run(
             })
             .map_err(|(k, e)| at(k, e.to_string()))?;
         }
-        Solver::Loop { plan, pool } => {
+        Solver::Loop { plan, pool, .. } => {
             let mut work = || {
                 pooled(
                     pool,
@@ -282,4 +287,71 @@ pub fn run(
         }
     }
     Ok((qdd, tau))
+}
+
+/// The Jacobians of every state of a job, each `nv × nv` row-major (row: a solved value, τ_i
+/// where q̈_i is known, q̈_i where τ_i is known; column: an entry of q in the tangent space, of
+/// q̇, of the known values): `[∂solved/∂q, ∂solved/∂q̇, ∂solved/∂known]`, `nv²` entries per
+/// state. `DynamicsPlan::derivatives_into` state by state with the GIL released; `what` names
+/// the call in errors (closed loops are refused: tree problems only).
+pub fn run_derivatives(
+    py: Python<'_>,
+    shared: &Shared,
+    job: &Job,
+    ordering: &OrderingSpec,
+    what: &str,
+) -> PyResult<[Vec<f64>; 3]> {
+    let robot = &shared.robot;
+    if shared.has_loops() {
+        return Err(PyValueError::new_err(format!(
+            "{what}: robot \"{}\" has loop-closing joints; analytical derivatives cover \
+             kinematic trees only (a fixed or floating base, no loops or contacts)",
+            robot.name
+        )));
+    }
+    let (n, b) = (robot.nv(), job.states());
+    let nb = robot.dof() + usize::from(robot.floating_base.is_some());
+    let zeros = vec![0.0; n];
+    let ext = job.body_wrenches(robot);
+    let solver = shared.solver(&job.known, ordering)?;
+    let Solver::Tree { plan, derivs, .. } = &*solver else {
+        return Err(PyValueError::new_err(format!(
+            "{what}: robot \"{}\": no tree plan",
+            robot.name
+        )));
+    };
+    let mut all = [
+        vec![0.0; b * n * n],
+        vec![0.0; b * n * n],
+        vec![0.0; b * n * n],
+    ];
+    py.detach(|| {
+        pooled(
+            derivs,
+            || {
+                let dws = plan.new_derivative_workspace();
+                (dws, plan.new_output(), Derivatives::new(n))
+            },
+            |(dws, out, d)| {
+                for k in 0..b {
+                    plan.derivatives_into(dws, &job.input(k, &zeros, &ext, nb), out, d)
+                        .map_err(|e| match job.rows {
+                            None => SolveError::new_err(e.to_string()),
+                            Some(_) => SolveError::new_err(format!("state {k}: {e}")),
+                        })?;
+                    let mats = [&d.d_solved_d_q, &d.d_solved_d_qd, &d.d_solved_d_known];
+                    for (dst, m) in all.iter_mut().zip(mats) {
+                        let dst = &mut dst[k * n * n..(k + 1) * n * n];
+                        for i in 0..n {
+                            for j in 0..n {
+                                dst[i * n + j] = m[(i, j)];
+                            }
+                        }
+                    }
+                }
+                Ok::<(), PyErr>(())
+            },
+        )
+    })?;
+    Ok(all)
 }

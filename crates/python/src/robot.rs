@@ -3,12 +3,12 @@
 //! `fgdyn_dynamics::solve_batch_joints_into`, on every core with the GIL released).
 
 use crate::arrays;
-use crate::job::{run, CallArgs, Job};
+use crate::job::{run, run_derivatives, CallArgs, Job};
 use crate::layout;
 use crate::shared::{value_err, OrderingSpec, Shared, Source};
 use crate::ModelError;
 use fgdyn_dynamics::{DynamicsGraph, Known, LoopProblem};
-use numpy::{AllowTypeChange, PyArrayLikeDyn, PyUntypedArrayMethods};
+use numpy::{AllowTypeChange, PyArrayLikeDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
@@ -115,6 +115,34 @@ impl Robot {
         let ordering = OrderingSpec::read(ordering)?;
         let (a, t) = run(py, &self.shared, &job, method, &ordering)?;
         Ok((a, t, job.rows))
+    }
+
+    /// Reads a call's arrays and returns the three Jacobians of its solved values under
+    /// `known` (`run_derivatives`), each of shape `(nv, nv)` or `(B, nv, nv)`.
+    fn derivatives<'py>(
+        &self,
+        py: Python<'py>,
+        known: Vec<Known>,
+        args: &CallArgs<'_, 'py>,
+        ordering: Option<&Bound<'py, PyAny>>,
+        what: &str,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let job = Job::read(&self.shared.robot, known, args)?;
+        let ordering = OrderingSpec::read(ordering)?;
+        let mats = run_derivatives(py, &self.shared, &job, &ordering, what)?;
+        let n = self.shared.robot.nv();
+        let shape = match job.rows {
+            None => vec![n, n],
+            Some(b) => vec![b, n, n],
+        };
+        let arrays = (mats.into_iter())
+            .map(|m| {
+                Ok(numpy::PyArray1::from_vec(py, m)
+                    .reshape(shape.clone())?
+                    .into_any())
+            })
+            .collect::<PyResult<Vec<_>>>()?;
+        PyTuple::new(py, arrays)
     }
 }
 
@@ -322,6 +350,97 @@ impl Robot {
         let a = arrays::output(py, a, rows, n, out_a.as_ref(), "out[0]")?;
         let t = arrays::output(py, t, rows, n, out_t.as_ref(), "out[1]")?;
         PyTuple::new(py, [a, t])
+    }
+
+    /// Derivatives of inverse dynamics (Pinocchio's `computeRNEADerivatives`):
+    /// `(dtau_dq, dtau_dqd, M)` at q, q̇, q̈, each of shape `(nv, nv)` for one state or
+    /// `(B, nv, nv)` for a batch (row: τ_i, column: an entry of q, q̇, q̈; `M = ∂τ/∂q̈`). With a
+    /// floating base the root's q columns are the tangent `[dv; dω]` of `q ⊕ dq` (Pinocchio's
+    /// `integrate`), so `dtau_dq` is `nv × nv` too. External wrenches are held fixed in the body
+    /// frames. Options as `inverse` (graph only); models with loop-closing joints raise
+    /// `ValueError` (analytical derivatives cover trees only).
+    #[pyo3(signature = (q, qd, qdd, *, gravity = None, external_wrenches = None, ordering = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn inverse_derivatives<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        qdd: &Bound<'py, PyAny>,
+        gravity: Option<&Bound<'py, PyAny>>,
+        external_wrenches: Option<&Bound<'py, PyAny>>,
+        ordering: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let args = CallArgs {
+            q,
+            qd,
+            qdd: Some(qdd),
+            tau: None,
+            gravity,
+            external_wrenches,
+        };
+        let known = vec![Known::Qdd; layout::joints(&self.shared.robot)];
+        self.derivatives(py, known, &args, ordering, "inverse_derivatives")
+    }
+
+    /// Derivatives of forward dynamics (Pinocchio's `computeABADerivatives`):
+    /// `(dqdd_dq, dqdd_dqd, Minv)` at q, q̇, τ (row: q̈_i; `Minv = ∂q̈/∂τ = M⁻¹`). Shapes,
+    /// floating base and options as `inverse_derivatives` (default ordering "aba").
+    #[pyo3(signature = (q, qd, tau, *, gravity = None, external_wrenches = None, ordering = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn forward_derivatives<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+        gravity: Option<&Bound<'py, PyAny>>,
+        external_wrenches: Option<&Bound<'py, PyAny>>,
+        ordering: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let args = CallArgs {
+            q,
+            qd,
+            qdd: None,
+            tau: Some(tau),
+            gravity,
+            external_wrenches,
+        };
+        let known = vec![Known::Tau; layout::joints(&self.shared.robot)];
+        self.derivatives(py, known, &args, ordering, "forward_derivatives")
+    }
+
+    /// Derivatives of hybrid dynamics: `(d_solved_d_q, d_solved_d_qd, d_solved_d_known)` at the
+    /// state of `hybrid(q, qd, qdd, tau, qdd_known)`. Row `i` is the solved value of entry `i`
+    /// (τ_i where `qdd_known[i]`, else q̈_i); column `j` of the third is the known value of
+    /// entry `j` (q̈_j where `qdd_known[j]`, else τ_j). Shapes, floating base and options as
+    /// `inverse_derivatives` (default ordering "aba").
+    #[pyo3(signature = (q, qd, qdd, tau, qdd_known, *, gravity = None, external_wrenches = None, ordering = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn hybrid_derivatives<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        qdd: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
+        qdd_known: &Bound<'py, PyAny>,
+        gravity: Option<&Bound<'py, PyAny>>,
+        external_wrenches: Option<&Bound<'py, PyAny>>,
+        ordering: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let known = self
+            .mask(Some(qdd_known), "qdd_known")?
+            .ok_or_else(|| PyValueError::new_err("qdd_known: a boolean mask is required"))?;
+        let args = CallArgs {
+            q,
+            qd,
+            qdd: Some(qdd),
+            tau: Some(tau),
+            gravity,
+            external_wrenches,
+        };
+        self.derivatives(py, known, &args, ordering, "hybrid_derivatives")
     }
 
     /// Forward dynamics with rigid contacts (the KKT system; Pinocchio's `constraintDynamics`):

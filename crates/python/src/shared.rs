@@ -5,8 +5,8 @@
 use crate::ModelError;
 use fgdyn_classic as classic;
 use fgdyn_dynamics::{
-    BatchWorkspace, DynamicsGraph, DynamicsPlan, Known, LoopProblem, Ordering, OrderingMethod,
-    Output, Workspace,
+    BatchWorkspace, DerivativeWorkspace, Derivatives, DynamicsGraph, DynamicsPlan, Known,
+    LoopProblem, Ordering, OrderingMethod, Output, Workspace,
 };
 use fgdyn_model::Contact;
 use pyo3::exceptions::{PyTypeError, PyValueError};
@@ -84,12 +84,17 @@ pub enum Solver {
         /// Batch workspaces with the id of the process that made them (their worker threads
         /// live in that process only).
         batch: Mutex<Vec<(u32, BatchWorkspace)>>,
+        /// Buffers of the derivative calls (`DynamicsPlan::derivatives_into`).
+        derivs: Mutex<Vec<DerivativeBuffers>>,
     },
     Loop {
         plan: DynamicsPlan,
         pool: Mutex<Vec<(Workspace, Output)>>,
     },
 }
+
+/// A derivative call's buffers: the workspace, the solved values and the three Jacobians.
+pub type DerivativeBuffers = (DerivativeWorkspace, Output, Derivatives);
 
 /// At most this many plans are cached per robot and kind of call (hybrid masks may be up to
 /// 2ⁿ); past it the cache starts over.
@@ -230,6 +235,7 @@ impl Shared {
             plan,
             single: Mutex::new(Vec::new()),
             batch: Mutex::new(Vec::new()),
+            derivs: Mutex::new(Vec::new()),
         })
     }
 }

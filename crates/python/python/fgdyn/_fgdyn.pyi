@@ -93,6 +93,41 @@ class Robot:
         out: Optional[Tuple[FloatArray, FloatArray]] = None,
     ) -> Tuple[FloatArray, FloatArray]:
         """Hybrid dynamics: qdd given where qdd_known, tau elsewhere; returns (qdd, tau)."""
+    def inverse_derivatives(
+        self,
+        q: ArrayLike,
+        qd: ArrayLike,
+        qdd: ArrayLike,
+        *,
+        gravity: Optional[ArrayLike] = None,
+        external_wrenches: Optional[ExternalWrenches] = None,
+        ordering: Ordering = None,
+    ) -> Tuple[FloatArray, FloatArray, FloatArray]:
+        """(dtau_dq, dtau_dqd, M), each (nv, nv) or (B, nv, nv) (pin.computeRNEADerivatives)."""
+    def forward_derivatives(
+        self,
+        q: ArrayLike,
+        qd: ArrayLike,
+        tau: ArrayLike,
+        *,
+        gravity: Optional[ArrayLike] = None,
+        external_wrenches: Optional[ExternalWrenches] = None,
+        ordering: Ordering = None,
+    ) -> Tuple[FloatArray, FloatArray, FloatArray]:
+        """(dqdd_dq, dqdd_dqd, Minv), each (nv, nv) or (B, nv, nv) (pin.computeABADerivatives)."""
+    def hybrid_derivatives(
+        self,
+        q: ArrayLike,
+        qd: ArrayLike,
+        qdd: ArrayLike,
+        tau: ArrayLike,
+        qdd_known: ArrayLike,
+        *,
+        gravity: Optional[ArrayLike] = None,
+        external_wrenches: Optional[ExternalWrenches] = None,
+        ordering: Ordering = None,
+    ) -> Tuple[FloatArray, FloatArray, FloatArray]:
+        """(d_solved_d_q, d_solved_d_qd, d_solved_d_known) of hybrid(q, qd, qdd, tau, qdd_known)."""
     def forward_contacts(
         self,
         q: Sequence[float],
