@@ -543,24 +543,10 @@ def test_derivatives_against_pinocchio(name):
         close_matrix(got, expected)
 
 
-def test_hybrid_derivatives():
-    """hybrid_derivatives against the block formula on Pinocchio's inverse-dynamics derivatives
-    (M q̈ + h = τ with q̈ given on K, τ on U: ∂q̈_U = M_UU⁻¹ (∂τ_U − ∂RNEA_U), ∂τ_K = ∂RNEA_K +
-    M_KU ∂q̈_U), against central differences of `hybrid`, and the two pure cases."""
-    pin = pytest.importorskip("pinocchio")
-    path = str(MODELS / "ur5.urdf")
-    model = pin.buildModelFromUrdf(path)
-    robot = fgdyn.Robot.from_file(path)
-    n = robot.nv
-    rng = np.random.default_rng(3)
-    q = rng.uniform(-2, 2, n)
-    v, a, tau = (rng.normal(size=n) for _ in range(3))
-    known = np.array([True, False, True, False, False, True])
+def hybrid_block_formula(dq, dv, M, known):
+    """The Jacobians of the hybrid solved values from inverse dynamics' (at the full state)."""
+    n = len(known)
     K, U = np.flatnonzero(known), np.flatnonzero(~known)
-    qdd, t = robot.hybrid(q, v, a, tau, known)
-    # The full state: q̈ given on K, solved on U.
-    rnea, _ = pin_derivatives(pin, model, q, v, qdd, tau)
-    dq, dv, M = rnea
     Muu_inv = np.linalg.inv(M[np.ix_(U, U)])
     expected = []
     for d in (dq, dv):
@@ -574,6 +560,26 @@ def test_hybrid_derivatives():
     e[np.ix_(U, U)] = Muu_inv
     e[np.ix_(K, U)] = M[np.ix_(K, U)] @ Muu_inv
     expected.append(e)
+    return expected
+
+
+def test_hybrid_derivatives():
+    """hybrid_derivatives against the block formula on Pinocchio's inverse-dynamics derivatives
+    (M q̈ + h = τ with q̈ given on K, τ on U: ∂q̈_U = M_UU⁻¹ (∂τ_U − ∂RNEA_U), ∂τ_K = ∂RNEA_K +
+    M_KU ∂q̈_U), against central differences of `hybrid`, and the two pure cases."""
+    pin = pytest.importorskip("pinocchio")
+    path = str(MODELS / "ur5.urdf")
+    model = pin.buildModelFromUrdf(path)
+    robot = fgdyn.Robot.from_file(path)
+    n = robot.nv
+    rng = np.random.default_rng(3)
+    q = rng.uniform(-2, 2, n)
+    v, a, tau = (rng.normal(size=n) for _ in range(3))
+    known = np.array([True, False, True, False, False, True])
+    qdd, t = robot.hybrid(q, v, a, tau, known)
+    # The full state: q̈ given on K, solved on U.
+    rnea, _ = pin_derivatives(pin, model, q, v, qdd, tau)
+    expected = hybrid_block_formula(*rnea, known)
     got = robot.hybrid_derivatives(q, v, a, tau, known)
     for g_, e_ in zip(got, expected):
         close_matrix(g_, e_)
@@ -604,6 +610,28 @@ def test_hybrid_derivatives():
     for g_, m_ in zip(got, many):
         assert m_.shape == (2, n, n) and np.array_equal(m_[0], g_)
     assert not np.array_equal(many[0][0], many[0][1])
+
+
+def test_hybrid_derivatives_floating_base():
+    """solo12 with a free-flyer: the reference's hybrid split (root τ-known) against the block
+    formula on Pinocchio's computeRNEADerivatives at the full state, every matrix nv × nv."""
+    pin = pytest.importorskip("pinocchio")
+    ref = load_ref("solo12_ff")
+    path = str(MODELS / "solo12.urdf")
+    model = pin.buildModelFromUrdf(path, pin.JointModelFreeFlyer())
+    robot = fgdyn.Robot.from_file(path, floating_base=True)
+    assert [model.names[i] for i in range(1, model.njoints)] == robot.joint_names
+    for c in ref["cases"]:
+        q, v = np.array(c["q"]), np.array(c["v"])
+        hy = c["hybrid"]
+        known = np.zeros(robot.nv, dtype=bool)
+        known[hy["acc_known_idx"]] = True
+        a, t = np.array(hy["a_full"]), np.array(hy["tau_full"])
+        rnea, _ = pin_derivatives(pin, model, q, v, a, t)
+        got = robot.hybrid_derivatives(q, v, a, t, known)
+        for g_, e_ in zip(got, hybrid_block_formula(*rnea, known)):
+            assert g_.shape == (robot.nv, robot.nv)
+            close_matrix(g_, e_)
 
 
 def test_derivatives_errors():
