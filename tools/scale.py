@@ -89,7 +89,21 @@ def main():
     ap.add_argument("--out", default="docs/bench")
     ap.add_argument("--stream", type=int, default=100000, help="most solve lines of the streaming check")
     ap.add_argument("--explain-max", type=int, default=300, help="most links of the explain check")
+    ap.add_argument("--explain-only", action="store_true",
+                    help="rerun the explain check alone; the other rows are kept from OUT/scale.json")
     a = ap.parse_args()
+    if a.explain_only:
+        with open(os.path.join(a.out, "scale.json")) as fh:
+            old = json.load(fh)
+        with tempfile.TemporaryDirectory() as tmp:
+            explain = measure_explain(a.fgdyn, tmp, [n for n in EXPLAIN_SIZES if n <= a.explain_max])
+        old["explain"] = explain
+        old["meta"]["explain_date"] = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
+        old["meta"]["explain_load_average"] = os.getloadavg()
+        with open(os.path.join(a.out, "scale.json"), "w") as fh:
+            json.dump(old, fh, indent=1)
+        write_table(os.path.join(a.out, "scale.md"), old["rows"], old["stream"], old["meta"], explain)
+        return
     sizes = [n for n in [1, 10, 100, 300, 1000, 3000, 10000] if n <= a.max]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -175,17 +189,32 @@ def measure_explain(fgdyn, tmp, sizes):
     return out
 
 
-def write_explain(fh, explain):
+def write_explain(fh, explain, meta):
     fh.write("\n## `fgdyn explain MODEL --problem P -o report.html`: CPU seconds / peak RSS MB / report MB\n\n")
     fh.write(
         "Every ordering that applies (forward: crba, aba, colamd, amd, nd, md, natural; inverse: rnea and the "
         "five generic ones). CRBA's dense mass matrix makes its plan, Bayes net and filled matrix quadratic "
-        "in the links (its symbolic plan is most of the forward time at 300 links); the rest is linear.\n\n"
+        "in the links (its symbolic plan is most of the forward time at 300 links); the rest is linear. "
+        "Beside the selected ordering (aba, rnea), the report embeds the others' pictures within a budget "
+        "of 4 MB (`fgdyn_viz::PICTURE_BUDGET`), in table order; past it an ordering keeps its table row "
+        "and step labels and its pictures are replaced by a note (CRBA's from about 60 links).\n\n"
     )
     fh.write("| model | links | forward | inverse |\n|---|---:|---:|---:|\n")
     c = lambda v: "failed" if v is None else f"{v[0]:.2f} / {v[1]:.0f} / {v[2] / 1e6:.1f}"
     for r in explain:
         fh.write(f"| {r['model']} | {r['links']} | {c(r['forward'])} | {c(r['inverse'])} |\n")
+    if "explain_date" in meta:
+        fh.write(
+            f"\nMeasured {meta['explain_date']} by `python3 tools/scale.py --explain-only` (load average "
+            f"{meta['explain_load_average'][0]:.1f}: the machine was shared).\n"
+        )
+    fh.write(
+        "\nHistory (issue #13, forward): before the routing grid and the in-place factors (main 4dcf71a) a "
+        "100-link chain took over 300 s (with the grid alone 74.5 s and 154.6 MB: 849,394 factor edges in "
+        "CRBA's picture of all steps, now 47,194); on 2026-12-21 it took 2.31 s and wrote 23.1 MB, 16 MB of "
+        "them CRBA's pictures, now left out past the budget. At 300 links `fgdyn plan --ordering crba` alone "
+        "takes about 50 CPU s and 6.8 GB (the dense mass matrix's plan, crates/elim).\n"
+    )
 
 
 def cpu_name():
@@ -244,7 +273,7 @@ def write_table(path, rows, stream, meta, explain):
         fh.write("| lines | CPU seconds | peak RSS MB |\n|---:|---:|---:|\n")
         for s in stream:
             fh.write(f"| {s['lines']} | {s['cpu_seconds']:.2f} | {s['peak_mb']:.1f} |\n")
-        write_explain(fh, explain)
+        write_explain(fh, explain, meta)
 
 
 if __name__ == "__main__":

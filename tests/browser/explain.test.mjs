@@ -189,3 +189,39 @@ test("explain report of forward dynamics compares crba and aba", async () => {
     await close();
   }
 });
+
+test("explain report of a 100-link chain: a few MB, CRBA's pictures left out with a note", async () => {
+  // A generated chain (as tools/scale.py writes them): CRBA's dense mass matrix makes its
+  // pictures quadratic in the links, so the report leaves them out unless crba is selected.
+  let urdf = '<robot name="chain"><link name="l0"/>';
+  for (let k = 1; k <= 100; k++) {
+    urdf +=
+      `<joint name="j${k}" type="revolute"><parent link="l${k - 1}"/><child link="l${k}"/>` +
+      `<origin xyz="0 0.01 0.1"/><axis xyz="${["1 0 0", "0 1 0", "0 0 1"][k % 3]}"/>` +
+      `<limit lower="-3" upper="3" effort="10" velocity="10"/></joint>` +
+      `<link name="l${k}"><inertial><origin xyz="0.05 0.01 0.02"/><mass value="1"/>` +
+      `<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.015"/></inertial></link>`;
+  }
+  const chain = path.join(outDir, "chain100.urdf");
+  fs.writeFileSync(chain, urdf + "</robot>");
+  const file = path.join(outDir, "explain-chain100.html");
+  fgdyn("explain", chain, "--problem", "forward", "-o", file);
+  const bytes = fs.statSync(file).size;
+  assert.ok(bytes < 8e6, `report of ${bytes} bytes`);
+  const { page, problems, requests, close } = await open(file);
+  try {
+    assert.equal(await page.locator("#ordering-select").inputValue(), "aba");
+    assert.ok((await page.locator("#graph-view svg path.factor-edge").count()) > 0);
+    await page.selectOption("#ordering-select", "crba");
+    assert.match(await text(page, "#graph-view"), /pictures of ordering crba .* left out/);
+    assert.match(await text(page, "#matrix-view"), /--ordering crba/);
+    await page.locator("#step-slider").fill("3");
+    assert.match(await text(page, "#step-label"), /^Step 3 of 300 \(crba\)/);
+    await page.selectOption("#ordering-select", "colamd");
+    assert.ok((await page.locator("#filled-view svg rect").count()) > 0);
+    assert.deepEqual(problems, [], "console errors");
+    assert.deepEqual(requests, [], "network requests");
+  } finally {
+    await close();
+  }
+});

@@ -62,7 +62,7 @@ use fgdyn_dynamics::{DynamicsGraph, DynamicsPlan};
 use fgdyn_elim::VarId;
 
 pub use figures::{paper_figures, Figure};
-pub use report::{explain_html, explain_orderings};
+pub use report::{explain_html, explain_orderings, PICTURE_BUDGET};
 
 /// Options of the factor-graph picture.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

@@ -15,7 +15,10 @@
 //! `data-elim`) and of the whole Bayes net (`dag`: edges with `data-step`), from which the
 //! page draws step `k` by removing what is not there yet (or any more) and hollowing
 //! variables; `steps` holds the labels only. Whole pictures per step made the report
-//! quadratic in the graph (66 MB for a 32-DoF robot).
+//! quadratic in the graph (66 MB for a 32-DoF robot). Beside the selected ordering, the
+//! report embeds the others' pictures within [`PICTURE_BUDGET`]; an ordering past it (CRBA's
+//! dense mass matrix on a long chain) keeps its table row, order and step labels, and its
+//! pictures are replaced by a note (`omitted`).
 
 use crate::scene::esc;
 use crate::FactorGraphOptions;
@@ -40,6 +43,12 @@ pub fn explain_orderings(known: &[Known]) -> Vec<Ordering> {
     ]);
     v
 }
+
+/// Bytes of pictures (SVG and listing text) a report embeds beside the selected ordering's,
+/// which are always there: the other orderings' are embedded in table order while their total
+/// stays within it, the rest replaced by a note (CRBA's dense mass matrix alone is 16 MB on a
+/// 100-link chain; every other ordering about 1 MB).
+pub const PICTURE_BUDGET: usize = 4_000_000;
 
 /// A JSON string literal that is also safe inside an HTML `<script>` element.
 fn js(s: &str) -> String {
@@ -120,6 +129,7 @@ pub fn explain_html(plans: &[DynamicsPlan], selected: usize) -> String {
     // ---- data: per ordering, per step ------------------------------------------------------
     let mut data = String::new();
     let _ = write!(data, "{{\"selected\":{selected},\"orderings\":[");
+    let mut spent = 0;
     for (oi, p) in plans.iter().enumerate() {
         if oi > 0 {
             data.push(',');
@@ -152,26 +162,46 @@ pub fn explain_html(plans: &[DynamicsPlan], selected: usize) -> String {
                 crate::loops::net_scene(p),
             ),
         };
-        let _ = write!(
-            data,
-            "],\"graph\":{},\"dag\":{},\"steps\":[",
-            js(&inline_svg(&graph_view.to_svg(), "graph")),
-            js(&inline_svg(&dag_view.to_svg(), "dag"))
-        );
+        let pictures = [
+            ("graph", inline_svg(&graph_view.to_svg(), "graph")),
+            ("dag", inline_svg(&dag_view.to_svg(), "dag")),
+            ("matrix", inline_svg(&crate::matrix_svg(p, false), "matrix")),
+            ("filled", inline_svg(&crate::matrix_svg(p, true), "filled")),
+            ("tree", inline_svg(&crate::bayes_tree_svg(p), "tree")),
+            ("algorithm", crate::algorithm_listing(p)),
+        ];
+        let size: usize = pictures.iter().map(|(_, x)| x.len()).sum();
+        let omitted = oi != selected && spent + size > PICTURE_BUDGET;
+        if oi != selected && !omitted {
+            spent += size;
+        }
+        if omitted {
+            let _ = write!(
+                data,
+                "],\"omitted\":{}",
+                js(&format!(
+                    "The pictures of ordering {name} ({:.1} MB) are left out to keep this report \
+                     small: `fgdyn explain` with the same arguments and `--ordering {name}` \
+                     shows them.",
+                    size as f64 / 1e6,
+                    name = p.ordering_name()
+                ))
+            );
+        } else {
+            data.push(']');
+        }
+        for (key, x) in &pictures {
+            let x = if omitted { "" } else { x.as_str() };
+            let _ = write!(data, ",\"{key}\":{}", js(x));
+        }
+        data.push_str(",\"steps\":[");
         for k in 0..=order.len() {
             if k > 0 {
                 data.push(',');
             }
             let _ = write!(data, "{{\"label\":{}}}", js(&step_label(p, k)));
         }
-        let _ = write!(
-            data,
-            "],\"matrix\":{},\"filled\":{},\"tree\":{},\"algorithm\":{}}}",
-            js(&inline_svg(&crate::matrix_svg(p, false), "matrix")),
-            js(&inline_svg(&crate::matrix_svg(p, true), "filled")),
-            js(&inline_svg(&crate::bayes_tree_svg(p), "tree")),
-            js(&crate::algorithm_listing(p))
-        );
+        data.push_str("]}");
     }
     data.push_str("]}");
 
@@ -353,6 +383,7 @@ tr.selected{background:#dce8f7}tr.best td.flops{font-weight:bold}
 ol.order{display:flex;flex-wrap:wrap;gap:4px;list-style:none;padding:0;margin:6px 0;font-size:.9em}
 ol.order li{border:1px solid #bbb;border-radius:4px;padding:1px 6px;background:#fff;cursor:pointer}
 ol.order li.done{background:#e6e6e6;color:#777}ol.order li.current{background:#2b6cb0;color:#fff;border-color:#2b6cb0}
+p.omitted{color:#8a5a00;background:#fff8e6;border:1px solid #f0d9a8;padding:8px}
 pre{background:#f6f6f6;padding:10px;overflow:auto;font-size:.88em;line-height:1.35}
 footer{color:#777;font-size:.8em;margin-top:18px}
 "##;
@@ -379,8 +410,15 @@ function showStep(k){
     items[i].className=i<k-1?"done":(i===k-1?"current":"");
   }
 }
+// A picture, or the report's note where its ordering's pictures were left out.
+function show(id,svg){
+  var v=$(id),o=D.orderings[cur];
+  if(o.omitted){v.textContent="";var p=document.createElement("p");p.className="omitted";p.textContent=o.omitted;v.appendChild(p);}
+  else{v.innerHTML=svg;}
+  return v;
+}
 function draw(id,svg,k,hollow){
-  var v=$(id);v.innerHTML=svg;
+  var v=show(id,svg);
   var els=v.querySelectorAll("[data-born],[data-step]"),i,e;
   for(i=0;i<els.length;i++){
     e=els[i];
@@ -407,10 +445,8 @@ function showOrdering(i){
     li.addEventListener("click",function(){showStep(j+1);});
     list.appendChild(li);
   });
-  $("matrix-view").innerHTML=o.matrix;
-  $("filled-view").innerHTML=o.filled;
-  $("tree-view").innerHTML=o.tree;
-  $("algorithm-view").textContent=o.algorithm;
+  ["matrix","filled","tree"].forEach(function(k){show(k+"-view",o[k]);});
+  $("algorithm-view").textContent=o.omitted||o.algorithm;
   var rows=document.querySelectorAll("#flops-table tr.ordering-row");
   for(var r=0;r<rows.length;r++){rows[r].classList.toggle("selected",r===i);}
   showStep(Number(slider.value));

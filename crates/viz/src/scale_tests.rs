@@ -85,3 +85,28 @@ fn explain_report_grows_no_faster_than_the_dense_mass_matrix() {
     let (s16, s32) = (size(16), size(32));
     assert!((s32 as f64) < 3.5 * s16 as f64, "{s16} -> {s32} bytes");
 }
+
+#[test]
+fn an_ordering_over_the_picture_budget_is_left_out_unless_selected() {
+    // At 64 links CRBA's pictures (dense mass matrix, quadratic) pass the budget, ABA's do not.
+    let plans: Vec<DynamicsPlan> = [Ordering::Aba, Ordering::Crba]
+        .into_iter()
+        .map(|o| forward(64, o))
+        .collect();
+    let (aba, crba) = (
+        crate::explain_html(&plans, 0),
+        crate::explain_html(&plans, 1),
+    );
+    let note = "The pictures of ordering crba (";
+    assert!(aba.contains(note) && !aba.contains("The pictures of ordering aba"));
+    assert!(
+        !crba.contains("are left out"),
+        "the selected ordering is always drawn"
+    );
+    assert!(
+        crba.len() > aba.len() + crate::PICTURE_BUDGET,
+        "{} vs {} bytes",
+        crba.len(),
+        aba.len()
+    );
+}

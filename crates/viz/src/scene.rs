@@ -546,23 +546,46 @@ impl Scene {
         }
         let edge_data = data_of(self.edges.len(), &self.edge_data);
         let node_data = data_of(self.nodes.len(), &self.node_data);
-        s.push_str(r#"<g class="edges" fill="none">"#);
-        s.push('\n');
+        // The most common stroke goes on the group, so that edges (tens of thousands in a
+        // dense elimination picture) carry only what differs.
+        let width_of = |e: &Edge| if e.directed { "1.8" } else { "1.3" };
+        let mut strokes: std::collections::HashMap<(&str, &str), usize> = Default::default();
+        for e in &self.edges {
+            *strokes.entry((e.color, width_of(e))).or_default() += 1;
+        }
+        let common = (strokes.into_iter())
+            .max_by(|a, b| a.1.cmp(&b.1).then(b.0.cmp(&a.0)))
+            .map(|(k, _)| k);
+        match common {
+            Some((color, width)) => {
+                let _ = writeln!(
+                    s,
+                    r#"<g class="edges" fill="none" stroke="{color}" stroke-width="{width}">"#
+                );
+            }
+            None => s.push_str("<g class=\"edges\" fill=\"none\">\n"),
+        }
         for (ei, (e, &(a, c, b))) in self.edges.iter().zip(&routes).enumerate() {
+            // Within a twentieth of a pixel of the chord's midpoint: drawn as a line.
+            let straight =
+                ((a.0 + b.0) / 2.0 - c.0).abs() < 0.05 && ((a.1 + b.1) / 2.0 - c.1).abs() < 0.05;
             let _ = write!(
                 s,
-                r#"<path class="{}"{} d="M{},{} Q{},{} {},{}" stroke="{}" stroke-width="{}""#,
+                r#"<path class="{}"{} d="M{},{}"#,
                 e.class,
                 edge_data[ei],
                 fmt(a.0 + dx),
-                fmt(a.1 + dy),
-                fmt(c.0 + dx),
-                fmt(c.1 + dy),
-                fmt(b.0 + dx),
-                fmt(b.1 + dy),
-                e.color,
-                if e.directed { "1.8" } else { "1.3" }
+                fmt(a.1 + dy)
             );
+            if straight {
+                s.push_str(" L");
+            } else {
+                let _ = write!(s, " Q{},{} ", fmt(c.0 + dx), fmt(c.1 + dy));
+            }
+            let _ = write!(s, r#"{},{}""#, fmt(b.0 + dx), fmt(b.1 + dy));
+            if common != Some((e.color, width_of(e))) {
+                let _ = write!(s, r#" stroke="{}" stroke-width="{}""#, e.color, width_of(e));
+            }
             if e.dashed {
                 s.push_str(r#" stroke-dasharray="5,3""#);
             }
