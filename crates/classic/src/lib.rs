@@ -74,7 +74,7 @@ pub use floating::{
     mass_matrix_ff, rnea_ff, rnea_ff_into,
 };
 pub use hybrid::{aba, aba_into, hybrid, hybrid_into};
-pub use rnea::{bias_forces, gravity_torques, rnea, rnea_into, rnea_residual};
+pub use rnea::{bias_forces, gravity_torques, rnea, rnea_into, rnea_magnitudes, rnea_residual};
 
 #[cfg(test)]
 mod tests {

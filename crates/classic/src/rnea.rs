@@ -6,7 +6,7 @@ use crate::passes::{
 };
 use crate::{ClassicError, Data, Gravity};
 use fgdyn_model::Robot;
-use fgdyn_spatial::{ad_transpose_mul, Twist, Vec3, Wrench};
+use fgdyn_spatial::{ad, ad_transpose_mul, Twist, Wrench};
 
 /// Inverse dynamics by the recursive Newton–Euler algorithm (Lynch & Park §8.3), into `tau`.
 ///
@@ -113,21 +113,76 @@ pub fn gravity_torques(
 }
 
 /// How well `(q̈, τ)` satisfy the equations of motion: `max |rnea(q, q̇, q̈) − τ|` relative to
-/// the sizes of the terms (`τ`, `M q̈`, the bias `h`), no external wrenches. A check of any
-/// solver's answer that needs no answer of our own to compare with (the fuzz harness and the
-/// singular-problem tests use it).
+/// the sizes of the terms, no external wrenches. A check of any solver's answer that needs no
+/// answer of our own to compare with (the fuzz harness and the singular-problem tests use it).
+///
+/// The sizes are those a backward-stable solver's rounding is relative to: `|τ|` and the
+/// magnitudes [`rnea_magnitudes`] of every product RNEA sums (`G V̇`, `ad(V)ᵀ G V`,
+/// `ad(V) A q̇`, gravity), not their net value: a bias `h` of 1e21 summed from velocity
+/// products of 1e24 (q̇ = 1e12) is only known to 1e8.
 pub fn rnea_residual(
     robot: &Robot,
     (q, qd): (&[f64], &[f64]),
     (qdd, tau): (&[f64], &[f64]),
     gravity: &Gravity,
 ) -> Result<f64, ClassicError> {
-    let zero = vec![0.0; robot.dof()];
     let full = rnea(robot, q, qd, qdd, gravity, None)?;
-    let inertial = rnea(robot, q, &zero, qdd, &Gravity(Vec3::zeros()), None)?;
-    let bias = rnea(robot, q, qd, &zero, gravity, None)?;
+    let terms = rnea_magnitudes(robot, q, qd, qdd, gravity)?;
     let amax = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    let scale = 1e-300 + amax(tau) + amax(&inertial) + amax(&bias);
+    let scale = 1e-300 + amax(tau) + amax(&terms);
     let r = (full.iter().zip(tau)).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
     Ok(r / scale)
+}
+
+/// RNEA on magnitudes: per joint, an upper bound of the absolute values of the terms its `τ_i`
+/// is summed from. The passes of [`rnea_into`] with every matrix replaced by its entrywise
+/// absolute value and every vector by its magnitude (`|X|` of `Ad(T_{i,p})`, `|G_i|`,
+/// `|ad(V)|`), so the bound holds whatever cancels:
+///
+/// * `|V_i| = |X_i| |V_p| + |A_i| |q̇_i|`,
+/// * `|V̇_i| = |X_i| |V̇_p| + |A_i| |q̈_i| + |ad(V_i)| |A_i| |q̇_i|` (`|V̇_0| = |g|`),
+/// * `|F_i| = |G_i| |V̇_i| + |ad(V_i)|ᵀ |G_i| |V_i| + Σ_c |X_c|ᵀ |F_c|`,
+/// * `|τ_i| = |A_i|ᵀ |F_i|`.
+pub fn rnea_magnitudes(
+    robot: &Robot,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    gravity: &Gravity,
+) -> Result<Vec<f64>, ClassicError> {
+    check_inputs(robot, &[("q", q), ("qd", qd), ("qdd", qdd)], None)?;
+    let n = robot.dof();
+    let abs_ad = |v: &Twist| ad(v).abs();
+    let (mut twist, mut accel) = (vec![Twist::zeros(); n], vec![Twist::zeros(); n]);
+    let mut wrench = vec![Wrench::zeros(); n];
+    let mut x = Vec::with_capacity(n);
+    let accel0 = base_accel(gravity).abs();
+    for (i, joint) in robot.joints.iter().enumerate() {
+        // |Ad(T_{i,p})|: the absolute adjoint of body i seen from its parent.
+        let xi = robot.joint_transform(i, q[i]).inverse().adjoint().abs();
+        let axis = joint.screw_axis.abs();
+        let (v_p, a_p) = match joint.parent {
+            None => (Twist::zeros(), accel0),
+            Some(p) => (twist[p], accel[p]),
+        };
+        twist[i] = xi * v_p + axis * qd[i].abs();
+        accel[i] = xi * a_p + axis * qdd[i].abs() + abs_ad(&twist[i]) * axis * qd[i].abs();
+        let g = robot.bodies[i].inertia.matrix().abs();
+        wrench[i] = g * accel[i] + abs_ad(&twist[i]).transpose() * (g * twist[i]);
+        x.push(xi);
+    }
+    let mut tau = vec![0.0; n];
+    for i in (0..n).rev() {
+        let joint = &robot.joints[i];
+        tau[i] = joint.screw_axis.abs().dot(&wrench[i]);
+        if let Some(p) = joint.parent {
+            let to_parent = x[i].transpose() * wrench[i];
+            wrench[p] += to_parent;
+        }
+    }
+    if tau.iter().all(|t| t.is_finite()) {
+        Ok(tau)
+    } else {
+        check_output(robot, "tau (magnitudes)", &tau).map(|_| tau)
+    }
 }

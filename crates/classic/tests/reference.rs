@@ -62,3 +62,51 @@ fn all_reference_robots() {
         check(name);
     }
 }
+
+/// `rnea_magnitudes` bounds every sum RNEA forms: `|τ|`, `|M q̈|` and `|h|` joint by joint, on
+/// every reference robot's cases; and it is tight where nothing cancels (one link, q̇ = 0).
+#[test]
+fn rnea_magnitudes_bound_every_term() {
+    for name in ROBOTS {
+        let r = Reference::load(name);
+        let robot = Robot::from_urdf_file(r.urdf_path()).unwrap();
+        let g = Gravity(Vec3::from(r.gravity));
+        let zero = vec![0.0; robot.dof()];
+        for case in &r.cases {
+            let m = rnea_magnitudes(&robot, &case.q, &case.v, &case.a, &g).unwrap();
+            let tau = rnea(&robot, &case.q, &case.v, &case.a, &g, None).unwrap();
+            let inertial = rnea(
+                &robot,
+                &case.q,
+                &zero,
+                &case.a,
+                &Gravity(Vec3::zeros()),
+                None,
+            );
+            let bias = rnea(&robot, &case.q, &case.v, &zero, &g, None).unwrap();
+            for (j, &mj) in m.iter().enumerate() {
+                for (what, x) in [
+                    ("tau", tau[j]),
+                    ("M qdd", inertial.as_ref().unwrap()[j]),
+                    ("h", bias[j]),
+                ] {
+                    assert!(
+                        x.abs() <= mj * (1.0 + 1e-12),
+                        "{name} joint {j}: |{what}| {x} > {mj}"
+                    );
+                }
+            }
+        }
+    }
+    // A point mass of 2 kg 0.5 m out along x on a joint about z, q̈ = 3: |τ| = m r² q̈ = 1.5.
+    let one = Robot::from_urdf_str(
+        r#"<robot name="one"><link name="base"/><link name="l"><inertial><origin xyz="0.5 0 0"/>
+        <mass value="2"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
+        <joint name="j" type="revolute"><parent link="base"/><child link="l"/><axis xyz="0 0 1"/>
+        <limit lower="-3" upper="3" effort="1" velocity="1"/></joint></robot>"#,
+        "one.urdf",
+    )
+    .unwrap();
+    let m = rnea_magnitudes(&one, &[0.0], &[0.0], &[3.0], &Gravity(Vec3::zeros())).unwrap();
+    assert!((m[0] - 1.5).abs() < 1e-12, "{m:?}");
+}

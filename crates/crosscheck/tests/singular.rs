@@ -325,3 +325,63 @@ fn a_far_com_does_not_make_a_stacked_step_refuse() {
         }
     }
 }
+
+/// A light 2R arm (0.01 kg links, 0.05 kg m² about their COMs; the fuzz case's SDF, collision
+/// and visual elements left out) with joints about z then y.
+const LIGHT_RR: &str = "<sdf version='1.6'><model name='light_rr'>\
+    <link name='link_0'><inertial><pose>0 0 0.1 0 0 0</pose><mass>0.01</mass><inertia>\
+    <ixx>0.05</ixx><ixy>0</ixy><ixz>0</ixz><iyy>0.06</iyy><iyz>0</iyz><izz>0.03</izz></inertia>\
+    </inertial></link>\
+    <link name='link_1'><inertial><pose>0 0 0.5 0 0 0</pose><mass>0.01</mass><inertia>\
+    <ixx>0.05</ixx><ixy>0</ixy><ixz>0</ixz><iyy>0.06</iyy><iyz>0</iyz><izz>0.03</izz></inertia>\
+    </inertial></link>\
+    <link name='link_2'><inertial><pose>0 0 1.1 0 0 0</pose><mass>0.01</mass><inertia>\
+    <ixx>0.05</ixx><ixy>0</ixy><ixz>0</ixz><iyy>0.06</iyy><iyz>0</iyz><izz>0.03</izz></inertia>\
+    </inertial></link>\
+    <joint name='joint_1' type='revolute'><pose>0 0 0.2 0 0 0</pose><child>link_1</child>\
+    <parent>link_0</parent><axis><xyz>0 0 1</xyz></axis></joint>\
+    <joint name='joint_2' type='revolute'><pose>0 0 0.8 0 0 0</pose><child>link_2</child>\
+    <parent>link_1</parent><axis><xyz>0 1 0</xyz></axis></joint></model></sdf>";
+
+/// The fuzz case of [`LIGHT_RR`] spun at q̇₂ = 1e12 rad/s, forward dynamics: velocity products
+/// of ~1e22 sum to a q̈₁ of ~1e11. The elimination is backward stable relative to the system's
+/// largest terms, so a generic ordering (`nd`) answered with a residual of 3e-5 of the
+/// equations' terms (q̈₁ = −1.28870e11 for classic's −1.28904e11) until such inputs were
+/// refined (`fgdyn_dynamics::refines`): every ordering now satisfies the equations to rounding.
+#[test]
+fn extreme_velocities_are_refined_to_the_equations() {
+    let robot = Robot::from_sdf_str(LIGHT_RR, "light_rr.sdf").unwrap();
+    let n = robot.dof();
+    assert_eq!(n, 2);
+    let forward = DynamicsGraph::new(&robot, &vec![Known::Tau; n]).unwrap();
+    let g = classic::Gravity::default();
+    let mut worst = 0.0f64;
+    let tau = [0.5430120255502695, 1.396371809666081];
+    let states = [
+        ([0.555545592254922, -0.0913522020883315], 1e12),
+        ([1.2, 2.1], -3e11),
+        ([-2.9, 0.4], 1e9),
+    ];
+    for (q, qd2) in states {
+        let qd = [-2.0426633865426904, qd2];
+        let reference = classic::aba(&robot, &q, &qd, &tau, &g, None).unwrap();
+        assert!(relative_residual(&robot, &q, &qd, &reference, &tau) <= 1e-12);
+        for ordering in Ordering::all() {
+            let Ok(plan) = forward.plan(&ordering) else {
+                continue;
+            };
+            let out = plan.solve(&Input::new(&q, &qd, &[0.0; 2], &tau)).unwrap();
+            let r = relative_residual(&robot, &q, &qd, &out.qdd, &out.tau);
+            worst = worst.max(r);
+            for (a, b) in out.qdd.iter().zip(&reference) {
+                assert!(
+                    (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
+                    "{}: qdd {:?}, classic {reference:?} (residual {r:e})",
+                    ordering.name(),
+                    out.qdd
+                );
+            }
+        }
+    }
+    assert!(worst <= 1e-12, "largest residual {worst:e}");
+}

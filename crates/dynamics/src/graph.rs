@@ -186,6 +186,32 @@ pub struct Workspace {
     gravity_body: Vec<Vec3>,
     /// World poses of the bodies (graphs with loops only; empty otherwise).
     world_T_body: Vec<Pose>,
+    /// Iterative refinement of extreme inputs ([`refines`]): the residual system and the
+    /// correction; empty until a solve needs them.
+    refine: Vec<f64>,
+    delta: Vec<f64>,
+}
+
+/// Above this `|q̇_j|` (rad/s or m/s) a solve is refined ([`refines`]).
+pub const REFINE_VELOCITY: f64 = 1e6;
+/// Above this `|q̈_j|`, `|τ_j|` or `|g|` a solve is refined ([`refines`]).
+pub const REFINE_MAGNITUDE: f64 = 1e12;
+/// The most refinement steps of one solve.
+pub const REFINE_STEPS: usize = 10;
+/// Refinement stops at this factorwise backward error (a few rounding units).
+pub const REFINE_TOL: f64 = 1e-14;
+
+/// Whether a solve of `input` is checked and refined (see [`DynamicsPlan::solve_into`]):
+/// inputs far outside any physical robot's (`|q̇| > REFINE_VELOCITY`, or `|q̈|`, `|τ|`,
+/// `|g|` > [`REFINE_MAGNITUDE`]), whose velocity products and given values can be many orders
+/// larger than the terms of a light body's equations. Others are not checked: their cost stays
+/// that of the elimination alone.
+pub fn refines(input: &Input) -> bool {
+    let over = |v: &[f64], bound: f64| v.iter().fold(false, |o, x| o | (x.abs() > bound));
+    over(input.qd, REFINE_VELOCITY)
+        || over(input.qdd, REFINE_MAGNITUDE)
+        || over(input.tau, REFINE_MAGNITUDE)
+        || over(input.gravity.as_slice(), REFINE_MAGNITUDE)
 }
 
 /// The known quantities of one solve.
@@ -546,6 +572,8 @@ impl DynamicsPlan {
             solution: vec![0.0; g.graph.solution_len()],
             gravity_body: vec![Vec3::zeros(); n],
             world_T_body: vec![Pose::identity(); poses],
+            refine: Vec::new(),
+            delta: Vec::new(),
         }
     }
 
@@ -575,6 +603,9 @@ impl DynamicsPlan {
                 let what = format!("{} (ordering {})", g.problem_name(), self.ordering_name);
                 elim_err(g, &what, e)
             })?;
+        if refines(input) {
+            self.refine(ws)?;
+        }
         // Read the solution back.
         let sol = &ws.solution;
         let ov = if g.base.is_some() { ROOT_NV } else { 0 };
@@ -675,6 +706,63 @@ impl DynamicsPlan {
             &mut ws.world_T_body[..],
         );
         g.fill(&self.layout, bufs, input, &world_T_base, out);
+        Ok(())
+    }
+    /// The componentwise backward error of the last solve in `ws`: the largest relative change
+    /// of the graph's coefficients (eqs. 5–7 filled for that state) that its answer solves
+    /// exactly, `max_i |b − A x|_i / (|A| |x| + |b|)_i` (`fgdyn_elim::Graph::residual_into`).
+    /// A few rounding units for a stable solve.
+    pub fn backward_error(&self, ws: &mut Workspace) -> Result<f64, DynamicsError> {
+        if ws.plan_id != self.id {
+            return Err(DynamicsError::ForeignWorkspace { what: "workspace" });
+        }
+        let g = &self.graph;
+        ws.refine.resize(ws.values.len(), 0.0);
+        (g.graph
+            .residual_into(&ws.values, &ws.solution, &mut ws.refine))
+        .map_err(|e| elim_err(g, "the backward error", e))
+    }
+
+    /// Iterative refinement of the solution in `ws` (inputs where [`refines`]): while the
+    /// factorwise backward error (`fgdyn_elim::Graph::residual_into`) is above [`REFINE_TOL`]
+    /// and falls, up to [`REFINE_STEPS`] times, the residual `r = b − A x` of the graph's
+    /// equations is solved by the same plan and the correction added (a step that does not
+    /// lower it is undone). The elimination is backward stable relative to the largest terms
+    /// of the system, so a velocity product of 1e300 in one body's (5) (q̇ = 1e150) can swamp
+    /// the equations of a light body next to it; a step shrinks that error by about the
+    /// rounding unit times the system's condition.
+    fn refine(&self, ws: &mut Workspace) -> Result<(), DynamicsError> {
+        let g = &self.graph;
+        let what = || format!("{} (ordering {})", g.problem_name(), self.ordering_name);
+        ws.refine.resize(ws.values.len(), 0.0);
+        ws.delta.resize(ws.solution.len(), 0.0);
+        let mut omega = (g
+            .graph
+            .residual_into(&ws.values, &ws.solution, &mut ws.refine))
+        .map_err(|e| elim_err(g, &what(), e))?;
+        for _ in 0..REFINE_STEPS {
+            if omega <= REFINE_TOL {
+                break;
+            }
+            (self
+                .plan
+                .solve_into(&ws.refine, &mut ws.elim, &mut ws.delta))
+            .map_err(|e| elim_err(g, &what(), e))?;
+            for (x, d) in ws.solution.iter_mut().zip(&ws.delta) {
+                *x += d;
+            }
+            let next = (g
+                .graph
+                .residual_into(&ws.values, &ws.solution, &mut ws.refine))
+            .map_err(|e| elim_err(g, &what(), e))?;
+            if next.is_nan() || next >= omega {
+                for (x, d) in ws.solution.iter_mut().zip(&ws.delta) {
+                    *x -= d;
+                }
+                break;
+            }
+            omega = next;
+        }
         Ok(())
     }
     /// Solves one state (allocating the buffers). See [`DynamicsPlan::solve_into`].

@@ -46,8 +46,8 @@ mod pool;
 pub use batch::{solve_batch, solve_batch_into, solve_batch_joints_into, BatchWorkspace};
 pub use fgdyn_elim::OrderingMethod;
 pub use graph::{
-    DerivativeWorkspace, Derivatives, DynamicsGraph, DynamicsPlan, Input, Output, VarKind,
-    Workspace,
+    refines, DerivativeWorkspace, Derivatives, DynamicsGraph, DynamicsPlan, Input, Output, VarKind,
+    Workspace, REFINE_MAGNITUDE, REFINE_STEPS, REFINE_TOL, REFINE_VELOCITY,
 };
 pub use loops::{FactorRole, LoopProblem, LoopSpec, PlaneMode, TreeJoint};
 pub use orderings::{Ordering, ToOrdering};

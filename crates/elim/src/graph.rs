@@ -355,6 +355,71 @@ impl Graph {
         }
         Ok(sys)
     }
+    /// The residual of `solution` as a right-hand side, for a step of iterative refinement:
+    /// `residual` becomes `values` with every factor's right-hand side `b` replaced by
+    /// `b − A x`, so that solving it gives the correction `δ` (`x + δ` solves the system).
+    /// Returns the factorwise backward error of `x` on the hard factors (Oettli–Prager per
+    /// factor), `max_f ‖b − A x‖∞ / ‖|A| |x| + |b|‖∞` over the rows of each factor (0 for a
+    /// factor whose terms are all 0): the relative change of each factor's coefficients that `x`
+    /// solves exactly. Per factor, not per row: a factor's rows are one vector equation (a
+    /// spatial one, eqs. 5–6), and a row whose terms are all zero but for rounding would make
+    /// a per-row measure 1. A stable elimination keeps it near the rounding unit when the
+    /// factors' scales are alike; when they differ by many orders only refinement does (see
+    /// `fgdyn_dynamics`' extreme inputs).
+    pub fn residual_into(
+        &self,
+        values: &[f64],
+        solution: &[f64],
+        residual: &mut [f64],
+    ) -> Result<f64, ElimError> {
+        for (what, expected, got) in [
+            ("values", self.values_len, values.len()),
+            ("solution", self.solution_len, solution.len()),
+            ("residual", self.values_len, residual.len()),
+        ] {
+            if got != expected {
+                return Err(ElimError::SizeMismatch {
+                    what,
+                    expected,
+                    got,
+                });
+            }
+        }
+        residual.copy_from_slice(values);
+        let mut omega = 0.0f64;
+        let mut mag = Vec::new();
+        for (fi, f) in self.factors.iter().enumerate() {
+            let rhs = self.rhs_range(FactorId(fi));
+            mag.clear();
+            mag.extend(values[rhs.clone()].iter().map(|b| b.abs()));
+            let r = &mut residual[rhs];
+            for (k, blk) in f.blocks.iter().enumerate() {
+                let a = &values[self.block_range(FactorId(fi), k)];
+                let var = &self.vars[blk.var.0];
+                let x = &solution[var.offset..var.offset + var.dim];
+                for (j, xj) in x.iter().enumerate() {
+                    let col = &a[j * f.rows..(j + 1) * f.rows];
+                    for i in 0..f.rows {
+                        r[i] -= col[i] * xj;
+                        mag[i] += (col[i] * xj).abs();
+                    }
+                }
+            }
+            if f.kind == FactorKind::Hard {
+                let amax = |v: &mut dyn Iterator<Item = f64>| v.fold(0.0f64, |m, x| m.max(x));
+                let (r_max, m_max) = (
+                    amax(&mut r.iter().map(|x| x.abs())),
+                    amax(&mut mag.iter().copied()),
+                );
+                if m_max > 0.0 {
+                    omega = omega.max(r_max / m_max);
+                } else if r_max != 0.0 {
+                    omega = f64::INFINITY;
+                }
+            }
+        }
+        Ok(omega)
+    }
     /// For each variable, the factors touching it (sorted).
     pub(crate) fn var_factors(&self) -> Vec<Vec<usize>> {
         let mut vf = vec![Vec::new(); self.vars.len()];
