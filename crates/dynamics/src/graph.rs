@@ -692,6 +692,7 @@ mod output;
 pub use output::Output;
 mod derivatives;
 pub use derivatives::{DerivativeWorkspace, Derivatives};
+mod lane_fill;
 mod lanes;
 pub(crate) use lanes::{Dest, LaneSolver};
 mod simd;

@@ -351,3 +351,194 @@ fn lanes_match_pinocchio() {
         }
     }
 }
+
+/// Random floating-base states of `robot` (solo12 with a free-flyer): the root's position and
+/// unit quaternion `[x y z qx qy qz qw]` then the joints; q̇, q̈, τ of `nv`; external wrenches
+/// (the base's last) on some states; gravity varied.
+fn floating_states(robot: &Robot, count: usize, seed: u64) -> Vec<State> {
+    let (n, nv) = (robot.dof(), robot.nv());
+    let mut r = Lcg(seed);
+    (0..count)
+        .map(|k| {
+            let mut q = r.values(3, 0.5);
+            let quat = r.values(4, 1.0);
+            let norm = quat.iter().map(|x| x * x).sum::<f64>().sqrt();
+            q.extend(quat.iter().map(|x| x / norm));
+            q.extend(r.values(n, 3.0));
+            let gravity = Vec3::new(r.uniform(), r.uniform(), -9.81 + r.uniform());
+            let ext = (k % 3 == 2).then(|| {
+                (0..n + 1)
+                    .map(|_| Wrench::from_column_slice(&r.values(6, 5.0)))
+                    .collect()
+            });
+            (
+                q,
+                r.values(nv, 2.0),
+                r.values(nv, 5.0),
+                r.values(nv, 20.0),
+                gravity,
+                Twist::zeros(),
+                ext,
+            )
+        })
+        .collect()
+}
+
+/// Lanes against one `solve_into` per state to `tol` relative (every output vector), and the
+/// same first error, for full outputs and q̈/τ only, on 1 and 2 threads; returns the largest
+/// relative difference.
+fn check_batch_tol(what: &str, plan: &DynamicsPlan, inputs: &[Input], tol: f64) -> f64 {
+    let mut ws = plan.new_workspace();
+    let expected: Vec<Result<Output, String>> = inputs
+        .iter()
+        .map(|i| {
+            let mut o = Output::default();
+            plan.solve_into(&mut ws, i, &mut o)
+                .map(|()| o)
+                .map_err(|e| e.to_string())
+        })
+        .collect();
+    let first_err = expected
+        .iter()
+        .enumerate()
+        .find_map(|(k, r)| r.as_ref().err().map(|e| (k, e.clone())));
+    let mut worst = 0.0f64;
+    let mut cmp = |what: &str, got: &[f64], exp: &[f64]| {
+        assert_eq!(got.len(), exp.len(), "{what}");
+        for (k, (g, e)) in got.iter().zip(exp).enumerate() {
+            let d = (g - e).abs() / e.abs().max(1.0);
+            assert!(d <= tol, "{what}[{k}]: lanes {g}, scalar {e}");
+            worst = worst.max(d);
+        }
+    };
+    let nv = plan.dynamics_graph().robot().nv();
+    for threads in [1, 2] {
+        let mut outputs = vec![Output::default(); inputs.len()];
+        let result = solve_batch(plan, inputs, &mut outputs, threads);
+        assert_eq!(
+            result.map_err(|(k, e)| (k, e.to_string())),
+            first_err.clone().map_or(Ok(()), Err),
+            "{what}, {threads} threads"
+        );
+        let flat = |v: &Vec<Twist>| v.iter().flat_map(|t| t.iter().copied()).collect::<Vec<_>>();
+        for (k, (got, exp)) in outputs.iter().zip(&expected).enumerate() {
+            if let Ok(exp) = exp {
+                let w = format!("{what}, {threads} threads, state {k}");
+                cmp(&format!("{w} qdd"), &got.qdd, &exp.qdd);
+                cmp(&format!("{w} tau"), &got.tau, &exp.tau);
+                cmp(&format!("{w} twist"), &flat(&got.twist), &flat(&exp.twist));
+                let (ga, ea) = (flat(&got.twist_accel), flat(&exp.twist_accel));
+                cmp(&format!("{w} twist_accel"), &ga, &ea);
+                cmp(
+                    &format!("{w} wrench"),
+                    &flat(&got.wrench),
+                    &flat(&exp.wrench),
+                );
+            }
+        }
+        let mut bws = plan.new_batch_workspace(threads);
+        let (mut qdd, mut tau) = (vec![0.0; inputs.len() * nv], vec![0.0; inputs.len() * nv]);
+        let result = solve_batch_joints_into(plan, &mut bws, inputs, &mut qdd, &mut tau);
+        assert_eq!(
+            result.map_err(|(k, e)| (k, e.to_string())),
+            first_err.clone().map_or(Ok(()), Err),
+            "{what}, {threads} threads, joints only"
+        );
+        for (k, exp) in expected.iter().enumerate() {
+            if let Ok(exp) = exp {
+                let at = k * nv..(k + 1) * nv;
+                let w = format!("{what}, {threads} threads, joints only, state {k}");
+                cmp(&format!("{w} qdd"), &qdd[at.clone()], &exp.qdd);
+                cmp(&format!("{w} tau"), &tau[at], &exp.tau);
+            }
+        }
+    }
+    worst
+}
+
+/// The floating base on lanes (solo12 with a free-flyer, tests/reference/solo12_ff.json):
+/// inverse (root q̈ given, τ_root solved), forward (root τ given), the root q̈-known with the
+/// joints τ-known, and the reference's hybrid split; lanes equal single solves to 1e-12 and
+/// Pinocchio's values; states that fail (a quaternion that is not unit, a non-finite root
+/// entry, a base acceleration, wrong lengths) get the single solve's error.
+#[test]
+fn floating_base_lanes_equal_single_solves() {
+    let r = Reference::load("solo12_ff");
+    let robot = Robot::from_urdf_file(r.urdf_path())
+        .unwrap()
+        .with_floating_base();
+    let (n, nv) = (robot.dof(), robot.nv());
+    let mut root_accel = vec![Known::Tau; n + 1];
+    root_accel[0] = Known::Qdd;
+    let mut hybrid = vec![Known::Tau; n + 1];
+    for &k in &r.cases[0].hybrid.acc_known_idx {
+        hybrid[k - 5] = Known::Qdd;
+    }
+    let problems = [
+        ("inverse", vec![Known::Qdd; n + 1], vec![Ordering::Rnea]),
+        (
+            "forward",
+            vec![Known::Tau; n + 1],
+            vec![Ordering::Aba, Ordering::Crba],
+        ),
+        (
+            "root-accel",
+            root_accel,
+            vec![Ordering::Rnea, Ordering::Aba],
+        ),
+        ("hybrid", hybrid, vec![Ordering::Rnea, Ordering::Aba]),
+    ];
+    let data = floating_states(&robot, 21, 17);
+    let ins = inputs(&data);
+    let mut bad = floating_states(&robot, 21, 23);
+    bad[3].0[3] = 0.9; // a quaternion that is not unit
+    bad[6].1[2] = f64::NAN; // a non-finite root velocity
+    bad[9].2[0] = f64::INFINITY; // a non-finite root q̈ (read where the root q̈ is given)
+    bad[10].3[4] = f64::NAN; // a non-finite root τ (read where the root τ is given)
+    bad[12].5 = Twist::new(0.0, 0.0, 1.0, 0.0, 0.0, 0.0); // V̇_0 with a floating base
+    bad[15].1 = vec![0.0; nv - 1]; // wrong length
+    bad[19].1 = vec![1e200; nv]; // overflows inside the lane program
+    let bad_ins = inputs(&bad);
+    for (problem, known, orderings) in problems {
+        let graph = DynamicsGraph::new(&robot, &known).unwrap();
+        for ordering in orderings {
+            let plan = graph.plan(&ordering).unwrap();
+            let what = format!("solo12_ff {problem} {}", ordering.name());
+            assert!(plan.plan().is_compiled(), "{what}: lanes not exercised");
+            let mut worst = 0.0f64;
+            for count in [1, 5, 8, 11, 21] {
+                let w = format!("{what}, {count} states");
+                worst = worst.max(check_batch_tol(&w, &plan, &ins[..count], 1e-12));
+            }
+            check_batch_tol(&format!("{what}, failing states"), &plan, &bad_ins, 1e-12);
+            eprintln!("{what}: lanes vs scalar max relative difference {worst:.1e}");
+        }
+    }
+    // Pinocchio's values through the lanes (the reference's gravity).
+    let gravity = Vec3::from(r.gravity);
+    let zeros = vec![0.0; nv];
+    for (known, ordering) in [(Known::Qdd, Ordering::Rnea), (Known::Tau, Ordering::Aba)] {
+        let plan = DynamicsGraph::new(&robot, &vec![known; n + 1])
+            .unwrap()
+            .plan(&ordering)
+            .unwrap();
+        let ins: Vec<Input> = r
+            .cases
+            .iter()
+            .map(|c| match known {
+                Known::Qdd => with_gravity(Input::new(&c.q, &c.v, &c.a, &zeros), gravity),
+                Known::Tau => with_gravity(Input::new(&c.q, &c.v, &zeros, &c.tau), gravity),
+            })
+            .collect();
+        assert!(ins.len() > 1, "a lane group");
+        let mut outputs = vec![Output::default(); ins.len()];
+        solve_batch(&plan, &ins, &mut outputs, 2).unwrap();
+        for (c, out) in r.cases.iter().zip(&outputs) {
+            let what = format!("solo12_ff {}", ordering.name());
+            match known {
+                Known::Qdd => assert_close(&format!("{what} tau"), &out.tau, &c.tau_rnea),
+                Known::Tau => assert_close(&format!("{what} qdd"), &out.qdd, &c.a_aba),
+            };
+        }
+    }
+}

@@ -71,7 +71,7 @@ fn put_adjoint_tr(values: &mut [f64], tr_off: usize, r: &fgdyn_spatial::Mat3, u:
 /// [I_o ω + h × v; m v − h × ω]`, `ad(V)ᵀ (m_o, f) = [−ω × m_o − v × f; −ω × f]` and
 /// `G [0; g] = [h × g; m g]`.
 #[inline(always)]
-fn wrench_bias(gi: &OriginInertia, w: &Vec3, v: &Vec3, gravity: &Vec3) -> (Vec3, Vec3) {
+pub(super) fn wrench_bias(gi: &OriginInertia, w: &Vec3, v: &Vec3, gravity: &Vec3) -> (Vec3, Vec3) {
     let mo = gi.io * w + gi.h.cross(v);
     let fl = v * gi.mass - gi.h.cross(w);
     (

@@ -5,21 +5,20 @@
 //! non-finite values), is solved again by [`DynamicsPlan::solve_into`], so results and errors
 //! are those of the scalar solve.
 //!
-//! The fill below computes [`DynamicsPlan::solve_into`]'s formulas on lane values
-//! ([`super::simd::Simd`]: AVX-512 or AVX2 registers where the CPU has them, with fused
-//! multiply-adds and a branch-free sin/cos), so lanes agree with scalar solves to rounding; the
-//! lane tests compare the two on every reference robot.
+//! The fill (`super::lane_fill`) computes [`DynamicsPlan::solve_into`]'s formulas on lane
+//! values, so lanes agree with scalar solves to rounding; the lane tests compare the two on
+//! every reference robot, fixed and floating base.
+//!
+//! Trees with one of q̈, τ given at every joint run here, with a fixed or a floating base (the
+//! root joint's 7 q / 6 q̇ lead the state; its q̈ or τ given, the other solved); loops take the
+//! scalar solve.
 
 use super::{DynamicsPlan, Input, Output, Workspace};
 use crate::{DynamicsError, Known};
 use fgdyn_elim::simd::LaneBuf;
 use fgdyn_elim::{Lane, LaneWorkspace, LANES};
-use fgdyn_model::JointMotion;
-use fgdyn_spatial::{Pose, Twist, Vec3};
-
-#[cfg(target_arch = "x86_64")]
-use super::simd::{Avx2, Avx512};
-use super::simd::{Portable, Simd, SinCos};
+use fgdyn_model::floating::{self, ROOT_NV};
+use fgdyn_spatial::Twist;
 
 /// Where a batch's results go: whole [`Output`]s, or q̈ and τ only (`n` per state,
 /// state-major).
@@ -54,18 +53,18 @@ impl<'a> Dest<'a> {
 /// Per-thread buffers of the lane path.
 #[derive(Clone, Debug)]
 pub(crate) struct LaneSolver {
-    elim: LaneWorkspace,
+    pub(super) elim: LaneWorkspace,
     /// Twist of each body, lanes: angular at [`L3`] `2 i`, linear at `2 i + 1` (see [`l3`]).
-    twist: LaneBuf,
+    pub(super) twist: LaneBuf,
     /// Gravity in each body's frame, lanes: [`L3`] `i`.
-    gravity: LaneBuf,
+    pub(super) gravity: LaneBuf,
     /// q, q̇ and the known one of q̈, τ of each joint, lanes.
-    q: LaneBuf,
-    qd: LaneBuf,
-    qkn: LaneBuf,
+    pub(super) q: LaneBuf,
+    pub(super) qd: LaneBuf,
+    pub(super) qkn: LaneBuf,
     /// The known one of q̈, τ when it is the same for every joint (inverse or forward
     /// dynamics), for the read-back.
-    uniform: Option<Known>,
+    pub(super) uniform: Option<Known>,
     /// For the states solved one at a time.
     scalar: Workspace,
     /// Their output when the batch keeps only q̈ and τ.
@@ -79,173 +78,15 @@ fn get_lane6(values: &[Lane], off: usize, j: usize) -> Twist {
     Twist::new(s[0][j], s[1][j], s[2][j], s[3][j], s[4][j], s[5][j])
 }
 
-/// `[e(0), e(1), e(2)]` for `arr3!(|k| e(k))`, written out: closures that compute on lane
-/// values are not always inlined into the `target_feature` callers, and then call every
-/// intrinsic as a function.
-macro_rules! arr3 {
-    (|$k:ident| $e:expr) => {
-        [
-            {
-                let $k = 0;
-                $e
-            },
-            {
-                let $k = 1;
-                $e
-            },
-            {
-                let $k = 2;
-                $e
-            },
-        ]
-    };
-}
-
-/// Three lane values (a 3-vector per state).
-type V3<S> = [S; 3];
-/// A 3-vector per state in memory.
-type L3 = [Lane; 3];
-
-/// [`L3`] number `k` of `buf`.
-#[inline(always)]
-fn l3(buf: &[Lane], k: usize) -> &L3 {
-    (&buf[3 * k..3 * k + 3]).try_into().expect("3 lanes")
-}
-#[inline(always)]
-fn l3_mut(buf: &mut [Lane], k: usize) -> &mut L3 {
-    (&mut buf[3 * k..3 * k + 3]).try_into().expect("3 lanes")
-}
-
-/// # Safety
-/// The CPU must support `S`.
-#[inline(always)]
-unsafe fn load3<S: Simd>(v: &L3) -> V3<S> {
-    [S::load(&v[0]), S::load(&v[1]), S::load(&v[2])]
-}
-#[inline(always)]
-fn store3<S: Simd>(v: &V3<S>, dst: &mut L3) {
-    for k in 0..3 {
-        v[k].store(&mut dst[k]);
-    }
-}
-/// # Safety
-/// The CPU must support `S`.
-#[inline(always)]
-unsafe fn splat3<S: Simd>(c: &Vec3) -> V3<S> {
-    [S::splat(c.x), S::splat(c.y), S::splat(c.z)]
-}
-#[inline(always)]
-fn add3<S: Simd>(a: &V3<S>, b: &V3<S>) -> V3<S> {
-    [a[0].add(b[0]), a[1].add(b[1]), a[2].add(b[2])]
-}
-#[inline(always)]
-fn sub3<S: Simd>(a: &V3<S>, b: &V3<S>) -> V3<S> {
-    [a[0].sub(b[0]), a[1].sub(b[1]), a[2].sub(b[2])]
-}
-#[inline(always)]
-fn scale3<S: Simd>(a: &V3<S>, s: f64) -> V3<S> {
-    [a[0].scale(s), a[1].scale(s), a[2].scale(s)]
-}
-/// `a s` for a lane value `s` and a constant vector `a`.
-#[inline(always)]
-fn cvec_times<S: Simd>(a: &Vec3, s: S) -> V3<S> {
-    [s.scale(a.x), s.scale(a.y), s.scale(a.z)]
-}
-/// `a × b`.
-#[inline(always)]
-fn cross<S: Simd>(a: &V3<S>, b: &V3<S>) -> V3<S> {
-    [
-        a[1].mul(b[2]).sub(a[2].mul(b[1])),
-        a[2].mul(b[0]).sub(a[0].mul(b[2])),
-        a[0].mul(b[1]).sub(a[1].mul(b[0])),
-    ]
-}
-/// `c × b` with a constant `c`.
-#[inline(always)]
-fn c_cross<S: Simd>(c: &Vec3, b: &V3<S>) -> V3<S> {
-    [
-        b[2].scale(c.y).sub(b[1].scale(c.z)),
-        b[0].scale(c.z).sub(b[2].scale(c.x)),
-        b[1].scale(c.x).sub(b[0].scale(c.y)),
-    ]
-}
-/// `Rᵀ v` with `r[row][col]`.
-#[inline(always)]
-fn tr_mul<S: Simd>(r: &[V3<S>; 3], v: &V3<S>) -> V3<S> {
-    arr3!(|k| r[2][k].madd(v[2], r[1][k].madd(v[1], r[0][k].mul(v[0]))))
-}
-/// `M v` with a constant `M`.
-#[inline(always)]
-fn cmat_mul<S: Simd>(m: &fgdyn_spatial::Mat3, v: &V3<S>) -> V3<S> {
-    arr3!(|k| v[2].madd_c(m[(k, 2)], v[1].madd_c(m[(k, 1)], v[0].scale(m[(k, 0)]))))
-}
-/// `Ad(T)⁻¹ V` for `T = (R, p)`: `(Rᵀ ω, Rᵀ (v − p × ω))`.
-#[inline(always)]
-fn inv_act<S: Simd>(r: &[V3<S>; 3], p: &V3<S>, w: &V3<S>, l: &V3<S>) -> (V3<S>, V3<S>) {
-    let la = sub3(l, &cross(p, w));
-    (tr_mul(r, w), tr_mul(r, &la))
-}
-/// A 3-vector of every lane's state, in memory.
-#[inline(always)]
-fn lanes3(f: impl Fn(usize) -> Vec3) -> L3 {
-    let v: [Vec3; LANES] = std::array::from_fn(f);
-    std::array::from_fn(|k| std::array::from_fn(|j| v[j][k]))
-}
-/// The angular and linear halves of every lane's 6-vector, in memory.
-#[inline(always)]
-fn lanes6(f: impl Fn(usize) -> Twist) -> (L3, L3) {
-    let v: [Twist; LANES] = std::array::from_fn(f);
-    (
-        std::array::from_fn(|k| std::array::from_fn(|j| v[j][k])),
-        std::array::from_fn(|k| std::array::from_fn(|j| v[j][3 + k])),
-    )
-}
-/// Writes `[a; b]` into `values[off..off + 6]`.
-#[inline(always)]
-fn put_lanes<S: Simd>(values: &mut [Lane], off: usize, a: &V3<S>, b: &V3<S>) {
-    let dst: &mut [Lane; 6] = (&mut values[off..off + 6]).try_into().expect("6 entries");
-    for k in 0..3 {
-        a[k].store(&mut dst[k]);
-        b[k].store(&mut dst[3 + k]);
-    }
-}
-
-/// The rhs of (6) and (7) of joint `i` from its twist `(w, l)` and gravity, as in the scalar
-/// fill: G V = (m_o, f) = [I_o ω + h × v; m v − h × ω], rhs = [h × g − ω × m_o − v × f;
-/// m g − ω × f] (+ F^ext, read through `input` when some lane has external wrenches); τ_j
-/// if known, else 0.
-#[inline(always)]
-fn wrench_torque_rhs<'a, S: Simd, F: Fn(usize) -> &'a Input<'a>>(
-    values: &mut [Lane],
-    f: &super::FillJoint,
-    i: usize,
-    (w, l, gravity): (&V3<S>, &V3<S>, &V3<S>),
-    qkn: &Lane,
-    input: Option<&F>,
-) {
-    let gi = &f.inertia;
-    let mo = add3(&cmat_mul(&gi.io, w), &c_cross(&gi.h, l));
-    let fl = sub3(&scale3(l, gi.mass), &c_cross(&gi.h, w));
-    let hg = c_cross(&gi.h, gravity);
-    let (wm, lf, wf) = (cross(w, &mo), cross(l, &fl), cross(w, &fl));
-    let mut fw = sub3(&sub3(&hg, &wm), &lf);
-    let mut ff = sub3(&scale3(gravity, gi.mass), &wf);
-    if let Some(input) = input {
-        // A lane without external wrenches adds zeros (exact).
-        let (ew, el) = lanes6(|j| input(j).ext.map_or(Twist::zeros(), |e| e[i]));
-        // SAFETY: `w` exists, so the CPU supports `S`.
-        let (ew, el) = unsafe { (load3(&ew), load3(&el)) };
-        fw = add3(&fw, &ew);
-        ff = add3(&ff, &el);
-    }
-    put_lanes(values, f.wrench_rhs, &fw, &ff);
-    values[f.torque_rhs] = if f.qdd_known { [0.0; LANES] } else { *qkn };
-}
-
 impl DynamicsPlan {
     /// Lane buffers, or `None` when the plan does not run on the compiled executor.
     pub(crate) fn new_lane_solver(&self) -> Option<LaneSolver> {
-        if !self.graph.is_tree_problem() {
+        let g = &self.graph;
+        let one_given = |j: &crate::TreeJoint| j.qdd_known() != j.tau_known();
+        if !g.loops.is_empty()
+            || !g.problem.joints.iter().all(one_given)
+            || (g.base.is_some() && !one_given(&g.problem.root))
+        {
             // Loops, and joints with both or neither of q̈, τ given, take the scalar fill.
             return None;
         }
@@ -267,7 +108,7 @@ impl DynamicsPlan {
                 .into_iter()
                 .find(|&k| self.graph.known.iter().all(|&kj| kj == k)),
             scalar,
-            scratch: Output::new(n),
+            scratch: self.new_output(),
         })
     }
 
@@ -280,7 +121,8 @@ impl DynamicsPlan {
         dest: Dest,
         offset: usize,
     ) -> Result<(), (usize, DynamicsError)> {
-        let n = self.graph.robot.dof();
+        // q̈ and τ per state: the root joint's 6 first with a floating base.
+        let n = self.graph.robot.nv();
         let mut first = None;
         let mut dest = dest;
         for (c, ins) in inputs.chunks(LANES).enumerate() {
@@ -311,7 +153,7 @@ impl DynamicsPlan {
                 let result = match &mut group {
                     Dest::Full(outs) => {
                         if ok {
-                            outs[j].reshape(n);
+                            self.graph.shape_output(&mut outs[j]);
                             self.read_lane(s, j, input, &mut outs[j]);
                             continue;
                         }
@@ -338,245 +180,23 @@ impl DynamicsPlan {
         first.map_or(Ok(()), Err)
     }
 
-    /// Whether `input` has the robot's sizes (else the scalar solve must judge it). Its values
-    /// are checked on the lanes ([`Self::fill_group`]).
+    /// Whether `input` has the robot's sizes, and with a floating base no base acceleration
+    /// (else the scalar solve must judge it). Its values are checked on the lanes
+    /// ([`Self::fill_group`]).
     fn lane_input_fits(&self, input: &Input) -> bool {
-        let n = self.graph.robot.dof();
-        input.q.len() == n
-            && input.qd.len() == n
-            && input.qdd.len() == n
-            && input.tau.len() == n
-            && input.ext.is_none_or(|e| e.len() == n)
+        let robot = &self.graph.robot;
+        let (nq, nv) = (robot.nq(), robot.nv());
+        // External wrenches: one per body, the floating base's last.
+        let bodies = robot.dof() + usize::from(self.graph.base.is_some());
+        input.q.len() == nq
+            && input.qd.len() == nv
+            && input.qdd.len() == nv
+            && input.tau.len() == nv
+            && input.ext.is_none_or(|e| e.len() == bodies)
+            && (self.graph.base.is_none() || input.base_accel == Twist::zeros())
     }
 
-    /// The fill of [`DynamicsPlan::solve_into`] for the lanes in `filled` (their inputs in
-    /// `ins`; the other lanes compute on a copy of the first filled lane's input, whatever
-    /// its values, and are ignored):
-    /// kinematics (eq. 4) and the values of (5)–(7), on all lanes at once. Returns the mask of
-    /// lanes whose q, q̇ and known q̈ or τ are finite (the checks of
-    /// [`DynamicsPlan::solve_into`]; the other lanes must be solved on their own).
-    fn fill_group(&self, s: &mut LaneSolver, ins: &[Input], filled: u32) -> u32 {
-        use fgdyn_elim::simd::Level;
-        match fgdyn_elim::simd::level() {
-            // SAFETY (all three): `level` checked that the CPU supports the features the copy
-            // is compiled for; `Portable` runs on any CPU.
-            #[cfg(target_arch = "x86_64")]
-            Level::Avx512 => unsafe { self.fill_group_avx512(s, ins, filled) },
-            #[cfg(target_arch = "x86_64")]
-            Level::Avx2 => unsafe { self.fill_group_avx2(s, ins, filled) },
-            _ => unsafe { self.fill_group_impl::<Portable>(s, ins, filled) },
-        }
-    }
-
-    /// [`Self::fill_group`] compiled for AVX-512F, on AVX-512 registers.
-    ///
-    /// # Safety
-    /// The CPU must support AVX-512F, AVX2 and FMA.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f,avx2,fma")]
-    unsafe fn fill_group_avx512(&self, s: &mut LaneSolver, ins: &[Input], filled: u32) -> u32 {
-        self.fill_group_impl::<Avx512>(s, ins, filled)
-    }
-
-    /// [`Self::fill_group`] compiled for AVX2 + FMA, on pairs of AVX2 registers.
-    ///
-    /// # Safety
-    /// The CPU must support AVX2 and FMA.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
-    unsafe fn fill_group_avx2(&self, s: &mut LaneSolver, ins: &[Input], filled: u32) -> u32 {
-        self.fill_group_impl::<Avx2>(s, ins, filled)
-    }
-
-    /// # Safety
-    /// The CPU must support `S` (AVX2 and FMA for [`Avx2`], also AVX-512F for [`Avx512`]).
-    #[inline(always)]
-    unsafe fn fill_group_impl<S: SinCos>(
-        &self,
-        s: &mut LaneSolver,
-        ins: &[Input],
-        filled: u32,
-    ) -> u32 {
-        let g = &self.graph;
-        let robot = &g.robot;
-        let n = robot.dof();
-        let lay = &self.layout;
-        let src = filled.trailing_zeros() as usize;
-        let lane: [usize; LANES] =
-            std::array::from_fn(|j| if filled & (1 << j) != 0 { j } else { src });
-        let input = |j: usize| &ins[lane[j]];
-        let any_ext = (0..LANES).any(|j| input(j).ext.is_some());
-        // The joint vectors, lanes (q̈ and τ only where known).
-        for j in 0..LANES {
-            let inp = input(j);
-            let (q, qd) = (&inp.q[..n], &inp.qd[..n]);
-            for ((dq, dqd), (&q, &qd)) in s.q.iter_mut().zip(s.qd.iter_mut()).zip(q.iter().zip(qd))
-            {
-                (dq[j], dqd[j]) = (q, qd);
-            }
-            match s.uniform {
-                Some(k) => {
-                    let kn = if k == Known::Qdd {
-                        &inp.qdd[..n]
-                    } else {
-                        &inp.tau[..n]
-                    };
-                    for (d, &v) in s.qkn.iter_mut().zip(kn) {
-                        d[j] = v;
-                    }
-                }
-                None => {
-                    for (i, d) in s.qkn.iter_mut().enumerate() {
-                        d[j] = match g.known[i] {
-                            Known::Qdd => inp.qdd[i],
-                            Known::Tau => inp.tau[i],
-                        };
-                    }
-                }
-            }
-        }
-        let finite =
-            fgdyn_elim::simd::finite_mask::<S>(s.q.iter().chain(s.qd.iter()).chain(s.qkn.iter()));
-        let values = s.elim.values_mut();
-        let ext = any_ext.then_some(&input);
-        for (i, f) in lay.fill.iter().enumerate() {
-            let joint = &robot.joints[i];
-            let pj = &joint.parent_T_joint;
-            // parent_T_body = (R, p), built in place (returning the 12 registers from a
-            // `match` made the compiler copy them through memory).
-            let mut r: [V3<S>; 3] = arr3!(|row| arr3!(|col| S::splat(pj.rot[(row, col)])));
-            let mut p: V3<S> = splat3(&pj.trans);
-            match joint.motion() {
-                // `Robot::joint_transform`'s plane rotation, on lanes.
-                JointMotion::RevoluteAxis { k, sign } => {
-                    let (k1, k2) = match k {
-                        0 => (1, 2),
-                        1 => (2, 0),
-                        _ => (0, 1),
-                    };
-                    let (sn, cs) = S::load(&s.q[i]).scale(sign).sin_cos();
-                    for (row, rr) in r.iter_mut().enumerate() {
-                        let (a, b) = (pj.rot[(row, k1)], pj.rot[(row, k2)]);
-                        rr[k1] = sn.madd_c(b, cs.scale(a));
-                        rr[k2] = cs.scale(b).sub(sn.scale(a));
-                    }
-                }
-                // R = R_o (I + sin q K + (1 − cos q) K²), K = [axis]× (Rodrigues, as
-                // `rot_about_axis`): R_o plus two constant matrices times lane scalars.
-                JointMotion::Revolute(axis) => {
-                    let kx = fgdyn_spatial::skew(&axis);
-                    let (a, b) = (pj.rot * kx, pj.rot * kx * kx);
-                    let (sn, cs) = S::load(&s.q[i]).sin_cos();
-                    let omc = S::splat(1.0).sub(cs);
-                    for (row, rr) in r.iter_mut().enumerate() {
-                        for (col, v) in rr.iter_mut().enumerate() {
-                            *v = sn.madd_c(a[(row, col)], omc.madd_c(b[(row, col)], *v));
-                        }
-                    }
-                }
-                // p = p_o + R_o axis q.
-                JointMotion::Prismatic(axis) => {
-                    let c = pj.rot * axis;
-                    let q = S::load(&s.q[i]);
-                    for (k, v) in p.iter_mut().enumerate() {
-                        *v = q.madd_c(c[k], *v);
-                    }
-                }
-                JointMotion::Screw => {
-                    let poses: [Pose; LANES] =
-                        std::array::from_fn(|j| robot.joint_transform(i, s.q[i][j]));
-                    for (row, rr) in r.iter_mut().enumerate() {
-                        for (c, v) in rr.iter_mut().enumerate() {
-                            *v = S::load(&std::array::from_fn(|j| poses[j].rot[(row, c)]));
-                        }
-                    }
-                    for (k, v) in p.iter_mut().enumerate() {
-                        *v = S::load(&std::array::from_fn(|j| poses[j].trans[k]));
-                    }
-                }
-            }
-            // (4), as in the scalar fill.
-            let qd = S::load(&s.qd[i]);
-            let jw = cvec_times(&f.axis_ang, qd);
-            let jl = cvec_times(&f.axis_lin, qd);
-            let (w, l, gravity) = match f.parent {
-                None => (jw, jl, tr_mul(&r, &load3(&lanes3(|j| input(j).gravity)))),
-                Some(pa) => {
-                    let (pw, pl) = (load3(l3(&s.twist, 2 * pa)), load3(l3(&s.twist, 2 * pa + 1)));
-                    let (w, l) = inv_act(&r, &p, &pw, &pl);
-                    (
-                        add3(&w, &jw),
-                        add3(&l, &jl),
-                        tr_mul(&r, &load3(l3(&s.gravity, pa))),
-                    )
-                }
-            };
-            store3(&w, l3_mut(&mut s.twist, 2 * i));
-            store3(&l, l3_mut(&mut s.twist, 2 * i + 1));
-            store3(&gravity, l3_mut(&mut s.gravity, i));
-            // (5) rhs: ad(V_i) A_i q̇_i (+ A_i q̈_i if known, + Ad V̇_0 at the root).
-            let mut rw = cross(&w, &jw);
-            let mut rl = add3(&cross(&l, &jw), &cross(&w, &jl));
-            if f.qdd_known {
-                let qdd = S::load(&s.qkn[i]);
-                rw = add3(&rw, &cvec_times(&f.axis_ang, qdd));
-                rl = add3(&rl, &cvec_times(&f.axis_lin, qdd));
-            }
-            match f.adjoint {
-                Some((neg_off, tr_off)) => {
-                    // −Ad(T_{i,p}) on V̇_p in (5), Ad(T_{i,p})ᵀ on F_i in the parent's (6):
-                    // Ad = [Rᵀ 0; L Rᵀ], row `r` of L is u_r = p × R e_r.
-                    let u: [V3<S>; 3] = arr3!(|c| cross(&p, &[r[0][c], r[1][c], r[2][c]]));
-                    let neg: &mut [Lane; 36] = (&mut values[neg_off..neg_off + 36])
-                        .try_into()
-                        .expect("6×6 block");
-                    for c in 0..3 {
-                        for k in 0..3 {
-                            let (rck, ukc) = (r[c][k].neg(), u[k][c].neg());
-                            rck.store(&mut neg[k + 6 * c]);
-                            ukc.store(&mut neg[3 + k + 6 * c]);
-                            rck.store(&mut neg[3 + k + 6 * (3 + c)]);
-                        }
-                    }
-                    let tr: &mut [Lane; 36] = (&mut values[tr_off..tr_off + 36])
-                        .try_into()
-                        .expect("6×6 block");
-                    for c in 0..3 {
-                        for k in 0..3 {
-                            r[k][c].store(&mut tr[k + 6 * c]);
-                            u[c][k].store(&mut tr[k + 6 * (3 + c)]);
-                            r[k][c].store(&mut tr[3 + k + 6 * (3 + c)]);
-                        }
-                    }
-                }
-                None => {
-                    let (bw, bl) = lanes6(|j| input(j).base_accel);
-                    let (bw, bl) = inv_act(&r, &p, &load3(&bw), &load3(&bl));
-                    rw = add3(&rw, &bw);
-                    rl = add3(&rl, &bl);
-                }
-            }
-            put_lanes(values, f.accel_rhs, &rw, &rl);
-            if S::FUSED_FILL {
-                wrench_torque_rhs(values, f, i, (&w, &l, &gravity), &s.qkn[i], ext);
-            }
-        }
-        if !S::FUSED_FILL {
-            // Second pass (fewer live registers than one fused pass): the rhs of (6) and (7)
-            // from the stored twists and gravities.
-            for (i, f) in lay.fill.iter().enumerate() {
-                let (w, l, gravity) = (
-                    load3::<S>(l3(&s.twist, 2 * i)),
-                    load3::<S>(l3(&s.twist, 2 * i + 1)),
-                    load3::<S>(l3(&s.gravity, i)),
-                );
-                wrench_torque_rhs(values, f, i, (&w, &l, &gravity), &s.qkn[i], ext);
-            }
-        }
-        finite
-    }
-
-    /// [`Self::read_lane`] of q̈ and τ only (state-major, `n` each).
+    /// [`Self::read_lane`] of q̈ and τ only (state-major, [`fgdyn_model::Robot::nv`] each).
     fn read_lane_joints(
         &self,
         s: &LaneSolver,
@@ -586,17 +206,24 @@ impl DynamicsPlan {
         tau: &mut [f64],
     ) {
         let sol = s.elim.solution();
-        let n = self.graph.robot.dof();
+        let ov = if self.layout.base.is_some() {
+            ROOT_NV
+        } else {
+            0
+        };
+        self.read_lane_root(s, j, input, &mut qdd[..ov], &mut tau[..ov]);
+        let (qdd, tau) = (&mut qdd[ov..], &mut tau[ov..]);
+        let (gqdd, gtau) = (&input.qdd[ov..], &input.tau[ov..]);
         let lay = &self.layout.solution;
         match s.uniform {
             Some(Known::Qdd) => {
-                qdd.copy_from_slice(&input.qdd[..n]);
+                qdd.copy_from_slice(gqdd);
                 for (t, &[_, _, x]) in tau.iter_mut().zip(lay) {
                     *t = sol[x][j];
                 }
             }
             Some(Known::Tau) => {
-                tau.copy_from_slice(&input.tau[..n]);
+                tau.copy_from_slice(gtau);
                 for (a, &[_, _, x]) in qdd.iter_mut().zip(lay) {
                     *a = sol[x][j];
                 }
@@ -605,11 +232,37 @@ impl DynamicsPlan {
                 for (i, &[_, _, x]) in lay.iter().enumerate() {
                     let x = sol[x][j];
                     (qdd[i], tau[i]) = match self.graph.known[i] {
-                        Known::Qdd => (input.qdd[i], x),
-                        Known::Tau => (x, input.tau[i]),
+                        Known::Qdd => (gqdd[i], x),
+                        Known::Tau => (x, gtau[i]),
                     };
                 }
             }
+        }
+    }
+
+    /// The root joint's q̈ and τ (6 each) of lane `j` with a floating base (as
+    /// [`DynamicsPlan::solve_into`]: q̈_root = [v̇; ω̇] of V̇_0, τ_root = [f; m] of F_0, or the
+    /// given values); nothing for a fixed base (`qdd`, `tau` empty).
+    fn read_lane_root(
+        &self,
+        s: &LaneSolver,
+        j: usize,
+        input: &Input,
+        qdd: &mut [f64],
+        tau: &mut [f64],
+    ) {
+        let Some(b) = &self.layout.base else {
+            return;
+        };
+        let sol = s.elim.solution();
+        let [accel, wrench] = b.solution;
+        match accel {
+            Some(o) => qdd.copy_from_slice(&floating::v_from_twist(&get_lane6(sol, o, j))),
+            None => qdd.copy_from_slice(&input.qdd[..ROOT_NV]),
+        }
+        match wrench {
+            Some(o) => tau.copy_from_slice(&floating::tau_from_wrench(&get_lane6(sol, o, j))),
+            None => tau.copy_from_slice(&input.tau[..ROOT_NV]),
         }
     }
 
@@ -619,13 +272,21 @@ impl DynamicsPlan {
     fn read_lane(&self, s: &LaneSolver, j: usize, input: &Input, out: &mut Output) {
         assert!(j < LANES, "lane {j}");
         let sol = s.elim.solution();
+        let ov = if self.layout.base.is_some() {
+            ROOT_NV
+        } else {
+            0
+        };
+        let (root_qdd, joint_qdd) = out.qdd.split_at_mut(ov);
+        let (root_tau, joint_tau) = out.tau.split_at_mut(ov);
+        self.read_lane_root(s, j, input, root_qdd, root_tau);
         let joints = self.layout.solution.iter().zip(&self.graph.known);
         let vectors = out
             .twist
             .iter_mut()
             .zip(out.twist_accel.iter_mut().zip(out.wrench.iter_mut()));
-        let scalars = out.qdd.iter_mut().zip(out.tau.iter_mut());
-        let given = input.qdd.iter().zip(input.tau.iter());
+        let scalars = joint_qdd.iter_mut().zip(joint_tau.iter_mut());
+        let given = input.qdd[ov..].iter().zip(input.tau[ov..].iter());
         for (i, ((&[va, f, x], known), ((tw, (ta, wr)), ((qdd, tau), (&gqdd, &gtau))))) in
             joints.zip(vectors.zip(scalars.zip(given))).enumerate()
         {
@@ -643,6 +304,7 @@ impl DynamicsPlan {
 
 #[cfg(test)]
 mod tests {
+    use super::super::simd::Portable;
     use super::*;
     use crate::{DynamicsGraph, Ordering};
     use fgdyn_model::Robot;
@@ -812,6 +474,74 @@ mod tests {
                             (want - vb[j]).abs() <= 1e-12 * want.abs().max(1.0),
                             "{ordering:?} {what} value {k} lane {j}: {want} vs {}",
                             vb[j]
+                        );
+                    }
+                }
+            }
+        }
+    }
+    /// A floating base runs on the lanes (not the scalar fallback): solo12 with a free-flyer,
+    /// inverse and forward, a full group fills, solves on every lane and reads back
+    /// [`DynamicsPlan::solve_into`]'s output to 1e-12.
+    #[test]
+    fn floating_base_solves_on_every_lane() {
+        let robot = Robot::from_urdf_file(format!(
+            "{}/../../tests/reference/models/solo12.urdf",
+            env!("CARGO_MANIFEST_DIR")
+        ))
+        .unwrap()
+        .with_floating_base();
+        let (n, nv) = (robot.dof(), robot.nv());
+        let data: Vec<[Vec<f64>; 4]> = (0..LANES)
+            .map(|l| {
+                let x = |k: usize, j: usize| ((l * 31 + k * 7 + j) as f64 * 0.37).sin();
+                let mut q = vec![0.1 * x(0, 0), 0.2, -0.1 * x(0, 1)];
+                let quat = [x(1, 0), x(1, 1), x(1, 2), x(1, 3) + 1.5];
+                let norm = quat.iter().map(|v| v * v).sum::<f64>().sqrt();
+                q.extend(quat.iter().map(|v| v / norm));
+                q.extend((0..n).map(|j| 2.0 * x(2, j)));
+                let v = |k: usize, s: f64| (0..nv).map(|j| s * x(k, j)).collect();
+                [q, v(3, 2.0), v(4, 5.0), v(5, 10.0)]
+            })
+            .collect();
+        let inputs: Vec<Input> = data
+            .iter()
+            .map(|[q, qd, qdd, tau]| Input::new(q, qd, qdd, tau))
+            .collect();
+        for (known, ordering) in [(Known::Qdd, Ordering::Rnea), (Known::Tau, Ordering::Aba)] {
+            let plan = DynamicsGraph::new(&robot, &vec![known; n + 1])
+                .unwrap()
+                .plan(&ordering)
+                .unwrap();
+            let mut s = plan.new_lane_solver().expect("a lane solver");
+            let all = (1 << LANES) - 1;
+            assert!(inputs.iter().all(|i| plan.lane_input_fits(i)));
+            assert_eq!(
+                plan.fill_group(&mut s, &inputs, all),
+                all,
+                "{ordering:?} fill"
+            );
+            assert_eq!(
+                plan.plan.solve_lanes(&mut s.elim).unwrap(),
+                all,
+                "{ordering:?}"
+            );
+            for (j, input) in inputs.iter().enumerate() {
+                let single = plan.solve(input).unwrap();
+                let mut out = plan.new_output();
+                plan.read_lane(&s, j, input, &mut out);
+                let (mut qdd, mut tau) = (vec![0.0; nv], vec![0.0; nv]);
+                plan.read_lane_joints(&s, j, input, &mut qdd, &mut tau);
+                for (what, got, want) in [
+                    ("qdd", &out.qdd, &single.qdd),
+                    ("tau", &out.tau, &single.tau),
+                    ("joints qdd", &qdd, &single.qdd),
+                    ("joints tau", &tau, &single.tau),
+                ] {
+                    for (k, (a, b)) in got.iter().zip(want.iter()).enumerate() {
+                        assert!(
+                            (a - b).abs() <= 1e-12 * b.abs().max(1.0),
+                            "{ordering:?} lane {j} {what}[{k}]: {a} vs {b}"
                         );
                     }
                 }

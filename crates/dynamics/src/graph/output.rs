@@ -32,11 +32,6 @@ pub struct Output {
 }
 
 impl Output {
-    /// Makes every vector `n` long and the loop vectors empty (allocating only if one is not).
-    pub(crate) fn reshape(&mut self, n: usize) {
-        self.reshape_loops(n, 0);
-    }
-
     /// Makes the joint vectors `n` long and the loop vectors `loops` long (allocating only if
     /// the shape changes).
     pub(crate) fn reshape_loops(&mut self, n: usize, loops: usize) {
