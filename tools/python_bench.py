@@ -1,7 +1,9 @@
-"""Call overhead of fgdyn from Python against Pinocchio's Python bindings (pin), PUMA 560.
+"""Call overhead of fgdyn from Python against Pinocchio's Python bindings (pin), PUMA 560;
+with --solo12-ff, batches of solo12 with a free-flyer (floating base) instead.
 
     taskset -c 1 target/pyvenv/bin/python tools/python_bench.py          # one pinned core
     target/pyvenv/bin/python tools/python_bench.py                       # batches on all cores
+    target/pyvenv/bin/python tools/python_bench.py --solo12-ff           # floating-base batches
 
 Times (best of several repeats): one robot.inverse(q, qd, qdd) call vs one pin.rnea call; a
 batch of 10^4 states in one robot.inverse call vs a Python loop over pin.rnea (Pinocchio's
@@ -9,6 +11,7 @@ Python API has no batched rnea). Prints the ratios. A benchmark, not a test.
 """
 
 import os
+import sys
 import timeit
 from pathlib import Path
 
@@ -17,7 +20,8 @@ import pinocchio as pin
 
 import fgdyn
 
-URDF = str(Path(__file__).resolve().parents[1] / "tests" / "reference" / "models" / "puma560_std.urdf")
+MODELS = Path(__file__).resolve().parents[1] / "tests" / "reference" / "models"
+URDF = str(MODELS / "puma560_std.urdf")
 B = 10_000
 
 
@@ -53,5 +57,43 @@ def main():
           f"speed-up {batch_pin / batch_ours:.1f}x")
 
 
+def floating():
+    """solo12 with a free-flyer: a batch of 10^4 random states (unit quaternions) in one
+    robot.inverse / robot.forward call against a Python loop over pin.rnea / pin.aba with
+    Pinocchio's JointModelFreeFlyer."""
+    urdf = str(MODELS / "solo12.urdf")
+    robot = fgdyn.Robot.from_file(urdf, floating_base=True)
+    model = pin.buildModelFromUrdf(urdf, pin.JointModelFreeFlyer())
+    data = model.createData()
+    rng = np.random.default_rng(0)
+    q = np.empty((B, robot.nq))
+    q[:, :3] = rng.uniform(-0.5, 0.5, (B, 3))
+    quat = rng.normal(size=(B, 4))
+    q[:, 3:7] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
+    q[:, 7:] = rng.uniform(-2, 2, (B, robot.nq - 7))
+    qd, qdd, tau = (rng.uniform(-1, 1, (B, robot.nv)) for _ in range(3))
+    ref = np.array([pin.rnea(model, data, q[k], qd[k], qdd[k]) for k in range(B)])
+    ours = robot.inverse(q, qd, qdd)
+    assert np.max(np.abs(ours - ref)) < 1e-9 * max(1.0, np.max(np.abs(ref)))
+    ref = np.array([pin.aba(model, data, q[k], qd[k], tau[k]) for k in range(B)])
+    ours = robot.forward(q, qd, tau)
+    assert np.max(np.abs(ours - ref)) < 1e-9 * max(1.0, np.max(np.abs(ref)))
+    inv = best(lambda: robot.inverse(q, qd, qdd), 20)
+    fwd = best(lambda: robot.forward(q, qd, tau), 20)
+    pin_inv = best(lambda: [pin.rnea(model, data, q[k], qd[k], qdd[k]) for k in range(B)], 2, 5)
+    pin_fwd = best(lambda: [pin.aba(model, data, q[k], qd[k], tau[k]) for k in range(B)], 2, 5)
+    cpu = "AVX-512" if "avx512f" in open("/proc/cpuinfo").read() else "AVX2"
+    cores = len(os.sched_getaffinity(0))
+    print(f"solo12 free-flyer (nq {robot.nq}, nv {robot.nv}), {cpu}, {cores} core(s), "
+          f"pin {pin.__version__}, fgdyn from {Path(fgdyn.__file__).parent}")
+    for what, ours, theirs in [("inverse / pin.rnea", inv, pin_inv), ("forward / pin.aba", fwd, pin_fwd)]:
+        print(f"batch of {B}, {what}: fgdyn {ours * 1e3:.3f} ms ({ours / B * 1e9:.0f} ns/state), "
+              f"Python loop {theirs * 1e3:.1f} ms ({theirs / B * 1e9:.0f} ns/state), "
+              f"speed-up {theirs / ours:.1f}x")
+
+
 if __name__ == "__main__":
-    main()
+    if "--solo12-ff" in sys.argv[1:]:
+        floating()
+    else:
+        main()

@@ -647,3 +647,129 @@ def test_derivatives_errors():
         robot.inverse_derivatives(z, z[:3], z)
     with pytest.raises(ValueError, match="ordering"):
         robot.forward_derivatives(z, z, z, ordering="nonsense")
+
+
+def random_ff_states(robot, count, seed):
+    """Random free-flyer states: root position, unit quaternion [qx qy qz qw], joints; q̇, q̈, τ."""
+    rng = np.random.default_rng(seed)
+    q = np.empty((count, robot.nq))
+    q[:, :3] = rng.uniform(-0.5, 0.5, (count, 3))
+    quat = rng.normal(size=(count, 4))
+    q[:, 3:7] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
+    q[:, 7:] = rng.uniform(-2.0, 2.0, (count, robot.nq - 7))
+    v, a, tau = (rng.uniform(-s, s, (count, robot.nv)) for s in (2.0, 5.0, 10.0))
+    return q, v, a, tau
+
+
+def test_floating_base_batch_equals_single():
+    """solo12 with a free-flyer: a batch (the lane executor, several lane groups and a short
+    one, on every core) equals one call per state, inverse, forward and hybrid, to 1e-12; and
+    the inverse batch agrees with pin.rnea on the same states."""
+    robot = fgdyn.Robot.from_file(MODELS / "solo12.urdf", floating_base=True)
+    q, v, a, tau = random_ff_states(robot, 37, 5)
+    mask = np.zeros(robot.nv, dtype=bool)
+    mask[:6] = True
+    mask[8] = True
+    batch_t = robot.inverse(q, v, a)
+    batch_a = robot.forward(q, v, tau)
+    batch_h = robot.hybrid(q, v, a, tau, mask)
+    for k in range(len(q)):
+        close(batch_t[k], robot.inverse(q[k], v[k], a[k]), 1e-12)
+        close(batch_a[k], robot.forward(q[k], v[k], tau[k]), 1e-12)
+        qdd, t = robot.hybrid(q[k], v[k], a[k], tau[k], mask)
+        close(batch_h[0][k], qdd, 1e-12)
+        close(batch_h[1][k], t, 1e-12)
+    # A failing state (not a unit quaternion) is named.
+    bad = q.copy()
+    bad[20, 3] = 2.0
+    with pytest.raises(ValueError, match="state 20"):
+        robot.inverse(bad, v, a)
+    pin = pytest.importorskip("pinocchio")
+    model = pin.buildModelFromUrdf(str(MODELS / "solo12.urdf"), pin.JointModelFreeFlyer())
+    data = model.createData()
+    assert list(model.names)[1:] == robot.joint_names
+    for k in range(len(q)):
+        close(batch_t[k], pin.rnea(model, data, q[k], v[k], a[k]))
+
+
+@pytest.mark.parametrize("name,urdf", [("solo12_contacts", "solo12"), ("g1_contacts", "g1_29dof")])
+def test_contacts_batch_equals_single(name, urdf):
+    """forward_contacts / inverse_contacts on a batch (B, n): the same as one call per state
+    (qdd or tau of shape (B, nv), each contact's wrenches (B, 3) or (B, 6)), 1-D arguments
+    shared by every state, and a failing state named."""
+    ref = load_ref(name)
+    robot = fgdyn.Robot.from_file(MODELS / f"{urdf}.urdf", floating_base=True)
+    contacts = [
+        {"link": c["link"], "type": c["type"], "frame": "world" if c["type"] == "point" else "link"}
+        for c in ref["contacts"]
+    ]
+    cs = ref["cases"]
+    q = np.array([c["q"] for c in cs] * 3)
+    v = np.array([c["v"] for c in cs] * 3)
+    a = np.array([c["inverse"]["a"] for c in cs] * 3)
+    tau = np.array([np.concatenate([np.zeros(6), c["forward"]["tau"]]) for c in cs] * 3)
+    for method in ["graph", "classic"]:
+        for inverse in [False, True]:
+            call = robot.inverse_contacts if inverse else robot.forward_contacts
+            given = a if inverse else tau
+            x, w = call(q, v, given, contacts, method=method)
+            assert x.shape == (len(q), robot.nv)
+            assert [wk.shape for wk in w] == [
+                (len(q), 3 if c["type"] == "point" else 6) for c in contacts
+            ]
+            for k in range(len(q)):
+                xk, wk = call(q[k], v[k], given[k], contacts, method=method)
+                close(x[k], xk, 1e-12)
+                for many, one in zip(w, wk):
+                    close(many[k], one, 1e-12)
+            if not inverse:
+                # 1-D τ shared by every state (inverse dynamics: q̈ must hold each state's
+                # contacts, so it is not shared).
+                x2, _ = call(q[:4], v[:4], given[0], contacts, method=method)
+                for k in range(4):
+                    close(x2[k], call(q[k], v[k], given[0], contacts, method=method)[0], 1e-12)
+    bad = tau.copy()
+    bad[7, 9] = np.nan
+    with pytest.raises(ValueError, match=r"tau\[7, 9\]"):
+        robot.forward_contacts(q, v, bad, contacts)
+    with pytest.raises(ValueError, match="states but"):
+        robot.forward_contacts(q[:3], v[:4], tau[:3], contacts)
+
+
+def test_derivatives_out():
+    """out=(A, B, C) for the derivatives: written in place and returned, the values of the call
+    without out=; wrong shapes, dtypes and read-only arrays refused before anything is written."""
+    robot = fgdyn.Robot.from_file(MODELS / "solo12.urdf", floating_base=True)
+    q, v, a, tau = random_ff_states(robot, 5, 9)
+    n = robot.nv
+    mask = np.zeros(n, dtype=bool)
+    mask[:6] = True
+    calls = [
+        ("inverse_derivatives", (q, v, a)),
+        ("forward_derivatives", (q, v, tau)),
+        ("hybrid_derivatives", (q, v, a, tau, mask)),
+    ]
+    for name, args in calls:
+        f = getattr(robot, name)
+        expected = f(*args)
+        out = tuple(np.full((len(q), n, n), np.nan) for _ in range(3))
+        got = f(*args, out=out)
+        for g, o, e in zip(got, out, expected):
+            assert g is o
+            assert np.array_equal(o, e)
+        # One state: (nv, nv); a transposed (non C-contiguous) buffer is written correctly too.
+        one = tuple(np.empty((n, n)) for _ in range(2)) + (np.empty((n, n)).T,)
+        single_args = tuple(x[1] if x is not mask else x for x in args)
+        f(*single_args, out=one)
+        for o, e in zip(one, expected):
+            assert np.array_equal(o, e[1])
+        with pytest.raises(ValueError, match=r"out\[1\]: expected shape"):
+            f(*args, out=(out[0], np.empty((n, n)), out[2]))
+        with pytest.raises(TypeError, match=r"out\[2\]: expected a float64"):
+            f(*args, out=(out[0], out[1], np.empty((len(q), n, n), dtype=np.float32)))
+        with pytest.raises(TypeError, match="triple"):
+            f(*args, out=out[:2])
+        ro = np.zeros((len(q), n, n))
+        ro.flags.writeable = False
+        with pytest.raises(ValueError, match="not writeable"):
+            f(*args, out=(out[0], out[1], ro))

@@ -36,6 +36,10 @@ def main() -> Tuple[float, int]:
     assert dtau_dq.shape == dtau_dqd.shape == m.shape == d_known.shape == (robot.nv, robot.nv)
     assert dqdd_dq.shape == minv.shape == (len(q), robot.nv, robot.nv)
     assert float(np.max(np.abs(m @ minv[0] - np.eye(robot.nv)))) < 1e-9  # M M⁻¹ at q[0]
+    shape = (robot.nv, robot.nv)
+    bufs = (np.empty(shape), np.empty(shape), np.empty(shape))
+    written = robot.inverse_derivatives(q[0], q[0], q[0], out=bufs)
+    assert written[2] is bufs[2] and np.array_equal(bufs[2], m)
     plan: fgdyn.Plan = robot.plan("inverse", ordering="rnea")
     svg: str = plan.svg("tree")
     flops: int = plan.flops

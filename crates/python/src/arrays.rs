@@ -234,25 +234,54 @@ pub fn output<'py>(
         None => vec![n],
         Some(b) => vec![b, n],
     };
-    let Some(out) = out.filter(|o| !o.is_none()) else {
-        let arr = numpy::PyArray1::from_vec(py, values);
-        return Ok(arr.reshape(shape)?.into_any());
-    };
+    output_shaped(py, values, &shape, out, name)
+}
+
+/// Checks that `out` is a float64 array of `shape` (an `out=` buffer).
+pub fn check_out<'a, 'py>(
+    out: &'a Bound<'py, PyAny>,
+    shape: &[usize],
+    name: &str,
+) -> PyResult<&'a Bound<'py, PyArrayDyn<f64>>> {
     let arr = out.cast::<PyArrayDyn<f64>>().map_err(|_| {
         PyTypeError::new_err(format!(
             "{name}: expected a float64 numpy array of shape {shape:?}, got {}",
             type_name(out)
         ))
     })?;
-    if arr.shape() != shape.as_slice() {
+    if arr.shape() != shape {
         return Err(PyValueError::new_err(format!(
             "{name}: expected shape {shape:?}, got {:?}",
             arr.shape()
         )));
     }
+    arr.try_readwrite()
+        .map_err(|e| PyValueError::new_err(format!("{name}: the array is not writeable ({e})")))?;
+    Ok(arr)
+}
+
+/// Writes `values` (row-major, of `shape`) into a float64 array: `out` if given (checked by
+/// [`check_out`], and writeable; any memory layout, a C-contiguous one by one copy), else a
+/// new one.
+pub fn output_shaped<'py>(
+    py: Python<'py>,
+    values: Vec<f64>,
+    shape: &[usize],
+    out: Option<&Bound<'py, PyAny>>,
+    name: &str,
+) -> PyResult<Bound<'py, PyAny>> {
+    let Some(out) = out.filter(|o| !o.is_none()) else {
+        let arr = numpy::PyArray1::from_vec(py, values);
+        return Ok(arr.reshape(shape.to_vec())?.into_any());
+    };
+    let arr = check_out(out, shape, name)?;
     let mut w = arr
         .try_readwrite()
         .map_err(|e| PyValueError::new_err(format!("{name}: the array is not writeable ({e})")))?;
+    if let (true, Ok(dst)) = (w.is_c_contiguous(), w.as_slice_mut()) {
+        dst.copy_from_slice(&values);
+        return Ok(out.clone());
+    }
     let mut view = w.as_array_mut();
     for (d, s) in view.iter_mut().zip(values) {
         *d = s;

@@ -8,7 +8,7 @@ use crate::layout;
 use crate::shared::{value_err, OrderingSpec, Shared, Source};
 use crate::ModelError;
 use fgdyn_dynamics::{DynamicsGraph, Known, LoopProblem};
-use numpy::{AllowTypeChange, PyArrayLikeDyn, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::{AllowTypeChange, PyArrayLikeDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
@@ -81,7 +81,7 @@ impl Robot {
         &self,
         py: Python<'py>,
         inverse: bool,
-        (q, qd, given): (Vec<f64>, Vec<f64>, Vec<f64>),
+        arrays: (&Bound<'py, PyAny>, &Bound<'py, PyAny>, &Bound<'py, PyAny>),
         contacts: &Bound<'py, PyAny>,
         gravity: Option<&Bound<'py, PyAny>>,
         method: &str,
@@ -91,9 +91,10 @@ impl Robot {
         let contacts = crate::contacts::read(shared, py, contacts)?;
         let gravity = arrays::gravity(gravity)?;
         let result = crate::contacts::solve(
+            py,
             shared,
             inverse,
-            (&q, &qd, &given),
+            arrays,
             &contacts,
             gravity,
             method,
@@ -126,20 +127,35 @@ impl Robot {
         args: &CallArgs<'_, 'py>,
         ordering: Option<&Bound<'py, PyAny>>,
         what: &str,
+        out: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyTuple>> {
         let job = Job::read(&self.shared.robot, known, args)?;
         let ordering = OrderingSpec::read(ordering)?;
-        let mats = run_derivatives(py, &self.shared, &job, &ordering, what)?;
         let n = self.shared.robot.nv();
         let shape = match job.rows {
             None => vec![n, n],
             Some(b) => vec![b, n, n],
         };
-        let arrays = (mats.into_iter())
-            .map(|m| {
-                Ok(numpy::PyArray1::from_vec(py, m)
-                    .reshape(shape.clone())?
-                    .into_any())
+        // The three buffers, checked before the solve.
+        let outs: [Option<Bound<'py, PyAny>>; 3] = match out.filter(|o| !o.is_none()) {
+            None => [None, None, None],
+            Some(o) => {
+                let (a, b, c): (Bound<'py, PyAny>, Bound<'py, PyAny>, Bound<'py, PyAny>) =
+                    o.extract().map_err(|_| {
+                        PyTypeError::new_err(format!(
+                            "out: expected a triple of float64 arrays of shape {shape:?}"
+                        ))
+                    })?;
+                for (k, x) in [&a, &b, &c].into_iter().enumerate() {
+                    arrays::check_out(x, &shape, &format!("out[{k}]"))?;
+                }
+                [Some(a), Some(b), Some(c)]
+            }
+        };
+        let mats = run_derivatives(py, &self.shared, &job, &ordering, what)?;
+        let arrays = (mats.into_iter().zip(outs).enumerate())
+            .map(|(k, (m, o))| {
+                arrays::output_shaped(py, m, &shape, o.as_ref(), &format!("out[{k}]"))
             })
             .collect::<PyResult<Vec<_>>>()?;
         PyTuple::new(py, arrays)
@@ -357,9 +373,10 @@ impl Robot {
     /// `(B, nv, nv)` for a batch (row: τ_i, column: an entry of q, q̇, q̈; `M = ∂τ/∂q̈`). With a
     /// floating base the root's q columns are the tangent `[dv; dω]` of `q ⊕ dq` (Pinocchio's
     /// `integrate`), so `dtau_dq` is `nv × nv` too. External wrenches are held fixed in the body
-    /// frames. Options as `inverse` (graph only); models with loop-closing joints raise
+    /// frames. Options as `inverse` (graph only); `out`: a triple of float64 arrays of that
+    /// shape to write the three into (returned). Models with loop-closing joints raise
     /// `ValueError` (analytical derivatives cover trees only).
-    #[pyo3(signature = (q, qd, qdd, *, gravity = None, external_wrenches = None, ordering = None))]
+    #[pyo3(signature = (q, qd, qdd, *, gravity = None, external_wrenches = None, ordering = None, out = None))]
     #[allow(clippy::too_many_arguments)]
     fn inverse_derivatives<'py>(
         &self,
@@ -370,6 +387,7 @@ impl Robot {
         gravity: Option<&Bound<'py, PyAny>>,
         external_wrenches: Option<&Bound<'py, PyAny>>,
         ordering: Option<&Bound<'py, PyAny>>,
+        out: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyTuple>> {
         let args = CallArgs {
             q,
@@ -380,13 +398,13 @@ impl Robot {
             external_wrenches,
         };
         let known = vec![Known::Qdd; layout::joints(&self.shared.robot)];
-        self.derivatives(py, known, &args, ordering, "inverse_derivatives")
+        self.derivatives(py, known, &args, ordering, "inverse_derivatives", out)
     }
 
     /// Derivatives of forward dynamics (Pinocchio's `computeABADerivatives`):
     /// `(dqdd_dq, dqdd_dqd, Minv)` at q, q̇, τ (row: q̈_i; `Minv = ∂q̈/∂τ = M⁻¹`). Shapes,
     /// floating base and options as `inverse_derivatives` (default ordering "aba").
-    #[pyo3(signature = (q, qd, tau, *, gravity = None, external_wrenches = None, ordering = None))]
+    #[pyo3(signature = (q, qd, tau, *, gravity = None, external_wrenches = None, ordering = None, out = None))]
     #[allow(clippy::too_many_arguments)]
     fn forward_derivatives<'py>(
         &self,
@@ -397,6 +415,7 @@ impl Robot {
         gravity: Option<&Bound<'py, PyAny>>,
         external_wrenches: Option<&Bound<'py, PyAny>>,
         ordering: Option<&Bound<'py, PyAny>>,
+        out: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyTuple>> {
         let args = CallArgs {
             q,
@@ -407,7 +426,7 @@ impl Robot {
             external_wrenches,
         };
         let known = vec![Known::Tau; layout::joints(&self.shared.robot)];
-        self.derivatives(py, known, &args, ordering, "forward_derivatives")
+        self.derivatives(py, known, &args, ordering, "forward_derivatives", out)
     }
 
     /// Derivatives of hybrid dynamics: `(d_solved_d_q, d_solved_d_qd, d_solved_d_known)` at the
@@ -415,7 +434,7 @@ impl Robot {
     /// (τ_i where `qdd_known[i]`, else q̈_i); column `j` of the third is the known value of
     /// entry `j` (q̈_j where `qdd_known[j]`, else τ_j). Shapes, floating base and options as
     /// `inverse_derivatives` (default ordering "aba").
-    #[pyo3(signature = (q, qd, qdd, tau, qdd_known, *, gravity = None, external_wrenches = None, ordering = None))]
+    #[pyo3(signature = (q, qd, qdd, tau, qdd_known, *, gravity = None, external_wrenches = None, ordering = None, out = None))]
     #[allow(clippy::too_many_arguments)]
     fn hybrid_derivatives<'py>(
         &self,
@@ -428,6 +447,7 @@ impl Robot {
         gravity: Option<&Bound<'py, PyAny>>,
         external_wrenches: Option<&Bound<'py, PyAny>>,
         ordering: Option<&Bound<'py, PyAny>>,
+        out: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyTuple>> {
         let known = self
             .mask(Some(qdd_known), "qdd_known")?
@@ -440,25 +460,27 @@ impl Robot {
             gravity,
             external_wrenches,
         };
-        self.derivatives(py, known, &args, ordering, "hybrid_derivatives")
+        self.derivatives(py, known, &args, ordering, "hybrid_derivatives", out)
     }
 
     /// Forward dynamics with rigid contacts (the KKT system; Pinocchio's `constraintDynamics`):
-    /// `(qdd, wrenches)` from q, q̇, τ (one state; a floating root's τ is the wrench on the
-    /// base, normally 0). `contacts`: a list `[{"link": "FL_FOOT", "type": "point"}, ..]` (or its
+    /// `(qdd, wrenches)` from q, q̇, τ (one state `(n,)` or a batch `(B, n)`, 1-D arguments
+    /// shared by every state; a floating root's τ is the wrench on the base, normally 0). `contacts`: a list `[{"link": "FL_FOOT", "type": "point"}, ..]` (or its
     /// JSON text), as a `fgdyn solve` case's `"contacts"` (`"type"`: `"point"` holds the link
     /// origin, `"6d"` the link frame; `"frame"`: `"link"` (default) or `"world"`). `wrenches`:
     /// one array per contact, what the ground applies: a point's force (3), a 6d contact's
-    /// `[mx, my, mz, fx, fy, fz]` (6), in its frame. `method`: "graph" (contacts as closures of
-    /// the factor graph, `ordering` default "aba") or "classic" (dense KKT).
+    /// `[mx, my, mz, fx, fy, fz]` (6), in its frame; for a batch each of shape `(B, 3)` or
+    /// `(B, 6)`. A batch runs on every core with the GIL released (one state at a time per
+    /// thread: contact plans are not on the lane executor). `method`: "graph" (contacts as
+    /// closures of the factor graph, `ordering` default "aba") or "classic" (dense KKT).
     #[pyo3(signature = (q, qd, tau, contacts, *, gravity = None, method = "graph", ordering = None))]
     #[allow(clippy::too_many_arguments)]
     fn forward_contacts<'py>(
         &self,
         py: Python<'py>,
-        q: Vec<f64>,
-        qd: Vec<f64>,
-        tau: Vec<f64>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        tau: &Bound<'py, PyAny>,
         contacts: &Bound<'py, PyAny>,
         gravity: Option<&Bound<'py, PyAny>>,
         method: &str,
@@ -467,8 +489,8 @@ impl Robot {
         self.with_contacts(py, false, (q, qd, tau), contacts, gravity, method, ordering)
     }
 
-    /// Inverse dynamics with rigid contacts: `(tau, wrenches)` from q, q̇, q̈ (one state; q̈ must
-    /// hold the contacts). With a floating base the root is unactuated (its τ 0) and the
+    /// Inverse dynamics with rigid contacts: `(tau, wrenches)` from q, q̇, q̈ (one state or a
+    /// batch, as `forward_contacts`; q̈ must hold the contacts). With a floating base the root is unactuated (its τ 0) and the
     /// wrenches are the minimum-norm ones (Σ |f|² + |m|², moments about the link origins);
     /// on a fixed base they are zero. Arguments as `forward_contacts` (`ordering` default
     /// "rnea").
@@ -477,9 +499,9 @@ impl Robot {
     fn inverse_contacts<'py>(
         &self,
         py: Python<'py>,
-        q: Vec<f64>,
-        qd: Vec<f64>,
-        qdd: Vec<f64>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        qdd: &Bound<'py, PyAny>,
         contacts: &Bound<'py, PyAny>,
         gravity: Option<&Bound<'py, PyAny>>,
         method: &str,

@@ -102,8 +102,11 @@ class Robot:
         gravity: Optional[ArrayLike] = None,
         external_wrenches: Optional[ExternalWrenches] = None,
         ordering: Ordering = None,
+        out: Optional[Tuple[FloatArray, FloatArray, FloatArray]] = None,
     ) -> Tuple[FloatArray, FloatArray, FloatArray]:
-        """(dtau_dq, dtau_dqd, M), each (nv, nv) or (B, nv, nv) (pin.computeRNEADerivatives)."""
+        """(dtau_dq, dtau_dqd, M), each (nv, nv) or (B, nv, nv) (pin.computeRNEADerivatives).
+
+        out: three float64 arrays of that shape, written and returned."""
     def forward_derivatives(
         self,
         q: ArrayLike,
@@ -113,8 +116,11 @@ class Robot:
         gravity: Optional[ArrayLike] = None,
         external_wrenches: Optional[ExternalWrenches] = None,
         ordering: Ordering = None,
+        out: Optional[Tuple[FloatArray, FloatArray, FloatArray]] = None,
     ) -> Tuple[FloatArray, FloatArray, FloatArray]:
-        """(dqdd_dq, dqdd_dqd, Minv), each (nv, nv) or (B, nv, nv) (pin.computeABADerivatives)."""
+        """(dqdd_dq, dqdd_dqd, Minv), each (nv, nv) or (B, nv, nv) (pin.computeABADerivatives).
+
+        out: three float64 arrays of that shape, written and returned."""
     def hybrid_derivatives(
         self,
         q: ArrayLike,
@@ -126,32 +132,40 @@ class Robot:
         gravity: Optional[ArrayLike] = None,
         external_wrenches: Optional[ExternalWrenches] = None,
         ordering: Ordering = None,
+        out: Optional[Tuple[FloatArray, FloatArray, FloatArray]] = None,
     ) -> Tuple[FloatArray, FloatArray, FloatArray]:
-        """(d_solved_d_q, d_solved_d_qd, d_solved_d_known) of hybrid(q, qd, qdd, tau, qdd_known)."""
+        """(d_solved_d_q, d_solved_d_qd, d_solved_d_known) of hybrid(q, qd, qdd, tau, qdd_known).
+
+        out: three float64 arrays of that shape, written and returned."""
     def forward_contacts(
         self,
-        q: Sequence[float],
-        qd: Sequence[float],
-        tau: Sequence[float],
+        q: ArrayLike,
+        qd: ArrayLike,
+        tau: ArrayLike,
         contacts: Union[str, Sequence[Contact]],
         *,
         gravity: Optional[ArrayLike] = None,
         method: Method = "graph",
         ordering: Optional[str] = None,
     ) -> Tuple[FloatArray, List[FloatArray]]:
-        """Forward dynamics with rigid contacts (the KKT system): (qdd, contact wrenches)."""
+        """Forward dynamics with rigid contacts (the KKT system): (qdd, contact wrenches).
+
+        One state (n,) or a batch (B, n): qdd of the same shape, one wrench array per contact
+        ((3,) / (6,), or (B, 3) / (B, 6) for a batch)."""
     def inverse_contacts(
         self,
-        q: Sequence[float],
-        qd: Sequence[float],
-        qdd: Sequence[float],
+        q: ArrayLike,
+        qd: ArrayLike,
+        qdd: ArrayLike,
         contacts: Union[str, Sequence[Contact]],
         *,
         gravity: Optional[ArrayLike] = None,
         method: Method = "graph",
         ordering: Optional[str] = None,
     ) -> Tuple[FloatArray, List[FloatArray]]:
-        """Inverse dynamics with rigid contacts (minimum-norm wrenches): (tau, wrenches)."""
+        """Inverse dynamics with rigid contacts (minimum-norm wrenches): (tau, wrenches).
+
+        Shapes as forward_contacts."""
     def plan(
         self,
         problem: Problem = "inverse",
