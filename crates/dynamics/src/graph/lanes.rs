@@ -311,16 +311,28 @@ mod tests {
 
     /// Every copy of the lane fill the CPU can run (portable; AVX2 and AVX-512 on x86-64)
     /// equals the dispatched one (which every other test runs) to rounding: factor values
-    /// and twists.
+    /// and twists; fixed bases and a floating one (solo12 with a free-flyer).
     #[test]
     fn every_fill_copy_equals_the_dispatched_one() {
-        for name in ["puma560_std", "panda", "talos_reduced"] {
+        for (name, floating) in [
+            ("puma560_std", false),
+            ("panda", false),
+            ("talos_reduced", false),
+            ("solo12", true),
+        ] {
             let robot = Robot::from_urdf_file(format!(
                 "{}/../../tests/reference/models/{name}.urdf",
                 env!("CARGO_MANIFEST_DIR")
             ))
             .unwrap();
-            let n = robot.dof();
+            let robot = if floating {
+                robot.with_floating_base()
+            } else {
+                robot
+            };
+            let (n, nq, nv) = (robot.dof(), robot.nq(), robot.nv());
+            // Per problem: the tree joints, and the root joint first with a floating base.
+            let joints = n + usize::from(floating);
             let mut x = 0x2545_f491_4f6c_dd1du64;
             let mut next = move |s: f64| {
                 x ^= x << 13;
@@ -330,9 +342,16 @@ mod tests {
             };
             let data: Vec<[Vec<f64>; 4]> = (0..LANES)
                 .map(|_| {
-                    std::array::from_fn(|k| {
-                        (0..n).map(|_| next([3.0, 2.0, 5.0, 20.0][k])).collect()
-                    })
+                    let mut d: [Vec<f64>; 4] = std::array::from_fn(|k| {
+                        let len = if k == 0 { nq } else { nv };
+                        (0..len).map(|_| next([3.0, 2.0, 5.0, 20.0][k])).collect()
+                    });
+                    if floating {
+                        // A unit quaternion at q[3..7].
+                        let norm = d[0][3..7].iter().map(|v| v * v).sum::<f64>().sqrt();
+                        d[0][3..7].iter_mut().for_each(|v| *v /= norm);
+                    }
+                    d
                 })
                 .collect();
             let inputs: Vec<Input> = data
@@ -340,7 +359,7 @@ mod tests {
                 .map(|[q, qd, qdd, tau]| Input::new(q, qd, qdd, tau))
                 .collect();
             for (known, ordering) in [(Known::Qdd, Ordering::Rnea), (Known::Tau, Ordering::Aba)] {
-                let plan = DynamicsGraph::new(&robot, &vec![known; n])
+                let plan = DynamicsGraph::new(&robot, &vec![known; joints])
                     .unwrap()
                     .plan(&ordering)
                     .unwrap();
