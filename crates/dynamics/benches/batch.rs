@@ -18,19 +18,38 @@ use fgdyn_testdata::states::JointStates;
 use std::hint::black_box;
 use std::time::Instant;
 
-const ROBOTS: [&str; 4] = ["puma560_std", "ur5", "panda", "talos_reduced"];
+/// The reference robots; `solo12_ff` is solo12 with a free-flyer (floating base).
+const ROBOTS: [&str; 5] = ["puma560_std", "ur5", "panda", "talos_reduced", "solo12_ff"];
 const STATES: usize = 1024;
 
 /// The seeded states of the other benches ([`JointStates`]: q inside the joint limits clipped
-/// to ±3.14, q̇ ∈ ±2, q̈ ∈ ±5, τ ∈ ±20), one `[q, q̇, q̈, τ]` per state.
+/// to ±3.14, q̇ ∈ ±2, q̈ ∈ ±5, τ ∈ ±20), one `[q, q̇, q̈, τ]` per state; with a floating base
+/// the root's entries lead (q: a position and a unit quaternion from the next six joint
+/// values; q̇, q̈, τ: six more values).
 fn states(robot: &Robot) -> Vec<[Vec<f64>; 4]> {
-    let limits: Vec<_> = (robot.joints.iter())
+    let root = usize::from(robot.floating_base.is_some());
+    let mut limits: Vec<_> = (robot.joints.iter())
         .map(|j| j.limits.map(|l| (l.lower, l.upper)))
         .collect();
+    limits.extend(std::iter::repeat_n(None, 7 * root));
     let s = JointStates::new(&limits, STATES);
-    let n = robot.dof();
+    let m = limits.len();
     (0..STATES)
-        .map(|k| [&s.q, &s.qd, &s.qdd, &s.tau].map(|v| v[k * n..(k + 1) * n].to_vec()))
+        .map(|k| {
+            let [q, qd, qdd, tau] = [&s.q, &s.qd, &s.qdd, &s.tau].map(|v| &v[k * m..(k + 1) * m]);
+            if root == 0 {
+                return [q, qd, qdd, tau].map(|v| v.to_vec());
+            }
+            let n = robot.dof();
+            let mut qr = q[n..n + 7].to_vec();
+            let norm = qr[3..7].iter().map(|x| x * x).sum::<f64>().sqrt().max(1e-3);
+            qr[3..7].iter_mut().for_each(|x| *x /= norm);
+            if qr[3..7].iter().all(|x| x.abs() < 1e-6) {
+                qr[6] = 1.0;
+            }
+            let v = |x: &[f64]| [&x[n..n + 6], &x[..n]].concat();
+            [[&qr[..], &q[..n]].concat(), v(qd), v(qdd), v(tau)]
+        })
         .collect()
 }
 
@@ -91,8 +110,17 @@ fn main() {
         if spec.is_some() && parts[2] != name {
             continue;
         }
-        let robot = Robot::from_urdf_file(reference_urdf(name)).expect("reference model");
-        let n = robot.dof();
+        let robot = match name.strip_suffix("_ff") {
+            Some(base) => Robot::from_urdf_file(reference_urdf(base))
+                .expect("reference model")
+                .with_floating_base(),
+            None => Robot::from_urdf_file(reference_urdf(name)).expect("reference model"),
+        };
+        // Joints of a problem (the root first with a floating base) and entries of q̇, q̈, τ.
+        let (joints, n) = (
+            robot.dof() + usize::from(robot.floating_base.is_some()),
+            robot.nv(),
+        );
         let data = states(&robot);
         let inputs: Vec<Input> = data
             .iter()
@@ -103,7 +131,7 @@ fn main() {
             if spec.is_some() && parts[0] != problem {
                 continue;
             }
-            let graph = DynamicsGraph::new(&robot, &vec![known; n]).unwrap();
+            let graph = DynamicsGraph::new(&robot, &vec![known; joints]).unwrap();
             for &ord in orderings {
                 if spec.is_some() && parts[1] != ord {
                     continue;
