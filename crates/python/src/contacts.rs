@@ -232,10 +232,14 @@ pub fn solve(
                     .map(|(c, (xs, ws))| scope.spawn(move || work(c + 1, xs, ws)))
                     .collect();
                 let mut first = own.and_then(|(xs, ws)| work(0, xs, ws));
-                for h in handles {
-                    let r = h
-                        .join()
-                        .unwrap_or_else(|_| Some((b, "a worker panicked".into())));
+                for (c, h) in handles.into_iter().enumerate() {
+                    // A panic (a bug) is reported at the first state of its chunk.
+                    let r = h.join().unwrap_or_else(|_| {
+                        Some((
+                            (c + 1) * chunk,
+                            "internal error: a worker thread panicked".into(),
+                        ))
+                    });
                     if first.is_none() {
                         first = r;
                     }
