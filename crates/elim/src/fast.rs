@@ -1,6 +1,7 @@
-//! The compiled executor of a [`Plan`] whose every step is a substitution or a dense-LU pivot
-//! (the common case for dynamics graphs): the plan's steps lowered once to a flat list of
-//! fixed-size block operations.
+//! The compiled executor of a [`crate::Plan`] whose every step is a substitution or a
+//! dense-LU pivot (the common case for dynamics graphs): the plan's steps lowered once (by
+//! `plan/lower.rs`) to a flat list of fixed-size block operations. This module knows the
+//! program only, not plans: `plan` imports it, never the reverse.
 //!
 //! Differences from the general executor in `solve.rs`, all decided at plan time:
 //! * **block storage, copy on write**: every block keeps its location (in the caller's value
@@ -16,18 +17,16 @@
 //! Numerical trouble (an ill-conditioned LU pivot, a non-finite result) hands the solve to
 //! the general executor, which falls back to QR and names the variables.
 
-use crate::graph::{BlockKind, FactorKind};
 use crate::kernels::{lu_in_place, upper_solve};
-use crate::plan::{NumStep, Plan};
-use crate::solve::{rank_ok, LU_PIVOT_TOL};
+use crate::kernels::{rank_ok, LU_PIVOT_TOL};
 use blocks::{back_fixed, gemm, gemv_sub_with, lu_fixed, Avx2, Kernels, Portable};
 
 mod blocks;
 
 /// A block location: in the caller's values (`off`) or in our arena (`off | ARENA`).
-type Loc = u32;
-const ARENA: u32 = 1 << 31;
-const NONE: u32 = u32::MAX;
+pub(crate) type Loc = u32;
+pub(crate) const ARENA: u32 = 1 << 31;
+pub(crate) const NONE: u32 = u32::MAX;
 
 /// The block shape (m, k, n) of a product, decided at plan time so that the executor
 /// dispatches on one byte (a jump table), not on three comparisons: every m, k, n in {6, 3, 1}
@@ -66,7 +65,7 @@ pub(crate) enum Shape {
 }
 
 impl Shape {
-    fn of(m: usize, k: usize, n: usize) -> Shape {
+    pub(crate) fn of(m: usize, k: usize, n: usize) -> Shape {
         match (m, k, n) {
             (6, 6, 6) => Shape::S666,
             (6, 6, 3) => Shape::S663,
@@ -101,7 +100,7 @@ impl Shape {
 }
 
 #[derive(Debug, Clone)]
-enum Op {
+pub(crate) enum Op {
     /// `c_new = c_old + α A B` (A: m×k, B: k×n, column-major).
     Gemm {
         shape: Shape,
@@ -156,293 +155,45 @@ pub(crate) struct MagTerm {
 
 /// A block's magnitude history at plan time: a persistent list of terms (shared tails).
 #[derive(Clone, Default)]
-struct History(Option<std::rc::Rc<(MagTerm, History)>>);
+pub(crate) struct History(pub(crate) Option<std::rc::Rc<(MagTerm, History)>>);
 
 impl History {
-    fn with(&self, term: MagTerm) -> History {
+    pub(crate) fn with(&self, term: MagTerm) -> History {
         History(Some(std::rc::Rc::new((term, self.clone()))))
     }
 }
 
 /// `x = σ (c − Σ K_v s_v)` for one conditional.
 #[derive(Debug, Clone)]
-struct Back {
-    d: u16,
-    x: u32,
-    sign: f64,
-    c: Loc,
-    terms: std::ops::Range<usize>,
+pub(crate) struct Back {
+    pub(crate) d: u16,
+    pub(crate) x: u32,
+    pub(crate) sign: f64,
+    pub(crate) c: Loc,
+    pub(crate) terms: std::ops::Range<usize>,
 }
 
 /// The lowered plan.
 #[derive(Debug, Clone)]
 pub(crate) struct FastProgram {
-    ops: Vec<Op>,
+    pub(crate) ops: Vec<Op>,
     /// (block location, number of columns) of every column group gathered by LU ops.
-    lu_cols: Vec<(Loc, u16)>,
-    back: Vec<Back>,
+    pub(crate) lu_cols: Vec<(Loc, u16)>,
+    pub(crate) back: Vec<Back>,
     /// (K location, parent solution offset, parent dim).
-    terms: Vec<(Loc, u32, u16)>,
+    pub(crate) terms: Vec<(Loc, u32, u16)>,
     /// Right-hand sides of leftover factors (hard, rows).
-    leftovers: Vec<(Loc, u16, bool)>,
+    pub(crate) leftovers: Vec<(Loc, u16, bool)>,
     /// The magnitude terms of every LU pivot block (`Op::Lu::mags`).
     pub(crate) mag_terms: Vec<MagTerm>,
-    scratch: u32,
+    pub(crate) scratch: u32,
     pub(crate) arena_len: usize,
     /// Lengths of the value arena and the solution the locations were computed for.
-    values_len: usize,
-    solution_len: usize,
-}
-
-struct Lower {
-    arena: usize,
-}
-
-impl Lower {
-    fn alloc(&mut self, n: usize) -> Loc {
-        let o = self.arena;
-        self.arena += n;
-        o as u32 | ARENA
-    }
+    pub(crate) values_len: usize,
+    pub(crate) solution_len: usize,
 }
 
 impl FastProgram {
-    /// Lowers `plan`, or `None` if it has stacked (QR) steps or blocks too large for the
-    /// compiled kernels.
-    pub(crate) fn lower(plan: &Plan) -> Option<FastProgram> {
-        if plan.values_len >= ARENA as usize
-            || plan.arena_len >= ARENA as usize
-            || plan.var_dims.iter().any(|&d| d > 6)
-        {
-            return None;
-        }
-        let mut var_offset = vec![0usize; plan.var_dims.len()];
-        for c in &plan.conditionals {
-            var_offset[c.frontal.0] = c.frontal_offset;
-        }
-        let nf = plan.factors.len();
-        // Per plan factor: location of each block (in `vars` order) and of the rhs.
-        let mut blocks: Vec<Vec<Loc>> = vec![Vec::new(); nf];
-        // Magnitude history of every block (as `blocks`).
-        let mut mags: Vec<Vec<History>> = vec![Vec::new(); nf];
-        let mut rhs: Vec<Loc> = vec![NONE; nf];
-        let mut low = Lower { arena: 0 };
-        let mut mag_terms = Vec::new();
-        for (f, fi) in plan.factors.iter().enumerate() {
-            if matches!(fi.origin, crate::plan::FactorOrigin::Original(_)) {
-                blocks[f] = fi
-                    .col_of
-                    .iter()
-                    .map(|&c| (fi.offset + c * fi.rows) as Loc)
-                    .collect();
-                rhs[f] = (fi.offset + fi.cols * fi.rows) as Loc;
-                for (i, &c) in fi.col_of.iter().enumerate() {
-                    // Its largest entry (±I: 1).
-                    let len = match fi.block_kinds[i].sign() {
-                        Some(_) => 0,
-                        None => fi.rows * plan.var_dims[fi.vars[i].0],
-                    };
-                    if len > u16::MAX as usize {
-                        return None;
-                    }
-                    let term = MagTerm {
-                        scale: 1.0,
-                        a: (fi.offset + c * fi.rows) as Loc,
-                        b: NONE,
-                        a_len: len as u16,
-                        b_len: 0,
-                    };
-                    mags[f].push(History::default().with(term));
-                }
-            }
-        }
-
-        let mut ops = Vec::new();
-        let mut lu_cols = Vec::new();
-        let mut back = Vec::with_capacity(plan.steps.len());
-        let mut terms = Vec::new();
-        let mut scratch = 0usize;
-        for (k, step) in plan.steps.iter().enumerate() {
-            let NumStep::Subst {
-                sign,
-                pivot,
-                lu,
-                targets,
-                ..
-            } = &step.num
-            else {
-                return None;
-            };
-            let cond = &plan.conditionals[k];
-            let d = cond.dim;
-            let block_of = |f: usize, v: crate::VarId, blocks: &Vec<Vec<Loc>>| -> Option<Loc> {
-                plan.factors[f]
-                    .vars
-                    .iter()
-                    .position(|&w| w == v)
-                    .map(|i| blocks[f][i])
-            };
-            // The conditional x = σ (c − Σ K_v v).
-            let (csign, c_loc, k_locs): (f64, Loc, Vec<Loc>) = match lu {
-                None => (
-                    *sign,
-                    rhs[*pivot],
-                    cond.parents
-                        .iter()
-                        .map(|&v| block_of(*pivot, v, &blocks).expect("parent in pivot"))
-                        .collect(),
-                ),
-                Some(_) => {
-                    if d > 6 {
-                        return None;
-                    }
-                    let m: usize = cond.parents.iter().map(|&v| plan.var_dims[v.0]).sum();
-                    let g = low.alloc(d * (m + 1));
-                    let first = lu_cols.len();
-                    let mut kl = Vec::new();
-                    let mut col = 0;
-                    for &v in &cond.parents {
-                        let dv = plan.var_dims[v.0];
-                        lu_cols.push((block_of(*pivot, v, &blocks)?, dv as u16));
-                        kl.push(g + (col * d) as u32);
-                        col += dv;
-                    }
-                    lu_cols.push((rhs[*pivot], 1));
-                    scratch = scratch.max(d * (d + m + 1));
-                    let xi = plan.factors[*pivot]
-                        .vars
-                        .iter()
-                        .position(|&w| w == cond.frontal)?;
-                    let m0 = mag_terms.len();
-                    let mut h = &mags[*pivot][xi];
-                    while let Some(node) = &h.0 {
-                        mag_terms.push(node.0);
-                        h = &node.1;
-                    }
-                    ops.push(Op::Lu {
-                        d: d as u16,
-                        ncols: (m + 1) as u16,
-                        a: block_of(*pivot, cond.frontal, &blocks)?,
-                        cols: (first as u32, lu_cols.len() as u32),
-                        g,
-                        mags: (m0 as u32, u16::try_from(mag_terms.len() - m0).ok()?),
-                    });
-                    (1.0, g + (m * d) as u32, kl)
-                }
-            };
-            // Substitute into every target: dst_v = src_v − A_Tx (σ K_v), dst_b = src_b − A_Tx (σ c).
-            for t in targets {
-                let src = &plan.factors[t.src];
-                let dst = &plan.factors[t.dst];
-                let r = src.rows;
-                let x_loc = block_of(t.src, cond.frontal, &blocks)?;
-                let (x_blk, x_len) =
-                    match src.block_kinds[src.vars.iter().position(|&w| w == cond.frontal)?] {
-                        BlockKind::Dense => (x_loc, (r * d) as u16),
-                        _ => (NONE, 0),
-                    };
-                let x_kind = src.block_kinds[src.vars.iter().position(|&w| w == cond.frontal)?];
-                let mut update = |low: &mut Lower, c_old: Loc, b: Loc, n: usize| -> Loc {
-                    let c_new = if c_old != NONE && c_old & ARENA != 0 {
-                        c_old
-                    } else {
-                        low.alloc(r * n)
-                    };
-                    match x_kind {
-                        BlockKind::Dense => ops.push(Op::Gemm {
-                            shape: Shape::of(r, d, n),
-                            m: r as u8,
-                            k: d as u8,
-                            n: n as u8,
-                            alpha: -csign,
-                            a: x_loc,
-                            b,
-                            c_old,
-                            c_new,
-                        }),
-                        _ => ops.push(Op::Axpy {
-                            len: (r * n) as u16,
-                            alpha: -csign * x_kind.sign().unwrap_or(1.0),
-                            b,
-                            c_old,
-                            c_new,
-                        }),
-                    }
-                    c_new
-                };
-                if r > 255 || d > 255 {
-                    return None;
-                }
-                let mut new_blocks = Vec::with_capacity(dst.vars.len());
-                let mut new_mags = Vec::with_capacity(dst.vars.len());
-                for &v in &dst.vars {
-                    let i = src.vars.iter().position(|&w| w == v);
-                    let old = i.map_or(NONE, |i| blocks[t.src][i]);
-                    let old_mag = i.map(|i| mags[t.src][i].clone()).unwrap_or_default();
-                    let (loc, mag) = match cond.parents.iter().position(|&p| p == v) {
-                        Some(pi) => {
-                            let loc = update(&mut low, old, k_locs[pi], plan.var_dims[v.0]);
-                            let term = MagTerm {
-                                scale: csign.abs(),
-                                a: x_blk,
-                                b: k_locs[pi],
-                                a_len: x_len,
-                                b_len: (d * plan.var_dims[v.0]) as u16,
-                            };
-                            (loc, old_mag.with(term))
-                        }
-                        None => (old, old_mag),
-                    };
-                    new_blocks.push(loc);
-                    new_mags.push(mag);
-                }
-                let old_rhs = rhs[t.src];
-                rhs[t.dst] = update(&mut low, old_rhs, c_loc, 1);
-                blocks[t.dst] = new_blocks;
-                mags[t.dst] = new_mags;
-            }
-            let first = terms.len();
-            for (pi, &v) in cond.parents.iter().enumerate() {
-                terms.push((
-                    k_locs[pi],
-                    var_offset[v.0] as u32,
-                    plan.var_dims[v.0] as u16,
-                ));
-            }
-            back.push(Back {
-                d: d as u16,
-                x: cond.frontal_offset as u32,
-                sign: csign,
-                c: c_loc,
-                terms: first..terms.len(),
-            });
-        }
-        let leftovers = plan
-            .leftovers
-            .iter()
-            .map(|&f| {
-                (
-                    rhs[f],
-                    plan.factors[f].rows as u16,
-                    plan.factors[f].kind == FactorKind::Hard,
-                )
-            })
-            .collect();
-        let scratch_loc = low.alloc(scratch);
-        Some(FastProgram {
-            ops,
-            lu_cols,
-            back,
-            terms,
-            leftovers,
-            mag_terms,
-            scratch: scratch_loc,
-            arena_len: low.arena,
-            values_len: plan.values_len,
-            solution_len: plan.solution_len,
-        })
-    }
-
     /// Runs the program. `Ok(false)` asks the caller to redo the solve with the general
     /// executor (ill-conditioned pivot, inconsistency or non-finite values to report).
     ///

@@ -43,13 +43,15 @@ mod ordering;
 mod plan;
 pub mod simd;
 mod solve;
+mod solve_lanes;
 
 pub use error::ElimError;
 pub use fast::lanes::{Lane, LaneWorkspace, LANES};
 pub use graph::{BlockKind, DenseSystem, FactorId, FactorKind, Graph, VarId};
+pub use kernels::{LU_PIVOT_TOL, RANK_TOL};
 pub use multi_rhs::RhsWorkspace;
 pub use ordering::{ordering, Ordering, OrderingMethod};
 pub use plan::{
     BayesTree, Clique, Conditional, FactorInfo, FactorOrigin, PivotMethod, Plan, PlanOptions, Step,
 };
-pub use solve::{Workspace, LU_PIVOT_TOL, RANK_TOL};
+pub use solve::Workspace;

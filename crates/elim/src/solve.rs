@@ -2,36 +2,12 @@
 
 use crate::graph::FactorKind;
 use crate::kernels::{
-    apply_q, at, gemm_sub, householder_qr, lower_solve, lq_right, lu_in_place, upper_solve,
+    apply_q, at, gemm_sub, householder_qr, lower_solve, lq_right, lu_in_place, rank_ok,
+    upper_solve, LU_PIVOT_TOL,
 };
 use crate::plan::{DenseStep, NumStep, Plan};
 use crate::ElimError;
 
-/// Relative tolerance of the rank test of every pivot (an LU pivot's smallest diagonal, the
-/// smallest diagonal of `R` in a stacked step): a pivot of at most `RANK_TOL` times the
-/// *magnitude* of its frontal block is numerically zero, and the system rank deficient.
-///
-/// The magnitude of a block is an upper bound on the absolute values of the original
-/// coefficients and products its entries were summed from (original blocks: their largest
-/// entry; an update `C − A G`: `max(|C|, |A| |G|)`, a gain `G = A_x⁻¹ B`: `|B| / min pivot`),
-/// tracked through the elimination. It is the scale of the rounding errors of the pivot, the
-/// same whatever the ordering: a pivot that is zero in exact arithmetic (a joint moving a
-/// subtree with no inertia) is rounding noise, ~1e-16 of it, under every ordering, while a
-/// small but genuine pivot (a very light link) is a fixed fraction of it. Scales relative to
-/// rows already reduced were not rank-revealing: they shrink with the cancellation.
-pub const RANK_TOL: f64 = 1e-11;
-/// Relative pivot tolerance of a dense LU pivot: a pivot below `LU_PIVOT_TOL` times the largest
-/// coefficient of the pivot rows is too ill-conditioned, and the solve is redone by the plan's
-/// QR fallback (stacked elimination, which pivots across all gathered rows).
-pub const LU_PIVOT_TOL: f64 = 1e-6;
-
-/// The rank test ([`RANK_TOL`]): the smallest pivot `min_diag` of a frontal block of
-/// magnitude `mag` (false for NaN, and for a block of magnitude zero).
-pub(crate) fn rank_ok(min_diag: f64, mag: f64) -> bool {
-    mag > 0.0 && min_diag > RANK_TOL * mag
-}
-
-/// The largest absolute value of `x`.
 fn amax(x: &[f64]) -> f64 {
     x.iter().fold(0.0f64, |m, v| m.max(v.abs()))
 }

@@ -5,10 +5,10 @@
 //! short vectors with the same control flow for all lanes.
 //!
 //! Lane arithmetic is the scalar executor's, operation for operation and in the same order, so
-//! a lane that succeeds holds what [`Plan::solve_into`] would compute for its values, to
+//! a lane that succeeds holds what [`Plan::solve_into`](crate::Plan::solve_into) would compute for its values, to
 //! rounding (the AVX2 and AVX-512 copies fuse multiply-adds). Per-lane numerical trouble (an LU pivot
 //! failing the relative test, a non-finite result) clears that lane's bit in the returned mask;
-//! the caller then solves that value set with [`Plan::solve_into`], which falls back to QR and
+//! the caller then solves that value set with [`Plan::solve_into`](crate::Plan::solve_into), which falls back to QR and
 //! names the variables.
 //!
 //! The kernels are written against [`crate::simd::Simd`] without per-lane branches: `[f64; 8]`
@@ -18,36 +18,33 @@
 //! cache line.
 
 use super::{FastProgram, MagTerm, Op, Shape, ARENA, NONE};
-use crate::kernels::{lu_in_place, upper_solve};
-use crate::plan::Plan;
+use crate::kernels::{lu_in_place, rank_ok, upper_solve, LU_PIVOT_TOL};
 #[cfg(target_arch = "x86_64")]
 use crate::simd::{Avx2, Avx512};
-use crate::simd::{LaneBuf, Level, Portable, Simd};
-use crate::solve::{rank_ok, LU_PIVOT_TOL};
-use crate::ElimError;
+use crate::simd::{LaneBuf, Portable, Simd};
 
-/// Number of value sets solved together by [`Plan::solve_lanes`].
+/// Number of value sets solved together by [`Plan::solve_lanes`](crate::Plan::solve_lanes).
 pub const LANES: usize = 8;
 
 /// One scalar location of every lane.
 pub type Lane = [f64; LANES];
 
-/// Buffers of [`Plan::solve_lanes`]: the interleaved values (filled by the caller), the
+/// Buffers of [`Plan::solve_lanes`](crate::Plan::solve_lanes): the interleaved values (filled by the caller), the
 /// program's arena, the interleaved solution and the scalar scratch of multi-dimensional LU
-/// pivots. Made by [`Plan::new_lane_workspace`].
+/// pivots. Made by [`Plan::new_lane_workspace`](crate::Plan::new_lane_workspace).
 #[derive(Debug, Clone)]
 pub struct LaneWorkspace {
-    /// The id of the [`Plan`] it was made for.
-    plan_id: u64,
-    values: LaneBuf,
-    arena: LaneBuf,
-    solution: LaneBuf,
-    scratch: Vec<f64>,
+    /// The id of the [`Plan`](crate::Plan) it was made for.
+    pub(crate) plan_id: u64,
+    pub(crate) values: LaneBuf,
+    pub(crate) arena: LaneBuf,
+    pub(crate) solution: LaneBuf,
+    pub(crate) scratch: Vec<f64>,
 }
 
 impl LaneWorkspace {
     /// The interleaved values: entry `l` holds scalar value `l` (see
-    /// [`crate::Graph::new_values`]) of every lane. Refill before each [`Plan::solve_lanes`].
+    /// [`crate::Graph::new_values`]) of every lane. Refill before each [`Plan::solve_lanes`](crate::Plan::solve_lanes).
     pub fn values_mut(&mut self) -> &mut [Lane] {
         &mut self.values
     }
@@ -55,7 +52,7 @@ impl LaneWorkspace {
     pub fn values(&self) -> &[Lane] {
         &self.values
     }
-    /// The interleaved solution of the last [`Plan::solve_lanes`] (entry `l`: scalar solution
+    /// The interleaved solution of the last [`Plan::solve_lanes`](crate::Plan::solve_lanes) (entry `l`: scalar solution
     /// entry `l`, see [`crate::Graph::var_offset`], of every lane). Only lanes whose bit was set
     /// in the returned mask are meaningful.
     pub fn solution(&self) -> &[Lane] {
@@ -63,64 +60,9 @@ impl LaneWorkspace {
     }
 }
 
-impl Plan {
-    /// Buffers for [`Plan::solve_lanes`], with every value zero; `None` if this plan does not
-    /// run on the compiled executor (see [`Plan::is_compiled`]) or has leftover rows (the lane
-    /// executor handles square systems only).
-    pub fn new_lane_workspace(&self) -> Option<LaneWorkspace> {
-        let fast = self.fast.as_ref()?;
-        if !fast.leftovers.is_empty() {
-            return None;
-        }
-        let max_lu = lu_scratch_len(fast);
-        Some(LaneWorkspace {
-            plan_id: self.id,
-            values: LaneBuf::zeros(self.values_len),
-            arena: LaneBuf::zeros(fast.arena_len),
-            solution: LaneBuf::zeros(self.solution_len),
-            scratch: vec![0.0; max_lu],
-        })
-    }
-
-    /// Solves [`LANES`] value sets at once: the lanes of `ws.values_mut()` in, the lanes of
-    /// `ws.solution()` out. Returns the mask of lanes solved (bit `j` for lane `j`); a lane
-    /// whose bit is clear (ill-conditioned LU pivot, non-finite values) must be solved with
-    /// [`Plan::solve_into`], which falls back to QR or reports the error. Allocates nothing.
-    ///
-    /// `ws` must come from this plan's [`Plan::new_lane_workspace`] (or a clone's): any other
-    /// is an [`ElimError::ForeignWorkspace`] error (checked in every build, before anything is
-    /// read or written: the lane program addresses the buffers with unchecked offsets).
-    pub fn solve_lanes(&self, ws: &mut LaneWorkspace) -> Result<u32, ElimError> {
-        let foreign = Err(ElimError::ForeignWorkspace {
-            what: "lane_workspace",
-        });
-        let Some(fast) = self.fast.as_ref() else {
-            return foreign;
-        };
-        if ws.plan_id != self.id
-            || ws.values.len() != self.values_len
-            || ws.arena.len() != fast.arena_len
-            || ws.solution.len() != self.solution_len
-            || ws.scratch.len() != lu_scratch_len(fast)
-            || !fast.leftovers.is_empty()
-        {
-            return foreign;
-        }
-        Ok(match crate::simd::level() {
-            // SAFETY (both): `level` checked that the CPU supports the features the copy is
-            // compiled for.
-            #[cfg(target_arch = "x86_64")]
-            Level::Avx512 => unsafe { run_avx512(fast, ws) },
-            #[cfg(target_arch = "x86_64")]
-            Level::Avx2 => unsafe { run_avx2(fast, ws) },
-            _ => run_portable(fast, ws),
-        })
-    }
-}
-
 /// Scalar scratch of the multi-dimensional LU pivots of the lane program: `[A_x | blocks…]`
 /// then the gains, for the largest such pivot.
-fn lu_scratch_len(fast: &FastProgram) -> usize {
+pub(crate) fn lu_scratch_len(fast: &FastProgram) -> usize {
     fast.ops
         .iter()
         .map(|op| match *op {
