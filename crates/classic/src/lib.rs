@@ -53,14 +53,9 @@ impl Default for Gravity {
     }
 }
 
-/// Which quantity is known at a joint in hybrid dynamics.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Known {
-    /// q̈ is given, τ is solved.
-    Qdd,
-    /// τ is given, q̈ is solved.
-    Tau,
-}
+/// Which quantity is known at a joint in hybrid dynamics: `fgdyn_model::Known`, the type
+/// `fgdyn-dynamics` re-exports too.
+pub use fgdyn_model::Known;
 
 pub use contact::{
     contact_jacobian, contact_wrenches, forward_contacts, hybrid_contacts, inverse_contacts,

@@ -60,7 +60,7 @@ pub type Solved = (Vec<f64>, Vec<f64>, Vec<Vec<f64>>);
 /// ones free.
 pub fn contact_graph(
     robot: &Robot,
-    known: &[fgdyn_dynamics::Known],
+    known: &[fgdyn_model::Known],
     contacts: &[Contact],
 ) -> Result<fgdyn_dynamics::DynamicsGraph, fgdyn_dynamics::DynamicsError> {
     use fgdyn_dynamics::{Known as K, LoopProblem, TreeJoint};
@@ -105,10 +105,9 @@ impl GraphContacts {
         input.gravity = gravity.0;
         input.ext = ext;
         let make = || {
-            let dk = crate::solve::graph_known(known);
             let ordering =
-                (ordering.cloned()).unwrap_or_else(|| crate::problem::default_ordering(&dk));
-            let plan = contact_graph(robot, &dk, contacts)
+                (ordering.cloned()).unwrap_or_else(|| crate::problem::default_ordering(known));
+            let plan = contact_graph(robot, known, contacts)
                 .and_then(|g| g.plan(&ordering))
                 .map_err(|e| e.to_string())?;
             Ok(((known.to_vec(), contacts.to_vec()), plan))

@@ -134,7 +134,7 @@ pub struct FloatingSolver<'r> {
     /// `Some(ordering)` for the graph method.
     graph: Option<Option<fgdyn_dynamics::Ordering>>,
     /// One plan per known/unknown pattern (root first), with its buffers.
-    plans: crate::plan_cache::PlanCache<Vec<fgdyn_dynamics::Known>>,
+    plans: crate::plan_cache::PlanCache<Vec<fgdyn_model::Known>>,
     /// `--derivatives`: each graph solve also writes its Jacobians (`"derivatives"`).
     derivatives: bool,
     /// The graph's plans of cases with contacts.
@@ -176,7 +176,6 @@ impl<'r> FloatingSolver<'r> {
         gravity: &Gravity,
         ext: Option<&[Wrench]>,
     ) -> Result<Option<Value>, String> {
-        let known = &crate::solve::graph_known(known)[..];
         let mut input = fgdyn_dynamics::Input::new(q, qd, qdd, tau);
         input.gravity = gravity.0;
         input.ext = ext;

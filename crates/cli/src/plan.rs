@@ -99,8 +99,8 @@ pub fn plan_text(problem: &Problem) -> String {
         .zip(&problem.known)
         .map(|(j, k)| {
             let what = match k {
-                fgdyn_dynamics::Known::Qdd => "qdd",
-                fgdyn_dynamics::Known::Tau => "tau",
+                fgdyn_model::Known::Qdd => "qdd",
+                fgdyn_model::Known::Tau => "tau",
             };
             format!("{j}={what}")
         })

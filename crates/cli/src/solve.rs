@@ -76,17 +76,6 @@ impl Method {
     }
 }
 
-/// The known/unknown pattern in `fgdyn-dynamics`' terms.
-pub fn graph_known(known: &[classic::Known]) -> Vec<dynamics::Known> {
-    known
-        .iter()
-        .map(|k| match k {
-            classic::Known::Qdd => dynamics::Known::Qdd,
-            classic::Known::Tau => dynamics::Known::Tau,
-        })
-        .collect()
-}
-
 /// A case could not be solved.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SolveError {
@@ -159,7 +148,7 @@ enum Backend {
 struct GraphBackend {
     ordering: Option<Ordering>,
     derivatives: bool,
-    plans: HashMap<Vec<dynamics::Known>, Result<Box<GraphEntry>, DynamicsError>>,
+    plans: HashMap<Vec<fgdyn_model::Known>, Result<Box<GraphEntry>, DynamicsError>>,
     /// The plans of cases with contacts.
     contacts: crate::contacts_cmd::GraphContacts,
 }
@@ -323,7 +312,7 @@ fn solve_classic(
 
 fn plan_graph(
     robot: &Robot,
-    known: &[dynamics::Known],
+    known: &[fgdyn_model::Known],
     ordering: &Option<Ordering>,
     derivatives: bool,
 ) -> Result<Box<GraphEntry>, DynamicsError> {
@@ -349,7 +338,7 @@ fn solve_graph(
     gravity: &Gravity,
     ext: Option<&[Wrench]>,
 ) -> Result<Solution, SolveError> {
-    let known = graph_known(&case.known);
+    let known = case.known.clone();
     if !backend.plans.contains_key(&known) && backend.plans.len() >= MAX_PLANS {
         backend.plans.clear();
     }

@@ -58,14 +58,9 @@ pub use orderings::{Ordering, ToOrdering};
 #[doc = include_str!("../../../docs/derivatives.md")]
 pub struct DerivativesGuide;
 
-/// Which quantity is known at a joint.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Known {
-    /// q̈_j is given (τ_j is a variable).
-    Qdd,
-    /// τ_j is given (q̈_j is a variable).
-    Tau,
-}
+/// Which quantity is known at a joint: `fgdyn_model::Known`, the type `fgdyn-classic`
+/// re-exports too.
+pub use fgdyn_model::Known;
 
 /// Errors of the dynamics graphs.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

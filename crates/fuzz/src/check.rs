@@ -22,16 +22,6 @@ pub struct Finding {
 /// The answer of one method: complete (q̈, τ), or the error text.
 type Answer = Result<(Vec<f64>, Vec<f64>), String>;
 
-/// The graph's known/unknown choice of the classic one.
-fn graph_known(known: &[Known]) -> Vec<dynamics::Known> {
-    (known.iter())
-        .map(|k| match k {
-            Known::Qdd => dynamics::Known::Qdd,
-            Known::Tau => dynamics::Known::Tau,
-        })
-        .collect()
-}
-
 fn finite(a: &Answer) -> bool {
     match a {
         Ok((x, y)) => x.iter().chain(y).all(|v| v.is_finite()),
@@ -123,10 +113,9 @@ pub fn verdict_class(
         return ("overflow", f64::NAN, f64::NAN);
     }
     let k_m = condition(robot, q, known);
-    let gknown = graph_known(known);
     let natural = Ordering::Generic(dynamics::OrderingMethod::Natural);
     let g = Gravity::default();
-    let k_g = graph_answer(robot, &natural, q, qd, &gknown, qdd, tau, &g, true)
+    let k_g = graph_answer(robot, &natural, q, qd, known, qdd, tau, &g, true)
         .map_or(f64::INFINITY, |(_, k)| k);
     let class = if k_m.max(k_g) >= ILL_CONDITIONED {
         "illcond"
@@ -201,7 +190,7 @@ fn graph_answer(
     ordering: &Ordering,
     q: &[f64],
     qd: &[f64],
-    known: &[dynamics::Known],
+    known: &[fgdyn_model::Known],
     qdd: &[f64],
     tau: &[f64],
     g: &Gravity,
@@ -265,7 +254,6 @@ pub fn check(robot: &Robot, rng: &mut Rng) -> Vec<Finding> {
                 _ => Known::Tau,
             })
             .collect();
-        let gknown = graph_known(&known);
         let g = Gravity::default();
         let reference = classic_answer(robot, &q, &qd, &known, &qdd, &tau, &g);
         let case = || format!("q {q:?} qd {qd:?} known {known:?} qdd {qdd:?} tau {tau:?}");
@@ -278,26 +266,23 @@ pub fn check(robot: &Robot, rng: &mut Rng) -> Vec<Finding> {
         let picks = [rng.below(orderings.len()), rng.below(orderings.len())];
         for &k in &picks {
             let ordering = &orderings[k];
-            let answer =
-                match graph_answer(robot, ordering, &q, &qd, &gknown, &qdd, &tau, &g, false)
-                    .map(|(a, _)| a)
-                {
-                    Ok(a) => a,
-                    // The named orderings do not fit every pattern; the generic ones always plan.
-                    Err(e)
-                        if matches!(ordering, Ordering::Rnea | Ordering::Crba | Ordering::Aba) =>
-                    {
-                        let _ = e;
-                        continue;
-                    }
-                    Err(e) => {
-                        findings.push(Finding {
-                            class: "plan",
-                            detail: format!("{}: {e}", ordering.name()),
-                        });
-                        continue;
-                    }
-                };
+            let answer = match graph_answer(robot, ordering, &q, &qd, &known, &qdd, &tau, &g, false)
+                .map(|(a, _)| a)
+            {
+                Ok(a) => a,
+                // The named orderings do not fit every pattern; the generic ones always plan.
+                Err(e) if matches!(ordering, Ordering::Rnea | Ordering::Crba | Ordering::Aba) => {
+                    let _ = e;
+                    continue;
+                }
+                Err(e) => {
+                    findings.push(Finding {
+                        class: "plan",
+                        detail: format!("{}: {e}", ordering.name()),
+                    });
+                    continue;
+                }
+            };
             if !finite(&answer) {
                 findings.push(Finding {
                     class: "nonfinite",

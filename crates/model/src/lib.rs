@@ -54,6 +54,7 @@ mod error;
 pub mod floating;
 pub mod info;
 pub mod json;
+mod known;
 pub mod loop_json;
 mod sdf;
 mod urdf;
@@ -64,6 +65,7 @@ pub use contact::{Contact, ContactError, ContactFrame, ContactKind};
 pub use error::{excerpt, ModelError, QueryError, EXCERPT_CHARS};
 use fgdyn_spatial::{screw_exp, Inertia, Pose, Vec3, Vec6, Wrench};
 pub use floating::{FloatingBase, JointSlot, ROOT_JOINT};
+pub use known::Known;
 pub use loop_json::ASSEMBLY_GAP_TOL;
 pub use xml::MAX_XML_DEPTH;
 

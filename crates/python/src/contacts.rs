@@ -73,21 +73,13 @@ pub fn solve(
     let err = |e: String| SolveError::new_err(e);
     match method {
         "classic" => {
-            let ck = vec![
-                if inverse {
-                    classic::Known::Qdd
-                } else {
-                    classic::Known::Tau
-                };
-                known.len()
-            ];
             let mut data = classic::Data::new(robot);
             let s = classic::hybrid_contacts(
                 robot,
                 &mut data,
                 q,
                 qd,
-                &ck,
+                &known,
                 qdd_in,
                 tau_in,
                 contacts,

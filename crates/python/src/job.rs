@@ -174,14 +174,6 @@ pub fn run(
                     "ordering: only for method=\"graph\" (the classic algorithms have none)",
                 ));
             }
-            let ck: Vec<classic::Known> = job
-                .known
-                .iter()
-                .map(|k| match k {
-                    Known::Qdd => classic::Known::Qdd,
-                    Known::Tau => classic::Known::Tau,
-                })
-                .collect();
             let g = classic::Gravity(job.gravity);
             let hybrid = match robot.floating_base {
                 None => classic::hybrid_into,
@@ -198,7 +190,7 @@ pub fn run(
                                 (&mut qdd[k * n..(k + 1) * n], &mut tau[k * n..(k + 1) * n]);
                             a.copy_from_slice(i.qdd);
                             t.copy_from_slice(i.tau);
-                            hybrid(robot, data, i.q, i.qd, &ck, &g, i.ext, a, t)
+                            hybrid(robot, data, i.q, i.qd, &job.known, &g, i.ext, a, t)
                                 .map_err(|e| at(k, e.to_string()))?;
                         }
                         Ok::<(), PyErr>(())

@@ -3,16 +3,6 @@
 
 use super::*;
 
-/// The classic algorithms' known/unknown choice of the graph's.
-fn classic_known(known: &[Known]) -> Vec<classic::Known> {
-    (known.iter())
-        .map(|k| match k {
-            Known::Qdd => classic::Known::Qdd,
-            Known::Tau => classic::Known::Tau,
-        })
-        .collect()
-}
-
 /// A classical algorithm on the states.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ClassicAlgo {
@@ -63,7 +53,6 @@ pub(super) fn time_classic(
     let n = robot.nv();
     let mut data = Data::new(robot);
     let gravity = Gravity::default();
-    let ck = classic_known(known);
     let (mut out, mut qdd_buf, mut tau_buf) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     // The free-flyer versions on a floating base (same arguments, nv-vectors).
     let floating = robot.floating_base.is_some();
@@ -106,7 +95,7 @@ pub(super) fn time_classic(
                     &mut data,
                     q,
                     qd,
-                    &ck,
+                    known,
                     &gravity,
                     None,
                     &mut qdd_buf,
@@ -133,7 +122,6 @@ pub(super) fn classic_reference(
     known: &[Known],
 ) -> Result<(Vec<f64>, Vec<f64>), CliError> {
     let mut data = Data::new(robot);
-    let ck = classic_known(known);
     let (mut qdd, mut tau) = (states.qdd.clone(), states.tau.clone());
     let hybrid = match robot.floating_base {
         None => classic::hybrid_into,
@@ -146,7 +134,7 @@ pub(super) fn classic_reference(
             &mut data,
             &states.q[states.range_q(k)],
             &states.qd[r.clone()],
-            &ck,
+            known,
             &Gravity::default(),
             None,
             &mut qdd[r.clone()],
@@ -166,12 +154,6 @@ pub(super) fn contact_reference(
     contacts: &[Contact],
 ) -> Result<(Vec<f64>, Vec<f64>), CliError> {
     let mut data = Data::new(robot);
-    let ck: Vec<classic::Known> = (known.iter())
-        .map(|k| match k {
-            Known::Qdd => classic::Known::Qdd,
-            Known::Tau => classic::Known::Tau,
-        })
-        .collect();
     let (mut qdd, mut tau) = (states.qdd.clone(), states.tau.clone());
     for k in 0..states.count {
         let r = states.range(k);
@@ -180,7 +162,7 @@ pub(super) fn contact_reference(
             &mut data,
             &states.q[states.range_q(k)],
             &states.qd[r.clone()],
-            &ck,
+            known,
             &states.qdd[r.clone()],
             &states.tau[r.clone()],
             contacts,
