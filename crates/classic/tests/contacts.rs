@@ -31,17 +31,11 @@ fn setup(r: &Value) -> (Robot, Vec<Contact>) {
         .map(|s| s.as_str().unwrap().to_string())
         .collect();
     assert_eq!(names, want);
-    let contacts = r["contacts"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|c| {
-            let kind = ContactKind::from_name(c["type"].as_str().unwrap()).unwrap();
-            robot
-                .contact(c["link"].as_str().unwrap(), kind, ContactFrame::Link)
-                .unwrap()
-        })
+    // The reference's entries less their row counts: the library's JSON form of contacts.
+    let form: Value = (r["contacts"].as_array().unwrap().iter())
+        .map(|c| serde_json::json!({"link": c["link"], "type": c["type"]}))
         .collect();
+    let contacts = robot.contacts_from_json(&form).unwrap();
     (robot, contacts)
 }
 

@@ -2,19 +2,14 @@
 
 use fgdyn_classic::*;
 use fgdyn_model::Robot;
-use fgdyn_testdata::{thread_allocations, CountingAllocator};
+use fgdyn_testdata::{assert_counting, thread_allocations, CountingAllocator};
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn classical_algorithms_allocate_nothing_per_call() {
-    let probe = thread_allocations();
-    drop(std::hint::black_box(vec![1u8; 32]));
-    assert!(
-        thread_allocations() > probe,
-        "the counting allocator counts"
-    );
+    assert_counting();
     let robot =
         Robot::from_urdf_file(fgdyn_testdata::reference_dir().join("models/talos_reduced.urdf"))
             .unwrap();

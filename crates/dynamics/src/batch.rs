@@ -309,6 +309,16 @@ mod tests {
         .unwrap()
     }
 
+    /// The PUMA 560 and its inverse-dynamics plan under the `rnea` ordering.
+    fn inverse_rnea() -> (Robot, DynamicsPlan) {
+        let robot = robot();
+        let plan = DynamicsGraph::new(&robot, &vec![Known::Qdd; robot.dof()])
+            .unwrap()
+            .plan(&Ordering::Rnea)
+            .unwrap();
+        (robot, plan)
+    }
+
     /// Deterministic states: (q, qd, qdd, tau) flattened per state.
     fn states(n: usize, count: usize) -> Vec<[Vec<f64>; 4]> {
         let mut x = 0x9e3779b97f4a7c15u64;
@@ -369,12 +379,8 @@ mod tests {
 
     #[test]
     fn empty_batch_and_length_mismatch() {
-        let robot = robot();
+        let (robot, plan) = inverse_rnea();
         let n = robot.dof();
-        let plan = DynamicsGraph::new(&robot, &vec![Known::Qdd; n])
-            .unwrap()
-            .plan(&Ordering::Rnea)
-            .unwrap();
         solve_batch(&plan, &[], &mut [], 4).unwrap();
         let z = vec![0.0; n];
         let inputs = [Input::new(&z, &z, &z, &z)];
@@ -471,12 +477,8 @@ mod tests {
 
     #[test]
     fn reports_the_lowest_failing_index() {
-        let robot = robot();
+        let (robot, plan) = inverse_rnea();
         let n = robot.dof();
-        let plan = DynamicsGraph::new(&robot, &vec![Known::Qdd; n])
-            .unwrap()
-            .plan(&Ordering::Rnea)
-            .unwrap();
         let good = vec![0.1; n];
         let bad = vec![f64::NAN; n];
         let inputs: Vec<Input> = (0..20)

@@ -7,7 +7,7 @@
 #![allow(non_snake_case)]
 
 use fgdyn_dynamics::{DynamicsGraph, Input, LoopProblem, Ordering, Output, TreeJoint};
-use fgdyn_model::{Contact, ContactFrame, ContactKind, Robot};
+use fgdyn_model::{Contact, ContactKind, Robot};
 use fgdyn_spatial::Vec3;
 use serde_json::Value;
 
@@ -17,14 +17,11 @@ fn setup(r: &Value) -> (Robot, Vec<Contact>) {
     let robot = Robot::from_urdf_file(reference_dir().join(r["urdf"].as_str().unwrap()))
         .unwrap()
         .with_floating_base();
-    let contacts = (r["contacts"].as_array().unwrap().iter())
-        .map(|c| {
-            let kind = ContactKind::from_name(c["type"].as_str().unwrap()).unwrap();
-            robot
-                .contact(c["link"].as_str().unwrap(), kind, ContactFrame::Link)
-                .unwrap()
-        })
+    // The reference's entries less their row counts: the library's JSON form of contacts.
+    let form: Value = (r["contacts"].as_array().unwrap().iter())
+        .map(|c| serde_json::json!({"link": c["link"], "type": c["type"]}))
         .collect();
+    let contacts = robot.contacts_from_json(&form).unwrap();
     (robot, contacts)
 }
 

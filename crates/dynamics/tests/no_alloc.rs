@@ -3,19 +3,14 @@
 
 use fgdyn_dynamics::{DynamicsGraph, Input, Known, LoopProblem, Ordering, OrderingMethod, Output};
 use fgdyn_model::Robot;
-use fgdyn_testdata::{thread_allocations, CountingAllocator};
+use fgdyn_testdata::{assert_counting, thread_allocations, CountingAllocator};
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn ten_thousand_solves_allocate_nothing() {
-    let probe = thread_allocations();
-    drop(std::hint::black_box(vec![1u8; 32]));
-    assert!(
-        thread_allocations() > probe,
-        "the counting allocator counts"
-    );
+    assert_counting();
     floating_base_solves_allocate_nothing();
     let robot =
         Robot::from_urdf_file(fgdyn_testdata::reference_dir().join("models/puma560_std.urdf"))

@@ -193,30 +193,32 @@ pub(crate) struct FastProgram {
     pub(crate) solution_len: usize,
 }
 
+/// The buffers of one [`FastProgram::run`]: the caller's values, the program's arena, the
+/// solution, the consistency tolerance of leftover hard rows and the soft residual's sum of
+/// squares (accumulated).
+pub(crate) struct RunIo<'a> {
+    pub(crate) values: &'a [f64],
+    pub(crate) arena: &'a mut [f64],
+    pub(crate) solution: &'a mut [f64],
+    pub(crate) consistency_tol: f64,
+    pub(crate) soft_residual_sq: &'a mut f64,
+}
+
 impl FastProgram {
     /// Runs the program. `Ok(false)` asks the caller to redo the solve with the general
     /// executor (ill-conditioned pivot, inconsistency or non-finite values to report).
     ///
     /// On x86-64 CPUs with AVX2 and FMA (checked at run time) a copy compiled for them runs:
     /// the 6-row columns of the kernels then take one 4-wide and one 2-wide operation.
-    pub(crate) fn run(
-        &self,
-        values: &[f64],
-        arena: &mut [f64],
-        solution: &mut [f64],
-        consistency_tol: f64,
-        soft_residual_sq: &mut f64,
-    ) -> bool {
+    pub(crate) fn run(&self, io: RunIo) -> bool {
         #[cfg(target_arch = "x86_64")]
         {
             if crate::simd::has_avx2_fma() {
                 // SAFETY: the CPU supports the features `run_avx2` is compiled for.
-                return unsafe {
-                    self.run_avx2(values, arena, solution, consistency_tol, soft_residual_sq)
-                };
+                return unsafe { self.run_avx2(io) };
             }
         }
-        self.run_impl::<Portable>(values, arena, solution, consistency_tol, soft_residual_sq)
+        self.run_impl::<Portable>(io)
     }
 
     /// [`Self::run`] compiled for AVX2 + FMA.
@@ -225,26 +227,19 @@ impl FastProgram {
     /// The CPU must support AVX2 and FMA.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn run_avx2(
-        &self,
-        values: &[f64],
-        arena: &mut [f64],
-        solution: &mut [f64],
-        consistency_tol: f64,
-        soft_residual_sq: &mut f64,
-    ) -> bool {
-        self.run_impl::<Avx2>(values, arena, solution, consistency_tol, soft_residual_sq)
+    unsafe fn run_avx2(&self, io: RunIo) -> bool {
+        self.run_impl::<Avx2>(io)
     }
 
     #[inline(always)]
-    fn run_impl<Kn: Kernels>(
-        &self,
-        values: &[f64],
-        arena: &mut [f64],
-        solution: &mut [f64],
-        consistency_tol: f64,
-        soft_residual_sq: &mut f64,
-    ) -> bool {
+    fn run_impl<Kn: Kernels>(&self, io: RunIo) -> bool {
+        let RunIo {
+            values,
+            arena,
+            solution,
+            consistency_tol,
+            soft_residual_sq,
+        } = io;
         // The bounds every location below was computed against (plan time): checked in every
         // build, so that no buffer of other sizes is ever addressed (the caller checks the
         // workspace's plan id and sizes too; this keeps `run` sound on its own).

@@ -222,18 +222,8 @@ fn min_degree_of(mut adj: Vec<Vec<usize>>, dims: &[usize]) -> (Vec<usize>, usize
     let mut order = Vec::with_capacity(n);
     while let Some((_, best)) = queue.pop_first() {
         order.push(best);
-        let nb = std::mem::take(&mut adj[best]);
-        for &u in &nb {
-            let l = &mut adj[u];
-            l.retain(|&w| w != best);
-            for &w in &nb {
-                if w != u {
-                    l.push(w);
-                }
-            }
-            l.sort_unstable();
-            l.dedup();
-            let d = degree(l);
+        for u in eliminate_vertex(&mut adj, best) {
+            let d = degree(&adj[u]);
             if d != deg[u] {
                 queue.remove(&(deg[u], u));
                 queue.insert((d, u));
@@ -242,6 +232,20 @@ fn min_degree_of(mut adj: Vec<Vec<usize>>, dims: &[usize]) -> (Vec<usize>, usize
         }
     }
     (order, evaluations)
+}
+
+/// Eliminates vertex `v` of the graph `adj`: its neighbours, which it returns, become a
+/// clique (each list stays sorted, without `v`).
+fn eliminate_vertex(adj: &mut [Vec<usize>], v: usize) -> Vec<usize> {
+    let nb = std::mem::take(&mut adj[v]);
+    for &u in &nb {
+        let l = &mut adj[u];
+        l.retain(|&w| w != v);
+        l.extend(nb.iter().copied().filter(|&w| w != u));
+        l.sort_unstable();
+        l.dedup();
+    }
+    nb
 }
 
 /// Nested dissection by METIS.
@@ -325,18 +329,7 @@ mod tests {
             }
             eliminated[best] = true;
             order.push(best);
-            let nb = std::mem::take(&mut adj[best]);
-            for &u in &nb {
-                let l = &mut adj[u];
-                l.retain(|&w| w != best);
-                for &w in &nb {
-                    if w != u {
-                        l.push(w);
-                    }
-                }
-                l.sort_unstable();
-                l.dedup();
-            }
+            eliminate_vertex(&mut adj, best);
         }
         (order, evaluations)
     }

@@ -1,5 +1,6 @@
 //! Numeric elimination: executes a [`Plan`] on a value arena.
 
+use crate::fast::RunIo;
 use crate::graph::FactorKind;
 use crate::kernels::{
     apply_q, at, gemm_sub, householder_qr, lower_solve, lq_right, lu_in_place, rank_ok,
@@ -134,13 +135,13 @@ impl Plan {
         ws.soft_residual_sq = 0.0;
         ws.factored = false;
         if let (Some(fast), false) = (&self.fast, ws.keep_factors) {
-            if fast.run(
+            if fast.run(RunIo {
                 values,
-                &mut ws.fast_arena,
+                arena: &mut ws.fast_arena,
                 solution,
-                self.consistency_tol,
-                &mut ws.soft_residual_sq,
-            ) {
+                consistency_tol: self.consistency_tol,
+                soft_residual_sq: &mut ws.soft_residual_sq,
+            }) {
                 return Ok(());
             }
             ws.soft_residual_sq = 0.0;

@@ -1,39 +1,21 @@
 //! A counting global allocator proves that repeated solves with one plan allocate nothing.
 
+mod common;
+
 use fgdyn_elim::{ordering, BlockKind, FactorId, FactorKind, Graph, OrderingMethod, Plan};
-use fgdyn_testdata::{thread_allocations, CountingAllocator};
+use fgdyn_testdata::{assert_counting, thread_allocations, CountingAllocator};
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn ten_thousand_solves_allocate_nothing() {
-    let probe = thread_allocations();
-    drop(std::hint::black_box(vec![1u8; 32]));
-    assert!(
-        thread_allocations() > probe,
-        "the counting allocator counts"
-    );
+    assert_counting();
     // Mixed graph exercising every pivot method: substitution chain, dense LU, QR, and
     // soft rows through the null-space method.
     let mut g = Graph::new();
-    let v: Vec<_> = (0..4).map(|i| g.add_variable(format!("V{i}"), 6)).collect();
-    let q: Vec<_> = (0..4).map(|i| g.add_variable(format!("q{i}"), 1)).collect();
+    let (v, q) = common::twist_chain(&mut g, 4);
     let t = g.add_variable("tau", 2);
-    g.add_factor(FactorKind::Hard, 6, &[(v[0], BlockKind::Identity)])
-        .unwrap();
-    for i in 1..4 {
-        g.add_factor(
-            FactorKind::Hard,
-            6,
-            &[
-                (v[i], BlockKind::Identity),
-                (v[i - 1], BlockKind::Dense),
-                (q[i], BlockKind::Dense),
-            ],
-        )
-        .unwrap();
-    }
     g.add_factor(FactorKind::Hard, 1, &[(q[0], BlockKind::Dense)])
         .unwrap();
     g.add_factor(

@@ -11,22 +11,7 @@ use fgdyn_elim::{
 /// A small "dynamics-like" chain: twist-like recursions V_i = Ad_i V_{i-1} + s_i q_i.
 fn chain(n: usize) -> (Graph, Vec<VarId>) {
     let mut g = Graph::new();
-    let v: Vec<VarId> = (0..n).map(|i| g.add_variable(format!("V{i}"), 6)).collect();
-    let q: Vec<VarId> = (0..n).map(|i| g.add_variable(format!("q{i}"), 1)).collect();
-    g.add_factor(FactorKind::Hard, 6, &[(v[0], BlockKind::Identity)])
-        .unwrap();
-    for i in 1..n {
-        g.add_factor(
-            FactorKind::Hard,
-            6,
-            &[
-                (v[i], BlockKind::Identity),
-                (v[i - 1], BlockKind::Dense),
-                (q[i], BlockKind::Dense),
-            ],
-        )
-        .unwrap();
-    }
+    let (v, q) = common::twist_chain(&mut g, n);
     for &qi in &q {
         g.add_factor(FactorKind::Hard, 1, &[(qi, BlockKind::NegIdentity)])
             .unwrap();

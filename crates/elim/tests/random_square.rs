@@ -117,20 +117,12 @@ fn kkt(
     s: &DMatrix<f64>,
     d: &DVector<f64>,
 ) -> Option<DVector<f64>> {
-    let n = h.ncols();
-    let m = h.nrows();
-    let mut k = DMatrix::zeros(n + m, n + m);
-    k.view_mut((0, 0), (n, n)).copy_from(&(s.transpose() * s));
-    k.view_mut((0, n), (n, m)).copy_from(&h.transpose());
-    k.view_mut((n, 0), (m, n)).copy_from(h);
+    let (k, r) = common::kkt_system(h, e, s, d);
     let sv = k.clone().singular_values();
     if sv.max() / sv.min() > 1e8 {
         return None;
     }
-    let mut r = DVector::zeros(n + m);
-    r.rows_mut(0, n).copy_from(&(s.transpose() * d));
-    r.rows_mut(n, m).copy_from(e);
-    Some(k.lu().solve(&r)?.rows(0, n).into_owned())
+    Some(k.lu().solve(&r)?.rows(0, h.ncols()).into_owned())
 }
 
 #[test]

@@ -37,16 +37,8 @@ fn minimum_norm_solution() {
 
 /// KKT solve of min ‖S x − d‖² s.t. H x = e.
 fn kkt(h: &DMatrix<f64>, e: &DVector<f64>, s: &DMatrix<f64>, d: &DVector<f64>) -> DVector<f64> {
-    let n = h.ncols();
-    let m = h.nrows();
-    let mut k = DMatrix::zeros(n + m, n + m);
-    k.view_mut((0, 0), (n, n)).copy_from(&(s.transpose() * s));
-    k.view_mut((0, n), (n, m)).copy_from(&h.transpose());
-    k.view_mut((n, 0), (m, n)).copy_from(h);
-    let mut r = DVector::zeros(n + m);
-    r.rows_mut(0, n).copy_from(&(s.transpose() * d));
-    r.rows_mut(n, m).copy_from(e);
-    k.lu().solve(&r).unwrap().rows(0, n).into_owned()
+    let (k, r) = common::kkt_system(h, e, s, d);
+    k.lu().solve(&r).unwrap().rows(0, h.ncols()).into_owned()
 }
 
 #[test]

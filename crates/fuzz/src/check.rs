@@ -99,14 +99,8 @@ pub const OVERFLOW_VELOCITY: f64 = 1.3407807929942596e154;
 /// mass-matrix block's [`condition`] or the graph system's [`graph_condition`] (the same for
 /// every ordering: an ordering only permutes the elimination) is at least
 /// [`ILL_CONDITIONED`], else `verdict`.
-pub fn verdict_class(
-    robot: &Robot,
-    q: &[f64],
-    qd: &[f64],
-    known: &[Known],
-    qdd: &[f64],
-    tau: &[f64],
-) -> (&'static str, f64, f64) {
+pub fn verdict_class(robot: &Robot, state: &State) -> (&'static str, f64, f64) {
+    let State { q, qd, known, .. } = *state;
     // Products of two velocities (ad(V)ᵀ G V, ad(V) A q̇) are not representable past
     // √f64::MAX: which formulation overflows then depends on the exact zeros it multiplies.
     if qd.iter().any(|x| x.abs() >= OVERFLOW_VELOCITY) {
@@ -115,8 +109,7 @@ pub fn verdict_class(
     let k_m = condition(robot, q, known);
     let natural = Ordering::Generic(dynamics::OrderingMethod::Natural);
     let g = Gravity::default();
-    let k_g = graph_answer(robot, &natural, q, qd, known, qdd, tau, &g, true)
-        .map_or(f64::INFINITY, |(_, k)| k);
+    let k_g = graph_answer(robot, &natural, state, &g, true).map_or(f64::INFINITY, |(_, k)| k);
     let class = if k_m.max(k_g) >= ILL_CONDITIONED {
         "illcond"
     } else {
@@ -166,15 +159,43 @@ fn graph_condition(plan: &dynamics::DynamicsPlan, values: &[f64]) -> f64 {
     }
 }
 
-fn classic_answer(
-    robot: &Robot,
-    q: &[f64],
-    qd: &[f64],
-    known: &[Known],
-    qdd: &[f64],
-    tau: &[f64],
-    g: &Gravity,
-) -> Answer {
+/// One hybrid-dynamics case: the state, what is known at each joint, and the given q̈ and τ
+/// (entries of the other kind ignored).
+#[derive(Clone, Copy)]
+pub struct State<'a> {
+    pub q: &'a [f64],
+    pub qd: &'a [f64],
+    pub known: &'a [Known],
+    pub qdd: &'a [f64],
+    pub tau: &'a [f64],
+}
+
+impl<'a> State<'a> {
+    pub fn new(
+        q: &'a [f64],
+        qd: &'a [f64],
+        known: &'a [Known],
+        qdd: &'a [f64],
+        tau: &'a [f64],
+    ) -> Self {
+        State {
+            q,
+            qd,
+            known,
+            qdd,
+            tau,
+        }
+    }
+}
+
+fn classic_answer(robot: &Robot, state: &State, g: &Gravity) -> Answer {
+    let State {
+        q,
+        qd,
+        known,
+        qdd,
+        tau,
+    } = *state;
     let mut data = classic::Data::new(robot);
     let (mut a, mut t) = (qdd.to_vec(), tau.to_vec());
     classic::hybrid_into(robot, &mut data, q, qd, known, g, None, &mut a, &mut t)
@@ -184,18 +205,20 @@ fn classic_answer(
 
 /// The graph's answer under `ordering`, and the condition of its system ([`graph_condition`],
 /// computed only when `condition` is asked for).
-#[allow(clippy::too_many_arguments)]
 fn graph_answer(
     robot: &Robot,
     ordering: &Ordering,
-    q: &[f64],
-    qd: &[f64],
-    known: &[fgdyn_model::Known],
-    qdd: &[f64],
-    tau: &[f64],
+    state: &State,
     g: &Gravity,
     condition: bool,
 ) -> Result<(Answer, f64), String> {
+    let State {
+        q,
+        qd,
+        known,
+        qdd,
+        tau,
+    } = *state;
     // Classic solves the spanning tree: so does the graph here (no loops; `new` would close
     // the robot's own loop-closing joints).
     let tree = dynamics::LoopProblem::from_known(known);
@@ -255,7 +278,8 @@ pub fn check(robot: &Robot, rng: &mut Rng) -> Vec<Finding> {
             })
             .collect();
         let g = Gravity::default();
-        let reference = classic_answer(robot, &q, &qd, &known, &qdd, &tau, &g);
+        let state = State::new(&q, &qd, &known, &qdd, &tau);
+        let reference = classic_answer(robot, &state, &g);
         let case = || format!("q {q:?} qd {qd:?} known {known:?} qdd {qdd:?} tau {tau:?}");
         if !finite(&reference) {
             findings.push(Finding {
@@ -266,9 +290,7 @@ pub fn check(robot: &Robot, rng: &mut Rng) -> Vec<Finding> {
         let picks = [rng.below(orderings.len()), rng.below(orderings.len())];
         for &k in &picks {
             let ordering = &orderings[k];
-            let answer = match graph_answer(robot, ordering, &q, &qd, &known, &qdd, &tau, &g, false)
-                .map(|(a, _)| a)
-            {
+            let answer = match graph_answer(robot, ordering, &state, &g, false).map(|(a, _)| a) {
                 Ok(a) => a,
                 // The named orderings do not fit every pattern; the generic ones always plan.
                 Err(e) if matches!(ordering, Ordering::Rnea | Ordering::Crba | Ordering::Aba) => {
@@ -307,9 +329,8 @@ pub fn check(robot: &Robot, rng: &mut Rng) -> Vec<Finding> {
                     let mut conditions = None;
                     for (who, r) in [("classic", r1), (ordering.name(), r2)] {
                         if r.is_some_and(|r| r > 1e-6) {
-                            let (c, k_m, k_g) = *conditions.get_or_insert_with(|| {
-                                verdict_class(robot, &q, &qd, &known, &qdd, &tau)
-                            });
+                            let (c, k_m, k_g) =
+                                *conditions.get_or_insert_with(|| verdict_class(robot, &state));
                             findings.push(Finding {
                                 class: "wrong",
                                 detail: format!("{who}: residual {r:?} (conditions: {c}, M_uu {k_m:.3e}, graph {k_g:.3e}) (classic {a1:?} {t1:?}, graph {a2:?} {t2:?}) for {}", case()),
@@ -323,7 +344,7 @@ pub fn check(robot: &Robot, rng: &mut Rng) -> Vec<Finding> {
                 (r, a) => {
                     // The conditions of both formulations: the mass-matrix block and the
                     // graph's own system.
-                    let (class, k_m, k_g) = verdict_class(robot, &q, &qd, &known, &qdd, &tau);
+                    let (class, k_m, k_g) = verdict_class(robot, &state);
                     findings.push(Finding {
                         class,
                         detail: format!(

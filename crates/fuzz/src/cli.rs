@@ -2,7 +2,7 @@
 //! aborts the process) and for the `fgdyn solve` JSON Lines path: exit status, no panic, one
 //! answer per case, graph == classic verdicts and values per line.
 
-use crate::check::{verdict_class, Finding};
+use crate::check::{verdict_class, Finding, State};
 use fgdyn_classic::Known;
 use fgdyn_model::Robot;
 use serde_json::Value;
@@ -227,7 +227,7 @@ pub fn check_cases(
             _ => {
                 let (class, k_m, k_g) = match case_problem(robot, &cases[k]) {
                     Some((q, qd, known, qdd, tau)) => {
-                        verdict_class(robot, &q, &qd, &known, &qdd, &tau)
+                        verdict_class(robot, &State::new(&q, &qd, &known, &qdd, &tau))
                     }
                     None => ("verdict", f64::NAN, f64::NAN),
                 };

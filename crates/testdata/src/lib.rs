@@ -150,6 +150,18 @@ pub fn thread_allocations() -> usize {
     ALLOCATIONS.with(std::cell::Cell::get)
 }
 
+/// Asserts that the calling thread's allocations are counted (the [`CountingAllocator`] is the
+/// global allocator): the precondition of every no-allocation test, which would pass
+/// vacuously without it.
+pub fn assert_counting() {
+    let probe = thread_allocations();
+    drop(std::hint::black_box(vec![1u8; 32]));
+    assert!(
+        thread_allocations() > probe,
+        "the counting allocator counts"
+    );
+}
+
 // SAFETY: forwards to the system allocator; counting touches only a const thread-local.
 unsafe impl std::alloc::GlobalAlloc for CountingAllocator {
     unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {

@@ -184,7 +184,12 @@ impl DynamicsGraph {
             roles.push(role);
             g.add_factor(kind, rows, blocks).map_err(err)
         };
-        let soft = |t: VarId| [(t, BlockKind::Identity)];
+        // Redundant actuation without contacts: the minimum-norm torques, `τ = 0` as a soft row
+        // per unknown τ (with contacts the minimum norm is on the contact wrenches instead).
+        let min_norm_tau = |t: Option<VarId>| {
+            let t = t.filter(|_| redundant && !contacts)?;
+            Some((FactorRole::MinNorm(t), [(t, BlockKind::Identity)]))
+        };
         // Tree factors.
         let mut body_loops: Vec<Vec<(usize, usize, f64)>> = vec![Vec::new(); n];
         let (mut accel_factor, mut wrench_factor) = (Vec::new(), Vec::new());
@@ -218,14 +223,8 @@ impl DynamicsGraph {
             let mut blocks = vec![(wrench[i], BlockKind::Dense)];
             blocks.extend(tau[i].map(|t| (t, BlockKind::NegIdentity)));
             torque_factor.push(factor(&mut graph, FactorRole::Torque(i), Hard, 1, &blocks)?);
-            if let (true, false, Some(t)) = (redundant, contacts, tau[i]) {
-                soft_tau.push(factor(
-                    &mut graph,
-                    FactorRole::MinNorm(t),
-                    Soft,
-                    1,
-                    &soft(t),
-                )?);
+            if let Some((role, blocks)) = min_norm_tau(tau[i]) {
+                soft_tau.push(factor(&mut graph, role, Soft, 1, &blocks)?);
             }
         }
         // (6) of the floating base: −F_0 + Σ_c Ad(T_{c,0})ᵀ F_c + G_0 V̇_0 = rhs (no parent).
@@ -303,14 +302,8 @@ impl DynamicsGraph {
             } else {
                 None
             };
-            if let (true, false, Some(t)) = (redundant, contacts, t) {
-                soft_tau.push(factor(
-                    &mut graph,
-                    FactorRole::MinNorm(t),
-                    Soft,
-                    1,
-                    &soft(t),
-                )?);
+            if let Some((role, blocks)) = min_norm_tau(t) {
+                soft_tau.push(factor(&mut graph, role, Soft, 1, &blocks)?);
             }
             if let (true, true, Some((mu, fs))) = (redundant, l.is_world_fixed(), &mut min_norm) {
                 let role = FactorRole::ContactMinNorm(k);

@@ -684,13 +684,15 @@ mod tests {
             let mut arena = vec![0.0; fast.arena_len];
             let mut solution = vec![0.0; expected.len()];
             let mut soft = 0.0;
-            assert!(fast.run_impl::<super::super::Portable>(
-                &values,
-                &mut arena,
-                &mut solution,
-                1e-9,
-                &mut soft
-            ));
+            assert!(
+                fast.run_impl::<super::super::Portable>(super::super::RunIo {
+                    values: &values,
+                    arena: &mut arena,
+                    solution: &mut solution,
+                    consistency_tol: 1e-9,
+                    soft_residual_sq: &mut soft,
+                })
+            );
             for (l, (got, e)) in solution.iter().zip(&expected).enumerate() {
                 assert!(
                     (got - e).abs() <= 1e-13 * e.abs().max(1.0),

@@ -4,7 +4,7 @@
 //! the conditional; the plan's statistics (fill-in, flops, Bayes tree) follow.
 
 use super::bayes_tree::build_bayes_tree;
-use super::pivots::{self, Eliminated, Scratch};
+use super::pivots::{self, At, Eliminated, Scratch};
 use super::{Conditional, FactorInfo, FactorOrigin, PivotMethod, Plan, PlanOptions, Step};
 use crate::graph::{BlockKind, FactorId, FactorKind, Graph, VarId};
 use crate::ordering::Ordering;
@@ -252,16 +252,17 @@ pub(super) fn eliminate(
             num,
             produced,
             mut flops,
-        } = match method {
-            PivotMethod::Substitution { factor, sign } => {
-                pivots::substitution(&mut b, k, x, &gathered.all, factor, sign)
-            }
-            PivotMethod::DenseLu { factor } => {
-                pivots::dense_lu(&mut b, k, x, &gathered.all, factor, &mut scratch)
-            }
-            PivotMethod::Qr => pivots::qr(&mut b, k, x, &gathered, &mut scratch),
-            PivotMethod::NullSpaceQr => {
-                pivots::null_space_qr(&mut b, k, x, &gathered, &mut scratch)
+        } = {
+            let at = At { k, x, g: &gathered };
+            match method {
+                PivotMethod::Substitution { factor, sign } => {
+                    pivots::substitution(&mut b, &at, factor, sign)
+                }
+                PivotMethod::DenseLu { factor } => {
+                    pivots::dense_lu(&mut b, &at, factor, &mut scratch)
+                }
+                PivotMethod::Qr => pivots::qr(&mut b, &at, &mut scratch),
+                PivotMethod::NullSpaceQr => pivots::null_space_qr(&mut b, &at, &mut scratch),
             }
         };
         // Back-substitution x = c − K s.

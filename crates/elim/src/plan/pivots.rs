@@ -21,6 +21,13 @@ pub(super) struct Eliminated {
     pub(super) flops: u64,
 }
 
+/// The step a pivot function writes: step `k` eliminates `x` from the factors `g`.
+pub(super) struct At<'a> {
+    pub(super) k: usize,
+    pub(super) x: VarId,
+    pub(super) g: &'a Gathered,
+}
+
 /// Scratch sizes of the numeric phase, the maxima over all steps: the stacked matrix (or the
 /// LU pivot with its right-hand blocks), the null-space method's `V` and `β`.
 #[derive(Default)]
@@ -37,30 +44,16 @@ fn mag_slot(f: &FactorInfo, v: VarId) -> Option<usize> {
 
 /// [`PivotMethod::Substitution`](super::PivotMethod::Substitution): the pivot `p` has a
 /// `sign · I` block on `x`, so `x = sign (b − Σ A_s s)` is copied from its blocks.
-pub(super) fn substitution(
-    b: &mut Builder,
-    k: usize,
-    x: VarId,
-    gathered: &[usize],
-    p: usize,
-    sign: f64,
-) -> Eliminated {
-    by_pivot(b, k, x, gathered, p, sign, None)
+pub(super) fn substitution(b: &mut Builder, at: &At, p: usize, sign: f64) -> Eliminated {
+    by_pivot(b, at, p, sign, None)
 }
 
 /// [`PivotMethod::DenseLu`](super::PivotMethod::DenseLu): the pivot `p` has exactly `dim(x)`
 /// rows; its `x` block is factorised (LU with partial pivoting) and solves the other blocks.
-pub(super) fn dense_lu(
-    b: &mut Builder,
-    k: usize,
-    x: VarId,
-    gathered: &[usize],
-    p: usize,
-    scratch: &mut Scratch,
-) -> Eliminated {
-    let xcol = b.factors[p].col(x).expect("pivot has x").0;
-    let mut e = by_pivot(b, k, x, gathered, p, 1.0, Some(xcol));
-    let d = b.dim(x);
+pub(super) fn dense_lu(b: &mut Builder, at: &At, p: usize, scratch: &mut Scratch) -> Eliminated {
+    let xcol = b.factors[p].col(at.x).expect("pivot has x").0;
+    let mut e = by_pivot(b, at, p, 1.0, Some(xcol));
+    let d = b.dim(at.x);
     let m: usize = e.parents.iter().map(|&v| b.dim(v)).sum();
     let (du, nb) = (d as u64, (m + 1) as u64);
     e.flops += du * du * du / 3 + du * du * nb;
@@ -70,15 +63,8 @@ pub(super) fn dense_lu(
 
 /// The conditional read from pivot `p` (copied with `sign`, or solved by its `x` block at
 /// column `lu`), substituted into every other gathered factor.
-fn by_pivot(
-    b: &mut Builder,
-    k: usize,
-    x: VarId,
-    gathered: &[usize],
-    p: usize,
-    sign: f64,
-    lu: Option<usize>,
-) -> Eliminated {
+fn by_pivot(b: &mut Builder, at: &At, p: usize, sign: f64, lu: Option<usize>) -> Eliminated {
+    let (k, x, gathered) = (at.k, at.x, &at.g.all);
     let d = b.dim(x);
     let pf = b.factors[p].clone();
     let mut parents: Vec<VarId> = pf.vars.iter().copied().filter(|&v| v != x).collect();
@@ -205,14 +191,9 @@ fn qr_flops(rows: u64, fact: u64, cols: u64) -> u64 {
 
 /// [`PivotMethod::Qr`](super::PivotMethod::Qr): Householder QR of the stacked hard rows on
 /// the `x` columns (`r_h ≥ dim(x)`); the soft rows receive `x` by substitution.
-pub(super) fn qr(
-    b: &mut Builder,
-    k: usize,
-    x: VarId,
-    g: &Gathered,
-    scratch: &mut Scratch,
-) -> Eliminated {
-    let (mut e, ncols) = stacked(b, k, x, g, scratch);
+pub(super) fn qr(b: &mut Builder, at: &At, scratch: &mut Scratch) -> Eliminated {
+    let (x, g) = (at.x, at.g);
+    let (mut e, ncols) = stacked(b, at, scratch);
     let m = ncols - b.dim(x) - 1;
     let (du, rhu, rsu, nb) = (b.dim(x) as u64, g.r_h as u64, g.r_s as u64, (m + 1) as u64);
     e.flops += qr_flops(rhu, du, ncols as u64) + du * du * nb / 2 + rsu * du * nb;
@@ -222,15 +203,9 @@ pub(super) fn qr(
 /// [`PivotMethod::NullSpaceQr`](super::PivotMethod::NullSpaceQr): fewer hard rows than
 /// `dim(x)`: an LQ factorisation of the hard rows fixes `x` in their row space, QR of the
 /// soft rows the rest; the remaining soft rows go on as a soft factor.
-pub(super) fn null_space_qr(
-    b: &mut Builder,
-    k: usize,
-    x: VarId,
-    g: &Gathered,
-    scratch: &mut Scratch,
-) -> Eliminated {
-    let d = b.dim(x);
-    let (mut e, ncols) = stacked(b, k, x, g, scratch);
+pub(super) fn null_space_qr(b: &mut Builder, at: &At, scratch: &mut Scratch) -> Eliminated {
+    let (d, g) = (b.dim(at.x), at.g);
+    let (mut e, ncols) = stacked(b, at, scratch);
     let m = ncols - d - 1;
     scratch.v = scratch.v.max(d * d);
     scratch.beta = scratch.beta.max(d);
@@ -249,13 +224,8 @@ pub(super) fn null_space_qr(
 /// `[x | hard separator | soft-only separator | b]`, and the factors left: hard output rows
 /// only involve the hard factors' variables, the soft ones also everything `x` depends on.
 /// Returns the step (no flops yet) and the stacked matrix's column count.
-fn stacked(
-    b: &mut Builder,
-    k: usize,
-    x: VarId,
-    g: &Gathered,
-    scratch: &mut Scratch,
-) -> (Eliminated, usize) {
+fn stacked(b: &mut Builder, at: &At, scratch: &mut Scratch) -> (Eliminated, usize) {
+    let (k, x, g) = (at.k, at.x, at.g);
     let d = b.dim(x);
     let (r_h, r_s) = (g.r_h, g.r_s);
     let collect = |b: &Builder, fs: &[usize]| -> BTreeSet<VarId> {

@@ -156,3 +156,44 @@ pub fn fill(g: &Graph, rng: &mut Rng) -> Vec<f64> {
     }
     v
 }
+
+/// Twist-like recursions of a chain of `n` links, as the dynamics graphs write them:
+/// variables `V0 … V{n-1}` (dimension 6) then `q0 … q{n-1}` (1), factors `V0 = b` and
+/// `V_i − A V_{i−1} − s q_i = b`. Returns `(V, q)`.
+pub fn twist_chain(g: &mut Graph, n: usize) -> (Vec<VarId>, Vec<VarId>) {
+    let v: Vec<VarId> = (0..n).map(|i| g.add_variable(format!("V{i}"), 6)).collect();
+    let q: Vec<VarId> = (0..n).map(|i| g.add_variable(format!("q{i}"), 1)).collect();
+    g.add_factor(FactorKind::Hard, 6, &[(v[0], BlockKind::Identity)])
+        .unwrap();
+    for i in 1..n {
+        g.add_factor(
+            FactorKind::Hard,
+            6,
+            &[
+                (v[i], BlockKind::Identity),
+                (v[i - 1], BlockKind::Dense),
+                (q[i], BlockKind::Dense),
+            ],
+        )
+        .unwrap();
+    }
+    (v, q)
+}
+
+/// The KKT system of min ‖S x − d‖² s.t. H x = e: `[SᵀS Hᵀ; H 0] [x; λ] = [Sᵀd; e]`.
+pub fn kkt_system(
+    h: &DMatrix<f64>,
+    e: &DVector<f64>,
+    s: &DMatrix<f64>,
+    d: &DVector<f64>,
+) -> (DMatrix<f64>, DVector<f64>) {
+    let (n, m) = (h.ncols(), h.nrows());
+    let mut k = DMatrix::zeros(n + m, n + m);
+    k.view_mut((0, 0), (n, n)).copy_from(&(s.transpose() * s));
+    k.view_mut((0, n), (n, m)).copy_from(&h.transpose());
+    k.view_mut((n, 0), (m, n)).copy_from(h);
+    let mut r = DVector::zeros(n + m);
+    r.rows_mut(0, n).copy_from(&(s.transpose() * d));
+    r.rows_mut(n, m).copy_from(e);
+    (k, r)
+}
