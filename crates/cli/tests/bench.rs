@@ -202,25 +202,35 @@ fn other_errors() {
 #[test]
 fn missing_pinocchio_harness_is_a_clear_error() {
     let urdf = model("rrr.urdf");
-    let run = fgdyn(
-        &[
-            "bench",
-            &urdf,
-            "--reps",
-            "3",
-            "--vs-pinocchio",
-            "/nonexistent",
-        ],
-        "",
-    );
+    let args = [
+        "bench",
+        urdf.as_str(),
+        "--reps",
+        "3",
+        "--vs-pinocchio",
+        "/nonexistent",
+    ];
+    let run = fgdyn(&args, "");
     assert_eq!(run.code, 1, "{}", run.stderr);
-    assert!(
-        run.stderr.contains("--vs-pinocchio /nonexistent"),
-        "{}",
-        run.stderr
-    );
+    let named = run.stderr.contains("--vs-pinocchio /nonexistent");
+    assert!(named, "{}", run.stderr);
     assert!(run.stderr.contains("no such file"), "{}", run.stderr);
     assert!(run.stdout.is_empty());
+}
+
+/// `fgdyn bench MODEL --reps 3 --orderings rnea [extra…] --vs-pinocchio HARNESS` with `script`
+/// as the (executable) harness.
+fn bench_with_harness(urdf: &str, name: &str, script: &str, extra: &[&str]) -> Run {
+    let path = temp_file(name, script);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o755)).unwrap();
+    }
+    let mut args = vec!["bench", urdf, "--reps", "3", "--orderings", "rnea"];
+    args.extend(extra);
+    args.extend(["--vs-pinocchio", &path]);
+    fgdyn(&args, "")
 }
 
 #[test]
@@ -231,25 +241,7 @@ fn failing_pinocchio_harness_is_a_clear_error() {
         ("fail.sh", "#!/bin/sh\necho boom >&2\nexit 3\n", "boom"),
         ("empty.sh", "#!/bin/sh\necho hello\n", "no result line"),
     ] {
-        let path = temp_file(name, script);
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o755)).unwrap();
-        }
-        let run = fgdyn(
-            &[
-                "bench",
-                &urdf,
-                "--reps",
-                "3",
-                "--orderings",
-                "rnea",
-                "--vs-pinocchio",
-                &path,
-            ],
-            "",
-        );
+        let run = bench_with_harness(&urdf, name, script, &[]);
         assert_eq!(run.code, 1, "{}", run.stderr);
         assert!(run.stderr.contains("--vs-pinocchio"), "{}", run.stderr);
         assert!(run.stderr.contains(expect), "{}", run.stderr);
@@ -262,26 +254,7 @@ fn fake_pinocchio_rows_are_parsed() {
     let script = "#!/bin/sh\n\
 echo 'model nq nv |  rnea aba crba nle fd_crba_sp fd_crba_llt  (median ns/call over 3 reps; min in [])'\n\
 echo 'rrr.urdf  3  3 |  100.5 200.0 50.0 90.0 150.0 160.0   [99 198 49 88 149 158]  check 1e-15'\n";
-    let path = temp_file("fake_pin.sh", script);
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o755)).unwrap();
-    }
-    let run = fgdyn(
-        &[
-            "bench",
-            &urdf,
-            "--reps",
-            "3",
-            "--orderings",
-            "rnea",
-            "--json",
-            "--vs-pinocchio",
-            &path,
-        ],
-        "",
-    );
+    let run = bench_with_harness(&urdf, "fake_pin.sh", script, &["--json"]);
     assert_eq!(run.code, 0, "{}", run.stderr);
     let v: Value = serde_json::from_str(run.stdout.trim()).unwrap();
     let pin: Vec<&Value> = v["rows"]
@@ -415,23 +388,7 @@ fn floating_base_rows() {
         ("forward", "aba"),
         ("hybrid", "hybrid"),
     ] {
-        let run = fgdyn(
-            &[
-                "bench",
-                &urdf,
-                "--floating-base",
-                "--problem",
-                problem,
-                "--orderings",
-                "rnea,aba,nd",
-                "--reps",
-                "3",
-                "--json",
-            ],
-            "",
-        );
-        assert_eq!(run.code, 0, "{problem}: {}", run.stderr);
-        let v: Value = serde_json::from_str(run.stdout.trim()).unwrap();
+        let v = bench_floating_json(&urdf, problem, &[]);
         assert_eq!(v["dof"], 12);
         assert_eq!(
             check_rows(&v),

@@ -65,38 +65,18 @@ fn search_finds_table_iii_and_writes_an_ordering_file_codegen_reads() {
 
 #[test]
 fn codegen_writes_c_to_stdout_and_refuses_loops() {
-    let run = fgdyn(
-        &[
-            "codegen",
-            &model("puma560.urdf"),
-            "--problem",
-            "forward",
-            "--lang",
-            "c",
-            "-o",
-            "-",
-        ],
-        "",
-    );
+    let forward_c = |file: &str| {
+        let args = ["--problem", "forward", "--lang", "c", "-o", "-"];
+        fgdyn(&[&["codegen", &model(file)][..], &args].concat(), "")
+    };
+    let run = forward_c("puma560.urdf");
     assert_eq!(run.code, 0, "{}", run.stderr);
     assert!(run.stdout.contains("#define FGDYN_NV 6"));
     assert!(run.stdout.contains(
         "int fgdyn_solve(const double *q, const double *qd, const double *known, double *solved)"
     ));
     assert!(run.stdout.contains("ordering: aba"));
-    let run = fgdyn(
-        &[
-            "codegen",
-            &model("fivebar.sdf"),
-            "--problem",
-            "forward",
-            "--lang",
-            "c",
-            "-o",
-            "-",
-        ],
-        "",
-    );
+    let run = forward_c("fivebar.sdf");
     assert_ne!(run.code, 0);
     assert!(run.stderr.contains("loop"), "{}", run.stderr);
 }

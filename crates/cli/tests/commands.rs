@@ -117,22 +117,13 @@ fn human_commands_on_rrr() {
         1e-10,
     );
     // hybrid: qdd of j1, j3 and tau of j2 known.
-    let hyb = json_of(&fgdyn(
-        &[
-            "hybrid",
-            &urdf,
-            "--q",
-            q,
-            "--qd",
-            qd,
-            "--qdd",
-            "j1=1,j3=0.5",
-            "--tau",
-            &format!("j2={}", tau[1]),
-            "--json",
-        ],
-        "",
-    ));
+    let hybrid = |tau_j2: &str, extra: &[&str]| {
+        let mut args = vec!["hybrid", urdf.as_str(), "--q", q, "--qd", qd];
+        args.extend(["--qdd", "j1=1,j3=0.5", "--tau", tau_j2]);
+        args.extend(extra);
+        fgdyn(&args, "")
+    };
+    let hyb = json_of(&hybrid(&format!("j2={}", tau[1]), &["--json"]));
     assert_close("hybrid qdd", &floats(&hyb["qdd"]), &[1.0, -2.0, 0.5], 1e-10);
     assert_close("hybrid tau", &floats(&hyb["tau"]), &tau, 1e-10);
     // the tables.
@@ -149,23 +140,7 @@ fn human_commands_on_rrr() {
             assert!(run.stdout.contains(needle), "{needle}:\n{}", run.stdout);
         }
     }
-    let run = fgdyn(
-        &[
-            "hybrid",
-            &urdf,
-            "--q",
-            q,
-            "--qd",
-            qd,
-            "--qdd",
-            "j1=1,j3=0.5",
-            "--tau",
-            "j2=0",
-            "--gravity",
-            "0,0,0",
-        ],
-        "",
-    );
+    let run = hybrid("j2=0", &["--gravity", "0,0,0"]);
     assert_eq!(run.code, 0, "{}", run.stderr);
     assert!(
         run.stdout.contains("hybrid dynamics") && run.stdout.contains("gravity (0, 0, 0)"),

@@ -225,24 +225,7 @@ fn bench_floating_base_with_derivatives() {
         .display()
         .to_string();
     for problem in ["inverse", "forward"] {
-        let run = fgdyn(
-            &[
-                "bench",
-                &urdf,
-                "--floating-base",
-                "--problem",
-                problem,
-                "--derivatives",
-                "--orderings",
-                "rnea,aba,nd",
-                "--reps",
-                "3",
-                "--json",
-            ],
-            "",
-        );
-        assert_eq!(run.code, 0, "{problem}: {}", run.stderr);
-        let v: Value = serde_json::from_str(run.stdout.trim()).unwrap();
+        let v = bench_floating_json(&urdf, problem, &["--derivatives"]);
         assert_eq!(v["derivatives"], json!(true));
         assert_eq!(v["floating_base"], json!(true));
         let rows = v["rows"].as_array().unwrap();

@@ -28,19 +28,9 @@ fn ordering_names(orderings: &[serde_json::Value]) -> Vec<&str> {
 
 #[test]
 fn explain_writes_one_self_contained_page() {
-    let dir = out_dir("inverse");
-    let file = dir.join("report.html");
     let rrr = model("rrr.urdf");
-    let run = ok(&[
-        "explain",
-        &rrr,
-        "--problem",
-        "inverse",
-        "-o",
-        file.to_str().unwrap(),
-    ]);
-    assert!(run.stdout.is_empty());
-    let html = std::fs::read_to_string(&file).unwrap();
+    let args: &[&str] = &["explain", &rrr, "--problem", "inverse"];
+    let html = written_by("explain_inverse", "report.html", args);
     assert!(html.starts_with("<!DOCTYPE html>"));
     // No external assets: no links, sources or URLs other than the SVG namespace.
     let without_ns = html.replace("http://www.w3.org/2000/svg", "");

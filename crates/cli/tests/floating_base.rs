@@ -185,30 +185,18 @@ fn objects_by_joint_name_and_per_case_errors() {
 #[test]
 fn commands_without_a_floating_base_refuse_it() {
     let model = solo();
-    for args in [
-        vec![
-            "forward",
+    for (cmd, given) in [("forward", "--tau"), ("inverse", "--qdd")] {
+        let args = [
+            cmd,
             model.as_str(),
             "--floating-base",
             "--q",
             "0",
             "--qd",
             "0",
-            "--tau",
+            given,
             "0",
-        ],
-        vec![
-            "inverse",
-            model.as_str(),
-            "--floating-base",
-            "--q",
-            "0",
-            "--qd",
-            "0",
-            "--qdd",
-            "0",
-        ],
-    ] {
+        ];
         let r = fgdyn(&args, "");
         assert_eq!(r.code, 1, "{args:?}");
         assert!(r.stderr.contains("does not handle one yet"), "{}", r.stderr);

@@ -18,16 +18,11 @@ fn deeply_nested_xml_is_a_model_error_for_every_command() {
     for args in [
         vec!["info", file.as_str()],
         vec!["solve", file.as_str()],
-        vec![
-            "inverse",
-            file.as_str(),
-            "--q",
-            "0",
-            "--qd",
-            "0",
-            "--qdd",
-            "0",
-        ],
+        [
+            &["inverse", file.as_str()][..],
+            &["--q", "0", "--qd", "0", "--qdd", "0"],
+        ]
+        .concat(),
         vec!["explain", file.as_str(), "--output", "/dev/null"],
     ] {
         let run = fgdyn(&args, "");

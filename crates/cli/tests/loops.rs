@@ -380,20 +380,15 @@ fn every_command_takes_loops_and_reads_sdf_trees() {
         assert!(run.stdout.contains(part), "explain lacks {part}");
     }
     // `bench` times the closed mechanism under every ordering, checked against the first.
-    let run = fgdyn(
-        &[
-            "bench",
-            &model,
-            "--problem",
-            "forward",
-            "--reps",
-            "3",
-            "--orderings",
-            "aba,colamd",
-        ],
-        "",
-    );
-    assert_eq!(run.code, 0, "{}", run.stderr);
+    let problem = [
+        "--problem",
+        "forward",
+        "--reps",
+        "3",
+        "--orderings",
+        "aba,colamd",
+    ];
+    let run = ok(&[&["bench", model.as_str()][..], &problem].concat());
     assert!(
         run.stdout.contains("closed-loop forward dynamics")
             && run.stdout.contains("closed loops (jC)")
@@ -501,14 +496,9 @@ fn every_command_takes_loops_and_reads_sdf_trees() {
         assert!(order.contains(&"Floop[1]") && order.contains(&"qdd_loop[1]"));
         assert_eq!(v["conditionals"].as_array().unwrap().len(), 11);
     }
-    let run = fgdyn(&["plan", &model, "--problem", "inverse"], "");
-    assert_eq!(run.code, 0, "{}", run.stderr);
-    assert!(
-        run.stdout
-            .contains("loop joints jC; mobility 1; redundant actuation"),
-        "{}",
-        run.stdout
-    );
+    let run = ok(&["plan", &model, "--problem", "inverse"]);
+    let summary = "loop joints jC; mobility 1; redundant actuation";
+    assert!(run.stdout.contains(summary), "{}", run.stdout);
     // The named orderings apply to loops: the tree variables as for a tree, the loop ones last.
     let run = fgdyn(
         &[

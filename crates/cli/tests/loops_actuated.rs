@@ -55,6 +55,24 @@ fn solve_fivebar_j1_j5_actuated() {
 }
 
 /// `fgdyn inverse|forward|hybrid` on a model with loops, as tables and as the solve JSON.
+/// `fgdyn forward MODEL --q 0,0,0,0 --qd QD --tau TAU [extra…]`, τ written to the last digit.
+fn forward(model: &str, qd: &str, tau: &[f64], extra: &[&str]) -> Run {
+    let t: Vec<String> = tau.iter().map(|x| format!("{x:.17e}")).collect();
+    let t = t.join(",");
+    let mut args = vec![
+        "forward",
+        model,
+        "--q",
+        "0,0,0,0",
+        "--qd",
+        qd,
+        "--tau",
+        t.as_str(),
+    ];
+    args.extend(extra);
+    ok(&args)
+}
+
 #[test]
 fn inverse_forward_hybrid_commands_on_loops() {
     let m = fivebar();
@@ -83,19 +101,7 @@ fn inverse_forward_hybrid_commands_on_loops() {
         1e-5,
     );
     // Forward with those torques, as a table.
-    let t: Vec<String> = tau.iter().map(|x| format!("{x:.17e}")).collect();
-    let run = ok(&[
-        "forward",
-        &m,
-        "--q",
-        "0,0,0,0",
-        "--qd",
-        "0.15,-0.15,0.15,0",
-        "--tau",
-        &t.join(","),
-        "--gravity",
-        "0,-9.8,0",
-    ]);
+    let run = forward(&m, "0.15,-0.15,0.15,0", &tau, &["--gravity", "0,-9.8,0"]);
     assert!(
         run.stdout
             .contains("forward dynamics of \"fivebar_gtdynamics\" (closed loops")
@@ -112,18 +118,7 @@ fn inverse_forward_hybrid_commands_on_loops() {
     let out: Value = serde_json::from_str(run.stdout.trim()).unwrap();
     let tau = floats(&out["tau"]);
     assert_eq!(tau[4], 0.0);
-    let t: Vec<String> = tau.iter().map(|x| format!("{x:.17e}")).collect();
-    let run = ok(&[
-        "forward",
-        &m,
-        "--q",
-        "0,0,0,0",
-        "--qd",
-        "0,0,0,0",
-        "--tau",
-        &t.join(","),
-        "--json",
-    ]);
+    let run = forward(&m, "0,0,0,0", &tau, &["--json"]);
     let out: Value = serde_json::from_str(run.stdout.trim()).unwrap();
     assert_close("qdd", &floats(&out["qdd"]), &[0.0; 5], 1e-9);
     // A bad vector names the joints.

@@ -10,20 +10,9 @@ fn out_dir(name: &str) -> PathBuf {
 
 #[test]
 fn graph_writes_svg_to_a_file_and_dot_to_stdout() {
-    let dir = out_dir("graph");
-    let file = dir.join("g.svg");
     let rrr = model("rrr.urdf");
-    let run = ok(&[
-        "graph",
-        &rrr,
-        "--problem",
-        "inverse",
-        "--known",
-        "-o",
-        file.to_str().unwrap(),
-    ]);
-    assert!(run.stdout.is_empty());
-    let svg = std::fs::read_to_string(&file).unwrap();
+    let args: &[&str] = &["graph", &rrr, "--problem", "inverse", "--known"];
+    let svg = written_by("viz_graph", "g.svg", args);
     assert!(svg.starts_with("<?xml") && svg.trim_end().ends_with("</svg>"));
     assert_eq!(svg.matches("<g class=\"known\">").count(), 4);
     let run = ok(&["graph", &rrr, "--problem", "forward", "--format", "dot"]);
@@ -87,19 +76,8 @@ fn matrix_tree_and_algorithm() {
     let v1 = run.stdout.find("V̇₁ ← Ad(T₁₀)V̇₀").unwrap();
     let f3 = run.stdout.find("F₃ ←").unwrap();
     assert!(f < v1 && v1 < b && b < f3);
-    let dir = out_dir("algorithm");
-    let file = dir.join("a.txt");
-    ok(&[
-        "algorithm",
-        &puma,
-        "--known-qdd",
-        "joint1",
-        "-o",
-        file.to_str().unwrap(),
-    ]);
-    assert!(std::fs::read_to_string(&file)
-        .unwrap()
-        .contains("hybrid dynamics"));
+    let args: &[&str] = &["algorithm", &puma, "--known-qdd", "joint1"];
+    assert!(written_by("viz_algorithm", "a.txt", args).contains("hybrid dynamics"));
 }
 
 #[test]

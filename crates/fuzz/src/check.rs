@@ -188,18 +188,13 @@ impl<'a> State<'a> {
     }
 }
 
-fn classic_answer(robot: &Robot, state: &State, g: &Gravity) -> Answer {
-    let State {
-        q,
-        qd,
-        known,
-        qdd,
-        tau,
-    } = *state;
+fn classic_answer(robot: &Robot, s: &State, g: &Gravity) -> Answer {
     let mut data = classic::Data::new(robot);
-    let (mut a, mut t) = (qdd.to_vec(), tau.to_vec());
-    classic::hybrid_into(robot, &mut data, q, qd, known, g, None, &mut a, &mut t)
-        .map_err(|e| e.to_string())?;
+    let (mut a, mut t) = (s.qdd.to_vec(), s.tau.to_vec());
+    classic::hybrid_into(
+        robot, &mut data, s.q, s.qd, s.known, g, None, &mut a, &mut t,
+    )
+    .map_err(|e| e.to_string())?;
     Ok((a, t))
 }
 
@@ -212,26 +207,19 @@ fn graph_answer(
     g: &Gravity,
     condition: bool,
 ) -> Result<(Answer, f64), String> {
-    let State {
-        q,
-        qd,
-        known,
-        qdd,
-        tau,
-    } = *state;
     // Classic solves the spanning tree: so does the graph here (no loops; `new` would close
     // the robot's own loop-closing joints).
-    let tree = dynamics::LoopProblem::from_known(known);
+    let tree = dynamics::LoopProblem::from_known(state.known);
     let plan = DynamicsGraph::with_loops(robot, &[], tree)
         .and_then(|graph| graph.plan(ordering))
         .map_err(|e| e.to_string())?;
     let mut ws = plan.new_workspace();
     let mut out = dynamics::Output::new(robot.dof());
     let input = dynamics::Input {
-        q,
-        qd,
-        qdd,
-        tau,
+        q: state.q,
+        qd: state.qd,
+        qdd: state.qdd,
+        tau: state.tau,
         gravity: g.0,
         base_accel: Twist::zeros(),
         ext: None,

@@ -81,6 +81,28 @@ pub fn temp_file(name: &str, contents: &str) -> String {
     path.display().to_string()
 }
 
+/// Runs `fgdyn ARGS… -o FILE` with `FILE` named `file` in a fresh folder `dir` (under Cargo's
+/// per-target temp dir), asserts it succeeded and printed nothing, and returns what it wrote.
+pub fn written_by(dir: &str, file: &str, args: &[&str]) -> String {
+    let path = fresh_dir(dir).join(file);
+    let mut all = args.to_vec();
+    all.extend(["-o", path.to_str().unwrap()]);
+    let run = ok(&all);
+    assert!(run.stdout.is_empty(), "{all:?}: {}", run.stdout);
+    std::fs::read_to_string(&path).unwrap()
+}
+
+/// `fgdyn bench MODEL --floating-base --problem PROBLEM [extra…] --orderings rnea,aba,nd
+/// --reps 3 --json`, asserted to succeed: its JSON.
+pub fn bench_floating_json(model: &str, problem: &str, extra: &[&str]) -> Value {
+    let mut args = vec!["bench", model, "--floating-base", "--problem", problem];
+    args.extend(extra);
+    args.extend(["--orderings", "rnea,aba,nd", "--reps", "3", "--json"]);
+    let run = fgdyn(&args, "");
+    assert_eq!(run.code, 0, "{args:?}: {}", run.stderr);
+    serde_json::from_str(run.stdout.trim()).unwrap()
+}
+
 /// Runs `fgdyn` with no input and asserts it succeeded.
 pub fn ok(args: &[&str]) -> Run {
     let run = fgdyn(args, "");
