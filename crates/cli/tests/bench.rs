@@ -411,17 +411,7 @@ fn floating_base_rows() {
 /// inverse (minimum-norm wrenches), the graph rows checked against the classical contact solves.
 #[test]
 fn floating_base_with_contacts() {
-    let urdf = reference_dir()
-        .join("models/solo12.urdf")
-        .display()
-        .to_string();
-    let feet = std::env::temp_dir().join(format!("fgdyn-bench-feet-{}.json", std::process::id()));
-    let list: Vec<String> = ["FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"]
-        .iter()
-        .map(|f| format!(r#"{{"link": "{f}", "type": "point"}}"#))
-        .collect();
-    std::fs::write(&feet, format!("[{}]", list.join(","))).unwrap();
-    let file = feet.display().to_string();
+    let (urdf, file) = solo12_feet("bench");
     for problem in ["forward", "inverse"] {
         let args = [
             "bench",
@@ -458,5 +448,4 @@ fn floating_base_with_contacts() {
     );
     assert_eq!(run.code, 1);
     assert!(run.stderr.contains("/nonexistent.json"), "{}", run.stderr);
-    let _ = std::fs::remove_file(&feet);
 }

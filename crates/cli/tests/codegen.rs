@@ -2,7 +2,6 @@
 
 mod common;
 use common::*;
-use serde_json::Value;
 
 #[test]
 fn search_finds_table_iii_and_writes_an_ordering_file_codegen_reads() {
@@ -11,22 +10,17 @@ fn search_finds_table_iii_and_writes_an_ordering_file_codegen_reads() {
     std::fs::create_dir_all(&dir).unwrap();
     let order = dir.join("order.txt");
     let order_s = order.to_str().unwrap();
-    let run = fgdyn(
-        &[
-            "search",
-            &urdf,
-            "--problem",
-            "hybrid",
-            "--known-qdd",
-            "j1",
-            "--json",
-            "-o",
-            order_s,
-        ],
-        "",
-    );
-    assert_eq!(run.code, 0, "{}", run.stderr);
-    let v: Value = serde_json::from_str(run.stdout.trim()).unwrap();
+    let v = json_ok(&[
+        "search",
+        &urdf,
+        "--problem",
+        "hybrid",
+        "--known-qdd",
+        "j1",
+        "--json",
+        "-o",
+        order_s,
+    ]);
     // The paper's Table III: minimum degree 1629 flops, a custom order 561.
     assert_eq!(v["named"]["md"], 1629, "{v}");
     assert!(v["flops"].as_u64().unwrap() <= 561, "{v}");

@@ -181,23 +181,18 @@ fn errors_before_any_case() {
 #[test]
 fn bench_with_derivatives() {
     let urdf = model("rrr.urdf");
-    let run = fgdyn(
-        &[
-            "bench",
-            &urdf,
-            "--problem",
-            "forward",
-            "--derivatives",
-            "--orderings",
-            "aba,crba",
-            "--reps",
-            "50",
-            "--json",
-        ],
-        "",
-    );
-    assert_eq!(run.code, 0, "{}", run.stderr);
-    let v: Value = serde_json::from_str(run.stdout.trim()).unwrap();
+    let v = json_ok(&[
+        "bench",
+        &urdf,
+        "--problem",
+        "forward",
+        "--derivatives",
+        "--orderings",
+        "aba,crba",
+        "--reps",
+        "50",
+        "--json",
+    ]);
     assert_eq!(v["derivatives"], json!(true));
     assert_eq!(v["problem"], json!("forward"));
     let rows = v["rows"].as_array().unwrap();

@@ -199,15 +199,7 @@ fn demo_writes_the_figures_where_it_says() {
 #[test]
 fn explain_a_floating_base_on_contacts() {
     let dir = out_dir("floating");
-    let solo = reference_dir()
-        .join("models/solo12.urdf")
-        .display()
-        .to_string();
-    let list: Vec<String> = ["FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"]
-        .iter()
-        .map(|f| format!(r#"{{"link": "{f}", "type": "point"}}"#))
-        .collect();
-    let feet = temp_file("explain_solo_feet.json", &format!("[{}]", list.join(",")));
+    let (solo, feet) = solo12_feet("explain");
     let file = dir.join("x.html");
     for problem in ["forward", "inverse"] {
         ok(&[

@@ -474,20 +474,15 @@ fn every_command_takes_loops_and_reads_sdf_trees() {
     assert!(alg.stdout.contains(&total), "{total}: {}", alg.stdout);
     // `plan` eliminates the loop graph under generic orderings; tree orderings are refused.
     for ordering in ["colamd", "md", "nd", "natural"] {
-        let run = fgdyn(
-            &[
-                "plan",
-                &model,
-                "--problem",
-                "forward",
-                "--ordering",
-                ordering,
-                "--json",
-            ],
-            "",
-        );
-        assert_eq!(run.code, 0, "{}", run.stderr);
-        let v: Value = serde_json::from_str(run.stdout.trim()).unwrap();
+        let v = json_ok(&[
+            "plan",
+            &model,
+            "--problem",
+            "forward",
+            "--ordering",
+            ordering,
+            "--json",
+        ]);
         let order: Vec<&str> = (v["ordering"].as_array().unwrap().iter())
             .map(|x| x.as_str().unwrap())
             .collect();
@@ -500,20 +495,15 @@ fn every_command_takes_loops_and_reads_sdf_trees() {
     let summary = "loop joints jC; mobility 1; redundant actuation";
     assert!(run.stdout.contains(summary), "{}", run.stdout);
     // The named orderings apply to loops: the tree variables as for a tree, the loop ones last.
-    let run = fgdyn(
-        &[
-            "plan",
-            &model,
-            "--problem",
-            "forward",
-            "--ordering",
-            "aba",
-            "--json",
-        ],
-        "",
-    );
-    assert_eq!(run.code, 0, "{}", run.stderr);
-    let v: Value = serde_json::from_str(run.stdout.trim()).unwrap();
+    let v = json_ok(&[
+        "plan",
+        &model,
+        "--problem",
+        "forward",
+        "--ordering",
+        "aba",
+        "--json",
+    ]);
     let order: Vec<&str> = (v["ordering"].as_array().unwrap().iter())
         .map(|x| x.as_str().unwrap())
         .collect();

@@ -37,12 +37,7 @@ fn solve_fivebar_j1_j5_actuated() {
         .collect();
     assert_eq!(names, NAMES);
     let tau = floats(&out["tau"]);
-    assert_close(
-        "tau",
-        &tau,
-        &[-15.3492717, 0.0, 0.0, 0.0, -19.9866815],
-        1e-5,
-    );
+    assert_close("tau", &tau, &TAU_J1_J5, 1e-5);
     assert!(out["loop_wrenches"]["j5"].is_array(), "{out}");
     // Forward dynamics with every τ given, the loop joint's included: q̈ = 0.
     let forward = json!({"q": [0, 0, 0, 0], "qd": [0.15, -0.15, 0.15, 0], "gravity": [0, -9.8, 0],
@@ -55,6 +50,9 @@ fn solve_fivebar_j1_j5_actuated() {
 }
 
 /// `fgdyn inverse|forward|hybrid` on a model with loops, as tables and as the solve JSON.
+/// τ of the five-bar actuated at j1 and j5 (GTDynamics' values).
+const TAU_J1_J5: [f64; 5] = [-15.3492717, 0.0, 0.0, 0.0, -19.9866815];
+
 /// `fgdyn forward MODEL --q 0,0,0,0 --qd QD --tau TAU [extra…]`, τ written to the last digit.
 fn forward(model: &str, qd: &str, tau: &[f64], extra: &[&str]) -> Run {
     let t: Vec<String> = tau.iter().map(|x| format!("{x:.17e}")).collect();
@@ -94,12 +92,7 @@ fn inverse_forward_hybrid_commands_on_loops() {
     ]);
     let out: Value = serde_json::from_str(run.stdout.trim()).unwrap();
     let tau = floats(&out["tau"]);
-    assert_close(
-        "tau",
-        &tau,
-        &[-15.3492717, 0.0, 0.0, 0.0, -19.9866815],
-        1e-5,
-    );
+    assert_close("tau", &tau, &TAU_J1_J5, 1e-5);
     // Forward with those torques, as a table.
     let run = forward(&m, "0.15,-0.15,0.15,0", &tau, &["--gravity", "0,-9.8,0"]);
     assert!(

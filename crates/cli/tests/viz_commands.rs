@@ -99,20 +99,6 @@ fn bad_picture_options_are_errors() {
     assert!(run.stderr.contains("nope"), "{}", run.stderr);
 }
 
-/// Solo-12 (`tests/reference/models`) on its four feet: the contacts of its reference file.
-fn solo_feet() -> (String, String) {
-    let solo = reference_dir()
-        .join("models/solo12.urdf")
-        .display()
-        .to_string();
-    let list: Vec<String> = ["FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"]
-        .iter()
-        .map(|f| format!(r#"{{"link": "{f}", "type": "point"}}"#))
-        .collect();
-    let feet = temp_file("viz_solo_feet.json", &format!("[{}]", list.join(",")));
-    (solo, feet)
-}
-
 /// Whether `text` is well-formed XML as far as tags go: every element closed in order.
 fn tags_balance(text: &str) -> bool {
     let mut stack: Vec<String> = Vec::new();
@@ -145,7 +131,7 @@ fn tags_balance(text: &str) -> bool {
 /// minimum-norm factors; every picture command and every ordering works.
 #[test]
 fn floating_base_pictures_with_and_without_contacts() {
-    let (solo, feet) = solo_feet();
+    let (solo, feet) = solo12_feet("viz");
     let dir = out_dir("floating");
     let svg = |name: &str, args: &[&str]| {
         let file = dir.join(name);
@@ -176,18 +162,20 @@ fn floating_base_pictures_with_and_without_contacts() {
         &["graph", &solo, "--floating-base", "--problem", "inverse"],
     );
     assert!(inverse.contains(">F₀</text>") && !inverse.contains(">V\u{307}₀</text>"));
-    let forward = svg(
-        "contacts_forward.svg",
-        &[
+    let on_feet = |problem: &str| {
+        let (solo, feet) = (solo.as_str(), feet.as_str());
+        let args = [
             "graph",
-            &solo,
+            solo,
             "--floating-base",
             "--contacts",
-            &feet,
+            feet,
             "--problem",
-            "forward",
-        ],
-    );
+            problem,
+        ];
+        svg(&format!("contacts_{problem}.svg"), &args)
+    };
+    let forward = on_feet("forward");
     assert!(forward.contains("4 rigid contacts"));
     assert_eq!(forward.matches("<g class=\"ground\">").count(), 4);
     assert_eq!(
@@ -195,18 +183,7 @@ fn floating_base_pictures_with_and_without_contacts() {
         4
     );
     assert!(forward.contains(">V\u{307}₀</text>") && forward.contains(">F\u{2097}₄</text>"));
-    let inverse = svg(
-        "contacts_inverse.svg",
-        &[
-            "graph",
-            &solo,
-            "--floating-base",
-            "--contacts",
-            &feet,
-            "--problem",
-            "inverse",
-        ],
-    );
+    let inverse = on_feet("inverse");
     assert!(inverse.contains(">μ₀</text>"));
     assert_eq!(
         inverse

@@ -46,7 +46,7 @@ mod solve;
 mod solve_lanes;
 
 pub use error::ElimError;
-pub use fast::lanes::{Lane, LaneWorkspace, LANES};
+pub use fast::lanes::LaneWorkspace;
 pub use graph::{BlockKind, DenseSystem, FactorId, FactorKind, Graph, VarId};
 pub use kernels::{LU_PIVOT_TOL, RANK_TOL};
 pub use multi_rhs::RhsWorkspace;
@@ -54,4 +54,5 @@ pub use ordering::{ordering, Ordering, OrderingMethod};
 pub use plan::{
     BayesTree, Clique, Conditional, FactorInfo, FactorOrigin, PivotMethod, Plan, PlanOptions, Step,
 };
+pub use simd::{Lane, LANES};
 pub use solve::Workspace;

@@ -12,9 +12,14 @@
 //! AVX2 and FMA for [`Avx2`]; AVX-512F, AVX2 and FMA for [`Avx512`]). Once a value exists, the
 //! CPU is known to support it, so every other operation is safe.
 
-use crate::{Lane, LANES};
 use std::alloc::{alloc_zeroed, dealloc, handle_alloc_error, Layout};
 use std::ptr::NonNull;
+
+/// Number of value sets solved together by [`Plan::solve_lanes`](crate::Plan::solve_lanes).
+pub const LANES: usize = 8;
+
+/// One scalar location of every lane.
+pub type Lane = [f64; LANES];
 
 /// Alignment of [`LaneBuf`]: a cache line, so that no lane load straddles two lines (an
 /// unaligned 32- or 64-byte load that does costs about twice as much).

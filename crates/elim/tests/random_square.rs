@@ -74,6 +74,18 @@ fn check(plan: &Plan, g: &fgdyn_elim::Graph, values: &[f64]) -> Result<(), TestC
     Ok(())
 }
 
+/// Every ordering method, the custom one the permutation `perm` of the variables `v0, v1, …`.
+fn every_method(perm: &[usize]) -> [OrderingMethod; 6] {
+    [
+        OrderingMethod::Natural,
+        OrderingMethod::Colamd,
+        OrderingMethod::Amd,
+        OrderingMethod::NestedDissection,
+        OrderingMethod::MinDegree,
+        OrderingMethod::Custom(perm.iter().map(|&i| format!("v{i}")).collect()),
+    ]
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
     #[test]
@@ -82,15 +94,7 @@ proptest! {
         let mut rng = Rng(seed | 1);
         let values = fill(&g, &mut rng);
         let values2 = fill(&g, &mut rng);
-        let custom: Vec<String> = perm.iter().map(|&i| format!("v{i}")).collect();
-        let methods = [
-            OrderingMethod::Natural,
-            OrderingMethod::Colamd,
-            OrderingMethod::Amd,
-            OrderingMethod::NestedDissection,
-            OrderingMethod::MinDegree,
-            OrderingMethod::Custom(custom),
-        ];
+        let methods = every_method(&perm);
         for m in &methods {
             let ord = ordering(&g, m).map_err(|e| TestCaseError::fail(format!("{m:?}: {e}")))?;
             let plan = Plan::new(&g, &ord).map_err(|e| TestCaseError::fail(format!("{m:?}: {e}")))?;
@@ -141,15 +145,7 @@ proptest! {
     ) {
         let g = build_mixed(&spec, &soft);
         let mut rng = Rng(seed | 1);
-        let custom: Vec<String> = perm.iter().map(|&i| format!("v{i}")).collect();
-        let methods = [
-            OrderingMethod::Natural,
-            OrderingMethod::Colamd,
-            OrderingMethod::Amd,
-            OrderingMethod::NestedDissection,
-            OrderingMethod::MinDegree,
-            OrderingMethod::Custom(custom),
-        ];
+        let methods = every_method(&perm);
         let plans: Vec<Plan> = methods
             .iter()
             .map(|m| Plan::new(&g, &ordering(&g, m).unwrap()).unwrap())

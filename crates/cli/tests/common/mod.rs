@@ -103,6 +103,29 @@ pub fn bench_floating_json(model: &str, problem: &str, extra: &[&str]) -> Value 
     serde_json::from_str(run.stdout.trim()).unwrap()
 }
 
+/// Solo-12 (`tests/reference/models`) on its four point feet: the model's path and a contacts
+/// file (`{tag}_solo_feet.json` in Cargo's per-target temp dir).
+pub fn solo12_feet(tag: &str) -> (String, String) {
+    let solo = reference_dir()
+        .join("models/solo12.urdf")
+        .display()
+        .to_string();
+    let list: Vec<String> = ["FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"]
+        .iter()
+        .map(|f| format!(r#"{{"link": "{f}", "type": "point"}}"#))
+        .collect();
+    let feet = temp_file(
+        &format!("{tag}_solo_feet.json"),
+        &format!("[{}]", list.join(",")),
+    );
+    (solo, feet)
+}
+
+/// Runs `fgdyn` with no input, asserts it succeeded, and parses its output as one JSON value.
+pub fn json_ok(args: &[&str]) -> Value {
+    serde_json::from_str(ok(args).stdout.trim()).unwrap()
+}
+
 /// Runs `fgdyn` with no input and asserts it succeeded.
 pub fn ok(args: &[&str]) -> Run {
     let run = fgdyn(args, "");

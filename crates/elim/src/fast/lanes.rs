@@ -21,13 +21,7 @@ use super::{FastProgram, MagTerm, Op, Shape, ARENA, NONE};
 use crate::kernels::{lu_in_place, rank_ok, upper_solve, LU_PIVOT_TOL};
 #[cfg(target_arch = "x86_64")]
 use crate::simd::{Avx2, Avx512};
-use crate::simd::{LaneBuf, Portable, Simd};
-
-/// Number of value sets solved together by [`Plan::solve_lanes`](crate::Plan::solve_lanes).
-pub const LANES: usize = 8;
-
-/// One scalar location of every lane.
-pub type Lane = [f64; LANES];
+use crate::simd::{Lane, LaneBuf, Portable, Simd, LANES};
 
 /// Buffers of [`Plan::solve_lanes`](crate::Plan::solve_lanes): the interleaved values (filled by the caller), the
 /// program's arena, the interleaved solution and the scalar scratch of multi-dimensional LU
