@@ -427,9 +427,7 @@ fn floating_base_with_contacts() {
             "2",
             "--json",
         ];
-        let run = fgdyn(&args, "");
-        assert_eq!(run.code, 0, "{problem}: {}", run.stderr);
-        let v: Value = serde_json::from_str(run.stdout.trim()).unwrap();
+        let v = json_ok(&args);
         assert_eq!(v["contacts"], true);
         assert_eq!(check_rows(&v), pairs(&[("graph", "aba"), ("graph", "md")]));
         for c in v["check"].as_array().unwrap() {

@@ -35,14 +35,14 @@ fn files_of(module: &str) -> Vec<std::path::PathBuf> {
 
 /// Asserts that no code line (comments skipped) of `module` names `crate::<later>` or
 /// `crate::<Type>` of a later layer.
-fn assert_below(module: &str, later: &[&str]) {
+fn assert_below(module: &str, later: &[&[&str]]) {
     for file in files_of(module) {
         let text = std::fs::read_to_string(&file).unwrap();
         // A module's own tests (`#[cfg(test)]` to the end of the file) may use any layer.
         let code_lines = text.lines().take_while(|l| l.trim() != "#[cfg(test)]");
         for (k, line) in code_lines.enumerate() {
             let code = line.split("//").next().unwrap_or("");
-            for name in later {
+            for name in later.iter().copied().flatten() {
                 let path = format!("crate::{name}");
                 let hit = code.match_indices(&path).any(|(i, _)| {
                     let next = code[i + path.len()..].chars().next();
@@ -59,52 +59,30 @@ fn assert_below(module: &str, later: &[&str]) {
     }
 }
 
+/// The names of the executors' layer and of the plan's.
+const EXECUTORS: &[&str] = &[
+    "solve",
+    "solve_lanes",
+    "multi_rhs",
+    "Workspace",
+    "RhsWorkspace",
+    "LaneWorkspace",
+];
+const PLAN: &[&str] = &["plan", "Plan", "PlanOptions"];
+
 #[test]
 fn fast_knows_nothing_of_plans_or_executors() {
-    assert_below(
-        "fast",
-        &[
-            "plan",
-            "Plan",
-            "PlanOptions",
-            "solve",
-            "solve_lanes",
-            "multi_rhs",
-            "Workspace",
-            "RhsWorkspace",
-        ],
-    );
+    assert_below("fast", &[PLAN, EXECUTORS]);
 }
 
 #[test]
 fn plan_knows_nothing_of_the_executors() {
-    assert_below(
-        "plan",
-        &[
-            "solve",
-            "solve_lanes",
-            "multi_rhs",
-            "Workspace",
-            "RhsWorkspace",
-        ],
-    );
+    assert_below("plan", &[EXECUTORS]);
 }
 
 #[test]
 fn the_lowest_layer_knows_nothing_above_it() {
     for module in ["graph", "ordering", "kernels", "simd"] {
-        assert_below(
-            module,
-            &[
-                "fast",
-                "plan",
-                "Plan",
-                "solve",
-                "solve_lanes",
-                "multi_rhs",
-                "Workspace",
-                "LaneWorkspace",
-            ],
-        );
+        assert_below(module, &[&["fast"], PLAN, EXECUTORS]);
     }
 }

@@ -65,9 +65,7 @@ pub use contact::{Contact, ContactError, ContactFrame, ContactKind};
 pub use error::{excerpt, ModelError, QueryError, EXCERPT_CHARS};
 use fgdyn_spatial::{screw_exp, Inertia, Pose, Vec3, Vec6, Wrench};
 pub use floating::{FloatingBase, JointSlot, ROOT_JOINT};
-pub use known::Known;
-pub use loop_json::ASSEMBLY_GAP_TOL;
-pub use xml::MAX_XML_DEPTH;
+pub use {known::Known, loop_json::ASSEMBLY_GAP_TOL, xml::MAX_XML_DEPTH};
 
 /// The kind of a movable joint.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
