@@ -2,7 +2,6 @@
 
 mod common;
 use common::*;
-use serde_json::Value;
 
 #[test]
 fn search_finds_table_iii_and_writes_an_ordering_file_codegen_reads() {
@@ -11,22 +10,17 @@ fn search_finds_table_iii_and_writes_an_ordering_file_codegen_reads() {
     std::fs::create_dir_all(&dir).unwrap();
     let order = dir.join("order.txt");
     let order_s = order.to_str().unwrap();
-    let run = fgdyn(
-        &[
-            "search",
-            &urdf,
-            "--problem",
-            "hybrid",
-            "--known-qdd",
-            "j1",
-            "--json",
-            "-o",
-            order_s,
-        ],
-        "",
-    );
-    assert_eq!(run.code, 0, "{}", run.stderr);
-    let v: Value = serde_json::from_str(run.stdout.trim()).unwrap();
+    let v = json_ok(&[
+        "search",
+        &urdf,
+        "--problem",
+        "hybrid",
+        "--known-qdd",
+        "j1",
+        "--json",
+        "-o",
+        order_s,
+    ]);
     // The paper's Table III: minimum degree 1629 flops, a custom order 561.
     assert_eq!(v["named"]["md"], 1629, "{v}");
     assert!(v["flops"].as_u64().unwrap() <= 561, "{v}");
@@ -65,38 +59,18 @@ fn search_finds_table_iii_and_writes_an_ordering_file_codegen_reads() {
 
 #[test]
 fn codegen_writes_c_to_stdout_and_refuses_loops() {
-    let run = fgdyn(
-        &[
-            "codegen",
-            &model("puma560.urdf"),
-            "--problem",
-            "forward",
-            "--lang",
-            "c",
-            "-o",
-            "-",
-        ],
-        "",
-    );
+    let forward_c = |file: &str| {
+        let args = ["--problem", "forward", "--lang", "c", "-o", "-"];
+        fgdyn(&[&["codegen", &model(file)][..], &args].concat(), "")
+    };
+    let run = forward_c("puma560.urdf");
     assert_eq!(run.code, 0, "{}", run.stderr);
     assert!(run.stdout.contains("#define FGDYN_NV 6"));
     assert!(run.stdout.contains(
         "int fgdyn_solve(const double *q, const double *qd, const double *known, double *solved)"
     ));
     assert!(run.stdout.contains("ordering: aba"));
-    let run = fgdyn(
-        &[
-            "codegen",
-            &model("fivebar.sdf"),
-            "--problem",
-            "forward",
-            "--lang",
-            "c",
-            "-o",
-            "-",
-        ],
-        "",
-    );
+    let run = forward_c("fivebar.sdf");
     assert_ne!(run.code, 0);
     assert!(run.stderr.contains("loop"), "{}", run.stderr);
 }

@@ -181,23 +181,18 @@ fn errors_before_any_case() {
 #[test]
 fn bench_with_derivatives() {
     let urdf = model("rrr.urdf");
-    let run = fgdyn(
-        &[
-            "bench",
-            &urdf,
-            "--problem",
-            "forward",
-            "--derivatives",
-            "--orderings",
-            "aba,crba",
-            "--reps",
-            "50",
-            "--json",
-        ],
-        "",
-    );
-    assert_eq!(run.code, 0, "{}", run.stderr);
-    let v: Value = serde_json::from_str(run.stdout.trim()).unwrap();
+    let v = json_ok(&[
+        "bench",
+        &urdf,
+        "--problem",
+        "forward",
+        "--derivatives",
+        "--orderings",
+        "aba,crba",
+        "--reps",
+        "50",
+        "--json",
+    ]);
     assert_eq!(v["derivatives"], json!(true));
     assert_eq!(v["problem"], json!("forward"));
     let rows = v["rows"].as_array().unwrap();
@@ -225,24 +220,7 @@ fn bench_floating_base_with_derivatives() {
         .display()
         .to_string();
     for problem in ["inverse", "forward"] {
-        let run = fgdyn(
-            &[
-                "bench",
-                &urdf,
-                "--floating-base",
-                "--problem",
-                problem,
-                "--derivatives",
-                "--orderings",
-                "rnea,aba,nd",
-                "--reps",
-                "3",
-                "--json",
-            ],
-            "",
-        );
-        assert_eq!(run.code, 0, "{problem}: {}", run.stderr);
-        let v: Value = serde_json::from_str(run.stdout.trim()).unwrap();
+        let v = bench_floating_json(&urdf, problem, &["--derivatives"]);
         assert_eq!(v["derivatives"], json!(true));
         assert_eq!(v["floating_base"], json!(true));
         let rows = v["rows"].as_array().unwrap();

@@ -28,19 +28,9 @@ fn ordering_names(orderings: &[serde_json::Value]) -> Vec<&str> {
 
 #[test]
 fn explain_writes_one_self_contained_page() {
-    let dir = out_dir("inverse");
-    let file = dir.join("report.html");
     let rrr = model("rrr.urdf");
-    let run = ok(&[
-        "explain",
-        &rrr,
-        "--problem",
-        "inverse",
-        "-o",
-        file.to_str().unwrap(),
-    ]);
-    assert!(run.stdout.is_empty());
-    let html = std::fs::read_to_string(&file).unwrap();
+    let args: &[&str] = &["explain", &rrr, "--problem", "inverse"];
+    let html = written_by("explain_inverse", "report.html", args);
     assert!(html.starts_with("<!DOCTYPE html>"));
     // No external assets: no links, sources or URLs other than the SVG namespace.
     let without_ns = html.replace("http://www.w3.org/2000/svg", "");
@@ -209,15 +199,7 @@ fn demo_writes_the_figures_where_it_says() {
 #[test]
 fn explain_a_floating_base_on_contacts() {
     let dir = out_dir("floating");
-    let solo = reference_dir()
-        .join("models/solo12.urdf")
-        .display()
-        .to_string();
-    let list: Vec<String> = ["FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"]
-        .iter()
-        .map(|f| format!(r#"{{"link": "{f}", "type": "point"}}"#))
-        .collect();
-    let feet = temp_file("explain_solo_feet.json", &format!("[{}]", list.join(",")));
+    let (solo, feet) = solo12_feet("explain");
     let file = dir.join("x.html");
     for problem in ["forward", "inverse"] {
         ok(&[

@@ -10,20 +10,9 @@ fn out_dir(name: &str) -> PathBuf {
 
 #[test]
 fn graph_writes_svg_to_a_file_and_dot_to_stdout() {
-    let dir = out_dir("graph");
-    let file = dir.join("g.svg");
     let rrr = model("rrr.urdf");
-    let run = ok(&[
-        "graph",
-        &rrr,
-        "--problem",
-        "inverse",
-        "--known",
-        "-o",
-        file.to_str().unwrap(),
-    ]);
-    assert!(run.stdout.is_empty());
-    let svg = std::fs::read_to_string(&file).unwrap();
+    let args: &[&str] = &["graph", &rrr, "--problem", "inverse", "--known"];
+    let svg = written_by("viz_graph", "g.svg", args);
     assert!(svg.starts_with("<?xml") && svg.trim_end().ends_with("</svg>"));
     assert_eq!(svg.matches("<g class=\"known\">").count(), 4);
     let run = ok(&["graph", &rrr, "--problem", "forward", "--format", "dot"]);
@@ -87,19 +76,8 @@ fn matrix_tree_and_algorithm() {
     let v1 = run.stdout.find("V̇₁ ← Ad(T₁₀)V̇₀").unwrap();
     let f3 = run.stdout.find("F₃ ←").unwrap();
     assert!(f < v1 && v1 < b && b < f3);
-    let dir = out_dir("algorithm");
-    let file = dir.join("a.txt");
-    ok(&[
-        "algorithm",
-        &puma,
-        "--known-qdd",
-        "joint1",
-        "-o",
-        file.to_str().unwrap(),
-    ]);
-    assert!(std::fs::read_to_string(&file)
-        .unwrap()
-        .contains("hybrid dynamics"));
+    let args: &[&str] = &["algorithm", &puma, "--known-qdd", "joint1"];
+    assert!(written_by("viz_algorithm", "a.txt", args).contains("hybrid dynamics"));
 }
 
 #[test]
@@ -119,20 +97,6 @@ fn bad_picture_options_are_errors() {
     );
     assert_eq!(run.code, 1);
     assert!(run.stderr.contains("nope"), "{}", run.stderr);
-}
-
-/// Solo-12 (`tests/reference/models`) on its four feet: the contacts of its reference file.
-fn solo_feet() -> (String, String) {
-    let solo = reference_dir()
-        .join("models/solo12.urdf")
-        .display()
-        .to_string();
-    let list: Vec<String> = ["FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"]
-        .iter()
-        .map(|f| format!(r#"{{"link": "{f}", "type": "point"}}"#))
-        .collect();
-    let feet = temp_file("viz_solo_feet.json", &format!("[{}]", list.join(",")));
-    (solo, feet)
 }
 
 /// Whether `text` is well-formed XML as far as tags go: every element closed in order.
@@ -167,7 +131,7 @@ fn tags_balance(text: &str) -> bool {
 /// minimum-norm factors; every picture command and every ordering works.
 #[test]
 fn floating_base_pictures_with_and_without_contacts() {
-    let (solo, feet) = solo_feet();
+    let (solo, feet) = solo12_feet("viz");
     let dir = out_dir("floating");
     let svg = |name: &str, args: &[&str]| {
         let file = dir.join(name);
@@ -198,18 +162,20 @@ fn floating_base_pictures_with_and_without_contacts() {
         &["graph", &solo, "--floating-base", "--problem", "inverse"],
     );
     assert!(inverse.contains(">F₀</text>") && !inverse.contains(">V\u{307}₀</text>"));
-    let forward = svg(
-        "contacts_forward.svg",
-        &[
+    let on_feet = |problem: &str| {
+        let (solo, feet) = (solo.as_str(), feet.as_str());
+        let args = [
             "graph",
-            &solo,
+            solo,
             "--floating-base",
             "--contacts",
-            &feet,
+            feet,
             "--problem",
-            "forward",
-        ],
-    );
+            problem,
+        ];
+        svg(&format!("contacts_{problem}.svg"), &args)
+    };
+    let forward = on_feet("forward");
     assert!(forward.contains("4 rigid contacts"));
     assert_eq!(forward.matches("<g class=\"ground\">").count(), 4);
     assert_eq!(
@@ -217,18 +183,7 @@ fn floating_base_pictures_with_and_without_contacts() {
         4
     );
     assert!(forward.contains(">V\u{307}₀</text>") && forward.contains(">F\u{2097}₄</text>"));
-    let inverse = svg(
-        "contacts_inverse.svg",
-        &[
-            "graph",
-            &solo,
-            "--floating-base",
-            "--contacts",
-            &feet,
-            "--problem",
-            "inverse",
-        ],
-    );
+    let inverse = on_feet("inverse");
     assert!(inverse.contains(">μ₀</text>"));
     assert_eq!(
         inverse

@@ -133,14 +133,6 @@ pub fn solve(
             )))
         }
     };
-    let ck = vec![
-        if inverse {
-            classic::Known::Qdd
-        } else {
-            classic::Known::Tau
-        };
-        known.len()
-    ];
     let lens: Vec<usize> = contacts.iter().map(wrench_len).collect();
     let nw: usize = lens.iter().sum();
     let zeros = vec![0.0; nv];
@@ -159,7 +151,7 @@ pub fn solve(
                     data,
                     q,
                     qd,
-                    &ck,
+                    &known,
                     qdd_in,
                     tau_in,
                     contacts,
