@@ -5,6 +5,7 @@ use crate::eliminate::PivotCheck;
 use crate::expr::{Input, Node, Tape, E};
 use crate::Lang;
 use fgdyn_elim::LU_PIVOT_TOL;
+use fgdyn_model::floating::UNIT_QUATERNION_TOL;
 use std::fmt::Write;
 
 /// A constant as a literal both languages read back exactly (shortest round-trip form).
@@ -64,6 +65,17 @@ fn check_expr(lang: Lang, c: &PivotCheck) -> String {
     )
 }
 
+/// The array lengths of the generated function.
+#[derive(Clone, Copy, Debug)]
+pub struct Shape {
+    /// Entries of `q`.
+    pub nq: usize,
+    /// Entries of `qd`, `known`, `solved`.
+    pub nv: usize,
+    /// A floating base: `q[3..7]` is the root quaternion, tested for unit norm at run time.
+    pub floating: bool,
+}
+
 /// What the header comment says.
 pub struct Header {
     /// Lines of text.
@@ -75,7 +87,7 @@ pub fn emit(
     lang: Lang,
     header: &Header,
     tape: &Tape,
-    nv: usize,
+    shape: Shape,
     outputs: &[E],
     checks: &[PivotCheck],
 ) -> String {
@@ -85,6 +97,9 @@ pub fn emit(
         roots.extend(c.scale.iter().copied());
     }
     let live = tape.live(&roots);
+    let Shape { nq, nv, floating } = shape;
+    // The root quaternion's norm (fgdyn_model::floating::pose_from_q's test).
+    let tol = lit(UNIT_QUATERNION_TOL);
     let mut s = String::new();
     let (open, close, pre) = match lang {
         Lang::C => ("/*", " */", " *"),
@@ -111,12 +126,22 @@ pub fn emit(
     match lang {
         Lang::C => {
             let _ = writeln!(s, "#include <math.h>\n");
-            let _ = writeln!(s, "/** Number of joints: the length of every array. */");
+            let _ = writeln!(s, "/** Entries of `q`. */");
+            let _ = writeln!(s, "#define FGDYN_NQ {nq}");
+            let _ = writeln!(
+                s,
+                "/** Entries of `qd`, `known`, `solved`: the joints (and 6 for a floating base). */"
+            );
             let _ = writeln!(s, "#define FGDYN_NV {nv}\n");
             let _ = writeln!(
                 s,
                 "/** Solves one state: 0 on success, 1 for a non-finite input or result, 2 for a\n \
-                 * singular pivot (`solved` is then left unchanged). */"
+                 * singular pivot{} (`solved` is then left unchanged). */",
+                if floating {
+                    ", 3 for a root quaternion that is not of unit norm"
+                } else {
+                    ""
+                }
             );
             let _ = writeln!(
                 s,
@@ -124,8 +149,15 @@ pub fn emit(
             );
             let _ = writeln!(
                 s,
-                "    for (int j = 0; j < FGDYN_NV; ++j) {{\n        if (!isfinite(q[j]) || !isfinite(qd[j]) || !isfinite(known[j])) return 1;\n    }}"
+                "    for (int j = 0; j < FGDYN_NQ; ++j) {{\n        if (!isfinite(q[j])) return 1;\n    }}\n    \
+                 for (int j = 0; j < FGDYN_NV; ++j) {{\n        if (!isfinite(qd[j]) || !isfinite(known[j])) return 1;\n    }}"
             );
+            if floating {
+                let _ = writeln!(
+                    s,
+                    "    if (!(fabs(sqrt(q[3] * q[3] + q[4] * q[4] + q[5] * q[5] + q[6] * q[6]) - 1.0) <= {tol})) return 3;"
+                );
+            }
             s.push_str(&body);
             for c in checks {
                 let _ = writeln!(
@@ -150,20 +182,33 @@ pub fn emit(
             let _ = writeln!(s, "    return 0;\n}}");
         }
         Lang::Rust => {
-            let _ = writeln!(s, "/// Number of joints: the length of every array.");
+            let _ = writeln!(s, "/// Entries of `q`.");
+            let _ = writeln!(s, "pub const NQ: usize = {nq};");
+            let _ = writeln!(
+                s,
+                "/// Entries of `qd`, `known`, `solved`: the joints (and 6 for a floating base)."
+            );
             let _ = writeln!(s, "pub const NV: usize = {nv};\n");
+            let (quat_variant, quat_msg) = if floating {
+                (
+                    "    /// The root quaternion `q[3..7]` is not of unit norm.\n    NotUnitQuaternion,\n",
+                    "            SolveError::NotUnitQuaternion => \"the root quaternion is not of unit norm\",\n",
+                )
+            } else {
+                ("", "")
+            };
             let _ = writeln!(
                 s,
                 "/// Why [`solve`] failed (`solved` is then left unchanged).\n\
                  #[derive(Clone, Copy, Debug, PartialEq, Eq)]\n\
                  pub enum SolveError {{\n    \
                  /// An input or a result is not finite.\n    NonFinite,\n    \
-                 /// A pivot is (numerically) singular at this state.\n    SingularPivot,\n}}\n\n\
+                 /// A pivot is (numerically) singular at this state.\n    SingularPivot,\n{quat_variant}}}\n\n\
                  impl std::fmt::Display for SolveError {{\n    \
                  fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {{\n        \
                  f.write_str(match self {{\n            \
                  SolveError::NonFinite => \"an input or a result is not finite\",\n            \
-                 SolveError::SingularPivot => \"a pivot is singular at this state\",\n        \
+                 SolveError::SingularPivot => \"a pivot is singular at this state\",\n{quat_msg}        \
                  }})\n    }}\n}}\n\n\
                  impl std::error::Error for SolveError {{}}\n"
             );
@@ -172,12 +217,18 @@ pub fn emit(
                 "/// Solves one state: `known[j]` is q̈_j or τ_j as the problem says, `solved[j]` the other.\n\
                  #[allow(clippy::all, clippy::pedantic, unused_parens, non_snake_case)]\n\
                  #[inline(never)]\n\
-                 pub fn solve(q: &[f64; NV], qd: &[f64; NV], known: &[f64; NV], solved: &mut [f64; NV]) -> Result<(), SolveError> {{"
+                 pub fn solve(q: &[f64; NQ], qd: &[f64; NV], known: &[f64; NV], solved: &mut [f64; NV]) -> Result<(), SolveError> {{"
             );
             let _ = writeln!(
                 s,
                 "    if !q.iter().chain(qd.iter()).chain(known.iter()).all(|x| x.is_finite()) {{\n        return Err(SolveError::NonFinite);\n    }}"
             );
+            if floating {
+                let _ = writeln!(
+                    s,
+                    "    if !((q[3] * q[3] + q[4] * q[4] + q[5] * q[5] + q[6] * q[6]).sqrt() - 1.0).abs().le(&{tol}) {{\n        return Err(SolveError::NotUnitQuaternion);\n    }}"
+                );
+            }
             s.push_str(&body);
             for c in checks {
                 let _ = writeln!(

@@ -6,12 +6,22 @@
 //! every (6). Then `V̇_i` holds `V̇_i − [0; g_i]`, which satisfies (5) with the same `Ad`
 //! (gravity is the same vector rotated into each body), and (6) loses its gravity term, so
 //! `F`, `τ` and `q̈` are unchanged. The generated code never rotates gravity body by body.
+//!
+//! A floating base (link 0, no parent joint; `fgdyn_model::floating`'s conventions) takes the
+//! same trick with `g_0 = R_0ᵀ g`, `R_0` from the root quaternion `q[3..7]` (normalised): a
+//! given base acceleration enters as `V̇_0 − [0; g_0]` (the children's (5) and the base's own
+//! (6)); an unknown `V̇_0` is solved as `V̇_0 − [0; g_0]`, and [`Filled::base_shift`] is added
+//! back when it is written out. Joint `j`'s entries sit at `q[7 + j]`, `qd[6 + j]`,
+//! `known[6 + j]`; the root's 6 come first, `[v; ω]`, `[f; m]` (Pinocchio's order).
 
 use crate::expr::{Input, Tape, E};
 use crate::CodegenError;
-use fgdyn_dynamics::{DynamicsGraph, Known};
+use fgdyn_dynamics::{DynamicsGraph, FactorRole, Known};
+use fgdyn_elim::{FactorId, Graph, VarId};
+use fgdyn_model::floating::{ROOT_NQ, ROOT_NV};
 use fgdyn_model::JointMotion;
 use fgdyn_spatial::{Mat3, OriginInertia, Vec3};
+use std::ops::Range;
 
 type V3 = [E; 3];
 /// A 3×3 matrix of symbolic entries, row-major.
@@ -113,7 +123,13 @@ fn skew(u: &Vec3) -> Mat3 {
     fgdyn_spatial::skew(u)
 }
 
-fn joint_pose(t: &mut Tape, g: &DynamicsGraph, j: usize) -> Result<JointPose, CodegenError> {
+/// `oq`: the offset of joint `j`'s entry in `q` (7 with a floating base).
+fn joint_pose(
+    t: &mut Tape,
+    g: &DynamicsGraph,
+    j: usize,
+    oq: usize,
+) -> Result<JointPose, CodegenError> {
     let joint = &g.robot().joints[j];
     let pj = &joint.parent_T_joint;
     let r0 = pj.rot;
@@ -139,7 +155,7 @@ fn joint_pose(t: &mut Tape, g: &DynamicsGraph, j: usize) -> Result<JointPose, Co
             // Rot(u, q) = c (I − u uᵀ) + s [u] + u uᵀ (Rodrigues).
             let uu = u * u.transpose();
             let (cc, cs, c1) = (Mat3::identity() - uu, skew(&u), uu);
-            let (s, c) = t.sin_cos(j);
+            let (s, c) = t.sin_cos(oq + j);
             let rot_q = lin_m3(t, &cc, &cs, &c1, s, c);
             let rot = lin_m3(t, &(r0 * cc), &(r0 * cs), &(r0 * c1), s, c);
             let pr = skew(&p0) * r0;
@@ -157,7 +173,7 @@ fn joint_pose(t: &mut Tape, g: &DynamicsGraph, j: usize) -> Result<JointPose, Co
             let JointMotion::Prismatic(a) = joint.motion() else {
                 unreachable!("prismatic")
             };
-            let q = t.input(Input::Q, j);
+            let q = t.input(Input::Q, oq + j);
             let ra = r0 * a;
             let mut trans = [E::C(0.0); 3];
             for (k, e) in trans.iter_mut().enumerate() {
@@ -196,13 +212,170 @@ impl JointPose {
     }
 }
 
+/// The range of `v`'s block in factor `f`.
+fn block_of(graph: &Graph, f: FactorId, v: VarId) -> Result<Range<usize>, CodegenError> {
+    (graph.factor_blocks(f).position(|(w, _)| w == v))
+        .map(|k| graph.block_range(f, k))
+        .ok_or_else(|| {
+            CodegenError::Internal(format!(
+                "factor {} has no block on {}",
+                f.0,
+                graph.var_name(v)
+            ))
+        })
+}
+
+/// The floating base's variables and wrench-balance factor (6), found by name and role.
+pub struct BaseGraph {
+    /// `Vdot[0]`, where the root's q̈ is not given.
+    pub twist_accel: Option<VarId>,
+    /// `F[0]`, where the root's τ is not given.
+    pub wrench: Option<VarId>,
+    /// Eq. (6) of the base.
+    pub factor: FactorId,
+}
+
+/// The floating base of `g`, if it has one.
+pub fn base_graph(g: &DynamicsGraph) -> Result<Option<BaseGraph>, CodegenError> {
+    if g.robot().floating_base.is_none() {
+        return Ok(None);
+    }
+    let graph = g.graph();
+    let role = FactorRole::Wrench(g.robot().dof());
+    let factor = (0..graph.num_factors())
+        .map(FactorId)
+        .find(|&f| g.factor_role(f) == role)
+        .ok_or_else(|| CodegenError::Internal("no wrench balance of the floating base".into()))?;
+    Ok(Some(BaseGraph {
+        twist_accel: graph.var("Vdot[0]"),
+        wrench: graph.var("F[0]"),
+        factor,
+    }))
+}
+
+/// The fill's result: the value arena and what the read-back of a floating base needs.
+pub struct Filled {
+    /// Every entry of [`fgdyn_elim::Graph::new_values`], symbolic.
+    pub values: Vec<E>,
+    /// `[0; g_0]` (as `[ω; v]`) to add to the solved `Vdot[0]` (see the module docs); zero
+    /// without a floating base or where its q̈ is given.
+    pub base_shift: [E; 6],
+}
+
+/// `[ω; v]` from 6 input entries stored `[v; ω]` from `at` (Pinocchio's order).
+fn twist_input(t: &mut Tape, inp: Input, at: usize) -> (V3, V3) {
+    let e = |t: &mut Tape, k: usize| t.input(inp, at + k);
+    let v = [e(t, 0), e(t, 1), e(t, 2)];
+    let w = [e(t, 3), e(t, 4), e(t, 5)];
+    (w, v)
+}
+
+/// `g_0 = R_0ᵀ g` with `R_0` the rotation of the root quaternion `q[3..7] = (x, y, z, w)`
+/// normalised (`s = 2 / |q|²` in the unit-quaternion formula, as `rot_from_unit_quat` of the
+/// normalised one).
+fn base_gravity(t: &mut Tape, gravity: &Vec3) -> V3 {
+    let [x, y, z, w] = [3, 4, 5, 6].map(|k| t.input(Input::Q, k));
+    let sq = [x, y, z, w].map(|a| t.mul(a, a));
+    let n2 = t.dot(&[E::C(1.0); 4], &sq);
+    let inv = t.recip(n2);
+    let s = t.mul(E::C(2.0), inv);
+    let m = |t: &mut Tape, a: E, b: E| {
+        let p = t.mul(a, b);
+        t.mul(s, p)
+    };
+    let (xx, yy, zz) = (m(t, x, x), m(t, y, y), m(t, z, z));
+    let (xy, xz, yz) = (m(t, x, y), m(t, x, z), m(t, y, z));
+    let (xw, yw, zw) = (m(t, x, w), m(t, y, w), m(t, z, w));
+    let one_minus = |t: &mut Tape, a: E, b: E| {
+        let ab = t.add(a, b);
+        t.sub(E::C(1.0), ab)
+    };
+    let r = [
+        [one_minus(t, yy, zz), t.sub(xy, zw), t.add(xz, yw)],
+        [t.add(xy, zw), one_minus(t, xx, zz), t.sub(yz, xw)],
+        [t.sub(xz, yw), t.add(yz, xw), one_minus(t, xx, yy)],
+    ];
+    mat_tr_vec(t, &r, &const_v3(gravity))
+}
+
+/// The bias of eq. (6) without gravity (it is in `V̇_0`): `ad(V)ᵀ G V = [−ω × m_o − v × f;
+/// −ω × f]`, `m_o = I_o ω + h × v`, `f = m v − h × ω`.
+fn wrench_bias(t: &mut Tape, gi: &OriginInertia, w: &V3, v: &V3) -> (V3, V3) {
+    let (mo, fl) = inertia_times(t, gi, w, v);
+    let a1 = cross(t, w, &mo);
+    let a2 = cross(t, v, &fl);
+    let s12 = add3(t, &a1, &a2);
+    let rhs_w = [t.neg(s12[0]), t.neg(s12[1]), t.neg(s12[2])];
+    let wf = cross(t, w, &fl);
+    let rhs_v = [t.neg(wf[0]), t.neg(wf[1]), t.neg(wf[2])];
+    (rhs_w, rhs_v)
+}
+
+/// `G [ω; v] = [I_o ω + h × v; m v − h × ω]`.
+fn inertia_times(t: &mut Tape, gi: &OriginInertia, w: &V3, v: &V3) -> (V3, V3) {
+    let io = const_m3(&gi.io);
+    let h = const_v3(&gi.h);
+    let iow = mat_vec(t, &io, w);
+    let hv = cross(t, &h, v);
+    let mo = add3(t, &iow, &hv);
+    let m = E::C(gi.mass);
+    let mv = [t.mul(m, v[0]), t.mul(m, v[1]), t.mul(m, v[2])];
+    let hw = cross(t, &h, w);
+    (mo, sub3(t, &mv, &hw))
+}
+
+/// Writes `−Ad(T_{i,p})` at `neg` (if any) and `Ad(T_{i,p})ᵀ` at `tr`, both 6×6 column-major;
+/// `Ad = [Rᵀ 0; L Rᵀ]` with `L = ([p] R)ᵀ`.
+fn put_adjoint(t: &mut Tape, values: &mut [E], pose: &JointPose, neg: Option<usize>, tr: usize) {
+    let (rot, pr) = (&pose.rot, &pose.p_cross_rot);
+    for r in 0..3 {
+        for c in 0..3 {
+            // Ad: (r, c) = Rᵀ[r][c] = R[c][r]; (3 + r, c) = L[r][c] = pr[c][r];
+            // (3 + r, 3 + c) = R[c][r].
+            let (rt, l) = (rot[c][r], pr[c][r]);
+            if let Some(neg) = neg {
+                let (nrt, nl) = (t.neg(rt), t.neg(l));
+                values[neg + c * 6 + r] = nrt;
+                values[neg + c * 6 + 3 + r] = nl;
+                values[neg + (3 + c) * 6 + 3 + r] = nrt;
+            }
+            // Adᵀ: (c, r) of Ad at (r, c) of Adᵀ.
+            values[tr + r * 6 + c] = rt;
+            values[tr + (3 + r) * 6 + c] = l;
+            values[tr + (3 + r) * 6 + 3 + c] = rt;
+        }
+    }
+}
+
 /// The symbolic value arena of `g` for one state: every entry of [`fgdyn_elim::Graph::new_values`]
-/// as the generated code computes it from `q`, `qd` and `known`.
-pub fn fill(t: &mut Tape, g: &DynamicsGraph, gravity: Vec3) -> Result<Vec<E>, CodegenError> {
+/// as the generated code computes it from `q`, `qd` and `known` (fixed or floating base).
+pub fn fill(t: &mut Tape, g: &DynamicsGraph, gravity: Vec3) -> Result<Filled, CodegenError> {
     let graph = g.graph();
     let robot = g.robot();
     let n = robot.dof();
+    let base = base_graph(g)?;
+    let (oq, ov) = match base {
+        Some(_) => (ROOT_NQ, ROOT_NV),
+        None => (0, 0),
+    };
     let mut values: Vec<E> = graph.new_values().into_iter().map(E::C).collect();
+    let zero3 = [E::C(0.0); 3];
+    // The base: its twist V_0 and the given base acceleration a_0 = V̇_0 − [0; g_0] (None
+    // where V̇_0 is unknown; a fixed base: V_0 = 0, a_0 = [0; −g]).
+    let (w0, v0, a0, shift) = match &base {
+        None => (zero3, zero3, Some((zero3, const_v3(&(-gravity)))), zero3),
+        Some(b) => {
+            let (w0, v0) = twist_input(t, Input::Qd, 0);
+            let g0 = base_gravity(t, &gravity);
+            match b.twist_accel {
+                Some(_) => (w0, v0, None, g0),
+                None => {
+                    let (aw, av) = twist_input(t, Input::Known, 0);
+                    (w0, v0, Some((aw, sub3(t, &av, &g0))), zero3)
+                }
+            }
+        }
+    };
     let mut twist: Vec<(V3, V3)> = Vec::with_capacity(n);
     for i in 0..n {
         let [accel_f, wrench_f, torque_f] = g.factors_of(i);
@@ -211,107 +384,77 @@ pub fn fill(t: &mut Tape, g: &DynamicsGraph, gravity: Vec3) -> Result<Vec<E>, Co
         let (aw, av) = (Vec3::new(a[0], a[1], a[2]), Vec3::new(a[3], a[4], a[5]));
         let qdd_known = g.known()[i] == Known::Qdd;
         let body = &robot.bodies[i];
+        let (va_i, f_i) = (g.twist_accel_vars()[i], g.wrench_vars()[i]);
         // Constant blocks (new_workspace): −A_i on q̈_i in (5), G_i in (6), A_iᵀ in (7).
-        if !qdd_known {
-            let k = if joint.parent.is_some() { 2 } else { 1 };
-            let r = graph.block_range(accel_f, k);
+        if let (Some(qdd), _) = g.joint_unknowns(i) {
+            let r = block_of(graph, accel_f, qdd)?;
             for (d, x) in values[r].iter_mut().zip(a.iter()) {
                 *d = E::C(-x);
             }
         }
-        let k = 1 + body.children.len();
-        let r = graph.block_range(wrench_f, k);
+        let r = block_of(graph, wrench_f, va_i)?;
         let gm = body.inertia.matrix();
         for (d, x) in values[r].iter_mut().zip(gm.as_slice()) {
             *d = E::C(*x);
         }
-        let r = graph.block_range(torque_f, 0);
+        let r = block_of(graph, torque_f, f_i)?;
         for (d, x) in values[r].iter_mut().zip(a.iter()) {
             *d = E::C(*x);
         }
         // (4): V_i = Ad(T_{i,p}) V_p + A_i q̇_i.
-        let pose = joint_pose(t, g, i)?;
-        let qd = t.input(Input::Qd, i);
+        let pose = joint_pose(t, g, i, oq)?;
+        let qd = t.input(Input::Qd, ov + i);
         let (jw, jv) = (scale3(t, &aw, qd), scale3(t, &av, qd));
-        let (w, v) = match joint.parent {
-            None => (jw, jv),
-            Some(pi) => {
-                let (wp, vp) = twist[pi];
-                let rw = pose.tr_mul(t, &wp);
-                let pxw = cross(t, &pose.trans, &wp);
-                let d = sub3(t, &vp, &pxw);
-                let rv = pose.tr_mul(t, &d);
-                (add3(t, &rw, &jw), add3(t, &rv, &jv))
-            }
+        let (wp, vp) = match joint.parent {
+            None => (w0, v0),
+            Some(pi) => twist[pi],
         };
+        let rw = pose.tr_mul(t, &wp);
+        let pxw = cross(t, &pose.trans, &wp);
+        let d = sub3(t, &vp, &pxw);
+        let rv = pose.tr_mul(t, &d);
+        let (w, v) = (add3(t, &rw, &jw), add3(t, &rv, &jv));
         twist.push((w, v));
-        // (5) rhs: ad(V_i) A_i q̇_i (+ A_i q̈_i if known, + Ad V̇_0 = [0; −Rᵀ g] at a root).
+        // (5) rhs: ad(V_i) A_i q̇_i (+ A_i q̈_i if known, + Ad a_0 at a root whose V̇_0 is given).
         let mut rhs_w = cross(t, &w, &jw);
         let x = cross(t, &v, &jw);
         let y = cross(t, &w, &jv);
         let mut rhs_v = add3(t, &x, &y);
         if qdd_known {
-            let qdd = t.input(Input::Known, i);
+            let qdd = t.input(Input::Known, ov + i);
             let (a_w, a_v) = (scale3(t, &aw, qdd), scale3(t, &av, qdd));
             rhs_w = add3(t, &rhs_w, &a_w);
             rhs_v = add3(t, &rhs_v, &a_v);
         }
-        match joint.parent {
-            Some(_) => {
-                // −Ad at (5)'s block on V̇_p, Adᵀ at the parent's (6) block on F_i, both 6×6
-                // column-major; Ad = [Rᵀ 0; L Rᵀ] with L = ([p] R)ᵀ.
-                let neg = graph.block_range(accel_f, 1).start;
-                let pi = joint.parent.expect("parent");
-                let kc = robot.bodies[pi]
-                    .children
-                    .iter()
-                    .position(|&c| c == i)
-                    .expect("a child of its parent");
-                let tr = graph.block_range(g.factors_of(pi)[1], 1 + kc).start;
-                let (rot, pr) = (&pose.rot, &pose.p_cross_rot);
-                for r in 0..3 {
-                    for c in 0..3 {
-                        // Ad: (r, c) = Rᵀ[r][c] = R[c][r]; (3 + r, c) = L[r][c] = pr[c][r];
-                        // (3 + r, 3 + c) = R[c][r].
-                        let (rt, l) = (rot[c][r], pr[c][r]);
-                        let (nrt, nl) = (t.neg(rt), t.neg(l));
-                        values[neg + c * 6 + r] = nrt;
-                        values[neg + c * 6 + 3 + r] = nl;
-                        values[neg + (3 + c) * 6 + 3 + r] = nrt;
-                        // Adᵀ: (c, r) of Ad at (r, c) of Adᵀ.
-                        values[tr + r * 6 + c] = rt;
-                        values[tr + (3 + r) * 6 + c] = l;
-                        values[tr + (3 + r) * 6 + 3 + c] = rt;
-                    }
-                }
-            }
-            None => {
-                let neg_g = const_v3(&(-gravity));
-                let a0 = pose.tr_mul(t, &neg_g);
-                rhs_v = add3(t, &rhs_v, &a0);
-            }
+        // −Ad on V̇_p in (5) (where it is a variable), Adᵀ on F_i in the parent's (6).
+        let (parent_accel, parent_wrench) = match (joint.parent, &base) {
+            (Some(pi), _) => (Some(g.twist_accel_vars()[pi]), Some(g.factors_of(pi)[1])),
+            (None, Some(b)) => (b.twist_accel, Some(b.factor)),
+            (None, None) => (None, None),
+        };
+        let neg = match parent_accel {
+            Some(vp) => Some(block_of(graph, accel_f, vp)?.start),
+            None => None,
+        };
+        if let Some(pf) = parent_wrench {
+            let tr = block_of(graph, pf, f_i)?.start;
+            put_adjoint(t, &mut values, &pose, neg, tr);
+        }
+        if let (None, Some((a0w, a0v))) = (joint.parent, &a0) {
+            // Ad(T_{i,0}) a_0 = [Rᵀ a_ω; Rᵀ (a_v − p × a_ω)].
+            let ra = pose.tr_mul(t, a0w);
+            let pxa = cross(t, &pose.trans, a0w);
+            let d = sub3(t, a0v, &pxa);
+            let rv = pose.tr_mul(t, &d);
+            rhs_w = add3(t, &rhs_w, &ra);
+            rhs_v = add3(t, &rhs_v, &rv);
         }
         let r = graph.rhs_range(accel_f).start;
         values[r..r + 3].copy_from_slice(&rhs_w);
         values[r + 3..r + 6].copy_from_slice(&rhs_v);
-        // (6) rhs: ad(V_i)ᵀ G_i V_i = [−ω × m_o − v × f; −ω × f], with
-        // m_o = I_o ω + h × v, f = m v − h × ω (gravity is in V̇_0).
+        // (6) rhs: ad(V_i)ᵀ G_i V_i (gravity is in V̇_0).
         let gi = OriginInertia::from_inertia(&body.inertia);
-        let io = const_m3(&gi.io);
-        let h = const_v3(&gi.h);
-        let iow = mat_vec(t, &io, &w);
-        let hv = cross(t, &h, &v);
-        let mo = add3(t, &iow, &hv);
-        let mv = scale3(t, &Vec3::new(gi.mass, gi.mass, gi.mass), E::C(1.0));
-        let mv = [t.mul(mv[0], v[0]), t.mul(mv[1], v[1]), t.mul(mv[2], v[2])];
-        let hw = cross(t, &h, &w);
-        let fl = sub3(t, &mv, &hw);
-        let a1 = cross(t, &w, &mo);
-        let a2 = cross(t, &v, &fl);
-        let s12 = add3(t, &a1, &a2);
-        let rhs_w = [t.neg(s12[0]), t.neg(s12[1]), t.neg(s12[2])];
-        let wf = cross(t, &w, &fl);
-        let rhs_v = [t.neg(wf[0]), t.neg(wf[1]), t.neg(wf[2])];
+        let (rhs_w, rhs_v) = wrench_bias(t, &gi, &w, &v);
         let r = graph.rhs_range(wrench_f).start;
         values[r..r + 3].copy_from_slice(&rhs_w);
         values[r + 3..r + 6].copy_from_slice(&rhs_v);
@@ -319,8 +462,38 @@ pub fn fill(t: &mut Tape, g: &DynamicsGraph, gravity: Vec3) -> Result<Vec<E>, Co
         values[graph.rhs_range(torque_f).start] = if qdd_known {
             E::C(0.0)
         } else {
-            t.input(Input::Known, i)
+            t.input(Input::Known, ov + i)
         };
     }
-    Ok(values)
+    if let (Some(b), Some(fb)) = (&base, &robot.floating_base) {
+        // (6) of the base: −F_0 + Σ_c Ad(T_{c,0})ᵀ F_c + G_0 V̇_0 = ad(V_0)ᵀ G_0 V_0 (+ F_0
+        // where τ_root is given, − G_0 a_0 where q̈_root is given); G_0 on V̇_0 where unknown.
+        let gi = OriginInertia::from_inertia(&fb.body.inertia);
+        if let Some(va) = b.twist_accel {
+            let r = block_of(graph, b.factor, va)?;
+            let gm = fb.body.inertia.matrix();
+            for (d, x) in values[r].iter_mut().zip(gm.as_slice()) {
+                *d = E::C(*x);
+            }
+        }
+        let (mut rhs_w, mut rhs_v) = wrench_bias(t, &gi, &w0, &v0);
+        if b.wrench.is_none() {
+            // τ_root = [f; m]: our wrench [m; f].
+            let (m, f) = twist_input(t, Input::Known, 0);
+            rhs_w = add3(t, &rhs_w, &m);
+            rhs_v = add3(t, &rhs_v, &f);
+        }
+        if let Some((a0w, a0v)) = &a0 {
+            let (gw, gv) = inertia_times(t, &gi, a0w, a0v);
+            rhs_w = sub3(t, &rhs_w, &gw);
+            rhs_v = sub3(t, &rhs_v, &gv);
+        }
+        let r = graph.rhs_range(b.factor).start;
+        values[r..r + 3].copy_from_slice(&rhs_w);
+        values[r + 3..r + 6].copy_from_slice(&rhs_v);
+    }
+    Ok(Filled {
+        values,
+        base_shift: [zero3[0], zero3[1], zero3[2], shift[0], shift[1], shift[2]],
+    })
 }

@@ -36,6 +36,7 @@ mod fill;
 pub mod search;
 
 use fgdyn_dynamics::{DynamicsPlan, Input, Known};
+use fgdyn_model::floating::UNIT_QUATERNION_TOL;
 use fgdyn_spatial::Vec3;
 
 /// The generator's version, written into every header.
@@ -106,7 +107,9 @@ impl Options {
 pub struct Generated {
     /// The source text.
     pub source: String,
-    /// Number of joints.
+    /// Entries of `q` (`nv + 1` with a floating base).
+    pub nq: usize,
+    /// Entries of `qd`, `known`, `solved`: the joints (and 6 for a floating base's root).
     pub nv: usize,
     /// Multiply-adds of the plan's numeric elimination ([`fgdyn_elim::Plan::flops`]).
     pub plan_flops: u64,
@@ -157,7 +160,9 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
             robot.loop_joints.len()
         )));
     }
-    if !g.is_tree_problem() {
+    let root = g.robot().floating_base.as_ref().map(|_| g.problem().root);
+    let one_known = |j: &fgdyn_dynamics::TreeJoint| j.qdd_known() != j.tau_known();
+    if !(g.problem().joints.iter().all(one_known) && root.as_ref().is_none_or(one_known)) {
         return Err(CodegenError::Unsupported(format!(
             "{} on robot \"{}\" gives some joint both or neither of q̈ and τ: code is generated \
              for one of them given per joint",
@@ -166,38 +171,66 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
         )));
     }
     let n = robot.dof();
-    let (q, qd, known) = (sample(n, 1), sample(n, 2), sample(n, 3));
+    let (nq, nv) = (robot.nq(), robot.nv());
+    let floating = root.is_some();
+    let ov = nv - n;
+    let mut q = sample(nq, 1);
+    if floating {
+        // A unit root quaternion.
+        let norm = q[3..7].iter().map(|x| x * x).sum::<f64>().sqrt();
+        q[3..7].iter_mut().for_each(|x| *x /= norm);
+    }
+    let (qd, known) = (sample(nv, 2), sample(nv, 3));
     let mut tape = expr::Tape::new(q.clone(), qd.clone(), known.clone());
-    let values = fill::fill(&mut tape, g, opts.gravity)?;
-    let elim = eliminate::eliminate(&mut tape, g.graph(), plan.plan(), &values)?;
-    // A tree problem has exactly one unknown per joint: q̈ or τ.
-    let outputs: Vec<expr::E> = (0..n)
-        .filter_map(|j| {
-            let (qdd, tau) = g.joint_unknowns(j);
-            qdd.or(tau)
-        })
-        .map(|v| elim.solution[v.0][0])
-        .collect();
-    // Check the symbolic program against the plan executor at the sample state.
-    let (mut qdd, mut tau) = (vec![0.0; n], vec![0.0; n]);
+    let filled = fill::fill(&mut tape, g, opts.gravity)?;
+    let elim = eliminate::eliminate(&mut tape, g.graph(), plan.plan(), &filled.values)?;
+    // One unknown per joint: q̈ or τ; the root's 6 first, [v̇; ω̇] or [f; m] (Pinocchio's order)
+    // from our [ω̇; v̇] (plus the gravity shift of the fill) or [m; f].
+    let mut outputs: Vec<expr::E> = Vec::with_capacity(nv);
+    if let Some(b) = fill::base_graph(g)? {
+        let (var, shift) = match (b.twist_accel, b.wrench) {
+            (Some(v), _) => (v, filled.base_shift),
+            (None, Some(f)) => (f, [expr::E::C(0.0); 6]),
+            (None, None) => {
+                return Err(CodegenError::Internal(
+                    "a floating base with no unknown".into(),
+                ))
+            }
+        };
+        let x = &elim.solution[var.0];
+        for k in [3, 4, 5, 0, 1, 2] {
+            outputs.push(tape.add(x[k], shift[k]));
+        }
+    }
     for j in 0..n {
-        match g.known()[j] {
-            Known::Qdd => qdd[j] = known[j],
-            Known::Tau => tau[j] = known[j],
+        let (qdd, tau) = g.joint_unknowns(j);
+        let v = qdd.or(tau).ok_or_else(|| {
+            CodegenError::Internal(format!("joint {j} has neither q̈ nor τ unknown"))
+        })?;
+        outputs.push(elim.solution[v.0][0]);
+    }
+    // Check the symbolic program against the plan executor at the sample state.
+    let (mut qdd, mut tau) = (vec![0.0; nv], vec![0.0; nv]);
+    let modes = root.iter().flat_map(|r| std::iter::repeat_n(*r, ov));
+    let modes: Vec<_> = modes.chain(g.problem().joints.iter().copied()).collect();
+    for (j, m) in modes.iter().enumerate() {
+        match m.qdd_known() {
+            true => qdd[j] = known[j],
+            false => tau[j] = known[j],
         }
     }
     let mut input = Input::new(&q, &qd, &qdd, &tau);
     input.gravity = opts.gravity;
     if let Ok(out) = plan.solve(&input) {
         for (j, &output) in outputs.iter().enumerate() {
-            let want = match g.known()[j] {
-                Known::Qdd => out.tau[j],
-                Known::Tau => out.qdd[j],
+            let want = match modes[j].qdd_known() {
+                true => out.tau[j],
+                false => out.qdd[j],
             };
             let got = tape.value(output);
             if (got - want).abs() > 1e-8 * (1.0 + want.abs()) {
                 return Err(CodegenError::Internal(format!(
-                    "joint {j}: generated program gives {got}, the plan {want}"
+                    "entry {j}: generated program gives {got}, the plan {want}"
                 )));
             }
         }
@@ -212,19 +245,29 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
         .source
         .clone()
         .unwrap_or_else(|| (format!("robot \"{}\"", robot.name), "-".into()));
-    let joint_names: Vec<&str> = robot.joints.iter().map(|j| j.name.as_str()).collect();
-    let knowns: Vec<&str> = g
-        .known()
+    let root_name = robot.floating_base.as_ref().map(|f| f.joint_name.as_str());
+    let joint_names: Vec<&str> = root_name
+        .into_iter()
+        .chain(robot.joints.iter().map(|j| j.name.as_str()))
+        .collect();
+    let knowns: Vec<&str> = root
         .iter()
-        .map(|k| match k {
-            Known::Qdd => "qdd",
-            Known::Tau => "tau",
-        })
+        .map(|r| r.qdd_known())
+        .chain(g.known().iter().map(|k| *k == Known::Qdd))
+        .map(|qdd| if qdd { "qdd" } else { "tau" })
         .collect();
     let header = emit::Header {
         lines: vec![
             format!("fgdyn-codegen {VERSION}"),
-            format!("model: {file} (FNV-1a 64 {hash}), robot \"{}\", {n} joints", robot.name),
+            format!(
+                "model: {file} (FNV-1a 64 {hash}), robot \"{}\", {n} joints{}",
+                robot.name,
+                if floating {
+                    " and a floating base (root joint first)"
+                } else {
+                    ""
+                }
+            ),
             format!(
                 "problem: {} (known per joint: {})",
                 g.problem_name(),
@@ -260,12 +303,24 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
                     _ => "qdd_j or tau_j as listed above",
                 }
             ),
-        ],
+        ]
+        .into_iter()
+        .chain(floating.then(|| {
+            format!(
+                "floating base (Pinocchio's conventions): q[0..7] = [x, y, z, qx, qy, qz, qw] \
+                 (a unit quaternion, within {UNIT_QUATERNION_TOL:e}), joint j at q[7 + j]; qd, \
+                 known, solved: the root's 6 first, twists [v; w] in the base frame, wrenches \
+                 [f; m]; nq = {nq}, nv = {nv}"
+            )
+        }))
+        .collect(),
     };
-    let source = emit::emit(opts.lang, &header, &tape, n, &outputs, &elim.checks);
+    let shape = emit::Shape { nq, nv, floating };
+    let source = emit::emit(opts.lang, &header, &tape, shape, &outputs, &elim.checks);
     Ok(Generated {
         source,
-        nv: n,
+        nq,
+        nv,
         plan_flops: plan.plan().flops(),
         ops,
         runtime_pivots: elim.checks.len(),

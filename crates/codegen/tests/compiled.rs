@@ -18,7 +18,9 @@ const STATES: usize = 4;
 struct Module {
     generic: bool,
     label: String,
+    nq: usize,
     nv: usize,
+    floating: bool,
     c: String,
     rust: String,
     /// (q, qd, known, expected solved)
@@ -168,7 +170,9 @@ fn modules() -> Vec<Module> {
                 mods.push(Module {
                     generic: matches!(ordering, Ordering::Generic(_)),
                     label,
+                    nq: n,
                     nv: n,
+                    floating: false,
                     c: c.source,
                     rust: rust.source,
                     states,
@@ -176,10 +180,94 @@ fn modules() -> Vec<Module> {
             }
         }
     }
+    mods.extend(floating_modules(&mut seed));
     assert!(loops_seen > 0, "the models with loops give the clear error");
     let generic = mods.iter().filter(|m| m.generic).count();
     eprintln!("{} modules ({generic} of generic orderings); {qr_skipped} generic plans with QR steps skipped", mods.len());
     assert!(generic > 5, "generic orderings are generated too");
+    mods
+}
+
+/// Solo-12 with a free-flyer root (tests/reference's `solo12_ff`): inverse dynamics (the
+/// base acceleration given, the base wrench solved), forward dynamics (q̈ of the base too) and
+/// hybrid dynamics (the root's wrench given), several orderings each.
+fn floating_modules(seed: &mut u64) -> Vec<Module> {
+    let path = fgdyn_testdata::reference_dir().join("models/solo12.urdf");
+    let robot = Robot::from_file(&path).unwrap().with_floating_base();
+    let (n, nq, nv) = (robot.dof(), robot.nq(), robot.nv());
+    assert_eq!((nq, nv), (n + 7, n + 6));
+    let hybrid: Vec<Known> = std::iter::once(Known::Tau)
+        .chain((0..n).map(|j| if j < n / 2 { Known::Qdd } else { Known::Tau }))
+        .collect();
+    let problems = [
+        (
+            "inverse",
+            vec![Known::Qdd; n + 1],
+            vec![Ordering::Rnea, Ordering::Crba, Ordering::Aba],
+        ),
+        (
+            "forward",
+            vec![Known::Tau; n + 1],
+            vec![Ordering::Aba, Ordering::Crba],
+        ),
+        ("hybrid", hybrid, vec![Ordering::Aba, Ordering::Rnea]),
+    ];
+    let mut mods = Vec::new();
+    for (problem, known, orderings) in problems {
+        let graph = DynamicsGraph::new(&robot, &known).unwrap();
+        // Per entry of qd/qdd/tau: is q̈ given (the root's 6 share its choice).
+        let given_qdd: Vec<bool> = std::iter::repeat_n(known[0], 6)
+            .chain(known[1..].iter().copied())
+            .map(|k| k == Known::Qdd)
+            .collect();
+        for ordering in orderings {
+            let plan = graph.plan(&ordering).unwrap();
+            let label = format!("solo12.urdf (free-flyer) {problem} {}", ordering.name());
+            let gen = |lang| generate(&plan, &Options::new(lang));
+            let (c, rust) = match (gen(Lang::C), gen(Lang::Rust)) {
+                (Ok(c), Ok(r)) => (c, r),
+                (Err(e), _) | (_, Err(e)) => panic!("{label}: {e}"),
+            };
+            assert_eq!((c.nq, c.nv), (nq, nv), "{label}");
+            assert!(c.source.contains(&format!("#define FGDYN_NQ {nq}")));
+            assert!(rust
+                .source
+                .contains(&format!("pub const NQ: usize = {nq};")));
+            let mut ws = plan.new_workspace();
+            let mut out = plan.new_output();
+            let mut states = Vec::new();
+            for _ in 0..STATES {
+                let mut q = state(nq, seed);
+                let norm = q[3..7].iter().map(|x| x * x).sum::<f64>().sqrt();
+                q[3..7].iter_mut().for_each(|x| *x /= norm);
+                let qd = state(nv, seed);
+                let kn: Vec<f64> = state(nv, seed).iter().map(|x| 5.0 * x).collect();
+                let (mut qdd, mut tau) = (vec![0.0; nv], vec![0.0; nv]);
+                for j in 0..nv {
+                    match given_qdd[j] {
+                        true => qdd[j] = kn[j],
+                        false => tau[j] = kn[j],
+                    }
+                }
+                plan.solve_into(&mut ws, &Input::new(&q, &qd, &qdd, &tau), &mut out)
+                    .unwrap_or_else(|e| panic!("{label}: {e}"));
+                let want: Vec<f64> = (0..nv)
+                    .map(|j| if given_qdd[j] { out.tau[j] } else { out.qdd[j] })
+                    .collect();
+                states.push([q, qd, kn, want]);
+            }
+            mods.push(Module {
+                generic: false,
+                label,
+                nq,
+                nv,
+                floating: true,
+                c: c.source,
+                rust: rust.source,
+                states,
+            });
+        }
+    }
     mods
 }
 
@@ -225,7 +313,7 @@ fn generated_c_and_rust_agree_with_solve_into() {
         std::fs::write(dir.join(format!("m{k}.rs")), &m.rust).unwrap();
         let _ = writeln!(
             main_c,
-            "#define fgdyn_solve solve_m{k}\n#include \"m{k}.c\"\n#undef fgdyn_solve\n#undef FGDYN_NV"
+            "#define fgdyn_solve solve_m{k}\n#include \"m{k}.c\"\n#undef fgdyn_solve\n#undef FGDYN_NV\n#undef FGDYN_NQ"
         );
         let _ = writeln!(main_rs, "mod m{k} {{ include!(\"m{k}.rs\"); }}");
     }
@@ -239,29 +327,35 @@ fn generated_c_and_rust_agree_with_solve_into() {
         fns.join(", ")
     );
     main_c.push_str(
-        "int main(void) {\n  int k, n;\n  while (scanf(\"%d %d\", &k, &n) == 2) {\n    \
-         double *v = malloc(sizeof(double) * 4 * n);\n    \
-         for (int i = 0; i < 3 * n; ++i) if (scanf(\"%lf\", &v[i]) != 1) return 3;\n    \
-         int rc = fns[k](v, v + n, v + 2 * n, v + 3 * n);\n    printf(\"%d\", rc);\n    \
-         for (int i = 0; i < n; ++i) printf(\" %.17g\", rc == 0 ? v[3 * n + i] : 0.0);\n    \
+        "int main(void) {\n  int k, m, n;\n  while (scanf(\"%d %d %d\", &k, &m, &n) == 3) {\n    \
+         double *v = malloc(sizeof(double) * (m + 3 * n));\n    \
+         for (int i = 0; i < m + 2 * n; ++i) if (scanf(\"%lf\", &v[i]) != 1) return 3;\n    \
+         int rc = fns[k](v, v + m, v + m + n, v + m + 2 * n);\n    printf(\"%d\", rc);\n    \
+         for (int i = 0; i < n; ++i) printf(\" %.17g\", rc == 0 ? v[m + 2 * n + i] : 0.0);\n    \
          printf(\"\\n\");\n    free(v);\n  }\n  return 0;\n}\n",
     );
     main_rs.push_str(
-        "fn call<const N: usize, E>(f: fn(&[f64; N], &[f64; N], &[f64; N], &mut [f64; N]) -> Result<(), E>, v: &[f64], nonfinite: impl Fn(&E) -> bool) -> String {\n    \
-         let a = |k: usize| -> [f64; N] { v[k * N..(k + 1) * N].try_into().unwrap() };\n    \
+        "fn call<const M: usize, const N: usize, E>(f: fn(&[f64; M], &[f64; N], &[f64; N], &mut [f64; N]) -> Result<(), E>, v: &[f64], code: impl Fn(&E) -> i32) -> String {\n    \
+         let q: [f64; M] = v[..M].try_into().unwrap();\n    \
+         let a = |k: usize| -> [f64; N] { v[M + k * N..M + (k + 1) * N].try_into().unwrap() };\n    \
          let mut s = [0.0; N];\n    \
-         let rc = match f(&a(0), &a(1), &a(2), &mut s) { Ok(()) => 0, Err(e) if nonfinite(&e) => 1, Err(_) => 2 };\n    \
+         let rc = match f(&q, &a(0), &a(1), &mut s) { Ok(()) => 0, Err(e) => code(&e) };\n    \
          let mut out = rc.to_string();\n    \
          for x in s { out.push_str(&format!(\" {:?}\", if rc == 0 { x } else { 0.0 })); }\n    out\n}\n\
          fn main() {\n    use std::io::BufRead;\n    for line in std::io::stdin().lock().lines() {\n        \
          let line = line.unwrap();\n        let mut it = line.split_whitespace();\n        \
-         let k: usize = it.next().unwrap().parse().unwrap();\n        let _n: usize = it.next().unwrap().parse().unwrap();\n        \
+         let k: usize = it.next().unwrap().parse().unwrap();\n        let _m: usize = it.next().unwrap().parse().unwrap();\n        let _n: usize = it.next().unwrap().parse().unwrap();\n        \
          let v: Vec<f64> = it.map(|x| x.parse().unwrap()).collect();\n        let out = match k {\n",
     );
-    for k in 0..mods.len() {
+    for (k, m) in mods.iter().enumerate() {
+        let quat = if m.floating {
+            format!("m{k}::SolveError::NotUnitQuaternion => 3, ")
+        } else {
+            String::new()
+        };
         let _ = writeln!(
             main_rs,
-            "            {k} => call(m{k}::solve, &v, |e| *e == m{k}::SolveError::NonFinite),"
+            "            {k} => call(m{k}::solve, &v, |e| match e {{ m{k}::SolveError::NonFinite => 1, {quat}_ => 2 }}),"
         );
     }
     main_rs.push_str("            _ => panic!(\"module\"),\n        };\n        println!(\"{out}\");\n    }\n}\n");
@@ -295,7 +389,8 @@ fn generated_c_and_rust_agree_with_solve_into() {
             .arg(dir.join("main.rs")),
         "rustc",
     );
-    // States: every module's, plus one non-finite input per module.
+    // States: every module's, plus one non-finite input per module (and a root quaternion off
+    // unit norm per floating-base module).
     let mut input = String::new();
     let fmt = |v: &[f64]| {
         v.iter()
@@ -305,17 +400,27 @@ fn generated_c_and_rust_agree_with_solve_into() {
     };
     for (k, m) in mods.iter().enumerate() {
         for [q, qd, kn, _] in &m.states {
-            let _ = writeln!(input, "{k} {} {} {} {}", m.nv, fmt(q), fmt(qd), fmt(kn));
+            let (q, qd, kn) = (fmt(q), fmt(qd), fmt(kn));
+            let _ = writeln!(input, "{k} {} {} {q} {qd} {kn}", m.nq, m.nv);
         }
         let [q, qd, kn, _] = &m.states[0];
         let mut bad = qd.clone();
         bad[m.nv - 1] = f64::NAN;
-        let _ = writeln!(input, "{k} {} {} {} {}", m.nv, fmt(q), fmt(&bad), fmt(kn));
+        let (fq, bad, kn) = (fmt(q), fmt(&bad), fmt(kn));
+        let _ = writeln!(input, "{k} {} {} {fq} {bad} {kn}", m.nq, m.nv);
+        if m.floating {
+            let mut off = q.clone();
+            off[3..7].iter_mut().for_each(|x| *x *= 1.0 + 1e-6);
+            let (off, qd) = (fmt(&off), fmt(qd));
+            let _ = writeln!(input, "{k} {} {} {off} {qd} {kn}", m.nq, m.nv);
+        }
     }
     for (lang, bin) in [("C", &c_bin), ("Rust", &rs_bin)] {
         let text = run(bin, &input.replace("NaN", "nan"));
         let mut lines = text.lines();
         let mut worst = (0.0f64, String::new());
+        let mut floating_checked = 0;
+        let mut worst_floating = (0.0f64, String::new());
         for m in &mods {
             for (s, [.., want]) in m.states.iter().enumerate() {
                 let line = lines.next().expect("an output line");
@@ -336,6 +441,9 @@ fn generated_c_and_rust_agree_with_solve_into() {
                 if err > worst.0 {
                     worst = (err, m.label.clone());
                 }
+                if m.floating && err > worst_floating.0 {
+                    worst_floating = (err, m.label.clone());
+                }
             }
             let line = lines.next().expect("an output line");
             assert!(
@@ -343,12 +451,29 @@ fn generated_c_and_rust_agree_with_solve_into() {
                 "{lang} {}: NaN input gives {line}",
                 m.label
             );
+            if m.floating {
+                let line = lines.next().expect("an output line");
+                assert!(
+                    line.starts_with("3 "),
+                    "{lang} {}: a quaternion off unit norm gives {line}",
+                    m.label
+                );
+                floating_checked += 1;
+            }
         }
+        assert!(
+            floating_checked >= 7,
+            "{lang}: the floating-base modules ran"
+        );
         eprintln!(
             "{lang}: {} modules agree; largest relative error {:e} ({})",
             mods.len(),
             worst.0,
             worst.1
+        );
+        eprintln!(
+            "{lang}: floating base, largest relative error {:e} ({})",
+            worst_floating.0, worst_floating.1
         );
     }
     let _ = std::fs::remove_dir_all(&dir);
