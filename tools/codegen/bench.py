@@ -6,9 +6,12 @@
 
 For PUMA 560, UR5, Panda and Talos: `fgdyn codegen` writes the C solver of inverse dynamics
 (ordering rnea) and forward dynamics (ordering aba); tools/codegen/bench_gen.c times it
-(cc -O3 -march=native); `fgdyn bench --vs-pinocchio` times the plan executor under the same
-ordering and Pinocchio's rnea / aba (tools/pinocchio/build.sh builds bench_pin). Everything runs
-under `taskset -c CORE`, one after the other in one session. Writes a Markdown table.
+(cc -O3 -march=native, GCC's default C dialect, so multiply-adds may contract to FMA; the
+tests compile the same files with -std=c99); `fgdyn bench --vs-pinocchio` times the plan
+executor under the same ordering and Pinocchio's rnea / aba (tools/pinocchio/build.sh builds
+bench_pin). Everything runs under `taskset -c CORE`, one after the other in one session, in
+--rounds rounds over all rows (the machine is shared: each quantity keeps its lowest median over
+the rounds, the least disturbed one). Writes a Markdown table.
 """
 import argparse
 import json
@@ -56,12 +59,14 @@ def main():
     ap.add_argument("--core", default="1")
     ap.add_argument("--work", default="target/codegen-bench")
     ap.add_argument("--out", default="docs/bench/codegen.md")
+    ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--note", default="", help="a sentence on the machine's load, for the table")
     a = ap.parse_args()
     work = os.path.join(ROOT, a.work)
     os.makedirs(work, exist_ok=True)
     pin = ["taskset", "-c", a.core]
     cc = os.environ.get("CC", "cc")
-    rows = []
+    cases = []
     for label, model in ROBOTS:
         stem = os.path.splitext(os.path.basename(model))[0]
         for problem, ordering, anchor, rng in PROBLEMS:
@@ -72,36 +77,59 @@ def main():
             ops = int(err.split("operations generated")[0].split(",")[-1].split()[-1])
             flops = int(err.split(" plan flops")[0].split()[-1])
             exe = os.path.join(work, f"{stem}_{problem}")
-            run([cc, "-std=c99", "-O3", "-march=native", f'-DGEN="{src}"',
+            run([cc, "-O3", "-march=native", f'-DGEN="{src}"',
                  os.path.join(ROOT, "tools/codegen/bench_gen.c"), "-o", exe, "-lm"])
+            cases.append((label, model, problem, ordering, anchor, rng, flops, ops, exe))
+    best = {}
+    for rnd in range(a.rounds):
+        for label, model, problem, ordering, anchor, rng, flops, ops, exe in cases:
             gen_ns, gen_min, failed = run(pin + [exe, str(rng)]).split()
             bench = json.loads(run(pin + [a.fgdyn, "bench", model, "--problem", problem,
                                           "--orderings", ordering, "--vs-pinocchio", a.pin, "--json"]))
-            graph = [r for r in bench["rows"] if r["ordering"] == ordering and "pinocchio" not in r["method"].lower()
-                     and r.get("threads") is None]
-            pino = [r for r in bench["rows"] if "pinocchio" in r["method"].lower() and r["ordering"] == anchor]
-            if not pino:
-                pino = [r for r in bench["rows"] if "pinocchio" in r["method"].lower() and anchor in json.dumps(r)]
-            g_ns = min(r["median_ns"] for r in graph) if graph else float("nan")
-            p_ns = pino[0]["median_ns"] if pino else float("nan")
-            rows.append((label, problem, ordering, flops, ops, float(gen_ns), g_ns, p_ns, int(failed)))
-            print(f"{label:9} {problem:8} generated {float(gen_ns):8.1f} ns  executor {g_ns:8.1f} ns  "
-                  f"pinocchio {anchor} {p_ns:8.1f} ns  ratio {float(gen_ns) / p_ns:.2f}", file=sys.stderr)
+            graph = [r for r in bench["rows"] if r["ordering"] == ordering and r["method"] == "graph"]
+            pino = [r for r in bench["rows"] if r["method"] == "pinocchio" and r["ordering"] == anchor]
+            nan = float("nan")
+            got = {
+                "gen": (float(gen_ns), float(gen_min)),
+                "exe": (graph[0]["median_ns"], graph[0]["min_ns"]) if graph else (nan, nan),
+                "pin": (pino[0]["median_ns"], pino[0]["min_ns"]) if pino else (nan, nan),
+                "failed": int(failed),
+            }
+            key = (label, problem)
+            old = best.setdefault(key, got)
+            for k in ("gen", "exe", "pin"):
+                if got[k][0] < old[k][0]:
+                    old[k] = got[k]
+            old["failed"] = max(old["failed"], got["failed"])
+            g, e, p = old["gen"][0], old["exe"][0], old["pin"][0]
+            print(f"round {rnd + 1}: {label:9} {problem:8} generated {g:8.1f} ns  executor {e:8.1f} ns  "
+                  f"pinocchio {anchor} {p:8.1f} ns  ratio {g / p:.2f}", file=sys.stderr)
+    rows = []
+    for label, model, problem, ordering, anchor, rng, flops, ops, exe in cases:
+        b = best[(label, problem)]
+        rows.append((label, problem, ordering, flops, ops, b["gen"], b["exe"], b["pin"], b["failed"]))
     lines = [
         "# Generated solvers against the plan executor and Pinocchio",
         "",
-        f"Made by `python3 tools/codegen/bench.py` on {cpu()}, one pinned core (`taskset -c {a.core}`),",
-        "all timings in one session: generated C (`fgdyn codegen --lang c`, cc -O3 -march=native),",
-        "the plan executor (`fgdyn bench`, same ordering) and Pinocchio 4.1.0 (`bench_pin`, rnea for",
-        "inverse and aba for forward dynamics). Median ns per solve over 1024 random states; a shared",
-        "machine makes single numbers noisy, the ratios are from the same run.",
+        f"Made by `python3 tools/codegen/bench.py --rounds {a.rounds}` on {cpu()}, one pinned core",
+        f"(`taskset -c {a.core}`), all timings in one session: generated C (`fgdyn codegen --lang c`,",
+        "cc -O3 -march=native), the plan executor (`fgdyn bench`, same ordering, compiled executor)",
+        "and Pinocchio 4.1.0 (`bench_pin`, built by tools/pinocchio/build.sh with g++ -O3; rnea for",
+        "inverse and aba for forward dynamics). ns per solve over 1024 random states cycled: the",
+        f"median of the batches (min in parentheses), each the lowest of {a.rounds} rounds.",
+        "Ratios: median / median, (min / min). Plan flops: multiply-adds of the plan's numeric",
+        "elimination; generated ops: arithmetic operations of the generated code (fill of eqs. (4)-(7)",
+        "and elimination, after constant folding; sin/cos not counted).",
         "",
         "| robot | problem | ordering | plan flops | generated ops | generated ns | executor ns | Pinocchio ns | generated / Pinocchio | executor / Pinocchio |",
         "|---|---|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    for label, problem, ordering, flops, ops, gen_ns, g_ns, p_ns, failed in rows:
-        lines.append(f"| {label} | {problem} | {ordering} | {flops} | {ops} | {gen_ns:.1f} | {g_ns:.1f} | {p_ns:.1f} | "
-                     f"{gen_ns / p_ns:.2f} | {g_ns / p_ns:.2f} |")
+    for label, problem, ordering, flops, ops, gen, exe, pin_, failed in rows:
+        lines.append(f"| {label} | {problem} | {ordering} | {flops} | {ops} | {gen[0]:.0f} ({gen[1]:.0f}) | "
+                     f"{exe[0]:.0f} ({exe[1]:.0f}) | {pin_[0]:.0f} ({pin_[1]:.0f}) | "
+                     f"{gen[0] / pin_[0]:.2f} ({gen[1] / pin_[1]:.2f}) | {exe[0] / pin_[0]:.2f} ({exe[1] / pin_[1]:.2f}) |")
+    if a.note:
+        lines += ["", a.note]
     if any(r[-1] for r in rows):
         lines.append("")
         lines.append("Some generated solves failed (non-zero return): " +

@@ -154,6 +154,22 @@ fn sub_product(t: &mut Tape, out: &mut [E], b: &[E], x: &[E], r: usize, d: usize
     }
 }
 
+/// A square block (`d × d`, column-major) whose entries `(c, r)` and `(r, c)` are the same
+/// function of the state ([`Tape::same_function`]) takes the upper one for both, so the lower
+/// triangle's arithmetic is dead code: the articulated inertias of ABA and the composite
+/// inertias of CRBA are symmetric, and an elimination does not know it.
+fn symmetrize(t: &mut Tape, b: &mut [E], d: usize) {
+    let scale = t.magnitude(b);
+    for c in 0..d {
+        for r in 0..c {
+            let (up, low) = (b[c * d + r], b[r * d + c]);
+            if up != low && t.same_function(up, low, scale) {
+                b[r * d + c] = up;
+            }
+        }
+    }
+}
+
 /// Runs the elimination of `plan` on the symbolic value arena `values` of `graph`.
 pub fn eliminate(
     t: &mut Tape,
@@ -250,6 +266,11 @@ pub fn eliminate(
                 return Err(CodegenError::Internal(format!(
                     "step eliminating {name}: produced factor on other variables than the plan's"
                 )));
+            }
+            for (v, b) in blocks.iter_mut() {
+                if plan.var_dim(*v) == r {
+                    symmetrize(t, b, r);
+                }
             }
             factors[dst] = Some(SymFactor {
                 rows: r,

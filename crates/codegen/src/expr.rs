@@ -4,8 +4,10 @@
 //! An [`E`] is a constant or a node of the [`Tape`]. Every operation folds constants
 //! (`0·x = 0`, `1·x = x`, `x + 0 = x`, constant arithmetic done at generation time), so work on
 //! the structural zeros of screw axes, inertias and fixed transforms never reaches the tape,
-//! and identical operations are shared (hash-consing). Each node also carries its value at a
-//! sample state, used to choose pivot rows at generation time and to check the generator.
+//! and identical operations are shared (hash-consing). Each node also carries its values at two
+//! sample states: the first chooses pivot rows at generation time and checks the generator,
+//! both together find entries that are equal as functions of the state (a probabilistic
+//! identity test, [`Tape::same_function`]).
 
 use std::collections::HashMap;
 
@@ -59,35 +61,38 @@ pub enum Node {
 pub struct Tape {
     pub(crate) nodes: Vec<Node>,
     pub(crate) sample: Vec<f64>,
+    /// Values at the second sample state.
+    sample2: Vec<f64>,
     memo: HashMap<Node, u32>,
-    sample_in: [Vec<f64>; 3],
+    sample_in: [[Vec<f64>; 3]; 2],
 }
 
 impl Tape {
-    /// A tape whose sample values come from the state `(q, qd, known)`.
-    pub fn new(q: Vec<f64>, qd: Vec<f64>, known: Vec<f64>) -> Tape {
+    /// A tape whose sample values come from the states `(q, qd, known)` (the first, for
+    /// pivoting and checks) and `second`.
+    pub fn new(q: Vec<f64>, qd: Vec<f64>, known: Vec<f64>, second: [Vec<f64>; 3]) -> Tape {
         Tape {
-            sample_in: [q, qd, known],
+            sample_in: [[q, qd, known], second],
             ..Tape::default()
         }
     }
 
-    fn push(&mut self, n: Node) -> E {
-        if let Some(&i) = self.memo.get(&n) {
-            return E::N(i);
-        }
-        let s = |k: u32| self.sample[k as usize];
-        let v = match n {
-            Node::In(inp, j) => {
-                let k = match inp {
+    /// The value of node `n` at sample state `k` (0 or 1), its operands' values taken from
+    /// `vals`.
+    fn eval(&self, n: Node, k: usize, vals: &[f64]) -> f64 {
+        let s = |i: u32| vals[i as usize];
+        let inp = &self.sample_in[k];
+        match n {
+            Node::In(which, j) => {
+                let a = match which {
                     Input::Q => 0,
                     Input::Qd => 1,
                     Input::Known => 2,
                 };
-                self.sample_in[k][j as usize]
+                inp[a][j as usize]
             }
-            Node::Sin(j) => self.sample_in[0][j as usize].sin(),
-            Node::Cos(j) => self.sample_in[0][j as usize].cos(),
+            Node::Sin(j) => inp[0][j as usize].sin(),
+            Node::Cos(j) => inp[0][j as usize].cos(),
             Node::Add(a, b) => s(a) + s(b),
             Node::Sub(a, b) => s(a) - s(b),
             Node::Mul(a, b) => s(a) * s(b),
@@ -95,10 +100,54 @@ impl Tape {
             Node::AddC(a, c) => s(a) + f64::from_bits(c),
             Node::Neg(a) => -s(a),
             Node::Recip(a) => 1.0 / s(a),
+        }
+    }
+
+    /// Whether `a` and `b` agree at both sample states to 1e-13 relative (of their size and
+    /// `scale`): taken as the same function of the state, so one may stand for the other
+    /// (symmetric blocks: the lower triangle reuses the upper one). Two rational functions of
+    /// the state that differ are equal at two pseudo-random states only by accident; the
+    /// compiled tests check every generated solver against the executor.
+    pub fn same_function(&self, a: E, b: E, scale: [f64; 2]) -> bool {
+        if a == b {
+            return true;
+        }
+        let val = |e: E, k: usize| match e {
+            E::C(c) => c,
+            E::N(i) => [&self.sample, &self.sample2][k][i as usize],
         };
+        (0..2).all(|k| {
+            let (x, y) = (val(a, k), val(b, k));
+            let size = x.abs().max(y.abs()).max(scale[k]);
+            (x - y).abs() <= 1e-13 * size && size > 0.0
+        })
+    }
+
+    /// The largest magnitude among `es` at each sample state.
+    pub fn magnitude(&self, es: &[E]) -> [f64; 2] {
+        let mut m = [0.0f64; 2];
+        for &e in es {
+            for (k, mk) in m.iter_mut().enumerate() {
+                let v = match e {
+                    E::C(c) => c,
+                    E::N(i) => [&self.sample, &self.sample2][k][i as usize],
+                };
+                *mk = mk.max(v.abs());
+            }
+        }
+        m
+    }
+
+    fn push(&mut self, n: Node) -> E {
+        if let Some(&i) = self.memo.get(&n) {
+            return E::N(i);
+        }
+        let v = self.eval(n, 0, &self.sample);
+        let v2 = self.eval(n, 1, &self.sample2);
         let i = self.nodes.len() as u32;
         self.nodes.push(n);
         self.sample.push(v);
+        self.sample2.push(v2);
         self.memo.insert(n, i);
         E::N(i)
     }

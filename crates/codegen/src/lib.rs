@@ -174,14 +174,18 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
     let (nq, nv) = (robot.nq(), robot.nv());
     let floating = root.is_some();
     let ov = nv - n;
-    let mut q = sample(nq, 1);
-    if floating {
-        // A unit root quaternion.
-        let norm = q[3..7].iter().map(|x| x * x).sum::<f64>().sqrt();
-        q[3..7].iter_mut().for_each(|x| *x /= norm);
-    }
-    let (qd, known) = (sample(nv, 2), sample(nv, 3));
-    let mut tape = expr::Tape::new(q.clone(), qd.clone(), known.clone());
+    let q_of = |seed: u64| {
+        let mut q = sample(nq, seed);
+        if floating {
+            // A unit root quaternion.
+            let norm = q[3..7].iter().map(|x| x * x).sum::<f64>().sqrt();
+            q[3..7].iter_mut().for_each(|x| *x /= norm);
+        }
+        q
+    };
+    let (q, qd, known) = (q_of(1), sample(nv, 2), sample(nv, 3));
+    let second = [q_of(4), sample(nv, 5), sample(nv, 6)];
+    let mut tape = expr::Tape::new(q.clone(), qd.clone(), known.clone(), second);
     let filled = fill::fill(&mut tape, g, opts.gravity)?;
     let elim = eliminate::eliminate(&mut tape, g.graph(), plan.plan(), &filled.values)?;
     // One unknown per joint: q̈ or τ; the root's 6 first, [v̇; ω̇] or [f; m] (Pinocchio's order)
