@@ -7,9 +7,10 @@
 For PUMA 560, UR5, Panda and Talos: `fgdyn codegen` writes the C solver of inverse dynamics
 (ordering rnea) and forward dynamics (ordering aba); tools/codegen/bench_gen.c times it
 (cc -O3 -march=native, GCC's default C dialect, so multiply-adds may contract to FMA; the
-tests compile the same files with -std=c99); `fgdyn bench --vs-pinocchio` times the plan
-executor under the same ordering and Pinocchio's rnea / aba (tools/pinocchio/build.sh builds
-bench_pin). Everything runs under `taskset -c CORE`, one after the other in one session, in
+tests compile the same files with -std=c99); `fgdyn bench` times the plan executor under the
+same ordering, and bench_pin (tools/pinocchio/build.sh builds it) Pinocchio's rnea / aba; with
+valgrind installed, callgrind counts the generated solver's instructions per call
+(tools/codegen/count_gen.c). Everything runs under `taskset -c CORE`, one after the other in one session, in
 --rounds rounds over all rows (the machine is shared: each quantity keeps its lowest median over
 the rounds, the least disturbed one). Writes a Markdown table.
 """
@@ -17,6 +18,7 @@ import argparse
 import json
 import os
 import platform
+import shutil
 import subprocess
 import sys
 
@@ -59,7 +61,7 @@ def main():
     ap.add_argument("--core", default="1")
     ap.add_argument("--work", default="target/codegen-bench")
     ap.add_argument("--out", default="docs/bench/codegen.md")
-    ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--rounds", type=int, default=4)
     ap.add_argument("--note", default="", help="a sentence on the machine's load, for the table")
     a = ap.parse_args()
     work = os.path.join(ROOT, a.work)
@@ -81,59 +83,86 @@ def main():
                  os.path.join(ROOT, "tools/codegen/bench_gen.c"), "-o", exe, "-lm"])
             cases.append((label, model, problem, ordering, anchor, rng, flops, ops, exe))
     best = {}
+    pin_cols = None
     for rnd in range(a.rounds):
         for label, model, problem, ordering, anchor, rng, flops, ops, exe in cases:
             gen_ns, gen_min, failed = run(pin + [exe, str(rng)]).split()
+            # Pinocchio's harness directly (rnea, aba, ... in one line: medians, then [mins]).
+            text = run(pin + [a.pin, "--reps", "9", "--target-ms", "20", model]).splitlines()
+            pin_cols = text[0].split("|")[1].split("(")[0].split()
+            line = text[1].split("|")[1]
+            medians = [float(x) for x in line.split("[")[0].split()]
+            mins = [float(x) for x in line.split("[")[1].split("]")[0].split()]
+            k = pin_cols.index(anchor)
             bench = json.loads(run(pin + [a.fgdyn, "bench", model, "--problem", problem,
-                                          "--orderings", ordering, "--vs-pinocchio", a.pin, "--json"]))
+                                          "--orderings", ordering, "--json"]))
             graph = [r for r in bench["rows"] if r["ordering"] == ordering and r["method"] == "graph"]
-            pino = [r for r in bench["rows"] if r["method"] == "pinocchio" and r["ordering"] == anchor]
             nan = float("nan")
             got = {
                 "gen": (float(gen_ns), float(gen_min)),
                 "exe": (graph[0]["median_ns"], graph[0]["min_ns"]) if graph else (nan, nan),
-                "pin": (pino[0]["median_ns"], pino[0]["min_ns"]) if pino else (nan, nan),
+                "pin": (medians[k], mins[k]),
                 "failed": int(failed),
             }
             key = (label, problem)
             old = best.setdefault(key, got)
-            for k in ("gen", "exe", "pin"):
-                if got[k][0] < old[k][0]:
-                    old[k] = got[k]
+            for q in ("gen", "exe", "pin"):
+                if got[q][0] < old[q][0]:
+                    old[q] = got[q]
             old["failed"] = max(old["failed"], got["failed"])
             g, e, p = old["gen"][0], old["exe"][0], old["pin"][0]
             print(f"round {rnd + 1}: {label:9} {problem:8} generated {g:8.1f} ns  executor {e:8.1f} ns  "
                   f"pinocchio {anchor} {p:8.1f} ns  ratio {g / p:.2f}", file=sys.stderr)
+    # Instructions per generated solve (callgrind), if valgrind is installed: not disturbed by
+    # the other processes of a shared machine.
+    instr = {}
+    if shutil.which("valgrind"):
+        for label, model, problem, ordering, anchor, rng, flops, ops, exe in cases:
+            src = exe + ".c"
+            cnt = exe + "_count"
+            run([cc, "-O3", "-march=native", "-fno-inline", f'-DGEN="{src}"',
+                 os.path.join(ROOT, "tools/codegen/count_gen.c"), "-o", cnt, "-lm"])
+            out = subprocess.run(["valgrind", "--tool=callgrind", "--toggle-collect=fgdyn_solve",
+                                  f"--callgrind-out-file={cnt}.callgrind", cnt, str(rng)],
+                                 check=True, capture_output=True, text=True, cwd=ROOT).stderr
+            total = int(out.split("Collected :")[1].split()[0])
+            instr[(label, problem)] = total / 1024
     rows = []
     for label, model, problem, ordering, anchor, rng, flops, ops, exe in cases:
         b = best[(label, problem)]
-        rows.append((label, problem, ordering, flops, ops, b["gen"], b["exe"], b["pin"], b["failed"]))
+        rows.append((label, problem, ordering, flops, ops, b["gen"], b["exe"], b["pin"], b["failed"],
+                     instr.get((label, problem))))
     lines = [
         "# Generated solvers against the plan executor and Pinocchio",
         "",
         f"Made by `python3 tools/codegen/bench.py --rounds {a.rounds}` on {cpu()}, one pinned core",
         f"(`taskset -c {a.core}`), all timings in one session: generated C (`fgdyn codegen --lang c`,",
         "cc -O3 -march=native), the plan executor (`fgdyn bench`, same ordering, compiled executor)",
-        "and Pinocchio 4.1.0 (`bench_pin`, built by tools/pinocchio/build.sh with g++ -O3; rnea for",
-        "inverse and aba for forward dynamics). ns per solve over 1024 random states cycled: the",
+        "and Pinocchio 4.1.0 (`bench_pin --reps 9 --target-ms 20`, built by tools/pinocchio/build.sh",
+        "with g++ -O3; rnea for inverse and aba for forward dynamics), one after the other per row and",
+        "round. ns per solve over 1024 random states cycled: the",
         f"median of the batches (min in parentheses), each the lowest of {a.rounds} rounds.",
         "Ratios: median / median, (min / min). Plan flops: multiply-adds of the plan's numeric",
         "elimination; generated ops: arithmetic operations of the generated code (fill of eqs. (4)-(7)",
         "and elimination, after constant folding; sin/cos not counted).",
         "",
-        "| robot | problem | ordering | plan flops | generated ops | generated ns | executor ns | Pinocchio ns | generated / Pinocchio | executor / Pinocchio |",
-        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|",
+        "Instructions: per generated solve, callgrind (`tools/codegen/count_gen.c`), independent of",
+        "the machine's load.",
+        "",
+        "| robot | problem | ordering | plan flops | generated ops | generated instructions | generated ns | executor ns | Pinocchio ns | generated / Pinocchio | executor / Pinocchio |",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    for label, problem, ordering, flops, ops, gen, exe, pin_, failed in rows:
-        lines.append(f"| {label} | {problem} | {ordering} | {flops} | {ops} | {gen[0]:.0f} ({gen[1]:.0f}) | "
+    for label, problem, ordering, flops, ops, gen, exe, pin_, failed, ins in rows:
+        ins = f"{ins:.0f}" if ins else "-"
+        lines.append(f"| {label} | {problem} | {ordering} | {flops} | {ops} | {ins} | {gen[0]:.0f} ({gen[1]:.0f}) | "
                      f"{exe[0]:.0f} ({exe[1]:.0f}) | {pin_[0]:.0f} ({pin_[1]:.0f}) | "
                      f"{gen[0] / pin_[0]:.2f} ({gen[1] / pin_[1]:.2f}) | {exe[0] / pin_[0]:.2f} ({exe[1] / pin_[1]:.2f}) |")
     if a.note:
         lines += ["", a.note]
-    if any(r[-1] for r in rows):
+    if any(r[8] for r in rows):
         lines.append("")
         lines.append("Some generated solves failed (non-zero return): " +
-                     ", ".join(f"{r[0]} {r[1]}: {r[-1]}" for r in rows if r[-1]))
+                     ", ".join(f"{r[0]} {r[1]}: {r[8]}" for r in rows if r[8]))
     with open(os.path.join(ROOT, a.out), "w") as f:
         f.write("\n".join(lines) + "\n")
     print("\n".join(lines))

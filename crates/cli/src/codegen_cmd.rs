@@ -105,11 +105,15 @@ pub fn run_codegen(args: CodegenArgs, out: &mut impl Write) -> Result<(), CliErr
     write_file(&args.output, &code.source, out)?;
     if args.output.as_os_str() != "-" {
         eprintln!(
-            "{}: {} of \"{}\" ({} joints), ordering {}: {} plan flops, {} operations generated",
+            "{}: {} of \"{}\" ({} joints{}), ordering {}: {} plan flops, {} operations generated",
             shown(&args.output),
             problem.plan.dynamics_graph().problem_name(),
             problem.robot.name,
-            code.nv,
+            problem.robot.dof(),
+            match problem.robot.floating_base {
+                Some(_) => format!(" and a floating base, nq = {}, nv = {}", code.nq, code.nv),
+                None => String::new(),
+            },
             problem.plan.ordering_name(),
             code.plan_flops,
             code.ops

@@ -51,7 +51,9 @@ fn node_expr(lang: Lang, n: &Node) -> String {
 /// The pivot test as a boolean expression that is true when the pivot is acceptable.
 fn check_expr(lang: Lang, c: &PivotCheck) -> String {
     let (abs, max) = match lang {
-        Lang::C => ("fabs", "fmax"),
+        // `fmax` is a libm call under GCC (its NaN rules); the scale is finite whenever the
+        // outputs are, which are tested after.
+        Lang::C => ("fabs", "fgdyn_max_"),
         Lang::Rust => ("f64::abs", "f64::max"),
     };
     let mut scale = lit(c.scale_const);
@@ -126,6 +128,13 @@ pub fn emit(
     match lang {
         Lang::C => {
             let _ = writeln!(s, "#include <math.h>\n");
+            if !checks.is_empty() {
+                let _ = writeln!(
+                    s,
+                    "#ifndef FGDYN_MAX_\n#define FGDYN_MAX_\n/* max(a, b) inline (the pivot tests' scales). */\n\
+                     static inline double fgdyn_max_(double a, double b) {{ return a > b ? a : b; }}\n#endif\n"
+                );
+            }
             let _ = writeln!(s, "/** Entries of `q`. */");
             let _ = writeln!(s, "#define FGDYN_NQ {nq}");
             let _ = writeln!(

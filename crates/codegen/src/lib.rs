@@ -8,15 +8,22 @@
 //! identical operations are computed once), `sin`/`cos` once per joint, no allocation and no
 //! dependency beyond the language's standard maths library.
 //!
-//! * C: `#define FGDYN_NV n` and `int fgdyn_solve(const double *q, const double *qd, const
-//!   double *known, double *solved)`, 0 on success, 1 for a non-finite input or result, 2 for
-//!   a singular pivot.
-//! * Rust: `pub const NV: usize`, `pub enum SolveError` and `pub fn solve(q: &[f64; NV], qd:
+//! * C: `#define FGDYN_NQ` and `FGDYN_NV` and `int fgdyn_solve(const double *q, const double
+//!   *qd, const double *known, double *solved)`, 0 on success, 1 for a non-finite input or
+//!   result, 2 for a singular pivot (3 for a root quaternion off unit norm, floating base only).
+//! * Rust: `pub const NQ, NV: usize`, `pub enum SolveError` and `pub fn solve(q: &[f64; NQ], qd:
 //!   &[f64; NV], known: &[f64; NV], solved: &mut [f64; NV]) -> Result<(), SolveError>`, for
-//!   `include!` into a module.
+//!   `include!` into a module (`SolveError::NotUnitQuaternion` with a floating base only).
 //!
 //! `known[j]` is q̈_j or τ_j as the problem says, `solved[j]` the other, in the robot's joint
-//! order (`fgdyn info`). Gravity is a constant of the generated code.
+//! order (`fgdyn info`). Gravity is a constant of the generated code. A fixed base has
+//! `NQ == NV` (the signature of before floating bases). A **floating base** follows
+//! `fgdyn_model::floating` (Pinocchio's conventions): `q = [x, y, z, qx, qy, qz, qw, joints…]`
+//! (`NQ = NV + 1`; the quaternion must be of unit norm within 1e-9 and is normalised, the
+//! position is not used), `qd`, `known`, `solved` have the root's 6 entries first, `[v; ω]` in
+//! the base frame for `qd` and q̈, `[f; m]` for τ (the wrench on the base). Inverse dynamics
+//! (every q̈ known, the base's too) solves the base wrench with the joint torques, as `fgdyn
+//! solve` on a free-flyer; forward dynamics (every τ known) solves every q̈, the base's 6 too.
 //!
 //! ```
 //! use fgdyn_codegen::{generate, Lang, Options};
@@ -147,8 +154,10 @@ fn sample(n: usize, seed: u64) -> Vec<f64> {
 
 /// Generates the solver of `plan` (see the crate docs).
 ///
-/// Errors: closed loops (not yet), general screw joints, plans with QR or null-space steps,
-/// a pivot that is zero for every state.
+/// A floating base is generated too (see the crate docs); a fixed base keeps `NQ == NV`.
+///
+/// Errors: closed loops and rigid contacts (not yet), general screw joints, plans with QR or
+/// null-space steps, a pivot that is zero for every state.
 pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, CodegenError> {
     let g = plan.dynamics_graph();
     let robot = g.robot();
@@ -158,6 +167,15 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
              only (closed loops are not supported yet)",
             robot.name,
             robot.loop_joints.len()
+        )));
+    }
+    if !g.problem().loops.is_empty() {
+        return Err(CodegenError::Unsupported(format!(
+            "{} on robot \"{}\" has {} loop or contact closure(s): code is generated for \
+             kinematic trees only (closed loops and rigid contacts are not supported yet)",
+            g.problem_name(),
+            robot.name,
+            g.problem().loops.len()
         )));
     }
     let root = g.robot().floating_base.as_ref().map(|_| g.problem().root);
