@@ -100,3 +100,40 @@ fn codegen_writes_c_to_stdout_and_refuses_loops() {
     assert_ne!(run.code, 0);
     assert!(run.stderr.contains("loop"), "{}", run.stderr);
 }
+
+#[test]
+fn codegen_floating_base_has_nq_and_the_root_first() {
+    let solo = reference_dir().join("models/solo12.urdf");
+    let solo = solo.to_string_lossy();
+    let args = |problem: &'static str, lang: &'static str| {
+        vec![
+            "--floating-base",
+            "codegen",
+            &*solo,
+            "--problem",
+            problem,
+            "--lang",
+            lang,
+            "-o",
+            "-",
+        ]
+        .into_iter()
+        .map(String::from)
+        .collect::<Vec<_>>()
+    };
+    let a = args("forward", "c");
+    let run = fgdyn(&a.iter().map(String::as_str).collect::<Vec<_>>(), "");
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert!(run.stdout.contains("#define FGDYN_NQ 19"), "{}", run.stdout);
+    assert!(run.stdout.contains("#define FGDYN_NV 18"));
+    assert!(run.stdout.contains("joints: root_joint, FL_HAA"));
+    assert!(run.stdout.contains("return 3;"), "the quaternion test");
+    let a = args("inverse", "rust");
+    let run = fgdyn(&a.iter().map(String::as_str).collect::<Vec<_>>(), "");
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert!(run.stdout.contains("pub const NQ: usize = 19;"));
+    assert!(run
+        .stdout
+        .contains("pub fn solve(q: &[f64; NQ], qd: &[f64; NV]"));
+    assert!(run.stdout.contains("NotUnitQuaternion"));
+}
