@@ -86,9 +86,9 @@ def main():
     pin_cols = None
     for rnd in range(a.rounds):
         for label, model, problem, ordering, anchor, rng, flops, ops, exe in cases:
-            gen_ns, gen_min, failed = run(pin + [exe, str(rng)]).split()
+            gen_ns, gen_min, failed = run(pin + [exe, str(rng), "41", "5"]).split()
             # Pinocchio's harness directly (rnea, aba, ... in one line: medians, then [mins]).
-            text = run(pin + [a.pin, "--reps", "9", "--target-ms", "20", model]).splitlines()
+            text = run(pin + [a.pin, "--reps", "41", "--target-ms", "5", model]).splitlines()
             pin_cols = text[0].split("|")[1].split("(")[0].split()
             line = text[1].split("|")[1]
             medians = [float(x) for x in line.split("[")[0].split()]
@@ -138,10 +138,11 @@ def main():
         f"Made by `python3 tools/codegen/bench.py --rounds {a.rounds}` on {cpu()}, one pinned core",
         f"(`taskset -c {a.core}`), all timings in one session: generated C (`fgdyn codegen --lang c`,",
         "cc -O3 -march=native), the plan executor (`fgdyn bench`, same ordering, compiled executor)",
-        "and Pinocchio 4.1.0 (`bench_pin --reps 9 --target-ms 20`, built by tools/pinocchio/build.sh",
+        "and Pinocchio 4.1.0 (`bench_pin --reps 41 --target-ms 5`, built by tools/pinocchio/build.sh",
         "with g++ -O3; rnea for inverse and aba for forward dynamics), one after the other per row and",
         "round. ns per solve over 1024 random states cycled: the",
-        f"median of the batches (min in parentheses), each the lowest of {a.rounds} rounds.",
+        f"median of 41 batches of about 5 ms (the fastest batch in parentheses; the generated solver",
+        f"timed the same way, `bench_gen KNOWN_RANGE 41 5`), each the lowest of {a.rounds} rounds.",
         "Ratios: median / median, (min / min). Plan flops: multiply-adds of the plan's numeric",
         "elimination; generated ops: arithmetic operations of the generated code (fill of eqs. (4)-(7)",
         "and elimination, after constant folding; sin/cos not counted).",
