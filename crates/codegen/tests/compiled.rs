@@ -4,7 +4,9 @@
 //! several orderings. All modules go into one program per language (one compiler call each):
 //! the test writes the states, runs the programs and compares their output.
 //!
-//! Tolerance: `|generated − solve_into| ≤ 1e-12 · (1 + max|solve_into|)` per state.
+//! Tolerance: `|generated − solve_into| ≤ 1e-12 · (1 + max|solve_into|)` per state; a floating
+//! base (Solo-12 with a free-flyer) also against Pinocchio's values of tests/reference
+//! (`solo12_ff.json`: RNEA's τ, ABA's q̈), to 1e-9 of the same scale.
 
 use fgdyn_codegen::{generate, CodegenError, Lang, Options};
 use fgdyn_dynamics::{DynamicsGraph, Input, Known, Ordering, OrderingMethod};
@@ -25,6 +27,8 @@ struct Module {
     rust: String,
     /// (q, qd, known, expected solved)
     states: Vec<[Vec<f64>; 4]>,
+    /// Per state: the tolerance (1e-12 against `solve_into`, 1e-9 against Pinocchio's values).
+    tols: Vec<f64>,
 }
 
 fn model_files() -> Vec<PathBuf> {
@@ -175,6 +179,7 @@ fn modules() -> Vec<Module> {
                     floating: false,
                     c: c.source,
                     rust: rust.source,
+                    tols: vec![1e-12; states.len()],
                     states,
                 });
             }
@@ -194,6 +199,15 @@ fn modules() -> Vec<Module> {
 fn floating_modules(seed: &mut u64) -> Vec<Module> {
     let path = fgdyn_testdata::reference_dir().join("models/solo12.urdf");
     let robot = Robot::from_file(&path).unwrap().with_floating_base();
+    let reference = fgdyn_testdata::Reference::load("solo12_ff");
+    let names: Vec<&str> = std::iter::once("root_joint")
+        .chain(robot.joints.iter().map(|j| j.name.as_str()))
+        .collect();
+    assert_eq!(
+        reference.joint_names, names,
+        "the reference's joint order is ours"
+    );
+    assert_eq!(reference.gravity, [0.0, 0.0, -9.81]);
     let (n, nq, nv) = (robot.dof(), robot.nq(), robot.nv());
     assert_eq!((nq, nv), (n + 7, n + 6));
     let hybrid: Vec<Known> = std::iter::once(Known::Tau)
@@ -256,6 +270,18 @@ fn floating_modules(seed: &mut u64) -> Vec<Module> {
                     .collect();
                 states.push([q, qd, kn, want]);
             }
+            let mut tols = vec![1e-12; states.len()];
+            // Pinocchio's own values (tests/reference/solo12_ff.json, joints in the same
+            // order): RNEA's τ of (q, v, a) and ABA's q̈ of (q, v, τ), the base's 6 included.
+            for case in &reference.cases {
+                let (kn, want) = match problem {
+                    "inverse" => (&case.a, &case.tau_rnea),
+                    "forward" => (&case.tau, &case.a_aba),
+                    _ => continue,
+                };
+                states.push([case.q.clone(), case.v.clone(), kn.clone(), want.clone()]);
+                tols.push(1e-9);
+            }
             mods.push(Module {
                 generic: false,
                 label,
@@ -265,6 +291,7 @@ fn floating_modules(seed: &mut u64) -> Vec<Module> {
                 c: c.source,
                 rust: rust.source,
                 states,
+                tols,
             });
         }
     }
@@ -421,6 +448,7 @@ fn generated_c_and_rust_agree_with_solve_into() {
         let mut worst = (0.0f64, String::new());
         let mut floating_checked = 0;
         let mut worst_floating = (0.0f64, String::new());
+        let (mut worst_pinocchio, mut pinocchio_checked) = (0.0f64, 0);
         for m in &mods {
             for (s, [.., want]) in m.states.iter().enumerate() {
                 let line = lines.next().expect("an output line");
@@ -434,10 +462,15 @@ fn generated_c_and_rust_agree_with_solve_into() {
                     .fold(0.0f64, |a, (g, w)| a.max((g - w).abs()))
                     / scale;
                 assert!(
-                    err <= 1e-12,
+                    err <= m.tols[s],
                     "{lang} {}: state {s}: error {err:e}\n got {got:?}\nwant {want:?}",
                     m.label
                 );
+                if m.tols[s] > 1e-12 {
+                    worst_pinocchio = worst_pinocchio.max(err);
+                    pinocchio_checked += 1;
+                    continue;
+                }
                 if err > worst.0 {
                     worst = (err, m.label.clone());
                 }
@@ -464,6 +497,14 @@ fn generated_c_and_rust_agree_with_solve_into() {
         assert!(
             floating_checked >= 7,
             "{lang}: the floating-base modules ran"
+        );
+        assert!(
+            pinocchio_checked >= 50,
+            "{lang}: Pinocchio's solo12_ff values were checked"
+        );
+        eprintln!(
+            "{lang}: floating base against Pinocchio (solo12_ff.json, {pinocchio_checked} solves), \
+             largest relative error {worst_pinocchio:e}"
         );
         eprintln!(
             "{lang}: {} modules agree; largest relative error {:e} ({})",
