@@ -384,4 +384,30 @@ fn extreme_velocities_are_refined_to_the_equations() {
         }
     }
     assert!(worst <= 1e-12, "largest residual {worst:e}");
+    // A batch (the lane executor for the ordinary states) hands the extreme ones to the scalar
+    // solve, which refines them: the same bits as a single solve.
+    let plan = forward.plan(&Ordering::Aba).unwrap();
+    assert!(plan.plan().is_compiled());
+    let qds: Vec<[f64; 2]> = (0..11).map(|k| [0.3, [1e12, 0.7, -2.0][k % 3]]).collect();
+    let qs: Vec<[f64; 2]> = (0..11)
+        .map(|k| [0.1 * k as f64, 0.5 - 0.05 * k as f64])
+        .collect();
+    let inputs: Vec<Input> = (0..11)
+        .map(|k| Input::new(&qs[k], &qds[k], &[0.0; 2], &tau))
+        .collect();
+    let mut outs = vec![plan.new_output(); inputs.len()];
+    fgdyn_dynamics::solve_batch(&plan, &inputs, &mut outs, 1).unwrap();
+    for (input, out) in inputs.iter().zip(&outs) {
+        let single = plan.solve(input).unwrap();
+        if fgdyn_dynamics::refines(input) {
+            assert_eq!(out.qdd, single.qdd, "qd {:?}", input.qd);
+        }
+        for (a, b) in out.qdd.iter().zip(&single.qdd) {
+            let qd = input.qd;
+            assert!(
+                (a - b).abs() <= 1e-12 * b.abs().max(1.0),
+                "qd {qd:?}: batch {a}, single {b}"
+            );
+        }
+    }
 }

@@ -181,7 +181,8 @@ impl DynamicsPlan {
     }
 
     /// Whether `input` has the robot's sizes, and with a floating base no base acceleration
-    /// (else the scalar solve must judge it). Its values are checked on the lanes
+    /// (else the scalar solve must judge it), and not refined ([`super::refines`]: the scalar
+    /// solve refines it). Its values are checked on the lanes
     /// ([`Self::fill_group`]).
     fn lane_input_fits(&self, input: &Input) -> bool {
         let robot = &self.graph.robot;
@@ -194,6 +195,8 @@ impl DynamicsPlan {
             && input.tau.len() == nv
             && input.ext.is_none_or(|e| e.len() == bodies)
             && (self.graph.base.is_none() || input.base_accel == Twist::zeros())
+            // Extreme inputs are refined, which the scalar solve does.
+            && !super::refines(input)
     }
 
     /// [`Self::read_lane`] of q̈ and τ only (state-major, [`fgdyn_model::Robot::nv`] each).
