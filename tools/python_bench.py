@@ -6,8 +6,9 @@ with --solo12-ff, batches of solo12 with a free-flyer (floating base) instead.
     target/pyvenv/bin/python tools/python_bench.py --solo12-ff           # floating-base batches
 
 Times (best of several repeats): one robot.inverse(q, qd, qdd) call vs one pin.rnea call; a
-batch of 10^4 states in one robot.inverse call vs a Python loop over pin.rnea (Pinocchio's
-Python API has no batched rnea). Prints the ratios. A benchmark, not a test.
+batch of 10^4 states in one robot.inverse call vs a Python loop over pin.rnea and vs Pinocchio's
+own batch, pin.rneaInParallel on a pin.ModelPool (states as columns; as many threads as cores are
+available). Prints the ratios. A benchmark, not a test.
 """
 
 import os
@@ -47,6 +48,14 @@ def main():
     single_pin = best(lambda: pin.rnea(model, data, q0, qd0, qdd0), 20000)
     batch_ours = best(lambda: robot.inverse(q, qd, qdd), 20)
     batch_pin = best(lambda: [pin.rnea(model, data, q[k], qd[k], qdd[k]) for k in range(B)], 2, 5)
+    # Pinocchio's own batch: one column per state, OpenMP threads over a pool of Data.
+    threads = len(os.sched_getaffinity(0))
+    pool = pin.ModelPool(model, threads)
+    qc, qdc, qddc = (np.asfortranarray(x.T) for x in (q, qd, qdd))
+    tau_c = np.asfortranarray(np.empty((n, B)))
+    pin.rneaInParallel(threads, pool, qc, qdc, qddc, tau_c)
+    assert np.max(np.abs(tau_c.T - ref)) < 1e-9 * max(1.0, np.max(np.abs(ref)))
+    batch_par = best(lambda: pin.rneaInParallel(threads, pool, qc, qdc, qddc, tau_c), 20)
     cpu = "AVX-512" if "avx512f" in open("/proc/cpuinfo").read() else "AVX2"
     cores = len(os.sched_getaffinity(0))
     print(f"PUMA 560 ({n} joints), {cpu}, {cores} core(s) available, pin {pin.__version__}")
@@ -55,6 +64,8 @@ def main():
     print(f"batch of {B}: fgdyn {batch_ours * 1e3:.3f} ms ({batch_ours / B * 1e9:.0f} ns/state), "
           f"Python loop over pin.rnea {batch_pin * 1e3:.1f} ms ({batch_pin / B * 1e9:.0f} ns/state), "
           f"speed-up {batch_pin / batch_ours:.1f}x")
+    print(f"batch of {B}: pin.rneaInParallel ({threads} thread(s)) {batch_par * 1e3:.3f} ms "
+          f"({batch_par / B * 1e9:.0f} ns/state), fgdyn/pin ratio {batch_ours / batch_par:.2f}")
 
 
 def floating():
