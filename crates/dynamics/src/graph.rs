@@ -1,11 +1,12 @@
 //! Building the dynamics factor graph, planning it, and filling its values on every solve.
 
+use crate::blocks::put6;
 use crate::loops::{loop_value, LoopVars};
 use crate::{DynamicsError, FactorRole, Known, LoopProblem, Ordering};
 use fgdyn_elim::{self as elim, ElimError, FactorId, Graph, Plan, VarId};
 use fgdyn_model::floating::{self, ROOT_NV};
 use fgdyn_model::Robot;
-use fgdyn_spatial::{Mat6, OriginInertia, Pose, Twist, Vec3, Wrench};
+use fgdyn_spatial::{OriginInertia, Pose, Twist, Vec3, Wrench};
 
 /// The kind of a graph variable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -284,14 +285,6 @@ fn elim_err(graph: &DynamicsGraph, what: &str, e: ElimError) -> DynamicsError {
 fn get_vec6(src: &[f64]) -> Twist {
     let s: &[f64; 6] = (&src[..6]).try_into().expect("6 entries");
     Twist::new(s[0], s[1], s[2], s[3], s[4], s[5])
-}
-
-/// Writes `m` column-major into `dst` (a 6×6 block), scaled by `s`.
-#[inline]
-pub(crate) fn put6(dst: &mut [f64], m: &Mat6, s: f64) {
-    for (d, x) in dst[..36].iter_mut().zip(m.as_slice()) {
-        *d = s * x;
-    }
 }
 
 /// A new plan id (unique per process): workspaces carry their plan's id.

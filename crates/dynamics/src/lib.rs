@@ -38,6 +38,7 @@
 #![allow(non_snake_case)]
 
 mod batch;
+mod blocks;
 mod graph;
 pub mod loops;
 mod orderings;

@@ -74,7 +74,7 @@
 //! assert_eq!(out.loop_qdd.len(), 1);
 //! ```
 
-use crate::graph::put6;
+use crate::blocks::put6;
 use crate::{DynamicsError, DynamicsGraph, Input, Output};
 use fgdyn_elim::{FactorId, VarId};
 use fgdyn_model::{JointKind, LoopJoint, RawJointKind, Robot};

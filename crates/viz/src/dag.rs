@@ -1,52 +1,9 @@
 //! The Bayes net (DAG) of an elimination, edges parent → frontal coloured by pass (Fig. 5d).
 
 use crate::factor_graph::add_variables;
-use crate::scene::{Edge, LegendKind, Scene};
+use crate::scene::{LegendKind, Scene};
 use crate::style::{self, Layout};
-use crate::Pass;
-use fgdyn_dynamics::{DynamicsGraph, DynamicsPlan, VarKind};
-use fgdyn_elim::VarId;
-
-/// The pass of one Bayes-net edge `parent → frontal` (see [`crate::Pass`]).
-pub(crate) fn edge_pass(g: &DynamicsGraph, parent: VarId, frontal: VarId) -> Pass {
-    pass_of(g.var_info(parent).0, g.var_info(frontal).0)
-}
-
-/// The pass of an edge between variables of these kinds: forward between motion variables
-/// (V̇, q̈), backward otherwise.
-pub(crate) fn pass_of(parent: VarKind, frontal: VarKind) -> Pass {
-    if style::is_motion(parent) && style::is_motion(frontal) {
-        Pass::Forward
-    } else {
-        Pass::Backward
-    }
-}
-
-pub(crate) fn edge(g: &DynamicsGraph, vars: &[usize], parent: VarId, frontal: VarId) -> Edge {
-    pass_edge(
-        vars[parent.0],
-        vars[frontal.0],
-        edge_pass(g, parent, frontal),
-    )
-}
-
-/// A Bayes-net edge between scene nodes, coloured by its pass.
-pub(crate) fn pass_edge(from: usize, to: usize, pass: Pass) -> Edge {
-    Edge {
-        from,
-        to,
-        directed: true,
-        color: match pass {
-            Pass::Forward => style::FORWARD,
-            Pass::Backward => style::BACKWARD,
-        },
-        class: match pass {
-            Pass::Forward => "forward",
-            Pass::Backward => "backward",
-        },
-        dashed: false,
-    }
-}
+use fgdyn_dynamics::DynamicsPlan;
 
 /// The legend of the two passes.
 pub(crate) fn pass_legend(sc: &mut Scene) {
@@ -142,7 +99,8 @@ pub(crate) fn net_scene(p: &DynamicsPlan) -> Scene {
         for &par in &c.parents {
             sc.edge_data
                 .push((sc.edges.len(), format!(" data-step=\"{}\"", k + 1)));
-            sc.edges.push(edge(g, &vars, par, c.frontal));
+            sc.edges
+                .push(crate::net_edges::edge(g, &vars, par, c.frontal));
         }
     }
     pass_legend(&mut sc);
@@ -165,7 +123,8 @@ fn add_conditionals(sc: &mut Scene, p: &DynamicsPlan, k: usize, hollow_pending: 
     let vars = add_variables(sc, g, &lay, &pending);
     for c in &plan.conditionals()[..k] {
         for &par in &c.parents {
-            sc.edges.push(edge(g, &vars, par, c.frontal));
+            sc.edges
+                .push(crate::net_edges::edge(g, &vars, par, c.frontal));
         }
     }
     pass_legend(sc);

@@ -312,7 +312,8 @@ pub(crate) fn step_scene(p: &DynamicsPlan, after: usize, conditionals: bool) -> 
     if conditionals {
         for c in &plan.conditionals()[..after] {
             for &par in &c.parents {
-                sc.edges.push(crate::dag::edge(g, &vars, par, c.frontal));
+                sc.edges
+                    .push(crate::net_edges::edge(g, &vars, par, c.frontal));
             }
         }
     }

@@ -51,6 +51,7 @@ mod factor_graph;
 mod figures;
 mod loops;
 mod matrix;
+mod net_edges;
 mod report;
 #[cfg(test)]
 mod scale_tests;

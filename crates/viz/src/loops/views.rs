@@ -49,8 +49,8 @@ pub(crate) fn dag_scene(p: &DynamicsPlan) -> Scene {
     let node_of = add_loop_variables(&mut sc, g, &lay, &vars, &[]);
     for c in plan.conditionals() {
         for &par in &c.parents {
-            let pass = crate::dag::pass_of(var_kind(&vars, par), var_kind(&vars, c.frontal));
-            sc.edges.push(crate::dag::pass_edge(
+            let pass = crate::net_edges::pass_of(var_kind(&vars, par), var_kind(&vars, c.frontal));
+            sc.edges.push(crate::net_edges::pass_edge(
                 node_of[par.0],
                 node_of[c.frontal.0],
                 pass,
