@@ -11,7 +11,7 @@
 //! same number of calls (whole cycles over the states, at least ~2 ms); median, min and max of
 //! the per-call time over the batches.
 
-use crate::problem::{ProblemArgs, ProblemKind};
+use crate::problem::{KnownArgs, ProblemKind};
 use crate::CliError;
 use clap::Args;
 use fgdyn_classic::{self as classic, Data, Gravity, SolveInto};
@@ -59,15 +59,8 @@ pub struct BenchArgs {
     /// URDF model (may be left out with --plot).
     #[arg(required_unless_present = "plot")]
     pub model: Option<PathBuf>,
-    /// Which problem [default: inverse, or hybrid when --known-qdd or --known-tau is given].
-    #[arg(long, value_enum)]
-    pub problem: Option<ProblemKind>,
-    /// Hybrid: the joints with known q̈, comma-separated (the others have known τ).
-    #[arg(long, value_name = "J1,J2,..", conflicts_with = "known_tau")]
-    pub known_qdd: Option<String>,
-    /// Hybrid: the joints with known τ, comma-separated (the others have known q̈).
-    #[arg(long, value_name = "J1,J2,..")]
-    pub known_tau: Option<String>,
+    #[command(flatten)]
+    pub select: KnownArgs,
     /// Elimination orderings to time, comma-separated (rnea, crba, aba, natural, colamd, amd,
     /// nd, md).
     #[arg(long, value_name = "LIST", default_value = DEFAULT_ORDERINGS)]
@@ -379,16 +372,18 @@ fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result
             model.display()
         )));
     }
-    let problem = ProblemArgs {
-        problem: match (args.problem, &args.known_qdd, &args.known_tau) {
-            (None, None, None) => Some(ProblemKind::Inverse),
-            (p, ..) => p,
+    let select = match &args.select {
+        KnownArgs {
+            problem: None,
+            known_qdd: None,
+            known_tau: None,
+        } => KnownArgs {
+            problem: Some(ProblemKind::Inverse),
+            ..KnownArgs::default()
         },
-        known_qdd: args.known_qdd.clone(),
-        known_tau: args.known_tau.clone(),
-        ordering: Default::default(),
+        given => given.clone(),
     };
-    let known = problem.known(&robot)?;
+    let known = select.known(&robot)?;
     let contacts = match &args.contacts {
         None => Vec::new(),
         Some(file) => {

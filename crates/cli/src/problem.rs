@@ -138,10 +138,12 @@ pub enum ProblemKind {
     Hybrid,
 }
 
-/// The dynamics problem of a factor-graph command (flatten it into the command's arguments).
-#[derive(Args, Debug, Clone, PartialEq)]
-pub struct ProblemArgs {
-    /// Which problem [default: hybrid when --known-qdd or --known-tau is given].
+/// `--problem`, `--known-qdd`, `--known-tau`: which of q̈, τ is known at each joint (flattened
+/// into [`ProblemArgs`] and into `bench`'s arguments).
+#[derive(Args, Debug, Clone, Default, PartialEq)]
+pub struct KnownArgs {
+    /// Which problem [default: hybrid when --known-qdd or --known-tau is given; `bench` times
+    /// inverse when none of the three is given].
     #[arg(long, value_enum)]
     pub problem: Option<ProblemKind>,
     /// Hybrid: the joints with known q̈, comma-separated (the others have known τ)
@@ -151,6 +153,13 @@ pub struct ProblemArgs {
     /// Hybrid: the joints with known τ, comma-separated (the others have known q̈).
     #[arg(long, value_name = "J1,J2,..")]
     pub known_tau: Option<String>,
+}
+
+/// The dynamics problem of a factor-graph command (flatten it into the command's arguments).
+#[derive(Args, Debug, Clone, PartialEq)]
+pub struct ProblemArgs {
+    #[command(flatten)]
+    pub select: KnownArgs,
     #[command(flatten)]
     pub ordering: OrderingOpts,
 }
@@ -201,6 +210,13 @@ pub struct Problem {
 }
 
 impl ProblemArgs {
+    /// Which of q̈, τ is known at each joint of `robot` ([`KnownArgs::known`]).
+    pub fn known(&self, robot: &Robot) -> Result<Vec<Known>, ProblemError> {
+        self.select.known(robot)
+    }
+}
+
+impl KnownArgs {
     /// Which of q̈, τ is known at each joint of `robot` (in info order: a floating base's root
     /// joint first, τ-known in a hybrid problem unless listed).
     pub fn known(&self, robot: &Robot) -> Result<Vec<Known>, ProblemError> {
@@ -263,7 +279,9 @@ impl ProblemArgs {
             ))),
         }
     }
+}
 
+impl ProblemArgs {
     /// The ordering: the given one, or the default of the problem ([`default_ordering_of`]).
     pub fn ordering(&self, robot: &Robot, known: &[Known]) -> Result<Ordering, ProblemError> {
         Ok(self

@@ -148,11 +148,7 @@ fn threads_add_batch_rows() {
 #[test]
 fn human_table() {
     let urdf = model("rrr.urdf");
-    let run = fgdyn(
-        &["bench", &urdf, "--reps", "3", "--orderings", "rnea,aba"],
-        "",
-    );
-    assert_eq!(run.code, 0, "{}", run.stderr);
+    let run = ok(&["bench", &urdf, "--reps", "3", "--orderings", "rnea,aba"]);
     let lines: Vec<&str> = run.stdout.lines().collect();
     assert!(
         lines[0].starts_with("inverse dynamics of \"rrr\""),
@@ -313,20 +309,16 @@ fn plot_writes_an_svg() {
     let path = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("scaling_test.svg");
     let _ = std::fs::remove_file(&path);
     let shown = path.display().to_string();
-    let run = fgdyn(
-        &[
-            "bench",
-            "--plot",
-            &shown,
-            "--plot-links",
-            "12",
-            "--reps",
-            "3",
-            "--json",
-        ],
-        "",
-    );
-    assert_eq!(run.code, 0, "{}", run.stderr);
+    let run = ok(&[
+        "bench",
+        "--plot",
+        &shown,
+        "--plot-links",
+        "12",
+        "--reps",
+        "3",
+        "--json",
+    ]);
     let svg = std::fs::read_to_string(&path).unwrap();
     assert_well_formed_svg(&svg);
     for label in [

@@ -29,24 +29,20 @@ fn search_finds_table_iii_and_writes_an_ordering_file_codegen_reads() {
         assert!(v[key].is_u64(), "{key}: {v}");
     }
     let src = dir.join("rrr_hybrid.rs");
-    let run = fgdyn(
-        &[
-            "codegen",
-            &urdf,
-            "--problem",
-            "hybrid",
-            "--known-qdd",
-            "j1",
-            "--ordering-file",
-            order_s,
-            "--lang",
-            "rust",
-            "-o",
-            src.to_str().unwrap(),
-        ],
-        "",
-    );
-    assert_eq!(run.code, 0, "{}", run.stderr);
+    ok(&[
+        "codegen",
+        &urdf,
+        "--problem",
+        "hybrid",
+        "--known-qdd",
+        "j1",
+        "--ordering-file",
+        order_s,
+        "--lang",
+        "rust",
+        "-o",
+        src.to_str().unwrap(),
+    ]);
     let text = std::fs::read_to_string(&src).unwrap();
     assert!(text.contains("pub const NV: usize = 3;"), "{text}");
     assert!(text.contains("ordering: custom"), "{text}");

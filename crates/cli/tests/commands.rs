@@ -6,8 +6,7 @@ use serde_json::Value;
 
 #[test]
 fn info_json_structure() {
-    let run = fgdyn(&["info", &model("planar_rr.urdf"), "--json"], "");
-    assert_eq!(run.code, 0, "{}", run.stderr);
+    let run = ok(&["info", &model("planar_rr.urdf"), "--json"]);
     let info: Value = serde_json::from_str(&run.stdout).unwrap();
     assert_eq!(info["robot"], "planar_rr");
     assert_eq!(info["dof"], 2);
@@ -30,20 +29,15 @@ fn info_json_structure() {
     assert_eq!(b["mass"], 1.0);
     assert_eq!(b["links"], serde_json::json!(["link2", "tool0"]));
     assert_eq!(b["merged_links"], serde_json::json!(["tool0"]));
-    let tool = info["links"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|l| l["name"] == "tool0")
-        .unwrap();
+    let link = |name: &str| {
+        (info["links"].as_array().unwrap().iter())
+            .find(|l| l["name"] == name)
+            .unwrap()
+    };
+    let tool = link("tool0");
     assert_eq!(tool["body"], "link2");
     assert_eq!(tool["body_index"], 1);
-    let base = info["links"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|l| l["name"] == "base_link")
-        .unwrap();
+    let base = link("base_link");
     assert!(base["body"].is_null());
     assert_eq!(info["fixed_joints"][0]["name"], "tool_joint");
     assert_eq!(info["fixed_joints"][0]["merged_into"], "link2");
@@ -51,8 +45,7 @@ fn info_json_structure() {
 
 #[test]
 fn info_table() {
-    let run = fgdyn(&["info", &model("puma560.urdf")], "");
-    assert_eq!(run.code, 0, "{}", run.stderr);
+    let run = ok(&["info", &model("puma560.urdf")]);
     for needle in [
         "6 DoF",
         "total mass",
@@ -203,8 +196,7 @@ fn human_command_errors() {
 
 #[test]
 fn demo_runs() {
-    let run = fgdyn(&["demo"], "");
-    assert_eq!(run.code, 0, "{}", run.stderr);
+    let run = ok(&["demo"]);
     for needle in [
         "inverse dynamics",
         "forward dynamics",

@@ -110,22 +110,18 @@ fn custom_ordering_file() {
     );
     assert!(lines[2].get("error").is_none());
     // The human commands take it too.
-    let run = fgdyn(
-        &[
-            "inverse",
-            &urdf,
-            "--q",
-            "0.1,-0.2,0.3",
-            "--qd",
-            "0.5,-0.4,0.3",
-            "--qdd",
-            "1,-2,0.5",
-            "--ordering-file",
-            &file,
-        ],
-        "",
-    );
-    assert_eq!(run.code, 0, "{}", run.stderr);
+    let run = ok(&[
+        "inverse",
+        &urdf,
+        "--q",
+        "0.1,-0.2,0.3",
+        "--qd",
+        "0.5,-0.4,0.3",
+        "--qdd",
+        "1,-2,0.5",
+        "--ordering-file",
+        &file,
+    ]);
     assert!(
         run.stdout.contains("graph") && run.stdout.contains("ordering custom"),
         "{}",
@@ -192,13 +188,9 @@ fn bad_orderings_are_command_errors() {
 #[test]
 fn human_commands_name_the_graph_method() {
     let urdf = model("rrr.urdf");
-    let run = fgdyn(
-        &[
-            "forward", &urdf, "--q", "0,0,0", "--qd", "0,0,0", "--tau", "0,0,0",
-        ],
-        "",
-    );
-    assert_eq!(run.code, 0, "{}", run.stderr);
+    let run = ok(&[
+        "forward", &urdf, "--q", "0,0,0", "--qd", "0,0,0", "--tau", "0,0,0",
+    ]);
     assert!(
         run.stdout.starts_with(
             "forward dynamics of \"rrr\" (graph: factor-graph elimination, ordering aba)"

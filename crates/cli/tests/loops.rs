@@ -93,8 +93,7 @@ fn info_shows_the_loop_joint_and_the_mobility() {
     }
     // A tree model gets no new keys.
     let urdf = reference_dir().join("models/fourbar_tree.urdf");
-    let run = fgdyn(&["info", urdf.to_str().unwrap(), "--json"], "");
-    assert_eq!(run.code, 0, "{}", run.stderr);
+    let run = ok(&["info", urdf.to_str().unwrap(), "--json"]);
     let info: Value = serde_json::from_str(&run.stdout).unwrap();
     assert!(info.get("loop_joints").is_none() && info.get("mobility").is_none());
 }
@@ -294,26 +293,15 @@ fn inconsistent_states_are_errors_naming_the_loop() {
     let lines = run.lines();
     assert!(lines[0].get("error").is_none(), "{}", lines[0]);
     let msg = |i: usize| lines[i]["error"].as_str().unwrap().to_string();
-    assert!(
-        msg(1).starts_with("line 2: loop joint \"jC\": the given q violate the loop closure"),
-        "{}",
-        msg(1)
-    );
-    assert!(
-        msg(2).starts_with("line 3: loop joint \"jC\": the given qd violate the loop closure"),
-        "{}",
-        msg(2)
-    );
-    assert!(
-        msg(3).starts_with("line 4: loop joint \"jC\": the given q = 1"),
-        "{}",
-        msg(3)
-    );
-    assert!(
-        msg(4).starts_with("line 5: loop joint \"jC\": cannot assemble the state"),
-        "{}",
-        msg(4)
-    );
+    let starts = [
+        "line 2: loop joint \"jC\": the given q violate the loop closure",
+        "line 3: loop joint \"jC\": the given qd violate the loop closure",
+        "line 4: loop joint \"jC\": the given q = 1",
+        "line 5: loop joint \"jC\": cannot assemble the state",
+    ];
+    for (i, start) in starts.iter().enumerate() {
+        assert!(msg(i + 1).starts_with(start), "{}", msg(i + 1));
+    }
     assert!(
         msg(5).contains("joint 3 (\"jC\"): both qdd and tau are given"),
         "{}",
@@ -369,8 +357,7 @@ fn assembly_follows_the_branch_of_the_model_configuration() {
 fn every_command_takes_loops_and_reads_sdf_trees() {
     let model = sdf();
     // `explain` reports the loop graph: its factor graph with the loop factors, every ordering.
-    let run = fgdyn(&["explain", &model, "--problem", "forward"], "");
-    assert_eq!(run.code, 0, "{}", run.stderr);
+    let run = ok(&["explain", &model, "--problem", "forward"]);
     for part in [
         "closed-loop forward dynamics",
         "closure",
@@ -398,11 +385,7 @@ fn every_command_takes_loops_and_reads_sdf_trees() {
     );
     // `graph` draws the loop graph: the loop wrench, the closure and the planar wrench factor.
     for (problem, soft) in [("forward", false), ("inverse", true)] {
-        let run = fgdyn(
-            &["graph", &model, "--problem", problem, "--format", "dot"],
-            "",
-        );
-        assert_eq!(run.code, 0, "{}", run.stderr);
+        let run = ok(&["graph", &model, "--problem", problem, "--format", "dot"]);
         assert!(
             run.stdout.contains("with 1 closed loop (jC)"),
             "{}",
@@ -472,41 +455,35 @@ fn every_command_takes_loops_and_reads_sdf_trees() {
     assert_eq!(n_lines, pv["conditionals"].as_array().unwrap().len());
     let total = format!("{} lines, {} flops", n_lines, pv["flops"]);
     assert!(alg.stdout.contains(&total), "{total}: {}", alg.stdout);
-    // `plan` eliminates the loop graph under generic orderings; tree orderings are refused.
-    for ordering in ["colamd", "md", "nd", "natural"] {
-        let v = json_ok(&[
+    // `plan --json` of forward dynamics under `ordering`, and its elimination order.
+    let plan_forward = |ordering: &str| {
+        let args = [
             "plan",
             &model,
             "--problem",
             "forward",
             "--ordering",
             ordering,
-            "--json",
-        ]);
-        let order: Vec<&str> = (v["ordering"].as_array().unwrap().iter())
-            .map(|x| x.as_str().unwrap())
+        ];
+        let v = json_ok(&[&args[..], &["--json"]].concat());
+        let order: Vec<String> = (v["ordering"].as_array().unwrap().iter())
+            .map(|x| x.as_str().unwrap().to_string())
             .collect();
+        (v, order)
+    };
+    // `plan` eliminates the loop graph under generic orderings; tree orderings are refused.
+    for ordering in ["colamd", "md", "nd", "natural"] {
+        let (v, order) = plan_forward(ordering);
         // 3 × (V̇, F, q̈) + Floop + qdd_loop, each once.
         assert_eq!(order.len(), 11, "{order:?}");
-        assert!(order.contains(&"Floop[1]") && order.contains(&"qdd_loop[1]"));
+        assert!(order.iter().any(|x| x == "Floop[1]") && order.iter().any(|x| x == "qdd_loop[1]"));
         assert_eq!(v["conditionals"].as_array().unwrap().len(), 11);
     }
     let run = ok(&["plan", &model, "--problem", "inverse"]);
     let summary = "loop joints jC; mobility 1; redundant actuation";
     assert!(run.stdout.contains(summary), "{}", run.stdout);
     // The named orderings apply to loops: the tree variables as for a tree, the loop ones last.
-    let v = json_ok(&[
-        "plan",
-        &model,
-        "--problem",
-        "forward",
-        "--ordering",
-        "aba",
-        "--json",
-    ]);
-    let order: Vec<&str> = (v["ordering"].as_array().unwrap().iter())
-        .map(|x| x.as_str().unwrap())
-        .collect();
+    let (_, order) = plan_forward("aba");
     assert_eq!(
         order[..4],
         ["F[3]", "Vdot[3]", "qdd[3]", "F[2]"],
@@ -540,8 +517,7 @@ fn every_command_takes_loops_and_reads_sdf_trees() {
     for (a, b) in tau(&graph).iter().zip(tau(&classic)) {
         assert!((a - b).abs() <= TOL, "{a} vs {b}");
     }
-    let run = fgdyn(&["plan", &rr, "--problem", "inverse", "--json"], "");
-    assert_eq!(run.code, 0, "{}", run.stderr);
+    ok(&["plan", &rr, "--problem", "inverse", "--json"]);
 }
 
 /// Largest difference between two output lines (same keys, same strings, numbers compared),
@@ -711,22 +687,14 @@ fn bad_loops_files_are_errors() {
     }
     // A good description gives every command the loop graph, `explain` included.
     let loops = models_dir("fourbar_loop.json");
-    let run = fgdyn(
-        &["explain", &urdf, "--loops", &loops, "--problem", "forward"],
-        "",
-    );
-    assert_eq!(run.code, 0, "{}", run.stderr);
+    let run = ok(&["explain", &urdf, "--loops", &loops, "--problem", "forward"]);
     assert!(
         run.stdout.contains("closed loop"),
         "explain of the URDF with --loops"
     );
     // ... and `plan` eliminates the loop graph: inverse dynamics actuates jA only (the
     // description's `actuated`), so no minimum norm.
-    let run = fgdyn(
-        &["plan", &urdf, "--problem", "inverse", "--loops", &loops],
-        "",
-    );
-    assert_eq!(run.code, 0, "{}", run.stderr);
+    let run = ok(&["plan", &urdf, "--problem", "inverse", "--loops", &loops]);
     assert!(
         run.stdout.contains("loop joints jC; mobility 1)"),
         "{}",

@@ -153,8 +153,7 @@ fn hybrid_known_sets() {
 #[test]
 fn summary() {
     let urdf = model("rrr.urdf");
-    let run = fgdyn(&["plan", &urdf, "--problem", "inverse"], "");
-    assert_eq!(run.code, 0, "{}", run.stderr);
+    let run = ok(&["plan", &urdf, "--problem", "inverse"]);
     for needle in [
         "inverse dynamics of \"rrr\"",
         "ordering rnea: tau[3], tau[2], tau[1], F[1]",

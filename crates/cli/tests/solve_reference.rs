@@ -10,8 +10,7 @@ const TOL: f64 = 1e-9;
 
 /// Our joint order (from `info --json`).
 fn our_joints(urdf: &str) -> Vec<String> {
-    let run = fgdyn(&["info", urdf, "--json"], "");
-    assert_eq!(run.code, 0, "{}", run.stderr);
+    let run = ok(&["info", urdf, "--json"]);
     let info: Value = serde_json::from_str(&run.stdout).unwrap();
     info["joints"]
         .as_array()
@@ -181,8 +180,7 @@ fn cases_file_and_gravity_flags() {
     let zero_g = r#"{"q": [0.3, -0.2], "qd": [0, 0], "qdd": [0, 0], "gravity": [0, 0, 0]}"#;
     let file = temp_file("gravity_cases.jsonl", &format!("{still}\n{zero_g}\n"));
     // Default gravity: torques hold the arm; per-case zero gravity: none.
-    let run = fgdyn(&["solve", &urdf, "--cases", &file], "");
-    assert_eq!(run.code, 0, "{}", run.stderr);
+    let run = ok(&["solve", &urdf, "--cases", &file]);
     let lines = run.lines();
     assert!(floats(&lines[0]["tau"]).iter().any(|t| t.abs() > 1.0));
     assert_eq!(floats(&lines[1]["tau"]), vec![0.0, 0.0]);

@@ -28,28 +28,34 @@ fn rel_err(got: &DMatrix<f64>, expected: &DMatrix<f64>) -> f64 {
     (got - expected).amax() / expected.amax().max(1e-300)
 }
 
-fn load(name: &str) -> (Value, Robot, Vec3) {
+/// The reference `name` (tests/reference/`name`.json), its robot (with a free-flyer when
+/// `floating`; joints in the reference's order) and its gravity.
+fn load(name: &str, floating: bool) -> (Value, Robot, Vec3) {
     let dir = reference_dir();
     let text = std::fs::read_to_string(dir.join(format!("{name}.json"))).unwrap();
     let r: Value = serde_json::from_str(&text).unwrap();
-    let robot = Robot::from_urdf_file(dir.join(r["urdf"].as_str().unwrap())).unwrap();
-    let names: Vec<String> = r["joint_names"]
-        .as_array()
-        .unwrap()
-        .iter()
+    let mut robot = Robot::from_urdf_file(dir.join(r["urdf"].as_str().unwrap())).unwrap();
+    if floating {
+        robot = robot.with_floating_base();
+    }
+    let names: Vec<String> = (r["joint_names"].as_array().unwrap().iter())
         .map(|s| s.as_str().unwrap().to_string())
         .collect();
-    assert_eq!(robot.joint_names(), names);
+    let layout: Vec<String> = robot.joint_layout().into_iter().map(|s| s.name).collect();
+    assert_eq!(layout, names);
     let g = vecf(&r["gravity"]);
     (r, robot, Vec3::new(g[0], g[1], g[2]))
 }
 
-fn check_reference(name: &str) {
-    let (r, robot, gravity) = load(name);
-    let n = robot.dof();
-    let zeros = vec![0.0; n];
-    let inverse = DynamicsGraph::new(&robot, &vec![Known::Qdd; n]).unwrap();
-    let forward = DynamicsGraph::new(&robot, &vec![Known::Tau; n]).unwrap();
+/// Inverse and forward dynamics of the reference `name` under every ordering: the solved τ and
+/// q̈ against Pinocchio's RNEA and ABA, the derivatives against computeRNEADerivatives /
+/// computeABADerivatives, every matrix to 1e-9 of its largest entry.
+fn check_reference(name: &str, floating: bool) {
+    let (r, robot, gravity) = load(name, floating);
+    let (joints, nv) = (robot.dof() + usize::from(floating), robot.nv());
+    let zeros = vec![0.0; nv];
+    let inverse = DynamicsGraph::new(&robot, &vec![Known::Qdd; joints]).unwrap();
+    let forward = DynamicsGraph::new(&robot, &vec![Known::Tau; joints]).unwrap();
     for ordering in Ordering::all() {
         let (inv, fwd) = (
             inverse.plan(&ordering).unwrap(),
@@ -59,7 +65,7 @@ fn check_reference(name: &str) {
             inv.new_derivative_workspace(),
             fwd.new_derivative_workspace(),
         );
-        let (mut out, mut d) = (Output::new(n), Derivatives::new(n));
+        let (mut out, mut d) = (inv.new_output(), Derivatives::new(nv));
         let mut worst = [0.0f64; 6];
         for case in r["cases"].as_array().unwrap() {
             let (q, v, a, tau) = (
@@ -68,37 +74,46 @@ fn check_reference(name: &str) {
                 vecf(&case["a"]),
                 vecf(&case["tau"]),
             );
-            let mut input = Input::new(&q, &v, &a, &zeros);
-            input.gravity = gravity;
-            inv.derivatives_into(&mut wi, &input, &mut out, &mut d)
-                .unwrap();
-            for (k, (got, key)) in [
-                (&d.d_solved_d_q, "dtau_dq"),
-                (&d.d_solved_d_qd, "dtau_dv"),
-                (&d.d_solved_d_known, "dtau_da"),
-            ]
-            .into_iter()
-            .enumerate()
-            {
-                let e = rel_err(got, &matf(&case[key]));
-                assert!(e <= 1e-9, "{name} {} {key}: {e:.2e}", ordering.name());
-                worst[k] = worst[k].max(e);
-            }
-            let mut input = Input::new(&q, &v, &zeros, &tau);
-            input.gravity = gravity;
-            fwd.derivatives_into(&mut wf, &input, &mut out, &mut d)
-                .unwrap();
-            for (k, (got, key)) in [
-                (&d.d_solved_d_q, "ddq_dq"),
-                (&d.d_solved_d_qd, "ddq_dv"),
-                (&d.d_solved_d_known, "ddq_dtau"),
-            ]
-            .into_iter()
-            .enumerate()
-            {
-                let e = rel_err(got, &matf(&case[key]));
-                assert!(e <= 1e-9, "{name} {} {key}: {e:.2e}", ordering.name());
-                worst[3 + k] = worst[3 + k].max(e);
+            // Inverse dynamics (known q̈ = a) against RNEA's τ and ∂τ/∂(q, v, a), then forward
+            // dynamics (known τ) against ABA's q̈ and ∂q̈/∂(q, v, τ).
+            let problems = [
+                (
+                    &inv,
+                    &mut wi,
+                    &a,
+                    &zeros,
+                    "tau_rnea",
+                    ["dtau_dq", "dtau_dv", "dtau_da"],
+                ),
+                (
+                    &fwd,
+                    &mut wf,
+                    &zeros,
+                    &tau,
+                    "a_aba",
+                    ["ddq_dq", "ddq_dv", "ddq_dtau"],
+                ),
+            ];
+            for (p, (plan, ws, qdd, tau, solved_key, keys)) in problems.into_iter().enumerate() {
+                let mut input = Input::new(&q, &v, qdd, tau);
+                input.gravity = gravity;
+                plan.derivatives_into(ws, &input, &mut out, &mut d).unwrap();
+                let solved = if p == 0 { &out.tau } else { &out.qdd };
+                let e = rel_err(
+                    &DMatrix::from_row_slice(1, nv, solved),
+                    &DMatrix::from_row_slice(1, nv, &vecf(&case[solved_key])),
+                );
+                assert!(
+                    e <= 1e-9,
+                    "{name} {} {solved_key}: {e:.2e}",
+                    ordering.name()
+                );
+                let got = [&d.d_solved_d_q, &d.d_solved_d_qd, &d.d_solved_d_known];
+                for (k, (got, key)) in got.into_iter().zip(keys).enumerate() {
+                    let e = rel_err(got, &matf(&case[key]));
+                    assert!(e <= 1e-9, "{name} {} {key}: {e:.2e}", ordering.name());
+                    worst[3 * p + k] = worst[3 * p + k].max(e);
+                }
             }
         }
         eprintln!(
@@ -116,63 +131,12 @@ fn check_reference(name: &str) {
 
 #[test]
 fn ur5_against_pinocchio() {
-    check_reference("ur5_derivatives");
+    check_reference("ur5_derivatives", false);
 }
 
 #[test]
 fn panda_against_pinocchio() {
-    check_reference("panda_derivatives");
-}
-
-/// The solved values (rows in joint order) of one solve.
-fn solved(plan: &DynamicsPlan, q: &[f64], qd: &[f64], qdd: &[f64], tau: &[f64]) -> Vec<f64> {
-    let out = plan.solve(&Input::new(q, qd, qdd, tau)).unwrap();
-    let known = plan.dynamics_graph().known();
-    (0..q.len())
-        .map(|i| match known[i] {
-            Known::Qdd => out.tau[i],
-            Known::Tau => out.qdd[i],
-        })
-        .collect()
-}
-
-/// Central differences of our own solves: ∂solved/∂(q, q̇, known), step 1e-5 (truncation
-/// ~1e-10; the rounding of a solve, ~1e-12 relative under orderings with QR steps, divided by
-/// the step dominates: hence the 1e-5 tolerance of the comparisons).
-fn central(
-    plan: &DynamicsPlan,
-    q: &[f64],
-    qd: &[f64],
-    qdd: &[f64],
-    tau: &[f64],
-) -> [DMatrix<f64>; 3] {
-    let n = q.len();
-    let known = plan.dynamics_graph().known().to_vec();
-    let h = 1e-5;
-    let mut m = [
-        DMatrix::zeros(n, n),
-        DMatrix::zeros(n, n),
-        DMatrix::zeros(n, n),
-    ];
-    for j in 0..n {
-        for (which, mat) in m.iter_mut().enumerate() {
-            let mut s = [q.to_vec(), qd.to_vec(), qdd.to_vec(), tau.to_vec()];
-            let slot = match which {
-                0 => 0,
-                1 => 1,
-                _ if known[j] == Known::Qdd => 2,
-                _ => 3,
-            };
-            s[slot][j] += h;
-            let plus = solved(plan, &s[0], &s[1], &s[2], &s[3]);
-            s[slot][j] -= 2.0 * h;
-            let minus = solved(plan, &s[0], &s[1], &s[2], &s[3]);
-            for i in 0..n {
-                mat[(i, j)] = (plus[i] - minus[i]) / (2.0 * h);
-            }
-        }
-    }
-    m
+    check_reference("panda_derivatives", false);
 }
 
 /// Hybrid derivatives from the inverse-dynamics Jacobians (D_q, D_v, M) by the block formula:
@@ -237,6 +201,32 @@ fn block_formula(known: &[Known], inv: &Derivatives) -> [DMatrix<f64>; 3] {
     out
 }
 
+/// A deterministic, non-special state `[q, q̇, q̈, τ]` of `robot`: entry i of the k-th vector
+/// (k = 1..4) is `scales[k − 1] · wave((i · step + k) · freq)`, over the nv entries of q̇; a
+/// floating base's q starts with the pose `base` (position, quaternion normalised here), then
+/// the joints' entries.
+fn wave_state(
+    robot: &Robot,
+    base: [f64; 7],
+    (wave, step, freq): (fn(f64) -> f64, usize, f64),
+    scales: [f64; 4],
+) -> [Vec<f64>; 4] {
+    let nv = robot.nv();
+    let f = |k: usize| -> Vec<f64> {
+        (0..nv)
+            .map(|i| scales[k - 1] * wave((i * step + k) as f64 * freq))
+            .collect()
+    };
+    let mut q = Vec::new();
+    if robot.floating_base.is_some() {
+        q.extend_from_slice(&base);
+        let norm = q[3..7].iter().map(|x| x * x).sum::<f64>().sqrt();
+        q[3..7].iter_mut().for_each(|x| *x /= norm);
+    }
+    q.extend(f(1).into_iter().take(robot.dof()));
+    [q, f(2), f(3), f(4)]
+}
+
 fn check_hybrid(model: &str, known_qdd: &[usize]) {
     let robot = Robot::from_urdf_file(reference_dir().join("models").join(model)).unwrap();
     let n = robot.dof();
@@ -249,20 +239,15 @@ fn check_hybrid(model: &str, known_qdd: &[usize]) {
         .unwrap()
         .plan(&Ordering::Rnea)
         .unwrap();
-    // A deterministic, non-special state.
-    let f = |k: usize, s: f64| {
-        (0..n)
-            .map(|i| s * ((i * 7 + k) as f64 * 0.37).sin())
-            .collect::<Vec<f64>>()
-    };
-    let (q, qd, qdd, tau) = (f(1, 1.2), f(2, 0.9), f(3, 1.5), f(4, 3.0));
+    let state = wave_state(&robot, [0.0; 7], (f64::sin, 7, 0.37), [1.2, 0.9, 1.5, 3.0]);
+    let [q, qd, qdd, tau] = &state;
     for ordering in Ordering::all() {
         let plan = hybrid.plan(&ordering).unwrap();
-        let (out, d) = plan.derivatives(&Input::new(&q, &qd, &qdd, &tau)).unwrap();
-        let fd = central(&plan, &q, &qd, &qdd, &tau);
+        let (out, d) = plan.derivatives(&Input::new(q, qd, qdd, tau)).unwrap();
+        let fd = central(&robot, &plan, &known_per_dof(&robot, &known), &state);
         // The inverse Jacobians at the full state of the hybrid solve.
         let (_, di) = inverse
-            .derivatives(&Input::new(&q, &qd, &out.qdd, &out.tau))
+            .derivatives(&Input::new(q, qd, &out.qdd, &out.tau))
             .unwrap();
         let block = block_formula(&known, &di);
         for (w, got) in [&d.d_solved_d_q, &d.d_solved_d_qd, &d.d_solved_d_known]
@@ -306,12 +291,8 @@ fn hybrid_talos_against_central_differences_and_block_formula() {
 fn forward_and_inverse_against_central_differences_on_talos() {
     let robot = Robot::from_urdf_file(reference_dir().join("models/talos_reduced.urdf")).unwrap();
     let n = robot.dof();
-    let f = |k: usize, s: f64| {
-        (0..n)
-            .map(|i| s * ((i * 5 + k) as f64 * 0.61).cos())
-            .collect::<Vec<f64>>()
-    };
-    let (q, qd, qdd, tau) = (f(1, 1.0), f(2, 0.8), f(3, 1.1), f(4, 2.0));
+    let state = wave_state(&robot, [0.0; 7], (f64::cos, 5, 0.61), [1.0, 0.8, 1.1, 2.0]);
+    let [q, qd, qdd, tau] = &state;
     for (known, ordering) in [
         (Known::Qdd, Ordering::Rnea),
         (Known::Tau, Ordering::Aba),
@@ -321,8 +302,8 @@ fn forward_and_inverse_against_central_differences_on_talos() {
             .unwrap()
             .plan(&ordering)
             .unwrap();
-        let (_, d) = plan.derivatives(&Input::new(&q, &qd, &qdd, &tau)).unwrap();
-        let fd = central(&plan, &q, &qd, &qdd, &tau);
+        let (_, d) = plan.derivatives(&Input::new(q, qd, qdd, tau)).unwrap();
+        let fd = central(&robot, &plan, &vec![known; n], &state);
         for (w, got) in [&d.d_solved_d_q, &d.d_solved_d_qd, &d.d_solved_d_known]
             .into_iter()
             .enumerate()
@@ -394,86 +375,12 @@ fn known_per_dof(robot: &Robot, known: &[Known]) -> Vec<Known> {
 /// with QR steps, replayed by `solve_rhs_into`), every matrix to 1e-9 of its largest entry.
 #[test]
 fn solo12_free_flyer_against_pinocchio() {
-    let dir = reference_dir();
-    let text = std::fs::read_to_string(dir.join("solo12_ff_derivatives.json")).unwrap();
-    let r: Value = serde_json::from_str(&text).unwrap();
-    let robot = Robot::from_urdf_file(dir.join(r["urdf"].as_str().unwrap()))
-        .unwrap()
-        .with_floating_base();
-    let names: Vec<String> = (r["joint_names"].as_array().unwrap().iter())
-        .map(|s| s.as_str().unwrap().to_string())
-        .collect();
-    let layout: Vec<String> = robot.joint_layout().into_iter().map(|s| s.name).collect();
-    assert_eq!(layout, names);
-    let g = vecf(&r["gravity"]);
-    let gravity = Vec3::new(g[0], g[1], g[2]);
-    let (n, nv) = (robot.dof(), robot.nv());
-    let zeros = vec![0.0; nv];
-    let inverse = DynamicsGraph::new(&robot, &vec![Known::Qdd; n + 1]).unwrap();
-    let forward = DynamicsGraph::new(&robot, &vec![Known::Tau; n + 1]).unwrap();
-    for ordering in Ordering::all() {
-        let (inv, fwd) = (
-            inverse.plan(&ordering).unwrap(),
-            forward.plan(&ordering).unwrap(),
-        );
-        let (mut wi, mut wf) = (
-            inv.new_derivative_workspace(),
-            fwd.new_derivative_workspace(),
-        );
-        let (mut out, mut d) = (inv.new_output(), Derivatives::new(nv));
-        let mut worst = [0.0f64; 6];
-        for case in r["cases"].as_array().unwrap() {
-            let (q, v, a, tau) = (
-                vecf(&case["q"]),
-                vecf(&case["v"]),
-                vecf(&case["a"]),
-                vecf(&case["tau"]),
-            );
-            let mut input = Input::new(&q, &v, &a, &zeros);
-            input.gravity = gravity;
-            inv.derivatives_into(&mut wi, &input, &mut out, &mut d)
-                .unwrap();
-            let e = rel_err(
-                &DMatrix::from_row_slice(1, nv, &out.tau),
-                &DMatrix::from_row_slice(1, nv, &vecf(&case["tau_rnea"])),
-            );
-            assert!(e <= 1e-9, "solo12_ff {} tau: {e:.2e}", ordering.name());
-            let mut input = Input::new(&q, &v, &zeros, &tau);
-            input.gravity = gravity;
-            let mut dfwd = Derivatives::new(nv);
-            fwd.derivatives_into(&mut wf, &input, &mut out, &mut dfwd)
-                .unwrap();
-            for (k, (got, key)) in [
-                (&d.d_solved_d_q, "dtau_dq"),
-                (&d.d_solved_d_qd, "dtau_dv"),
-                (&d.d_solved_d_known, "dtau_da"),
-                (&dfwd.d_solved_d_q, "ddq_dq"),
-                (&dfwd.d_solved_d_qd, "ddq_dv"),
-                (&dfwd.d_solved_d_known, "ddq_dtau"),
-            ]
-            .into_iter()
-            .enumerate()
-            {
-                let e = rel_err(got, &matf(&case[key]));
-                assert!(e <= 1e-9, "solo12_ff {} {key}: {e:.2e}", ordering.name());
-                worst[k] = worst[k].max(e);
-            }
-        }
-        eprintln!(
-            "solo12_ff {:8} dtau/dq {:.1e} dtau/dv {:.1e} M {:.1e} | ddq/dq {:.1e} ddq/dv {:.1e} Minv {:.1e}",
-            ordering.name(),
-            worst[0],
-            worst[1],
-            worst[2],
-            worst[3],
-            worst[4],
-            worst[5]
-        );
-    }
+    check_reference("solo12_ff_derivatives", true);
 }
 
-/// The solved values (rows in `info` order, the root's 6 first) of one floating-base solve.
-fn solved_ff(plan: &DynamicsPlan, known: &[Known], s: &[Vec<f64>; 4]) -> Vec<f64> {
+/// The solved values (rows in `info` order, a floating base's 6 first) of one solve; `known`
+/// per entry of q̇ ([`known_per_dof`]).
+fn solved(plan: &DynamicsPlan, known: &[Known], s: &[Vec<f64>; 4]) -> Vec<f64> {
     let out = plan.solve(&Input::new(&s[0], &s[1], &s[2], &s[3])).unwrap();
     (0..known.len())
         .map(|i| match known[i] {
@@ -483,10 +390,12 @@ fn solved_ff(plan: &DynamicsPlan, known: &[Known], s: &[Vec<f64>; 4]) -> Vec<f64
         .collect()
 }
 
-/// Central differences of our own floating-base solves (step 1e-5): the q columns along
-/// `q ⊕ h e_j` (`Robot::integrate`, Pinocchio's convention), the q̇ and known columns entry by
-/// entry.
-fn central_ff(
+/// Central differences of our own solves: ∂solved/∂(q, q̇, known), step 1e-5: the q columns
+/// along `q ⊕ h e_j` (`Robot::integrate`, Pinocchio's convention; `q + h e_j` on a fixed base),
+/// the q̇ and known columns entry by entry. Truncation ~1e-10; the rounding of a solve, ~1e-12
+/// relative under orderings with QR steps, divided by the step dominates: hence the 1e-5
+/// tolerance of the comparisons.
+fn central(
     robot: &Robot,
     plan: &DynamicsPlan,
     known: &[Known],
@@ -513,7 +422,7 @@ fn central_ff(
                     _ if known[j] == Known::Qdd => t[2][j] += step,
                     _ => t[3][j] += step,
                 }
-                solved_ff(plan, known, &t)
+                solved(plan, known, &t)
             };
             let (plus, minus) = (at(h), at(-h));
             for i in 0..nv {
@@ -536,17 +445,9 @@ fn hybrid_free_flyer_against_central_differences_and_block_formula() {
         .unwrap()
         .with_floating_base();
     let (n, nv) = (robot.dof(), robot.nv());
-    let f = |k: usize, s: f64| {
-        (0..nv)
-            .map(|i| s * ((i * 7 + k) as f64 * 0.37).sin())
-            .collect::<Vec<f64>>()
-    };
-    // A base pose off every axis: position, quaternion normalised.
-    let mut q = vec![0.3, -0.2, 0.5, 0.2, -0.4, 0.1, 0.85];
-    let norm = q[3..7].iter().map(|x| x * x).sum::<f64>().sqrt();
-    q[3..7].iter_mut().for_each(|x| *x /= norm);
-    q.extend(f(1, 1.2).into_iter().take(n));
-    let state = [q, f(2, 0.9), f(3, 1.5), f(4, 3.0)];
+    // A base pose off every axis.
+    let base = [0.3, -0.2, 0.5, 0.2, -0.4, 0.1, 0.85];
+    let state = wave_state(&robot, base, (f64::sin, 7, 0.37), [1.2, 0.9, 1.5, 3.0]);
     let inverse = DynamicsGraph::new(&robot, &vec![Known::Qdd; n + 1])
         .unwrap()
         .plan(&Ordering::Rnea)
@@ -571,7 +472,7 @@ fn hybrid_free_flyer_against_central_differences_and_block_formula() {
             let (out, d) = plan
                 .derivatives(&Input::new(&s[0], &s[1], &s[2], &s[3]))
                 .unwrap();
-            let fd = central_ff(&robot, &plan, &per_dof, s);
+            let fd = central(&robot, &plan, &per_dof, s);
             let zeros = vec![0.0; nv];
             let (_, di) = inverse
                 .derivatives(&Input::new(&s[0], &s[1], &out.qdd, &zeros))
@@ -607,16 +508,8 @@ fn g1_free_flyer_against_central_differences() {
         .unwrap()
         .with_floating_base();
     let (n, nv) = (robot.dof(), robot.nv());
-    let f = |k: usize, s: f64| {
-        (0..nv)
-            .map(|i| s * ((i * 5 + k) as f64 * 0.61).cos())
-            .collect::<Vec<f64>>()
-    };
-    let mut q = vec![-0.1, 0.4, 0.8, -0.3, 0.1, 0.5, 0.8];
-    let norm = q[3..7].iter().map(|x| x * x).sum::<f64>().sqrt();
-    q[3..7].iter_mut().for_each(|x| *x /= norm);
-    q.extend(f(1, 0.5).into_iter().take(n));
-    let state = [q, f(2, 0.8), f(3, 1.1), f(4, 2.0)];
+    let base = [-0.1, 0.4, 0.8, -0.3, 0.1, 0.5, 0.8];
+    let state = wave_state(&robot, base, (f64::cos, 5, 0.61), [0.5, 0.8, 1.1, 2.0]);
     for (known, ordering) in [
         (Known::Qdd, Ordering::Rnea),
         (Known::Tau, Ordering::Aba),
@@ -634,7 +527,7 @@ fn g1_free_flyer_against_central_differences() {
         let (_, d) = plan
             .derivatives(&Input::new(&s[0], &s[1], &s[2], &s[3]))
             .unwrap();
-        let fd = central_ff(&robot, &plan, &known_per_dof(&robot, &known), s);
+        let fd = central(&robot, &plan, &known_per_dof(&robot, &known), s);
         for (w, got) in [&d.d_solved_d_q, &d.d_solved_d_qd, &d.d_solved_d_known]
             .into_iter()
             .enumerate()
