@@ -17,9 +17,9 @@
 //! Numerical trouble (an ill-conditioned LU pivot, a non-finite result) hands the solve to
 //! the general executor, which falls back to QR and names the variables.
 
-use crate::kernels::{lu_in_place, upper_solve};
+use crate::kernels::{lu_in_place, triangular_solve, Triangle};
 use crate::kernels::{rank_ok, LU_PIVOT_TOL};
-use blocks::{back_fixed, gemm, gemv_sub_with, lu_fixed, Avx2, Kernels, Portable};
+use blocks::{back_fixed, gemm, lu_fixed, sub_terms, Avx2, GemmArgs, Kernels, Portable};
 
 mod blocks;
 
@@ -99,28 +99,76 @@ impl Shape {
     }
 }
 
+/// `c_new = c_old + α A B` (A: m×k, B: k×n, column-major; `c_old` [`NONE`]: zero).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct GemmOp {
+    pub(crate) shape: Shape,
+    pub(crate) m: u8,
+    pub(crate) k: u8,
+    pub(crate) n: u8,
+    pub(crate) alpha: f64,
+    pub(crate) a: Loc,
+    pub(crate) b: Loc,
+    pub(crate) c_old: Loc,
+    pub(crate) c_new: Loc,
+}
+
+impl GemmOp {
+    /// The operand pointers `(A, B, C_old, C_new)` of an executor that finds inputs by `p`
+    /// and outputs by `pm` (`T`: `f64`, or a lane group); `C_old` null where it is [`NONE`].
+    #[inline(always)]
+    pub(crate) fn operands<T>(
+        &self,
+        p: impl Fn(Loc) -> *const T,
+        pm: impl Fn(Loc) -> *mut T,
+    ) -> (*const T, *const T, *const T, *mut T) {
+        (
+            p(self.a),
+            p(self.b),
+            or_null(self.c_old, &p),
+            pm(self.c_new),
+        )
+    }
+}
+
+/// `c_new = c_old + α B` (A is ±identity; `len` entries; `c_old` [`NONE`]: zero).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct AxpyOp {
+    pub(crate) len: u16,
+    pub(crate) alpha: f64,
+    pub(crate) b: Loc,
+    pub(crate) c_old: Loc,
+    pub(crate) c_new: Loc,
+}
+
+impl AxpyOp {
+    /// The operand pointers `(B, C_old, C_new)`, as [`GemmOp::operands`].
+    #[inline(always)]
+    pub(crate) fn operands<T>(
+        &self,
+        p: impl Fn(Loc) -> *const T,
+        pm: impl Fn(Loc) -> *mut T,
+    ) -> (*const T, *const T, *mut T) {
+        (p(self.b), or_null(self.c_old, &p), pm(self.c_new))
+    }
+}
+
+/// The input at `loc` by `p`, or null where `loc` is [`NONE`] (no `C_old`: zero).
+#[inline(always)]
+fn or_null<T>(loc: Loc, p: impl Fn(Loc) -> *const T) -> *const T {
+    if loc == NONE {
+        std::ptr::null()
+    } else {
+        p(loc)
+    }
+}
+
 #[derive(Debug, Clone)]
 pub(crate) enum Op {
-    /// `c_new = c_old + α A B` (A: m×k, B: k×n, column-major).
-    Gemm {
-        shape: Shape,
-        m: u8,
-        k: u8,
-        n: u8,
-        alpha: f64,
-        a: Loc,
-        b: Loc,
-        c_old: Loc,
-        c_new: Loc,
-    },
-    /// `c_new = c_old + α B` (A is ±identity).
-    Axpy {
-        len: u16,
-        alpha: f64,
-        b: Loc,
-        c_old: Loc,
-        c_new: Loc,
-    },
+    /// `c_new = c_old + α A B` ([`GemmOp`]).
+    Gemm(GemmOp),
+    /// `c_new = c_old + α B` ([`AxpyOp`]).
+    Axpy(AxpyOp),
     /// Gains `G = A_x⁻¹ [blocks…]` of a dense-LU pivot into the arena at `g`, after the rank
     /// test of `A_x` against its magnitude, the largest of the terms
     /// `mag_terms[mags.0 .. mags.0 + mags.1]` ([`MagTerm`]).
@@ -263,45 +311,39 @@ impl FastProgram {
         let pm = |l: Loc| -> *mut f64 { unsafe { ar.add((l & !ARENA) as usize) } };
         for op in &self.ops {
             match *op {
-                Op::Gemm {
-                    shape,
-                    m,
-                    k,
-                    n,
-                    alpha,
-                    a,
-                    b,
-                    c_old,
-                    c_new,
-                } => {
-                    let c_old = if c_old == NONE {
-                        std::ptr::null()
-                    } else {
-                        p(c_old)
-                    };
+                Op::Gemm(op) => {
+                    let GemmOp {
+                        shape,
+                        m,
+                        k,
+                        n,
+                        alpha,
+                        ..
+                    } = op;
+                    // SAFETY: plan-time locations in bounds (lengths checked on entry, see above).
+                    let (a, b, c_old, c) = op.operands(p, pm);
                     unsafe {
-                        // SAFETY: plan-time locations in bounds (lengths checked on entry, see above).
-                        let (a, b, c) = (p(a), p(b), pm(c_new));
-                        if !Kn::gemm(shape, alpha, a, b, c_old, c) {
-                            gemm(shape, (m, k, n), alpha, a, b, c_old, c)
+                        let g = GemmArgs {
+                            alpha,
+                            a,
+                            b,
+                            c_old,
+                            c,
+                        };
+                        if !Kn::gemm(shape, g) {
+                            gemm(shape, (m, k, n), g)
                         }
                     }
                 }
-                Op::Axpy {
-                    len,
-                    alpha,
-                    b,
-                    c_old,
-                    c_new,
-                } => unsafe {
+                Op::Axpy(op) => unsafe {
                     // SAFETY: plan-time locations in bounds (lengths checked on entry, see above).
-                    let (b, c) = (p(b), pm(c_new));
-                    if c_old == NONE {
+                    let (b, o, c) = op.operands(p, pm);
+                    let (len, alpha) = (op.len, op.alpha);
+                    if o.is_null() {
                         for i in 0..len as usize {
                             *c.add(i) = alpha * *b.add(i);
                         }
                     } else {
-                        let o = p(c_old);
                         for i in 0..len as usize {
                             *c.add(i) = *o.add(i) + alpha * *b.add(i);
                         }
@@ -405,7 +447,20 @@ impl FastProgram {
                     if !rank_ok(min_pivot, mag) {
                         return false;
                     }
-                    upper_solve(a, so, d, 0, 0, d, d, nb, (g & !ARENA) as usize, d, 0);
+                    triangular_solve(
+                        Triangle::Upper,
+                        a,
+                        so,
+                        d,
+                        0,
+                        0,
+                        d,
+                        d,
+                        nb,
+                        (g & !ARENA) as usize,
+                        d,
+                        0,
+                    );
                 }
             }
         }
@@ -427,15 +482,7 @@ impl FastProgram {
                         for (i, xi) in xs[..d].iter_mut().enumerate() {
                             *xi = *c.add(i);
                         }
-                        for &(kl, po, pd) in terms {
-                            gemv_sub_with::<Kn>(
-                                d,
-                                pd as usize,
-                                p(kl),
-                                sol.add(po as usize),
-                                xs.as_mut_ptr(),
-                            );
-                        }
+                        sub_terms::<Kn>(&mut xs[..d], terms, &p, sol);
                         for (i, xi) in xs[..d].iter().enumerate() {
                             *x.add(i) = b.sign * xi;
                         }

@@ -120,46 +120,22 @@ pub(crate) fn householder_qr(
     min_diag
 }
 
-/// Solves `R G = B` for `G` where `R` is the upper-triangular `d × d` block of the source
-/// matrix at `(row0, col0)` and `B` its `d × nb` block at `(row0, bcol0)`. `G` is written to
-/// the column-major `d × nb` matrix at `(goff, gld)` starting at row `grow0`.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn upper_solve(
-    a: &mut [f64],
-    off: usize,
-    ld: usize,
-    row0: usize,
-    col0: usize,
-    d: usize,
-    bcol0: usize,
-    nb: usize,
-    goff: usize,
-    gld: usize,
-    grow0: usize,
-) {
-    for k in 0..nb {
-        let gs = at(goff, gld, grow0, k);
-        let bs = at(off, ld, row0, bcol0 + k);
-        for i in 0..d {
-            a[gs + i] = a[bs + i];
-        }
-        for i in (0..d).rev() {
-            let gi = a[gs + i] / a[at(off, ld, row0 + i, col0 + i)];
-            a[gs + i] = gi;
-            if gi != 0.0 {
-                let rc = at(off, ld, row0, col0 + i);
-                for t in 0..i {
-                    a[gs + t] -= a[rc + t] * gi;
-                }
-            }
-        }
-    }
+/// Which triangle of a block [`triangular_solve`] reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Triangle {
+    /// Upper-triangular `R`: back substitution, the last row first.
+    Upper,
+    /// Lower-triangular `L`: forward substitution, the first row first.
+    Lower,
 }
 
-/// Solves `L G = B` for `G` where `L` is the lower-triangular `n × n` block at `(row0, col0)`
-/// and `B` the `n × nb` block at `(row0, bcol0)`; `G` goes to `(goff, gld)` from row `grow0`.
+/// Solves `T G = B` for `G` where `T` is the `tri` triangle of the `n × n` block of the source
+/// matrix at `(row0, col0)` and `B` its `n × nb` block at `(row0, bcol0)`. `G` is written to the
+/// column-major `n × nb` matrix at `(goff, gld)` starting at row `grow0`.
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn lower_solve(
+#[inline]
+pub(crate) fn triangular_solve(
+    tri: Triangle,
     a: &mut [f64],
     off: usize,
     ld: usize,
@@ -178,13 +154,22 @@ pub(crate) fn lower_solve(
         for i in 0..n {
             a[gs + i] = a[bs + i];
         }
-        for i in 0..n {
+        for step in 0..n {
+            let i = match tri {
+                Triangle::Upper => n - 1 - step,
+                Triangle::Lower => step,
+            };
             let gi = a[gs + i] / a[at(off, ld, row0 + i, col0 + i)];
             a[gs + i] = gi;
             if gi != 0.0 {
-                let lc = at(off, ld, row0, col0 + i);
-                for t in i + 1..n {
-                    a[gs + t] -= a[lc + t] * gi;
+                // Column i of T, the rows not yet solved.
+                let col = at(off, ld, row0, col0 + i);
+                let rows = match tri {
+                    Triangle::Upper => 0..i,
+                    Triangle::Lower => i + 1..n,
+                };
+                for t in rows {
+                    a[gs + t] -= a[col + t] * gi;
                 }
             }
         }

@@ -3,8 +3,8 @@
 use crate::fast::RunIo;
 use crate::graph::FactorKind;
 use crate::kernels::{
-    apply_q, at, gemm_sub, householder_qr, lower_solve, lq_right, lu_in_place, rank_ok,
-    upper_solve, LU_PIVOT_TOL,
+    apply_q, at, gemm_sub, householder_qr, lq_right, lu_in_place, rank_ok, triangular_solve,
+    Triangle, LU_PIVOT_TOL,
 };
 use crate::plan::{DenseStep, NumStep, Plan};
 use crate::ElimError;
@@ -214,7 +214,7 @@ impl Plan {
                                 variables: self.names_of(k),
                             });
                         }
-                        upper_solve(a, so, d, 0, 0, d, d, nb, goff, d, 0);
+                        triangular_solve(Triangle::Upper, a, so, d, 0, 0, d, d, nb, goff, d, 0);
                     }
                     for t in targets {
                         let sf = &self.factors[t.src];
@@ -411,8 +411,8 @@ impl Plan {
             let rhs = ds.ncols - 1;
             let gc = goff + mh * d;
             let solve_g = |a: &mut [f64]| {
-                upper_solve(a, so, r, 0, 0, d, d, mh, goff, d, 0);
-                upper_solve(a, so, r, 0, 0, d, rhs, 1, gc, d, 0);
+                triangular_solve(Triangle::Upper, a, so, r, 0, 0, d, d, mh, goff, d, 0);
+                triangular_solve(Triangle::Upper, a, so, r, 0, 0, d, rhs, 1, gc, d, 0);
             };
             let substitute = |a: &mut [f64], row0: usize, nr: usize| {
                 gemm_sub(a, nr, d, mh, (so, r, row0, d), (so, r, row0, 0), (goff, d));
@@ -436,7 +436,7 @@ impl Plan {
                 if !rank_ok(min_diag, mag_hard) {
                     return Err(());
                 }
-                lower_solve(a, so, r, 0, 0, rh, d, nb, goff, d, 0);
+                triangular_solve(Triangle::Lower, a, so, r, 0, 0, rh, d, nb, goff, d, 0);
                 gemm_sub(a, ds.r_s, rh, nb, (so, r, rh, d), (so, r, rh, 0), (goff, d));
             }
             let ny = d - rh;
@@ -444,7 +444,7 @@ impl Plan {
             if !rank_ok(min_diag, mag_soft.max(mag_hard)) {
                 return Err(());
             }
-            upper_solve(a, so, r, rh, rh, ny, d, nb, goff, d, rh);
+            triangular_solve(Triangle::Upper, a, so, r, rh, rh, ny, d, nb, goff, d, rh);
             if rh > 0 {
                 apply_q(a, goff, d, nb, rh, self.v_off, self.beta_off);
             }

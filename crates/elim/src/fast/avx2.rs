@@ -5,6 +5,7 @@
 //!
 //! Results differ from the portable kernels in the last bits (fused multiply-adds round once).
 
+use super::blocks::GemmArgs;
 use super::Shape;
 use std::arch::x86_64::*;
 
@@ -110,13 +111,14 @@ unsafe fn dot6(a: *const f64, b: *const f64) -> f64 {
 /// checked on entry to the executor); outputs overlap no input (C_old may be C: each entry is
 /// read before it is written).
 #[inline(always)]
-unsafe fn gemm6<const K: usize, const N: usize>(
-    alpha: f64,
-    a: *const f64,
-    b: *const f64,
-    c_old: *const f64,
-    c: *mut f64,
-) {
+unsafe fn gemm6<const K: usize, const N: usize>(g: GemmArgs) {
+    let GemmArgs {
+        alpha,
+        a,
+        b,
+        c_old,
+        c,
+    } = g;
     for j in 0..N {
         let acc = mat6_vec::<K>(a, b.add(j * K));
         let out = if c_old.is_null() {
@@ -137,13 +139,14 @@ unsafe fn gemm6<const K: usize, const N: usize>(
 /// checked on entry to the executor); outputs overlap no input (C_old may be C: each entry is
 /// read before it is written).
 #[inline(always)]
-unsafe fn gemm1x6<const N: usize>(
-    alpha: f64,
-    a: *const f64,
-    b: *const f64,
-    c_old: *const f64,
-    c: *mut f64,
-) {
+unsafe fn gemm1x6<const N: usize>(g: GemmArgs) {
+    let GemmArgs {
+        alpha,
+        a,
+        b,
+        c_old,
+        c,
+    } = g;
     for j in 0..N {
         let s = alpha * dot6(a, b.add(6 * j));
         *c.add(j) = if c_old.is_null() {
@@ -161,27 +164,20 @@ unsafe fn gemm1x6<const N: usize>(
 /// AVX2 and FMA available; pointers valid for the shapes, `c` not overlapping the inputs
 /// (it may equal `c_old`).
 #[inline(always)]
-pub(super) unsafe fn gemm(
-    shape: Shape,
-    alpha: f64,
-    a: *const f64,
-    b: *const f64,
-    c_old: *const f64,
-    c: *mut f64,
-) -> bool {
+pub(super) unsafe fn gemm(shape: Shape, g: GemmArgs) -> bool {
     match shape {
-        Shape::S666 => gemm6::<6, 6>(alpha, a, b, c_old, c),
-        Shape::S663 => gemm6::<6, 3>(alpha, a, b, c_old, c),
-        Shape::S661 => gemm6::<6, 1>(alpha, a, b, c_old, c),
-        Shape::S636 => gemm6::<3, 6>(alpha, a, b, c_old, c),
-        Shape::S633 => gemm6::<3, 3>(alpha, a, b, c_old, c),
-        Shape::S631 => gemm6::<3, 1>(alpha, a, b, c_old, c),
-        Shape::S616 => gemm6::<1, 6>(alpha, a, b, c_old, c),
-        Shape::S613 => gemm6::<1, 3>(alpha, a, b, c_old, c),
-        Shape::S611 => gemm6::<1, 1>(alpha, a, b, c_old, c),
-        Shape::S166 => gemm1x6::<6>(alpha, a, b, c_old, c),
-        Shape::S163 => gemm1x6::<3>(alpha, a, b, c_old, c),
-        Shape::S161 => gemm1x6::<1>(alpha, a, b, c_old, c),
+        Shape::S666 => gemm6::<6, 6>(g),
+        Shape::S663 => gemm6::<6, 3>(g),
+        Shape::S661 => gemm6::<6, 1>(g),
+        Shape::S636 => gemm6::<3, 6>(g),
+        Shape::S633 => gemm6::<3, 3>(g),
+        Shape::S631 => gemm6::<3, 1>(g),
+        Shape::S616 => gemm6::<1, 6>(g),
+        Shape::S613 => gemm6::<1, 3>(g),
+        Shape::S611 => gemm6::<1, 1>(g),
+        Shape::S166 => gemm1x6::<6>(g),
+        Shape::S163 => gemm1x6::<3>(g),
+        Shape::S161 => gemm1x6::<1>(g),
         _ => return false,
     }
     true

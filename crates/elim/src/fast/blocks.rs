@@ -6,6 +6,17 @@
 
 use super::{Loc, Shape};
 
+/// The operands of `C = C_old + α A B` (column-major blocks; `c_old` null: zero), one value
+/// for every copy of the product ([`gemm`], [`Kernels::gemm`], the AVX2 kernels).
+#[derive(Clone, Copy)]
+pub(super) struct GemmArgs {
+    pub alpha: f64,
+    pub a: *const f64,
+    pub b: *const f64,
+    pub c_old: *const f64,
+    pub c: *mut f64,
+}
+
 /// Specialised block kernels the executor is instantiated with: each returns `false` for a
 /// shape it does not cover, which then runs on the portable kernels ([`gemm`], [`gemv_sub`]).
 pub(super) trait Kernels {
@@ -17,14 +28,7 @@ pub(super) trait Kernels {
     /// (lengths checked on entry to the executor); outputs overlap no input (C_old may be C: each
     /// entry is read before it is written).
     #[inline(always)]
-    unsafe fn gemm(
-        _shape: Shape,
-        _alpha: f64,
-        _a: *const f64,
-        _b: *const f64,
-        _c_old: *const f64,
-        _c: *mut f64,
-    ) -> bool {
+    unsafe fn gemm(_shape: Shape, _g: GemmArgs) -> bool {
         false
     }
     /// `x −= K s` with K: d × n column-major.
@@ -56,15 +60,8 @@ impl Kernels for Avx2 {
     /// (lengths checked on entry to the executor); outputs overlap no input (C_old may be C: each
     /// entry is read before it is written).
     #[inline(always)]
-    unsafe fn gemm(
-        shape: Shape,
-        alpha: f64,
-        a: *const f64,
-        b: *const f64,
-        c_old: *const f64,
-        c: *mut f64,
-    ) -> bool {
-        super::avx2::gemm(shape, alpha, a, b, c_old, c)
+    unsafe fn gemm(shape: Shape, g: GemmArgs) -> bool {
+        super::avx2::gemm(shape, g)
     }
     /// # Safety
     /// Every pointer is valid for the block it names, column-major, of the sizes its shape or
@@ -108,45 +105,43 @@ pub(super) unsafe fn gemv_sub_with<Kn: Kernels>(
 /// (lengths checked on entry to the executor); outputs overlap no input (C_old may be C: each
 /// entry is read before it is written).
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub(super) unsafe fn gemm(
-    shape: Shape,
-    (m, k, n): (u8, u8, u8),
-    alpha: f64,
-    a: *const f64,
-    b: *const f64,
-    c_old: *const f64,
-    c: *mut f64,
-) {
+pub(super) unsafe fn gemm(shape: Shape, (m, k, n): (u8, u8, u8), g: GemmArgs) {
     match shape {
-        Shape::S666 => gemm_fixed::<6, 6, 6>(alpha, a, b, c_old, c),
-        Shape::S663 => gemm_fixed::<6, 6, 3>(alpha, a, b, c_old, c),
-        Shape::S661 => gemm_fixed::<6, 6, 1>(alpha, a, b, c_old, c),
-        Shape::S636 => gemm_fixed::<6, 3, 6>(alpha, a, b, c_old, c),
-        Shape::S633 => gemm_fixed::<6, 3, 3>(alpha, a, b, c_old, c),
-        Shape::S631 => gemm_fixed::<6, 3, 1>(alpha, a, b, c_old, c),
-        Shape::S616 => gemm_fixed::<6, 1, 6>(alpha, a, b, c_old, c),
-        Shape::S613 => gemm_fixed::<6, 1, 3>(alpha, a, b, c_old, c),
-        Shape::S611 => gemm_fixed::<6, 1, 1>(alpha, a, b, c_old, c),
-        Shape::S366 => gemm_fixed::<3, 6, 6>(alpha, a, b, c_old, c),
-        Shape::S363 => gemm_fixed::<3, 6, 3>(alpha, a, b, c_old, c),
-        Shape::S361 => gemm_fixed::<3, 6, 1>(alpha, a, b, c_old, c),
-        Shape::S336 => gemm_fixed::<3, 3, 6>(alpha, a, b, c_old, c),
-        Shape::S333 => gemm_fixed::<3, 3, 3>(alpha, a, b, c_old, c),
-        Shape::S331 => gemm_fixed::<3, 3, 1>(alpha, a, b, c_old, c),
-        Shape::S316 => gemm_fixed::<3, 1, 6>(alpha, a, b, c_old, c),
-        Shape::S313 => gemm_fixed::<3, 1, 3>(alpha, a, b, c_old, c),
-        Shape::S311 => gemm_fixed::<3, 1, 1>(alpha, a, b, c_old, c),
-        Shape::S166 => gemm_fixed::<1, 6, 6>(alpha, a, b, c_old, c),
-        Shape::S163 => gemm_fixed::<1, 6, 3>(alpha, a, b, c_old, c),
-        Shape::S161 => gemm_fixed::<1, 6, 1>(alpha, a, b, c_old, c),
-        Shape::S136 => gemm_fixed::<1, 3, 6>(alpha, a, b, c_old, c),
-        Shape::S133 => gemm_fixed::<1, 3, 3>(alpha, a, b, c_old, c),
-        Shape::S131 => gemm_fixed::<1, 3, 1>(alpha, a, b, c_old, c),
-        Shape::S116 => gemm_fixed::<1, 1, 6>(alpha, a, b, c_old, c),
-        Shape::S113 => gemm_fixed::<1, 1, 3>(alpha, a, b, c_old, c),
-        Shape::S111 => gemm_fixed::<1, 1, 1>(alpha, a, b, c_old, c),
+        Shape::S666 => gemm_fixed::<6, 6, 6>(g),
+        Shape::S663 => gemm_fixed::<6, 6, 3>(g),
+        Shape::S661 => gemm_fixed::<6, 6, 1>(g),
+        Shape::S636 => gemm_fixed::<6, 3, 6>(g),
+        Shape::S633 => gemm_fixed::<6, 3, 3>(g),
+        Shape::S631 => gemm_fixed::<6, 3, 1>(g),
+        Shape::S616 => gemm_fixed::<6, 1, 6>(g),
+        Shape::S613 => gemm_fixed::<6, 1, 3>(g),
+        Shape::S611 => gemm_fixed::<6, 1, 1>(g),
+        Shape::S366 => gemm_fixed::<3, 6, 6>(g),
+        Shape::S363 => gemm_fixed::<3, 6, 3>(g),
+        Shape::S361 => gemm_fixed::<3, 6, 1>(g),
+        Shape::S336 => gemm_fixed::<3, 3, 6>(g),
+        Shape::S333 => gemm_fixed::<3, 3, 3>(g),
+        Shape::S331 => gemm_fixed::<3, 3, 1>(g),
+        Shape::S316 => gemm_fixed::<3, 1, 6>(g),
+        Shape::S313 => gemm_fixed::<3, 1, 3>(g),
+        Shape::S311 => gemm_fixed::<3, 1, 1>(g),
+        Shape::S166 => gemm_fixed::<1, 6, 6>(g),
+        Shape::S163 => gemm_fixed::<1, 6, 3>(g),
+        Shape::S161 => gemm_fixed::<1, 6, 1>(g),
+        Shape::S136 => gemm_fixed::<1, 3, 6>(g),
+        Shape::S133 => gemm_fixed::<1, 3, 3>(g),
+        Shape::S131 => gemm_fixed::<1, 3, 1>(g),
+        Shape::S116 => gemm_fixed::<1, 1, 6>(g),
+        Shape::S113 => gemm_fixed::<1, 1, 3>(g),
+        Shape::S111 => gemm_fixed::<1, 1, 1>(g),
         Shape::Other => {
+            let GemmArgs {
+                alpha,
+                a,
+                b,
+                c_old,
+                c,
+            } = g;
             let (m, k, n) = (m as usize, k as usize, n as usize);
             for j in 0..n {
                 for i in 0..m {
@@ -173,13 +168,14 @@ pub(super) unsafe fn gemm(
 /// entry is read before it is written).
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // index loops read like the math and unroll fully
-pub(super) unsafe fn gemm_fixed<const M: usize, const K: usize, const N: usize>(
-    alpha: f64,
-    a: *const f64,
-    b: *const f64,
-    c_old: *const f64,
-    c: *mut f64,
-) {
+pub(super) unsafe fn gemm_fixed<const M: usize, const K: usize, const N: usize>(g: GemmArgs) {
+    let GemmArgs {
+        alpha,
+        a,
+        b,
+        c_old,
+        c,
+    } = g;
     // Column by column of C: acc = Σ_t A[:, t] B[t, j], streaming A's columns.
     let a = &*(a as *const [[f64; M]; K]);
     let b = &*(b as *const [[f64; K]; N]);
@@ -213,7 +209,7 @@ pub(super) unsafe fn gemm_fixed<const M: usize, const K: usize, const N: usize>(
 /// A dense-LU step of a `D`-dimensional frontal on fixed-size arrays: LU with partial pivoting
 /// of the pivot block `A_x` (`ax`, column-major `D × D`), then `G = A_x⁻¹ [B_1 | … | b]` for
 /// the blocks `cols` (`D` rows, `nc` columns each, the rhs last) written to `g` (`D × nb`).
-/// The arithmetic and the pivot test of `lu_in_place` + `upper_solve` (the row swaps of the
+/// The arithmetic and the pivot test of `lu_in_place` + `triangular_solve` (upper) (the row swaps of the
 /// pivot block kept as a permutation and applied to each column of `B`): `None` if a pivot is
 /// at most `tol` times the largest coefficient but the rhs, else the smallest |pivot|.
 ///
@@ -325,18 +321,33 @@ pub(super) unsafe fn back_fixed<const D: usize, Kn: Kernels>(
     x: *mut f64,
 ) {
     let mut acc: [f64; D] = *(c as *const [f64; D]);
+    sub_terms::<Kn>(&mut acc, terms, p, sol);
+    let x = &mut *(x as *mut [f64; D]);
+    for (xi, a) in x.iter_mut().zip(&acc) {
+        *xi = sign * a;
+    }
+}
+
+/// `acc −= Σ K_v s_v` over the `terms` of one conditional (`acc`: its d entries; the gain
+/// `K_v` at `p(loc)`, d × n, and `s_v` the solution entries at its offset).
+///
+/// # Safety
+/// As [`back_fixed`].
+#[inline(always)]
+pub(super) unsafe fn sub_terms<Kn: Kernels>(
+    acc: &mut [f64],
+    terms: &[(Loc, u32, u16)],
+    p: &impl Fn(Loc) -> *const f64,
+    sol: *mut f64,
+) {
     for &(kl, po, pd) in terms {
         gemv_sub_with::<Kn>(
-            D,
+            acc.len(),
             pd as usize,
             p(kl),
             sol.add(po as usize),
             acc.as_mut_ptr(),
         );
-    }
-    let x = &mut *(x as *mut [f64; D]);
-    for (xi, a) in x.iter_mut().zip(&acc) {
-        *xi = sign * a;
     }
 }
 

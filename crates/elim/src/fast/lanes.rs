@@ -17,8 +17,8 @@
 //! have them (the default target is SSE2 only). The buffers are [`LaneBuf`]s, aligned to a
 //! cache line.
 
-use super::{FastProgram, MagTerm, Op, Shape, ARENA, NONE};
-use crate::kernels::{lu_in_place, rank_ok, upper_solve, LU_PIVOT_TOL};
+use super::{FastProgram, MagTerm, Op, Shape, ARENA};
+use crate::kernels::{lu_in_place, rank_ok, triangular_solve, Triangle, LU_PIVOT_TOL};
 #[cfg(target_arch = "x86_64")]
 use crate::simd::{Avx2, Avx512};
 use crate::simd::{Lane, LaneBuf, Portable, Simd, LANES};
@@ -129,41 +129,21 @@ unsafe fn run<M: Simd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
     let pm = |l: u32| -> *mut Lane { unsafe { ar.add((l & !ARENA) as usize) } };
     for op in &fast.ops {
         match *op {
-            Op::Gemm {
-                shape,
-                m,
-                k,
-                n,
-                alpha,
-                a,
-                b,
-                c_old,
-                c_new,
-            } => {
-                let c_old = if c_old == NONE {
-                    std::ptr::null()
-                } else {
-                    p(c_old)
-                };
+            Op::Gemm(op) => {
+                let (a, b, c_old, c) = op.operands(p, pm);
+                let dims = (op.m, op.k, op.n);
                 // SAFETY: plan-time lane locations in bounds (checked by `solve_lanes`); CPU has `M`.
-                unsafe { gemm::<M>(shape, (m, k, n), alpha, p(a), p(b), c_old, pm(c_new)) }
+                unsafe { gemm::<M>(op.shape, dims, op.alpha, a, b, c_old, c) }
             }
-            Op::Axpy {
-                len,
-                alpha,
-                b,
-                c_old,
-                c_new,
-            } => unsafe {
+            Op::Axpy(op) => unsafe {
                 // SAFETY: plan-time lane locations in bounds (checked by `solve_lanes`); CPU has `M`.
-                let (b, c) = (p(b), pm(c_new));
-                let al = M::splat(alpha);
-                if c_old == NONE {
+                let (b, o, c) = op.operands(p, pm);
+                let (len, al) = (op.len, M::splat(op.alpha));
+                if o.is_null() {
                     for i in 0..len as usize {
                         M::load(&*b.add(i)).mul(al).store(&mut *c.add(i));
                     }
                 } else {
-                    let o = p(c_old);
                     for i in 0..len as usize {
                         M::load(&*b.add(i))
                             .madd(al, M::load(&*o.add(i)))
@@ -253,7 +233,7 @@ unsafe fn run<M: Simd>(fast: &FastProgram, ws: &mut LaneWorkspace) -> u32 {
                         good &= !(1 << j);
                         continue;
                     }
-                    upper_solve(s, 0, d, 0, 0, d, d, nb, gs, d, 0);
+                    triangular_solve(Triangle::Upper, s, 0, d, 0, 0, d, d, nb, gs, d, 0);
                     let gp = pm(g);
                     for (i, gi) in s[gs..].iter().enumerate() {
                         // SAFETY: plan-time lane locations in bounds (checked by `solve_lanes`); CPU has `M`.
@@ -607,7 +587,7 @@ mod tests {
         let fast = plan.fast.as_ref().unwrap();
         assert!(fast.ops.iter().any(|op| matches!(op, Op::Lu { d: 6, .. })));
         assert!(fast.ops.iter().any(|op| matches!(op, Op::Lu { d: 1, .. })));
-        assert!(fast.ops.iter().any(|op| matches!(op, Op::Axpy { .. })));
+        assert!(fast.ops.iter().any(|op| matches!(op, Op::Axpy(_))));
         let mut sets: Vec<Vec<f64>> = (0..LANES as u64).map(|s| fill(&g, &factors, s)).collect();
         let singular = |v: &mut Vec<f64>, f: crate::FactorId| {
             for e in &mut v[g.block_range(f, 0)] {

@@ -4,7 +4,9 @@
 //! magnitude terms ([`MagTerm`]) and the back-substitution.
 
 use super::{FactorOrigin, NumStep, Plan};
-use crate::fast::{Back, FastProgram, History, Loc, MagTerm, Op, Shape, ARENA, NONE};
+use crate::fast::{
+    AxpyOp, Back, FastProgram, GemmOp, History, Loc, MagTerm, Op, Shape, ARENA, NONE,
+};
 use crate::graph::{BlockKind, FactorKind, VarId};
 
 struct Lower {
@@ -161,7 +163,7 @@ pub(super) fn lower(plan: &Plan) -> Option<FastProgram> {
                     low.alloc(r * n)
                 };
                 match x_kind {
-                    BlockKind::Dense => ops.push(Op::Gemm {
+                    BlockKind::Dense => ops.push(Op::Gemm(GemmOp {
                         shape: Shape::of(r, d, n),
                         m: r as u8,
                         k: d as u8,
@@ -171,14 +173,14 @@ pub(super) fn lower(plan: &Plan) -> Option<FastProgram> {
                         b,
                         c_old,
                         c_new,
-                    }),
-                    _ => ops.push(Op::Axpy {
+                    })),
+                    _ => ops.push(Op::Axpy(AxpyOp {
                         len: (r * n) as u16,
                         alpha: -csign * x_kind.sign().unwrap_or(1.0),
                         b,
                         c_old,
                         c_new,
-                    }),
+                    })),
                 }
                 c_new
             };
