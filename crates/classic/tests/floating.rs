@@ -39,6 +39,17 @@ fn check(name: &str) {
         worst[3] = worst[3].max(assert_close("h", &h, &case.h));
         let gt = gravity_torques_ff(&robot, &case.q, &g).unwrap();
         worst[4] = worst[4].max(assert_close("g", &gt, &case.g));
+        // Hybrid dynamics with `known` (the given q̈ and τ) against the expected (q̈, τ); the
+        // larger error.
+        let hybrid_err =
+            |what: &str, known: &[Known], given: [&[f64]; 2], expected: [&[f64]; 2]| {
+                let (a, t) = hybrid_ff(
+                    &robot, &case.q, &case.v, known, given[0], given[1], &g, None,
+                )
+                .unwrap();
+                let e_a = assert_close(&format!("{what} qdd"), &a, expected[0]);
+                e_a.max(assert_close(&format!("{what} tau"), &t, expected[1]))
+            };
         // Hybrid: the reference's known-q̈ set is joints only; the root is force-known.
         let hy = &case.hybrid;
         let mut known = vec![Known::Tau; robot.dof() + 1];
@@ -46,48 +57,18 @@ fn check(name: &str) {
             assert!(k >= 6, "the reference root is force-known");
             known[k - 5] = Known::Qdd;
         }
-        let (a, t) = hybrid_ff(
-            &robot,
-            &case.q,
-            &case.v,
-            &known,
-            &hy.a_full,
-            &hy.tau_full,
-            &g,
-            None,
-        )
-        .unwrap();
-        worst[5] = worst[5].max(assert_close("hybrid qdd", &a, &hy.a_full));
-        worst[5] = worst[5].max(assert_close("hybrid tau", &t, &hy.tau_full));
+        let full = [&hy.a_full[..], &hy.tau_full];
+        worst[5] = worst[5].max(hybrid_err("hybrid", &known, full, full));
         // The root q̈-known (every joint too): inverse dynamics.
-        let (_, t) = hybrid_ff(
-            &robot,
-            &case.q,
-            &case.v,
-            &vec![Known::Qdd; robot.dof() + 1],
-            &case.a,
-            &vec![0.0; nv],
-            &g,
-            None,
-        )
-        .unwrap();
-        worst[6] = worst[6].max(assert_close("hybrid as rnea", &t, &case.tau_rnea));
+        let all_qdd = vec![Known::Qdd; robot.dof() + 1];
+        let (zeros, rnea) = (vec![0.0; nv], [&case.a[..], &case.tau_rnea]);
+        let e = hybrid_err("hybrid as rnea", &all_qdd, [&case.a, &zeros], rnea);
+        worst[6] = worst[6].max(e);
         // The root q̈-known, the joints τ-known: Pinocchio's values again.
         let mut known = vec![Known::Tau; robot.dof() + 1];
         known[0] = Known::Qdd;
-        let (a, t) = hybrid_ff(
-            &robot,
-            &case.q,
-            &case.v,
-            &known,
-            &case.a_aba,
-            &case.tau,
-            &g,
-            None,
-        )
-        .unwrap();
-        worst[6] = worst[6].max(assert_close("hybrid root-acc qdd", &a, &case.a_aba));
-        worst[6] = worst[6].max(assert_close("hybrid root-acc tau", &t, &case.tau));
+        let aba = [&case.a_aba[..], &case.tau];
+        worst[6] = worst[6].max(hybrid_err("hybrid root-acc", &known, aba, aba));
     }
     eprintln!(
         "{name}: max error rnea {:.1e} aba {:.1e} M {:.1e} h {:.1e} g {:.1e} hybrid {:.1e} hybrid (root q̈ known) {:.1e}",
