@@ -6,7 +6,7 @@
 //!   against the block formula from the inverse-dynamics Jacobians;
 //! * no allocation per call.
 
-use fgdyn_dynamics::{Derivatives, DynamicsGraph, DynamicsPlan, Input, Known, Ordering, Output};
+use fgdyn_dynamics::{Derivatives, DynamicsGraph, DynamicsPlan, Input, Known, Ordering};
 use fgdyn_model::Robot;
 use fgdyn_spatial::Vec3;
 use fgdyn_testdata::{reference_dir, thread_allocations, CountingAllocator};

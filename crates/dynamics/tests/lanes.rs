@@ -76,77 +76,10 @@ fn inputs(states: &[State]) -> Vec<Input<'_>> {
         .collect()
 }
 
-fn close(what: &str, got: &[f64], expected: &[f64]) {
-    assert_eq!(got.len(), expected.len(), "{what}");
-    for (k, (g, e)) in got.iter().zip(expected).enumerate() {
-        assert!(
-            (g - e).abs() <= 1e-10 * e.abs().max(1.0),
-            "{what}[{k}]: lanes {g}, scalar {e}"
-        );
-    }
-}
-
-fn same_output(what: &str, got: &Output, expected: &Output) {
-    close(&format!("{what} qdd"), &got.qdd, &expected.qdd);
-    close(&format!("{what} tau"), &got.tau, &expected.tau);
-    for (name, g, e) in [
-        ("twist", &got.twist, &expected.twist),
-        ("twist_accel", &got.twist_accel, &expected.twist_accel),
-        ("wrench", &got.wrench, &expected.wrench),
-    ] {
-        let flat = |v: &Vec<Twist>| v.iter().flat_map(|t| t.iter().copied()).collect::<Vec<_>>();
-        close(&format!("{what} {name}"), &flat(g), &flat(e));
-    }
-}
-
-/// Batch (1 and 2 threads) against one `solve_into` per state.
+/// Batch (1 and 2 threads) against one `solve_into` per state, to 1e-10 relative
+/// ([`check_batch_tol`]).
 fn check_batch(what: &str, plan: &DynamicsPlan, inputs: &[Input]) {
-    let mut ws = plan.new_workspace();
-    let expected: Vec<Result<Output, String>> = inputs
-        .iter()
-        .map(|i| {
-            let mut o = Output::default();
-            plan.solve_into(&mut ws, i, &mut o)
-                .map(|()| o)
-                .map_err(|e| e.to_string())
-        })
-        .collect();
-    let first_err = expected
-        .iter()
-        .enumerate()
-        .find_map(|(k, r)| r.as_ref().err().map(|e| (k, e.clone())));
-    for threads in [1, 2] {
-        let mut outputs = vec![Output::default(); inputs.len()];
-        let result = solve_batch(plan, inputs, &mut outputs, threads);
-        assert_eq!(
-            result.map_err(|(k, e)| (k, e.to_string())),
-            first_err.clone().map_or(Ok(()), Err),
-            "{what}, {threads} threads"
-        );
-        for (k, (got, exp)) in outputs.iter().zip(&expected).enumerate() {
-            if let Ok(exp) = exp {
-                same_output(&format!("{what}, {threads} threads, state {k}"), got, exp);
-            }
-        }
-        // The joint-only batch: the same q̈ and τ and the same first error.
-        let n = plan.dynamics_graph().robot().dof();
-        let mut bws = plan.new_batch_workspace(threads);
-        let (mut qdd, mut tau) = (vec![0.0; inputs.len() * n], vec![0.0; inputs.len() * n]);
-        let result = solve_batch_joints_into(plan, &mut bws, inputs, &mut qdd, &mut tau);
-        assert_eq!(
-            result.map_err(|(k, e)| (k, e.to_string())),
-            first_err.clone().map_or(Ok(()), Err),
-            "{what}, {threads} threads, joints only"
-        );
-        for (k, exp) in expected.iter().enumerate() {
-            if let Ok(exp) = exp {
-                let at = k * n..(k + 1) * n;
-                let what = format!("{what}, {threads} threads, joints only, state {k}");
-                close(&format!("{what} qdd"), &qdd[at.clone()], &exp.qdd);
-                close(&format!("{what} tau"), &tau[at], &exp.tau);
-            }
-        }
-    }
+    check_batch_tol(what, plan, inputs, 1e-10);
 }
 
 fn problems(robot: &Robot, hybrid_seed: u64) -> Vec<(String, Vec<Known>, Vec<Ordering>)> {
@@ -286,40 +219,56 @@ fn with_gravity(mut i: Input<'_>, gravity: Vec3) -> Input<'_> {
     i
 }
 
+/// Pinocchio's RNEA τ (known q̈) or ABA q̈ (known τ) of every case of `r` (its gravity) through
+/// the lanes of `robot` under each `(ordering, known)` of `runs`, on `threads` threads.
+fn check_rnea_aba(
+    name: &str,
+    r: &Reference,
+    robot: &Robot,
+    runs: &[(Ordering, Known)],
+    threads: usize,
+) {
+    let gravity = Vec3::from(r.gravity);
+    let joints = robot.dof() + usize::from(robot.floating_base.is_some());
+    let zeros = vec![0.0; robot.nv()];
+    for (ordering, known) in runs {
+        let plan = DynamicsGraph::new(robot, &vec![*known; joints])
+            .unwrap()
+            .plan(ordering)
+            .unwrap();
+        let ins: Vec<Input> = r
+            .cases
+            .iter()
+            .map(|c| match known {
+                Known::Qdd => with_gravity(Input::new(&c.q, &c.v, &c.a, &zeros), gravity),
+                Known::Tau => with_gravity(Input::new(&c.q, &c.v, &zeros, &c.tau), gravity),
+            })
+            .collect();
+        assert!(ins.len() > 1, "a lane group");
+        let mut outputs = vec![Output::default(); ins.len()];
+        solve_batch(&plan, &ins, &mut outputs, threads).unwrap();
+        for (c, out) in r.cases.iter().zip(&outputs) {
+            let what = format!("{name} {}", ordering.name());
+            match known {
+                Known::Qdd => assert_close(&format!("{what} tau"), &out.tau, &c.tau_rnea),
+                Known::Tau => assert_close(&format!("{what} qdd"), &out.qdd, &c.a_aba),
+            };
+        }
+    }
+}
+
 #[test]
 fn lanes_match_pinocchio() {
     for name in ROBOTS {
         let (r, robot) = robot(name);
         let n = robot.dof();
         let gravity = Vec3::from(r.gravity);
-        let zeros = vec![0.0; n];
-        for (ordering, known) in [
+        let runs = [
             (Ordering::Rnea, Known::Qdd),
             (Ordering::Aba, Known::Tau),
             (Ordering::Crba, Known::Tau),
-        ] {
-            let plan = DynamicsGraph::new(&robot, &vec![known; n])
-                .unwrap()
-                .plan(&ordering)
-                .unwrap();
-            let ins: Vec<Input> = r
-                .cases
-                .iter()
-                .map(|c| match known {
-                    Known::Qdd => with_gravity(Input::new(&c.q, &c.v, &c.a, &zeros), gravity),
-                    Known::Tau => with_gravity(Input::new(&c.q, &c.v, &zeros, &c.tau), gravity),
-                })
-                .collect();
-            let mut outputs = vec![Output::default(); ins.len()];
-            solve_batch(&plan, &ins, &mut outputs, 1).unwrap();
-            for (c, out) in r.cases.iter().zip(&outputs) {
-                let what = format!("{name} {}", ordering.name());
-                match known {
-                    Known::Qdd => assert_close(&format!("{what} tau"), &out.tau, &c.tau_rnea),
-                    Known::Tau => assert_close(&format!("{what} qdd"), &out.qdd, &c.a_aba),
-                };
-            }
-        }
+        ];
+        check_rnea_aba(name, &r, &robot, &runs, 1);
         // Hybrid: the reference's split (the same in every case).
         let hy = &r.cases[0].hybrid;
         let mut known = vec![Known::Tau; n];
@@ -514,31 +463,7 @@ fn floating_base_lanes_equal_single_solves() {
             eprintln!("{what}: lanes vs scalar max relative difference {worst:.1e}");
         }
     }
-    // Pinocchio's values through the lanes (the reference's gravity).
-    let gravity = Vec3::from(r.gravity);
-    let zeros = vec![0.0; nv];
-    for (known, ordering) in [(Known::Qdd, Ordering::Rnea), (Known::Tau, Ordering::Aba)] {
-        let plan = DynamicsGraph::new(&robot, &vec![known; n + 1])
-            .unwrap()
-            .plan(&ordering)
-            .unwrap();
-        let ins: Vec<Input> = r
-            .cases
-            .iter()
-            .map(|c| match known {
-                Known::Qdd => with_gravity(Input::new(&c.q, &c.v, &c.a, &zeros), gravity),
-                Known::Tau => with_gravity(Input::new(&c.q, &c.v, &zeros, &c.tau), gravity),
-            })
-            .collect();
-        assert!(ins.len() > 1, "a lane group");
-        let mut outputs = vec![Output::default(); ins.len()];
-        solve_batch(&plan, &ins, &mut outputs, 2).unwrap();
-        for (c, out) in r.cases.iter().zip(&outputs) {
-            let what = format!("solo12_ff {}", ordering.name());
-            match known {
-                Known::Qdd => assert_close(&format!("{what} tau"), &out.tau, &c.tau_rnea),
-                Known::Tau => assert_close(&format!("{what} qdd"), &out.qdd, &c.a_aba),
-            };
-        }
-    }
+    // Pinocchio's values through the lanes.
+    let runs = [(Ordering::Rnea, Known::Qdd), (Ordering::Aba, Known::Tau)];
+    check_rnea_aba("solo12_ff", &r, &robot, &runs, 2);
 }

@@ -199,7 +199,9 @@ impl DynamicsPlan {
             && !super::refines(input)
     }
 
-    /// [`Self::read_lane`] of q̈ and τ only (state-major, [`fgdyn_model::Robot::nv`] each).
+    /// [`Self::read_lane`] of q̈ and τ only ([`fgdyn_model::Robot::nv`] each): with a floating
+    /// base the root joint's first (as [`DynamicsPlan::solve_into`]: q̈_root = [v̇; ω̇] of V̇_0,
+    /// τ_root = [f; m] of F_0, or the given values), then the joints'.
     fn read_lane_joints(
         &self,
         s: &LaneSolver,
@@ -209,12 +211,27 @@ impl DynamicsPlan {
         tau: &mut [f64],
     ) {
         let sol = s.elim.solution();
-        let ov = if self.layout.base.is_some() {
-            ROOT_NV
-        } else {
-            0
+        let ov = match &self.layout.base {
+            None => 0,
+            Some(b) => {
+                let [accel, wrench] = b.solution;
+                let root_qdd = &mut qdd[..ROOT_NV];
+                match accel {
+                    Some(o) => {
+                        root_qdd.copy_from_slice(&floating::v_from_twist(&get_lane6(sol, o, j)))
+                    }
+                    None => root_qdd.copy_from_slice(&input.qdd[..ROOT_NV]),
+                }
+                let root_tau = &mut tau[..ROOT_NV];
+                match wrench {
+                    Some(o) => {
+                        root_tau.copy_from_slice(&floating::tau_from_wrench(&get_lane6(sol, o, j)))
+                    }
+                    None => root_tau.copy_from_slice(&input.tau[..ROOT_NV]),
+                }
+                ROOT_NV
+            }
         };
-        self.read_lane_root(s, j, input, &mut qdd[..ov], &mut tau[..ov]);
         let (qdd, tau) = (&mut qdd[ov..], &mut tau[ov..]);
         let (gqdd, gtau) = (&input.qdd[ov..], &input.tau[ov..]);
         let lay = &self.layout.solution;
@@ -243,64 +260,24 @@ impl DynamicsPlan {
         }
     }
 
-    /// The root joint's q̈ and τ (6 each) of lane `j` with a floating base (as
-    /// [`DynamicsPlan::solve_into`]: q̈_root = [v̇; ω̇] of V̇_0, τ_root = [f; m] of F_0, or the
-    /// given values); nothing for a fixed base (`qdd`, `tau` empty).
-    fn read_lane_root(
-        &self,
-        s: &LaneSolver,
-        j: usize,
-        input: &Input,
-        qdd: &mut [f64],
-        tau: &mut [f64],
-    ) {
-        let Some(b) = &self.layout.base else {
-            return;
-        };
-        let sol = s.elim.solution();
-        let [accel, wrench] = b.solution;
-        match accel {
-            Some(o) => qdd.copy_from_slice(&floating::v_from_twist(&get_lane6(sol, o, j))),
-            None => qdd.copy_from_slice(&input.qdd[..ROOT_NV]),
-        }
-        match wrench {
-            Some(o) => tau.copy_from_slice(&floating::tau_from_wrench(&get_lane6(sol, o, j))),
-            None => tau.copy_from_slice(&input.tau[..ROOT_NV]),
-        }
-    }
-
     /// The read-back of [`DynamicsPlan::solve_into`] from lane `j`, a lane that was solved:
     /// its inputs were checked finite by the fill and its solution by the lane executor.
-    /// `out` has the robot's sizes.
+    /// `out` has the robot's sizes. q̈ and τ as [`Self::read_lane_joints`], then each joint's
+    /// twist, twist acceleration and wrench.
     fn read_lane(&self, s: &LaneSolver, j: usize, input: &Input, out: &mut Output) {
         assert!(j < LANES, "lane {j}");
+        self.read_lane_joints(s, j, input, &mut out.qdd, &mut out.tau);
         let sol = s.elim.solution();
-        let ov = if self.layout.base.is_some() {
-            ROOT_NV
-        } else {
-            0
-        };
-        let (root_qdd, joint_qdd) = out.qdd.split_at_mut(ov);
-        let (root_tau, joint_tau) = out.tau.split_at_mut(ov);
-        self.read_lane_root(s, j, input, root_qdd, root_tau);
-        let joints = self.layout.solution.iter().zip(&self.graph.known);
         let vectors = out
             .twist
             .iter_mut()
             .zip(out.twist_accel.iter_mut().zip(out.wrench.iter_mut()));
-        let scalars = joint_qdd.iter_mut().zip(joint_tau.iter_mut());
-        let given = input.qdd[ov..].iter().zip(input.tau[ov..].iter());
-        for (i, ((&[va, f, x], known), ((tw, (ta, wr)), ((qdd, tau), (&gqdd, &gtau))))) in
-            joints.zip(vectors.zip(scalars.zip(given))).enumerate()
+        for (i, (&[va, f, _], (tw, (ta, wr)))) in
+            self.layout.solution.iter().zip(vectors).enumerate()
         {
             *tw = get_lane6(&s.twist, 6 * i, j);
             *ta = get_lane6(sol, va, j);
             *wr = get_lane6(sol, f, j);
-            let x = sol[x][j];
-            (*qdd, *tau) = match known {
-                Known::Qdd => (gqdd, x),
-                Known::Tau => (x, gtau),
-            };
         }
     }
 }
@@ -315,6 +292,35 @@ mod tests {
     /// Every copy of the lane fill the CPU can run (portable; AVX2 and AVX-512 on x86-64)
     /// equals the dispatched one (which every other test runs) to rounding: factor values
     /// and twists; fixed bases and a floating one (solo12 with a free-flyer).
+    /// The inputs of owned states `[q, q̇, q̈, τ]`.
+    fn inputs_of(data: &[[Vec<f64>; 4]]) -> Vec<Input<'_>> {
+        data.iter()
+            .map(|[q, qd, qdd, tau]| Input::new(q, qd, qdd, tau))
+            .collect()
+    }
+
+    /// A copy of the lane fill, as the tests call it.
+    type FillCopy = unsafe fn(&DynamicsPlan, &mut LaneSolver, &[Input], u32) -> u32;
+
+    /// The fill copies this CPU runs: the portable one, then AVX2 and AVX-512 where supported.
+    fn fill_copies() -> Vec<(&'static str, FillCopy)> {
+        // SAFETY: `Portable` runs on any CPU.
+        let mut copies: Vec<(&str, FillCopy)> = vec![("portable", |p, s, i, f| unsafe {
+            p.fill_group_impl::<Portable>(s, i, f)
+        })];
+        #[cfg(target_arch = "x86_64")]
+        {
+            use fgdyn_elim::simd::{cpu_level, Level};
+            if cpu_level() >= Level::Avx2 {
+                copies.push(("avx2", DynamicsPlan::fill_group_avx2));
+            }
+            if cpu_level() >= Level::Avx512 {
+                copies.push(("avx512", DynamicsPlan::fill_group_avx512));
+            }
+        }
+        copies
+    }
+
     #[test]
     fn every_fill_copy_equals_the_dispatched_one() {
         for (name, floating) in [
@@ -357,10 +363,7 @@ mod tests {
                     d
                 })
                 .collect();
-            let inputs: Vec<Input> = data
-                .iter()
-                .map(|[q, qd, qdd, tau]| Input::new(q, qd, qdd, tau))
-                .collect();
+            let inputs = inputs_of(&data);
             for (known, ordering) in [(Known::Qdd, Ordering::Rnea), (Known::Tau, Ordering::Aba)] {
                 let plan = DynamicsGraph::new(&robot, &vec![known; joints])
                     .unwrap()
@@ -369,21 +372,7 @@ mod tests {
                 let mut a = plan.new_lane_solver().unwrap();
                 let all = (1 << LANES) - 1;
                 assert_eq!(plan.fill_group(&mut a, &inputs, all), all);
-                type FillCopy = unsafe fn(&DynamicsPlan, &mut LaneSolver, &[Input], u32) -> u32;
-                let mut copies: Vec<(&str, FillCopy)> = vec![("portable", |p, s, i, f| unsafe {
-                    p.fill_group_impl::<Portable>(s, i, f)
-                })];
-                #[cfg(target_arch = "x86_64")]
-                {
-                    use fgdyn_elim::simd::{cpu_level, Level};
-                    if cpu_level() >= Level::Avx2 {
-                        copies.push(("avx2", DynamicsPlan::fill_group_avx2));
-                    }
-                    if cpu_level() >= Level::Avx512 {
-                        copies.push(("avx512", DynamicsPlan::fill_group_avx512));
-                    }
-                }
-                for (what, copy) in copies {
+                for (what, copy) in fill_copies() {
                     let mut b = plan.new_lane_solver().unwrap();
                     // SAFETY: only the copies the CPU supports are listed.
                     let mask = unsafe { copy(&plan, &mut b, &inputs, all) };
@@ -396,10 +385,7 @@ mod tests {
                     let (kn, unk) = if known == Known::Qdd { (2, 3) } else { (3, 2) };
                     bad[6][kn][n / 2] = f64::NEG_INFINITY;
                     bad[7][unk][0] = f64::NAN;
-                    let bad_inputs: Vec<Input> = bad
-                        .iter()
-                        .map(|[q, qd, qdd, tau]| Input::new(q, qd, qdd, tau))
-                        .collect();
+                    let bad_inputs = inputs_of(&bad);
                     let mut c = plan.new_lane_solver().unwrap();
                     let mask = unsafe { copy(&plan, &mut c, &bad_inputs, all) };
                     assert_eq!(mask, all & !(1 << 1 | 1 << 4 | 1 << 6), "{what}");
@@ -445,10 +431,7 @@ mod tests {
                 })
             })
             .collect();
-        let full: Vec<Input> = data
-            .iter()
-            .map(|[q, qd, qdd, tau]| Input::new(q, qd, qdd, tau))
-            .collect();
+        let full = inputs_of(&data);
         let short = vec![0.0; n - 1];
         let [_, qd1, qdd1, tau1] = &data[1];
         // Lane 0: the wrong size (not filled); lanes 1 and 3 filled; 4 inputs only.
@@ -467,21 +450,7 @@ mod tests {
             let all = (1 << LANES) - 1;
             let mut a = plan.new_lane_solver().unwrap();
             assert_eq!(plan.fill_group(&mut a, &full, all), all);
-            type FillCopy = unsafe fn(&DynamicsPlan, &mut LaneSolver, &[Input], u32) -> u32;
-            // SAFETY: `Portable` runs on any CPU.
-            let mut copies: Vec<(&str, FillCopy)> = vec![("portable", |p, s, i, f| unsafe {
-                p.fill_group_impl::<Portable>(s, i, f)
-            })];
-            #[cfg(target_arch = "x86_64")]
-            {
-                use fgdyn_elim::simd::{cpu_level, Level};
-                if cpu_level() >= Level::Avx2 {
-                    copies.push(("avx2", DynamicsPlan::fill_group_avx2));
-                }
-                if cpu_level() >= Level::Avx512 {
-                    copies.push(("avx512", DynamicsPlan::fill_group_avx512));
-                }
-            }
+            let mut copies = fill_copies();
             copies.push(("dispatched", |p, s, i, f| p.fill_group(s, i, f)));
             for (what, copy) in copies {
                 let mut b = plan.new_lane_solver().unwrap();
@@ -526,10 +495,7 @@ mod tests {
                 [q, v(3, 2.0), v(4, 5.0), v(5, 10.0)]
             })
             .collect();
-        let inputs: Vec<Input> = data
-            .iter()
-            .map(|[q, qd, qdd, tau]| Input::new(q, qd, qdd, tau))
-            .collect();
+        let inputs = inputs_of(&data);
         for (known, ordering) in [(Known::Qdd, Ordering::Rnea), (Known::Tau, Ordering::Aba)] {
             let plan = DynamicsGraph::new(&robot, &vec![known; n + 1])
                 .unwrap()
