@@ -74,6 +74,9 @@ pub struct Shape {
     pub nq: usize,
     /// Entries of `qd`, `known`, `solved`.
     pub nv: usize,
+    /// Entries of `contacts` (the contact wrenches, after the `nv` entries of `outputs`); 0:
+    /// no `contacts` argument.
+    pub nc: usize,
     /// A floating base: `q[3..7]` is the root quaternion, tested for unit norm at run time.
     pub floating: bool,
 }
@@ -99,7 +102,12 @@ pub fn emit(
         roots.extend(c.scale.iter().copied());
     }
     let live = tape.live(&roots);
-    let Shape { nq, nv, floating } = shape;
+    let Shape {
+        nq,
+        nv,
+        nc,
+        floating,
+    } = shape;
     // The root quaternion's norm (fgdyn_model::floating::pose_from_q's test).
     let tol = lit(UNIT_QUATERNION_TOL);
     let mut s = String::new();
@@ -142,19 +150,28 @@ pub fn emit(
                 "/** Entries of `qd`, `known`, `solved`: the joints (and 6 for a floating base). */"
             );
             let _ = writeln!(s, "#define FGDYN_NV {nv}\n");
+            if nc > 0 {
+                let _ = writeln!(
+                    s,
+                    "/** Entries of `contacts`: the contact wrenches (3 per point, 6 per 6d contact). */"
+                );
+                let _ = writeln!(s, "#define FGDYN_NC {nc}\n");
+            }
             let _ = writeln!(
                 s,
                 "/** Solves one state: 0 on success, 1 for a non-finite input or result, 2 for a\n \
-                 * singular pivot{} (`solved` is then left unchanged). */",
+                 * singular pivot{} (`solved`{} then left unchanged). */",
                 if floating {
                     ", 3 for a root quaternion that is not of unit norm"
                 } else {
                     ""
-                }
+                },
+                if nc > 0 { " and `contacts` are" } else { " is" }
             );
             let _ = writeln!(
                 s,
-                "int fgdyn_solve(const double *q, const double *qd, const double *known, double *solved) {{"
+                "int fgdyn_solve(const double *q, const double *qd, const double *known, double *solved{}) {{",
+                if nc > 0 { ", double *contacts" } else { "" }
             );
             let _ = writeln!(
                 s,
@@ -186,7 +203,11 @@ pub fn emit(
                     .join(" && ")
             );
             for (j, o) in outs.iter().enumerate() {
-                let _ = writeln!(s, "    solved[{j}] = {o};");
+                match j.checked_sub(nv) {
+                    None => writeln!(s, "    solved[{j}] = {o};"),
+                    Some(c) => writeln!(s, "    contacts[{c}] = {o};"),
+                }
+                .unwrap_or(());
             }
             let _ = writeln!(s, "    return 0;\n}}");
         }
@@ -198,6 +219,13 @@ pub fn emit(
                 "/// Entries of `qd`, `known`, `solved`: the joints (and 6 for a floating base)."
             );
             let _ = writeln!(s, "pub const NV: usize = {nv};\n");
+            if nc > 0 {
+                let _ = writeln!(
+                    s,
+                    "/// Entries of `contacts`: the contact wrenches (3 per point, 6 per 6d contact)."
+                );
+                let _ = writeln!(s, "pub const NC: usize = {nc};\n");
+            }
             let (quat_variant, quat_msg) = if floating {
                 (
                     "    /// The root quaternion `q[3..7]` is not of unit norm.\n    NotUnitQuaternion,\n",
@@ -208,7 +236,7 @@ pub fn emit(
             };
             let _ = writeln!(
                 s,
-                "/// Why [`solve`] failed (`solved` is then left unchanged).\n\
+                "/// Why [`solve`] failed (`solved`{} then left unchanged).\n\
                  #[derive(Clone, Copy, Debug, PartialEq, Eq)]\n\
                  pub enum SolveError {{\n    \
                  /// An input or a result is not finite.\n    NonFinite,\n    \
@@ -219,14 +247,17 @@ pub fn emit(
                  SolveError::NonFinite => \"an input or a result is not finite\",\n            \
                  SolveError::SingularPivot => \"a pivot is singular at this state\",\n{quat_msg}        \
                  }})\n    }}\n}}\n\n\
-                 impl std::error::Error for SolveError {{}}\n"
+                 impl std::error::Error for SolveError {{}}\n",
+                if nc > 0 { " and `contacts` are" } else { " is" }
             );
             let _ = writeln!(
                 s,
-                "/// Solves one state: `known[j]` is q̈_j or τ_j as the problem says, `solved[j]` the other.\n\
+                "/// Solves one state: `known[j]` is q̈_j or τ_j as the problem says, `solved[j]` the other{}.\n\
                  #[allow(clippy::all, clippy::pedantic, unused_parens, non_snake_case)]\n\
                  #[inline(never)]\n\
-                 pub fn solve(q: &[f64; NQ], qd: &[f64; NV], known: &[f64; NV], solved: &mut [f64; NV]) -> Result<(), SolveError> {{"
+                 pub fn solve(q: &[f64; NQ], qd: &[f64; NV], known: &[f64; NV], solved: &mut [f64; NV]{}) -> Result<(), SolveError> {{",
+                if nc > 0 { "; `contacts` the contact wrenches" } else { "" },
+                if nc > 0 { ", contacts: &mut [f64; NC]" } else { "" }
             );
             let _ = writeln!(
                 s,
@@ -248,11 +279,20 @@ pub fn emit(
                 );
             }
             let outs: Vec<String> = outputs.iter().map(|e| operand(*e)).collect();
+            let (out_v, out_c) = outs.split_at(nv);
             let _ = writeln!(
                 s,
-                "    let out: [f64; NV] = [{}];\n    if !out.iter().all(|x| x.is_finite()) {{\n        return Err(SolveError::NonFinite);\n    }}\n    *solved = out;\n    Ok(())\n}}",
-                outs.join(", ")
+                "    let out: [f64; NV] = [{}];\n    if !out.iter().all(|x| x.is_finite()) {{\n        return Err(SolveError::NonFinite);\n    }}",
+                out_v.join(", ")
             );
+            if nc > 0 {
+                let _ = writeln!(
+                    s,
+                    "    let out_c: [f64; NC] = [{}];\n    if !out_c.iter().all(|x| x.is_finite()) {{\n        return Err(SolveError::NonFinite);\n    }}\n    *contacts = out_c;",
+                    out_c.join(", ")
+                );
+            }
+            let _ = writeln!(s, "    *solved = out;\n    Ok(())\n}}");
         }
     }
     s

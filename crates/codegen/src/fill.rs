@@ -23,7 +23,7 @@ use fgdyn_model::JointMotion;
 use fgdyn_spatial::{Mat3, OriginInertia, Vec3};
 use std::ops::Range;
 
-type V3 = [E; 3];
+pub(crate) type V3 = [E; 3];
 /// A 3×3 matrix of symbolic entries, row-major.
 type M3 = [[E; 3]; 3];
 
@@ -32,7 +32,7 @@ type M3 = [[E; 3]; 3];
 /// relative.
 const SNAP: f64 = 1e-15;
 
-fn snap(x: f64) -> f64 {
+pub(crate) fn snap(x: f64) -> f64 {
     if x.abs() < SNAP {
         0.0
     } else {
@@ -40,7 +40,7 @@ fn snap(x: f64) -> f64 {
     }
 }
 
-fn cross(t: &mut Tape, a: &V3, b: &V3) -> V3 {
+pub(crate) fn cross(t: &mut Tape, a: &V3, b: &V3) -> V3 {
     let mut out = [E::C(0.0); 3];
     for (k, o) in out.iter_mut().enumerate() {
         let (i, j) = ((k + 1) % 3, (k + 2) % 3);
@@ -55,7 +55,7 @@ fn add3(t: &mut Tape, a: &V3, b: &V3) -> V3 {
     [t.add(a[0], b[0]), t.add(a[1], b[1]), t.add(a[2], b[2])]
 }
 
-fn sub3(t: &mut Tape, a: &V3, b: &V3) -> V3 {
+pub(crate) fn sub3(t: &mut Tape, a: &V3, b: &V3) -> V3 {
     [t.sub(a[0], b[0]), t.sub(a[1], b[1]), t.sub(a[2], b[2])]
 }
 
@@ -73,12 +73,12 @@ fn mat_vec(t: &mut Tape, m: &M3, v: &V3) -> V3 {
 }
 
 /// `mᵀ v`.
-fn mat_tr_vec(t: &mut Tape, m: &M3, v: &V3) -> V3 {
+pub(crate) fn mat_tr_vec(t: &mut Tape, m: &M3, v: &V3) -> V3 {
     let col = |k: usize| [m[0][k], m[1][k], m[2][k]];
     [t.dot(&col(0), v), t.dot(&col(1), v), t.dot(&col(2), v)]
 }
 
-fn const_m3(m: &Mat3) -> M3 {
+pub(crate) fn const_m3(m: &Mat3) -> M3 {
     let mut out = [[E::C(0.0); 3]; 3];
     for (r, row) in out.iter_mut().enumerate() {
         for (c, e) in row.iter_mut().enumerate() {
@@ -88,7 +88,7 @@ fn const_m3(m: &Mat3) -> M3 {
     out
 }
 
-fn const_v3(v: &Vec3) -> V3 {
+pub(crate) fn const_v3(v: &Vec3) -> V3 {
     [E::C(snap(v.x)), E::C(snap(v.y)), E::C(snap(v.z))]
 }
 
@@ -213,7 +213,7 @@ impl JointPose {
 }
 
 /// The range of `v`'s block in factor `f`.
-fn block_of(graph: &Graph, f: FactorId, v: VarId) -> Result<Range<usize>, CodegenError> {
+pub(crate) fn block_of(graph: &Graph, f: FactorId, v: VarId) -> Result<Range<usize>, CodegenError> {
     (graph.factor_blocks(f).position(|(w, _)| w == v))
         .map(|k| graph.block_range(f, k))
         .ok_or_else(|| {
@@ -257,6 +257,11 @@ pub fn base_graph(g: &DynamicsGraph) -> Result<Option<BaseGraph>, CodegenError> 
 pub struct Filled {
     /// Every entry of [`fgdyn_elim::Graph::new_values`], symbolic.
     pub values: Vec<E>,
+    /// Every body's twist `V_i = [ω; v]` (eq. 4), in its own frame.
+    pub twist: Vec<(V3, V3)>,
+    /// Every body's gravity `g_i = R_iᵀ g_p` (world gravity in its frame): the shift between
+    /// the stored `V̇_i − [0; g_i]` and the true `V̇_i` (see the module docs).
+    pub gravity_body: Vec<V3>,
     /// `[0; g_0]` (as `[ω; v]`) to add to the solved `Vdot[0]` (see the module docs); zero
     /// without a floating base or where its q̈ is given.
     pub base_shift: [E; 6],
@@ -362,21 +367,29 @@ pub fn fill(t: &mut Tape, g: &DynamicsGraph, gravity: Vec3) -> Result<Filled, Co
     let zero3 = [E::C(0.0); 3];
     // The base: its twist V_0 and the given base acceleration a_0 = V̇_0 − [0; g_0] (None
     // where V̇_0 is unknown; a fixed base: V_0 = 0, a_0 = [0; −g]).
-    let (w0, v0, a0, shift) = match &base {
-        None => (zero3, zero3, Some((zero3, const_v3(&(-gravity)))), zero3),
+    let (w0, v0, a0, shift, g0) = match &base {
+        None => (
+            zero3,
+            zero3,
+            Some((zero3, const_v3(&(-gravity)))),
+            zero3,
+            const_v3(&gravity),
+        ),
         Some(b) => {
             let (w0, v0) = twist_input(t, Input::Qd, 0);
             let g0 = base_gravity(t, &gravity);
             match b.twist_accel {
-                Some(_) => (w0, v0, None, g0),
+                Some(_) => (w0, v0, None, g0, g0),
                 None => {
                     let (aw, av) = twist_input(t, Input::Known, 0);
-                    (w0, v0, Some((aw, sub3(t, &av, &g0))), zero3)
+                    (w0, v0, Some((aw, sub3(t, &av, &g0))), zero3, g0)
                 }
             }
         }
     };
     let mut twist: Vec<(V3, V3)> = Vec::with_capacity(n);
+    // g_i (only the contacts' read it; the others are dead code the emitter drops).
+    let mut gravity_body: Vec<V3> = Vec::with_capacity(n);
     for i in 0..n {
         let [accel_f, wrench_f, torque_f] = g.factors_of(i);
         let joint = &robot.joints[i];
@@ -415,6 +428,11 @@ pub fn fill(t: &mut Tape, g: &DynamicsGraph, gravity: Vec3) -> Result<Filled, Co
         let rv = pose.tr_mul(t, &d);
         let (w, v) = (add3(t, &rw, &jw), add3(t, &rv, &jv));
         twist.push((w, v));
+        let gp = match joint.parent {
+            None => g0,
+            Some(pi) => gravity_body[pi],
+        };
+        gravity_body.push(pose.tr_mul(t, &gp));
         // (5) rhs: ad(V_i) A_i q̇_i (+ A_i q̈_i if known, + Ad a_0 at a root whose V̇_0 is given).
         let mut rhs_w = cross(t, &w, &jw);
         let x = cross(t, &v, &jw);
@@ -494,6 +512,8 @@ pub fn fill(t: &mut Tape, g: &DynamicsGraph, gravity: Vec3) -> Result<Filled, Co
     }
     Ok(Filled {
         values,
+        twist,
+        gravity_body,
         base_shift: [zero3[0], zero3[1], zero3[2], shift[0], shift[1], shift[2]],
     })
 }

@@ -36,6 +36,7 @@
 //! assert!(code.ops > 0 && code.ops < code.plan_flops as usize * 2);
 //! ```
 
+mod contacts;
 mod eliminate;
 mod emit;
 mod expr;
@@ -118,6 +119,9 @@ pub struct Generated {
     pub nq: usize,
     /// Entries of `qd`, `known`, `solved`: the joints (and 6 for a floating base's root).
     pub nv: usize,
+    /// Entries of `contacts` (the contact wrenches: 3 per point contact, 6 per 6d contact; 0
+    /// without contacts, and the signature has no `contacts` array).
+    pub nc: usize,
     /// Multiply-adds of the plan's numeric elimination ([`fgdyn_elim::Plan::flops`]).
     pub plan_flops: u64,
     /// Arithmetic operations of the generated code (fill and elimination; sin/cos not
@@ -156,28 +160,17 @@ fn sample(n: usize, seed: u64) -> Vec<f64> {
 ///
 /// A floating base is generated too (see the crate docs); a fixed base keeps `NQ == NV`.
 ///
-/// Errors: closed loops and rigid contacts (not yet), general screw joints, plans with QR or
+/// Rigid contacts (`DynamicsGraph::with_contacts`, forward dynamics: every τ given) are
+/// generated too: the solver gains the output array `contacts` of the contact wrenches (see
+/// the crate docs).
+///
+/// Errors: closed loops between bodies and inverse dynamics with contacts (not yet), general
+/// screw joints, plans with QR or
 /// null-space steps, a pivot that is zero for every state.
 pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, CodegenError> {
     let g = plan.dynamics_graph();
     let robot = g.robot();
-    if !robot.loop_joints.is_empty() {
-        return Err(CodegenError::Unsupported(format!(
-            "robot \"{}\" has {} loop-closing joint(s): code is generated for kinematic trees \
-             only (closed loops are not supported yet)",
-            robot.name,
-            robot.loop_joints.len()
-        )));
-    }
-    if !g.problem().loops.is_empty() {
-        return Err(CodegenError::Unsupported(format!(
-            "{} on robot \"{}\" has {} loop or contact closure(s): code is generated for \
-             kinematic trees only (closed loops and rigid contacts are not supported yet)",
-            g.problem_name(),
-            robot.name,
-            g.problem().loops.len()
-        )));
-    }
+    let contact_vars = contacts::contacts(g)?;
     let root = g.robot().floating_base.as_ref().map(|_| g.problem().root);
     let one_known = |j: &fgdyn_dynamics::TreeJoint| j.qdd_known() != j.tau_known();
     if !(g.problem().joints.iter().all(one_known) && root.as_ref().is_none_or(one_known)) {
@@ -204,7 +197,8 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
     let (q, qd, known) = (q_of(1), sample(nv, 2), sample(nv, 3));
     let second = [q_of(4), sample(nv, 5), sample(nv, 6)];
     let mut tape = expr::Tape::new(q.clone(), qd.clone(), known.clone(), second);
-    let filled = fill::fill(&mut tape, g, opts.gravity)?;
+    let mut filled = fill::fill(&mut tape, g, opts.gravity)?;
+    contacts::fill_contacts(&mut tape, g, &contact_vars, &mut filled)?;
     let elim = eliminate::eliminate(&mut tape, g.graph(), plan.plan(), &filled.values)?;
     // One unknown per joint: q̈ or τ; the root's 6 first, [v̇; ω̇] or [f; m] (Pinocchio's order)
     // from our [ω̇; v̇] (plus the gravity shift of the fill) or [m; f].
@@ -231,6 +225,11 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
         })?;
         outputs.push(elim.solution[v.0][0]);
     }
+    // Then the contact wrenches, contact by contact (see `contacts`).
+    for c in &contact_vars {
+        outputs.extend(elim.solution[c.wrench.0].iter().copied());
+    }
+    let nc: usize = contact_vars.iter().map(|c| c.dim).sum();
     // Check the symbolic program against the plan executor at the sample state.
     let (mut qdd, mut tau) = (vec![0.0; nv], vec![0.0; nv]);
     let modes = root.iter().flat_map(|r| std::iter::repeat_n(*r, ov));
@@ -244,11 +243,17 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
     let mut input = Input::new(&q, &qd, &qdd, &tau);
     input.gravity = opts.gravity;
     if let Ok(out) = plan.solve(&input) {
-        for (j, &output) in outputs.iter().enumerate() {
-            let want = match modes[j].qdd_known() {
+        let mut wants: Vec<f64> = (modes.iter().enumerate())
+            .map(|(j, m)| match m.qdd_known() {
                 true => out.tau[j],
                 false => out.qdd[j],
-            };
+            })
+            .collect();
+        for c in &contact_vars {
+            let w = &out.loop_wrench[c.k];
+            wants.extend_from_slice(&w.as_slice()[6 - c.dim..]);
+        }
+        for (j, (&output, &want)) in outputs.iter().zip(&wants).enumerate() {
             let got = tape.value(output);
             if (got - want).abs() > 1e-8 * (1.0 + want.abs()) {
                 return Err(CodegenError::Internal(format!(
@@ -327,6 +332,21 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
             ),
         ]
         .into_iter()
+        .chain((nc > 0).then(|| {
+            let list: Vec<String> = (g.loop_specs().zip(&contact_vars))
+                .map(|(s, c)| {
+                    let kind = if c.dim == 3 { "point" } else { "6d" };
+                    format!("{} ({kind})", s.name.trim_start_matches("contact "))
+                })
+                .collect();
+            format!(
+                "rigid contacts (forward dynamics with contacts, the contact wrenches solved): {}; \
+                 contacts[{nc}] = per contact in this order, in the link's axes about the link \
+                 origin: a point's force [fx, fy, fz], a 6d contact's [mx, my, mz, fx, fy, fz] \
+                 (the wrench the world applies on the link)",
+                list.join(", ")
+            )
+        }))
         .chain(floating.then(|| {
             format!(
                 "floating base (Pinocchio's conventions): q[0..7] = [x, y, z, qx, qy, qz, qw] \
@@ -337,12 +357,18 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
         }))
         .collect(),
     };
-    let shape = emit::Shape { nq, nv, floating };
+    let shape = emit::Shape {
+        nq,
+        nv,
+        nc,
+        floating,
+    };
     let source = emit::emit(opts.lang, &header, &tape, shape, &outputs, &elim.checks);
     Ok(Generated {
         source,
         nq,
         nv,
+        nc,
         plan_flops: plan.plan().flops(),
         ops,
         runtime_pivots: elim.checks.len(),

@@ -9,7 +9,7 @@
 //! (`solo12_ff.json`: RNEA's τ, ABA's q̈), to 1e-9 of the same scale.
 
 use fgdyn_codegen::{generate, CodegenError, Lang, Options};
-use fgdyn_dynamics::{DynamicsGraph, Input, Known, Ordering, OrderingMethod};
+use fgdyn_dynamics::{DynamicsGraph, Input, Known, Ordering, OrderingMethod, TreeJoint};
 use fgdyn_model::Robot;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -515,6 +515,205 @@ fn generated_c_and_rust_agree_with_solve_into() {
         eprintln!(
             "{lang}: floating base, largest relative error {:e} ({})",
             worst_floating.0, worst_floating.1
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A generated contact solver: label, (nq, nv, nc), C and Rust sources, states (q, qd, τ,
+/// expected q̈ and contact wrenches).
+type ContactModule = (String, [usize; 3], String, String, Vec<[Vec<f64>; 4]>);
+
+/// Rigid contacts (tests/reference's `solo12_contacts`: four point feet, `g1_contacts`: two 6d
+/// ankles, both on a free-flyer): forward dynamics with contacts under the named orderings,
+/// generated in C and Rust, against `solve_into` (q̈ and the contact wrenches `Floop`, ≤ 1e-12
+/// of the scale) at the reference's states (contacts at rest) and at random ones; inverse
+/// dynamics with contacts (minimum-norm wrenches) and closed loops are a clear error.
+#[test]
+fn generated_contacts_agree_with_solve_into() {
+    use fgdyn_dynamics::LoopProblem;
+    let dir = std::env::temp_dir().join(format!("fgdyn-codegen-contacts-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut seed = 11u64;
+    let mut mods: Vec<ContactModule> = Vec::new();
+    for name in ["solo12_contacts", "g1_contacts"] {
+        let r = fgdyn_testdata::reference_json(name);
+        let urdf = fgdyn_testdata::reference_dir().join(r["urdf"].as_str().unwrap());
+        let robot = Robot::from_urdf_file(urdf).unwrap().with_floating_base();
+        let form: serde_json::Value = (r["contacts"].as_array().unwrap().iter())
+            .map(|c| serde_json::json!({"link": c["link"], "type": c["type"]}))
+            .collect();
+        let contacts = robot.contacts_from_json(&form).unwrap();
+        let nc: usize = contacts.iter().map(|c| c.rows()).sum();
+        let (n, nq, nv) = (robot.dof(), robot.nq(), robot.nv());
+        let inverse = LoopProblem::inverse(&vec![true; n]).with_root(TreeJoint::Passive);
+        let inverse = DynamicsGraph::with_contacts(&robot, &contacts, inverse).unwrap();
+        match generate(
+            &inverse.plan(&Ordering::Rnea).unwrap(),
+            &Options::new(Lang::C),
+        ) {
+            Err(CodegenError::Unsupported(msg)) => assert!(msg.contains("minimum-norm"), "{msg}"),
+            other => panic!("{name}: inverse dynamics with contacts gives {other:?}"),
+        }
+        let graph =
+            DynamicsGraph::with_contacts(&robot, &contacts, LoopProblem::forward(&robot)).unwrap();
+        for ordering in [Ordering::Rnea, Ordering::Crba, Ordering::Aba] {
+            let plan = graph.plan(&ordering).unwrap();
+            let label = format!("{name} forward {}", ordering.name());
+            let gen = |lang| generate(&plan, &Options::new(lang)).unwrap();
+            let (c, rust) = (gen(Lang::C), gen(Lang::Rust));
+            assert_eq!((c.nq, c.nv, c.nc), (nq, nv, nc), "{label}");
+            assert!(
+                c.source.contains(&format!("#define FGDYN_NC {nc}")),
+                "{label}"
+            );
+            assert!(rust.source.contains("contacts: &mut [f64; NC]"), "{label}");
+            let mut ws = plan.new_workspace();
+            let mut out = plan.new_output();
+            let mut states = Vec::new();
+            let cases = r["cases"].as_array().unwrap();
+            let floats = |v: &serde_json::Value| fgdyn_testdata::floats(v);
+            for s in 0..cases.len() + STATES {
+                let (q, qd, tau) = match cases.get(s) {
+                    Some(case) => {
+                        let mut tau = vec![0.0; 6];
+                        tau.extend(floats(&case["forward"]["tau"]));
+                        (floats(&case["q"]), floats(&case["v"]), tau)
+                    }
+                    None => {
+                        let mut q = state(nq, &mut seed);
+                        let norm = q[3..7].iter().map(|x| x * x).sum::<f64>().sqrt();
+                        q[3..7].iter_mut().for_each(|x| *x /= norm);
+                        let tau: Vec<f64> = state(nv, &mut seed).iter().map(|x| 5.0 * x).collect();
+                        (q, state(nv, &mut seed), tau)
+                    }
+                };
+                plan.solve_into(
+                    &mut ws,
+                    &Input::new(&q, &qd, &vec![0.0; nv], &tau),
+                    &mut out,
+                )
+                .unwrap_or_else(|e| panic!("{label}: {e}"));
+                let mut want = out.qdd.clone();
+                for (k, ct) in contacts.iter().enumerate() {
+                    want.extend_from_slice(&out.loop_wrench[k].as_slice()[6 - ct.rows()..]);
+                }
+                states.push([q, qd, tau, want]);
+            }
+            mods.push((label, [nq, nv, nc], c.source, rust.source, states));
+        }
+    }
+    // One program per language; each reads "k q… qd… tau…" and prints "rc solved… contacts…".
+    let mut main_c = String::from("#include <stdio.h>\n#include <math.h>\n");
+    let mut main_rs = String::new();
+    let mut c_calls = String::new();
+    let mut rs_calls = String::new();
+    for (k, (_, [nq, nv, nc], c, rust, _)) in mods.iter().enumerate() {
+        std::fs::write(dir.join(format!("m{k}.c")), c).unwrap();
+        std::fs::write(dir.join(format!("m{k}.rs")), rust).unwrap();
+        let _ = writeln!(
+            main_c,
+            "#define fgdyn_solve solve_m{k}\n#include \"m{k}.c\"\n#undef fgdyn_solve\n#undef FGDYN_NV\n#undef FGDYN_NQ\n#undef FGDYN_NC"
+        );
+        let _ = writeln!(main_rs, "mod m{k} {{ include!(\"m{k}.rs\"); }}");
+        let _ = writeln!(
+            c_calls,
+            "    if (k == {k}) {{ m = {nq}; n = {nv}; c = {nc}; if (read(v, m + 2 * n)) return 3; rc = solve_m{k}(v, v + m, v + m + n, out, out + n); }}"
+        );
+        let _ = writeln!(
+            rs_calls,
+            "            {k} => {{ let mut s = [0.0; {nv}]; let mut c = [0.0; {nc}]; let rc = m{k}::solve(v[..{nq}].try_into().unwrap(), v[{nq}..{nq} + {nv}].try_into().unwrap(), v[{nq} + {nv}..].try_into().unwrap(), &mut s, &mut c).is_ok(); (rc, s.iter().chain(c.iter()).copied().collect::<Vec<f64>>()) }}"
+        );
+    }
+    let _ = write!(
+        main_c,
+        "static int read(double *v, int len) {{\n  for (int i = 0; i < len; ++i) if (scanf(\"%lf\", &v[i]) != 1) return 1;\n  return 0;\n}}\n\
+         int main(void) {{\n  static double v[1024], out[1024];\n  int k;\n  while (scanf(\"%d\", &k) == 1) {{\n    int m = 0, n = 0, c = 0, rc = 9;\n{c_calls}    \
+         printf(\"%d\", rc);\n    for (int i = 0; i < n + c; ++i) printf(\" %.17g\", out[i]);\n    printf(\"\\n\");\n  }}\n  return 0;\n}}\n"
+    );
+    let _ = write!(
+        main_rs,
+        "fn main() {{\n    use std::io::BufRead;\n    for line in std::io::stdin().lock().lines() {{\n        \
+         let line = line.unwrap();\n        let mut it = line.split_whitespace();\n        \
+         let k: usize = it.next().unwrap().parse().unwrap();\n        \
+         let v: Vec<f64> = it.map(|x| x.parse().unwrap()).collect();\n        \
+         let (ok, out) = match k {{\n{rs_calls}            _ => panic!(\"module\"),\n        }};\n        \
+         let mut s = String::from(if ok {{ \"0\" }} else {{ \"1\" }});\n        \
+         for x in out {{ s.push_str(&format!(\" {{:?}}\", x)); }}\n        println!(\"{{s}}\");\n    }}\n}}\n"
+    );
+    std::fs::write(dir.join("main.c"), &main_c).unwrap();
+    std::fs::write(dir.join("main.rs"), &main_rs).unwrap();
+    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
+    let (c_bin, rs_bin) = (dir.join("gen_c"), dir.join("gen_rs"));
+    compile(
+        Command::new(&cc)
+            .current_dir(&dir)
+            .args(["-std=c99", "-O3", "-march=native", "-o"])
+            .arg(&c_bin)
+            .arg(dir.join("main.c"))
+            .arg("-lm"),
+        "the C compiler",
+    );
+    compile(
+        Command::new("rustc")
+            .current_dir(&dir)
+            .args([
+                "--edition",
+                "2021",
+                "-C",
+                "opt-level=3",
+                "-C",
+                "target-cpu=native",
+                "-o",
+            ])
+            .arg(&rs_bin)
+            .arg(dir.join("main.rs")),
+        "rustc",
+    );
+    let fmt = |v: &[f64]| {
+        v.iter()
+            .map(|x| format!("{x:?}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    let mut input = String::new();
+    for (k, (.., states)) in mods.iter().enumerate() {
+        for [q, qd, tau, _] in states {
+            let _ = writeln!(input, "{k} {} {} {}", fmt(q), fmt(qd), fmt(tau));
+        }
+    }
+    for (lang, bin) in [("C", &c_bin), ("Rust", &rs_bin)] {
+        let text = run(bin, &input);
+        let mut lines = text.lines();
+        let mut worst = (0.0f64, String::new());
+        let mut checked = 0;
+        for (label, .., states) in &mods {
+            for (s, [.., want]) in states.iter().enumerate() {
+                let line = lines.next().expect("an output line");
+                let mut it = line.split_whitespace();
+                assert_eq!(it.next(), Some("0"), "{lang} {label}: state {s} failed");
+                let got: Vec<f64> = it.map(|x| x.parse().unwrap()).collect();
+                assert_eq!(got.len(), want.len(), "{lang} {label}");
+                let scale = 1.0 + want.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+                let err =
+                    (got.iter().zip(want)).fold(0.0f64, |a, (g, w)| a.max((g - w).abs())) / scale;
+                assert!(
+                    err <= 1e-12,
+                    "{lang} {label}: state {s}: error {err:e}\n got {got:?}\nwant {want:?}"
+                );
+                if err > worst.0 {
+                    worst = (err, label.clone());
+                }
+                checked += 1;
+            }
+        }
+        assert!(
+            checked >= 6 * (10 + STATES),
+            "{lang}: every contact module ran"
+        );
+        eprintln!(
+            "{lang}: contacts, {checked} solves, largest relative error {:e} ({})",
+            worst.0, worst.1
         );
     }
     let _ = std::fs::remove_dir_all(&dir);

@@ -1,0 +1,156 @@
+//! Rigid contacts on symbolic values: the closure factors of `DynamicsGraph::with_contacts`
+//! (each contact a fixed loop joint from the world onto the contact link's body `b`, frame
+//! `C` = the link frame, `link_pose` constant; see `fgdyn_dynamics::loops`), filled as
+//! `DynamicsGraph::fill_loops` fills them.
+//!
+//! * Closure (5) of contact `k`: `S Ad(C_T_b) V̇_b = S rhs6`, with `rhs6 = 0` for a 6d contact
+//!   (`S = I`, the link frame's spatial acceleration held) and `rhs6 = −[0; ω_C × v_C]` for a
+//!   point (`S` the 3 translational rows: the origin's classical acceleration `v̇ + ω × v`
+//!   held), `V_C = Ad(C_T_b) V_b`. The block `S Ad(C_T_b)` is a constant of the robot.
+//! * The contact wrench `Floop[k]` (the wrench the world applies about `C`'s origin in `C`'s
+//!   axes: `[m; f]`, a point's force `f` alone) enters body `b`'s wrench balance (6) as
+//!   `−Ad(C_T_b)ᵀ Floop[k]` (a point: the last 3 columns), also constant.
+//!
+//! The world is the closure's parent side, so no world pose enters the rows: only gravity
+//! does. The fill keeps `V̇_i − [0; g_i]` (the fictitious base acceleration `[0; −g]`, see
+//! `crate::fill`), so the closure's right-hand side loses `S Ad(C_T_b) [0; g_b] = S [0; g_C]`,
+//! `g_C = R_bCᵀ g_b` the world's gravity in `C` — the same as a world side that accelerates at
+//! `[0; −g]` (its `Ad(C_T_w) V̇_w` on the right-hand side, as `fill_loops` adds the base
+//! acceleration). `Floop`, `τ` and `q̈` are unchanged.
+//!
+//! The generated solver writes `Floop[k]` of every contact, in the order of the contacts,
+//! into its `contacts` array: a point's force (3), a 6d contact's `[moment; force]` (6), in
+//! the link's axes about the link origin (`fgdyn_model::ContactFrame::Link`).
+
+use crate::expr::{Tape, E};
+use crate::fill::{block_of, const_m3, const_v3, cross, mat_tr_vec, snap, sub3, Filled};
+use crate::CodegenError;
+use fgdyn_dynamics::{DynamicsGraph, FactorRole, PlaneMode};
+use fgdyn_elim::{FactorId, VarId};
+
+/// One rigid contact of the graph.
+pub struct ContactVars {
+    /// The loop index `k`.
+    pub k: usize,
+    /// `Floop[k]` (3 for a point, 6 for a 6d contact).
+    pub wrench: VarId,
+    /// Its dimension.
+    pub dim: usize,
+}
+
+/// The contacts of `g`, checked to be what is generated: closures to the world (fixed loop
+/// joints, world on the parent side) on a robot without loop-closing joints, with one of q̈
+/// and τ given everywhere. Closed loops between bodies get a clear error.
+pub fn contacts(g: &DynamicsGraph) -> Result<Vec<ContactVars>, CodegenError> {
+    let robot = g.robot();
+    if !robot.loop_joints.is_empty() {
+        return Err(CodegenError::Unsupported(format!(
+            "robot \"{}\" has {} loop-closing joint(s): code is generated for kinematic trees \
+             (with rigid contacts) only, closed loops are not supported yet",
+            robot.name,
+            robot.loop_joints.len()
+        )));
+    }
+    let mut out = Vec::new();
+    for (k, spec) in g.loop_specs().enumerate() {
+        let contact = spec.is_world_fixed() && spec.parent.is_none() && spec.child.is_some();
+        let rows_ok = matches!(spec.plane, PlaneMode::Point | PlaneMode::Spatial);
+        if !(contact && rows_ok) {
+            return Err(CodegenError::Unsupported(format!(
+                "{} on robot \"{}\": loop \"{}\" is not a rigid contact (a fixed closure from \
+                 the world onto a body, point or 6d): closed loops are not supported yet",
+                g.problem_name(),
+                robot.name,
+                spec.name
+            )));
+        }
+        let (wrench, _, _) = g.loop_vars(k);
+        out.push(ContactVars {
+            k,
+            wrench,
+            dim: g.graph().var_dim(wrench),
+        });
+    }
+    if g.is_min_norm() {
+        return Err(CodegenError::Unsupported(format!(
+            "{} on robot \"{}\" solves minimum-norm contact wrenches (every q̈ given): only \
+             forward dynamics with contacts is generated",
+            g.problem_name(),
+            robot.name
+        )));
+    }
+    Ok(out)
+}
+
+/// The closure factor of loop `k`, if it is in the graph.
+fn closure_factor(g: &DynamicsGraph, k: usize) -> Option<FactorId> {
+    (0..g.graph().num_factors())
+        .map(FactorId)
+        .find(|&f| g.factor_role(f) == FactorRole::Closure(k))
+}
+
+/// Writes the contacts' blocks and right-hand sides into `filled.values` (see the module
+/// docs).
+pub fn fill_contacts(
+    t: &mut Tape,
+    g: &DynamicsGraph,
+    cs: &[ContactVars],
+    filled: &mut Filled,
+) -> Result<(), CodegenError> {
+    let graph = g.graph();
+    let specs: Vec<_> = g.loop_specs().collect();
+    for c in cs {
+        let spec = specs[c.k];
+        let b = spec.child.ok_or_else(|| {
+            CodegenError::Internal(format!("contact \"{}\" has no body", spec.name))
+        })?;
+        let link_pose = spec.child_T_joint;
+        let ad = link_pose.inverse().adjoint();
+        // The rows of S: the translational ones for a point, all 6 for a 6d contact.
+        let sel: Vec<usize> = match c.dim {
+            3 => vec![3, 4, 5],
+            _ => (0..6).collect(),
+        };
+        // −Ad(C_T_b)ᵀ on Floop[k] in body b's (6), column-major 6 × dim: column i is row
+        // sel[i] of Ad.
+        let wf = g.factors_of(b)[1];
+        let r = block_of(graph, wf, c.wrench)?;
+        for (i, &s) in sel.iter().enumerate() {
+            for row in 0..6 {
+                filled.values[r.start + row + 6 * i] = E::C(snap(-ad[(s, row)]));
+            }
+        }
+        let Some(f) = closure_factor(g, c.k) else {
+            continue;
+        };
+        // S Ad(C_T_b) on V̇_b, column-major dim × 6.
+        let r = block_of(graph, f, g.twist_accel_vars()[b])?;
+        let d = sel.len();
+        for (i, &s) in sel.iter().enumerate() {
+            for col in 0..6 {
+                filled.values[r.start + i + d * col] = E::C(snap(ad[(s, col)]));
+            }
+        }
+        // Right-hand side: S (rhs6 − [0; g_C]).
+        let rot = const_m3(&link_pose.rot);
+        let g_c = mat_tr_vec(t, &rot, &filled.gravity_body[b]);
+        let mut lin = [t.neg(g_c[0]), t.neg(g_c[1]), t.neg(g_c[2])];
+        if d == 3 {
+            // V_C = [Rᵀ ω_b; Rᵀ (v_b − p × ω_b)], (R, p) = link_pose; − ω_C × v_C.
+            let (w, v) = filled.twist[b];
+            let w_c = mat_tr_vec(t, &rot, &w);
+            let pxw = cross(t, &const_v3(&link_pose.trans), &w);
+            let dv = sub3(t, &v, &pxw);
+            let v_c = mat_tr_vec(t, &rot, &dv);
+            let wv = cross(t, &w_c, &v_c);
+            lin = sub3(t, &lin, &wv);
+        }
+        let rhs = graph.rhs_range(f).start;
+        let (ang, at) = if d == 3 { (0, rhs) } else { (3, rhs + 3) };
+        for k in 0..ang {
+            filled.values[rhs + k] = E::C(0.0);
+        }
+        filled.values[at..at + 3].copy_from_slice(&lin);
+    }
+    Ok(())
+}
