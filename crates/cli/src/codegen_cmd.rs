@@ -1,7 +1,7 @@
 //! `fgdyn codegen` (a straight-line C or Rust solver for one robot, problem and ordering) and
 //! `fgdyn search` (the best elimination ordering by flops or measured time).
 
-use crate::problem::ProblemArgs;
+use crate::problem::{ContactsArg, ProblemArgs};
 use crate::{shown, CliError};
 use clap::{Args, ValueEnum};
 use fgdyn_codegen::search::{self, Objective, Progress, SearchOptions};
@@ -28,6 +28,11 @@ pub struct CodegenArgs {
     model: PathBuf,
     #[command(flatten)]
     problem: ProblemArgs,
+    /// Rigid contacts held as closures to the world (forward dynamics with contacts): the
+    /// solver gains the output `contacts`, the contact wrenches in link axes (`"frame":
+    /// "link"`, the default).
+    #[command(flatten)]
+    contacts: ContactsArg,
     /// Gravity in the world frame, folded into the code [default: 0,0,-9.81].
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
     gravity: Option<String>,
@@ -81,7 +86,16 @@ fn write_file(path: &PathBuf, text: &str, out: &mut impl Write) -> Result<(), Cl
 
 /// `fgdyn codegen MODEL ...`.
 pub fn run_codegen(args: CodegenArgs, out: &mut impl Write) -> Result<(), CliError> {
-    let problem = args.problem.load(&args.model)?;
+    let problem = args.problem.load_with(&args.model, &args.contacts)?;
+    let contacts = args.contacts.load(&problem.robot)?;
+    if let Some(c) = (contacts.iter()).find(|c| c.frame != fgdyn_model::ContactFrame::Link) {
+        return Err(CliError::Other(format!(
+            "--contacts: contact at link \"{}\" is reported in the {} frame: generated code \
+             writes the contact wrenches in link axes only (\"frame\": \"link\")",
+            c.link,
+            c.frame.name()
+        )));
+    }
     let gravity = crate::default_gravity(args.gravity.as_deref())?.0;
     let bytes = std::fs::read(&args.model).map_err(|source| CliError::Io {
         what: format!("cannot read {}", shown(&args.model)),
@@ -105,7 +119,7 @@ pub fn run_codegen(args: CodegenArgs, out: &mut impl Write) -> Result<(), CliErr
     write_file(&args.output, &code.source, out)?;
     if args.output.as_os_str() != "-" {
         eprintln!(
-            "{}: {} of \"{}\" ({} joints{}), ordering {}: {} plan flops, {} operations generated",
+            "{}: {} of \"{}\" ({} joints{}{}), ordering {}: {} plan flops, {} operations generated",
             shown(&args.output),
             problem.plan.dynamics_graph().problem_name(),
             problem.robot.name,
@@ -113,6 +127,10 @@ pub fn run_codegen(args: CodegenArgs, out: &mut impl Write) -> Result<(), CliErr
             match problem.robot.floating_base {
                 Some(_) => format!(" and a floating base, nq = {}, nv = {}", code.nq, code.nv),
                 None => String::new(),
+            },
+            match contacts.len() {
+                0 => String::new(),
+                k => format!(", {k} contacts, nc = {}", code.nc),
             },
             problem.plan.ordering_name(),
             code.plan_flops,

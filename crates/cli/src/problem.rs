@@ -3,7 +3,7 @@
 //! ordering options of `--method graph` ([`OrderingOpts`]).
 //!
 //! A command flattens [`ProblemArgs`] into its clap arguments and calls
-//! [`ProblemArgs::load`] (model file in, [`Problem`] with the robot, the known/unknown choice,
+//! [`ProblemArgs::load_with`] (model file in, [`Problem`] with the robot, the known/unknown choice,
 //! the ordering and the symbolic [`DynamicsPlan`] out), or the pieces [`ProblemArgs::known`],
 //! [`ProblemArgs::ordering`] and [`plan_problem`].
 
@@ -272,13 +272,9 @@ impl ProblemArgs {
             .unwrap_or_else(|| default_ordering_of(robot, known)))
     }
 
-    /// Robot, known/unknown choice, ordering and plan of a model file.
-    /// A floating base (`--floating-base`) is link 0 of the graph.
-    pub fn load(&self, model: &Path) -> Result<Problem, CliError> {
-        self.load_with(model, &ContactsArg::default())
-    }
-
-    /// [`ProblemArgs::load`] with the rigid contacts of `contacts`.
+    /// Robot, known/unknown choice, ordering and plan of a model file, with the rigid
+    /// contacts of `contacts` (none without `--contacts`). A floating base
+    /// (`--floating-base`) is link 0 of the graph.
     pub fn load_with(&self, model: &Path, contacts: &ContactsArg) -> Result<Problem, CliError> {
         let robot = crate::loops_cmd::load(model)?;
         let contacts = contacts.load(&robot)?;

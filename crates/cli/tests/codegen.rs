@@ -111,3 +111,61 @@ fn codegen_floating_base_has_nq_and_the_root_first() {
         .contains("pub fn solve(q: &[f64; NQ], qd: &[f64; NV]"));
     assert!(run.stdout.contains("NotUnitQuaternion"));
 }
+
+#[test]
+fn codegen_contacts_adds_the_contact_wrenches_and_refuses_what_it_cannot() {
+    let solo = reference_dir().join("models/solo12.urdf");
+    let dir =
+        std::env::temp_dir().join(format!("fgdyn-cli-codegen-contacts-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let write = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_string_lossy().into_owned()
+    };
+    let feet = ["FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"];
+    let list = |frame: &str| {
+        let items: Vec<String> = (feet.iter())
+            .map(|f| format!("{{\"link\": \"{f}\", \"type\": \"point\", \"frame\": \"{frame}\"}}"))
+            .collect();
+        format!("[{}]", items.join(", "))
+    };
+    let (link, world) = (
+        write("link.json", &list("link")),
+        write("world.json", &list("world")),
+    );
+    let solo = solo.to_string_lossy();
+    let codegen = |problem: &str, lang: &str, file: &str| {
+        let args = [
+            "--floating-base",
+            "codegen",
+            &*solo,
+            "--problem",
+            problem,
+            "--lang",
+            lang,
+        ];
+        fgdyn(&[&args[..], &["--contacts", file, "-o", "-"]].concat(), "")
+    };
+    let run = codegen("forward", "c", &link);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert!(run.stdout.contains("#define FGDYN_NC 12"), "{}", run.stdout);
+    assert!(run.stdout.contains(
+        "int fgdyn_solve(const double *q, const double *qd, const double *known, double *solved, double *contacts)"
+    ));
+    assert!(
+        run.stdout.contains("FL_FOOT (point)"),
+        "the header lists the contacts"
+    );
+    let run = codegen("forward", "rust", &link);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert!(run.stdout.contains("pub const NC: usize = 12;"));
+    assert!(run.stdout.contains("contacts: &mut [f64; NC]"));
+    let run = codegen("forward", "c", &world);
+    assert_ne!(run.code, 0);
+    assert!(run.stderr.contains("link axes only"), "{}", run.stderr);
+    let run = codegen("inverse", "c", &link);
+    assert_ne!(run.code, 0);
+    assert!(run.stderr.contains("minimum-norm"), "{}", run.stderr);
+    let _ = std::fs::remove_dir_all(&dir);
+}
