@@ -28,9 +28,9 @@ pub struct CodegenArgs {
     model: PathBuf,
     #[command(flatten)]
     problem: ProblemArgs,
-    /// Rigid contacts held as closures to the world (forward dynamics with contacts): the
-    /// solver gains the output `contacts`, the contact wrenches in link axes (`"frame":
-    /// "link"`, the default).
+    /// Rigid contacts held as closures to the world (forward dynamics with contacts; inverse
+    /// dynamics with the minimum-norm contact wrenches): the solver gains the output
+    /// `contacts`, the contact wrenches in link axes (`"frame": "link"`, the default).
     #[command(flatten)]
     contacts: ContactsArg,
     /// Gravity in the world frame, folded into the code [default: 0,0,-9.81].

@@ -113,7 +113,7 @@ fn codegen_floating_base_has_nq_and_the_root_first() {
 }
 
 #[test]
-fn codegen_contacts_adds_the_contact_wrenches_and_refuses_what_it_cannot() {
+fn codegen_contacts_adds_the_contact_wrenches_and_refuses_the_world_frame() {
     let solo = reference_dir().join("models/solo12.urdf");
     let dir =
         std::env::temp_dir().join(format!("fgdyn-cli-codegen-contacts-{}", std::process::id()));
@@ -165,7 +165,12 @@ fn codegen_contacts_adds_the_contact_wrenches_and_refuses_what_it_cannot() {
     assert_ne!(run.code, 0);
     assert!(run.stderr.contains("link axes only"), "{}", run.stderr);
     let run = codegen("inverse", "c", &link);
-    assert_ne!(run.code, 0);
-    assert!(run.stderr.contains("minimum-norm"), "{}", run.stderr);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert!(
+        run.stdout.contains("minimum-norm contact wrenches"),
+        "{}",
+        run.stdout
+    );
+    assert!(run.stdout.contains("double *contacts)"));
     let _ = std::fs::remove_dir_all(&dir);
 }

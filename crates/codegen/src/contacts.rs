@@ -23,7 +23,9 @@
 //! the link's axes about the link origin (`fgdyn_model::ContactFrame::Link`).
 
 use crate::expr::{Tape, E};
-use crate::fill::{block_of, const_m3, const_v3, cross, mat_tr_vec, snap, sub3, Filled};
+use crate::fill::{
+    add3, block_of, const_m3, const_v3, cross, mat_mul, mat_tr_vec, mat_vec, snap, sub3, Filled, V3,
+};
 use crate::CodegenError;
 use fgdyn_dynamics::{DynamicsGraph, FactorRole, PlaneMode};
 use fgdyn_elim::{FactorId, VarId};
@@ -71,22 +73,14 @@ pub fn contacts(g: &DynamicsGraph) -> Result<Vec<ContactVars>, CodegenError> {
             dim: g.graph().var_dim(wrench),
         });
     }
-    if g.is_min_norm() {
-        return Err(CodegenError::Unsupported(format!(
-            "{} on robot \"{}\" solves minimum-norm contact wrenches (every q̈ given): only \
-             forward dynamics with contacts is generated",
-            g.problem_name(),
-            robot.name
-        )));
-    }
     Ok(out)
 }
 
-/// The closure factor of loop `k`, if it is in the graph.
-fn closure_factor(g: &DynamicsGraph, k: usize) -> Option<FactorId> {
+/// The factor of `role`, if it is in the graph.
+fn factor(g: &DynamicsGraph, role: FactorRole) -> Option<FactorId> {
     (0..g.graph().num_factors())
         .map(FactorId)
-        .find(|&f| g.factor_role(f) == FactorRole::Closure(k))
+        .find(|&f| g.factor_role(f) == role)
 }
 
 /// Writes the contacts' blocks and right-hand sides into `filled.values` (see the module
@@ -120,7 +114,39 @@ pub fn fill_contacts(
                 filled.values[r.start + row + 6 * i] = E::C(snap(-ad[(s, row)]));
             }
         }
-        let Some(f) = closure_factor(g, c.k) else {
+        if let (Some(f), Some(mu)) = (
+            factor(g, FactorRole::ContactMinNorm(c.k)),
+            graph.var("mu[0]"),
+        ) {
+            // λ_k − S Ad(C_T_0) μ = 0: the block −S Ad(C_T_0) on μ, C_T_0 = (Rᵀ, −Rᵀ p) with
+            // (R, p) = 0_T_C = 0_T_b · b_T_C; Ad(C_T_0) = [Rᵀ 0; −Rᵀ [p] Rᵀ].
+            let (rb, pb) = filled.base_pose[b];
+            let rc = const_m3(&link_pose.rot);
+            let rot = mat_mul(t, &rb, &rc);
+            let rp = mat_vec(t, &rb, &const_v3(&link_pose.trans));
+            let p = add3(t, &pb, &rp);
+            let r = block_of(graph, f, mu)?;
+            let d = sel.len();
+            for (i, &s) in sel.iter().enumerate() {
+                for col in 0..3 {
+                    // Row s of Ad(C_T_0): s < 3: [Rᵀ e_s-row, 0]; s ≥ 3: [−(Rᵀ [p])_row, Rᵀ_row].
+                    let (left, right) = match s {
+                        0..=2 => (rot[col][s], E::C(0.0)),
+                        _ => {
+                            let row = s - 3;
+                            // (Rᵀ [p])[row][col] = Σ_m R[m][row] [p][m][col].
+                            let rt_row = [rot[0][row], rot[1][row], rot[2][row]];
+                            let p_col = skew_col(t, &p, col);
+                            let x = t.dot(&rt_row, &p_col);
+                            (t.neg(x), rot[col][row])
+                        }
+                    };
+                    filled.values[r.start + i + d * col] = t.neg(left);
+                    filled.values[r.start + i + d * (3 + col)] = t.neg(right);
+                }
+            }
+        }
+        let Some(f) = factor(g, FactorRole::Closure(c.k)) else {
             continue;
         };
         // S Ad(C_T_b) on V̇_b, column-major dim × 6.
@@ -153,4 +179,11 @@ pub fn fill_contacts(
         filled.values[at..at + 3].copy_from_slice(&lin);
     }
     Ok(())
+}
+
+/// Column `c` of `[p]` (the cross-product matrix): `p × e_c`.
+fn skew_col(t: &mut Tape, p: &V3, c: usize) -> V3 {
+    let mut e = [E::C(0.0); 3];
+    e[c] = E::C(1.0);
+    cross(t, p, &e)
 }

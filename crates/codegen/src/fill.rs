@@ -25,7 +25,7 @@ use std::ops::Range;
 
 pub(crate) type V3 = [E; 3];
 /// A 3×3 matrix of symbolic entries, row-major.
-type M3 = [[E; 3]; 3];
+pub(crate) type M3 = [[E; 3]; 3];
 
 /// Coefficients below this (in rotations, metres) are rounding noise of `rpy` angles at
 /// multiples of π/2 and are folded to zero: the change in any result is below 1e-15
@@ -51,7 +51,7 @@ pub(crate) fn cross(t: &mut Tape, a: &V3, b: &V3) -> V3 {
     out
 }
 
-fn add3(t: &mut Tape, a: &V3, b: &V3) -> V3 {
+pub(crate) fn add3(t: &mut Tape, a: &V3, b: &V3) -> V3 {
     [t.add(a[0], b[0]), t.add(a[1], b[1]), t.add(a[2], b[2])]
 }
 
@@ -68,8 +68,19 @@ fn scale3(t: &mut Tape, a: &Vec3, s: E) -> V3 {
 }
 
 /// `m v` for a symbolic matrix.
-fn mat_vec(t: &mut Tape, m: &M3, v: &V3) -> V3 {
+pub(crate) fn mat_vec(t: &mut Tape, m: &M3, v: &V3) -> V3 {
     [t.dot(&m[0], v), t.dot(&m[1], v), t.dot(&m[2], v)]
+}
+
+/// `a b` for symbolic matrices.
+pub(crate) fn mat_mul(t: &mut Tape, a: &M3, b: &M3) -> M3 {
+    let mut out = [[E::C(0.0); 3]; 3];
+    for (r, row) in out.iter_mut().enumerate() {
+        for (c, e) in row.iter_mut().enumerate() {
+            *e = t.dot(&a[r], &[b[0][c], b[1][c], b[2][c]]);
+        }
+    }
+    out
 }
 
 /// `mᵀ v`.
@@ -262,6 +273,8 @@ pub struct Filled {
     /// Every body's gravity `g_i = R_iᵀ g_p` (world gravity in its frame): the shift between
     /// the stored `V̇_i − [0; g_i]` and the true `V̇_i` (see the module docs).
     pub gravity_body: Vec<V3>,
+    /// Every body's pose in the base frame (the world for a fixed base), `(0_R_i, 0_p_i)`.
+    pub base_pose: Vec<(M3, V3)>,
     /// `[0; g_0]` (as `[ω; v]`) to add to the solved `Vdot[0]` (see the module docs); zero
     /// without a floating base or where its q̈ is given.
     pub base_shift: [E; 6],
@@ -390,6 +403,7 @@ pub fn fill(t: &mut Tape, g: &DynamicsGraph, gravity: Vec3) -> Result<Filled, Co
     let mut twist: Vec<(V3, V3)> = Vec::with_capacity(n);
     // g_i (only the contacts' read it; the others are dead code the emitter drops).
     let mut gravity_body: Vec<V3> = Vec::with_capacity(n);
+    let mut base_pose: Vec<(M3, V3)> = Vec::with_capacity(n);
     for i in 0..n {
         let [accel_f, wrench_f, torque_f] = g.factors_of(i);
         let joint = &robot.joints[i];
@@ -433,6 +447,16 @@ pub fn fill(t: &mut Tape, g: &DynamicsGraph, gravity: Vec3) -> Result<Filled, Co
             Some(pi) => gravity_body[pi],
         };
         gravity_body.push(pose.tr_mul(t, &gp));
+        // 0_T_i = 0_T_p · parent_T_body (only the contacts' minimum-norm rows read it).
+        base_pose.push(match joint.parent {
+            None => (pose.rot, pose.trans),
+            Some(pi) => {
+                let (rp, pp) = base_pose[pi];
+                let rot = mat_mul(t, &rp, &pose.rot);
+                let rt = mat_vec(t, &rp, &pose.trans);
+                (rot, add3(t, &pp, &rt))
+            }
+        });
         // (5) rhs: ad(V_i) A_i q̇_i (+ A_i q̈_i if known, + Ad a_0 at a root whose V̇_0 is given).
         let mut rhs_w = cross(t, &w, &jw);
         let x = cross(t, &v, &jw);
@@ -495,8 +519,9 @@ pub fn fill(t: &mut Tape, g: &DynamicsGraph, gravity: Vec3) -> Result<Filled, Co
             }
         }
         let (mut rhs_w, mut rhs_v) = wrench_bias(t, &gi, &w0, &v0);
-        if b.wrench.is_none() {
-            // τ_root = [f; m]: our wrench [m; f].
+        if b.wrench.is_none() && b.twist_accel.is_some() {
+            // τ_root = [f; m]: our wrench [m; f] (both q̈ and τ given: the unactuated root of
+            // inverse dynamics with contacts, τ_root = 0).
             let (m, f) = twist_input(t, Input::Known, 0);
             rhs_w = add3(t, &rhs_w, &m);
             rhs_v = add3(t, &rhs_v, &f);
@@ -514,6 +539,7 @@ pub fn fill(t: &mut Tape, g: &DynamicsGraph, gravity: Vec3) -> Result<Filled, Co
         values,
         twist,
         gravity_body,
+        base_pose,
         base_shift: [zero3[0], zero3[1], zero3[2], shift[0], shift[1], shift[2]],
     })
 }

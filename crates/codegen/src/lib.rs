@@ -25,6 +25,19 @@
 //! (every q̈ known, the base's too) solves the base wrench with the joint torques, as `fgdyn
 //! solve` on a free-flyer; forward dynamics (every τ known) solves every q̈, the base's 6 too.
 //!
+//! **Rigid contacts** (`DynamicsGraph::with_contacts` with every τ given: forward dynamics with
+//! contacts, Pinocchio's `constraintDynamics`; fixed or floating base) add one output array:
+//! C `#define FGDYN_NC` and `int fgdyn_solve(q, qd, known, solved, double *contacts)`, Rust
+//! `pub const NC` and `solve(q, qd, known, solved, contacts: &mut [f64; NC])`. `contacts` holds
+//! per contact, in the graph's order, the wrench the world applies on the contact link, in the
+//! link's axes about the link origin: a point contact's force `[fx, fy, fz]` (3), a 6d
+//! contact's `[mx, my, mz, fx, fy, fz]` (6) — the `Floop` of `fgdyn_dynamics::loops`. Without
+//! contacts `NC` and the argument do not exist (the signature of before). Inverse dynamics with
+//! contacts (every q̈ given, a floating root unactuated: `solved[0..6] = 0`) gives the
+//! minimum-norm contact wrenches and the joint torques that follow; the given q̈ must hold
+//! the contacts (the generated code does not check it, `solve_into` does). Closed loops between
+//! bodies are refused with [`CodegenError::Unsupported`].
+//!
 //! ```
 //! use fgdyn_codegen::{generate, Lang, Options};
 //! use fgdyn_dynamics::{DynamicsGraph, Known, Ordering};
@@ -160,12 +173,11 @@ fn sample(n: usize, seed: u64) -> Vec<f64> {
 ///
 /// A floating base is generated too (see the crate docs); a fixed base keeps `NQ == NV`.
 ///
-/// Rigid contacts (`DynamicsGraph::with_contacts`, forward dynamics: every τ given) are
-/// generated too: the solver gains the output array `contacts` of the contact wrenches (see
-/// the crate docs).
+/// Rigid contacts (`DynamicsGraph::with_contacts`: forward dynamics with contacts, inverse
+/// dynamics with the minimum-norm contact wrenches) are generated too: the solver gains the
+/// output array `contacts` of the contact wrenches (see the crate docs).
 ///
-/// Errors: closed loops between bodies and inverse dynamics with contacts (not yet), general
-/// screw joints, plans with QR or
+/// Errors: closed loops between bodies (not yet), general screw joints, plans with QR or
 /// null-space steps, a pivot that is zero for every state.
 pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, CodegenError> {
     let g = plan.dynamics_graph();
@@ -173,7 +185,11 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
     let contact_vars = contacts::contacts(g)?;
     let root = g.robot().floating_base.as_ref().map(|_| g.problem().root);
     let one_known = |j: &fgdyn_dynamics::TreeJoint| j.qdd_known() != j.tau_known();
-    if !(g.problem().joints.iter().all(one_known) && root.as_ref().is_none_or(one_known)) {
+    // Inverse dynamics with contacts: the root's q̈ given and τ_root = 0 (unactuated).
+    let root_ok = |j: &fgdyn_dynamics::TreeJoint| {
+        one_known(j) || (*j == fgdyn_dynamics::TreeJoint::Passive && !contact_vars.is_empty())
+    };
+    if !(g.problem().joints.iter().all(one_known) && root.as_ref().is_none_or(root_ok)) {
         return Err(CodegenError::Unsupported(format!(
             "{} on robot \"{}\" gives some joint both or neither of q̈ and τ: code is generated \
              for one of them given per joint",
@@ -205,17 +221,16 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
     let mut outputs: Vec<expr::E> = Vec::with_capacity(nv);
     if let Some(b) = fill::base_graph(g)? {
         let (var, shift) = match (b.twist_accel, b.wrench) {
-            (Some(v), _) => (v, filled.base_shift),
-            (None, Some(f)) => (f, [expr::E::C(0.0); 6]),
-            (None, None) => {
-                return Err(CodegenError::Internal(
-                    "a floating base with no unknown".into(),
-                ))
-            }
+            (Some(v), _) => (Some(v), filled.base_shift),
+            (None, Some(f)) => (Some(f), [expr::E::C(0.0); 6]),
+            // The unactuated root of inverse dynamics with contacts: τ_root = 0.
+            (None, None) => (None, [expr::E::C(0.0); 6]),
         };
-        let x = &elim.solution[var.0];
         for k in [3, 4, 5, 0, 1, 2] {
-            outputs.push(tape.add(x[k], shift[k]));
+            outputs.push(match var {
+                Some(v) => tape.add(elim.solution[v.0][k], shift[k]),
+                None => expr::E::C(0.0),
+            });
         }
     }
     for j in 0..n {
@@ -339,8 +354,14 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
                     format!("{} ({kind})", s.name.trim_start_matches("contact "))
                 })
                 .collect();
+            let what = match g.is_min_norm() {
+                true => "inverse dynamics with contacts: the minimum-norm contact wrenches, the \
+                         root unactuated (solved[0..6] = 0); the given qdd must hold the contacts \
+                         (not checked)",
+                false => "the contact wrenches solved",
+            };
             format!(
-                "rigid contacts (forward dynamics with contacts, the contact wrenches solved): {}; \
+                "rigid contacts ({what}): {}; \
                  contacts[{nc}] = per contact in this order, in the link's axes about the link \
                  origin: a point's force [fx, fy, fz], a 6d contact's [mx, my, mz, fx, fy, fz] \
                  (the wrench the world applies on the link)",

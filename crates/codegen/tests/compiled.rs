@@ -525,10 +525,11 @@ fn generated_c_and_rust_agree_with_solve_into() {
 type ContactModule = (String, [usize; 3], String, String, Vec<[Vec<f64>; 4]>);
 
 /// Rigid contacts (tests/reference's `solo12_contacts`: four point feet, `g1_contacts`: two 6d
-/// ankles, both on a free-flyer): forward dynamics with contacts under the named orderings,
-/// generated in C and Rust, against `solve_into` (q̈ and the contact wrenches `Floop`, ≤ 1e-12
-/// of the scale) at the reference's states (contacts at rest) and at random ones; inverse
-/// dynamics with contacts (minimum-norm wrenches) and closed loops are a clear error.
+/// ankles, both on a free-flyer): forward dynamics with contacts
+/// and inverse dynamics with the minimum-norm contact wrenches, under the named orderings,
+/// generated in C and Rust, against `solve_into` (q̈ or τ and the contact wrenches `Floop`,
+/// ≤ 1e-12 of the scale) at the reference's states (contacts at rest; the reference's
+/// consistent `a` for inverse dynamics) and at random ones (q̈ from forward dynamics).
 #[test]
 fn generated_contacts_agree_with_solve_into() {
     use fgdyn_dynamics::LoopProblem;
@@ -548,59 +549,75 @@ fn generated_contacts_agree_with_solve_into() {
         let (n, nq, nv) = (robot.dof(), robot.nq(), robot.nv());
         let inverse = LoopProblem::inverse(&vec![true; n]).with_root(TreeJoint::Passive);
         let inverse = DynamicsGraph::with_contacts(&robot, &contacts, inverse).unwrap();
-        match generate(
-            &inverse.plan(&Ordering::Rnea).unwrap(),
-            &Options::new(Lang::C),
-        ) {
-            Err(CodegenError::Unsupported(msg)) => assert!(msg.contains("minimum-norm"), "{msg}"),
-            other => panic!("{name}: inverse dynamics with contacts gives {other:?}"),
-        }
-        let graph =
+        let forward =
             DynamicsGraph::with_contacts(&robot, &contacts, LoopProblem::forward(&robot)).unwrap();
-        for ordering in [Ordering::Rnea, Ordering::Crba, Ordering::Aba] {
-            let plan = graph.plan(&ordering).unwrap();
-            let label = format!("{name} forward {}", ordering.name());
-            let gen = |lang| generate(&plan, &Options::new(lang)).unwrap();
-            let (c, rust) = (gen(Lang::C), gen(Lang::Rust));
-            assert_eq!((c.nq, c.nv, c.nc), (nq, nv, nc), "{label}");
-            assert!(
-                c.source.contains(&format!("#define FGDYN_NC {nc}")),
-                "{label}"
-            );
-            assert!(rust.source.contains("contacts: &mut [f64; NC]"), "{label}");
-            let mut ws = plan.new_workspace();
-            let mut out = plan.new_output();
-            let mut states = Vec::new();
-            let cases = r["cases"].as_array().unwrap();
-            let floats = |v: &serde_json::Value| fgdyn_testdata::floats(v);
-            for s in 0..cases.len() + STATES {
-                let (q, qd, tau) = match cases.get(s) {
-                    Some(case) => {
-                        let mut tau = vec![0.0; 6];
-                        tau.extend(floats(&case["forward"]["tau"]));
-                        (floats(&case["q"]), floats(&case["v"]), tau)
-                    }
-                    None => {
-                        let mut q = state(nq, &mut seed);
-                        let norm = q[3..7].iter().map(|x| x * x).sum::<f64>().sqrt();
-                        q[3..7].iter_mut().for_each(|x| *x /= norm);
-                        let tau: Vec<f64> = state(nv, &mut seed).iter().map(|x| 5.0 * x).collect();
-                        (q, state(nv, &mut seed), tau)
-                    }
-                };
-                plan.solve_into(
-                    &mut ws,
-                    &Input::new(&q, &qd, &vec![0.0; nv], &tau),
-                    &mut out,
-                )
-                .unwrap_or_else(|e| panic!("{label}: {e}"));
-                let mut want = out.qdd.clone();
-                for (k, ct) in contacts.iter().enumerate() {
-                    want.extend_from_slice(&out.loop_wrench[k].as_slice()[6 - ct.rows()..]);
+        let fwd_plan = forward.plan(&Ordering::Aba).unwrap();
+        let mut fwd_out = fwd_plan.new_output();
+        let cases = r["cases"].as_array().unwrap();
+        let floats = |v: &serde_json::Value| fgdyn_testdata::floats(v);
+        // States (q, qd, tau, q̈ consistent with the contacts): the reference's, then random
+        // ones (q̈ from forward dynamics with contacts).
+        let mut base_states = Vec::new();
+        for s in 0..cases.len() + STATES {
+            let (q, qd, tau) = match cases.get(s) {
+                Some(case) => {
+                    let mut tau = vec![0.0; 6];
+                    tau.extend(floats(&case["forward"]["tau"]));
+                    (floats(&case["q"]), floats(&case["v"]), tau)
                 }
-                states.push([q, qd, tau, want]);
+                None => {
+                    let mut q = state(nq, &mut seed);
+                    let norm = q[3..7].iter().map(|x| x * x).sum::<f64>().sqrt();
+                    q[3..7].iter_mut().for_each(|x| *x /= norm);
+                    let tau: Vec<f64> = state(nv, &mut seed).iter().map(|x| 5.0 * x).collect();
+                    (q, state(nv, &mut seed), tau)
+                }
+            };
+            let mut ws = fwd_plan.new_workspace();
+            let zeros = vec![0.0; nv];
+            let input = Input::new(&q, &qd, &zeros, &tau);
+            fwd_plan.solve_into(&mut ws, &input, &mut fwd_out).unwrap();
+            let qdd = match cases.get(s) {
+                Some(case) => floats(&case["inverse"]["a"]),
+                None => fwd_out.qdd.clone(),
+            };
+            base_states.push([q, qd, tau, qdd]);
+        }
+        for (problem, graph) in [("forward", &forward), ("inverse", &inverse)] {
+            for ordering in [Ordering::Rnea, Ordering::Crba, Ordering::Aba] {
+                let plan = graph.plan(&ordering).unwrap();
+                let label = format!("{name} {problem} {}", ordering.name());
+                let gen = |lang| generate(&plan, &Options::new(lang)).unwrap();
+                let (c, rust) = (gen(Lang::C), gen(Lang::Rust));
+                assert_eq!((c.nq, c.nv, c.nc), (nq, nv, nc), "{label}");
+                assert!(
+                    c.source.contains(&format!("#define FGDYN_NC {nc}")),
+                    "{label}"
+                );
+                assert!(rust.source.contains("contacts: &mut [f64; NC]"), "{label}");
+                let mut ws = plan.new_workspace();
+                let mut out = plan.new_output();
+                let mut states = Vec::new();
+                for [q, qd, tau, qdd] in &base_states {
+                    let zeros = vec![0.0; nv];
+                    // Forward: τ known (q̈ unread); inverse: q̈ known, τ_root = 0.
+                    let (kn, input) = match problem {
+                        "forward" => (tau.clone(), Input::new(q, qd, &zeros, tau)),
+                        _ => (qdd.clone(), Input::new(q, qd, qdd, &zeros)),
+                    };
+                    plan.solve_into(&mut ws, &input, &mut out)
+                        .unwrap_or_else(|e| panic!("{label}: {e}"));
+                    let mut want = match problem {
+                        "forward" => out.qdd.clone(),
+                        _ => out.tau.clone(),
+                    };
+                    for (k, ct) in contacts.iter().enumerate() {
+                        want.extend_from_slice(&out.loop_wrench[k].as_slice()[6 - ct.rows()..]);
+                    }
+                    states.push([q.clone(), qd.clone(), kn, want]);
+                }
+                mods.push((label, [nq, nv, nc], c.source, rust.source, states));
             }
-            mods.push((label, [nq, nv, nc], c.source, rust.source, states));
         }
     }
     // One program per language; each reads "k q… qd… tau…" and prints "rc solved… contacts…".
@@ -683,7 +700,15 @@ fn generated_contacts_agree_with_solve_into() {
         }
     }
     for (lang, bin) in [("C", &c_bin), ("Rust", &rs_bin)] {
-        let text = run(bin, &input);
+        // Input from a file: the output exceeds a pipe's buffer (no write/read deadlock).
+        let file = dir.join("input.txt");
+        std::fs::write(&file, &input).unwrap();
+        let out = Command::new(bin)
+            .stdin(std::fs::File::open(&file).unwrap())
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{} failed", bin.display());
+        let text = String::from_utf8(out.stdout).unwrap();
         let mut lines = text.lines();
         let mut worst = (0.0f64, String::new());
         let mut checked = 0;
