@@ -25,6 +25,19 @@
 //! (every q̈ known, the base's too) solves the base wrench with the joint torques, as `fgdyn
 //! solve` on a free-flyer; forward dynamics (every τ known) solves every q̈, the base's 6 too.
 //!
+//! **Rigid contacts** (`DynamicsGraph::with_contacts` with every τ given: forward dynamics with
+//! contacts, Pinocchio's `constraintDynamics`; fixed or floating base) add one output array:
+//! C `#define FGDYN_NC` and `int fgdyn_solve(q, qd, known, solved, double *contacts)`, Rust
+//! `pub const NC` and `solve(q, qd, known, solved, contacts: &mut [f64; NC])`. `contacts` holds
+//! per contact, in the graph's order, the wrench the world applies on the contact link, in the
+//! link's axes about the link origin: a point contact's force `[fx, fy, fz]` (3), a 6d
+//! contact's `[mx, my, mz, fx, fy, fz]` (6) — the `Floop` of `fgdyn_dynamics::loops`. Without
+//! contacts `NC` and the argument do not exist (the signature of before). Inverse dynamics with
+//! contacts (every q̈ given, a floating root unactuated: `solved[0..6] = 0`) gives the
+//! minimum-norm contact wrenches and the joint torques that follow; the given q̈ must hold
+//! the contacts (the generated code does not check it, `solve_into` does). Closed loops between
+//! bodies are refused with [`CodegenError::Unsupported`].
+//!
 //! ```
 //! use fgdyn_codegen::{generate, Lang, Options};
 //! use fgdyn_dynamics::{DynamicsGraph, Known, Ordering};
@@ -36,6 +49,7 @@
 //! assert!(code.ops > 0 && code.ops < code.plan_flops as usize * 2);
 //! ```
 
+mod contacts;
 mod eliminate;
 mod emit;
 mod expr;
@@ -118,6 +132,9 @@ pub struct Generated {
     pub nq: usize,
     /// Entries of `qd`, `known`, `solved`: the joints (and 6 for a floating base's root).
     pub nv: usize,
+    /// Entries of `contacts` (the contact wrenches: 3 per point contact, 6 per 6d contact; 0
+    /// without contacts, and the signature has no `contacts` array).
+    pub nc: usize,
     /// Multiply-adds of the plan's numeric elimination ([`fgdyn_elim::Plan::flops`]).
     pub plan_flops: u64,
     /// Arithmetic operations of the generated code (fill and elimination; sin/cos not
@@ -156,31 +173,23 @@ fn sample(n: usize, seed: u64) -> Vec<f64> {
 ///
 /// A floating base is generated too (see the crate docs); a fixed base keeps `NQ == NV`.
 ///
-/// Errors: closed loops and rigid contacts (not yet), general screw joints, plans with QR or
+/// Rigid contacts (`DynamicsGraph::with_contacts`: forward dynamics with contacts, inverse
+/// dynamics with the minimum-norm contact wrenches) are generated too: the solver gains the
+/// output array `contacts` of the contact wrenches (see the crate docs).
+///
+/// Errors: closed loops between bodies (not yet), general screw joints, plans with QR or
 /// null-space steps, a pivot that is zero for every state.
 pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, CodegenError> {
     let g = plan.dynamics_graph();
     let robot = g.robot();
-    if !robot.loop_joints.is_empty() {
-        return Err(CodegenError::Unsupported(format!(
-            "robot \"{}\" has {} loop-closing joint(s): code is generated for kinematic trees \
-             only (closed loops are not supported yet)",
-            robot.name,
-            robot.loop_joints.len()
-        )));
-    }
-    if !g.problem().loops.is_empty() {
-        return Err(CodegenError::Unsupported(format!(
-            "{} on robot \"{}\" has {} loop or contact closure(s): code is generated for \
-             kinematic trees only (closed loops and rigid contacts are not supported yet)",
-            g.problem_name(),
-            robot.name,
-            g.problem().loops.len()
-        )));
-    }
+    let contact_vars = contacts::contacts(g)?;
     let root = g.robot().floating_base.as_ref().map(|_| g.problem().root);
     let one_known = |j: &fgdyn_dynamics::TreeJoint| j.qdd_known() != j.tau_known();
-    if !(g.problem().joints.iter().all(one_known) && root.as_ref().is_none_or(one_known)) {
+    // Inverse dynamics with contacts: the root's q̈ given and τ_root = 0 (unactuated).
+    let root_ok = |j: &fgdyn_dynamics::TreeJoint| {
+        one_known(j) || (*j == fgdyn_dynamics::TreeJoint::Passive && !contact_vars.is_empty())
+    };
+    if !(g.problem().joints.iter().all(one_known) && root.as_ref().is_none_or(root_ok)) {
         return Err(CodegenError::Unsupported(format!(
             "{} on robot \"{}\" gives some joint both or neither of q̈ and τ: code is generated \
              for one of them given per joint",
@@ -204,24 +213,24 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
     let (q, qd, known) = (q_of(1), sample(nv, 2), sample(nv, 3));
     let second = [q_of(4), sample(nv, 5), sample(nv, 6)];
     let mut tape = expr::Tape::new(q.clone(), qd.clone(), known.clone(), second);
-    let filled = fill::fill(&mut tape, g, opts.gravity)?;
+    let mut filled = fill::fill(&mut tape, g, opts.gravity)?;
+    contacts::fill_contacts(&mut tape, g, &contact_vars, &mut filled)?;
     let elim = eliminate::eliminate(&mut tape, g.graph(), plan.plan(), &filled.values)?;
     // One unknown per joint: q̈ or τ; the root's 6 first, [v̇; ω̇] or [f; m] (Pinocchio's order)
     // from our [ω̇; v̇] (plus the gravity shift of the fill) or [m; f].
     let mut outputs: Vec<expr::E> = Vec::with_capacity(nv);
     if let Some(b) = fill::base_graph(g)? {
         let (var, shift) = match (b.twist_accel, b.wrench) {
-            (Some(v), _) => (v, filled.base_shift),
-            (None, Some(f)) => (f, [expr::E::C(0.0); 6]),
-            (None, None) => {
-                return Err(CodegenError::Internal(
-                    "a floating base with no unknown".into(),
-                ))
-            }
+            (Some(v), _) => (Some(v), filled.base_shift),
+            (None, Some(f)) => (Some(f), [expr::E::C(0.0); 6]),
+            // The unactuated root of inverse dynamics with contacts: τ_root = 0.
+            (None, None) => (None, [expr::E::C(0.0); 6]),
         };
-        let x = &elim.solution[var.0];
         for k in [3, 4, 5, 0, 1, 2] {
-            outputs.push(tape.add(x[k], shift[k]));
+            outputs.push(match var {
+                Some(v) => tape.add(elim.solution[v.0][k], shift[k]),
+                None => expr::E::C(0.0),
+            });
         }
     }
     for j in 0..n {
@@ -231,6 +240,11 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
         })?;
         outputs.push(elim.solution[v.0][0]);
     }
+    // Then the contact wrenches, contact by contact (see `contacts`).
+    for c in &contact_vars {
+        outputs.extend(elim.solution[c.wrench.0].iter().copied());
+    }
+    let nc: usize = contact_vars.iter().map(|c| c.dim).sum();
     // Check the symbolic program against the plan executor at the sample state.
     let (mut qdd, mut tau) = (vec![0.0; nv], vec![0.0; nv]);
     let modes = root.iter().flat_map(|r| std::iter::repeat_n(*r, ov));
@@ -244,11 +258,17 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
     let mut input = Input::new(&q, &qd, &qdd, &tau);
     input.gravity = opts.gravity;
     if let Ok(out) = plan.solve(&input) {
-        for (j, &output) in outputs.iter().enumerate() {
-            let want = match modes[j].qdd_known() {
+        let mut wants: Vec<f64> = (modes.iter().enumerate())
+            .map(|(j, m)| match m.qdd_known() {
                 true => out.tau[j],
                 false => out.qdd[j],
-            };
+            })
+            .collect();
+        for c in &contact_vars {
+            let w = &out.loop_wrench[c.k];
+            wants.extend_from_slice(&w.as_slice()[6 - c.dim..]);
+        }
+        for (j, (&output, &want)) in outputs.iter().zip(&wants).enumerate() {
             let got = tape.value(output);
             if (got - want).abs() > 1e-8 * (1.0 + want.abs()) {
                 return Err(CodegenError::Internal(format!(
@@ -327,6 +347,27 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
             ),
         ]
         .into_iter()
+        .chain((nc > 0).then(|| {
+            let list: Vec<String> = (g.loop_specs().zip(&contact_vars))
+                .map(|(s, c)| {
+                    let kind = if c.dim == 3 { "point" } else { "6d" };
+                    format!("{} ({kind})", s.name.trim_start_matches("contact "))
+                })
+                .collect();
+            let what = match g.is_min_norm() {
+                true => "inverse dynamics with contacts: the minimum-norm contact wrenches, the \
+                         root unactuated (solved[0..6] = 0); the given qdd must hold the contacts \
+                         (not checked)",
+                false => "the contact wrenches solved",
+            };
+            format!(
+                "rigid contacts ({what}): {}; \
+                 contacts[{nc}] = per contact in this order, in the link's axes about the link \
+                 origin: a point's force [fx, fy, fz], a 6d contact's [mx, my, mz, fx, fy, fz] \
+                 (the wrench the world applies on the link)",
+                list.join(", ")
+            )
+        }))
         .chain(floating.then(|| {
             format!(
                 "floating base (Pinocchio's conventions): q[0..7] = [x, y, z, qx, qy, qz, qw] \
@@ -337,12 +378,18 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
         }))
         .collect(),
     };
-    let shape = emit::Shape { nq, nv, floating };
+    let shape = emit::Shape {
+        nq,
+        nv,
+        nc,
+        floating,
+    };
     let source = emit::emit(opts.lang, &header, &tape, shape, &outputs, &elim.checks);
     Ok(Generated {
         source,
         nq,
         nv,
+        nc,
         plan_flops: plan.plan().flops(),
         ops,
         runtime_pivots: elim.checks.len(),
