@@ -316,6 +316,39 @@ fn run(bin: &Path, input: &str) -> String {
     String::from_utf8(out.stdout).unwrap()
 }
 
+/// Compiles `dir/main.c` (the system C compiler, `$CC`, as C99) and `dir/main.rs` (rustc) at
+/// full optimisation for this CPU: the paths of the two binaries.
+fn compile_mains(dir: &std::path::Path) -> (std::path::PathBuf, std::path::PathBuf) {
+    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
+    let (c_bin, rs_bin) = (dir.join("gen_c"), dir.join("gen_rs"));
+    compile(
+        Command::new(&cc)
+            .current_dir(dir)
+            .args(["-std=c99", "-O3", "-march=native", "-o"])
+            .arg(&c_bin)
+            .arg(dir.join("main.c"))
+            .arg("-lm"),
+        "the C compiler",
+    );
+    compile(
+        Command::new("rustc")
+            .current_dir(dir)
+            .args([
+                "--edition",
+                "2021",
+                "-C",
+                "opt-level=3",
+                "-C",
+                "target-cpu=native",
+                "-o",
+            ])
+            .arg(&rs_bin)
+            .arg(dir.join("main.rs")),
+        "rustc",
+    );
+    (c_bin, rs_bin)
+}
+
 fn compile(cmd: &mut Command, what: &str) {
     let out = cmd
         .output()
@@ -388,34 +421,7 @@ fn generated_c_and_rust_agree_with_solve_into() {
     main_rs.push_str("            _ => panic!(\"module\"),\n        };\n        println!(\"{out}\");\n    }\n}\n");
     std::fs::write(dir.join("main.c"), &main_c).unwrap();
     std::fs::write(dir.join("main.rs"), &main_rs).unwrap();
-    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
-    let c_bin = dir.join("gen_c");
-    compile(
-        Command::new(&cc)
-            .current_dir(&dir)
-            .args(["-std=c99", "-O3", "-march=native", "-o"])
-            .arg(&c_bin)
-            .arg(dir.join("main.c"))
-            .arg("-lm"),
-        "the C compiler",
-    );
-    let rs_bin = dir.join("gen_rs");
-    compile(
-        Command::new("rustc")
-            .current_dir(&dir)
-            .args([
-                "--edition",
-                "2021",
-                "-C",
-                "opt-level=3",
-                "-C",
-                "target-cpu=native",
-                "-o",
-            ])
-            .arg(&rs_bin)
-            .arg(dir.join("main.rs")),
-        "rustc",
-    );
+    let (c_bin, rs_bin) = compile_mains(&dir);
     // States: every module's, plus one non-finite input per module (and a root quaternion off
     // unit norm per floating-base module).
     let mut input = String::new();
@@ -660,33 +666,7 @@ fn generated_contacts_agree_with_solve_into() {
     );
     std::fs::write(dir.join("main.c"), &main_c).unwrap();
     std::fs::write(dir.join("main.rs"), &main_rs).unwrap();
-    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
-    let (c_bin, rs_bin) = (dir.join("gen_c"), dir.join("gen_rs"));
-    compile(
-        Command::new(&cc)
-            .current_dir(&dir)
-            .args(["-std=c99", "-O3", "-march=native", "-o"])
-            .arg(&c_bin)
-            .arg(dir.join("main.c"))
-            .arg("-lm"),
-        "the C compiler",
-    );
-    compile(
-        Command::new("rustc")
-            .current_dir(&dir)
-            .args([
-                "--edition",
-                "2021",
-                "-C",
-                "opt-level=3",
-                "-C",
-                "target-cpu=native",
-                "-o",
-            ])
-            .arg(&rs_bin)
-            .arg(dir.join("main.rs")),
-        "rustc",
-    );
+    let (c_bin, rs_bin) = compile_mains(&dir);
     let fmt = |v: &[f64]| {
         v.iter()
             .map(|x| format!("{x:?}"))
