@@ -6,7 +6,7 @@
 //!   against the block formula from the inverse-dynamics Jacobians;
 //! * no allocation per call.
 
-use fgdyn_dynamics::{Derivatives, DynamicsGraph, DynamicsPlan, Input, Known, Ordering};
+use fgdyn_dynamics::{Derivatives, DynamicsGraph, DynamicsPlan, Input, Known, Ordering, TreeJoint};
 use fgdyn_model::Robot;
 use fgdyn_spatial::Vec3;
 use fgdyn_testdata::{reference_dir, thread_allocations, CountingAllocator};
@@ -544,39 +544,37 @@ fn g1_free_flyer_against_central_differences() {
     }
 }
 
-/// Closed loops and rigid contacts have no derivatives yet: a clear error, not wrong numbers.
+/// What the derivatives do not cover is a clear error, not wrong numbers: a loop problem with
+/// both q̈ and τ given at tree joints (passive joints of closed-loop inverse dynamics), redundant
+/// actuation (soft rows), and one with more given accelerations than the mobility (they must be consistent with the closure,
+/// so they are not free inputs). Contacts and loops themselves are covered
+/// (`graph::derivatives::closure_tests` in the library's unit tests).
 #[test]
-fn loops_and_contacts_are_refused() {
-    let robot = Robot::from_urdf_file(reference_dir().join("models/solo12.urdf"))
-        .unwrap()
-        .with_floating_base();
-    let foot = robot
-        .contact(
-            "FL_FOOT",
-            fgdyn_model::ContactKind::Point,
-            fgdyn_model::ContactFrame::World,
-        )
-        .unwrap();
-    let graph = DynamicsGraph::with_contacts(
-        &robot,
-        &[foot],
-        fgdyn_dynamics::LoopProblem::forward(&robot),
-    )
-    .unwrap();
-    let plan = graph.plan(&Ordering::Aba).unwrap();
-    let (nq, nv) = (robot.nq(), robot.nv());
-    let mut q = vec![0.0; nq];
-    q[6] = 1.0;
-    let v = vec![0.0; nv];
-    let e = plan.derivatives(&Input::new(&q, &v, &v, &v)).unwrap_err();
-    assert!(e.to_string().contains("only tree problems"), "{e}");
+fn unsupported_loop_problems_are_refused() {
     let fourbar = Robot::from_file(reference_dir().join("models/fourbar.sdf")).unwrap();
     let n = fourbar.dof();
-    let plan = DynamicsGraph::new(&fourbar, &vec![Known::Tau; n])
-        .unwrap()
-        .plan(&Ordering::Aba)
-        .unwrap();
     let z = vec![0.0; n];
-    let e = plan.derivatives(&Input::new(&z, &z, &z, &z)).unwrap_err();
-    assert!(e.to_string().contains("closed-loop"), "{e}");
+    for (problem, why) in [
+        (
+            fgdyn_dynamics::LoopProblem::inverse(&[true, false, false]),
+            "one of q̈, τ given per tree joint",
+        ),
+        (
+            fgdyn_dynamics::LoopProblem::from_known(&vec![Known::Qdd; n]),
+            "no redundant actuation",
+        ),
+        (
+            // The crank's q̈ and the loop joint's θ̈ given: 2 > the mobility 1.
+            fgdyn_dynamics::LoopProblem::from_known(&[Known::Qdd, Known::Tau, Known::Tau])
+                .with_loops(vec![TreeJoint::Passive]),
+            "given accelerations",
+        ),
+    ] {
+        let plan = DynamicsGraph::from_robot(&fourbar, problem)
+            .unwrap()
+            .plan(&Ordering::Generic(fgdyn_dynamics::OrderingMethod::Colamd))
+            .unwrap();
+        let e = plan.derivatives(&Input::new(&z, &z, &z, &z)).unwrap_err();
+        assert!(e.to_string().contains(why), "{e}");
+    }
 }

@@ -51,10 +51,17 @@
 //! τ given per joint (the root's 6 entries one choice), every ordering: substitution and LU
 //! pivots (the named orderings, and every ordering of a fixed base) and the hard-row QR steps
 //! of the generic orderings on a floating base are all replayed by `solve_rhs_into` (checked
-//! against Pinocchio under all 8 orderings in `tests/derivatives.rs`). Closed loops and rigid
-//! contacts return [`DynamicsError::Unsupported`] (derivatives along the independent
-//! coordinates would add the closure factors' linearisations and the dependent coordinates'
-//! sensitivity to the same right-hand-side matrix).
+//! against Pinocchio under all 8 orderings in `tests/derivatives.rs`).
+//!
+//! **Closures** ([`closures`]): rigid contacts (forward dynamics with contacts, and inverse
+//! dynamics with contacts, the root's q̈ and τ both given, its rows then zero) and closed loops
+//! between bodies add the linearisations of their factors to the same right-hand sides; the
+//! loop wrenches' rows (contact wrenches included) are [`Derivatives::d_loop_wrench_d_q`] etc.
+//! Rigid contacts leave every coordinate independent (they hold accelerations, not poses);
+//! loops between bodies turn the partial derivatives into total ones along the independent
+//! coordinates, the dependent ones following the closures ([`loop_total`]). Redundant actuation
+//! (soft rows) and loop problems with more given accelerations than the mobility return
+//! [`DynamicsError::Unsupported`].
 
 use super::{elim_err, get_vec6, DynamicsPlan, FillJoint, Input, Output, Workspace};
 use crate::{DynamicsError, Known};
@@ -62,6 +69,11 @@ use fgdyn_elim::RhsWorkspace;
 use fgdyn_model::floating::{self, ROOT_NQ, ROOT_NV};
 use fgdyn_spatial::{ad_mul, ad_transpose_mul, Pose, Twist, Vec3};
 use nalgebra::DMatrix;
+
+#[cfg(test)]
+mod closure_tests;
+mod closures;
+mod loop_total;
 
 /// The Jacobians of one solve: row `i` is the solved value of entry `i` of `q̇` in `info` order
 /// (τ_i where q̈_i is known, q̈_i where τ_i is known), column `j` the input of entry `j`; `nv × nv`
@@ -77,6 +89,17 @@ pub struct Derivatives {
     /// ∂solved/∂known (`nv × nv`; column `j` is q̈_j or τ_j, whichever is known): the joint-space
     /// inertia `M` for inverse dynamics, `M⁻¹` for forward dynamics.
     pub d_solved_d_known: DMatrix<f64>,
+    /// The columns of `d_solved_d_q` and `d_solved_d_qd` that are independent coordinates
+    /// (every one, `0..nv`, without loops between bodies; with them the others are zero
+    /// columns: the dependent coordinates follow the closures, see the module docs).
+    pub independent: Vec<usize>,
+    /// ∂Floop/∂q of every loop (contacts included): `6 × loops` rows, loop `k`'s wrench
+    /// `[m; f]` about `C_k` in `C_k`'s axes (as [`Output::loop_wrench`]); empty for a tree.
+    pub d_loop_wrench_d_q: DMatrix<f64>,
+    /// ∂Floop/∂q̇ (`6 × loops` rows).
+    pub d_loop_wrench_d_qd: DMatrix<f64>,
+    /// ∂Floop/∂known (`6 × loops` rows).
+    pub d_loop_wrench_d_known: DMatrix<f64>,
 }
 
 impl Derivatives {
@@ -86,6 +109,10 @@ impl Derivatives {
             d_solved_d_q: DMatrix::zeros(n, n),
             d_solved_d_qd: DMatrix::zeros(n, n),
             d_solved_d_known: DMatrix::zeros(n, n),
+            independent: (0..n).collect(),
+            d_loop_wrench_d_q: DMatrix::zeros(0, n),
+            d_loop_wrench_d_qd: DMatrix::zeros(0, n),
+            d_loop_wrench_d_known: DMatrix::zeros(0, n),
         }
     }
 }
@@ -103,6 +130,7 @@ pub struct DerivativeWorkspace {
     dtwist: Vec<Twist>,
     dgravity: Vec<Twist>,
     in_subtree: Vec<bool>,
+    closures: closures::ClosureWorkspace,
 }
 
 impl DerivativeWorkspace {
@@ -135,6 +163,7 @@ impl DynamicsPlan {
             dtwist: vec![Twist::zeros(); n],
             dgravity: vec![Twist::zeros(); n],
             in_subtree: vec![false; n],
+            closures: closures::ClosureWorkspace::default(),
         }
     }
 
@@ -163,19 +192,7 @@ impl DynamicsPlan {
         d: &mut Derivatives,
     ) -> Result<(), DynamicsError> {
         let g = &self.graph;
-        let exactly_one = |j: &crate::TreeJoint| j.qdd_known() != j.tau_known();
-        let tree = g.loops.is_empty()
-            && g.problem.joints.iter().all(exactly_one)
-            && (g.base.is_none() || exactly_one(&g.problem.root));
-        if !tree {
-            return Err(DynamicsError::Unsupported(format!(
-                "derivatives of {} on robot \"{}\": only tree problems (no loops or contacts, \
-                 one of q̈, τ given per joint, the root joint's 6 entries included) have \
-                 analytical derivatives yet",
-                g.problem_name(),
-                g.robot.name
-            )));
-        }
+        self.check_derivative_problem()?;
         self.solve_into(&mut dws.ws, input, out)?;
         let robot = &g.robot;
         let (n, nv) = (robot.dof(), robot.nv());
@@ -348,10 +365,15 @@ impl DynamicsPlan {
                 }
             }
         }
+        if !g.loops.is_empty() {
+            self.add_closure_rhs(dws, input, out)?;
+        }
+        let rws = &mut dws.rhs;
         self.plan
             .solve_rhs_into(&dws.ws.elim, rws)
             .map_err(|e| elim_err(g, "derivatives", e))?;
         let x = rws.solution();
+        self.read_loop_rows(x, d);
         let mut put_row = |row: usize, s: usize| {
             let src = &x[s * k..(s + 1) * k];
             for c in 0..nv {
@@ -371,6 +393,13 @@ impl DynamicsPlan {
                     put_row(r, s + (r + ROOT_NV / 2) % ROOT_NV);
                 }
             }
+        }
+        if g.loops.iter().any(closures::constrains_q) {
+            let c = &dws.closures;
+            self.total_loop_derivatives(&c.g, &c.h, d)?;
+        } else if d.independent.len() != nv {
+            d.independent.clear();
+            d.independent.extend(0..nv);
         }
         for m in [&d.d_solved_d_q, &d.d_solved_d_qd, &d.d_solved_d_known] {
             if let Some(e) = m.iter().position(|v| !v.is_finite()) {
