@@ -103,7 +103,7 @@ pub struct BenchArgs {
     /// contacts as closures to the world (forward: the KKT system, the root unactuated; inverse:
     /// the minimum-norm contact wrenches), checked against `fgdyn-classic`'s contact solves;
     /// Pinocchio's row is `constraintDynamics` (forward).
-    #[arg(long, value_name = "FILE", conflicts_with_all = ["threads", "plot", "derivatives"])]
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["threads", "plot"])]
     pub contacts: Option<PathBuf>,
 }
 
@@ -360,18 +360,6 @@ fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result
     let robot = crate::loops_cmd::load(model)?;
     let n = robot.dof();
     let loops = !robot.loop_joints.is_empty();
-    if args.contacts.is_some() && args.derivatives {
-        return Err(CliError::Other(format!(
-            "{}: --derivatives: not yet with contacts",
-            model.display()
-        )));
-    }
-    if loops && args.derivatives {
-        return Err(CliError::Other(format!(
-            "{}: --derivatives: models with loops are not supported yet (tree models only)",
-            model.display()
-        )));
-    }
     let select = match &args.select {
         KnownArgs {
             problem: None,

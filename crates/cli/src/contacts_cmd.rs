@@ -95,12 +95,51 @@ impl GraphContacts {
         robot: &Robot,
         ordering: Option<&fgdyn_dynamics::Ordering>,
         known: &[Known],
-        (q, qd): (&[f64], &[f64]),
-        (qdd, tau): (&[f64], &[f64]),
+        state: (&[f64], &[f64]),
+        given: (&[f64], &[f64]),
         contacts: &[Contact],
         gravity: &Gravity,
         ext: Option<&[Wrench]>,
     ) -> Result<Solved, String> {
+        let case = (robot, ordering, known, contacts);
+        self.run(case, state, given, gravity, ext, false)
+            .map(|(s, _)| s)
+    }
+
+    /// [`GraphContacts::solve`] with the Jacobians (`DynamicsPlan::derivatives_into`: the
+    /// solved values' and the contact wrenches' rows, see CONTRACT.md).
+    #[allow(clippy::too_many_arguments)]
+    pub fn solve_derivatives(
+        &mut self,
+        robot: &Robot,
+        ordering: Option<&fgdyn_dynamics::Ordering>,
+        known: &[Known],
+        state: (&[f64], &[f64]),
+        given: (&[f64], &[f64]),
+        contacts: &[Contact],
+        gravity: &Gravity,
+        ext: Option<&[Wrench]>,
+    ) -> Result<(Solved, fgdyn_dynamics::Derivatives), String> {
+        let case = (robot, ordering, known, contacts);
+        let (s, d) = self.run(case, state, given, gravity, ext, true)?;
+        Ok((s, d.ok_or("no derivatives")?))
+    }
+
+    #[allow(clippy::type_complexity)]
+    fn run(
+        &mut self,
+        (robot, ordering, known, contacts): (
+            &Robot,
+            Option<&fgdyn_dynamics::Ordering>,
+            &[Known],
+            &[Contact],
+        ),
+        (q, qd): (&[f64], &[f64]),
+        (qdd, tau): (&[f64], &[f64]),
+        gravity: &Gravity,
+        ext: Option<&[Wrench]>,
+        derivatives: bool,
+    ) -> Result<(Solved, Option<fgdyn_dynamics::Derivatives>), String> {
         let mut input = fgdyn_dynamics::Input::new(q, qd, qdd, tau);
         input.gravity = gravity.0;
         input.ext = ext;
@@ -112,14 +151,38 @@ impl GraphContacts {
                 .map_err(|e| e.to_string())?;
             Ok(((known.to_vec(), contacts.to_vec()), plan))
         };
-        let out = self
-            .plans
-            .solve(|(k, c)| k == known && c == contacts, make, &input)?;
+        let nv = robot.nv();
+        let s = (self.plans).slot(
+            |(k, c)| k == known && c == contacts,
+            make,
+            derivatives.then_some(nv),
+        )?;
+        let d = match derivatives {
+            false => {
+                (s.plan)
+                    .solve_into(&mut s.ws, &input, &mut s.out)
+                    .map_err(|e| e.to_string())?;
+                None
+            }
+            true => {
+                let plan = &s.plan;
+                let (dws, d) = s.derivatives.get_or_insert_with(|| {
+                    (
+                        plan.new_derivative_workspace(),
+                        fgdyn_dynamics::Derivatives::new(nv),
+                    )
+                });
+                plan.derivatives_into(dws, &input, &mut s.out, d)
+                    .map_err(|e| e.to_string())?;
+                Some(d.clone())
+            }
+        };
+        let out = &s.out;
         // The contacts come after the robot's own loop joints.
         let first = out.loop_wrench.len() - contacts.len();
         let wrenches = (contacts.iter().enumerate())
             .map(|(i, c)| c.report(&out.world_T_loop[first + i], &out.loop_wrench[first + i]))
             .collect();
-        Ok((out.qdd.clone(), out.tau.clone(), wrenches))
+        Ok(((out.qdd.clone(), out.tau.clone(), wrenches), d))
     }
 }

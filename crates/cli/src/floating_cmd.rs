@@ -412,10 +412,22 @@ impl<'r> FloatingSolver<'r> {
             }
         };
         if let Some(contacts) = crate::contacts_cmd::case_contacts(robot, obj)? {
-            if self.derivatives {
-                return Err("--derivatives: not yet with contacts".into());
-            }
+            let mut derivatives = None;
             let (qdd, tau, wrenches) = match &self.graph {
+                Some(ordering) if self.derivatives => {
+                    let (s, d) = self.contacts.solve_derivatives(
+                        robot,
+                        ordering.as_ref(),
+                        &known,
+                        (&q, &qd),
+                        (&qdd, &tau),
+                        &contacts,
+                        &gravity,
+                        ext.as_deref(),
+                    )?;
+                    derivatives = Some(crate::output::derivatives_json(&d));
+                    s
+                }
                 Some(ordering) => self.contacts.solve(
                     robot,
                     ordering.as_ref(),
@@ -441,14 +453,18 @@ impl<'r> FloatingSolver<'r> {
                 .map(|s| (s.qdd, s.tau, s.wrenches))
                 .map_err(|e| e.to_string())?,
             };
-            return Ok(json!({
+            let mut v = json!({
                 "contact_wrenches": wrenches,
                 "joints": self.names,
                 "q": q,
                 "qd": qd,
                 "qdd": qdd,
                 "tau": tau,
-            }));
+            });
+            if let Some(d) = derivatives {
+                v["derivatives"] = d;
+            }
+            return Ok(v);
         }
         let derivatives = match self.graph.clone() {
             Some(ordering) => self.solve_graph(

@@ -153,6 +153,9 @@ pub struct LoopSolver {
     specs: Vec<LoopSpec>,
     /// Plans per choice of given quantities (tree joints, then loop joints).
     plans: HashMap<(Vec<TreeJoint>, Vec<TreeJoint>), Result<DynamicsPlan, String>>,
+    /// `--derivatives`: each case also writes its Jacobians along the independent coordinates
+    /// (`"derivatives"`, CONTRACT.md).
+    derivatives: bool,
 }
 
 /// `--plane`: `auto` (or absent), `spatial`, or a normal `X,Y,Z`.
@@ -201,6 +204,7 @@ impl LoopSolver {
         gravity: Gravity,
         plane: PlaneMode,
     ) -> Result<LoopSolver, String> {
+        let derivatives = matches!(method, Method::Graph(o) if o.derivatives);
         let ordering = match method {
             Method::Classic => {
                 return Err(format!(
@@ -230,6 +234,7 @@ impl LoopSolver {
             assembler,
             specs,
             plans: HashMap::new(),
+            derivatives,
         })
     }
 
@@ -405,7 +410,13 @@ impl LoopSolver {
             }
             input.ext = Some(&ext);
         }
-        let out = plan.solve(&input).map_err(|e| e.to_string())?;
+        let (out, derivatives) = match self.derivatives {
+            false => (plan.solve(&input).map_err(|e| e.to_string())?, None),
+            true => {
+                let (out, d) = plan.derivatives(&input).map_err(|e| e.to_string())?;
+                (out, Some(crate::output::derivatives_json(&d)))
+            }
+        };
         // Given loop joint q/qd must agree with the tree state.
         for (k, l) in robot.loop_joints.iter().enumerate() {
             let j = n + k;
@@ -459,6 +470,9 @@ impl LoopSolver {
         o.insert("qdd".into(), json!(all_qdd));
         o.insert("tau".into(), json!(all_tau));
         o.insert("loop_wrenches".into(), Value::Object(wrenches));
+        if let Some(d) = derivatives {
+            o.insert("derivatives".into(), d);
+        }
         Ok(Value::Object(o))
     }
 }

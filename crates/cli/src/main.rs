@@ -83,8 +83,9 @@ enum Command {
         #[arg(long, value_name = "auto|spatial|X,Y,Z", allow_hyphen_values = true)]
         plane: Option<String>,
         /// Add the Jacobians of the solved values w.r.t. q, qd and the known values to every
-        /// line (`"derivatives"`, see CONTRACT.md); --method graph, tree models (fixed or
-        /// floating base, no contacts).
+        /// line (`"derivatives"`, see CONTRACT.md); --method graph: trees (fixed or floating
+        /// base), rigid contacts (with the contact wrenches' rows) and closed loops (along the
+        /// independent coordinates).
         #[arg(long)]
         derivatives: bool,
         /// Rigid contacts of every case without its own `"contacts"`: a JSON array
@@ -276,14 +277,7 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
             let mut method = method.to_method(&robot)?;
             if derivatives {
                 match &mut method {
-                    Method::Graph(o) if robot.loop_joints.is_empty() => o.derivatives = true,
-                    Method::Graph(_) => {
-                        return Err(CliError::Other(
-                            "--derivatives: models with loops are not supported yet (tree \
-                             models only)"
-                                .into(),
-                        ))
-                    }
+                    Method::Graph(o) => o.derivatives = true,
                     Method::Classic => {
                         return Err(CliError::Other(
                             "--derivatives is an option of --method graph".into(),

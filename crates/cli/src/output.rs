@@ -25,19 +25,32 @@ pub fn solution_json(robot: &Robot, case: &Case, sol: &Solution) -> Value {
     v
 }
 
-/// The `"derivatives"` object: each matrix as its rows (`nv` rows of `nv` columns).
+/// The `"derivatives"` object: each matrix as its rows (`nv` rows of `nv` columns); with
+/// loops or contacts also the loop wrenches' rows (`6` per loop joint or contact, `nv` columns)
+/// and, with loops between bodies, the `independent` columns (CONTRACT.md).
 pub fn derivatives_json(d: &fgdyn_dynamics::Derivatives) -> Value {
-    let n = d.d_solved_d_q.nrows();
-    let rows = |m: &dyn std::ops::Index<(usize, usize), Output = f64>| -> Vec<Vec<f64>> {
-        (0..n)
-            .map(|i| (0..n).map(|j| m[(i, j)]).collect())
-            .collect()
+    let nv = d.d_solved_d_q.ncols();
+    let rows = |m: &dyn std::ops::Index<(usize, usize), Output = f64>, r: usize| {
+        (0..r)
+            .map(|i| (0..nv).map(|j| m[(i, j)]).collect())
+            .collect::<Vec<Vec<f64>>>()
     };
-    json!({
-        "d_solved_d_q": rows(&d.d_solved_d_q),
-        "d_solved_d_qd": rows(&d.d_solved_d_qd),
-        "d_solved_d_known": rows(&d.d_solved_d_known),
-    })
+    let n = d.d_solved_d_q.nrows();
+    let nl = d.d_loop_wrench_d_q.nrows();
+    let mut v = json!({
+        "d_solved_d_q": rows(&d.d_solved_d_q, n),
+        "d_solved_d_qd": rows(&d.d_solved_d_qd, n),
+        "d_solved_d_known": rows(&d.d_solved_d_known, n),
+    });
+    if nl > 0 {
+        v["d_loop_wrench_d_q"] = json!(rows(&d.d_loop_wrench_d_q, nl));
+        v["d_loop_wrench_d_qd"] = json!(rows(&d.d_loop_wrench_d_qd, nl));
+        v["d_loop_wrench_d_known"] = json!(rows(&d.d_loop_wrench_d_known, nl));
+    }
+    if d.independent.len() != nv {
+        v["independent"] = json!(d.independent);
+    }
+    v
 }
 
 /// The output object of a failed case.

@@ -3,7 +3,7 @@
 //! a floating-base model (`floating_cmd.rs`, with `--derivatives` the derivative buffers too)
 //! and the cases with contacts (`contacts_cmd.rs`).
 
-use fgdyn_dynamics::{DerivativeWorkspace, Derivatives, DynamicsPlan, Input, Output, Workspace};
+use fgdyn_dynamics::{DerivativeWorkspace, Derivatives, DynamicsPlan, Output, Workspace};
 
 /// A plan and its per-call buffers.
 pub struct Slot<K> {
@@ -53,20 +53,5 @@ impl<K> PlanCache<K> {
             }
         };
         Ok(&mut self.slots[k])
-    }
-
-    /// Solves `input` by the plan of [`PlanCache::slot`] (no derivatives); returns the
-    /// solution (the slot's output, valid until the next solve).
-    pub fn solve(
-        &mut self,
-        matches: impl Fn(&K) -> bool,
-        make: impl FnOnce() -> Result<(K, DynamicsPlan), String>,
-        input: &Input,
-    ) -> Result<&Output, String> {
-        let s = self.slot(matches, make, None)?;
-        (s.plan)
-            .solve_into(&mut s.ws, input, &mut s.out)
-            .map_err(|e| e.to_string())?;
-        Ok(&s.out)
     }
 }

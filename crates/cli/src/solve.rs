@@ -208,6 +208,7 @@ impl<'r> Solver<'r> {
         let has_ext = body_wrenches(robot, case, &mut self.world_T_body, &mut self.ext)?;
         let ext = has_ext.then_some(self.ext.as_slice());
         if let Some(contacts) = &case.contacts {
+            let mut derivatives = None;
             let (qdd, tau, wrenches) = match &mut self.backend {
                 Backend::Classic(data) => fgdyn_classic::hybrid_contacts(
                     robot,
@@ -223,9 +224,22 @@ impl<'r> Solver<'r> {
                 )
                 .map(|s| (s.qdd, s.tau, s.wrenches))
                 .map_err(|e| e.to_string()),
-                Backend::Graph(g) if g.derivatives => {
-                    Err("--derivatives: not yet with contacts".into())
-                }
+                Backend::Graph(g) if g.derivatives => g
+                    .contacts
+                    .solve_derivatives(
+                        robot,
+                        g.ordering.as_ref(),
+                        &case.known,
+                        (&case.q, &case.qd),
+                        (&case.qdd, &case.tau),
+                        contacts,
+                        &gravity,
+                        ext,
+                    )
+                    .map(|(s, d)| {
+                        derivatives = Some(d);
+                        s
+                    }),
                 Backend::Graph(g) => g.contacts.solve(
                     robot,
                     g.ordering.as_ref(),
@@ -241,7 +255,7 @@ impl<'r> Solver<'r> {
             return Ok(Solution {
                 qdd,
                 tau,
-                derivatives: None,
+                derivatives,
                 contact_wrenches: Some(wrenches),
             });
         }

@@ -107,35 +107,170 @@ fn solo12_free_flyer_against_pinocchio_default_and_nd() {
     );
 }
 
-/// Contacts have no derivatives yet: the case line says so (the others are solved).
+/// Central differences of the CLI's own lines: `(f(x + h) − f(x − h)) / 2h` of `key`.
+fn cd(up: &Value, dn: &Value, key: &str, h: f64) -> Vec<f64> {
+    (floats(&up[key]).iter().zip(floats(&dn[key])))
+        .map(|(u, d)| (u - d) / (2.0 * h))
+        .collect()
+}
+
+/// Largest error of a column of `m` against `fd`, relative to max(1, |fd|∞).
+fn col_err(m: &Value, c: usize, fd: &[f64]) -> f64 {
+    let m = matrix(m);
+    let scale = fd.iter().fold(1.0f64, |a, x| a.max(x.abs()));
+    (m.iter().zip(fd))
+        .map(|(row, f)| (row[c] - f).abs() / scale)
+        .fold(0.0, f64::max)
+}
+
+/// Rigid contacts on a floating base (Solo-12 on four point feet): forward dynamics with
+/// contacts gives the derivative rows and the contact wrenches' rows (6 per contact); the τ
+/// columns agree with central differences of the CLI's own lines (h = 1e-4, ≤ 1e-6 relative);
+/// inverse dynamics with contacts has them too, the root's rows zero.
 #[test]
-fn floating_base_with_contacts_is_a_case_error() {
-    let r = reference("solo12_ff_derivatives");
+fn floating_base_with_contacts() {
+    let r = reference("solo12_contacts");
     let urdf = reference_dir()
         .join(r["urdf"].as_str().unwrap())
         .display()
         .to_string();
+    let feet = json!([
+        {"link": "FL_FOOT", "type": "point"}, {"link": "FR_FOOT", "type": "point"},
+        {"link": "HL_FOOT", "type": "point"}, {"link": "HR_FOOT", "type": "point"}
+    ]);
     let c = &r["cases"][0];
-    let input = format!(
-        "{}\n{}\n",
-        json!({"q": c["q"], "qd": c["v"], "qdd": c["a"], "contacts": [{"link": "FL_FOOT", "type": "point"}]}),
-        json!({"q": c["q"], "qd": c["v"], "qdd": c["a"]})
-    );
+    let mut tau = vec![0.0; 6];
+    tau.extend(floats(&c["forward"]["tau"]));
+    let h = 1e-4;
+    let mut input = String::new();
+    let line = |tau: &[f64]| json!({"q": c["q"], "qd": c["v"], "tau": tau, "contacts": feet});
+    input.push_str(&format!("{}\n", line(&tau)));
+    for col in [6, 11, 17] {
+        for s in [h, -h] {
+            let mut t = tau.clone();
+            t[col] += s;
+            input.push_str(&format!("{}\n", line(&t)));
+        }
+    }
+    input.push_str(&format!(
+        "{}\n",
+        json!({"q": c["q"], "qd": c["v"], "qdd": c["inverse"]["a"], "contacts": feet})
+    ));
     let run = fgdyn(
         &["solve", &urdf, "--floating-base", "--derivatives"],
         &input,
     );
-    assert_eq!(run.code, 2, "{}", run.stderr);
+    assert_eq!(run.code, 0, "{}", run.stderr);
     let lines = run.lines();
-    let e = lines[0]["error"].as_str().unwrap();
-    assert!(e.contains("--derivatives: not yet with contacts"), "{e}");
-    assert_eq!(
-        lines[1]["derivatives"]["d_solved_d_q"]
-            .as_array()
-            .unwrap()
-            .len(),
-        18
+    let d = &lines[0]["derivatives"];
+    assert_eq!(matrix(&d["d_solved_d_q"]).len(), 18);
+    assert_eq!(matrix(&d["d_loop_wrench_d_q"]).len(), 24);
+    assert!(
+        d.get("independent").is_none(),
+        "contacts leave every q independent"
     );
+    for (k, col) in [6, 11, 17].into_iter().enumerate() {
+        let (up, dn) = (&lines[1 + 2 * k], &lines[2 + 2 * k]);
+        let e = col_err(&d["d_solved_d_known"], col, &cd(up, dn, "qdd", h));
+        assert!(e < 1e-6, "d qdd / d tau[{col}]: {e:e}");
+    }
+    let inv = &lines[7]["derivatives"];
+    let dq = matrix(&inv["d_solved_d_q"]);
+    assert!(dq[..6].iter().flatten().all(|x| *x == 0.0), "root rows");
+    assert!(dq[6..].iter().flatten().any(|x| *x != 0.0));
+    assert_eq!(matrix(&inv["d_loop_wrench_d_known"]).len(), 24);
+}
+
+/// The four-bar: derivatives along the independent coordinate (the crank, `"independent":
+/// [0]`), the dependent columns zero; against central differences of the CLI's own lines with
+/// the dependent q, qd left to the CLI's assembly (h = 1e-5, ≤ 1e-6 relative).
+#[test]
+fn fourbar_along_the_crank() {
+    let sdf = reference_dir()
+        .join("models/fourbar.sdf")
+        .display()
+        .to_string();
+    let (q0, qd0, h) = (0.3, 0.7, 1e-5);
+    let tau = [0.4, 0.1, -0.2, 0.0];
+    let line = |q: f64, qd: f64| json!({"q": [q, null, null], "qd": [qd, null, null], "tau": tau});
+    let input = format!(
+        "{}\n{}\n{}\n{}\n{}\n",
+        line(q0, qd0),
+        line(q0 + h, qd0),
+        line(q0 - h, qd0),
+        line(q0, qd0 + h),
+        line(q0, qd0 - h)
+    );
+    let run = fgdyn(&["solve", &sdf, "--derivatives"], &input);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let lines = run.lines();
+    let d = &lines[0]["derivatives"];
+    assert_eq!(d["independent"], json!([0]));
+    let dq = matrix(&d["d_solved_d_q"]);
+    assert_eq!(dq.len(), 3);
+    assert!(dq.iter().all(|r| r[1] == 0.0 && r[2] == 0.0));
+    // The tree joints' q̈ (the first 3 entries of "qdd": tree joints, then the loop joint).
+    let tree = |v: Vec<f64>| v[..3].to_vec();
+    let e = col_err(
+        &d["d_solved_d_q"],
+        0,
+        &tree(cd(&lines[1], &lines[2], "qdd", h)),
+    );
+    assert!(e < 1e-6, "d qdd / d q_crank: {e:e}");
+    let e = col_err(
+        &d["d_solved_d_qd"],
+        0,
+        &tree(cd(&lines[3], &lines[4], "qdd", h)),
+    );
+    assert!(e < 1e-6, "d qdd / d qd_crank: {e:e}");
+    assert_eq!(matrix(&d["d_loop_wrench_d_q"]).len(), 6);
+}
+
+/// `fgdyn bench --derivatives` on a model with loops (forward dynamics of the four-bar) and
+/// with rigid contacts (Solo-12 on its feet, forward and inverse).
+#[test]
+fn bench_with_derivatives_of_loops_and_contacts() {
+    let sdf = reference_dir()
+        .join("models/fourbar.sdf")
+        .display()
+        .to_string();
+    let v = json_ok(&[
+        "bench",
+        &sdf,
+        "--problem",
+        "forward",
+        "--derivatives",
+        "--orderings",
+        "colamd",
+        "--reps",
+        "3",
+        "--json",
+    ]);
+    assert_eq!(v["derivatives"], json!(true));
+    assert!(v["rows"][0]["median_ns"].as_f64().unwrap() > 0.0);
+    let (urdf, file) = solo12_feet("derivs");
+    for problem in ["forward", "inverse"] {
+        let v = json_ok(&[
+            "bench",
+            &urdf,
+            "--floating-base",
+            "--contacts",
+            &file,
+            "--problem",
+            problem,
+            "--derivatives",
+            "--orderings",
+            "aba,md",
+            "--reps",
+            "2",
+            "--json",
+        ]);
+        assert_eq!(v["derivatives"], json!(true), "{problem}");
+        assert_eq!(v["contacts"], json!(true), "{problem}");
+        for r in v["rows"].as_array().unwrap() {
+            assert!(r["median_ns"].as_f64().unwrap() > 0.0, "{problem}: {r}");
+        }
+    }
 }
 
 #[test]

@@ -178,7 +178,10 @@ pub(super) fn run_pinocchio(
         };
         let with_contacts = !contacts.is_empty();
         let solves = |name: &str| match (problem_name(known), derivatives) {
-            _ if with_contacts => name == "constraintDynamics" && problem_name(known) == "forward",
+            // Pinocchio's contact row has no derivatives: no row solves that problem.
+            _ if with_contacts => {
+                !derivatives && name == "constraintDynamics" && problem_name(known) == "forward"
+            }
             ("inverse", false) => name == "rnea",
             ("forward", false) => matches!(name, "aba" | "fd_crba_sp" | "fd_crba_llt"),
             ("inverse", true) => name == "rnea_derivs",

@@ -42,7 +42,7 @@ impl Report {
         }
         match (self.problem, self.derivatives) {
             ("forward", false) if self.contacts => Some("constraintDynamics"),
-            (_, false) if self.contacts => None,
+            (_, _) if self.contacts => None,
             ("inverse", false) => Some("rnea"),
             ("forward", false) => Some("aba"),
             ("inverse", true) => Some("rnea_derivs"),
