@@ -7,9 +7,14 @@
 //!   minimum-norm wrenches; solved without the consistency check of the given q̈, which a
 //!   perturbed q breaks to first order); and the block identity `∂q̈/∂τ = M⁻¹ − M⁻¹Jᵀ(J M⁻¹
 //!   Jᵀ)⁻¹ J M⁻¹` with Pinocchio's `M`, `J` from the reference file;
-//! * the four-bar (tests/reference/models/fourbar.sdf): forward dynamics and the hybrid problem
-//!   with the crank's q̈ given, along the independent coordinate (the crank), the dependent
-//!   ones re-closed by [`DynamicsGraph::assemble`] at position and velocity level.
+//! * the four-bar (tests/reference/models/fourbar.sdf, mobility 1) and the five-bar
+//!   (models/fivebar.sdf, mobility 2): forward dynamics and a hybrid problem (cranks' q̈ given),
+//!   along the independent coordinates, the dependent ones re-closed by
+//!   [`DynamicsGraph::assemble`] at position and velocity level; the known columns directly.
+//!
+//! Measured (H = 1e-4): contacts ≤ 2.5e-6 (g1 forward, natural ordering; the τ and q̇ columns
+//! are linear or quadratic, so that is the solves' rounding over 2H), the block identity
+//! ≤ 7.5e-13; loops ≤ 4.8e-7 (q columns, the O(H²) truncation), ≤ 1e-10 otherwise.
 
 use crate::graph::get_vec6;
 use crate::{
@@ -36,8 +41,7 @@ fn solve_unchecked(plan: &DynamicsPlan, input: &Input) -> Output {
         .unwrap();
     let (sol, g) = (&ws.solution, &plan.graph);
     let ov = if g.base.is_some() { ROOT_NV } else { 0 };
-    for (i, &[_, _]) in plan.layout.joint_solution.iter().enumerate() {
-        let [qdd, tau] = plan.layout.joint_solution[i];
+    for (i, &[qdd, tau]) in plan.layout.joint_solution.iter().enumerate() {
         out.qdd[ov + i] = qdd.map_or(input.qdd[ov + i], |o| sol[o]);
         out.tau[ov + i] = tau.map_or(input.tau[ov + i], |o| sol[o]);
     }
@@ -137,7 +141,6 @@ fn contacts_setup(name: &str) -> (serde_json::Value, Robot, Vec<fgdyn_model::Con
 
 /// Every column of `d` (q ⊕ dq, q̇, known) against central differences of `solve`.
 fn check_columns(
-    plan: &DynamicsPlan,
     robot: &Robot,
     input: &Input,
     d: &Derivatives,
@@ -187,7 +190,6 @@ fn check_columns(
         };
         worst[2] = worst[2].max(col_err(&stacked(d, 2), c, &up, &dn));
     }
-    let _ = plan;
     worst
 }
 
@@ -220,7 +222,7 @@ fn contacts_against_central_differences_every_ordering() {
                 input.gravity = gravity;
                 let (_, d) = fwd.derivatives(&input).unwrap();
                 let solve = |i: &Input| solved(&fwd, &fwd.solve(i).unwrap());
-                let w = check_columns(&fwd, &robot, &input, &d, &solve, false);
+                let w = check_columns(&robot, &input, &d, &solve, false);
                 worst[..3]
                     .iter_mut()
                     .zip(w)
@@ -242,7 +244,7 @@ fn contacts_against_central_differences_every_ordering() {
                 input.gravity = gravity;
                 let (_, d) = inv.derivatives(&input).unwrap();
                 let solve = |i: &Input| solved(&inv, &solve_unchecked(&inv, i));
-                let w = check_columns(&inv, &robot, &input, &d, &solve, true);
+                let w = check_columns(&robot, &input, &d, &solve, true);
                 worst[4..]
                     .iter_mut()
                     .zip(w)
@@ -270,26 +272,46 @@ fn contacts_against_central_differences_every_ordering() {
     }
 }
 
-fn fourbar() -> Robot {
-    Robot::from_file(reference_dir().join("models/fourbar.sdf")).unwrap()
-}
-
-/// A consistent state of the four-bar with crank angle `q0` and rate `qd0`.
-fn closed(g: &DynamicsGraph, q0: f64, qd0: f64) -> (Vec<f64>, Vec<f64>) {
-    g.assemble(&[Some(q0), None, None], &[Some(qd0), None, None])
-        .unwrap()
-}
-
-#[test]
-fn fourbar_along_the_crank_every_ordering() {
-    let robot = fourbar();
-    let forward = LoopProblem::forward(&robot);
-    let hybrid = LoopProblem {
-        joints: vec![TreeJoint::Actuated, TreeJoint::Free, TreeJoint::Free],
-        ..forward.clone()
+/// A consistent state with the independent coordinates `ind` at `q_ind`, `qd_ind`, the others
+/// closed by [`DynamicsGraph::assemble`]; `q` given whole keeps the positions.
+fn closed(
+    g: &DynamicsGraph,
+    ind: &[usize],
+    q: Result<&[f64], &[f64]>,
+    qd_ind: &[f64],
+) -> (Vec<f64>, Vec<f64>) {
+    let n = g.robot().dof();
+    let pick = |vals: &[f64]| -> Vec<Option<f64>> {
+        let mut v = vec![None; n];
+        for (k, &j) in ind.iter().enumerate() {
+            v[j] = Some(vals[k]);
+        }
+        v
     };
-    for (what, problem) in [("forward", forward), ("hybrid", hybrid)] {
-        let graph = DynamicsGraph::from_robot(&robot, problem).unwrap();
+    let qv = match q {
+        Ok(all) => all.iter().map(|&x| Some(x)).collect(),
+        Err(q_ind) => pick(q_ind),
+    };
+    g.assemble(&qv, &pick(qd_ind)).unwrap()
+}
+
+/// Every column along the independent coordinates `ind` (and every known column) against
+/// central differences of solves at re-closed states, for the problems `problems` (tree joints'
+/// choice; the known values `known(state)` per tree joint, the q̈ where given, else τ).
+fn check_loop_model(
+    name: &str,
+    robot: &Robot,
+    problems: &[(&str, Vec<TreeJoint>)],
+    ind: &[usize],
+    states: &[(Vec<f64>, Vec<f64>, Vec<f64>)],
+) {
+    let n = robot.dof();
+    for (what, joints) in problems {
+        let problem = LoopProblem {
+            joints: joints.clone(),
+            ..LoopProblem::forward(robot)
+        };
+        let graph = DynamicsGraph::from_robot(robot, problem).unwrap();
         let mut planned = 0;
         for ordering in Ordering::all() {
             let Ok(plan) = graph.plan(&ordering) else {
@@ -297,50 +319,53 @@ fn fourbar_along_the_crank_every_ordering() {
             };
             planned += 1;
             let mut worst = [0.0f64; 3];
-            for &(q0, qd0, known) in &[(0.3, 0.7, 0.4), (-0.5, -1.2, 1.5), (1.0, 2.0, -0.8)] {
-                let (q, qd) = closed(&graph, q0, qd0);
-                let k = [known, 0.3 * known, -0.2];
-                let (qdd, tau) = match what {
-                    "forward" => ([0.0; 3], k),
-                    _ => ([known, 0.0, 0.0], [0.0, 0.3 * known, -0.2]),
-                };
+            for (q_ind, qd_ind, known) in states {
+                let (q, qd) = closed(&graph, ind, Err(q_ind), qd_ind);
+                let (mut qdd, mut tau) = (vec![0.0; n], vec![0.0; n]);
+                for j in 0..n {
+                    match joints[j].qdd_known() {
+                        true => qdd[j] = known[j],
+                        false => tau[j] = known[j],
+                    }
+                }
                 let input = Input::new(&q, &qd, &qdd, &tau);
                 let (_, d) = plan.derivatives(&input).unwrap();
-                assert_eq!(d.independent, vec![0], "{what}: the crank is independent");
-                let dep =
-                    d.d_solved_d_q.columns(1, 2).amax() + d.d_solved_d_qd.columns(1, 2).amax();
-                assert_eq!(dep, 0.0, "{what}: dependent columns are zero");
+                assert_eq!(d.independent, ind, "{name} {what}: independent coordinates");
+                for c in (0..n).filter(|c| !ind.contains(c)) {
+                    let zero = d.d_solved_d_q.column(c).amax() + d.d_solved_d_qd.column(c).amax();
+                    assert_eq!(zero, 0.0, "{name} {what}: dependent column {c}");
+                }
                 let solve = |q: &[f64], qd: &[f64], qdd: &[f64], tau: &[f64]| {
                     solved(&plan, &plan.solve(&Input::new(q, qd, qdd, tau)).unwrap())
                 };
-                let (qp, qdp) = closed(&graph, q0 + H, qd0);
-                let (qm, qdm) = closed(&graph, q0 - H, qd0);
-                worst[0] = worst[0].max(col_err(
-                    &stacked(&d, 0),
-                    0,
-                    &solve(&qp, &qdp, &qdd, &tau),
-                    &solve(&qm, &qdm, &qdd, &tau),
-                ));
-                let vel = |v0: f64| {
-                    graph
-                        .assemble(
-                            &q.iter().map(|&x| Some(x)).collect::<Vec<_>>(),
-                            &[Some(v0), None, None],
-                        )
-                        .unwrap()
-                        .1
-                };
-                worst[1] = worst[1].max(col_err(
-                    &stacked(&d, 1),
-                    0,
-                    &solve(&q, &vel(qd0 + H), &qdd, &tau),
-                    &solve(&q, &vel(qd0 - H), &qdd, &tau),
-                ));
+                for (k, &c) in ind.iter().enumerate() {
+                    let shifted = |v: &[f64], s: f64| {
+                        let mut v = v.to_vec();
+                        v[k] += s;
+                        v
+                    };
+                    let (qp, qdp) = closed(&graph, ind, Err(&shifted(q_ind, H)), qd_ind);
+                    let (qm, qdm) = closed(&graph, ind, Err(&shifted(q_ind, -H)), qd_ind);
+                    worst[0] = worst[0].max(col_err(
+                        &stacked(&d, 0),
+                        c,
+                        &solve(&qp, &qdp, &qdd, &tau),
+                        &solve(&qm, &qdm, &qdd, &tau),
+                    ));
+                    let (_, vp) = closed(&graph, ind, Ok(&q), &shifted(qd_ind, H));
+                    let (_, vm) = closed(&graph, ind, Ok(&q), &shifted(qd_ind, -H));
+                    worst[1] = worst[1].max(col_err(
+                        &stacked(&d, 1),
+                        c,
+                        &solve(&q, &vp, &qdd, &tau),
+                        &solve(&q, &vm, &qdd, &tau),
+                    ));
+                }
                 // Known columns: every given value is a free input (partial derivatives).
-                for c in 0..3 {
-                    let given_qdd = what == "hybrid" && c == 0;
-                    let (mut ap, mut am, mut tp, mut tm) = (qdd, qdd, tau, tau);
-                    if given_qdd {
+                for c in 0..n {
+                    let (mut ap, mut am, mut tp, mut tm) =
+                        (qdd.clone(), qdd.clone(), tau.clone(), tau.clone());
+                    if joints[c].qdd_known() {
                         ap[c] += H;
                         am[c] -= H;
                     } else {
@@ -356,7 +381,7 @@ fn fourbar_along_the_crank_every_ordering() {
                 }
             }
             eprintln!(
-                "fourbar {what} {}: q {:.1e} qd {:.1e} known {:.1e}",
+                "{name} {what} {}: q {:.1e} qd {:.1e} known {:.1e}",
                 ordering.name(),
                 worst[0],
                 worst[1],
@@ -364,10 +389,50 @@ fn fourbar_along_the_crank_every_ordering() {
             );
             assert!(
                 worst.iter().all(|&e| e < TOL),
-                "fourbar {what} {}: {worst:?}",
+                "{name} {what} {}: {worst:?}",
                 ordering.name()
             );
         }
-        assert!(planned >= 4, "{what}: {planned} orderings plan");
+        assert!(planned >= 4, "{name} {what}: {planned} orderings plan");
     }
+}
+
+/// The four-bar (planar, mobility 1): forward dynamics and the hybrid problem with the crank's
+/// q̈ given; the crank (joint 0) is the independent coordinate.
+#[test]
+fn fourbar_along_the_crank_every_ordering() {
+    let robot = Robot::from_file(reference_dir().join("models/fourbar.sdf")).unwrap();
+    use TreeJoint::{Actuated, Free};
+    let states = [
+        (vec![0.3], vec![0.7], vec![0.4, 0.12, -0.2]),
+        (vec![-0.5], vec![-1.2], vec![1.5, 0.45, -0.2]),
+        (vec![1.0], vec![2.0], vec![-0.8, -0.24, -0.2]),
+    ];
+    let problems = [
+        ("forward", vec![Free; 3]),
+        ("hybrid", vec![Actuated, Free, Free]),
+    ];
+    check_loop_model("fourbar", &robot, &problems, &[0], &states);
+}
+
+/// The five-bar (models/fivebar.sdf: planar, two cranks, mobility 2): joints jA and jB (0, 1)
+/// are independent by the rule (the last joints become dependent first); forward dynamics and
+/// the hybrid problem with the two cranks' q̈ given.
+#[test]
+fn fivebar_along_two_coordinates_every_ordering() {
+    let robot = Robot::from_file(fgdyn_testdata::models_dir().join("fivebar.sdf")).unwrap();
+    use TreeJoint::{Actuated, Free};
+    let states = [
+        (vec![0.05, 0.1], vec![0.5, -0.3], vec![0.3, -0.1, 0.2, 0.05]),
+        (
+            vec![-0.1, 0.04],
+            vec![-0.8, 0.6],
+            vec![-0.4, 0.2, 0.1, -0.3],
+        ),
+    ];
+    let problems = [
+        ("forward", vec![Free; 4]),
+        ("hybrid", vec![Actuated, Free, Actuated, Free]),
+    ];
+    check_loop_model("fivebar", &robot, &problems, &[0, 1], &states);
 }

@@ -167,7 +167,7 @@ impl DynamicsPlan {
     ) -> Result<(), DynamicsError> {
         let g = &self.graph;
         let robot = &g.robot;
-        let (n, nv) = (robot.dof(), robot.nv());
+        let nv = robot.nv();
         let ov = if g.base.is_some() { ROOT_NV } else { 0 };
         let k_cols = 3 * nv;
         self.shape_closure_workspace(dws);
@@ -325,7 +325,6 @@ impl DynamicsPlan {
             }
             grow += l.rows.sel.len();
         }
-        let _ = n;
         Ok(())
     }
 
