@@ -634,13 +634,37 @@ def test_hybrid_derivatives_floating_base():
             close_matrix(g_, e_)
 
 
+def test_loop_derivatives_fourbar():
+    """forward_derivatives of the closed four-bar (tests/reference/fourbar.json, Pinocchio's
+    M, J): along the independent coordinate (the crank), the dependent columns zero; ∂q̈/∂τ is
+    the constrained inverse inertia M⁻¹ − M⁻¹Jᵀ(J M⁻¹ Jᵀ)⁻¹ J M⁻¹; the q̇ column against central
+    differences along the velocity closure (J dv = 0, dv[0] = 1: exact, the closure is linear
+    in v). Inverse dynamics of the loop (passive joints: q̈ and τ both given) is refused."""
+    ref = load_ref("fourbar")
+    for robot in (
+        fgdyn.Robot.from_file(MODELS / "fourbar_tree.urdf", loops=MODELS / "fourbar_loop.json"),
+        fgdyn.Robot.from_file(MODELS / "fourbar.sdf"),
+    ):
+        for c in ref["cases"]:
+            q, v, tau = np.array(c["q"]), np.array(c["v"]), np.array(c["forward"]["tau"])
+            m, j = np.array(c["M"]), np.array(c["J"])
+            dq, dv, dtau = robot.forward_derivatives(q, v, tau)
+            assert np.all(dq[:, 1:] == 0.0) and np.all(dv[:, 1:] == 0.0)
+            mi = np.linalg.inv(m)
+            want = mi - mi @ j.T @ np.linalg.inv(j @ mi @ j.T) @ j @ mi
+            close_matrix(dtau, want, 1e-9)
+            null = np.linalg.svd(j)[2][-1]
+            null = null / null[0]
+            h = 1e-6
+            fd = (robot.forward(q, v + h * null, tau) - robot.forward(q, v - h * null, tau)) / (2 * h)
+            err = np.max(np.abs(dv[:, 0] - fd)) / max(1.0, np.max(np.abs(fd)))
+            assert err < 1e-6, f"d qdd / d qd_crank: {err:.3e}"
+        z = np.zeros(robot.nv)
+        with pytest.raises(fgdyn.SolveError, match="inverse_derivatives.*analytical derivatives"):
+            robot.inverse_derivatives(z, z, z)
+
+
 def test_derivatives_errors():
-    loop = fgdyn.Robot.from_file(MODELS / "fourbar_tree.urdf", loops=MODELS / "fourbar_loop.json")
-    z = np.zeros(loop.nv)
-    with pytest.raises(ValueError, match="loop-closing joints.*trees only"):
-        loop.inverse_derivatives(z, z, z)
-    with pytest.raises(ValueError, match="forward_derivatives"):
-        loop.forward_derivatives(z, z, z)
     robot = robot_of("ur5")
     z = np.zeros(robot.nv)
     with pytest.raises(ValueError, match="qd"):

@@ -4,10 +4,10 @@
 
 use crate::arrays::{self, Arg, Wrenches};
 use crate::layout;
-use crate::shared::{pooled, OrderingSpec, Shared, Solver};
+use crate::shared::{pooled, DerivativeBuffers, OrderingSpec, Shared, Solver};
 use crate::SolveError;
 use fgdyn_classic as classic;
-use fgdyn_dynamics::{solve_batch_joints_into, Derivatives, Input, Known};
+use fgdyn_dynamics::{solve_batch_joints_into, Derivatives, DynamicsPlan, Input, Known};
 use fgdyn_spatial::{Vec3, Wrench};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -285,7 +285,10 @@ pub fn run(
 /// where q̈_i is known, q̈_i where τ_i is known; column: an entry of q in the tangent space, of
 /// q̇, of the known values): `[∂solved/∂q, ∂solved/∂q̇, ∂solved/∂known]`, `nv²` entries per
 /// state. `DynamicsPlan::derivatives_into` state by state with the GIL released; `what` names
-/// the call in errors (closed loops are refused: tree problems only).
+/// the call in errors. With loop-closing joints the q and q̇ columns are taken along the
+/// independent coordinates (the dependent ones following the closures; their columns zero, see
+/// docs/derivatives.md), and the problems the derivatives do not cover (e.g. inverse dynamics
+/// of a loop with passive joints) are a `SolveError`.
 pub fn run_derivatives(
     py: Python<'_>,
     shared: &Shared,
@@ -294,56 +297,51 @@ pub fn run_derivatives(
     what: &str,
 ) -> PyResult<[Vec<f64>; 3]> {
     let robot = &shared.robot;
-    if shared.has_loops() {
-        return Err(PyValueError::new_err(format!(
-            "{what}: robot \"{}\" has loop-closing joints; analytical derivatives cover \
-             kinematic trees only (a fixed or floating base, no loops or contacts)",
-            robot.name
-        )));
-    }
     let (n, b) = (robot.nv(), job.states());
     let nb = robot.dof() + usize::from(robot.floating_base.is_some());
     let zeros = vec![0.0; n];
     let ext = job.body_wrenches(robot);
     let solver = shared.solver(&job.known, ordering)?;
-    let Solver::Tree { plan, derivs, .. } = &*solver else {
-        return Err(PyValueError::new_err(format!(
-            "{what}: robot \"{}\": no tree plan",
-            robot.name
-        )));
-    };
     let mut all = [
         vec![0.0; b * n * n],
         vec![0.0; b * n * n],
         vec![0.0; b * n * n],
     ];
-    py.detach(|| {
-        pooled(
-            derivs,
-            || {
-                let dws = plan.new_derivative_workspace();
-                (dws, plan.new_output(), Derivatives::new(n))
-            },
-            |(dws, out, d)| {
-                for k in 0..b {
-                    plan.derivatives_into(dws, &job.input(k, &zeros, &ext, nb), out, d)
-                        .map_err(|e| match job.rows {
-                            None => SolveError::new_err(e.to_string()),
-                            Some(_) => SolveError::new_err(format!("state {k}: {e}")),
-                        })?;
-                    let mats = [&d.d_solved_d_q, &d.d_solved_d_qd, &d.d_solved_d_known];
-                    for (dst, m) in all.iter_mut().zip(mats) {
-                        let dst = &mut dst[k * n * n..(k + 1) * n * n];
-                        for i in 0..n {
-                            for j in 0..n {
-                                dst[i * n + j] = m[(i, j)];
-                            }
-                        }
+    let make = |plan: &DynamicsPlan| -> DerivativeBuffers {
+        (
+            plan.new_derivative_workspace(),
+            plan.new_output(),
+            Derivatives::new(n),
+        )
+    };
+    let run_states = |plan: &DynamicsPlan,
+                      (dws, out, d): &mut DerivativeBuffers,
+                      all: &mut [Vec<f64>; 3]|
+     -> PyResult<()> {
+        for k in 0..b {
+            plan.derivatives_into(dws, &job.input(k, &zeros, &ext, nb), out, d)
+                .map_err(|e| match job.rows {
+                    None => SolveError::new_err(format!("{what}: {e}")),
+                    Some(_) => SolveError::new_err(format!("{what}: state {k}: {e}")),
+                })?;
+            let mats = [&d.d_solved_d_q, &d.d_solved_d_qd, &d.d_solved_d_known];
+            for (dst, m) in all.iter_mut().zip(mats) {
+                let dst = &mut dst[k * n * n..(k + 1) * n * n];
+                for i in 0..n {
+                    for j in 0..n {
+                        dst[i * n + j] = m[(i, j)];
                     }
                 }
-                Ok::<(), PyErr>(())
-            },
-        )
+            }
+        }
+        Ok(())
+    };
+    py.detach(|| match &*solver {
+        Solver::Tree { plan, derivs, .. } => {
+            pooled(derivs, || make(plan), |buf| run_states(plan, buf, &mut all))
+        }
+        // Loop plans keep no derivative buffers: one set per call.
+        Solver::Loop { plan, .. } => run_states(plan, &mut make(plan), &mut all),
     })?;
     Ok(all)
 }

@@ -374,8 +374,9 @@ impl Robot {
     /// floating base the root's q columns are the tangent `[dv; dω]` of `q ⊕ dq` (Pinocchio's
     /// `integrate`), so `dtau_dq` is `nv × nv` too. External wrenches are held fixed in the body
     /// frames. Options as `inverse` (graph only); `out`: a triple of float64 arrays of that
-    /// shape to write the three into (returned). Models with loop-closing joints raise
-    /// `ValueError` (analytical derivatives cover trees only).
+    /// shape to write the three into (returned). Models with loop-closing joints: the q and q̇
+    /// columns along the independent coordinates (docs/derivatives.md); inverse dynamics of a
+    /// loop with passive joints is not covered (`SolveError`).
     #[pyo3(signature = (q, qd, qdd, *, gravity = None, external_wrenches = None, ordering = None, out = None))]
     #[allow(clippy::too_many_arguments)]
     fn inverse_derivatives<'py>(
