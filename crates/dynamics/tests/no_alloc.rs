@@ -204,3 +204,49 @@ fn floating_base_solves_allocate_nothing() {
         );
     }
 }
+
+#[test]
+/// Derivatives with rigid contacts (Solo-12 on four point feet, forward dynamics with
+/// contacts under `aba` and `md`): `derivatives_into` allocates nothing after the first call.
+fn contact_derivatives_allocate_nothing() {
+    assert_counting();
+    let robot = Robot::from_urdf_file(fgdyn_testdata::reference_dir().join("models/solo12.urdf"))
+        .unwrap()
+        .with_floating_base();
+    let nv = robot.nv();
+    let feet: Vec<_> = ["FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"]
+        .iter()
+        .map(|f| {
+            robot
+                .contact(
+                    f,
+                    fgdyn_model::ContactKind::Point,
+                    fgdyn_model::ContactFrame::World,
+                )
+                .unwrap()
+        })
+        .collect();
+    let graph = DynamicsGraph::with_contacts(&robot, &feet, LoopProblem::forward(&robot)).unwrap();
+    let mut q = vec![0.1; robot.nq()];
+    q[3..7].copy_from_slice(&[0.0, 0.0, 0.0, 1.0]);
+    let (qd, qdd, tau) = (vec![0.2; nv], vec![0.0; nv], vec![0.3; nv]);
+    for ordering in [Ordering::Aba, Ordering::Generic(OrderingMethod::MinDegree)] {
+        let plan = graph.plan(&ordering).unwrap();
+        let mut dws = plan.new_derivative_workspace();
+        let (mut out, mut d) = (plan.new_output(), fgdyn_dynamics::Derivatives::new(nv));
+        let input = Input::new(&q, &qd, &qdd, &tau);
+        plan.derivatives_into(&mut dws, &input, &mut out, &mut d)
+            .unwrap();
+        let before = thread_allocations();
+        for _ in 0..200 {
+            plan.derivatives_into(&mut dws, &input, &mut out, &mut d)
+                .unwrap();
+        }
+        assert_eq!(
+            thread_allocations() - before,
+            0,
+            "contacts {}: allocations during derivatives",
+            ordering.name()
+        );
+    }
+}
