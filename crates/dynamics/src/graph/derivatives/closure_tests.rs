@@ -9,7 +9,8 @@
 //!   Jᵀ)⁻¹ J M⁻¹` with Pinocchio's `M`, `J` from the reference file;
 //! * the four-bar (tests/reference/models/fourbar.sdf, mobility 1) and the five-bar
 //!   (models/fivebar.sdf, mobility 2): forward dynamics and a hybrid problem (cranks' q̈ given),
-//!   along the independent coordinates, the dependent ones re-closed by
+//!   along the independent coordinates (the default rule's, and the five-bar's two cranks
+//!   chosen by `set_independent`), the dependent ones re-closed by
 //!   [`DynamicsGraph::assemble`] at position and velocity level; the known columns directly.
 //!
 //! Measured (H = 1e-4): contacts ≤ 2.5e-6 (g1 forward, natural ordering; the τ and q̇ columns
@@ -302,7 +303,7 @@ fn check_loop_model(
     name: &str,
     robot: &Robot,
     problems: &[(&str, Vec<TreeJoint>)],
-    ind: &[usize],
+    (ind, chosen): (&[usize], bool),
     states: &[(Vec<f64>, Vec<f64>, Vec<f64>)],
 ) {
     let n = robot.dof();
@@ -329,7 +330,13 @@ fn check_loop_model(
                     }
                 }
                 let input = Input::new(&q, &qd, &qdd, &tau);
-                let (_, d) = plan.derivatives(&input).unwrap();
+                let mut dws = plan.new_derivative_workspace();
+                if chosen {
+                    dws.set_independent(Some(ind.to_vec()));
+                }
+                let (mut out, mut d) = (plan.new_output(), Derivatives::new(n));
+                plan.derivatives_into(&mut dws, &input, &mut out, &mut d)
+                    .unwrap();
                 assert_eq!(d.independent, ind, "{name} {what}: independent coordinates");
                 for c in (0..n).filter(|c| !ind.contains(c)) {
                     let zero = d.d_solved_d_q.column(c).amax() + d.d_solved_d_qd.column(c).amax();
@@ -412,7 +419,7 @@ fn fourbar_along_the_crank_every_ordering() {
         ("forward", vec![Free; 3]),
         ("hybrid", vec![Actuated, Free, Free]),
     ];
-    check_loop_model("fourbar", &robot, &problems, &[0], &states);
+    check_loop_model("fourbar", &robot, &problems, (&[0], false), &states);
 }
 
 /// The five-bar (models/fivebar.sdf: planar, two cranks, mobility 2): joints jA and jB (0, 1)
@@ -434,5 +441,43 @@ fn fivebar_along_two_coordinates_every_ordering() {
         ("forward", vec![Free; 4]),
         ("hybrid", vec![Actuated, Free, Actuated, Free]),
     ];
-    check_loop_model("fivebar", &robot, &problems, &[0, 1], &states);
+    check_loop_model("fivebar", &robot, &problems, (&[0, 1], false), &states);
+    // The two cranks jA, jE (0, 2) chosen as the independent coordinates.
+    check_loop_model(
+        "fivebar cranks",
+        &robot,
+        &problems,
+        (&[0, 2], true),
+        &states,
+    );
+}
+
+/// A chosen set that does not leave the rest to close the loops is an error: on the four-bar
+/// two coordinates (mobility 1), and on the five-bar jA with jB out of range.
+#[test]
+fn chosen_independent_coordinates_are_checked() {
+    let robot = Robot::from_file(reference_dir().join("models/fourbar.sdf")).unwrap();
+    let graph = DynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
+    let plan = graph
+        .plan(&Ordering::Generic(crate::OrderingMethod::Colamd))
+        .unwrap();
+    let (q, qd) = closed(&graph, &[0], Err(&[0.3]), &[0.7]);
+    let input = Input::new(&q, &qd, &[0.0; 3], &[0.1; 3]);
+    let mut dws = plan.new_derivative_workspace();
+    let (mut out, mut d) = (plan.new_output(), Derivatives::new(3));
+    for (bad, why) in [
+        (vec![0, 1], "not a set of independent coordinates"),
+        (vec![7], "out of range"),
+    ] {
+        dws.set_independent(Some(bad));
+        let e = plan
+            .derivatives_into(&mut dws, &input, &mut out, &mut d)
+            .unwrap_err();
+        assert!(e.to_string().contains(why), "{e}");
+    }
+    // The rocker (joint 2) alone is a valid choice.
+    dws.set_independent(Some(vec![2]));
+    plan.derivatives_into(&mut dws, &input, &mut out, &mut d)
+        .unwrap();
+    assert_eq!(d.independent, [2]);
 }

@@ -83,6 +83,18 @@ pub(super) struct ClosureWorkspace {
     /// loops): `q̇` columns, then `−S A` per movable loop) and `H = ∂(S r)/∂q`.
     pub(super) g: DMatrix<f64>,
     pub(super) h: DMatrix<f64>,
+    /// The independent coordinates chosen by [`DerivativeWorkspace::set_independent`].
+    pub(super) chosen: Option<Vec<usize>>,
+}
+
+impl DerivativeWorkspace {
+    /// Chooses the independent coordinates of closed loops (entries of q̇ in `info` order; a
+    /// floating base's 6 included), or `None` for the default rule (the earliest joints, see
+    /// the module docs of `derivatives`). The others must close the loops (checked per call).
+    /// Trees and rigid contacts ignore it (every coordinate is independent).
+    pub fn set_independent(&mut self, independent: Option<Vec<usize>>) {
+        self.closures.chosen = independent;
+    }
 }
 
 /// Whether loop `k` constrains the tree's positions (every loop but a rigid contact, which

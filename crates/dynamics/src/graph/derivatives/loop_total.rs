@@ -23,7 +23,10 @@
 //! joint coordinates `θ` never; the tree joints from the **last to the first** become dependent
 //! while their column of `G` raises the rank of the dependent set (Gram–Schmidt, relative
 //! tolerance `1e-9`), so the independent ones are the earliest joints (for a four-bar, the
-//! crank: joint 0). [`Derivatives::independent`] lists them.
+//! crank: joint 0). [`super::DerivativeWorkspace::set_independent`] chooses them instead (e.g.
+//! the two cranks of a five-bar); the others (with `θ`) must then close the loops: their columns
+//! of `G` independent and spanning it, else [`DynamicsError::Unsupported`].
+//! [`Derivatives::independent`] lists them.
 
 use super::Derivatives;
 use crate::graph::DynamicsPlan;
@@ -41,6 +44,7 @@ impl DynamicsPlan {
         &self,
         gm: &DMatrix<f64>,
         hm: &DMatrix<f64>,
+        chosen: Option<&[usize]>,
         d: &mut Derivatives,
     ) -> Result<(), DynamicsError> {
         let g = &self.graph;
@@ -48,10 +52,34 @@ impl DynamicsPlan {
         let ov = nv - g.robot.dof();
         let rows = gm.nrows();
         let scale = gm.amax().max(f64::MIN_POSITIVE);
-        // Greedy choice of the dependent columns: θ first, then tree joints from the last.
+        // Greedy choice of the dependent columns: θ first, then tree joints from the last (or
+        // the complement of the chosen independent ones, then the chosen ones to test that the
+        // rest spans G).
         let mut basis: Vec<Vec<f64>> = Vec::new();
         let mut dep: Vec<usize> = Vec::new();
-        let candidates = (nv..gm.ncols()).chain((ov..nv).rev());
+        let bad = |why: String| {
+            DynamicsError::Unsupported(format!("derivatives of robot \"{}\": {why}", g.robot.name))
+        };
+        let candidates: Vec<usize> = match chosen {
+            None => (nv..gm.ncols()).chain((ov..nv).rev()).collect(),
+            Some(ind) => {
+                if let Some(&c) = ind.iter().find(|&&c| c >= nv) {
+                    return Err(bad(format!(
+                        "independent coordinate {c} out of range (nv = {nv})"
+                    )));
+                }
+                if (0..ov).any(|c| !ind.contains(&c)) {
+                    return Err(bad(
+                        "a floating base's 6 coordinates are always independent".into(),
+                    ));
+                }
+                let rest = (ov..nv).rev().filter(|c| !ind.contains(c));
+                (nv..gm.ncols())
+                    .chain(rest)
+                    .chain(ind.iter().copied())
+                    .collect()
+            }
+        };
         for c in candidates {
             let mut v: Vec<f64> = gm.column(c).iter().copied().collect();
             for b in &basis {
@@ -70,6 +98,20 @@ impl DynamicsPlan {
         }
         let dep_tree: Vec<usize> = dep.iter().copied().filter(|&c| c < nv).collect();
         let indep: Vec<usize> = (0..nv).filter(|c| !dep_tree.contains(c)).collect();
+        if let Some(ind) = chosen {
+            let mut want: Vec<usize> = ind.to_vec();
+            want.sort_unstable();
+            want.dedup();
+            if want != indep {
+                return Err(bad(format!(
+                    "the coordinates {ind:?} are not a set of independent coordinates of the \
+                     loops (the others must close them: their closure Jacobian columns \
+                     independent and spanning it; {} closure rows of rank {})",
+                    rows,
+                    basis.len()
+                )));
+            }
+        }
         let (r, m) = (dep.len(), indep.len());
         let md = DMatrix::from_fn(rows, r, |i, j| gm[(i, dep[j])]);
         let gi = DMatrix::from_fn(rows, m, |i, j| gm[(i, indep[j])]);
