@@ -397,7 +397,8 @@ impl DynamicsPlan {
         if g.loops.iter().any(closures::constrains_q) {
             let c = &dws.closures;
             self.total_loop_derivatives(&c.g, &c.h, c.chosen.as_deref(), d)?;
-        } else if d.independent.len() != nv {
+        } else {
+            // Every coordinate (no allocation: `Derivatives::new(nv)` holds nv of them).
             d.independent.clear();
             d.independent.extend(0..nv);
         }
