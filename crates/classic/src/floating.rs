@@ -72,11 +72,11 @@ pub(crate) fn check_len(what: &str, got: usize, expected: usize) -> Result<(), Q
 /// An `nv`-vector: length and finiteness, naming the root's components.
 pub(crate) fn check_nv(robot: &Robot, what: &str, v: &[f64]) -> Result<(), QueryError> {
     check_len(what, v.len(), robot.nv())?;
-    if let Some(k) = v[..ROOT_NV].iter().position(|x| !x.is_finite()) {
-        return Err(QueryError::NotFinite {
-            what: format!("{what}[{k}] (root_joint)"),
-            value: v[k],
-        });
+    if let Some(k) = v[..ROOT_NV].iter().position(|x| !fgdyn_model::in_range(*x)) {
+        return Err(QueryError::bad_value(
+            format!("{what}[{k}] (root_joint)"),
+            v[k],
+        ));
     }
     robot.check_vector(what, &v[ROOT_NV..])
 }
@@ -240,16 +240,12 @@ pub fn hybrid_ff_into(
             Known::Qdd => ("qdd", qdd[k]),
             Known::Tau => ("tau", tau[k]),
         };
-        if !v.is_finite() {
+        if !fgdyn_model::in_range(v) {
             let joint = match k.checked_sub(ROOT_NV) {
                 None => "root_joint".to_string(),
                 Some(j) => robot.joints[j].name.clone(),
             };
-            return Err(QueryError::NotFinite {
-                what: format!("{what}[{k}] ({joint})"),
-                value: v,
-            }
-            .into());
+            return Err(QueryError::bad_value(format!("{what}[{k}] ({joint})"), v).into());
         }
     }
     let (qdd_root, qdd_joints) = qdd.split_at_mut(ROOT_NV);

@@ -49,11 +49,11 @@ pub fn hybrid_into(
             Known::Qdd => ("qdd", qdd[j]),
             Known::Tau => ("tau", tau[j]),
         };
-        if !v.is_finite() {
-            return Err(ClassicError::Input(QueryError::NotFinite {
-                what: format!("{what}[{j}] ({})", robot.joints[j].name),
-                value: v,
-            }));
+        if !fgdyn_model::in_range(v) {
+            return Err(ClassicError::Input(QueryError::bad_value(
+                format!("{what}[{j}] ({})", robot.joints[j].name),
+                v,
+            )));
         }
     }
     kinematics_pass(robot, data, q, qd, None);

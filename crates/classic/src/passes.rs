@@ -46,7 +46,7 @@ pub(crate) fn all_finite(v: &[f64]) -> bool {
 /// [`Robot::check_vector`] with a fast path for the valid case.
 #[inline]
 pub(crate) fn check_vector(robot: &Robot, what: &str, v: &[f64]) -> Result<(), QueryError> {
-    if v.len() == robot.dof() && all_finite(v) {
+    if v.len() == robot.dof() && fgdyn_model::all_in_range(v) {
         return Ok(());
     }
     robot.check_vector(what, v)

@@ -183,21 +183,25 @@ fn unknown_field() {
     );
 }
 
+/// Velocities of 1e200 used to overflow inside the solve ("not finite … overflows"); every
+/// state value beyond ±1e100 (`fgdyn_model::MAX_INPUT`) is now refused before any solver runs,
+/// with the same message from both methods.
 #[test]
-fn result_overflows() {
+fn out_of_range_velocities_are_refused() {
     let urdf = model("planar_rr.urdf");
     for bad in [
         r#"{"q": [0, 0], "qd": [1e200, 1e200], "qdd": [0, 0]}"#,
         r#"{"q": [0, 0], "qd": [1e200, 1e200], "tau": [0, 0]}"#,
     ] {
-        bad_with(
-            &urdf,
-            "classic",
-            GOOD,
-            bad,
-            &["of joint", "is not finite", "overflows"],
-        );
-        bad_with(&urdf, "graph", GOOD, bad, &["is not finite", "overflows"]);
+        for method in ["classic", "graph"] {
+            bad_with(
+                &urdf,
+                method,
+                GOOD,
+                bad,
+                &["qd[0]", "1e200", "beyond ±1e100"],
+            );
+        }
     }
 }
 

@@ -96,7 +96,8 @@ fn huge_inputs_give_short_messages() {
 
 #[test]
 fn info_refuses_an_overflowing_total_mass() {
-    // `info --json` printed "total_mass": null.
+    // `info --json` printed "total_mass": null. Masses beyond 1e100 kg are now refused at load
+    // (`fgdyn_model::MAX_MAGNITUDE`), so no sum of them overflows.
     let file = temp_file(
         "heavy.urdf",
         r#"<robot name="heavy"><link name="a"><inertial><mass value="1e308"/></inertial></link>
@@ -106,7 +107,7 @@ fn info_refuses_an_overflowing_total_mass() {
     let run = fgdyn(&["info", &file, "--json"], "");
     assert_eq!(run.code, 1, "{}", run.stdout);
     assert!(
-        run.stderr.contains("total mass of the links is not finite"),
+        run.stderr.contains("link \"a\" <inertial>") && run.stderr.contains("beyond 1e100"),
         "{}",
         run.stderr
     );

@@ -165,11 +165,12 @@ fn a_massless_prismatic_leaf_is_undetermined_under_every_ordering() {
     same_verdict_everywhere("prismatic leaf", &robot, false);
 }
 
-/// A link with an inertia of 1e300 kg m² about an axis no joint turns (the fuzz case: the
-/// 3R arm's link2 with ixx = 1e300, joints about y): the mass matrix is regular (its
+/// A link with an inertia of 1e90 kg m² about an axis no joint turns (the fuzz case: the
+/// 3R arm's link2 with ixx = 1e300, joints about y; models beyond 1e100 are now refused at
+/// load, `a_model_or_state_beyond_1e100_is_refused_by_every_solver`): the mass matrix is regular (its
 /// Jacobi-scaled condition is about 1), so classic ABA must solve it. It refused ("moves a
 /// subtree with no inertia") because its pivot test compared D_i with the largest entry of
-/// the articulated inertia, 1e300, off the axis; it now falls back to the subtree's M_ii.
+/// the articulated inertia, 1e90, off the axis; it now falls back to the subtree's M_ii.
 /// Checked against CRBA + LᵀDL (which never saw the problem) and the identity
 /// rnea(aba(τ)) = τ.
 #[test]
@@ -182,11 +183,11 @@ fn an_off_axis_huge_inertia_does_not_make_aba_refuse() {
     let i = text.find("<link name=\"link2\"").unwrap();
     let j = i + text[i..].find("ixx=\"1e-4\"").unwrap();
     let text = format!(
-        "{}ixx=\"1e300\"{}",
+        "{}ixx=\"1e90\"{}",
         &text[..j],
         &text[j + "ixx=\"1e-4\"".len()..]
     );
-    let robot = Robot::from_urdf_str(&text, "rrr_ixx1e300.urdf").unwrap();
+    let robot = Robot::from_urdf_str(&text, "rrr_ixx1e90.urdf").unwrap();
     let g = classic::Gravity::default();
     for [q, qd, tau] in states(robot.dof()) {
         let aba = classic::aba(&robot, &q, &qd, &tau, &g, None).expect("ABA solves");
@@ -227,8 +228,9 @@ fn relative_residual(robot: &Robot, q: &[f64], qd: &[f64], qdd: &[f64], tau: &[f
     classic::rnea_residual(robot, (q, qd), (qdd, tau), &classic::Gravity::default()).unwrap()
 }
 
-/// The fuzz case of the 3R arm (joints about y) with iyy = 1e300 kg m² about the joints' axis,
-/// forward dynamics: the mass matrix is 1e300 in every entry the link reaches and its O(1) part
+/// The fuzz case of the 3R arm (joints about y) with iyy = 1e300 kg m² about the joints' axis
+/// (now 1e90: beyond 1e100 a model is refused at load), forward dynamics: the mass matrix is
+/// 1e90 in every entry the link reaches and its O(1) part
 /// is lost to rounding (a problem double precision cannot decide: its Jacobi-scaled condition
 /// is infinite). Under `rnea` and `crba` the graph answered q̈ = 0, which misses the equations
 /// of motion: their plans' dense-LU pivots on the joint-space rows fail, and in the QR fallback
@@ -240,7 +242,7 @@ fn relative_residual(robot: &Robot, q: &[f64], qd: &[f64], qdd: &[f64], tau: &[f
 fn a_huge_inertia_about_the_joint_axes_is_not_answered_with_zero_accelerations() {
     let g = classic::Gravity::default();
     for link in ["link1", "link2", "link3"] {
-        let robot = rrr_with(link, "iyy=\"", "iyy=\"1e300\" unused=\"");
+        let robot = rrr_with(link, "iyy=\"", "iyy=\"1e90\" unused=\"");
         let n = robot.dof();
         let graph = DynamicsGraph::new(&robot, &vec![Known::Tau; n]).unwrap();
         for [q, qd, x] in states(n) {
@@ -292,13 +294,11 @@ fn planar_rr_with_com(link: &str, xyz: &str) -> Robot {
 /// refuse it: they eliminate `Vdot[1]` against the link's spatial inertia block, which the fill
 /// forms as `I_c + m c̃c̃ᵀ` (and `m c̃`, `m`), so `I_c` is below the block's rounding and the block
 /// is singular in double; the rank test is right about that elimination, the problem is not
-/// singular. OPEN (ignored): equilibrating the stacked step's hard rows per factor made this
-/// case pass under every ordering but `amd`, but on the fuzz campaign (seed 2027, 1e5 inputs)
-/// it turned 42 refusals into 15 more wrong answers (well-conditioned cases whose lost inertia
-/// then leaked into q̈), so it was not kept. The fix belongs to the fill (the inertia about
-/// the COM kept apart), not to the rank test.
+/// singular. (Equilibrating the stacked step's hard rows per factor made this case pass under
+/// every ordering but `amd`, but turned refusals into wrong answers on the fuzz campaign.) The
+/// refusal is now judged again by `second_opinion` on the whole equilibrated system, which
+/// solves it under every ordering.
 #[test]
-#[ignore = "open: a far COM's inertia is lost in the fill; generic orderings refuse"]
 fn a_far_com_does_not_make_a_stacked_step_refuse() {
     let g = classic::Gravity::default();
     for xyz in ["5e8 0 0", "0 0 5e8", "5e8 0 5e8"] {
@@ -307,7 +307,7 @@ fn a_far_com_does_not_make_a_stacked_step_refuse() {
         let forward = DynamicsGraph::new(&robot, &vec![Known::Tau; n]).unwrap();
         for [q, qd, tau] in states(n) {
             let reference = classic::aba(&robot, &q, &qd, &tau, &g, None).expect("classic solves");
-            for ordering in Ordering::all().into_iter().filter(|o| o.name() != "amd") {
+            for ordering in Ordering::all() {
                 let o = ordering.name();
                 let Ok(plan) = forward.plan(&ordering) else {
                     continue;
@@ -410,4 +410,148 @@ fn extreme_velocities_are_refined_to_the_equations() {
             );
         }
     }
+}
+
+/// The fuzz cases no solver could agree on: a link of 1.7e308 kg m² (its products overflow in
+/// one formulation and meet exact zeros in another) and q̇ = 1e150 (velocity products of 1e300
+/// next to a light body: classic answered, some orderings missed the equations by their whole
+/// size). Both are now refused before any solver runs, by the model's one rule
+/// (`fgdyn_model::MAX_MAGNITUDE`, `fgdyn_model::in_range`): the same error from classic and
+/// from the graph under every ordering, naming the element or the entry.
+#[test]
+fn a_model_or_state_beyond_1e100_is_refused_by_every_solver() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../models/rrr.urdf"
+    ))
+    .unwrap();
+    let i = text.find("<link name=\"link2\"").unwrap();
+    let j = i + text[i..].find("iyy=\"").unwrap();
+    let huge = format!("{}iyy=\"1.7e308\" unused=\"{}", &text[..j], &text[j + 5..]);
+    let err = Robot::from_urdf_str(&huge, "rrr_huge.urdf")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("rrr_huge.urdf") && err.contains("link \"link2\"") && err.contains("1e100"),
+        "{err}"
+    );
+    let robot = Robot::from_urdf_str(&text, "rrr.urdf").unwrap();
+    let n = robot.dof();
+    let g = classic::Gravity::default();
+    let (q, tau) = (vec![0.3; n], vec![1.0; n]);
+    let mut qd = vec![0.5; n];
+    qd[1] = 1e150;
+    let classic_err = classic::aba(&robot, &q, &qd, &tau, &g, None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        classic_err.contains("qd[1]") && classic_err.contains("1e100"),
+        "{classic_err}"
+    );
+    let graph = DynamicsGraph::new(&robot, &vec![Known::Tau; n]).unwrap();
+    for ordering in Ordering::all() {
+        let Ok(plan) = graph.plan(&ordering) else {
+            continue;
+        };
+        let e = plan
+            .solve(&Input::new(&q, &qd, &vec![0.0; n], &tau))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("qd[1]") && e.contains("1e100"),
+            "{}: {e}",
+            ordering.name()
+        );
+    }
+    // Just inside the bound the state is solved, and agrees with classic.
+    qd[1] = 1e6;
+    let reference = classic::aba(&robot, &q, &qd, &tau, &g, None).unwrap();
+    let out = graph
+        .plan(&Ordering::Aba)
+        .unwrap()
+        .solve(&Input::new(&q, &qd, &vec![0.0; n], &tau))
+        .unwrap();
+    for (a, b) in reference.iter().zip(&out.qdd) {
+        assert!(
+            (a - b).abs() <= 1e-9 * (1.0 + a.abs()),
+            "{reference:?} vs {:?}",
+            out.qdd
+        );
+    }
+}
+
+/// The fuzz case of the planar 2R arm with link1 at 1e9 kg (the other at 1 kg), hybrid
+/// dynamics (τ given at joint1, q̈ at joint2): well posed (the equilibrated graph system has a
+/// condition of about 15), but the rank test of `amd`, `colamd` and others compared pivots
+/// with block magnitudes of 1e9 and refused ("rank deficient when eliminating F[2]"). The
+/// refusal is judged again by `second_opinion` (equilibrated, singular values: one rule
+/// whatever the ordering), so every ordering now solves it and agrees with classic. Without
+/// the second opinion this test fails under `amd`.
+#[test]
+fn a_heavy_link_next_to_a_light_one_gets_the_same_verdict_from_every_ordering() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../models/planar_rr.urdf"
+    ))
+    .unwrap();
+    let i = text.find("<link name=\"link1\"").unwrap();
+    let j = i + text[i..].find("<mass value=\"").unwrap();
+    let k = j + text[j..].find("/>").unwrap();
+    let text = format!("{}<mass value=\"1e9\"{}", &text[..j], &text[k..]);
+    let robot = Robot::from_urdf_str(&text, "planar_rr_heavy.urdf").unwrap();
+    let n = robot.dof();
+    let known = [Known::Tau, Known::Qdd];
+    let g = classic::Gravity::default();
+    let graph = DynamicsGraph::new(&robot, &known).unwrap();
+    let mut solved = 0;
+    for [q, qd, x] in states(n) {
+        let tau: Vec<f64> = x.iter().map(|v| 10.0 * v).collect();
+        let (qdd_ref, tau_ref) = classic::hybrid(&robot, &q, &qd, &known, &x, &tau, &g, None)
+            .expect("classic solves it");
+        for ordering in Ordering::all() {
+            let Ok(plan) = graph.plan(&ordering) else {
+                continue;
+            };
+            let out = plan
+                .solve(&Input::new(&q, &qd, &x, &tau))
+                .unwrap_or_else(|e| panic!("{}: {e}", ordering.name()));
+            for (a, b) in qdd_ref
+                .iter()
+                .chain(&tau_ref)
+                .zip(out.qdd.iter().chain(&out.tau))
+            {
+                assert!(
+                    (a - b).abs() <= 1e-6 * (1.0 + a.abs().max(b.abs())),
+                    "{}: {:?} {:?} vs classic {qdd_ref:?} {tau_ref:?}",
+                    ordering.name(),
+                    out.qdd,
+                    out.tau
+                );
+            }
+            solved += 1;
+        }
+    }
+    assert!(solved >= 4 * 5, "{solved} solves");
+}
+
+/// Ordinary robots pay nothing for the checks of wide-range models: no bundled or reference
+/// robot is `wide_range` (so their solves are not checked, and batches stay on the lanes),
+/// while the fuzz's lever arm of 1e10 next to 1e-5 is.
+#[test]
+fn only_wide_range_models_have_every_solve_checked() {
+    use fgdyn_dynamics::second_opinion::wide_range;
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    for dir in ["models", "tests/reference/models"] {
+        for entry in std::fs::read_dir(format!("{root}/{dir}")).unwrap() {
+            let path = entry.unwrap().path();
+            let ext = path.extension().and_then(|e| e.to_str());
+            if !matches!(ext, Some("urdf" | "sdf")) {
+                continue;
+            }
+            let robot = Robot::from_file(&path).unwrap();
+            assert!(!wide_range(&robot), "{}", path.display());
+        }
+    }
+    assert!(wide_range(&planar_rr_with_com("link1", "1e10 0 1e-5")));
+    assert!(!wide_range(&planar_rr_with_com("link1", "0.5 0 1e-5")));
 }

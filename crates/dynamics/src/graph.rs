@@ -172,6 +172,9 @@ pub struct DynamicsPlan {
     ordering_name: String,
     plan: Plan,
     layout: Layout,
+    /// Every solve is checked and refined, not only extreme inputs: the model's scales span
+    /// more than [`second_opinion::WIDE_RANGE`] ([`second_opinion::wide_range`]).
+    checked: bool,
 }
 
 /// Per-call buffers of a [`DynamicsPlan`]: make one with [`DynamicsPlan::new_workspace`] and
@@ -367,6 +370,7 @@ impl DynamicsGraph {
             graph: self.clone(),
             ordering_name: name.to_string(),
             plan,
+            checked: second_opinion::wide_range(&self.robot),
         })
     }
 
@@ -590,14 +594,30 @@ impl DynamicsPlan {
         self.check_and_fill(ws, input, out)?;
         let g = &self.graph;
         let robot = &g.robot;
-        self.plan
+        let what = || format!("{} (ordering {})", g.problem_name(), self.ordering_name);
+        match self
+            .plan
             .solve_into(&ws.values, &mut ws.elim, &mut ws.solution)
-            .map_err(|e| {
-                let what = format!("{} (ordering {})", g.problem_name(), self.ordering_name);
-                elim_err(g, &what, e)
-            })?;
-        if refines(input) {
-            self.refine(ws)?;
+        {
+            Ok(()) => {
+                if refines(input) || self.checked {
+                    let omega = self.refine(ws)?;
+                    if omega.is_nan() || omega > ACCEPT_BACKWARD_ERROR {
+                        self.judge_again(ws, omega)?;
+                    }
+                }
+            }
+            // The elimination's rank test judges pivots against block magnitudes, which
+            // depend on the ordering: a refusal is judged once more, by one rule.
+            Err(e @ (ElimError::RankDeficient { .. } | ElimError::NonFinite { .. })) => {
+                match second_opinion(&g.graph, &ws.values, &mut ws.solution) {
+                    Opinion::Solved => {}
+                    Opinion::Refused { .. } | Opinion::Abstains => {
+                        return Err(elim_err(g, &what(), e))
+                    }
+                }
+            }
+            Err(e) => return Err(elim_err(g, &what(), e)),
         }
         // Read the solution back.
         let sol = &ws.solution;
@@ -724,7 +744,14 @@ impl DynamicsPlan {
     /// of the system, so a velocity product of 1e300 in one body's (5) (q̇ = 1e150) can swamp
     /// the equations of a light body next to it; a step shrinks that error by about the
     /// rounding unit times the system's condition.
-    fn refine(&self, ws: &mut Workspace) -> Result<(), DynamicsError> {
+    /// Whether every solve is checked and refined, not only extreme inputs ([`refines`]): the
+    /// model's scales are wide ([`second_opinion::wide_range`]).
+    pub fn checks_every_solve(&self) -> bool {
+        self.checked
+    }
+
+    /// Returns the final backward error.
+    fn refine(&self, ws: &mut Workspace) -> Result<f64, DynamicsError> {
         let g = &self.graph;
         let what = || format!("{} (ordering {})", g.problem_name(), self.ordering_name);
         ws.refine.resize(ws.values.len(), 0.0);
@@ -756,8 +783,27 @@ impl DynamicsPlan {
             }
             omega = next;
         }
+        Ok(omega)
+    }
+
+    /// A checked solve whose backward error `omega` stayed above [`ACCEPT_BACKWARD_ERROR`]
+    /// after refinement: [`second_opinion`]'s answer replaces it when its backward error is
+    /// lower. The refined answer is kept otherwise: a factorwise backward error far above
+    /// rounding can come from intermediate unknowns (V̇, F of a light body at q̇ = 1e150)
+    /// while q̈ and τ are right, so it is no reason to refuse.
+    fn judge_again(&self, ws: &mut Workspace, omega: f64) -> Result<(), DynamicsError> {
+        let g = &self.graph;
+        let kept = ws.solution.clone();
+        if second_opinion(&g.graph, &ws.values, &mut ws.solution) == Opinion::Solved {
+            let after = self.backward_error(ws)?;
+            if after < omega || omega.is_nan() {
+                return Ok(());
+            }
+            ws.solution.copy_from_slice(&kept);
+        }
         Ok(())
     }
+
     /// Solves one state (allocating the buffers). See [`DynamicsPlan::solve_into`].
     pub fn solve(&self, input: &Input) -> Result<Output, DynamicsError> {
         let mut ws = self.new_workspace();
@@ -769,6 +815,8 @@ impl DynamicsPlan {
 
 mod build;
 mod fill;
+pub mod second_opinion;
+use second_opinion::{second_opinion, Opinion, ACCEPT_BACKWARD_ERROR};
 mod output;
 pub use output::Output;
 mod derivatives;

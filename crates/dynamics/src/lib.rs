@@ -46,6 +46,7 @@ mod pool;
 
 pub use batch::{solve_batch, solve_batch_into, solve_batch_joints_into, BatchWorkspace};
 pub use fgdyn_elim::OrderingMethod;
+pub use graph::second_opinion;
 pub use graph::{
     refines, DerivativeWorkspace, Derivatives, DynamicsGraph, DynamicsPlan, Input, Output, VarKind,
     Workspace, REFINE_MAGNITUDE, REFINE_STEPS, REFINE_TOL, REFINE_VELOCITY,

@@ -87,6 +87,7 @@ impl RawModel {
 
     /// Checks the tree and builds the [`Robot`].
     pub fn build(self) -> Result<Robot, ModelError> {
+        self.check_magnitudes()?;
         let mut link_index: HashMap<&str, usize> = HashMap::new();
         for (k, l) in self.links.iter().enumerate() {
             if link_index.insert(l.name.as_str(), k).is_some() {
@@ -393,6 +394,43 @@ impl RawModel {
             Some(name) => robot.with_floating_base_named(name),
             None => robot,
         })
+    }
+}
+
+/// The largest magnitude of a mass (kg), an inertia entry (kg m²) or an offset (m) a model may
+/// hold: beyond it, products of a few such numbers in the equations of motion overflow double
+/// precision (1e308), and which formulation overflows first depends on which exact zeros it
+/// multiplies, so the classical algorithms and the factor graph would not even agree on
+/// whether there is an answer. 1e100 is far beyond anything physical (the observable
+/// universe holds about 1e53 kg).
+pub const MAX_MAGNITUDE: f64 = 1e100;
+
+impl RawModel {
+    /// Refuses masses, inertia entries and offsets above [`MAX_MAGNITUDE`], naming the element.
+    fn check_magnitudes(&self) -> Result<(), ModelError> {
+        let over = |what: &str, v: f64| {
+            (v.abs() > MAX_MAGNITUDE).then(|| {
+                format!(
+                    "{what} {v:e} is beyond {MAX_MAGNITUDE:e}: products of such numbers in the \
+                     equations of motion overflow double precision"
+                )
+            })
+        };
+        for l in &self.links {
+            let Some(i) = &l.inertia else { continue };
+            let problem = over("the mass", i.mass)
+                .or_else(|| over("an inertia entry", i.inertia_com.amax()))
+                .or_else(|| over("the centre-of-mass offset", i.com.amax()));
+            if let Some(p) = problem {
+                return Err(self.err(l.line, format!("link \"{}\" <inertial>", l.name), p));
+            }
+        }
+        for j in &self.joints {
+            if let Some(p) = over("the joint offset", j.parent_T_joint.trans.amax()) {
+                return Err(self.err(j.line, format!("joint \"{}\" <origin>", j.name), p));
+            }
+        }
+        Ok(())
     }
 }
 

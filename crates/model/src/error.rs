@@ -165,6 +165,18 @@ pub enum QueryError {
         /// Its norm.
         norm: f64,
     },
+    /// A value beyond ±[`crate::MAX_INPUT`].
+    #[error(
+        "{what} is {value:e}, beyond ±{:e}: products of such values in the equations of \
+         motion overflow double precision",
+        crate::MAX_INPUT
+    )]
+    OutOfRange {
+        /// Which value.
+        what: String,
+        /// The value.
+        value: f64,
+    },
     /// A value is NaN or infinite.
     #[error("{what} is not finite: {value}")]
     NotFinite {
@@ -173,4 +185,16 @@ pub enum QueryError {
         /// The value.
         value: f64,
     },
+}
+
+impl QueryError {
+    /// The error for a state value that fails [`crate::in_range`]: [`QueryError::NotFinite`]
+    /// or [`QueryError::OutOfRange`].
+    pub fn bad_value(what: String, value: f64) -> QueryError {
+        if value.is_finite() {
+            QueryError::OutOfRange { what, value }
+        } else {
+            QueryError::NotFinite { what, value }
+        }
+    }
 }

@@ -85,11 +85,11 @@ pub fn pose_from_q(what: &str, q_root: &[f64]) -> Result<Pose, QueryError> {
     }
     const NAMES: [&str; 7] = ["x", "y", "z", "qx", "qy", "qz", "qw"];
     for (k, x) in q_root.iter().enumerate() {
-        if !x.is_finite() {
-            return Err(QueryError::NotFinite {
-                what: format!("{what}[{k}] (root {})", NAMES[k]),
-                value: *x,
-            });
+        if !crate::in_range(*x) {
+            return Err(QueryError::bad_value(
+                format!("{what}[{k}] (root {})", NAMES[k]),
+                *x,
+            ));
         }
     }
     let [x, y, z, w] = [q_root[3], q_root[4], q_root[5], q_root[6]];
@@ -142,11 +142,11 @@ pub fn integrate_root(q_root: &[f64], dq_root: &[f64]) -> Result<[f64; ROOT_NQ],
             expected: ROOT_NV,
         });
     }
-    if let Some(k) = dq_root.iter().position(|x| !x.is_finite()) {
-        return Err(QueryError::NotFinite {
-            what: format!("dq[{k}] (root joint)"),
-            value: dq_root[k],
-        });
+    if let Some(k) = dq_root.iter().position(|x| !crate::in_range(*x)) {
+        return Err(QueryError::bad_value(
+            format!("dq[{k}] (root joint)"),
+            dq_root[k],
+        ));
     }
     let dv = Vec3::new(dq_root[0], dq_root[1], dq_root[2]);
     let dw = Vec3::new(dq_root[3], dq_root[4], dq_root[5]);

@@ -303,6 +303,25 @@ pub struct Robot {
     pub floating_base: Option<FloatingBase>,
 }
 
+/// The largest magnitude of a state value (an entry of q, q̇, q̈, τ) the dynamics accept: beyond
+/// it, velocity products (q̇², and q̇ times masses and lengths up to
+/// [`build::MAX_MAGNITUDE`]) overflow double precision or swamp every other term, and the
+/// classical algorithms and the factor graph would not agree on whether there is an answer.
+pub const MAX_INPUT: f64 = 1e100;
+
+/// Whether a state value is finite and within ±[`MAX_INPUT`]: the one rule every solver's input
+/// check uses (no early exit in callers' loops, so they vectorise).
+#[inline(always)]
+pub fn in_range(x: f64) -> bool {
+    x.abs() <= MAX_INPUT
+}
+
+/// Whether every entry of `v` is [`in_range`] (no early exit, so it vectorises).
+#[inline]
+pub fn all_in_range(v: &[f64]) -> bool {
+    v.iter().fold(true, |ok, x| ok & in_range(*x))
+}
+
 /// The text of a file and its name for messages.
 fn read(path: &std::path::Path) -> Result<(String, String), ModelError> {
     let file = path.display().to_string();
@@ -669,7 +688,7 @@ impl Robot {
         self.joints.iter().map(|j| j.name.as_str()).collect()
     }
 
-    /// Checks that a vector has one finite entry per joint.
+    /// Checks that a vector has one entry per joint, each [`in_range`].
     pub fn check_vector(&self, what: &str, v: &[f64]) -> Result<(), QueryError> {
         if v.len() != self.dof() {
             return Err(QueryError::Length {
@@ -679,11 +698,11 @@ impl Robot {
             });
         }
         for (j, x) in v.iter().enumerate() {
-            if !x.is_finite() {
-                return Err(QueryError::NotFinite {
-                    what: format!("{what}[{}] ({})", j, self.joints[j].name),
-                    value: *x,
-                });
+            if !in_range(*x) {
+                return Err(QueryError::bad_value(
+                    format!("{what}[{}] ({})", j, self.joints[j].name),
+                    *x,
+                ));
             }
         }
         Ok(())

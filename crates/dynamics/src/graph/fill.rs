@@ -88,7 +88,7 @@ impl DynamicsGraph {
         let robot = &g.robot;
         let (n, nl) = (robot.dof(), g.loops.len());
         // Fast path for the valid case (no early exit, so the test vectorises).
-        let finite = |v: &[f64]| v.iter().fold(true, |ok, x| ok & x.is_finite());
+        let finite = fgdyn_model::all_in_range;
         // Entries of the root joint in q̇, q̈, τ (6 with a floating base).
         let ov = if g.base.is_some() { ROOT_NV } else { 0 };
         let world_T_base = if ov == 0 {
@@ -108,11 +108,12 @@ impl DynamicsGraph {
                 });
             }
             if !finite(input.qd) {
-                let j = input.qd.iter().position(|x| !x.is_finite()).unwrap_or(0);
-                return Err(fgdyn_model::QueryError::NotFinite {
-                    what: format!("qd[{j}] ({})", g.layout_name(j)),
-                    value: input.qd[j],
-                }
+                let j = input.qd.iter().position(|x| !fgdyn_model::in_range(*x));
+                let j = j.unwrap_or(0);
+                return Err(fgdyn_model::QueryError::bad_value(
+                    format!("qd[{j}] ({})", g.layout_name(j)),
+                    input.qd[j],
+                )
                 .into());
             }
             if input.base_accel != Twist::zeros() {
@@ -144,11 +145,11 @@ impl DynamicsGraph {
             let root = std::iter::repeat_n(&g.problem.root, ov);
             let modes = root.chain(joints).chain(&g.problem.loops);
             for (j, (x, mode)) in v.iter().zip(modes).enumerate() {
-                if given(*mode) && !x.is_finite() {
-                    return Err(fgdyn_model::QueryError::NotFinite {
-                        what: format!("{what}[{j}] ({})", g.layout_name(j)),
-                        value: *x,
-                    }
+                if given(*mode) && !fgdyn_model::in_range(*x) {
+                    return Err(fgdyn_model::QueryError::bad_value(
+                        format!("{what}[{j}] ({})", g.layout_name(j)),
+                        *x,
+                    )
                     .into());
                 }
             }

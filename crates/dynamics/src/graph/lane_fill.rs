@@ -221,7 +221,7 @@ fn base_state(input: &Input, qdd_known: bool, tau_known: bool) -> (BaseState, bo
     let Ok(world_T_base) = floating::pose_from_q("q", &input.q[..ROOT_NQ]) else {
         return (zero, false);
     };
-    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    let finite = fgdyn_model::all_in_range;
     let (qd, qdd, tau) = (
         &input.qd[..ROOT_NV],
         &input.qdd[..ROOT_NV],

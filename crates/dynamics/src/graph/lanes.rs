@@ -195,8 +195,14 @@ impl DynamicsPlan {
             && input.tau.len() == nv
             && input.ext.is_none_or(|e| e.len() == bodies)
             && (self.graph.base.is_none() || input.base_accel == Twist::zeros())
-            // Extreme inputs are refined, which the scalar solve does.
+            // Extreme inputs (and every input of a wide-range model) are checked and refined,
+            // which the scalar solve does.
             && !super::refines(input)
+            && !self.checks_every_solve()
+            // Values beyond ±MAX_INPUT are refused by the scalar solve's check.
+            && [input.q, input.qd, input.qdd, input.tau]
+                .iter()
+                .fold(true, |ok, v| ok & fgdyn_model::all_in_range(v))
     }
 
     /// [`Self::read_lane`] of q̈ and τ only ([`fgdyn_model::Robot::nv`] each): with a floating
