@@ -11,6 +11,7 @@
 //! same number of calls (whole cycles over the states, at least ~2 ms); median, min and max of
 //! the per-call time over the batches.
 
+use crate::model::ModelOpts;
 use crate::problem::{KnownArgs, ProblemKind};
 use crate::CliError;
 use clap::Args;
@@ -294,7 +295,11 @@ fn problem_name(known: &[Known]) -> &'static str {
 }
 
 /// `fgdyn bench`.
-pub fn run(args: BenchArgs, stdout: &mut impl Write) -> Result<ExitCode, CliError> {
+pub fn run(
+    args: BenchArgs,
+    opts: &ModelOpts,
+    stdout: &mut impl Write,
+) -> Result<ExitCode, CliError> {
     if args.reps == 0 {
         return Err(CliError::Other("--reps: give at least 1".into()));
     }
@@ -308,7 +313,7 @@ pub fn run(args: BenchArgs, stdout: &mut impl Write) -> Result<ExitCode, CliErro
     }
     let mut text = String::new();
     if let Some(model) = &args.model {
-        let report = bench_model(model, &args, &orderings)?;
+        let report = bench_model((model, opts), &args, &orderings)?;
         text = if args.json {
             format!("{}\n", report.json())
         } else {
@@ -356,8 +361,12 @@ pub struct Report {
     pub pinocchio: Option<String>,
 }
 
-fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result<Report, CliError> {
-    let robot = crate::loops_cmd::load(model)?;
+fn bench_model(
+    (model, opts): (&Path, &ModelOpts),
+    args: &BenchArgs,
+    orderings: &[Ordering],
+) -> Result<Report, CliError> {
+    let robot = crate::model::load(model, opts)?;
     let n = robot.dof();
     let loops = !robot.loop_joints.is_empty();
     if args.contacts.is_some() && args.derivatives {
@@ -398,7 +407,7 @@ fn bench_model(model: &Path, args: &BenchArgs, orderings: &[Ordering]) -> Result
     };
     let graph = match contacts.is_empty() {
         true => crate::problem::graph_of(&robot, &known),
-        false => crate::contacts_cmd::contact_graph(&robot, &known, &contacts),
+        false => crate::problem::contact_graph(&robot, &known, &contacts),
     }
     .map_err(|e| CliError::Other(format!("{}: {e}", model.display())))?;
     let mut plans = Vec::new();

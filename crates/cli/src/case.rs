@@ -6,7 +6,7 @@
 
 use fgdyn_classic::{Gravity, Known};
 use fgdyn_model::json::type_name;
-use fgdyn_model::{excerpt, Robot, WrenchFrame};
+use fgdyn_model::{excerpt, Contact, Robot, WrenchFrame};
 use fgdyn_spatial::{Vec3, Wrench};
 use serde_json::{Map, Value};
 
@@ -348,7 +348,8 @@ pub(crate) fn json_wrench(robot: &Robot, k: usize, v: &Value) -> Result<ExtWrenc
 }
 
 /// Parses one JSON Lines case (the line without its newline).
-pub fn parse_json_case(robot: &Robot, line: &str) -> Result<Case, CaseError> {
+/// `contacts`: those of a case without its own `"contacts"` (`solve --contacts FILE`).
+pub fn parse_json_case(robot: &Robot, line: &str, contacts: &[Contact]) -> Result<Case, CaseError> {
     let value: Value = fgdyn_model::json::parse_strict(line).map_err(|e| {
         if e.is_data() {
             return CaseError(e.to_string()); // a field given twice
@@ -366,10 +367,14 @@ pub fn parse_json_case(robot: &Robot, line: &str) -> Result<Case, CaseError> {
             type_name(&value)
         ));
     };
-    parse_case_object(robot, &obj)
+    parse_case_object(robot, &obj, contacts)
 }
 
-fn parse_case_object(robot: &Robot, obj: &Map<String, Value>) -> Result<Case, CaseError> {
+fn parse_case_object(
+    robot: &Robot,
+    obj: &Map<String, Value>,
+    default_contacts: &[Contact],
+) -> Result<Case, CaseError> {
     for key in obj.keys() {
         if !CASE_FIELDS.contains(&key.as_str()) && key != crate::contacts_cmd::FIELD {
             return err(format!(
@@ -417,7 +422,8 @@ fn parse_case_object(robot: &Robot, obj: &Map<String, Value>) -> Result<Case, Ca
             ))
         }
     };
-    let contacts = crate::contacts_cmd::case_contacts(robot, obj).map_err(CaseError)?;
+    let contacts =
+        crate::contacts_cmd::case_contacts(robot, obj, default_contacts).map_err(CaseError)?;
     let mut case = Case::from_parts(robot, q, qd, qdd, tau, gravity, ext)?;
     case.contacts = contacts;
     Ok(case)
@@ -510,11 +516,12 @@ mod tests {
     #[test]
     fn kinds() {
         let r = robot();
-        let c = parse_json_case(&r, r#"{"q":[0,0],"qd":[0,0],"qdd":[1,2]}"#).unwrap();
+        let c = parse_json_case(&r, r#"{"q":[0,0],"qd":[0,0],"qdd":[1,2]}"#, &[]).unwrap();
         assert_eq!(c.kind(), Kind::Inverse);
         let c = parse_json_case(
             &r,
             r#"{"q":[0,0],"qd":[0,0],"tau":{"joint2":1,"joint1":2}}"#,
+            &[],
         )
         .unwrap();
         assert_eq!(c.kind(), Kind::Forward);
@@ -522,6 +529,7 @@ mod tests {
         let c = parse_json_case(
             &r,
             r#"{"q":[0,0],"qd":[0,0],"qdd":[1,null],"tau":[null,3]}"#,
+            &[],
         )
         .unwrap();
         assert_eq!(c.kind(), Kind::Hybrid);
@@ -543,7 +551,7 @@ mod tests {
                 "joint1",
             ),
         ] {
-            let e = parse_json_case(&r, text).unwrap_err().0;
+            let e = parse_json_case(&r, text, &[]).unwrap_err().0;
             assert!(
                 e.starts_with(&format!(
                     "field \"{field}\" is given twice at line 1 column"
@@ -566,7 +574,7 @@ mod tests {
             ),
             format!(r#"{{"q":[0,0],"qd":[0,0],"qdd":[1,2],"external_wrenches":[{{"{key}":1}}]}}"#),
         ] {
-            let e = parse_json_case(&r, &text).unwrap_err().0;
+            let e = parse_json_case(&r, &text, &[]).unwrap_err().0;
             assert!(e.len() < 500 && e.contains("bytes)"), "{:.300}", e);
         }
     }

@@ -1,6 +1,7 @@
 //! `fgdyn codegen` (a straight-line C or Rust solver for one robot, problem and ordering) and
 //! `fgdyn search` (the best elimination ordering by flops or measured time).
 
+use crate::model::ModelOpts;
 use crate::problem::{ContactsArg, ProblemArgs};
 use crate::{shown, CliError};
 use clap::{Args, ValueEnum};
@@ -85,8 +86,12 @@ fn write_file(path: &PathBuf, text: &str, out: &mut impl Write) -> Result<(), Cl
 }
 
 /// `fgdyn codegen MODEL ...`.
-pub fn run_codegen(args: CodegenArgs, out: &mut impl Write) -> Result<(), CliError> {
-    let problem = args.problem.load_with(&args.model, &args.contacts)?;
+pub fn run_codegen(
+    args: CodegenArgs,
+    opts: &ModelOpts,
+    out: &mut impl Write,
+) -> Result<(), CliError> {
+    let problem = args.problem.load_with(&args.model, opts, &args.contacts)?;
     let contacts = args.contacts.load(&problem.robot)?;
     if let Some(c) = (contacts.iter()).find(|c| c.frame != fgdyn_model::ContactFrame::Link) {
         return Err(CliError::Other(format!(
@@ -167,7 +172,11 @@ fn progress_bar() -> impl FnMut(Progress) {
 }
 
 /// `fgdyn search MODEL ...`.
-pub fn run_search(args: SearchArgs, out: &mut impl Write) -> Result<(), CliError> {
+pub fn run_search(
+    args: SearchArgs,
+    opts: &ModelOpts,
+    out: &mut impl Write,
+) -> Result<(), CliError> {
     if !(args.budget.is_finite() && args.budget > 0.0) {
         return Err(CliError::Other(format!(
             "--budget {}: expected a positive number of seconds",
@@ -179,7 +188,7 @@ pub fn run_search(args: SearchArgs, out: &mut impl Write) -> Result<(), CliError
             "--ordering / --ordering-file: search finds the ordering; give neither".into(),
         ));
     }
-    let robot = crate::loops_cmd::load_tree(&args.model)?;
+    let robot = crate::model::load_tree(&args.model, opts)?;
     let known = args.problem.known(&robot)?;
     let graph = fgdyn_dynamics::DynamicsGraph::new(&robot, &known)
         .map_err(|e| CliError::Other(format!("{}: {e}", shown(&args.model))))?;

@@ -8,44 +8,19 @@ use fgdyn_classic::{Gravity, Known};
 use fgdyn_model::{Contact, Robot};
 use fgdyn_spatial::Wrench;
 use serde_json::{Map, Value};
-use std::path::Path;
-use std::sync::OnceLock;
-
-/// The contacts of `--contacts FILE`, resolved on the robot of the `solve` command.
-static GLOBAL: OnceLock<Vec<Contact>> = OnceLock::new();
 
 /// The case field.
 pub const FIELD: &str = "contacts";
 
-/// Reads `--contacts FILE` and resolves it on `robot` for every later case; an error names the
-/// file, the entry and the field. Models with loop-closing joints are refused.
-pub fn load_global(robot: &Robot, file: Option<&Path>) -> Result<(), String> {
-    let Some(file) = file else {
-        return Ok(());
-    };
-    let name = file.display().to_string();
-    if !robot.loop_joints.is_empty() {
-        return Err(format!(
-            "--contacts {name}: contacts on models with loop-closing joints are not supported yet"
-        ));
-    }
-    let text = std::fs::read_to_string(file)
-        .map_err(|e| format!("{name}: cannot read the contacts file: {e}"))?;
-    let contacts = robot
-        .contacts_from_str(&text, &name)
-        .map_err(|e| e.to_string())?;
-    let _ = GLOBAL.set(contacts);
-    Ok(())
-}
-
-/// The contacts of one case: its own `"contacts"` (an empty array: none), else those of
-/// `--contacts`. `None` when there are none.
+/// The contacts of one case: its own `"contacts"` (an empty array: none), else `default`
+/// (those of `--contacts`). `None` when there are none.
 pub fn case_contacts(
     robot: &Robot,
     obj: &Map<String, Value>,
+    default: &[Contact],
 ) -> Result<Option<Vec<Contact>>, String> {
     let contacts = match obj.get(FIELD) {
-        None | Some(Value::Null) => GLOBAL.get().cloned().unwrap_or_default(),
+        None | Some(Value::Null) => default.to_vec(),
         Some(v) => robot.contacts_from_json(v).map_err(|e| e.to_string())?,
     };
     Ok((!contacts.is_empty()).then_some(contacts))
@@ -53,27 +28,6 @@ pub fn case_contacts(
 
 /// The solved `(q̈, τ, contact wrenches)` of a case with contacts.
 pub type Solved = (Vec<f64>, Vec<f64>, Vec<Vec<f64>>);
-
-/// The graph of a case with contacts, `known` per joint in info order (a floating root first):
-/// a q̈-known root is unactuated (its τ = 0 given too: inverse dynamics with the minimum-norm
-/// wrenches), a τ-known one takes its given τ; q̈-known joints are actuated (τ solved), τ-known
-/// ones free.
-pub fn contact_graph(
-    robot: &Robot,
-    known: &[fgdyn_model::Known],
-    contacts: &[Contact],
-) -> Result<fgdyn_dynamics::DynamicsGraph, fgdyn_dynamics::DynamicsError> {
-    use fgdyn_dynamics::{Known as K, LoopProblem, TreeJoint};
-    let root = usize::from(robot.floating_base.is_some());
-    let mut problem = LoopProblem::from_known(&known[root..]);
-    if root == 1 {
-        problem.root = match known[0] {
-            K::Qdd => TreeJoint::Passive,
-            K::Tau => TreeJoint::Free,
-        };
-    }
-    fgdyn_dynamics::DynamicsGraph::with_contacts(robot, contacts, problem)
-}
 
 /// The graph method's plans for cases with contacts (made on first use of a known pattern and
 /// contact list, then reused).
@@ -107,7 +61,7 @@ impl GraphContacts {
         let make = || {
             let ordering =
                 (ordering.cloned()).unwrap_or_else(|| crate::problem::default_ordering(known));
-            let plan = contact_graph(robot, known, contacts)
+            let plan = crate::problem::contact_graph(robot, known, contacts)
                 .and_then(|g| g.plan(&ordering))
                 .map_err(|e| e.to_string())?;
             Ok(((known.to_vec(), contacts.to_vec()), plan))

@@ -2,6 +2,7 @@
 //! SVG, CSS and JavaScript) that explains the elimination of the factor graph under every
 //! ordering that applies (fgdyn-viz builds the page, this module writes it).
 
+use crate::model::ModelOpts;
 use crate::problem::{default_ordering_of, plan_problem_with, ModelProblem, ProblemArgs};
 use crate::CliError;
 use clap::Args;
@@ -51,9 +52,13 @@ pub fn explain_plans(
 }
 
 /// Runs `fgdyn explain`.
-pub fn run(args: ExplainArgs, stdout: &mut impl Write) -> Result<ExitCode, CliError> {
+pub fn run(
+    args: ExplainArgs,
+    opts: &ModelOpts,
+    stdout: &mut impl Write,
+) -> Result<ExitCode, CliError> {
     let t = &args.target;
-    let robot = crate::loops_cmd::load(&t.model)?;
+    let robot = crate::model::load(&t.model, opts)?;
     let contacts = t.contacts.load(&robot)?;
     let (plans, selected) = explain_plans(&robot, &t.problem, &contacts)?;
     let html = fgdyn_viz::explain_html(&plans, selected);

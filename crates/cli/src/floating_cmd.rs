@@ -12,33 +12,6 @@ use fgdyn_model::json::type_name;
 use fgdyn_model::{Robot, WrenchFrame};
 use fgdyn_spatial::{Pose, Vec3, Wrench};
 use serde_json::{json, Map, Value};
-use std::sync::OnceLock;
-
-static FLOATING_BASE: OnceLock<bool> = OnceLock::new();
-
-/// Records the global `--floating-base` for [`apply`]; only the first call counts.
-pub fn set_floating_base(on: bool) {
-    let _ = FLOATING_BASE.set(on);
-}
-
-/// With `--floating-base`, gives the robot its free-flyer root joint.
-pub fn apply(robot: Robot) -> Robot {
-    match FLOATING_BASE.get() {
-        Some(true) => robot.with_floating_base(),
-        _ => robot,
-    }
-}
-
-/// An error for a floating-base robot in a command that does not handle one yet.
-pub fn reject(robot: &Robot, command: &str) -> Result<(), crate::CliError> {
-    match &robot.floating_base {
-        None => Ok(()),
-        Some(_) => Err(crate::CliError::Other(format!(
-            "floating base: `fgdyn {command}` does not handle one yet (`fgdyn solve`, \
-             `bench`, `info`, `plan`, `explain` and the picture commands do)"
-        ))),
-    }
-}
 
 /// Adds `nq`, `nv`, `floating_base` to `info --json`, and each joint's `nq`, `nv`, `idx_q`,
 /// `idx_v`, with the root joint first (`joints` in info order; `index` = position in it).
@@ -139,6 +112,8 @@ pub struct FloatingSolver<'r> {
     derivatives: bool,
     /// The graph's plans of cases with contacts.
     contacts: crate::contacts_cmd::GraphContacts,
+    /// The contacts of every case without its own `"contacts"` (`solve --contacts FILE`).
+    pub default_contacts: Vec<fgdyn_model::Contact>,
 }
 
 impl<'r> FloatingSolver<'r> {
@@ -161,6 +136,7 @@ impl<'r> FloatingSolver<'r> {
             plans: Default::default(),
             derivatives,
             contacts: Default::default(),
+            default_contacts: Vec::new(),
         })
     }
 
@@ -411,7 +387,9 @@ impl<'r> FloatingSolver<'r> {
                 ))
             }
         };
-        if let Some(contacts) = crate::contacts_cmd::case_contacts(robot, obj)? {
+        if let Some(contacts) =
+            crate::contacts_cmd::case_contacts(robot, obj, &self.default_contacts)?
+        {
             if self.derivatives {
                 return Err("--derivatives: not yet with contacts".into());
             }

@@ -8,68 +8,13 @@ use crate::output::table;
 use crate::solve::Method;
 use fgdyn_classic::Gravity;
 use fgdyn_dynamics::{
-    DynamicsGraph, DynamicsPlan, Input, Known, LoopProblem, LoopSpec, Ordering, OrderingMethod,
-    PlaneMode, TreeJoint,
+    DynamicsGraph, DynamicsPlan, Input, LoopProblem, LoopSpec, Ordering, OrderingMethod, PlaneMode,
+    TreeJoint,
 };
-use fgdyn_model::{ModelError, RawJointKind, Robot};
+use fgdyn_model::{RawJointKind, Robot};
 use fgdyn_spatial::{Twist, Vec3};
 use serde_json::{json, Map, Value};
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
-
-/// The global `--loops FILE`, set once by `main` before any command runs.
-static LOOPS_FILE: OnceLock<Option<PathBuf>> = OnceLock::new();
-
-/// Records the global `--loops FILE` (`None`: not given) for [`load`]; only the first call counts.
-pub fn set_loops_file(file: Option<PathBuf>) {
-    let _ = LOOPS_FILE.set(file);
-}
-
-/// The global `--loops FILE`, if given.
-pub fn loops_file() -> Option<&'static Path> {
-    LOOPS_FILE.get().and_then(|f| f.as_deref())
-}
-
-/// Loads a model: SDFormat by extension (`.sdf`, `.world`), otherwise URDF (as before); then,
-/// with `--loops FILE`, adds that loop description's loop-closing joints
-/// ([`Robot::with_loops_file`]).
-pub fn load(path: &Path) -> Result<Robot, ModelError> {
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(|e| e.to_ascii_lowercase());
-    let robot = match ext.as_deref() {
-        Some("sdf" | "world") => Robot::from_file(path)?,
-        _ => Robot::from_urdf_file(path)?,
-    };
-    let robot = crate::floating_cmd::apply(robot);
-    match loops_file() {
-        None => Ok(robot),
-        Some(file) => robot.with_loops_file(file),
-    }
-}
-
-/// Loads a model for the commands that handle kinematic trees only (`explain`, `bench`): a model with loop-closing joints is an error naming them, never a silently opened
-/// loop.
-pub fn load_tree(path: &Path) -> Result<Robot, crate::CliError> {
-    let robot = load(path)?;
-    crate::floating_cmd::reject(&robot, "with this command")?;
-    if !robot.loop_joints.is_empty() {
-        let names: Vec<&str> = robot.loop_joints.iter().map(|j| j.name.as_str()).collect();
-        let with = loops_file().map_or(String::new(), |f| {
-            format!(" (with --loops {})", f.display())
-        });
-        return Err(crate::CliError::Other(format!(
-            "{}{with}: the model has loop-closing joints ({}); this command handles kinematic \
-             trees only: use `fgdyn info`, `solve`, `inverse`, `forward`, `hybrid`, `graph`, \
-             `matrix`, `plan`, `dag`, `tree` or `algorithm` for closed loops",
-            path.display(),
-            names.join(", ")
-        )));
-    }
-    Ok(robot)
-}
 
 /// Grübler mobility of the closed mechanism (`None` if the loop graph cannot be built).
 pub fn mobility(robot: &Robot) -> Result<i64, String> {
@@ -128,17 +73,6 @@ pub fn info_text(robot: &Robot) -> String {
         Err(e) => s.push_str(&format!("mechanism degrees of freedom: unknown ({e})\n")),
     }
     s
-}
-
-/// The loop problem of the picture and plan commands from their `--problem`/`--known-*`
-/// choice: inverse dynamics actuates the joints whose effort limit is not 0 (the others are
-/// passive); otherwise a joint with q̈ known is actuated and one with τ known is free.
-pub fn loop_problem(robot: &Robot, known: &[Known]) -> LoopProblem {
-    if known.iter().all(|&k| k == Known::Qdd) {
-        return LoopProblem::inverse_from_limits(robot);
-    }
-    // Loop joints free, τ = 0 (passive).
-    LoopProblem::from_known(known)
 }
 
 /// Solves the JSON Lines cases of a model with loops.

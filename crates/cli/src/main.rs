@@ -16,6 +16,7 @@ mod explain;
 mod floating_cmd;
 mod info;
 mod loops_cmd;
+mod model;
 mod output;
 mod plan;
 mod plan_cache;
@@ -27,7 +28,8 @@ use case::{parse_cli_gravity, parse_cli_vector, parse_json_case, Case, CaseError
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use fgdyn_classic::Gravity;
 use fgdyn_model::{ModelError, Robot};
-use problem::OrderingOpts;
+use model::ModelOpts;
+use problem::{ContactsArg, OrderingOpts};
 use solve::{GraphOptions, Method, SolveError, Solver};
 use std::io::{BufRead, BufReader, Read, Write};
 use std::path::{Path, PathBuf};
@@ -39,14 +41,8 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Command,
-    /// Loop description (JSON) adding loop-closing joints to MODEL, e.g. a URDF spanning tree
-    /// (see CONTRACT.md, "Models with loops"); any command that takes a MODEL.
-    #[arg(long, global = true, value_name = "FILE")]
-    loops: Option<PathBuf>,
-    /// Give the model's root link a free-flyer joint `root_joint`, first in every vector
-    /// (Pinocchio's conventions, see CONTRACT.md, "Floating base"); any command that takes a MODEL.
-    #[arg(long, global = true)]
-    floating_base: bool,
+    #[command(flatten)]
+    model: ModelOpts,
 }
 
 #[derive(Subcommand, Debug)]
@@ -225,10 +221,7 @@ enum CliError {
 }
 
 fn main() -> ExitCode {
-    let mut cli = Cli::parse();
-    loops_cmd::set_loops_file(cli.loops.take());
-    floating_cmd::set_floating_base(cli.floating_base);
-    match run(cli) {
+    match run(Cli::parse()) {
         Ok(code) => code,
         Err(CliError::Io { source, .. }) if source.kind() == std::io::ErrorKind::BrokenPipe => {
             ExitCode::from(1)
@@ -242,9 +235,10 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<ExitCode, CliError> {
     let mut stdout = std::io::stdout().lock();
+    let opts = &cli.model;
     match cli.command {
         Command::Info { model, json } => {
-            let robot = loops_cmd::load(&model)?;
+            let robot = model::load(&model, opts)?;
             let text = if json {
                 let mut v = info::info_json(&robot);
                 loops_cmd::add_info_json(&robot, &mut v);
@@ -258,9 +252,9 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
             write_out(&mut stdout, &text)?;
             Ok(ExitCode::SUCCESS)
         }
-        Command::Inverse(args) => human(Kind::Inverse, &args, &mut stdout),
-        Command::Forward(args) => human(Kind::Forward, &args, &mut stdout),
-        Command::Hybrid(args) => human(Kind::Hybrid, &args, &mut stdout),
+        Command::Inverse(args) => human(Kind::Inverse, &args, opts, &mut stdout),
+        Command::Forward(args) => human(Kind::Forward, &args, opts, &mut stdout),
+        Command::Hybrid(args) => human(Kind::Hybrid, &args, opts, &mut stdout),
         Command::Solve {
             model,
             cases,
@@ -270,8 +264,8 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
             derivatives,
             contacts,
         } => {
-            let robot = loops_cmd::load(&model)?;
-            contacts_cmd::load_global(&robot, contacts.as_deref()).map_err(CliError::Other)?;
+            let robot = model::load(&model, opts)?;
+            let contacts = ContactsArg { contacts }.load(&robot)?;
             let gravity = default_gravity(gravity.as_deref())?;
             let mut method = method.to_method(&robot)?;
             if derivatives {
@@ -311,6 +305,9 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
                         .map_err(CliError::Other)?,
                 ),
             };
+            if let Some(f) = &mut floating {
+                f.default_contacts = contacts.clone();
+            }
             let line_solver: Option<&mut dyn LineSolver> = match (&mut loops, &mut floating) {
                 (Some(l), _) => Some(l),
                 (None, Some(f)) => Some(f),
@@ -327,7 +324,14 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
             };
             let name = cases.unwrap_or_else(|| "-".into());
             let mut solver = Solver::new(&robot, method, gravity);
-            let stats = solve_stream(&robot, &mut solver, line_solver, input, &name, &mut stdout)?;
+            let stats = solve_stream(
+                (&robot, &contacts),
+                &mut solver,
+                line_solver,
+                input,
+                &name,
+                &mut stdout,
+            )?;
             if stats.failed > 0 {
                 eprintln!(
                     "fgdyn: {} of {} cases failed (first at line {})",
@@ -338,23 +342,23 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Plan { target, json } => {
-            let text = plan::run(&target.model, &target.problem, &target.contacts, json)?;
+            let text = plan::run(&target, opts, json)?;
             write_out(&mut stdout, &text)?;
             Ok(ExitCode::SUCCESS)
         }
-        Command::Viz(cmd) => viz_cmd::run(cmd, &mut stdout),
-        Command::Explain(args) => explain::run(args, &mut stdout),
-        Command::Bench(args) => bench::run(args, &mut stdout),
+        Command::Viz(cmd) => viz_cmd::run(cmd, opts, &mut stdout),
+        Command::Explain(args) => explain::run(args, opts, &mut stdout),
+        Command::Bench(args) => bench::run(args, opts, &mut stdout),
         Command::Codegen(args) => {
-            codegen_cmd::run_codegen(args, &mut stdout)?;
+            codegen_cmd::run_codegen(args, opts, &mut stdout)?;
             Ok(ExitCode::SUCCESS)
         }
         Command::Search(args) => {
-            codegen_cmd::run_search(args, &mut stdout)?;
+            codegen_cmd::run_search(args, opts, &mut stdout)?;
             Ok(ExitCode::SUCCESS)
         }
         Command::Demo { models, figures } => {
-            if let Some(file) = loops_cmd::loops_file() {
+            if let Some(file) = &opts.loops {
                 return Err(CliError::Other(format!(
                     "--loops {}: demo runs the bundled tree models; --loops applies to commands \
                      that take a MODEL",
@@ -388,9 +392,14 @@ fn default_gravity(text: Option<&str>) -> Result<Gravity, CliError> {
 }
 
 /// `inverse`, `forward`, `hybrid`.
-fn human(kind: Kind, args: &DynArgs, out: &mut impl Write) -> Result<ExitCode, CliError> {
-    let robot = crate::loops_cmd::load(&args.model)?;
-    crate::floating_cmd::reject(&robot, "with this command")?;
+fn human(
+    kind: Kind,
+    args: &DynArgs,
+    opts: &ModelOpts,
+    out: &mut impl Write,
+) -> Result<ExitCode, CliError> {
+    let robot = model::load(&args.model, opts)?;
+    model::reject_floating(&robot, "with this command")?;
     let gravity = default_gravity(args.gravity.as_deref())?;
     let method = args.method.to_method(&robot)?;
     if !robot.loop_joints.is_empty() {
@@ -517,7 +526,7 @@ impl LineSolver for floating_cmd::FloatingSolver<'_> {
 }
 
 fn solve_stream(
-    robot: &Robot,
+    (robot, contacts): (&Robot, &[fgdyn_model::Contact]),
     solver: &mut Solver,
     mut loops: Option<&mut dyn LineSolver>,
     input: Box<dyn Read>,
@@ -567,7 +576,7 @@ fn solve_stream(
                 if let Some(ls) = loops.as_deref_mut() {
                     ls.solve_line(text)
                 } else {
-                    parse_json_case(robot, text)
+                    parse_json_case(robot, text, contacts)
                         .map_err(|e| e.to_string())
                         .and_then(|case| {
                             solver

@@ -1,19 +1,14 @@
 //! `fgdyn plan`: the symbolic elimination of a dynamics factor graph, as JSON or a summary.
 
-use crate::problem::{ContactsArg, Problem, ProblemArgs};
+use crate::model::ModelOpts;
+use crate::problem::{ModelProblem, Problem};
 use crate::CliError;
 use serde_json::{json, Value};
 use std::fmt::Write;
-use std::path::Path;
 
 /// The output of `fgdyn plan MODEL ...`.
-pub fn run(
-    model: &Path,
-    args: &ProblemArgs,
-    contacts: &ContactsArg,
-    as_json: bool,
-) -> Result<String, CliError> {
-    let problem = args.load_with(model, contacts)?;
+pub fn run(target: &ModelProblem, opts: &ModelOpts, as_json: bool) -> Result<String, CliError> {
+    let problem = target.load(opts)?;
     let robot = &problem.robot;
     let lp = &problem.plan;
     if lp.dynamics_graph().num_loops() > 0 {

@@ -7,9 +7,10 @@
 //! the ordering and the symbolic [`DynamicsPlan`] out), or the pieces [`ProblemArgs::known`],
 //! [`ProblemArgs::ordering`] and [`plan_problem`].
 
+use crate::model::ModelOpts;
 use crate::CliError;
 use clap::{Args, ValueEnum};
-use fgdyn_dynamics::{DynamicsGraph, DynamicsPlan, Known, Ordering};
+use fgdyn_dynamics::{DynamicsGraph, DynamicsPlan, Known, LoopProblem, Ordering, TreeJoint};
 use fgdyn_model::{Contact, Robot};
 use std::path::{Path, PathBuf};
 
@@ -293,8 +294,13 @@ impl ProblemArgs {
     /// Robot, known/unknown choice, ordering and plan of a model file, with the rigid
     /// contacts of `contacts` (none without `--contacts`). A floating base
     /// (`--floating-base`) is link 0 of the graph.
-    pub fn load_with(&self, model: &Path, contacts: &ContactsArg) -> Result<Problem, CliError> {
-        let robot = crate::loops_cmd::load(model)?;
+    pub fn load_with(
+        &self,
+        model: &Path,
+        opts: &ModelOpts,
+        contacts: &ContactsArg,
+    ) -> Result<Problem, CliError> {
+        let robot = crate::model::load(model, opts)?;
         let contacts = contacts.load(&robot)?;
         let known = self.known(&robot)?;
         let ordering = self.ordering(&robot, &known)?;
@@ -322,13 +328,13 @@ pub struct ModelProblem {
 
 impl ModelProblem {
     /// Loads the model and plans the problem ([`ProblemArgs::load_with`]).
-    pub fn load(&self) -> Result<Problem, CliError> {
-        self.problem.load_with(&self.model, &self.contacts)
+    pub fn load(&self, opts: &ModelOpts) -> Result<Problem, CliError> {
+        self.problem.load_with(&self.model, opts, &self.contacts)
     }
 }
 
 /// Builds the dynamics graph of `robot` with `known` (with its loop-closing joints, if any:
-/// the problem of [`crate::loops_cmd::loop_problem`]) held by rigid `contacts` ([`graph_with`])
+/// the problem of [`loop_problem`]) held by rigid `contacts` ([`graph_with`])
 /// and eliminates it symbolically under `ordering`.
 pub fn plan_problem_with(
     robot: &Robot,
@@ -342,7 +348,7 @@ pub fn plan_problem_with(
 }
 
 /// [`graph_of`], or with rigid `contacts` the graph of
-/// [`crate::contacts_cmd::contact_graph`] (a q̈-known floating root: inverse dynamics with
+/// [`contact_graph`] (a q̈-known floating root: inverse dynamics with
 /// the minimum-norm contact wrenches).
 pub fn graph_with(
     robot: &Robot,
@@ -351,12 +357,12 @@ pub fn graph_with(
 ) -> Result<DynamicsGraph, fgdyn_dynamics::DynamicsError> {
     match contacts.is_empty() {
         true => graph_of(robot, known),
-        false => crate::contacts_cmd::contact_graph(robot, known, contacts),
+        false => contact_graph(robot, known, contacts),
     }
 }
 
 /// The one dynamics graph of `robot` for `known`: a tree's, or with the robot's loop-closing
-/// joints the problem of [`crate::loops_cmd::loop_problem`] (inverse dynamics actuates the
+/// joints the problem of [`loop_problem`] (inverse dynamics actuates the
 /// joints whose effort limit is not 0).
 pub fn graph_of(
     robot: &Robot,
@@ -364,6 +370,37 @@ pub fn graph_of(
 ) -> Result<DynamicsGraph, fgdyn_dynamics::DynamicsError> {
     match robot.loop_joints.is_empty() {
         true => DynamicsGraph::new(robot, known),
-        false => DynamicsGraph::from_robot(robot, crate::loops_cmd::loop_problem(robot, known)),
+        false => DynamicsGraph::from_robot(robot, loop_problem(robot, known)),
     }
+}
+
+/// The loop problem of the picture and plan commands from their `--problem`/`--known-*`
+/// choice: inverse dynamics actuates the joints whose effort limit is not 0 (the others are
+/// passive); otherwise a joint with q̈ known is actuated and one with τ known is free.
+pub fn loop_problem(robot: &Robot, known: &[Known]) -> LoopProblem {
+    if known.iter().all(|&k| k == Known::Qdd) {
+        return LoopProblem::inverse_from_limits(robot);
+    }
+    // Loop joints free, τ = 0 (passive).
+    LoopProblem::from_known(known)
+}
+
+/// The graph of a case with contacts, `known` per joint in info order (a floating root first):
+/// a q̈-known root is unactuated (its τ = 0 given too: inverse dynamics with the minimum-norm
+/// wrenches), a τ-known one takes its given τ; q̈-known joints are actuated (τ solved), τ-known
+/// ones free.
+pub fn contact_graph(
+    robot: &Robot,
+    known: &[Known],
+    contacts: &[Contact],
+) -> Result<DynamicsGraph, fgdyn_dynamics::DynamicsError> {
+    let root = usize::from(robot.floating_base.is_some());
+    let mut problem = LoopProblem::from_known(&known[root..]);
+    if root == 1 {
+        problem.root = match known[0] {
+            Known::Qdd => TreeJoint::Passive,
+            Known::Tau => TreeJoint::Free,
+        };
+    }
+    DynamicsGraph::with_contacts(robot, contacts, problem)
 }

@@ -1,6 +1,7 @@
 //! The picture commands: `graph`, `matrix`, `dag`, `tree`, `algorithm` (fgdyn-viz draws, this
 //! module writes the files).
 
+use crate::model::ModelOpts;
 use crate::problem::ModelProblem;
 use crate::CliError;
 use clap::{Args, Subcommand, ValueEnum};
@@ -85,7 +86,11 @@ impl Format {
 }
 
 /// Runs a picture command.
-pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliError> {
+pub fn run(
+    cmd: VizCommand,
+    opts: &ModelOpts,
+    stdout: &mut impl Write,
+) -> Result<ExitCode, CliError> {
     match cmd {
         VizCommand::Graph { out, known } => {
             if out.target.problem.ordering.is_given() {
@@ -93,7 +98,7 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
                     "graph: the factor graph has no ordering; --ordering and --ordering-file are for matrix, dag, tree and algorithm".into(),
                 ));
             }
-            let robot = crate::loops_cmd::load(&out.target.model)?;
+            let robot = crate::model::load(&out.target.model, opts)?;
             let contacts = out.target.contacts.load(&robot)?;
             let k = out.target.problem.known(&robot)?;
             // With loops: the loop graph (inverse: actuation from the effort limits).
@@ -107,7 +112,7 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
             emit(out.output.as_deref(), &text, stdout)
         }
         VizCommand::Matrix { out, filled } => {
-            let p = out.target.load()?;
+            let p = out.target.load(opts)?;
             let text = match out.format {
                 Format::Svg => fgdyn_viz::matrix_svg(&p.plan, filled),
                 Format::Dot => fgdyn_viz::matrix_dot(&p.plan, filled),
@@ -115,7 +120,7 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
             emit(out.output.as_deref(), &text, stdout)
         }
         VizCommand::Dag { out, steps } => {
-            let p = out.target.load()?;
+            let p = out.target.load(opts)?;
             if steps.is_some() && p.plan.dynamics_graph().num_loops() > 0 {
                 return Err(CliError::Other(format!(
                     "{}: --steps draws the elimination game of kinematic trees only (the \
@@ -144,7 +149,7 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
             emit(out.output.as_deref(), &text, stdout)
         }
         VizCommand::Tree { out } => {
-            let p = out.target.load()?;
+            let p = out.target.load(opts)?;
             let text = match out.format {
                 Format::Svg => fgdyn_viz::bayes_tree_svg(&p.plan),
                 Format::Dot => fgdyn_viz::bayes_tree_dot(&p.plan),
@@ -152,7 +157,7 @@ pub fn run(cmd: VizCommand, stdout: &mut impl Write) -> Result<ExitCode, CliErro
             emit(out.output.as_deref(), &text, stdout)
         }
         VizCommand::Algorithm { target, output } => {
-            let p = target.load()?;
+            let p = target.load(opts)?;
             emit(
                 output.as_deref(),
                 &fgdyn_viz::algorithm_listing(&p.plan),

@@ -107,7 +107,7 @@ impl States {
     pub fn hold_contacts(&mut self, robot: &Robot, contacts: &[Contact]) -> Result<(), CliError> {
         let root = usize::from(robot.floating_base.is_some());
         let known = vec![Known::Tau; robot.dof() + root];
-        let plan = crate::contacts_cmd::contact_graph(robot, &known, contacts)
+        let plan = crate::problem::contact_graph(robot, &known, contacts)
             .and_then(|g| g.plan(&Ordering::Aba))
             .map_err(|e| CliError::Other(e.to_string()))?;
         let (mut ws, mut out) = (plan.new_workspace(), plan.new_output());
