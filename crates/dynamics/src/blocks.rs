@@ -1,5 +1,5 @@
 //! Blocks written into the value arena, shared by the tree fill (`graph.rs`) and the loop
-//! factors (`loops.rs`), so that neither imports the other's module for them.
+//! factors (`graph/loops.rs`).
 
 use fgdyn_spatial::Mat6;
 

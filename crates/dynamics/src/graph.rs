@@ -339,7 +339,7 @@ impl DynamicsGraph {
 
     /// The elimination order `ordering` gives on this graph.
     pub fn ordering(&self, ordering: &Ordering) -> Result<elim::Ordering, DynamicsError> {
-        crate::orderings::order(self, ordering)
+        orderings::order(self, ordering)
     }
 
     /// Symbolic elimination under `ordering`: the plan for any number of numeric solves.
@@ -769,6 +769,8 @@ impl DynamicsPlan {
 
 mod build;
 mod fill;
+pub mod loops;
+mod orderings;
 mod output;
 pub use output::Output;
 mod derivatives;

@@ -40,17 +40,18 @@
 mod batch;
 mod blocks;
 mod graph;
-pub mod loops;
 mod orderings;
 mod pool;
 
 pub use batch::{solve_batch, solve_batch_into, solve_batch_joints_into, BatchWorkspace};
 pub use fgdyn_elim::OrderingMethod;
+/// The loop factors: a part of the graph (`graph/loops.rs`), public as `fgdyn_dynamics::loops`.
+pub use graph::loops;
+pub use graph::loops::{FactorRole, LoopProblem, LoopSpec, PlaneMode, TreeJoint};
 pub use graph::{
     refines, DerivativeWorkspace, Derivatives, DynamicsGraph, DynamicsPlan, Input, Output, VarKind,
     Workspace, REFINE_MAGNITUDE, REFINE_STEPS, REFINE_TOL, REFINE_VELOCITY,
 };
-pub use loops::{FactorRole, LoopProblem, LoopSpec, PlaneMode, TreeJoint};
 pub use orderings::{Ordering, ToOrdering};
 
 /// The worked example of `docs/derivatives.md` (an LQR for the PUMA 560 from the derivatives),

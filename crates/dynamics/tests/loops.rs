@@ -1,4 +1,4 @@
-//! Closed-loop dynamics (loops.rs) against Pinocchio's constrained dynamics in
+//! Closed-loop dynamics (graph/loops.rs) against Pinocchio's constrained dynamics in
 //! tests/reference/fourbar.json, for the URDF spanning tree + loop JSON and for the SDF
 //! file whose loop joint jC closes the loop; identities; orderings; actuation errors.
 

@@ -258,7 +258,7 @@ fn fivebar_under_actuated_names_the_loop() {
 /// manner of GTDynamics' `ForwardDynamics.torque1` / `InverseDynamics.torque1` (a torque on one
 /// joint, values by virtual work; their code four-bar has I = 1/3, so the numbers differ).
 ///
-/// The parallelogram of `loops.rs`' `gtdynamics_four_bar_static_and_release`: cranks l2 and l4
+/// The parallelogram of `graph/loops.rs`' `gtdynamics_four_bar_static_and_release`: cranks l2 and l4
 /// turn by φ = q1, the coupler l3 translates; the effective inertia about φ is
 /// M = 2 (1 + 1²) + 1 · 2² = 8. All four axes are +x, so the relative angles around the loop
 /// sum to zero: q1 + q2 + q3 + θ4 = φ − φ + φ + θ4 = 0, θ4 = −φ. A torque τ4 on j4 does the
@@ -266,7 +266,7 @@ fn fivebar_under_actuated_names_the_loop() {
 /// with j4 alone actuated gives τ4 back. Under the file's gravity (−z), V = g (3 − 4 sin φ),
 /// ∂V/∂φ = −4 g at φ = 0; at rest the actuator's virtual work balances the potential's,
 /// τ4 δθ4 = δV, so the holding torque on j4 alone is τ4 = (∂V/∂φ)/(∂θ4/∂φ) = +4 g (j1 alone:
-/// τ1 = ∂V/∂φ = −4 g, as in `loops.rs`).
+/// τ1 = ∂V/∂φ = −4 g, as in `graph/loops.rs`).
 #[test]
 fn gtdynamics_four_bar_loop_joint_actuated() {
     let path = reference_dir().join("models/gtdynamics/four_bar_linkage_pure.sdf");

@@ -2,7 +2,7 @@
 //!
 //! On a planar loop the spatial closure (all 6 rows) is rank deficient: 3 of its rows hold
 //! identically and the 3 matching components of the loop wrench are not determined. So the
-//! spatial formulation cannot be eliminated (an error, tested in loops.rs) — but it still has
+//! spatial formulation cannot be eliminated (an error, tested in graph/loops.rs) — but it still has
 //! a solution set, and everything the dynamics determines must be the same in both
 //! formulations. Here the spatial system is written out densely ([`Graph::dense`], the very
 //! values the solver would eliminate) and analysed by SVD (nalgebra), independently of our
