@@ -48,7 +48,7 @@ fn _fgdyn(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ModelError", m.py().get_type::<ModelError>())?;
     m.add("SolveError", m.py().get_type::<SolveError>())?;
     m.add_function(wrap_pyfunction!(robot::_robot_from_state, m)?)?;
-    m.add_function(wrap_pyfunction!(plan::_plan_from_state, m)?)?;
+    m.add_function(wrap_pyfunction!(robot::_plan_from_state, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -3,8 +3,7 @@
 
 use crate::arrays;
 use crate::job::{run, CallArgs, Job};
-use crate::robot::Robot;
-use crate::shared::{OrderingSpec, Solver};
+use crate::shared::{OrderingSpec, Shared, Solver};
 use fgdyn_dynamics::Known;
 use numpy::PyArray1;
 use pyo3::exceptions::PyValueError;
@@ -16,7 +15,10 @@ use std::sync::Arc;
 /// of solves. Immutable, picklable, safe to share between threads.
 #[pyclass(frozen, module = "fgdyn")]
 pub struct Plan {
-    robot: Py<Robot>,
+    /// The `fgdyn.Robot` it was made by (`Plan.robot`, pickling); its model and caches are
+    /// `shared`, so this module needs no `Robot` type (robot.rs makes plans).
+    robot: Py<PyAny>,
+    shared: Arc<Shared>,
     problem: String,
     known: Vec<Known>,
     ordering: OrderingSpec,
@@ -25,7 +27,7 @@ pub struct Plan {
 
 impl Plan {
     pub fn new(
-        robot: Py<Robot>,
+        (robot, shared): (Py<PyAny>, Arc<Shared>),
         problem: String,
         known: Vec<Known>,
         ordering: OrderingSpec,
@@ -33,6 +35,7 @@ impl Plan {
     ) -> Plan {
         Plan {
             robot,
+            shared,
             problem,
             known,
             ordering,
@@ -97,7 +100,7 @@ impl Plan {
 
     /// The robot.
     #[getter]
-    fn robot(&self, py: Python<'_>) -> Py<Robot> {
+    fn robot(&self, py: Python<'_>) -> Py<PyAny> {
         self.robot.clone_ref(py)
     }
 
@@ -186,8 +189,7 @@ impl Plan {
         gravity: Option<&Bound<'py, PyAny>>,
         external_wrenches: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let robot = self.robot.get();
-        let model = &robot.shared.robot;
+        let model = &self.shared.robot;
         let needs_qdd = self.known.contains(&Known::Qdd);
         let needs_tau = self.known.contains(&Known::Tau);
         for (need, given, name) in [(needs_qdd, qdd, "qdd"), (needs_tau, tau, "tau")] {
@@ -209,7 +211,7 @@ impl Plan {
             external_wrenches,
         };
         let job = Job::read(model, self.known.clone(), &args)?;
-        let (a, t) = run(py, &robot.shared, &job, "graph", &self.ordering)?;
+        let (a, t) = run(py, &self.shared, &job, "graph", &self.ordering)?;
         let n = model.nv();
         let a = arrays::output(py, a, job.rows, n, None, "qdd")?;
         let t = arrays::output(py, t, job.rows, n, None, "tau")?;
@@ -253,7 +255,7 @@ impl Plan {
         let args = PyTuple::new(
             py,
             [
-                self.robot.clone_ref(py).into_bound(py).into_any(),
+                self.robot.clone_ref(py).into_bound(py),
                 self.problem.clone().into_pyobject(py)?.into_any(),
                 self.ordering.to_py(py)?,
                 mask.into_any(),
@@ -263,11 +265,10 @@ impl Plan {
     }
 
     fn __repr__(&self) -> String {
-        let robot = self.robot.get();
         format!(
             "<fgdyn.Plan {} of \"{}\", ordering {}: {} conditionals, width {}, fill-in {}, {} flops>",
             self.problem,
-            robot.shared.robot.name,
+            self.shared.robot.name,
             self.ordering_name(),
             self.elim().conditionals().len(),
             self.width(),
@@ -275,16 +276,4 @@ impl Plan {
             self.flops()
         )
     }
-}
-
-/// Unpickles a `Plan` (planned again from the robot, problem, ordering and mask).
-#[pyfunction]
-pub fn _plan_from_state(
-    robot: &Bound<'_, Robot>,
-    problem: &str,
-    ordering: &Bound<'_, PyAny>,
-    known_qdd: &Bound<'_, PyAny>,
-) -> PyResult<Plan> {
-    let mask = (problem == "hybrid").then_some(known_qdd);
-    Robot::plan(robot, problem, Some(ordering), mask)
 }

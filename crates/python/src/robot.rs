@@ -5,6 +5,7 @@
 use crate::arrays;
 use crate::job::{run, run_derivatives, CallArgs, Job};
 use crate::layout;
+use crate::plan::Plan;
 use crate::shared::{value_err, OrderingSpec, Shared, Source};
 use crate::ModelError;
 use fgdyn_dynamics::{DynamicsGraph, Known, LoopProblem};
@@ -519,13 +520,13 @@ impl Robot {
         problem: &str,
         ordering: Option<&Bound<'_, PyAny>>,
         known_qdd: Option<&Bound<'_, PyAny>>,
-    ) -> PyResult<crate::plan::Plan> {
+    ) -> PyResult<Plan> {
         let this = slf.get();
         let known = this.known_of(problem, known_qdd)?;
         let ordering = OrderingSpec::read(ordering)?;
         let solver = this.shared.solver(&known, &ordering)?;
-        Ok(crate::plan::Plan::new(
-            slf.clone().unbind(),
+        Ok(Plan::new(
+            (slf.clone().into_any().unbind(), this.shared.clone()),
             problem.to_string(),
             known,
             ordering,
@@ -617,4 +618,16 @@ pub fn _robot_from_state(
             floating_base,
         })?),
     })
+}
+
+/// Unpickles a `Plan` (planned again from the robot, problem, ordering and mask).
+#[pyfunction]
+pub fn _plan_from_state(
+    robot: &Bound<'_, Robot>,
+    problem: &str,
+    ordering: &Bound<'_, PyAny>,
+    known_qdd: &Bound<'_, PyAny>,
+) -> PyResult<Plan> {
+    let mask = (problem == "hybrid").then_some(known_qdd);
+    Robot::plan(robot, problem, Some(ordering), mask)
 }
