@@ -71,35 +71,31 @@ fn codegen_writes_c_to_stdout_and_refuses_loops() {
     assert!(run.stderr.contains("loop"), "{}", run.stderr);
 }
 
-#[test]
-fn codegen_floating_base_has_nq_and_the_root_first() {
+/// `fgdyn --floating-base codegen solo12.urdf --problem P --lang L EXTRA.. -o -`.
+fn solo_codegen(problem: &str, lang: &str, extra: &[&str]) -> Run {
     let solo = reference_dir().join("models/solo12.urdf");
     let solo = solo.to_string_lossy();
-    let args = |problem: &'static str, lang: &'static str| {
-        vec![
-            "--floating-base",
-            "codegen",
-            &*solo,
-            "--problem",
-            problem,
-            "--lang",
-            lang,
-            "-o",
-            "-",
-        ]
-        .into_iter()
-        .map(String::from)
-        .collect::<Vec<_>>()
-    };
-    let a = args("forward", "c");
-    let run = fgdyn(&a.iter().map(String::as_str).collect::<Vec<_>>(), "");
+    let args = [
+        "--floating-base",
+        "codegen",
+        &*solo,
+        "--problem",
+        problem,
+        "--lang",
+        lang,
+    ];
+    fgdyn(&[&args[..], extra, &["-o", "-"]].concat(), "")
+}
+
+#[test]
+fn codegen_floating_base_has_nq_and_the_root_first() {
+    let run = solo_codegen("forward", "c", &[]);
     assert_eq!(run.code, 0, "{}", run.stderr);
     assert!(run.stdout.contains("#define FGDYN_NQ 19"), "{}", run.stdout);
     assert!(run.stdout.contains("#define FGDYN_NV 18"));
     assert!(run.stdout.contains("joints: root_joint, FL_HAA"));
     assert!(run.stdout.contains("return 3;"), "the quaternion test");
-    let a = args("inverse", "rust");
-    let run = fgdyn(&a.iter().map(String::as_str).collect::<Vec<_>>(), "");
+    let run = solo_codegen("inverse", "rust", &[]);
     assert_eq!(run.code, 0, "{}", run.stderr);
     assert!(run.stdout.contains("pub const NQ: usize = 19;"));
     assert!(run
@@ -110,7 +106,6 @@ fn codegen_floating_base_has_nq_and_the_root_first() {
 
 #[test]
 fn codegen_contacts_adds_the_contact_wrenches_and_refuses_the_world_frame() {
-    let solo = reference_dir().join("models/solo12.urdf");
     let dir =
         std::env::temp_dir().join(format!("fgdyn-cli-codegen-contacts-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -130,19 +125,7 @@ fn codegen_contacts_adds_the_contact_wrenches_and_refuses_the_world_frame() {
         write("link.json", &list("link")),
         write("world.json", &list("world")),
     );
-    let solo = solo.to_string_lossy();
-    let codegen = |problem: &str, lang: &str, file: &str| {
-        let args = [
-            "--floating-base",
-            "codegen",
-            &*solo,
-            "--problem",
-            problem,
-            "--lang",
-            lang,
-        ];
-        fgdyn(&[&args[..], &["--contacts", file, "-o", "-"]].concat(), "")
-    };
+    let codegen = |problem, lang, file| solo_codegen(problem, lang, &["--contacts", file]);
     let run = codegen("forward", "c", &link);
     assert_eq!(run.code, 0, "{}", run.stderr);
     assert!(run.stdout.contains("#define FGDYN_NC 12"), "{}", run.stdout);
