@@ -400,9 +400,7 @@ fn bench_model(
             let text = std::fs::read_to_string(file).map_err(|e| {
                 CliError::Other(format!("{name}: cannot read the contacts file: {e}"))
             })?;
-            robot
-                .contacts_from_str(&text, &name)
-                .map_err(|e| CliError::Other(e.to_string()))?
+            robot.contacts_from_str(&text, &name)?
         }
     };
     let graph = match contacts.is_empty() {

@@ -10,10 +10,7 @@ use fgdyn_model::{excerpt, Contact, Robot, WrenchFrame};
 use fgdyn_spatial::{Vec3, Wrench};
 use serde_json::{Map, Value};
 
-/// A bad case or bad vector flag.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{0}")]
-pub struct CaseError(pub String);
+pub use crate::error::CaseError;
 
 fn err<T>(msg: impl Into<String>) -> Result<T, CaseError> {
     Err(CaseError(msg.into()))
@@ -422,8 +419,8 @@ fn parse_case_object(
             ))
         }
     };
-    let contacts =
-        crate::contacts_cmd::case_contacts(robot, obj, default_contacts).map_err(CaseError)?;
+    let contacts = crate::contacts_cmd::case_contacts(robot, obj, default_contacts)
+        .map_err(|e| CaseError(e.to_string()))?;
     let mut case = Case::from_parts(robot, q, qd, qdd, tau, gravity, ext)?;
     case.contacts = contacts;
     Ok(case)

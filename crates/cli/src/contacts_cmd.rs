@@ -4,6 +4,7 @@
 //! pattern and contact list) or by `--method classic` (`fgdyn_classic::hybrid_contacts`). The
 //! JSON form, its checks and the reported frames are `fgdyn_model::contact`'s.
 
+use crate::error::LineError;
 use fgdyn_classic::{Gravity, Known};
 use fgdyn_model::{Contact, Robot};
 use fgdyn_spatial::Wrench;
@@ -18,10 +19,10 @@ pub fn case_contacts(
     robot: &Robot,
     obj: &Map<String, Value>,
     default: &[Contact],
-) -> Result<Option<Vec<Contact>>, String> {
+) -> Result<Option<Vec<Contact>>, fgdyn_model::ContactError> {
     let contacts = match obj.get(FIELD) {
         None | Some(Value::Null) => default.to_vec(),
-        Some(v) => robot.contacts_from_json(v).map_err(|e| e.to_string())?,
+        Some(v) => robot.contacts_from_json(v)?,
     };
     Ok((!contacts.is_empty()).then_some(contacts))
 }
@@ -54,7 +55,7 @@ impl GraphContacts {
         contacts: &[Contact],
         gravity: &Gravity,
         ext: Option<&[Wrench]>,
-    ) -> Result<Solved, String> {
+    ) -> Result<Solved, LineError> {
         let mut input = fgdyn_dynamics::Input::new(q, qd, qdd, tau);
         input.gravity = gravity.0;
         input.ext = ext;
@@ -63,7 +64,7 @@ impl GraphContacts {
                 (ordering.cloned()).unwrap_or_else(|| crate::problem::default_ordering(known));
             let plan = crate::problem::contact_graph(robot, known, contacts)
                 .and_then(|g| g.plan(&ordering))
-                .map_err(|e| e.to_string())?;
+                .map_err(LineError::from)?;
             Ok(((known.to_vec(), contacts.to_vec()), plan))
         };
         let out = self

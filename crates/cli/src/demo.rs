@@ -34,8 +34,7 @@ pub fn write_figures(models: &Path, out: &Path) -> Result<String, CliError> {
     let mut count = 0;
     for (file, name) in FIGURE_ROBOTS {
         let robot = Robot::from_urdf_file(models.join(file))?;
-        let figures =
-            fgdyn_viz::paper_figures(&robot).map_err(|e| CliError::Other(e.to_string()))?;
+        let figures = fgdyn_viz::paper_figures(&robot)?;
         let dir = out.join(name);
         std::fs::create_dir_all(&dir).map_err(io(format!("{}: cannot create it", shown(&dir))))?;
         index.push_str(&format!("<h2>{name}</h2>\n"));

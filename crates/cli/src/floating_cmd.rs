@@ -6,6 +6,7 @@
 //! `hybrid` refuse such a model.
 
 use crate::case::{json_wrench, CASE_FIELDS};
+use crate::error::LineError;
 use fgdyn_classic::{self as classic, Gravity, Known};
 use fgdyn_model::floating::{ROOT_NQ, ROOT_NV};
 use fgdyn_model::json::type_name;
@@ -88,11 +89,16 @@ pub fn info_text(robot: &Robot) -> String {
 /// One value per entry of a generalized vector (`None` = not given).
 type Partial = Vec<Option<f64>>;
 
-fn number(what: &str, v: &Value) -> Result<f64, String> {
+fn number(what: &str, v: &Value) -> Result<f64, LineError> {
     match v.as_f64() {
         Some(x) if x.is_finite() => Ok(x),
-        Some(x) => Err(format!("{what} is not a finite number: {x}")),
-        None => Err(format!("{what} must be a number, got {}", type_name(v))),
+        Some(x) => Err(LineError::Input(format!(
+            "{what} is not a finite number: {x}"
+        ))),
+        None => Err(LineError::Input(format!(
+            "{what} must be a number, got {}",
+            type_name(v)
+        ))),
     }
 }
 
@@ -122,7 +128,7 @@ impl<'r> FloatingSolver<'r> {
         robot: &'r Robot,
         method: &crate::solve::Method,
         gravity: Gravity,
-    ) -> Result<FloatingSolver<'r>, String> {
+    ) -> Result<FloatingSolver<'r>, LineError> {
         let (graph, derivatives) = match method {
             crate::solve::Method::Classic => (None, false),
             crate::solve::Method::Graph(o) => (Some(o.ordering.clone()), o.derivatives),
@@ -151,7 +157,7 @@ impl<'r> FloatingSolver<'r> {
         (qdd, tau): (&mut [f64], &mut [f64]),
         gravity: &Gravity,
         ext: Option<&[Wrench]>,
-    ) -> Result<Option<Value>, String> {
+    ) -> Result<Option<Value>, LineError> {
         let mut input = fgdyn_dynamics::Input::new(q, qd, qdd, tau);
         input.gravity = gravity.0;
         input.ext = ext;
@@ -159,7 +165,7 @@ impl<'r> FloatingSolver<'r> {
             let ordering = ordering.unwrap_or_else(|| crate::problem::default_ordering(known));
             let plan = fgdyn_dynamics::DynamicsGraph::new(self.robot, known)
                 .and_then(|g| g.plan(&ordering))
-                .map_err(|e| e.to_string())?;
+                .map_err(LineError::from)?;
             Ok((known.to_vec(), plan))
         };
         let nv = self.derivatives.then(|| self.robot.nv());
@@ -168,13 +174,13 @@ impl<'r> FloatingSolver<'r> {
             None => {
                 (slot.plan)
                     .solve_into(&mut slot.ws, &input, &mut slot.out)
-                    .map_err(|e| e.to_string())?;
+                    .map_err(LineError::from)?;
                 None
             }
             Some((dws, d)) => {
                 (slot.plan)
                     .derivatives_into(dws, &input, &mut slot.out, d)
-                    .map_err(|e| e.to_string())?;
+                    .map_err(LineError::from)?;
                 Some(crate::output::derivatives_json(d))
             }
         };
@@ -185,21 +191,27 @@ impl<'r> FloatingSolver<'r> {
 
     /// A generalized vector: a flat array in info order (`q`: nq entries, else nv) or an object
     /// by joint name (the root's value an array of 7 or 6).
-    fn vector(&self, what: &str, v: &Value, nullable: bool, is_q: bool) -> Result<Partial, String> {
+    fn vector(
+        &self,
+        what: &str,
+        v: &Value,
+        nullable: bool,
+        is_q: bool,
+    ) -> Result<Partial, LineError> {
         let layout = self.robot.joint_layout();
         let len = if is_q {
             self.robot.nq()
         } else {
             self.robot.nv()
         };
-        let entry = |k: usize, x: &Value, joint: &str| -> Result<Option<f64>, String> {
+        let entry = |k: usize, x: &Value, joint: &str| -> Result<Option<f64>, LineError> {
             if x.is_null() && nullable {
                 return Ok(None);
             }
             if x.is_null() {
-                return Err(format!(
+                return Err(LineError::Input(format!(
                     "{what}[{k}] (\"{joint}\") is null; {what} is required for every joint"
-                ));
+                )));
             }
             number(&format!("{what}[{k}] (\"{joint}\")"), x).map(Some)
         };
@@ -212,7 +224,7 @@ impl<'r> FloatingSolver<'r> {
         match v {
             Value::Array(items) => {
                 if items.len() != len {
-                    return Err(format!(
+                    return Err(LineError::Input(format!(
                         "{what} has {} entries, expected {len} ({}: {} for the root joint \"{}\" \
                          then one per joint: {})",
                         items.len(),
@@ -220,7 +232,7 @@ impl<'r> FloatingSolver<'r> {
                         if is_q { ROOT_NQ } else { ROOT_NV },
                         self.names[0],
                         self.names[1..].join(", ")
-                    ));
+                    )));
                 }
                 items
                     .iter()
@@ -232,11 +244,11 @@ impl<'r> FloatingSolver<'r> {
                 let mut out = vec![None; len];
                 for (name, x) in map {
                     let Some(slot) = layout.iter().find(|s| &s.name == name) else {
-                        return Err(format!(
+                        return Err(LineError::Input(format!(
                             "{what}: robot \"{}\" has no joint named \"{name}\" (joints: {})",
                             self.robot.name,
                             self.names.join(", ")
-                        ));
+                        )));
                     };
                     let (at, n) = if is_q {
                         (slot.idx_q, slot.nq)
@@ -252,57 +264,57 @@ impl<'r> FloatingSolver<'r> {
                             }
                         }
                         (_, other) => {
-                            return Err(format!(
+                            return Err(LineError::Input(format!(
                                 "{what}.{name} must be an array of {n} numbers, got {}",
                                 match other {
                                     Value::Array(a) => format!("{} entries", a.len()),
                                     o => type_name(o).to_string(),
                                 }
-                            ))
+                            )))
                         }
                     }
                 }
                 Ok(out)
             }
-            other => Err(format!(
+            other => Err(LineError::Input(format!(
                 "{what} must be an array of {len} numbers or an object keyed by joint name, got {}",
                 type_name(other)
-            )),
+            ))),
         }
     }
 
     /// Solves one case line; the output object or the error message.
-    pub fn solve_line(&mut self, text: &str) -> Result<Value, String> {
-        let value: Value =
-            serde_json::from_str(text).map_err(|e| format!("not valid JSON: {e}"))?;
+    pub fn solve_line(&mut self, text: &str) -> Result<Value, LineError> {
+        let value: Value = serde_json::from_str(text)
+            .map_err(|e| LineError::Input(format!("not valid JSON: {e}")))?;
         let Value::Object(obj) = value else {
-            return Err(format!(
+            return Err(LineError::Input(format!(
                 "a case must be a JSON object {{\"q\": .., \"qd\": .., \"qdd\"|\"tau\": ..}}, got {}",
                 type_name(&value)
-            ));
+            )));
         };
         self.solve_object(&obj)
     }
 
-    fn solve_object(&mut self, obj: &Map<String, Value>) -> Result<Value, String> {
+    fn solve_object(&mut self, obj: &Map<String, Value>) -> Result<Value, LineError> {
         let robot = self.robot;
         for key in obj.keys() {
             if !CASE_FIELDS.contains(&key.as_str()) && key != crate::contacts_cmd::FIELD {
-                return Err(format!(
+                return Err(LineError::Input(format!(
                     "unknown field \"{key}\" (expected {}, {})",
                     CASE_FIELDS.join(", "),
                     crate::contacts_cmd::FIELD
-                ));
+                )));
             }
         }
-        let get = |what: &str, nullable: bool, is_q: bool| -> Result<Partial, String> {
+        let get = |what: &str, nullable: bool, is_q: bool| -> Result<Partial, LineError> {
             match obj.get(what) {
                 None | Some(Value::Null) if nullable => {
                     Ok(vec![None; if is_q { robot.nq() } else { robot.nv() }])
                 }
-                None | Some(Value::Null) => Err(format!(
+                None | Some(Value::Null) => Err(LineError::Input(format!(
                     "missing field \"{what}\" ({what} is required for every joint)"
-                )),
+                ))),
                 Some(v) => self.vector(what, v, nullable, is_q),
             }
         };
@@ -314,31 +326,31 @@ impl<'r> FloatingSolver<'r> {
             (Vec::new(), vec![0.0; robot.nv()], vec![0.0; robot.nv()]);
         for slot in robot.joint_layout() {
             let r = slot.idx_v..slot.idx_v + slot.nv;
-            let given = |p: &Partial| -> Result<bool, String> {
+            let given = |p: &Partial| -> Result<bool, LineError> {
                 let n = p[r.clone()].iter().filter(|x| x.is_some()).count();
                 match n {
                     0 => Ok(false),
                     n if n == slot.nv => Ok(true),
-                    n => Err(format!(
+                    n => Err(LineError::Input(format!(
                         "joint \"{}\": {n} of its {} entries given; give all or none",
                         slot.name, slot.nv
-                    )),
+                    ))),
                 }
             };
             let k = match (given(&qdd_in)?, given(&tau_in)?) {
                 (true, false) => Known::Qdd,
                 (false, true) => Known::Tau,
                 (true, true) => {
-                    return Err(format!(
+                    return Err(LineError::Input(format!(
                         "joint \"{}\": both qdd and tau are given; give exactly one",
                         slot.name
-                    ))
+                    )))
                 }
                 (false, false) => {
-                    return Err(format!(
+                    return Err(LineError::Input(format!(
                         "joint \"{}\": neither qdd nor tau is given; give exactly one",
                         slot.name
-                    ))
+                    )))
                 }
             };
             for i in r {
@@ -357,23 +369,23 @@ impl<'r> FloatingSolver<'r> {
                 Gravity(Vec3::from(v))
             }
             Some(other) => {
-                return Err(format!(
+                return Err(LineError::Input(format!(
                     "gravity must be an array [gx, gy, gz], got {}",
                     match other {
                         Value::Array(a) => format!("{} entries", a.len()),
                         o => type_name(o).to_string(),
                     }
-                ))
+                )))
             }
         };
-        let (world_T_base, qj) = robot.split_q(&q).map_err(|e| e.to_string())?;
+        let (world_T_base, qj) = robot.split_q(&q).map_err(LineError::from)?;
         let ext = match obj.get("external_wrenches") {
             None | Some(Value::Null) => None,
             Some(Value::Array(items)) => {
-                let bodies = robot.forward_kinematics(qj).map_err(|e| e.to_string())?;
+                let bodies = robot.forward_kinematics(qj).map_err(LineError::from)?;
                 let mut ext = vec![Wrench::zeros(); robot.dof() + 1];
                 for (k, w) in items.iter().enumerate() {
-                    let w = json_wrench(robot, k, w).map_err(|e| e.to_string())?;
+                    let w = json_wrench(robot, k, w).map_err(LineError::from)?;
                     let (b, f) =
                         body_wrench(robot, &world_T_base, &bodies, &w.link, w.frame, &w.wrench)?;
                     ext[b] += f;
@@ -381,17 +393,17 @@ impl<'r> FloatingSolver<'r> {
                 Some(ext)
             }
             Some(other) => {
-                return Err(format!(
+                return Err(LineError::Input(format!(
                     "external_wrenches must be an array, got {}",
                     type_name(other)
-                ))
+                )))
             }
         };
         if let Some(contacts) =
             crate::contacts_cmd::case_contacts(robot, obj, &self.default_contacts)?
         {
             if self.derivatives {
-                return Err("--derivatives: not yet with contacts".into());
+                return Err(LineError::input("--derivatives: not yet with contacts"));
             }
             let (qdd, tau, wrenches) = match &self.graph {
                 Some(ordering) => self.contacts.solve(
@@ -417,7 +429,7 @@ impl<'r> FloatingSolver<'r> {
                     ext.as_deref(),
                 )
                 .map(|s| (s.qdd, s.tau, s.wrenches))
-                .map_err(|e| e.to_string())?,
+                .map_err(LineError::from)?,
             };
             return Ok(json!({
                 "contact_wrenches": wrenches,
@@ -449,7 +461,7 @@ impl<'r> FloatingSolver<'r> {
                 &mut tau,
             )
             .map(|()| None)
-            .map_err(|e| e.to_string())?,
+            .map_err(LineError::from)?,
         };
         let mut v = json!({
             "joints": self.names,
@@ -474,8 +486,8 @@ fn body_wrench(
     link: &str,
     frame: WrenchFrame,
     wrench: &Wrench,
-) -> Result<(usize, Wrench), String> {
-    let l = robot.link(link).map_err(|e| e.to_string())?;
+) -> Result<(usize, Wrench), LineError> {
+    let l = robot.link(link).map_err(LineError::from)?;
     let (b, world_T_body) = match l.body {
         Some(b) => (b, world_T_base.compose(&bodies[b])),
         None => (robot.dof(), *world_T_base),

@@ -4,6 +4,7 @@
 //! [`fgdyn_dynamics::DynamicsGraph`].
 
 use crate::case::CASE_FIELDS;
+use crate::error::LineError;
 use crate::output::table;
 use crate::solve::Method;
 use fgdyn_classic::Gravity;
@@ -17,10 +18,8 @@ use serde_json::{json, Map, Value};
 use std::collections::HashMap;
 
 /// Grübler mobility of the closed mechanism (`None` if the loop graph cannot be built).
-pub fn mobility(robot: &Robot) -> Result<i64, String> {
-    DynamicsGraph::from_robot(robot, LoopProblem::forward(robot))
-        .map(|g| g.mobility())
-        .map_err(|e| e.to_string())
+pub fn mobility(robot: &Robot) -> Result<i64, fgdyn_dynamics::DynamicsError> {
+    DynamicsGraph::from_robot(robot, LoopProblem::forward(robot)).map(|g| g.mobility())
 }
 
 /// Adds `loop_joints` and `mobility` to the `info --json` object (only for models with loops).
@@ -86,11 +85,11 @@ pub struct LoopSolver {
     /// The model's loop joints with the chosen closure rows.
     specs: Vec<LoopSpec>,
     /// Plans per choice of given quantities (tree joints, then loop joints).
-    plans: HashMap<(Vec<TreeJoint>, Vec<TreeJoint>), Result<DynamicsPlan, String>>,
+    plans: HashMap<(Vec<TreeJoint>, Vec<TreeJoint>), Result<DynamicsPlan, LineError>>,
 }
 
 /// `--plane`: `auto` (or absent), `spatial`, or a normal `X,Y,Z`.
-pub fn parse_plane(text: Option<&str>) -> Result<PlaneMode, String> {
+pub fn parse_plane(text: Option<&str>) -> Result<PlaneMode, LineError> {
     match text.map(str::trim) {
         None | Some("auto") => Ok(PlaneMode::Auto),
         Some("spatial") => Ok(PlaneMode::Spatial),
@@ -102,13 +101,15 @@ pub fn parse_plane(text: Option<&str>) -> Result<PlaneMode, String> {
                 .filter(|x| x.is_finite())
                 .collect();
             if parts.len() != 3 || v.len() != 3 {
-                return Err(format!(
+                return Err(LineError::Input(format!(
                     "--plane: expected auto, spatial or a normal X,Y,Z of 3 finite numbers, got \"{t}\""
-                ));
+                )));
             }
             let n = Vec3::new(v[0], v[1], v[2]);
             if n.norm() < 1e-12 {
-                return Err(format!("--plane: the normal \"{t}\" is zero"));
+                return Err(LineError::Input(format!(
+                    "--plane: the normal \"{t}\" is zero"
+                )));
             }
             Ok(PlaneMode::Normal(n))
         }
@@ -117,13 +118,19 @@ pub fn parse_plane(text: Option<&str>) -> Result<PlaneMode, String> {
 
 type Partial = Vec<Option<f64>>;
 
-fn number(what: &dyn Fn() -> String, v: &Value) -> Result<f64, String> {
+fn number(what: &dyn Fn() -> String, v: &Value) -> Result<f64, LineError> {
     match v {
         Value::Number(n) => match n.as_f64() {
             Some(x) if x.is_finite() => Ok(x),
-            _ => Err(format!("{} is not a finite number: {n}", what())),
+            _ => Err(LineError::Input(format!(
+                "{} is not a finite number: {n}",
+                what()
+            ))),
         },
-        other => Err(format!("{} must be a number, got {other}", what())),
+        other => Err(LineError::Input(format!(
+            "{} must be a number, got {other}",
+            what()
+        ))),
     }
 }
 
@@ -134,14 +141,14 @@ impl LoopSolver {
         method: &Method,
         gravity: Gravity,
         plane: PlaneMode,
-    ) -> Result<LoopSolver, String> {
+    ) -> Result<LoopSolver, LineError> {
         let ordering = match method {
             Method::Classic => {
-                return Err(format!(
+                return Err(LineError::Input(format!(
                     "robot \"{}\" has loop-closing joints: --method classic solves trees only; \
                      use --method graph",
                     robot.name
-                ))
+                )))
             }
             // Default colamd; the named orderings take the tree variables as for a tree, then
             // the loop variables.
@@ -153,7 +160,7 @@ impl LoopSolver {
             .map(|l| LoopSpec::from_loop_joint(l).with_plane(plane))
             .collect();
         let assembler = DynamicsGraph::with_loops(robot, &specs, LoopProblem::forward(robot))
-            .map_err(|e| e.to_string())?;
+            .map_err(LineError::from)?;
         let mut names: Vec<String> = robot.joints.iter().map(|j| j.name.clone()).collect();
         names.extend(robot.loop_joints.iter().map(|l| l.name.clone()));
         Ok(LoopSolver {
@@ -167,7 +174,7 @@ impl LoopSolver {
         })
     }
 
-    fn vector(&self, obj: &Map<String, Value>, what: &str) -> Result<Partial, String> {
+    fn vector(&self, obj: &Map<String, Value>, what: &str) -> Result<Partial, LineError> {
         let all = self.names.len();
         let n = self.robot.dof();
         let mut out = vec![None; all];
@@ -175,12 +182,12 @@ impl LoopSolver {
             None | Some(Value::Null) => {}
             Some(Value::Array(items)) => {
                 if items.len() != all && items.len() != n {
-                    return Err(format!(
+                    return Err(LineError::Input(format!(
                         "{what}: expected {all} values (the {n} tree joints, then the loop \
                          joints: {}) or {n}, got {}",
                         self.names.join(", "),
                         items.len()
-                    ));
+                    )));
                 }
                 for (j, v) in items.iter().enumerate() {
                     if !v.is_null() {
@@ -194,11 +201,11 @@ impl LoopSolver {
             Some(Value::Object(m)) => {
                 for (key, v) in m {
                     let Some(j) = self.names.iter().position(|x| x == key) else {
-                        return Err(format!(
+                        return Err(LineError::Input(format!(
                             "{what}: robot \"{}\" has no joint named \"{key}\" (joints: {})",
                             self.robot.name,
                             self.names.join(", ")
-                        ));
+                        )));
                     };
                     if !v.is_null() {
                         out[j] = Some(number(&|| format!("{what}.{key}"), v)?);
@@ -206,36 +213,36 @@ impl LoopSolver {
                 }
             }
             Some(other) => {
-                return Err(format!(
+                return Err(LineError::Input(format!(
                     "{what} must be an array or an object keyed by joint name, got {other}"
-                ))
+                )))
             }
         }
         Ok(out)
     }
 
     /// Solves one case line (already trimmed, not empty): the output object or the message.
-    pub fn solve_line(&mut self, text: &str) -> Result<Value, String> {
+    pub fn solve_line(&mut self, text: &str) -> Result<Value, LineError> {
         let value: Value =
             fgdyn_model::json::parse_strict(text).map_err(|e| match e.is_data() {
-                true => e.to_string(), // a field given twice
-                false => format!("not valid JSON: {e}"),
+                true => LineError::Input(e.to_string()), // a field given twice
+                false => LineError::Input(format!("not valid JSON: {e}")),
             })?;
         let Value::Object(obj) = value else {
-            return Err("a case must be a JSON object".into());
+            return Err(LineError::input("a case must be a JSON object"));
         };
         for key in obj.keys() {
             if !CASE_FIELDS.contains(&key.as_str()) {
-                return Err(format!(
+                return Err(LineError::Input(format!(
                     "unknown field \"{}\" (expected {})",
                     fgdyn_model::excerpt(key),
                     CASE_FIELDS.join(", ")
-                ));
+                )));
             }
         }
         for what in ["q", "qd"] {
             if obj.get(what).is_none_or(Value::is_null) {
-                return Err(format!("missing field \"{what}\""));
+                return Err(LineError::Input(format!("missing field \"{what}\"")));
             }
         }
         let ext_wrenches: Vec<crate::case::ExtWrench> = match obj.get("external_wrenches") {
@@ -243,9 +250,13 @@ impl LoopSolver {
             Some(Value::Array(items)) => items
                 .iter()
                 .enumerate()
-                .map(|(k, w)| crate::case::json_wrench(&self.robot, k, w).map_err(|e| e.0))
+                .map(|(k, w)| crate::case::json_wrench(&self.robot, k, w).map_err(LineError::from))
                 .collect::<Result<_, _>>()?,
-            Some(other) => return Err(format!("external_wrenches must be an array, got {other}")),
+            Some(other) => {
+                return Err(LineError::Input(format!(
+                    "external_wrenches must be an array, got {other}"
+                )))
+            }
         };
         let gravity = match obj.get("gravity") {
             None | Some(Value::Null) => self.gravity,
@@ -256,7 +267,11 @@ impl LoopSolver {
                 }
                 Vec3::new(v[0], v[1], v[2])
             }
-            Some(other) => return Err(format!("gravity must be 3 numbers, got {other}")),
+            Some(other) => {
+                return Err(LineError::Input(format!(
+                    "gravity must be 3 numbers, got {other}"
+                )))
+            }
         };
         let q = self.vector(&obj, "q")?;
         let qd = self.vector(&obj, "qd")?;
@@ -271,22 +286,22 @@ impl LoopSolver {
             // loop joint has neither, so its entry can only say 0.
             if j >= n && !self.specs[j - n].movable() {
                 if let Some(x) = qdd[j].or(tau[j]).filter(|x| *x != 0.0) {
-                    return Err(format!(
+                    return Err(LineError::Input(format!(
                         "joint {j} (\"{name}\") is a fixed loop-closing joint: it has no q̈ or \
                          τ; give tau = 0 (or qdd = 0), got {x}"
-                    ));
+                    )));
                 }
             }
             match (qdd[j], tau[j]) {
                 (Some(_), Some(_)) => {
-                    return Err(format!(
+                    return Err(LineError::Input(format!(
                         "joint {j} (\"{name}\"): both qdd and tau are given; give exactly one"
-                    ))
+                    )))
                 }
                 (None, None) => {
-                    return Err(format!(
+                    return Err(LineError::Input(format!(
                         "joint {j} (\"{name}\"): neither qdd nor tau is given; give exactly one"
-                    ))
+                    )))
                 }
                 (Some(_), None) if j >= n => loops.push(TreeJoint::Actuated),
                 (None, Some(_)) if j >= n => loops.push(TreeJoint::Free),
@@ -297,7 +312,7 @@ impl LoopSolver {
         let (qv, qdv) = self
             .assembler
             .assemble(&q[..n], &qd[..n])
-            .map_err(|e| e.to_string())?;
+            .map_err(LineError::from)?;
         let robot = &self.robot;
         let ordering = &self.ordering;
         let specs = &self.specs;
@@ -315,7 +330,7 @@ impl LoopSolver {
                     },
                 )
                 .and_then(|g| g.plan(ordering))
-                .map_err(|e| e.to_string())
+                .map_err(LineError::from)
             })
             .as_ref()
             .map_err(Clone::clone)?;
@@ -328,18 +343,18 @@ impl LoopSolver {
         // External wrenches, summed per body in its frame (at the assembled q).
         let mut ext = vec![Twist::zeros(); n];
         if !ext_wrenches.is_empty() {
-            let world_T_body = robot.forward_kinematics(&qv).map_err(|e| e.to_string())?;
+            let world_T_body = robot.forward_kinematics(&qv).map_err(LineError::from)?;
             for w in &ext_wrenches {
                 if let Some((b, on_body)) = robot
                     .external_wrench_on_body(&w.link, w.frame, &w.wrench, &world_T_body)
-                    .map_err(|e| e.to_string())?
+                    .map_err(LineError::from)?
                 {
                     ext[b] += on_body;
                 }
             }
             input.ext = Some(&ext);
         }
-        let out = plan.solve(&input).map_err(|e| e.to_string())?;
+        let out = plan.solve(&input).map_err(LineError::from)?;
         // Given loop joint q/qd must agree with the tree state.
         for (k, l) in robot.loop_joints.iter().enumerate() {
             let j = n + k;
@@ -351,12 +366,12 @@ impl LoopSolver {
                         d = d.sin().atan2(d.cos());
                     }
                     if d.abs() > fgdyn_dynamics::loops::ASSEMBLY_TOL {
-                        return Err(format!(
+                        return Err(LineError::Input(format!(
                             "loop joint \"{}\": the given {what} = {g} violates the loop \
                              closure: the tree state gives {got} (difference {:.3e} > 1e-9)",
                             l.name,
                             d.abs()
-                        ));
+                        )));
                     }
                 }
             }
@@ -371,10 +386,10 @@ impl LoopSolver {
         all_tau.extend(&out.loop_tau);
         for (what, v) in [("qdd", &all_qdd), ("tau", &all_tau)] {
             if let Some(j) = v.iter().position(|x| !x.is_finite()) {
-                return Err(format!(
+                return Err(LineError::Input(format!(
                     "{what} of joint \"{}\" is not finite: the input overflows",
                     self.names[j]
-                ));
+                )));
             }
         }
         let mut wrenches = Map::new();
@@ -400,28 +415,30 @@ impl LoopSolver {
 /// A `--q`/`--qd`/`--qdd`/`--tau` value of `inverse`, `forward`, `hybrid` on a model with loops:
 /// `v1,v2,..` (the tree joints, or every joint: tree then loop) or `name=value,..` pairs naming
 /// tree or loop joints. `None` per joint not given.
-fn cli_vector(names: &[String], n: usize, flag: &str, text: &str) -> Result<Partial, String> {
+fn cli_vector(names: &[String], n: usize, flag: &str, text: &str) -> Result<Partial, LineError> {
     let items: Vec<&str> = text.split(',').map(str::trim).collect();
     if text.trim().is_empty() {
-        return Err(format!("{flag}: no values given"));
+        return Err(LineError::Input(format!("{flag}: no values given")));
     }
-    let parse = |what: String, s: &str| -> Result<f64, String> {
+    let parse = |what: String, s: &str| -> Result<f64, LineError> {
         match s.parse::<f64>() {
             Ok(x) if x.is_finite() => Ok(x),
-            _ => Err(format!("{what}: \"{s}\" is not a finite number")),
+            _ => Err(LineError::Input(format!(
+                "{what}: \"{s}\" is not a finite number"
+            ))),
         }
     };
     let named = items.iter().filter(|s| s.contains('=')).count();
     let mut out = vec![None; names.len()];
     if named == 0 {
         if items.len() != n && items.len() != names.len() {
-            return Err(format!(
+            return Err(LineError::Input(format!(
                 "{flag} has {} values: give {n} (the tree joints) or {} (then the loop joints), \
                  in this order: {}; or name=value pairs",
                 items.len(),
                 names.len(),
                 names.join(", ")
-            ));
+            )));
         }
         for (j, s) in items.iter().enumerate() {
             out[j] = Some(parse(format!("{flag}[{j}] (\"{}\")", names[j]), s)?);
@@ -429,21 +446,23 @@ fn cli_vector(names: &[String], n: usize, flag: &str, text: &str) -> Result<Part
         return Ok(out);
     }
     if named != items.len() {
-        return Err(format!(
+        return Err(LineError::Input(format!(
             "{flag}: mixes plain values and name=value pairs in \"{text}\"; use one form"
-        ));
+        )));
     }
     for item in items {
         let (name, value) = item.split_once('=').unwrap_or((item, ""));
         let name = name.trim();
         let Some(j) = names.iter().position(|x| x == name) else {
-            return Err(format!(
+            return Err(LineError::Input(format!(
                 "{flag}: no joint named \"{name}\" (joints: {})",
                 names.join(", ")
-            ));
+            )));
         };
         if out[j].is_some() {
-            return Err(format!("{flag}: joint \"{name}\" is given twice"));
+            return Err(LineError::Input(format!(
+                "{flag}: joint \"{name}\" is given twice"
+            )));
         }
         out[j] = Some(parse(format!("{flag} {name}"), value)?);
     }
@@ -476,7 +495,7 @@ pub fn human(
     method: &Method,
     gravity: Gravity,
     args: &HumanArgs,
-) -> Result<String, String> {
+) -> Result<String, LineError> {
     use crate::case::Kind;
     let mut solver = LoopSolver::new(robot, method, gravity, PlaneMode::Auto)?;
     let names = solver.names.clone();
@@ -496,10 +515,10 @@ pub fn human(
     };
     if let Some((flag, v)) = complete {
         if let Some(j) = v[..n].iter().position(Option::is_none) {
-            return Err(format!(
+            return Err(LineError::Input(format!(
                 "{flag}: no value for joint {j} (\"{}\"); give every tree joint",
                 names[j]
-            ));
+            )));
         }
     }
     for j in n..names.len() {

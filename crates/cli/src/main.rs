@@ -12,6 +12,7 @@ mod case;
 mod codegen_cmd;
 mod contacts_cmd;
 mod demo;
+mod error;
 mod explain;
 mod floating_cmd;
 mod info;
@@ -208,6 +209,15 @@ enum CliError {
     Model(#[from] ModelError),
     #[error("{0}")]
     Input(#[from] CaseError),
+    /// Building or planning a dynamics graph.
+    #[error(transparent)]
+    Dynamics(#[from] fgdyn_dynamics::DynamicsError),
+    /// A contacts file (`--contacts FILE`): the file, the entry and the problem.
+    #[error(transparent)]
+    Contact(#[from] fgdyn_model::ContactError),
+    /// A closed-loop, floating-base or contact solver could not be made or run.
+    #[error(transparent)]
+    Line(#[from] error::LineError),
     #[error(transparent)]
     Solve(#[from] SolveError),
     #[error("{what}: {source}")]
@@ -285,13 +295,10 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
                     }
                 }
             }
-            let plane = loops_cmd::parse_plane(plane.as_deref()).map_err(CliError::Other)?;
+            let plane = loops_cmd::parse_plane(plane.as_deref())?;
             let mut loops = match robot.loop_joints.is_empty() {
                 true => None,
-                false => Some(
-                    loops_cmd::LoopSolver::new(&robot, &method, gravity, plane)
-                        .map_err(CliError::Other)?,
-                ),
+                false => Some(loops_cmd::LoopSolver::new(&robot, &method, gravity, plane)?),
             };
             if robot.floating_base.is_some() && loops.is_some() {
                 return Err(CliError::Other(
@@ -300,10 +307,7 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
             }
             let mut floating = match robot.floating_base {
                 None => None,
-                Some(_) => Some(
-                    floating_cmd::FloatingSolver::new(&robot, &method, gravity)
-                        .map_err(CliError::Other)?,
-                ),
+                Some(_) => Some(floating_cmd::FloatingSolver::new(&robot, &method, gravity)?),
             };
             if let Some(f) = &mut floating {
                 f.default_contacts = contacts.clone();
@@ -510,17 +514,17 @@ struct Stats {
 /// A `solve` backend that takes a case line as a whole (closed loops, floating base).
 trait LineSolver {
     /// The output object of one case line, or the error message.
-    fn solve_line(&mut self, text: &str) -> Result<serde_json::Value, String>;
+    fn solve_line(&mut self, text: &str) -> Result<serde_json::Value, error::LineError>;
 }
 
 impl LineSolver for loops_cmd::LoopSolver {
-    fn solve_line(&mut self, text: &str) -> Result<serde_json::Value, String> {
+    fn solve_line(&mut self, text: &str) -> Result<serde_json::Value, error::LineError> {
         loops_cmd::LoopSolver::solve_line(self, text)
     }
 }
 
 impl LineSolver for floating_cmd::FloatingSolver<'_> {
-    fn solve_line(&mut self, text: &str) -> Result<serde_json::Value, String> {
+    fn solve_line(&mut self, text: &str) -> Result<serde_json::Value, error::LineError> {
         floating_cmd::FloatingSolver::solve_line(self, text)
     }
 }
@@ -574,7 +578,7 @@ fn solve_stream(
                     continue;
                 }
                 if let Some(ls) = loops.as_deref_mut() {
-                    ls.solve_line(text)
+                    ls.solve_line(text).map_err(|e| e.to_string())
                 } else {
                     parse_json_case(robot, text, contacts)
                         .map_err(|e| e.to_string())

@@ -3,6 +3,7 @@
 //! a floating-base model (`floating_cmd.rs`, with `--derivatives` the derivative buffers too)
 //! and the cases with contacts (`contacts_cmd.rs`).
 
+use crate::error::LineError;
 use fgdyn_dynamics::{DerivativeWorkspace, Derivatives, DynamicsPlan, Input, Output, Workspace};
 
 /// A plan and its per-call buffers.
@@ -32,9 +33,9 @@ impl<K> PlanCache<K> {
     pub fn slot(
         &mut self,
         matches: impl Fn(&K) -> bool,
-        make: impl FnOnce() -> Result<(K, DynamicsPlan), String>,
+        make: impl FnOnce() -> Result<(K, DynamicsPlan), LineError>,
         derivatives: Option<usize>,
-    ) -> Result<&mut Slot<K>, String> {
+    ) -> Result<&mut Slot<K>, LineError> {
         let k = match self.slots.iter().position(|s| matches(&s.key)) {
             Some(k) => k,
             None => {
@@ -60,13 +61,13 @@ impl<K> PlanCache<K> {
     pub fn solve(
         &mut self,
         matches: impl Fn(&K) -> bool,
-        make: impl FnOnce() -> Result<(K, DynamicsPlan), String>,
+        make: impl FnOnce() -> Result<(K, DynamicsPlan), LineError>,
         input: &Input,
-    ) -> Result<&Output, String> {
+    ) -> Result<&Output, LineError> {
         let s = self.slot(matches, make, None)?;
         (s.plan)
             .solve_into(&mut s.ws, input, &mut s.out)
-            .map_err(|e| e.to_string())?;
+            .map_err(LineError::from)?;
         Ok(&s.out)
     }
 }

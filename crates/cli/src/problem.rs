@@ -14,14 +14,23 @@ use fgdyn_dynamics::{DynamicsGraph, DynamicsPlan, Known, LoopProblem, Ordering, 
 use fgdyn_model::{Contact, Robot};
 use std::path::{Path, PathBuf};
 
-/// A bad problem or ordering option; the message names the option and the value.
+/// A bad problem or ordering option, or a problem whose graph cannot be built or planned.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{0}")]
-pub struct ProblemError(pub String);
+pub enum ProblemError {
+    /// A bad option: the message names the option and the value.
+    #[error("{0}")]
+    Option(String),
+    /// Building or planning the problem's dynamics graph.
+    #[error(transparent)]
+    Graph(#[from] fgdyn_dynamics::DynamicsError),
+}
 
 impl From<ProblemError> for CliError {
     fn from(e: ProblemError) -> CliError {
-        CliError::Other(e.0)
+        match e {
+            ProblemError::Option(message) => CliError::Other(message),
+            ProblemError::Graph(e) => CliError::Dynamics(e),
+        }
     }
 }
 
@@ -52,11 +61,11 @@ impl OrderingOpts {
             (Some(name), None) => name
                 .parse::<Ordering>()
                 .map(Some)
-                .map_err(|e| ProblemError(format!("--ordering: {e}"))),
+                .map_err(|e| ProblemError::Option(format!("--ordering: {e}"))),
             (name, Some(path)) => {
                 if let Some(name) = name {
                     if !name.trim().eq_ignore_ascii_case("custom") {
-                        return Err(ProblemError(format!(
+                        return Err(ProblemError::Option(format!(
                             "--ordering {name} and --ordering-file: give one (the file is a custom ordering)"
                         )));
                     }
@@ -99,11 +108,12 @@ pub fn parse_ordering_list(text: &str) -> Vec<String> {
 /// Reads an ordering file ([`parse_ordering_list`]); it must name at least one variable.
 pub fn read_ordering_file(path: &Path) -> Result<Vec<String>, ProblemError> {
     let shown = path.display();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| ProblemError(format!("--ordering-file {shown}: cannot read it: {e}")))?;
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        ProblemError::Option(format!("--ordering-file {shown}: cannot read it: {e}"))
+    })?;
     let names = parse_ordering_list(&text);
     if names.is_empty() {
-        return Err(ProblemError(format!(
+        return Err(ProblemError::Option(format!(
             "--ordering-file {shown}: no variable names (one per line)"
         )));
     }
@@ -116,12 +126,12 @@ pub fn read_ordering_file(path: &Path) -> Result<Vec<String>, ProblemError> {
 /// it is planned.
 pub fn check_custom_names(robot: &Robot, names: &[String]) -> Result<(), ProblemError> {
     let n = robot.dof();
-    let graph = |k| DynamicsGraph::new(robot, &vec![k; n]).map_err(|e| ProblemError(e.to_string()));
+    let graph = |k| DynamicsGraph::new(robot, &vec![k; n]).map_err(ProblemError::Graph);
     let (inverse, forward) = (graph(Known::Qdd)?, graph(Known::Tau)?);
     for name in names {
         if let Err(e) = inverse.resolve_var(name) {
             if forward.resolve_var(name).is_err() {
-                return Err(ProblemError(format!("custom ordering: {e}")));
+                return Err(ProblemError::Option(format!("custom ordering: {e}")));
             }
         }
     }
@@ -192,7 +202,7 @@ impl ContactsArg {
             .map_err(|e| CliError::Other(format!("{name}: cannot read the contacts file: {e}")))?;
         robot
             .contacts_from_str(&text, &name)
-            .map_err(|e| CliError::Other(e.to_string()))
+            .map_err(CliError::from)
     }
 }
 
@@ -225,7 +235,7 @@ impl KnownArgs {
         let n = robot.dof() + root;
         let list = match (&self.known_qdd, &self.known_tau) {
             (Some(_), Some(_)) => {
-                return Err(ProblemError(
+                return Err(ProblemError::Option(
                     "--known-qdd and --known-tau: give one of them".into(),
                 ))
             }
@@ -237,7 +247,7 @@ impl KnownArgs {
             (Some(p), _) => p,
             (None, Some(_)) => ProblemKind::Hybrid,
             (None, None) => {
-                return Err(ProblemError(
+                return Err(ProblemError::Option(
                     "--problem inverse|forward|hybrid is required".into(),
                 ))
             }
@@ -261,7 +271,7 @@ impl KnownArgs {
                     }
                     let j = root
                         + robot.joint_index(name).map_err(|_| {
-                            ProblemError(format!(
+                            ProblemError::Option(format!(
                                 "{flag}: robot \"{}\" has no joint named \"{name}\" (joints: {})",
                                 robot.name,
                                 robot.joint_names().join(", ")
@@ -271,7 +281,7 @@ impl KnownArgs {
                 }
                 Ok(known)
             }
-            (p, Some((flag, ..))) => Err(ProblemError(format!(
+            (p, Some((flag, ..))) => Err(ProblemError::Option(format!(
                 "{flag} is for --problem hybrid, not {}",
                 match p {
                     ProblemKind::Inverse => "inverse",
@@ -344,7 +354,7 @@ pub fn plan_problem_with(
 ) -> Result<DynamicsPlan, ProblemError> {
     graph_with(robot, known, contacts)
         .and_then(|g| g.plan(ordering))
-        .map_err(|e| ProblemError(e.to_string()))
+        .map_err(ProblemError::Graph)
 }
 
 /// [`graph_of`], or with rigid `contacts` the graph of

@@ -90,7 +90,7 @@ pub enum SolveError {
     Graph(#[from] DynamicsError),
     /// Contacts: the classical solve's message, or the graph method's refusal.
     #[error("{0}")]
-    Contacts(String),
+    Contacts(crate::error::LineError),
     /// From the factor graph, with what it means for the dynamics.
     #[error("{source}: {meaning}")]
     GraphExplained {
@@ -222,10 +222,10 @@ impl<'r> Solver<'r> {
                     ext,
                 )
                 .map(|s| (s.qdd, s.tau, s.wrenches))
-                .map_err(|e| e.to_string()),
-                Backend::Graph(g) if g.derivatives => {
-                    Err("--derivatives: not yet with contacts".into())
-                }
+                .map_err(Into::into),
+                Backend::Graph(g) if g.derivatives => Err(crate::error::LineError::input(
+                    "--derivatives: not yet with contacts",
+                )),
                 Backend::Graph(g) => g.contacts.solve(
                     robot,
                     g.ordering.as_ref(),

@@ -61,7 +61,7 @@ impl States {
         let robot = graph.robot();
         let forward = DynamicsGraph::from_robot(robot, fgdyn_dynamics::LoopProblem::forward(robot))
             .and_then(|g| g.plan(&Ordering::Generic(fgdyn_dynamics::OrderingMethod::Colamd)))
-            .map_err(|e| CliError::Other(e.to_string()))?;
+            .map_err(CliError::from)?;
         let m = (graph.mobility().max(0) as usize).min(n);
         for k in 0..self.count {
             let r = self.range(k);
@@ -109,7 +109,7 @@ impl States {
         let known = vec![Known::Tau; robot.dof() + root];
         let plan = crate::problem::contact_graph(robot, &known, contacts)
             .and_then(|g| g.plan(&Ordering::Aba))
-            .map_err(|e| CliError::Other(e.to_string()))?;
+            .map_err(CliError::from)?;
         let (mut ws, mut out) = (plan.new_workspace(), plan.new_output());
         for k in 0..self.count {
             let (r, rq) = (self.range(k), self.range_q(k));
