@@ -57,7 +57,7 @@ const DEFAULT_ORDERINGS: &str = "rnea,crba,aba,colamd,nd,md";
 /// `fgdyn bench` options.
 #[derive(Args, Debug)]
 pub struct BenchArgs {
-    /// URDF model (may be left out with --plot).
+    /// URDF or SDFormat file (may be left out with --plot).
     #[arg(required_unless_present = "plot")]
     pub model: Option<PathBuf>,
     #[command(flatten)]
@@ -381,18 +381,7 @@ fn bench_model(
             model.display()
         )));
     }
-    let select = match &args.select {
-        KnownArgs {
-            problem: None,
-            known_qdd: None,
-            known_tau: None,
-        } => KnownArgs {
-            problem: Some(ProblemKind::Inverse),
-            ..KnownArgs::default()
-        },
-        given => given.clone(),
-    };
-    let known = select.known(&robot)?;
+    let known = args.select.or_problem(ProblemKind::Inverse).known(&robot)?;
     let contacts = match &args.contacts {
         None => Vec::new(),
         Some(file) => {

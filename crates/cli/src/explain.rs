@@ -3,7 +3,9 @@
 //! ordering that applies (fgdyn-viz builds the page, this module writes it).
 
 use crate::model::ModelOpts;
-use crate::problem::{default_ordering_of, plan_problem_with, ModelProblem, ProblemArgs};
+use crate::problem::{
+    default_ordering_of, plan_problem_with, ModelProblem, ProblemArgs, ProblemKind,
+};
 use crate::CliError;
 use clap::Args;
 use fgdyn_dynamics::DynamicsPlan;
@@ -15,8 +17,9 @@ use std::process::ExitCode;
 /// The arguments of `fgdyn explain`.
 #[derive(Args, Debug)]
 pub struct ExplainArgs {
-    /// The model and the problem; --ordering / --ordering-file choose the ordering shown first
-    /// (and add a custom one to the comparison).
+    /// The model and the problem (without --problem, --known-qdd and --known-tau: inverse
+    /// dynamics); --ordering / --ordering-file choose the ordering shown first (and add a
+    /// custom one to the comparison).
     #[command(flatten)]
     target: ModelProblem,
     /// Output file, e.g. report.html [default: standard output].
@@ -31,7 +34,10 @@ pub fn explain_plans(
     problem: &ProblemArgs,
     contacts: &[Contact],
 ) -> Result<(Vec<DynamicsPlan>, usize), CliError> {
-    let known = problem.known(robot)?;
+    let known = problem
+        .select
+        .or_problem(ProblemKind::Inverse)
+        .known(robot)?;
     let given = problem.ordering.resolve()?;
     let first = given
         .clone()

@@ -36,7 +36,7 @@ use std::io::{BufRead, BufReader, Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-/// Robot dynamics on URDF models: inverse, forward and hybrid dynamics.
+/// Robot dynamics on URDF and SDFormat models: inverse, forward and hybrid dynamics.
 #[derive(Parser, Debug)]
 #[command(name = "fgdyn", version, about)]
 struct Cli {
@@ -50,7 +50,7 @@ struct Cli {
 enum Command {
     /// Joints (in the order of every vector), bodies, links and masses of a model.
     Info {
-        /// URDF file.
+        /// URDF or SDFormat file.
         model: PathBuf,
         /// Print JSON instead of tables.
         #[arg(long)]
@@ -64,7 +64,7 @@ enum Command {
     Hybrid(DynArgs),
     /// Batch interface: JSON Lines cases in, JSON Lines results out (see CONTRACT.md).
     Solve {
-        /// URDF file.
+        /// URDF or SDFormat file.
         model: PathBuf,
         /// JSON Lines file of cases, `-` for standard input (the default).
         #[arg(long, value_name = "FILE|-")]
@@ -178,7 +178,7 @@ impl MethodOpts {
 
 #[derive(Args, Debug)]
 struct DynArgs {
-    /// URDF file.
+    /// URDF or SDFormat file.
     model: PathBuf,
     /// Joint positions: `v1,v2,..` in `info` order, or `name=value,..` for every joint.
     #[arg(long, value_name = "VALUES", allow_hyphen_values = true)]

@@ -153,8 +153,9 @@ pub enum ProblemKind {
 /// into [`ProblemArgs`] and into `bench`'s arguments).
 #[derive(Args, Debug, Clone, Default, PartialEq)]
 pub struct KnownArgs {
-    /// Which problem [default: hybrid when --known-qdd or --known-tau is given; `bench` times
-    /// inverse when none of the three is given].
+    /// Which problem [default: hybrid when --known-qdd or --known-tau is given; when none of
+    /// the three is given, `bench` times and `explain` explains inverse dynamics, the other
+    /// commands ask for one].
     #[arg(long, value_enum)]
     pub problem: Option<ProblemKind>,
     /// Hybrid: the joints with known q̈, comma-separated (the others have known τ)
@@ -228,6 +229,22 @@ impl ProblemArgs {
 }
 
 impl KnownArgs {
+    /// These options, or `--problem default` when none of the three is given (`bench` and
+    /// `explain`: inverse dynamics).
+    pub fn or_problem(&self, default: ProblemKind) -> KnownArgs {
+        match self {
+            KnownArgs {
+                problem: None,
+                known_qdd: None,
+                known_tau: None,
+            } => KnownArgs {
+                problem: Some(default),
+                ..KnownArgs::default()
+            },
+            given => given.clone(),
+        }
+    }
+
     /// Which of q̈, τ is known at each joint of `robot` (in info order: a floating base's root
     /// joint first, τ-known in a hybrid problem unless listed).
     pub fn known(&self, robot: &Robot) -> Result<Vec<Known>, ProblemError> {

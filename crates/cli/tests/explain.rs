@@ -139,6 +139,15 @@ fn explain_adds_a_custom_ordering_and_selects_it() {
     assert_eq!(data["selected"], 0);
     assert_eq!(data["orderings"][0]["name"], "custom");
     assert_eq!(data["orderings"][1]["name"], "rnea");
+    // Without --problem: inverse dynamics (as said in the help), rnea shown first.
+    let run = ok(&["explain", &model("rrr.urdf")]);
+    let data = report_data(&run.stdout);
+    assert_eq!(data["orderings"][0]["name"], "rnea");
+    assert_eq!(data["selected"], 0);
+    assert_eq!(
+        report_data(&ok(&["explain", &model("rrr.urdf"), "--problem", "inverse"]).stdout),
+        data
+    );
     // Forward dynamics: the classic crba and aba, aba shown first.
     let run = ok(&["explain", &model("rrr.urdf"), "--problem", "forward"]);
     let data = report_data(&run.stdout);

@@ -8,7 +8,8 @@
 //! `b` (`pub use b::X`). The crate root itself is no module: it declares them all. Any cycle
 //! in that graph fails the test, named module by module with the line of each import.
 //! `the_checker_finds_a_cycle` runs the same check on a made-up crate with one, so this test
-//! can fail.
+//! can fail. `the_crate_imports_are_those_of_architecture_md` holds ARCHITECTURE.md's table of
+//! what each crate imports to the `Cargo.toml`s.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -494,5 +495,79 @@ fn the_checker_finds_a_cycle() {
     assert!(
         cycle.contains("-> c (") && cycle.ends_with("inner.rs:1)"),
         "{cycle}"
+    );
+}
+
+/// The fgdyn crates (folder names) of a `Cargo.toml` section (`[dependencies]`, ...).
+fn fgdyn_deps(toml: &str, section: &str) -> BTreeSet<String> {
+    let mut inside = false;
+    let mut out = BTreeSet::new();
+    for line in toml.lines().map(str::trim) {
+        if line.starts_with('[') {
+            inside = line == section;
+        } else if inside {
+            if let Some(rest) = line.strip_prefix("fgdyn-") {
+                out.insert(ident(rest).to_string());
+            }
+        }
+    }
+    out
+}
+
+/// The backquoted names of `text`.
+fn quoted(text: &str) -> BTreeSet<String> {
+    text.split('`')
+        .skip(1)
+        .step_by(2)
+        .map(str::to_string)
+        .collect()
+}
+
+#[test]
+fn the_crate_imports_are_those_of_architecture_md() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let doc = std::fs::read_to_string(root.join("ARCHITECTURE.md")).expect("ARCHITECTURE.md");
+    let table = doc
+        .split("What each crate imports")
+        .nth(1)
+        .expect("ARCHITECTURE.md has the table of what each crate imports");
+    let mut rows = 0;
+    for line in table
+        .lines()
+        .skip_while(|l| !l.starts_with("| crate"))
+        .skip(2)
+    {
+        let Some(cells) = line.strip_prefix('|') else {
+            break;
+        };
+        let cells: Vec<&str> = cells.split('|').map(str::trim).collect();
+        let name = cells[0].trim_matches('`');
+        let (deps, build) = match cells[1].split_once("(build:") {
+            Some((deps, build)) => (quoted(deps), quoted(build)),
+            None => (
+                quoted(cells[1].split('(').next().unwrap_or("")),
+                BTreeSet::new(),
+            ),
+        };
+        let toml = std::fs::read_to_string(root.join("crates").join(name).join("Cargo.toml"))
+            .unwrap_or_else(|e| panic!("ARCHITECTURE.md names crate {name}: {e}"));
+        assert_eq!(
+            deps,
+            fgdyn_deps(&toml, "[dependencies]"),
+            "{name}: [dependencies]"
+        );
+        assert_eq!(
+            build,
+            fgdyn_deps(&toml, "[build-dependencies]"),
+            "{name}: [build-dependencies]"
+        );
+        rows += 1;
+    }
+    let crates = std::fs::read_dir(root.join("crates")).unwrap();
+    let with_toml = crates.filter(|e| e.as_ref().unwrap().path().join("Cargo.toml").exists());
+    assert_eq!(
+        rows,
+        with_toml.count(),
+        "ARCHITECTURE.md's table has a row per crate"
     );
 }
