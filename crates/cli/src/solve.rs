@@ -88,7 +88,7 @@ pub enum SolveError {
     /// From the factor graph (planning under the ordering, overflow).
     #[error(transparent)]
     Graph(#[from] DynamicsError),
-    /// Contacts: the classical solve's message, or the graph method's refusal.
+    /// Contacts: the classical or graph solve's error, or the graph method's refusal.
     #[error("{0}")]
     Contacts(crate::error::LineError),
     /// From the factor graph, with what it means for the dynamics.
