@@ -7,20 +7,30 @@
 //! the ordering and the symbolic [`DynamicsPlan`] out), or the pieces [`ProblemArgs::known`],
 //! [`ProblemArgs::ordering`] and [`plan_problem`].
 
+use crate::model::ModelOpts;
 use crate::CliError;
 use clap::{Args, ValueEnum};
-use fgdyn_dynamics::{DynamicsGraph, DynamicsPlan, Known, Ordering};
+use fgdyn_dynamics::{DynamicsGraph, DynamicsPlan, Known, LoopProblem, Ordering, TreeJoint};
 use fgdyn_model::{Contact, Robot};
 use std::path::{Path, PathBuf};
 
-/// A bad problem or ordering option; the message names the option and the value.
+/// A bad problem or ordering option, or a problem whose graph cannot be built or planned.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{0}")]
-pub struct ProblemError(pub String);
+pub enum ProblemError {
+    /// A bad option: the message names the option and the value.
+    #[error("{0}")]
+    Option(String),
+    /// Building or planning the problem's dynamics graph.
+    #[error(transparent)]
+    Graph(#[from] fgdyn_dynamics::DynamicsError),
+}
 
 impl From<ProblemError> for CliError {
     fn from(e: ProblemError) -> CliError {
-        CliError::Other(e.0)
+        match e {
+            ProblemError::Option(message) => CliError::Other(message),
+            ProblemError::Graph(e) => CliError::Dynamics(e),
+        }
     }
 }
 
@@ -51,11 +61,11 @@ impl OrderingOpts {
             (Some(name), None) => name
                 .parse::<Ordering>()
                 .map(Some)
-                .map_err(|e| ProblemError(format!("--ordering: {e}"))),
+                .map_err(|e| ProblemError::Option(format!("--ordering: {e}"))),
             (name, Some(path)) => {
                 if let Some(name) = name {
                     if !name.trim().eq_ignore_ascii_case("custom") {
-                        return Err(ProblemError(format!(
+                        return Err(ProblemError::Option(format!(
                             "--ordering {name} and --ordering-file: give one (the file is a custom ordering)"
                         )));
                     }
@@ -98,11 +108,12 @@ pub fn parse_ordering_list(text: &str) -> Vec<String> {
 /// Reads an ordering file ([`parse_ordering_list`]); it must name at least one variable.
 pub fn read_ordering_file(path: &Path) -> Result<Vec<String>, ProblemError> {
     let shown = path.display();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| ProblemError(format!("--ordering-file {shown}: cannot read it: {e}")))?;
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        ProblemError::Option(format!("--ordering-file {shown}: cannot read it: {e}"))
+    })?;
     let names = parse_ordering_list(&text);
     if names.is_empty() {
-        return Err(ProblemError(format!(
+        return Err(ProblemError::Option(format!(
             "--ordering-file {shown}: no variable names (one per line)"
         )));
     }
@@ -115,12 +126,12 @@ pub fn read_ordering_file(path: &Path) -> Result<Vec<String>, ProblemError> {
 /// it is planned.
 pub fn check_custom_names(robot: &Robot, names: &[String]) -> Result<(), ProblemError> {
     let n = robot.dof();
-    let graph = |k| DynamicsGraph::new(robot, &vec![k; n]).map_err(|e| ProblemError(e.to_string()));
+    let graph = |k| DynamicsGraph::new(robot, &vec![k; n]).map_err(ProblemError::Graph);
     let (inverse, forward) = (graph(Known::Qdd)?, graph(Known::Tau)?);
     for name in names {
         if let Err(e) = inverse.resolve_var(name) {
             if forward.resolve_var(name).is_err() {
-                return Err(ProblemError(format!("custom ordering: {e}")));
+                return Err(ProblemError::Option(format!("custom ordering: {e}")));
             }
         }
     }
@@ -142,8 +153,9 @@ pub enum ProblemKind {
 /// into [`ProblemArgs`] and into `bench`'s arguments).
 #[derive(Args, Debug, Clone, Default, PartialEq)]
 pub struct KnownArgs {
-    /// Which problem [default: hybrid when --known-qdd or --known-tau is given; `bench` times
-    /// inverse when none of the three is given].
+    /// Which problem [default: hybrid when --known-qdd or --known-tau is given; when none of
+    /// the three is given, `bench` times and `explain` explains inverse dynamics, the other
+    /// commands ask for one].
     #[arg(long, value_enum)]
     pub problem: Option<ProblemKind>,
     /// Hybrid: the joints with known q̈, comma-separated (the others have known τ)
@@ -191,7 +203,7 @@ impl ContactsArg {
             .map_err(|e| CliError::Other(format!("{name}: cannot read the contacts file: {e}")))?;
         robot
             .contacts_from_str(&text, &name)
-            .map_err(|e| CliError::Other(e.to_string()))
+            .map_err(CliError::from)
     }
 }
 
@@ -217,6 +229,22 @@ impl ProblemArgs {
 }
 
 impl KnownArgs {
+    /// These options, or `--problem default` when none of the three is given (`bench` and
+    /// `explain`: inverse dynamics).
+    pub fn or_problem(&self, default: ProblemKind) -> KnownArgs {
+        match self {
+            KnownArgs {
+                problem: None,
+                known_qdd: None,
+                known_tau: None,
+            } => KnownArgs {
+                problem: Some(default),
+                ..KnownArgs::default()
+            },
+            given => given.clone(),
+        }
+    }
+
     /// Which of q̈, τ is known at each joint of `robot` (in info order: a floating base's root
     /// joint first, τ-known in a hybrid problem unless listed).
     pub fn known(&self, robot: &Robot) -> Result<Vec<Known>, ProblemError> {
@@ -224,7 +252,7 @@ impl KnownArgs {
         let n = robot.dof() + root;
         let list = match (&self.known_qdd, &self.known_tau) {
             (Some(_), Some(_)) => {
-                return Err(ProblemError(
+                return Err(ProblemError::Option(
                     "--known-qdd and --known-tau: give one of them".into(),
                 ))
             }
@@ -236,7 +264,7 @@ impl KnownArgs {
             (Some(p), _) => p,
             (None, Some(_)) => ProblemKind::Hybrid,
             (None, None) => {
-                return Err(ProblemError(
+                return Err(ProblemError::Option(
                     "--problem inverse|forward|hybrid is required".into(),
                 ))
             }
@@ -260,7 +288,7 @@ impl KnownArgs {
                     }
                     let j = root
                         + robot.joint_index(name).map_err(|_| {
-                            ProblemError(format!(
+                            ProblemError::Option(format!(
                                 "{flag}: robot \"{}\" has no joint named \"{name}\" (joints: {})",
                                 robot.name,
                                 robot.joint_names().join(", ")
@@ -270,7 +298,7 @@ impl KnownArgs {
                 }
                 Ok(known)
             }
-            (p, Some((flag, ..))) => Err(ProblemError(format!(
+            (p, Some((flag, ..))) => Err(ProblemError::Option(format!(
                 "{flag} is for --problem hybrid, not {}",
                 match p {
                     ProblemKind::Inverse => "inverse",
@@ -293,8 +321,13 @@ impl ProblemArgs {
     /// Robot, known/unknown choice, ordering and plan of a model file, with the rigid
     /// contacts of `contacts` (none without `--contacts`). A floating base
     /// (`--floating-base`) is link 0 of the graph.
-    pub fn load_with(&self, model: &Path, contacts: &ContactsArg) -> Result<Problem, CliError> {
-        let robot = crate::loops_cmd::load(model)?;
+    pub fn load_with(
+        &self,
+        model: &Path,
+        opts: &ModelOpts,
+        contacts: &ContactsArg,
+    ) -> Result<Problem, CliError> {
+        let robot = crate::model::load(model, opts)?;
         let contacts = contacts.load(&robot)?;
         let known = self.known(&robot)?;
         let ordering = self.ordering(&robot, &known)?;
@@ -322,13 +355,13 @@ pub struct ModelProblem {
 
 impl ModelProblem {
     /// Loads the model and plans the problem ([`ProblemArgs::load_with`]).
-    pub fn load(&self) -> Result<Problem, CliError> {
-        self.problem.load_with(&self.model, &self.contacts)
+    pub fn load(&self, opts: &ModelOpts) -> Result<Problem, CliError> {
+        self.problem.load_with(&self.model, opts, &self.contacts)
     }
 }
 
 /// Builds the dynamics graph of `robot` with `known` (with its loop-closing joints, if any:
-/// the problem of [`crate::loops_cmd::loop_problem`]) held by rigid `contacts` ([`graph_with`])
+/// the problem of [`loop_problem`]) held by rigid `contacts` ([`graph_with`])
 /// and eliminates it symbolically under `ordering`.
 pub fn plan_problem_with(
     robot: &Robot,
@@ -338,11 +371,11 @@ pub fn plan_problem_with(
 ) -> Result<DynamicsPlan, ProblemError> {
     graph_with(robot, known, contacts)
         .and_then(|g| g.plan(ordering))
-        .map_err(|e| ProblemError(e.to_string()))
+        .map_err(ProblemError::Graph)
 }
 
 /// [`graph_of`], or with rigid `contacts` the graph of
-/// [`crate::contacts_cmd::contact_graph`] (a q̈-known floating root: inverse dynamics with
+/// [`contact_graph`] (a q̈-known floating root: inverse dynamics with
 /// the minimum-norm contact wrenches).
 pub fn graph_with(
     robot: &Robot,
@@ -351,12 +384,12 @@ pub fn graph_with(
 ) -> Result<DynamicsGraph, fgdyn_dynamics::DynamicsError> {
     match contacts.is_empty() {
         true => graph_of(robot, known),
-        false => crate::contacts_cmd::contact_graph(robot, known, contacts),
+        false => contact_graph(robot, known, contacts),
     }
 }
 
 /// The one dynamics graph of `robot` for `known`: a tree's, or with the robot's loop-closing
-/// joints the problem of [`crate::loops_cmd::loop_problem`] (inverse dynamics actuates the
+/// joints the problem of [`loop_problem`] (inverse dynamics actuates the
 /// joints whose effort limit is not 0).
 pub fn graph_of(
     robot: &Robot,
@@ -364,6 +397,37 @@ pub fn graph_of(
 ) -> Result<DynamicsGraph, fgdyn_dynamics::DynamicsError> {
     match robot.loop_joints.is_empty() {
         true => DynamicsGraph::new(robot, known),
-        false => DynamicsGraph::from_robot(robot, crate::loops_cmd::loop_problem(robot, known)),
+        false => DynamicsGraph::from_robot(robot, loop_problem(robot, known)),
     }
+}
+
+/// The loop problem of the picture and plan commands from their `--problem`/`--known-*`
+/// choice: inverse dynamics actuates the joints whose effort limit is not 0 (the others are
+/// passive); otherwise a joint with q̈ known is actuated and one with τ known is free.
+pub fn loop_problem(robot: &Robot, known: &[Known]) -> LoopProblem {
+    if known.iter().all(|&k| k == Known::Qdd) {
+        return LoopProblem::inverse_from_limits(robot);
+    }
+    // Loop joints free, τ = 0 (passive).
+    LoopProblem::from_known(known)
+}
+
+/// The graph of a case with contacts, `known` per joint in info order (a floating root first):
+/// a q̈-known root is unactuated (its τ = 0 given too: inverse dynamics with the minimum-norm
+/// wrenches), a τ-known one takes its given τ; q̈-known joints are actuated (τ solved), τ-known
+/// ones free.
+pub fn contact_graph(
+    robot: &Robot,
+    known: &[Known],
+    contacts: &[Contact],
+) -> Result<DynamicsGraph, fgdyn_dynamics::DynamicsError> {
+    let root = usize::from(robot.floating_base.is_some());
+    let mut problem = LoopProblem::from_known(&known[root..]);
+    if root == 1 {
+        problem.root = match known[0] {
+            Known::Qdd => TreeJoint::Passive,
+            Known::Tau => TreeJoint::Free,
+        };
+    }
+    DynamicsGraph::with_contacts(robot, contacts, problem)
 }

@@ -342,7 +342,7 @@ impl DynamicsGraph {
 
     /// The elimination order `ordering` gives on this graph.
     pub fn ordering(&self, ordering: &Ordering) -> Result<elim::Ordering, DynamicsError> {
-        crate::orderings::order(self, ordering)
+        orderings::order(self, ordering)
     }
 
     /// Symbolic elimination under `ordering`: the plan for any number of numeric solves.
@@ -817,6 +817,8 @@ mod build;
 mod fill;
 pub mod second_opinion;
 use second_opinion::{second_opinion, Opinion, ACCEPT_BACKWARD_ERROR};
+pub mod loops;
+mod orderings;
 mod output;
 pub use output::Output;
 mod derivatives;
