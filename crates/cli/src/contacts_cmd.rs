@@ -4,76 +4,31 @@
 //! pattern and contact list) or by `--method classic` (`fgdyn_classic::hybrid_contacts`). The
 //! JSON form, its checks and the reported frames are `fgdyn_model::contact`'s.
 
+use crate::error::LineError;
 use fgdyn_classic::{Gravity, Known};
 use fgdyn_model::{Contact, Robot};
 use fgdyn_spatial::Wrench;
 use serde_json::{Map, Value};
-use std::path::Path;
-use std::sync::OnceLock;
-
-/// The contacts of `--contacts FILE`, resolved on the robot of the `solve` command.
-static GLOBAL: OnceLock<Vec<Contact>> = OnceLock::new();
 
 /// The case field.
 pub const FIELD: &str = "contacts";
 
-/// Reads `--contacts FILE` and resolves it on `robot` for every later case; an error names the
-/// file, the entry and the field. Models with loop-closing joints are refused.
-pub fn load_global(robot: &Robot, file: Option<&Path>) -> Result<(), String> {
-    let Some(file) = file else {
-        return Ok(());
-    };
-    let name = file.display().to_string();
-    if !robot.loop_joints.is_empty() {
-        return Err(format!(
-            "--contacts {name}: contacts on models with loop-closing joints are not supported yet"
-        ));
-    }
-    let text = std::fs::read_to_string(file)
-        .map_err(|e| format!("{name}: cannot read the contacts file: {e}"))?;
-    let contacts = robot
-        .contacts_from_str(&text, &name)
-        .map_err(|e| e.to_string())?;
-    let _ = GLOBAL.set(contacts);
-    Ok(())
-}
-
-/// The contacts of one case: its own `"contacts"` (an empty array: none), else those of
-/// `--contacts`. `None` when there are none.
+/// The contacts of one case: its own `"contacts"` (an empty array: none), else `default`
+/// (those of `--contacts`). `None` when there are none.
 pub fn case_contacts(
     robot: &Robot,
     obj: &Map<String, Value>,
-) -> Result<Option<Vec<Contact>>, String> {
+    default: &[Contact],
+) -> Result<Option<Vec<Contact>>, fgdyn_model::ContactError> {
     let contacts = match obj.get(FIELD) {
-        None | Some(Value::Null) => GLOBAL.get().cloned().unwrap_or_default(),
-        Some(v) => robot.contacts_from_json(v).map_err(|e| e.to_string())?,
+        None | Some(Value::Null) => default.to_vec(),
+        Some(v) => robot.contacts_from_json(v)?,
     };
     Ok((!contacts.is_empty()).then_some(contacts))
 }
 
 /// The solved `(q̈, τ, contact wrenches)` of a case with contacts.
 pub type Solved = (Vec<f64>, Vec<f64>, Vec<Vec<f64>>);
-
-/// The graph of a case with contacts, `known` per joint in info order (a floating root first):
-/// a q̈-known root is unactuated (its τ = 0 given too: inverse dynamics with the minimum-norm
-/// wrenches), a τ-known one takes its given τ; q̈-known joints are actuated (τ solved), τ-known
-/// ones free.
-pub fn contact_graph(
-    robot: &Robot,
-    known: &[fgdyn_model::Known],
-    contacts: &[Contact],
-) -> Result<fgdyn_dynamics::DynamicsGraph, fgdyn_dynamics::DynamicsError> {
-    use fgdyn_dynamics::{Known as K, LoopProblem, TreeJoint};
-    let root = usize::from(robot.floating_base.is_some());
-    let mut problem = LoopProblem::from_known(&known[root..]);
-    if root == 1 {
-        problem.root = match known[0] {
-            K::Qdd => TreeJoint::Passive,
-            K::Tau => TreeJoint::Free,
-        };
-    }
-    fgdyn_dynamics::DynamicsGraph::with_contacts(robot, contacts, problem)
-}
 
 /// The graph method's plans for cases with contacts (made on first use of a known pattern and
 /// contact list, then reused).
@@ -100,7 +55,7 @@ impl GraphContacts {
         contacts: &[Contact],
         gravity: &Gravity,
         ext: Option<&[Wrench]>,
-    ) -> Result<Solved, String> {
+    ) -> Result<Solved, LineError> {
         let case = (robot, ordering, known, contacts);
         self.run(case, state, given, gravity, ext, false)
             .map(|(s, _)| s)
@@ -119,10 +74,10 @@ impl GraphContacts {
         contacts: &[Contact],
         gravity: &Gravity,
         ext: Option<&[Wrench]>,
-    ) -> Result<(Solved, fgdyn_dynamics::Derivatives), String> {
+    ) -> Result<(Solved, fgdyn_dynamics::Derivatives), LineError> {
         let case = (robot, ordering, known, contacts);
         let (s, d) = self.run(case, state, given, gravity, ext, true)?;
-        Ok((s, d.ok_or("no derivatives")?))
+        Ok((s, d.ok_or_else(|| LineError::input("no derivatives"))?))
     }
 
     #[allow(clippy::type_complexity)]
@@ -139,16 +94,16 @@ impl GraphContacts {
         gravity: &Gravity,
         ext: Option<&[Wrench]>,
         derivatives: bool,
-    ) -> Result<(Solved, Option<fgdyn_dynamics::Derivatives>), String> {
+    ) -> Result<(Solved, Option<fgdyn_dynamics::Derivatives>), LineError> {
         let mut input = fgdyn_dynamics::Input::new(q, qd, qdd, tau);
         input.gravity = gravity.0;
         input.ext = ext;
         let make = || {
             let ordering =
                 (ordering.cloned()).unwrap_or_else(|| crate::problem::default_ordering(known));
-            let plan = contact_graph(robot, known, contacts)
+            let plan = crate::problem::contact_graph(robot, known, contacts)
                 .and_then(|g| g.plan(&ordering))
-                .map_err(|e| e.to_string())?;
+                .map_err(LineError::from)?;
             Ok(((known.to_vec(), contacts.to_vec()), plan))
         };
         let nv = robot.nv();
@@ -161,7 +116,7 @@ impl GraphContacts {
             false => {
                 (s.plan)
                     .solve_into(&mut s.ws, &input, &mut s.out)
-                    .map_err(|e| e.to_string())?;
+                    .map_err(LineError::from)?;
                 None
             }
             true => {
@@ -173,7 +128,7 @@ impl GraphContacts {
                     )
                 });
                 plan.derivatives_into(dws, &input, &mut s.out, d)
-                    .map_err(|e| e.to_string())?;
+                    .map_err(LineError::from)?;
                 Some(d.clone())
             }
         };

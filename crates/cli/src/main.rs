@@ -12,10 +12,12 @@ mod case;
 mod codegen_cmd;
 mod contacts_cmd;
 mod demo;
+mod error;
 mod explain;
 mod floating_cmd;
 mod info;
 mod loops_cmd;
+mod model;
 mod output;
 mod plan;
 mod plan_cache;
@@ -27,33 +29,28 @@ use case::{parse_cli_gravity, parse_cli_vector, parse_json_case, Case, CaseError
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use fgdyn_classic::Gravity;
 use fgdyn_model::{ModelError, Robot};
-use problem::OrderingOpts;
+use model::ModelOpts;
+use problem::{ContactsArg, OrderingOpts};
 use solve::{GraphOptions, Method, SolveError, Solver};
 use std::io::{BufRead, BufReader, Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-/// Robot dynamics on URDF models: inverse, forward and hybrid dynamics.
+/// Robot dynamics on URDF and SDFormat models: inverse, forward and hybrid dynamics.
 #[derive(Parser, Debug)]
 #[command(name = "fgdyn", version, about)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
-    /// Loop description (JSON) adding loop-closing joints to MODEL, e.g. a URDF spanning tree
-    /// (see CONTRACT.md, "Models with loops"); any command that takes a MODEL.
-    #[arg(long, global = true, value_name = "FILE")]
-    loops: Option<PathBuf>,
-    /// Give the model's root link a free-flyer joint `root_joint`, first in every vector
-    /// (Pinocchio's conventions, see CONTRACT.md, "Floating base"); any command that takes a MODEL.
-    #[arg(long, global = true)]
-    floating_base: bool,
+    #[command(flatten)]
+    model: ModelOpts,
 }
 
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Joints (in the order of every vector), bodies, links and masses of a model.
     Info {
-        /// URDF file.
+        /// URDF or SDFormat file.
         model: PathBuf,
         /// Print JSON instead of tables.
         #[arg(long)]
@@ -67,7 +64,7 @@ enum Command {
     Hybrid(DynArgs),
     /// Batch interface: JSON Lines cases in, JSON Lines results out (see CONTRACT.md).
     Solve {
-        /// URDF file.
+        /// URDF or SDFormat file.
         model: PathBuf,
         /// JSON Lines file of cases, `-` for standard input (the default).
         #[arg(long, value_name = "FILE|-")]
@@ -182,7 +179,7 @@ impl MethodOpts {
 
 #[derive(Args, Debug)]
 struct DynArgs {
-    /// URDF file.
+    /// URDF or SDFormat file.
     model: PathBuf,
     /// Joint positions: `v1,v2,..` in `info` order, or `name=value,..` for every joint.
     #[arg(long, value_name = "VALUES", allow_hyphen_values = true)]
@@ -213,6 +210,15 @@ enum CliError {
     Model(#[from] ModelError),
     #[error("{0}")]
     Input(#[from] CaseError),
+    /// Building or planning a dynamics graph.
+    #[error(transparent)]
+    Dynamics(#[from] fgdyn_dynamics::DynamicsError),
+    /// A contacts file (`--contacts FILE`): the file, the entry and the problem.
+    #[error(transparent)]
+    Contact(#[from] fgdyn_model::ContactError),
+    /// A closed-loop, floating-base or contact solver could not be made or run.
+    #[error(transparent)]
+    Line(#[from] error::LineError),
     #[error(transparent)]
     Solve(#[from] SolveError),
     #[error("{what}: {source}")]
@@ -226,10 +232,7 @@ enum CliError {
 }
 
 fn main() -> ExitCode {
-    let mut cli = Cli::parse();
-    loops_cmd::set_loops_file(cli.loops.take());
-    floating_cmd::set_floating_base(cli.floating_base);
-    match run(cli) {
+    match run(Cli::parse()) {
         Ok(code) => code,
         Err(CliError::Io { source, .. }) if source.kind() == std::io::ErrorKind::BrokenPipe => {
             ExitCode::from(1)
@@ -243,9 +246,10 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<ExitCode, CliError> {
     let mut stdout = std::io::stdout().lock();
+    let opts = &cli.model;
     match cli.command {
         Command::Info { model, json } => {
-            let robot = loops_cmd::load(&model)?;
+            let robot = model::load(&model, opts)?;
             let text = if json {
                 let mut v = info::info_json(&robot);
                 loops_cmd::add_info_json(&robot, &mut v);
@@ -259,9 +263,9 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
             write_out(&mut stdout, &text)?;
             Ok(ExitCode::SUCCESS)
         }
-        Command::Inverse(args) => human(Kind::Inverse, &args, &mut stdout),
-        Command::Forward(args) => human(Kind::Forward, &args, &mut stdout),
-        Command::Hybrid(args) => human(Kind::Hybrid, &args, &mut stdout),
+        Command::Inverse(args) => human(Kind::Inverse, &args, opts, &mut stdout),
+        Command::Forward(args) => human(Kind::Forward, &args, opts, &mut stdout),
+        Command::Hybrid(args) => human(Kind::Hybrid, &args, opts, &mut stdout),
         Command::Solve {
             model,
             cases,
@@ -271,8 +275,8 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
             derivatives,
             contacts,
         } => {
-            let robot = loops_cmd::load(&model)?;
-            contacts_cmd::load_global(&robot, contacts.as_deref()).map_err(CliError::Other)?;
+            let robot = model::load(&model, opts)?;
+            let contacts = ContactsArg { contacts }.load(&robot)?;
             let gravity = default_gravity(gravity.as_deref())?;
             let mut method = method.to_method(&robot)?;
             if derivatives {
@@ -285,13 +289,10 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
                     }
                 }
             }
-            let plane = loops_cmd::parse_plane(plane.as_deref()).map_err(CliError::Other)?;
+            let plane = loops_cmd::parse_plane(plane.as_deref())?;
             let mut loops = match robot.loop_joints.is_empty() {
                 true => None,
-                false => Some(
-                    loops_cmd::LoopSolver::new(&robot, &method, gravity, plane)
-                        .map_err(CliError::Other)?,
-                ),
+                false => Some(loops_cmd::LoopSolver::new(&robot, &method, gravity, plane)?),
             };
             if robot.floating_base.is_some() && loops.is_some() {
                 return Err(CliError::Other(
@@ -300,11 +301,11 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
             }
             let mut floating = match robot.floating_base {
                 None => None,
-                Some(_) => Some(
-                    floating_cmd::FloatingSolver::new(&robot, &method, gravity)
-                        .map_err(CliError::Other)?,
-                ),
+                Some(_) => Some(floating_cmd::FloatingSolver::new(&robot, &method, gravity)?),
             };
+            if let Some(f) = &mut floating {
+                f.default_contacts = contacts.clone();
+            }
             let line_solver: Option<&mut dyn LineSolver> = match (&mut loops, &mut floating) {
                 (Some(l), _) => Some(l),
                 (None, Some(f)) => Some(f),
@@ -321,7 +322,14 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
             };
             let name = cases.unwrap_or_else(|| "-".into());
             let mut solver = Solver::new(&robot, method, gravity);
-            let stats = solve_stream(&robot, &mut solver, line_solver, input, &name, &mut stdout)?;
+            let stats = solve_stream(
+                (&robot, &contacts),
+                &mut solver,
+                line_solver,
+                input,
+                &name,
+                &mut stdout,
+            )?;
             if stats.failed > 0 {
                 eprintln!(
                     "fgdyn: {} of {} cases failed (first at line {})",
@@ -332,23 +340,23 @@ fn run(cli: Cli) -> Result<ExitCode, CliError> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Plan { target, json } => {
-            let text = plan::run(&target.model, &target.problem, &target.contacts, json)?;
+            let text = plan::run(&target, opts, json)?;
             write_out(&mut stdout, &text)?;
             Ok(ExitCode::SUCCESS)
         }
-        Command::Viz(cmd) => viz_cmd::run(cmd, &mut stdout),
-        Command::Explain(args) => explain::run(args, &mut stdout),
-        Command::Bench(args) => bench::run(args, &mut stdout),
+        Command::Viz(cmd) => viz_cmd::run(cmd, opts, &mut stdout),
+        Command::Explain(args) => explain::run(args, opts, &mut stdout),
+        Command::Bench(args) => bench::run(args, opts, &mut stdout),
         Command::Codegen(args) => {
-            codegen_cmd::run_codegen(args, &mut stdout)?;
+            codegen_cmd::run_codegen(args, opts, &mut stdout)?;
             Ok(ExitCode::SUCCESS)
         }
         Command::Search(args) => {
-            codegen_cmd::run_search(args, &mut stdout)?;
+            codegen_cmd::run_search(args, opts, &mut stdout)?;
             Ok(ExitCode::SUCCESS)
         }
         Command::Demo { models, figures } => {
-            if let Some(file) = loops_cmd::loops_file() {
+            if let Some(file) = &opts.loops {
                 return Err(CliError::Other(format!(
                     "--loops {}: demo runs the bundled tree models; --loops applies to commands \
                      that take a MODEL",
@@ -382,9 +390,14 @@ fn default_gravity(text: Option<&str>) -> Result<Gravity, CliError> {
 }
 
 /// `inverse`, `forward`, `hybrid`.
-fn human(kind: Kind, args: &DynArgs, out: &mut impl Write) -> Result<ExitCode, CliError> {
-    let robot = crate::loops_cmd::load(&args.model)?;
-    crate::floating_cmd::reject(&robot, "with this command")?;
+fn human(
+    kind: Kind,
+    args: &DynArgs,
+    opts: &ModelOpts,
+    out: &mut impl Write,
+) -> Result<ExitCode, CliError> {
+    let robot = model::load(&args.model, opts)?;
+    model::reject_floating(&robot, "with this command")?;
     let gravity = default_gravity(args.gravity.as_deref())?;
     let method = args.method.to_method(&robot)?;
     if !robot.loop_joints.is_empty() {
@@ -495,23 +508,23 @@ struct Stats {
 /// A `solve` backend that takes a case line as a whole (closed loops, floating base).
 trait LineSolver {
     /// The output object of one case line, or the error message.
-    fn solve_line(&mut self, text: &str) -> Result<serde_json::Value, String>;
+    fn solve_line(&mut self, text: &str) -> Result<serde_json::Value, error::LineError>;
 }
 
 impl LineSolver for loops_cmd::LoopSolver {
-    fn solve_line(&mut self, text: &str) -> Result<serde_json::Value, String> {
+    fn solve_line(&mut self, text: &str) -> Result<serde_json::Value, error::LineError> {
         loops_cmd::LoopSolver::solve_line(self, text)
     }
 }
 
 impl LineSolver for floating_cmd::FloatingSolver<'_> {
-    fn solve_line(&mut self, text: &str) -> Result<serde_json::Value, String> {
+    fn solve_line(&mut self, text: &str) -> Result<serde_json::Value, error::LineError> {
         floating_cmd::FloatingSolver::solve_line(self, text)
     }
 }
 
 fn solve_stream(
-    robot: &Robot,
+    (robot, contacts): (&Robot, &[fgdyn_model::Contact]),
     solver: &mut Solver,
     mut loops: Option<&mut dyn LineSolver>,
     input: Box<dyn Read>,
@@ -559,9 +572,9 @@ fn solve_stream(
                     continue;
                 }
                 if let Some(ls) = loops.as_deref_mut() {
-                    ls.solve_line(text)
+                    ls.solve_line(text).map_err(|e| e.to_string())
                 } else {
-                    parse_json_case(robot, text)
+                    parse_json_case(robot, text, contacts)
                         .map_err(|e| e.to_string())
                         .and_then(|case| {
                             solver
