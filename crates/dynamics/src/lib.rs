@@ -45,10 +45,10 @@ mod pool;
 
 pub use batch::{solve_batch, solve_batch_into, solve_batch_joints_into, BatchWorkspace};
 pub use fgdyn_elim::OrderingMethod;
-pub use graph::second_opinion;
 /// The loop factors: a part of the graph (`graph/loops.rs`), public as `fgdyn_dynamics::loops`.
 pub use graph::loops;
 pub use graph::loops::{FactorRole, LoopProblem, LoopSpec, PlaneMode, TreeJoint};
+pub use graph::second_opinion;
 pub use graph::{
     refines, DerivativeWorkspace, Derivatives, DynamicsGraph, DynamicsPlan, Input, Output, VarKind,
     Workspace, REFINE_MAGNITUDE, REFINE_STEPS, REFINE_TOL, REFINE_VELOCITY,

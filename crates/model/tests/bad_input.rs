@@ -207,10 +207,23 @@ fn inertia_of_links_fixed_to_the_world_is_not_judged() {
 
 #[test]
 fn huge_inertia_is_still_checked() {
-    // Finite numbers whose sums overflow must not slip through the positive semi-definite test.
+    // Entries beyond 1e100 (`MAX_MAGNITUDE`) are refused before any sum of them can overflow.
     let m = error_of(&moving(
         r#"<link name="l1"><inertial><mass value="1"/>
              <inertia ixx="1e308" ixy="1.7e308" ixz="0" iyy="1e308" iyz="0" izz="1e308"/></inertial></link>"#,
+    ));
+    assert_mentions(
+        &m,
+        &[
+            "link \"l1\" <inertial>",
+            "inertia entry 1.7e308",
+            "beyond 1e100",
+        ],
+    );
+    // Large entries within the bound are still judged positive semi-definite or not.
+    let m = error_of(&moving(
+        r#"<link name="l1"><inertial><mass value="1"/>
+             <inertia ixx="1e99" ixy="1.7e99" ixz="0" iyy="1e99" iyz="0" izz="1e99"/></inertial></link>"#,
     ));
     assert_mentions(
         &m,
@@ -219,14 +232,15 @@ fn huge_inertia_is_still_checked() {
     // Huge but positive definite: accepted with its values.
     let robot = load(&moving(
         r#"<link name="l1"><inertial><mass value="1"/>
-             <inertia ixx="1e308" ixy="0" ixz="0" iyy="1e308" iyz="0" izz="1e308"/></inertial></link>"#,
+             <inertia ixx="1e99" ixy="0" ixz="0" iyy="1e99" iyz="0" izz="1e99"/></inertial></link>"#,
     ));
-    assert_eq!(robot.bodies[0].inertia.inertia_com[(0, 0)], 1e308);
+    assert_eq!(robot.bodies[0].inertia.inertia_com[(0, 0)], 1e99);
 }
 
 #[test]
 fn merged_inertia_overflow() {
-    // Each link is finite, their composite body is not.
+    // Each link is finite, their composite body would not be: now refused at the first link
+    // (masses and offsets beyond 1e100), before any merge.
     let m = error_of(&urdf(&format!(
         r#"<link name="base"/>
            <link name="a"><inertial><origin xyz="1e300 0 0"/><mass value="1e300"/></inertial></link>
@@ -241,8 +255,8 @@ fn merged_inertia_overflow() {
             "bad.urdf:",
             "link \"",
             "<inertial>",
-            "body \"a\"",
-            "not finite",
+            "the mass 1e300",
+            "beyond 1e100",
         ],
     );
 }
@@ -932,14 +946,22 @@ fn nalgebra_y() -> fgdyn_spatial::Vec3 {
 
 #[test]
 fn total_mass_overflow_is_an_error() {
-    // Each mass finite, their sum not: `info --json` printed "total_mass": null.
+    // Each mass finite, their sum not: `info --json` printed "total_mass": null. Masses beyond
+    // 1e100 kg are now refused one by one, so no sum of them overflows.
     let m = error_of(&urdf(&format!(
         r#"<link name="base"><inertial><mass value="1.5e308"/></inertial></link>
            <link name="l1"><inertial><mass value="1.5e308"/></inertial></link>
            {}"#,
         revolute("j1", "base", "l1")
     )));
-    assert_mentions(&m, &["robot \"t\"", "total mass", "not finite"]);
+    assert_mentions(
+        &m,
+        &[
+            "link \"base\" <inertial>",
+            "the mass 1.5e308",
+            "beyond 1e100",
+        ],
+    );
 }
 
 #[test]
