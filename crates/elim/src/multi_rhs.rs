@@ -16,6 +16,15 @@
 //! * stacked (QR) step with hard rows only: the same Householder QR of `[A_x | R]` again (the
 //!   generic orderings of a floating base take these), `C = R_x⁻¹ (Qᵀ R)[..d]`.
 //!
+//! **Column sparsity** ([`Plan::set_rhs_sparsity`]): when the caller knows at plan time which
+//! columns of each factor's right-hand side can be non-zero (a derivative column of `q_j` lives
+//! on the subtree of joint `j`), the pattern is propagated once through the steps (a gathered
+//! factor has the union of its source's and the pivot's columns, a conditional's solution rows
+//! the union of its own and its parents') and every operation above runs over the runs of
+//! non-zero columns of the block it writes. Without a pattern every block has the one run
+//! `[0, k)`, the readable dense form the sparse one is tested against
+//! (`tests/multi_rhs.rs`).
+//!
 //! Stacked steps with soft rows are not replayed ([`ElimError::Unsupported`]). The workspace must have [`Workspace::set_keep_factors`] on, so
 //! that compiled plans run the general executor, which keeps every eliminated factor.
 //!
@@ -49,6 +58,103 @@ pub struct RhsWorkspace {
     plan_arena: usize,
     /// For the plan's QR fallback (used when the last solve fell back to it).
     fallback: Option<Box<RhsWorkspace>>,
+    /// The columns that can be non-zero, as runs `[lo, hi)`, per slot: plan factor `f` (slot
+    /// `f`), the block `C` of conditional `s` (slot `nf + s`) and its solution rows `X` (slot
+    /// `nf + nc + s`); every slot `[(0, k)]` until [`Plan::set_rhs_sparsity`].
+    runs: Vec<(u32, u32)>,
+    /// Slot `i`'s runs are `runs[runs_off[i]..runs_off[i + 1]]`.
+    runs_off: Vec<usize>,
+    /// The conditional whose frontal holds each scalar of the solution.
+    row_cond: Vec<u32>,
+    /// Whether [`Plan::set_rhs_sparsity`] declared a pattern (checked in debug builds).
+    sparse: bool,
+}
+
+/// The runs of slot `i` (see [`RhsWorkspace::runs`]).
+#[inline(always)]
+fn runs_of<'a>(runs: &'a [(u32, u32)], runs_off: &[usize], i: usize) -> &'a [(u32, u32)] {
+    &runs[runs_off[i]..runs_off[i + 1]]
+}
+
+/// `dst[c] −= a · src[c]` for the columns `c` of the runs (one row of `k` columns).
+#[inline(always)]
+fn axpy_runs(dst: &mut [f64], src: &[f64], a: f64, runs: &[(u32, u32)]) {
+    for &(lo, hi) in runs {
+        let (lo, hi) = (lo as usize, hi as usize);
+        for (x, y) in dst[lo..hi].iter_mut().zip(&src[lo..hi]) {
+            *x -= a * y;
+        }
+    }
+}
+
+/// `D −= A C` for a fixed-size block `A` (`R × L`, column-major) and the columns of the runs
+/// of `D` (`R × k`) and `C` (`L × k`), both row-major: four columns at a time in registers
+/// (the same sums as `axpy_runs` over `l`, in another order).
+#[inline(always)]
+fn gemm_sub_runs<const R: usize, const L: usize>(
+    db: &mut [f64],
+    a: &[f64],
+    cb: &[f64],
+    k: usize,
+    runs: &[(u32, u32)],
+) {
+    let a: &[f64] = &a[..R * L];
+    let db = &mut db[..R * k];
+    let cb = &cb[..L * k];
+    for &(lo, hi) in runs {
+        let (mut c, hi) = (lo as usize, hi as usize);
+        while c + 4 <= hi {
+            let mut cr = [[0.0; 4]; L];
+            for (l, row) in cr.iter_mut().enumerate() {
+                row.copy_from_slice(&cb[l * k + c..l * k + c + 4]);
+            }
+            for i in 0..R {
+                let mut acc = [0.0; 4];
+                for (l, row) in cr.iter().enumerate() {
+                    let ail = a[l * R + i];
+                    for t in 0..4 {
+                        acc[t] += ail * row[t];
+                    }
+                }
+                let d = &mut db[i * k + c..i * k + c + 4];
+                for t in 0..4 {
+                    d[t] -= acc[t];
+                }
+            }
+            c += 4;
+        }
+        for c in c..hi {
+            for i in 0..R {
+                let mut acc = 0.0;
+                for l in 0..L {
+                    acc += a[l * R + i] * cb[l * k + c];
+                }
+                db[i * k + c] -= acc;
+            }
+        }
+    }
+}
+
+/// The column masks of every slot as runs `[lo, hi)`, and their offsets.
+fn to_runs(masks: &[Vec<bool>]) -> (Vec<(u32, u32)>, Vec<usize>) {
+    let (mut runs, mut off) = (Vec::new(), Vec::with_capacity(masks.len() + 1));
+    for m in masks {
+        off.push(runs.len());
+        let mut c = 0;
+        while c < m.len() {
+            if m[c] {
+                let lo = c;
+                while c < m.len() && m[c] {
+                    c += 1;
+                }
+                runs.push((lo as u32, c as u32));
+            } else {
+                c += 1;
+            }
+        }
+    }
+    off.push(runs.len());
+    (runs, off)
 }
 
 impl RhsWorkspace {
@@ -99,35 +205,22 @@ impl Plan {
         let mut gain_off = Vec::with_capacity(self.conditionals.len());
         let mut dmax = 0;
         let mut dense_scratch = 0;
-        let mut flops = 0u64;
-        let ku = k as u64;
         for (c, step) in self.conditionals.iter().zip(&self.steps) {
             gain_off.push(len);
             len += c.dim * k;
             dmax = dmax.max(c.dim);
-            let d = c.dim as u64;
-            match &step.num {
-                NumStep::Subst { lu, targets, .. } => {
-                    if lu.is_some() {
-                        flops += d * d * d / 3 + d * d * ku;
-                    }
-                    for t in targets {
-                        let r = self.factors[t.src].rows as u64;
-                        flops += if t.ax.is_some() { r * ku } else { r * d * ku };
-                    }
-                }
-                NumStep::Dense(ds) => {
-                    // QR of the frontal columns again, applied to the k columns, then R⁻¹.
-                    let r = ds.r_h as u64;
-                    flops += 2 * r * d * d + 2 * r * d * ku + d * d * ku / 2;
-                    dense_scratch = dense_scratch.max(ds.r_h * (c.dim + k));
-                }
+            if let NumStep::Dense(ds) = &step.num {
+                dense_scratch = dense_scratch.max(ds.r_h * (c.dim + k));
             }
-            flops += d * c.parent_cols.len() as u64 * ku;
         }
         let scratch_off = len;
         len += (dmax * (dmax + k)).max(dense_scratch);
-        RhsWorkspace {
+        let mut row_cond = vec![0u32; self.solution_len];
+        for (s, c) in self.conditionals.iter().enumerate() {
+            row_cond[c.frontal_offset..c.frontal_offset + c.dim].fill(s as u32);
+        }
+        let slots = nf + 2 * self.conditionals.len();
+        let mut rws = RhsWorkspace {
             k,
             factor_off,
             gain_off,
@@ -135,13 +228,141 @@ impl Plan {
             original_len,
             r: vec![0.0; len],
             x: vec![0.0; self.solution_len * k],
-            flops,
+            flops: 0,
             plan_arena: self.arena_len,
             fallback: self
                 .fallback
                 .as_ref()
                 .map(|f| Box::new(f.new_rhs_workspace(k))),
+            runs: vec![(0, k as u32); slots],
+            runs_off: (0..=slots).collect(),
+            row_cond,
+            sparse: false,
+        };
+        rws.flops = self.rhs_flops(&rws);
+        rws
+    }
+
+    /// Multiply-adds of one [`Plan::solve_rhs_into`] with the column runs of `rws`.
+    fn rhs_flops(&self, rws: &RhsWorkspace) -> u64 {
+        let nf = self.factors.len();
+        let nc = self.conditionals.len() as u64;
+        let width = |i: usize| -> u64 {
+            runs_of(&rws.runs, &rws.runs_off, i)
+                .iter()
+                .map(|&(lo, hi)| (hi - lo) as u64)
+                .sum()
+        };
+        let mut flops = 0u64;
+        for (s, (c, step)) in self.conditionals.iter().zip(&self.steps).enumerate() {
+            let d = c.dim as u64;
+            let kc = width(nf + s);
+            match &step.num {
+                NumStep::Subst { lu, targets, .. } => {
+                    if lu.is_some() {
+                        flops += d * d * d / 3 + d * d * kc;
+                    }
+                    for t in targets {
+                        let r = self.factors[t.src].rows as u64;
+                        flops += if t.ax.is_some() { r * kc } else { r * d * kc };
+                    }
+                }
+                NumStep::Dense(ds) => {
+                    // QR of the frontal columns again, applied to the k columns, then R⁻¹.
+                    let (r, ku) = (ds.r_h as u64, rws.k as u64);
+                    flops += 2 * r * d * d + 2 * r * d * ku + d * d * ku / 2;
+                }
+            }
+            for &pc in &c.parent_cols {
+                flops += d * width(nf + nc as usize + rws.row_cond[pc] as usize);
+            }
         }
+        flops
+    }
+
+    /// Declares which right-hand-side columns of each graph factor can be non-zero
+    /// (`nonzero[f][c]` for graph factor `f` and column `c`, one entry per graph factor, each of
+    /// length `k`): structurally, for every later call — the caller then writes no other
+    /// entries (checked in debug builds). The pattern is propagated once through the plan's
+    /// steps (a gathered factor takes the union of its source's and the pivot's columns, a
+    /// conditional's solution rows the union of its own and its parents'), and every operation
+    /// of [`Plan::solve_rhs_into`] then runs over the non-zero columns only; the results are
+    /// the same. Allocates (call it once, after [`Plan::new_rhs_workspace`]).
+    ///
+    /// Errors: [`ElimError::SizeMismatch`] for a workspace of another plan or a pattern of the
+    /// wrong shape.
+    pub fn set_rhs_sparsity(
+        &self,
+        rws: &mut RhsWorkspace,
+        nonzero: &[Vec<bool>],
+    ) -> Result<(), ElimError> {
+        let k = rws.k;
+        let originals = self
+            .factors
+            .iter()
+            .take_while(|f| matches!(f.origin, crate::plan::FactorOrigin::Original(_)))
+            .count();
+        if rws.plan_arena != self.arena_len || rws.factor_off.len() != self.factors.len() + 1 {
+            return Err(ElimError::SizeMismatch {
+                what: "rhs workspace",
+                expected: self.factors.len() + 1,
+                got: rws.factor_off.len(),
+            });
+        }
+        if nonzero.len() != originals || nonzero.iter().any(|m| m.len() != k) {
+            return Err(ElimError::SizeMismatch {
+                what: "rhs sparsity pattern (graph factors x columns)",
+                expected: originals * k,
+                got: nonzero.iter().map(Vec::len).sum(),
+            });
+        }
+        let (nf, nc) = (self.factors.len(), self.conditionals.len());
+        let mut masks = vec![vec![false; k]; nf + 2 * nc];
+        masks[..originals].clone_from_slice(nonzero);
+        let union = |dst: &mut Vec<bool>, src: &[bool]| {
+            for (d, &s) in dst.iter_mut().zip(src) {
+                *d |= s;
+            }
+        };
+        for (s, step) in self.steps.iter().enumerate() {
+            match &step.num {
+                NumStep::Subst { pivot, targets, .. } => {
+                    masks[nf + s] = masks[*pivot].clone();
+                    for t in targets {
+                        let mut m = masks[t.src].clone();
+                        union(&mut m, &masks[nf + s]);
+                        masks[t.dst] = m;
+                    }
+                }
+                NumStep::Dense(ds) => {
+                    masks[nf + s] = vec![true; k];
+                    if let Some(f) = ds.out_hard {
+                        masks[f] = vec![true; k];
+                    }
+                }
+            }
+        }
+        for (s, cond) in self.conditionals.iter().enumerate().rev() {
+            let mut m = masks[nf + s].clone();
+            for &pc in &cond.parent_cols {
+                let p = nf + nc + rws.row_cond[pc] as usize;
+                let mp = masks[p].clone();
+                union(&mut m, &mp);
+            }
+            masks[nf + nc + s] = m;
+        }
+        let (runs, runs_off) = to_runs(&masks);
+        rws.runs = runs;
+        rws.runs_off = runs_off;
+        rws.sparse = true;
+        // Blocks are zero outside their columns from here on (see `solve_rhs_into`).
+        rws.r.fill(0.0);
+        rws.x.fill(0.0);
+        rws.flops = self.rhs_flops(rws);
+        if let (Some(fp), Some(fr)) = (self.fallback.as_deref(), rws.fallback.as_deref_mut()) {
+            fp.set_rhs_sparsity(fr, nonzero)?;
+        }
+        Ok(())
     }
 
     /// Solves `A X = R` for the `k` right-hand sides written into `rws`, with the `A` that the
@@ -211,9 +432,35 @@ impl Plan {
                     .into(),
             ));
         }
+        #[cfg(debug_assertions)]
+        if rws.sparse {
+            // The caller wrote no entry outside the declared pattern.
+            for f in 0..self.factors.len() {
+                let (s, e) = (rws.factor_off[f], rws.factor_off[f + 1]);
+                if s >= rws.original_len {
+                    break;
+                }
+                let runs = runs_of(&rws.runs, &rws.runs_off, f);
+                for (i, v) in rws.r[s..e].iter().enumerate() {
+                    let c = (i % rws.k) as u32;
+                    debug_assert!(
+                        *v == 0.0 || runs.iter().any(|&(lo, hi)| lo <= c && c < hi),
+                        "right-hand side of factor {f}, column {c}: {v} outside the pattern"
+                    );
+                }
+            }
+        }
         let a = &ws.arena[..];
         let k = rws.k;
+        let nf = self.factors.len();
+        let nc = self.conditionals.len();
+        // Every block is zero outside its runs (the graph's by the caller's pattern, the
+        // others because they are only ever written on their runs), so each operation below
+        // touches the runs of the block it writes, or of the operand that can be non-zero.
+        let (runs, runs_off) = (&rws.runs[..], &rws.runs_off[..]);
         let r = &mut rws.r[..];
+        // The plan factors' blocks come first, the conditionals' `C` (and the scratch) after.
+        let fac_end = rws.factor_off[nf];
         for (s, step) in self.steps.iter().enumerate() {
             let cond = &self.conditionals[s];
             let d = cond.dim;
@@ -239,22 +486,36 @@ impl Plan {
             };
             let pf = &self.factors[*pivot];
             let poff = rws.factor_off[*pivot];
+            let c_runs = runs_of(runs, runs_off, nf + s);
             match lu {
                 None => {
-                    for i in 0..d * k {
-                        r[goff + i] = sign * r[poff + i];
+                    let (fac, gains) = r.split_at_mut(fac_end);
+                    let (cb, pb) = (&mut gains[goff - fac_end..][..d * k], &fac[poff..][..d * k]);
+                    for i in 0..d {
+                        for &(lo, hi) in c_runs {
+                            let (lo, hi) = (i * k + lo as usize, i * k + hi as usize);
+                            for (c, p) in cb[lo..hi].iter_mut().zip(&pb[lo..hi]) {
+                                *c = sign * p;
+                            }
+                        }
                     }
                 }
                 Some(xcol) => {
                     // [A_x | R_pivot] row-major in the scratch, LU with partial pivoting,
-                    // then C = U⁻¹ (L⁻¹ P R).
+                    // then C = U⁻¹ (L⁻¹ P R); the R part on the pivot's runs only.
                     let so = rws.scratch_off;
                     let w = d + k;
                     for i in 0..d {
                         for j in 0..d {
                             r[so + i * w + j] = a[pf.offset + (xcol + j) * pf.rows + i];
                         }
-                        r.copy_within(poff + i * k..poff + (i + 1) * k, so + i * w + d);
+                        for &(lo, hi) in c_runs {
+                            let (lo, hi) = (lo as usize, hi as usize);
+                            r.copy_within(
+                                poff + i * k + lo..poff + i * k + hi,
+                                so + i * w + d + lo,
+                            );
+                        }
                     }
                     for c in 0..d {
                         let p = (c..d)
@@ -276,20 +537,27 @@ impl Plan {
                         for i in c + 1..d {
                             let l = r[so + i * w + c] / piv;
                             if l != 0.0 {
-                                for j in c + 1..w {
+                                for j in c + 1..d {
                                     r[so + i * w + j] -= l * r[so + c * w + j];
+                                }
+                                for &(lo, hi) in c_runs {
+                                    for j in d + lo as usize..d + hi as usize {
+                                        r[so + i * w + j] -= l * r[so + c * w + j];
+                                    }
                                 }
                             }
                         }
                     }
                     for i in (0..d).rev() {
                         let inv = 1.0 / r[so + i * w + i];
-                        for c in 0..k {
-                            let mut v = r[so + i * w + d + c];
-                            for j in i + 1..d {
-                                v -= r[so + i * w + j] * r[goff + j * k + c];
+                        for &(lo, hi) in c_runs {
+                            for c in lo as usize..hi as usize {
+                                let mut v = r[so + i * w + d + c];
+                                for j in i + 1..d {
+                                    v -= r[so + i * w + j] * r[goff + j * k + c];
+                                }
+                                r[goff + i * k + c] = v * inv;
                             }
-                            r[goff + i * k + c] = v * inv;
                         }
                     }
                 }
@@ -297,24 +565,48 @@ impl Plan {
             for t in targets {
                 let rows = self.factors[t.src].rows;
                 let (so, dof) = (rws.factor_off[t.src], rws.factor_off[t.dst]);
-                r.copy_within(so..so + rows * k, dof);
+                // The source on the destination's runs (zero where the source has none).
+                match runs_of(runs, runs_off, t.dst) {
+                    &[(0, hi)] if hi as usize == k => r.copy_within(so..so + rows * k, dof),
+                    dst_runs => {
+                        for &(lo, hi) in dst_runs {
+                            let (lo, hi) = (lo as usize, hi as usize);
+                            for i in 0..rows {
+                                r.copy_within(so + i * k + lo..so + i * k + hi, dof + i * k + lo);
+                            }
+                        }
+                    }
+                }
+                let (fac, gains) = r.split_at_mut(fac_end);
+                let cb = &gains[goff - fac_end..][..d * k];
+                let db = &mut fac[dof..][..rows * k];
                 match t.ax {
                     Some(sg) => {
-                        for i in 0..rows * k {
-                            r[dof + i] -= sg * r[goff + i];
+                        for i in 0..rows {
+                            axpy_runs(&mut db[i * k..][..k], &cb[i * k..][..k], sg, c_runs);
                         }
+                    }
+                    None if (rows, d) == (6, 6) => {
+                        let col = self.factors[t.src].offset + t.xcol * rows;
+                        gemm_sub_runs::<6, 6>(db, &a[col..col + 36], cb, k, c_runs);
+                    }
+                    None if (rows, d) == (1, 6) => {
+                        let col = self.factors[t.src].offset + t.xcol * rows;
+                        gemm_sub_runs::<1, 6>(db, &a[col..col + 6], cb, k, c_runs);
+                    }
+                    None if (rows, d) == (6, 1) => {
+                        let col = self.factors[t.src].offset + t.xcol * rows;
+                        gemm_sub_runs::<6, 1>(db, &a[col..col + 6], cb, k, c_runs);
                     }
                     None => {
                         let sf = &self.factors[t.src];
                         for l in 0..d {
                             let col = sf.offset + (t.xcol + l) * rows;
+                            let cl = &cb[l * k..][..k];
                             for i in 0..rows {
                                 let aij = a[col + i];
                                 if aij != 0.0 {
-                                    let (dst, src) = (dof + i * k, goff + l * k);
-                                    for c in 0..k {
-                                        r[dst + c] -= aij * r[src + c];
-                                    }
+                                    axpy_runs(&mut db[i * k..][..k], cl, aij, c_runs);
                                 }
                             }
                         }
@@ -328,16 +620,29 @@ impl Plan {
             let d = cond.dim;
             let fo = cond.frontal_offset;
             let goff = rws.gain_off[s];
-            x[fo * k..(fo + d) * k].copy_from_slice(&r[goff..goff + d * k]);
+            for &(lo, hi) in runs_of(runs, runs_off, nf + nc + s) {
+                let (lo, hi) = (lo as usize, hi as usize);
+                for i in 0..d {
+                    x[(fo + i) * k + lo..(fo + i) * k + hi]
+                        .copy_from_slice(&r[goff + i * k + lo..goff + i * k + hi]);
+                }
+            }
             for (j, &pc) in cond.parent_cols.iter().enumerate() {
                 let g = cond.offset + j * d;
+                let p_runs = runs_of(runs, runs_off, nf + nc + rws.row_cond[pc] as usize);
                 for i in 0..d {
                     let kij = a[g + i];
                     if kij != 0.0 {
+                        // The frontal's row and its parent's (another variable's) row.
                         let (dst, src) = ((fo + i) * k, pc * k);
-                        for c in 0..k {
-                            x[dst + c] -= kij * x[src + c];
-                        }
+                        let (xd, xs) = if dst < src {
+                            let (lo, hi) = x.split_at_mut(src);
+                            (&mut lo[dst..dst + k], &hi[..k])
+                        } else {
+                            let (lo, hi) = x.split_at_mut(dst);
+                            (&mut hi[..k], &lo[src..src + k])
+                        };
+                        axpy_runs(xd, xs, kij, p_runs);
                     }
                 }
             }

@@ -56,9 +56,9 @@
 //! coordinates would add the closure factors' linearisations and the dependent coordinates'
 //! sensitivity to the same right-hand-side matrix).
 
-use super::{elim_err, get_vec6, DynamicsPlan, FillJoint, Input, Output, Workspace};
+use super::{elim_err, get_vec6, BaseFill, DynamicsPlan, FillJoint, Input, Output, Workspace};
 use crate::{DynamicsError, Known};
-use fgdyn_elim::RhsWorkspace;
+use fgdyn_elim::{FactorId, RhsWorkspace};
 use fgdyn_model::floating::{self, ROOT_NQ, ROOT_NV};
 use fgdyn_spatial::{ad_mul, ad_transpose_mul, Pose, Twist, Vec3};
 use nalgebra::DMatrix;
@@ -97,12 +97,65 @@ impl Derivatives {
 pub struct DerivativeWorkspace {
     ws: Workspace,
     rhs: RhsWorkspace,
+    sc: FillScratch,
+}
+
+/// Per-body scratch of the right-hand-side fill.
+#[derive(Clone, Debug)]
+struct FillScratch {
     parent_T_body: Vec<Pose>,
     g_twist: Vec<Twist>,
     accel_in: Vec<Twist>,
     dtwist: Vec<Twist>,
     dgravity: Vec<Twist>,
     in_subtree: Vec<bool>,
+}
+
+/// The floating base's state in the fill: its layout, `V_0`, `V̇_0` and `γ_0`.
+type BaseState<'a> = (&'a BaseFill, Twist, Twist, Twist);
+
+/// The column of input `entry` (of q̇, in `info` order) of one kind (`0` q, `1` q̇, `2` the
+/// known value) in the right-hand-side matrix: the three inputs of one entry side by side, so
+/// that the columns of a body's ancestors (where a q_j column is non-zero) form few runs.
+#[inline(always)]
+fn column(kind: usize, entry: usize) -> usize {
+    3 * entry + kind
+}
+
+/// Where the right-hand-side fill writes: the right-hand sides themselves, or the recorder of
+/// their structural pattern (which columns of which factor are ever written), one code for
+/// both so that the pattern cannot disagree with the fill.
+trait RhsSink {
+    /// Adds the 6-vector `v` to column `c` of a 6-row factor.
+    fn add(&mut self, f: FactorId, c: usize, v: &Twist);
+    /// Sets entry `c` of a 1-row factor.
+    fn set(&mut self, f: FactorId, c: usize, v: f64);
+}
+
+impl RhsSink for RhsWorkspace {
+    #[inline(always)]
+    fn add(&mut self, f: FactorId, c: usize, v: &Twist) {
+        let k = self.cols();
+        add_col(self.rhs_mut(f), k, c, v);
+    }
+    #[inline(always)]
+    fn set(&mut self, f: FactorId, c: usize, v: f64) {
+        self.rhs_mut(f)[c] = v;
+    }
+}
+
+/// The structural pattern: `written[f][c]` for graph factor `f` and column `c`.
+struct PatternSink {
+    written: Vec<Vec<bool>>,
+}
+
+impl RhsSink for PatternSink {
+    fn add(&mut self, f: FactorId, c: usize, _: &Twist) {
+        self.written[f.0][c] = true;
+    }
+    fn set(&mut self, f: FactorId, c: usize, _: f64) {
+        self.written[f.0][c] = true;
+    }
 }
 
 impl DerivativeWorkspace {
@@ -122,20 +175,61 @@ fn add_col(block: &mut [f64], k: usize, c: usize, v: &Twist) {
 
 impl DynamicsPlan {
     /// Buffers for [`DynamicsPlan::derivatives_into`].
+    ///
+    /// The structural pattern of the right-hand sides (the columns of `q_j` and `q̇_j` live on
+    /// the subtree of joint `j`, a known value's on one factor) is recorded here once, by the
+    /// fill itself, and handed to [`fgdyn_elim::Plan::set_rhs_sparsity`], so that every call
+    /// skips the structural zeros.
     pub fn new_derivative_workspace(&self) -> DerivativeWorkspace {
         let (n, nv) = (self.graph.robot.dof(), self.graph.robot.nv());
         let mut ws = self.new_workspace();
         ws.elim.set_keep_factors(true);
-        DerivativeWorkspace {
+        let mut dws = DerivativeWorkspace {
             ws,
             rhs: self.plan.new_rhs_workspace(3 * nv),
-            parent_T_body: vec![Pose::identity(); n],
-            g_twist: vec![Twist::zeros(); n],
-            accel_in: vec![Twist::zeros(); n],
-            dtwist: vec![Twist::zeros(); n],
-            dgravity: vec![Twist::zeros(); n],
-            in_subtree: vec![false; n],
+            sc: FillScratch {
+                parent_T_body: vec![Pose::identity(); n],
+                g_twist: vec![Twist::zeros(); n],
+                accel_in: vec![Twist::zeros(); n],
+                dtwist: vec![Twist::zeros(); n],
+                dgravity: vec![Twist::zeros(); n],
+                in_subtree: vec![false; n],
+            },
+        };
+        // The pattern: the fill at rest (its writes depend on the structure only).
+        let (out, zeros) = (self.new_output(), vec![0.0; nv]);
+        let gravity_body = vec![Vec3::zeros(); n];
+        let base = self
+            .layout
+            .base
+            .as_ref()
+            .map(|b| (b, Twist::zeros(), Twist::zeros(), Twist::zeros()));
+        let mut pattern = PatternSink {
+            written: vec![vec![false; 3 * nv]; self.graph.graph.num_factors()],
+        };
+        if self.has_derivatives() {
+            self.fill_rhs(
+                &mut dws.sc,
+                &gravity_body,
+                &zeros,
+                &out,
+                base.as_ref(),
+                &mut pattern,
+            );
+            // Same plan, same graph: the shapes agree.
+            let _ = self.plan.set_rhs_sparsity(&mut dws.rhs, &pattern.written);
         }
+        dws
+    }
+
+    /// Whether [`DynamicsPlan::derivatives_into`] covers this problem: a tree (no loops or
+    /// contacts) with exactly one of q̈, τ given per joint (the root joint's 6 entries one).
+    fn has_derivatives(&self) -> bool {
+        let g = &self.graph;
+        let exactly_one = |j: &crate::TreeJoint| j.qdd_known() != j.tau_known();
+        g.loops.is_empty()
+            && g.problem.joints.iter().all(exactly_one)
+            && (g.base.is_none() || exactly_one(&g.problem.root))
     }
 
     /// Solves one state like [`DynamicsPlan::solve_into`] and writes the Jacobians of the
@@ -163,11 +257,7 @@ impl DynamicsPlan {
         d: &mut Derivatives,
     ) -> Result<(), DynamicsError> {
         let g = &self.graph;
-        let exactly_one = |j: &crate::TreeJoint| j.qdd_known() != j.tau_known();
-        let tree = g.loops.is_empty()
-            && g.problem.joints.iter().all(exactly_one)
-            && (g.base.is_none() || exactly_one(&g.problem.root));
-        if !tree {
+        if !self.has_derivatives() {
             return Err(DynamicsError::Unsupported(format!(
                 "derivatives of {} on robot \"{}\": only tree problems (no loops or contacts, \
                  one of q̈, τ given per joint, the root joint's 6 entries included) have \
@@ -178,7 +268,7 @@ impl DynamicsPlan {
         }
         self.solve_into(&mut dws.ws, input, out)?;
         let robot = &g.robot;
-        let (n, nv) = (robot.dof(), robot.nv());
+        let nv = robot.nv();
         let (oq, ov) = match g.base {
             Some(_) => (ROOT_NQ, ROOT_NV),
             None => (0, 0),
@@ -190,7 +280,7 @@ impl DynamicsPlan {
         {
             *d = Derivatives::new(nv);
         }
-        let (q, qd) = (&input.q[oq..], &input.qd[ov..]);
+        let q = &input.q[oq..];
         // The floating base: V_0 = q̇_root, V̇_0 (given or solved), γ_0 = [0; R_0ᵀ g].
         let base = match &self.layout.base {
             None => None,
@@ -207,147 +297,20 @@ impl DynamicsPlan {
         };
         let vdot_root = base.as_ref().map_or(input.base_accel, |b| b.2);
         // Per body: the joint transform, G V, a = Ad V̇_p and γ = [0; g_i].
+        let sc = &mut dws.sc;
         for (i, f) in self.layout.fill.iter().enumerate() {
             let t = robot.joint_transform(i, q[i]);
             let vdot_parent = match f.parent {
                 Some(p) => out.twist_accel[p],
                 None => vdot_root,
             };
-            dws.accel_in[i] = t.inv_act_twist(&vdot_parent);
-            dws.g_twist[i] = f.inertia.mul_twist(&out.twist[i]);
-            dws.parent_T_body[i] = t;
+            sc.accel_in[i] = t.inv_act_twist(&vdot_parent);
+            sc.g_twist[i] = f.inertia.mul_twist(&out.twist[i]);
+            sc.parent_T_body[i] = t;
         }
-        let base_factor = g.base.as_ref().map(|b| b.factor);
         let rws = &mut dws.rhs;
         rws.clear_rhs();
-        for j in 0..n {
-            let fj = &self.layout.fill[j];
-            let axis = screw_axis(fj);
-            let gamma_j = gravity_twist(&dws.ws.gravity_body[j]);
-            // Columns ov + j (q_j) and nv + ov + j (q̇_j), body by body over the subtree of j.
-            for pass in 0..2 {
-                let col = pass * nv + ov + j;
-                for i in j..n {
-                    let f = &self.layout.fill[i];
-                    let inside = i == j || f.parent.is_some_and(|p| p >= j && dws.in_subtree[p]);
-                    dws.in_subtree[i] = inside;
-                    if !inside {
-                        continue;
-                    }
-                    let v = &out.twist[i];
-                    let (dv, dgamma) = if i == j {
-                        if pass == 0 {
-                            (ad_mul(v, &axis), ad_mul(&gamma_j, &axis))
-                        } else {
-                            (axis, Twist::zeros())
-                        }
-                    } else {
-                        let t = &dws.parent_T_body[i];
-                        let p = f.parent.unwrap_or(j);
-                        (
-                            t.inv_act_twist(&dws.dtwist[p]),
-                            t.inv_act_twist(&dws.dgravity[p]),
-                        )
-                    };
-                    dws.dtwist[i] = dv;
-                    dws.dgravity[i] = dgamma;
-                    let s = screw_axis(f) * input.qd[ov + i];
-                    // (5)
-                    let mut r5 = ad_mul(&dv, &s);
-                    if i == j {
-                        r5 += if pass == 0 {
-                            ad_mul(&dws.accel_in[j], &axis)
-                        } else {
-                            ad_mul(v, &axis)
-                        };
-                    }
-                    add_col(rws.rhs_mut(g.accel_factor[i]), k, col, &r5);
-                    // (6)
-                    let mut r6 = ad_transpose_mul(&dv, &dws.g_twist[i])
-                        + ad_transpose_mul(v, &f.inertia.mul_twist(&dv));
-                    if pass == 0 {
-                        r6 += f.inertia.mul_twist(&dgamma);
-                    }
-                    add_col(rws.rhs_mut(g.wrench_factor[i]), k, col, &r6);
-                }
-                if pass == 0 {
-                    // ∂Ad(T_{j,p})ᵀ/∂q_j F_j in the (6) of the parent (or of the floating base).
-                    let parent_factor = match fj.parent {
-                        Some(p) => Some(g.wrench_factor[p]),
-                        None => base_factor,
-                    };
-                    if let Some(pf) = parent_factor {
-                        let w = dws.parent_T_body[j]
-                            .act_wrench(&ad_transpose_mul(&axis, &out.wrench[j]));
-                        add_col(rws.rhs_mut(pf), k, col, &w);
-                    }
-                }
-            }
-            // Column 2nv + ov + j: the known value of joint j.
-            let col = 2 * nv + ov + j;
-            match g.known[j] {
-                Known::Qdd => add_col(rws.rhs_mut(g.accel_factor[j]), k, col, &axis),
-                Known::Tau => rws.rhs_mut(g.torque_factor[j])[col] = 1.0,
-            }
-        }
-        if let (Some((b, v0, _, gamma0)), Some(bf)) = (&base, base_factor) {
-            let gv0 = b.inertia.mul_twist(v0);
-            // The root's q columns 3..6 (dω): dγ_0 = ad(γ_0) [dω; 0], dγ_i = Ad(T_{i,p}) dγ_p,
-            // (6) of every body += G_i dγ_i. The columns 0..3 (dv) are zero.
-            for a in 0..3 {
-                let col = ROOT_NV / 2 + a;
-                let mut xi = Twist::zeros();
-                xi[a] = 1.0;
-                let dgamma0 = ad_mul(gamma0, &xi);
-                add_col(rws.rhs_mut(bf), k, col, &b.inertia.mul_twist(&dgamma0));
-                for (i, f) in self.layout.fill.iter().enumerate() {
-                    let dgamma_p = f.parent.map_or(dgamma0, |p| dws.dgravity[p]);
-                    let dgamma = dws.parent_T_body[i].inv_act_twist(&dgamma_p);
-                    dws.dgravity[i] = dgamma;
-                    add_col(
-                        rws.rhs_mut(g.wrench_factor[i]),
-                        k,
-                        col,
-                        &f.inertia.mul_twist(&dgamma),
-                    );
-                }
-            }
-            for c in 0..ROOT_NV {
-                let mut unit = [0.0; ROOT_NV];
-                unit[c] = 1.0;
-                let e = floating::twist_from_v(&unit);
-                // The root's q̇ column c: dV_0 = e, dV_i = Ad(T_{i,p}) dV_p; (5) of every body
-                // += ad(dV_i) S_i, (6) of every body (the base's included) += ad(dV_i)ᵀ G_i V_i
-                // + ad(V_i)ᵀ G_i dV_i.
-                let col = nv + c;
-                let r6 =
-                    ad_transpose_mul(&e, &gv0) + ad_transpose_mul(v0, &b.inertia.mul_twist(&e));
-                add_col(rws.rhs_mut(bf), k, col, &r6);
-                for (i, f) in self.layout.fill.iter().enumerate() {
-                    let dv_p = f.parent.map_or(e, |p| dws.dtwist[p]);
-                    let dv = dws.parent_T_body[i].inv_act_twist(&dv_p);
-                    dws.dtwist[i] = dv;
-                    let v = &out.twist[i];
-                    let r5 = ad_mul(&dv, &(screw_axis(f) * qd[i]));
-                    add_col(rws.rhs_mut(g.accel_factor[i]), k, col, &r5);
-                    let r6 = ad_transpose_mul(&dv, &dws.g_twist[i])
-                        + ad_transpose_mul(v, &f.inertia.mul_twist(&dv));
-                    add_col(rws.rhs_mut(g.wrench_factor[i]), k, col, &r6);
-                }
-                // The root's known column c: q̈_root (V̇_0 = e: + Ad(T_{c,0}) e in the (5) of
-                // the base's children, − G_0 e in the base's (6)) or τ_root (F_0 = e).
-                let col = 2 * nv + c;
-                if b.qdd_known {
-                    for &ch in &robot.base_children {
-                        let a = dws.parent_T_body[ch].inv_act_twist(&e);
-                        add_col(rws.rhs_mut(g.accel_factor[ch]), k, col, &a);
-                    }
-                    add_col(rws.rhs_mut(bf), k, col, &(-b.inertia.mul_twist(&e)));
-                } else {
-                    add_col(rws.rhs_mut(bf), k, col, &floating::wrench_from_tau(&unit));
-                }
-            }
-        }
+        self.fill_rhs(sc, &dws.ws.gravity_body, input.qd, out, base.as_ref(), rws);
         self.plan
             .solve_rhs_into(&dws.ws.elim, rws)
             .map_err(|e| elim_err(g, "derivatives", e))?;
@@ -355,9 +318,9 @@ impl DynamicsPlan {
         let mut put_row = |row: usize, s: usize| {
             let src = &x[s * k..(s + 1) * k];
             for c in 0..nv {
-                d.d_solved_d_q[(row, c)] = src[c];
-                d.d_solved_d_qd[(row, c)] = src[nv + c];
-                d.d_solved_d_known[(row, c)] = src[2 * nv + c];
+                d.d_solved_d_q[(row, c)] = src[column(0, c)];
+                d.d_solved_d_qd[(row, c)] = src[column(1, c)];
+                d.d_solved_d_known[(row, c)] = src[column(2, c)];
             }
         };
         for (i, &[_, _, s]) in self.layout.solution.iter().enumerate() {
@@ -383,6 +346,151 @@ impl DynamicsPlan {
             }
         }
         Ok(())
+    }
+
+    /// Writes the `3 nv` right-hand sides `∂b/∂θ − (∂A/∂θ) x` of every factor into `sink`
+    /// (module docs), from the solve's twists and wrenches in `out` and the per-body values in
+    /// `sc` (`parent_T_body`, `g_twist`, `accel_in`).
+    // Body indices address several per-body arrays at once.
+    #[allow(clippy::needless_range_loop)]
+    fn fill_rhs<S: RhsSink>(
+        &self,
+        sc: &mut FillScratch,
+        gravity_body: &[Vec3],
+        qd_all: &[f64],
+        out: &Output,
+        base: Option<&BaseState>,
+        rws: &mut S,
+    ) {
+        let g = &self.graph;
+        let robot = &g.robot;
+        let n = robot.dof();
+        let ov = if g.base.is_some() { ROOT_NV } else { 0 };
+        let qd = &qd_all[ov..];
+        let base_factor = g.base.as_ref().map(|b| b.factor);
+        for j in 0..n {
+            let fj = &self.layout.fill[j];
+            let axis = screw_axis(fj);
+            let gamma_j = gravity_twist(&gravity_body[j]);
+            // Columns of q_j and q̇_j, body by body over the subtree of j.
+            for pass in 0..2 {
+                let col = column(pass, ov + j);
+                for i in j..n {
+                    let f = &self.layout.fill[i];
+                    let inside = i == j || f.parent.is_some_and(|p| p >= j && sc.in_subtree[p]);
+                    sc.in_subtree[i] = inside;
+                    if !inside {
+                        continue;
+                    }
+                    let v = &out.twist[i];
+                    let (dv, dgamma) = if i == j {
+                        if pass == 0 {
+                            (ad_mul(v, &axis), ad_mul(&gamma_j, &axis))
+                        } else {
+                            (axis, Twist::zeros())
+                        }
+                    } else {
+                        let t = &sc.parent_T_body[i];
+                        let p = f.parent.unwrap_or(j);
+                        (
+                            t.inv_act_twist(&sc.dtwist[p]),
+                            t.inv_act_twist(&sc.dgravity[p]),
+                        )
+                    };
+                    sc.dtwist[i] = dv;
+                    sc.dgravity[i] = dgamma;
+                    let s = screw_axis(f) * qd[i];
+                    // (5)
+                    let mut r5 = ad_mul(&dv, &s);
+                    if i == j {
+                        r5 += if pass == 0 {
+                            ad_mul(&sc.accel_in[j], &axis)
+                        } else {
+                            ad_mul(v, &axis)
+                        };
+                    }
+                    rws.add(g.accel_factor[i], col, &r5);
+                    // (6)
+                    let mut r6 = ad_transpose_mul(&dv, &sc.g_twist[i])
+                        + ad_transpose_mul(v, &f.inertia.mul_twist(&dv));
+                    if pass == 0 {
+                        r6 += f.inertia.mul_twist(&dgamma);
+                    }
+                    rws.add(g.wrench_factor[i], col, &r6);
+                }
+                if pass == 0 {
+                    // ∂Ad(T_{j,p})ᵀ/∂q_j F_j in the (6) of the parent (or of the floating base).
+                    let parent_factor = match fj.parent {
+                        Some(p) => Some(g.wrench_factor[p]),
+                        None => base_factor,
+                    };
+                    if let Some(pf) = parent_factor {
+                        let w = sc.parent_T_body[j]
+                            .act_wrench(&ad_transpose_mul(&axis, &out.wrench[j]));
+                        rws.add(pf, col, &w);
+                    }
+                }
+            }
+            // The column of the known value of joint j.
+            let col = column(2, ov + j);
+            match g.known[j] {
+                Known::Qdd => rws.add(g.accel_factor[j], col, &axis),
+                Known::Tau => rws.set(g.torque_factor[j], col, 1.0),
+            }
+        }
+        if let (Some((b, v0, _, gamma0)), Some(bf)) = (base, base_factor) {
+            let gv0 = b.inertia.mul_twist(v0);
+            // The root's q columns 3..6 (dω): dγ_0 = ad(γ_0) [dω; 0], dγ_i = Ad(T_{i,p}) dγ_p,
+            // (6) of every body += G_i dγ_i. The columns 0..3 (dv) are zero.
+            for a in 0..3 {
+                let col = column(0, ROOT_NV / 2 + a);
+                let mut xi = Twist::zeros();
+                xi[a] = 1.0;
+                let dgamma0 = ad_mul(gamma0, &xi);
+                rws.add(bf, col, &b.inertia.mul_twist(&dgamma0));
+                for (i, f) in self.layout.fill.iter().enumerate() {
+                    let dgamma_p = f.parent.map_or(dgamma0, |p| sc.dgravity[p]);
+                    let dgamma = sc.parent_T_body[i].inv_act_twist(&dgamma_p);
+                    sc.dgravity[i] = dgamma;
+                    rws.add(g.wrench_factor[i], col, &f.inertia.mul_twist(&dgamma));
+                }
+            }
+            for c in 0..ROOT_NV {
+                let mut unit = [0.0; ROOT_NV];
+                unit[c] = 1.0;
+                let e = floating::twist_from_v(&unit);
+                // The root's q̇ column c: dV_0 = e, dV_i = Ad(T_{i,p}) dV_p; (5) of every body
+                // += ad(dV_i) S_i, (6) of every body (the base's included) += ad(dV_i)ᵀ G_i V_i
+                // + ad(V_i)ᵀ G_i dV_i.
+                let col = column(1, c);
+                let r6 =
+                    ad_transpose_mul(&e, &gv0) + ad_transpose_mul(v0, &b.inertia.mul_twist(&e));
+                rws.add(bf, col, &r6);
+                for (i, f) in self.layout.fill.iter().enumerate() {
+                    let dv_p = f.parent.map_or(e, |p| sc.dtwist[p]);
+                    let dv = sc.parent_T_body[i].inv_act_twist(&dv_p);
+                    sc.dtwist[i] = dv;
+                    let v = &out.twist[i];
+                    let r5 = ad_mul(&dv, &(screw_axis(f) * qd[i]));
+                    rws.add(g.accel_factor[i], col, &r5);
+                    let r6 = ad_transpose_mul(&dv, &sc.g_twist[i])
+                        + ad_transpose_mul(v, &f.inertia.mul_twist(&dv));
+                    rws.add(g.wrench_factor[i], col, &r6);
+                }
+                // The root's known column c: q̈_root (V̇_0 = e: + Ad(T_{c,0}) e in the (5) of
+                // the base's children, − G_0 e in the base's (6)) or τ_root (F_0 = e).
+                let col = column(2, c);
+                if b.qdd_known {
+                    for &ch in &robot.base_children {
+                        let a = sc.parent_T_body[ch].inv_act_twist(&e);
+                        rws.add(g.accel_factor[ch], col, &a);
+                    }
+                    rws.add(bf, col, &(-b.inertia.mul_twist(&e)));
+                } else {
+                    rws.add(bf, col, &floating::wrench_from_tau(&unit));
+                }
+            }
+        }
     }
 
     /// Solves one state and returns it with its derivatives (allocating the buffers). See

@@ -1,0 +1,142 @@
+//! Many right-hand sides (`Plan::solve_rhs_into`) on random square systems, every ordering
+//! method: the dense replay and the column-sparse one (`Plan::set_rhs_sparsity`, a random
+//! pattern per factor) both agree with a dense LU solve of each column, and the sparse one
+//! counts fewer multiply-adds.
+
+mod common;
+
+use common::{build, dense, fill, Rng, Spec};
+use fgdyn_elim::{ordering, FactorId, OrderingMethod, Plan};
+
+fn spec(rng: &mut Rng) -> Spec {
+    let n = 2 + rng.below(7);
+    let dims = (0..n).map(|_| [1usize, 1, 2, 3, 6][rng.below(5)]).collect();
+    let topo = rng.below(3);
+    let links = (0..n)
+        .map(|i| match topo {
+            0 => (i > 0).then(|| i - 1).into_iter().collect(),
+            1 => (i > 0).then(|| rng.below(i)).into_iter().collect(),
+            _ => {
+                let mut l: Vec<usize> = (0..2).map(|_| rng.below(n)).filter(|&j| j != i).collect();
+                l.sort_unstable();
+                l.dedup();
+                l
+            }
+        })
+        .collect();
+    Spec {
+        dims,
+        links,
+        own_kind: (0..n).map(|_| rng.below(3) as u8).collect(),
+        merge: (0..n).map(|_| rng.below(4) == 0).collect(),
+    }
+}
+
+#[test]
+fn sparse_and_dense_replays_match_dense_lu() {
+    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    let (mut checked, mut sparser) = (0, 0);
+    for _ in 0..120 {
+        let g = build(&spec(&mut rng));
+        let values = fill(&g, &mut rng);
+        let (a, _, _, _) = dense(&g, &values);
+        let sv = a.clone().singular_values();
+        if sv.max() / sv.min() > 1e8 {
+            continue;
+        }
+        let k = 1 + rng.below(9);
+        let nf = g.num_factors();
+        // A random pattern (about a third of the columns of each factor), and values on it.
+        let pattern: Vec<Vec<bool>> = (0..nf)
+            .map(|_| (0..k).map(|_| rng.below(3) == 0).collect())
+            .collect();
+        let rhs: Vec<Vec<f64>> = (0..nf)
+            .map(|f| {
+                let rows = g.factor_rows(FactorId(f));
+                (0..rows * k)
+                    .map(|i| {
+                        if pattern[f][i % k] {
+                            rng.uniform()
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        // The truth: column c of A⁻¹ R by dense LU.
+        let lu = a.clone().lu();
+        let expected: Vec<_> = (0..k)
+            .map(|c| {
+                let mut v = values.clone();
+                for (f, r) in rhs.iter().enumerate() {
+                    let range = g.rhs_range(FactorId(f));
+                    for (i, x) in v[range].iter_mut().enumerate() {
+                        *x = r[i * k + c];
+                    }
+                }
+                lu.solve(&dense(&g, &v).1).expect("nonsingular")
+            })
+            .collect();
+        for m in [
+            OrderingMethod::Natural,
+            OrderingMethod::Colamd,
+            OrderingMethod::Amd,
+            OrderingMethod::NestedDissection,
+            OrderingMethod::MinDegree,
+        ] {
+            let plan = Plan::new(&g, &ordering(&g, &m).unwrap()).unwrap();
+            let mut ws = plan.new_workspace();
+            ws.set_keep_factors(true);
+            let mut sol = vec![0.0; g.solution_len()];
+            plan.solve_into(&values, &mut ws, &mut sol).unwrap();
+            let mut dense_rws = plan.new_rhs_workspace(k);
+            let mut sparse_rws = plan.new_rhs_workspace(k);
+            plan.set_rhs_sparsity(&mut sparse_rws, &pattern).unwrap();
+            // Twice: the second solve must not see the first one's values.
+            for round in 0..2 {
+                for rws in [&mut dense_rws, &mut sparse_rws] {
+                    rws.clear_rhs();
+                    for (f, r) in rhs.iter().enumerate() {
+                        for (x, &y) in rws.rhs_mut(FactorId(f)).iter_mut().zip(r) {
+                            *x = y * (1.0 + round as f64);
+                        }
+                    }
+                    plan.solve_rhs_into(&ws, rws).unwrap();
+                    let x = rws.solution();
+                    for (c, e) in expected.iter().enumerate() {
+                        for (s, &want) in e.iter().enumerate() {
+                            let got = x[s * k + c];
+                            let want = want * (1.0 + round as f64);
+                            assert!(
+                                (got - want).abs() <= 1e-9 * (1.0 + e.amax()),
+                                "{m:?} column {c} row {s}: {got} vs {want}\n{}",
+                                plan.describe()
+                            );
+                        }
+                    }
+                }
+            }
+            assert!(sparse_rws.flops() <= dense_rws.flops());
+            sparser += usize::from(sparse_rws.flops() < dense_rws.flops());
+            checked += 1;
+        }
+    }
+    assert!(checked > 300, "only {checked} plans checked");
+    assert!(
+        sparser * 2 > checked,
+        "the pattern saved work in {sparser} of {checked} plans"
+    );
+}
+
+#[test]
+fn pattern_of_the_wrong_shape_is_an_error() {
+    let mut rng = Rng(7);
+    let g = build(&spec(&mut rng));
+    let plan = Plan::new(&g, &ordering(&g, &OrderingMethod::Natural).unwrap()).unwrap();
+    let mut rws = plan.new_rhs_workspace(3);
+    let short = vec![vec![true; 3]; g.num_factors().saturating_sub(1)];
+    assert!(plan.set_rhs_sparsity(&mut rws, &short).is_err());
+    let narrow = vec![vec![true; 2]; g.num_factors()];
+    assert!(plan.set_rhs_sparsity(&mut rws, &narrow).is_err());
+}
