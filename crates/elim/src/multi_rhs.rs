@@ -400,6 +400,31 @@ impl Plan {
     /// assert_eq!(rws.solution(), &[1.0, 0.0, 0.5, 0.5]); // rows x, y
     /// ```
     pub fn solve_rhs_into(&self, ws: &Workspace, rws: &mut RhsWorkspace) -> Result<(), ElimError> {
+        #[cfg(target_arch = "x86_64")]
+        if crate::simd::has_avx2_fma() {
+            // SAFETY: the CPU supports the features `solve_rhs_avx2` is compiled for.
+            return unsafe { self.solve_rhs_avx2(ws, rws) };
+        }
+        self.solve_rhs_impl(ws, rws)
+    }
+
+    /// [`Plan::solve_rhs_into`] compiled for AVX2 + FMA (the same code: its column loops
+    /// vectorise four wide).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn solve_rhs_avx2(
+        &self,
+        ws: &Workspace,
+        rws: &mut RhsWorkspace,
+    ) -> Result<(), ElimError> {
+        self.solve_rhs_impl(ws, rws)
+    }
+
+    #[inline(always)]
+    fn solve_rhs_impl(&self, ws: &Workspace, rws: &mut RhsWorkspace) -> Result<(), ElimError> {
         if rws.plan_arena != self.arena_len
             || rws.factor_off.len() != self.factors.len() + 1
             || rws.x.len() != self.solution_len * rws.k
