@@ -20,7 +20,11 @@
 //!   parent of `j` `Ad(T_{j,p})ᵀ ad(A_j)ᵀ F_j` (the derivative of the `Adᵀ` block times `F_j`);
 //! * (7): `1` for a known `τ_j`.
 //!
-//! Columns of `q_j` and `q̇_j` are non-zero only on the subtree of joint `j`.
+//! Columns of `q_j` and `q̇_j` are non-zero only on the subtree of joint `j`: the fill records
+//! this pattern once per workspace (the same code writing through a `PatternSink`) and
+//! [`fgdyn_elim::Plan::set_rhs_sparsity`] skips the structural zeros in every later call. The
+//! matrix's columns are interleaved per entry (`q_j`, `q̇_j`, known `j` side by side,
+//! `column`), so that the columns of a body's ancestors form few runs.
 //!
 //! **Floating base** ("link 0", [`fgdyn_model::floating`]). With `nv = 6 + n` every matrix is
 //! `nv × nv`, the root joint's 6 entries first in Pinocchio's order (rows `τ_root = [f; m]` where
@@ -159,7 +163,8 @@ impl RhsSink for PatternSink {
 }
 
 impl DerivativeWorkspace {
-    /// Multiply-adds of the multi-right-hand-side pass of one call (`3 nv` columns).
+    /// Multiply-adds of the multi-right-hand-side pass of one call (`3 nv` columns, structural
+    /// zeros skipped).
     pub fn rhs_flops(&self) -> u64 {
         self.rhs.flops()
     }
