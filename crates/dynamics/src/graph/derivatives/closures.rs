@@ -182,6 +182,7 @@ impl DynamicsPlan {
         let nv = robot.nv();
         let ov = if g.base.is_some() { ROOT_NV } else { 0 };
         let k_cols = 3 * nv;
+        let rhs_col = |is_q: bool, c: usize| super::column(usize::from(!is_q), c);
         self.shape_closure_workspace(dws);
         let world_T_base = match g.base {
             Some(_) => robot.split_q(input.q)?.0,
@@ -231,6 +232,7 @@ impl DynamicsPlan {
         // Columns: q (0..nv), then q̇ (nv..2nv); the known columns have no loop terms.
         for col in 0..2 * nv {
             let (is_q, c) = (col < nv, col % nv);
+            let rc = rhs_col(is_q, c);
             // ξ_0, ∂V_0 of a floating base; the joint j moved by a joint column.
             let (xi0, dv0, joint) = if c < ov {
                 let mut unit = [0.0; ROOT_NV];
@@ -246,7 +248,7 @@ impl DynamicsPlan {
             };
             let cw = &mut dws.closures;
             for (i, f) in self.layout.fill.iter().enumerate() {
-                let t = &dws.parent_T_body[i];
+                let t = &dws.sc.parent_T_body[i];
                 let (xp, dp) = f.parent.map_or((xi0, dv0), |p| (cw.xi[p], cw.dv[p]));
                 let (mut xi, mut dv) = (t.inv_act_twist(&xp), t.inv_act_twist(&dp));
                 if joint == Some(i) {
@@ -299,7 +301,7 @@ impl DynamicsPlan {
                     }
                     let blk = dws.rhs.rhs_mut(f);
                     for (r, srow) in l.rows.sel.iter().enumerate() {
-                        blk[r * k_cols + col] += srow.dot(&drho);
+                        blk[r * k_cols + rc] += srow.dot(&drho);
                     }
                 }
                 if let Some(a) = s.parent {
@@ -307,7 +309,7 @@ impl DynamicsPlan {
                     let w = -(lin.ad_ca.transpose() * ad_transpose_mul(&eta, &lin.floop));
                     let blk = dws.rhs.rhs_mut(g.wrench_factor[a]);
                     for r in 0..6 {
-                        blk[r * k_cols + col] += w[r];
+                        blk[r * k_cols + rc] += w[r];
                     }
                 }
                 if let (Some((ad_c0, mu)), true) = (&lin.min_norm, is_q) {
@@ -317,7 +319,7 @@ impl DynamicsPlan {
                         if let Some(&(_, f)) = fs.iter().find(|(kk, _)| *kk == k) {
                             let blk = dws.rhs.rhs_mut(f);
                             for (r, srow) in l.rows.sel.iter().enumerate() {
-                                blk[r * k_cols + col] += srow.dot(&v);
+                                blk[r * k_cols + rc] += srow.dot(&v);
                             }
                         }
                     }
@@ -338,6 +340,36 @@ impl DynamicsPlan {
             grow += l.rows.sel.len();
         }
         Ok(())
+    }
+
+    /// Marks in `written` (graph factor × right-hand-side column, see
+    /// [`fgdyn_elim::Plan::set_rhs_sparsity`]) every entry [`DynamicsPlan::add_closure_rhs`]
+    /// writes: it writes each q and q̇ column of a loop's closure factor and of its parent
+    /// body's wrench balance (6), and each q column of a contact's minimum-norm factor, whatever
+    /// the state (the columns are not pruned by the tree's subtrees).
+    pub(super) fn closure_pattern(&self, written: &mut [Vec<bool>]) {
+        let g = &self.graph;
+        let nv = g.robot.nv();
+        let mut mark = |f: fgdyn_elim::FactorId, kinds: &[usize]| {
+            for c in 0..nv {
+                for &kind in kinds {
+                    written[f.0][super::column(kind, c)] = true;
+                }
+            }
+        };
+        for (k, l) in g.loops.iter().enumerate() {
+            if let Some(f) = l.closure {
+                mark(f, &[0, 1]);
+            }
+            if let Some(a) = l.spec.parent {
+                mark(g.wrench_factor[a], &[0, 1]);
+            }
+            if let (Some((Some(_), fs)), true) = (&g.contact_min_norm, g.base.is_some()) {
+                if let Some(&(_, f)) = fs.iter().find(|(kk, _)| *kk == k) {
+                    mark(f, &[0]);
+                }
+            }
+        }
     }
 
     /// Reads the loop wrenches' rows (`Floop[k]` as 6 entries `[m; f]` in `C`, a point
@@ -363,9 +395,9 @@ impl DynamicsPlan {
                 let row = 6 * kk + 6 - dim + r;
                 let src = &x[(o + r) * k..(o + r + 1) * k];
                 for c in 0..nv {
-                    d.d_loop_wrench_d_q[(row, c)] = src[c];
-                    d.d_loop_wrench_d_qd[(row, c)] = src[nv + c];
-                    d.d_loop_wrench_d_known[(row, c)] = src[2 * nv + c];
+                    d.d_loop_wrench_d_q[(row, c)] = src[super::column(0, c)];
+                    d.d_loop_wrench_d_qd[(row, c)] = src[super::column(1, c)];
+                    d.d_loop_wrench_d_known[(row, c)] = src[super::column(2, c)];
                 }
             }
         }
