@@ -12,7 +12,9 @@ same ordering, and bench_pin (tools/pinocchio/build.sh builds it) Pinocchio's rn
 valgrind installed, callgrind counts the generated solver's instructions per call
 (tools/codegen/count_gen.c). Everything runs under `taskset -c CORE`, one after the other in one session, in
 --rounds rounds over all rows (the machine is shared: each quantity keeps its lowest median over
-the rounds, the least disturbed one). Writes a Markdown table.
+the rounds, the least disturbed one). Writes a Markdown table. `--loops-only`: the closed-loop
+rows alone (LOOPS: generated against the executor, bench_pin has no closed loops; bench_gen's
+states are random, not assembled: the work of a straight-line solve does not depend on them).
 """
 import argparse
 import json
@@ -30,6 +32,14 @@ ROBOTS = [
     ("Talos", "tests/reference/models/talos_reduced.urdf"),
 ]
 PROBLEMS = [("inverse", "rnea", "rnea", 5.0), ("forward", "aba", "aba", 20.0)]
+# Closed loops (no Pinocchio counterpart in bench_pin: generated against the executor only):
+# (label, model, problem, codegen problem arguments, ordering, known range).
+LOOPS = [
+    ("fourbar (loop)", "tests/reference/models/fourbar.sdf", "forward",
+     ["--problem", "forward"], "aba", 20.0),
+    ("fourbar (loop)", "tests/reference/models/fourbar.sdf", "hybrid, q̈ at jA",
+     ["--problem", "hybrid", "--known-qdd", "jA"], "aba", 5.0),
+]
 
 
 def run(cmd, **kw):
@@ -63,7 +73,11 @@ def main():
     ap.add_argument("--out", default="docs/bench/codegen.md")
     ap.add_argument("--rounds", type=int, default=4)
     ap.add_argument("--note", default="", help="a sentence on the machine's load, for the table")
+    ap.add_argument("--loops-only", action="store_true",
+                    help="time the closed-loop rows (LOOPS) only, without Pinocchio")
     a = ap.parse_args()
+    if a.loops_only:
+        return loops_only(a)
     work = os.path.join(ROOT, a.work)
     os.makedirs(work, exist_ok=True)
     pin = ["taskset", "-c", a.core]
@@ -164,6 +178,55 @@ def main():
         lines.append("")
         lines.append("Some generated solves failed (non-zero return): " +
                      ", ".join(f"{r[0]} {r[1]}: {r[8]}" for r in rows if r[8]))
+    with open(os.path.join(ROOT, a.out), "w") as f:
+        f.write("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+def loops_only(a):
+    """The closed-loop rows: generated C against the plan executor (same ordering)."""
+    work = os.path.join(ROOT, a.work)
+    os.makedirs(work, exist_ok=True)
+    pin = ["taskset", "-c", a.core]
+    cc = os.environ.get("CC", "cc")
+    cases = []
+    for k, (label, model, problem, args, ordering, rng) in enumerate(LOOPS):
+        src = os.path.join(work, f"loop{k}.c")
+        err = subprocess.run([a.fgdyn, "codegen", model, *args, "--ordering", ordering, "--lang",
+                              "c", "-o", src], check=True, capture_output=True, text=True,
+                             cwd=ROOT).stderr
+        ops = int(err.split("operations generated")[0].split(",")[-1].split()[-1])
+        flops = int(err.split(" plan flops")[0].split()[-1])
+        exe = os.path.join(work, f"loop{k}")
+        run([cc, "-O3", "-march=native", f'-DGEN="{src}"',
+             os.path.join(ROOT, "tools/codegen/bench_gen.c"), "-o", exe, "-lm"])
+        cases.append((label, model, problem, args, ordering, rng, flops, ops, exe))
+    best = {}
+    for _ in range(a.rounds):
+        for k, (label, model, problem, args, ordering, rng, flops, ops, exe) in enumerate(cases):
+            gen_ns, gen_min, failed = run(pin + [exe, str(rng), "41", "5"]).split()
+            bench = json.loads(run(pin + [a.fgdyn, "bench", model, *args, "--orderings", ordering,
+                                          "--json"]))
+            graph = [r for r in bench["rows"] if r["ordering"] == ordering and r["method"] == "graph"]
+            got = {"gen": (float(gen_ns), float(gen_min)),
+                   "exe": (graph[0]["median_ns"], graph[0]["min_ns"]), "failed": int(failed)}
+            old = best.setdefault(k, got)
+            for q in ("gen", "exe"):
+                if got[q][0] < old[q][0]:
+                    old[q] = got[q]
+    lines = [
+        f"Made by `python3 tools/codegen/bench.py --loops-only --rounds {a.rounds}` on {cpu()},",
+        f"`taskset -c {a.core}`; ns per solve as above (median of 41 batches of about 5 ms, fastest",
+        "in parentheses, the lowest of the rounds).",
+        "",
+        "| mechanism | problem | ordering | plan flops | generated ops | generated ns | executor ns | generated / executor | failed solves |",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for k, (label, model, problem, args, ordering, rng, flops, ops, exe) in enumerate(cases):
+        b = best[k]
+        g, e = b["gen"], b["exe"]
+        lines.append(f"| {label} | {problem} | {ordering} | {flops} | {ops} | {g[0]:.0f} ({g[1]:.0f}) | "
+                     f"{e[0]:.0f} ({e[1]:.0f}) | {g[0] / e[0]:.2f} ({g[1] / e[1]:.2f}) | {b['failed']} |")
     with open(os.path.join(ROOT, a.out), "w") as f:
         f.write("\n".join(lines) + "\n")
     print("\n".join(lines))

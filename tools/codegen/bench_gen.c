@@ -33,14 +33,28 @@ static double uniform(double lo, double hi) {
 static double q[STATES][FGDYN_NV], qd[STATES][FGDYN_NV], kn[STATES][FGDYN_NV];
 volatile double sink;
 
+/* The second output array of closed loops (FGDYN_NL) or contacts (FGDYN_NC), if any. */
+#if defined(FGDYN_NL)
+#define FGDYN_EXTRA FGDYN_NL
+#elif defined(FGDYN_NC)
+#define FGDYN_EXTRA FGDYN_NC
+#endif
+
 static int batch(long n, double *ns) {
   double out[FGDYN_NV] = {0};
+#ifdef FGDYN_EXTRA
+  double extra[FGDYN_EXTRA] = {0};
+#endif
   int failed = 0;
   double acc = 0;
   double t0 = now_ns();
   for (long i = 0; i < n; ++i) {
     int k = (int)(i & (STATES - 1));
+#ifdef FGDYN_EXTRA
+    failed += fgdyn_solve(q[k], qd[k], kn[k], out, extra) != 0;
+#else
     failed += fgdyn_solve(q[k], qd[k], kn[k], out) != 0;
+#endif
     acc += out[0];
   }
   *ns = now_ns() - t0;

@@ -30,7 +30,8 @@ pub struct CodegenArgs {
     problem: ProblemArgs,
     /// Rigid contacts held as closures to the world (forward dynamics with contacts; inverse
     /// dynamics with the minimum-norm contact wrenches): the solver gains the output
-    /// `contacts`, the contact wrenches in link axes (`"frame": "link"`, the default).
+    /// `contacts`, the contact wrenches in link axes (`"frame": "link"`, the default). A model
+    /// with loop-closing joints (or `--loops FILE`) gains the output `loops` instead.
     #[command(flatten)]
     contacts: ContactsArg,
     /// Gravity in the world frame, folded into the code [default: 0,0,-9.81].
@@ -119,7 +120,7 @@ pub fn run_codegen(args: CodegenArgs, out: &mut impl Write) -> Result<(), CliErr
     write_file(&args.output, &code.source, out)?;
     if args.output.as_os_str() != "-" {
         eprintln!(
-            "{}: {} of \"{}\" ({} joints{}{}), ordering {}: {} plan flops, {} operations generated",
+            "{}: {} of \"{}\" ({} joints{}{}{}), ordering {}: {} plan flops, {} operations generated",
             shown(&args.output),
             problem.plan.dynamics_graph().problem_name(),
             problem.robot.name,
@@ -131,6 +132,10 @@ pub fn run_codegen(args: CodegenArgs, out: &mut impl Write) -> Result<(), CliErr
             match contacts.len() {
                 0 => String::new(),
                 k => format!(", {k} contacts, nc = {}", code.nc),
+            },
+            match problem.robot.loop_joints.len() {
+                0 => String::new(),
+                k => format!(", {k} loop-closing joints, nl = {}", code.nl),
             },
             problem.plan.ordering_name(),
             code.plan_flops,

@@ -54,21 +54,170 @@ fn search_finds_table_iii_and_writes_an_ordering_file_codegen_reads() {
 }
 
 #[test]
-fn codegen_writes_c_to_stdout_and_refuses_loops() {
-    let forward_c = |file: &str| {
-        let args = ["--problem", "forward", "--lang", "c", "-o", "-"];
-        fgdyn(&[&["codegen", &model(file)][..], &args].concat(), "")
-    };
-    let run = forward_c("puma560.urdf");
+fn codegen_writes_c_to_stdout() {
+    let args = ["--problem", "forward", "--lang", "c", "-o", "-"];
+    let run = fgdyn(
+        &[&["codegen", &model("puma560.urdf")][..], &args].concat(),
+        "",
+    );
     assert_eq!(run.code, 0, "{}", run.stderr);
     assert!(run.stdout.contains("#define FGDYN_NV 6"));
     assert!(run.stdout.contains(
         "int fgdyn_solve(const double *q, const double *qd, const double *known, double *solved)"
     ));
     assert!(run.stdout.contains("ordering: aba"));
-    let run = forward_c("fivebar.sdf");
+}
+
+/// Closed loops: `fgdyn codegen fourbar_tree.urdf --loops fourbar_loop.json` (and the SDF
+/// form) gains the `loops` output; the generated C, compiled and run on the states of
+/// tests/reference/fourbar.json, gives Pinocchio's forward dynamics (q̈) and the crank's
+/// inverse dynamics (the hybrid problem: q̈_jA given, τ = 0 at jB and jD) to 1e-9; inverse
+/// dynamics with every joint actuated (minimum-norm torques) is a clear error.
+#[test]
+fn codegen_loops_gains_the_loop_outputs_and_matches_pinocchio() {
+    let dir = fresh_dir("codegen-loops");
+    let models = reference_dir().join("models");
+    let (tree, loops) = (
+        models.join("fourbar_tree.urdf"),
+        models.join("fourbar_loop.json"),
+    );
+    let (tree, loops) = (tree.to_string_lossy(), loops.to_string_lossy());
+    let sdf = models.join("fourbar.sdf");
+    let sdf = sdf.to_string_lossy();
+    let codegen = |problem: &[&str], out: &str| {
+        let mut args = vec![
+            "codegen", &*tree, "--loops", &*loops, "--lang", "c", "-o", out,
+        ];
+        args.extend(problem);
+        fgdyn(&args, "")
+    };
+    let (fwd, hyb) = (dir.join("forward.c"), dir.join("hybrid.c"));
+    let run = codegen(&["--problem", "forward"], fwd.to_str().unwrap());
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let text = std::fs::read_to_string(&fwd).unwrap();
+    assert!(text.contains("#define FGDYN_NL 7"), "{text}");
+    assert!(text.contains("double *solved, double *loops)"), "{text}");
+    assert!(text.contains("closed loops"), "the header names the loops");
+    let hybrid = ["--problem", "hybrid", "--known-qdd", "jA"];
+    let run = codegen(&hybrid, hyb.to_str().unwrap());
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    // The SDF form, in Rust.
+    let run = fgdyn(
+        &[
+            "codegen",
+            &*sdf,
+            "--problem",
+            "forward",
+            "--lang",
+            "rust",
+            "-o",
+            "-",
+        ],
+        "",
+    );
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert!(
+        run.stdout.contains("loops: &mut [f64; NL]"),
+        "{}",
+        run.stdout
+    );
+    let run = fgdyn(
+        &[
+            "codegen",
+            &*sdf,
+            "--problem",
+            "inverse",
+            "--lang",
+            "c",
+            "-o",
+            "-",
+        ],
+        "",
+    );
     assert_ne!(run.code, 0);
-    assert!(run.stderr.contains("loop"), "{}", run.stderr);
+    assert!(run.stderr.contains("minimum-norm"), "{}", run.stderr);
+    // Compile both and run them on the reference's states.
+    let main = "#include <stdio.h>
+        #define fgdyn_solve forward_solve
+#include \"forward.c\"
+#undef fgdyn_solve
+        #undef FGDYN_NQ
+#undef FGDYN_NV
+#undef FGDYN_NL
+        #define fgdyn_solve hybrid_solve
+#include \"hybrid.c\"
+#undef fgdyn_solve
+        int main(void) {
+  double v[9], s[3], l[7];
+  int k;
+        while (scanf(\"%d\", &k) == 1) {
+    for (int i = 0; i < 9; ++i) if (scanf(\"%lf\", &v[i]) != 1) return 3;
+        int rc = k == 0 ? forward_solve(v, v + 3, v + 6, s, l) : hybrid_solve(v, v + 3, v + 6, s, l);
+        printf(\"%d %.17g %.17g %.17g\\n\", rc, s[0], s[1], s[2]);
+  }
+  return 0;
+}
+";
+    std::fs::write(dir.join("main.c"), main).unwrap();
+    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
+    let bin = dir.join("fourbar");
+    let out = std::process::Command::new(cc)
+        .current_dir(&dir)
+        .args(["-std=c99", "-O2", "-o"])
+        .arg(&bin)
+        .arg("main.c")
+        .arg("-lm")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r = reference("fourbar");
+    let f = |v: &serde_json::Value| -> Vec<f64> {
+        (v.as_array().unwrap().iter())
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let fmt = |v: &[f64]| {
+        v.iter()
+            .map(|x| format!("{x:?}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    let (mut input, mut want) = (String::new(), Vec::new());
+    for case in r["cases"].as_array().unwrap() {
+        let (q, v) = (f(&case["q"]), f(&case["v"]));
+        input.push_str(&format!(
+            "0 {} {} {}\n",
+            fmt(&q),
+            fmt(&v),
+            fmt(&f(&case["forward"]["tau"]))
+        ));
+        want.push(f(&case["forward"]["a"]));
+        let a = f(&case["inverse"]["a"]);
+        input.push_str(&format!("1 {} {} {} 0 0\n", fmt(&q), fmt(&v), a[0]));
+        want.push(vec![f(&case["inverse"]["tau_actuated"])[0], a[1], a[2]]);
+    }
+    let input_file = dir.join("input.txt");
+    std::fs::write(&input_file, input).unwrap();
+    let out = std::process::Command::new(&bin)
+        .stdin(std::fs::File::open(&input_file).unwrap())
+        .output()
+        .unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), want.len(), "{text}");
+    for (line, want) in lines.iter().zip(&want) {
+        let got: Vec<f64> = line
+            .split_whitespace()
+            .map(|x| x.parse().unwrap())
+            .collect();
+        assert_eq!(got[0], 0.0, "{line}");
+        assert_close("fourbar (generated C vs Pinocchio)", &got[1..], want, 1e-9);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

@@ -27,7 +27,7 @@ use crate::fill::{
     add3, block_of, const_m3, const_v3, cross, mat_mul, mat_tr_vec, mat_vec, snap, sub3, Filled, V3,
 };
 use crate::CodegenError;
-use fgdyn_dynamics::{DynamicsGraph, FactorRole, PlaneMode};
+use fgdyn_dynamics::{DynamicsGraph, FactorRole};
 use fgdyn_elim::{FactorId, VarId};
 
 /// One rigid contact of the graph.
@@ -40,31 +40,15 @@ pub struct ContactVars {
     pub dim: usize,
 }
 
-/// The contacts of `g`, checked to be what is generated: closures to the world (fixed loop
-/// joints, world on the parent side) on a robot without loop-closing joints, with one of q̈
-/// and τ given everywhere. Closed loops between bodies get a clear error.
+/// The contacts of `g` (its loops that are rigid contacts, [`crate::loops::is_contact`]: closures
+/// to the world, fixed, world on the parent side, point or 6d, after the robot's own
+/// loop-closing joints), with one of q̈ and τ given everywhere. The other loops are the
+/// loop-closing joints of [`crate::loops`].
 pub fn contacts(g: &DynamicsGraph) -> Result<Vec<ContactVars>, CodegenError> {
-    let robot = g.robot();
-    if !robot.loop_joints.is_empty() {
-        return Err(CodegenError::Unsupported(format!(
-            "robot \"{}\" has {} loop-closing joint(s): code is generated for kinematic trees \
-             (with rigid contacts) only, closed loops are not supported yet",
-            robot.name,
-            robot.loop_joints.len()
-        )));
-    }
     let mut out = Vec::new();
     for (k, spec) in g.loop_specs().enumerate() {
-        let contact = spec.is_world_fixed() && spec.parent.is_none() && spec.child.is_some();
-        let rows_ok = matches!(spec.plane, PlaneMode::Point | PlaneMode::Spatial);
-        if !(contact && rows_ok) {
-            return Err(CodegenError::Unsupported(format!(
-                "{} on robot \"{}\": loop \"{}\" is not a rigid contact (a fixed closure from \
-                 the world onto a body, point or 6d): closed loops are not supported yet",
-                g.problem_name(),
-                robot.name,
-                spec.name
-            )));
+        if !crate::loops::is_contact(g, k, spec) {
+            continue;
         }
         let (wrench, _, _) = g.loop_vars(k);
         out.push(ContactVars {
@@ -77,7 +61,7 @@ pub fn contacts(g: &DynamicsGraph) -> Result<Vec<ContactVars>, CodegenError> {
 }
 
 /// The factor of `role`, if it is in the graph.
-fn factor(g: &DynamicsGraph, role: FactorRole) -> Option<FactorId> {
+pub(crate) fn factor(g: &DynamicsGraph, role: FactorRole) -> Option<FactorId> {
     (0..g.graph().num_factors())
         .map(FactorId)
         .find(|&f| g.factor_role(f) == role)

@@ -87,7 +87,9 @@ fn lu_solve(
         perm.swap(k, p);
         let piv = a[k][k];
         match piv {
-            E::C(c) if scale.is_empty() || c == 0.0 => {
+            // A constant pivot at or below the tolerance of the constant part of its scale
+            // fails the run-time test at every state (e.g. a tiny inertia entry).
+            E::C(c) if scale.is_empty() || c.abs() <= LU_PIVOT_TOL * scale_const => {
                 if c.abs().partial_cmp(&(LU_PIVOT_TOL * scale_const))
                     != Some(std::cmp::Ordering::Greater)
                 {
@@ -139,6 +141,152 @@ fn lu_solve(
     Ok(())
 }
 
+/// A stacked step of hard rows ([`PivotMethod::Qr`] in the plan, `r ≥ d` rows of every
+/// gathered factor on `[x | separator | b]`): Gaussian elimination of the `x` columns with
+/// partial pivoting over all `r` rows (pivot rows chosen at generation time from the sample
+/// state, tested at run time as [`lu_solve`]'s), instead of Householder QR. The first `d`
+/// rows give the conditional `x = c − K s` (back substitution in `U`), the other `r − d` the
+/// produced factor on the separator. Both span the same equations as the plan's `Qᵀ`-rotated
+/// rows (an invertible row combination, exact for a regular system), so the solution is the
+/// plan's.
+fn stacked_lu(
+    t: &mut Tape,
+    x: VarId,
+    d: usize,
+    gathered: &[SymFactor],
+    plan: &Plan,
+    name: &str,
+    checks: &mut Vec<PivotCheck>,
+) -> Result<(Conditional, Option<SymFactor>), CodegenError> {
+    let mut sep: Vec<VarId> = (gathered.iter())
+        .flat_map(|f| f.blocks.iter().map(|(v, _)| *v))
+        .filter(|&v| v != x)
+        .collect::<BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    sep.sort_by_key(|v| plan.ordering().0.iter().position(|w| w == v));
+    let mut col_of = Vec::with_capacity(sep.len());
+    let mut ncols = d;
+    for &v in &sep {
+        col_of.push(ncols);
+        ncols += plan.var_dim(v);
+    }
+    let rhs_col = ncols;
+    // Row-major stacked matrix.
+    let mut a: Vec<Vec<E>> = Vec::new();
+    for f in gathered {
+        for r in 0..f.rows {
+            let mut row = vec![E::C(0.0); ncols + 1];
+            for (v, b) in &f.blocks {
+                let (c0, dim) = match sep.iter().position(|w| w == v) {
+                    Some(i) => (col_of[i], plan.var_dim(*v)),
+                    None => (0, d),
+                };
+                for j in 0..dim {
+                    row[c0 + j] = b[j * f.rows + r];
+                }
+            }
+            row[rhs_col] = f.rhs[r];
+            a.push(row);
+        }
+    }
+    let rows = a.len();
+    if rows < d {
+        return Err(CodegenError::Internal(format!(
+            "stacked step eliminating {name}: {rows} rows for dimension {d}"
+        )));
+    }
+    let (mut scale_const, mut scale) = (0.0f64, Vec::new());
+    for e in a.iter().flat_map(|r| r[..ncols].iter()) {
+        match e {
+            E::C(c) => scale_const = scale_const.max(c.abs()),
+            n => scale.push(*n),
+        }
+    }
+    for k in 0..d {
+        let p = (k..rows)
+            .max_by(|&i, &j| {
+                (t.value(a[i][k]).abs())
+                    .partial_cmp(&t.value(a[j][k]).abs())
+                    .unwrap_or(std::cmp::Ordering::Equal)
+            })
+            .expect("a row");
+        a.swap(k, p);
+        let piv = a[k][k];
+        match piv {
+            // A constant pivot at or below the tolerance of the constant part of its scale
+            // fails the run-time test at every state (e.g. a tiny inertia entry).
+            E::C(c) if scale.is_empty() || c.abs() <= LU_PIVOT_TOL * scale_const => {
+                if c.abs().partial_cmp(&(LU_PIVOT_TOL * scale_const))
+                    != Some(std::cmp::Ordering::Greater)
+                {
+                    return Err(CodegenError::Singular(name.to_string()));
+                }
+            }
+            _ => checks.push(PivotCheck {
+                pivot: piv,
+                scale_const,
+                scale: scale.clone(),
+                variable: name.to_string(),
+            }),
+        }
+        let inv = t.recip(piv);
+        let (upper, lower) = a.split_at_mut(k + 1);
+        let row_k = &upper[k];
+        for row_i in lower.iter_mut() {
+            let l = t.mul(row_i[k], inv);
+            row_i[k] = E::C(0.0);
+            for (aic, &akc) in row_i[k + 1..].iter_mut().zip(&row_k[k + 1..]) {
+                let y = t.mul(l, akc);
+                *aic = t.sub(*aic, y);
+            }
+        }
+        a[k][k] = inv;
+    }
+    // Back substitution in U (its diagonal stored inverted): [K | c] column by column.
+    let mut gains: Vec<(VarId, Vec<E>)> = Vec::with_capacity(sep.len());
+    let solve_col = |t: &mut Tape, c: usize| -> Vec<E> {
+        let mut y: Vec<E> = (0..d).map(|i| a[i][c]).collect();
+        for i in (0..d).rev() {
+            for k in i + 1..d {
+                let z = t.mul(a[i][k], y[k]);
+                y[i] = t.sub(y[i], z);
+            }
+            y[i] = t.mul(y[i], a[i][i]);
+        }
+        y
+    };
+    for (i, &v) in sep.iter().enumerate() {
+        let mut blk = Vec::with_capacity(d * plan.var_dim(v));
+        for j in 0..plan.var_dim(v) {
+            blk.extend(solve_col(t, col_of[i] + j));
+        }
+        gains.push((v, blk));
+    }
+    let c = solve_col(t, rhs_col);
+    let out = (rows > d).then(|| {
+        let r = rows - d;
+        let blocks = (sep.iter().enumerate())
+            .map(|(i, &v)| {
+                let dim = plan.var_dim(v);
+                let mut b = vec![E::C(0.0); r * dim];
+                for j in 0..dim {
+                    for row in 0..r {
+                        b[j * r + row] = a[d + row][col_of[i] + j];
+                    }
+                }
+                (v, b)
+            })
+            .collect();
+        SymFactor {
+            rows: r,
+            blocks,
+            rhs: (d..rows).map(|row| a[row][rhs_col]).collect(),
+        }
+    });
+    Ok(((x, gains, c), out))
+}
+
 /// `out −= B X` with `B` `r × d`, `X` `d × m`, `out` `r × m` (column-major).
 fn sub_product(t: &mut Tape, out: &mut [E], b: &[E], x: &[E], r: usize, d: usize) {
     let m = x.len() / d;
@@ -171,11 +319,19 @@ fn symmetrize(t: &mut Tape, b: &mut [E], d: usize) {
 }
 
 /// Runs the elimination of `plan` on the symbolic value arena `values` of `graph`.
+///
+/// `closed_loops` (a closed mechanism's plan): the stacked steps of hard rows (the plan's QR
+/// steps) are generated ([`stacked_lu`]; for trees they stay an error: the plan executor's
+/// Householder QR is what `solve_into` runs there, and a tree's stacked steps come from generic
+/// orderings only), and the plan may leave residual rows (hard rows on no variable, e.g. the
+/// closure rows of inverse dynamics that only restate the given q̈), which are not generated:
+/// the given values are not checked against them. Otherwise such a plan is an error.
 pub fn eliminate(
     t: &mut Tape,
     graph: &Graph,
     plan: &Plan,
     values: &[E],
+    closed_loops: bool,
 ) -> Result<Eliminated, CodegenError> {
     let mut factors: Vec<Option<SymFactor>> = vec![None; plan.factors().len()];
     for (f, slot) in factors.iter_mut().enumerate().take(graph.num_factors()) {
@@ -191,7 +347,7 @@ pub fn eliminate(
             rhs: values[graph.rhs_range(id)].to_vec(),
         });
     }
-    if !plan.leftovers().is_empty() {
+    if !plan.leftovers().is_empty() && !closed_loops {
         return Err(CodegenError::Unsupported(
             "the plan leaves residual rows (an over-determined system): not generated".into(),
         ));
@@ -206,6 +362,25 @@ pub fn eliminate(
         let (p, sign) = match step.method {
             PivotMethod::Substitution { factor, sign } => (factor, Some(sign)),
             PivotMethod::DenseLu { factor } => (factor, None),
+            PivotMethod::Qr if step.soft_rows == 0 && closed_loops => {
+                let gathered: Vec<SymFactor> = (step.gathered.iter())
+                    .map(|&f| factors[f].take().expect("gathered factor is live"))
+                    .collect();
+                let (cond, rest) = stacked_lu(t, x, d, &gathered, plan, &name, &mut checks)?;
+                if let (Some(out), Some(&dst)) = (rest, step.produced.first()) {
+                    let ours: BTreeSet<VarId> = out.blocks.iter().map(|(v, _)| *v).collect();
+                    let theirs: BTreeSet<VarId> =
+                        plan.factors()[dst].vars.iter().copied().collect();
+                    if ours != theirs || out.rows != plan.factors()[dst].rows {
+                        return Err(CodegenError::Internal(format!(
+                            "stacked step eliminating {name}: produced factor unlike the plan's"
+                        )));
+                    }
+                    factors[dst] = Some(out);
+                }
+                conditionals.push(cond);
+                continue;
+            }
             m => {
                 return Err(CodegenError::Unsupported(format!(
                     "eliminating {name} needs a {} step: code is generated for plans of \

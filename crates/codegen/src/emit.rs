@@ -74,11 +74,25 @@ pub struct Shape {
     pub nq: usize,
     /// Entries of `qd`, `known`, `solved`.
     pub nv: usize,
-    /// Entries of `contacts` (the contact wrenches, after the `nv` entries of `outputs`); 0:
-    /// no `contacts` argument.
-    pub nc: usize,
+    /// The second output array (the contact wrenches or the loop joints' outputs, after the
+    /// `nv` entries of `outputs`); `None`: no second argument.
+    pub extra: Option<Extra>,
     /// A floating base: `q[3..7]` is the root quaternion, tested for unit norm at run time.
     pub floating: bool,
+}
+
+/// The second output array of the generated function: `contacts` (`FGDYN_NC`, `NC`) or
+/// `loops` (`FGDYN_NL`, `NL`).
+#[derive(Clone, Copy, Debug)]
+pub struct Extra {
+    /// Its entries.
+    pub len: usize,
+    /// The argument's name: `contacts` or `loops`.
+    pub arg: &'static str,
+    /// The length's name without the `FGDYN_` prefix: `NC` or `NL`.
+    pub konst: &'static str,
+    /// What it holds (one line, for the doc comments).
+    pub doc: &'static str,
 }
 
 /// What the header comment says.
@@ -105,9 +119,11 @@ pub fn emit(
     let Shape {
         nq,
         nv,
-        nc,
+        extra,
         floating,
     } = shape;
+    let nc = extra.map_or(0, |x| x.len);
+    let (arg, konst, doc) = extra.map_or(("", "", ""), |x| (x.arg, x.konst, x.doc));
     // The root quaternion's norm (fgdyn_model::floating::pose_from_q's test).
     let tol = lit(UNIT_QUATERNION_TOL);
     let mut s = String::new();
@@ -151,11 +167,8 @@ pub fn emit(
             );
             let _ = writeln!(s, "#define FGDYN_NV {nv}\n");
             if nc > 0 {
-                let _ = writeln!(
-                    s,
-                    "/** Entries of `contacts`: the contact wrenches (3 per point, 6 per 6d contact). */"
-                );
-                let _ = writeln!(s, "#define FGDYN_NC {nc}\n");
+                let _ = writeln!(s, "/** Entries of `{arg}`: {doc}. */");
+                let _ = writeln!(s, "#define FGDYN_{konst} {nc}\n");
             }
             let _ = writeln!(
                 s,
@@ -166,12 +179,12 @@ pub fn emit(
                 } else {
                     ""
                 },
-                if nc > 0 { " and `contacts` are" } else { " is" }
+                if nc > 0 { format!(" and `{arg}` are") } else { " is".into() }
             );
             let _ = writeln!(
                 s,
                 "int fgdyn_solve(const double *q, const double *qd, const double *known, double *solved{}) {{",
-                if nc > 0 { ", double *contacts" } else { "" }
+                if nc > 0 { format!(", double *{arg}") } else { String::new() }
             );
             let _ = writeln!(
                 s,
@@ -205,7 +218,7 @@ pub fn emit(
             for (j, o) in outs.iter().enumerate() {
                 match j.checked_sub(nv) {
                     None => writeln!(s, "    solved[{j}] = {o};"),
-                    Some(c) => writeln!(s, "    contacts[{c}] = {o};"),
+                    Some(c) => writeln!(s, "    {arg}[{c}] = {o};"),
                 }
                 .unwrap_or(());
             }
@@ -220,11 +233,8 @@ pub fn emit(
             );
             let _ = writeln!(s, "pub const NV: usize = {nv};\n");
             if nc > 0 {
-                let _ = writeln!(
-                    s,
-                    "/// Entries of `contacts`: the contact wrenches (3 per point, 6 per 6d contact)."
-                );
-                let _ = writeln!(s, "pub const NC: usize = {nc};\n");
+                let _ = writeln!(s, "/// Entries of `{arg}`: {doc}.");
+                let _ = writeln!(s, "pub const {konst}: usize = {nc};\n");
             }
             let (quat_variant, quat_msg) = if floating {
                 (
@@ -248,7 +258,7 @@ pub fn emit(
                  SolveError::SingularPivot => \"a pivot is singular at this state\",\n{quat_msg}        \
                  }})\n    }}\n}}\n\n\
                  impl std::error::Error for SolveError {{}}\n",
-                if nc > 0 { " and `contacts` are" } else { " is" }
+                if nc > 0 { format!(" and `{arg}` are") } else { " is".into() }
             );
             let _ = writeln!(
                 s,
@@ -256,8 +266,8 @@ pub fn emit(
                  #[allow(clippy::all, clippy::pedantic, unused_parens, non_snake_case)]\n\
                  #[inline(never)]\n\
                  pub fn solve(q: &[f64; NQ], qd: &[f64; NV], known: &[f64; NV], solved: &mut [f64; NV]{}) -> Result<(), SolveError> {{",
-                if nc > 0 { "; `contacts` the contact wrenches" } else { "" },
-                if nc > 0 { ", contacts: &mut [f64; NC]" } else { "" }
+                if nc > 0 { format!("; `{arg}` {doc}") } else { String::new() },
+                if nc > 0 { format!(", {arg}: &mut [f64; {konst}]") } else { String::new() }
             );
             let _ = writeln!(
                 s,
@@ -288,7 +298,7 @@ pub fn emit(
             if nc > 0 {
                 let _ = writeln!(
                     s,
-                    "    let out_c: [f64; NC] = [{}];\n    if !out_c.iter().all(|x| x.is_finite()) {{\n        return Err(SolveError::NonFinite);\n    }}\n    *contacts = out_c;",
+                    "    let out_c: [f64; {konst}] = [{}];\n    if !out_c.iter().all(|x| x.is_finite()) {{\n        return Err(SolveError::NonFinite);\n    }}\n    *{arg} = out_c;",
                     out_c.join(", ")
                 );
             }

@@ -35,8 +35,27 @@
 //! contacts `NC` and the argument do not exist (the signature of before). Inverse dynamics with
 //! contacts (every q̈ given, a floating root unactuated: `solved[0..6] = 0`) gives the
 //! minimum-norm contact wrenches and the joint torques that follow; the given q̈ must hold
-//! the contacts (the generated code does not check it, `solve_into` does). Closed loops between
-//! bodies are refused with [`CodegenError::Unsupported`].
+//! the contacts (the generated code does not check it, `solve_into` does).
+//!
+//! **Closed loops** (loop-closing joints between bodies, or to the world under a fixed base:
+//! `fgdyn_dynamics::loops`; the closure (5) around the loop, the loop wrench in both bodies'
+//! (6), the loop joint's (7) and the planar wrench rows, see `loops.rs`) add the output array
+//! `loops`: C `#define FGDYN_NL` and `int fgdyn_solve(q, qd, known, solved, double *loops)`,
+//! Rust `pub const NL` and `solve(q, qd, known, solved, loops: &mut [f64; NL])`. `loops` holds
+//! per loop joint, in the graph's order, its wrench `Floop` (from its parent side onto its
+//! child side about the loop joint frame's origin, in its axes, `[m; f]`: 6, a point
+//! closure's force 3), then its `θ̈` if it moves, then its `τ` if it drives
+//! (`TreeJoint::Driving`); a passive loop joint has `τ = 0`. A loop joint whose `θ̈` is given
+//! is refused, as are minimum-norm torques (more q̈ given than the mobility) and loops with
+//! contacts. Tree joints take one of q̈ and τ as for trees, or both (passive joints of
+//! inverse dynamics: `known[j] = q̈_j`, `solved[j] = τ_j = 0`). The states must close the
+//! loops (`DynamicsGraph::assemble`), and given q̈ must hold the closures (closure rows that
+//! only restate them are left over and not generated: not checked). Plans of loops stack rows
+//! (the plan's QR steps; a tree's QR steps, from generic orderings, stay an error): the
+//! generator eliminates them by Gaussian elimination with
+//! generation-time pivot rows (tested at run time), the same equations; where a dense-LU pivot
+//! is singular for every state, it takes the plan's QR fallback (the ordering without dense
+//! LU), as the executor does.
 //!
 //! ```
 //! use fgdyn_codegen::{generate, Lang, Options};
@@ -54,6 +73,7 @@ mod eliminate;
 mod emit;
 mod expr;
 mod fill;
+mod loops;
 pub mod search;
 
 use fgdyn_dynamics::{DynamicsPlan, Input, Known};
@@ -69,7 +89,8 @@ pub enum CodegenError {
     /// Something the generator does not handle (yet), named.
     #[error("code generation: {0}")]
     Unsupported(String),
-    /// A pivot that is singular for every state (a constant zero pivot).
+    /// A pivot that is singular for every state (a constant pivot at or below the pivot
+    /// tolerance of its rows' constant scale), in the plan and in its QR fallback.
     #[error(
         "code generation: the pivot of {0} is singular for every state (choose another ordering)"
     )]
@@ -135,6 +156,10 @@ pub struct Generated {
     /// Entries of `contacts` (the contact wrenches: 3 per point contact, 6 per 6d contact; 0
     /// without contacts, and the signature has no `contacts` array).
     pub nc: usize,
+    /// Entries of `loops` (per loop-closing joint its wrench `Floop`: 6, a point closure's
+    /// force 3, then its `θ̈` if it moves; 0 without loops, and the signature has no `loops`
+    /// array).
+    pub nl: usize,
     /// Multiply-adds of the plan's numeric elimination ([`fgdyn_elim::Plan::flops`]).
     pub plan_flops: u64,
     /// Arithmetic operations of the generated code (fill and elimination; sin/cos not
@@ -169,6 +194,27 @@ fn sample(n: usize, seed: u64) -> Vec<f64> {
         .collect()
 }
 
+/// A state of a closed mechanism (fixed base) that closes its loops: the first `mobility`
+/// joints' q and qd from the samples (scaled to ±0.4, near the assembled configuration of the
+/// model), the others from the closures (`DynamicsGraph::assemble`); `None` if no draw
+/// assembles.
+fn assembled(g: &fgdyn_dynamics::DynamicsGraph, seed: u64) -> Option<(Vec<f64>, Vec<f64>)> {
+    let n = g.robot().dof();
+    let m = g.mobility().clamp(0, n as i64) as usize;
+    (0..8).find_map(|k| {
+        let (q, qd) = (sample(n, seed + 100 * k), sample(n, seed + 100 * k + 50));
+        let given = |v: &[f64], s: f64| -> Vec<Option<f64>> {
+            (0..n).map(|j| (j < m).then_some(s * v[j])).collect()
+        };
+        g.assemble(&given(&q, 0.4), &given(&qd, 1.0)).ok()
+    })
+}
+
+/// Whether `plan` has a dense-LU step.
+fn has_dense_lu(plan: &fgdyn_elim::Plan) -> bool {
+    (plan.steps().iter()).any(|s| matches!(s.method, fgdyn_elim::PivotMethod::DenseLu { .. }))
+}
+
 /// Generates the solver of `plan` (see the crate docs).
 ///
 /// A floating base is generated too (see the crate docs); a fixed base keeps `NQ == NV`.
@@ -177,14 +223,24 @@ fn sample(n: usize, seed: u64) -> Vec<f64> {
 /// dynamics with the minimum-norm contact wrenches) are generated too: the solver gains the
 /// output array `contacts` of the contact wrenches (see the crate docs).
 ///
-/// Errors: closed loops between bodies (not yet), general screw joints, plans with QR or
-/// null-space steps, a pivot that is zero for every state.
+/// Closed loops are generated too: the solver gains the output array `loops` (see the crate
+/// docs).
+///
+/// Errors: loop joints with a given θ̈, minimum-norm torques of redundant actuation, loops
+/// with contacts, general screw joints, plans with null-space steps or soft rows, a pivot that
+/// is singular for every state.
 pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, CodegenError> {
     let g = plan.dynamics_graph();
     let robot = g.robot();
+    let loop_vars = loops::loops(g)?;
     let contact_vars = contacts::contacts(g)?;
     let root = g.robot().floating_base.as_ref().map(|_| g.problem().root);
-    let one_known = |j: &fgdyn_dynamics::TreeJoint| j.qdd_known() != j.tau_known();
+    // A passive joint (q̈ and τ = 0 given) of a closed mechanism's inverse dynamics: solved[j]
+    // is its τ, 0.
+    let passive_ok = |j: &fgdyn_dynamics::TreeJoint| {
+        *j == fgdyn_dynamics::TreeJoint::Passive && !loop_vars.is_empty()
+    };
+    let one_known = |j: &fgdyn_dynamics::TreeJoint| j.qdd_known() != j.tau_known() || passive_ok(j);
     // Inverse dynamics with contacts: the root's q̈ given and τ_root = 0 (unactuated).
     let root_ok = |j: &fgdyn_dynamics::TreeJoint| {
         one_known(j) || (*j == fgdyn_dynamics::TreeJoint::Passive && !contact_vars.is_empty())
@@ -210,12 +266,51 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
         }
         q
     };
-    let (q, qd, known) = (q_of(1), sample(nv, 2), sample(nv, 3));
-    let second = [q_of(4), sample(nv, 5), sample(nv, 6)];
+    // A closed mechanism's samples are assembled states (pivot rows are chosen at the first).
+    let state = |seed: u64| match loop_vars.is_empty() {
+        true => (q_of(seed), sample(nv, seed + 1)),
+        false => assembled(g, seed).unwrap_or_else(|| (q_of(seed), sample(nv, seed + 1))),
+    };
+    let ((q, qd), known) = (state(1), sample(nv, 3));
+    let ((q2, qd2), known2) = (state(4), sample(nv, 6));
+    let second = [q2, qd2, known2];
     let mut tape = expr::Tape::new(q.clone(), qd.clone(), known.clone(), second);
     let mut filled = fill::fill(&mut tape, g, opts.gravity)?;
     contacts::fill_contacts(&mut tape, g, &contact_vars, &mut filled)?;
-    let elim = eliminate::eliminate(&mut tape, g.graph(), plan.plan(), &filled.values)?;
+    loops::fill_loops(&mut tape, g, &loop_vars, &mut filled, opts.gravity)?;
+    // A closed mechanism: stacked steps generated, and in inverse dynamics (passive joints)
+    // closure rows that restate the given q̈ left over, not generated (the given q̈ must hold
+    // the closures).
+    let leftovers_ok = !loop_vars.is_empty() && !g.is_min_norm();
+    let mut elim_plan = plan.plan();
+    let qr_plan;
+    let elim = match eliminate::eliminate(
+        &mut tape,
+        g.graph(),
+        elim_plan,
+        &filled.values,
+        leftovers_ok,
+    ) {
+        // A dense-LU pivot singular at every state: the plan's executor takes its QR fallback
+        // (the same ordering without dense-LU pivots) there; so does the generator.
+        Err(CodegenError::Singular(_)) if has_dense_lu(elim_plan) => {
+            let options = fgdyn_elim::PlanOptions {
+                dense_lu: false,
+                ..Default::default()
+            };
+            qr_plan = fgdyn_elim::Plan::with_options(g.graph(), elim_plan.ordering(), options)
+                .map_err(|e| CodegenError::Internal(format!("the QR fallback plan: {e}")))?;
+            elim_plan = &qr_plan;
+            eliminate::eliminate(
+                &mut tape,
+                g.graph(),
+                elim_plan,
+                &filled.values,
+                leftovers_ok,
+            )?
+        }
+        r => r?,
+    };
     // One unknown per joint: q̈ or τ; the root's 6 first, [v̇; ω̇] or [f; m] (Pinocchio's order)
     // from our [ω̇; v̇] (plus the gravity shift of the fill) or [m; f].
     let mut outputs: Vec<expr::E> = Vec::with_capacity(nv);
@@ -235,16 +330,29 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
     }
     for j in 0..n {
         let (qdd, tau) = g.joint_unknowns(j);
-        let v = qdd.or(tau).ok_or_else(|| {
-            CodegenError::Internal(format!("joint {j} has neither q̈ nor τ unknown"))
-        })?;
-        outputs.push(elim.solution[v.0][0]);
+        match qdd.or(tau) {
+            Some(v) => outputs.push(elim.solution[v.0][0]),
+            // A passive joint: τ_j = 0 given.
+            None if passive_ok(&g.problem().joints[j]) => outputs.push(expr::E::C(0.0)),
+            None => {
+                return Err(CodegenError::Internal(format!(
+                    "joint {j} has neither q̈ nor τ unknown"
+                )))
+            }
+        }
     }
     // Then the contact wrenches, contact by contact (see `contacts`).
     for c in &contact_vars {
         outputs.extend(elim.solution[c.wrench.0].iter().copied());
     }
     let nc: usize = contact_vars.iter().map(|c| c.dim).sum();
+    // Or the loop joints' wrenches and accelerations, loop by loop (see `loops`).
+    for l in &loop_vars {
+        outputs.extend(elim.solution[l.wrench.0].iter().copied());
+        outputs.extend(l.qdd.map(|v| elim.solution[v.0][0]));
+        outputs.extend(l.tau.map(|v| elim.solution[v.0][0]));
+    }
+    let nl: usize = loop_vars.iter().map(|l| l.len()).sum();
     // Check the symbolic program against the plan executor at the sample state.
     let (mut qdd, mut tau) = (vec![0.0; nv], vec![0.0; nv]);
     let modes = root.iter().flat_map(|r| std::iter::repeat_n(*r, ov));
@@ -267,6 +375,11 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
         for c in &contact_vars {
             let w = &out.loop_wrench[c.k];
             wants.extend_from_slice(&w.as_slice()[6 - c.dim..]);
+        }
+        for l in &loop_vars {
+            wants.extend_from_slice(&out.loop_wrench[l.k].as_slice()[6 - l.dim..]);
+            wants.extend(l.qdd.map(|_| out.loop_qdd[l.k]));
+            wants.extend(l.tau.map(|_| out.loop_tau[l.k]));
         }
         for (j, (&output, &want)) in outputs.iter().zip(&wants).enumerate() {
             let got = tape.value(output);
@@ -296,7 +409,15 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
         .iter()
         .map(|r| r.qdd_known())
         .chain(g.known().iter().map(|k| *k == Known::Qdd))
-        .map(|qdd| if qdd { "qdd" } else { "tau" })
+        .zip(
+            std::iter::repeat_n(false, usize::from(floating))
+                .chain(g.problem().joints.iter().map(passive_ok)),
+        )
+        .map(|(qdd, passive)| match (qdd, passive) {
+            (_, true) => "qdd (passive, tau = 0)",
+            (true, false) => "qdd",
+            (false, false) => "tau",
+        })
         .collect();
     let header = emit::Header {
         lines: vec![
@@ -317,8 +438,13 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
             ),
             format!("joints: {}", joint_names.join(", ")),
             format!(
-                "ordering: {} ({})",
+                "ordering: {}{} ({})",
                 plan.ordering_name(),
+                match std::ptr::eq(elim_plan, plan.plan()) {
+                    true => "",
+                    false => ", without dense-LU pivots (the plan's QR fallback; stacked rows \
+                              eliminated by Gaussian elimination)",
+                },
                 plan.plan()
                     .ordering()
                     .0
@@ -329,7 +455,7 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
             ),
             format!(
                 "flops: {} multiply-adds in the plan; {} arithmetic operations generated, {} sin/cos pairs",
-                plan.plan().flops(),
+                elim_plan.flops(),
                 ops,
                 robot.joints.iter().filter(|j| j.kind.is_revolute()).count()
             ),
@@ -368,6 +494,7 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
                 list.join(", ")
             )
         }))
+        .chain((nl > 0).then(|| loops_header(g, &loop_vars, nl)))
         .chain(floating.then(|| {
             format!(
                 "floating base (Pinocchio's conventions): q[0..7] = [x, y, z, qx, qy, qz, qw] \
@@ -378,10 +505,26 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
         }))
         .collect(),
     };
+    let extra = match (nc, nl) {
+        (0, 0) => None,
+        (_, 0) => Some(emit::Extra {
+            len: nc,
+            arg: "contacts",
+            konst: "NC",
+            doc: "the contact wrenches (3 per point, 6 per 6d contact)",
+        }),
+        _ => Some(emit::Extra {
+            len: nl,
+            arg: "loops",
+            konst: "NL",
+            doc: "per loop-closing joint its wrench (6, a point closure's force 3), its \
+                  acceleration if it moves, its torque if it drives",
+        }),
+    };
     let shape = emit::Shape {
         nq,
         nv,
-        nc,
+        extra,
         floating,
     };
     let source = emit::emit(opts.lang, &header, &tape, shape, &outputs, &elim.checks);
@@ -390,10 +533,44 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
         nq,
         nv,
         nc,
-        plan_flops: plan.plan().flops(),
+        nl,
+        plan_flops: elim_plan.flops(),
         ops,
         runtime_pivots: elim.checks.len(),
     })
+}
+
+/// The header line of the loop-closing joints: their names, closure rows and the layout of
+/// `loops`.
+fn loops_header(g: &fgdyn_dynamics::DynamicsGraph, ls: &[loops::LoopVars], nl: usize) -> String {
+    let specs: Vec<_> = g.loop_specs().collect();
+    let list: Vec<String> = ls
+        .iter()
+        .map(|l| {
+            let s = specs[l.k];
+            let rows = g.closure_rows(l.k);
+            let kind = match (g.loop_plane(l.k), s.plane) {
+                (Some(_), _) => "planar",
+                (None, fgdyn_dynamics::PlaneMode::Point) => "point",
+                (None, _) => "spatial",
+            };
+            let what = match (l.qdd.is_some(), l.tau.is_some()) {
+                (true, true) => "driving: wrench, qdd, tau",
+                (true, false) => "passive: wrench, qdd",
+                _ => "fixed: wrench",
+            };
+            format!("{} ({kind}, {rows} closure rows; {what})", s.name)
+        })
+        .collect();
+    format!(
+        "closed loops (loop-closing joints passive, tau = 0, or driving, tau solved), mobility \
+         {}: {}; loops[{nl}] = per loop joint in this order its wrench Floop [mx, my, mz, fx, \
+         fy, fz] (a point closure's [fx, fy, fz]), the wrench the loop joint transmits from its \
+         parent side onto its child side about the loop joint frame's origin in its axes, then \
+         its qdd if it moves, then its tau if it is driving",
+        g.mobility(),
+        list.join(", ")
+    )
 }
 
 /// Loads a model file, plans `known` under `ordering` and generates its solver — the one call

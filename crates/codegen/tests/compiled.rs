@@ -15,6 +15,9 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod common;
+use common::{compile_mains, run, state};
+
 const STATES: usize = 4;
 
 struct Module {
@@ -88,18 +91,6 @@ fn problems(n: usize) -> Vec<(&'static str, Vec<Known>, Vec<Ordering>)> {
     ]
 }
 
-/// Deterministic states in [−1, 1].
-fn state(n: usize, seed: &mut u64) -> Vec<f64> {
-    (0..n)
-        .map(|_| {
-            *seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((*seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        })
-        .collect()
-}
-
 fn modules() -> Vec<Module> {
     let mut mods = Vec::new();
     let mut seed = 7u64;
@@ -112,6 +103,11 @@ fn modules() -> Vec<Module> {
         };
         let name = path.file_name().unwrap().to_string_lossy().into_owned();
         let n = robot.dof();
+        // Models with loop-closing joints: tests/compiled_loops.rs.
+        if !robot.loop_joints.is_empty() {
+            loops_seen += 1;
+            continue;
+        }
         // FGDYN_CODEGEN_TEST_MAX_DOF limits a local run to smaller robots (CI runs all).
         if let Some(max) = std::env::var("FGDYN_CODEGEN_TEST_MAX_DOF")
             .ok()
@@ -129,11 +125,6 @@ fn modules() -> Vec<Module> {
                 let gen = |lang| generate(&plan, &Options::new(lang));
                 let (c, rust) = match (gen(Lang::C), gen(Lang::Rust)) {
                     (Ok(c), Ok(r)) => (c, r),
-                    (Err(CodegenError::Unsupported(msg)), _) if !robot.loop_joints.is_empty() => {
-                        assert!(msg.contains("loop"), "{label}: {msg}");
-                        loops_seen += 1;
-                        continue;
-                    }
                     // Generic orderings may need QR steps, which are not generated (a clear
                     // error); the paper's orderings never do.
                     (Err(CodegenError::Unsupported(msg)), _)
@@ -186,7 +177,10 @@ fn modules() -> Vec<Module> {
         }
     }
     mods.extend(floating_modules(&mut seed));
-    assert!(loops_seen > 0, "the models with loops give the clear error");
+    assert!(
+        loops_seen > 0,
+        "the models with loops are in the scan (compiled_loops.rs)"
+    );
     let generic = mods.iter().filter(|m| m.generic).count();
     eprintln!("{} modules ({generic} of generic orderings); {qr_skipped} generic plans with QR steps skipped", mods.len());
     assert!(generic > 5, "generic orderings are generated too");
@@ -296,68 +290,6 @@ fn floating_modules(seed: &mut u64) -> Vec<Module> {
         }
     }
     mods
-}
-
-fn run(bin: &Path, input: &str) -> String {
-    use std::io::Write;
-    let mut child = Command::new(bin)
-        .stdin(std::process::Stdio::piped())
-        .stdout(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(input.as_bytes())
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
-    assert!(out.status.success(), "{} failed", bin.display());
-    String::from_utf8(out.stdout).unwrap()
-}
-
-/// Compiles `dir/main.c` (the system C compiler, `$CC`, as C99) and `dir/main.rs` (rustc) at
-/// full optimisation for this CPU: the paths of the two binaries.
-fn compile_mains(dir: &std::path::Path) -> (std::path::PathBuf, std::path::PathBuf) {
-    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
-    let (c_bin, rs_bin) = (dir.join("gen_c"), dir.join("gen_rs"));
-    compile(
-        Command::new(&cc)
-            .current_dir(dir)
-            .args(["-std=c99", "-O3", "-march=native", "-o"])
-            .arg(&c_bin)
-            .arg(dir.join("main.c"))
-            .arg("-lm"),
-        "the C compiler",
-    );
-    compile(
-        Command::new("rustc")
-            .current_dir(dir)
-            .args([
-                "--edition",
-                "2021",
-                "-C",
-                "opt-level=3",
-                "-C",
-                "target-cpu=native",
-                "-o",
-            ])
-            .arg(&rs_bin)
-            .arg(dir.join("main.rs")),
-        "rustc",
-    );
-    (c_bin, rs_bin)
-}
-
-fn compile(cmd: &mut Command, what: &str) {
-    let out = cmd
-        .output()
-        .unwrap_or_else(|e| panic!("{what}: cannot run: {e}"));
-    assert!(
-        out.status.success(),
-        "{what} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
 }
 
 #[test]

@@ -413,6 +413,13 @@ impl DynamicsGraph {
     pub fn closure_rows(&self, k: usize) -> usize {
         self.loops[k].rows.sel.len()
     }
+    /// The closure rows `S` of loop `k` (rows of 6 in the loop joint frame `C`, eq. 5 around
+    /// the loop) and the rows `S⊥` of its planar wrench factor (`S⊥ Floop[k] = 0`; empty
+    /// unless the loop is planar), as the fill writes them.
+    pub fn loop_selection(&self, k: usize) -> (&[Vec6], &[Vec6]) {
+        let r = &self.loops[k].rows;
+        (&r.sel, &r.perp)
+    }
     /// The loop specs.
     pub fn loop_specs(&self) -> impl Iterator<Item = &LoopSpec> {
         self.loops.iter().map(|l| &l.spec)

@@ -1,0 +1,340 @@
+//! Generated C and Rust for closed loops (loop-closing joints between bodies or to the world),
+//! compiled with the system C compiler (`-O3 -march=native`) and rustc, against
+//! `DynamicsPlan::solve_into` on every model with loops in the repository (`models/`,
+//! `tests/reference/models`, and `fourbar_tree.urdf` with `fourbar_loop.json`): forward
+//! dynamics, hybrid dynamics with q̈ given at as many joints as the mechanism has degrees of
+//! freedom, and inverse dynamics where the effort limits make it determined, under every
+//! ordering that plans (plans with other than substitution and dense-LU steps give a clear
+//! error and are counted), at assembled states (`DynamicsGraph::assemble`; inverse dynamics
+//! with q̈ from forward dynamics, consistent with the closures). Per state
+//! `|generated − solve_into| ≤ 1e-12 · (1 + max|solve_into|)` over `solved` and `loops` (the
+//! loop wrench and θ̈ of every loop joint).
+//!
+//! The fourbar also against Pinocchio (tests/reference/fourbar.json, convention
+//! `M a + h = τ + Jᵀλ`): forward dynamics (q̈ and λ, the force on the coupler at the loop
+//! joint in world x and z) and the inverse dynamics of its actuated crank jA (the hybrid
+//! problem: q̈_jA given, τ = 0 at jB and jD: τ_jA and the other q̈), to 1e-9.
+
+mod common;
+
+use common::{build_mains, fmt, run, state, Solver};
+use fgdyn_codegen::{generate, CodegenError, Lang, Options};
+use fgdyn_dynamics::{DynamicsGraph, Input, Known, LoopProblem, Ordering};
+use fgdyn_model::Robot;
+use std::path::{Path, PathBuf};
+
+const STATES: usize = 4;
+
+struct Module {
+    label: String,
+    lens: [usize; 3],
+    c: String,
+    rust: String,
+    /// (q, qd, known, expected solved and loops), and the tolerance of each state.
+    states: Vec<([Vec<f64>; 4], f64)>,
+}
+
+/// Every model with loop-closing joints: the URDF and SDFormat files of `models/` and
+/// `tests/reference/models` (recursively), and the fourbar's spanning tree with its loop file.
+fn loop_models() -> Vec<(String, Robot)> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let reference = fgdyn_testdata::reference_dir().join("models");
+    let mut dirs = vec![root.join("models"), reference.clone()];
+    let mut files: Vec<PathBuf> = Vec::new();
+    while let Some(d) = dirs.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                dirs.push(p);
+            } else if matches!(
+                p.extension().and_then(|e| e.to_str()),
+                Some("urdf") | Some("sdf")
+            ) {
+                files.push(p);
+            }
+        }
+    }
+    files.sort();
+    let mut out: Vec<(String, Robot)> = (files.iter())
+        .map(|p| (p, Robot::from_file(p).unwrap()))
+        .filter(|(_, r)| !r.loop_joints.is_empty())
+        .map(|(p, r)| (p.file_name().unwrap().to_string_lossy().into_owned(), r))
+        .collect();
+    let tree = Robot::from_file(reference.join("fourbar_tree.urdf")).unwrap();
+    let robot = tree
+        .with_loops_file(reference.join("fourbar_loop.json"))
+        .unwrap();
+    out.push(("fourbar_tree.urdf --loops fourbar_loop.json".into(), robot));
+    out
+}
+
+/// Assembled states: the first `m` joints' q and qd random, the others from the closures
+/// (skipping draws that do not assemble).
+fn assembled(g: &DynamicsGraph, m: usize, seed: &mut u64) -> Vec<(Vec<f64>, Vec<f64>)> {
+    let n = g.robot().dof();
+    let mut out = Vec::new();
+    for _ in 0..20 * STATES {
+        if out.len() == STATES {
+            break;
+        }
+        let (q, qd) = (state(n, seed), state(n, seed));
+        let given = |v: &[f64], s: f64| -> Vec<Option<f64>> {
+            (0..n).map(|j| (j < m).then_some(s * v[j])).collect()
+        };
+        if let Ok(s) = g.assemble(&given(&q, 0.4), &given(&qd, 1.0)) {
+            out.push(s);
+        }
+    }
+    assert_eq!(out.len(), STATES, "{}: states assemble", g.robot().name);
+    out
+}
+
+/// The expected `solved` and `loops` of `out` for `known` (a passive joint's τ is 0).
+fn expected(g: &DynamicsGraph, out: &fgdyn_dynamics::Output, qdd_given: &[bool]) -> Vec<f64> {
+    let mut want: Vec<f64> = (0..qdd_given.len())
+        .map(|j| if qdd_given[j] { out.tau[j] } else { out.qdd[j] })
+        .collect();
+    for (k, s) in g.loop_specs().enumerate() {
+        let (w, qdd, tau) = g.loop_vars(k);
+        let dim = g.graph().var_dim(w);
+        want.extend_from_slice(&out.loop_wrench[k].as_slice()[6 - dim..]);
+        if qdd.is_some() {
+            assert!(s.movable());
+            want.push(out.loop_qdd[k]);
+        }
+        if tau.is_some() {
+            want.push(out.loop_tau[k]);
+        }
+    }
+    want
+}
+
+#[test]
+fn generated_loops_agree_with_solve_into_and_pinocchio() {
+    let mut seed = 23u64;
+    let mut mods: Vec<Module> = Vec::new();
+    let (mut skipped, mut refused_inverse) = (Vec::new(), 0);
+    let models = loop_models();
+    assert!(models.len() >= 6, "the loop models: {}", models.len());
+    for (name, robot) in &models {
+        let n = robot.dof();
+        let forward = DynamicsGraph::from_robot(robot, LoopProblem::forward(robot)).unwrap();
+        let m = forward.mobility() as usize;
+        let hybrid: Vec<Known> = (0..n)
+            .map(|j| if j < m { Known::Qdd } else { Known::Tau })
+            .collect();
+        let states = assembled(&forward, m, &mut seed);
+        let fwd_plan = forward.plan(&Ordering::Aba).unwrap();
+        let mut graphs = vec![
+            (
+                "forward",
+                DynamicsGraph::new(robot, &vec![Known::Tau; n]).unwrap(),
+            ),
+            ("hybrid", DynamicsGraph::new(robot, &hybrid).unwrap()),
+        ];
+        // Inverse dynamics as `fgdyn` plans it: the joints of positive effort limit actuated.
+        match DynamicsGraph::from_robot(robot, LoopProblem::inverse_from_limits(robot)) {
+            Ok(g) if g.is_min_norm() => {
+                let plan = g.plan(&Ordering::Rnea).unwrap();
+                match generate(&plan, &Options::new(Lang::C)) {
+                    Err(CodegenError::Unsupported(msg)) => {
+                        assert!(msg.contains("minimum-norm"), "{name}: {msg}");
+                        refused_inverse += 1;
+                    }
+                    other => panic!("{name}: minimum-norm inverse dynamics: {other:?}"),
+                }
+            }
+            Ok(g) => graphs.push(("inverse", g)),
+            Err(e) => skipped.push(format!("{name} inverse: {e}")),
+        }
+        for (problem, g) in &graphs {
+            let qdd_given: Vec<bool> = g.problem().joints.iter().map(|j| j.qdd_known()).collect();
+            for ordering in Ordering::all() {
+                let label = format!("{name} {problem} {}", ordering.name());
+                let Ok(plan) = g.plan(&ordering) else {
+                    skipped.push(format!("{label}: does not plan"));
+                    continue;
+                };
+                let gen = |lang| generate(&plan, &Options::new(lang));
+                let (c, rust) = match (gen(Lang::C), gen(Lang::Rust)) {
+                    (Ok(c), Ok(r)) => (c, r),
+                    // A generic ordering may pivot on a constant singular block (a link's
+                    // inertia that is singular): the solver would take the plan's QR fallback;
+                    // the generator gives a clear error instead.
+                    (Err(e @ CodegenError::Singular(_)), _)
+                        if matches!(ordering, Ordering::Generic(_)) =>
+                    {
+                        skipped.push(format!("{label}: {e}"));
+                        continue;
+                    }
+                    (Err(e), _) | (_, Err(e)) => panic!("{label}: {e}"),
+                };
+                assert!(c.nl > 0 && c.source.contains(&format!("#define FGDYN_NL {}", c.nl)));
+                assert!(rust.source.contains("loops: &mut [f64; NL]"), "{label}");
+                let mut ws = plan.new_workspace();
+                let mut out = plan.new_output();
+                let mut mod_states = Vec::new();
+                for (q, qd) in &states {
+                    let kn: Vec<f64> = state(n, &mut seed).iter().map(|x| 5.0 * x).collect();
+                    let zeros = vec![0.0; n];
+                    let (mut qdd, mut tau) = (zeros.clone(), zeros.clone());
+                    if *problem == "inverse" {
+                        // q̈ consistent with the closures: forward dynamics of random τ.
+                        let f = fwd_plan.solve(&Input::new(q, qd, &zeros, &kn)).unwrap();
+                        qdd = f.qdd.clone();
+                    } else {
+                        for j in 0..n {
+                            match qdd_given[j] {
+                                true => qdd[j] = kn[j],
+                                false => tau[j] = kn[j],
+                            }
+                        }
+                    }
+                    plan.solve_into(&mut ws, &Input::new(q, qd, &qdd, &tau), &mut out)
+                        .unwrap_or_else(|e| panic!("{label}: {e}"));
+                    let known: Vec<f64> = (0..n)
+                        .map(|j| if qdd_given[j] { qdd[j] } else { tau[j] })
+                        .collect();
+                    let want = expected(g, &out, &qdd_given);
+                    mod_states.push(([q.clone(), qd.clone(), known, want], 1e-12));
+                }
+                if name.starts_with("fourbar") && *problem != "inverse" {
+                    mod_states.extend(pinocchio_states(g, &plan, problem));
+                }
+                mods.push(Module {
+                    label,
+                    lens: [n, n, c.nl],
+                    c: c.source,
+                    rust: rust.source,
+                    states: mod_states,
+                });
+            }
+        }
+    }
+    eprintln!(
+        "{} loop modules; {refused_inverse} minimum-norm inverse problems refused; skipped: {}",
+        mods.len(),
+        skipped.join("; ")
+    );
+    assert!(
+        refused_inverse > 0,
+        "minimum-norm inverse dynamics is refused"
+    );
+    assert!(mods.iter().any(|m| m.label.contains(" inverse ")));
+    check(&mods);
+}
+
+/// The fourbar's states of tests/reference/fourbar.json, with Pinocchio's values in our
+/// outputs' places: forward (q̈, and the loop wrench's force from λ) or hybrid with jA's q̈
+/// given (τ_jA and the q̈ of jB, jD; the loop outputs from `solve_into`, checked to 1e-12
+/// above). λ is the force on the coupler (the loop joint's parent side) in world x and z:
+/// `−R_wC f_C` of our wrench `Floop = [m; f]` on the rocker in C's axes.
+fn pinocchio_states(
+    g: &DynamicsGraph,
+    plan: &fgdyn_dynamics::DynamicsPlan,
+    problem: &str,
+) -> Vec<([Vec<f64>; 4], f64)> {
+    let r = fgdyn_testdata::reference_json("fourbar");
+    let floats = |v: &serde_json::Value| fgdyn_testdata::floats(v);
+    let mut out = Vec::new();
+    for case in r["cases"].as_array().unwrap() {
+        let (q, qd) = (floats(&case["q"]), floats(&case["v"]));
+        let (known, want_tree, tol_only_tree) = match problem {
+            "forward" => {
+                let f = &case["forward"];
+                (floats(&f["tau"]), floats(&f["a"]), false)
+            }
+            _ => {
+                let inv = &case["inverse"];
+                let a = floats(&inv["a"]);
+                let tau = floats(&inv["tau_actuated"]);
+                (vec![a[0], 0.0, 0.0], vec![tau[0], a[1], a[2]], true)
+            }
+        };
+        let (qdd, tau) = match problem {
+            "forward" => (vec![0.0; 3], known.clone()),
+            _ => (known.clone(), vec![0.0; 3]),
+        };
+        let s = plan.solve(&Input::new(&q, &qd, &qdd, &tau)).unwrap();
+        let mut want = expected(g, &s, &[problem != "forward", false, false]);
+        want[..3].copy_from_slice(&want_tree);
+        if !tol_only_tree {
+            // The force of Floop (C's axes) from Pinocchio's λ: f_C = −R_wCᵀ [λx, f_y, λz],
+            // f_y (out of plane) our own (0: the planar wrench row).
+            let rot = s.world_T_loop[0].rot;
+            let lam = floats(&case["forward"]["lam"]);
+            let f_ours = rot * fgdyn_spatial::Vec3::new(want[6], want[7], want[8]);
+            let f_w = fgdyn_spatial::Vec3::new(-lam[0], f_ours.y, -lam[1]);
+            let f_c = rot.transpose() * f_w;
+            want[6..9].copy_from_slice(f_c.as_slice());
+        }
+        out.push(([q, qd, known, want], 1e-9));
+    }
+    out
+}
+
+/// Compiles every module into one program per language and checks its outputs.
+fn check(mods: &[Module]) {
+    let dir = std::env::temp_dir().join(format!("fgdyn-codegen-loops-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let solvers: Vec<Solver> = (mods.iter())
+        .map(|m| Solver {
+            lens: m.lens,
+            c: &m.c,
+            rust: &m.rust,
+        })
+        .collect();
+    let (c_bin, rs_bin) = build_mains(&dir, &solvers);
+    let mut input = String::new();
+    for (k, m) in mods.iter().enumerate() {
+        for ([q, qd, kn, _], _) in &m.states {
+            input.push_str(&format!("{k} {} {} {}\n", fmt(q), fmt(qd), fmt(kn)));
+        }
+    }
+    for (lang, bin) in [("C", &c_bin), ("Rust", &rs_bin)] {
+        let text = run(bin, &input);
+        let mut lines = text.lines();
+        let (mut worst, mut worst_pin) = ((0.0f64, String::new()), 0.0f64);
+        let (mut checked, mut pinocchio) = (0, 0);
+        for m in mods {
+            for (s, ([.., want], tol)) in m.states.iter().enumerate() {
+                let line = lines.next().expect("an output line");
+                let mut it = line.split_whitespace();
+                assert_eq!(it.next(), Some("0"), "{lang} {}: state {s} failed", m.label);
+                let got: Vec<f64> = it.map(|x| x.parse().unwrap()).collect();
+                assert_eq!(got.len(), want.len(), "{lang} {}", m.label);
+                let scale = 1.0 + want.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+                let err =
+                    (got.iter().zip(want)).fold(0.0f64, |a, (g, w)| a.max((g - w).abs())) / scale;
+                assert!(
+                    err <= *tol,
+                    "{lang} {}: state {s}: error {err:e}\n got {got:?}\nwant {want:?}",
+                    m.label
+                );
+                if *tol > 1e-12 {
+                    worst_pin = worst_pin.max(err);
+                    pinocchio += 1;
+                } else {
+                    checked += 1;
+                    if err > worst.0 {
+                        worst = (err, m.label.clone());
+                    }
+                }
+            }
+        }
+        assert!(
+            checked >= mods.len() * STATES,
+            "{lang}: every loop module ran"
+        );
+        assert!(
+            pinocchio >= 40,
+            "{lang}: Pinocchio's fourbar values were checked"
+        );
+        eprintln!(
+            "{lang}: loops, {checked} solves against solve_into, largest relative error {:e} \
+             ({}); {pinocchio} against Pinocchio (fourbar.json), largest {worst_pin:e}",
+            worst.0, worst.1
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
