@@ -73,6 +73,8 @@ def main():
     ap.add_argument("--out", default="docs/bench/codegen.md")
     ap.add_argument("--rounds", type=int, default=4)
     ap.add_argument("--note", default="", help="a sentence on the machine's load, for the table")
+    ap.add_argument("--executor-fgdyn", default=None,
+                    help="the fgdyn binary that times the executor (default: --fgdyn)")
     ap.add_argument("--loops-only", action="store_true",
                     help="time the closed-loop rows (LOOPS) only, without Pinocchio")
     a = ap.parse_args()
@@ -205,8 +207,8 @@ def loops_only(a):
     for _ in range(a.rounds):
         for k, (label, model, problem, args, ordering, rng, flops, ops, exe) in enumerate(cases):
             gen_ns, gen_min, failed = run(pin + [exe, str(rng), "41", "5"]).split()
-            bench = json.loads(run(pin + [a.fgdyn, "bench", model, *args, "--orderings", ordering,
-                                          "--json"]))
+            bench = json.loads(run(pin + [a.executor_fgdyn or a.fgdyn, "bench", model, *args,
+                                          "--orderings", ordering, "--json"]))
             graph = [r for r in bench["rows"] if r["ordering"] == ordering and r["method"] == "graph"]
             got = {"gen": (float(gen_ns), float(gen_min)),
                    "exe": (graph[0]["median_ns"], graph[0]["min_ns"]), "failed": int(failed)}
