@@ -27,7 +27,7 @@ use crate::fill::{
     add3, block_of, const_m3, const_v3, cross, mat_mul, mat_tr_vec, mat_vec, snap, sub3, Filled, V3,
 };
 use crate::CodegenError;
-use fgdyn_dynamics::{DynamicsGraph, FactorRole};
+use fgdyn_dynamics::{DynamicsGraph, FactorRole, LoopSpec, PlaneMode};
 use fgdyn_elim::{FactorId, VarId};
 
 /// One rigid contact of the graph.
@@ -40,14 +40,14 @@ pub struct ContactVars {
     pub dim: usize,
 }
 
-/// The contacts of `g` (its loops that are rigid contacts, [`crate::loops::is_contact`]: closures
+/// The contacts of `g` (its loops that are rigid contacts, [`is_contact`]: closures
 /// to the world, fixed, world on the parent side, point or 6d, after the robot's own
 /// loop-closing joints), with one of q̈ and τ given everywhere. The other loops are the
 /// loop-closing joints of [`crate::loops`].
 pub fn contacts(g: &DynamicsGraph) -> Result<Vec<ContactVars>, CodegenError> {
     let mut out = Vec::new();
     for (k, spec) in g.loop_specs().enumerate() {
-        if !crate::loops::is_contact(g, k, spec) {
+        if !is_contact(g, k, spec) {
             continue;
         }
         let (wrench, _, _) = g.loop_vars(k);
@@ -58,6 +58,17 @@ pub fn contacts(g: &DynamicsGraph) -> Result<Vec<ContactVars>, CodegenError> {
         });
     }
     Ok(out)
+}
+
+/// Whether loop `k` of `g` is a rigid contact (a fixed closure from the world onto a body,
+/// point or 6d, not one of the robot's own loop-closing joints): this module generates it
+/// (`crate::loops` the others).
+pub fn is_contact(g: &DynamicsGraph, k: usize, spec: &LoopSpec) -> bool {
+    k >= g.robot().loop_joints.len()
+        && spec.is_world_fixed()
+        && spec.parent.is_none()
+        && spec.child.is_some()
+        && matches!(spec.plane, PlaneMode::Point | PlaneMode::Spatial)
 }
 
 /// The factor of `role`, if it is in the graph.

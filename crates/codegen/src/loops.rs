@@ -24,12 +24,12 @@
 //! a point closure's force: 3), then for a movable loop joint `θ̈_k`, then for a driving one
 //! `τ_k`, into its `loops` array.
 
-use crate::contacts::factor;
+use crate::contacts::{factor, is_contact};
 use crate::expr::{Tape, E};
 use crate::fill::{add3, block_of, const_m3, const_v3, cross, mat_mul, mat_tr_vec, mat_vec, sub3};
 use crate::fill::{snap, Filled, M3, V3};
 use crate::CodegenError;
-use fgdyn_dynamics::{DynamicsGraph, FactorRole, LoopSpec, PlaneMode};
+use fgdyn_dynamics::{DynamicsGraph, FactorRole, PlaneMode};
 use fgdyn_elim::VarId;
 use fgdyn_spatial::Vec3;
 
@@ -52,16 +52,6 @@ impl LoopVars {
     pub fn len(&self) -> usize {
         self.dim + usize::from(self.qdd.is_some()) + usize::from(self.tau.is_some())
     }
-}
-
-/// Whether loop `k` of `g` is a rigid contact (a fixed closure from the world onto a body,
-/// point or 6d, not one of the robot's own loop-closing joints): `crate::contacts` generates it.
-pub fn is_contact(g: &DynamicsGraph, k: usize, spec: &LoopSpec) -> bool {
-    k >= g.robot().loop_joints.len()
-        && spec.is_world_fixed()
-        && spec.parent.is_none()
-        && spec.child.is_some()
-        && matches!(spec.plane, PlaneMode::Point | PlaneMode::Spatial)
 }
 
 /// The loop-closing joints of `g` (every loop that is not a contact), checked to be what is
