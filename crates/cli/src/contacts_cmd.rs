@@ -43,7 +43,8 @@ impl GraphContacts {
     /// a q̈-known floating root is unactuated (its τ 0 given too: inverse dynamics with the
     /// minimum-norm wrenches), a τ-known one takes its given τ; joints q̈-known are actuated
     /// (τ solved), τ-known ones free. `ordering`: `None` = `rnea` when every q̈ is given, else
-    /// `aba`.
+    /// `aba`. With `derivatives`, also the Jacobians (`DynamicsPlan::derivatives_into`: the
+    /// solved values' and the contact wrenches' rows, see CONTRACT.md).
     #[allow(clippy::too_many_arguments)]
     pub fn solve(
         &mut self,
@@ -55,29 +56,10 @@ impl GraphContacts {
         contacts: &[Contact],
         gravity: &Gravity,
         ext: Option<&[Wrench]>,
-    ) -> Result<Solved, LineError> {
+        derivatives: bool,
+    ) -> Result<(Solved, Option<fgdyn_dynamics::Derivatives>), LineError> {
         let case = (robot, ordering, known, contacts);
-        self.run(case, state, given, gravity, ext, false)
-            .map(|(s, _)| s)
-    }
-
-    /// [`GraphContacts::solve`] with the Jacobians (`DynamicsPlan::derivatives_into`: the
-    /// solved values' and the contact wrenches' rows, see CONTRACT.md).
-    #[allow(clippy::too_many_arguments)]
-    pub fn solve_derivatives(
-        &mut self,
-        robot: &Robot,
-        ordering: Option<&fgdyn_dynamics::Ordering>,
-        known: &[Known],
-        state: (&[f64], &[f64]),
-        given: (&[f64], &[f64]),
-        contacts: &[Contact],
-        gravity: &Gravity,
-        ext: Option<&[Wrench]>,
-    ) -> Result<(Solved, fgdyn_dynamics::Derivatives), LineError> {
-        let case = (robot, ordering, known, contacts);
-        let (s, d) = self.run(case, state, given, gravity, ext, true)?;
-        Ok((s, d.ok_or_else(|| LineError::input("no derivatives"))?))
+        self.run(case, state, given, gravity, ext, derivatives)
     }
 
     #[allow(clippy::type_complexity)]

@@ -404,8 +404,8 @@ impl<'r> FloatingSolver<'r> {
         {
             let mut derivatives = None;
             let (qdd, tau, wrenches) = match &self.graph {
-                Some(ordering) if self.derivatives => {
-                    let (s, d) = self.contacts.solve_derivatives(
+                Some(ordering) => {
+                    let (s, d) = self.contacts.solve(
                         robot,
                         ordering.as_ref(),
                         &known,
@@ -414,20 +414,11 @@ impl<'r> FloatingSolver<'r> {
                         &contacts,
                         &gravity,
                         ext.as_deref(),
+                        self.derivatives,
                     )?;
-                    derivatives = Some(crate::output::derivatives_json(&d));
+                    derivatives = d.as_ref().map(crate::output::derivatives_json);
                     s
                 }
-                Some(ordering) => self.contacts.solve(
-                    robot,
-                    ordering.as_ref(),
-                    &known,
-                    (&q, &qd),
-                    (&qdd, &tau),
-                    &contacts,
-                    &gravity,
-                    ext.as_deref(),
-                )?,
                 None => classic::hybrid_contacts(
                     robot,
                     &mut self.data,

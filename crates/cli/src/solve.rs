@@ -224,9 +224,9 @@ impl<'r> Solver<'r> {
                 )
                 .map(|s| (s.qdd, s.tau, s.wrenches))
                 .map_err(Into::into),
-                Backend::Graph(g) if g.derivatives => g
+                Backend::Graph(g) => g
                     .contacts
-                    .solve_derivatives(
+                    .solve(
                         robot,
                         g.ordering.as_ref(),
                         &case.known,
@@ -235,21 +235,12 @@ impl<'r> Solver<'r> {
                         contacts,
                         &gravity,
                         ext,
+                        g.derivatives,
                     )
                     .map(|(s, d)| {
-                        derivatives = Some(d);
+                        derivatives = d;
                         s
                     }),
-                Backend::Graph(g) => g.contacts.solve(
-                    robot,
-                    g.ordering.as_ref(),
-                    &case.known,
-                    (&case.q, &case.qd),
-                    (&case.qdd, &case.tau),
-                    contacts,
-                    &gravity,
-                    ext,
-                ),
             }
             .map_err(SolveError::Contacts)?;
             return Ok(Solution {
