@@ -559,46 +559,14 @@ fn generated_contacts_agree_with_solve_into() {
         }
     }
     // One program per language; each reads "k q… qd… tau…" and prints "rc solved… contacts…".
-    let mut main_c = String::from("#include <stdio.h>\n#include <math.h>\n");
-    let mut main_rs = String::new();
-    let mut c_calls = String::new();
-    let mut rs_calls = String::new();
-    for (k, (_, [nq, nv, nc], c, rust, _)) in mods.iter().enumerate() {
-        std::fs::write(dir.join(format!("m{k}.c")), c).unwrap();
-        std::fs::write(dir.join(format!("m{k}.rs")), rust).unwrap();
-        let _ = writeln!(
-            main_c,
-            "#define fgdyn_solve solve_m{k}\n#include \"m{k}.c\"\n#undef fgdyn_solve\n#undef FGDYN_NV\n#undef FGDYN_NQ\n#undef FGDYN_NC"
-        );
-        let _ = writeln!(main_rs, "mod m{k} {{ include!(\"m{k}.rs\"); }}");
-        let _ = writeln!(
-            c_calls,
-            "    if (k == {k}) {{ m = {nq}; n = {nv}; c = {nc}; if (read(v, m + 2 * n)) return 3; rc = solve_m{k}(v, v + m, v + m + n, out, out + n); }}"
-        );
-        let _ = writeln!(
-            rs_calls,
-            "            {k} => {{ let mut s = [0.0; {nv}]; let mut c = [0.0; {nc}]; let rc = m{k}::solve(v[..{nq}].try_into().unwrap(), v[{nq}..{nq} + {nv}].try_into().unwrap(), v[{nq} + {nv}..].try_into().unwrap(), &mut s, &mut c).is_ok(); (rc, s.iter().chain(c.iter()).copied().collect::<Vec<f64>>()) }}"
-        );
-    }
-    let _ = write!(
-        main_c,
-        "static int read(double *v, int len) {{\n  for (int i = 0; i < len; ++i) if (scanf(\"%lf\", &v[i]) != 1) return 1;\n  return 0;\n}}\n\
-         int main(void) {{\n  static double v[1024], out[1024];\n  int k;\n  while (scanf(\"%d\", &k) == 1) {{\n    int m = 0, n = 0, c = 0, rc = 9;\n{c_calls}    \
-         printf(\"%d\", rc);\n    for (int i = 0; i < n + c; ++i) printf(\" %.17g\", out[i]);\n    printf(\"\\n\");\n  }}\n  return 0;\n}}\n"
-    );
-    let _ = write!(
-        main_rs,
-        "fn main() {{\n    use std::io::BufRead;\n    for line in std::io::stdin().lock().lines() {{\n        \
-         let line = line.unwrap();\n        let mut it = line.split_whitespace();\n        \
-         let k: usize = it.next().unwrap().parse().unwrap();\n        \
-         let v: Vec<f64> = it.map(|x| x.parse().unwrap()).collect();\n        \
-         let (ok, out) = match k {{\n{rs_calls}            _ => panic!(\"module\"),\n        }};\n        \
-         let mut s = String::from(if ok {{ \"0\" }} else {{ \"1\" }});\n        \
-         for x in out {{ s.push_str(&format!(\" {{:?}}\", x)); }}\n        println!(\"{{s}}\");\n    }}\n}}\n"
-    );
-    std::fs::write(dir.join("main.c"), &main_c).unwrap();
-    std::fs::write(dir.join("main.rs"), &main_rs).unwrap();
-    let (c_bin, rs_bin) = compile_mains(&dir);
+    let solvers: Vec<common::Solver> = (mods.iter())
+        .map(|(_, lens, c, rust, _)| common::Solver {
+            lens: *lens,
+            c: c.as_str(),
+            rust: rust.as_str(),
+        })
+        .collect();
+    let (c_bin, rs_bin) = common::build_mains(&dir, &solvers);
     let fmt = |v: &[f64]| {
         v.iter()
             .map(|x| format!("{x:?}"))
