@@ -434,18 +434,8 @@ impl<'r> FloatingSolver<'r> {
                 .map(|s| (s.qdd, s.tau, s.wrenches))
                 .map_err(LineError::from)?,
             };
-            let mut v = json!({
-                "contact_wrenches": wrenches,
-                "joints": self.names,
-                "q": q,
-                "qd": qd,
-                "qdd": qdd,
-                "tau": tau,
-            });
-            if let Some(d) = derivatives {
-                v["derivatives"] = d;
-            }
-            return Ok(v);
+            let line = self.line((&q, &qd), (&qdd, &tau), derivatives);
+            return Ok(with_contact_wrenches(line, json!(wrenches)));
         }
         let derivatives = match self.graph.clone() {
             Some(ordering) => self.solve_graph(
@@ -470,6 +460,16 @@ impl<'r> FloatingSolver<'r> {
             .map(|()| None)
             .map_err(LineError::from)?,
         };
+        Ok(self.line((&q, &qd), (&qdd, &tau), derivatives))
+    }
+
+    /// One output line: the joints, q, q̇, q̈, τ, and the derivatives when asked for.
+    fn line(
+        &self,
+        (q, qd): (&[f64], &[f64]),
+        (qdd, tau): (&[f64], &[f64]),
+        derivatives: Option<Value>,
+    ) -> Value {
         let mut v = json!({
             "joints": self.names,
             "q": q,
@@ -480,8 +480,14 @@ impl<'r> FloatingSolver<'r> {
         if let Some(d) = derivatives {
             v["derivatives"] = d;
         }
-        Ok(v)
+        v
     }
+}
+
+/// `line` with the contacts' wrenches (`"contact_wrenches"`, CONTRACT.md).
+fn with_contact_wrenches(mut line: Value, wrenches: Value) -> Value {
+    line["contact_wrenches"] = wrenches;
+    line
 }
 
 /// The wrench the environment applies to a link, on its body (index `dof()` = the base), about

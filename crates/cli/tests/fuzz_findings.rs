@@ -106,11 +106,9 @@ fn info_refuses_an_overflowing_total_mass() {
     );
     let run = fgdyn(&["info", &file, "--json"], "");
     assert_eq!(run.code, 1, "{}", run.stdout);
-    assert!(
-        run.stderr.contains("link \"a\" <inertial>") && run.stderr.contains("beyond 1e100"),
-        "{}",
-        run.stderr
-    );
+    for needle in ["link \"a\" <inertial>", "the mass 1e308", "beyond 1e100"] {
+        assert!(run.stderr.contains(needle), "{needle}: {}", run.stderr);
+    }
 }
 
 #[test]

@@ -40,6 +40,44 @@ pub struct PivotCheck {
     pub variable: String,
 }
 
+/// The pivot row of column `k`: the largest sample magnitude among rows `k..rows`.
+fn pivot_row(t: &Tape, a: &[Vec<E>], k: usize, rows: usize) -> usize {
+    (k..rows)
+        .max_by(|&i, &j| {
+            (t.value(a[i][k]).abs())
+                .partial_cmp(&t.value(a[j][k]).abs())
+                .unwrap_or(std::cmp::Ordering::Equal)
+        })
+        .unwrap_or(k)
+}
+
+/// The pivot `piv` of variable `name`, scaled by `(scale_const, scale)`: a [`PivotCheck`] for
+/// the run time, or an error when it is a constant at or below the tolerance of the constant
+/// part of its scale, which fails the run-time test at every state (e.g. a tiny inertia entry).
+fn check_pivot(
+    piv: E,
+    (scale_const, scale): (f64, &[E]),
+    name: &str,
+    checks: &mut Vec<PivotCheck>,
+) -> Result<(), CodegenError> {
+    match piv {
+        E::C(c) if scale.is_empty() || c.abs() <= LU_PIVOT_TOL * scale_const => {
+            if c.abs().partial_cmp(&(LU_PIVOT_TOL * scale_const))
+                != Some(std::cmp::Ordering::Greater)
+            {
+                return Err(CodegenError::Singular(name.to_string()));
+            }
+        }
+        _ => checks.push(PivotCheck {
+            pivot: piv,
+            scale_const,
+            scale: scale.to_vec(),
+            variable: name.to_string(),
+        }),
+    }
+    Ok(())
+}
+
 /// The outcome: every variable's solution and the run-time pivot tests.
 pub struct Eliminated {
     /// Solution of every variable (indexed by `VarId.0`).
@@ -74,35 +112,11 @@ fn lu_solve(
         .collect();
     let mut perm: Vec<usize> = (0..d).collect();
     for k in 0..d {
-        // Pivot row: largest sample magnitude among rows k..d of column k.
-        let p = (k..d)
-            .max_by(|&i, &j| {
-                t.value(a[i][k])
-                    .abs()
-                    .partial_cmp(&t.value(a[j][k]).abs())
-                    .unwrap_or(std::cmp::Ordering::Equal)
-            })
-            .expect("a row");
+        let p = pivot_row(t, &a, k, d);
         a.swap(k, p);
         perm.swap(k, p);
         let piv = a[k][k];
-        match piv {
-            // A constant pivot at or below the tolerance of the constant part of its scale
-            // fails the run-time test at every state (e.g. a tiny inertia entry).
-            E::C(c) if scale.is_empty() || c.abs() <= LU_PIVOT_TOL * scale_const => {
-                if c.abs().partial_cmp(&(LU_PIVOT_TOL * scale_const))
-                    != Some(std::cmp::Ordering::Greater)
-                {
-                    return Err(CodegenError::Singular(name.to_string()));
-                }
-            }
-            _ => checks.push(PivotCheck {
-                pivot: piv,
-                scale_const,
-                scale: scale.clone(),
-                variable: name.to_string(),
-            }),
-        }
+        check_pivot(piv, (scale_const, &scale), name, checks)?;
         let inv = t.recip(piv);
         let (upper, lower) = a.split_at_mut(k + 1);
         let row_k = &upper[k];
@@ -204,32 +218,10 @@ fn stacked_lu(
         }
     }
     for k in 0..d {
-        let p = (k..rows)
-            .max_by(|&i, &j| {
-                (t.value(a[i][k]).abs())
-                    .partial_cmp(&t.value(a[j][k]).abs())
-                    .unwrap_or(std::cmp::Ordering::Equal)
-            })
-            .expect("a row");
+        let p = pivot_row(t, &a, k, rows);
         a.swap(k, p);
         let piv = a[k][k];
-        match piv {
-            // A constant pivot at or below the tolerance of the constant part of its scale
-            // fails the run-time test at every state (e.g. a tiny inertia entry).
-            E::C(c) if scale.is_empty() || c.abs() <= LU_PIVOT_TOL * scale_const => {
-                if c.abs().partial_cmp(&(LU_PIVOT_TOL * scale_const))
-                    != Some(std::cmp::Ordering::Greater)
-                {
-                    return Err(CodegenError::Singular(name.to_string()));
-                }
-            }
-            _ => checks.push(PivotCheck {
-                pivot: piv,
-                scale_const,
-                scale: scale.clone(),
-                variable: name.to_string(),
-            }),
-        }
+        check_pivot(piv, (scale_const, &scale), name, checks)?;
         let inv = t.recip(piv);
         let (upper, lower) = a.split_at_mut(k + 1);
         let row_k = &upper[k];

@@ -252,17 +252,11 @@ fn contacts_against_central_differences_every_ordering() {
                     .for_each(|(a, b)| *a = a.max(b));
                 assert!(d.d_solved_d_q.rows(0, ROOT_NV).amax() == 0.0, "root rows");
             }
+            let worst_text = worst.map(|e| format!("{e:.1e}"));
             eprintln!(
-                "{name} {}: forward with contacts q {:.1e} qd {:.1e} tau {:.1e}, \
-                 dqdd/dtau vs M, J {:.1e}; inverse with contacts q {:.1e} qd {:.1e} qdd {:.1e}",
-                ordering.name(),
-                worst[0],
-                worst[1],
-                worst[2],
-                worst[3],
-                worst[4],
-                worst[5],
-                worst[6]
+                "{name} {}: [forward with contacts: q, qd, tau, dqdd/dtau vs M, J; inverse with \
+                 contacts: q, qd, qdd] {worst_text:?}",
+                ordering.name()
             );
             assert!(
                 worst.iter().all(|&e| e < TOL),
