@@ -403,29 +403,15 @@ fn floating_base_rows() {
 /// inverse (minimum-norm wrenches), the graph rows checked against the classical contact solves.
 #[test]
 fn floating_base_with_contacts() {
-    let (urdf, file) = solo12_feet("bench");
     for problem in ["forward", "inverse"] {
-        let args = [
-            "bench",
-            &urdf,
-            "--floating-base",
-            "--contacts",
-            &file,
-            "--problem",
-            problem,
-            "--orderings",
-            "aba,md",
-            "--reps",
-            "2",
-            "--json",
-        ];
-        let v = json_ok(&args);
+        let v = bench_solo12_feet("bench", problem, &[]);
         assert_eq!(v["contacts"], true);
         assert_eq!(check_rows(&v), pairs(&[("graph", "aba"), ("graph", "md")]));
         for c in v["check"].as_array().unwrap() {
             assert!(c["max_rel_diff"].as_f64().unwrap() < 1e-6, "{problem}: {c}");
         }
     }
+    let (urdf, _) = solo12_feet("bench");
     let run = fgdyn(
         &[
             "bench",

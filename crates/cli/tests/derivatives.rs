@@ -248,23 +248,8 @@ fn bench_with_derivatives_of_loops_and_contacts() {
     ]);
     assert_eq!(v["derivatives"], json!(true));
     assert!(v["rows"][0]["median_ns"].as_f64().unwrap() > 0.0);
-    let (urdf, file) = solo12_feet("derivs");
     for problem in ["forward", "inverse"] {
-        let v = json_ok(&[
-            "bench",
-            &urdf,
-            "--floating-base",
-            "--contacts",
-            &file,
-            "--problem",
-            problem,
-            "--derivatives",
-            "--orderings",
-            "aba,md",
-            "--reps",
-            "2",
-            "--json",
-        ]);
+        let v = bench_solo12_feet("derivs", problem, &["--derivatives"]);
         assert_eq!(v["derivatives"], json!(true), "{problem}");
         assert_eq!(v["contacts"], json!(true), "{problem}");
         for r in v["rows"].as_array().unwrap() {

@@ -40,6 +40,24 @@ pub struct PivotCheck {
     pub variable: String,
 }
 
+/// One step of Gaussian elimination on the rows below `k`, pivot `a[k][k]`: row_i −= l_i row_k
+/// with `l_i = a[i][k] / a[k][k]`, kept in `a[i][k]` (`keep_l`, LU) or zeroed; the pivot is
+/// stored inverted.
+fn eliminate_below(t: &mut Tape, a: &mut [Vec<E>], k: usize, keep_l: bool) {
+    let inv = t.recip(a[k][k]);
+    let (upper, lower) = a.split_at_mut(k + 1);
+    let row_k = &upper[k];
+    for row_i in lower.iter_mut() {
+        let l = t.mul(row_i[k], inv);
+        row_i[k] = if keep_l { l } else { E::C(0.0) };
+        for (aic, &akc) in row_i[k + 1..].iter_mut().zip(&row_k[k + 1..]) {
+            let x = t.mul(l, akc);
+            *aic = t.sub(*aic, x);
+        }
+    }
+    a[k][k] = inv;
+}
+
 /// The pivot row of column `k`: the largest sample magnitude among rows `k..rows`.
 fn pivot_row(t: &Tape, a: &[Vec<E>], k: usize, rows: usize) -> usize {
     (k..rows)
@@ -115,20 +133,8 @@ fn lu_solve(
         let p = pivot_row(t, &a, k, d);
         a.swap(k, p);
         perm.swap(k, p);
-        let piv = a[k][k];
-        check_pivot(piv, (scale_const, &scale), name, checks)?;
-        let inv = t.recip(piv);
-        let (upper, lower) = a.split_at_mut(k + 1);
-        let row_k = &upper[k];
-        for row_i in lower.iter_mut() {
-            let l = t.mul(row_i[k], inv);
-            row_i[k] = l;
-            for (aic, &akc) in row_i[k + 1..].iter_mut().zip(&row_k[k + 1..]) {
-                let x = t.mul(l, akc);
-                *aic = t.sub(*aic, x);
-            }
-        }
-        a[k][k] = inv;
+        check_pivot(a[k][k], (scale_const, &scale), name, checks)?;
+        eliminate_below(t, &mut a, k, true);
     }
     // Solve each right-hand column: permute, forward (unit L), backward (U, inverse diagonal).
     for blk in rest.iter_mut() {
@@ -220,20 +226,8 @@ fn stacked_lu(
     for k in 0..d {
         let p = pivot_row(t, &a, k, rows);
         a.swap(k, p);
-        let piv = a[k][k];
-        check_pivot(piv, (scale_const, &scale), name, checks)?;
-        let inv = t.recip(piv);
-        let (upper, lower) = a.split_at_mut(k + 1);
-        let row_k = &upper[k];
-        for row_i in lower.iter_mut() {
-            let l = t.mul(row_i[k], inv);
-            row_i[k] = E::C(0.0);
-            for (aic, &akc) in row_i[k + 1..].iter_mut().zip(&row_k[k + 1..]) {
-                let y = t.mul(l, akc);
-                *aic = t.sub(*aic, y);
-            }
-        }
-        a[k][k] = inv;
+        check_pivot(a[k][k], (scale_const, &scale), name, checks)?;
+        eliminate_below(t, &mut a, k, false);
     }
     // Back substitution in U (its diagonal stored inverted): [K | c] column by column.
     let mut gains: Vec<(VarId, Vec<E>)> = Vec::with_capacity(sep.len());

@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{build, dense, fill, Rng, Spec};
+use common::{build, dense, fill, other_links, Rng, Spec};
 use fgdyn_elim::{ordering, FactorId, OrderingMethod, Plan};
 
 fn spec(rng: &mut Rng) -> Spec {
@@ -16,12 +16,7 @@ fn spec(rng: &mut Rng) -> Spec {
         .map(|i| match topo {
             0 => (i > 0).then(|| i - 1).into_iter().collect(),
             1 => (i > 0).then(|| rng.below(i)).into_iter().collect(),
-            _ => {
-                let mut l: Vec<usize> = (0..2).map(|_| rng.below(n)).filter(|&j| j != i).collect();
-                l.sort_unstable();
-                l.dedup();
-                l
-            }
+            _ => other_links(i, n, [rng.below(n), rng.below(n)]),
         })
         .collect();
     Spec {

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{build, build_mixed, dense, fill, rel_err, Rng, Spec};
+use common::{build, build_mixed, dense, fill, other_links, rel_err, Rng, Spec};
 use fgdyn_elim::ElimError;
 use fgdyn_elim::{ordering, OrderingMethod, Plan, PlanOptions};
 use nalgebra::{DMatrix, DVector};
@@ -35,15 +35,7 @@ fn spec_strategy() -> impl Strategy<Value = (Spec, Vec<usize>, u64)> {
                     match topo {
                         0 => (i > 0).then(|| i - 1).into_iter().collect(),
                         1 => (i > 0).then(|| (s as usize) % i).into_iter().collect(),
-                        _ => {
-                            let mut l: Vec<usize> = (0..2)
-                                .map(|k| ((s >> (8 * k)) as usize) % n)
-                                .filter(|&j| j != i)
-                                .collect();
-                            l.sort_unstable();
-                            l.dedup();
-                            l
-                        }
+                        _ => other_links(i, n, [s as usize, (s >> 8) as usize]),
                     }
                 })
                 .collect();

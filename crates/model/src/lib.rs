@@ -51,6 +51,8 @@
 mod build;
 pub mod contact;
 mod error;
+mod range;
+pub use range::{all_in_range, in_range, MAX_INPUT};
 pub mod floating;
 pub mod info;
 pub mod json;
@@ -301,25 +303,6 @@ pub struct Robot {
     /// The free-flyer root joint and the base body it moves; `None` for a fixed base. See
     /// [`floating`] for the representation and the conventions.
     pub floating_base: Option<FloatingBase>,
-}
-
-/// The largest magnitude of a state value (an entry of q, q̇, q̈, τ) the dynamics accept: beyond
-/// it, velocity products (q̇², and q̇ times masses and lengths up to
-/// [`build::MAX_MAGNITUDE`]) overflow double precision or swamp every other term, and the
-/// classical algorithms and the factor graph would not agree on whether there is an answer.
-pub const MAX_INPUT: f64 = 1e100;
-
-/// Whether a state value is finite and within ±[`MAX_INPUT`]: the one rule every solver's input
-/// check uses (no early exit in callers' loops, so they vectorise).
-#[inline(always)]
-pub fn in_range(x: f64) -> bool {
-    x.abs() <= MAX_INPUT
-}
-
-/// Whether every entry of `v` is [`in_range`] (no early exit, so it vectorises).
-#[inline]
-pub fn all_in_range(v: &[f64]) -> bool {
-    v.iter().fold(true, |ok, x| ok & in_range(*x))
 }
 
 /// The text of a file and its name for messages.

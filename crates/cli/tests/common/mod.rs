@@ -121,6 +121,24 @@ pub fn solo12_feet(tag: &str) -> (String, String) {
     (solo, feet)
 }
 
+/// `fgdyn bench` of Solo-12 on its four feet ([`solo12_feet`], `--floating-base --contacts`)
+/// for `problem`, orderings `aba,md`, 2 repetitions, `--json`, with `extra` arguments.
+pub fn bench_solo12_feet(tag: &str, problem: &str, extra: &[&str]) -> Value {
+    let (urdf, file) = solo12_feet(tag);
+    let mut args = vec![
+        "bench",
+        &urdf,
+        "--floating-base",
+        "--contacts",
+        &file,
+        "--problem",
+        problem,
+    ];
+    args.extend(extra);
+    args.extend(["--orderings", "aba,md", "--reps", "2", "--json"]);
+    json_ok(&args)
+}
+
 /// Runs `fgdyn` with no input, asserts it succeeded, and parses its output as one JSON value.
 pub fn json_ok(args: &[&str]) -> Value {
     serde_json::from_str(ok(args).stdout.trim()).unwrap()

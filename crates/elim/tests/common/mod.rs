@@ -197,3 +197,12 @@ pub fn kkt_system(
     r.rows_mut(n, m).copy_from(e);
     (k, r)
 }
+
+/// The links of variable `i` of `n` to the variables `picks` (taken modulo `n`), itself and
+/// repeats dropped, sorted: the "mesh" topology of the random graphs.
+pub fn other_links(i: usize, n: usize, picks: [usize; 2]) -> Vec<usize> {
+    let mut l: Vec<usize> = picks.iter().map(|&p| p % n).filter(|&j| j != i).collect();
+    l.sort_unstable();
+    l.dedup();
+    l
+}
