@@ -199,10 +199,9 @@ impl DynamicsPlan {
             // which the scalar solve does.
             && !super::refines(input)
             && !self.checks_every_solve()
-            // Values beyond ±MAX_INPUT are refused by the scalar solve's check.
-            && [input.q, input.qd, input.qdd, input.tau]
-                .iter()
-                .fold(true, |ok, v| ok & fgdyn_model::all_in_range(v))
+            // Values beyond ±MAX_INPUT are refused by the scalar solve's check (q̇, q̈, τ that
+            // large are already handed over by `refines`).
+            && fgdyn_model::all_in_range(input.q)
     }
 
     /// [`Self::read_lane`] of q̈ and τ only ([`fgdyn_model::Robot::nv`] each): with a floating
