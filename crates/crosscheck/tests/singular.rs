@@ -537,8 +537,47 @@ fn a_heavy_link_next_to_a_light_one_gets_the_same_verdict_from_every_ordering() 
 /// Ordinary robots pay nothing for the checks of wide-range models: no bundled or reference
 /// robot is `wide_range` (so their solves are not checked, and batches stay on the lanes),
 /// while the fuzz's lever arm of 1e10 next to 1e-5 is.
+/// The fuzz case of GTDynamics' simple RR arm at q̇₂ = 1e12, forward dynamics: the velocity
+/// products are 1e21 in the wrench balances, while the torques and accelerations of the joints
+/// are of order 1 and 1e11 (the centripetal forces act along the links: RNEA's and ABA's
+/// exact zeros keep them out of the joint rows). `amd` and `nd` eliminated them into those
+/// rows: q̈₂ = 5.3e6 and 43.410 where classic says 43.412 (torques missed by 1e5), and
+/// refinement cannot help, its residual being noise of the same size. Generic orderings now
+/// check every solve and solve such a state again under `aba`.
 #[test]
-fn only_wide_range_models_have_every_solve_checked() {
+fn a_generic_ordering_does_not_miss_what_aba_keeps_exact() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let robot = Robot::from_file(format!(
+        "{root}/tests/reference/models/gtdynamics/simple_rr.sdf"
+    ))
+    .unwrap();
+    let forward = DynamicsGraph::new(&robot, &[Known::Tau; 2]).unwrap();
+    let g = classic::Gravity::default();
+    let (q, qd) = (
+        [0.5402788900660722, -1.67609226169629],
+        [1.759618480226095, 1e12],
+    );
+    let tau = [1e-300, 2.666305123939419];
+    let reference = classic::aba(&robot, &q, &qd, &tau, &g, None).unwrap();
+    assert!(relative_residual(&robot, &q, &qd, &reference, &tau) <= 1e-12);
+    for ordering in Ordering::all() {
+        let plan = forward.plan(&ordering).unwrap();
+        let out = plan.solve(&Input::new(&q, &qd, &[0.0; 2], &tau)).unwrap();
+        let r = relative_residual(&robot, &q, &qd, &out.qdd, &out.tau);
+        assert!(r <= 1e-12, "{}: residual {r:e}", ordering.name());
+        for (a, b) in out.qdd.iter().zip(&reference) {
+            assert!(
+                (a - b).abs() <= 1e-9 * (1.0 + b.abs()),
+                "{}: qdd {:?}, classic {reference:?}",
+                ordering.name(),
+                out.qdd
+            );
+        }
+    }
+}
+
+#[test]
+fn only_wide_range_models_and_generic_orderings_have_every_solve_checked() {
     use fgdyn_dynamics::second_opinion::wide_range;
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
     for dir in ["models", "tests/reference/models"] {
@@ -550,6 +589,14 @@ fn only_wide_range_models_have_every_solve_checked() {
             }
             let robot = Robot::from_file(&path).unwrap();
             assert!(!wide_range(&robot), "{}", path.display());
+            if robot.loop_joints.is_empty() && robot.floating_base.is_none() {
+                let forward = DynamicsGraph::new(&robot, &vec![Known::Tau; robot.dof()]).unwrap();
+                for ordering in Ordering::all() {
+                    let plan = forward.plan(&ordering).unwrap();
+                    let named = matches!(ordering, Ordering::Rnea | Ordering::Crba | Ordering::Aba);
+                    assert_eq!(plan.checks_every_solve(), !named, "{}", ordering.name());
+                }
+            }
         }
     }
     assert!(wide_range(&planar_rr_with_com("link1", "1e10 0 1e-5")));

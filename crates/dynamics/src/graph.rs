@@ -172,9 +172,16 @@ pub struct DynamicsPlan {
     ordering_name: String,
     plan: Plan,
     layout: Layout,
-    /// Every solve is checked and refined, not only extreme inputs: the model's scales span
-    /// more than [`second_opinion::WIDE_RANGE`] ([`second_opinion::wide_range`]).
+    /// Every solve is checked ([`DynamicsPlan::checks_every_solve`]), not only extreme inputs:
+    /// a generic or custom ordering, or a `wide` model.
     checked: bool,
+    /// Every solve is refined: the model's scales span more than
+    /// [`second_opinion::WIDE_RANGE`] ([`second_opinion::wide_range`]).
+    wide: bool,
+    /// A generic or custom ordering's check: the named ordering's elimination of the same
+    /// graph (`aba` for forward and hybrid dynamics, `rnea` for inverse), which re-solves a
+    /// state whose answer misses the equations ([`DynamicsPlan::judge_again`]).
+    fallback: Option<Plan>,
 }
 
 /// Per-call buffers of a [`DynamicsPlan`]: make one with [`DynamicsPlan::new_workspace`] and
@@ -191,9 +198,12 @@ pub struct Workspace {
     /// World poses of the bodies (graphs with loops only; empty otherwise).
     world_T_body: Vec<Pose>,
     /// Iterative refinement of extreme inputs ([`refines`]): the residual system and the
-    /// correction; empty until a solve needs them.
+    /// correction; sized at creation for plans that check every solve, else empty until a
+    /// solve needs them.
     refine: Vec<f64>,
     delta: Vec<f64>,
+    /// The elimination buffers of the plan's `fallback` (if it has one).
+    fallback: Option<elim::Workspace>,
 }
 
 /// Above this `|q̇_j|` (rad/s or m/s) a solve is refined ([`refines`]).
@@ -353,24 +363,41 @@ impl DynamicsGraph {
     ) -> Result<DynamicsPlan, DynamicsError> {
         let ordering = ordering.to_ordering();
         let order = self.ordering(&ordering)?;
-        self.plan_order(&order, ordering.name())
+        let named = matches!(*ordering, Ordering::Rnea | Ordering::Crba | Ordering::Aba);
+        self.plan_checked(&order, ordering.name(), !named)
     }
 
     /// Symbolic elimination under an explicit variable order, named `name` in reports.
+    /// Its every solve is checked ([`DynamicsPlan::checks_every_solve`]): an arbitrary order
+    /// has no classical algorithm's stability behind it.
     pub fn plan_order(
         &self,
         order: &elim::Ordering,
         name: &str,
     ) -> Result<DynamicsPlan, DynamicsError> {
+        self.plan_checked(order, name, true)
+    }
+
+    /// [`Self::plan_order`]; every solve is checked when `check` (a generic or custom order),
+    /// against the named ordering's elimination ([`Self::fallback_plan`]).
+    fn plan_checked(
+        &self,
+        order: &elim::Ordering,
+        name: &str,
+        check: bool,
+    ) -> Result<DynamicsPlan, DynamicsError> {
         let plan = Plan::with_options(&self.graph, order, self.plan_options(name))
             .map_err(|e| elim_err(self, &format!("planning ordering {name}"), e))?;
+        let wide = second_opinion::wide_range(&self.robot);
         Ok(DynamicsPlan {
             id: next_plan_id(),
             layout: self.layout(),
             graph: self.clone(),
             ordering_name: name.to_string(),
             plan,
-            checked: second_opinion::wide_range(&self.robot),
+            checked: check || wide,
+            wide,
+            fallback: if check { self.fallback_plan() } else { None },
         })
     }
 
@@ -562,15 +589,17 @@ impl DynamicsPlan {
         let mut values = g.graph.new_values();
         g.write_constants(&mut values);
         let poses = if g.loops.is_empty() { 0 } else { n };
+        let sized = |len: usize| vec![0.0; if self.checked { len } else { 0 }];
         Workspace {
             plan_id: self.id,
+            refine: sized(values.len()),
+            delta: sized(g.graph.solution_len()),
             values,
             elim: self.plan.new_workspace(),
             solution: vec![0.0; g.graph.solution_len()],
             gravity_body: vec![Vec3::zeros(); n],
             world_T_body: vec![Pose::identity(); poses],
-            refine: Vec::new(),
-            delta: Vec::new(),
+            fallback: self.fallback.as_ref().map(Plan::new_workspace),
         }
     }
 
@@ -599,14 +628,7 @@ impl DynamicsPlan {
             .plan
             .solve_into(&ws.values, &mut ws.elim, &mut ws.solution)
         {
-            Ok(()) => {
-                if refines(input) || self.checked {
-                    let omega = self.refine(ws)?;
-                    if omega.is_nan() || omega > ACCEPT_BACKWARD_ERROR {
-                        self.judge_again(ws, omega)?;
-                    }
-                }
-            }
+            Ok(()) => self.check_solve(ws, refines(input))?,
             // The elimination's rank test judges pivots against block magnitudes, which
             // depend on the ordering: a refusal is judged once more, by one rule.
             Err(e @ (ElimError::RankDeficient { .. } | ElimError::NonFinite { .. })) => {
@@ -734,7 +756,7 @@ mod build;
 mod fill;
 mod refine;
 pub mod second_opinion;
-use second_opinion::{second_opinion, Opinion, ACCEPT_BACKWARD_ERROR};
+use second_opinion::{second_opinion, Opinion};
 pub mod loops;
 mod orderings;
 mod output;

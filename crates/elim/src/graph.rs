@@ -387,30 +387,27 @@ impl Graph {
         }
         residual.copy_from_slice(values);
         let mut omega = 0.0f64;
-        let mut mag = Vec::new();
         for (fi, f) in self.factors.iter().enumerate() {
             let rhs = self.rhs_range(FactorId(fi));
-            mag.clear();
-            mag.extend(values[rhs.clone()].iter().map(|b| b.abs()));
-            let r = &mut residual[rhs];
-            for (k, blk) in f.blocks.iter().enumerate() {
-                let a = &values[self.block_range(FactorId(fi), k)];
-                let var = &self.vars[blk.var.0];
-                let x = &solution[var.offset..var.offset + var.dim];
-                for (j, xj) in x.iter().enumerate() {
-                    let col = &a[j * f.rows..(j + 1) * f.rows];
-                    for i in 0..f.rows {
-                        r[i] -= col[i] * xj;
-                        mag[i] += (col[i] * xj).abs();
+            // Row by row (no buffer): `r_i = b_i − Σ A_ij x_j`, `m_i = |b_i| + Σ |A_ij x_j|`.
+            let (mut r_max, mut m_max) = (0.0f64, 0.0f64);
+            for i in 0..f.rows {
+                let (mut r, mut m) = (values[rhs.start + i], values[rhs.start + i].abs());
+                for (k, blk) in f.blocks.iter().enumerate() {
+                    let a = &values[self.block_range(FactorId(fi), k)];
+                    let var = &self.vars[blk.var.0];
+                    let x = &solution[var.offset..var.offset + var.dim];
+                    for (j, xj) in x.iter().enumerate() {
+                        let t = a[j * f.rows + i] * xj;
+                        r -= t;
+                        m += t.abs();
                     }
                 }
+                residual[rhs.start + i] = r;
+                r_max = r_max.max(r.abs());
+                m_max = m_max.max(m);
             }
             if f.kind == FactorKind::Hard {
-                let amax = |v: &mut dyn Iterator<Item = f64>| v.fold(0.0f64, |m, x| m.max(x));
-                let (r_max, m_max) = (
-                    amax(&mut r.iter().map(|x| x.abs())),
-                    amax(&mut mag.iter().copied()),
-                );
                 if m_max > 0.0 {
                     omega = omega.max(r_max / m_max);
                 } else if r_max != 0.0 {

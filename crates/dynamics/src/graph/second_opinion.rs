@@ -10,7 +10,8 @@
 //! also leave an answer whose residual is far above rounding.
 //!
 //! So when a solve is refused as rank deficient (or non-finite in the elimination), or its
-//! backward error stays above [`ACCEPT_BACKWARD_ERROR`] after refinement, the system
+//! backward error stays above [`ACCEPT_BACKWARD_ERROR`] after refinement (and, for a generic
+//! or custom ordering, the named ordering's elimination refused it too), the system
 //! `A x = b` of eqs. (5)–(7) filled for that state is judged once more, by a method that does
 //! not depend on the ordering or on the scales of the blocks:
 //! 1. **equilibration** (Ruiz): rows and columns scaled by powers of two, so that no scaling
