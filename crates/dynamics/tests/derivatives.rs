@@ -360,6 +360,135 @@ fn derivatives_into_allocates_nothing() {
     }
 }
 
+/// Closed loops between bodies (four-bar, five-bar; forward and hybrid, the five-bar also with
+/// chosen independent coordinates) and rigid contacts (Solo-12 on four point feet, forward and
+/// inverse dynamics with contacts): `derivatives_into` allocates nothing from the first call on
+/// (the buffers are sized by `new_derivative_workspace`), under a named and a generic ordering.
+#[test]
+fn loop_and_contact_derivatives_allocate_nothing() {
+    use fgdyn_dynamics::{LoopProblem, OrderingMethod};
+    use TreeJoint::{Actuated, Free};
+    let fourbar = Robot::from_file(reference_dir().join("models/fourbar.sdf")).unwrap();
+    let fivebar = Robot::from_file(fgdyn_testdata::models_dir().join("fivebar.sdf")).unwrap();
+    let solo = Robot::from_urdf_file(reference_dir().join("models/solo12.urdf"))
+        .unwrap()
+        .with_floating_base();
+    let feet: Vec<_> = ["FL_FOOT", "FR_FOOT", "HL_FOOT", "HR_FOOT"]
+        .iter()
+        .map(|f| {
+            (solo.contact(
+                f,
+                fgdyn_model::ContactKind::Point,
+                fgdyn_model::ContactFrame::World,
+            ))
+            .unwrap()
+        })
+        .collect();
+    let loop_graph = |robot: &Robot, joints: Vec<TreeJoint>| {
+        let problem = LoopProblem {
+            joints,
+            ..LoopProblem::forward(robot)
+        };
+        DynamicsGraph::from_robot(robot, problem).unwrap()
+    };
+    // (name, graph, independent coordinates of the state, chosen ones, q of them, q̇ of them)
+    let mut cases = vec![];
+    for (name, robot, joints, ind, chosen) in [
+        ("fourbar forward", &fourbar, vec![Free; 3], vec![0], None),
+        (
+            "fourbar hybrid",
+            &fourbar,
+            vec![Actuated, Free, Free],
+            vec![0],
+            None,
+        ),
+        ("fivebar forward", &fivebar, vec![Free; 4], vec![0, 1], None),
+        (
+            "fivebar hybrid",
+            &fivebar,
+            vec![Actuated, Free, Actuated, Free],
+            vec![0, 1],
+            None,
+        ),
+        (
+            "fivebar cranks",
+            &fivebar,
+            vec![Free; 4],
+            vec![0, 2],
+            Some(vec![0, 2]),
+        ),
+    ] {
+        let graph = loop_graph(robot, joints);
+        let n = robot.dof();
+        let (mut qv, mut qdv) = (vec![None; n], vec![None; n]);
+        for (k, &j) in ind.iter().enumerate() {
+            qv[j] = Some(0.05 + 0.03 * k as f64);
+            qdv[j] = Some(0.4 - 0.7 * k as f64);
+        }
+        let (q, qd) = graph.assemble(&qv, &qdv).unwrap();
+        cases.push((name, graph, chosen, q, qd, vec![0.2; n], vec![0.2; n]));
+    }
+    let mut q = vec![0.1; solo.nq()];
+    q[3..7].copy_from_slice(&[0.0, 0.0, 0.0, 1.0]);
+    let n = solo.dof();
+    let (nv, qd) = (solo.nv(), vec![0.2; solo.nv()]);
+    let forward = DynamicsGraph::with_contacts(&solo, &feet, LoopProblem::forward(&solo)).unwrap();
+    let tau = vec![0.3; nv];
+    // The q̈ of inverse dynamics with contacts must hold them: the forward solve's.
+    let qdd = (forward.plan(&Ordering::Aba).unwrap())
+        .solve(&Input::new(&q, &qd, &tau, &tau))
+        .unwrap()
+        .qdd;
+    let inverse = DynamicsGraph::with_contacts(
+        &solo,
+        &feet,
+        LoopProblem::inverse(&vec![true; n]).with_root(TreeJoint::Passive),
+    )
+    .unwrap();
+    cases.push((
+        "solo12 contacts forward",
+        forward,
+        None,
+        q.clone(),
+        qd.clone(),
+        tau.clone(),
+        tau,
+    ));
+    cases.push((
+        "solo12 contacts inverse",
+        inverse,
+        None,
+        q,
+        qd,
+        qdd,
+        vec![0.0; nv],
+    ));
+    for (name, graph, chosen, q, qd, qdd, tau) in &cases {
+        for ordering in [Ordering::Aba, Ordering::Generic(OrderingMethod::Colamd)] {
+            let plan = graph.plan(&ordering).unwrap();
+            let mut dws = plan.new_derivative_workspace();
+            dws.set_independent(chosen.clone());
+            let (mut out, mut d) = (plan.new_output(), plan.new_derivatives());
+            let input = Input::new(q, qd, qdd, tau);
+            let before = thread_allocations();
+            for _ in 0..50 {
+                plan.derivatives_into(&mut dws, &input, &mut out, &mut d)
+                    .unwrap();
+            }
+            assert_eq!(
+                thread_allocations(),
+                before,
+                "{name} {}: derivatives_into allocated",
+                ordering.name()
+            );
+            assert!(
+                d.d_solved_d_known.amax() > 0.0,
+                "{name}: derivatives written"
+            );
+        }
+    }
+}
+
 /// Per entry of q̇ (the root joint's 6 first) what is known, from the per-joint `known`.
 fn known_per_dof(robot: &Robot, known: &[Known]) -> Vec<Known> {
     let root = usize::from(robot.floating_base.is_some());

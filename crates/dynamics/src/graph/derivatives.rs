@@ -209,6 +209,19 @@ fn add_col(block: &mut [f64], k: usize, c: usize, v: &Twist) {
 }
 
 impl DynamicsPlan {
+    /// Zero [`Derivatives`] shaped for this plan (`nv × nv`, and the loop wrenches' `6 × loops`
+    /// rows), so that [`DynamicsPlan::derivatives_into`] allocates nothing from its first call.
+    pub fn new_derivatives(&self) -> Derivatives {
+        let nv = self.graph.robot.nv();
+        let rows = 6 * self.graph.loops.len();
+        Derivatives {
+            d_loop_wrench_d_q: DMatrix::zeros(rows, nv),
+            d_loop_wrench_d_qd: DMatrix::zeros(rows, nv),
+            d_loop_wrench_d_known: DMatrix::zeros(rows, nv),
+            ..Derivatives::new(nv)
+        }
+    }
+
     /// Buffers for [`DynamicsPlan::derivatives_into`].
     ///
     /// The structural pattern of the right-hand sides (the columns of `q_j` and `q̇_j` live on
@@ -232,6 +245,8 @@ impl DynamicsPlan {
             },
             closures: closures::ClosureWorkspace::default(),
         };
+        // The closure buffers, sized once here (a call allocates nothing).
+        self.shape_closure_workspace(&mut dws);
         // The pattern: the fill at rest (its writes depend on the structure only).
         let (out, zeros) = (self.new_output(), vec![0.0; nv]);
         let gravity_body = vec![Vec3::zeros(); n];
@@ -360,8 +375,7 @@ impl DynamicsPlan {
             }
         }
         if g.loops.iter().any(closures::constrains_q) {
-            let c = &dws.closures;
-            self.total_loop_derivatives(&c.g, &c.h, c.chosen.as_deref(), d)?;
+            self.total_loop_derivatives(&mut dws.closures, d)?;
         } else {
             // Every coordinate (no allocation: `Derivatives::new(nv)` holds nv of them).
             d.independent.clear();

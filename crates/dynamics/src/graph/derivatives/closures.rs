@@ -85,6 +85,8 @@ pub(super) struct ClosureWorkspace {
     pub(super) h: DMatrix<f64>,
     /// The independent coordinates chosen by [`DerivativeWorkspace::set_independent`].
     pub(super) chosen: Option<Vec<usize>>,
+    /// The buffers of the total derivatives along the independent coordinates.
+    pub(super) total: super::loop_total::TotalWorkspace,
 }
 
 impl DerivativeWorkspace {
@@ -155,6 +157,7 @@ impl DynamicsPlan {
         let g = &self.graph;
         let (n, nv) = (g.robot.dof(), g.robot.nv());
         let c = &mut dws.closures;
+        c.lin.reserve(g.loops.len().saturating_sub(c.lin.len()));
         c.xi.resize(n, Twist::zeros());
         c.dv.resize(n, Twist::zeros());
         let rows: usize = (g.loops.iter().filter(|l| constrains_q(l)))
@@ -167,6 +170,8 @@ impl DynamicsPlan {
             c.g = DMatrix::zeros(rows, nv + movable);
             c.h = DMatrix::zeros(rows, nv);
         }
+        c.total
+            .shape(rows, nv, nv + movable, nv.max(6 * g.loops.len()));
     }
 
     /// Adds the loop factors' columns (module docs) to the right-hand sides in `dws.rhs`,
