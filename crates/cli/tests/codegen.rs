@@ -72,7 +72,8 @@ fn codegen_writes_c_to_stdout() {
 /// form) gains the `loops` output; the generated C, compiled and run on the states of
 /// tests/reference/fourbar.json, gives Pinocchio's forward dynamics (q̈) and the crank's
 /// inverse dynamics (the hybrid problem: q̈_jA given, τ = 0 at jB and jD) to 1e-9; inverse
-/// dynamics with every joint actuated (minimum-norm torques) is a clear error.
+/// dynamics with every joint actuated is generated, its header naming the minimum-norm
+/// torques (their values: `crates/codegen/tests/compiled_loops.rs`).
 #[test]
 fn codegen_loops_gains_the_loop_outputs_and_matches_pinocchio() {
     let dir = fresh_dir("codegen-loops");
@@ -134,8 +135,13 @@ fn codegen_loops_gains_the_loop_outputs_and_matches_pinocchio() {
         ],
         "",
     );
-    assert_ne!(run.code, 0);
-    assert!(run.stderr.contains("minimum-norm"), "{}", run.stderr);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    assert!(
+        run.stdout
+            .contains("redundant actuation: the minimum-norm torques"),
+        "{}",
+        run.stdout
+    );
     // Compile both and run them on the reference's states.
     let main = "#include <stdio.h>
         #define fgdyn_solve forward_solve

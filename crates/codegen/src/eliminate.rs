@@ -3,16 +3,17 @@
 //! elimination order — the same block operations as `fgdyn_elim`'s executors, unrolled.
 
 use crate::expr::{Tape, E};
+use crate::stacked::stacked;
 use crate::CodegenError;
-use fgdyn_elim::{FactorId, Graph, PivotMethod, Plan, VarId, LU_PIVOT_TOL};
+use fgdyn_elim::{FactorId, FactorKind, Graph, PivotMethod, Plan, VarId, LU_PIVOT_TOL};
 use std::collections::BTreeSet;
 
 /// A factor `Σ_v A_v x_v = b` with symbolic blocks (column-major `rows × dim`).
 #[derive(Clone, Debug)]
-struct SymFactor {
-    rows: usize,
-    blocks: Vec<(VarId, Vec<E>)>,
-    rhs: Vec<E>,
+pub(crate) struct SymFactor {
+    pub(crate) rows: usize,
+    pub(crate) blocks: Vec<(VarId, Vec<E>)>,
+    pub(crate) rhs: Vec<E>,
 }
 
 impl SymFactor {
@@ -25,7 +26,7 @@ impl SymFactor {
 }
 
 /// A conditional `x = c − Σ_v K_v s_v`: frontal, gains per parent, `c`.
-type Conditional = (VarId, Vec<(VarId, Vec<E>)>, Vec<E>);
+pub(crate) type Conditional = (VarId, Vec<(VarId, Vec<E>)>, Vec<E>);
 
 /// A run-time pivot test: `|pivot| > LU_PIVOT_TOL · max(scale_const, |scale_k|)`.
 #[derive(Clone, Debug)]
@@ -43,7 +44,7 @@ pub struct PivotCheck {
 /// One step of Gaussian elimination on the rows below `k`, pivot `a[k][k]`: row_i −= l_i row_k
 /// with `l_i = a[i][k] / a[k][k]`, kept in `a[i][k]` (`keep_l`, LU) or zeroed; the pivot is
 /// stored inverted.
-fn eliminate_below(t: &mut Tape, a: &mut [Vec<E>], k: usize, keep_l: bool) {
+pub(crate) fn eliminate_below(t: &mut Tape, a: &mut [Vec<E>], k: usize, keep_l: bool) {
     let inv = t.recip(a[k][k]);
     let (upper, lower) = a.split_at_mut(k + 1);
     let row_k = &upper[k];
@@ -59,7 +60,7 @@ fn eliminate_below(t: &mut Tape, a: &mut [Vec<E>], k: usize, keep_l: bool) {
 }
 
 /// The pivot row of column `k`: the largest sample magnitude among rows `k..rows`.
-fn pivot_row(t: &Tape, a: &[Vec<E>], k: usize, rows: usize) -> usize {
+pub(crate) fn pivot_row(t: &Tape, a: &[Vec<E>], k: usize, rows: usize) -> usize {
     (k..rows)
         .max_by(|&i, &j| {
             (t.value(a[i][k]).abs())
@@ -72,7 +73,7 @@ fn pivot_row(t: &Tape, a: &[Vec<E>], k: usize, rows: usize) -> usize {
 /// The pivot `piv` of variable `name`, scaled by `(scale_const, scale)`: a [`PivotCheck`] for
 /// the run time, or an error when it is a constant at or below the tolerance of the constant
 /// part of its scale, which fails the run-time test at every state (e.g. a tiny inertia entry).
-fn check_pivot(
+pub(crate) fn check_pivot(
     piv: E,
     (scale_const, scale): (f64, &[E]),
     name: &str,
@@ -161,118 +162,6 @@ fn lu_solve(
     Ok(())
 }
 
-/// A stacked step of hard rows ([`PivotMethod::Qr`] in the plan, `r ≥ d` rows of every
-/// gathered factor on `[x | separator | b]`): Gaussian elimination of the `x` columns with
-/// partial pivoting over all `r` rows (pivot rows chosen at generation time from the sample
-/// state, tested at run time as [`lu_solve`]'s), instead of Householder QR. The first `d`
-/// rows give the conditional `x = c − K s` (back substitution in `U`), the other `r − d` the
-/// produced factor on the separator. Both span the same equations as the plan's `Qᵀ`-rotated
-/// rows (an invertible row combination, exact for a regular system), so the solution is the
-/// plan's.
-fn stacked_lu(
-    t: &mut Tape,
-    x: VarId,
-    d: usize,
-    gathered: &[SymFactor],
-    plan: &Plan,
-    name: &str,
-    checks: &mut Vec<PivotCheck>,
-) -> Result<(Conditional, Option<SymFactor>), CodegenError> {
-    let mut sep: Vec<VarId> = (gathered.iter())
-        .flat_map(|f| f.blocks.iter().map(|(v, _)| *v))
-        .filter(|&v| v != x)
-        .collect::<BTreeSet<_>>()
-        .into_iter()
-        .collect();
-    sep.sort_by_key(|v| plan.ordering().0.iter().position(|w| w == v));
-    let mut col_of = Vec::with_capacity(sep.len());
-    let mut ncols = d;
-    for &v in &sep {
-        col_of.push(ncols);
-        ncols += plan.var_dim(v);
-    }
-    let rhs_col = ncols;
-    // Row-major stacked matrix.
-    let mut a: Vec<Vec<E>> = Vec::new();
-    for f in gathered {
-        for r in 0..f.rows {
-            let mut row = vec![E::C(0.0); ncols + 1];
-            for (v, b) in &f.blocks {
-                let (c0, dim) = match sep.iter().position(|w| w == v) {
-                    Some(i) => (col_of[i], plan.var_dim(*v)),
-                    None => (0, d),
-                };
-                for j in 0..dim {
-                    row[c0 + j] = b[j * f.rows + r];
-                }
-            }
-            row[rhs_col] = f.rhs[r];
-            a.push(row);
-        }
-    }
-    let rows = a.len();
-    if rows < d {
-        return Err(CodegenError::Internal(format!(
-            "stacked step eliminating {name}: {rows} rows for dimension {d}"
-        )));
-    }
-    let (mut scale_const, mut scale) = (0.0f64, Vec::new());
-    for e in a.iter().flat_map(|r| r[..ncols].iter()) {
-        match e {
-            E::C(c) => scale_const = scale_const.max(c.abs()),
-            n => scale.push(*n),
-        }
-    }
-    for k in 0..d {
-        let p = pivot_row(t, &a, k, rows);
-        a.swap(k, p);
-        check_pivot(a[k][k], (scale_const, &scale), name, checks)?;
-        eliminate_below(t, &mut a, k, false);
-    }
-    // Back substitution in U (its diagonal stored inverted): [K | c] column by column.
-    let mut gains: Vec<(VarId, Vec<E>)> = Vec::with_capacity(sep.len());
-    let solve_col = |t: &mut Tape, c: usize| -> Vec<E> {
-        let mut y: Vec<E> = (0..d).map(|i| a[i][c]).collect();
-        for i in (0..d).rev() {
-            for k in i + 1..d {
-                let z = t.mul(a[i][k], y[k]);
-                y[i] = t.sub(y[i], z);
-            }
-            y[i] = t.mul(y[i], a[i][i]);
-        }
-        y
-    };
-    for (i, &v) in sep.iter().enumerate() {
-        let mut blk = Vec::with_capacity(d * plan.var_dim(v));
-        for j in 0..plan.var_dim(v) {
-            blk.extend(solve_col(t, col_of[i] + j));
-        }
-        gains.push((v, blk));
-    }
-    let c = solve_col(t, rhs_col);
-    let out = (rows > d).then(|| {
-        let r = rows - d;
-        let blocks = (sep.iter().enumerate())
-            .map(|(i, &v)| {
-                let dim = plan.var_dim(v);
-                let mut b = vec![E::C(0.0); r * dim];
-                for j in 0..dim {
-                    for row in 0..r {
-                        b[j * r + row] = a[d + row][col_of[i] + j];
-                    }
-                }
-                (v, b)
-            })
-            .collect();
-        SymFactor {
-            rows: r,
-            blocks,
-            rhs: (d..rows).map(|row| a[row][rhs_col]).collect(),
-        }
-    });
-    Ok(((x, gains, c), out))
-}
-
 /// `out −= B X` with `B` `r × d`, `X` `d × m`, `out` `r × m` (column-major).
 fn sub_product(t: &mut Tape, out: &mut [E], b: &[E], x: &[E], r: usize, d: usize) {
     let m = x.len() / d;
@@ -306,8 +195,9 @@ fn symmetrize(t: &mut Tape, b: &mut [E], d: usize) {
 
 /// Runs the elimination of `plan` on the symbolic value arena `values` of `graph`.
 ///
-/// `closed_loops` (a closed mechanism's plan): the stacked steps of hard rows (the plan's QR
-/// steps) are generated ([`stacked_lu`]; for trees they stay an error: the plan executor's
+/// `closed_loops` (a closed mechanism's plan): the stacked steps (the plan's QR and null-space
+/// QR steps, the latter from the minimum-norm torques of redundant actuation) are generated
+/// ([`stacked`]; for trees they stay an error: the plan executor's
 /// Householder QR is what `solve_into` runs there, and a tree's stacked steps come from generic
 /// orderings only), and the plan may leave residual rows (hard rows on no variable, e.g. the
 /// closure rows of inverse dynamics that only restate the given q̈), which are not generated:
@@ -348,23 +238,38 @@ pub fn eliminate(
         let (p, sign) = match step.method {
             PivotMethod::Substitution { factor, sign } => (factor, Some(sign)),
             PivotMethod::DenseLu { factor } => (factor, None),
-            PivotMethod::Qr if step.soft_rows == 0 && closed_loops => {
-                let gathered: Vec<SymFactor> = (step.gathered.iter())
-                    .map(|&f| factors[f].take().expect("gathered factor is live"))
+            PivotMethod::Qr | PivotMethod::NullSpaceQr if closed_loops => {
+                let gathered: Vec<(SymFactor, bool)> = (step.gathered.iter())
+                    .map(|&f| {
+                        let soft = plan.factors()[f].kind == FactorKind::Soft;
+                        (factors[f].take().expect("gathered factor is live"), soft)
+                    })
                     .collect();
-                let (cond, rest) = stacked_lu(t, x, d, &gathered, plan, &name, &mut checks)?;
-                if let (Some(out), Some(&dst)) = (rest, step.produced.first()) {
-                    let ours: BTreeSet<VarId> = out.blocks.iter().map(|(v, _)| *v).collect();
-                    let theirs: BTreeSet<VarId> =
-                        plan.factors()[dst].vars.iter().copied().collect();
-                    if ours != theirs || out.rows != plan.factors()[dst].rows {
-                        return Err(CodegenError::Internal(format!(
-                            "stacked step eliminating {name}: produced factor unlike the plan's"
-                        )));
+                let mut st = stacked(t, (x, d), &gathered, plan, &name, &mut checks)?;
+                for &dst in &step.produced {
+                    let info = &plan.factors()[dst];
+                    let out = match info.kind {
+                        FactorKind::Hard => st.hard.take(),
+                        FactorKind::Soft => st.soft.take(),
+                    };
+                    let theirs: BTreeSet<VarId> = info.vars.iter().copied().collect();
+                    // Soft rows may be more than the plan's (rank-deficient, see `stacked`).
+                    let fits = |f: &SymFactor| {
+                        f.blocks.iter().map(|(v, _)| *v).collect::<BTreeSet<_>>() == theirs
+                            && (f.rows == info.rows
+                                || (info.kind == FactorKind::Soft && f.rows > info.rows))
+                    };
+                    match out {
+                        Some(f) if fits(&f) => factors[dst] = Some(f),
+                        _ => {
+                            return Err(CodegenError::Internal(format!(
+                                "stacked step eliminating {name}: produced factor unlike the \
+                                 plan's"
+                            )))
+                        }
                     }
-                    factors[dst] = Some(out);
                 }
-                conditionals.push(cond);
+                conditionals.push(st.conditional);
                 continue;
             }
             m => {

@@ -45,9 +45,10 @@
 //! per loop joint, in the graph's order, its wrench `Floop` (from its parent side onto its
 //! child side about the loop joint frame's origin, in its axes, `[m; f]`: 6, a point
 //! closure's force 3), then its `θ̈` if it moves, then its `τ` if it drives
-//! (`TreeJoint::Driving`); a passive loop joint has `τ = 0`. A loop joint whose `θ̈` is given
-//! is refused, as are minimum-norm torques (more q̈ given than the mobility) and loops with
-//! contacts. Tree joints take one of q̈ and τ as for trees, or both (passive joints of
+//! (`TreeJoint::Driving`); a passive loop joint has `τ = 0`. Redundant actuation (more q̈
+//! given than the mobility) gives the minimum-norm torques, as `solve_into` (the plan's
+//! null-space steps, see `stacked.rs`). A loop joint whose `θ̈` is given is refused, as are
+//! loops with contacts. Tree joints take one of q̈ and τ as for trees, or both (passive joints of
 //! inverse dynamics: `known[j] = q̈_j`, `solved[j] = τ_j = 0`). The states must close the
 //! loops (`DynamicsGraph::assemble`), and given q̈ must hold the closures (closure rows that
 //! only restate them are left over and not generated: not checked). Plans of loops stack rows
@@ -75,6 +76,7 @@ mod expr;
 mod fill;
 mod loops;
 pub mod search;
+mod stacked;
 
 use fgdyn_dynamics::{DynamicsPlan, Input, Known};
 use fgdyn_model::floating::UNIT_QUATERNION_TOL;
@@ -226,9 +228,9 @@ fn has_dense_lu(plan: &fgdyn_elim::Plan) -> bool {
 /// Closed loops are generated too: the solver gains the output array `loops` (see the crate
 /// docs).
 ///
-/// Errors: loop joints with a given θ̈, minimum-norm torques of redundant actuation, loops
-/// with contacts, general screw joints, plans with null-space steps or soft rows, a pivot that
-/// is singular for every state.
+/// Errors: loop joints with a given θ̈, loops with contacts, a loop to the world on a
+/// floating base, general screw joints, a tree's plans with stacked (QR, null-space) steps, a
+/// pivot that is singular for every state.
 pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, CodegenError> {
     let g = plan.dynamics_graph();
     let robot = g.robot();
@@ -281,7 +283,7 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
     // A closed mechanism: stacked steps generated, and in inverse dynamics (passive joints)
     // closure rows that restate the given q̈ left over, not generated (the given q̈ must hold
     // the closures).
-    let leftovers_ok = !loop_vars.is_empty() && !g.is_min_norm();
+    let leftovers_ok = !loop_vars.is_empty();
     let mut elim_plan = plan.plan();
     let qr_plan;
     let elim = match eliminate::eliminate(
@@ -562,9 +564,16 @@ fn loops_header(g: &fgdyn_dynamics::DynamicsGraph, ls: &[loops::LoopVars], nl: u
             format!("{} ({kind}, {rows} closure rows; {what})", s.name)
         })
         .collect();
+    let redundant = match g.is_min_norm() {
+        true => {
+            "; redundant actuation: the minimum-norm torques (min sum tau_j^2 over the \
+                 solved torques; the given qdd must hold the closures, not checked)"
+        }
+        false => "",
+    };
     format!(
         "closed loops (loop-closing joints passive, tau = 0, or driving, tau solved), mobility \
-         {}: {}; loops[{nl}] = per loop joint in this order its wrench Floop [mx, my, mz, fx, \
+         {}{redundant}: {}; loops[{nl}] = per loop joint in this order its wrench Floop [mx, my, mz, fx, \
          fy, fz] (a point closure's [fx, fy, fz]), the wrench the loop joint transmits from its \
          parent side onto its child side about the loop joint frame's origin in its axes, then \
          its qdd if it moves, then its tau if it is driving",

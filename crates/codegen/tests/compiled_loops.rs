@@ -109,45 +109,54 @@ fn expected(g: &DynamicsGraph, out: &fgdyn_dynamics::Output, qdd_given: &[bool])
     want
 }
 
-#[test]
-fn generated_loops_agree_with_solve_into_and_pinocchio() {
+/// The graphs of `robot`'s problems: forward, hybrid (q̈ given at the first `mobility`
+/// joints) and inverse dynamics as `fgdyn` plans it (the joints of positive effort limit
+/// actuated), the last only if `min_norm` says whether it is redundantly actuated (the
+/// minimum-norm torques, the test of its own).
+fn problems(
+    robot: &Robot,
+    min_norm: bool,
+    skipped: &mut Vec<String>,
+) -> Vec<(&'static str, DynamicsGraph)> {
+    let (name, n) = (&robot.name, robot.dof());
+    let inverse = DynamicsGraph::from_robot(robot, LoopProblem::inverse_from_limits(robot));
+    let mut graphs = Vec::new();
+    if !min_norm {
+        let m = DynamicsGraph::from_robot(robot, LoopProblem::forward(robot))
+            .unwrap()
+            .mobility() as usize;
+        let hybrid: Vec<Known> = (0..n)
+            .map(|j| if j < m { Known::Qdd } else { Known::Tau })
+            .collect();
+        graphs.push((
+            "forward",
+            DynamicsGraph::new(robot, &vec![Known::Tau; n]).unwrap(),
+        ));
+        graphs.push(("hybrid", DynamicsGraph::new(robot, &hybrid).unwrap()));
+    }
+    match inverse {
+        Ok(g) if g.is_min_norm() == min_norm => graphs.push(("inverse", g)),
+        Ok(_) => {}
+        Err(e) => skipped.push(format!("{name} inverse: {e}")),
+    }
+    graphs
+}
+
+/// The modules of every loop model's problems (see [`problems`]) under every ordering that
+/// plans, with their states against `solve_into` and, for the fourbar, Pinocchio's.
+fn loop_modules(min_norm: bool) -> Vec<Module> {
     let mut seed = 23u64;
     let mut mods: Vec<Module> = Vec::new();
-    let (mut skipped, mut refused_inverse) = (Vec::new(), 0);
+    let mut skipped = Vec::new();
     let models = loop_models();
     assert!(models.len() >= 6, "the loop models: {}", models.len());
     for (name, robot) in &models {
         let n = robot.dof();
         let forward = DynamicsGraph::from_robot(robot, LoopProblem::forward(robot)).unwrap();
         let m = forward.mobility() as usize;
-        let hybrid: Vec<Known> = (0..n)
-            .map(|j| if j < m { Known::Qdd } else { Known::Tau })
-            .collect();
         let states = assembled(&forward, m, &mut seed);
         let fwd_plan = forward.plan(&Ordering::Aba).unwrap();
-        let mut graphs = vec![
-            (
-                "forward",
-                DynamicsGraph::new(robot, &vec![Known::Tau; n]).unwrap(),
-            ),
-            ("hybrid", DynamicsGraph::new(robot, &hybrid).unwrap()),
-        ];
-        // Inverse dynamics as `fgdyn` plans it: the joints of positive effort limit actuated.
-        match DynamicsGraph::from_robot(robot, LoopProblem::inverse_from_limits(robot)) {
-            Ok(g) if g.is_min_norm() => {
-                let plan = g.plan(&Ordering::Rnea).unwrap();
-                match generate(&plan, &Options::new(Lang::C)) {
-                    Err(CodegenError::Unsupported(msg)) => {
-                        assert!(msg.contains("minimum-norm"), "{name}: {msg}");
-                        refused_inverse += 1;
-                    }
-                    other => panic!("{name}: minimum-norm inverse dynamics: {other:?}"),
-                }
-            }
-            Ok(g) => graphs.push(("inverse", g)),
-            Err(e) => skipped.push(format!("{name} inverse: {e}")),
-        }
-        for (problem, g) in &graphs {
+        for (problem, g) in &problems(robot, min_norm, &mut skipped) {
             let qdd_given: Vec<bool> = g.problem().joints.iter().map(|j| j.qdd_known()).collect();
             for ordering in Ordering::all() {
                 let label = format!("{name} {problem} {}", ordering.name());
@@ -198,7 +207,8 @@ fn generated_loops_agree_with_solve_into_and_pinocchio() {
                     let want = expected(g, &out, &qdd_given);
                     mod_states.push(([q.clone(), qd.clone(), known, want], 1e-12));
                 }
-                if name.starts_with("fourbar") && *problem != "inverse" {
+                // Pinocchio's inverse dynamics: the minimum-norm torques of three actuators.
+                if name.starts_with("fourbar") && (*problem != "inverse" || g.is_min_norm()) {
                     mod_states.extend(pinocchio_states(g, &plan, problem));
                 }
                 mods.push(Module {
@@ -212,16 +222,32 @@ fn generated_loops_agree_with_solve_into_and_pinocchio() {
         }
     }
     eprintln!(
-        "{} loop modules; {refused_inverse} minimum-norm inverse problems refused; skipped: {}",
+        "{} loop modules (minimum-norm: {min_norm}); skipped: {}",
         mods.len(),
         skipped.join("; ")
     );
-    assert!(
-        refused_inverse > 0,
-        "minimum-norm inverse dynamics is refused"
-    );
+    mods
+}
+
+#[test]
+fn generated_loops_agree_with_solve_into_and_pinocchio() {
+    let mods = loop_modules(false);
     assert!(mods.iter().any(|m| m.label.contains(" inverse ")));
-    check(&mods);
+    check(&mods, 40);
+}
+
+/// Redundant actuation: inverse dynamics with more q̈ given than the mobility (the fourbar's
+/// three actuated joints, four_bar_linkage_pure, jumping_robot), the minimum-norm torques of
+/// the plans' null-space steps; the fourbar's against Pinocchio's too: with `b = M a + h`
+/// (tests/reference/fourbar.json), `τ = b − Jᵀ (J Jᵀ)⁻¹ J b`.
+#[test]
+fn generated_min_norm_inverse_agrees_with_solve_into_and_pinocchio() {
+    let mods = loop_modules(true);
+    for model in ["fourbar.sdf", "four_bar_linkage_pure", "jumping_robot"] {
+        let count = mods.iter().filter(|m| m.label.contains(model)).count();
+        assert!(count >= 4, "{model}: {count} minimum-norm modules");
+    }
+    check(&mods, 40);
 }
 
 /// The fourbar's states of tests/reference/fourbar.json, with Pinocchio's values in our
@@ -244,6 +270,10 @@ fn pinocchio_states(
                 let f = &case["forward"];
                 (floats(&f["tau"]), floats(&f["a"]), false)
             }
+            "inverse" => {
+                let a = floats(&case["inverse"]["a"]);
+                (a.clone(), min_norm_tau(case, &a), true)
+            }
             _ => {
                 let inv = &case["inverse"];
                 let a = floats(&inv["a"]);
@@ -256,7 +286,8 @@ fn pinocchio_states(
             _ => (known.clone(), vec![0.0; 3]),
         };
         let s = plan.solve(&Input::new(&q, &qd, &qdd, &tau)).unwrap();
-        let mut want = expected(g, &s, &[problem != "forward", false, false]);
+        let qdd_given: Vec<bool> = g.problem().joints.iter().map(|j| j.qdd_known()).collect();
+        let mut want = expected(g, &s, &qdd_given);
         want[..3].copy_from_slice(&want_tree);
         if !tol_only_tree {
             // The force of Floop (C's axes) from Pinocchio's λ: f_C = −R_wCᵀ [λx, f_y, λz],
@@ -273,8 +304,34 @@ fn pinocchio_states(
     out
 }
 
+/// Pinocchio's minimum-norm torques of the fully actuated fourbar at `a` (consistent with the
+/// closure): `τ = b − Jᵀ λ`, `λ = (J Jᵀ)⁻¹ J b`, `b = M a + h` (`M a + h = τ + Jᵀ λ`).
+fn min_norm_tau(case: &serde_json::Value, a: &[f64]) -> Vec<f64> {
+    let rows = |v: &serde_json::Value| -> Vec<Vec<f64>> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(fgdyn_testdata::floats)
+            .collect()
+    };
+    let (m, h, j) = (
+        rows(&case["M"]),
+        fgdyn_testdata::floats(&case["h"]),
+        rows(&case["J"]),
+    );
+    let dot = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(a, b)| a * b).sum::<f64>();
+    let b: Vec<f64> = (0..3).map(|i| dot(&m[i], a) + h[i]).collect();
+    let (a11, a12, a22) = (dot(&j[0], &j[0]), dot(&j[0], &j[1]), dot(&j[1], &j[1]));
+    let (jb0, jb1) = (dot(&j[0], &b), dot(&j[1], &b));
+    let det = a11 * a22 - a12 * a12;
+    let lam = [(a22 * jb0 - a12 * jb1) / det, (a11 * jb1 - a12 * jb0) / det];
+    (0..3)
+        .map(|i| b[i] - j[0][i] * lam[0] - j[1][i] * lam[1])
+        .collect()
+}
+
 /// Compiles every module into one program per language and checks its outputs.
-fn check(mods: &[Module]) {
+fn check(mods: &[Module], min_pinocchio: usize) {
     let dir = std::env::temp_dir().join(format!("fgdyn-codegen-loops-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let solvers: Vec<Solver> = (mods.iter())
@@ -327,7 +384,7 @@ fn check(mods: &[Module]) {
             "{lang}: every loop module ran"
         );
         assert!(
-            pinocchio >= 40,
+            pinocchio >= min_pinocchio,
             "{lang}: Pinocchio's fourbar values were checked"
         );
         eprintln!(
