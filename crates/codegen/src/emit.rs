@@ -74,6 +74,9 @@ pub struct Shape {
     pub nq: usize,
     /// Entries of `qd`, `known`, `solved`.
     pub nv: usize,
+    /// Entries of `known` (`nv`, and one more per loop joint whose θ̈ is given: then the
+    /// constant `FGDYN_NK` / `NK` and `known` of that length).
+    pub nk: usize,
     /// The second output array (the contact wrenches or the loop joints' outputs, after the
     /// `nv` entries of `outputs`); `None`: no second argument.
     pub extra: Option<Extra>,
@@ -119,9 +122,12 @@ pub fn emit(
     let Shape {
         nq,
         nv,
+        nk,
         extra,
         floating,
     } = shape;
+    let nk_doc = "Entries of `known`: the joints' (as `qd`), then the given θ̈ of the loop joints \
+                  that the header lists";
     let nc = extra.map_or(0, |x| x.len);
     let (arg, konst, doc) = extra.map_or(("", "", ""), |x| (x.arg, x.konst, x.doc));
     // The root quaternion's norm (fgdyn_model::floating::pose_from_q's test).
@@ -166,6 +172,9 @@ pub fn emit(
                 "/** Entries of `qd`, `known`, `solved`: the joints (and 6 for a floating base). */"
             );
             let _ = writeln!(s, "#define FGDYN_NV {nv}\n");
+            if nk > nv {
+                let _ = writeln!(s, "/** {nk_doc}. */\n#define FGDYN_NK {nk}\n");
+            }
             if nc > 0 {
                 let _ = writeln!(s, "/** Entries of `{arg}`: {doc}. */");
                 let _ = writeln!(s, "#define FGDYN_{konst} {nc}\n");
@@ -191,6 +200,12 @@ pub fn emit(
                 "    for (int j = 0; j < FGDYN_NQ; ++j) {{\n        if (!isfinite(q[j])) return 1;\n    }}\n    \
                  for (int j = 0; j < FGDYN_NV; ++j) {{\n        if (!isfinite(qd[j]) || !isfinite(known[j])) return 1;\n    }}"
             );
+            if nk > nv {
+                let _ = writeln!(
+                    s,
+                    "    for (int j = FGDYN_NV; j < FGDYN_NK; ++j) {{\n        if (!isfinite(known[j])) return 1;\n    }}"
+                );
+            }
             if floating {
                 let _ = writeln!(
                     s,
@@ -232,6 +247,9 @@ pub fn emit(
                 "/// Entries of `qd`, `known`, `solved`: the joints (and 6 for a floating base)."
             );
             let _ = writeln!(s, "pub const NV: usize = {nv};\n");
+            if nk > nv {
+                let _ = writeln!(s, "/// {nk_doc}.\npub const NK: usize = {nk};\n");
+            }
             if nc > 0 {
                 let _ = writeln!(s, "/// Entries of `{arg}`: {doc}.");
                 let _ = writeln!(s, "pub const {konst}: usize = {nc};\n");
@@ -265,8 +283,9 @@ pub fn emit(
                 "/// Solves one state: `known[j]` is q̈_j or τ_j as the problem says, `solved[j]` the other{}.\n\
                  #[allow(clippy::all, clippy::pedantic, unused_parens, non_snake_case)]\n\
                  #[inline(never)]\n\
-                 pub fn solve(q: &[f64; NQ], qd: &[f64; NV], known: &[f64; NV], solved: &mut [f64; NV]{}) -> Result<(), SolveError> {{",
+                 pub fn solve(q: &[f64; NQ], qd: &[f64; NV], known: &[f64; {}], solved: &mut [f64; NV]{}) -> Result<(), SolveError> {{",
                 if nc > 0 { format!("; `{arg}` {doc}") } else { String::new() },
+                if nk > nv { "NK" } else { "NV" },
                 if nc > 0 { format!(", {arg}: &mut [f64; {konst}]") } else { String::new() }
             );
             let _ = writeln!(

@@ -47,8 +47,11 @@
 //! closure's force 3), then its `θ̈` if it moves, then its `τ` if it drives
 //! (`TreeJoint::Driving`); a passive loop joint has `τ = 0`. Redundant actuation (more q̈
 //! given than the mobility) gives the minimum-norm torques, as `solve_into` (the plan's
-//! null-space steps, see `stacked.rs`). A loop joint whose `θ̈` is given is refused, as are
-//! loops with contacts. Tree joints take one of q̈ and τ as for trees, or both (passive joints of
+//! null-space steps, see `stacked.rs`). A loop joint whose `θ̈` is given (actuated: its `τ`
+//! solved; or passive with `τ = 0`) reads it from `known` after the joints' entries: `known`
+//! then has `FGDYN_NK` / `NK` entries (C `#define FGDYN_NK`, Rust `pub const NK` and `known:
+//! &[f64; NK]`; without such loop joints neither exists). Loops with contacts and a loop to the
+//! world on a floating base are refused. Tree joints take one of q̈ and τ as for trees, or both (passive joints of
 //! inverse dynamics: `known[j] = q̈_j`, `solved[j] = τ_j = 0`). The states must close the
 //! loops (`DynamicsGraph::assemble`), and given q̈ must hold the closures (closure rows that
 //! only restate them are left over and not generated: not checked). Plans of loops stack rows
@@ -155,6 +158,9 @@ pub struct Generated {
     pub nq: usize,
     /// Entries of `qd`, `known`, `solved`: the joints (and 6 for a floating base's root).
     pub nv: usize,
+    /// Entries of `known`: `nv`, and one more per loop joint whose θ̈ is given (read after the
+    /// joints' entries; `FGDYN_NK` / `NK` and `known` of this length only then).
+    pub nk: usize,
     /// Entries of `contacts` (the contact wrenches: 3 per point contact, 6 per 6d contact; 0
     /// without contacts, and the signature has no `contacts` array).
     pub nc: usize,
@@ -228,7 +234,7 @@ fn has_dense_lu(plan: &fgdyn_elim::Plan) -> bool {
 /// Closed loops are generated too: the solver gains the output array `loops` (see the crate
 /// docs).
 ///
-/// Errors: loop joints with a given θ̈, loops with contacts, a loop to the world on a
+/// Errors: loops with contacts, a loop to the world on a
 /// floating base, general screw joints, a tree's plans with stacked (QR, null-space) steps, a
 /// pivot that is singular for every state.
 pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, CodegenError> {
@@ -273,8 +279,10 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
         true => (q_of(seed), sample(nv, seed + 1)),
         false => assembled(g, seed).unwrap_or_else(|| (q_of(seed), sample(nv, seed + 1))),
     };
-    let ((q, qd), known) = (state(1), sample(nv, 3));
-    let ((q2, qd2), known2) = (state(4), sample(nv, 6));
+    // `known`: the joints' nv entries, then the given θ̈ of loop joints.
+    let nk = nv + loop_vars.iter().filter(|l| l.qdd_given.is_some()).count();
+    let ((q, qd), known) = (state(1), sample(nk, 3));
+    let ((q2, qd2), known2) = (state(4), sample(nk, 6));
     let second = [q2, qd2, known2];
     let mut tape = expr::Tape::new(q.clone(), qd.clone(), known.clone(), second);
     let mut filled = fill::fill(&mut tape, g, opts.gravity)?;
@@ -356,13 +364,19 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
     }
     let nl: usize = loop_vars.iter().map(|l| l.len()).sum();
     // Check the symbolic program against the plan executor at the sample state.
-    let (mut qdd, mut tau) = (vec![0.0; nv], vec![0.0; nv]);
+    let (mut qdd, mut tau) = (vec![0.0; nv + g.num_loops()], vec![0.0; nv]);
     let modes = root.iter().flat_map(|r| std::iter::repeat_n(*r, ov));
     let modes: Vec<_> = modes.chain(g.problem().joints.iter().copied()).collect();
     for (j, m) in modes.iter().enumerate() {
         match m.qdd_known() {
             true => qdd[j] = known[j],
             false => tau[j] = known[j],
+        }
+    }
+    // Given loop θ̈: Input::qdd's entries after the joints'.
+    for l in &loop_vars {
+        if let Some(j) = l.qdd_given {
+            qdd[nv + l.k] = known[j];
         }
     }
     let mut input = Input::new(&q, &qd, &qdd, &tau);
@@ -526,6 +540,7 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
     let shape = emit::Shape {
         nq,
         nv,
+        nk,
         extra,
         floating,
     };
@@ -534,6 +549,7 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
         source,
         nq,
         nv,
+        nk,
         nc,
         nl,
         plan_flops: elim_plan.flops(),
@@ -556,10 +572,14 @@ fn loops_header(g: &fgdyn_dynamics::DynamicsGraph, ls: &[loops::LoopVars], nl: u
                 (None, fgdyn_dynamics::PlaneMode::Point) => "point",
                 (None, _) => "spatial",
             };
-            let what = match (l.qdd.is_some(), l.tau.is_some()) {
-                (true, true) => "driving: wrench, qdd, tau",
-                (true, false) => "passive: wrench, qdd",
-                _ => "fixed: wrench",
+            let what = match (l.qdd.is_some(), l.tau.is_some(), l.qdd_given) {
+                (true, true, _) => "driving: wrench, qdd, tau".to_string(),
+                (true, false, _) => "passive: wrench, qdd".to_string(),
+                (false, true, Some(j)) => format!("actuated, qdd given in known[{j}]: wrench, tau"),
+                (false, false, Some(j)) => {
+                    format!("passive, qdd given in known[{j}], tau = 0: wrench")
+                }
+                _ => "fixed: wrench".to_string(),
             };
             format!("{} ({kind}, {rows} closure rows; {what})", s.name)
         })

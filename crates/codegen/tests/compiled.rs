@@ -562,6 +562,7 @@ fn generated_contacts_agree_with_solve_into() {
     let solvers: Vec<common::Solver> = (mods.iter())
         .map(|(_, lens, c, rust, _)| common::Solver {
             lens: *lens,
+            extra_known: 0,
             c: c.as_str(),
             rust: rust.as_str(),
         })

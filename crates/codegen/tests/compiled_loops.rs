@@ -19,7 +19,7 @@ mod common;
 
 use common::{build_mains, fmt, run, state, Solver};
 use fgdyn_codegen::{generate, CodegenError, Lang, Options};
-use fgdyn_dynamics::{DynamicsGraph, Input, Known, LoopProblem, Ordering};
+use fgdyn_dynamics::{DynamicsGraph, Input, Known, LoopProblem, LoopSpec, Ordering, TreeJoint};
 use fgdyn_model::Robot;
 use std::path::{Path, PathBuf};
 
@@ -28,6 +28,8 @@ const STATES: usize = 4;
 struct Module {
     label: String,
     lens: [usize; 3],
+    /// Entries of `known` after the joints' (given loop θ̈).
+    extra_known: usize,
     c: String,
     rust: String,
     /// (q, qd, known, expected solved and loops), and the tolerance of each state.
@@ -109,18 +111,51 @@ fn expected(g: &DynamicsGraph, out: &fgdyn_dynamics::Output, qdd_given: &[bool])
     want
 }
 
-/// The graphs of `robot`'s problems: forward, hybrid (q̈ given at the first `mobility`
-/// joints) and inverse dynamics as `fgdyn` plans it (the joints of positive effort limit
-/// actuated), the last only if `min_norm` says whether it is redundantly actuated (the
-/// minimum-norm torques, the test of its own).
+/// Which problems of the loop models a test takes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Which {
+    /// Forward, hybrid and determined inverse dynamics.
+    Determined,
+    /// Redundantly actuated inverse dynamics (the minimum-norm torques).
+    MinNorm,
+    /// The first movable loop joint's θ̈ given: with τ given at every tree joint ("loop-qdd",
+    /// its τ solved), and inverse dynamics with it and the first tree joint actuated, the
+    /// other tree joints passive ("loop-inverse", `LoopProblem::inverse_named`).
+    LoopQdd,
+}
+
+/// The graphs of `robot`'s problems that `which` says: forward, hybrid (q̈ given at the first
+/// `mobility` joints) and inverse dynamics as `fgdyn` plans it (the joints of positive effort
+/// limit actuated), determined or redundantly actuated; or those with a given loop θ̈.
 fn problems(
     robot: &Robot,
-    min_norm: bool,
+    which: Which,
     skipped: &mut Vec<String>,
 ) -> Vec<(&'static str, DynamicsGraph)> {
     let (name, n) = (&robot.name, robot.dof());
-    let inverse = DynamicsGraph::from_robot(robot, LoopProblem::inverse_from_limits(robot));
     let mut graphs = Vec::new();
+    if which == Which::LoopQdd {
+        let movable = |l: &fgdyn_model::LoopJoint| LoopSpec::from_loop_joint(l).movable();
+        let Some(k) = robot.loop_joints.iter().position(movable) else {
+            return graphs;
+        };
+        let mut modes = vec![TreeJoint::Free; robot.loop_joints.len()];
+        modes[k] = TreeJoint::Actuated;
+        let hybrid = LoopProblem::forward(robot).with_loops(modes);
+        match DynamicsGraph::from_robot(robot, hybrid) {
+            Ok(g) => graphs.push(("loop-qdd", g)),
+            Err(e) => skipped.push(format!("{name} loop-qdd: {e}")),
+        }
+        let names = [robot.joints[0].name.as_str(), &robot.loop_joints[k].name];
+        let inverse = LoopProblem::inverse_named(robot, &names).unwrap();
+        match DynamicsGraph::from_robot(robot, inverse) {
+            Ok(g) => graphs.push(("loop-inverse", g)),
+            Err(e) => skipped.push(format!("{name} loop-inverse: {e}")),
+        }
+        return graphs;
+    }
+    let min_norm = which == Which::MinNorm;
+    let inverse = DynamicsGraph::from_robot(robot, LoopProblem::inverse_from_limits(robot));
     if !min_norm {
         let m = DynamicsGraph::from_robot(robot, LoopProblem::forward(robot))
             .unwrap()
@@ -144,7 +179,7 @@ fn problems(
 
 /// The modules of every loop model's problems (see [`problems`]) under every ordering that
 /// plans, with their states against `solve_into` and, for the fourbar, Pinocchio's.
-fn loop_modules(min_norm: bool) -> Vec<Module> {
+fn loop_modules(which: Which) -> Vec<Module> {
     let mut seed = 23u64;
     let mut mods: Vec<Module> = Vec::new();
     let mut skipped = Vec::new();
@@ -156,8 +191,13 @@ fn loop_modules(min_norm: bool) -> Vec<Module> {
         let m = forward.mobility() as usize;
         let states = assembled(&forward, m, &mut seed);
         let fwd_plan = forward.plan(&Ordering::Aba).unwrap();
-        for (problem, g) in &problems(robot, min_norm, &mut skipped) {
+        for (problem, g) in &problems(robot, which, &mut skipped) {
             let qdd_given: Vec<bool> = g.problem().joints.iter().map(|j| j.qdd_known()).collect();
+            // The loop joints whose θ̈ is given (read from `known` after the joints').
+            let loop_given: Vec<usize> = (g.loop_specs().enumerate())
+                .filter(|(k, s)| s.movable() && g.loop_mode(*k).qdd_known())
+                .map(|(k, _)| k)
+                .collect();
             for ordering in Ordering::all() {
                 let label = format!("{name} {problem} {}", ordering.name());
                 let Ok(plan) = g.plan(&ordering) else {
@@ -184,13 +224,18 @@ fn loop_modules(min_norm: bool) -> Vec<Module> {
                 let mut out = plan.new_output();
                 let mut mod_states = Vec::new();
                 for (q, qd) in &states {
-                    let kn: Vec<f64> = state(n, &mut seed).iter().map(|x| 5.0 * x).collect();
+                    let nk = n + g.num_loops();
+                    let kn: Vec<f64> = state(nk, &mut seed).iter().map(|x| 5.0 * x).collect();
                     let zeros = vec![0.0; n];
-                    let (mut qdd, mut tau) = (zeros.clone(), zeros.clone());
-                    if *problem == "inverse" {
+                    // q̈ then the loop joints' θ̈ (Input::qdd's layout).
+                    let (mut qdd, mut tau) = (kn[n..].to_vec(), zeros.clone());
+                    qdd.splice(0..0, zeros.iter().copied());
+                    if problem.ends_with("inverse") {
                         // q̈ consistent with the closures: forward dynamics of random τ.
-                        let f = fwd_plan.solve(&Input::new(q, qd, &zeros, &kn)).unwrap();
-                        qdd = f.qdd.clone();
+                        let f = fwd_plan
+                            .solve(&Input::new(q, qd, &zeros, &kn[..n]))
+                            .unwrap();
+                        qdd = f.qdd.iter().chain(&f.loop_qdd).copied().collect();
                     } else {
                         for j in 0..n {
                             match qdd_given[j] {
@@ -203,17 +248,27 @@ fn loop_modules(min_norm: bool) -> Vec<Module> {
                         .unwrap_or_else(|e| panic!("{label}: {e}"));
                     let known: Vec<f64> = (0..n)
                         .map(|j| if qdd_given[j] { qdd[j] } else { tau[j] })
+                        .chain(loop_given.iter().map(|&k| qdd[n + k]))
                         .collect();
                     let want = expected(g, &out, &qdd_given);
                     mod_states.push(([q.clone(), qd.clone(), known, want], 1e-12));
                 }
                 // Pinocchio's inverse dynamics: the minimum-norm torques of three actuators.
-                if name.starts_with("fourbar") && (*problem != "inverse" || g.is_min_norm()) {
+                let pinocchio = matches!(*problem, "forward" | "hybrid")
+                    || (*problem == "inverse" && g.is_min_norm());
+                if name.starts_with("fourbar") && pinocchio {
                     mod_states.extend(pinocchio_states(g, &plan, problem));
+                }
+                assert_eq!(c.nk, n + loop_given.len(), "{label}");
+                if !loop_given.is_empty() {
+                    let line = format!("#define FGDYN_NK {}", c.nk);
+                    assert!(c.source.contains(&line), "{label}");
+                    assert!(rust.source.contains("known: &[f64; NK]"), "{label}");
                 }
                 mods.push(Module {
                     label,
                     lens: [n, n, c.nl],
+                    extra_known: loop_given.len(),
                     c: c.source,
                     rust: rust.source,
                     states: mod_states,
@@ -222,7 +277,7 @@ fn loop_modules(min_norm: bool) -> Vec<Module> {
         }
     }
     eprintln!(
-        "{} loop modules (minimum-norm: {min_norm}); skipped: {}",
+        "{} loop modules ({which:?}); skipped: {}",
         mods.len(),
         skipped.join("; ")
     );
@@ -231,7 +286,7 @@ fn loop_modules(min_norm: bool) -> Vec<Module> {
 
 #[test]
 fn generated_loops_agree_with_solve_into_and_pinocchio() {
-    let mods = loop_modules(false);
+    let mods = loop_modules(Which::Determined);
     assert!(mods.iter().any(|m| m.label.contains(" inverse ")));
     check(&mods, 40);
 }
@@ -242,7 +297,7 @@ fn generated_loops_agree_with_solve_into_and_pinocchio() {
 /// (tests/reference/fourbar.json), `τ = b − Jᵀ (J Jᵀ)⁻¹ J b`.
 #[test]
 fn generated_min_norm_inverse_agrees_with_solve_into_and_pinocchio() {
-    let mods = loop_modules(true);
+    let mods = loop_modules(Which::MinNorm);
     for model in ["fourbar.sdf", "four_bar_linkage_pure", "jumping_robot"] {
         let count = mods.iter().filter(|m| m.label.contains(model)).count();
         assert!(count >= 4, "{model}: {count} minimum-norm modules");
@@ -304,6 +359,20 @@ fn pinocchio_states(
     out
 }
 
+/// A given loop-joint θ̈ (an actuated loop joint: its τ solved): read from `known` after the
+/// joints' entries (`FGDYN_NK` / `NK`), with τ given at every tree joint and in inverse
+/// dynamics (the first tree joint and the loop joint actuated; redundant on the fourbars, the
+/// minimum-norm torques; under-actuated on jumping_robot, whose graph refuses it).
+#[test]
+fn generated_given_loop_qdd_agrees_with_solve_into() {
+    let mods = loop_modules(Which::LoopQdd);
+    for problem in [" loop-qdd ", " loop-inverse "] {
+        let count = mods.iter().filter(|m| m.label.contains(problem)).count();
+        assert!(count >= 16, "{problem}: {count} modules");
+    }
+    check(&mods, 0);
+}
+
 /// Pinocchio's minimum-norm torques of the fully actuated fourbar at `a` (consistent with the
 /// closure): `τ = b − Jᵀ λ`, `λ = (J Jᵀ)⁻¹ J b`, `b = M a + h` (`M a + h = τ + Jᵀ λ`).
 fn min_norm_tau(case: &serde_json::Value, a: &[f64]) -> Vec<f64> {
@@ -337,6 +406,7 @@ fn check(mods: &[Module], min_pinocchio: usize) {
     let solvers: Vec<Solver> = (mods.iter())
         .map(|m| Solver {
             lens: m.lens,
+            extra_known: m.extra_known,
             c: &m.c,
             rust: &m.rust,
         })

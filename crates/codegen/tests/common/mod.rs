@@ -85,9 +85,10 @@ fn compile(cmd: &mut Command, what: &str) {
 }
 
 /// One generated solver with a second output array (`contacts`, `loops`): its lengths
-/// `[nq, nv, nx]` and sources.
+/// `[nq, nv, nx]`, the entries of `known` beyond `nv` (given loop θ̈) and sources.
 pub struct Solver<'a> {
     pub lens: [usize; 3],
+    pub extra_known: usize,
     pub c: &'a str,
     pub rust: &'a str,
 }
@@ -100,11 +101,12 @@ pub fn build_mains(dir: &Path, solvers: &[Solver]) -> (PathBuf, PathBuf) {
     let (mut c_calls, mut rs_calls) = (String::new(), String::new());
     for (k, s) in solvers.iter().enumerate() {
         let [nq, nv, nx] = s.lens;
+        let ek = s.extra_known;
         std::fs::write(dir.join(format!("m{k}.c")), s.c).unwrap();
         std::fs::write(dir.join(format!("m{k}.rs")), s.rust).unwrap();
         let _ = writeln!(
             main_c,
-            "#define fgdyn_solve solve_m{k}\n#include \"m{k}.c\"\n#undef fgdyn_solve\n#undef FGDYN_NV\n#undef FGDYN_NQ\n#undef FGDYN_NC\n#undef FGDYN_NL"
+            "#define fgdyn_solve solve_m{k}\n#include \"m{k}.c\"\n#undef fgdyn_solve\n#undef FGDYN_NV\n#undef FGDYN_NQ\n#undef FGDYN_NC\n#undef FGDYN_NL\n#undef FGDYN_NK"
         );
         let _ = writeln!(main_rs, "mod m{k} {{ include!(\"m{k}.rs\"); }}");
         let (c_extra, rs_decl, rs_extra) = match nx {
@@ -117,7 +119,7 @@ pub fn build_mains(dir: &Path, solvers: &[Solver]) -> (PathBuf, PathBuf) {
         };
         let _ = writeln!(
             c_calls,
-            "    if (k == {k}) {{ m = {nq}; n = {nv}; c = {nx}; if (read(v, m + 2 * n)) return 3; rc = solve_m{k}(v, v + m, v + m + n, out{c_extra}); }}"
+            "    if (k == {k}) {{ m = {nq}; n = {nv}; c = {nx}; if (read(v, m + 2 * n + {ek})) return 3; rc = solve_m{k}(v, v + m, v + m + n, out{c_extra}); }}"
         );
         let rs_out = match nx {
             0 => "s.to_vec()",
