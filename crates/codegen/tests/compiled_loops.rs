@@ -19,7 +19,7 @@ mod common;
 
 use common::{build_mains, fmt, run, state, Solver};
 use fgdyn_codegen::{generate, CodegenError, Lang, Options};
-use fgdyn_dynamics::{DynamicsGraph, Input, Known, LoopProblem, Ordering};
+use fgdyn_dynamics::{DynamicsGraph, Input, Known, LoopProblem, LoopSpec, Ordering, TreeJoint};
 use fgdyn_model::Robot;
 use std::path::{Path, PathBuf};
 
@@ -28,6 +28,8 @@ const STATES: usize = 4;
 struct Module {
     label: String,
     lens: [usize; 3],
+    /// Entries of `known` after the joints' (given loop θ̈).
+    extra_known: usize,
     c: String,
     rust: String,
     /// (q, qd, known, expected solved and loops), and the tolerance of each state.
@@ -109,46 +111,93 @@ fn expected(g: &DynamicsGraph, out: &fgdyn_dynamics::Output, qdd_given: &[bool])
     want
 }
 
-#[test]
-fn generated_loops_agree_with_solve_into_and_pinocchio() {
+/// Which problems of the loop models a test takes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Which {
+    /// Forward, hybrid and determined inverse dynamics.
+    Determined,
+    /// Redundantly actuated inverse dynamics (the minimum-norm torques).
+    MinNorm,
+    /// The first movable loop joint's θ̈ given: with τ given at every tree joint ("loop-qdd",
+    /// its τ solved), and inverse dynamics with it and the first tree joint actuated, the
+    /// other tree joints passive ("loop-inverse", `LoopProblem::inverse_named`).
+    LoopQdd,
+}
+
+/// The graphs of `robot`'s problems that `which` says: forward, hybrid (q̈ given at the first
+/// `mobility` joints) and inverse dynamics as `fgdyn` plans it (the joints of positive effort
+/// limit actuated), determined or redundantly actuated; or those with a given loop θ̈.
+fn problems(
+    robot: &Robot,
+    which: Which,
+    skipped: &mut Vec<String>,
+) -> Vec<(&'static str, DynamicsGraph)> {
+    let (name, n) = (&robot.name, robot.dof());
+    let mut graphs = Vec::new();
+    if which == Which::LoopQdd {
+        let movable = |l: &fgdyn_model::LoopJoint| LoopSpec::from_loop_joint(l).movable();
+        let Some(k) = robot.loop_joints.iter().position(movable) else {
+            return graphs;
+        };
+        let mut modes = vec![TreeJoint::Free; robot.loop_joints.len()];
+        modes[k] = TreeJoint::Actuated;
+        let hybrid = LoopProblem::forward(robot).with_loops(modes);
+        match DynamicsGraph::from_robot(robot, hybrid) {
+            Ok(g) => graphs.push(("loop-qdd", g)),
+            Err(e) => skipped.push(format!("{name} loop-qdd: {e}")),
+        }
+        let names = [robot.joints[0].name.as_str(), &robot.loop_joints[k].name];
+        let inverse = LoopProblem::inverse_named(robot, &names).unwrap();
+        match DynamicsGraph::from_robot(robot, inverse) {
+            Ok(g) => graphs.push(("loop-inverse", g)),
+            Err(e) => skipped.push(format!("{name} loop-inverse: {e}")),
+        }
+        return graphs;
+    }
+    let min_norm = which == Which::MinNorm;
+    let inverse = DynamicsGraph::from_robot(robot, LoopProblem::inverse_from_limits(robot));
+    if !min_norm {
+        let m = DynamicsGraph::from_robot(robot, LoopProblem::forward(robot))
+            .unwrap()
+            .mobility() as usize;
+        let hybrid: Vec<Known> = (0..n)
+            .map(|j| if j < m { Known::Qdd } else { Known::Tau })
+            .collect();
+        graphs.push((
+            "forward",
+            DynamicsGraph::new(robot, &vec![Known::Tau; n]).unwrap(),
+        ));
+        graphs.push(("hybrid", DynamicsGraph::new(robot, &hybrid).unwrap()));
+    }
+    match inverse {
+        Ok(g) if g.is_min_norm() == min_norm => graphs.push(("inverse", g)),
+        Ok(_) => {}
+        Err(e) => skipped.push(format!("{name} inverse: {e}")),
+    }
+    graphs
+}
+
+/// The modules of every loop model's problems (see [`problems`]) under every ordering that
+/// plans, with their states against `solve_into` and, for the fourbar, Pinocchio's.
+fn loop_modules(which: Which) -> Vec<Module> {
     let mut seed = 23u64;
     let mut mods: Vec<Module> = Vec::new();
-    let (mut skipped, mut refused_inverse) = (Vec::new(), 0);
+    let mut skipped = Vec::new();
     let models = loop_models();
     assert!(models.len() >= 6, "the loop models: {}", models.len());
     for (name, robot) in &models {
         let n = robot.dof();
         let forward = DynamicsGraph::from_robot(robot, LoopProblem::forward(robot)).unwrap();
         let m = forward.mobility() as usize;
-        let hybrid: Vec<Known> = (0..n)
-            .map(|j| if j < m { Known::Qdd } else { Known::Tau })
-            .collect();
         let states = assembled(&forward, m, &mut seed);
         let fwd_plan = forward.plan(&Ordering::Aba).unwrap();
-        let mut graphs = vec![
-            (
-                "forward",
-                DynamicsGraph::new(robot, &vec![Known::Tau; n]).unwrap(),
-            ),
-            ("hybrid", DynamicsGraph::new(robot, &hybrid).unwrap()),
-        ];
-        // Inverse dynamics as `fgdyn` plans it: the joints of positive effort limit actuated.
-        match DynamicsGraph::from_robot(robot, LoopProblem::inverse_from_limits(robot)) {
-            Ok(g) if g.is_min_norm() => {
-                let plan = g.plan(&Ordering::Rnea).unwrap();
-                match generate(&plan, &Options::new(Lang::C)) {
-                    Err(CodegenError::Unsupported(msg)) => {
-                        assert!(msg.contains("minimum-norm"), "{name}: {msg}");
-                        refused_inverse += 1;
-                    }
-                    other => panic!("{name}: minimum-norm inverse dynamics: {other:?}"),
-                }
-            }
-            Ok(g) => graphs.push(("inverse", g)),
-            Err(e) => skipped.push(format!("{name} inverse: {e}")),
-        }
-        for (problem, g) in &graphs {
+        for (problem, g) in &problems(robot, which, &mut skipped) {
             let qdd_given: Vec<bool> = g.problem().joints.iter().map(|j| j.qdd_known()).collect();
+            // The loop joints whose θ̈ is given (read from `known` after the joints').
+            let loop_given: Vec<usize> = (g.loop_specs().enumerate())
+                .filter(|(k, s)| s.movable() && g.loop_mode(*k).qdd_known())
+                .map(|(k, _)| k)
+                .collect();
             for ordering in Ordering::all() {
                 let label = format!("{name} {problem} {}", ordering.name());
                 let Ok(plan) = g.plan(&ordering) else {
@@ -175,13 +224,18 @@ fn generated_loops_agree_with_solve_into_and_pinocchio() {
                 let mut out = plan.new_output();
                 let mut mod_states = Vec::new();
                 for (q, qd) in &states {
-                    let kn: Vec<f64> = state(n, &mut seed).iter().map(|x| 5.0 * x).collect();
+                    let nk = n + g.num_loops();
+                    let kn: Vec<f64> = state(nk, &mut seed).iter().map(|x| 5.0 * x).collect();
                     let zeros = vec![0.0; n];
-                    let (mut qdd, mut tau) = (zeros.clone(), zeros.clone());
-                    if *problem == "inverse" {
+                    // q̈ then the loop joints' θ̈ (Input::qdd's layout).
+                    let (mut qdd, mut tau) = (kn[n..].to_vec(), zeros.clone());
+                    qdd.splice(0..0, zeros.iter().copied());
+                    if problem.ends_with("inverse") {
                         // q̈ consistent with the closures: forward dynamics of random τ.
-                        let f = fwd_plan.solve(&Input::new(q, qd, &zeros, &kn)).unwrap();
-                        qdd = f.qdd.clone();
+                        let f = fwd_plan
+                            .solve(&Input::new(q, qd, &zeros, &kn[..n]))
+                            .unwrap();
+                        qdd = f.qdd.iter().chain(&f.loop_qdd).copied().collect();
                     } else {
                         for j in 0..n {
                             match qdd_given[j] {
@@ -194,16 +248,27 @@ fn generated_loops_agree_with_solve_into_and_pinocchio() {
                         .unwrap_or_else(|e| panic!("{label}: {e}"));
                     let known: Vec<f64> = (0..n)
                         .map(|j| if qdd_given[j] { qdd[j] } else { tau[j] })
+                        .chain(loop_given.iter().map(|&k| qdd[n + k]))
                         .collect();
                     let want = expected(g, &out, &qdd_given);
                     mod_states.push(([q.clone(), qd.clone(), known, want], 1e-12));
                 }
-                if name.starts_with("fourbar") && *problem != "inverse" {
+                // Pinocchio's inverse dynamics: the minimum-norm torques of three actuators.
+                let pinocchio = matches!(*problem, "forward" | "hybrid")
+                    || (*problem == "inverse" && g.is_min_norm());
+                if name.starts_with("fourbar") && pinocchio {
                     mod_states.extend(pinocchio_states(g, &plan, problem));
+                }
+                assert_eq!(c.nk, n + loop_given.len(), "{label}");
+                if !loop_given.is_empty() {
+                    let line = format!("#define FGDYN_NK {}", c.nk);
+                    assert!(c.source.contains(&line), "{label}");
+                    assert!(rust.source.contains("known: &[f64; NK]"), "{label}");
                 }
                 mods.push(Module {
                     label,
                     lens: [n, n, c.nl],
+                    extra_known: loop_given.len(),
                     c: c.source,
                     rust: rust.source,
                     states: mod_states,
@@ -212,16 +277,32 @@ fn generated_loops_agree_with_solve_into_and_pinocchio() {
         }
     }
     eprintln!(
-        "{} loop modules; {refused_inverse} minimum-norm inverse problems refused; skipped: {}",
+        "{} loop modules ({which:?}); skipped: {}",
         mods.len(),
         skipped.join("; ")
     );
-    assert!(
-        refused_inverse > 0,
-        "minimum-norm inverse dynamics is refused"
-    );
+    mods
+}
+
+#[test]
+fn generated_loops_agree_with_solve_into_and_pinocchio() {
+    let mods = loop_modules(Which::Determined);
     assert!(mods.iter().any(|m| m.label.contains(" inverse ")));
-    check(&mods);
+    check(&mods, 40);
+}
+
+/// Redundant actuation: inverse dynamics with more q̈ given than the mobility (the fourbar's
+/// three actuated joints, four_bar_linkage_pure, jumping_robot), the minimum-norm torques of
+/// the plans' null-space steps; the fourbar's against Pinocchio's too: with `b = M a + h`
+/// (tests/reference/fourbar.json), `τ = b − Jᵀ (J Jᵀ)⁻¹ J b`.
+#[test]
+fn generated_min_norm_inverse_agrees_with_solve_into_and_pinocchio() {
+    let mods = loop_modules(Which::MinNorm);
+    for model in ["fourbar.sdf", "four_bar_linkage_pure", "jumping_robot"] {
+        let count = mods.iter().filter(|m| m.label.contains(model)).count();
+        assert!(count >= 4, "{model}: {count} minimum-norm modules");
+    }
+    check(&mods, 40);
 }
 
 /// The fourbar's states of tests/reference/fourbar.json, with Pinocchio's values in our
@@ -244,6 +325,10 @@ fn pinocchio_states(
                 let f = &case["forward"];
                 (floats(&f["tau"]), floats(&f["a"]), false)
             }
+            "inverse" => {
+                let a = floats(&case["inverse"]["a"]);
+                (a.clone(), min_norm_tau(case, &a), true)
+            }
             _ => {
                 let inv = &case["inverse"];
                 let a = floats(&inv["a"]);
@@ -256,7 +341,8 @@ fn pinocchio_states(
             _ => (known.clone(), vec![0.0; 3]),
         };
         let s = plan.solve(&Input::new(&q, &qd, &qdd, &tau)).unwrap();
-        let mut want = expected(g, &s, &[problem != "forward", false, false]);
+        let qdd_given: Vec<bool> = g.problem().joints.iter().map(|j| j.qdd_known()).collect();
+        let mut want = expected(g, &s, &qdd_given);
         want[..3].copy_from_slice(&want_tree);
         if !tol_only_tree {
             // The force of Floop (C's axes) from Pinocchio's λ: f_C = −R_wCᵀ [λx, f_y, λz],
@@ -273,13 +359,54 @@ fn pinocchio_states(
     out
 }
 
+/// A given loop-joint θ̈ (an actuated loop joint: its τ solved): read from `known` after the
+/// joints' entries (`FGDYN_NK` / `NK`), with τ given at every tree joint and in inverse
+/// dynamics (the first tree joint and the loop joint actuated; redundant on the fourbars, the
+/// minimum-norm torques; under-actuated on jumping_robot, whose graph refuses it).
+#[test]
+fn generated_given_loop_qdd_agrees_with_solve_into() {
+    let mods = loop_modules(Which::LoopQdd);
+    for problem in [" loop-qdd ", " loop-inverse "] {
+        let count = mods.iter().filter(|m| m.label.contains(problem)).count();
+        assert!(count >= 16, "{problem}: {count} modules");
+    }
+    check(&mods, 0);
+}
+
+/// Pinocchio's minimum-norm torques of the fully actuated fourbar at `a` (consistent with the
+/// closure): `τ = b − Jᵀ λ`, `λ = (J Jᵀ)⁻¹ J b`, `b = M a + h` (`M a + h = τ + Jᵀ λ`).
+fn min_norm_tau(case: &serde_json::Value, a: &[f64]) -> Vec<f64> {
+    let rows = |v: &serde_json::Value| -> Vec<Vec<f64>> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(fgdyn_testdata::floats)
+            .collect()
+    };
+    let (m, h, j) = (
+        rows(&case["M"]),
+        fgdyn_testdata::floats(&case["h"]),
+        rows(&case["J"]),
+    );
+    let dot = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(a, b)| a * b).sum::<f64>();
+    let b: Vec<f64> = (0..3).map(|i| dot(&m[i], a) + h[i]).collect();
+    let (a11, a12, a22) = (dot(&j[0], &j[0]), dot(&j[0], &j[1]), dot(&j[1], &j[1]));
+    let (jb0, jb1) = (dot(&j[0], &b), dot(&j[1], &b));
+    let det = a11 * a22 - a12 * a12;
+    let lam = [(a22 * jb0 - a12 * jb1) / det, (a11 * jb1 - a12 * jb0) / det];
+    (0..3)
+        .map(|i| b[i] - j[0][i] * lam[0] - j[1][i] * lam[1])
+        .collect()
+}
+
 /// Compiles every module into one program per language and checks its outputs.
-fn check(mods: &[Module]) {
+fn check(mods: &[Module], min_pinocchio: usize) {
     let dir = std::env::temp_dir().join(format!("fgdyn-codegen-loops-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let solvers: Vec<Solver> = (mods.iter())
         .map(|m| Solver {
             lens: m.lens,
+            extra_known: m.extra_known,
             c: &m.c,
             rust: &m.rust,
         })
@@ -327,7 +454,7 @@ fn check(mods: &[Module]) {
             "{lang}: every loop module ran"
         );
         assert!(
-            pinocchio >= 40,
+            pinocchio >= min_pinocchio,
             "{lang}: Pinocchio's fourbar values were checked"
         );
         eprintln!(
