@@ -415,3 +415,29 @@ fn gtdynamics_four_bar_static_and_release() {
     eprintln!("gtdynamics four bar: static torque {es:.1e}, release {er:.1e}");
     assert!(es < 1e-9 && er < 1e-9, "{es} {er}");
 }
+
+/// A loop joint to the root link of a model given a floating base closes to the base, which
+/// moves: a loop spec's side on no body is the world, so it would pin the base to the world and
+/// answer silently for another mechanism. The graph refuses it, naming the joint and the link.
+#[test]
+fn a_loop_to_the_root_link_of_a_floating_base_is_refused() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../models/fivebar_gtdynamics.sdf"
+    );
+    let fixed = Robot::from_file(path).unwrap();
+    let on_root: Vec<_> = (fixed.loop_joints.iter())
+        .filter(|j| j.parent.is_none() || j.child.is_none())
+        .collect();
+    assert!(
+        !on_root.is_empty(),
+        "the model closes a loop to its root link"
+    );
+    assert!(DynamicsGraph::from_robot(&fixed, LoopProblem::forward(&fixed)).is_ok());
+    let floating = fixed.with_floating_base();
+    let err = DynamicsGraph::from_robot(&floating, LoopProblem::forward(&floating))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains(&on_root[0].name), "{err}");
+    assert!(err.contains("floating base"), "{err}");
+}

@@ -11,6 +11,9 @@ pub struct VarId(pub usize);
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct FactorId(pub usize);
 
+/// Factors of at most this many rows get their residual on the stack ([`Graph::residual_into`]).
+const SHORT_ROWS: usize = 8;
+
 /// Whether a factor's rows are exact constraints or least-squares residuals.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum FactorKind {
@@ -372,6 +375,28 @@ impl Graph {
         solution: &[f64],
         residual: &mut [f64],
     ) -> Result<f64, ElimError> {
+        self.residual_pass(values, solution, residual, true)
+    }
+
+    /// The factorwise backward error of [`Self::residual_into`] alone: `residual` is scratch
+    /// whose right-hand-side entries receive `b − A x` (its other entries are left as they
+    /// are, so no copy of the coefficients is made).
+    pub fn backward_error(
+        &self,
+        values: &[f64],
+        solution: &[f64],
+        residual: &mut [f64],
+    ) -> Result<f64, ElimError> {
+        self.residual_pass(values, solution, residual, false)
+    }
+
+    fn residual_pass(
+        &self,
+        values: &[f64],
+        solution: &[f64],
+        residual: &mut [f64],
+        whole: bool,
+    ) -> Result<f64, ElimError> {
         for (what, expected, got) in [
             ("values", self.values_len, values.len()),
             ("solution", self.solution_len, solution.len()),
@@ -385,28 +410,23 @@ impl Graph {
                 });
             }
         }
-        residual.copy_from_slice(values);
+        if whole {
+            residual.copy_from_slice(values);
+        }
         let mut omega = 0.0f64;
         for (fi, f) in self.factors.iter().enumerate() {
             let rhs = self.rhs_range(FactorId(fi));
-            // Row by row (no buffer): `r_i = b_i − Σ A_ij x_j`, `m_i = |b_i| + Σ |A_ij x_j|`.
-            let (mut r_max, mut m_max) = (0.0f64, 0.0f64);
-            for i in 0..f.rows {
-                let (mut r, mut m) = (values[rhs.start + i], values[rhs.start + i].abs());
-                for (k, blk) in f.blocks.iter().enumerate() {
-                    let a = &values[self.block_range(FactorId(fi), k)];
-                    let var = &self.vars[blk.var.0];
-                    let x = &solution[var.offset..var.offset + var.dim];
-                    for (j, xj) in x.iter().enumerate() {
-                        let t = a[j * f.rows + i] * xj;
-                        r -= t;
-                        m += t.abs();
-                    }
-                }
-                residual[rhs.start + i] = r;
-                r_max = r_max.max(r.abs());
-                m_max = m_max.max(m);
+            if !whole {
+                residual[rhs.clone()].copy_from_slice(&values[rhs.clone()]);
             }
+            // `r_i = b_i − Σ A_ij x_j`, `m_i = |b_i| + Σ |A_ij x_j|`; the factor's blocks are
+            // consecutive column-major `rows × dim` arrays from `f.offset`.
+            let out = &mut residual[rhs];
+            let (r_max, m_max) = if f.rows <= SHORT_ROWS {
+                self.factor_residual_short(f, values, solution, out)
+            } else {
+                self.factor_residual_rows(f, values, solution, out)
+            };
             if f.kind == FactorKind::Hard {
                 if m_max > 0.0 {
                     omega = omega.max(r_max / m_max);
@@ -416,6 +436,68 @@ impl Graph {
             }
         }
         Ok(omega)
+    }
+    /// One factor's part of [`Self::residual_into`] for at most [`SHORT_ROWS`] rows: column by
+    /// column into per-row accumulators on the stack (`out` holds `b` on entry, `b − A x` on
+    /// return). Returns `(max |r_i|, max m_i)`.
+    fn factor_residual_short(
+        &self,
+        f: &Factor,
+        values: &[f64],
+        solution: &[f64],
+        out: &mut [f64],
+    ) -> (f64, f64) {
+        let rows = f.rows;
+        let mut r = [0.0f64; SHORT_ROWS];
+        let mut m = [0.0f64; SHORT_ROWS];
+        for i in 0..rows {
+            r[i] = out[i];
+            m[i] = out[i].abs();
+        }
+        let mut at = f.offset;
+        for blk in &f.blocks {
+            let var = &self.vars[blk.var.0];
+            for xj in &solution[var.offset..var.offset + var.dim] {
+                let col = &values[at..at + rows];
+                for i in 0..rows {
+                    let t = col[i] * xj;
+                    r[i] -= t;
+                    m[i] += t.abs();
+                }
+                at += rows;
+            }
+        }
+        out.copy_from_slice(&r[..rows]);
+        let amax = |v: &[f64]| v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        (amax(&r[..rows]), amax(&m[..rows]))
+    }
+
+    /// [`Self::factor_residual_short`] for factors of more rows: row by row, no buffer.
+    fn factor_residual_rows(
+        &self,
+        f: &Factor,
+        values: &[f64],
+        solution: &[f64],
+        out: &mut [f64],
+    ) -> (f64, f64) {
+        let (mut r_max, mut m_max) = (0.0f64, 0.0f64);
+        for (i, out_i) in out.iter_mut().enumerate() {
+            let (mut r, mut m) = (*out_i, out_i.abs());
+            let mut at = f.offset + i;
+            for blk in &f.blocks {
+                let var = &self.vars[blk.var.0];
+                for xj in &solution[var.offset..var.offset + var.dim] {
+                    let t = values[at] * xj;
+                    r -= t;
+                    m += t.abs();
+                    at += f.rows;
+                }
+            }
+            *out_i = r;
+            r_max = r_max.max(r.abs());
+            m_max = m_max.max(m);
+        }
+        (r_max, m_max)
     }
     /// For each variable, the factors touching it (sorted).
     pub(crate) fn var_factors(&self) -> Vec<Vec<usize>> {

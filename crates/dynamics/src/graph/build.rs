@@ -37,10 +37,7 @@ impl DynamicsGraph {
     /// The graph for `robot` with its own loop-closing joints ([`Robot::loop_joints`], planes
     /// detected) and `problem` saying what is given at every joint, tree and loop.
     pub fn from_robot(robot: &Robot, problem: LoopProblem) -> Result<DynamicsGraph, DynamicsError> {
-        let loops: Vec<LoopSpec> = (robot.loop_joints.iter())
-            .map(LoopSpec::from_loop_joint)
-            .collect();
-        Self::with_loops(robot, &loops, problem)
+        Self::with_loops(robot, &model_loops(robot)?, problem)
     }
 
     /// The graph for `robot` (its own loop-closing joints included) held by rigid `contacts`:
@@ -56,9 +53,7 @@ impl DynamicsGraph {
         contacts: &[fgdyn_model::Contact],
         mut problem: LoopProblem,
     ) -> Result<DynamicsGraph, DynamicsError> {
-        let mut loops: Vec<LoopSpec> = (robot.loop_joints.iter())
-            .map(LoopSpec::from_loop_joint)
-            .collect();
+        let mut loops = model_loops(robot)?;
         if !problem.loops.is_empty() {
             problem.loops.resize(loops.len(), TreeJoint::Free);
             problem
@@ -507,4 +502,32 @@ impl DynamicsGraph {
             ))
         })
     }
+}
+
+/// The robot's own loop-closing joints as loop specs. A side on no body is the world for a
+/// fixed base, but the root link for a floating base, which moves with it: a [`LoopSpec`]'s
+/// `None` side is always the world, so such a loop would silently pin the base to the world.
+/// Loops to a floating base are refused until the graph can close them to the base.
+fn model_loops(robot: &Robot) -> Result<Vec<LoopSpec>, DynamicsError> {
+    (robot.loop_joints.iter())
+        .map(|j| {
+            let on_root = j.parent.is_none() || j.child.is_none();
+            if robot.floating_base.is_some() && on_root {
+                let link = if j.parent.is_none() {
+                    &j.parent_link
+                } else {
+                    &j.child_link
+                };
+                return Err(DynamicsError::Loop {
+                    name: j.name.clone(),
+                    why: format!(
+                        "it closes to the link \"{link}\" of the floating base, which moves with \
+                         the base: loops to a floating base are not supported yet (loops \
+                         between two other links are)"
+                    ),
+                });
+            }
+            Ok(LoopSpec::from_loop_joint(j))
+        })
+        .collect()
 }

@@ -31,7 +31,7 @@ impl DynamicsGraph {
 impl DynamicsPlan {
     /// The componentwise backward error of the last solve in `ws`: the largest relative change
     /// of the graph's coefficients (eqs. 5–7 filled for that state) that its answer solves
-    /// exactly, `max_i |b − A x|_i / (|A| |x| + |b|)_i` (`fgdyn_elim::Graph::residual_into`).
+    /// exactly, `max_i |b − A x|_i / (|A| |x| + |b|)_i` (`fgdyn_elim::Graph::backward_error`).
     /// A few rounding units for a stable solve.
     pub fn backward_error(&self, ws: &mut Workspace) -> Result<f64, DynamicsError> {
         if ws.plan_id != self.id {
@@ -40,7 +40,7 @@ impl DynamicsPlan {
         let g = &self.graph;
         ws.refine.resize(ws.values.len(), 0.0);
         (g.graph
-            .residual_into(&ws.values, &ws.solution, &mut ws.refine))
+            .backward_error(&ws.values, &ws.solution, &mut ws.refine))
         .map_err(|e| elim_err(g, "the backward error", e))
     }
 
