@@ -235,6 +235,8 @@ pub(crate) struct FastProgram {
     /// The magnitude terms of every LU pivot block (`Op::Lu::mags`).
     pub(crate) mag_terms: Vec<MagTerm>,
     pub(crate) scratch: u32,
+    /// Where [`crate::Plan::solve_rhs_into`] finds the blocks it reads after a run.
+    pub(crate) replay: crate::multi_rhs::ReplayLocs,
     pub(crate) arena_len: usize,
     /// Lengths of the value arena and the solution the locations were computed for.
     pub(crate) values_len: usize,

@@ -25,12 +25,16 @@
 //! `[0, k)`, the readable dense form the sparse one is tested against
 //! (`tests/multi_rhs.rs`).
 //!
-//! Stacked steps with soft rows are not replayed ([`ElimError::Unsupported`]). The workspace must have [`Workspace::set_keep_factors`] on, so
-//! that compiled plans run the general executor, which keeps every eliminated factor.
+//! Stacked steps with soft rows are not replayed ([`ElimError::Unsupported`]). The workspace
+//! must have [`Workspace::set_keep_factors`] on. The blocks of `A` are read where the last
+//! solve left them (`ReplayLocs`): in the general executor's arena, or in the compiled
+//! executor's storage (its copy-on-write blocks, located by `plan/lower.rs`), so that compiled
+//! plans keep the compiled executor.
 //!
 //! Layout: every right-hand-side block is **row-major** `rows × k` (entry `(i, c)` at `i·k + c`),
 //! so that one row of all `k` columns is contiguous.
 
+use crate::fast::ARENA;
 use crate::graph::FactorId;
 use crate::plan::{NumStep, Plan};
 use crate::solve::Workspace;
@@ -68,6 +72,82 @@ pub struct RhsWorkspace {
     row_cond: Vec<u32>,
     /// Whether [`Plan::set_rhs_sparsity`] declared a pattern (checked in debug builds).
     sparse: bool,
+    /// Where the blocks are after the general executor, and after the compiled one.
+    locs_general: ReplayLocs,
+    locs_compiled: Option<ReplayLocs>,
+}
+
+/// Where the replay reads the blocks of `A` that the last solve computed, per step: in the
+/// general executor's arena (plain offsets) or, after the compiled executor, in its storage
+/// (the caller's values, copied to the front of the general arena, or its own arena: offsets
+/// with the [`ARENA`] bit), as `plan/lower.rs` knows them. Every block read is final once its
+/// step has run (its factor and the pivot are consumed), so the storage at the end of a solve
+/// holds all of them.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct ReplayLocs {
+    /// Per step: the dense-LU pivot's block on the frontal (column-major, leading dimension
+    /// the pivot's rows); unused for a substitution pivot.
+    pub(crate) piv: Vec<u32>,
+    /// Per target of every step (in order): the source's block on the frontal (column-major,
+    /// leading dimension its rows).
+    pub(crate) tx: Vec<u32>,
+    /// Step `s`'s targets are `tx[tx_off[s]..tx_off[s + 1]]`.
+    pub(crate) tx_off: Vec<usize>,
+    /// Per scalar parent column `j` of every conditional: its `d` gain entries `K[.., j]`
+    /// (times `sign[s]`).
+    pub(crate) gain: Vec<u32>,
+    /// Step `s`'s columns are `gain[gain_off[s]..gain_off[s + 1]]`.
+    pub(crate) gain_off: Vec<usize>,
+    /// Per step: the factor `σ` of the stored gains (`K = σ · stored`).
+    pub(crate) sign: Vec<f64>,
+}
+
+impl ReplayLocs {
+    pub(crate) fn new() -> ReplayLocs {
+        ReplayLocs {
+            tx_off: vec![0],
+            gain_off: vec![0],
+            ..ReplayLocs::default()
+        }
+    }
+
+    /// The locations in the general executor's arena.
+    fn general(plan: &Plan) -> ReplayLocs {
+        let mut l = ReplayLocs::new();
+        for (c, step) in plan.conditionals.iter().zip(&plan.steps) {
+            match &step.num {
+                NumStep::Subst {
+                    pivot, lu, targets, ..
+                } => {
+                    let pf = &plan.factors[*pivot];
+                    l.piv.push((pf.offset + lu.unwrap_or(0) * pf.rows) as u32);
+                    for t in targets {
+                        let sf = &plan.factors[t.src];
+                        l.tx.push((sf.offset + t.xcol * sf.rows) as u32);
+                    }
+                }
+                NumStep::Dense(_) => l.piv.push(0),
+            }
+            for j in 0..c.parent_cols.len() {
+                l.gain.push((c.offset + j * c.dim) as u32);
+            }
+            l.sign.push(1.0);
+            l.tx_off.push(l.tx.len());
+            l.gain_off.push(l.gain.len());
+        }
+        l
+    }
+}
+
+/// The block at `loc` of [`ReplayLocs`]: in `arena` (the general executor's, which holds the
+/// values at its front after a compiled run) or, with the [`ARENA`] bit, in `fast`.
+#[inline(always)]
+fn block<'a>(arena: &'a [f64], fast: &'a [f64], loc: u32) -> &'a [f64] {
+    if loc & ARENA != 0 {
+        &fast[(loc & !ARENA) as usize..]
+    } else {
+        &arena[loc as usize..]
+    }
 }
 
 /// The runs of slot `i` (see [`RhsWorkspace::runs`]).
@@ -238,6 +318,8 @@ impl Plan {
             runs_off: (0..=slots).collect(),
             row_cond,
             sparse: false,
+            locs_general: ReplayLocs::general(self),
+            locs_compiled: self.fast.as_ref().map(|f| f.replay.clone()),
         };
         rws.flops = self.rhs_flops(&rws);
         rws
@@ -450,13 +532,17 @@ impl Plan {
             rws.x.copy_from_slice(&frws.x);
             return Ok(());
         }
-        if !ws.factored {
-            return Err(ElimError::Unsupported(
-                "many right-hand sides need the factors of a successful solve with \
-                 keep_factors on (and no QR fallback)"
-                    .into(),
-            ));
-        }
+        let locs = match (ws.factored, ws.compiled, rws.locs_compiled.as_ref()) {
+            (true, false, _) => &rws.locs_general,
+            (true, true, Some(l)) => l,
+            _ => {
+                return Err(ElimError::Unsupported(
+                    "many right-hand sides need the factors of a successful solve with \
+                     keep_factors on (and no QR fallback)"
+                        .into(),
+                ))
+            }
+        };
         #[cfg(debug_assertions)]
         if rws.sparse {
             // The caller wrote no entry outside the declared pattern.
@@ -475,7 +561,7 @@ impl Plan {
                 }
             }
         }
-        let a = &ws.arena[..];
+        let (a, fa) = (&ws.arena[..], &ws.fast_arena[..]);
         let k = rws.k;
         let nf = self.factors.len();
         let nc = self.conditionals.len();
@@ -525,14 +611,15 @@ impl Plan {
                         }
                     }
                 }
-                Some(xcol) => {
+                Some(_) => {
                     // [A_x | R_pivot] row-major in the scratch, LU with partial pivoting,
                     // then C = U⁻¹ (L⁻¹ P R); the R part on the pivot's runs only.
                     let so = rws.scratch_off;
                     let w = d + k;
+                    let pa = block(a, fa, locs.piv[s]);
                     for i in 0..d {
                         for j in 0..d {
-                            r[so + i * w + j] = a[pf.offset + (xcol + j) * pf.rows + i];
+                            r[so + i * w + j] = pa[j * pf.rows + i];
                         }
                         for &(lo, hi) in c_runs {
                             let (lo, hi) = (lo as usize, hi as usize);
@@ -587,8 +674,11 @@ impl Plan {
                     }
                 }
             }
-            for t in targets {
+            let txs = &locs.tx[locs.tx_off[s]..locs.tx_off[s + 1]];
+            for (t, &tx) in targets.iter().zip(txs) {
                 let rows = self.factors[t.src].rows;
+                // The source's block on the frontal (column-major, `rows × d`).
+                let xa = block(a, fa, tx);
                 let (so, dof) = (rws.factor_off[t.src], rws.factor_off[t.dst]);
                 // The source on the destination's runs (zero where the source has none).
                 match runs_of(runs, runs_off, t.dst) {
@@ -612,24 +702,19 @@ impl Plan {
                         }
                     }
                     None if (rows, d) == (6, 6) => {
-                        let col = self.factors[t.src].offset + t.xcol * rows;
-                        gemm_sub_runs::<6, 6>(db, &a[col..col + 36], cb, k, c_runs);
+                        gemm_sub_runs::<6, 6>(db, &xa[..36], cb, k, c_runs);
                     }
                     None if (rows, d) == (1, 6) => {
-                        let col = self.factors[t.src].offset + t.xcol * rows;
-                        gemm_sub_runs::<1, 6>(db, &a[col..col + 6], cb, k, c_runs);
+                        gemm_sub_runs::<1, 6>(db, &xa[..6], cb, k, c_runs);
                     }
                     None if (rows, d) == (6, 1) => {
-                        let col = self.factors[t.src].offset + t.xcol * rows;
-                        gemm_sub_runs::<6, 1>(db, &a[col..col + 6], cb, k, c_runs);
+                        gemm_sub_runs::<6, 1>(db, &xa[..6], cb, k, c_runs);
                     }
                     None => {
-                        let sf = &self.factors[t.src];
                         for l in 0..d {
-                            let col = sf.offset + (t.xcol + l) * rows;
                             let cl = &cb[l * k..][..k];
                             for i in 0..rows {
-                                let aij = a[col + i];
+                                let aij = xa[l * rows + i];
                                 if aij != 0.0 {
                                     axpy_runs(&mut db[i * k..][..k], cl, aij, c_runs);
                                 }
@@ -652,11 +737,12 @@ impl Plan {
                         .copy_from_slice(&r[goff + i * k + lo..goff + i * k + hi]);
                 }
             }
-            for (j, &pc) in cond.parent_cols.iter().enumerate() {
-                let g = cond.offset + j * d;
+            let (gains, sign) = (&locs.gain[locs.gain_off[s]..], locs.sign[s]);
+            for (&pc, &g) in cond.parent_cols.iter().zip(gains) {
+                let ka = block(a, fa, g);
                 let p_runs = runs_of(runs, runs_off, nf + nc + rws.row_cond[pc] as usize);
-                for i in 0..d {
-                    let kij = a[g + i];
+                for (i, &kv) in ka[..d].iter().enumerate() {
+                    let kij = sign * kv;
                     if kij != 0.0 {
                         // The frontal's row and its parent's (another variable's) row.
                         let (dst, src) = ((fo + i) * k, pc * k);
@@ -736,8 +822,9 @@ impl Plan {
 }
 
 impl Workspace {
-    /// Keep the eliminated factors of every solve in this workspace (compiled plans then run
-    /// the general executor), as [`Plan::solve_rhs_into`] needs. Off by default.
+    /// Keep the eliminated factors of every solve in this workspace, as
+    /// [`Plan::solve_rhs_into`] needs (the compiled executor keeps them in its own storage and
+    /// copies the values once; the general executor in its arena). Off by default.
     pub fn set_keep_factors(&mut self, on: bool) {
         self.keep_factors = on;
     }

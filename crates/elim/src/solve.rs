@@ -25,15 +25,19 @@ pub struct Workspace {
     /// The id of the [`Plan`] it was made for.
     plan_id: u64,
     pub(crate) arena: Vec<f64>,
-    fast_arena: Vec<f64>,
+    pub(crate) fast_arena: Vec<f64>,
     pub(crate) fallback: Option<Box<Workspace>>,
     pub(crate) lu_fallbacks: usize,
     soft_residual_sq: f64,
-    /// Run the general executor even for compiled plans, so that the eliminated factors stay in
-    /// the arena for [`Plan::solve_rhs_into`] (see `multi_rhs.rs`).
+    /// Keep the eliminated factors of every solve for [`Plan::solve_rhs_into`] (see
+    /// `multi_rhs.rs`): the compiled executor's storage then also gets a copy of the values.
     pub(crate) keep_factors: bool,
-    /// Whether the last solve left its factors in the arena (general executor, no fallback).
+    /// Whether the last solve left its factors (no fallback): in the arena (general executor)
+    /// or, with `compiled`, in the compiled executor's storage.
     pub(crate) factored: bool,
+    /// The last solve ran the compiled executor (its values copied to the arena's front when
+    /// `keep_factors` is on).
+    pub(crate) compiled: bool,
 }
 
 impl Workspace {
@@ -60,6 +64,7 @@ impl Plan {
             soft_residual_sq: 0.0,
             keep_factors: false,
             factored: false,
+            compiled: false,
         }
     }
 
@@ -134,7 +139,8 @@ impl Plan {
         ws.lu_fallbacks = 0;
         ws.soft_residual_sq = 0.0;
         ws.factored = false;
-        if let (Some(fast), false) = (&self.fast, ws.keep_factors) {
+        ws.compiled = false;
+        if let Some(fast) = &self.fast {
             if fast.run(RunIo {
                 values,
                 arena: &mut ws.fast_arena,
@@ -142,6 +148,12 @@ impl Plan {
                 consistency_tol: self.consistency_tol,
                 soft_residual_sq: &mut ws.soft_residual_sq,
             }) {
+                if ws.keep_factors {
+                    // The replay reads the values' blocks too (`multi_rhs.rs`).
+                    ws.arena[..values.len()].copy_from_slice(values);
+                    ws.factored = true;
+                    ws.compiled = true;
+                }
                 return Ok(());
             }
             ws.soft_residual_sq = 0.0;

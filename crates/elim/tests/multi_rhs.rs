@@ -1,12 +1,13 @@
 //! Many right-hand sides (`Plan::solve_rhs_into`) on random square systems, every ordering
 //! method: the dense replay and the column-sparse one (`Plan::set_rhs_sparsity`, a random
 //! pattern per factor) both agree with a dense LU solve of each column, and the sparse one
-//! counts fewer multiply-adds.
+//! counts fewer multiply-adds; each replayed from the general executor's arena and, for
+//! compiled plans, from the compiled executor's storage.
 
 mod common;
 
 use common::{build, dense, fill, other_links, Rng, Spec};
-use fgdyn_elim::{ordering, FactorId, OrderingMethod, Plan};
+use fgdyn_elim::{ordering, FactorId, OrderingMethod, Plan, PlanOptions};
 
 fn spec(rng: &mut Rng) -> Spec {
     let n = 2 + rng.below(7);
@@ -30,7 +31,7 @@ fn spec(rng: &mut Rng) -> Spec {
 #[test]
 fn sparse_and_dense_replays_match_dense_lu() {
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
-    let (mut checked, mut sparser) = (0, 0);
+    let (mut checked, mut sparser, mut compiled) = (0, 0, 0);
     for _ in 0..120 {
         let g = build(&spec(&mut rng));
         let values = fill(&g, &mut rng);
@@ -79,8 +80,17 @@ fn sparse_and_dense_replays_match_dense_lu() {
             OrderingMethod::Amd,
             OrderingMethod::NestedDissection,
             OrderingMethod::MinDegree,
-        ] {
-            let plan = Plan::new(&g, &ordering(&g, &m).unwrap()).unwrap();
+        ]
+        .into_iter()
+        .flat_map(|m| [(m.clone(), true), (m, false)])
+        {
+            let (m, exec) = m;
+            let options = PlanOptions {
+                compiled: exec,
+                ..PlanOptions::default()
+            };
+            let plan = Plan::with_options(&g, &ordering(&g, &m).unwrap(), options).unwrap();
+            compiled += usize::from(plan.is_compiled());
             let mut ws = plan.new_workspace();
             ws.set_keep_factors(true);
             let mut sol = vec![0.0; g.solution_len()];
@@ -117,7 +127,8 @@ fn sparse_and_dense_replays_match_dense_lu() {
             checked += 1;
         }
     }
-    assert!(checked > 300, "only {checked} plans checked");
+    assert!(checked > 600, "only {checked} plans checked");
+    assert!(compiled > 100, "only {compiled} compiled plans");
     assert!(
         sparser * 2 > checked,
         "the pattern saved work in {sparser} of {checked} plans"

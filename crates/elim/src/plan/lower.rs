@@ -8,6 +8,7 @@ use crate::fast::{
     AxpyOp, Back, FastProgram, GemmOp, History, Loc, MagTerm, Op, Shape, ARENA, NONE,
 };
 use crate::graph::{BlockKind, FactorKind, VarId};
+use crate::multi_rhs::ReplayLocs;
 
 struct Lower {
     arena: usize,
@@ -76,6 +77,7 @@ pub(super) fn lower(plan: &Plan) -> Option<FastProgram> {
     let mut back = Vec::with_capacity(plan.steps.len());
     let mut terms = Vec::new();
     let mut scratch = 0usize;
+    let mut replay = ReplayLocs::new();
     for (k, step) in plan.steps.iter().enumerate() {
         let NumStep::Subst {
             sign,
@@ -97,6 +99,10 @@ pub(super) fn lower(plan: &Plan) -> Option<FastProgram> {
                 .map(|i| blocks[f][i])
         };
         // The conditional x = σ (c − Σ K_v v).
+        replay.piv.push(match lu {
+            None => NONE,
+            Some(_) => block_of(*pivot, cond.frontal, &blocks)?,
+        });
         let (csign, c_loc, k_locs): (f64, Loc, Vec<Loc>) = match lu {
             None => (
                 *sign,
@@ -150,6 +156,7 @@ pub(super) fn lower(plan: &Plan) -> Option<FastProgram> {
             let dst = &plan.factors[t.dst];
             let r = src.rows;
             let x_loc = block_of(t.src, cond.frontal, &blocks)?;
+            replay.tx.push(x_loc);
             let (x_blk, x_len) =
                 match src.block_kinds[src.vars.iter().position(|&w| w == cond.frontal)?] {
                     BlockKind::Dense => (x_loc, (r * d) as u16),
@@ -215,6 +222,15 @@ pub(super) fn lower(plan: &Plan) -> Option<FastProgram> {
             blocks[t.dst] = new_blocks;
             mags[t.dst] = new_mags;
         }
+        // The replay's gains: scalar parent column j of `K` (the conditional's `σ` apart).
+        for (pi, &v) in cond.parents.iter().enumerate() {
+            for o in 0..plan.var_dims[v.0] {
+                replay.gain.push(k_locs[pi] + (o * d) as u32);
+            }
+        }
+        replay.sign.push(csign);
+        replay.tx_off.push(replay.tx.len());
+        replay.gain_off.push(replay.gain.len());
         let first = terms.len();
         for (pi, &v) in cond.parents.iter().enumerate() {
             terms.push((
@@ -251,6 +267,7 @@ pub(super) fn lower(plan: &Plan) -> Option<FastProgram> {
         leftovers,
         mag_terms,
         scratch: scratch_loc,
+        replay,
         arena_len: low.arena,
         values_len: plan.values_len,
         solution_len: plan.solution_len,
