@@ -48,6 +48,11 @@ pub struct RhsWorkspace {
     k: usize,
     /// Per plan factor: offset of its `rows × k` block in `r`.
     factor_off: Vec<usize>,
+    /// Per plan factor: where the replay keeps its block — `factor_off`, except that a
+    /// substitution's result lives in its source's block, updated in place (the source is
+    /// consumed by the step), so that no block is copied: the graph's own blocks are
+    /// overwritten by a solve (see [`RhsWorkspace::rhs_mut`]).
+    block_off: Vec<usize>,
     /// Per conditional: offset of its `d × k` block `C` in `r`.
     gain_off: Vec<usize>,
     /// Offset of the LU scratch `d × (d + k)` (row-major) in `r`.
@@ -167,12 +172,13 @@ fn axpy_runs(dst: &mut [f64], src: &[f64], a: f64, runs: &[(u32, u32)]) {
     }
 }
 
-/// `D −= A C` for a fixed-size block `A` (`R × L`, column-major) and the columns of the runs
-/// of `D` (`R × k`) and `C` (`L × k`), both row-major: four columns at a time in registers
-/// (the same sums as `axpy_runs` over `l`, in another order).
+/// `D −= α A C` for a fixed-size block `A` (`R × L`, column-major) and the columns of the
+/// runs of `D` (`R × k`) and `C` (`L × k`), both row-major: four columns at a time in
+/// registers (the same sums as `axpy_runs` over `l`, in another order).
 #[inline(always)]
 fn gemm_sub_runs<const R: usize, const L: usize>(
     db: &mut [f64],
+    alpha: f64,
     a: &[f64],
     cb: &[f64],
     k: usize,
@@ -198,7 +204,7 @@ fn gemm_sub_runs<const R: usize, const L: usize>(
                 }
                 let d = &mut db[i * k + c..i * k + c + 4];
                 for t in 0..4 {
-                    d[t] -= acc[t];
+                    d[t] -= alpha * acc[t];
                 }
             }
             c += 4;
@@ -209,7 +215,7 @@ fn gemm_sub_runs<const R: usize, const L: usize>(
                 for l in 0..L {
                     acc += a[l * R + i] * cb[l * k + c];
                 }
-                db[i * k + c] -= acc;
+                db[i * k + c] -= alpha * acc;
             }
         }
     }
@@ -243,7 +249,8 @@ impl RhsWorkspace {
         self.k
     }
     /// The right-hand sides of graph factor `f`, row-major `rows × k`, to be written by the
-    /// caller before [`Plan::solve_rhs_into`] (they keep their values until overwritten).
+    /// caller before every [`Plan::solve_rhs_into`], after [`RhsWorkspace::clear_rhs`] (a solve
+    /// works in place on them: afterwards they hold intermediate values).
     pub fn rhs_mut(&mut self, f: FactorId) -> &mut [f64] {
         let s = self.factor_off[f.0];
         let e = self.factor_off[f.0 + 1];
@@ -294,6 +301,14 @@ impl Plan {
             }
         }
         let scratch_off = len;
+        let mut block_off = factor_off[..nf].to_vec();
+        for step in &self.steps {
+            if let NumStep::Subst { targets, .. } = &step.num {
+                for t in targets {
+                    block_off[t.dst] = block_off[t.src];
+                }
+            }
+        }
         len += (dmax * (dmax + k)).max(dense_scratch);
         let mut row_cond = vec![0u32; self.solution_len];
         for (s, c) in self.conditionals.iter().enumerate() {
@@ -303,6 +318,7 @@ impl Plan {
         let mut rws = RhsWorkspace {
             k,
             factor_off,
+            block_off,
             gain_off,
             scratch_off,
             original_len,
@@ -591,12 +607,12 @@ impl Plan {
                             self.var_names[cond.frontal.0]
                         )));
                     }
-                    self.dense_rhs(a, ds, d, goff, rws.scratch_off, &rws.factor_off, k, r);
+                    self.dense_rhs(a, ds, d, goff, rws.scratch_off, &rws.block_off, k, r);
                     continue;
                 }
             };
             let pf = &self.factors[*pivot];
-            let poff = rws.factor_off[*pivot];
+            let poff = rws.block_off[*pivot];
             let c_runs = runs_of(runs, runs_off, nf + s);
             match lu {
                 None => {
@@ -679,9 +695,11 @@ impl Plan {
                 let rows = self.factors[t.src].rows;
                 // The source's block on the frontal (column-major, `rows × d`).
                 let xa = block(a, fa, tx);
-                let (so, dof) = (rws.factor_off[t.src], rws.factor_off[t.dst]);
-                // The source on the destination's runs (zero where the source has none).
+                let (so, dof) = (rws.block_off[t.src], rws.block_off[t.dst]);
+                // The source on the destination's runs (zero where the source has none): in
+                // place (the same block) unless the plan gave them two.
                 match runs_of(runs, runs_off, t.dst) {
+                    _ if so == dof => {}
                     &[(0, hi)] if hi as usize == k => r.copy_within(so..so + rows * k, dof),
                     dst_runs => {
                         for &(lo, hi) in dst_runs {
@@ -702,13 +720,13 @@ impl Plan {
                         }
                     }
                     None if (rows, d) == (6, 6) => {
-                        gemm_sub_runs::<6, 6>(db, &xa[..36], cb, k, c_runs);
+                        gemm_sub_runs::<6, 6>(db, 1.0, &xa[..36], cb, k, c_runs);
                     }
                     None if (rows, d) == (1, 6) => {
-                        gemm_sub_runs::<1, 6>(db, &xa[..6], cb, k, c_runs);
+                        gemm_sub_runs::<1, 6>(db, 1.0, &xa[..6], cb, k, c_runs);
                     }
                     None if (rows, d) == (6, 1) => {
-                        gemm_sub_runs::<6, 1>(db, &xa[..6], cb, k, c_runs);
+                        gemm_sub_runs::<6, 1>(db, 1.0, &xa[..6], cb, k, c_runs);
                     }
                     None => {
                         for l in 0..d {
@@ -737,25 +755,41 @@ impl Plan {
                         .copy_from_slice(&r[goff + i * k + lo..goff + i * k + hi]);
                 }
             }
+            // One block product per parent v: X_x (d × k) −= σ K_v (d × d_v) X_v (d_v × k),
+            // the parent's rows being other (consecutive) rows of X.
             let (gains, sign) = (&locs.gain[locs.gain_off[s]..], locs.sign[s]);
-            for (&pc, &g) in cond.parent_cols.iter().zip(gains) {
-                let ka = block(a, fa, g);
+            let mut j = 0;
+            for &v in &cond.parents {
+                let dv = self.var_dims[v.0];
+                let pc = cond.parent_cols[j];
+                let ka = &block(a, fa, gains[j])[..d * dv];
                 let p_runs = runs_of(runs, runs_off, nf + nc + rws.row_cond[pc] as usize);
-                for (i, &kv) in ka[..d].iter().enumerate() {
-                    let kij = sign * kv;
-                    if kij != 0.0 {
-                        // The frontal's row and its parent's (another variable's) row.
-                        let (dst, src) = ((fo + i) * k, pc * k);
-                        let (xd, xs) = if dst < src {
-                            let (lo, hi) = x.split_at_mut(src);
-                            (&mut lo[dst..dst + k], &hi[..k])
-                        } else {
-                            let (lo, hi) = x.split_at_mut(dst);
-                            (&mut hi[..k], &lo[src..src + k])
-                        };
-                        axpy_runs(xd, xs, kij, p_runs);
+                let (dst, src) = (fo * k, pc * k);
+                let (xd, xs) = if dst < src {
+                    let (lo, hi) = x.split_at_mut(src);
+                    (&mut lo[dst..dst + d * k], &hi[..dv * k])
+                } else {
+                    let (lo, hi) = x.split_at_mut(dst);
+                    (&mut hi[..d * k], &lo[src..src + dv * k])
+                };
+                match (d, dv) {
+                    (6, 6) => gemm_sub_runs::<6, 6>(xd, sign, ka, xs, k, p_runs),
+                    (6, 1) => gemm_sub_runs::<6, 1>(xd, sign, ka, xs, k, p_runs),
+                    (1, 6) => gemm_sub_runs::<1, 6>(xd, sign, ka, xs, k, p_runs),
+                    (1, 1) => gemm_sub_runs::<1, 1>(xd, sign, ka, xs, k, p_runs),
+                    _ => {
+                        for l in 0..dv {
+                            for i in 0..d {
+                                let kil = sign * ka[l * d + i];
+                                if kil != 0.0 {
+                                    let xr = &mut xd[i * k..][..k];
+                                    axpy_runs(xr, &xs[l * k..][..k], kil, p_runs);
+                                }
+                            }
+                        }
                     }
                 }
+                j += dv;
             }
         }
         Ok(())
@@ -775,7 +809,7 @@ impl Plan {
         d: usize,
         goff: usize,
         so: usize,
-        factor_off: &[usize],
+        block_off: &[usize],
         k: usize,
         r: &mut [f64],
     ) {
@@ -791,7 +825,7 @@ impl Plan {
                         r[so + e.row + i + dc * rh] = a[s + i];
                     }
                 } else if dc == rhs_col {
-                    let fo = factor_off[e.factor];
+                    let fo = block_off[e.factor];
                     for i in 0..fi.rows {
                         for c in 0..k {
                             r[so + e.row + i + (d + c) * rh] = r[fo + i * k + c];
@@ -811,7 +845,7 @@ impl Plan {
             }
         }
         if let Some(f) = ds.out_hard {
-            let fo = factor_off[f];
+            let fo = block_off[f];
             for i in 0..rh - d {
                 for c in 0..k {
                     r[fo + i * k + c] = r[so + d + i + (d + c) * rh];

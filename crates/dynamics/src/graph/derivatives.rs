@@ -424,10 +424,13 @@ impl DynamicsPlan {
                     } else {
                         let t = &sc.parent_T_body[i];
                         let p = f.parent.unwrap_or(j);
-                        (
-                            t.inv_act_twist(&sc.dtwist[p]),
-                            t.inv_act_twist(&sc.dgravity[p]),
-                        )
+                        // γ does not depend on q̇ (pass 1: zero, never read).
+                        let dgamma = if pass == 0 {
+                            t.inv_act_twist(&sc.dgravity[p])
+                        } else {
+                            Twist::zeros()
+                        };
+                        (t.inv_act_twist(&sc.dtwist[p]), dgamma)
                     };
                     sc.dtwist[i] = dv;
                     sc.dgravity[i] = dgamma;
