@@ -211,6 +211,42 @@ impl History {
     }
 }
 
+/// Where the replay reads the blocks of `A` that the last solve computed, per step: in the
+/// general executor's arena (plain offsets) or, after the compiled executor, in its storage
+/// (the caller's values, copied to the front of the general arena, or its own arena: offsets
+/// with the [`ARENA`] bit), as `plan/lower.rs` knows them. Every block read is final once its
+/// step has run (its factor and the pivot are consumed), so the storage at the end of a solve
+/// holds all of them.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct ReplayLocs {
+    /// Per step: the dense-LU pivot's block on the frontal (column-major, leading dimension
+    /// the pivot's rows); unused for a substitution pivot.
+    pub(crate) piv: Vec<u32>,
+    /// Per target of every step (in order): the source's block on the frontal (column-major,
+    /// leading dimension its rows).
+    pub(crate) tx: Vec<u32>,
+    /// Step `s`'s targets are `tx[tx_off[s]..tx_off[s + 1]]`.
+    pub(crate) tx_off: Vec<usize>,
+    /// Per scalar parent column `j` of every conditional: its `d` gain entries `K[.., j]`
+    /// (times `sign[s]`).
+    pub(crate) gain: Vec<u32>,
+    /// Step `s`'s columns are `gain[gain_off[s]..gain_off[s + 1]]`.
+    pub(crate) gain_off: Vec<usize>,
+    /// Per step: the factor `σ` of the stored gains (`K = σ · stored`).
+    pub(crate) sign: Vec<f64>,
+}
+
+impl ReplayLocs {
+    /// Empty tables (their offsets start at 0).
+    pub(crate) fn new() -> ReplayLocs {
+        ReplayLocs {
+            tx_off: vec![0],
+            gain_off: vec![0],
+            ..ReplayLocs::default()
+        }
+    }
+}
+
 /// `x = σ (c − Σ K_v s_v)` for one conditional.
 #[derive(Debug, Clone)]
 pub(crate) struct Back {
@@ -236,7 +272,7 @@ pub(crate) struct FastProgram {
     pub(crate) mag_terms: Vec<MagTerm>,
     pub(crate) scratch: u32,
     /// Where [`crate::Plan::solve_rhs_into`] finds the blocks it reads after a run.
-    pub(crate) replay: crate::multi_rhs::ReplayLocs,
+    pub(crate) replay: ReplayLocs,
     pub(crate) arena_len: usize,
     /// Lengths of the value arena and the solution the locations were computed for.
     pub(crate) values_len: usize,

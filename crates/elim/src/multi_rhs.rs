@@ -34,7 +34,7 @@
 //! Layout: every right-hand-side block is **row-major** `rows × k` (entry `(i, c)` at `i·k + c`),
 //! so that one row of all `k` columns is contiguous.
 
-use crate::fast::ARENA;
+use crate::fast::{ReplayLocs, ARENA};
 use crate::graph::FactorId;
 use crate::plan::{NumStep, Plan};
 use crate::solve::Workspace;
@@ -82,66 +82,31 @@ pub struct RhsWorkspace {
     locs_compiled: Option<ReplayLocs>,
 }
 
-/// Where the replay reads the blocks of `A` that the last solve computed, per step: in the
-/// general executor's arena (plain offsets) or, after the compiled executor, in its storage
-/// (the caller's values, copied to the front of the general arena, or its own arena: offsets
-/// with the [`ARENA`] bit), as `plan/lower.rs` knows them. Every block read is final once its
-/// step has run (its factor and the pivot are consumed), so the storage at the end of a solve
-/// holds all of them.
-#[derive(Debug, Clone, Default)]
-pub(crate) struct ReplayLocs {
-    /// Per step: the dense-LU pivot's block on the frontal (column-major, leading dimension
-    /// the pivot's rows); unused for a substitution pivot.
-    pub(crate) piv: Vec<u32>,
-    /// Per target of every step (in order): the source's block on the frontal (column-major,
-    /// leading dimension its rows).
-    pub(crate) tx: Vec<u32>,
-    /// Step `s`'s targets are `tx[tx_off[s]..tx_off[s + 1]]`.
-    pub(crate) tx_off: Vec<usize>,
-    /// Per scalar parent column `j` of every conditional: its `d` gain entries `K[.., j]`
-    /// (times `sign[s]`).
-    pub(crate) gain: Vec<u32>,
-    /// Step `s`'s columns are `gain[gain_off[s]..gain_off[s + 1]]`.
-    pub(crate) gain_off: Vec<usize>,
-    /// Per step: the factor `σ` of the stored gains (`K = σ · stored`).
-    pub(crate) sign: Vec<f64>,
-}
-
-impl ReplayLocs {
-    pub(crate) fn new() -> ReplayLocs {
-        ReplayLocs {
-            tx_off: vec![0],
-            gain_off: vec![0],
-            ..ReplayLocs::default()
-        }
-    }
-
-    /// The locations in the general executor's arena.
-    fn general(plan: &Plan) -> ReplayLocs {
-        let mut l = ReplayLocs::new();
-        for (c, step) in plan.conditionals.iter().zip(&plan.steps) {
-            match &step.num {
-                NumStep::Subst {
-                    pivot, lu, targets, ..
-                } => {
-                    let pf = &plan.factors[*pivot];
-                    l.piv.push((pf.offset + lu.unwrap_or(0) * pf.rows) as u32);
-                    for t in targets {
-                        let sf = &plan.factors[t.src];
-                        l.tx.push((sf.offset + t.xcol * sf.rows) as u32);
-                    }
+/// The [`ReplayLocs`] of the general executor's arena.
+fn general_locs(plan: &Plan) -> ReplayLocs {
+    let mut l = ReplayLocs::new();
+    for (c, step) in plan.conditionals.iter().zip(&plan.steps) {
+        match &step.num {
+            NumStep::Subst {
+                pivot, lu, targets, ..
+            } => {
+                let pf = &plan.factors[*pivot];
+                l.piv.push((pf.offset + lu.unwrap_or(0) * pf.rows) as u32);
+                for t in targets {
+                    let sf = &plan.factors[t.src];
+                    l.tx.push((sf.offset + t.xcol * sf.rows) as u32);
                 }
-                NumStep::Dense(_) => l.piv.push(0),
             }
-            for j in 0..c.parent_cols.len() {
-                l.gain.push((c.offset + j * c.dim) as u32);
-            }
-            l.sign.push(1.0);
-            l.tx_off.push(l.tx.len());
-            l.gain_off.push(l.gain.len());
+            NumStep::Dense(_) => l.piv.push(0),
         }
-        l
+        for j in 0..c.parent_cols.len() {
+            l.gain.push((c.offset + j * c.dim) as u32);
+        }
+        l.sign.push(1.0);
+        l.tx_off.push(l.tx.len());
+        l.gain_off.push(l.gain.len());
     }
+    l
 }
 
 /// The block at `loc` of [`ReplayLocs`]: in `arena` (the general executor's, which holds the
@@ -334,7 +299,7 @@ impl Plan {
             runs_off: (0..=slots).collect(),
             row_cond,
             sparse: false,
-            locs_general: ReplayLocs::general(self),
+            locs_general: general_locs(self),
             locs_compiled: self.fast.as_ref().map(|f| f.replay.clone()),
         };
         rws.flops = self.rhs_flops(&rws);

@@ -5,10 +5,9 @@
 
 use super::{FactorOrigin, NumStep, Plan};
 use crate::fast::{
-    AxpyOp, Back, FastProgram, GemmOp, History, Loc, MagTerm, Op, Shape, ARENA, NONE,
+    AxpyOp, Back, FastProgram, GemmOp, History, Loc, MagTerm, Op, ReplayLocs, Shape, ARENA, NONE,
 };
 use crate::graph::{BlockKind, FactorKind, VarId};
-use crate::multi_rhs::ReplayLocs;
 
 struct Lower {
     arena: usize,
