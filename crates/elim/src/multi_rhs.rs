@@ -25,12 +25,16 @@
 //! `[0, k)`, the readable dense form the sparse one is tested against
 //! (`tests/multi_rhs.rs`).
 //!
-//! Stacked steps with soft rows are not replayed ([`ElimError::Unsupported`]). The workspace must have [`Workspace::set_keep_factors`] on, so
-//! that compiled plans run the general executor, which keeps every eliminated factor.
+//! Stacked steps with soft rows are not replayed ([`ElimError::Unsupported`]). The workspace
+//! must have [`Workspace::set_keep_factors`] on. The blocks of `A` are read where the last
+//! solve left them (`ReplayLocs`): in the general executor's arena, or in the compiled
+//! executor's storage (its copy-on-write blocks, located by `plan/lower.rs`), so that compiled
+//! plans keep the compiled executor.
 //!
 //! Layout: every right-hand-side block is **row-major** `rows × k` (entry `(i, c)` at `i·k + c`),
 //! so that one row of all `k` columns is contiguous.
 
+use crate::fast::{ReplayLocs, ARENA};
 use crate::graph::FactorId;
 use crate::plan::{NumStep, Plan};
 use crate::solve::Workspace;
@@ -44,6 +48,11 @@ pub struct RhsWorkspace {
     k: usize,
     /// Per plan factor: offset of its `rows × k` block in `r`.
     factor_off: Vec<usize>,
+    /// Per plan factor: where the replay keeps its block — `factor_off`, except that a
+    /// substitution's result lives in its source's block, updated in place (the source is
+    /// consumed by the step), so that no block is copied: the graph's own blocks are
+    /// overwritten by a solve (see [`RhsWorkspace::rhs_mut`]).
+    block_off: Vec<usize>,
     /// Per conditional: offset of its `d × k` block `C` in `r`.
     gain_off: Vec<usize>,
     /// Offset of the LU scratch `d × (d + k)` (row-major) in `r`.
@@ -68,6 +77,47 @@ pub struct RhsWorkspace {
     row_cond: Vec<u32>,
     /// Whether [`Plan::set_rhs_sparsity`] declared a pattern (checked in debug builds).
     sparse: bool,
+    /// Where the blocks are after the general executor, and after the compiled one.
+    locs_general: ReplayLocs,
+    locs_compiled: Option<ReplayLocs>,
+}
+
+/// The [`ReplayLocs`] of the general executor's arena.
+fn general_locs(plan: &Plan) -> ReplayLocs {
+    let mut l = ReplayLocs::new();
+    for (c, step) in plan.conditionals.iter().zip(&plan.steps) {
+        match &step.num {
+            NumStep::Subst {
+                pivot, lu, targets, ..
+            } => {
+                let pf = &plan.factors[*pivot];
+                l.piv.push((pf.offset + lu.unwrap_or(0) * pf.rows) as u32);
+                for t in targets {
+                    let sf = &plan.factors[t.src];
+                    l.tx.push((sf.offset + t.xcol * sf.rows) as u32);
+                }
+            }
+            NumStep::Dense(_) => l.piv.push(0),
+        }
+        for j in 0..c.parent_cols.len() {
+            l.gain.push((c.offset + j * c.dim) as u32);
+        }
+        l.sign.push(1.0);
+        l.tx_off.push(l.tx.len());
+        l.gain_off.push(l.gain.len());
+    }
+    l
+}
+
+/// The block at `loc` of [`ReplayLocs`]: in `arena` (the general executor's, which holds the
+/// values at its front after a compiled run) or, with the [`ARENA`] bit, in `fast`.
+#[inline(always)]
+fn block<'a>(arena: &'a [f64], fast: &'a [f64], loc: u32) -> &'a [f64] {
+    if loc & ARENA != 0 {
+        &fast[(loc & !ARENA) as usize..]
+    } else {
+        &arena[loc as usize..]
+    }
 }
 
 /// The runs of slot `i` (see [`RhsWorkspace::runs`]).
@@ -87,12 +137,13 @@ fn axpy_runs(dst: &mut [f64], src: &[f64], a: f64, runs: &[(u32, u32)]) {
     }
 }
 
-/// `D −= A C` for a fixed-size block `A` (`R × L`, column-major) and the columns of the runs
-/// of `D` (`R × k`) and `C` (`L × k`), both row-major: four columns at a time in registers
-/// (the same sums as `axpy_runs` over `l`, in another order).
+/// `D −= α A C` for a fixed-size block `A` (`R × L`, column-major) and the columns of the
+/// runs of `D` (`R × k`) and `C` (`L × k`), both row-major: four columns at a time in
+/// registers (the same sums as `axpy_runs` over `l`, in another order).
 #[inline(always)]
 fn gemm_sub_runs<const R: usize, const L: usize>(
     db: &mut [f64],
+    alpha: f64,
     a: &[f64],
     cb: &[f64],
     k: usize,
@@ -118,7 +169,7 @@ fn gemm_sub_runs<const R: usize, const L: usize>(
                 }
                 let d = &mut db[i * k + c..i * k + c + 4];
                 for t in 0..4 {
-                    d[t] -= acc[t];
+                    d[t] -= alpha * acc[t];
                 }
             }
             c += 4;
@@ -129,7 +180,7 @@ fn gemm_sub_runs<const R: usize, const L: usize>(
                 for l in 0..L {
                     acc += a[l * R + i] * cb[l * k + c];
                 }
-                db[i * k + c] -= acc;
+                db[i * k + c] -= alpha * acc;
             }
         }
     }
@@ -163,7 +214,8 @@ impl RhsWorkspace {
         self.k
     }
     /// The right-hand sides of graph factor `f`, row-major `rows × k`, to be written by the
-    /// caller before [`Plan::solve_rhs_into`] (they keep their values until overwritten).
+    /// caller before every [`Plan::solve_rhs_into`], after [`RhsWorkspace::clear_rhs`] (a solve
+    /// works in place on them: afterwards they hold intermediate values).
     pub fn rhs_mut(&mut self, f: FactorId) -> &mut [f64] {
         let s = self.factor_off[f.0];
         let e = self.factor_off[f.0 + 1];
@@ -214,6 +266,14 @@ impl Plan {
             }
         }
         let scratch_off = len;
+        let mut block_off = factor_off[..nf].to_vec();
+        for step in &self.steps {
+            if let NumStep::Subst { targets, .. } = &step.num {
+                for t in targets {
+                    block_off[t.dst] = block_off[t.src];
+                }
+            }
+        }
         len += (dmax * (dmax + k)).max(dense_scratch);
         let mut row_cond = vec![0u32; self.solution_len];
         for (s, c) in self.conditionals.iter().enumerate() {
@@ -223,6 +283,7 @@ impl Plan {
         let mut rws = RhsWorkspace {
             k,
             factor_off,
+            block_off,
             gain_off,
             scratch_off,
             original_len,
@@ -238,6 +299,8 @@ impl Plan {
             runs_off: (0..=slots).collect(),
             row_cond,
             sparse: false,
+            locs_general: general_locs(self),
+            locs_compiled: self.fast.as_ref().map(|f| f.replay.clone()),
         };
         rws.flops = self.rhs_flops(&rws);
         rws
@@ -450,13 +513,17 @@ impl Plan {
             rws.x.copy_from_slice(&frws.x);
             return Ok(());
         }
-        if !ws.factored {
-            return Err(ElimError::Unsupported(
-                "many right-hand sides need the factors of a successful solve with \
-                 keep_factors on (and no QR fallback)"
-                    .into(),
-            ));
-        }
+        let locs = match (ws.factored, ws.compiled, rws.locs_compiled.as_ref()) {
+            (true, false, _) => &rws.locs_general,
+            (true, true, Some(l)) => l,
+            _ => {
+                return Err(ElimError::Unsupported(
+                    "many right-hand sides need the factors of a successful solve with \
+                     keep_factors on (and no QR fallback)"
+                        .into(),
+                ))
+            }
+        };
         #[cfg(debug_assertions)]
         if rws.sparse {
             // The caller wrote no entry outside the declared pattern.
@@ -475,7 +542,7 @@ impl Plan {
                 }
             }
         }
-        let a = &ws.arena[..];
+        let (a, fa) = (&ws.arena[..], &ws.fast_arena[..]);
         let k = rws.k;
         let nf = self.factors.len();
         let nc = self.conditionals.len();
@@ -505,12 +572,12 @@ impl Plan {
                             self.var_names[cond.frontal.0]
                         )));
                     }
-                    self.dense_rhs(a, ds, d, goff, rws.scratch_off, &rws.factor_off, k, r);
+                    self.dense_rhs(a, ds, d, goff, rws.scratch_off, &rws.block_off, k, r);
                     continue;
                 }
             };
             let pf = &self.factors[*pivot];
-            let poff = rws.factor_off[*pivot];
+            let poff = rws.block_off[*pivot];
             let c_runs = runs_of(runs, runs_off, nf + s);
             match lu {
                 None => {
@@ -525,14 +592,15 @@ impl Plan {
                         }
                     }
                 }
-                Some(xcol) => {
+                Some(_) => {
                     // [A_x | R_pivot] row-major in the scratch, LU with partial pivoting,
                     // then C = U⁻¹ (L⁻¹ P R); the R part on the pivot's runs only.
                     let so = rws.scratch_off;
                     let w = d + k;
+                    let pa = block(a, fa, locs.piv[s]);
                     for i in 0..d {
                         for j in 0..d {
-                            r[so + i * w + j] = a[pf.offset + (xcol + j) * pf.rows + i];
+                            r[so + i * w + j] = pa[j * pf.rows + i];
                         }
                         for &(lo, hi) in c_runs {
                             let (lo, hi) = (lo as usize, hi as usize);
@@ -587,11 +655,16 @@ impl Plan {
                     }
                 }
             }
-            for t in targets {
+            let txs = &locs.tx[locs.tx_off[s]..locs.tx_off[s + 1]];
+            for (t, &tx) in targets.iter().zip(txs) {
                 let rows = self.factors[t.src].rows;
-                let (so, dof) = (rws.factor_off[t.src], rws.factor_off[t.dst]);
-                // The source on the destination's runs (zero where the source has none).
+                // The source's block on the frontal (column-major, `rows × d`).
+                let xa = block(a, fa, tx);
+                let (so, dof) = (rws.block_off[t.src], rws.block_off[t.dst]);
+                // The source on the destination's runs (zero where the source has none): in
+                // place (the same block) unless the plan gave them two.
                 match runs_of(runs, runs_off, t.dst) {
+                    _ if so == dof => {}
                     &[(0, hi)] if hi as usize == k => r.copy_within(so..so + rows * k, dof),
                     dst_runs => {
                         for &(lo, hi) in dst_runs {
@@ -612,24 +685,19 @@ impl Plan {
                         }
                     }
                     None if (rows, d) == (6, 6) => {
-                        let col = self.factors[t.src].offset + t.xcol * rows;
-                        gemm_sub_runs::<6, 6>(db, &a[col..col + 36], cb, k, c_runs);
+                        gemm_sub_runs::<6, 6>(db, 1.0, &xa[..36], cb, k, c_runs);
                     }
                     None if (rows, d) == (1, 6) => {
-                        let col = self.factors[t.src].offset + t.xcol * rows;
-                        gemm_sub_runs::<1, 6>(db, &a[col..col + 6], cb, k, c_runs);
+                        gemm_sub_runs::<1, 6>(db, 1.0, &xa[..6], cb, k, c_runs);
                     }
                     None if (rows, d) == (6, 1) => {
-                        let col = self.factors[t.src].offset + t.xcol * rows;
-                        gemm_sub_runs::<6, 1>(db, &a[col..col + 6], cb, k, c_runs);
+                        gemm_sub_runs::<6, 1>(db, 1.0, &xa[..6], cb, k, c_runs);
                     }
                     None => {
-                        let sf = &self.factors[t.src];
                         for l in 0..d {
-                            let col = sf.offset + (t.xcol + l) * rows;
                             let cl = &cb[l * k..][..k];
                             for i in 0..rows {
-                                let aij = a[col + i];
+                                let aij = xa[l * rows + i];
                                 if aij != 0.0 {
                                     axpy_runs(&mut db[i * k..][..k], cl, aij, c_runs);
                                 }
@@ -652,24 +720,41 @@ impl Plan {
                         .copy_from_slice(&r[goff + i * k + lo..goff + i * k + hi]);
                 }
             }
-            for (j, &pc) in cond.parent_cols.iter().enumerate() {
-                let g = cond.offset + j * d;
+            // One block product per parent v: X_x (d × k) −= σ K_v (d × d_v) X_v (d_v × k),
+            // the parent's rows being other (consecutive) rows of X.
+            let (gains, sign) = (&locs.gain[locs.gain_off[s]..], locs.sign[s]);
+            let mut j = 0;
+            for &v in &cond.parents {
+                let dv = self.var_dims[v.0];
+                let pc = cond.parent_cols[j];
+                let ka = &block(a, fa, gains[j])[..d * dv];
                 let p_runs = runs_of(runs, runs_off, nf + nc + rws.row_cond[pc] as usize);
-                for i in 0..d {
-                    let kij = a[g + i];
-                    if kij != 0.0 {
-                        // The frontal's row and its parent's (another variable's) row.
-                        let (dst, src) = ((fo + i) * k, pc * k);
-                        let (xd, xs) = if dst < src {
-                            let (lo, hi) = x.split_at_mut(src);
-                            (&mut lo[dst..dst + k], &hi[..k])
-                        } else {
-                            let (lo, hi) = x.split_at_mut(dst);
-                            (&mut hi[..k], &lo[src..src + k])
-                        };
-                        axpy_runs(xd, xs, kij, p_runs);
+                let (dst, src) = (fo * k, pc * k);
+                let (xd, xs) = if dst < src {
+                    let (lo, hi) = x.split_at_mut(src);
+                    (&mut lo[dst..dst + d * k], &hi[..dv * k])
+                } else {
+                    let (lo, hi) = x.split_at_mut(dst);
+                    (&mut hi[..d * k], &lo[src..src + dv * k])
+                };
+                match (d, dv) {
+                    (6, 6) => gemm_sub_runs::<6, 6>(xd, sign, ka, xs, k, p_runs),
+                    (6, 1) => gemm_sub_runs::<6, 1>(xd, sign, ka, xs, k, p_runs),
+                    (1, 6) => gemm_sub_runs::<1, 6>(xd, sign, ka, xs, k, p_runs),
+                    (1, 1) => gemm_sub_runs::<1, 1>(xd, sign, ka, xs, k, p_runs),
+                    _ => {
+                        for l in 0..dv {
+                            for i in 0..d {
+                                let kil = sign * ka[l * d + i];
+                                if kil != 0.0 {
+                                    let xr = &mut xd[i * k..][..k];
+                                    axpy_runs(xr, &xs[l * k..][..k], kil, p_runs);
+                                }
+                            }
+                        }
                     }
                 }
+                j += dv;
             }
         }
         Ok(())
@@ -689,7 +774,7 @@ impl Plan {
         d: usize,
         goff: usize,
         so: usize,
-        factor_off: &[usize],
+        block_off: &[usize],
         k: usize,
         r: &mut [f64],
     ) {
@@ -705,7 +790,7 @@ impl Plan {
                         r[so + e.row + i + dc * rh] = a[s + i];
                     }
                 } else if dc == rhs_col {
-                    let fo = factor_off[e.factor];
+                    let fo = block_off[e.factor];
                     for i in 0..fi.rows {
                         for c in 0..k {
                             r[so + e.row + i + (d + c) * rh] = r[fo + i * k + c];
@@ -725,7 +810,7 @@ impl Plan {
             }
         }
         if let Some(f) = ds.out_hard {
-            let fo = factor_off[f];
+            let fo = block_off[f];
             for i in 0..rh - d {
                 for c in 0..k {
                     r[fo + i * k + c] = r[so + d + i + (d + c) * rh];
@@ -736,8 +821,9 @@ impl Plan {
 }
 
 impl Workspace {
-    /// Keep the eliminated factors of every solve in this workspace (compiled plans then run
-    /// the general executor), as [`Plan::solve_rhs_into`] needs. Off by default.
+    /// Keep the eliminated factors of every solve in this workspace, as
+    /// [`Plan::solve_rhs_into`] needs (the compiled executor keeps them in its own storage and
+    /// copies the values once; the general executor in its arena). Off by default.
     pub fn set_keep_factors(&mut self, on: bool) {
         self.keep_factors = on;
     }
