@@ -1,8 +1,8 @@
 //! Writing the tape out as C99 or Rust: one `const double` / `let` per live node, in tape
 //! (topological) order.
 
-use crate::eliminate::PivotCheck;
 use crate::expr::{Input, Node, Tape, E};
+use crate::sym::PivotCheck;
 use crate::Lang;
 use fgdyn_elim::LU_PIVOT_TOL;
 use fgdyn_model::floating::UNIT_QUATERNION_TOL;

@@ -80,6 +80,7 @@ mod fill;
 mod loops;
 pub mod search;
 mod stacked;
+mod sym;
 
 use fgdyn_dynamics::{DynamicsPlan, Input, Known};
 use fgdyn_model::floating::UNIT_QUATERNION_TOL;

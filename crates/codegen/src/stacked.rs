@@ -41,9 +41,8 @@
 //! rounding; the normal equations square the condition number of `S'` (small for the
 //! torque rows of a mechanism: Jacobian transposes), which the compiled tests bound at 1e-12.
 
-use crate::eliminate::SymFactor;
-use crate::eliminate::{check_pivot, eliminate_below, pivot_row, Conditional, PivotCheck};
 use crate::expr::{Tape, E};
+use crate::sym::{check_pivot, eliminate_below, pivot_row, Conditional, PivotCheck, SymFactor};
 use crate::CodegenError;
 use fgdyn_elim::{Plan, VarId};
 use std::collections::BTreeSet;

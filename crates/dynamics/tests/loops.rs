@@ -426,8 +426,9 @@ fn a_loop_to_the_root_link_of_a_floating_base_is_refused() {
         "/../../models/fivebar_gtdynamics.sdf"
     );
     let fixed = Robot::from_file(path).unwrap();
-    let on_root: Vec<_> = (fixed.loop_joints.iter())
+    let on_root: Vec<String> = (fixed.loop_joints.iter())
         .filter(|j| j.parent.is_none() || j.child.is_none())
+        .map(|j| j.name.clone())
         .collect();
     assert!(
         !on_root.is_empty(),
@@ -438,6 +439,6 @@ fn a_loop_to_the_root_link_of_a_floating_base_is_refused() {
     let err = DynamicsGraph::from_robot(&floating, LoopProblem::forward(&floating))
         .unwrap_err()
         .to_string();
-    assert!(err.contains(&on_root[0].name), "{err}");
+    assert!(err.contains(&on_root[0]), "{err}");
     assert!(err.contains("floating base"), "{err}");
 }
