@@ -401,7 +401,14 @@ fn min_norm_tau(case: &serde_json::Value, a: &[f64]) -> Vec<f64> {
 
 /// Compiles every module into one program per language and checks its outputs.
 fn check(mods: &[Module], min_pinocchio: usize) {
-    let dir = std::env::temp_dir().join(format!("fgdyn-codegen-loops-{}", std::process::id()));
+    // One folder per test (the tests run in parallel threads, each named after its test): a
+    // shared one had a test's programs overwritten and its folder removed by another.
+    let test = std::thread::current()
+        .name()
+        .unwrap_or("check")
+        .replace("::", "-");
+    let name = format!("fgdyn-codegen-loops-{}-{test}", std::process::id());
+    let dir = std::env::temp_dir().join(name);
     std::fs::create_dir_all(&dir).unwrap();
     let solvers: Vec<Solver> = (mods.iter())
         .map(|m| Solver {
