@@ -34,11 +34,14 @@
 //! Layout: every right-hand-side block is **row-major** `rows × k` (entry `(i, c)` at `i·k + c`),
 //! so that one row of all `k` columns is contiguous.
 
+mod kernels;
+
 use crate::fast::{ReplayLocs, ARENA};
 use crate::graph::FactorId;
 use crate::plan::{NumStep, Plan};
 use crate::solve::Workspace;
 use crate::ElimError;
+use kernels::{axpy_runs, gemm_sub_runs, lu_small, lu_solve_runs};
 
 /// Buffers of [`Plan::solve_rhs_into`] for `k` right-hand sides: make one with
 /// [`Plan::new_rhs_workspace`], write the right-hand sides of the graph's factors with
@@ -75,12 +78,33 @@ pub struct RhsWorkspace {
     runs_off: Vec<usize>,
     /// The conditional whose frontal holds each scalar of the solution.
     row_cond: Vec<u32>,
+    /// Per target of a substitution step (in step order): the columns its destination gains
+    /// (its pivot's columns that its source lacks: they hold no value yet and are zeroed),
+    /// `tgt_runs[a..b]`, and the columns it is updated on (the pivot's, padded: `pad4`),
+    /// `tgt_runs[b..c]`; `tgt_split[t] = [a, b, c]`.
+    tgt_split: Vec<[u32; 3]>,
+    tgt_runs: Vec<(u32, u32)>,
+    /// Per conditional `s`: the columns of its solution rows `X` (slot `nf + nc + s`) padded
+    /// (`pad4`), as its children's back-substitution reads them: `bs_runs[bs_off[s]..bs_off[s + 1]]`.
+    bs_runs: Vec<(u32, u32)>,
+    bs_off: Vec<usize>,
+    /// The ranges of `r` that [`RhsWorkspace::clear_rhs`] zeroes: the graph factors' declared
+    /// columns (everything without a pattern).
+    clear_runs: Vec<(usize, usize)>,
+    /// Per conditional: whether back-substitution computes its rows (the rows the caller
+    /// reads, [`Plan::set_rhs_solution_rows`], and their parents'; all of them by default).
+    needed: Vec<bool>,
     /// Whether [`Plan::set_rhs_sparsity`] declared a pattern (checked in debug builds).
     sparse: bool,
     /// Where the blocks are after the general executor, and after the compiled one.
     locs_general: ReplayLocs,
     locs_compiled: Option<ReplayLocs>,
 }
+
+/// What debug builds write outside the declared pattern of the graph factors' right-hand sides
+/// ([`RhsWorkspace::clear_rhs`]): a finite value so large that reading it spoils every result.
+#[cfg(debug_assertions)]
+const OUTSIDE: f64 = -3.0e300;
 
 /// The [`ReplayLocs`] of the general executor's arena.
 fn general_locs(plan: &Plan) -> ReplayLocs {
@@ -126,64 +150,26 @@ fn runs_of<'a>(runs: &'a [(u32, u32)], runs_off: &[usize], i: usize) -> &'a [(u3
     &runs[runs_off[i]..runs_off[i + 1]]
 }
 
-/// `dst[c] −= a · src[c]` for the columns `c` of the runs (one row of `k` columns).
-#[inline(always)]
-fn axpy_runs(dst: &mut [f64], src: &[f64], a: f64, runs: &[(u32, u32)]) {
+/// Runs widened to multiples of four columns where the `k` columns allow it (adjacent runs
+/// merged, never overlapping), for the kernels' four-column registers: only for operations
+/// whose extra columns are harmless — subtracting products of a block that is zero outside its
+/// own runs (a conditional's `C`, a solution's `X`), or columns assigned afterwards.
+fn pad4(runs: &[(u32, u32)], k: usize) -> Vec<(u32, u32)> {
+    let pad = |lo: u32, hi: u32| (lo + (hi - lo).div_ceil(4) * 4).min(k as u32);
+    let mut out: Vec<(u32, u32)> = Vec::with_capacity(runs.len());
     for &(lo, hi) in runs {
-        let (lo, hi) = (lo as usize, hi as usize);
-        for (x, y) in dst[lo..hi].iter_mut().zip(&src[lo..hi]) {
-            *x -= a * y;
+        if let Some(last) = out.last_mut() {
+            if lo < pad(last.0, last.1) {
+                last.1 = last.1.max(hi);
+                continue;
+            }
         }
+        out.push((lo, hi));
     }
-}
-
-/// `D −= α A C` for a fixed-size block `A` (`R × L`, column-major) and the columns of the
-/// runs of `D` (`R × k`) and `C` (`L × k`), both row-major: four columns at a time in
-/// registers (the same sums as `axpy_runs` over `l`, in another order).
-#[inline(always)]
-fn gemm_sub_runs<const R: usize, const L: usize>(
-    db: &mut [f64],
-    alpha: f64,
-    a: &[f64],
-    cb: &[f64],
-    k: usize,
-    runs: &[(u32, u32)],
-) {
-    let a: &[f64] = &a[..R * L];
-    let db = &mut db[..R * k];
-    let cb = &cb[..L * k];
-    for &(lo, hi) in runs {
-        let (mut c, hi) = (lo as usize, hi as usize);
-        while c + 4 <= hi {
-            let mut cr = [[0.0; 4]; L];
-            for (l, row) in cr.iter_mut().enumerate() {
-                row.copy_from_slice(&cb[l * k + c..l * k + c + 4]);
-            }
-            for i in 0..R {
-                let mut acc = [0.0; 4];
-                for (l, row) in cr.iter().enumerate() {
-                    let ail = a[l * R + i];
-                    for t in 0..4 {
-                        acc[t] += ail * row[t];
-                    }
-                }
-                let d = &mut db[i * k + c..i * k + c + 4];
-                for t in 0..4 {
-                    d[t] -= alpha * acc[t];
-                }
-            }
-            c += 4;
-        }
-        for c in c..hi {
-            for i in 0..R {
-                let mut acc = 0.0;
-                for l in 0..L {
-                    acc += a[l * R + i] * cb[l * k + c];
-                }
-                db[i * k + c] -= alpha * acc;
-            }
-        }
+    for r in &mut out {
+        r.1 = pad(r.0, r.1);
     }
+    out
 }
 
 /// The column masks of every slot as runs `[lo, hi)`, and their offsets.
@@ -209,6 +195,44 @@ fn to_runs(masks: &[Vec<bool>]) -> (Vec<(u32, u32)>, Vec<usize>) {
 }
 
 impl RhsWorkspace {
+    /// Every substitution target's gained and updated columns (`tgt_split`; `masks`: every
+    /// slot's columns; `None`: the dense form, every column held).
+    fn tgt_split_from(&mut self, plan: &Plan, masks: Option<&[Vec<bool>]>) {
+        let nf = plan.factors.len();
+        self.tgt_split.clear();
+        self.tgt_runs.clear();
+        for (s, step) in plan.steps.iter().enumerate() {
+            let NumStep::Subst { targets, .. } = &step.num else {
+                continue;
+            };
+            let updated = pad4(runs_of(&self.runs, &self.runs_off, nf + s), self.k);
+            for t in targets {
+                let a = self.tgt_runs.len() as u32;
+                if let Some(m) = masks {
+                    let (c, src) = (&m[nf + s], &m[t.src]);
+                    let gained: Vec<bool> = c.iter().zip(src).map(|(&x, &y)| x && !y).collect();
+                    self.tgt_runs.extend(to_runs(&[gained]).0);
+                }
+                let b = self.tgt_runs.len() as u32;
+                self.tgt_runs.extend_from_slice(&updated);
+                self.tgt_split.push([a, b, self.tgt_runs.len() as u32]);
+            }
+        }
+    }
+
+    /// The padded runs of every conditional's solution rows (`bs_runs`).
+    fn pad_back_substitution(&mut self, plan: &Plan) {
+        let (nf, nc) = (plan.factors.len(), plan.conditionals.len());
+        self.bs_runs.clear();
+        self.bs_off.clear();
+        for s in 0..nc {
+            self.bs_off.push(self.bs_runs.len());
+            let padded = pad4(runs_of(&self.runs, &self.runs_off, nf + nc + s), self.k);
+            self.bs_runs.extend(padded);
+        }
+        self.bs_off.push(self.bs_runs.len());
+    }
+
     /// The number of right-hand sides.
     pub fn cols(&self) -> usize {
         self.k
@@ -221,9 +245,18 @@ impl RhsWorkspace {
         let e = self.factor_off[f.0 + 1];
         &mut self.r[s..e]
     }
-    /// Sets the right-hand sides of every graph factor to zero.
+    /// Sets the right-hand sides of every graph factor to zero: the columns of the declared
+    /// pattern ([`Plan::set_rhs_sparsity`]); the others are never read. (Debug builds also
+    /// mark every entry outside the pattern, to check that the caller writes none of them and
+    /// that the replay reads none.)
     pub fn clear_rhs(&mut self) {
-        self.r[..self.original_len].fill(0.0);
+        #[cfg(debug_assertions)]
+        if self.sparse {
+            self.r[..self.original_len].fill(OUTSIDE);
+        }
+        for &(lo, hi) in &self.clear_runs {
+            self.r[lo..hi].fill(0.0);
+        }
     }
     /// The solution `X`, row-major `solution_len × k`: row `s` (a scalar of the flat solution,
     /// see [`crate::Graph::var_offset`]) holds its `k` columns at `s·k ..`.
@@ -298,10 +331,18 @@ impl Plan {
             runs: vec![(0, k as u32); slots],
             runs_off: (0..=slots).collect(),
             row_cond,
+            tgt_split: Vec::new(),
+            tgt_runs: Vec::new(),
+            bs_runs: Vec::new(),
+            bs_off: Vec::new(),
+            clear_runs: vec![(0, original_len)],
+            needed: vec![true; self.conditionals.len()],
             sparse: false,
             locs_general: general_locs(self),
             locs_compiled: self.fast.as_ref().map(|f| f.replay.clone()),
         };
+        rws.tgt_split_from(self, None);
+        rws.pad_back_substitution(self);
         rws.flops = self.rhs_flops(&rws);
         rws
     }
@@ -336,8 +377,10 @@ impl Plan {
                     flops += 2 * r * d * d + 2 * r * d * ku + d * d * ku / 2;
                 }
             }
-            for &pc in &c.parent_cols {
-                flops += d * width(nf + nc as usize + rws.row_cond[pc] as usize);
+            if rws.needed[s] {
+                for &pc in &c.parent_cols {
+                    flops += d * width(nf + nc as usize + rws.row_cond[pc] as usize);
+                }
             }
         }
         flops
@@ -418,12 +461,82 @@ impl Plan {
         rws.runs = runs;
         rws.runs_off = runs_off;
         rws.sparse = true;
+        rws.tgt_split_from(self, Some(&masks));
+        rws.pad_back_substitution(self);
+        rws.clear_runs.clear();
+        for f in 0..originals {
+            let rows = self.factors[f].rows;
+            for i in 0..rows {
+                for &(lo, hi) in runs_of(&rws.runs, &rws.runs_off, f) {
+                    let (lo, hi) = (
+                        rws.factor_off[f] + i * k + lo as usize,
+                        rws.factor_off[f] + i * k + hi as usize,
+                    );
+                    // Short gaps are cleared too (zeroing columns outside the pattern is
+                    // harmless): fewer, longer ranges.
+                    match rws.clear_runs.last_mut() {
+                        Some(last) if last.1 + 4 >= lo => last.1 = hi,
+                        _ => rws.clear_runs.push((lo, hi)),
+                    }
+                }
+            }
+        }
         // Blocks are zero outside their columns from here on (see `solve_rhs_into`).
         rws.r.fill(0.0);
         rws.x.fill(0.0);
         rws.flops = self.rhs_flops(rws);
         if let (Some(fp), Some(fr)) = (self.fallback.as_deref(), rws.fallback.as_deref_mut()) {
             fp.set_rhs_sparsity(fr, nonzero)?;
+        }
+        Ok(())
+    }
+
+    /// Declares which rows of the solution the caller reads (`read[s]` for scalar `s` of the
+    /// flat solution, see [`crate::Graph::var_offset`]): back-substitution then computes only
+    /// the conditionals holding them and, transitively, their parents; the other rows of
+    /// [`RhsWorkspace::solution`] stay zero. (The inverse-dynamics derivatives read the torques
+    /// only, whose conditionals under RNEA have no parents: no `V̇` or `F` row is written.)
+    /// Allocates nothing after the first call; call it once, like [`Plan::set_rhs_sparsity`].
+    ///
+    /// Errors: [`ElimError::SizeMismatch`] for a workspace of another plan or `read` of another
+    /// length than the solution.
+    pub fn set_rhs_solution_rows(
+        &self,
+        rws: &mut RhsWorkspace,
+        read: &[bool],
+    ) -> Result<(), ElimError> {
+        if rws.plan_arena != self.arena_len || rws.needed.len() != self.conditionals.len() {
+            return Err(ElimError::SizeMismatch {
+                what: "rhs workspace",
+                expected: self.conditionals.len(),
+                got: rws.needed.len(),
+            });
+        }
+        if read.len() != self.solution_len {
+            return Err(ElimError::SizeMismatch {
+                what: "solution rows read",
+                expected: self.solution_len,
+                got: read.len(),
+            });
+        }
+        rws.needed.fill(false);
+        for (s, &r) in read.iter().enumerate() {
+            if r {
+                rws.needed[rws.row_cond[s] as usize] = true;
+            }
+        }
+        // Parents are eliminated later than their children: one pass in elimination order.
+        for (s, c) in self.conditionals.iter().enumerate() {
+            if rws.needed[s] {
+                for &pc in &c.parent_cols {
+                    rws.needed[rws.row_cond[pc] as usize] = true;
+                }
+            }
+        }
+        rws.x.fill(0.0);
+        rws.flops = self.rhs_flops(rws);
+        if let (Some(fp), Some(fr)) = (self.fallback.as_deref(), rws.fallback.as_deref_mut()) {
+            fp.set_rhs_solution_rows(fr, read)?;
         }
         Ok(())
     }
@@ -536,7 +649,9 @@ impl Plan {
                 for (i, v) in rws.r[s..e].iter().enumerate() {
                     let c = (i % rws.k) as u32;
                     debug_assert!(
-                        *v == 0.0 || runs.iter().any(|&(lo, hi)| lo <= c && c < hi),
+                        *v == 0.0
+                            || v.to_bits() == OUTSIDE.to_bits()
+                            || runs.iter().any(|&(lo, hi)| lo <= c && c < hi),
                         "right-hand side of factor {f}, column {c}: {v} outside the pattern"
                     );
                 }
@@ -546,13 +661,16 @@ impl Plan {
         let k = rws.k;
         let nf = self.factors.len();
         let nc = self.conditionals.len();
-        // Every block is zero outside its runs (the graph's by the caller's pattern, the
-        // others because they are only ever written on their runs), so each operation below
-        // touches the runs of the block it writes, or of the operand that can be non-zero.
+        // Every block is valid on its runs only: the graph's on the caller's pattern (outside
+        // it, what the last solve left), a substitution's destination — in its source's block —
+        // on the source's runs and the columns it gains, which are assigned, not updated; the
+        // conditionals' blocks `C` are zero outside their runs (only ever written there). So
+        // each operation below reads and writes the runs of its blocks only.
         let (runs, runs_off) = (&rws.runs[..], &rws.runs_off[..]);
         let r = &mut rws.r[..];
         // The plan factors' blocks come first, the conditionals' `C` (and the scratch) after.
         let fac_end = rws.factor_off[nf];
+        let mut tgt = 0;
         for (s, step) in self.steps.iter().enumerate() {
             let cond = &self.conditionals[s];
             let d = cond.dim;
@@ -572,7 +690,14 @@ impl Plan {
                             self.var_names[cond.frontal.0]
                         )));
                     }
-                    self.dense_rhs(a, ds, d, goff, rws.scratch_off, &rws.block_off, k, r);
+                    let at = DenseAt {
+                        goff,
+                        so: rws.scratch_off,
+                        block_off: &rws.block_off,
+                        runs,
+                        runs_off,
+                    };
+                    self.dense_rhs(a, ds, d, &at, k, r);
                     continue;
                 }
             };
@@ -592,8 +717,27 @@ impl Plan {
                         }
                     }
                 }
+                Some(_) if d <= 6 => {
+                    // P A_x = L U in registers, then C = U⁻¹ L⁻¹ P R_pivot on the pivot's runs.
+                    let pa = block(a, fa, locs.piv[s]);
+                    let Some((lu, perm)) = lu_small(pa, pf.rows, d) else {
+                        return Err(ElimError::RankDeficient {
+                            variables: vec![self.var_names[cond.frontal.0].clone()],
+                        });
+                    };
+                    let (fac, gains) = r.split_at_mut(fac_end);
+                    let (cb, pb) = (&mut gains[goff - fac_end..][..d * k], &fac[poff..][..d * k]);
+                    match d {
+                        6 => lu_solve_runs::<6>(&lu, &perm, pb, cb, k, c_runs),
+                        3 => lu_solve_runs::<3>(&lu, &perm, pb, cb, k, c_runs),
+                        1 => lu_solve_runs::<1>(&lu, &perm, pb, cb, k, c_runs),
+                        2 => lu_solve_runs::<2>(&lu, &perm, pb, cb, k, c_runs),
+                        4 => lu_solve_runs::<4>(&lu, &perm, pb, cb, k, c_runs),
+                        _ => lu_solve_runs::<5>(&lu, &perm, pb, cb, k, c_runs),
+                    }
+                }
                 Some(_) => {
-                    // [A_x | R_pivot] row-major in the scratch, LU with partial pivoting,
+                    // Larger pivots: [A_x | R_pivot] row-major in the scratch, LU with partial pivoting,
                     // then C = U⁻¹ (L⁻¹ P R); the R part on the pivot's runs only.
                     let so = rws.scratch_off;
                     let w = d + k;
@@ -660,56 +804,30 @@ impl Plan {
                 let rows = self.factors[t.src].rows;
                 // The source's block on the frontal (column-major, `rows × d`).
                 let xa = block(a, fa, tx);
-                let (so, dof) = (rws.block_off[t.src], rws.block_off[t.dst]);
-                // The source on the destination's runs (zero where the source has none): in
-                // place (the same block) unless the plan gave them two.
-                match runs_of(runs, runs_off, t.dst) {
-                    _ if so == dof => {}
-                    &[(0, hi)] if hi as usize == k => r.copy_within(so..so + rows * k, dof),
-                    dst_runs => {
-                        for &(lo, hi) in dst_runs {
-                            let (lo, hi) = (lo as usize, hi as usize);
-                            for i in 0..rows {
-                                r.copy_within(so + i * k + lo..so + i * k + hi, dof + i * k + lo);
-                            }
-                        }
-                    }
-                }
+                // The destination lives in its source's block (`new_rhs_workspace`).
+                let dof = rws.block_off[t.src];
+                debug_assert_eq!(dof, rws.block_off[t.dst]);
+                let [ra, rb, rc] = rws.tgt_split[tgt].map(|x| x as usize);
+                tgt += 1;
+                let (gained, sub) = (&rws.tgt_runs[ra..rb], &rws.tgt_runs[rb..rc]);
                 let (fac, gains) = r.split_at_mut(fac_end);
                 let cb = &gains[goff - fac_end..][..d * k];
                 let db = &mut fac[dof..][..rows * k];
-                match t.ax {
-                    Some(sg) => {
-                        for i in 0..rows {
-                            axpy_runs(&mut db[i * k..][..k], &cb[i * k..][..k], sg, c_runs);
-                        }
-                    }
-                    None if (rows, d) == (6, 6) => {
-                        gemm_sub_runs::<6, 6>(db, 1.0, &xa[..36], cb, k, c_runs);
-                    }
-                    None if (rows, d) == (1, 6) => {
-                        gemm_sub_runs::<1, 6>(db, 1.0, &xa[..6], cb, k, c_runs);
-                    }
-                    None if (rows, d) == (6, 1) => {
-                        gemm_sub_runs::<6, 1>(db, 1.0, &xa[..6], cb, k, c_runs);
-                    }
-                    None => {
-                        for l in 0..d {
-                            let cl = &cb[l * k..][..k];
-                            for i in 0..rows {
-                                let aij = xa[l * rows + i];
-                                if aij != 0.0 {
-                                    axpy_runs(&mut db[i * k..][..k], cl, aij, c_runs);
-                                }
-                            }
-                        }
+                // The columns the destination gains hold no value yet: zero, then updated.
+                for &(lo, hi) in gained {
+                    for i in 0..rows {
+                        db[i * k + lo as usize..i * k + hi as usize].fill(0.0);
                     }
                 }
+                target_update(db, xa, cb, t.ax, rows, d, k, sub);
             }
         }
         // Back-substitution, parents before children: X_x = C − Σ K_p X_p.
         let x = &mut rws.x[..];
         for (s, cond) in self.conditionals.iter().enumerate().rev() {
+            if !rws.needed[s] {
+                continue;
+            }
             let d = cond.dim;
             let fo = cond.frontal_offset;
             let goff = rws.gain_off[s];
@@ -728,7 +846,8 @@ impl Plan {
                 let dv = self.var_dims[v.0];
                 let pc = cond.parent_cols[j];
                 let ka = &block(a, fa, gains[j])[..d * dv];
-                let p_runs = runs_of(runs, runs_off, nf + nc + rws.row_cond[pc] as usize);
+                // The parent's rows padded: `X_v` is zero outside its runs.
+                let p_runs = runs_of(&rws.bs_runs, &rws.bs_off, rws.row_cond[pc] as usize);
                 let (dst, src) = (fo * k, pc * k);
                 let (xd, xs) = if dst < src {
                     let (lo, hi) = x.split_at_mut(src);
@@ -761,23 +880,81 @@ impl Plan {
     }
 }
 
+/// Where [`Plan::dense_rhs`] finds its blocks: the conditional's `C`, the scratch, the factors'
+/// blocks and their column runs.
+struct DenseAt<'a> {
+    goff: usize,
+    so: usize,
+    block_off: &'a [usize],
+    runs: &'a [(u32, u32)],
+    runs_off: &'a [usize],
+}
+
+/// One target of a substitution or LU step, `R_dst −= A_src,x C` on the columns `runs`:
+/// `xa` the source's block on the frontal (column-major `rows × d`), `ax` its sign when it is
+/// `±I`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn target_update(
+    db: &mut [f64],
+    xa: &[f64],
+    cb: &[f64],
+    ax: Option<f64>,
+    rows: usize,
+    d: usize,
+    k: usize,
+    runs: &[(u32, u32)],
+) {
+    match ax {
+        Some(sg) => {
+            for i in 0..rows {
+                axpy_runs(&mut db[i * k..][..k], &cb[i * k..][..k], sg, runs);
+            }
+        }
+        None if (rows, d) == (6, 6) => {
+            gemm_sub_runs::<6, 6>(db, 1.0, &xa[..36], cb, k, runs);
+        }
+        None if (rows, d) == (1, 6) => {
+            gemm_sub_runs::<1, 6>(db, 1.0, &xa[..6], cb, k, runs);
+        }
+        None if (rows, d) == (6, 1) => {
+            gemm_sub_runs::<6, 1>(db, 1.0, &xa[..6], cb, k, runs);
+        }
+        None if (rows, d) == (3, 6) => {
+            gemm_sub_runs::<3, 6>(db, 1.0, &xa[..18], cb, k, runs);
+        }
+        None if (rows, d) == (6, 3) => {
+            gemm_sub_runs::<6, 3>(db, 1.0, &xa[..18], cb, k, runs);
+        }
+        None => {
+            for l in 0..d {
+                let cl = &cb[l * k..][..k];
+                for i in 0..rows {
+                    let aij = xa[l * rows + i];
+                    if aij != 0.0 {
+                        axpy_runs(&mut db[i * k..][..k], cl, aij, runs);
+                    }
+                }
+            }
+        }
+    }
+}
+
 impl Plan {
     /// The rhs part of a stacked step with hard rows only: `[A_x | R]` of the gathered factors
     /// (the frontal columns from the arena, the `k` right-hand sides from `r`) in the scratch
     /// (column-major `r_h × (d + k)`), the same Householder QR as the solve (so the same `Q`),
     /// then `C = R_x⁻¹ (Qᵀ R)[..d]` and the produced hard factor's rhs `(Qᵀ R)[d..]`.
-    #[allow(clippy::too_many_arguments)]
     fn dense_rhs(
         &self,
         a: &[f64],
         ds: &crate::plan::DenseStep,
         d: usize,
-        goff: usize,
-        so: usize,
-        block_off: &[usize],
+        at: &DenseAt,
         k: usize,
         r: &mut [f64],
     ) {
+        let (goff, so, block_off) = (at.goff, at.so, at.block_off);
         let rh = ds.r_h;
         let rhs_col = ds.ncols - 1;
         r[so..so + rh * (d + k)].fill(0.0);
@@ -790,10 +967,13 @@ impl Plan {
                         r[so + e.row + i + dc * rh] = a[s + i];
                     }
                 } else if dc == rhs_col {
+                    // The factor's columns only (outside them its block holds no value).
                     let fo = block_off[e.factor];
-                    for i in 0..fi.rows {
-                        for c in 0..k {
-                            r[so + e.row + i + (d + c) * rh] = r[fo + i * k + c];
+                    for &(lo, hi) in runs_of(at.runs, at.runs_off, e.factor) {
+                        for i in 0..fi.rows {
+                            for c in lo as usize..hi as usize {
+                                r[so + e.row + i + (d + c) * rh] = r[fo + i * k + c];
+                            }
                         }
                     }
                 }

@@ -31,7 +31,7 @@ fn spec(rng: &mut Rng) -> Spec {
 #[test]
 fn sparse_and_dense_replays_match_dense_lu() {
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
-    let (mut checked, mut sparser, mut compiled) = (0, 0, 0);
+    let (mut checked, mut sparser, mut compiled, mut fewer) = (0, 0, 0, 0);
     for _ in 0..120 {
         let g = build(&spec(&mut rng));
         let values = fill(&g, &mut rng);
@@ -98,13 +98,18 @@ fn sparse_and_dense_replays_match_dense_lu() {
             let mut dense_rws = plan.new_rhs_workspace(k);
             let mut sparse_rws = plan.new_rhs_workspace(k);
             plan.set_rhs_sparsity(&mut sparse_rws, &pattern).unwrap();
-            // Twice: the second solve must not see the first one's values.
+            // Twice: the second solve must not see the first one's values. The sparse
+            // workspace gets the pattern's entries only (as its callers write them): the
+            // others hold what the first solve left there, which the replay must never read.
             for round in 0..2 {
-                for rws in [&mut dense_rws, &mut sparse_rws] {
+                for (sparse, rws) in [(false, &mut dense_rws), (true, &mut sparse_rws)] {
                     rws.clear_rhs();
                     for (f, r) in rhs.iter().enumerate() {
-                        for (x, &y) in rws.rhs_mut(FactorId(f)).iter_mut().zip(r) {
-                            *x = y * (1.0 + round as f64);
+                        let block = rws.rhs_mut(FactorId(f));
+                        for (i, (x, &y)) in block.iter_mut().zip(r).enumerate() {
+                            if !sparse || pattern[f][i % k] {
+                                *x = y * (1.0 + round as f64);
+                            }
                         }
                     }
                     plan.solve_rhs_into(&ws, rws).unwrap();
@@ -124,10 +129,43 @@ fn sparse_and_dense_replays_match_dense_lu() {
             }
             assert!(sparse_rws.flops() <= dense_rws.flops());
             sparser += usize::from(sparse_rws.flops() < dense_rws.flops());
+            // Reading a few rows only: those rows are the same; the others are computed only
+            // where a read row depends on them, else they stay zero.
+            let read: Vec<bool> = (0..g.solution_len()).map(|_| rng.below(3) == 0).collect();
+            let all_rows = sparse_rws.flops();
+            plan.set_rhs_solution_rows(&mut sparse_rws, &read).unwrap();
+            fewer += usize::from(sparse_rws.flops() < all_rows);
+            assert!(plan
+                .set_rhs_solution_rows(&mut sparse_rws, &read[1..])
+                .is_err());
+            sparse_rws.clear_rhs();
+            for (f, r) in rhs.iter().enumerate() {
+                let block = sparse_rws.rhs_mut(FactorId(f));
+                for (i, (x, &y)) in block.iter_mut().zip(r).enumerate() {
+                    if pattern[f][i % k] {
+                        *x = y;
+                    }
+                }
+            }
+            plan.solve_rhs_into(&ws, &mut sparse_rws).unwrap();
+            let x = sparse_rws.solution();
+            for (c, e) in expected.iter().enumerate() {
+                for (s, &want) in e.iter().enumerate() {
+                    let got = x[s * k + c];
+                    assert!(
+                        (got - want).abs() <= 1e-9 * (1.0 + e.amax()) || !read[s] && got == 0.0,
+                        "{m:?}, rows read: column {c} row {s}: {got} vs {want}"
+                    );
+                }
+            }
             checked += 1;
         }
     }
     assert!(checked > 600, "only {checked} plans checked");
+    assert!(
+        fewer * 4 > checked,
+        "reading fewer rows saved work in {fewer} of {checked} plans"
+    );
     assert!(compiled > 100, "only {compiled} compiled plans");
     assert!(
         sparser * 2 > checked,

@@ -270,8 +270,32 @@ impl DynamicsPlan {
             self.closure_pattern(&mut pattern.written);
             // Same plan, same graph: the shapes agree.
             let _ = self.plan.set_rhs_sparsity(&mut dws.rhs, &pattern.written);
+            let _ = self
+                .plan
+                .set_rhs_solution_rows(&mut dws.rhs, &self.derivative_rows_read());
         }
         dws
+    }
+
+    /// The rows of the multi-right-hand-side solution that [`DynamicsPlan::derivatives_into`]
+    /// reads (per scalar of the flat solution): the solved q̈ or τ of every joint, the root's
+    /// six, the loop wrenches. Back-substitution computes no other (`set_rhs_solution_rows`).
+    fn derivative_rows_read(&self) -> Vec<bool> {
+        let g = &self.graph;
+        let mut read = vec![false; g.graph.solution_len()];
+        for &[_, _, s] in &self.layout.solution {
+            read[s] = true;
+        }
+        if let Some(b) = &self.layout.base {
+            if let Some(s) = b.solution[0].or(b.solution[1]) {
+                read[s..s + ROOT_NV].fill(true);
+            }
+        }
+        for l in &g.loops {
+            let o = g.graph.var_offset(l.wrench);
+            read[o..o + g.graph.var_dim(l.wrench)].fill(true);
+        }
+        read
     }
 
     /// Solves one state like [`DynamicsPlan::solve_into`] and writes the Jacobians of the

@@ -1,0 +1,166 @@
+//! The column kernels of [`crate::Plan::solve_rhs_into`]: every operation on row-major blocks of
+//! `k` columns, restricted to runs `[lo, hi)` of columns.
+
+/// `dst[c] −= a · src[c]` for the columns `c` of the runs (one row of `k` columns).
+#[inline(always)]
+pub(super) fn axpy_runs(dst: &mut [f64], src: &[f64], a: f64, runs: &[(u32, u32)]) {
+    for &(lo, hi) in runs {
+        let (lo, hi) = (lo as usize, hi as usize);
+        for (x, y) in dst[lo..hi].iter_mut().zip(&src[lo..hi]) {
+            *x -= a * y;
+        }
+    }
+}
+
+/// `D −= α A C` for a fixed-size block `A` (`R × L`, column-major) and the
+/// columns of the runs of `D` (`R × k`) and `C` (`L × k`), both row-major: four columns at a
+/// time in registers (the same sums as `axpy_runs` over `l`, in another order).
+#[inline(always)]
+pub(super) fn gemm_sub_runs<const R: usize, const L: usize>(
+    db: &mut [f64],
+    alpha: f64,
+    a: &[f64],
+    cb: &[f64],
+    k: usize,
+    runs: &[(u32, u32)],
+) {
+    let a: &[f64] = &a[..R * L];
+    let db = &mut db[..R * k];
+    let cb = &cb[..L * k];
+    for &(lo, hi) in runs {
+        let (mut c, hi) = (lo as usize, hi as usize);
+        while c + 4 <= hi {
+            let mut cr = [[0.0; 4]; L];
+            for (l, row) in cr.iter_mut().enumerate() {
+                row.copy_from_slice(&cb[l * k + c..l * k + c + 4]);
+            }
+            for i in 0..R {
+                let mut acc = [0.0; 4];
+                for (l, row) in cr.iter().enumerate() {
+                    let ail = a[l * R + i];
+                    for t in 0..4 {
+                        acc[t] += ail * row[t];
+                    }
+                }
+                let d = &mut db[i * k + c..i * k + c + 4];
+                for t in 0..4 {
+                    d[t] -= alpha * acc[t];
+                }
+            }
+            c += 4;
+        }
+        for c in c..hi {
+            for i in 0..R {
+                let mut acc = 0.0;
+                for l in 0..L {
+                    acc += a[l * R + i] * cb[l * k + c];
+                }
+                db[i * k + c] -= alpha * acc;
+            }
+        }
+    }
+}
+
+/// The LU factors of a pivot block `A_x` (`d × d`, `d ≤ 6`) with partial pivoting, as the
+/// replay's dense-LU steps use them: `P A_x = L U`, row-major in `lu` (`L` unit lower below the
+/// diagonal, `U` on and above it, the diagonal replaced by its reciprocal), `perm[i]` the row of
+/// `A_x` in row `i`. `None` for an exactly zero pivot.
+#[inline(always)]
+pub(super) fn lu_small(a: &[f64], rows: usize, d: usize) -> Option<([f64; 36], [usize; 6])> {
+    debug_assert!(d <= 6);
+    let mut lu = [0.0; 36];
+    let mut perm = [0, 1, 2, 3, 4, 5];
+    for i in 0..d {
+        for j in 0..d {
+            // `a` is column-major with `rows` rows.
+            lu[i * 6 + j] = a[j * rows + i];
+        }
+    }
+    for c in 0..d {
+        let mut p = c;
+        for i in c + 1..d {
+            if lu[i * 6 + c].abs() > lu[p * 6 + c].abs() {
+                p = i;
+            }
+        }
+        if lu[p * 6 + c] == 0.0 {
+            return None;
+        }
+        if p != c {
+            for j in 0..d {
+                lu.swap(c * 6 + j, p * 6 + j);
+            }
+            perm.swap(c, p);
+        }
+        let piv = lu[c * 6 + c];
+        for i in c + 1..d {
+            let l = lu[i * 6 + c] / piv;
+            lu[i * 6 + c] = l;
+            if l != 0.0 {
+                for j in c + 1..d {
+                    lu[i * 6 + j] -= l * lu[c * 6 + j];
+                }
+            }
+        }
+    }
+    for c in 0..d {
+        lu[c * 6 + c] = 1.0 / lu[c * 6 + c];
+    }
+    Some((lu, perm))
+}
+
+/// `C = A_x⁻¹ R` on the columns of the runs, from the factors of [`lu_small`] (`D × D`): `R`
+/// (the pivot's block) and `C` row-major `D × k`; four columns at a time in registers.
+// Rows `i` and `j` of the registers are read together.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+pub(super) fn lu_solve_runs<const D: usize>(
+    lu: &[f64; 36],
+    perm: &[usize; 6],
+    rb: &[f64],
+    cb: &mut [f64],
+    k: usize,
+    runs: &[(u32, u32)],
+) {
+    let solve = |y: &mut [[f64; 4]; D], w: usize| {
+        for i in 1..D {
+            for j in 0..i {
+                let l = lu[i * 6 + j];
+                for t in 0..w {
+                    y[i][t] -= l * y[j][t];
+                }
+            }
+        }
+        for i in (0..D).rev() {
+            for j in i + 1..D {
+                let u = lu[i * 6 + j];
+                for t in 0..w {
+                    y[i][t] -= u * y[j][t];
+                }
+            }
+            let inv = lu[i * 6 + i];
+            for t in 0..w {
+                y[i][t] *= inv;
+            }
+        }
+    };
+    for &(lo, hi) in runs {
+        let (mut c, hi) = (lo as usize, hi as usize);
+        while c < hi {
+            let w = (hi - c).min(4);
+            let mut y = [[0.0; 4]; D];
+            for (i, row) in y.iter_mut().enumerate() {
+                row[..w].copy_from_slice(&rb[perm[i] * k + c..perm[i] * k + c + w]);
+            }
+            if w == 4 {
+                solve(&mut y, 4);
+            } else {
+                solve(&mut y, w);
+            }
+            for (i, row) in y.iter().enumerate() {
+                cb[i * k + c..i * k + c + w].copy_from_slice(&row[..w]);
+            }
+            c += w;
+        }
+    }
+}
