@@ -428,6 +428,35 @@ fn loop_and_contact_derivatives_allocate_nothing() {
         let (q, qd) = graph.assemble(&qv, &qdv).unwrap();
         cases.push((name, graph, chosen, q, qd, vec![0.2; n], vec![0.2; n]));
     }
+    // The optimality-system path (min_norm.rs): the four-bar's inverse dynamics with all three
+    // joints actuated (redundant, 2 surplus given q̈) and the crank's q̈ with the loop joint's
+    // θ̈ given (surplus), at accelerations consistent with the closure (a hybrid solve's).
+    let hybrid = loop_graph(&fourbar, vec![Actuated, Free, Free]);
+    let (q4, qd4) = hybrid
+        .assemble(&[Some(0.3), None, None], &[Some(0.7), None, None])
+        .unwrap();
+    let h4 = (hybrid.plan(&Ordering::Aba).unwrap())
+        .solve(&Input::new(&q4, &qd4, &[0.4, 0.0, 0.0], &[0.0; 3]))
+        .unwrap();
+    let mut qdd4 = h4.qdd.clone();
+    qdd4.extend(h4.loop_qdd.iter());
+    for (name, joints, lj) in [
+        ("fourbar redundant inverse", vec![Actuated; 3], Free),
+        (
+            "fourbar loop θ̈ given",
+            vec![Actuated, Free, Free],
+            TreeJoint::Passive,
+        ),
+    ] {
+        let problem = LoopProblem {
+            joints,
+            ..LoopProblem::forward(&fourbar)
+        }
+        .with_loops(vec![lj]);
+        let graph = DynamicsGraph::from_robot(&fourbar, problem).unwrap();
+        let (q, qd, qdd) = (q4.clone(), qd4.clone(), qdd4.clone());
+        cases.push((name, graph, None, q, qd, qdd, vec![0.2, 0.2, 0.2, 0.0]));
+    }
     let mut q = vec![0.1; solo.nq()];
     q[3..7].copy_from_slice(&[0.0, 0.0, 0.0, 1.0]);
     let n = solo.dof();
@@ -674,10 +703,9 @@ fn g1_free_flyer_against_central_differences() {
 }
 
 /// What the derivatives do not cover is a clear error, not wrong numbers: a loop problem with
-/// both q̈ and τ given at tree joints (passive joints of closed-loop inverse dynamics), redundant
-/// actuation (soft rows), and one with more given accelerations than the mobility (they must be consistent with the closure,
-/// so they are not free inputs). Contacts and loops themselves are covered
-/// (`graph::derivatives::closure_tests` in the library's unit tests).
+/// both q̈ and τ given at tree joints (passive joints of closed-loop inverse dynamics). Contacts,
+/// loops, redundant actuation and surplus given accelerations are covered
+/// (`graph::derivatives::closure_tests` and `min_norm_tests` in the library's unit tests).
 #[test]
 fn unsupported_loop_problems_are_refused() {
     let fourbar = Robot::from_file(reference_dir().join("models/fourbar.sdf")).unwrap();
@@ -689,14 +717,9 @@ fn unsupported_loop_problems_are_refused() {
             "one of q̈, τ given per tree joint",
         ),
         (
-            fgdyn_dynamics::LoopProblem::from_known(&vec![Known::Qdd; n]),
-            "no redundant actuation",
-        ),
-        (
-            // The crank's q̈ and the loop joint's θ̈ given: 2 > the mobility 1.
-            fgdyn_dynamics::LoopProblem::from_known(&[Known::Qdd, Known::Tau, Known::Tau])
-                .with_loops(vec![TreeJoint::Passive]),
-            "given accelerations",
+            // Redundant (jA, jB actuated) and jC passive: still both given at jC.
+            fgdyn_dynamics::LoopProblem::inverse(&[true, true, false]),
+            "one of q̈, τ given per tree joint",
         ),
     ] {
         let plan = DynamicsGraph::from_robot(&fourbar, problem)

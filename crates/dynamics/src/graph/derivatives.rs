@@ -80,6 +80,9 @@ use nalgebra::DMatrix;
 mod closure_tests;
 mod closures;
 mod loop_total;
+mod min_norm;
+#[cfg(test)]
+mod min_norm_tests;
 
 /// The Jacobians of one solve: row `i` is the solved value of entry `i` of `q̇` in `info` order
 /// (τ_i where q̈_i is known, q̈_i where τ_i is known), column `j` the input of entry `j`; `nv × nv`
@@ -348,11 +351,16 @@ impl DynamicsPlan {
         if !g.loops.is_empty() {
             self.add_closure_rhs(dws, input, out)?;
         }
-        let rws = &mut dws.rhs;
-        self.plan
-            .solve_rhs_into(&dws.ws.elim, rws)
-            .map_err(|e| elim_err(g, "derivatives", e))?;
-        let x = rws.solution();
+        let x = if self.needs_kkt() {
+            // Redundant actuation, surplus given accelerations: min_norm.rs.
+            self.solve_rhs_kkt(dws, d)?
+        } else {
+            let rws = &mut dws.rhs;
+            self.plan
+                .solve_rhs_into(&dws.ws.elim, rws)
+                .map_err(|e| elim_err(g, "derivatives", e))?;
+            rws.solution()
+        };
         self.read_loop_rows(x, d);
         let mut put_row = |row: usize, s: usize| {
             let src = &x[s * k..(s + 1) * k];

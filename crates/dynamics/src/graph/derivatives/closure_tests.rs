@@ -28,9 +28,9 @@ use fgdyn_testdata::{floats, reference_dir, reference_json};
 use nalgebra::DMatrix;
 
 /// Central-difference step.
-const H: f64 = 1e-4;
+pub(super) const H: f64 = 1e-4;
 /// Tolerance relative to `max(1, |column|∞)`.
-const TOL: f64 = 1e-5;
+pub(super) const TOL: f64 = 1e-5;
 
 /// One solve without the check that the given q̈ hold the contacts (see the module docs).
 fn solve_unchecked(plan: &DynamicsPlan, input: &Input) -> Output {
@@ -73,7 +73,7 @@ fn solve_unchecked(plan: &DynamicsPlan, input: &Input) -> Output {
 
 /// The solved values in the rows of [`Derivatives`]: per entry of q̇ the solved one of q̈, τ
 /// (0 where both are given), then the loop wrenches.
-fn solved(plan: &DynamicsPlan, out: &Output) -> Vec<f64> {
+pub(super) fn solved(plan: &DynamicsPlan, out: &Output) -> Vec<f64> {
     let g = &plan.graph;
     let ov = if g.base.is_some() { ROOT_NV } else { 0 };
     let mut v = Vec::new();
@@ -101,7 +101,7 @@ fn solved(plan: &DynamicsPlan, out: &Output) -> Vec<f64> {
 }
 
 /// `[d_solved; d_loop_wrench]` of one input kind (0 q, 1 q̇, 2 known).
-fn stacked(d: &Derivatives, what: usize) -> DMatrix<f64> {
+pub(super) fn stacked(d: &Derivatives, what: usize) -> DMatrix<f64> {
     let (a, b) = match what {
         0 => (&d.d_solved_d_q, &d.d_loop_wrench_d_q),
         1 => (&d.d_solved_d_qd, &d.d_loop_wrench_d_qd),
@@ -115,7 +115,7 @@ fn stacked(d: &Derivatives, what: usize) -> DMatrix<f64> {
 
 /// The largest error of `got` against a central difference `(up − dn) / 2H`, relative to
 /// `max(1, |column|∞)`.
-fn col_err(got: &DMatrix<f64>, c: usize, up: &[f64], dn: &[f64]) -> f64 {
+pub(super) fn col_err(got: &DMatrix<f64>, c: usize, up: &[f64], dn: &[f64]) -> f64 {
     let fd: Vec<f64> = up
         .iter()
         .zip(dn)
@@ -269,7 +269,7 @@ fn contacts_against_central_differences_every_ordering() {
 
 /// A consistent state with the independent coordinates `ind` at `q_ind`, `qd_ind`, the others
 /// closed by [`DynamicsGraph::assemble`]; `q` given whole keeps the positions.
-fn closed(
+pub(super) fn closed(
     g: &DynamicsGraph,
     ind: &[usize],
     q: Result<&[f64], &[f64]>,

@@ -60,16 +60,16 @@ use nalgebra::DMatrix;
 #[derive(Clone, Debug)]
 pub(super) struct LoopLin {
     /// `Ad(C_T_a)`, `Ad(C_T_b)` (identity-free: the world side has its constant pose).
-    ad_ca: Mat6,
-    ad_cb: Mat6,
+    pub(super) ad_ca: Mat6,
+    pub(super) ad_cb: Mat6,
     /// `V_C = Ad(C_T_b) V_b`, `Ad(C_T_a) V_a`, `θ̇`, `Ad(C_T_a) V̇_a`, `Floop` (6, `[m; f]`).
-    v_c: Twist,
-    v_pc: Twist,
-    theta_d: f64,
-    a_c: Twist,
-    floop: Vec6,
+    pub(super) v_c: Twist,
+    pub(super) v_pc: Twist,
+    pub(super) theta_d: f64,
+    pub(super) a_c: Twist,
+    pub(super) floop: Vec6,
     /// `Ad(C_T_0)` and `μ` of the minimum-norm contact factor, when it has a μ block.
-    min_norm: Option<(Mat6, Twist)>,
+    pub(super) min_norm: Option<(Mat6, Twist)>,
 }
 
 /// Buffers of the closure terms (inside [`DerivativeWorkspace`]).
@@ -87,6 +87,11 @@ pub(super) struct ClosureWorkspace {
     pub(super) chosen: Option<Vec<usize>>,
     /// The buffers of the total derivatives along the independent coordinates.
     pub(super) total: super::loop_total::TotalWorkspace,
+    /// Per loop and q column: `η` (loop `k`, column `c` at `k · nv + c`), for the transposed
+    /// linearisation of the minimum-norm path ([`super::min_norm`]).
+    pub(super) eta: Vec<Twist>,
+    /// The minimum-norm / surplus-acceleration path's buffers ([`super::min_norm`]).
+    pub(super) kkt: super::min_norm::KktWorkspace,
 }
 
 impl DerivativeWorkspace {
@@ -108,9 +113,9 @@ pub(super) fn constrains_q(l: &crate::loops::LoopVars) -> bool {
 impl DynamicsPlan {
     /// The problems whose derivatives are defined: exactly one of q̈, τ given at every tree
     /// joint and at a floating base's root (or both at the root of inverse dynamics with
-    /// contacts: its rows are then zero), no redundant actuation (soft rows), and with loops
-    /// between bodies no more given accelerations than the mobility (so that every given
-    /// value is a free input; see the module docs of `derivatives`).
+    /// contacts: its rows are then zero); redundant actuation (soft rows) and loop problems
+    /// with more given accelerations than the mobility on a fixed base only, without
+    /// minimum-norm contact wrenches ([`super::min_norm`]).
     pub(super) fn check_derivative_problem(&self) -> Result<(), DynamicsError> {
         let g = &self.graph;
         let exactly_one = |j: &crate::TreeJoint| j.qdd_known() != j.tau_known();
@@ -119,12 +124,10 @@ impl DynamicsPlan {
             || (g.problem.root == crate::TreeJoint::Passive && g.contact_min_norm.is_some());
         let why = if !g.problem.joints.iter().all(exactly_one) || !root_ok {
             Some("one of q̈, τ given per tree joint (the root joint's 6 entries included)")
-        } else if !g.soft_tau.is_empty() {
-            Some("no redundant actuation (minimum-norm torques)")
-        } else if g.loops.iter().any(constrains_q) && self.given_accelerations() > g.mobility {
+        } else if self.needs_kkt() && (g.base.is_some() || g.contact_min_norm.is_some()) {
             Some(
-                "at most as many given accelerations as the loops' mobility (more must be \
-                 consistent with the closure and are not free inputs)",
+                "a fixed base and no minimum-norm contact wrenches with redundant actuation or \
+                 more given accelerations than the mobility",
             )
         } else {
             None
@@ -139,7 +142,18 @@ impl DynamicsPlan {
         }
     }
 
-    fn given_accelerations(&self) -> i64 {
+    /// Whether the derivatives take the dense optimality-system path ([`super::min_norm`]):
+    /// redundant actuation, or loops between bodies with more given accelerations than the
+    /// mobility.
+    pub(super) fn needs_kkt(&self) -> bool {
+        let g = &self.graph;
+        !g.soft_tau.is_empty()
+            || (g.loops.iter().any(constrains_q) && self.given_accelerations() > g.mobility)
+    }
+
+    /// The given accelerations: tree joints, a floating base's root (6) and movable loop
+    /// joints whose q̈ (θ̈) is given.
+    pub(super) fn given_accelerations(&self) -> i64 {
         let g = &self.graph;
         let tree = g.problem.joints.iter().filter(|j| j.qdd_known()).count();
         let root = match g.base {
@@ -172,6 +186,10 @@ impl DynamicsPlan {
         }
         c.total
             .shape(rows, nv, nv + movable, nv.max(6 * g.loops.len()));
+        c.eta.resize(g.loops.len() * nv, Twist::zeros());
+        if self.needs_kkt() {
+            self.shape_kkt(&mut c.kkt);
+        }
     }
 
     /// Adds the loop factors' columns (module docs) to the right-hand sides in `dws.rhs`,
@@ -275,6 +293,9 @@ impl DynamicsPlan {
                 let side = |b: Option<usize>, v: &[Twist]| b.map_or(Twist::zeros(), |b| v[b]);
                 let xi_c = lin.ad_cb * side(s.child, &cw.xi);
                 let eta = lin.ad_ca * side(s.parent, &cw.xi) - xi_c;
+                if is_q {
+                    cw.eta[k * nv + c] = eta;
+                }
                 let dv_c = lin.ad_cb * side(s.child, &cw.dv);
                 let dr = dv_c - ad_mul(&eta, &lin.v_pc) - lin.ad_ca * side(s.parent, &cw.dv);
                 let aa = s.screw_axis;

@@ -157,10 +157,78 @@ impl DynamicsPlan {
         cw: &mut ClosureWorkspace,
         d: &mut Derivatives,
     ) -> Result<(), DynamicsError> {
+        self.choose_independent(cw, d)?;
+        let nv = self.graph.robot.nv();
+        let (gm, hm, tw) = (&cw.g, &cw.h, &mut cw.total);
+        let rows = gm.nrows();
+        let dep = &tw.dep;
+        let indep = &d.independent;
+        let (r, m) = (dep.len(), indep.len());
+        // K = −G_dep⁺ G_I, and dq = e_I + E_D K_D.
+        tw.dq.fill(0.0);
+        for (i, &ci) in indep.iter().enumerate() {
+            tw.v.iter_mut()
+                .zip(gm.column(ci).iter())
+                .for_each(|(x, y)| *x = *y);
+            let x = &mut tw.kmat[i * rows..i * rows + r];
+            ls_solve(&tw.qb, &tw.rr, rows, r, &mut tw.v, x);
+            x.iter_mut().for_each(|k| *k = -*k);
+            tw.dq[(ci, i)] = 1.0;
+            for (a, &c) in dep.iter().enumerate() {
+                if c < nv {
+                    tw.dq[(c, i)] = x[a];
+                }
+            }
+        }
+        // [dq̇_D; dθ̇] = −G_dep⁺ H dq.
+        tw.dqd.fill(0.0);
+        for i in 0..m {
+            for row in 0..rows {
+                tw.v[row] = (0..nv).map(|c| hm[(row, c)] * tw.dq[(c, i)]).sum();
+            }
+            let x = &mut tw.dqd_dep[i * rows..i * rows + r];
+            ls_solve(&tw.qb, &tw.rr, rows, r, &mut tw.v, x);
+            for (a, &c) in dep.iter().enumerate() {
+                if c < nv {
+                    tw.dqd[(c, i)] = -x[a];
+                }
+            }
+        }
+        let indep = &d.independent;
+        make_total(
+            &mut d.d_solved_d_q,
+            &mut d.d_solved_d_qd,
+            indep,
+            &tw.dq,
+            &tw.dqd,
+            &mut tw.tq,
+            &mut tw.tqd,
+        );
+        make_total(
+            &mut d.d_loop_wrench_d_q,
+            &mut d.d_loop_wrench_d_qd,
+            indep,
+            &tw.dq,
+            &tw.dqd,
+            &mut tw.tq,
+            &mut tw.tqd,
+        );
+        Ok(())
+    }
+
+    /// The greedy choice of the independent coordinates (module docs): sets
+    /// [`Derivatives::independent`] and the factorisation `G_dep = Q R` of the dependent
+    /// columns in `cw.total`, from `cw.g` and the chosen coordinates `cw.chosen`. Allocates
+    /// nothing (but an error's text).
+    pub(super) fn choose_independent(
+        &self,
+        cw: &mut ClosureWorkspace,
+        d: &mut Derivatives,
+    ) -> Result<(), DynamicsError> {
         let g = &self.graph;
         let nv = g.robot.nv();
         let ov = nv - g.robot.dof();
-        let (gm, hm, chosen, tw) = (&cw.g, &cw.h, cw.chosen.as_deref(), &mut cw.total);
+        let (gm, chosen, tw) = (&cw.g, cw.chosen.as_deref(), &mut cw.total);
         let rows = gm.nrows();
         let scale = gm.amax().max(f64::MIN_POSITIVE);
         let bad = |why: String| {
@@ -232,56 +300,6 @@ impl DynamicsPlan {
                 )));
             }
         }
-        let (r, m) = (dep.len(), indep.len());
-        // K = −G_dep⁺ G_I, and dq = e_I + E_D K_D.
-        tw.dq.fill(0.0);
-        for (i, &ci) in indep.iter().enumerate() {
-            tw.v.iter_mut()
-                .zip(gm.column(ci).iter())
-                .for_each(|(x, y)| *x = *y);
-            let x = &mut tw.kmat[i * rows..i * rows + r];
-            ls_solve(&tw.qb, &tw.rr, rows, r, &mut tw.v, x);
-            x.iter_mut().for_each(|k| *k = -*k);
-            tw.dq[(ci, i)] = 1.0;
-            for (a, &c) in dep.iter().enumerate() {
-                if c < nv {
-                    tw.dq[(c, i)] = x[a];
-                }
-            }
-        }
-        // [dq̇_D; dθ̇] = −G_dep⁺ H dq.
-        tw.dqd.fill(0.0);
-        for i in 0..m {
-            for row in 0..rows {
-                tw.v[row] = (0..nv).map(|c| hm[(row, c)] * tw.dq[(c, i)]).sum();
-            }
-            let x = &mut tw.dqd_dep[i * rows..i * rows + r];
-            ls_solve(&tw.qb, &tw.rr, rows, r, &mut tw.v, x);
-            for (a, &c) in dep.iter().enumerate() {
-                if c < nv {
-                    tw.dqd[(c, i)] = -x[a];
-                }
-            }
-        }
-        let indep = &d.independent;
-        make_total(
-            &mut d.d_solved_d_q,
-            &mut d.d_solved_d_qd,
-            indep,
-            &tw.dq,
-            &tw.dqd,
-            &mut tw.tq,
-            &mut tw.tqd,
-        );
-        make_total(
-            &mut d.d_loop_wrench_d_q,
-            &mut d.d_loop_wrench_d_qd,
-            indep,
-            &tw.dq,
-            &tw.dqd,
-            &mut tw.tq,
-            &mut tw.tqd,
-        );
         Ok(())
     }
 }
