@@ -356,3 +356,65 @@ fn bench_floating_base_with_derivatives() {
         }
     }
 }
+
+/// Redundant actuation with surplus given accelerations through `fgdyn solve --derivatives`:
+/// the fourbar's inverse dynamics with `qdd` given for `jA`, `jB`, `jD` (`tau` 0 for the loop
+/// joint `jC`), the minimum-norm torques. The consistent `qdd` of every state come from a
+/// hybrid run (`qdd` for `jA` only, the rest re-closed by the CLI); the crank's q, qd and known
+/// columns against central differences of the CLI's own lines (h = 1e-5, ≤ 1e-6 relative), the
+/// surplus joints' known columns zero.
+#[test]
+fn fourbar_redundant_inverse() {
+    let sdf = reference_dir()
+        .join("models/fourbar.sdf")
+        .display()
+        .to_string();
+    let (q0, qd0, a0, h) = (0.3, 0.7, 0.4, 1e-5);
+    let states = [
+        (q0, qd0, a0),
+        (q0 + h, qd0, a0),
+        (q0 - h, qd0, a0),
+        (q0, qd0 + h, a0),
+        (q0, qd0 - h, a0),
+        (q0, qd0, a0 + h),
+        (q0, qd0, a0 - h),
+    ];
+    let hybrid: String = (states.iter())
+        .map(|(q, qd, a)| {
+            let line = json!({"q": [q, null, null], "qd": [qd, null, null],
+                              "qdd": [a, null, null, null], "tau": [null, 0, 0, 0]});
+            format!("{line}\n")
+        })
+        .collect();
+    let run = fgdyn(&["solve", &sdf], &hybrid);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let redundant: String = (run.lines().iter())
+        .map(|l| {
+            let a = floats(&l["qdd"]);
+            let line = json!({"q": l["q"], "qd": l["qd"], "qdd": [a[0], a[1], a[2], null],
+                              "tau": [null, null, null, 0]});
+            format!("{line}\n")
+        })
+        .collect();
+    let run = fgdyn(&["solve", &sdf, "--derivatives"], &redundant);
+    assert_eq!(run.code, 0, "{}", run.stderr);
+    let lines = run.lines();
+    let d = &lines[0]["derivatives"];
+    assert_eq!(d["independent"], json!([0]));
+    let known = matrix(&d["d_solved_d_known"]);
+    assert!(
+        known.iter().all(|r| r[1] == 0.0 && r[2] == 0.0),
+        "{known:?}"
+    );
+    let tree = |v: Vec<f64>| v[..3].to_vec();
+    for (key, up, what) in [
+        ("d_solved_d_q", 1, "d tau / d q_crank"),
+        ("d_solved_d_qd", 3, "d tau / d qd_crank"),
+        ("d_solved_d_known", 5, "d tau / d qdd_crank"),
+    ] {
+        let fd = tree(cd(&lines[up], &lines[up + 1], "tau", h));
+        let e = col_err(&d[key], 0, &fd);
+        eprintln!("fourbar redundant {what}: {e:.1e}");
+        assert!(e < 1e-6, "{what}: {e:e}");
+    }
+}

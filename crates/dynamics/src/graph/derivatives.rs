@@ -66,8 +66,8 @@
 //! Rigid contacts leave every coordinate independent (they hold accelerations, not poses);
 //! loops between bodies turn the partial derivatives into total ones along the independent
 //! coordinates, the dependent ones following the closures ([`loop_total`]). Redundant actuation
-//! (soft rows) and loop problems with more given accelerations than the mobility return
-//! [`DynamicsError::Unsupported`].
+//! (soft rows) and loop problems with more given accelerations than the mobility are solved
+//! through the differentiated optimality system instead of the replay ([`min_norm`]).
 
 use super::{elim_err, get_vec6, BaseFill, DynamicsPlan, FillJoint, Input, Output, Workspace};
 use crate::{DynamicsError, Known};

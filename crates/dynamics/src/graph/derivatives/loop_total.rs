@@ -17,7 +17,8 @@
 //!
 //! (`H = ∂(S r)/∂q` at fixed `q̇`, see [`super::closures`]). The columns of the dependent
 //! coordinates are zero. The known columns stay partial derivatives: with at most as many
-//! given accelerations as the mobility (checked) every given value is a free input.
+//! given accelerations as the mobility every given value is a free input; with more, the
+//! surplus ones follow the closure and their columns are zero ([`super::min_norm`]).
 //!
 //! **Which coordinates are independent.** The floating base's 6 (if any) always; the loop
 //! joint coordinates `θ` never; the tree joints from the **last to the first** become dependent
