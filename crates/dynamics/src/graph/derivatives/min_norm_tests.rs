@@ -3,7 +3,9 @@
 //! [`super::closure_tests`]), under every ordering that plans, on the four-bar
 //! four-bars (tests/reference/models/fourbar.sdf and gtdynamics/four_bar_linkage_pure.sdf,
 //! mobility 1, the crank joint 0 independent) and five-bars (models/fivebar.sdf and
-//! fivebar_gtdynamics.sdf, mobility 2, joints 0 and 1 independent):
+//! fivebar_gtdynamics.sdf, mobility 2, joints 0 and 1 independent), GTDynamics' jumping robot
+//! (mobility 3, joints 0–2 independent; its forward and hybrid dynamics, through the replay,
+//! too):
 //!
 //! * redundant actuation with surplus given accelerations: inverse dynamics with every tree
 //!   joint actuated (q̈ given on all, the minimum-norm τ), and on the GTDynamics five-bar the
@@ -17,7 +19,8 @@
 //! which is the convention of the derivatives (the surplus follows the closure). The known
 //! columns of the surplus joints must be zero.
 //!
-//! Measured: q columns ≤ 2.5e-7 (five-bar; the O(H²) truncation), q̇ and known ≤ 8.6e-11.
+//! Measured: q columns ≤ 2.5e-7 (five-bar; the O(H²) truncation; the jumping robot's hybrid
+//! dynamics 1.3e-6), q̇ and known ≤ 3.3e-10.
 //! Without the `(∂A)ᵀ λ` term of (M4) the four-bar's redundant q column is off by 0.22.
 
 use super::closure_tests::{closed, col_err, solved, stacked, H, TOL};
@@ -261,6 +264,36 @@ fn fivebar_redundant_inverse_every_ordering() {
             );
         }
     }
+}
+
+/// GTDynamics' jumping_robot.sdf (5 tree joints, one loop joint, planar, mobility 3): inverse
+/// dynamics with all five actuated (redundant, 2 surplus); j0, j1, j2 independent (at q = 0
+/// the legs are straight, a singular configuration: the states are away from it).
+#[test]
+fn jumping_robot_redundant_inverse_every_ordering() {
+    let robot =
+        Robot::from_file(reference_dir().join("models/gtdynamics/jumping_robot.sdf")).unwrap();
+    let ind = [0, 1, 2];
+    let (g, h) = graphs(&robot, LoopProblem::inverse(&[true; 5]), &ind);
+    let states: Vec<State> = vec![
+        (
+            vec![0.2, -0.2, 0.1],
+            vec![0.3, -0.2, 0.4],
+            vec![0.5, 0.2, -0.3],
+            vec![0.0; 5],
+        ),
+        (
+            vec![0.3, -0.35, 0.2],
+            vec![-0.5, 0.4, 0.1],
+            vec![-0.2, 0.6, 0.1],
+            vec![0.0; 5],
+        ),
+    ];
+    let (gf, hf) = graphs(&robot, LoopProblem::forward(&robot), &ind);
+    check_model("jumping robot forward", &gf, &hf, (&ind, &[]), &states);
+    let (gh, hh) = graphs(&robot, hybrid_problem(&robot, &ind), &ind);
+    check_model("jumping robot hybrid", &gh, &hh, (&ind, &[]), &states);
+    check_model("jumping robot inverse", &g, &h, (&ind, &[3, 4]), &states);
 }
 
 /// The four-bar with the crank's q̈ and the loop joint's θ̈ given (surplus only, no redundancy).
