@@ -429,7 +429,8 @@ fn loop_and_contact_derivatives_allocate_nothing() {
         cases.push((name, graph, chosen, q, qd, vec![0.2; n], vec![0.2; n]));
     }
     // The optimality-system path (min_norm.rs): the four-bar's inverse dynamics with all three
-    // joints actuated (redundant, 2 surplus given q̈) and the crank's q̈ with the loop joint's
+    // joints actuated (redundant, 2 surplus given q̈) or only the crank (jB, jD passive and
+    // surplus), and the crank's q̈ with the loop joint's
     // θ̈ given (surplus), at accelerations consistent with the closure (a hybrid solve's).
     let hybrid = loop_graph(&fourbar, vec![Actuated, Free, Free]);
     let (q4, qd4) = hybrid
@@ -442,6 +443,11 @@ fn loop_and_contact_derivatives_allocate_nothing() {
     qdd4.extend(h4.loop_qdd.iter());
     for (name, joints, lj) in [
         ("fourbar redundant inverse", vec![Actuated; 3], Free),
+        (
+            "fourbar inverse, jB and jD passive",
+            vec![Actuated, TreeJoint::Passive, TreeJoint::Passive],
+            Free,
+        ),
         (
             "fourbar loop θ̈ given",
             vec![Actuated, Free, Free],
@@ -703,7 +709,8 @@ fn g1_free_flyer_against_central_differences() {
 }
 
 /// What the derivatives do not cover is a clear error, not wrong numbers: a loop problem with
-/// both q̈ and τ given at tree joints (passive joints of closed-loop inverse dynamics). Contacts,
+/// neither q̈ nor τ given at a tree joint, or both without more given accelerations than the
+/// mobility. Passive joints with surplus accelerations, contacts,
 /// loops, redundant actuation and surplus given accelerations are covered
 /// (`graph::derivatives::closure_tests` and `min_norm_tests` in the library's unit tests).
 #[test]
@@ -711,14 +718,21 @@ fn unsupported_loop_problems_are_refused() {
     let fourbar = Robot::from_file(reference_dir().join("models/fourbar.sdf")).unwrap();
     let n = fourbar.dof();
     let z = vec![0.0; n];
+    use TreeJoint::{Actuated, Driving, Free, Passive};
+    let problem = |joints: Vec<TreeJoint>, loops| fgdyn_dynamics::LoopProblem {
+        joints,
+        loops,
+        root: Free,
+    };
     for (problem, why) in [
         (
-            fgdyn_dynamics::LoopProblem::inverse(&[true, false, false]),
+            // Neither q̈ nor τ at jB (redundant: jA, jB drive).
+            problem(vec![Actuated, Driving, Free], vec![Free]),
             "one of q̈, τ given per tree joint",
         ),
         (
-            // Redundant (jA, jB actuated) and jC passive: still both given at jC.
-            fgdyn_dynamics::LoopProblem::inverse(&[true, true, false]),
+            // Both at jA without surplus accelerations (the loop joint drives).
+            problem(vec![Passive, Free, Free], vec![Driving]),
             "one of q̈, τ given per tree joint",
         ),
     ] {

@@ -382,6 +382,9 @@ impl DynamicsPlan {
                 }
             }
         }
+        if self.needs_kkt() {
+            self.zero_passive_rows(d);
+        }
         if g.loops.iter().any(closures::constrains_q) {
             self.total_loop_derivatives(&mut dws.closures, d)?;
         } else {

@@ -113,17 +113,26 @@ pub(super) fn constrains_q(l: &crate::loops::LoopVars) -> bool {
 impl DynamicsPlan {
     /// The problems whose derivatives are defined: exactly one of q̈, τ given at every tree
     /// joint and at a floating base's root (or both at the root of inverse dynamics with
-    /// contacts: its rows are then zero); redundant actuation (soft rows) and loop problems
+    /// contacts: its rows are then zero; or both at a tree joint of a loop problem with more
+    /// given accelerations than the mobility: its rows are zero); redundant actuation (soft rows) and loop problems
     /// with more given accelerations than the mobility on a fixed base only, without
     /// minimum-norm contact wrenches ([`super::min_norm`]).
     pub(super) fn check_derivative_problem(&self) -> Result<(), DynamicsError> {
         let g = &self.graph;
-        let exactly_one = |j: &crate::TreeJoint| j.qdd_known() != j.tau_known();
+        // A passive tree joint (q̈ and τ given) of a loop problem with surplus given
+        // accelerations: its q̈ follows the closure or is an input, its τ is held (min_norm.rs).
+        let surplus = g.loops.iter().any(constrains_q) && self.given_accelerations() > g.mobility;
+        let exactly_one = |j: &crate::TreeJoint| {
+            j.qdd_known() != j.tau_known() || (surplus && *j == crate::TreeJoint::Passive)
+        };
         let root_ok = g.base.is_none()
             || exactly_one(&g.problem.root)
             || (g.problem.root == crate::TreeJoint::Passive && g.contact_min_norm.is_some());
         let why = if !g.problem.joints.iter().all(exactly_one) || !root_ok {
-            Some("one of q̈, τ given per tree joint (the root joint's 6 entries included)")
+            Some(
+                "one of q̈, τ given per tree joint (the root joint's 6 entries included; both \
+                 only with more given accelerations than the loops' mobility)",
+            )
         } else if self.needs_kkt() && (g.base.is_some() || g.contact_min_norm.is_some()) {
             Some(
                 "a fixed base and no minimum-norm contact wrenches with redundant actuation or \

@@ -49,7 +49,10 @@
 //! `−A_j` in (5)_j, `−S A` in a closure; constant), so that the partial derivatives hold
 //! `q̈_I` and the known τ while `q̈_D` follows `G q̈ + Ġ q̇ = 0`; the total derivatives along
 //! `I` then follow as for every loop problem. The known columns of the surplus joints are
-//! zero. This needs every independent coordinate's q̈ given (`g − surplus = m`, else an error:
+//! zero. A **passive** tree joint (q̈ and τ given, e.g. `LoopProblem::inverse` with some joints
+//! not actuated) is allowed here: its τ is held (no column), its q̈ an input (independent) or
+//! surplus, and its rows are zero (nothing is solved at it). This needs every independent
+//! coordinate's q̈ given (`g − surplus = m`, else an error:
 //! choose the independent coordinates among them with
 //! [`super::DerivativeWorkspace::set_independent`]).
 //!
@@ -346,6 +349,25 @@ impl DynamicsPlan {
             }
         }
         Ok(&w.x)
+    }
+}
+
+impl DynamicsPlan {
+    /// Zeroes the rows of the passive tree joints (q̈ and τ given: nothing solved; their τ is
+    /// held, their q̈ an input or, when surplus, following the closure).
+    pub(super) fn zero_passive_rows(&self, d: &mut Derivatives) {
+        let ov = self.graph.robot.nv() - self.graph.robot.dof();
+        for (i, j) in self.graph.problem.joints.iter().enumerate() {
+            if *j == crate::TreeJoint::Passive {
+                for m in [
+                    &mut d.d_solved_d_q,
+                    &mut d.d_solved_d_qd,
+                    &mut d.d_solved_d_known,
+                ] {
+                    m.row_mut(ov + i).fill(0.0);
+                }
+            }
+        }
     }
 }
 

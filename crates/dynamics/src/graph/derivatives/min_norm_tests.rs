@@ -296,6 +296,49 @@ fn jumping_robot_redundant_inverse_every_ordering() {
     check_model("jumping robot inverse", &g, &h, (&ind, &[3, 4]), &states);
 }
 
+/// Passive tree joints (q̈ and τ = 0 given): the four-bar with only the crank actuated (jB, jD
+/// passive and surplus) and the five-bar with only its cranks jA, jE actuated (jB passive and
+/// independent, jD passive and surplus, jE surplus); the passive rows zero.
+#[test]
+fn passive_joints_every_ordering() {
+    let robot = Robot::from_file(reference_dir().join("models/fourbar.sdf")).unwrap();
+    let (g, h) = graphs(&robot, LoopProblem::inverse(&[true, false, false]), &[0]);
+    check_model(
+        "fourbar inverse, crank actuated",
+        &g,
+        &h,
+        (&[0], &[1, 2]),
+        &fourbar_states(),
+    );
+    let robot = Robot::from_file(fgdyn_testdata::models_dir().join("fivebar.sdf")).unwrap();
+    let states: Vec<State> = vec![
+        (
+            vec![0.05, 0.1],
+            vec![0.5, -0.3],
+            vec![0.3, -0.1],
+            vec![0.0; 4],
+        ),
+        (
+            vec![-0.1, 0.04],
+            vec![-0.8, 0.6],
+            vec![-0.4, 0.2],
+            vec![0.0; 4],
+        ),
+    ];
+    let (g, h) = graphs(
+        &robot,
+        LoopProblem::inverse(&[true, false, true, false]),
+        &[0, 1],
+    );
+    check_model(
+        "fivebar inverse, cranks actuated",
+        &g,
+        &h,
+        (&[0, 1], &[2, 3]),
+        &states,
+    );
+}
+
 /// The four-bar with the crank's q̈ and the loop joint's θ̈ given (surplus only, no redundancy).
 #[test]
 fn fourbar_surplus_loop_acceleration_every_ordering() {
