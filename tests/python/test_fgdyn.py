@@ -639,12 +639,11 @@ def test_loop_derivatives_fourbar():
     M, J): along the independent coordinate (the crank), the dependent columns zero; ∂q̈/∂τ is
     the constrained inverse inertia M⁻¹ − M⁻¹Jᵀ(J M⁻¹ Jᵀ)⁻¹ J M⁻¹; the q̇ column against central
     differences along the velocity closure (J dv = 0, dv[0] = 1: exact, the closure is linear
-    in v). Inverse dynamics of the loop: from the URDF with the closure file (only jA actuated:
-    passive joints, q̈ and τ both given) refused; from fourbar.sdf (no effort limits: every
-    joint actuated, the minimum-norm torques, the q̈ of jB, jD surplus) the derivatives of the
-    minimum-norm torques, the surplus q̈ following the closure: their known columns zero, the
-    crank's against central differences along consistent q̈ (at q̇ = 0, J q̈ = 0: q̈ = a ·
-    null(J) with null[0] = 1; linear in a)."""
+    in v). Inverse dynamics of the loop, the q̈ of jB, jD surplus (following the closure, their
+    known columns zero): from the URDF with the closure file only jA is actuated (jB, jD
+    passive: τ = 0 held, their rows zero); from fourbar.sdf (no effort limits) every joint is,
+    the minimum-norm torques. The crank's known column against central differences along
+    consistent q̈ (at q̇ = 0, J q̈ = 0: q̈ = a · null(J) with null[0] = 1; linear in a)."""
     ref = load_ref("fourbar")
     for robot, redundant in (
         (fgdyn.Robot.from_file(MODELS / "fourbar_tree.urdf", loops=MODELS / "fourbar_loop.json"), False),
@@ -665,10 +664,6 @@ def test_loop_derivatives_fourbar():
             err = np.max(np.abs(dv[:, 0] - fd)) / max(1.0, np.max(np.abs(fd)))
             assert err < 1e-6, f"d qdd / d qd_crank: {err:.3e}"
         z = np.zeros(robot.nv)
-        if not redundant:
-            with pytest.raises(fgdyn.SolveError, match="inverse_derivatives.*analytical derivatives"):
-                robot.inverse_derivatives(z, z, z)
-            continue
         for c in ref["cases"]:
             q, j = np.array(c["q"]), np.array(c["J"])
             null = np.linalg.svd(j)[2][-1]
@@ -676,6 +671,8 @@ def test_loop_derivatives_fourbar():
             a, h = 0.7, 1e-4
             dq, dv, dknown = robot.inverse_derivatives(q, z, a * null)
             assert np.all(dknown[:, 1:] == 0.0), dknown
+            if not redundant:
+                assert np.all(dq[1:] == 0.0) and np.all(dv[1:] == 0.0) and np.all(dknown[1:] == 0.0)
             fd = (robot.inverse(q, z, (a + h) * null) - robot.inverse(q, z, (a - h) * null)) / (2 * h)
             err = np.max(np.abs(dknown[:, 0] - fd)) / max(1.0, np.max(np.abs(fd)))
             assert err < 1e-8, f"d tau / d qdd_crank: {err:.3e}"
