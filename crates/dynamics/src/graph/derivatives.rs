@@ -66,8 +66,8 @@
 //! Rigid contacts leave every coordinate independent (they hold accelerations, not poses);
 //! loops between bodies turn the partial derivatives into total ones along the independent
 //! coordinates, the dependent ones following the closures ([`loop_total`]). Redundant actuation
-//! (soft rows) and loop problems with more given accelerations than the mobility return
-//! [`DynamicsError::Unsupported`].
+//! (soft rows) and loop problems with more given accelerations than the mobility are solved
+//! through the differentiated optimality system instead of the replay ([`min_norm`]).
 
 use super::{elim_err, get_vec6, BaseFill, DynamicsPlan, FillJoint, Input, Output, Workspace};
 use crate::{DynamicsError, Known};
@@ -80,6 +80,9 @@ use nalgebra::DMatrix;
 mod closure_tests;
 mod closures;
 mod loop_total;
+mod min_norm;
+#[cfg(test)]
+mod min_norm_tests;
 
 /// The Jacobians of one solve: row `i` is the solved value of entry `i` of `q̇` in `info` order
 /// (τ_i where q̈_i is known, q̈_i where τ_i is known), column `j` the input of entry `j`; `nv × nv`
@@ -372,11 +375,16 @@ impl DynamicsPlan {
         if !g.loops.is_empty() {
             self.add_closure_rhs(dws, input, out)?;
         }
-        let rws = &mut dws.rhs;
-        self.plan
-            .solve_rhs_into(&dws.ws.elim, rws)
-            .map_err(|e| elim_err(g, "derivatives", e))?;
-        let x = rws.solution();
+        let x = if self.needs_kkt() {
+            // Redundant actuation, surplus given accelerations: min_norm.rs.
+            self.solve_rhs_kkt(dws, d)?
+        } else {
+            let rws = &mut dws.rhs;
+            self.plan
+                .solve_rhs_into(&dws.ws.elim, rws)
+                .map_err(|e| elim_err(g, "derivatives", e))?;
+            rws.solution()
+        };
         self.read_loop_rows(x, d);
         let mut put_row = |row: usize, s: usize| {
             let src = &x[s * k..(s + 1) * k];
@@ -397,6 +405,9 @@ impl DynamicsPlan {
                     put_row(r, s + (r + ROOT_NV / 2) % ROOT_NV);
                 }
             }
+        }
+        if self.needs_kkt() {
+            self.zero_passive_rows(d);
         }
         if g.loops.iter().any(closures::constrains_q) {
             self.total_loop_derivatives(&mut dws.closures, d)?;
