@@ -261,7 +261,9 @@ impl DynamicsPlan {
         let mut pattern = PatternSink {
             written: vec![vec![false; 3 * nv]; self.graph.graph.num_factors()],
         };
-        if self.check_derivative_problem().is_ok() {
+        // The minimum-norm problems solve their own dense system (`min_norm.rs`), which reads
+        // every column of the right-hand sides: no pattern for them.
+        if self.check_derivative_problem().is_ok() && !self.needs_kkt() {
             self.fill_rhs(
                 &mut dws.sc,
                 &gravity_body,
