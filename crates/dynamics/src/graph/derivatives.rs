@@ -70,16 +70,20 @@
 //! [`DynamicsError::Unsupported`].
 
 use super::{elim_err, get_vec6, BaseFill, DynamicsPlan, FillJoint, Input, Output, Workspace};
-use crate::{DynamicsError, Known};
-use fgdyn_elim::{FactorId, RhsWorkspace};
+use crate::DynamicsError;
+use fgdyn_elim::RhsWorkspace;
 use fgdyn_model::floating::{self, ROOT_NQ, ROOT_NV};
-use fgdyn_spatial::{ad_mul, ad_transpose_mul, Pose, Twist, Vec3};
+use fgdyn_spatial::{Twist, Vec3};
 use nalgebra::DMatrix;
 
 #[cfg(test)]
 mod closure_tests;
 mod closures;
+mod fill;
 mod loop_total;
+mod pair;
+
+use fill::{FillScratch, PatternSink};
 
 /// The Jacobians of one solve: row `i` is the solved value of entry `i` of `q̇` in `info` order
 /// (τ_i where q̈_i is known, q̈_i where τ_i is known), column `j` the input of entry `j`; `nv × nv`
@@ -134,17 +138,6 @@ pub struct DerivativeWorkspace {
     closures: closures::ClosureWorkspace,
 }
 
-/// Per-body scratch of the right-hand-side fill.
-#[derive(Clone, Debug)]
-struct FillScratch {
-    parent_T_body: Vec<Pose>,
-    g_twist: Vec<Twist>,
-    accel_in: Vec<Twist>,
-    dtwist: Vec<Twist>,
-    dgravity: Vec<Twist>,
-    in_subtree: Vec<bool>,
-}
-
 /// The floating base's state in the fill: its layout, `V_0`, `V̇_0` and `γ_0`.
 type BaseState<'a> = (&'a BaseFill, Twist, Twist, Twist);
 
@@ -156,55 +149,11 @@ fn column(kind: usize, entry: usize) -> usize {
     3 * entry + kind
 }
 
-/// Where the right-hand-side fill writes: the right-hand sides themselves, or the recorder of
-/// their structural pattern (which columns of which factor are ever written), one code for
-/// both so that the pattern cannot disagree with the fill.
-trait RhsSink {
-    /// Adds the 6-vector `v` to column `c` of a 6-row factor.
-    fn add(&mut self, f: FactorId, c: usize, v: &Twist);
-    /// Sets entry `c` of a 1-row factor.
-    fn set(&mut self, f: FactorId, c: usize, v: f64);
-}
-
-impl RhsSink for RhsWorkspace {
-    #[inline(always)]
-    fn add(&mut self, f: FactorId, c: usize, v: &Twist) {
-        let k = self.cols();
-        add_col(self.rhs_mut(f), k, c, v);
-    }
-    #[inline(always)]
-    fn set(&mut self, f: FactorId, c: usize, v: f64) {
-        self.rhs_mut(f)[c] = v;
-    }
-}
-
-/// The structural pattern: `written[f][c]` for graph factor `f` and column `c`.
-struct PatternSink {
-    written: Vec<Vec<bool>>,
-}
-
-impl RhsSink for PatternSink {
-    fn add(&mut self, f: FactorId, c: usize, _: &Twist) {
-        self.written[f.0][c] = true;
-    }
-    fn set(&mut self, f: FactorId, c: usize, _: f64) {
-        self.written[f.0][c] = true;
-    }
-}
-
 impl DerivativeWorkspace {
     /// Multiply-adds of the multi-right-hand-side pass of one call (`3 nv` columns, structural
     /// zeros skipped).
     pub fn rhs_flops(&self) -> u64 {
         self.rhs.flops()
-    }
-}
-
-/// Adds the 6-vector `v` to column `c` of a row-major `6 × k` block.
-#[inline(always)]
-fn add_col(block: &mut [f64], k: usize, c: usize, v: &Twist) {
-    for r in 0..6 {
-        block[r * k + c] += v[r];
     }
 }
 
@@ -230,25 +179,19 @@ impl DynamicsPlan {
     /// skips the structural zeros.
     pub fn new_derivative_workspace(&self) -> DerivativeWorkspace {
         let (n, nv) = (self.graph.robot.dof(), self.graph.robot.nv());
+        let parents: Vec<Option<usize>> = self.layout.fill.iter().map(|f| f.parent).collect();
         let mut ws = self.new_workspace();
         ws.elim.set_keep_factors(true);
         let mut dws = DerivativeWorkspace {
             ws,
             rhs: self.plan.new_rhs_workspace(3 * nv),
-            sc: FillScratch {
-                parent_T_body: vec![Pose::identity(); n],
-                g_twist: vec![Twist::zeros(); n],
-                accel_in: vec![Twist::zeros(); n],
-                dtwist: vec![Twist::zeros(); n],
-                dgravity: vec![Twist::zeros(); n],
-                in_subtree: vec![false; n],
-            },
+            sc: FillScratch::new(&parents, self.graph.base.is_some()),
             closures: closures::ClosureWorkspace::default(),
         };
         // The closure buffers, sized once here (a call allocates nothing).
         self.shape_closure_workspace(&mut dws);
         // The pattern: the fill at rest (its writes depend on the structure only).
-        let (out, zeros) = (self.new_output(), vec![0.0; nv]);
+        let out = self.new_output();
         let gravity_body = vec![Vec3::zeros(); n];
         let base = self
             .layout
@@ -262,7 +205,6 @@ impl DynamicsPlan {
             self.fill_rhs(
                 &mut dws.sc,
                 &gravity_body,
-                &zeros,
                 &out,
                 base.as_ref(),
                 &mut pattern,
@@ -330,21 +272,12 @@ impl DynamicsPlan {
             }
         };
         let vdot_root = base.as_ref().map_or(input.base_accel, |b| b.2);
-        // Per body: the joint transform, G V, a = Ad V̇_p and γ = [0; g_i].
+        // Per body: the joint transform, G V, S = A q̇ and a = Ad V̇_p.
         let sc = &mut dws.sc;
-        for (i, f) in self.layout.fill.iter().enumerate() {
-            let t = robot.joint_transform(i, q[i]);
-            let vdot_parent = match f.parent {
-                Some(p) => out.twist_accel[p],
-                None => vdot_root,
-            };
-            sc.accel_in[i] = t.inv_act_twist(&vdot_parent);
-            sc.g_twist[i] = f.inertia.mul_twist(&out.twist[i]);
-            sc.parent_T_body[i] = t;
-        }
+        self.prepare_fill(sc, q, &input.qd[ov..], out, &vdot_root);
         let rws = &mut dws.rhs;
         rws.clear_rhs();
-        self.fill_rhs(sc, &dws.ws.gravity_body, input.qd, out, base.as_ref(), rws);
+        self.fill_rhs(sc, &dws.ws.gravity_body, out, base.as_ref(), rws);
         if !g.loops.is_empty() {
             self.add_closure_rhs(dws, input, out)?;
         }
@@ -392,154 +325,6 @@ impl DynamicsPlan {
             }
         }
         Ok(())
-    }
-
-    /// Writes the `3 nv` right-hand sides `∂b/∂θ − (∂A/∂θ) x` of every factor into `sink`
-    /// (module docs), from the solve's twists and wrenches in `out` and the per-body values in
-    /// `sc` (`parent_T_body`, `g_twist`, `accel_in`).
-    // Body indices address several per-body arrays at once.
-    #[allow(clippy::needless_range_loop)]
-    fn fill_rhs<S: RhsSink>(
-        &self,
-        sc: &mut FillScratch,
-        gravity_body: &[Vec3],
-        qd_all: &[f64],
-        out: &Output,
-        base: Option<&BaseState>,
-        rws: &mut S,
-    ) {
-        let g = &self.graph;
-        let robot = &g.robot;
-        let n = robot.dof();
-        let ov = if g.base.is_some() { ROOT_NV } else { 0 };
-        let qd = &qd_all[ov..];
-        let base_factor = g.base.as_ref().map(|b| b.factor);
-        for j in 0..n {
-            let fj = &self.layout.fill[j];
-            let axis = screw_axis(fj);
-            let gamma_j = gravity_twist(&gravity_body[j]);
-            // Columns of q_j and q̇_j, body by body over the subtree of j.
-            for pass in 0..2 {
-                let col = column(pass, ov + j);
-                for i in j..n {
-                    let f = &self.layout.fill[i];
-                    let inside = i == j || f.parent.is_some_and(|p| p >= j && sc.in_subtree[p]);
-                    sc.in_subtree[i] = inside;
-                    if !inside {
-                        continue;
-                    }
-                    let v = &out.twist[i];
-                    let (dv, dgamma) = if i == j {
-                        if pass == 0 {
-                            (ad_mul(v, &axis), ad_mul(&gamma_j, &axis))
-                        } else {
-                            (axis, Twist::zeros())
-                        }
-                    } else {
-                        let t = &sc.parent_T_body[i];
-                        let p = f.parent.unwrap_or(j);
-                        // γ does not depend on q̇ (pass 1: zero, never read).
-                        let dgamma = if pass == 0 {
-                            t.inv_act_twist(&sc.dgravity[p])
-                        } else {
-                            Twist::zeros()
-                        };
-                        (t.inv_act_twist(&sc.dtwist[p]), dgamma)
-                    };
-                    sc.dtwist[i] = dv;
-                    sc.dgravity[i] = dgamma;
-                    let s = screw_axis(f) * qd[i];
-                    // (5)
-                    let mut r5 = ad_mul(&dv, &s);
-                    if i == j {
-                        r5 += if pass == 0 {
-                            ad_mul(&sc.accel_in[j], &axis)
-                        } else {
-                            ad_mul(v, &axis)
-                        };
-                    }
-                    rws.add(g.accel_factor[i], col, &r5);
-                    // (6)
-                    let mut r6 = ad_transpose_mul(&dv, &sc.g_twist[i])
-                        + ad_transpose_mul(v, &f.inertia.mul_twist(&dv));
-                    if pass == 0 {
-                        r6 += f.inertia.mul_twist(&dgamma);
-                    }
-                    rws.add(g.wrench_factor[i], col, &r6);
-                }
-                if pass == 0 {
-                    // ∂Ad(T_{j,p})ᵀ/∂q_j F_j in the (6) of the parent (or of the floating base).
-                    let parent_factor = match fj.parent {
-                        Some(p) => Some(g.wrench_factor[p]),
-                        None => base_factor,
-                    };
-                    if let Some(pf) = parent_factor {
-                        let w = sc.parent_T_body[j]
-                            .act_wrench(&ad_transpose_mul(&axis, &out.wrench[j]));
-                        rws.add(pf, col, &w);
-                    }
-                }
-            }
-            // The column of the known value of joint j.
-            let col = column(2, ov + j);
-            match g.known[j] {
-                Known::Qdd => rws.add(g.accel_factor[j], col, &axis),
-                Known::Tau => rws.set(g.torque_factor[j], col, 1.0),
-            }
-        }
-        if let (Some((b, v0, _, gamma0)), Some(bf)) = (base, base_factor) {
-            let gv0 = b.inertia.mul_twist(v0);
-            // The root's q columns 3..6 (dω): dγ_0 = ad(γ_0) [dω; 0], dγ_i = Ad(T_{i,p}) dγ_p,
-            // (6) of every body += G_i dγ_i. The columns 0..3 (dv) are zero.
-            for a in 0..3 {
-                let col = column(0, ROOT_NV / 2 + a);
-                let mut xi = Twist::zeros();
-                xi[a] = 1.0;
-                let dgamma0 = ad_mul(gamma0, &xi);
-                rws.add(bf, col, &b.inertia.mul_twist(&dgamma0));
-                for (i, f) in self.layout.fill.iter().enumerate() {
-                    let dgamma_p = f.parent.map_or(dgamma0, |p| sc.dgravity[p]);
-                    let dgamma = sc.parent_T_body[i].inv_act_twist(&dgamma_p);
-                    sc.dgravity[i] = dgamma;
-                    rws.add(g.wrench_factor[i], col, &f.inertia.mul_twist(&dgamma));
-                }
-            }
-            for c in 0..ROOT_NV {
-                let mut unit = [0.0; ROOT_NV];
-                unit[c] = 1.0;
-                let e = floating::twist_from_v(&unit);
-                // The root's q̇ column c: dV_0 = e, dV_i = Ad(T_{i,p}) dV_p; (5) of every body
-                // += ad(dV_i) S_i, (6) of every body (the base's included) += ad(dV_i)ᵀ G_i V_i
-                // + ad(V_i)ᵀ G_i dV_i.
-                let col = column(1, c);
-                let r6 =
-                    ad_transpose_mul(&e, &gv0) + ad_transpose_mul(v0, &b.inertia.mul_twist(&e));
-                rws.add(bf, col, &r6);
-                for (i, f) in self.layout.fill.iter().enumerate() {
-                    let dv_p = f.parent.map_or(e, |p| sc.dtwist[p]);
-                    let dv = sc.parent_T_body[i].inv_act_twist(&dv_p);
-                    sc.dtwist[i] = dv;
-                    let v = &out.twist[i];
-                    let r5 = ad_mul(&dv, &(screw_axis(f) * qd[i]));
-                    rws.add(g.accel_factor[i], col, &r5);
-                    let r6 = ad_transpose_mul(&dv, &sc.g_twist[i])
-                        + ad_transpose_mul(v, &f.inertia.mul_twist(&dv));
-                    rws.add(g.wrench_factor[i], col, &r6);
-                }
-                // The root's known column c: q̈_root (V̇_0 = e: + Ad(T_{c,0}) e in the (5) of
-                // the base's children, − G_0 e in the base's (6)) or τ_root (F_0 = e).
-                let col = column(2, c);
-                if b.qdd_known {
-                    for &ch in &robot.base_children {
-                        let a = sc.parent_T_body[ch].inv_act_twist(&e);
-                        rws.add(g.accel_factor[ch], col, &a);
-                    }
-                    rws.add(bf, col, &(-b.inertia.mul_twist(&e)));
-                } else {
-                    rws.add(bf, col, &floating::wrench_from_tau(&unit));
-                }
-            }
-        }
     }
 
     /// Solves one state and returns it with its derivatives (allocating the buffers). See

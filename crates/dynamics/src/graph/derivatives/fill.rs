@@ -1,0 +1,353 @@
+//! The right-hand-side fill of the derivatives (the terms of [`super`]'s module docs), one
+//! visit of each body per column pair.
+//!
+//! The columns of `q_j` and `q̇_j` are filled together ([`super::pair`]: lane 0 the `q_j`
+//! column, lane 1 the `q̇_j` one): one walk of the subtree of joint `j` (its bodies listed once
+//! per workspace, parents before children) carries both derivative twists, `∂V_i/∂q_j` and
+//! `∂V_i/∂q̇_j`, down by `Ad(T_{i,p})` (4), and applies each body's linear maps to both at
+//! once: `∂V ↦ ad(∂V) S_i` in (5) and `∂V ↦ ad(∂V)ᵀ G_i V_i + ad(V_i)ᵀ G_i ∂V` in (6), the latter
+//! a dense 6×6 map built once per body and call ([`pair::velocity_map`]). The derivative of
+//! gravity has no angular part and needs no transport of its own: `∂γ_i/∂q_j = Ad(T_{i,j})
+//! ad(γ_j) A_j = ad(γ_i) ∂V_i/∂q̇_j = [0; g_i × ∂ω_i/∂q̇_j]` (`γ = [0; g]`, `Ad ad(x) y =
+//! ad(Ad x) Ad y`), entering (6) as `G_i [0; a] = [h × a; m a]` (`h = m c`, [`OriginInertia`]).
+//! Everything per body but not per column (`T_{p,i}`, `G_i V_i`, `S_i`, `Ad(T_{i,p}) V̇_p`, the
+//! map) is computed once per call ([`DynamicsPlan::prepare_fill`]), and each pair is written
+//! once into its strided block, the `q_j` and `q̇_j` columns adjacent ([`super::column`]).
+//!
+//! The floating base's columns (its 3 rotational q columns and 6 q̇ columns) are filled in one
+//! pass over the bodies, each body carrying the 6 transported unit twists and the 3 gravity
+//! derivatives.
+
+use super::pair::{self, ad_of_pair_mul, inv_act, map_mul, pair6, Map6, Pair6};
+use super::{column, screw_axis, BaseState};
+use crate::graph::{DynamicsPlan, Output};
+use crate::Known;
+use fgdyn_elim::{FactorId, RhsWorkspace};
+use fgdyn_model::floating::{self, ROOT_NV};
+use fgdyn_spatial::{ad_mul, ad_transpose_mul, OriginInertia, Pose, Twist, Vec3, Wrench};
+
+/// Where the right-hand-side fill writes: the right-hand sides themselves, or the recorder of
+/// their structural pattern (which columns of which factor are ever written), one code for
+/// both so that the pattern cannot disagree with the fill.
+pub(super) trait RhsSink {
+    /// Adds the 6-vector `v` to column `c` of a 6-row factor.
+    fn add(&mut self, f: FactorId, c: usize, v: &Twist);
+    /// Adds the pair 6-vector `v` (lanes: columns `c` and `c + 1`) to a 6-row factor.
+    fn add_pair(&mut self, f: FactorId, c: usize, v: &Pair6);
+    /// Sets entry `c` of a 1-row factor.
+    fn set(&mut self, f: FactorId, c: usize, v: f64);
+}
+
+impl RhsSink for RhsWorkspace {
+    #[inline(always)]
+    fn add(&mut self, f: FactorId, c: usize, v: &Twist) {
+        let k = self.cols();
+        let block = self.rhs_mut(f);
+        for (r, x) in v.iter().enumerate() {
+            if let Some(e) = block.get_mut(r * k + c) {
+                *e += x;
+            }
+        }
+    }
+    #[inline(always)]
+    fn add_pair(&mut self, f: FactorId, c: usize, v: &Pair6) {
+        let k = self.cols();
+        let block = self.rhs_mut(f);
+        for (r, [x0, x1]) in v.iter().enumerate() {
+            let o = r * k + c;
+            if let Some([e0, e1]) = block.get_mut(o..o + 2) {
+                *e0 += x0;
+                *e1 += x1;
+            }
+        }
+    }
+    #[inline(always)]
+    fn set(&mut self, f: FactorId, c: usize, v: f64) {
+        if let Some(e) = self.rhs_mut(f).get_mut(c) {
+            *e = v;
+        }
+    }
+}
+
+/// The structural pattern: `written[f][c]` for graph factor `f` and column `c`.
+pub(super) struct PatternSink {
+    pub(super) written: Vec<Vec<bool>>,
+}
+
+impl PatternSink {
+    fn mark(&mut self, f: FactorId, c: usize) {
+        if let Some(w) = self.written.get_mut(f.0).and_then(|row| row.get_mut(c)) {
+            *w = true;
+        }
+    }
+}
+
+impl RhsSink for PatternSink {
+    fn add(&mut self, f: FactorId, c: usize, _: &Twist) {
+        self.mark(f, c);
+    }
+    fn add_pair(&mut self, f: FactorId, c: usize, _: &Pair6) {
+        self.mark(f, c);
+        self.mark(f, c + 1);
+    }
+    fn set(&mut self, f: FactorId, c: usize, _: f64) {
+        self.mark(f, c);
+    }
+}
+
+/// Per-body scratch of the right-hand-side fill.
+#[derive(Clone, Debug)]
+pub(super) struct FillScratch {
+    /// `T_{p,i}(q_i)` of every joint (the closure terms read it too).
+    pub(super) parent_T_body: Vec<Pose>,
+    /// `G_i V_i`.
+    g_twist: Vec<Twist>,
+    /// `a_i = Ad(T_{i,p}) V̇_p` (the base acceleration at a root).
+    accel_in: Vec<Twist>,
+    /// `S_i = A_i q̇_i`.
+    joint_twist: Vec<Twist>,
+    /// The map `∂V ↦ ad(∂V)ᵀ G_i V_i + ad(V_i)ᵀ G_i ∂V` ([`pair::velocity_map`]).
+    velocity_map: Vec<Map6>,
+    /// `∂V_i/∂q_j` and `∂V_i/∂q̇_j` of the current joint `j` (lanes 0 and 1).
+    dtwist: Vec<Pair6>,
+    /// The subtree of joint `j` (`j` first, parents before children) is
+    /// `subtree[subtree_start[j]..subtree_start[j + 1]]`.
+    subtree: Vec<usize>,
+    subtree_start: Vec<usize>,
+    /// With a floating base: `∂V_i` of the root's 6 q̇ columns and `a_i` of its 3 rotational
+    /// q columns (empty otherwise).
+    root_dtwist: Vec<[Twist; ROOT_NV]>,
+    root_dgravity: Vec<[Vec3; 3]>,
+}
+
+impl FillScratch {
+    /// Buffers for `parents` (`parents[i]` the parent body of body `i`, smaller than `i`), and
+    /// the floating base's columns if `floating`.
+    pub(super) fn new(parents: &[Option<usize>], floating: bool) -> FillScratch {
+        let n = parents.len();
+        let mut subtree = Vec::new();
+        let mut subtree_start = Vec::with_capacity(n + 1);
+        let mut inside = vec![false; n];
+        for j in 0..n {
+            subtree_start.push(subtree.len());
+            for i in j..n {
+                inside[i] = i == j || parents[i].is_some_and(|p| p >= j && inside[p]);
+                if inside[i] {
+                    subtree.push(i);
+                }
+            }
+        }
+        subtree_start.push(subtree.len());
+        let nr = if floating { n } else { 0 };
+        FillScratch {
+            parent_T_body: vec![Pose::identity(); n],
+            g_twist: vec![Twist::zeros(); n],
+            accel_in: vec![Twist::zeros(); n],
+            joint_twist: vec![Twist::zeros(); n],
+            velocity_map: vec![[[0.0; 6]; 6]; n],
+            dtwist: vec![[[0.0; 2]; 6]; n],
+            subtree,
+            subtree_start,
+            root_dtwist: vec![[Twist::zeros(); ROOT_NV]; nr],
+            root_dgravity: vec![[Vec3::zeros(); 3]; nr],
+        }
+    }
+}
+
+/// `G [0; a] = [h × a; m a]`: the inertia times a linear acceleration (`G_i ∂γ_i` in (6)).
+#[inline(always)]
+fn inertia_linear(gi: &OriginInertia, a: &Vec3) -> Wrench {
+    let m = gi.h.cross(a);
+    Wrench::new(m.x, m.y, m.z, gi.mass * a.x, gi.mass * a.y, gi.mass * a.z)
+}
+
+/// `ad(∂V)ᵀ G V + ad(V)ᵀ G ∂V`: the velocity terms of the derivative of (6), from `gv = G V`.
+#[inline(always)]
+fn wrench_velocity_term(gi: &OriginInertia, v: &Twist, gv: &Wrench, dv: &Twist) -> Wrench {
+    ad_transpose_mul(dv, gv) + ad_transpose_mul(v, &gi.mul_twist(dv))
+}
+
+/// `Ad(T_{i,p}) [0; a] = [0; Rᵀ a]` for `t = T_{p,i} = (R, p)`: the transport of a linear part.
+#[inline(always)]
+fn transport_linear(t: &Pose, a: &Vec3) -> Vec3 {
+    t.rot.tr_mul(a)
+}
+
+impl DynamicsPlan {
+    /// The per-body values of the fill that do not depend on the column: `T_{p,i}(q_i)`,
+    /// `G_i V_i`, `S_i = A_i q̇_i` and `a_i = Ad(T_{i,p}) V̇_p` (`vdot_root` at a root), from
+    /// the solve's twists and accelerations in `out`.
+    pub(super) fn prepare_fill(
+        &self,
+        sc: &mut FillScratch,
+        q: &[f64],
+        qd: &[f64],
+        out: &Output,
+        vdot_root: &Twist,
+    ) {
+        let robot = &self.graph.robot;
+        for (i, f) in self.layout.fill.iter().enumerate() {
+            let (Some(&qi), Some(&qdi)) = (q.get(i), qd.get(i)) else {
+                continue;
+            };
+            let t = robot.joint_transform(i, qi);
+            let vdot_parent = match f.parent {
+                Some(p) => &out.twist_accel[p],
+                None => vdot_root,
+            };
+            sc.accel_in[i] = t.inv_act_twist(vdot_parent);
+            sc.g_twist[i] = f.inertia.mul_twist(&out.twist[i]);
+            sc.velocity_map[i] = pair::velocity_map(&f.inertia, &out.twist[i], &sc.g_twist[i]);
+            sc.joint_twist[i] = screw_axis(f) * qdi;
+            sc.parent_T_body[i] = t;
+        }
+    }
+
+    /// Writes the `3 nv` right-hand sides `∂b/∂θ − (∂A/∂θ) x` of every tree factor into `sink`
+    /// (module docs of [`super`]), from the solve's twists and wrenches in `out` and the
+    /// per-body values in `sc` ([`DynamicsPlan::prepare_fill`]); `gravity_body[i] = g_i`.
+    pub(super) fn fill_rhs<S: RhsSink>(
+        &self,
+        sc: &mut FillScratch,
+        gravity_body: &[Vec3],
+        out: &Output,
+        base: Option<&BaseState>,
+        rws: &mut S,
+    ) {
+        let g = &self.graph;
+        let fill = &self.layout.fill;
+        let ov = if g.base.is_some() { ROOT_NV } else { 0 };
+        let base_factor = g.base.as_ref().map(|b| b.factor);
+        for (j, fj) in fill.iter().enumerate() {
+            let axis = screw_axis(fj);
+            // The columns of q_j and q̇_j (adjacent).
+            let cq = column(0, ov + j);
+            // At body j: ∂V_j/∂q_j = ad(V_j) A_j, ∂V_j/∂q̇_j = A_j, ∂γ_j/∂q_j = [0; g_j × A_ω].
+            let w_q = ad_mul(&out.twist[j], &axis);
+            let start = pair6(&w_q, &axis);
+            // (5) at i = j: ad(a_j) A_j (q_j) and ad(V_j) A_j (q̇_j).
+            let r5_j = pair6(&ad_mul(&sc.accel_in[j], &axis), &w_q);
+            let range = sc.subtree_start[j]..sc.subtree_start[j + 1];
+            for &i in &sc.subtree[range] {
+                let f = &fill[i];
+                let d = match f.parent {
+                    // (4) below joint j: ∂V_i = Ad(T_{i,p}) ∂V_p.
+                    Some(p) if i != j => inv_act(&sc.parent_T_body[i], &sc.dtwist[p]),
+                    _ => start,
+                };
+                sc.dtwist[i] = d;
+                // ∂γ_i/∂q_j = Ad(T_{i,j}) ad(γ_j) A_j = ad(γ_i) ∂V_i/∂q̇_j = [0; g_i × ∂ω_i/∂q̇_j].
+                let dg = gravity_body[i].cross(&Vec3::new(d[0][1], d[1][1], d[2][1]));
+                // (5): ad(∂V_i) S_i (+ r5_j at i = j).
+                let mut r5 = ad_of_pair_mul(&d, &sc.joint_twist[i]);
+                if i == j {
+                    for (x, y) in r5.iter_mut().zip(r5_j.iter()) {
+                        x[0] += y[0];
+                        x[1] += y[1];
+                    }
+                }
+                rws.add_pair(g.accel_factor[i], cq, &r5);
+                // (6): ad(∂V_i)ᵀ G_i V_i + ad(V_i)ᵀ G_i ∂V_i, + G_i ∂γ_i for q_j.
+                let mut r6 = map_mul(&sc.velocity_map[i], &d);
+                let gl = inertia_linear(&f.inertia, &dg);
+                for (x, y) in r6.iter_mut().zip(gl.iter()) {
+                    x[0] += y;
+                }
+                rws.add_pair(g.wrench_factor[i], cq, &r6);
+            }
+            // ∂Ad(T_{j,p})ᵀ/∂q_j F_j in the (6) of the parent (or of the floating base).
+            let parent_factor = match fj.parent {
+                Some(p) => Some(g.wrench_factor[p]),
+                None => base_factor,
+            };
+            if let Some(pf) = parent_factor {
+                let w = sc.parent_T_body[j].act_wrench(&ad_transpose_mul(&axis, &out.wrench[j]));
+                rws.add(pf, cq, &w);
+            }
+            // The column of the known value of joint j: A_j in (5) or 1 in (7).
+            let col = column(2, ov + j);
+            match g.known[j] {
+                Known::Qdd => rws.add(g.accel_factor[j], col, &axis),
+                Known::Tau => rws.set(g.torque_factor[j], col, 1.0),
+            }
+        }
+        if let (Some(b), Some(bf)) = (base, base_factor) {
+            self.fill_root_rhs(sc, out, b, bf, rws);
+        }
+    }
+
+    /// The floating base's columns (module docs of [`super`]): its rotational q columns
+    /// `dω_a` (`∂γ_0 = [0; g_0 × e_a]`, `∂γ_i = Ad(T_{i,p}) ∂γ_p`, `G_i ∂γ_i` in every (6)), its
+    /// q̇ columns (`∂V_0 = e_c`, `∂V_i = Ad(T_{i,p}) ∂V_p`, the velocity terms of (5) and (6))
+    /// and its known columns, all bodies visited once.
+    fn fill_root_rhs<S: RhsSink>(
+        &self,
+        sc: &mut FillScratch,
+        out: &Output,
+        (b, v0, _, gamma0): &BaseState,
+        bf: FactorId,
+        rws: &mut S,
+    ) {
+        let g = &self.graph;
+        let robot = &g.robot;
+        let units: [Twist; ROOT_NV] = std::array::from_fn(|c| {
+            let mut unit = [0.0; ROOT_NV];
+            unit[c] = 1.0;
+            floating::twist_from_v(&unit)
+        });
+        // dγ_0 = ad(γ_0) [e_a; 0] = [0; g_0 × e_a].
+        let g0 = Vec3::new(gamma0[3], gamma0[4], gamma0[5]);
+        let dg0: [Vec3; 3] = std::array::from_fn(|a| g0.cross(&Vec3::ith(a, 1.0)));
+        for (a, dg) in dg0.iter().enumerate() {
+            rws.add(
+                bf,
+                column(0, ROOT_NV / 2 + a),
+                &inertia_linear(&b.inertia, dg),
+            );
+        }
+        let gv0 = b.inertia.mul_twist(v0);
+        for (c, e) in units.iter().enumerate() {
+            rws.add(
+                bf,
+                column(1, c),
+                &wrench_velocity_term(&b.inertia, v0, &gv0, e),
+            );
+            // The root's known column c: q̈_root (V̇_0 = e: + Ad(T_{c,0}) e in the (5) of the
+            // base's children, − G_0 e in the base's (6)) or τ_root (F_0 = e).
+            let col = column(2, c);
+            if b.qdd_known {
+                for &ch in &robot.base_children {
+                    let a = sc.parent_T_body[ch].inv_act_twist(e);
+                    rws.add(g.accel_factor[ch], col, &a);
+                }
+                rws.add(bf, col, &(-b.inertia.mul_twist(e)));
+            } else {
+                let mut unit = [0.0; ROOT_NV];
+                unit[c] = 1.0;
+                rws.add(bf, col, &floating::wrench_from_tau(&unit));
+            }
+        }
+        for (i, f) in self.layout.fill.iter().enumerate() {
+            let t = &sc.parent_T_body[i];
+            let (dv_p, dg_p) = match f.parent {
+                Some(p) => (&sc.root_dtwist[p], &sc.root_dgravity[p]),
+                None => (&units, &dg0),
+            };
+            let dv: [Twist; ROOT_NV] = std::array::from_fn(|c| t.inv_act_twist(&dv_p[c]));
+            let dg: [Vec3; 3] = std::array::from_fn(|a| transport_linear(t, &dg_p[a]));
+            let (v, gv, s) = (&out.twist[i], &sc.g_twist[i], &sc.joint_twist[i]);
+            for (a, dga) in dg.iter().enumerate() {
+                let col = column(0, ROOT_NV / 2 + a);
+                rws.add(g.wrench_factor[i], col, &inertia_linear(&f.inertia, dga));
+            }
+            for (c, dvc) in dv.iter().enumerate() {
+                let col = column(1, c);
+                rws.add(g.accel_factor[i], col, &ad_mul(dvc, s));
+                let r6 = wrench_velocity_term(&f.inertia, v, gv, dvc);
+                rws.add(g.wrench_factor[i], col, &r6);
+            }
+            sc.root_dtwist[i] = dv;
+            sc.root_dgravity[i] = dg;
+        }
+    }
+}

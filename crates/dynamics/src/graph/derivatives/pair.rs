@@ -1,0 +1,190 @@
+//! Two right-hand-side columns side by side: the derivatives with respect to `q_j` (lane 0) and
+//! `q̇_j` (lane 1) of one body's quantities, which the fill computes with the same linear maps
+//! of the body ([`super::fill`]). Each operation works on both lanes at once (one 2-wide
+//! instruction), and a 6-vector of pairs is exactly the two adjacent columns of a 6-row
+//! right-hand-side block (`column(0, e)`, `column(1, e)`).
+
+use fgdyn_spatial::{skew, Mat3, OriginInertia, Pose, Twist, Vec3, Wrench};
+
+/// One entry of the `q_j` and the `q̇_j` column.
+pub(super) type Pair = [f64; 2];
+/// A 3-vector of pairs.
+pub(super) type Pair3 = [Pair; 3];
+/// A 6-vector (twist `[ω; v]` or wrench `[m; f]`) of pairs: rows of two adjacent columns.
+pub(super) type Pair6 = [Pair; 6];
+
+#[inline(always)]
+fn add(a: Pair, b: Pair) -> Pair {
+    [a[0] + b[0], a[1] + b[1]]
+}
+#[inline(always)]
+fn sub(a: Pair, b: Pair) -> Pair {
+    [a[0] - b[0], a[1] - b[1]]
+}
+#[inline(always)]
+fn scale(c: f64, a: Pair) -> Pair {
+    [c * a[0], c * a[1]]
+}
+
+/// The pair of two 6-vectors: lane 0 from `a`, lane 1 from `b`.
+#[inline(always)]
+pub(super) fn pair6(a: &Twist, b: &Twist) -> Pair6 {
+    std::array::from_fn(|r| [a[r], b[r]])
+}
+
+/// `c × x` for a constant `c`.
+#[inline(always)]
+fn cross(c: &Vec3, x: &Pair3) -> Pair3 {
+    [
+        sub(scale(c.y, x[2]), scale(c.z, x[1])),
+        sub(scale(c.z, x[0]), scale(c.x, x[2])),
+        sub(scale(c.x, x[1]), scale(c.y, x[0])),
+    ]
+}
+
+/// `Mᵀ x`.
+#[inline(always)]
+fn tr_mul(m: &Mat3, x: &Pair3) -> Pair3 {
+    std::array::from_fn(|a| {
+        add(
+            add(scale(m[(0, a)], x[0]), scale(m[(1, a)], x[1])),
+            scale(m[(2, a)], x[2]),
+        )
+    })
+}
+
+#[inline(always)]
+fn split(x: &Pair6) -> (Pair3, Pair3) {
+    ([x[0], x[1], x[2]], [x[3], x[4], x[5]])
+}
+
+#[inline(always)]
+fn join(a: &Pair3, l: &Pair3) -> Pair6 {
+    [a[0], a[1], a[2], l[0], l[1], l[2]]
+}
+
+/// `Ad(T_{i,p}) X = [Rᵀ ω; Rᵀ (v − p × ω)]` for `t = T_{p,i} = (R, p)` (twists, eq. 4).
+#[inline(always)]
+pub(super) fn inv_act(t: &Pose, x: &Pair6) -> Pair6 {
+    let (w, l) = split(x);
+    let pw = cross(&t.trans, &w);
+    let u = [sub(l[0], pw[0]), sub(l[1], pw[1]), sub(l[2], pw[2])];
+    join(&tr_mul(&t.rot, &w), &tr_mul(&t.rot, &u))
+}
+
+/// `ad(X) S = −ad(S) X = [−s_ω × ω; −s_ω × v − s_v × ω]` for a constant twist `S`
+/// (the `ad(∂V_i) S_i` term of (5)).
+#[inline(always)]
+pub(super) fn ad_of_pair_mul(x: &Pair6, s: &Twist) -> Pair6 {
+    let (sw, sv) = (Vec3::new(s[0], s[1], s[2]), Vec3::new(s[3], s[4], s[5]));
+    let (w, l) = split(x);
+    let a = cross(&sw, &w);
+    let b = cross(&sw, &l);
+    let c = cross(&sv, &w);
+    let neg = |p: Pair| [-p[0], -p[1]];
+    [
+        neg(a[0]),
+        neg(a[1]),
+        neg(a[2]),
+        neg(add(b[0], c[0])),
+        neg(add(b[1], c[1])),
+        neg(add(b[2], c[2])),
+    ]
+}
+
+/// A dense 6×6 map, row-major.
+pub(super) type Map6 = [[f64; 6]; 6];
+
+/// `M X`.
+#[inline(always)]
+pub(super) fn map_mul(m: &Map6, x: &Pair6) -> Pair6 {
+    std::array::from_fn(|r| {
+        let row = &m[r];
+        let a = add(scale(row[0], x[0]), scale(row[1], x[1]));
+        let b = add(scale(row[2], x[2]), scale(row[3], x[3]));
+        let c = add(scale(row[4], x[4]), scale(row[5], x[5]));
+        add(add(a, b), c)
+    })
+}
+
+/// The map `∂V ↦ ad(∂V)ᵀ G V + ad(V)ᵀ G ∂V` of the velocity terms of the derivative of (6),
+/// for `G` and `V = [ω; v]` of one body and its momentum `G V = [μ; p]`: with
+/// `ad(V)ᵀ = [−[ω] −[v]; 0 −[ω]]`, `G = [I_o [h]; −[h] m]` and `[a][b] = b aᵀ − (a·b) 1`,
+///
+/// `ad(∂V)ᵀ G V = [[μ] [p]; [p] 0] ∂V` and
+/// `ad(V)ᵀ G = [−[ω] I_o + h vᵀ − (v·h) 1, −h ωᵀ + (ω·h) 1 − m [v]; h ωᵀ − (ω·h) 1, −m [ω]]`.
+pub(super) fn velocity_map(gi: &OriginInertia, v: &Twist, gv: &Wrench) -> Map6 {
+    let (w, l) = (Vec3::new(v[0], v[1], v[2]), Vec3::new(v[3], v[4], v[5]));
+    let (mu, p) = (
+        Vec3::new(gv[0], gv[1], gv[2]),
+        Vec3::new(gv[3], gv[4], gv[5]),
+    );
+    let (smu, sp, sw, sl) = (skew(&mu), skew(&p), skew(&w), skew(&l));
+    let h = &gi.h;
+    // [ω] I_o, column by column.
+    let wio: [Vec3; 3] = std::array::from_fn(|c| w.cross(&gi.io.column(c).into_owned()));
+    let (lh, wh) = (l.dot(h), w.dot(h));
+    let mut m = [[0.0; 6]; 6];
+    for r in 0..3 {
+        for c in 0..3 {
+            let hw = h[r] * w[c];
+            m[r][c] = smu[(r, c)] - wio[c][r] + h[r] * l[c];
+            m[r][c + 3] = sp[(r, c)] - hw - gi.mass * sl[(r, c)];
+            m[r + 3][c] = sp[(r, c)] + hw;
+            m[r + 3][c + 3] = -gi.mass * sw[(r, c)];
+        }
+        m[r][r] -= lh;
+        m[r][r + 3] += wh;
+        m[r + 3][r] -= wh;
+    }
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fgdyn_spatial::{ad_mul, ad_transpose_mul, Inertia};
+
+    fn twist(s: f64) -> Twist {
+        Twist::from_fn(|r, _| (s * (r as f64 + 1.0)).sin())
+    }
+
+    #[test]
+    fn pair_maps_match_the_structured_forms() {
+        let gi = OriginInertia::from_inertia(&Inertia::new(
+            2.5,
+            Vec3::new(0.1, -0.2, 0.3),
+            Mat3::new(0.3, 0.01, 0.02, 0.01, 0.4, 0.03, 0.02, 0.03, 0.5),
+        ));
+        let (v, x0, x1, s) = (twist(0.7), twist(1.3), twist(-0.4), twist(2.1));
+        let gv = gi.mul_twist(&v);
+        let t = Pose::from_xyz_rpy(Vec3::new(0.3, -0.1, 0.2), Vec3::new(0.4, -0.7, 1.1));
+        let x = pair6(&x0, &x1);
+        let m = velocity_map(&gi, &v, &gv);
+        let checks: [(Pair6, [Twist; 2]); 3] = [
+            (
+                inv_act(&t, &x),
+                [t.inv_act_twist(&x0), t.inv_act_twist(&x1)],
+            ),
+            (ad_of_pair_mul(&x, &s), [ad_mul(&x0, &s), ad_mul(&x1, &s)]),
+            (
+                map_mul(&m, &x),
+                [x0, x1]
+                    .map(|d| ad_transpose_mul(&d, &gv) + ad_transpose_mul(&v, &gi.mul_twist(&d))),
+            ),
+        ];
+        for (got, want) in checks {
+            for lane in 0..2 {
+                for r in 0..6 {
+                    let e = (got[r][lane] - want[lane][r]).abs();
+                    assert!(
+                        e < 1e-12,
+                        "lane {lane} row {r}: {} vs {}",
+                        got[r][lane],
+                        want[lane][r]
+                    );
+                }
+            }
+        }
+    }
+}
