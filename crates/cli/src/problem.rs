@@ -402,14 +402,21 @@ pub fn graph_of(
 }
 
 /// The loop problem of the picture and plan commands from their `--problem`/`--known-*`
-/// choice: inverse dynamics actuates the joints whose effort limit is not 0 (the others are
-/// passive); otherwise a joint with q̈ known is actuated and one with τ known is free.
+/// choice (`known` in info order, a floating base's root joint first): inverse dynamics
+/// actuates the joints whose effort limit is not 0 (the others are passive; a floating root's
+/// q̈ given, its wrench solved); otherwise a joint with q̈ known is actuated and one with τ
+/// known is free, the root joint's choice as `DynamicsGraph::new` reads it.
 pub fn loop_problem(robot: &Robot, known: &[Known]) -> LoopProblem {
     if known.iter().all(|&k| k == Known::Qdd) {
         return LoopProblem::inverse_from_limits(robot);
     }
     // Loop joints free, τ = 0 (passive).
-    LoopProblem::from_known(known)
+    let root = usize::from(robot.floating_base.is_some()).min(known.len());
+    let mut problem = LoopProblem::from_known(&known[root..]);
+    if let Some(&k) = known[..root].first() {
+        problem.root = LoopProblem::from_known(&[k]).joints[0];
+    }
+    problem
 }
 
 /// The graph of a case with contacts, `known` per joint in info order (a floating root first):

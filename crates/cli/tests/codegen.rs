@@ -308,3 +308,55 @@ fn codegen_contacts_adds_the_contact_wrenches_and_refuses_the_world_frame() {
     assert!(run.stdout.contains("double *contacts)"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A floating base with loops: `fgdyn --floating-base codegen fourbar_tree.urdf --loops
+/// fourbar_loop.json` generates the fourbar's loop between two bodies with the root pose in `q`
+/// (forward, hybrid and inverse dynamics); a loop description whose side is the root link
+/// (which moves with a floating base: no side on no body reaches the world from a file) is
+/// refused with the graph's reason.
+#[test]
+fn codegen_floating_base_with_loops_generates_and_refuses_loops_to_the_base() {
+    let dir = fresh_dir("codegen-floating-loops");
+    let models = reference_dir().join("models");
+    let tree = models.join("fourbar_tree.urdf");
+    let tree = tree.to_string_lossy();
+    let codegen = |loops: &str, problem: &[&str]| {
+        let args = ["--floating-base", "codegen", &*tree, "--loops", loops];
+        let tail = ["--lang", "c", "-o", "-"];
+        fgdyn(&[&args[..], problem, &tail].concat(), "")
+    };
+    let loops = models.join("fourbar_loop.json");
+    let loops = loops.to_string_lossy();
+    for problem in [
+        &["--problem", "forward"][..],
+        &["--problem", "hybrid", "--known-qdd", "jA"],
+        &["--problem", "inverse"],
+    ] {
+        let run = codegen(&loops, problem);
+        assert_eq!(run.code, 0, "{problem:?}: {}", run.stderr);
+        for line in [
+            "#define FGDYN_NQ 10",
+            "#define FGDYN_NV 9",
+            "#define FGDYN_NL 7",
+        ] {
+            assert!(run.stdout.contains(line), "{problem:?}: {line}");
+        }
+        assert!(run.stdout.contains("closed loops"), "{problem:?}");
+    }
+    // A pin from the root link "ground" onto the crank at jA's axis (coincident at q = 0).
+    let pin = dir.join("pin.json");
+    std::fs::write(
+        &pin,
+        r#"{"closure": {"name": "pin", "type": "revolute_y", "body1": "ground",
+            "point1": [0, 0, 0], "body2": "crank", "point2": [0, 0, 0]}}"#,
+    )
+    .unwrap();
+    let run = codegen(&pin.to_string_lossy(), &["--problem", "forward"]);
+    assert_eq!(run.code, 1, "{}", run.stdout);
+    assert!(
+        run.stderr.contains("pin") && run.stderr.contains("floating base"),
+        "{}",
+        run.stderr
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

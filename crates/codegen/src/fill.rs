@@ -275,6 +275,9 @@ pub struct Filled {
     pub gravity_body: Vec<V3>,
     /// Every body's pose in the base frame (the world for a fixed base), `(0_R_i, 0_p_i)`.
     pub base_pose: Vec<(M3, V3)>,
+    /// `g_0`: the world's gravity in the base frame (`R_0ᵀ g` of a floating base, `g` itself
+    /// for a fixed base).
+    pub gravity_base: V3,
     /// `[0; g_0]` (as `[ω; v]`) to add to the solved `Vdot[0]` (see the module docs); zero
     /// without a floating base or where its q̈ is given.
     pub base_shift: [E; 6],
@@ -288,10 +291,10 @@ fn twist_input(t: &mut Tape, inp: Input, at: usize) -> (V3, V3) {
     (w, v)
 }
 
-/// `g_0 = R_0ᵀ g` with `R_0` the rotation of the root quaternion `q[3..7] = (x, y, z, w)`
+/// `R_0 = world_R_base`, the rotation of the root quaternion `q[3..7] = (x, y, z, w)`
 /// normalised (`s = 2 / |q|²` in the unit-quaternion formula, as `rot_from_unit_quat` of the
-/// normalised one).
-fn base_gravity(t: &mut Tape, gravity: &Vec3) -> V3 {
+/// normalised one). The tape is hash-consed: every caller shares the same nodes.
+pub(crate) fn root_rotation(t: &mut Tape) -> M3 {
     let [x, y, z, w] = [3, 4, 5, 6].map(|k| t.input(Input::Q, k));
     let sq = [x, y, z, w].map(|a| t.mul(a, a));
     let n2 = t.dot(&[E::C(1.0); 4], &sq);
@@ -308,11 +311,27 @@ fn base_gravity(t: &mut Tape, gravity: &Vec3) -> V3 {
         let ab = t.add(a, b);
         t.sub(E::C(1.0), ab)
     };
-    let r = [
+    [
         [one_minus(t, yy, zz), t.sub(xy, zw), t.add(xz, yw)],
         [t.add(xy, zw), one_minus(t, xx, zz), t.sub(yz, xw)],
         [t.sub(xz, yw), t.add(yz, xw), one_minus(t, xx, yy)],
-    ];
+    ]
+}
+
+/// `0_T_w = (w_T_0)⁻¹ = (R_0ᵀ, −R_0ᵀ p_0)`: the world's pose in the base frame of a floating
+/// base, from the root position `p_0 = q[0..3]` and [`root_rotation`] (what a loop joint with
+/// a world side needs: the other side's pose is in the base frame).
+pub(crate) fn world_in_base(t: &mut Tape) -> (M3, V3) {
+    let r0 = root_rotation(t);
+    let p0 = [0, 1, 2].map(|k| t.input(Input::Q, k));
+    let rp = mat_tr_vec(t, &r0, &p0);
+    let rt: M3 = std::array::from_fn(|r| std::array::from_fn(|c| r0[c][r]));
+    (rt, [t.neg(rp[0]), t.neg(rp[1]), t.neg(rp[2])])
+}
+
+/// `g_0 = R_0ᵀ g` ([`root_rotation`]).
+fn base_gravity(t: &mut Tape, gravity: &Vec3) -> V3 {
+    let r = root_rotation(t);
     mat_tr_vec(t, &r, &const_v3(gravity))
 }
 
@@ -540,6 +559,7 @@ pub fn fill(t: &mut Tape, g: &DynamicsGraph, gravity: Vec3) -> Result<Filled, Co
         twist,
         gravity_body,
         base_pose,
+        gravity_base: g0,
         base_shift: [zero3[0], zero3[1], zero3[2], shift[0], shift[1], shift[2]],
     })
 }

@@ -20,7 +20,8 @@
 //! `NQ == NV` (the signature of before floating bases). A **floating base** follows
 //! `fgdyn_model::floating` (Pinocchio's conventions): `q = [x, y, z, qx, qy, qz, qw, joints…]`
 //! (`NQ = NV + 1`; the quaternion must be of unit norm within 1e-9 and is normalised, the
-//! position is not used), `qd`, `known`, `solved` have the root's 6 entries first, `[v; ω]` in
+//! position is read only by a loop to the world), `qd`, `known`, `solved` have the root's 6
+//! entries first, `[v; ω]` in
 //! the base frame for `qd` and q̈, `[f; m]` for τ (the wrench on the base). Inverse dynamics
 //! (every q̈ known, the base's too) solves the base wrench with the joint torques, as `fgdyn
 //! solve` on a free-flyer; forward dynamics (every τ known) solves every q̈, the base's 6 too.
@@ -37,8 +38,9 @@
 //! minimum-norm contact wrenches and the joint torques that follow; the given q̈ must hold
 //! the contacts (the generated code does not check it, `solve_into` does).
 //!
-//! **Closed loops** (loop-closing joints between bodies, or to the world under a fixed base:
-//! `fgdyn_dynamics::loops`; the closure (5) around the loop, the loop wrench in both bodies'
+//! **Closed loops** (loop-closing joints between bodies, or to the world under a fixed or a
+//! floating base — there the world side's pose in the base frame, `(w_T_0)⁻¹`, comes from the
+//! root pose `q[0..7]`; `fgdyn_dynamics::loops`; the closure (5) around the loop, the loop wrench in both bodies'
 //! (6), the loop joint's (7) and the planar wrench rows, see `loops.rs`) add the output array
 //! `loops`: C `#define FGDYN_NL` and `int fgdyn_solve(q, qd, known, solved, double *loops)`,
 //! Rust `pub const NL` and `solve(q, qd, known, solved, loops: &mut [f64; NL])`. `loops` holds
@@ -50,8 +52,8 @@
 //! null-space steps, see `stacked.rs`). A loop joint whose `θ̈` is given (actuated: its `τ`
 //! solved; or passive with `τ = 0`) reads it from `known` after the joints' entries: `known`
 //! then has `FGDYN_NK` / `NK` entries (C `#define FGDYN_NK`, Rust `pub const NK` and `known:
-//! &[f64; NK]`; without such loop joints neither exists). Loops with contacts and a loop to the
-//! world on a floating base are refused. Tree joints take one of q̈ and τ as for trees, or both (passive joints of
+//! &[f64; NK]`; without such loop joints neither exists). Loops with contacts are refused.
+//! Tree joints take one of q̈ and τ as for trees, or both (passive joints of
 //! inverse dynamics: `known[j] = q̈_j`, `solved[j] = τ_j = 0`). The states must close the
 //! loops (`DynamicsGraph::assemble`), and given q̈ must hold the closures (closure rows that
 //! only restate them are left over and not generated: not checked). Plans of loops stack rows
@@ -78,6 +80,7 @@ mod emit;
 mod expr;
 mod fill;
 mod loops;
+mod samples;
 pub mod search;
 mod stacked;
 mod sym;
@@ -85,6 +88,7 @@ mod sym;
 use fgdyn_dynamics::{DynamicsPlan, Input, Known};
 use fgdyn_model::floating::UNIT_QUATERNION_TOL;
 use fgdyn_spatial::Vec3;
+use samples::{assembled, sample};
 
 /// The generator's version, written into every header.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
@@ -188,37 +192,6 @@ pub fn hash_hex(bytes: &[u8]) -> String {
     format!("{h:016x}")
 }
 
-/// A deterministic pseudo-random state in [−1, 1] (the sample of the generation-time checks).
-fn sample(n: usize, seed: u64) -> Vec<f64> {
-    let mut s = seed
-        .wrapping_mul(6364136223846793005)
-        .wrapping_add(1442695040888963407);
-    (0..n)
-        .map(|_| {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        })
-        .collect()
-}
-
-/// A state of a closed mechanism (fixed base) that closes its loops: the first `mobility`
-/// joints' q and qd from the samples (scaled to ±0.4, near the assembled configuration of the
-/// model), the others from the closures (`DynamicsGraph::assemble`); `None` if no draw
-/// assembles.
-fn assembled(g: &fgdyn_dynamics::DynamicsGraph, seed: u64) -> Option<(Vec<f64>, Vec<f64>)> {
-    let n = g.robot().dof();
-    let m = g.mobility().clamp(0, n as i64) as usize;
-    (0..8).find_map(|k| {
-        let (q, qd) = (sample(n, seed + 100 * k), sample(n, seed + 100 * k + 50));
-        let given = |v: &[f64], s: f64| -> Vec<Option<f64>> {
-            (0..n).map(|j| (j < m).then_some(s * v[j])).collect()
-        };
-        g.assemble(&given(&q, 0.4), &given(&qd, 1.0)).ok()
-    })
-}
-
 /// Whether `plan` has a dense-LU step.
 fn has_dense_lu(plan: &fgdyn_elim::Plan) -> bool {
     (plan.steps().iter()).any(|s| matches!(s.method, fgdyn_elim::PivotMethod::DenseLu { .. }))
@@ -235,8 +208,7 @@ fn has_dense_lu(plan: &fgdyn_elim::Plan) -> bool {
 /// Closed loops are generated too: the solver gains the output array `loops` (see the crate
 /// docs).
 ///
-/// Errors: loops with contacts, a loop to the world on a
-/// floating base, general screw joints, a tree's plans with stacked (QR, null-space) steps, a
+/// Errors: loops with contacts, general screw joints, a tree's plans with stacked (QR, null-space) steps, a
 /// pivot that is singular for every state.
 pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, CodegenError> {
     let g = plan.dynamics_graph();
@@ -288,7 +260,7 @@ pub fn generate(plan: &DynamicsPlan, opts: &Options) -> Result<Generated, Codege
     let mut tape = expr::Tape::new(q.clone(), qd.clone(), known.clone(), second);
     let mut filled = fill::fill(&mut tape, g, opts.gravity)?;
     contacts::fill_contacts(&mut tape, g, &contact_vars, &mut filled)?;
-    loops::fill_loops(&mut tape, g, &loop_vars, &mut filled, opts.gravity)?;
+    loops::fill_loops(&mut tape, g, &loop_vars, &mut filled)?;
     // A closed mechanism: stacked steps generated, and in inverse dynamics (passive joints)
     // closure rows that restate the given q̈ left over, not generated (the given q̈ must hold
     // the closures).

@@ -442,3 +442,29 @@ fn a_loop_to_the_root_link_of_a_floating_base_is_refused() {
     assert!(err.contains(&on_root[0]), "{err}");
     assert!(err.contains("floating base"), "{err}");
 }
+
+/// With a floating base and loops, `Input::qdd` and `Input::tau` may carry the loop joints'
+/// entries after the root's 6 and the tree joints' (`ROOT_NV + n + nl`, the layout `fill_loops`
+/// reads), as without a floating base (`n + nl`); the same solve as without them.
+#[test]
+fn a_floating_base_with_loops_takes_the_loop_joints_entries() {
+    let path = reference_dir().join("models/fourbar.sdf");
+    let robot = Robot::from_file(path).unwrap().with_floating_base();
+    let g = DynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
+    let plan = g.plan(&fgdyn_dynamics::Ordering::Aba).unwrap();
+    let (nq, nv) = (robot.nq(), robot.nv());
+    let mut q = vec![0.0; nq];
+    q[6] = 1.0;
+    let qd = vec![0.1; nv];
+    let tau: Vec<f64> = (0..nv).map(|j| 0.3 * j as f64 - 1.0).collect();
+    let short = plan
+        .solve(&Input::new(&q, &qd, &vec![0.0; nv], &tau))
+        .unwrap();
+    let mut tau_loops = tau.clone();
+    tau_loops.push(0.0);
+    let long = plan
+        .solve(&Input::new(&q, &qd, &vec![0.0; nv + 1], &tau_loops))
+        .unwrap();
+    assert_eq!(short.qdd, long.qdd);
+    assert_eq!(short.loop_wrench, long.loop_wrench);
+}

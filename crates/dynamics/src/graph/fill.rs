@@ -135,7 +135,7 @@ impl DynamicsGraph {
             ("tau", input.tau, crate::TreeJoint::tau_known),
         ] {
             // The root joint's entries, the tree joints, optionally followed by the loop joints.
-            if v.len() != n + ov && (nl == 0 || v.len() != n + nl) {
+            if v.len() != n + ov && (nl == 0 || v.len() != n + ov + nl) {
                 return Err(DynamicsError::Length {
                     what,
                     got: v.len(),

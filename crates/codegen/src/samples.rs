@@ -1,0 +1,167 @@
+//! The generator's sample states: where the symbolic program is valued (`expr::Tape`), its
+//! pivot rows chosen and its result checked against the plan executor. A closed mechanism's
+//! samples close its loops (eq. 5 around each loop at position and velocity level), as the
+//! states it will be run at.
+
+use fgdyn_dynamics::{DynamicsGraph, LoopProblem, LoopSpec, PlaneMode};
+use fgdyn_model::floating::{v_from_twist, ROOT_NQ, ROOT_NV};
+use fgdyn_model::Robot;
+use fgdyn_spatial::{screw_exp, Mat3, Twist, Vec6};
+
+/// A deterministic pseudo-random state in [−1, 1] (the sample of the generation-time checks).
+pub(crate) fn sample(n: usize, seed: u64) -> Vec<f64> {
+    let mut s = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
+    (0..n)
+        .map(|_| {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        })
+        .collect()
+}
+
+/// Tree `q`, `q̇` that close the loops of `g` with the base at rest at the world origin: the
+/// first `m` joints' q and qd from the samples (scaled to ±0.4, near the assembled configuration
+/// of the model), the others from the closures (`DynamicsGraph::assemble`); `m` the mobility
+/// of the tree joints (without a floating base's 6). `None` if no draw assembles.
+fn tree_assembled(g: &DynamicsGraph, seed: u64) -> Option<(Vec<f64>, Vec<f64>)> {
+    let n = g.robot().dof();
+    let root = if g.robot().floating_base.is_some() {
+        ROOT_NV as i64
+    } else {
+        0
+    };
+    let m = (g.mobility() - root).clamp(0, n as i64) as usize;
+    (0..8).find_map(|k| {
+        let (q, qd) = (sample(n, seed + 100 * k), sample(n, seed + 100 * k + 50));
+        let given = |v: &[f64], s: f64| -> Vec<Option<f64>> {
+            (0..n).map(|j| (j < m).then_some(s * v[j])).collect()
+        };
+        g.assemble(&given(&q, 0.4), &given(&qd, 1.0)).ok()
+    })
+}
+
+/// A state of a closed mechanism that closes its loops, `(q, q̇)` of `nq`, `nv` entries
+/// (`None` if no draw assembles). A fixed base: [`tree_assembled`]. A floating base: loops
+/// between two bodies see relative poses and twists only, so the tree state is assembled
+/// without the loops to the world and the root pose and twist are free — drawn, unless one
+/// loop closes to the world: then they are those that close it (position: `P_T_C =
+/// exp([A] θ)`, so `w_t_0 = w_T_P exp([A] θ) (0_T_C)⁻¹` for a world parent side and `w_t_0 =
+/// w_T_C exp([A] θ)⁻¹ (0_T_P)⁻¹` for a world child side; velocity: the body side's twist gives
+/// the relative twist `A θ̇` (a point closure: plus a drawn relative angular velocity), `θ`,
+/// `θ̇` drawn). Several loops to the world: the root at rest at the world origin, the tree
+/// assembled with every loop.
+pub(crate) fn assembled(g: &DynamicsGraph, seed: u64) -> Option<(Vec<f64>, Vec<f64>)> {
+    let robot = g.robot();
+    if robot.floating_base.is_none() {
+        return tree_assembled(g, seed);
+    }
+    let specs: Vec<&LoopSpec> = g.loop_specs().collect();
+    let to_world = |s: &&LoopSpec| s.parent.is_none() || s.child.is_none();
+    let world: Vec<&LoopSpec> = specs.iter().copied().filter(to_world).collect();
+    let root = sample(ROOT_NQ + ROOT_NV + 5, seed + 77);
+    let (q_root, v0, (qt, qdt)) = match world.as_slice() {
+        [] => {
+            let norm = root[3..7].iter().map(|x| x * x).sum::<f64>().sqrt();
+            let mut q_root = root[..ROOT_NQ].to_vec();
+            q_root[3..].iter_mut().for_each(|x| *x /= norm);
+            let v0 = fgdyn_model::floating::twist_from_v(&root[ROOT_NQ..ROOT_NQ + ROOT_NV]);
+            (q_root, v0, tree_assembled(g, seed)?)
+        }
+        [s] => {
+            let others: Vec<LoopSpec> = (specs.iter())
+                .filter(|s| !to_world(s))
+                .map(|s| (*s).clone())
+                .collect();
+            let assembler =
+                DynamicsGraph::with_loops(robot, &others, LoopProblem::forward(robot)).ok()?;
+            let tree = tree_assembled(&assembler, seed)?;
+            let extra = &root[ROOT_NQ + ROOT_NV..];
+            let (q_root, v0) = closing_root(robot, s, &tree, extra)?;
+            (q_root, v0, tree)
+        }
+        _ => {
+            let q_root = vec![0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0];
+            (q_root, Twist::zeros(), tree_assembled(g, seed)?)
+        }
+    };
+    let q = q_root.into_iter().chain(qt).collect();
+    let qd = v_from_twist(&v0).into_iter().chain(qdt).collect();
+    Some((q, qd))
+}
+
+/// The root pose `[x, y, z, qx, qy, qz, qw]` and twist that close the loop `s` to the world at
+/// the tree state `(qt, qdt)`, with `θ = x[0]`, `θ̇ = x[1]` (a point closure: the relative
+/// angular velocity `x[2..5]`); see [`assembled`].
+fn closing_root(
+    robot: &Robot,
+    s: &LoopSpec,
+    (qt, qdt): &(Vec<f64>, Vec<f64>),
+    x: &[f64],
+) -> Option<(Vec<f64>, Twist)> {
+    let fk = robot.forward_kinematics(qt).ok()?;
+    // Body twists with the base at rest (eq. 4).
+    let mut tw: Vec<Twist> = Vec::with_capacity(robot.dof());
+    for (i, joint) in robot.joints.iter().enumerate() {
+        let parent = joint.parent.map_or(Twist::zeros(), |p| tw[p]);
+        let v = robot.joint_transform(i, qt[i]).inverse().act_twist(&parent);
+        tw.push(v + joint.screw_axis * qdt[i]);
+    }
+    let p_t_c = screw_exp(&s.screw_axis, x[0]);
+    let mut rel = s.screw_axis * x[1];
+    if s.plane == PlaneMode::Point {
+        rel += Vec6::new(x[2], x[3], x[4], 0.0, 0.0, 0.0);
+    }
+    // The body side, its base-frame pose 0_T_side, the twist it must have, the root pose.
+    let (side, want, w_t_0) = match (s.parent, s.child) {
+        (None, Some(b)) => {
+            let o_t_c = fk[b].compose(&s.child_T_joint);
+            let w_t_0 = s.parent_T_joint.compose(&p_t_c).compose(&o_t_c.inverse());
+            (b, s.child_T_joint.act_twist(&rel), w_t_0)
+        }
+        (Some(a), None) => {
+            let o_t_p = fk[a].compose(&s.parent_T_joint);
+            let w_t_0 = (s.child_T_joint.compose(&p_t_c.inverse())).compose(&o_t_p.inverse());
+            (a, -s.parent_T_joint.compose(&p_t_c).act_twist(&rel), w_t_0)
+        }
+        _ => return None,
+    };
+    // V_side = Ad(side_T_0) V_0 + V_side(V_0 = 0).
+    let v0 = fk[side].act_twist(&(want - tw[side]));
+    let p = w_t_0.trans;
+    let mut q_root = vec![p.x, p.y, p.z];
+    q_root.extend(quaternion(&w_t_0.rot));
+    Some((q_root, v0))
+}
+
+/// The unit quaternion `[x, y, z, w]` of a rotation (Shepperd's method: the largest of `w`,
+/// `x`, `y`, `z` from the diagonal, the others from the off-diagonal sums and differences).
+fn quaternion(r: &Mat3) -> [f64; 4] {
+    let t = r.trace();
+    let q = if t > 0.0 {
+        let s = 2.0 * (1.0 + t).sqrt();
+        [
+            (r[(2, 1)] - r[(1, 2)]) / s,
+            (r[(0, 2)] - r[(2, 0)]) / s,
+            (r[(1, 0)] - r[(0, 1)]) / s,
+            s / 4.0,
+        ]
+    } else {
+        let k = (0..3)
+            .max_by(|&a, &b| r[(a, a)].total_cmp(&r[(b, b)]))
+            .unwrap_or(0);
+        let (i, j) = ((k + 1) % 3, (k + 2) % 3);
+        let s = 2.0 * (1.0 + r[(k, k)] - r[(i, i)] - r[(j, j)]).sqrt();
+        let mut v = [0.0; 4];
+        v[k] = s / 4.0;
+        v[i] = (r[(i, k)] + r[(k, i)]) / s;
+        v[j] = (r[(j, k)] + r[(k, j)]) / s;
+        v[3] = (r[(j, i)] - r[(i, j)]) / s;
+        v
+    };
+    let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+    q.map(|x| x / n)
+}
