@@ -1,19 +1,24 @@
-//! Generated C and Rust for loop-closing joints to the **world** on a **floating base** (a
+//! Generated C and Rust for loop-closing joints on a **floating base**: to the **world** (a
 //! `LoopSpec` with one side on no body, `DynamicsGraph::with_loops` on a robot given a floating
-//! base: the closure rows need the root pose `q[0..7]` at run time), compiled with the system C
+//! base: the closure rows need the root pose `q[0..7]` at run time) and between two bodies,
+//! compiled with the system C
 //! compiler (`-O3 -march=native`) and rustc, against `DynamicsPlan::solve_into` under every
 //! ordering that plans, to `1e-12 · (1 + max|solve_into|)` per state over `solved` and `loops`.
 //!
 //! The robot: a free-flying trunk with a spatial 3R arm (axes z, y, x), closed to the world
 //! three ways: `pin` (a revolute loop joint from the world onto the arm's tip, 6 closure rows),
 //! `ball` (a point closure from the second link onto the world: the world on the child side)
-//! and `slide` (a prismatic loop joint from the world onto the first link). Problems: forward
+//! and `slide` (a prismatic loop joint from the world onto the first link); and the fourbar's
+//! loop between two bodies (`fourbar.sdf` given a floating base, its ground a mass; states
+//! assembled with the base fixed, the root pose and twist drawn). Problems: forward
 //! dynamics (every τ given, the trunk free), hybrid (q̈ given at the first joint) and inverse
-//! dynamics of the arm on the free trunk (every joint's q̈ given, τ_root = 0: the joints' τ and
-//! the trunk's q̈ solved, determined: 3 given q̈ ≤ the mobility).
+//! dynamics: of the arm on the free trunk (every joint's q̈ given, τ_root given: the joints' τ
+//! and the trunk's q̈ solved, determined: 3 given q̈ ≤ the mobility), of the fourbar's crank
+//! and base (their q̈ given, as many as the mobility: the base wrench and τ_jA solved).
 //!
-//! The states are assembled here, not by `DynamicsGraph::assemble` (which closes loops with the
-//! base at the world origin): tree q, qd and the loop joint's θ, θ̇ are drawn, and the base pose
+//! The states of the loops to the world are assembled here, not by `DynamicsGraph::assemble`
+//! (which closes loops with the base at the world origin): tree q, qd and the loop joint's θ, θ̇
+//! are drawn, and the base pose
 //! and twist are the ones that close the loop at position and velocity level (eq. 5 around
 //! the loop, `P_T_C = exp([A] θ)`). The closure is checked on the graph's own kinematics
 //! (`Output::world_T_loop`, `loop_q`, `loop_qd`, `twist`), and `solve_into`'s accelerations
@@ -29,7 +34,7 @@ use fgdyn_dynamics::{
 };
 use fgdyn_model::floating::{integrate_root, pose_from_q, v_from_twist, ROOT_NQ, ROOT_NV};
 use fgdyn_model::Robot;
-use fgdyn_spatial::{screw_axis, screw_exp, Mat3, Pose, Twist, Vec3, Vec6};
+use fgdyn_spatial::{screw_axis, screw_exp, Inertia, Mat3, Pose, Twist, Vec3, Vec6};
 
 const STATES: usize = 4;
 
@@ -90,20 +95,34 @@ fn models() -> Vec<(&'static str, Robot, LoopSpec)> {
         screw_axis: screw_axis(false, &axis(1.0, -0.5, 0.2)),
         plane: PlaneMode::Auto,
     };
+    // The fourbar's loop between two bodies on a floating base (its ground given a mass).
+    let path = fgdyn_testdata::reference_dir().join("models/fourbar.sdf");
+    let mut fourbar = Robot::from_file(path).unwrap().with_floating_base();
+    if let Some(base) = fourbar.floating_base.as_mut() {
+        let inertia = Mat3::from_diagonal(&Vec3::new(0.2, 0.3, 0.4));
+        base.body.inertia = Inertia::new(2.0, Vec3::new(1.0, 0.1, -0.2), inertia);
+    }
+    let jc = LoopSpec::from_loop_joint(&fourbar.loop_joints[0]);
     vec![
         ("pin", robot.clone(), pin),
         ("ball", robot.clone(), ball),
         ("slide", robot, slide),
+        ("fourbar", fourbar, jc),
     ]
 }
 
-/// The problems: forward, hybrid (q̈ given at j1) and inverse dynamics of the arm on the free
-/// trunk (every joint's q̈ given, τ_root given).
-fn problems(robot: &Robot) -> Vec<(&'static str, LoopProblem)> {
+/// The problems: forward, hybrid (q̈ given at j1) and inverse dynamics: of the arm on the free
+/// trunk for a loop to the world (every joint's q̈ given, τ_root given), of the crank and the
+/// base for the fourbar (the base's and jA's q̈ given: as many as the mobility; every joint's
+/// would overdetermine its loop).
+fn problems(robot: &Robot, to_world: bool) -> Vec<(&'static str, LoopProblem)> {
     let n = robot.dof();
     let mut hybrid = LoopProblem::forward(robot);
     hybrid.joints[0] = TreeJoint::Actuated;
-    let inverse = LoopProblem::inverse(&vec![true; n]).with_root(TreeJoint::Free);
+    let inverse = match to_world {
+        true => LoopProblem::inverse(&vec![true; n]).with_root(TreeJoint::Free),
+        false => hybrid.clone().with_root(TreeJoint::Actuated),
+    };
     vec![
         ("forward", LoopProblem::forward(robot)),
         ("hybrid", hybrid),
@@ -174,6 +193,37 @@ fn relative_twist(robot: &Robot, s: &LoopSpec, q: &[f64], qd: &[f64]) -> (Twist,
 fn states(robot: &Robot, s: &LoopSpec, seed: &mut u64) -> Vec<(Vec<f64>, Vec<f64>)> {
     let n = robot.dof();
     let mut out = Vec::new();
+    if s.parent.is_some() && s.child.is_some() {
+        // Between two bodies: the tree assembled with the base fixed (the loop sees relative
+        // poses and twists only), the root pose and twist drawn.
+        let mut fixed = robot.clone();
+        fixed.floating_base = None;
+        let g = DynamicsGraph::with_loops(
+            &fixed,
+            std::slice::from_ref(s),
+            LoopProblem::forward(&fixed),
+        )
+        .unwrap();
+        let m = g.mobility() as usize;
+        while out.len() < STATES {
+            let (q, qd) = (state(n, seed), state(n, seed));
+            let given = |v: &[f64], k: f64| -> Vec<Option<f64>> {
+                (0..n).map(|j| (j < m).then_some(k * v[j])).collect()
+            };
+            let Ok((qt, qdt)) = g.assemble(&given(&q, 0.4), &given(&qd, 1.0)) else {
+                continue;
+            };
+            let root = state(ROOT_NQ + ROOT_NV, seed);
+            let norm = root[3..7].iter().map(|x| x * x).sum::<f64>().sqrt();
+            let mut q = root[..ROOT_NQ].to_vec();
+            q[3..].iter_mut().for_each(|x| *x /= norm);
+            q.extend(qt);
+            let mut qd = root[ROOT_NQ..].to_vec();
+            qd.extend(qdt);
+            out.push((q, qd));
+        }
+        return out;
+    }
     for _ in 0..STATES {
         let qt: Vec<f64> = state(n, seed).iter().map(|x| 0.8 * x).collect();
         let qdt = state(n, seed);
@@ -285,7 +335,8 @@ fn modules() -> (Vec<Module>, Vec<String>) {
     for (name, robot, spec) in models() {
         let (n, nv) = (robot.dof(), robot.nv());
         let sts = states(&robot, &spec, &mut seed);
-        for (problem, lp) in problems(&robot) {
+        let to_world = spec.parent.is_none() || spec.child.is_none();
+        for (problem, lp) in problems(&robot, to_world) {
             let g = DynamicsGraph::with_loops(&robot, std::slice::from_ref(&spec), lp.clone())
                 .unwrap_or_else(|e| panic!("{name} {problem}: {e}"));
             let (w, qdd_var, _) = g.loop_vars(0);
@@ -368,10 +419,10 @@ fn solve(
 }
 
 #[test]
-fn generated_world_loops_on_a_floating_base_agree_with_solve_into() {
+fn generated_loops_on_a_floating_base_agree_with_solve_into() {
     let (mods, skipped) = modules();
     eprintln!("{} modules; skipped: {}", mods.len(), skipped.join("; "));
-    for name in ["pin", "ball", "slide"] {
+    for name in ["pin", "ball", "slide", "fourbar"] {
         for problem in ["forward", "hybrid", "inverse"] {
             let count = (mods.iter())
                 .filter(|m| m.label.starts_with(&format!("{name} {problem} ")))
@@ -426,7 +477,7 @@ fn generated_world_loops_on_a_floating_base_agree_with_solve_into() {
         }
         assert_eq!(checked, mods.len() * STATES, "{lang}: every module ran");
         eprintln!(
-            "{lang}: world loops on a floating base, {checked} solves against solve_into, \
+            "{lang}: loops on a floating base (to the world and between bodies), {checked} solves against solve_into, \
              largest relative error {:e} ({})",
             worst.0, worst.1
         );
