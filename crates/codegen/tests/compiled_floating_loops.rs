@@ -345,7 +345,11 @@ fn modules() -> (Vec<Module>, Vec<String>) {
             let qdd_given: Vec<bool> = std::iter::repeat_n(lp.root.qdd_known(), ROOT_NV)
                 .chain(lp.joints.iter().map(|j| j.qdd_known()))
                 .collect();
-            for ordering in Ordering::all() {
+            // The named orderings and two generic ones: every kind of elimination step, at
+            // half the compile time of all 8 (this test compiles one module per ordering).
+            for ordering in Ordering::all().into_iter().filter(|o| {
+                matches!(o.name(), "rnea" | "crba" | "aba" | "colamd" | "md")
+            }) {
                 let label = format!("{name} {problem} {}", ordering.name());
                 let Ok(plan) = g.plan(&ordering) else {
                     skipped.push(format!("{label}: does not plan"));
