@@ -2,8 +2,8 @@
 //! `LoopSpec` with one side on no body, `DynamicsGraph::with_loops` on a robot given a floating
 //! base: the closure rows need the root pose `q[0..7]` at run time) and between two bodies,
 //! compiled with the system C
-//! compiler (`-O3 -march=native`) and rustc, against `DynamicsPlan::solve_into` under every
-//! ordering that plans, to `1e-12 · (1 + max|solve_into|)` per state over `solved` and `loops`.
+//! compiler (`-O3 -march=native`) and rustc, against `DynamicsPlan::solve_into` under the
+//! orderings `rnea`, `crba`, `aba`, `colamd` and `md` (those that plan), to `1e-12 · (1 + max|solve_into|)` per state over `solved` and `loops`.
 //!
 //! The robot: a free-flying trunk with a spatial 3R arm (axes z, y, x), closed to the world
 //! three ways: `pin` (a revolute loop joint from the world onto the arm's tip, 6 closure rows),
@@ -327,7 +327,7 @@ struct Module {
     states: Vec<[Vec<f64>; 4]>,
 }
 
-/// Every model's problems under every ordering that plans: the generated modules and their
+/// Every model's problems under the five orderings (those that plan): the generated modules and their
 /// states against `solve_into`; the labels of the orderings skipped and why.
 fn modules() -> (Vec<Module>, Vec<String>) {
     let mut seed = 41u64;
@@ -347,9 +347,10 @@ fn modules() -> (Vec<Module>, Vec<String>) {
                 .collect();
             // The named orderings and two generic ones: every kind of elimination step, at
             // half the compile time of all 8 (this test compiles one module per ordering).
-            for ordering in Ordering::all().into_iter().filter(|o| {
-                matches!(o.name(), "rnea" | "crba" | "aba" | "colamd" | "md")
-            }) {
+            for ordering in Ordering::all()
+                .into_iter()
+                .filter(|o| matches!(o.name(), "rnea" | "crba" | "aba" | "colamd" | "md"))
+            {
                 let label = format!("{name} {problem} {}", ordering.name());
                 let Ok(plan) = g.plan(&ordering) else {
                     skipped.push(format!("{label}: does not plan"));
