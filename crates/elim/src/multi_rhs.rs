@@ -543,9 +543,12 @@ impl Plan {
 
     /// Solves `A X = R` for the `k` right-hand sides written into `rws`, with the `A` that the
     /// last [`Plan::solve_into`] with `ws` eliminated (it must have succeeded, with
-    /// [`Workspace::set_keep_factors`] on). Allocates nothing.
+    /// [`Workspace::set_keep_factors`] on); `values` are the values of that solve (the blocks of
+    /// `A` the elimination left unchanged are read there: no copy of them is kept). Allocates
+    /// nothing.
     ///
-    /// Errors: [`ElimError::SizeMismatch`] for a workspace of another plan,
+    /// Errors: [`ElimError::SizeMismatch`] for a workspace of another plan or values of
+    /// another length,
     /// [`ElimError::Unsupported`] when the last solve left no factors (not kept, failed, or
     /// redone by the QR fallback) or the plan has stacked steps with soft rows.
     ///
@@ -572,16 +575,21 @@ impl Plan {
     /// let mut rws = plan.new_rhs_workspace(2);
     /// rws.rhs_mut(f0).copy_from_slice(&[1.0, 0.0]); // row-major: 1 row × 2 columns
     /// rws.rhs_mut(f1).copy_from_slice(&[0.0, 1.0]);
-    /// plan.solve_rhs_into(&ws, &mut rws).unwrap();
+    /// plan.solve_rhs_into(&v, &ws, &mut rws).unwrap();
     /// assert_eq!(rws.solution(), &[1.0, 0.0, 0.5, 0.5]); // rows x, y
     /// ```
-    pub fn solve_rhs_into(&self, ws: &Workspace, rws: &mut RhsWorkspace) -> Result<(), ElimError> {
+    pub fn solve_rhs_into(
+        &self,
+        values: &[f64],
+        ws: &Workspace,
+        rws: &mut RhsWorkspace,
+    ) -> Result<(), ElimError> {
         #[cfg(target_arch = "x86_64")]
         if crate::simd::has_avx2_fma() {
             // SAFETY: the CPU supports the features `solve_rhs_avx2` is compiled for.
-            return unsafe { self.solve_rhs_avx2(ws, rws) };
+            return unsafe { self.solve_rhs_avx2(values, ws, rws) };
         }
-        self.solve_rhs_impl(ws, rws)
+        self.solve_rhs_impl(values, ws, rws)
     }
 
     /// [`Plan::solve_rhs_into`] compiled for AVX2 + FMA (the same code: its column loops
@@ -593,14 +601,27 @@ impl Plan {
     #[target_feature(enable = "avx2,fma")]
     unsafe fn solve_rhs_avx2(
         &self,
+        values: &[f64],
         ws: &Workspace,
         rws: &mut RhsWorkspace,
     ) -> Result<(), ElimError> {
-        self.solve_rhs_impl(ws, rws)
+        self.solve_rhs_impl(values, ws, rws)
     }
 
     #[inline(always)]
-    fn solve_rhs_impl(&self, ws: &Workspace, rws: &mut RhsWorkspace) -> Result<(), ElimError> {
+    fn solve_rhs_impl(
+        &self,
+        values: &[f64],
+        ws: &Workspace,
+        rws: &mut RhsWorkspace,
+    ) -> Result<(), ElimError> {
+        if values.len() != self.values_len {
+            return Err(ElimError::SizeMismatch {
+                what: "values",
+                expected: self.values_len,
+                got: values.len(),
+            });
+        }
         if rws.plan_arena != self.arena_len
             || rws.factor_off.len() != self.factors.len() + 1
             || rws.x.len() != self.solution_len * rws.k
@@ -622,7 +643,7 @@ impl Plan {
                 return Err(ElimError::Unsupported("no fallback workspace".into()));
             };
             frws.r[..rws.original_len].copy_from_slice(&rws.r[..rws.original_len]);
-            plan.solve_rhs_into(fws, frws)?;
+            plan.solve_rhs_into(values, fws, frws)?;
             rws.x.copy_from_slice(&frws.x);
             return Ok(());
         }
@@ -657,7 +678,10 @@ impl Plan {
                 }
             }
         }
-        let (a, fa) = (&ws.arena[..], &ws.fast_arena[..]);
+        // The blocks the compiled executor did not write are the values' own (its
+        // copy-on-write storage); the general executor's are in its arena.
+        let a = if ws.compiled { values } else { &ws.arena[..] };
+        let fa = &ws.fast_arena[..];
         let k = rws.k;
         let nf = self.factors.len();
         let nc = self.conditionals.len();
@@ -1002,8 +1026,9 @@ impl Plan {
 
 impl Workspace {
     /// Keep the eliminated factors of every solve in this workspace, as
-    /// [`Plan::solve_rhs_into`] needs (the compiled executor keeps them in its own storage and
-    /// copies the values once; the general executor in its arena). Off by default.
+    /// [`Plan::solve_rhs_into`] needs (the compiled executor keeps them in its own storage, the
+    /// general executor in its arena; the blocks the compiled executor leaves unchanged are read
+    /// from the values passed to `solve_rhs_into`). Off by default.
     pub fn set_keep_factors(&mut self, on: bool) {
         self.keep_factors = on;
     }

@@ -30,13 +30,14 @@ pub struct Workspace {
     pub(crate) lu_fallbacks: usize,
     soft_residual_sq: f64,
     /// Keep the eliminated factors of every solve for [`Plan::solve_rhs_into`] (see
-    /// `multi_rhs.rs`): the compiled executor's storage then also gets a copy of the values.
+    /// `multi_rhs.rs`, which reads the blocks the compiled executor left unchanged from the
+    /// caller's values).
     pub(crate) keep_factors: bool,
     /// Whether the last solve left its factors (no fallback): in the arena (general executor)
     /// or, with `compiled`, in the compiled executor's storage.
     pub(crate) factored: bool,
-    /// The last solve ran the compiled executor (its values copied to the arena's front when
-    /// `keep_factors` is on).
+    /// The last solve ran the compiled executor (its factors in its own storage, the unchanged
+    /// blocks in the caller's values).
     pub(crate) compiled: bool,
 }
 
@@ -149,8 +150,8 @@ impl Plan {
                 soft_residual_sq: &mut ws.soft_residual_sq,
             }) {
                 if ws.keep_factors {
-                    // The replay reads the values' blocks too (`multi_rhs.rs`).
-                    ws.arena[..values.len()].copy_from_slice(values);
+                    // The replay reads the values' own blocks from the caller's values
+                    // (`Plan::solve_rhs_into`).
                     ws.factored = true;
                     ws.compiled = true;
                 }

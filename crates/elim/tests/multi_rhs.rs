@@ -112,7 +112,7 @@ fn sparse_and_dense_replays_match_dense_lu() {
                             }
                         }
                     }
-                    plan.solve_rhs_into(&ws, rws).unwrap();
+                    plan.solve_rhs_into(&values, &ws, rws).unwrap();
                     let x = rws.solution();
                     for (c, e) in expected.iter().enumerate() {
                         for (s, &want) in e.iter().enumerate() {
@@ -147,7 +147,7 @@ fn sparse_and_dense_replays_match_dense_lu() {
                     }
                 }
             }
-            plan.solve_rhs_into(&ws, &mut sparse_rws).unwrap();
+            plan.solve_rhs_into(&values, &ws, &mut sparse_rws).unwrap();
             let x = sparse_rws.solution();
             for (c, e) in expected.iter().enumerate() {
                 for (s, &want) in e.iter().enumerate() {

@@ -316,7 +316,7 @@ impl DynamicsPlan {
         } else {
             let rws = &mut dws.rhs;
             self.plan
-                .solve_rhs_into(&dws.ws.elim, rws)
+                .solve_rhs_into(&dws.ws.values, &dws.ws.elim, rws)
                 .map_err(|e| elim_err(g, "derivatives", e))?;
             rws.solution()
         };
