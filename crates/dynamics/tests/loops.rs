@@ -468,3 +468,203 @@ fn a_floating_base_with_loops_takes_the_loop_joints_entries() {
     assert_eq!(short.qdd, long.qdd);
     assert_eq!(short.loop_wrench, long.loop_wrench);
 }
+
+// ---------------------------------------------------------------------------------------------
+// Assembly and closure violation on a floating base (the root pose q[0..7] is part of q)
+// ---------------------------------------------------------------------------------------------
+
+/// A free trunk with a spatial 3R arm (j1 about z, j2 about y, j3 about x) and a point closure
+/// `tip` from the world onto the arm's last link, and a state closed by construction (not by
+/// our assembly): tree `q`, `q̇`, a root pose and angular velocity drawn; the world point is where
+/// the tip point is, and the root's linear velocity the one that keeps the tip point still
+/// (`[Ad(C_T_0) V_0 + Ad(C_T_b) V_b(V_0 = 0)]_lin = 0`, solved for `v_0`).
+#[allow(non_snake_case)]
+fn floating_arm_to_world() -> (Robot, LoopSpec, Vec<f64>, Vec<f64>) {
+    use fgdyn_model::floating::{pose_from_q, v_from_twist};
+    use fgdyn_spatial::{Pose, Twist, Vec6};
+    const URDF: &str = r#"<robot name="arm_on_trunk">
+      <link name="trunk"><inertial><mass value="4.0"/>
+        <inertia ixx="0.12" ixy="0" ixz="0" iyy="0.2" iyz="0" izz="0.25"/></inertial></link>
+      <link name="l1"><inertial><origin xyz="0 0 0.2"/><mass value="1.5"/>
+        <inertia ixx="0.03" ixy="0" ixz="0" iyy="0.03" iyz="0" izz="0.004"/></inertial></link>
+      <link name="l2"><inertial><origin xyz="0.25 0 0"/><mass value="1.0"/>
+        <inertia ixx="0.002" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.02"/></inertial></link>
+      <link name="l3"><inertial><origin xyz="0.15 0 0"/><mass value="0.6"/>
+        <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.006" iyz="0" izz="0.006"/></inertial></link>
+      <joint name="j1" type="continuous"><parent link="trunk"/><child link="l1"/>
+        <origin xyz="0.1 0 0.15"/><axis xyz="0 0 1"/></joint>
+      <joint name="j2" type="continuous"><parent link="l1"/><child link="l2"/>
+        <origin xyz="0 0 0.4" rpy="0.1 0 0"/><axis xyz="0 1 0"/></joint>
+      <joint name="j3" type="continuous"><parent link="l2"/><child link="l3"/>
+        <origin xyz="0.5 0 0"/><axis xyz="1 0 0"/></joint>
+    </robot>"#;
+    let robot = Robot::from_urdf_str(URDF, "arm_on_trunk.urdf")
+        .unwrap()
+        .with_floating_base();
+    let (qt, qdt) = ([0.4, 0.3, -0.35], [0.7, -0.5, 0.9]);
+    let root = [0.3, -0.2, 0.8, 0.1, -0.3, 0.2, 0.0];
+    let norm = root[3..].iter().map(|x| x * x).sum::<f64>().sqrt();
+    let mut q: Vec<f64> = root[..3].to_vec();
+    q.extend(root[3..].iter().map(|x| x / norm));
+    q.extend(qt);
+    let world_T_base = pose_from_q("q", &q[..7]).unwrap();
+    let fk = robot.forward_kinematics(&qt).unwrap();
+    let b_T_C = Pose::from_translation(Vec3::new(0.3, 0.02, -0.01));
+    let base_T_C = fk[2].compose(&b_T_C);
+    let w_T_C = world_T_base.compose(&base_T_C);
+    let spec = LoopSpec {
+        name: "tip".into(),
+        parent: None,
+        parent_T_joint: Pose::from_xyz_rpy(w_T_C.trans, Vec3::new(0.2, -0.1, 0.4)),
+        child: Some(2),
+        child_T_joint: b_T_C,
+        screw_axis: Vec6::zeros(),
+        plane: PlaneMode::Point,
+    };
+    // Body twists with the base at rest (eq. 4), then v_0 from the tip's zero point velocity.
+    let mut tw: Vec<Twist> = Vec::new();
+    for (i, joint) in robot.joints.iter().enumerate() {
+        let parent = joint.parent.map_or(Twist::zeros(), |p| tw[p]);
+        let t = robot.joint_transform(i, qt[i]).inverse().act_twist(&parent);
+        tw.push(t + joint.screw_axis * qdt[i]);
+    }
+    let lin = |t: &Twist| Vec3::new(t[3], t[4], t[5]);
+    let c_T_0 = base_T_C.inverse();
+    let w0 = Vec3::new(0.4, -0.6, 0.25);
+    let from_joints = lin(&b_T_C.inverse().act_twist(&tw[2]));
+    let from_w0 = lin(&c_T_0.act_twist(&Twist::new(w0.x, w0.y, w0.z, 0.0, 0.0, 0.0)));
+    let v0 = c_T_0.rot.tr_mul(&(-from_joints - from_w0));
+    let mut qd = v_from_twist(&Twist::new(w0.x, w0.y, w0.z, v0.x, v0.y, v0.z)).to_vec();
+    qd.extend(qdt);
+    (robot, spec, q, qd)
+}
+
+/// The floating arm's graph with its world loop.
+fn floating_arm_graph() -> (DynamicsGraph, LoopSpec, Vec<f64>, Vec<f64>) {
+    let (robot, spec, q, qd) = floating_arm_to_world();
+    let specs = std::slice::from_ref(&spec);
+    let g = DynamicsGraph::with_loops(&robot, specs, LoopProblem::forward(&robot)).unwrap();
+    (g, spec, q, qd)
+}
+
+/// A loop to the world on a floating base: `closure_violation` reads the root pose `q[0..7]`
+/// (0 at the state closed by construction, the root's displacement when the base moves by 0.1
+/// along the world frame `P`'s x axis: the residual's translation is in `P`), and
+/// tree positions alone are an error naming the loop joint (they used to be read as a base at
+/// the world origin: a silently wrong violation).
+#[test]
+fn floating_world_loop_closure_violation_reads_the_root_pose() {
+    let (g, spec, q, _) = floating_arm_graph();
+    let closed = g.closure_violation(&q).unwrap();
+    assert!(closed[0] < 1e-12, "closed state: violation {closed:?}");
+    let mut moved = q.clone();
+    for (k, x) in moved[..3].iter_mut().enumerate() {
+        *x += 0.1 * spec.parent_T_joint.rot[(k, 0)];
+    }
+    let v = g.closure_violation(&moved).unwrap()[0];
+    assert!(
+        (v - 0.1).abs() < 1e-12,
+        "root moved by 0.1 along P's x: {v}"
+    );
+    let err = g.closure_violation(&q[7..]).unwrap_err().to_string();
+    assert!(
+        err.contains("\"tip\"") && err.contains("root pose"),
+        "{err}"
+    );
+    let err = g.closure_violation(&q[1..]).unwrap_err().to_string();
+    assert!(err.contains("9 entries given, the robot has 10"), "{err}");
+}
+
+/// A loop to the world on a floating base: `assemble` takes the root pose and twist as given
+/// and solves the omitted tree coordinates with the base there: it recovers the state closed by
+/// construction (`q_j2`, `q_j3`, `q̇_j2`, `q̇_j3` omitted) and keeps the root entries; tree
+/// entries alone and an omitted root entry are errors.
+#[test]
+fn floating_world_loop_assemble_takes_the_root_pose_as_given() {
+    let (g, _, q, qd) = floating_arm_graph();
+    let mut pq: Vec<Option<f64>> = q.iter().map(|&x| Some(x)).collect();
+    let mut pqd: Vec<Option<f64>> = qd.iter().map(|&x| Some(x)).collect();
+    for j in [8, 9] {
+        pq[j] = None;
+    }
+    for j in [7, 8] {
+        pqd[j] = None;
+    }
+    let (qa, qda) = g.assemble(&pq, &pqd).unwrap();
+    assert_eq!((qa.len(), qda.len()), (10, 9));
+    assert_eq!(&qa[..8], &q[..8]);
+    assert_eq!(&qda[..7], &qd[..7]);
+    let (eq, eqd) = (max_abs_diff(&qa, &q), max_abs_diff(&qda, &qd));
+    assert!(
+        eq < 1e-9 && eqd < 1e-9,
+        "q error {eq:.3e}, qd error {eqd:.3e}"
+    );
+    let err = g.assemble(&pq[7..], &pqd[6..]).unwrap_err().to_string();
+    assert!(
+        err.contains("\"tip\"") && err.contains("root pose"),
+        "{err}"
+    );
+    let mut no_root = pq.clone();
+    no_root[2] = None;
+    let err = g.assemble(&no_root, &pqd).unwrap_err().to_string();
+    assert!(
+        err.contains("q[2] of the floating base's root joint"),
+        "{err}"
+    );
+    let err = g.assemble(&pq, &pqd[6..]).unwrap_err().to_string();
+    assert!(
+        err.contains("qd: 3 entries given, the robot has 9"),
+        "{err}"
+    );
+}
+
+/// A loop between two bodies on a floating base does not depend on the root pose and twist:
+/// `assemble` and `closure_violation` close the fourbar (its ground the floating base) to
+/// Pinocchio's states (the crank's q, q̇ given) with tree entries only, and with the root's
+/// entries first for a drawn root pose and twist, which are kept.
+#[test]
+fn floating_bodies_loop_assembles_with_or_without_the_root() {
+    let r = reference();
+    let path = reference_dir().join("models/fourbar.sdf");
+    let robot = Robot::from_file(path).unwrap().with_floating_base();
+    let g = DynamicsGraph::from_robot(&robot, LoopProblem::forward(&robot)).unwrap();
+    let norm = (0.3f64 * 0.3 + 0.5 * 0.5 + 0.1 * 0.1 + 0.8 * 0.8).sqrt();
+    let root_q = [
+        1.0,
+        -2.0,
+        0.5,
+        0.3 / norm,
+        -0.5 / norm,
+        0.1 / norm,
+        0.8 / norm,
+    ];
+    let root_qd = [0.4, -0.2, 0.9, 1.1, -0.7, 0.3];
+    let (mut eq, mut eqd, mut ev) = (0.0f64, 0.0f64, 0.0f64);
+    for case in r["cases"].as_array().unwrap() {
+        let (q, v) = (vecf(&case["q"]), vecf(&case["v"]));
+        let crank = |x: &[f64]| -> Vec<Option<f64>> { vec![Some(x[0]), None, None] };
+        let (qa, qda) = g.assemble(&crank(&q), &crank(&v)).unwrap();
+        eq = eq.max(max_abs_diff(&qa, &q));
+        eqd = eqd.max(max_abs_diff(&qda, &v));
+        ev = ev.max(g.closure_violation(&q).unwrap()[0]);
+        let with_root = |root: &[f64], x: &[f64]| -> Vec<Option<f64>> {
+            root.iter().map(|&r| Some(r)).chain(crank(x)).collect()
+        };
+        let (qf, qdf) = g
+            .assemble(&with_root(&root_q, &q), &with_root(&root_qd, &v))
+            .unwrap();
+        assert_eq!((&qf[..7], &qdf[..6]), (&root_q[..], &root_qd[..]));
+        eq = eq.max(max_abs_diff(&qf[7..], &q));
+        eqd = eqd.max(max_abs_diff(&qdf[6..], &v));
+        let full: Vec<f64> = root_q.iter().chain(&q).copied().collect();
+        ev = ev.max(g.closure_violation(&full).unwrap()[0]);
+    }
+    assert!(
+        eq < 1e-9 && eqd < 1e-9,
+        "q error {eq:.3e}, qd error {eqd:.3e}"
+    );
+    assert!(
+        ev < 1e-9,
+        "closure violation of Pinocchio's states {ev:.3e}"
+    );
+}

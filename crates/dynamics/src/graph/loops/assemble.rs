@@ -3,6 +3,7 @@
 
 use super::rows::row;
 use crate::{DynamicsError, DynamicsGraph};
+use fgdyn_model::floating::{self, ROOT_NQ, ROOT_NV};
 use fgdyn_spatial::{Pose, Twist, Vec3};
 
 // ---------------------------------------------------------------------------------------------
@@ -127,14 +128,16 @@ impl DynamicsGraph {
         l.rows.sel.iter().map(|r| r.dot(&rel)).collect()
     }
 
-    fn body_twists(&self, q: &[f64], qd: &[f64]) -> Vec<Twist> {
+    /// Body twists (eq. 4) of the tree at `q`, `qd` with the base twist `v0` (zero for a fixed
+    /// base).
+    fn body_twists(&self, q: &[f64], qd: &[f64], v0: &Twist) -> Vec<Twist> {
         let robot = &self.robot;
         let mut twist = vec![Twist::zeros(); robot.dof()];
         for i in 0..robot.dof() {
             let joint = &robot.joints[i];
             let jt = joint.screw_axis * qd[i];
             twist[i] = match joint.parent {
-                None => jt,
+                None => robot.joint_transform(i, q[i]).inverse().act_twist(v0) + jt,
                 Some(p) => {
                     robot
                         .joint_transform(i, q[i])
@@ -147,13 +150,68 @@ impl DynamicsGraph {
         twist
     }
 
-    /// The largest position closure violation of every loop at tree positions `q` (with each
-    /// loop joint's `θ_k` read from the tree state).
-    pub fn closure_violation(&self, q: &[f64]) -> Result<Vec<f64>, DynamicsError> {
-        let w = self
+    /// World poses of the tree bodies at tree positions `q`: `world_T_base ·` forward
+    /// kinematics (which is relative to the base).
+    fn world_poses(&self, world_T_base: &Pose, q: &[f64]) -> Result<Vec<Pose>, DynamicsError> {
+        let mut w = self
             .robot
             .forward_kinematics(q)
             .map_err(DynamicsError::from)?;
+        if self.robot.floating_base.is_some() {
+            w.iter_mut().for_each(|p| *p = world_T_base.compose(p));
+        }
+        Ok(w)
+    }
+
+    /// How the positions `q` given to [`DynamicsGraph::closure_violation`] and
+    /// [`DynamicsGraph::assemble`] are laid out: `Ok(true)` with a floating base's root pose
+    /// first (`q` of [`Robot::nq`](fgdyn_model::Robot::nq) = 7 + n entries), `Ok(false)` the
+    /// tree joints' only (`n` entries). Tree positions alone on a floating base are an error
+    /// ([`DynamicsError::Loop`] naming it) if a loop joint has a world side: its closure depends
+    /// on the root pose.
+    fn with_root(&self, len: usize) -> Result<bool, DynamicsError> {
+        let n = self.robot.dof();
+        let floating = self.robot.floating_base.is_some();
+        if floating && len == n + ROOT_NQ {
+            return Ok(true);
+        }
+        if len != n {
+            return Err(DynamicsError::Length {
+                what: "q",
+                got: len,
+                expected: if floating { n + ROOT_NQ } else { n },
+            });
+        }
+        if floating {
+            let world = self
+                .loops
+                .iter()
+                .find(|l| l.spec.parent.is_none() || l.spec.child.is_none());
+            if let Some(l) = world {
+                return Err(DynamicsError::Loop {
+                    name: l.spec.name.clone(),
+                    why: format!(
+                        "a loop to the world on a floating base depends on the root pose: give                          q with the root's 7 entries [x, y, z, qx, qy, qz, qw] first ({}                          entries, not the {n} of the tree joints)",
+                        n + ROOT_NQ
+                    ),
+                });
+            }
+        }
+        Ok(false)
+    }
+
+    /// The largest position closure violation of every loop at positions `q` (with each
+    /// loop joint's `θ_k` read from the tree state). `q` has one entry per tree joint, or on a
+    /// floating base [`Robot::nq`](fgdyn_model::Robot::nq) = 7 + n with the root pose
+    /// `[x, y, z, qx, qy, qz, qw]` first (Pinocchio's order); a loop to the world on a floating
+    /// base needs the latter (its closure moves with the base: [`DynamicsError::Loop`] naming
+    /// it otherwise), loops between two bodies do not depend on the root pose.
+    pub fn closure_violation(&self, q: &[f64]) -> Result<Vec<f64>, DynamicsError> {
+        let (world_T_base, q) = match self.with_root(q.len())? {
+            true => self.robot.split_q(q).map_err(DynamicsError::from)?,
+            false => (Pose::identity(), q),
+        };
+        let w = self.world_poses(&world_T_base, q)?;
         Ok((0..self.loops.len())
             .map(|k| {
                 let th = self.loop_theta(k, &w);
@@ -177,21 +235,60 @@ impl DynamicsGraph {
     /// values violate a closure by more than [`ASSEMBLY_TOL`], Newton does not converge (no
     /// assembly near the start), or the unknowns are not determined by the closures (more
     /// unknowns than independent closure rows).
+    ///
+    /// **Floating base.** `q`, `qd` have one entry per tree joint, or [`Robot::nq`] = 7 + n and
+    /// [`Robot::nv`] = 6 + n with the root's first (Pinocchio's order: `q_root = [x, y, z, qx,
+    /// qy, qz, qw]`, `q̇_root = [v; ω]` in the base frame). The root pose and twist are then
+    /// given (every root entry `Some`; they are not solved): the tree coordinates are solved
+    /// with the base there, and the result has the same layout. A loop to the world on a
+    /// floating base needs the root's entries ([`DynamicsError::Loop`] naming it otherwise);
+    /// loops between two bodies do not depend on the root pose and twist.
+    ///
+    /// [`Robot::nq`]: fgdyn_model::Robot::nq
+    /// [`Robot::nv`]: fgdyn_model::Robot::nv
     pub fn assemble(
         &self,
         q: &[Option<f64>],
         qd: &[Option<f64>],
     ) -> Result<(Vec<f64>, Vec<f64>), DynamicsError> {
         let n = self.robot.dof();
-        for (what, v) in [("q", q), ("qd", qd)] {
-            if v.len() != n {
-                return Err(DynamicsError::Length {
-                    what,
-                    got: v.len(),
-                    expected: n,
-                });
-            }
+        let with_root = self.with_root(q.len())?;
+        let (oq, ov) = if with_root {
+            (ROOT_NQ, ROOT_NV)
+        } else {
+            (0, 0)
+        };
+        if qd.len() != n + ov {
+            return Err(DynamicsError::Length {
+                what: "qd",
+                got: qd.len(),
+                expected: n + ov,
+            });
         }
+        // The root's pose and twist (given), then the tree's entries only.
+        let (root_q, root_qd) = (&q[..oq], &qd[..ov]);
+        let root_given = |v: &[Option<f64>], what: &str| -> Result<Vec<f64>, DynamicsError> {
+            v.iter()
+                .enumerate()
+                .map(|(k, x)| {
+                    x.ok_or_else(|| {
+                        DynamicsError::Unsupported(format!(
+                            "assemble: {what}[{k}] of the floating base's root joint is omitted: \
+                             the root pose and twist must be given (they are not solved)"
+                        ))
+                    })
+                })
+                .collect()
+        };
+        let (root_q, root_qd) = (root_given(root_q, "q")?, root_given(root_qd, "qd")?);
+        let (world_T_base, v0) = match with_root {
+            true => (
+                floating::pose_from_q("q", &root_q).map_err(DynamicsError::from)?,
+                floating::twist_from_v(&root_qd),
+            ),
+            false => (Pose::identity(), Twist::zeros()),
+        };
+        let (q, qd) = (&q[oq..], &qd[ov..]);
         let nl = self.loops.len();
         let rows: usize = self.loops.iter().map(|l| l.rows.sel.len()).sum();
         let unknown_q: Vec<usize> = (0..n).filter(|&j| q[j].is_none()).collect();
@@ -209,16 +306,10 @@ impl DynamicsGraph {
         };
         // Unknowns x = [q_unknown; θ_movable].
         let mut qv: Vec<f64> = q.iter().map(|x| x.unwrap_or(0.0)).collect();
-        let w0 = self
-            .robot
-            .forward_kinematics(&qv)
-            .map_err(DynamicsError::from)?;
+        let w0 = self.world_poses(&world_T_base, &qv)?;
         let mut theta: Vec<f64> = (0..nl).map(|k| self.loop_theta(k, &w0)).collect();
         let residual = |qv: &[f64], theta: &[f64]| -> Result<Vec<f64>, DynamicsError> {
-            let w = self
-                .robot
-                .forward_kinematics(qv)
-                .map_err(DynamicsError::from)?;
+            let w = self.world_poses(&world_T_base, qv)?;
             let mut r = Vec::with_capacity(rows);
             for (k, &th) in theta.iter().enumerate() {
                 r.extend(self.position_residual(k, &w, th));
@@ -324,10 +415,7 @@ impl DynamicsGraph {
             let mut rr = Vec::new();
             if steps > 1 && !unknown_q.is_empty() {
                 qv.iter_mut().for_each(|x| *x = 0.0);
-                let w = self
-                    .robot
-                    .forward_kinematics(&qv)
-                    .map_err(DynamicsError::from)?;
+                let w = self.world_poses(&world_T_base, &qv)?;
                 theta = (0..nl).map(|k| self.loop_theta(k, &w)).collect();
                 for step in 1..=steps {
                     let s = step as f64 / steps as f64;
@@ -380,10 +468,7 @@ impl DynamicsGraph {
                 ));
             }
         } else {
-            let w = self
-                .robot
-                .forward_kinematics(&qv)
-                .map_err(DynamicsError::from)?;
+            let w = self.world_poses(&world_T_base, &qv)?;
             let (k, m) = worst(
                 &(0..nl)
                     .map(|k| {
@@ -401,14 +486,11 @@ impl DynamicsGraph {
             }
         }
         // Velocity: linear in [qd_unknown; θ̇_movable].
-        let w = self
-            .robot
-            .forward_kinematics(&qv)
-            .map_err(DynamicsError::from)?;
+        let w = self.world_poses(&world_T_base, &qv)?;
         let unknown_qd: Vec<usize> = (0..n).filter(|&j| qd[j].is_none()).collect();
         let vcols = unknown_qd.len() + movable.len();
-        let vres = |qdv: &[f64], thd: &[f64]| -> Vec<f64> {
-            let tw = self.body_twists(&qv, qdv);
+        let vres = |qdv: &[f64], thd: &[f64], v0: &Twist| -> Vec<f64> {
+            let tw = self.body_twists(&qv, qdv, v0);
             let mut r = Vec::with_capacity(rows);
             for (k, &th) in thd.iter().enumerate() {
                 r.extend(self.velocity_residual(k, &w, &tw, th));
@@ -417,7 +499,7 @@ impl DynamicsGraph {
         };
         let mut qdv: Vec<f64> = qd.iter().map(|x| x.unwrap_or(0.0)).collect();
         let mut thd = vec![0.0; nl];
-        let b = vres(&qdv, &thd);
+        let b = vres(&qdv, &thd, &v0);
         if vcols > 0 && nl > 0 {
             let mut jac = vec![0.0; rows * vcols];
             for c in 0..vcols {
@@ -427,7 +509,8 @@ impl DynamicsGraph {
                 } else {
                     te[movable[c - unknown_qd.len()]] = 1.0;
                 }
-                let col = vres(&qe, &te);
+                // A column of the linear map: the base twist does not enter it.
+                let col = vres(&qe, &te, &Twist::zeros());
                 for i in 0..rows {
                     jac[i * vcols + c] = col[i];
                 }
@@ -452,13 +535,19 @@ impl DynamicsGraph {
                 }
             }
         }
-        let (k, m) = worst(&per_loop(&vres(&qdv, &thd)));
+        let (k, m) = worst(&per_loop(&vres(&qdv, &thd, &v0)));
         if m > ASSEMBLY_TOL {
             return Err(loop_err(
                 k,
                 format!("the given qd violate the loop closure by {m:.3e} (> {ASSEMBLY_TOL:e})"),
             ));
         }
-        Ok((qv, qdv))
+        Ok(match with_root {
+            true => (
+                root_q.into_iter().chain(qv).collect(),
+                root_qd.into_iter().chain(qdv).collect(),
+            ),
+            false => (qv, qdv),
+        })
     }
 }
