@@ -35,12 +35,26 @@ fn tree_assembled(g: &DynamicsGraph, seed: u64) -> Option<(Vec<f64>, Vec<f64>)> 
         0
     };
     let m = (g.mobility() - root).clamp(0, n as i64) as usize;
+    // A floating base's root given at rest at the world origin (a loop to the world needs the
+    // root's entries); the tree's entries returned.
+    let (oq, ov) = if root > 0 { (ROOT_NQ, ROOT_NV) } else { (0, 0) };
+    let (root_q, root_qd) = (
+        [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0].map(Some),
+        [Some(0.0); ROOT_NV],
+    );
     (0..8).find_map(|k| {
         let (q, qd) = (sample(n, seed + 100 * k), sample(n, seed + 100 * k + 50));
-        let given = |v: &[f64], s: f64| -> Vec<Option<f64>> {
-            (0..n).map(|j| (j < m).then_some(s * v[j])).collect()
+        let given = |root: &[Option<f64>], v: &[f64], s: f64| -> Vec<Option<f64>> {
+            let tree = (0..n).map(|j| (j < m).then_some(s * v[j]));
+            root.iter().copied().chain(tree).collect()
         };
-        g.assemble(&given(&q, 0.4), &given(&qd, 1.0)).ok()
+        let (q, qd) = g
+            .assemble(
+                &given(&root_q[..oq], &q, 0.4),
+                &given(&root_qd[..ov], &qd, 1.0),
+            )
+            .ok()?;
+        Some((q[oq..].to_vec(), qd[ov..].to_vec()))
     })
 }
 
@@ -164,4 +178,52 @@ fn quaternion(r: &Mat3) -> [f64; 4] {
     };
     let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
     q.map(|x| x / n)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fgdyn_spatial::{Pose, Vec3};
+
+    /// Several loops to the world on a floating base: the sample is the root at rest at the
+    /// world origin and a tree that closes every loop there (the root's entries passed to
+    /// `assemble`, which refuses tree entries alone for loops to the world on a floating base).
+    #[test]
+    fn several_world_loops_on_a_floating_base_assemble_at_the_origin() {
+        const URDF: &str = r#"<robot name="two_arms">
+          <link name="trunk"><inertial><mass value="4.0"/>
+            <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.2" iyz="0" izz="0.3"/></inertial></link>
+          <link name="a"><inertial><origin xyz="0 0 0.2"/><mass value="1.0"/>
+            <inertia ixx="0.03" ixy="0" ixz="0" iyy="0.03" iyz="0" izz="0.01"/></inertial></link>
+          <link name="b"><inertial><origin xyz="0.2 0 0"/><mass value="1.0"/>
+            <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.02"/></inertial></link>
+          <joint name="ja" type="continuous"><parent link="trunk"/><child link="a"/>
+            <origin xyz="0.1 0 0.1"/><axis xyz="0 1 0"/></joint>
+          <joint name="jb" type="continuous"><parent link="trunk"/><child link="b"/>
+            <origin xyz="-0.1 0 0.1"/><axis xyz="1 0 0"/></joint>
+        </robot>"#;
+        let robot = Robot::from_urdf_str(URDF, "two_arms.urdf")
+            .unwrap()
+            .with_floating_base();
+        let fk = robot.forward_kinematics(&[0.0, 0.0]).unwrap();
+        let tip = |name: &str, b: usize, p: Vec3| LoopSpec {
+            name: name.into(),
+            parent: None,
+            parent_T_joint: Pose::from_translation(fk[b].transform_point(&p)),
+            child: Some(b),
+            child_T_joint: Pose::from_translation(p),
+            screw_axis: Vec6::zeros(),
+            plane: PlaneMode::Point,
+        };
+        let specs = [
+            tip("ta", 0, Vec3::new(0.0, 0.0, 0.4)),
+            tip("tb", 1, Vec3::new(0.0, 0.4, 0.0)),
+        ];
+        let g = DynamicsGraph::with_loops(&robot, &specs, LoopProblem::forward(&robot)).unwrap();
+        let (q, qd) = assembled(&g, 3).expect("an assembled sample");
+        assert_eq!(&q[..ROOT_NQ], &[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+        assert_eq!(&qd[..ROOT_NV], &[0.0; ROOT_NV]);
+        let v = g.closure_violation(&q).unwrap();
+        assert!(v.iter().all(|&x| x < 1e-9), "{v:?}");
+    }
 }
