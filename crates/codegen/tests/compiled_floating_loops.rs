@@ -17,8 +17,8 @@
 //! and base (their q̈ given, as many as the mobility: the base wrench and τ_jA solved).
 //!
 //! The states of the loops to the world are assembled here, not by `DynamicsGraph::assemble`
-//! (which closes loops with the base at the world origin): tree q, qd and the loop joint's θ, θ̇
-//! are drawn, and the base pose
+//! (which takes the root pose and twist as given and solves the tree's dependent coordinates):
+//! tree q, qd and the loop joint's θ, θ̇ are drawn, and the base pose
 //! and twist are the ones that close the loop at position and velocity level (eq. 5 around
 //! the loop, `P_T_C = exp([A] θ)`). The closure is checked on the graph's own kinematics
 //! (`Output::world_T_loop`, `loop_q`, `loop_qd`, `twist`), and `solve_into`'s accelerations
