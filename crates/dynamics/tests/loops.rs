@@ -443,6 +443,63 @@ fn a_loop_to_the_root_link_of_a_floating_base_is_refused() {
     assert!(err.contains("floating base"), "{err}");
 }
 
+/// `LoopSpec::point_closure` onto the root link of a floating base is refused too (the root
+/// link is on no body, which would mean the world: the base pinned); between two other links
+/// it is built as before.
+#[test]
+fn a_point_closure_to_the_root_link_of_a_floating_base_is_refused() {
+    let models = reference_dir().join("models");
+    let robot = Robot::from_file(models.join("fourbar_tree.urdf"))
+        .unwrap()
+        .with_floating_base();
+    let text = std::fs::read_to_string(models.join("fourbar_loop.json")).unwrap();
+    let json: Value = serde_json::from_str(&text).unwrap();
+    let c = &json["closure"];
+    let root = robot
+        .links
+        .iter()
+        .find(|l| l.body.is_none())
+        .expect("a root link")
+        .name
+        .clone();
+    let err = LoopSpec::point_closure(
+        &robot,
+        "to_root",
+        (c["body1"].as_str().unwrap(), Vec3::zeros()),
+        (root.as_str(), Vec3::zeros()),
+        None,
+        Vec3::zeros(),
+        &vec![0.0; robot.dof()],
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains(&root) && err.contains("floating base"),
+        "{err}"
+    );
+    let fixed = Robot::from_file(models.join("fourbar_tree.urdf")).unwrap();
+    assert!(loop_from_json_ok(&fixed, &json) && loop_from_json_ok(&robot, &json));
+}
+
+/// Whether `fourbar_loop.json`'s closure builds on `robot` (between two moving links).
+fn loop_from_json_ok(robot: &Robot, json: &Value) -> bool {
+    let c = &json["closure"];
+    let p = |v: &Value| {
+        let x = vecf(v);
+        Vec3::new(x[0], x[1], x[2])
+    };
+    LoopSpec::point_closure(
+        robot,
+        "closure",
+        (c["body1"].as_str().unwrap(), p(&c["point1"])),
+        (c["body2"].as_str().unwrap(), p(&c["point2"])),
+        Some(JointKind::Revolute),
+        Vec3::y(),
+        &vec![0.0; robot.dof()],
+    )
+    .is_ok()
+}
+
 /// With a floating base and loops, `Input::qdd` and `Input::tau` may carry the loop joints'
 /// entries after the root's 6 and the tree joints' (`ROOT_NV + n + nl`, the layout `fill_loops`
 /// reads), as without a floating base (`n + nl`); the same solve as without them.

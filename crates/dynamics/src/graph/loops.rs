@@ -162,6 +162,20 @@ impl LoopSpec {
         };
         let l1 = robot.link(body1).map_err(|e| bad(e.to_string()))?;
         let l2 = robot.link(body2).map_err(|e| bad(e.to_string()))?;
+        // A side on no body is the world; under a floating base the root link is no body but
+        // moves with the base (the rule of `model_loops` for the loops of a model).
+        if robot.floating_base.is_some() {
+            for (link, l) in [(body1, &l1), (body2, &l2)] {
+                if l.body.is_none() {
+                    return Err(bad(format!(
+                        "it closes to the link \"{link}\" of the floating base, which moves \
+                         with the base: loops to a floating base are not supported yet (loops \
+                         between two other links are; a loop to the world is a LoopSpec with \
+                         no body on that side)"
+                    )));
+                }
+            }
+        }
         let world_T_body = robot
             .forward_kinematics(q_assembled)
             .map_err(|e| bad(e.to_string()))?;
