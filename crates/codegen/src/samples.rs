@@ -6,7 +6,7 @@
 use fgdyn_dynamics::{DynamicsGraph, LoopProblem, LoopSpec, PlaneMode};
 use fgdyn_model::floating::{v_from_twist, ROOT_NQ, ROOT_NV};
 use fgdyn_model::Robot;
-use fgdyn_spatial::{screw_exp, Mat3, Twist, Vec6};
+use fgdyn_spatial::{screw_exp, unit_quat_from_rot, Twist, Vec6};
 
 /// A deterministic pseudo-random state in [−1, 1] (the sample of the generation-time checks).
 pub(crate) fn sample(n: usize, seed: u64) -> Vec<f64> {
@@ -147,37 +147,8 @@ fn closing_root(
     let v0 = fk[side].act_twist(&(want - tw[side]));
     let p = w_t_0.trans;
     let mut q_root = vec![p.x, p.y, p.z];
-    q_root.extend(quaternion(&w_t_0.rot));
+    q_root.extend(unit_quat_from_rot(&w_t_0.rot));
     Some((q_root, v0))
-}
-
-/// The unit quaternion `[x, y, z, w]` of a rotation (Shepperd's method: the largest of `w`,
-/// `x`, `y`, `z` from the diagonal, the others from the off-diagonal sums and differences).
-fn quaternion(r: &Mat3) -> [f64; 4] {
-    let t = r.trace();
-    let q = if t > 0.0 {
-        let s = 2.0 * (1.0 + t).sqrt();
-        [
-            (r[(2, 1)] - r[(1, 2)]) / s,
-            (r[(0, 2)] - r[(2, 0)]) / s,
-            (r[(1, 0)] - r[(0, 1)]) / s,
-            s / 4.0,
-        ]
-    } else {
-        let k = (0..3)
-            .max_by(|&a, &b| r[(a, a)].total_cmp(&r[(b, b)]))
-            .unwrap_or(0);
-        let (i, j) = ((k + 1) % 3, (k + 2) % 3);
-        let s = 2.0 * (1.0 + r[(k, k)] - r[(i, i)] - r[(j, j)]).sqrt();
-        let mut v = [0.0; 4];
-        v[k] = s / 4.0;
-        v[i] = (r[(i, k)] + r[(k, i)]) / s;
-        v[j] = (r[(j, k)] + r[(k, j)]) / s;
-        v[3] = (r[(j, i)] - r[(i, j)]) / s;
-        v
-    };
-    let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
-    q.map(|x| x / n)
 }
 
 #[cfg(test)]

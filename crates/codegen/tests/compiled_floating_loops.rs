@@ -34,7 +34,9 @@ use fgdyn_dynamics::{
 };
 use fgdyn_model::floating::{integrate_root, pose_from_q, v_from_twist, ROOT_NQ, ROOT_NV};
 use fgdyn_model::Robot;
-use fgdyn_spatial::{screw_axis, screw_exp, Inertia, Mat3, Pose, Twist, Vec3, Vec6};
+use fgdyn_spatial::{
+    screw_axis, screw_exp, unit_quat_from_rot, Inertia, Mat3, Pose, Twist, Vec3, Vec6,
+};
 
 const STATES: usize = 4;
 
@@ -141,34 +143,6 @@ fn twists(robot: &Robot, q: &[f64], qd: &[f64], v0: &Twist) -> Vec<Twist> {
     out
 }
 
-/// The unit quaternion `[x, y, z, w]` of a rotation matrix (Shepperd's method).
-fn quat_of(r: &Mat3) -> [f64; 4] {
-    let t = r.trace();
-    let q = if t > 0.0 {
-        let s = 2.0 * (1.0 + t).sqrt();
-        [
-            (r[(2, 1)] - r[(1, 2)]) / s,
-            (r[(0, 2)] - r[(2, 0)]) / s,
-            (r[(1, 0)] - r[(0, 1)]) / s,
-            s / 4.0,
-        ]
-    } else {
-        let k = (0..3)
-            .max_by(|&a, &b| r[(a, a)].total_cmp(&r[(b, b)]))
-            .unwrap();
-        let (i, j) = ((k + 1) % 3, (k + 2) % 3);
-        let s = 2.0 * (1.0 + r[(k, k)] - r[(i, i)] - r[(j, j)]).sqrt();
-        let mut v = [0.0; 4];
-        v[k] = s / 4.0;
-        v[i] = (r[(i, k)] + r[(k, i)]) / s;
-        v[j] = (r[(j, k)] + r[(k, j)]) / s;
-        v[3] = (r[(j, i)] - r[(i, j)]) / s;
-        v
-    };
-    let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
-    q.map(|x| x / n)
-}
-
 /// The relative twist `V_C − Ad(C_T_a) V_a` of the loop in `C` (eq. 5 around the loop, velocity
 /// level) and `w_T_C`, at the full state `q`, `qd` (root first, Pinocchio's conventions).
 fn relative_twist(robot: &Robot, s: &LoopSpec, q: &[f64], qd: &[f64]) -> (Twist, Pose) {
@@ -257,7 +231,7 @@ fn states(robot: &Robot, s: &LoopSpec, seed: &mut u64) -> Vec<(Vec<f64>, Vec<f64
         // V_side = Ad(side_T_0) V_0 + V_side(V_0 = 0).
         let v0 = t.act_twist(&(want - tw[side]));
         let mut q = vec![base.trans.x, base.trans.y, base.trans.z];
-        q.extend(quat_of(&base.rot));
+        q.extend(unit_quat_from_rot(&base.rot));
         q.extend(&qt);
         let mut qd = v_from_twist(&v0).to_vec();
         qd.extend(&qdt);

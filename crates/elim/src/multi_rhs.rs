@@ -133,8 +133,8 @@ fn general_locs(plan: &Plan) -> ReplayLocs {
     l
 }
 
-/// The block at `loc` of [`ReplayLocs`]: in `arena` (the general executor's, which holds the
-/// values at its front after a compiled run) or, with the [`ARENA`] bit, in `fast`.
+/// The block at `loc` of [`ReplayLocs`]: in `arena` (the general executor's arena, or after a
+/// compiled run the caller's values) or, with the [`ARENA`] bit, in `fast`.
 #[inline(always)]
 fn block<'a>(arena: &'a [f64], fast: &'a [f64], loc: u32) -> &'a [f64] {
     if loc & ARENA != 0 {

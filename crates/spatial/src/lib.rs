@@ -397,6 +397,36 @@ pub fn rot_from_unit_quat(x: f64, y: f64, z: f64, w: f64) -> Mat3 {
     )
 }
 
+/// The unit quaternion `[x, y, z, w]` of a rotation, the inverse of [`rot_from_unit_quat`]
+/// (Shepperd's method: the largest of `w`, `x`, `y`, `z` from the diagonal, the others from
+/// the off-diagonal sums and differences; normalised).
+pub fn unit_quat_from_rot(r: &Mat3) -> [f64; 4] {
+    let t = r.trace();
+    let q = if t > 0.0 {
+        let s = 2.0 * (1.0 + t).sqrt();
+        [
+            (r[(2, 1)] - r[(1, 2)]) / s,
+            (r[(0, 2)] - r[(2, 0)]) / s,
+            (r[(1, 0)] - r[(0, 1)]) / s,
+            s / 4.0,
+        ]
+    } else {
+        let k = (0..3)
+            .max_by(|&a, &b| r[(a, a)].total_cmp(&r[(b, b)]))
+            .unwrap_or(0);
+        let (i, j) = ((k + 1) % 3, (k + 2) % 3);
+        let s = 2.0 * (1.0 + r[(k, k)] - r[(i, i)] - r[(j, j)]).sqrt();
+        let mut v = [0.0; 4];
+        v[k] = s / 4.0;
+        v[i] = (r[(i, k)] + r[(k, i)]) / s;
+        v[j] = (r[(j, k)] + r[(k, j)]) / s;
+        v[3] = (r[(j, i)] - r[(i, j)]) / s;
+        v
+    };
+    let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+    q.map(|x| x / n)
+}
+
 /// `R A Rᵀ` for a symmetric `A`: the upper triangle of `R (A Rᵀ)`, mirrored (exactly symmetric).
 #[inline(always)]
 pub fn rotate_symmetric(r: &Mat3, a: &Mat3) -> Mat3 {

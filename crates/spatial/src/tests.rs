@@ -140,3 +140,21 @@ fn point_mass_inertia_about_origin() {
         epsilon = 1e-15
     );
 }
+
+proptest! {
+    /// `unit_quat_from_rot` inverts `rot_from_unit_quat` (every branch of Shepperd's method:
+    /// random rotations, and half turns about each axis, whose trace is −1).
+    #[test]
+    fn quaternion_of_a_rotation_round_trips(p in arb_pose()) {
+        let half_turns = [
+            Mat3::from_diagonal(&Vec3::new(1.0, -1.0, -1.0)),
+            Mat3::from_diagonal(&Vec3::new(-1.0, 1.0, -1.0)),
+            Mat3::from_diagonal(&Vec3::new(-1.0, -1.0, 1.0)),
+        ];
+        for r in std::iter::once(p.rot).chain(half_turns) {
+            let [x, y, z, w] = unit_quat_from_rot(&r);
+            prop_assert!((x * x + y * y + z * z + w * w - 1.0).abs() < 1e-12);
+            prop_assert!((rot_from_unit_quat(x, y, z, w) - r).amax() < 1e-12);
+        }
+    }
+}
