@@ -41,7 +41,7 @@ use crate::graph::FactorId;
 use crate::plan::{NumStep, Plan};
 use crate::solve::Workspace;
 use crate::ElimError;
-use kernels::{axpy_runs, gemm_sub_runs, lu_small, lu_solve_runs};
+use kernels::{axpy_runs, gemm_sub_runs, lu_small, lu_solve_runs, scale_copy_runs};
 
 /// Buffers of [`Plan::solve_rhs_into`] for `k` right-hand sides: make one with
 /// [`Plan::new_rhs_workspace`], write the right-hand sides of the graph's factors with
@@ -589,7 +589,7 @@ impl Plan {
             // SAFETY: the CPU supports the features `solve_rhs_avx2` is compiled for.
             return unsafe { self.solve_rhs_avx2(values, ws, rws) };
         }
-        self.solve_rhs_impl(values, ws, rws)
+        self.solve_rhs_impl::<false>(values, ws, rws)
     }
 
     /// [`Plan::solve_rhs_into`] compiled for AVX2 + FMA (the same code: its column loops
@@ -605,11 +605,12 @@ impl Plan {
         ws: &Workspace,
         rws: &mut RhsWorkspace,
     ) -> Result<(), ElimError> {
-        self.solve_rhs_impl(values, ws, rws)
+        self.solve_rhs_impl::<true>(values, ws, rws)
     }
 
+    /// The replay; `FMA`: fused multiply-adds (only inlined into code compiled for them).
     #[inline(always)]
-    fn solve_rhs_impl(
+    fn solve_rhs_impl<const FMA: bool>(
         &self,
         values: &[f64],
         ws: &Workspace,
@@ -684,7 +685,6 @@ impl Plan {
         let fa = &ws.fast_arena[..];
         let k = rws.k;
         let nf = self.factors.len();
-        let nc = self.conditionals.len();
         // Every block is valid on its runs only: the graph's on the caller's pattern (outside
         // it, what the last solve left), a substitution's destination — in its source's block —
         // on the source's runs and the columns it gains, which are assigned, not updated; the
@@ -732,14 +732,7 @@ impl Plan {
                 None => {
                     let (fac, gains) = r.split_at_mut(fac_end);
                     let (cb, pb) = (&mut gains[goff - fac_end..][..d * k], &fac[poff..][..d * k]);
-                    for i in 0..d {
-                        for &(lo, hi) in c_runs {
-                            let (lo, hi) = (i * k + lo as usize, i * k + hi as usize);
-                            for (c, p) in cb[lo..hi].iter_mut().zip(&pb[lo..hi]) {
-                                *c = sign * p;
-                            }
-                        }
-                    }
+                    scale_copy_runs(cb, pb, *sign, d, k, c_runs);
                 }
                 Some(_) if d <= 6 => {
                     // P A_x = L U in registers, then C = U⁻¹ L⁻¹ P R_pivot on the pivot's runs.
@@ -843,7 +836,7 @@ impl Plan {
                         db[i * k + lo as usize..i * k + hi as usize].fill(0.0);
                     }
                 }
-                target_update(db, xa, cb, t.ax, rows, d, k, sub);
+                target_update::<FMA>(db, xa, cb, t.ax, rows, d, k, sub);
             }
         }
         // Back-substitution, parents before children: X_x = C − Σ K_p X_p.
@@ -855,13 +848,15 @@ impl Plan {
             let d = cond.dim;
             let fo = cond.frontal_offset;
             let goff = rws.gain_off[s];
-            for &(lo, hi) in runs_of(runs, runs_off, nf + nc + s) {
-                let (lo, hi) = (lo as usize, hi as usize);
-                for i in 0..d {
-                    x[(fo + i) * k + lo..(fo + i) * k + hi]
-                        .copy_from_slice(&r[goff + i * k + lo..goff + i * k + hi]);
-                }
-            }
+            // On the padded runs: `C` is zero outside its runs, which the solution rows' hold.
+            scale_copy_runs(
+                &mut x[fo * k..],
+                &r[goff..],
+                1.0,
+                d,
+                k,
+                runs_of(&rws.bs_runs, &rws.bs_off, s),
+            );
             // One block product per parent v: X_x (d × k) −= σ K_v (d × d_v) X_v (d_v × k),
             // the parent's rows being other (consecutive) rows of X.
             let (gains, sign) = (&locs.gain[locs.gain_off[s]..], locs.sign[s]);
@@ -881,10 +876,10 @@ impl Plan {
                     (&mut hi[..d * k], &lo[src..src + dv * k])
                 };
                 match (d, dv) {
-                    (6, 6) => gemm_sub_runs::<6, 6>(xd, sign, ka, xs, k, p_runs),
-                    (6, 1) => gemm_sub_runs::<6, 1>(xd, sign, ka, xs, k, p_runs),
-                    (1, 6) => gemm_sub_runs::<1, 6>(xd, sign, ka, xs, k, p_runs),
-                    (1, 1) => gemm_sub_runs::<1, 1>(xd, sign, ka, xs, k, p_runs),
+                    (6, 6) => gemm_sub_runs::<FMA, 6, 6>(xd, sign, ka, xs, k, p_runs),
+                    (6, 1) => gemm_sub_runs::<FMA, 6, 1>(xd, sign, ka, xs, k, p_runs),
+                    (1, 6) => gemm_sub_runs::<FMA, 1, 6>(xd, sign, ka, xs, k, p_runs),
+                    (1, 1) => gemm_sub_runs::<FMA, 1, 1>(xd, sign, ka, xs, k, p_runs),
                     _ => {
                         for l in 0..dv {
                             for i in 0..d {
@@ -919,7 +914,7 @@ struct DenseAt<'a> {
 /// `±I`.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn target_update(
+fn target_update<const FMA: bool>(
     db: &mut [f64],
     xa: &[f64],
     cb: &[f64],
@@ -936,19 +931,19 @@ fn target_update(
             }
         }
         None if (rows, d) == (6, 6) => {
-            gemm_sub_runs::<6, 6>(db, 1.0, &xa[..36], cb, k, runs);
+            gemm_sub_runs::<FMA, 6, 6>(db, 1.0, &xa[..36], cb, k, runs);
         }
         None if (rows, d) == (1, 6) => {
-            gemm_sub_runs::<1, 6>(db, 1.0, &xa[..6], cb, k, runs);
+            gemm_sub_runs::<FMA, 1, 6>(db, 1.0, &xa[..6], cb, k, runs);
         }
         None if (rows, d) == (6, 1) => {
-            gemm_sub_runs::<6, 1>(db, 1.0, &xa[..6], cb, k, runs);
+            gemm_sub_runs::<FMA, 6, 1>(db, 1.0, &xa[..6], cb, k, runs);
         }
         None if (rows, d) == (3, 6) => {
-            gemm_sub_runs::<3, 6>(db, 1.0, &xa[..18], cb, k, runs);
+            gemm_sub_runs::<FMA, 3, 6>(db, 1.0, &xa[..18], cb, k, runs);
         }
         None if (rows, d) == (6, 3) => {
-            gemm_sub_runs::<6, 3>(db, 1.0, &xa[..18], cb, k, runs);
+            gemm_sub_runs::<FMA, 6, 3>(db, 1.0, &xa[..18], cb, k, runs);
         }
         None => {
             for l in 0..d {

@@ -23,8 +23,8 @@
 //! Columns of `q_j` and `q̇_j` are non-zero only on the subtree of joint `j`: the fill records
 //! this pattern once per workspace (the same code writing through a `PatternSink`) and
 //! [`fgdyn_elim::Plan::set_rhs_sparsity`] skips the structural zeros in every later call. The
-//! matrix's columns are interleaved per entry (`q_j`, `q̇_j`, known `j` side by side,
-//! `column`), so that the columns of a body's ancestors form few runs. The closure terms
+//! matrix's columns are the q, q̇ pairs of the entries, then the known values (`column`), so
+//! that the columns of a body's ancestors form few runs. The closure terms
 //! (below) are not pruned by subtrees: their factors are marked in every q and q̇ column
 //! (`closure_pattern`).
 //!
@@ -144,12 +144,19 @@ pub struct DerivativeWorkspace {
 /// The floating base's state in the fill: its layout, `V_0`, `V̇_0` and `γ_0`.
 type BaseState<'a> = (&'a BaseFill, Twist, Twist, Twist);
 
-/// The column of input `entry` (of q̇, in `info` order) of one kind (`0` q, `1` q̇, `2` the
-/// known value) in the right-hand-side matrix: the three inputs of one entry side by side, so
-/// that the columns of a body's ancestors (where a q_j column is non-zero) form few runs.
+/// The column of input `entry` (of q̇, in `info` order, `nv` entries) of one kind (`0` q, `1`
+/// q̇, `2` the known value) in the right-hand-side matrix: the q and q̇ columns of one entry side
+/// by side (`2 entry`, `2 entry + 1`: the fill writes them as pairs), the known values after
+/// them (`2 nv + entry`). So the columns of a chain of consecutive entries — a body's
+/// ancestors, a joint's subtree — form one run of q, q̇ pairs and one of known values (the
+/// known columns enter only at the factors of their own joint).
 #[inline(always)]
-fn column(kind: usize, entry: usize) -> usize {
-    3 * entry + kind
+fn column(kind: usize, entry: usize, nv: usize) -> usize {
+    if kind < 2 {
+        2 * entry + kind
+    } else {
+        2 * nv + entry
+    }
 }
 
 impl DerivativeWorkspace {
@@ -324,9 +331,9 @@ impl DynamicsPlan {
         let mut put_row = |row: usize, s: usize| {
             let src = &x[s * k..(s + 1) * k];
             for c in 0..nv {
-                d.d_solved_d_q[(row, c)] = src[column(0, c)];
-                d.d_solved_d_qd[(row, c)] = src[column(1, c)];
-                d.d_solved_d_known[(row, c)] = src[column(2, c)];
+                d.d_solved_d_q[(row, c)] = src[column(0, c, nv)];
+                d.d_solved_d_qd[(row, c)] = src[column(1, c, nv)];
+                d.d_solved_d_known[(row, c)] = src[column(2, c, nv)];
             }
         };
         for (i, &[_, _, s]) in self.layout.solution.iter().enumerate() {

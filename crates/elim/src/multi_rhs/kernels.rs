@@ -12,11 +12,45 @@ pub(super) fn axpy_runs(dst: &mut [f64], src: &[f64], a: f64, runs: &[(u32, u32)
     }
 }
 
+/// `D = σ S` on the columns of the runs (clipped to `k`) of `d` rows, row-major `d × k`.
+#[inline(always)]
+pub(super) fn scale_copy_runs(
+    db: &mut [f64],
+    sb: &[f64],
+    sign: f64,
+    d: usize,
+    k: usize,
+    runs: &[(u32, u32)],
+) {
+    let (db, sb) = (&mut db[..d * k], &sb[..d * k]);
+    for &(lo, hi) in runs {
+        let (lo, hi) = (lo as usize, (hi as usize).min(k));
+        for i in 0..d {
+            for c in lo..hi {
+                // SAFETY: `i < d` and `c < hi <= k`, so `i·k + c < d·k`, the length of both.
+                unsafe { *db.get_unchecked_mut(i * k + c) = sign * *sb.get_unchecked(i * k + c) };
+            }
+        }
+    }
+}
+
+/// `c + a·b`: one fused multiply-add when `FMA` (the caller is compiled for AVX2 + FMA, so
+/// that it is one instruction; rounding once), else a product and a sum.
+#[inline(always)]
+pub(super) fn madd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
+    if FMA {
+        a.mul_add(b, c)
+    } else {
+        c + a * b
+    }
+}
+
 /// `D −= α A C` for a fixed-size block `A` (`R × L`, column-major) and the
 /// columns of the runs of `D` (`R × k`) and `C` (`L × k`), both row-major: four columns at a
-/// time in registers (the same sums as `axpy_runs` over `l`, in another order).
+/// time in registers (the same sums as `axpy_runs` over `l`, in another order). Runs are
+/// clipped to `k`.
 #[inline(always)]
-pub(super) fn gemm_sub_runs<const R: usize, const L: usize>(
+pub(super) fn gemm_sub_runs<const FMA: bool, const R: usize, const L: usize>(
     db: &mut [f64],
     alpha: f64,
     a: &[f64],
@@ -28,23 +62,27 @@ pub(super) fn gemm_sub_runs<const R: usize, const L: usize>(
     let db = &mut db[..R * k];
     let cb = &cb[..L * k];
     for &(lo, hi) in runs {
-        let (mut c, hi) = (lo as usize, hi as usize);
+        let (mut c, hi) = (lo as usize, (hi as usize).min(k));
         while c + 4 <= hi {
             let mut cr = [[0.0; 4]; L];
             for (l, row) in cr.iter_mut().enumerate() {
-                row.copy_from_slice(&cb[l * k + c..l * k + c + 4]);
+                // SAFETY: `l < L` and `c + 4 <= hi <= k`, so `l·k + c + 4 <= L·k = cb.len()`;
+                // `[f64; 4]` has the alignment of `f64`.
+                *row = unsafe { *cb.as_ptr().add(l * k + c).cast::<[f64; 4]>() };
             }
             for i in 0..R {
                 let mut acc = [0.0; 4];
                 for (l, row) in cr.iter().enumerate() {
                     let ail = a[l * R + i];
                     for t in 0..4 {
-                        acc[t] += ail * row[t];
+                        acc[t] = madd::<FMA>(ail, row[t], acc[t]);
                     }
                 }
-                let d = &mut db[i * k + c..i * k + c + 4];
+                // SAFETY: `i < R` and `c + 4 <= k`, so `i·k + c + 4 <= R·k = db.len()`; the
+                // reference is the only one into `db` while it lives.
+                let d = unsafe { &mut *db.as_mut_ptr().add(i * k + c).cast::<[f64; 4]>() };
                 for t in 0..4 {
-                    d[t] -= alpha * acc[t];
+                    d[t] = madd::<FMA>(-alpha, acc[t], d[t]);
                 }
             }
             c += 4;
@@ -53,9 +91,9 @@ pub(super) fn gemm_sub_runs<const R: usize, const L: usize>(
             for i in 0..R {
                 let mut acc = 0.0;
                 for l in 0..L {
-                    acc += a[l * R + i] * cb[l * k + c];
+                    acc = madd::<FMA>(a[l * R + i], cb[l * k + c], acc);
                 }
-                db[i * k + c] -= alpha * acc;
+                db[i * k + c] = madd::<FMA>(-alpha, acc, db[i * k + c]);
             }
         }
     }

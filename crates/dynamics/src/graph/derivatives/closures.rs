@@ -214,7 +214,7 @@ impl DynamicsPlan {
         let nv = robot.nv();
         let ov = if g.base.is_some() { ROOT_NV } else { 0 };
         let k_cols = 3 * nv;
-        let rhs_col = |is_q: bool, c: usize| super::column(usize::from(!is_q), c);
+        let rhs_col = |is_q: bool, c: usize| super::column(usize::from(!is_q), c, nv);
         self.shape_closure_workspace(dws);
         let world_T_base = match g.base {
             Some(_) => robot.split_q(input.q)?.0,
@@ -388,7 +388,7 @@ impl DynamicsPlan {
         let mut mark = |f: fgdyn_elim::FactorId, kinds: &[usize]| {
             for c in 0..nv {
                 for &kind in kinds {
-                    written[f.0][super::column(kind, c)] = true;
+                    written[f.0][super::column(kind, c, nv)] = true;
                 }
             }
         };
@@ -430,9 +430,9 @@ impl DynamicsPlan {
                 let row = 6 * kk + 6 - dim + r;
                 let src = &x[(o + r) * k..(o + r + 1) * k];
                 for c in 0..nv {
-                    d.d_loop_wrench_d_q[(row, c)] = src[super::column(0, c)];
-                    d.d_loop_wrench_d_qd[(row, c)] = src[super::column(1, c)];
-                    d.d_loop_wrench_d_known[(row, c)] = src[super::column(2, c)];
+                    d.d_loop_wrench_d_q[(row, c)] = src[super::column(0, c, nv)];
+                    d.d_loop_wrench_d_qd[(row, c)] = src[super::column(1, c, nv)];
+                    d.d_loop_wrench_d_known[(row, c)] = src[super::column(2, c, nv)];
                 }
             }
         }

@@ -215,13 +215,14 @@ impl DynamicsPlan {
         rws: &mut S,
     ) {
         let g = &self.graph;
+        let nv = g.robot.nv();
         let fill = &self.layout.fill;
         let ov = if g.base.is_some() { ROOT_NV } else { 0 };
         let base_factor = g.base.as_ref().map(|b| b.factor);
         for (j, fj) in fill.iter().enumerate() {
             let axis = screw_axis(fj);
             // The columns of q_j and q̇_j (adjacent).
-            let cq = column(0, ov + j);
+            let cq = column(0, ov + j, nv);
             // At body j: ∂V_j/∂q_j = ad(V_j) A_j, ∂V_j/∂q̇_j = A_j, ∂γ_j/∂q_j = [0; g_j × A_ω].
             let w_q = ad_mul(&out.twist[j], &axis);
             let start = pair6(&w_q, &axis);
@@ -265,7 +266,7 @@ impl DynamicsPlan {
                 rws.add(pf, cq, &w);
             }
             // The column of the known value of joint j: A_j in (5) or 1 in (7).
-            let col = column(2, ov + j);
+            let col = column(2, ov + j, nv);
             match g.known[j] {
                 Known::Qdd => rws.add(g.accel_factor[j], col, &axis),
                 Known::Tau => rws.set(g.torque_factor[j], col, 1.0),
@@ -290,6 +291,7 @@ impl DynamicsPlan {
     ) {
         let g = &self.graph;
         let robot = &g.robot;
+        let nv = robot.nv();
         let units: [Twist; ROOT_NV] = std::array::from_fn(|c| {
             let mut unit = [0.0; ROOT_NV];
             unit[c] = 1.0;
@@ -301,7 +303,7 @@ impl DynamicsPlan {
         for (a, dg) in dg0.iter().enumerate() {
             rws.add(
                 bf,
-                column(0, ROOT_NV / 2 + a),
+                column(0, ROOT_NV / 2 + a, nv),
                 &inertia_linear(&b.inertia, dg),
             );
         }
@@ -309,12 +311,12 @@ impl DynamicsPlan {
         for (c, e) in units.iter().enumerate() {
             rws.add(
                 bf,
-                column(1, c),
+                column(1, c, nv),
                 &wrench_velocity_term(&b.inertia, v0, &gv0, e),
             );
             // The root's known column c: q̈_root (V̇_0 = e: + Ad(T_{c,0}) e in the (5) of the
             // base's children, − G_0 e in the base's (6)) or τ_root (F_0 = e).
-            let col = column(2, c);
+            let col = column(2, c, nv);
             if b.qdd_known {
                 for &ch in &robot.base_children {
                     let a = sc.parent_T_body[ch].inv_act_twist(e);
@@ -337,11 +339,11 @@ impl DynamicsPlan {
             let dg: [Vec3; 3] = std::array::from_fn(|a| transport_linear(t, &dg_p[a]));
             let (v, gv, s) = (&out.twist[i], &sc.g_twist[i], &sc.joint_twist[i]);
             for (a, dga) in dg.iter().enumerate() {
-                let col = column(0, ROOT_NV / 2 + a);
+                let col = column(0, ROOT_NV / 2 + a, nv);
                 rws.add(g.wrench_factor[i], col, &inertia_linear(&f.inertia, dga));
             }
             for (c, dvc) in dv.iter().enumerate() {
-                let col = column(1, c);
+                let col = column(1, c, nv);
                 rws.add(g.accel_factor[i], col, &ad_mul(dvc, s));
                 let r6 = wrench_velocity_term(&f.inertia, v, gv, dvc);
                 rws.add(g.wrench_factor[i], col, &r6);

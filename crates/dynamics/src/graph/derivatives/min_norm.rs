@@ -242,8 +242,8 @@ impl DynamicsPlan {
                         let r0 = na + w.row_of[f.0];
                         let blk = dws.rhs.rhs_mut(f);
                         for r in 0..gg.factor_rows(f) {
-                            let v = -blk[r * k + column(2, j)];
-                            blk[r * k + column(2, j)] = 0.0;
+                            let v = -blk[r * k + column(2, j, nv)];
+                            blk[r * k + column(2, j, nv)] = 0.0;
                             kkt[col * nk + r0 + r] = v;
                             kkt[(r0 + r) * nk + col] = v;
                         }
@@ -306,7 +306,7 @@ impl DynamicsPlan {
         let mut sub = |c: usize, var: fgdyn_elim::VarId, v: &Vec6| {
             let (o, dim) = (gg.var_offset(var), gg.var_dim(var));
             for r in 0..dim {
-                b[column(0, c) * nk + o + r] -= v[6 - dim + r];
+                b[column(0, c, nv) * nk + o + r] -= v[6 - dim + r];
             }
         };
         for j in 0..n {
