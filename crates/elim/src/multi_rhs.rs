@@ -8,7 +8,8 @@
 //! back-substitutes the `k` columns through the Bayes net in one pass (each row operation is an
 //! axpy over the `k` columns):
 //!
-//! * substitution pivot `σ I x + A_s s = b`: `C = σ R_pivot`;
+//! * substitution pivot `σ I x + A_s s = b`: `C = σ R_pivot` (not formed: `R_pivot` is read
+//!   in place, with the sign `σ`);
 //! * dense-LU pivot `A_x x + A_s s = b`: `C = A_x⁻¹ R_pivot` (LU of the small `A_x` again);
 //! * every other gathered factor: `R_dst = R_src − A_src,x C`;
 //! * back-substitution: `X_x = C − Σ K_p X_p`, parents first (reverse elimination order).
@@ -56,7 +57,8 @@ pub struct RhsWorkspace {
     /// consumed by the step), so that no block is copied: the graph's own blocks are
     /// overwritten by a solve (see [`RhsWorkspace::rhs_mut`]).
     block_off: Vec<usize>,
-    /// Per conditional: offset of its `d × k` block `C` in `r`.
+    /// Per conditional: offset of its `d × k` block `C` in `r` (a substitution has none: see
+    /// `c_at`).
     gain_off: Vec<usize>,
     /// Offset of the LU scratch `d × (d + k)` (row-major) in `r`.
     scratch_off: usize,
@@ -80,14 +82,23 @@ pub struct RhsWorkspace {
     row_cond: Vec<u32>,
     /// Per target of a substitution step (in step order): the columns its destination gains
     /// (its pivot's columns that its source lacks: they hold no value yet and are zeroed),
-    /// `tgt_runs[a..b]`, and the columns it is updated on (the pivot's, padded: `pad4`),
-    /// `tgt_runs[b..c]`; `tgt_split[t] = [a, b, c]`.
+    /// `tgt_runs[a..b]`, and the columns it is updated on (the pivot's), `tgt_runs[b..c]`;
+    /// `tgt_split[t] = [a, b, c]`.
     tgt_split: Vec<[u32; 3]>,
     tgt_runs: Vec<(u32, u32)>,
     /// Per conditional `s`: the columns of its solution rows `X` (slot `nf + nc + s`) padded
     /// (`pad4`), as its children's back-substitution reads them: `bs_runs[bs_off[s]..bs_off[s + 1]]`.
     bs_runs: Vec<(u32, u32)>,
     bs_off: Vec<usize>,
+    /// Per conditional `s`: the columns of its solution rows that its `C` lacks (zeroed before
+    /// back-substitution): `xz_runs[xz_off[s]..xz_off[s + 1]]`.
+    xz_runs: Vec<(u32, u32)>,
+    xz_off: Vec<usize>,
+    /// Per conditional: where its `C` is read, and the sign it is read with. A dense-LU or
+    /// stacked step's `C` is its own block (`gain_off`, sign 1); a substitution's `C = σ R` is
+    /// its pivot's block, read with `σ` (that block is not written after the step: a consumed
+    /// factor's block is inherited only by a target's destination), so it is not copied.
+    c_at: Vec<(usize, f64)>,
     /// The ranges of `r` that [`RhsWorkspace::clear_rhs`] zeroes: the graph factors' declared
     /// columns (everything without a pattern).
     clear_runs: Vec<(usize, usize)>,
@@ -141,6 +152,26 @@ fn block<'a>(arena: &'a [f64], fast: &'a [f64], loc: u32) -> &'a [f64] {
         &fast[(loc & !ARENA) as usize..]
     } else {
         &arena[loc as usize..]
+    }
+}
+
+/// Block `d` (`d_len` values at `d_off`) of `r` to write and block `s` to read: distinct
+/// blocks, never overlapping (a destination lives in its source's block, never in a pivot's or
+/// a conditional's).
+#[inline(always)]
+fn two_blocks(
+    r: &mut [f64],
+    d_off: usize,
+    d_len: usize,
+    s_off: usize,
+    s_len: usize,
+) -> (&mut [f64], &[f64]) {
+    if d_off < s_off {
+        let (lo, hi) = r.split_at_mut(s_off);
+        (&mut lo[d_off..d_off + d_len], &hi[..s_len])
+    } else {
+        let (lo, hi) = r.split_at_mut(d_off);
+        (&mut hi[..d_len], &lo[s_off..s_off + s_len])
     }
 }
 
@@ -205,7 +236,7 @@ impl RhsWorkspace {
             let NumStep::Subst { targets, .. } = &step.num else {
                 continue;
             };
-            let updated = pad4(runs_of(&self.runs, &self.runs_off, nf + s), self.k);
+            let updated = runs_of(&self.runs, &self.runs_off, nf + s).to_vec();
             for t in targets {
                 let a = self.tgt_runs.len() as u32;
                 if let Some(m) = masks {
@@ -231,6 +262,20 @@ impl RhsWorkspace {
             self.bs_runs.extend(padded);
         }
         self.bs_off.push(self.bs_runs.len());
+        self.xz_runs.clear();
+        self.xz_off.clear();
+        for s in 0..nc {
+            self.xz_off.push(self.xz_runs.len());
+            let mut cols = vec![false; self.k];
+            for &(lo, hi) in runs_of(&self.runs, &self.runs_off, nf + nc + s) {
+                cols[lo as usize..hi as usize].fill(true);
+            }
+            for &(lo, hi) in runs_of(&self.runs, &self.runs_off, nf + s) {
+                cols[lo as usize..hi as usize].fill(false);
+            }
+            self.xz_runs.extend(to_runs(&[cols]).0);
+        }
+        self.xz_off.push(self.xz_runs.len());
     }
 
     /// The number of right-hand sides.
@@ -292,7 +337,10 @@ impl Plan {
         let mut dense_scratch = 0;
         for (c, step) in self.conditionals.iter().zip(&self.steps) {
             gain_off.push(len);
-            len += c.dim * k;
+            // A substitution's `C` is its pivot's block (`c_at`): no block of its own.
+            if !matches!(step.num, NumStep::Subst { lu: None, .. }) {
+                len += c.dim * k;
+            }
             dmax = dmax.max(c.dim);
             if let NumStep::Dense(ds) = &step.num {
                 dense_scratch = dense_scratch.max(ds.r_h * (c.dim + k));
@@ -313,6 +361,20 @@ impl Plan {
             row_cond[c.frontal_offset..c.frontal_offset + c.dim].fill(s as u32);
         }
         let slots = nf + 2 * self.conditionals.len();
+        let c_at = self
+            .steps
+            .iter()
+            .zip(&gain_off)
+            .map(|(step, &g)| match &step.num {
+                NumStep::Subst {
+                    lu: None,
+                    sign,
+                    pivot,
+                    ..
+                } => (block_off[*pivot], *sign),
+                _ => (g, 1.0),
+            })
+            .collect();
         let mut rws = RhsWorkspace {
             k,
             factor_off,
@@ -335,6 +397,9 @@ impl Plan {
             tgt_runs: Vec::new(),
             bs_runs: Vec::new(),
             bs_off: Vec::new(),
+            xz_runs: Vec::new(),
+            xz_off: Vec::new(),
+            c_at,
             clear_runs: vec![(0, original_len)],
             needed: vec![true; self.conditionals.len()],
             sparse: false,
@@ -687,9 +752,11 @@ impl Plan {
         let nf = self.factors.len();
         // Every block is valid on its runs only: the graph's on the caller's pattern (outside
         // it, what the last solve left), a substitution's destination — in its source's block —
-        // on the source's runs and the columns it gains, which are assigned, not updated; the
-        // conditionals' blocks `C` are zero outside their runs (only ever written there). So
-        // each operation below reads and writes the runs of its blocks only.
+        // on the source's runs and the columns it gains, which are assigned, not updated; a
+        // conditional's `C` on its runs (a substitution's is its pivot's block). So each
+        // operation below reads and writes the runs of its blocks only; the one exception, the
+        // back-substitution's products, reads the solution rows `X` on padded runs: `X` is zero
+        // outside its runs (assigned on its runs only, zero when made).
         let (runs, runs_off) = (&rws.runs[..], &rws.runs_off[..]);
         let r = &mut rws.r[..];
         // The plan factors' blocks come first, the conditionals' `C` (and the scratch) after.
@@ -730,9 +797,8 @@ impl Plan {
             let c_runs = runs_of(runs, runs_off, nf + s);
             match lu {
                 None => {
-                    let (fac, gains) = r.split_at_mut(fac_end);
-                    let (cb, pb) = (&mut gains[goff - fac_end..][..d * k], &fac[poff..][..d * k]);
-                    scale_copy_runs(cb, pb, *sign, d, k, c_runs);
+                    // C = σ R_pivot is read in place (`c_at`).
+                    debug_assert_eq!(rws.c_at[s], (poff, *sign));
                 }
                 Some(_) if d <= 6 => {
                     // P A_x = L U in registers, then C = U⁻¹ L⁻¹ P R_pivot on the pivot's runs.
@@ -827,16 +893,15 @@ impl Plan {
                 let [ra, rb, rc] = rws.tgt_split[tgt].map(|x| x as usize);
                 tgt += 1;
                 let (gained, sub) = (&rws.tgt_runs[ra..rb], &rws.tgt_runs[rb..rc]);
-                let (fac, gains) = r.split_at_mut(fac_end);
-                let cb = &gains[goff - fac_end..][..d * k];
-                let db = &mut fac[dof..][..rows * k];
+                let (coff, csign) = rws.c_at[s];
+                let (db, cb) = two_blocks(r, dof, rows * k, coff, d * k);
                 // The columns the destination gains hold no value yet: zero, then updated.
                 for &(lo, hi) in gained {
                     for i in 0..rows {
                         db[i * k + lo as usize..i * k + hi as usize].fill(0.0);
                     }
                 }
-                target_update::<FMA>(db, xa, cb, t.ax, rows, d, k, sub);
+                target_update::<FMA>(db, xa, cb, csign, t.ax, rows, d, k, sub);
             }
         }
         // Back-substitution, parents before children: X_x = C − Σ K_p X_p.
@@ -847,16 +912,16 @@ impl Plan {
             }
             let d = cond.dim;
             let fo = cond.frontal_offset;
-            let goff = rws.gain_off[s];
-            // On the padded runs: `C` is zero outside its runs, which the solution rows' hold.
-            scale_copy_runs(
-                &mut x[fo * k..],
-                &r[goff..],
-                1.0,
-                d,
-                k,
-                runs_of(&rws.bs_runs, &rws.bs_off, s),
-            );
+            // X_x = σ C on the columns of C, zero on the others of X (C is only valid on its
+            // own columns: a substitution's is its pivot's block).
+            let (coff, csign) = rws.c_at[s];
+            let xs = &mut x[fo * k..];
+            scale_copy_runs(xs, &r[coff..], csign, d, k, runs_of(runs, runs_off, nf + s));
+            for &(lo, hi) in runs_of(&rws.xz_runs, &rws.xz_off, s) {
+                for i in 0..d {
+                    xs[i * k + lo as usize..i * k + hi as usize].fill(0.0);
+                }
+            }
             // One block product per parent v: X_x (d × k) −= σ K_v (d × d_v) X_v (d_v × k),
             // the parent's rows being other (consecutive) rows of X.
             let (gains, sign) = (&locs.gain[locs.gain_off[s]..], locs.sign[s]);
@@ -909,7 +974,7 @@ struct DenseAt<'a> {
     runs_off: &'a [usize],
 }
 
-/// One target of a substitution or LU step, `R_dst −= A_src,x C` on the columns `runs`:
+/// One target of a substitution or LU step, `R_dst −= A_src,x σ C` on the columns `runs`:
 /// `xa` the source's block on the frontal (column-major `rows × d`), `ax` its sign when it is
 /// `±I`.
 #[allow(clippy::too_many_arguments)]
@@ -918,6 +983,7 @@ fn target_update<const FMA: bool>(
     db: &mut [f64],
     xa: &[f64],
     cb: &[f64],
+    sigma: f64,
     ax: Option<f64>,
     rows: usize,
     d: usize,
@@ -927,29 +993,29 @@ fn target_update<const FMA: bool>(
     match ax {
         Some(sg) => {
             for i in 0..rows {
-                axpy_runs(&mut db[i * k..][..k], &cb[i * k..][..k], sg, runs);
+                axpy_runs(&mut db[i * k..][..k], &cb[i * k..][..k], sg * sigma, runs);
             }
         }
         None if (rows, d) == (6, 6) => {
-            gemm_sub_runs::<FMA, 6, 6>(db, 1.0, &xa[..36], cb, k, runs);
+            gemm_sub_runs::<FMA, 6, 6>(db, sigma, &xa[..36], cb, k, runs);
         }
         None if (rows, d) == (1, 6) => {
-            gemm_sub_runs::<FMA, 1, 6>(db, 1.0, &xa[..6], cb, k, runs);
+            gemm_sub_runs::<FMA, 1, 6>(db, sigma, &xa[..6], cb, k, runs);
         }
         None if (rows, d) == (6, 1) => {
-            gemm_sub_runs::<FMA, 6, 1>(db, 1.0, &xa[..6], cb, k, runs);
+            gemm_sub_runs::<FMA, 6, 1>(db, sigma, &xa[..6], cb, k, runs);
         }
         None if (rows, d) == (3, 6) => {
-            gemm_sub_runs::<FMA, 3, 6>(db, 1.0, &xa[..18], cb, k, runs);
+            gemm_sub_runs::<FMA, 3, 6>(db, sigma, &xa[..18], cb, k, runs);
         }
         None if (rows, d) == (6, 3) => {
-            gemm_sub_runs::<FMA, 6, 3>(db, 1.0, &xa[..18], cb, k, runs);
+            gemm_sub_runs::<FMA, 6, 3>(db, sigma, &xa[..18], cb, k, runs);
         }
         None => {
             for l in 0..d {
                 let cl = &cb[l * k..][..k];
                 for i in 0..rows {
-                    let aij = xa[l * rows + i];
+                    let aij = sigma * xa[l * rows + i];
                     if aij != 0.0 {
                         axpy_runs(&mut db[i * k..][..k], cl, aij, runs);
                     }

@@ -87,13 +87,27 @@ pub(super) fn gemm_sub_runs<const FMA: bool, const R: usize, const L: usize>(
             }
             c += 4;
         }
-        for c in c..hi {
-            for i in 0..R {
-                let mut acc = 0.0;
-                for l in 0..L {
-                    acc = madd::<FMA>(a[l * R + i], cb[l * k + c], acc);
+        if c < hi {
+            // The last 1–3 columns: the same four-wide sums on a partly filled register.
+            let w = hi - c;
+            let mut cr = [[0.0; 4]; L];
+            for (l, row) in cr.iter_mut().enumerate() {
+                for (t, v) in row.iter_mut().enumerate().take(w) {
+                    *v = cb[l * k + c + t];
                 }
-                db[i * k + c] = madd::<FMA>(-alpha, acc, db[i * k + c]);
+            }
+            for i in 0..R {
+                let mut acc = [0.0; 4];
+                for (l, row) in cr.iter().enumerate() {
+                    let ail = a[l * R + i];
+                    for t in 0..4 {
+                        acc[t] = madd::<FMA>(ail, row[t], acc[t]);
+                    }
+                }
+                for (t, &v) in acc.iter().enumerate().take(w) {
+                    let e = &mut db[i * k + c + t];
+                    *e = madd::<FMA>(-alpha, v, *e);
+                }
             }
         }
     }
