@@ -352,12 +352,17 @@ impl DynamicsPlan {
             d.independent.extend(0..nv);
         }
         for m in [&d.d_solved_d_q, &d.d_solved_d_qd, &d.d_solved_d_known] {
-            if let Some(e) = m.iter().position(|v| !v.is_finite()) {
+            // One branch-free pass over the contiguous storage; the search only on failure.
+            let entries = m.as_slice();
+            if entries.iter().fold(true, |ok, v| ok & v.is_finite()) {
+                continue;
+            }
+            if let Some(e) = entries.iter().position(|v| !v.is_finite()) {
                 // Column-major: entry e is row e % nv.
                 return Err(DynamicsError::Overflow {
                     what: "a derivative",
                     joint: g.layout_name(e % nv).to_string(),
-                    value: m[e],
+                    value: entries[e],
                 });
             }
         }

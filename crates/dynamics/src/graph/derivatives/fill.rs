@@ -39,12 +39,17 @@ pub(super) trait RhsSink {
 }
 
 impl RhsSink for RhsWorkspace {
+    // The block of a factor is row-major `rows × k`: row `r` is `chunks_exact_mut(k)`'s `r`-th
+    // chunk (`k ≥ 1` for the chunk size; an empty block has no rows either way). Writes
+    // outside the block are dropped, as for every sink (the pattern never has them).
     #[inline(always)]
     fn add(&mut self, f: FactorId, c: usize, v: &Twist) {
         let k = self.cols();
-        let block = self.rhs_mut(f);
-        for (r, x) in v.iter().enumerate() {
-            if let Some(e) = block.get_mut(r * k + c) {
+        if c >= k {
+            return;
+        }
+        for (row, x) in self.rhs_mut(f).chunks_exact_mut(k.max(1)).zip(v.as_slice()) {
+            if let Some(e) = row.get_mut(c) {
                 *e += x;
             }
         }
@@ -52,10 +57,12 @@ impl RhsSink for RhsWorkspace {
     #[inline(always)]
     fn add_pair(&mut self, f: FactorId, c: usize, v: &Pair6) {
         let k = self.cols();
-        let block = self.rhs_mut(f);
-        for (r, [x0, x1]) in v.iter().enumerate() {
-            let o = r * k + c;
-            if let Some([e0, e1]) = block.get_mut(o..o + 2) {
+        // One check for the six rows (then `c + 2 ≤ k = row.len()` in each).
+        if k < 2 || c > k - 2 {
+            return;
+        }
+        for (row, [x0, x1]) in self.rhs_mut(f).chunks_exact_mut(k).zip(v) {
+            if let Some([e0, e1]) = row.get_mut(c..c + 2) {
                 *e0 += x0;
                 *e1 += x1;
             }

@@ -29,7 +29,15 @@ fn scale(c: f64, a: Pair) -> Pair {
 /// The pair of two 6-vectors: lane 0 from `a`, lane 1 from `b`.
 #[inline(always)]
 pub(super) fn pair6(a: &Twist, b: &Twist) -> Pair6 {
-    std::array::from_fn(|r| [a[r], b[r]])
+    // Written out: `std::array::from_fn` is not always inlined.
+    [
+        [a[0], b[0]],
+        [a[1], b[1]],
+        [a[2], b[2]],
+        [a[3], b[3]],
+        [a[4], b[4]],
+        [a[5], b[5]],
+    ]
 }
 
 /// `c × x` for a constant `c`.
@@ -45,12 +53,14 @@ fn cross(c: &Vec3, x: &Pair3) -> Pair3 {
 /// `Mᵀ x`.
 #[inline(always)]
 fn tr_mul(m: &Mat3, x: &Pair3) -> Pair3 {
-    std::array::from_fn(|a| {
+    // Column `a` of `M` dotted with `x`, written out (not `std::array::from_fn`).
+    let col = |a: usize| {
         add(
             add(scale(m[(0, a)], x[0]), scale(m[(1, a)], x[1])),
             scale(m[(2, a)], x[2]),
         )
-    })
+    };
+    [col(0), col(1), col(2)]
 }
 
 #[inline(always)]
@@ -98,13 +108,22 @@ pub(super) type Map6 = [[f64; 6]; 6];
 /// `M X`.
 #[inline(always)]
 pub(super) fn map_mul(m: &Map6, x: &Pair6) -> Pair6 {
-    std::array::from_fn(|r| {
-        let row = &m[r];
+    // Written out: `std::array::from_fn` here was an out-of-line call per body and column.
+    #[inline(always)]
+    fn row(row: &[f64; 6], x: &Pair6) -> Pair {
         let a = add(scale(row[0], x[0]), scale(row[1], x[1]));
         let b = add(scale(row[2], x[2]), scale(row[3], x[3]));
         let c = add(scale(row[4], x[4]), scale(row[5], x[5]));
         add(add(a, b), c)
-    })
+    }
+    [
+        row(&m[0], x),
+        row(&m[1], x),
+        row(&m[2], x),
+        row(&m[3], x),
+        row(&m[4], x),
+        row(&m[5], x),
+    ]
 }
 
 /// The map `∂V ↦ ad(∂V)ᵀ G V + ad(V)ᵀ G ∂V` of the velocity terms of the derivative of (6),
