@@ -354,7 +354,7 @@ impl DynamicsPlan {
         for m in [&d.d_solved_d_q, &d.d_solved_d_qd, &d.d_solved_d_known] {
             // One branch-free pass over the contiguous storage; the search only on failure.
             let entries = m.as_slice();
-            if entries.iter().fold(true, |ok, v| ok & v.is_finite()) {
+            if all_finite(entries) {
                 continue;
             }
             if let Some(e) = entries.iter().position(|v| !v.is_finite()) {
@@ -377,6 +377,24 @@ impl DynamicsPlan {
         self.derivatives_into(&mut dws, input, &mut out, &mut d)?;
         Ok((out, d))
     }
+}
+
+/// Whether every entry of `v` is finite: `x · 0` is `0` for a finite `x` and NaN otherwise, summed
+/// in four independent lanes (vectorised; no branch per entry).
+#[inline]
+fn all_finite(v: &[f64]) -> bool {
+    let mut acc = [0.0; 4];
+    let chunks = v.chunks_exact(4);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for (a, x) in acc.iter_mut().zip(c) {
+            *a += x * 0.0;
+        }
+    }
+    for x in rest {
+        acc[0] += x * 0.0;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) == 0.0
 }
 
 /// The screw axis `A_i = [A_ω; A_v]` of joint `i`.

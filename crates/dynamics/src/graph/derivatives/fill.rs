@@ -18,7 +18,9 @@
 //! pass over the bodies, each body carrying the 6 transported unit twists and the 3 gravity
 //! derivatives.
 
-use super::pair::{self, ad_of_pair_mul, inv_act, map_mul, pair6, Map6, Pair6};
+use super::pair::{
+    self, ad_of_pair_mul, inv_act, map_mul, pair6, splat6, Pair, Pair6, SplatMap6, SplatPose,
+};
 use super::{column, screw_axis, BaseState};
 use crate::graph::{DynamicsPlan, Output};
 use crate::Known;
@@ -39,33 +41,33 @@ pub(super) trait RhsSink {
 }
 
 impl RhsSink for RhsWorkspace {
-    // The block of a factor is row-major `rows × k`: row `r` is `chunks_exact_mut(k)`'s `r`-th
-    // chunk (`k ≥ 1` for the chunk size; an empty block has no rows either way). Writes
-    // outside the block are dropped, as for every sink (the pattern never has them).
+    // The block of a factor is row-major `rows × k`: entry `(r, c)` at `r k + c` (stepped, no
+    // division as in `chunks_exact`). Writes outside the block are dropped, as for every sink
+    // (the pattern never has them).
     #[inline(always)]
     fn add(&mut self, f: FactorId, c: usize, v: &Twist) {
         let k = self.cols();
-        if c >= k {
-            return;
-        }
-        for (row, x) in self.rhs_mut(f).chunks_exact_mut(k.max(1)).zip(v.as_slice()) {
-            if let Some(e) = row.get_mut(c) {
+        let block = self.rhs_mut(f);
+        let mut o = c;
+        for x in v.as_slice() {
+            if let Some(e) = block.get_mut(o) {
                 *e += x;
             }
+            o += k;
         }
     }
     #[inline(always)]
     fn add_pair(&mut self, f: FactorId, c: usize, v: &Pair6) {
         let k = self.cols();
-        // One check for the six rows (then `c + 2 ≤ k = row.len()` in each).
-        if k < 2 || c > k - 2 {
-            return;
-        }
-        for (row, [x0, x1]) in self.rhs_mut(f).chunks_exact_mut(k).zip(v) {
-            if let Some([e0, e1]) = row.get_mut(c..c + 2) {
+        let block = self.rhs_mut(f);
+        let mut o = c;
+        for x in v {
+            if let Some([e0, e1]) = block.get_mut(o..o + 2) {
+                let [x0, x1] = x.lanes();
                 *e0 += x0;
                 *e1 += x1;
             }
+            o += k;
         }
     }
     #[inline(always)]
@@ -113,8 +115,12 @@ pub(super) struct FillScratch {
     accel_in: Vec<Twist>,
     /// `S_i = A_i q̇_i`.
     joint_twist: Vec<Twist>,
-    /// The map `∂V ↦ ad(∂V)ᵀ G_i V_i + ad(V_i)ᵀ G_i ∂V` ([`pair::velocity_map`]).
-    velocity_map: Vec<Map6>,
+    /// `T_{p,i}` and `S_i` with each entry in both lanes ([`pair::SplatPose`]).
+    splat_pose: Vec<SplatPose>,
+    splat_joint_twist: Vec<Pair6>,
+    /// The map `∂V ↦ ad(∂V)ᵀ G_i V_i + ad(V_i)ᵀ G_i ∂V` ([`pair::velocity_map`]), each entry
+    /// in both lanes.
+    velocity_map: Vec<SplatMap6>,
     /// `∂V_i/∂q_j` and `∂V_i/∂q̇_j` of the current joint `j` (lanes 0 and 1).
     dtwist: Vec<Pair6>,
     /// The subtree of joint `j` (`j` first, parents before children) is
@@ -151,8 +157,10 @@ impl FillScratch {
             g_twist: vec![Twist::zeros(); n],
             accel_in: vec![Twist::zeros(); n],
             joint_twist: vec![Twist::zeros(); n],
-            velocity_map: vec![[[0.0; 6]; 6]; n],
-            dtwist: vec![[[0.0; 2]; 6]; n],
+            splat_pose: vec![SplatPose::new(&Pose::identity()); n],
+            splat_joint_twist: vec![[Pair::splat(0.0); 6]; n],
+            velocity_map: vec![[[Pair::splat(0.0); 6]; 6]; n],
+            dtwist: vec![[Pair::new(0.0, 0.0); 6]; n],
             subtree,
             subtree_start,
             root_dtwist: vec![[Twist::zeros(); ROOT_NV]; nr],
@@ -204,8 +212,14 @@ impl DynamicsPlan {
             };
             sc.accel_in[i] = t.inv_act_twist(vdot_parent);
             sc.g_twist[i] = f.inertia.mul_twist(&out.twist[i]);
-            sc.velocity_map[i] = pair::velocity_map(&f.inertia, &out.twist[i], &sc.g_twist[i]);
+            sc.velocity_map[i] = pair::splat_map(&pair::velocity_map(
+                &f.inertia,
+                &out.twist[i],
+                &sc.g_twist[i],
+            ));
             sc.joint_twist[i] = screw_axis(f) * qdi;
+            sc.splat_joint_twist[i] = splat6(&sc.joint_twist[i]);
+            sc.splat_pose[i] = SplatPose::new(&t);
             sc.parent_T_body[i] = t;
         }
     }
@@ -239,26 +253,29 @@ impl DynamicsPlan {
                 let f = &fill[i];
                 let d = match f.parent {
                     // (4) below joint j: ∂V_i = Ad(T_{i,p}) ∂V_p.
-                    Some(p) if i != j => inv_act(&sc.parent_T_body[i], &sc.dtwist[p]),
+                    Some(p) if i != j => inv_act(&sc.splat_pose[i], &sc.dtwist[p]),
                     _ => start,
                 };
                 sc.dtwist[i] = d;
                 // ∂γ_i/∂q_j = Ad(T_{i,j}) ad(γ_j) A_j = ad(γ_i) ∂V_i/∂q̇_j = [0; g_i × ∂ω_i/∂q̇_j].
-                let dg = gravity_body[i].cross(&Vec3::new(d[0][1], d[1][1], d[2][1]));
+                let dg = gravity_body[i].cross(&Vec3::new(
+                    d[0].lanes()[1],
+                    d[1].lanes()[1],
+                    d[2].lanes()[1],
+                ));
                 // (5): ad(∂V_i) S_i (+ r5_j at i = j).
-                let mut r5 = ad_of_pair_mul(&d, &sc.joint_twist[i]);
+                let mut r5 = ad_of_pair_mul(&d, &sc.splat_joint_twist[i]);
                 if i == j {
                     for (x, y) in r5.iter_mut().zip(r5_j.iter()) {
-                        x[0] += y[0];
-                        x[1] += y[1];
+                        *x = x.add(*y);
                     }
                 }
                 rws.add_pair(g.accel_factor[i], cq, &r5);
                 // (6): ad(∂V_i)ᵀ G_i V_i + ad(V_i)ᵀ G_i ∂V_i, + G_i ∂γ_i for q_j.
                 let mut r6 = map_mul(&sc.velocity_map[i], &d);
                 let gl = inertia_linear(&f.inertia, &dg);
-                for (x, y) in r6.iter_mut().zip(gl.iter()) {
-                    x[0] += y;
+                for (x, y) in r6.iter_mut().zip(gl.as_slice()) {
+                    *x = x.add(Pair::new(*y, 0.0));
                 }
                 rws.add_pair(g.wrench_factor[i], cq, &r6);
             }

@@ -4,26 +4,162 @@
 //! instruction), and a 6-vector of pairs is exactly the two adjacent columns of a 6-row
 //! right-hand-side block (`column(0, e)`, `column(1, e)`).
 
-use fgdyn_spatial::{skew, Mat3, OriginInertia, Pose, Twist, Vec3, Wrench};
+use fgdyn_spatial::{skew, OriginInertia, Pose, Twist, Vec3, Wrench};
 
-/// One entry of the `q_j` and the `q̇_j` column.
-pub(super) type Pair = [f64; 2];
+/// One entry of the `q_j` and the `q̇_j` column ([`Pair::new`], [`Pair::lanes`]).
+pub(super) use lane::Pair;
 /// A 3-vector of pairs.
 pub(super) type Pair3 = [Pair; 3];
 /// A 6-vector (twist `[ω; v]` or wrench `[m; f]`) of pairs: rows of two adjacent columns.
 pub(super) type Pair6 = [Pair; 6];
 
+/// The pair on x86-64: one SSE2 register. Plain `[f64; 2]` arithmetic let the compiler split
+/// the lanes into scalar operations and shuffles.
+///
+/// SAFETY (every `unsafe` block below): the intrinsics only require SSE2, which this module is
+/// compiled for (`target_feature = "sse2"`, part of the x86-64 baseline); they take no pointers.
+#[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+mod lane {
+    use std::arch::x86_64::*;
+
+    #[derive(Clone, Copy, Debug)]
+    pub(crate) struct Pair(__m128d);
+
+    impl Pair {
+        /// Lane 0 `q`, lane 1 `qd`.
+        #[inline(always)]
+        pub(crate) fn new(q: f64, qd: f64) -> Pair {
+            unsafe { Pair(_mm_set_pd(qd, q)) }
+        }
+        /// `[lane 0, lane 1]`.
+        /// `c` in both lanes.
+        #[inline(always)]
+        pub(crate) fn splat(c: f64) -> Pair {
+            unsafe { Pair(_mm_set1_pd(c)) }
+        }
+        #[inline(always)]
+        pub(crate) fn lanes(self) -> [f64; 2] {
+            unsafe {
+                [
+                    _mm_cvtsd_f64(self.0),
+                    _mm_cvtsd_f64(_mm_unpackhi_pd(self.0, self.0)),
+                ]
+            }
+        }
+        #[inline(always)]
+        pub(crate) fn add(self, b: Pair) -> Pair {
+            unsafe { Pair(_mm_add_pd(self.0, b.0)) }
+        }
+        #[inline(always)]
+        pub(crate) fn sub(self, b: Pair) -> Pair {
+            unsafe { Pair(_mm_sub_pd(self.0, b.0)) }
+        }
+        /// Lane by lane.
+        #[inline(always)]
+        pub(crate) fn mul(self, b: Pair) -> Pair {
+            unsafe { Pair(_mm_mul_pd(self.0, b.0)) }
+        }
+        #[inline(always)]
+        pub(crate) fn neg(self) -> Pair {
+            unsafe { Pair(_mm_sub_pd(_mm_setzero_pd(), self.0)) }
+        }
+    }
+}
+
+/// The pair elsewhere: two lanes of an array.
+#[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]
+mod lane {
+    #[derive(Clone, Copy, Debug)]
+    pub(crate) struct Pair([f64; 2]);
+
+    impl Pair {
+        /// Lane 0 `q`, lane 1 `qd`.
+        #[inline(always)]
+        pub(crate) fn new(q: f64, qd: f64) -> Pair {
+            Pair([q, qd])
+        }
+        /// `[lane 0, lane 1]`.
+        /// `c` in both lanes.
+        #[inline(always)]
+        pub(crate) fn splat(c: f64) -> Pair {
+            Pair([c, c])
+        }
+        #[inline(always)]
+        pub(crate) fn lanes(self) -> [f64; 2] {
+            self.0
+        }
+        #[inline(always)]
+        pub(crate) fn add(self, b: Pair) -> Pair {
+            Pair([self.0[0] + b.0[0], self.0[1] + b.0[1]])
+        }
+        #[inline(always)]
+        pub(crate) fn sub(self, b: Pair) -> Pair {
+            Pair([self.0[0] - b.0[0], self.0[1] - b.0[1]])
+        }
+        /// Lane by lane.
+        #[inline(always)]
+        pub(crate) fn mul(self, b: Pair) -> Pair {
+            Pair([self.0[0] * b.0[0], self.0[1] * b.0[1]])
+        }
+        #[inline(always)]
+        pub(crate) fn neg(self) -> Pair {
+            Pair([-self.0[0], -self.0[1]])
+        }
+    }
+}
+
 #[inline(always)]
 fn add(a: Pair, b: Pair) -> Pair {
-    [a[0] + b[0], a[1] + b[1]]
+    a.add(b)
 }
 #[inline(always)]
 fn sub(a: Pair, b: Pair) -> Pair {
-    [a[0] - b[0], a[1] - b[1]]
+    a.sub(b)
 }
+/// `c a` for a constant `c` held in both lanes ([`Pair::splat`]).
 #[inline(always)]
-fn scale(c: f64, a: Pair) -> Pair {
-    [c * a[0], c * a[1]]
+fn scale(c: Pair, a: Pair) -> Pair {
+    c.mul(a)
+}
+
+/// A constant 3-vector, each entry in both lanes.
+pub(super) type Splat3 = [Pair; 3];
+
+/// `x` in both lanes of each entry.
+#[inline(always)]
+fn splat3(x: &Vec3) -> Splat3 {
+    [Pair::splat(x.x), Pair::splat(x.y), Pair::splat(x.z)]
+}
+
+/// A constant twist, each entry in both lanes (`S_i` of (5)).
+#[inline(always)]
+pub(super) fn splat6(x: &Twist) -> Pair6 {
+    [
+        Pair::splat(x[0]),
+        Pair::splat(x[1]),
+        Pair::splat(x[2]),
+        Pair::splat(x[3]),
+        Pair::splat(x[4]),
+        Pair::splat(x[5]),
+    ]
+}
+
+/// `T_{p,i} = (R, p)` with each entry in both lanes (built once per body and call, read by
+/// every column pair of its ancestors): `rot` column-major as `Mat3`.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct SplatPose {
+    rot: [Pair; 9],
+    trans: Splat3,
+}
+
+impl SplatPose {
+    pub(super) fn new(t: &Pose) -> SplatPose {
+        let r = t.rot.as_slice();
+        SplatPose {
+            rot: std::array::from_fn(|e| Pair::splat(r.get(e).copied().unwrap_or(0.0))),
+            trans: splat3(&t.trans),
+        }
+    }
 }
 
 /// The pair of two 6-vectors: lane 0 from `a`, lane 1 from `b`.
@@ -31,36 +167,35 @@ fn scale(c: f64, a: Pair) -> Pair {
 pub(super) fn pair6(a: &Twist, b: &Twist) -> Pair6 {
     // Written out: `std::array::from_fn` is not always inlined.
     [
-        [a[0], b[0]],
-        [a[1], b[1]],
-        [a[2], b[2]],
-        [a[3], b[3]],
-        [a[4], b[4]],
-        [a[5], b[5]],
+        Pair::new(a[0], b[0]),
+        Pair::new(a[1], b[1]),
+        Pair::new(a[2], b[2]),
+        Pair::new(a[3], b[3]),
+        Pair::new(a[4], b[4]),
+        Pair::new(a[5], b[5]),
     ]
 }
 
 /// `c × x` for a constant `c`.
 #[inline(always)]
-fn cross(c: &Vec3, x: &Pair3) -> Pair3 {
+fn cross(c: &Splat3, x: &Pair3) -> Pair3 {
+    let [cx, cy, cz] = *c;
     [
-        sub(scale(c.y, x[2]), scale(c.z, x[1])),
-        sub(scale(c.z, x[0]), scale(c.x, x[2])),
-        sub(scale(c.x, x[1]), scale(c.y, x[0])),
+        sub(scale(cy, x[2]), scale(cz, x[1])),
+        sub(scale(cz, x[0]), scale(cx, x[2])),
+        sub(scale(cx, x[1]), scale(cy, x[0])),
     ]
 }
 
 /// `Mᵀ x`.
 #[inline(always)]
-fn tr_mul(m: &Mat3, x: &Pair3) -> Pair3 {
-    // Column `a` of `M` dotted with `x`, written out (not `std::array::from_fn`).
-    let col = |a: usize| {
-        add(
-            add(scale(m[(0, a)], x[0]), scale(m[(1, a)], x[1])),
-            scale(m[(2, a)], x[2]),
-        )
-    };
-    [col(0), col(1), col(2)]
+fn tr_mul(m: &[Pair; 9], x: &Pair3) -> Pair3 {
+    // Column `a` of `M` (column-major: `m[3a..3a + 3]`) dotted with `x`, written out (not
+    // `std::array::from_fn`).
+    let [m00, m10, m20, m01, m11, m21, m02, m12, m22] = *m;
+    let col =
+        |a0: Pair, a1: Pair, a2: Pair| add(add(scale(a0, x[0]), scale(a1, x[1])), scale(a2, x[2]));
+    [col(m00, m10, m20), col(m01, m11, m21), col(m02, m12, m22)]
 }
 
 #[inline(always)]
@@ -75,7 +210,7 @@ fn join(a: &Pair3, l: &Pair3) -> Pair6 {
 
 /// `Ad(T_{i,p}) X = [Rᵀ ω; Rᵀ (v − p × ω)]` for `t = T_{p,i} = (R, p)` (twists, eq. 4).
 #[inline(always)]
-pub(super) fn inv_act(t: &Pose, x: &Pair6) -> Pair6 {
+pub(super) fn inv_act(t: &SplatPose, x: &Pair6) -> Pair6 {
     let (w, l) = split(x);
     let pw = cross(&t.trans, &w);
     let u = [sub(l[0], pw[0]), sub(l[1], pw[1]), sub(l[2], pw[2])];
@@ -85,32 +220,38 @@ pub(super) fn inv_act(t: &Pose, x: &Pair6) -> Pair6 {
 /// `ad(X) S = −ad(S) X = [−s_ω × ω; −s_ω × v − s_v × ω]` for a constant twist `S`
 /// (the `ad(∂V_i) S_i` term of (5)).
 #[inline(always)]
-pub(super) fn ad_of_pair_mul(x: &Pair6, s: &Twist) -> Pair6 {
-    let (sw, sv) = (Vec3::new(s[0], s[1], s[2]), Vec3::new(s[3], s[4], s[5]));
+pub(super) fn ad_of_pair_mul(x: &Pair6, s: &Pair6) -> Pair6 {
+    let (sw, sv) = ([s[0], s[1], s[2]], [s[3], s[4], s[5]]);
     let (w, l) = split(x);
     let a = cross(&sw, &w);
     let b = cross(&sw, &l);
     let c = cross(&sv, &w);
-    let neg = |p: Pair| [-p[0], -p[1]];
     [
-        neg(a[0]),
-        neg(a[1]),
-        neg(a[2]),
-        neg(add(b[0], c[0])),
-        neg(add(b[1], c[1])),
-        neg(add(b[2], c[2])),
+        a[0].neg(),
+        a[1].neg(),
+        a[2].neg(),
+        add(b[0], c[0]).neg(),
+        add(b[1], c[1]).neg(),
+        add(b[2], c[2]).neg(),
     ]
 }
 
 /// A dense 6×6 map, row-major.
 pub(super) type Map6 = [[f64; 6]; 6];
+/// A dense 6×6 map, row-major, each entry in both lanes.
+pub(super) type SplatMap6 = [[Pair; 6]; 6];
+
+/// `m` with each entry in both lanes.
+pub(super) fn splat_map(m: &Map6) -> SplatMap6 {
+    m.map(|row| row.map(Pair::splat))
+}
 
 /// `M X`.
 #[inline(always)]
-pub(super) fn map_mul(m: &Map6, x: &Pair6) -> Pair6 {
+pub(super) fn map_mul(m: &SplatMap6, x: &Pair6) -> Pair6 {
     // Written out: `std::array::from_fn` here was an out-of-line call per body and column.
     #[inline(always)]
-    fn row(row: &[f64; 6], x: &Pair6) -> Pair {
+    fn row(row: &[Pair; 6], x: &Pair6) -> Pair {
         let a = add(scale(row[0], x[0]), scale(row[1], x[1]));
         let b = add(scale(row[2], x[2]), scale(row[3], x[3]));
         let c = add(scale(row[4], x[4]), scale(row[5], x[5]));
@@ -162,7 +303,7 @@ pub(super) fn velocity_map(gi: &OriginInertia, v: &Twist, gv: &Wrench) -> Map6 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use fgdyn_spatial::{ad_mul, ad_transpose_mul, Inertia};
+    use fgdyn_spatial::{ad_mul, ad_transpose_mul, Inertia, Mat3};
 
     fn twist(s: f64) -> Twist {
         Twist::from_fn(|r, _| (s * (r as f64 + 1.0)).sin())
@@ -179,13 +320,16 @@ mod tests {
         let gv = gi.mul_twist(&v);
         let t = Pose::from_xyz_rpy(Vec3::new(0.3, -0.1, 0.2), Vec3::new(0.4, -0.7, 1.1));
         let x = pair6(&x0, &x1);
-        let m = velocity_map(&gi, &v, &gv);
+        let m = splat_map(&velocity_map(&gi, &v, &gv));
         let checks: [(Pair6, [Twist; 2]); 3] = [
             (
-                inv_act(&t, &x),
+                inv_act(&SplatPose::new(&t), &x),
                 [t.inv_act_twist(&x0), t.inv_act_twist(&x1)],
             ),
-            (ad_of_pair_mul(&x, &s), [ad_mul(&x0, &s), ad_mul(&x1, &s)]),
+            (
+                ad_of_pair_mul(&x, &splat6(&s)),
+                [ad_mul(&x0, &s), ad_mul(&x1, &s)],
+            ),
             (
                 map_mul(&m, &x),
                 [x0, x1]
@@ -195,13 +339,9 @@ mod tests {
         for (got, want) in checks {
             for lane in 0..2 {
                 for r in 0..6 {
-                    let e = (got[r][lane] - want[lane][r]).abs();
-                    assert!(
-                        e < 1e-12,
-                        "lane {lane} row {r}: {} vs {}",
-                        got[r][lane],
-                        want[lane][r]
-                    );
+                    let g = got[r].lanes()[lane];
+                    let e = (g - want[lane][r]).abs();
+                    assert!(e < 1e-12, "lane {lane} row {r}: {g} vs {}", want[lane][r]);
                 }
             }
         }
