@@ -337,11 +337,11 @@ mod tests {
             ),
         ];
         for (got, want) in checks {
-            for lane in 0..2 {
+            for (lane, want) in want.iter().enumerate() {
                 for r in 0..6 {
                     let g = got[r].lanes()[lane];
-                    let e = (g - want[lane][r]).abs();
-                    assert!(e < 1e-12, "lane {lane} row {r}: {g} vs {}", want[lane][r]);
+                    let e = (g - want[r]).abs();
+                    assert!(e < 1e-12, "lane {lane} row {r}: {g} vs {}", want[r]);
                 }
             }
         }
