@@ -238,33 +238,33 @@ pub(super) fn ad_of_pair_mul(x: &Pair6, s: &Pair6) -> Pair6 {
 
 /// A dense 6×6 map, row-major.
 pub(super) type Map6 = [[f64; 6]; 6];
-/// A dense 6×6 map, row-major, each entry in both lanes.
+/// A dense 6×6 map, each entry in both lanes, column-major (`m[c][r]` = entry `(r, c)`), so
+/// that `M X` accumulates column by column in six registers.
 pub(super) type SplatMap6 = [[Pair; 6]; 6];
 
-/// `m` with each entry in both lanes.
+/// `m` (row-major) with each entry in both lanes, column-major.
 pub(super) fn splat_map(m: &Map6) -> SplatMap6 {
-    m.map(|row| row.map(Pair::splat))
+    std::array::from_fn(|c| std::array::from_fn(|r| Pair::splat(m[r][c])))
 }
 
-/// `M X`.
+/// `M X = Σ_c M_{:,c} X_c`.
 #[inline(always)]
 pub(super) fn map_mul(m: &SplatMap6, x: &Pair6) -> Pair6 {
-    // Written out: `std::array::from_fn` here was an out-of-line call per body and column.
-    #[inline(always)]
-    fn row(row: &[Pair; 6], x: &Pair6) -> Pair {
-        let a = add(scale(row[0], x[0]), scale(row[1], x[1]));
-        let b = add(scale(row[2], x[2]), scale(row[3], x[3]));
-        let c = add(scale(row[4], x[4]), scale(row[5], x[5]));
-        add(add(a, b), c)
+    // Written out (no `std::array::from_fn`): six accumulators, one column at a time.
+    let mut acc = [
+        scale(m[0][0], x[0]),
+        scale(m[0][1], x[0]),
+        scale(m[0][2], x[0]),
+        scale(m[0][3], x[0]),
+        scale(m[0][4], x[0]),
+        scale(m[0][5], x[0]),
+    ];
+    for (col, xc) in m.iter().zip(x).skip(1) {
+        for (a, mc) in acc.iter_mut().zip(col) {
+            *a = add(*a, scale(*mc, *xc));
+        }
     }
-    [
-        row(&m[0], x),
-        row(&m[1], x),
-        row(&m[2], x),
-        row(&m[3], x),
-        row(&m[4], x),
-        row(&m[5], x),
-    ]
+    acc
 }
 
 /// The map `∂V ↦ ad(∂V)ᵀ G V + ad(V)ᵀ G ∂V` of the velocity terms of the derivative of (6),
