@@ -200,6 +200,42 @@ impl DynamicsPlan {
         out: &Output,
         vdot_root: &Twist,
     ) {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU has AVX (detected just above).
+            unsafe { self.prepare_fill_avx(sc, q, qd, out, vdot_root) };
+            return;
+        }
+        self.prepare_fill_body(sc, q, qd, out, vdot_root);
+    }
+
+    /// [`DynamicsPlan::prepare_fill`] compiled for AVX: the same operations in the
+    /// three-operand encoding (no register copies of SSE2's two-operand form), same results.
+    ///
+    /// # Safety
+    /// The CPU must support AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn prepare_fill_avx(
+        &self,
+        sc: &mut FillScratch,
+        q: &[f64],
+        qd: &[f64],
+        out: &Output,
+        vdot_root: &Twist,
+    ) {
+        self.prepare_fill_body(sc, q, qd, out, vdot_root);
+    }
+
+    #[inline(always)]
+    fn prepare_fill_body(
+        &self,
+        sc: &mut FillScratch,
+        q: &[f64],
+        qd: &[f64],
+        out: &Output,
+        vdot_root: &Twist,
+    ) {
         let robot = &self.graph.robot;
         for (i, f) in self.layout.fill.iter().enumerate() {
             let (Some(&qi), Some(&qdi)) = (q.get(i), qd.get(i)) else {
@@ -228,6 +264,41 @@ impl DynamicsPlan {
     /// (module docs of [`super`]), from the solve's twists and wrenches in `out` and the
     /// per-body values in `sc` ([`DynamicsPlan::prepare_fill`]); `gravity_body[i] = g_i`.
     pub(super) fn fill_rhs<S: RhsSink>(
+        &self,
+        sc: &mut FillScratch,
+        gravity_body: &[Vec3],
+        out: &Output,
+        base: Option<&BaseState>,
+        rws: &mut S,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU has AVX (detected just above).
+            unsafe { self.fill_rhs_avx(sc, gravity_body, out, base, rws) };
+            return;
+        }
+        self.fill_rhs_body(sc, gravity_body, out, base, rws);
+    }
+
+    /// [`DynamicsPlan::fill_rhs`] compiled for AVX (as [`DynamicsPlan::prepare_fill_avx`]).
+    ///
+    /// # Safety
+    /// The CPU must support AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn fill_rhs_avx<S: RhsSink>(
+        &self,
+        sc: &mut FillScratch,
+        gravity_body: &[Vec3],
+        out: &Output,
+        base: Option<&BaseState>,
+        rws: &mut S,
+    ) {
+        self.fill_rhs_body(sc, gravity_body, out, base, rws);
+    }
+
+    #[inline(always)]
+    fn fill_rhs_body<S: RhsSink>(
         &self,
         sc: &mut FillScratch,
         gravity_body: &[Vec3],
