@@ -41,33 +41,44 @@ pub(super) trait RhsSink {
 }
 
 impl RhsSink for RhsWorkspace {
-    // The block of a factor is row-major `rows × k`: entry `(r, c)` at `r k + c` (stepped, no
-    // division as in `chunks_exact`). Writes outside the block are dropped, as for every sink
-    // (the pattern never has them).
+    // The block of a factor is row-major `rows × k`: each row split off the front in turn
+    // (`split_at_mut_checked`, no division as in `chunks_exact`), a row of length `k` known to
+    // the compiler, so that the column check `c + 2 ≤ k` is made once. Writes outside the block
+    // are dropped, as for every sink (the pattern never has them).
     #[inline(always)]
     fn add(&mut self, f: FactorId, c: usize, v: &Twist) {
         let k = self.cols();
-        let block = self.rhs_mut(f);
-        let mut o = c;
+        if c >= k {
+            return;
+        }
+        let mut rest = self.rhs_mut(f);
         for x in v.as_slice() {
-            if let Some(e) = block.get_mut(o) {
+            let Some((row, tail)) = rest.split_at_mut_checked(k) else {
+                return;
+            };
+            if let Some(e) = row.get_mut(c) {
                 *e += x;
             }
-            o += k;
+            rest = tail;
         }
     }
     #[inline(always)]
     fn add_pair(&mut self, f: FactorId, c: usize, v: &Pair6) {
         let k = self.cols();
-        let block = self.rhs_mut(f);
-        let mut o = c;
+        if k < 2 || c > k - 2 {
+            return;
+        }
+        let mut rest = self.rhs_mut(f);
         for x in v {
-            if let Some([e0, e1]) = block.get_mut(o..o + 2) {
+            let Some((row, tail)) = rest.split_at_mut_checked(k) else {
+                return;
+            };
+            if let Some([e0, e1]) = row.get_mut(c..c + 2) {
                 let [x0, x1] = x.lanes();
                 *e0 += x0;
                 *e1 += x1;
             }
-            o += k;
+            rest = tail;
         }
     }
     #[inline(always)]

@@ -243,6 +243,7 @@ pub(super) type Map6 = [[f64; 6]; 6];
 pub(super) type SplatMap6 = [[Pair; 6]; 6];
 
 /// `m` (row-major) with each entry in both lanes, column-major.
+#[inline(always)]
 pub(super) fn splat_map(m: &Map6) -> SplatMap6 {
     std::array::from_fn(|c| std::array::from_fn(|r| Pair::splat(m[r][c])))
 }
@@ -273,6 +274,7 @@ pub(super) fn map_mul(m: &SplatMap6, x: &Pair6) -> Pair6 {
 ///
 /// `ad(∂V)ᵀ G V = [[μ] [p]; [p] 0] ∂V` and
 /// `ad(V)ᵀ G = [−[ω] I_o + h vᵀ − (v·h) 1, −h ωᵀ + (ω·h) 1 − m [v]; h ωᵀ − (ω·h) 1, −m [ω]]`.
+#[inline(always)]
 pub(super) fn velocity_map(gi: &OriginInertia, v: &Twist, gv: &Wrench) -> Map6 {
     let (w, l) = (Vec3::new(v[0], v[1], v[2]), Vec3::new(v[3], v[4], v[5]));
     let (mu, p) = (
