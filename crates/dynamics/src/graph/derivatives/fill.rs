@@ -18,7 +18,9 @@
 //! pass over the bodies, each body carrying the 6 transported unit twists and the 3 gravity
 //! derivatives.
 
-use super::pair::{self, ad_of_pair_mul, inv_act, map_mul, pair6, Map6, Pair6};
+use super::pair::{
+    self, ad_of_pair_mul, inv_act, map_mul, pair6, splat6, Pair, Pair6, SplatMap6, SplatPose,
+};
 use super::{column, screw_axis, BaseState};
 use crate::graph::{DynamicsPlan, Output};
 use crate::Known;
@@ -39,26 +41,44 @@ pub(super) trait RhsSink {
 }
 
 impl RhsSink for RhsWorkspace {
+    // The block of a factor is row-major `rows × k`: each row split off the front in turn
+    // (`split_at_mut_checked`, no division as in `chunks_exact`), a row of length `k` known to
+    // the compiler, so that the column check `c + 2 ≤ k` is made once. Writes outside the block
+    // are dropped, as for every sink (the pattern never has them).
     #[inline(always)]
     fn add(&mut self, f: FactorId, c: usize, v: &Twist) {
         let k = self.cols();
-        let block = self.rhs_mut(f);
-        for (r, x) in v.iter().enumerate() {
-            if let Some(e) = block.get_mut(r * k + c) {
+        if c >= k {
+            return;
+        }
+        let mut rest = self.rhs_mut(f);
+        for x in v.as_slice() {
+            let Some((row, tail)) = rest.split_at_mut_checked(k) else {
+                return;
+            };
+            if let Some(e) = row.get_mut(c) {
                 *e += x;
             }
+            rest = tail;
         }
     }
     #[inline(always)]
     fn add_pair(&mut self, f: FactorId, c: usize, v: &Pair6) {
         let k = self.cols();
-        let block = self.rhs_mut(f);
-        for (r, [x0, x1]) in v.iter().enumerate() {
-            let o = r * k + c;
-            if let Some([e0, e1]) = block.get_mut(o..o + 2) {
+        if k < 2 || c > k - 2 {
+            return;
+        }
+        let mut rest = self.rhs_mut(f);
+        for x in v {
+            let Some((row, tail)) = rest.split_at_mut_checked(k) else {
+                return;
+            };
+            if let Some([e0, e1]) = row.get_mut(c..c + 2) {
+                let [x0, x1] = x.lanes();
                 *e0 += x0;
                 *e1 += x1;
             }
+            rest = tail;
         }
     }
     #[inline(always)]
@@ -106,8 +126,12 @@ pub(super) struct FillScratch {
     accel_in: Vec<Twist>,
     /// `S_i = A_i q̇_i`.
     joint_twist: Vec<Twist>,
-    /// The map `∂V ↦ ad(∂V)ᵀ G_i V_i + ad(V_i)ᵀ G_i ∂V` ([`pair::velocity_map`]).
-    velocity_map: Vec<Map6>,
+    /// `T_{p,i}` and `S_i` with each entry in both lanes ([`pair::SplatPose`]).
+    splat_pose: Vec<SplatPose>,
+    splat_joint_twist: Vec<Pair6>,
+    /// The map `∂V ↦ ad(∂V)ᵀ G_i V_i + ad(V_i)ᵀ G_i ∂V` ([`pair::velocity_map`]), each entry
+    /// in both lanes.
+    velocity_map: Vec<SplatMap6>,
     /// `∂V_i/∂q_j` and `∂V_i/∂q̇_j` of the current joint `j` (lanes 0 and 1).
     dtwist: Vec<Pair6>,
     /// The subtree of joint `j` (`j` first, parents before children) is
@@ -144,8 +168,10 @@ impl FillScratch {
             g_twist: vec![Twist::zeros(); n],
             accel_in: vec![Twist::zeros(); n],
             joint_twist: vec![Twist::zeros(); n],
-            velocity_map: vec![[[0.0; 6]; 6]; n],
-            dtwist: vec![[[0.0; 2]; 6]; n],
+            splat_pose: vec![SplatPose::new(&Pose::identity()); n],
+            splat_joint_twist: vec![[Pair::splat(0.0); 6]; n],
+            velocity_map: vec![[[Pair::splat(0.0); 6]; 6]; n],
+            dtwist: vec![[Pair::new(0.0, 0.0); 6]; n],
             subtree,
             subtree_start,
             root_dtwist: vec![[Twist::zeros(); ROOT_NV]; nr],
@@ -185,6 +211,42 @@ impl DynamicsPlan {
         out: &Output,
         vdot_root: &Twist,
     ) {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU has AVX (detected just above).
+            unsafe { self.prepare_fill_avx(sc, q, qd, out, vdot_root) };
+            return;
+        }
+        self.prepare_fill_body(sc, q, qd, out, vdot_root);
+    }
+
+    /// [`DynamicsPlan::prepare_fill`] compiled for AVX: the same operations in the
+    /// three-operand encoding (no register copies of SSE2's two-operand form), same results.
+    ///
+    /// # Safety
+    /// The CPU must support AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn prepare_fill_avx(
+        &self,
+        sc: &mut FillScratch,
+        q: &[f64],
+        qd: &[f64],
+        out: &Output,
+        vdot_root: &Twist,
+    ) {
+        self.prepare_fill_body(sc, q, qd, out, vdot_root);
+    }
+
+    #[inline(always)]
+    fn prepare_fill_body(
+        &self,
+        sc: &mut FillScratch,
+        q: &[f64],
+        qd: &[f64],
+        out: &Output,
+        vdot_root: &Twist,
+    ) {
         let robot = &self.graph.robot;
         for (i, f) in self.layout.fill.iter().enumerate() {
             let (Some(&qi), Some(&qdi)) = (q.get(i), qd.get(i)) else {
@@ -197,8 +259,14 @@ impl DynamicsPlan {
             };
             sc.accel_in[i] = t.inv_act_twist(vdot_parent);
             sc.g_twist[i] = f.inertia.mul_twist(&out.twist[i]);
-            sc.velocity_map[i] = pair::velocity_map(&f.inertia, &out.twist[i], &sc.g_twist[i]);
+            sc.velocity_map[i] = pair::splat_map(&pair::velocity_map(
+                &f.inertia,
+                &out.twist[i],
+                &sc.g_twist[i],
+            ));
             sc.joint_twist[i] = screw_axis(f) * qdi;
+            sc.splat_joint_twist[i] = splat6(&sc.joint_twist[i]);
+            sc.splat_pose[i] = SplatPose::new(&t);
             sc.parent_T_body[i] = t;
         }
     }
@@ -207,6 +275,41 @@ impl DynamicsPlan {
     /// (module docs of [`super`]), from the solve's twists and wrenches in `out` and the
     /// per-body values in `sc` ([`DynamicsPlan::prepare_fill`]); `gravity_body[i] = g_i`.
     pub(super) fn fill_rhs<S: RhsSink>(
+        &self,
+        sc: &mut FillScratch,
+        gravity_body: &[Vec3],
+        out: &Output,
+        base: Option<&BaseState>,
+        rws: &mut S,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU has AVX (detected just above).
+            unsafe { self.fill_rhs_avx(sc, gravity_body, out, base, rws) };
+            return;
+        }
+        self.fill_rhs_body(sc, gravity_body, out, base, rws);
+    }
+
+    /// [`DynamicsPlan::fill_rhs`] compiled for AVX (as [`DynamicsPlan::prepare_fill_avx`]).
+    ///
+    /// # Safety
+    /// The CPU must support AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn fill_rhs_avx<S: RhsSink>(
+        &self,
+        sc: &mut FillScratch,
+        gravity_body: &[Vec3],
+        out: &Output,
+        base: Option<&BaseState>,
+        rws: &mut S,
+    ) {
+        self.fill_rhs_body(sc, gravity_body, out, base, rws);
+    }
+
+    #[inline(always)]
+    fn fill_rhs_body<S: RhsSink>(
         &self,
         sc: &mut FillScratch,
         gravity_body: &[Vec3],
@@ -233,26 +336,29 @@ impl DynamicsPlan {
                 let f = &fill[i];
                 let d = match f.parent {
                     // (4) below joint j: ∂V_i = Ad(T_{i,p}) ∂V_p.
-                    Some(p) if i != j => inv_act(&sc.parent_T_body[i], &sc.dtwist[p]),
+                    Some(p) if i != j => inv_act(&sc.splat_pose[i], &sc.dtwist[p]),
                     _ => start,
                 };
                 sc.dtwist[i] = d;
                 // ∂γ_i/∂q_j = Ad(T_{i,j}) ad(γ_j) A_j = ad(γ_i) ∂V_i/∂q̇_j = [0; g_i × ∂ω_i/∂q̇_j].
-                let dg = gravity_body[i].cross(&Vec3::new(d[0][1], d[1][1], d[2][1]));
+                let dg = gravity_body[i].cross(&Vec3::new(
+                    d[0].lanes()[1],
+                    d[1].lanes()[1],
+                    d[2].lanes()[1],
+                ));
                 // (5): ad(∂V_i) S_i (+ r5_j at i = j).
-                let mut r5 = ad_of_pair_mul(&d, &sc.joint_twist[i]);
+                let mut r5 = ad_of_pair_mul(&d, &sc.splat_joint_twist[i]);
                 if i == j {
                     for (x, y) in r5.iter_mut().zip(r5_j.iter()) {
-                        x[0] += y[0];
-                        x[1] += y[1];
+                        *x = x.add(*y);
                     }
                 }
                 rws.add_pair(g.accel_factor[i], cq, &r5);
                 // (6): ad(∂V_i)ᵀ G_i V_i + ad(V_i)ᵀ G_i ∂V_i, + G_i ∂γ_i for q_j.
                 let mut r6 = map_mul(&sc.velocity_map[i], &d);
                 let gl = inertia_linear(&f.inertia, &dg);
-                for (x, y) in r6.iter_mut().zip(gl.iter()) {
-                    x[0] += y;
+                for (x, y) in r6.iter_mut().zip(gl.as_slice()) {
+                    *x = x.add(Pair::new(*y, 0.0));
                 }
                 rws.add_pair(g.wrench_factor[i], cq, &r6);
             }
