@@ -80,12 +80,6 @@ pub struct RhsWorkspace {
     runs_off: Vec<usize>,
     /// The conditional whose frontal holds each scalar of the solution.
     row_cond: Vec<u32>,
-    /// Per target of a substitution step (in step order): the columns its destination gains
-    /// (its pivot's columns that its source lacks: they hold no value yet and are zeroed),
-    /// `tgt_runs[a..b]`, and the columns it is updated on (the pivot's), `tgt_runs[b..c]`;
-    /// `tgt_split[t] = [a, b, c]`.
-    tgt_split: Vec<[u32; 3]>,
-    tgt_runs: Vec<(u32, u32)>,
     /// Per conditional `s`: the columns of its solution rows `X` (slot `nf + nc + s`) padded
     /// (`pad4`), as its children's back-substitution reads them: `bs_runs[bs_off[s]..bs_off[s + 1]]`.
     bs_runs: Vec<(u32, u32)>,
@@ -226,31 +220,6 @@ fn to_runs(masks: &[Vec<bool>]) -> (Vec<(u32, u32)>, Vec<usize>) {
 }
 
 impl RhsWorkspace {
-    /// Every substitution target's gained and updated columns (`tgt_split`; `masks`: every
-    /// slot's columns; `None`: the dense form, every column held).
-    fn tgt_split_from(&mut self, plan: &Plan, masks: Option<&[Vec<bool>]>) {
-        let nf = plan.factors.len();
-        self.tgt_split.clear();
-        self.tgt_runs.clear();
-        for (s, step) in plan.steps.iter().enumerate() {
-            let NumStep::Subst { targets, .. } = &step.num else {
-                continue;
-            };
-            let updated = runs_of(&self.runs, &self.runs_off, nf + s).to_vec();
-            for t in targets {
-                let a = self.tgt_runs.len() as u32;
-                if let Some(m) = masks {
-                    let (c, src) = (&m[nf + s], &m[t.src]);
-                    let gained: Vec<bool> = c.iter().zip(src).map(|(&x, &y)| x && !y).collect();
-                    self.tgt_runs.extend(to_runs(&[gained]).0);
-                }
-                let b = self.tgt_runs.len() as u32;
-                self.tgt_runs.extend_from_slice(&updated);
-                self.tgt_split.push([a, b, self.tgt_runs.len() as u32]);
-            }
-        }
-    }
-
     /// The padded runs of every conditional's solution rows (`bs_runs`).
     fn pad_back_substitution(&mut self, plan: &Plan) {
         let (nf, nc) = (plan.factors.len(), plan.conditionals.len());
@@ -393,8 +362,6 @@ impl Plan {
             runs: vec![(0, k as u32); slots],
             runs_off: (0..=slots).collect(),
             row_cond,
-            tgt_split: Vec::new(),
-            tgt_runs: Vec::new(),
             bs_runs: Vec::new(),
             bs_off: Vec::new(),
             xz_runs: Vec::new(),
@@ -406,7 +373,6 @@ impl Plan {
             locs_general: general_locs(self),
             locs_compiled: self.fast.as_ref().map(|f| f.replay.clone()),
         };
-        rws.tgt_split_from(self, None);
         rws.pad_back_substitution(self);
         rws.flops = self.rhs_flops(&rws);
         rws
@@ -526,13 +492,25 @@ impl Plan {
         rws.runs = runs;
         rws.runs_off = runs_off;
         rws.sparse = true;
-        rws.tgt_split_from(self, Some(&masks));
         rws.pad_back_substitution(self);
+        // Every block is cleared on the columns of all the factors that live in it (a
+        // substitution's destination in its source's block), so that the columns a destination
+        // gains are zero when it gains them.
+        let mut block_cols: Vec<Vec<bool>> = masks[..originals].to_vec();
+        for (mg, off) in masks[originals..nf]
+            .iter()
+            .zip(&rws.block_off[originals..nf])
+        {
+            if let Ok(f) = rws.factor_off[..originals].binary_search(off) {
+                union(&mut block_cols[f], mg);
+            }
+        }
+        let (block_runs, block_runs_off) = to_runs(&block_cols);
         rws.clear_runs.clear();
         for f in 0..originals {
             let rows = self.factors[f].rows;
             for i in 0..rows {
-                for &(lo, hi) in runs_of(&rws.runs, &rws.runs_off, f) {
+                for &(lo, hi) in runs_of(&block_runs, &block_runs_off, f) {
                     let (lo, hi) = (
                         rws.factor_off[f] + i * k + lo as usize,
                         rws.factor_off[f] + i * k + hi as usize,
@@ -761,7 +739,6 @@ impl Plan {
         let r = &mut rws.r[..];
         // The plan factors' blocks come first, the conditionals' `C` (and the scratch) after.
         let fac_end = rws.factor_off[nf];
-        let mut tgt = 0;
         for (s, step) in self.steps.iter().enumerate() {
             let cond = &self.conditionals[s];
             let d = cond.dim;
@@ -890,18 +867,11 @@ impl Plan {
                 // The destination lives in its source's block (`new_rhs_workspace`).
                 let dof = rws.block_off[t.src];
                 debug_assert_eq!(dof, rws.block_off[t.dst]);
-                let [ra, rb, rc] = rws.tgt_split[tgt].map(|x| x as usize);
-                tgt += 1;
-                let (gained, sub) = (&rws.tgt_runs[ra..rb], &rws.tgt_runs[rb..rc]);
                 let (coff, csign) = rws.c_at[s];
                 let (db, cb) = two_blocks(r, dof, rows * k, coff, d * k);
-                // The columns the destination gains hold no value yet: zero, then updated.
-                for &(lo, hi) in gained {
-                    for i in 0..rows {
-                        db[i * k + lo as usize..i * k + hi as usize].fill(0.0);
-                    }
-                }
-                target_update::<FMA>(db, xa, cb, csign, t.ax, rows, d, k, sub);
+                // The columns the destination gains (C's that its source lacks) were zeroed
+                // by `clear_rhs` and not written since: updated like the others.
+                target_update::<FMA>(db, xa, cb, csign, t.ax, rows, d, k, c_runs);
             }
         }
         // Back-substitution, parents before children: X_x = C − Σ K_p X_p.
