@@ -18,8 +18,11 @@
 //! pass over the bodies, each body carrying the 6 transported unit twists and the 3 gravity
 //! derivatives.
 
+#[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+use super::pair::Fused;
 use super::pair::{
-    self, ad_of_pair_mul, inv_act, map_mul, pair6, splat6, Pair, Pair6, SplatMap6, SplatPose,
+    self, ad_of_pair_mul, inv_act, map_mul, pair6, splat6, Mac, Pair, Pair6, Separate, SplatMap6,
+    SplatPose,
 };
 use super::{column, screw_axis, BaseState};
 use crate::graph::{DynamicsPlan, Output};
@@ -282,13 +285,38 @@ impl DynamicsPlan {
         base: Option<&BaseState>,
         rws: &mut S,
     ) {
+        #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+        if let Some(k) = Fused::detect() {
+            // SAFETY: the CPU has AVX and FMA (`Fused::detect`).
+            unsafe { self.fill_rhs_fma(k, sc, gravity_body, out, base, rws) };
+            return;
+        }
         #[cfg(target_arch = "x86_64")]
         if std::is_x86_feature_detected!("avx") {
             // SAFETY: the CPU has AVX (detected just above).
             unsafe { self.fill_rhs_avx(sc, gravity_body, out, base, rws) };
             return;
         }
-        self.fill_rhs_body(sc, gravity_body, out, base, rws);
+        self.fill_rhs_body(Separate, sc, gravity_body, out, base, rws);
+    }
+
+    /// [`DynamicsPlan::fill_rhs`] compiled for AVX and FMA, the products of the pair maps
+    /// added with one rounding ([`Fused`]).
+    ///
+    /// # Safety
+    /// The CPU must support AVX and FMA.
+    #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+    #[target_feature(enable = "avx,fma")]
+    unsafe fn fill_rhs_fma<S: RhsSink>(
+        &self,
+        k: Fused,
+        sc: &mut FillScratch,
+        gravity_body: &[Vec3],
+        out: &Output,
+        base: Option<&BaseState>,
+        rws: &mut S,
+    ) {
+        self.fill_rhs_body(k, sc, gravity_body, out, base, rws);
     }
 
     /// [`DynamicsPlan::fill_rhs`] compiled for AVX (as [`DynamicsPlan::prepare_fill_avx`]).
@@ -305,12 +333,13 @@ impl DynamicsPlan {
         base: Option<&BaseState>,
         rws: &mut S,
     ) {
-        self.fill_rhs_body(sc, gravity_body, out, base, rws);
+        self.fill_rhs_body(Separate, sc, gravity_body, out, base, rws);
     }
 
     #[inline(always)]
-    fn fill_rhs_body<S: RhsSink>(
+    fn fill_rhs_body<K: Mac, S: RhsSink>(
         &self,
+        k: K,
         sc: &mut FillScratch,
         gravity_body: &[Vec3],
         out: &Output,
@@ -336,7 +365,7 @@ impl DynamicsPlan {
                 let f = &fill[i];
                 let d = match f.parent {
                     // (4) below joint j: ∂V_i = Ad(T_{i,p}) ∂V_p.
-                    Some(p) if i != j => inv_act(&sc.splat_pose[i], &sc.dtwist[p]),
+                    Some(p) if i != j => inv_act(k, &sc.splat_pose[i], &sc.dtwist[p]),
                     _ => start,
                 };
                 sc.dtwist[i] = d;
@@ -347,7 +376,7 @@ impl DynamicsPlan {
                     d[2].lanes()[1],
                 ));
                 // (5): ad(∂V_i) S_i (+ r5_j at i = j).
-                let mut r5 = ad_of_pair_mul(&d, &sc.splat_joint_twist[i]);
+                let mut r5 = ad_of_pair_mul(k, &d, &sc.splat_joint_twist[i]);
                 if i == j {
                     for (x, y) in r5.iter_mut().zip(r5_j.iter()) {
                         *x = x.add(*y);
@@ -355,7 +384,7 @@ impl DynamicsPlan {
                 }
                 rws.add_pair(g.accel_factor[i], cq, &r5);
                 // (6): ad(∂V_i)ᵀ G_i V_i + ad(V_i)ᵀ G_i ∂V_i, + G_i ∂γ_i for q_j.
-                let mut r6 = map_mul(&sc.velocity_map[i], &d);
+                let mut r6 = map_mul(k, &sc.velocity_map[i], &d);
                 let gl = inertia_linear(&f.inertia, &dg);
                 for (x, y) in r6.iter_mut().zip(gl.as_slice()) {
                     *x = x.add(Pair::new(*y, 0.0));

@@ -16,8 +16,9 @@ pub(super) type Pair6 = [Pair; 6];
 /// The pair on x86-64: one SSE2 register. Plain `[f64; 2]` arithmetic let the compiler split
 /// the lanes into scalar operations and shuffles.
 ///
-/// SAFETY (every `unsafe` block below): the intrinsics only require SSE2, which this module is
-/// compiled for (`target_feature = "sse2"`, part of the x86-64 baseline); they take no pointers.
+/// SAFETY (every `unsafe` block of `Pair` below): the intrinsics only require SSE2, which this
+/// module is compiled for (`target_feature = "sse2"`, part of the x86-64 baseline); they take no
+/// pointers. Those of [`Fused`] require FMA, stated at their blocks.
 #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
 mod lane {
     use std::arch::x86_64::*;
@@ -59,9 +60,35 @@ mod lane {
         pub(crate) fn mul(self, b: Pair) -> Pair {
             unsafe { Pair(_mm_mul_pd(self.0, b.0)) }
         }
+    }
+
+    /// The fused multiply-add of the pairs: a proof that the CPU has FMA (and AVX), made only
+    /// by [`Fused::detect`] (the field is private), so that no safe code holds one otherwise.
+    #[derive(Clone, Copy, Debug)]
+    pub(crate) struct Fused(());
+
+    impl Fused {
+        /// `Some` if the CPU has AVX and FMA.
+        pub(crate) fn detect() -> Option<Fused> {
+            (std::is_x86_feature_detected!("avx") && std::is_x86_feature_detected!("fma"))
+                .then_some(Fused(()))
+        }
+    }
+
+    // SAFETY (the three blocks): a `Fused` exists only if the CPU has FMA (`Fused::detect`);
+    // the intrinsics take no pointers.
+    impl super::Mac for Fused {
         #[inline(always)]
-        pub(crate) fn neg(self) -> Pair {
-            unsafe { Pair(_mm_sub_pd(_mm_setzero_pd(), self.0)) }
+        fn mul_add(self, a: Pair, b: Pair, c: Pair) -> Pair {
+            unsafe { Pair(_mm_fmadd_pd(a.0, b.0, c.0)) }
+        }
+        #[inline(always)]
+        fn mul_sub(self, a: Pair, b: Pair, c: Pair) -> Pair {
+            unsafe { Pair(_mm_fmsub_pd(a.0, b.0, c.0)) }
+        }
+        #[inline(always)]
+        fn neg_mul_add(self, a: Pair, b: Pair, c: Pair) -> Pair {
+            unsafe { Pair(_mm_fnmadd_pd(a.0, b.0, c.0)) }
         }
     }
 }
@@ -101,21 +128,42 @@ mod lane {
         pub(crate) fn mul(self, b: Pair) -> Pair {
             Pair([self.0[0] * b.0[0], self.0[1] * b.0[1]])
         }
-        #[inline(always)]
-        pub(crate) fn neg(self) -> Pair {
-            Pair([-self.0[0], -self.0[1]])
-        }
     }
 }
 
-#[inline(always)]
-fn add(a: Pair, b: Pair) -> Pair {
-    a.add(b)
+#[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+pub(super) use lane::Fused;
+
+/// How a product is added to a pair: rounded once ([`Fused`], the CPU's fused multiply-add) or
+/// twice ([`Separate`], a product then a sum). The maps below take it as their first argument.
+pub(super) trait Mac: Copy {
+    /// `a b + c`.
+    fn mul_add(self, a: Pair, b: Pair, c: Pair) -> Pair;
+    /// `a b − c`.
+    fn mul_sub(self, a: Pair, b: Pair, c: Pair) -> Pair;
+    /// `c − a b`.
+    fn neg_mul_add(self, a: Pair, b: Pair, c: Pair) -> Pair;
 }
-#[inline(always)]
-fn sub(a: Pair, b: Pair) -> Pair {
-    a.sub(b)
+
+/// A product, then a sum (two roundings).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Separate;
+
+impl Mac for Separate {
+    #[inline(always)]
+    fn mul_add(self, a: Pair, b: Pair, c: Pair) -> Pair {
+        a.mul(b).add(c)
+    }
+    #[inline(always)]
+    fn mul_sub(self, a: Pair, b: Pair, c: Pair) -> Pair {
+        a.mul(b).sub(c)
+    }
+    #[inline(always)]
+    fn neg_mul_add(self, a: Pair, b: Pair, c: Pair) -> Pair {
+        c.sub(a.mul(b))
+    }
 }
+
 /// `c a` for a constant `c` held in both lanes ([`Pair::splat`]).
 #[inline(always)]
 fn scale(c: Pair, a: Pair) -> Pair {
@@ -178,23 +226,34 @@ pub(super) fn pair6(a: &Twist, b: &Twist) -> Pair6 {
 
 /// `c × x` for a constant `c`.
 #[inline(always)]
-fn cross(c: &Splat3, x: &Pair3) -> Pair3 {
+fn cross<K: Mac>(k: K, c: &Splat3, x: &Pair3) -> Pair3 {
     let [cx, cy, cz] = *c;
     [
-        sub(scale(cy, x[2]), scale(cz, x[1])),
-        sub(scale(cz, x[0]), scale(cx, x[2])),
-        sub(scale(cx, x[1]), scale(cy, x[0])),
+        k.mul_sub(cy, x[2], scale(cz, x[1])),
+        k.mul_sub(cz, x[0], scale(cx, x[2])),
+        k.mul_sub(cx, x[1], scale(cy, x[0])),
+    ]
+}
+
+/// `y − c × x` for a constant `c`.
+#[inline(always)]
+fn sub_cross<K: Mac>(k: K, y: &Pair3, c: &Splat3, x: &Pair3) -> Pair3 {
+    let [cx, cy, cz] = *c;
+    [
+        k.mul_add(cz, x[1], k.neg_mul_add(cy, x[2], y[0])),
+        k.mul_add(cx, x[2], k.neg_mul_add(cz, x[0], y[1])),
+        k.mul_add(cy, x[0], k.neg_mul_add(cx, x[1], y[2])),
     ]
 }
 
 /// `Mᵀ x`.
 #[inline(always)]
-fn tr_mul(m: &[Pair; 9], x: &Pair3) -> Pair3 {
+fn tr_mul<K: Mac>(k: K, m: &[Pair; 9], x: &Pair3) -> Pair3 {
     // Column `a` of `M` (column-major: `m[3a..3a + 3]`) dotted with `x`, written out (not
     // `std::array::from_fn`).
     let [m00, m10, m20, m01, m11, m21, m02, m12, m22] = *m;
     let col =
-        |a0: Pair, a1: Pair, a2: Pair| add(add(scale(a0, x[0]), scale(a1, x[1])), scale(a2, x[2]));
+        |a0: Pair, a1: Pair, a2: Pair| k.mul_add(a2, x[2], k.mul_add(a1, x[1], scale(a0, x[0])));
     [col(m00, m10, m20), col(m01, m11, m21), col(m02, m12, m22)]
 }
 
@@ -210,30 +269,22 @@ fn join(a: &Pair3, l: &Pair3) -> Pair6 {
 
 /// `Ad(T_{i,p}) X = [Rᵀ ω; Rᵀ (v − p × ω)]` for `t = T_{p,i} = (R, p)` (twists, eq. 4).
 #[inline(always)]
-pub(super) fn inv_act(t: &SplatPose, x: &Pair6) -> Pair6 {
+pub(super) fn inv_act<K: Mac>(k: K, t: &SplatPose, x: &Pair6) -> Pair6 {
     let (w, l) = split(x);
-    let pw = cross(&t.trans, &w);
-    let u = [sub(l[0], pw[0]), sub(l[1], pw[1]), sub(l[2], pw[2])];
-    join(&tr_mul(&t.rot, &w), &tr_mul(&t.rot, &u))
+    let u = sub_cross(k, &l, &t.trans, &w);
+    join(&tr_mul(k, &t.rot, &w), &tr_mul(k, &t.rot, &u))
 }
 
 /// `ad(X) S = −ad(S) X = [−s_ω × ω; −s_ω × v − s_v × ω]` for a constant twist `S`
 /// (the `ad(∂V_i) S_i` term of (5)).
 #[inline(always)]
-pub(super) fn ad_of_pair_mul(x: &Pair6, s: &Pair6) -> Pair6 {
+pub(super) fn ad_of_pair_mul<K: Mac>(k: K, x: &Pair6, s: &Pair6) -> Pair6 {
     let (sw, sv) = ([s[0], s[1], s[2]], [s[3], s[4], s[5]]);
     let (w, l) = split(x);
-    let a = cross(&sw, &w);
-    let b = cross(&sw, &l);
-    let c = cross(&sv, &w);
-    [
-        a[0].neg(),
-        a[1].neg(),
-        a[2].neg(),
-        add(b[0], c[0]).neg(),
-        add(b[1], c[1]).neg(),
-        add(b[2], c[2]).neg(),
-    ]
+    // −s_ω × ω = ω × s_ω, and −s_ω × v − s_v × ω = (v × s_ω) − s_v × ω.
+    let a = cross(k, &w, &sw);
+    let b = sub_cross(k, &cross(k, &l, &sw), &sv, &w);
+    join(&a, &b)
 }
 
 /// A dense 6×6 map, row-major.
@@ -250,7 +301,7 @@ pub(super) fn splat_map(m: &Map6) -> SplatMap6 {
 
 /// `M X = Σ_c M_{:,c} X_c`.
 #[inline(always)]
-pub(super) fn map_mul(m: &SplatMap6, x: &Pair6) -> Pair6 {
+pub(super) fn map_mul<K: Mac>(k: K, m: &SplatMap6, x: &Pair6) -> Pair6 {
     // Written out (no `std::array::from_fn`): six accumulators, one column at a time.
     let mut acc = [
         scale(m[0][0], x[0]),
@@ -262,7 +313,7 @@ pub(super) fn map_mul(m: &SplatMap6, x: &Pair6) -> Pair6 {
     ];
     for (col, xc) in m.iter().zip(x).skip(1) {
         for (a, mc) in acc.iter_mut().zip(col) {
-            *a = add(*a, scale(*mc, *xc));
+            *a = k.mul_add(*mc, *xc, *a);
         }
     }
     acc
@@ -323,21 +374,26 @@ mod tests {
         let t = Pose::from_xyz_rpy(Vec3::new(0.3, -0.1, 0.2), Vec3::new(0.4, -0.7, 1.1));
         let x = pair6(&x0, &x1);
         let m = splat_map(&velocity_map(&gi, &v, &gv));
-        let checks: [(Pair6, [Twist; 2]); 3] = [
-            (
-                inv_act(&SplatPose::new(&t), &x),
-                [t.inv_act_twist(&x0), t.inv_act_twist(&x1)],
-            ),
-            (
-                ad_of_pair_mul(&x, &splat6(&s)),
-                [ad_mul(&x0, &s), ad_mul(&x1, &s)],
-            ),
-            (
-                map_mul(&m, &x),
-                [x0, x1]
-                    .map(|d| ad_transpose_mul(&d, &gv) + ad_transpose_mul(&v, &gi.mul_twist(&d))),
-            ),
+        let want: [[Twist; 2]; 3] = [
+            [t.inv_act_twist(&x0), t.inv_act_twist(&x1)],
+            [ad_mul(&x0, &s), ad_mul(&x1, &s)],
+            [x0, x1].map(|d| ad_transpose_mul(&d, &gv) + ad_transpose_mul(&v, &gi.mul_twist(&d))),
         ];
+        fn apply<K: Mac>(k: K, t: &Pose, s: &Twist, m: &SplatMap6, x: &Pair6) -> [Pair6; 3] {
+            [
+                inv_act(k, &SplatPose::new(t), x),
+                ad_of_pair_mul(k, x, &splat6(s)),
+                map_mul(k, m, x),
+            ]
+        }
+        let mut results = vec![apply(Separate, &t, &s, &m, &x)];
+        #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+        if let Some(k) = Fused::detect() {
+            results.push(apply(k, &t, &s, &m, &x));
+        }
+        let checks = results
+            .iter()
+            .flat_map(|got| got.iter().copied().zip(want.iter().copied()));
         for (got, want) in checks {
             for (lane, want) in want.iter().enumerate() {
                 for r in 0..6 {
