@@ -129,12 +129,8 @@ pub(super) struct FillScratch {
     accel_in: Vec<Twist>,
     /// `S_i = A_i q̇_i`.
     joint_twist: Vec<Twist>,
-    /// `T_{p,i}` and `S_i` with each entry in both lanes ([`pair::SplatPose`]).
-    splat_pose: Vec<SplatPose>,
-    splat_joint_twist: Vec<Pair6>,
-    /// The map `∂V ↦ ad(∂V)ᵀ G_i V_i + ad(V_i)ᵀ G_i ∂V` ([`pair::velocity_map`]), each entry
-    /// in both lanes.
-    velocity_map: Vec<SplatMap6>,
+    /// The constants of each body's visit, together ([`BodyPairs`]).
+    body: Vec<BodyPairs>,
     /// `∂V_i/∂q_j` and `∂V_i/∂q̇_j` of the current joint `j` (lanes 0 and 1).
     dtwist: Vec<Pair6>,
     /// The subtree of joint `j` (`j` first, parents before children) is
@@ -171,9 +167,14 @@ impl FillScratch {
             g_twist: vec![Twist::zeros(); n],
             accel_in: vec![Twist::zeros(); n],
             joint_twist: vec![Twist::zeros(); n],
-            splat_pose: vec![SplatPose::new(&Pose::identity()); n],
-            splat_joint_twist: vec![[Pair::splat(0.0); 6]; n],
-            velocity_map: vec![[[Pair::splat(0.0); 6]; 6]; n],
+            body: vec![
+                BodyPairs {
+                    pose: SplatPose::new(&Pose::identity()),
+                    joint_twist: [Pair::splat(0.0); 6],
+                    velocity_map: [[Pair::splat(0.0); 6]; 6],
+                };
+                n
+            ],
             dtwist: vec![[Pair::new(0.0, 0.0); 6]; n],
             subtree,
             subtree_start,
@@ -181,6 +182,56 @@ impl FillScratch {
             root_dgravity: vec![[Vec3::zeros(); 3]; nr],
         }
     }
+}
+
+/// What a visit of body `i` reads that does not depend on the column, each entry in both
+/// lanes, contiguous per body (one bounds check, one cache line run).
+#[derive(Clone, Copy, Debug)]
+struct BodyPairs {
+    /// `T_{p,i}` ([`pair::SplatPose`]).
+    pose: SplatPose,
+    /// `S_i`.
+    joint_twist: Pair6,
+    /// The map `∂V ↦ ad(∂V)ᵀ G_i V_i + ad(V_i)ᵀ G_i ∂V` ([`pair::velocity_map`]).
+    velocity_map: SplatMap6,
+}
+
+/// The visit of body `i` by the column pair of joint `j` (`d = ∂V_i`, lane 0 `q_j`, lane 1
+/// `q̇_j`): its (5) and (6) terms added to the columns `cq, cq + 1` of its factors `(af, wf)`;
+/// `r5_j` the extra (5) term at `i = j`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn visit_body<K: Mac, S: RhsSink>(
+    k: K,
+    rws: &mut S,
+    b: &BodyPairs,
+    inertia: &OriginInertia,
+    gravity: &Vec3,
+    d: &Pair6,
+    r5_j: Option<&Pair6>,
+    (af, wf, cq): (FactorId, FactorId, usize),
+) {
+    // ∂γ_i/∂q_j = Ad(T_{i,j}) ad(γ_j) A_j = ad(γ_i) ∂V_i/∂q̇_j = [0; g_i × ∂ω_i/∂q̇_j].
+    let dg = gravity.cross(&Vec3::new(
+        d[0].lanes()[1],
+        d[1].lanes()[1],
+        d[2].lanes()[1],
+    ));
+    // (5): ad(∂V_i) S_i (+ r5_j at i = j).
+    let mut r5 = ad_of_pair_mul(k, d, &b.joint_twist);
+    if let Some(r5_j) = r5_j {
+        for (x, y) in r5.iter_mut().zip(r5_j.iter()) {
+            *x = x.add(*y);
+        }
+    }
+    rws.add_pair(af, cq, &r5);
+    // (6): ad(∂V_i)ᵀ G_i V_i + ad(V_i)ᵀ G_i ∂V_i, + G_i ∂γ_i for q_j.
+    let mut r6 = map_mul(k, &b.velocity_map, d);
+    let gl = inertia_linear(inertia, &dg);
+    for (x, y) in r6.iter_mut().zip(gl.as_slice()) {
+        *x = x.add(Pair::new(*y, 0.0));
+    }
+    rws.add_pair(wf, cq, &r6);
 }
 
 /// `G [0; a] = [h × a; m a]`: the inertia times a linear acceleration (`G_i ∂γ_i` in (6)).
@@ -262,14 +313,16 @@ impl DynamicsPlan {
             };
             sc.accel_in[i] = t.inv_act_twist(vdot_parent);
             sc.g_twist[i] = f.inertia.mul_twist(&out.twist[i]);
-            sc.velocity_map[i] = pair::splat_map(&pair::velocity_map(
+            sc.joint_twist[i] = screw_axis(f) * qdi;
+            // Field by field, in place (no copy of a whole `BodyPairs`).
+            let b = &mut sc.body[i];
+            b.pose = SplatPose::new(&t);
+            b.joint_twist = splat6(&sc.joint_twist[i]);
+            b.velocity_map = pair::splat_map(&pair::velocity_map(
                 &f.inertia,
                 &out.twist[i],
                 &sc.g_twist[i],
             ));
-            sc.joint_twist[i] = screw_axis(f) * qdi;
-            sc.splat_joint_twist[i] = splat6(&sc.joint_twist[i]);
-            sc.splat_pose[i] = SplatPose::new(&t);
             sc.parent_T_body[i] = t;
         }
     }
@@ -361,35 +414,41 @@ impl DynamicsPlan {
             // (5) at i = j: ad(a_j) A_j (q_j) and ad(V_j) A_j (q̇_j).
             let r5_j = pair6(&ad_mul(&sc.accel_in[j], &axis), &w_q);
             let range = sc.subtree_start[j]..sc.subtree_start[j + 1];
-            for &i in &sc.subtree[range] {
-                let f = &fill[i];
-                let d = match f.parent {
-                    // (4) below joint j: ∂V_i = Ad(T_{i,p}) ∂V_p.
-                    Some(p) if i != j => inv_act(k, &sc.splat_pose[i], &sc.dtwist[p]),
-                    _ => start,
+            // The subtree lists j first: its visit is peeled off (no `i == j` test per body).
+            let Some((&first, rest)) = sc.subtree.get(range).and_then(|l| l.split_first()) else {
+                continue;
+            };
+            debug_assert_eq!(first, j);
+            let at = |i: usize| (g.accel_factor[i], g.wrench_factor[i], cq);
+            sc.dtwist[j] = start;
+            visit_body(
+                k,
+                rws,
+                &sc.body[j],
+                &fj.inertia,
+                &gravity_body[j],
+                &start,
+                Some(&r5_j),
+                at(j),
+            );
+            for &i in rest {
+                // (4) below joint j: ∂V_i = Ad(T_{i,p}) ∂V_p (every body but j has its parent
+                // in the subtree).
+                let (Some(p), Some(b)) = (fill[i].parent, sc.body.get(i)) else {
+                    continue;
                 };
+                let d = inv_act(k, &b.pose, &sc.dtwist[p]);
                 sc.dtwist[i] = d;
-                // ∂γ_i/∂q_j = Ad(T_{i,j}) ad(γ_j) A_j = ad(γ_i) ∂V_i/∂q̇_j = [0; g_i × ∂ω_i/∂q̇_j].
-                let dg = gravity_body[i].cross(&Vec3::new(
-                    d[0].lanes()[1],
-                    d[1].lanes()[1],
-                    d[2].lanes()[1],
-                ));
-                // (5): ad(∂V_i) S_i (+ r5_j at i = j).
-                let mut r5 = ad_of_pair_mul(k, &d, &sc.splat_joint_twist[i]);
-                if i == j {
-                    for (x, y) in r5.iter_mut().zip(r5_j.iter()) {
-                        *x = x.add(*y);
-                    }
-                }
-                rws.add_pair(g.accel_factor[i], cq, &r5);
-                // (6): ad(∂V_i)ᵀ G_i V_i + ad(V_i)ᵀ G_i ∂V_i, + G_i ∂γ_i for q_j.
-                let mut r6 = map_mul(k, &sc.velocity_map[i], &d);
-                let gl = inertia_linear(&f.inertia, &dg);
-                for (x, y) in r6.iter_mut().zip(gl.as_slice()) {
-                    *x = x.add(Pair::new(*y, 0.0));
-                }
-                rws.add_pair(g.wrench_factor[i], cq, &r6);
+                visit_body(
+                    k,
+                    rws,
+                    b,
+                    &fill[i].inertia,
+                    &gravity_body[i],
+                    &d,
+                    None,
+                    at(i),
+                );
             }
             // ∂Ad(T_{j,p})ᵀ/∂q_j F_j in the (6) of the parent (or of the floating base).
             let parent_factor = match fj.parent {
