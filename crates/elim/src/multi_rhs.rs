@@ -178,7 +178,7 @@ fn runs_of<'a>(runs: &'a [(u32, u32)], runs_off: &[usize], i: usize) -> &'a [(u3
 /// Runs widened to multiples of four columns where the `k` columns allow it (adjacent runs
 /// merged, never overlapping), for the kernels' four-column registers: only for operations
 /// whose extra columns are harmless — subtracting products of a block that is zero outside its
-/// own runs (a conditional's `C`, a solution's `X`), or columns assigned afterwards.
+/// own runs (the back-substitution's products of the solution rows `X`).
 fn pad4(runs: &[(u32, u32)], k: usize) -> Vec<(u32, u32)> {
     let pad = |lo: u32, hi: u32| (lo + (hi - lo).div_ceil(4) * 4).min(k as u32);
     let mut out: Vec<(u32, u32)> = Vec::with_capacity(runs.len());
@@ -220,7 +220,8 @@ fn to_runs(masks: &[Vec<bool>]) -> (Vec<(u32, u32)>, Vec<usize>) {
 }
 
 impl RhsWorkspace {
-    /// The padded runs of every conditional's solution rows (`bs_runs`).
+    /// The padded runs of every conditional's solution rows (`bs_runs`), and the columns of
+    /// those rows that its `C` lacks (`xz_runs`).
     fn pad_back_substitution(&mut self, plan: &Plan) {
         let (nf, nc) = (plan.factors.len(), plan.conditionals.len());
         self.bs_runs.clear();
