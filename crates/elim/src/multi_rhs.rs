@@ -84,10 +84,6 @@ pub struct RhsWorkspace {
     /// (`pad4`), as its children's back-substitution reads them: `bs_runs[bs_off[s]..bs_off[s + 1]]`.
     bs_runs: Vec<(u32, u32)>,
     bs_off: Vec<usize>,
-    /// Per conditional `s`: the columns of its solution rows that its `C` lacks (zeroed before
-    /// back-substitution): `xz_runs[xz_off[s]..xz_off[s + 1]]`.
-    xz_runs: Vec<(u32, u32)>,
-    xz_off: Vec<usize>,
     /// Per conditional: where its `C` is read, and the sign it is read with. A dense-LU or
     /// stacked step's `C` is its own block (`gain_off`, sign 1); a substitution's `C = σ R` is
     /// its pivot's block, read with `σ` (that block is not written after the step: a consumed
@@ -105,11 +101,6 @@ pub struct RhsWorkspace {
     locs_general: ReplayLocs,
     locs_compiled: Option<ReplayLocs>,
 }
-
-/// What debug builds write outside the declared pattern of the graph factors' right-hand sides
-/// ([`RhsWorkspace::clear_rhs`]): a finite value so large that reading it spoils every result.
-#[cfg(debug_assertions)]
-const OUTSIDE: f64 = -3.0e300;
 
 /// The [`ReplayLocs`] of the general executor's arena.
 fn general_locs(plan: &Plan) -> ReplayLocs {
@@ -220,8 +211,7 @@ fn to_runs(masks: &[Vec<bool>]) -> (Vec<(u32, u32)>, Vec<usize>) {
 }
 
 impl RhsWorkspace {
-    /// The padded runs of every conditional's solution rows (`bs_runs`), and the columns of
-    /// those rows that its `C` lacks (`xz_runs`).
+    /// The padded runs of every conditional's solution rows (`bs_runs`).
     fn pad_back_substitution(&mut self, plan: &Plan) {
         let (nf, nc) = (plan.factors.len(), plan.conditionals.len());
         self.bs_runs.clear();
@@ -232,20 +222,6 @@ impl RhsWorkspace {
             self.bs_runs.extend(padded);
         }
         self.bs_off.push(self.bs_runs.len());
-        self.xz_runs.clear();
-        self.xz_off.clear();
-        for s in 0..nc {
-            self.xz_off.push(self.xz_runs.len());
-            let mut cols = vec![false; self.k];
-            for &(lo, hi) in runs_of(&self.runs, &self.runs_off, nf + nc + s) {
-                cols[lo as usize..hi as usize].fill(true);
-            }
-            for &(lo, hi) in runs_of(&self.runs, &self.runs_off, nf + s) {
-                cols[lo as usize..hi as usize].fill(false);
-            }
-            self.xz_runs.extend(to_runs(&[cols]).0);
-        }
-        self.xz_off.push(self.xz_runs.len());
     }
 
     /// The number of right-hand sides.
@@ -261,14 +237,10 @@ impl RhsWorkspace {
         &mut self.r[s..e]
     }
     /// Sets the right-hand sides of every graph factor to zero: the columns of the declared
-    /// pattern ([`Plan::set_rhs_sparsity`]); the others are never read. (Debug builds also
-    /// mark every entry outside the pattern, to check that the caller writes none of them and
-    /// that the replay reads none.)
+    /// pattern ([`Plan::set_rhs_sparsity`]). The others are zero already and must stay so: the
+    /// caller writes no entry outside the pattern (checked in debug builds), since the replay
+    /// reads every block as zero outside its columns.
     pub fn clear_rhs(&mut self) {
-        #[cfg(debug_assertions)]
-        if self.sparse {
-            self.r[..self.original_len].fill(OUTSIDE);
-        }
         for &(lo, hi) in &self.clear_runs {
             self.r[lo..hi].fill(0.0);
         }
@@ -365,8 +337,6 @@ impl Plan {
             row_cond,
             bs_runs: Vec::new(),
             bs_off: Vec::new(),
-            xz_runs: Vec::new(),
-            xz_off: Vec::new(),
             c_at,
             clear_runs: vec![(0, original_len)],
             needed: vec![true; self.conditionals.len()],
@@ -705,7 +675,7 @@ impl Plan {
         };
         #[cfg(debug_assertions)]
         if rws.sparse {
-            // The caller wrote no entry outside the declared pattern.
+            // The caller wrote no entry outside the declared pattern (they are read as zeros).
             for f in 0..self.factors.len() {
                 let (s, e) = (rws.factor_off[f], rws.factor_off[f + 1]);
                 if s >= rws.original_len {
@@ -715,9 +685,7 @@ impl Plan {
                 for (i, v) in rws.r[s..e].iter().enumerate() {
                     let c = (i % rws.k) as u32;
                     debug_assert!(
-                        *v == 0.0
-                            || v.to_bits() == OUTSIDE.to_bits()
-                            || runs.iter().any(|&(lo, hi)| lo <= c && c < hi),
+                        *v == 0.0 || runs.iter().any(|&(lo, hi)| lo <= c && c < hi),
                         "right-hand side of factor {f}, column {c}: {v} outside the pattern"
                     );
                 }
@@ -729,13 +697,15 @@ impl Plan {
         let fa = &ws.fast_arena[..];
         let k = rws.k;
         let nf = self.factors.len();
-        // Every block is valid on its runs only: the graph's on the caller's pattern (outside
-        // it, what the last solve left), a substitution's destination — in its source's block —
-        // on the source's runs and the columns it gains, which are assigned, not updated; a
-        // conditional's `C` on its runs (a substitution's is its pivot's block). So each
-        // operation below reads and writes the runs of its blocks only; the one exception, the
-        // back-substitution's products, reads the solution rows `X` on padded runs: `X` is zero
-        // outside its runs (assigned on its runs only, zero when made).
+        // Invariant: every block of `r` and of `x` is zero outside its runs. They are zero when
+        // made (and after `set_rhs_sparsity`), the caller writes the graph's blocks on their
+        // pattern only, and every operation below writes the runs of the block it writes only:
+        // a substitution's destination — in its source's block — on the source's runs and the
+        // columns it gains (zeroed by `clear_rhs`, the union of the chain's patterns), a
+        // conditional's `C` on its runs (a substitution's is its pivot's block, a stacked step's
+        // columns outside them are zero: QR of zero columns). Whatever the operations read
+        // outside the runs of a block — the back-substitution's copy of `C` and its products
+        // of `X`, on padded runs — is therefore zero.
         let (runs, runs_off) = (&rws.runs[..], &rws.runs_off[..]);
         let r = &mut rws.r[..];
         // The plan factors' blocks come first, the conditionals' `C` (and the scratch) after.
@@ -883,15 +853,15 @@ impl Plan {
             }
             let d = cond.dim;
             let fo = cond.frontal_offset;
-            // X_x = σ C on the columns of C, zero on the others of X (C is only valid on its
-            // own columns: a substitution's is its pivot's block).
+            // X_x = σ C on the (padded) columns of X: C is zero outside its own columns, as every
+            // block of `r` is outside its runs (a substitution's C is its pivot's block).
             let (coff, csign) = rws.c_at[s];
             let xs = &mut x[fo * k..];
-            scale_copy_runs(xs, &r[coff..], csign, d, k, runs_of(runs, runs_off, nf + s));
-            for &(lo, hi) in runs_of(&rws.xz_runs, &rws.xz_off, s) {
-                for i in 0..d {
-                    xs[i * k + lo as usize..i * k + hi as usize].fill(0.0);
-                }
+            let (cb, xr) = (&r[coff..], runs_of(&rws.bs_runs, &rws.bs_off, s));
+            match d {
+                6 => scale_copy_runs::<6>(xs, cb, csign, d, k, xr),
+                1 => scale_copy_runs::<1>(xs, cb, csign, d, k, xr),
+                _ => scale_copy_runs::<0>(xs, cb, csign, d, k, xr),
             }
             // One block product per parent v: X_x (d × k) −= σ K_v (d × d_v) X_v (d_v × k),
             // the parent's rows being other (consecutive) rows of X.

@@ -12,9 +12,11 @@ pub(super) fn axpy_runs(dst: &mut [f64], src: &[f64], a: f64, runs: &[(u32, u32)
     }
 }
 
-/// `D = σ S` on the columns of the runs (clipped to `k`) of `d` rows, row-major `d × k`.
+/// `D = σ S` on the columns of the runs (clipped to `k`) of `d` rows, row-major `d × k`, four
+/// columns of every row at a time (the runs are padded: `pad4`); `D` rows when `D > 0`, else
+/// `d`.
 #[inline(always)]
-pub(super) fn scale_copy_runs(
+pub(super) fn scale_copy_runs<const D: usize>(
     db: &mut [f64],
     sb: &[f64],
     sign: f64,
@@ -22,14 +24,28 @@ pub(super) fn scale_copy_runs(
     k: usize,
     runs: &[(u32, u32)],
 ) {
+    let d = if D > 0 { D } else { d };
     let (db, sb) = (&mut db[..d * k], &sb[..d * k]);
     for &(lo, hi) in runs {
-        let (lo, hi) = (lo as usize, (hi as usize).min(k));
-        for i in 0..d {
-            for c in lo..hi {
-                // SAFETY: `i < d` and `c < hi <= k`, so `i·k + c < d·k`, the length of both.
+        let (mut c, hi) = (lo as usize, (hi as usize).min(k));
+        while c + 4 <= hi {
+            for i in 0..d {
+                // SAFETY: `i < d` and `c + 4 <= hi <= k`, so `i·k + c + 4 <= d·k`, the length
+                // of both; `[f64; 4]` has the alignment of `f64`; `db` and `sb` are distinct
+                // slices.
+                unsafe {
+                    let s = *sb.as_ptr().add(i * k + c).cast::<[f64; 4]>();
+                    *db.as_mut_ptr().add(i * k + c).cast::<[f64; 4]>() = s.map(|v| sign * v);
+                }
+            }
+            c += 4;
+        }
+        while c < hi {
+            for i in 0..d {
+                // SAFETY: as above, with `c < hi`.
                 unsafe { *db.get_unchecked_mut(i * k + c) = sign * *sb.get_unchecked(i * k + c) };
             }
+            c += 1;
         }
     }
 }
