@@ -84,6 +84,10 @@ pub struct RhsWorkspace {
     /// (`pad4`), as its children's back-substitution reads them: `bs_runs[bs_off[s]..bs_off[s + 1]]`.
     bs_runs: Vec<(u32, u32)>,
     bs_off: Vec<usize>,
+    /// Per conditional `s`: the columns of its `C` padded (`pad4`), as its target updates and
+    /// its small LU solve run over them: `cp_runs[cp_off[s]..cp_off[s + 1]]`.
+    cp_runs: Vec<(u32, u32)>,
+    cp_off: Vec<usize>,
     /// Per conditional: where its `C` is read, and the sign it is read with. A dense-LU or
     /// stacked step's `C` is its own block (`gain_off`, sign 1); a substitution's `C = σ R` is
     /// its pivot's block, read with `σ` (that block is not written after the step: a consumed
@@ -211,7 +215,8 @@ fn to_runs(masks: &[Vec<bool>]) -> (Vec<(u32, u32)>, Vec<usize>) {
 }
 
 impl RhsWorkspace {
-    /// The padded runs of every conditional's solution rows (`bs_runs`).
+    /// The padded runs of every conditional's solution rows (`bs_runs`) and of its `C`
+    /// (`cp_runs`).
     fn pad_back_substitution(&mut self, plan: &Plan) {
         let (nf, nc) = (plan.factors.len(), plan.conditionals.len());
         self.bs_runs.clear();
@@ -222,6 +227,14 @@ impl RhsWorkspace {
             self.bs_runs.extend(padded);
         }
         self.bs_off.push(self.bs_runs.len());
+        self.cp_runs.clear();
+        self.cp_off.clear();
+        for s in 0..nc {
+            self.cp_off.push(self.cp_runs.len());
+            let padded = pad4(runs_of(&self.runs, &self.runs_off, nf + s), self.k);
+            self.cp_runs.extend(padded);
+        }
+        self.cp_off.push(self.cp_runs.len());
     }
 
     /// The number of right-hand sides.
@@ -337,6 +350,8 @@ impl Plan {
             row_cond,
             bs_runs: Vec::new(),
             bs_off: Vec::new(),
+            cp_runs: Vec::new(),
+            cp_off: Vec::new(),
             c_at,
             clear_runs: vec![(0, original_len)],
             needed: vec![true; self.conditionals.len()],
@@ -743,6 +758,10 @@ impl Plan {
             let pf = &self.factors[*pivot];
             let poff = rws.block_off[*pivot];
             let c_runs = runs_of(runs, runs_off, nf + s);
+            // Padded: C (and the pivot's block it is solved from) is zero outside its runs, so
+            // the extra columns add zeros to a target (whose block is zero there, or holds its
+            // own values, unchanged).
+            let cp_runs = runs_of(&rws.cp_runs, &rws.cp_off, s);
             match lu {
                 None => {
                     // C = σ R_pivot is read in place (`c_at`).
@@ -759,12 +778,12 @@ impl Plan {
                     let (fac, gains) = r.split_at_mut(fac_end);
                     let (cb, pb) = (&mut gains[goff - fac_end..][..d * k], &fac[poff..][..d * k]);
                     match d {
-                        6 => lu_solve_runs::<6>(&lu, &perm, pb, cb, k, c_runs),
-                        3 => lu_solve_runs::<3>(&lu, &perm, pb, cb, k, c_runs),
-                        1 => lu_solve_runs::<1>(&lu, &perm, pb, cb, k, c_runs),
-                        2 => lu_solve_runs::<2>(&lu, &perm, pb, cb, k, c_runs),
-                        4 => lu_solve_runs::<4>(&lu, &perm, pb, cb, k, c_runs),
-                        _ => lu_solve_runs::<5>(&lu, &perm, pb, cb, k, c_runs),
+                        6 => lu_solve_runs::<6>(&lu, &perm, pb, cb, k, cp_runs),
+                        3 => lu_solve_runs::<3>(&lu, &perm, pb, cb, k, cp_runs),
+                        1 => lu_solve_runs::<1>(&lu, &perm, pb, cb, k, cp_runs),
+                        2 => lu_solve_runs::<2>(&lu, &perm, pb, cb, k, cp_runs),
+                        4 => lu_solve_runs::<4>(&lu, &perm, pb, cb, k, cp_runs),
+                        _ => lu_solve_runs::<5>(&lu, &perm, pb, cb, k, cp_runs),
                     }
                 }
                 Some(_) => {
@@ -842,7 +861,7 @@ impl Plan {
                 let (db, cb) = two_blocks(r, dof, rows * k, coff, d * k);
                 // The columns the destination gains (C's that its source lacks) were zeroed
                 // by `clear_rhs` and not written since: updated like the others.
-                target_update::<FMA>(db, xa, cb, csign, t.ax, rows, d, k, c_runs);
+                target_update::<FMA>(db, xa, cb, csign, t.ax, rows, d, k, cp_runs);
             }
         }
         // Back-substitution, parents before children: X_x = C − Σ K_p X_p.

@@ -1,11 +1,12 @@
 //! The column kernels of [`crate::Plan::solve_rhs_into`]: every operation on row-major blocks of
 //! `k` columns, restricted to runs `[lo, hi)` of columns.
 
-/// `dst[c] −= a · src[c]` for the columns `c` of the runs (one row of `k` columns).
+/// `dst[c] −= a · src[c]` for the columns `c` of the runs (one row of `k` columns; runs clipped
+/// to it).
 #[inline(always)]
 pub(super) fn axpy_runs(dst: &mut [f64], src: &[f64], a: f64, runs: &[(u32, u32)]) {
     for &(lo, hi) in runs {
-        let (lo, hi) = (lo as usize, hi as usize);
+        let (lo, hi) = (lo as usize, (hi as usize).min(dst.len()));
         for (x, y) in dst[lo..hi].iter_mut().zip(&src[lo..hi]) {
             *x -= a * y;
         }
@@ -61,10 +62,19 @@ pub(super) fn madd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
     }
 }
 
+/// `c − a·b` (see [`madd`]).
+#[inline(always)]
+fn msub<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
+    if FMA {
+        (-a).mul_add(b, c)
+    } else {
+        c - a * b
+    }
+}
+
 /// `D −= α A C` for a fixed-size block `A` (`R × L`, column-major) and the
-/// columns of the runs of `D` (`R × k`) and `C` (`L × k`), both row-major: four columns at a
-/// time in registers (the same sums as `axpy_runs` over `l`, in another order). Runs are
-/// clipped to `k`.
+/// columns of the runs of `D` (`R × k`) and `C` (`L × k`), both row-major. Runs are clipped to
+/// `k`. `α` is a sign (±1) but for the readable fallback.
 #[inline(always)]
 pub(super) fn gemm_sub_runs<const FMA: bool, const R: usize, const L: usize>(
     db: &mut [f64],
@@ -77,34 +87,87 @@ pub(super) fn gemm_sub_runs<const FMA: bool, const R: usize, const L: usize>(
     let a: &[f64] = &a[..R * L];
     let db = &mut db[..R * k];
     let cb = &cb[..L * k];
+    if alpha == 1.0 {
+        gemm_signed::<FMA, R, L, true>(db, a, cb, k, runs);
+    } else if alpha == -1.0 {
+        gemm_signed::<FMA, R, L, false>(db, a, cb, k, runs);
+    } else {
+        for i in 0..R {
+            for l in 0..L {
+                let ail = alpha * a[l * R + i];
+                let (dr, cr) = (&mut db[i * k..][..k], &cb[l * k..][..k]);
+                axpy_runs(dr, cr, ail, runs);
+            }
+        }
+    }
+}
+
+/// `D −= A C` (`SUB`) or `D += A C` on the runs: eight columns at a time in registers (the
+/// `L` rows of `C` loaded once for all `R` rows of `D`, every coefficient broadcast once per
+/// eight columns), then four, then the last 1–3 in a partly filled register. Each `D` entry
+/// accumulates its `L` products in place (the same sums as `axpy_runs` over `l`).
+#[inline(always)]
+fn gemm_signed<const FMA: bool, const R: usize, const L: usize, const SUB: bool>(
+    db: &mut [f64],
+    a: &[f64],
+    cb: &[f64],
+    k: usize,
+    runs: &[(u32, u32)],
+) {
+    let acc = |ail: f64, x: f64, d: f64| {
+        if SUB {
+            msub::<FMA>(ail, x, d)
+        } else {
+            madd::<FMA>(ail, x, d)
+        }
+    };
+    debug_assert!(a.len() == R * L && db.len() == R * k && cb.len() == L * k);
     for &(lo, hi) in runs {
         let (mut c, hi) = (lo as usize, (hi as usize).min(k));
-        while c + 4 <= hi {
+        while c + 8 <= hi {
+            let mut cr = [[0.0; 8]; L];
+            for (l, row) in cr.iter_mut().enumerate() {
+                // SAFETY: `l < L` and `c + 8 <= hi <= k`, so `l·k + c + 8 <= L·k = cb.len()`;
+                // `[f64; 8]` has the alignment of `f64`.
+                *row = unsafe { *cb.as_ptr().add(l * k + c).cast::<[f64; 8]>() };
+            }
+            for i in 0..R {
+                // SAFETY: `i < R` and `c + 8 <= k`, so `i·k + c + 8 <= R·k = db.len()`; the
+                // reference is the only one into `db` while it lives.
+                let d = unsafe { &mut *db.as_mut_ptr().add(i * k + c).cast::<[f64; 8]>() };
+                let mut s = *d;
+                for (l, row) in cr.iter().enumerate() {
+                    let ail = a[l * R + i];
+                    for t in 0..8 {
+                        s[t] = acc(ail, row[t], s[t]);
+                    }
+                }
+                *d = s;
+            }
+            c += 8;
+        }
+        if c + 4 <= hi {
             let mut cr = [[0.0; 4]; L];
             for (l, row) in cr.iter_mut().enumerate() {
-                // SAFETY: `l < L` and `c + 4 <= hi <= k`, so `l·k + c + 4 <= L·k = cb.len()`;
-                // `[f64; 4]` has the alignment of `f64`.
+                // SAFETY: as above, with `c + 4 <= hi`.
                 *row = unsafe { *cb.as_ptr().add(l * k + c).cast::<[f64; 4]>() };
             }
             for i in 0..R {
-                let mut acc = [0.0; 4];
+                // SAFETY: as above, with `c + 4 <= k`.
+                let d = unsafe { &mut *db.as_mut_ptr().add(i * k + c).cast::<[f64; 4]>() };
+                let mut s = *d;
                 for (l, row) in cr.iter().enumerate() {
                     let ail = a[l * R + i];
                     for t in 0..4 {
-                        acc[t] = madd::<FMA>(ail, row[t], acc[t]);
+                        s[t] = acc(ail, row[t], s[t]);
                     }
                 }
-                // SAFETY: `i < R` and `c + 4 <= k`, so `i·k + c + 4 <= R·k = db.len()`; the
-                // reference is the only one into `db` while it lives.
-                let d = unsafe { &mut *db.as_mut_ptr().add(i * k + c).cast::<[f64; 4]>() };
-                for t in 0..4 {
-                    d[t] = madd::<FMA>(-alpha, acc[t], d[t]);
-                }
+                *d = s;
             }
             c += 4;
         }
         if c < hi {
-            // The last 1–3 columns: the same four-wide sums on a partly filled register.
+            // The last 1–3 columns: the products on a partly filled register.
             let w = hi - c;
             let mut cr = [[0.0; 4]; L];
             for (l, row) in cr.iter_mut().enumerate() {
@@ -113,16 +176,16 @@ pub(super) fn gemm_sub_runs<const FMA: bool, const R: usize, const L: usize>(
                 }
             }
             for i in 0..R {
-                let mut acc = [0.0; 4];
+                let mut p = [0.0; 4];
                 for (l, row) in cr.iter().enumerate() {
                     let ail = a[l * R + i];
                     for t in 0..4 {
-                        acc[t] = madd::<FMA>(ail, row[t], acc[t]);
+                        p[t] = madd::<FMA>(ail, row[t], p[t]);
                     }
                 }
-                for (t, &v) in acc.iter().enumerate().take(w) {
+                for (t, &v) in p.iter().enumerate().take(w) {
                     let e = &mut db[i * k + c + t];
-                    *e = madd::<FMA>(-alpha, v, *e);
+                    *e = if SUB { *e - v } else { *e + v };
                 }
             }
         }
@@ -229,6 +292,54 @@ pub(super) fn lu_solve_runs<const D: usize>(
                 cb[i * k + c..i * k + c + w].copy_from_slice(&row[..w]);
             }
             c += w;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::gemm_sub_runs;
+
+    /// `gemm_sub_runs` against the plain sums, column by column: inside the runs `D − α A C`,
+    /// outside them `D` unchanged; runs of every width class (eight, four, a tail of 1–3, one
+    /// clipped by `k`) and a sign of either kind or none.
+    #[test]
+    fn block_products_match_plain_sums() {
+        const R: usize = 6;
+        const L: usize = 6;
+        let k = 30;
+        let runs = [(0u32, 3u32), (4, 17), (18, 22), (23, 40)];
+        let val = |i: usize, j: usize, s: f64| ((i * 7 + j * 13) % 11) as f64 * s - 2.5;
+        let a: Vec<f64> = (0..R * L).map(|e| val(e, 1, 0.3)).collect();
+        let cb: Vec<f64> = (0..L * k).map(|e| val(e, 3, 0.7)).collect();
+        for alpha in [1.0, -1.0, 0.5] {
+            for fma in [false, true] {
+                let mut db: Vec<f64> = (0..R * k).map(|e| val(e, 5, 0.2)).collect();
+                let before = db.clone();
+                if fma {
+                    gemm_sub_runs::<true, R, L>(&mut db, alpha, &a, &cb, k, &runs);
+                } else {
+                    gemm_sub_runs::<false, R, L>(&mut db, alpha, &a, &cb, k, &runs);
+                }
+                for i in 0..R {
+                    for c in 0..k {
+                        let inside = runs
+                            .iter()
+                            .any(|&(lo, hi)| lo as usize <= c && c < hi as usize);
+                        let mut want = before[i * k + c];
+                        if inside {
+                            for l in 0..L {
+                                want -= alpha * a[l * R + i] * cb[l * k + c];
+                            }
+                        }
+                        let got = db[i * k + c];
+                        assert!(
+                            (got - want).abs() < 1e-12,
+                            "α {alpha}, fma {fma}, ({i}, {c}): {got} vs {want}"
+                        );
+                    }
+                }
+            }
         }
     }
 }
