@@ -523,8 +523,9 @@ impl Plan {
     /// Declares which rows of the solution the caller reads (`read[s]` for scalar `s` of the
     /// flat solution, see [`crate::Graph::var_offset`]): back-substitution then computes only
     /// the conditionals holding them and, transitively, their parents; the other rows of
-    /// [`RhsWorkspace::solution`] stay zero. (The inverse-dynamics derivatives read the torques
-    /// only, whose conditionals under RNEA have no parents: no `V̇` or `F` row is written.)
+    /// [`RhsWorkspace::solution`] stay zero. (What it saves depends on the ordering: under RNEA
+    /// the torques are eliminated first, so their conditionals depend on every `F` and `V̇` and
+    /// every row is computed; rows eliminated after everything the caller reads are skipped.)
     /// Allocates nothing after the first call; call it once, like [`Plan::set_rhs_sparsity`].
     ///
     /// Errors: [`ElimError::SizeMismatch`] for a workspace of another plan or `read` of another
