@@ -524,8 +524,8 @@ impl Plan {
     /// flat solution, see [`crate::Graph::var_offset`]): back-substitution then computes only
     /// the conditionals holding them and, transitively, their parents; the other rows of
     /// [`RhsWorkspace::solution`] stay zero. (What it saves depends on the ordering: under RNEA
-    /// the torques are eliminated first, so their conditionals depend on every `F` and `V̇` and
-    /// every row is computed; rows eliminated after everything the caller reads are skipped.)
+    /// the torques are eliminated first, so every `F` and `V̇` is, transitively, a parent of
+    /// theirs and every row is computed.)
     /// Allocates nothing after the first call; call it once, like [`Plan::set_rhs_sparsity`].
     ///
     /// Errors: [`ElimError::SizeMismatch`] for a workspace of another plan or `read` of another
