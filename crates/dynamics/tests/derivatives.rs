@@ -744,3 +744,44 @@ fn unsupported_loop_problems_are_refused() {
         assert!(e.to_string().contains(why), "{e}");
     }
 }
+
+/// The replay reads every block as zero outside its columns and does not clear what it does
+/// not need (`fgdyn_elim`'s multi-rhs invariant): whatever one call leaves in the workspace —
+/// another state's values, or a call that fails (a q̇ of 1e200 squares past the largest double)
+/// — must not change the next call. On Talos, inverse and forward, every ordering: after a call
+/// at another state and a failing call, the Jacobians equal those of a fresh workspace, bit for
+/// bit.
+#[test]
+fn earlier_calls_leave_nothing_behind() {
+    let robot = Robot::from_urdf_file(reference_dir().join("models/talos_reduced.urdf")).unwrap();
+    let n = robot.dof();
+    let [q, qd, qdd, tau] = wave_state(&robot, [0.0; 7], (f64::sin, 3, 0.37), [1.0, 0.9, 1.3, 2.5]);
+    let [q2, qd2, qdd2, tau2] =
+        wave_state(&robot, [0.0; 7], (f64::cos, 7, 0.53), [0.7, 1.8, 0.6, 4.0]);
+    let huge: Vec<f64> = qd.iter().map(|v| v * 1e200).collect();
+    for known in [Known::Qdd, Known::Tau] {
+        for ordering in Ordering::all() {
+            let plan = DynamicsGraph::new(&robot, &vec![known; n])
+                .unwrap()
+                .plan(&ordering)
+                .unwrap();
+            let (mut out, mut d) = (plan.new_output(), Derivatives::new(n));
+            let mut used = plan.new_derivative_workspace();
+            let other = Input::new(&q2, &qd2, &qdd2, &tau2);
+            plan.derivatives_into(&mut used, &other, &mut out, &mut d)
+                .unwrap();
+            let bad = Input::new(&q, &huge, &qdd, &tau);
+            assert!(plan
+                .derivatives_into(&mut used, &bad, &mut out, &mut d)
+                .is_err());
+            let good = Input::new(&q, &qd, &qdd, &tau);
+            plan.derivatives_into(&mut used, &good, &mut out, &mut d)
+                .unwrap();
+            let mut fresh = plan.new_derivative_workspace();
+            let mut d_fresh = Derivatives::new(n);
+            plan.derivatives_into(&mut fresh, &good, &mut out, &mut d_fresh)
+                .unwrap();
+            assert_eq!(d, d_fresh, "{known:?} under {}", ordering.name());
+        }
+    }
+}
