@@ -42,7 +42,9 @@ use crate::graph::FactorId;
 use crate::plan::{NumStep, Plan};
 use crate::solve::Workspace;
 use crate::ElimError;
-use kernels::{axpy_runs, gemm_sub_runs, lu_small, lu_solve_runs, scale_copy_runs};
+use kernels::{
+    axpy_runs, gemm_assign_runs, gemm_sub_runs, lu_small, lu_solve_runs, scale_copy_runs,
+};
 
 /// Buffers of [`Plan::solve_rhs_into`] for `k` right-hand sides: make one with
 /// [`Plan::new_rhs_workspace`], write the right-hand sides of the graph's factors with
@@ -88,6 +90,13 @@ pub struct RhsWorkspace {
     /// its small LU solve run over them: `cp_runs[cp_off[s]..cp_off[s + 1]]`.
     cp_runs: Vec<(u32, u32)>,
     cp_off: Vec<usize>,
+    /// Per conditional `s`: whether its first parent's product also writes `X_x = σ C` on that
+    /// parent's (padded) columns (`gemm_assign_runs`), and the columns of `X_x` the copy of
+    /// `σ C` still writes — its padded runs, less the first parent's when fused:
+    /// `br_runs[br_off[s]..br_off[s + 1]]`.
+    fuse: Vec<bool>,
+    br_runs: Vec<(u32, u32)>,
+    br_off: Vec<usize>,
     /// Per conditional: where its `C` is read, and the sign it is read with. A dense-LU or
     /// stacked step's `C` is its own block (`gain_off`, sign 1); a substitution's `C = σ R` is
     /// its pivot's block, read with `σ` (that block is not written after the step: a consumed
@@ -216,7 +225,8 @@ fn to_runs(masks: &[Vec<bool>]) -> (Vec<(u32, u32)>, Vec<usize>) {
 
 impl RhsWorkspace {
     /// The padded runs of every conditional's solution rows (`bs_runs`) and of its `C`
-    /// (`cp_runs`).
+    /// (`cp_runs`), and the split of the copy `X_x = σ C` between the first parent's product
+    /// and the copy (`fuse`, `br_runs`).
     fn pad_back_substitution(&mut self, plan: &Plan) {
         let (nf, nc) = (plan.factors.len(), plan.conditionals.len());
         self.bs_runs.clear();
@@ -235,6 +245,34 @@ impl RhsWorkspace {
             self.cp_runs.extend(padded);
         }
         self.cp_off.push(self.cp_runs.len());
+        self.fuse.clear();
+        self.br_runs.clear();
+        self.br_off.clear();
+        for (s, c) in plan.conditionals.iter().enumerate() {
+            self.br_off.push(self.br_runs.len());
+            let x_runs = runs_of(&self.bs_runs, &self.bs_off, s);
+            let fused = c.parents.first().is_some_and(|v| {
+                matches!(
+                    (c.dim, plan.var_dims[v.0]),
+                    (6, 6) | (6, 1) | (1, 6) | (1, 1)
+                )
+            });
+            self.fuse.push(fused);
+            if !fused {
+                self.br_runs.extend_from_slice(x_runs);
+                continue;
+            }
+            let p = self.row_cond[c.parent_cols[0]] as usize;
+            let mut cols = vec![false; self.k];
+            for &(lo, hi) in x_runs {
+                cols[lo as usize..hi as usize].fill(true);
+            }
+            for &(lo, hi) in runs_of(&self.bs_runs, &self.bs_off, p) {
+                cols[lo as usize..hi as usize].fill(false);
+            }
+            self.br_runs.extend(to_runs(&[cols]).0);
+        }
+        self.br_off.push(self.br_runs.len());
     }
 
     /// The number of right-hand sides.
@@ -352,6 +390,9 @@ impl Plan {
             bs_off: Vec::new(),
             cp_runs: Vec::new(),
             cp_off: Vec::new(),
+            fuse: Vec::new(),
+            br_runs: Vec::new(),
+            br_off: Vec::new(),
             c_at,
             clear_runs: vec![(0, original_len)],
             needed: vec![true; self.conditionals.len()],
@@ -874,10 +915,11 @@ impl Plan {
             let d = cond.dim;
             let fo = cond.frontal_offset;
             // X_x = σ C on the (padded) columns of X: C is zero outside its own columns, as every
-            // block of `r` is outside its runs (a substitution's C is its pivot's block).
+            // block of `r` is outside its runs (a substitution's C is its pivot's block). On the
+            // first parent's columns the copy is that parent's product's start (`fuse`).
             let (coff, csign) = rws.c_at[s];
             let xs = &mut x[fo * k..];
-            let (cb, xr) = (&r[coff..], runs_of(&rws.bs_runs, &rws.bs_off, s));
+            let (cb, xr) = (&r[coff..], runs_of(&rws.br_runs, &rws.br_off, s));
             match d {
                 6 => scale_copy_runs::<6>(xs, cb, csign, d, k, xr),
                 1 => scale_copy_runs::<1>(xs, cb, csign, d, k, xr),
@@ -887,7 +929,7 @@ impl Plan {
             // the parent's rows being other (consecutive) rows of X.
             let (gains, sign) = (&locs.gain[locs.gain_off[s]..], locs.sign[s]);
             let mut j = 0;
-            for &v in &cond.parents {
+            for (pi, &v) in cond.parents.iter().enumerate() {
                 let dv = self.var_dims[v.0];
                 let pc = cond.parent_cols[j];
                 let ka = &block(a, fa, gains[j])[..d * dv];
@@ -901,6 +943,24 @@ impl Plan {
                     let (lo, hi) = x.split_at_mut(dst);
                     (&mut hi[..d * k], &lo[src..src + dv * k])
                 };
+                if pi == 0 && rws.fuse[s] {
+                    // X_x = σ C − σ K_v X_v on the parent's columns, in one pass.
+                    let bb = &r[coff..];
+                    match (d, dv) {
+                        (6, 6) => {
+                            gemm_assign_runs::<FMA, 6, 6>(xd, bb, csign, sign, ka, xs, k, p_runs)
+                        }
+                        (6, 1) => {
+                            gemm_assign_runs::<FMA, 6, 1>(xd, bb, csign, sign, ka, xs, k, p_runs)
+                        }
+                        (1, 6) => {
+                            gemm_assign_runs::<FMA, 1, 6>(xd, bb, csign, sign, ka, xs, k, p_runs)
+                        }
+                        _ => gemm_assign_runs::<FMA, 1, 1>(xd, bb, csign, sign, ka, xs, k, p_runs),
+                    }
+                    j += dv;
+                    continue;
+                }
                 match (d, dv) {
                     (6, 6) => gemm_sub_runs::<FMA, 6, 6>(xd, sign, ka, xs, k, p_runs),
                     (6, 1) => gemm_sub_runs::<FMA, 6, 1>(xd, sign, ka, xs, k, p_runs),

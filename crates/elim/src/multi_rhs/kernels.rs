@@ -88,9 +88,9 @@ pub(super) fn gemm_sub_runs<const FMA: bool, const R: usize, const L: usize>(
     let db = &mut db[..R * k];
     let cb = &cb[..L * k];
     if alpha == 1.0 {
-        gemm_signed::<FMA, R, L, true>(db, a, cb, k, runs);
+        gemm_signed::<FMA, R, L, true, false>(db, (&[], 1.0), a, cb, k, runs);
     } else if alpha == -1.0 {
-        gemm_signed::<FMA, R, L, false>(db, a, cb, k, runs);
+        gemm_signed::<FMA, R, L, false, false>(db, (&[], 1.0), a, cb, k, runs);
     } else {
         for i in 0..R {
             for l in 0..L {
@@ -102,18 +102,56 @@ pub(super) fn gemm_sub_runs<const FMA: bool, const R: usize, const L: usize>(
     }
 }
 
-/// `D −= A C` (`SUB`) or `D += A C` on the runs: eight columns at a time in registers (the
-/// `L` rows of `C` loaded once for all `R` rows of `D`, every coefficient broadcast once per
-/// eight columns), then four, then the last 1–3 in a partly filled register. Each `D` entry
-/// accumulates its `L` products in place (the same sums as `axpy_runs` over `l`).
+/// `D = σ B − α A C` on the columns of the runs (clipped to `k`), `B` (`R × k`, row-major) the
+/// initial values: the back-substitution's `X_x = σ C − K X_p` for its first parent in one pass.
+/// `α` is a sign (±1) but for the readable fallback.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn gemm_signed<const FMA: bool, const R: usize, const L: usize, const SUB: bool>(
+pub(super) fn gemm_assign_runs<const FMA: bool, const R: usize, const L: usize>(
     db: &mut [f64],
+    bb: &[f64],
+    sigma: f64,
+    alpha: f64,
     a: &[f64],
     cb: &[f64],
     k: usize,
     runs: &[(u32, u32)],
 ) {
+    let a: &[f64] = &a[..R * L];
+    let (db, bb) = (&mut db[..R * k], &bb[..R * k]);
+    let cb = &cb[..L * k];
+    if alpha == 1.0 {
+        gemm_signed::<FMA, R, L, true, true>(db, (bb, sigma), a, cb, k, runs);
+    } else if alpha == -1.0 {
+        gemm_signed::<FMA, R, L, false, true>(db, (bb, sigma), a, cb, k, runs);
+    } else {
+        scale_copy_runs::<R>(db, bb, sigma, R, k, runs);
+        gemm_sub_runs::<FMA, R, L>(db, alpha, a, cb, k, runs);
+    }
+}
+
+/// `D −= A C` (`SUB`) or `D += A C` on the runs: eight columns at a time in registers (the
+/// `L` rows of `C` loaded once for all `R` rows of `D`, every coefficient broadcast once per
+/// eight columns), then four, then the last 1–3 in a partly filled register. Each `D` entry
+/// accumulates its `L` products in place (the same sums as `axpy_runs` over `l`).
+#[inline(always)]
+fn gemm_signed<
+    const FMA: bool,
+    const R: usize,
+    const L: usize,
+    const SUB: bool,
+    const INIT: bool,
+>(
+    db: &mut [f64],
+    init: (&[f64], f64),
+    a: &[f64],
+    cb: &[f64],
+    k: usize,
+    runs: &[(u32, u32)],
+) {
+    // With `INIT`, `D` starts from `σ B` (`init = (B, σ)`, `R × k`) instead of its own values.
+    let (ib, isign) = init;
+    debug_assert!(!INIT || ib.len() >= R * k);
     let acc = |ail: f64, x: f64, d: f64| {
         if SUB {
             msub::<FMA>(ail, x, d)
@@ -135,7 +173,13 @@ fn gemm_signed<const FMA: bool, const R: usize, const L: usize, const SUB: bool>
                 // SAFETY: `i < R` and `c + 8 <= k`, so `i·k + c + 8 <= R·k = db.len()`; the
                 // reference is the only one into `db` while it lives.
                 let d = unsafe { &mut *db.as_mut_ptr().add(i * k + c).cast::<[f64; 8]>() };
-                let mut s = *d;
+                let mut s = if INIT {
+                    // SAFETY: `ib.len() >= R·k` (checked by the callers' slicing), so as for `d`.
+                    let b = unsafe { *ib.as_ptr().add(i * k + c).cast::<[f64; 8]>() };
+                    b.map(|v| isign * v)
+                } else {
+                    *d
+                };
                 for (l, row) in cr.iter().enumerate() {
                     let ail = a[l * R + i];
                     for t in 0..8 {
@@ -155,7 +199,13 @@ fn gemm_signed<const FMA: bool, const R: usize, const L: usize, const SUB: bool>
             for i in 0..R {
                 // SAFETY: as above, with `c + 4 <= k`.
                 let d = unsafe { &mut *db.as_mut_ptr().add(i * k + c).cast::<[f64; 4]>() };
-                let mut s = *d;
+                let mut s = if INIT {
+                    // SAFETY: as above.
+                    let b = unsafe { *ib.as_ptr().add(i * k + c).cast::<[f64; 4]>() };
+                    b.map(|v| isign * v)
+                } else {
+                    *d
+                };
                 for (l, row) in cr.iter().enumerate() {
                     let ail = a[l * R + i];
                     for t in 0..4 {
@@ -185,7 +235,8 @@ fn gemm_signed<const FMA: bool, const R: usize, const L: usize, const SUB: bool>
                 }
                 for (t, &v) in p.iter().enumerate().take(w) {
                     let e = &mut db[i * k + c + t];
-                    *e = if SUB { *e - v } else { *e + v };
+                    let start = if INIT { isign * ib[i * k + c + t] } else { *e };
+                    *e = if SUB { start - v } else { start + v };
                 }
             }
         }
