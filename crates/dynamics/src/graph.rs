@@ -197,6 +197,9 @@ pub struct Workspace {
     gravity_body: Vec<Vec3>,
     /// World poses of the bodies (graphs with loops only; empty otherwise).
     world_T_body: Vec<Pose>,
+    /// `T_{p,i}(q_i)` of every joint, written by each fill for the derivatives' right-hand
+    /// sides (a [`DerivativeWorkspace`]'s solve workspace only, sized there; empty otherwise).
+    parent_T_body: Vec<Pose>,
     /// Iterative refinement of extreme inputs ([`refines`]): the residual system and the
     /// correction; sized at creation for plans that check every solve, else empty until a
     /// solve needs them.
@@ -599,6 +602,7 @@ impl DynamicsPlan {
             solution: vec![0.0; g.graph.solution_len()],
             gravity_body: vec![Vec3::zeros(); n],
             world_T_body: vec![Pose::identity(); poses],
+            parent_T_body: Vec::new(),
             fallback: self.fallback.as_ref().map(Plan::new_workspace),
         }
     }
@@ -739,6 +743,7 @@ impl DynamicsPlan {
             &mut ws.values[..],
             &mut ws.gravity_body[..],
             &mut ws.world_T_body[..],
+            &mut ws.parent_T_body[..],
         );
         g.fill(&self.layout, bufs, input, &world_T_base, out);
         Ok(())

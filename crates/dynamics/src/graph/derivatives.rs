@@ -72,8 +72,8 @@
 use super::{elim_err, get_vec6, BaseFill, DynamicsPlan, FillJoint, Input, Output, Workspace};
 use crate::DynamicsError;
 use fgdyn_elim::RhsWorkspace;
-use fgdyn_model::floating::{self, ROOT_NQ, ROOT_NV};
-use fgdyn_spatial::{Twist, Vec3};
+use fgdyn_model::floating::{self, ROOT_NV};
+use fgdyn_spatial::{Pose, Twist, Vec3};
 use nalgebra::DMatrix;
 
 #[cfg(test)]
@@ -192,6 +192,8 @@ impl DynamicsPlan {
         let parents: Vec<Option<usize>> = self.layout.fill.iter().map(|f| f.parent).collect();
         let mut ws = self.new_workspace();
         ws.elim.set_keep_factors(true);
+        // Each fill keeps the joint transforms here, for the right-hand sides.
+        ws.parent_T_body = vec![Pose::identity(); n];
         let mut dws = DerivativeWorkspace {
             ws,
             rhs: self.plan.new_rhs_workspace(3 * nv),
@@ -202,7 +204,6 @@ impl DynamicsPlan {
         self.shape_closure_workspace(&mut dws);
         // The pattern: the fill at rest (its writes depend on the structure only).
         let out = self.new_output();
-        let gravity_body = vec![Vec3::zeros(); n];
         let base = self
             .layout
             .base
@@ -214,13 +215,7 @@ impl DynamicsPlan {
         // The minimum-norm problems solve their own dense system (`min_norm.rs`), which reads
         // every column of the right-hand sides: no pattern for them.
         if self.check_derivative_problem().is_ok() && !self.needs_kkt() {
-            self.fill_rhs(
-                &mut dws.sc,
-                &gravity_body,
-                &out,
-                base.as_ref(),
-                &mut pattern,
-            );
+            self.fill_rhs(&mut dws.sc, &dws.ws, &out, base.as_ref(), &mut pattern);
             self.closure_pattern(&mut pattern.written);
             // Same plan, same graph: the shapes agree.
             let _ = self.plan.set_rhs_sparsity(&mut dws.rhs, &pattern.written);
@@ -281,10 +276,7 @@ impl DynamicsPlan {
         self.solve_into(&mut dws.ws, input, out)?;
         let robot = &g.robot;
         let nv = robot.nv();
-        let (oq, ov) = match g.base {
-            Some(_) => (ROOT_NQ, ROOT_NV),
-            None => (0, 0),
-        };
+        let ov = if g.base.is_some() { ROOT_NV } else { 0 };
         let k = 3 * nv;
         if d.d_solved_d_q.shape() != (nv, nv)
             || d.d_solved_d_qd.shape() != (nv, nv)
@@ -292,7 +284,6 @@ impl DynamicsPlan {
         {
             *d = Derivatives::new(nv);
         }
-        let q = &input.q[oq..];
         // The floating base: V_0 = q̇_root, V̇_0 (given or solved), γ_0 = [0; R_0ᵀ g].
         let base = match &self.layout.base {
             None => None,
@@ -308,12 +299,12 @@ impl DynamicsPlan {
             }
         };
         let vdot_root = base.as_ref().map_or(input.base_accel, |b| b.2);
-        // Per body: the joint transform, G V, S = A q̇ and a = Ad V̇_p.
+        // Per body: the joint transform (the solve's), G V, S = A q̇ and a = Ad V̇_p.
         let sc = &mut dws.sc;
-        self.prepare_fill(sc, q, &input.qd[ov..], out, &vdot_root);
+        self.prepare_fill(sc, &dws.ws.parent_T_body, &input.qd[ov..], out, &vdot_root);
         let rws = &mut dws.rhs;
         rws.clear_rhs();
-        self.fill_rhs(sc, &dws.ws.gravity_body, out, base.as_ref(), rws);
+        self.fill_rhs(sc, &dws.ws, out, base.as_ref(), rws);
         if !g.loops.is_empty() {
             self.add_closure_rhs(dws, input, out)?;
         }

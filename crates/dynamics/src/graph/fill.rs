@@ -181,12 +181,18 @@ impl DynamicsGraph {
     }
 
     /// Kinematics (eq. 4) and the numeric values of (5)–(7) for one state (inputs checked),
-    /// then the loop factors if there are loops.
+    /// then the loop factors if there are loops. `parent_T_body` (empty, or one per joint)
+    /// receives each joint's `T_{p,i}(q_i)`.
     #[inline(always)]
     pub(super) fn fill(
         &self,
         lay: &Layout,
-        (values, body_gravity, world_T_body): (&mut [f64], &mut [Vec3], &mut [Pose]),
+        (values, body_gravity, world_T_body, parent_T_body_out): (
+            &mut [f64],
+            &mut [Vec3],
+            &mut [Pose],
+            &mut [Pose],
+        ),
         input: &Input,
         world_T_base: &Pose,
         out: &mut Output,
@@ -281,6 +287,9 @@ impl DynamicsGraph {
             put_pair(values, f.wrench_rhs, &rhs_w, &rhs_v);
             // (7) rhs: τ_j if known, else 0.
             values[f.torque_rhs] = if f.tau_known { tau_in[i] } else { 0.0 };
+            if let Some(t) = parent_T_body_out.get_mut(i) {
+                *t = parent_T_body;
+            }
         }
         if let Some(b) = &lay.base {
             // (6) of the floating base: ad(V_0)ᵀ G_0 V_0 + G_0 [0; g_0] + F^ext_0, + F_0 where
@@ -326,6 +335,7 @@ impl DynamicsGraph {
             &mut values[..],
             &mut gravity_body[..],
             &mut world_T_body[..],
+            &mut [][..],
         );
         self.fill(&self.layout(), bufs, input, &world_T_base, &mut out);
         Ok((values, out))

@@ -280,7 +280,7 @@ impl DynamicsPlan {
             };
             let cw = &mut dws.closures;
             for (i, f) in self.layout.fill.iter().enumerate() {
-                let t = &dws.sc.parent_T_body[i];
+                let t = &dws.ws.parent_T_body[i];
                 let (xp, dp) = f.parent.map_or((xi0, dv0), |p| (cw.xi[p], cw.dv[p]));
                 let (mut xi, mut dv) = (t.inv_act_twist(&xp), t.inv_act_twist(&dp));
                 if joint == Some(i) {

@@ -25,7 +25,7 @@ use super::pair::{
     SplatPose,
 };
 use super::{column, screw_axis, BaseState};
-use crate::graph::{DynamicsPlan, Output};
+use crate::graph::{DynamicsPlan, Output, Workspace};
 use crate::Known;
 use fgdyn_elim::{FactorId, RhsWorkspace};
 use fgdyn_model::floating::{self, ROOT_NV};
@@ -118,11 +118,10 @@ impl RhsSink for PatternSink {
     }
 }
 
-/// Per-body scratch of the right-hand-side fill.
+/// Per-body scratch of the right-hand-side fill (the joint transforms `T_{p,i}(q_i)` are the
+/// solve's, kept in its workspace: `Workspace::parent_T_body`).
 #[derive(Clone, Debug)]
 pub(super) struct FillScratch {
-    /// `T_{p,i}(q_i)` of every joint (the closure terms read it too).
-    pub(super) parent_T_body: Vec<Pose>,
     /// `G_i V_i`.
     g_twist: Vec<Twist>,
     /// `a_i = Ad(T_{i,p}) V̇_p` (the base acceleration at a root).
@@ -163,7 +162,6 @@ impl FillScratch {
         subtree_start.push(subtree.len());
         let nr = if floating { n } else { 0 };
         FillScratch {
-            parent_T_body: vec![Pose::identity(); n],
             g_twist: vec![Twist::zeros(); n],
             accel_in: vec![Twist::zeros(); n],
             joint_twist: vec![Twist::zeros(); n],
@@ -254,13 +252,14 @@ fn transport_linear(t: &Pose, a: &Vec3) -> Vec3 {
 }
 
 impl DynamicsPlan {
-    /// The per-body values of the fill that do not depend on the column: `T_{p,i}(q_i)`,
-    /// `G_i V_i`, `S_i = A_i q̇_i` and `a_i = Ad(T_{i,p}) V̇_p` (`vdot_root` at a root), from
-    /// the solve's twists and accelerations in `out`.
+    /// The per-body values of the fill that do not depend on the column: `T_{p,i}(q_i)` in
+    /// both lanes, `G_i V_i`, `S_i = A_i q̇_i` and `a_i = Ad(T_{i,p}) V̇_p` (`vdot_root` at a
+    /// root), from the solve's joint transforms `parent_T_body`, twists and accelerations in
+    /// `out`.
     pub(super) fn prepare_fill(
         &self,
         sc: &mut FillScratch,
-        q: &[f64],
+        parent_T_body: &[Pose],
         qd: &[f64],
         out: &Output,
         vdot_root: &Twist,
@@ -268,10 +267,10 @@ impl DynamicsPlan {
         #[cfg(target_arch = "x86_64")]
         if std::is_x86_feature_detected!("avx") {
             // SAFETY: the CPU has AVX (detected just above).
-            unsafe { self.prepare_fill_avx(sc, q, qd, out, vdot_root) };
+            unsafe { self.prepare_fill_avx(sc, parent_T_body, qd, out, vdot_root) };
             return;
         }
-        self.prepare_fill_body(sc, q, qd, out, vdot_root);
+        self.prepare_fill_body(sc, parent_T_body, qd, out, vdot_root);
     }
 
     /// [`DynamicsPlan::prepare_fill`] compiled for AVX: the same operations in the
@@ -284,29 +283,27 @@ impl DynamicsPlan {
     unsafe fn prepare_fill_avx(
         &self,
         sc: &mut FillScratch,
-        q: &[f64],
+        parent_T_body: &[Pose],
         qd: &[f64],
         out: &Output,
         vdot_root: &Twist,
     ) {
-        self.prepare_fill_body(sc, q, qd, out, vdot_root);
+        self.prepare_fill_body(sc, parent_T_body, qd, out, vdot_root);
     }
 
     #[inline(always)]
     fn prepare_fill_body(
         &self,
         sc: &mut FillScratch,
-        q: &[f64],
+        parent_T_body: &[Pose],
         qd: &[f64],
         out: &Output,
         vdot_root: &Twist,
     ) {
-        let robot = &self.graph.robot;
         for (i, f) in self.layout.fill.iter().enumerate() {
-            let (Some(&qi), Some(&qdi)) = (q.get(i), qd.get(i)) else {
+            let (Some(t), Some(&qdi)) = (parent_T_body.get(i), qd.get(i)) else {
                 continue;
             };
-            let t = robot.joint_transform(i, qi);
             let vdot_parent = match f.parent {
                 Some(p) => &out.twist_accel[p],
                 None => vdot_root,
@@ -316,24 +313,24 @@ impl DynamicsPlan {
             sc.joint_twist[i] = screw_axis(f) * qdi;
             // Field by field, in place (no copy of a whole `BodyPairs`).
             let b = &mut sc.body[i];
-            b.pose = SplatPose::new(&t);
+            b.pose = SplatPose::new(t);
             b.joint_twist = splat6(&sc.joint_twist[i]);
             b.velocity_map = pair::splat_map(&pair::velocity_map(
                 &f.inertia,
                 &out.twist[i],
                 &sc.g_twist[i],
             ));
-            sc.parent_T_body[i] = t;
         }
     }
 
     /// Writes the `3 nv` right-hand sides `∂b/∂θ − (∂A/∂θ) x` of every tree factor into `sink`
     /// (module docs of [`super`]), from the solve's twists and wrenches in `out` and the
-    /// per-body values in `sc` ([`DynamicsPlan::prepare_fill`]); `gravity_body[i] = g_i`.
+    /// per-body values in `sc` ([`DynamicsPlan::prepare_fill`]); from the solve's workspace `ws`
+    /// gravity in the body frames `g_i` and the joint transforms `T_{p,i}`.
     pub(super) fn fill_rhs<S: RhsSink>(
         &self,
         sc: &mut FillScratch,
-        gravity_body: &[Vec3],
+        ws: &Workspace,
         out: &Output,
         base: Option<&BaseState>,
         rws: &mut S,
@@ -341,16 +338,16 @@ impl DynamicsPlan {
         #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
         if let Some(k) = Fused::detect() {
             // SAFETY: the CPU has AVX and FMA (`Fused::detect`).
-            unsafe { self.fill_rhs_fma(k, sc, gravity_body, out, base, rws) };
+            unsafe { self.fill_rhs_fma(k, sc, ws, out, base, rws) };
             return;
         }
         #[cfg(target_arch = "x86_64")]
         if std::is_x86_feature_detected!("avx") {
             // SAFETY: the CPU has AVX (detected just above).
-            unsafe { self.fill_rhs_avx(sc, gravity_body, out, base, rws) };
+            unsafe { self.fill_rhs_avx(sc, ws, out, base, rws) };
             return;
         }
-        self.fill_rhs_body(Separate, sc, gravity_body, out, base, rws);
+        self.fill_rhs_body(Separate, sc, ws, out, base, rws);
     }
 
     /// [`DynamicsPlan::fill_rhs`] compiled for AVX and FMA, the products of the pair maps
@@ -364,12 +361,12 @@ impl DynamicsPlan {
         &self,
         k: Fused,
         sc: &mut FillScratch,
-        gravity_body: &[Vec3],
+        ws: &Workspace,
         out: &Output,
         base: Option<&BaseState>,
         rws: &mut S,
     ) {
-        self.fill_rhs_body(k, sc, gravity_body, out, base, rws);
+        self.fill_rhs_body(k, sc, ws, out, base, rws);
     }
 
     /// [`DynamicsPlan::fill_rhs`] compiled for AVX (as [`DynamicsPlan::prepare_fill_avx`]).
@@ -381,12 +378,12 @@ impl DynamicsPlan {
     unsafe fn fill_rhs_avx<S: RhsSink>(
         &self,
         sc: &mut FillScratch,
-        gravity_body: &[Vec3],
+        ws: &Workspace,
         out: &Output,
         base: Option<&BaseState>,
         rws: &mut S,
     ) {
-        self.fill_rhs_body(Separate, sc, gravity_body, out, base, rws);
+        self.fill_rhs_body(Separate, sc, ws, out, base, rws);
     }
 
     #[inline(always)]
@@ -394,7 +391,7 @@ impl DynamicsPlan {
         &self,
         k: K,
         sc: &mut FillScratch,
-        gravity_body: &[Vec3],
+        ws: &Workspace,
         out: &Output,
         base: Option<&BaseState>,
         rws: &mut S,
@@ -402,6 +399,7 @@ impl DynamicsPlan {
         let g = &self.graph;
         let nv = g.robot.nv();
         let fill = &self.layout.fill;
+        let (gravity_body, parent_T_body) = (&ws.gravity_body[..], &ws.parent_T_body[..]);
         let ov = if g.base.is_some() { ROOT_NV } else { 0 };
         let base_factor = g.base.as_ref().map(|b| b.factor);
         for (j, fj) in fill.iter().enumerate() {
@@ -456,7 +454,7 @@ impl DynamicsPlan {
                 None => base_factor,
             };
             if let Some(pf) = parent_factor {
-                let w = sc.parent_T_body[j].act_wrench(&ad_transpose_mul(&axis, &out.wrench[j]));
+                let w = parent_T_body[j].act_wrench(&ad_transpose_mul(&axis, &out.wrench[j]));
                 rws.add(pf, cq, &w);
             }
             // The column of the known value of joint j: A_j in (5) or 1 in (7).
@@ -467,7 +465,7 @@ impl DynamicsPlan {
             }
         }
         if let (Some(b), Some(bf)) = (base, base_factor) {
-            self.fill_root_rhs(sc, out, b, bf, rws);
+            self.fill_root_rhs(sc, parent_T_body, out, b, bf, rws);
         }
     }
 
@@ -478,6 +476,7 @@ impl DynamicsPlan {
     fn fill_root_rhs<S: RhsSink>(
         &self,
         sc: &mut FillScratch,
+        parent_T_body: &[Pose],
         out: &Output,
         (b, v0, _, gamma0): &BaseState,
         bf: FactorId,
@@ -513,7 +512,7 @@ impl DynamicsPlan {
             let col = column(2, c, nv);
             if b.qdd_known {
                 for &ch in &robot.base_children {
-                    let a = sc.parent_T_body[ch].inv_act_twist(e);
+                    let a = parent_T_body[ch].inv_act_twist(e);
                     rws.add(g.accel_factor[ch], col, &a);
                 }
                 rws.add(bf, col, &(-b.inertia.mul_twist(e)));
@@ -524,7 +523,7 @@ impl DynamicsPlan {
             }
         }
         for (i, f) in self.layout.fill.iter().enumerate() {
-            let t = &sc.parent_T_body[i];
+            let t = &parent_T_body[i];
             let (dv_p, dg_p) = match f.parent {
                 Some(p) => (&sc.root_dtwist[p], &sc.root_dgravity[p]),
                 None => (&units, &dg0),

@@ -312,7 +312,7 @@ impl DynamicsPlan {
         for j in 0..n {
             let fj = &self.layout.fill[j];
             let Some(p) = fj.parent else { continue };
-            let (axis, t) = (screw_axis(fj), &dws.sc.parent_T_body[j]);
+            let (axis, t) = (screw_axis(fj), &dws.ws.parent_T_body[j]);
             let l5 = lam6(g.accel_factor[j]);
             sub(
                 j,
