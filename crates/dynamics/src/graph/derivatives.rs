@@ -301,7 +301,7 @@ impl DynamicsPlan {
         let vdot_root = base.as_ref().map_or(input.base_accel, |b| b.2);
         // Per body: the joint transform (the solve's), G V, S = A q̇ and a = Ad V̇_p.
         let sc = &mut dws.sc;
-        self.prepare_fill(sc, &dws.ws.parent_T_body, &input.qd[ov..], out, &vdot_root);
+        self.prepare_fill(sc, &dws.ws, &input.qd[ov..], out, &vdot_root);
         let rws = &mut dws.rhs;
         rws.clear_rhs();
         self.fill_rhs(sc, &dws.ws, out, base.as_ref(), rws);

@@ -21,8 +21,8 @@
 #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
 use super::pair::Fused;
 use super::pair::{
-    self, ad_of_pair_mul, inv_act, map_mul, pair6, splat6, Mac, Pair, Pair6, Separate, SplatMap6,
-    SplatPose,
+    self, ad_of_pair_mul, add_cross, cross, inv_act, map_mul, pair6, splat3, splat6, Mac, Pair,
+    Pair6, Separate, Splat3, SplatMap6, SplatPose,
 };
 use super::{column, screw_axis, BaseState};
 use crate::graph::{DynamicsPlan, Output, Workspace};
@@ -44,10 +44,11 @@ pub(super) trait RhsSink {
 }
 
 impl RhsSink for RhsWorkspace {
-    // The block of a factor is row-major `rows × k`: each row split off the front in turn
-    // (`split_at_mut_checked`, no division as in `chunks_exact`), a row of length `k` known to
-    // the compiler, so that the column check `c + 2 ≤ k` is made once. Writes outside the block
-    // are dropped, as for every sink (the pattern never has them).
+    // The block of a factor is row-major `rows × k`: for `add` each row split off the front in
+    // turn (`split_at_mut_checked`, no division as in `chunks_exact`), a row of length `k` known
+    // to the compiler, so that the column check `c < k` is made once; `add_pair` (every body
+    // visit) checks the block's length once and writes its six rows by offset. Writes outside
+    // the block are dropped, as for every sink (the pattern never has them).
     #[inline(always)]
     fn add(&mut self, f: FactorId, c: usize, v: &Twist) {
         let k = self.cols();
@@ -68,20 +69,23 @@ impl RhsSink for RhsWorkspace {
     #[inline(always)]
     fn add_pair(&mut self, f: FactorId, c: usize, v: &Pair6) {
         let k = self.cols();
-        if k < 2 || c > k - 2 {
+        let block = self.rhs_mut(f);
+        // One check for the six rows (a 6-row block is `6 k` long).
+        let Some(len) = k.checked_mul(6) else {
+            return;
+        };
+        if k < 2 || c > k - 2 || block.len() < len {
             return;
         }
-        let mut rest = self.rhs_mut(f);
-        for x in v {
-            let Some((row, tail)) = rest.split_at_mut_checked(k) else {
-                return;
-            };
-            if let Some([e0, e1]) = row.get_mut(c..c + 2) {
-                let [x0, x1] = x.lanes();
-                *e0 += x0;
-                *e1 += x1;
-            }
-            rest = tail;
+        let base = block.as_mut_ptr();
+        for (r, x) in v.iter().enumerate() {
+            // SAFETY: row r's entries c, c + 1 are r k + c and r k + c + 1 ≤ 5 k + k − 1 < 6 k
+            // ≤ block.len() (r < 6 and c + 2 ≤ k, both checked just above, 6 k without
+            // overflow), so the two entries lie in `block`, which is borrowed mutably here.
+            let e = unsafe { &mut *base.add(r * k + c).cast::<[f64; 2]>() };
+            let [x0, x1] = x.lanes();
+            e[0] += x0;
+            e[1] += x1;
         }
     }
     #[inline(always)]
@@ -170,6 +174,9 @@ impl FillScratch {
                     pose: SplatPose::new(&Pose::identity()),
                     joint_twist: [Pair::splat(0.0); 6],
                     velocity_map: [[Pair::splat(0.0); 6]; 6],
+                    gravity: [Pair::splat(0.0); 3],
+                    h: [Pair::splat(0.0); 3],
+                    mass: Pair::splat(0.0),
                 };
                 n
             ],
@@ -192,6 +199,11 @@ struct BodyPairs {
     joint_twist: Pair6,
     /// The map `∂V ↦ ad(∂V)ᵀ G_i V_i + ad(V_i)ᵀ G_i ∂V` ([`pair::velocity_map`]).
     velocity_map: SplatMap6,
+    /// Gravity in the body frame `g_i`.
+    gravity: Splat3,
+    /// `h = m c` and `m` of `G_i` ([`OriginInertia`]).
+    h: Splat3,
+    mass: Pair,
 }
 
 /// The visit of body `i` by the column pair of joint `j` (`d = ∂V_i`, lane 0 `q_j`, lane 1
@@ -203,18 +215,14 @@ fn visit_body<K: Mac, S: RhsSink>(
     k: K,
     rws: &mut S,
     b: &BodyPairs,
-    inertia: &OriginInertia,
-    gravity: &Vec3,
     d: &Pair6,
     r5_j: Option<&Pair6>,
     (af, wf, cq): (FactorId, FactorId, usize),
 ) {
-    // ∂γ_i/∂q_j = Ad(T_{i,j}) ad(γ_j) A_j = ad(γ_i) ∂V_i/∂q̇_j = [0; g_i × ∂ω_i/∂q̇_j].
-    let dg = gravity.cross(&Vec3::new(
-        d[0].lanes()[1],
-        d[1].lanes()[1],
-        d[2].lanes()[1],
-    ));
+    // ∂γ_i/∂q_j = Ad(T_{i,j}) ad(γ_j) A_j = ad(γ_i) ∂V_i/∂q̇_j = [0; g_i × ∂ω_i/∂q̇_j], in
+    // lane 0 (from ∂ω_i of lane 1; lane 1 zero: q̇_j moves no gravity).
+    let w_qd = [d[0].high_to_low(), d[1].high_to_low(), d[2].high_to_low()];
+    let dg = cross(k, &b.gravity, &w_qd);
     // (5): ad(∂V_i) S_i (+ r5_j at i = j).
     let mut r5 = ad_of_pair_mul(k, d, &b.joint_twist);
     if let Some(r5_j) = r5_j {
@@ -223,13 +231,16 @@ fn visit_body<K: Mac, S: RhsSink>(
         }
     }
     rws.add_pair(af, cq, &r5);
-    // (6): ad(∂V_i)ᵀ G_i V_i + ad(V_i)ᵀ G_i ∂V_i, + G_i ∂γ_i for q_j.
-    let mut r6 = map_mul(k, &b.velocity_map, d);
-    let gl = inertia_linear(inertia, &dg);
-    for (x, y) in r6.iter_mut().zip(gl.as_slice()) {
-        *x = x.add(Pair::new(*y, 0.0));
-    }
-    rws.add_pair(wf, cq, &r6);
+    // (6): ad(∂V_i)ᵀ G_i V_i + ad(V_i)ᵀ G_i ∂V_i, + G_i ∂γ_i = [h × ∂γ; m ∂γ] for q_j.
+    let r6 = map_mul(k, &b.velocity_map, d);
+    let (m6, f6) = ([r6[0], r6[1], r6[2]], [r6[3], r6[4], r6[5]]);
+    let m6 = add_cross(k, &m6, &b.h, &dg);
+    let f6 = [
+        k.mul_add(b.mass, dg[0], f6[0]),
+        k.mul_add(b.mass, dg[1], f6[1]),
+        k.mul_add(b.mass, dg[2], f6[2]),
+    ];
+    rws.add_pair(wf, cq, &[m6[0], m6[1], m6[2], f6[0], f6[1], f6[2]]);
 }
 
 /// `G [0; a] = [h × a; m a]`: the inertia times a linear acceleration (`G_i ∂γ_i` in (6)).
@@ -252,14 +263,14 @@ fn transport_linear(t: &Pose, a: &Vec3) -> Vec3 {
 }
 
 impl DynamicsPlan {
-    /// The per-body values of the fill that do not depend on the column: `T_{p,i}(q_i)` in
-    /// both lanes, `G_i V_i`, `S_i = A_i q̇_i` and `a_i = Ad(T_{i,p}) V̇_p` (`vdot_root` at a
-    /// root), from the solve's joint transforms `parent_T_body`, twists and accelerations in
-    /// `out`.
+    /// The per-body values of the fill that do not depend on the column: `T_{p,i}(q_i)`, `g_i`,
+    /// `h_i`, `m_i` in both lanes, `G_i V_i`, `S_i = A_i q̇_i` and `a_i = Ad(T_{i,p}) V̇_p`
+    /// (`vdot_root` at a root), from the solve's joint transforms and body-frame gravity in
+    /// `ws` and its twists and accelerations in `out`.
     pub(super) fn prepare_fill(
         &self,
         sc: &mut FillScratch,
-        parent_T_body: &[Pose],
+        ws: &Workspace,
         qd: &[f64],
         out: &Output,
         vdot_root: &Twist,
@@ -267,10 +278,10 @@ impl DynamicsPlan {
         #[cfg(target_arch = "x86_64")]
         if std::is_x86_feature_detected!("avx") {
             // SAFETY: the CPU has AVX (detected just above).
-            unsafe { self.prepare_fill_avx(sc, parent_T_body, qd, out, vdot_root) };
+            unsafe { self.prepare_fill_avx(sc, ws, qd, out, vdot_root) };
             return;
         }
-        self.prepare_fill_body(sc, parent_T_body, qd, out, vdot_root);
+        self.prepare_fill_body(sc, ws, qd, out, vdot_root);
     }
 
     /// [`DynamicsPlan::prepare_fill`] compiled for AVX: the same operations in the
@@ -283,25 +294,27 @@ impl DynamicsPlan {
     unsafe fn prepare_fill_avx(
         &self,
         sc: &mut FillScratch,
-        parent_T_body: &[Pose],
+        ws: &Workspace,
         qd: &[f64],
         out: &Output,
         vdot_root: &Twist,
     ) {
-        self.prepare_fill_body(sc, parent_T_body, qd, out, vdot_root);
+        self.prepare_fill_body(sc, ws, qd, out, vdot_root);
     }
 
     #[inline(always)]
     fn prepare_fill_body(
         &self,
         sc: &mut FillScratch,
-        parent_T_body: &[Pose],
+        ws: &Workspace,
         qd: &[f64],
         out: &Output,
         vdot_root: &Twist,
     ) {
         for (i, f) in self.layout.fill.iter().enumerate() {
-            let (Some(t), Some(&qdi)) = (parent_T_body.get(i), qd.get(i)) else {
+            let (Some(t), Some(g), Some(&qdi)) =
+                (ws.parent_T_body.get(i), ws.gravity_body.get(i), qd.get(i))
+            else {
                 continue;
             };
             let vdot_parent = match f.parent {
@@ -320,6 +333,9 @@ impl DynamicsPlan {
                 &out.twist[i],
                 &sc.g_twist[i],
             ));
+            b.gravity = splat3(g);
+            b.h = splat3(&f.inertia.h);
+            b.mass = Pair::splat(f.inertia.mass);
         }
     }
 
@@ -399,7 +415,7 @@ impl DynamicsPlan {
         let g = &self.graph;
         let nv = g.robot.nv();
         let fill = &self.layout.fill;
-        let (gravity_body, parent_T_body) = (&ws.gravity_body[..], &ws.parent_T_body[..]);
+        let parent_T_body = &ws.parent_T_body[..];
         let ov = if g.base.is_some() { ROOT_NV } else { 0 };
         let base_factor = g.base.as_ref().map(|b| b.factor);
         for (j, fj) in fill.iter().enumerate() {
@@ -419,16 +435,7 @@ impl DynamicsPlan {
             debug_assert_eq!(first, j);
             let at = |i: usize| (g.accel_factor[i], g.wrench_factor[i], cq);
             sc.dtwist[j] = start;
-            visit_body(
-                k,
-                rws,
-                &sc.body[j],
-                &fj.inertia,
-                &gravity_body[j],
-                &start,
-                Some(&r5_j),
-                at(j),
-            );
+            visit_body(k, rws, &sc.body[j], &start, Some(&r5_j), at(j));
             for &i in rest {
                 // (4) below joint j: ∂V_i = Ad(T_{i,p}) ∂V_p (every body but j has its parent
                 // in the subtree).
@@ -437,16 +444,7 @@ impl DynamicsPlan {
                 };
                 let d = inv_act(k, &b.pose, &sc.dtwist[p]);
                 sc.dtwist[i] = d;
-                visit_body(
-                    k,
-                    rws,
-                    b,
-                    &fill[i].inertia,
-                    &gravity_body[i],
-                    &d,
-                    None,
-                    at(i),
-                );
+                visit_body(k, rws, b, &d, None, at(i));
             }
             // ∂Ad(T_{j,p})ᵀ/∂q_j F_j in the (6) of the parent (or of the floating base).
             let parent_factor = match fj.parent {

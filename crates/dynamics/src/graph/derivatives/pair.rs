@@ -47,6 +47,11 @@ mod lane {
                 ]
             }
         }
+        /// `[lane 1, 0]`: lane 1 moved to lane 0, lane 1 zero (exactly, whatever lane 0 held).
+        #[inline(always)]
+        pub(crate) fn high_to_low(self) -> Pair {
+            unsafe { Pair(_mm_unpackhi_pd(self.0, _mm_setzero_pd())) }
+        }
         #[inline(always)]
         pub(crate) fn add(self, b: Pair) -> Pair {
             unsafe { Pair(_mm_add_pd(self.0, b.0)) }
@@ -115,6 +120,11 @@ mod lane {
         pub(crate) fn lanes(self) -> [f64; 2] {
             self.0
         }
+        /// `[lane 1, 0]`: lane 1 moved to lane 0, lane 1 zero (exactly, whatever lane 0 held).
+        #[inline(always)]
+        pub(crate) fn high_to_low(self) -> Pair {
+            Pair([self.0[1], 0.0])
+        }
         #[inline(always)]
         pub(crate) fn add(self, b: Pair) -> Pair {
             Pair([self.0[0] + b.0[0], self.0[1] + b.0[1]])
@@ -175,7 +185,7 @@ pub(super) type Splat3 = [Pair; 3];
 
 /// `x` in both lanes of each entry.
 #[inline(always)]
-fn splat3(x: &Vec3) -> Splat3 {
+pub(super) fn splat3(x: &Vec3) -> Splat3 {
     [Pair::splat(x.x), Pair::splat(x.y), Pair::splat(x.z)]
 }
 
@@ -226,12 +236,23 @@ pub(super) fn pair6(a: &Twist, b: &Twist) -> Pair6 {
 
 /// `c × x` for a constant `c`.
 #[inline(always)]
-fn cross<K: Mac>(k: K, c: &Splat3, x: &Pair3) -> Pair3 {
+pub(super) fn cross<K: Mac>(k: K, c: &Splat3, x: &Pair3) -> Pair3 {
     let [cx, cy, cz] = *c;
     [
         k.mul_sub(cy, x[2], scale(cz, x[1])),
         k.mul_sub(cz, x[0], scale(cx, x[2])),
         k.mul_sub(cx, x[1], scale(cy, x[0])),
+    ]
+}
+
+/// `y + c × x` for a constant `c`.
+#[inline(always)]
+pub(super) fn add_cross<K: Mac>(k: K, y: &Pair3, c: &Splat3, x: &Pair3) -> Pair3 {
+    let [cx, cy, cz] = *c;
+    [
+        k.neg_mul_add(cz, x[1], k.mul_add(cy, x[2], y[0])),
+        k.neg_mul_add(cx, x[2], k.mul_add(cz, x[0], y[1])),
+        k.neg_mul_add(cy, x[0], k.mul_add(cx, x[1], y[2])),
     ]
 }
 
@@ -390,6 +411,33 @@ mod tests {
         #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
         if let Some(k) = Fused::detect() {
             results.push(apply(k, &t, &s, &m, &x));
+        }
+        // y + c × x and [lane 1, 0], lane by lane.
+        let (c, y) = (Vec3::new(0.3, -1.2, 0.7), [x[3], x[4], x[5]]);
+        let w = [x[0], x[1], x[2]];
+        let lanes3 =
+            |p: &Pair3, l: usize| Vec3::new(p[0].lanes()[l], p[1].lanes()[l], p[2].lanes()[l]);
+        let mut crosses = vec![add_cross(Separate, &y, &splat3(&c), &w)];
+        #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+        if let Some(k) = Fused::detect() {
+            crosses.push(add_cross(k, &y, &splat3(&c), &w));
+        }
+        for got in &crosses {
+            for lane in 0..2 {
+                let want = lanes3(&y, lane) + c.cross(&lanes3(&w, lane));
+                assert!(
+                    (lanes3(got, lane) - want).amax() < 1e-12,
+                    "add_cross lane {lane}"
+                );
+            }
+        }
+        for p in x {
+            let [a, b] = p.lanes();
+            assert_eq!(
+                p.high_to_low().lanes(),
+                [b, 0.0],
+                "high_to_low of [{a}, {b}]"
+            );
         }
         let checks = results
             .iter()
