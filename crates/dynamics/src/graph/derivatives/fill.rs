@@ -44,26 +44,27 @@ pub(super) trait RhsSink {
 }
 
 impl RhsSink for RhsWorkspace {
-    // The block of a factor is row-major `rows × k`: for `add` each row split off the front in
-    // turn (`split_at_mut_checked`, no division as in `chunks_exact`), a row of length `k` known
-    // to the compiler, so that the column check `c < k` is made once; `add_pair` (every body
-    // visit) checks the block's length once and writes its six rows by offset. Writes outside
-    // the block are dropped, as for every sink (the pattern never has them).
+    // The block of a factor is row-major `rows × k`: `add` and `add_pair` check the column and
+    // the block's length (`6 k`) once and write the six rows by offset (no check per row, no
+    // division as in `chunks_exact`). Writes outside the block are dropped, as for every sink
+    // (the pattern never has them).
     #[inline(always)]
     fn add(&mut self, f: FactorId, c: usize, v: &Twist) {
         let k = self.cols();
-        if c >= k {
+        let block = self.rhs_mut(f);
+        // One check for the six rows (a 6-row block is `6 k` long).
+        let Some(len) = k.checked_mul(6) else {
+            return;
+        };
+        if c >= k || block.len() < len {
             return;
         }
-        let mut rest = self.rhs_mut(f);
-        for x in v.as_slice() {
-            let Some((row, tail)) = rest.split_at_mut_checked(k) else {
-                return;
-            };
-            if let Some(e) = row.get_mut(c) {
-                *e += x;
-            }
-            rest = tail;
+        let base = block.as_mut_ptr();
+        for (r, x) in v.as_slice().iter().enumerate() {
+            // SAFETY: row r's entry c is r k + c < 5 k + k = 6 k ≤ block.len() (r < 6 and
+            // c < k, both checked just above, 6 k without overflow): it lies in `block`, which
+            // is borrowed mutably here.
+            unsafe { *base.add(r * k + c) += x };
         }
     }
     #[inline(always)]
