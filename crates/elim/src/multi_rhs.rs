@@ -86,10 +86,6 @@ pub struct RhsWorkspace {
     /// (`pad4`), as its children's back-substitution reads them: `bs_runs[bs_off[s]..bs_off[s + 1]]`.
     bs_runs: Vec<(u32, u32)>,
     bs_off: Vec<usize>,
-    /// Per conditional `s`: the columns of its `C` padded (`pad4`), as its target updates and
-    /// its small LU solve run over them: `cp_runs[cp_off[s]..cp_off[s + 1]]`.
-    cp_runs: Vec<(u32, u32)>,
-    cp_off: Vec<usize>,
     /// Per conditional `s`: whether its first parent's product also writes `X_x = σ C` on that
     /// parent's (padded) columns (`gemm_assign_runs`), and the columns of `X_x` the copy of
     /// `σ C` still writes — its padded runs, less the first parent's when fused:
@@ -224,8 +220,7 @@ fn to_runs(masks: &[Vec<bool>]) -> (Vec<(u32, u32)>, Vec<usize>) {
 }
 
 impl RhsWorkspace {
-    /// The padded runs of every conditional's solution rows (`bs_runs`) and of its `C`
-    /// (`cp_runs`), and the split of the copy `X_x = σ C` between the first parent's product
+    /// The padded runs of every conditional's solution rows (`bs_runs`), and the split of the copy `X_x = σ C` between the first parent's product
     /// and the copy (`fuse`, `br_runs`).
     fn pad_back_substitution(&mut self, plan: &Plan) {
         let (nf, nc) = (plan.factors.len(), plan.conditionals.len());
@@ -237,14 +232,6 @@ impl RhsWorkspace {
             self.bs_runs.extend(padded);
         }
         self.bs_off.push(self.bs_runs.len());
-        self.cp_runs.clear();
-        self.cp_off.clear();
-        for s in 0..nc {
-            self.cp_off.push(self.cp_runs.len());
-            let padded = pad4(runs_of(&self.runs, &self.runs_off, nf + s), self.k);
-            self.cp_runs.extend(padded);
-        }
-        self.cp_off.push(self.cp_runs.len());
         self.fuse.clear();
         self.br_runs.clear();
         self.br_off.clear();
@@ -388,8 +375,6 @@ impl Plan {
             row_cond,
             bs_runs: Vec::new(),
             bs_off: Vec::new(),
-            cp_runs: Vec::new(),
-            cp_off: Vec::new(),
             fuse: Vec::new(),
             br_runs: Vec::new(),
             br_off: Vec::new(),
@@ -800,10 +785,6 @@ impl Plan {
             let pf = &self.factors[*pivot];
             let poff = rws.block_off[*pivot];
             let c_runs = runs_of(runs, runs_off, nf + s);
-            // Padded: C (and the pivot's block it is solved from) is zero outside its runs, so
-            // the extra columns add zeros to a target (whose block is zero there, or holds its
-            // own values, unchanged).
-            let cp_runs = runs_of(&rws.cp_runs, &rws.cp_off, s);
             match lu {
                 None => {
                     // C = σ R_pivot is read in place (`c_at`).
@@ -820,12 +801,12 @@ impl Plan {
                     let (fac, gains) = r.split_at_mut(fac_end);
                     let (cb, pb) = (&mut gains[goff - fac_end..][..d * k], &fac[poff..][..d * k]);
                     match d {
-                        6 => lu_solve_runs::<6>(&lu, &perm, pb, cb, k, cp_runs),
-                        3 => lu_solve_runs::<3>(&lu, &perm, pb, cb, k, cp_runs),
-                        1 => lu_solve_runs::<1>(&lu, &perm, pb, cb, k, cp_runs),
-                        2 => lu_solve_runs::<2>(&lu, &perm, pb, cb, k, cp_runs),
-                        4 => lu_solve_runs::<4>(&lu, &perm, pb, cb, k, cp_runs),
-                        _ => lu_solve_runs::<5>(&lu, &perm, pb, cb, k, cp_runs),
+                        6 => lu_solve_runs::<6>(&lu, &perm, pb, cb, k, c_runs),
+                        3 => lu_solve_runs::<3>(&lu, &perm, pb, cb, k, c_runs),
+                        1 => lu_solve_runs::<1>(&lu, &perm, pb, cb, k, c_runs),
+                        2 => lu_solve_runs::<2>(&lu, &perm, pb, cb, k, c_runs),
+                        4 => lu_solve_runs::<4>(&lu, &perm, pb, cb, k, c_runs),
+                        _ => lu_solve_runs::<5>(&lu, &perm, pb, cb, k, c_runs),
                     }
                 }
                 Some(_) => {
@@ -903,7 +884,7 @@ impl Plan {
                 let (db, cb) = two_blocks(r, dof, rows * k, coff, d * k);
                 // The columns the destination gains (C's that its source lacks) were zeroed
                 // by `clear_rhs` and not written since: updated like the others.
-                target_update::<FMA>(db, xa, cb, csign, t.ax, rows, d, k, cp_runs);
+                target_update::<FMA>(db, xa, cb, csign, t.ax, rows, d, k, c_runs);
             }
         }
         // Back-substitution, parents before children: X_x = C − Σ K_p X_p.
