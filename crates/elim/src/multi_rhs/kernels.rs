@@ -130,6 +130,60 @@ pub(super) fn gemm_assign_runs<const FMA: bool, const R: usize, const L: usize>(
     }
 }
 
+/// Columns `c..c + W` of [`gemm_signed`]: the `L` rows of `C` in registers, then every row of
+/// `D` accumulating its `L` products in place.
+///
+/// # Safety
+/// `c + W <= k`, `db.len() == R·k`, `cb.len() == L·k`, and with `INIT` `ib.len() >= R·k`.
+#[inline(always)]
+unsafe fn gemm_chunk<
+    const FMA: bool,
+    const R: usize,
+    const L: usize,
+    const SUB: bool,
+    const INIT: bool,
+    const W: usize,
+>(
+    db: &mut [f64],
+    (ib, isign): (&[f64], f64),
+    a: &[f64],
+    cb: &[f64],
+    k: usize,
+    c: usize,
+) {
+    debug_assert!(c + W <= k && db.len() == R * k && cb.len() == L * k);
+    debug_assert!(!INIT || ib.len() >= R * k);
+    let mut cr = [[0.0; W]; L];
+    for (l, row) in cr.iter_mut().enumerate() {
+        // SAFETY: `l < L` and `c + W <= k` (the contract), so `l·k + c + W <= L·k = cb.len()`;
+        // `[f64; W]` has the alignment of `f64`.
+        *row = unsafe { *cb.as_ptr().add(l * k + c).cast::<[f64; W]>() };
+    }
+    for i in 0..R {
+        // SAFETY: `i < R` and `c + W <= k`, so `i·k + c + W <= R·k = db.len()`; the
+        // reference is the only one into `db` while it lives.
+        let d = unsafe { &mut *db.as_mut_ptr().add(i * k + c).cast::<[f64; W]>() };
+        let mut s = if INIT {
+            // SAFETY: `ib.len() >= R·k` (the contract), so as for `d`.
+            let b = unsafe { *ib.as_ptr().add(i * k + c).cast::<[f64; W]>() };
+            b.map(|v| isign * v)
+        } else {
+            *d
+        };
+        for (l, row) in cr.iter().enumerate() {
+            let ail = a[l * R + i];
+            for t in 0..W {
+                s[t] = if SUB {
+                    msub::<FMA>(ail, row[t], s[t])
+                } else {
+                    madd::<FMA>(ail, row[t], s[t])
+                };
+            }
+        }
+        *d = s;
+    }
+}
+
 /// `D −= A C` (`SUB`) or `D += A C` on the runs: eight columns at a time in registers (the
 /// `L` rows of `C` loaded once for all `R` rows of `D`, every coefficient broadcast once per
 /// eight columns), then four, then the last 1–3 in a partly filled register. Each `D` entry
@@ -151,69 +205,18 @@ fn gemm_signed<
 ) {
     // With `INIT`, `D` starts from `σ B` (`init = (B, σ)`, `R × k`) instead of its own values.
     let (ib, isign) = init;
-    debug_assert!(!INIT || ib.len() >= R * k);
-    let acc = |ail: f64, x: f64, d: f64| {
-        if SUB {
-            msub::<FMA>(ail, x, d)
-        } else {
-            madd::<FMA>(ail, x, d)
-        }
-    };
-    debug_assert!(a.len() == R * L && db.len() == R * k && cb.len() == L * k);
+    assert!(!INIT || ib.len() >= R * k);
+    assert!(a.len() == R * L && db.len() == R * k && cb.len() == L * k);
     for &(lo, hi) in runs {
         let (mut c, hi) = (lo as usize, (hi as usize).min(k));
         while c + 8 <= hi {
-            let mut cr = [[0.0; 8]; L];
-            for (l, row) in cr.iter_mut().enumerate() {
-                // SAFETY: `l < L` and `c + 8 <= hi <= k`, so `l·k + c + 8 <= L·k = cb.len()`;
-                // `[f64; 8]` has the alignment of `f64`.
-                *row = unsafe { *cb.as_ptr().add(l * k + c).cast::<[f64; 8]>() };
-            }
-            for i in 0..R {
-                // SAFETY: `i < R` and `c + 8 <= k`, so `i·k + c + 8 <= R·k = db.len()`; the
-                // reference is the only one into `db` while it lives.
-                let d = unsafe { &mut *db.as_mut_ptr().add(i * k + c).cast::<[f64; 8]>() };
-                let mut s = if INIT {
-                    // SAFETY: `ib.len() >= R·k` (checked by the callers' slicing), so as for `d`.
-                    let b = unsafe { *ib.as_ptr().add(i * k + c).cast::<[f64; 8]>() };
-                    b.map(|v| isign * v)
-                } else {
-                    *d
-                };
-                for (l, row) in cr.iter().enumerate() {
-                    let ail = a[l * R + i];
-                    for t in 0..8 {
-                        s[t] = acc(ail, row[t], s[t]);
-                    }
-                }
-                *d = s;
-            }
+            // SAFETY: `c + 8 <= hi <= k`; the lengths are checked above.
+            unsafe { gemm_chunk::<FMA, R, L, SUB, INIT, 8>(db, init, a, cb, k, c) };
             c += 8;
         }
         if c + 4 <= hi {
-            let mut cr = [[0.0; 4]; L];
-            for (l, row) in cr.iter_mut().enumerate() {
-                // SAFETY: as above, with `c + 4 <= hi`.
-                *row = unsafe { *cb.as_ptr().add(l * k + c).cast::<[f64; 4]>() };
-            }
-            for i in 0..R {
-                // SAFETY: as above, with `c + 4 <= k`.
-                let d = unsafe { &mut *db.as_mut_ptr().add(i * k + c).cast::<[f64; 4]>() };
-                let mut s = if INIT {
-                    // SAFETY: as above.
-                    let b = unsafe { *ib.as_ptr().add(i * k + c).cast::<[f64; 4]>() };
-                    b.map(|v| isign * v)
-                } else {
-                    *d
-                };
-                for (l, row) in cr.iter().enumerate() {
-                    let ail = a[l * R + i];
-                    for t in 0..4 {
-                        s[t] = acc(ail, row[t], s[t]);
-                    }
-                }
-                *d = s;
-            }
+            // SAFETY: `c + 4 <= hi <= k`; the lengths are checked above.
+            unsafe { gemm_chunk::<FMA, R, L, SUB, INIT, 4>(db, init, a, cb, k, c) };
             c += 4;
         }
         if c < hi {
