@@ -26,6 +26,11 @@
 //! `[0, k)`, the readable dense form the sparse one is tested against
 //! (`tests/multi_rhs.rs`).
 //!
+//! **Entries read** ([`Plan::set_rhs_solution_rows`], [`Plan::set_rhs_solution_columns`]): when
+//! the caller reads only some rows of the solution, or some columns of them (a symmetric block
+//! it mirrors, say), back-substitution computes only the conditionals and columns these depend
+//! on.
+//!
 //! Stacked steps with soft rows are not replayed ([`ElimError::Unsupported`]). The workspace
 //! must have [`Workspace::set_keep_factors`] on. The blocks of `A` are read where the last
 //! solve left them (`ReplayLocs`): in the general executor's arena, or in the compiled
@@ -104,6 +109,10 @@ pub struct RhsWorkspace {
     /// Per conditional: whether back-substitution computes its rows (the rows the caller
     /// reads, [`Plan::set_rhs_solution_rows`], and their parents'; all of them by default).
     needed: Vec<bool>,
+    /// Per conditional: the columns of its rows that back-substitution must get right (those
+    /// the caller reads, [`Plan::set_rhs_solution_columns`], and, transitively, those its
+    /// dependents need); `None`: every column.
+    need_cols: Option<Vec<Vec<bool>>>,
     /// Whether [`Plan::set_rhs_sparsity`] declared a pattern (checked in debug builds).
     sparse: bool,
     /// Where the blocks are after the general executor, and after the compiled one.
@@ -176,7 +185,7 @@ fn runs_of<'a>(runs: &'a [(u32, u32)], runs_off: &[usize], i: usize) -> &'a [(u3
 }
 
 /// Runs widened to multiples of four columns where the `k` columns allow it (adjacent runs
-/// merged, never overlapping), for the kernels' four-column registers: only for operations
+/// merged, never overlapping; the last one downwards if the `k` columns end it), for the kernels' four-column registers: only for operations
 /// whose extra columns are harmless — subtracting products of a block that is zero outside its
 /// own runs (the back-substitution's products of the solution rows `X`).
 fn pad4(runs: &[(u32, u32)], k: usize) -> Vec<(u32, u32)> {
@@ -193,6 +202,13 @@ fn pad4(runs: &[(u32, u32)], k: usize) -> Vec<(u32, u32)> {
     }
     for r in &mut out {
         r.1 = pad(r.0, r.1);
+    }
+    // The last run, if the `k` columns cut it short, grows downwards instead (as far as the
+    // run before it).
+    if let Some(n) = out.len().checked_sub(1) {
+        let (lo, hi) = out[n];
+        let floor = if n > 0 { out[n - 1].1 } else { 0 };
+        out[n].0 = hi.saturating_sub((hi - lo).div_ceil(4) * 4).max(floor);
     }
     out
 }
@@ -381,6 +397,7 @@ impl Plan {
             c_at,
             clear_runs: vec![(0, original_len)],
             needed: vec![true; self.conditionals.len()],
+            need_cols: None,
             sparse: false,
             locs_general: general_locs(self),
             locs_compiled: self.fast.as_ref().map(|f| f.replay.clone()),
@@ -491,15 +508,7 @@ impl Plan {
                 }
             }
         }
-        for (s, cond) in self.conditionals.iter().enumerate().rev() {
-            let mut m = masks[nf + s].clone();
-            for &pc in &cond.parent_cols {
-                let p = nf + nc + rws.row_cond[pc] as usize;
-                let mp = masks[p].clone();
-                union(&mut m, &mp);
-            }
-            masks[nf + nc + s] = m;
-        }
+        self.solution_masks(rws, &mut masks);
         let (runs, runs_off) = to_runs(&masks);
         rws.runs = runs;
         rws.runs_off = runs_off;
@@ -546,25 +555,72 @@ impl Plan {
         Ok(())
     }
 
+    /// The columns of every conditional's solution rows `X` (slots `nf + nc + s` of `masks`,
+    /// whose slots `nf + s` hold the columns of each `C`): the union of its `C`'s and its
+    /// parents' (parents first: reverse elimination order), restricted to the columns it must
+    /// get right (`need_cols`). A parent needs every column its dependents need, so the
+    /// restriction of a parent keeps every column its child reads.
+    fn solution_masks(&self, rws: &RhsWorkspace, masks: &mut [Vec<bool>]) {
+        let (nf, nc) = (self.factors.len(), self.conditionals.len());
+        for (s, cond) in self.conditionals.iter().enumerate().rev() {
+            let mut m = masks[nf + s].clone();
+            for &pc in &cond.parent_cols {
+                let p = nf + nc + rws.row_cond[pc] as usize;
+                for (d, &v) in m.iter_mut().zip(&masks[p]) {
+                    *d |= v;
+                }
+            }
+            if let Some(need) = &rws.need_cols {
+                for (d, &v) in m.iter_mut().zip(&need[s]) {
+                    *d &= v;
+                }
+            }
+            masks[nf + nc + s] = m;
+        }
+    }
+
     /// Declares which rows of the solution the caller reads (`read[s]` for scalar `s` of the
-    /// flat solution, see [`crate::Graph::var_offset`]): back-substitution then computes only
-    /// the conditionals holding them and, transitively, their parents; the other rows of
-    /// [`RhsWorkspace::solution`] stay zero. (What it saves depends on the ordering: under RNEA
-    /// the torques are eliminated first, so every `F` and `V̇` is, transitively, a parent of
-    /// theirs and every row is computed.)
-    /// Allocates nothing after the first call; call it once, like [`Plan::set_rhs_sparsity`].
+    /// flat solution, see [`crate::Graph::var_offset`]), all their columns:
+    /// [`Plan::set_rhs_solution_columns`] with every column of the rows read. (What it saves
+    /// depends on the ordering: under RNEA the torques are eliminated first, so every `F` and
+    /// `V̇` is, transitively, a parent of theirs and every row is computed.)
     ///
-    /// Errors: [`ElimError::SizeMismatch`] for a workspace of another plan or `read` of another
-    /// length than the solution.
+    /// Errors: as [`Plan::set_rhs_solution_columns`].
     pub fn set_rhs_solution_rows(
         &self,
         rws: &mut RhsWorkspace,
         read: &[bool],
     ) -> Result<(), ElimError> {
-        if rws.plan_arena != self.arena_len || rws.needed.len() != self.conditionals.len() {
+        let k = rws.k;
+        let cols: Vec<Vec<bool>> = read
+            .iter()
+            .map(|&r| if r { vec![true; k] } else { Vec::new() })
+            .collect();
+        self.set_rhs_solution_columns(rws, &cols)
+    }
+
+    /// Declares which entries of the solution the caller reads: `read[s][c]` for scalar `s` of
+    /// the flat solution (see [`crate::Graph::var_offset`]) and column `c` (an empty `read[s]`:
+    /// row `s` is not read). Back-substitution then computes only the conditionals holding
+    /// rows read and, transitively, their parents, and in each only the columns it or its
+    /// dependents need (with the columns of a four-column register around them): the entries
+    /// read are the same as without the declaration; rows not read stay zero, and the other
+    /// columns of the rows computed hold no meaning. Replaces an earlier declaration (the
+    /// default is every entry). Allocates; call it once, like [`Plan::set_rhs_sparsity`]
+    /// (before or after it).
+    ///
+    /// Errors: [`ElimError::SizeMismatch`] for a workspace of another plan, `read` of another
+    /// length than the solution, or a row of another length than `k` (or 0).
+    pub fn set_rhs_solution_columns(
+        &self,
+        rws: &mut RhsWorkspace,
+        read: &[Vec<bool>],
+    ) -> Result<(), ElimError> {
+        let (nf, nc, k) = (self.factors.len(), self.conditionals.len(), rws.k);
+        if rws.plan_arena != self.arena_len || rws.needed.len() != nc {
             return Err(ElimError::SizeMismatch {
                 what: "rhs workspace",
-                expected: self.conditionals.len(),
+                expected: nc,
                 got: rws.needed.len(),
             });
         }
@@ -575,24 +631,53 @@ impl Plan {
                 got: read.len(),
             });
         }
-        rws.needed.fill(false);
-        for (s, &r) in read.iter().enumerate() {
-            if r {
-                rws.needed[rws.row_cond[s] as usize] = true;
+        if let Some(r) = read.iter().find(|r| !r.is_empty() && r.len() != k) {
+            return Err(ElimError::SizeMismatch {
+                what: "solution columns read (per row)",
+                expected: k,
+                got: r.len(),
+            });
+        }
+        let mut need = vec![vec![false; k]; nc];
+        for (s, r) in read.iter().enumerate() {
+            for (d, &v) in need[rws.row_cond[s] as usize].iter_mut().zip(r) {
+                *d |= v;
             }
         }
         // Parents are eliminated later than their children: one pass in elimination order.
         for (s, c) in self.conditionals.iter().enumerate() {
-            if rws.needed[s] {
-                for &pc in &c.parent_cols {
-                    rws.needed[rws.row_cond[pc] as usize] = true;
+            for &pc in &c.parent_cols {
+                let p = rws.row_cond[pc] as usize;
+                debug_assert!(p > s);
+                let (lo, hi) = need.split_at_mut(p);
+                for (d, &v) in hi[0].iter_mut().zip(&lo[s]) {
+                    *d |= v;
                 }
             }
         }
+        for (n, m) in rws.needed.iter_mut().zip(&need) {
+            *n = m.iter().any(|&v| v);
+        }
+        rws.need_cols = Some(need);
+        // The solution rows' columns again, from the `C`s' (kept in `runs`).
+        let mut masks: Vec<Vec<bool>> = (0..nf + 2 * nc)
+            .map(|slot| {
+                let mut m = vec![false; k];
+                for &(lo, hi) in runs_of(&rws.runs, &rws.runs_off, slot) {
+                    m[lo as usize..hi as usize].fill(true);
+                }
+                m
+            })
+            .collect();
+        self.solution_masks(rws, &mut masks);
+        let (runs, runs_off) = to_runs(&masks);
+        rws.runs = runs;
+        rws.runs_off = runs_off;
+        rws.pad_back_substitution(self);
         rws.x.fill(0.0);
         rws.flops = self.rhs_flops(rws);
         if let (Some(fp), Some(fr)) = (self.fallback.as_deref(), rws.fallback.as_deref_mut()) {
-            fp.set_rhs_solution_rows(fr, read)?;
+            fp.set_rhs_solution_columns(fr, read)?;
         }
         Ok(())
     }
@@ -747,7 +832,12 @@ impl Plan {
         // conditional's `C` on its runs (a substitution's is its pivot's block, a stacked step's
         // columns outside them are zero: QR of zero columns). Whatever the operations read
         // outside the runs of a block — the back-substitution's copy of `C` and its products
-        // of `X`, on padded runs — is therefore zero.
+        // of `X`, on padded runs — is therefore zero. With columns declared not needed
+        // (`set_rhs_solution_columns`) the statement holds for `X` on the needed columns of
+        // each conditional: its products also write the columns their parent has beyond them,
+        // and those hold no meaning; but every operation acts on each column alone, and a
+        // parent needs every column its dependents need, so what a needed column reads is
+        // right.
         let (runs, runs_off) = (&rws.runs[..], &rws.runs_off[..]);
         let r = &mut rws.r[..];
         // The plan factors' blocks come first, the conditionals' `C` (and the scratch) after.

@@ -31,7 +31,7 @@ fn spec(rng: &mut Rng) -> Spec {
 #[test]
 fn sparse_and_dense_replays_match_dense_lu() {
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
-    let (mut checked, mut sparser, mut compiled, mut fewer) = (0, 0, 0, 0);
+    let (mut checked, mut sparser, mut compiled, mut fewer, mut narrower) = (0, 0, 0, 0, 0);
     for _ in 0..120 {
         let g = build(&spec(&mut rng));
         let values = fill(&g, &mut rng);
@@ -158,6 +158,56 @@ fn sparse_and_dense_replays_match_dense_lu() {
                     );
                 }
             }
+            // Reading some columns of some rows (on the sparse and on the dense workspace):
+            // those entries are the same, in every round, whatever the unread columns hold;
+            // declared before or after the pattern.
+            let read_cols: Vec<Vec<bool>> = (0..g.solution_len())
+                .map(|_| match rng.below(3) {
+                    0 => Vec::new(),
+                    _ => (0..k).map(|_| rng.below(2) == 0).collect(),
+                })
+                .collect();
+            let all_cols = dense_rws.flops();
+            plan.set_rhs_solution_columns(&mut dense_rws, &read_cols)
+                .unwrap();
+            narrower += usize::from(dense_rws.flops() < all_cols);
+            let mut cols_rws = plan.new_rhs_workspace(k);
+            plan.set_rhs_solution_columns(&mut cols_rws, &read_cols)
+                .unwrap();
+            plan.set_rhs_sparsity(&mut cols_rws, &pattern).unwrap();
+            assert!(cols_rws.flops() <= dense_rws.flops());
+            for round in 0..3 {
+                for (sparse, rws) in [(false, &mut dense_rws), (true, &mut cols_rws)] {
+                    rws.clear_rhs();
+                    for (f, r) in rhs.iter().enumerate() {
+                        let block = rws.rhs_mut(FactorId(f));
+                        for (i, (x, &y)) in block.iter_mut().zip(r).enumerate() {
+                            if !sparse || pattern[f][i % k] {
+                                *x = y * (1.0 + round as f64);
+                            }
+                        }
+                    }
+                    plan.solve_rhs_into(&values, &ws, rws).unwrap();
+                    let x = rws.solution();
+                    for (c, e) in expected.iter().enumerate() {
+                        for (s, &want) in e.iter().enumerate() {
+                            if read_cols[s].get(c) != Some(&true) {
+                                continue;
+                            }
+                            let (got, want) = (x[s * k + c], want * (1.0 + round as f64));
+                            assert!(
+                                (got - want).abs() <= 1e-9 * (1.0 + e.amax()),
+                                "{m:?}, entries read (sparse {sparse}, round {round}): column \
+                                 {c} row {s}: {got} vs {want}"
+                            );
+                        }
+                    }
+                }
+            }
+            let short_row = vec![vec![true; k + 1]; g.solution_len()];
+            assert!(plan
+                .set_rhs_solution_columns(&mut cols_rws, &short_row)
+                .is_err());
             checked += 1;
         }
     }
@@ -165,6 +215,10 @@ fn sparse_and_dense_replays_match_dense_lu() {
     assert!(
         fewer * 4 > checked,
         "reading fewer rows saved work in {fewer} of {checked} plans"
+    );
+    assert!(
+        narrower * 4 > checked,
+        "reading fewer columns saved work in {narrower} of {checked} plans"
     );
     assert!(compiled > 100, "only {compiled} compiled plans");
     assert!(

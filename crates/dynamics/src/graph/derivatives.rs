@@ -221,9 +221,52 @@ impl DynamicsPlan {
             let _ = self.plan.set_rhs_sparsity(&mut dws.rhs, &pattern.written);
             let _ = self
                 .plan
-                .set_rhs_solution_rows(&mut dws.rhs, &self.derivative_rows_read());
+                .set_rhs_solution_columns(&mut dws.rhs, &self.derivative_entries_read());
         }
         dws
+    }
+
+    /// Whether the Jacobian with respect to the known values is symmetric — the inertia `M`
+    /// of a tree's inverse dynamics (every q̈ given), `M⁻¹` of its forward dynamics (every τ
+    /// given), a fixed base and no loops — and so computed on one triangle and mirrored:
+    /// `Some(true)` the entries `(i, j)` with `j ≤ i` (inverse dynamics: a wrench `F_i` then
+    /// carries the known columns of its ancestors only, not those of its subtree),
+    /// `Some(false)` those with `j ≥ i` (forward: `V̇_i` carries those of its subtree and
+    /// later joints only), `None` not symmetric (every entry computed).
+    fn mirrored_known(&self) -> Option<bool> {
+        let g = &self.graph;
+        let joints = &g.problem.joints;
+        if g.base.is_some() || !g.loops.is_empty() || self.needs_kkt() {
+            return None;
+        }
+        if joints.iter().all(|j| j.qdd_known() && !j.tau_known()) {
+            Some(true)
+        } else if joints.iter().all(|j| j.tau_known() && !j.qdd_known()) {
+            Some(false)
+        } else {
+            None
+        }
+    }
+
+    /// The entries of the multi-right-hand-side solution that
+    /// [`DynamicsPlan::derivatives_into`] reads (per scalar of the flat solution, its columns;
+    /// none for a row not read): every column of the rows of `derivative_rows_read`, except
+    /// the known columns of the mirrored triangle ([`DynamicsPlan::mirrored_known`]).
+    fn derivative_entries_read(&self) -> Vec<Vec<bool>> {
+        let nv = self.graph.robot.nv();
+        let mut read: Vec<Vec<bool>> = self
+            .derivative_rows_read()
+            .into_iter()
+            .map(|r| if r { vec![true; 3 * nv] } else { Vec::new() })
+            .collect();
+        if let Some(lower) = self.mirrored_known() {
+            for (i, &[_, _, s]) in self.layout.solution.iter().enumerate() {
+                for j in 0..nv {
+                    read[s][column(2, j, nv)] = if lower { j <= i } else { j >= i };
+                }
+            }
+        }
+        read
     }
 
     /// The rows of the multi-right-hand-side solution that [`DynamicsPlan::derivatives_into`]
@@ -319,23 +362,45 @@ impl DynamicsPlan {
             rws.solution()
         };
         self.read_loop_rows(x, d);
-        let mut put_row = |row: usize, s: usize| {
+        // A symmetric known block is computed on one triangle (`mirrored_known`): row `i`
+        // holds the known columns `known_cols(i)`, each written to its transpose too.
+        let mirrored = self.mirrored_known();
+        let known_cols = |i: usize| match mirrored {
+            None => 0..nv,
+            Some(true) => 0..i + 1,
+            Some(false) => i..nv,
+        };
+        // Column-major `nv × nv`: entry (row, c) at `c·nv + row`.
+        let (dq, dqd, dk) = (
+            d.d_solved_d_q.as_mut_slice(),
+            d.d_solved_d_qd.as_mut_slice(),
+            d.d_solved_d_known.as_mut_slice(),
+        );
+        let mut put_row = |row: usize, s: usize, known: std::ops::Range<usize>| {
             let src = &x[s * k..(s + 1) * k];
-            for c in 0..nv {
-                d.d_solved_d_q[(row, c)] = src[column(0, c, nv)];
-                d.d_solved_d_qd[(row, c)] = src[column(1, c, nv)];
-                d.d_solved_d_known[(row, c)] = src[column(2, c, nv)];
+            let (pairs, known_src) = src.split_at(2 * nv);
+            for (c, qqd) in pairs.chunks_exact(2).enumerate() {
+                dq[c * nv + row] = qqd[0];
+                dqd[c * nv + row] = qqd[1];
+            }
+            for c in known {
+                // Mirrored: the entry and its transpose (the same value when every entry is
+                // computed: the diagonal, or written again by its own row).
+                dk[c * nv + row] = known_src[c];
+                if mirrored.is_some() {
+                    dk[row * nv + c] = known_src[c];
+                }
             }
         };
         for (i, &[_, _, s]) in self.layout.solution.iter().enumerate() {
-            put_row(ov + i, s);
+            put_row(ov + i, s, known_cols(ov + i));
         }
         if let Some((b, ..)) = &base {
             // q̈_root = [v̇; ω̇] of V̇_0 (root τ given) or τ_root = [f; m] of F_0 (root q̈ given).
             let [accel, wrench] = b.solution;
             if let Some(s) = accel.or(wrench) {
                 for r in 0..ROOT_NV {
-                    put_row(r, s + (r + ROOT_NV / 2) % ROOT_NV);
+                    put_row(r, s + (r + ROOT_NV / 2) % ROOT_NV, 0..nv);
                 }
             }
         }
