@@ -85,6 +85,7 @@ mod min_norm;
 #[cfg(test)]
 mod min_norm_tests;
 mod pair;
+mod quad;
 
 use fill::{FillScratch, PatternSink};
 

@@ -1,8 +1,8 @@
-//! The right-hand-side fill of the derivatives (the terms of [`super`]'s module docs), one
-//! visit of each body per column pair.
+//! The right-hand-side fill of the derivatives (the terms of [`super`]'s module docs): each body
+//! visited once per pair of joints whose subtrees hold it, two joints' columns in four lanes.
 //!
 //! The columns of `q_j` and `q̇_j` are filled together ([`super::pair`]: lane 0 the `q_j`
-//! column, lane 1 the `q̇_j` one): one walk of the subtree of joint `j` (its bodies listed once
+//! column, lane 1 the `q̇_j` one): a walk of the subtree of joint `j` (its bodies listed once
 //! per workspace, parents before children) carries both derivative twists, `∂V_i/∂q_j` and
 //! `∂V_i/∂q̇_j`, down by `Ad(T_{i,p})` (4), and applies each body's linear maps to both at
 //! once: `∂V ↦ ad(∂V) S_i` in (5) and `∂V ↦ ad(∂V)ᵀ G_i V_i + ad(V_i)ᵀ G_i ∂V` in (6), the latter
@@ -14,6 +14,13 @@
 //! map) is computed once per call ([`DynamicsPlan::prepare_fill`]), and each pair is written
 //! once into its strided block, the `q_j` and `q̇_j` columns adjacent ([`super::column`]).
 //!
+//! **Four lanes** ([`super::quad`]): the joints are grouped once per workspace into pairs
+//! `(j, j + 1)` where body `j + 1` is a child of `j` (a chain in the bodies' depth-first order:
+//! their four columns `column(0, j) .. column(1, j + 1)` are adjacent), the rest alone. A pair's
+//! walk visits body `j` with `j`'s two lanes, the subtree of `j + 1` (in both subtrees) with all
+//! four, and the rest of `j`'s subtree (its other children's) with `j`'s two lanes again; a
+//! chain's bodies are visited about half as often as with one walk per joint.
+//!
 //! The floating base's columns (its 3 rotational q columns and 6 q̇ columns) are filled in one
 //! pass over the bodies, each body carrying the 6 transported unit twists and the 3 gravity
 //! derivatives.
@@ -21,15 +28,17 @@
 #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
 use super::pair::Fused;
 use super::pair::{
-    self, ad_of_pair_mul, add_cross, cross, inv_act, map_mul, pair6, splat3, splat6, Mac, Pair,
-    Pair6, Separate, Splat3, SplatMap6, SplatPose,
+    self, ad_of_lanes_mul, add_cross, cross, inv_act, load3, map_mul, pair6, splat3, splat6, Lane,
+    Lanes6, Mac, Mem4, Pair, Pair6, Separate, Splat3, Splat6, SplatMap6, SplatPose,
 };
+use super::quad::Wide;
 use super::{column, screw_axis, BaseState};
 use crate::graph::{DynamicsPlan, Output, Workspace};
 use crate::Known;
 use fgdyn_elim::{FactorId, RhsWorkspace};
 use fgdyn_model::floating::{self, ROOT_NV};
 use fgdyn_spatial::{ad_mul, ad_transpose_mul, OriginInertia, Pose, Twist, Vec3, Wrench};
+use std::ops::Range;
 
 /// Where the right-hand-side fill writes: the right-hand sides themselves, or the recorder of
 /// their structural pattern (which columns of which factor are ever written), one code for
@@ -37,17 +46,18 @@ use fgdyn_spatial::{ad_mul, ad_transpose_mul, OriginInertia, Pose, Twist, Vec3, 
 pub(super) trait RhsSink {
     /// Adds the 6-vector `v` to column `c` of a 6-row factor.
     fn add(&mut self, f: FactorId, c: usize, v: &Twist);
-    /// Adds the pair 6-vector `v` (lanes: columns `c` and `c + 1`) to a 6-row factor.
-    fn add_pair(&mut self, f: FactorId, c: usize, v: &Pair6);
+    /// Adds the 6-vector of lanes `v` (lane `e`: column `c + e`, `e < L::WIDTH`) to a 6-row
+    /// factor.
+    fn add_lanes<L: Lane, K: Mac<L>>(&mut self, k: K, f: FactorId, c: usize, v: &Lanes6<L>);
     /// Sets entry `c` of a 1-row factor.
     fn set(&mut self, f: FactorId, c: usize, v: f64);
 }
 
 impl RhsSink for RhsWorkspace {
-    // The block of a factor is row-major `rows × k`: `add` and `add_pair` check the column and
-    // the block's length (`6 k`) once and write the six rows by offset (no check per row, no
-    // division as in `chunks_exact`). Writes outside the block are dropped, as for every sink
-    // (the pattern never has them).
+    // The block of a factor is row-major `rows × k`: `add` and `add_lanes` check the columns
+    // and the block's length (`6 k`) once and write the six rows by offset (no check per row,
+    // no division as in `chunks_exact`). Writes outside the block are dropped, as for every
+    // sink (the pattern never has them).
     #[inline(always)]
     fn add(&mut self, f: FactorId, c: usize, v: &Twist) {
         let k = self.cols();
@@ -68,25 +78,22 @@ impl RhsSink for RhsWorkspace {
         }
     }
     #[inline(always)]
-    fn add_pair(&mut self, f: FactorId, c: usize, v: &Pair6) {
+    fn add_lanes<L: Lane, K: Mac<L>>(&mut self, m: K, f: FactorId, c: usize, v: &Lanes6<L>) {
         let k = self.cols();
         let block = self.rhs_mut(f);
         // One check for the six rows (a 6-row block is `6 k` long).
         let Some(len) = k.checked_mul(6) else {
             return;
         };
-        if k < 2 || c > k - 2 || block.len() < len {
+        if k < L::WIDTH || c > k - L::WIDTH || block.len() < len {
             return;
         }
         let base = block.as_mut_ptr();
         for (r, x) in v.iter().enumerate() {
-            // SAFETY: row r's entries c, c + 1 are r k + c and r k + c + 1 ≤ 5 k + k − 1 < 6 k
-            // ≤ block.len() (r < 6 and c + 2 ≤ k, both checked just above, 6 k without
-            // overflow), so the two entries lie in `block`, which is borrowed mutably here.
-            let e = unsafe { &mut *base.add(r * k + c).cast::<[f64; 2]>() };
-            let [x0, x1] = x.lanes();
-            e[0] += x0;
-            e[1] += x1;
+            // SAFETY: row r's entries c .. c + W (W = L::WIDTH) are r k + c .. r k + c + W − 1
+            // ≤ 5 k + k − 1 < 6 k ≤ block.len() (r < 6 and c + W ≤ k, both checked just above,
+            // 6 k without overflow), so they lie in `block`, which is borrowed mutably here.
+            unsafe { m.add_to(base.add(r * k + c), *x) };
         }
     }
     #[inline(always)]
@@ -114,13 +121,29 @@ impl RhsSink for PatternSink {
     fn add(&mut self, f: FactorId, c: usize, _: &Twist) {
         self.mark(f, c);
     }
-    fn add_pair(&mut self, f: FactorId, c: usize, _: &Pair6) {
-        self.mark(f, c);
-        self.mark(f, c + 1);
+    fn add_lanes<L: Lane, K: Mac<L>>(&mut self, _: K, f: FactorId, c: usize, _: &Lanes6<L>) {
+        for e in 0..L::WIDTH {
+            self.mark(f, c + e);
+        }
     }
     fn set(&mut self, f: FactorId, c: usize, _: f64) {
         self.mark(f, c);
     }
+}
+
+/// One walk of the fill: joint `j` alone (two lanes), or with its child `j + 1` (four lanes on
+/// the subtree of `j + 1`).
+#[derive(Clone, Debug)]
+struct Walk {
+    j: usize,
+    /// `j + 1` if it is paired with `j`.
+    child: Option<usize>,
+    /// The bodies below `j + 1` (its subtree without itself), parents before children, with
+    /// their parents: `walk[quad]`.
+    quad: Range<usize>,
+    /// The bodies of `j`'s subtree outside `j + 1`'s, `j` itself excluded, with their parents:
+    /// `walk[pair]`.
+    pair: Range<usize>,
 }
 
 /// Per-body scratch of the right-hand-side fill (the joint transforms `T_{p,i}(q_i)` are the
@@ -133,14 +156,16 @@ pub(super) struct FillScratch {
     accel_in: Vec<Twist>,
     /// `S_i = A_i q̇_i`.
     joint_twist: Vec<Twist>,
-    /// The constants of each body's visit, together ([`BodyPairs`]).
-    body: Vec<BodyPairs>,
-    /// `∂V_i/∂q_j` and `∂V_i/∂q̇_j` of the current joint `j` (lanes 0 and 1).
+    /// The constants of each body's visit, together ([`BodyConsts`]).
+    body: Vec<BodyConsts>,
+    /// `∂V_i/∂q_j` and `∂V_i/∂q̇_j` of the current joint `j` (lanes 0 and 1), on the bodies
+    /// visited with two lanes.
     dtwist: Vec<Pair6>,
-    /// The subtree of joint `j` (`j` first, parents before children) is
-    /// `subtree[subtree_start[j]..subtree_start[j + 1]]`.
-    subtree: Vec<usize>,
-    subtree_start: Vec<usize>,
+    /// The four lanes of `∂V_i` (joints `j`, `j + 1`) on the bodies visited with four.
+    dtwist4: Vec<[Mem4; 6]>,
+    /// The walks, every joint in one ([`Walk`]), and their `(body, parent)` lists.
+    walks: Vec<Walk>,
+    walk: Vec<(usize, usize)>,
     /// With a floating base: `∂V_i` of the root's 6 q̇ columns and `a_i` of its 3 rotational
     /// q columns (empty otherwise).
     root_dtwist: Vec<[Twist; ROOT_NV]>,
@@ -152,96 +177,120 @@ impl FillScratch {
     /// the floating base's columns if `floating`.
     pub(super) fn new(parents: &[Option<usize>], floating: bool) -> FillScratch {
         let n = parents.len();
-        let mut subtree = Vec::new();
-        let mut subtree_start = Vec::with_capacity(n + 1);
-        let mut inside = vec![false; n];
-        for j in 0..n {
-            subtree_start.push(subtree.len());
+        // subtree[j][i]: body i lies in the subtree of joint j (i ≥ j).
+        let subtree = |j: usize| {
+            let mut inside = vec![false; n];
             for i in j..n {
                 inside[i] = i == j || parents[i].is_some_and(|p| p >= j && inside[p]);
-                if inside[i] {
-                    subtree.push(i);
-                }
             }
+            inside
+        };
+        let mut walks = Vec::new();
+        let mut walk = Vec::new();
+        let mut j = 0;
+        while j < n {
+            let child = (j + 1 < n && parents[j + 1] == Some(j)).then_some(j + 1);
+            let (in_j, in_c) = (subtree(j), child.map(subtree));
+            let below = |i: usize| in_c.as_ref().is_some_and(|s| s[i]);
+            let listed = |walk: &mut Vec<(usize, usize)>, keep: &dyn Fn(usize) -> bool| {
+                let start = walk.len();
+                for (i, parent) in parents.iter().enumerate().skip(j + 1) {
+                    if let (true, Some(p)) = (keep(i), *parent) {
+                        walk.push((i, p));
+                    }
+                }
+                start..walk.len()
+            };
+            let quad = listed(&mut walk, &|i| below(i) && Some(i) != child);
+            let pair = listed(&mut walk, &|i| in_j[i] && !below(i));
+            walks.push(Walk {
+                j,
+                child,
+                quad,
+                pair,
+            });
+            j += if child.is_some() { 2 } else { 1 };
         }
-        subtree_start.push(subtree.len());
         let nr = if floating { n } else { 0 };
         FillScratch {
             g_twist: vec![Twist::zeros(); n],
             accel_in: vec![Twist::zeros(); n],
             joint_twist: vec![Twist::zeros(); n],
             body: vec![
-                BodyPairs {
+                BodyConsts {
                     pose: SplatPose::new(&Pose::identity()),
-                    joint_twist: [Pair::splat(0.0); 6],
-                    velocity_map: [[Pair::splat(0.0); 6]; 6],
-                    gravity: [Pair::splat(0.0); 3],
-                    h: [Pair::splat(0.0); 3],
-                    mass: Pair::splat(0.0),
+                    joint_twist: [Mem4::splat(0.0); 6],
+                    velocity_map: [[Mem4::splat(0.0); 6]; 6],
+                    gravity: [Mem4::splat(0.0); 3],
+                    h: [Mem4::splat(0.0); 3],
+                    mass: Mem4::splat(0.0),
                 };
                 n
             ],
             dtwist: vec![[Pair::new(0.0, 0.0); 6]; n],
-            subtree,
-            subtree_start,
+            dtwist4: vec![[Mem4::splat(0.0); 6]; n],
+            walks,
+            walk,
             root_dtwist: vec![[Twist::zeros(); ROOT_NV]; nr],
             root_dgravity: vec![[Vec3::zeros(); 3]; nr],
         }
     }
 }
 
-/// What a visit of body `i` reads that does not depend on the column, each entry in both
+/// What a visit of body `i` reads that does not depend on the column, each entry in all
 /// lanes, contiguous per body (one bounds check, one cache line run).
 #[derive(Clone, Copy, Debug)]
-struct BodyPairs {
+struct BodyConsts {
     /// `T_{p,i}` ([`pair::SplatPose`]).
     pose: SplatPose,
     /// `S_i`.
-    joint_twist: Pair6,
+    joint_twist: Splat6,
     /// The map `∂V ↦ ad(∂V)ᵀ G_i V_i + ad(V_i)ᵀ G_i ∂V` ([`pair::velocity_map`]).
     velocity_map: SplatMap6,
     /// Gravity in the body frame `g_i`.
     gravity: Splat3,
     /// `h = m c` and `m` of `G_i` ([`OriginInertia`]).
     h: Splat3,
-    mass: Pair,
+    mass: Mem4,
 }
 
-/// The visit of body `i` by the column pair of joint `j` (`d = ∂V_i`, lane 0 `q_j`, lane 1
-/// `q̇_j`): its (5) and (6) terms added to the columns `cq, cq + 1` of its factors `(af, wf)`;
-/// `r5_j` the extra (5) term at `i = j`.
+/// The visit of body `i` by the column pairs of one or two joints (`d = ∂V_i`; lanes 0, 1 the
+/// `q_j`, `q̇_j` columns, lanes 2, 3 those of `j + 1` with four lanes): its (5) and (6) terms
+/// added to the columns `cq ..` of its factors `(af, wf)`; `r5_j` the extra (5) term at the
+/// joint's own body.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn visit_body<K: Mac, S: RhsSink>(
+fn visit_body<L: Lane, K: Mac<L>, S: RhsSink>(
     k: K,
     rws: &mut S,
-    b: &BodyPairs,
-    d: &Pair6,
-    r5_j: Option<&Pair6>,
+    b: &BodyConsts,
+    d: &Lanes6<L>,
+    r5_j: Option<&Lanes6<L>>,
     (af, wf, cq): (FactorId, FactorId, usize),
 ) {
     // ∂γ_i/∂q_j = Ad(T_{i,j}) ad(γ_j) A_j = ad(γ_i) ∂V_i/∂q̇_j = [0; g_i × ∂ω_i/∂q̇_j], in
-    // lane 0 (from ∂ω_i of lane 1; lane 1 zero: q̇_j moves no gravity).
+    // the q lanes (from ∂ω_i of the q̇ lanes; those zero: q̇_j moves no gravity).
     let w_qd = [d[0].high_to_low(), d[1].high_to_low(), d[2].high_to_low()];
-    let dg = cross(k, &b.gravity, &w_qd);
+    let dg = cross(k, &load3(k, &b.gravity), &w_qd);
     // (5): ad(∂V_i) S_i (+ r5_j at i = j).
-    let mut r5 = ad_of_pair_mul(k, d, &b.joint_twist);
+    let mut r5 = ad_of_lanes_mul(k, d, &b.joint_twist);
     if let Some(r5_j) = r5_j {
         for (x, y) in r5.iter_mut().zip(r5_j.iter()) {
             *x = x.add(*y);
         }
     }
-    rws.add_pair(af, cq, &r5);
+    rws.add_lanes(k, af, cq, &r5);
     // (6): ad(∂V_i)ᵀ G_i V_i + ad(V_i)ᵀ G_i ∂V_i, + G_i ∂γ_i = [h × ∂γ; m ∂γ] for q_j.
     let r6 = map_mul(k, &b.velocity_map, d);
     let (m6, f6) = ([r6[0], r6[1], r6[2]], [r6[3], r6[4], r6[5]]);
-    let m6 = add_cross(k, &m6, &b.h, &dg);
+    let m6 = add_cross(k, &m6, &load3(k, &b.h), &dg);
+    let mass: L = k.load(&b.mass);
     let f6 = [
-        k.mul_add(b.mass, dg[0], f6[0]),
-        k.mul_add(b.mass, dg[1], f6[1]),
-        k.mul_add(b.mass, dg[2], f6[2]),
+        k.mul_add(mass, dg[0], f6[0]),
+        k.mul_add(mass, dg[1], f6[1]),
+        k.mul_add(mass, dg[2], f6[2]),
     ];
-    rws.add_pair(wf, cq, &[m6[0], m6[1], m6[2], f6[0], f6[1], f6[2]]);
+    rws.add_lanes(k, wf, cq, &[m6[0], m6[1], m6[2], f6[0], f6[1], f6[2]]);
 }
 
 /// `G [0; a] = [h × a; m a]`: the inertia times a linear acceleration (`G_i ∂γ_i` in (6)).
@@ -325,7 +374,7 @@ impl DynamicsPlan {
             sc.accel_in[i] = t.inv_act_twist(vdot_parent);
             sc.g_twist[i] = f.inertia.mul_twist(&out.twist[i]);
             sc.joint_twist[i] = screw_axis(f) * qdi;
-            // Field by field, in place (no copy of a whole `BodyPairs`).
+            // Field by field, in place (no copy of a whole `BodyConsts`).
             let b = &mut sc.body[i];
             b.pose = SplatPose::new(t);
             b.joint_twist = splat6(&sc.joint_twist[i]);
@@ -336,7 +385,7 @@ impl DynamicsPlan {
             ));
             b.gravity = splat3(g);
             b.h = splat3(&f.inertia.h);
-            b.mass = Pair::splat(f.inertia.mass);
+            b.mass = Mem4::splat(f.inertia.mass);
         }
     }
 
@@ -356,12 +405,6 @@ impl DynamicsPlan {
         if let Some(k) = Fused::detect() {
             // SAFETY: the CPU has AVX and FMA (`Fused::detect`).
             unsafe { self.fill_rhs_fma(k, sc, ws, out, base, rws) };
-            return;
-        }
-        #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx") {
-            // SAFETY: the CPU has AVX (detected just above).
-            unsafe { self.fill_rhs_avx(sc, ws, out, base, rws) };
             return;
         }
         self.fill_rhs_body(Separate, sc, ws, out, base, rws);
@@ -386,25 +429,8 @@ impl DynamicsPlan {
         self.fill_rhs_body(k, sc, ws, out, base, rws);
     }
 
-    /// [`DynamicsPlan::fill_rhs`] compiled for AVX (as [`DynamicsPlan::prepare_fill_avx`]).
-    ///
-    /// # Safety
-    /// The CPU must support AVX.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx")]
-    unsafe fn fill_rhs_avx<S: RhsSink>(
-        &self,
-        sc: &mut FillScratch,
-        ws: &Workspace,
-        out: &Output,
-        base: Option<&BaseState>,
-        rws: &mut S,
-    ) {
-        self.fill_rhs_body(Separate, sc, ws, out, base, rws);
-    }
-
     #[inline(always)]
-    fn fill_rhs_body<K: Mac, S: RhsSink>(
+    fn fill_rhs_body<K: Wide, S: RhsSink>(
         &self,
         k: K,
         sc: &mut FillScratch,
@@ -419,34 +445,68 @@ impl DynamicsPlan {
         let parent_T_body = &ws.parent_T_body[..];
         let ov = if g.base.is_some() { ROOT_NV } else { 0 };
         let base_factor = g.base.as_ref().map(|b| b.factor);
-        for (j, fj) in fill.iter().enumerate() {
-            let axis = screw_axis(fj);
-            // The columns of q_j and q̇_j (adjacent).
-            let cq = column(0, ov + j, nv);
-            // At body j: ∂V_j/∂q_j = ad(V_j) A_j, ∂V_j/∂q̇_j = A_j, ∂γ_j/∂q_j = [0; g_j × A_ω].
+        // Body i's factors, the first column of joint j's lanes.
+        let at =
+            |i: usize, j: usize| (g.accel_factor[i], g.wrench_factor[i], column(0, ov + j, nv));
+        // At body j: ∂V_j/∂q_j = ad(V_j) A_j, ∂V_j/∂q̇_j = A_j; (5) at i = j: ad(a_j) A_j (q_j)
+        // and ad(V_j) A_j (q̇_j).
+        let start = |j: usize| {
+            let axis = screw_axis(&fill[j]);
             let w_q = ad_mul(&out.twist[j], &axis);
-            let start = pair6(&w_q, &axis);
-            // (5) at i = j: ad(a_j) A_j (q_j) and ad(V_j) A_j (q̇_j).
-            let r5_j = pair6(&ad_mul(&sc.accel_in[j], &axis), &w_q);
-            let range = sc.subtree_start[j]..sc.subtree_start[j + 1];
-            // The subtree lists j first: its visit is peeled off (no `i == j` test per body).
-            let Some((&first, rest)) = sc.subtree.get(range).and_then(|l| l.split_first()) else {
+            (
+                pair6(&w_q, &axis),
+                pair6(&ad_mul(&sc.accel_in[j], &axis), &w_q),
+            )
+        };
+        for w in &sc.walks {
+            let j = w.j;
+            let (Some(bj), Some(walk_quad), Some(walk_pair)) = (
+                sc.body.get(j),
+                sc.walk.get(w.quad.clone()),
+                sc.walk.get(w.pair.clone()),
+            ) else {
                 continue;
             };
-            debug_assert_eq!(first, j);
-            let at = |i: usize| (g.accel_factor[i], g.wrench_factor[i], cq);
-            sc.dtwist[j] = start;
-            visit_body(k, rws, &sc.body[j], &start, Some(&r5_j), at(j));
-            for &i in rest {
-                // (4) below joint j: ∂V_i = Ad(T_{i,p}) ∂V_p (every body but j has its parent
-                // in the subtree).
-                let (Some(p), Some(b)) = (fill[i].parent, sc.body.get(i)) else {
+            let (d_j, r5_j) = start(j);
+            sc.dtwist[j] = d_j;
+            visit_body::<Pair, _, _>(k, rws, bj, &d_j, Some(&r5_j), at(j, j));
+            if let Some((c, bc)) = w.child.and_then(|c| Some((c, sc.body.get(c)?))) {
+                // Body c = j + 1: joint j's lanes transported from j, joint c's started here;
+                // then c's subtree with four lanes (4).
+                let (d_c, r5_c) = start(c);
+                let from_j = inv_act(k, &bc.pose, &d_j);
+                let zero = Pair::splat(0.0);
+                let d: Lanes6<K::Quad> = std::array::from_fn(|r| k.join(from_j[r], d_c[r]));
+                let r5: Lanes6<K::Quad> = std::array::from_fn(|r| k.join(zero, r5_c[r]));
+                for (m, x) in sc.dtwist4[c].iter_mut().zip(d) {
+                    k.store(m, x);
+                }
+                visit_body(k, rws, bc, &d, Some(&r5), at(c, j));
+                for &(i, p) in walk_quad {
+                    let (Some(b), Some(dp)) = (sc.body.get(i), sc.dtwist4.get(p)) else {
+                        continue;
+                    };
+                    let dp: Lanes6<K::Quad> = std::array::from_fn(|r| k.load(&dp[r]));
+                    let d = inv_act(k, &b.pose, &dp);
+                    for (m, x) in sc.dtwist4[i].iter_mut().zip(d) {
+                        k.store(m, x);
+                    }
+                    visit_body(k, rws, b, &d, None, at(i, j));
+                }
+            }
+            // The rest of j's subtree, two lanes (4).
+            for &(i, p) in walk_pair {
+                let (Some(b), Some(dp)) = (sc.body.get(i), sc.dtwist.get(p)) else {
                     continue;
                 };
-                let d = inv_act(k, &b.pose, &sc.dtwist[p]);
+                let d = inv_act(k, &b.pose, dp);
                 sc.dtwist[i] = d;
-                visit_body(k, rws, b, &d, None, at(i));
+                visit_body::<Pair, _, _>(k, rws, b, &d, None, at(i, j));
             }
+        }
+        for (j, fj) in fill.iter().enumerate() {
+            let axis = screw_axis(fj);
+            let cq = column(0, ov + j, nv);
             // ∂Ad(T_{j,p})ᵀ/∂q_j F_j in the (6) of the parent (or of the floating base).
             let parent_factor = match fj.parent {
                 Some(p) => Some(g.wrench_factor[p]),
