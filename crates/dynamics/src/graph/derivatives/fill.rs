@@ -33,7 +33,7 @@ use super::pair::{
 };
 use super::quad::Wide;
 use super::{column, screw_axis, BaseState};
-use crate::graph::{DynamicsPlan, Output, Workspace};
+use crate::graph::{DynamicsPlan, FillJoint, Output, Workspace};
 use crate::Known;
 use fgdyn_elim::{FactorId, RhsWorkspace};
 use fgdyn_model::floating::{self, ROOT_NV};
@@ -293,6 +293,16 @@ fn visit_body<L: Lane, K: Mac<L>, S: RhsSink>(
     rws.add_lanes(k, wf, cq, &[m6[0], m6[1], m6[2], f6[0], f6[1], f6[2]]);
 }
 
+/// The start of joint `j`'s lanes at its own body, from `V_j` and `a_j`: `∂V_j/∂q_j = ad(V_j)
+/// A_j`, `∂V_j/∂q̇_j = A_j`, and the extra (5) terms there, `ad(a_j) A_j` (q_j) and `ad(V_j) A_j`
+/// (q̇_j). A function, not a closure, so that it is compiled with its caller's features.
+#[inline(always)]
+fn joint_start(fj: &FillJoint, twist: &Twist, accel_in: &Twist) -> (Pair6, Pair6) {
+    let axis = screw_axis(fj);
+    let w_q = ad_mul(twist, &axis);
+    (pair6(&w_q, &axis), pair6(&ad_mul(accel_in, &axis), &w_q))
+}
+
 /// `G [0; a] = [h × a; m a]`: the inertia times a linear acceleration (`G_i ∂γ_i` in (6)).
 #[inline(always)]
 fn inertia_linear(gi: &OriginInertia, a: &Vec3) -> Wrench {
@@ -448,16 +458,6 @@ impl DynamicsPlan {
         // Body i's factors, the first column of joint j's lanes.
         let at =
             |i: usize, j: usize| (g.accel_factor[i], g.wrench_factor[i], column(0, ov + j, nv));
-        // At body j: ∂V_j/∂q_j = ad(V_j) A_j, ∂V_j/∂q̇_j = A_j; (5) at i = j: ad(a_j) A_j (q_j)
-        // and ad(V_j) A_j (q̇_j).
-        let start = |j: usize| {
-            let axis = screw_axis(&fill[j]);
-            let w_q = ad_mul(&out.twist[j], &axis);
-            (
-                pair6(&w_q, &axis),
-                pair6(&ad_mul(&sc.accel_in[j], &axis), &w_q),
-            )
-        };
         for w in &sc.walks {
             let j = w.j;
             let (Some(bj), Some(walk_quad), Some(walk_pair)) = (
@@ -467,13 +467,13 @@ impl DynamicsPlan {
             ) else {
                 continue;
             };
-            let (d_j, r5_j) = start(j);
+            let (d_j, r5_j) = joint_start(&fill[j], &out.twist[j], &sc.accel_in[j]);
             sc.dtwist[j] = d_j;
             visit_body::<Pair, _, _>(k, rws, bj, &d_j, Some(&r5_j), at(j, j));
             if let Some((c, bc)) = w.child.and_then(|c| Some((c, sc.body.get(c)?))) {
                 // Body c = j + 1: joint j's lanes transported from j, joint c's started here;
                 // then c's subtree with four lanes (4).
-                let (d_c, r5_c) = start(c);
+                let (d_c, r5_c) = joint_start(&fill[c], &out.twist[c], &sc.accel_in[c]);
                 let from_j = inv_act(k, &bc.pose, &d_j);
                 let zero = Pair::splat(0.0);
                 let d: Lanes6<K::Quad> = std::array::from_fn(|r| k.join(from_j[r], d_c[r]));
