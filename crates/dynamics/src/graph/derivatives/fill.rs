@@ -605,3 +605,82 @@ impl DynamicsPlan {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::FillScratch;
+    use std::collections::BTreeSet;
+
+    /// Every (joint j, body i in j's subtree) visited exactly once by the walks, each body's
+    /// parent carrying the same lanes before it (j's lanes: j, then j's pair-lane bodies; both
+    /// joints' lanes: j + 1, then the quad bodies), on chains, a Y, and a wide tree.
+    #[test]
+    fn walks_visit_every_subtree_body_once_parents_first() {
+        let trees: [Vec<Option<usize>>; 4] = [
+            vec![None, Some(0), Some(1), Some(2), Some(3)],
+            // 0 with children 1 (and 2 below it) and 3 (and 4): 0's pair walk has a rest.
+            vec![None, Some(0), Some(1), Some(0), Some(3)],
+            // Two roots, a branch at 1 into 2 and 4, a branch at 5.
+            vec![
+                None,
+                Some(0),
+                Some(1),
+                Some(2),
+                Some(1),
+                None,
+                Some(5),
+                Some(5),
+                Some(7),
+            ],
+            vec![None, None, Some(1), Some(1), Some(3), Some(2)],
+        ];
+        for parents in &trees {
+            let n = parents.len();
+            let in_subtree = |j: usize, mut i: usize| loop {
+                if i == j {
+                    return true;
+                }
+                match parents[i] {
+                    Some(p) => i = p,
+                    None => return false,
+                }
+            };
+            let want: BTreeSet<(usize, usize)> = (0..n)
+                .flat_map(|j| {
+                    (0..n)
+                        .filter(move |&i| in_subtree(j, i))
+                        .map(move |i| (j, i))
+                })
+                .collect();
+            let sc = FillScratch::new(parents, false);
+            let mut got = Vec::new();
+            for w in &sc.walks {
+                let j = w.j;
+                got.push((j, j));
+                let mut seen_pair = vec![j];
+                if let Some(c) = w.child {
+                    assert_eq!((c, parents[c]), (j + 1, Some(j)), "{parents:?}");
+                    got.extend([(j, c), (c, c)]);
+                    let mut seen = vec![c];
+                    for &(i, p) in &sc.walk[w.quad.clone()] {
+                        assert!(seen.contains(&p), "{parents:?}: quad body {i} before {p}");
+                        assert_eq!(parents[i], Some(p));
+                        seen.push(i);
+                        got.extend([(j, i), (c, i)]);
+                    }
+                } else {
+                    assert!(w.quad.is_empty());
+                }
+                for &(i, p) in &sc.walk[w.pair.clone()] {
+                    assert!(seen_pair.contains(&p), "{parents:?}: body {i} before {p}");
+                    assert_eq!(parents[i], Some(p));
+                    seen_pair.push(i);
+                    got.push((j, i));
+                }
+            }
+            let unique: BTreeSet<_> = got.iter().copied().collect();
+            assert_eq!(unique.len(), got.len(), "{parents:?}: a visit twice");
+            assert_eq!(unique, want, "{parents:?}");
+        }
+    }
+}
