@@ -7,7 +7,7 @@
 mod common;
 
 use common::{build, dense, fill, other_links, Rng, Spec};
-use fgdyn_elim::{ordering, FactorId, OrderingMethod, Plan, PlanOptions};
+use fgdyn_elim::{ordering, FactorId, OrderingMethod, Plan, PlanOptions, RhsWorkspace};
 
 fn spec(rng: &mut Rng) -> Spec {
     let n = 2 + rng.below(7);
@@ -25,6 +25,22 @@ fn spec(rng: &mut Rng) -> Spec {
         links,
         own_kind: (0..n).map(|_| rng.below(3) as u8).collect(),
         merge: (0..n).map(|_| rng.below(4) == 0).collect(),
+    }
+}
+
+/// Clears `rws` and writes `scale · rhs` into the graph factors' blocks: with a pattern, its
+/// entries only (as the callers of a sparse workspace write them), the others keeping what the
+/// last solve left there.
+fn write_rhs(rws: &mut RhsWorkspace, rhs: &[Vec<f64>], pattern: Option<&[Vec<bool>]>, scale: f64) {
+    let k = rws.cols();
+    rws.clear_rhs();
+    for (f, r) in rhs.iter().enumerate() {
+        let block = rws.rhs_mut(FactorId(f));
+        for (i, (x, &y)) in block.iter_mut().zip(r).enumerate() {
+            if pattern.is_none_or(|p| p[f][i % k]) {
+                *x = y * scale;
+            }
+        }
     }
 }
 
@@ -103,15 +119,12 @@ fn sparse_and_dense_replays_match_dense_lu() {
             // others hold what the first solve left there, which the replay must never read.
             for round in 0..2 {
                 for (sparse, rws) in [(false, &mut dense_rws), (true, &mut sparse_rws)] {
-                    rws.clear_rhs();
-                    for (f, r) in rhs.iter().enumerate() {
-                        let block = rws.rhs_mut(FactorId(f));
-                        for (i, (x, &y)) in block.iter_mut().zip(r).enumerate() {
-                            if !sparse || pattern[f][i % k] {
-                                *x = y * (1.0 + round as f64);
-                            }
-                        }
-                    }
+                    write_rhs(
+                        rws,
+                        &rhs,
+                        sparse.then_some(&pattern[..]),
+                        1.0 + round as f64,
+                    );
                     plan.solve_rhs_into(&values, &ws, rws).unwrap();
                     let x = rws.solution();
                     for (c, e) in expected.iter().enumerate() {
@@ -138,15 +151,7 @@ fn sparse_and_dense_replays_match_dense_lu() {
             assert!(plan
                 .set_rhs_solution_rows(&mut sparse_rws, &read[1..])
                 .is_err());
-            sparse_rws.clear_rhs();
-            for (f, r) in rhs.iter().enumerate() {
-                let block = sparse_rws.rhs_mut(FactorId(f));
-                for (i, (x, &y)) in block.iter_mut().zip(r).enumerate() {
-                    if pattern[f][i % k] {
-                        *x = y;
-                    }
-                }
-            }
+            write_rhs(&mut sparse_rws, &rhs, Some(&pattern[..]), 1.0);
             plan.solve_rhs_into(&values, &ws, &mut sparse_rws).unwrap();
             let x = sparse_rws.solution();
             for (c, e) in expected.iter().enumerate() {
@@ -178,15 +183,12 @@ fn sparse_and_dense_replays_match_dense_lu() {
             assert!(cols_rws.flops() <= dense_rws.flops());
             for round in 0..3 {
                 for (sparse, rws) in [(false, &mut dense_rws), (true, &mut cols_rws)] {
-                    rws.clear_rhs();
-                    for (f, r) in rhs.iter().enumerate() {
-                        let block = rws.rhs_mut(FactorId(f));
-                        for (i, (x, &y)) in block.iter_mut().zip(r).enumerate() {
-                            if !sparse || pattern[f][i % k] {
-                                *x = y * (1.0 + round as f64);
-                            }
-                        }
-                    }
+                    write_rhs(
+                        rws,
+                        &rhs,
+                        sparse.then_some(&pattern[..]),
+                        1.0 + round as f64,
+                    );
                     plan.solve_rhs_into(&values, &ws, rws).unwrap();
                     let x = rws.solution();
                     for (c, e) in expected.iter().enumerate() {

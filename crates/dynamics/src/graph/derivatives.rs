@@ -145,6 +145,16 @@ pub struct DerivativeWorkspace {
 /// The floating base's state in the fill: its layout, `V_0`, `V̇_0` and `γ_0`.
 type BaseState<'a> = (&'a BaseFill, Twist, Twist, Twist);
 
+/// The known columns `j` of row `i` the replay computes, of `nv`: all, or with
+/// [`DynamicsPlan::mirrored_known`] `Some(true)` `j ≤ i`, `Some(false)` `j ≥ i`.
+fn known_cols(mirrored: Option<bool>, i: usize, nv: usize) -> std::ops::Range<usize> {
+    match mirrored {
+        None => 0..nv,
+        Some(true) => 0..i + 1,
+        Some(false) => i..nv,
+    }
+}
+
 /// The column of input `entry` (of q̇, in `info` order, `nv` entries) of one kind (`0` q, `1`
 /// q̇, `2` the known value) in the right-hand-side matrix: the q and q̇ columns of one entry side
 /// by side (`2 entry`, `2 entry + 1`: the fill writes them as pairs), the known values after
@@ -260,10 +270,11 @@ impl DynamicsPlan {
             .into_iter()
             .map(|r| if r { vec![true; 3 * nv] } else { Vec::new() })
             .collect();
-        if let Some(lower) = self.mirrored_known() {
+        if let Some(m) = self.mirrored_known() {
             for (i, &[_, _, s]) in self.layout.solution.iter().enumerate() {
+                let cols = known_cols(Some(m), i, nv);
                 for j in 0..nv {
-                    read[s][column(2, j, nv)] = if lower { j <= i } else { j >= i };
+                    read[s][column(2, j, nv)] = cols.contains(&j);
                 }
             }
         }
@@ -366,11 +377,6 @@ impl DynamicsPlan {
         // A symmetric known block is computed on one triangle (`mirrored_known`): row `i`
         // holds the known columns `known_cols(i)`, each written to its transpose too.
         let mirrored = self.mirrored_known();
-        let known_cols = |i: usize| match mirrored {
-            None => 0..nv,
-            Some(true) => 0..i + 1,
-            Some(false) => i..nv,
-        };
         // Column-major `nv × nv`: entry (row, c) at `c·nv + row`.
         let (dq, dqd, dk) = (
             d.d_solved_d_q.as_mut_slice(),
@@ -394,7 +400,7 @@ impl DynamicsPlan {
             }
         };
         for (i, &[_, _, s]) in self.layout.solution.iter().enumerate() {
-            put_row(ov + i, s, known_cols(ov + i));
+            put_row(ov + i, s, known_cols(mirrored, ov + i, nv));
         }
         if let Some((b, ..)) = &base {
             // q̈_root = [v̇; ω̇] of V̇_0 (root τ given) or τ_root = [f; m] of F_0 (root q̈ given).
