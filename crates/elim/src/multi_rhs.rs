@@ -106,6 +106,13 @@ pub struct RhsWorkspace {
     /// The ranges of `r` that [`RhsWorkspace::clear_rhs`] zeroes: the graph factors' declared
     /// columns (everything without a pattern).
     clear_runs: Vec<(usize, usize)>,
+    /// The ranges of `r` that [`RhsWorkspace::clear_rhs_gained`] zeroes: the columns a
+    /// substitution's destination gains beyond its graph factor's declared ones (none without
+    /// a pattern).
+    gained_runs: Vec<(usize, usize)>,
+    /// The graph factors' declared entries exactly, as ranges of `r` (everything without a
+    /// pattern): what a caller of [`RhsWorkspace::clear_rhs_gained`] overwrites.
+    declared_runs: Vec<(usize, usize)>,
     /// Per conditional: whether back-substitution computes its rows (the rows the caller
     /// reads, [`Plan::set_rhs_solution_rows`], and their parents'; all of them by default).
     needed: Vec<bool>,
@@ -299,6 +306,22 @@ impl RhsWorkspace {
             self.r[lo..hi].fill(0.0);
         }
     }
+    /// For a caller that writes *every* entry of the declared pattern before each solve
+    /// (assigning, not adding): zeroes only what a solve leaves behind outside that pattern,
+    /// the columns a substitution's destination gains beyond its source's (the destination
+    /// lives in its source's block). Use it instead of [`RhsWorkspace::clear_rhs`]; the
+    /// declared entries hold a solve's intermediate values until the caller overwrites them.
+    /// Debug builds set the declared entries to NaN, so that one the caller misses shows in
+    /// the solution.
+    pub fn clear_rhs_gained(&mut self) {
+        for &(lo, hi) in &self.gained_runs {
+            self.r[lo..hi].fill(0.0);
+        }
+        #[cfg(debug_assertions)]
+        for &(lo, hi) in &self.declared_runs {
+            self.r[lo..hi].fill(f64::NAN);
+        }
+    }
     /// The solution `X`, row-major `solution_len × k`: row `s` (a scalar of the flat solution,
     /// see [`crate::Graph::var_offset`]) holds its `k` columns at `s·k ..`.
     pub fn solution(&self) -> &[f64] {
@@ -396,6 +419,8 @@ impl Plan {
             br_off: Vec::new(),
             c_at,
             clear_runs: vec![(0, original_len)],
+            gained_runs: Vec::new(),
+            declared_runs: vec![(0, original_len)],
             needed: vec![true; self.conditionals.len()],
             need_cols: None,
             sparse: false,
@@ -526,25 +551,15 @@ impl Plan {
                 union(&mut block_cols[f], mg);
             }
         }
-        let (block_runs, block_runs_off) = to_runs(&block_cols);
-        rws.clear_runs.clear();
-        for f in 0..originals {
-            let rows = self.factors[f].rows;
-            for i in 0..rows {
-                for &(lo, hi) in runs_of(&block_runs, &block_runs_off, f) {
-                    let (lo, hi) = (
-                        rws.factor_off[f] + i * k + lo as usize,
-                        rws.factor_off[f] + i * k + hi as usize,
-                    );
-                    // Short gaps are cleared too (zeroing columns outside the pattern is
-                    // harmless): fewer, longer ranges.
-                    match rws.clear_runs.last_mut() {
-                        Some(last) if last.1 + 4 >= lo => last.1 = hi,
-                        _ => rws.clear_runs.push((lo, hi)),
-                    }
-                }
-            }
-        }
+        rws.clear_runs = self.flat_runs(rws, &block_cols, 4);
+        // The columns gained beyond the declared ones, and the declared ones exactly.
+        let gained: Vec<Vec<bool>> = block_cols
+            .iter()
+            .zip(nonzero)
+            .map(|(b, d)| b.iter().zip(d).map(|(&b, &d)| b && !d).collect())
+            .collect();
+        rws.gained_runs = self.flat_runs(rws, &gained, 4);
+        rws.declared_runs = self.flat_runs(rws, nonzero, 0);
         // Blocks are zero outside their columns from here on (see `solve_rhs_into`).
         rws.r.fill(0.0);
         rws.x.fill(0.0);
@@ -553,6 +568,27 @@ impl Plan {
             fp.set_rhs_sparsity(fr, nonzero)?;
         }
         Ok(())
+    }
+
+    /// The ranges of `r` of the columns `cols[f]` of every row of each graph factor `f`, ranges
+    /// less than `gap` apart merged (for clearing: zeroing columns outside a pattern is
+    /// harmless, and fewer, longer ranges are cheaper).
+    fn flat_runs(&self, rws: &RhsWorkspace, cols: &[Vec<bool>], gap: usize) -> Vec<(usize, usize)> {
+        let (runs, runs_off) = to_runs(cols);
+        let mut flat: Vec<(usize, usize)> = Vec::new();
+        for (f, fi) in self.factors.iter().enumerate().take(cols.len()) {
+            for i in 0..fi.rows {
+                for &(lo, hi) in runs_of(&runs, &runs_off, f) {
+                    let at = rws.factor_off[f] + i * rws.k;
+                    let (lo, hi) = (at + lo as usize, at + hi as usize);
+                    match flat.last_mut() {
+                        Some(last) if last.1 + gap >= lo => last.1 = hi,
+                        _ => flat.push((lo, hi)),
+                    }
+                }
+            }
+        }
+        flat
     }
 
     /// The columns of every conditional's solution rows `X` (slots `nf + nc + s` of `masks`,

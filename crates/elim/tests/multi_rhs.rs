@@ -30,10 +30,21 @@ fn spec(rng: &mut Rng) -> Spec {
 
 /// Clears `rws` and writes `scale · rhs` into the graph factors' blocks: with a pattern, its
 /// entries only (as the callers of a sparse workspace write them), the others keeping what the
-/// last solve left there.
-fn write_rhs(rws: &mut RhsWorkspace, rhs: &[Vec<f64>], pattern: Option<&[Vec<bool>]>, scale: f64) {
+/// last solve left there. Every entry of the pattern is assigned, so that `gained_only` may
+/// clear what a solve leaves outside it only (`clear_rhs_gained`).
+fn write_rhs(
+    rws: &mut RhsWorkspace,
+    rhs: &[Vec<f64>],
+    pattern: Option<&[Vec<bool>]>,
+    scale: f64,
+    gained_only: bool,
+) {
     let k = rws.cols();
-    rws.clear_rhs();
+    if gained_only {
+        rws.clear_rhs_gained();
+    } else {
+        rws.clear_rhs();
+    }
     for (f, r) in rhs.iter().enumerate() {
         let block = rws.rhs_mut(FactorId(f));
         for (i, (x, &y)) in block.iter_mut().zip(r).enumerate() {
@@ -114,16 +125,23 @@ fn sparse_and_dense_replays_match_dense_lu() {
             let mut dense_rws = plan.new_rhs_workspace(k);
             let mut sparse_rws = plan.new_rhs_workspace(k);
             plan.set_rhs_sparsity(&mut sparse_rws, &pattern).unwrap();
+            let mut overwrite_rws = sparse_rws.clone();
             // Twice: the second solve must not see the first one's values. The sparse
-            // workspace gets the pattern's entries only (as its callers write them): the
-            // others hold what the first solve left there, which the replay must never read.
+            // workspaces get the pattern's entries only (as their callers write them): the
+            // others hold what the first solve left there, which the replay must never read;
+            // the third clears only what a solve leaves outside the pattern.
             for round in 0..2 {
-                for (sparse, rws) in [(false, &mut dense_rws), (true, &mut sparse_rws)] {
+                for (sparse, gained, rws) in [
+                    (false, false, &mut dense_rws),
+                    (true, false, &mut sparse_rws),
+                    (true, true, &mut overwrite_rws),
+                ] {
                     write_rhs(
                         rws,
                         &rhs,
                         sparse.then_some(&pattern[..]),
                         1.0 + round as f64,
+                        gained,
                     );
                     plan.solve_rhs_into(&values, &ws, rws).unwrap();
                     let x = rws.solution();
@@ -151,7 +169,7 @@ fn sparse_and_dense_replays_match_dense_lu() {
             assert!(plan
                 .set_rhs_solution_rows(&mut sparse_rws, &read[1..])
                 .is_err());
-            write_rhs(&mut sparse_rws, &rhs, Some(&pattern[..]), 1.0);
+            write_rhs(&mut sparse_rws, &rhs, Some(&pattern[..]), 1.0, false);
             plan.solve_rhs_into(&values, &ws, &mut sparse_rws).unwrap();
             let x = sparse_rws.solution();
             for (c, e) in expected.iter().enumerate() {
@@ -188,6 +206,7 @@ fn sparse_and_dense_replays_match_dense_lu() {
                         &rhs,
                         sparse.then_some(&pattern[..]),
                         1.0 + round as f64,
+                        round == 1,
                     );
                     plan.solve_rhs_into(&values, &ws, rws).unwrap();
                     let x = rws.solution();

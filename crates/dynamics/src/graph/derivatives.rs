@@ -87,7 +87,7 @@ mod min_norm_tests;
 mod pair;
 mod quad;
 
-use fill::{FillScratch, PatternSink};
+use fill::{Assign, FillScratch, PatternSink};
 
 /// The Jacobians of one solve: row `i` is the solved value of entry `i` of `q̇` in `info` order
 /// (τ_i where q̈_i is known, q̈_i where τ_i is known), column `j` the input of entry `j`; `nv × nv`
@@ -244,6 +244,21 @@ impl DynamicsPlan {
     /// carries the known columns of its ancestors only, not those of its subtree),
     /// `Some(false)` those with `j ≥ i` (forward: `V̇_i` carries those of its subtree and
     /// later joints only), `None` not symmetric (every entry computed).
+    /// Whether the fill writes every entry of its pattern exactly once, so that it assigns
+    /// instead of adding and only what a replay leaves outside the pattern is cleared
+    /// ([`fgdyn_elim::RhsWorkspace::clear_rhs_gained`]): trees with a fixed base, where the
+    /// argument below holds (the root's fill and the closures' terms keep adding, after the
+    /// clearing of the whole pattern). On such a tree each
+    /// (joint, subtree body) pair is visited once (`walks_visit_every_subtree_body_once…`) and
+    /// writes its own columns of that body's (5) and (6); the `Adᵀ` term of joint `j` is the
+    /// only write to the `q_j` column of its parent's (6) (the parent is not in `j`'s subtree),
+    /// and the known column of `j` is written once. Debug builds poison the pattern before each
+    /// fill (NaN), so that a missed entry shows in every derivative test.
+    pub(super) fn fill_assigns(&self) -> bool {
+        let g = &self.graph;
+        g.base.is_none() && g.loops.is_empty() && !self.needs_kkt()
+    }
+
     fn mirrored_known(&self) -> Option<bool> {
         let g = &self.graph;
         let joints = &g.problem.joints;
@@ -358,8 +373,13 @@ impl DynamicsPlan {
         let sc = &mut dws.sc;
         self.prepare_fill(sc, &dws.ws, &input.qd[ov..], out, &vdot_root);
         let rws = &mut dws.rhs;
-        rws.clear_rhs();
-        self.fill_rhs(sc, &dws.ws, out, base.as_ref(), rws);
+        if self.fill_assigns() {
+            rws.clear_rhs_gained();
+            self.fill_rhs(sc, &dws.ws, out, base.as_ref(), &mut Assign(rws));
+        } else {
+            rws.clear_rhs();
+            self.fill_rhs(sc, &dws.ws, out, base.as_ref(), rws);
+        }
         if !g.loops.is_empty() {
             self.add_closure_rhs(dws, input, out)?;
         }

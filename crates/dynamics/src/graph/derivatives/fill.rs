@@ -56,53 +56,101 @@ pub(super) trait RhsSink {
 }
 
 impl RhsSink for RhsWorkspace {
-    // The block of a factor is row-major `rows × k`: `add` and `add_lanes` check the columns
-    // and the block's length (`6 k`) once and write the six rows by offset (no check per row,
-    // no division as in `chunks_exact`). Writes outside the block are dropped, as for every
-    // sink (the pattern never has them).
     #[inline(always)]
     fn add(&mut self, f: FactorId, c: usize, v: &Twist) {
-        let k = self.cols();
-        let block = self.rhs_mut(f);
-        // One check for the six rows (a 6-row block is `6 k` long).
-        let Some(len) = k.checked_mul(6) else {
-            return;
-        };
-        if c >= k || block.len() < len {
-            return;
-        }
-        let base = block.as_mut_ptr();
-        for (r, x) in v.as_slice().iter().enumerate() {
-            // SAFETY: row r's entry c is r k + c < 5 k + k = 6 k ≤ block.len() (r < 6 and
-            // c < k, both checked just above, 6 k without overflow): it lies in `block`, which
-            // is borrowed mutably here.
-            unsafe { *base.add(r * k + c) += x };
-        }
+        write6::<false>(self, f, c, v);
     }
     #[inline(always)]
     fn add_lanes<L: Lane, K: Mac<L>>(&mut self, m: K, f: FactorId, c: usize, v: &Lanes6<L>) {
-        let k = self.cols();
-        let block = self.rhs_mut(f);
-        // One check for the six rows (a 6-row block is `6 k` long).
-        let Some(len) = k.checked_mul(6) else {
-            return;
-        };
-        if k < L::WIDTH || c > k - L::WIDTH || block.len() < len {
-            return;
-        }
-        let base = block.as_mut_ptr();
-        for (r, x) in v.iter().enumerate() {
-            // SAFETY: row r's entries c .. c + W (W = L::WIDTH) are r k + c .. r k + c + W − 1
-            // ≤ 5 k + k − 1 < 6 k ≤ block.len() (r < 6 and c + W ≤ k, both checked just above,
-            // 6 k without overflow), so they lie in `block`, which is borrowed mutably here.
-            unsafe { m.add_to(base.add(r * k + c), *x) };
-        }
+        write_lanes::<false, L, K>(self, m, f, c, v);
     }
     #[inline(always)]
     fn set(&mut self, f: FactorId, c: usize, v: f64) {
         if let Some(e) = self.rhs_mut(f).get_mut(c) {
             *e = v;
         }
+    }
+}
+
+/// The right-hand sides of a fill that writes every entry of its pattern exactly once
+/// ([`DynamicsPlan::fill_assigns`]): each `add` assigns, after
+/// [`RhsWorkspace::clear_rhs_gained`] instead of a clearing of the whole pattern.
+pub(super) struct Assign<'a>(pub(super) &'a mut RhsWorkspace);
+
+impl RhsSink for Assign<'_> {
+    #[inline(always)]
+    fn add(&mut self, f: FactorId, c: usize, v: &Twist) {
+        write6::<true>(self.0, f, c, v);
+    }
+    #[inline(always)]
+    fn add_lanes<L: Lane, K: Mac<L>>(&mut self, m: K, f: FactorId, c: usize, v: &Lanes6<L>) {
+        write_lanes::<true, L, K>(self.0, m, f, c, v);
+    }
+    #[inline(always)]
+    fn set(&mut self, f: FactorId, c: usize, v: f64) {
+        self.0.set(f, c, v);
+    }
+}
+
+// The block of a factor is row-major `rows × k`: the writes check the columns and the block's
+// length (`6 k`) once and write the six rows by offset (no check per row, no division as in
+// `chunks_exact`). Writes outside the block are dropped, as for every sink (the pattern never
+// has them). `ASSIGN`: `=`, else `+=`.
+
+/// Column `c` of a 6-row factor, from `v`.
+#[inline(always)]
+fn write6<const ASSIGN: bool>(rws: &mut RhsWorkspace, f: FactorId, c: usize, v: &Twist) {
+    let k = rws.cols();
+    let block = rws.rhs_mut(f);
+    // One check for the six rows (a 6-row block is `6 k` long).
+    let Some(len) = k.checked_mul(6) else {
+        return;
+    };
+    if c >= k || block.len() < len {
+        return;
+    }
+    let base = block.as_mut_ptr();
+    for (r, x) in v.as_slice().iter().enumerate() {
+        // SAFETY: row r's entry c is r k + c < 5 k + k = 6 k ≤ block.len() (r < 6 and
+        // c < k, both checked just above, 6 k without overflow): it lies in `block`, which
+        // is borrowed mutably here.
+        unsafe {
+            let e = base.add(r * k + c);
+            *e = if ASSIGN { *x } else { *e + x };
+        }
+    }
+}
+
+/// Columns `c .. c + L::WIDTH` of a 6-row factor, from the lanes of `v`.
+#[inline(always)]
+fn write_lanes<const ASSIGN: bool, L: Lane, K: Mac<L>>(
+    rws: &mut RhsWorkspace,
+    m: K,
+    f: FactorId,
+    c: usize,
+    v: &Lanes6<L>,
+) {
+    let k = rws.cols();
+    let block = rws.rhs_mut(f);
+    // One check for the six rows (a 6-row block is `6 k` long).
+    let Some(len) = k.checked_mul(6) else {
+        return;
+    };
+    if k < L::WIDTH || c > k - L::WIDTH || block.len() < len {
+        return;
+    }
+    let base = block.as_mut_ptr();
+    for (r, x) in v.iter().enumerate() {
+        // SAFETY: row r's entries c .. c + W (W = L::WIDTH) are r k + c .. r k + c + W − 1
+        // ≤ 5 k + k − 1 < 6 k ≤ block.len() (r < 6 and c + W ≤ k, both checked just above,
+        // 6 k without overflow), so they lie in `block`, which is borrowed mutably here.
+        unsafe {
+            if ASSIGN {
+                m.store_to(base.add(r * k + c), *x)
+            } else {
+                m.add_to(base.add(r * k + c), *x)
+            }
+        };
     }
 }
 

@@ -101,6 +101,14 @@ mod lane {
             let sum = _mm_add_pd(_mm_loadu_pd(p), self.0);
             _mm_storeu_pd(p, sum);
         }
+        /// Writes the lanes to `p[0]`, `p[1]`.
+        ///
+        /// # Safety
+        /// `p` and `p + 1` must be valid for writes (no alignment needed).
+        #[inline(always)]
+        pub(crate) unsafe fn store_to(self, p: *mut f64) {
+            _mm_storeu_pd(p, self.0);
+        }
         #[inline(always)]
         pub(crate) fn high_to_low(self) -> Pair {
             unsafe { Pair(_mm_unpackhi_pd(self.0, _mm_setzero_pd())) }
@@ -146,6 +154,11 @@ mod lane {
         unsafe fn add_to(self, p: *mut f64, x: Pair) {
             // SAFETY: the caller's (p, p + 1 valid).
             unsafe { x.add_to(p) }
+        }
+        #[inline(always)]
+        unsafe fn store_to(self, p: *mut f64, x: Pair) {
+            // SAFETY: the caller's (p, p + 1 valid).
+            unsafe { x.store_to(p) }
         }
         #[inline(always)]
         fn mul_add(self, a: Pair, b: Pair, c: Pair) -> Pair {
@@ -207,6 +220,17 @@ mod lane {
                 *p.add(1) += self.0[1];
             }
         }
+        /// Writes the lanes to `p[0]`, `p[1]`.
+        ///
+        /// # Safety
+        /// `p` and `p + 1` must be valid for writes.
+        #[inline(always)]
+        pub(crate) unsafe fn store_to(self, p: *mut f64) {
+            unsafe {
+                *p = self.0[0];
+                *p.add(1) = self.0[1];
+            }
+        }
         #[inline(always)]
         pub(crate) fn high_to_low(self) -> Pair {
             Pair([self.0[1], 0.0])
@@ -261,6 +285,11 @@ pub(super) trait Mac<L: Lane>: Copy {
     /// # Safety
     /// `p .. p + L::WIDTH` must be valid for reads and writes (no alignment needed).
     unsafe fn add_to(self, p: *mut f64, x: L);
+    /// Writes lane `e` of `x` to `p[e]`, `e < L::WIDTH`.
+    ///
+    /// # Safety
+    /// `p .. p + L::WIDTH` must be valid for writes (no alignment needed).
+    unsafe fn store_to(self, p: *mut f64, x: L);
     /// `a b + c`.
     fn mul_add(self, a: L, b: L, c: L) -> L;
     /// `a b − c`.
@@ -276,6 +305,9 @@ pub(super) trait Plain: Lane {
     /// # Safety
     /// As [`Mac::add_to`].
     unsafe fn add_to(self, p: *mut f64);
+    /// # Safety
+    /// As [`Mac::store_to`].
+    unsafe fn store_to(self, p: *mut f64);
 }
 
 impl Plain for Pair {
@@ -287,6 +319,11 @@ impl Plain for Pair {
     unsafe fn add_to(self, p: *mut f64) {
         // SAFETY: the caller's (p, p + 1 valid).
         unsafe { Pair::add_to(self, p) }
+    }
+    #[inline(always)]
+    unsafe fn store_to(self, p: *mut f64) {
+        // SAFETY: the caller's (p, p + 1 valid).
+        unsafe { Pair::store_to(self, p) }
     }
 }
 
@@ -303,6 +340,11 @@ impl<L: Plain> Mac<L> for Separate {
     unsafe fn add_to(self, p: *mut f64, x: L) {
         // SAFETY: the caller's (p .. p + WIDTH valid).
         unsafe { x.add_to(p) }
+    }
+    #[inline(always)]
+    unsafe fn store_to(self, p: *mut f64, x: L) {
+        // SAFETY: the caller's (p .. p + WIDTH valid).
+        unsafe { x.store_to(p) }
     }
     #[inline(always)]
     fn mul_add(self, a: L, b: L, c: L) -> L {

@@ -52,6 +52,14 @@ impl Plain for PairPair {
             self.0[1].add_to(p.add(2));
         }
     }
+    #[inline(always)]
+    unsafe fn store_to(self, p: *mut f64) {
+        // SAFETY: the caller's (p .. p + 4 valid), so p, p + 1 and p + 2, p + 3 are.
+        unsafe {
+            self.0[0].store_to(p);
+            self.0[1].store_to(p.add(2));
+        }
+    }
 }
 
 impl Wide for Separate {
@@ -112,6 +120,11 @@ mod avx {
         unsafe fn add_to(self, p: *mut f64, x: Quad) {
             // SAFETY: the caller's (p .. p + 4 valid; unaligned loads and stores).
             unsafe { _mm256_storeu_pd(p, _mm256_add_pd(_mm256_loadu_pd(p), x.0)) }
+        }
+        #[inline(always)]
+        unsafe fn store_to(self, p: *mut f64, x: Quad) {
+            // SAFETY: the caller's (p .. p + 4 valid; an unaligned store).
+            unsafe { _mm256_storeu_pd(p, x.0) }
         }
         #[inline(always)]
         fn mul_add(self, a: Quad, b: Quad, c: Quad) -> Quad {
