@@ -140,6 +140,9 @@ pub struct DerivativeWorkspace {
     rhs: RhsWorkspace,
     sc: FillScratch,
     closures: closures::ClosureWorkspace,
+    /// The fill assigns its pattern (`DynamicsPlan::fill_assigns`, and no entry written twice
+    /// when the pattern was recorded).
+    assigns: bool,
 }
 
 /// The floating base's state in the fill: its layout, `V_0`, `V̇_0` and `γ_0`.
@@ -210,6 +213,7 @@ impl DynamicsPlan {
             rhs: self.plan.new_rhs_workspace(3 * nv),
             sc: FillScratch::new(&parents, self.graph.base.is_some()),
             closures: closures::ClosureWorkspace::default(),
+            assigns: false,
         };
         // The closure buffers, sized once here (a call allocates nothing).
         self.shape_closure_workspace(&mut dws);
@@ -220,13 +224,14 @@ impl DynamicsPlan {
             .base
             .as_ref()
             .map(|b| (b, Twist::zeros(), Twist::zeros(), Twist::zeros()));
-        let mut pattern = PatternSink {
-            written: vec![vec![false; 3 * nv]; self.graph.graph.num_factors()],
-        };
+        let mut pattern = PatternSink::new(self.graph.graph.num_factors(), 3 * nv);
         // The minimum-norm problems solve their own dense system (`min_norm.rs`), which reads
         // every column of the right-hand sides: no pattern for them.
         if self.check_derivative_problem().is_ok() && !self.needs_kkt() {
             self.fill_rhs(&mut dws.sc, &dws.ws, &out, base.as_ref(), &mut pattern);
+            // The structural argument of `fill_assigns`, checked on the fill itself: an entry
+            // written twice keeps the fill adding.
+            dws.assigns = self.fill_assigns() && !pattern.rewritten;
             self.closure_pattern(&mut pattern.written);
             // Same plan, same graph: the shapes agree.
             let _ = self.plan.set_rhs_sparsity(&mut dws.rhs, &pattern.written);
@@ -237,13 +242,6 @@ impl DynamicsPlan {
         dws
     }
 
-    /// Whether the Jacobian with respect to the known values is symmetric — the inertia `M`
-    /// of a tree's inverse dynamics (every q̈ given), `M⁻¹` of its forward dynamics (every τ
-    /// given), a fixed base and no loops — and so computed on one triangle and mirrored:
-    /// `Some(true)` the entries `(i, j)` with `j ≤ i` (inverse dynamics: a wrench `F_i` then
-    /// carries the known columns of its ancestors only, not those of its subtree),
-    /// `Some(false)` those with `j ≥ i` (forward: `V̇_i` carries those of its subtree and
-    /// later joints only), `None` not symmetric (every entry computed).
     /// Whether the fill writes every entry of its pattern exactly once, so that it assigns
     /// instead of adding and only what a replay leaves outside the pattern is cleared
     /// ([`fgdyn_elim::RhsWorkspace::clear_rhs_gained`]): trees with a fixed base, where the
@@ -252,13 +250,22 @@ impl DynamicsPlan {
     /// (joint, subtree body) pair is visited once (`walks_visit_every_subtree_body_once…`) and
     /// writes its own columns of that body's (5) and (6); the `Adᵀ` term of joint `j` is the
     /// only write to the `q_j` column of its parent's (6) (the parent is not in `j`'s subtree),
-    /// and the known column of `j` is written once. Debug builds poison the pattern before each
-    /// fill (NaN), so that a missed entry shows in every derivative test.
+    /// and the known column of `j` is written once. The workspace checks the "once" on the fill
+    /// itself when it records the pattern (`PatternSink::rewritten`: an entry written twice keeps
+    /// the fill adding), and debug builds poison the pattern before each fill (NaN), so that a
+    /// missed entry shows in every derivative test.
     pub(super) fn fill_assigns(&self) -> bool {
         let g = &self.graph;
         g.base.is_none() && g.loops.is_empty() && !self.needs_kkt()
     }
 
+    /// Whether the Jacobian with respect to the known values is symmetric — the inertia `M`
+    /// of a tree's inverse dynamics (every q̈ given), `M⁻¹` of its forward dynamics (every τ
+    /// given), a fixed base and no loops — and so computed on one triangle and mirrored:
+    /// `Some(true)` the entries `(i, j)` with `j ≤ i` (inverse dynamics: a wrench `F_i` then
+    /// carries the known columns of its ancestors only, not those of its subtree),
+    /// `Some(false)` those with `j ≥ i` (forward: `V̇_i` carries those of its subtree and
+    /// later joints only), `None` not symmetric (every entry computed).
     fn mirrored_known(&self) -> Option<bool> {
         let g = &self.graph;
         let joints = &g.problem.joints;
@@ -373,7 +380,7 @@ impl DynamicsPlan {
         let sc = &mut dws.sc;
         self.prepare_fill(sc, &dws.ws, &input.qd[ov..], out, &vdot_root);
         let rws = &mut dws.rhs;
-        if self.fill_assigns() {
+        if dws.assigns {
             rws.clear_rhs_gained();
             self.fill_rhs(sc, &dws.ws, out, base.as_ref(), &mut Assign(rws));
         } else {
@@ -504,4 +511,47 @@ fn screw_axis(f: &FillJoint) -> Twist {
 #[inline(always)]
 fn gravity_twist(g: &Vec3) -> Twist {
     Twist::new(0.0, 0.0, 0.0, g.x, g.y, g.z)
+}
+
+#[cfg(test)]
+mod assign_tests {
+    use crate::{DynamicsGraph, Known, Ordering};
+    use fgdyn_model::Robot;
+    use fgdyn_testdata::reference_dir;
+
+    /// The fill assigns — the structural rule `fill_assigns` and, recorded with the pattern,
+    /// no entry written twice — on fixed-base trees (UR5, Panda and the branching Talos;
+    /// inverse, forward and hybrid; every named ordering), and keeps adding on a floating base.
+    #[test]
+    fn the_fill_assigns_on_fixed_base_trees_and_adds_on_a_floating_base() {
+        let models = reference_dir().join("models");
+        for (name, floating) in [
+            ("ur5.urdf", false),
+            ("panda.urdf", false),
+            ("talos_reduced.urdf", false),
+            ("solo12.urdf", true),
+        ] {
+            let mut robot = Robot::from_urdf_file(models.join(name)).unwrap();
+            if floating {
+                robot = robot.with_floating_base();
+            }
+            let entries = robot.dof() + usize::from(floating);
+            let hybrid: Vec<Known> = (0..entries)
+                .map(|i| if i % 2 == 0 { Known::Qdd } else { Known::Tau })
+                .collect();
+            for known in [vec![Known::Qdd; entries], vec![Known::Tau; entries], hybrid] {
+                let mut planned = 0;
+                for ordering in [Ordering::Rnea, Ordering::Aba, Ordering::Crba] {
+                    let Ok(plan) = DynamicsGraph::new(&robot, &known).unwrap().plan(&ordering)
+                    else {
+                        continue;
+                    };
+                    let dws = plan.new_derivative_workspace();
+                    assert_eq!(dws.assigns, !floating, "{name} {}", ordering.name());
+                    planned += 1;
+                }
+                assert!(planned > 0, "{name}: no ordering planned");
+            }
+        }
+    }
 }

@@ -157,11 +157,22 @@ fn write_lanes<const ASSIGN: bool, L: Lane, K: Mac<L>>(
 /// The structural pattern: `written[f][c]` for graph factor `f` and column `c`.
 pub(super) struct PatternSink {
     pub(super) written: Vec<Vec<bool>>,
+    /// Whether some entry was written more than once (a fill that adds to it cannot assign).
+    pub(super) rewritten: bool,
 }
 
 impl PatternSink {
+    /// No entry written yet, `factors × cols`.
+    pub(super) fn new(factors: usize, cols: usize) -> Self {
+        PatternSink {
+            written: vec![vec![false; cols]; factors],
+            rewritten: false,
+        }
+    }
+
     fn mark(&mut self, f: FactorId, c: usize) {
         if let Some(w) = self.written.get_mut(f.0).and_then(|row| row.get_mut(c)) {
+            self.rewritten |= *w;
             *w = true;
         }
     }
