@@ -158,6 +158,32 @@ fn known_cols(mirrored: Option<bool>, i: usize, nv: usize) -> std::ops::Range<us
     }
 }
 
+/// The q and q̇ columns of the solution rows `rows[..]` (a multiple of four; their rows of the
+/// `nv × nv` column-major matrices start at `ov`) from the solution `x` (`k` columns per row, the
+/// q, q̇ pairs first: `column`), four rows at a time, so that each column gets four adjacent
+/// entries.
+fn read_pair_columns4(
+    x: &[f64],
+    k: usize,
+    nv: usize,
+    ov: usize,
+    rows: &[[usize; 3]],
+    dq: &mut [f64],
+    dqd: &mut [f64],
+) {
+    for (g, quad) in rows.chunks_exact(4).enumerate() {
+        let src: [&[f64]; 4] = std::array::from_fn(|t| &x[quad[t][2] * k..][..2 * nv]);
+        let row = ov + 4 * g;
+        for c in 0..nv {
+            let (q, qd) = (&mut dq[c * nv + row..][..4], &mut dqd[c * nv + row..][..4]);
+            for t in 0..4 {
+                q[t] = src[t][2 * c];
+                qd[t] = src[t][2 * c + 1];
+            }
+        }
+    }
+}
+
 /// The column of input `entry` (of q̇, in `info` order, `nv` entries) of one kind (`0` q, `1`
 /// q̇, `2` the known value) in the right-hand-side matrix: the q and q̇ columns of one entry side
 /// by side (`2 entry`, `2 entry + 1`: the fill writes them as pairs), the known values after
@@ -410,12 +436,18 @@ impl DynamicsPlan {
             d.d_solved_d_qd.as_mut_slice(),
             d.d_solved_d_known.as_mut_slice(),
         );
-        let mut put_row = |row: usize, s: usize, known: std::ops::Range<usize>| {
+        // The q and q̇ columns four rows at a time (four adjacent entries of each column).
+        let rows = &self.layout.solution;
+        let quads = rows.len() / 4 * 4;
+        read_pair_columns4(x, k, nv, ov, &rows[..quads], dq, dqd);
+        let mut put_row = |row: usize, s: usize, known: std::ops::Range<usize>, pairs: bool| {
             let src = &x[s * k..(s + 1) * k];
-            let (pairs, known_src) = src.split_at(2 * nv);
-            for (c, qqd) in pairs.chunks_exact(2).enumerate() {
-                dq[c * nv + row] = qqd[0];
-                dqd[c * nv + row] = qqd[1];
+            let (pair_src, known_src) = src.split_at(2 * nv);
+            if pairs {
+                for (c, qqd) in pair_src.chunks_exact(2).enumerate() {
+                    dq[c * nv + row] = qqd[0];
+                    dqd[c * nv + row] = qqd[1];
+                }
             }
             for c in known {
                 // Mirrored: the entry and its transpose (the same value when every entry is
@@ -426,15 +458,15 @@ impl DynamicsPlan {
                 }
             }
         };
-        for (i, &[_, _, s]) in self.layout.solution.iter().enumerate() {
-            put_row(ov + i, s, known_cols(mirrored, ov + i, nv));
+        for (i, &[_, _, s]) in rows.iter().enumerate() {
+            put_row(ov + i, s, known_cols(mirrored, ov + i, nv), i >= quads);
         }
         if let Some((b, ..)) = &base {
             // q̈_root = [v̇; ω̇] of V̇_0 (root τ given) or τ_root = [f; m] of F_0 (root q̈ given).
             let [accel, wrench] = b.solution;
             if let Some(s) = accel.or(wrench) {
                 for r in 0..ROOT_NV {
-                    put_row(r, s + (r + ROOT_NV / 2) % ROOT_NV, 0..nv);
+                    put_row(r, s + (r + ROOT_NV / 2) % ROOT_NV, 0..nv, true);
                 }
             }
         }

@@ -295,9 +295,8 @@ pub(super) fn lu_small(a: &[f64], rows: usize, d: usize) -> Option<([f64; 36], [
 }
 
 /// `C = A_x⁻¹ R` on the columns of the runs, from the factors of [`lu_small`] (`D × D`): `R`
-/// (the pivot's block) and `C` row-major `D × k`; four columns at a time in registers.
-// Rows `i` and `j` of the registers are read together.
-#[allow(clippy::needless_range_loop)]
+/// (the pivot's block) and `C` row-major `D × k`; four columns at a time in registers, the last
+/// 1–3 of a run as a narrower block of fixed width (no copy of variable length).
 #[inline(always)]
 pub(super) fn lu_solve_runs<const D: usize>(
     lu: &[f64; 36],
@@ -307,46 +306,60 @@ pub(super) fn lu_solve_runs<const D: usize>(
     k: usize,
     runs: &[(u32, u32)],
 ) {
-    let solve = |y: &mut [[f64; 4]; D], w: usize| {
-        for i in 1..D {
-            for j in 0..i {
-                let l = lu[i * 6 + j];
-                for t in 0..w {
-                    y[i][t] -= l * y[j][t];
-                }
-            }
-        }
-        for i in (0..D).rev() {
-            for j in i + 1..D {
-                let u = lu[i * 6 + j];
-                for t in 0..w {
-                    y[i][t] -= u * y[j][t];
-                }
-            }
-            let inv = lu[i * 6 + i];
-            for t in 0..w {
-                y[i][t] *= inv;
-            }
-        }
-    };
     for &(lo, hi) in runs {
         let (mut c, hi) = (lo as usize, hi as usize);
-        while c < hi {
-            let w = (hi - c).min(4);
-            let mut y = [[0.0; 4]; D];
-            for (i, row) in y.iter_mut().enumerate() {
-                row[..w].copy_from_slice(&rb[perm[i] * k + c..perm[i] * k + c + w]);
-            }
-            if w == 4 {
-                solve(&mut y, 4);
-            } else {
-                solve(&mut y, w);
-            }
-            for (i, row) in y.iter().enumerate() {
-                cb[i * k + c..i * k + c + w].copy_from_slice(&row[..w]);
-            }
-            c += w;
+        while c + 4 <= hi {
+            lu_solve_cols::<D, 4>(lu, perm, rb, cb, k, c);
+            c += 4;
         }
+        match hi - c {
+            3 => lu_solve_cols::<D, 3>(lu, perm, rb, cb, k, c),
+            2 => lu_solve_cols::<D, 2>(lu, perm, rb, cb, k, c),
+            1 => lu_solve_cols::<D, 1>(lu, perm, rb, cb, k, c),
+            _ => {}
+        }
+    }
+}
+
+/// Columns `c .. c + W` of [`lu_solve_runs`]: `P R` into registers, `L⁻¹`, then `U⁻¹` (the
+/// diagonal of `lu` holds the inverses of `U`'s), stored to `C`.
+// Rows `i` and `j` of the registers are read together.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn lu_solve_cols<const D: usize, const W: usize>(
+    lu: &[f64; 36],
+    perm: &[usize; 6],
+    rb: &[f64],
+    cb: &mut [f64],
+    k: usize,
+    c: usize,
+) {
+    let mut y = [[0.0; W]; D];
+    for (i, row) in y.iter_mut().enumerate() {
+        row.copy_from_slice(&rb[perm[i] * k + c..][..W]);
+    }
+    for i in 1..D {
+        for j in 0..i {
+            let l = lu[i * 6 + j];
+            for t in 0..W {
+                y[i][t] -= l * y[j][t];
+            }
+        }
+    }
+    for i in (0..D).rev() {
+        for j in i + 1..D {
+            let u = lu[i * 6 + j];
+            for t in 0..W {
+                y[i][t] -= u * y[j][t];
+            }
+        }
+        let inv = lu[i * 6 + i];
+        for t in 0..W {
+            y[i][t] *= inv;
+        }
+    }
+    for (i, row) in y.iter().enumerate() {
+        cb[i * k + c..][..W].copy_from_slice(row);
     }
 }
 
