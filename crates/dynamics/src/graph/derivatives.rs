@@ -281,6 +281,12 @@ impl DynamicsPlan {
     /// the fill adding), and debug builds poison the pattern before each fill (NaN), so that a
     /// missed entry shows in every derivative test.
     pub(super) fn fill_assigns(&self) -> bool {
+        self.fixed_base_tree()
+    }
+
+    /// A tree with a fixed base, no loops and no KKT step (`needs_kkt`): where the fill assigns
+    /// (`fill_assigns`) and the known block is symmetric (`mirrored_known`).
+    fn fixed_base_tree(&self) -> bool {
         let g = &self.graph;
         g.base.is_none() && g.loops.is_empty() && !self.needs_kkt()
     }
@@ -293,9 +299,8 @@ impl DynamicsPlan {
     /// `Some(false)` those with `j ≥ i` (forward: `V̇_i` carries those of its subtree and
     /// later joints only), `None` not symmetric (every entry computed).
     fn mirrored_known(&self) -> Option<bool> {
-        let g = &self.graph;
-        let joints = &g.problem.joints;
-        if g.base.is_some() || !g.loops.is_empty() || self.needs_kkt() {
+        let joints = &self.graph.problem.joints;
+        if !self.fixed_base_tree() {
             return None;
         }
         if joints.iter().all(|j| j.qdd_known() && !j.tau_known()) {
