@@ -130,7 +130,22 @@ unsafe fn gemm6<const K: usize, const N: usize>(g: GemmArgs) {
     }
 }
 
-/// `C = C_old + α a B` (a: 1×6, B: 6×N; `c_old` may be null).
+/// The two partial sums `[Σ_{t even} a_t b_t, Σ_{t odd} a_t b_t]` of a 6-vector dot product,
+/// `a` in registers (rows 0..4 and 4..6), `b` at `bp`: the halves of one [`dot6`], before its
+/// last addition.
+///
+/// # Safety
+/// The CPU supports AVX2 and FMA (the caller is compiled for them after `simd::level`), and `bp`
+/// is valid for 6 values.
+#[inline(always)]
+unsafe fn dot6_halves(alo: __m256d, ahi: __m128d, bp: *const f64) -> __m128d {
+    let p = _mm256_mul_pd(alo, _mm256_loadu_pd(bp));
+    let s = _mm_add_pd(_mm256_castpd256_pd128(p), _mm256_extractf128_pd::<1>(p));
+    _mm_fmadd_pd(ahi, _mm_loadu_pd(bp.add(4)), s)
+}
+
+/// `C = C_old + α a B` (a: 1×6, B: 6×N; `c_old` may be null): two columns at a time, their
+/// dot products' last additions in one horizontal add, `a` loaded once.
 ///
 /// # Safety
 /// The CPU supports AVX2 and FMA (the caller is compiled for them after `simd::level`), and every
@@ -147,7 +162,23 @@ unsafe fn gemm1x6<const N: usize>(g: GemmArgs) {
         c_old,
         c,
     } = g;
-    for j in 0..N {
+    let (alo, ahi) = (_mm256_loadu_pd(a), _mm_loadu_pd(a.add(4)));
+    let al = _mm_set1_pd(alpha);
+    let mut j = 0;
+    while j + 2 <= N {
+        let s = _mm_hadd_pd(
+            dot6_halves(alo, ahi, b.add(6 * j)),
+            dot6_halves(alo, ahi, b.add(6 * j + 6)),
+        );
+        let s = if c_old.is_null() {
+            _mm_mul_pd(al, s)
+        } else {
+            _mm_fmadd_pd(al, s, _mm_loadu_pd(c_old.add(j)))
+        };
+        _mm_storeu_pd(c.add(j), s);
+        j += 2;
+    }
+    if j < N {
         let s = alpha * dot6(a, b.add(6 * j));
         *c.add(j) = if c_old.is_null() {
             s
