@@ -143,6 +143,12 @@ pub struct DerivativeWorkspace {
     /// The fill assigns its pattern (`DynamicsPlan::fill_assigns`, and no entry written twice
     /// when the pattern was recorded).
     assigns: bool,
+    /// The plan's structural answers, once: `check_derivative_problem` passed, `needs_kkt`,
+    /// `mirrored_known`, and whether a closure constrains q (`closures::constrains_q`).
+    problem_ok: bool,
+    kkt: bool,
+    mirrored: Option<bool>,
+    q_closures: bool,
 }
 
 /// The floating base's state in the fill: its layout, `V_0`, `V̇_0` and `γ_0`.
@@ -240,6 +246,10 @@ impl DynamicsPlan {
             sc: FillScratch::new(&parents, self.graph.base.is_some()),
             closures: closures::ClosureWorkspace::default(),
             assigns: false,
+            problem_ok: self.check_derivative_problem().is_ok(),
+            kkt: self.needs_kkt(),
+            mirrored: self.mirrored_known(),
+            q_closures: self.graph.loops.iter().any(closures::constrains_q),
         };
         // The closure buffers, sized once here (a call allocates nothing).
         self.shape_closure_workspace(&mut dws);
@@ -380,8 +390,12 @@ impl DynamicsPlan {
         d: &mut Derivatives,
     ) -> Result<(), DynamicsError> {
         let g = &self.graph;
-        self.check_derivative_problem()?;
+        if !dws.problem_ok {
+            self.check_derivative_problem()?;
+        }
+        // Rejects a workspace of another plan (whose structural answers are not ours).
         self.solve_into(&mut dws.ws, input, out)?;
+        let (kkt, mirrored, q_closures) = (dws.kkt, dws.mirrored, dws.q_closures);
         let robot = &g.robot;
         let nv = robot.nv();
         let ov = if g.base.is_some() { ROOT_NV } else { 0 };
@@ -421,7 +435,7 @@ impl DynamicsPlan {
         if !g.loops.is_empty() {
             self.add_closure_rhs(dws, input, out)?;
         }
-        let x = if self.needs_kkt() {
+        let x = if kkt {
             // Redundant actuation, surplus given accelerations: min_norm.rs.
             self.solve_rhs_kkt(dws, d)?
         } else {
@@ -434,7 +448,6 @@ impl DynamicsPlan {
         self.read_loop_rows(x, d);
         // A symmetric known block is computed on one triangle (`mirrored_known`): row `i`
         // holds the known columns `known_cols(i)`, each written to its transpose too.
-        let mirrored = self.mirrored_known();
         // Column-major `nv × nv`: entry (row, c) at `c·nv + row`.
         let (dq, dqd, dk) = (
             d.d_solved_d_q.as_mut_slice(),
@@ -475,10 +488,10 @@ impl DynamicsPlan {
                 }
             }
         }
-        if self.needs_kkt() {
+        if kkt {
             self.zero_passive_rows(d);
         }
-        if g.loops.iter().any(closures::constrains_q) {
+        if q_closures {
             self.total_loop_derivatives(&mut dws.closures, d)?;
         } else {
             // Every coordinate (no allocation: `Derivatives::new(nv)` holds nv of them).

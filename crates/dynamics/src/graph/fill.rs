@@ -142,6 +142,10 @@ impl DynamicsGraph {
                     expected: n + ov + nl,
                 });
             }
+            // Every entry in range (the ones not given too): nothing to look for per joint.
+            if finite(v) {
+                continue;
+            }
             let root = std::iter::repeat_n(&g.problem.root, ov);
             let modes = root.chain(joints).chain(&g.problem.loops);
             for (j, (x, mode)) in v.iter().zip(modes).enumerate() {
