@@ -263,7 +263,7 @@ impl DynamicsPlan {
         let mut pattern = PatternSink::new(self.graph.graph.num_factors(), 3 * nv);
         // The minimum-norm problems solve their own dense system (`min_norm.rs`), which reads
         // every column of the right-hand sides: no pattern for them.
-        if self.check_derivative_problem().is_ok() && !self.needs_kkt() {
+        if dws.problem_ok && !dws.kkt {
             self.fill_rhs(&mut dws.sc, &dws.ws, &out, base.as_ref(), &mut pattern);
             // The structural argument of `fill_assigns`, checked on the fill itself: an entry
             // written twice keeps the fill adding.
