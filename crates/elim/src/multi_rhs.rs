@@ -17,6 +17,9 @@
 //! * stacked (QR) step with hard rows only: the same Householder QR of `[A_x | R]` again (the
 //!   generic orderings of a floating base take these), `C = R_x⁻¹ (Qᵀ R)[..d]`.
 //!
+//! The target updates and the back-substitution run from flat lists of operations made once
+//! per pattern (`multi_rhs/program.rs`), the steps' own work (LU, QR) from the plan's steps.
+//!
 //! **Column sparsity** ([`Plan::set_rhs_sparsity`]): when the caller knows at plan time which
 //! columns of each factor's right-hand side can be non-zero (a derivative column of `q_j` lives
 //! on the subtree of joint `j`), the pattern is propagated once through the steps (a gathered
@@ -40,6 +43,8 @@
 //! Layout: every right-hand-side block is **row-major** `rows × k` (entry `(i, c)` at `i·k + c`),
 //! so that one row of all `k` columns is contiguous.
 
+mod program;
+use program::FwdKind;
 mod kernels;
 
 use crate::fast::{ReplayLocs, ARENA};
@@ -47,9 +52,7 @@ use crate::graph::FactorId;
 use crate::plan::{NumStep, Plan};
 use crate::solve::Workspace;
 use crate::ElimError;
-use kernels::{
-    axpy_runs, gemm_assign_runs, gemm_sub_runs, lu_small, lu_solve_runs, scale_copy_runs,
-};
+use kernels::{lu_small, lu_solve_runs};
 
 /// Buffers of [`Plan::solve_rhs_into`] for `k` right-hand sides: make one with
 /// [`Plan::new_rhs_workspace`], write the right-hand sides of the graph's factors with
@@ -125,6 +128,13 @@ pub struct RhsWorkspace {
     /// Where the blocks are after the general executor, and after the compiled one.
     locs_general: ReplayLocs,
     locs_compiled: Option<ReplayLocs>,
+    /// The lowered back-substitution (`program.rs`) and its operations' runs.
+    back: Vec<program::BackOp>,
+    back_runs: Vec<(u32, u32)>,
+    /// The lowered elimination pass (`program.rs`): per step its own operation where it computes
+    /// `C`, then one per target; and the operations' runs.
+    fwd: Vec<program::FwdOp>,
+    fwd_runs: Vec<(u32, u32)>,
 }
 
 /// The [`ReplayLocs`] of the general executor's arena.
@@ -283,6 +293,8 @@ impl RhsWorkspace {
             self.br_runs.extend(to_runs(&[cols]).0);
         }
         self.br_off.push(self.br_runs.len());
+        self.lower_back_substitution(plan);
+        self.lower_elimination(plan);
     }
 
     /// The number of right-hand sides.
@@ -426,6 +438,10 @@ impl Plan {
             sparse: false,
             locs_general: general_locs(self),
             locs_compiled: self.fast.as_ref().map(|f| f.replay.clone()),
+            back: Vec::new(),
+            back_runs: Vec::new(),
+            fwd: Vec::new(),
+            fwd_runs: Vec::new(),
         };
         rws.pad_back_substitution(self);
         rws.flops = self.rhs_flops(&rws);
@@ -878,18 +894,18 @@ impl Plan {
         let r = &mut rws.r[..];
         // The plan factors' blocks come first, the conditionals' `C` (and the scratch) after.
         let fac_end = rws.factor_off[nf];
-        for (s, step) in self.steps.iter().enumerate() {
+        for op in &rws.fwd {
+            let s = op.s as usize;
+            if op.kind != FwdKind::Step {
+                program::run_target::<FMA>(op, &rws.fwd_runs, r, a, fa, locs, k);
+                continue;
+            }
+            let step = &self.steps[s];
             let cond = &self.conditionals[s];
             let d = cond.dim;
             let goff = rws.gain_off[s];
-            let (sign, pivot, lu, targets) = match &step.num {
-                NumStep::Subst {
-                    sign,
-                    pivot,
-                    lu,
-                    targets,
-                    ..
-                } => (sign, pivot, lu, targets),
+            let (pivot, lu) = match &step.num {
+                NumStep::Subst { pivot, lu, .. } => (pivot, lu),
                 NumStep::Dense(ds) => {
                     if ds.r_s > 0 || ds.r_h < d {
                         return Err(ElimError::Unsupported(format!(
@@ -912,10 +928,9 @@ impl Plan {
             let poff = rws.block_off[*pivot];
             let c_runs = runs_of(runs, runs_off, nf + s);
             match lu {
-                None => {
-                    // C = σ R_pivot is read in place (`c_at`).
-                    debug_assert_eq!(rws.c_at[s], (poff, *sign));
-                }
+                // A substitution's C = σ R_pivot is read in place (`c_at`): no step operation is
+                // lowered for it.
+                None => {}
                 Some(_) if d <= 6 => {
                     // P A_x = L U in registers, then C = U⁻¹ L⁻¹ P R_pivot on the pivot's runs.
                     let pa = block(a, fa, locs.piv[s]);
@@ -998,96 +1013,12 @@ impl Plan {
                     }
                 }
             }
-            let txs = &locs.tx[locs.tx_off[s]..locs.tx_off[s + 1]];
-            for (t, &tx) in targets.iter().zip(txs) {
-                let rows = self.factors[t.src].rows;
-                // The source's block on the frontal (column-major, `rows × d`).
-                let xa = block(a, fa, tx);
-                // The destination lives in its source's block (`new_rhs_workspace`).
-                let dof = rws.block_off[t.src];
-                debug_assert_eq!(dof, rws.block_off[t.dst]);
-                let (coff, csign) = rws.c_at[s];
-                let (db, cb) = two_blocks(r, dof, rows * k, coff, d * k);
-                // The columns the destination gains (C's that its source lacks) were zeroed
-                // by `clear_rhs` and not written since: updated like the others.
-                target_update::<FMA>(db, xa, cb, csign, t.ax, rows, d, k, c_runs);
-            }
         }
-        // Back-substitution, parents before children: X_x = C − Σ K_p X_p.
-        let x = &mut rws.x[..];
-        for (s, cond) in self.conditionals.iter().enumerate().rev() {
-            if !rws.needed[s] {
-                continue;
-            }
-            let d = cond.dim;
-            let fo = cond.frontal_offset;
-            // X_x = σ C on the (padded) columns of X: C is zero outside its own columns, as every
-            // block of `r` is outside its runs (a substitution's C is its pivot's block). On the
-            // first parent's columns the copy is that parent's product's start (`fuse`).
-            let (coff, csign) = rws.c_at[s];
-            let xs = &mut x[fo * k..];
-            let (cb, xr) = (&r[coff..], runs_of(&rws.br_runs, &rws.br_off, s));
-            match d {
-                6 => scale_copy_runs::<6>(xs, cb, csign, d, k, xr),
-                1 => scale_copy_runs::<1>(xs, cb, csign, d, k, xr),
-                _ => scale_copy_runs::<0>(xs, cb, csign, d, k, xr),
-            }
-            // One block product per parent v: X_x (d × k) −= σ K_v (d × d_v) X_v (d_v × k),
-            // the parent's rows being other (consecutive) rows of X.
-            let (gains, sign) = (&locs.gain[locs.gain_off[s]..], locs.sign[s]);
-            let mut j = 0;
-            for (pi, &v) in cond.parents.iter().enumerate() {
-                let dv = self.var_dims[v.0];
-                let pc = cond.parent_cols[j];
-                let ka = &block(a, fa, gains[j])[..d * dv];
-                // The parent's rows padded: `X_v` is zero outside its runs.
-                let p_runs = runs_of(&rws.bs_runs, &rws.bs_off, rws.row_cond[pc] as usize);
-                let (dst, src) = (fo * k, pc * k);
-                let (xd, xs) = if dst < src {
-                    let (lo, hi) = x.split_at_mut(src);
-                    (&mut lo[dst..dst + d * k], &hi[..dv * k])
-                } else {
-                    let (lo, hi) = x.split_at_mut(dst);
-                    (&mut hi[..d * k], &lo[src..src + dv * k])
-                };
-                if pi == 0 && rws.fuse[s] {
-                    // X_x = σ C − σ K_v X_v on the parent's columns, in one pass.
-                    let bb = &r[coff..];
-                    match (d, dv) {
-                        (6, 6) => {
-                            gemm_assign_runs::<FMA, 6, 6>(xd, bb, csign, sign, ka, xs, k, p_runs)
-                        }
-                        (6, 1) => {
-                            gemm_assign_runs::<FMA, 6, 1>(xd, bb, csign, sign, ka, xs, k, p_runs)
-                        }
-                        (1, 6) => {
-                            gemm_assign_runs::<FMA, 1, 6>(xd, bb, csign, sign, ka, xs, k, p_runs)
-                        }
-                        _ => gemm_assign_runs::<FMA, 1, 1>(xd, bb, csign, sign, ka, xs, k, p_runs),
-                    }
-                    j += dv;
-                    continue;
-                }
-                match (d, dv) {
-                    (6, 6) => gemm_sub_runs::<FMA, 6, 6>(xd, sign, ka, xs, k, p_runs),
-                    (6, 1) => gemm_sub_runs::<FMA, 6, 1>(xd, sign, ka, xs, k, p_runs),
-                    (1, 6) => gemm_sub_runs::<FMA, 1, 6>(xd, sign, ka, xs, k, p_runs),
-                    (1, 1) => gemm_sub_runs::<FMA, 1, 1>(xd, sign, ka, xs, k, p_runs),
-                    _ => {
-                        for l in 0..dv {
-                            for i in 0..d {
-                                let kil = sign * ka[l * d + i];
-                                if kil != 0.0 {
-                                    let xr = &mut xd[i * k..][..k];
-                                    axpy_runs(xr, &xs[l * k..][..k], kil, p_runs);
-                                }
-                            }
-                        }
-                    }
-                }
-                j += dv;
-            }
-        }
+        // Back-substitution, parents before children: X_x = σ C − Σ σ_K K_v X_v, lowered
+        // (`program.rs`). Invariant: `X_x = σ C` on the (padded) columns of X reads zeros outside
+        // C's own columns, as every block of `r` is zero outside its runs (a substitution's C is
+        // its pivot's block); the parents' rows are read padded (`X_v` is zero outside its runs).
+        program::run_back::<FMA>(&rws.back, &rws.back_runs, &mut rws.x, r, a, fa, locs, k);
         Ok(())
     }
 }
@@ -1100,57 +1031,6 @@ struct DenseAt<'a> {
     block_off: &'a [usize],
     runs: &'a [(u32, u32)],
     runs_off: &'a [usize],
-}
-
-/// One target of a substitution or LU step, `R_dst −= A_src,x σ C` on the columns `runs`:
-/// `xa` the source's block on the frontal (column-major `rows × d`), `ax` its sign when it is
-/// `±I`.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn target_update<const FMA: bool>(
-    db: &mut [f64],
-    xa: &[f64],
-    cb: &[f64],
-    sigma: f64,
-    ax: Option<f64>,
-    rows: usize,
-    d: usize,
-    k: usize,
-    runs: &[(u32, u32)],
-) {
-    match ax {
-        Some(sg) => {
-            for i in 0..rows {
-                axpy_runs(&mut db[i * k..][..k], &cb[i * k..][..k], sg * sigma, runs);
-            }
-        }
-        None if (rows, d) == (6, 6) => {
-            gemm_sub_runs::<FMA, 6, 6>(db, sigma, &xa[..36], cb, k, runs);
-        }
-        None if (rows, d) == (1, 6) => {
-            gemm_sub_runs::<FMA, 1, 6>(db, sigma, &xa[..6], cb, k, runs);
-        }
-        None if (rows, d) == (6, 1) => {
-            gemm_sub_runs::<FMA, 6, 1>(db, sigma, &xa[..6], cb, k, runs);
-        }
-        None if (rows, d) == (3, 6) => {
-            gemm_sub_runs::<FMA, 3, 6>(db, sigma, &xa[..18], cb, k, runs);
-        }
-        None if (rows, d) == (6, 3) => {
-            gemm_sub_runs::<FMA, 6, 3>(db, sigma, &xa[..18], cb, k, runs);
-        }
-        None => {
-            for l in 0..d {
-                let cl = &cb[l * k..][..k];
-                for i in 0..rows {
-                    let aij = sigma * xa[l * rows + i];
-                    if aij != 0.0 {
-                        axpy_runs(&mut db[i * k..][..k], cl, aij, runs);
-                    }
-                }
-            }
-        }
-    }
 }
 
 impl Plan {
