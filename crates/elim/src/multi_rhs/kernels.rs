@@ -143,6 +143,7 @@ unsafe fn gemm_chunk<
     const SUB: bool,
     const INIT: bool,
     const W: usize,
+    const Z: u8,
 >(
     db: &mut [f64],
     (ib, isign): (&[f64], f64),
@@ -171,6 +172,9 @@ unsafe fn gemm_chunk<
             *d
         };
         for (l, row) in cr.iter().enumerate() {
+            if zero_in::<Z>(i, l) {
+                continue;
+            }
             let ail = a[l * R + i];
             for t in 0..W {
                 s[t] = if SUB {
@@ -184,10 +188,60 @@ unsafe fn gemm_chunk<
     }
 }
 
-/// `D −= A C` (`SUB`) or `D += A C` on the runs: eight columns at a time in registers (the
-/// `L` rows of `C` loaded once for all `R` rows of `D`, every coefficient broadcast once per
-/// eight columns), then four, then the last 1–3 in a partly filled register. Each `D` entry
-/// accumulates its `L` products in place (the same sums as `axpy_runs` over `l`).
+/// Zero patterns of the blocks of dynamics graphs, in `[ω; v]` halves: none known (`DENSE`);
+/// a 6 × 6 block's upper-right quarter zero (`Ad(T) = [R 0; [p]R R]`, the transport of
+/// twists), its lower-left one (`Ad(T)ᵀ`, of wrenches), or the off-diagonal entries of its
+/// lower-right quarter (a spatial inertia's `m 1`); a 1 × 6 row's second half zero (a revolute
+/// joint's `Sᵀ`) or its first (a prismatic joint's).
+const DENSE: u8 = 0;
+const UPPER_RIGHT_ZERO: u8 = 1;
+const LOWER_LEFT_ZERO: u8 = 2;
+const LOWER_RIGHT_DIAGONAL: u8 = 3;
+const SECOND_HALF_ZERO: u8 = 4;
+const FIRST_HALF_ZERO: u8 = 5;
+
+/// Whether entry `(i, l)` of a block of pattern `Z` is zero (always `false` for `DENSE`).
+#[inline(always)]
+const fn zero_in<const Z: u8>(i: usize, l: usize) -> bool {
+    match Z {
+        UPPER_RIGHT_ZERO => i < 3 && l >= 3,
+        LOWER_LEFT_ZERO => i >= 3 && l < 3,
+        LOWER_RIGHT_DIAGONAL => i >= 3 && l >= 3 && i != l,
+        SECOND_HALF_ZERO => l >= 3,
+        FIRST_HALF_ZERO => l < 3,
+        _ => false,
+    }
+}
+
+/// The pattern of a column-major block (`a[l·R + i]` is entry `(i, l)`) of `R × L` = 6 × 6
+/// or 1 × 6: the first of the patterns of [`zero_in`] whose entries are all `±0` (checked on
+/// the values, each call), else `DENSE`. Skipping such entries adds exactly what their
+/// products would (zero) for finite operands.
+#[inline(always)]
+fn pattern<const R: usize, const L: usize>(a: &[f64]) -> u8 {
+    let zero = |rows: std::ops::Range<usize>, cols: std::ops::Range<usize>, diag: bool| {
+        let mut bits = 0u64;
+        for l in cols {
+            for i in rows.clone() {
+                if !(diag && i == l) {
+                    bits |= a[l * R + i].to_bits() << 1;
+                }
+            }
+        }
+        bits == 0
+    };
+    match (R, L) {
+        (6, 6) if zero(0..3, 3..6, false) => UPPER_RIGHT_ZERO,
+        (6, 6) if zero(3..6, 0..3, false) => LOWER_LEFT_ZERO,
+        (6, 6) if zero(3..6, 3..6, true) => LOWER_RIGHT_DIAGONAL,
+        (1, 6) if zero(0..1, 3..6, false) => SECOND_HALF_ZERO,
+        (1, 6) if zero(0..1, 0..3, false) => FIRST_HALF_ZERO,
+        _ => DENSE,
+    }
+}
+
+/// [`gemm_pattern`] with the zero quarter of a 6 × 6 block skipped (`pattern6`; the twists'
+/// and wrenches' transports `Ad`, `Adᵀ` have one).
 #[inline(always)]
 fn gemm_signed<
     const FMA: bool,
@@ -195,6 +249,46 @@ fn gemm_signed<
     const L: usize,
     const SUB: bool,
     const INIT: bool,
+>(
+    db: &mut [f64],
+    init: (&[f64], f64),
+    a: &[f64],
+    cb: &[f64],
+    k: usize,
+    runs: &[(u32, u32)],
+) {
+    match pattern::<R, L>(a) {
+        UPPER_RIGHT_ZERO => {
+            gemm_pattern::<FMA, R, L, SUB, INIT, UPPER_RIGHT_ZERO>(db, init, a, cb, k, runs)
+        }
+        LOWER_LEFT_ZERO => {
+            gemm_pattern::<FMA, R, L, SUB, INIT, LOWER_LEFT_ZERO>(db, init, a, cb, k, runs)
+        }
+        LOWER_RIGHT_DIAGONAL => {
+            gemm_pattern::<FMA, R, L, SUB, INIT, LOWER_RIGHT_DIAGONAL>(db, init, a, cb, k, runs)
+        }
+        SECOND_HALF_ZERO => {
+            gemm_pattern::<FMA, R, L, SUB, INIT, SECOND_HALF_ZERO>(db, init, a, cb, k, runs)
+        }
+        FIRST_HALF_ZERO => {
+            gemm_pattern::<FMA, R, L, SUB, INIT, FIRST_HALF_ZERO>(db, init, a, cb, k, runs)
+        }
+        _ => gemm_pattern::<FMA, R, L, SUB, INIT, DENSE>(db, init, a, cb, k, runs),
+    }
+}
+
+/// `D −= A C` (`SUB`) or `D += A C` on the runs: eight columns at a time in registers (the
+/// `L` rows of `C` loaded once for all `R` rows of `D`, every coefficient broadcast once per
+/// eight columns), then four, then the last 1–3 in a partly filled register. Each `D` entry
+/// accumulates its `L` products in place (the same sums as `axpy_runs` over `l`).
+#[inline(always)]
+fn gemm_pattern<
+    const FMA: bool,
+    const R: usize,
+    const L: usize,
+    const SUB: bool,
+    const INIT: bool,
+    const Z: u8,
 >(
     db: &mut [f64],
     init: (&[f64], f64),
@@ -211,12 +305,12 @@ fn gemm_signed<
         let (mut c, hi) = (lo as usize, (hi as usize).min(k));
         while c + 8 <= hi {
             // SAFETY: `c + 8 <= hi <= k`; the lengths are checked above.
-            unsafe { gemm_chunk::<FMA, R, L, SUB, INIT, 8>(db, init, a, cb, k, c) };
+            unsafe { gemm_chunk::<FMA, R, L, SUB, INIT, 8, Z>(db, init, a, cb, k, c) };
             c += 8;
         }
         if c + 4 <= hi {
             // SAFETY: `c + 4 <= hi <= k`; the lengths are checked above.
-            unsafe { gemm_chunk::<FMA, R, L, SUB, INIT, 4>(db, init, a, cb, k, c) };
+            unsafe { gemm_chunk::<FMA, R, L, SUB, INIT, 4, Z>(db, init, a, cb, k, c) };
             c += 4;
         }
         if c < hi {
@@ -231,6 +325,9 @@ fn gemm_signed<
             for i in 0..R {
                 let mut p = [0.0; 4];
                 for (l, row) in cr.iter().enumerate() {
+                    if zero_in::<Z>(i, l) {
+                        continue;
+                    }
                     let ail = a[l * R + i];
                     for t in 0..4 {
                         p[t] = madd::<FMA>(ail, row[t], p[t]);
@@ -365,48 +462,107 @@ fn lu_solve_cols<const D: usize, const W: usize>(
 
 #[cfg(test)]
 mod tests {
-    use super::gemm_sub_runs;
+    use super::{gemm_assign_runs, gemm_sub_runs, pattern};
 
-    /// `gemm_sub_runs` against the plain sums, column by column: inside the runs `D − α A C`,
-    /// outside them `D` unchanged; runs of every width class (eight, four, a tail of 1–3, one
-    /// clipped by `k`) and a sign of either kind or none.
-    #[test]
-    fn block_products_match_plain_sums() {
-        const R: usize = 6;
-        const L: usize = 6;
-        let k = 30;
-        let runs = [(0u32, 3u32), (4, 17), (18, 22), (23, 40)];
-        let val = |i: usize, j: usize, s: f64| ((i * 7 + j * 13) % 11) as f64 * s - 2.5;
-        let a: Vec<f64> = (0..R * L).map(|e| val(e, 1, 0.3)).collect();
-        let cb: Vec<f64> = (0..L * k).map(|e| val(e, 3, 0.7)).collect();
-        for alpha in [1.0, -1.0, 0.5] {
-            for fma in [false, true] {
-                let mut db: Vec<f64> = (0..R * k).map(|e| val(e, 5, 0.2)).collect();
-                let before = db.clone();
-                if fma {
-                    gemm_sub_runs::<true, R, L>(&mut db, alpha, &a, &cb, k, &runs);
-                } else {
-                    gemm_sub_runs::<false, R, L>(&mut db, alpha, &a, &cb, k, &runs);
-                }
-                for i in 0..R {
-                    for c in 0..k {
-                        let inside = runs
-                            .iter()
-                            .any(|&(lo, hi)| lo as usize <= c && c < hi as usize);
-                        let mut want = before[i * k + c];
-                        if inside {
-                            for l in 0..L {
-                                want -= alpha * a[l * R + i] * cb[l * k + c];
-                            }
-                        }
-                        let got = db[i * k + c];
-                        assert!(
-                            (got - want).abs() < 1e-12,
-                            "α {alpha}, fma {fma}, ({i}, {c}): {got} vs {want}"
-                        );
+    /// `D − α A C` by plain sums, column by column, on the runs (`D` unchanged outside).
+    fn plain<const R: usize, const L: usize>(
+        before: &[f64],
+        alpha: f64,
+        a: &[f64],
+        cb: &[f64],
+        k: usize,
+        runs: &[(u32, u32)],
+    ) -> Vec<f64> {
+        let mut want = before.to_vec();
+        for i in 0..R {
+            for c in 0..k {
+                if runs
+                    .iter()
+                    .any(|&(lo, hi)| lo as usize <= c && c < hi as usize)
+                {
+                    for l in 0..L {
+                        want[i * k + c] -= alpha * a[l * R + i] * cb[l * k + c];
                     }
                 }
             }
         }
+        want
+    }
+
+    /// `gemm_sub_runs` and `gemm_assign_runs` against the plain sums, for a block of every zero
+    /// pattern its shape has (and a dense one): runs of every width class (eight, four, a tail
+    /// of 1–3, one clipped by `k`) and a sign of either kind or none.
+    fn check<const R: usize, const L: usize>(patterns: &[u8]) {
+        let k = 30;
+        let runs = [(0u32, 3u32), (4, 17), (18, 22), (23, 40)];
+        let val = |i: usize, j: usize, s: f64| ((i * 7 + j * 13) % 11) as f64 * s - 2.5;
+        let cb: Vec<f64> = (0..L * k).map(|e| val(e, 3, 0.7)).collect();
+        for &z in patterns {
+            // The patterns written out again (not from `zero_in`, which the kernels use).
+            let zero = |i: usize, l: usize| match z {
+                1 => i < 3 && l >= 3,
+                2 => i >= 3 && l < 3,
+                3 => i >= 3 && l >= 3 && i != l,
+                4 => l >= 3,
+                5 => l < 3,
+                _ => false,
+            };
+            // Every entry non-zero but the pattern's (`val` is never 0 here: 2.5 is not a
+            // multiple of 0.3).
+            let a: Vec<f64> = (0..R * L)
+                .map(|e| {
+                    if zero(e % R, e / R) {
+                        0.0
+                    } else {
+                        val(e, 1, 0.3)
+                    }
+                })
+                .collect();
+            assert_eq!(pattern::<R, L>(&a), z, "pattern {z} detected");
+            for alpha in [1.0, -1.0, 0.5] {
+                for fma in [false, true] {
+                    let before: Vec<f64> = (0..R * k).map(|e| val(e, 5, 0.2)).collect();
+                    let mut db = before.clone();
+                    if fma {
+                        gemm_sub_runs::<true, R, L>(&mut db, alpha, &a, &cb, k, &runs);
+                    } else {
+                        gemm_sub_runs::<false, R, L>(&mut db, alpha, &a, &cb, k, &runs);
+                    }
+                    let want = plain::<R, L>(&before, alpha, &a, &cb, k, &runs);
+                    // `D = −B + …` from another block `B`: the same sums from `−B`.
+                    let mut da = vec![7.0; R * k];
+                    gemm_assign_runs::<true, R, L>(
+                        &mut da, &before, -1.0, alpha, &a, &cb, k, &runs,
+                    );
+                    let neg: Vec<f64> = before.iter().map(|v| -v).collect();
+                    let want_a = plain::<R, L>(&neg, alpha, &a, &cb, k, &runs);
+                    for e in 0..R * k {
+                        let (i, c) = (e / k, e % k);
+                        let inside = runs
+                            .iter()
+                            .any(|&(lo, hi)| lo as usize <= c && c < hi as usize);
+                        assert!(
+                            (db[e] - want[e]).abs() < 1e-12,
+                            "pattern {z}, α {alpha}, fma {fma}, ({i}, {c}): {} vs {}",
+                            db[e],
+                            want[e]
+                        );
+                        if inside {
+                            assert!(
+                                (da[e] - want_a[e]).abs() < 1e-12,
+                                "assign, pattern {z}, α {alpha}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn block_products_match_plain_sums() {
+        check::<6, 6>(&[0, 1, 2, 3]);
+        check::<1, 6>(&[0, 4, 5]);
+        check::<6, 1>(&[0]);
     }
 }
