@@ -219,25 +219,35 @@ const fn zero_in<const Z: u8>(i: usize, l: usize) -> bool {
 /// products would (zero) for finite operands.
 #[inline(always)]
 fn pattern<const R: usize, const L: usize>(a: &[f64]) -> u8 {
-    let zero = |rows: std::ops::Range<usize>, cols: std::ops::Range<usize>, diag: bool| {
-        let mut bits = 0u64;
-        for l in cols {
-            for i in rows.clone() {
-                if !(diag && i == l) {
-                    bits |= a[l * R + i].to_bits() << 1;
-                }
-            }
-        }
-        bits == 0
-    };
     match (R, L) {
-        (6, 6) if zero(0..3, 3..6, false) => UPPER_RIGHT_ZERO,
-        (6, 6) if zero(3..6, 0..3, false) => LOWER_LEFT_ZERO,
-        (6, 6) if zero(3..6, 3..6, true) => LOWER_RIGHT_DIAGONAL,
-        (1, 6) if zero(0..1, 3..6, false) => SECOND_HALF_ZERO,
-        (1, 6) if zero(0..1, 0..3, false) => FIRST_HALF_ZERO,
+        (6, 6) if all_zero::<R>(a, 0..3, 3..6, false) => UPPER_RIGHT_ZERO,
+        (6, 6) if all_zero::<R>(a, 3..6, 0..3, false) => LOWER_LEFT_ZERO,
+        (6, 6) if all_zero::<R>(a, 3..6, 3..6, true) => LOWER_RIGHT_DIAGONAL,
+        (1, 6) if all_zero::<R>(a, 0..1, 3..6, false) => SECOND_HALF_ZERO,
+        (1, 6) if all_zero::<R>(a, 0..1, 0..3, false) => FIRST_HALF_ZERO,
         _ => DENSE,
     }
+}
+
+/// Whether the entries `(i, l)` of `rows × cols` (less the diagonal `i = l` with `diag`) of a
+/// column-major block of `R` rows are all `±0`. (A function, not a closure: closures do not
+/// inherit the replay's target features, and this one was not inlined.)
+#[inline(always)]
+fn all_zero<const R: usize>(
+    a: &[f64],
+    rows: std::ops::Range<usize>,
+    cols: std::ops::Range<usize>,
+    diag: bool,
+) -> bool {
+    let mut bits = 0u64;
+    for l in cols {
+        for i in rows.clone() {
+            if !(diag && i == l) {
+                bits |= a[l * R + i].to_bits() << 1;
+            }
+        }
+    }
+    bits == 0
 }
 
 /// [`gemm_pattern`] with the zero quarter of a 6 × 6 block skipped (`pattern6`; the twists'
