@@ -250,8 +250,8 @@ fn all_zero<const R: usize>(
     bits == 0
 }
 
-/// [`gemm_pattern`] with the zero quarter of a 6 × 6 block skipped (`pattern6`; the twists'
-/// and wrenches' transports `Ad`, `Adᵀ` have one).
+/// [`gemm_pattern`] with the zero entries of the block's pattern skipped ([`pattern`]: the
+/// twists' and wrenches' transports `Ad`, `Adᵀ`, an inertia, a joint's `Sᵀ`).
 #[inline(always)]
 fn gemm_signed<
     const FMA: bool,

@@ -279,6 +279,8 @@ impl RhsWorkspace {
             let (coff, csign) = self.c_at[s];
             let d = cond.dim;
             for (t, tg) in targets.iter().enumerate() {
+                // The destination lives in its source's block (`new_rhs_workspace`).
+                debug_assert_eq!(self.block_off[tg.src], self.block_off[tg.dst]);
                 let rows = plan.factors[tg.src].rows;
                 let kind = match (tg.ax, rows, d) {
                     (Some(_), ..) => FwdKind::Axpy,
