@@ -252,6 +252,18 @@ fn to_runs(masks: &[Vec<bool>]) -> (Vec<(u32, u32)>, Vec<usize>) {
     (runs, off)
 }
 
+/// A column mask widened to whole groups of four columns (`4g .. 4g + 4`, the last one cut
+/// at the mask's length): a group with any column set is set entirely.
+fn widen4(mask: &[bool]) -> Vec<bool> {
+    let mut out = mask.to_vec();
+    for g in out.chunks_mut(4) {
+        if g.contains(&true) {
+            g.fill(true);
+        }
+    }
+    out
+}
+
 impl RhsWorkspace {
     /// The padded runs of every conditional's solution rows (`bs_runs`), and the split of the copy `X_x = σ C` between the first parent's product
     /// and the copy (`fuse`, `br_runs`).
@@ -332,6 +344,16 @@ impl RhsWorkspace {
         #[cfg(debug_assertions)]
         for &(lo, hi) in &self.declared_runs {
             self.r[lo..hi].fill(f64::NAN);
+        }
+    }
+    /// Sets every block and the solution to zero, as [`Plan::set_rhs_sparsity`] leaves them: for
+    /// a caller whose solve gave non-finite values (from a non-finite `A`), so that none of them
+    /// stays behind in a column the operations read as zero (outside the pattern, or widened).
+    pub fn reset(&mut self) {
+        self.r.fill(0.0);
+        self.x.fill(0.0);
+        if let Some(f) = self.fallback.as_deref_mut() {
+            f.reset();
         }
     }
     /// The solution `X`, row-major `solution_len × k`: row `s` (a scalar of the flat solution,
@@ -493,7 +515,9 @@ impl Plan {
     /// entries (checked in debug builds). The pattern is propagated once through the plan's
     /// steps (a gathered factor takes the union of its source's and the pivot's columns, a
     /// conditional's solution rows the union of its own and its parents'), and every operation
-    /// of [`Plan::solve_rhs_into`] then runs over the non-zero columns only; the results are
+    /// of [`Plan::solve_rhs_into`] then runs over the non-zero columns only (widened to whole groups
+    /// of four columns, `4g .. 4g + 4`, for the kernels' registers: pick `k` a multiple of four
+    /// when it can be); the results are
     /// the same. Allocates (call it once, after [`Plan::new_rhs_workspace`]).
     ///
     /// Errors: [`ElimError::SizeMismatch`] for a workspace of another plan or a pattern of the
@@ -523,32 +547,15 @@ impl Plan {
                 got: nonzero.iter().map(Vec::len).sum(),
             });
         }
-        let (nf, nc) = (self.factors.len(), self.conditionals.len());
-        let mut masks = vec![vec![false; k]; nf + 2 * nc];
-        masks[..originals].clone_from_slice(nonzero);
-        let union = |dst: &mut Vec<bool>, src: &[bool]| {
-            for (d, &s) in dst.iter_mut().zip(src) {
-                *d |= s;
-            }
-        };
-        for (s, step) in self.steps.iter().enumerate() {
-            match &step.num {
-                NumStep::Subst { pivot, targets, .. } => {
-                    masks[nf + s] = masks[*pivot].clone();
-                    for t in targets {
-                        let mut m = masks[t.src].clone();
-                        union(&mut m, &masks[nf + s]);
-                        masks[t.dst] = m;
-                    }
-                }
-                NumStep::Dense(ds) => {
-                    masks[nf + s] = vec![true; k];
-                    if let Some(f) = ds.out_hard {
-                        masks[f] = vec![true; k];
-                    }
-                }
-            }
-        }
+        let nf = self.factors.len();
+        // The operations run on the pattern widened to whole groups of four columns (the
+        // kernels' registers: no partly filled register at the end of a run); the widened
+        // columns are zero in every block and stay so (every operation acts on each column
+        // alone, and a column that is zero in all its inputs is zero in its output). The
+        // clearing below follows the exact pattern.
+        let exact = self.propagate_masks(nonzero, k);
+        let widened: Vec<Vec<bool>> = nonzero.iter().map(|m| widen4(m)).collect();
+        let mut masks = self.propagate_masks(&widened, k);
         self.solution_masks(rws, &mut masks);
         let (runs, runs_off) = to_runs(&masks);
         rws.runs = runs;
@@ -558,8 +565,13 @@ impl Plan {
         // Every block is cleared on the columns of all the factors that live in it (a
         // substitution's destination in its source's block), so that the columns a destination
         // gains are zero when it gains them.
-        let mut block_cols: Vec<Vec<bool>> = masks[..originals].to_vec();
-        for (mg, off) in masks[originals..nf]
+        let union = |dst: &mut Vec<bool>, src: &[bool]| {
+            for (d, &s) in dst.iter_mut().zip(src) {
+                *d |= s;
+            }
+        };
+        let mut block_cols: Vec<Vec<bool>> = exact[..originals].to_vec();
+        for (mg, off) in exact[originals..nf]
             .iter()
             .zip(&rws.block_off[originals..nf])
         {
@@ -584,6 +596,37 @@ impl Plan {
             fp.set_rhs_sparsity(fr, nonzero)?;
         }
         Ok(())
+    }
+
+    /// The columns of every plan factor (slots `0..nf`) and conditional's `C` (slots
+    /// `nf + s`) that can be non-zero, from those of the graph factors (`nonzero`): a gathered
+    /// factor takes the union of its source's and the pivot's columns; a stacked step's are all
+    /// `k`. The solution rows' slots (`nf + nc + s`) are left empty ([`Plan::solution_masks`]).
+    fn propagate_masks(&self, nonzero: &[Vec<bool>], k: usize) -> Vec<Vec<bool>> {
+        let (nf, nc) = (self.factors.len(), self.conditionals.len());
+        let mut masks = vec![vec![false; k]; nf + 2 * nc];
+        masks[..nonzero.len()].clone_from_slice(nonzero);
+        for (s, step) in self.steps.iter().enumerate() {
+            match &step.num {
+                NumStep::Subst { pivot, targets, .. } => {
+                    masks[nf + s] = masks[*pivot].clone();
+                    for t in targets {
+                        let mut m = masks[t.src].clone();
+                        for (d, &v) in m.iter_mut().zip(&masks[nf + s]) {
+                            *d |= v;
+                        }
+                        masks[t.dst] = m;
+                    }
+                }
+                NumStep::Dense(ds) => {
+                    masks[nf + s] = vec![true; k];
+                    if let Some(f) = ds.out_hard {
+                        masks[f] = vec![true; k];
+                    }
+                }
+            }
+        }
+        masks
     }
 
     /// The ranges of `r` of the columns `cols[f]` of every row of each graph factor `f`, ranges
@@ -854,20 +897,18 @@ impl Plan {
         };
         #[cfg(debug_assertions)]
         if rws.sparse {
-            // The caller wrote no entry outside the declared pattern (they are read as zeros).
-            for f in 0..self.factors.len() {
-                let (s, e) = (rws.factor_off[f], rws.factor_off[f + 1]);
-                if s >= rws.original_len {
-                    break;
-                }
-                let runs = runs_of(&rws.runs, &rws.runs_off, f);
-                for (i, v) in rws.r[s..e].iter().enumerate() {
-                    let c = (i % rws.k) as u32;
-                    debug_assert!(
-                        *v == 0.0 || runs.iter().any(|&(lo, hi)| lo <= c && c < hi),
-                        "right-hand side of factor {f}, column {c}: {v} outside the pattern"
-                    );
-                }
+            // The caller wrote no entry outside the declared pattern (they are read as zeros,
+            // the widened columns included): `declared_runs` are ascending ranges of `r`.
+            let mut ranges = rws.declared_runs.iter().peekable();
+            for (e, v) in rws.r[..rws.original_len].iter().enumerate() {
+                while ranges.next_if(|&&(_, hi)| hi <= e).is_some() {}
+                let declared = ranges.peek().is_some_and(|&&(lo, _)| lo <= e);
+                let f = rws.factor_off.partition_point(|&o| o <= e) - 1;
+                debug_assert!(
+                    *v == 0.0 || declared,
+                    "right-hand side of factor {f}, column {}: {v} outside the pattern",
+                    (e - rws.factor_off[f]) % rws.k
+                );
             }
         }
         // The blocks the compiled executor did not write are the values' own (its
@@ -876,9 +917,12 @@ impl Plan {
         let fa = &ws.fast_arena[..];
         let k = rws.k;
         let nf = self.factors.len();
-        // Invariant: every block of `r` and of `x` is zero outside its runs. They are zero when
-        // made (and after `set_rhs_sparsity`), the caller writes the graph's blocks on their
-        // pattern only, and every operation below writes the runs of the block it writes only:
+        // Invariant: every block of `r` and of `x` is zero outside its runs, and on the columns
+        // its runs hold only by the widening to groups of four (`set_rhs_sparsity`). They are
+        // zero when made (and after `set_rhs_sparsity`), the caller writes the graph's blocks on
+        // their pattern only, every operation acts on each column alone (a column zero in all
+        // its inputs stays zero: the blocks of `A` of a successful solve are finite), and every
+        // operation below writes the runs of the block it writes only:
         // a substitution's destination — in its source's block — on the source's runs and the
         // columns it gains (zeroed by `clear_rhs`, the union of the chain's patterns), a
         // conditional's `C` on its runs (a substitution's is its pivot's block, a stacked step's
@@ -1100,5 +1144,21 @@ impl Workspace {
     /// from the values passed to `solve_rhs_into`). Off by default.
     pub fn set_keep_factors(&mut self, on: bool) {
         self.keep_factors = on;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::widen4;
+
+    /// A group of four columns with one set is set whole; empty groups stay empty; the last
+    /// group is cut at the mask's length.
+    #[test]
+    fn widen4_sets_whole_groups() {
+        let (t, f) = (true, false);
+        let mask = [f, f, t, f, f, f, f, f, t];
+        assert_eq!(widen4(&mask), vec![t, t, t, t, f, f, f, f, t]);
+        assert_eq!(widen4(&[f, f, f]), vec![f, f, f]);
+        assert_eq!(widen4(&[f, f, f, f, t, f]), vec![f, f, f, f, t, t]);
     }
 }

@@ -3,7 +3,8 @@
 //!
 //! The unknowns `x = (V̇, F, q̈ or τ)` of one solve satisfy `A(q) x = b(q, q̇, known)` (eqs. 5–7),
 //! so for any input `θ`, `A ∂x/∂θ = ∂b/∂θ − (∂A/∂θ) x`. The right-hand sides of all `3 nv` inputs
-//! (`q_j`, `q̇_j`, the known `q̈_j` or `τ_j`) are written as one matrix `R` (`rows × 3 nv`) and solved
+//! (`q_j`, `q̇_j`, the known `q̈_j` or `τ_j`) are written as one matrix `R` (`rows × 3 nv`, plus
+//! up to three zero columns: `rhs_cols`) and solved
 //! in one pass through the factorisation the solve just computed
 //! ([`fgdyn_elim::Plan::solve_rhs_into`]): no new elimination, no per-column solve.
 //!
@@ -190,6 +191,14 @@ fn read_pair_columns4(
     }
 }
 
+/// The right-hand sides' column count for `nv` inputs: the `3 nv` columns of [`column`],
+/// rounded up to a multiple of four, so that the replay's runs (widened to whole groups of
+/// four columns, [`fgdyn_elim::Plan::set_rhs_sparsity`]) end in a whole four-column register;
+/// the extra columns are in no pattern (zero) and not read.
+pub(super) fn rhs_cols(nv: usize) -> usize {
+    (3 * nv).next_multiple_of(4)
+}
+
 /// The column of input `entry` (of q̇, in `info` order, `nv` entries) of one kind (`0` q, `1`
 /// q̇, `2` the known value) in the right-hand-side matrix: the q and q̇ columns of one entry side
 /// by side (`2 entry`, `2 entry + 1`: the fill writes them as pairs), the known values after
@@ -242,7 +251,7 @@ impl DynamicsPlan {
         ws.parent_T_body = vec![Pose::identity(); n];
         let mut dws = DerivativeWorkspace {
             ws,
-            rhs: self.plan.new_rhs_workspace(3 * nv),
+            rhs: self.plan.new_rhs_workspace(rhs_cols(nv)),
             sc: FillScratch::new(&parents, self.graph.base.is_some()),
             closures: closures::ClosureWorkspace::default(),
             assigns: false,
@@ -260,7 +269,7 @@ impl DynamicsPlan {
             .base
             .as_ref()
             .map(|b| (b, Twist::zeros(), Twist::zeros(), Twist::zeros()));
-        let mut pattern = PatternSink::new(self.graph.graph.num_factors(), 3 * nv);
+        let mut pattern = PatternSink::new(self.graph.graph.num_factors(), rhs_cols(nv));
         // The minimum-norm problems solve their own dense system (`min_norm.rs`), which reads
         // every column of the right-hand sides: no pattern for them.
         if dws.problem_ok && !dws.kkt {
@@ -331,7 +340,13 @@ impl DynamicsPlan {
         let mut read: Vec<Vec<bool>> = self
             .derivative_rows_read()
             .into_iter()
-            .map(|r| if r { vec![true; 3 * nv] } else { Vec::new() })
+            .map(|r| {
+                if r {
+                    vec![true; rhs_cols(nv)]
+                } else {
+                    Vec::new()
+                }
+            })
             .collect();
         if let Some(m) = self.mirrored_known() {
             for (i, &[_, _, s]) in self.layout.solution.iter().enumerate() {
@@ -399,7 +414,7 @@ impl DynamicsPlan {
         let robot = &g.robot;
         let nv = robot.nv();
         let ov = if g.base.is_some() { ROOT_NV } else { 0 };
-        let k = 3 * nv;
+        let k = rhs_cols(nv);
         if d.d_solved_d_q.shape() != (nv, nv)
             || d.d_solved_d_qd.shape() != (nv, nv)
             || d.d_solved_d_known.shape() != (nv, nv)
@@ -505,6 +520,8 @@ impl DynamicsPlan {
                 continue;
             }
             if let Some(e) = entries.iter().position(|v| !v.is_finite()) {
+                // No non-finite value stays in the replay's blocks for the next call.
+                dws.rhs.reset();
                 // Column-major: entry e is row e % nv.
                 return Err(DynamicsError::Overflow {
                     what: "a derivative",

@@ -213,7 +213,7 @@ impl DynamicsPlan {
         let robot = &g.robot;
         let nv = robot.nv();
         let ov = if g.base.is_some() { ROOT_NV } else { 0 };
-        let k_cols = 3 * nv;
+        let k_cols = super::rhs_cols(nv);
         let rhs_col = |is_q: bool, c: usize| super::column(usize::from(!is_q), c, nv);
         self.shape_closure_workspace(dws);
         let world_T_base = match g.base {
@@ -412,7 +412,7 @@ impl DynamicsPlan {
     pub(super) fn read_loop_rows(&self, x: &[f64], d: &mut Derivatives) {
         let g = &self.graph;
         let nv = g.robot.nv();
-        let k = 3 * nv;
+        let k = super::rhs_cols(nv);
         let rows = 6 * g.loops.len();
         for m in [
             &mut d.d_loop_wrench_d_q,

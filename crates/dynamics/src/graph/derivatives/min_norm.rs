@@ -92,11 +92,12 @@ pub(crate) struct KktWorkspace {
     /// The KKT matrix (column-major, at most `nk × nk`) and its row pivots.
     kkt: Vec<f64>,
     piv: Vec<usize>,
-    /// The right-hand sides, column-major `nk × (3 nv + 1)` (the last the multipliers').
+    /// The right-hand sides, column-major `nk × (k + 1)`, `k` = [`super::rhs_cols`] (the last
+    /// the multipliers').
     b: Vec<f64>,
     /// The multipliers of the hard rows.
     lam: Vec<f64>,
-    /// The solution's rows `n_x × 3 nv`, row-major (as [`fgdyn_elim::RhsWorkspace::solution`]).
+    /// The solution's rows `n_x × k`, row-major (as [`fgdyn_elim::RhsWorkspace::solution`]).
     x: Vec<f64>,
 }
 
@@ -126,9 +127,9 @@ impl DynamicsPlan {
         if w.kkt.len() != nk * nk {
             w.kkt = vec![0.0; nk * nk];
             w.piv = vec![0; nk];
-            w.b = vec![0.0; nk * (3 * nv + 1)];
+            w.b = vec![0.0; nk * (super::rhs_cols(nv) + 1)];
             w.lam = vec![0.0; w.hard_rows];
-            w.x = vec![0.0; w.n_x * 3 * nv];
+            w.x = vec![0.0; w.n_x * super::rhs_cols(nv)];
         }
         w.surplus
             .reserve(max_surplus.saturating_sub(w.surplus.len()));
@@ -136,7 +137,7 @@ impl DynamicsPlan {
 
     /// Solves the `3 nv` right-hand sides in `dws.rhs` (written by the fill and the closure
     /// terms) through the differentiated optimality system (M3) instead of the plan's replay,
-    /// and returns the solution rows (row-major `n_x × 3 nv`). Allocates nothing (but an
+    /// and returns the solution rows (row-major `n_x × k`, `k` = [`super::rhs_cols`]). Allocates nothing (but an
     /// error's text).
     pub(super) fn solve_rhs_kkt<'a>(
         &self,
@@ -146,7 +147,7 @@ impl DynamicsPlan {
         let g = &self.graph;
         let gg = &g.graph;
         let (n, nv) = (g.robot.dof(), g.robot.nv());
-        let (k, kc) = (3 * nv, 3 * nv + 1);
+        let (k, kc) = (super::rhs_cols(nv), super::rhs_cols(nv) + 1);
         let bad = |why: String| {
             DynamicsError::Unsupported(format!(
                 "derivatives of {} on robot \"{}\": {why}",
