@@ -515,10 +515,10 @@ impl Plan {
     /// entries (checked in debug builds). The pattern is propagated once through the plan's
     /// steps (a gathered factor takes the union of its source's and the pivot's columns, a
     /// conditional's solution rows the union of its own and its parents'), and every operation
-    /// of [`Plan::solve_rhs_into`] then runs over the non-zero columns only (widened to whole groups
-    /// of four columns, `4g .. 4g + 4`, for the kernels' registers: pick `k` a multiple of four
-    /// when it can be); the results are
-    /// the same. Allocates (call it once, after [`Plan::new_rhs_workspace`]).
+    /// of [`Plan::solve_rhs_into`] then runs over the non-zero columns only, widened to whole
+    /// groups of four columns (`4g .. 4g + 4`, for the kernels' registers: pick `k` a multiple
+    /// of four when it can be); the results are the same. Allocates (call it once, after
+    /// [`Plan::new_rhs_workspace`]).
     ///
     /// Errors: [`ElimError::SizeMismatch`] for a workspace of another plan or a pattern of the
     /// wrong shape.
@@ -921,8 +921,9 @@ impl Plan {
         // its runs hold only by the widening to groups of four (`set_rhs_sparsity`). They are
         // zero when made (and after `set_rhs_sparsity`), the caller writes the graph's blocks on
         // their pattern only, every operation acts on each column alone (a column zero in all
-        // its inputs stays zero: the blocks of `A` of a successful solve are finite), and every
-        // operation below writes the runs of the block it writes only:
+        // its inputs stays zero while the blocks of `A` are finite; a caller that gets
+        // non-finite results calls `RhsWorkspace::reset`), and every operation below writes
+        // the runs of the block it writes only:
         // a substitution's destination — in its source's block — on the source's runs and the
         // columns it gains (zeroed by `clear_rhs`, the union of the chain's patterns), a
         // conditional's `C` on its runs (a substitution's is its pivot's block, a stacked step's
