@@ -252,6 +252,13 @@ fn to_runs(masks: &[Vec<bool>]) -> (Vec<(u32, u32)>, Vec<usize>) {
     (runs, off)
 }
 
+/// `dst |= src`, column by column (over the shorter of the two).
+fn union(dst: &mut [bool], src: &[bool]) {
+    for (d, &s) in dst.iter_mut().zip(src) {
+        *d |= s;
+    }
+}
+
 /// A column mask widened to whole groups of four columns (`4g .. 4g + 4`, the last one cut
 /// at the mask's length): a group with any column set is set entirely.
 fn widen4(mask: &[bool]) -> Vec<bool> {
@@ -565,11 +572,6 @@ impl Plan {
         // Every block is cleared on the columns of all the factors that live in it (a
         // substitution's destination in its source's block), so that the columns a destination
         // gains are zero when it gains them.
-        let union = |dst: &mut Vec<bool>, src: &[bool]| {
-            for (d, &s) in dst.iter_mut().zip(src) {
-                *d |= s;
-            }
-        };
         let mut block_cols: Vec<Vec<bool>> = exact[..originals].to_vec();
         for (mg, off) in exact[originals..nf]
             .iter()
@@ -612,9 +614,7 @@ impl Plan {
                     masks[nf + s] = masks[*pivot].clone();
                     for t in targets {
                         let mut m = masks[t.src].clone();
-                        for (d, &v) in m.iter_mut().zip(&masks[nf + s]) {
-                            *d |= v;
-                        }
+                        union(&mut m, &masks[nf + s]);
                         masks[t.dst] = m;
                     }
                 }
@@ -661,9 +661,7 @@ impl Plan {
             let mut m = masks[nf + s].clone();
             for &pc in &cond.parent_cols {
                 let p = nf + nc + rws.row_cond[pc] as usize;
-                for (d, &v) in m.iter_mut().zip(&masks[p]) {
-                    *d |= v;
-                }
+                union(&mut m, &masks[p]);
             }
             if let Some(need) = &rws.need_cols {
                 for (d, &v) in m.iter_mut().zip(&need[s]) {
@@ -735,9 +733,7 @@ impl Plan {
         }
         let mut need = vec![vec![false; k]; nc];
         for (s, r) in read.iter().enumerate() {
-            for (d, &v) in need[rws.row_cond[s] as usize].iter_mut().zip(r) {
-                *d |= v;
-            }
+            union(&mut need[rws.row_cond[s] as usize], r);
         }
         // Parents are eliminated later than their children: one pass in elimination order.
         for (s, c) in self.conditionals.iter().enumerate() {
@@ -745,9 +741,7 @@ impl Plan {
                 let p = rws.row_cond[pc] as usize;
                 debug_assert!(p > s);
                 let (lo, hi) = need.split_at_mut(p);
-                for (d, &v) in hi[0].iter_mut().zip(&lo[s]) {
-                    *d |= v;
-                }
+                union(&mut hi[0], &lo[s]);
             }
         }
         for (n, m) in rws.needed.iter_mut().zip(&need) {

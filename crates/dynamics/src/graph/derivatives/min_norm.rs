@@ -137,8 +137,8 @@ impl DynamicsPlan {
 
     /// Solves the `3 nv` right-hand sides in `dws.rhs` (written by the fill and the closure
     /// terms) through the differentiated optimality system (M3) instead of the plan's replay,
-    /// and returns the solution rows (row-major `n_x × k`, `k` = [`super::rhs_cols`]). Allocates nothing (but an
-    /// error's text).
+    /// and returns the solution rows (row-major `n_x × k`, `k` = [`super::rhs_cols`]). Allocates
+    /// nothing (but an error's text).
     pub(super) fn solve_rhs_kkt<'a>(
         &self,
         dws: &'a mut DerivativeWorkspace,
@@ -147,7 +147,8 @@ impl DynamicsPlan {
         let g = &self.graph;
         let gg = &g.graph;
         let (n, nv) = (g.robot.dof(), g.robot.nv());
-        let (k, kc) = (super::rhs_cols(nv), super::rhs_cols(nv) + 1);
+        let k = super::rhs_cols(nv);
+        let kc = k + 1;
         let bad = |why: String| {
             DynamicsError::Unsupported(format!(
                 "derivatives of {} on robot \"{}\": {why}",
