@@ -9,6 +9,9 @@ use crate::graph::{Dest, LaneSolver};
 use crate::pool::Pool;
 use crate::{DynamicsError, DynamicsPlan, Input, Output, Workspace};
 
+mod derivatives;
+pub use derivatives::{derivatives_batch_into, DerivativeBatchWorkspace};
+
 /// Solves `inputs[k]` into `outputs[k]` for every `k` with `plan`, on up to `threads` threads
 /// (each thread takes one contiguous chunk of the states and its own buffers; the workers are
 /// made for this call). `threads <= 1`, or a single state, solves on the calling thread. For
@@ -206,21 +209,52 @@ fn run_batch(
             },
         ));
     }
+    run_chunks(
+        plan,
+        (&mut ws.threads, &mut ws.pool),
+        inputs,
+        dest,
+        |solver, ins, d, offset| solve_chunk(plan, solver, ins, d, offset),
+    )
+}
+
+/// A batch's destination, split between the threads: the first `k` states and the rest
+/// (`n` entries of q̇ per state).
+trait Share: Send + Sized {
+    fn split_at(self, k: usize, n: usize) -> (Self, Self);
+}
+
+impl Share for Dest<'_> {
+    fn split_at(self, k: usize, n: usize) -> (Self, Self) {
+        Dest::split_at(self, k, n)
+    }
+}
+
+/// `inputs` in at most one chunk (whole lane groups) per thread's buffers `solvers`, the
+/// first on the calling thread, the others on the workers of `pool` (made at the first batch
+/// that needs them); `solve` runs one chunk (its buffers, states, destination and the index of
+/// its first state). The error of the lowest failing index is returned.
+fn run_chunks<S: Send, D: Share>(
+    plan: &DynamicsPlan,
+    (solvers, pool): (&mut [S], &mut Option<Pool>),
+    inputs: &[Input],
+    dest: D,
+    solve: impl Fn(&mut S, &[Input], D, usize) -> Result<(), (usize, DynamicsError)> + Sync,
+) -> Result<(), (usize, DynamicsError)> {
     if inputs.is_empty() {
         return Ok(());
     }
     let n = plan.dynamics_graph().robot().nv();
     let chunk = inputs
         .len()
-        .div_ceil(ws.threads.len())
+        .div_ceil(solvers.len())
         .next_multiple_of(fgdyn_elim::LANES);
-    let (solver0, others) = ws.threads.split_first_mut().expect("at least one thread");
-    let ws_pool = &mut ws.pool;
+    let (solver0, others) = solvers.split_first_mut().expect("at least one thread");
     if chunk >= inputs.len() {
-        return solve_chunk(plan, solver0, inputs, dest, 0);
+        return solve(solver0, inputs, dest, 0);
     }
-    // Chunks 1.. on the workers (made at the first batch that needs them), chunk 0 here.
-    let workers = ws_pool.get_or_insert_with(|| Pool::new(others.len()));
+    // Chunks 1.. on the workers, chunk 0 here.
+    let workers = pool.get_or_insert_with(|| Pool::new(others.len()));
     let (ins0, mut ins_rest) = inputs.split_at(chunk);
     let (dest0, mut dest_rest) = dest.split_at(chunk, n);
     // (solver, states, destination, offset, result) of each worker's chunk.
@@ -235,12 +269,13 @@ fn run_batch(
         (ins_rest, dest_rest) = (rest, drest);
         shares.push((solver, ins, Some(d), (t + 1) * chunk, Ok(())));
     }
+    let solve = &solve;
     let mut jobs: Vec<_> = shares
         .iter_mut()
         .map(|(solver, ins, d, offset, result)| {
             move || {
                 if let Some(d) = d.take() {
-                    *result = solve_chunk(plan, solver, ins, d, *offset);
+                    *result = solve(solver, ins, d, *offset);
                 }
             }
         })
@@ -249,7 +284,7 @@ fn run_batch(
         .iter_mut()
         .map(|j| j as &mut (dyn FnMut() + Send))
         .collect();
-    let own = workers.run(&mut refs, || solve_chunk(plan, solver0, ins0, dest0, 0));
+    let own = workers.run(&mut refs, || solve(solver0, ins0, dest0, 0));
     drop(refs);
     drop(jobs);
     // Chunks are in index order: the first error found is the lowest index.

@@ -770,6 +770,7 @@ mod derivatives;
 pub use derivatives::{DerivativeWorkspace, Derivatives};
 mod lane_fill;
 mod lanes;
+pub(crate) use derivatives::DerivativeLanes;
 pub(crate) use lanes::{Dest, LaneSolver};
 mod simd;
 mod sincos;

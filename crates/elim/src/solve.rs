@@ -28,7 +28,7 @@ pub struct Workspace {
     pub(crate) fast_arena: Vec<f64>,
     pub(crate) fallback: Option<Box<Workspace>>,
     pub(crate) lu_fallbacks: usize,
-    soft_residual_sq: f64,
+    pub(crate) soft_residual_sq: f64,
     /// Keep the eliminated factors of every solve for [`Plan::solve_rhs_into`] (see
     /// `multi_rhs.rs`, which reads the blocks the compiled executor left unchanged from the
     /// caller's values).
@@ -73,7 +73,7 @@ impl Plan {
     /// and its buffers, the fallback's included, have this plan's sizes: the precondition of
     /// every read and write of [`Plan::solve_into`] (the compiled executor addresses its arena
     /// with unchecked offsets computed at plan time).
-    fn check_workspace(&self, ws: &Workspace) -> Result<(), ElimError> {
+    pub(crate) fn check_workspace(&self, ws: &Workspace) -> Result<(), ElimError> {
         let fast_len = self.fast.as_ref().map_or(0, |f| f.arena_len);
         let fits = ws.plan_id == self.id
             && ws.arena.len() == self.arena_len

@@ -5,8 +5,8 @@ use crate::fast::lanes::{lu_scratch_len, run_portable, LaneWorkspace};
 #[cfg(target_arch = "x86_64")]
 use crate::fast::lanes::{run_avx2, run_avx512};
 use crate::plan::Plan;
-use crate::simd::{LaneBuf, Level};
-use crate::ElimError;
+use crate::simd::{Lane, LaneBuf, Level, LANES};
+use crate::{ElimError, Workspace};
 
 impl Plan {
     /// Buffers for [`Plan::solve_lanes`], with every value zero; `None` if this plan does not
@@ -60,5 +60,66 @@ impl Plan {
             Level::Avx2 => unsafe { run_avx2(fast, ws) },
             _ => run_portable(fast, ws),
         })
+    }
+
+    /// Writes lane `lane` of the last [`Plan::solve_lanes`] with `lws` into the buffers of one
+    /// scalar solve, as if [`Plan::solve_into`] had solved that value set on the compiled
+    /// executor: its values into `values`, its solution into `solution` and the compiled
+    /// executor's storage into `ws`. With [`Workspace::set_keep_factors`] on,
+    /// [`Plan::solve_rhs_into`]`(values, ws, ..)` then replays that state's factorisation: the
+    /// many right-hand sides of each state of a lane batch (the lane executor's storage has the
+    /// scalar executor's layout, every scalar a lane; the same operations, so the same blocks
+    /// to rounding). Only a lane whose bit the last `solve_lanes` returned holds a solve.
+    /// Allocates nothing.
+    ///
+    /// Errors: [`ElimError::ForeignWorkspace`] for workspaces of another plan (or a plan
+    /// without a lane executor), [`ElimError::SizeMismatch`] for buffers of other lengths or
+    /// `lane >= LANES`.
+    pub fn load_lane(
+        &self,
+        lws: &LaneWorkspace,
+        lane: usize,
+        ws: &mut Workspace,
+        values: &mut [f64],
+        solution: &mut [f64],
+    ) -> Result<(), ElimError> {
+        let Some(fast) = self.fast.as_ref() else {
+            return Err(ElimError::ForeignWorkspace {
+                what: "lane_workspace",
+            });
+        };
+        if lws.plan_id != self.id || lws.arena.len() != fast.arena_len {
+            return Err(ElimError::ForeignWorkspace {
+                what: "lane_workspace",
+            });
+        }
+        self.check_workspace(ws)?;
+        for (what, expected, got) in [
+            ("lane", LANES, lane.max(LANES - 1) + 1),
+            ("values", self.values_len, values.len()),
+            ("solution", self.solution_len, solution.len()),
+        ] {
+            if got != expected {
+                return Err(ElimError::SizeMismatch {
+                    what,
+                    expected,
+                    got,
+                });
+            }
+        }
+        let gather = |dst: &mut [f64], src: &[Lane]| {
+            for (d, s) in dst.iter_mut().zip(src) {
+                *d = s[lane];
+            }
+        };
+        gather(values, &lws.values);
+        gather(solution, &lws.solution);
+        gather(&mut ws.fast_arena, &lws.arena);
+        ws.lu_fallbacks = 0;
+        ws.soft_residual_sq = 0.0;
+        // As `solve_into` after a successful compiled run.
+        ws.factored = ws.keep_factors;
+        ws.compiled = ws.keep_factors;
+        Ok(())
     }
 }

@@ -259,3 +259,95 @@ fn pattern_of_the_wrong_shape_is_an_error() {
     let narrow = vec![vec![true; 2]; g.num_factors()];
     assert!(plan.set_rhs_sparsity(&mut rws, &narrow).is_err());
 }
+
+/// The replay of one lane of a lane solve (`Plan::load_lane`) equals the replay of a scalar
+/// solve of the same values, on random compiled plans of every ordering method and a sparse
+/// pattern: the lane executor leaves the scalar executor's blocks, lane by lane.
+#[test]
+fn replays_of_lane_solves_match_scalar_replays() {
+    let mut rng = Rng(0x51ed_270b_2702_7183);
+    let (mut lanes_checked, mut worst) = (0, 0.0f64);
+    for _ in 0..60 {
+        let g = build(&spec(&mut rng));
+        let k = 1 + rng.below(9);
+        let nf = g.num_factors();
+        let pattern: Vec<Vec<bool>> = (0..nf)
+            .map(|_| (0..k).map(|_| rng.below(2) == 0).collect())
+            .collect();
+        let rhs: Vec<Vec<f64>> = (0..nf)
+            .map(|f| {
+                let rows = g.factor_rows(FactorId(f));
+                (0..rows * k).map(|_| rng.uniform()).collect()
+            })
+            .collect();
+        let sets: Vec<Vec<f64>> = (0..fgdyn_elim::LANES).map(|_| fill(&g, &mut rng)).collect();
+        for m in [
+            OrderingMethod::Natural,
+            OrderingMethod::Amd,
+            OrderingMethod::MinDegree,
+        ] {
+            let plan = Plan::new(&g, &ordering(&g, &m).unwrap()).unwrap();
+            let Some(mut lws) = plan.new_lane_workspace() else {
+                continue;
+            };
+            for (l, v) in lws.values_mut().iter_mut().enumerate() {
+                for (j, set) in sets.iter().enumerate() {
+                    v[j] = set[l];
+                }
+            }
+            let solved = plan.solve_lanes(&mut lws).unwrap();
+            let (mut ws, mut lane_ws) = (plan.new_workspace(), plan.new_workspace());
+            ws.set_keep_factors(true);
+            lane_ws.set_keep_factors(true);
+            let mut rws = plan.new_rhs_workspace(k);
+            plan.set_rhs_sparsity(&mut rws, &pattern).unwrap();
+            let mut lane_rws = rws.clone();
+            let (mut sol, mut lane_sol) = (vec![0.0; g.solution_len()], vec![0.0; g.solution_len()]);
+            let mut lane_values = g.new_values();
+            for (j, set) in sets.iter().enumerate() {
+                if solved & (1 << j) == 0 || plan.solve_into(set, &mut ws, &mut sol).is_err() {
+                    continue;
+                }
+                plan.load_lane(&lws, j, &mut lane_ws, &mut lane_values, &mut lane_sol)
+                    .unwrap();
+                assert_eq!(&lane_values, set);
+                for (rws, values, w) in [
+                    (&mut rws, set, &ws),
+                    (&mut lane_rws, &lane_values, &lane_ws),
+                ] {
+                    write_rhs(rws, &rhs, Some(&pattern[..]), 1.0, false);
+                    plan.solve_rhs_into(values, w, rws).unwrap();
+                }
+                let scale = 1.0 + rws.solution().iter().fold(0.0f64, |m, x| m.max(x.abs()));
+                for (a, b) in rws.solution().iter().zip(lane_rws.solution()) {
+                    worst = worst.max((a - b).abs() / scale);
+                }
+                for (a, b) in sol.iter().zip(&lane_sol) {
+                    worst = worst.max((a - b).abs() / (1.0 + a.abs()));
+                }
+                lanes_checked += 1;
+            }
+        }
+    }
+    assert!(lanes_checked > 300, "only {lanes_checked} lanes checked");
+    assert!(worst < 1e-9, "lane replay differs from the scalar one by {worst:e}");
+}
+
+/// `Plan::load_lane` refuses workspaces of another plan and a lane out of range.
+#[test]
+fn load_lane_checks_its_buffers() {
+    let mut rng = Rng(11);
+    let g = build(&spec(&mut rng));
+    let plan = Plan::new(&g, &ordering(&g, &OrderingMethod::Natural).unwrap()).unwrap();
+    let other = Plan::new(&g, &ordering(&g, &OrderingMethod::Natural).unwrap()).unwrap();
+    let lws = plan.new_lane_workspace().expect("a compiled plan");
+    let (mut values, mut sol) = (g.new_values(), vec![0.0; g.solution_len()]);
+    let mut ws = plan.new_workspace();
+    plan.load_lane(&lws, 0, &mut ws, &mut values, &mut sol).unwrap();
+    let lanes = fgdyn_elim::LANES;
+    assert!(plan.load_lane(&lws, lanes, &mut ws, &mut values, &mut sol).is_err());
+    assert!(plan.load_lane(&lws, 0, &mut ws, &mut values[1..], &mut sol).is_err());
+    let mut foreign = other.new_workspace();
+    assert!(plan.load_lane(&lws, 0, &mut foreign, &mut values, &mut sol).is_err());
+    assert!(other.load_lane(&lws, 0, &mut foreign, &mut values, &mut sol).is_err());
+}

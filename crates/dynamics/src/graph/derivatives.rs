@@ -81,6 +81,7 @@ use nalgebra::DMatrix;
 mod closure_tests;
 mod closures;
 mod fill;
+mod lanes;
 mod loop_total;
 mod min_norm;
 #[cfg(test)]
@@ -89,6 +90,7 @@ mod pair;
 mod quad;
 
 use fill::{Assign, FillScratch, PatternSink};
+pub(crate) use lanes::DerivativeLanes;
 
 /// The Jacobians of one solve: row `i` is the solved value of entry `i` of `q̇` in `info` order
 /// (τ_i where q̈_i is known, q̈_i where τ_i is known), column `j` the input of entry `j`; `nv × nv`
@@ -404,12 +406,25 @@ impl DynamicsPlan {
         out: &mut Output,
         d: &mut Derivatives,
     ) -> Result<(), DynamicsError> {
-        let g = &self.graph;
         if !dws.problem_ok {
             self.check_derivative_problem()?;
         }
         // Rejects a workspace of another plan (whose structural answers are not ours).
         self.solve_into(&mut dws.ws, input, out)?;
+        self.derivatives_of_solve(dws, input, out, d)
+    }
+
+    /// The derivatives of the state `input` that `dws.ws` holds solved, with its output
+    /// `out` ([`DynamicsPlan::derivatives_into`] after its solve; a lane batch's states after
+    /// `load_lane_state`). The derivative problem was checked.
+    pub(super) fn derivatives_of_solve(
+        &self,
+        dws: &mut DerivativeWorkspace,
+        input: &Input,
+        out: &Output,
+        d: &mut Derivatives,
+    ) -> Result<(), DynamicsError> {
+        let g = &self.graph;
         let (kkt, mirrored, q_closures) = (dws.kkt, dws.mirrored, dws.q_closures);
         let robot = &g.robot;
         let nv = robot.nv();

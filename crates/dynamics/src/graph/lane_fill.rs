@@ -446,6 +446,18 @@ impl DynamicsPlan {
                     }
                 }
             }
+            if !s.pose.is_empty() {
+                // Kept for the derivatives' right-hand sides (`LaneSolver::pose`).
+                let pose = &mut s.pose[12 * i..12 * i + 12];
+                for (row, rr) in r.iter().enumerate() {
+                    for (col, v) in rr.iter().enumerate() {
+                        v.store(&mut pose[3 * row + col]);
+                    }
+                }
+                for (k, v) in p.iter().enumerate() {
+                    v.store(&mut pose[9 + k]);
+                }
+            }
             // (4), as in the scalar fill.
             let qd = S::load(&s.qd[i]);
             let jw = cvec_times(&f.axis_ang, qd);

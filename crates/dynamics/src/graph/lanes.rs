@@ -65,6 +65,10 @@ pub(crate) struct LaneSolver {
     /// The known one of q̈, τ when it is the same for every joint (inverse or forward
     /// dynamics), for the read-back.
     pub(super) uniform: Option<Known>,
+    /// `T_{p,i}(q_i)` of each joint, lanes: `R` row-major at `12 i..12 i + 9`, `p` after it;
+    /// written by the fill only when not empty (the lane batches of derivatives, whose
+    /// right-hand sides need each state's joint transforms: `with_poses`).
+    pub(super) pose: LaneBuf,
     /// For the states solved one at a time.
     scalar: Workspace,
     /// Their output when the batch keeps only q̈ and τ.
@@ -107,9 +111,17 @@ impl DynamicsPlan {
             uniform: [Known::Qdd, Known::Tau]
                 .into_iter()
                 .find(|&k| self.graph.known.iter().all(|&kj| kj == k)),
+            pose: LaneBuf::zeros(0),
             scalar,
             scratch: self.new_output(),
         })
+    }
+
+    /// [`Self::new_lane_solver`] whose fill keeps every joint transform (`LaneSolver::pose`).
+    pub(crate) fn new_lane_solver_with_poses(&self) -> Option<LaneSolver> {
+        let mut s = self.new_lane_solver()?;
+        s.pose = LaneBuf::zeros(12 * self.graph.robot.dof());
+        Some(s)
     }
 
     /// Solves `inputs[k]` into `dest`'s state `k`, [`LANES`] states at a time; every state is
@@ -128,26 +140,7 @@ impl DynamicsPlan {
         for (c, ins) in inputs.chunks(LANES).enumerate() {
             let (mut group, rest) = dest.split_at(ins.len(), n);
             dest = rest;
-            let mut filled = 0u32;
-            if ins.len() > 1 {
-                for (j, input) in ins.iter().enumerate() {
-                    if self.lane_input_fits(input) {
-                        filled |= 1 << j;
-                    }
-                }
-            }
-            if filled != 0 {
-                // Lanes with non-finite inputs compute garbage and are solved again below.
-                filled &= self.fill_group(s, ins, filled);
-            }
-            // Unused lanes (a short last group) compute on a copy of a filled lane's input.
-            let solved = if filled != 0 {
-                // A lane workspace of another plan solves nothing: every state is solved
-                // again below through the scalar workspace, which reports it.
-                self.plan.solve_lanes(&mut s.elim).unwrap_or(0) & filled
-            } else {
-                0
-            };
+            let solved = self.solve_lane_group(s, ins);
             for (j, input) in ins.iter().enumerate() {
                 let ok = solved & (1 << j) != 0;
                 let result = match &mut group {
@@ -178,6 +171,33 @@ impl DynamicsPlan {
             }
         }
         first.map_or(Ok(()), Err)
+    }
+
+    /// Fills and solves up to [`LANES`] states on the lanes: the mask of the lanes solved (bit
+    /// `j` for `ins[j]`). The others — a state alone, inputs the lanes do not take
+    /// (`lane_input_fits`), non-finite values, a lane the executor flags — must be solved by
+    /// [`DynamicsPlan::solve_into`], which gives their result or error.
+    pub(crate) fn solve_lane_group(&self, s: &mut LaneSolver, ins: &[Input]) -> u32 {
+        let mut filled = 0u32;
+        if ins.len() > 1 {
+            for (j, input) in ins.iter().enumerate() {
+                if self.lane_input_fits(input) {
+                    filled |= 1 << j;
+                }
+            }
+        }
+        if filled != 0 {
+            // Lanes with non-finite inputs compute garbage and are solved again.
+            filled &= self.fill_group(s, ins, filled);
+        }
+        // Unused lanes (a short last group) compute on a copy of a filled lane's input.
+        if filled != 0 {
+            // A lane workspace of another plan solves nothing: every state is then solved
+            // through the scalar workspace, which reports it.
+            self.plan.solve_lanes(&mut s.elim).unwrap_or(0) & filled
+        } else {
+            0
+        }
     }
 
     /// Whether `input` has the robot's sizes, and with a floating base no base acceleration
@@ -269,7 +289,7 @@ impl DynamicsPlan {
     /// its inputs were checked finite by the fill and its solution by the lane executor.
     /// `out` has the robot's sizes. q̈ and τ as [`Self::read_lane_joints`], then each joint's
     /// twist, twist acceleration and wrench.
-    fn read_lane(&self, s: &LaneSolver, j: usize, input: &Input, out: &mut Output) {
+    pub(crate) fn read_lane(&self, s: &LaneSolver, j: usize, input: &Input, out: &mut Output) {
         assert!(j < LANES, "lane {j}");
         self.read_lane_joints(s, j, input, &mut out.qdd, &mut out.tau);
         let sol = s.elim.solution();
