@@ -17,8 +17,8 @@ use crate::CliError;
 use clap::Args;
 use fgdyn_classic::{self as classic, Data, Gravity, SolveInto};
 use fgdyn_dynamics::{
-    solve_batch_into, solve_batch_joints_into, Derivatives, DynamicsGraph, DynamicsPlan, Input,
-    Known, Ordering, Output,
+    derivatives_batch_into, solve_batch_into, solve_batch_joints_into, Derivatives, DynamicsGraph,
+    DynamicsPlan, Input, Known, Ordering, Output,
 };
 use fgdyn_model::{Contact, JointKind, Limits, RawJoint, RawJointKind, RawLink, RawModel, Robot};
 use fgdyn_spatial::{Inertia, Mat3, Pose, Vec3};
@@ -83,8 +83,9 @@ pub struct BenchArgs {
     #[arg(long, value_name = "PATH")]
     pub vs_pinocchio: Option<PathBuf>,
     /// Also time batches of the states through the fastest ordering's plan with 1 and N threads
-    /// (rows "graph-batch": whole outputs, and "graph-batch-joints": q̈ and τ only; throughput
-    /// in states/s).
+    /// (rows "graph-batch": whole outputs, and "graph-batch-joints": q̈ and τ only; with
+    /// --derivatives "graph-batch-derivatives": each state's solve and Jacobians,
+    /// `derivatives_batch_into`; throughput in states/s).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
     /// Write an SVG of time per link against the number of links for generated chains
@@ -94,7 +95,7 @@ pub struct BenchArgs {
     /// Time each solve together with its derivatives (`derivatives_into`: the Jacobians of the
     /// solved values w.r.t. q, q̇ and the known values); Pinocchio's rows that solve the problem
     /// are then rnea_derivs (inverse) and aba_derivs (forward). Classical rows are left out.
-    #[arg(long, conflicts_with_all = ["threads", "plot"])]
+    #[arg(long, conflicts_with_all = ["plot"])]
     pub derivatives: bool,
     /// The longest chain of --plot.
     #[arg(long, value_name = "N", default_value_t = 200)]
@@ -119,7 +120,8 @@ pub struct Timing {
 /// One line of the report.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Row {
-    /// "graph", "classic", "pinocchio", "graph-batch" or "graph-batch-joints".
+    /// "graph", "classic", "pinocchio", "graph-batch", "graph-batch-joints" or
+    /// "graph-batch-derivatives".
     pub method: &'static str,
     /// The ordering (graph) or the algorithm (classic, pinocchio).
     pub ordering: String,
@@ -544,10 +546,35 @@ fn time_round(
         let mut outputs = vec![plan.new_output(); inputs.len()];
         let nv = robot.nv();
         let (mut qdd, mut tau) = (vec![0.0; inputs.len() * nv], vec![0.0; inputs.len() * nv]);
+        let mut derivs = vec![plan.new_derivatives(); inputs.len()];
         for t in [1, threads] {
             progress.step(&format!("graph-batch {} x{t}", plan.ordering_name()));
-            let mut bws = plan.new_batch_workspace(t);
             let per_state = |x: f64| x / inputs.len() as f64;
+            if args.derivatives {
+                // Each state's solve and its Jacobians (`derivatives_batch_into`).
+                let mut dws = plan.new_derivative_batch_workspace(t);
+                let timing = time_calls(args.reps, 1, MIN_BATCH, |_| {
+                    let _ =
+                        derivatives_batch_into(plan, &mut dws, &inputs, &mut outputs, &mut derivs);
+                    derivs[0].d_solved_d_q[0]
+                });
+                let flops = plan.plan().flops() + plan.new_derivative_workspace().rhs_flops();
+                rows.push(Row {
+                    method: "graph-batch-derivatives",
+                    ordering: plan.ordering_name().to_string(),
+                    flops: Some(flops),
+                    median: per_state(timing.median),
+                    min: Some(per_state(timing.min)),
+                    max: Some(per_state(timing.max)),
+                    threads: Some(t),
+                    solves: true,
+                });
+                if threads == 1 {
+                    break;
+                }
+                continue;
+            }
+            let mut bws = plan.new_batch_workspace(t);
             // Whole outputs (every V̇, F, V), then q̈ and τ only.
             for method in ["graph-batch", "graph-batch-joints"] {
                 let timing = time_calls(args.reps, 1, MIN_BATCH, |_| {

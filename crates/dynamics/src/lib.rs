@@ -44,8 +44,8 @@ mod orderings;
 mod pool;
 
 pub use batch::{
-    derivatives_batch_into, solve_batch, solve_batch_into, solve_batch_joints_into,
-    BatchWorkspace, DerivativeBatchWorkspace,
+    derivatives_batch_into, solve_batch, solve_batch_into, solve_batch_joints_into, BatchWorkspace,
+    DerivativeBatchWorkspace,
 };
 pub use fgdyn_elim::OrderingMethod;
 /// The loop factors: a part of the graph (`graph/loops.rs`), public as `fgdyn_dynamics::loops`.

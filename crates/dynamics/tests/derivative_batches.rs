@@ -127,19 +127,22 @@ fn check(what: &str, plan: &DynamicsPlan, inputs: &[Input]) -> f64 {
         );
         for (k, e) in expected.iter().enumerate() {
             let Ok((o, d)) = e else { continue };
-            for (name, g, w) in [
-                ("qdd", &outs[k].qdd, &o.qdd),
-                ("tau", &outs[k].tau, &o.tau),
-            ] {
+            for (name, g, w) in [("qdd", &outs[k].qdd, &o.qdd), ("tau", &outs[k].tau, &o.tau)] {
                 let err = rel(g, w);
-                assert!(err < 1e-9, "{what}, {threads} threads, state {k}: {name} {err:e}");
+                assert!(
+                    err < 1e-9,
+                    "{what}, {threads} threads, state {k}: {name} {err:e}"
+                );
             }
             for (name, (g, w)) in ["d/dq", "d/dqd", "d/dknown"]
                 .into_iter()
                 .zip(matrices(&ds[k]).into_iter().zip(matrices(d)))
             {
                 let err = rel(g.as_slice(), w.as_slice());
-                assert!(err < 1e-9, "{what}, {threads} threads, state {k}: {name} {err:e}");
+                assert!(
+                    err < 1e-9,
+                    "{what}, {threads} threads, state {k}: {name} {err:e}"
+                );
                 worst = worst.max(err);
             }
             assert_eq!(ds[k].independent, d.independent, "{what}: state {k}");
@@ -229,7 +232,11 @@ fn failing_states_get_the_single_call_error() {
                 let Ok(plan) = graph.plan(&ordering) else {
                     continue;
                 };
-                check(&format!("{name} {problem} {}", ordering.name()), &plan, &ins);
+                check(
+                    &format!("{name} {problem} {}", ordering.name()),
+                    &plan,
+                    &ins,
+                );
             }
         }
     }
@@ -280,7 +287,11 @@ fn batches_on_one_thread_allocate_nothing() {
             for _ in 0..3 {
                 derivatives_batch_into(&plan, &mut ws, &ins, &mut outs, &mut ds).unwrap();
             }
-            assert_eq!(thread_allocations(), before, "{name} {problem}: allocations");
+            assert_eq!(
+                thread_allocations(),
+                before,
+                "{name} {problem}: allocations"
+            );
         }
     }
 }

@@ -47,6 +47,7 @@ mod solve_lanes;
 
 pub use error::ElimError;
 pub use fast::lanes::LaneWorkspace;
+pub use solve_lanes::LaneTarget;
 pub use graph::{BlockKind, DenseSystem, FactorId, FactorKind, Graph, VarId};
 pub use kernels::{LU_PIVOT_TOL, RANK_TOL};
 pub use multi_rhs::RhsWorkspace;

@@ -169,6 +169,34 @@ pub fn has_avx2_fma() -> bool {
     level() >= Level::Avx2
 }
 
+/// Splits interleaved lanes into one scalar buffer per lane: `dst[j][l] = src[l][j]`. Every
+/// `dst[j]` must be as long as `src` (the callers check their buffers; a mismatch panics).
+/// Four entries of four lanes at a time, transposed in AVX registers where [`level`] allows
+/// AVX2 (whose CPUs have AVX); else entry by entry.
+pub(crate) fn split_lanes(src: &[Lane], dst: [&mut [f64]; LANES]) {
+    assert!(
+        dst.iter().all(|d| d.len() == src.len()),
+        "split_lanes: buffer lengths differ"
+    );
+    #[cfg(target_arch = "x86_64")]
+    if has_avx2_fma() {
+        // SAFETY: `has_avx2_fma` checked that the CPU has AVX2 (and so AVX); the lengths were
+        // checked above.
+        unsafe { x86::split_lanes_avx(src, dst) };
+        return;
+    }
+    split_lanes_portable(src, dst, 0);
+}
+
+/// [`split_lanes`] entry by entry from entry `from` on.
+fn split_lanes_portable(src: &[Lane], mut dst: [&mut [f64]; LANES], from: usize) {
+    for (l, v) in src.iter().enumerate().skip(from) {
+        for (d, &x) in dst.iter_mut().zip(v) {
+            d[l] = x;
+        }
+    }
+}
+
 /// One f64 per lane.
 pub trait Simd: Copy {
     /// Every lane `x`.
@@ -286,8 +314,47 @@ pub use x86::{Avx2, Avx512};
 
 #[cfg(target_arch = "x86_64")]
 mod x86 {
-    use super::{Lane, Simd};
+    use super::{Lane, Simd, LANES};
     use std::arch::x86_64::*;
+
+    /// [`super::split_lanes`] on AVX: entries `l..l + 4` of lanes `4h..4h + 4` (four 256-bit
+    /// rows) transposed with two unpacks and two 128-bit permutes per pair of rows, then
+    /// stored as four entries of each lane.
+    ///
+    /// # Safety
+    /// The CPU must support AVX, and every `dst[j]` must be as long as `src`.
+    #[target_feature(enable = "avx")]
+    pub(super) unsafe fn split_lanes_avx(src: &[Lane], mut dst: [&mut [f64]; LANES]) {
+        let full = src.len() / 4 * 4;
+        let s = src.as_ptr().cast::<f64>();
+        let d = dst.each_mut().map(|d| d.as_mut_ptr());
+        for l in (0..full).step_by(4) {
+            for h in 0..2 {
+                // SAFETY: `l + 3 < src.len()`, so the rows `src[l + i][4h..4h + 4]` are in
+                // bounds (a `Lane` is 8 contiguous f64), and the stores `dst[4h + c][l..l + 4]`
+                // are in bounds of buffers as long as `src` (the caller's precondition).
+                unsafe {
+                    // Four loads written out (a closure here would not be inlined).
+                    let r0 = _mm256_loadu_pd(s.add(l * LANES + 4 * h));
+                    let r1 = _mm256_loadu_pd(s.add((l + 1) * LANES + 4 * h));
+                    let r2 = _mm256_loadu_pd(s.add((l + 2) * LANES + 4 * h));
+                    let r3 = _mm256_loadu_pd(s.add((l + 3) * LANES + 4 * h));
+                    let (t0, t1) = (_mm256_unpacklo_pd(r0, r1), _mm256_unpackhi_pd(r0, r1));
+                    let (t2, t3) = (_mm256_unpacklo_pd(r2, r3), _mm256_unpackhi_pd(r2, r3));
+                    let cols = [
+                        _mm256_permute2f128_pd::<0x20>(t0, t2),
+                        _mm256_permute2f128_pd::<0x20>(t1, t3),
+                        _mm256_permute2f128_pd::<0x31>(t0, t2),
+                        _mm256_permute2f128_pd::<0x31>(t1, t3),
+                    ];
+                    for (c, v) in cols.into_iter().enumerate() {
+                        _mm256_storeu_pd(d[4 * h + c].add(l), v);
+                    }
+                }
+            }
+        }
+        super::split_lanes_portable(src, dst, full);
+    }
 
     /// Two AVX2 registers (lanes 0–3, 4–7). For speed its methods must inline into functions
     /// compiled with `#[target_feature(enable = "avx2,fma")]` (called after checking the CPU).
@@ -470,6 +537,35 @@ mod tests {
             _ => assert_eq!(l, cpu_level()),
         }
         assert_eq!(has_avx2_fma(), l >= Level::Avx2);
+    }
+
+    /// `split_lanes` (the AVX transpose where the CPU has it) writes `src[l][j]` to
+    /// `dst[j][l]`, the last entries of a length that is not a multiple of four included; so
+    /// does the portable copy.
+    #[test]
+    fn split_lanes_transposes_every_entry() {
+        for len in [0, 1, 3, 4, 5, 13, 64] {
+            let src: Vec<Lane> = (0..len)
+                .map(|l| std::array::from_fn(|j| (100 * l + j) as f64))
+                .collect();
+            for portable in [false, true] {
+                let mut bufs = vec![vec![-1.0; len]; LANES];
+                let dst: [&mut [f64]; LANES] = {
+                    let mut it = bufs.iter_mut();
+                    std::array::from_fn(|_| &mut it.next().expect("LANES buffers")[..])
+                };
+                if portable {
+                    split_lanes_portable(&src, dst, 0);
+                } else {
+                    split_lanes(&src, dst);
+                }
+                for (j, b) in bufs.iter().enumerate() {
+                    for (l, &x) in b.iter().enumerate() {
+                        assert_eq!(x, (100 * l + j) as f64, "len {len}, lane {j}, entry {l}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]

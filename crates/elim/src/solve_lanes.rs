@@ -5,7 +5,7 @@ use crate::fast::lanes::{lu_scratch_len, run_portable, LaneWorkspace};
 #[cfg(target_arch = "x86_64")]
 use crate::fast::lanes::{run_avx2, run_avx512};
 use crate::plan::Plan;
-use crate::simd::{Lane, LaneBuf, Level, LANES};
+use crate::simd::{split_lanes, LaneBuf, Level, LANES};
 use crate::{ElimError, Workspace};
 
 impl Plan {
@@ -62,64 +62,74 @@ impl Plan {
         })
     }
 
-    /// Writes lane `lane` of the last [`Plan::solve_lanes`] with `lws` into the buffers of one
-    /// scalar solve, as if [`Plan::solve_into`] had solved that value set on the compiled
-    /// executor: its values into `values`, its solution into `solution` and the compiled
-    /// executor's storage into `ws`. With [`Workspace::set_keep_factors`] on,
-    /// [`Plan::solve_rhs_into`]`(values, ws, ..)` then replays that state's factorisation: the
-    /// many right-hand sides of each state of a lane batch (the lane executor's storage has the
-    /// scalar executor's layout, every scalar a lane; the same operations, so the same blocks
-    /// to rounding). Only a lane whose bit the last `solve_lanes` returned holds a solve.
-    /// Allocates nothing.
+    /// Writes every lane of the last [`Plan::solve_lanes`] with `lws` into the buffers of one
+    /// scalar solve, `targets[j]` for lane `j`, as if [`Plan::solve_into`] had solved that
+    /// value set on the compiled executor: its values into `values`, its solution into
+    /// `solution` and the compiled executor's storage into `ws`. With
+    /// [`Workspace::set_keep_factors`] on, [`Plan::solve_rhs_into`]`(values, ws, ..)` then
+    /// replays that state's factorisation: the many right-hand sides of each state of a lane
+    /// batch (the lane executor's storage has the scalar executor's layout, every scalar a
+    /// lane; the same operations, so the same blocks to rounding). Only the lanes whose bits
+    /// the last `solve_lanes` returned hold a solve. One pass over the interleaved buffers,
+    /// four entries of four lanes at a time (a 4 × 4 transpose in AVX registers where the CPU
+    /// has them). Allocates nothing.
     ///
     /// Errors: [`ElimError::ForeignWorkspace`] for workspaces of another plan (or a plan
-    /// without a lane executor), [`ElimError::SizeMismatch`] for buffers of other lengths or
-    /// `lane >= LANES`.
-    pub fn load_lane(
+    /// without a lane executor), [`ElimError::SizeMismatch`] for buffers of other lengths.
+    pub fn load_lanes(
         &self,
         lws: &LaneWorkspace,
-        lane: usize,
-        ws: &mut Workspace,
-        values: &mut [f64],
-        solution: &mut [f64],
+        targets: [LaneTarget<'_>; LANES],
     ) -> Result<(), ElimError> {
+        let foreign = Err(ElimError::ForeignWorkspace {
+            what: "lane_workspace",
+        });
         let Some(fast) = self.fast.as_ref() else {
-            return Err(ElimError::ForeignWorkspace {
-                what: "lane_workspace",
-            });
+            return foreign;
         };
         if lws.plan_id != self.id || lws.arena.len() != fast.arena_len {
-            return Err(ElimError::ForeignWorkspace {
-                what: "lane_workspace",
-            });
+            return foreign;
         }
-        self.check_workspace(ws)?;
-        for (what, expected, got) in [
-            ("lane", LANES, lane.max(LANES - 1) + 1),
-            ("values", self.values_len, values.len()),
-            ("solution", self.solution_len, solution.len()),
-        ] {
-            if got != expected {
-                return Err(ElimError::SizeMismatch {
-                    what,
-                    expected,
-                    got,
-                });
+        for t in &targets {
+            self.check_workspace(t.ws)?;
+            for (what, expected, got) in [
+                ("values", self.values_len, t.values.len()),
+                ("solution", self.solution_len, t.solution.len()),
+            ] {
+                if got != expected {
+                    return Err(ElimError::SizeMismatch {
+                        what,
+                        expected,
+                        got,
+                    });
+                }
             }
         }
-        let gather = |dst: &mut [f64], src: &[Lane]| {
-            for (d, s) in dst.iter_mut().zip(src) {
-                *d = s[lane];
-            }
-        };
-        gather(values, &lws.values);
-        gather(solution, &lws.solution);
-        gather(&mut ws.fast_arena, &lws.arena);
-        ws.lu_fallbacks = 0;
-        ws.soft_residual_sq = 0.0;
-        // As `solve_into` after a successful compiled run.
-        ws.factored = ws.keep_factors;
-        ws.compiled = ws.keep_factors;
+        let mut targets = targets;
+        // The lengths were checked: each target buffer is as long as its interleaved source.
+        split_lanes(&lws.values, targets.each_mut().map(|t| &mut t.values[..]));
+        split_lanes(&lws.solution, targets.each_mut().map(|t| &mut t.solution[..]));
+        split_lanes(&lws.arena, targets.each_mut().map(|t| &mut t.ws.fast_arena[..]));
+        for w in targets.map(|t| t.ws) {
+            w.lu_fallbacks = 0;
+            w.soft_residual_sq = 0.0;
+            // As `solve_into` after a successful compiled run.
+            w.factored = w.keep_factors;
+            w.compiled = w.keep_factors;
+        }
         Ok(())
     }
+}
+
+/// The buffers of one scalar solve that a lane of a lane solve is written into
+/// ([`Plan::load_lanes`]): the workspace (the compiled executor's storage), the values and the
+/// solution.
+#[derive(Debug)]
+pub struct LaneTarget<'a> {
+    /// A workspace of the plan ([`Plan::new_workspace`]).
+    pub ws: &'a mut Workspace,
+    /// The values (as [`crate::Graph::new_values`]).
+    pub values: &'a mut [f64],
+    /// The solution ([`crate::Graph::solution_len`] entries).
+    pub solution: &'a mut [f64],
 }

@@ -7,7 +7,9 @@
 mod common;
 
 use common::{build, dense, fill, other_links, Rng, Spec};
-use fgdyn_elim::{ordering, FactorId, OrderingMethod, Plan, PlanOptions, RhsWorkspace};
+use fgdyn_elim::{
+    ordering, FactorId, LaneTarget, OrderingMethod, Plan, PlanOptions, RhsWorkspace,
+};
 
 fn spec(rng: &mut Rng) -> Spec {
     let n = 2 + rng.below(7);
@@ -260,11 +262,12 @@ fn pattern_of_the_wrong_shape_is_an_error() {
     assert!(plan.set_rhs_sparsity(&mut rws, &narrow).is_err());
 }
 
-/// The replay of one lane of a lane solve (`Plan::load_lane`) equals the replay of a scalar
-/// solve of the same values, on random compiled plans of every ordering method and a sparse
-/// pattern: the lane executor leaves the scalar executor's blocks, lane by lane.
+/// The replay of each lane of a lane solve (`Plan::load_lanes`) equals the replay of a scalar
+/// solve of the same values, on random compiled plans of several ordering methods and a
+/// sparse pattern: the lane executor leaves the scalar executor's blocks, lane by lane.
 #[test]
 fn replays_of_lane_solves_match_scalar_replays() {
+    let lanes = fgdyn_elim::LANES;
     let mut rng = Rng(0x51ed_270b_2702_7183);
     let (mut lanes_checked, mut worst) = (0, 0.0f64);
     for _ in 0..60 {
@@ -280,7 +283,7 @@ fn replays_of_lane_solves_match_scalar_replays() {
                 (0..rows * k).map(|_| rng.uniform()).collect()
             })
             .collect();
-        let sets: Vec<Vec<f64>> = (0..fgdyn_elim::LANES).map(|_| fill(&g, &mut rng)).collect();
+        let sets: Vec<Vec<f64>> = (0..lanes).map(|_| fill(&g, &mut rng)).collect();
         for m in [
             OrderingMethod::Natural,
             OrderingMethod::Amd,
@@ -296,24 +299,38 @@ fn replays_of_lane_solves_match_scalar_replays() {
                 }
             }
             let solved = plan.solve_lanes(&mut lws).unwrap();
-            let (mut ws, mut lane_ws) = (plan.new_workspace(), plan.new_workspace());
+            let mut ws = plan.new_workspace();
             ws.set_keep_factors(true);
-            lane_ws.set_keep_factors(true);
+            let mut lane_ws: Vec<_> = (0..lanes).map(|_| plan.new_workspace()).collect();
+            let mut lane_values = vec![g.new_values(); lanes];
+            let mut lane_sol = vec![vec![0.0; g.solution_len()]; lanes];
+            let targets = {
+                let mut it = lane_ws
+                    .iter_mut()
+                    .zip(lane_values.iter_mut().zip(lane_sol.iter_mut()));
+                std::array::from_fn(|_| {
+                    let (ws, (values, solution)) = it.next().unwrap();
+                    ws.set_keep_factors(true);
+                    LaneTarget {
+                        ws,
+                        values,
+                        solution,
+                    }
+                })
+            };
+            plan.load_lanes(&lws, targets).unwrap();
             let mut rws = plan.new_rhs_workspace(k);
             plan.set_rhs_sparsity(&mut rws, &pattern).unwrap();
             let mut lane_rws = rws.clone();
-            let (mut sol, mut lane_sol) = (vec![0.0; g.solution_len()], vec![0.0; g.solution_len()]);
-            let mut lane_values = g.new_values();
+            let mut sol = vec![0.0; g.solution_len()];
             for (j, set) in sets.iter().enumerate() {
                 if solved & (1 << j) == 0 || plan.solve_into(set, &mut ws, &mut sol).is_err() {
                     continue;
                 }
-                plan.load_lane(&lws, j, &mut lane_ws, &mut lane_values, &mut lane_sol)
-                    .unwrap();
-                assert_eq!(&lane_values, set);
+                assert_eq!(&lane_values[j], set);
                 for (rws, values, w) in [
                     (&mut rws, set, &ws),
-                    (&mut lane_rws, &lane_values, &lane_ws),
+                    (&mut lane_rws, &lane_values[j], &lane_ws[j]),
                 ] {
                     write_rhs(rws, &rhs, Some(&pattern[..]), 1.0, false);
                     plan.solve_rhs_into(values, w, rws).unwrap();
@@ -322,7 +339,7 @@ fn replays_of_lane_solves_match_scalar_replays() {
                 for (a, b) in rws.solution().iter().zip(lane_rws.solution()) {
                     worst = worst.max((a - b).abs() / scale);
                 }
-                for (a, b) in sol.iter().zip(&lane_sol) {
+                for (a, b) in sol.iter().zip(&lane_sol[j]) {
                     worst = worst.max((a - b).abs() / (1.0 + a.abs()));
                 }
                 lanes_checked += 1;
@@ -333,21 +350,41 @@ fn replays_of_lane_solves_match_scalar_replays() {
     assert!(worst < 1e-9, "lane replay differs from the scalar one by {worst:e}");
 }
 
-/// `Plan::load_lane` refuses workspaces of another plan and a lane out of range.
+/// `Plan::load_lanes` refuses workspaces of another plan and buffers of other lengths.
 #[test]
-fn load_lane_checks_its_buffers() {
+fn load_lanes_checks_its_buffers() {
     let mut rng = Rng(11);
     let g = build(&spec(&mut rng));
     let plan = Plan::new(&g, &ordering(&g, &OrderingMethod::Natural).unwrap()).unwrap();
     let other = Plan::new(&g, &ordering(&g, &OrderingMethod::Natural).unwrap()).unwrap();
     let lws = plan.new_lane_workspace().expect("a compiled plan");
-    let (mut values, mut sol) = (g.new_values(), vec![0.0; g.solution_len()]);
-    let mut ws = plan.new_workspace();
-    plan.load_lane(&lws, 0, &mut ws, &mut values, &mut sol).unwrap();
     let lanes = fgdyn_elim::LANES;
-    assert!(plan.load_lane(&lws, lanes, &mut ws, &mut values, &mut sol).is_err());
-    assert!(plan.load_lane(&lws, 0, &mut ws, &mut values[1..], &mut sol).is_err());
+    let mut ws: Vec<_> = (0..lanes).map(|_| plan.new_workspace()).collect();
     let mut foreign = other.new_workspace();
-    assert!(plan.load_lane(&lws, 0, &mut foreign, &mut values, &mut sol).is_err());
-    assert!(other.load_lane(&lws, 0, &mut foreign, &mut values, &mut sol).is_err());
+    let mut values = vec![g.new_values(); lanes];
+    let mut sol = vec![vec![0.0; g.solution_len()]; lanes];
+    // (short values in target 0, a workspace of another plan in target 3, the other plan)
+    for case in 0..4 {
+        let mut wrefs: Vec<&mut fgdyn_elim::Workspace> = ws.iter_mut().collect();
+        if case == 2 {
+            wrefs[3] = &mut foreign;
+        }
+        let targets: Vec<LaneTarget> = wrefs
+            .into_iter()
+            .zip(values.iter_mut().zip(sol.iter_mut()))
+            .enumerate()
+            .map(|(j, (ws, (v, solution)))| LaneTarget {
+                ws,
+                values: if case == 1 && j == 0 { &mut v[1..] } else { v },
+                solution,
+            })
+            .collect();
+        let targets: [LaneTarget; fgdyn_elim::LANES] = targets.try_into().unwrap();
+        let r = if case == 3 {
+            other.load_lanes(&lws, targets)
+        } else {
+            plan.load_lanes(&lws, targets)
+        };
+        assert_eq!(r.is_ok(), case == 0, "case {case}");
+    }
 }
