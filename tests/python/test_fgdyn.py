@@ -502,7 +502,41 @@ def test_derivatives_against_reference(name, urdf, floating):
                 expected = np.array(c[key])[np.ix_(pv, pv)]
                 assert got.shape == (robot.nv, robot.nv)
                 close_matrix(got, expected)
-                assert np.array_equal(many[k], got)
+                # The batch's value solves run eight states at a time on the lanes: the same
+                # operations, rounded differently.
+                close_matrix(many[k], got, 1e-11)
+
+
+@pytest.mark.parametrize("urdf,floating", [("panda", False), ("solo12", True)])
+def test_derivative_batches_equal_single_calls(urdf, floating):
+    """A batch of 21 states (threads, eight at a time through the lanes) gives each state's
+    single-call Jacobians to rounding, for inverse, forward and hybrid dynamics; a bad state
+    is reported by its index."""
+    robot = fgdyn.Robot.from_file(MODELS / f"{urdf}.urdf", floating_base=floating)
+    rng = np.random.default_rng(7)
+    b, n = 21, robot.nv
+    q = rng.uniform(-2, 2, (b, robot.nq))
+    if floating:
+        q[:, 3:7] /= np.linalg.norm(q[:, 3:7], axis=1, keepdims=True)
+    v, a, tau = (rng.normal(size=(b, n)) for _ in range(3))
+    known = np.arange(n) % 3 != 1
+    if floating:
+        known[:6] = True  # the root joint's q̈ given (its six entries one choice)
+    calls = {
+        "inverse": lambda *x: robot.inverse_derivatives(x[0], x[1], x[2]),
+        "forward": lambda *x: robot.forward_derivatives(x[0], x[1], x[3]),
+        "hybrid": lambda *x: robot.hybrid_derivatives(x[0], x[1], x[2], x[3], known),
+    }
+    for name, call in calls.items():
+        many = call(q, v, a, tau)
+        for k in range(b):
+            for m_, g_ in zip(many, call(q[k], v[k], a[k], tau[k])):
+                assert m_.shape == (b, n, n)
+                close_matrix(m_[k], g_, 1e-11)
+        bad = v.copy()
+        bad[13, 0] = 1e200
+        with pytest.raises(Exception, match="state 13"):
+            call(q, bad, a, tau)
 
 
 def pin_derivatives(pin, model, q, v, a, tau):
@@ -608,7 +642,8 @@ def test_hybrid_derivatives():
             close_matrix(g_, p_, 1e-12)
     many = robot.hybrid_derivatives(np.stack([q, -q]), v, a, tau, known)
     for g_, m_ in zip(got, many):
-        assert m_.shape == (2, n, n) and np.array_equal(m_[0], g_)
+        assert m_.shape == (2, n, n)
+        close_matrix(m_[0], g_, 1e-11)
     assert not np.array_equal(many[0][0], many[0][1])
 
 
@@ -800,7 +835,8 @@ def test_derivatives_out():
         single_args = tuple(x[1] if x is not mask else x for x in args)
         f(*single_args, out=one)
         for o, e in zip(one, expected):
-            assert np.array_equal(o, e[1])
+            # A single call against a batch's lane solve: equal to rounding.
+            close_matrix(o, e[1], 1e-11)
         with pytest.raises(ValueError, match=r"out\[1\]: expected shape"):
             f(*args, out=(out[0], np.empty((n, n)), out[2]))
         with pytest.raises(TypeError, match=r"out\[2\]: expected a float64"):

@@ -47,7 +47,6 @@ mod solve_lanes;
 
 pub use error::ElimError;
 pub use fast::lanes::LaneWorkspace;
-pub use solve_lanes::LaneTarget;
 pub use graph::{BlockKind, DenseSystem, FactorId, FactorKind, Graph, VarId};
 pub use kernels::{LU_PIVOT_TOL, RANK_TOL};
 pub use multi_rhs::RhsWorkspace;
@@ -57,3 +56,4 @@ pub use plan::{
 };
 pub use simd::{Lane, LANES};
 pub use solve::Workspace;
+pub use solve_lanes::LaneTarget;

@@ -108,8 +108,14 @@ impl Plan {
         let mut targets = targets;
         // The lengths were checked: each target buffer is as long as its interleaved source.
         split_lanes(&lws.values, targets.each_mut().map(|t| &mut t.values[..]));
-        split_lanes(&lws.solution, targets.each_mut().map(|t| &mut t.solution[..]));
-        split_lanes(&lws.arena, targets.each_mut().map(|t| &mut t.ws.fast_arena[..]));
+        split_lanes(
+            &lws.solution,
+            targets.each_mut().map(|t| &mut t.solution[..]),
+        );
+        split_lanes(
+            &lws.arena,
+            targets.each_mut().map(|t| &mut t.ws.fast_arena[..]),
+        );
         for w in targets.map(|t| t.ws) {
             w.lu_fallbacks = 0;
             w.soft_residual_sq = 0.0;

@@ -7,9 +7,7 @@
 mod common;
 
 use common::{build, dense, fill, other_links, Rng, Spec};
-use fgdyn_elim::{
-    ordering, FactorId, LaneTarget, OrderingMethod, Plan, PlanOptions, RhsWorkspace,
-};
+use fgdyn_elim::{ordering, FactorId, LaneTarget, OrderingMethod, Plan, PlanOptions, RhsWorkspace};
 
 fn spec(rng: &mut Rng) -> Spec {
     let n = 2 + rng.below(7);
@@ -347,7 +345,10 @@ fn replays_of_lane_solves_match_scalar_replays() {
         }
     }
     assert!(lanes_checked > 300, "only {lanes_checked} lanes checked");
-    assert!(worst < 1e-9, "lane replay differs from the scalar one by {worst:e}");
+    assert!(
+        worst < 1e-9,
+        "lane replay differs from the scalar one by {worst:e}"
+    );
 }
 
 /// `Plan::load_lanes` refuses workspaces of another plan and buffers of other lengths.

@@ -4,10 +4,12 @@
 
 use crate::arrays::{self, Arg, Wrenches};
 use crate::layout;
-use crate::shared::{pooled, DerivativeBuffers, OrderingSpec, Shared, Solver};
+use crate::shared::{pooled, pooled_in_process, DerivativeBuffers, OrderingSpec, Shared, Solver};
 use crate::SolveError;
 use fgdyn_classic as classic;
-use fgdyn_dynamics::{solve_batch_joints_into, Derivatives, DynamicsPlan, Input, Known};
+use fgdyn_dynamics::{
+    derivatives_batch_into, solve_batch_joints_into, Derivatives, DynamicsPlan, Input, Known,
+};
 use fgdyn_spatial::{Vec3, Wrench};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -231,26 +233,13 @@ pub fn run(
                 .map_err(|e| at(0, e.to_string()))?;
                 return Ok((a, t));
             }
-            let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
+            let threads = available_threads();
             py.detach(|| {
                 let inputs: Vec<Input> = (0..b).map(input).collect();
-                let pid = std::process::id();
-                pooled(
+                pooled_in_process(
                     batch,
-                    || (pid, plan.new_batch_workspace(threads)),
-                    |(made_by, ws)| {
-                        if *made_by != pid {
-                            // A fork (multiprocessing's default on Linux) copied the workspace
-                            // but not its worker threads: waiting for them would hang, joining
-                            // them on drop too. Leak the copy, make a new one.
-                            std::mem::forget(std::mem::replace(
-                                ws,
-                                plan.new_batch_workspace(threads),
-                            ));
-                            *made_by = pid;
-                        }
-                        solve_batch_joints_into(plan, ws, &inputs, &mut qdd, &mut tau)
-                    },
+                    || plan.new_batch_workspace(threads),
+                    |ws| solve_batch_joints_into(plan, ws, &inputs, &mut qdd, &mut tau),
                 )
             })
             .map_err(|(k, e)| at(k, e.to_string()))?;
@@ -281,10 +270,16 @@ pub fn run(
     Ok((qdd, tau))
 }
 
+/// The threads of a batch: the machine's.
+fn available_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |t| t.get())
+}
+
 /// The Jacobians of every state of a job, each `nv × nv` row-major (row: a solved value, τ_i
 /// where q̈_i is known, q̈_i where τ_i is known; column: an entry of q in the tangent space, of
 /// q̇, of the known values): `[∂solved/∂q, ∂solved/∂q̇, ∂solved/∂known]`, `nv²` entries per
-/// state. `DynamicsPlan::derivatives_into` state by state with the GIL released; `what` names
+/// state. With the GIL released: batches of a tree by `derivatives_batch_into` (threads, and the
+/// lanes), one state and loops by `DynamicsPlan::derivatives_into`; `what` names
 /// the call in errors. With loop-closing joints the q and q̇ columns are taken along the
 /// independent coordinates (the dependent ones following the closures; their columns zero, see
 /// docs/derivatives.md), and the problems the derivatives do not cover (e.g. inverse dynamics
@@ -314,29 +309,52 @@ pub fn run_derivatives(
             Derivatives::new(n),
         )
     };
+    let err = |k: usize, e: fgdyn_dynamics::DynamicsError| match job.rows {
+        None => SolveError::new_err(format!("{what}: {e}")),
+        Some(_) => SolveError::new_err(format!("{what}: state {k}: {e}")),
+    };
+    // State k's Jacobians, row-major, into `all`.
+    let put = |all: &mut [Vec<f64>; 3], k: usize, d: &Derivatives| {
+        let mats = [&d.d_solved_d_q, &d.d_solved_d_qd, &d.d_solved_d_known];
+        for (dst, m) in all.iter_mut().zip(mats) {
+            let dst = &mut dst[k * n * n..(k + 1) * n * n];
+            for i in 0..n {
+                for j in 0..n {
+                    dst[i * n + j] = m[(i, j)];
+                }
+            }
+        }
+    };
     let run_states = |plan: &DynamicsPlan,
                       (dws, out, d): &mut DerivativeBuffers,
                       all: &mut [Vec<f64>; 3]|
      -> PyResult<()> {
         for k in 0..b {
             plan.derivatives_into(dws, &job.input(k, &zeros, &ext, nb), out, d)
-                .map_err(|e| match job.rows {
-                    None => SolveError::new_err(format!("{what}: {e}")),
-                    Some(_) => SolveError::new_err(format!("{what}: state {k}: {e}")),
-                })?;
-            let mats = [&d.d_solved_d_q, &d.d_solved_d_qd, &d.d_solved_d_known];
-            for (dst, m) in all.iter_mut().zip(mats) {
-                let dst = &mut dst[k * n * n..(k + 1) * n * n];
-                for i in 0..n {
-                    for j in 0..n {
-                        dst[i * n + j] = m[(i, j)];
-                    }
-                }
-            }
+                .map_err(|e| err(k, e))?;
+            put(all, k, d);
         }
         Ok(())
     };
     py.detach(|| match &*solver {
+        Solver::Tree {
+            plan, derivs_batch, ..
+        } if job.rows.is_some() => {
+            // Batches: threads, and eight states at a time through the lanes.
+            let inputs: Vec<Input> = (0..b).map(|k| job.input(k, &zeros, &ext, nb)).collect();
+            let mut outs = vec![plan.new_output(); b];
+            let mut ds = vec![plan.new_derivatives(); b];
+            pooled_in_process(
+                derivs_batch,
+                || plan.new_derivative_batch_workspace(available_threads()),
+                |ws| derivatives_batch_into(plan, ws, &inputs, &mut outs, &mut ds),
+            )
+            .map_err(|(k, e)| err(k, e))?;
+            for (k, d) in ds.iter().enumerate() {
+                put(&mut all, k, d);
+            }
+            Ok(())
+        }
         Solver::Tree { plan, derivs, .. } => {
             pooled(derivs, || make(plan), |buf| run_states(plan, buf, &mut all))
         }

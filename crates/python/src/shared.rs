@@ -5,8 +5,8 @@
 use crate::ModelError;
 use fgdyn_classic as classic;
 use fgdyn_dynamics::{
-    BatchWorkspace, DerivativeWorkspace, Derivatives, DynamicsGraph, DynamicsPlan, Known,
-    LoopProblem, Ordering, OrderingMethod, Output, Workspace,
+    BatchWorkspace, DerivativeBatchWorkspace, DerivativeWorkspace, Derivatives, DynamicsGraph,
+    DynamicsPlan, Known, LoopProblem, Ordering, OrderingMethod, Output, Workspace,
 };
 use fgdyn_model::Contact;
 use pyo3::exceptions::{PyTypeError, PyValueError};
@@ -84,8 +84,11 @@ pub enum Solver {
         /// Batch workspaces with the id of the process that made them (their worker threads
         /// live in that process only).
         batch: Mutex<Vec<(u32, BatchWorkspace)>>,
-        /// Buffers of the derivative calls (`DynamicsPlan::derivatives_into`).
+        /// Buffers of the derivative calls of one state (`DynamicsPlan::derivatives_into`).
         derivs: Mutex<Vec<DerivativeBuffers>>,
+        /// Derivative batch workspaces (`derivatives_batch_into`), with the id of the process
+        /// that made them, as `batch`.
+        derivs_batch: Mutex<Vec<(u32, DerivativeBatchWorkspace)>>,
     },
     Loop {
         plan: DynamicsPlan,
@@ -139,6 +142,29 @@ pub struct Shared {
     pub classic: Mutex<Vec<classic::Data>>,
     /// Plans of the calls with contacts.
     pub contact_plans: PlanCache<ContactKey, DynamicsPlan>,
+}
+
+/// [`pooled`] for batch workspaces that own worker threads, kept with the id of the process
+/// that made them: a workspace made in another process is replaced first. A fork
+/// (multiprocessing's default on Linux) copies the workspace but not its worker threads:
+/// waiting for them would hang, joining them on drop too, so the copy is leaked.
+pub fn pooled_in_process<W, R>(
+    pool: &Mutex<Vec<(u32, W)>>,
+    make: impl Fn() -> W,
+    f: impl FnOnce(&mut W) -> R,
+) -> R {
+    let pid = std::process::id();
+    pooled(
+        pool,
+        || (pid, make()),
+        |(made_by, ws)| {
+            if *made_by != pid {
+                std::mem::forget(std::mem::replace(ws, make()));
+                *made_by = pid;
+            }
+            f(ws)
+        },
+    )
 }
 
 /// Takes a buffer from a pool (or makes one), runs `f`, puts it back.
@@ -236,6 +262,7 @@ impl Shared {
             single: Mutex::new(Vec::new()),
             batch: Mutex::new(Vec::new()),
             derivs: Mutex::new(Vec::new()),
+            derivs_batch: Mutex::new(Vec::new()),
         })
     }
 }
