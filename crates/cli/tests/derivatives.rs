@@ -1,7 +1,8 @@
 //! `fgdyn solve --derivatives` against Pinocchio's analytical derivatives
 //! (tests/reference/ur5_derivatives.json, panda_derivatives.json, solo12_ff_derivatives.json with
 //! `--floating-base`: nv × nv, the root's q columns in the tangent space), its contract (the
-//! added key, the errors), and `fgdyn bench --derivatives` (also `--floating-base`).
+//! added key, the errors), and `fgdyn bench --derivatives` (also `--floating-base`, and
+//! `--threads`: derivative batches).
 
 mod common;
 use common::*;
@@ -330,6 +331,45 @@ fn bench_with_derivatives() {
         );
         assert!(min <= med && med <= max && min > 0.0);
         assert!(r["flops"].as_u64().unwrap() > 0);
+    }
+}
+
+/// `--derivatives --threads 2`: the graph row, then one `graph-batch-derivatives` row per
+/// thread count (`derivatives_batch_into`), per state, with the derivative plan's flops.
+#[test]
+fn bench_with_derivative_batches() {
+    let urdf = model("rrr.urdf");
+    let v = json_ok(&[
+        "bench",
+        &urdf,
+        "--problem",
+        "inverse",
+        "--derivatives",
+        "--orderings",
+        "rnea",
+        "--threads",
+        "2",
+        "--reps",
+        "20",
+        "--json",
+    ]);
+    let rows = v["rows"].as_array().unwrap();
+    let methods: Vec<(&str, Option<u64>)> = rows
+        .iter()
+        .map(|r| (r["method"].as_str().unwrap(), r["threads"].as_u64()))
+        .collect();
+    assert_eq!(
+        methods,
+        [
+            ("graph", None),
+            ("graph-batch-derivatives", Some(1)),
+            ("graph-batch-derivatives", Some(2))
+        ]
+    );
+    for r in rows {
+        assert_eq!(r["ordering"], json!("rnea"));
+        assert_eq!(r["flops"], rows[0]["flops"]);
+        assert!(r["median_ns"].as_f64().unwrap() > 0.0);
     }
 }
 
