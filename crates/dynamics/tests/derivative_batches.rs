@@ -96,9 +96,9 @@ fn matrices(d: &Derivatives) -> [&DMatrix<f64>; 3] {
     [&d.d_solved_d_q, &d.d_solved_d_qd, &d.d_solved_d_known]
 }
 
-/// The batch on 1 and 2 threads against one `derivatives_into` per state: every result to
-/// 1e-9 (of each vector's and matrix's largest entry), the same first error. Returns the
-/// largest difference.
+/// The batch on 1 and 2 threads (its workspace used for another batch first) against one
+/// `derivatives_into` per state: every result to 1e-9 (of each vector's and matrix's largest
+/// entry), the same first error. Returns the largest difference.
 fn check(what: &str, plan: &DynamicsPlan, inputs: &[Input]) -> f64 {
     let mut dws = plan.new_derivative_workspace();
     let expected: Vec<Result<(Output, Derivatives), String>> = inputs
@@ -119,6 +119,10 @@ fn check(what: &str, plan: &DynamicsPlan, inputs: &[Input]) -> f64 {
         let mut ws = plan.new_derivative_batch_workspace(threads);
         let mut outs = vec![Output::default(); inputs.len()];
         let mut ds = vec![Derivatives::new(0); inputs.len()];
+        // First the states in reverse (other states in every lane), so that what the second
+        // batch reads from the reused buffers is its own.
+        let reversed: Vec<Input> = inputs.iter().rev().copied().collect();
+        let _ = derivatives_batch_into(plan, &mut ws, &reversed, &mut outs, &mut ds);
         let got = derivatives_batch_into(plan, &mut ws, inputs, &mut outs, &mut ds);
         assert_eq!(
             got.map_err(|(k, e)| (k, e.to_string())),

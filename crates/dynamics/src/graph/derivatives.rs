@@ -416,7 +416,8 @@ impl DynamicsPlan {
 
     /// The derivatives of the state `input` that `dws.ws` holds solved, with its output
     /// `out` ([`DynamicsPlan::derivatives_into`] after its solve; a lane batch's states after
-    /// `load_lane_state`). The derivative problem was checked.
+    /// their lanes were split into solve workspaces, `lanes.rs`). The derivative problem was
+    /// checked.
     pub(super) fn derivatives_of_solve(
         &self,
         dws: &mut DerivativeWorkspace,

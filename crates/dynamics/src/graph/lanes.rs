@@ -67,7 +67,7 @@ pub(crate) struct LaneSolver {
     pub(super) uniform: Option<Known>,
     /// `T_{p,i}(q_i)` of each joint, lanes: `R` row-major at `12 i..12 i + 9`, `p` after it;
     /// written by the fill only when not empty (the lane batches of derivatives, whose
-    /// right-hand sides need each state's joint transforms: `with_poses`).
+    /// right-hand sides need each state's joint transforms: `new_lane_solver_with_poses`).
     pub(super) pose: LaneBuf,
     /// For the states solved one at a time.
     scalar: Workspace,
