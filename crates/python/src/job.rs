@@ -270,6 +270,9 @@ pub fn run(
     Ok((qdd, tau))
 }
 
+/// States per thread in one chunk of a derivative batch (four lane groups).
+const DERIVATIVE_CHUNK: usize = 32;
+
 /// The threads of a batch: the machine's.
 fn available_threads() -> usize {
     std::thread::available_parallelism().map_or(1, |t| t.get())
@@ -340,20 +343,32 @@ pub fn run_derivatives(
         Solver::Tree {
             plan, derivs_batch, ..
         } if job.rows.is_some() => {
-            // Batches: threads, and eight states at a time through the lanes.
+            // Batches: threads, and eight states at a time through the lanes, in chunks whose
+            // outputs and Jacobians are reused (a batch of Talos' would otherwise write 30 KB
+            // per state before the copy into `all`).
             let inputs: Vec<Input> = (0..b).map(|k| job.input(k, &zeros, &ext, nb)).collect();
-            let mut outs = vec![plan.new_output(); b];
-            let mut ds = vec![plan.new_derivatives(); b];
-            pooled_in_process(
-                derivs_batch,
-                || plan.new_derivative_batch_workspace(available_threads()),
-                |ws| derivatives_batch_into(plan, ws, &inputs, &mut outs, &mut ds),
-            )
-            .map_err(|(k, e)| err(k, e))?;
-            for (k, d) in ds.iter().enumerate() {
-                put(&mut all, k, d);
-            }
-            Ok(())
+            let make = || {
+                let ws = plan.new_derivative_batch_workspace(available_threads());
+                let chunk = DERIVATIVE_CHUNK * ws.threads();
+                (
+                    ws,
+                    vec![plan.new_output(); chunk],
+                    vec![plan.new_derivatives(); chunk],
+                )
+            };
+            pooled_in_process(derivs_batch, make, |(ws, outs, ds)| {
+                let size = outs.len();
+                for (c, ins) in inputs.chunks(size).enumerate() {
+                    let (outs, ds) = (&mut outs[..ins.len()], &mut ds[..ins.len()]);
+                    let first = c * size;
+                    derivatives_batch_into(plan, ws, ins, outs, ds)
+                        .map_err(|(k, e)| err(first + k, e))?;
+                    for (k, d) in ds.iter().enumerate() {
+                        put(&mut all, first + k, d);
+                    }
+                }
+                Ok(())
+            })
         }
         Solver::Tree { plan, derivs, .. } => {
             pooled(derivs, || make(plan), |buf| run_states(plan, buf, &mut all))

@@ -86,9 +86,9 @@ pub enum Solver {
         batch: Mutex<Vec<(u32, BatchWorkspace)>>,
         /// Buffers of the derivative calls of one state (`DynamicsPlan::derivatives_into`).
         derivs: Mutex<Vec<DerivativeBuffers>>,
-        /// Derivative batch workspaces (`derivatives_batch_into`), with the id of the process
+        /// Derivative batch buffers (`derivatives_batch_into`), with the id of the process
         /// that made them, as `batch`.
-        derivs_batch: Mutex<Vec<(u32, DerivativeBatchWorkspace)>>,
+        derivs_batch: Mutex<Vec<(u32, DerivativeBatch)>>,
     },
     Loop {
         plan: DynamicsPlan,
@@ -98,6 +98,11 @@ pub enum Solver {
 
 /// A derivative call's buffers: the workspace, the solved values and the three Jacobians.
 pub type DerivativeBuffers = (DerivativeWorkspace, Output, Derivatives);
+
+/// A derivative batch's buffers: the workspace (its threads) and the outputs and Jacobians of
+/// one chunk of states (`job::DERIVATIVE_CHUNK` per thread), reused chunk after chunk so that
+/// a large batch stays in cache.
+pub type DerivativeBatch = (DerivativeBatchWorkspace, Vec<Output>, Vec<Derivatives>);
 
 /// At most this many plans are cached per robot and kind of call (hybrid masks may be up to
 /// 2ⁿ); past it the cache starts over.

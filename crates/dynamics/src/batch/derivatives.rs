@@ -86,7 +86,8 @@ impl Share for Dest<'_> {
 /// ([`fgdyn_elim::Plan::load_lane`]). Results are those of `derivatives_into` on each state, to
 /// rounding; a state whose lane is not solved (an ill-conditioned pivot, a non-finite value,
 /// an invalid or extreme input) takes `derivatives_into` itself, so it gets the single call's
-/// result or error. Other plans (loops, generic orderings) run `derivatives_into` state by
+/// result or error, and so do the states of a group of at most four (a chunk's last group:
+/// the lanes would cost them more than they save). Other plans (loops, generic orderings) run `derivatives_into` state by
 /// state on each thread.
 ///
 /// Every state is attempted; on failure the error of the lowest failing index is returned

@@ -7,7 +7,8 @@
 //! replay of that state's factorisation). The value solve is shared by eight states; the
 //! right-hand sides and their replay stay per state.
 //!
-//! A state the lanes do not solve (see [`DynamicsPlan::solve_lane_group`]) takes
+//! A group of at most four states (a batch's last), and a state the lanes do not solve (see
+//! [`DynamicsPlan::solve_lane_group`]), take
 //! [`DynamicsPlan::derivatives_into`], so results and errors are those of the single call, to
 //! rounding (the lane fill's sin/cos and fused multiply-adds).
 
@@ -60,7 +61,11 @@ impl DynamicsPlan {
             .zip(outs.chunks_mut(LANES).zip(ds.chunks_mut(LANES)));
         for (c, (ins, (outs, ds))) in groups.enumerate() {
             let mut solved = 0;
-            if let Some(l) = s.lanes.as_deref_mut() {
+            // A group of at most half the lanes takes the single calls: the lane solve and
+            // the split cost the same for 2 states as for 8 (measured: 2 states 1.3–1.5× the
+            // single calls' time, 4 about 1.05×, 5 about 1.0×, 8 0.8–0.95×).
+            let group = s.lanes.as_deref_mut().filter(|_| 2 * ins.len() > LANES);
+            if let Some(l) = group {
                 solved = self.solve_lane_group(&mut l.0, ins);
                 if solved != 0 && self.split_lanes(l).is_err() {
                     // Not reached with the workspaces made for this plan; every state is then
