@@ -149,6 +149,29 @@ impl Row {
         }
     }
 
+    /// A batch row of `plan` on `threads` threads: `t` timed whole batches of `states`, per
+    /// state.
+    fn batch(
+        method: &'static str,
+        plan: &DynamicsPlan,
+        flops: u64,
+        t: &Timing,
+        threads: usize,
+        states: usize,
+    ) -> Row {
+        let per_state = |x: f64| x / states as f64;
+        Row {
+            method,
+            ordering: plan.ordering_name().to_string(),
+            flops: Some(flops),
+            median: per_state(t.median),
+            min: Some(per_state(t.min)),
+            max: Some(per_state(t.max)),
+            threads: Some(threads),
+            solves: true,
+        }
+    }
+
     fn json(&self) -> Value {
         let mut v = json!({
             "method": self.method,
@@ -547,9 +570,9 @@ fn time_round(
         let nv = robot.nv();
         let (mut qdd, mut tau) = (vec![0.0; inputs.len() * nv], vec![0.0; inputs.len() * nv]);
         let mut derivs = vec![plan.new_derivatives(); inputs.len()];
+        let count = inputs.len();
         for t in [1, threads] {
             progress.step(&format!("graph-batch {} x{t}", plan.ordering_name()));
-            let per_state = |x: f64| x / inputs.len() as f64;
             if args.derivatives {
                 // Each state's solve and its Jacobians (`derivatives_batch_into`).
                 let mut dws = plan.new_derivative_batch_workspace(t);
@@ -559,16 +582,8 @@ fn time_round(
                     derivs[0].d_solved_d_q[0]
                 });
                 let flops = plan.plan().flops() + plan.new_derivative_workspace().rhs_flops();
-                rows.push(Row {
-                    method: "graph-batch-derivatives",
-                    ordering: plan.ordering_name().to_string(),
-                    flops: Some(flops),
-                    median: per_state(timing.median),
-                    min: Some(per_state(timing.min)),
-                    max: Some(per_state(timing.max)),
-                    threads: Some(t),
-                    solves: true,
-                });
+                let row = Row::batch("graph-batch-derivatives", plan, flops, &timing, t, count);
+                rows.push(row);
                 if threads == 1 {
                     break;
                 }
@@ -587,16 +602,8 @@ fn time_round(
                         tau[0] + qdd[0]
                     }
                 });
-                rows.push(Row {
-                    method,
-                    ordering: plan.ordering_name().to_string(),
-                    flops: Some(plan.plan().flops()),
-                    median: per_state(timing.median),
-                    min: Some(per_state(timing.min)),
-                    max: Some(per_state(timing.max)),
-                    threads: Some(t),
-                    solves: true,
-                });
+                let row = Row::batch(method, plan, plan.plan().flops(), &timing, t, count);
+                rows.push(row);
             }
             if threads == 1 {
                 break;

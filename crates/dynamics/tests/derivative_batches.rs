@@ -6,6 +6,8 @@
 //! named and generic orderings, batches of any size on one and two threads; a reused
 //! workspace on one thread allocates nothing.
 
+mod common;
+use common::states::{inputs, State};
 use fgdyn_dynamics::{
     derivatives_batch_into, Derivatives, DynamicsGraph, DynamicsPlan, Input, Known, Ordering,
     OrderingMethod, Output,
@@ -18,17 +20,6 @@ use nalgebra::DMatrix;
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
-
-/// Owned inputs: (q, q̇, q̈, τ, gravity, base acceleration, external wrenches).
-type State = (
-    Vec<f64>,
-    Vec<f64>,
-    Vec<f64>,
-    Vec<f64>,
-    Vec3,
-    Twist,
-    Option<Vec<Wrench>>,
-);
 
 /// Random states: with a floating base a unit quaternion in q and no base acceleration (the
 /// root's q̈ is in q̈); external wrenches on some states, a moving fixed base on others.
@@ -67,19 +58,6 @@ fn states(robot: &Robot, count: usize, seed: u64) -> Vec<State> {
                 base,
                 ext,
             )
-        })
-        .collect()
-}
-
-fn inputs(states: &[State]) -> Vec<Input<'_>> {
-    states
-        .iter()
-        .map(|(q, qd, qdd, tau, g, base, ext)| {
-            let mut i = Input::new(q, qd, qdd, tau);
-            i.gravity = *g;
-            i.base_accel = *base;
-            i.ext = ext.as_deref();
-            i
         })
         .collect()
 }

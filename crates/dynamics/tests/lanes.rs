@@ -4,6 +4,8 @@
 //! errors, on every reference
 //! robot, for inverse, forward and hybrid dynamics, for any batch size, and Pinocchio's values.
 
+mod common;
+use common::states::{inputs, State};
 use fgdyn_dynamics::{
     solve_batch, solve_batch_joints_into, DynamicsGraph, DynamicsPlan, Input, Known, Ordering,
     Output,
@@ -21,17 +23,6 @@ fn robot(name: &str) -> (Reference, Robot) {
 }
 
 use fgdyn_testdata::states::Lcg;
-
-/// Owned inputs: (q, q̇, q̈, τ, gravity, base acceleration, external wrenches).
-type State = (
-    Vec<f64>,
-    Vec<f64>,
-    Vec<f64>,
-    Vec<f64>,
-    Vec3,
-    Twist,
-    Option<Vec<Wrench>>,
-);
 
 fn states(n: usize, count: usize, seed: u64) -> Vec<State> {
     let mut r = Lcg(seed);
@@ -59,19 +50,6 @@ fn states(n: usize, count: usize, seed: u64) -> Vec<State> {
                 base,
                 ext,
             )
-        })
-        .collect()
-}
-
-fn inputs(states: &[State]) -> Vec<Input<'_>> {
-    states
-        .iter()
-        .map(|(q, qd, qdd, tau, g, base, ext)| {
-            let mut i = Input::new(q, qd, qdd, tau);
-            i.gravity = *g;
-            i.base_accel = *base;
-            i.ext = ext.as_deref();
-            i
         })
         .collect()
 }

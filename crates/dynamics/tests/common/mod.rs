@@ -1,6 +1,8 @@
 //! Helpers shared by the closed-loop tests.
 #![allow(dead_code, non_snake_case)]
 
+pub mod states;
+
 use fgdyn_dynamics::{DynamicsGraph, OrderingMethod, Output};
 
 /// The generic orderings every loop test runs under.
