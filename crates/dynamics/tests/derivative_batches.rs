@@ -7,60 +7,17 @@
 //! workspace on one thread allocates nothing.
 
 mod common;
-use common::states::{inputs, State};
+use common::states::{inputs, states};
 use fgdyn_dynamics::{
     derivatives_batch_into, Derivatives, DynamicsGraph, DynamicsPlan, Input, Known, Ordering,
     OrderingMethod, Output,
 };
 use fgdyn_model::Robot;
-use fgdyn_spatial::{Twist, Vec3, Wrench};
-use fgdyn_testdata::states::Lcg;
 use fgdyn_testdata::{reference_dir, thread_allocations, CountingAllocator};
 use nalgebra::DMatrix;
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
-
-/// Random states: with a floating base a unit quaternion in q and no base acceleration (the
-/// root's q̈ is in q̈); external wrenches on some states, a moving fixed base on others.
-fn states(robot: &Robot, count: usize, seed: u64) -> Vec<State> {
-    let (n, nv) = (robot.dof(), robot.nv());
-    let floating = robot.floating_base.is_some();
-    let mut r = Lcg(seed);
-    (0..count)
-        .map(|k| {
-            let mut q = Vec::new();
-            if floating {
-                q = r.values(3, 0.5);
-                let quat = r.values(4, 1.0);
-                let norm = quat.iter().map(|x| x * x).sum::<f64>().sqrt();
-                q.extend(quat.iter().map(|x| x / norm));
-            }
-            q.extend(r.values(n, 3.0));
-            let gravity = Vec3::new(r.uniform(), r.uniform(), -9.81 + r.uniform());
-            let base = if !floating && k % 3 == 1 {
-                Twist::from_column_slice(&r.values(6, 2.0))
-            } else {
-                Twist::zeros()
-            };
-            let bodies = n + usize::from(floating);
-            let ext = (k % 4 == 2).then(|| {
-                (0..bodies)
-                    .map(|_| Wrench::from_column_slice(&r.values(6, 5.0)))
-                    .collect()
-            });
-            (
-                q,
-                r.values(nv, 2.0),
-                r.values(nv, 5.0),
-                r.values(nv, 20.0),
-                gravity,
-                base,
-                ext,
-            )
-        })
-        .collect()
-}
 
 /// Largest difference of `got` from `want` relative to `want`'s largest entry.
 fn rel(got: &[f64], want: &[f64]) -> f64 {
